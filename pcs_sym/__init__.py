@@ -1,0 +1,56 @@
+"""pcs-sym: symbolic piecewise-constant-strain (discrete Cosserat) soft-robot models in CasADi.
+
+Build a model with :func:`build_model` from a :class:`RobotConfig`
+(:func:`octopus_arm`, :func:`load_config`, :func:`config_from_dict`); every
+quantity of the dynamics is a named ``casadi.Function`` on the returned
+:class:`PCSModel`.
+"""
+
+from .config import (
+    PLANAR_MODES,
+    STRAIN_NAMES,
+    ActuatorConfig,
+    BaseConfig,
+    ConfigError,
+    EnvironmentConfig,
+    LoadConfig,
+    RobotConfig,
+    RodConfig,
+    config_from_dict,
+    config_hash,
+    load_config,
+    octopus_arm,
+)
+from .dynamics import CheckedFunction, PCSModel, ShapeError, build_model, cross_section_matrices
+from .modal import ModesResult, linearize, natural_modes, tangent_stiffness
+from .statics import StaticsResult, solve_statics
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "PLANAR_MODES",
+    "STRAIN_NAMES",
+    "ActuatorConfig",
+    "BaseConfig",
+    "CheckedFunction",
+    "ConfigError",
+    "EnvironmentConfig",
+    "LoadConfig",
+    "ModesResult",
+    "PCSModel",
+    "RobotConfig",
+    "RodConfig",
+    "ShapeError",
+    "StaticsResult",
+    "build_model",
+    "config_from_dict",
+    "config_hash",
+    "cross_section_matrices",
+    "linearize",
+    "load_config",
+    "natural_modes",
+    "octopus_arm",
+    "solve_statics",
+    "tangent_stiffness",
+    "__version__",
+]

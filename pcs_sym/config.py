@@ -1,0 +1,902 @@
+"""Robot configuration: frozen dataclasses (SI units), TOML loading, validation and presets.
+
+A `RobotConfig` describes one piecewise-constant-strain rod (geometry, material, strain
+modes, quadrature), its base pose, the environment (gravity, fluid), point loads and
+actuators. Configurations are immutable and hashable; `config_from_dict` / `load_config`
+build them from the TOML schema of DESIGN.md, and every invalid input raises a
+`ConfigError` whose one-line message names the offending key and what was expected.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import numbers
+import os
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "STRAIN_NAMES",
+    "PLANAR_MODES",
+    "ConfigError",
+    "RodConfig",
+    "BaseConfig",
+    "EnvironmentConfig",
+    "LoadConfig",
+    "ActuatorConfig",
+    "RobotConfig",
+    "octopus_arm",
+    "config_from_dict",
+    "load_config",
+    "config_hash",
+]
+
+STRAIN_NAMES: tuple[str, ...] = ("kx", "ky", "kz", "ex", "ey", "ez")
+"""Names of the strain components, index 0..5 of a strain 6-vector (angular first)."""
+
+PLANAR_MODES: tuple[str, ...] = ("kz", "ex", "ey")
+"""Strain modes of planar motion in the local x-y plane."""
+
+QUADRATURES: tuple[str, ...] = ("gauss", "uniform")
+LOAD_KINDS: tuple[str, ...] = ("tip_wrench", "point_wrench")
+LOAD_FRAMES: tuple[str, ...] = ("base", "world", "body")
+ACTUATOR_KINDS: tuple[str, ...] = ("generalized", "cable", "chamber")
+
+_ROTATION_TOL = 1e-9
+_LENGTH_RTOL = 1e-12
+
+_TOP_KEYS = ("name", "rod", "base", "environment", "loads", "actuators")
+_ROD_KEYS = (
+    "sections",
+    "length",
+    "section_lengths",
+    "radius",
+    "youngs_modulus",
+    "poisson_ratio",
+    "density",
+    "shear_viscosity",
+    "strain_modes",
+    "quadrature",
+    "quadrature_points",
+)
+_BASE_KEYS = ("rotation", "position")
+_ENV_KEYS = (
+    "gravity",
+    "fluid_density",
+    "drag_coefficient",
+    "axial_drag_coefficient",
+    "added_mass",
+)
+_LOAD_KEYS = {
+    "tip_wrench": ("kind", "force", "moment", "frame"),
+    "point_wrench": ("kind", "at", "force", "moment", "frame"),
+}
+_ACTUATOR_KEYS = {
+    "generalized": ("kind", "until"),
+    "cable": ("kind", "offset", "until"),
+    "chamber": ("kind", "offset", "until", "area"),
+}
+
+
+class ConfigError(ValueError):
+    """Invalid configuration; the message is one line naming the key and what was expected."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(" ".join(str(message).split()))
+
+
+# ----------------------------------------------------------------------------- value checks
+
+
+def _show(value: Any) -> str:
+    """Short one-line representation of an offending value."""
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _fail(path: str, expected: str, value: Any) -> ConfigError:
+    return ConfigError(f"{path}: expected {expected}, got {_show(value)}")
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def _number(value: Any, path: str, expected: str = "a number") -> float:
+    """A finite real number (ints accepted, bools rejected) as a Python float."""
+    if not _is_number(value):
+        raise _fail(path, expected, value)
+    x = float(value)
+    if not math.isfinite(x):
+        finite = "a finite " + expected[2:] if expected.startswith("a ") else "a finite number"
+        raise _fail(path, finite, value)
+    return x + 0.0  # normalizes -0.0 to 0.0 so that equal configs hash equally
+
+
+def _positive(value: Any, path: str, unit: str) -> float:
+    expected = f"a positive number ({unit})"
+    x = _number(value, path, expected)
+    if x <= 0.0:
+        raise _fail(path, expected, value)
+    return x
+
+
+def _nonnegative(value: Any, path: str, unit: str) -> float:
+    expected = f"a non-negative number ({unit})"
+    x = _number(value, path, expected)
+    if x < 0.0:
+        raise _fail(path, expected, value)
+    return x
+
+
+def _integer(value: Any, path: str, minimum: int, what: str = "") -> int:
+    expected = f"an integer >= {minimum}{what}"
+    if not isinstance(value, numbers.Integral) or isinstance(value, (bool, np.bool_)):
+        raise _fail(path, expected, value)
+    n = int(value)
+    if n < minimum:
+        raise _fail(path, expected, value)
+    return n
+
+
+def _choice(value: Any, path: str, options: Sequence[str]) -> str:
+    if not isinstance(value, str) or value not in options:
+        listed = ", ".join(repr(o) for o in options)
+        raise _fail(path, f"one of {listed}", value)
+    return value
+
+
+def _as_list(value: Any) -> list[Any] | None:
+    """A list/tuple/ndarray as a list; anything else (including strings) as None."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return list(value)
+    return None
+
+
+def _vector3(value: Any, path: str, unit: str = "") -> tuple[float, float, float]:
+    suffix = f" ({unit})" if unit else ""
+    items = _as_list(value)
+    if items is None:
+        raise _fail(path, f"3 numbers{suffix}", value)
+    if len(items) != 3:
+        raise ConfigError(f"{path}: expected 3 numbers{suffix}, got {len(items)}")
+    x, y, z = (_number(v, f"{path}[{i}]") for i, v in enumerate(items))
+    return (x, y, z)
+
+
+def _rotation(value: Any, path: str) -> tuple[tuple[float, float, float], ...]:
+    expected = "a 3x3 proper rotation matrix"
+    rows = _as_list(value)
+    if rows is None or len(rows) != 3:
+        raise _fail(path, f"{expected} (3 rows of 3 numbers)", value)
+    matrix = []
+    for i, row in enumerate(rows):
+        items = _as_list(row)
+        if items is None or len(items) != 3:
+            raise _fail(f"{path}[{i}]", "a row of 3 numbers", row)
+        matrix.append(tuple(_number(v, f"{path}[{i}][{j}]") for j, v in enumerate(items)))
+    r = np.array(matrix)
+    orthogonal = np.max(np.abs(r.T @ r - np.eye(3))) <= _ROTATION_TOL
+    if not orthogonal or abs(np.linalg.det(r) - 1.0) > _ROTATION_TOL:
+        raise ConfigError(
+            f"{path}: expected {expected} (R^T R = I within 1e-9, det = +1), "
+            f"got {_show(r.tolist())}"
+        )
+    return tuple(matrix)  # type: ignore[return-value]
+
+
+def _section_lengths(value: Any, path: str) -> tuple[float, ...]:
+    items = _as_list(value)
+    if items is None or not items:
+        raise _fail(path, "a non-empty list of positive numbers (m)", value)
+    return tuple(_positive(v, f"{path}[{i}]", "m") for i, v in enumerate(items))
+
+
+def _strain_modes(value: Any, path: str) -> tuple[str, ...]:
+    """Strain modes as a canonical (STRAIN_NAMES-ordered) tuple."""
+    expected = f"'all', 'planar' or a list of names from ({', '.join(STRAIN_NAMES)})"
+    if isinstance(value, str):
+        if value == "all":
+            return STRAIN_NAMES
+        if value == "planar":
+            return PLANAR_MODES
+        raise _fail(path, expected, value)
+    items = _as_list(value)
+    if items is None:
+        raise _fail(path, expected, value)
+    if not items:
+        raise _fail(path, "a non-empty list of strain modes", value)
+    seen: set[str] = set()
+    for i, mode in enumerate(items):
+        _choice(mode, f"{path}[{i}]", STRAIN_NAMES)
+        if mode in seen:
+            raise ConfigError(f"{path}: expected distinct strain modes, got {mode!r} twice")
+        seen.add(mode)
+    return tuple(m for m in STRAIN_NAMES if m in seen)
+
+
+def _name(value: Any, path: str) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise _fail(path, "a non-empty string", value)
+    return value
+
+
+def _table(value: Any, path: str, allowed: Sequence[str]) -> Mapping[str, Any]:
+    """A mapping with only the allowed keys."""
+    if not isinstance(value, Mapping):
+        raise _fail(path, "a table", value)
+    for key in value:
+        if key not in allowed:
+            full = f"{path}.{key}" if path else str(key)
+            raise ConfigError(
+                f"{full}: unknown key (expected one of: {', '.join(sorted(allowed))})"
+            )
+    return value
+
+
+def _set(obj: Any, **values: Any) -> None:
+    for key, val in values.items():
+        object.__setattr__(obj, key, val)
+
+
+# ----------------------------------------------------------------------------- dataclasses
+
+
+@dataclass(frozen=True)
+class RodConfig:
+    """Geometry, material, strain modes and quadrature of the rod.
+
+    Attributes
+    ----------
+    section_lengths : tuple of float
+        Length of each constant-strain section (m), each > 0.
+    radius : float
+        Radius of the circular cross-section (m).
+    youngs_modulus : float
+        Young's modulus E (Pa).
+    poisson_ratio : float
+        Poisson ratio, in (-1, 0.5).
+    density : float
+        Mass density (kg/m^3).
+    shear_viscosity : float
+        Shear viscosity mu of the Kelvin-Voigt damping (Pa s).
+    strain_modes : tuple of str
+        Active strain modes, in `STRAIN_NAMES` order ("all"/"planar" accepted on input).
+    quadrature : str
+        "gauss" (Gauss-Legendre) or "uniform" (equally spaced points per section).
+    quadrature_points : int
+        Points per section (>= 1 for gauss, >= 2 for uniform).
+    """
+
+    section_lengths: tuple[float, ...]
+    radius: float
+    youngs_modulus: float
+    poisson_ratio: float
+    density: float
+    shear_viscosity: float
+    strain_modes: tuple[str, ...]
+    quadrature: str
+    quadrature_points: int
+
+    def __post_init__(self) -> None:
+        p = "rod"
+        nu = _number(self.poisson_ratio, f"{p}.poisson_ratio", "a number in (-1, 0.5)")
+        if not -1.0 < nu < 0.5:
+            raise _fail(f"{p}.poisson_ratio", "a number in (-1, 0.5)", self.poisson_ratio)
+        quadrature = _choice(self.quadrature, f"{p}.quadrature", QUADRATURES)
+        minimum = 2 if quadrature == "uniform" else 1
+        points = _integer(
+            self.quadrature_points, f"{p}.quadrature_points", minimum, f" for {quadrature}"
+        )
+        _set(
+            self,
+            section_lengths=_section_lengths(self.section_lengths, f"{p}.section_lengths"),
+            radius=_positive(self.radius, f"{p}.radius", "m"),
+            youngs_modulus=_positive(self.youngs_modulus, f"{p}.youngs_modulus", "Pa"),
+            poisson_ratio=nu,
+            density=_positive(self.density, f"{p}.density", "kg/m^3"),
+            shear_viscosity=_nonnegative(self.shear_viscosity, f"{p}.shear_viscosity", "Pa s"),
+            strain_modes=_strain_modes(self.strain_modes, f"{p}.strain_modes"),
+            quadrature=quadrature,
+            quadrature_points=points,
+        )
+
+    @property
+    def sections(self) -> int:
+        """Number of constant-strain sections."""
+        return len(self.section_lengths)
+
+    @property
+    def length(self) -> float:
+        """Total rod length (m)."""
+        return math.fsum(self.section_lengths)
+
+    @property
+    def area(self) -> float:
+        """Cross-section area pi r^2 (m^2)."""
+        return math.pi * self.radius**2
+
+    @property
+    def Iy(self) -> float:
+        """Second moment of area about the local y axis, pi r^4 / 4 (m^4)."""
+        return math.pi * self.radius**4 / 4.0
+
+    @property
+    def Iz(self) -> float:
+        """Second moment of area about the local z axis, pi r^4 / 4 (m^4)."""
+        return math.pi * self.radius**4 / 4.0
+
+    @property
+    def Ix(self) -> float:
+        """Polar moment of area Iy + Iz (m^4)."""
+        return self.Iy + self.Iz
+
+    @property
+    def shear_modulus(self) -> float:
+        """Shear modulus G = E / (2 (1 + nu)) (Pa)."""
+        return self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))
+
+    @property
+    def mass(self) -> float:
+        """Total mass density * area * length (kg)."""
+        return self.density * self.area * self.length
+
+    @property
+    def mode_indices(self) -> tuple[int, ...]:
+        """Indices of `strain_modes` into `STRAIN_NAMES`."""
+        return tuple(STRAIN_NAMES.index(m) for m in self.strain_modes)
+
+
+@dataclass(frozen=True)
+class BaseConfig:
+    """Pose g_r of the rod base in the world frame.
+
+    Attributes
+    ----------
+    rotation : tuple of 3 tuples of 3 floats
+        Proper rotation matrix (rows), base frame to world frame.
+    position : tuple of 3 floats
+        Base position in the world frame (m).
+    """
+
+    rotation: tuple[tuple[float, float, float], ...]
+    position: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        _set(
+            self,
+            rotation=_rotation(self.rotation, "base.rotation"),
+            position=_vector3(self.position, "base.position", "m"),
+        )
+
+
+@dataclass(frozen=True)
+class EnvironmentConfig:
+    """Gravity and surrounding fluid.
+
+    Attributes
+    ----------
+    gravity : tuple of 3 floats
+        Gravitational acceleration in the world frame (m/s^2).
+    fluid_density : float
+        Density of the surrounding fluid (kg/m^3); 0 in air, 997 under water.
+    drag_coefficient : float
+        Normal (cross-flow) quadratic drag coefficient.
+    axial_drag_coefficient : float
+        Axial quadratic drag coefficient.
+    added_mass : bool
+        Whether to add the fluid's added mass to the inertia.
+    """
+
+    gravity: tuple[float, float, float]
+    fluid_density: float
+    drag_coefficient: float
+    axial_drag_coefficient: float = 0.0
+    added_mass: bool = False
+
+    def __post_init__(self) -> None:
+        p = "environment"
+        if not isinstance(self.added_mass, (bool, np.bool_)):
+            raise _fail(f"{p}.added_mass", "true or false", self.added_mass)
+        _set(
+            self,
+            gravity=_vector3(self.gravity, f"{p}.gravity", "m/s^2"),
+            fluid_density=_nonnegative(self.fluid_density, f"{p}.fluid_density", "kg/m^3"),
+            drag_coefficient=_nonnegative(
+                self.drag_coefficient, f"{p}.drag_coefficient", "dimensionless"
+            ),
+            axial_drag_coefficient=_nonnegative(
+                self.axial_drag_coefficient, f"{p}.axial_drag_coefficient", "dimensionless"
+            ),
+            added_mass=bool(self.added_mass),
+        )
+
+
+def _load_fields(
+    kind: Any, at: Any, force: Any, moment: Any, frame: Any, path: str
+) -> dict[str, Any]:
+    return {
+        "kind": _choice(kind, f"{path}.kind", LOAD_KINDS),
+        "at": _positive(at, f"{path}.at", "m along the rod"),
+        "force": _vector3(force, f"{path}.force", "N"),
+        "moment": _vector3(moment, f"{path}.moment", "N m"),
+        "frame": _choice(frame, f"{path}.frame", LOAD_FRAMES),
+    }
+
+
+@dataclass(frozen=True)
+class LoadConfig:
+    """A constant wrench applied at one point of the rod.
+
+    Attributes
+    ----------
+    kind : str
+        "tip_wrench" (at the tip; `at` is set to the rod length) or "point_wrench".
+    at : float
+        Arc length of the application point (m), 0 < at <= length.
+    force : tuple of 3 floats
+        Force (N).
+    moment : tuple of 3 floats
+        Moment (N m).
+    frame : str
+        Frame of force and moment: "base", "world" (dead loads) or "body" (follower load).
+    """
+
+    kind: str
+    at: float
+    force: tuple[float, float, float]
+    moment: tuple[float, float, float]
+    frame: str
+
+    def __post_init__(self) -> None:
+        _set(self, **_load_fields(self.kind, self.at, self.force, self.moment, self.frame, "load"))
+
+
+def _actuator_fields(kind: Any, offset: Any, until: Any, area: Any, path: str) -> dict[str, Any]:
+    kind = _choice(kind, f"{path}.kind", ACTUATOR_KINDS)
+    off = _vector3(offset, f"{path}.offset", "m")
+    if kind == "generalized":
+        if off != (0.0, 0.0, 0.0):
+            raise _fail(f"{path}.offset", "(0, 0, 0) for a generalized actuator", offset)
+    elif off[0] != 0.0 or off == (0.0, 0.0, 0.0):
+        raise _fail(
+            f"{path}.offset",
+            f"a non-zero offset in the cross-section (x = 0) for a {kind} actuator",
+            offset,
+        )
+    if kind == "chamber":
+        a = _positive(area, f"{path}.area", "m^2")
+    else:
+        a = _number(area, f"{path}.area")
+        if a != 0.0:
+            raise _fail(f"{path}.area", f"0 for a {kind} actuator", area)
+    return {
+        "kind": kind,
+        "offset": off,
+        "until": _positive(until, f"{path}.until", "m along the rod"),
+        "area": a,
+    }
+
+
+@dataclass(frozen=True)
+class ActuatorConfig:
+    """One actuator input.
+
+    Attributes
+    ----------
+    kind : str
+        "generalized" (u are generalized forces, B = I), "cable" or "chamber".
+    offset : tuple of 3 floats
+        Cable/chamber location in the cross-section, body frame (m); x = 0, non-zero.
+        (0, 0, 0) for generalized.
+    until : float
+        Arc length up to which the cable/chamber runs (m), 0 < until <= length.
+    area : float
+        Chamber cross-section area (m^2), > 0 for chambers, 0 otherwise.
+    """
+
+    kind: str
+    offset: tuple[float, float, float]
+    until: float
+    area: float = 0.0
+
+    def __post_init__(self) -> None:
+        _set(self, **_actuator_fields(self.kind, self.offset, self.until, self.area, "actuator"))
+
+
+def _within_length(value: float, length: float, path: str, what: str) -> float:
+    """Check 0 < value <= length (with a relative round-off tolerance); clamp to length."""
+    if not 0.0 < value <= length * (1.0 + _LENGTH_RTOL):
+        raise _fail(path, f"{what} in (0, {length!r}] (m, the rod length)", value)
+    return min(value, length)
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """A complete robot: rod, base pose, environment, loads and actuators."""
+
+    rod: RodConfig
+    base: BaseConfig
+    environment: EnvironmentConfig
+    loads: tuple[LoadConfig, ...]
+    actuators: tuple[ActuatorConfig, ...]
+    name: str = "robot"
+
+    def __post_init__(self) -> None:
+        for key, cls in (
+            ("rod", RodConfig),
+            ("base", BaseConfig),
+            ("environment", EnvironmentConfig),
+        ):
+            if not isinstance(getattr(self, key), cls):
+                raise _fail(key, f"a {cls.__name__}", getattr(self, key))
+        length = self.rod.length
+        loads = []
+        for i, load in enumerate(self._items("loads", LoadConfig)):
+            at = length if load.kind == "tip_wrench" else load.at
+            at = _within_length(at, length, f"loads[{i}].at", "a number")
+            loads.append(load if at == load.at else dataclasses.replace(load, at=at))
+        actuators = []
+        for i, act in enumerate(self._items("actuators", ActuatorConfig)):
+            until = _within_length(act.until, length, f"actuators[{i}].until", "a number")
+            actuators.append(act if until == act.until else dataclasses.replace(act, until=until))
+        _set(self, name=_name(self.name, "name"), loads=tuple(loads), actuators=tuple(actuators))
+
+    def _items(self, key: str, cls: type) -> list[Any]:
+        items = _as_list(getattr(self, key))
+        if items is None:
+            raise _fail(key, f"a sequence of {cls.__name__}", getattr(self, key))
+        for i, item in enumerate(items):
+            if not isinstance(item, cls):
+                raise _fail(f"{key}[{i}]", f"a {cls.__name__}", item)
+        return items
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict in the TOML schema; `config_from_dict(cfg.to_dict()) == cfg`.
+
+        Returns
+        -------
+        dict
+            Keys name, rod, base, environment, loads, actuators; vectors as lists.
+        """
+        rod, env = self.rod, self.environment
+        loads = []
+        for load in self.loads:
+            entry: dict[str, Any] = {"kind": load.kind}
+            if load.kind == "point_wrench":
+                entry["at"] = load.at
+            entry.update(force=list(load.force), moment=list(load.moment), frame=load.frame)
+            loads.append(entry)
+        actuators = []
+        for act in self.actuators:
+            entry = {"kind": act.kind}
+            if act.kind != "generalized":
+                entry["offset"] = list(act.offset)
+            entry["until"] = act.until
+            if act.kind == "chamber":
+                entry["area"] = act.area
+            actuators.append(entry)
+        return {
+            "name": self.name,
+            "rod": {
+                "section_lengths": list(rod.section_lengths),
+                "radius": rod.radius,
+                "youngs_modulus": rod.youngs_modulus,
+                "poisson_ratio": rod.poisson_ratio,
+                "density": rod.density,
+                "shear_viscosity": rod.shear_viscosity,
+                "strain_modes": list(rod.strain_modes),
+                "quadrature": rod.quadrature,
+                "quadrature_points": rod.quadrature_points,
+            },
+            "base": {
+                "rotation": [list(row) for row in self.base.rotation],
+                "position": list(self.base.position),
+            },
+            "environment": {
+                "gravity": list(env.gravity),
+                "fluid_density": env.fluid_density,
+                "drag_coefficient": env.drag_coefficient,
+                "axial_drag_coefficient": env.axial_drag_coefficient,
+                "added_mass": env.added_mass,
+            },
+            "loads": loads,
+            "actuators": actuators,
+        }
+
+
+# ----------------------------------------------------------------------------- building
+
+
+def _octopus_preset() -> RobotConfig:
+    return RobotConfig(
+        rod=RodConfig(
+            section_lengths=(0.2, 0.2, 0.2, 0.2),
+            radius=0.1,
+            youngs_modulus=110e3,
+            poisson_ratio=0.45,
+            density=2000.0,
+            shear_viscosity=3e3,
+            strain_modes=STRAIN_NAMES,
+            quadrature="gauss",
+            quadrature_points=5,
+        ),
+        base=BaseConfig(
+            rotation=((0.0, -1.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0)),
+            position=(0.0, 0.0, 0.0),
+        ),
+        environment=EnvironmentConfig(
+            gravity=(-9.81, 0.0, 0.0),
+            fluid_density=0.0,
+            drag_coefficient=0.82,
+            axial_drag_coefficient=0.0,
+            added_mass=False,
+        ),
+        loads=(
+            LoadConfig(
+                kind="tip_wrench",
+                at=0.8,
+                force=(0.0, 10.0, 0.0),
+                moment=(0.0, 0.0, 0.0),
+                frame="base",
+            ),
+        ),
+        actuators=(ActuatorConfig(kind="generalized", offset=(0.0, 0.0, 0.0), until=0.8),),
+        name="octopus_arm",
+    )
+
+
+_OCTOPUS = _octopus_preset()
+
+
+def _rod_from_table(table: Any, base: RodConfig) -> RodConfig:
+    tbl = _table(table, "rod", _ROD_KEYS)
+    fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(RodConfig)}
+    sections = _integer(tbl["sections"], "rod.sections", 1) if "sections" in tbl else None
+    length = _positive(tbl["length"], "rod.length", "m") if "length" in tbl else None
+    if "section_lengths" in tbl:
+        lengths = _section_lengths(tbl["section_lengths"], "rod.section_lengths")
+        total = math.fsum(lengths)
+        if sections is not None and sections != len(lengths):
+            raise ConfigError(
+                f"rod.sections: expected {len(lengths)} (the number of section_lengths), "
+                f"got {sections}"
+            )
+        if length is not None and abs(length - total) > _LENGTH_RTOL * total:
+            raise ConfigError(
+                f"rod.length: expected the sum of section_lengths ({total!r} m), got {length!r}"
+            )
+        fields["section_lengths"] = lengths
+    elif sections is not None or length is not None:
+        n = base.sections if sections is None else sections
+        total = base.length if length is None else length
+        fields["section_lengths"] = (total / n,) * n
+    for key in _ROD_KEYS:
+        if key in tbl and key in fields and key != "section_lengths":
+            fields[key] = tbl[key]
+    return RodConfig(**fields)
+
+
+def _fields_from_table(
+    table: Any, path: str, keys: Sequence[str], base: Any, cls: type
+) -> dict[str, Any]:
+    tbl = _table(table, path, keys)
+    fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(cls)}
+    fields.update({k: tbl[k] for k in keys if k in tbl})
+    return fields
+
+
+def _array_of_tables(value: Any, path: str) -> list[Mapping[str, Any]]:
+    items = _as_list(value)
+    if items is None:
+        raise _fail(path, "an array of tables", value)
+    for i, item in enumerate(items):
+        if not isinstance(item, Mapping):
+            raise _fail(f"{path}[{i}]", "a table", item)
+    return items
+
+
+def _kind(entry: Mapping[str, Any], path: str, kinds: Sequence[str]) -> str:
+    if "kind" not in entry:
+        raise ConfigError(f"{path}.kind: missing (expected one of {', '.join(kinds)})")
+    return _choice(entry["kind"], f"{path}.kind", kinds)
+
+
+def _load_from_table(entry: Mapping[str, Any], path: str, length: float) -> LoadConfig:
+    kind = _kind(entry, path, LOAD_KINDS)
+    if kind == "tip_wrench" and "at" in entry:
+        raise ConfigError(f"{path}.at: not allowed for a tip_wrench (it always acts at the tip)")
+    _table(entry, path, _LOAD_KEYS[kind])
+    if kind == "point_wrench":
+        if "at" not in entry:
+            raise ConfigError(f"{path}.at: missing (a point_wrench needs at, m along the rod)")
+        at = _within_length(
+            _number(entry["at"], f"{path}.at", "a number (m along the rod)"),
+            length,
+            f"{path}.at",
+            "a number",
+        )
+    else:
+        at = length
+    zero = (0.0, 0.0, 0.0)
+    fields = _load_fields(
+        kind,
+        at,
+        entry.get("force", zero),
+        entry.get("moment", zero),
+        entry.get("frame", "base"),
+        path,
+    )
+    return LoadConfig(**fields)
+
+
+def _actuator_from_table(entry: Mapping[str, Any], path: str, length: float) -> ActuatorConfig:
+    kind = _kind(entry, path, ACTUATOR_KINDS)
+    for key in ("offset", "area"):
+        if key in entry and key not in _ACTUATOR_KEYS[kind]:
+            raise ConfigError(f"{path}.{key}: not used by a {kind} actuator")
+    _table(entry, path, _ACTUATOR_KEYS[kind])
+    if kind != "generalized" and "offset" not in entry:
+        raise ConfigError(
+            f"{path}.offset: missing (a {kind} actuator needs a non-zero offset with x = 0, m)"
+        )
+    if kind == "chamber" and "area" not in entry:
+        raise ConfigError(f"{path}.area: missing (a chamber actuator needs a positive area, m^2)")
+    until = length
+    if "until" in entry:
+        value = _number(entry["until"], f"{path}.until", "a number (m along the rod)")
+        until = _within_length(value, length, f"{path}.until", "a number")
+    fields = _actuator_fields(
+        kind, entry.get("offset", (0.0, 0.0, 0.0)), until, entry.get("area", 0.0), path
+    )
+    return ActuatorConfig(**fields)
+
+
+def config_from_dict(data: Mapping[str, Any], *, base: RobotConfig | None = None) -> RobotConfig:
+    """Build and validate a configuration from a dict in the TOML schema.
+
+    Parameters
+    ----------
+    data : Mapping
+        Tables ``rod``, ``base``, ``environment``, arrays of tables ``loads``,
+        ``actuators`` and an optional ``name``; every key is optional.
+    base : RobotConfig, optional
+        Where missing keys come from (default: the octopus arm). A given ``loads`` or
+        ``actuators`` list replaces the base's list entirely.
+
+    Returns
+    -------
+    RobotConfig
+
+    Raises
+    ------
+    ConfigError
+        On unknown keys, wrong types or shapes, or non-physical values.
+    """
+    ref = _OCTOPUS if base is None else base
+    if not isinstance(ref, RobotConfig):
+        raise TypeError(f"base must be a RobotConfig, got {type(ref).__name__}")
+    if not isinstance(data, Mapping):
+        raise _fail("config", "a table", data)
+    _table(data, "", _TOP_KEYS)
+
+    rod = _rod_from_table(data.get("rod", {}), ref.rod)
+    length = rod.length
+    base_cfg = BaseConfig(
+        **_fields_from_table(data.get("base", {}), "base", _BASE_KEYS, ref.base, BaseConfig)
+    )
+    env = EnvironmentConfig(
+        **_fields_from_table(
+            data.get("environment", {}),
+            "environment",
+            _ENV_KEYS,
+            ref.environment,
+            EnvironmentConfig,
+        )
+    )
+
+    if "loads" in data:
+        loads = tuple(
+            _load_from_table(entry, f"loads[{i}]", length)
+            for i, entry in enumerate(_array_of_tables(data["loads"], "loads"))
+        )
+    else:
+        loads = ref.loads  # tip wrenches follow the new tip in RobotConfig
+    if "actuators" in data:
+        actuators = tuple(
+            _actuator_from_table(entry, f"actuators[{i}]", length)
+            for i, entry in enumerate(_array_of_tables(data["actuators"], "actuators"))
+        )
+    else:
+        # An inherited actuator that ran to the old tip runs to the new tip.
+        old = ref.rod.length
+        actuators = tuple(
+            dataclasses.replace(a, until=length)
+            if abs(a.until - old) <= _LENGTH_RTOL * old and a.until != length
+            else a
+            for a in ref.actuators
+        )
+    name = _name(data["name"], "name") if "name" in data else ref.name
+    return RobotConfig(
+        rod=rod, base=base_cfg, environment=env, loads=loads, actuators=actuators, name=name
+    )
+
+
+def octopus_arm(**sections: Any) -> RobotConfig:
+    """The octopus arm of Molu, Chen and Sedal, with optional overrides.
+
+    Parameters
+    ----------
+    **sections
+        Same keys as the TOML tables, e.g. ``rod={"sections": 2, "strain_modes": "planar"}``,
+        ``environment={"gravity": [0, 0, 0]}``, ``loads=[]``, ``name="arm"``.
+
+    Returns
+    -------
+    RobotConfig
+        4 sections of 0.2 m, r = 0.1 m, E = 110 kPa, nu = 0.45, rho = 2000 kg/m^3,
+        mu = 3 kPa s, all six strain modes, 5 Gauss points, 10 N tip load along base +y.
+    """
+    return config_from_dict(sections)
+
+
+def load_config(path: str | os.PathLike[str]) -> RobotConfig:
+    """Read and validate a TOML configuration file.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The TOML file; its ``name`` defaults to the file stem.
+
+    Returns
+    -------
+    RobotConfig
+
+    Raises
+    ------
+    ConfigError
+        If the file cannot be read, is not valid TOML, or fails validation.
+    """
+    file = Path(path)
+    try:
+        with file.open("rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"{file}: configuration file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{file}: invalid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{file}: invalid TOML (not UTF-8): {exc}") from None
+    except OSError as exc:
+        raise ConfigError(f"{file}: cannot read configuration file: {exc.strerror}") from None
+    if "name" not in data:
+        data["name"] = file.stem
+    return config_from_dict(data)
+
+
+def config_hash(cfg: RobotConfig) -> str:
+    """Stable SHA-256 hex digest of the canonical JSON of ``cfg.to_dict()``.
+
+    Parameters
+    ----------
+    cfg : RobotConfig
+
+    Returns
+    -------
+    str
+        64 hex characters; equal configurations give equal hashes.
+    """
+    text = json.dumps(cfg.to_dict(), sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()

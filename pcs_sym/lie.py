@@ -1,0 +1,228 @@
+"""se(3) / SE(3) kernels in CasADi operations only.
+
+Every function accepts CasADi ``SX``, ``MX`` or plain numbers (lists, numpy
+arrays, ``DM``); numbers come back as ``DM``. Conventions (DESIGN.md):
+6-vectors are angular first, ξ = (k, e), η = (ω, v), wrench = (m, f);
+
+    ξ̂ = [[k̂, e], [0, 0]],  Ad_g = [[R, 0], [p̂R, R]],
+    ad_ξ = [[k̂, 0], [ê, k̂]],  ad*_ξ = −ad_ξᵀ = [[k̂, ê], [0, k̂]].
+
+Closed forms divide by powers of θ = ‖k‖. Below ``THETA_TAYLOR`` a Taylor
+polynomial in θ² replaces them; it is smooth, so first and second derivatives
+are right at θ = 0, and the closed-form branch is evaluated at a harmless
+dummy angle there, so no 0/0 leaks into reverse-mode derivatives.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import casadi as ca
+
+__all__ = [
+    "THETA_TAYLOR",
+    "hat3",
+    "vee3",
+    "hat",
+    "vee",
+    "ad",
+    "coad",
+    "Ad",
+    "Ad_inv",
+    "inverse",
+    "exp",
+    "log",
+    "tangent",
+    "exp_coefficients",
+    "tangent_coefficients",
+]
+
+#: Below this rotation angle (rad) the Taylor branches are used.
+THETA_TAYLOR = 0.1
+
+# Taylor coefficients in t = θ² (from the series of each closed form, 5 terms).
+_SERIES = {
+    # sin θ / θ
+    "A": (1.0, -1 / 6, 1 / 120, -1 / 5040, 1 / 362880),
+    # (1 − cos θ) / θ²
+    "B": (1 / 2, -1 / 24, 1 / 720, -1 / 40320, 1 / 3628800),
+    # (θ − sin θ) / θ³
+    "C": (1 / 6, -1 / 120, 1 / 5040, -1 / 362880, 1 / 39916800),
+    # (4 − 4 cos θ − θ sin θ) / (2 θ²)
+    "f1": (1 / 2, 0.0, -1 / 720, 1 / 20160, -1 / 1209600),
+    # (4θ − 5 sin θ + θ cos θ) / (2 θ³)
+    "f2": (1 / 6, 0.0, -1 / 5040, 1 / 181440, -1 / 13305600),
+    # (2 − 2 cos θ − θ sin θ) / (2 θ⁴)
+    "f3": (1 / 24, -1 / 360, 1 / 13440, -1 / 907200, 1 / 95800320),
+    # (2θ − 3 sin θ + θ cos θ) / (2 θ⁵)
+    "f4": (1 / 120, -1 / 2520, 1 / 120960, -1 / 9979200, 1 / 1245404160),
+    # θ / (2 sin θ), for log
+    "half_theta_over_sin": (1 / 2, 1 / 12, 7 / 720, 31 / 30240, 127 / 1209600),
+    # (1/θ²)(1 − θ sin θ / (2(1 − cos θ))), for log
+    "logc": (1 / 12, 1 / 720, 1 / 30240, 1 / 1209600, 1 / 47900160),
+}
+
+
+def _as_casadi(x: Any) -> Any:
+    """Leave SX/MX/DM alone, turn numbers into DM."""
+    if isinstance(x, (ca.SX, ca.MX, ca.DM)):
+        return x
+    return ca.DM(x)
+
+
+def _poly(t: Any, coefficients: tuple[float, ...]) -> Any:
+    """Horner evaluation of Σ c_i tⁱ."""
+    out = coefficients[-1]
+    for c in reversed(coefficients[:-1]):
+        out = out * t + c
+    return out
+
+
+def _theta_parts(k: Any) -> tuple[Any, Any, Any]:
+    """θ² = ‖k‖², a flag for the Taylor branch, and a θ safe for closed forms."""
+    t = ca.dot(k, k)
+    small = t < THETA_TAYLOR**2
+    theta_safe = ca.sqrt(ca.if_else(small, 1.0, t))
+    return t, small, theta_safe
+
+
+def hat3(v: Any) -> Any:
+    """Skew matrix v̂ with v̂ w = v × w."""
+    v = _as_casadi(v)
+    zero = 0 * v[0]
+    return ca.vertcat(
+        ca.horzcat(zero, -v[2], v[1]),
+        ca.horzcat(v[2], zero, -v[0]),
+        ca.horzcat(-v[1], v[0], zero),
+    )
+
+
+def vee3(m: Any) -> Any:
+    """Inverse of :func:`hat3` (uses the skew part of m)."""
+    m = _as_casadi(m)
+    return 0.5 * ca.vertcat(m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1])
+
+
+def hat(xi: Any) -> Any:
+    """ξ̂ ∈ se(3) (4×4) of ξ = (k, e)."""
+    xi = _as_casadi(xi)
+    top = ca.horzcat(hat3(xi[0:3]), xi[3:6])
+    return ca.vertcat(top, ca.horzcat(0 * xi[0:4].T))
+
+
+def vee(m: Any) -> Any:
+    """Inverse of :func:`hat`."""
+    m = _as_casadi(m)
+    return ca.vertcat(vee3(m[0:3, 0:3]), m[0:3, 3])
+
+
+def ad(xi: Any) -> Any:
+    """ad_ξ = [[k̂, 0], [ê, k̂]] (6×6)."""
+    xi = _as_casadi(xi)
+    k_hat = hat3(xi[0:3])
+    e_hat = hat3(xi[3:6])
+    zero = 0 * k_hat
+    return ca.vertcat(ca.horzcat(k_hat, zero), ca.horzcat(e_hat, k_hat))
+
+
+def coad(xi: Any) -> Any:
+    """Coadjoint ad*_ξ = −ad_ξᵀ = [[k̂, ê], [0, k̂]]."""
+    return -ad(xi).T
+
+
+def Ad(g: Any) -> Any:
+    """Ad_g = [[R, 0], [p̂R, R]] of g = [[R, p], [0, 1]]."""
+    g = _as_casadi(g)
+    R = g[0:3, 0:3]
+    pR = ca.mtimes(hat3(g[0:3, 3]), R)
+    return ca.vertcat(ca.horzcat(R, 0 * R), ca.horzcat(pR, R))
+
+
+def Ad_inv(g: Any) -> Any:
+    """Ad_g⁻¹ = Ad_{g⁻¹} = [[Rᵀ, 0], [−Rᵀp̂, Rᵀ]]."""
+    g = _as_casadi(g)
+    Rt = g[0:3, 0:3].T
+    mid = -ca.mtimes(Rt, hat3(g[0:3, 3]))
+    return ca.vertcat(ca.horzcat(Rt, 0 * Rt), ca.horzcat(mid, Rt))
+
+
+def inverse(g: Any) -> Any:
+    """g⁻¹ = [[Rᵀ, −Rᵀp], [0, 1]]."""
+    g = _as_casadi(g)
+    Rt = g[0:3, 0:3].T
+    return ca.vertcat(ca.horzcat(Rt, -ca.mtimes(Rt, g[0:3, 3])), g[3:4, :])
+
+
+def exp_coefficients(k: Any) -> tuple[Any, Any, Any]:
+    """(sin θ/θ, (1 − cos θ)/θ², (θ − sin θ)/θ³) with θ = ‖k‖, Taylor near 0."""
+    t, small, th = _theta_parts(_as_casadi(k))
+    s, c = ca.sin(th), ca.cos(th)
+    closed = (s / th, (1 - c) / th**2, (th - s) / th**3)
+    return tuple(
+        ca.if_else(small, _poly(t, _SERIES[name]), value)
+        for name, value in zip(("A", "B", "C"), closed, strict=True)
+    )  # type: ignore[return-value]
+
+
+def exp(xi: Any) -> Any:
+    """exp(ξ̂) ∈ SE(3) (4×4), Rodrigues' formula (Murray–Li–Sastry eq. 2.36)."""
+    xi = _as_casadi(xi)
+    k, e = xi[0:3], xi[3:6]
+    A, B, C = exp_coefficients(k)
+    K = hat3(k)
+    K2 = ca.mtimes(K, K)
+    eye = ca.DM.eye(3)
+    R = eye + A * K + B * K2
+    p = ca.mtimes(eye + B * K + C * K2, e)
+    return ca.vertcat(ca.horzcat(R, p), ca.DM([[0, 0, 0, 1]]))
+
+
+def tangent_coefficients(k: Any) -> tuple[Any, Any, Any, Any]:
+    """Coefficients (f1, f2, f3, f4) of :func:`tangent`, Taylor near θ = 0."""
+    t, small, th = _theta_parts(_as_casadi(k))
+    s, c = ca.sin(th), ca.cos(th)
+    closed = (
+        (4 - 4 * c - th * s) / (2 * th**2),
+        (4 * th - 5 * s + th * c) / (2 * th**3),
+        (2 - 2 * c - th * s) / (2 * th**4),
+        (2 * th - 3 * s + th * c) / (2 * th**5),
+    )
+    return tuple(
+        ca.if_else(small, _poly(t, _SERIES[name]), value)
+        for name, value in zip(("f1", "f2", "f3", "f4"), closed, strict=True)
+    )  # type: ignore[return-value]
+
+
+def tangent(xi: Any) -> Any:
+    """Tangent operator T(ξ) of exp: (exp(ξ̂)⁻¹ d/dt exp(ξ̂))^∨ = T(ξ) ξ̇.
+
+    T(ξ) = Σₖ (−1)ᵏ ad_ξᵏ / (k+1)! = I − f1 ad + f2 ad² − f3 ad³ + f4 ad⁴,
+    closed because ad_ξ (ad_ξ² + θ²)² = 0 (Renda et al. 2018, eq. 13, in our
+    sign convention for ad).
+    """
+    xi = _as_casadi(xi)
+    f1, f2, f3, f4 = tangent_coefficients(xi[0:3])
+    a1 = ad(xi)
+    a2 = ca.mtimes(a1, a1)
+    a3 = ca.mtimes(a2, a1)
+    a4 = ca.mtimes(a2, a2)
+    return ca.DM.eye(6) - f1 * a1 + f2 * a2 - f3 * a3 + f4 * a4
+
+
+def log(g: Any) -> Any:
+    """ξ = log(g)^∨ for a rotation angle in [0, π) (inverse of :func:`exp`)."""
+    g = _as_casadi(g)
+    R, p = g[0:3, 0:3], g[0:3, 3]
+    # θ from atan2(sin θ, cos θ): accurate at small and large angles alike
+    axis_sin = vee3(R)  # = sin θ · k / θ
+    theta = ca.atan2(ca.norm_2(axis_sin), 0.5 * (ca.trace(R) - 1))
+    t = theta**2
+    small = t < THETA_TAYLOR**2
+    th = ca.if_else(small, 1.0, theta)
+    scale = ca.if_else(small, _poly(t, _SERIES["half_theta_over_sin"]), th / (2 * ca.sin(th)))
+    k = 2 * scale * axis_sin
+    K = hat3(k)
+    logc_closed = (1 - th * ca.sin(th) / (2 * (1 - ca.cos(th)))) / th**2
+    logc = ca.if_else(small, _poly(t, _SERIES["logc"]), logc_closed)
+    V_inv = ca.DM.eye(3) - 0.5 * K + logc * ca.mtimes(K, K)
+    return ca.vertcat(k, ca.mtimes(V_inv, p))

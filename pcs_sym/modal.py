@@ -1,0 +1,91 @@
+"""Linearization about an equilibrium and natural modes.
+
+About q*: M(q*) δq̈ + V δq̇ + K_t δq = 0 with the tangent stiffness
+K_t = K − ∂(F + G + B u)/∂q at q* (geometric stiffness of the loads included).
+Undamped natural frequencies solve the generalized eigenproblem K_t φ = ω² M φ
+(scipy ``eigh`` when K_t is symmetric, as for conservative loads; ``eig`` else).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+
+from .dynamics import PCSModel
+from .statics import solve_statics, statics_residual
+
+__all__ = ["ModesResult", "tangent_stiffness", "natural_modes", "linearize"]
+
+
+@dataclass
+class ModesResult:
+    """Natural frequencies (Hz, ascending), mode shapes (columns), and the linearization point."""
+
+    frequencies_hz: np.ndarray
+    eigenvalues: np.ndarray
+    shapes: np.ndarray
+    q: np.ndarray
+    stable: bool
+
+
+def tangent_stiffness(model: PCSModel, q: Any, u: Any = None) -> np.ndarray:
+    """K_t(q) = −∂r/∂q of the static residual r = F + G + B u − K q."""
+    r = statics_residual(model)
+    qs = ca.SX.sym("q", model.n)
+    us = ca.SX.sym("u", model.n_u)
+    jac = ca.Function("Kt", [qs, us], [-ca.jacobian(r(qs, 1.0, us, ca.DM.zeros(6)), qs)])
+    u_val = np.zeros(model.n_u) if u is None else np.asarray(u, dtype=float)
+    return np.asarray(jac(np.asarray(q, dtype=float), u_val))
+
+
+def linearize(model: PCSModel, q: Any, u: Any = None) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) of ẋ = f(x, u), x = (q, q̇), at (q, 0, u), by exact CasADi Jacobians of fd."""
+    qs, dqs, us = ca.SX.sym("q", model.n), ca.SX.sym("dq", model.n), ca.SX.sym("u", model.n_u)
+    x = ca.vertcat(qs, dqs)
+    f = ca.vertcat(dqs, model.fd(qs, dqs, us))
+    AB = ca.Function("AB", [qs, dqs, us], [ca.jacobian(f, x), ca.jacobian(f, us)])
+    u_val = np.zeros(model.n_u) if u is None else np.asarray(u, dtype=float)
+    A, B = AB(np.asarray(q, dtype=float), np.zeros(model.n), u_val)
+    return np.asarray(A), np.asarray(B)
+
+
+def _has_loads(model: PCSModel) -> bool:
+    cfg = model.config
+    return bool(cfg.loads) or bool(np.any(np.asarray(cfg.environment.gravity) != 0))
+
+
+def natural_modes(
+    model: PCSModel, q: Any = None, count: int | None = None, u: Any = None
+) -> ModesResult:
+    """Undamped natural modes about q (default: the equilibrium under the config's loads).
+
+    Examples
+    --------
+    >>> import pcs_sym
+    >>> cfg = pcs_sym.octopus_arm(rod={"sections": 2}, environment={"gravity": [0, 0, 0]}, loads=[])
+    >>> md = pcs_sym.natural_modes(pcs_sym.build_model(cfg), count=2)
+    >>> md.frequencies_hz.shape
+    (2,)
+    """
+    if q is None:
+        q = solve_statics(model, u=u).q if _has_loads(model) else model.zeros()
+    q = np.asarray(q, dtype=float).reshape(model.n)
+    Kt = tangent_stiffness(model, q, u)
+    M = np.asarray(model.M(q))
+    asym = np.linalg.norm(Kt - Kt.T) / max(np.linalg.norm(Kt), 1e-300)
+    if asym < 1e-8:
+        lam, vec = scipy.linalg.eigh(0.5 * (Kt + Kt.T), M)
+    else:
+        lam, vec = scipy.linalg.eig(Kt, M)
+        order = np.argsort(lam.real)
+        lam, vec = lam.real[order], vec[:, order].real
+    stable = bool(np.all(lam > -1e-9 * np.max(np.abs(lam))))
+    freqs = np.sqrt(np.clip(lam, 0.0, None)) / (2 * np.pi)
+    k = len(freqs) if count is None else min(int(count), len(freqs))
+    return ModesResult(
+        frequencies_hz=freqs[:k], eigenvalues=lam[:k], shapes=vec[:, :k], q=q, stable=stable
+    )

@@ -1,0 +1,162 @@
+"""Static equilibria: K q = λ (F(q) + G(q) + B(q) u + J_tipᵀ ℱ_extra), λ → 1.
+
+Solved with CasADi's Newton rootfinder (exact Jacobian) and load continuation
+in λ: the step grows after a success and halves after a failure.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .dynamics import PCSModel
+
+__all__ = ["StaticsResult", "statics_residual", "solve_statics", "FRAMES"]
+
+FRAMES = ("base", "world", "body")
+
+
+@dataclass
+class StaticsResult:
+    """An equilibrium: q, the world tip pose, ‖residual‖∞ (N or N·m), convergence."""
+
+    q: np.ndarray
+    tip_position: np.ndarray
+    tip_rotation: np.ndarray
+    residual: float
+    converged: bool
+    load_steps: int
+    message: str
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "q": self.q.tolist(),
+            "tip_position": self.tip_position.tolist(),
+            "tip_rotation": self.tip_rotation.tolist(),
+            "residual": self.residual,
+            "converged": self.converged,
+            "load_steps": self.load_steps,
+            "message": self.message,
+        }
+
+
+def statics_residual(model: PCSModel) -> ca.Function:
+    """r(q, λ, u, w) = λ (F + G + B u + J_tipᵀ ℱ(w)) − K q.
+
+    ``w`` = (m, f) is an extra tip wrench in the base frame (a dead load);
+    :func:`solve_statics` rotates world- or body-frame wrenches into it.
+    """
+    cached = model._expr.get("statics_residual")
+    if cached is not None:
+        return cached
+    q = ca.SX.sym("q", model.n)
+    lam = ca.SX.sym("lam")
+    u = ca.SX.sym("u", model.n_u)
+    w = ca.SX.sym("w", 6)
+    g_WT = model.tip_pose(q)
+    R_base = ca.mtimes(ca.DM(np.asarray(model.config.base.rotation)).T, g_WT[0:3, 0:3])
+    wrench_body = ca.vertcat(ca.mtimes(R_base.T, w[0:3]), ca.mtimes(R_base.T, w[3:6]))
+    load = model.F(q) + model.G(q) + ca.mtimes(model.tip_jacobian(q).T, wrench_body)
+    if model.n_u:
+        load += ca.mtimes(model.B(q), u)
+    r = lam * load - ca.mtimes(ca.DM(model.K_matrix), q)
+    f = ca.Function("statics_residual", [q, lam, u, w], [r], ["q", "lam", "u", "w"], ["r"])
+    model._expr["statics_residual"] = f
+    return f
+
+
+def _extra_wrench_base(model: PCSModel, force: Any, moment: Any, frame: str) -> np.ndarray:
+    if frame not in FRAMES:
+        raise ValueError(f"frame: expected one of {', '.join(FRAMES)}, got {frame!r}")
+    if frame == "body":
+        raise ValueError("frame: a body-frame (follower) tip force is given in the config's loads")
+    f = np.zeros(3) if force is None else np.asarray(force, dtype=float).reshape(3)
+    m = np.zeros(3) if moment is None else np.asarray(moment, dtype=float).reshape(3)
+    if frame == "world":
+        R_r = np.asarray(model.config.base.rotation, dtype=float)
+        f, m = R_r.T @ f, R_r.T @ m
+    return np.concatenate([m, f])
+
+
+def solve_statics(
+    model: PCSModel,
+    *,
+    u: Any = None,
+    tip_force: Any = None,
+    tip_moment: Any = None,
+    frame: str = "base",
+    q0: Any = None,
+    tol: float = 1e-9,
+    max_steps: int = 200,
+) -> StaticsResult:
+    """Equilibrium of the model under its config's loads (plus an optional tip load).
+
+    Parameters
+    ----------
+    model : PCSModel
+    u : array_like, optional
+        Constant actuation (default zero).
+    tip_force, tip_moment : array_like, optional
+        An extra dead load at the tip, N and N·m, in ``frame`` ("base" or "world").
+    q0 : array_like, optional
+        Initial guess (default: the straight rod, at λ = 0).
+    tol : float
+        Newton tolerance on ‖r‖∞ (N, N·m).
+
+    Returns
+    -------
+    StaticsResult
+
+    Examples
+    --------
+    >>> import pcs_sym
+    >>> cfg = pcs_sym.octopus_arm(rod={"sections": 2}, environment={"gravity": [0, 0, 0]})
+    >>> st = pcs_sym.solve_statics(pcs_sym.build_model(cfg))
+    >>> bool(st.converged)
+    True
+    """
+    w = _extra_wrench_base(model, tip_force, tip_moment, frame)
+    u_val = np.zeros(model.n_u) if u is None else np.asarray(u, dtype=float).reshape(model.n_u)
+    r = statics_residual(model)
+    qs = ca.SX.sym("q", model.n)
+    ps = ca.SX.sym("p", 1 + model.n_u + 6)
+    res = r(qs, ps[0], ps[1 : 1 + model.n_u], ps[1 + model.n_u :])
+    scale = max(1.0, float(np.max(np.abs(np.diag(model.K_matrix)))) * 1e-6)
+    newton = ca.rootfinder(
+        "statics",
+        "newton",
+        ca.Function("g", [qs, ps], [res]),
+        {"abstol": tol * scale, "max_iter": 30, "error_on_fail": False, "print_iteration": False},
+    )
+    q = np.zeros(model.n) if q0 is None else np.asarray(q0, dtype=float).reshape(model.n)
+    lam, step, steps, message = (0.0, 1.0, 0, "converged")
+    while lam < 1.0:
+        if steps >= max_steps or step < 1e-5:
+            message = f"load continuation stalled at λ = {lam:.4g}"
+            break
+        target = min(1.0, lam + step)
+        p = np.concatenate([[target], u_val, w])
+        q_new = np.asarray(newton(q, p)).reshape(-1)
+        ok = bool(newton.stats()["success"]) and np.all(np.isfinite(q_new))
+        steps += 1
+        if ok:
+            q, lam, step = q_new, target, min(1.0, step * 2.0)
+        else:
+            step *= 0.5
+    residual = float(np.max(np.abs(np.asarray(r(q, 1.0, u_val, w))))) if model.n else 0.0
+    converged = lam >= 1.0 and residual <= max(10 * tol * scale, 1e-8)
+    if lam >= 1.0 and not converged:
+        message = f"residual {residual:.3g} above tolerance"
+    g_WT = np.asarray(model.tip_pose(q))
+    return StaticsResult(
+        q=q,
+        tip_position=g_WT[:3, 3].copy(),
+        tip_rotation=g_WT[:3, :3].copy(),
+        residual=residual,
+        converged=bool(converged),
+        load_steps=steps,
+        message=message,
+    )
