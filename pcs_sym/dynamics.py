@@ -36,7 +36,15 @@ from .kinematics import (
     strain_basis,
 )
 
-__all__ = ["ShapeError", "CheckedFunction", "PCSModel", "build_model", "cross_section_matrices"]
+__all__ = [
+    "ShapeError",
+    "CheckedFunction",
+    "PCSModel",
+    "build_model",
+    "cross_section_matrices",
+    "theta_layout",
+    "THETA_KINDS",
+]
 
 
 class ShapeError(ValueError):
@@ -134,6 +142,8 @@ class PCSModel:
     matrices: dict[str, np.ndarray] = field(repr=False)
     K_matrix: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 0)))
     V_matrix: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 0)))
+    theta_names: tuple[str, ...] = ()
+    theta_nominal: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
     _functions: dict[str, ca.Function] = field(default_factory=dict, repr=False)
     _points: list[PointKinematics] = field(default_factory=list, repr=False)
     _weights: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
@@ -147,7 +157,7 @@ class PCSModel:
 
     @property
     def function_names(self) -> tuple[str, ...]:
-        return (*self._functions, "C_christoffel")
+        return (*self._functions, "C_christoffel", "M_dot", "Y")
 
     @cached_property
     def C_christoffel(self) -> ca.Function:
@@ -160,12 +170,29 @@ class PCSModel:
         return CheckedFunction(ca.Function("C_christoffel", [q, dq], [C], ["q", "dq"], ["C"]))
 
     @cached_property
+    def Y(self) -> ca.Function:
+        """Regressor Y(q, q̇, q̈) with Y Θ = M q̈ + C q̇ + D q̇ + K q + V q̇ − G (built on first use)."""
+        from .regressor import regressor_function
+
+        return regressor_function(self)
+
+    @cached_property
     def M_dot(self) -> ca.Function:
         """Ṁ(q, q̇) = d/dt M along q̇ (``jtimes``, exact)."""
         q, dq = self.q, self.dq
         M = self._expr["M"]
         Mdot = ca.reshape(ca.jtimes(ca.vec(M), q, dq), M.shape)
         return CheckedFunction(ca.Function("M_dot", [q, dq], [Mdot], ["q", "dq"], ["M_dot"]))
+
+    def assemble(self, theta: Any) -> dict[str, Any]:
+        """The parameter-dependent dynamics (M, C̄, C q̇, D, G, K, V, …) as expressions of Θ.
+
+        ``theta`` may be an SX symbol (for the regressor) or numbers; the
+        kinematics are those of this model (no second implementation).
+        """
+        return _assemble(
+            self.config, self.basis, self.q, self.dq, self._points, self._weights, theta
+        )
 
     def kinematics_function(self, X: list[float] | np.ndarray) -> ca.Function:
         """g (base frame, 4×4 each), J and J̇ at abscissae X, as one Function of (q, q̇)."""
@@ -229,6 +256,118 @@ def _actuation_columns(cfg: RobotConfig, basis: StrainBasis, q: Any) -> list[Any
     return cols
 
 
+#: Parameter kinds of Θ per section (DESIGN.md; regressor issue), 6 entries each but "weight".
+THETA_KINDS = ("inertia", "stiffness", "viscosity", "weight")
+_INERTIA_NAMES = ("rho_Ix", "rho_Iy", "rho_Iz", "rho_A_x", "rho_A_y", "rho_A_z")
+_STIFFNESS_NAMES = ("G_Ix", "E_Iy", "E_Iz", "E_A", "G_A_y", "G_A_z")
+_VISCOSITY_NAMES = ("mu_Ix", "mu_3Iy", "mu_3Iz", "mu_3A", "mu_A_y", "mu_A_z")
+
+
+def theta_layout(cfg: RobotConfig) -> tuple[tuple[str, ...], np.ndarray]:
+    """Names and nominal values of the parameter vector Θ.
+
+    Per section i (prefix ``s{i}.``): the diagonal of 𝕄_a = 𝕄 + 𝕄_f (6,
+    kg·m or kg/m per length), of Σ (6), of Υ (6), and the buoyant weight
+    per unit length w = (ρ − ρ_f) A (kg/m, times the gravity vector); then the
+    normal and axial drag coefficients C_d, C_ax. The dynamics are linear in Θ.
+    """
+    mats = cross_section_matrices(cfg)
+    names: list[str] = []
+    values: list[float] = []
+    inertia = np.diag(mats["inertia"] + mats["added"])
+    weight = (cfg.rod.density - cfg.environment.fluid_density) * cfg.rod.area
+    for i in range(cfg.rod.sections):
+        p = f"s{i + 1}."
+        names += [p + k for k in _INERTIA_NAMES + _STIFFNESS_NAMES + _VISCOSITY_NAMES]
+        names.append(p + "w")
+        values += [*inertia, *np.diag(mats["stiffness"]), *np.diag(mats["viscosity"]), weight]
+    names += ["C_d", "C_ax"]
+    values += [cfg.environment.drag_coefficient, cfg.environment.axial_drag_coefficient]
+    return tuple(names), np.asarray(values, dtype=float)
+
+
+def _split_theta(theta: Any, sections: int) -> dict[str, Any]:
+    """Per-section slices of Θ (SX or DM): inertia, stiffness, viscosity (6), weight (1)."""
+    per = 19
+    out: dict[str, Any] = {"inertia": [], "stiffness": [], "viscosity": [], "weight": []}
+    for i in range(sections):
+        base = per * i
+        out["inertia"].append(theta[base : base + 6])
+        out["stiffness"].append(theta[base + 6 : base + 12])
+        out["viscosity"].append(theta[base + 12 : base + 18])
+        out["weight"].append(theta[base + 18])
+    out["C_d"] = theta[per * sections]
+    out["C_ax"] = theta[per * sections + 1]
+    return out
+
+
+def _assemble(
+    cfg: RobotConfig,
+    basis: StrainBasis,
+    q: Any,
+    dq: Any,
+    points: list[PointKinematics],
+    weights: np.ndarray,
+    theta: Any,
+) -> dict[str, Any]:
+    """M, C̄, C₁+C₂, C q̇, D, G, U_g, K, V as expressions of (q, q̇, Θ); Θ SX or DM."""
+    rod, env = cfg.rod, cfg.environment
+    n = basis.n
+    par = _split_theta(theta, rod.sections)
+    R_r = np.asarray(cfg.base.rotation, dtype=float)
+    a_base = ca.DM(R_r.T @ np.asarray(env.gravity, dtype=float))  # linear part of Ad⁻¹_{g_r} 𝒢
+    c_drag = 0.5 * env.fluid_density * 2 * rod.radius * par["C_d"]
+    c_axial = 0.5 * env.fluid_density * np.pi * 2 * rod.radius * par["C_ax"]
+    drag_on = env.fluid_density > 0
+
+    M = ca.SX(n, n)
+    C_bar = ca.SX(n, n)
+    C_paper = ca.SX(n, n)
+    bias = ca.SX(n, 1)
+    D = ca.SX(n, n)
+    G = ca.SX(n, 1)
+    U_gravity = ca.SX(0)
+    for p, w in zip(points, weights, strict=True):
+        J, Jdot, eta = p.J, p.Jdot, p.eta
+        Ma = ca.diag(par["inertia"][p.section])
+        JT = J.T
+        M += w * ca.mtimes(JT, ca.mtimes(Ma, J))
+        coad_Ma = ca.mtimes(lie.coad(eta), Ma)
+        common = ca.mtimes(JT, ca.mtimes(Ma, Jdot))
+        C_paper += w * (ca.mtimes(JT, ca.mtimes(coad_Ma, J)) + common)
+        C_bar += w * (ca.mtimes(JT, ca.mtimes(coad_Ma + ca.mtimes(Ma, lie.ad(eta)), J)) + common)
+        bias += w * ca.mtimes(JT, ca.mtimes(Ma, p.Jdot_dq) + ca.mtimes(coad_Ma, eta))
+        # gravity/buoyancy: body-frame force w_i Rᵀ a on every point (= N Ad⁻¹_{g_r} 𝒢)
+        R = p.g[0:3, 0:3]
+        weight = par["weight"][p.section]
+        G += w * weight * ca.mtimes(JT[:, 3:6], ca.mtimes(R.T, a_base))
+        U_gravity -= w * weight * ca.dot(p.g[0:3, 3], a_base)
+        if drag_on:
+            v = eta[3:6]
+            vn = _safe_norm(v[1:3])
+            drag = ca.vertcat(0, 0, 0, c_axial * _safe_norm(v[0]), c_drag * vn, c_drag * vn)
+            D += w * ca.mtimes(JT, ca.mtimes(ca.diag(drag), J))
+
+    K = ca.SX(n, n)
+    V = ca.SX(n, n)
+    lengths = rod.section_lengths
+    for i, (B_i, sl) in enumerate(zip(basis.B, basis.slices, strict=True)):
+        B_dm = ca.DM(B_i)
+        K[sl, sl] = lengths[i] * ca.mtimes(B_dm.T, ca.mtimes(ca.diag(par["stiffness"][i]), B_dm))
+        V[sl, sl] = lengths[i] * ca.mtimes(B_dm.T, ca.mtimes(ca.diag(par["viscosity"][i]), B_dm))
+    return {
+        "M": M,
+        "C_bar": C_bar,
+        "C_paper": C_paper,
+        "bias": bias,
+        "D": D,
+        "G": G,
+        "U_gravity": U_gravity,
+        "K": K,
+        "V": V,
+    }
+
+
 def build_model(cfg: RobotConfig) -> PCSModel:
     """Build the symbolic PCS model of ``cfg`` (SX expressions, named Functions).
 
@@ -255,76 +394,42 @@ def build_model(cfg: RobotConfig) -> PCSModel:
     q = ca.SX.sym("q", n)
     dq = ca.SX.sym("dq", n)
     mats = cross_section_matrices(cfg)
-    Mcal = ca.DM(mats["inertia"])
-    Ma = ca.DM(mats["inertia"] + mats["added"])
     R_r = np.asarray(cfg.base.rotation, dtype=float)
     p_r = np.asarray(cfg.base.position, dtype=float)
     g_r = np.eye(4)
     g_r[:3, :3], g_r[:3, 3] = R_r, p_r
 
-    # Quadrature points over all sections, plus the load points (no rates needed there).
     nodes, wts = quadrature_rule(rod.quadrature, rod.quadrature_points)
     lengths = np.asarray(rod.section_lengths, dtype=float)
     starts = np.cumsum(lengths) - lengths
-    X_quad = np.concatenate([s + l * nodes for s, l in zip(starts, lengths, strict=True)])
-    w_quad = np.concatenate([l * wts for l in lengths])
+    X_quad = np.concatenate([s + ell * nodes for s, ell in zip(starts, lengths, strict=True)])
+    w_quad = np.concatenate([ell * wts for ell in lengths])
     points = rod_kinematics(rod, basis, q, dq, X_quad)
+    theta_names, theta_nominal = theta_layout(cfg)
+    ex = _assemble(cfg, basis, q, dq, points, w_quad, ca.DM(theta_nominal))
+    M, bias, D, G = ex["M"], ex["bias"], ex["D"], ex["G"]
+    K = np.asarray(ca.evalf(ex["K"]))
+    V = np.asarray(ca.evalf(ex["V"]))
 
+    # N(q) = (1 − ρ_f/ρ) Σ w Jᵀ 𝕄 Ad⁻¹_g (n × 6), the paper's gravity matrix
+    Mcal = ca.DM(mats["inertia"])
     buoyancy = 1.0 - env.fluid_density / rod.density
-    a_base = R_r.T @ np.asarray(env.gravity, dtype=float)  # Ad⁻¹_{g_r} 𝒢, linear part
-    c_drag = 0.5 * env.fluid_density * env.drag_coefficient * 2 * rod.radius
-    c_axial = 0.5 * env.fluid_density * env.axial_drag_coefficient * np.pi * 2 * rod.radius
-
-    M = ca.SX(n, n)
-    C_bar = ca.SX(n, n)
-    C_paper = ca.SX(n, n)
-    bias = ca.SX(n, 1)
     N = ca.SX(n, 6)
-    D = ca.SX(n, n)
-    U_gravity = 0
     for p, w in zip(points, w_quad, strict=True):
-        J, Jdot, eta = p.J, p.Jdot, p.eta
-        MaJ = ca.mtimes(Ma, J)
-        JT = J.T
-        M += w * ca.mtimes(JT, MaJ)
-        coad_Ma = ca.mtimes(lie.coad(eta), Ma)
-        common = ca.mtimes(JT, ca.mtimes(Ma, Jdot))
-        C_paper += w * (ca.mtimes(JT, ca.mtimes(coad_Ma, J)) + common)
-        C_bar += w * (ca.mtimes(JT, ca.mtimes(coad_Ma + ca.mtimes(Ma, lie.ad(eta)), J)) + common)
-        bias += w * ca.mtimes(JT, ca.mtimes(Ma, p.Jdot_dq) + ca.mtimes(coad_Ma, eta))
-        N += w * buoyancy * ca.mtimes(JT, ca.mtimes(Mcal, lie.Ad_inv(p.g)))
-        U_gravity -= w * buoyancy * rod.density * rod.area * ca.dot(p.g[0:3, 3], ca.DM(a_base))
-        if c_drag > 0 or c_axial > 0:
-            v = eta[3:6]
-            vn = _safe_norm(v[1:3])
-            drag = ca.diag(
-                ca.vertcat(0, 0, 0, c_axial * _safe_norm(v[0]), c_drag * vn, c_drag * vn)
-            )
-            D += w * ca.mtimes(JT, ca.mtimes(drag, J))
-    G = ca.mtimes(N, ca.DM(np.concatenate([np.zeros(3), a_base])))
-
-    # Stiffness and Kelvin–Voigt damping, constant.
-    K = np.zeros((n, n))
-    V = np.zeros((n, n))
-    for B_i, sl, l in zip(basis.B, basis.slices, lengths, strict=True):
-        K[sl, sl] = l * B_i.T @ mats["stiffness"] @ B_i
-        V[sl, sl] = l * B_i.T @ mats["viscosity"] @ B_i
+        N += w * buoyancy * ca.mtimes(p.J.T, ca.mtimes(Mcal, lie.Ad_inv(p.g)))
 
     # Point loads: F = Σ J(X̄)ᵀ ℱ_body; dead forces also have a potential −f·p.
     F = ca.SX(n, 1)
-    U_load = 0
+    U_load = ca.SX(0)
     if cfg.loads:
         load_X = sorted({ld.at for ld in cfg.loads})
         load_pts = rod_kinematics(rod, basis, q, dq, load_X, with_rates=False)
-        by_X = {p.X: p for p in load_pts}
         for ld in cfg.loads:
-            p = min(by_X.values(), key=lambda pt, x=ld.at: abs(pt.X - x))
-            R_base = p.g[0:3, 0:3]
-            F += ca.mtimes(p.J.T, _load_wrench_body(ld, R_base, R_r))
+            p = min(load_pts, key=lambda pt, x=ld.at: abs(pt.X - x))
+            F += ca.mtimes(p.J.T, _load_wrench_body(ld, p.g[0:3, 0:3], R_r))
             if ld.frame != "body":
-                f_base = (
-                    np.asarray(ld.force) if ld.frame == "base" else R_r.T @ np.asarray(ld.force)
-                )
+                f = np.asarray(ld.force, dtype=float)
+                f_base = f if ld.frame == "base" else R_r.T @ f
                 U_load -= ca.dot(ca.DM(f_base), p.g[0:3, 3])
 
     cols = _actuation_columns(cfg, basis, q)
@@ -349,8 +454,8 @@ def build_model(cfg: RobotConfig) -> PCSModel:
     X_backbone = np.unique(
         np.concatenate(
             [
-                s + l * np.linspace(0, 1, per_section + 1)
-                for s, l in zip(starts, lengths, strict=True)
+                s + ell * np.linspace(0, 1, per_section + 1)
+                for s, ell in zip(starts, lengths, strict=True)
             ]
         )
     )
@@ -359,6 +464,7 @@ def build_model(cfg: RobotConfig) -> PCSModel:
 
     kinetic = 0.5 * ca.dot(dq, ca.mtimes(M, dq))
     elastic = 0.5 * ca.dot(q, Kq)
+    U_gravity = ex["U_gravity"]
     total = kinetic + elastic + U_gravity + U_load
 
     def fn(name: str, ins: list[Any], in_names: list[str], outs: list[Any], out_names: list[str]):
@@ -366,9 +472,9 @@ def build_model(cfg: RobotConfig) -> PCSModel:
 
     functions = {
         "M": fn("M", [q], ["q"], [M], ["M"]),
-        "C": fn("C", [q, dq], ["q", "dq"], [C_bar], ["C"]),
-        "C_bar": fn("C_bar", [q, dq], ["q", "dq"], [C_bar], ["C"]),
-        "C_paper": fn("C_paper", [q, dq], ["q", "dq"], [C_paper], ["C"]),
+        "C": fn("C", [q, dq], ["q", "dq"], [ex["C_bar"]], ["C"]),
+        "C_bar": fn("C_bar", [q, dq], ["q", "dq"], [ex["C_bar"]], ["C"]),
+        "C_paper": fn("C_paper", [q, dq], ["q", "dq"], [ex["C_paper"]], ["C"]),
         "bias": fn("bias", [q, dq], ["q", "dq"], [bias], ["Cdq"]),
         "N": fn("N", [q], ["q"], [N], ["N"]),
         "G": fn("G", [q], ["q"], [G], ["G"]),
@@ -390,7 +496,7 @@ def build_model(cfg: RobotConfig) -> PCSModel:
         "tip_jacobian": fn("tip_jacobian", [q], ["q"], [tip.J], ["J"]),
         "backbone": fn("backbone", [q], ["q"], [backbone], ["p_W"]),
     }
-    model = PCSModel(
+    return PCSModel(
         config=cfg,
         basis=basis,
         n=n,
@@ -401,18 +507,10 @@ def build_model(cfg: RobotConfig) -> PCSModel:
         matrices=mats,
         K_matrix=K,
         V_matrix=V,
+        theta_names=theta_names,
+        theta_nominal=theta_nominal,
         _functions=functions,
         _points=points,
         _weights=w_quad,
-        _expr={
-            "M": M,
-            "C_bar": C_bar,
-            "bias": bias,
-            "G": G,
-            "F": F,
-            "B": B,
-            "D": D,
-            "U_gravity": U_gravity,
-        },
+        _expr={"M": M, "bias": bias, "G": G, "F": F, "B": B, "D": D, "ddq": ddq},
     )
-    return model
