@@ -1,0 +1,113 @@
+"""Figures and animations (matplotlib, Agg-safe)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg") if matplotlib.get_backend().lower() != "agg" else None
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .config import STRAIN_NAMES  # noqa: E402
+
+__all__ = ["plot_strains", "animate_backbone", "plot_backbones"]
+
+
+def plot_strains(
+    traj: Any,
+    model: Any,
+    *,
+    component: str = "ey",
+    rate: bool = False,
+    reference: Any = None,
+    title: str = "",
+    path: str | Path | None = None,
+    annotation: str = "",
+) -> Any:
+    """Per-section strain (or strain-rate) trajectories against the reference, time in seconds."""
+    idx = model.config.rod.strain_modes.index(component)
+    m = len(model.config.rod.strain_modes)
+    data = traj.dq if rate else traj.q
+    fig, ax = plt.subplots(figsize=(7.0, 3.6), constrained_layout=True)
+    styles = ["-.", "--", ":", (0, (3, 1, 1, 1))]
+    for i in range(model.config.rod.sections):
+        ax.plot(traj.t, data[:, i * m + idx], linestyle=styles[i % len(styles)], lw=1.6, label=f"section {i + 1}")
+    if reference is not None:
+        ref = np.asarray(reference)
+        ref_t = ref if ref.ndim else np.full_like(traj.t, float(ref))
+        ax.plot(traj.t, ref_t, color="tab:blue", lw=2.2, alpha=0.6, label="reference")
+    symbol = {"ey": "ξ_y"}.get(component, component)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel(f"d{symbol}/dt (1/s)" if rate else f"{symbol} deviation (–)")
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, ncol=3, loc="best")
+    if annotation:
+        ax.text(0.99, 0.02, annotation, transform=ax.transAxes, ha="right", va="bottom", fontsize=8,
+                bbox={"boxstyle": "round", "fc": "white", "alpha": 0.8})
+    if path is not None:
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+    return fig
+
+
+def _backbones(traj: Any, model: Any, frames: int) -> tuple[np.ndarray, np.ndarray]:
+    k = np.unique(np.linspace(0, len(traj.t) - 1, frames).astype(int))
+    bb = model.backbone.map(len(k))
+    P = np.asarray(bb(traj.q[k].T))  # 3 × (points·frames)
+    pts = P.shape[1] // len(k)
+    return traj.t[k], P.reshape(3, len(k), pts).transpose(1, 0, 2)
+
+
+def plot_backbones(traj: Any, model: Any, *, frames: int = 6, path: str | Path | None = None, title: str = "") -> Any:
+    """Snapshots of the arm's shape (world x–y plane)."""
+    t, shapes = _backbones(traj, model, frames)
+    fig, ax = plt.subplots(figsize=(4.5, 4.5), constrained_layout=True)
+    colors = plt.cm.viridis(np.linspace(0, 1, len(t)))
+    for tk, P, c in zip(t, shapes, colors, strict=True):
+        ax.plot(P[1], P[0], color=c, lw=2, label=f"t = {tk:.1f} s")
+    ax.set_xlabel("world y (m)")
+    ax.set_ylabel("world x (m)")
+    ax.set_aspect("equal")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title(title, fontsize=10)
+    if path is not None:
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+    return fig
+
+
+def animate_backbone(traj: Any, model: Any, path: str | Path, *, frames: int = 60, fps: int = 15, title: str = "") -> Path:
+    """GIF of the arm's shape over time (matplotlib PillowWriter)."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    t, shapes = _backbones(traj, model, frames)
+    lim = 1.1 * max(np.abs(shapes[:, :2]).max(), 1e-3)
+    fig, ax = plt.subplots(figsize=(4.0, 4.0), constrained_layout=True)
+    (line,) = ax.plot([], [], "o-", color="tab:orange", lw=3, ms=2)
+    label = ax.text(0.02, 0.95, "", transform=ax.transAxes)
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+    ax.set_aspect("equal")
+    ax.grid(alpha=0.3)
+    ax.set_xlabel("world y (m)")
+    ax.set_ylabel("world x (m)")
+    ax.set_title(title, fontsize=9)
+
+    def update(k: int):
+        line.set_data(shapes[k][1], shapes[k][0])
+        label.set_text(f"t = {t[k]:.2f} s")
+        return line, label
+
+    anim = FuncAnimation(fig, update, frames=len(t), blit=True)
+    path = Path(path)
+    anim.save(path, writer=PillowWriter(fps=fps))
+    plt.close(fig)
+    return path
+
+
+_ = STRAIN_NAMES

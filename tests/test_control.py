@@ -1,0 +1,121 @@
+"""Closed loops: convergence, offsets against static predictions, integral action, Lyapunov decrease,
+integrator agreement and clean failure reports."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import pcs_sym
+from pcs_sym.control import PDController, Reference, lqr_controller, lyapunov_function
+from pcs_sym.simulate import closed_loop, simulate
+
+PLANAR = {"rod": {"sections": 2, "length": 0.4, "strain_modes": "planar"}}
+
+
+@pytest.fixture(scope="module")
+def arm2():
+    """Planar 2-section arm with gravity and the 10 N tip load, generalized actuation."""
+    return pcs_sym.build_model(pcs_sym.octopus_arm(**PLANAR))
+
+
+def target(model, d=0.3):
+    q_d = np.zeros(model.n)
+    q_d[2::3] = d  # ey of each section
+    return q_d
+
+
+def rest_equilibrium(model, ctrl):
+    """Root of the closed loop at rest: F + G + B u(q, 0) − K q = 0 (independent of the integrator)."""
+    q = ca.SX.sym("q", model.n)
+    u, _ = ctrl.expressions(model, 0.0, q, ca.SX.zeros(model.n), ca.SX(0, 1))
+    r = model.F(q) + model.G(q) + ca.mtimes(model.B(q), u) - ca.mtimes(ca.DM(model.K_matrix), q)
+    rf = ca.rootfinder("rest", "newton", ca.Function("r", [q], [r]), {"abstol": 1e-12})
+    return np.asarray(rf(ctrl.reference.q_d)).ravel()
+
+
+def test_gravity_compensated_pd_reaches_setpoint(arm2):
+    q_d = target(arm2)
+    ctrl = PDController(Kp=60.0, Kd=8.0, reference=Reference.setpoint(q_d), compensate_gravity=True)
+    tr = simulate(arm2, 6.0, controller=ctrl, method="BDF", dt_out=0.01)
+    assert tr.success, tr.message
+    err = np.linalg.norm(tr.q[-1] - q_d) / np.linalg.norm(q_d)
+    assert err < 1e-3
+
+
+@pytest.mark.parametrize("reading", ["paper", "physical"])
+def test_uncompensated_offset_matches_static_prediction(arm2, reading):
+    q_d = target(arm2)
+    ctrl = PDController(Kp=60.0, Kd=8.0, reference=Reference.setpoint(q_d), reading=reading)
+    tr = simulate(arm2, 8.0, controller=ctrl, method="BDF", dt_out=0.01)
+    assert tr.success, tr.message
+    q_eq = rest_equilibrium(arm2, ctrl)
+    offset_sim = np.linalg.norm(tr.q[-1] - q_d)
+    offset_static = np.linalg.norm(q_eq - q_d)
+    assert offset_static > 0.05 * np.linalg.norm(q_d), "gravity must leave a visible offset"
+    assert np.linalg.norm(tr.q[-1] - q_eq) < 0.01 * offset_static
+    assert abs(offset_sim - offset_static) < 0.01 * offset_static
+
+
+def test_integral_action_removes_offset(arm2):
+    q_d = target(arm2)
+    pid = PDController(Kp=60.0, Kd=8.0, Ki=60.0, reference=Reference.setpoint(q_d))
+    tr = simulate(arm2, 15.0, controller=pid, method="BDF", dt_out=0.01)
+    assert tr.success, tr.message
+    pd = PDController(Kp=60.0, Kd=8.0, reference=Reference.setpoint(q_d))
+    offset_pd = np.linalg.norm(rest_equilibrium(arm2, pd) - q_d)
+    assert np.linalg.norm(tr.q[-1] - q_d) < 1e-3 * offset_pd
+
+
+def test_lyapunov_function_decreases_along_pd():
+    # the paper's PD theorem: no gravity, the law cancels F, u replaces τ(q) ⇒ V̇ = −q̇ᵀ(K_D + D)q̇ ≤ 0
+    cfg = pcs_sym.octopus_arm(**PLANAR, environment={"gravity": [0, 0, 0], "fluid_density": 997.0})
+    model = pcs_sym.build_model(cfg)
+    q_d = target(model)
+    ctrl = PDController(Kp=20.0, Kd=2.0, reference=Reference.setpoint(q_d), cancel_load=True)
+    tr = simulate(model, 3.0, controller=ctrl, method="BDF", rtol=1e-10, atol=1e-12, dt_out=0.005)
+    assert tr.success
+    V = lyapunov_function(model, 20.0, q_d).map(len(tr.t))(tr.q.T, tr.dq.T)
+    V = np.asarray(V).ravel()
+    assert V[0] > 10 * V[-1], "the run must dissipate most of V"
+    assert np.all(np.diff(V) <= 1e-7 * V[0])
+
+
+def test_rk45_and_cvodes_agree(arm2):
+    ctrl = PDController(Kp=10.0, Kd=1.0, reference=Reference.setpoint(target(arm2)), compensate_gravity=True)
+    loop = closed_loop(arm2, ctrl)
+    a = simulate(loop, 1.0, method="RK45", rtol=1e-9, atol=1e-11, dt_out=0.05)
+    b = simulate(loop, 1.0, method="cvodes", rtol=1e-9, atol=1e-11, dt_out=0.05)
+    assert a.success and b.success
+    scale = np.abs(a.x).max()
+    assert np.abs(a.x - b.x).max() < 1e-5 * scale
+    assert a.n_rhs > 0 and b.n_rhs > 0 and a.n_steps > 0
+
+
+def test_unstable_setting_reports_failure(arm2):
+    # a negative stiffness gain makes the loop explode: the run must say so, not truncate silently
+    ctrl = PDController(Kp=-5e3, Kd=0.0, reference=Reference.setpoint(target(arm2)))
+    tr = simulate(arm2, 5.0, controller=ctrl, method="RK45")
+    assert not tr.success
+    assert "diverged" in tr.message or "non-finite" in tr.message or "failed" in tr.message
+    assert tr.t[-1] < 5.0
+
+
+def test_lqr_stabilizes_equilibrium(arm2):
+    q_d = target(arm2)
+    ctrl = lqr_controller(arm2, q_d)
+    x0 = np.zeros(2 * arm2.n)
+    tr = simulate(arm2, 4.0, x0=x0, controller=ctrl, method="BDF", dt_out=0.01)
+    assert tr.success
+    assert np.linalg.norm(tr.q[-1] - q_d) < 0.05 * np.linalg.norm(q_d)
+
+
+def test_bad_inputs(arm2):
+    with pytest.raises(ValueError, match="T: expected a positive"):
+        simulate(arm2, -1.0)
+    with pytest.raises(ValueError, match="method: expected one of"):
+        simulate(arm2, 1.0, method="euler")
+    with pytest.raises(ValueError, match="x0: expected shape"):
+        simulate(arm2, 1.0, x0=np.zeros(3))
+    with pytest.raises(ValueError, match="Kp: expected"):
+        PDController(Kp=np.ones(4), Kd=1.0, reference=Reference.setpoint(target(arm2))).expressions(
+            arm2, 0.0, arm2.q, arm2.dq, ca.SX(0, 1))
