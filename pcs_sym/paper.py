@@ -25,7 +25,14 @@ from .control import PDController, Reference
 from .dynamics import PCSModel, build_model
 from .simulate import Trajectory, closed_loop, simulate
 
-__all__ = ["Experiment", "EXPERIMENTS", "run_experiment", "run_paper", "steady_state_error", "register_cli"]
+__all__ = [
+    "Experiment",
+    "EXPERIMENTS",
+    "run_experiment",
+    "run_paper",
+    "steady_state_error",
+    "register_cli",
+]
 
 
 @dataclass(frozen=True)
@@ -50,23 +57,95 @@ class Experiment:
 EXPERIMENTS: dict[str, Experiment] = {
     e.key: e
     for e in [
-        Experiment("a1", "a1) cable-driven, strain-twist setpoint, terrestrial, 10 N", "rate", True, 10.0, 4.0, 5.5,
-                   gains_source="issue/paper code: Kp 4.0, Kd 5.5 (cable, 10 N)"),
-        Experiment("a2", "a2) fluid-actuated, strain-twist setpoint, terrestrial, 10 N", "rate", False, 10.0, 3.5, 0.34,
-                   gains_source="paper figure: Kp 3.5, Kd 0.34 (10 N)"),
-        Experiment("a3", "a3) fluid-actuated, strain-twist setpoint, underwater (drag), 10 N", "rate", False, 10.0, 4.0,
-                   0.5, underwater=True, compensate_drag=True, gains_source="paper figure: Kp 4.0, Kd 0.5 (drag)"),
-        Experiment("a4", "a4) cable-driven, strain-twist regulation, 0.2 N", "rate", True, 0.2, 50.0, 5.42,
-                   gains_source="paper figure: Kp 50, Kd 5.42 (0.2 N)"),
-        Experiment("b1", "b1) cable-driven position control, no gravity compensation, 10 N", "position", True, 10.0, 4.0,
-                   5.5, gains_source="ours: the a1 gains", both_readings=True),
-        Experiment("b2", "b2) gravity-compensated position control, 10 N", "position", True, 10.0, 4.0, 5.5,
-                   compensate_gravity=True, gains_source="ours: the a1 gains", both_readings=True),
-        Experiment("c1", "c1) cable-driven gravity-compensated position control (PID), 10 N", "position", True, 10.0, 4.0,
-                   5.5, Ki=0.5, compensate_gravity=True, gains_source="paper code: Ki 0.5 (benchmark.sh)",
-                   both_readings=True),
-        Experiment("c2", "c2) cable-driven gravity-compensated velocity control, 10 N", "rate", True, 10.0, 4.0, 5.5,
-                   compensate_gravity=True, gains_source="ours: the a1 gains"),
+        Experiment(
+            "a1",
+            "a1) cable-driven, strain-twist setpoint, terrestrial, 10 N",
+            "rate",
+            True,
+            10.0,
+            4.0,
+            5.5,
+            gains_source="issue/paper code: Kp 4.0, Kd 5.5 (cable, 10 N)",
+        ),
+        Experiment(
+            "a2",
+            "a2) fluid-actuated, strain-twist setpoint, terrestrial, 10 N",
+            "rate",
+            False,
+            10.0,
+            3.5,
+            0.34,
+            gains_source="paper figure: Kp 3.5, Kd 0.34 (10 N)",
+        ),
+        Experiment(
+            "a3",
+            "a3) fluid-actuated, strain-twist setpoint, underwater (drag), 10 N",
+            "rate",
+            False,
+            10.0,
+            4.0,
+            0.5,
+            underwater=True,
+            compensate_drag=True,
+            gains_source="paper figure: Kp 4.0, Kd 0.5 (drag)",
+        ),
+        Experiment(
+            "a4",
+            "a4) cable-driven, strain-twist regulation, 0.2 N",
+            "rate",
+            True,
+            0.2,
+            50.0,
+            5.42,
+            gains_source="paper figure: Kp 50, Kd 5.42 (0.2 N)",
+        ),
+        Experiment(
+            "b1",
+            "b1) cable-driven position control, no gravity compensation, 10 N",
+            "position",
+            True,
+            10.0,
+            4.0,
+            5.5,
+            gains_source="ours: the a1 gains",
+            both_readings=True,
+        ),
+        Experiment(
+            "b2",
+            "b2) gravity-compensated position control, 10 N",
+            "position",
+            True,
+            10.0,
+            4.0,
+            5.5,
+            compensate_gravity=True,
+            gains_source="ours: the a1 gains",
+            both_readings=True,
+        ),
+        Experiment(
+            "c1",
+            "c1) cable-driven gravity-compensated position control (PID), 10 N",
+            "position",
+            True,
+            10.0,
+            4.0,
+            5.5,
+            Ki=0.5,
+            compensate_gravity=True,
+            gains_source="paper code: Ki 0.5 (benchmark.sh)",
+            both_readings=True,
+        ),
+        Experiment(
+            "c2",
+            "c2) cable-driven gravity-compensated velocity control, 10 N",
+            "rate",
+            True,
+            10.0,
+            4.0,
+            5.5,
+            compensate_gravity=True,
+            gains_source="ours: the a1 gains",
+        ),
     ]
 }
 
@@ -91,15 +170,25 @@ def reference_for(exp: Experiment, model: PCSModel, d: float = DESIRED_STRAIN) -
     return Reference.rate(target) if exp.kind == "rate" else Reference.setpoint(target)
 
 
-def controller_for(exp: Experiment, model: PCSModel, reading: str = "paper", d: float = DESIRED_STRAIN) -> PDController:
+def controller_for(
+    exp: Experiment, model: PCSModel, reading: str = "paper", d: float = DESIRED_STRAIN
+) -> PDController:
     return PDController(
-        Kp=exp.Kp, Kd=exp.Kd, Ki=exp.Ki, reference=reference_for(exp, model, d),
-        cancel_load=exp.cable, compensate_gravity=exp.compensate_gravity,
-        compensate_drag=exp.compensate_drag, reading=reading, name=exp.key,
+        Kp=exp.Kp,
+        Kd=exp.Kd,
+        Ki=exp.Ki,
+        reference=reference_for(exp, model, d),
+        cancel_load=exp.cable,
+        compensate_gravity=exp.compensate_gravity,
+        compensate_drag=exp.compensate_drag,
+        reading=reading,
+        name=exp.key,
     )
 
 
-def steady_state_error(traj: Trajectory, reference: Reference, *, rate: bool, fraction: float = 0.05) -> float:
+def steady_state_error(
+    traj: Trajectory, reference: Reference, *, rate: bool, fraction: float = 0.05
+) -> float:
     """Mean over the last ``fraction`` of the run of ‖y − y_d‖ / ‖y_d‖ (y = q or q̇)."""
     k0 = int(np.floor((1 - fraction) * (len(traj.t) - 1)))
     t = traj.t[k0:]
@@ -111,7 +200,9 @@ def steady_state_error(traj: Trajectory, reference: Reference, *, rate: bool, fr
     return float(np.mean(np.linalg.norm(y - y_d, axis=1) / np.linalg.norm(y_d, axis=1)))
 
 
-def _response_metrics(traj: Trajectory, model: PCSModel, reference: Reference, rate: bool) -> dict[str, float]:
+def _response_metrics(
+    traj: Trajectory, model: PCSModel, reference: Reference, rate: bool
+) -> dict[str, float]:
     """Settling time (2 %) and overshoot of each section's ξ_y, worst section (python-control)."""
     import control
 
@@ -129,10 +220,15 @@ def _response_metrics(traj: Trajectory, model: PCSModel, reference: Reference, r
         except (IndexError, ValueError):  # never reaches the band step_info needs: by hand
             outside = np.nonzero(np.abs(y - y_final) > 0.02 * abs(y_final))[0]
             never = len(outside) and outside[-1] == len(y) - 1
-            settling.append(np.inf if never else float(traj.t[outside[-1] + 1]) if len(outside) else 0.0)
+            settling.append(
+                np.inf if never else float(traj.t[outside[-1] + 1]) if len(outside) else 0.0
+            )
             peak = np.max(np.sign(y_final) * y)
             overshoot.append(max(0.0, 100 * (peak - abs(y_final)) / abs(y_final)))
-    return {"settling_time_s": float(np.max(settling)), "overshoot_percent": float(np.max(overshoot))}
+    return {
+        "settling_time_s": float(np.max(settling)),
+        "overshoot_percent": float(np.max(overshoot)),
+    }
 
 
 def run_experiment(
@@ -152,13 +248,17 @@ def run_experiment(
     if model is None:
         cfg = experiment_config(exp, base)
         if gravity is not None:
-            cfg = replace(cfg, environment=replace(cfg.environment, gravity=tuple(float(g) for g in gravity)))
+            cfg = replace(
+                cfg, environment=replace(cfg.environment, gravity=tuple(float(g) for g in gravity))
+            )
         model = build_model(cfg)
     ctrl = controller_for(exp, model, reading)
     traj = simulate(closed_loop(model, ctrl), T, method=method, dt_out=dt_out, progress=progress)
     rate = exp.kind == "rate"
     metrics = {
-        "steady_state_error": steady_state_error(traj, ctrl.reference, rate=rate) if traj.success else None,
+        "steady_state_error": steady_state_error(traj, ctrl.reference, rate=rate)
+        if traj.success
+        else None,
         "wall_time_s": traj.wall_time_s,
         "rhs_evaluations": traj.n_rhs,
         "steps": traj.n_steps,
@@ -173,23 +273,9 @@ def run_experiment(
     return traj, metrics, model, ctrl.reference
 
 
-def static_offset_prediction(model: PCSModel, exp: Experiment, reading: str) -> np.ndarray:
-    """Equilibrium of the position loop without compensation: K_eff q + Kp (q − q_d) = G + F − F_law."""
-    from .statics import solve_statics
-
-    ctrl = controller_for(exp, model, reading)
-    # the closed loop at rest is the statics of the plant with the constant-gain input law
-    import casadi as ca
-
-    q = ca.SX.sym("q", model.n)
-    u, _ = ctrl.expressions(model, 0.0, q, ca.SX.zeros(model.n), ca.SX(0, 1))
-    r = model.F(q) + model.G(q) + ca.mtimes(model.B(q), u) - ca.mtimes(ca.DM(model.K_matrix), q)
-    rf = ca.rootfinder("offset", "newton", ca.Function("r", [q], [r]), {"abstol": 1e-10, "max_iter": 100})
-    _ = solve_statics
-    return np.asarray(rf(np.asarray(ctrl.reference.q_d))).ravel()
-
-
-def run_paper(out: str | Path, *, quick: bool = False, progress: bool = True, method: str = "BDF") -> dict[str, Any]:
+def run_paper(
+    out: str | Path, *, quick: bool = False, progress: bool = True, method: str = "BDF"
+) -> dict[str, Any]:
     """Run every experiment, write one PNG each, a GIF, ``report.md`` and ``results.json``."""
     from .plotting import animate_backbone, plot_backbones, plot_strains
 
@@ -204,12 +290,18 @@ def run_paper(out: str | Path, *, quick: bool = False, progress: bool = True, me
             models[mkey] = build_model(experiment_config(exp))
         model = models[mkey]
         readings = ("paper", "physical") if exp.both_readings else ("paper",)
-        entry: dict[str, Any] = {"title": exp.title, "gains": {"Kp": exp.Kp, "Kd": exp.Kd, "Ki": exp.Ki},
-                                 "gains_source": exp.gains_source, "kind": exp.kind}
+        entry: dict[str, Any] = {
+            "title": exp.title,
+            "gains": {"Kp": exp.Kp, "Kd": exp.Kd, "Ki": exp.Ki},
+            "gains_source": exp.gains_source,
+            "kind": exp.kind,
+        }
         for reading in readings:
             if progress:
                 print(f"[paper] {key} ({reading} reading), {T:g} s …", flush=True)
-            traj, metrics, model, ref = run_experiment(key, T=T, reading=reading, method=method, model=model)
+            traj, metrics, model, ref = run_experiment(
+                key, T=T, reading=reading, method=method, model=model
+            )
             if reading == "paper":
                 entry.update(metrics)
                 fig_path = out / f"{key}.png"
@@ -217,13 +309,22 @@ def run_paper(out: str | Path, *, quick: bool = False, progress: bool = True, me
                 ann = f"Kp={exp.Kp:g}, Kd={exp.Kd:g}" + (f", Ki={exp.Ki:g}" if exp.Ki else "")
                 ann += f", tip load {exp.tip_load:g} N"
                 if traj.success:
-                    plot_strains(traj, model, rate=rate, reference=DESIRED_STRAIN if rate else DESIRED_STRAIN,
-                                 title=exp.title, path=fig_path, annotation=ann)
+                    plot_strains(
+                        traj,
+                        model,
+                        rate=rate,
+                        reference=DESIRED_STRAIN if rate else DESIRED_STRAIN,
+                        title=exp.title,
+                        path=fig_path,
+                        annotation=ann,
+                    )
                     entry["figure"] = str(fig_path)
                 else:
                     entry["figure"] = None
                 if key == "b2" and traj.success:
-                    entry["animation"] = str(animate_backbone(traj, model, out / "b2_shape.gif", title=exp.title))
+                    entry["animation"] = str(
+                        animate_backbone(traj, model, out / "b2_shape.gif", title=exp.title)
+                    )
                     plot_backbones(traj, model, path=out / "b2_shapes.png", title=exp.title)
             else:
                 entry["physical_reading"] = metrics
@@ -267,11 +368,14 @@ def _report_markdown(results: dict[str, Any], T: float, quick: bool, method: str
         "(position experiments) or q̇ (twist experiments), all 24 strains. Settling time (2 %) and "
         "overshoot: worst section's ξ_y (python-control `step_info`).",
         "",
-        "| exp | law | reading | steady-state error | settling (s) | overshoot (%) | wall (s) | RHS evals |",
+        "| exp | law | reading | steady-state error | settling (s) | overshoot (%) | wall (s) "
+        "| RHS evals |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for key, e in results.items():
-        law = ("PID" if e["gains"]["Ki"] else "PD") + f" Kp={e['gains']['Kp']:g} Kd={e['gains']['Kd']:g}"
+        law = (
+            "PID" if e["gains"]["Ki"] else "PD"
+        ) + f" Kp={e['gains']['Kp']:g} Kd={e['gains']['Kd']:g}"
         rows = [("paper", e)]
         if "physical_reading" in e:
             rows.append(("physical", e["physical_reading"]))
@@ -281,9 +385,20 @@ def _report_markdown(results: dict[str, Any], T: float, quick: bool, method: str
                 f"{_fmt(m.get('settling_time_s'))} | {_fmt(m.get('overshoot_percent'))} | "
                 f"{_fmt(m.get('wall_time_s'), '.2f')} | {m.get('rhs_evaluations')} |"
             )
-    lines += ["", "Figures: " + ", ".join(f"[{k}]({k}.png)" for k in results) + "; shape: [b2_shape.gif](b2_shape.gif).", ""]
+    lines += [
+        "",
+        "Figures: "
+        + ", ".join(f"[{k}]({k}.png)" for k in results)
+        + "; shape: [b2_shape.gif](b2_shape.gif).",
+        "",
+    ]
     for key, e in results.items():
-        lines += [f"## {e['title']}", "", f"- gains: {e['gains_source']}", f"- solver: {e.get('message')}"]
+        lines += [
+            f"## {e['title']}",
+            "",
+            f"- gains: {e['gains_source']}",
+            f"- solver: {e.get('message')}",
+        ]
         if e.get("figure"):
             lines += ["", f"![{key}]({key}.png)"]
         lines.append("")
@@ -299,14 +414,21 @@ def register_cli(sub: Any, common: Any) -> dict[str, Any]:
     p = sub.add_parser("simulate", parents=[common], help="simulate the arm under a feedback law")
     p.add_argument("--controller", default="pd-gravity", help=f"one of {', '.join(CONTROLLERS)}")
     p.add_argument("--time", type=float, default=5.0, help="horizon, s")
-    p.add_argument("--setpoint", type=float, default=DESIRED_STRAIN, help="shear strain deviation ξ_y per section")
+    p.add_argument(
+        "--setpoint",
+        type=float,
+        default=DESIRED_STRAIN,
+        help="shear strain deviation ξ_y per section",
+    )
     p.add_argument("--kp", type=float, default=4.0)
     p.add_argument("--kd", type=float, default=5.5)
     p.add_argument("--ki", type=float, default=0.5)
     p.add_argument("--reading", default="paper", help="paper (u replaces τ(q)) or physical")
     p.add_argument("--method", default="BDF", help="RK45, DOP853, Radau, BDF, LSODA, cvodes, idas")
     p.add_argument("--progress", action="store_true")
-    p = sub.add_parser("paper", parents=[common], help="reproduce the paper's experiments with figures")
+    p = sub.add_parser(
+        "paper", parents=[common], help="reproduce the paper's experiments with figures"
+    )
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--quick", action="store_true", help="5 s horizons instead of 25 s")
     p.add_argument("--method", default="BDF")
@@ -319,26 +441,43 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
     from .simulate import CASADI_METHODS, SCIPY_METHODS
 
     if args.controller not in CONTROLLERS:
-        raise UsageError(f"--controller: expected one of {', '.join(CONTROLLERS)}, got {args.controller!r}")
+        raise UsageError(
+            f"--controller: expected one of {', '.join(CONTROLLERS)}, got {args.controller!r}"
+        )
     if args.reading not in READINGS:
         raise UsageError(f"--reading: expected one of {', '.join(READINGS)}, got {args.reading!r}")
     if args.method not in (*SCIPY_METHODS, *CASADI_METHODS):
-        raise UsageError(f"--method: expected one of {', '.join([*SCIPY_METHODS, *CASADI_METHODS])}")
+        raise UsageError(
+            f"--method: expected one of {', '.join([*SCIPY_METHODS, *CASADI_METHODS])}"
+        )
     if not (np.isfinite(args.time) and args.time > 0):
         raise UsageError(f"--time: expected a positive duration (s), got {args.time}")
     cfg = _config(args)
     model = build_model(cfg)
     if args.controller != "none" and model.n_u != model.n:
-        raise UsageError("--controller: the feedback laws need generalized actuation ([[actuators]] kind = 'generalized')")
-    exp = Experiment("cli", args.controller, "position", args.controller != "pd", 0.0, args.kp, args.kd,
-                     Ki=args.ki if args.controller == "pid-gravity" else 0.0,
-                     compensate_gravity=args.controller in ("pd-gravity", "pid-gravity"))
+        raise UsageError(
+            "--controller: the feedback laws need generalized actuation "
+            "([[actuators]] kind = 'generalized')"
+        )
+    exp = Experiment(
+        "cli",
+        args.controller,
+        "position",
+        args.controller != "pd",
+        0.0,
+        args.kp,
+        args.kd,
+        Ki=args.ki if args.controller == "pid-gravity" else 0.0,
+        compensate_gravity=args.controller in ("pd-gravity", "pid-gravity"),
+    )
     ctrl: Any = None
     if args.controller in ("pd", "pd-cable", "pd-gravity", "pid-gravity"):
         ctrl = controller_for(exp, model, args.reading, d=args.setpoint)
     elif args.controller == "lqr":
         ctrl = lqr_controller(model, reference_for(exp, model, args.setpoint).q_d)
-    traj = simulate(model, args.time, controller=ctrl, method=args.method, dt_out=1e-2, progress=args.progress)
+    traj = simulate(
+        model, args.time, controller=ctrl, method=args.method, dt_out=1e-2, progress=args.progress
+    )
     out = traj.summary()
     if ctrl is not None and traj.success and hasattr(ctrl, "reference"):
         out["steady_state_error"] = steady_state_error(traj, ctrl.reference, rate=False)
@@ -353,10 +492,24 @@ def cmd_paper(args: Any) -> dict[str, Any]:
         raise UsageError(f"--out: expected a folder, got an existing file {out}")
     summary = run_paper(out, quick=args.quick, progress=not args.json, method=args.method)
     experiments = {
-        k: {"steady_state_error": v.get("steady_state_error"), "figure": v.get("figure"),
-            "success": v.get("success"), **({"physical_reading_steady_state_error":
-                                              v["physical_reading"].get("steady_state_error")}
-                                             if "physical_reading" in v else {})}
+        k: {
+            "steady_state_error": v.get("steady_state_error"),
+            "figure": v.get("figure"),
+            "success": v.get("success"),
+            **(
+                {
+                    "physical_reading_steady_state_error": v["physical_reading"].get(
+                        "steady_state_error"
+                    )
+                }
+                if "physical_reading" in v
+                else {}
+            ),
+        }
         for k, v in summary["experiments"].items()
     }
-    return {"experiments": experiments, "report": summary["report"], "horizon_s": summary["horizon_s"]}
+    return {
+        "experiments": experiments,
+        "report": summary["report"],
+        "horizon_s": summary["horizon_s"],
+    }

@@ -5,13 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg") if matplotlib.get_backend().lower() != "agg" else None
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .config import STRAIN_NAMES  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
 __all__ = ["plot_strains", "animate_backbone", "plot_backbones"]
 
@@ -34,7 +29,13 @@ def plot_strains(
     fig, ax = plt.subplots(figsize=(7.0, 3.6), constrained_layout=True)
     styles = ["-.", "--", ":", (0, (3, 1, 1, 1))]
     for i in range(model.config.rod.sections):
-        ax.plot(traj.t, data[:, i * m + idx], linestyle=styles[i % len(styles)], lw=1.6, label=f"section {i + 1}")
+        ax.plot(
+            traj.t,
+            data[:, i * m + idx],
+            linestyle=styles[i % len(styles)],
+            lw=1.6,
+            label=f"section {i + 1}",
+        )
     if reference is not None:
         ref = np.asarray(reference)
         ref_t = ref if ref.ndim else np.full_like(traj.t, float(ref))
@@ -46,8 +47,16 @@ def plot_strains(
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, ncol=3, loc="best")
     if annotation:
-        ax.text(0.99, 0.02, annotation, transform=ax.transAxes, ha="right", va="bottom", fontsize=8,
-                bbox={"boxstyle": "round", "fc": "white", "alpha": 0.8})
+        ax.text(
+            0.99,
+            0.02,
+            annotation,
+            transform=ax.transAxes,
+            ha="right",
+            va="bottom",
+            fontsize=8,
+            bbox={"boxstyle": "round", "fc": "white", "alpha": 0.8},
+        )
     if path is not None:
         fig.savefig(path, dpi=120)
         plt.close(fig)
@@ -62,7 +71,9 @@ def _backbones(traj: Any, model: Any, frames: int) -> tuple[np.ndarray, np.ndarr
     return traj.t[k], P.reshape(3, len(k), pts).transpose(1, 0, 2)
 
 
-def plot_backbones(traj: Any, model: Any, *, frames: int = 6, path: str | Path | None = None, title: str = "") -> Any:
+def plot_backbones(
+    traj: Any, model: Any, *, frames: int = 6, path: str | Path | None = None, title: str = ""
+) -> Any:
     """Snapshots of the arm's shape (world x–y plane)."""
     t, shapes = _backbones(traj, model, frames)
     fig, ax = plt.subplots(figsize=(4.5, 4.5), constrained_layout=True)
@@ -81,7 +92,9 @@ def plot_backbones(traj: Any, model: Any, *, frames: int = 6, path: str | Path |
     return fig
 
 
-def animate_backbone(traj: Any, model: Any, path: str | Path, *, frames: int = 60, fps: int = 15, title: str = "") -> Path:
+def animate_backbone(
+    traj: Any, model: Any, path: str | Path, *, frames: int = 60, fps: int = 15, title: str = ""
+) -> Path:
     """GIF of the arm's shape over time (matplotlib PillowWriter)."""
     from matplotlib.animation import FuncAnimation, PillowWriter
 
@@ -108,6 +121,3 @@ def animate_backbone(traj: Any, model: Any, path: str | Path, *, frames: int = 6
     anim.save(path, writer=PillowWriter(fps=fps))
     plt.close(fig)
     return path
-
-
-_ = STRAIN_NAMES

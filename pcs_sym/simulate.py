@@ -115,7 +115,9 @@ def _progress(enabled: bool, total: float):
         return None
     from tqdm.auto import tqdm
 
-    return tqdm(total=total, unit="sim s", bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}]")
+    return tqdm(
+        total=total, unit="sim s", bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}]"
+    )
 
 
 def simulate(
@@ -157,7 +159,11 @@ def simulate(
     >>> bool(tr.success)
     True
     """
-    loop = model_or_loop if isinstance(model_or_loop, ClosedLoop) else closed_loop(model_or_loop, controller)
+    loop = (
+        model_or_loop
+        if isinstance(model_or_loop, ClosedLoop)
+        else closed_loop(model_or_loop, controller)
+    )
     model = loop.model
     if not (np.isfinite(T) and T > 0):
         raise ValueError(f"T: expected a positive duration (s), got {T}")
@@ -191,8 +197,18 @@ def simulate(
         G = np.asarray(tip_map(X[:, :n].T))
         tips = G[:3, 3::4].T
     return Trajectory(
-        t=t_out, q=X[:, :n], dq=X[:, n : 2 * n], z=X[:, 2 * n :], u=U, tip_position=tips,
-        n_rhs=n_rhs, n_steps=n_steps, wall_time_s=wall, success=ok, message=msg, method=method,
+        t=t_out,
+        q=X[:, :n],
+        dq=X[:, n : 2 * n],
+        z=X[:, 2 * n :],
+        u=U,
+        tip_position=tips,
+        n_rhs=n_rhs,
+        n_steps=n_steps,
+        wall_time_s=wall,
+        success=ok,
+        message=msg,
+        method=method,
     )
 
 
@@ -222,7 +238,10 @@ def _run_scipy(loop, t_grid, x0, method, rtol, atol, max_step, progress):
             status = solver.step()
             steps += 1
             if solver.status == "failed" or status is not None:
-                ok, msg = False, f"{method} failed at t = {solver.t:.6g} s: {status or 'step failed'}"
+                ok, msg = (
+                    False,
+                    f"{method} failed at t = {solver.t:.6g} s: {status or 'step failed'}",
+                )
                 break
             if np.max(np.abs(solver.y)) > DIVERGENCE:
                 raise _Diverged(f"state diverged (|x| > {DIVERGENCE:g}) at t = {solver.t:.6g} s")

@@ -41,7 +41,10 @@ def test_statics_and_modes_keys(capsys, small_toml):
     st = run_json(capsys, ["statics", "--config", small_toml])
     assert {"q", "tip_position", "residual", "converged"} <= set(st)
     assert st["converged"] and len(st["q"]) == 6 and len(st["tip_position"]) == 3
-    st2 = run_json(capsys, ["statics", "--config", small_toml, "--tip-force", "0", "5", "0", "--frame", "world"])
+    st2 = run_json(
+        capsys,
+        ["statics", "--config", small_toml, "--tip-force", "0", "5", "0", "--frame", "world"],
+    )
     assert st2["tip_position"] != st["tip_position"]
     md = run_json(capsys, ["modes", "--config", small_toml, "--count", "3"])
     f = md["frequencies_hz"]
@@ -49,7 +52,9 @@ def test_statics_and_modes_keys(capsys, small_toml):
 
 
 def test_simulate_keys(capsys, small_toml):
-    out = run_json(capsys, ["simulate", "--config", small_toml, "--controller", "pd-gravity", "--time", "0.5"])
+    out = run_json(
+        capsys, ["simulate", "--config", small_toml, "--controller", "pd-gravity", "--time", "0.5"]
+    )
     assert {"t", "q_final", "tip_position", "wall_time_s", "success"} <= set(out)
     assert out["success"] and out["t"] == pytest.approx(0.5)
 
@@ -70,7 +75,9 @@ def test_bad_config_exits_2_with_one_line(tmp_path, toml, needle):
     path.write_text(toml)
     proc = subprocess.run(
         [sys.executable, "-m", "pcs_sym.cli", "info", "--config", str(path), "--json"],
-        capture_output=True, text=True, timeout=120,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert proc.returncode == 2
     assert proc.stdout == ""

@@ -1,5 +1,5 @@
-"""Closed loops: convergence, offsets against static predictions, integral action, Lyapunov decrease,
-integrator agreement and clean failure reports."""
+"""Closed loops: convergence, offsets against static predictions, integral action,
+Lyapunov decrease, integrator agreement and clean failure reports."""
 
 import casadi as ca
 import numpy as np
@@ -25,7 +25,7 @@ def target(model, d=0.3):
 
 
 def rest_equilibrium(model, ctrl):
-    """Root of the closed loop at rest: F + G + B u(q, 0) − K q = 0 (independent of the integrator)."""
+    """Root of the closed loop at rest: F + G + B u(q, 0) − K q = 0 (no integrator involved)."""
     q = ca.SX.sym("q", model.n)
     u, _ = ctrl.expressions(model, 0.0, q, ca.SX.zeros(model.n), ca.SX(0, 1))
     r = model.F(q) + model.G(q) + ca.mtimes(model.B(q), u) - ca.mtimes(ca.DM(model.K_matrix), q)
@@ -81,7 +81,9 @@ def test_lyapunov_function_decreases_along_pd():
 
 
 def test_rk45_and_cvodes_agree(arm2):
-    ctrl = PDController(Kp=10.0, Kd=1.0, reference=Reference.setpoint(target(arm2)), compensate_gravity=True)
+    ctrl = PDController(
+        Kp=10.0, Kd=1.0, reference=Reference.setpoint(target(arm2)), compensate_gravity=True
+    )
     loop = closed_loop(arm2, ctrl)
     a = simulate(loop, 1.0, method="RK45", rtol=1e-9, atol=1e-11, dt_out=0.05)
     b = simulate(loop, 1.0, method="cvodes", rtol=1e-9, atol=1e-11, dt_out=0.05)
@@ -118,4 +120,5 @@ def test_bad_inputs(arm2):
         simulate(arm2, 1.0, x0=np.zeros(3))
     with pytest.raises(ValueError, match="Kp: expected"):
         PDController(Kp=np.ones(4), Kd=1.0, reference=Reference.setpoint(target(arm2))).expressions(
-            arm2, 0.0, arm2.q, arm2.dq, ca.SX(0, 1))
+            arm2, 0.0, arm2.q, arm2.dq, ca.SX(0, 1)
+        )

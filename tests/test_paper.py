@@ -10,7 +10,11 @@ def test_paper_quick_writes_everything(tmp_path, capsys):
     out = tmp_path / "paper"
     assert main(["paper", "--quick", "--out", str(out), "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
-    assert set(result["experiments"]) == {"a1", "a2", "a3", "a4", "b1", "b2", "c1", "c2"} == set(EXPERIMENTS)
+    assert (
+        set(result["experiments"])
+        == {"a1", "a2", "a3", "a4", "b1", "b2", "c1", "c2"}
+        == set(EXPERIMENTS)
+    )
     for key, entry in result["experiments"].items():
         assert entry["success"], key
         png = out / f"{key}.png"

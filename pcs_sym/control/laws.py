@@ -72,8 +72,9 @@ def _gain(value: Any, n: int, name: str) -> np.ndarray:
     raise ValueError(f"{name}: expected a scalar, ({n},) or ({n}, {n}), got shape {arr.shape}")
 
 
-def actuator_input(model: PCSModel, u_cmd: Any, q: Any, dq: Any, reading: str,
-                   compensate_elastic: bool = False) -> Any:
+def actuator_input(
+    model: PCSModel, u_cmd: Any, q: Any, dq: Any, reading: str, compensate_elastic: bool = False
+) -> Any:
     """The input applied to the plant for a commanded generalized force u_cmd."""
     if reading not in READINGS:
         raise ValueError(f"reading: expected one of {READINGS}, got {reading!r}")
@@ -88,7 +89,8 @@ def actuator_input(model: PCSModel, u_cmd: Any, q: Any, dq: Any, reading: str,
 def _require_generalized(model: PCSModel, what: str) -> None:
     if model.n_u != model.n:
         raise ValueError(
-            f"{what}: needs generalized actuation (B = I, n_u = n = {model.n}), got n_u = {model.n_u}"
+            f"{what}: needs generalized actuation (B = I, n_u = n = {model.n}), "
+            f"got n_u = {model.n_u}"
         )
 
 
@@ -182,7 +184,9 @@ def lqr_controller(model: PCSModel, q_d: Any, Q: Any = None, R: Any = None) -> L
 
     q_d = np.asarray(q_d, dtype=float).reshape(model.n)
     B = np.asarray(model.B(q_d))
-    need = model.K_matrix @ q_d - np.asarray(model.F(q_d)).ravel() - np.asarray(model.G(q_d)).ravel()
+    need = (
+        model.K_matrix @ q_d - np.asarray(model.F(q_d)).ravel() - np.asarray(model.G(q_d)).ravel()
+    )
     u_eq = np.linalg.lstsq(B, need, rcond=None)[0]
     A, Bl = linearize(model, q_d, u_eq)
     nx = 2 * model.n
