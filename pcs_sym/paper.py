@@ -407,7 +407,7 @@ def _report_markdown(results: dict[str, Any], T: float, quick: bool, method: str
 
 # ---------------------------------------------------------------- CLI
 
-CONTROLLERS = ("none", "pd", "pd-cable", "pd-gravity", "pid-gravity", "lqr")
+CONTROLLERS = ("none", "pd", "pd-cable", "pd-gravity", "pid-gravity", "lqr", "adaptive")
 
 
 def register_cli(sub: Any, common: Any) -> dict[str, Any]:
@@ -437,7 +437,7 @@ def register_cli(sub: Any, common: Any) -> dict[str, Any]:
 
 def cmd_simulate(args: Any) -> dict[str, Any]:
     from .cli import UsageError, _config
-    from .control import READINGS, lqr_controller
+    from .control import READINGS, SlotineLiController, lqr_controller
     from .simulate import CASADI_METHODS, SCIPY_METHODS
 
     if args.controller not in CONTROLLERS:
@@ -475,6 +475,9 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
         ctrl = controller_for(exp, model, args.reading, d=args.setpoint)
     elif args.controller == "lqr":
         ctrl = lqr_controller(model, reference_for(exp, model, args.setpoint).q_d)
+    elif args.controller == "adaptive":  # Slotine–Li, starting from half the true parameters
+        ref = reference_for(exp, model, args.setpoint)
+        ctrl = SlotineLiController.scaled(model, ref, 0.5 * model.theta_nominal)
     traj = simulate(
         model, args.time, controller=ctrl, method=args.method, dt_out=1e-2, progress=args.progress
     )

@@ -170,7 +170,12 @@ def simulate(
     if not dt_out > 0:
         raise ValueError(f"dt_out: expected a positive period (s), got {dt_out}")
     nx = loop.nx
-    x0 = np.zeros(nx) if x0 is None else np.asarray(x0, dtype=float).reshape(-1)
+    if x0 is None:  # at rest at the straight rod, controller states at their initial value
+        x0 = np.zeros(nx)
+        z0 = getattr(loop.controller, "z0", None)
+        if z0 is not None:
+            x0[2 * model.n :] = z0
+    x0 = np.asarray(x0, dtype=float).reshape(-1)
     if x0.shape != (nx,):
         raise ValueError(f"x0: expected shape ({nx},), got {x0.shape}")
     t_grid = np.arange(0.0, T + 0.5 * dt_out, dt_out)

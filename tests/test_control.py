@@ -6,7 +6,14 @@ import numpy as np
 import pytest
 
 import pcs_sym
-from pcs_sym.control import PDController, Reference, lqr_controller, lyapunov_function
+from pcs_sym.control import (
+    PDController,
+    Reference,
+    SlotineLiController,
+    adaptive_lyapunov_function,
+    lqr_controller,
+    lyapunov_function,
+)
 from pcs_sym.simulate import closed_loop, simulate
 
 PLANAR = {"rod": {"sections": 2, "length": 0.4, "strain_modes": "planar"}}
@@ -122,3 +129,23 @@ def test_bad_inputs(arm2):
         PDController(Kp=np.ones(4), Kd=1.0, reference=Reference.setpoint(target(arm2))).expressions(
             arm2, 0.0, arm2.q, arm2.dq, ca.SX(0, 1)
         )
+
+
+def test_slotine_li_adaptive_control(arm2):
+    # physical plant (K, V, gravity, tip load act); estimates start at half the true Θ
+    q_d = target(arm2)
+    ref = Reference.setpoint(q_d)
+    adaptive = SlotineLiController.scaled(arm2, ref, 0.5 * arm2.theta_nominal, gamma=1.0)
+    tr = simulate(arm2, 6.0, controller=adaptive, method="BDF", dt_out=0.01)
+    assert tr.success, tr.message
+    W = adaptive_lyapunov_function(arm2, adaptive).map(len(tr.t))(
+        tr.t[None, :], tr.q.T, tr.dq.T, tr.z.T
+    )
+    W = np.asarray(W).ravel()
+    # Ẇ = −sᵀ(K_D + D + V)s ≤ 0: the skew property and linearity in Θ at work
+    assert np.all(np.diff(W) <= 1e-9 * W[0]) and W[-1] < 0.8 * W[0]
+    frozen = SlotineLiController.scaled(arm2, ref, 0.5 * arm2.theta_nominal, gamma=0.0)
+    tr_frozen = simulate(arm2, 6.0, controller=frozen, method="BDF", dt_out=0.01)
+    err = np.linalg.norm(tr.q[-1] - q_d) / np.linalg.norm(q_d)
+    err_frozen = np.linalg.norm(tr_frozen.q[-1] - q_d) / np.linalg.norm(q_d)
+    assert err < 0.01 and err < 0.2 * err_frozen

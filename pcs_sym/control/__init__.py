@@ -5,6 +5,7 @@ A controller has ``n_z`` integrator states and
 simulation, linearization, code generation and MPC comparisons.
 """
 
+from .adaptive import SlotineLiController, adaptive_lyapunov_function
 from .laws import (
     READINGS,
     LQRController,
@@ -19,6 +20,8 @@ __all__ = [
     "READINGS",
     "LQRController",
     "PDController",
+    "SlotineLiController",
+    "adaptive_lyapunov_function",
     "Reference",
     "actuator_input",
     "lqr_controller",
