@@ -274,7 +274,12 @@ def run_experiment(
 
 
 def run_paper(
-    out: str | Path, *, quick: bool = False, progress: bool = True, method: str = "BDF"
+    out: str | Path,
+    *,
+    quick: bool = False,
+    progress: bool = True,
+    method: str = "BDF",
+    base: RobotConfig | None = None,
 ) -> dict[str, Any]:
     """Run every experiment, write one PNG each, a GIF, ``report.md`` and ``results.json``."""
     from .plotting import animate_backbone, plot_backbones, plot_strains
@@ -287,7 +292,7 @@ def run_paper(
     for key, exp in EXPERIMENTS.items():
         mkey = (exp.tip_load, exp.underwater)
         if mkey not in models:
-            models[mkey] = build_model(experiment_config(exp))
+            models[mkey] = build_model(experiment_config(exp, base))
         model = models[mkey]
         readings = ("paper", "physical") if exp.both_readings else ("paper",)
         entry: dict[str, Any] = {
@@ -435,10 +440,18 @@ def register_cli(sub: Any, common: Any) -> dict[str, Any]:
     return {"simulate": cmd_simulate, "paper": cmd_paper}
 
 
+def _check_method(method: str) -> None:
+    from .cli import UsageError
+    from .simulate import CASADI_METHODS, SCIPY_METHODS
+
+    if method not in (*SCIPY_METHODS, *CASADI_METHODS):
+        choices = ", ".join([*SCIPY_METHODS, *CASADI_METHODS])
+        raise UsageError(f"--method: expected one of {choices}, got {method!r}")
+
+
 def cmd_simulate(args: Any) -> dict[str, Any]:
     from .cli import UsageError, _config
     from .control import READINGS, SlotineLiController, lqr_controller
-    from .simulate import CASADI_METHODS, SCIPY_METHODS
 
     if args.controller not in CONTROLLERS:
         raise UsageError(
@@ -446,10 +459,7 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
         )
     if args.reading not in READINGS:
         raise UsageError(f"--reading: expected one of {', '.join(READINGS)}, got {args.reading!r}")
-    if args.method not in (*SCIPY_METHODS, *CASADI_METHODS):
-        raise UsageError(
-            f"--method: expected one of {', '.join([*SCIPY_METHODS, *CASADI_METHODS])}"
-        )
+    _check_method(args.method)
     if not (np.isfinite(args.time) and args.time > 0):
         raise UsageError(f"--time: expected a positive duration (s), got {args.time}")
     cfg = _config(args)
@@ -493,7 +503,15 @@ def cmd_paper(args: Any) -> dict[str, Any]:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out: expected a folder, got an existing file {out}")
-    summary = run_paper(out, quick=args.quick, progress=not args.json, method=args.method)
+    from .cli import _config
+
+    _check_method(args.method)
+    base = _config(args)
+    if "ey" not in base.rod.strain_modes:
+        raise UsageError("rod.strain_modes: the paper's experiments regulate 'ey'; include it")
+    summary = run_paper(
+        out, quick=args.quick, progress=not args.json, method=args.method, base=base
+    )
     experiments = {
         k: {
             "steady_state_error": v.get("steady_state_error"),
