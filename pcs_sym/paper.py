@@ -54,100 +54,88 @@ class Experiment:
     both_readings: bool = False
 
 
-EXPERIMENTS: dict[str, Experiment] = {
-    e.key: e
-    for e in [
-        Experiment(
-            "a1",
-            "a1) cable-driven, strain-twist setpoint, terrestrial, 10 N",
-            "rate",
-            True,
-            10.0,
-            4.0,
-            5.5,
-            gains_source="issue/paper code: Kp 4.0, Kd 5.5 (cable, 10 N)",
-        ),
-        Experiment(
-            "a2",
-            "a2) fluid-actuated, strain-twist setpoint, terrestrial, 10 N",
-            "rate",
-            False,
-            10.0,
-            3.5,
-            0.34,
-            gains_source="paper figure: Kp 3.5, Kd 0.34 (10 N)",
-        ),
-        Experiment(
-            "a3",
-            "a3) fluid-actuated, strain-twist setpoint, underwater (drag), 10 N",
-            "rate",
-            False,
-            10.0,
-            4.0,
-            0.5,
-            underwater=True,
-            compensate_drag=True,
-            gains_source="paper figure: Kp 4.0, Kd 0.5 (drag)",
-        ),
-        Experiment(
-            "a4",
-            "a4) cable-driven, strain-twist regulation, 0.2 N",
-            "rate",
-            True,
-            0.2,
-            50.0,
-            5.42,
-            gains_source="paper figure: Kp 50, Kd 5.42 (0.2 N)",
-        ),
-        Experiment(
-            "b1",
-            "b1) cable-driven position control, no gravity compensation, 10 N",
-            "position",
-            True,
-            10.0,
-            4.0,
-            5.5,
-            gains_source="ours: the a1 gains",
-            both_readings=True,
-        ),
-        Experiment(
-            "b2",
-            "b2) gravity-compensated position control, 10 N",
-            "position",
-            True,
-            10.0,
-            4.0,
-            5.5,
-            compensate_gravity=True,
-            gains_source="ours: the a1 gains",
-            both_readings=True,
-        ),
-        Experiment(
-            "c1",
-            "c1) cable-driven gravity-compensated position control (PID), 10 N",
-            "position",
-            True,
-            10.0,
-            4.0,
-            5.5,
-            Ki=0.5,
-            compensate_gravity=True,
-            gains_source="paper code: Ki 0.5 (benchmark.sh)",
-            both_readings=True,
-        ),
-        Experiment(
-            "c2",
-            "c2) cable-driven gravity-compensated velocity control, 10 N",
-            "rate",
-            True,
-            10.0,
-            4.0,
-            5.5,
-            compensate_gravity=True,
-            gains_source="ours: the a1 gains",
-        ),
-    ]
-}
+def _experiments(*items: Experiment) -> dict[str, Experiment]:
+    return {e.key: e for e in items}
+
+
+_CABLE_10N = {"cable": True, "tip_load": 10.0, "Kp": 4.0, "Kd": 5.5}
+
+EXPERIMENTS: dict[str, Experiment] = _experiments(
+    Experiment(
+        key="a1",
+        title="a1) cable-driven, strain-twist setpoint, terrestrial, 10 N",
+        kind="rate",
+        **_CABLE_10N,
+        gains_source="paper code: Kp 4.0, Kd 5.5 (cable, 10 N)",
+    ),
+    Experiment(
+        key="a2",
+        title="a2) fluid-actuated, strain-twist setpoint, terrestrial, 10 N",
+        kind="rate",
+        cable=False,
+        tip_load=10.0,
+        Kp=3.5,
+        Kd=0.34,
+        gains_source="paper figure: Kp 3.5, Kd 0.34",
+    ),
+    Experiment(
+        key="a3",
+        title="a3) fluid-actuated, strain-twist setpoint, underwater (drag), 10 N",
+        kind="rate",
+        cable=False,
+        tip_load=10.0,
+        Kp=4.0,
+        Kd=0.5,
+        underwater=True,
+        compensate_drag=True,
+        gains_source="paper figure: Kp 4.0, Kd 0.5 (drag)",
+    ),
+    Experiment(
+        key="a4",
+        title="a4) cable-driven, strain-twist regulation, 0.2 N",
+        kind="rate",
+        cable=True,
+        tip_load=0.2,
+        Kp=50.0,
+        Kd=5.42,
+        gains_source="paper figure: Kp 50, Kd 5.42",
+    ),
+    Experiment(
+        key="b1",
+        title="b1) cable-driven position control, no gravity compensation, 10 N",
+        kind="position",
+        **_CABLE_10N,
+        gains_source="ours: the a1 gains",
+        both_readings=True,
+    ),
+    Experiment(
+        key="b2",
+        title="b2) gravity-compensated position control, 10 N",
+        kind="position",
+        **_CABLE_10N,
+        compensate_gravity=True,
+        gains_source="ours: the a1 gains",
+        both_readings=True,
+    ),
+    Experiment(
+        key="c1",
+        title="c1) cable-driven gravity-compensated position control (PID), 10 N",
+        kind="position",
+        **_CABLE_10N,
+        Ki=0.5,
+        compensate_gravity=True,
+        gains_source="paper code: Ki 0.5 (benchmark.sh)",
+        both_readings=True,
+    ),
+    Experiment(
+        key="c2",
+        title="c2) cable-driven gravity-compensated velocity control, 10 N",
+        kind="rate",
+        **_CABLE_10N,
+        compensate_gravity=True,
+        gains_source="ours: the a1 gains",
+    ),
+)
 
 DESIRED_STRAIN = 0.5
 
