@@ -194,7 +194,7 @@ def _rotation(value: Any, path: str) -> tuple[tuple[float, float, float], ...]:
             f"{path}: expected {expected} (R^T R = I within 1e-9, det = +1), "
             f"got {_show(r.tolist())}"
         )
-    return tuple(matrix)  # type: ignore[return-value]
+    return tuple(matrix)  # type: ignore[return-value, arg-type]
 
 
 def _section_lengths(value: Any, path: str) -> tuple[float, ...]:

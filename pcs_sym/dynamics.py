@@ -425,7 +425,7 @@ def build_model(cfg: RobotConfig) -> PCSModel:
         load_X = sorted({ld.at for ld in cfg.loads})
         load_pts = rod_kinematics(rod, basis, q, dq, load_X, with_rates=False)
         for ld in cfg.loads:
-            p = min(load_pts, key=lambda pt, x=ld.at: abs(pt.X - x))
+            p = min(load_pts, key=lambda pt, x=ld.at: abs(pt.X - x))  # type: ignore[misc]
             F += ca.mtimes(p.J.T, _load_wrench_body(ld, p.g[0:3, 0:3], R_r))
             if ld.frame != "body":
                 f = np.asarray(ld.force, dtype=float)

@@ -63,7 +63,9 @@ def strain_basis(rod: RodConfig) -> StrainBasis:
     idx = list(rod.mode_indices)
     m = len(idx)
     B_i = np.eye(6)[:, idx]
-    Bs, slices, names = [], [], []
+    Bs: list[np.ndarray] = []
+    slices: list[slice] = []
+    names: list[str] = []
     for i in range(rod.sections):
         Bs.append(B_i.copy())
         slices.append(slice(i * m, (i + 1) * m))
@@ -112,7 +114,7 @@ def rod_kinematics(
     basis: StrainBasis,
     q: Any,
     dq: Any,
-    X: Sequence[float],
+    X: Sequence[float] | np.ndarray,
     *,
     with_rates: bool = True,
 ) -> list[PointKinematics]:
@@ -154,7 +156,7 @@ def rod_kinematics(
                 transported[:, : sl.start], transported[:, sl] + S, transported[:, sl.stop :]
             )
             g = ca.mtimes(g0, h)
-            Jdot = None
+            Jdot: Any = None
             if with_rates:
                 d_eta = ca.mtimes(S, dq_i)
                 S_dot = ca.reshape(ca.jtimes(ca.vec(S), q_i, dq_i), S.shape)

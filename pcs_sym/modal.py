@@ -76,7 +76,7 @@ def natural_modes(
     q = np.asarray(q, dtype=float).reshape(model.n)
     Kt = tangent_stiffness(model, q, u)
     M = np.asarray(model.M(q))
-    asym = np.linalg.norm(Kt - Kt.T) / max(np.linalg.norm(Kt), 1e-300)
+    asym = float(np.linalg.norm(Kt - Kt.T)) / max(float(np.linalg.norm(Kt)), 1e-300)
     if asym < 1e-8:
         lam, vec = scipy.linalg.eigh(0.5 * (Kt + Kt.T), M)
     else:

@@ -58,7 +58,7 @@ def _experiments(*items: Experiment) -> dict[str, Experiment]:
     return {e.key: e for e in items}
 
 
-_CABLE_10N = {"cable": True, "tip_load": 10.0, "Kp": 4.0, "Kd": 5.5}
+_CABLE_10N: dict[str, Any] = {"cable": True, "tip_load": 10.0, "Kp": 4.0, "Kd": 5.5}
 
 EXPERIMENTS: dict[str, Experiment] = _experiments(
     Experiment(
@@ -236,9 +236,8 @@ def run_experiment(
     if model is None:
         cfg = experiment_config(exp, base)
         if gravity is not None:
-            cfg = replace(
-                cfg, environment=replace(cfg.environment, gravity=tuple(float(g) for g in gravity))
-            )
+            gx, gy, gz = (float(g) for g in gravity)
+            cfg = replace(cfg, environment=replace(cfg.environment, gravity=(gx, gy, gz)))
         model = build_model(cfg)
     ctrl = controller_for(exp, model, reading)
     traj = simulate(closed_loop(model, ctrl), T, method=method, dt_out=dt_out, progress=progress)

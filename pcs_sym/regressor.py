@@ -635,7 +635,7 @@ def identify(
     errors = _relative_errors(theta_estimate, theta_true)
     ident = base.identifiable
     base_true = base.values(theta_true)
-    residual = float(np.linalg.norm(A_base @ z - bw) / max(np.linalg.norm(bw), 1e-300))
+    residual = float(np.linalg.norm(A_base @ z - bw)) / max(float(np.linalg.norm(bw)), 1e-300)
     return IdentificationResult(
         theta_names=tuple(model.theta_names),
         theta_true=theta_true,
