@@ -141,7 +141,7 @@ def _extra_commands(sub: argparse._SubParsersAction, common: argparse.ArgumentPa
     """Commands contributed by later modules (properties, simulation, codegen, …)."""
     import importlib
 
-    for module in ("pcs_sym.properties", "pcs_sym.simulate", "pcs_sym.paper"):
+    for module in ("pcs_sym.properties", "pcs_sym.simulate", "pcs_sym.paper", "pcs_sym.bench"):
         try:
             mod = importlib.import_module(module)
         except ImportError:
