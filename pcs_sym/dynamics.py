@@ -14,6 +14,12 @@ with, over the quadrature points X of every section (weights w),
     F  = Σ_loads J(X̄)ᵀ ℱ_body
 
 All three C forms give the same C q̇ = Σ w Jᵀ (𝕄_a J̇ q̇ + ad*_η 𝕄_a η).
+
+:func:`build_model` forms these sums by the recursions of :mod:`pcs_sym.recursive`
+(RNEA for C q̇, G, F and the inverse dynamics, composite inertias for M, N, C̄, C₁+C₂,
+D: a few 6 × 6 products per quadrature point); ``algorithm="direct"`` forms them as
+written above, with the full 6 × n Jacobians (the reference; the same functions to
+rounding, about 2–5× larger expressions).
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ from .kinematics import (
     StrainBasis,
     quadrature_rule,
     rod_kinematics,
+    rod_poses,
     strain_basis,
 )
 
@@ -190,6 +197,9 @@ class PCSModel:
         ``theta`` may be an SX symbol (for the regressor) or numbers; the
         kinematics are those of this model (no second implementation).
         """
+        if not self._points:  # the direct assembly's kinematics, formed on first use
+            X_quad, _ = _quadrature_points(self.config.rod)
+            self._points = rod_kinematics(self.config.rod, self.basis, self.q, self.dq, X_quad)
         return _assemble(
             self.config, self.basis, self.q, self.dq, self._points, self._weights, theta
         )
@@ -301,6 +311,19 @@ def _split_theta(theta: Any, sections: int) -> dict[str, Any]:
     return out
 
 
+def _elastic_matrices(rod: Any, basis: StrainBasis, par: dict[str, Any]) -> tuple[Any, Any]:
+    """K = blockdiag(ℓ_i B_iᵀ Σ_i B_i), V = blockdiag(ℓ_i B_iᵀ Υ_i B_i) from Θ's slices."""
+    n = basis.n
+    K = ca.SX(n, n)
+    V = ca.SX(n, n)
+    lengths = rod.section_lengths
+    for i, (B_i, sl) in enumerate(zip(basis.B, basis.slices, strict=True)):
+        B_dm = ca.DM(B_i)
+        K[sl, sl] = lengths[i] * ca.mtimes(B_dm.T, ca.mtimes(ca.diag(par["stiffness"][i]), B_dm))
+        V[sl, sl] = lengths[i] * ca.mtimes(B_dm.T, ca.mtimes(ca.diag(par["viscosity"][i]), B_dm))
+    return K, V
+
+
 def _assemble(
     cfg: RobotConfig,
     basis: StrainBasis,
@@ -348,13 +371,7 @@ def _assemble(
             drag = ca.vertcat(0, 0, 0, c_axial * _safe_norm(v[0]), c_drag * vn, c_drag * vn)
             D += w * ca.mtimes(JT, ca.mtimes(ca.diag(drag), J))
 
-    K = ca.SX(n, n)
-    V = ca.SX(n, n)
-    lengths = rod.section_lengths
-    for i, (B_i, sl) in enumerate(zip(basis.B, basis.slices, strict=True)):
-        B_dm = ca.DM(B_i)
-        K[sl, sl] = lengths[i] * ca.mtimes(B_dm.T, ca.mtimes(ca.diag(par["stiffness"][i]), B_dm))
-        V[sl, sl] = lengths[i] * ca.mtimes(B_dm.T, ca.mtimes(ca.diag(par["viscosity"][i]), B_dm))
+    K, V = _elastic_matrices(rod, basis, par)
     return {
         "M": M,
         "C_bar": C_bar,
@@ -368,54 +385,27 @@ def _assemble(
     }
 
 
-def build_model(cfg: RobotConfig) -> PCSModel:
-    """Build the symbolic PCS model of ``cfg`` (SX expressions, named Functions).
-
-    Parameters
-    ----------
-    cfg : RobotConfig
-        The robot, e.g. :func:`pcs_sym.octopus_arm`.
-
-    Returns
-    -------
-    PCSModel
-        With Functions ``M``, ``C``, ``N``, ``G``, ``K``, ``fd``, ``id``, ``energy``, …
-
-    Examples
-    --------
-    >>> import pcs_sym
-    >>> model = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 1}))
-    >>> model.n
-    6
-    """
+def _direct_expressions(
+    cfg: RobotConfig,
+    basis: StrainBasis,
+    q: Any,
+    dq: Any,
+    points: list[PointKinematics],
+    weights: np.ndarray,
+    theta: Any,
+) -> dict[str, Any]:
+    """The direct assembly (reference path): :func:`_assemble` plus N, F and the potentials."""
     rod, env = cfg.rod, cfg.environment
-    basis = strain_basis(rod)
     n = basis.n
-    q = ca.SX.sym("q", n)
-    dq = ca.SX.sym("dq", n)
     mats = cross_section_matrices(cfg)
     R_r = np.asarray(cfg.base.rotation, dtype=float)
-    p_r = np.asarray(cfg.base.position, dtype=float)
-    g_r = np.eye(4)
-    g_r[:3, :3], g_r[:3, 3] = R_r, p_r
-
-    nodes, wts = quadrature_rule(rod.quadrature, rod.quadrature_points)
-    lengths = np.asarray(rod.section_lengths, dtype=float)
-    starts = np.cumsum(lengths) - lengths
-    X_quad = np.concatenate([s + ell * nodes for s, ell in zip(starts, lengths, strict=True)])
-    w_quad = np.concatenate([ell * wts for ell in lengths])
-    points = rod_kinematics(rod, basis, q, dq, X_quad)
-    theta_names, theta_nominal = theta_layout(cfg)
-    ex = _assemble(cfg, basis, q, dq, points, w_quad, ca.DM(theta_nominal))
-    M, bias, D, G = ex["M"], ex["bias"], ex["D"], ex["G"]
-    K = np.asarray(ca.evalf(ex["K"]))
-    V = np.asarray(ca.evalf(ex["V"]))
+    ex = _assemble(cfg, basis, q, dq, points, weights, theta)
 
     # N(q) = (1 − ρ_f/ρ) Σ w Jᵀ 𝕄 Ad⁻¹_g (n × 6), the paper's gravity matrix
     Mcal = ca.DM(mats["inertia"])
     buoyancy = 1.0 - env.fluid_density / rod.density
     N = ca.SX(n, 6)
-    for p, w in zip(points, w_quad, strict=True):
+    for p, w in zip(points, weights, strict=True):
         N += w * buoyancy * ca.mtimes(p.J.T, ca.mtimes(Mcal, lie.Ad_inv(p.g)))
 
     # Point loads: F = Σ J(X̄)ᵀ ℱ_body; dead forces also have a potential −f·p.
@@ -432,6 +422,117 @@ def build_model(cfg: RobotConfig) -> PCSModel:
                 f_base = f if ld.frame == "base" else R_r.T @ f
                 U_load -= ca.dot(ca.DM(f_base), p.g[0:3, 3])
 
+    ex["N"], ex["F"], ex["U_load"] = N, F, U_load
+    ex["kinetic"] = 0.5 * ca.dot(dq, ca.mtimes(ex["M"], dq))
+    return ex
+
+
+def _recursive_expressions(
+    cfg: RobotConfig,
+    basis: StrainBasis,
+    q: Any,
+    dq: Any,
+    ddq: Any,
+    theta: Any,
+) -> dict[str, Any]:
+    """M, C̄, C₁+C₂, C q̇, D, G, N, F, K, V, the potentials and the RNEA forces.
+
+    The same equations as :func:`_direct_expressions` by the recursions of
+    :mod:`pcs_sym.recursive`: ``rnea`` = C q̇ + D q̇ − G − F and ``rnea_acc`` =
+    M q̈ + C q̇ + D q̇ − G − F, one backward pass each.
+    """
+    from .recursive import Recursion
+
+    rec = Recursion(cfg, basis, theta)
+    full = rec.rnea(q, dq)
+    M, _ = rec.mass(q)
+    M_fd, rnea_fd = rec.forward_dynamics_terms(q, dq)
+    K, V = _elastic_matrices(cfg.rod, basis, _split_theta(ca.DM(theta), cfg.rod.sections))
+    return {
+        "K": K,
+        "V": V,
+        "M": M,
+        "C_bar": rec.coriolis(q, dq, skew=True),
+        "C_paper": rec.coriolis(q, dq, skew=False),
+        "bias": rec.rnea(q, dq, gravity=False, drag=False, loads=False)["tau"],
+        "D": rec.drag_matrix(q, dq),
+        "G": rec.gravity_force(q),
+        "N": rec.gravity_matrix(q),
+        "F": rec.load_force(q)[0],
+        "U_gravity": full["U_gravity"],
+        "U_load": full["U_load"],
+        "kinetic": full["kinetic"],
+        "rnea": rnea_fd,
+        "M_fd": M_fd,
+        "rnea_acc": rec.rnea(q, dq, ddq)["tau"],
+        "recursion": rec,
+    }
+
+
+def _quadrature_points(rod: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Abscissae X and weights w of the quadrature over the whole rod (section by section)."""
+    nodes, wts = quadrature_rule(rod.quadrature, rod.quadrature_points)
+    lengths = np.asarray(rod.section_lengths, dtype=float)
+    starts = np.cumsum(lengths) - lengths
+    X_quad = np.concatenate([s + ell * nodes for s, ell in zip(starts, lengths, strict=True)])
+    return X_quad, np.concatenate([ell * wts for ell in lengths])
+
+
+def build_model(cfg: RobotConfig, *, algorithm: str = "recursive") -> PCSModel:
+    """Build the symbolic PCS model of ``cfg`` (SX expressions, named Functions).
+
+    Parameters
+    ----------
+    cfg : RobotConfig
+        The robot, e.g. :func:`pcs_sym.octopus_arm`.
+    algorithm : str
+        ``"recursive"`` (default): M by composite inertias (CRBA), C q̇, G, F and the
+        inverse dynamics by one backward pass (RNEA), the C matrices and D by composite
+        assemblies (:mod:`pcs_sym.recursive`); ``"direct"``: the straightforward sums
+        Σ_p w Jᵀ(…)J over the quadrature points (the reference; same equations, larger
+        expressions).
+
+    Returns
+    -------
+    PCSModel
+        With Functions ``M``, ``C``, ``N``, ``G``, ``K``, ``fd``, ``id``, ``energy``, …
+
+    Examples
+    --------
+    >>> import pcs_sym
+    >>> model = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 1}))
+    >>> model.n
+    6
+    """
+    rod = cfg.rod
+    basis = strain_basis(rod)
+    n = basis.n
+    q = ca.SX.sym("q", n)
+    dq = ca.SX.sym("dq", n)
+    mats = cross_section_matrices(cfg)
+    R_r = np.asarray(cfg.base.rotation, dtype=float)
+    p_r = np.asarray(cfg.base.position, dtype=float)
+    g_r = np.eye(4)
+    g_r[:3, :3], g_r[:3, 3] = R_r, p_r
+
+    X_quad, w_quad = _quadrature_points(rod)
+    lengths = np.asarray(rod.section_lengths, dtype=float)
+    starts = np.cumsum(lengths) - lengths
+    theta_names, theta_nominal = theta_layout(cfg)
+    ddq = ca.SX.sym("ddq", n)
+    if algorithm == "recursive":
+        points: list[PointKinematics] = []
+        ex = _recursive_expressions(cfg, basis, q, dq, ddq, theta_nominal)
+    elif algorithm == "direct":
+        points = rod_kinematics(rod, basis, q, dq, X_quad)
+        ex = _direct_expressions(cfg, basis, q, dq, points, w_quad, ca.DM(theta_nominal))
+    else:
+        raise ValueError(f"algorithm: expected 'recursive' or 'direct', got {algorithm!r}")
+    M, bias, D, G, N, F = ex["M"], ex["bias"], ex["D"], ex["G"], ex["N"], ex["F"]
+    U_gravity, U_load, kinetic = ex["U_gravity"], ex["U_load"], ex["kinetic"]
+    K = np.asarray(ca.evalf(ex["K"]))
+    V = np.asarray(ca.evalf(ex["V"]))
+
     cols = _actuation_columns(cfg, basis, q)
     n_u = len(cols)
     u = ca.SX.sym("u", n_u)
@@ -440,11 +541,17 @@ def build_model(cfg: RobotConfig) -> PCSModel:
 
     Kq = ca.mtimes(ca.DM(K), q)
     Vdq = ca.mtimes(ca.DM(V), dq)
-    forces = Bu + F + G - bias - ca.mtimes(D, dq) - Kq - Vdq
-    D_ldl, LT, perm = ca.ldl(M)
+    if algorithm == "recursive":
+        # one backward pass gives C q̇ + D q̇ − G − F (and with q̈, M q̈ + … for id)
+        forces = Bu - ex["rnea"] - Kq - Vdq
+        tau = ex["rnea_acc"] + Kq + Vdq
+        M_fd = ex["M_fd"]
+    else:
+        forces = Bu + F + G - bias - ca.mtimes(D, dq) - Kq - Vdq
+        tau = ca.mtimes(M, ddq) + bias + ca.mtimes(D, dq) + Kq + Vdq - F - G
+        M_fd = M
+    D_ldl, LT, perm = ca.ldl(M_fd)
     ddq_expr = ca.ldl_solve(forces, D_ldl, LT, perm)
-    ddq = ca.SX.sym("ddq", n)
-    tau = ca.mtimes(M, ddq) + bias + ca.mtimes(D, dq) + Kq + Vdq - F - G
 
     # Tip kinematics and a backbone for plotting (world frame).
     L = float(lengths.sum())
@@ -459,12 +566,10 @@ def build_model(cfg: RobotConfig) -> PCSModel:
             ]
         )
     )
-    bb = rod_kinematics(rod, basis, q, dq, X_backbone, with_rates=False)
-    backbone = ca.horzcat(*[ca.mtimes(ca.DM(R_r), p.g[0:3, 3]) + ca.DM(p_r) for p in bb])
+    bb = rod_poses(rod, basis, q, X_backbone)
+    backbone = ca.horzcat(*[ca.mtimes(ca.DM(R_r), g[0:3, 3]) + ca.DM(p_r) for g in bb])
 
-    kinetic = 0.5 * ca.dot(dq, ca.mtimes(M, dq))
     elastic = 0.5 * ca.dot(q, Kq)
-    U_gravity = ex["U_gravity"]
     total = kinetic + elastic + U_gravity + U_load
 
     def fn(name: str, ins: list[Any], in_names: list[str], outs: list[Any], out_names: list[str]):
@@ -512,5 +617,14 @@ def build_model(cfg: RobotConfig) -> PCSModel:
         _functions=functions,
         _points=points,
         _weights=w_quad,
-        _expr={"M": M, "bias": bias, "G": G, "F": F, "B": B, "D": D, "ddq": ddq},
+        _expr={
+            "M": M,
+            "bias": bias,
+            "G": G,
+            "F": F,
+            "B": B,
+            "D": D,
+            "ddq": ddq,
+            "recursion": ex.get("recursion"),
+        },
     )

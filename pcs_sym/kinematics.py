@@ -35,6 +35,12 @@ __all__ = [
     "quadrature_rule",
     "PointKinematics",
     "rod_kinematics",
+    "rod_poses",
+    "LocalPoint",
+    "SectionPowers",
+    "section_powers",
+    "point_from_powers",
+    "section_points",
 ]
 
 #: Reference strain: straight, unstretched, along local x.
@@ -183,3 +189,201 @@ def rod_kinematics(
                     )
                 )
     return out
+
+
+def rod_poses(rod: RodConfig, basis: StrainBasis, q: Any, X: Sequence[float]) -> list[Any]:
+    """Poses g(X) (base frame, 4×4) at ascending abscissae X, without Jacobians.
+
+    The same products g(L_{i−1}) exp(s ξ̂_i) as :func:`rod_kinematics`, for plotting and
+    tip positions where J is not needed.
+    """
+    lengths = np.asarray(rod.section_lengths, dtype=float)
+    ends = np.cumsum(lengths)
+    starts = ends - lengths
+    by_section: dict[int, list[float]] = {}
+    for x in X:
+        by_section.setdefault(_section_of(float(x), ends), []).append(float(x))
+    out: list[Any] = []
+    g0: Any = ca.SX.eye(4)
+    last = max(by_section) if by_section else -1
+    for i in range(last + 1):
+        xi_i = ca.DM(XI0) + ca.mtimes(ca.DM(basis.B[i]), q[basis.slices[i]])
+        out.extend(ca.mtimes(g0, lie.exp((x - starts[i]) * xi_i)) for x in by_section.get(i, []))
+        if i < last:
+            g0 = ca.mtimes(g0, lie.exp(lengths[i] * xi_i))
+    return out
+
+
+# ------------------------------------------------------------- section-local kinematics
+#
+# The recursive algorithms (pcs_sym.recursive) need, per point of a section, only
+# quantities relative to the section start: h = exp(s ξ̂_i) as (R, t), the own-section
+# Jacobian block S = s T(s ξ_i) B_i, and its rates. All points of a section share ξ_i,
+# so the powers ad_ξ^k (and their time derivatives) are formed once per section and every
+# point only combines them with its scalar coefficients:
+#
+#     T(s ξ) = I − f1 s ad_ξ + f2 s² ad_ξ² − f3 s³ ad_ξ³ + f4 s⁴ ad_ξ⁴,
+#     exp(s ξ̂) = (I + A s k̂ + B s² k̂²,  (s I + B s² k̂ + C s³ k̂²) e),
+#
+# with the coefficients of :func:`pcs_sym.lie.tangent_coefficients` and
+# :func:`pcs_sym.lie.exp_coefficients` at s k — the same closed forms and Taylor branches
+# as :func:`pcs_sym.lie.tangent` and :func:`pcs_sym.lie.exp`, regrouped.
+
+
+@dataclass
+class LocalPoint:
+    """Kinematics at local abscissa s of a section, relative to the section start.
+
+    ``R``, ``t``: h = exp(s ξ̂_i) = [[R, t], [0, 1]]; ``S`` = s T(s ξ_i) B_i (6 × m_i);
+    ``d_eta`` = S q̇_i; ``Sdot_dq`` = Ṡ q̇_i; ``S_dot`` = Ṡ (6 × m_i, only on request).
+    """
+
+    s: Any
+    R: Any
+    t: Any
+    S: Any
+    d_eta: Any = None
+    Sdot_dq: Any = None
+    S_dot: Any = None
+
+    @property
+    def Ad_inv(self) -> Any:
+        """Ad_{h⁻¹} = [[Rᵀ, 0], [−Rᵀ t̂, Rᵀ]] (twists from the section start to the point)."""
+        Rt = self.R.T
+        return ca.vertcat(
+            ca.horzcat(Rt, ca.SX(3, 3)), ca.horzcat(-ca.mtimes(Rt, lie.hat3(self.t)), Rt)
+        )
+
+
+@dataclass
+class SectionPowers:
+    """Per-section quantities shared by all points of a section (see :func:`section_points`).
+
+    ξ = ξ0 + B q_i = (k, e); ``K`` = k̂, ``K2`` = k̂², ``Ke`` = k̂ e, ``K2e`` = k̂² e;
+    ``P[j]`` = ad_ξ^{j+1} B, ``v[j]`` = ad_ξ^{j+1} ξ̇, ``w[j]`` = (d/dt ad_ξ^{j+1}) ξ̇,
+    ``dP[j]`` = (d/dt ad_ξ^{j+1}) B, ``dxi`` = ξ̇ = B q̇_i, ``kdot`` = its angular part.
+    """
+
+    B: Any
+    k: Any
+    e: Any
+    K: Any
+    K2: Any
+    Ke: Any
+    K2e: Any
+    P: list[Any]
+    dxi: Any = None
+    kdot: Any = None
+    v: list[Any] | None = None
+    w: list[Any] | None = None
+    dP: list[Any] | None = None
+
+
+def section_powers(
+    B_i: np.ndarray, q_i: Any, dq_i: Any, *, rates: bool = True, S_dot: bool = False
+) -> SectionPowers:
+    """The powers of ad_ξ (and their rates) that every point of a section combines."""
+    idx = [int(np.flatnonzero(B_i[:, j])[0]) for j in range(B_i.shape[1])]
+    Bdm = ca.DM(B_i)
+    xi = ca.DM(XI0) + ca.mtimes(Bdm, q_i)
+    k, e = xi[0:3], xi[3:6]
+    K = lie.hat3(k)
+    K2 = ca.mtimes(K, K)
+    A1 = lie.ad(xi)
+    A2 = ca.mtimes(A1, A1)
+    A3 = ca.mtimes(A2, A1)
+    A4 = ca.mtimes(A2, A2)
+    pw = SectionPowers(
+        B=Bdm,
+        k=k,
+        e=e,
+        K=K,
+        K2=K2,
+        Ke=ca.mtimes(K, e),
+        K2e=ca.mtimes(K2, e),
+        P=[A[:, idx] for A in (A1, A2, A3, A4)],
+    )
+    if rates or S_dot:
+        dxi = ca.mtimes(Bdm, dq_i)
+        ad_dxi = lie.ad(dxi)
+        v = [ca.mtimes(A1, dxi)]
+        w: list[Any] = [ca.SX(6, 1)]
+        for _ in range(3):
+            w.append(ca.mtimes(A1, w[-1]) + ca.mtimes(ad_dxi, v[-1]))
+            v.append(ca.mtimes(A1, v[-1]))
+        pw.dxi, pw.kdot, pw.v, pw.w = dxi, dxi[0:3], v, w
+    if S_dot:
+        dA = [ad_dxi]
+        for j in range(3):
+            dA.append(ca.mtimes(A1, dA[-1]) + ca.mtimes(ad_dxi, (A1, A2, A3)[j]))
+        pw.dP = [D[:, idx] for D in dA]
+    return pw
+
+
+def point_from_powers(pw: SectionPowers, s: Any, k_sym: Any, kdot: Any = None) -> LocalPoint:
+    """:class:`LocalPoint` at local abscissa ``s`` from a section's :class:`SectionPowers`.
+
+    ``k_sym`` is the symbol the curvature k depends on and ``kdot`` its rate direction
+    (``jtimes`` gives the rates of the scalar coefficients); rates are formed when
+    ``pw`` has them.
+    """
+    eye3 = ca.DM.eye(3)
+    a, b, c = lie.exp_coefficients(s * pw.k)
+    R = eye3 + (a * s) * pw.K + (b * s * s) * pw.K2
+    t = s * pw.e + (b * s * s) * pw.Ke + (c * s**3) * pw.K2e
+    f = lie.tangent_coefficients(s * pw.k)
+    signs = (-1.0, 1.0, -1.0, 1.0)
+    coef = [sg * fk * s ** (j + 1) for j, (sg, fk) in enumerate(zip(signs, f, strict=True))]
+    S: Any = pw.B
+    for cj, Pj in zip(coef, pw.P, strict=True):
+        S = S + cj * Pj
+    point = LocalPoint(s=s, R=R, t=t, S=s * S)
+    if pw.v is not None and pw.w is not None:
+        d_eta = pw.dxi
+        for cj, vj in zip(coef, pw.v, strict=True):
+            d_eta = d_eta + cj * vj
+        point.d_eta = s * d_eta
+        dcoef = ca.jtimes(ca.vertcat(*coef), k_sym, kdot)
+        acc: Any = ca.SX(6, 1)
+        for j in range(4):
+            acc = acc + dcoef[j] * pw.v[j] + coef[j] * pw.w[j]
+        point.Sdot_dq = s * acc
+        if pw.dP is not None:
+            Sd: Any = ca.SX(*pw.P[0].shape)
+            for j in range(4):
+                Sd = Sd + dcoef[j] * pw.P[j] + coef[j] * pw.dP[j]
+            point.S_dot = s * Sd
+    return point
+
+
+def section_points(
+    B_i: np.ndarray,
+    q_i: Any,
+    dq_i: Any,
+    s_values: Sequence[Any],
+    *,
+    rates: bool = True,
+    S_dot: bool = False,
+) -> list[LocalPoint]:
+    """Section-local kinematics at the local abscissae ``s_values``, in their order.
+
+    Parameters
+    ----------
+    B_i : numpy.ndarray
+        6 × m_i strain basis of the section (columns of I6).
+    q_i, dq_i : casadi.SX
+        The section's coordinates and rates (symbols: ``jtimes`` differentiates with
+        respect to ``q_i``).
+    s_values : sequence of float or casadi.SX
+        Local abscissae in [0, ℓ_i] (numbers, or expressions such as ℓ ν_k).
+    rates : bool
+        Also form S q̇_i and Ṡ q̇_i.
+    S_dot : bool
+        Also form the matrix Ṡ (the Coriolis matrices need it; implies ``rates``).
+
+    Returns
+    -------
+    list of LocalPoint
+    """
+    pw = section_powers(B_i, q_i, dq_i, rates=rates, S_dot=S_dot)
+    return [point_from_powers(pw, s, q_i, dq_i) for s in s_values]
