@@ -191,7 +191,9 @@ def rod_kinematics(
     return out
 
 
-def rod_poses(rod: RodConfig, basis: StrainBasis, q: Any, X: Sequence[float]) -> list[Any]:
+def rod_poses(
+    rod: RodConfig, basis: StrainBasis, q: Any, X: Sequence[float] | np.ndarray
+) -> list[Any]:
     """Poses g(X) (base frame, 4×4) at ascending abscissae X, without Jacobians.
 
     The same products g(L_{i−1}) exp(s ξ̂_i) as :func:`rod_kinematics`, for plotting and

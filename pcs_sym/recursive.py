@@ -213,9 +213,9 @@ class SectionKernels:
             _, names, _ = self._powers_symbols(level)
             outs = [pw.k, pw.e, pw.K, pw.K2, pw.Ke, pw.K2e, ca.horzcat(*pw.P)]
             if level != "pose":
-                outs += [pw.dxi, ca.horzcat(*pw.v), ca.horzcat(*pw.w)]
+                outs += [pw.dxi, ca.horzcat(*(pw.v or [])), ca.horzcat(*(pw.w or []))]
             if level == "full":
-                outs.append(ca.horzcat(*pw.dP))
+                outs.append(ca.horzcat(*(pw.dP or [])))
             self._pre[level] = ca.Function(
                 f"pcs_pre_{level}", [q, dq], outs, ["q", "dq"], names, self.opts
             )
