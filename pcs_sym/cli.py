@@ -141,7 +141,13 @@ def _extra_commands(sub: argparse._SubParsersAction, common: argparse.ArgumentPa
     """Commands contributed by later modules (properties, simulation, codegen, …)."""
     import importlib
 
-    for module in ("pcs_sym.properties", "pcs_sym.simulate", "pcs_sym.paper", "pcs_sym.bench"):
+    for module in (
+        "pcs_sym.properties",
+        "pcs_sym.simulate",
+        "pcs_sym.paper",
+        "pcs_sym.bench",
+        "pcs_sym.codegen",
+    ):
         try:
             mod = importlib.import_module(module)
         except ImportError:

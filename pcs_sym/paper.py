@@ -418,6 +418,7 @@ def register_cli(sub: Any, common: Any) -> dict[str, Any]:
     p.add_argument("--reading", default="paper", help="paper (u replaces τ(q)) or physical")
     p.add_argument("--method", default="BDF", help="RK45, DOP853, Radau, BDF, LSODA, cvodes, idas")
     p.add_argument("--progress", action="store_true")
+    p.add_argument("--compiled", action="store_true", help="use the compiled C fd (codegen)")
     p = sub.add_parser(
         "paper", parents=[common], help="reproduce the paper's experiments with figures"
     )
@@ -476,7 +477,13 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
         ref = reference_for(exp, model, args.setpoint)
         ctrl = SlotineLiController.scaled(model, ref, 0.5 * model.theta_nominal)
     traj = simulate(
-        model, args.time, controller=ctrl, method=args.method, dt_out=1e-2, progress=args.progress
+        model,
+        args.time,
+        controller=ctrl,
+        method=args.method,
+        dt_out=1e-2,
+        progress=args.progress,
+        compiled=args.compiled,
     )
     out = traj.summary()
     if ctrl is not None and traj.success and hasattr(ctrl, "reference"):

@@ -38,6 +38,7 @@ class ClosedLoop:
     jac: ca.Function
     n_z: int
     controller: Any = None
+    compiled: Any = None  # the CompiledModel whose fd the loop calls (None: symbolic fd)
 
     @property
     def nx(self) -> int:
@@ -81,13 +82,16 @@ class Trajectory:
         }
 
 
-def closed_loop(model: PCSModel, controller: Any = None) -> ClosedLoop:
+def closed_loop(model: PCSModel, controller: Any = None, *, compiled: Any = False) -> ClosedLoop:
     """The closed loop of ``model`` with ``controller`` as CasADi Functions.
 
     ``controller`` has ``n_z`` (integrator states) and
     ``expressions(model, t, q, dq, z) -> (u, z_dot)`` returning CasADi
     expressions of the actuator input (length ``model.n_u``); ``None`` means
-    u = 0.
+    u = 0. ``compiled=True`` (or a :class:`pcs_sym.codegen.CompiledModel`) swaps the
+    plant's fd for the compiled C one (built or loaded from the cache by
+    :func:`pcs_sym.codegen.compile_model`, with its exact Jacobian); the control law stays
+    symbolic.
     """
     n = model.n
     n_z = int(getattr(controller, "n_z", 0)) if controller is not None else 0
@@ -98,12 +102,31 @@ def closed_loop(model: PCSModel, controller: Any = None) -> ClosedLoop:
     else:
         u, z_dot = controller.expressions(model, t, q, dq, z)
     x = ca.vertcat(q, dq, z)
+    uf = ca.Function("u", [t, x], [u], ["t", "x"], ["u"])
+    if compiled is not False and compiled is not None:
+        return _compiled_loop(
+            model, controller, compiled, uf, ca.Function("z_dot", [t, x], [z_dot])
+        )
     ddq = model.fd(q, dq, u)
     xdot = ca.vertcat(dq, ddq, z_dot)
     f = ca.Function("closed_loop", [t, x], [xdot], ["t", "x"], ["xdot"])
-    uf = ca.Function("u", [t, x], [u], ["t", "x"], ["u"])
     jac = ca.Function("closed_loop_jac", [t, x], [ca.jacobian(xdot, x)], ["t", "x"], ["J"])
     return ClosedLoop(model=model, f=f, u=uf, jac=jac, n_z=n_z, controller=controller)
+
+
+def _compiled_loop(
+    model: PCSModel, controller: Any, compiled: Any, uf: ca.Function, zf: ca.Function
+) -> ClosedLoop:
+    """The closed loop as MX: the compiled fd called with the symbolic law's u(t, x)."""
+    from .codegen import compile_model
+
+    cm = compiled if hasattr(compiled, "functions") else compile_model(model)
+    n, n_z = model.n, zf.size1_out(0)
+    t, x = ca.MX.sym("t"), ca.MX.sym("x", 2 * n + n_z)
+    xdot = ca.vertcat(x[n : 2 * n], cm.fd(x[:n], x[n : 2 * n], uf(t, x)), zf(t, x))
+    f = ca.Function("closed_loop", [t, x], [xdot], ["t", "x"], ["xdot"])
+    jac = ca.Function("closed_loop_jac", [t, x], [ca.jacobian(xdot, x)], ["t", "x"], ["J"])
+    return ClosedLoop(model=model, f=f, u=uf, jac=jac, n_z=n_z, controller=controller, compiled=cm)
 
 
 class _Diverged(RuntimeError):
@@ -132,6 +155,7 @@ def simulate(
     dt_out: float = 1e-3,
     max_step: float = np.inf,
     progress: bool = False,
+    compiled: Any = False,
 ) -> Trajectory:
     """Integrate the closed loop from x0 (default: the straight rod at rest) over [0, T].
 
@@ -146,6 +170,8 @@ def simulate(
         "Radau", "BDF", "LSODA" (scipy) or "cvodes", "idas" (CasADi/SUNDIALS).
     dt_out : float
         Output sampling period (the paper: 1 ms).
+    compiled : bool or CompiledModel
+        Use the compiled C fd (see :func:`closed_loop`); ignored for a prebuilt loop.
 
     Returns
     -------
@@ -162,7 +188,7 @@ def simulate(
     loop = (
         model_or_loop
         if isinstance(model_or_loop, ClosedLoop)
-        else closed_loop(model_or_loop, controller)
+        else closed_loop(model_or_loop, controller, compiled=compiled)
     )
     model = loop.model
     if not (np.isfinite(T) and T > 0):
@@ -271,7 +297,8 @@ def _run_scipy(loop, t_grid, x0, method, rtol, atol, max_step, progress):
 
 
 def _run_casadi(loop, t_grid, x0, method, rtol, atol):
-    t, x = ca.SX.sym("t"), ca.SX.sym("x", loop.nx)
+    sym = ca.MX if loop.compiled is not None else ca.SX
+    t, x = sym.sym("t"), sym.sym("x", loop.nx)
     dae = {"t": t, "x": x, "ode": loop.f(t, x)}
     opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 100000}
     if method == "idas":

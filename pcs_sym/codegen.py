@@ -1,0 +1,742 @@
+"""Code-generated C dynamics: generate → compile → load → verify (CasADi CodeGenerator + gcc).
+
+:func:`compile_model` writes one C file (with a header) holding the model's
+
+    M(q), C(q, dq) (skew form C̄), N(q), G(q), F(q), fd(q, dq, u), id(q, dq, ddq),
+    jac_fd(q, dq, u, out_ddq) → (∂fd/∂q, ∂fd/∂q̇, ∂fd/∂u), tip_pose(q), K(), V(),
+    fd_map / fd_map_serial (fd over a batch of states, threaded / serial),
+    and, with ``regressor=True``, Y(q, dq, ddq),
+
+compiles it with gcc into a cache directory keyed by the configuration hash
+(:func:`pcs_sym.config_hash`), the pcs-sym version, a digest of the model's source and the
+build options, loads every function with ``casadi.external`` and can compare each one with
+the symbolic function it came from (:func:`verify`). A second call with the same key loads
+the cached library without compiling.
+
+Structure, not the compiler, makes the code fast (:mod:`pcs_sym.recursive`): every
+function is an MX skeleton that calls per-section SX kernels, so the C file holds each
+kernel once whatever the number of sections, the mass matrix is factorized numerically
+inside the generated code (CasADi's ``ldl`` linear solver), and the Jacobian of fd uses
+the inverse-dynamics identity
+
+    ∂fd/∂(q, q̇) = −M⁻¹ ∂τ/∂(q, q̇) |_{q̈ = fd},   ∂fd/∂u = M⁻¹ B,   τ = id(q, q̇, q̈) − B u,
+
+with the n rows of M⁻¹ ∂τ/∂x from one reverse sweep of τ each (a loop in C). The
+``jac_fd`` name and signature follow CasADi's convention, so the loaded ``fd`` has exact
+derivatives (closed-loop Jacobians, implicit integrators, MPC).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import time
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .cli import UsageError
+from .config import config_hash
+from .dynamics import PCSModel, build_model
+
+__all__ = [
+    "CODEGEN_FORMAT",
+    "CodegenError",
+    "BuildOptions",
+    "CompiledModel",
+    "library_functions",
+    "generate",
+    "compile_library",
+    "compile_model",
+    "compile_functions",
+    "verify",
+    "time_per_call",
+    "benchmark",
+    "batch_throughput",
+    "cache_root",
+    "register_cli",
+]
+
+#: Bump when the generated function set or its layout changes (invalidates caches).
+CODEGEN_FORMAT = 1
+#: Base name of the generated files (``pcs_dynamics.c``, ``.h``, ``.so``).
+LIBRARY_NAME = "pcs_dynamics"
+_SOURCES = ("lie.py", "kinematics.py", "recursive.py", "dynamics.py", "codegen.py")
+
+
+class CodegenError(UsageError):
+    """Code generation, compilation or loading failed (one-line message; CLI exit 2)."""
+
+
+@dataclass(frozen=True)
+class BuildOptions:
+    """How the library is built; every field is part of the cache key.
+
+    ``opt`` is the optimization flag (``-O2`` by default); ``native`` adds
+    ``-O3 -march=native`` (machine-specific code, fused multiply-adds); ``regressor``
+    includes Y (large: the regressor is taken from the direct assembly); ``structure`` is
+    ``"kernels"`` (MX skeleton calling per-section SX kernels) or ``"flat"`` (the model's
+    own flat SX Functions for M, C, N, G, F, fd, id); ``batch`` and ``threads`` size
+    ``fd_map``; ``functions`` restricts the library to a subset of the names (dependencies
+    such as ``fd`` for ``fd_map`` are generated anyway).
+    """
+
+    opt: str = "-O2"
+    native: bool = False
+    regressor: bool = False
+    structure: str = "kernels"
+    granularity: str = "point"
+    batch: int = 64
+    threads: int = 2
+    compiler: str = "gcc"
+    functions: tuple[str, ...] | None = None
+
+    def flags(self) -> list[str]:
+        """Compiler flags (optimization first)."""
+        opt = ["-O3", "-march=native"] if self.native else [self.opt]
+        return [*opt, "-fPIC", "-shared", "-pthread"]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "opt": self.opt,
+            "native": self.native,
+            "regressor": self.regressor,
+            "structure": self.structure,
+            "granularity": self.granularity,
+            "batch": self.batch,
+            "threads": self.threads,
+            "compiler": self.compiler,
+            "functions": None if self.functions is None else list(self.functions),
+        }
+
+
+# ---------------------------------------------------------------- the functions
+
+
+def _recursion(model: PCSModel, granularity: str = "point") -> Any:
+    from .recursive import Recursion
+
+    return Recursion(model.config, model.basis, model.theta_nominal, granularity)
+
+
+def library_functions(
+    model: PCSModel, options: BuildOptions | None = None
+) -> dict[str, ca.Function]:
+    """The Functions that go into the C file, by name (see the module docstring).
+
+    Parameters
+    ----------
+    model : PCSModel
+    options : BuildOptions, optional
+
+    Returns
+    -------
+    dict
+        name → ``casadi.Function`` (MX skeletons calling SX kernels, or flat SX).
+
+    Examples
+    --------
+    >>> import pcs_sym
+    >>> from pcs_sym.codegen import library_functions
+    >>> model = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 1}))
+    >>> sorted(library_functions(model))[:4]
+    ['C', 'F', 'G', 'K']
+    """
+    options = options or BuildOptions()
+    if options.structure not in ("kernels", "flat"):
+        raise CodegenError(f"structure: expected 'kernels' or 'flat', got {options.structure!r}")
+    rec = _recursion(model, options.granularity)
+    n, n_u = model.n, model.n_u
+    q, dq, u, ddq = (ca.MX.sym(s, k) for s, k in (("q", n), ("dq", n), ("u", n_u), ("ddq", n)))
+    K, V = ca.DM(model.K_matrix), ca.DM(model.V_matrix)
+    B = model.B(q)
+    M_fd, rnea = rec.forward_dynamics_terms(q, dq)
+    forces = (ca.mtimes(B, u) if n_u else ca.MX(n, 1)) - rnea - ca.mtimes(K, q) - ca.mtimes(V, dq)
+    # numeric LDLᵀ of M inside the generated code; jac_fd solves for q̈, M⁻¹ (the adjoint
+    # seeds of its rows) and M⁻¹ B with one factorization
+    acc = ca.solve(M_fd, forces, "ldl")
+    sol = ca.solve(M_fd, ca.horzcat(forces, ca.DM.eye(n), B), "ldl")
+    acc_j, M_inv, M_inv_B = sol[:, 0], sol[:, 1 : n + 1], sol[:, n + 1 :]
+    out: dict[str, ca.Function] = {}
+
+    def add(name: str, ins: list[Any], in_names: list[str], outs: list[Any], out_names: list[str]):
+        out[name] = ca.Function(name, ins, outs, in_names, out_names)
+
+    if options.structure == "kernels":
+        add("M", [q], ["q"], [rec.mass(q)[0]], ["M"])
+        add("C", [q, dq], ["q", "dq"], [rec.coriolis(q, dq)], ["C"])
+        add("N", [q], ["q"], [rec.gravity_matrix(q)], ["N"])
+        add("G", [q], ["q"], [rec.gravity_force(q)], ["G"])
+        add("F", [q], ["q"], [rec.load_force(q)[0]], ["F"])
+        add("fd", [q, dq, u], ["q", "dq", "u"], [acc], ["ddq"])
+        tau = rec.rnea(q, dq, ddq)["tau"] + ca.mtimes(K, q) + ca.mtimes(V, dq)
+        add("id", [q, dq, ddq], ["q", "dq", "ddq"], [tau], ["tau"])
+    else:
+        for name in ("M", "C", "N", "G", "F", "fd", "id"):
+            f = model._functions[name]
+            sx_in = f.sx_in()
+            out[name] = ca.Function(
+                name, sx_in, f.call(sx_in), f.name_in(), f.name_out(), {"cse": True}
+            )
+
+    # Jacobian of fd (CasADi's naming: jac_fd(q, dq, u, out_ddq) → jac_ddq_q, …)
+    qs, dqs, accs, us = (ca.MX.sym(s, k) for s, k in (("q", n), ("dq", n), ("a", n), ("u", n_u)))
+    residual = rec.rnea(qs, dqs, accs)["tau"] + ca.mtimes(K, qs) + ca.mtimes(V, dqs)
+    if n_u:
+        residual = residual - ca.mtimes(model.B(qs), us)
+    r_fn = ca.Function(
+        "pcs_residual", [qs, dqs, accs, us], [residual], ["q", "dq", "a", "u"], ["r"]
+    )
+    rows = r_fn.reverse(1).map(n, "serial")
+    adj = rows(q, dq, acc_j, u, r_fn(q, dq, acc_j, u), M_inv)
+    out_ddq = ca.MX.sym("out_ddq", n)
+    add(
+        "jac_fd",
+        [q, dq, u, out_ddq],
+        ["q", "dq", "u", "out_ddq"],
+        [-adj[0].T, -adj[1].T, M_inv_B],
+        ["jac_ddq_q", "jac_ddq_dq", "jac_ddq_u"],
+    )
+    tip = model._functions["tip_pose"]
+    out["tip_pose"] = ca.Function("tip_pose", tip.sx_in(), tip.call(tip.sx_in()), ["q"], ["g_WT"])
+    out["K"] = ca.Function("K", [], [K], [], ["K"])
+    out["V"] = ca.Function("V", [], [V], [], ["V"])
+    fd = out["fd"]
+    out["fd_map"] = _renamed(fd.map(options.batch, "thread", options.threads), "fd_map")
+    out["fd_map_serial"] = _renamed(fd.map(options.batch, "serial"), "fd_map_serial")
+    if options.regressor:
+        Y = model.Y
+        out["Y"] = ca.Function("Y", Y.sx_in(), Y.call(Y.sx_in()), Y.name_in(), Y.name_out())
+    if options.functions is not None:
+        unknown = sorted(set(options.functions) - set(out))
+        if unknown:
+            raise CodegenError(f"functions: unknown {unknown}; expected some of {sorted(out)}")
+        out = {k: v for k, v in out.items() if k in options.functions}
+    return out
+
+
+def _renamed(f: ca.Function, name: str) -> ca.Function:
+    """``f`` under another name (an MX wrapper that calls it)."""
+    args = f.mx_in()
+    return ca.Function(name, args, f.call(args), f.name_in(), f.name_out())
+
+
+# ---------------------------------------------------------------- generate, compile
+
+
+def generate(functions: dict[str, ca.Function], directory: Path, name: str = LIBRARY_NAME) -> Path:
+    """Write ``name.c`` and ``name.h`` holding ``functions`` into ``directory``.
+
+    Returns
+    -------
+    pathlib.Path
+        The C file.
+    """
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    cg = ca.CodeGenerator(f"{name}.c", {"with_header": True})
+    for f in functions.values():
+        cg.add(f)
+    try:
+        cg.generate(str(directory) + os.sep)
+    except RuntimeError as exc:
+        raise CodegenError(f"code generation failed: {_first_line(str(exc))}") from None
+    return directory / f"{name}.c"
+
+
+def _first_line(text: str) -> str:
+    lines = [ln.strip() for ln in text.strip().splitlines() if ln.strip()]
+    for ln in lines:
+        if "error" in ln.lower():
+            return ln
+    return lines[-1] if lines else "unknown error"
+
+
+def compile_library(
+    source: Path, library: Path, flags: list[str], compiler: str = "gcc", timeout: float = 1800
+) -> float:
+    """Compile ``source`` into the shared library ``library``; returns the seconds it took.
+
+    Raises
+    ------
+    CodegenError
+        The compiler is missing, or it failed (the first error line is the message).
+    """
+    cc = shutil.which(compiler)
+    if cc is None:
+        raise CodegenError(f"compiler: {compiler!r} not found on PATH (install gcc or set CC)")
+    tmp = library.with_name(f".{library.name}.{os.getpid()}.tmp")
+    cmd = [cc, *flags, str(source), "-o", str(tmp), "-lm"]
+    start = time.perf_counter()
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False)
+    except subprocess.TimeoutExpired:
+        raise CodegenError(f"compile: {compiler} took longer than {timeout:g} s") from None
+    seconds = time.perf_counter() - start
+    if proc.returncode != 0:
+        tmp.unlink(missing_ok=True)
+        raise CodegenError(f"compile: {compiler} failed: {_first_line(proc.stderr)}")
+    os.replace(tmp, library)  # atomic: a concurrent reader never sees half a library
+    return seconds
+
+
+def cache_root() -> Path:
+    """``$PCS_SYM_CACHE`` or ``~/.cache/pcs-sym/codegen`` (``$XDG_CACHE_HOME`` honoured)."""
+    env = os.environ.get("PCS_SYM_CACHE")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "pcs-sym" / "codegen"
+
+
+def _source_digest() -> str:
+    here = Path(__file__).parent
+    h = hashlib.sha256()
+    for name in _SOURCES:
+        h.update((here / name).read_bytes())
+    return h.hexdigest()
+
+
+def _casadi_version() -> str:
+    return str(getattr(ca, "__version__", "unknown"))
+
+
+def _version() -> str:
+    from . import __version__
+
+    return __version__
+
+
+def cache_key(model: PCSModel, options: BuildOptions) -> str:
+    """SHA-256 of the config hash, pcs-sym version, source digest, CasADi version, options."""
+    payload = {
+        "config": config_hash(model.config),
+        "pcs_sym": _version(),
+        "format": CODEGEN_FORMAT,
+        "source": _source_digest(),
+        "casadi": _casadi_version(),
+        "options": options.as_dict(),
+    }
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+
+
+# ---------------------------------------------------------------- the compiled model
+
+
+@dataclass
+class CompiledModel:
+    """A compiled library of one model: loaded externals, paths and build facts.
+
+    The externals are attributes (``cm.fd``, ``cm.M``, …) and ``functions[name]``;
+    ``symbolic[name]`` is the Function each was generated from (built on first use when
+    the library came from the cache).
+    """
+
+    model: PCSModel
+    options: BuildOptions
+    key: str
+    directory: Path
+    library: Path
+    source: Path
+    header: Path
+    functions: dict[str, ca.Function]
+    cached: bool
+    compile_time_s: float
+    generate_time_s: float
+    meta: dict[str, Any] = field(default_factory=dict)
+    _symbolic: dict[str, ca.Function] | None = field(default=None, repr=False)
+
+    def __getattr__(self, name: str) -> Any:
+        functions = self.__dict__.get("functions", {})
+        if name in functions:
+            return functions[name]
+        raise AttributeError(name)
+
+    @cached_property
+    def symbolic(self) -> dict[str, ca.Function]:
+        if self._symbolic is None:
+            self._symbolic = library_functions(self.model, self.options)
+        return self._symbolic
+
+    def with_compiled(self) -> Any:
+        """A view of the model whose M, C, N, G, F, fd, id are the compiled externals."""
+        return _CompiledView(self.model, self.functions)
+
+
+class _CompiledView:
+    def __init__(self, model: PCSModel, functions: dict[str, ca.Function]) -> None:
+        self._model, self._compiled = model, functions
+
+    def __getattr__(self, name: str) -> Any:
+        if name in ("M", "C", "N", "G", "F", "fd", "id") and name in self._compiled:
+            return self._compiled[name]
+        return getattr(self._model, name)
+
+
+def _load(directory: Path, names: list[str]) -> dict[str, ca.Function]:
+    lib = str(directory / f"{LIBRARY_NAME}.so")
+    try:
+        return {name: ca.external(name, lib) for name in names}
+    except RuntimeError as exc:
+        raise CodegenError(f"load: {_first_line(str(exc))}") from None
+
+
+def compile_model(
+    model: PCSModel,
+    options: BuildOptions | None = None,
+    *,
+    cache: Path | str | None = None,
+    force: bool = False,
+) -> CompiledModel:
+    """Generate, compile (or reuse from the cache) and load the C library of ``model``.
+
+    Parameters
+    ----------
+    model : PCSModel
+    options : BuildOptions, optional
+        Optimization level, regressor, structure, batch size (default: ``-O2``, kernels).
+    cache : path, optional
+        Cache root (default :func:`cache_root`); the library lives in ``cache/<key>/``.
+    force : bool
+        Rebuild even when the cache holds the library.
+
+    Returns
+    -------
+    CompiledModel
+
+    Examples
+    --------
+    >>> import numpy as np, pcs_sym
+    >>> from pcs_sym.codegen import compile_model
+    >>> cfg = pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": "planar"})
+    >>> cm = compile_model(pcs_sym.build_model(cfg))  # doctest: +SKIP
+    >>> bool(np.allclose(cm.fd(np.zeros(3), np.zeros(3), np.zeros(3)),
+    ...                  cm.model.fd(np.zeros(3), np.zeros(3), np.zeros(3))))  # doctest: +SKIP
+    True
+    """
+    options = options or BuildOptions()
+    key = cache_key(model, options)
+    directory = (Path(cache) if cache is not None else cache_root()) / key[:24]
+    library = directory / f"{LIBRARY_NAME}.so"
+    meta_path = directory / "meta.json"
+    if not force and library.exists() and meta_path.exists():
+        meta = json.loads(meta_path.read_text())
+        if meta.get("key") == key:
+            return CompiledModel(
+                model=model,
+                options=options,
+                key=key,
+                directory=directory,
+                library=library,
+                source=directory / f"{LIBRARY_NAME}.c",
+                header=directory / f"{LIBRARY_NAME}.h",
+                functions=_load(directory, meta["functions"]),
+                cached=True,
+                compile_time_s=0.0,
+                generate_time_s=0.0,
+                meta=meta,
+            )
+    start = time.perf_counter()
+    functions = library_functions(model, options)
+    source = generate(functions, directory)
+    generate_time = time.perf_counter() - start
+    seconds = compile_library(source, library, options.flags(), options.compiler)
+    meta = {
+        "key": key,
+        "config_hash": config_hash(model.config),
+        "pcs_sym": _version(),
+        "casadi": _casadi_version(),
+        "options": options.as_dict(),
+        "flags": options.flags(),
+        "functions": list(functions),
+        "compile_time_s": seconds,
+        "generate_time_s": generate_time,
+        "source_bytes": source.stat().st_size,
+        "library_bytes": library.stat().st_size,
+        "created": time.strftime("%Y-%m-%d %H:%M:%S"),
+    }
+    meta_path.write_text(json.dumps(meta, indent=1))
+    return CompiledModel(
+        model=model,
+        options=options,
+        key=key,
+        directory=directory,
+        library=library,
+        source=source,
+        header=directory / f"{LIBRARY_NAME}.h",
+        functions=_load(directory, list(functions)),
+        cached=False,
+        compile_time_s=seconds,
+        generate_time_s=generate_time,
+        meta=meta,
+        _symbolic=functions,
+    )
+
+
+def compile_functions(
+    functions: dict[str, ca.Function],
+    directory: Path | str,
+    flags: list[str] | None = None,
+    name: str = LIBRARY_NAME,
+) -> tuple[dict[str, ca.Function], float]:
+    """Generate and compile arbitrary Functions (no cache): (externals, compile seconds)."""
+    directory = Path(directory)
+    source = generate(functions, directory, name)
+    library = directory / f"{name}.so"
+    seconds = compile_library(source, library, flags or BuildOptions().flags())
+    loaded = {k: ca.external(k, str(library)) for k in functions}
+    return loaded, seconds
+
+
+# ---------------------------------------------------------------- verify, benchmark
+
+
+def _random_inputs(f: ca.Function, rng: np.random.Generator, scale: float) -> list[np.ndarray]:
+    args = []
+    for i in range(f.n_in()):
+        shape = f.size_in(i)
+        name = f.name_in(i)
+        amp = scale if name in ("q",) else 1.0
+        args.append(amp * rng.normal(size=shape))
+    return args
+
+
+def verify(
+    cm: CompiledModel, *, samples: int = 3, seed: int = 0, scale: float = 0.3
+) -> dict[str, Any]:
+    """Compare every compiled function with the symbolic ones on seeded random inputs.
+
+    Two references per function, on the same inputs (q ~ ``scale`` · 𝒩(0, 1), the rest
+    𝒩(0, 1)):
+
+    - ``generated``: the CasADi Function the C code was generated from, evaluated by
+      CasADi's virtual machine — what generation and compilation changed;
+    - ``model``: the model's own SX Function (M, C, N, G, F, fd, id, tip_pose, K, V, Y),
+      the flat expression built from the same kernels — a cross-check of the MX skeleton
+      (fd differs by the conditioning of M times rounding, ~1e-14 relative).
+
+    Errors are max |compiled − reference| and that over max |reference|.
+
+    Returns
+    -------
+    dict
+        ``functions`` (name → errors against both references), ``max_abs_error`` and
+        ``max_rel_error`` (against ``generated``), ``model_max_abs_error`` and
+        ``model_max_rel_error``.
+    """
+    rng = np.random.default_rng(seed)
+    model = cm.model
+    report: dict[str, dict[str, float]] = {}
+    for name, ext in cm.functions.items():
+        refs = {"generated": cm.symbolic[name]}
+        if name in model._functions or name == "Y":
+            refs["model"] = getattr(model, name)
+        errs = {k: [0.0, 0.0] for k in refs}
+        for _ in range(samples if ext.n_in() else 1):
+            args = [ca.DM(a) for a in _random_inputs(ext, rng, scale)]
+            got = [np.asarray(x, dtype=float) for x in ext.call(args)]
+            for label, ref in refs.items():
+                for x, y_dm in zip(got, ref.call(args), strict=True):
+                    y = np.asarray(y_dm, dtype=float)
+                    if x.size:
+                        errs[label][0] = max(errs[label][0], float(np.max(np.abs(x - y))))
+                        errs[label][1] = max(errs[label][1], float(np.max(np.abs(y))))
+        entry: dict[str, float] = {}
+        for label, (abs_err, ref_max) in errs.items():
+            prefix = "" if label == "generated" else "model_"
+            entry[f"{prefix}max_abs_error"] = abs_err
+            entry[f"{prefix}max_rel_error"] = abs_err / ref_max if ref_max > 0 else abs_err
+        report[name] = entry
+    model_entries = [r for r in report.values() if "model_max_abs_error" in r]
+    return {
+        "functions": report,
+        "max_abs_error": max(r["max_abs_error"] for r in report.values()),
+        "max_rel_error": max(r["max_rel_error"] for r in report.values()),
+        "model_max_abs_error": max(r["model_max_abs_error"] for r in model_entries),
+        "model_max_rel_error": max(r["model_max_rel_error"] for r in model_entries),
+    }
+
+
+def time_per_call(f: ca.Function, args: list[Any], calls: int = 1000, repeats: int = 5) -> float:
+    """Median seconds per call of ``f`` through ``Function.buffer`` (≈ 0.4 µs overhead).
+
+    The median is over ``repeats`` batches of ``calls`` calls each (per-call average inside
+    a batch), after one warm-up call.
+    """
+    buf, trigger = f.buffer()
+    ins = [np.ascontiguousarray(np.asarray(a, dtype=float).reshape(-1, order="F")) for a in args]
+    outs = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
+    # the typemap takes (buffer) for the stubs' (buffer, size)
+    for i, a in enumerate(ins):
+        buf.set_arg(i, memoryview(a))  # type: ignore[call-arg, arg-type]
+    for i, o in enumerate(outs):
+        buf.set_res(i, memoryview(o))  # type: ignore[call-arg, arg-type]
+    trigger()
+    batches = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(calls):
+            trigger()
+        batches.append((time.perf_counter() - start) / calls)
+    return float(np.median(batches))
+
+
+def _python_call(f: ca.Function, args: list[Any], calls: int) -> float:
+    samples = []
+    for _ in range(calls):
+        start = time.perf_counter()
+        f(*args)
+        samples.append(time.perf_counter() - start)
+    return float(np.median(samples))
+
+
+def benchmark(
+    cm: CompiledModel,
+    names: tuple[str, ...] = ("fd", "M", "C", "id", "G", "jac_fd"),
+    *,
+    budget_s: float = 0.5,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """Per-call µs of each compiled function and of the model's SX Function, same inputs.
+
+    ``compiled`` / ``casadi_python``: median over batches of calls through
+    ``Function.buffer`` (no Python argument conversion); ``python_call``: median of plain
+    ``f(*args)`` calls with NumPy arguments (what a Python loop pays). The reference of
+    ``jac_fd`` is its generating MX Function (the model has no SX Jacobian of fd).
+    Each measurement runs for about ``budget_s`` seconds.
+    """
+    rng = np.random.default_rng(seed)
+    out: dict[str, Any] = {}
+    for name in names:
+        if name not in cm.functions:
+            continue
+        ext = cm.functions[name]
+        ref = getattr(cm.model, name) if name in cm.model._functions else cm.symbolic[name]
+        args = _random_inputs(ext, rng, 0.3)
+        per: dict[str, Any] = {}
+        for label, f in (("compiled", ext), ("casadi_python", ref)):
+            probe = time_per_call(f, args, calls=3, repeats=1)
+            calls = int(np.clip(budget_s / 5 / max(probe, 1e-7), 5, 20000))
+            per[label] = 1e6 * time_per_call(f, args, calls=calls, repeats=5)
+        per["speedup"] = per["casadi_python"] / per["compiled"]
+        per["python_call"] = {
+            "compiled": 1e6 * _python_call(ext, args, 200),
+            "casadi_python": 1e6 * _python_call(ref, args, 50),
+        }
+        out[name] = per
+    return out
+
+
+def batch_throughput(cm: CompiledModel, *, seed: int = 0, repeats: int = 5) -> dict[str, Any]:
+    """Throughput of ``fd_map`` (threads) and ``fd_map_serial`` over one batch of states.
+
+    Returns evaluations per second in total and per thread, for the serial map and the
+    threaded one (``options.threads`` threads), and the single-call time for reference.
+    """
+    rng = np.random.default_rng(seed)
+    n, n_u, batch = cm.model.n, cm.model.n_u, cm.options.batch
+    args = [0.3 * rng.normal(size=(n, batch)), rng.normal(size=(n, batch))]
+    args.append(rng.normal(size=(n_u, batch)))
+    result: dict[str, Any] = {"batch": batch, "threads": cm.options.threads}
+    for label, name, threads in (
+        ("serial", "fd_map_serial", 1),
+        ("threaded", "fd_map", cm.options.threads),
+    ):
+        seconds = time_per_call(cm.functions[name], args, calls=20, repeats=repeats)
+        rate = batch / seconds
+        result[label] = {
+            "threads": threads,
+            "us_per_evaluation": 1e6 / rate,
+            "evaluations_per_s": rate,
+            "evaluations_per_s_per_thread": rate / threads,
+        }
+    result["speedup"] = (
+        result["threaded"]["evaluations_per_s"] / result["serial"]["evaluations_per_s"]
+    )
+    return result
+
+
+# ---------------------------------------------------------------- CLI
+
+
+def instruction_counts(model: PCSModel, functions: dict[str, ca.Function]) -> dict[str, Any]:
+    """SX instructions of fd and M before (direct assembly) and after (recursive), kernels."""
+    direct = build_model(model.config, algorithm="direct")
+    rec = _recursion(model)
+    kernels = {
+        k.name(): int(k.n_instructions())
+        for k in (rec.kernels.dynamics, rec.kernels.rnea, rec.kernels.mass, rec.kernels.coriolis)
+    }
+    return {
+        name: {
+            "before": int(direct._functions[name].n_instructions()),
+            "after": int(model._functions[name].n_instructions()),
+        }
+        for name in ("fd", "M", "C", "id", "G", "N")
+    } | {"kernels": kernels}
+
+
+def register_cli(sub: Any, common: Any) -> dict[str, Any]:
+    """Add ``pcs-sym codegen --out DIR`` (generate, compile, verify, time)."""
+    p = sub.add_parser(
+        "codegen", parents=[common], help="generate, compile, verify and time C dynamics"
+    )
+    p.add_argument("--out", required=True, help="folder for pcs_dynamics.{c,h,so}")
+    p.add_argument("--opt", default="-O2", help="optimization flag (default -O2)")
+    p.add_argument("--native", action="store_true", help="-O3 -march=native instead")
+    p.add_argument("--regressor", action="store_true", help="include Y (large)")
+    p.add_argument("--structure", default="kernels", help="kernels (default) or flat")
+    p.add_argument("--force", action="store_true", help="rebuild even if cached")
+    p.add_argument("--samples", type=int, default=3, help="random inputs per function")
+    p.add_argument("--budget", type=float, default=0.4, help="seconds per timing")
+    p.add_argument("--no-bench", action="store_true", help="skip the timings")
+    return {"codegen": cmd_codegen}
+
+
+def cmd_codegen(args: Any) -> dict[str, Any]:
+    from .cli import _config
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise CodegenError(f"--out: expected a folder, got an existing file {out}")
+    if args.samples < 1:
+        raise CodegenError(f"--samples: expected a positive integer, got {args.samples}")
+    if not args.opt.startswith("-O"):
+        raise CodegenError(f"--opt: expected a flag like -O2, got {args.opt!r}")
+    model = build_model(_config(args))
+    options = BuildOptions(
+        opt=args.opt, native=args.native, regressor=args.regressor, structure=args.structure
+    )
+    cm = compile_model(model, options, force=args.force)
+    out.mkdir(parents=True, exist_ok=True)
+    for path in (cm.source, cm.header, cm.library):
+        shutil.copy2(path, out / path.name)
+    check = verify(cm, samples=args.samples)
+    timing = {} if args.no_bench else benchmark(cm, budget_s=args.budget)
+    return {
+        "library": str((out / cm.library.name).resolve()),
+        "source": str((out / cm.source.name).resolve()),
+        "cached": cm.cached,
+        "cache": str(cm.directory),
+        "compile_time_s": cm.meta.get("compile_time_s", cm.compile_time_s),
+        "compile_time_this_run_s": cm.compile_time_s,
+        "generate_time_s": cm.meta.get("generate_time_s", cm.generate_time_s),
+        "flags": options.flags(),
+        "max_abs_error": check["max_abs_error"],
+        "max_rel_error": check["max_rel_error"],
+        "model_max_abs_error": check["model_max_abs_error"],
+        "model_max_rel_error": check["model_max_rel_error"],
+        "errors": check["functions"],
+        "eval_time_us": timing,
+        "batch": None if args.no_bench else batch_throughput(cm),
+        "n_instructions": instruction_counts(model, cm.functions),
+        "source_bytes": cm.source.stat().st_size,
+        "library_bytes": cm.library.stat().st_size,
+    }
