@@ -84,7 +84,7 @@ def main(argv: list[str]) -> int:
     reset_history()
     tspan = torch.linspace(0.0, steps * h, steps + 1)
     start = time.perf_counter()
-    sol = odeint(rhs, y0, tspan, method="midpoint")
+    sol = odeint(rhs, y0, tspan, method="midpoint") if steps else y0.reshape(1, -1)
     run_s = time.perf_counter() - start
     final = sol[-1].reshape(-1)
     grid: dict[str, Any] = {}

@@ -34,6 +34,7 @@ import platform
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
@@ -212,7 +213,7 @@ def time_per_call(f: Callable[[], Any], calls: int = 100, rounds: int = 5) -> fl
     return float(np.median(per_round))
 
 
-def fit_exponent(sizes: Sequence[float], seconds: Sequence[float]) -> float | None:
+def fit_exponent(sizes: Sequence[float], seconds: Sequence[float | None]) -> float | None:
     """Exponent p of the least-squares fit t = c N^p in log-log coordinates.
 
     Parameters
@@ -274,7 +275,7 @@ def machine_info() -> dict[str, Any]:
         "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
         "os": platform.platform(),
         "python": platform.python_version(),
-        "casadi": casadi.__version__,
+        "casadi": getattr(casadi, "__version__", None),
         "numpy": np.__version__,
         "scipy": scipy.__version__,
         "openblas_coretype": os.environ.get("OPENBLAS_CORETYPE"),
@@ -294,25 +295,48 @@ def _arm_experiment(base: RobotConfig | None) -> tuple[RobotConfig, Any]:
     return experiment_config(exp, base), exp
 
 
-def _pd_loop(model: PCSModel, exp: Any, compiled: bool = False) -> ClosedLoop:
+def _pd_loop(model: PCSModel, exp: Any, compiled: Any = None) -> ClosedLoop:
+    """The b2 law (paper reading) closed around ``model``; ``compiled``: a CompiledModel."""
     from .paper import controller_for
 
     ctrl = controller_for(exp, model, "paper")
-    if compiled:
-        return closed_loop(model, ctrl, compiled=True)  # type: ignore[call-arg]
+    if compiled is not None:
+        return closed_loop(model, ctrl, compiled=compiled)  # type: ignore[call-arg]
     return closed_loop(model, ctrl)
+
+
+def _compile(model: PCSModel, cache: str) -> tuple[Any, dict[str, Any]]:
+    """Generate and compile ``model``'s C library into a fresh cache (a cold build)."""
+    from .codegen import compile_model  # type: ignore[attr-defined]
+
+    start = time.perf_counter()
+    cm = compile_model(model, cache=cache)
+    wall = time.perf_counter() - start
+    facts = {
+        "compile_s": float(getattr(cm, "compile_time_s", wall)),
+        "generate_s": float(getattr(cm, "generate_time_s", 0.0)),
+        "codegen_wall_s": wall,
+    }
+    return cm, facts
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
 
 
 def compiled_support() -> tuple[bool, str]:
     """Whether compiled dynamics can be benchmarked here, and why not.
 
-    Needs :mod:`pcs_sym.codegen`, a C compiler on PATH, and a ``compiled`` option of
-    :func:`pcs_sym.simulate.closed_loop`.
+    Needs :func:`pcs_sym.codegen.compile_model`, a C compiler on PATH, and a ``compiled``
+    option of :func:`pcs_sym.simulate.closed_loop`.
     """
     try:
-        importlib.import_module("pcs_sym.codegen")
+        codegen = importlib.import_module("pcs_sym.codegen")
     except ImportError:
         return False, "pcs_sym.codegen not available (C code generation not built yet)"
+    if not hasattr(codegen, "compile_model"):
+        return False, "pcs_sym.codegen has no compile_model yet"
     if not any(shutil.which(cc) for cc in ("gcc", "cc", "clang")):
         return False, "no C compiler (gcc, cc or clang) on PATH"
     if "compiled" not in inspect.signature(closed_loop).parameters:
@@ -381,11 +405,17 @@ def realtime_cases(
     if not ok:
         cases.append(_skipped(name, f"simulated time ({T:g} s)", why))
         return cases
-    _say(progress, "realtime: BDF with compiled dynamics")
-    start = time.perf_counter()
-    cloop = _pd_loop(model, exp, compiled=True)
-    compile_s = time.perf_counter() - start
-    case = _run_realtime(name, model, cloop, T, "BDF", {"compile_s": compile_s})
+    _say(progress, "realtime: BDF with compiled dynamics (cold build in a fresh cache)")
+    try:
+        with tempfile.TemporaryDirectory(prefix="pcs-sym-bench-") as cache:
+            cm, facts = _compile(model, cache)
+            cloop = _pd_loop(model, exp, compiled=cm)
+            case = _run_realtime(name, model, cloop, T, "BDF", facts)
+    except Exception as exc:  # an optional peer: report, never crash the whole run
+        cases.append(
+            _skipped(name, f"simulated time ({T:g} s)", f"compiled run failed ({_first_line(exc)})")
+        )
+        return cases
     plain = next((c for c in cases if c["name"] == "realtime BDF"), None)
     if plain is not None and plain["seconds"]:
         case["speedup_vs_casadi_vm"] = plain["seconds"] / case["seconds"]
@@ -432,9 +462,16 @@ def _scaling_point(
         "simulate_success": traj.success,
     }
     if compiled:
-        start = time.perf_counter()
-        _pd_loop(model, exp, compiled=True)
-        point["compile_s"] = time.perf_counter() - start
+        try:
+            with tempfile.TemporaryDirectory(prefix="pcs-sym-bench-") as cache:
+                cm, facts = _compile(model, cache)
+                point.update(facts)
+                cfd = cm.fd
+                point["fd_compiled_s"] = time_per_call(
+                    lambda: cfd.call(dm_args), calls=settings.fd_calls
+                )
+        except Exception as exc:  # keep the symbolic numbers of this N
+            point["compile_error"] = _first_line(exc)
     return point
 
 
@@ -450,7 +487,8 @@ def _scaling_plot(points: list[dict[str, Any]], fits: dict[str, float | None], p
         "fd_s": "fd(q, dq, u), one call from NumPy",
         "fd_vm_s": "fd, CasADi VM evaluation (DM arguments)",
         "simulate_s": "simulate (BDF)",
-        "compile_s": "compile (C)",
+        "compile_s": "compile (gcc)",
+        "fd_compiled_s": "fd, compiled C evaluation",
     }
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     N = np.array([p["sections"] for p in points], dtype=float)
@@ -506,7 +544,9 @@ def scaling_cases(
         _say(progress, f"scaling: N = {N}")
         points.append(_scaling_point(N, settings, base, compiled, rng))
     sizes = [p["sections"] for p in points]
-    keys = ["symbolic_s", "fd_s", "fd_vm_s", "simulate_s"] + (["compile_s"] if compiled else [])
+    keys = ["symbolic_s", "fd_s", "fd_vm_s", "simulate_s"]
+    if compiled and all("compile_s" in p for p in points):
+        keys += ["compile_s", "fd_compiled_s"]
     fits = {k: fit_exponent(sizes, [p.get(k) for p in points]) for k in keys}
     plot = _scaling_plot(points, fits, out / "scaling.png") if out is not None else None
     first, last = points[0], points[-1]
@@ -518,6 +558,7 @@ def scaling_cases(
         "fd_vm_s": "scaling: fd evaluation",
         "simulate_s": f"scaling: simulate {settings.scaling_horizon:g} s",
         "compile_s": "scaling: compile",
+        "fd_compiled_s": "scaling: fd compiled evaluation",
     }
     for key in keys:
         cases.append(
@@ -535,8 +576,10 @@ def scaling_cases(
             )
         )
     cases[0]["details"] = points
-    if not compiled:
-        cases.append(_skipped("scaling: compile", baseline, why))
+    if "compile_s" not in keys:
+        errors = [p["compile_error"] for p in points if "compile_error" in p]
+        reason = why if not compiled else f"compile failed ({errors[0] if errors else '?'})"
+        cases.append(_skipped("scaling: compile", baseline, reason))
     return cases
 
 
@@ -544,14 +587,27 @@ def scaling_cases(
 
 
 def elastica_cantilever(
-    L: float, EI: float, P: float, w: float, n: int = 401, tol: float = 1e-10
+    L: float,
+    EI: float,
+    P: float,
+    w: float,
+    *,
+    EA: float = np.inf,
+    GA: float = np.inf,
+    n: int = 401,
+    tol: float = 1e-10,
 ) -> np.ndarray:
-    """Tip (x, y) of the planar elastica of a cantilever under a tip force and its weight.
+    """Tip (x, y) of a planar cantilever under a dead tip force and its weight.
 
-    Both dead loads act along −y: P (N) at the tip, w (N/m) along the rod. The section
-    at s carries the shear force P + w (L − s), so EI θ'' = (P + w (L − s)) cos θ,
-    θ(0) = 0, θ'(L) = 0, x' = cos θ, y' = sin θ (inextensible, unshearable), solved by
-    ``scipy.integrate.solve_bvp`` with continuation in the load (as tests/reference.py).
+    Both loads act along −y: P (N) at the tip, w (N/m) along the rod, so the internal
+    force at s is n = (0, −V), V = P + w (L − s). With θ the section angle, the strains
+    are ε = n·t/EA (stretch) and γ = n·ν/GA (shear), t = (cos θ, sin θ), ν = (−sin θ,
+    cos θ), the centreline r' = (1 + ε) t + γ ν, and the moment balance gives
+    EI θ'' = V x'. θ(0) = 0, θ'(L) = 0, r(0) = 0. With EA = GA = ∞ (the default) this is
+    the elastica (inextensible, unshearable: EI θ'' = V cos θ); with finite EA and GA it
+    is Reissner's planar rod, the continuum model that PCS and PyElastica discretize.
+    Solved by ``scipy.integrate.solve_bvp`` with continuation in the load, as the
+    elastica of tests/reference.py.
 
     Parameters
     ----------
@@ -559,6 +615,8 @@ def elastica_cantilever(
         Length (m) and bending stiffness (N m²).
     P, w : float
         Tip force (N) and load per length (N/m), magnitudes along −y.
+    EA, GA : float, optional
+        Axial and shear stiffness (N); infinite by default.
 
     Returns
     -------
@@ -581,8 +639,12 @@ def elastica_cantilever(
     for lam in np.linspace(0.0, 1.0, steps + 1)[1:]:
 
         def rhs(si: np.ndarray, z: np.ndarray, lam: float = lam) -> np.ndarray:
-            shear = lam * (P + w * (L - si))
-            return np.vstack([z[1], shear * np.cos(z[0]) / EI, np.cos(z[0]), np.sin(z[0])])
+            V = lam * (P + w * (L - si))
+            c, sn = np.cos(z[0]), np.sin(z[0])
+            eps, gam = -V * sn / EA, -V * c / GA
+            dx = (1 + eps) * c - gam * sn
+            dy = (1 + eps) * sn + gam * c
+            return np.vstack([z[1], V * dx / EI, dx, dy])
 
         def bc(ya: np.ndarray, yb: np.ndarray) -> np.ndarray:
             return np.array([ya[0], yb[1], ya[2], ya[3]])
@@ -701,6 +763,15 @@ def _pyelastica_run(
     }
 
 
+def _distribution_version(name: str) -> str | None:
+    from importlib import metadata
+
+    try:
+        return metadata.version(name)
+    except metadata.PackageNotFoundError:
+        return None
+
+
 def _import_pyelastica() -> Any:
     return importlib.import_module("elastica")
 
@@ -749,7 +820,7 @@ def pyelastica_cases(settings: BenchSettings, progress: bool = False) -> list[di
         "pcs_sections": settings.rod_sections,
         "pcs_strain_modes": "planar (kz, ex, ey)",
         "pyelastica_elements": settings.pyelastica_elements,
-        "pyelastica_version": getattr(ea, "__version__", None),
+        "pyelastica_version": _distribution_version("pyelastica"),
     }
     _say(progress, "pyelastica: numba warm-up (not timed)")
     start = time.perf_counter()
@@ -800,6 +871,8 @@ def pyelastica_cases(settings: BenchSettings, progress: bool = False) -> list[di
 
     _say(progress, "pyelastica: statics against the elastica")
     ref = elastica_cantilever(L, rod.EI, rod.tip_force, rod.weight_per_length)
+    EA, GA = rod.youngs_modulus * rod.area, rod.shear_modulus * rod.area
+    cosserat = elastica_cantilever(L, rod.EI, rod.tip_force, rod.weight_per_length, EA=EA, GA=GA)
     start = time.perf_counter()
     st = solve_statics(model)
     static_s = time.perf_counter() - start
@@ -834,6 +907,12 @@ def pyelastica_cases(settings: BenchSettings, progress: bool = False) -> list[di
         pcs_2N_vs_elastica_over_L=float(np.linalg.norm(tip_pcs_2 - ref) / L),
         pyelastica_2n_vs_elastica_over_L=float(np.linalg.norm(tip_rel_2 - ref) / L),
         pyelastica_2n_relax_s=relax_2["wall_s"],
+        reissner_tip=cosserat.tolist(),
+        reissner_vs_elastica_over_L=float(np.linalg.norm(cosserat - ref) / L),
+        pcs_vs_reissner_over_L=float(np.linalg.norm(tip_pcs - cosserat) / L),
+        pcs_2N_vs_reissner_over_L=float(np.linalg.norm(tip_pcs_2 - cosserat) / L),
+        pyelastica_vs_reissner_over_L=float(np.linalg.norm(tip_rel - cosserat) / L),
+        pyelastica_2n_vs_reissner_over_L=float(np.linalg.norm(tip_rel_2 - cosserat) / L),
         deflection_over_L=float(abs(ref[1]) / L),
         **describe,
     )
@@ -867,17 +946,39 @@ def _dcm_location() -> tuple[str | None, str]:
     return str(path), python
 
 
-def _dcm_setting() -> tuple[PCSModel, ClosedLoop]:
-    """pcs-sym on DCM's setting: 4 × 0.2 m, 41 uniform microsolids per piece, no gravity,
+def _dcm_setting(sections: int = 4) -> tuple[PCSModel, ClosedLoop]:
+    """pcs-sym on DCM's setting: sections of 0.2 m, 41 uniform microsolids each, no gravity,
     10 N tip load along base +y, cable-driven PD (cancels F) towards ξ_y = 0.5, Kp 4, Kd 5.5,
     paper reading (the law cancels K q + V q̇, as DCM's closed loop leaves them out)."""
     base = octopus_arm(
-        rod={"quadrature": "uniform", "quadrature_points": 41},
+        rod={
+            "sections": sections,
+            "length": 0.2 * sections,
+            "quadrature": "uniform",
+            "quadrature_points": 41,
+        },
         environment={"gravity": [0.0, 0.0, 0.0]},
     )
     cfg, exp = _arm_experiment(base)
     model = build_model(cfg)
     return model, _pd_loop(model, exp)
+
+
+def _run_dcm_driver(python: str, path: str, spec: dict[str, Any]) -> dict[str, Any]:
+    """Run :mod:`pcs_sym._dcm_driver` with DCM's interpreter; its JSON as a dict."""
+    driver = Path(__file__).with_name("_dcm_driver.py")
+    proc = subprocess.run(
+        [python, str(driver), path, json.dumps(spec)],
+        capture_output=True,
+        text=True,
+        timeout=3600,
+        cwd=path,
+    )
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
+    if proc.returncode != 0 or not lines:
+        tail = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+        raise RuntimeError(f"DCM driver failed: {tail}")
+    return dict(json.loads(lines[-1]))
 
 
 def _midpoint(loop: ClosedLoop, x0: np.ndarray, h: float, steps: int) -> tuple[np.ndarray, float]:
@@ -922,19 +1023,11 @@ def dcm_cases(
         "grid_steps": settings.dcm_grid_steps,
     }
     _say(progress, f"dcm: one RHS and {steps} midpoint steps of the paper's code")
-    driver = Path(__file__).with_name("_dcm_driver.py")
-    proc = subprocess.run(
-        [python, str(driver), path, json.dumps(spec)],
-        capture_output=True,
-        text=True,
-        timeout=3600,
-        cwd=path,
-    )
-    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
-    if proc.returncode != 0 or not lines:
-        tail = (proc.stderr.strip().splitlines() or ["no output"])[-1]
-        return [_skipped("dcm: rhs", "DCM (PyTorch)", f"DCM driver failed: {tail}")]
-    dcm = json.loads(lines[-1])
+    try:
+        dcm = _run_dcm_driver(python, path, spec)
+        one = _run_dcm_driver(python, path, {**spec, "sections": 1, "steps": 0, "grid_steps": 0})
+    except RuntimeError as exc:
+        return [_skipped("dcm: rhs", "DCM (PyTorch)", str(exc))]
 
     _say(progress, "dcm: pcs-sym on the same setting")
     start = time.perf_counter()
@@ -949,6 +1042,9 @@ def dcm_cases(
     xdot = np.asarray(f(0.0, x0)).ravel()
     dcm_xdot = np.asarray(dcm["rhs_at_rest"], dtype=float)
     rhs_gap = float(np.linalg.norm(dcm_xdot - xdot) / np.linalg.norm(xdot))
+    _, loop_1 = _dcm_setting(1)
+    xdot_1 = np.asarray(loop_1.f(0.0, np.zeros(loop_1.nx))).ravel()
+    gap_1 = np.linalg.norm(np.asarray(one["rhs_at_rest"]) - xdot_1) / np.linalg.norm(xdot_1)
     rhs = _case(
         "dcm: rhs",
         rhs_s,
@@ -962,6 +1058,8 @@ def dcm_cases(
         dcm_threads=dcm["threads"],
         pcs_build_s=build_s,
         rhs_at_rest_relative_difference=rhs_gap,
+        rhs_at_rest_relative_difference_1_section=float(gap_1),
+        dcm_rhs_seconds_1_section=one["rhs_seconds"],
     )
 
     t_end = steps * h
@@ -1160,10 +1258,12 @@ def markdown_report(result: dict[str, Any]) -> str:
             )
         elif c["name"] == "pyelastica: statics":
             note = (
-                f"‖tip − elastica‖/L: pcs-sym {_g(c['pcs_vs_elastica_over_L'], '.1e')} "
-                f"({_g(c['pcs_2N_vs_elastica_over_L'], '.1e')} with 2N), PyElastica "
-                f"{_g(c['pyelastica_vs_elastica_over_L'], '.1e')} "
-                f"({_g(c['pyelastica_2n_vs_elastica_over_L'], '.1e')} with 2n)"
+                f"‖tip − elastica‖/L: pcs-sym {_g(c['pcs_vs_elastica_over_L'], '.1e')}, "
+                f"PyElastica {_g(c['pyelastica_vs_elastica_over_L'], '.1e')}; "
+                f"‖tip − Reissner‖/L: pcs-sym {_g(c['pcs_vs_reissner_over_L'], '.1e')} "
+                f"({_g(c['pcs_2N_vs_reissner_over_L'], '.1e')} with 2N), PyElastica "
+                f"{_g(c['pyelastica_vs_reissner_over_L'], '.1e')} "
+                f"({_g(c['pyelastica_2n_vs_reissner_over_L'], '.1e')} with 2n)"
             )
         elif c["name"] == "dcm: rhs":
             note = (
@@ -1187,9 +1287,9 @@ def markdown_report(result: dict[str, Any]) -> str:
             "",
             "| N | n | build (s) | closed loop + Jacobian (s) | fd per call (ms) | "
             "fd evaluation (ms) | fd instructions | simulate (s) | RHS |"
-            + (" compile (s) |" if "compile_s" in details[0] else ""),
+            + (" compile (s) | fd compiled (ms) |" if "compile_s" in details[0] else ""),
             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
-            + ("---:|" if "compile_s" in details[0] else ""),
+            + ("---:|---:|" if "compile_s" in details[0] else ""),
         ]
         for p in details:
             row = (
@@ -1198,8 +1298,9 @@ def markdown_report(result: dict[str, Any]) -> str:
                 f"{_g(1e3 * p['fd_vm_s'])} | {p['fd_instructions']} | "
                 f"{_g(p['simulate_s'])} | {p['simulate_rhs']} |"
             )
-            if "compile_s" in p:
-                row += f" {_g(p['compile_s'])} |"
+            if "compile_s" in details[0]:
+                fdc = p.get("fd_compiled_s")
+                row += f" {_g(p.get('compile_s'))} | {_g(1e3 * fdc if fdc else None)} |"
             lines.append(row)
     return "\n".join(lines) + "\n"
 

@@ -146,3 +146,10 @@ def test_pyelastica_case_runs_when_installed():
         _check_case(case)
     assert dynamics["pcs_success"] and np.isfinite(dynamics["tip_gap_max_over_L"])
     assert statics["pcs_converged"] and np.isfinite(statics["pcs_vs_elastica_over_L"])
+
+
+def test_reissner_cantilever_small_load_is_timoshenko():
+    """Extensible, shearable rod under a small tip load: P L³/(3 EI) + P L/(GA)."""
+    L, EI, GA, P = 1.0, 1.0, 50.0, 1e-3
+    tip = bench.elastica_cantilever(L, EI, P, 0.0, EA=1e9, GA=GA)
+    assert tip[1] == pytest.approx(-(P * L**3 / (3 * EI) + P * L / GA), rel=1e-6)
