@@ -81,9 +81,12 @@ class BuildOptions:
 
     ``opt`` is the optimization flag (``-O2`` by default); ``native`` adds
     ``-O3 -march=native`` (machine-specific code, fused multiply-adds); ``regressor``
-    includes Y (large: the regressor is taken from the direct assembly); ``structure`` is
+    includes Y (by the recursion, :meth:`pcs_sym.recursive.Recursion.regressor`);
+    ``structure`` is
     ``"kernels"`` (MX skeleton calling per-section SX kernels) or ``"flat"`` (the model's
-    own flat SX Functions for M, C, N, G, F, fd, id); ``batch`` and ``threads`` size
+    own flat SX Functions for M, C, N, G, F, fd, id); ``granularity`` (``"hybrid"``,
+    ``"point"``, ``"section"``, :class:`pcs_sym.recursive.Recursion`) trades code size
+    for speed; ``batch`` and ``threads`` size
     ``fd_map``; ``functions`` restricts the library to a subset of the names (dependencies
     such as ``fd`` for ``fd_map`` are generated anyway).
     """
@@ -92,8 +95,8 @@ class BuildOptions:
     native: bool = False
     regressor: bool = False
     structure: str = "kernels"
-    granularity: str = "point"
-    batch: int = 64
+    granularity: str = "hybrid"
+    batch: int = 256
     threads: int = 2
     compiler: str = "gcc"
     functions: tuple[str, ...] | None = None
@@ -153,6 +156,7 @@ def library_functions(
     if options.structure not in ("kernels", "flat"):
         raise CodegenError(f"structure: expected 'kernels' or 'flat', got {options.structure!r}")
     rec = _recursion(model, options.granularity)
+    rec_jac = _recursion(model, "point")  # reverse sweeps through point kernels: small code
     n, n_u = model.n, model.n_u
     q, dq, u, ddq = (ca.MX.sym(s, k) for s, k in (("q", n), ("dq", n), ("u", n_u), ("ddq", n)))
     K, V = ca.DM(model.K_matrix), ca.DM(model.V_matrix)
@@ -188,7 +192,7 @@ def library_functions(
 
     # Jacobian of fd (CasADi's naming: jac_fd(q, dq, u, out_ddq) → jac_ddq_q, …)
     qs, dqs, accs, us = (ca.MX.sym(s, k) for s, k in (("q", n), ("dq", n), ("a", n), ("u", n_u)))
-    residual = rec.rnea(qs, dqs, accs)["tau"] + ca.mtimes(K, qs) + ca.mtimes(V, dqs)
+    residual = rec_jac.rnea(qs, dqs, accs)["tau"] + ca.mtimes(K, qs) + ca.mtimes(V, dqs)
     if n_u:
         residual = residual - ca.mtimes(model.B(qs), us)
     r_fn = ca.Function(
@@ -212,8 +216,11 @@ def library_functions(
     out["fd_map"] = _renamed(fd.map(options.batch, "thread", options.threads), "fd_map")
     out["fd_map_serial"] = _renamed(fd.map(options.batch, "serial"), "fd_map_serial")
     if options.regressor:
-        Y = model.Y
-        out["Y"] = ca.Function("Y", Y.sx_in(), Y.call(Y.sx_in()), Y.name_in(), Y.name_out())
+        if model.config.rod.quadrature == "gauss":  # the recursion gives the same Y
+            add("Y", [q, dq, ddq], ["q", "dq", "ddq"], [rec.regressor(q, dq, ddq)], ["Y"])
+        else:  # endpoint rules: the direct assembly's (boundary nodes, see Recursion)
+            Y = model.Y
+            out["Y"] = ca.Function("Y", Y.sx_in(), Y.call(Y.sx_in()), Y.name_in(), Y.name_out())
     if options.functions is not None:
         unknown = sorted(set(options.functions) - set(out))
         if unknown:

@@ -137,6 +137,13 @@ def _composite_terms(lp: LocalPoint, X: Any, Y: Any) -> tuple[Any, Any, Any, Any
     )
 
 
+#: Section Functions expanded into one SX kernel under ``granularity="hybrid"``: the ones
+#: on the forward-dynamics path (faster in C); the Coriolis matrix stays point-level.
+_EXPANDED_IN_HYBRID = frozenset(
+    {"pcs_rnea", "pcs_dynamics", "pcs_mass", "pcs_gravity", "pcs_drag", "pcs_regressor"}
+)
+
+
 def _split4(P: Any, m: int) -> list[Any]:
     """The four 6 × m blocks of a 6 × 4m matrix."""
     return [P[:, j * m : (j + 1) * m] for j in range(4)]
@@ -168,8 +175,10 @@ class SectionKernels:
     def __init__(
         self, B: np.ndarray, quadrature: str, points: int, granularity: str = "point"
     ) -> None:
-        if granularity not in ("point", "section"):
-            raise ValueError(f"granularity: expected 'point' or 'section', got {granularity!r}")
+        if granularity not in ("point", "section", "hybrid"):
+            raise ValueError(
+                f"granularity: expected 'point', 'section' or 'hybrid', got {granularity!r}"
+            )
         self.granularity = granularity
         self.B = np.asarray(B, dtype=float)
         self.m = self.B.shape[1]
@@ -388,7 +397,9 @@ class SectionKernels:
     ) -> ca.Function:
         """A section Function: MX calling point kernels, or (``section``) expanded to SX."""
         f = ca.Function(name, ins, outs, in_names, out_names)
-        if self.granularity == "section":
+        if self.granularity == "section" or (
+            self.granularity == "hybrid" and name in _EXPANDED_IN_HYBRID
+        ):
             f = f.expand(name, self.opts)
         return f
 
@@ -516,6 +527,67 @@ class SectionKernels:
             + ["eta_E"],
         )
 
+    @cached_property
+    def point_regressor(self) -> ca.Function:
+        """One point's wrench columns ∂f/∂Θ: inertia (6), weight, C_d, C_ax → (Sᵀ F, Pᵀ F)."""
+        ins, names, lp = self._point_symbols("rates")
+        sym = ca.SX.sym
+        eta0, eta_dot0, ddq, a0 = (
+            sym("eta0", 6),
+            sym("eta_dot0", 6),
+            sym("ddq", self.m),
+            sym("a0", 3),
+        )
+        w, drag_scale = sym("w"), sym("drag_scale", 2)
+        eta, eta_dot = _point_state(lp, eta0, eta_dot0, ddq)
+        coad = lie.coad(eta)
+        cols = []
+        for c in range(6):  # ∂/∂θ_c of w (𝕄 η̇ + ad*_η 𝕄 η), 𝕄 = diag(θ)
+            e_c = ca.DM.eye(6)[:, c]
+            cols.append(w * (e_c * eta_dot[c] + eta[c] * ca.mtimes(coad, e_c)))
+        cols.append(-w * ca.vertcat(0, 0, 0, ca.mtimes(lp.R.T, a0)))  # −G per unit weight
+        v = eta[3:6]
+        vn = safe_norm(v[1:3])
+        cols.append(w * drag_scale[0] * vn * ca.vertcat(0, 0, 0, 0, v[1], v[2]))
+        cols.append(w * drag_scale[1] * ca.vertcat(0, 0, 0, safe_norm(v[0]) * v[0], 0, 0))
+        F = ca.horzcat(*cols)
+        moved = ca.horzcat(*[_adinv_T_wrench(lp.R, lp.t, F[:, j]) for j in range(F.shape[1])])
+        return ca.Function(
+            "pcs_point_regressor",
+            [*ins, eta0, eta_dot0, ddq, a0, w, drag_scale],
+            [ca.mtimes(lp.S.T, F), moved],
+            [*names, "eta0", "eta_dot0", "ddq", "a0", "w", "drag_scale"],
+            ["SF", "PF"],
+            self.opts,
+        )
+
+    @cached_property
+    def regressor(self) -> ca.Function:
+        """The section's Σ Sᵀ F, Σ Pᵀ F of :attr:`point_regressor` and its end state."""
+        q, dq, ell = self._mx()
+        sym = ca.MX.sym
+        ddq = sym("ddq", self.m)
+        eta0, eta_dot0, a0, drag_scale = (
+            sym("eta0", 6),
+            sym("eta_dot0", 6),
+            sym("a0", 3),
+            sym("drag_scale", 2),
+        )
+        quad, end = self._section_kinematics(q, dq, ell, "rates")
+        w = ell * ca.DM(self.weights).T
+        SF, PF = self._reduced(self.point_regressor, 2)(
+            *quad, eta0, eta_dot0, ddq, a0, w, drag_scale
+        )
+        eta_E, eta_dot_E = self.point_state(*end, eta0, eta_dot0, ddq)
+        R_E, t_E, S_E = end[0], end[1], end[2]
+        return self._finish(
+            "pcs_regressor",
+            [q, dq, ddq, eta0, eta_dot0, a0, ell, drag_scale],
+            [SF, PF, eta_E, eta_dot_E, ca.mtimes(R_E.T, a0), R_E, t_E, S_E],
+            ["q", "dq", "ddq", "eta0", "eta_dot0", "a0", "ell", "drag_scale"],
+            ["SF", "PF", "eta_E", "eta_dot_E", "a_E", "R_E", "t_E", "S_E"],
+        )
+
     # ---------------------------------------------------------------- end bodies (SX)
 
     @cached_property
@@ -633,7 +705,8 @@ class Recursion:
         The parameter vector Θ (numbers) of :func:`pcs_sym.dynamics.theta_layout`.
     granularity : str
         ``"point"``: section Functions are MX calling point kernels (smallest code);
-        ``"section"``: each section Function expanded into one SX kernel.
+        ``"section"``: each section Function expanded into one SX kernel (fastest);
+        ``"hybrid"``: expanded on the forward-dynamics path, point-level elsewhere.
     """
 
     def __init__(
@@ -799,16 +872,20 @@ class Recursion:
         return -self._backward(outs, None, terms), U_load
 
     def _backward(
-        self, outs: list[dict[str, Any]], tau_key: str | None, terms: dict[int, Any]
+        self,
+        outs: list[dict[str, Any]],
+        tau_key: str | None,
+        terms: dict[int, Any],
+        cols: int = 1,
     ) -> Any:
         """The backward pass: τ_l = τ_l^loc + S_Eᵀ W_l, W_{l−1} = W_l^loc + P_Eᵀ W_l."""
-        back = self.kernels.force_back(1)
+        back = self.kernels.force_back(cols)
         parts: list[Any] = [None] * self.N
         W: Any = None
         for i in range(self.N - 1, -1, -1):
             o = outs[i]
-            tau_i = o[tau_key] if tau_key else self._zeros(o["S_E"], self.kernels.m)
-            W_i = o["W"] if tau_key else self._zeros(o["S_E"], 6)
+            tau_i = o[tau_key] if tau_key else self._zeros(o["S_E"], self.kernels.m, cols)
+            W_i = o["W"] if tau_key else self._zeros(o["S_E"], 6, cols)
             if W is not None:
                 SW, PW = back(o["R_E"], o["t_E"], o["S_E"], W)
                 tau_i, W_i = tau_i + SW, W_i + PW
@@ -927,6 +1004,82 @@ class Recursion:
             p = p + ca.mtimes(R, local[i]["t_E"])
             R = ca.mtimes(R, local[i]["R_E"])
         return ca.vertcat(*rows)
+
+    def regressor(self, q: Any, dq: Any, ddq: Any) -> Any:
+        """Y(q, q̇, q̈) = ∂τ/∂Θ (n × (19 N + 2)) in the layout of ``theta_layout``.
+
+        Inertia and weight columns of section l: the section's wrench columns moved towards
+        the base; stiffness and viscosity: ℓ_l B_lᵀ diag(B_l q_l) and diag(B_l q̇_l);
+        drag: one backward pass over all sections. With Gauss quadrature this is the
+        direct assembly's regressor; endpoint rules (``uniform``) attribute a boundary
+        node to the section it starts rather than the one it ends (equal Y Θ).
+        """
+        k = self.kernels.regressor
+        m, N = self.kernels.m, self.N
+        rod = self.cfg.rod
+        rho_f = self.cfg.environment.fluid_density
+        scale = ca.DM([rho_f * rod.radius, rho_f * np.pi * rod.radius])
+        zero6 = self._zeros(q, 6)
+        eta0, eta_dot0, a0 = zero6, zero6, ca.DM(self.gravity)
+        outs = []
+        for i in range(N):
+            o = k.call(
+                {
+                    "q": self._part(q, i),
+                    "dq": self._part(dq, i),
+                    "ddq": self._part(ddq, i),
+                    "eta0": eta0,
+                    "eta_dot0": eta_dot0,
+                    "a0": a0,
+                    "ell": self.lengths[i],
+                    "drag_scale": scale,
+                }
+            )
+            outs.append(o)
+            eta0, eta_dot0, a0 = o["eta_E"], o["eta_dot_E"], o["a_E"]
+        back = self.kernels.force_back(7)
+        rows: list[list[Any]] = [[self._zeros(q, m, 19) for _ in range(N)] for _ in range(N)]
+        for i in range(N):
+            SF, PF = outs[i]["SF"], outs[i]["PF"]
+            inertia_cols = [*range(6), 18]
+            blk = SF[:, :7]
+            W = PF[:, :7]
+            rows[i][i] = self._place(q, blk, inertia_cols, 19)
+            for a in range(i - 1, -1, -1):
+                e = outs[a]
+                SW, W = back(e["R_E"], e["t_E"], e["S_E"], W)
+                rows[a][i] = self._place(q, SW, inertia_cols, 19)
+            B = ca.DM(self.basis.B[i])
+            ell = self.lengths[i]
+            stiff = ell * ca.mtimes(B.T, ca.diag(ca.mtimes(B, self._part(q, i))))
+            visc = ell * ca.mtimes(B.T, ca.diag(ca.mtimes(B, self._part(dq, i))))
+            rows[i][i] = rows[i][i] + self._place(q, ca.horzcat(stiff, visc), range(6, 18), 19)
+        drag = self._backward(
+            [
+                {"tau": o["SF"][:, 7:9], "W": o["PF"][:, 7:9]}
+                | {"R_E": o["R_E"], "t_E": o["t_E"], "S_E": o["S_E"]}
+                for o in outs
+            ],
+            "tau",
+            {},
+            cols=2,
+        )
+        Y = ca.vertcat(*[ca.horzcat(*row) for row in rows])
+        return ca.horzcat(Y, drag)
+
+    @staticmethod
+    def _place(like: Any, block: Any, cols: Any, width: int) -> Any:
+        """``block`` in the columns ``cols`` of a zero matrix with ``width`` columns."""
+        cols = list(cols)
+        pieces = []
+        j = 0
+        for c in range(width):
+            if j < len(cols) and cols[j] == c:
+                pieces.append(block[:, j])
+                j += 1
+            else:
+                pieces.append((ca.MX if isinstance(like, ca.MX) else ca.SX)(block.shape[0], 1))
+        return ca.horzcat(*pieces)
 
     def coriolis(self, q: Any, dq: Any, *, skew: bool = True) -> Any:
         """C̄ (``skew``) or the paper's C₁+C₂ by the composite assembly."""

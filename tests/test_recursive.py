@@ -91,3 +91,21 @@ def test_flat_model_is_the_kernels_inlined(planar2):
 def test_unknown_algorithm_is_refused():
     with pytest.raises(ValueError, match="algorithm"):
         pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 1}), algorithm="fast")
+
+
+@pytest.mark.parametrize("case", ["arm", "unequal", "wet-loads", "uniform"])
+def test_recursive_regressor_equals_the_direct_one(case):
+    from pcs_sym.recursive import Recursion
+
+    cfg = CASES[case]()
+    model = pcs_sym.build_model(cfg)
+    rec = Recursion(cfg, model.basis, model.theta_nominal)
+    q, dq, ddq = (ca.SX.sym(s, model.n) for s in ("q", "dq", "ddq"))
+    Y = ca.Function("Y", [q, dq, ddq], [rec.regressor(q, dq, ddq)])
+    rng = np.random.default_rng(11)
+    x = [0.3 * rng.normal(size=model.n), rng.normal(size=model.n), rng.normal(size=model.n)]
+    Y_fast, Y_ref = np.asarray(Y(*x)), np.asarray(model.Y(*x))
+    theta = model.theta_nominal
+    assert rel(Y_fast @ theta, Y_ref @ theta) <= 1e-12
+    if cfg.rod.quadrature == "gauss":
+        assert rel(Y_fast, Y_ref) <= 1e-12
