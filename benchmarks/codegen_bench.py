@@ -139,7 +139,8 @@ def markdown(rows: list[dict], old: dict | None, meta: dict) -> str:
             f"| {i['fd']} / {i['M']} / {i['Y']} | {r['source_kb']:.0f} | {r['compile_s']:.1f} "
             f"| {r['build_s']:.1f} |"
         )
-    lines += ["", "Batched fd (`fd_map`, 64 states per call):", ""]
+    batch = rows[0]["batch"]["batch"] if rows else 0
+    lines += ["", f"Batched fd (`fd_map`, {batch} states per call):", ""]
     lines += ["| N | serial (µs/eval) | 2 threads (µs/eval) | per thread (evals/s) | speedup |"]
     lines += ["|---:|---:|---:|---:|---:|"]
     for r in rows:

@@ -674,20 +674,26 @@ def batch_throughput(cm: CompiledModel, *, seed: int = 0, repeats: int = 5) -> d
 
 
 def instruction_counts(model: PCSModel, functions: dict[str, ca.Function]) -> dict[str, Any]:
-    """SX instructions of fd and M before (direct assembly) and after (recursive), kernels."""
+    """SX instructions before (direct assembly) and after (recursive) and of the kernels.
+
+    ``before``/``after``: the model's flat SX Functions built with ``algorithm="direct"``
+    and with the default recursion; ``kernels``: the SX kernels the C file holds (section
+    kernels of the forward-dynamics path and the point kernels of the Coriolis matrix and
+    of the Jacobian's reverse sweeps).
+    """
     direct = build_model(model.config, algorithm="direct")
-    rec = _recursion(model)
-    kernels = {
-        k.name(): int(k.n_instructions())
-        for k in (rec.kernels.dynamics, rec.kernels.rnea, rec.kernels.mass, rec.kernels.coriolis)
-    }
-    return {
+    k = _recursion(model, "hybrid").kernels
+    sx = [k.dynamics, k.rnea, k.mass, k.gravity, k.pre("full"), k.kin("full")]
+    sx += [k.point_coriolis, k.pre("rates"), k.kin("rates"), k.point_rnea, k.coriolis_end]
+    counts: dict[str, Any] = {
         name: {
             "before": int(direct._functions[name].n_instructions()),
             "after": int(model._functions[name].n_instructions()),
         }
         for name in ("fd", "M", "C", "id", "G", "N")
-    } | {"kernels": kernels}
+    }
+    counts["kernels"] = {f.name(): int(f.n_instructions()) for f in sx}
+    return counts
 
 
 def register_cli(sub: Any, common: Any) -> dict[str, Any]:
