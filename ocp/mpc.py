@@ -1,0 +1,461 @@
+"""Receding-horizon control: the MPC law, the simulated plant, and the sampled-data loop.
+
+Every sample the controller measures x = (q, q̇), solves the OCP from there (warm-started
+from the previous plan shifted by one interval, multipliers too), and applies the first
+input until the next sample. The plant is the full PCS model integrated by
+:func:`pcs_sym.simulate` (BDF with the exact Jacobian) with the input held (zero-order
+hold) — optionally a *different* model than the controller's (``model mismatch``, e.g. a
+10 % stiffer rod).
+
+A step whose solver does not report success is never applied as if it had: its status
+is recorded, and the controller falls back to the last successful plan (its input for the
+current time, held at the last one once the plan runs out). Solve times are measured per
+step; :attr:`ClosedLoopRun.solve_time_ms` summarizes them.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from pcs_sym.dynamics import PCSModel
+from pcs_sym.simulate import closed_loop, simulate
+
+from .problem import OCP
+from .solve import OCPSolution, OCPSolver
+from .transcription import transcribe
+
+__all__ = [
+    "HeldInput",
+    "Plant",
+    "StepInfo",
+    "ClosedLoopRun",
+    "MPCController",
+    "run_sampled",
+    "run_mpc",
+]
+
+#: A reference: t ↦ (q_ref, p_ref, u_ref), or None for the OCP's own default.
+ReferenceFn = Callable[[float], np.ndarray]
+
+
+class HeldInput:
+    """A "controller" for :func:`pcs_sym.closed_loop` whose input is its own state: u = z, ż = 0.
+
+    Simulating with x0 = (q, q̇, u) holds u over the run: one closed-loop Function serves
+    every sample of a sampled-data loop.
+    """
+
+    name = "zero-order hold"
+
+    def __init__(self, n_u: int) -> None:
+        self.n_z = int(n_u)
+
+    def expressions(self, model: PCSModel, t: Any, q: Any, dq: Any, z: Any) -> tuple[Any, Any]:
+        return z, ca.SX.zeros(self.n_z)
+
+
+class Plant:
+    """The simulated arm: :func:`pcs_sym.simulate` over one sample with the input held.
+
+    Parameters
+    ----------
+    model : PCSModel
+        The true arm (may differ from the controller's model).
+    method : str
+        Integrator of :func:`pcs_sym.simulate` (default BDF with the exact Jacobian).
+    rtol, atol : float
+        Integrator tolerances.
+    """
+
+    def __init__(
+        self, model: PCSModel, method: str = "BDF", rtol: float = 1e-7, atol: float = 1e-9
+    ) -> None:
+        self.model = model
+        self.method = method
+        self.rtol, self.atol = rtol, atol
+        self.loop = closed_loop(model, HeldInput(model.n_u))
+        self.n_rhs = 0
+
+    def step(self, x: np.ndarray, u: np.ndarray, dt: float, outputs: int = 1):
+        """Integrate from state x (2n,) over dt with input u held.
+
+        Returns
+        -------
+        t : ndarray
+            Output times in (0, dt] (``outputs`` of them, uniform).
+        X : ndarray
+            States (outputs, 2n) at those times.
+        ok : bool
+        message : str
+        """
+        n = self.model.n
+        x_aug = np.concatenate([np.asarray(x, dtype=float), np.asarray(u, dtype=float)])
+        tr = simulate(
+            self.loop,
+            dt,
+            x_aug,
+            method=self.method,
+            rtol=self.rtol,
+            atol=self.atol,
+            dt_out=dt / outputs,
+        )
+        self.n_rhs += tr.n_rhs
+        X = np.hstack([tr.q, tr.dq])[1:]
+        t = tr.t[1:]
+        ok = tr.success and len(t) == outputs and np.all(np.isfinite(X))
+        if not ok and len(t) == 0:
+            t, X = np.array([0.0]), np.asarray(x, dtype=float).reshape(1, 2 * n)
+        return t, X, bool(ok), tr.message
+
+
+@dataclass
+class StepInfo:
+    """One sample of a sampled-data law: what was applied and how it was computed."""
+
+    t: float
+    u: np.ndarray
+    u_planned: np.ndarray
+    status: str
+    success: bool
+    fallback: bool
+    solve_time_s: float
+    iterations: int = 0
+    violation: float = 0.0
+    message: str = ""
+    extras: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class ClosedLoopRun:
+    """A sampled-data closed-loop run: fine plant samples and one record per control sample."""
+
+    name: str
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    u: np.ndarray
+    tip_position: np.ndarray
+    steps: list[StepInfo]
+    sample_time: float
+    u_min: np.ndarray
+    u_max: np.ndarray
+    success: bool
+    message: str
+    wall_time_s: float
+    extras: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def solve_times_s(self) -> np.ndarray:
+        return np.array([s.solve_time_s for s in self.steps])
+
+    @property
+    def solve_time_ms(self) -> dict[str, float]:
+        """Median and max per-step compute time (ms)."""
+        st = 1e3 * self.solve_times_s
+        if not len(st):
+            return {"median": float("nan"), "max": float("nan")}
+        return {"median": float(np.median(st)), "max": float(np.max(st))}
+
+    @property
+    def failed_steps(self) -> int:
+        return int(sum(not s.success for s in self.steps))
+
+    @property
+    def statuses(self) -> dict[str, int]:
+        out: dict[str, int] = {}
+        for s in self.steps:
+            out[s.status] = out.get(s.status, 0) + 1
+        return out
+
+    @property
+    def input_violation(self) -> float:
+        """Largest bound violation of the inputs the law asked for (before any projection)."""
+        v = [
+            float(np.max(np.maximum(self.u_min - s.u_planned, s.u_planned - self.u_max)))
+            for s in self.steps
+        ]
+        return max(0.0, *v) if v else 0.0
+
+
+class MPCController:
+    """Nonlinear MPC of an :class:`OCP` (a sampled-data law for :func:`run_sampled`).
+
+    Parameters
+    ----------
+    problem : OCP
+        Prediction model, horizon, sample time, costs and bounds.
+    method : str
+        Transcription: "collocation" (default) or "multiple_shooting".
+    solver : str
+        Per-step solver: "rti" (real-time iteration, default), "ipopt" or "fatrop".
+    degree, elements, rk4_steps : int
+        Transcription options (:func:`ocp.transcribe`).
+    qpsol : str
+        QP solver of the real-time iteration.
+    initial_solver : str
+        Solver of the first, converged solve made by :meth:`reset` (default "ipopt").
+    reference : callable, optional
+        t ↦ stage reference (q_ref, p_ref, u_ref) (``OCP.reference``); evaluated at
+        t, t + h, …, t + N h each step. Default: the OCP's zero reference.
+    """
+
+    def __init__(
+        self,
+        problem: OCP,
+        *,
+        method: str = "collocation",
+        solver: str = "rti",
+        degree: int = 2,
+        elements: int = 1,
+        rk4_steps: int | None = None,
+        qpsol: str | None = None,
+        initial_solver: str = "ipopt",
+        reference: ReferenceFn | None = None,
+        max_iter: int = 100,
+    ) -> None:
+        self.problem = problem
+        start = time.perf_counter()
+        self.tr = transcribe(problem, method, degree=degree, elements=elements, rk4_steps=rk4_steps)
+        self.solver = OCPSolver(self.tr, solver, qpsol=qpsol, warm_start=True, max_iter=max_iter)
+        self.initial = (
+            self.solver
+            if solver == initial_solver
+            else OCPSolver(self.tr, initial_solver, max_iter=max(max_iter, 200))
+        )
+        self.build_time_s = time.perf_counter() - start
+        self.reference = reference
+        self.name = f"MPC ({solver}, {method})"
+        self.plan: OCPSolution | None = None
+        self._plan_age = 0
+        self._guess: np.ndarray | None = None
+        self._lam: np.ndarray | None = None
+        self._lam_w: np.ndarray | None = None
+        self.initial_solution: OCPSolution | None = None
+
+    def references(self, t: float) -> np.ndarray:
+        """Stage references (N+1, n_ref) for the horizon starting at t."""
+        pr = self.problem
+        if self.reference is None:
+            return np.tile(pr.reference(), (pr.horizon + 1, 1))
+        h = pr.sample_time
+        return np.vstack([self.reference(t + k * h) for k in range(pr.horizon + 1)])
+
+    def reset(self, x0: Any, t0: float = 0.0, u_guess: Any = None) -> OCPSolution:
+        """Solve the first OCP to convergence (before the loop starts) and keep it as the plan.
+
+        Parameters
+        ----------
+        x0 : array_like
+            Initial state.
+        t0 : float
+            Initial time (for the reference).
+        u_guess : array_like, optional
+            Input of the cold initial guess (default: the reference input).
+
+        Returns
+        -------
+        OCPSolution
+            The initial solve (its status says whether the plan is usable).
+        """
+        refs = self.references(t0)
+        pr = self.problem
+        if u_guess is None:
+            u_guess = refs[0, pr.n + 3 :]
+        guess = self.tr.initial_guess(x0, u_guess)
+        sol = self.initial.solve(x0, refs, guess)
+        self.initial_solution = sol
+        self.plan = sol if sol.success else None
+        self._plan_age = -1  # the plan starts at t0, the time of the first step
+        # The first step is taken at the same time and state: warm start from the
+        # converged plan itself (not shifted), so every step is a regular, timed solve.
+        self._guess = sol.w.copy() if sol.success else None
+        self._lam = sol.lam_g.copy() if sol.success else None
+        self._lam_w = sol.lam_w.copy() if sol.success else None
+        if sol.success and self.solver is not self.initial:
+            # One untimed call of the step solver from the converged plan, so the first
+            # timed step does not include one-off allocations (the result is discarded).
+            self.solver.solve(x0, refs, self._guess, lam_g=self._lam, lam_w=self._lam_w)
+        return sol
+
+    def __call__(self, t: float, x: np.ndarray) -> StepInfo:
+        """One MPC step at time t from state x: solve (or fall back) and return the input."""
+        pr, tr = self.problem, self.tr
+        refs = self.references(t)
+        guess = self._guess if self._guess is not None else tr.initial_guess(x, refs[0, pr.n + 3 :])
+        sol = self.solver.solve(x, refs, guess, lam_g=self._lam, lam_w=self._lam_w)
+        if sol.success:
+            self.plan, self._plan_age = sol, 0
+            u_plan = sol.U[0]
+            fallback, message = False, ""
+            self._guess = tr.shift(sol.w)
+            self._lam = tr.shift_duals(sol.lam_g)
+            self._lam_w = tr.shift(sol.lam_w)
+        else:
+            # Fall back to the last successful plan at the current time (never silently).
+            self._plan_age += 1
+            if self.plan is not None:
+                k = min(self._plan_age, pr.horizon - 1)
+                u_plan = self.plan.U[k]
+                message = f"solver failed ({sol.status}): applying the previous plan's input {k}"
+            else:
+                u_plan = np.clip(refs[0, pr.n + 3 :], pr.u_min, pr.u_max)
+                message = f"solver failed ({sol.status}) and no plan yet: applying u_ref"
+            fallback = True
+            self._guess = tr.shift(guess)
+            self._lam = self._lam_w = None
+        return StepInfo(
+            t=t,
+            u=np.clip(u_plan, pr.u_min, pr.u_max),
+            u_planned=np.asarray(u_plan, dtype=float),
+            status=sol.status,
+            success=sol.success,
+            fallback=fallback,
+            solve_time_s=sol.solve_time_s,
+            iterations=sol.iterations,
+            violation=sol.violation,
+            message=message,
+            extras=sol.extras,
+        )
+
+
+def run_sampled(
+    law: Callable[[float, np.ndarray], StepInfo],
+    plant: Plant,
+    x0: Any,
+    duration: float,
+    sample_time: float,
+    *,
+    u_min: Any,
+    u_max: Any,
+    name: str = "law",
+    outputs_per_sample: int = 1,
+    progress: bool = False,
+) -> ClosedLoopRun:
+    """Run a sampled-data law on the plant from x0 for ``duration`` seconds.
+
+    Parameters
+    ----------
+    law : callable
+        (t, x) ↦ :class:`StepInfo` (its ``u`` is held until the next sample).
+    plant : Plant
+    x0 : array_like
+        Initial state (2n,).
+    duration, sample_time : float
+        Run length and control period (s).
+    u_min, u_max : array_like
+        Input bounds (for the violation statistics).
+    outputs_per_sample : int
+        Plant samples recorded per control period.
+
+    Returns
+    -------
+    ClosedLoopRun
+        ``success`` is False (with the message) if the plant integration fails.
+    """
+    model = plant.model
+    n = model.n
+    x = np.asarray(x0, dtype=float).reshape(2 * n).copy()
+    steps_total = int(round(duration / sample_time))
+    ts, Xs, Us = [0.0], [x.copy()], []
+    steps: list[StepInfo] = []
+    ok, message = True, "reached the final time"
+    start = time.perf_counter()
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=steps_total, desc=name, unit="step", leave=False)
+    for k in range(steps_total):
+        t = k * sample_time
+        info = law(t, x)
+        steps.append(info)
+        t_seg, X_seg, seg_ok, seg_msg = plant.step(x, info.u, sample_time, outputs_per_sample)
+        if not seg_ok:
+            ok, message = False, f"plant integration failed at t = {t:.3g} s: {seg_msg}"
+            break
+        ts.extend((t + t_seg).tolist())
+        Xs.extend(X_seg)
+        Us.extend([info.u] * len(t_seg))
+        x = X_seg[-1].copy()
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    wall = time.perf_counter() - start
+    X = np.asarray(Xs)
+    U = np.vstack([Us[0] if Us else np.zeros(model.n_u), *Us]) if Us else np.zeros((1, model.n_u))
+    tips = np.asarray(model.tip_pose.map(len(X))(X[:, :n].T))[:3, 3::4].T
+    return ClosedLoopRun(
+        name=name,
+        t=np.asarray(ts),
+        q=X[:, :n],
+        dq=X[:, n:],
+        u=U,
+        tip_position=tips,
+        steps=steps,
+        sample_time=sample_time,
+        u_min=np.asarray(u_min, dtype=float),
+        u_max=np.asarray(u_max, dtype=float),
+        success=ok,
+        message=message,
+        wall_time_s=wall,
+    )
+
+
+def run_mpc(
+    controller: MPCController,
+    plant: Plant,
+    x0: Any,
+    duration: float,
+    *,
+    outputs_per_sample: int = 1,
+    progress: bool = False,
+) -> ClosedLoopRun:
+    """Reset the MPC at x0 (converged first solve), then run it on the plant.
+
+    Parameters
+    ----------
+    controller : MPCController
+    plant : Plant
+    x0 : array_like
+        Initial state (2n,).
+    duration : float
+        Run length (s).
+
+    Returns
+    -------
+    ClosedLoopRun
+        With ``extras``: initial solve (status, time), build time, solver names.
+    """
+    pr = controller.problem
+    init = controller.reset(x0)
+    run = run_sampled(
+        controller,
+        plant,
+        x0,
+        duration,
+        pr.sample_time,
+        u_min=pr.u_min,
+        u_max=pr.u_max,
+        name=controller.name,
+        outputs_per_sample=outputs_per_sample,
+        progress=progress,
+    )
+    run.extras.update(
+        {
+            "initial_status": init.status,
+            "initial_solve_time_s": init.solve_time_s,
+            "initial_iterations": init.iterations,
+            "build_time_s": controller.build_time_s,
+            "solver": controller.solver.name,
+            "method": controller.tr.method,
+            "horizon": pr.horizon,
+        }
+    )
+    return run

@@ -1,0 +1,442 @@
+"""Declaration of an optimal-control problem (OCP) of a PCS arm, before any transcription.
+
+States x = (q, q̇) (2n), inputs u as the model's actuators: generalized forces (B = I),
+cable tensions 0 ≤ T ≤ T_max, or chamber pressures. Over a horizon of N samples of
+length h the problem is
+
+    min  Σ_{k<N} h ℓ(x_k, u_k; r_k) + V_f(x_N; r_N)
+    s.t. ẋ = (q̇, fd(q, q̇, u)),  x_0 = x̂,  u_min ≤ u_k ≤ u_max,  q_min ≤ q ≤ q_max,
+         [q_N = q_ref,N]                                    (optional terminal constraint)
+
+with the least-squares stage cost ℓ = ½‖r(x, u)‖²,
+
+    r = (L_q (q − q_ref), L_dq q̇, L_p (p_WT(q) − p_ref), L_u (u − u_ref)),   Q = Lᵀ L,
+
+p_WT the world tip position, and the terminal cost V_f = ½ (x − x_ref)ᵀ P (x − x_ref).
+References r_k = (q_ref, p_ref, u_ref) are parameters per stage, so the same
+transcription serves setpoints and trajectories. P comes from the discrete-time LQR of the
+linearization (:func:`lqr_terminal_cost`, python-control ``dlqr``), so a short horizon
+approximates the infinite-horizon cost.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from pcs_sym.dynamics import PCSModel
+
+__all__ = [
+    "INPUT_KINDS",
+    "OCP",
+    "declare_ocp",
+    "input_kind",
+    "equilibrium_input",
+    "check_setpoint",
+    "lqr_terminal_cost",
+    "discretize",
+]
+
+INPUT_KINDS = ("generalized", "cable", "chamber")
+
+
+def input_kind(model: PCSModel) -> str:
+    """The kind of the model's actuators: "generalized", "cable" or "chamber".
+
+    Parameters
+    ----------
+    model : PCSModel
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    ValueError
+        If the model has no actuators or mixes kinds.
+    """
+    kinds = {a.kind for a in model.config.actuators}
+    if not kinds:
+        raise ValueError("actuators: the OCP needs at least one actuator, got none")
+    if len(kinds) > 1:
+        raise ValueError(f"actuators: expected one kind of actuator, got {sorted(kinds)}")
+    return kinds.pop()
+
+
+def _matrix(value: Any, size: int, name: str) -> np.ndarray:
+    """A weight given as a scalar (× I), a diagonal (size,) or a full (size, size) matrix."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        out = float(arr) * np.eye(size)
+    elif arr.shape == (size,):
+        out = np.diag(arr)
+    elif arr.shape == (size, size):
+        out = arr
+    else:
+        raise ValueError(
+            f"{name}: expected a scalar, ({size},) or ({size}, {size}), got shape {arr.shape}"
+        )
+    if not np.allclose(out, out.T) or np.min(np.linalg.eigvalsh(0.5 * (out + out.T))) < -1e-12:
+        raise ValueError(f"{name}: expected a symmetric positive semidefinite weight")
+    return 0.5 * (out + out.T)
+
+
+def _vector(value: Any, size: int, name: str, default: float) -> np.ndarray:
+    if value is None:
+        return np.full(size, default)
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        return np.full(size, float(arr))
+    if arr.shape != (size,):
+        raise ValueError(f"{name}: expected a scalar or shape ({size},), got {arr.shape}")
+    return arr.copy()
+
+
+def _factor(W: np.ndarray) -> np.ndarray:
+    """L with Lᵀ L = W for a PSD W (eigen-decomposition, so singular weights are fine)."""
+    lam, V = np.linalg.eigh(W)
+    keep = lam > 1e-14 * max(1.0, float(np.max(np.abs(lam), initial=0.0)))
+    return (np.sqrt(lam[keep])[:, None] * V[:, keep].T).reshape(-1, W.shape[0])
+
+
+@dataclass(frozen=True)
+class OCP:
+    """An optimal-control problem of a :class:`PCSModel` (see the module docstring).
+
+    Create it with :func:`declare_ocp`; transcribe it with :func:`ocp.transcribe`.
+
+    Attributes
+    ----------
+    model : PCSModel
+        The prediction model (its ``fd``, ``id``, ``B`` and ``tip_pose``).
+    horizon : int
+        Number of intervals N.
+    sample_time : float
+        Interval length h (s); also the MPC sample time.
+    input_kind : str
+        "generalized", "cable" or "chamber".
+    u_min, u_max : ndarray
+        Input bounds (N or N·m for generalized forces, N for tensions, Pa for pressures).
+    q_min, q_max : ndarray
+        Strain bounds (±inf where unbounded), at every node and collocation point.
+    Q_q, Q_dq, W_tip, R : ndarray
+        Stage weights on q − q_ref, q̇, p_WT − p_ref and u − u_ref.
+    P : ndarray
+        Terminal weight on x_N − x_ref (2n × 2n); zeros for no terminal cost.
+    terminal_constraint : bool
+        Impose q_N = q_ref,N exactly.
+    """
+
+    model: PCSModel
+    horizon: int
+    sample_time: float
+    input_kind: str
+    u_min: np.ndarray
+    u_max: np.ndarray
+    q_min: np.ndarray
+    q_max: np.ndarray
+    Q_q: np.ndarray
+    Q_dq: np.ndarray
+    W_tip: np.ndarray
+    R: np.ndarray
+    P: np.ndarray
+    terminal_constraint: bool = False
+    _fn: dict[str, ca.Function] = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def n(self) -> int:
+        return self.model.n
+
+    @property
+    def nx(self) -> int:
+        return 2 * self.model.n
+
+    @property
+    def nu(self) -> int:
+        return self.model.n_u
+
+    @property
+    def n_ref(self) -> int:
+        """Length of one stage's reference (q_ref, p_ref, u_ref)."""
+        return self.n + 3 + self.nu
+
+    @property
+    def u_scale(self) -> np.ndarray:
+        """Input scaling of the NLP variables (u = u_scale · v): the bound magnitude, else 1."""
+        mag = np.maximum(np.abs(self.u_min), np.abs(self.u_max))
+        return np.where(np.isfinite(mag) & (mag > 0), mag, 1.0)
+
+    def with_terminal_cost(self, P: Any) -> OCP:
+        """The same problem with terminal weight P (2n × 2n)."""
+        return replace(self, P=_matrix(P, self.nx, "P"), _fn={})
+
+    def reference(self, q_ref: Any = None, p_ref: Any = None, u_ref: Any = None) -> np.ndarray:
+        """One stage's reference vector (q_ref, p_ref, u_ref); defaults: zeros, tip of q_ref."""
+        q_ref = _vector(q_ref, self.n, "q_ref", 0.0)
+        if p_ref is None:
+            p_ref = self.tip_position(q_ref)
+        p_ref = _vector(p_ref, 3, "p_ref", 0.0)
+        u_ref = _vector(u_ref, self.nu, "u_ref", 0.0)
+        return np.concatenate([q_ref, p_ref, u_ref])
+
+    def tip_position(self, q: Any) -> np.ndarray:
+        """World tip position p_WT(q) (m)."""
+        return np.asarray(self.model.tip_pose(np.asarray(q, dtype=float)))[:3, 3]
+
+    def residual_function(self) -> ca.Function:
+        """r(x, u, ref) of the stage cost ℓ = ½‖r‖² (SX), cached."""
+        if "residual" in self._fn:
+            return self._fn["residual"]
+        n, nu = self.n, self.nu
+        x, u = ca.SX.sym("x", 2 * n), ca.SX.sym("u", nu)
+        ref = ca.SX.sym("ref", self.n_ref)
+        q, dq = x[:n], x[n:]
+        q_ref, p_ref, u_ref = ref[:n], ref[n : n + 3], ref[n + 3 :]
+        parts = []
+        for W, e in (
+            (self.Q_q, q - q_ref),
+            (self.Q_dq, dq),
+            (self.W_tip, self.model.tip_pose(q)[0:3, 3] - p_ref),
+            (self.R, u - u_ref),
+        ):
+            L = _factor(W)
+            if L.shape[0]:
+                parts.append(ca.mtimes(ca.DM(L), e))
+        r = ca.vertcat(*parts) if parts else ca.SX(0, 1)
+        f = ca.Function("stage_residual", [x, u, ref], [r], ["x", "u", "ref"], ["r"])
+        self._fn["residual"] = f
+        return f
+
+    def terminal_function(self) -> ca.Function:
+        """V_f(x, ref) = ½ (x − x_ref)ᵀ P (x − x_ref), x_ref = (q_ref, 0) (SX), cached."""
+        if "terminal" in self._fn:
+            return self._fn["terminal"]
+        n = self.n
+        x, ref = ca.SX.sym("x", 2 * n), ca.SX.sym("ref", self.n_ref)
+        e = x - ca.vertcat(ref[:n], ca.SX.zeros(n))
+        V = 0.5 * ca.dot(e, ca.mtimes(ca.DM(self.P), e))
+        f = ca.Function("terminal_cost", [x, ref], [V], ["x", "ref"], ["V"])
+        self._fn["terminal"] = f
+        return f
+
+
+def declare_ocp(
+    model: PCSModel,
+    *,
+    horizon: int = 10,
+    sample_time: float = 0.1,
+    u_min: Any = None,
+    u_max: Any = None,
+    q_min: Any = None,
+    q_max: Any = None,
+    Q_q: Any = 0.0,
+    Q_dq: Any = 0.0,
+    W_tip: Any = 0.0,
+    R: Any = 0.0,
+    P: Any = 0.0,
+    terminal_constraint: bool = False,
+) -> OCP:
+    """Declare an OCP of ``model`` (states (q, q̇), inputs the model's actuators).
+
+    Parameters
+    ----------
+    model : PCSModel
+        Prediction model; its actuators fix the input kind.
+    horizon : int
+        Number of intervals N ≥ 1.
+    sample_time : float
+        Interval length h (s) > 0.
+    u_min, u_max : float or array_like, optional
+        Input bounds. Cables default to 0 ≤ T and need ``u_max`` (T_max); generalized
+        forces and chamber pressures default to unbounded.
+    q_min, q_max : float or array_like, optional
+        Strain bounds (default unbounded).
+    Q_q, Q_dq, W_tip, R : float or array_like
+        Stage weights (scalar × I, diagonal, or full PSD) on strain error, strain rate,
+        world tip-position error (m) and input (per unit input squared).
+    P : float or array_like
+        Terminal weight on x − x_ref (2n × 2n); see :func:`lqr_terminal_cost`.
+    terminal_constraint : bool
+        Impose q_N = q_ref,N.
+
+    Returns
+    -------
+    OCP
+
+    Examples
+    --------
+    >>> import pcs_sym, ocp
+    >>> cfg = pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": "planar"},
+    ...     actuators=[{"kind": "cable", "offset": [0, 0.05, 0], "until": 0.8}])
+    >>> problem = ocp.declare_ocp(pcs_sym.build_model(cfg), u_max=100.0, Q_q=1.0)
+    >>> problem.input_kind, problem.nx, problem.nu
+    ('cable', 6, 1)
+    """
+    kind = input_kind(model)
+    n, nu = model.n, model.n_u
+    if not (isinstance(horizon, (int, np.integer)) and horizon >= 1):
+        raise ValueError(f"horizon: expected a positive integer, got {horizon!r}")
+    if not (np.isfinite(sample_time) and sample_time > 0):
+        raise ValueError(f"sample_time: expected a positive duration (s), got {sample_time}")
+    if kind == "cable":
+        if u_max is None:
+            raise ValueError("u_max: cables need a maximum tension T_max (N)")
+        lo = _vector(u_min, nu, "u_min", 0.0)
+        if np.any(lo < 0):
+            raise ValueError("u_min: cable tensions cannot be negative (cables only pull)")
+    else:
+        lo = _vector(u_min, nu, "u_min", -np.inf)
+    hi = _vector(u_max, nu, "u_max", np.inf)
+    if np.any(lo > hi):
+        raise ValueError("u_min, u_max: expected u_min ≤ u_max")
+    qlo = _vector(q_min, n, "q_min", -np.inf)
+    qhi = _vector(q_max, n, "q_max", np.inf)
+    if np.any(qlo > qhi):
+        raise ValueError("q_min, q_max: expected q_min ≤ q_max")
+    return OCP(
+        model=model,
+        horizon=int(horizon),
+        sample_time=float(sample_time),
+        input_kind=kind,
+        u_min=lo,
+        u_max=hi,
+        q_min=qlo,
+        q_max=qhi,
+        Q_q=_matrix(Q_q, n, "Q_q"),
+        Q_dq=_matrix(Q_dq, n, "Q_dq"),
+        W_tip=_matrix(W_tip, 3, "W_tip"),
+        R=_matrix(R, nu, "R"),
+        P=_matrix(P, 2 * n, "P"),
+        terminal_constraint=bool(terminal_constraint),
+    )
+
+
+def equilibrium_input(
+    model: PCSModel, q: Any, u_min: Any = None, u_max: Any = None
+) -> tuple[np.ndarray, float]:
+    """The constant input that best holds q at rest: B(q) u ≈ K q − F(q) − G(q).
+
+    Bounded least squares (scipy ``lsq_linear``), so cable tensions stay in [u_min, u_max].
+
+    Parameters
+    ----------
+    model : PCSModel
+    q : array_like
+        Strains (n,).
+    u_min, u_max : array_like, optional
+        Input bounds (default unbounded).
+
+    Returns
+    -------
+    u : ndarray
+        The input (n_u,).
+    residual : float
+        ‖B u − (K q − F − G)‖∞ (N or N·m): zero when q is an equilibrium of some admissible u.
+    """
+    from scipy.optimize import lsq_linear
+
+    q = np.asarray(q, dtype=float).reshape(model.n)
+    B = np.asarray(model.B(q))
+    need = model.K_matrix @ q - np.asarray(model.F(q)).ravel() - np.asarray(model.G(q)).ravel()
+    lo = _vector(u_min, model.n_u, "u_min", -np.inf)
+    hi = _vector(u_max, model.n_u, "u_max", np.inf)
+    sol = lsq_linear(B, need, bounds=(lo, hi), method="bvls", tol=1e-12)
+    u = np.clip(sol.x, lo, hi)
+    return u, float(np.max(np.abs(B @ u - need)))
+
+
+def check_setpoint(problem: OCP, q_ref: Any, tol: float = 1e-6) -> tuple[bool, str]:
+    """Whether a strain setpoint can be held at rest within the OCP's bounds, and why not.
+
+    Parameters
+    ----------
+    problem : OCP
+    q_ref : array_like
+        Strains (n,).
+    tol : float
+        Relative tolerance on the force balance and absolute on the strain bounds.
+
+    Returns
+    -------
+    feasible : bool
+    status : str
+        "feasible", or what fails: the strain bounds, or the force balance
+        B(q) u = K q − F − G with u in its bounds (e.g. cables would have to push).
+    """
+    model = problem.model
+    q_ref = _vector(q_ref, model.n, "q_ref", 0.0)
+    out = np.nonzero((q_ref < problem.q_min - tol) | (q_ref > problem.q_max + tol))[0]
+    if len(out):
+        return False, f"infeasible setpoint: strains {out.tolist()} outside their bounds"
+    u, residual = equilibrium_input(model, q_ref, problem.u_min, problem.u_max)
+    need = model.K_matrix @ q_ref - np.asarray(model.F(q_ref)).ravel()
+    need = need - np.asarray(model.G(q_ref)).ravel()
+    if residual > tol * max(1.0, float(np.max(np.abs(need)))):
+        return False, (
+            f"infeasible setpoint: no input in its bounds holds it at rest "
+            f"(force residual {residual:.3g} N or N·m)"
+        )
+    return True, "feasible"
+
+
+def discretize(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-order-hold discretization (A_d, B_d) = (e^{Ah}, ∫₀ʰ e^{As} ds B)."""
+    from scipy.linalg import expm
+
+    nx, nu = B.shape
+    aug = np.zeros((nx + nu, nx + nu))
+    aug[:nx, :nx], aug[:nx, nx:] = A, B
+    E = expm(aug * h)
+    return E[:nx, :nx], E[:nx, nx:]
+
+
+def lqr_terminal_cost(problem: OCP, q_eq: Any, u_eq: Any = None) -> np.ndarray:
+    """Terminal weight P: the discrete LQR cost-to-go of the linearization about (q_eq, 0, u_eq).
+
+    The stage cost is linearized at q_eq (the tip-position term becomes
+    J_pᵀ W_tip J_p on δq) and discretized with the OCP's sample time (Q_d = h Q,
+    R_d = h R, ZOH dynamics); P solves the discrete Riccati equation
+    (python-control ``dlqr``).
+
+    Parameters
+    ----------
+    problem : OCP
+    q_eq : array_like
+        Linearization strains (an equilibrium under ``u_eq``).
+    u_eq : array_like, optional
+        Input holding q_eq (default: :func:`equilibrium_input` within the bounds).
+
+    Returns
+    -------
+    ndarray
+        P (2n × 2n), symmetric positive semidefinite.
+    """
+    import control
+
+    from pcs_sym.modal import linearize
+
+    model = problem.model
+    n, h = model.n, problem.sample_time
+    q_eq = np.asarray(q_eq, dtype=float).reshape(n)
+    if u_eq is None:
+        u_eq, _ = equilibrium_input(model, q_eq, problem.u_min, problem.u_max)
+    A, B = linearize(model, q_eq, np.asarray(u_eq, dtype=float))
+    Ad, Bd = discretize(A, B, h)
+    qs = ca.SX.sym("q", n)
+    Jp = np.asarray(ca.Function("Jp", [qs], [ca.jacobian(model.tip_pose(qs)[0:3, 3], qs)])(q_eq))
+    Qx = np.zeros((2 * n, 2 * n))
+    Qx[:n, :n] = problem.Q_q + Jp.T @ problem.W_tip @ Jp
+    Qx[n:, n:] = problem.Q_dq
+    Qx = 0.5 * (Qx + Qx.T)
+    R = problem.R.copy()
+    if np.min(np.linalg.eigvalsh(R)) <= 0:  # dlqr needs R > 0: a tiny effort weight
+        R = R + 1e-9 * max(1.0, float(np.max(np.abs(Qx)))) * np.eye(model.n_u)
+    # Scale the input so the Riccati iteration is well conditioned for tensions of ~100 N.
+    S = np.diag(problem.u_scale)
+    _, P, _ = control.dlqr(Ad, Bd @ S, h * Qx, h * (S @ R @ S))
+    P = np.asarray(P)
+    return 0.5 * (P + P.T)

@@ -1,0 +1,530 @@
+"""The MPC-versus-PD tasks on the planar 4-section cable-driven arm, and their metrics.
+
+**The arm.** The paper's octopus arm (4 × 0.2 m, r = 0.1 m, E = 110 kPa, 50 kg) with
+planar strains (kz, ex, ey per section, n = 12) and the paper's 10 N tip load along base +y,
+driven by four cables at ±5 cm (±y in the cross-section): one pair to the tip, one pair
+to mid-length (0.4 m), tensions 0 ≤ T ≤ T_max = 200 N. Under the paper's gravity
+(along base +y, in the plane of bending) this arm cannot be held: its weight needs ≈ 4 kN
+of cable tension, more than its axial stiffness EA ≈ 3.5 kN. So the arm moves in a
+*horizontal* plane: gravity is along the world z axis, normal to the plane of motion and
+carried by the support — it does no work in the plane (G(q) ≡ 0 for planar strains), and the
+"gravity-compensated" PD compensates nothing but keeps its form.
+
+**Setpoint task** (``setpoint_task``, the ``pcs-sym mpc`` default). From rest at the
+arm's equilibrium under the tip load alone (tip bent towards +y), reach the strains q* that
+the tensions T* = (0, 100, 0, 50) N hold against the load (the arm bent the other way,
+tip ≈ 0.25 m away) — a setpoint that is reachable by construction, with two of the four
+cables slack (on their lower bound).
+
+**Tracking task** (``tracking_task``). The tip follows the closed curve traced by the
+quasi-static equilibria of a periodic tension sweep T_d(t) (period 4 s); q_d(t), its
+rate and the feedforward T_d(t) are Fourier series fitted to equilibria at 32 phases.
+
+**Metrics** (``metrics``): tracking error = RMS over the run of ‖p_WT(t) − p_d(t)‖ (m);
+steady-state error = mean ‖q − q_d‖/‖q_d‖ over the last 5 % (DESIGN.md); settling time =
+when ‖p_WT − p_d‖ last leaves 2 % of its initial value; effort = RMS of ‖T‖ (N);
+constraint violation = the largest bound violation of the tensions the law asked for
+(before any projection) (N); compute time = per-step solve time (MPC) or per-evaluation
+time of the law (continuous-time baselines).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+import pcs_sym
+from pcs_sym.config import RobotConfig, config_from_dict
+from pcs_sym.dynamics import PCSModel, build_model
+from pcs_sym.simulate import Trajectory, closed_loop, simulate
+from pcs_sym.statics import solve_statics
+
+from .baselines import CableMappedPD, ClippedLQR, StrainReference, generalized_twin
+from .mpc import ClosedLoopRun, MPCController, Plant, run_mpc
+from .problem import OCP, declare_ocp, lqr_terminal_cost
+
+__all__ = [
+    "T_MAX",
+    "SETPOINT_TENSIONS",
+    "PAPER_GAINS",
+    "SETPOINT_WEIGHTS",
+    "TRACKING_WEIGHTS",
+    "mpc_reference",
+    "task_summary",
+    "cable_actuators",
+    "default_config",
+    "perturbed_config",
+    "Task",
+    "setpoint_task",
+    "tracking_task",
+    "setpoint_ocp",
+    "tracking_ocp",
+    "run_baseline",
+    "metrics",
+    "compare",
+]
+
+#: Maximum cable tension (N).
+T_MAX = 200.0
+#: Tensions that hold the default setpoint (N): −y cable to the tip 100 N, to mid-length 50 N.
+SETPOINT_TENSIONS = (0.0, 100.0, 0.0, 50.0)
+#: The paper's gains: a1/b2 (Kp 4, Kd 5.5) and c1's integral gain (Ki 0.5).
+PAPER_GAINS = {"Kp": 4.0, "Kd": 5.5, "Ki": 0.5}
+
+
+def cable_actuators(offset: float = 0.05, length: float = 0.8) -> list[dict[str, Any]]:
+    """Two antagonistic cable pairs at ±``offset`` (y): one to the tip, one to mid-length."""
+    return [
+        {"kind": "cable", "offset": [0.0, offset, 0.0], "until": length},
+        {"kind": "cable", "offset": [0.0, -offset, 0.0], "until": length},
+        {"kind": "cable", "offset": [0.0, offset, 0.0], "until": length / 2},
+        {"kind": "cable", "offset": [0.0, -offset, 0.0], "until": length / 2},
+    ]
+
+
+def default_config(**overrides: Any) -> RobotConfig:
+    """The planar 4-section cable-driven arm in a horizontal plane (module docstring).
+
+    Parameters
+    ----------
+    **overrides
+        TOML-schema tables merged over the default (e.g. ``loads=[]``).
+
+    Returns
+    -------
+    RobotConfig
+    """
+    data: dict[str, Any] = {
+        "name": "planar-cable-arm",
+        "rod": {"strain_modes": "planar"},
+        "environment": {"gravity": [0.0, 0.0, -9.81]},
+        "actuators": cable_actuators(),
+    }
+    for key, value in overrides.items():
+        if isinstance(value, dict) and isinstance(data.get(key), dict):
+            data[key] = {**data[key], **value}
+        else:
+            data[key] = value
+    return pcs_sym.octopus_arm(**data)
+
+
+def perturbed_config(cfg: RobotConfig, stiffness_error: float) -> RobotConfig:
+    """The same arm with Young's modulus (so every stiffness, bending to shear) × (1 + error)."""
+    if not stiffness_error:
+        return cfg
+    E = cfg.rod.youngs_modulus * (1.0 + float(stiffness_error))
+    return config_from_dict({"rod": {"youngs_modulus": E}}, base=cfg)
+
+
+@dataclass
+class Task:
+    """A control task: initial state, references for the MPC and for the strain-space laws."""
+
+    name: str
+    description: str
+    model: PCSModel
+    x0: np.ndarray
+    duration: float
+    q_lin: np.ndarray
+    u_lin: np.ndarray
+    strain_reference: StrainReference
+    tip_reference: Any  # t ↦ p_d(t) (3,)
+    u_max: np.ndarray
+    extras: dict[str, Any] = field(default_factory=dict)
+
+    def p_d(self, t: np.ndarray) -> np.ndarray:
+        """Desired tip positions at times t, (len(t), 3)."""
+        return np.array([self.tip_reference(float(s)) for s in np.atleast_1d(t)])
+
+    def q_d(self, t: np.ndarray) -> np.ndarray:
+        """Desired strains at times t, (len(t), n)."""
+        return np.array([self.strain_reference(float(s))[0] for s in np.atleast_1d(t)])
+
+
+def _equilibrium(model: PCSModel, T: np.ndarray, q0: Any = None) -> np.ndarray:
+    st = solve_statics(model, u=np.asarray(T, dtype=float), q0=q0)
+    if not st.converged:
+        raise RuntimeError(f"statics did not converge for tensions {T}: {st.message}")
+    return st.q
+
+
+def setpoint_task(
+    model: PCSModel,
+    tensions: Any = SETPOINT_TENSIONS,
+    *,
+    u_max: float = T_MAX,
+    duration: float = 5.0,
+) -> Task:
+    """Reach the strains that ``tensions`` hold under the tip load, from rest at T = 0.
+
+    Parameters
+    ----------
+    model : PCSModel
+        The controller's (nominal) cable-driven model.
+    tensions : array_like
+        T* (N), within [0, u_max]; the setpoint is its equilibrium.
+    u_max : float
+        T_max (N).
+    duration : float
+        Run length (s).
+
+    Returns
+    -------
+    Task
+    """
+    T_star = np.asarray(tensions, dtype=float).reshape(model.n_u)
+    if np.any(T_star < 0) or np.any(T_star > u_max):
+        raise ValueError(f"tensions: expected values in [0, {u_max:g}] N, got {T_star}")
+    q_free = _equilibrium(model, np.zeros(model.n_u))
+    q_star = _equilibrium(model, T_star)
+    p_star = np.asarray(model.tip_pose(q_star))[:3, 3]
+    return Task(
+        name="setpoint",
+        description=(
+            f"setpoint under the tip load: from rest at T = 0 to the equilibrium of "
+            f"T* = {T_star.tolist()} N (tip {np.round(p_star, 3).tolist()} m)"
+        ),
+        model=model,
+        x0=np.concatenate([q_free, np.zeros(model.n)]),
+        duration=float(duration),
+        q_lin=q_star,
+        u_lin=T_star,
+        strain_reference=StrainReference.setpoint(q_star, T_star),
+        tip_reference=lambda t: p_star,
+        u_max=np.full(model.n_u, float(u_max)),
+        extras={"T_star": T_star, "p_star": p_star, "q_star": q_star},
+    )
+
+
+def _fourier_fit(t: np.ndarray, Y: np.ndarray, omega: float, harmonics: int):
+    """Least-squares Fourier coefficients (c0, cos (H, m), sin (H, m)) of samples Y (len t, m)."""
+    cols = [np.ones_like(t)]
+    for k in range(1, harmonics + 1):
+        cols += [np.cos(k * omega * t), np.sin(k * omega * t)]
+    A = np.column_stack(cols)
+    coef, *_ = np.linalg.lstsq(A, Y, rcond=None)
+    return coef[0], coef[1::2], coef[2::2]
+
+
+def tracking_task(
+    model: PCSModel,
+    *,
+    period: float = 4.0,
+    u_max: float = T_MAX,
+    duration: float = 8.0,
+    phases: int = 32,
+    harmonics: int = 5,
+) -> Task:
+    """Follow the tip curve of a periodic tension sweep (module docstring).
+
+    The sweep: T_d(t) = (0, 60 + 45 sin ωt, 0, 30 + 25 cos ωt) N, ω = 2π/period; q_d(t) is
+    its quasi-static equilibrium (Fourier series of ``harmonics`` harmonics fitted to
+    ``phases`` equilibria), p_d(t) its tip. The run starts at rest on q_d(0).
+
+    Parameters
+    ----------
+    model : PCSModel
+    period : float
+        Period of the sweep (s).
+    u_max : float
+        T_max (N).
+    duration : float
+        Run length (s).
+
+    Returns
+    -------
+    Task
+    """
+    if model.n_u != 4:
+        raise ValueError(f"actuators: the tracking task sweeps 4 cables, got {model.n_u}")
+    omega = 2 * np.pi / period
+    ts = np.arange(phases) * period / phases
+
+    def T_of(t: Any) -> np.ndarray:
+        return np.array(
+            [0.0, 60.0 + 45.0 * np.sin(omega * t), 0.0, 30.0 + 25.0 * np.cos(omega * t)]
+        )
+
+    qs, q_prev = [], None
+    for t in ts:
+        q_prev = _equilibrium(model, T_of(t), q0=q_prev)
+        qs.append(q_prev)
+    Q = np.array(qs)
+    q0c, qc, qsn = _fourier_fit(ts, Q, omega, harmonics)
+    U = np.array([T_of(t) for t in ts])
+    u0c, uc, usn = _fourier_fit(ts, U, omega, harmonics)
+    ref = StrainReference(q0c, u0c, omega, qc, qsn, uc, usn)
+    fit_error = float(np.max(np.abs(np.array([ref(t)[0] for t in ts]) - Q)))
+    tip = model.tip_pose
+
+    def p_d(t: float) -> np.ndarray:
+        return np.asarray(tip(ref(t)[0]))[:3, 3]
+
+    q_start = ref(0.0)[0]
+    return Task(
+        name="tracking",
+        description=(
+            f"tip tracking under the tip load: the tip curve of the tension sweep "
+            f"T_d(t) = (0, 60 + 45 sin ωt, 0, 30 + 25 cos ωt) N, period {period:g} s"
+        ),
+        model=model,
+        x0=np.concatenate([q_start, np.zeros(model.n)]),
+        duration=float(duration),
+        q_lin=_equilibrium(model, u0c, q0=q0c),
+        u_lin=u0c,
+        strain_reference=ref,
+        tip_reference=p_d,
+        u_max=np.full(model.n_u, float(u_max)),
+        extras={"period": period, "fourier_fit_error": fit_error},
+    )
+
+
+#: MPC weights: strain error, strain rate, tip error (per m²), tension (per N²).
+SETPOINT_WEIGHTS = {"Q_q": 10.0, "Q_dq": 0.1, "W_tip": 0.0, "R": 1e-5}
+TRACKING_WEIGHTS = {"Q_q": 1.0, "Q_dq": 0.1, "W_tip": 1e3, "R": 1e-5}
+
+
+def _ocp(task: Task, weights: dict[str, float], horizon: int, sample_time: float) -> OCP:
+    problem = declare_ocp(
+        task.model, horizon=horizon, sample_time=sample_time, u_max=task.u_max, **weights
+    )
+    return problem.with_terminal_cost(lqr_terminal_cost(problem, task.q_lin, task.u_lin))
+
+
+def setpoint_ocp(task: Task, *, horizon: int = 10, sample_time: float = 0.1) -> OCP:
+    """The MPC problem of a setpoint task: strain error, rates and tension effort, LQR tail."""
+    return _ocp(task, SETPOINT_WEIGHTS, horizon, sample_time)
+
+
+def tracking_ocp(task: Task, *, horizon: int = 10, sample_time: float = 0.1) -> OCP:
+    """The MPC problem of a tracking task: mostly tip-position error, LQR tail."""
+    return _ocp(task, TRACKING_WEIGHTS, horizon, sample_time)
+
+
+def mpc_reference(task: Task, problem: OCP):
+    """t ↦ stage reference (q_d(t), p_d(t), T_d(t)) for the MPC."""
+
+    def ref(t: float) -> np.ndarray:
+        q_d, _, u_d = task.strain_reference(t)
+        return problem.reference(q_d, task.tip_reference(t), u_d)
+
+    return ref
+
+
+def run_baseline(
+    task: Task,
+    law: str,
+    *,
+    plant_model: PCSModel | None = None,
+    twin: PCSModel | None = None,
+    dt_out: float = 0.02,
+    lqr_weights: dict[str, float] | None = None,
+) -> tuple[Trajectory, Any]:
+    """Simulate "PD", "PID" or "LQR" on the task in continuous time (:func:`pcs_sym.simulate`).
+
+    Parameters
+    ----------
+    task : Task
+    law : str
+        "PD" (paper gains Kp 4, Kd 5.5), "PID" (+ Ki 0.5) or "LQR".
+    plant_model : PCSModel, optional
+        The true arm (default: the task's model).
+    twin : PCSModel, optional
+        The generalized twin of the task's model (built if not given).
+    dt_out : float
+        Output period (s).
+    lqr_weights : dict, optional
+        Q_q, Q_dq, R of the LQR (default: the setpoint MPC's weights).
+
+    Returns
+    -------
+    Trajectory, controller
+    """
+    model = task.model
+    plant_model = model if plant_model is None else plant_model
+    zeros = np.zeros(model.n_u)
+    if law in ("PD", "PID"):
+        twin = generalized_twin(model) if twin is None else twin
+        ctrl: Any = CableMappedPD(
+            model,
+            twin,
+            Kp=PAPER_GAINS["Kp"],
+            Kd=PAPER_GAINS["Kd"],
+            Ki=PAPER_GAINS["Ki"] if law == "PID" else 0.0,
+            reference=task.strain_reference,
+            u_min=zeros,
+            u_max=task.u_max,
+        )
+    elif law == "LQR":
+        w = SETPOINT_WEIGHTS if lqr_weights is None else lqr_weights
+        n = model.n
+        Q = np.diag(np.concatenate([np.full(n, w["Q_q"]), np.full(n, w["Q_dq"])]))
+        ctrl = ClippedLQR(
+            model,
+            task.q_lin,
+            Q=Q,
+            R=w["R"] * np.eye(model.n_u),
+            reference=task.strain_reference,
+            u_min=zeros,
+            u_max=task.u_max,
+        )
+    else:
+        raise ValueError(f"law: expected PD, PID or LQR, got {law!r}")
+    x0 = np.concatenate([task.x0, np.zeros(ctrl.n_z)])
+    loop = closed_loop(plant_model, ctrl)
+    traj = simulate(loop, task.duration, x0, method="BDF", rtol=1e-6, atol=1e-8, dt_out=dt_out)
+    # Cost of one evaluation of the law (for the compute-time column).
+    law_fn = loop.u
+    k = max(1, len(traj.t) // 20)
+    samples = traj.x[::k]
+    start = time.perf_counter()
+    for t, x in zip(traj.t[::k], samples, strict=True):
+        law_fn(t, x)
+    traj.extras["law_eval_s"] = (time.perf_counter() - start) / max(1, len(samples))
+    return traj, ctrl
+
+
+def _settling_time(t: np.ndarray, err: np.ndarray, fraction: float = 0.02) -> float:
+    band = fraction * err[0]
+    outside = np.nonzero(err > band)[0]
+    if not len(outside):
+        return 0.0
+    if outside[-1] == len(err) - 1:
+        return float("inf")
+    return float(t[outside[-1] + 1])
+
+
+def metrics(task: Task, run: ClosedLoopRun | Trajectory) -> dict[str, Any]:
+    """Tracking error, steady-state error, settling time, effort, violation, compute time.
+
+    Parameters
+    ----------
+    task : Task
+    run : ClosedLoopRun or Trajectory
+        A sampled-data MPC run or a continuous-time baseline simulation.
+
+    Returns
+    -------
+    dict
+        ``tracking_error`` (m), ``max_tip_error`` (m), ``steady_state_error`` (relative),
+        ``settling_time_s``, ``effort_rms_N``, ``constraint_violation`` (N),
+        ``compute_time_ms`` (median, max), ``success``.
+    """
+    t = run.t
+    err = np.linalg.norm(run.tip_position - task.p_d(t), axis=1)
+    q_d = task.q_d(t)
+    k0 = int(np.floor(0.95 * (len(t) - 1)))
+    rel = np.linalg.norm(run.q[k0:] - q_d[k0:], axis=1) / np.linalg.norm(q_d[k0:], axis=1)
+    u = run.u
+    out: dict[str, Any] = {
+        "tracking_error": float(np.sqrt(np.mean(err**2))),
+        "max_tip_error": float(np.max(err)),
+        "final_tip_error": float(err[-1]),
+        "steady_state_error": float(np.mean(rel)),
+        "settling_time_s": _settling_time(t, err),
+        "effort_rms_N": float(np.sqrt(np.mean(np.sum(u**2, axis=1)))),
+        "success": bool(run.success),
+    }
+    if isinstance(run, ClosedLoopRun):
+        out["constraint_violation"] = run.input_violation
+        out["compute_time_ms"] = run.solve_time_ms
+        out["failed_steps"] = run.failed_steps
+    else:
+        lo, hi = np.zeros(task.model.n_u), task.u_max
+        out["constraint_violation"] = float(
+            max(0.0, np.max(np.maximum(lo - u, u - hi), initial=0.0))
+        )
+        law_ms = 1e3 * float(run.extras.get("law_eval_s", float("nan")))
+        out["compute_time_ms"] = {"median": law_ms, "max": law_ms}
+        out["failed_steps"] = 0
+    return out
+
+
+def compare(
+    task: Task,
+    problem: OCP,
+    *,
+    laws: tuple[str, ...] = ("MPC", "PD", "PID", "LQR"),
+    stiffness_error: float = 0.0,
+    solver: str = "rti",
+    method: str = "collocation",
+    degree: int = 2,
+    elements: int = 1,
+    outputs_per_sample: int = 5,
+    progress: bool = False,
+) -> dict[str, dict[str, Any]]:
+    """Run the laws on the task and return their metrics (and runs under key "run").
+
+    Parameters
+    ----------
+    task : Task
+    problem : OCP
+        The MPC's problem (its sample time fixes the MPC rate).
+    laws : tuple of str
+        Any of "MPC", "PD", "PID", "LQR".
+    stiffness_error : float
+        Plant Young's modulus × (1 + error); the controllers keep the nominal model.
+    solver, method, degree, elements : str, int
+        MPC options (:class:`MPCController`).
+    outputs_per_sample : int
+        Plant samples per MPC period (the baselines use the same output grid).
+
+    Returns
+    -------
+    dict
+        law → metrics (:func:`metrics`) plus "run" (the trajectory) and "wall_time_s".
+    """
+    model = task.model
+    plant_model = (
+        build_model(perturbed_config(model.config, stiffness_error)) if stiffness_error else model
+    )
+    dt_out = problem.sample_time / outputs_per_sample
+    results: dict[str, dict[str, Any]] = {}
+    twin = None
+    for law in laws:
+        start = time.perf_counter()
+        if law == "MPC":
+            ctrl = MPCController(
+                problem,
+                method=method,
+                solver=solver,
+                degree=degree,
+                elements=elements,
+                reference=mpc_reference(task, problem),
+            )
+            run: Any = run_mpc(
+                ctrl,
+                Plant(plant_model, rtol=1e-6, atol=1e-8),
+                task.x0,
+                task.duration,
+                outputs_per_sample=outputs_per_sample,
+                progress=progress,
+            )
+        else:
+            if law in ("PD", "PID") and twin is None:
+                twin = generalized_twin(model)
+            lqr_w = None if task.name == "setpoint" else TRACKING_WEIGHTS
+            run, _ = run_baseline(
+                task, law, plant_model=plant_model, twin=twin, dt_out=dt_out, lqr_weights=lqr_w
+            )
+        entry = metrics(task, run)
+        entry["wall_time_s"] = time.perf_counter() - start
+        entry["run"] = run
+        results[law] = entry
+    return results
+
+
+def task_summary(task: Task) -> dict[str, Any]:
+    """A JSON-friendly description of a task."""
+    return {
+        "name": task.name,
+        "description": task.description,
+        "duration_s": task.duration,
+        "T_max_N": float(task.u_max[0]),
+        "arm": task.model.config.name,
+        "n": task.model.n,
+        "n_u": task.model.n_u,
+    }
