@@ -147,6 +147,7 @@ def _extra_commands(sub: argparse._SubParsersAction, common: argparse.ArgumentPa
         "pcs_sym.paper",
         "pcs_sym.bench",
         "pcs_sym.codegen",
+        "ocp.cli",
     ):
         try:
             mod = importlib.import_module(module)
