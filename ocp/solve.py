@@ -376,6 +376,9 @@ class OCPSolver:
             gc += G[k].T @ (Hxx[k] @ F[k] + gx[k])
             gc[sl] += Hxv[k].T @ F[k] + gv[k]
         Hc = 0.5 * (Hc + Hc.T)
+        # A tiny Levenberg-Marquardt shift keeps the QP strictly convex when some input
+        # direction has no cost (e.g. R = 0 and no terminal weight on the last interval).
+        Hc[np.diag_indices_from(Hc)] += 1e-10 * (1.0 + float(np.max(np.abs(np.diag(Hc)))))
         v_bar = Z[:, nx : nx + nu].ravel()
         lbv = np.tile(pr.u_min / pr.u_scale, N) - v_bar
         ubv = np.tile(pr.u_max / pr.u_scale, N) - v_bar

@@ -274,3 +274,39 @@ def test_mpc_cli_bad_input_exits_2(argv, fragment, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and fragment in err[0]
+
+
+def test_chamber_and_generalized_inputs():
+    """The same machinery with chamber pressures (bounded) and generalized forces (free)."""
+    chambers = [
+        {"kind": "chamber", "offset": [0, s * 0.05, 0], "until": 0.8, "area": 1e-3} for s in (1, -1)
+    ]
+    cfg = pcs_sym.octopus_arm(
+        rod={"sections": 1, "strain_modes": "planar"},
+        environment={"gravity": [0, 0, 0]},
+        loads=[],
+        actuators=chambers,
+    )
+    model = pcs_sym.build_model(cfg)
+    problem = ocp.declare_ocp(
+        model, horizon=5, sample_time=0.1, u_min=0.0, u_max=5e4, Q_q=1.0, R=1e-10
+    )
+    assert problem.input_kind == "chamber"
+    q_ref = pcs_sym.solve_statics(model, u=np.array([2e4, 0.0])).q
+    assert ocp.check_setpoint(problem, q_ref) == (True, "feasible")
+    tr = ocp.transcribe(problem)
+    sol = ocp.OCPSolver(tr, "ipopt").solve(np.zeros(2 * model.n), problem.reference(q_ref))
+    assert sol.success and np.all(sol.U >= -1e-6) and np.all(sol.U <= 5e4 + 1e-6)
+
+    free = pcs_sym.octopus_arm(
+        rod={"sections": 1, "strain_modes": "planar"}, actuators=[{"kind": "generalized"}]
+    )
+    problem = ocp.declare_ocp(pcs_sym.build_model(free), horizon=3, Q_q=1.0)
+    assert problem.input_kind == "generalized" and np.all(np.isinf(problem.u_min))
+    step = ocp.OCPSolver(ocp.transcribe(problem), "rti").solve(
+        np.zeros(6), problem.reference(np.array([0.5, 0.0, 0.0]))
+    )
+    assert step.success, step.status
+    cable = pcs_sym.octopus_arm(rod={"sections": 1}, actuators=TWO_CABLES[:1])
+    with pytest.raises(ValueError, match="T_max"):
+        ocp.declare_ocp(pcs_sym.build_model(cable))
