@@ -61,6 +61,8 @@ __all__ = [
     "benchmark",
     "batch_throughput",
     "cache_root",
+    "cache_key",
+    "instruction_counts",
     "register_cli",
 ]
 
@@ -241,6 +243,14 @@ def _renamed(f: ca.Function, name: str) -> ca.Function:
 def generate(functions: dict[str, ca.Function], directory: Path, name: str = LIBRARY_NAME) -> Path:
     """Write ``name.c`` and ``name.h`` holding ``functions`` into ``directory``.
 
+    Parameters
+    ----------
+    functions : dict
+        name → ``casadi.Function`` (each keeps its own name in the C file).
+    directory : pathlib.Path
+    name : str
+        Base name of the files.
+
     Returns
     -------
     pathlib.Path
@@ -270,6 +280,20 @@ def compile_library(
     source: Path, library: Path, flags: list[str], compiler: str = "gcc", timeout: float = 1800
 ) -> float:
     """Compile ``source`` into the shared library ``library``; returns the seconds it took.
+
+    Parameters
+    ----------
+    source, library : pathlib.Path
+    flags : list of str
+        Compiler flags, e.g. :meth:`BuildOptions.flags`.
+    compiler : str
+        Looked up on PATH.
+    timeout : float
+        Seconds before giving up.
+
+    Returns
+    -------
+    float
 
     Raises
     ------
@@ -574,8 +598,18 @@ def verify(
 def time_per_call(f: ca.Function, args: list[Any], calls: int = 1000, repeats: int = 5) -> float:
     """Median seconds per call of ``f`` through ``Function.buffer`` (≈ 0.4 µs overhead).
 
-    The median is over ``repeats`` batches of ``calls`` calls each (per-call average inside
-    a batch), after one warm-up call.
+    Parameters
+    ----------
+    f : casadi.Function
+    args : list of array_like
+        One numeric value per input.
+    calls, repeats : int
+        The median is over ``repeats`` batches of ``calls`` calls each (per-call average
+        inside a batch), after one warm-up call.
+
+    Returns
+    -------
+    float
     """
     buf, trigger = f.buffer()
     ins = [np.ascontiguousarray(np.asarray(a, dtype=float).reshape(-1, order="F")) for a in args]
