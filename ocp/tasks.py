@@ -287,7 +287,7 @@ SETPOINT_WEIGHTS = {"Q_q": 10.0, "Q_dq": 0.1, "W_tip": 0.0, "R": 1e-5}
 TRACKING_WEIGHTS = {"Q_q": 1.0, "Q_dq": 0.1, "W_tip": 1e3, "R": 1e-5}
 
 
-def _ocp(task: Task, weights: dict[str, float], horizon: int, sample_time: float) -> OCP:
+def _ocp(task: Task, weights: dict[str, Any], horizon: int, sample_time: float) -> OCP:
     problem = declare_ocp(
         task.model, horizon=horizon, sample_time=sample_time, u_max=task.u_max, **weights
     )
