@@ -57,6 +57,8 @@ __all__ = [
     "dcm_cases",
     "elastica_cantilever",
     "fit_exponent",
+    "time_evaluation",
+    "time_per_call",
     "markdown_report",
     "register_cli",
 ]
@@ -209,6 +211,46 @@ def time_per_call(f: Callable[[], Any], calls: int = 100, rounds: int = 5) -> fl
         start = time.perf_counter()
         for _ in range(n):
             f()
+        per_round.append((time.perf_counter() - start) / n)
+    return float(np.median(per_round))
+
+
+def time_evaluation(
+    f: ca.Function, args: Sequence[Any], calls: int = 100, rounds: int = 5
+) -> float:
+    """Median seconds per evaluation of a ``casadi.Function`` through ``Function.buffer``.
+
+    The buffer call skips the conversion of Python arguments (tens of µs per call), so
+    this times the evaluation itself: CasADi's virtual machine for an SX/MX Function, the
+    C code for a compiled one.
+
+    Parameters
+    ----------
+    f : casadi.Function
+    args : sequence of array_like
+        One numeric value per input.
+    calls, rounds : int
+        The median is over ``rounds`` batches of ``calls // rounds`` evaluations.
+
+    Returns
+    -------
+    float
+        Seconds per evaluation.
+    """
+    buf, trigger = f.buffer()
+    ins = [np.ascontiguousarray(np.asarray(a, dtype=float).reshape(-1, order="F")) for a in args]
+    outs = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
+    for i, a in enumerate(ins):
+        buf.set_arg(i, memoryview(a))  # type: ignore[call-arg, arg-type]
+    for i, o in enumerate(outs):
+        buf.set_res(i, memoryview(o))  # type: ignore[call-arg, arg-type]
+    trigger()
+    n = max(1, calls // rounds)
+    per_round = []
+    for _ in range(rounds):
+        start = time.perf_counter()
+        for _ in range(n):
+            trigger()
         per_round.append((time.perf_counter() - start) / n)
     return float(np.median(per_round))
 
@@ -445,8 +487,7 @@ def _scaling_point(
     u = np.zeros(model.n_u)
     fd = model.fd
     fd_s = time_per_call(lambda: fd(q, dq, u), calls=settings.fd_calls)
-    raw, dm_args = ca.Function(fd), [ca.DM(q), ca.DM(dq), ca.DM(u)]
-    fd_vm_s = time_per_call(lambda: raw.call(dm_args), calls=settings.fd_calls)
+    fd_vm_s = time_evaluation(ca.Function(fd), [q, dq, u], calls=10 * settings.fd_calls)
     traj = simulate(loop, settings.scaling_horizon, method="BDF", rtol=RTOL, atol=ATOL)
     point: dict[str, Any] = {
         "sections": N,
@@ -466,9 +507,8 @@ def _scaling_point(
             with tempfile.TemporaryDirectory(prefix="pcs-sym-bench-") as cache:
                 cm, facts = _compile(model, cache)
                 point.update(facts)
-                cfd = cm.fd
-                point["fd_compiled_s"] = time_per_call(
-                    lambda: cfd.call(dm_args), calls=settings.fd_calls
+                point["fd_compiled_s"] = time_evaluation(
+                    cm.fd, [q, dq, u], calls=10 * settings.fd_calls
                 )
         except Exception as exc:  # keep the symbolic numbers of this N
             point["compile_error"] = _first_line(exc)
@@ -485,12 +525,12 @@ def _scaling_plot(points: list[dict[str, Any]], fits: dict[str, float | None], p
     labels = {
         "symbolic_s": "symbolic build (model + closed loop)",
         "fd_s": "fd(q, dq, u), one call from NumPy",
-        "fd_vm_s": "fd, CasADi VM evaluation (DM arguments)",
+        "fd_vm_s": "fd, CasADi VM evaluation (Function.buffer)",
         "simulate_s": "simulate (BDF)",
         "compile_s": "compile (gcc)",
-        "fd_compiled_s": "fd, compiled C evaluation",
+        "fd_compiled_s": "fd, compiled C evaluation (Function.buffer)",
     }
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    fig, ax = plt.subplots(figsize=(6.4, 5.2))
     N = np.array([p["sections"] for p in points], dtype=float)
     for key, label in labels.items():
         t = np.array([p.get(key) or np.nan for p in points], dtype=float)
@@ -505,7 +545,7 @@ def _scaling_plot(points: list[dict[str, Any]], fits: dict[str, float | None], p
     ax.set_xticks(N, [str(int(n)) for n in N])
     ax.xaxis.set_minor_formatter(NullFormatter())
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
     ax.set_title("pcs-sym scaling with the number of sections")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
