@@ -132,7 +132,7 @@ class BenchSettings:
 
     @classmethod
     def quick_settings(cls) -> BenchSettings:
-        """``--quick``: every case, smaller (about 3–5 minutes)."""
+        """``--quick``: every case, smaller (about 2–3 minutes here)."""
         return cls(
             quick=True,
             horizon=1.0,
@@ -843,6 +843,15 @@ def pyelastica_cases(settings: BenchSettings, progress: bool = False) -> list[di
                 "PyElastica not installed (pip install 'pcs-sym[bench]')",
             )
         ]
+    try:
+        return _pyelastica_compare(ea, settings, progress)
+    except Exception as exc:  # another PyElastica version, say: report it, never crash the run
+        reason = f"PyElastica run failed ({_first_line(exc)})"
+        return [_skipped("pyelastica: dynamics", "PyElastica", reason)]
+
+
+def _pyelastica_compare(ea: Any, settings: BenchSettings, progress: bool) -> list[dict[str, Any]]:
+    """The two PyElastica cases (see :func:`pyelastica_cases`)."""
     from .statics import solve_statics
 
     rod = settings.rod
@@ -976,10 +985,14 @@ def _dcm_location() -> tuple[str | None, str]:
     if not (path / "pde_solvers" / "cosserat_derivs.py").is_file():
         return None, f"DCM not available ({DCM_PATH_ENV}={raw} has no pde_solvers/)"
     python = os.environ.get(DCM_PYTHON_ENV, sys.executable)
-    probe = subprocess.run(
-        [python, "-c", "import torch, absl"], capture_output=True, text=True, timeout=120
-    )
-    if probe.returncode != 0:
+    try:
+        probe = subprocess.run(
+            [python, "-c", "import torch, absl"], capture_output=True, text=True, timeout=300
+        )
+        failed = probe.returncode != 0
+    except (OSError, subprocess.SubprocessError):
+        failed = True
+    if failed:
         return None, (
             f"DCM needs PyTorch and absl-py: set {DCM_PYTHON_ENV} to an interpreter that has them"
         )
@@ -1007,13 +1020,16 @@ def _dcm_setting(sections: int = 4) -> tuple[PCSModel, ClosedLoop]:
 def _run_dcm_driver(python: str, path: str, spec: dict[str, Any]) -> dict[str, Any]:
     """Run :mod:`pcs_sym._dcm_driver` with DCM's interpreter; its JSON as a dict."""
     driver = Path(__file__).with_name("_dcm_driver.py")
-    proc = subprocess.run(
-        [python, str(driver), path, json.dumps(spec)],
-        capture_output=True,
-        text=True,
-        timeout=3600,
-        cwd=path,
-    )
+    try:
+        proc = subprocess.run(
+            [python, str(driver), path, json.dumps(spec)],
+            capture_output=True,
+            text=True,
+            timeout=3600,
+            cwd=path,
+        )
+    except (OSError, subprocess.SubprocessError) as exc:
+        raise RuntimeError(f"DCM driver failed: {_first_line(exc)}") from exc
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
     if proc.returncode != 0 or not lines:
         tail = (proc.stderr.strip().splitlines() or ["no output"])[-1]

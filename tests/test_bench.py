@@ -153,3 +153,18 @@ def test_reissner_cantilever_small_load_is_timoshenko():
     L, EI, GA, P = 1.0, 1.0, 50.0, 1e-3
     tip = bench.elastica_cantilever(L, EI, P, 0.0, EA=1e9, GA=GA)
     assert tip[1] == pytest.approx(-(P * L**3 / (3 * EI) + P * L / GA), rel=1e-6)
+
+
+def test_dcm_without_torch_is_skipped(monkeypatch, tmp_path):
+    (tmp_path / "pde_solvers").mkdir()
+    (tmp_path / "pde_solvers" / "cosserat_derivs.py").write_text("")
+    monkeypatch.setenv(bench.DCM_PATH_ENV, str(tmp_path))
+    monkeypatch.setenv(bench.DCM_PYTHON_ENV, str(tmp_path / "no-such-python"))
+    (case,) = bench.dcm_cases(BenchSettings())
+    assert case["skipped"].startswith("skipped: DCM needs PyTorch")
+
+
+def test_broken_pyelastica_is_reported_not_raised(monkeypatch):
+    monkeypatch.setattr(bench, "_import_pyelastica", lambda: object())  # no API at all
+    (case,) = bench.pyelastica_cases(BenchSettings())
+    assert case["skipped"].startswith("skipped: PyElastica run failed")
