@@ -237,22 +237,9 @@ def time_evaluation(
     float
         Seconds per evaluation.
     """
-    buf, trigger = f.buffer()
-    ins = [np.ascontiguousarray(np.asarray(a, dtype=float).reshape(-1, order="F")) for a in args]
-    outs = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
-    for i, a in enumerate(ins):
-        buf.set_arg(i, memoryview(a))  # type: ignore[call-arg, arg-type]
-    for i, o in enumerate(outs):
-        buf.set_res(i, memoryview(o))  # type: ignore[call-arg, arg-type]
-    trigger()
-    n = max(1, calls // rounds)
-    per_round = []
-    for _ in range(rounds):
-        start = time.perf_counter()
-        for _ in range(n):
-            trigger()
-        per_round.append((time.perf_counter() - start) / n)
-    return float(np.median(per_round))
+    from .codegen import time_per_call as buffered_time_per_call
+
+    return buffered_time_per_call(f, list(args), calls=max(1, calls // rounds), repeats=rounds)
 
 
 def fit_exponent(sizes: Sequence[float], seconds: Sequence[float | None]) -> float | None:
