@@ -16,14 +16,10 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from .config import ConfigError, RobotConfig, load_config, octopus_arm
-from .dynamics import ShapeError
+from .config import RobotConfig, load_config, octopus_arm
+from .errors import ConfigError, ShapeError, UsageError
 
 __all__ = ["main", "UsageError"]
-
-
-class UsageError(ValueError):
-    """A bad command-line value (reported as one line, exit status 2)."""
 
 
 def _config(args: argparse.Namespace) -> RobotConfig:

@@ -42,9 +42,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .cli import UsageError
 from .config import config_hash
 from .dynamics import PCSModel, build_model
+from .errors import CodegenError
 
 __all__ = [
     "CODEGEN_FORMAT",
@@ -71,10 +71,6 @@ CODEGEN_FORMAT = 1
 #: Base name of the generated files (``pcs_dynamics.c``, ``.h``, ``.so``).
 LIBRARY_NAME = "pcs_dynamics"
 _SOURCES = ("lie.py", "kinematics.py", "recursive.py", "dynamics.py", "codegen.py")
-
-
-class CodegenError(UsageError):
-    """Code generation, compilation or loading failed (one-line message; CLI exit 2)."""
 
 
 @dataclass(frozen=True)

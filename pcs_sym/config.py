@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from .errors import ConfigError
+
 __all__ = [
     "STRAIN_NAMES",
     "PLANAR_MODES",
@@ -84,13 +86,6 @@ _ACTUATOR_KEYS = {
     "cable": ("kind", "offset", "until"),
     "chamber": ("kind", "offset", "until", "area"),
 }
-
-
-class ConfigError(ValueError):
-    """Invalid configuration; the message is one line naming the key and what was expected."""
-
-    def __init__(self, message: str) -> None:
-        super().__init__(" ".join(str(message).split()))
 
 
 # ----------------------------------------------------------------------------- value checks

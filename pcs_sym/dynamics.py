@@ -33,6 +33,7 @@ import numpy as np
 
 from . import lie
 from .config import RobotConfig
+from .errors import ShapeError
 from .kinematics import (
     XI0,
     PointKinematics,
@@ -52,10 +53,6 @@ __all__ = [
     "theta_layout",
     "THETA_KINDS",
 ]
-
-
-class ShapeError(ValueError):
-    """A numeric argument of a model Function has the wrong shape."""
 
 
 class CheckedFunction(ca.Function):
