@@ -1,6 +1,6 @@
 """`pcs-sym mpc`: nonlinear MPC of the cable-driven arm against the paper's PD, on one task.
 
-Registered by ``pcs_sym.cli`` (``register_cli``). The default task is
+Registered by ``pcs_sym.cli`` (``register``). The default task is
 :func:`ocp.tasks.setpoint_task` on :func:`ocp.tasks.default_config` (planar 4-section arm,
 four cables, 10 N tip load, horizontal plane); ``--config`` replaces the arm (it must be
 cable-driven), ``--tensions`` the setpoint.
@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["register_cli", "cmd_mpc"]
+__all__ = ["register", "cmd_mpc"]
 
 
-def register_cli(sub: Any, common: Any) -> dict[str, Any]:
+def register(sub: Any, common: Any) -> dict[str, Any]:
     """Add the ``mpc`` command to the ``pcs-sym`` parser."""
     p = sub.add_parser(
         "mpc",
@@ -45,9 +45,9 @@ def register_cli(sub: Any, common: Any) -> dict[str, Any]:
 
 def cmd_mpc(args: Any) -> dict[str, Any]:
     """Run the MPC and the clipped PD on the setpoint task; the contract's keys and more."""
-    from pcs_sym.cli import UsageError
     from pcs_sym.config import load_config
     from pcs_sym.dynamics import build_model
+    from pcs_sym.errors import UsageError
 
     from . import tasks
     from .problem import input_kind

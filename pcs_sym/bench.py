@@ -37,7 +37,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -60,7 +60,6 @@ __all__ = [
     "time_evaluation",
     "time_per_call",
     "markdown_report",
-    "register_cli",
 ]
 
 #: The paper's tolerances (DESIGN.md), used by every simulation here.
@@ -1346,47 +1345,3 @@ def markdown_report(result: dict[str, Any]) -> str:
                 row += f" {_g(p.get('compile_s'))} | {_g(1e3 * fdc if fdc else None)} |"
             lines.append(row)
     return "\n".join(lines) + "\n"
-
-
-# ---------------------------------------------------------------- CLI
-
-
-def register_cli(sub: Any, common: Any) -> dict[str, Any]:
-    """Add ``pcs-sym bench [--quick] [--out DIR] [--cases ...]``."""
-    p = sub.add_parser(
-        "bench",
-        parents=[common],
-        help="benchmarks: real time, scaling, PyElastica, the paper's code",
-    )
-    p.add_argument("--quick", action="store_true", help="smaller cases (1 s horizon, N ≤ 4)")
-    p.add_argument(
-        "--out", default="bench_out", help="folder for bench.json, bench.md, scaling.png"
-    )
-    p.add_argument(
-        "--cases",
-        nargs="+",
-        default=list(CASE_GROUPS),
-        metavar="GROUP",
-        help=f"some of {', '.join(CASE_GROUPS)}",
-    )
-    return {"bench": cmd_bench}
-
-
-def cmd_bench(args: Any) -> dict[str, Any]:
-    """Run :func:`run_benchmarks` from parsed arguments."""
-    from .cli import UsageError
-
-    bad = [c for c in args.cases if c not in CASE_GROUPS]
-    if bad:
-        raise UsageError(f"--cases: expected some of {', '.join(CASE_GROUPS)}, got {bad[0]!r}")
-    settings = BenchSettings.quick_settings() if args.quick else BenchSettings.full()
-    settings = replace(settings, cases=tuple(args.cases))
-    base = None
-    if args.config:
-        from .config import load_config
-
-        base = load_config(args.config)
-    command = "pcs-sym " + " ".join(sys.argv[1:]) if sys.argv else "pcs-sym bench"
-    return _jsonable(
-        run_benchmarks(settings, base=base, out=args.out, progress=not args.json, command=command)
-    )

@@ -63,7 +63,6 @@ __all__ = [
     "cache_root",
     "cache_key",
     "instruction_counts",
-    "register_cli",
 ]
 
 #: Bump when the generated function set or its layout changes (invalidates caches).
@@ -724,62 +723,3 @@ def instruction_counts(model: PCSModel, functions: dict[str, ca.Function]) -> di
     }
     counts["kernels"] = {f.name(): int(f.n_instructions()) for f in sx}
     return counts
-
-
-def register_cli(sub: Any, common: Any) -> dict[str, Any]:
-    """Add ``pcs-sym codegen --out DIR`` (generate, compile, verify, time)."""
-    p = sub.add_parser(
-        "codegen", parents=[common], help="generate, compile, verify and time C dynamics"
-    )
-    p.add_argument("--out", required=True, help="folder for pcs_dynamics.{c,h,so}")
-    p.add_argument("--opt", default="-O2", help="optimization flag (default -O2)")
-    p.add_argument("--native", action="store_true", help="-O3 -march=native instead")
-    p.add_argument("--regressor", action="store_true", help="include Y (large)")
-    p.add_argument("--structure", default="kernels", help="kernels (default) or flat")
-    p.add_argument("--force", action="store_true", help="rebuild even if cached")
-    p.add_argument("--samples", type=int, default=3, help="random inputs per function")
-    p.add_argument("--budget", type=float, default=0.4, help="seconds per timing")
-    p.add_argument("--no-bench", action="store_true", help="skip the timings")
-    return {"codegen": cmd_codegen}
-
-
-def cmd_codegen(args: Any) -> dict[str, Any]:
-    from .cli import _config
-
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise CodegenError(f"--out: expected a folder, got an existing file {out}")
-    if args.samples < 1:
-        raise CodegenError(f"--samples: expected a positive integer, got {args.samples}")
-    if not args.opt.startswith("-O"):
-        raise CodegenError(f"--opt: expected a flag like -O2, got {args.opt!r}")
-    model = build_model(_config(args))
-    options = BuildOptions(
-        opt=args.opt, native=args.native, regressor=args.regressor, structure=args.structure
-    )
-    cm = compile_model(model, options, force=args.force)
-    out.mkdir(parents=True, exist_ok=True)
-    for path in (cm.source, cm.header, cm.library):
-        shutil.copy2(path, out / path.name)
-    check = verify(cm, samples=args.samples)
-    timing = {} if args.no_bench else benchmark(cm, budget_s=args.budget)
-    return {
-        "library": str((out / cm.library.name).resolve()),
-        "source": str((out / cm.source.name).resolve()),
-        "cached": cm.cached,
-        "cache": str(cm.directory),
-        "compile_time_s": cm.meta.get("compile_time_s", cm.compile_time_s),
-        "compile_time_this_run_s": cm.compile_time_s,
-        "generate_time_s": cm.meta.get("generate_time_s", cm.generate_time_s),
-        "flags": options.flags(),
-        "max_abs_error": check["max_abs_error"],
-        "max_rel_error": check["max_rel_error"],
-        "model_max_abs_error": check["model_max_abs_error"],
-        "model_max_rel_error": check["model_max_rel_error"],
-        "errors": check["functions"],
-        "eval_time_us": timing,
-        "batch": None if args.no_bench else batch_throughput(cm),
-        "n_instructions": instruction_counts(model, cm.functions),
-        "source_bytes": cm.source.stat().st_size,
-        "library_bytes": cm.library.stat().st_size,
-    }

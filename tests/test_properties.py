@@ -167,7 +167,7 @@ def test_singular_strain_range_is_reported_not_raised(rod1):
     r = properties.check_properties(rod1, samples=4, strain_range=1e9, equilibrium=False)
     assert not r.passed and r.singular_samples >= 1
     assert any("singular" in f for f in r.failures)
-    json.dumps(pcs_sym.cli._to_jsonable(r.as_dict()))  # still a reportable result
+    json.dumps(pcs_sym.cli.common.to_jsonable(r.as_dict()))  # still a reportable result
 
 
 def test_bad_input(rod1):

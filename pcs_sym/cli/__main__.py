@@ -1,0 +1,5 @@
+"""``python -m pcs_sym.cli``."""
+
+from . import main
+
+raise SystemExit(main())

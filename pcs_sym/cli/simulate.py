@@ -1,0 +1,146 @@
+"""``pcs-sym simulate`` (a closed loop) and ``pcs-sym paper`` (the paper's experiments)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..control import READINGS, SlotineLiController, lqr_controller
+from ..dynamics import build_model
+from ..paper import (
+    DESIRED_STRAIN,
+    Experiment,
+    controller_for,
+    reference_for,
+    run_paper,
+    steady_state_error,
+)
+from ..simulate import CASADI_METHODS, SCIPY_METHODS, simulate
+from .common import UsageError, cli_config
+
+__all__ = ["register", "CONTROLLERS"]
+
+CONTROLLERS = ("none", "pd", "pd-cable", "pd-gravity", "pid-gravity", "lqr", "adaptive")
+
+
+def register(sub: Any, common: Any) -> dict[str, Any]:
+    """Add ``simulate`` and ``paper``."""
+    p = sub.add_parser("simulate", parents=[common], help="simulate the arm under a feedback law")
+    p.add_argument("--controller", default="pd-gravity", help=f"one of {', '.join(CONTROLLERS)}")
+    p.add_argument("--time", type=float, default=5.0, help="horizon, s")
+    p.add_argument(
+        "--setpoint",
+        type=float,
+        default=DESIRED_STRAIN,
+        help="shear strain deviation ξ_y per section",
+    )
+    p.add_argument("--kp", type=float, default=4.0)
+    p.add_argument("--kd", type=float, default=5.5)
+    p.add_argument("--ki", type=float, default=0.5)
+    p.add_argument("--reading", default="paper", help="paper (u replaces τ(q)) or physical")
+    p.add_argument("--method", default="BDF", help="RK45, DOP853, Radau, BDF, LSODA, cvodes, idas")
+    p.add_argument("--progress", action="store_true")
+    p.add_argument("--compiled", action="store_true", help="use the compiled C fd (codegen)")
+    p = sub.add_parser(
+        "paper", parents=[common], help="reproduce the paper's experiments with figures"
+    )
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--quick", action="store_true", help="5 s horizons instead of 25 s")
+    p.add_argument("--method", default="BDF")
+    return {"simulate": cmd_simulate, "paper": cmd_paper}
+
+
+def _check_method(method: str) -> None:
+
+    if method not in (*SCIPY_METHODS, *CASADI_METHODS):
+        choices = ", ".join([*SCIPY_METHODS, *CASADI_METHODS])
+        raise UsageError(f"--method: expected one of {choices}, got {method!r}")
+
+
+def cmd_simulate(args: Any) -> dict[str, Any]:
+
+    if args.controller not in CONTROLLERS:
+        raise UsageError(
+            f"--controller: expected one of {', '.join(CONTROLLERS)}, got {args.controller!r}"
+        )
+    if args.reading not in READINGS:
+        raise UsageError(f"--reading: expected one of {', '.join(READINGS)}, got {args.reading!r}")
+    _check_method(args.method)
+    if not (np.isfinite(args.time) and args.time > 0):
+        raise UsageError(f"--time: expected a positive duration (s), got {args.time}")
+    cfg = cli_config(args)
+    model = build_model(cfg)
+    if args.controller != "none" and model.n_u != model.n:
+        raise UsageError(
+            "--controller: the feedback laws need generalized actuation "
+            "([[actuators]] kind = 'generalized')"
+        )
+    exp = Experiment(
+        "cli",
+        args.controller,
+        "position",
+        args.controller != "pd",
+        0.0,
+        args.kp,
+        args.kd,
+        Ki=args.ki if args.controller == "pid-gravity" else 0.0,
+        compensate_gravity=args.controller in ("pd-gravity", "pid-gravity"),
+    )
+    ctrl: Any = None
+    if args.controller in ("pd", "pd-cable", "pd-gravity", "pid-gravity"):
+        ctrl = controller_for(exp, model, args.reading, d=args.setpoint)
+    elif args.controller == "lqr":
+        ctrl = lqr_controller(model, reference_for(exp, model, args.setpoint).q_d)
+    elif args.controller == "adaptive":  # Slotine–Li, starting from half the true parameters
+        ref = reference_for(exp, model, args.setpoint)
+        ctrl = SlotineLiController.scaled(model, ref, 0.5 * model.theta_nominal)
+    traj = simulate(
+        model,
+        args.time,
+        controller=ctrl,
+        method=args.method,
+        dt_out=1e-2,
+        progress=args.progress,
+        compiled=args.compiled,
+    )
+    out = traj.summary()
+    if ctrl is not None and traj.success and hasattr(ctrl, "reference"):
+        out["steady_state_error"] = steady_state_error(traj, ctrl.reference, rate=False)
+    return out
+
+
+def cmd_paper(args: Any) -> dict[str, Any]:
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out: expected a folder, got an existing file {out}")
+    _check_method(args.method)
+    base = cli_config(args)
+    if "ey" not in base.rod.strain_modes:
+        raise UsageError("rod.strain_modes: the paper's experiments regulate 'ey'; include it")
+    summary = run_paper(
+        out, quick=args.quick, progress=not args.json, method=args.method, base=base
+    )
+    experiments = {
+        k: {
+            "steady_state_error": v.get("steady_state_error"),
+            "figure": v.get("figure"),
+            "success": v.get("success"),
+            **(
+                {
+                    "physical_reading_steady_state_error": v["physical_reading"].get(
+                        "steady_state_error"
+                    )
+                }
+                if "physical_reading" in v
+                else {}
+            ),
+        }
+        for k, v in summary["experiments"].items()
+    }
+    return {
+        "experiments": experiments,
+        "report": summary["report"],
+        "horizon_s": summary["horizon_s"],
+    }
