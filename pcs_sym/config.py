@@ -843,6 +843,15 @@ def octopus_arm(**sections: Any) -> RobotConfig:
     RobotConfig
         4 sections of 0.2 m, r = 0.1 m, E = 110 kPa, nu = 0.45, rho = 2000 kg/m^3,
         mu = 3 kPa s, all six strain modes, 5 Gauss points, 10 N tip load along base +y.
+
+    Examples
+    --------
+    >>> import pcs_sym
+    >>> cfg = pcs_sym.octopus_arm(rod={"sections": 2, "strain_modes": "planar"})
+    >>> cfg.rod.sections, cfg.rod.section_lengths, cfg.rod.strain_modes
+    (2, (0.4, 0.4), ('kz', 'ex', 'ey'))
+    >>> round(pcs_sym.octopus_arm().rod.mass, 2)  # 2000 kg/m^3 * pi (0.1 m)^2 * 0.8 m
+    50.27
     """
     return config_from_dict(sections)
 
@@ -863,6 +872,15 @@ def load_config(path: str | os.PathLike[str]) -> RobotConfig:
     ------
     ConfigError
         If the file cannot be read, is not valid TOML, or fails validation.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile, pcs_sym
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "arm2.toml"
+    >>> _ = path.write_text('[rod]\\nsections = 2\\nlength = 0.4\\nstrain_modes = "planar"\\n')
+    >>> cfg = pcs_sym.load_config(path)
+    >>> cfg.name, cfg.rod.section_lengths, cfg.loads[0].at  # the tip load follows the tip
+    ('arm2', (0.2, 0.2), 0.4)
     """
     file = Path(path)
     try:

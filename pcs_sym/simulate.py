@@ -180,10 +180,11 @@ def simulate(
     Examples
     --------
     >>> import pcs_sym
-    >>> m = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": "planar"}))
-    >>> tr = pcs_sym.simulate(m, 0.01)
-    >>> bool(tr.success)
-    True
+    >>> from pcs_sym.simulate import simulate
+    >>> cfg = pcs_sym.octopus_arm(rod={"sections": 2, "strain_modes": "planar"})
+    >>> tr = simulate(pcs_sym.build_model(cfg), 0.01, method="BDF")
+    >>> bool(tr.success), tr.q.shape, float(tr.t[-1])
+    (True, (11, 6), 0.01)
     """
     loop = (
         model_or_loop
