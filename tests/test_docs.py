@@ -115,6 +115,14 @@ def test_every_toml_block_loads_and_the_first_is_the_default():
     assert configs[0] == pcs_sym.octopus_arm()
 
 
+def test_the_readme_toml_example_loads():
+    section = _section(_read(ROOT / "README.md"), "Command line", "README.md")
+    blocks = re.findall(r"```toml\n(.*?)```", section, flags=re.S)
+    assert blocks, "README.md: no TOML example in the command-line section"
+    for block in blocks:
+        assert isinstance(pcs_sym.config_from_dict(tomllib.loads(block)), pcs_sym.RobotConfig)
+
+
 def test_the_complete_example_has_the_documented_size():
     example = _section(CONFIG, "A complete example", "configuration.md")
     block = re.findall(r"```toml\n(.*?)```", example, flags=re.S)[0]
