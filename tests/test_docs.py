@@ -232,6 +232,33 @@ def test_python_blocks_run(path, index, block, tmp_path):
     assert proc.returncode == 0, f"{path.name}, python block {index}:\n{proc.stderr[-2000:]}"
 
 
+# ----------------------------------------------------------------------------- collection
+
+
+def test_plain_pytest_collects_the_doctests_once():
+    """``pytest`` from the root (the README's command) collects tests/ and the docstring
+    examples of pcs_sym and ocp, each item once."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider"],
+        cwd=ROOT,
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    items = [ln for ln in proc.stdout.splitlines() if "::" in ln]
+    assert len(items) == len(set(items)), "some tests are collected twice"
+    for doctest in (
+        "pcs_sym/config.py::pcs_sym.config.load_config",
+        "pcs_sym/config.py::pcs_sym.config.octopus_arm",
+        "pcs_sym/simulate.py::pcs_sym.simulate.simulate",
+        "ocp/problem.py::ocp.problem.declare_ocp",
+    ):
+        assert doctest in items, f"doctest {doctest} not collected"
+    assert any(i.startswith("tests/test_docs.py::") for i in items)
+
+
 # ----------------------------------------------------------------------------- CI script
 
 
