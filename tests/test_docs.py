@@ -10,6 +10,7 @@ docs/configuration.md fails here.
 """
 
 import argparse
+import importlib
 import io
 import json
 import os
@@ -181,6 +182,45 @@ def test_equations_are_numbered_once_each_and_citations_exist():
     for path in STANDALONE:
         cited |= {int(n) for n in re.findall(r"eqs?\. \((\d+)\)", _read(path))}
     assert cited <= set(numbers), f"cited equations missing from math.md: {cited - set(numbers)}"
+
+
+# ----------------------------------------------------------------------------- names
+
+
+def _resolve(dotted: str) -> object:
+    """The object a dotted name such as ``pcs_sym.lie.exp`` refers to."""
+    parts = dotted.split(".")
+    for cut in range(len(parts), 0, -1):
+        try:
+            obj: object = importlib.import_module(".".join(parts[:cut]))
+        except ImportError:
+            continue
+        for attr in parts[cut:]:
+            obj = getattr(obj, attr)
+        return obj
+    raise ImportError(dotted)
+
+
+def test_every_python_name_in_the_docs_exists():
+    """`pcs_sym.…`, `ocp.…`, `lie.…` names and the attributes of a model (`m.M`,
+    `model.strains`) named in backticks in the README and docs/ exist."""
+    model = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": "planar"}))
+    missing = []
+    for path in STANDALONE:
+        text = _read(path)
+        for name in set(re.findall(r"`((?:pcs_sym|ocp|lie)\.[A-Za-z_][\w.]*)", text)):
+            try:
+                _resolve(name if not name.startswith("lie.") else "pcs_sym." + name)
+            except (ImportError, AttributeError):
+                missing.append(f"{path.name}: {name}")
+        for name in set(re.findall(r"`(?:m|model)\.([A-Za-z_][\w.]*)", text)):
+            obj: object = model
+            try:
+                for attr in name.split("."):
+                    obj = getattr(obj, attr)
+            except AttributeError:
+                missing.append(f"{path.name}: model.{name}")
+    assert missing == []
 
 
 # ----------------------------------------------------------------------------- standalone
