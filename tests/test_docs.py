@@ -158,16 +158,39 @@ def test_every_command_and_option_is_documented():
         assert documented <= options, f"cli.md, {name}: unknown options {documented - options}"
 
 
-def test_info_keys_are_documented(tmp_path):
+TINY = '[rod]\nsections = 1\nstrain_modes = ["kz", "ex"]\n'
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["info"],
+        ["statics"],
+        ["modes", "--count", "2"],
+        ["simulate", "--controller", "none", "--time", "0.01"],
+        ["check", "--samples", "2"],
+        ["identify", "--time", "0.2", "--samples", "20"],
+    ],
+    ids=lambda argv: argv[0],
+)
+def test_every_json_key_is_documented(argv, tmp_path):
+    """Each key a command prints (on a 2-DoF rod) has a row in its section of cli.md."""
     path = tmp_path / "tiny.toml"
-    path.write_text('[rod]\nsections = 1\nstrain_modes = ["kz", "ex"]\n')
+    path.write_text(TINY)
     out = io.StringIO()
     with redirect_stdout(out):
-        assert main(["info", "--json", "--config", str(path)]) == 0
-    info = json.loads(out.getvalue())
-    section = _section(CLI, "`info`", "cli.md")
-    assert [k for k in info if f"`{k}`" not in section] == []
-    assert info["n"] == 2 and info["sections"] == 1
+        assert main([*argv, "--json", "--config", str(path)]) == 0
+    result = json.loads(out.getvalue())
+    section = _section(CLI, f"`{argv[0]}`", "cli.md")
+    documented = set(re.findall(r"`([a-z_A-Z0-9]+)`", _first_column(section)))
+    assert sorted(set(result) - documented) == [], f"cli.md, {argv[0]}: keys without a row"
+    contract = {
+        k
+        for row in section.splitlines()
+        if row.startswith("| `") and row.split("|")[2].strip() == "yes"
+        for k in re.findall(r"`([a-z_A-Z0-9]+)`", row.split("|")[1])
+    }
+    assert sorted(contract - set(result)) == [], f"{argv[0]}: contract keys not printed"
 
 
 # ----------------------------------------------------------------------------- math
