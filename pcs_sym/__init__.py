@@ -24,6 +24,7 @@ from .config import (
 from .dynamics import CheckedFunction, PCSModel, ShapeError, build_model, cross_section_matrices
 from .modal import ModesResult, linearize, natural_modes, tangent_stiffness
 from .statics import StaticsResult, solve_statics
+from .sweep import sweep  # binds pcs_sym.sweep to the function (the package stays importable)
 
 __version__ = "0.1.0"
 
@@ -51,6 +52,7 @@ __all__ = [
     "natural_modes",
     "octopus_arm",
     "solve_statics",
+    "sweep",
     "tangent_stiffness",
     "__version__",
 ]

@@ -1,0 +1,39 @@
+"""Parameter sweeps and datasets: many statics, modes, simulations or checks, resumably.
+
+``sweep(spec, out, workers=N | scheduler=ADDRESS)`` expands a TOML spec
+(:mod:`~pcs_sym.sweep.spec`) into jobs (:mod:`~pcs_sym.sweep.jobs`: grid, list,
+Sobol/uniform samples), runs them on an engine (:mod:`~pcs_sym.sweep.engines`:
+serial, a process pool, a Dask ``LocalCluster`` or any Dask scheduler), and writes
+one row per job and one table (:mod:`~pcs_sym.sweep.table`: Parquet or CSV).
+"""
+
+from .engines import DaskEngine, Engine, ProcessPoolEngine, SerialEngine, make_engine
+from .jobs import Job, expand
+from .run import SweepResult, job_payload, sweep
+from .spec import TASK_OPTIONS, TASKS, SweepSpec, load_spec, parse_path, spec_from_dict
+from .table import read_metadata, read_table, write_table
+from .tasks import flatten, run_job
+
+__all__ = [
+    "TASKS",
+    "TASK_OPTIONS",
+    "DaskEngine",
+    "Engine",
+    "Job",
+    "ProcessPoolEngine",
+    "SerialEngine",
+    "SweepResult",
+    "SweepSpec",
+    "expand",
+    "flatten",
+    "job_payload",
+    "load_spec",
+    "make_engine",
+    "parse_path",
+    "read_metadata",
+    "read_table",
+    "run_job",
+    "spec_from_dict",
+    "sweep",
+    "write_table",
+]

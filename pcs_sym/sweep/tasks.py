@@ -1,0 +1,249 @@
+"""The tasks a sweep job runs, and the job function the engines call.
+
+:func:`run_job` is what every engine (serial, process pool, Dask) executes: it builds
+the job's config with the normal loader (so a bad value is that job's
+:class:`~pcs_sym.errors.ConfigError`), builds the model, runs the task, and returns
+the row (the task's JSON outputs flattened to scalars, status, error, wall time) and
+the arrays for the job's ``.npz``. It never raises: any exception is the job's error.
+
+Models are kept per worker process, keyed by :func:`~pcs_sym.config.config_hash`, so
+jobs that share a config (different task options, a rerun of a failed job) build it
+once; ``compiled = true`` loads the compiled dynamics from the codegen cache (keyed by
+the same hash, shared through ``PCS_SYM_CACHE``). Jobs that differ in a numeric
+parameter build their own symbolic model: the model bakes Θ into its expressions
+(``theta_nominal``), so one symbolic model with Θ as an input is not available yet.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import traceback
+from collections import OrderedDict
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+
+__all__ = ["run_job", "flatten", "TASK_FUNCTIONS"]
+
+_MODELS: OrderedDict[str, Any] = OrderedDict()
+_MODEL_CACHE_SIZE = 8
+Outputs = tuple[dict[str, Any], dict[str, np.ndarray], str | None]
+
+
+def _model(cfg: Any) -> Any:
+    from ..config import config_hash
+    from ..dynamics import build_model
+
+    key = config_hash(cfg)
+    if key in _MODELS:
+        _MODELS.move_to_end(key)
+        return _MODELS[key]
+    model = build_model(cfg)
+    _MODELS[key] = model
+    while len(_MODELS) > _MODEL_CACHE_SIZE:
+        _MODELS.popitem(last=False)
+    return model
+
+
+def _statics(model: Any, opts: Mapping[str, Any]) -> Outputs:
+    from ..statics import solve_statics
+
+    st = solve_statics(model, tip_force=opts["tip_force"], frame=opts["frame"])
+    out = {
+        "tip_position": st.tip_position,
+        "residual": st.residual,
+        "converged": st.converged,
+        "load_steps": st.load_steps,
+        "message": st.message,
+    }
+    arrays = {"q": st.q, "tip_rotation": st.tip_rotation, "strains": model.strains(st.q)}
+    return out, arrays, None if st.converged else f"not converged: {st.message}"
+
+
+def _modes(model: Any, opts: Mapping[str, Any]) -> Outputs:
+    from ..modal import natural_modes
+
+    md = natural_modes(model, count=opts["count"])
+    out = {"frequencies_hz": md.frequencies_hz, "stable": md.stable}
+    arrays = {"frequencies_hz": md.frequencies_hz, "shapes": md.shapes, "q": md.q}
+    return out, arrays, None
+
+
+def _controller(model: Any, opts: Mapping[str, Any]) -> Any:
+    """The feedback law of ``pcs-sym simulate --controller NAME`` with the given gains."""
+    from ..control import READINGS, SlotineLiController, lqr_controller
+    from ..errors import UsageError
+    from ..paper import DESIRED_STRAIN, Experiment, controller_for, reference_for
+
+    name = opts["controller"]
+    choices = ("none", "pd", "pd-cable", "pd-gravity", "pid-gravity", "lqr", "adaptive")
+    if name not in choices:
+        raise UsageError(f"controller: expected one of {', '.join(choices)}, got {name!r}")
+    if opts["reading"] not in READINGS:
+        raise UsageError(f"reading: expected one of {', '.join(READINGS)}, got {opts['reading']!r}")
+    if name == "none":
+        return None
+    if model.n_u != model.n:
+        raise UsageError(
+            "controller: the feedback laws need generalized actuation "
+            "([[actuators]] kind = 'generalized')"
+        )
+    d = DESIRED_STRAIN if opts["setpoint"] is None else float(opts["setpoint"])
+    exp = Experiment(
+        "sweep",
+        name,
+        "position",
+        name != "pd",
+        0.0,
+        float(opts["kp"]),
+        float(opts["kd"]),
+        Ki=float(opts["ki"]) if name == "pid-gravity" else 0.0,
+        compensate_gravity=name in ("pd-gravity", "pid-gravity"),
+    )
+    if name == "lqr":
+        return lqr_controller(model, reference_for(exp, model, d).q_d)
+    if name == "adaptive":
+        ref = reference_for(exp, model, d)
+        return SlotineLiController.scaled(model, ref, 0.5 * model.theta_nominal)
+    return controller_for(exp, model, opts["reading"], d=d)
+
+
+def _simulate(model: Any, opts: Mapping[str, Any]) -> Outputs:
+    from ..errors import UsageError
+    from ..paper import steady_state_error
+    from ..simulate import simulate
+
+    T = opts["time"]
+    if not (isinstance(T, (int, float)) and np.isfinite(T) and T > 0):
+        raise UsageError(f"time: expected a positive duration (s), got {T!r}")
+    ctrl = _controller(model, opts)
+    traj = simulate(
+        model,
+        float(T),
+        controller=ctrl,
+        method=opts["method"],
+        dt_out=float(opts["dt_out"]),
+        compiled=bool(opts["compiled"]),
+    )
+    out = traj.summary()
+    out.pop("q_final")
+    out["simulation_wall_time_s"] = out.pop("wall_time_s")
+    if ctrl is not None and traj.success and hasattr(ctrl, "reference"):
+        out["steady_state_error"] = steady_state_error(traj, ctrl.reference, rate=False)
+    arrays = {
+        "t": traj.t,
+        "q": traj.q,
+        "dq": traj.dq,
+        "z": traj.z,
+        "u": traj.u,
+        "tip_position": traj.tip_position,
+    }
+    return out, arrays, None if traj.success else f"simulation failed: {traj.message}"
+
+
+def _check(model: Any, opts: Mapping[str, Any]) -> Outputs:
+    from ..properties import DEFAULT_STRAIN_RANGE, check_properties
+
+    R = DEFAULT_STRAIN_RANGE if opts["strain_range"] is None else float(opts["strain_range"])
+    report = check_properties(
+        model, samples=int(opts["samples"]), seed=int(opts["seed"]), strain_range=R
+    )
+    out = report.as_dict()
+    for constant in ("tolerances", "claims", "required_forms", "n", "samples", "seed"):
+        out.pop(constant, None)
+    out["check_wall_time_s"] = out.pop("wall_time_s", None)
+    return out, {}, None
+
+
+TASK_FUNCTIONS: dict[str, Callable[[Any, Mapping[str, Any]], Outputs]] = {
+    "statics": _statics,
+    "modes": _modes,
+    "simulate": _simulate,
+    "check": _check,
+}
+
+
+def _scalar(value: Any) -> Any:
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, (np.integer, int)):
+        return int(value)
+    if isinstance(value, (np.floating, float)):
+        x = float(value)
+        return x if np.isfinite(x) else None
+    return value
+
+
+def _numeric(value: Any) -> bool:
+    if isinstance(value, (list, tuple)):
+        return all(_numeric(v) for v in value)
+    return isinstance(value, (int, float, bool, np.number, np.bool_))
+
+
+def flatten(obj: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested JSON outputs as one level of scalars.
+
+    >>> flatten({"tip_position": [0.1, 0.2], "skew": {"C_bar": 1e-16}, "failures": ["a"]})
+    {'tip_position[0]': 0.1, 'tip_position[1]': 0.2, 'skew.C_bar': 1e-16, 'failures': '["a"]'}
+    """
+    out: dict[str, Any] = {}
+    for key, value in obj.items():
+        name = f"{prefix}.{key}" if prefix else str(key)
+        if isinstance(value, np.ndarray):
+            value = value.tolist()
+        if isinstance(value, Mapping):
+            out.update(flatten(value, name))
+        elif isinstance(value, (list, tuple)) and _numeric(value):
+            for i, item in enumerate(value):
+                if isinstance(item, (list, tuple)):
+                    out.update(flatten({f"{name}[{i}]": item}))
+                else:
+                    out[f"{name}[{i}]"] = _scalar(item)
+        elif isinstance(value, (list, tuple)):
+            out[name] = json.dumps(value, default=str)
+        else:
+            out[name] = _scalar(value)
+    return out
+
+
+def run_job(payload: Mapping[str, Any]) -> dict[str, Any]:
+    """Run one job; never raises.
+
+    Parameters
+    ----------
+    payload : dict
+        ``id``, ``index``, ``values`` (key path -> value), ``task``, ``options`` and
+        ``config`` (the job's raw TOML data).
+
+    Returns
+    -------
+    dict
+        ``row`` (job, index, the varied values, status ``done``/``failed``, error,
+        error_type, wall_time_s, the flattened outputs) and ``arrays`` (name -> array).
+    """
+    from ..config import config_from_dict
+
+    start = time.perf_counter()
+    row: dict[str, Any] = {"job": payload["id"], "index": payload["index"]}
+    row.update(payload["values"])
+    arrays: dict[str, np.ndarray] = {}
+    try:
+        cfg = config_from_dict(payload["config"])
+        model = _model(cfg)
+        outputs, arrays, failure = TASK_FUNCTIONS[payload["task"]](model, payload["options"])
+        status, error, error_type = (
+            ("failed", failure, "SolverError") if failure else ("done", None, None)
+        )
+    except Exception as exc:  # a job that raises is recorded with its error
+        outputs, status = {}, "failed"
+        error = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        error_type = type(exc).__name__
+        if not isinstance(exc, ValueError):  # not bad input: keep where it came from
+            row["traceback"] = traceback.format_exc(limit=-3)
+    row.update(status=status, error=error, error_type=error_type)
+    row["wall_time_s"] = time.perf_counter() - start
+    for key, value in flatten(outputs).items():
+        row[f"out.{key}" if key in row else key] = value
+    return {"row": row, "arrays": {k: np.asarray(v) for k, v in arrays.items()}}
