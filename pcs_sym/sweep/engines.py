@@ -126,7 +126,8 @@ class DaskEngine(Engine):
                 threads_per_worker=1,
                 processes=True,
                 dashboard_address=":0",
-                silence_logs=logging.ERROR,
+                # shutdown heartbeat races are noise; a job's errors are in its row
+                silence_logs=logging.CRITICAL,
             )
             self._client: Any = Client(self._cluster)
         else:
@@ -161,21 +162,37 @@ class DaskEngine(Engine):
         from distributed import as_completed
 
         tag = uuid.uuid4().hex[:8]
-        futures = {}
-        for i, p in enumerate(payloads):
-            key = f"pcs-sym-job-{p.get('id', i) if isinstance(p, dict) else i}-{tag}"
-            futures[self._client.submit(fn, p, key=key, pure=False)] = i
+        keys = [
+            f"pcs-sym-job-{p.get('id', i) if isinstance(p, dict) else i}-{tag}"
+            for i, p in enumerate(payloads)
+        ]
+        # one message for all jobs; results gathered as they complete, in batches
+        submitted = self._client.map(fn, list(payloads), key=keys, pure=False)
+        futures = {f.key: i for i, f in enumerate(submitted)}
         try:
-            for fut in as_completed(list(futures)):
+            for batch in as_completed(submitted).batches():
+                ok = [f for f in batch if f.status == "finished"]
                 try:
-                    yield futures[fut], fut.result()
-                except Exception as exc:  # KilledWorker, a lost connection: record, go on
-                    yield futures[fut], exc
-                fut.release()
+                    values = self._client.gather(ok) if ok else []
+                except Exception:  # one result lost on the way: fetch them one by one
+                    values = [_result_or_error(f) for f in ok]
+                for fut, value in zip(ok, values, strict=True):
+                    yield futures[fut.key], value
+                for fut in batch:
+                    if fut.status != "finished":  # the engine's error: KilledWorker, lost comm
+                        yield futures[fut.key], fut.exception()
+                    fut.release()
         finally:
-            pending = [f for f in futures if not f.done()]
+            pending = [f for f in submitted if not f.done()]
             if pending and self._client is not None:
                 self._client.cancel(pending)
+
+
+def _result_or_error(fut: Any) -> Any:
+    try:
+        return fut.result()
+    except Exception as exc:
+        return exc
 
 
 def make_engine(
