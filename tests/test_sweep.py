@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -308,3 +309,26 @@ def test_readme_sweep_numbers_are_the_benchmark_run() -> None:
     assert f"{over['process_pool_per_job_ms']:.2f} ms" in section
     assert f"{over['dask_over_pool']:.0f}×" in section
     assert f"load average was {bench['load_average']:.1f}" in section
+
+
+def _die_once(marker: str) -> str:
+    """Kill the worker process the first time (a worker lost mid-job), then succeed."""
+    if not os.path.exists(marker):
+        Path(marker).write_text("died")
+        os._exit(9)
+    return "survived"
+
+
+def test_killed_dask_worker_loses_nothing(tmp_path: Path) -> None:
+    import cloudpickle
+
+    from pcs_sym.sweep import DaskEngine
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # workers need not import tests
+    try:
+        with DaskEngine(workers=1, announce=lambda s: None) as engine:
+            results = dict(engine.run(_die_once, [str(tmp_path / "marker")]))
+    finally:
+        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+    # the nanny restarts the worker and the scheduler reruns the job it was running
+    assert results == {0: "survived"}

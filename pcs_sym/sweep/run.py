@@ -193,11 +193,11 @@ def sweep(
             finally:
                 if bar is not None:
                     bar.close()
-    finally:
-        if own and runner is not None:
-            runner.close()
+    finally:  # the table first (fast, needs no engine), then the engine's shutdown
         rows = [finished[j.id] for j in jobs if j.id in finished]
         table = write_table(folder, rows, spec.varied, metadata, table_format)
+        if own and runner is not None:
+            runner.close()
     return SweepResult(
         jobs=len(jobs),
         done=_count(finished, "done"),
