@@ -332,3 +332,20 @@ def test_killed_dask_worker_loses_nothing(tmp_path: Path) -> None:
         cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
     # the nanny restarts the worker and the scheduler reruns the job it was running
     assert results == {0: "survived"}
+
+
+def test_cli_config_replaces_the_specs_base(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    spec = _write_spec(tmp_path, 'task = "statics"\n[list]\n"rod.density" = [1000.0]\n')
+    code = main(
+        ["sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "0"]
+        + ["--config", str(tmp_path / "arm2.toml")]
+    )
+    printed = capsys.readouterr().out
+    assert code == 0 and "done" in printed and "skipped" in printed  # the plain-text summary
+    (row,) = read_table(next((tmp_path / "out").glob("results.*")))
+    assert np.load(tmp_path / "out" / row["arrays"])["q"].shape == (6,)  # 2 planar sections
+    ref = _tip({"rod": {**ROD, "density": 1000.0}})
+    got = np.array([row[TIP.format(i)] for i in range(3)])
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)

@@ -151,6 +151,7 @@ def sweep(
         "spec": spec.source,
         "task": spec.task,
         "varied": list(spec.varied),
+        "base_config": spec.base_config().to_dict(),
         "versions": versions(),
         "jobs": [{"index": j.index, "id": j.id, "values": j.values} for j in jobs],
     }
