@@ -6,6 +6,7 @@ quantity of the dynamics is a named ``casadi.Function`` on the returned
 :class:`PCSModel`.
 """
 
+from . import sweep  # the package, callable: pcs_sym.sweep(spec, out, ...) runs a sweep
 from .config import (
     PLANAR_MODES,
     STRAIN_NAMES,
@@ -24,7 +25,6 @@ from .config import (
 from .dynamics import CheckedFunction, PCSModel, ShapeError, build_model, cross_section_matrices
 from .modal import ModesResult, linearize, natural_modes, tangent_stiffness
 from .statics import StaticsResult, solve_statics
-from .sweep import sweep  # binds pcs_sym.sweep to the function (the package stays importable)
 
 __version__ = "0.1.0"
 

@@ -173,7 +173,9 @@ def test_key_paths_set_the_named_number(tmp_path: Path) -> None:
         "config": {"rod": ROD},
         "list": {"loads[0].force[1]": [4.0, 7.0], "rod.section_lengths[1]": [0.3, 0.5]},
     }
-    rows = sweep(spec, tmp_path / "out", workers=0).rows
+    import pcs_sym
+
+    rows = pcs_sym.sweep(spec, tmp_path / "out", workers=0).rows  # the package is callable
     for row in rows:
         cfg = {
             "rod": {**ROD, "section_lengths": [0.4, row["rod.section_lengths[1]"]]},

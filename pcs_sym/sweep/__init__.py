@@ -5,7 +5,19 @@
 Sobol/uniform samples), runs them on an engine (:mod:`~pcs_sym.sweep.engines`:
 serial, a process pool, a Dask ``LocalCluster`` or any Dask scheduler), and writes
 one row per job and one table (:mod:`~pcs_sym.sweep.table`: Parquet or CSV).
+
+The package itself is callable, so ``pcs_sym.sweep(spec, out, ...)`` is
+:func:`~pcs_sym.sweep.run.sweep` while ``import pcs_sym.sweep as sw`` still gives the
+package:
+
+>>> import pcs_sym, pcs_sym.sweep as sw
+>>> callable(pcs_sym.sweep) and sw.sweep is sw.run.sweep
+True
 """
+
+import sys
+import types
+from typing import Any
 
 from .engines import DaskEngine, Engine, ProcessPoolEngine, SerialEngine, make_engine
 from .jobs import Job, expand
@@ -37,3 +49,13 @@ __all__ = [
     "sweep",
     "write_table",
 ]
+
+
+class _CallableModule(types.ModuleType):
+    """This package, callable as :func:`sweep` (``pcs_sym.sweep(spec, out)``)."""
+
+    def __call__(self, *args: Any, **kwargs: Any) -> SweepResult:
+        return sweep(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule
