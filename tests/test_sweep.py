@@ -21,6 +21,7 @@ from pcs_sym.errors import UsageError
 from pcs_sym.sweep import (
     SerialEngine,
     expand,
+    find_table,
     read_metadata,
     read_table,
     spec_from_dict,
@@ -69,7 +70,7 @@ def grid_run(tmp_path_factory: pytest.TempPathFactory) -> dict:
     code = main(["sweep", str(spec), "--out", str(out), "--workers", "2", "--json"])
     assert code == 0
     result = json.loads((out / "spec.json").read_text())
-    return {"spec": spec, "out": out, "meta": result, "table": next(out.glob("results.*"))}
+    return {"spec": spec, "out": out, "meta": result, "table": find_table(out)}
 
 
 def test_grid_on_localcluster_matches_serial_statics(grid_run: dict) -> None:
@@ -158,7 +159,7 @@ def test_interrupted_sweep_resumes_to_the_same_table(tmp_path: Path) -> None:
     reference = sweep(spec, tmp_path / "ref", workers=0)
     with pytest.raises(KeyboardInterrupt):
         sweep(spec, tmp_path / "out", engine=_Interrupted(after=2))
-    partial = read_table(next((tmp_path / "out").glob("results.*")))
+    partial = read_table(find_table(tmp_path / "out"))
     assert len(partial) == 2  # the finished jobs were kept, and tabulated on the way out
     part = sweep(spec, tmp_path / "out", workers=0, limit=1)  # a subset: one more job
     assert (part.skipped, part.ran) == (2, 1)
@@ -346,7 +347,7 @@ def test_cli_config_replaces_the_specs_base(
     )
     printed = capsys.readouterr().out
     assert code == 0 and "done" in printed and "skipped" in printed  # the plain-text summary
-    (row,) = read_table(next((tmp_path / "out").glob("results.*")))
+    (row,) = read_table(find_table(tmp_path / "out"))
     assert np.load(tmp_path / "out" / row["arrays"])["q"].shape == (6,)  # 2 planar sections
     ref = _tip({"rod": {**ROD, "density": 1000.0}})
     got = np.array([row[TIP.format(i)] for i in range(3)])

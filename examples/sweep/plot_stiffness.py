@@ -10,7 +10,6 @@ gravity push it along world -x, so the deflection is -x of the tip (m).
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 import matplotlib
 import matplotlib.ticker
@@ -20,7 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from pcs_sym.atomic import save_figure  # noqa: E402
-from pcs_sym.sweep import read_metadata, read_table  # noqa: E402
+from pcs_sym.sweep import find_table, read_metadata, read_table  # noqa: E402
 
 
 def main() -> None:
@@ -28,7 +27,7 @@ def main() -> None:
     parser.add_argument("results", help="the sweep's --out folder")
     parser.add_argument("--out", default="stiffness.png", help="figure file")
     args = parser.parse_args()
-    table = next(Path(args.results).glob("results.*"))
+    table = find_table(args.results)
     rows = [r for r in read_table(table) if r["status"] == "done"]
     E = np.array([r["rod.youngs_modulus"] for r in rows])
     radius = np.array([r["rod.radius"] for r in rows])

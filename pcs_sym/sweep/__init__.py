@@ -23,7 +23,7 @@ from .engines import DaskEngine, Engine, ProcessPoolEngine, SerialEngine, make_e
 from .jobs import Job, expand
 from .run import SweepResult, job_payload, sweep
 from .spec import TASK_OPTIONS, TASKS, SweepSpec, load_spec, parse_path, spec_from_dict
-from .table import read_metadata, read_table, write_table
+from .table import find_table, read_metadata, read_table, write_table
 from .tasks import flatten, run_job
 
 __all__ = [
@@ -37,6 +37,7 @@ __all__ = [
     "SweepResult",
     "SweepSpec",
     "expand",
+    "find_table",
     "flatten",
     "job_payload",
     "load_spec",

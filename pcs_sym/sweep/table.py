@@ -34,11 +34,14 @@ __all__ = [
     "read_metadata",
     "versions",
     "have_pyarrow",
+    "find_table",
     "FIXED_COLUMNS",
 ]
 
 FIXED_COLUMNS = ("job", "index")
 STATUS_COLUMNS = ("status", "error", "error_type", "wall_time_s", "arrays")
+#: Columns read back from CSV as text, whatever they look like (a job id may be all digits).
+TEXT_COLUMNS = ("job", "status", "error", "error_type", "arrays", "message", "traceback")
 
 
 def have_pyarrow() -> bool:
@@ -220,8 +223,20 @@ def read_table(path: str | Path) -> list[dict[str, Any]]:
         rows = pq.read_table(file).to_pylist()
     else:
         with file.open(newline="") as fh:
-            rows = [{k: _csv_value(v) for k, v in r.items()} for r in csv.DictReader(fh)]
+            rows = [
+                {k: (v or None) if k in TEXT_COLUMNS else _csv_value(v) for k, v in r.items()}
+                for r in csv.DictReader(fh)
+            ]
     return sorted(rows, key=lambda r: r["index"])
+
+
+def find_table(out: str | Path) -> Path:
+    """The results table in a sweep's folder (``results.parquet`` or ``results.csv``)."""
+    folder = Path(out)
+    for name in ("results.parquet", "results.csv"):
+        if (folder / name).exists():
+            return folder / name
+    raise FileNotFoundError(f"{folder}: no results.parquet or results.csv")
 
 
 def read_metadata(path: str | Path) -> dict[str, Any]:
