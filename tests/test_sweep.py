@@ -352,3 +352,18 @@ def test_cli_config_replaces_the_specs_base(
     ref = _tip({"rod": {**ROD, "density": 1000.0}})
     got = np.array([row[TIP.format(i)] for i in range(3)])
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
+
+
+def test_scheduler_address_runs_on_that_cluster(tmp_path: Path) -> None:
+    from distributed import LocalCluster
+
+    spec = {"task": "statics", "config": {"rod": ROD}, "grid": {"rod.youngs_modulus": [1e5, 3e5]}}
+    serial = sweep(spec, tmp_path / "serial", workers=0)
+    with LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0"
+    ) as c:
+        res = sweep(spec, tmp_path / "remote", scheduler=c.scheduler_address)
+        assert (res.engine, res.done) == ("dask", 2)
+        assert c.scheduler_address  # the cluster outlives the sweep: only our client closed
+        assert len(c.scheduler_info["workers"]) == 1
+    assert _comparable(read_table(res.table)) == _comparable(read_table(serial.table))
