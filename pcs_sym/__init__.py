@@ -6,6 +6,7 @@ quantity of the dynamics is a named ``casadi.Function`` on the returned
 :class:`PCSModel`.
 """
 
+from . import sweep  # the package, callable: pcs_sym.sweep(spec, out, ...) runs a sweep
 from .config import (
     PLANAR_MODES,
     STRAIN_NAMES,
@@ -51,6 +52,7 @@ __all__ = [
     "natural_modes",
     "octopus_arm",
     "solve_statics",
+    "sweep",
     "tangent_stiffness",
     "__version__",
 ]
