@@ -22,6 +22,15 @@ J_b = Ad⁻¹_{exp Ω}(J_a + T_L(Ω) ∂Ω/∂q) with the left tangent T_L = Ad_
 For a constant strain on the interval (PCS), ξ₁ = ξ₂ = ξ and ad_ξ ξ = 0, so Ω = h ξ and
 (3)–(4) are today's exact PCS recursion (Renda et al. 2018, eq. 20).
 
+The time derivative of (4) (:func:`step_rates`), with Ω̇ = ∂Ω/∂q q̇, Δη = T(Ω) Ω̇,
+d/dt Ad⁻¹_{exp Ω} = −ad_{Δη} Ad⁻¹_{exp Ω}, and ξ̇_j = Φ_j q̇ (Φ does not depend on q):
+
+    J̇(X_b) = Ad⁻¹ J̇(X_a) − ad_{Δη} Ad⁻¹ J(X_a) + DT(Ω)[Ω̇] ∂Ω/∂q
+             + T(Ω) (√3 h²/12)(ad_{ξ̇₁} Φ₂ − ad_{ξ̇₂} Φ₁)                            (5)
+
+with DT(Ω)[Ω̇] the directional derivative of the tangent operator (CasADi ``jtimes``,
+exact).
+
 Every function uses CasADi operations only (via :mod:`pcs_sym.lie`): arguments may be
 SX, MX or numbers (results are then DM).
 
@@ -48,7 +57,9 @@ __all__ = [
     "omega",
     "omega_jacobian",
     "step",
+    "step_rates",
     "integrate",
+    "integrate_rates",
     "section_strain",
     "StrainField",
 ]
@@ -85,6 +96,83 @@ def step(g_a: Any, J_a: Any, Omega: Any, dOmega_dq: Any) -> tuple[Any, Any]:
     g_b = ca.mtimes(_c(g_a), E)
     J_b = ca.mtimes(lie.Ad_inv(E), _c(J_a)) + ca.mtimes(lie.tangent(Omega), _c(dOmega_dq))
     return g_b, J_b
+
+
+def _tangent_derivative() -> ca.Function:
+    """DT(Ω)[Ω̇] as a CasADi Function (callable on SX, MX and numbers)."""
+    x, v = ca.SX.sym("Omega", 6), ca.SX.sym("dOmega", 6)
+    dT = ca.reshape(ca.jtimes(ca.vec(lie.tangent(x)), x, v), 6, 6)
+    return ca.Function("tangent_derivative", [x, v], [dT])
+
+
+_DTANGENT = _tangent_derivative()
+
+
+def step_rates(
+    g_a: Any,
+    J_a: Any,
+    Jdot_a: Any,
+    xi1: Any,
+    xi2: Any,
+    Phi1: Any,
+    Phi2: Any,
+    h: float,
+    dq: Any,
+) -> tuple[Any, Any, Any]:
+    """(g, J, J̇) at X_b from their values at X_a by eqs. (1)–(5)."""
+    xi1, xi2, Phi1, Phi2, dq = _c(xi1), _c(xi2), _c(Phi1), _c(Phi2), _c(dq)
+    Omega = omega(xi1, xi2, h)
+    S = omega_jacobian(xi1, xi2, Phi1, Phi2, h)
+    E = lie.exp(Omega)
+    Ad_inv = lie.Ad_inv(E)
+    T = lie.tangent(Omega)
+    transported = ca.mtimes(Ad_inv, _c(J_a))
+    g_b = ca.mtimes(_c(g_a), E)
+    J_b = transported + ca.mtimes(T, S)
+    dOmega = ca.mtimes(S, dq)
+    d_eta = ca.mtimes(T, dOmega)
+    c = math.sqrt(3.0) * h * h / 12.0
+    S_dot = c * (
+        ca.mtimes(lie.ad(ca.mtimes(Phi1, dq)), Phi2) - ca.mtimes(lie.ad(ca.mtimes(Phi2, dq)), Phi1)
+    )
+    Jdot_b = (
+        ca.mtimes(Ad_inv, _c(Jdot_a))
+        - ca.mtimes(lie.ad(d_eta), transported)
+        + ca.mtimes(_DTANGENT(Omega, dOmega), S)
+        + ca.mtimes(T, S_dot)
+    )
+    return g_b, J_b, Jdot_b
+
+
+def integrate_rates(
+    strain: StrainField,
+    X_a: float,
+    X_b: float,
+    subintervals: int,
+    dq: Any,
+    g0: Any = None,
+    J0: Any = None,
+    Jdot0: Any = None,
+) -> tuple[list[Any], list[Any], list[Any]]:
+    """As :func:`integrate`, with J̇ (eq. 5) along the generalized velocity ``dq``."""
+    if subintervals < 1:
+        raise ValueError(f"subintervals: expected >= 1, got {subintervals}")
+    dq = _c(dq)
+    n = int(dq.shape[0])
+    h = (X_b - X_a) / subintervals
+    g = ca.DM.eye(4) if g0 is None else _c(g0)
+    J = ca.DM.zeros(6, n) if J0 is None else _c(J0)
+    Jdot = ca.DM.zeros(6, n) if Jdot0 is None else _c(Jdot0)
+    gs, Js, Jdots = [g], [J], [Jdot]
+    for i in range(subintervals):
+        X = X_a + i * h
+        xi1, Phi1 = strain(X + GAUSS_NODES[0] * h)
+        xi2, Phi2 = strain(X + GAUSS_NODES[1] * h)
+        g, J, Jdot = step_rates(g, J, Jdot, xi1, xi2, Phi1, Phi2, h, dq)
+        gs.append(g)
+        Js.append(J)
+        Jdots.append(Jdot)
+    return gs, Js, Jdots
 
 
 def integrate(

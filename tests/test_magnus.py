@@ -16,6 +16,7 @@ from pcs_sym.bases import PolynomialBasis
 from pcs_sym.magnus import (
     GAUSS_NODES,
     integrate,
+    integrate_rates,
     omega,
     omega_jacobian,
     section_strain,
@@ -130,6 +131,29 @@ def test_jacobian_recursion_is_the_derivative_of_the_pose() -> None:
         np.testing.assert_allclose(col, J0[:, j], rtol=0, atol=1e-8)
 
 
+@pytest.mark.parametrize(("kind", "degree", "modes"), [("legendre", 2, ALL_MODES),
+                                                      ("chebyshev", 1, [2, 3, 4])])  # fmt: skip
+def test_jdot_recursion_is_the_time_derivative_of_j(kind: str, degree: int, modes: list) -> None:
+    basis = PolynomialBasis(kind, degree)
+    n = basis.dof(len(modes)) + 3  # the section's columns sit inside a larger q
+    q, dq = ca.SX.sym("q", n), ca.SX.sym("dq", n)
+    field = section_strain(basis, modes, q, LENGTH, xi_rest=XI_REST, offset=2)
+    gs, Js, Jdots = integrate_rates(field, 0.0, LENGTH, 3, dq)
+    g_plain, J_plain = integrate(field, 0.0, LENGTH, 3)
+    J = Js[-1]
+    # J̇ = d/dt J(q(t)) = ∂J/∂q q̇, by CasADi AD of the J the recursion built
+    Jdot_ad = ca.reshape(ca.jtimes(ca.vec(J), q, dq), 6, n)
+    f = ca.Function("f", [q, dq], [Jdots[-1], Jdot_ad, J - J_plain[-1], gs[-1] - g_plain[-1]])
+    rng = np.random.default_rng(3)
+    q0 = 0.8 * rng.uniform(-1, 1, n)
+    dq0 = rng.normal(size=n)
+    ours, auto, dJ, dg = (np.asarray(x) for x in f(q0, dq0))
+    assert np.abs(auto).max() > 1e-2  # a non-trivial J̇
+    np.testing.assert_allclose(ours, auto, rtol=0, atol=1e-12)
+    assert np.abs(dJ).max() == 0 and np.abs(dg).max() == 0
+    assert not ours[:, :2].any() and not ours[:, -1:].any()  # other sections' columns
+
+
 def test_omega_jacobian_matches_ad_of_omega() -> None:
     xi1, xi2 = ca.SX.sym("a", 6), ca.SX.sym("b", 6)
     h = 0.13
@@ -191,3 +215,32 @@ def test_section_strain_places_columns_and_validates() -> None:
     assert np.asarray(Phi)[:, :4].sum() == 0 and np.asarray(Phi)[2, 4] == 1.0
     with pytest.raises(ValueError, match="offset"):
         section_strain(basis, [2, 3], q, 0.5, offset=6)
+
+
+@pytest.mark.parametrize("K", [1, 3, 8])
+def test_unloaded_precurved_rod_is_the_exact_arc_and_helix(K: int) -> None:
+    # q = 0 with a rest strain ξ*: a quarter circle (κ L = π/2) and a helix, for any K
+    kappa = math.pi / 2 / LENGTH
+    arc = np.array([0.0, 0.0, kappa, 1.0, 0.0, 0.0])
+    basis = PolynomialBasis("legendre", 2)
+    zero = np.zeros(basis.dof(6))
+    gs, _ = integrate(section_strain(basis, ALL_MODES, zero, LENGTH, xi_rest=arc), 0, LENGTH, K)
+    p = np.asarray(gs[-1])[:3, 3]
+    np.testing.assert_allclose(p, [1 / kappa, 1 / kappa, 0.0], rtol=0, atol=1e-12 * LENGTH)
+    # helix: curvature κ, torsion τ; its axis is the constant world direction R k/|k|, the
+    # centerline stays at distance κ/(κ²+τ²) from it and advances τ/|k| per unit length
+    tau = 3.0
+    helix = np.array([tau, 0.0, kappa, 1.0, 0.0, 0.0])
+    gs, _ = integrate(section_strain(basis, ALL_MODES, zero, LENGTH, xi_rest=helix), 0, LENGTH, K)
+    g = np.asarray(gs[-1])
+    norm_k = math.hypot(tau, kappa)
+    axis = helix[:3] / norm_k  # R(0) = I
+    radius = kappa / norm_k**2
+    # the principal normal at X = 0 is +y (k × e_x = κ e_y) and meets the axis at distance
+    # radius (the helix radius, not the radius of curvature 1/κ)
+    centre = np.array([0.0, radius, 0.0])
+    rel = g[:3, 3] - centre
+    along = rel @ axis
+    assert along == pytest.approx(LENGTH * tau / norm_k, abs=1e-12)
+    assert np.linalg.norm(rel - along * axis) == pytest.approx(radius, abs=1e-12)
+    np.testing.assert_allclose(g, reference_pose(lambda X: helix, LENGTH), atol=1e-11)
