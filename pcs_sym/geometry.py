@@ -8,8 +8,8 @@ the section lies in the (y, z) plane. Definitions (docs/rods.md):
     J_p = I_y + I_z (polar moment: rotary inertia),  J the Saint-Venant torsion constant
     (J = J_p for circles and tubes only).
 
-Screw inertia, stiffness and viscosity per unit length (DESIGN "Cross-section", with the
-torsion constant and shear factors made explicit)::
+Screw inertia, stiffness and viscosity per unit length (docs/rods.md; today's circular
+matrices with the torsion constant and the shear factors made explicit)::
 
     𝕄 = ρ diag(J_p, I_y, I_z, A, A, A)
     Σ = diag(G J, E I_y, E I_z, E A, κ_y G A, κ_z G A),   G = E / (2 (1 + ν))

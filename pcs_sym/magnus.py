@@ -4,29 +4,29 @@ On one sub-interval [X_a, X_b] of length h of a strain field ξ(X) = ξ*(X) + Φ
 6 × n strain matrix B Φ of :mod:`pcs_sym.bases`, placed in the columns of its section),
 with the two Gauss points X_{1,2} = X_a + h (1/2 ∓ √3/6) and ξ_j = ξ(X_j), Φ_j = Φ(X_j):
 
-    Ω = h/2 (ξ₁ + ξ₂) + (√3 h² / 12) ad_{ξ₁} ξ₂                                  (1)
-    ∂Ω/∂q = h/2 (Φ₁ + Φ₂) + (√3 h² / 12) (ad_{ξ₁} Φ₂ − ad_{ξ₂} Φ₁)               (2)
-    g(X_b) = g(X_a) exp(Ω̂)                                                       (3)
-    J(X_b) = Ad⁻¹_{exp Ω̂} J(X_a) + T(Ω) ∂Ω/∂q                                     (4)
+    Ω = h/2 (ξ₁ + ξ₂) + (√3 h² / 12) ad_{ξ₁} ξ₂                                  (M1)
+    ∂Ω/∂q = h/2 (Φ₁ + Φ₂) + (√3 h² / 12) (ad_{ξ₁} Φ₂ − ad_{ξ₂} Φ₁)               (M2)
+    g(X_b) = g(X_a) exp(Ω̂)                                                       (M3)
+    J(X_b) = Ad⁻¹_{exp Ω̂} J(X_a) + T(Ω) ∂Ω/∂q                                     (M4)
 
-(1) is the fourth-order Magnus integrator of Iserles & Nørsett / Zanna for the right-
+(M1) is the fourth-order Magnus integrator of Iserles & Nørsett / Zanna for the right-
 multiplied equation g' = g ξ̂ (for Y' = A Y the commutator term has the opposite sign);
 it is the form of Renda et al.'s geometric variable-strain (GVS) model, Renda, Armanini,
 Lebastard, Candelier, Boyer, "A geometric variable-strain approach for static modeling of
 soft manipulators with tendon and fluidic actuation", IEEE RA-L 2020, and SoRoSim.
-(2) is the chain rule of (1), using ad_a b = −ad_b a. (4) differentiates (3) in time:
+(M2) is the chain rule of (M1), using ad_a b = −ad_b a. (M4) differentiates (M3) in time:
 g⁻¹ġ at X_b is Ad⁻¹_{exp Ω} η(X_a) + T(Ω) Ω̇ with T the tangent operator of
 :func:`pcs_sym.lie.tangent` ((exp Ω̂)⁻¹ d/dt exp Ω̂ = (T(Ω) Ω̇)^); it equals Renda's
 J_b = Ad⁻¹_{exp Ω}(J_a + T_L(Ω) ∂Ω/∂q) with the left tangent T_L = Ad_{exp Ω} T.
 
 For a constant strain on the interval (PCS), ξ₁ = ξ₂ = ξ and ad_ξ ξ = 0, so Ω = h ξ and
-(3)–(4) are today's exact PCS recursion (Renda et al. 2018, eq. 20).
+(M3)–(M4) are today's exact PCS recursion (Renda et al. 2018, eq. 20).
 
-The time derivative of (4) (:func:`step_rates`), with Ω̇ = ∂Ω/∂q q̇, Δη = T(Ω) Ω̇,
+The time derivative of (M4) (:func:`step_rates`), with Ω̇ = ∂Ω/∂q q̇, Δη = T(Ω) Ω̇,
 d/dt Ad⁻¹_{exp Ω} = −ad_{Δη} Ad⁻¹_{exp Ω}, and ξ̇_j = Φ_j q̇ (Φ does not depend on q):
 
     J̇(X_b) = Ad⁻¹ J̇(X_a) − ad_{Δη} Ad⁻¹ J(X_a) + DT(Ω)[Ω̇] ∂Ω/∂q
-             + T(Ω) (√3 h²/12)(ad_{ξ̇₁} Φ₂ − ad_{ξ̇₂} Φ₁)                            (5)
+             + T(Ω) (√3 h²/12)(ad_{ξ̇₁} Φ₂ − ad_{ξ̇₂} Φ₁)                            (M5)
 
 with DT(Ω)[Ω̇] the directional derivative of the tangent operator (CasADi ``jtimes``,
 exact).
@@ -76,13 +76,13 @@ def _c(x: Any) -> Any:
 
 
 def omega(xi1: Any, xi2: Any, h: float) -> Any:
-    """Ω of eq. (1): the 4th-order Magnus exponent over a sub-interval of length h."""
+    """Ω of (M1): the 4th-order Magnus exponent over a sub-interval of length h."""
     xi1, xi2 = _c(xi1), _c(xi2)
     return 0.5 * h * (xi1 + xi2) + (math.sqrt(3.0) * h * h / 12.0) * ca.mtimes(lie.ad(xi1), xi2)
 
 
 def omega_jacobian(xi1: Any, xi2: Any, Phi1: Any, Phi2: Any, h: float) -> Any:
-    """∂Ω/∂q of eq. (2) (6 × n), Φ_j = ∂ξ/∂q at the Gauss points."""
+    """∂Ω/∂q of (M2) (6 × n), Φ_j = ∂ξ/∂q at the Gauss points."""
     xi1, xi2, Phi1, Phi2 = _c(xi1), _c(xi2), _c(Phi1), _c(Phi2)
     c = math.sqrt(3.0) * h * h / 12.0
     return 0.5 * h * (Phi1 + Phi2) + c * (
@@ -91,7 +91,7 @@ def omega_jacobian(xi1: Any, xi2: Any, Phi1: Any, Phi2: Any, h: float) -> Any:
 
 
 def step(g_a: Any, J_a: Any, Omega: Any, dOmega_dq: Any) -> tuple[Any, Any]:
-    """(g(X_b), J(X_b)) from (g(X_a), J(X_a)) by eqs. (3)–(4); J is the body Jacobian."""
+    """(g(X_b), J(X_b)) from (g(X_a), J(X_a)) by (M3)–(M4); J is the body Jacobian."""
     E = lie.exp(Omega)
     g_b = ca.mtimes(_c(g_a), E)
     J_b = ca.mtimes(lie.Ad_inv(E), _c(J_a)) + ca.mtimes(lie.tangent(Omega), _c(dOmega_dq))
@@ -119,7 +119,7 @@ def step_rates(
     h: float,
     dq: Any,
 ) -> tuple[Any, Any, Any]:
-    """(g, J, J̇) at X_b from their values at X_a by eqs. (1)–(5)."""
+    """(g, J, J̇) at X_b from their values at X_a by (M1)–(M5)."""
     xi1, xi2, Phi1, Phi2, dq = _c(xi1), _c(xi2), _c(Phi1), _c(Phi2), _c(dq)
     Omega = omega(xi1, xi2, h)
     S = omega_jacobian(xi1, xi2, Phi1, Phi2, h)
@@ -154,7 +154,7 @@ def integrate_rates(
     J0: Any = None,
     Jdot0: Any = None,
 ) -> tuple[list[Any], list[Any], list[Any]]:
-    """As :func:`integrate`, with J̇ (eq. 5) along the generalized velocity ``dq``."""
+    """As :func:`integrate`, with J̇ (M5) along the generalized velocity ``dq``."""
     if subintervals < 1:
         raise ValueError(f"subintervals: expected >= 1, got {subintervals}")
     dq = _c(dq)

@@ -238,6 +238,8 @@ def test_new_shapes_matrices_use_torsion_constant_and_cowper() -> None:
     # rotary inertia is polar (J_p = I_y + I_z), torsional stiffness the smaller J
     assert m["inertia"][0, 0] == pytest.approx(1000.0 * (r.Iy + r.Iz), rel=1e-15)
     assert r.J < r.polar
+    # docs/rods.md: J / J_p = 0.32 for w/h = 3 (β(3) = 0.263 of the table)
+    assert r.J / r.polar == pytest.approx(0.32, abs=5e-3)
     expected = mu * np.array([r.J, 3 * r.Iy, 3 * r.Iz, 3 * A, kappa * A, kappa * A])
     assert np.diag(m["viscosity"]) == pytest.approx(expected, rel=1e-14)
     with pytest.raises(ConfigError, match="rectangle"):

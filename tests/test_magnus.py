@@ -86,9 +86,18 @@ def convergence(basis: PolynomialBasis, sign: float = 1.0) -> tuple[list[float],
     return errors, ratios
 
 
+# the table of docs/rods.md (2 significant digits)
+DOCS_TABLE = {
+    ("legendre", 1, 1.0): (8.6e-5, 5.4e-6, 3.4e-7, 2.1e-8),
+    ("chebyshev", 2, 1.0): (7.8e-4, 4.9e-5, 3.1e-6, 1.9e-7),
+    ("legendre", 1, -1.0): (1.9e-2, 4.7e-3, 1.2e-3, 2.9e-4),
+}
+
+
 @pytest.mark.parametrize(("kind", "degree"), [("legendre", 1), ("chebyshev", 2)])
 def test_magnus_product_converges_at_fourth_order(kind: str, degree: int) -> None:
     errors, ratios = convergence(PolynomialBasis(kind, degree))
+    assert errors == pytest.approx(DOCS_TABLE[kind, degree, 1.0], rel=0.05)
     orders = [math.log2(r) for r in ratios]
     # measured (docs/rods.md): error ratio per halving of the sub-interval 15.9–16.04
     assert all(3.9 < p < 4.1 for p in orders), (errors, orders)
@@ -96,9 +105,10 @@ def test_magnus_product_converges_at_fourth_order(kind: str, degree: int) -> Non
 
 
 def test_opposite_commutator_sign_is_only_second_order() -> None:
-    # the sign of eq. (1) matters: with the left-multiplication sign the product converges
+    # the sign of (M1) matters: with the left-multiplication sign the product converges
     # at second order only, so the test above distinguishes them
-    _, ratios = convergence(PolynomialBasis("legendre", 1), sign=-1.0)
+    errors, ratios = convergence(PolynomialBasis("legendre", 1), sign=-1.0)
+    assert errors == pytest.approx(DOCS_TABLE["legendre", 1, -1.0], rel=0.05)
     orders = [math.log2(r) for r in ratios]
     assert all(1.9 < p < 2.1 for p in orders), orders
 
@@ -158,7 +168,7 @@ def test_omega_jacobian_matches_ad_of_omega() -> None:
     xi1, xi2 = ca.SX.sym("a", 6), ca.SX.sym("b", 6)
     h = 0.13
     Om = omega(xi1, xi2, h)
-    # with Φ₁ = [I 0], Φ₂ = [0 I] and q = (ξ₁, ξ₂), eq. (2) is ∂Ω/∂(ξ₁, ξ₂)
+    # with Φ₁ = [I 0], Φ₂ = [0 I] and q = (ξ₁, ξ₂), (M2) is ∂Ω/∂(ξ₁, ξ₂)
     Phi1 = ca.horzcat(ca.DM.eye(6), ca.DM.zeros(6, 6))
     Phi2 = ca.horzcat(ca.DM.zeros(6, 6), ca.DM.eye(6))
     f = ca.Function(
@@ -244,3 +254,14 @@ def test_unloaded_precurved_rod_is_the_exact_arc_and_helix(K: int) -> None:
     assert along == pytest.approx(LENGTH * tau / norm_k, abs=1e-12)
     assert np.linalg.norm(rel - along * axis) == pytest.approx(radius, abs=1e-12)
     np.testing.assert_allclose(g, reference_pose(lambda X: helix, LENGTH), atol=1e-11)
+
+
+if __name__ == "__main__":
+    # the convergence table of docs/rods.md: PYTHONPATH=. python tests/test_magnus.py
+    for kind, degree, sign in [("legendre", 1, 1.0), ("chebyshev", 2, 1.0), ("legendre", 1, -1.0)]:
+        errs, rats = convergence(PolynomialBasis(kind, degree), sign)
+        label = f"{kind} p={degree}" + (" (opposite sign)" if sign < 0 else "")
+        print(label, "K =", SUBINTERVALS)
+        print("  max |g_K(L) - g_ref(L)|:", ", ".join(f"{e:.3e}" for e in errs))
+        print("  ratios:", ", ".join(f"{r:.2f}" for r in rats),
+              " orders:", ", ".join(f"{math.log2(r):.3f}" for r in rats))  # fmt: skip
