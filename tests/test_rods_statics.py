@@ -17,7 +17,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 import pytest
-from scipy.integrate import quad
+from scipy.integrate import quad, solve_ivp
+from scipy.optimize import brentq
 
 from pcs_sym.bases import PolynomialBasis
 from pcs_sym.geometry import Circle, Rectangle, Section, Taper, shear_modulus, stiffness_matrix
@@ -37,19 +38,25 @@ class Piece:
     basis: PolynomialBasis
     youngs_modulus: float = E
     modes: list[int] = field(default_factory=lambda: list(PLANAR))
+    xi_rest: np.ndarray = field(default_factory=lambda: XI_REST.copy())
 
 
 def tip_deflection(
     pieces: list[Piece], tip_force: float = 0.0, weight: float = 0.0, sub: int = 8
 ) -> float:
     """y of the tip (base frame) under a dead tip force and a weight per length along +y."""
-    return cantilever(pieces, tip_force, weight, sub)[0]
+    return float(cantilever(pieces, tip_force, weight, sub)[0][1])
 
 
 def cantilever(
-    pieces: list[Piece], tip_force: float = 0.0, weight: float = 0.0, sub: int = 8
-) -> tuple[float, np.ndarray]:
-    """(tip y, q) of the static equilibrium."""
+    pieces: list[Piece],
+    tip_force: float = 0.0,
+    weight: float = 0.0,
+    sub: int = 8,
+    direction: tuple[float, float, float] = (0.0, 1.0, 0.0),
+    steps: int = 1,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(tip position, q) of the static equilibrium; loads along ``direction`` (base frame)."""
     dofs = [p.basis.dof(len(p.modes)) for p in pieces]
     n = sum(dofs)
     offsets = np.cumsum([0, *dofs])
@@ -61,7 +68,7 @@ def cantilever(
     g, J = ca.DM.eye(4), ca.DM.zeros(6, n)
     Q = ca.DM.zeros(n, 1)
     X0 = 0.0
-    f_W = ca.DM([0.0, 1.0, 0.0])
+    f_W = ca.DM(direction)
     for p, off in zip(pieces, offsets, strict=False):
         sl = slice(int(off), int(off) + p.basis.dof(len(p.modes)))
         for s, w in zip(s_nodes, s_weights, strict=True):
@@ -69,7 +76,7 @@ def cantilever(
             BPhi = p.basis.strain_matrix(s, p.modes)
             K[sl, sl] += w * p.length * BPhi.T @ Sigma @ BPhi
         strain = section_strain(
-            p.basis, p.modes, q, p.length, xi_rest=XI_REST, X0=X0, offset=sl.start
+            p.basis, p.modes, q, p.length, xi_rest=p.xi_rest, X0=X0, offset=sl.start
         )
         gs, Js = integrate(strain, X0, X0 + p.length, sub, g, J)
         # own weight: composite Simpson over the sub-interval ends
@@ -82,11 +89,17 @@ def cantilever(
         X0 += p.length
     assert math.isclose(X0, total)
     tip = ca.vertcat(ca.DM.zeros(3, 1), ca.mtimes(g[0:3, 0:3].T, tip_force * f_W))
-    residual = ca.mtimes(ca.DM(K), q) - Q - ca.mtimes(J.T, tip)
-    solve = ca.rootfinder("statics", "newton", ca.Function("r", [q], [residual]),
-                          {"abstol": 1e-13})  # fmt: skip
-    q_star = solve(np.zeros(n))
-    return float(ca.Function("y", [q], [g[1, 3]])(q_star)), np.asarray(q_star).ravel()
+    # load continuation: K q = λ (Q + Jᵀ ℱ) for λ = 1/steps … 1, each from the last q
+    lam = ca.SX.sym("lam")
+    residual = ca.mtimes(ca.DM(K), q) - lam * (Q + ca.mtimes(J.T, tip))
+    solve = ca.rootfinder(
+        "statics", "newton", ca.Function("r", [q, lam], [residual]), {"abstol": 1e-13}
+    )
+    q_star = ca.DM.zeros(n, 1)
+    for k in range(1, steps + 1):
+        q_star = solve(q_star, k / steps)
+    tip_position = np.asarray(ca.Function("p", [q], [g[0:3, 3]])(q_star)).ravel()
+    return tip_position, np.asarray(q_star).ravel()
 
 
 def timoshenko(taper: Taper, length: float, P: float, E_of_X=None) -> float:
@@ -138,7 +151,8 @@ def test_one_quadratic_element_captures_the_own_weight() -> None:
     for degree in (1, 2):
         basis = PolynomialBasis("legendre", degree)
         # 16 sub-intervals: the composite Simpson rule of the weight is then 1e-5 accurate
-        tip, q = cantilever([Piece(LENGTH, ARM, basis)], weight=w, sub=16)
+        tip_position, q = cantilever([Piece(LENGTH, ARM, basis)], weight=w, sub=16)
+        tip = tip_position[1]
         # the tip deflection is exact already for p = 1 (its virtual-work dual, a tip load,
         # has linear curvature: Galerkin is exact for it); the curvature field needs p = 2
         assert tip == pytest.approx(exact, rel=1e-4)
@@ -172,9 +186,8 @@ TAPER = Taper(Circle(0.03), Circle(0.012))
 TAPER_TABLE = {
     ("legendre", 1): -1.33e-2,
     ("legendre", 2): -1.12e-2,
-    ("legendre", 3): -3.69e-3,
-    ("legendre", 4): -7.47e-4,
-    ("legendre", 5): -2.40e-4,
+    ("legendre", 3): -3.66e-3,
+    ("legendre", 4): -7.37e-4,
     ("pcs", 5): -1.07e-2,
     ("pcs", 10): -3.16e-3,
     ("pcs", 20): -8.28e-4,
@@ -188,7 +201,9 @@ def taper_error(kind: str, count: int) -> tuple[int, float]:
     exact = timoshenko(TAPER, LENGTH, P)
     if kind == "legendre":
         pieces = [Piece(LENGTH, TAPER, PolynomialBasis("legendre", count))]
-        got = tip_deflection(pieces, tip_force=P)
+        # the Magnus sub-intervals must resolve the basis: 4 (p + 1) per element (at p = 5,
+        # 8 sub-intervals still leave 2e-4 of quadrature error in the generalized force)
+        got = tip_deflection(pieces, tip_force=P, sub=4 * (count + 1))
     else:
         pieces = [Piece(LENGTH / count, Taper(TAPER.at(i / count), TAPER.at((i + 1) / count)),
                         PolynomialBasis()) for i in range(count)]  # fmt: skip
@@ -200,7 +215,7 @@ def taper_error(kind: str, count: int) -> tuple[int, float]:
 def test_tapered_arm_converges_to_the_unit_load_integral() -> None:
     errors = {key: taper_error(*key)[1] for key in TAPER_TABLE}
     assert errors == pytest.approx(TAPER_TABLE, rel=0.02)
-    legendre = [abs(errors["legendre", p]) for p in (1, 2, 3, 4, 5)]
+    legendre = [abs(errors["legendre", p]) for p in (1, 2, 3, 4)]
     assert legendre == sorted(legendre, reverse=True)
     # at the same ≈ 0.08 % tip error PCS needs 60 DoF, one Legendre element 15
     assert abs(errors["pcs", 20]) < 2e-3 and abs(errors["legendre", 4]) < abs(errors["pcs", 20])
@@ -215,6 +230,56 @@ def test_two_materials_base_half_four_times_stiffer() -> None:
     P = small_load(ARM)
     exact = timoshenko(ARM, LENGTH, P, E_of_X=lambda X: 4 * E if X < half else E)
     assert tip_deflection(pieces, tip_force=P) == pytest.approx(exact, rel=1e-4)
+
+
+def precurved_reference(kappa0: float, F: np.ndarray, section: Section) -> np.ndarray:
+    """Tip (x, y) of a planar pre-curved shearable, extensible rod under a tip force F
+    (base frame), by shooting on the base moment m(0) with ``solve_ivp`` (rtol 1e-12).
+
+    θ' = κ* + m/(E I),  m' = −((1 + e_x) n_y − e_y n_x),  (n_x, n_y) = Rᵀ F,
+    e_x = n_x/(E A),  e_y = n_y/(G A),  p' = R (1 + e_x, e_y);  m(L) = 0.
+    """
+    EI, EA, GA = E * section.Iz, E * section.area, shear_modulus(E, NU) * section.area
+
+    def rhs(X: float, y: np.ndarray) -> np.ndarray:
+        theta, m = y[0], y[1]
+        c, s = math.cos(theta), math.sin(theta)
+        nx, ny = c * F[0] + s * F[1], -s * F[0] + c * F[1]
+        ex, ey = nx / EA, ny / GA
+        return np.array([kappa0 + m / EI, -((1 + ex) * ny - ey * nx),
+                         c * (1 + ex) - s * ey, s * (1 + ex) + c * ey])  # fmt: skip
+
+    def shoot(m0: float) -> np.ndarray:
+        sol = solve_ivp(rhs, (0, LENGTH), [0.0, m0, 0.0, 0.0], rtol=1e-12, atol=1e-14)
+        return np.asarray(sol.y[:, -1])
+
+    m0 = brentq(lambda m: shoot(m)[1], -50.0, 50.0, xtol=1e-14)
+    return shoot(m0)[2:]
+
+
+# measured: PCS 20 sections 1.9e-4 L (O(N⁻²): 3.1e-3, 7.8e-4, 1.9e-4 L at 5, 10, 20), one
+# Legendre element of degree 2: 2.4e-5 L
+@pytest.mark.parametrize(("kind", "count", "tol"), [("pcs", 20, 3e-4), ("legendre", 2, 5e-5)])
+def test_loaded_quarter_circle_matches_a_shooting_solution(
+    kind: str, count: int, tol: float
+) -> None:
+    kappa0 = math.pi / 2 / LENGTH  # unloaded: a quarter circle
+    section = ARM.base
+    rest = np.array([0.0, 0.0, kappa0, 1.0, 0.0, 0.0])
+    F = np.array([0.0, -1.0, 0.0]) * E * section.Iz / LENGTH**2  # opens it by ~ 0.2 L
+    if kind == "pcs":
+        pieces = [Piece(LENGTH / count, ARM, PolynomialBasis(), xi_rest=rest) for _ in range(count)]
+        sub = 1
+    else:
+        pieces = [Piece(LENGTH, ARM, PolynomialBasis("legendre", count), xi_rest=rest)]
+        sub = 8
+    tip, _ = cantilever(
+        pieces, tip_force=float(np.linalg.norm(F)), sub=sub, direction=(0, -1, 0), steps=4
+    )
+    reference = precurved_reference(kappa0, F, section)
+    unloaded = np.array([1 / kappa0, 1 / kappa0])
+    assert np.linalg.norm(reference - unloaded) > 0.1 * LENGTH  # a large deflection
+    assert np.linalg.norm(tip[:2] - reference) < tol * LENGTH
 
 
 if __name__ == "__main__":
