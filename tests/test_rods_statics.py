@@ -266,7 +266,7 @@ def test_loaded_quarter_circle_matches_a_shooting_solution(
     kappa0 = math.pi / 2 / LENGTH  # unloaded: a quarter circle
     section = ARM.base
     rest = np.array([0.0, 0.0, kappa0, 1.0, 0.0, 0.0])
-    F = np.array([0.0, -1.0, 0.0]) * E * section.Iz / LENGTH**2  # opens it by ~ 0.2 L
+    F = np.array([0.0, -1.0, 0.0]) * E * section.Iz / LENGTH**2  # opens it by 0.23 L
     if kind == "pcs":
         pieces = [Piece(LENGTH / count, ARM, PolynomialBasis(), xi_rest=rest) for _ in range(count)]
         sub = 1
@@ -278,7 +278,8 @@ def test_loaded_quarter_circle_matches_a_shooting_solution(
     )
     reference = precurved_reference(kappa0, F, section)
     unloaded = np.array([1 / kappa0, 1 / kappa0])
-    assert np.linalg.norm(reference - unloaded) > 0.1 * LENGTH  # a large deflection
+    # a large deflection (docs/rods.md: 0.23 L)
+    assert np.linalg.norm(reference - unloaded) == pytest.approx(0.23 * LENGTH, abs=5e-3 * LENGTH)
     assert np.linalg.norm(tip[:2] - reference) < tol * LENGTH
 
 
