@@ -256,6 +256,22 @@ def test_unloaded_precurved_rod_is_the_exact_arc_and_helix(K: int) -> None:
     np.testing.assert_allclose(g, reference_pose(lambda X: helix, LENGTH), atol=1e-11)
 
 
+def test_our_jacobian_step_equals_rendas_left_tangent_form() -> None:
+    # docs/rods.md: Ad⁻¹ J_a + T(Ω) S = Ad⁻¹ (J_a + T_L(Ω) S), T_L = Σ ad_Ωᵏ/(k+1)! (series)
+    rng = np.random.default_rng(11)
+    Om = rng.normal(size=6)
+    ad = np.asarray(lie.ad(Om))
+    T_L, term = np.zeros((6, 6)), np.eye(6)
+    for k in range(40):
+        T_L += term / math.factorial(k + 1)
+        term = term @ ad
+    E = lie.exp(Om)
+    J_a, S = rng.normal(size=(6, 5)), rng.normal(size=(6, 5))
+    _, ours = step(ca.DM.eye(4), J_a, Om, S)
+    renda = np.asarray(lie.Ad_inv(E)) @ (J_a + T_L @ S)
+    np.testing.assert_allclose(np.asarray(ours), renda, rtol=0, atol=1e-13)
+
+
 if __name__ == "__main__":
     # the convergence table of docs/rods.md: PYTHONPATH=. python tests/test_magnus.py
     for kind, degree, sign in [("legendre", 1, 1.0), ("chebyshev", 2, 1.0), ("legendre", 1, -1.0)]:
