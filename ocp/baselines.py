@@ -39,6 +39,7 @@ __all__ = [
     "StrainReference",
     "generalized_twin",
     "least_squares_tensions",
+    "clip",
     "CableMappedPD",
     "ClippedLQR",
 ]
@@ -98,10 +99,14 @@ def generalized_twin(model: PCSModel) -> PCSModel:
     return build_model(cfg)
 
 
-def least_squares_tensions(B: Any, u_gen: Any, u_min: Any, u_max: Any) -> Any:
-    """clip((BᵀB)⁻¹ Bᵀ u_gen, u_min, u_max) as a CasADi expression (B of full column rank)."""
-    T = ca.solve(ca.mtimes(B.T, B), ca.mtimes(B.T, u_gen))
-    return ca.fmin(ca.fmax(T, ca.DM(u_min)), ca.DM(u_max))
+def least_squares_tensions(B: Any, u_gen: Any) -> Any:
+    """(BᵀB)⁻¹ Bᵀ u_gen as a CasADi expression (B of full column rank): the requested tensions."""
+    return ca.solve(ca.mtimes(B.T, B), ca.mtimes(B.T, u_gen))
+
+
+def clip(u: Any, u_min: Any, u_max: Any) -> Any:
+    """min(max(u, u_min), u_max) as a CasADi expression."""
+    return ca.fmin(ca.fmax(u, ca.DM(u_min)), ca.DM(u_max))
 
 
 class CableMappedPD:
@@ -168,10 +173,15 @@ class CableMappedPD:
         z_dot = q - q_d if self.n_z else ca.SX(0, 1)
         return u, z_dot
 
+    def requested(self, t: Any, q: Any, dq: Any, z: Any) -> Any:
+        """The tensions the law asks for, before the clip: (BᵀB)⁻¹ Bᵀ u_PD."""
+        u, _ = self.generalized_command(t, q, dq, z)
+        return least_squares_tensions(self.model.B(q), u)
+
     def expressions(self, model: PCSModel, t: Any, q: Any, dq: Any, z: Any) -> tuple[Any, Any]:
         u, z_dot = self.generalized_command(t, q, dq, z)
-        T = least_squares_tensions(self.model.B(q), u, self.u_min, self.u_max)
-        return T, z_dot
+        T = least_squares_tensions(self.model.B(q), u)
+        return clip(T, self.u_min, self.u_max), z_dot
 
 
 class ClippedLQR:
@@ -216,8 +226,11 @@ class ClippedLQR:
         self.u_max = np.asarray(u_max, dtype=float)
         self.name = name
 
-    def expressions(self, model: PCSModel, t: Any, q: Any, dq: Any, z: Any) -> tuple[Any, Any]:
+    def requested(self, t: Any, q: Any, dq: Any, z: Any) -> Any:
+        """The tensions the law asks for, before the clip: u_ff − K (x − x_d)."""
         q_d, dq_d, u_ff = self.reference.expressions(t)
         x_err = ca.vertcat(q - q_d, dq - dq_d)
-        u = u_ff - ca.mtimes(ca.DM(self.lqr.K), x_err)
-        return ca.fmin(ca.fmax(u, ca.DM(self.u_min)), ca.DM(self.u_max)), ca.SX(0, 1)
+        return u_ff - ca.mtimes(ca.DM(self.lqr.K), x_err)
+
+    def expressions(self, model: PCSModel, t: Any, q: Any, dq: Any, z: Any) -> tuple[Any, Any]:
+        return clip(self.requested(t, q, dq, z), self.u_min, self.u_max), ca.SX(0, 1)

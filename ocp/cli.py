@@ -1,9 +1,11 @@
-"""`pcs-sym mpc`: nonlinear MPC of the cable-driven arm against the paper's PD, on one task.
+"""`pcs-sym mpc`: nonlinear MPC of the cable-driven arm against the paper's PD and PID and an
+LQR with the MPC's weights, on one task, all on the same plant.
 
-Registered by ``pcs_sym.cli`` (``register``). The default task is
+Registered by ``pcs_sym.cli`` (``register``). ``--task setpoint`` (default):
 :func:`ocp.tasks.setpoint_task` on :func:`ocp.tasks.default_config` (planar 4-section arm,
-four cables, 10 N tip load, horizontal plane); ``--config`` replaces the arm (it must be
-cable-driven), ``--tensions`` the setpoint.
+four cables, 10 N tip load, horizontal plane); ``--task tracking``:
+:func:`ocp.tasks.tracking_task`. ``--config`` replaces the arm (it must be cable-driven),
+``--tensions`` the setpoint; ``--delay`` applies each MPC input one sample late.
 """
 
 from __future__ import annotations
@@ -23,10 +25,21 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
         parents=[common],
         help="nonlinear MPC of the cable-driven arm vs the paper's clipped PD",
     )
-    p.add_argument("--time", type=float, default=5.0, help="run length, s")
+    p.add_argument("--task", default="setpoint", help="setpoint (default) or tracking (tip curve)")
+    p.add_argument(
+        "--time", type=float, default=None, help="run length, s (setpoint 5, tracking 8)"
+    )
     p.add_argument("--sample-time", type=float, default=0.1, help="MPC sample time, s")
     p.add_argument("--horizon", type=int, default=10, help="MPC horizon (intervals)")
     p.add_argument("--solver", default="rti", help="rti (real-time iteration), ipopt or fatrop")
+    p.add_argument(
+        "--qpsol", default=None, help="QP solver of the real-time iteration: daqp, qpoases, qrqp"
+    )
+    p.add_argument(
+        "--delay",
+        action="store_true",
+        help="computation delay: apply each MPC input one sample late (the MPC predicts ahead)",
+    )
     p.add_argument("--method", default="collocation", help="collocation or multiple_shooting")
     p.add_argument("--degree", type=int, default=2, help="collocation points per interval")
     p.add_argument("--t-max", type=float, default=None, help="maximum cable tension, N")
@@ -43,6 +56,10 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
     return {"mpc": cmd_mpc}
 
 
+TASKS = ("setpoint", "tracking")
+LAWS = ("MPC", "PD", "PID", "LQR")
+
+
 def cmd_mpc(args: Any) -> dict[str, Any]:
     """Run the MPC and the clipped PD on the setpoint task; the contract's keys and more."""
     from pcs_sym.config import load_config
@@ -51,9 +68,19 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
 
     from . import tasks
     from .problem import input_kind
-    from .solve import available_solvers
+    from .solve import available_solvers, check_qpsol
     from .transcription import METHODS
 
+    if args.task not in TASKS:
+        raise UsageError(f"--task: expected one of {', '.join(TASKS)}, got {args.task!r}")
+    if args.time is None:
+        args.time = 5.0 if args.task == "setpoint" else 8.0
+    if args.qpsol is not None:
+        if args.solver != "rti":
+            raise UsageError("--qpsol: only the real-time iteration (--solver rti) uses a QP")
+        check_qpsol(args.qpsol)  # a one-line UsageError for a solver that cannot run
+    if args.task == "tracking" and args.tensions is not None:
+        raise UsageError("--tensions: only the setpoint task has a setpoint")
     if not (np.isfinite(args.time) and args.time > 0):
         raise UsageError(f"--time: expected a positive duration (s), got {args.time}")
     if not (np.isfinite(args.sample_time) and 0 < args.sample_time <= args.time):
@@ -95,34 +122,60 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         raise UsageError(f"--tensions: expected {model.n_u} values, got {tensions.size}")
     if np.any(tensions < 0) or np.any(tensions > t_max):
         raise UsageError(f"--tensions: expected values in [0, {t_max:g}] N")
-    try:
-        task = tasks.setpoint_task(model, tensions, u_max=t_max, duration=args.time)
-    except RuntimeError as exc:
-        raise UsageError(f"--tensions: no equilibrium found ({exc})") from None
-    problem = tasks.setpoint_ocp(task, horizon=args.horizon, sample_time=args.sample_time)
+    if args.task == "tracking":
+        if model.n_u != 4:
+            raise UsageError(f"--config: the tracking task sweeps 4 cables, got {model.n_u}")
+        try:
+            task = tasks.tracking_task(model, u_max=t_max, duration=args.time)
+        except RuntimeError as exc:
+            raise UsageError(f"--config: no equilibrium along the sweep ({exc})") from None
+        problem = tasks.tracking_ocp(task, horizon=args.horizon, sample_time=args.sample_time)
+    else:
+        try:
+            task = tasks.setpoint_task(model, tensions, u_max=t_max, duration=args.time)
+        except RuntimeError as exc:
+            raise UsageError(f"--tensions: no equilibrium found ({exc})") from None
+        problem = tasks.setpoint_ocp(task, horizon=args.horizon, sample_time=args.sample_time)
     res = tasks.compare(
         task,
         problem,
-        laws=("MPC", "PD"),
+        laws=LAWS,
         stiffness_error=args.mismatch,
         solver=args.solver,
         method=args.method,
         degree=args.degree,
+        qpsol=args.qpsol,
+        delay=args.delay,
         progress=args.progress and not args.json,
     )
     mpc, pd = res["MPC"], res["PD"]
     run = mpc["run"]
-    planned = np.array([s.u_planned for s in run.steps])
+    planned = run.requested_inputs
     at_upper = int(np.sum(np.any(planned >= task.u_max - 1e-6, axis=1)))
     at_lower = int(np.sum(np.any(planned <= 1e-6, axis=1)))
-    solve_ms = mpc["compute_time_ms"]
+    solve_ms = mpc["compute_ms"]
     sample_ms = 1e3 * args.sample_time
+    laws = {
+        law.lower(): {
+            **{key: res[law][key] for key in tasks.LAW_KEYS},
+            "settling_time_s": res[law]["settling_time_s"],
+            "delay_s": res[law]["delay_s"],
+            "failed_steps": res[law]["failed_steps"],
+        }
+        for law in LAWS
+    }
+    breakdown = {
+        key: 1e3 * float(np.median([s.extras.get(key, np.nan) for s in run.steps]))
+        for key in ("jacobians_s", "to_numpy_s", "condensing_s", "qp_s", "expansion_s")
+        if run.steps and key in run.steps[0].extras
+    }
     return {
         "solve_time_ms": solve_ms,
+        "solve_time_definition": "wall time of the whole MPC law call per step (ms)",
         "sample_time_ms": sample_ms,
-        "constraint_violation": mpc["constraint_violation"],
-        "tracking_error": mpc["tracking_error"],
-        "pd_tracking_error": pd["tracking_error"],
+        "constraint_violation": mpc["requested_violation_N"],
+        "tracking_error": mpc["tip_error_rms_m"],
+        "pd_tracking_error": pd["tip_error_rms_m"],
         "real_time": bool(solve_ms["max"] < sample_ms),
         "tracking_error_definition": "RMS over the run of the world tip-position error (m)",
         "steady_state_error": mpc["steady_state_error"],
@@ -131,7 +184,18 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         "pd_settling_time_s": pd["settling_time_s"],
         "effort_rms_N": mpc["effort_rms_N"],
         "pd_effort_rms_N": pd["effort_rms_N"],
-        "pd_constraint_violation": pd["constraint_violation"],
+        "pd_constraint_violation": pd["requested_violation_N"],
+        "laws": laws,
+        "laws_definition": (
+            "same plant, task and references for every law; LQR with the MPC's weights "
+            "(tip term included); requested_violation_N: largest bound violation of the "
+            "tensions asked for before the clip; clipped_fraction: share of control steps "
+            "(MPC) or output samples (continuous-time laws) clipped; compute_ms: wall time "
+            "of the whole law call; delay_s: input delay (PD, PID, LQR run in continuous "
+            "time, undelayed)"
+        ),
+        "delay": bool(args.delay),
+        "rti_step_breakdown_ms": breakdown,
         "failed_steps": mpc["failed_steps"],
         "steps": len(run.steps),
         "steps_at_bounds": {"T_max": at_upper, "zero": at_lower},
@@ -142,6 +206,7 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
             "iterations": run.extras["initial_iterations"],
         },
         "solver": args.solver,
+        "qpsol": run.extras.get("qpsol"),
         "method": args.method,
         "horizon": args.horizon,
         "degree": args.degree,
@@ -149,6 +214,6 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         "pd_law": "paper's gravity-compensated PD (Kp 4, Kd 5.5, paper reading), "
         "least squares onto B(q), clipped to [0, T_max], continuous time",
         "task": tasks.task_summary(task),
-        "success": bool(run.success and pd["success"]),
+        "success": bool(all(res[law]["success"] for law in LAWS)),
         "wall_time_s": time.perf_counter() - start,
     }

@@ -9,8 +9,16 @@ hold) — optionally a *different* model than the controller's (``model mismatch
 
 A step whose solver does not report success is never applied as if it had: its status
 is recorded, and the controller falls back to the last successful plan (its input for the
-current time, held at the last one once the plan runs out). Solve times are measured per
-step; :attr:`ClosedLoopRun.solve_time_ms` summarizes them.
+current time, held at the last one once the plan runs out). The compute time of a step is
+the wall time of the whole law call (references, solve, shift and bookkeeping), measured by
+:func:`run_sampled`; :attr:`ClosedLoopRun.compute_time_ms` summarizes it.
+
+**Computation delay.** A step takes time, so its input cannot be applied at the instant
+its state was measured. ``run_sampled(..., delay=True)`` applies each input one sample
+late (the input computed from x(t_k) is held over [t_{k+1}, t_{k+2})), and an
+:class:`MPCController` with ``delay=True`` plans for it: the first interval's input is
+fixed to the one already sent for [t_k, t_{k+1}), so the prediction from the measurement
+runs through it, and the plan's *second* input is the one sent for the next sample.
 """
 
 from __future__ import annotations
@@ -36,6 +44,8 @@ __all__ = [
     "StepInfo",
     "ClosedLoopRun",
     "MPCController",
+    "CLIP_TOL",
+    "bound_excess",
     "run_sampled",
     "run_mpc",
 ]
@@ -126,9 +136,23 @@ class StepInfo:
     fallback: bool
     solve_time_s: float
     iterations: int = 0
-    violation: float = 0.0
+    nlp_violation: float = 0.0
     message: str = ""
+    call_time_s: float = float("nan")
     extras: dict[str, Any] = field(default_factory=dict)
+
+
+def bound_excess(u: Any, u_min: Any, u_max: Any) -> np.ndarray:
+    """Per-sample bound violation max(u_min − u, u − u_max, 0) of inputs u (T, n_u) → (T,)."""
+    u = np.atleast_2d(np.asarray(u, dtype=float))
+    lo, hi = np.asarray(u_min, dtype=float), np.asarray(u_max, dtype=float)
+    if u.size == 0:
+        return np.zeros(len(u))
+    return np.maximum(np.max(np.maximum(lo - u, u - hi), axis=1), 0.0)
+
+
+#: Requested inputs farther than this outside their bounds count as clipped (N, Pa or N·m).
+CLIP_TOL = 1e-9
 
 
 @dataclass
@@ -152,15 +176,23 @@ class ClosedLoopRun:
 
     @property
     def solve_times_s(self) -> np.ndarray:
+        """The solver's own time per step (s): part of :attr:`call_times_s`."""
         return np.array([s.solve_time_s for s in self.steps])
 
     @property
-    def solve_time_ms(self) -> dict[str, float]:
-        """Median and max per-step compute time (ms)."""
-        st = 1e3 * self.solve_times_s
-        if not len(st):
-            return {"median": float("nan"), "max": float("nan")}
-        return {"median": float(np.median(st)), "max": float(np.max(st))}
+    def call_times_s(self) -> np.ndarray:
+        """Wall time of the whole law call per step (s)."""
+        return np.array([s.call_time_s for s in self.steps])
+
+    @property
+    def compute_time_ms(self) -> dict[str, float]:
+        """Median and max wall time of the whole law call per step (ms)."""
+        return _median_max_ms(self.call_times_s)
+
+    @property
+    def requested_inputs(self) -> np.ndarray:
+        """The inputs the law asked for, before the projection onto the bounds (steps, n_u)."""
+        return np.array([s.u_planned for s in self.steps]).reshape(len(self.steps), -1)
 
     @property
     def failed_steps(self) -> int:
@@ -174,13 +206,24 @@ class ClosedLoopRun:
         return out
 
     @property
-    def input_violation(self) -> float:
+    def requested_violation(self) -> float:
         """Largest bound violation of the inputs the law asked for (before any projection)."""
-        v = [
-            float(np.max(np.maximum(self.u_min - s.u_planned, s.u_planned - self.u_max)))
-            for s in self.steps
-        ]
-        return max(0.0, *v) if v else 0.0
+        return float(np.max(bound_excess(self.requested_inputs, self.u_min, self.u_max), initial=0))
+
+    @property
+    def clipped_fraction(self) -> float:
+        """Fraction of steps whose requested input was outside its bounds (> CLIP_TOL)."""
+        if not self.steps:
+            return 0.0
+        v = bound_excess(self.requested_inputs, self.u_min, self.u_max)
+        return float(np.mean(v > CLIP_TOL))
+
+
+def _median_max_ms(seconds: np.ndarray) -> dict[str, float]:
+    st = 1e3 * np.asarray(seconds, dtype=float)
+    if not len(st):
+        return {"median": float("nan"), "max": float("nan")}
+    return {"median": float(np.median(st)), "max": float(np.max(st))}
 
 
 class MPCController:
@@ -203,6 +246,10 @@ class MPCController:
     reference : callable, optional
         t ↦ stage reference (q_ref, p_ref, u_ref) (``OCP.reference``); evaluated at
         t, t + h, …, t + N h each step. Default: the OCP's zero reference.
+    delay : bool
+        Plan for an input applied one sample late (module docstring): the first interval's
+        input is the committed one, the step returns the second (use with
+        ``run_sampled(..., delay=True)``; needs a horizon ≥ 2).
     """
 
     def __init__(
@@ -218,19 +265,32 @@ class MPCController:
         initial_solver: str = "ipopt",
         reference: ReferenceFn | None = None,
         max_iter: int = 100,
+        delay: bool = False,
     ) -> None:
         self.problem = problem
         start = time.perf_counter()
         self.tr = transcribe(problem, method, degree=degree, elements=elements, rk4_steps=rk4_steps)
-        self.solver = OCPSolver(self.tr, solver, qpsol=qpsol, warm_start=True, max_iter=max_iter)
+        # Per step, a failure is recorded and the loop falls back; no phase-1 solve.
+        self.solver = OCPSolver(
+            self.tr,
+            solver,
+            qpsol=qpsol,
+            warm_start=True,
+            max_iter=max_iter,
+            check_feasibility=False,
+        )
         self.initial = (
             self.solver
             if solver == initial_solver
             else OCPSolver(self.tr, initial_solver, max_iter=max(max_iter, 200))
         )
+        self.delay = bool(delay)
+        if self.delay and problem.horizon < 2:
+            raise ValueError("delay: planning past a committed input needs a horizon ≥ 2")
+        self.committed: np.ndarray | None = None  # input already sent for [t, t + h)
         self.build_time_s = time.perf_counter() - start
         self.reference = reference
-        self.name = f"MPC ({solver}, {method})"
+        self.name = f"MPC ({solver}, {method}{', delay' if self.delay else ''})"
         self.plan: OCPSolution | None = None
         self._plan_age = 0
         self._guess: np.ndarray | None = None
@@ -267,31 +327,46 @@ class MPCController:
         pr = self.problem
         if u_guess is None:
             u_guess = refs[0, pr.n + 3 :]
+        x0 = np.asarray(x0, dtype=float)
         guess = self.tr.initial_guess(x0, u_guess)
         sol = self.initial.solve(x0, refs, guess)
         self.initial_solution = sol
         self.plan = sol if sol.success else None
         self._plan_age = -1  # the plan starts at t0, the time of the first step
+        self._lam = sol.lam_g.copy() if sol.success else None
+        self._lam_w = sol.lam_w.copy() if sol.success else None
         # The first step is taken at the same time and state: warm start from the
         # converged plan itself (not shifted), so every step is a regular, timed solve.
         self._guess = sol.w.copy() if sol.success else None
-        self._lam = sol.lam_g.copy() if sol.success else None
-        self._lam_w = sol.lam_w.copy() if sol.success else None
+        if self.delay:
+            # The plan's first input is sent for [t0, t0 + h) before the loop starts.
+            self.committed = np.clip(sol.U[0] if sol.success else u_guess, pr.u_min, pr.u_max)
         if sol.success and self.solver is not self.initial:
             # One untimed call of the step solver from the converged plan, so the first
             # timed step does not include one-off allocations (the result is discarded).
-            self.solver.solve(x0, refs, self._guess, lam_g=self._lam, lam_w=self._lam_w)
+            self.solver.solve(
+                x0, refs, self._guess, lam_g=self._lam, lam_w=self._lam_w, u_first=self.committed
+            )
         return sol
 
     def __call__(self, t: float, x: np.ndarray) -> StepInfo:
-        """One MPC step at time t from state x: solve (or fall back) and return the input."""
+        """One MPC step at time t from state x: solve (or fall back) and return the input.
+
+        With ``delay`` the input is for the next sample: the plan's first input is fixed to
+        the committed one and its second input is returned.
+        """
         pr, tr = self.problem, self.tr
+        if self.delay and self.committed is None:
+            raise RuntimeError("MPCController(delay=True): call reset() before the loop")
+        first = 1 if self.delay else 0
         refs = self.references(t)
         guess = self._guess if self._guess is not None else tr.initial_guess(x, refs[0, pr.n + 3 :])
-        sol = self.solver.solve(x, refs, guess, lam_g=self._lam, lam_w=self._lam_w)
+        sol = self.solver.solve(
+            x, refs, guess, lam_g=self._lam, lam_w=self._lam_w, u_first=self.committed
+        )
         if sol.success:
             self.plan, self._plan_age = sol, 0
-            u_plan = sol.U[0]
+            u_plan = sol.U[first]
             fallback, message = False, ""
             self._guess = tr.shift(sol.w)
             self._lam = tr.shift_duals(sol.lam_g)
@@ -300,7 +375,7 @@ class MPCController:
             # Fall back to the last successful plan at the current time (never silently).
             self._plan_age += 1
             if self.plan is not None:
-                k = min(self._plan_age, pr.horizon - 1)
+                k = min(self._plan_age + first, pr.horizon - 1)
                 u_plan = self.plan.U[k]
                 message = f"solver failed ({sol.status}): applying the previous plan's input {k}"
             else:
@@ -309,16 +384,19 @@ class MPCController:
             fallback = True
             self._guess = tr.shift(guess)
             self._lam = self._lam_w = None
+        u_applied = np.clip(u_plan, pr.u_min, pr.u_max)
+        if self.delay:
+            self.committed = u_applied
         return StepInfo(
             t=t,
-            u=np.clip(u_plan, pr.u_min, pr.u_max),
+            u=u_applied,
             u_planned=np.asarray(u_plan, dtype=float),
             status=sol.status,
             success=sol.success,
             fallback=fallback,
             solve_time_s=sol.solve_time_s,
             iterations=sol.iterations,
-            violation=sol.violation,
+            nlp_violation=sol.nlp_violation,
             message=message,
             extras=sol.extras,
         )
@@ -336,13 +414,18 @@ def run_sampled(
     name: str = "law",
     outputs_per_sample: int = 1,
     progress: bool = False,
+    delay: bool = False,
+    u0: Any = None,
 ) -> ClosedLoopRun:
     """Run a sampled-data law on the plant from x0 for ``duration`` seconds.
+
+    Each law call is timed as a whole (:attr:`StepInfo.call_time_s`).
 
     Parameters
     ----------
     law : callable
-        (t, x) ↦ :class:`StepInfo` (its ``u`` is held until the next sample).
+        (t, x) ↦ :class:`StepInfo` (its ``u`` is held until the next sample, or with
+        ``delay`` over the sample after).
     plant : Plant
     x0 : array_like
         Initial state (2n,).
@@ -352,6 +435,11 @@ def run_sampled(
         Input bounds (for the violation statistics).
     outputs_per_sample : int
         Plant samples recorded per control period.
+    delay : bool
+        Apply each input one sample late (computation delay); ``u0`` is held over the
+        first sample.
+    u0 : array_like, optional
+        The input sent before the loop starts (needed with ``delay``).
 
     Returns
     -------
@@ -361,6 +449,9 @@ def run_sampled(
     model = plant.model
     n = model.n
     x = np.asarray(x0, dtype=float).reshape(2 * n).copy()
+    if delay and u0 is None:
+        raise ValueError("u0: a delayed loop needs the input held over the first sample")
+    u_held = None if u0 is None else np.asarray(u0, dtype=float).reshape(model.n_u)
     steps_total = int(round(duration / sample_time))
     ts, Xs, Us = [0.0], [x.copy()], []
     steps: list[StepInfo] = []
@@ -373,15 +464,20 @@ def run_sampled(
         bar = tqdm(total=steps_total, desc=name, unit="step", leave=False)
     for k in range(steps_total):
         t = k * sample_time
+        call_start = time.perf_counter()
         info = law(t, x)
+        info.call_time_s = time.perf_counter() - call_start
         steps.append(info)
-        t_seg, X_seg, seg_ok, seg_msg = plant.step(x, info.u, sample_time, outputs_per_sample)
+        u_apply = u_held if delay else info.u
+        assert u_apply is not None
+        t_seg, X_seg, seg_ok, seg_msg = plant.step(x, u_apply, sample_time, outputs_per_sample)
         if not seg_ok:
             ok, message = False, f"plant integration failed at t = {t:.3g} s: {seg_msg}"
             break
         ts.extend((t + t_seg).tolist())
         Xs.extend(X_seg)
-        Us.extend([info.u] * len(t_seg))
+        Us.extend([u_apply] * len(t_seg))
+        u_held = info.u
         x = X_seg[-1].copy()
         if bar is not None:
             bar.update(1)
@@ -405,6 +501,7 @@ def run_sampled(
         success=ok,
         message=message,
         wall_time_s=wall,
+        extras={"delay_s": sample_time if delay else 0.0},
     )
 
 
@@ -446,6 +543,8 @@ def run_mpc(
         name=controller.name,
         outputs_per_sample=outputs_per_sample,
         progress=progress,
+        delay=controller.delay,
+        u0=controller.committed,
     )
     run.extras.update(
         {
@@ -454,6 +553,7 @@ def run_mpc(
             "initial_iterations": init.iterations,
             "build_time_s": controller.build_time_s,
             "solver": controller.solver.name,
+            "qpsol": controller.solver.qpsol if controller.solver.name == "rti" else None,
             "method": controller.tr.method,
             "horizon": pr.horizon,
         }

@@ -37,6 +37,8 @@ __all__ = [
     "equilibrium_input",
     "check_setpoint",
     "lqr_terminal_cost",
+    "linearized_state_weight",
+    "tip_jacobian",
     "discretize",
 ]
 
@@ -129,6 +131,9 @@ class OCP:
         Terminal weight on x_N − x_ref (2n × 2n); zeros for no terminal cost.
     terminal_constraint : bool
         Impose q_N = q_ref,N exactly.
+    residual_function, terminal_function : casadi.Function
+        r(x, u, ref) of the stage cost ℓ = ½‖r‖², and V_f(x, ref); built once from the
+        fields at construction (so :func:`dataclasses.replace` rebuilds them).
     """
 
     model: PCSModel
@@ -145,7 +150,13 @@ class OCP:
     R: np.ndarray
     P: np.ndarray
     terminal_constraint: bool = False
-    _fn: dict[str, ca.Function] = field(default_factory=dict, repr=False, compare=False)
+    residual_function: ca.Function = field(init=False, repr=False, compare=False)
+    terminal_function: ca.Function = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        # Derived, immutable attributes of a frozen dataclass (no mutable cache).
+        object.__setattr__(self, "residual_function", self._residual_function())
+        object.__setattr__(self, "terminal_function", self._terminal_function())
 
     @property
     def n(self) -> int:
@@ -172,7 +183,7 @@ class OCP:
 
     def with_terminal_cost(self, P: Any) -> OCP:
         """The same problem with terminal weight P (2n × 2n)."""
-        return replace(self, P=_matrix(P, self.nx, "P"), _fn={})
+        return replace(self, P=_matrix(P, self.nx, "P"))
 
     def reference(self, q_ref: Any = None, p_ref: Any = None, u_ref: Any = None) -> np.ndarray:
         """One stage's reference vector (q_ref, p_ref, u_ref); defaults: zeros, tip of q_ref."""
@@ -187,10 +198,8 @@ class OCP:
         """World tip position p_WT(q) (m)."""
         return np.asarray(self.model.tip_pose(np.asarray(q, dtype=float)))[:3, 3]
 
-    def residual_function(self) -> ca.Function:
-        """r(x, u, ref) of the stage cost ℓ = ½‖r‖² (SX), cached."""
-        if "residual" in self._fn:
-            return self._fn["residual"]
+    def _residual_function(self) -> ca.Function:
+        """r(x, u, ref) of the stage cost ℓ = ½‖r‖² (SX)."""
         n, nu = self.n, self.nu
         x, u = ca.SX.sym("x", 2 * n), ca.SX.sym("u", nu)
         ref = ca.SX.sym("ref", self.n_ref)
@@ -207,21 +216,15 @@ class OCP:
             if L.shape[0]:
                 parts.append(ca.mtimes(ca.DM(L), e))
         r = ca.vertcat(*parts) if parts else ca.SX(0, 1)
-        f = ca.Function("stage_residual", [x, u, ref], [r], ["x", "u", "ref"], ["r"])
-        self._fn["residual"] = f
-        return f
+        return ca.Function("stage_residual", [x, u, ref], [r], ["x", "u", "ref"], ["r"])
 
-    def terminal_function(self) -> ca.Function:
-        """V_f(x, ref) = ½ (x − x_ref)ᵀ P (x − x_ref), x_ref = (q_ref, 0) (SX), cached."""
-        if "terminal" in self._fn:
-            return self._fn["terminal"]
+    def _terminal_function(self) -> ca.Function:
+        """V_f(x, ref) = ½ (x − x_ref)ᵀ P (x − x_ref), x_ref = (q_ref, 0) (SX)."""
         n = self.n
         x, ref = ca.SX.sym("x", 2 * n), ca.SX.sym("ref", self.n_ref)
         e = x - ca.vertcat(ref[:n], ca.SX.zeros(n))
         V = 0.5 * ca.dot(e, ca.mtimes(ca.DM(self.P), e))
-        f = ca.Function("terminal_cost", [x, ref], [V], ["x", "ref"], ["V"])
-        self._fn["terminal"] = f
-        return f
+        return ca.Function("terminal_cost", [x, ref], [V], ["x", "ref"], ["V"])
 
 
 def declare_ocp(
@@ -394,11 +397,47 @@ def discretize(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.n
     return E[:nx, :nx], E[:nx, nx:]
 
 
+def tip_jacobian(model: PCSModel, q: Any) -> np.ndarray:
+    """J_p(q) = ∂p_WT/∂q (3 × n), the Jacobian of the world tip position (m per strain unit)."""
+    qs = ca.SX.sym("q", model.n)
+    J = ca.Function("J_p", [qs], [ca.jacobian(model.tip_pose(qs)[0:3, 3], qs)])
+    return np.asarray(J(np.asarray(q, dtype=float).reshape(model.n)))
+
+
+def linearized_state_weight(problem: OCP, q_lin: Any) -> np.ndarray:
+    """The stage cost's state weight linearized at q_lin: Q_x = diag(Q_q + J_pᵀ W_tip J_p, Q_dq).
+
+    ½‖r‖² with the tip term L_p (p_WT(q) − p_ref) is, to second order about q_lin with
+    p_ref = p_WT(q_lin), ½ δqᵀ (Q_q + J_pᵀ W_tip J_p) δq + ½ q̇ᵀ Q_dq q̇ (+ the input term).
+    The one weighting shared by the MPC's terminal cost (:func:`lqr_terminal_cost`) and the
+    LQR baseline, so both carry the MPC's tip weight.
+
+    Parameters
+    ----------
+    problem : OCP
+    q_lin : array_like
+        Linearization strains (n,).
+
+    Returns
+    -------
+    ndarray
+        Q_x (2n × 2n), symmetric positive semidefinite.
+    """
+    n = problem.n
+    Qx = np.zeros((2 * n, 2 * n))
+    Qx[:n, :n] = problem.Q_q
+    if np.any(problem.W_tip):
+        Jp = tip_jacobian(problem.model, q_lin)
+        Qx[:n, :n] += Jp.T @ problem.W_tip @ Jp
+    Qx[n:, n:] = problem.Q_dq
+    return 0.5 * (Qx + Qx.T)
+
+
 def lqr_terminal_cost(problem: OCP, q_eq: Any, u_eq: Any = None) -> np.ndarray:
     """Terminal weight P: the discrete LQR cost-to-go of the linearization about (q_eq, 0, u_eq).
 
-    The stage cost is linearized at q_eq (the tip-position term becomes
-    J_pᵀ W_tip J_p on δq) and discretized with the OCP's sample time (Q_d = h Q,
+    The stage cost is linearized at q_eq (:func:`linearized_state_weight`: the tip-position
+    term becomes J_pᵀ W_tip J_p on δq) and discretized with the OCP's sample time (Q_d = h Q,
     R_d = h R, ZOH dynamics); P solves the discrete Riccati equation
     (python-control ``dlqr``).
 
@@ -426,12 +465,7 @@ def lqr_terminal_cost(problem: OCP, q_eq: Any, u_eq: Any = None) -> np.ndarray:
         u_eq, _ = equilibrium_input(model, q_eq, problem.u_min, problem.u_max)
     A, B = linearize(model, q_eq, np.asarray(u_eq, dtype=float))
     Ad, Bd = discretize(A, B, h)
-    qs = ca.SX.sym("q", n)
-    Jp = np.asarray(ca.Function("Jp", [qs], [ca.jacobian(model.tip_pose(qs)[0:3, 3], qs)])(q_eq))
-    Qx = np.zeros((2 * n, 2 * n))
-    Qx[:n, :n] = problem.Q_q + Jp.T @ problem.W_tip @ Jp
-    Qx[n:, n:] = problem.Q_dq
-    Qx = 0.5 * (Qx + Qx.T)
+    Qx = linearized_state_weight(problem, q_eq)
     R = problem.R.copy()
     if np.min(np.linalg.eigvalsh(R)) <= 0:  # dlqr needs R > 0: a tiny effort weight
         R = R + 1e-9 * max(1.0, float(np.max(np.abs(Qx)))) * np.eye(model.n_u)

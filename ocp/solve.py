@@ -12,9 +12,11 @@
   the Gauss–Newton Σ h J_rᵀ J_r of the least-squares cost, and the QP goes to a CasADi
   ``conic`` solver. The interval variables and states are condensed out (see
   :meth:`OCPSolver._rti`), leaving a dense QP in the N·n_u inputs only, solved by an
-  active-set method (``qpsol`` "qrqp" by default; "daqp", "qpoases", "osqp" also work),
-  so input bounds hold to round-off. The initial state enters linearly (x_0 = x̂), so
-  the step itself absorbs a new measurement.
+  active-set method (``qpsol`` "daqp" by default, or "qpoases", "qrqp": :data:`RTI_QPSOLS`),
+  so input bounds hold to round-off. Other QP solvers are refused with a
+  :class:`~pcs_sym.errors.UsageError` (:func:`check_qpsol`): osqp stops at "solved
+  inaccurate" on this QP, and hpipm needs the OCP structure the dense QP lacks. The
+  initial state enters linearly (x_0 = x̂), so the step itself absorbs a new measurement.
 
 Every solve returns an :class:`OCPSolution` with the solver's status string and a
 ``success`` flag; a failed solve is never passed off as a plan.
@@ -29,9 +31,19 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from pcs_sym.errors import UsageError
+
 from .transcription import Transcription
 
-__all__ = ["SOLVERS", "OCPSolution", "OCPSolver", "solve_ocp", "available_solvers"]
+__all__ = [
+    "SOLVERS",
+    "RTI_QPSOLS",
+    "OCPSolution",
+    "OCPSolver",
+    "check_qpsol",
+    "solve_ocp",
+    "available_solvers",
+]
 
 SOLVERS = ("ipopt", "fatrop", "rti")
 
@@ -52,8 +64,9 @@ class OCPSolution:
     Attributes
     ----------
     status : str
-        The solver's own status ("Solve_Succeeded", "Infeasible_Problem_Detected",
-        "solved", "primal infeasible", …).
+        The solver's own status ("Solve_Succeeded", "Maximum_Iterations_Exceeded", "1", …),
+        or "infeasible" when a failed NLP solve's phase-1 problem certifies that no point
+        satisfies the constraints (:meth:`OCPSolver.phase1`).
     success : bool
         Whether the solver reports success and the result is finite.
     w, lam_g, lam_w : ndarray
@@ -62,8 +75,9 @@ class OCPSolution:
         Node states (N+1, 2n) and physical inputs (N, n_u).
     cost : float
         Objective at w.
-    violation : float
-        Largest violation of the constraints and bounds at w (NLP units).
+    nlp_violation : float
+        Largest violation of the NLP's constraints and bounds at w (NLP units: scaled
+        inputs, strains, states), not the physical input violation of a closed loop.
     iterations : int
         Solver iterations (1 for a real-time iteration).
     solve_time_s : float
@@ -78,7 +92,7 @@ class OCPSolution:
     X: np.ndarray
     U: np.ndarray
     cost: float
-    violation: float
+    nlp_violation: float
     iterations: int
     solve_time_s: float
     solver: str
@@ -97,7 +111,8 @@ class OCPSolver:
     solver : str
         One of :data:`SOLVERS`.
     qpsol : str, optional
-        QP solver of "rti" (default "qrqp", on the condensed QP).
+        QP solver of "rti" (default "daqp", on the condensed QP): one of :data:`RTI_QPSOLS`,
+        others raise :class:`~pcs_sym.errors.UsageError`.
     max_iter : int
         Iteration limit of the NLP solvers.
     tol : float
@@ -106,6 +121,12 @@ class OCPSolver:
         Pass the previous multipliers to IPOPT (``warm_start_init_point``).
     options : dict, optional
         Extra options for ``nlpsol`` / ``conic``.
+    check_feasibility : bool
+        When IPOPT or fatrop fails, solve the phase-1 problem (:meth:`phase1`); if even
+        the smallest constraint violation exceeds ``feasibility_tol``, the status is
+        "infeasible" (the solver's own status is kept in ``extras["solver_status"]``).
+    feasibility_tol : float
+        Σ |g| above which the phase-1 minimum certifies infeasibility.
 
     Examples
     --------
@@ -131,6 +152,8 @@ class OCPSolver:
         tol: float = 1e-8,
         warm_start: bool = False,
         options: dict[str, Any] | None = None,
+        check_feasibility: bool = True,
+        feasibility_tol: float = 1e-6,
     ) -> None:
         if solver not in SOLVERS:
             raise ValueError(f"solver: expected one of {', '.join(SOLVERS)}, got {solver!r}")
@@ -139,9 +162,12 @@ class OCPSolver:
         self.tr = transcription
         self.name = solver
         if qpsol is None:  # dense active set for the small condensed QP
-            qpsol = "qrqp"
-        self.qpsol = qpsol
+            qpsol = "daqp"
+        self.qpsol = check_qpsol(qpsol) if solver == "rti" else qpsol
         self.warm_start = warm_start
+        self.check_feasibility = bool(check_feasibility) and solver != "rti"
+        self.feasibility_tol = float(feasibility_tol)
+        self._phase1: Any = None
         tr = transcription
         opts = dict(options or {})
         start = time.perf_counter()
@@ -192,7 +218,9 @@ class OCPSolver:
             self._lin = tr.function("stage_linearization").map(tr.N)
             pr = tr.problem
             self._q_bounded = np.nonzero(np.isfinite(pr.q_min) | np.isfinite(pr.q_max))[0]
-            n_con = tr.N * len(self._q_bounded) + (pr.n if pr.terminal_constraint else 0)
+            # Rows per interval: the node and the collocation points but the last (= the node).
+            points = 1 + max(0, tr.ns // pr.nx - 1) if pr.nx else 1
+            n_con = tr.N * points * len(self._q_bounded) + (pr.n if pr.terminal_constraint else 0)
             n_v = tr.N * pr.nu
             qo = _qp_options(qpsol)
             qo.update(opts)
@@ -211,6 +239,7 @@ class OCPSolver:
         guess: Any = None,
         lam_g: Any = None,
         lam_w: Any = None,
+        u_first: Any = None,
     ) -> OCPSolution:
         """Solve from state ``x0`` with references ``refs`` (see :meth:`Transcription.parameters`).
 
@@ -224,6 +253,9 @@ class OCPSolver:
             Primal warm start w (default: :meth:`Transcription.initial_guess` at x0).
         lam_g, lam_w : array_like, optional
             Multiplier warm starts.
+        u_first : array_like, optional
+            Fix the first interval's input to this (physical) value, e.g. an input already
+            sent to the plant (computation delay); it must lie within the input bounds.
 
         Returns
         -------
@@ -234,14 +266,24 @@ class OCPSolver:
         if guess is None:
             guess = tr.initial_guess(x0)
         guess = np.asarray(guess, dtype=float).ravel()
+        pr = tr.problem
+        v_first = None
+        if u_first is not None:
+            v_first = np.clip(np.asarray(u_first, dtype=float), pr.u_min, pr.u_max) / pr.u_scale
         if self.name == "rti":
-            return self._rti(p, guess, lam_g, lam_w)
+            return self._rti(p, guess, v_first)
+        lbw, ubw = tr.lbw, tr.ubw
+        if v_first is not None:
+            lbw, ubw = lbw.copy(), ubw.copy()
+            lbw[pr.nx : pr.nx + pr.nu] = ubw[pr.nx : pr.nx + pr.nu] = v_first
+            guess = guess.copy()
+            guess[pr.nx : pr.nx + pr.nu] = v_first
         perm = getattr(self, "_perm", None)
         args: dict[str, Any] = {
             "x0": guess,
             "p": p,
-            "lbx": tr.lbw,
-            "ubx": tr.ubw,
+            "lbx": lbw,
+            "ubx": ubw,
             "lbg": tr.lbg if perm is None else tr.lbg[perm],
             "ubg": tr.ubg if perm is None else tr.ubg[perm],
         }
@@ -258,8 +300,7 @@ class OCPSolver:
             ok = bool(stats.get("success", False))
         except RuntimeError as exc:  # an evaluation error inside the solver
             elapsed = time.perf_counter() - start
-            msg = str(exc).strip().splitlines()[-1] if str(exc).strip() else "solver error"
-            return self._failed(guess, p, f"error: {msg}", elapsed)
+            return self._failed(guess, p, f"error: {_last_line(exc, 'solver error')}", elapsed)
         w = np.asarray(res["x"]).ravel()
         ok = ok and bool(np.all(np.isfinite(w)))
         X, U = tr.unpack(w)
@@ -270,6 +311,13 @@ class OCPSolver:
         iters = stats.get("iter_count", stats.get("iterations", -1))
         if isinstance(iters, dict):
             iters = len(iters.get("obj", []))
+        extras: dict[str, Any] = {}
+        if not ok and self.check_feasibility:
+            # Is the problem infeasible, or did the solver fail on a feasible one?
+            min_violation, _ = self.phase1(p, w if np.all(np.isfinite(w)) else guess)
+            extras = {"solver_status": status, "min_violation": min_violation}
+            if min_violation > self.feasibility_tol:
+                status = "infeasible"
         return OCPSolution(
             status=status,
             success=ok,
@@ -279,11 +327,81 @@ class OCPSolver:
             X=X,
             U=U,
             cost=float(res["f"]),
-            violation=tr.violation(w, p),
+            nlp_violation=tr.nlp_violation(w, p),
             iterations=int(iters),
             solve_time_s=elapsed,
             solver=self.name,
+            extras=extras,
         )
+
+    def phase1(self, p: np.ndarray, guess: np.ndarray) -> tuple[float, np.ndarray]:
+        """Phase-1 problem: the smallest ℓ1 violation of g(w, p) = 0 within the bounds on w.
+
+        min Σ (s⁺ + s⁻)  s.t.  g(w, p) − s⁺ + s⁻ = 0,  lbw ≤ w ≤ ubw,  s± ≥ 0, by IPOPT
+        (exact Hessian from the transcription's blocks), from ``guess``. A minimum above
+        zero certifies (locally) that no point satisfies the constraints: infeasible.
+
+        Returns
+        -------
+        min_violation : float
+            The minimal Σ |g| found.
+        w : ndarray
+            Its point.
+        """
+        tr = self.tr
+        if self._phase1 is None:
+            w, pp = tr.nlp["x"], tr.nlp["p"]
+            sp, sn = ca.MX.sym("s_plus", tr.n_g), ca.MX.sym("s_minus", tr.n_g)
+            nlp = {
+                "x": ca.vertcat(w, sp, sn),
+                "p": pp,
+                "f": ca.sum1(sp) + ca.sum1(sn),
+                "g": tr.nlp["g"] - sp + sn,
+            }
+            # Exact derivatives from the transcription's blocks: the phase-1 Lagrangian's
+            # Hessian is the NLP's with λ_f = 0 (the slacks enter linearly).
+            n_w, n_g = tr.n_w, tr.n_g
+            xe, lf, lg = ca.MX.sym("x", n_w + 2 * n_g), ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_g)
+            g, J = tr.function("jac_g")(xe[:n_w], pp)
+            eye = ca.MX.eye(n_g)
+            jac = ca.Function(
+                "phase1_jac_g",
+                [xe, pp],
+                [g - xe[n_w : n_w + n_g] + xe[n_w + n_g :], ca.horzcat(J, -eye, eye)],
+                ["x", "p"],
+                ["g", "jac_g_x"],
+            )
+            H = tr.function("hess_exact")(xe[:n_w], pp, 0.0, lg)
+            hess = ca.Function(
+                "phase1_hess_l",
+                [xe, pp, lf, lg],
+                [ca.triu(ca.diagcat(H, ca.MX(2 * n_g, 2 * n_g)))],
+                ["x", "p", "lam_f", "lam_g"],
+                ["triu_hess_gamma_x_x"],
+            )
+            opts: dict[str, Any] = {
+                **_IPOPT_QUIET,
+                "jac_g": jac,
+                "hess_lag": hess,
+                "ipopt.max_iter": 300,
+                "ipopt.tol": 1e-10,
+                "error_on_fail": False,
+            }
+            self._phase1 = ca.nlpsol("ocp_phase1", "ipopt", nlp, opts)
+        g0 = np.asarray(tr.function("g")(guess, p)).ravel()
+        x0 = np.concatenate([guess, np.maximum(g0, 0.0), np.maximum(-g0, 0.0)])
+        zeros, inf = np.zeros(tr.n_g), np.full(tr.n_g, np.inf)
+        res = self._phase1(
+            x0=x0,
+            p=p,
+            lbx=np.concatenate([tr.lbw, zeros, zeros]),
+            ubx=np.concatenate([tr.ubw, inf, inf]),
+            lbg=tr.lbg,
+            ubg=tr.ubg,
+        )
+        w = np.asarray(res["x"]).ravel()[: tr.n_w]
+        g_end = np.asarray(tr.function("g")(w, p)).ravel()
+        return float(np.sum(np.abs(g_end))), w
 
     def _failed(self, guess: np.ndarray, p: np.ndarray, status: str, elapsed: float):
         X, U = self.tr.unpack(guess)
@@ -297,40 +415,42 @@ class OCPSolver:
             X=X,
             U=U,
             cost=nan,
-            violation=nan,
+            nlp_violation=nan,
             iterations=0,
             solve_time_s=elapsed,
             solver=self.name,
         )
 
-    def _rti(self, p: np.ndarray, guess: np.ndarray, lam_g: Any, lam_w: Any) -> OCPSolution:
+    def _rti(self, p: np.ndarray, guess: np.ndarray, v_first: Any = None) -> OCPSolution:
         """One Gauss-Newton SQP step from ``guess``, condensed onto the inputs.
 
         Per interval the linearized constraints c + C_x δx + C_v δv + C_s δs = 0 are solved
         for the interval's own variables, δs = −C_s⁻¹ (c + C_x δx + C_v δv), which leaves
         δx_{k+1} = A_k δx_k + B_k δv_k + a_k; the states are then eliminated
         (δx = F + G δV) and the dense QP in δV = (δv_0, …, δv_{N−1}) goes to ``qpsol``.
+        The strain bounds are imposed where the NLP imposes them: at the nodes x_1 … x_N
+        and at every collocation point (through δs; the last Radau point of an interval is
+        its end, the next node), so the QP's fixed point is the NLP's KKT point also when
+        strain bounds are active.
         """
-        del lam_g, lam_w  # Gauss-Newton needs no multipliers
         tr, pr = self.tr, self.tr.problem
         N, n, nx, nu, nz, ns = tr.N, pr.n, pr.nx, pr.nu, tr.nz, tr.ns
-        start = time.perf_counter()
+        clock = time.perf_counter
+        start = clock()
         Z = guess[: N * nz].reshape(N, nz)
         x_next = np.vstack([Z[1:, :nx], guess[N * nz :][None, :]])
         refs = p[nx:].reshape(N + 1, pr.n_ref)
-        c, xend, Jc, Jx, r, Jr = (np.asarray(v) for v in self._lin(Z.T, refs[:N].T))
+        lin = self._lin(Z.T, refs[:N].T)
+        t_jac = clock()
+        c, xend, Jc, Jx, Hs, gs = (np.asarray(v) for v in lin)
+        t_np = clock()
+        m = nx + nu
         A = np.empty((N, nx, nx))
         Bm = np.empty((N, nx, nu))
         a = np.empty((N, nx))
         S_c = np.zeros((N, ns))
         S_x = np.zeros((N, ns, nx))
         S_v = np.zeros((N, ns, nu))
-        Hxx = np.empty((N, nx, nx))
-        Hxv = np.empty((N, nx, nu))
-        Hvv = np.empty((N, nu, nu))
-        gx = np.empty((N, nx))
-        gv = np.empty((N, nu))
-        h = pr.sample_time  # stage cost ½ h ‖r‖²: Gauss-Newton Hessian h JᵀJ, gradient h Jᵀr
         for k in range(N):
             cols = slice(k * nz, (k + 1) * nz)
             Ex, Ev, Es = (
@@ -349,9 +469,11 @@ class OCPSolver:
                 A[k] = Ex - Es @ S_x[k]
                 Bm[k] = Ev - Es @ S_v[k]
                 a[k] = a[k] - Es @ S_c[k]
-            Jrx, Jrv = Jr[:, cols][:, :nx], Jr[:, cols][:, nx : nx + nu]
-            Hxx[k], Hxv[k], Hvv[k] = h * Jrx.T @ Jrx, h * Jrx.T @ Jrv, h * Jrv.T @ Jrv
-            gx[k], gv[k] = h * Jrx.T @ r[:, k], h * Jrv.T @ r[:, k]
+        # Gauss-Newton blocks of the stage costs (transcription._gauss_newton).
+        H = Hs.reshape(m, N, m).transpose(1, 0, 2)
+        g = gs.T
+        Hxx, Hxv, Hvv = H[:, :nx, :nx], H[:, :nx, nx:], H[:, nx:, nx:]
+        gx, gv = g[:, :nx], g[:, nx:]
         # Condense: δx_k = F_k + G_k δV.
         n_v = N * nu
         F = np.empty((N + 1, nx))
@@ -382,28 +504,48 @@ class OCPSolver:
         v_bar = Z[:, nx : nx + nu].ravel()
         lbv = np.tile(pr.u_min / pr.u_scale, N) - v_bar
         ubv = np.tile(pr.u_max / pr.u_scale, N) - v_bar
+        if v_first is not None:  # the first input is fixed (already sent)
+            lbv[:nu] = ubv[:nu] = v_first - v_bar[:nu]
         rows, lba, uba = [], [], []
         qb = self._q_bounded
-        for k in range(1, N + 1):
-            if len(qb):
-                q_bar = x_next[k - 1, :n]
-                rows.append(G[k][qb])
-                lba.append(pr.q_min[qb] - q_bar[qb] - F[k][qb])
-                uba.append(pr.q_max[qb] - q_bar[qb] - F[k][qb])
+        if len(qb):
+            lo, hi = pr.q_min[qb], pr.q_max[qb]
+            # The last Radau point (τ = 1) of the last element is the end of the interval,
+            # which the linearized gap makes the node x_{k+1} itself: bounding both would
+            # repeat a row (a degenerate QP on which the active set cycles).
+            pts = max(0, ns // nx - 1) if nx else 0
+            s_rows = np.concatenate([j * nx + qb for j in range(pts)]) if pts else qb[:0]
+            s_lo, s_hi = np.tile(lo, pts), np.tile(hi, pts)
+            for k in range(N):
+                if pts:
+                    # q at the collocation points: s̄ + δs, δs = −(S_c + S_x δx_k + S_v δv_k).
+                    Sx, Sv = S_x[k][s_rows], S_v[k][s_rows]
+                    row = -Sx @ G[k]
+                    row[:, k * nu : (k + 1) * nu] -= Sv
+                    const = Z[k, nx + nu :][s_rows] - S_c[k][s_rows] - Sx @ F[k]
+                    rows.append(row)
+                    lba.append(s_lo - const)
+                    uba.append(s_hi - const)
+                q_bar = x_next[k, :n]  # node k + 1
+                rows.append(G[k + 1][qb])
+                lba.append(lo - q_bar[qb] - F[k + 1][qb])
+                uba.append(hi - q_bar[qb] - F[k + 1][qb])
         if pr.terminal_constraint:
             rhs = refs[N, :n] - guess[N * nz : N * nz + n] - F[N][:n]
             rows.append(G[N][:n])
             lba.append(rhs)
             uba.append(rhs)
         A_con = np.vstack(rows) if rows else np.zeros((0, n_v))
-        prep_s = time.perf_counter() - start
+        lba_v = np.concatenate(lba) if lba else np.zeros(0)
+        uba_v = np.concatenate(uba) if uba else np.zeros(0)
+        t_cond = clock()
         try:
             qp = self._qp(
                 h=Hc,
                 g=gc,
                 a=A_con,
-                lba=np.concatenate(lba) if lba else np.zeros(0),
-                uba=np.concatenate(uba) if uba else np.zeros(0),
+                lba=lba_v,
+                uba=uba_v,
                 lbx=lbv,
                 ubx=ubv,
             )
@@ -411,11 +553,18 @@ class OCPSolver:
             status = str(stats.get("return_status", "unknown"))
             ok = bool(stats.get("success", False))
         except RuntimeError as exc:
-            elapsed = time.perf_counter() - start
-            msg = str(exc).strip().splitlines()[-1] if str(exc).strip() else "QP error"
-            return self._failed(guess, p, f"QP error: {msg}", elapsed)
+            return self._failed(
+                guess, p, f"QP error: {_last_line(exc, 'QP error')}", clock() - start
+            )
+        t_qp = clock()
         dV = np.asarray(qp["x"]).ravel()
         ok = ok and bool(np.all(np.isfinite(dV)))
+        # A QP "success" whose point breaks its own constraints is not a step (qrqp can
+        # return one on degenerate active strain bounds).
+        scale = 1.0 + float(np.max(np.abs(np.concatenate([lba_v, uba_v])), initial=0.0))
+        excess = float(np.max(np.maximum(lba_v - A_con @ dV, A_con @ dV - uba_v), initial=0.0))
+        if ok and excess > 1e-9 * scale:
+            ok, status = False, f"QP point violates its constraints by {excess:.2g}"
         # Expand: states, then the interval variables.
         dw = np.empty_like(guess)
         dx = F[0].copy()
@@ -430,7 +579,7 @@ class OCPSolver:
         dw[N * nz :] = dx
         w = guess + dw
         X, U = tr.unpack(w)
-        elapsed = time.perf_counter() - start  # diagnostics below are not part of the step
+        end = clock()  # diagnostics below are not part of the step
         return OCPSolution(
             status=status,
             success=ok,
@@ -440,34 +589,54 @@ class OCPSolver:
             X=X,
             U=U,
             cost=float(tr.function("f")(w, p)),
-            violation=tr.violation(w, p),
+            nlp_violation=tr.nlp_violation(w, p),
             iterations=1,
-            solve_time_s=elapsed,
+            solve_time_s=end - start,
             solver="rti",
             extras={
                 "qpsol": self.qpsol,
                 "step_norm": float(np.max(np.abs(dw), initial=0.0)),
-                "linearization_s": prep_s,
-                "qp_s": elapsed - prep_s,
+                "jacobians_s": t_jac - start,
+                "to_numpy_s": t_np - t_jac,
+                "condensing_s": t_cond - t_np,
+                "qp_s": t_qp - t_cond,
+                "expansion_s": end - t_qp,
                 "qp_bound_excess": float(np.max(np.maximum(lbv - dV, dV - ubv), initial=0.0)),
+                "qp_constraint_excess": excess,
             },
         )
 
 
+def _last_line(exc: BaseException, default: str) -> str:
+    """The last line of an exception's message (CasADi's errors end with the cause)."""
+    text = str(exc).strip()
+    return text.splitlines()[-1] if text else default
+
+
+#: QP solvers of the real-time iteration that solve its dense condensed QP (tested).
+RTI_QPSOLS = ("daqp", "qpoases", "qrqp")
+
+#: Why the others are refused.
+_REFUSED_QPSOLS = {
+    "osqp": "osqp stops at 'solved inaccurate' on the condensed QP (its Hessian spans many "
+    "orders of magnitude), so every step would fall back",
+    "hpipm": "hpipm needs the OCP structure (N, nx, nu per stage), which the condensed dense "
+    "QP does not have (CasADi's dense hpipm interface segfaults on it)",
+}
+
+
+def check_qpsol(qpsol: str) -> str:
+    """``qpsol`` if the real-time iteration supports it, else a one-line :class:`UsageError`."""
+    if qpsol in RTI_QPSOLS:
+        if not ca.has_conic(qpsol):
+            raise UsageError(f"qpsol: {qpsol!r} is not available in this CasADi build")
+        return qpsol
+    why = _REFUSED_QPSOLS.get(qpsol, "not tested on the condensed QP")
+    raise UsageError(f"qpsol: expected one of {', '.join(RTI_QPSOLS)}, got {qpsol!r} ({why})")
+
+
 def _qp_options(qpsol: str) -> dict[str, Any]:
-    """Quiet, accurate defaults per QP solver."""
-    if qpsol == "osqp":
-        return {
-            "osqp": {
-                "verbose": False,
-                "eps_abs": 1e-8,
-                "eps_rel": 1e-8,
-                "max_iter": 4000,
-                "polish": True,
-                "polish_refine_iter": 5,
-            },
-            "error_on_fail": False,
-        }
+    """Quiet defaults per QP solver."""
     if qpsol == "qrqp":
         return {
             "print_iter": False,
@@ -475,8 +644,11 @@ def _qp_options(qpsol: str) -> dict[str, Any]:
             "print_info": False,
             "error_on_fail": False,
         }
-    if qpsol == "hpipm":
-        return {"hpipm": {"iter_max": 100}, "error_on_fail": False}
+    if qpsol == "daqp":
+        # Bounds to 1e-11 of the scaled input (2e-9 N at T_max = 200 N), not daqp's 1e-6.
+        return {"daqp": {"primal_tol": 1e-11}, "error_on_fail": False}
+    if qpsol == "qpoases":
+        return {"printLevel": "none", "error_on_fail": False}
     return {"error_on_fail": False}
 
 

@@ -20,12 +20,14 @@ cables slack (on their lower bound).
 quasi-static equilibria of a periodic tension sweep T_d(t) (period 4 s); q_d(t), its
 rate and the feedforward T_d(t) are Fourier series fitted to equilibria at 32 phases.
 
-**Metrics** (``metrics``): tracking error = RMS over the run of ‖p_WT(t) − p_d(t)‖ (m);
-steady-state error = mean ‖q − q_d‖/‖q_d‖ over the last 5 % (DESIGN.md); settling time =
-when ‖p_WT − p_d‖ last leaves 2 % of its initial value; effort = RMS of ‖T‖ (N);
-constraint violation = the largest bound violation of the tensions the law asked for
-(before any projection) (N); compute time = per-step solve time (MPC) or per-evaluation
-time of the law (continuous-time baselines).
+**Metrics** (``metrics``), the same for every law: tip error = ‖p_WT(t) − p_d(t)‖ (m),
+its RMS and max over the run; steady-state error = mean ‖q − q_d‖/‖q_d‖ over the last 5 %
+(DESIGN.md); settling time = when the tip error last leaves 2 % of its initial value;
+effort = RMS of ‖T‖ of the applied tensions (N); requested violation = the largest bound
+violation of the tensions the law *asked for*, before any clip (N), and the clipped
+fraction = the share of the law's samples whose request was clipped; compute time = the
+wall time of the whole law call (median, max). The LQR has the MPC's weights, its tip
+term included (:func:`lqr_weights`).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
 import pcs_sym
@@ -43,8 +46,8 @@ from pcs_sym.simulate import Trajectory, closed_loop, simulate
 from pcs_sym.statics import solve_statics
 
 from .baselines import CableMappedPD, ClippedLQR, StrainReference, generalized_twin
-from .mpc import ClosedLoopRun, MPCController, Plant, run_mpc
-from .problem import OCP, declare_ocp, lqr_terminal_cost
+from .mpc import CLIP_TOL, ClosedLoopRun, MPCController, Plant, bound_excess, run_mpc
+from .problem import OCP, declare_ocp, linearized_state_weight, lqr_terminal_cost
 
 __all__ = [
     "T_MAX",
@@ -62,7 +65,9 @@ __all__ = [
     "tracking_task",
     "setpoint_ocp",
     "tracking_ocp",
+    "lqr_weights",
     "run_baseline",
+    "LAW_KEYS",
     "metrics",
     "compare",
 ]
@@ -314,30 +319,44 @@ def mpc_reference(task: Task, problem: OCP):
     return ref
 
 
+def lqr_weights(problem: OCP, q_lin: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The LQR baseline's (Q, R): the MPC's stage weights, tip term included.
+
+    Q = :func:`ocp.problem.linearized_state_weight` (Q_q + J_pᵀ W_tip J_p at q_lin, Q_dq),
+    R = the MPC's R — the weighting the MPC's terminal cost uses too.
+    """
+    return linearized_state_weight(problem, q_lin), problem.R.copy()
+
+
 def run_baseline(
     task: Task,
     law: str,
     *,
+    problem: OCP,
     plant_model: PCSModel | None = None,
     twin: PCSModel | None = None,
     dt_out: float = 0.02,
-    lqr_weights: dict[str, float] | None = None,
 ) -> tuple[Trajectory, Any]:
     """Simulate "PD", "PID" or "LQR" on the task in continuous time (:func:`pcs_sym.simulate`).
+
+    Afterwards, on the output samples, the law is evaluated again to record the tensions it
+    asked for before the clip (``traj.extras["requested"]``) and the wall time of each
+    whole call of the law (``traj.extras["call_times_s"]``: the closed loop's ``u(t, x)``
+    Function called from Python with NumPy in and out, as a sampled implementation would).
 
     Parameters
     ----------
     task : Task
     law : str
         "PD" (paper gains Kp 4, Kd 5.5), "PID" (+ Ki 0.5) or "LQR".
+    problem : OCP
+        The MPC's problem: the LQR takes its weights (:func:`lqr_weights`).
     plant_model : PCSModel, optional
         The true arm (default: the task's model).
     twin : PCSModel, optional
         The generalized twin of the task's model (built if not given).
     dt_out : float
         Output period (s).
-    lqr_weights : dict, optional
-        Q_q, Q_dq, R of the LQR (default: the setpoint MPC's weights).
 
     Returns
     -------
@@ -359,14 +378,12 @@ def run_baseline(
             u_max=task.u_max,
         )
     elif law == "LQR":
-        w = SETPOINT_WEIGHTS if lqr_weights is None else lqr_weights
-        n = model.n
-        Q = np.diag(np.concatenate([np.full(n, w["Q_q"]), np.full(n, w["Q_dq"])]))
+        Q, R = lqr_weights(problem, task.q_lin)
         ctrl = ClippedLQR(
             model,
             task.q_lin,
             Q=Q,
-            R=w["R"] * np.eye(model.n_u),
+            R=R,
             reference=task.strain_reference,
             u_min=zeros,
             u_max=task.u_max,
@@ -376,14 +393,23 @@ def run_baseline(
     x0 = np.concatenate([task.x0, np.zeros(ctrl.n_z)])
     loop = closed_loop(plant_model, ctrl)
     traj = simulate(loop, task.duration, x0, method="BDF", rtol=1e-6, atol=1e-8, dt_out=dt_out)
-    # Cost of one evaluation of the law (for the compute-time column).
+    # The requested (unclipped) tensions on the output samples.
+    n, n_z = model.n, ctrl.n_z
+    ts, xs = ca.SX.sym("t"), ca.SX.sym("x", 2 * n + n_z)
+    req = ca.Function(
+        "requested", [ts, xs], [ctrl.requested(ts, xs[:n], xs[n : 2 * n], xs[2 * n :])]
+    )
+    X = traj.x
+    traj.extras["requested"] = np.asarray(req.map(len(traj.t))(traj.t[None, :], X.T)).T
+    # The wall time of each whole call of the law.
     law_fn = loop.u
-    k = max(1, len(traj.t) // 20)
-    samples = traj.x[::k]
-    start = time.perf_counter()
-    for t, x in zip(traj.t[::k], samples, strict=True):
-        law_fn(t, x)
-    traj.extras["law_eval_s"] = (time.perf_counter() - start) / max(1, len(samples))
+    k = max(1, len(traj.t) // 50)
+    times = []
+    for t, x in zip(traj.t[::k], X[::k], strict=True):
+        start = time.perf_counter()
+        np.asarray(law_fn(t, x))
+        times.append(time.perf_counter() - start)
+    traj.extras["call_times_s"] = np.asarray(times)
     return traj, ctrl
 
 
@@ -397,21 +423,37 @@ def _settling_time(t: np.ndarray, err: np.ndarray, fraction: float = 0.02) -> fl
     return float(t[outside[-1] + 1])
 
 
+#: The keys of one law's entry in ``pcs-sym mpc``'s ``laws`` object.
+LAW_KEYS = (
+    "tip_error_rms_m",
+    "tip_error_max_m",
+    "steady_state_error",
+    "effort_rms_N",
+    "requested_violation_N",
+    "clipped_fraction",
+    "compute_ms",
+)
+
+
 def metrics(task: Task, run: ClosedLoopRun | Trajectory) -> dict[str, Any]:
-    """Tracking error, steady-state error, settling time, effort, violation, compute time.
+    """The comparison's measures, the same for every law (module docstring).
 
     Parameters
     ----------
     task : Task
     run : ClosedLoopRun or Trajectory
-        A sampled-data MPC run or a continuous-time baseline simulation.
+        A sampled-data MPC run, or a continuous-time baseline from :func:`run_baseline`.
 
     Returns
     -------
     dict
-        ``tracking_error`` (m), ``max_tip_error`` (m), ``steady_state_error`` (relative),
-        ``settling_time_s``, ``effort_rms_N``, ``constraint_violation`` (N),
-        ``compute_time_ms`` (median, max), ``success``.
+        :data:`LAW_KEYS` — ``tip_error_rms_m``, ``tip_error_max_m``, ``steady_state_error``
+        (relative), ``effort_rms_N`` (of the applied tensions), ``requested_violation_N``
+        (largest bound violation of the tensions the law asked for, before the clip),
+        ``clipped_fraction`` (of the law's samples: control steps, or output samples of a
+        continuous law, whose request was clipped), ``compute_ms`` {median, max} (wall time
+        of the whole law call) — and ``settling_time_s``, ``final_tip_error_m``,
+        ``failed_steps``, ``delay_s``, ``success``.
     """
     t = run.t
     err = np.linalg.norm(run.tip_position - task.p_d(t), axis=1)
@@ -420,26 +462,29 @@ def metrics(task: Task, run: ClosedLoopRun | Trajectory) -> dict[str, Any]:
     rel = np.linalg.norm(run.q[k0:] - q_d[k0:], axis=1) / np.linalg.norm(q_d[k0:], axis=1)
     u = run.u
     out: dict[str, Any] = {
-        "tracking_error": float(np.sqrt(np.mean(err**2))),
-        "max_tip_error": float(np.max(err)),
-        "final_tip_error": float(err[-1]),
+        "tip_error_rms_m": float(np.sqrt(np.mean(err**2))),
+        "tip_error_max_m": float(np.max(err)),
+        "final_tip_error_m": float(err[-1]),
         "steady_state_error": float(np.mean(rel)),
         "settling_time_s": _settling_time(t, err),
         "effort_rms_N": float(np.sqrt(np.mean(np.sum(u**2, axis=1)))),
         "success": bool(run.success),
     }
+    lo, hi = np.zeros(task.model.n_u), task.u_max
     if isinstance(run, ClosedLoopRun):
-        out["constraint_violation"] = run.input_violation
-        out["compute_time_ms"] = run.solve_time_ms
+        out["requested_violation_N"] = run.requested_violation
+        out["clipped_fraction"] = run.clipped_fraction
+        out["compute_ms"] = run.compute_time_ms
         out["failed_steps"] = run.failed_steps
+        out["delay_s"] = float(run.extras.get("delay_s", 0.0))
     else:
-        lo, hi = np.zeros(task.model.n_u), task.u_max
-        out["constraint_violation"] = float(
-            max(0.0, np.max(np.maximum(lo - u, u - hi), initial=0.0))
-        )
-        law_ms = 1e3 * float(run.extras.get("law_eval_s", float("nan")))
-        out["compute_time_ms"] = {"median": law_ms, "max": law_ms}
+        excess = bound_excess(run.extras["requested"], lo, hi)
+        out["requested_violation_N"] = float(np.max(excess, initial=0.0))
+        out["clipped_fraction"] = float(np.mean(excess > CLIP_TOL))
+        calls = 1e3 * np.asarray(run.extras["call_times_s"])
+        out["compute_ms"] = {"median": float(np.median(calls)), "max": float(np.max(calls))}
         out["failed_steps"] = 0
+        out["delay_s"] = 0.0
     return out
 
 
@@ -453,22 +498,31 @@ def compare(
     method: str = "collocation",
     degree: int = 2,
     elements: int = 1,
+    qpsol: str | None = None,
+    delay: bool = False,
     outputs_per_sample: int = 5,
     progress: bool = False,
 ) -> dict[str, dict[str, Any]]:
     """Run the laws on the task and return their metrics (and runs under key "run").
 
+    Every law runs on the same plant (the task's model, or the perturbed one), from the
+    same state, against the same references; the LQR has the MPC's weights.
+
     Parameters
     ----------
     task : Task
     problem : OCP
-        The MPC's problem (its sample time fixes the MPC rate).
+        The MPC's problem (its sample time fixes the MPC rate, its weights the LQR's).
     laws : tuple of str
         Any of "MPC", "PD", "PID", "LQR".
     stiffness_error : float
         Plant Young's modulus × (1 + error); the controllers keep the nominal model.
-    solver, method, degree, elements : str, int
+    solver, method, degree, elements, qpsol : str, int
         MPC options (:class:`MPCController`).
+    delay : bool
+        Computation delay of the sampled law: the MPC's input is applied one sample late
+        (and the MPC plans from its prediction of the next sample). The baselines run in
+        continuous time either way (their delay, a call of ≈ 0.1 ms, is not modelled).
     outputs_per_sample : int
         Plant samples per MPC period (the baselines use the same output grid).
 
@@ -493,7 +547,9 @@ def compare(
                 solver=solver,
                 degree=degree,
                 elements=elements,
+                qpsol=qpsol,
                 reference=mpc_reference(task, problem),
+                delay=delay,
             )
             run: Any = run_mpc(
                 ctrl,
@@ -506,9 +562,8 @@ def compare(
         else:
             if law in ("PD", "PID") and twin is None:
                 twin = generalized_twin(model)
-            lqr_w = None if task.name == "setpoint" else TRACKING_WEIGHTS
             run, _ = run_baseline(
-                task, law, plant_model=plant_model, twin=twin, dt_out=dt_out, lqr_weights=lqr_w
+                task, law, problem=problem, plant_model=plant_model, twin=twin, dt_out=dt_out
             )
         entry = metrics(task, run)
         entry["wall_time_s"] = time.perf_counter() - start

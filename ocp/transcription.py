@@ -228,7 +228,7 @@ class Transcription:
         rows += list(range(nx + N * (nr + nx), self.n_g))
         return np.asarray(rows, dtype=int)
 
-    def violation(self, w: Any, p: Any) -> float:
+    def nlp_violation(self, w: Any, p: Any) -> float:
         """Largest violation of g = 0 and of the variable bounds at w (same units as g)."""
         w = np.asarray(w, dtype=float).ravel()
         g = np.asarray(self.function("g")(w, p)).ravel()
@@ -325,7 +325,7 @@ def _stage_cost(problem: OCP, nz: int) -> ca.Function:
     nx, nu = problem.nx, problem.nu
     z, ref = ca.SX.sym("z", nz), ca.SX.sym("ref", problem.n_ref)
     u = ca.DM(problem.u_scale) * z[nx : nx + nu]
-    r = problem.residual_function()(z[:nx], u, ref)
+    r = problem.residual_function(z[:nx], u, ref)
     cost = 0.5 * problem.sample_time * ca.dot(r, r)
     return ca.Function("stage_cost", [z, ref], [cost, r], ["z", "ref"], ["cost", "r"])
 
@@ -396,7 +396,7 @@ def transcribe(
     c, xend = stage.map(N)(Z, refs[:, :N])
     cost, _ = stage_cost.map(N)(Z, refs[:, :N])
     xN = w[N * nz :]
-    f = ca.sum2(cost) + pr.terminal_function()(xN, refs[:, N])
+    f = ca.sum2(cost) + pr.terminal_function(xN, refs[:, N])
     blocks = ca.vertcat(c, X_next - xend) if n_res else X_next - xend
     g_parts = [Z[:nx, 0] - x0, ca.vec(blocks)]
     if pr.terminal_constraint:
@@ -435,6 +435,16 @@ def transcribe(
     )
 
 
+def _gauss_newton(problem: OCP, r: Any, z: Any) -> tuple[Any, Any]:
+    """Gauss–Newton Hessian h J_rᵀ J_r and gradient h J_rᵀ r of the stage cost ½ h ‖r(z)‖².
+
+    The one definition used by the NLP's "hess_gn" and by the real-time iteration.
+    """
+    Jr = ca.jacobian(r, z)
+    h = problem.sample_time
+    return h * ca.mtimes(Jr.T, Jr), h * ca.mtimes(Jr.T, r)
+
+
 def _build_functions(tr: Transcription, name: str) -> dict[str, ca.Function]:
     """The derivative Functions of a transcription, assembled from per-interval blocks."""
     pr, stage = tr.problem, tr.stage
@@ -453,7 +463,9 @@ def _build_functions(tr: Transcription, name: str) -> dict[str, ca.Function]:
 
     if name == "stage_linearization":
         # For the real-time iteration: constraint values and Jacobians, and the
-        # Gauss-Newton data (residual r and its Jacobian) of the cost, per interval.
+        # Gauss-Newton Hessian and gradient of the cost on (x_k, v_k), per interval.
+        H_gn, g_gn = _gauss_newton(pr, r, z)
+        m = pr.nx + pr.nu
         return {
             name: ca.Function(
                 name,
@@ -465,12 +477,12 @@ def _build_functions(tr: Transcription, name: str) -> dict[str, ca.Function]:
                         xend,
                         ca.jacobian(c, z),
                         ca.jacobian(xend, z),
-                        r,
-                        ca.jacobian(r, z),
+                        H_gn[:m, :m],
+                        g_gn[:m],
                     )
                 ],
                 ["z", "ref"],
-                ["c", "xend", "Jc", "Jx", "r", "Jr"],
+                ["c", "xend", "Jc", "Jx", "H", "g"],
             )
         }
     if name in ("jac_g", "stage_jac"):
@@ -531,9 +543,8 @@ def _build_functions(tr: Transcription, name: str) -> dict[str, ca.Function]:
         return out
 
     if name in ("hess_gn", "stage_gn"):
-        Jr = ca.jacobian(r, z)
         G_stage = ca.Function(
-            "stage_gn", [z, ref], [pr.sample_time * ca.mtimes(Jr.T, Jr)], ["z", "ref"], ["H"]
+            "stage_gn", [z, ref], [_gauss_newton(pr, r, z)[0]], ["z", "ref"], ["H"]
         )
         Gs = G_stage.map(N)(Z, refs[:, :N])
         H = lam_f * ca.diagcat(*[Gs[:, k * nz : (k + 1) * nz] for k in range(N)], ca.DM(pr.P))
