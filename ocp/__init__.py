@@ -15,14 +15,25 @@ from .problem import (
     discretize,
     equilibrium_input,
     input_kind,
+    linearized_state_weight,
     lqr_terminal_cost,
+    tip_jacobian,
 )
-from .solve import SOLVERS, OCPSolution, OCPSolver, available_solvers, solve_ocp
+from .solve import (
+    RTI_QPSOLS,
+    SOLVERS,
+    OCPSolution,
+    OCPSolver,
+    available_solvers,
+    check_qpsol,
+    solve_ocp,
+)
 from .transcription import METHODS, Transcription, radau_coefficients, rk4_steps_for, transcribe
 
 __all__ = [
     "INPUT_KINDS",
     "METHODS",
+    "RTI_QPSOLS",
     "OCP",
     "OCPSolution",
     "OCPSolver",
@@ -33,16 +44,19 @@ __all__ = [
     "Plant",
     "StepInfo",
     "available_solvers",
+    "check_qpsol",
     "check_setpoint",
     "declare_ocp",
     "discretize",
     "equilibrium_input",
     "input_kind",
+    "linearized_state_weight",
     "lqr_terminal_cost",
     "radau_coefficients",
     "rk4_steps_for",
     "run_mpc",
     "run_sampled",
     "solve_ocp",
+    "tip_jacobian",
     "transcribe",
 ]

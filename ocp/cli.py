@@ -33,7 +33,9 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
     p.add_argument("--horizon", type=int, default=10, help="MPC horizon (intervals)")
     p.add_argument("--solver", default="rti", help="rti (real-time iteration), ipopt or fatrop")
     p.add_argument(
-        "--qpsol", default=None, help="QP solver of the real-time iteration: daqp, qpoases, qrqp"
+        "--qpsol",
+        default=None,
+        help="QP solver of the real-time iteration: daqp (default) or qpoases",
     )
     p.add_argument(
         "--delay",

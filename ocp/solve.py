@@ -12,10 +12,11 @@
   the Gauss–Newton Σ h J_rᵀ J_r of the least-squares cost, and the QP goes to a CasADi
   ``conic`` solver. The interval variables and states are condensed out (see
   :meth:`OCPSolver._rti`), leaving a dense QP in the N·n_u inputs only, solved by an
-  active-set method (``qpsol`` "daqp" by default, or "qpoases", "qrqp": :data:`RTI_QPSOLS`),
+  active-set method (``qpsol`` "daqp" by default, or "qpoases": :data:`RTI_QPSOLS`),
   so input bounds hold to round-off. Other QP solvers are refused with a
   :class:`~pcs_sym.errors.UsageError` (:func:`check_qpsol`): osqp stops at "solved
-  inaccurate" on this QP, and hpipm needs the OCP structure the dense QP lacks. The
+  inaccurate" on this QP, hpipm needs the OCP structure the dense QP lacks, and qrqp
+  reports success at points that break active strain bounds. The
   initial state enters linearly (x_0 = x̂), so the step itself absorbs a new measurement.
 
 Every solve returns an :class:`OCPSolution` with the solver's status string and a
@@ -559,8 +560,8 @@ class OCPSolver:
         t_qp = clock()
         dV = np.asarray(qp["x"]).ravel()
         ok = ok and bool(np.all(np.isfinite(dV)))
-        # A QP "success" whose point breaks its own constraints is not a step (qrqp can
-        # return one on degenerate active strain bounds).
+        # A QP "success" whose point breaks its own constraints is not a step (qrqp
+        # returns such points on active strain bounds).
         scale = 1.0 + float(np.max(np.abs(np.concatenate([lba_v, uba_v])), initial=0.0))
         excess = float(np.max(np.maximum(lba_v - A_con @ dV, A_con @ dV - uba_v), initial=0.0))
         if ok and excess > 1e-9 * scale:
@@ -614,12 +615,14 @@ def _last_line(exc: BaseException, default: str) -> str:
 
 
 #: QP solvers of the real-time iteration that solve its dense condensed QP (tested).
-RTI_QPSOLS = ("daqp", "qpoases", "qrqp")
+RTI_QPSOLS = ("daqp", "qpoases")
 
 #: Why the others are refused.
 _REFUSED_QPSOLS = {
     "osqp": "osqp stops at 'solved inaccurate' on the condensed QP (its Hessian spans many "
     "orders of magnitude), so every step would fall back",
+    "qrqp": "qrqp reports success at points that violate active strain bounds (by 4e-5 "
+    "on tests/test_ocp.py's bounded arm), so the iteration cycles",
     "hpipm": "hpipm needs the OCP structure (N, nx, nu per stage), which the condensed dense "
     "QP does not have (CasADi's dense hpipm interface segfaults on it)",
 }
@@ -637,13 +640,6 @@ def check_qpsol(qpsol: str) -> str:
 
 def _qp_options(qpsol: str) -> dict[str, Any]:
     """Quiet defaults per QP solver."""
-    if qpsol == "qrqp":
-        return {
-            "print_iter": False,
-            "print_header": False,
-            "print_info": False,
-            "error_on_fail": False,
-        }
     if qpsol == "daqp":
         # Bounds to 1e-11 of the scaled input (2e-9 N at T_max = 200 N), not daqp's 1e-6.
         return {"daqp": {"primal_tol": 1e-11}, "error_on_fail": False}

@@ -1,6 +1,8 @@
-"""ocp: transcriptions agree, the real-time iteration converges to the NLP optimum, MPC keeps
-the tension bounds and beats the paper's clipped PD on the default task, infeasible setpoints
-are reported, and ``pcs-sym mpc --json`` prints the contract's keys.
+"""ocp: transcriptions agree, the real-time iteration converges to the NLP optimum (also with
+active strain bounds), MPC keeps the tension bounds and beats the paper's clipped PD and the
+LQR with the same weights, infeasible problems are reported as infeasible, QP solvers that
+cannot run are refused, and ``pcs-sym mpc --json`` prints the contract's keys and the
+README's numbers.
 
 References are independent of the code under test where it matters: the two transcriptions
 discretize the same OCP differently (Radau collocation with implicit inverse dynamics vs
@@ -19,6 +21,7 @@ import ocp
 import pcs_sym
 from ocp import tasks
 from pcs_sym.cli import main
+from pcs_sym.errors import UsageError
 
 HORIZONTAL = {"gravity": [0.0, 0.0, -9.81]}
 TWO_CABLES = [
@@ -111,6 +114,58 @@ def test_real_time_iteration_converges_to_the_nlp_optimum(bending_problem, collo
     assert step.extras["step_norm"] < 1e-8
 
 
+@pytest.fixture(scope="module")
+def strain_bounded(planar2):
+    """A setpoint beyond a strain bound: section 2's kz ≥ −0.06 /m, the target −0.117 /m."""
+    model = planar2
+    n = model.n
+    T_star = np.array([0.0, 40.0])
+    x0, q_star = _setpoint(model, T_star)
+    q_min = np.full(n, -np.inf)
+    q_min[3] = -0.06
+    problem = ocp.declare_ocp(
+        model, horizon=4, sample_time=0.05, u_max=100.0, Q_q=10.0, Q_dq=0.1, R=1e-4, q_min=q_min
+    )
+    problem = problem.with_terminal_cost(ocp.lqr_terminal_cost(problem, q_star, T_star))
+    tr = ocp.transcribe(problem, "collocation", degree=2)
+    ref = problem.reference(q_star, u_ref=T_star)
+    sol = ocp.OCPSolver(tr, "ipopt", tol=1e-11).solve(x0, ref, tr.initial_guess(x0, T_star))
+    assert sol.success, sol.status
+    return tr, x0, ref, T_star, sol
+
+
+@pytest.mark.parametrize("qpsol", ocp.RTI_QPSOLS)
+def test_rti_reaches_the_ipopt_optimum_with_active_strain_bounds(strain_bounded, qpsol):
+    """The QP bounds the strains where the NLP does (nodes and collocation points), so the
+    Gauss-Newton iteration's fixed point is IPOPT's optimum: measured 1.3e-7 (IPOPT's own
+    distance to the active bounds at tol 1e-11), asserted 1e-6. The bound is active at an
+    interior collocation point of the last interval, which a node-only QP would not see."""
+    tr, x0, ref, T_star, sol = strain_bounded
+    nz, nx, nu = tr.nz, tr.problem.nx, tr.problem.nu
+    q_of_point = nx + nu + 3  # kz of section 2 at the first collocation point
+    assert abs(sol.w[3 * nz + q_of_point] - (-0.06)) < 1e-7, "the bound is active there"
+    rti = ocp.OCPSolver(tr, "rti", qpsol=qpsol)
+    w = tr.initial_guess(x0, T_star)
+    for _ in range(12):
+        step = rti.solve(x0, ref, w)
+        assert step.success, step.status
+        w = step.w
+    assert np.max(np.abs(w - sol.w)) < 1e-6
+    assert step.extras["step_norm"] < 1e-10
+    assert tr.nlp_violation(w, tr.parameters(x0, ref)) < 1e-12
+
+
+@pytest.mark.parametrize("qpsol", ["osqp", "hpipm", "qrqp", "nope"])
+def test_qp_solvers_that_cannot_run_are_refused(bending_problem, qpsol, capsys):
+    problem = bending_problem[0]
+    tr = ocp.transcribe(problem, "collocation")
+    with pytest.raises(UsageError, match="qpsol"):
+        ocp.OCPSolver(tr, "rti", qpsol=qpsol)
+    assert main(["mpc", "--qpsol", qpsol, "--time", "0.1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "qpsol" in err[0]
+
+
 @pytest.mark.skipif("fatrop" not in ocp.available_solvers(), reason="no fatrop in this CasADi")
 def test_fatrop_finds_the_ipopt_optimum(bending_problem):
     problem, x0, ref, T_star = bending_problem
@@ -122,22 +177,50 @@ def test_fatrop_finds_the_ipopt_optimum(bending_problem):
     assert np.max(np.abs(a.w - b.w)) < 1e-6
 
 
-def test_lqr_terminal_cost_is_the_dlqr_cost_to_go(bending_problem):
-    """P solves the discrete Riccati equation of the ZOH linearization (residual check)."""
+def _fd_tip_jacobian(model, q, eps=1e-6):
+    """∂p_WT/∂q by central differences (independent of the symbolic Jacobian)."""
+    cols = []
+    for i in range(model.n):
+        d = np.zeros(model.n)
+        d[i] = eps
+        p_plus = np.asarray(model.tip_pose(q + d))[:3, 3]
+        p_minus = np.asarray(model.tip_pose(q - d))[:3, 3]
+        cols.append((p_plus - p_minus) / (2 * eps))
+    return np.column_stack(cols)
+
+
+def test_tip_weight_enters_the_terminal_cost_and_the_lqr(planar2):
+    """J_p is the tip Jacobian (finite differences), Q_x carries J_pᵀ W_tip J_p, P solves the
+    discrete Riccati equation with it, and the LQR baseline gets the same weighting."""
     from pcs_sym.modal import linearize
 
-    problem, _, ref, T_star = bending_problem
-    n = problem.n
-    A, B = linearize(problem.model, ref[:n], T_star)
-    Ad, Bd = ocp.discretize(A, B, problem.sample_time)
+    model = planar2
+    n = model.n
+    T_star = np.array([0.0, 40.0])
+    q_star = pcs_sym.solve_statics(model, u=T_star).q
+    problem = ocp.declare_ocp(
+        model, horizon=4, sample_time=0.05, u_max=100.0, Q_q=1.0, Q_dq=0.1, W_tip=1e3, R=1e-4
+    )
+    Jp = _fd_tip_jacobian(model, q_star)
+    assert np.max(np.abs(ocp.tip_jacobian(model, q_star) - Jp)) < 1e-7
+    Qq = 1.0 * np.eye(n) + Jp.T @ (1e3 * np.eye(3)) @ Jp
+    Qx = ocp.linearized_state_weight(problem, q_star)
+    assert np.max(np.abs(Qx[:n, :n] - Qq)) < 1e-5 * np.max(np.abs(Qq))
+    assert np.max(np.abs(Qx[n:, n:] - 0.1 * np.eye(n))) == 0 and not np.any(Qx[:n, n:])
+    assert np.max(np.abs(Qq - np.eye(n))) > 1.0, "the tip term is not negligible here"
+    P = ocp.lqr_terminal_cost(problem, q_star, T_star)
+    A, B = linearize(model, q_star, T_star)
     h = problem.sample_time
-    Q = h * np.block([[problem.Q_q, np.zeros((n, n))], [np.zeros((n, n)), problem.Q_dq]])
+    Ad, Bd = ocp.discretize(A, B, h)
+    Q = h * np.block([[Qq, np.zeros((n, n))], [np.zeros((n, n)), 0.1 * np.eye(n)]])
     R = h * problem.R
-    P = problem.P
     K = np.linalg.solve(R + Bd.T @ P @ Bd, Bd.T @ P @ Ad)
     residual = Ad.T @ P @ Ad - P - Ad.T @ P @ Bd @ K + Q
     assert np.max(np.abs(residual)) < 1e-8 * np.max(np.abs(P))
     assert np.max(np.abs(np.linalg.eigvals(Ad - Bd @ K))) < 1
+    Q_lqr, R_lqr = tasks.lqr_weights(problem, q_star)
+    assert np.max(np.abs(Q_lqr[:n, :n] - Qq)) < 1e-5 * np.max(np.abs(Qq))
+    assert np.array_equal(R_lqr, problem.R)
 
 
 def test_infeasible_setpoint_is_reported_and_the_previous_plan_kept(planar2):
@@ -201,51 +284,134 @@ def test_infeasible_setpoint_is_reported_and_the_previous_plan_kept(planar2):
         plan = mpc.plan
         for age, s in enumerate(after, start=1):
             assert np.allclose(s.u, np.clip(plan.U[min(age, 4)], 0, 100))
-    # IPOPT says it in words.
+    # The NLP solve reports infeasibility: its phase-1 problem finds no point with
+    # Σ|g| below 1.0 — the least possible, as q_N's kz = 1.5 (terminal constraint) and
+    # kz ≤ 1 (bound) conflict by 0.5 in each of the two sections.
     tr = ocp.transcribe(problem, "collocation")
-    sol = ocp.OCPSolver(tr, "ipopt", max_iter=50).solve(x0, bad)
+    solver = ocp.OCPSolver(tr, "ipopt", max_iter=50)
+    sol = solver.solve(x0, bad)
     assert not sol.success
-    assert sol.status in ("Infeasible_Problem_Detected", "Maximum_Iterations_Exceeded")
+    assert sol.status == "infeasible", sol.status
+    assert sol.extras["min_violation"] >= 1.0 - 1e-6
+    # A feasible problem stopped early is a solver failure, not infeasibility.
+    short = ocp.OCPSolver(tr, "ipopt", max_iter=2).solve(x0, good)
+    assert not short.success and short.status == "Maximum_Iterations_Exceeded"
+    assert short.extras["min_violation"] < 1e-6
 
 
-@pytest.fixture(scope="module")
-def mpc_cli():
-    """`pcs-sym mpc --json` on the default task (planar 4-section arm, 4 cables): one run."""
+def _mpc_json(*argv):
     out = io.StringIO()
     with redirect_stdout(out):
-        code = main(["mpc", "--json"])
+        code = main(["mpc", "--json", *argv])
     assert code == 0
     lines = out.getvalue().strip().splitlines()
     assert len(lines) == 1, "exactly one JSON object on stdout"
     return json.loads(lines[0])
 
 
-def test_mpc_cli_prints_the_contract_keys(mpc_cli):
-    data = mpc_cli
+@pytest.fixture(scope="module")
+def mpc_runs():
+    """The README's four commands: `pcs-sym mpc --json --task T [--delay]` (default settings)."""
+    return {
+        (task, delay): _mpc_json("--task", task, *(["--delay"] if delay else []))
+        for task in ("setpoint", "tracking")
+        for delay in (False, True)
+    }
+
+
+#: The README's MPC table (`pcs-sym mpc --json --task T [--delay]`), asserted to 2 %:
+#: tip error RMS and max (mm), effort RMS (N), requested violation (N), clipped fraction.
+README_TABLE = {}
+
+LAWS = ("mpc", "pd", "pid", "lqr")
+
+
+def test_mpc_cli_prints_the_contract_keys(mpc_runs):
+    data = mpc_runs[("setpoint", False)]
     for key in (
         "solve_time_ms",
         "sample_time_ms",
         "constraint_violation",
         "tracking_error",
         "pd_tracking_error",
+        "laws",
     ):
         assert key in data, key
     assert set(data["solve_time_ms"]) >= {"median", "max"}
     assert data["solve_time_ms"]["median"] <= data["solve_time_ms"]["max"]
     assert data["task"]["n"] == 12 and data["task"]["n_u"] == 4
     assert data["failed_steps"] == 0 and data["success"]
+    for run in mpc_runs.values():
+        assert set(run["laws"]) == set(LAWS)
+        for law in LAWS:
+            entry = run["laws"][law]
+            assert set(entry) >= set(tasks.LAW_KEYS)
+            assert set(entry["compute_ms"]) == {"median", "max"}
+            assert 0 <= entry["clipped_fraction"] <= 1
+        # The old keys are the new entries.
+        assert run["tracking_error"] == run["laws"]["mpc"]["tip_error_rms_m"]
+        assert run["constraint_violation"] == run["laws"]["mpc"]["requested_violation_N"]
+        assert run["laws"]["mpc"]["delay_s"] == (0.1 if run["delay"] else 0.0)
 
 
-def test_mpc_respects_tension_bounds(mpc_cli):
-    """The tensions the MPC asks for (before any projection) stay in [0, T_max] to 1e-6 N,
-    on a run where the bounds are active (T_max at the start, slack cables at the end)."""
-    assert 0.0 <= mpc_cli["constraint_violation"] <= 1e-6
-    assert mpc_cli["steps_at_bounds"]["T_max"] > 0 and mpc_cli["steps_at_bounds"]["zero"] > 0
+def test_mpc_keeps_the_bounds_it_asks_for_and_the_baselines_do_not(mpc_runs):
+    """The tensions the MPC asks for stay in [0, T_max] to 1e-6 N (on runs where the bounds
+    are active), with and without delay; the baselines' requests are clipped."""
+    for (task, delay), run in mpc_runs.items():
+        mpc = run["laws"]["mpc"]
+        assert 0.0 <= mpc["requested_violation_N"] <= 1e-6, (task, delay)
+        assert mpc["clipped_fraction"] == 0.0 and mpc["failed_steps"] == 0
+        for law in ("pd", "pid", "lqr"):
+            assert run["laws"][law]["requested_violation_N"] > 10.0, (task, law)
+            assert run["laws"][law]["clipped_fraction"] > 0.05, (task, law)
+    setpoint = mpc_runs[("setpoint", False)]
+    assert setpoint["steps_at_bounds"]["T_max"] > 0 and setpoint["steps_at_bounds"]["zero"] > 0
 
 
-def test_mpc_tracks_better_than_the_clipped_pd(mpc_cli):
-    assert mpc_cli["tracking_error"] < mpc_cli["pd_tracking_error"]
-    assert mpc_cli["steady_state_error"] < mpc_cli["pd_steady_state_error"]
+def test_mpc_beats_the_lqr_with_the_same_weights_on_tracking(mpc_runs):
+    """The README's tracking claims: the MPC's tip error RMS is below the LQR's (the same
+    weights, tip term included) by a factor ≥ 1.8, and below the PD's and PID's by ≥ 4."""
+    for delay in (False, True):
+        laws = mpc_runs[("tracking", delay)]["laws"]
+        mpc = laws["mpc"]["tip_error_rms_m"]
+        assert laws["lqr"]["tip_error_rms_m"] > 1.8 * mpc, delay
+        assert min(laws["pd"]["tip_error_rms_m"], laws["pid"]["tip_error_rms_m"]) > 4 * mpc
+
+
+def test_mpc_setpoint_claims(mpc_runs):
+    """Setpoint: MPC below the PD, PID and LQR in tip error RMS and steady-state error."""
+    for delay in (False, True):
+        laws = mpc_runs[("setpoint", delay)]["laws"]
+        for law in ("pd", "pid", "lqr"):
+            assert laws["mpc"]["tip_error_rms_m"] < laws[law]["tip_error_rms_m"], (delay, law)
+            assert laws["mpc"]["steady_state_error"] < laws[law]["steady_state_error"]
+
+
+def test_mpc_table_matches_the_readme(mpc_runs):
+    """Every number of the README's MPC table but the timings, to 2 %."""
+    assert README_TABLE, "the README table is not recorded here"
+    for (task, delay, law), row in README_TABLE.items():
+        got = mpc_runs[(task, delay)]["laws"][law]
+        for key, value in row.items():
+            scale = 1e3 if key.startswith("tip_error") else 1.0
+            if key == "requested_violation_N" and value < 1e-6:
+                assert got[key] < 1e-6, (task, delay, law, key)
+            else:
+                assert scale * got[key] == pytest.approx(value, rel=0.02, abs=1e-3), (
+                    task,
+                    delay,
+                    law,
+                    key,
+                )
+
+
+def test_mpc_with_delay_keeps_its_performance(mpc_runs):
+    """Applying each input one sample late, the delay-aware MPC stays within 10 % of its
+    undelayed tip error RMS on both tasks."""
+    for task in ("setpoint", "tracking"):
+        fresh = mpc_runs[(task, False)]["laws"]["mpc"]["tip_error_rms_m"]
+        late = mpc_runs[(task, True)]["laws"]["mpc"]["tip_error_rms_m"]
+        assert late < 1.1 * fresh, task
 
 
 def test_mpc_bounds_are_active_and_kept_in_a_direct_run(planar2):
@@ -268,6 +434,9 @@ def test_mpc_bounds_are_active_and_kept_in_a_direct_run(planar2):
         (["mpc", "--horizon", "0"], "--horizon"),
         (["mpc", "--tensions", "1", "2"], "--tensions"),
         (["mpc", "--time", "-1"], "--time"),
+        (["mpc", "--task", "nope"], "--task"),
+        (["mpc", "--task", "tracking", "--tensions", "0", "1", "0", "1"], "--tensions"),
+        (["mpc", "--solver", "ipopt", "--qpsol", "daqp"], "--qpsol"),
     ],
 )
 def test_mpc_cli_bad_input_exits_2(argv, fragment, capsys):
