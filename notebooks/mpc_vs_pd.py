@@ -40,7 +40,12 @@
 #   B(q) and clipped to [0, T_max]. They run in **continuous time**: sampled with a
 #   zero-order hold they are unstable at any period we tried (see the last section).
 # * **LQR**: python-control `lqr` on the linearization at the target with the MPC's
-#   weights, tensions clipped; continuous time.
+#   weights — its tip term J_pᵀ W_tip J_p included (`tasks.lqr_weights`) — tensions
+#   clipped; continuous time.
+#
+# Every law is measured the same way: tip error RMS and max, steady-state error, effort,
+# the largest bound violation of the tensions it *asked for* (before any clip) and the
+# share of its samples that were clipped, and the wall time of the whole law call.
 #
 # The plant is the full model integrated by `pcs_sym.simulate` (BDF, exact Jacobian,
 # rtol 1e-6). Set `PCS_SYM_QUICK=1` for a short run; figures go to `$PCS_SYM_FIGURES`
@@ -74,12 +79,12 @@ print("available OCP solvers:", ", ".join(ocp.available_solvers()))
 
 
 def table(results, task_name):
-    """A markdown table of the metrics of every law (and return its lines)."""
+    """A markdown table of the metrics of every law (the `laws` entries of `pcs-sym mpc`)."""
     head = (
         "| law | settling (s) | steady-state error | tip error RMS (mm) | max (mm) "
-        "| effort RMS (N) | constraint violation (N) | compute median / max (ms) |"
+        "| effort RMS (N) | requested violation (N) | clipped | compute median / max (ms) |"
     )
-    lines = [head, "|---|---|---|---|---|---|---|---|"]
+    lines = [head, "|---|---|---|---|---|---|---|---|---|"]
     for law, m in results.items():
         settle = m["settling_time_s"]
         settle_s = (
@@ -87,12 +92,12 @@ def table(results, task_name):
             if task_name != "setpoint"
             else ("never" if not np.isfinite(settle) else f"{settle:.2f}")
         )
-        ct = m["compute_time_ms"]
+        ct = m["compute_ms"]
         lines.append(
             f"| {law} | {settle_s} | {m['steady_state_error']:.2g} | "
-            f"{1e3 * m['tracking_error']:.1f} | {1e3 * m['max_tip_error']:.0f} | "
-            f"{m['effort_rms_N']:.0f} | {m['constraint_violation']:.1g} | "
-            f"{ct['median']:.3g} / {ct['max']:.3g} |"
+            f"{1e3 * m['tip_error_rms_m']:.1f} | {1e3 * m['tip_error_max_m']:.0f} | "
+            f"{m['effort_rms_N']:.0f} | {m['requested_violation_N']:.2g} | "
+            f"{100 * m['clipped_fraction']:.0f} % | {ct['median']:.3g} / {ct['max']:.3g} |"
         )
     print("\n".join(lines))
     return lines
@@ -125,7 +130,8 @@ print(
     f"{ipopt_sol.solve_time_s:.2f} s, cost {ipopt_sol.cost:.6f}"
 )
 if "fatrop" in ocp.available_solvers() and not QUICK:
-    fat = ocp.OCPSolver(tr, "fatrop").solve(task.x0, refs, guess)
+    # expand: SX instead of MX for the AD of the Hessian (≈ 1 s instead of ≈ 19 s).
+    fat = ocp.OCPSolver(tr, "fatrop", options={"expand": True}).solve(task.x0, refs, guess)
     print(
         f"fatrop: status {fat.status!r} (success {fat.success}), {fat.iterations} iterations, "
         f"{fat.solve_time_s:.1f} s,"
@@ -139,8 +145,10 @@ for _ in range(12):
 print(
     f"RTI   : 12 Gauss-Newton steps from the cold guess, max |w − w_ipopt| = "
     f"{np.max(np.abs(w - ipopt_sol.w)):.1e}; one step "
-    f"{1e3 * step.solve_time_s:.1f} ms (linearization "
-    f"{1e3 * step.extras['linearization_s']:.1f} ms, QP {1e3 * step.extras['qp_s']:.1f} ms)"
+    f"{1e3 * step.solve_time_s:.1f} ms (interval Jacobians "
+    f"{1e3 * step.extras['jacobians_s']:.1f} ms, to NumPy {1e3 * step.extras['to_numpy_s']:.1f}"
+    f" ms, condensing {1e3 * step.extras['condensing_s']:.1f} ms, QP "
+    f"{1e3 * step.extras['qp_s']:.1f} ms)"
 )
 
 # %% [markdown]
@@ -234,6 +242,28 @@ fig.savefig(FIGURES / "mpc_tracking.png", dpi=120)
 plt.close(fig)
 
 # %% [markdown]
+# ## Computation delay
+#
+# A real-time iteration takes tens of milliseconds, so its input cannot act at the instant
+# its state was measured. With `delay=True` the input computed from x(t_k) is applied over
+# [t_{k+1}, t_{k+2}) and the MPC plans for it (its first interval's input is fixed to the
+# one already sent, and it returns the second). The continuous-time baselines are not
+# delayed (their ≈ 0.03 ms call is not modelled). `pcs-sym mpc --delay` runs the same.
+
+# %%
+setpoint_delay = tasks.compare(task, problem, laws=("MPC",), delay=True)
+tracking_delay = tasks.compare(track, track_problem, laws=("MPC",), delay=True)
+delay_table = table(
+    {
+        "MPC setpoint": setpoint["MPC"],
+        "MPC setpoint, delay": setpoint_delay["MPC"],
+        "MPC tracking": tracking["MPC"],
+        "MPC tracking, delay": tracking_delay["MPC"],
+    },
+    "delay",
+)
+
+# %% [markdown]
 # ## Robustness: the real arm is 10 % stiffer
 #
 # The plant's Young's modulus (every stiffness, bending to shear) is 10 % above the
@@ -299,14 +329,18 @@ plt.close(fig)
 # ## Summary
 #
 # On both tasks the MPC tracks better than the paper's PD and PID mapped to cables, and
-# keeps the tensions in [0, T_max] to round-off, with every step solved in a fraction of the
-# 0.1 s sample time. The LQR is competitive on the setpoint (bounds barely active) and falls
-# behind on the trajectory, where the MPC's preview and nonlinear prediction pay off.
+# keeps the tensions it asks for in [0, T_max] (the others ask for tensions far outside and
+# are clipped), with every step computed within the 0.1 s sample time. The LQR with the same
+# weights is competitive on the setpoint and has about twice the MPC's tip error on the
+# trajectory, where the MPC's preview and nonlinear prediction pay off. Applying each input
+# one sample late costs the delay-aware MPC little.
 
 # %%
 print(f"notebook ran in {time.perf_counter() - start:.0f} s (quick = {QUICK})")
 for name, res in (("setpoint", setpoint), ("tracking", tracking)):
-    mpc_err, pd_err = res["MPC"]["tracking_error"], res["PD"]["tracking_error"]
+    mpc_err, pd_err = res["MPC"]["tip_error_rms_m"], res["PD"]["tip_error_rms_m"]
     assert mpc_err < pd_err, f"{name}: MPC {mpc_err:.4f} m vs PD {pd_err:.4f} m"
-    assert res["MPC"]["constraint_violation"] <= 1e-6
+    assert res["MPC"]["requested_violation_N"] <= 1e-6
     assert res["MPC"]["failed_steps"] == 0
+for res in (setpoint_delay, tracking_delay):
+    assert res["MPC"]["requested_violation_N"] <= 1e-6 and res["MPC"]["failed_steps"] == 0

@@ -203,6 +203,7 @@ class OCPSolver:
             n_term = tr.problem.n if tr.problem.terminal_constraint else 0
             o = {
                 "structure_detection": "manual",
+                "expand": True,  # SX for the AD of its Hessian: ≈ 1 s instead of ≈ 19 s
                 "N": tr.N,
                 "nx": [tr.problem.nx] * (tr.N + 1),
                 "nu": [nu_k] * tr.N + [0],
@@ -641,8 +642,10 @@ def check_qpsol(qpsol: str) -> str:
 def _qp_options(qpsol: str) -> dict[str, Any]:
     """Quiet defaults per QP solver."""
     if qpsol == "daqp":
-        # Bounds to 1e-11 of the scaled input (2e-9 N at T_max = 200 N), not daqp's 1e-6.
-        return {"daqp": {"primal_tol": 1e-11}, "error_on_fail": False}
+        # Bounds to 1e-10 of the scaled input (2e-8 N at T_max = 200 N), not daqp's 1e-6
+        # (1.3e-4 N on the default task); at 1e-11 daqp declares feasible QPs with
+        # equality rows (terminal constraint) infeasible.
+        return {"daqp": {"primal_tol": 1e-10}, "error_on_fail": False}
     if qpsol == "qpoases":
         return {"printLevel": "none", "error_on_fail": False}
     return {"error_on_fail": False}

@@ -100,6 +100,45 @@ def test_two_transcriptions_agree(bending_problem, collocation_solution):
         assert np.all(sol.U >= -1e-6) and np.all(sol.U <= problem.u_max + 1e-6)
 
 
+@pytest.mark.parametrize("degree, elements", [(3, 4), (2, 1)])
+def test_collocation_matches_an_adaptive_integration_on_the_planar_arm(planar2, degree, elements):
+    """On the arm with stretch and shear (|λ| up to ≈ 1e3 s⁻¹): the collocation optimum's
+    inputs, held on each interval and integrated by BDF (rtol 1e-11, ``ocp.Plant``), give
+    the collocation's own node states and cost. Measured with 4 elements of degree 3:
+    3.3e-5 in the states (7.8e-7 in the strains), 2.1e-6 in the cost; with one element of
+    degree 2 (the MPC's): 0.22 in the states (the fast modes' velocities), 2.6 % in the cost."""
+    model = planar2
+    T_star = np.array([0.0, 40.0])
+    x0, q_star = _setpoint(model, T_star)
+    problem = ocp.declare_ocp(
+        model, horizon=4, sample_time=0.05, u_max=100.0, Q_q=10.0, Q_dq=0.1, R=1e-4
+    )
+    problem = problem.with_terminal_cost(ocp.lqr_terminal_cost(problem, q_star, T_star))
+    ref = problem.reference(q_star, u_ref=T_star)
+    tr = ocp.transcribe(problem, "collocation", degree=degree, elements=elements)
+    sol = ocp.OCPSolver(tr, "ipopt", tol=1e-11).solve(x0, ref, tr.initial_guess(x0, T_star))
+    assert sol.success, sol.status
+    plant = ocp.Plant(model, rtol=1e-11, atol=1e-13)
+    X = [x0]
+    for k in range(problem.horizon):
+        _, Xs, ok, _ = plant.step(X[-1], sol.U[k], problem.sample_time)
+        assert ok
+        X.append(Xs[-1])
+    X = np.array(X)
+    r, h = problem.residual_function, problem.sample_time
+    cost = sum(
+        0.5 * h * float(np.sum(np.asarray(r(X[k], sol.U[k], ref)) ** 2))
+        for k in range(problem.horizon)
+    ) + float(problem.terminal_function(X[-1], ref))
+    rel = abs(cost - sol.cost) / cost
+    if elements == 4:
+        assert np.max(np.abs(X - sol.X)) < 1e-4
+        assert np.max(np.abs(X[:, : model.n] - sol.X[:, : model.n])) < 3e-6
+        assert rel < 1e-5
+    else:  # one element misjudges the fast modes: the refinement above is needed
+        assert rel > 1e-2 and np.max(np.abs(X - sol.X)) > 1e-2
+
+
 def test_real_time_iteration_converges_to_the_nlp_optimum(bending_problem, collocation_solution):
     """Gauss-Newton SQP steps (condensed QP) have the NLP's KKT point as their fixed point."""
     problem, x0, ref, T_star = bending_problem
@@ -321,7 +360,88 @@ def mpc_runs():
 
 #: The README's MPC table (`pcs-sym mpc --json --task T [--delay]`), asserted to 2 %:
 #: tip error RMS and max (mm), effort RMS (N), requested violation (N), clipped fraction.
-README_TABLE = {}
+README_TABLE = {
+    ("setpoint", False, "mpc"): {
+        "tip_error_rms_m": 54.2,
+        "tip_error_max_m": 250.0,
+        "steady_state_error": 6.61e-05,
+        "effort_rms_N": 125.0,
+        "requested_violation_N": 0.0,
+        "clipped_fraction": 0.0,
+    },
+    ("setpoint", False, "pd"): {
+        "tip_error_rms_m": 94.8,
+        "tip_error_max_m": 250.0,
+        "steady_state_error": 0.0616,
+        "effort_rms_N": 118.0,
+        "requested_violation_N": 115.0,
+        "clipped_fraction": 0.116,
+    },
+    ("setpoint", False, "pid"): {
+        "tip_error_rms_m": 91.2,
+        "tip_error_max_m": 250.0,
+        "steady_state_error": 0.228,
+        "effort_rms_N": 122.0,
+        "requested_violation_N": 115.0,
+        "clipped_fraction": 0.402,
+    },
+    ("setpoint", False, "lqr"): {
+        "tip_error_rms_m": 57.5,
+        "tip_error_max_m": 250.0,
+        "steady_state_error": 0.000197,
+        "effort_rms_N": 115.0,
+        "requested_violation_N": 1010.0,
+        "clipped_fraction": 0.649,
+    },
+    ("setpoint", True, "mpc"): {
+        "tip_error_rms_m": 54.3,
+        "tip_error_max_m": 250.0,
+        "steady_state_error": 6.67e-05,
+        "effort_rms_N": 125.0,
+        "requested_violation_N": 0.0,
+        "clipped_fraction": 0.0,
+    },
+    ("tracking", False, "mpc"): {
+        "tip_error_rms_m": 3.12,
+        "tip_error_max_m": 12.5,
+        "steady_state_error": 0.052,
+        "effort_rms_N": 80.1,
+        "requested_violation_N": 0.0,
+        "clipped_fraction": 0.0,
+    },
+    ("tracking", False, "pd"): {
+        "tip_error_rms_m": 15.7,
+        "tip_error_max_m": 31.4,
+        "steady_state_error": 0.163,
+        "effort_rms_N": 101.0,
+        "requested_violation_N": 114.0,
+        "clipped_fraction": 0.499,
+    },
+    ("tracking", False, "pid"): {
+        "tip_error_rms_m": 15.4,
+        "tip_error_max_m": 31.2,
+        "steady_state_error": 0.168,
+        "effort_rms_N": 98.5,
+        "requested_violation_N": 114.0,
+        "clipped_fraction": 0.576,
+    },
+    ("tracking", False, "lqr"): {
+        "tip_error_rms_m": 6.12,
+        "tip_error_max_m": 12.6,
+        "steady_state_error": 0.0946,
+        "effort_rms_N": 79.2,
+        "requested_violation_N": 148.0,
+        "clipped_fraction": 0.641,
+    },
+    ("tracking", True, "mpc"): {
+        "tip_error_rms_m": 3.16,
+        "tip_error_max_m": 12.5,
+        "steady_state_error": 0.0461,
+        "effort_rms_N": 80.3,
+        "requested_violation_N": 0.0,
+        "clipped_fraction": 0.0,
+    },
+}
 
 LAWS = ("mpc", "pd", "pid", "lqr")
 
@@ -397,7 +517,7 @@ def test_mpc_table_matches_the_readme(mpc_runs):
             if key == "requested_violation_N" and value < 1e-6:
                 assert got[key] < 1e-6, (task, delay, law, key)
             else:
-                assert scale * got[key] == pytest.approx(value, rel=0.02, abs=1e-3), (
+                assert scale * got[key] == pytest.approx(value, rel=0.02, abs=1e-12), (
                     task,
                     delay,
                     law,
