@@ -25,7 +25,11 @@ Every solve returns an :class:`OCPSolution` with the solver's status string and 
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -226,12 +230,17 @@ class OCPSolver:
             n_v = tr.N * pr.nu
             qo = _qp_options(qpsol)
             qo.update(opts)
-            self._qp = ca.conic(
-                "rti_qp",
-                qpsol,
-                {"h": ca.Sparsity.dense(n_v, n_v), "a": ca.Sparsity.dense(n_con, n_v)},
-                qo,
-            )
+            # qpOASES prints its copyright notice to the C stdout when it is built, whatever
+            # printLevel says: build it with fd 1 silenced, so stdout carries only what
+            # pcs-sym prints (e.g. one JSON line).
+            quiet = _c_stdout_silenced() if qpsol == "qpoases" else contextlib.nullcontext()
+            with quiet:
+                self._qp = ca.conic(
+                    "rti_qp",
+                    qpsol,
+                    {"h": ca.Sparsity.dense(n_v, n_v), "a": ca.Sparsity.dense(n_con, n_v)},
+                    qo,
+                )
         self.build_time_s = time.perf_counter() - start
 
     def solve(
@@ -607,6 +616,27 @@ class OCPSolver:
                 "qp_constraint_excess": excess,
             },
         )
+
+
+@contextlib.contextmanager
+def _c_stdout_silenced() -> Iterator[None]:
+    """Redirect file descriptor 1 (C-level stdout) to /dev/null inside the block."""
+    import ctypes
+
+    libc = ctypes.CDLL(None)
+    sys.stdout.flush()
+    libc.fflush(None)
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            try:
+                yield
+            finally:
+                libc.fflush(None)  # C stdio buffers what it printed: drop it here
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 def _last_line(exc: BaseException, default: str) -> str:

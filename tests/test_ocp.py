@@ -194,6 +194,30 @@ def test_rti_reaches_the_ipopt_optimum_with_active_strain_bounds(strain_bounded,
     assert tr.nlp_violation(w, tr.parameters(x0, ref)) < 1e-12
 
 
+def test_qpoases_prints_nothing_on_stdout():
+    """qpOASES's copyright notice would break `pcs-sym mpc --json`'s one line of stdout.
+
+    In a subprocess: the notice goes to the C-level stdout, which pytest's capture cannot
+    observe faithfully."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import pcs_sym, ocp\n"
+        "cfg = pcs_sym.octopus_arm(rod={'sections': 1, 'strain_modes': ['kz']},\n"
+        "    actuators=[{'kind': 'cable', 'offset': [0, 0.05, 0], 'until': 0.8}])\n"
+        "problem = ocp.declare_ocp(pcs_sym.build_model(cfg), horizon=2, u_max=10.0, Q_q=1.0)\n"
+        "ocp.OCPSolver(ocp.transcribe(problem), 'rti', qpsol='qpoases')\n"
+        "print('done')\n"
+    )
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
+    )
+    assert out.stdout == "done\n"
+
+
 @pytest.mark.parametrize("qpsol", ["osqp", "hpipm", "qrqp", "nope"])
 def test_qp_solvers_that_cannot_run_are_refused(bending_problem, qpsol, capsys):
     problem = bending_problem[0]
