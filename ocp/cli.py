@@ -166,10 +166,11 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         }
         for law in LAWS
     }
+    # Median per-step time of each part of a real-time iteration (ms).
     breakdown = {
-        key: 1e3 * float(np.median([s.extras.get(key, np.nan) for s in run.steps]))
-        for key in ("jacobians_s", "to_numpy_s", "condensing_s", "qp_s", "expansion_s")
-        if run.steps and key in run.steps[0].extras
+        key: 1e3 * float(np.median([s.extras.get(f"{key}_s", np.nan) for s in run.steps]))
+        for key in ("jacobians", "to_numpy", "condensing", "qp", "expansion")
+        if run.steps and f"{key}_s" in run.steps[0].extras
     }
     return {
         "solve_time_ms": solve_ms,
