@@ -549,6 +549,18 @@ def test_mpc_table_matches_the_readme(mpc_runs):
                 )
 
 
+def test_baselines_are_not_delayed(mpc_runs):
+    """The README: the baselines' rows are the same with --delay (continuous-time laws)."""
+    for task in ("setpoint", "tracking"):
+        for law in ("pd", "pid", "lqr"):
+            fresh = mpc_runs[(task, False)]["laws"][law]
+            late = mpc_runs[(task, True)]["laws"][law]
+            for key in tasks.LAW_KEYS:
+                if key != "compute_ms":
+                    assert late[key] == fresh[key], (task, law, key)
+            assert late["delay_s"] == 0.0
+
+
 def test_mpc_with_delay_keeps_its_performance(mpc_runs):
     """Applying each input one sample late, the delay-aware MPC stays within 10 % of its
     undelayed tip error RMS on both tasks."""
