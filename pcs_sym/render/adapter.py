@@ -1,0 +1,45 @@
+"""The one place where rendering and export read the model's kinematics.
+
+Everything in :mod:`pcs_sym.render` and :mod:`pcs_sym.interop` that needs poses along
+the rod calls :func:`world_poses_function`; re-point it here when the kinematics move.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..kinematics import rod_poses
+
+__all__ = ["world_poses_function", "base_pose"]
+
+
+def base_pose(model: Any) -> np.ndarray:
+    """g_r, the base pose in the world frame (4×4)."""
+    base = model.config.base
+    g_WB = np.eye(4)
+    g_WB[:3, :3] = np.asarray(base.rotation, dtype=float)
+    g_WB[:3, 3] = np.asarray(base.position, dtype=float)
+    return g_WB
+
+
+def world_poses_function(model: Any, X: Sequence[float] | np.ndarray) -> ca.Function:
+    """(q, q̇) ↦ (g_W, p_W, v_W) at the ascending abscissae X.
+
+    g_W(X) = g_r g(X) with g(X) = exp(ℓ1 ξ̂1) ⋯ exp((X − L_{i−1}) ξ̂_i) (DESIGN.md,
+    conventions), ``g_W`` 4 × 4P (poses side by side), ``p_W`` = the 3 × P positions and
+    ``v_W`` = ṗ_W = (∂p_W/∂q) q̇ (CasADi ``jtimes``, exact).
+    """
+    n = int(model.n)
+    q, dq = ca.SX.sym("q", n), ca.SX.sym("dq", n)
+    g_WB = ca.DM(base_pose(model))
+    poses = rod_poses(model.config.rod, model.basis, q, np.asarray(X, dtype=float))
+    g_W = [ca.mtimes(g_WB, g) for g in poses]
+    p_W = ca.horzcat(*[g[0:3, 3] for g in g_W])
+    v_W = ca.reshape(ca.jtimes(ca.vec(p_W), q, dq), p_W.shape)
+    return ca.Function(
+        "world_poses", [q, dq], [ca.horzcat(*g_W), p_W, v_W], ["q", "dq"], ["g_W", "p_W", "v_W"]
+    )

@@ -1,0 +1,220 @@
+"""One configuration of the arm in 3-D with matplotlib (mplot3d, off-screen Agg canvas).
+
+The tube (:mod:`pcs_sym.render.mesh`) is drawn as shaded triangles coloured by a field,
+with the world axes, the base frame g_r, the tip frame g_WT, the cables at their offsets
+(p_W(X) + R_W(X) d for X up to the cable's end) and the loads as arrows (forces solid,
+moments dashed; frames as in the config: base, world or body).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.cm import ScalarMappable
+from matplotlib.colors import LightSource, ListedColormap, Normalize
+from matplotlib.figure import Figure
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+from ..atomic import save_figure
+from ..errors import UsageError
+from .adapter import base_pose
+from .mesh import FIELDS, Tube, TubeMesh
+
+__all__ = ["render", "draw_arm", "new_figure", "field_range", "scene_limits"]
+
+_AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")
+
+
+def new_figure(size: tuple[float, float] = (6.0, 5.0)) -> tuple[Figure, Any]:
+    """A figure on an Agg canvas (never a window) with one 3-D axes."""
+    fig = Figure(figsize=size, layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(projection="3d")
+    return fig, ax
+
+
+def _check_field(name: str) -> None:
+    if name not in FIELDS:
+        raise UsageError(f"--color: expected one of {', '.join(FIELDS)}, got {name!r}")
+
+
+def _colormap(name: str, sections: int) -> Any:
+    import matplotlib
+
+    if name == "section":
+        base = matplotlib.colormaps["tab10"]
+        return ListedColormap([base(i % 10) for i in range(sections)])
+    return matplotlib.colormaps["viridis"]
+
+
+def field_range(meshes: list[TubeMesh], name: str, sections: int) -> Normalize:
+    """A colour scale covering ``name`` over all meshes (sections: 1 … N)."""
+    if name == "section":
+        return Normalize(0.5, sections + 0.5)
+    values = np.concatenate([np.asarray(m.fields[name]).ravel() for m in meshes])
+    lo, hi = float(values.min()), float(values.max())
+    if hi - lo < 1e-12 * max(1.0, abs(hi)):
+        lo, hi = lo - 0.5, hi + 0.5
+    return Normalize(lo, hi)
+
+
+def scene_limits(model: Any, meshes: list[TubeMesh]) -> tuple[np.ndarray, float]:
+    """Centre and half-width of a cube holding every mesh, the base and the world origin."""
+    pts = np.vstack([m.points for m in meshes] + [np.zeros((1, 3)), base_pose(model)[None, :3, 3]])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    half = 0.5 * float(np.max(hi - lo)) * 1.1 + 0.1 * float(model.config.rod.length)
+    return 0.5 * (lo + hi), half
+
+
+def _triad(ax: Any, g: np.ndarray, length: float, label: str, **kw: Any) -> None:
+    o = g[:3, 3]
+    for j in range(3):
+        e = o + length * g[:3, j]
+        ax.plot([o[0], e[0]], [o[1], e[1]], [o[2], e[2]], color=_AXIS_COLORS[j], lw=2, **kw)
+    ax.text(*(o + 0.35 * length * (g[:3, 0] + g[:3, 1])), label, fontsize=8)
+
+
+def _load_vectors(model: Any, mesh: TubeMesh) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """(point, force, moment) of every load, world frame."""
+    R_r = base_pose(model)[:3, :3]
+    out = []
+    for load in model.config.loads:
+        i = int(np.argmin(np.abs(mesh.X - load.at)))
+        f, m = np.asarray(load.force, dtype=float), np.asarray(load.moment, dtype=float)
+        R = {"base": R_r, "world": np.eye(3), "body": mesh.R_W[i]}[load.frame]
+        out.append((mesh.p_W[i], R @ f, R @ m))
+    return out
+
+
+def draw_arm(
+    ax: Any,
+    model: Any,
+    mesh: TubeMesh,
+    *,
+    color: str = "section",
+    norm: Normalize | None = None,
+    frames: bool = True,
+    cables: bool = True,
+    loads: bool = True,
+) -> ScalarMappable:
+    """Draw the tube and its decorations on a 3-D axes; returns the colour mapping."""
+    _check_field(color)
+    sections = model.config.rod.sections
+    has_cables = any(a.kind != "generalized" for a in model.config.actuators)
+    alpha = 0.55 if cables and has_cables else 0.95  # cables run inside the tube
+    cmap = _colormap(color, sections)
+    norm = norm or field_range([mesh], color, sections)
+    verts = mesh.points[mesh.triangles]
+    facecolors = cmap(norm(mesh.face_values(color)))
+    poly = Poly3DCollection(
+        verts,
+        facecolors=facecolors,
+        edgecolors=facecolors,
+        linewidths=0.3,
+        shade=True,
+        lightsource=LightSource(azdeg=225, altdeg=45),
+        alpha=alpha,
+    )
+    ax.add_collection3d(poly)
+    K = mesh.ring_size
+    caps = Poly3DCollection(
+        [mesh.points[:K], mesh.points[-K:]],
+        facecolors=[facecolors[0], facecolors[-1]],
+        edgecolors="none",
+        alpha=alpha,
+    )
+    ax.add_collection3d(caps)
+    L = float(model.config.rod.length)
+    p = mesh.p_W
+    ax.plot(p[:, 0], p[:, 1], p[:, 2], color="k", lw=0.8, alpha=0.6)
+    if frames:
+        _triad(ax, np.eye(4), 0.3 * L, "W", alpha=0.5)
+        _triad(ax, base_pose(model), 0.2 * L, "B", linestyle="--")
+        g_WT = np.eye(4)
+        g_WT[:3, :3], g_WT[:3, 3] = mesh.R_W[-1], p[-1]
+        _triad(ax, g_WT, 0.2 * L, "T")
+    if cables:
+        for act in model.config.actuators:
+            if act.kind == "generalized":
+                continue
+            d = np.asarray(act.offset, dtype=float)
+            sel = mesh.X <= act.until * (1 + 1e-12)
+            c = p[sel] + np.einsum("pij,j->pi", mesh.R_W[sel], d)
+            ax.plot(c[:, 0], c[:, 1], c[:, 2], color="tab:orange", lw=1.5)
+    if loads:
+        vectors = _load_vectors(model, mesh)
+        scale = max((np.linalg.norm(v) for _, f, m in vectors for v in (f, m)), default=0.0)
+        for point, f, m in vectors:
+            for vec, style in ((f, "solid"), (m, "dashed")):
+                if scale > 0 and np.linalg.norm(vec) > 0:
+                    a = 0.3 * L * vec / scale
+                    ax.quiver(*point, *a, color="tab:red", linestyle=style, arrow_length_ratio=0.25)
+    return ScalarMappable(norm=norm, cmap=cmap)
+
+
+def _style(ax: Any, centre: np.ndarray, half: float, view: tuple[float, float]) -> None:
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_zlim(centre[2] - half, centre[2] + half)
+    ax.set_box_aspect((1.0, 1.0, 1.0))
+    ax.set_xlabel("world x (m)")
+    ax.set_ylabel("world y (m)")
+    ax.set_zlabel("world z (m)")
+    ax.view_init(elev=view[1], azim=view[0])
+
+
+def render(
+    model: Any,
+    q: Any = None,
+    *,
+    dq: Any = None,
+    path: str | Path | None = None,
+    view: tuple[float, float] = (-60.0, 25.0),
+    color: str = "section",
+    title: str | None = None,
+    tube: Tube | None = None,
+    dpi: int = 120,
+) -> Figure:
+    """Draw the arm at q (default q = 0, the rest shape) and optionally save it.
+
+    Parameters
+    ----------
+    model : PCSModel
+    q : array_like, optional
+        Configuration (n,).
+    view : (azimuth, elevation)
+        Camera angles, degrees.
+    color : str
+        One of :data:`pcs_sym.render.mesh.FIELDS` ("section", "curvature", "speed", or a
+        strain component "kx" … "ez" as the deviation ξ − ξ0).
+    path : str or Path, optional
+        Where to write the figure (format from the suffix, written atomically).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> import pcs_sym
+    >>> from pcs_sym.render import render
+    >>> m = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 2, "strain_modes": "planar"}))
+    >>> fig = render(m, [1.0, 0, 0, -1.0, 0, 0], color="kz")
+    >>> len(fig.axes)
+    2
+    """
+    _check_field(color)
+    tube = tube or Tube(model)
+    mesh = tube.mesh(model.zeros() if q is None else q, dq)
+    fig, ax = new_figure()
+    mappable = draw_arm(ax, model, mesh, color=color)
+    centre, half = scene_limits(model, [mesh])
+    _style(ax, centre, half, view)
+    fig.colorbar(mappable, ax=ax, shrink=0.6, label=color)
+    ax.set_title(title if title is not None else model.config.name, fontsize=10)
+    if path is not None:
+        save_figure(fig, path, dpi=dpi)
+    return fig

@@ -1,0 +1,98 @@
+"""3-D rendering: the tube mesh follows the model's backbone, figures show the configuration."""
+
+import json
+
+import numpy as np
+import pytest
+from matplotlib.image import imread
+
+import pcs_sym
+from pcs_sym.cli import main
+from pcs_sym.render import Tube, render
+
+
+@pytest.fixture(scope="module")
+def cable_arm():
+    """Two planar sections, one cable, a tip load: every decoration is drawn."""
+    cfg = pcs_sym.octopus_arm(
+        rod={"sections": 2, "length": 0.4, "strain_modes": "planar", "radius": 0.02},
+        actuators=[{"kind": "cable", "offset": [0, 0.01, 0], "until": 0.3}],
+    )
+    return pcs_sym.build_model(cfg)
+
+
+def _random_q(model, seed=0, scale=0.5):
+    return scale * np.random.default_rng(seed).standard_normal(model.n)
+
+
+def test_centreline_is_the_backbone(rod3):
+    """Rings sit on the model's backbone (its 8 points per section) and end at tip_pose."""
+    q = _random_q(rod3, 1)
+    mesh = Tube(rod3, per_section=16, points_around=12).mesh(q)
+    lengths = np.asarray(rod3.config.rod.section_lengths)
+    starts = np.cumsum(lengths) - lengths
+    X_bb = np.unique(
+        np.concatenate(
+            [s + ell * np.linspace(0, 1, 9) for s, ell in zip(starts, lengths, strict=True)]
+        )
+    )
+    idx = [int(np.argmin(np.abs(mesh.X - x))) for x in X_bb]
+    assert np.max(np.abs(mesh.X[idx] - X_bb)) < 1e-15
+    p_bb = np.asarray(rod3.backbone(q)).T
+    assert np.max(np.abs(mesh.p_W[idx] - p_bb)) < 1e-12
+    g_WT = np.asarray(rod3.tip_pose(q))
+    assert np.max(np.abs(mesh.p_W[-1] - g_WT[:3, 3])) < 1e-12
+    assert np.max(np.abs(mesh.R_W[-1] - g_WT[:3, :3])) < 1e-12
+
+
+def test_rings_have_the_section_radius(rod3):
+    """Every vertex is at distance r from its ring's centre, in the body y–z plane."""
+    q = _random_q(rod3, 2)
+    K = 10
+    mesh = Tube(rod3, per_section=6, points_around=K).mesh(q)
+    rings = mesh.points.reshape(len(mesh.X), K, 3)
+    offsets = rings - mesh.p_W[:, None, :]
+    r = np.linalg.norm(offsets, axis=2)
+    assert np.max(np.abs(r - rod3.config.rod.radius)) < 1e-12
+    normal = mesh.R_W[:, :, 0]  # body x: the cross-section's normal
+    assert np.max(np.abs(np.einsum("pkj,pj->pk", offsets, normal))) < 1e-12
+    assert np.max(np.abs(rings.mean(axis=1) - mesh.p_W)) < 1e-12
+    assert mesh.triangles.max() == len(mesh.points) - 1
+    assert mesh.triangles.shape == (2 * K * (len(mesh.X) - 1), 3)
+
+
+def test_velocity_field_matches_finite_differences(rod3):
+    """v_W = (∂p_W/∂q) q̇ against a central difference of the centreline along q̇."""
+    q, dq = _random_q(rod3, 3), _random_q(rod3, 4)
+    tube = Tube(rod3, per_section=4, points_around=6)
+    h = 1e-6
+    fd = (tube.mesh(q + h * dq).p_W - tube.mesh(q - h * dq).p_W) / (2 * h)
+    assert np.max(np.abs(tube.mesh(q, dq).v_W - fd)) < 1e-7
+
+
+def test_png_differs_between_configurations(cable_arm, tmp_path):
+    a, b = tmp_path / "a.png", tmp_path / "b.png"
+    render(cable_arm, cable_arm.zeros(), path=a, color="kz")
+    q = np.array([4.0, 0.0, 0.0, -3.0, 0.0, 0.0])
+    render(cable_arm, q, path=b, color="kz")
+    assert a.stat().st_size > 10_000 and b.stat().st_size > 10_000
+    A, B = imread(a), imread(b)
+    assert A.shape == B.shape
+    assert np.mean(np.any(np.abs(A - B) > 0.05, axis=2)) > 0.01  # > 1 % of the pixels change
+
+
+def test_cli_render(tmp_path, capsys):
+    q_file = tmp_path / "q.json"
+    q_file.write_text(json.dumps([0.5] * 6))
+    toml = tmp_path / "arm.toml"
+    toml.write_text('[rod]\nsections = 2\nlength = 0.4\nstrain_modes = "planar"\n')
+    out = tmp_path / "arm.png"
+    argv = ["render", "--config", str(toml), "--q", str(q_file), "--out", str(out), "--json"]
+    assert main([*argv, "--color", "curvature", "--view", "30", "20"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["figure"] == str(out) and out.stat().st_size > 10_000
+    assert main([*argv, "--color", "nope"]) == 2
+    assert "--color" in capsys.readouterr().err
+    q_file.write_text(json.dumps([0.5] * 5))
+    assert main(argv) == 2
+    assert "expected shape (6,)" in capsys.readouterr().err
