@@ -96,3 +96,84 @@ def test_cli_render(tmp_path, capsys):
     q_file.write_text(json.dumps([0.5] * 5))
     assert main(argv) == 2
     assert "expected shape (6,)" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def short_run(cable_arm):
+    from pcs_sym.simulate import simulate
+
+    traj = simulate(cable_arm, 0.2, dt_out=0.02, method="BDF")
+    assert traj.success
+    return traj
+
+
+def test_vtk_round_trip(cable_arm, short_run, tmp_path):
+    """Every .vtp reads back (vtk's reader) with the tube + centreline points and data."""
+    import xml.etree.ElementTree as ET
+
+    pytest.importorskip("vtkmodules")
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
+
+    from pcs_sym.render import export_vtk
+
+    tube = Tube(cable_arm, per_section=5, points_around=7)
+    pvd = export_vtk(short_run, cable_arm, tmp_path / "vtk", tube=tube)
+    sets = ET.parse(pvd).getroot().find("Collection")
+    times = [float(d.get("timestep")) for d in sets]
+    assert np.allclose(times, short_run.t, rtol=0, atol=1e-15) and len(times) == len(short_run.t)
+    k = len(times) - 1
+    mesh = tube.mesh(short_run.q[k], short_run.dq[k])
+    reader = vtkXMLPolyDataReader()
+    reader.SetFileName(str(tmp_path / "vtk" / sets[k].get("file")))
+    reader.Update()
+    poly = reader.GetOutput()
+    P, K = len(mesh.X), 7
+    assert poly.GetNumberOfPoints() == P * K + P
+    assert poly.GetNumberOfPolys() == 2 * K * (P - 1) and poly.GetNumberOfLines() == 1
+    xyz = vtk_to_numpy(poly.GetPoints().GetData())
+    assert np.array_equal(xyz[: P * K], mesh.points) and np.array_equal(xyz[P * K :], mesh.p_W)
+    data = poly.GetPointData()
+    strain = vtk_to_numpy(data.GetArray("strain"))
+    velocity = vtk_to_numpy(data.GetArray("velocity"))
+    assert np.array_equal(strain[P * K :], mesh.fields["strain"])
+    assert np.array_equal(velocity[P * K :], mesh.v_W)
+    assert np.array_equal(strain[: P * K : K], mesh.fields["strain"])  # first vertex of each ring
+    # the strain of section i is ξ_i − ξ0 from the model, and the wrench its Σ-multiple
+    xi = cable_arm.strains(short_run.q[k]) - pcs_sym.kinematics.XI0
+    sec = vtk_to_numpy(data.GetArray("section")).astype(int) - 1
+    assert np.allclose(strain, xi[sec], rtol=0, atol=1e-15)
+    assert data.GetArray("internal_wrench").GetNumberOfComponents() == 6
+
+
+def test_animation_gif(cable_arm, short_run, tmp_path):
+    from PIL import Image
+
+    from pcs_sym.render import animate
+
+    path = animate(short_run, cable_arm, tmp_path / "a.gif", frames=4, progress=False)
+    with Image.open(path) as im:
+        assert im.n_frames == 4
+        im.seek(0)
+        first = np.asarray(im.convert("RGB"), dtype=float)
+        im.seek(3)
+        last = np.asarray(im.convert("RGB"), dtype=float)
+    assert np.mean(np.any(np.abs(first - last) > 10, axis=2)) > 0.001  # the arm moved
+    with pytest.raises(ValueError, match="gif or .mp4"):
+        animate(short_run, cable_arm, tmp_path / "a.avi", progress=False)
+
+
+def test_cli_simulate_animate_and_vtk(tmp_path, capsys):
+    pytest.importorskip("vtkmodules")
+    toml = tmp_path / "arm.toml"
+    toml.write_text('[rod]\nsections = 2\nlength = 0.4\nstrain_modes = "planar"\n')
+    gif, vtk = tmp_path / "run.gif", tmp_path / "vtk"
+    base = ["simulate", "--config", str(toml), "--controller", "none", "--time", "0.05"]
+    argv = [*base, "--animate", str(gif), "--vtk", str(vtk), "--json"]
+    assert main(argv) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["animation"] == str(gif) and gif.stat().st_size > 1000
+    assert result["vtk"] == str(vtk / "arm.pvd")
+    assert len(list(vtk.glob("arm_*.vtp"))) == result["samples"] == 6
+    assert main([*base, "--animate", str(tmp_path / "run.avi")]) == 2
+    assert "--animate" in capsys.readouterr().err

@@ -43,6 +43,10 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
     p.add_argument("--method", default="BDF", help="RK45, DOP853, Radau, BDF, LSODA, cvodes, idas")
     p.add_argument("--progress", action="store_true")
     p.add_argument("--compiled", action="store_true", help="use the compiled C fd (codegen)")
+    p.add_argument(
+        "--animate", metavar="FILE", help="3-D tube animation (.gif, or .mp4 with ffmpeg)"
+    )
+    p.add_argument("--vtk", metavar="DIR", help="ParaView files: one .vtp per sample and a .pvd")
     p = sub.add_parser(
         "paper", parents=[common], help="reproduce the paper's experiments with figures"
     )
@@ -68,6 +72,9 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
     if args.reading not in READINGS:
         raise UsageError(f"--reading: expected one of {', '.join(READINGS)}, got {args.reading!r}")
     _check_method(args.method)
+    from .viz import check_run_outputs, write_run
+
+    check_run_outputs(args.animate, args.vtk)
     if not (np.isfinite(args.time) and args.time > 0):
         raise UsageError(f"--time: expected a positive duration (s), got {args.time}")
     cfg = cli_config(args)
@@ -108,6 +115,8 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
     out = traj.summary()
     if ctrl is not None and traj.success and hasattr(ctrl, "reference"):
         out["steady_state_error"] = steady_state_error(traj, ctrl.reference, rate=False)
+    if args.animate or args.vtk:  # pcs_sym.render: the run as a 3-D tube
+        out.update(write_run(traj, model, args.animate, args.vtk, progress=args.progress))
     return out
 
 

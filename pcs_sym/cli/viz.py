@@ -104,3 +104,39 @@ def cmd_export(args: Any) -> dict[str, Any]:
         raise UsageError(f"--out: expected a folder, got an existing file {out}")
     result = export_functions(build_model(cli_config(args)), out)
     return {"functions": result["functions"], "manifest": result["manifest"]}
+
+
+def write_run(
+    traj: Any, model: Any, animation: str | None, vtk: str | None, *, progress: bool = False
+) -> dict[str, Any]:
+    """``simulate --animate FILE --vtk DIR``: the files of a run (keys animation, vtk)."""
+    from ..render.animate import animate
+    from ..render.vtk_export import export_vtk
+
+    check_run_outputs(animation, vtk)
+    out: dict[str, Any] = {}
+    if animation:
+        out["animation"] = str(animate(traj, model, animation, progress=progress))
+    if vtk:
+        out["vtk"] = str(export_vtk(traj, model, vtk))
+    return out
+
+
+def check_run_outputs(animation: str | None, vtk: str | None) -> None:
+    """Reject ``--animate`` / ``--vtk`` values before a simulation runs (exit 2)."""
+    import shutil
+
+    if animation:
+        target = Path(animation)
+        if target.suffix.lower() not in (".gif", ".mp4"):
+            raise UsageError(f"--animate: expected a .gif or .mp4 file, got {animation!r}")
+        if not target.parent.is_dir():
+            raise UsageError(f"--animate: no such folder {target.parent}")
+        if target.suffix.lower() == ".mp4" and shutil.which("ffmpeg") is None:
+            raise UsageError("--animate: writing .mp4 needs ffmpeg on PATH; use a .gif")
+    if vtk:
+        if Path(vtk).exists() and not Path(vtk).is_dir():
+            raise UsageError(f"--vtk: expected a folder, got an existing file {vtk}")
+        from ..render.vtk_export import require_vtk
+
+        require_vtk()  # the vtk package is there
