@@ -177,3 +177,17 @@ def test_cli_simulate_animate_and_vtk(tmp_path, capsys):
     assert len(list(vtk.glob("arm_*.vtp"))) == result["samples"] == 6
     assert main([*base, "--animate", str(tmp_path / "run.avi")]) == 2
     assert "--animate" in capsys.readouterr().err
+
+
+def test_pyvista_backend(cable_arm, tmp_path):
+    """The optional PyVista backend: a PNG whose pixels follow the configuration."""
+    pytest.importorskip("pyvista")
+    from pcs_sym.render.pyvista_backend import render_pyvista
+
+    tube = Tube(cable_arm, per_section=6, points_around=12)
+    a = render_pyvista(cable_arm, None, path=tmp_path / "a.png", tube=tube, window_size=(320, 240))
+    q = np.array([4.0, 0.0, 0.0, -3.0, 0.0, 0.0])
+    b = render_pyvista(cable_arm, q, path=tmp_path / "b.png", tube=tube, window_size=(320, 240))
+    A, B = imread(a), imread(b)
+    assert A.shape[:2] == (240, 320) and A.shape == B.shape
+    assert np.mean(np.any(np.abs(A - B) > 0.05, axis=2)) > 0.01

@@ -27,6 +27,9 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
     p.add_argument("--out", required=True, metavar="FILE.png", help="output image")
     p.add_argument("--view", nargs=2, type=float, default=(-60.0, 25.0), metavar=("AZ", "EL"))
     p.add_argument("--color", default="section", help=f"one of {', '.join(FIELDS)}")
+    p.add_argument(
+        "--backend", default="matplotlib", help="matplotlib (default) or pyvista (PNG only)"
+    )
     p = sub.add_parser(
         "export", parents=[common], help="save the model's CasADi Functions (.casadi + manifest)"
     )
@@ -75,7 +78,11 @@ def cmd_render(args: Any) -> dict[str, Any]:
 
     if args.color not in FIELDS:
         raise UsageError(f"--color: expected one of {', '.join(FIELDS)}, got {args.color!r}")
+    if args.backend not in ("matplotlib", "pyvista"):
+        raise UsageError(f"--backend: expected matplotlib or pyvista, got {args.backend!r}")
     out = Path(args.out)
+    if args.backend == "pyvista" and out.suffix.lower() != ".png":
+        raise UsageError(f"--out: the pyvista backend writes .png, got {args.out!r}")
     if out.suffix.lower() not in (".png", ".pdf", ".svg", ".jpg", ".jpeg"):
         raise UsageError(f"--out: expected a .png, .pdf, .svg or .jpg file, got {args.out!r}")
     if not out.parent.is_dir():
@@ -90,9 +97,20 @@ def cmd_render(args: Any) -> dict[str, Any]:
         if not st.converged:
             raise SolverError(f"statics did not converge: {st.message}", state=st.as_dict())
         q, source = st.q, "statics"
-    render(model, q, path=out, view=tuple(args.view), color=args.color)
+    if args.backend == "pyvista":
+        from ..render.pyvista_backend import render_pyvista
+
+        render_pyvista(model, q, path=out, view=tuple(args.view), color=args.color)
+    else:
+        render(model, q, path=out, view=tuple(args.view), color=args.color)
     tip = np.asarray(model.tip_pose(q))[:3, 3]
-    return {"figure": str(out), "configuration": source, "color": args.color, "tip_position": tip}
+    return {
+        "figure": str(out),
+        "configuration": source,
+        "color": args.color,
+        "backend": args.backend,
+        "tip_position": tip,
+    }
 
 
 def cmd_export(args: Any) -> dict[str, Any]:
