@@ -60,6 +60,18 @@ SAMPLE = 0.1
 OUTPUTS = 5  # plant samples per control period
 start = time.perf_counter()
 
+
+def show(path):
+    """Display a saved figure inline when run as a notebook (a no-op as a script)."""
+    try:
+        from IPython import get_ipython
+        from IPython.display import Image, display
+    except ImportError:
+        return
+    if get_ipython() is not None:
+        display(Image(filename=str(path)))
+
+
 model = pcs_sym.build_model(tasks.default_config())
 task = tasks.setpoint_task(model, duration=DURATION)
 print(task.description)
@@ -191,6 +203,7 @@ ax.grid(alpha=0.3)
 ax.legend()
 fig.savefig(FIGURES / "do_mpc_vs_ocp.png", dpi=110)
 plt.close(fig)
+show(FIGURES / "do_mpc_vs_ocp.png")
 render(
     model,
     run.q[-1],
@@ -198,4 +211,5 @@ render(
     color="curvature",
     title=f"do-mpc, t = {run.t[-1]:.1f} s",
 )
+show(FIGURES / "do_mpc_final.png")
 print(f"notebook ran in {time.perf_counter() - start:.0f} s (quick = {QUICK})")

@@ -17,7 +17,7 @@ from ..atomic import atomic_path
 from ..errors import UsageError
 from .adapter import base_pose
 from .mesh import Tube
-from .scene import _check_field, _load_vectors, field_range, scene_limits
+from .scene import check_field, field_range, load_vectors, scene_limits
 
 __all__ = ["render_pyvista"]
 
@@ -47,7 +47,7 @@ def render_pyvista(
     ``view`` = (azimuth, elevation) in degrees, as matplotlib's: the camera looks at the
     scene's centre from direction (cos el cos az, cos el sin az, sin el).
     """
-    _check_field(color)
+    check_field(color)
     pv = _pyvista()
     tube = tube or Tube(model)
     mesh = tube.mesh(model.zeros() if q is None else q)
@@ -84,7 +84,7 @@ def render_pyvista(
             sel = mesh.X <= act.until * (1 + 1e-12)
             pts = mesh.p_W[sel] + np.einsum("pij,j->pi", mesh.R_W[sel], np.asarray(act.offset))
             plotter.add_mesh(pv.lines_from_points(pts), color="orange", line_width=4)
-        vectors = _load_vectors(model, mesh)
+        vectors = load_vectors(model, mesh)
         scale = max((np.linalg.norm(v) for _, f, m in vectors for v in (f, m)), default=0.0)
         for point, f, m in vectors:
             for vec, c in ((f, "red"), (m, "purple")):

@@ -23,7 +23,16 @@ from ..errors import UsageError
 from .adapter import base_pose
 from .mesh import FIELDS, Tube, TubeMesh
 
-__all__ = ["render", "draw_arm", "new_figure", "field_range", "scene_limits"]
+__all__ = [
+    "render",
+    "draw_arm",
+    "new_figure",
+    "field_range",
+    "scene_limits",
+    "style_axes",
+    "load_vectors",
+    "check_field",
+]
 
 _AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")
 
@@ -36,7 +45,7 @@ def new_figure(size: tuple[float, float] = (6.0, 5.0)) -> tuple[Figure, Any]:
     return fig, ax
 
 
-def _check_field(name: str) -> None:
+def check_field(name: str) -> None:
     if name not in FIELDS:
         raise UsageError(f"--color: expected one of {', '.join(FIELDS)}, got {name!r}")
 
@@ -77,7 +86,7 @@ def _triad(ax: Any, g: np.ndarray, length: float, label: str, **kw: Any) -> None
     ax.text(*(o + 0.35 * length * (g[:3, 0] + g[:3, 1])), label, fontsize=8)
 
 
-def _load_vectors(model: Any, mesh: TubeMesh) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+def load_vectors(model: Any, mesh: TubeMesh) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """(point, force, moment) of every load, world frame."""
     R_r = base_pose(model)[:3, :3]
     out = []
@@ -101,7 +110,7 @@ def draw_arm(
     loads: bool = True,
 ) -> ScalarMappable:
     """Draw the tube and its decorations on a 3-D axes; returns the colour mapping."""
-    _check_field(color)
+    check_field(color)
     sections = model.config.rod.sections
     has_cables = any(a.kind != "generalized" for a in model.config.actuators)
     alpha = 0.55 if cables and has_cables else 0.95  # cables run inside the tube
@@ -145,7 +154,7 @@ def draw_arm(
             c = p[sel] + np.einsum("pij,j->pi", mesh.R_W[sel], d)
             ax.plot(c[:, 0], c[:, 1], c[:, 2], color="tab:orange", lw=1.5)
     if loads:
-        vectors = _load_vectors(model, mesh)
+        vectors = load_vectors(model, mesh)
         scale = max((np.linalg.norm(v) for _, f, m in vectors for v in (f, m)), default=0.0)
         for point, f, m in vectors:
             for vec, style in ((f, "solid"), (m, "dashed")):
@@ -155,7 +164,7 @@ def draw_arm(
     return ScalarMappable(norm=norm, cmap=cmap)
 
 
-def _style(ax: Any, centre: np.ndarray, half: float, view: tuple[float, float]) -> None:
+def style_axes(ax: Any, centre: np.ndarray, half: float, view: tuple[float, float]) -> None:
     ax.set_xlim(centre[0] - half, centre[0] + half)
     ax.set_ylim(centre[1] - half, centre[1] + half)
     ax.set_zlim(centre[2] - half, centre[2] + half)
@@ -206,13 +215,13 @@ def render(
     >>> len(fig.axes)
     2
     """
-    _check_field(color)
+    check_field(color)
     tube = tube or Tube(model)
     mesh = tube.mesh(model.zeros() if q is None else q, dq)
     fig, ax = new_figure()
     mappable = draw_arm(ax, model, mesh, color=color)
     centre, half = scene_limits(model, [mesh])
-    _style(ax, centre, half, view)
+    style_axes(ax, centre, half, view)
     fig.colorbar(mappable, ax=ax, shrink=0.6, label=color)
     ax.set_title(title if title is not None else model.config.name, fontsize=10)
     if path is not None:
