@@ -191,3 +191,17 @@ def test_pyvista_backend(cable_arm, tmp_path):
     A, B = imread(a), imread(b)
     assert A.shape[:2] == (240, 320) and A.shape == B.shape
     assert np.mean(np.any(np.abs(A - B) > 0.05, axis=2)) > 0.01
+
+
+def test_internal_force_field_is_the_constitutive_law(planar2):
+    """Stretch ε and bending κ in section 1 only: ‖f‖ = E A ε, ‖m‖ = E I κ there, 0 after."""
+    rod = planar2.config.rod
+    eps, kappa = 0.02, 1.5
+    q = np.zeros(planar2.n)
+    q[0], q[1] = kappa, eps  # planar: (kz, ex, ey) per section
+    mesh = Tube(planar2, per_section=4, points_around=6).mesh(q)
+    first = mesh.section == 0
+    E, A, I = rod.youngs_modulus, np.pi * rod.radius**2, np.pi * rod.radius**4 / 4
+    assert np.allclose(mesh.fields["internal_force"][first], E * A * eps, rtol=1e-12)
+    assert np.allclose(mesh.fields["internal_moment"][first], E * I * kappa, rtol=1e-12)
+    assert np.all(mesh.fields["internal_force"][~first] == 0)

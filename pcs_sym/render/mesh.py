@@ -21,8 +21,9 @@ from .adapter import world_poses_function
 
 __all__ = ["TubeMesh", "Tube", "section_outline", "FIELDS", "sample_abscissae"]
 
-#: Fields a tube can be coloured by (strain components are deviations ξ − ξ0).
-FIELDS = ("section", "curvature", "speed", *STRAIN_NAMES)
+#: Fields a tube can be coloured by (strain components are deviations ξ − ξ0;
+#: internal_force / internal_moment: ‖f‖, ‖m‖ of the constitutive stress resultant).
+FIELDS = ("section", "curvature", "speed", "internal_force", "internal_moment", *STRAIN_NAMES)
 
 
 def section_outline(rod: Any, X: float, count: int) -> np.ndarray:
@@ -153,6 +154,8 @@ class Tube:
             "velocity": v_W,
             "internal_wrench": _constitutive_wrench(model, xi - XI0, dxi)[self.section],
         }
+        fields["internal_moment"] = np.linalg.norm(fields["internal_wrench"][:, 0:3], axis=1)
+        fields["internal_force"] = np.linalg.norm(fields["internal_wrench"][:, 3:6], axis=1)
         for j, name in enumerate(STRAIN_NAMES):
             fields[name] = dev[:, j]
         return TubeMesh(
