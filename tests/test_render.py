@@ -205,3 +205,14 @@ def test_internal_force_field_is_the_constitutive_law(planar2):
     assert np.allclose(mesh.fields["internal_force"][first], E * A * eps, rtol=1e-12)
     assert np.allclose(mesh.fields["internal_moment"][first], E * I * kappa, rtol=1e-12)
     assert np.all(mesh.fields["internal_force"][~first] == 0)
+
+
+def test_mp4_without_ffmpeg_is_one_clear_error(cable_arm, short_run, tmp_path, monkeypatch):
+    import shutil
+
+    from pcs_sym.render import animate
+
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    with pytest.raises(ValueError, match="needs ffmpeg on PATH"):
+        animate(short_run, cable_arm, tmp_path / "a.mp4", progress=False)
+    assert not (tmp_path / "a.mp4").exists()
