@@ -116,8 +116,11 @@ def draw_arm(
     alpha = 0.55 if cables and has_cables else 0.95  # cables run inside the tube
     cmap = _colormap(color, sections)
     norm = norm or field_range([mesh], color, sections)
-    verts = mesh.points[mesh.triangles]
-    facecolors = cmap(norm(mesh.face_values(color)))
+    K = mesh.ring_size
+    # one collection, so that mplot3d depth-sorts the end caps with the tube's triangles
+    verts = [*mesh.points[mesh.triangles], mesh.points[:K][::-1], mesh.points[-K:]]
+    face = cmap(norm(mesh.face_values(color)))
+    facecolors = np.vstack([face, face[:1], face[-1:]])
     poly = Poly3DCollection(
         verts,
         facecolors=facecolors,
@@ -128,14 +131,6 @@ def draw_arm(
         alpha=alpha,
     )
     ax.add_collection3d(poly)
-    K = mesh.ring_size
-    caps = Poly3DCollection(
-        [mesh.points[:K], mesh.points[-K:]],
-        facecolors=[facecolors[0], facecolors[-1]],
-        edgecolors="none",
-        alpha=alpha,
-    )
-    ax.add_collection3d(caps)
     L = float(model.config.rod.length)
     p = mesh.p_W
     ax.plot(p[:, 0], p[:, 1], p[:, 2], color="k", lw=0.8, alpha=0.6)
@@ -222,7 +217,9 @@ def render(
     mappable = draw_arm(ax, model, mesh, color=color)
     centre, half = scene_limits(model, [mesh])
     style_axes(ax, centre, half, view)
-    fig.colorbar(mappable, ax=ax, shrink=0.6, label=color)
+    bar = fig.colorbar(mappable, ax=ax, shrink=0.6, label=color)
+    if color == "section":
+        bar.set_ticks(range(1, model.config.rod.sections + 1))
     ax.set_title(title if title is not None else model.config.name, fontsize=10)
     if path is not None:
         save_figure(fig, path, dpi=dpi)
