@@ -78,9 +78,9 @@ def animate(
     fig, ax = new_figure((5.5, 4.6))
     head = f"{title}  " if title else ""
     mappable = draw_arm(ax, model, meshes[0], color=color, norm=norm)
-    bar = fig.colorbar(mappable, ax=ax, shrink=0.6, label=color)
+    cbar = fig.colorbar(mappable, ax=ax, shrink=0.6, label=color)
     if color == "section":
-        bar.set_ticks(range(1, model.config.rod.sections + 1))
+        cbar.set_ticks(range(1, model.config.rod.sections + 1))
 
     def update(j: int) -> list[Any]:
         ax.cla()
