@@ -116,11 +116,15 @@ def draw_arm(
     alpha = 0.55 if cables and has_cables else 0.95  # cables run inside the tube
     cmap = _colormap(color, sections)
     norm = norm or field_range([mesh], color, sections)
-    K = mesh.ring_size
-    # one collection, so that mplot3d depth-sorts the end caps with the tube's triangles
-    verts = [*mesh.points[mesh.triangles], mesh.points[:K][::-1], mesh.points[-K:]]
+    K, start = mesh.ring_size, len(mesh.points) - mesh.ring_size
+    # end caps as triangle fans in the same collection (depth-sorted with the tube; equal
+    # polygon sizes: mplot3d pads ragged polygon lists with uninitialised values)
+    j = np.arange(1, K - 1)
+    fan_base = np.column_stack([np.zeros_like(j), j + 1, j])
+    fan_tip = start + np.column_stack([np.zeros_like(j), j, j + 1])
+    verts = mesh.points[np.vstack([mesh.triangles, fan_base, fan_tip])]
     face = cmap(norm(mesh.face_values(color)))
-    facecolors = np.vstack([face, face[:1], face[-1:]])
+    facecolors = np.vstack([face, np.repeat(face[:1], K - 2, 0), np.repeat(face[-1:], K - 2, 0)])
     poly = Poly3DCollection(
         verts,
         facecolors=facecolors,
