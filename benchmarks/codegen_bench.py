@@ -6,12 +6,13 @@ gravity) it builds the model, compiles a library holding fd, M and the regressor
 ``Function.buffer`` (≈ 0.4 µs of Python overhead per call):
 
 - ``compiled``: the loaded C function;
-- ``casadi``: the model's SX Function (fd, M) or the same recursion's SX regressor (Y),
-  evaluated by CasADi's virtual machine.
+- ``casadi``: the model's SX Function (fd, M, Y: all by the recursion), evaluated by
+  CasADi's virtual machine.
 
 It also reports the SX instruction counts, the C file size and the compile time, what an
 N = 10 build costs, the throughput of the threaded batch ``fd_map`` per thread, and with
-``--before`` the direct (pre-recursion) fd of the 4-section arm compiled flat.
+``--before`` the direct (pre-recursion) fd of the 4-section arm compiled flat (the test
+oracle, tests/oracles/direct.py).
 
     python benchmarks/codegen_bench.py [--sizes 1 2 4 8 10] [--before] [--json out.json]
 
@@ -40,7 +41,6 @@ from pcs_sym.codegen import (
     compile_model,
     time_per_call,
 )
-from pcs_sym.recursive import Recursion
 
 
 def _cpu() -> str:
@@ -66,9 +66,7 @@ def case(N: int, cache: Path, budget: float) -> dict:
     model = pcs_sym.build_model(cfg)
     build_s = time.perf_counter() - start
     n = model.n
-    rec = Recursion(cfg, model.basis, model.theta_nominal)
-    q, dq, ddq = (ca.SX.sym(s, n) for s in ("q", "dq", "ddq"))
-    Y_sx = ca.Function("Y", [q, dq, ddq], [rec.regressor(q, dq, ddq)])
+    Y_sx = model.Y  # the recursive regressor, flat SX
     options = BuildOptions(regressor=True, functions=("fd", "M", "Y", "fd_map", "fd_map_serial"))
     start = time.perf_counter()
     cm = compile_model(model, options, cache=cache, force=True)
@@ -105,8 +103,12 @@ def case(N: int, cache: Path, budget: float) -> dict:
 
 def before(cache: Path) -> dict:
     """The direct assembly's fd of the 4-section arm, flat SX, compiled with -O2."""
-    model = pcs_sym.build_model(pcs_sym.octopus_arm(), algorithm="direct")
-    f = model.fd
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from tests.oracles.direct import direct_functions  # the direct assembly (test oracle)
+
+    f = direct_functions(pcs_sym.build_model(pcs_sym.octopus_arm()))["fd"]
     flat = ca.Function("fd", f.sx_in(), f.call(f.sx_in()), f.name_in(), f.name_out())
     with tempfile.TemporaryDirectory(dir=cache) as tmp:
         loaded, seconds = compile_functions({"fd": flat}, tmp, name="direct_fd")

@@ -1,7 +1,9 @@
 """pcs-sym: symbolic piecewise-constant-strain (discrete Cosserat) soft-robot models in CasADi.
 
 Build a model with :func:`build_model` from a :class:`RobotConfig`
-(:func:`octopus_arm`, :func:`load_config`, :func:`config_from_dict`); every
+(:func:`octopus_arm`, :func:`load_config`, :func:`config_from_dict`): the
+configuration is resolved once into an immutable numeric :class:`Model`
+(:func:`resolve`), the algorithms of :mod:`pcs_sym.algorithms` read it, and every
 quantity of the dynamics is a named ``casadi.Function`` on the returned
 :class:`PCSModel`.
 """
@@ -21,8 +23,10 @@ from .config import (
     load_config,
     octopus_arm,
 )
-from .dynamics import CheckedFunction, PCSModel, ShapeError, build_model, cross_section_matrices
+from .errors import ShapeError, UsageError
+from .functions import CheckedFunction, Functions, PCSModel, build_model
 from .modal import ModesResult, linearize, natural_modes, tangent_stiffness
+from .model import Model, cross_section_matrices, resolve
 from .statics import StaticsResult, solve_statics
 
 __version__ = "0.1.0"
@@ -36,12 +40,15 @@ __all__ = [
     "ConfigError",
     "EnvironmentConfig",
     "LoadConfig",
+    "Model",
     "ModesResult",
+    "Functions",
     "PCSModel",
     "RobotConfig",
     "RodConfig",
     "ShapeError",
     "StaticsResult",
+    "UsageError",
     "build_model",
     "config_from_dict",
     "config_hash",
@@ -50,6 +57,7 @@ __all__ = [
     "load_config",
     "natural_modes",
     "octopus_arm",
+    "resolve",
     "solve_statics",
     "tangent_stiffness",
     "__version__",

@@ -13,7 +13,7 @@ build options, loads every function with ``casadi.external`` and can compare eac
 the symbolic function it came from (:func:`verify`). A second call with the same key loads
 the cached library without compiling.
 
-Structure, not the compiler, makes the code fast (:mod:`pcs_sym.recursive`): every
+Structure, not the compiler, makes the code fast (:mod:`pcs_sym.algorithms`): every
 function is an MX skeleton that calls per-section SX kernels, so the C file holds each
 kernel once whatever the number of sections, the mass matrix is factorized numerically
 inside the generated code (CasADi's ``ldl`` linear solver), and the Jacobian of fd uses
@@ -42,9 +42,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from . import algorithms
+from .algorithms import coriolis, crba, loads, regressor, rnea, sweeps  # noqa: F401
 from .config import config_hash
-from .dynamics import PCSModel, build_model
 from .errors import CodegenError
+from .functions import PCSModel
 
 __all__ = [
     "CODEGEN_FORMAT",
@@ -69,7 +71,13 @@ __all__ = [
 CODEGEN_FORMAT = 1
 #: Base name of the generated files (``pcs_dynamics.c``, ``.h``, ``.so``).
 LIBRARY_NAME = "pcs_dynamics"
-_SOURCES = ("lie.py", "kinematics.py", "recursive.py", "dynamics.py", "codegen.py")
+_SOURCES = (
+    "lie.py",
+    "model.py",
+    "functions.py",
+    "codegen.py",
+    *(f"algorithms/{p.name}" for p in sorted((Path(__file__).parent / "algorithms").glob("*.py"))),
+)
 
 
 @dataclass(frozen=True)
@@ -78,11 +86,11 @@ class BuildOptions:
 
     ``opt`` is the optimization flag (``-O2`` by default); ``native`` adds
     ``-O3 -march=native`` (machine-specific code, fused multiply-adds); ``regressor``
-    includes Y (by the recursion, :meth:`pcs_sym.recursive.Recursion.regressor`);
+    includes Y (by the recursion, :func:`pcs_sym.algorithms.regressor.regressor`);
     ``structure`` is
     ``"kernels"`` (MX skeleton calling per-section SX kernels) or ``"flat"`` (the model's
     own flat SX Functions for M, C, N, G, F, fd, id); ``granularity`` (``"hybrid"``,
-    ``"point"``, ``"section"``, :class:`pcs_sym.recursive.Recursion`) trades code size
+    ``"point"``, ``"section"``, :class:`pcs_sym.algorithms.sweeps.Sweep`) trades code size
     for speed; ``batch`` and ``threads`` size
     ``fd_map``; ``functions`` restricts the library to a subset of the names (dependencies
     such as ``fd`` for ``fd_map`` are generated anyway).
@@ -120,16 +128,13 @@ class BuildOptions:
 # ---------------------------------------------------------------- the functions
 
 
-def _recursion(model: PCSModel, granularity: str = "point") -> Any:
-    from .recursive import Recursion
-
-    return Recursion(model.config, model.basis, model.theta_nominal, granularity)
-
-
 def library_functions(
     model: PCSModel, options: BuildOptions | None = None
 ) -> dict[str, ca.Function]:
     """The Functions that go into the C file, by name (see the module docstring).
+
+    The same algorithms (:mod:`pcs_sym.algorithms`) as the model's SX Functions, called
+    with MX arguments, so that the per-section kernels stay calls.
 
     Parameters
     ----------
@@ -152,14 +157,14 @@ def library_functions(
     options = options or BuildOptions()
     if options.structure not in ("kernels", "flat"):
         raise CodegenError(f"structure: expected 'kernels' or 'flat', got {options.structure!r}")
-    rec = _recursion(model, options.granularity)
-    rec_jac = _recursion(model, "point")  # reverse sweeps through point kernels: small code
+    mdl, gran = model.model, options.granularity
     n, n_u = model.n, model.n_u
     q, dq, u, ddq = (ca.MX.sym(s, k) for s, k in (("q", n), ("dq", n), ("u", n_u), ("ddq", n)))
     K, V = ca.DM(model.K_matrix), ca.DM(model.V_matrix)
     B = model.B(q)
-    M_fd, rnea = rec.forward_dynamics_terms(q, dq)
-    forces = (ca.mtimes(B, u) if n_u else ca.MX(n, 1)) - rnea - ca.mtimes(K, q) - ca.mtimes(V, dq)
+    M_fd, rnea_fd = algorithms.rnea.forward_dynamics_terms(mdl, q, dq, granularity=gran)
+    forces = (ca.mtimes(B, u) if n_u else ca.MX(n, 1)) - rnea_fd - ca.mtimes(K, q)
+    forces = forces - ca.mtimes(V, dq)
     # numeric LDLᵀ of M inside the generated code; jac_fd solves for q̈, M⁻¹ (the adjoint
     # seeds of its rows) and M⁻¹ B with one factorization
     acc = ca.solve(M_fd, forces, "ldl")
@@ -171,25 +176,30 @@ def library_functions(
         out[name] = ca.Function(name, ins, outs, in_names, out_names)
 
     if options.structure == "kernels":
-        add("M", [q], ["q"], [rec.mass(q)[0]], ["M"])
-        add("C", [q, dq], ["q", "dq"], [rec.coriolis(q, dq)], ["C"])
-        add("N", [q], ["q"], [rec.gravity_matrix(q)], ["N"])
-        add("G", [q], ["q"], [rec.gravity_force(q)], ["G"])
-        add("F", [q], ["q"], [rec.load_force(q)[0]], ["F"])
+        M = algorithms.crba.mass_matrix(mdl, q, granularity=gran)[0]
+        add("M", [q], ["q"], [M], ["M"])
+        C = algorithms.coriolis.coriolis_matrix(mdl, q, dq, granularity=gran)
+        add("C", [q, dq], ["q", "dq"], [C], ["C"])
+        add("N", [q], ["q"], [algorithms.crba.gravity_matrix(mdl, q, granularity=gran)], ["N"])
+        add("G", [q], ["q"], [algorithms.rnea.gravity_force(mdl, q, granularity=gran)], ["G"])
+        add("F", [q], ["q"], [algorithms.loads.load_force(mdl, q, granularity=gran)[0]], ["F"])
         add("fd", [q, dq, u], ["q", "dq", "u"], [acc], ["ddq"])
-        tau = rec.rnea(q, dq, ddq)["tau"] + ca.mtimes(K, q) + ca.mtimes(V, dq)
+        tau = algorithms.rnea.rnea(mdl, q, dq, ddq, granularity=gran)["tau"]
+        tau = tau + ca.mtimes(K, q) + ca.mtimes(V, dq)
         add("id", [q, dq, ddq], ["q", "dq", "ddq"], [tau], ["tau"])
     else:
         for name in ("M", "C", "N", "G", "F", "fd", "id"):
-            f = model._functions[name]
+            f = model.function(name)
             sx_in = f.sx_in()
             out[name] = ca.Function(
                 name, sx_in, f.call(sx_in), f.name_in(), f.name_out(), {"cse": True}
             )
 
-    # Jacobian of fd (CasADi's naming: jac_fd(q, dq, u, out_ddq) → jac_ddq_q, …)
+    # Jacobian of fd (CasADi's naming: jac_fd(q, dq, u, out_ddq) → jac_ddq_q, …); the
+    # reverse sweeps go through point kernels (small code)
     qs, dqs, accs, us = (ca.MX.sym(s, k) for s, k in (("q", n), ("dq", n), ("a", n), ("u", n_u)))
-    residual = rec_jac.rnea(qs, dqs, accs)["tau"] + ca.mtimes(K, qs) + ca.mtimes(V, dqs)
+    residual = algorithms.rnea.rnea(mdl, qs, dqs, accs)["tau"]
+    residual = residual + ca.mtimes(K, qs) + ca.mtimes(V, dqs)
     if n_u:
         residual = residual - ca.mtimes(model.B(qs), us)
     r_fn = ca.Function(
@@ -205,7 +215,7 @@ def library_functions(
         [-adj[0].T, -adj[1].T, M_inv_B],
         ["jac_ddq_q", "jac_ddq_dq", "jac_ddq_u"],
     )
-    tip = model._functions["tip_pose"]
+    tip = model.tip_pose
     out["tip_pose"] = ca.Function("tip_pose", tip.sx_in(), tip.call(tip.sx_in()), ["q"], ["g_WT"])
     out["K"] = ca.Function("K", [], [K], [], ["K"])
     out["V"] = ca.Function("V", [], [V], [], ["V"])
@@ -213,11 +223,8 @@ def library_functions(
     out["fd_map"] = _renamed(fd.map(options.batch, "thread", options.threads), "fd_map")
     out["fd_map_serial"] = _renamed(fd.map(options.batch, "serial"), "fd_map_serial")
     if options.regressor:
-        if model.config.rod.quadrature == "gauss":  # the recursion gives the same Y
-            add("Y", [q, dq, ddq], ["q", "dq", "ddq"], [rec.regressor(q, dq, ddq)], ["Y"])
-        else:  # endpoint rules: the direct assembly's (boundary nodes, see Recursion)
-            Y = model.Y
-            out["Y"] = ca.Function("Y", Y.sx_in(), Y.call(Y.sx_in()), Y.name_in(), Y.name_out())
+        Y = algorithms.regressor.regressor(mdl, q, dq, ddq, granularity=gran)
+        add("Y", [q, dq, ddq], ["q", "dq", "ddq"], [Y], ["Y"])
     if options.functions is not None:
         unknown = sorted(set(options.functions) - set(out))
         if unknown:
@@ -562,7 +569,7 @@ def verify(
     report: dict[str, dict[str, float]] = {}
     for name, ext in cm.functions.items():
         refs = {"generated": cm.symbolic[name]}
-        if name in model._functions or name == "Y":
+        if name in model.function_names:
             refs["model"] = getattr(model, name)
         errs = {k: [0.0, 0.0] for k in refs}
         for _ in range(samples if ext.n_in() else 1):
@@ -654,7 +661,7 @@ def benchmark(
         if name not in cm.functions:
             continue
         ext = cm.functions[name]
-        ref = getattr(cm.model, name) if name in cm.model._functions else cm.symbolic[name]
+        ref = cm.model.function(name) if name in cm.model.function_names else cm.symbolic[name]
         args = _random_inputs(ext, rng, 0.3)
         per: dict[str, Any] = {}
         for label, f in (("compiled", ext), ("casadi_python", ref)):
@@ -703,23 +710,19 @@ def batch_throughput(cm: CompiledModel, *, seed: int = 0, repeats: int = 5) -> d
 
 
 def instruction_counts(model: PCSModel, functions: dict[str, ca.Function]) -> dict[str, Any]:
-    """SX instructions before (direct assembly) and after (recursive) and of the kernels.
+    """SX instructions of the model's flat Functions and of the kernels the C file holds.
 
-    ``before``/``after``: the model's flat SX Functions built with ``algorithm="direct"``
-    and with the default recursion; ``kernels``: the SX kernels the C file holds (section
-    kernels of the forward-dynamics path and the point kernels of the Coriolis matrix and
-    of the Jacobian's reverse sweeps).
+    ``<name>.sx``: the model's flat SX Function (fd, M, C, id, G, N, Y); ``kernels``: the
+    SX kernels of the C file (section kernels of the forward-dynamics path and the point
+    kernels of the Coriolis matrix and of the Jacobian's reverse sweeps). The direct
+    assembly these replaced is the test oracle (tests/oracles/direct.py).
     """
-    direct = build_model(model.config, algorithm="direct")
-    k = _recursion(model, "hybrid").kernels
+    k = algorithms.sweeps.Sweep(model.model, granularity="hybrid").kernels
     sx = [k.dynamics, k.rnea, k.mass, k.gravity, k.pre("full"), k.kin("full")]
     sx += [k.point_coriolis, k.pre("rates"), k.kin("rates"), k.point_rnea, k.coriolis_end]
     counts: dict[str, Any] = {
-        name: {
-            "before": int(direct._functions[name].n_instructions()),
-            "after": int(model._functions[name].n_instructions()),
-        }
-        for name in ("fd", "M", "C", "id", "G", "N")
+        name: {"sx": int(model.function(name).n_instructions())}
+        for name in ("fd", "M", "C", "id", "G", "N", "Y")
     }
     counts["kernels"] = {f.name(): int(f.n_instructions()) for f in sx}
     return counts

@@ -91,17 +91,18 @@ def coriolis_forms(model: PCSModel) -> dict[str, Callable[..., Any]]:
 
 def _energy_rate_function(model: PCSModel) -> ca.Function:
     """(q, q̇, q̈) ↦ (dE/dt, F_nc): AD of ``model.energy``; F_nc = F + ∂U_load/∂q (cached)."""
-    cached = model._expr.get("energy_rate")
-    if cached is not None:
-        return cached
+    return model.cached("energy_rate", lambda: _energy_rate(model))
+
+
+def _energy_rate(model: PCSModel) -> ca.Function:
     q, dq = model.q, model.dq
     ddq = ca.SX.sym("ddq", model.n)
     energy = model.energy(q, dq)
     rate = ca.jtimes(energy[0], ca.vertcat(q, dq), ca.vertcat(dq, ddq))
     f_nc = model.F(q) + ca.gradient(energy[4], q)
-    fn = ca.Function("energy_rate", [q, dq, ddq], [rate, f_nc], ["q", "dq", "ddq"], ["dE", "F_nc"])
-    model._expr["energy_rate"] = fn
-    return fn
+    return ca.Function(
+        "energy_rate", [q, dq, ddq], [rate, f_nc], ["q", "dq", "ddq"], ["dE", "F_nc"]
+    )
 
 
 def _rel(num: np.ndarray, den: np.ndarray) -> float:

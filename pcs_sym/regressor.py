@@ -1,7 +1,7 @@
 """Linearity in the parameters: the regressor Y, base parameters and identification.
 
 The PCS dynamics are linear in the parameter vector Θ of
-:func:`pcs_sym.dynamics.theta_layout` (paper, Property 4; Slotine & Li 1987 for
+:class:`pcs_sym.model.ThetaLayout` (paper, Property 4; Slotine & Li 1987 for
 the reference form):
 
     Y(q, q̇, q̈) Θ   = M q̈ + C q̇ + D q̇ + K q + V q̇ − G          (= B u + F)
@@ -12,9 +12,9 @@ the reference form):
 (G Ix, E Iy, E Iz, E A, G A, G A), of Υ (μ Ix, 3μ Iy, 3μ Iz, 3μ A, μ A, μ A),
 and the buoyant weight per length w = (ρ − ρ_f) A; then the drag coefficients
 C_d, C_ax. The applied loads F and the actuation B u are known inputs, not
-parameters. Y = ∂τ/∂Θ is taken symbolically from the same assembly that
-builds the model (:meth:`PCSModel.assemble`), so there is no second
-implementation of the dynamics, and Y is checked not to depend on Θ.
+parameters. Y and Y_r are the model's (``model.Y``, ``model.Y_r``, by the
+recursive algorithms of :mod:`pcs_sym.algorithms.regressor`), so there is no
+second implementation of the dynamics.
 
 Base parameters (the identifiable combinations) come from a QR decomposition
 with column pivoting of regressors stacked over random states, as Pinocchio
@@ -33,7 +33,8 @@ import numpy as np
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
-from .dynamics import CheckedFunction, PCSModel
+from .algorithms.regressor import jacobian_in_theta
+from .functions import PCSModel
 
 __all__ = [
     "regressor_function",
@@ -55,29 +56,15 @@ __all__ = [
 # ---------------------------------------------------------------- regressors
 
 
-def _theta_assembly(model: PCSModel) -> tuple[ca.SX, dict[str, Any]]:
-    """Θ as an SX symbol and the model's dynamics assembled in it (cached on the model)."""
-    cached = model._expr.get("theta_assembly")
-    if cached is None:
-        theta = ca.SX.sym("theta", len(model.theta_nominal))
-        cached = (theta, model.assemble(theta))
-        model._expr["theta_assembly"] = cached
-    return cached
-
-
 def _jacobian_in_theta(tau: ca.SX, theta: ca.SX, what: str) -> ca.SX:
-    Y = ca.jacobian(tau, theta)
-    if ca.depends_on(Y, theta):
-        raise RuntimeError(f"{what}: the dynamics are not linear in Θ (Y depends on Θ)")
-    return Y
+    return jacobian_in_theta(tau, theta, what)
 
 
 def regressor_function(model: PCSModel) -> ca.Function:
     """The regressor Y(q, q̇, q̈) (n × len Θ), with Y Θ = M q̈ + C q̇ + D q̇ + K q + V q̇ − G.
 
-    Built as ``jacobian(τ(Θ), Θ)`` of the model's own assembly; raises
-    ``RuntimeError`` if the result depends on Θ (the dynamics would not be
-    linear in the parameters). ``model.Y`` calls this once and caches it.
+    ``model.Y``: the recursion of :func:`pcs_sym.algorithms.regressor.regressor` (the
+    wrench columns ∂f/∂Θ through the RNEA's backward pass), built once per model.
 
     Parameters
     ----------
@@ -98,27 +85,15 @@ def regressor_function(model: PCSModel) -> ca.Function:
     >>> bool(np.allclose(Y @ model.theta_nominal, tau, rtol=1e-12))
     True
     """
-    theta, ex = _theta_assembly(model)
-    q, dq = model.q, model.dq
-    ddq = ca.SX.sym("ddq", model.n)
-    tau = (
-        ca.mtimes(ex["M"], ddq)
-        + ex["bias"]
-        + ca.mtimes(ex["D"], dq)
-        + ca.mtimes(ex["K"], q)
-        + ca.mtimes(ex["V"], dq)
-        - ex["G"]
-    )
-    Y = _jacobian_in_theta(tau, theta, "Y")
-    return CheckedFunction(ca.Function("Y", [q, dq, ddq], [Y], ["q", "dq", "ddq"], ["Y"]))
+    return model.Y
 
 
 def slotine_li_regressor(model: PCSModel) -> ca.Function:
-    """The Slotine–Li regressor Y_r(q, q̇, q̇_r, q̈_r) for adaptive control.
+    """The Slotine–Li regressor Y_r(q, q̇, q̇_r, q̈_r) for adaptive control (``model.Y_r``).
 
     Y_r Θ = M(q) q̈_r + C̄(q, q̇) q̇_r + D(q, q̇) q̇_r + K q + V q̇_r − G(q), with C̄
     the skew form (Ṁ − 2C̄ skew-symmetric, which the adaptive-control
-    Lyapunov argument needs). Y_r(q, q̇, q̇, q̈) = Y(q, q̇, q̈). Cached on the model.
+    Lyapunov argument needs). Y_r(q, q̇, q̇, q̈) = Y(q, q̇, q̈).
 
     Parameters
     ----------
@@ -138,27 +113,7 @@ def slotine_li_regressor(model: PCSModel) -> ca.Function:
     >>> bool(np.allclose(np.asarray(Yr(x, x, x, x)), np.asarray(model.Y(x, x, x))))
     True
     """
-    cached = model._expr.get("Y_r")
-    if cached is not None:
-        return cached
-    theta, ex = _theta_assembly(model)
-    q, dq = model.q, model.dq
-    dq_r = ca.SX.sym("dq_r", model.n)
-    ddq_r = ca.SX.sym("ddq_r", model.n)
-    tau = (
-        ca.mtimes(ex["M"], ddq_r)
-        + ca.mtimes(ex["C_bar"], dq_r)
-        + ca.mtimes(ex["D"], dq_r)
-        + ca.mtimes(ex["K"], q)
-        + ca.mtimes(ex["V"], dq_r)
-        - ex["G"]
-    )
-    Y_r = _jacobian_in_theta(tau, theta, "Y_r")
-    fn = CheckedFunction(
-        ca.Function("Y_r", [q, dq, dq_r, ddq_r], [Y_r], ["q", "dq", "dq_r", "ddq_r"], ["Y_r"])
-    )
-    model._expr["Y_r"] = fn
-    return fn
+    return model.Y_r
 
 
 def applied_force(model: PCSModel, q: Any, u: Any) -> np.ndarray:

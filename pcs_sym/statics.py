@@ -49,9 +49,10 @@ def statics_residual(model: PCSModel) -> ca.Function:
     ``w`` = (m, f) is an extra tip wrench in the base frame (a dead load);
     :func:`solve_statics` rotates world- or body-frame wrenches into it.
     """
-    cached = model._expr.get("statics_residual")
-    if cached is not None:
-        return cached
+    return model.cached("statics_residual", lambda: _statics_residual(model))
+
+
+def _statics_residual(model: PCSModel) -> ca.Function:
     q = ca.SX.sym("q", model.n)
     lam = ca.SX.sym("lam")
     u = ca.SX.sym("u", model.n_u)
@@ -63,9 +64,7 @@ def statics_residual(model: PCSModel) -> ca.Function:
     if model.n_u:
         load += ca.mtimes(model.B(q), u)
     r = lam * load - ca.mtimes(ca.DM(model.K_matrix), q)
-    f = ca.Function("statics_residual", [q, lam, u, w], [r], ["q", "lam", "u", "w"], ["r"])
-    model._expr["statics_residual"] = f
-    return f
+    return ca.Function("statics_residual", [q, lam, u, w], [r], ["q", "lam", "u", "w"], ["r"])
 
 
 def _extra_wrench_base(model: PCSModel, force: Any, moment: Any, frame: str) -> np.ndarray:

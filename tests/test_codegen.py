@@ -166,8 +166,8 @@ def test_cli_codegen_json(compiled_arm, cache, tmp_path, monkeypatch, capsys):
         t = result["eval_time_us"][name]
         assert t["compiled"] > 0 and t["casadi_python"] > 0
     assert result["eval_time_us"]["fd"]["compiled"] < result["eval_time_us"]["fd"]["casadi_python"]
-    counts = result["n_instructions"]["fd"]
-    assert counts["after"] < counts["before"]
+    counts = result["n_instructions"]
+    assert counts["fd"]["sx"] < 50_000 and counts["Y"]["sx"] < 60_000
 
 
 def test_cli_codegen_errors_exit_2(tmp_path, monkeypatch, capsys):

@@ -152,7 +152,7 @@ def test_cable_and_chamber_columns_are_length_gradients(kind, rng):
     model = pcs_sym.build_model(cfg)
     q = 0.1 * rng.normal(size=model.n)
     h = 1e-5
-    kin = model.kinematics_function(np.linspace(0, 0.3, 400))
+    kin = model.kinematics(np.linspace(0, 0.3, 400))
     grad = np.array(
         [
             (cable_length(kin, offset, q + h * e) - cable_length(kin, offset, q - h * e)) / (2 * h)
@@ -217,7 +217,7 @@ def test_drag_dissipates_like_quadratic_drag(rng):
     nodes, weights = np.polynomial.legendre.leggauss(6)
     c = 0.5 * 997.0 * 0.82 * 0.2
     X = np.concatenate([start + 0.2 * (nodes + 1) for start in (0.0, 0.4)])
-    J = arr(model.kinematics_function(X)(q, dq)[1])
+    J = arr(model.kinematics(X)(q, dq)[1])
     total = 0.0
     for k, wk in enumerate(np.tile(0.2 * weights, 2)):
         v = J[:, k * model.n : (k + 1) * model.n] @ dq
@@ -285,3 +285,85 @@ def test_model_functions_are_casadi_functions(arm):
     assert arm.n == 24 and arm.basis.names[:3] == ("s1.kx", "s1.ky", "s1.kz")
     np.testing.assert_allclose(arr(arm.tip_pose(arm.zeros()))[:3, 3], [0, 0.8, 0], atol=1e-15)
     assert np.allclose(arr(lie.exp(np.zeros(6))), np.eye(4))
+
+
+def test_call_conventions(arm):
+    # a matrix-valued Function without inputs returns the matrix; extra arguments are refused
+    np.testing.assert_array_equal(arr(arm.K()), arm.K_matrix)
+    assert arr(arm.V()).shape == (24, 24)
+    with pytest.raises(pcs_sym.ShapeError, match=r"^K: expected 0 arguments \(\), got 1$"):
+        arm.K(np.zeros(24))
+    with pytest.raises(pcs_sym.ShapeError, match=r"^fd: expected 3 arguments \(q, dq, u\), got 2$"):
+        arm.fd(np.zeros(24), np.zeros(24))
+    with pytest.raises(pcs_sym.ShapeError, match=r"^q: expected shape \(24,\), got \(26,\)$"):
+        arm.strains(np.zeros(arm.n + 2))
+    with pytest.raises(pcs_sym.ShapeError, match="finite"):
+        arm.fd(np.zeros(24), np.full(24, np.inf), np.zeros(arm.n_u))
+    with pytest.raises(pcs_sym.UsageError, match="config: expected a RobotConfig"):
+        pcs_sym.build_model({"rod": {"sections": 1}})
+    with pytest.raises(pcs_sym.UsageError, match="function: expected one of"):
+        arm.function("nope")
+    # every name the bundle lists is an explicit attribute (no __getattr__)
+    assert not hasattr(type(arm), "__getattr__")
+    for name in arm.function_names:
+        assert isinstance(getattr(arm, name), ca.Function), name
+    assert pcs_sym.PCSModel is pcs_sym.Functions
+
+
+def test_model_is_resolved_and_immutable(arm):
+    import dataclasses
+
+    mdl = arm.model
+    assert isinstance(mdl, pcs_sym.Model)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        mdl.n = 3  # type: ignore[misc]
+    with pytest.raises(ValueError):
+        mdl.X[0] = 1.0
+    # per point: 4 sections × 5 Gauss points, weights summing to the length
+    assert mdl.points == 20 and abs(mdl.w.sum() - 0.8) < 1e-15
+    assert mdl.theta.size == len(arm.theta_names) == 4 * 19 + 2
+
+
+def test_package_has_no_import_cycle_and_the_library_never_imports_the_cli():
+    import ast
+    from pathlib import Path
+
+    root = Path(pcs_sym.__file__).parent
+    graph = {}
+    for path in root.rglob("*.py"):
+        mod = ".".join(("pcs_sym", *path.relative_to(root).with_suffix("").parts))
+        mod = mod.removesuffix(".__init__")
+        package = mod if path.name == "__init__.py" else mod.rpartition(".")[0]
+        deps = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level:
+                base = package.rsplit(".", node.level - 1)[0] if node.level > 1 else package
+                target = f"{base}.{node.module}" if node.module else base
+                deps.add(target)
+                deps.update(f"{target}.{a.name}" for a in node.names)
+            elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("pcs_sym"):
+                deps.add(node.module)
+            elif isinstance(node, ast.Import):
+                deps.update(a.name for a in node.names if a.name.startswith("pcs_sym"))
+        graph[mod] = deps
+    graph = {m: {d for d in deps if d in graph and d != m} for m, deps in graph.items()}
+    for mod, deps in graph.items():
+        if not mod.startswith("pcs_sym.cli"):
+            assert not any(d.startswith("pcs_sym.cli") for d in deps), mod
+    # no cycle (a package __init__ re-exporting its modules is not a cycle)
+    state = {}
+
+    def visit(m, stack):
+        state[m] = 1
+        for d in graph[m]:
+            if m.startswith(d + "."):
+                continue
+            if state.get(d) == 1:
+                raise AssertionError(" -> ".join([*stack, m, d]))
+            if d not in state:
+                visit(d, [*stack, m])
+        state[m] = 2
+
+    for m in graph:
+        if m not in state:
+            visit(m, [])

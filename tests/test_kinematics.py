@@ -5,7 +5,7 @@ import pytest
 
 import pcs_sym
 from pcs_sym import lie
-from pcs_sym.kinematics import quadrature_rule
+from pcs_sym.model import quadrature_rule
 
 CASES = {
     "all-unequal": {"rod": {"section_lengths": [0.2, 0.15, 0.25], "strain_modes": "all"}},
@@ -37,7 +37,7 @@ def test_jacobian_and_its_rate_against_finite_differences(case, rng):
             *(0.5 * (a + b) for a, b in zip(ends, ends[1:], strict=False)),
         }
     )
-    kin = model.kinematics_function(X)
+    kin = model.kinematics(X)
     q = 0.3 * rng.normal(size=model.n)
     v = rng.normal(size=model.n)
     a = rng.normal(size=model.n)
@@ -73,7 +73,7 @@ def test_straight_rod_pose_and_jacobian_structure(rod3):
     # q = 0: the straight unstretched rod along base x; J is block lower-triangular
     L = rod3.config.rod.length
     X = [0.1, 0.3, L]
-    g, J, _ = (np.asarray(o) for o in rod3.kinematics_function(X)(rod3.zeros(), rod3.zeros()))
+    g, J, _ = (np.asarray(o) for o in rod3.kinematics(X)(rod3.zeros(), rod3.zeros()))
     for k, x in enumerate(X):
         expected = np.eye(4)
         expected[0, 3] = x

@@ -1,7 +1,7 @@
 """The recursive dynamics (RNEA, CRBA, composite assemblies) against the direct assembly.
 
-``build_model(cfg, algorithm="direct")`` is the straightforward Σ_p w Jᵀ(…)J over the
-quadrature points (the reference path); the default recursive model must give the same
+The oracle (tests/oracles/direct.py) is the straightforward Σ_p w Jᵀ(…)J over the
+quadrature points; the model (pcs_sym.algorithms, recursive) must give the same
 functions to 1e-12 relative at seeded random states, on rods that exercise every branch:
 unequal sections, planar and subset modes, fluid with drag and added mass, dead (world,
 base) and follower point loads, the uniform (endpoint) quadrature.
@@ -12,8 +12,11 @@ import numpy as np
 import pytest
 
 import pcs_sym
+from pcs_sym.algorithms.crba import mass_matrix
+from pcs_sym.algorithms.regressor import regressor
 
 from .conftest import small_config
+from .oracles.direct import direct_functions, direct_regressor
 
 CASES = {
     "arm": lambda: pcs_sym.octopus_arm(),
@@ -49,63 +52,100 @@ def test_recursive_model_equals_direct_assembly(case):
     rng = np.random.default_rng(20261213)
     cfg = CASES[case]()
     fast = pcs_sym.build_model(cfg)
-    ref = pcs_sym.build_model(cfg, algorithm="direct")
+    ref = direct_functions(fast)
     n = fast.n
     for _ in range(3):
         q, dq = 0.3 * rng.normal(size=n), rng.normal(size=n)
         u, ddq = rng.normal(size=fast.n_u), rng.normal(size=n)
         args = {"q": q, "dq": dq, "u": u, "ddq": ddq}
         for name in FUNCTIONS:
-            f, g = fast._functions[name], ref._functions[name]
+            f, g = fast.function(name), ref[name]
             inputs = [args[f.name_in(i)] for i in range(f.n_in())]
             for a, b in zip(f.call(inputs), g.call(inputs), strict=True):
                 assert rel(a, b) <= 1e-12, (case, name, rel(a, b))
         # fd: the backward error of the solve is at rounding level whatever cond(M) is
         M = np.asarray(fast.M(q))
         ddq_fast = np.asarray(fast.fd(q, dq, u)).ravel()
-        tau = np.asarray(ref.id(q, dq, ddq_fast)).ravel()
-        Bu = np.asarray(ref.B(q)) @ u
+        tau = np.asarray(ref["id"](q, dq, ddq_fast)).ravel()
+        Bu = np.asarray(ref["B"](q)) @ u
         assert np.linalg.norm(tau - Bu) <= 1e-12 * np.linalg.norm(M) * np.linalg.norm(ddq_fast)
 
 
 def test_recursive_expressions_are_smaller(arm):
-    direct = pcs_sym.build_model(pcs_sym.octopus_arm(), algorithm="direct")
+    direct = direct_functions(arm)
     for name, factor in (("fd", 2.0), ("M", 2.5), ("C", 2.0), ("id", 4.0), ("bias", 3.0)):
-        assert (
-            arm._functions[name].n_instructions() * factor
-            < direct._functions[name].n_instructions()
-        ), name
+        assert arm.function(name).n_instructions() * factor < direct[name].n_instructions(), name
+    assert arm.Y.n_instructions() < 60_000 < direct_regressor(arm).n_instructions()
 
 
 def test_flat_model_is_the_kernels_inlined(planar2):
     # the model's SX Functions and the MX skeleton of the kernels are the same computation
-    from pcs_sym.recursive import Recursion
-
-    rec = Recursion(planar2.config, planar2.basis, planar2.theta_nominal)
     q = ca.MX.sym("q", planar2.n)
-    M_mx = ca.Function("M", [q], [rec.mass(q)[0]])
+    M_mx = ca.Function("M", [q], [mass_matrix(planar2.model, q)[0]])
     x = 0.3 * np.arange(1, planar2.n + 1) / planar2.n
     assert rel(M_mx(x), planar2.M(x)) <= 1e-15
 
 
-def test_unknown_algorithm_is_refused():
-    with pytest.raises(ValueError, match="algorithm"):
-        pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 1}), algorithm="fast")
-
-
 @pytest.mark.parametrize("case", ["arm", "unequal", "wet-loads", "uniform"])
 def test_recursive_regressor_equals_the_direct_one(case):
-    from pcs_sym.recursive import Recursion
-
     cfg = CASES[case]()
     model = pcs_sym.build_model(cfg)
-    rec = Recursion(cfg, model.basis, model.theta_nominal)
-    q, dq, ddq = (ca.SX.sym(s, model.n) for s in ("q", "dq", "ddq"))
-    Y = ca.Function("Y", [q, dq, ddq], [rec.regressor(q, dq, ddq)])
     rng = np.random.default_rng(11)
     x = [0.3 * rng.normal(size=model.n), rng.normal(size=model.n), rng.normal(size=model.n)]
-    Y_fast, Y_ref = np.asarray(Y(*x)), np.asarray(model.Y(*x))
-    theta = model.theta_nominal
-    assert rel(Y_fast @ theta, Y_ref @ theta) <= 1e-12
-    if cfg.rod.quadrature == "gauss":
-        assert rel(Y_fast, Y_ref) <= 1e-12
+    Y_ref = np.asarray(direct_regressor(model)(*x))
+    assert rel(model.Y(*x), Y_ref) <= 1e-12
+    # the MX skeleton (generated C) is the same recursion
+    q, dq, ddq = (ca.MX.sym(s, model.n) for s in ("q", "dq", "ddq"))
+    Y_mx = ca.Function("Y", [q, dq, ddq], [regressor(model.model, q, dq, ddq)])
+    assert rel(Y_mx(*x), Y_ref) <= 1e-12
+
+
+@pytest.mark.parametrize("case", ["unequal", "wet-loads", "uniform"])
+def test_slotine_li_regressor_equals_the_direct_one(case):
+    model = pcs_sym.build_model(CASES[case]())
+    rng = np.random.default_rng(12)
+    x = [0.3 * rng.normal(size=model.n), *rng.normal(size=(3, model.n))]
+    Y_ref = np.asarray(direct_regressor(model, slotine_li=True)(*x))
+    assert rel(model.Y_r(*x), Y_ref) <= 1e-12
+
+
+def test_shared_uniform_node_takes_each_sections_parameters():
+    # defect 1: with the trapezoid rule the node shared by sections i and i+1 is the end of
+    # one and the start of the other; with Θ differing between sections (section 2 twice
+    # as dense, 3× stiffer, 0.5× as viscous, 4× as heavy) Y Θ must equal τ(Θ) of both the
+    # direct assembly and the recursion evaluated with that Θ
+    from pcs_sym.algorithms.coriolis import coriolis_matrix
+    from pcs_sym.algorithms.crba import mass_matrix
+    from pcs_sym.algorithms.elastic import elastic_matrices
+    from pcs_sym.algorithms.rnea import gravity_force
+
+    from .oracles.direct import direct_expressions
+
+    model = pcs_sym.build_model(CASES["uniform"]())
+    layout = model.model.theta
+    theta = np.array(model.theta_nominal)
+    for kind, factor in (("inertia", 2.0), ("stiffness", 3.0), ("viscosity", 0.5), ("weight", 4)):
+        theta[layout.block(kind, 1)] *= factor
+    rng = np.random.default_rng(5)
+    q, dq, ddq = 0.3 * rng.normal(size=model.n), rng.normal(size=model.n), rng.normal(size=model.n)
+    Y_theta = np.asarray(model.Y(q, dq, ddq)) @ theta
+
+    def tau_of(ex):
+        f = ca.Function("tau", [model.q, model.dq], [ex])
+        return np.asarray(f(q, dq)).ravel()
+
+    ex = direct_expressions(model, ca.DM(theta))
+    dd = ca.DM(ddq)
+    direct = ca.mtimes(ex["M"], dd) + ex["bias"] + ca.mtimes(ex["D"] + ex["V"], model.dq)
+    direct = direct + ca.mtimes(ex["K"], model.q) - ex["G"]
+    assert rel(Y_theta, tau_of(direct)) <= 1e-12
+
+    mdl, par = model.model, model.model.parameters(theta)
+    K, V = elastic_matrices(mdl, par)
+    rec = ca.mtimes(mass_matrix(mdl, model.q, params=par)[0], dd)
+    rec = rec + ca.mtimes(coriolis_matrix(mdl, model.q, model.dq, params=par), model.dq)
+    rec = rec + ca.mtimes(K, model.q) + ca.mtimes(V, model.dq)
+    rec = rec - gravity_force(mdl, model.q, params=par)
+    assert rel(Y_theta, tau_of(rec)) <= 1e-12
+    # and the defect's size: the sections really differ at the shared node
+    assert rel(Y_theta, np.asarray(model.Y(q, dq, ddq)) @ model.theta_nominal) > 0.1

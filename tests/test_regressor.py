@@ -251,3 +251,20 @@ def test_cli_identify_default_arm(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["rank"] == 76 and out["unidentifiable"] == ["C_d", "C_ax"]
     assert out["relative_error"] < 1e-8
+
+
+def test_info_reports_the_recursive_regressor_size(capsys):
+    # the default arm: Y by the recursion, below 60,000 SX instructions (151,553 direct)
+    assert main(["info", "--json"]) == 0
+    counts = json.loads(capsys.readouterr().out)["instructions"]
+    assert set(counts) >= {"M", "bias", "fd", "Y"}
+    assert 0 < counts["Y"] < 60_000
+
+
+def test_slotine_li_regressor_is_recursive_and_smaller_than_direct(arm):
+    from .oracles.direct import direct_regressor
+
+    # Y_r by the recursive algorithms with Θ a symbol, against the direct assembly's
+    assert arm.Y_r.n_instructions() < 0.8 * direct_regressor(arm, slotine_li=True).n_instructions()
+    x = 0.1 * np.arange(arm.n)
+    np.testing.assert_allclose(arr(arm.Y_r(x, x, x, x)), arr(arm.Y(x, x, x)), rtol=0, atol=1e-9)

@@ -32,7 +32,7 @@ def cmd_info(args: argparse.Namespace) -> dict[str, Any]:
         ],
         "actuators": [a.kind for a in cfg.actuators],
         "instructions": {
-            name: int(model._functions[name].n_instructions()) for name in ("M", "bias", "fd")
+            name: int(model.function(name).n_instructions()) for name in ("M", "bias", "fd", "Y")
         },
     }
 

@@ -1,37 +1,20 @@
-"""Recursive PCS dynamics: per-section SX kernels and the recursions that chain them.
+"""Per-section SX kernels shared by every recursion (one kernel per basis and quadrature).
 
-The same equations as the direct assembly of :mod:`pcs_sym.dynamics` (which stays the
-reference), organised like rigid-body algorithms (Featherstone 2008, ch. 5–6) so that the
-work per quadrature point is a few 6 × 6 products instead of products of 6 × n
-Jacobians. For a point p of section l at local abscissa s, with P_p = Ad_{h_p⁻¹},
+The recursive algorithms (Featherstone 2008, ch. 5–6, for PCS rods: Renda et al. 2018)
+do, per quadrature point p of section l at local abscissa s, with P_p = Ad_{h_p⁻¹},
 h_p = exp(s ξ̂_l), S_p = s T(s ξ_l) B_l (Renda et al. 2018, eq. 20):
 
     η_p = P_p η_{l−1} + S_p q̇_l,
     η̇_p = P_p η̇_{l−1} − ad_{S_p q̇_l} P_p η_{l−1} + S_p q̈_l + Ṡ_p q̇_l,
 
-η_{l−1} being the twist at the end E_{l−1} of the previous section. A generalized force
-Σ_p J_pᵀ f_p is one backward pass (RNEA):
+and the composite terms of a matrix Σ_p J_pᵀ (X_p J_p + Y_p J̇_p) (see
+:mod:`pcs_sym.algorithms.crba` and :mod:`pcs_sym.algorithms.coriolis`).
 
-    τ_l = Σ_{p∈l} S_pᵀ f_p + S_Eᵀ W_l,    W_{l−1} = Σ_{p∈l} P_pᵀ f_p + P_Eᵀ W_l.
-
-A matrix Σ_p J_pᵀ (X_p J_p + Y_p J̇_p) — M: X = w 𝕄_a, Y = 0 (CRBA); C̄: X = w(ad*_η 𝕄_a
-+ 𝕄_a ad_η), Y = w 𝕄_a; C₁+C₂: X = w ad*_η 𝕄_a, Y = w 𝕄_a; D: X = w 𝒟(η), Y = 0 — is
-assembled from composites carried by the section ends,
-
-    X^c_{l−1} = Σ_b P_bᵀ (X_b − Y_b ad_{Δη_b}) P_b,    Y^c_{l−1} = Σ_b P_bᵀ Y_b P_b,
-
-b running over the points of section l and its end E_l (which carries X^c_l, Y^c_l):
-the diagonal block is Σ_b S_bᵀ (X_b S_b + Y_b Ṡ_b); the blocks above it come from the
-force matrix W_l = Σ_b P_bᵀ (X_b S_b + Y_b Ṡ_b) moved towards the base (W ← P_Eᵀ W, block
-(a, l) = S_{E_a}ᵀ W), those left of it from the row matrices V_l = Σ_b S_bᵀ (X_b − Y_b
-ad_{Δη_b}) P_b, U_l = Σ_b S_bᵀ Y_b P_b moved the same way (V ← (V − U ad_{Δη_E}) P_E,
-U ← U P_E; block (l, a) = V S_{E_a} + U Ṡ_{E_a}).
-
-Everything that happens inside a section is an SX kernel (:class:`SectionKernels`)
-whose inputs include the section's length and parameters, so one kernel serves every
-section; :class:`Recursion` chains the kernels. Called with SX arguments the kernels
-are inlined (the model's flat SX Functions); called with MX arguments they stay calls,
-so generated C code holds each kernel once, whatever the number of sections.
+Point-level kernels are SX Functions; section-level Functions (MX) call them over the
+section's points (``map`` with summed outputs) and take the section's length ``ell`` and
+parameters as inputs, so one set serves every section. Called with SX arguments they are
+inlined (the model's flat SX Functions); called with MX arguments they stay calls, so
+generated C code holds each kernel once, whatever the number of sections.
 """
 
 from __future__ import annotations
@@ -42,31 +25,18 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from . import lie
+from .. import lie
+from ..model import quadrature_rule
+from .drag import drag_diagonal, drag_force, safe_norm
 from .kinematics import (
     LocalPoint,
     SectionPowers,
-    StrainBasis,
     point_from_powers,
-    quadrature_rule,
     section_points,
     section_powers,
 )
 
-__all__ = [
-    "SectionKernels",
-    "Recursion",
-    "section_kernels",
-    "safe_norm",
-    "symmetric_congruence",
-]
-
-
-def safe_norm(v: Any) -> Any:
-    """‖v‖ with derivative 0 (not NaN) at v = 0, as d(‖v‖ v)/dv is there."""
-    t = ca.dot(v, v)
-    positive = t > 0
-    return ca.if_else(positive, ca.sqrt(ca.if_else(positive, t, 1.0)), 0.0)
+__all__ = ["SectionKernels", "section_kernels", "symmetric_congruence", "safe_norm"]
 
 
 def symmetric_congruence(A: Any, X: Any) -> Any:
@@ -105,13 +75,6 @@ def _point_state(lp: LocalPoint, eta0: Any, eta_dot0: Any, ddq_i: Any) -> tuple[
         + ca.mtimes(lp.S, ddq_i)
     )
     return eta, eta_dot
-
-
-def _drag_diagonal(eta: Any, drag: Any) -> Any:
-    """𝒟(η) = (0, 0, 0, c_ax |v_x|, c ‖v⊥‖, c ‖v⊥‖), drag = (c, c_ax) per unit length."""
-    v = eta[3:6]
-    vn = safe_norm(v[1:3])
-    return ca.vertcat(0, 0, 0, drag[1] * safe_norm(v[0]), drag[0] * vn, drag[0] * vn)
 
 
 def _composite_terms(lp: LocalPoint, X: Any, Y: Any) -> tuple[Any, Any, Any, Any, Any, Any]:
@@ -300,7 +263,7 @@ class SectionKernels:
         Meta = ca.mtimes(Mp, eta)
         f = w * (ca.mtimes(Mp, eta_dot) + ca.mtimes(lie.coad(eta), Meta))
         f = f - (w * weight) * ca.vertcat(0, 0, 0, ca.mtimes(lp.R.T, a0))
-        f = f + w * _drag_diagonal(eta, drag) * eta
+        f = f + w * drag_force(eta, drag)
         outs = [ca.mtimes(lp.S.T, f), _adinv_T_wrench(lp.R, lp.t, f)]
         outs += [0.5 * w * ca.dot(eta, Meta), -w * weight * ca.dot(lp.t, a0), w * weight]
         return ca.Function(
@@ -342,7 +305,7 @@ class SectionKernels:
     def point_drag(self) -> ca.Function:
         def X_of(lp: LocalPoint, w: Any, eta0: Any, drag: Any) -> Any:
             eta = _adinv_twist(lp.R, lp.t, eta0) + lp.d_eta
-            return w * ca.diag(_drag_diagonal(eta, drag))
+            return w * ca.diag(drag_diagonal(eta, drag))
 
         return self._symmetric_point(
             "pcs_point_drag",
@@ -546,10 +509,9 @@ class SectionKernels:
             e_c = ca.DM.eye(6)[:, c]
             cols.append(w * (e_c * eta_dot[c] + eta[c] * ca.mtimes(coad, e_c)))
         cols.append(-w * ca.vertcat(0, 0, 0, ca.mtimes(lp.R.T, a0)))  # −G per unit weight
-        v = eta[3:6]
-        vn = safe_norm(v[1:3])
-        cols.append(w * drag_scale[0] * vn * ca.vertcat(0, 0, 0, 0, v[1], v[2]))
-        cols.append(w * drag_scale[1] * ca.vertcat(0, 0, 0, safe_norm(v[0]) * v[0], 0, 0))
+        # 𝒟(η) η is linear in (C_d, C_ax): its columns are the force per unit coefficient
+        cols.append(w * drag_force(eta, ca.vertcat(drag_scale[0], 0)))
+        cols.append(w * drag_force(eta, ca.vertcat(0, drag_scale[1])))
         F = ca.horzcat(*cols)
         moved = ca.horzcat(*[_adinv_T_wrench(lp.R, lp.t, F[:, j]) for j in range(F.shape[1])])
         return ca.Function(
@@ -692,445 +654,3 @@ def section_kernels(
     """The (shared, cached) kernels of a strain basis B (columns of I6) and quadrature."""
     modes = tuple(int(np.flatnonzero(B[:, j])[0]) for j in range(B.shape[1]))
     return _kernels(modes, quadrature, points, granularity)
-
-
-class Recursion:
-    """The recursions over the sections of one model, for SX (inlined) or MX (calls).
-
-    Parameters
-    ----------
-    cfg : RobotConfig
-    basis : StrainBasis
-    theta : array_like
-        The parameter vector Θ (numbers) of :func:`pcs_sym.dynamics.theta_layout`.
-    granularity : str
-        ``"point"``: section Functions are MX calling point kernels (smallest code);
-        ``"section"``: each section Function expanded into one SX kernel (fastest);
-        ``"hybrid"``: expanded on the forward-dynamics path, point-level elsewhere.
-    """
-
-    def __init__(
-        self, cfg: Any, basis: StrainBasis, theta: Any, granularity: str = "point"
-    ) -> None:
-        rod, env = cfg.rod, cfg.environment
-        B0 = basis.B[0]
-        if any(not np.array_equal(B, B0) for B in basis.B):
-            raise ValueError("strain_modes: the recursion needs the same modes in every section")
-        self.cfg, self.basis, self.N, self.n = cfg, basis, rod.sections, basis.n
-        self.kernels = section_kernels(B0, rod.quadrature, rod.quadrature_points, granularity)
-        theta = np.asarray(theta, dtype=float).ravel()
-        per = 19
-        self.inertia = [theta[per * i : per * i + 6] for i in range(self.N)]
-        self.weight = [float(theta[per * i + 18]) for i in range(self.N)]
-        C_d, C_ax = float(theta[per * self.N]), float(theta[per * self.N + 1])
-        rho_f = env.fluid_density
-        self.drag_on = rho_f > 0
-        self.drag = np.array(
-            [0.5 * rho_f * 2 * rod.radius * C_d, 0.5 * rho_f * np.pi * 2 * rod.radius * C_ax]
-        )
-        self.lengths = [float(x) for x in rod.section_lengths]
-        starts = np.cumsum(self.lengths) - np.asarray(self.lengths)
-        R_r = np.asarray(cfg.base.rotation, dtype=float)
-        self.gravity = R_r.T @ np.asarray(env.gravity, dtype=float)
-        self.buoyancy = 1.0 - rho_f / rod.density
-        self.plain_inertia = np.diag(_cross_inertia(cfg))
-        self.added_mass = bool(env.added_mass)
-        # loads: (section, local s, body wrench or None, base-frame moment, base-frame force)
-        self.loads: list[tuple[int, float, Any, Any, Any]] = []
-        ends = np.cumsum(self.lengths)
-        for ld in cfg.loads:
-            i = _section_index(ld.at, ends)
-            m, f = np.asarray(ld.moment, dtype=float), np.asarray(ld.force, dtype=float)
-            s = float(ld.at - starts[i])
-            if ld.frame == "body":
-                self.loads.append((i, s, np.concatenate([m, f]), None, None))
-            else:
-                if ld.frame == "world":
-                    m, f = R_r.T @ m, R_r.T @ f
-                self.loads.append((i, s, None, m, f))
-
-    # ------------------------------------------------------------------ helpers
-
-    @staticmethod
-    def _zeros(like: Any, rows: int, cols: int = 1) -> Any:
-        return (ca.MX if isinstance(like, ca.MX) else ca.SX)(rows, cols)
-
-    def _part(self, v: Any, i: int) -> Any:
-        return v[self.basis.slices[i]]
-
-    def _blocks(self, like: Any, blocks: dict[tuple[int, int], Any]) -> Any:
-        rows = []
-        for a in range(self.N):
-            row = []
-            for b in range(self.N):
-                blk = blocks.get((a, b))
-                if blk is None:
-                    blk = blocks[(b, a)].T
-                row.append(blk)
-            rows.append(ca.horzcat(*row))
-        return ca.vertcat(*rows)
-
-    # ------------------------------------------------------------------ RNEA
-
-    def rnea(
-        self,
-        q: Any,
-        dq: Any = None,
-        ddq: Any = None,
-        *,
-        gravity: bool = True,
-        drag: bool = True,
-        loads: bool = True,
-    ) -> dict[str, Any]:
-        """τ = M q̈ + C q̇ + D q̇ − G − F (the terms switched on), kinetic and potential energy.
-
-        ``dq``/``ddq`` None means zero. Returns ``tau``, ``kinetic``, ``U_gravity``,
-        ``U_load``.
-        """
-        return self._rnea_pass(self.kernels.rnea, q, dq, ddq, gravity, drag, loads)[0]
-
-    def forward_dynamics_terms(self, q: Any, dq: Any) -> tuple[Any, Any]:
-        """(M, C q̇ + D q̇ − G − F) from one kernel per section (shared kinematics)."""
-        out, local = self._rnea_pass(self.kernels.dynamics, q, dq, None, True, True, True)
-        return self._symmetric(q, local, force_key="Wm")[0], out["tau"]
-
-    def _rnea_pass(
-        self,
-        k: ca.Function,
-        q: Any,
-        dq: Any,
-        ddq: Any,
-        gravity: bool,
-        drag: bool,
-        loads: bool,
-    ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-        z = self._zeros(q, self.n)
-        dq = z if dq is None else dq
-        ddq = z if ddq is None else ddq
-        zero6 = self._zeros(q, 6)
-        eta0, eta_dot0 = zero6, zero6
-        a0 = ca.DM(self.gravity) if gravity else ca.DM.zeros(3)
-        drag_c = ca.DM(self.drag) if (drag and self.drag_on) else ca.DM.zeros(2)
-        height: Any = 0.0
-        outs: list[dict[str, Any]] = []
-        kinetic: Any = 0.0
-        U_gravity: Any = 0.0
-        for i in range(self.N):
-            o = k.call(
-                {
-                    "q": self._part(q, i),
-                    "dq": self._part(dq, i),
-                    "ddq": self._part(ddq, i),
-                    "eta0": eta0,
-                    "eta_dot0": eta_dot0,
-                    "a0": a0,
-                    "ell": self.lengths[i],
-                    "inertia": ca.DM(self.inertia[i]),
-                    "weight": self.weight[i],
-                    "drag": drag_c,
-                }
-            )
-            outs.append(o)
-            kinetic = kinetic + o["kinetic"]
-            if gravity:
-                U_gravity = U_gravity + o["U_gravity"] - o["weight_sum"] * height
-                height = height + ca.dot(o["t_E"], a0)
-            eta0, eta_dot0, a0 = o["eta_E"], o["eta_dot_E"], o["a_E"]
-        load_terms, U_load = self._load_terms(q, outs) if loads else ({}, 0.0)
-        result = {
-            "tau": self._backward(outs, "tau", load_terms),
-            "kinetic": kinetic,
-            "U_gravity": U_gravity,
-            "U_load": U_load,
-        }
-        return result, outs
-
-    def gravity_force(self, q: Any) -> Any:
-        """G(q) = Σ w w_g Jᵀ (0, Rᵀ a): one backward pass over the weights (poses only)."""
-        k = self.kernels.gravity
-        a0: Any = ca.DM(self.gravity)
-        outs = []
-        for i in range(self.N):
-            o = k.call(
-                {"q": self._part(q, i), "a0": a0, "ell": self.lengths[i]}
-                | {"weight": self.weight[i]}
-            )
-            outs.append(o)
-            a0 = o["a_E"]
-        return self._backward(outs, "G", {})
-
-    def load_force(self, q: Any) -> tuple[Any, Any]:
-        """F(q) = Σ J(X̄)ᵀ ℱ of the point loads and their potential −Σ f · p (end poses only)."""
-        if not self.loads:
-            return self._zeros(q, self.n), 0.0
-        point = self.kernels.point
-        outs = []
-        for i in range(self.N):
-            R, t, S = point(self._part(q, i), self.lengths[i])
-            outs.append({"R_E": R, "t_E": t, "S_E": S})
-        terms, U_load = self._load_terms(q, outs)
-        return -self._backward(outs, None, terms), U_load
-
-    def _backward(
-        self,
-        outs: list[dict[str, Any]],
-        tau_key: str | None,
-        terms: dict[int, Any],
-        cols: int = 1,
-    ) -> Any:
-        """The backward pass: τ_l = τ_l^loc + S_Eᵀ W_l, W_{l−1} = W_l^loc + P_Eᵀ W_l."""
-        back = self.kernels.force_back(cols)
-        parts: list[Any] = [None] * self.N
-        W: Any = None
-        for i in range(self.N - 1, -1, -1):
-            o = outs[i]
-            tau_i = o[tau_key] if tau_key else self._zeros(o["S_E"], self.kernels.m, cols)
-            W_i = o["W"] if tau_key else self._zeros(o["S_E"], 6, cols)
-            if W is not None:
-                SW, PW = back(o["R_E"], o["t_E"], o["S_E"], W)
-                tau_i, W_i = tau_i + SW, W_i + PW
-            for SW, PW in terms.get(i, []):
-                tau_i, W_i = tau_i - SW, W_i - PW
-            parts[i] = tau_i
-            W = W_i
-        return ca.vertcat(*parts)
-
-    def _load_terms(self, q: Any, outs: list[dict[str, Any]]) -> tuple[dict[int, Any], Any]:
-        """Per section, (Sᵀ f, Pᵀ f) of its point loads (body wrenches), and −Σ f · p."""
-        terms: dict[int, list[Any]] = {}
-        U_load: Any = 0.0
-        if not self.loads:
-            return terms, U_load
-        back = self.kernels.force_back(1)
-        # base-frame vectors and their heights, carried from section start to section start
-        for i_load, s, body, m_b, f_b in self.loads:
-            R, t, S = self.kernels.point(self._part(q, i_load), s)
-            if body is not None:
-                f = ca.DM(body)
-            else:
-                m_i, f_i = ca.DM(m_b), ca.DM(f_b)
-                height: Any = 0.0
-                for i in range(i_load):
-                    height = height + ca.dot(outs[i]["t_E"], f_i)
-                    m_i = ca.mtimes(outs[i]["R_E"].T, m_i)
-                    f_i = ca.mtimes(outs[i]["R_E"].T, f_i)
-                U_load = U_load - (height + ca.dot(t, f_i))
-                f = ca.vertcat(ca.mtimes(R.T, m_i), ca.mtimes(R.T, f_i))
-            terms.setdefault(i_load, []).append(back(R, t, S, f))
-        return terms, U_load
-
-    # ------------------------------------------------------------------ matrices
-
-    def _symmetric(
-        self, q: Any, local: list[dict[str, Any]], force_key: str = "W"
-    ) -> tuple[Any, list[Any]]:
-        """M-like symmetric assembly from per-section (diag, W, Xc, R_E, t_E, S_E)."""
-        end = self.kernels.mass_end
-        back = self.kernels.force_back(self.kernels.m)
-        blocks: dict[tuple[int, int], Any] = {}
-        forces: list[Any] = [None] * self.N
-        Xc: Any = None
-        for i in range(self.N - 1, -1, -1):
-            o = local[i]
-            diag, W, Xc_i = o["diag"], o[force_key], o["Xc"]
-            if Xc is not None:
-                d2, W2, X2 = end(o["R_E"], o["t_E"], o["S_E"], Xc)
-                diag, W, Xc_i = diag + d2, W + W2, Xc_i + X2
-            blocks[(i, i)] = diag
-            forces[i] = W
-            Xc = Xc_i
-            for a in range(i - 1, -1, -1):
-                e = local[a]
-                SW, PW = back(e["R_E"], e["t_E"], e["S_E"], W)
-                blocks[(a, i)] = SW
-                W = PW
-        return self._blocks(q, blocks), forces
-
-    def mass(self, q: Any, inertia: list[Any] | None = None) -> tuple[Any, list[Any]]:
-        """M (CRBA) and the force matrices W_l at the section starts (for N)."""
-        inertia = self.inertia if inertia is None else inertia
-        k = self.kernels.mass
-        local = [
-            k.call({"q": self._part(q, i), "ell": self.lengths[i], "inertia": ca.DM(inertia[i])})
-            for i in range(self.N)
-        ]
-        return self._symmetric(q, local)
-
-    def drag_matrix(self, q: Any, dq: Any) -> Any:
-        """D(q, q̇) = Σ w Jᵀ 𝒟(η) J."""
-        if not self.drag_on:
-            return self._zeros(q, self.n, self.n)
-        k = self.kernels.drag
-        eta0 = self._zeros(q, 6)
-        local = []
-        for i in range(self.N):
-            o = k.call(
-                {
-                    "q": self._part(q, i),
-                    "dq": self._part(dq, i),
-                    "eta0": eta0,
-                    "ell": self.lengths[i],
-                    "drag": ca.DM(self.drag),
-                }
-            )
-            local.append(o)
-            eta0 = o["eta_E"]
-        return self._symmetric(q, local)[0]
-
-    def gravity_matrix(self, q: Any) -> Any:
-        """N(q) = (1 − ρ_f/ρ) Σ w Jᵀ 𝕄 Ad⁻¹_g: rows of section l are W_lᵀ Ad⁻¹_{g(L_{l−1})}."""
-        inertia = [self.plain_inertia] * self.N if self.added_mass else None
-        k = self.kernels.mass
-        local = [
-            k.call(
-                {
-                    "q": self._part(q, i),
-                    "ell": self.lengths[i],
-                    "inertia": ca.DM((inertia or self.inertia)[i]),
-                }
-            )
-            for i in range(self.N)
-        ]
-        _, forces = self._symmetric(q, local)
-        R: Any = ca.DM.eye(3)
-        p: Any = ca.DM.zeros(3)
-        rows = []
-        for i in range(self.N):
-            Rt = R.T
-            Ad_inv = ca.vertcat(
-                ca.horzcat(Rt, ca.DM.zeros(3, 3)), ca.horzcat(-ca.mtimes(Rt, lie.hat3(p)), Rt)
-            )
-            rows.append(self.buoyancy * ca.mtimes(forces[i].T, Ad_inv))
-            p = p + ca.mtimes(R, local[i]["t_E"])
-            R = ca.mtimes(R, local[i]["R_E"])
-        return ca.vertcat(*rows)
-
-    def regressor(self, q: Any, dq: Any, ddq: Any) -> Any:
-        """Y(q, q̇, q̈) = ∂τ/∂Θ (n × (19 N + 2)) in the layout of ``theta_layout``.
-
-        Inertia and weight columns of section l: the section's wrench columns moved towards
-        the base; stiffness and viscosity: ℓ_l B_lᵀ diag(B_l q_l) and diag(B_l q̇_l);
-        drag: one backward pass over all sections. With Gauss quadrature this is the
-        direct assembly's regressor; endpoint rules (``uniform``) attribute a boundary
-        node to the section it starts rather than the one it ends (equal Y Θ).
-        """
-        k = self.kernels.regressor
-        m, N = self.kernels.m, self.N
-        rod = self.cfg.rod
-        rho_f = self.cfg.environment.fluid_density
-        scale = ca.DM([rho_f * rod.radius, rho_f * np.pi * rod.radius])
-        zero6 = self._zeros(q, 6)
-        eta0, eta_dot0, a0 = zero6, zero6, ca.DM(self.gravity)
-        outs = []
-        for i in range(N):
-            o = k.call(
-                {
-                    "q": self._part(q, i),
-                    "dq": self._part(dq, i),
-                    "ddq": self._part(ddq, i),
-                    "eta0": eta0,
-                    "eta_dot0": eta_dot0,
-                    "a0": a0,
-                    "ell": self.lengths[i],
-                    "drag_scale": scale,
-                }
-            )
-            outs.append(o)
-            eta0, eta_dot0, a0 = o["eta_E"], o["eta_dot_E"], o["a_E"]
-        back = self.kernels.force_back(7)
-        rows: list[list[Any]] = [[self._zeros(q, m, 19) for _ in range(N)] for _ in range(N)]
-        for i in range(N):
-            SF, PF = outs[i]["SF"], outs[i]["PF"]
-            inertia_cols = [*range(6), 18]
-            blk = SF[:, :7]
-            W = PF[:, :7]
-            rows[i][i] = self._place(q, blk, inertia_cols, 19)
-            for a in range(i - 1, -1, -1):
-                e = outs[a]
-                SW, W = back(e["R_E"], e["t_E"], e["S_E"], W)
-                rows[a][i] = self._place(q, SW, inertia_cols, 19)
-            B = ca.DM(self.basis.B[i])
-            ell = self.lengths[i]
-            stiff = ell * ca.mtimes(B.T, ca.diag(ca.mtimes(B, self._part(q, i))))
-            visc = ell * ca.mtimes(B.T, ca.diag(ca.mtimes(B, self._part(dq, i))))
-            rows[i][i] = rows[i][i] + self._place(q, ca.horzcat(stiff, visc), range(6, 18), 19)
-        drag = self._backward(
-            [
-                {"tau": o["SF"][:, 7:9], "W": o["PF"][:, 7:9]}
-                | {"R_E": o["R_E"], "t_E": o["t_E"], "S_E": o["S_E"]}
-                for o in outs
-            ],
-            "tau",
-            {},
-            cols=2,
-        )
-        Y = ca.vertcat(*[ca.horzcat(*row) for row in rows])
-        return ca.horzcat(Y, drag)
-
-    @staticmethod
-    def _place(like: Any, block: Any, cols: Any, width: int) -> Any:
-        """``block`` in the columns ``cols`` of a zero matrix with ``width`` columns."""
-        cols = list(cols)
-        pieces = []
-        j = 0
-        for c in range(width):
-            if j < len(cols) and cols[j] == c:
-                pieces.append(block[:, j])
-                j += 1
-            else:
-                pieces.append((ca.MX if isinstance(like, ca.MX) else ca.SX)(block.shape[0], 1))
-        return ca.horzcat(*pieces)
-
-    def coriolis(self, q: Any, dq: Any, *, skew: bool = True) -> Any:
-        """C̄ (``skew``) or the paper's C₁+C₂ by the composite assembly."""
-        k = self.kernels.coriolis
-        eta0 = self._zeros(q, 6)
-        local = []
-        for i in range(self.N):
-            o = k.call(
-                {
-                    "q": self._part(q, i),
-                    "dq": self._part(dq, i),
-                    "eta0": eta0,
-                    "ell": self.lengths[i],
-                    "inertia": ca.DM(self.inertia[i]),
-                    "skew": 1.0 if skew else 0.0,
-                }
-            )
-            local.append(o)
-            eta0 = o["eta_E"]
-        end, rows_back = self.kernels.coriolis_end, self.kernels.rows_back
-        back = self.kernels.force_back(self.kernels.m)
-        names = ("diag", "W", "V", "U", "Xc", "Yc")
-        blocks: dict[tuple[int, int], Any] = {}
-        comp: Any = None
-        for i in range(self.N - 1, -1, -1):
-            o = local[i]
-            acc = [o[k2] for k2 in names]
-            edata = [o["R_E"], o["t_E"], o["S_E"], o["Sdot_E"], o["deta_E"]]
-            if comp is not None:
-                extra = end(*edata, *comp)
-                acc = [a + b for a, b in zip(acc, extra, strict=True)]
-            diag, W, V, U, Xc, Yc = acc
-            blocks[(i, i)] = diag
-            comp = (Xc, Yc)
-            for a in range(i - 1, -1, -1):
-                e = local[a]
-                ed = [e["R_E"], e["t_E"], e["S_E"], e["Sdot_E"], e["deta_E"]]
-                SW, W = back(e["R_E"], e["t_E"], e["S_E"], W)
-                blocks[(a, i)] = SW
-                low, V, U = rows_back(*ed, V, U)
-                blocks[(i, a)] = low
-        return self._blocks(q, blocks)
-
-
-def _section_index(X: float, ends: np.ndarray) -> int:
-    """The section holding X (a boundary belongs to the section it ends)."""
-    i = int(np.searchsorted(ends, X - 1e-12 * ends[-1], side="left"))
-    return min(i, len(ends) - 1)
-
-
-def _cross_inertia(cfg: Any) -> np.ndarray:
-    """𝕄 = ρ diag(Ix, Iy, Iz, A, A, A) (without added mass)."""
-    rod = cfg.rod
-    return rod.density * np.diag([rod.Ix, rod.Iy, rod.Iz, rod.area, rod.area, rod.area])

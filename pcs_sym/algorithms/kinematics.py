@@ -1,4 +1,4 @@
-"""PCS kinematics along the rod: strain basis, g(X), J(X), J̇(X), quadrature.
+"""Kinematics along the rod: g(X), J(X), J̇(X) (PCS), and the section-local kinematics.
 
 Generalized coordinates are strain deviations, ξ_i = ξ0 + B_i q_i (DESIGN.md).
 For X in section i with local abscissa s = X − L_{i−1},
@@ -14,28 +14,31 @@ using d/dt Ad_{h⁻¹} = −ad_{Δη} Ad_{h⁻¹} with Δη = s T B_i q̇_i, is
 
 where Ṡ_i = d/dt (s T(s ξ_i) B_i) is the directional derivative along q̇_i
 (CasADi ``jtimes`` on a 6×m_i block; exact, not finite differences).
+
+Points are given as (section, local abscissa) pairs, so a node shared by two sections
+is the end of one and the start of the other, each with its own section's data.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
 
-from . import lie
-from .config import STRAIN_NAMES, RodConfig
+from .. import lie
+from ..model import XI0
+
+if TYPE_CHECKING:
+    from ..model import Model
 
 __all__ = [
-    "XI0",
-    "StrainBasis",
-    "strain_basis",
-    "quadrature_rule",
     "PointKinematics",
     "rod_kinematics",
     "rod_poses",
+    "locations",
     "LocalPoint",
     "SectionPowers",
     "section_powers",
@@ -43,65 +46,13 @@ __all__ = [
     "section_points",
 ]
 
-#: Reference strain: straight, unstretched, along local x.
-XI0 = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
-
-
-@dataclass(frozen=True)
-class StrainBasis:
-    """Which strain components each section keeps, and where they sit in q.
-
-    ``B[i]`` is the 6×m_i selection of columns of I6, ``slices[i]`` the slice
-    of q holding q_i, ``names`` the coordinate names ("s1.kz", ...).
-    """
-
-    B: tuple[np.ndarray, ...]
-    slices: tuple[slice, ...]
-    names: tuple[str, ...]
-
-    @property
-    def n(self) -> int:
-        return self.slices[-1].stop if self.slices else 0
-
-
-def strain_basis(rod: RodConfig) -> StrainBasis:
-    """Strain basis of a rod: the same modes in every section, in canonical order."""
-    idx = list(rod.mode_indices)
-    m = len(idx)
-    B_i = np.eye(6)[:, idx]
-    Bs: list[np.ndarray] = []
-    slices: list[slice] = []
-    names: list[str] = []
-    for i in range(rod.sections):
-        Bs.append(B_i.copy())
-        slices.append(slice(i * m, (i + 1) * m))
-        names.extend(f"s{i + 1}.{STRAIN_NAMES[j]}" for j in idx)
-    return StrainBasis(tuple(Bs), tuple(slices), tuple(names))
-
-
-def quadrature_rule(kind: str, points: int) -> tuple[np.ndarray, np.ndarray]:
-    """Nodes in [0, 1] and weights summing to 1 for one section.
-
-    ``gauss``: Gauss–Legendre; ``uniform``: the trapezoid rule on ``points``
-    equally spaced nodes including both ends (the paper's microsolids).
-    """
-    if kind == "gauss":
-        x, w = np.polynomial.legendre.leggauss(points)
-        return 0.5 * (x + 1.0), 0.5 * w
-    if kind == "uniform":
-        x = np.linspace(0.0, 1.0, points)
-        w = np.full(points, 1.0 / (points - 1))
-        w[[0, -1]] *= 0.5
-        return x, w
-    raise ValueError(f"quadrature: expected 'gauss' or 'uniform', got {kind!r}")
-
 
 @dataclass
 class PointKinematics:
-    """Kinematics at one abscissa X: pose g (base frame), J, J̇, η = J q̇, J̇ q̇."""
+    """Kinematics at one point: section, local s, pose g (base frame), J, J̇, η = J q̇, J̇ q̇."""
 
-    X: float
     section: int
+    s: float
     g: Any
     J: Any
     Jdot: Any
@@ -109,37 +60,34 @@ class PointKinematics:
     Jdot_dq: Any
 
 
-def _section_of(X: float, section_ends: np.ndarray) -> int:
-    """Index of the section holding X (a boundary belongs to the section it ends)."""
-    i = int(np.searchsorted(section_ends, X - 1e-12 * section_ends[-1], side="left"))
-    return min(i, len(section_ends) - 1)
+def locations(model: Model, X: Sequence[float] | np.ndarray) -> list[tuple[int, float]]:
+    """(section, local s) of ascending abscissae X (a boundary belongs to the section it ends)."""
+    X = [float(x) for x in X]
+    if any(b < a for a, b in zip(X, X[1:], strict=False)):
+        raise ValueError("X: expected ascending abscissae")
+    return [model.locate(x) for x in X]
 
 
 def rod_kinematics(
-    rod: RodConfig,
-    basis: StrainBasis,
+    model: Model,
     q: Any,
     dq: Any,
-    X: Sequence[float] | np.ndarray,
+    where: Sequence[tuple[int, float]],
     *,
     with_rates: bool = True,
 ) -> list[PointKinematics]:
-    """g(X), J(X), J̇(X) at the abscissae X (ascending, in [0, L]) for symbolic q, q̇.
+    """g, J, J̇ at the points ``where`` = [(section, s), …] (sections ascending).
 
     ``q`` and ``dq`` must be SX symbols (``jtimes`` differentiates with respect
     to their entries). With ``with_rates=False`` J̇ is skipped (None).
     """
-    lengths = np.asarray(rod.section_lengths, dtype=float)
-    ends = np.cumsum(lengths)
-    starts = ends - lengths
+    basis, lengths = model.basis, model.lengths
     n = basis.n
-    X = [float(x) for x in X]
-    if any(b < a for a, b in zip(X, X[1:], strict=False)):
-        raise ValueError("X: expected ascending abscissae")
     by_section: dict[int, list[float]] = {}
-    for x in X:
-        by_section.setdefault(_section_of(x, ends), []).append(x)
-
+    for i, s in where:
+        by_section.setdefault(int(i), []).append(float(s))
+    if any(b < a for a, b in zip(list(by_section), list(by_section)[1:], strict=False)):
+        raise ValueError("where: expected ascending sections")
     out: list[PointKinematics] = []
     g0 = ca.SX.eye(4)
     J0 = ca.SX(6, n)
@@ -150,9 +98,9 @@ def rod_kinematics(
         B_i = ca.DM(basis.B[i])
         q_i, dq_i = q[sl], dq[sl]
         xi_i = ca.DM(XI0) + ca.mtimes(B_i, q_i)
-        local = [x - starts[i] for x in by_section.get(i, [])]
+        local = list(by_section.get(i, []))
         if i < last:
-            local.append(lengths[i])  # section end: start of the next section
+            local.append(float(lengths[i]))  # section end: start of the next section
         for k, s in enumerate(local):
             h = lie.exp(s * xi_i)
             Ad_h_inv = lie.Ad_inv(h)
@@ -179,8 +127,8 @@ def rod_kinematics(
                 eta = ca.mtimes(J, dq)
                 out.append(
                     PointKinematics(
-                        X=float(starts[i] + s),
                         section=i,
+                        s=s,
                         g=g,
                         J=J,
                         Jdot=Jdot,
@@ -191,28 +139,24 @@ def rod_kinematics(
     return out
 
 
-def rod_poses(
-    rod: RodConfig, basis: StrainBasis, q: Any, X: Sequence[float] | np.ndarray
-) -> list[Any]:
-    """Poses g(X) (base frame, 4×4) at ascending abscissae X, without Jacobians.
+def rod_poses(model: Model, q: Any, where: Sequence[tuple[int, float]]) -> list[Any]:
+    """Poses g (base frame, 4×4) at the points ``where``, without Jacobians.
 
     The same products g(L_{i−1}) exp(s ξ̂_i) as :func:`rod_kinematics`, for plotting and
     tip positions where J is not needed.
     """
-    lengths = np.asarray(rod.section_lengths, dtype=float)
-    ends = np.cumsum(lengths)
-    starts = ends - lengths
+    basis, lengths = model.basis, model.lengths
     by_section: dict[int, list[float]] = {}
-    for x in X:
-        by_section.setdefault(_section_of(float(x), ends), []).append(float(x))
+    for i, s in where:
+        by_section.setdefault(int(i), []).append(float(s))
     out: list[Any] = []
     g0: Any = ca.SX.eye(4)
     last = max(by_section) if by_section else -1
     for i in range(last + 1):
         xi_i = ca.DM(XI0) + ca.mtimes(ca.DM(basis.B[i]), q[basis.slices[i]])
-        out.extend(ca.mtimes(g0, lie.exp((x - starts[i]) * xi_i)) for x in by_section.get(i, []))
+        out.extend(ca.mtimes(g0, lie.exp(s * xi_i)) for s in by_section.get(i, []))
         if i < last:
-            g0 = ca.mtimes(g0, lie.exp(lengths[i] * xi_i))
+            g0 = ca.mtimes(g0, lie.exp(float(lengths[i]) * xi_i))
     return out
 
 

@@ -1,0 +1,47 @@
+"""Actuation B(q): the generalized force of each input is a column (paper eq. 8–9).
+
+Cable with body offset d, routed parallel to the backbone up to X̄: its length is
+ℓ_c = Σ x_i ‖e_i + k_i × d‖ (x_i = length of section i it spans), and a tension T ≥ 0
+does virtual work −T δℓ_c, so its column is −∂ℓ_c/∂q = −Σ x_i B_iᵀ [d̂ t; t], t the
+unit cable tangent (body frame). A chamber of area A_c at offset d does work p A_c δℓ_c:
+column +A_c ∂ℓ_c/∂q. Generalized forces add the n columns of I.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+
+from .. import lie
+from ..model import XI0
+
+if TYPE_CHECKING:
+    from ..model import Model
+
+__all__ = ["actuation_matrix"]
+
+
+def actuation_matrix(model: Model, q: Any) -> Any:
+    """B(q) (n × n_u), SX or MX like ``q``."""
+    basis = model.basis
+    n = basis.n
+    zeros = ca.MX if isinstance(q, ca.MX) else ca.SX
+    cols: list[Any] = []
+    for act in model.actuators:
+        if act.kind == "generalized":
+            cols.extend(zeros(ca.DM.eye(n)[:, j]) for j in range(n))
+            continue
+        d = ca.DM(act.offset)
+        d_hat = lie.hat3(d)
+        grad = zeros(n, 1)
+        for B_i, sl, x_i in zip(basis.B, basis.slices, act.spans, strict=True):
+            if x_i <= 0.0:
+                continue
+            xi = ca.DM(XI0) + ca.mtimes(ca.DM(B_i), q[sl])
+            w = xi[3:6] + ca.cross(xi[0:3], d)
+            t = w / ca.norm_2(w)
+            block = x_i * ca.mtimes(ca.DM(B_i).T, ca.vertcat(ca.mtimes(d_hat, t), t))
+            grad[sl] = grad[sl] + block
+        cols.append(-grad if act.kind == "cable" else act.area * grad)
+    return ca.horzcat(*cols) if cols else zeros(n, 0)

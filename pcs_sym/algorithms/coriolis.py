@@ -1,0 +1,89 @@
+"""The three factorizations of the Coriolis/centrifugal forces C(q, q̇) q̇.
+
+- C̄ (skew form, Ṁ − 2C̄ skew-symmetric) and the paper's C₁ + C₂ (paper eq. 11–12) by the
+  composite assembly of Σ_p J_pᵀ (X_p J_p + Y_p J̇_p), with
+  C̄: X = w (ad*_η 𝕄_a + 𝕄_a ad_η), Y = w 𝕄_a;  C₁+C₂: X = w ad*_η 𝕄_a, Y = w 𝕄_a;
+  composites X^c_{l−1} = Σ_b P_bᵀ (X_b − Y_b ad_{Δη_b}) P_b, Y^c_{l−1} = Σ_b P_bᵀ Y_b P_b;
+  the blocks left of the diagonal from the row matrices V_l = Σ_b S_bᵀ (X_b − Y_b
+  ad_{Δη_b}) P_b, U_l = Σ_b S_bᵀ Y_b P_b moved towards the base (V ← (V − U ad_{Δη_E}) P_E,
+  U ← U P_E; block (l, a) = V S_{E_a} + U Ṡ_{E_a}).
+- Christoffel: C_Γ = ½ (Ṁ + Z − Zᵀ), Z = ∂(M q̇)/∂q (Spong et al., eq. 7.48), by AD of M.
+
+All give the same C q̇ = Σ w Jᵀ (𝕄_a J̇ q̇ + ad*_η 𝕄_a η).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+
+from .sweeps import Sweep
+
+if TYPE_CHECKING:
+    from ..model import Model, Parameters
+
+__all__ = ["coriolis_matrix", "christoffel", "mass_matrix_rate"]
+
+
+def coriolis_matrix(
+    model: Model,
+    q: Any,
+    dq: Any,
+    *,
+    skew: bool = True,
+    params: Parameters | None = None,
+    granularity: str = "point",
+) -> Any:
+    """C̄ (``skew``) or the paper's C₁+C₂ by the composite assembly."""
+    sw = Sweep(model, params, granularity)
+    k = sw.kernels.coriolis
+    eta0 = sw.zeros(q, 6)
+    local = []
+    for i in range(sw.N):
+        o = k.call(
+            {
+                "q": sw.part(q, i),
+                "dq": sw.part(dq, i),
+                "eta0": eta0,
+                "ell": sw.lengths[i],
+                "inertia": sw.inertia(i),
+                "skew": 1.0 if skew else 0.0,
+            }
+        )
+        local.append(o)
+        eta0 = o["eta_E"]
+    end, rows_back = sw.kernels.coriolis_end, sw.kernels.rows_back
+    back = sw.kernels.force_back(sw.kernels.m)
+    names = ("diag", "W", "V", "U", "Xc", "Yc")
+    blocks: dict[tuple[int, int], Any] = {}
+    comp: Any = None
+    for i in range(sw.N - 1, -1, -1):
+        o = local[i]
+        acc = [o[k2] for k2 in names]
+        edata = [o["R_E"], o["t_E"], o["S_E"], o["Sdot_E"], o["deta_E"]]
+        if comp is not None:
+            extra = end(*edata, *comp)
+            acc = [a + b for a, b in zip(acc, extra, strict=True)]
+        diag, W, V, U, Xc, Yc = acc
+        blocks[(i, i)] = diag
+        comp = (Xc, Yc)
+        for a in range(i - 1, -1, -1):
+            e = local[a]
+            ed = [e["R_E"], e["t_E"], e["S_E"], e["Sdot_E"], e["deta_E"]]
+            SW, W = back(e["R_E"], e["t_E"], e["S_E"], W)
+            blocks[(a, i)] = SW
+            low, V, U = rows_back(*ed, V, U)
+            blocks[(i, a)] = low
+    return sw.blocks(q, blocks)
+
+
+def mass_matrix_rate(M: Any, q: Any, dq: Any) -> Any:
+    """Ṁ(q, q̇) = d/dt M along q̇ (``jtimes`` of the expression M of the symbol q; exact)."""
+    return ca.reshape(ca.jtimes(ca.vec(M), q, dq), M.shape)
+
+
+def christoffel(M: Any, q: Any, dq: Any) -> Any:
+    """C_Γ = ½(Ṁ + Z − Zᵀ), Z = ∂(M q̇)/∂q (AD of the expression M of the symbol q)."""
+    Z = ca.jacobian(ca.mtimes(M, dq), q)
+    return 0.5 * (mass_matrix_rate(M, q, dq) + Z - Z.T)

@@ -1,0 +1,78 @@
+"""CRBA: M(q) = Σ w Jᵀ 𝕄_a J by composite inertias, and N(q) from the same forces.
+
+Featherstone 2008, eq. 6.4 (composite-rigid-body algorithm) on the quadrature points
+(:mod:`pcs_sym.algorithms.sweeps`, X_p = w 𝕄_a). The paper's gravity matrix
+
+    N(q) = (1 − ρ_f/ρ) Σ w Jᵀ 𝕄 Ad⁻¹_g     (n × 6, paper eq. loads_full_form)
+
+has for the rows of section l the force matrix W_l of the CRBA with the plain 𝕄 (no
+added mass), W_lᵀ Ad⁻¹_{g(L_{l−1})}.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+import numpy as np
+
+from .. import lie
+from .sweeps import Sweep
+
+if TYPE_CHECKING:
+    from ..model import Model, Parameters
+
+__all__ = ["mass_matrix", "gravity_matrix"]
+
+
+def mass_matrix(
+    model: Model,
+    q: Any,
+    *,
+    params: Parameters | None = None,
+    granularity: str = "point",
+    inertia: list[Any] | None = None,
+) -> tuple[Any, list[Any]]:
+    """M (CRBA) and the force matrices W_l at the section starts (for N).
+
+    ``inertia``: per-section diagonals replacing those of ``params`` (N uses the plain 𝕄).
+    """
+    sw = Sweep(model, params, granularity)
+    k = sw.kernels.mass
+    local = [
+        k.call(
+            {
+                "q": sw.part(q, i),
+                "ell": sw.lengths[i],
+                "inertia": sw.inertia(i) if inertia is None else ca.DM(inertia[i]),
+            }
+        )
+        for i in range(sw.N)
+    ]
+    return sw.symmetric(q, local)
+
+
+def gravity_matrix(
+    model: Model, q: Any, *, params: Parameters | None = None, granularity: str = "point"
+) -> Any:
+    """N(q) = (1 − ρ_f/ρ) Σ w Jᵀ 𝕄 Ad⁻¹_g: rows of section l are W_lᵀ Ad⁻¹_{g(L_{l−1})}."""
+    sw = Sweep(model, params, granularity)
+    plain = [np.diag(model.section_value(model.inertia, i)) for i in range(sw.N)]
+    k = sw.kernels.mass
+    local = [
+        k.call({"q": sw.part(q, i), "ell": sw.lengths[i], "inertia": ca.DM(plain[i])})
+        for i in range(sw.N)
+    ]
+    _, forces = sw.symmetric(q, local)
+    R: Any = ca.DM.eye(3)
+    p: Any = ca.DM.zeros(3)
+    rows = []
+    for i in range(sw.N):
+        Rt = R.T
+        Ad_inv = ca.vertcat(
+            ca.horzcat(Rt, ca.DM.zeros(3, 3)), ca.horzcat(-ca.mtimes(Rt, lie.hat3(p)), Rt)
+        )
+        rows.append(model.buoyancy * ca.mtimes(forces[i].T, Ad_inv))
+        p = p + ca.mtimes(R, local[i]["t_E"])
+        R = ca.mtimes(R, local[i]["R_E"])
+    return ca.vertcat(*rows)

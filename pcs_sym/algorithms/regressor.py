@@ -1,0 +1,128 @@
+"""Regressors: Y(q, q̇, q̈) with Y Θ = τ, and the Slotine–Li Y_r (paper, Property 4).
+
+    Y Θ   = M q̈ + C q̇ + D q̇ + K q + V q̇ − G            (Θ of :class:`~pcs_sym.model.ThetaLayout`)
+    Y_r Θ = M q̈_r + C̄(q, q̇) q̇_r + D(q, q̇) q̇_r + K q + V q̇_r − G   (Slotine & Li 1987)
+
+Y by the recursion: the RNEA's wrench f_p is linear in Θ, so its columns ∂f_p/∂Θ (inertia:
+w (e_c η̇_c + η_c ad*_η e_c); weight: −w (0, Rᵀ a); drag: w 𝒟(η) η per unit coefficient)
+go through the same backward pass as f_p (the inertia and weight columns of section l:
+the section's wrench columns moved towards the base; stiffness and viscosity:
+ℓ_l B_lᵀ diag(B_l q_l) and diag(B_l q̇_l); drag: one backward pass over all sections).
+Y_r is ∂τ_r/∂Θ of τ_r formed by the same recursive algorithms (CRBA, composite C̄, D, G,
+K, V) with Θ a symbol.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+
+from .coriolis import coriolis_matrix
+from .crba import mass_matrix
+from .dissipation import drag_matrix
+from .elastic import elastic_matrices
+from .rnea import gravity_force
+from .sweeps import Sweep
+
+if TYPE_CHECKING:
+    from ..model import Model
+
+__all__ = ["regressor", "slotine_li_regressor", "jacobian_in_theta"]
+
+
+def jacobian_in_theta(tau: Any, theta: Any, what: str) -> Any:
+    """∂τ/∂Θ, refusing a result that still depends on Θ (the dynamics would not be linear)."""
+    Y = ca.jacobian(tau, theta)
+    if ca.depends_on(Y, theta):
+        raise RuntimeError(f"{what}: the dynamics are not linear in Θ (Y depends on Θ)")
+    return Y
+
+
+def _place(like: Any, block: Any, cols: Any, width: int) -> Any:
+    """``block`` in the columns ``cols`` of a zero matrix with ``width`` columns."""
+    cols = list(cols)
+    pieces = []
+    j = 0
+    for c in range(width):
+        if j < len(cols) and cols[j] == c:
+            pieces.append(block[:, j])
+            j += 1
+        else:
+            pieces.append((ca.MX if isinstance(like, ca.MX) else ca.SX)(block.shape[0], 1))
+    return ca.horzcat(*pieces)
+
+
+def regressor(model: Model, q: Any, dq: Any, ddq: Any, *, granularity: str = "point") -> Any:
+    """Y(q, q̇, q̈) = ∂τ/∂Θ (n × len Θ) by the recursion, in the layout of ``model.theta``."""
+    sw = Sweep(model, None, granularity)
+    k = sw.kernels.regressor
+    m, N = sw.kernels.m, sw.N
+    layout = model.theta
+    per = layout.per_section
+    zero6 = sw.zeros(q, 6)
+    eta0, eta_dot0, a0 = zero6, zero6, ca.DM(sw.gravity)
+    outs = []
+    for i in range(N):
+        o = k.call(
+            {
+                "q": sw.part(q, i),
+                "dq": sw.part(dq, i),
+                "ddq": sw.part(ddq, i),
+                "eta0": eta0,
+                "eta_dot0": eta_dot0,
+                "a0": a0,
+                "ell": sw.lengths[i],
+                "drag_scale": ca.DM(model.section_value(model.drag_scale, i)),
+            }
+        )
+        outs.append(o)
+        eta0, eta_dot0, a0 = o["eta_E"], o["eta_dot_E"], o["a_E"]
+
+    def local(kind: str) -> list[int]:
+        sl = layout.block(kind, 0)
+        return list(range(sl.start, sl.stop))
+
+    inertia_cols = local("inertia") + local("weight")
+    elastic_cols = local("stiffness") + local("viscosity")
+    n_inertia = len(inertia_cols)
+    back = sw.kernels.force_back(n_inertia)
+    rows: list[list[Any]] = [[sw.zeros(q, m, per) for _ in range(N)] for _ in range(N)]
+    for i in range(N):
+        SF, PF = outs[i]["SF"], outs[i]["PF"]
+        W = PF[:, :n_inertia]
+        rows[i][i] = _place(q, SF[:, :n_inertia], inertia_cols, per)
+        for a in range(i - 1, -1, -1):
+            e = outs[a]
+            SW, W = back(e["R_E"], e["t_E"], e["S_E"], W)
+            rows[a][i] = _place(q, SW, inertia_cols, per)
+        B = ca.DM(model.basis.B[i])
+        ell = sw.lengths[i]
+        stiff = ell * ca.mtimes(B.T, ca.diag(ca.mtimes(B, sw.part(q, i))))
+        visc = ell * ca.mtimes(B.T, ca.diag(ca.mtimes(B, sw.part(dq, i))))
+        rows[i][i] = rows[i][i] + _place(q, ca.horzcat(stiff, visc), elastic_cols, per)
+    drag = sw.backward(
+        [
+            {"tau": o["SF"][:, n_inertia:], "W": o["PF"][:, n_inertia:]}
+            | {"R_E": o["R_E"], "t_E": o["t_E"], "S_E": o["S_E"]}
+            for o in outs
+        ],
+        "tau",
+        {},
+        cols=2,
+    )
+    Y = ca.vertcat(*[ca.horzcat(*row) for row in rows])
+    return ca.horzcat(Y, drag)
+
+
+def slotine_li_regressor(model: Model, q: Any, dq: Any, dq_r: Any, ddq_r: Any) -> Any:
+    """Y_r(q, q̇, q̇_r, q̈_r) = ∂τ_r/∂Θ, τ_r by the recursive algorithms with Θ symbolic (SX)."""
+    theta = ca.SX.sym("theta", model.theta.size)
+    params = model.parameters(theta)
+    M, _ = mass_matrix(model, q, params=params)
+    tau = ca.mtimes(M, ddq_r) + ca.mtimes(coriolis_matrix(model, q, dq, params=params), dq_r)
+    if model.drag_on:
+        tau = tau + ca.mtimes(drag_matrix(model, q, dq, params=params), dq_r)
+    K, V = elastic_matrices(model, params)
+    tau = tau + ca.mtimes(K, q) + ca.mtimes(V, dq_r) - gravity_force(model, q, params=params)
+    return jacobian_in_theta(tau, theta, "Y_r")

@@ -1,0 +1,128 @@
+"""RNEA: τ = M q̈ + C q̇ + D q̇ − G − F in one forward and one backward pass; G(q).
+
+Forward (Renda et al. 2018, eq. 20; Featherstone 2008, Table 5.1): η, η̇ of every
+quadrature point from the section-start state (:mod:`pcs_sym.algorithms.kernels`);
+at each point the body wrench per unit length (paper eq. 5, Featherstone eq. 5.9)
+
+    f_p = w (𝕄_a η̇ + ad*_η 𝕄_a η + 𝒟(η) η − w_g (0, R_pᵀ a)),
+
+a the base-frame gravity; backward: τ = Σ J_pᵀ f_p − Σ J(X̄)ᵀ ℱ
+(:mod:`pcs_sym.algorithms.sweeps`, :mod:`pcs_sym.algorithms.loads`). The same pass
+gives the kinetic energy ½ Σ w ηᵀ 𝕄_a η and the potentials.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+
+from .loads import load_terms
+from .sweeps import Sweep
+
+if TYPE_CHECKING:
+    from ..model import Model, Parameters
+
+__all__ = ["rnea", "forward_dynamics_terms", "gravity_force"]
+
+
+def rnea(
+    model: Model,
+    q: Any,
+    dq: Any = None,
+    ddq: Any = None,
+    *,
+    gravity: bool = True,
+    drag: bool = True,
+    loads: bool = True,
+    params: Parameters | None = None,
+    granularity: str = "point",
+) -> dict[str, Any]:
+    """τ = M q̈ + C q̇ + D q̇ − G − F (the terms switched on), kinetic and potential energy.
+
+    ``dq``/``ddq`` None means zero. Returns ``tau``, ``kinetic``, ``U_gravity``,
+    ``U_load``.
+    """
+    sw = Sweep(model, params, granularity)
+    return _rnea_pass(sw, sw.kernels.rnea, q, dq, ddq, gravity, drag, loads)[0]
+
+
+def forward_dynamics_terms(
+    model: Model,
+    q: Any,
+    dq: Any,
+    *,
+    params: Parameters | None = None,
+    granularity: str = "point",
+) -> tuple[Any, Any]:
+    """(M, C q̇ + D q̇ − G − F) from one kernel per section (shared kinematics; CRBA + RNEA)."""
+    sw = Sweep(model, params, granularity)
+    out, local = _rnea_pass(sw, sw.kernels.dynamics, q, dq, None, True, True, True)
+    return sw.symmetric(q, local, force_key="Wm")[0], out["tau"]
+
+
+def _rnea_pass(
+    sw: Sweep,
+    k: ca.Function,
+    q: Any,
+    dq: Any,
+    ddq: Any,
+    gravity: bool,
+    drag: bool,
+    loads: bool,
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    z = sw.zeros(q, sw.n)
+    dq = z if dq is None else dq
+    ddq = z if ddq is None else ddq
+    zero6 = sw.zeros(q, 6)
+    eta0, eta_dot0 = zero6, zero6
+    a0: Any = ca.DM(sw.gravity) if gravity else ca.DM.zeros(3)
+    drag_on = drag and sw.model.drag_on
+    height: Any = 0.0
+    outs: list[dict[str, Any]] = []
+    kinetic: Any = 0.0
+    U_gravity: Any = 0.0
+    for i in range(sw.N):
+        o = k.call(
+            {
+                "q": sw.part(q, i),
+                "dq": sw.part(dq, i),
+                "ddq": sw.part(ddq, i),
+                "eta0": eta0,
+                "eta_dot0": eta_dot0,
+                "a0": a0,
+                "ell": sw.lengths[i],
+                "inertia": sw.inertia(i),
+                "weight": sw.weight(i),
+                "drag": sw.drag(i) if drag_on else ca.DM.zeros(2),
+            }
+        )
+        outs.append(o)
+        kinetic = kinetic + o["kinetic"]
+        if gravity:
+            U_gravity = U_gravity + o["U_gravity"] - o["weight_sum"] * height
+            height = height + ca.dot(o["t_E"], a0)
+        eta0, eta_dot0, a0 = o["eta_E"], o["eta_dot_E"], o["a_E"]
+    load, U_load = load_terms(sw, q, outs) if loads else ({}, 0.0)
+    result = {
+        "tau": sw.backward(outs, "tau", load),
+        "kinetic": kinetic,
+        "U_gravity": U_gravity,
+        "U_load": U_load,
+    }
+    return result, outs
+
+
+def gravity_force(
+    model: Model, q: Any, *, params: Parameters | None = None, granularity: str = "point"
+) -> Any:
+    """G(q) = Σ w w_g Jᵀ (0, Rᵀ a): one backward pass over the weights (poses only)."""
+    sw = Sweep(model, params, granularity)
+    k = sw.kernels.gravity
+    a0: Any = ca.DM(sw.gravity)
+    outs = []
+    for i in range(sw.N):
+        o = k.call({"q": sw.part(q, i), "a0": a0, "ell": sw.lengths[i], "weight": sw.weight(i)})
+        outs.append(o)
+        a0 = o["a_E"]
+    return sw.backward(outs, "G", {})

@@ -1,0 +1,335 @@
+"""The typed bundle of named CasADi Functions of one model (paper eq. loads_full_form).
+
+    M(q) q̈ + C(q,q̇) q̇ + D(q,q̇) q̇ + K q + V q̇ = B(q) u + F(q) + N(q) Ad⁻¹_{g_r} 𝒢
+
+:func:`build_model` resolves a :class:`~pcs_sym.config.RobotConfig` into a
+:class:`~pcs_sym.model.Model` once and forms every Function from the algorithms of
+:mod:`pcs_sym.algorithms` with SX arguments (the generated C of :mod:`pcs_sym.codegen`
+calls the same algorithms with MX arguments). Call conventions (:class:`CheckedFunction`):
+numeric arguments are shape- and finiteness-checked (:class:`~pcs_sym.errors.ShapeError`),
+a wrong number of arguments is a ShapeError naming the inputs, and a Function without
+inputs called without arguments returns its matrix (``model.K()``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import cached_property
+from typing import Any, TypeVar
+
+import casadi as ca
+import numpy as np
+
+from .algorithms.actuation import actuation_matrix
+from .algorithms.coriolis import christoffel, coriolis_matrix, mass_matrix_rate
+from .algorithms.crba import gravity_matrix, mass_matrix
+from .algorithms.dissipation import drag_matrix
+from .algorithms.elastic import elastic_matrices
+from .algorithms.energy import energy
+from .algorithms.kinematics import locations, rod_kinematics, rod_poses
+from .algorithms.loads import load_force
+from .algorithms.regressor import regressor, slotine_li_regressor
+from .algorithms.rnea import forward_dynamics_terms, gravity_force, rnea
+from .config import RobotConfig
+from .errors import ShapeError, UsageError
+from .model import XI0, Model, StrainBasis, cross_section_matrices, resolve
+
+__all__ = ["CheckedFunction", "PCSModel", "Functions", "build_model"]
+
+T = TypeVar("T")
+
+
+class CheckedFunction(ca.Function):
+    """A ``casadi.Function`` whose numeric calls check their arguments first.
+
+    Symbolic (SX/MX) calls pass straight through; a numeric argument of the wrong size
+    or not finite raises :class:`ShapeError` (``q: expected shape (24,), got (12,)``), a
+    wrong number of arguments too (``fd: expected 3 arguments (q, dq, u), got 2``). A
+    Function without inputs called without arguments returns its single output.
+    """
+
+    def __init__(self, f: ca.Function) -> None:
+        super().__init__(f)
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        n_in = self.n_in()
+        if not kwargs and len(args) != n_in:
+            names = ", ".join(self.name_in())
+            raise ShapeError(
+                f"{self.name()}: expected {n_in} argument{'s' if n_in != 1 else ''} "
+                f"({names}), got {len(args)}"
+            )
+        for i, a in enumerate(args):
+            self._check(self.name_in(i), self.size_in(i), a)
+        for name, a in kwargs.items():
+            if name not in self.name_in():
+                raise ShapeError(
+                    f"{self.name()}: unknown argument {name!r}; expected "
+                    f"{', '.join(self.name_in())}"
+                )
+            self._check(name, self.size_in(self.index_in(name)), a)
+        if n_in == 0 and not kwargs:
+            out = self.call([])
+            return out[0] if len(out) == 1 else tuple(out)
+        return super().__call__(*args, **kwargs)
+
+    @staticmethod
+    def _check(name: str, expected: tuple[int, int], value: Any) -> None:
+        if isinstance(value, (ca.SX, ca.MX)):
+            return
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ShapeError(f"{name}: expected numbers, got {type(value).__name__}") from None
+        rows, cols = expected
+        if rows * cols == 0 and arr.size == 0:
+            return
+        ok = arr.shape in {(rows, cols), (rows * cols,)} if cols == 1 else arr.shape == (rows, cols)
+        if rows * cols == 1 and arr.size == 1:
+            ok = True
+        if not ok:
+            want = f"({rows},)" if cols == 1 else f"({rows}, {cols})"
+            raise ShapeError(f"{name}: expected shape {want}, got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ShapeError(f"{name}: expected finite numbers")
+
+
+def _fn(name: str, ins: list[Any], in_names: list[str], outs: list[Any], out_names: list[str]):
+    return CheckedFunction(ca.Function(name, ins, outs, in_names, out_names))
+
+
+class PCSModel:
+    """The symbolic PCS model of one :class:`RobotConfig`: its Functions as attributes.
+
+    Functions (all ``casadi.Function``, numeric calls checked): ``M(q)``, ``C(q, dq)``
+    (skew form C̄; also ``C_bar``), ``C_paper`` (C₁+C₂), ``C_christoffel``, ``M_dot``,
+    ``bias(q, dq)`` = C q̇, ``N(q)`` (n×6), ``G(q)`` = N Ad⁻¹_{g_r} 𝒢, ``D(q, dq)``,
+    ``K()``, ``V()`` (no inputs: they return the matrices, also ``K_matrix``,
+    ``V_matrix``), ``F(q)``, ``B(q)``, ``fd(q, dq, u)`` → q̈, ``id(q, dq, ddq)`` → τ
+    (the generalized force B u that produces q̈), ``Y(q, dq, ddq)`` and
+    ``Y_r(q, dq, dq_r, ddq_r)`` (regressors), ``energy(q, dq)`` → (total, kinetic,
+    elastic, gravity, load), ``tip_pose(q)`` (world 4×4), ``tip_jacobian(q)`` (6×n
+    body), ``backbone(q)`` (3×P world points along the rod).
+    """
+
+    M: CheckedFunction
+    C: CheckedFunction
+    C_bar: CheckedFunction
+    C_paper: CheckedFunction
+    bias: CheckedFunction
+    N: CheckedFunction
+    G: CheckedFunction
+    D: CheckedFunction
+    K: CheckedFunction
+    V: CheckedFunction
+    F: CheckedFunction
+    B: CheckedFunction
+    fd: CheckedFunction
+    id: CheckedFunction
+    energy: CheckedFunction
+    tip_pose: CheckedFunction
+    tip_jacobian: CheckedFunction
+    backbone: CheckedFunction
+
+    def __init__(self, config: RobotConfig, model: Model) -> None:
+        self.config = config
+        self.model = model
+        self.basis: StrainBasis = model.basis
+        self.n, self.n_u = model.n, model.n_u
+        self.theta_names: tuple[str, ...] = model.theta.names
+        self.theta_nominal: np.ndarray = np.array(model.theta.nominal)
+        self.matrices = cross_section_matrices(config)
+        n, n_u = self.n, self.n_u
+        self.q, self.dq, self.u = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("u", n_u)
+        self.ddq = ca.SX.sym("ddq", n)
+        self._cache: dict[str, Any] = {}
+        self._build()
+
+    # ---------------------------------------------------------------- the Functions
+
+    def _build(self) -> None:
+        mdl, q, dq, u, ddq = self.model, self.q, self.dq, self.u, self.ddq
+        n, n_u = self.n, self.n_u
+        K_sx, V_sx = elastic_matrices(mdl)
+        self.K_matrix = np.asarray(ca.evalf(K_sx))
+        self.V_matrix = np.asarray(ca.evalf(V_sx))
+        K, V = ca.DM(self.K_matrix), ca.DM(self.V_matrix)
+        M, _ = mass_matrix(mdl, q)
+        self._M_expr = M
+        M_fd, rnea_fd = forward_dynamics_terms(mdl, q, dq)
+        B = actuation_matrix(mdl, q)
+        Bu = ca.mtimes(B, u) if n_u else ca.SX(n, 1)
+        Kq, Vdq = ca.mtimes(K, q), ca.mtimes(V, dq)
+        # one backward pass gives C q̇ + D q̇ − G − F (and with q̈, M q̈ + … for id)
+        D_ldl, LT, perm = ca.ldl(M_fd)
+        ddq_expr = ca.ldl_solve(Bu - rnea_fd - Kq - Vdq, D_ldl, LT, perm)
+        tau = rnea(mdl, q, dq, ddq)["tau"] + Kq + Vdq
+        bias = rnea(mdl, q, dq, gravity=False, drag=False, loads=False)["tau"]
+        C_bar = coriolis_matrix(mdl, q, dq, skew=True)
+        C_paper = coriolis_matrix(mdl, q, dq, skew=False)
+        E = energy(mdl, q, dq, K)
+
+        tip = rod_kinematics(mdl, q, dq, [mdl.locate(mdl.length)], with_rates=False)[0]
+        g_r = ca.DM(np.asarray(mdl.g_r))
+        per_section = 8
+        X_backbone = np.unique(
+            np.concatenate(
+                [
+                    s + ell * np.linspace(0, 1, per_section + 1)
+                    for s, ell in zip(mdl.starts, mdl.lengths, strict=True)
+                ]
+            )
+        )
+        bb = rod_poses(mdl, q, locations(mdl, X_backbone))
+        R_r, p_r = ca.DM(np.asarray(mdl.R_r)), ca.DM(np.asarray(mdl.p_r))
+        backbone = ca.horzcat(*[ca.mtimes(R_r, g[0:3, 3]) + p_r for g in bb])
+
+        self.M = _fn("M", [q], ["q"], [M], ["M"])
+        self.C = _fn("C", [q, dq], ["q", "dq"], [C_bar], ["C"])
+        self.C_bar = _fn("C_bar", [q, dq], ["q", "dq"], [C_bar], ["C"])
+        self.C_paper = _fn("C_paper", [q, dq], ["q", "dq"], [C_paper], ["C"])
+        self.bias = _fn("bias", [q, dq], ["q", "dq"], [bias], ["Cdq"])
+        self.N = _fn("N", [q], ["q"], [gravity_matrix(mdl, q)], ["N"])
+        self.G = _fn("G", [q], ["q"], [gravity_force(mdl, q)], ["G"])
+        self.D = _fn("D", [q, dq], ["q", "dq"], [drag_matrix(mdl, q, dq)], ["D"])
+        self.K = _fn("K", [], [], [K], ["K"])
+        self.V = _fn("V", [], [], [V], ["V"])
+        self.F = _fn("F", [q], ["q"], [load_force(mdl, q)[0]], ["F"])
+        self.B = _fn("B", [q], ["q"], [B], ["B"])
+        self.fd = _fn("fd", [q, dq, u], ["q", "dq", "u"], [ddq_expr], ["ddq"])
+        self.id = _fn("id", [q, dq, ddq], ["q", "dq", "ddq"], [tau], ["tau"])
+        names = ["total", "kinetic", "elastic", "gravity", "load"]
+        self.energy = _fn("energy", [q, dq], ["q", "dq"], [E[k] for k in names], names)
+        self.tip_pose = _fn("tip_pose", [q], ["q"], [ca.mtimes(g_r, tip.g)], ["g_WT"])
+        self.tip_jacobian = _fn("tip_jacobian", [q], ["q"], [tip.J], ["J"])
+        self.backbone = _fn("backbone", [q], ["q"], [backbone], ["p_W"])
+
+    #: The Functions of the bundle, by name (``C_christoffel``, ``M_dot``, ``Y``, ``Y_r``
+    #: are built on first use).
+    FUNCTION_NAMES = (
+        "M",
+        "C",
+        "C_bar",
+        "C_paper",
+        "bias",
+        "N",
+        "G",
+        "D",
+        "K",
+        "V",
+        "F",
+        "B",
+        "fd",
+        "id",
+        "energy",
+        "tip_pose",
+        "tip_jacobian",
+        "backbone",
+        "C_christoffel",
+        "M_dot",
+        "Y",
+        "Y_r",
+    )
+
+    @property
+    def function_names(self) -> tuple[str, ...]:
+        return self.FUNCTION_NAMES
+
+    def function(self, name: str) -> CheckedFunction:
+        """The Function called ``name`` (one of :attr:`function_names`)."""
+        if name not in self.FUNCTION_NAMES:
+            raise UsageError(
+                f"function: expected one of {', '.join(self.FUNCTION_NAMES)}, got {name!r}"
+            )
+        return getattr(self, name)
+
+    @cached_property
+    def C_christoffel(self) -> CheckedFunction:
+        """C = ½(Ṁ + Z − Zᵀ), Z = ∂(M q̇)/∂q, Ṁ = jtimes(M, q, q̇) (AD of M only)."""
+        q, dq = self.q, self.dq
+        C = christoffel(self._M_expr, q, dq)
+        return _fn("C_christoffel", [q, dq], ["q", "dq"], [C], ["C"])
+
+    @cached_property
+    def M_dot(self) -> CheckedFunction:
+        """Ṁ(q, q̇) = d/dt M along q̇ (``jtimes``, exact)."""
+        q, dq = self.q, self.dq
+        Mdot = mass_matrix_rate(self._M_expr, q, dq)
+        return _fn("M_dot", [q, dq], ["q", "dq"], [Mdot], ["M_dot"])
+
+    @cached_property
+    def Y(self) -> CheckedFunction:
+        """Regressor Y(q, q̇, q̈), Y Θ = M q̈ + C q̇ + D q̇ + K q + V q̇ − G (by the recursion)."""
+        q, dq, ddq = self.q, self.dq, self.ddq
+        return _fn(
+            "Y", [q, dq, ddq], ["q", "dq", "ddq"], [regressor(self.model, q, dq, ddq)], ["Y"]
+        )
+
+    @cached_property
+    def Y_r(self) -> CheckedFunction:
+        """Slotine–Li Y_r(q, q̇, q̇_r, q̈_r), Y_r Θ = M q̈_r + C̄ q̇_r + D q̇_r + K q + V q̇_r − G."""
+        q, dq = self.q, self.dq
+        dq_r, ddq_r = ca.SX.sym("dq_r", self.n), ca.SX.sym("ddq_r", self.n)
+        Y_r = slotine_li_regressor(self.model, q, dq, dq_r, ddq_r)
+        return _fn("Y_r", [q, dq, dq_r, ddq_r], ["q", "dq", "dq_r", "ddq_r"], [Y_r], ["Y_r"])
+
+    def kinematics(self, X: Any) -> ca.Function:
+        """g (base frame, 4×4 each), J and J̇ at ascending abscissae X, one Function of (q, q̇)."""
+        q, dq = self.q, self.dq
+        pts = rod_kinematics(self.model, q, dq, locations(self.model, X))
+        outs = [ca.horzcat(*[p.g for p in pts]), ca.horzcat(*[p.J for p in pts])]
+        outs.append(ca.horzcat(*[p.Jdot for p in pts]))
+        return ca.Function("kinematics", [q, dq], outs, ["q", "dq"], ["g", "J", "Jdot"])
+
+    # ---------------------------------------------------------------- caches, helpers
+
+    def cached(self, name: str, build: Callable[[], T]) -> T:
+        """``build()`` once per model and ``name`` (derived Functions of other modules)."""
+        if name not in self._cache:
+            self._cache[name] = build()
+        return self._cache[name]  # type: ignore[no-any-return]
+
+    def zeros(self) -> np.ndarray:
+        """q = 0: the straight, unstretched rod."""
+        return np.zeros(self.n)
+
+    def strains(self, q: Any) -> np.ndarray:
+        """Section strains ξ_i = ξ0 + B_i q_i as a (sections, 6) array."""
+        CheckedFunction._check("q", (self.n, 1), q)
+        q = np.asarray(q, dtype=float).reshape(-1)
+        return np.array(
+            [XI0 + B @ q[sl] for B, sl in zip(self.basis.B, self.basis.slices, strict=True)]
+        )
+
+    def __repr__(self) -> str:
+        return f"PCSModel({self.config.name!r}, n={self.n}, n_u={self.n_u})"
+
+
+#: The bundle's name in the design notes (Pinocchio: Model/Data; here Model/Functions).
+Functions = PCSModel
+
+
+def build_model(cfg: RobotConfig) -> PCSModel:
+    """Build the symbolic PCS model of ``cfg`` (SX expressions, named Functions).
+
+    M by composite inertias (CRBA), C q̇, G, F and the inverse dynamics by one backward
+    pass (RNEA), the C matrices and D by composite assemblies (:mod:`pcs_sym.algorithms`).
+
+    Parameters
+    ----------
+    cfg : RobotConfig
+        The robot, e.g. :func:`pcs_sym.octopus_arm` (a dict: :func:`pcs_sym.config_from_dict`).
+
+    Returns
+    -------
+    PCSModel
+        With Functions ``M``, ``C``, ``N``, ``G``, ``K``, ``fd``, ``id``, ``Y``, ``energy``, …
+
+    Examples
+    --------
+    >>> import pcs_sym
+    >>> model = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 1}))
+    >>> model.n
+    6
+    """
+    return PCSModel(cfg, resolve(cfg))

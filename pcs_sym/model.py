@@ -1,0 +1,466 @@
+"""The resolved model: every number the algorithms need, built once from a RobotConfig.
+
+Pinocchio's split: :class:`Model` is immutable data (geometry, material, loads,
+actuators, base, environment, the Θ layout); the algorithms of :mod:`pcs_sym.algorithms`
+read it (and only it) and the SX/MX/numeric arguments they are given. Nothing below this
+module reads :class:`~pcs_sym.config.RobotConfig`.
+
+Data are stored per quadrature point from the start (abscissa X, weight w, section,
+local abscissa s, the cross-section matrices 𝕄, 𝕄_f, Σ, Υ, the weight per length, the
+drag coefficients, the rest strain ξ0 and the strain-basis values B), and per section
+(length ℓ_i, start, the DoF slice of q). The cross-section matrices (DESIGN.md):
+
+    𝕄 = ρ diag(Ix, Iy, Iz, A, A, A),    𝕄_f = ρ_f diag(0, Iy, Iz, 0, A, A) (added mass),
+    Σ = diag(G Ix, E Iy, E Iz, E A, G A, G A),    Υ = μ diag(Ix, 3Iy, 3Iz, 3A, A, A).
+
+Θ (paper, Property 4), per section i (``s{i}.``): diag 𝕄_a = 𝕄 + 𝕄_f (6), diag Σ (6),
+diag Υ (6), the buoyant weight per length w = (ρ − ρ_f) A; then C_d, C_ax.
+:meth:`Model.parameters` turns a Θ (numbers or SX) into the per-section values the
+algorithms use, so the same algorithms give the dynamics and, differentiated in Θ,
+their regressor.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .config import STRAIN_NAMES, RobotConfig
+from .errors import UsageError
+
+__all__ = [
+    "XI0",
+    "StrainBasis",
+    "ThetaLayout",
+    "Parameters",
+    "PointLoad",
+    "Actuator",
+    "Model",
+    "resolve",
+    "quadrature_rule",
+    "cross_section_matrices",
+]
+
+#: Reference strain: straight, unstretched, along local x.
+XI0 = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
+
+
+def _frozen(a: Any) -> np.ndarray:
+    out = np.array(a, dtype=float)
+    out.setflags(write=False)
+    return out
+
+
+@dataclass(frozen=True)
+class StrainBasis:
+    """Which strain components each section keeps, and where they sit in q.
+
+    ``B[i]`` is the 6×m_i selection of columns of I6, ``slices[i]`` the slice
+    of q holding q_i, ``names`` the coordinate names ("s1.kz", ...).
+    """
+
+    B: tuple[np.ndarray, ...]
+    slices: tuple[slice, ...]
+    names: tuple[str, ...]
+
+    @property
+    def n(self) -> int:
+        return self.slices[-1].stop if self.slices else 0
+
+
+def strain_basis(modes: tuple[int, ...], sections: int) -> StrainBasis:
+    """The same strain modes (indices into ξ) in every section, in canonical order."""
+    idx = list(modes)
+    m = len(idx)
+    B_i = np.eye(6)[:, idx]
+    B_i.setflags(write=False)
+    slices = tuple(slice(i * m, (i + 1) * m) for i in range(sections))
+    names = tuple(f"s{i + 1}.{STRAIN_NAMES[j]}" for i in range(sections) for j in idx)
+    return StrainBasis(tuple(B_i for _ in range(sections)), slices, names)
+
+
+def quadrature_rule(kind: str, points: int) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes in [0, 1] and weights summing to 1 for one section.
+
+    ``gauss``: Gauss–Legendre; ``uniform``: the trapezoid rule on ``points``
+    equally spaced nodes including both ends (the paper's microsolids).
+    """
+    if kind == "gauss":
+        x, w = np.polynomial.legendre.leggauss(points)
+        return 0.5 * (x + 1.0), 0.5 * w
+    if kind == "uniform":
+        x = np.linspace(0.0, 1.0, points)
+        w = np.full(points, 1.0 / (points - 1))
+        w[[0, -1]] *= 0.5
+        return x, w
+    raise ValueError(f"quadrature: expected 'gauss' or 'uniform', got {kind!r}")
+
+
+def cross_section_matrices(cfg: RobotConfig) -> dict[str, np.ndarray]:
+    """𝕄 (screw inertia per length), 𝕄_f (added mass), Σ (stiffness), Υ (viscosity).
+
+    𝕄 = ρ diag(Ix, Iy, Iz, A, A, A); Σ = diag(G Ix, E Iy, E Iz, E A, G A, G A);
+    Υ = μ diag(Ix, 3Iy, 3Iz, 3A, A, A) (DESIGN.md); 𝕄_f = ρ_f diag(0, Iy, Iz, 0, A, A)
+    (potential-flow added mass of a cylinder moving sideways, coefficient 1),
+    zero unless ``environment.added_mass``.
+    """
+    rod, env = cfg.rod, cfg.environment
+    A, Ix, Iy, Iz = rod.area, rod.Ix, rod.Iy, rod.Iz
+    E, G, mu = rod.youngs_modulus, rod.shear_modulus, rod.shear_viscosity
+    inertia = rod.density * np.diag([Ix, Iy, Iz, A, A, A])
+    added = np.zeros((6, 6))
+    if env.added_mass:
+        added = env.fluid_density * np.diag([0.0, Iy, Iz, 0.0, A, A])
+    stiffness = np.diag([G * Ix, E * Iy, E * Iz, E * A, G * A, G * A])
+    viscosity = mu * np.diag([Ix, 3 * Iy, 3 * Iz, 3 * A, A, A])
+    return {"inertia": inertia, "added": added, "stiffness": stiffness, "viscosity": viscosity}
+
+
+_INERTIA_NAMES = ("rho_Ix", "rho_Iy", "rho_Iz", "rho_A_x", "rho_A_y", "rho_A_z")
+_STIFFNESS_NAMES = ("G_Ix", "E_Iy", "E_Iz", "E_A", "G_A_y", "G_A_z")
+_VISCOSITY_NAMES = ("mu_Ix", "mu_3Iy", "mu_3Iz", "mu_3A", "mu_A_y", "mu_A_z")
+
+#: Θ blocks of one section, in order, with their sizes.
+THETA_BLOCKS = (("inertia", 6), ("stiffness", 6), ("viscosity", 6), ("weight", 1))
+#: Parameter kinds of Θ per section (DESIGN.md).
+THETA_KINDS = tuple(name for name, _ in THETA_BLOCKS)
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """Θ split into the per-section values the algorithms use (numbers or SX entries).
+
+    ``inertia[i]`` diag 𝕄_a (6), ``stiffness[i]`` diag Σ (6), ``viscosity[i]`` diag Υ
+    (6), ``weight[i]`` w (1) of section i; ``C_d``, ``C_ax`` the drag coefficients and
+    ``drag[i]`` = (ρ_f r C_d, ρ_f π r C_ax), the per-length constants c, c_ax of 𝒟(η).
+    """
+
+    inertia: tuple[Any, ...]
+    stiffness: tuple[Any, ...]
+    viscosity: tuple[Any, ...]
+    weight: tuple[Any, ...]
+    C_d: Any
+    C_ax: Any
+    drag: tuple[Any, ...]
+
+
+@dataclass(frozen=True)
+class ThetaLayout:
+    """Names, nominal values and positions of the entries of Θ."""
+
+    names: tuple[str, ...]
+    nominal: np.ndarray
+    sections: int
+
+    @property
+    def per_section(self) -> int:
+        """Entries of one section's block (6 + 6 + 6 + 1)."""
+        return sum(size for _, size in THETA_BLOCKS)
+
+    @property
+    def size(self) -> int:
+        return self.per_section * self.sections + 2
+
+    def block(self, kind: str, section: int) -> slice:
+        """Slice of Θ holding ``kind`` (one of :data:`THETA_KINDS`) of ``section``."""
+        start = self.per_section * section
+        for name, size in THETA_BLOCKS:
+            if name == kind:
+                return slice(start, start + size)
+            start += size
+        raise KeyError(kind)
+
+    @property
+    def C_d(self) -> int:
+        return self.per_section * self.sections
+
+    @property
+    def C_ax(self) -> int:
+        return self.per_section * self.sections + 1
+
+
+@dataclass(frozen=True)
+class PointLoad:
+    """A point wrench at abscissa X (section ``section``, local ``s``).
+
+    ``body``: the body-frame (follower) wrench (m, f), or None for a dead load whose
+    moment and force are ``moment_base``, ``force_base`` in the base frame.
+    """
+
+    X: float
+    section: int
+    s: float
+    body: np.ndarray | None
+    moment_base: np.ndarray | None
+    force_base: np.ndarray | None
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """An actuator: ``kind`` (generalized, cable, chamber), body ``offset`` d, chamber
+    ``area``, and ``spans[i]``, the length of section i it runs along (cable/chamber)."""
+
+    kind: str
+    offset: np.ndarray
+    area: float
+    spans: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Model:
+    """Everything numeric the algorithms need (immutable; see the module docstring).
+
+    Per section i: ``lengths[i]``, ``starts[i]``, ``basis.slices[i]`` (its DoF), the modes
+    ``modes`` (the same in every section). Per quadrature point p (arrays of length
+    ``points``): ``X``, ``w`` (weight, m), ``section``, ``s`` (local abscissa),
+    ``inertia`` (𝕄, 6×6), ``added`` (𝕄_f), ``stiffness`` (Σ), ``viscosity`` (Υ),
+    ``weight`` ((ρ − ρ_f) A, kg/m), ``drag_coefficients`` (C_d, C_ax),
+    ``drag_scale`` (ρ_f r, ρ_f π r), ``rest_strain`` (ξ0), ``basis_values`` (B, 6×m).
+    The quadrature rule of one section is ``nodes``, ``weights`` (on [0, 1]).
+    """
+
+    name: str
+    n: int
+    n_u: int
+    sections: int
+    modes: tuple[int, ...]
+    basis: StrainBasis
+    lengths: np.ndarray
+    starts: np.ndarray
+    quadrature: str
+    nodes: np.ndarray
+    weights: np.ndarray
+    X: np.ndarray
+    w: np.ndarray
+    section: np.ndarray
+    s: np.ndarray
+    inertia: np.ndarray
+    added: np.ndarray
+    stiffness: np.ndarray
+    viscosity: np.ndarray
+    weight: np.ndarray
+    drag_coefficients: np.ndarray
+    drag_scale: np.ndarray
+    rest_strain: np.ndarray
+    basis_values: np.ndarray
+    density: float
+    fluid_density: float
+    gravity: np.ndarray
+    g_r: np.ndarray
+    loads: tuple[PointLoad, ...]
+    actuators: tuple[Actuator, ...]
+    theta: ThetaLayout
+
+    # ---------------------------------------------------------------- derived
+
+    @property
+    def length(self) -> float:
+        return float(self.lengths.sum())
+
+    @property
+    def ends(self) -> np.ndarray:
+        return self.starts + self.lengths
+
+    @property
+    def R_r(self) -> np.ndarray:
+        """Base rotation (world from base)."""
+        return self.g_r[:3, :3]
+
+    @property
+    def p_r(self) -> np.ndarray:
+        return self.g_r[:3, 3]
+
+    @property
+    def gravity_base(self) -> np.ndarray:
+        """The gravity vector in the base frame, R_rᵀ 𝒢 (linear part of Ad⁻¹_{g_r} 𝒢)."""
+        return self.R_r.T @ self.gravity
+
+    @property
+    def drag_on(self) -> bool:
+        return self.fluid_density > 0
+
+    @property
+    def buoyancy(self) -> float:
+        """1 − ρ_f/ρ, the factor of N."""
+        return 1.0 - self.fluid_density / self.density
+
+    @property
+    def points(self) -> int:
+        return int(self.X.size)
+
+    def section_points(self, i: int) -> np.ndarray:
+        """Indices of the quadrature points of section i."""
+        return np.flatnonzero(self.section == i)
+
+    def section_value(self, per_point: np.ndarray, i: int) -> np.ndarray:
+        """The value of per-point data on section i (constant on a section today)."""
+        values = per_point[self.section_points(i)]
+        if not np.all(values == values[0]):
+            raise ValueError("the recursions need data constant on each section")
+        return values[0]
+
+    def locate(self, X: float) -> tuple[int, float]:
+        """(section, local abscissa) of X ∈ [0, L]; a boundary belongs to the section it ends."""
+        ends = self.ends
+        i = int(np.searchsorted(ends, X - 1e-12 * ends[-1], side="left"))
+        i = min(i, self.sections - 1)
+        return i, float(X - self.starts[i])
+
+    def parameters(self, theta: Any = None) -> Parameters:
+        """Θ (default: nominal; numbers or an SX/MX vector) as per-section values."""
+        th = self.theta
+        theta = th.nominal if theta is None else theta
+        N = self.sections
+        C_d, C_ax = theta[th.C_d], theta[th.C_ax]
+        drag: list[Any] = []
+        for i in range(N):
+            c, c_ax = self.section_value(self.drag_scale, i)
+            drag.append((c * C_d, c_ax * C_ax))
+        weight = [theta[th.block("weight", i)] for i in range(N)]
+        if isinstance(theta, np.ndarray):
+            weight = [float(np.asarray(x).reshape(-1)[0]) for x in weight]
+            drag = [np.array(d, dtype=float) for d in drag]
+        return Parameters(
+            inertia=tuple(theta[th.block("inertia", i)] for i in range(N)),
+            stiffness=tuple(theta[th.block("stiffness", i)] for i in range(N)),
+            viscosity=tuple(theta[th.block("viscosity", i)] for i in range(N)),
+            weight=tuple(weight),
+            C_d=C_d,
+            C_ax=C_ax,
+            drag=tuple(drag),
+        )
+
+
+def _theta_layout(
+    sections: int,
+    inertia: list[np.ndarray],
+    stiffness: list[np.ndarray],
+    viscosity: list[np.ndarray],
+    weight: list[float],
+    drag: tuple[float, float],
+) -> ThetaLayout:
+    names: list[str] = []
+    values: list[float] = []
+    for i in range(sections):
+        p = f"s{i + 1}."
+        names += [p + k for k in _INERTIA_NAMES + _STIFFNESS_NAMES + _VISCOSITY_NAMES]
+        names.append(p + "w")
+        values += [*np.diag(inertia[i]), *np.diag(stiffness[i]), *np.diag(viscosity[i])]
+        values.append(weight[i])
+    names += ["C_d", "C_ax"]
+    values += list(drag)
+    layout = ThetaLayout(tuple(names), _frozen(values), sections)
+    assert len(names) == layout.size
+    return layout
+
+
+def resolve(cfg: RobotConfig) -> Model:
+    """Build the :class:`Model` of a configuration (the only reader of RobotConfig).
+
+    Examples
+    --------
+    >>> import pcs_sym
+    >>> m = resolve(pcs_sym.octopus_arm())
+    >>> m.n, m.points, m.theta.size
+    (24, 20, 78)
+    """
+    if not isinstance(cfg, RobotConfig):
+        raise UsageError(
+            f"config: expected a RobotConfig (pcs_sym.config_from_dict turns a dict into "
+            f"one), got {type(cfg).__name__}"
+        )
+    rod, env = cfg.rod, cfg.environment
+    modes = tuple(int(i) for i in rod.mode_indices)
+    N = rod.sections
+    basis = strain_basis(modes, N)
+    lengths = np.asarray(rod.section_lengths, dtype=float)
+    starts = np.cumsum(lengths) - lengths
+    nodes, wts = quadrature_rule(rod.quadrature, rod.quadrature_points)
+    P = nodes.size
+    mats = cross_section_matrices(cfg)
+    section = np.repeat(np.arange(N), P)
+    s = np.concatenate([ell * nodes for ell in lengths])
+    Np = section.size
+
+    def tile(a: np.ndarray) -> np.ndarray:
+        return np.broadcast_to(a, (Np, *np.shape(a)))
+
+    rho_f = env.fluid_density
+    weight_per_length = (rod.density - rho_f) * rod.area
+    R_r = np.asarray(cfg.base.rotation, dtype=float)
+    g_r = np.eye(4)
+    g_r[:3, :3], g_r[:3, 3] = R_r, np.asarray(cfg.base.position, dtype=float)
+
+    loads = []
+    ends = np.cumsum(lengths)
+    for ld in cfg.loads:
+        i = min(int(np.searchsorted(ends, ld.at - 1e-12 * ends[-1], side="left")), N - 1)
+        m, f = np.asarray(ld.moment, dtype=float), np.asarray(ld.force, dtype=float)
+        if ld.frame == "body":
+            loads.append(
+                PointLoad(float(ld.at), i, float(ld.at - starts[i]), _frozen([*m, *f]), None, None)
+            )
+        else:
+            if ld.frame == "world":
+                m, f = R_r.T @ m, R_r.T @ f
+            loads.append(
+                PointLoad(float(ld.at), i, float(ld.at - starts[i]), None, _frozen(m), _frozen(f))
+            )
+    actuators = []
+    n_u = 0
+    for act in cfg.actuators:
+        if act.kind == "generalized":
+            actuators.append(Actuator("generalized", _frozen(np.zeros(3)), 0.0, ()))
+            n_u += basis.n
+            continue
+        spans = tuple(float(np.clip(act.until - starts[i], 0.0, lengths[i])) for i in range(N))
+        area = float(getattr(act, "area", 0.0) or 0.0)
+        actuators.append(Actuator(act.kind, _frozen(act.offset), area, spans))
+        n_u += 1
+
+    inertia_a = mats["inertia"] + mats["added"]
+    theta = _theta_layout(
+        N,
+        [inertia_a] * N,
+        [mats["stiffness"]] * N,
+        [mats["viscosity"]] * N,
+        [weight_per_length] * N,
+        (env.drag_coefficient, env.axial_drag_coefficient),
+    )
+    return Model(
+        name=cfg.name,
+        n=basis.n,
+        n_u=n_u,
+        sections=N,
+        modes=modes,
+        basis=basis,
+        lengths=_frozen(lengths),
+        starts=_frozen(starts),
+        quadrature=rod.quadrature,
+        nodes=_frozen(nodes),
+        weights=_frozen(wts),
+        X=_frozen(starts[section] + s),
+        w=_frozen(np.concatenate([ell * wts for ell in lengths])),
+        section=np.repeat(np.arange(N), P),
+        s=_frozen(s),
+        inertia=_frozen(tile(mats["inertia"])),
+        added=_frozen(tile(mats["added"])),
+        stiffness=_frozen(tile(mats["stiffness"])),
+        viscosity=_frozen(tile(mats["viscosity"])),
+        weight=_frozen(np.full(Np, weight_per_length)),
+        drag_coefficients=_frozen(
+            tile(np.array([env.drag_coefficient, env.axial_drag_coefficient]))
+        ),
+        drag_scale=_frozen(tile(np.array([rho_f * rod.radius, rho_f * np.pi * rod.radius]))),
+        rest_strain=_frozen(tile(XI0)),
+        basis_values=_frozen(tile(basis.B[0])),
+        density=float(rod.density),
+        fluid_density=float(rho_f),
+        gravity=_frozen(env.gravity),
+        g_r=_frozen(g_r),
+        loads=tuple(loads),
+        actuators=tuple(actuators),
+        theta=theta,
+    )
