@@ -8,19 +8,25 @@ arrays, ``DM``); numbers come back as ``DM``. Conventions (DESIGN.md):
     ad_ξ = [[k̂, 0], [ê, k̂]],  ad*_ξ = −ad_ξᵀ = [[k̂, ê], [0, k̂]].
 
 Closed forms divide by powers of θ = ‖k‖. Below ``THETA_TAYLOR`` a Taylor
-polynomial in θ² replaces them; it is smooth, so first and second derivatives
-are right at θ = 0, and the closed-form branch is evaluated at a harmless
-dummy angle there, so no 0/0 leaks into reverse-mode derivatives.
+polynomial in θ² replaces them (its coefficients computed exactly from the
+series of sin and cos); it is smooth, so the derivatives are right at θ = 0,
+values and the first three derivatives agree with the exact series to 1e-10
+relative on both sides of the switch, and the closed-form branch is evaluated
+at a harmless dummy angle there, so no 0/0 leaks into reverse-mode derivatives.
 """
 
 from __future__ import annotations
 
+import math
+from fractions import Fraction
 from typing import Any
 
 import casadi as ca
 
 __all__ = [
     "THETA_TAYLOR",
+    "THETA_TAYLOR_LOG",
+    "TAYLOR_TERMS",
     "hat3",
     "vee3",
     "hat",
@@ -37,25 +43,54 @@ __all__ = [
     "tangent_coefficients",
 ]
 
-#: Below this rotation angle (rad) the Taylor branches are used.
-THETA_TAYLOR = 0.1
+#: Below this rotation angle (rad) the Taylor branches of exp and the tangent operator are
+#: used. Just above it the closed forms lose to cancellation about ε/θ^(p+j) in the j-th
+#: derivative (p the power of θ they divide by); at θ = 1 that is below 1e-10 relative for
+#: values and the first three derivatives, and the series (:data:`TAYLOR_TERMS` terms in
+#: θ²) is exact to rounding up to it (tests/test_lie.py compares both with the series
+#: summed in rational arithmetic).
+THETA_TAYLOR = 1.0
+#: Terms in θ² of the exp and tangent series: the first omitted term is below 1e-12
+#: relative at θ = 1 for the values and their first three derivatives.
+TAYLOR_TERMS = 9
+#: The Taylor switch of :func:`log` (not differentiated by the dynamics).
+THETA_TAYLOR_LOG = 0.1
 
-# Taylor coefficients in t = θ² (from the series of each closed form, 5 terms).
+
+def _closed_form_series(parts: tuple[tuple[int, int, str], ...], power: int, den: int) -> tuple:
+    """Taylor coefficients in t = θ² of Σ c θ^shift g(θ) / (den θ^power), g ∈ {1, sin, cos}.
+
+    Exact (rational arithmetic), then rounded: ``parts`` = ((c, shift, "1" | "sin" | "cos")).
+    """
+    degree = 2 * TAYLOR_TERMS + power + 2
+    series: dict[str, dict[int, Fraction]] = {
+        "1": {0: Fraction(1)},
+        "sin": {2 * j + 1: Fraction((-1) ** j, math.factorial(2 * j + 1)) for j in range(degree)},
+        "cos": {2 * j: Fraction((-1) ** j, math.factorial(2 * j)) for j in range(degree)},
+    }
+    numerator: dict[int, Fraction] = {}
+    for c, shift, g in parts:
+        for p, v in series[g].items():
+            numerator[p + shift] = numerator.get(p + shift, Fraction(0)) + c * v
+    coefficients = [numerator.get(2 * k + power, Fraction(0)) / den for k in range(TAYLOR_TERMS)]
+    return tuple(float(c) for c in coefficients)
+
+
 _SERIES = {
     # sin θ / θ
-    "A": (1.0, -1 / 6, 1 / 120, -1 / 5040, 1 / 362880),
+    "A": _closed_form_series(((1, 0, "sin"),), 1, 1),
     # (1 − cos θ) / θ²
-    "B": (1 / 2, -1 / 24, 1 / 720, -1 / 40320, 1 / 3628800),
+    "B": _closed_form_series(((1, 0, "1"), (-1, 0, "cos")), 2, 1),
     # (θ − sin θ) / θ³
-    "C": (1 / 6, -1 / 120, 1 / 5040, -1 / 362880, 1 / 39916800),
+    "C": _closed_form_series(((1, 1, "1"), (-1, 0, "sin")), 3, 1),
     # (4 − 4 cos θ − θ sin θ) / (2 θ²)
-    "f1": (1 / 2, 0.0, -1 / 720, 1 / 20160, -1 / 1209600),
+    "f1": _closed_form_series(((4, 0, "1"), (-4, 0, "cos"), (-1, 1, "sin")), 2, 2),
     # (4θ − 5 sin θ + θ cos θ) / (2 θ³)
-    "f2": (1 / 6, 0.0, -1 / 5040, 1 / 181440, -1 / 13305600),
+    "f2": _closed_form_series(((4, 1, "1"), (-5, 0, "sin"), (1, 1, "cos")), 3, 2),
     # (2 − 2 cos θ − θ sin θ) / (2 θ⁴)
-    "f3": (1 / 24, -1 / 360, 1 / 13440, -1 / 907200, 1 / 95800320),
+    "f3": _closed_form_series(((2, 0, "1"), (-2, 0, "cos"), (-1, 1, "sin")), 4, 2),
     # (2θ − 3 sin θ + θ cos θ) / (2 θ⁵)
-    "f4": (1 / 120, -1 / 2520, 1 / 120960, -1 / 9979200, 1 / 1245404160),
+    "f4": _closed_form_series(((2, 1, "1"), (-3, 0, "sin"), (1, 1, "cos")), 5, 2),
     # θ / (2 sin θ), for log
     "half_theta_over_sin": (1 / 2, 1 / 12, 7 / 720, 31 / 30240, 127 / 1209600),
     # (1/θ²)(1 − θ sin θ / (2(1 − cos θ))), for log
@@ -217,7 +252,7 @@ def log(g: Any) -> Any:
     axis_sin = vee3(R)  # = sin θ · k / θ
     theta = ca.atan2(ca.norm_2(axis_sin), 0.5 * (ca.trace(R) - 1))
     t = theta**2
-    small = t < THETA_TAYLOR**2
+    small = t < THETA_TAYLOR_LOG**2
     th = ca.if_else(small, 1.0, theta)
     scale = ca.if_else(small, _poly(t, _SERIES["half_theta_over_sin"]), th / (2 * ca.sin(th)))
     k = 2 * scale * axis_sin

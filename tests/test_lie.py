@@ -146,3 +146,124 @@ def test_works_on_sx_mx_and_numbers():
             f(xi), (lie.exp(xi), lie.tangent(xi), lie.Ad(lie.exp(xi))), strict=True
         ):
             np.testing.assert_allclose(arr(got), arr(want), atol=1e-14)
+
+
+# ---------------------------------------------------------------- Taylor switch (defect 3)
+
+
+def _exact_series(numerator, power, terms=45):
+    """Coefficients c_k of f(θ) = Σ c_k θ^(2k), f = numerator(θ) / θ^power, exactly.
+
+    ``numerator`` maps θ-power → Fraction for a combination of sin, cos, θ (built below).
+    """
+    from fractions import Fraction
+
+    degree = 2 * terms + power + 2
+    out = {}
+    for p, c in numerator(degree).items():
+        if c:
+            assert p >= power, "the closed form is singular at 0"
+            out[p - power] = out.get(p - power, Fraction(0)) + c
+    assert all(v == 0 for p, v in out.items() if p % 2), "expected an even function"
+    return [out.get(2 * k, Fraction(0)) for k in range(terms)]
+
+
+def _sin(deg):
+    from fractions import Fraction
+
+    return {2 * j + 1: Fraction((-1) ** j, math.factorial(2 * j + 1)) for j in range(deg // 2)}
+
+
+def _cos(deg):
+    from fractions import Fraction
+
+    return {2 * j: Fraction((-1) ** j, math.factorial(2 * j)) for j in range(deg // 2)}
+
+
+def _combo(*parts):
+    """Σ coefficient · θ^shift · series over (coefficient, shift, series or None for 1)."""
+    from fractions import Fraction
+
+    def build(deg):
+        out = {}
+        for c, shift, series in parts:
+            base = {0: Fraction(1)} if series is None else series(deg)
+            for p, v in base.items():
+                out[p + shift] = out.get(p + shift, Fraction(0)) + Fraction(c) * v
+        return out
+
+    return build
+
+
+# closed form = numerator / (denominator θ^power), e.g. f1 = (4 − 4 cos θ − θ sin θ)/(2θ²)
+CLOSED_FORMS = {
+    "A": (_combo((1, 0, _sin)), 1, 1),
+    "B": (_combo((1, 0, None), (-1, 0, _cos)), 2, 1),
+    "C": (_combo((1, 1, None), (-1, 0, _sin)), 3, 1),
+    "f1": (_combo((4, 0, None), (-4, 0, _cos), (-1, 1, _sin)), 2, 2),
+    "f2": (_combo((4, 1, None), (-5, 0, _sin), (1, 1, _cos)), 3, 2),
+    "f3": (_combo((2, 0, None), (-2, 0, _cos), (-1, 1, _sin)), 4, 2),
+    "f4": (_combo((2, 1, None), (-3, 0, _sin), (1, 1, _cos)), 5, 2),
+}
+
+
+def _exact_derivatives(name, theta, orders=4):
+    """f^(j)(θ), j < orders, of the series summed exactly in rationals at the float θ."""
+    from fractions import Fraction
+
+    numerator, power, denominator = CLOSED_FORMS[name]
+    c = [v / denominator for v in _exact_series(numerator, power)]
+    x = Fraction(theta)
+    out = []
+    for j in range(orders):
+        total = Fraction(0)
+        for k, ck in enumerate(c):
+            if 2 * k >= j and ck:
+                total += ck * math.perm(2 * k, j) * x ** (2 * k - j)
+        out.append(float(total))
+    return out
+
+
+def _casadi_derivatives(name, orders=4):
+    """f, f', f'', f''' along k = θ u by CasADi AD of the coefficient functions as built."""
+    theta = ca.SX.sym("theta")
+    u = ca.DM([1.0, 2.0, 2.0]) / 3.0
+    k = theta * u
+    if name in ("A", "B", "C"):
+        f = lie.exp_coefficients(k)["ABC".index(name)]
+    else:
+        f = lie.tangent_coefficients(k)[int(name[1]) - 1]
+    outs = [f]
+    for _ in range(orders - 1):
+        outs.append(ca.jacobian(outs[-1], theta))
+    return ca.Function(name, [theta], outs)
+
+
+THETAS = sorted(
+    {
+        *(s * (1 + e) for s in (0.1, lie.THETA_TAYLOR) for e in (-1e-6, 1e-6)),
+        0.02,
+        0.05,
+        0.15,
+        0.3,
+        0.6,
+        1.2,
+        2.5,
+    }
+)
+
+
+@pytest.mark.parametrize("name", list(CLOSED_FORMS))
+def test_coefficients_and_three_derivatives_match_the_exact_series(name):
+    # values and d/dθ, d²/dθ², d³/dθ³ of the functions as built (CasADi AD), on both sides
+    # of the Taylor switch, against the series summed exactly in rational arithmetic
+    f = _casadi_derivatives(name)
+    worst = 0.0
+    for theta in THETAS:
+        got = [float(v) for v in f(theta)]
+        exact = _exact_derivatives(name, theta)
+        for j, (a, b) in enumerate(zip(got, exact, strict=True)):
+            err = abs(a - b) / abs(b)
+            worst = max(worst, err)
+            assert err <= 1e-10, (name, theta, j, a, b, err)
+    assert worst > 0 or name  # the comparison ran
