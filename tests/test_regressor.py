@@ -264,7 +264,10 @@ def test_info_reports_the_recursive_regressor_size(capsys):
 def test_slotine_li_regressor_is_recursive_and_smaller_than_direct(arm):
     from .oracles.direct import direct_regressor
 
-    # Y_r by the recursive algorithms with Θ a symbol, against the direct assembly's
-    assert arm.Y_r.n_instructions() < 0.8 * direct_regressor(arm, slotine_li=True).n_instructions()
+    # Y_r by the recursion (reference wrench columns through the backward pass): below
+    # 60,000 SX instructions on the default arm, the direct assembly's 366,437
+    assert (
+        arm.Y_r.n_instructions() < 60_000 < direct_regressor(arm, slotine_li=True).n_instructions()
+    )
     x = 0.1 * np.arange(arm.n)
     np.testing.assert_allclose(arr(arm.Y_r(x, x, x, x)), arr(arm.Y(x, x, x)), rtol=0, atol=1e-9)

@@ -77,6 +77,21 @@ def _point_state(lp: LocalPoint, eta0: Any, eta_dot0: Any, ddq_i: Any) -> tuple[
     return eta, eta_dot
 
 
+def _reference_state(
+    lp: LocalPoint, eta_r0: Any, alpha_r0: Any, dq_r: Any, ddq_r: Any
+) -> tuple[Any, Any]:
+    """η_r = J q̇_r and α_r = J q̈_r + J̇ q̇_r of a point (J̇ along the actual q̇, lp.d_eta)."""
+    moved = _adinv_twist(lp.R, lp.t, eta_r0)
+    eta_r = moved + ca.mtimes(lp.S, dq_r)
+    alpha_r = (
+        _adinv_twist(lp.R, lp.t, alpha_r0)
+        - ca.mtimes(lie.ad(lp.d_eta), moved)
+        + ca.mtimes(lp.S_dot, dq_r)
+        + ca.mtimes(lp.S, ddq_r)
+    )
+    return eta_r, alpha_r
+
+
 def _composite_terms(lp: LocalPoint, X: Any, Y: Any) -> tuple[Any, Any, Any, Any, Any, Any]:
     """One body's share of (diag, W, V, U, X^c, Y^c) (module docstring); Y may be None."""
     P = lp.Ad_inv
@@ -548,6 +563,86 @@ class SectionKernels:
             [SF, PF, eta_E, eta_dot_E, ca.mtimes(R_E.T, a0), R_E, t_E, S_E],
             ["q", "dq", "ddq", "eta0", "eta_dot0", "a0", "ell", "drag_scale"],
             ["SF", "PF", "eta_E", "eta_dot_E", "a_E", "R_E", "t_E", "S_E"],
+        )
+
+    def _reference_symbols(self) -> tuple[list[Any], list[str]]:
+        sym, m = ca.SX.sym, self.m
+        ins = [sym("eta0", 6), sym("eta_r0", 6), sym("alpha_r0", 6), sym("dq_r", m)]
+        ins.append(sym("ddq_r", m))
+        return ins, ["eta0", "eta_r0", "alpha_r0", "dq_r", "ddq_r"]
+
+    @cached_property
+    def point_reference_state(self) -> ca.Function:
+        """A point's (η, η_r, α_r) from the section-start state (Slotine–Li reference)."""
+        ins, names, lp = self._point_symbols("full")
+        ref, ref_names = self._reference_symbols()
+        eta0, eta_r0, alpha_r0, dq_r, ddq_r = ref
+        eta = _adinv_twist(lp.R, lp.t, eta0) + lp.d_eta
+        eta_r, alpha_r = _reference_state(lp, eta_r0, alpha_r0, dq_r, ddq_r)
+        return ca.Function(
+            "pcs_point_reference_state",
+            [*ins, *ref],
+            [eta, eta_r, alpha_r],
+            [*names, *ref_names],
+            ["eta", "eta_r", "alpha_r"],
+            self.opts,
+        )
+
+    @cached_property
+    def point_regressor_r(self) -> ca.Function:
+        """One point's Slotine–Li wrench columns ∂f_r/∂Θ → (Sᵀ F, Pᵀ F).
+
+        f_r = w (𝕄 (α_r + ad_η η_r) + ad*_η 𝕄 η_r + 𝒟(η) η_r − w_g (0, Rᵀ a)), the wrench
+        whose backward pass is M q̈_r + C̄ q̇_r + D q̇_r − G (C̄ the skew form).
+        """
+        ins, names, lp = self._point_symbols("full")
+        ref, ref_names = self._reference_symbols()
+        eta0, eta_r0, alpha_r0, dq_r, ddq_r = ref
+        sym = ca.SX.sym
+        a0, w, drag_scale = sym("a0", 3), sym("w"), sym("drag_scale", 2)
+        eta = _adinv_twist(lp.R, lp.t, eta0) + lp.d_eta
+        eta_r, alpha_r = _reference_state(lp, eta_r0, alpha_r0, dq_r, ddq_r)
+        acc = alpha_r + ca.mtimes(lie.ad(eta), eta_r)
+        coad = lie.coad(eta)
+        cols = []
+        for c in range(6):  # ∂/∂θ_c of w (𝕄 acc + ad*_η 𝕄 η_r), 𝕄 = diag(θ)
+            e_c = ca.DM.eye(6)[:, c]
+            cols.append(w * (e_c * acc[c] + eta_r[c] * ca.mtimes(coad, e_c)))
+        cols.append(-w * ca.vertcat(0, 0, 0, ca.mtimes(lp.R.T, a0)))  # −G per unit weight
+        # 𝒟(η) η_r is linear in (C_d, C_ax): its columns are the force per unit coefficient
+        cols.append(w * drag_diagonal(eta, ca.vertcat(drag_scale[0], 0)) * eta_r)
+        cols.append(w * drag_diagonal(eta, ca.vertcat(0, drag_scale[1])) * eta_r)
+        F = ca.horzcat(*cols)
+        moved = ca.horzcat(*[_adinv_T_wrench(lp.R, lp.t, F[:, j]) for j in range(F.shape[1])])
+        return ca.Function(
+            "pcs_point_regressor_r",
+            [*ins, *ref, a0, w, drag_scale],
+            [ca.mtimes(lp.S.T, F), moved],
+            [*names, *ref_names, "a0", "w", "drag_scale"],
+            ["SF", "PF"],
+            self.opts,
+        )
+
+    @cached_property
+    def regressor_r(self) -> ca.Function:
+        """The section's Σ Sᵀ F, Σ Pᵀ F of :attr:`point_regressor_r` and its end state."""
+        q, dq, ell = self._mx()
+        sym, m = ca.MX.sym, self.m
+        ref = [sym("eta0", 6), sym("eta_r0", 6), sym("alpha_r0", 6), sym("dq_r", m)]
+        ref.append(sym("ddq_r", m))
+        a0, drag_scale = sym("a0", 3), sym("drag_scale", 2)
+        quad, end = self._section_kinematics(q, dq, ell, "full")
+        w = ell * ca.DM(self.weights).T
+        SF, PF = self._reduced(self.point_regressor_r, 2)(*quad, *ref, a0, w, drag_scale)
+        eta_E, eta_r_E, alpha_r_E = self.point_reference_state(*end, *ref)
+        R_E, t_E, S_E = end[0], end[1], end[2]
+        return self._finish(
+            "pcs_regressor_r",
+            [q, dq, *ref, a0, ell, drag_scale],
+            [SF, PF, eta_E, eta_r_E, alpha_r_E, ca.mtimes(R_E.T, a0), R_E, t_E, S_E],
+            ["q", "dq", "eta0", "eta_r0", "alpha_r0", "dq_r", "ddq_r", "a0", "ell"]
+            + ["drag_scale"],
+            ["SF", "PF", "eta_E", "eta_r_E", "alpha_r_E", "a_E", "R_E", "t_E", "S_E"],
         )
 
     # ---------------------------------------------------------------- end bodies (SX)

@@ -8,8 +8,9 @@ w (e_c η̇_c + η_c ad*_η e_c); weight: −w (0, Rᵀ a); drag: w 𝒟(η) η 
 go through the same backward pass as f_p (the inertia and weight columns of section l:
 the section's wrench columns moved towards the base; stiffness and viscosity:
 ℓ_l B_lᵀ diag(B_l q_l) and diag(B_l q̇_l); drag: one backward pass over all sections).
-Y_r is ∂τ_r/∂Θ of τ_r formed by the same recursive algorithms (CRBA, composite C̄, D, G,
-K, V) with Θ a symbol.
+Y_r the same with the reference wrench f_r = w (𝕄 (α_r + ad_η η_r) + ad*_η 𝕄 η_r +
+𝒟(η) η_r − w_g (0, Rᵀ a)), α_r = J q̈_r + J̇ q̇_r, η_r = J q̇_r carried by the forward pass
+(so that its backward pass is M q̈_r + C̄ q̇_r + D q̇_r − G with the skew-form C̄).
 """
 
 from __future__ import annotations
@@ -18,11 +19,6 @@ from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 
-from .coriolis import coriolis_matrix
-from .crba import mass_matrix
-from .dissipation import drag_matrix
-from .elastic import elastic_matrices
-from .rnea import gravity_force
 from .sweeps import Sweep
 
 if TYPE_CHECKING:
@@ -57,13 +53,10 @@ def regressor(model: Model, q: Any, dq: Any, ddq: Any, *, granularity: str = "po
     """Y(q, q̇, q̈) = ∂τ/∂Θ (n × len Θ) by the recursion, in the layout of ``model.theta``."""
     sw = Sweep(model, None, granularity)
     k = sw.kernels.regressor
-    m, N = sw.kernels.m, sw.N
-    layout = model.theta
-    per = layout.per_section
     zero6 = sw.zeros(q, 6)
     eta0, eta_dot0, a0 = zero6, zero6, ca.DM(sw.gravity)
     outs = []
-    for i in range(N):
+    for i in range(sw.N):
         o = k.call(
             {
                 "q": sw.part(q, i),
@@ -78,6 +71,49 @@ def regressor(model: Model, q: Any, dq: Any, ddq: Any, *, granularity: str = "po
         )
         outs.append(o)
         eta0, eta_dot0, a0 = o["eta_E"], o["eta_dot_E"], o["a_E"]
+    return _assemble(sw, q, dq, outs)
+
+
+def slotine_li_regressor(
+    model: Model, q: Any, dq: Any, dq_r: Any, ddq_r: Any, *, granularity: str = "point"
+) -> Any:
+    """Y_r(q, q̇, q̇_r, q̈_r) = ∂τ_r/∂Θ by the recursion (wrench columns of f_r, backward pass).
+
+    The forward pass carries η = J q̇, η_r = J q̇_r and α_r = J q̈_r + J̇ q̇_r
+    (:attr:`~pcs_sym.algorithms.kernels.SectionKernels.point_regressor_r`).
+    """
+    sw = Sweep(model, None, granularity)
+    k = sw.kernels.regressor_r
+    zero6 = sw.zeros(q, 6)
+    eta0, eta_r0, alpha_r0, a0 = zero6, zero6, zero6, ca.DM(sw.gravity)
+    outs = []
+    for i in range(sw.N):
+        o = k.call(
+            {
+                "q": sw.part(q, i),
+                "dq": sw.part(dq, i),
+                "dq_r": sw.part(dq_r, i),
+                "ddq_r": sw.part(ddq_r, i),
+                "eta0": eta0,
+                "eta_r0": eta_r0,
+                "alpha_r0": alpha_r0,
+                "a0": a0,
+                "ell": sw.lengths[i],
+                "drag_scale": ca.DM(model.section_value(model.drag_scale, i)),
+            }
+        )
+        outs.append(o)
+        eta0, eta_r0, alpha_r0, a0 = o["eta_E"], o["eta_r_E"], o["alpha_r_E"], o["a_E"]
+    return _assemble(sw, q, dq_r, outs)
+
+
+def _assemble(sw: Sweep, q: Any, dq_v: Any, outs: list[dict[str, Any]]) -> Any:
+    """Y from the sections' wrench columns: inertia and weight moved towards the base,
+    stiffness ℓ Bᵀ diag(B q), viscosity ℓ Bᵀ diag(B q̇_v), drag one backward pass."""
+    model = sw.model
+    m, N = sw.kernels.m, sw.N
+    layout = model.theta
+    per = layout.per_section
 
     def local(kind: str) -> list[int]:
         sl = layout.block(kind, 0)
@@ -99,7 +135,7 @@ def regressor(model: Model, q: Any, dq: Any, ddq: Any, *, granularity: str = "po
         B = ca.DM(model.basis.B[i])
         ell = sw.lengths[i]
         stiff = ell * ca.mtimes(B.T, ca.diag(ca.mtimes(B, sw.part(q, i))))
-        visc = ell * ca.mtimes(B.T, ca.diag(ca.mtimes(B, sw.part(dq, i))))
+        visc = ell * ca.mtimes(B.T, ca.diag(ca.mtimes(B, sw.part(dq_v, i))))
         rows[i][i] = rows[i][i] + _place(q, ca.horzcat(stiff, visc), elastic_cols, per)
     drag = sw.backward(
         [
@@ -113,16 +149,3 @@ def regressor(model: Model, q: Any, dq: Any, ddq: Any, *, granularity: str = "po
     )
     Y = ca.vertcat(*[ca.horzcat(*row) for row in rows])
     return ca.horzcat(Y, drag)
-
-
-def slotine_li_regressor(model: Model, q: Any, dq: Any, dq_r: Any, ddq_r: Any) -> Any:
-    """Y_r(q, q̇, q̇_r, q̈_r) = ∂τ_r/∂Θ, τ_r by the recursive algorithms with Θ symbolic (SX)."""
-    theta = ca.SX.sym("theta", model.theta.size)
-    params = model.parameters(theta)
-    M, _ = mass_matrix(model, q, params=params)
-    tau = ca.mtimes(M, ddq_r) + ca.mtimes(coriolis_matrix(model, q, dq, params=params), dq_r)
-    if model.drag_on:
-        tau = tau + ca.mtimes(drag_matrix(model, q, dq, params=params), dq_r)
-    K, V = elastic_matrices(model, params)
-    tau = tau + ca.mtimes(K, q) + ca.mtimes(V, dq_r) - gravity_force(model, q, params=params)
-    return jacobian_in_theta(tau, theta, "Y_r")
