@@ -47,6 +47,12 @@ __all__ = [
 XI0 = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
 
 
+def _frozen_int(a: Any) -> np.ndarray:
+    out = np.array(a, dtype=int)
+    out.setflags(write=False)
+    return out
+
+
 def _frozen(a: Any) -> np.ndarray:
     out = np.array(a, dtype=float)
     out.setflags(write=False)
@@ -443,7 +449,7 @@ def resolve(cfg: RobotConfig) -> Model:
         weights=_frozen(wts),
         X=_frozen(starts[section] + s),
         w=_frozen(np.concatenate([ell * wts for ell in lengths])),
-        section=np.repeat(np.arange(N), P),
+        section=_frozen_int(section),
         s=_frozen(s),
         inertia=_frozen(tile(mats["inertia"])),
         added=_frozen(tile(mats["added"])),

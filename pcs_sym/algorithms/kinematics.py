@@ -162,7 +162,7 @@ def rod_poses(model: Model, q: Any, where: Sequence[tuple[int, float]]) -> list[
 
 # ------------------------------------------------------------- section-local kinematics
 #
-# The recursive algorithms (pcs_sym.recursive) need, per point of a section, only
+# The recursive algorithms (pcs_sym.algorithms) need, per point of a section, only
 # quantities relative to the section start: h = exp(s ξ̂_i) as (R, t), the own-section
 # Jacobian block S = s T(s ξ_i) B_i, and its rates. All points of a section share ξ_i,
 # so the powers ad_ξ^k (and their time derivatives) are formed once per section and every
