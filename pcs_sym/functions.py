@@ -32,7 +32,7 @@ from .algorithms.regressor import regressor, slotine_li_regressor
 from .algorithms.rnea import forward_dynamics_terms, gravity_force, rnea
 from .config import RobotConfig
 from .errors import ShapeError, UsageError
-from .model import XI0, Model, StrainBasis, cross_section_matrices, resolve
+from .model import XI0, Model, StrainBasis, resolve
 
 __all__ = ["CheckedFunction", "PCSModel", "Functions", "build_model"]
 
@@ -138,7 +138,10 @@ class PCSModel:
         self.n, self.n_u = model.n, model.n_u
         self.theta_names: tuple[str, ...] = model.theta.names
         self.theta_nominal: np.ndarray = np.array(model.theta.nominal)
-        self.matrices = cross_section_matrices(config)
+        self.matrices = {
+            name: np.array(getattr(model, name)[0])
+            for name in ("inertia", "added", "stiffness", "viscosity")
+        }
         n, n_u = self.n, self.n_u
         self.q, self.dq, self.u = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("u", n_u)
         self.ddq = ca.SX.sym("ddq", n)
