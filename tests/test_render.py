@@ -8,6 +8,7 @@ from matplotlib.image import imread
 
 import pcs_sym
 from pcs_sym.cli import main
+from pcs_sym.model import XI0
 from pcs_sym.render import Tube, render
 
 
@@ -140,7 +141,7 @@ def test_vtk_round_trip(cable_arm, short_run, tmp_path):
     assert np.array_equal(velocity[P * K :], mesh.v_W)
     assert np.array_equal(strain[: P * K : K], mesh.fields["strain"])  # first vertex of each ring
     # the strain of section i is ξ_i − ξ0 from the model, and the wrench its Σ-multiple
-    xi = cable_arm.strains(short_run.q[k]) - pcs_sym.kinematics.XI0
+    xi = cable_arm.strains(short_run.q[k]) - XI0
     sec = vtk_to_numpy(data.GetArray("section")).astype(int) - 1
     assert np.allclose(strain, xi[sec], rtol=0, atol=1e-15)
     assert data.GetArray("internal_wrench").GetNumberOfComponents() == 6
