@@ -10,7 +10,9 @@ DIR/bench.md (the tables) and DIR/scaling.png. The optional peers are used when 
   with ``PCS_SYM_DCM_PATH`` set to its ``python/`` folder and ``PCS_SYM_DCM_PYTHON`` to an
   interpreter that has ``torch`` and ``absl-py`` (see benchmarks/README.md).
 
-Missing peers give "skipped: …" cases.
+Missing peers give "skipped: …" cases; a failure of pcs-sym's own case or of the
+comparison code stops the run with exit status 1 (the tables of what was measured are
+printed and written all the same).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from pcs_sym.bench import CASE_GROUPS, BenchSettings, markdown_report, run_benchmarks
+from pcs_sym.errors import SolverError
 
 
 def main() -> int:
@@ -33,7 +36,12 @@ def main() -> int:
     settings = BenchSettings.quick_settings() if args.quick else BenchSettings.full()
     settings = replace(settings, cases=tuple(args.cases))
     command = "python benchmarks/bench.py " + " ".join(sys.argv[1:])
-    result = run_benchmarks(settings, out=args.out, progress=True, command=command.strip())
+    try:
+        result = run_benchmarks(settings, out=args.out, progress=True, command=command.strip())
+    except SolverError as exc:
+        print(markdown_report(exc.state))
+        print(f"bench.py: failed: {exc}", file=sys.stderr)
+        return 1
     print(markdown_report(result))
     return 0
 

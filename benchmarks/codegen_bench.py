@@ -22,7 +22,6 @@ average is printed with the table.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import tempfile
@@ -33,6 +32,7 @@ import casadi as ca
 import numpy as np
 
 import pcs_sym
+from pcs_sym.atomic import write_json
 from pcs_sym.codegen import (
     BuildOptions,
     batch_throughput,
@@ -191,9 +191,7 @@ def main() -> None:
     print()
     print(markdown(rows, old, meta))
     if args.json:
-        Path(args.json).write_text(
-            json.dumps({"meta": meta, "rows": rows, "before": old}, indent=1)
-        )
+        write_json(args.json, {"meta": meta, "rows": rows, "before": old}, indent=1)
 
 
 if __name__ == "__main__":

@@ -4,7 +4,7 @@
 
 Rod: L = 1 m, r = 0.01 m, E = 1 MPa (2e8 Pa for the own-weight case, w L^3/EI = 1.96),
 nu = 0.3, rho = 1000 kg/m^3, planar strain modes, 3 Gauss points per section. The
-references are the independent ones of tests/reference.py (numpy/scipy only):
+references are the independent ones of pcs_sym/references.py (numpy/scipy only):
 
 * continuum table: relative error of the small-load tip deflection against
   Euler-Bernoulli P L^3/(3 EI) (expected deficit 1/(4 N^2) minus a 2e-4 shear term),
@@ -21,15 +21,12 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
 import pcs_sym
-
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-import reference as ref  # noqa: E402
+from pcs_sym import references as ref
 
 LENGTH, RADIUS, NU, RHO, GRAVITY = 1.0, 0.01, 0.3, 1000.0, 9.81
 YOUNG, YOUNG_OWN_WEIGHT = 1e6, 2e8

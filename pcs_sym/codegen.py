@@ -8,10 +8,16 @@
     and, with ``regressor=True``, Y(q, dq, ddq),
 
 compiles it with gcc into a cache directory keyed by the configuration hash
-(:func:`pcs_sym.config_hash`), the pcs-sym version, a digest of the model's source and the
-build options, loads every function with ``casadi.external`` and can compare each one with
-the symbolic function it came from (:func:`verify`). A second call with the same key loads
-the cached library without compiling.
+(:func:`pcs_sym.config_hash`), the pcs-sym version, a digest of every ``.py`` file of the
+package and the build options, loads every function with ``casadi.external`` and can
+compare each one with the symbolic function it came from (:func:`verify`). A second call
+with the same key loads the cached library without compiling.
+
+The cache is safe to share: each entry is built under a file lock (a second process
+waits, then loads), every file is written under a temporary name and renamed into place,
+and a cached library is loaded only if its size and SHA-256 digest match those recorded
+in ``meta.json`` at build time; a damaged library or an unreadable ``meta.json`` is
+rebuilt, with one line on stderr and the reason in :attr:`CompiledModel.rebuilt`.
 
 Structure, not the compiler, makes the code fast (:mod:`pcs_sym.recursive`): every
 function is an MX skeleton that calls per-section SX kernels, so the C file holds each
@@ -33,6 +39,8 @@ import json
 import os
 import shutil
 import subprocess
+import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -42,6 +50,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .atomic import atomic_path, file_lock, write_json
 from .config import config_hash
 from .dynamics import PCSModel, build_model
 from .errors import CodegenError
@@ -69,7 +78,8 @@ __all__ = [
 CODEGEN_FORMAT = 1
 #: Base name of the generated files (``pcs_dynamics.c``, ``.h``, ``.so``).
 LIBRARY_NAME = "pcs_dynamics"
-_SOURCES = ("lie.py", "kinematics.py", "recursive.py", "dynamics.py", "codegen.py")
+#: The package whose every ``.py`` file is digested into the cache key.
+PACKAGE_DIR = Path(__file__).resolve().parent
 
 
 @dataclass(frozen=True)
@@ -256,10 +266,15 @@ def generate(functions: dict[str, ca.Function], directory: Path, name: str = LIB
     cg = ca.CodeGenerator(f"{name}.c", {"with_header": True})
     for f in functions.values():
         cg.add(f)
-    try:
-        cg.generate(str(directory) + os.sep)
-    except RuntimeError as exc:
-        raise CodegenError(f"code generation failed: {_first_line(str(exc))}") from None
+    # generated beside the target, then renamed into place: never a half-written file
+    with tempfile.TemporaryDirectory(prefix=f".{name}.", dir=directory) as tmp:
+        try:
+            cg.generate(tmp + os.sep)
+        except RuntimeError as exc:
+            raise CodegenError(f"code generation failed: {_first_line(str(exc))}") from None
+        for ext in (".h", ".c"):
+            os.chmod(Path(tmp) / f"{name}{ext}", 0o644)
+            os.replace(Path(tmp) / f"{name}{ext}", directory / f"{name}{ext}")
     return directory / f"{name}.c"
 
 
@@ -298,18 +313,19 @@ def compile_library(
     cc = shutil.which(compiler)
     if cc is None:
         raise CodegenError(f"compiler: {compiler!r} not found on PATH (install gcc or set CC)")
-    tmp = library.with_name(f".{library.name}.{os.getpid()}.tmp")
-    cmd = [cc, *flags, str(source), "-o", str(tmp), "-lm"]
-    start = time.perf_counter()
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False)
-    except subprocess.TimeoutExpired:
-        raise CodegenError(f"compile: {compiler} took longer than {timeout:g} s") from None
-    seconds = time.perf_counter() - start
-    if proc.returncode != 0:
-        tmp.unlink(missing_ok=True)
-        raise CodegenError(f"compile: {compiler} failed: {_first_line(proc.stderr)}")
-    os.replace(tmp, library)  # atomic: a concurrent reader never sees half a library
+    # compiled to a temporary name and renamed: a process that has the old library loaded
+    # keeps its (unchanged) file, and no reader ever sees half a library
+    with atomic_path(library) as tmp:
+        cmd = [cc, *flags, str(source), "-o", str(tmp), "-lm"]
+        start = time.perf_counter()
+        try:
+            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False)
+        except subprocess.TimeoutExpired:
+            raise CodegenError(f"compile: {compiler} took longer than {timeout:g} s") from None
+        seconds = time.perf_counter() - start
+        if proc.returncode != 0:
+            raise CodegenError(f"compile: {compiler} failed: {_first_line(proc.stderr)}")
+    os.chmod(library, 0o755)
     return seconds
 
 
@@ -322,11 +338,27 @@ def cache_root() -> Path:
     return Path(base) / "pcs-sym" / "codegen"
 
 
-def _source_digest() -> str:
-    here = Path(__file__).parent
+def _source_digest(package: Path | None = None) -> str:
+    """SHA-256 over every ``.py`` file of the package (relative path and bytes, sorted).
+
+    The generated code depends on most modules (config, kinematics, the recursion, the
+    regressor, …); digesting all of them, rather than a hand-kept list, means a formula
+    change anywhere never loads a stale library (at the price of a rebuild after edits
+    that could not have changed it).
+    """
+    root = Path(package) if package is not None else PACKAGE_DIR
     h = hashlib.sha256()
-    for name in _SOURCES:
-        h.update((here / name).read_bytes())
+    for path in sorted(root.rglob("*.py")):
+        h.update(path.relative_to(root).as_posix().encode() + b"\0")
+        h.update(hashlib.sha256(path.read_bytes()).digest())
+    return h.hexdigest()
+
+
+def _file_sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
     return h.hexdigest()
 
 
@@ -341,7 +373,7 @@ def _version() -> str:
 
 
 def cache_key(model: PCSModel, options: BuildOptions) -> str:
-    """SHA-256 of the config hash, pcs-sym version, source digest, CasADi version, options."""
+    """SHA-256 of the config hash, pcs-sym version, package digest, CasADi version, options."""
     payload = {
         "config": config_hash(model.config),
         "pcs_sym": _version(),
@@ -377,6 +409,8 @@ class CompiledModel:
     compile_time_s: float
     generate_time_s: float
     meta: dict[str, Any] = field(default_factory=dict)
+    #: Why a cached entry was rebuilt (damaged library, unreadable meta.json), else None.
+    rebuilt: str | None = None
     _symbolic: dict[str, ca.Function] | None = field(default=None, repr=False)
 
     def __getattr__(self, name: str) -> Any:
@@ -407,11 +441,11 @@ class _CompiledView:
 
 
 def _load(directory: Path, names: list[str]) -> dict[str, ca.Function]:
-    lib = str(directory / f"{LIBRARY_NAME}.so")
+    lib = str((directory / f"{LIBRARY_NAME}.so").resolve())
     try:
         return {name: ca.external(name, lib) for name in names}
     except RuntimeError as exc:
-        raise CodegenError(f"load: {_first_line(str(exc))}") from None
+        raise CodegenError(f"load {lib}: {_first_line(str(exc))}") from None
 
 
 def compile_model(
@@ -450,25 +484,72 @@ def compile_model(
     options = options or BuildOptions()
     key = cache_key(model, options)
     directory = (Path(cache) if cache is not None else cache_root()) / key[:24]
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CodegenError(f"cache: cannot create {directory} ({exc.strerror})") from None
+    with file_lock(directory / ".lock"):  # one build per entry; others wait, then load
+        rebuilt = None
+        if not force:
+            meta, rebuilt = _check_entry(directory, key)
+            if meta is not None:
+                return CompiledModel(
+                    model=model,
+                    options=options,
+                    key=key,
+                    directory=directory,
+                    library=directory / f"{LIBRARY_NAME}.so",
+                    source=directory / f"{LIBRARY_NAME}.c",
+                    header=directory / f"{LIBRARY_NAME}.h",
+                    functions=_load(directory, meta["functions"]),
+                    cached=True,
+                    compile_time_s=0.0,
+                    generate_time_s=0.0,
+                    meta=meta,
+                )
+            if rebuilt is not None:
+                print(f"pcs-sym: cache: {rebuilt}; rebuilding {directory}", file=sys.stderr)
+        return _build(model, options, key, directory, rebuilt)
+
+
+def _check_entry(directory: Path, key: str) -> tuple[dict[str, Any] | None, str | None]:
+    """(meta, None) for a sound cache entry, else (None, why it is not; None if absent).
+
+    Sound: ``meta.json`` parses, describes this key, and the library's size and SHA-256
+    equal those recorded at build time (a truncated library would crash the process on
+    loading, with a bus error and no message).
+    """
     library = directory / f"{LIBRARY_NAME}.so"
     meta_path = directory / "meta.json"
-    if not force and library.exists() and meta_path.exists():
+    if not meta_path.exists():
+        return None, (f"meta.json missing beside {library.name}" if library.exists() else None)
+    try:
         meta = json.loads(meta_path.read_text())
-        if meta.get("key") == key:
-            return CompiledModel(
-                model=model,
-                options=options,
-                key=key,
-                directory=directory,
-                library=library,
-                source=directory / f"{LIBRARY_NAME}.c",
-                header=directory / f"{LIBRARY_NAME}.h",
-                functions=_load(directory, meta["functions"]),
-                cached=True,
-                compile_time_s=0.0,
-                generate_time_s=0.0,
-                meta=meta,
-            )
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        return None, f"meta.json unreadable ({type(exc).__name__})"
+    needed = ("key", "functions", "library_bytes", "library_sha256")
+    if not isinstance(meta, dict) or any(k not in meta for k in needed):
+        return None, "meta.json incomplete (no key, function list or library digest)"
+    if meta["key"] != key:
+        return None, "meta.json describes another build"
+    if not library.exists():
+        return None, f"cached library {library.name} missing"
+    size = library.stat().st_size
+    if size != meta["library_bytes"]:
+        return None, (
+            f"cached library {library.name} has {size} bytes, "
+            f"{meta['library_bytes']} recorded at build time"
+        )
+    if _file_sha256(library) != meta["library_sha256"]:
+        return None, f"cached library {library.name}: SHA-256 differs from the build's"
+    return meta, None
+
+
+def _build(
+    model: PCSModel, options: BuildOptions, key: str, directory: Path, rebuilt: str | None
+) -> CompiledModel:
+    """Generate, compile and record one cache entry (the caller holds its lock)."""
+    library = directory / f"{LIBRARY_NAME}.so"
     start = time.perf_counter()
     functions = library_functions(model, options)
     source = generate(functions, directory)
@@ -486,9 +567,10 @@ def compile_model(
         "generate_time_s": generate_time,
         "source_bytes": source.stat().st_size,
         "library_bytes": library.stat().st_size,
+        "library_sha256": _file_sha256(library),
         "created": time.strftime("%Y-%m-%d %H:%M:%S"),
     }
-    meta_path.write_text(json.dumps(meta, indent=1))
+    write_json(directory / "meta.json", meta, indent=1)  # last: it validates the entry
     return CompiledModel(
         model=model,
         options=options,
@@ -502,6 +584,7 @@ def compile_model(
         compile_time_s=seconds,
         generate_time_s=generate_time,
         meta=meta,
+        rebuilt=rebuilt,
         _symbolic=functions,
     )
 

@@ -1,4 +1,9 @@
-"""Figures and animations (matplotlib, Agg-safe)."""
+"""Figures and animations (matplotlib, Agg-safe).
+
+Every file is written under a temporary name beside its target and renamed into place
+(:mod:`pcs_sym.atomic`): a reader never sees half a figure. A path without a suffix gets
+``.png``, as matplotlib's own default would.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +12,8 @@ from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
+
+from .atomic import atomic_path, save_figure
 
 __all__ = ["plot_strains", "animate_backbone", "plot_backbones"]
 
@@ -58,9 +65,14 @@ def plot_strains(
             bbox={"boxstyle": "round", "fc": "white", "alpha": 0.8},
         )
     if path is not None:
-        fig.savefig(path, dpi=120)
+        save_figure(fig, _with_suffix(path), dpi=120)
         plt.close(fig)
     return fig
+
+
+def _with_suffix(path: str | Path) -> Path:
+    path = Path(path)
+    return path if path.suffix else path.with_suffix(".png")
 
 
 def _backbones(traj: Any, model: Any, frames: int) -> tuple[np.ndarray, np.ndarray]:
@@ -87,7 +99,7 @@ def plot_backbones(
     ax.legend(fontsize=7)
     ax.set_title(title, fontsize=10)
     if path is not None:
-        fig.savefig(path, dpi=120)
+        save_figure(fig, _with_suffix(path), dpi=120)
         plt.close(fig)
     return fig
 
@@ -118,6 +130,7 @@ def animate_backbone(
 
     anim = FuncAnimation(fig, update, frames=len(t), blit=True)
     path = Path(path)
-    anim.save(path, writer=PillowWriter(fps=fps))
+    with atomic_path(path) as tmp:  # the temporary name keeps the suffix (.gif)
+        anim.save(tmp, writer=PillowWriter(fps=fps))
     plt.close(fig)
     return path

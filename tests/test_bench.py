@@ -1,11 +1,16 @@
-"""The benchmark harness: runs on a tiny case, reports ratios, skips missing peers cleanly.
+"""The benchmark harness: runs on a tiny case, reports ratios, skips only missing peers.
 
 No timing assertions (the machine is shared): only that every case has its keys, that
-ratio = seconds / baseline_seconds, and that a missing optional peer (PyElastica, the
-paper's DCM code, compiled dynamics) gives a "skipped: …" case instead of a crash.
+ratio = seconds / baseline_seconds, that a missing optional peer (PyElastica, the
+paper's DCM code, a C compiler) gives a "skipped: …" case instead of a crash, and that a
+failure of pcs-sym's own case or of the comparison code is an "error" case, a
+SolverError with the cases measured so far, and exit status 1 from the CLI. The
+PyElastica side-by-side case runs at a small size whenever PyElastica is installed (it
+is in the ``test`` extra).
 """
 
 import json
+import os
 import sys
 
 import numpy as np
@@ -14,7 +19,9 @@ import pytest
 import pcs_sym
 from pcs_sym import bench
 from pcs_sym.bench import BenchSettings, run_benchmarks
+from pcs_sym.bench.peers import pyelastica as pe_peer
 from pcs_sym.cli import main
+from pcs_sym.errors import SolverError
 
 from . import reference as ref
 
@@ -42,6 +49,7 @@ def tiny_run(tiny_arm, tmp_path_factory):
 
 def _check_case(case):
     assert {"name", "seconds", "ratio", "baseline", "baseline_seconds"} <= set(case)
+    assert "error" not in case, case["error"]
     if "skipped" in case:
         assert case["skipped"].startswith("skipped: ")
         assert case["seconds"] is None and case["ratio"] is None
@@ -122,18 +130,28 @@ def test_cli_bad_case_group_exits_2(capsys, tmp_path):
     assert err.count("\n") == 1 and "--cases" in err
 
 
-@pytest.mark.parametrize("P,w", [(0.7, 0.0), (0.0, 1.3)])
-def test_elastica_cantilever_matches_the_independent_reference(P, w):
-    """The bench's combined-load elastica against tests/reference.py (loads mirrored to −y)."""
+@pytest.mark.parametrize("P,w", [(0.7, 0.0), (0.0, 1.3), (0.7, 1.3)])
+def test_bench_uses_the_one_reference_solver_mirrored(P, w):
+    """The bench's tip (loads along −y) is pcs_sym.references' (loads along +y), mirrored.
+
+    The solver itself is checked against shooting and the elliptic-integral solution in
+    tests/test_reference.py.
+    """
     L, EI = 1.0, 1.0
     tip = bench.elastica_cantilever(L, EI, P, w)
-    other = (
-        ref.elastica_tip_load(L, EI, P).tip if P else ref.elastica_distributed_load(L, EI, w).tip
-    )
-    np.testing.assert_allclose(tip, [other[0], -other[1]], atol=1e-7)
+    other = ref.reissner_cantilever(L, EI, P=P, w=w, tol=1e-10).tip
+    np.testing.assert_allclose(tip, [other[0], -other[1]], atol=1e-12)
+    if not (P and w):
+        single = (
+            ref.elastica_tip_load(L, EI, P).tip
+            if P
+            else ref.elastica_distributed_load(L, EI, w).tip
+        )
+        np.testing.assert_allclose(tip, [single[0], -single[1]], atol=1e-7)
 
 
 def test_pyelastica_case_runs_when_installed():
+    # skipped only where PyElastica is absent; the test extra installs it, so CI runs it
     pytest.importorskip("elastica")
     settings = BenchSettings(
         rod_sections=2,
@@ -144,15 +162,14 @@ def test_pyelastica_case_runs_when_installed():
     dynamics, statics = bench.pyelastica_cases(settings)
     for case in (dynamics, statics):
         _check_case(case)
+        assert "skipped" not in case
     assert dynamics["pcs_success"] and np.isfinite(dynamics["tip_gap_max_over_L"])
     assert statics["pcs_converged"] and np.isfinite(statics["pcs_vs_elastica_over_L"])
-
-
-def test_reissner_cantilever_small_load_is_timoshenko():
-    """Extensible, shearable rod under a small tip load: P L³/(3 EI) + P L/(GA)."""
-    L, EI, GA, P = 1.0, 1.0, 50.0, 1e-3
-    tip = bench.elastica_cantilever(L, EI, P, 0.0, EA=1e9, GA=GA)
-    assert tip[1] == pytest.approx(-(P * L**3 / (3 * EI) + P * L / GA), rel=1e-6)
+    # 10 ms after release from rest both codes have barely moved the tip: they agree to
+    # well under a millimetre, i.e. 2e-3 L (the swing itself is below 1e-2 L)
+    assert dynamics["tip_gap_max_over_L"] < 2e-3 and dynamics["tip_swing_max_over_L"] < 1e-2
+    # the static tips: pcs-sym (2 sections) within 5 % of L of Reissner's solution
+    assert statics["pcs_vs_reissner_over_L"] < 5e-2
 
 
 def test_dcm_without_torch_is_skipped(monkeypatch, tmp_path):
@@ -164,7 +181,72 @@ def test_dcm_without_torch_is_skipped(monkeypatch, tmp_path):
     assert case["skipped"].startswith("skipped: DCM needs PyTorch")
 
 
-def test_broken_pyelastica_is_reported_not_raised(monkeypatch):
-    monkeypatch.setattr(bench, "_import_pyelastica", lambda: object())  # no API at all
+def test_broken_pyelastica_is_an_error_not_a_skip(monkeypatch):
+    # installed but the comparison fails (another API): an error, not "skipped"
+    monkeypatch.setattr(pe_peer, "_import_pyelastica", lambda: object())  # no API at all
     (case,) = bench.pyelastica_cases(BenchSettings())
-    assert case["skipped"].startswith("skipped: PyElastica run failed")
+    assert "skipped" not in case and case["seconds"] is None
+    assert case["error"].startswith("PyElastica comparison failed (AttributeError")
+    with pytest.raises(SolverError, match="^bench: pyelastica: dynamics: PyElastica") as exc:
+        run_benchmarks(BenchSettings(cases=("pyelastica",)), out=None)
+    assert [c["name"] for c in exc.value.state["cases"]] == ["pyelastica: dynamics"]
+
+
+def test_own_case_failure_is_an_error_and_exit_1(monkeypatch, capsys, tmp_path, tiny_arm):
+    # issue 11 §3: a failure of pcs-sym's own case was reported like a missing peer (exit 0)
+    from pcs_sym.bench import realtime
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("integrator exploded")
+
+    monkeypatch.setattr(realtime, "simulate", broken)
+    cfg = tmp_path / "tiny.toml"
+    cfg.write_text('[rod]\nsections = 1\nlength = 0.2\nstrain_modes = "planar"\n')
+    out = tmp_path / "out"
+    argv = ["bench", "--quick", "--json", "--config", str(cfg), "--out", str(out)]
+    code = main([*argv, "--cases", "realtime", "scaling"])
+    captured = capsys.readouterr()
+    assert code == 1 and captured.out.count("\n") == 1
+    assert captured.err.startswith("pcs-sym: failed: bench: realtime: realtime failed")
+    result = json.loads(captured.out)
+    assert result["success"] is False and "integrator exploded" in result["error"]
+    assert [c["name"] for c in result["cases"]] == ["realtime"]  # stopped: no scaling run
+    assert "integrator exploded" in result["cases"][0]["error"]
+    saved = json.loads((out / "bench.json").read_text())  # what was measured is written
+    assert saved["cases"] == result["cases"]
+    assert "**error**" in (out / "bench.md").read_text()
+
+
+def test_failed_simulation_is_an_error_with_the_cases_so_far(monkeypatch, tiny_arm):
+    # a simulation that returns success = False (not an exception) is an error too
+    from pcs_sym.bench import realtime
+
+    real = realtime.simulate
+
+    def failing(loop, T, method="BDF", **kw):
+        traj = real(loop, T, method=method, **kw)
+        if method == "RK45":
+            traj.success, traj.message = False, "step size too small"
+        return traj
+
+    monkeypatch.setattr(realtime, "simulate", failing)
+    settings = BenchSettings(horizon=0.01, methods=("BDF", "RK45"), cases=("realtime",))
+    with pytest.raises(SolverError, match="step size too small") as exc:
+        run_benchmarks(settings, base=tiny_arm, out=None)
+    first, second = exc.value.state["cases"]
+    assert first["name"] == "realtime BDF" and first["seconds"] > 0 and "error" not in first
+    assert second["name"] == "realtime RK45" and "step size too small" in second["error"]
+
+
+def test_dcm_driver_failure_is_an_error(monkeypatch, tmp_path):
+    # DCM and "PyTorch" present (a fake interpreter that passes the probe), the run fails
+    (tmp_path / "pde_solvers").mkdir()
+    (tmp_path / "pde_solvers" / "cosserat_derivs.py").write_text("")
+    fake = tmp_path / "fake-python"
+    fake.write_text('#!/bin/sh\n[ "$1" = "-c" ] && exit 0\necho "no DCM here" >&2\nexit 3\n')
+    fake.chmod(0o755)
+    monkeypatch.setenv(bench.DCM_PATH_ENV, str(tmp_path))
+    monkeypatch.setenv(bench.DCM_PYTHON_ENV, str(fake))
+    (case,) = bench.dcm_cases(BenchSettings())
+    assert "skipped" not in case and case["error"] == "DCM driver failed: no DCM here"
+    assert os.access(fake, os.X_OK)

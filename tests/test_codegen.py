@@ -271,3 +271,180 @@ def test_c_example_matches_python_rk4(compiled_arm, arm, cache, tmp_path):
     out = _parse(_run([str(exe), "0.02"]))
     x = _python_rk4(closed_loop(arm, ctrl).f, np.zeros(2 * n), 0.02, int(out["steps"][0]))
     np.testing.assert_allclose(out["q_final"], x[:n], rtol=0, atol=1e-9)
+
+
+# ---------------------------------------------------------------- a damaged or shared cache
+
+TINY_TOML = '[rod]\nsections = 1\nstrain_modes = "planar"\n'
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _cli(args, cache, **kw):
+    """``python -m pcs_sym.cli ARGS`` in a fresh process with ``cache`` as the codegen cache."""
+    env = dict(os.environ, PCS_SYM_CACHE=str(cache), PYTHONPATH=str(ROOT))
+    return subprocess.run(
+        [sys.executable, "-m", "pcs_sym.cli", *args],
+        capture_output=True,
+        text=True,
+        check=False,
+        env=env,
+        **kw,
+    )
+
+
+def test_cache_key_covers_every_source_file(tmp_path, monkeypatch):
+    # a formula change in any module of the package (config.py and regressor.py included)
+    # must give a new key, so a stale library is never loaded
+    copy = tmp_path / "pcs_sym"
+    shutil.copytree(Path(codegen.__file__).parent, copy, ignore=shutil.ignore_patterns("*.pyc"))
+    monkeypatch.setattr(codegen, "PACKAGE_DIR", copy)
+    model = pcs_sym.build_model(tiny())
+    keys = {codegen.cache_key(model, BuildOptions())}
+    for name in ("config.py", "regressor.py", "lie.py", "cli/bench.py"):
+        with open(copy / name, "a") as fh:
+            fh.write("\n# changed\n")
+        keys.add(codegen.cache_key(model, BuildOptions()))
+    assert len(keys) == 5
+    (copy / "new_module.py").write_text("x = 1\n")
+    assert codegen.cache_key(model, BuildOptions()) not in keys
+
+
+def test_damaged_cached_library_is_rebuilt_with_a_message(tmp_path):
+    # issue 17.1: a truncated pcs_dynamics.so killed the process with a bus error (exit 135)
+    # and a 0-byte one gave a mangled "No such file"; both must be detected and rebuilt
+    cfg = tmp_path / "tiny.toml"
+    cfg.write_text(TINY_TOML)
+    cache, out = tmp_path / "cache", tmp_path / "out"
+    args = ["codegen", "--config", str(cfg), "--out", str(out), "--no-bench", "--samples", "1"]
+    first = _cli([*args, "--json"], cache)
+    assert first.returncode == 0, first.stderr
+    assert json.loads(first.stdout)["cached"] is False
+    (entry,) = [p for p in cache.iterdir() if p.is_dir()]
+    library = entry / "pcs_dynamics.so"
+    size = library.stat().st_size
+    for damaged in (size // 3, 0):
+        os.truncate(library, damaged)
+        proc = _cli([*args, "--json"], cache)
+        assert proc.returncode == 0, (damaged, proc.returncode, proc.stderr)
+        result = json.loads(proc.stdout)
+        assert result["cached"] is False and "library" in result["rebuilt"], result["rebuilt"]
+        assert "rebuilding" in proc.stderr and "pcs_dynamics.so" in proc.stderr
+        assert result["max_rel_error"] <= 1e-12 and library.stat().st_size == size
+    again = _cli([*args, "--json"], cache)  # and the rebuilt entry is a good cache entry
+    assert again.returncode == 0 and json.loads(again.stdout)["cached"] is True
+    assert json.loads(again.stdout)["rebuilt"] is None and again.stderr == ""
+
+
+def test_corrupt_or_missing_metadata_is_rebuilt(tmp_path):
+    # issue 17.3: a corrupt meta.json was a JSONDecodeError traceback instead of a rebuild
+    model = pcs_sym.build_model(tiny())
+    options = BuildOptions(functions=("fd",))
+    first = compile_model(model, options, cache=tmp_path)
+    meta = json.loads((first.directory / "meta.json").read_text())
+    assert meta["library_bytes"] == first.library.stat().st_size
+    import hashlib
+
+    assert meta["library_sha256"] == hashlib.sha256(first.library.read_bytes()).hexdigest()
+    x = [np.array([0.5, 0.01, 0.02]), np.zeros(3), np.zeros(3)]
+    for garbage in ("", "{not json", '{"key": 3}', "[1, 2]"):
+        (first.directory / "meta.json").write_text(garbage)
+        cm = compile_model(model, options, cache=tmp_path)
+        assert not cm.cached and "meta.json" in cm.rebuilt, (garbage, cm.rebuilt)
+        assert rel(cm.fd(*x), model.fd(*x)) <= 1e-12
+    cm = compile_model(model, options, cache=tmp_path)
+    assert cm.cached and cm.rebuilt is None
+    # a library whose digest differs (same size, one byte changed) is not loaded either
+    data = bytearray(cm.library.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    from pcs_sym import atomic
+
+    atomic.write_bytes(cm.library, bytes(data))  # a new file: this process's mapping is safe
+    cm = compile_model(model, options, cache=tmp_path)
+    assert not cm.cached and "SHA-256" in cm.rebuilt
+
+
+_BUILD_ONE = """
+import json, sys, pcs_sym
+from pcs_sym.codegen import BuildOptions, compile_model
+cfg = pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": "planar"})
+cm = compile_model(pcs_sym.build_model(cfg), BuildOptions(functions=("fd",)), cache=sys.argv[1])
+print(json.dumps({"cached": cm.cached, "fd": float(cm.fd([0.5, 0.01, 0.02], 0, 0)[0])}))
+"""
+
+
+def test_two_builds_at_once_compile_once(tmp_path):
+    # issue 17.3: two processes building the same library both compiled; with the per-entry
+    # lock one builds and the other waits and loads the finished entry
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", _BUILD_ONE, str(tmp_path)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
+        for _ in range(2)
+    ]
+    results = []
+    for p in procs:
+        out, err = p.communicate(timeout=600)
+        assert p.returncode == 0, err
+        results.append(json.loads(out))
+    assert sorted(r["cached"] for r in results) == [False, True]
+    assert results[0]["fd"] == results[1]["fd"]
+    (entry,) = [p for p in tmp_path.iterdir() if p.is_dir()]
+    assert json.loads((entry / "meta.json").read_text())["functions"] == ["fd"]
+    assert not [p.name for p in entry.iterdir() if ".tmp" in p.name]
+
+
+def test_codegen_out_is_replaced_never_overwritten_in_place(compiled_arm, cache, tmp_path):
+    # issue 17.2: copy2 wrote into the loaded pcs_dynamics.so of another process (segfault);
+    # the outputs are now new files renamed into place, so an open inode is never changed
+    out = tmp_path / "lib"
+    args = ["codegen", "--out", str(out), "--no-bench", "--samples", "1", "--json"]
+    assert _cli(args, cache).returncode == 0
+    before = {p.name: p.stat().st_ino for p in out.iterdir()}
+    assert set(before) == {"pcs_dynamics.c", "pcs_dynamics.h", "pcs_dynamics.so"}
+    proc = _cli(args, cache)
+    assert proc.returncode == 0, proc.stderr
+    after = {p.name: p.stat().st_ino for p in out.iterdir()}
+    assert set(after) == set(before)
+    assert all(after[k] != before[k] for k in before)
+    assert (out / "pcs_dynamics.so").read_bytes() == compiled_arm.library.read_bytes()
+
+
+@pytest.mark.parametrize(
+    "extra,message",
+    [
+        (["--budget", "-1"], "--budget: expected a positive number"),
+        (["--budget", "nan"], "--budget: expected a positive number"),
+        (["--samples", "0"], "--samples: expected a positive integer"),
+    ],
+)
+def test_cli_codegen_bad_numbers_are_one_line(extra, message, tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("PCS_SYM_CACHE", str(tmp_path / "cache"))
+    code = cli.main(["codegen", "--out", str(tmp_path / "o"), *extra])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith(f"pcs-sym: error: {message}") and err.count("\n") == 1
+    assert not (tmp_path / "cache").exists()  # refused before any build
+
+
+def test_cli_codegen_unwritable_out_is_refused_before_compiling(tmp_path, monkeypatch, capsys):
+    # issue 17.9: --out in a read-only folder was reported only after compiling
+    monkeypatch.setenv("PCS_SYM_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("PATH", str(tmp_path))  # no gcc: a compile would fail differently
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    readonly = tmp_path / "readonly"
+    readonly.mkdir()
+    readonly.chmod(0o555)
+    cases = [a_file, a_file / "sub", Path("/proc/self"), Path("/proc/self/nope/deeper")]
+    if os.geteuid() != 0:  # root writes into a 0o555 folder; /proc/self covers that case
+        cases.append(readonly)
+    for out in cases:
+        code = cli.main(["codegen", "--out", str(out)])
+        err = capsys.readouterr().err
+        assert code == 2 and err.startswith("pcs-sym: error: --out:"), (out, err)
+        assert err.count("\n") == 1
+    assert not (tmp_path / "cache").exists()

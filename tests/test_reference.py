@@ -1,7 +1,8 @@
-"""Checks of the independent reference solutions in tests/reference.py (no pcs_sym).
+"""Checks of the independent reference solutions (pcs_sym.references, via tests/reference.py).
 
-Each reference is checked against a classical value or a second, independent method,
-so that the physics tests compare pcs-sym with something known to be right.
+The references use numpy/scipy only (nothing else of pcs_sym). Each is checked against a
+classical value or a second, independent method, so that the physics tests and the
+PyElastica benchmark compare pcs-sym with something known to be right.
 """
 
 import sys
@@ -214,3 +215,41 @@ def test_ritz_with_shear_and_rotary_inertia_tends_to_timoshenko():
         np.full(80, L / 80), E * Iz, rho * A, 1, GA=GA, rho_I=rho * Iz
     )[0]
     assert 0 < f80 / f_timo - 1 < 4e-5
+
+
+def test_reissner_small_tip_load_is_timoshenko():
+    # extensible, shearable rod under a small tip load: P L^3/(3 EI) + P L/(GA); the
+    # geometric nonlinearity is O((P L^2/EI)^2) = 1e-6 relative
+    GA, P = 50.0, 1e-3
+    tip = ref.reissner_cantilever(L, EI, P=P, EA=1e9, GA=GA).tip
+    assert tip[1] == pytest.approx(P * L**3 / (3 * EI) + P * L / GA, rel=1e-5)
+
+
+def test_reissner_small_combined_load_is_superposition():
+    # both loads at once, linear regime: P L^3/(3 EI) + w L^4/(8 EI)
+    P, w = 1e-4, 2e-4
+    tip = ref.reissner_cantilever(L, EI, P=P, w=w).tip
+    assert tip[1] == pytest.approx(P * L**3 / (3 * EI) + w * L**4 / (8 * EI), rel=1e-4)
+
+
+@pytest.mark.parametrize("EA,GA", [(np.inf, np.inf), (20.0, 10.0)])
+def test_reissner_large_combined_load_against_shooting(EA, GA):
+    # tip force and own weight together, large deflection, with and without stretch and
+    # shear: solve_bvp against shooting on theta'(0) (solve_ivp at rtol 1e-12 + brentq)
+    P, w = 0.7, 1.3
+
+    def end(kappa0):
+        def rhs(s, z):
+            V = P + w * (L - s)
+            c, sn = np.cos(z[0]), np.sin(z[0])
+            eps, gam = V * sn / EA, V * c / GA
+            dx = (1 + eps) * c - gam * sn
+            return [z[1], -V * dx / EI, dx, (1 + eps) * sn + gam * c]
+
+        return solve_ivp(rhs, (0, L), [0, kappa0, 0, 0], rtol=1e-12, atol=1e-14).y[:, -1]
+
+    linear = (P * L + w * L**2 / 2) / EI
+    kappa0 = brentq(lambda k: end(k)[1], 1e-6, 2 * linear, xtol=1e-15)
+    tip = ref.reissner_cantilever(L, EI, P=P, w=w, EA=EA, GA=GA).tip
+    np.testing.assert_allclose(tip, end(kappa0)[2:], atol=1e-9 * L, rtol=0)
+    assert tip[1] > 0.3 * L  # large: far from the linear regime

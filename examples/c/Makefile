@@ -18,7 +18,8 @@ all: $(BUILD)/arm_pd
 
 $(GEN):
 	mkdir -p $(BUILD)
-	$(PCS_SYM) codegen --out $(BUILD) --no-bench --json $(if $(CONFIG),--config $(CONFIG)) > $(BUILD)/codegen.json
+	$(PCS_SYM) codegen --out $(BUILD) --no-bench --json $(if $(CONFIG),--config $(CONFIG)) > $(BUILD)/.codegen.json.tmp
+	mv -f $(BUILD)/.codegen.json.tmp $(BUILD)/codegen.json
 
 $(BUILD)/arm_pd: arm_pd.c $(GEN)
 	$(CC) $(CFLAGS) -I$(BUILD) -o $@ arm_pd.c $(BUILD)/pcs_dynamics.so -Wl,-rpath,'$$ORIGIN' -lm -pthread

@@ -6,7 +6,7 @@ import sys
 from dataclasses import replace
 from typing import Any
 
-from ..bench import CASE_GROUPS, BenchSettings, _jsonable, run_benchmarks
+from ..bench import CASE_GROUPS, BenchSettings, jsonable, run_benchmarks
 from ..config import load_config
 from .common import UsageError
 
@@ -45,6 +45,6 @@ def cmd_bench(args: Any) -> dict[str, Any]:
     if args.config:
         base = load_config(args.config)
     command = "pcs-sym " + " ".join(sys.argv[1:]) if sys.argv else "pcs-sym bench"
-    return _jsonable(
+    return jsonable(
         run_benchmarks(settings, base=base, out=args.out, progress=not args.json, command=command)
     )

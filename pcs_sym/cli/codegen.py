@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
-import shutil
+import math
+import os
+import tempfile
 from pathlib import Path
 from typing import Any
 
+from ..atomic import copy_file
 from ..codegen import (
     BuildOptions,
     batch_throughput,
@@ -38,28 +41,48 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
     return {"codegen": cmd_codegen}
 
 
-def cmd_codegen(args: Any) -> dict[str, Any]:
-    out = Path(args.out)
+def writable_folder(out: Path, option: str = "--out") -> Path:
+    """Create ``out`` (and its parents) and check a file can be written in it, or raise.
+
+    Called before any work, so that an output folder under a file, in a read-only place
+    or otherwise unwritable is one line (exit 2) instead of a traceback after compiling.
+    """
     if out.exists() and not out.is_dir():
-        raise CodegenError(f"--out: expected a folder, got an existing file {out}")
+        raise CodegenError(f"{option}: expected a folder, got an existing file {out}")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".pcs-sym-probe.", dir=out)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        why = exc.strerror or type(exc).__name__
+        raise CodegenError(f"{option}: cannot write into {out} ({why})") from None
+    return out
+
+
+def cmd_codegen(args: Any) -> dict[str, Any]:
     if args.samples < 1:
         raise CodegenError(f"--samples: expected a positive integer, got {args.samples}")
+    if not (math.isfinite(args.budget) and args.budget > 0):
+        raise CodegenError(f"--budget: expected a positive number of seconds, got {args.budget}")
     if not args.opt.startswith("-O"):
         raise CodegenError(f"--opt: expected a flag like -O2, got {args.opt!r}")
+    out = writable_folder(Path(args.out))
     model = build_model(cli_config(args))
     options = BuildOptions(
         opt=args.opt, native=args.native, regressor=args.regressor, structure=args.structure
     )
     cm = compile_model(model, options, force=args.force)
-    out.mkdir(parents=True, exist_ok=True)
     for path in (cm.source, cm.header, cm.library):
-        shutil.copy2(path, out / path.name)
+        # a new file renamed into place: a process that has the old library loaded keeps it
+        copy_file(path, out / path.name)
     check = verify(cm, samples=args.samples)
     timing = {} if args.no_bench else benchmark(cm, budget_s=args.budget)
     return {
         "library": str((out / cm.library.name).resolve()),
         "source": str((out / cm.source.name).resolve()),
         "cached": cm.cached,
+        "rebuilt": cm.rebuilt,
         "cache": str(cm.directory),
         "compile_time_s": cm.meta.get("compile_time_s", cm.compile_time_s),
         "compile_time_this_run_s": cm.compile_time_s,

@@ -1,6 +1,7 @@
 """Time the paper's own code (robotsorcerer/DCM, PyTorch) on this CPU; prints one JSON object.
 
-Run by :mod:`pcs_sym.bench` with an interpreter that has PyTorch (``PCS_SYM_DCM_PYTHON``)::
+Run by :mod:`pcs_sym.bench.peers.dcm` with an interpreter that has PyTorch
+(``PCS_SYM_DCM_PYTHON``)::
 
     python _dcm_driver.py DCM_PYTHON_DIR '{"sections": 4, "steps": 25, "step": 4e-5, ...}'
 

@@ -1,0 +1,161 @@
+"""What people read: the markdown tables of a run and the scaling plot."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..atomic import save_figure
+
+__all__ = ["markdown_report", "scaling_plot"]
+
+
+def scaling_plot(points: list[dict[str, Any]], fits: dict[str, float | None], path: Path) -> str:
+    """Log-log plot of every timed quantity against N, with the fitted exponents (PNG).
+
+    Written under a temporary name and renamed into place; returns the path.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
+
+    labels = {
+        "symbolic_s": "symbolic build (model + closed loop)",
+        "fd_s": "fd(q, dq, u), one call from NumPy",
+        "fd_vm_s": "fd, CasADi VM evaluation (Function.buffer)",
+        "simulate_s": "simulate (BDF)",
+        "compile_s": "compile (gcc)",
+        "fd_compiled_s": "fd, compiled C evaluation (Function.buffer)",
+    }
+    fig, ax = plt.subplots(figsize=(6.4, 5.2))
+    N = np.array([p["sections"] for p in points], dtype=float)
+    for key, label in labels.items():
+        t = np.array([p.get(key) or np.nan for p in points], dtype=float)
+        if not np.any(np.isfinite(t)):
+            continue
+        p = fits.get(key)
+        ax.loglog(
+            N, t, "o-", label=f"{label}: $\\propto N^{{{p:.2f}}}$" if p is not None else label
+        )
+    ax.set_xlabel("sections N")
+    ax.set_ylabel("seconds")
+    ax.set_xticks(N, [str(int(n)) for n in N])
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
+    ax.set_title("pcs-sym scaling with the number of sections")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_figure(fig, path, dpi=110)
+    plt.close(fig)
+    return str(path)
+
+
+def _g(x: Any, spec: str = ".3g") -> str:
+    if x is None:
+        return "—"
+    if isinstance(x, bool):
+        return str(x)
+    if isinstance(x, (int, float, np.floating)):
+        return format(float(x), spec) if np.isfinite(x) else "—"
+    return str(x)
+
+
+def markdown_report(result: dict[str, Any]) -> str:
+    """Markdown tables of a :func:`run_benchmarks` result (what the README shows).
+
+    Parameters
+    ----------
+    result : dict
+        The return value of :func:`run_benchmarks` (or its JSON).
+
+    Returns
+    -------
+    str
+        One table per case group, with the machine and the command.
+    """
+    cases = {c["name"]: c for c in result["cases"]}
+    m = result.get("machine", {})
+    lines = [
+        f"Measured {m.get('date', '?')} by `{result.get('command') or 'pcs-sym bench'}` on "
+        f"{m.get('cpu', '?')} ({m.get('cores', '?')} cores, load average "
+        f"{_g((m.get('load_average') or [None])[0], '.2f')} at the start), "
+        f"Python {m.get('python', '?')}, CasADi {m.get('casadi', '?')}, "
+        f"NumPy {m.get('numpy', '?')}; total {_g(result.get('total_s'), '.0f')} s.",
+        "",
+        "| case | seconds | baseline | baseline seconds | ratio | notes |",
+        "|---|---:|---|---:|---:|---|",
+    ]
+    for c in result["cases"]:
+        if "error" in c:
+            note = f"**error**: {c['error']}"
+        elif "skipped" in c:
+            note = c["skipped"]
+        elif c["name"].startswith("realtime"):
+            note = (
+                f"{c['rhs_evaluations']} RHS ({_g(c['rhs_per_simulated_second'], '.0f')}/s), "
+                f"ss error {_g(c.get('steady_state_error'), '.1e')}"
+            )
+            if "compile_s" in c:
+                note += f", compile {_g(c['compile_s'], '.1f')} s"
+        elif c["name"].startswith("scaling"):
+            note = f"t ∝ N^{_g(c.get('exponent'), '.2f')} (fit over N = " + ", ".join(
+                str(p["sections"]) for p in c["points"]
+            )
+            note += ")"
+        elif c["name"] == "pyelastica: dynamics":
+            note = (
+                f"max ‖Δtip‖/L {_g(c['tip_gap_max_over_L'], '.2e')} "
+                f"(swing {_g(c['tip_swing_max_over_L'], '.2f')} L)"
+            )
+        elif c["name"] == "pyelastica: statics":
+            note = (
+                f"‖tip − elastica‖/L: pcs-sym {_g(c['pcs_vs_elastica_over_L'], '.1e')}, "
+                f"PyElastica {_g(c['pyelastica_vs_elastica_over_L'], '.1e')}; "
+                f"‖tip − Reissner‖/L: pcs-sym {_g(c['pcs_vs_reissner_over_L'], '.1e')} "
+                f"({_g(c['pcs_2N_vs_reissner_over_L'], '.1e')} with 2N), PyElastica "
+                f"{_g(c['pyelastica_vs_reissner_over_L'], '.1e')} "
+                f"({_g(c['pyelastica_2n_vs_reissner_over_L'], '.1e')} with 2n)"
+            )
+        elif c["name"] == "dcm: rhs":
+            note = (
+                f"Gauss-5 pcs-sym: ratio {_g(c['ratio_gauss5'], '.2e')}; "
+                f"RHS at rest differs by {_g(c['rhs_at_rest_relative_difference'], '.2f')}"
+            )
+        elif c["name"] == "dcm: run":
+            note = (
+                f"final strains vs pcs-sym midpoint: "
+                f"{_g(c['final_strain_relative_difference_vs_pcs_midpoint'], '.2e')} (relative)"
+            )
+        else:
+            note = ""
+        lines.append(
+            f"| {c['name']} | {_g(c['seconds'])} | {c['baseline']} | "
+            f"{_g(c['baseline_seconds'])} | {_g(c['ratio'])} | {note} |"
+        )
+    details = cases.get("scaling: symbolic build", {}).get("details")
+    if details:
+        lines += [
+            "",
+            "| N | n | build (s) | closed loop + Jacobian (s) | fd per call (ms) | "
+            "fd evaluation (ms) | fd instructions | simulate (s) | RHS |"
+            + (" compile (s) | fd compiled (ms) |" if "compile_s" in details[0] else ""),
+            "|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+            + ("---:|---:|" if "compile_s" in details[0] else ""),
+        ]
+        for p in details:
+            row = (
+                f"| {p['sections']} | {p['n']} | {_g(p['build_s'])} | "
+                f"{_g(p['closed_loop_build_s'])} | {_g(1e3 * p['fd_s'])} | "
+                f"{_g(1e3 * p['fd_vm_s'])} | {p['fd_instructions']} | "
+                f"{_g(p['simulate_s'])} | {p['simulate_rhs']} |"
+            )
+            if "compile_s" in details[0]:
+                fdc = p.get("fd_compiled_s")
+                row += f" {_g(p.get('compile_s'))} | {_g(1e3 * fdc if fdc else None)} |"
+            lines.append(row)
+    return "\n".join(lines) + "\n"
