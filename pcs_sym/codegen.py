@@ -34,6 +34,7 @@ derivatives (closed-loop Jacobians, implicit integrators, MPC).
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -488,7 +489,11 @@ def compile_model(
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise CodegenError(f"cache: cannot create {directory} ({exc.strerror})") from None
-    with file_lock(directory / ".lock"):  # one build per entry; others wait, then load
+    with contextlib.ExitStack() as stack:
+        try:  # one build per entry: a second process waits here, then loads the entry
+            stack.enter_context(file_lock(directory / ".lock"))
+        except OSError as exc:
+            raise CodegenError(f"cache: cannot lock {directory} ({exc.strerror})") from None
         rebuilt = None
         if not force:
             meta, rebuilt = _check_entry(directory, key)

@@ -448,3 +448,16 @@ def test_cli_codegen_unwritable_out_is_refused_before_compiling(tmp_path, monkey
         assert code == 2 and err.startswith("pcs-sym: error: --out:"), (out, err)
         assert err.count("\n") == 1
     assert not (tmp_path / "cache").exists()
+
+
+def test_cli_codegen_unwritable_cache_is_one_line(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("PCS_SYM_CACHE", "/proc/self/no-cache-here")
+    cfg = tmp_path / "tiny.toml"
+    cfg.write_text(TINY_TOML)
+    code = cli.main(["codegen", "--out", str(tmp_path / "o"), "--config", str(cfg)])
+    err = capsys.readouterr().err
+    assert (
+        code == 2
+        and err.startswith("pcs-sym: error: cache: cannot create")
+        and err.count("\n") == 1
+    )
