@@ -85,14 +85,30 @@ def test_fit_exponent_recovers_a_power_law():
     assert bench.fit_exponent([1, 2], [1.0, None]) is None
 
 
-def test_missing_codegen_is_skipped(monkeypatch, tiny_arm):
-    monkeypatch.setitem(sys.modules, "pcs_sym.codegen", None)  # import raises ImportError
+def test_missing_compiler_is_skipped(monkeypatch, tmp_path, tiny_arm):
+    monkeypatch.setenv("PATH", str(tmp_path))  # no gcc: the one optional part of case 1
     ok, why = bench.compiled_support()
-    assert not ok and "codegen" in why
+    assert not ok and why == "no C compiler (gcc) on PATH"
     settings = BenchSettings(horizon=0.01, methods=(), cases=("realtime",))
     (case,) = bench.realtime_cases(settings, tiny_arm)
     assert case["name"] == "realtime BDF compiled"
-    assert case["skipped"].startswith("skipped: pcs_sym.codegen not available")
+    assert case["skipped"] == "skipped: no C compiler (gcc) on PATH"
+    settings = BenchSettings(sections=(1,), scaling_horizon=0.01, fd_calls=5, cases=("scaling",))
+    names = [c["name"] for c in run_benchmarks(settings, base=tiny_arm, out=None)["cases"]]
+    assert names[-1] == "scaling: compile" and "scaling: fd compiled evaluation" not in names
+
+
+def test_failed_compile_is_an_error(monkeypatch, tiny_arm):
+    # gcc is there but the build fails: pcs-sym's own case, so an error and not a skip
+    from pcs_sym.bench import realtime
+
+    def broken(model, cache):
+        raise RuntimeError("compile: gcc failed: out of memory")
+
+    monkeypatch.setattr(realtime, "_compile", broken)
+    settings = BenchSettings(horizon=0.01, methods=(), cases=("realtime",))
+    (case,) = bench.realtime_cases(settings, tiny_arm)
+    assert "skipped" not in case and "gcc failed: out of memory" in case["error"]
 
 
 def test_missing_pyelastica_is_skipped(monkeypatch):

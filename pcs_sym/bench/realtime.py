@@ -8,8 +8,6 @@ cache). Baseline: the simulated time, so a ratio below 1 is faster than real tim
 
 from __future__ import annotations
 
-import importlib
-import inspect
 import shutil
 import tempfile
 import time
@@ -59,19 +57,15 @@ def _compile(model: PCSModel, cache: str) -> tuple[Any, dict[str, Any]]:
 def compiled_support() -> tuple[bool, str]:
     """Whether compiled dynamics can be benchmarked here, and why not.
 
-    Needs :func:`pcs_sym.codegen.compile_model`, a C compiler on PATH, and a ``compiled``
-    option of :func:`pcs_sym.simulate.closed_loop`.
+    The one optional part of this case is the C compiler that
+    :func:`pcs_sym.codegen.compile_model` calls (``BuildOptions().compiler``, gcc); once
+    it is there, a failure to generate, compile or run is an error, not a skip.
     """
-    try:
-        codegen = importlib.import_module("pcs_sym.codegen")
-    except ImportError:
-        return False, "pcs_sym.codegen not available (C code generation not built yet)"
-    if not hasattr(codegen, "compile_model"):
-        return False, "pcs_sym.codegen has no compile_model yet"
-    if not any(shutil.which(cc) for cc in ("gcc", "cc", "clang")):
-        return False, "no C compiler (gcc, cc or clang) on PATH"
-    if "compiled" not in inspect.signature(closed_loop).parameters:
-        return False, "pcs_sym.simulate.closed_loop has no compiled option yet"
+    from ..codegen import BuildOptions
+
+    compiler = BuildOptions().compiler
+    if shutil.which(compiler) is None:
+        return False, f"no C compiler ({compiler}) on PATH"
     return True, ""
 
 
