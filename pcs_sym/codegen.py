@@ -267,8 +267,9 @@ def generate(functions: dict[str, ca.Function], directory: Path, name: str = LIB
     cg = ca.CodeGenerator(f"{name}.c", {"with_header": True})
     for f in functions.values():
         cg.add(f)
-    # generated beside the target, then renamed into place: never a half-written file
-    with tempfile.TemporaryDirectory(prefix=f".{name}.", dir=directory) as tmp:
+    # generated beside the target, then renamed into place: never a half-written file (the
+    # folder's name must not contain "<name>.c": CasADi takes that for the old signature)
+    with tempfile.TemporaryDirectory(prefix=".generate-", dir=directory) as tmp:
         try:
             cg.generate(tmp + os.sep)
         except RuntimeError as exc:

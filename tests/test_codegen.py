@@ -461,3 +461,22 @@ def test_cli_codegen_unwritable_cache_is_one_line(tmp_path, monkeypatch, capsys)
         and err.startswith("pcs-sym: error: cache: cannot create")
         and err.count("\n") == 1
     )
+
+
+def test_generate_never_passes_the_file_name_to_casadi(tmp_path, monkeypatch):
+    # CasADi rejects a prefix containing "pcs_dynamics.c"; a temporary folder named
+    # ".pcs_dynamics.<random>" hit that whenever the random part began with "c" (a flake)
+    import tempfile as tf
+
+    real = tf.TemporaryDirectory
+
+    def unlucky(*args, **kwargs):
+        kwargs["prefix"] = kwargs.get("prefix", "") + "c"  # the worst random draw
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(codegen.tempfile, "TemporaryDirectory", unlucky)
+    x = ca.SX.sym("x")
+    source = codegen.generate({"f": ca.Function("f", [x], [2 * x])}, tmp_path)
+    assert source == tmp_path / "pcs_dynamics.c" and source.stat().st_size > 0
+    assert (tmp_path / "pcs_dynamics.h").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pcs_dynamics.c", "pcs_dynamics.h"]
