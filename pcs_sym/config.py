@@ -15,6 +15,7 @@ import json
 import math
 import numbers
 import os
+import sys
 import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -23,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigError
+from .errors import ConfigError, UsageError
 
 __all__ = [
     "STRAIN_NAMES",
@@ -39,6 +40,8 @@ __all__ = [
     "config_from_dict",
     "load_config",
     "config_hash",
+    "MAX_SECTIONS",
+    "MAX_QUADRATURE_POINTS",
 ]
 
 STRAIN_NAMES: tuple[str, ...] = ("kx", "ky", "kz", "ex", "ey", "ez")
@@ -51,6 +54,12 @@ QUADRATURES: tuple[str, ...] = ("gauss", "uniform")
 LOAD_KINDS: tuple[str, ...] = ("tip_wrench", "point_wrench")
 LOAD_FRAMES: tuple[str, ...] = ("base", "world", "body")
 ACTUATOR_KINDS: tuple[str, ...] = ("generalized", "cable", "chamber")
+
+MAX_SECTIONS = 1000
+"""Most constant-strain sections a configuration may have (the build cost grows with n²)."""
+
+MAX_QUADRATURE_POINTS = 200
+"""Most quadrature points per section."""
 
 _ROTATION_TOL = 1e-9
 _LENGTH_RTOL = 1e-12
@@ -111,7 +120,10 @@ def _number(value: Any, path: str, expected: str = "a number") -> float:
     """A finite real number (ints accepted, bools rejected) as a Python float."""
     if not _is_number(value):
         raise _fail(path, expected, value)
-    x = float(value)
+    try:
+        x = float(value)
+    except OverflowError:  # an integer literal beyond the float range, e.g. 10**400
+        x = math.inf
     if not math.isfinite(x):
         finite = "a finite " + expected[2:] if expected.startswith("a ") else "a finite number"
         raise _fail(path, finite, value)
@@ -134,12 +146,17 @@ def _nonnegative(value: Any, path: str, unit: str) -> float:
     return x
 
 
-def _integer(value: Any, path: str, minimum: int, what: str = "") -> int:
-    expected = f"an integer >= {minimum}{what}"
+def _integer(
+    value: Any, path: str, minimum: int, what: str = "", maximum: int | None = None
+) -> int:
+    if maximum is None:
+        expected = f"an integer >= {minimum}{what}"
+    else:
+        expected = f"an integer in [{minimum}, {maximum}]{what}"
     if not isinstance(value, numbers.Integral) or isinstance(value, (bool, np.bool_)):
         raise _fail(path, expected, value)
     n = int(value)
-    if n < minimum:
+    if n < minimum or (maximum is not None and n > maximum):
         raise _fail(path, expected, value)
     return n
 
@@ -196,6 +213,8 @@ def _section_lengths(value: Any, path: str) -> tuple[float, ...]:
     items = _as_list(value)
     if items is None or not items:
         raise _fail(path, "a non-empty list of positive numbers (m)", value)
+    if len(items) > MAX_SECTIONS:
+        raise ConfigError(f"{path}: expected at most {MAX_SECTIONS} sections, got {len(items)}")
     return tuple(_positive(v, f"{path}[{i}]", "m") for i, v in enumerate(items))
 
 
@@ -293,7 +312,11 @@ class RodConfig:
         quadrature = _choice(self.quadrature, f"{p}.quadrature", QUADRATURES)
         minimum = 2 if quadrature == "uniform" else 1
         points = _integer(
-            self.quadrature_points, f"{p}.quadrature_points", minimum, f" for {quadrature}"
+            self.quadrature_points,
+            f"{p}.quadrature_points",
+            minimum,
+            f" for {quadrature}",
+            MAX_QUADRATURE_POINTS,
         )
         _set(
             self,
@@ -307,6 +330,44 @@ class RodConfig:
             quadrature=quadrature,
             quadrature_points=points,
         )
+        self._check_representable()
+
+    def _check_representable(self) -> None:
+        """The section quantities the model is built from must be normal, finite doubles.
+
+        A radius of 1e-200 m underflows π r⁴ to 0 (a singular stiffness), E = 1e300 Pa with
+        r = 1e5 m overflows E·A: both are refused here rather than failing inside a solver.
+        """
+        r, E, rho, mu = self.radius, self.youngs_modulus, self.density, self.shear_viscosity
+        G = E / (2.0 * (1.0 + self.poisson_ratio))
+
+        def value(f: Any) -> float:
+            try:
+                return float(f())
+            except OverflowError:
+                return math.inf
+
+        A = value(lambda: math.pi * r * r)
+        I = value(lambda: math.pi * r**4 / 4.0)  # noqa: E741 (the second moment of area)
+        checks = [
+            ("rod.radius", "the area π r²", A, True),
+            ("rod.radius", "the second moment of area π r⁴/4", I, True),
+            ("rod.youngs_modulus", "E·A", value(lambda: E * A), True),
+            ("rod.youngs_modulus", "E·I", value(lambda: E * I), True),
+            ("rod.youngs_modulus", "G·2I", value(lambda: G * (2.0 * I)), True),
+            ("rod.density", "ρ·A", value(lambda: rho * A), True),
+            ("rod.density", "ρ·2I", value(lambda: rho * (2.0 * I)), True),
+            ("rod.density", "the mass ρ·A·L", value(lambda: rho * A * self.length), True),
+            ("rod.shear_viscosity", "μ·A", value(lambda: mu * A), False),
+            ("rod.shear_viscosity", "μ·2I", value(lambda: mu * (2.0 * I)), False),
+        ]
+        for key, what, x, positive in checks:
+            if not math.isfinite(x) or (positive and x < sys.float_info.min):
+                raise ConfigError(
+                    f"{key}: {what} = {x:g} is outside the range of doubles "
+                    f"(radius {r:g} m, E {E:g} Pa, density {rho:g} kg/m^3); "
+                    "use SI values of physical size"
+                )
 
     @property
     def sections(self) -> int:
@@ -659,7 +720,11 @@ _OCTOPUS = _octopus_preset()
 def _rod_from_table(table: Any, base: RodConfig) -> RodConfig:
     tbl = _table(table, "rod", _ROD_KEYS)
     fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(RodConfig)}
-    sections = _integer(tbl["sections"], "rod.sections", 1) if "sections" in tbl else None
+    sections = (
+        _integer(tbl["sections"], "rod.sections", 1, maximum=MAX_SECTIONS)
+        if "sections" in tbl
+        else None
+    )
     length = _positive(tbl["length"], "rod.length", "m") if "length" in tbl else None
     if "section_lengths" in tbl:
         lengths = _section_lengths(tbl["section_lengths"], "rod.section_lengths")
@@ -864,6 +929,12 @@ def load_config(path: str | os.PathLike[str]) -> RobotConfig:
     ConfigError
         If the file cannot be read, is not valid TOML, or fails validation.
     """
+    if path is None or (isinstance(path, str) and not path.strip()):
+        raise UsageError(f"path: expected the path of a TOML configuration file, got {path!r}")
+    if not isinstance(path, (str, os.PathLike)):
+        raise UsageError(
+            f"path: expected the path of a TOML configuration file, got {type(path).__name__}"
+        )
     file = Path(path)
     try:
         with file.open("rb") as fh:

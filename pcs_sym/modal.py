@@ -16,7 +16,9 @@ import numpy as np
 import scipy.linalg
 
 from .dynamics import PCSModel
+from .errors import SolverError, UsageError
 from .statics import solve_statics, statics_residual
+from .validate import vector
 
 __all__ = ["ModesResult", "tangent_stiffness", "natural_modes", "linearize"]
 
@@ -30,6 +32,7 @@ class ModesResult:
     shapes: np.ndarray
     q: np.ndarray
     stable: bool
+    about: str = "the given q"
 
 
 def tangent_stiffness(model: PCSModel, q: Any, u: Any = None) -> np.ndarray:
@@ -38,8 +41,8 @@ def tangent_stiffness(model: PCSModel, q: Any, u: Any = None) -> np.ndarray:
     qs = ca.SX.sym("q", model.n)
     us = ca.SX.sym("u", model.n_u)
     jac = ca.Function("Kt", [qs, us], [-ca.jacobian(r(qs, 1.0, us, ca.DM.zeros(6)), qs)])
-    u_val = np.zeros(model.n_u) if u is None else np.asarray(u, dtype=float)
-    return np.asarray(jac(np.asarray(q, dtype=float), u_val))
+    u_val = np.zeros(model.n_u) if u is None else vector(u, model.n_u, "u")
+    return np.asarray(jac(vector(q, model.n, "q"), u_val))
 
 
 def linearize(model: PCSModel, q: Any, u: Any = None) -> tuple[np.ndarray, np.ndarray]:
@@ -48,8 +51,8 @@ def linearize(model: PCSModel, q: Any, u: Any = None) -> tuple[np.ndarray, np.nd
     x = ca.vertcat(qs, dqs)
     f = ca.vertcat(dqs, model.fd(qs, dqs, us))
     AB = ca.Function("AB", [qs, dqs, us], [ca.jacobian(f, x), ca.jacobian(f, us)])
-    u_val = np.zeros(model.n_u) if u is None else np.asarray(u, dtype=float)
-    A, B = AB(np.asarray(q, dtype=float), np.zeros(model.n), u_val)
+    u_val = np.zeros(model.n_u) if u is None else vector(u, model.n_u, "u")
+    A, B = AB(vector(q, model.n, "q"), np.zeros(model.n), u_val)
     return np.asarray(A), np.asarray(B)
 
 
@@ -63,6 +66,10 @@ def natural_modes(
 ) -> ModesResult:
     """Undamped natural modes about q (default: the equilibrium under the config's loads).
 
+    ``count`` (a positive integer) keeps the lowest modes, at most n. When q is not given
+    and the equilibrium does not converge, :class:`SolverError` is raised (its ``state``
+    holds the statics result) rather than linearizing about a point that is not one.
+
     Examples
     --------
     >>> import pcs_sym
@@ -71,9 +78,21 @@ def natural_modes(
     >>> md.frequencies_hz.shape
     (2,)
     """
-    if q is None:
-        q = solve_statics(model, u=u).q if _has_loads(model) else model.zeros()
-    q = np.asarray(q, dtype=float).reshape(model.n)
+    if count is not None and (
+        isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1
+    ):
+        raise UsageError(f"count: expected a positive integer, got {count!r}")
+    if q is not None:
+        q, about = vector(q, model.n, "q"), "the given q"
+    elif _has_loads(model) or (u is not None and np.any(np.asarray(u) != 0)):
+        st = solve_statics(model, u=u)
+        if not st.converged:
+            raise SolverError(
+                f"no static equilibrium to linearize about: {st.message}", state=st.as_dict()
+            )
+        q, about = st.q, "static equilibrium under the config's loads"
+    else:
+        q, about = model.zeros(), "straight rod (the config has no loads and no gravity)"
     Kt = tangent_stiffness(model, q, u)
     M = np.asarray(model.M(q))
     asym = float(np.linalg.norm(Kt - Kt.T)) / max(float(np.linalg.norm(Kt)), 1e-300)
@@ -87,5 +106,10 @@ def natural_modes(
     freqs = np.sqrt(np.clip(lam, 0.0, None)) / (2 * np.pi)
     k = len(freqs) if count is None else min(int(count), len(freqs))
     return ModesResult(
-        frequencies_hz=freqs[:k], eigenvalues=lam[:k], shapes=vec[:, :k], q=q, stable=stable
+        frequencies_hz=freqs[:k],
+        eigenvalues=lam[:k],
+        shapes=vec[:, :k],
+        q=q,
+        stable=stable,
+        about=about,
     )

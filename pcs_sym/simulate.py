@@ -16,9 +16,11 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
+from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau, solve_ivp
 
 from .dynamics import PCSModel
+from .errors import UsageError
+from .validate import finite_scalar, vector
 
 __all__ = ["ClosedLoop", "Trajectory", "closed_loop", "simulate", "SCIPY_METHODS", "CASADI_METHODS"]
 
@@ -191,19 +193,21 @@ def simulate(
         else closed_loop(model_or_loop, controller, compiled=compiled)
     )
     model = loop.model
-    if not (np.isfinite(T) and T > 0):
-        raise ValueError(f"T: expected a positive duration (s), got {T}")
-    if not dt_out > 0:
-        raise ValueError(f"dt_out: expected a positive period (s), got {dt_out}")
+    T = finite_scalar(T, "T")
+    if not T > 0:
+        raise UsageError(f"T: expected a positive duration (s), got {T}")
+    if not finite_scalar(dt_out, "dt_out") > 0:
+        raise UsageError(f"dt_out: expected a positive period (s), got {dt_out}")
+    for name, tol in (("rtol", rtol), ("atol", atol)):
+        if not finite_scalar(tol, name) > 0:
+            raise UsageError(f"{name}: expected a positive tolerance, got {tol}")
     nx = loop.nx
     if x0 is None:  # at rest at the straight rod, controller states at their initial value
         x0 = np.zeros(nx)
         z0 = getattr(loop.controller, "z0", None)
         if z0 is not None:
             x0[2 * model.n :] = z0
-    x0 = np.asarray(x0, dtype=float).reshape(-1)
-    if x0.shape != (nx,):
-        raise ValueError(f"x0: expected shape ({nx},), got {x0.shape}")
+    x0 = vector(x0, nx, "x0")
     t_grid = np.arange(0.0, T + 0.5 * dt_out, dt_out)
     t_grid[-1] = min(t_grid[-1], T)
     start = time.perf_counter()
@@ -215,7 +219,7 @@ def simulate(
         )
     else:
         choices = ", ".join([*SCIPY_METHODS, *CASADI_METHODS])
-        raise ValueError(f"method: expected one of {choices}, got {method!r}")
+        raise UsageError(f"method: expected one of {choices}, got {method!r}")
     wall = time.perf_counter() - start
     n = model.n
     X = np.asarray(X).reshape(len(t_out), nx)
@@ -244,6 +248,11 @@ def simulate(
 
 
 def _run_scipy(loop, t_grid, x0, method, rtol, atol, max_step, progress):
+    """``solve_ivp`` on the output grid (``t_eval``), divergence as a terminal event.
+
+    The solver class is subclassed only to count steps, drive the progress bar and stop
+    cleanly at a non-finite derivative; the stepping itself is ``solve_ivp``'s.
+    """
     f, jac = loop.f, loop.jac
     count = [0]
 
@@ -254,64 +263,132 @@ def _run_scipy(loop, t_grid, x0, method, rtol, atol, max_step, progress):
             raise _Diverged(f"non-finite state derivative at t = {t:.6g} s")
         return xd
 
+    def diverged(t: float, x: np.ndarray) -> float:
+        return DIVERGENCE - float(np.max(np.abs(x)))
+
+    diverged.terminal = True  # type: ignore[attr-defined]
+    diverged.direction = -1  # type: ignore[attr-defined]
+    T = float(t_grid[-1])
+    bar = _progress(progress, T)
+    solvers: list[Any] = []
+    steps = [0]
+
+    class Stepper(SCIPY_METHODS[method]):  # type: ignore[misc, valid-type]
+        def __init__(self, *args: Any, **kwargs: Any) -> None:
+            super().__init__(*args, **kwargs)
+            solvers.append(self)
+
+        def step(self) -> str | None:
+            t_prev = self.t
+            try:
+                message = super().step()
+            except _Diverged as exc:
+                self.status = "failed"
+                return str(exc)
+            steps[0] += 1
+            if bar is not None:
+                bar.update(self.t - t_prev)
+            return message
+
     kwargs: dict[str, Any] = {"rtol": rtol, "atol": atol, "max_step": max_step}
     if method in ("Radau", "BDF", "LSODA"):
         kwargs["jac"] = lambda t, x: np.asarray(jac(t, x))
-    T = float(t_grid[-1])
-    solver = SCIPY_METHODS[method](rhs, 0.0, x0, T, **kwargs)
-    out_t, out_x = [0.0], [x0.copy()]
-    k = 1
-    steps, ok, msg = 0, True, "reached the final time"
-    bar = _progress(progress, T)
     try:
-        while solver.status == "running":
-            t_prev = solver.t
-            status = solver.step()
-            steps += 1
-            if solver.status == "failed" or status is not None:
-                ok, msg = (
-                    False,
-                    f"{method} failed at t = {solver.t:.6g} s: {status or 'step failed'}",
-                )
-                break
-            if np.max(np.abs(solver.y)) > DIVERGENCE:
-                raise _Diverged(f"state diverged (|x| > {DIVERGENCE:g}) at t = {solver.t:.6g} s")
-            if k < len(t_grid) and t_grid[k] <= solver.t:
-                dense = solver.dense_output()
-                j = int(np.searchsorted(t_grid, solver.t, side="right"))
-                ts = t_grid[k:j]
-                out_t.extend(ts.tolist())
-                out_x.extend(np.atleast_2d(dense(ts)).T if len(ts) else [])
-                k = j
-            if bar is not None:
-                bar.update(solver.t - t_prev)
-    except _Diverged as exc:
-        ok, msg = False, str(exc)
+        sol = solve_ivp(rhs, (0.0, T), x0, method=Stepper, t_eval=t_grid, events=diverged, **kwargs)
     finally:
         if bar is not None:
             bar.close()
-    if ok and k < len(t_grid):  # the final time itself
-        out_t.append(float(solver.t))
-        out_x.append(solver.y.copy())
-    return np.asarray(out_t), np.asarray(out_x), count[0], steps, ok, msg
+    out_t, out_x = list(sol.t), list(sol.y.T)
+    if sol.status == 0:
+        return (
+            np.asarray(out_t),
+            np.asarray(out_x),
+            count[0],
+            steps[0],
+            True,
+            "reached the final time",
+        )
+    if sol.status == 1:  # the divergence event: its located state is the last one reached
+        t_end, x_end = float(sol.t_events[0][-1]), sol.y_events[0][-1]
+        msg = f"state diverged (|x| > {DIVERGENCE:g}) at t = {t_end:.6g} s"
+    else:  # a failed step: the solver still holds the last accepted state
+        t_end, x_end = float(solvers[-1].t), solvers[-1].y
+        msg = (
+            sol.message
+            if "non-finite" in sol.message
+            else f"{method} failed at t = {t_end:.6g} s: {sol.message}"
+        )
+    if t_end > out_t[-1]:
+        out_t.append(t_end)
+        out_x.append(np.asarray(x_end, dtype=float).copy())
+    return np.asarray(out_t), np.asarray(out_x), count[0], steps[0], False, msg
 
 
 def _run_casadi(loop, t_grid, x0, method, rtol, atol):
+    """A CasADi/SUNDIALS integrator over the whole grid; after a failure, the run is repeated
+    one output interval at a time so that the samples up to the failure are returned."""
     sym = ca.MX if loop.compiled is not None else ca.SX
     t, x = sym.sym("t"), sym.sym("x", loop.nx)
-    dae = {"t": t, "x": x, "ode": loop.f(t, x)}
     opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 100000}
     if method == "idas":
         opts["calc_ic"] = False
-    integ = ca.integrator("sim", method, dae, 0.0, t_grid[1:], opts)
+    # past |x| > DIVERGENCE the state is frozen (ẋ = 0): below it the ODE is unchanged, and a
+    # blow-up ends in one cheap call instead of max_num_steps per output interval
+    ode = ca.if_else(ca.mmax(ca.fabs(x)) > DIVERGENCE, sym.zeros(loop.nx), loop.f(t, x))
+    integ = ca.integrator("sim", method, {"t": t, "x": x, "ode": ode}, 0.0, t_grid[1:], opts)
     try:
         res = integ(x0=x0)
+        X = np.hstack([x0.reshape(-1, 1), np.asarray(res["xf"])]).T
+        stats = integ.stats()
+        n_rhs, n_steps = int(stats.get("nfevals", 0)), int(stats.get("nsteps", 0))
+        bad = ~np.all(np.isfinite(X), axis=1) | (np.max(np.abs(X), axis=1) > DIVERGENCE)
+        if bool(stats.get("success", True)) and not np.any(bad):
+            return t_grid, X, n_rhs, n_steps, True, "reached the final time"
+        if np.any(bad) and np.all(np.isfinite(X)):  # keep the first sample beyond the bound
+            k = int(np.argmax(bad))
+            msg = f"state diverged (|x| > {DIVERGENCE:g}) by t = {t_grid[k]:.6g} s"
+            return t_grid[: k + 1], X[: k + 1], n_rhs, n_steps, False, msg
+        first = f"{method} failed"
     except RuntimeError as exc:
-        msg = str(exc).strip().splitlines()[-1] if str(exc).strip() else "integrator error"
-        return np.asarray([0.0]), x0.reshape(1, -1), 0, 0, False, f"{method} failed: {msg}"
-    X = np.hstack([x0.reshape(-1, 1), np.asarray(res["xf"])]).T
-    stats = integ.stats()
-    n_rhs = int(stats.get("nfevals", 0))
-    n_steps = int(stats.get("nsteps", 0))
-    ok = bool(stats.get("success", True)) and np.all(np.isfinite(X))
-    return t_grid, X, n_rhs, n_steps, ok, "reached the final time" if ok else f"{method} failed"
+        text = str(exc).strip()
+        first = f"{method} failed: {text.splitlines()[-1] if text else 'integrator error'}"
+    # again one output interval at a time (s ∈ [0, 1] maps to [t0, t0 + h], p = (t0, h)), and
+    # inside the failing interval with halving sub-intervals, to return the last state reached
+    s, p = sym.sym("s"), sym.sym("p", 2)
+    dae = {"t": s, "x": x, "p": p, "ode": p[1] * loop.f(p[0] + p[1] * s, x)}
+    # fewer steps per attempt: a stiff blow-up otherwise costs max_num_steps per bisection
+    step = ca.integrator("sim_step", method, dae, 0.0, [1.0], {**opts, "max_num_steps": 2000})
+    t_list, X_list, n_rhs, n_steps, msg = [0.0], [x0.copy()], 0, 0, first
+
+    def advance(t0: float, h: float) -> np.ndarray | None:
+        nonlocal n_rhs, n_steps
+        try:
+            x_next = np.asarray(step(x0=X_list[-1], p=[t0, h])["xf"]).reshape(-1)
+        except RuntimeError:
+            return None
+        stats = step.stats()
+        n_rhs += int(stats.get("nfevals", 0))
+        n_steps += int(stats.get("nsteps", 0))
+        return x_next if np.all(np.isfinite(x_next)) else None
+
+    for k in range(len(t_grid) - 1):
+        x_next = advance(float(t_grid[k]), float(t_grid[k + 1] - t_grid[k]))
+        if x_next is None:
+            t_cur, h = float(t_grid[k]), 0.5 * float(t_grid[k + 1] - t_grid[k])
+            for _ in range(40):  # bisect towards the failure point
+                x_sub = advance(t_cur, h)
+                if x_sub is not None:
+                    t_cur += h
+                    t_list.append(t_cur)
+                    X_list.append(x_sub)
+                    if np.max(np.abs(x_sub)) > DIVERGENCE:
+                        break
+                h *= 0.5
+            msg = f"{first} (last state reached at t = {t_list[-1]:.6g} s)"
+            break
+        t_list.append(float(t_grid[k + 1]))
+        X_list.append(x_next)
+        if np.max(np.abs(x_next)) > DIVERGENCE:
+            msg = f"state diverged (|x| > {DIVERGENCE:g}) by t = {t_grid[k + 1]:.6g} s"
+            break
+    return np.asarray(t_list), np.asarray(X_list), n_rhs, n_steps, False, msg

@@ -6,17 +6,28 @@ in λ: the step grows after a success and halves after a failure.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from .dynamics import PCSModel
+from .errors import UsageError
+from .validate import vector
 
-__all__ = ["StaticsResult", "statics_residual", "solve_statics", "FRAMES"]
+__all__ = [
+    "StaticsResult",
+    "statics_residual",
+    "solve_statics",
+    "validity_warnings",
+    "FRAMES",
+    "MAX_MATERIAL_STRAIN",
+]
 
 FRAMES = ("base", "world", "body")
+#: Largest material strain (1 = 100 %) inside the model's linear-elastic validity.
+MAX_MATERIAL_STRAIN = 1.0
 
 
 @dataclass
@@ -30,6 +41,7 @@ class StaticsResult:
     converged: bool
     load_steps: int
     message: str
+    warnings: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -40,6 +52,7 @@ class StaticsResult:
             "converged": self.converged,
             "load_steps": self.load_steps,
             "message": self.message,
+            "warnings": list(self.warnings),
         }
 
 
@@ -68,13 +81,43 @@ def statics_residual(model: PCSModel) -> ca.Function:
     return f
 
 
+def validity_warnings(model: PCSModel, q: Any) -> list[str]:
+    """Warnings when q lies outside the model's validity (empty list: inside).
+
+    Criterion: the largest material strain of a section — r·|κ − κ*| for bending and
+    torsion (r the radius: the strain at the surface), |ε − ε*| for stretch and shear — above
+    :data:`MAX_MATERIAL_STRAIN` (100 %), or a non-positive axial stretch (the rod folded
+    onto itself). The linear elastic law K and the rigid cross-sections are then far from
+    any real material.
+    """
+    if model.n == 0:
+        return []
+    xi = np.asarray(model.strains(q), dtype=float)
+    rest = np.asarray(model.strains(model.zeros()), dtype=float)
+    radius = float(model.config.rod.radius)
+    material = np.hstack(
+        [radius * np.abs(xi[:, :3] - rest[:, :3]), np.abs(xi[:, 3:] - rest[:, 3:])]
+    )
+    warnings = []
+    worst = float(np.max(material))
+    if worst > MAX_MATERIAL_STRAIN or np.any(xi[:, 3] <= 0):
+        section, mode = np.unravel_index(int(np.argmax(material)), material.shape)
+        names = ("kx", "ky", "kz", "ex", "ey", "ez")
+        warnings.append(
+            f"material strain {worst:.3g} ({names[mode]} of section {section}) is above "
+            f"{MAX_MATERIAL_STRAIN:g} (100 %): far outside the model's linear-elastic validity"
+            + ("; the axial stretch is not positive" if np.any(xi[:, 3] <= 0) else "")
+        )
+    return warnings
+
+
 def _extra_wrench_base(model: PCSModel, force: Any, moment: Any, frame: str) -> np.ndarray:
     if frame not in FRAMES:
-        raise ValueError(f"frame: expected one of {', '.join(FRAMES)}, got {frame!r}")
+        raise UsageError(f"frame: expected one of {', '.join(FRAMES)}, got {frame!r}")
     if frame == "body":
-        raise ValueError("frame: a body-frame (follower) tip force is given in the config's loads")
-    f = np.zeros(3) if force is None else np.asarray(force, dtype=float).reshape(3)
-    m = np.zeros(3) if moment is None else np.asarray(moment, dtype=float).reshape(3)
+        raise UsageError("frame: a body-frame (follower) tip force is given in the config's loads")
+    f = np.zeros(3) if force is None else vector(force, 3, "tip_force")
+    m = np.zeros(3) if moment is None else vector(moment, 3, "tip_moment")
     if frame == "world":
         R_r = np.asarray(model.config.base.rotation, dtype=float)
         f, m = R_r.T @ f, R_r.T @ m
@@ -119,7 +162,7 @@ def solve_statics(
     True
     """
     w = _extra_wrench_base(model, tip_force, tip_moment, frame)
-    u_val = np.zeros(model.n_u) if u is None else np.asarray(u, dtype=float).reshape(model.n_u)
+    u_val = np.zeros(model.n_u) if u is None else vector(u, model.n_u, "u")
     r = statics_residual(model)
     qs = ca.SX.sym("q", model.n)
     ps = ca.SX.sym("p", 1 + model.n_u + 6)
@@ -131,7 +174,7 @@ def solve_statics(
         ca.Function("g", [qs, ps], [res]),
         {"abstol": tol * scale, "max_iter": 30, "error_on_fail": False, "print_iteration": False},
     )
-    q = np.zeros(model.n) if q0 is None else np.asarray(q0, dtype=float).reshape(model.n)
+    q = np.zeros(model.n) if q0 is None else vector(q0, model.n, "q0")
     lam, step, steps, message = (0.0, 1.0, 0, "converged")
     while lam < 1.0:
         if steps >= max_steps or step < 1e-5:
@@ -159,4 +202,5 @@ def solve_statics(
         converged=bool(converged),
         load_steps=steps,
         message=message,
+        warnings=validity_warnings(model, q),
     )

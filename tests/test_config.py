@@ -497,7 +497,9 @@ def test_error_messages_read_well() -> None:
     assert _error({"rod": {"poisson_ratio": 0.5}}) == (
         "rod.poisson_ratio: expected a number in (-1, 0.5), got 0.5"
     )
-    assert _error({"rod": {"sections": 0}}) == "rod.sections: expected an integer >= 1, got 0"
+    assert (
+        _error({"rod": {"sections": 0}}) == "rod.sections: expected an integer in [1, 1000], got 0"
+    )
     assert _error({"loads": [{"kind": "tip_wrench", "force": [0, 1]}]}).startswith(
         "loads[0].force: expected 3 numbers"
     )

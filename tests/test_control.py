@@ -14,7 +14,7 @@ from pcs_sym.control import (
     lqr_controller,
     lyapunov_function,
 )
-from pcs_sym.simulate import closed_loop, simulate
+from pcs_sym.simulate import DIVERGENCE, closed_loop, simulate
 
 PLANAR = {"rod": {"sections": 2, "length": 0.4, "strain_modes": "planar"}}
 
@@ -107,6 +107,29 @@ def test_unstable_setting_reports_failure(arm2):
     assert not tr.success
     assert "diverged" in tr.message or "non-finite" in tr.message or "failed" in tr.message
     assert tr.t[-1] < 5.0
+
+
+@pytest.mark.parametrize("method", ["RK45", "BDF", "cvodes"])
+def test_failed_run_keeps_the_trajectory_up_to_the_failure(arm2, method):
+    # issue 17 item 7 / issue 10 defect 5: the last sample is the state reached at the failure,
+    # the uniform samples before it are kept, and a CasADi failure is not reduced to x0
+    ctrl = PDController(Kp=4.0, Kd=-1e4, reference=Reference.setpoint(target(arm2)))
+    tr = simulate(arm2, 0.5, controller=ctrl, method=method, dt_out=0.01)
+    assert not tr.success
+    assert 0.0 < tr.t[-1] < 0.5 and len(tr.t) >= 2
+    assert np.all(np.diff(tr.t) > 0) and np.all(np.isfinite(tr.x))
+    assert np.abs(tr.x[-1]).max() > 1e3, "the state at the failure, far from x0 = 0"
+    k = len(tr.t) - 2  # the uniform samples before the failure point
+    assert np.allclose(tr.t[: k + 1], 0.01 * np.arange(k + 1), atol=1e-12)
+    assert tr.summary()["q_final"] == tr.q[-1].tolist()
+
+
+def test_divergence_is_a_terminal_event(arm2):
+    ctrl = PDController(Kp=4.0, Kd=-1e4, reference=Reference.setpoint(target(arm2)))
+    tr = simulate(arm2, 0.5, controller=ctrl, method="RK45", dt_out=0.01)
+    assert "diverged" in tr.message
+    # the event is located on the dense output: |x| crosses the threshold at the last sample
+    assert np.abs(tr.x[-1]).max() == pytest.approx(DIVERGENCE, rel=1e-6)
 
 
 def test_lqr_stabilizes_equilibrium(arm2):

@@ -12,10 +12,13 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import math
+import re
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
+from .. import __version__
 from ..errors import SolverError, UsageError
 from .common import print_table, to_jsonable
 
@@ -34,10 +37,33 @@ COMMAND_MODULES = (
 COMMANDS: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {}
 
 
+#: A negative number as an option's value, e-notation and ``-inf`` included (argparse's own
+#: pattern takes ``-1e3`` for an option name).
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-inf(inity)?$|^-nan$", re.I)
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
+
     def error(self, message: str) -> NoReturn:  # one line, exit 2
         sys.stderr.write(f"pcs-sym: error: {message}\n")
         raise SystemExit(2)
+
+
+def _check_finite(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Every float option of every command is finite (NaN or inf: one line, exit 2)."""
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    actions = sub.choices[args.command]._actions
+    for action in actions:
+        value = getattr(args, action.dest, None)
+        values = value if isinstance(value, (list, tuple)) else [value]
+        for v in values:
+            if isinstance(v, float) and not math.isfinite(v):
+                name = action.option_strings[-1] if action.option_strings else action.dest
+                shown = " ".join(str(x) for x in values)
+                parser.error(f"{name}: expected finite numbers, got {shown}")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -47,6 +73,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     common.add_argument("--json", action="store_true", help="print exactly one JSON object")
     parser = _Parser(prog="pcs-sym", description="Symbolic PCS soft-robot models (CasADi)")
+    parser.add_argument("--version", action="version", version=f"pcs-sym {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for module in COMMAND_MODULES:
         for name, func in importlib.import_module(module).register(sub, common).items():
@@ -57,6 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    _check_finite(parser, args)
     try:
         result = COMMANDS[args.command](args)
     except UsageError as exc:  # bad input (ConfigError, ShapeError, CodegenError too)

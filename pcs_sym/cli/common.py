@@ -3,24 +3,120 @@
 from __future__ import annotations
 
 import argparse
+import os
+import sys
+import tempfile
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..config import RobotConfig, load_config, octopus_arm
+from ..dynamics import build_model
 from ..errors import UsageError
 
-__all__ = ["UsageError", "cli_config", "cli_model", "to_jsonable", "print_table"]
+__all__ = [
+    "UsageError",
+    "cli_config",
+    "cli_model",
+    "check_writable_dir",
+    "estimate_build_seconds",
+    "BUILD_WARN_S",
+    "BUILD_LIMIT_S",
+    "to_jsonable",
+    "print_table",
+]
+
+#: Estimated model-build times above which the CLI warns (with the estimate) on stderr ...
+BUILD_WARN_S = 30.0
+#: ... and refuses unless ``--force`` (documented in each command's ``--force`` help).
+BUILD_LIMIT_S = 600.0
 
 
 def cli_config(args: argparse.Namespace) -> RobotConfig:
-    return load_config(args.config) if args.config else octopus_arm()
+    """The configuration of ``--config`` (default: the paper's arm), read once per command.
+
+    The file is read a single time and the result kept on ``args``, so that a pipe or a
+    process substitution (``--config /dev/stdin``, ``--config <(...)``) gives one config.
+    """
+    cached = getattr(args, "_config", None)
+    if cached is not None:
+        return cached
+    path = getattr(args, "config", None)
+    if path is not None and not str(path).strip():
+        raise UsageError("--config: expected a TOML file, got an empty path")
+    cfg = load_config(path) if path is not None else octopus_arm()
+    args._config = cfg
+    return cfg
 
 
-def cli_model(args: argparse.Namespace):
-    from ..dynamics import build_model
+def estimate_build_seconds(cfg: RobotConfig) -> float:
+    """Estimated wall time of ``build_model(cfg)`` on one core, s.
 
-    return build_model(cli_config(args))
+    A fit to measured builds: the expression graphs of the recursive algorithms grow with
+    the quadrature points times the strain coordinates, and the symbolic Jacobians and
+    factorizations of M multiply that by n once more.
+    """
+    rod = cfg.rod
+    n = rod.sections * len(rod.strain_modes)
+    points = rod.sections * rod.quadrature_points
+    return _BUILD_C0 + _BUILD_C1 * points * n + _BUILD_C2 * points * n**2
+
+
+# fitted by `python benchmarks/... ` — see estimate_build_seconds; refit when the build changes
+_BUILD_C0, _BUILD_C1, _BUILD_C2 = 0.05, 1e-3, 1e-5
+
+
+def cli_model(args: argparse.Namespace) -> Any:
+    """The model of ``--config``, behind the size guard.
+
+    Builds estimated above :data:`BUILD_WARN_S` print the estimate on stderr; above
+    :data:`BUILD_LIMIT_S` they are refused unless ``--force``.
+    """
+    cached = getattr(args, "_model", None)
+    if cached is not None:
+        return cached
+    cfg = cli_config(args)
+    estimate = estimate_build_seconds(cfg)
+    size = f"n = {cfg.rod.sections * len(cfg.rod.strain_modes)}, " + (
+        f"{cfg.rod.sections} x {cfg.rod.quadrature_points} quadrature points"
+    )
+    if estimate > BUILD_LIMIT_S and not getattr(args, "force", False):
+        raise UsageError(
+            f"--config: building this model ({size}) is estimated at {estimate:.0f} s, "
+            f"above the {BUILD_LIMIT_S:.0f} s limit; pass --force to build it anyway"
+        )
+    if estimate > BUILD_WARN_S:
+        sys.stderr.write(
+            f"pcs-sym: warning: building the model ({size}) is estimated at {estimate:.0f} s\n"
+        )
+    model = build_model(cfg)
+    args._model = model
+    return model
+
+
+def check_writable_dir(path: Any, option: str) -> Path:
+    """``path`` as a folder that exists and is writable, or can be created (else UsageError).
+
+    Checks only: nothing is left behind (an empty probe folder is made and removed). Call it
+    before any computation, so that an unwritable ``--out`` costs nothing.
+    """
+    if path is None or not str(path).strip():
+        raise UsageError(f"{option}: expected a folder, got an empty path")
+    folder = Path(path)
+    probe = folder
+    while not probe.exists():  # the deepest existing ancestor must be a writable folder
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if not probe.is_dir():
+        what = "is a file, not a directory" if probe == folder else f"{probe} is not a directory"
+        raise UsageError(f"{option}: cannot write to {folder}: {what}")
+    try:  # a real attempt (os.access does not see read-only mounts or /proc for root)
+        os.rmdir(tempfile.mkdtemp(prefix=".pcs-sym-probe-", dir=probe))
+    except OSError:
+        raise UsageError(f"{option}: cannot write to {folder}: {probe} is not writable") from None
+    return folder
 
 
 def to_jsonable(obj: Any) -> Any:

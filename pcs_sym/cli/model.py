@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import json
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..errors import SolverError
 from .common import UsageError, cli_config, cli_model
 
 __all__ = ["register"]
@@ -40,37 +43,88 @@ def cmd_info(args: argparse.Namespace) -> dict[str, Any]:
 def cmd_statics(args: argparse.Namespace) -> dict[str, Any]:
     from ..statics import solve_statics
 
-    model = cli_model(args)
     force = args.tip_force
     if args.frame == "body" and force is not None:
         raise UsageError(
             "--frame: a body-frame (follower) tip force belongs in the config's [[loads]]"
         )
+    model = cli_model(args)
     start = time.perf_counter()
     st = solve_statics(model, tip_force=force, frame=args.frame)
     out = st.as_dict()
     out["wall_time_s"] = time.perf_counter() - start
     out["strains"] = model.strains(st.q).tolist()
+    out["q_final"] = out["q"]
+    if not st.converged:  # exit 1, the JSON of the state reached still printed
+        raise SolverError(f"statics did not converge: {st.message}", state=out)
     return out
+
+
+def _read_q(path: str, n: int) -> np.ndarray:
+    """q from a file: JSON (a list, or an object with ``q`` or ``q_final``, e.g. the output
+    of ``statics --json``), ``.npy``, or whitespace-separated numbers."""
+    from ..validate import vector
+
+    try:
+        if path.endswith(".npy"):
+            data: Any = np.load(path)
+        else:
+            text = Path(path).read_text()
+            try:
+                data = json.loads(text)
+            except json.JSONDecodeError:
+                data = [float(v) for v in text.split()]
+    except OSError as exc:
+        raise UsageError(f"--about-q: cannot read {path}: {exc.strerror}") from None
+    except ValueError as exc:
+        raise UsageError(f"--about-q: {path}: expected numbers ({exc})") from None
+    if isinstance(data, dict):
+        key = "q" if "q" in data else "q_final"
+        if key not in data:
+            raise UsageError(f"--about-q: {path}: a JSON object needs a 'q' or 'q_final' key")
+        data = data[key]
+    try:
+        return vector(data, n, f"--about-q ({path})")
+    except UsageError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def cmd_modes(args: argparse.Namespace) -> dict[str, Any]:
     from ..modal import natural_modes
+    from ..statics import statics_residual
 
     if args.count is not None and args.count < 1:
         raise UsageError(f"--count: expected a positive integer, got {args.count}")
     model = cli_model(args)
-    md = natural_modes(model, count=args.count)
-    return {
+    warnings: list[str] = []
+    if args.count is not None and args.count > model.n:
+        warnings.append(f"--count {args.count} is above n = {model.n}: all {model.n} modes")
+    q = None if args.about_q is None else _read_q(args.about_q, model.n)
+    md = natural_modes(model, q=q, count=args.count)  # SolverError if the equilibrium fails
+    out: dict[str, Any] = {
         "frequencies_hz": md.frequencies_hz.tolist(),
         "stable": md.stable,
-        "about": "static equilibrium under the config's loads" if np.any(md.q) else "straight rod",
+        "about": md.about,
     }
+    if args.about_q is not None:
+        u0 = np.zeros(model.n_u)
+        residual = np.asarray(statics_residual(model)(q, 1.0, u0, np.zeros(6)))
+        out["static_residual"] = float(np.max(np.abs(residual))) if model.n else 0.0
+        out["about"] = (
+            f"the q of {args.about_q} (given; not an equilibrium unless static_residual ≈ 0: "
+            f"{out['static_residual']:.3g} N)"
+        )
+    out["warnings"] = warnings
+    return out
 
 
 def register(sub: Any, common: argparse.ArgumentParser) -> dict[str, Any]:
     """Add ``info``, ``statics`` and ``modes``."""
-    sub.add_parser("info", parents=[common], help="model size and configuration")
+    force_help = (
+        "build a model even when its estimated build time is above the size guard's limit (600 s)"
+    )
+    p = sub.add_parser("info", parents=[common], help="model size and configuration")
+    p.add_argument("--force", action="store_true", help=force_help)
     p = sub.add_parser(
         "statics", parents=[common], help="static equilibrium under the config's loads"
     )
@@ -80,6 +134,14 @@ def register(sub: Any, common: argparse.ArgumentParser) -> dict[str, Any]:
     p.add_argument(
         "--frame", choices=["base", "world", "body"], default="base", help="frame of --tip-force"
     )
+    p.add_argument("--force", action="store_true", help=force_help)
     p = sub.add_parser("modes", parents=[common], help="natural frequencies about the equilibrium")
     p.add_argument("--count", type=int, default=None, help="how many (ascending)")
+    p.add_argument(
+        "--about-q",
+        metavar="FILE",
+        help="linearize about this q (JSON list or object with 'q', .npy, or numbers) instead "
+        "of the equilibrium; needed when the equilibrium does not converge",
+    )
+    p.add_argument("--force", action="store_true", help=force_help)
     return {"info": cmd_info, "statics": cmd_statics, "modes": cmd_modes}

@@ -23,21 +23,45 @@ def cmd_check(args: argparse.Namespace) -> dict[str, Any]:
         raise UsageError(f"--samples: expected a positive integer, got {args.samples}")
     if not (np.isfinite(args.strain_range) and args.strain_range > 0):
         raise UsageError(f"--strain-range: expected a positive number, got {args.strain_range}")
-    if args.plot:
-        folder = os.path.dirname(os.path.abspath(args.plot))
-        if not os.path.isdir(folder):
-            raise UsageError(f"--plot: cannot write {args.plot}: no directory {folder}")
+    plot = _plot_path(args.plot) if args.plot else None
     model = cli_model(args)
     report = check_properties(
         model, samples=args.samples, seed=args.seed, strain_range=args.strain_range
     )
     out = report.as_dict()
-    if args.plot:
+    if plot:
         try:
-            out["figure"] = plot_report(report, args.plot)
+            out["figure"] = plot_report(report, plot)
         except OSError as exc:
-            raise UsageError(f"--plot: cannot write {args.plot}: {exc.strerror}") from None
+            raise UsageError(f"--plot: cannot write {plot}: {exc.strerror}") from None
     return out
+
+
+def _plot_path(plot: str) -> str:
+    """The file ``check --plot`` writes, checked before the computation.
+
+    A folder gets ``properties.png`` inside it; a name without extension gets ``.png``; the
+    extension must be one matplotlib writes.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    if os.path.isdir(plot):
+        plot = os.path.join(plot, "properties.png")
+    stem, ext = os.path.splitext(plot)
+    if not ext:
+        plot = stem + ".png"
+    formats = FigureCanvasAgg.get_supported_filetypes()
+    if ext and ext[1:].lower() not in formats:
+        raise UsageError(
+            f"--plot: cannot write {plot}: unknown figure format {ext!r} "
+            f"(expected one of {', '.join('.' + f for f in sorted(formats))})"
+        )
+    folder = os.path.dirname(os.path.abspath(plot))
+    if not os.path.isdir(folder):
+        raise UsageError(f"--plot: cannot write {plot}: no directory {folder}")
+    if not os.access(folder, os.W_OK):
+        raise UsageError(f"--plot: cannot write {plot}: {folder} is not writable")
+    return plot
 
 
 def cmd_identify(args: argparse.Namespace) -> dict[str, Any]:
@@ -90,7 +114,14 @@ def register(
         metavar="R",
         help=f"q uniform in [-R, R] per coordinate (default {DEFAULT_STRAIN_RANGE:g})",
     )
-    p.add_argument("--plot", metavar="FILE", help="save a figure of the residuals over samples")
+    p.add_argument(
+        "--plot",
+        metavar="FILE",
+        help="save a figure of the residuals over samples (a folder: FILE/properties.png)",
+    )
+    p.add_argument(
+        "--force", action="store_true", help="build even above the size guard's limit (600 s)"
+    )
     p = sub.add_parser(
         "identify", parents=[common], help="identify the parameters from a simulated trajectory"
     )

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..control import READINGS, SlotineLiController, lqr_controller
-from ..dynamics import build_model
+from ..errors import SolverError
 from ..paper import (
     DESIRED_STRAIN,
     Experiment,
@@ -18,7 +17,7 @@ from ..paper import (
     steady_state_error,
 )
 from ..simulate import CASADI_METHODS, SCIPY_METHODS, simulate
-from .common import UsageError, cli_config
+from .common import UsageError, check_writable_dir, cli_config, cli_model
 
 __all__ = ["register", "CONTROLLERS"]
 
@@ -43,6 +42,9 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
     p.add_argument("--method", default="BDF", help="RK45, DOP853, Radau, BDF, LSODA, cvodes, idas")
     p.add_argument("--progress", action="store_true")
     p.add_argument("--compiled", action="store_true", help="use the compiled C fd (codegen)")
+    p.add_argument(
+        "--force", action="store_true", help="build even above the size guard's limit (600 s)"
+    )
     p = sub.add_parser(
         "paper", parents=[common], help="reproduce the paper's experiments with figures"
     )
@@ -71,7 +73,16 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
     if not (np.isfinite(args.time) and args.time > 0):
         raise UsageError(f"--time: expected a positive duration (s), got {args.time}")
     cfg = cli_config(args)
-    model = build_model(cfg)
+    if args.controller != "none" and any(a.kind != "generalized" for a in cfg.actuators):
+        kinds = ", ".join(sorted({a.kind for a in cfg.actuators}))
+        raise UsageError(
+            f"--controller {args.controller}: the feedback laws compute generalized forces τ "
+            f"and need [[actuators]] kind = 'generalized', but this config has {kinds} "
+            "actuators (pd-cable is the paper's PD that cancels the tip cable load, not a "
+            "cable-actuated law); drive cable or chamber actuators with `pcs-sym mpc`, "
+            "or simulate them open loop with --controller none"
+        )
+    model = cli_model(args)
     if args.controller != "none" and model.n_u != model.n:
         raise UsageError(
             "--controller: the feedback laws need generalized actuation "
@@ -106,15 +117,17 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
         compiled=args.compiled,
     )
     out = traj.summary()
-    if ctrl is not None and traj.success and hasattr(ctrl, "reference"):
+    if not traj.success:  # exit 1; q_final is the last state reached
+        raise SolverError(f"simulate: {traj.message}", state=out)
+    if ctrl is not None and hasattr(ctrl, "reference"):
         out["steady_state_error"] = steady_state_error(traj, ctrl.reference, rate=False)
     return out
 
 
 def cmd_paper(args: Any) -> dict[str, Any]:
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out: expected a folder, got an existing file {out}")
+    out = check_writable_dir(args.out, "--out")
+    existing = out / "report.md"
+    overwrote = existing.exists()
     _check_method(args.method)
     base = cli_config(args)
     if "ey" not in base.rod.strain_modes:
@@ -139,8 +152,11 @@ def cmd_paper(args: Any) -> dict[str, Any]:
         }
         for k, v in summary["experiments"].items()
     }
-    return {
+    result = {
         "experiments": experiments,
         "report": summary["report"],
         "horizon_s": summary["horizon_s"],
     }
+    if overwrote:
+        result["overwrote"] = str(existing)
+    return result

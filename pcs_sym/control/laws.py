@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 
 from ..dynamics import PCSModel
+from ..validate import finite_array
 
 __all__ = [
     "READINGS",
@@ -62,7 +63,7 @@ class Reference:
 
 
 def _gain(value: Any, n: int, name: str) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
+    arr = finite_array(value, name)
     if arr.ndim == 0:
         return float(arr) * np.eye(n)
     if arr.shape == (n,):
@@ -130,6 +131,8 @@ class PDController:
         n = model.n
         if len(self.reference.q_d) != n:
             raise ValueError(f"reference: expected {n} strains, got {len(self.reference.q_d)}")
+        finite_array(self.reference.q_d, "reference.q_d")
+        finite_array(self.reference.dq_d, "reference.dq_d")
         Kp, Kd = ca.DM(_gain(self.Kp, n, "Kp")), ca.DM(_gain(self.Kd, n, "Kd"))
         q_d, dq_d = self.reference.at(t)
         q_err = q - q_d

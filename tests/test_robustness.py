@@ -1,0 +1,432 @@
+"""Bad input through the CLI and the API: exit codes, one-line messages, no silent wrong answer.
+
+Exit codes: 0 success; 1 the computation ran and failed (the JSON of the state reached is
+still printed); 2 bad input (exactly one line on stderr, ``pcs-sym: error: ...``, no
+traceback).
+"""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import pcs_sym
+from pcs_sym.cli import main
+from pcs_sym.errors import ConfigError, ShapeError, SolverError, UsageError
+
+SMALL = """
+[rod]
+sections = 2
+length = 0.4
+strain_modes = "planar"
+"""
+
+# 2 planar sections of 0.4 m under a 1000 N, 100 N·m follower wrench: the load continuation
+# stalls at λ ≈ 0.64 with a residual of about 98 N (issue 17, item 4).
+STALLING = """
+[rod]
+sections = 2
+strain_modes = "planar"
+
+[[loads]]
+kind = "tip_wrench"
+force = [1000, 1000, 0]
+moment = [0, 0, 100]
+frame = "body"
+"""
+
+CABLE = """
+[rod]
+sections = 2
+length = 0.4
+strain_modes = "planar"
+
+[[actuators]]
+kind = "cable"
+offset = [0, 0.05, 0]
+"""
+
+
+def write(tmp_path, text, name="robot.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return str(path)
+
+
+def run(capsys, argv):
+    """(exit code, stdout, stderr) of an in-process ``pcs-sym`` call."""
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def assert_usage_error(code, out, err, *needles):
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("pcs-sym: error:"), err
+    assert "Traceback" not in err
+    for needle in needles:
+        assert needle.lower() in lines[0].lower(), lines[0]
+
+
+def refuse(*_args, **_kwargs):
+    raise AssertionError("the computation ran before the input was checked")
+
+
+@pytest.fixture
+def small(tmp_path):
+    return write(tmp_path, SMALL)
+
+
+@pytest.fixture(scope="module")
+def small_model():
+    return pcs_sym.build_model(
+        pcs_sym.octopus_arm(rod={"sections": 2, "length": 0.4, "strain_modes": "planar"})
+    )
+
+
+# ------------------------------------------------------------------ bad input: exit 2, one line
+
+
+@pytest.mark.parametrize(
+    "argv,needle",
+    [
+        (["info", "--config", ""], "--config"),
+        (["statics", "--tip-force", "nan", "0", "0"], "--tip-force"),
+        (["statics", "--tip-force", "0", "inf", "0"], "--tip-force"),
+        (["simulate", "--kp", "nan"], "--kp"),
+        (["simulate", "--kd", "inf"], "--kd"),
+        (["simulate", "--kd", "-inf"], "--kd"),
+        (["simulate", "--ki", "nan"], "--ki"),
+        (["simulate", "--setpoint", "nan"], "--setpoint"),
+        (["simulate", "--time", "nan"], "--time"),
+        (["check", "--strain-range", "inf"], "--strain-range"),
+        (["modes", "--count", "-1"], "--count"),
+        (["check", "--plot", "report.xyz"], "xyz"),
+    ],
+)
+def test_bad_option_is_one_line_exit_2(capsys, monkeypatch, argv, needle):
+    import pcs_sym.cli.common as common
+
+    monkeypatch.setattr(common, "load_config", refuse)
+    monkeypatch.setattr(common, "octopus_arm", refuse)
+    code, out, err = run(capsys, argv)
+    assert_usage_error(code, out, err, needle)
+    assert out == ""
+
+
+@pytest.mark.parametrize(
+    "toml,needle",
+    [
+        ("[rod]\nradius = 1e-200\n", "rod.radius"),
+        ("[rod]\nsections = 100000000000000000\n", "rod.sections"),
+        ("[rod]\nquadrature_points = 10000000000\n", "rod.quadrature_points"),
+        ("[rod]\nyoungs_modulus = 1" + "0" * 400 + "\n", "rod.youngs_modulus"),
+        ("[rod]\nyoungs_modulus = 1e300\nradius = 1e5\n", "rod"),
+    ],
+)
+def test_extreme_config_values_are_config_errors(capsys, tmp_path, toml, needle):
+    path = write(tmp_path, toml)
+    with pytest.raises(ConfigError, match=needle.replace(".", r"\.")):
+        pcs_sym.load_config(path)
+    code, out, err = run(capsys, ["info", "--config", path, "--json"])
+    assert_usage_error(code, out, err, needle)
+
+
+def test_paper_out_unwritable_checked_before_running(capsys, monkeypatch, tmp_path):
+    import pcs_sym.cli.simulate as cli_sim
+
+    monkeypatch.setattr(cli_sim, "run_paper", refuse)
+    code, out, err = run(capsys, ["paper", "--out", "/proc/nope"])
+    assert_usage_error(code, out, err, "--out", "/proc/nope")
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    code, out, err = run(capsys, ["paper", "--out", str(blocker / "sub")])
+    assert_usage_error(code, out, err, "--out")
+    if os.geteuid() != 0:  # root writes everywhere
+        locked = tmp_path / "locked"
+        locked.mkdir(mode=0o500)
+        code, out, err = run(capsys, ["paper", "--out", str(locked / "sub")])
+        assert_usage_error(code, out, err, "--out", "not writable")
+
+
+def test_check_writable_dir_helper(tmp_path):
+    from pcs_sym.cli.common import check_writable_dir
+
+    assert check_writable_dir(tmp_path / "new" / "deeper", "--out") == tmp_path / "new" / "deeper"
+    assert not (tmp_path / "new").exists(), "checking must not create anything"
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(UsageError, match="--out: .*not a directory"):
+        check_writable_dir(tmp_path / "f", "--out")
+    with pytest.raises(UsageError, match="--out"):
+        check_writable_dir("/proc/nope", "--out")
+    with pytest.raises(UsageError, match="--out"):
+        check_writable_dir("", "--out")
+
+
+def test_pd_cable_on_a_cable_config_is_explained(capsys, tmp_path):
+    code, out, err = run(
+        capsys, ["simulate", "--config", write(tmp_path, CABLE), "--controller", "pd-cable"]
+    )
+    assert_usage_error(code, out, err, "pd-cable", "generalized", "mpc")
+
+
+def test_size_guard_refuses_a_huge_build_unless_forced(capsys, monkeypatch, tmp_path):
+    import pcs_sym.cli.common as common
+
+    path = write(tmp_path, "[rod]\nsections = 200\n")
+    monkeypatch.setattr(common, "build_model", refuse)
+    code, out, err = run(capsys, ["info", "--config", path])
+    assert_usage_error(code, out, err, "estimated", "--force")
+
+    def reached(cfg):
+        raise UsageError("build reached")
+
+    monkeypatch.setattr(common, "build_model", reached)
+    code, out, err = run(capsys, ["info", "--config", path, "--force"])
+    assert code == 2 and "build reached" in err
+    assert "estimated" in err, "a forced large build still warns with the estimate"
+
+
+def test_build_cost_estimate_grows_with_size():
+    from pcs_sym.cli.common import BUILD_LIMIT_S, estimate_build_seconds
+
+    small = estimate_build_seconds(pcs_sym.octopus_arm(rod={"sections": 1}))
+    arm = estimate_build_seconds(pcs_sym.octopus_arm())
+    big = estimate_build_seconds(pcs_sym.octopus_arm(rod={"sections": 200}))
+    assert 0 < small < arm < 5.0 < BUILD_LIMIT_S < big
+
+
+# ------------------------------------------------------------ argparse: e-notation negatives
+
+
+def test_negative_e_notation_is_a_number(capsys, small):
+    code, out, err = run(
+        capsys, ["statics", "--config", small, "--tip-force", "0", "-1e0", "0", "--json"]
+    )
+    assert code == 0, err
+    assert json.loads(out)["converged"]
+
+
+# ----------------------------------------------------- failures: exit 1, the state reached
+
+
+def test_simulate_negative_damping_exits_1_with_state_reached(capsys, small):
+    code, out, err = run(
+        capsys, ["simulate", "--config", small, "--kd", "-1e4", "--time", "0.5", "--json"]
+    )
+    assert code == 1, err
+    state = json.loads(out)
+    assert state["success"] is False
+    assert 0 < state["t"] < 0.5
+    assert np.max(np.abs(state["q_final"])) > 1.0, "q_final is the diverged state, not x0"
+    assert err.startswith("pcs-sym: failed:") and "diverged" in err
+
+
+def test_statics_not_converged_exits_1(capsys, tmp_path):
+    code, out, err = run(capsys, ["statics", "--config", write(tmp_path, STALLING), "--json"])
+    assert code == 1, err
+    state = json.loads(out)
+    assert state["converged"] is False and state["success"] is False
+    assert "stalled" in state["message"]
+    assert state["q_final"] == state["q"] and np.max(np.abs(state["q"])) > 0.1
+    assert state["residual"] > 1.0
+
+
+def test_modes_refuses_a_non_equilibrium_unless_given_q(capsys, tmp_path):
+    path = write(tmp_path, STALLING)
+    code, out, err = run(capsys, ["modes", "--config", path, "--json"])
+    assert code == 1, err
+    assert "stalled" in err and "frequencies_hz" not in json.loads(out)
+    q_file = tmp_path / "q.json"
+    q_file.write_text(json.dumps({"q": [0.0] * 6}))
+    code, out, err = run(capsys, ["modes", "--config", path, "--about-q", str(q_file), "--json"])
+    assert code == 0, err
+    md = json.loads(out)
+    assert len(md["frequencies_hz"]) == 6
+    assert str(q_file) in md["about"] and "not an equilibrium" in md["about"]
+    assert md["static_residual"] > 100.0  # the straight rod under 1000 N is far from one
+
+
+def test_modes_about_is_truthful(capsys, tmp_path):
+    free = write(
+        tmp_path, "loads = []\n" + SMALL + "[environment]\ngravity = [0, 0, 0]\n", "f.toml"
+    )
+    code, out, err = run(capsys, ["modes", "--config", free, "--json"])
+    assert code == 0, err
+    assert json.loads(out)["about"].startswith("straight rod")
+    code, out, err = run(capsys, ["modes", "--config", write(tmp_path, SMALL), "--json"])
+    assert code == 0, err
+    assert json.loads(out)["about"].startswith("static equilibrium")
+    code, out, err = run(
+        capsys,
+        ["modes", "--config", write(tmp_path, "[rod]\ndensity = 1e308\n", "d.toml"), "--json"],
+    )
+    assert code == 1 and "straight rod" not in out
+
+
+def test_modes_count_above_n_says_so(capsys, small):
+    code, out, err = run(capsys, ["modes", "--config", small, "--count", "1000", "--json"])
+    assert code == 0, err
+    md = json.loads(out)
+    assert len(md["frequencies_hz"]) == 6
+    assert any("1000" in w and "6" in w for w in md["warnings"])
+
+
+# --------------------------------------------------------------------------- smaller items
+
+
+def test_version(capsys):
+    code, out, err = run(capsys, ["--version"])
+    assert code == 0 and out.strip() == f"pcs-sym {pcs_sym.__version__}"
+
+
+def test_check_plot_into_a_directory_reports_the_file(capsys, tmp_path, small):
+    code, out, err = run(
+        capsys, ["check", "--config", small, "--samples", "2", "--plot", str(tmp_path), "--json"]
+    )
+    assert code in (0, 1), err
+    figure = json.loads(out)["figure"]
+    assert os.path.isfile(figure) and os.path.dirname(figure) == str(tmp_path)
+
+
+def test_paper_over_an_existing_report_says_so(capsys, monkeypatch, tmp_path):
+    import pcs_sym.cli.simulate as cli_sim
+
+    def fake_run_paper(out, **kwargs):
+        (out / "report.md").write_text("new")
+        return {"experiments": {}, "report": str(out / "report.md"), "horizon_s": 5.0}
+
+    monkeypatch.setattr(cli_sim, "run_paper", fake_run_paper)
+    code, out, err = run(capsys, ["paper", "--out", str(tmp_path), "--json"])
+    assert code == 0 and "overwrote" not in json.loads(out)
+    code, out, err = run(capsys, ["paper", "--out", str(tmp_path), "--json"])
+    assert code == 0
+    assert json.loads(out)["overwrote"] == str(tmp_path / "report.md")
+
+
+# ----------------------------------------------------------------------------- subprocesses
+
+
+def cli(*argv, stdin=None):
+    return subprocess.run(
+        [sys.executable, "-m", "pcs_sym.cli", *argv],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        input=stdin,
+    )
+
+
+def test_subprocess_config_from_stdin_is_read_once():
+    proc = cli("info", "--config", "/dev/stdin", "--json", stdin=SMALL)
+    assert proc.returncode == 0, proc.stderr
+    info = json.loads(proc.stdout)
+    assert info["sections"] == 2 and info["n"] == 6
+
+
+def test_subprocess_nan_and_version():
+    proc = cli("statics", "--tip-force", "nan", "0", "0", "--json")
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr.startswith("pcs-sym: error: --tip-force") and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+    proc = cli("--version")
+    assert proc.returncode == 0 and proc.stdout.strip() == f"pcs-sym {pcs_sym.__version__}"
+
+
+def test_subprocess_simulate_failure_exits_1(tmp_path):
+    proc = cli(
+        "simulate", "--config", write(tmp_path, SMALL), "--kd", "-1e4", "--time", "0.5", "--json"
+    )
+    assert proc.returncode == 1, proc.stderr
+    assert json.loads(proc.stdout)["success"] is False
+    assert "Traceback" not in proc.stderr
+
+
+# ------------------------------------------------------------------------------------- API
+
+
+def test_load_config_none_and_empty():
+    with pytest.raises(UsageError, match="path"):
+        pcs_sym.load_config(None)
+    with pytest.raises(UsageError, match="path"):
+        pcs_sym.load_config("")
+
+
+def test_api_shapes_and_finiteness(small_model):
+    from pcs_sym.modal import linearize, natural_modes, tangent_stiffness
+    from pcs_sym.simulate import simulate
+    from pcs_sym.statics import solve_statics
+
+    m, n = small_model, small_model.n
+    with pytest.raises(UsageError, match="count"):
+        natural_modes(m, count=-1)
+    with pytest.raises(UsageError, match="count"):
+        natural_modes(m, count=0)
+    with pytest.raises(ShapeError, match="q: expected finite"):
+        linearize(m, np.full(n, np.nan))
+    with pytest.raises(ShapeError, match=rf"q: expected shape \({n},\)"):
+        tangent_stiffness(m, np.zeros(n + 1))
+    with pytest.raises(ShapeError, match=r"tip_force: expected shape \(3,\), got \(2,\)"):
+        solve_statics(m, tip_force=[1, 2])
+    with pytest.raises(ShapeError, match="tip_force: expected finite"):
+        solve_statics(m, tip_force=[np.nan, 0, 0])
+    with pytest.raises(ShapeError, match="x0: expected finite"):
+        simulate(m, 0.1, x0=np.full(2 * n, np.nan))
+    with pytest.raises(UsageError, match="T"):
+        simulate(m, float("nan"))
+
+
+def test_api_controller_gains_must_be_finite(small_model):
+    from pcs_sym.control import PDController, Reference
+    from pcs_sym.simulate import closed_loop
+
+    ref = Reference.setpoint(np.zeros(small_model.n))
+    with pytest.raises(ShapeError, match="Kp"):
+        closed_loop(small_model, PDController(Kp=np.nan, Kd=1.0, reference=ref))
+    with pytest.raises(ShapeError, match="reference"):
+        closed_loop(
+            small_model,
+            PDController(Kp=1.0, Kd=1.0, reference=Reference.setpoint([np.inf] * small_model.n)),
+        )
+
+
+def test_api_natural_modes_refuses_a_failed_equilibrium():
+    cfg = pcs_sym.config_from_dict(
+        {
+            "rod": {"sections": 2, "strain_modes": "planar"},
+            "loads": [
+                {
+                    "kind": "tip_wrench",
+                    "force": [1000, 1000, 0],
+                    "moment": [0, 0, 100],
+                    "frame": "body",
+                }
+            ],
+        }
+    )
+    from pcs_sym.modal import natural_modes
+
+    with pytest.raises(SolverError, match="stalled") as exc:
+        natural_modes(pcs_sym.build_model(cfg))
+    assert np.asarray(exc.value.state["q"]).shape == (6,)
+
+
+def test_statics_far_outside_validity_warns(small_model):
+    """Criterion: the largest material strain (|ξ − ξ*| of stretch/shear, r·|κ| of bending and
+    torsion) above 1 (100 %) is outside the model's linear-elastic validity."""
+    from pcs_sym.statics import solve_statics
+
+    nominal = solve_statics(small_model)
+    assert nominal.converged and nominal.warnings == []
+    huge = solve_statics(small_model, tip_force=[0, 1e6, 0])
+    assert huge.converged
+    assert len(huge.warnings) == 1 and "strain" in huge.warnings[0]
+    assert "warnings" in huge.as_dict()
