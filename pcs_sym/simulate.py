@@ -375,15 +375,16 @@ def _run_casadi(loop, t_grid, x0, method, rtol, atol):
         x_next = advance(float(t_grid[k]), float(t_grid[k + 1] - t_grid[k]))
         if x_next is None:
             t_cur, h = float(t_grid[k]), 0.5 * float(t_grid[k + 1] - t_grid[k])
-            for _ in range(40):  # bisect towards the failure point
+            for _ in range(40):  # advance while it works, halve the step when it fails
                 x_sub = advance(t_cur, h)
-                if x_sub is not None:
-                    t_cur += h
-                    t_list.append(t_cur)
-                    X_list.append(x_sub)
-                    if np.max(np.abs(x_sub)) > DIVERGENCE:
-                        break
-                h *= 0.5
+                if x_sub is None:
+                    h *= 0.5
+                    continue
+                t_cur += h
+                t_list.append(t_cur)
+                X_list.append(x_sub)
+                if np.max(np.abs(x_sub)) > DIVERGENCE or t_cur + h >= t_grid[k + 1]:
+                    break
             msg = f"{first} (last state reached at t = {t_list[-1]:.6g} s)"
             break
         t_list.append(float(t_grid[k + 1]))

@@ -332,6 +332,14 @@ def test_subprocess_config_from_stdin_is_read_once():
     assert info["sections"] == 2 and info["n"] == 6
 
 
+def test_subprocess_config_from_process_substitution_is_read_once():
+    cmd = f"{sys.executable} -m pcs_sym.cli info --json --config <(printf '{SMALL.strip()}\\n')"
+    proc = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    info = json.loads(proc.stdout)
+    assert info["sections"] == 2 and info["n"] == 6 and info["strain_modes"] == ["kz", "ex", "ey"]
+
+
 def test_subprocess_nan_and_version():
     proc = cli("statics", "--tip-force", "nan", "0", "0", "--json")
     assert proc.returncode == 2 and proc.stdout == ""

@@ -1,10 +1,19 @@
 """`pcs-sym` command line (interface contract in ``docs/``).
 
-Every command takes ``--config FILE.toml`` (default: the paper's octopus arm)
-and ``--json`` (exactly one JSON object on stdout). Bad input exits with status 2
-and one line on stderr, no traceback. The command line is a layer on top of the
-library: it imports the library, never the reverse, and every command group is
-registered here, in :data:`COMMAND_MODULES`.
+Every command takes ``--config FILE.toml`` (default: the paper's octopus arm; the file is
+read once, so pipes and ``/dev/stdin`` work) and ``--json`` (exactly one JSON object on
+stdout). Exit status:
+
+- 0: success;
+- 1: the computation ran and failed (a solver, divergence, non-convergence): one line
+  ``pcs-sym: failed: ...`` on stderr, and the JSON (or table) of the state reached is still
+  printed, with ``success: false`` (``q_final`` is the last state reached);
+- 2: bad input (an option, a NaN or inf number, a config value, an unwritable output
+  folder): exactly one line ``pcs-sym: error: ...`` on stderr, no traceback, nothing on
+  stdout, checked before any computation.
+
+The command line is a layer on top of the library: it imports the library, never the
+reverse, and every command group is registered here, in :data:`COMMAND_MODULES`.
 """
 
 from __future__ import annotations

@@ -51,11 +51,15 @@ def cli_config(args: argparse.Namespace) -> RobotConfig:
 
 
 def estimate_build_seconds(cfg: RobotConfig) -> float:
-    """Estimated wall time of ``build_model(cfg)`` on one core, s.
+    """Estimated wall time of ``build_model(cfg)``, s: c0 + c1·P·n + c2·P·n².
 
-    A fit to measured builds: the expression graphs of the recursive algorithms grow with
-    the quadrature points times the strain coordinates, and the symbolic Jacobians and
-    factorizations of M multiply that by n once more.
+    P is the number of quadrature points (sections × points per section), n the number of
+    strain coordinates: the expression graphs grow with P·n and the symbolic factorizations
+    of M with one more factor n. The constants are a non-negative least-squares fit to
+    ``build_model`` wall times measured on the development machine (2 shared cores, loaded)
+    for the octopus arm with 1–32 sections, planar and all six modes, 5 and 10 Gauss
+    points: 17 s for 32 sections × 6 modes (n = 192, estimate 17 s), 2.8 s for 16 (estimate
+    4.5 s). Expect a factor of about 3 either way; refit when the build changes.
     """
     rod = cfg.rod
     n = rod.sections * len(rod.strain_modes)
@@ -63,8 +67,7 @@ def estimate_build_seconds(cfg: RobotConfig) -> float:
     return _BUILD_C0 + _BUILD_C1 * points * n + _BUILD_C2 * points * n**2
 
 
-# fitted by `python benchmarks/... ` — see estimate_build_seconds; refit when the build changes
-_BUILD_C0, _BUILD_C1, _BUILD_C2 = 0.05, 1e-3, 1e-5
+_BUILD_C0, _BUILD_C1, _BUILD_C2 = 0.5, 2.4e-4, 1.3e-6
 
 
 def cli_model(args: argparse.Namespace) -> Any:

@@ -108,7 +108,7 @@ def cmd_modes(args: argparse.Namespace) -> dict[str, Any]:
     }
     if args.about_q is not None:
         u0 = np.zeros(model.n_u)
-        residual = np.asarray(statics_residual(model)(q, 1.0, u0, np.zeros(6)))
+        residual = np.asarray(statics_residual(model)(md.q, 1.0, u0, np.zeros(6)))
         out["static_residual"] = float(np.max(np.abs(residual))) if model.n else 0.0
         out["about"] = (
             f"the q of {args.about_q} (given; not an equilibrium unless static_residual ≈ 0: "
