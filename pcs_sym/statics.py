@@ -14,7 +14,7 @@ import numpy as np
 
 from .dynamics import PCSModel
 from .errors import UsageError
-from .validate import vector
+from .validate import finite_scalar, vector
 
 __all__ = [
     "StaticsResult",
@@ -161,6 +161,8 @@ def solve_statics(
     >>> bool(st.converged)
     True
     """
+    if not finite_scalar(tol, "tol") > 0:
+        raise UsageError(f"tol: expected a positive tolerance, got {tol}")
     w = _extra_wrench_base(model, tip_force, tip_moment, frame)
     u_val = np.zeros(model.n_u) if u is None else vector(u, model.n_u, "u")
     r = statics_residual(model)

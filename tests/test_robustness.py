@@ -278,6 +278,19 @@ def test_modes_count_above_n_says_so(capsys, small):
     md = json.loads(out)
     assert len(md["frequencies_hz"]) == 6
     assert any("1000" in w and "6" in w for w in md["warnings"])
+    assert err.startswith("pcs-sym: warning: --count 1000")
+
+
+def test_statics_validity_warning_in_json_and_on_stderr(capsys, small):
+    code, out, err = run(
+        capsys, ["statics", "--config", small, "--tip-force", "0", "1e6", "0", "--json"]
+    )
+    assert code == 0, err
+    st = json.loads(out)
+    assert len(st["warnings"]) == 1 and "validity" in st["warnings"][0]
+    assert err.startswith("pcs-sym: warning: material strain")
+    code, out, err = run(capsys, ["statics", "--config", small, "--json"])
+    assert code == 0 and json.loads(out)["warnings"] == [] and err == ""
 
 
 # --------------------------------------------------------------------------- smaller items

@@ -111,6 +111,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("pcs-sym: interrupted\n")
         return 130
+    for warning in result.get("warnings") or []:  # also in the JSON; stderr for a reader
+        sys.stderr.write(f"pcs-sym: warning: {warning}\n")
     if args.json:
         sys.stdout.write(json.dumps(to_jsonable(result)) + "\n")
     else:
