@@ -3,7 +3,9 @@
 The closed loop is one CasADi Function f(t, x) (plant ``fd`` with the
 controller inlined), so every right-hand-side evaluation is a single call
 and implicit solvers get its exact Jacobian. Tolerances default to the
-paper's (rtol 1e-7, atol 1e-9). A failed run (step-size underflow, a
+paper's (rtol 1e-7, atol 1e-9). scipy methods run through ``solve_ivp`` (output
+grid as ``t_eval``, divergence |x| > 1e8 as a terminal event); the CasADi
+integrators run over the whole grid. A failed run (step-size underflow, a
 non-finite or diverging state) returns ``success=False`` with the reason and
 the trajectory up to the failure — never a silent truncation.
 """
@@ -49,7 +51,12 @@ class ClosedLoop:
 
 @dataclass
 class Trajectory:
-    """A simulated run, sampled on a uniform output grid."""
+    """A simulated run, sampled on a uniform output grid.
+
+    After a failure (``success`` False) the samples stop at the failure and the last one is
+    the last state reached (the located divergence event, or the solver's last accepted
+    step), so ``q[-1]`` is never a stale sample.
+    """
 
     t: np.ndarray
     q: np.ndarray
