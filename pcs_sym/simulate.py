@@ -336,9 +336,9 @@ def _run_casadi(loop, t_grid, x0, method, rtol, atol):
     one output interval at a time so that the samples up to the failure are returned."""
     sym = ca.MX if loop.compiled is not None else ca.SX
     t, x = sym.sym("t"), sym.sym("x", loop.nx)
+    # idas keeps its default calc_ic: without it IDAS starts from ẋ(0) = 0, an inconsistent
+    # initial derivative, and fails its error test at t = 0 on any nonzero ẋ(0)
     opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 100000}
-    if method == "idas":
-        opts["calc_ic"] = False
     # past |x| > DIVERGENCE the state is frozen (ẋ = 0): below it the ODE is unchanged, and a
     # blow-up ends in one cheap call instead of max_num_steps per output interval
     ode = ca.if_else(ca.mmax(ca.fabs(x)) > DIVERGENCE, sym.zeros(loop.nx), loop.f(t, x))

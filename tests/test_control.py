@@ -87,14 +87,15 @@ def test_lyapunov_function_decreases_along_pd():
     assert np.all(np.diff(V) <= 1e-7 * V[0])
 
 
-def test_rk45_and_cvodes_agree(arm2):
+@pytest.mark.parametrize("method", ["cvodes", "idas"])
+def test_rk45_and_sundials_agree(arm2, method):
     ctrl = PDController(
         Kp=10.0, Kd=1.0, reference=Reference.setpoint(target(arm2)), compensate_gravity=True
     )
     loop = closed_loop(arm2, ctrl)
     a = simulate(loop, 1.0, method="RK45", rtol=1e-9, atol=1e-11, dt_out=0.05)
-    b = simulate(loop, 1.0, method="cvodes", rtol=1e-9, atol=1e-11, dt_out=0.05)
-    assert a.success and b.success
+    b = simulate(loop, 1.0, method=method, rtol=1e-9, atol=1e-11, dt_out=0.05)
+    assert a.success and b.success, b.message
     scale = np.abs(a.x).max()
     assert np.abs(a.x - b.x).max() < 1e-5 * scale
     assert a.n_rhs > 0 and b.n_rhs > 0 and a.n_steps > 0
@@ -109,7 +110,7 @@ def test_unstable_setting_reports_failure(arm2):
     assert tr.t[-1] < 5.0
 
 
-@pytest.mark.parametrize("method", ["RK45", "BDF", "cvodes"])
+@pytest.mark.parametrize("method", ["RK45", "BDF", "cvodes", "idas"])
 def test_failed_run_keeps_the_trajectory_up_to_the_failure(arm2, method):
     # issue 17 item 7 / issue 10 defect 5: the last sample is the state reached at the failure,
     # the uniform samples before it are kept, and a CasADi failure is not reduced to x0
