@@ -24,12 +24,24 @@ from .dynamics import PCSModel
 from .errors import UsageError
 from .validate import finite_scalar, vector
 
-__all__ = ["ClosedLoop", "Trajectory", "closed_loop", "simulate", "SCIPY_METHODS", "CASADI_METHODS"]
+__all__ = [
+    "ClosedLoop",
+    "Trajectory",
+    "closed_loop",
+    "simulate",
+    "SCIPY_METHODS",
+    "CASADI_METHODS",
+    "DIVERGENCE",
+    "MAX_SAMPLES",
+]
 
 SCIPY_METHODS = {"RK45": RK45, "DOP853": DOP853, "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
 CASADI_METHODS = ("cvodes", "idas")
 #: |x| above this counts as divergence.
 DIVERGENCE = 1e8
+#: Most output samples of one run (T / dt_out + 1): 10⁷ samples of a 24-coordinate arm
+#: already take 4 GB.
+MAX_SAMPLES = 10**7
 
 
 @dataclass
@@ -205,6 +217,12 @@ def simulate(
         raise UsageError(f"T: expected a positive duration (s), got {T}")
     if not finite_scalar(dt_out, "dt_out") > 0:
         raise UsageError(f"dt_out: expected a positive period (s), got {dt_out}")
+    samples = T / dt_out + 1
+    if samples > MAX_SAMPLES:
+        raise UsageError(
+            f"T: {T:g} s at dt_out = {dt_out:g} s would be {samples:.3g} samples, above "
+            f"{MAX_SAMPLES:.0e}; use a shorter horizon or a longer dt_out"
+        )
     for name, tol in (("rtol", rtol), ("atol", atol)):
         if not finite_scalar(tol, name) > 0:
             raise UsageError(f"{name}: expected a positive tolerance, got {tol}")

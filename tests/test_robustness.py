@@ -405,6 +405,16 @@ def test_api_shapes_and_finiteness(small_model):
         simulate(m, float("nan"))
 
 
+def test_huge_output_grid_is_refused(capsys, small_model, small):
+    from pcs_sym.simulate import MAX_SAMPLES, simulate
+
+    with pytest.raises(UsageError, match="samples"):
+        simulate(small_model, 1e10)  # 1e13 samples at dt_out = 1 ms: a MemoryError before
+    assert MAX_SAMPLES >= 10**6
+    code, out, err = run(capsys, ["simulate", "--config", small, "--time", "1e10"])
+    assert_usage_error(code, out, err, "samples")
+
+
 def test_api_controller_gains_must_be_finite(small_model):
     from pcs_sym.control import PDController, Reference
     from pcs_sym.simulate import closed_loop
@@ -412,6 +422,10 @@ def test_api_controller_gains_must_be_finite(small_model):
     ref = Reference.setpoint(np.zeros(small_model.n))
     with pytest.raises(ShapeError, match="Kp"):
         closed_loop(small_model, PDController(Kp=np.nan, Kd=1.0, reference=ref))
+    from pcs_sym.control import lqr_controller
+
+    with pytest.raises(ShapeError, match="q_d: expected finite"):
+        lqr_controller(small_model, np.full(small_model.n, np.nan))
     with pytest.raises(ShapeError, match="reference"):
         closed_loop(
             small_model,

@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 
 from ..dynamics import PCSModel
-from ..validate import finite_array
+from ..validate import finite_array, vector
 
 __all__ = [
     "READINGS",
@@ -185,7 +185,7 @@ def lqr_controller(model: PCSModel, q_d: Any, Q: Any = None, R: Any = None) -> L
 
     from ..modal import linearize
 
-    q_d = np.asarray(q_d, dtype=float).reshape(model.n)
+    q_d = vector(q_d, model.n, "q_d")
     B = np.asarray(model.B(q_d))
     need = (
         model.K_matrix @ q_d - np.asarray(model.F(q_d)).ravel() - np.asarray(model.G(q_d)).ravel()
