@@ -201,8 +201,9 @@ def simulate(
     Examples
     --------
     >>> import pcs_sym
+    >>> from pcs_sym.simulate import simulate
     >>> m = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": "planar"}))
-    >>> tr = pcs_sym.simulate(m, 0.01)
+    >>> tr = simulate(m, 0.01)
     >>> bool(tr.success)
     True
     """
