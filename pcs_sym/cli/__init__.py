@@ -1,10 +1,19 @@
 """`pcs-sym` command line (interface contract in ``docs/``).
 
-Every command takes ``--config FILE.toml`` (default: the paper's octopus arm)
-and ``--json`` (exactly one JSON object on stdout). Bad input exits with status 2
-and one line on stderr, no traceback. The command line is a layer on top of the
-library: it imports the library, never the reverse, and every command group is
-registered here, in :data:`COMMAND_MODULES`.
+Every command takes ``--config FILE.toml`` (default: the paper's octopus arm; the file is
+read once, so pipes and ``/dev/stdin`` work) and ``--json`` (exactly one JSON object on
+stdout). Exit status:
+
+- 0: success;
+- 1: the computation ran and failed (a solver, divergence, non-convergence): one line
+  ``pcs-sym: failed: ...`` on stderr, and the JSON (or table) of the state reached is still
+  printed, with ``success: false`` (``q_final`` is the last state reached);
+- 2: bad input (an option, a NaN or inf number, a config value, an unwritable output
+  folder): exactly one line ``pcs-sym: error: ...`` on stderr, no traceback, nothing on
+  stdout, checked before any computation.
+
+The command line is a layer on top of the library: it imports the library, never the
+reverse, and every command group is registered here, in :data:`COMMAND_MODULES`.
 """
 
 from __future__ import annotations
@@ -12,10 +21,13 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import math
+import re
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
+from .. import __version__
 from ..errors import SolverError, UsageError
 from .common import print_table, to_jsonable
 
@@ -36,10 +48,33 @@ COMMAND_MODULES = (
 COMMANDS: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {}
 
 
+#: A negative number as an option's value, e-notation and ``-inf`` included (argparse's own
+#: pattern takes ``-1e3`` for an option name).
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-inf(inity)?$|^-nan$", re.I)
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
+
     def error(self, message: str) -> NoReturn:  # one line, exit 2
         sys.stderr.write(f"pcs-sym: error: {message}\n")
         raise SystemExit(2)
+
+
+def _check_finite(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Every float option of every command is finite (NaN or inf: one line, exit 2)."""
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    actions = sub.choices[args.command]._actions
+    for action in actions:
+        value = getattr(args, action.dest, None)
+        values = value if isinstance(value, (list, tuple)) else [value]
+        for v in values:
+            if isinstance(v, float) and not math.isfinite(v):
+                name = action.option_strings[-1] if action.option_strings else action.dest
+                shown = " ".join(str(x) for x in values)
+                parser.error(f"{name}: expected finite numbers, got {shown}")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -49,6 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     common.add_argument("--json", action="store_true", help="print exactly one JSON object")
     parser = _Parser(prog="pcs-sym", description="Symbolic PCS soft-robot models (CasADi)")
+    parser.add_argument("--version", action="version", version=f"pcs-sym {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for module in COMMAND_MODULES:
         for name, func in importlib.import_module(module).register(sub, common).items():
@@ -59,6 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    _check_finite(parser, args)
     try:
         result = COMMANDS[args.command](args)
     except UsageError as exc:  # bad input (ConfigError, ShapeError, CodegenError too)
@@ -76,6 +113,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("pcs-sym: interrupted\n")
         return 130
+    for warning in result.get("warnings") or []:  # also in the JSON; stderr for a reader
+        sys.stderr.write(f"pcs-sym: warning: {warning}\n")
     if args.json:
         sys.stdout.write(json.dumps(to_jsonable(result)) + "\n")
     else:

@@ -17,9 +17,8 @@ from ..codegen import (
     instruction_counts,
     verify,
 )
-from ..dynamics import build_model
 from ..errors import CodegenError
-from .common import cli_config
+from .common import cli_model
 
 __all__ = ["register"]
 
@@ -68,7 +67,7 @@ def cmd_codegen(args: Any) -> dict[str, Any]:
     if not args.opt.startswith("-O"):
         raise CodegenError(f"--opt: expected a flag like -O2, got {args.opt!r}")
     out = writable_folder(Path(args.out))
-    model = build_model(cli_config(args))
+    model = cli_model(args)
     options = BuildOptions(
         opt=args.opt, native=args.native, regressor=args.regressor, structure=args.structure
     )

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ShapeError, SolverError
-from .common import UsageError, cli_config
+from .common import UsageError, cli_model
 
 __all__ = ["register", "read_q"]
 
@@ -71,7 +71,6 @@ def read_q(path: str, n: int) -> np.ndarray:
 
 
 def cmd_render(args: Any) -> dict[str, Any]:
-    from ..dynamics import build_model
     from ..render.mesh import FIELDS
     from ..render.scene import render
     from ..statics import solve_statics
@@ -87,7 +86,7 @@ def cmd_render(args: Any) -> dict[str, Any]:
         raise UsageError(f"--out: expected a .png, .pdf, .svg or .jpg file, got {args.out!r}")
     if not out.parent.is_dir():
         raise UsageError(f"--out: no such folder {out.parent}")
-    model = build_model(cli_config(args))
+    model = cli_model(args)
     source = "rest"
     q = model.zeros()
     if args.q:
@@ -114,13 +113,12 @@ def cmd_render(args: Any) -> dict[str, Any]:
 
 
 def cmd_export(args: Any) -> dict[str, Any]:
-    from ..dynamics import build_model
     from ..interop.export import export_functions
 
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out: expected a folder, got an existing file {out}")
-    result = export_functions(build_model(cli_config(args)), out)
+    result = export_functions(cli_model(args), out)
     return {"functions": result["functions"], "manifest": result["manifest"]}
 
 

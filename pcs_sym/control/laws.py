@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 
 from ..dynamics import PCSModel
+from ..validate import finite_array, vector
 
 __all__ = [
     "READINGS",
@@ -62,7 +63,7 @@ class Reference:
 
 
 def _gain(value: Any, n: int, name: str) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
+    arr = finite_array(value, name)
     if arr.ndim == 0:
         return float(arr) * np.eye(n)
     if arr.shape == (n,):
@@ -130,6 +131,8 @@ class PDController:
         n = model.n
         if len(self.reference.q_d) != n:
             raise ValueError(f"reference: expected {n} strains, got {len(self.reference.q_d)}")
+        finite_array(self.reference.q_d, "reference.q_d")
+        finite_array(self.reference.dq_d, "reference.dq_d")
         Kp, Kd = ca.DM(_gain(self.Kp, n, "Kp")), ca.DM(_gain(self.Kd, n, "Kd"))
         q_d, dq_d = self.reference.at(t)
         q_err = q - q_d
@@ -182,7 +185,7 @@ def lqr_controller(model: PCSModel, q_d: Any, Q: Any = None, R: Any = None) -> L
 
     from ..modal import linearize
 
-    q_d = np.asarray(q_d, dtype=float).reshape(model.n)
+    q_d = vector(q_d, model.n, "q_d")
     B = np.asarray(model.B(q_d))
     need = (
         model.K_matrix @ q_d - np.asarray(model.F(q_d)).ravel() - np.asarray(model.G(q_d)).ravel()
