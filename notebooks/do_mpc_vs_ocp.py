@@ -147,13 +147,14 @@ run = Trajectory(
     success=ok,
     message=", ".join(sorted(set(statuses))),
     method="do-mpc",
-    extras={"law_eval_s": float(np.median(solve_s))},
+    # do-mpc bounds its inputs itself: what it requested is what was applied
+    extras={
+        "law_eval_s": float(np.median(solve_s)),
+        "requested": U,
+        "call_times_s": np.asarray(solve_s),
+    },
 )
-do_mpc_result = tasks.metrics(task, run)
-do_mpc_result["compute_time_ms"] = {
-    "median": 1e3 * float(np.median(solve_s)),
-    "max": 1e3 * float(np.max(solve_s)),
-}
+do_mpc_result = tasks.metrics(task, run)  # compute_ms: the whole solver call
 print({k: v for k, v in do_mpc_result.items()})
 
 # %% [markdown]
@@ -174,16 +175,16 @@ def run_cost(r):
 
 
 lines = [
-    "| MPC | cost | tip error RMS (mm) | final (mm) | solve median / max (ms) | violation (N) |",
+    "| MPC | cost | tip error RMS (mm) | final (mm) | solve median / max (ms) | requested violation (N) |",
     "|---|---|---|---|---|---|",
 ]
 for name, res in (("ocp (RTI)", ocp_result), ("do-mpc (IPOPT)", do_mpc_result)):
     r = res["run"] if "run" in res else run
-    ct = res["compute_time_ms"]
+    ct = res["compute_ms"]
     lines.append(
-        f"| {name} | {run_cost(r):.4g} | {1e3 * res['tracking_error']:.1f} | "
-        f"{1e3 * res['final_tip_error']:.1f} | {ct['median']:.3g} / {ct['max']:.3g} | "
-        f"{res['constraint_violation']:.1g} |"
+        f"| {name} | {run_cost(r):.4g} | {1e3 * res['tip_error_rms_m']:.1f} | "
+        f"{1e3 * res['final_tip_error_m']:.1f} | {ct['median']:.3g} / {ct['max']:.3g} | "
+        f"{res['requested_violation_N']:.1g} |"
     )
 print("\n".join(lines))
 # IPOPT may relax a bound by 1e-8 relative (its bound_relax_factor): 2e-6 N at 200 N

@@ -418,7 +418,7 @@ def test_codegen_out_is_replaced_never_overwritten_in_place(compiled_arm, cache,
     "extra,message",
     [
         (["--budget", "-1"], "--budget: expected a positive number"),
-        (["--budget", "nan"], "--budget: expected a positive number"),
+        (["--budget", "nan"], "--budget: expected finite numbers"),  # refused while parsing
         (["--samples", "0"], "--samples: expected a positive integer"),
     ],
 )
