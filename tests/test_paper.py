@@ -1,31 +1,169 @@
-"""`pcs-sym paper --quick` writes every figure, the animation and the report."""
+"""`pcs-sym paper`: the headline table of the README, every figure, the animations, the report.
+
+One full run (25 s horizons, as in the README; ≈ 75 s of CPU) is shared by the tests. The
+README values below are those of "The paper's experiments"; each test states its factor.
+"""
 
 import json
 
+import numpy as np
+import pytest
+
 from pcs_sym.cli import main
-from pcs_sym.paper import EXPERIMENTS
+from pcs_sym.paper import EXPERIMENTS, run_experiment, settings_for
+
+# README, "The paper's experiments": the theorem's setting of each experiment
+README = {
+    "a1": 7.1e-5,
+    "a2": 0.19,
+    "a3": 0.18,
+    "a4": 1.2e-4,
+    "b1": 28.0,
+    "b2": 1.1e-8,
+    "c1": 7.2e-3,
+    "c2": 7.1e-5,
+}
+# README, the extra settings (label -> value)
+README_EXTRAS = {
+    ("a1", "gravity_uncompensated"): 0.094,
+    ("a2", "gravity_uncompensated"): 3.4,
+    ("a3", "gravity_uncompensated"): 2.3,
+    ("a4", "gravity_uncompensated"): 8.0e-3,
+    ("b1", "gravity_off"): 1.1e-8,
+    ("b1", "physical"): 3.7,
+    ("b1", "gravity_off_physical"): 0.98,
+    ("b2", "physical"): 0.98,
+    ("c1", "physical"): 0.94,
+}
+# the README prints two significant digits; values at the integrator's tolerance (rtol 1e-7)
+# are only meaningful to a factor of 10
+FACTOR = 1.1
+FACTOR_AT_TOLERANCE = 10.0
 
 
-def test_paper_quick_writes_everything(tmp_path, capsys):
-    out = tmp_path / "paper"
-    assert main(["paper", "--quick", "--out", str(out), "--json"]) == 0
-    result = json.loads(capsys.readouterr().out)
-    assert (
-        set(result["experiments"])
-        == {"a1", "a2", "a3", "a4", "b1", "b2", "c1", "c2"}
-        == set(EXPERIMENTS)
-    )
-    for key, entry in result["experiments"].items():
-        assert entry["success"], key
-        png = out / f"{key}.png"
-        assert png.exists() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", key
-        assert entry["steady_state_error"] is not None and entry["steady_state_error"] >= 0
-    assert (out / "b2_shape.gif").read_bytes()[:6] in (b"GIF89a", b"GIF87a")
-    report = (out / "report.md").read_text()
-    assert all(f"| {k} |" in report for k in EXPERIMENTS)
-    # gravity compensation must beat the same law without it (b2 vs b1), in the paper's reading
+def within(value, readme):
+    factor = FACTOR_AT_TOLERANCE if readme < 1e-6 else FACTOR
+    return readme / factor <= value <= readme * factor
+
+
+@pytest.fixture(scope="module")
+def paper(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    import contextlib
+    import io
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert main(["paper", "--out", str(out), "--json"]) == 0
+    return out, json.loads(buf.getvalue())
+
+
+def test_headline_table_is_the_readme(paper):
+    _, result = paper
     exps = result["experiments"]
-    assert exps["b2"]["steady_state_error"] < 0.1 * exps["b1"]["steady_state_error"]
+    assert set(exps) == {"a1", "a2", "a3", "a4", "b1", "b2", "c1", "c2"} == set(EXPERIMENTS)
+    for key, readme in README.items():
+        e = exps[key]
+        assert e["success"], key
+        assert within(e["steady_state_error"], readme), (key, e["steady_state_error"], readme)
+    # the issue's acceptance: converging below 1e-2, the lightly damped below 0.5, b1 above 5 %
+    for key in ("a1", "a4", "b2", "c1", "c2"):
+        assert exps[key]["steady_state_error"] < 1e-2, key
+    for key in ("a2", "a3"):
+        assert exps[key]["steady_state_error"] < 0.5, key
+    assert exps["b1"]["steady_state_error"] > 0.05
+    # each in its theorem's setting: a1–a4 without gravity, b1, b2, c1, c2 with it
+    for key in ("a1", "a2", "a3", "a4"):
+        assert exps[key]["gravity"] == [0.0, 0.0, 0.0], key
+    for key in ("b1", "b2", "c1", "c2"):
+        assert exps[key]["gravity"] == [-9.81, 0.0, 0.0], key
+    assert exps["b1"]["hypotheses_hold"] is False
+    assert all(exps[k]["hypotheses_hold"] for k in ("a1", "a2", "a3", "a4", "b2", "c1", "c2"))
+
+
+def test_extra_settings_are_the_readme(paper):
+    _, result = paper
+    exps = result["experiments"]
+    for (key, label), readme in README_EXTRAS.items():
+        value = exps[key]["extras"][label]["steady_state_error"]
+        assert within(value, readme), (key, label, value, readme)
+    labels = {k: set(e["extras"]) for k, e in exps.items()}
+    assert labels == {
+        k: {s.label for s in settings_for(EXPERIMENTS[k])} - {"theorem"} for k in EXPERIMENTS
+    }
+    # b1 without gravity is Theorem 2's setting: it converges like the compensated b2
+    assert exps["b1"]["extras"]["gravity_off"]["steady_state_error"] < 1e-6
+    assert exps["b1"]["extras"]["physical"]["steady_state_error"] > 1.0
     assert "physical_reading_steady_state_error" in exps["b1"]
+
+
+def test_compensation_is_exact_in_the_paper_reading(paper):
+    # in the paper reading, compensating 𝒢 exactly is the same closed loop as no gravity:
+    # c2 (compensated twist) = a1 (twist without gravity), b2 = b1 with gravity off
+    exps = paper[1]["experiments"]
+    c2, a1 = exps["c2"]["steady_state_error"], exps["a1"]["steady_state_error"]
+    assert c2 == pytest.approx(a1, rel=1e-6)
+    b2, b1_off = exps["b2"]["steady_state_error"], exps["b1"]["extras"]["gravity_off"]
+    assert b2 == pytest.approx(b1_off["steady_state_error"], rel=1e-3)
+
+
+def test_unsettled_experiments_report_their_slowest_mode(paper):
+    exps = paper[1]["experiments"]
+    for key in ("a2", "a3"):
+        mode = exps[key]["slowest_mode"]
+        # a lightly damped oscillation: 0.01 < sigma < 0.2 1/s, so not settled in 25 s
+        assert 0.01 < mode["decay_rate_per_s"] < 0.2, key
+        assert mode["frequency_hz"] > 0, key
+        assert 25.0 < exps[key]["horizon_needed_s"] < 1000.0, key
+    for key in ("a1", "a4", "b2", "c2"):
+        assert exps[key]["slowest_mode"]["decay_rate_per_s"] > 0, key
+        assert exps[key]["horizon_needed_s"] is None, key
+
+
+def test_slowest_mode_predicts_the_longer_run():
+    # independent check of the linearization: from its error at 25 s, a2's slowest mode
+    # predicts the error at 60 s as err(25) exp(-sigma 35); the simulation gives 0.93 of it.
+    # Tolerance: a factor 2 (sigma drifts as the reference shears the arm).
+    _, m25, model, _ = run_experiment("a2", T=25.0)
+    _, m60, _, _ = run_experiment("a2", T=60.0, model=model)
+    sigma = m25["slowest_mode"]["decay_rate_per_s"]
+    predicted = m25["steady_state_error"] * np.exp(-sigma * 35.0)
+    assert 0.5 < m60["steady_state_error"] / predicted < 2.0
+
+
+def test_twist_reference_shears_the_arm_twelve_fold(paper):
+    exps = paper[1]["experiments"]
+    # q_d = 0.5 t: xi_y = 12.5 at 25 s in every section (the report says so next to the figures)
+    assert exps["a1"]["max_shear_at_end"] == pytest.approx(12.5, rel=1e-3)
+    assert 15.0 < exps["b1"]["max_shear_at_end"] < 30.0
+    report = (paper[0] / "report.md").read_text()
+    assert "sheared 12.5-fold" in report
+
+
+def test_files_figures_and_animations(paper):
+    out, result = paper
+    for key, entry in result["experiments"].items():
+        png = out / f"{key}.png"
+        assert entry["figure"] == str(png)
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", key
+        for label, extra in entry["extras"].items():
+            assert (out / f"{key}_{label}.png").read_bytes()[:4] == b"\x89PNG", (key, label)
+            assert extra["figure"] == str(out / f"{key}_{label}.png")
+    for key in ("a1", "b1", "b2"):
+        gif = out / f"{key}_shape.gif"
+        assert gif.read_bytes()[:6] in (b"GIF89a", b"GIF87a"), key
+        assert result["experiments"][key]["animation"] == str(gif)
+    report = (out / "report.md").read_text()
+    assert all(f"| **{k}** |" in report for k in EXPERIMENTS)
+    assert "Theorem 2" in report and "Corollary 1" in report and "Theorem 3" in report
     saved = json.loads((out / "results.json").read_text())
-    assert saved["quick"] is True
+    assert saved["quick"] is False and saved["horizon_s"] == 25.0
+
+
+def test_paper_bad_input(tmp_path, capsys):
+    target = tmp_path / "file"
+    target.write_text("x")
+    assert main(["paper", "--out", str(target)]) == 2
+    assert main(["paper", "--out", str(tmp_path / "o"), "--method", "euler"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 2 and err.startswith("pcs-sym: error:")

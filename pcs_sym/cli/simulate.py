@@ -122,25 +122,37 @@ def cmd_paper(args: Any) -> dict[str, Any]:
     summary = run_paper(
         out, quick=args.quick, progress=not args.json, method=args.method, base=base
     )
-    experiments = {
-        k: {
-            "steady_state_error": v.get("steady_state_error"),
-            "figure": v.get("figure"),
-            "success": v.get("success"),
-            **(
-                {
-                    "physical_reading_steady_state_error": v["physical_reading"].get(
-                        "steady_state_error"
-                    )
-                }
-                if "physical_reading" in v
-                else {}
-            ),
-        }
-        for k, v in summary["experiments"].items()
-    }
+    experiments = {k: _paper_entry(v) for k, v in summary["experiments"].items()}
     return {
         "experiments": experiments,
         "report": summary["report"],
         "horizon_s": summary["horizon_s"],
     }
+
+
+def _paper_entry(v: dict[str, Any]) -> dict[str, Any]:
+    """The JSON of one experiment: the theorem's setting on top, the others under ``extras``."""
+    keep = (
+        "steady_state_error",
+        "figure",
+        "success",
+        "setting_description",
+        "gravity",
+        "reading",
+        "slowest_mode",
+        "horizon_needed_s",
+        "max_shear_at_end",
+        "settling_time_s",
+        "hypotheses_hold",
+    )
+    entry: dict[str, Any] = {"theorem": v.get("theorem"), **{k: v.get(k) for k in keep}}
+    if "animation" in v:
+        entry["animation"] = v["animation"]
+    entry["extras"] = {
+        label: {k: m.get(k) for k in keep} for label, m in v.get("extras", {}).items()
+    }
+    if "physical" in v.get("extras", {}):
+        entry["physical_reading_steady_state_error"] = v["extras"]["physical"].get(
+            "steady_state_error"
+        )
+    return entry
