@@ -22,6 +22,7 @@ from .config import (
     octopus_arm,
 )
 from .dynamics import CheckedFunction, PCSModel, ShapeError, build_model, cross_section_matrices
+from .identification import identify
 from .modal import ModesResult, linearize, natural_modes, tangent_stiffness
 from .statics import StaticsResult, solve_statics
 
@@ -46,6 +47,7 @@ __all__ = [
     "config_from_dict",
     "config_hash",
     "cross_section_matrices",
+    "identify",
     "linearize",
     "load_config",
     "natural_modes",

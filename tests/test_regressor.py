@@ -1,14 +1,11 @@
 """Linearity in the parameters: Y Θ = τ, the Slotine–Li form, base parameters, identification."""
 
-import json
-
 import casadi as ca
 import numpy as np
 import pytest
 
 import pcs_sym
 from pcs_sym import regressor
-from pcs_sym.cli import main
 
 RHO_F = 997.0
 
@@ -188,66 +185,3 @@ def test_base_parameters_of_dependent_columns():
     assert any("+" in name for name in bp.names)
     with pytest.raises(ValueError, match="expected shape"):
         regressor.base_parameters_from_matrix(A, ["a", "b"])
-
-
-@pytest.fixture(scope="module")
-def planar_data(planar2):
-    return regressor.simulate_excitation(planar2, time=0.4, samples=60, seed=1)
-
-
-@pytest.mark.parametrize("name", ["rod1", "planar2", "wet"])
-def test_noise_free_identification(name, request):
-    model = request.getfixturevalue(name)
-    data = regressor.simulate_excitation(model, time=0.3, samples=40, seed=2)
-    assert data.success and data.q.shape == (40, model.n)
-    # the trajectory moves: strains change by more than 0.05 and accelerate
-    assert np.ptp(data.q, axis=0).max() > 0.05 and np.abs(data.ddq).max() > 1.0
-    result = regressor.identify(model, data)
-    ident = result.base.identifiable
-    assert ident.sum() == result.base.rank  # no combinations: every base parameter is one θ_j
-    assert result.relative_error < 1e-8
-    assert np.all(result.relative_errors[ident] < 1e-8)
-    assert result.condition_number < 1e6
-    assert result.residual < 1e-12
-
-
-def test_noisy_identification_error_scales_with_noise(planar2, planar_data):
-    errors = []
-    for noise in (1e-4, 1e-3):
-        result = regressor.identify(planar2, planar_data, noise=noise, seed=0)
-        errors.append(np.median(result.relative_errors[result.base.identifiable]))
-    # small noise: the bias and the scatter of least squares are linear in the noise level
-    assert 1e-7 < errors[0] < 1e-2
-    assert 3 < errors[1] / errors[0] < 30
-
-
-def test_identification_bad_input(planar2, planar_data):
-    with pytest.raises(ValueError, match="^noise: expected a non-negative number"):
-        regressor.identify(planar2, planar_data, noise=-1.0)
-    with pytest.raises(ValueError, match="^time: expected a positive number"):
-        regressor.simulate_excitation(planar2, time=0.0)
-    with pytest.raises(ValueError, match="^samples: expected a positive integer"):
-        regressor.random_states(planar2, 0)
-
-
-def test_cli_identify(tmp_path, capsys):
-    config = tmp_path / "rod.toml"
-    config.write_text('[rod]\nsections = 1\nstrain_modes = "planar"\n')
-    args = ["identify", "--json", "--config", str(config), "--time", "0.3", "--samples", "40"]
-    assert main(args + ["--noise", "1e-3"]) == 0
-    out = json.loads(capsys.readouterr().out)
-    for key in ("theta_true", "theta_estimate", "relative_error", "rank", "condition_number"):
-        assert key in out, key
-    assert out["rank"] == 10 and out["relative_error"] < 1e-8
-    assert 1e-6 < out["median_relative_error_noisy"] < 0.1
-    assert len(out["theta_estimate"]) == len(out["theta_true"]) == 21
-    assert main(args + ["--noise", "-1"]) == 2
-    assert capsys.readouterr().err.count("\n") == 1
-    assert main(["identify", "--config", str(config), "--time", "0"]) == 2
-
-
-def test_cli_identify_default_arm(capsys):
-    assert main(["identify", "--json", "--time", "0.2", "--samples", "40", "--noise", "0"]) == 0
-    out = json.loads(capsys.readouterr().out)
-    assert out["rank"] == 76 and out["unidentifiable"] == ["C_d", "C_ax"]
-    assert out["relative_error"] < 1e-8

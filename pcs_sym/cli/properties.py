@@ -10,8 +10,8 @@ from typing import Any
 
 import numpy as np
 
+from ..identification import identify, simulate_excitation, validate
 from ..properties import DEFAULT_STRAIN_RANGE, check_properties, plot_report
-from ..regressor import identify, simulate_excitation
 from .common import UsageError, cli_model
 
 __all__ = ["register"]
@@ -40,30 +40,62 @@ def cmd_check(args: argparse.Namespace) -> dict[str, Any]:
     return out
 
 
-def cmd_identify(args: argparse.Namespace) -> dict[str, Any]:
+def _load_trajectory(path: str, option: str) -> tuple[Any, Any, Any]:
+    """(t, q, u) from an .npz file with arrays t (T,), q (T, n), u (T, n_u)."""
+    try:
+        with np.load(path) as data:
+            missing = [k for k in ("t", "q", "u") if k not in data.files]
+            if missing:
+                raise UsageError(
+                    f"{option}: {path} lacks array(s) {', '.join(missing)} "
+                    "(expected t (T,), q (T, n), u (T, n_u))"
+                )
+            return data["t"], data["q"], data["u"]
+    except (OSError, ValueError) as exc:
+        if isinstance(exc, UsageError):
+            raise
+        raise UsageError(f"{option}: cannot read {path} as .npz: {exc}".splitlines()[0]) from None
 
+
+def cmd_identify(args: argparse.Namespace) -> dict[str, Any]:
+    """Identify Θ from (t, q, u): a file (``--data``) or the built-in simulated demo."""
     if not (np.isfinite(args.noise) and args.noise >= 0):
         raise UsageError(f"--noise: expected a non-negative number, got {args.noise}")
     if not (np.isfinite(args.time) and args.time > 0):
         raise UsageError(f"--time: expected a positive number of seconds, got {args.time}")
     if args.samples <= 0:
         raise UsageError(f"--samples: expected a positive integer, got {args.samples}")
+    if args.cutoff is not None and not (np.isfinite(args.cutoff) and args.cutoff > 0):
+        raise UsageError(f"--cutoff: expected a positive frequency (Hz), got {args.cutoff}")
     model = cli_model(args)
     start = time.perf_counter()
-    data = simulate_excitation(model, time=args.time, samples=args.samples, seed=args.seed)
-    exact = identify(model, data)
-    out = exact.as_dict()
-    out["simulation_success"] = data.success
-    out["rhs_evaluations"] = data.rhs_evaluations
-    if args.noise > 0:
-        noisy = identify(model, data, noise=args.noise, seed=args.seed, base=exact.base)
-        ident = exact.base.identifiable
-        out["noise"] = args.noise
-        out["noise_model"] = "Gaussian, std = noise x RMS of each channel of q, qdot, qddot"
-        out["relative_error_noisy"] = noisy.relative_error
-        out["median_relative_error_noisy"] = float(np.median(noisy.relative_errors[ident]))
-        out["theta_estimate_noisy"] = noisy.theta_estimate.tolist()
-        out["condition_number_noisy"] = noisy.condition_number
+    opts: dict[str, Any] = {"window": args.window, "polyorder": args.polyorder}
+    if args.cutoff is not None:
+        opts["cutoff_hz"] = args.cutoff
+    out: dict[str, Any]
+    if args.data:
+        t, q, u = _load_trajectory(args.data, "--data")
+        result = identify(model, t, q, u, **opts)
+        held_out = _load_trajectory(args.validate, "--validate") if args.validate else None
+        out = {"data": args.data}
+    else:
+        if args.validate:
+            raise UsageError("--validate: needs --data (the demo validates on its own trajectory)")
+        kw = {"time": args.time, "samples": args.samples, "noise": args.noise}
+        data = simulate_excitation(model, seed=args.seed, **kw)
+        other = simulate_excitation(model, seed=args.seed + 1, **kw)
+        result = identify(model, data.t, data.q, data.u, theta_true=model.theta_nominal, **opts)
+        held_out = (other.t, other.q, other.u)
+        out = {
+            "demo": "simulated (model integrator, CVODES), q only, noise on q",
+            "noise": args.noise,
+            "noise_model": "Gaussian on q, std = noise (q's units)",
+            "simulation_success": data.success and other.success,
+            "rhs_evaluations": data.rhs_evaluations,
+        }
+    out.update(result.as_dict())
+    if held_out is not None:
+        out["validation"] = validate(model, result, *held_out)
     out["wall_time_s"] = time.perf_counter() - start
     return out
 
@@ -92,16 +124,23 @@ def register(
     )
     p.add_argument("--plot", metavar="FILE", help="save a figure of the residuals over samples")
     p = sub.add_parser(
-        "identify", parents=[common], help="identify the parameters from a simulated trajectory"
+        "identify",
+        parents=[common],
+        help="identify the parameters from (t, q, u) data (or a simulated demo)",
     )
+    p.add_argument("--data", metavar="FILE.npz", help="arrays t (T,), q (T, n), u (T, n_u)")
+    p.add_argument("--validate", metavar="FILE2.npz", help="held-out trajectory, same arrays")
+    p.add_argument("--window", type=int, default=None, help="Savitzky-Golay window (samples)")
+    p.add_argument("--polyorder", type=int, default=6, help="Savitzky-Golay degree (default 6)")
+    p.add_argument("--cutoff", type=float, default=None, help="low-pass cut-off, Hz")
     p.add_argument(
         "--noise",
         type=float,
-        default=1e-3,
-        metavar="LEVEL",
-        help="relative measurement noise on q, qdot, qddot (default 1e-3; 0 = exact only)",
+        default=1e-4,
+        metavar="STD",
+        help="demo: Gaussian noise on q, in q's units (default 1e-4)",
     )
-    p.add_argument("--seed", type=int, default=0, help="seed of the input phases and the noise")
-    p.add_argument("--time", type=float, default=1.0, metavar="T", help="seconds (default 1)")
-    p.add_argument("--samples", type=int, default=200, help="sampled states (default 200)")
+    p.add_argument("--seed", type=int, default=0, help="demo: seed of the input phases and noise")
+    p.add_argument("--time", type=float, default=1.0, metavar="T", help="demo: seconds (default 1)")
+    p.add_argument("--samples", type=int, default=1000, help="demo: samples (default 1000)")
     return {"check": cmd_check, "identify": cmd_identify}

@@ -1,0 +1,791 @@
+"""Identification of the parameters Θ from measured data (paper, Property 4: Y Θ = τ).
+
+The way it is done on real robots (Gautier & Khalil; Swevers et al. 1997): from a
+sampled trajectory (t, q, u) — q only, no measured q̇ or q̈ —
+
+1. q̇ and q̈ are estimated from q by Savitzky–Golay differentiation (scipy);
+2. the regressor Y(q, q̇, q̈) and the known generalized force τ = B(q) u + F(q)
+   are low-pass filtered by the same zero-phase Butterworth filter (``filtfilt``)
+   on both sides, so that Y_f Θ = τ_f still holds (the filter is linear) while the
+   noise amplified by the differentiation is cut above the excitation band;
+3. the samples near the ends (filter transients) are dropped;
+4. Θ is estimated on the base parameters (QR with column pivoting of Y stacked
+   over random states, as Pinocchio does for rigid robots) by weighted least
+   squares, each coordinate's equations weighted by the inverse RMS of its
+   ordinary-least-squares residual, with standard errors from the weighted
+   residual (they assume uncorrelated residuals; the filtered residuals are
+   correlated over about a filter time constant, so read them as a lower bound).
+
+A regressor that is rank-deficient on the base parameters (a too-short or
+constant trajectory) is an error, never an estimate. The built-in demo
+(:func:`simulate_excitation`) integrates the closed loop with the model's
+integrator and returns q (and u) only; noise is added to q only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+import scipy.signal
+
+from .dynamics import PCSModel
+from .errors import UsageError
+from .regressor import random_states, stack_regressor
+
+__all__ = [
+    "BaseParameters",
+    "base_parameters",
+    "base_parameters_from_matrix",
+    "ExcitationData",
+    "sum_of_sines",
+    "simulate_excitation",
+    "IdentificationResult",
+    "identify",
+    "validate",
+    "estimate_derivatives",
+    "identified_dynamics",
+]
+
+
+# ---------------------------------------------------------------- base parameters
+
+
+@dataclass
+class BaseParameters:
+    """The identifiable combinations of Θ (QR with column pivoting of stacked Y).
+
+    With the stacked regressor A (columns scaled to unit norm, a column that is
+    identically zero set aside), A P = Q R gives the rank r, the independent
+    columns I = P[:r] and the dependent ones D; the base parameters are
+    θ_b = θ_I + β θ_D with β = R₁₁⁻¹ R₁₂ (here in the units of Θ), and
+    A θ = A_I θ_b for every θ. A parameter is identifiable on its own when it
+    is independent and its row of β is zero.
+
+    Attributes
+    ----------
+    rank : int
+    names : list of str
+        One per base parameter, e.g. ``"s1.rho_Iz"`` or ``"s1.rho_Iz + 0.5 s2.rho_Iz"``.
+    independent, dependent : ndarray of int
+        Indices into Θ.
+    beta : ndarray, shape (rank, len(dependent))
+    identifiable : ndarray of bool, shape (len Θ,)
+    theta_names : tuple of str
+    singular_values : ndarray
+        Of the column-scaled stacked regressor (descending).
+    """
+
+    rank: int
+    names: list[str]
+    independent: np.ndarray
+    dependent: np.ndarray
+    beta: np.ndarray
+    identifiable: np.ndarray
+    theta_names: tuple[str, ...]
+    singular_values: np.ndarray
+    column_scale: np.ndarray = field(repr=False)
+
+    def values(self, theta: Any) -> np.ndarray:
+        """Base parameters θ_b = θ_I + β θ_D of a full parameter vector."""
+        theta = np.asarray(theta, dtype=float)
+        return theta[self.independent] + self.beta @ theta[self.dependent]
+
+    @property
+    def unidentifiable(self) -> list[str]:
+        """Names of the parameters that are not identifiable on their own."""
+        return [n for n, ok in zip(self.theta_names, self.identifiable, strict=True) if not ok]
+
+    @property
+    def condition(self) -> float:
+        """Condition number of the column-scaled independent columns."""
+        s = self.singular_values[: self.rank]
+        return float(s[0] / s[-1]) if self.rank else float("inf")
+
+
+def base_parameters_from_matrix(
+    A: Any, theta_names: tuple[str, ...] | list[str], rtol: float = 1e-9
+) -> BaseParameters:
+    """Base parameters of a stacked regressor matrix A (rows: equations, columns: Θ).
+
+    Parameters
+    ----------
+    A : array_like, shape (m, p)
+    theta_names : sequence of p names
+    rtol : float
+        A pivot |R_kk| ≤ rtol |R_00| of the column-normalized A counts as zero.
+
+    Returns
+    -------
+    BaseParameters
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[1.0, 2.0, 0.0], [3.0, 6.0, 1.0], [0.0, 0.0, 1.0]])
+    >>> bp = base_parameters_from_matrix(A, ["a", "b", "c"])
+    >>> bp.rank, bp.unidentifiable
+    (2, ['a', 'b'])
+    """
+    A = np.asarray(A, dtype=float)
+    names = tuple(theta_names)
+    if A.ndim != 2 or A.shape[1] != len(names):
+        raise ValueError(f"A: expected shape (m, {len(names)}), got {A.shape}")
+    norms = np.linalg.norm(A, axis=0)
+    nonzero = np.flatnonzero(norms > 0)
+    zero = np.flatnonzero(norms == 0)
+    scale = np.where(norms > 0, norms, 1.0)
+    As = A[:, nonzero] / scale[nonzero]
+    if nonzero.size:
+        _, R, perm = scipy.linalg.qr(As, mode="economic", pivoting=True)
+        diag = np.abs(np.diag(R))
+        rank = int(np.sum(diag > rtol * diag[0])) if diag.size and diag[0] > 0 else 0
+        singular_values = np.linalg.svd(R, compute_uv=False)  # those of As, from the small R
+    else:
+        R, perm, rank, singular_values = np.zeros((0, 0)), np.zeros(0, int), 0, np.zeros(0)
+    ind_s, dep_s = perm[:rank], perm[rank:]
+    # β in scaled columns, then in the units of Θ: A_I θ_I + A_D θ_D = A_I (θ_I + β θ_D)
+    independent = nonzero[ind_s]
+    dependent = np.concatenate([nonzero[dep_s], zero]).astype(int)
+    beta = np.zeros((rank, dependent.size))
+    if dep_s.size and rank:
+        beta_s = scipy.linalg.solve_triangular(R[:rank, :rank], R[:rank, rank:])
+        beta_s[np.abs(beta_s) <= 1e-10] = 0.0
+        beta[:, : dep_s.size] = beta_s * scale[nonzero[dep_s]] / scale[independent][:, None]
+    order = np.argsort(independent)
+    independent, beta = independent[order], beta[order]
+    identifiable = np.zeros(len(names), dtype=bool)
+    identifiable[independent[~np.any(beta != 0, axis=1)]] = True
+    base_names = []
+    for k, i in enumerate(independent):
+        terms = [names[i]]
+        terms += [f"{b:+.6g} {names[j]}" for b, j in zip(beta[k], dependent, strict=True) if b]
+        base_names.append(" ".join(terms))
+    return BaseParameters(
+        rank=rank,
+        names=base_names,
+        independent=independent,
+        dependent=dependent,
+        beta=beta,
+        identifiable=identifiable,
+        theta_names=names,
+        singular_values=singular_values,
+        column_scale=norms,
+    )
+
+
+def base_parameters(
+    model: PCSModel,
+    samples: int | None = None,
+    seed: int = 0,
+    *,
+    strain_range: float = 0.5,
+    rtol: float = 1e-9,
+) -> BaseParameters:
+    """Base parameters of a model from Y stacked over seeded random states.
+
+    Parameters
+    ----------
+    model : PCSModel
+    samples : int, optional
+        Number of random (q, q̇, q̈); default: enough for 4 × len Θ equations.
+    seed : int
+    strain_range : float
+        q ∈ [−R, R]ⁿ (see :func:`random_states`).
+    rtol : float
+        Rank tolerance of :func:`base_parameters_from_matrix`.
+
+    Returns
+    -------
+    BaseParameters
+
+    Examples
+    --------
+    >>> import pcs_sym
+    >>> model = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 1}))
+    >>> bp = base_parameters(model)
+    >>> bp.rank, bp.unidentifiable   # no fluid: the drag coefficients do not act
+    (19, ['C_d', 'C_ax'])
+    """
+    p = len(model.theta_nominal)
+    if samples is None:
+        samples = max(8, int(np.ceil(4 * p / max(model.n, 1))))
+    q, dq, ddq = random_states(model, samples, seed, strain_range=strain_range)
+    return base_parameters_from_matrix(stack_regressor(model, q, dq, ddq), model.theta_names, rtol)
+
+
+# ---------------------------------------------------------------- excitation (the demo's data)
+
+
+@dataclass
+class ExcitationData:
+    """A sampled trajectory: times t (T,), strains q (T, n), inputs u (T, n_u).
+
+    ``q_true`` is the noise-free q of a simulated run (None for measured data).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    u: np.ndarray
+    success: bool = True
+    message: str = ""
+    rhs_evaluations: int = 0
+    q_true: np.ndarray | None = None
+
+
+def sum_of_sines(
+    model: PCSModel,
+    seed: int = 0,
+    *,
+    frequencies: Any = (0.35, 0.8, 1.45, 2.3, 3.7, 5.9, 9.1),
+    curvature_amplitude: float = 1.0,
+    strain_amplitude: float = 0.05,
+    input_amplitude: float = 1.0,
+) -> Callable[[Any], Any]:
+    """A persistently exciting input u(t) = a ⊙ Σ_k sin(2π f_k t + φ_k) / √(#f).
+
+    Random phases φ (seeded) per input and frequency. For generalized-force
+    actuation (B = I) the amplitude of each coordinate is K_jj times the
+    target strain (``curvature_amplitude`` in 1/m for kx, ky, kz,
+    ``strain_amplitude`` for ex, ey, ez), so every mode moves by a comparable
+    strain; other actuators get ``input_amplitude`` (N, or Pa). The returned
+    function accepts a float (→ ndarray) or a CasADi symbol (→ expression).
+    """
+    freqs = np.asarray(frequencies, dtype=float)
+    rng = np.random.default_rng(seed)
+    phases = rng.uniform(0.0, 2.0 * np.pi, (model.n_u, freqs.size))
+    amplitude = np.full(model.n_u, float(input_amplitude))
+    col = 0
+    stiffness = np.diag(model.K_matrix)
+    for act in model.config.actuators:
+        if act.kind == "generalized":
+            target = np.array(
+                [
+                    curvature_amplitude if name.split(".")[-1].startswith("k") else strain_amplitude
+                    for name in model.basis.names
+                ]
+            )
+            amplitude[col : col + model.n] = stiffness * target
+            col += model.n
+        else:
+            col += 1
+    norm = np.sqrt(freqs.size)
+
+    def u(t: Any) -> Any:
+        if isinstance(t, (ca.SX, ca.MX)):
+            w = ca.DM(2.0 * np.pi * freqs).T
+            rows: list[Any] = [
+                ca.sum2(ca.sin(t * w + ca.DM(phases[j]).T)) for j in range(model.n_u)
+            ]
+            return ca.DM(amplitude / norm) * ca.vertcat(*rows)
+        return amplitude * np.sin(2.0 * np.pi * freqs * t + phases).sum(axis=1) / norm
+
+    return u
+
+
+@dataclass
+class _OpenLoop:
+    """An input u(t) as a 'controller' of :func:`pcs_sym.simulate.closed_loop`."""
+
+    u: Callable[[Any], Any]
+    n_z: int = 0
+
+    def expressions(self, model: PCSModel, t: Any, q: Any, dq: Any, z: Any) -> tuple[Any, Any]:
+        return self.u(t), ca.SX(0, 1)
+
+
+def simulate_excitation(
+    model: PCSModel,
+    time: float = 1.0,
+    samples: int = 1000,
+    seed: int = 0,
+    *,
+    u: Callable[[Any], Any] | None = None,
+    q0: Any = None,
+    noise: float = 0.0,
+    noise_seed: int | None = None,
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+) -> ExcitationData:
+    """A simulated measurement: integrate the model under u(t), sample q, add noise to q.
+
+    The model's own integrator (:func:`pcs_sym.simulate.simulate`, CVODES with
+    the exact Jacobian) from rest at ``q0`` (default: the static equilibrium under the
+    config's loads); ``samples + 1`` samples on [0, time] (q and u only: q̇ and q̈
+    are left to the estimator, as on a robot). ``noise``: Gaussian, standard
+    deviation ``noise`` in q's units (1/m for curvatures, 1 for stretch and shear).
+    """
+    from .simulate import simulate
+
+    if not (np.isfinite(time) and time > 0):
+        raise UsageError(f"time: expected a positive number of seconds, got {time}")
+    if samples < 1:
+        raise UsageError(f"samples: expected a positive integer, got {samples}")
+    if not (np.isfinite(noise) and noise >= 0):
+        raise UsageError(f"noise: expected a non-negative number, got {noise}")
+    n = model.n
+    u_fn = u if u is not None else sum_of_sines(model, seed)
+    if q0 is None:
+        from .statics import solve_statics
+
+        q0 = solve_statics(model).q
+    x0 = np.concatenate([np.asarray(q0, dtype=float).reshape(n), np.zeros(n)])
+    dt = time / samples
+    traj = simulate(
+        model,
+        time,
+        x0,
+        controller=_OpenLoop(u_fn),
+        method="cvodes",
+        rtol=rtol,
+        atol=atol,
+        dt_out=dt,
+    )
+    t = traj.t
+    q_true = traj.q
+    us = np.array([np.asarray(u_fn(tk), dtype=float).ravel() for tk in t]).reshape(t.size, -1)
+    rng = np.random.default_rng(seed + 7919 if noise_seed is None else noise_seed)
+    q = q_true + noise * rng.standard_normal(q_true.shape) if noise > 0 else q_true.copy()
+    return ExcitationData(
+        t=t,
+        q=q,
+        u=us,
+        success=bool(traj.success),
+        message=str(traj.message),
+        rhs_evaluations=int(traj.n_rhs),
+        q_true=q_true,
+    )
+
+
+# ---------------------------------------------------------------- signal processing
+
+
+def _check_data(model: PCSModel, t: Any, q: Any, u: Any) -> tuple[np.ndarray, ...]:
+    t = np.asarray(t, dtype=float)
+    q = np.asarray(q, dtype=float)
+    u = np.asarray(u, dtype=float)
+    if t.ndim != 1 or t.size < 2:
+        raise UsageError(f"t: expected shape (T,) with T >= 2, got {t.shape}")
+    T = t.size
+    if q.shape != (T, model.n):
+        raise UsageError(f"q: expected shape ({T}, {model.n}), got {q.shape}")
+    if u.ndim == 1 and model.n_u == 1:
+        u = u.reshape(T, 1)
+    if u.shape != (T, model.n_u):
+        raise UsageError(
+            f"u: expected shape ({T}, {model.n_u}) (the model's actuators), got {u.shape}"
+        )
+    for name, a in (("t", t), ("q", q), ("u", u)):
+        if not np.all(np.isfinite(a)):
+            raise UsageError(f"{name}: expected finite numbers")
+    dt = np.diff(t)
+    if not np.all(dt > 0) or np.ptp(dt) > 1e-6 * dt.mean():
+        raise UsageError("t: expected uniformly sampled, increasing times")
+    return t, q, u
+
+
+def _window(T: int, window: int | None, polyorder: int, dt: float) -> int:
+    w = window if window is not None else max(polyorder + 3, 2 * round(0.005 / dt) + 1)
+    w = int(w) + (1 - int(w) % 2)  # odd
+    if w <= polyorder:
+        raise UsageError(f"window: expected an odd length > polyorder = {polyorder}, got {w}")
+    if T < 3 * w:
+        raise UsageError(
+            f"identify: {T} samples are too few for the derivative window of {w} "
+            "(rank-deficient: the trajectory is too short)"
+        )
+    return w
+
+
+def estimate_derivatives(
+    t: Any, q: Any, *, window: int | None = None, polyorder: int = 5
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """q, q̇, q̈ by Savitzky–Golay filtering of uniformly sampled q (scipy ``savgol_filter``).
+
+    Parameters
+    ----------
+    t : array_like (T,)
+    q : array_like (T, n)
+    window : int, optional
+        Odd number of samples (default: about 10 ms, at least polyorder + 3).
+    polyorder : int
+
+    Returns
+    -------
+    q_s, dq, ddq : ndarray, each (T, n)
+    """
+    t = np.asarray(t, dtype=float)
+    q = np.asarray(q, dtype=float)
+    dt = float(np.mean(np.diff(t)))
+    w = _window(t.size, window, polyorder, dt)
+    kw: dict[str, Any] = {"window_length": w, "polyorder": polyorder, "axis": 0, "mode": "interp"}
+    return (
+        scipy.signal.savgol_filter(q, deriv=0, **kw),
+        scipy.signal.savgol_filter(q, deriv=1, delta=dt, **kw),
+        scipy.signal.savgol_filter(q, deriv=2, delta=dt, **kw),
+    )
+
+
+def _regression_data(
+    model: PCSModel,
+    t: np.ndarray,
+    q: np.ndarray,
+    u: np.ndarray,
+    window: int | None,
+    polyorder: int,
+    cutoff_hz: float,
+    filter_order: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+    """Filtered, trimmed (Y, τ) from (t, q, u): Y (K, n, p), τ (K, n), and the kept indices."""
+    T = t.size
+    dt = float(np.mean(np.diff(t)))
+    fs = 1.0 / dt
+    w = _window(T, window, polyorder, dt)
+    q_s, dq, ddq = estimate_derivatives(t, q, window=w, polyorder=polyorder)
+    Y = np.asarray(model.Y.map(T)(q_s.T, dq.T, ddq.T), dtype=float)  # n × (p T)
+    p = Y.shape[1] // T
+    Y = Y.reshape(model.n, T, p).transpose(1, 0, 2)
+    tau = np.asarray(model.F.map(T)(q_s.T), dtype=float).T
+    if model.n_u:
+        B = np.asarray(model.B.map(T)(q_s.T), dtype=float).reshape(model.n, T, model.n_u)
+        tau = tau + np.einsum("ntu,tu->tn", B, u)
+    if not (np.isfinite(cutoff_hz) and 0 < cutoff_hz < fs / 2):
+        raise UsageError(
+            f"cutoff_hz: expected 0 < cutoff < {fs / 2:g} Hz (Nyquist), got {cutoff_hz}"
+        )
+    b, a = scipy.signal.butter(filter_order, cutoff_hz / (fs / 2))
+    pad = min(3 * max(len(a), len(b)), T - 1)
+    Yf = scipy.signal.filtfilt(b, a, Y, axis=0, padlen=pad)
+    tauf = scipy.signal.filtfilt(b, a, tau, axis=0, padlen=pad)
+    # drop the ends: Savitzky–Golay edge fits and the filter's transients (≈ 2 / cutoff)
+    trim = max(w, int(np.ceil(2.0 * fs / cutoff_hz)))
+    keep = np.arange(trim, T - trim)
+    if keep.size < 1:
+        raise UsageError(
+            f"identify: {T} samples leave none after trimming {trim} at each end "
+            "(rank-deficient: the trajectory is too short)"
+        )
+    info = {"window": w, "polyorder": polyorder, "cutoff_hz": cutoff_hz, "trimmed": trim}
+    return Yf[keep], tauf[keep], keep, info
+
+
+# ---------------------------------------------------------------- identification
+
+
+@dataclass
+class IdentificationResult:
+    """Weighted least-squares estimate of the base parameters and the Θ it implies.
+
+    ``base_estimate`` (with ``standard_errors``) are the identifiable
+    combinations ``base.names``; ``theta_estimate`` is the full Θ closest (in
+    column-scaled coordinates) to ``theta_prior`` with those base values — it
+    gives the same dynamics as any other such Θ. With ``theta_true`` (simulated
+    data), ``relative_errors`` are |θ̂_j − θ_j| / |θ_j| and ``relative_error`` their
+    maximum over the parameters identifiable on their own; ``base_error`` the same
+    over the base parameters.
+    """
+
+    theta_names: tuple[str, ...]
+    theta_estimate: np.ndarray
+    theta_prior: np.ndarray
+    base: BaseParameters
+    base_estimate: np.ndarray
+    standard_errors: np.ndarray
+    condition_number: float
+    equations: int
+    residual: float
+    weights: np.ndarray
+    settings: dict[str, Any]
+    theta_true: np.ndarray | None = None
+    relative_errors: np.ndarray | None = None
+    relative_error: float | None = None
+    base_error: float | None = None
+    extras: dict[str, Any] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        se = self.standard_errors
+        out: dict[str, Any] = {
+            "theta_names": list(self.theta_names),
+            "theta_estimate": self.theta_estimate.tolist(),
+            "base_names": list(self.base.names),
+            "base_estimate": self.base_estimate.tolist(),
+            "standard_errors": se.tolist(),
+            "relative_standard_errors": (se / np.maximum(np.abs(self.base_estimate), 1e-300))
+            .astype(float)
+            .tolist(),
+            "rank": self.base.rank,
+            "unidentifiable": self.base.unidentifiable,
+            "condition_number": self.condition_number,
+            "equations": self.equations,
+            "residual": self.residual,
+            **self.settings,
+        }
+        if self.theta_true is not None:
+            out["theta_true"] = self.theta_true.tolist()
+            out["relative_error"] = self.relative_error
+            out["base_error"] = self.base_error
+            assert self.relative_errors is not None
+            ident = self.base.identifiable
+            out["median_relative_error"] = (
+                float(np.median(self.relative_errors[ident])) if ident.any() else None
+            )
+        return out
+
+
+def _relative_errors(estimate: np.ndarray, true: np.ndarray) -> np.ndarray:
+    denom = np.where(true != 0, np.abs(true), 1.0)
+    return np.abs(estimate - true) / denom
+
+
+def _whitened_solve(
+    A: np.ndarray, b: np.ndarray, n: int, weighted: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray, float]:
+    """(Weighted) least squares A z ≈ b with rows cycling over n coordinates.
+
+    Returns z, its standard errors, the per-coordinate weights, the condition number
+    of the weighted, column-scaled A, the weighted residual and its relative norm.
+    """
+    K = A.shape[0] // n
+    scale = np.linalg.norm(A, axis=0)
+    scale = np.where(scale > 0, scale, 1.0)
+    weights = np.ones(n)
+    for _ in range(2 if weighted else 1):
+        w_rows = np.tile(weights, K)
+        As = A * w_rows[:, None] / scale
+        bw = b * w_rows
+        Q, R = np.linalg.qr(As)
+        s = np.linalg.svd(R, compute_uv=False)
+        cond = float(s[0] / s[-1]) if s.size and s[-1] > 0 else float("inf")
+        if not np.isfinite(cond):
+            return np.zeros(A.shape[1]), np.full(A.shape[1], np.inf), weights, cond, bw, 1.0
+        z = scipy.linalg.solve_triangular(R, Q.T @ bw)
+        r = (As @ z - bw).reshape(K, n) / weights  # unweighted residual per coordinate
+        sigma = np.sqrt(np.mean(r**2, axis=0))
+        tau_rms = np.sqrt(np.mean(b.reshape(K, n) ** 2, axis=0))
+        floor = 1e-12 * max(float(tau_rms.max()), 1e-300)
+        weights = 1.0 / np.maximum(sigma, np.maximum(1e-6 * tau_rms, floor))
+    rw = As @ z - bw
+    dof = max(As.shape[0] - As.shape[1], 1)
+    s2 = float(rw @ rw) / dof
+    Rinv = scipy.linalg.solve_triangular(R, np.eye(R.shape[0]))
+    se = np.sqrt(s2 * np.sum(Rinv**2, axis=1)) / scale
+    rel = float(np.linalg.norm(rw)) / max(float(np.linalg.norm(bw)), 1e-300)
+    return z / scale, se, weights, cond, rw, rel
+
+
+def identify(
+    model: PCSModel,
+    t: Any,
+    q: Any,
+    u: Any,
+    *,
+    window: int | None = None,
+    polyorder: int = 6,
+    cutoff_hz: float | None = None,
+    filter_order: int = 4,
+    weighted: bool = True,
+    base: BaseParameters | None = None,
+    theta_prior: Any = None,
+    theta_true: Any = None,
+    max_condition: float = 1e6,
+) -> IdentificationResult:
+    """Estimate Θ from a sampled trajectory (t, q, u) by filtered, weighted least squares.
+
+    Y(q, q̇, q̈) Θ = B(q) u + F(q) with q̇, q̈ estimated from q
+    (:func:`estimate_derivatives`), both sides low-pass filtered alike, on the
+    base parameters (module docstring).
+
+    Parameters
+    ----------
+    model : PCSModel
+        Its configuration fixes the structure, the actuators (u's columns) and the
+        known loads F; its Θ is used only as ``theta_prior`` (default).
+    t : array_like (T,)
+        Uniformly sampled times, s.
+    q : array_like (T, n)
+        Measured strains (the model's coordinates).
+    u : array_like (T, n_u)
+        Actuator inputs in the model's actuator space.
+    window, polyorder : int
+        Savitzky–Golay window (odd, samples; default ≈ 10 ms) and degree.
+    cutoff_hz : float, optional
+        Cut-off of the zero-phase Butterworth filter applied to Y and τ (default:
+        a fifth of the sampling rate, at most 20 Hz: set it just above the
+        excitation band).
+    filter_order : int
+    weighted : bool
+        Weight each coordinate's equations by the inverse RMS of its residual.
+    base : BaseParameters, optional
+        Default: :func:`base_parameters` of the model (random states).
+    theta_prior : array_like, optional
+        Values for the directions of Θ the data cannot see (default: the model's).
+    theta_true : array_like, optional
+        For the error report of simulated data.
+    max_condition : float
+        A weighted, column-scaled base regressor worse conditioned than this is
+        rank-deficient: :class:`UsageError`.
+
+    Returns
+    -------
+    IdentificationResult
+
+    Raises
+    ------
+    UsageError
+        Bad shapes, non-uniform times, or data that do not excite every base
+        parameter (too short, constant, or not rich enough).
+
+    Examples
+    --------
+    >>> import pcs_sym
+    >>> from pcs_sym.identification import simulate_excitation
+    >>> model = pcs_sym.build_model(pcs_sym.octopus_arm(
+    ...     rod={"sections": 1, "strain_modes": "planar"}))
+    >>> d = simulate_excitation(model, time=0.5, samples=500)
+    >>> r = identify(model, d.t, d.q, d.u, theta_true=model.theta_nominal)
+    >>> bool(r.base_error < 1e-4)
+    True
+    """
+    t, q, u = _check_data(model, t, q, u)
+    fs = 1.0 / float(np.mean(np.diff(t)))
+    cutoff = min(fs / 5.0, 20.0) if cutoff_hz is None else float(cutoff_hz)
+    if base is None:
+        base = base_parameters(model)
+    Yf, tauf, keep, info = _regression_data(model, t, q, u, window, polyorder, cutoff, filter_order)
+    n, p = model.n, Yf.shape[2]
+    A = Yf[:, :, base.independent].reshape(-1, base.rank)
+    b = tauf.reshape(-1)
+    if A.shape[0] < base.rank:
+        raise UsageError(
+            f"identify: {A.shape[0]} equations for {base.rank} base parameters "
+            "(rank-deficient: the trajectory is too short)"
+        )
+    z, se, weights, cond, _, rel = _whitened_solve(A, b, n, weighted)
+    if not cond <= max_condition:
+        raise UsageError(
+            f"identify: the regressor is rank-deficient on the {base.rank} base parameters "
+            f"(condition number {cond:.3g} > {max_condition:.3g}): the trajectory is too "
+            "short, constant or not exciting enough"
+        )
+    prior = np.asarray(
+        model.theta_nominal if theta_prior is None else theta_prior, dtype=float
+    ).reshape(p)
+    # Θ closest to the prior (column-scaled) with base values z: θ_I + β θ_D = z
+    c = np.where(base.column_scale > 0, base.column_scale, 1.0)
+    E = np.zeros((base.rank, p))
+    E[np.arange(base.rank), base.independent] = 1.0
+    if base.dependent.size:
+        E[:, base.dependent] = base.beta
+    dphi, *_ = np.linalg.lstsq(E / c, z - E @ prior, rcond=None)
+    theta_estimate = prior + dphi / c
+    result = IdentificationResult(
+        theta_names=tuple(model.theta_names),
+        theta_estimate=theta_estimate,
+        theta_prior=prior,
+        base=base,
+        base_estimate=z,
+        standard_errors=se,
+        condition_number=cond,
+        equations=int(A.shape[0]),
+        residual=rel,
+        weights=weights,
+        settings={**info, "filter_order": filter_order, "samples_used": int(keep.size)},
+    )
+    if theta_true is not None:
+        true = np.asarray(theta_true, dtype=float).reshape(p)
+        errors = _relative_errors(theta_estimate, true)
+        ident = base.identifiable
+        result.theta_true = true
+        result.relative_errors = errors
+        result.relative_error = float(errors[ident].max()) if ident.any() else float("nan")
+        result.base_error = float(_relative_errors(z, base.values(true)).max())
+    return result
+
+
+# ---------------------------------------------------------------- validation
+
+
+def identified_dynamics(model: PCSModel, theta: Any) -> ca.Function:
+    """Forward dynamics q̈ = M̂⁻¹(B u + F − ĥ) of the model with parameters Θ̂.
+
+    From the regressor alone: τ̂(q, q̇, q̈) = Y(q, q̇, q̈) Θ̂ is affine in q̈, so
+    M̂ = ∂τ̂/∂q̈ and ĥ = τ̂(q, q̇, 0). Returns ``fd_hat(q, dq, u) -> ddq``.
+    """
+    theta = ca.DM(np.asarray(theta, dtype=float))
+    qs, dqs = ca.SX.sym("q", model.n), ca.SX.sym("dq", model.n)
+    ddqs, us = ca.SX.sym("ddq", model.n), ca.SX.sym("u", model.n_u)
+    tau = ca.mtimes(model.Y(qs, dqs, ddqs), theta)
+    M_hat = ca.jacobian(tau, ddqs)
+    h_hat = ca.substitute(tau, ddqs, ca.DM.zeros(model.n))
+    rhs = model.F(qs) - h_hat
+    if model.n_u:
+        rhs = rhs + ca.mtimes(model.B(qs), us)
+    ddq = ca.solve(M_hat, rhs)
+    return ca.Function("fd_hat", [qs, dqs, us], [ddq], ["q", "dq", "u"], ["ddq"])
+
+
+def validate(
+    model: PCSModel,
+    result: IdentificationResult,
+    t: Any,
+    q: Any,
+    u: Any,
+    *,
+    simulate: bool = True,
+) -> dict[str, Any]:
+    """Errors of the identified model on a held-out trajectory (t, q, u).
+
+    ``torque_nrmse``: RMS of τ_f − Y_f Θ̂ over RMS of τ_f (τ = B u + F; both
+    filtered and trimmed as in :func:`identify`, with its settings).
+    ``simulation_nrmse``: the identified model (:func:`identified_dynamics`)
+    integrated (CVODES, interval by interval) under the held-out u (linear between
+    samples) from the held-out initial state (q[0], and q̇[0] from the
+    Savitzky–Golay estimate); RMS of q_sim − q over RMS of q.
+    """
+    t, q, u = _check_data(model, t, q, u)
+    st = result.settings
+    Yf, tauf, _, _ = _regression_data(
+        model, t, q, u, st["window"], st["polyorder"], st["cutoff_hz"], st["filter_order"]
+    )
+    pred = Yf @ result.theta_estimate
+    out: dict[str, Any] = {
+        "torque_nrmse": float(np.sqrt(np.mean((tauf - pred) ** 2)) / np.sqrt(np.mean(tauf**2)))
+    }
+    if not simulate:
+        return out
+    n, nu = model.n, model.n_u
+    fd = identified_dynamics(model, result.theta_estimate)
+    # one CVODES integrator over a sample interval, s in [0, 1], u linear between samples
+    x, s_, h = ca.SX.sym("x", 2 * n), ca.SX.sym("s"), ca.SX.sym("h")
+    u0, u1 = ca.SX.sym("u0", nu), ca.SX.sym("u1", nu)
+    xdot = h * ca.vertcat(x[n:], fd(x[:n], x[n:], u0 + s_ * (u1 - u0)))
+    dae = {"x": x, "t": s_, "p": ca.vertcat(u0, u1, h), "ode": xdot}
+    step = ca.integrator("step", "cvodes", dae, 0.0, 1.0, {"abstol": 1e-10, "reltol": 1e-8})
+    _, dq0, _ = estimate_derivatives(t, q, window=st["window"], polyorder=st["polyorder"])
+    xk = np.concatenate([q[0], dq0[0]])
+    q_sim = np.empty_like(q)
+    q_sim[0] = q[0]
+    ok, message = True, "reached the final time"
+    for k in range(t.size - 1):
+        try:
+            xk = np.asarray(
+                step(x0=xk, p=np.concatenate([u[k], u[k + 1], [t[k + 1] - t[k]]]))["xf"]
+            ).ravel()
+        except RuntimeError as exc:
+            ok, message = False, f"integration failed at t = {t[k]:g} s: {exc}".splitlines()[0]
+            break
+        if not np.all(np.isfinite(xk)):
+            ok, message = False, f"non-finite state at t = {t[k + 1]:g} s"
+            break
+        q_sim[k + 1] = xk[:n]
+    out["simulation_success"] = ok
+    if ok:
+        out["simulation_nrmse"] = float(np.sqrt(np.mean((q_sim - q) ** 2)) / np.sqrt(np.mean(q**2)))
+    else:
+        out["simulation_nrmse"] = None
+        out["simulation_message"] = message
+    return out
