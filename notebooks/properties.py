@@ -53,9 +53,9 @@ QUICK = os.environ.get("PCS_SYM_QUICK", "0") == "1"
 FIGURES = Path(os.environ.get("PCS_SYM_FIGURES", "figures"))
 FIGURES.mkdir(parents=True, exist_ok=True)
 SAMPLES = 8 if QUICK else 50
-ID_TIME = 0.3 if QUICK else 2.0
-ID_SAMPLES = 60 if QUICK else 300
-NOISE_LEVELS = [1e-4, 1e-3, 1e-2] if QUICK else [1e-5, 1e-4, 3e-4, 1e-3, 3e-3, 1e-2]
+ID_TIME = 0.5 if QUICK else 1.0
+ID_SAMPLES = 500 if QUICK else 1000
+NOISE_LEVELS = [1e-4] if QUICK else [1e-5, 1e-4, 1e-3]
 start = time.perf_counter()
 
 model = pcs_sym.build_model(pcs_sym.octopus_arm())
@@ -251,67 +251,71 @@ fig.savefig(FIGURES / "properties_singular_values.png", dpi=120)
 plt.close(fig)
 
 # %% [markdown]
-# ## Identification from a simulated, persistently exciting trajectory
+# ## Identification from sampled q, as on a robot
 #
 # A sum of seven sines (0.35–9.1 Hz, random phases) of generalized forces scaled by the
-# stiffness drives the arm from its equilibrium; `scipy.integrate.solve_ivp` integrates
-# `model.fd`. Least squares on the stacked regressor, each coordinate's equations weighted
-# by the inverse RMS of its force, recovers Θ. Noise: Gaussian, standard deviation
-# *level* × the RMS of each channel of q, q̇ and q̈.
+# stiffness drives the arm from its equilibrium; the model's integrator (CVODES) produces
+# the "measurement", of which only t, q and u are kept (`identification.simulate_excitation`).
+# `pcs_sym.identify` estimates q̇ and q̈ from q (Savitzky–Golay), filters Y and τ = B u + F
+# alike (Butterworth, zero phase, 20 Hz), and solves weighted least squares on the base
+# parameters. Noise: Gaussian on q only, standard deviation *level* in q's units. A second
+# run with other phases is held out: torque NRMSE and the NRMSE of q when the identified
+# model is simulated under the held-out u (`identification.validate`).
 
 # %%
-data = regressor.simulate_excitation(model, time=ID_TIME, samples=ID_SAMPLES, seed=0)
-print(f"simulated {ID_TIME} s, {data.rhs_evaluations} evaluations of fd, success {data.success}")
-exact = regressor.identify(model, data, base=base)
-print(f"noise-free: max relative error over identifiable parameters {exact.relative_error:.1e}")
+from pcs_sym import identification  # noqa: E402
+
+runs = [
+    identification.simulate_excitation(model, time=ID_TIME, samples=ID_SAMPLES, seed=s)
+    for s in (0, 1)
+]
+data, held = runs
+print(f"simulated 2 × {ID_TIME} s at {ID_SAMPLES / ID_TIME:g} Hz, success {data.success}")
+exact = pcs_sym.identify(model, data.t, data.q, data.u, base=base, theta_true=model.theta_nominal)
+print(f"noise-free: max relative error over the base parameters {exact.base_error:.1e}")
 print(f"condition number {exact.condition_number:.1f}, {exact.equations} equations")
 ident = exact.base.identifiable
-median, worst = [], []
+rng = np.random.default_rng(0)
+median, worst, torque = [], [], []
 for level in NOISE_LEVELS:
-    noisy = regressor.identify(model, data, noise=level, seed=0, base=base)
+    q_meas = [r.q + level * rng.standard_normal(r.q.shape) for r in runs]
+    noisy = pcs_sym.identify(
+        model, data.t, q_meas[0], data.u, base=base, theta_true=model.theta_nominal
+    )
     median.append(np.median(noisy.relative_errors[ident]))
     worst.append(noisy.relative_errors[ident].max())
-    print(f"noise {level:7.0e}: median error {median[-1]:.2e}, worst {worst[-1]:.2e}")
+    val = identification.validate(model, noisy, held.t, q_meas[1], held.u, simulate=False)
+    torque.append(val["torque_nrmse"])
+    print(
+        f"noise {level:7.0e}: median error {median[-1]:.2e}, worst {worst[-1]:.2e}, "
+        f"held-out torque NRMSE {torque[-1]:.2e}"
+    )
 
 fig, ax = plt.subplots(figsize=(6.5, 3.8))
 ax.loglog(NOISE_LEVELS, median, "o-", label="median over identifiable Θ")
 ax.loglog(NOISE_LEVELS, worst, "s-", label="worst parameter")
-ax.axhline(exact.relative_error, color="k", ls=":", label="noise-free")
-ax.set_xlabel("relative noise level on q, q̇, q̈")
-ax.set_ylabel("relative parameter error")
-ax.set_title("least-squares identification of Θ")
+ax.loglog(NOISE_LEVELS, torque, "^-", label="held-out torque NRMSE")
+ax.axhline(exact.base_error, color="k", ls=":", label="noise-free")
+ax.set_xlabel("noise on q (std, q's units)")
+ax.set_ylabel("relative error")
+ax.set_title("identification from sampled q")
 ax.legend(fontsize=8)
 fig.tight_layout()
 fig.savefig(FIGURES / "properties_identification.png", dpi=120)
 plt.close(fig)
 
 # %% [markdown]
-# Which parameters suffer most from noise? Grouped by kind, at noise level 1e-3:
+# Simulating the model identified at noise 1e-4 under the held-out input:
 
 # %%
-noisy = regressor.identify(model, data, noise=1e-3, seed=0, base=base)
-kinds = {
-    "inertia (ρI, ρA)": "rho_",
-    "stiffness (GI, EI, EA, GA)": ("G_", "E_"),
-    "viscosity (μ…)": "mu_",
-    "weight w": "w",
-}
-for label, prefix in kinds.items():
-    sel = [
-        i
-        for i, name in enumerate(model.theta_names)
-        if ident[i] and name.split(".")[-1].startswith(prefix)
-    ]
-    err = noisy.relative_errors[sel]
-    print(f"{label:<28} median {np.median(err):.1e}, worst {err.max():.1e}")
-j = int(np.argmax(np.where(ident, noisy.relative_errors, 0)))
-print(f"worst: {model.theta_names[j]} = {model.theta_nominal[j]:.4g}", end=" ")
-print(f"(error {noisy.relative_errors[j]:.2f})")
-
-# %% [markdown]
-# The inertia parameters suffer most: noise on q̈ enters their columns of Y directly
-# (errors in the regressor itself, which least squares does not correct), and the small
-# rotational inertias ρIx, ρIy, ρIz carry little of the generalized force.
+level = 1e-4
+q_meas = [r.q + level * rng.standard_normal(r.q.shape) for r in runs]
+noisy = pcs_sym.identify(
+    model, data.t, q_meas[0], data.u, base=base, theta_true=model.theta_nominal
+)
+val = identification.validate(model, noisy, held.t, q_meas[1], held.u)
+print(f"noise {level:g}: torque NRMSE {val['torque_nrmse']:.2e}", end=", ")
+print(f"q NRMSE {val['simulation_nrmse']:.2e}")
 
 # %% [markdown]
 # ## Energy balance
@@ -344,7 +348,7 @@ summary = [
     ("3. skew residual, Christoffel", report.skew["christoffel"]),
     ("3. skew residual, paper's C₁+C₂", report.skew["C_paper"]),
     ("4. ‖YΘ − τ‖/‖τ‖", report.regressor_residual),
-    ("4. identification error, no noise", exact.relative_error),
+    ("4. identification error, no noise", exact.base_error),
     ("energy balance", report.energy_balance),
 ]
 for label, value in summary:

@@ -118,10 +118,10 @@ def test_small_tip_load_is_the_exact_pcs_linear_deflection(N):
     # timoshenko_pcs_linear_tip_deflection is the exact small-load answer of PCS with N
     # sections (section strain = Sigma^-1 x section-average internal wrench); the rest is
     # geometric nonlinearity, O((P L^2/EI)^2) ~ 1e-7 relative (y is odd in P). Tolerance
-    # 1e-3 relative (brief); measured 2.6e-9 for every N.
+    # README: "agrees to 1e-8"; measured 2.6e-9 for every N.
     st = statics(N, SMALL_LOAD)
     predicted = ref.timoshenko_pcs_linear_tip_deflection(P_SMALL, np.full(N, LENGTH / N), EI, GA)
-    assert st.tip_position[1] == pytest.approx(predicted, rel=1e-3)
+    assert st.tip_position[1] == pytest.approx(predicted, rel=1e-8)
     # the tip stays on the x axis to first order (axial shortening is O(delta^2 / L))
     assert abs(st.tip_position[0] - LENGTH) < 1e-6 * LENGTH
     assert abs(st.tip_position[2]) < 1e-12 * LENGTH
@@ -180,12 +180,11 @@ def test_large_tip_load_error_falls_with_N():
 def test_large_tip_load_is_the_discrete_pcs_equilibrium(N):
     # reference.planar_pcs_statics solves the same discrete model (constant strain per
     # section, Sigma = diag(EI, EA, GA), dead tip force) with its own kinematics and
-    # virtual-work equilibrium to ~1e-14. Tolerance 1e-5 L: 20x below the N = 20
-    # discretization error, loose enough for pcs-sym's Newton tolerance (1e-9 N m on
-    # stiffnesses ~ EI l = 4e-4 N m^2).
+    # virtual-work equilibrium to ~1e-14. Tolerance 1e-8 L, the README's "agrees to 1e-8"
+    # (measured 1.6e-9 L for N = 2, 3.0e-9 L for N = 20: pcs-sym's Newton tolerance).
     expected = ref.planar_pcs_statics(np.full(N, LENGTH / N), EI, EA, GA, tip_force=(0.0, P_LARGE))
     st = statics(N, LARGE_LOAD)
-    np.testing.assert_allclose(st.tip_position[:2], expected.tip, atol=1e-5 * LENGTH, rtol=0)
+    np.testing.assert_allclose(st.tip_position[:2], expected.tip, atol=1e-8 * LENGTH, rtol=0)
     # q is ordered section by section as (kz, ex, ey)
     q = st.q.reshape(N, 3)
     for j, name in enumerate(("kz", "ex", "ey")):
@@ -215,14 +214,15 @@ def test_own_weight_large_deflection_matches_elastica():
 def test_own_weight_is_the_discrete_pcs_equilibrium():
     # Same discrete model solved by reference.planar_pcs_statics (gravity as a uniform
     # force per length; pcs-sym integrates it with 3 Gauss points per section, whose error
-    # is ~ (kappa l)^6 ~ 1e-6 relative at most). Tolerance 1e-5 L, as for the tip load.
+    # is ~ (kappa l)^6 ~ 1e-6 relative at most). Tolerance 1e-8 L, the README's claim
+    # (measured 7.4e-12 L).
     N = 20
     ei, ea, ga, rho_a, _ = rod_properties(YOUNG_OWN_WEIGHT)
     expected = ref.planar_pcs_statics(
         np.full(N, LENGTH / N), ei, ea, ga, distributed_force=(0.0, -rho_a * GRAVITY)
     )
     tip = statics(N, (), OWN_WEIGHT_GRAVITY, YOUNG_OWN_WEIGHT).tip_position
-    np.testing.assert_allclose(tip[:2], expected.tip, atol=1e-5 * LENGTH, rtol=0)
+    np.testing.assert_allclose(tip[:2], expected.tip, atol=1e-8 * LENGTH, rtol=0)
 
 
 # ---------------------------------------------------------------------------
