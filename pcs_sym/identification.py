@@ -720,12 +720,15 @@ def identified_dynamics(model: PCSModel, theta: Any) -> ca.Function:
     ddqs, us = ca.SX.sym("ddq", model.n), ca.SX.sym("u", model.n_u)
     tau = ca.mtimes(model.Y(qs, dqs, ddqs), theta)
     M_hat = ca.jacobian(tau, ddqs)
-    h_hat = ca.substitute(tau, ddqs, ca.DM.zeros(model.n))
-    rhs = model.F(qs) - h_hat
+    rhs = model.F(qs) - ca.substitute(tau, ddqs, ca.DM.zeros(model.n))
     if model.n_u:
         rhs = rhs + ca.mtimes(model.B(qs), us)
-    ddq = ca.solve(M_hat, rhs)
-    return ca.Function("fd_hat", [qs, dqs, us], [ddq], ["q", "dq", "u"], ["ddq"])
+    terms = ca.Function("terms", [qs, dqs, us], [M_hat, rhs])
+    # the solve as an MX node (numeric LDL at evaluation), not a symbolic factorization
+    qm, dqm, um = ca.MX.sym("q", model.n), ca.MX.sym("dq", model.n), ca.MX.sym("u", model.n_u)
+    M_m, rhs_m = terms(qm, dqm, um)
+    ddq = ca.solve(M_m, rhs_m, "ldl")
+    return ca.Function("fd_hat", [qm, dqm, um], [ddq], ["q", "dq", "u"], ["ddq"])
 
 
 def validate(
@@ -742,7 +745,7 @@ def validate(
     ``torque_nrmse``: RMS of τ_f − Y_f Θ̂ over RMS of τ_f (τ = B u + F; both
     filtered and trimmed as in :func:`identify`, with its settings).
     ``simulation_nrmse``: the identified model (:func:`identified_dynamics`)
-    integrated (CVODES, interval by interval) under the held-out u (linear between
+    integrated (CVODES, one call over the grid) under the held-out u (linear between
     samples) from the held-out initial state (q[0], and q̇[0] from the
     Savitzky–Golay estimate); RMS of q_sim − q over RMS of q.
     """
@@ -759,29 +762,24 @@ def validate(
         return out
     n, nu = model.n, model.n_u
     fd = identified_dynamics(model, result.theta_estimate)
-    # one CVODES integrator over a sample interval, s in [0, 1], u linear between samples
-    x, s_, h = ca.SX.sym("x", 2 * n), ca.SX.sym("s"), ca.SX.sym("h")
-    u0, u1 = ca.SX.sym("u0", nu), ca.SX.sym("u1", nu)
-    xdot = h * ca.vertcat(x[n:], fd(x[:n], x[n:], u0 + s_ * (u1 - u0)))
-    dae = {"x": x, "t": s_, "p": ca.vertcat(u0, u1, h), "ode": xdot}
-    step = ca.integrator("step", "cvodes", dae, 0.0, 1.0, {"abstol": 1e-10, "reltol": 1e-8})
+    # one CVODES call over the whole grid; u linear between samples (a CasADi interpolant)
+    u_of_t = ca.interpolant("u_of_t", "linear", [t], np.asarray(u, dtype=float).ravel())
+    x, tm = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
+    xdot = ca.vertcat(x[n:], fd(x[:n], x[n:], u_of_t(tm) if nu else ca.MX(0, 1)))
+    dae = {"x": x, "t": tm, "ode": xdot}
+    opts = {"abstol": 1e-10, "reltol": 1e-8, "max_num_steps": 100000}
     _, dq0, _ = estimate_derivatives(t, q, window=st["window"], polyorder=st["polyorder"])
-    xk = np.concatenate([q[0], dq0[0]])
-    q_sim = np.empty_like(q)
-    q_sim[0] = q[0]
+    x0 = np.concatenate([q[0], dq0[0]])
     ok, message = True, "reached the final time"
-    for k in range(t.size - 1):
-        try:
-            xk = np.asarray(
-                step(x0=xk, p=np.concatenate([u[k], u[k + 1], [t[k + 1] - t[k]]]))["xf"]
-            ).ravel()
-        except RuntimeError as exc:
-            ok, message = False, f"integration failed at t = {t[k]:g} s: {exc}".splitlines()[0]
-            break
-        if not np.all(np.isfinite(xk)):
-            ok, message = False, f"non-finite state at t = {t[k + 1]:g} s"
-            break
-        q_sim[k + 1] = xk[:n]
+    q_sim = np.empty_like(q)
+    try:
+        sim = ca.integrator("sim", "cvodes", dae, float(t[0]), t[1:], opts)
+        xf = np.asarray(sim(x0=x0)["xf"], dtype=float)
+        q_sim[0], q_sim[1:] = q[0], xf[:n].T
+        if not np.all(np.isfinite(q_sim)):
+            ok, message = False, "non-finite state"
+    except RuntimeError as exc:
+        ok, message = False, f"integration failed: {exc}".splitlines()[0]
     out["simulation_success"] = ok
     if ok:
         out["simulation_nrmse"] = float(np.sqrt(np.mean((q_sim - q) ** 2)) / np.sqrt(np.mean(q**2)))

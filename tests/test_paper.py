@@ -167,3 +167,20 @@ def test_paper_bad_input(tmp_path, capsys):
     assert main(["paper", "--out", str(tmp_path / "o"), "--method", "euler"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 2 and err.startswith("pcs-sym: error:")
+
+
+def test_bdf_gives_the_rk45_trajectory():
+    # README ("Stiffness"): the default BDF (rtol 1e-7, exact Jacobian) gives the trajectory of
+    # explicit RK45 on the paper's closed loop; measured over 0.5 s of b2: 1.7e-8 of max |q|
+    # against RK45 at rtol 1e-10 (which is 2.8e-12 from RK45 at 1e-7). Tolerance 3e-8.
+    from pcs_sym.paper import controller_for, experiment_model
+    from pcs_sym.simulate import closed_loop, simulate
+
+    exp = EXPERIMENTS["b2"]
+    model = experiment_model(exp, True)
+    loop = closed_loop(model, controller_for(exp, model))
+    bdf = simulate(loop, 0.2, method="BDF", dt_out=1e-2)
+    rk45 = simulate(loop, 0.2, method="RK45", rtol=1e-10, atol=1e-12, dt_out=1e-2)
+    assert bdf.success and rk45.success
+    assert np.abs(bdf.q - rk45.q).max() < 3e-8 * np.abs(rk45.q).max()
+    assert rk45.n_rhs > 20 * bdf.n_rhs  # the stiffness the README describes
