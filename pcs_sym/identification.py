@@ -767,7 +767,7 @@ def validate(
     x, tm = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
     xdot = ca.vertcat(x[n:], fd(x[:n], x[n:], u_of_t(tm) if nu else ca.MX(0, 1)))
     dae = {"x": x, "t": tm, "ode": xdot}
-    opts = {"abstol": 1e-10, "reltol": 1e-8, "max_num_steps": 100000}
+    opts = {"abstol": 1e-10, "reltol": 1e-8, "max_num_steps": 2000}
     _, dq0, _ = estimate_derivatives(t, q, window=st["window"], polyorder=st["polyorder"])
     x0 = np.concatenate([q[0], dq0[0]])
     ok, message = True, "reached the final time"

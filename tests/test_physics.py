@@ -288,3 +288,53 @@ def test_bending_frequencies_converge_to_euler_bernoulli():
     assert np.all(np.diff(np.abs(errs), axis=0) < 0), errs
     assert abs(errs[-1, 0]) < 1e-3
     assert abs(errs[-1, 1]) < 5e-3
+
+
+# ---------------------------------------------------------------------------
+# N: the generalized force of a uniform acceleration field
+# ---------------------------------------------------------------------------
+
+
+def _hat(p):
+    return np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
+
+
+def test_N_maps_a_uniform_field_to_the_gradient_of_its_potential():
+    # N(q) Ad⁻¹_{g_r} 𝒢 is the generalized force of the uniform field 𝒢 = (0, 0, 0, a_W): it
+    # must equal −∂U/∂q, U = −∫ρA a_W·p_W dX, for every direction of a_W (each world axis
+    # in turn), with a tilted, offset base so that Ad⁻¹_{g_r} is not the identity. Ad⁻¹ is
+    # written here from its definition; U is the model's potential energy, differenced
+    # centrally (h = 1e-6: truncation ~1e-12, rounding ~1e-10 of |G|). Tolerance 1e-7 |G|.
+    c, s = np.cos(0.4), np.sin(0.4)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ np.array(
+        [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]
+    )
+    p = np.array([0.1, -0.2, 0.3])
+    Ad_inv = np.block([[R.T, np.zeros((3, 3))], [-R.T @ _hat(p), R.T]])
+    rng = np.random.default_rng(5)
+    q = None
+    for axis in range(3):
+        a_W = np.zeros(3)
+        a_W[axis] = GRAVITY
+        cfg = pcs_sym.octopus_arm(
+            rod={"sections": 2},
+            base={"rotation": R.tolist(), "position": p.tolist()},
+            environment={"gravity": a_W.tolist()},
+            loads=[],
+        )
+        model = pcs_sym.build_model(cfg)
+        if q is None:
+            q = 0.3 * rng.normal(size=model.n)
+        N = np.asarray(model.N(q), dtype=float)
+        assert N.shape == (model.n, 6)
+        G = N @ Ad_inv @ np.concatenate([np.zeros(3), a_W])
+
+        def U(qq, model=model):
+            return float(model.energy(qq, np.zeros(model.n))[3])
+
+        h = 1e-6
+        grad = np.array([(U(q + h * e) - U(q - h * e)) / (2 * h) for e in np.eye(model.n)])
+        scale = np.abs(G).max()
+        assert scale > 1.0  # the field does work on these coordinates
+        np.testing.assert_allclose(G, -grad, atol=1e-7 * scale, err_msg=f"axis {axis}")
+        np.testing.assert_allclose(G, np.asarray(model.G(q)).ravel(), atol=1e-12 * scale)
