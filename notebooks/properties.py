@@ -260,18 +260,21 @@ plt.close(fig)
 # alike (Butterworth, zero phase, 20 Hz), and solves weighted least squares on the base
 # parameters. Noise: Gaussian on q only, standard deviation *level* in q's units. A second
 # run with other phases is held out: torque NRMSE and the NRMSE of q when the identified
-# model is simulated under the held-out u (`identification.validate`).
+# model is simulated under the held-out u (`identification.validate`). On the planar
+# 2-section arm (20 base parameters), so that it runs in seconds; the README quotes these.
 
 # %%
 from pcs_sym import identification  # noqa: E402
 
+id_model = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 2, "strain_modes": "planar"}))
+
 runs = [
-    identification.simulate_excitation(model, time=ID_TIME, samples=ID_SAMPLES, seed=s)
+    identification.simulate_excitation(id_model, time=ID_TIME, samples=ID_SAMPLES, seed=s)
     for s in (0, 1)
 ]
 data, held = runs
 print(f"simulated 2 × {ID_TIME} s at {ID_SAMPLES / ID_TIME:g} Hz, success {data.success}")
-exact = pcs_sym.identify(model, data.t, data.q, data.u, base=base, theta_true=model.theta_nominal)
+exact = pcs_sym.identify(id_model, data.t, data.q, data.u, theta_true=id_model.theta_nominal)
 print(f"noise-free: max relative error over the base parameters {exact.base_error:.1e}")
 print(f"condition number {exact.condition_number:.1f}, {exact.equations} equations")
 ident = exact.base.identifiable
@@ -279,12 +282,10 @@ rng = np.random.default_rng(0)
 median, worst, torque = [], [], []
 for level in NOISE_LEVELS:
     q_meas = [r.q + level * rng.standard_normal(r.q.shape) for r in runs]
-    noisy = pcs_sym.identify(
-        model, data.t, q_meas[0], data.u, base=base, theta_true=model.theta_nominal
-    )
+    noisy = pcs_sym.identify(id_model, data.t, q_meas[0], data.u, theta_true=id_model.theta_nominal)
     median.append(np.median(noisy.relative_errors[ident]))
     worst.append(noisy.relative_errors[ident].max())
-    val = identification.validate(model, noisy, held.t, q_meas[1], held.u, simulate=False)
+    val = identification.validate(id_model, noisy, held.t, q_meas[1], held.u, simulate=False)
     torque.append(val["torque_nrmse"])
     print(
         f"noise {level:7.0e}: median error {median[-1]:.2e}, worst {worst[-1]:.2e}, "
@@ -310,10 +311,8 @@ plt.close(fig)
 # %%
 level = 1e-4
 q_meas = [r.q + level * rng.standard_normal(r.q.shape) for r in runs]
-noisy = pcs_sym.identify(
-    model, data.t, q_meas[0], data.u, base=base, theta_true=model.theta_nominal
-)
-val = identification.validate(model, noisy, held.t, q_meas[1], held.u)
+noisy = pcs_sym.identify(id_model, data.t, q_meas[0], data.u, theta_true=id_model.theta_nominal)
+val = identification.validate(id_model, noisy, held.t, q_meas[1], held.u)
 print(f"noise {level:g}: torque NRMSE {val['torque_nrmse']:.2e}", end=", ")
 print(f"q NRMSE {val['simulation_nrmse']:.2e}")
 

@@ -709,6 +709,26 @@ def identify(
 # ---------------------------------------------------------------- validation
 
 
+def _identified_terms(model: PCSModel, theta: Any) -> tuple[ca.Function, ca.Function]:
+    """``terms(q, dq, u) -> (M̂, rhs)`` with M̂ q̈ = rhs, and ``rjac(q, dq, ddq, u) -> (r_q, r_dq)``.
+
+    r = Y(q, q̇, q̈) Θ̂ − F(q) − B(q) u is zero along the identified dynamics, so
+    ∂q̈/∂(q, q̇) = −M̂⁻¹ ∂r/∂(q, q̇) at q̈ = fd̂ (one Jacobian of r, no derivative of M̂⁻¹).
+    """
+    theta = ca.DM(np.asarray(theta, dtype=float))
+    qs, dqs = ca.SX.sym("q", model.n), ca.SX.sym("dq", model.n)
+    ddqs, us = ca.SX.sym("ddq", model.n), ca.SX.sym("u", model.n_u)
+    known = model.F(qs)
+    if model.n_u:
+        known = known + ca.mtimes(model.B(qs), us)
+    r = ca.mtimes(model.Y(qs, dqs, ddqs), theta) - known
+    M_hat = ca.jacobian(r, ddqs)
+    rhs = -ca.substitute(r, ddqs, ca.DM.zeros(model.n))
+    terms = ca.Function("terms", [qs, dqs, us], [M_hat, rhs])
+    rjac = ca.Function("rjac", [qs, dqs, ddqs, us], [ca.jacobian(r, qs), ca.jacobian(r, dqs)])
+    return terms, rjac
+
+
 def identified_dynamics(model: PCSModel, theta: Any) -> ca.Function:
     """Forward dynamics q̈ = M̂⁻¹(B u + F − ĥ) of the model with parameters Θ̂.
 
@@ -745,7 +765,7 @@ def validate(
     ``torque_nrmse``: RMS of τ_f − Y_f Θ̂ over RMS of τ_f (τ = B u + F; both
     filtered and trimmed as in :func:`identify`, with its settings).
     ``simulation_nrmse``: the identified model (:func:`identified_dynamics`)
-    integrated (CVODES, one call over the grid) under the held-out u (linear between
+    integrated (scipy BDF with the Jacobian −M̂⁻¹ ∂r/∂x) under the held-out u (linear between
     samples) from the held-out initial state (q[0], and q̇[0] from the
     Savitzky–Golay estimate); RMS of q_sim − q over RMS of q.
     """
@@ -760,26 +780,37 @@ def validate(
     }
     if not simulate:
         return out
+    from scipy.integrate import solve_ivp
+
     n, nu = model.n, model.n_u
-    fd = identified_dynamics(model, result.theta_estimate)
-    # one CVODES call over the whole grid; u linear between samples (a CasADi interpolant)
-    u_of_t = ca.interpolant("u_of_t", "linear", [t], np.asarray(u, dtype=float).ravel())
-    x, tm = ca.MX.sym("x", 2 * n), ca.MX.sym("t")
-    xdot = ca.vertcat(x[n:], fd(x[:n], x[n:], u_of_t(tm) if nu else ca.MX(0, 1)))
-    dae = {"x": x, "t": tm, "ode": xdot}
-    opts = {"abstol": 1e-10, "reltol": 1e-8, "max_num_steps": 2000}
+    terms, rjac = _identified_terms(model, result.theta_estimate)
+
+    def u_at(tk: float) -> np.ndarray:
+        return np.array([np.interp(tk, t, u[:, j]) for j in range(nu)])
+
+    def accel(tk: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        uk = u_at(tk)
+        M, rhs = terms(x[:n], x[n:], uk)
+        M = np.asarray(M, dtype=float)
+        return np.linalg.solve(M, np.asarray(rhs, dtype=float).ravel()), M, uk
+
+    def f(tk: float, x: np.ndarray) -> np.ndarray:
+        return np.concatenate([x[n:], accel(tk, x)[0]])
+
+    def jac(tk: float, x: np.ndarray) -> np.ndarray:
+        ddq, M, uk = accel(tk, x)
+        r_q, r_dq = rjac(x[:n], x[n:], ddq, uk)
+        J = np.zeros((2 * n, 2 * n))
+        J[:n, n:] = np.eye(n)
+        J[n:] = -np.linalg.solve(M, np.hstack([np.asarray(r_q), np.asarray(r_dq)]))
+        return J
+
     _, dq0, _ = estimate_derivatives(t, q, window=st["window"], polyorder=st["polyorder"])
     x0 = np.concatenate([q[0], dq0[0]])
-    ok, message = True, "reached the final time"
-    q_sim = np.empty_like(q)
-    try:
-        sim = ca.integrator("sim", "cvodes", dae, float(t[0]), t[1:], opts)
-        xf = np.asarray(sim(x0=x0)["xf"], dtype=float)
-        q_sim[0], q_sim[1:] = q[0], xf[:n].T
-        if not np.all(np.isfinite(q_sim)):
-            ok, message = False, "non-finite state"
-    except RuntimeError as exc:
-        ok, message = False, f"integration failed: {exc}".splitlines()[0]
+    sol = solve_ivp(f, (t[0], t[-1]), x0, method="BDF", t_eval=t, rtol=1e-8, atol=1e-10, jac=jac)
+    ok = bool(sol.success) and sol.y.shape[1] == t.size and bool(np.all(np.isfinite(sol.y)))
+    message = str(sol.message)
+    q_sim = sol.y[:n].T if ok else q
     out["simulation_success"] = ok
     if ok:
         out["simulation_nrmse"] = float(np.sqrt(np.mean((q_sim - q) ** 2)) / np.sqrt(np.mean(q**2)))

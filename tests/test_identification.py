@@ -66,6 +66,29 @@ def test_identified_dynamics_at_the_true_parameters_is_fd(model):
         )
 
 
+def test_identified_jacobian_is_the_finite_difference_of_fd(model):
+    # validate's integrator uses d(q̈)/d(q, q̇) = −M̂⁻¹ ∂r/∂(q, q̇); check it against central
+    # differences of the model's own fd (Θ̂ = Θ). Tolerance 1e-6 of the largest entry.
+    terms, rjac = ident._identified_terms(model, model.theta_nominal)
+    rng = np.random.default_rng(1)
+    q, dq, u = 0.3 * rng.normal(size=(3, model.n))
+    M, rhs = (np.asarray(a, dtype=float) for a in terms(q, dq, u))
+    ddq = np.linalg.solve(M, rhs.ravel())
+    np.testing.assert_allclose(ddq, np.asarray(model.fd(q, dq, u)).ravel(), rtol=1e-9, atol=1e-9)
+    r_q, r_dq = (np.asarray(a, dtype=float) for a in rjac(q, dq, ddq, u))
+    analytic = -np.linalg.solve(M, np.hstack([r_q, r_dq]))
+    h = 1e-6
+    x = np.concatenate([q, dq])
+    fd_cols = []
+    for e in np.eye(2 * model.n):
+        xp, xm = x + h * e, x - h * e
+        fp = np.asarray(model.fd(xp[: model.n], xp[model.n :], u)).ravel()
+        fm = np.asarray(model.fd(xm[: model.n], xm[model.n :], u)).ravel()
+        fd_cols.append((fp - fm) / (2 * h))
+    numeric = np.column_stack(fd_cols)
+    np.testing.assert_allclose(analytic, numeric, atol=1e-6 * np.abs(numeric).max())
+
+
 def test_constant_or_short_trajectory_is_rank_deficient(model, runs):
     d = runs[0]
     q_const = np.tile(d.q[0], (d.t.size, 1))
