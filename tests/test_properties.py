@@ -191,6 +191,25 @@ def test_cli_check_default_arm(capsys):
     assert out["skew"]["C_bar"] < 1e-9 and out["skew"]["christoffel"] < 1e-9
     assert out["skew"]["C_paper"] > 0.1
     assert out["claims"]["skew"].startswith("Property 3")
+    # the README's table ("The paper's structural properties"), from this same command:
+    # O(1) values to 2 % of the printed digits, round-off values as the stated bounds
+    assert out["mass_symmetry"] < 1e-15
+    assert out["mass_min_eig"] == pytest.approx(1.3e-4, rel=0.05)
+    assert out["mass_max_eig"] == pytest.approx(4.3, rel=0.02)
+    assert out["skew"]["C_paper"] == pytest.approx(1.63, rel=0.02)
+    assert out["skew"]["C_bar"] < 1e-15 and out["skew"]["christoffel"] < 1e-15
+    twice = out["mdot_equals_2C"]
+    assert twice["C_paper"] == pytest.approx(3.0, rel=0.02)
+    assert twice["C_bar"] == pytest.approx(6.2, rel=0.02)
+    assert twice["christoffel"] == pytest.approx(2.2, rel=0.02)
+    assert out["mdot_identity"]["C_bar"] < 1e-14 and out["mdot_identity"]["christoffel"] < 1e-14
+    assert out["regressor_residual"] < 1e-15 and out["slotine_li_residual"] < 1e-15
+
+
+def test_property_2_bound_at_large_curvature_is_the_readme(arm):
+    # README: λ_min(M) = 2.4e-8 at κ = 1000 1/m on the default arm (notebooks/properties.py)
+    lam = properties.mass_bounds_scan(arm, [1000.0])
+    assert lam[0, 0] == pytest.approx(2.4e-8, rel=0.05)
 
 
 @pytest.fixture
