@@ -267,11 +267,12 @@ def test_bending_frequencies_are_the_pcs_rayleigh_ritz_values(N):
     # PCS trial space (constant kz and ey per section), rotary inertia rho Iz and shear
     # stiffness GA: the linearization of planar PCS about the straight rod (the axial mode
     # decouples and is far higher, ~7.9 Hz). The Timoshenko terms shift f1, f2 by
-    # -2.1e-4, -1.5e-3, so a 1e-5 relative tolerance checks they are modelled right.
+    # -2.1e-4, -1.5e-3, so a 1e-5 relative tolerance would already check they are modelled
+    # right; the README claims agreement to 1e-8 (measured 3.3e-11, 3.3e-11, 1.2e-10).
     expected = ref.pcs_linear_bending_frequencies(
         np.full(N, LENGTH / N), EI, RHO_A, 2, GA=GA, rho_I=RHO_I
     )
-    np.testing.assert_allclose(frequencies(N), expected, rtol=1e-5)
+    np.testing.assert_allclose(frequencies(N), expected, rtol=1e-8)
 
 
 def test_bending_frequencies_converge_to_euler_bernoulli():
