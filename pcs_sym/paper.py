@@ -601,6 +601,13 @@ def _report_markdown(results: dict[str, Any], T: float, quick: bool, method: str
             )
         if e.get("figure"):
             lines += ["", f"![{key}]({key}.png)"]
+        if e["kind"] == "rate":
+            lines += [
+                "",
+                f"The twist reference q_d = q̇_d t reaches ξ_y = {DESIRED_STRAIN * T:g} at {T:g} s: "
+                f"the arm sheared {DESIRED_STRAIN * T:g}-fold (largest section at the end: "
+                f"{_fmt(e.get('max_shear_at_end'))}), far outside any physical regime.",
+            ]
         for label, m in e["extras"].items():
             if m.get("figure"):
                 lines += ["", f"{m['setting_description']}: ![{key} {label}]({key}_{label}.png)"]
