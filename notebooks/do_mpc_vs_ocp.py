@@ -175,7 +175,8 @@ def run_cost(r):
 
 
 lines = [
-    "| MPC | cost | tip error RMS (mm) | final (mm) | solve median / max (ms) | requested violation (N) |",
+    "| MPC | cost | tip error RMS (mm) | final (mm) | solve median / max (ms) "
+    "| requested violation (N) |",
     "|---|---|---|---|---|---|",
 ]
 for name, res in (("ocp (RTI)", ocp_result), ("do-mpc (IPOPT)", do_mpc_result)):

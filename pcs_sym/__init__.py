@@ -26,6 +26,7 @@ from .config import (
 )
 from .errors import ShapeError, UsageError
 from .functions import CheckedFunction, Functions, PCSModel, build_model
+from .identification import identify
 from .modal import ModesResult, linearize, natural_modes, tangent_stiffness
 from .model import Model, cross_section_matrices, resolve
 from .statics import StaticsResult, solve_statics
@@ -54,6 +55,7 @@ __all__ = [
     "config_from_dict",
     "config_hash",
     "cross_section_matrices",
+    "identify",
     "linearize",
     "load_config",
     "natural_modes",

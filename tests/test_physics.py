@@ -118,10 +118,10 @@ def test_small_tip_load_is_the_exact_pcs_linear_deflection(N):
     # timoshenko_pcs_linear_tip_deflection is the exact small-load answer of PCS with N
     # sections (section strain = Sigma^-1 x section-average internal wrench); the rest is
     # geometric nonlinearity, O((P L^2/EI)^2) ~ 1e-7 relative (y is odd in P). Tolerance
-    # 1e-3 relative (brief); measured 2.6e-9 for every N.
+    # README: "agrees to 1e-8"; measured 2.6e-9 for every N.
     st = statics(N, SMALL_LOAD)
     predicted = ref.timoshenko_pcs_linear_tip_deflection(P_SMALL, np.full(N, LENGTH / N), EI, GA)
-    assert st.tip_position[1] == pytest.approx(predicted, rel=1e-3)
+    assert st.tip_position[1] == pytest.approx(predicted, rel=1e-8)
     # the tip stays on the x axis to first order (axial shortening is O(delta^2 / L))
     assert abs(st.tip_position[0] - LENGTH) < 1e-6 * LENGTH
     assert abs(st.tip_position[2]) < 1e-12 * LENGTH
@@ -180,12 +180,11 @@ def test_large_tip_load_error_falls_with_N():
 def test_large_tip_load_is_the_discrete_pcs_equilibrium(N):
     # reference.planar_pcs_statics solves the same discrete model (constant strain per
     # section, Sigma = diag(EI, EA, GA), dead tip force) with its own kinematics and
-    # virtual-work equilibrium to ~1e-14. Tolerance 1e-5 L: 20x below the N = 20
-    # discretization error, loose enough for pcs-sym's Newton tolerance (1e-9 N m on
-    # stiffnesses ~ EI l = 4e-4 N m^2).
+    # virtual-work equilibrium to ~1e-14. Tolerance 1e-8 L, the README's "agrees to 1e-8"
+    # (measured 1.6e-9 L for N = 2, 3.0e-9 L for N = 20: pcs-sym's Newton tolerance).
     expected = ref.planar_pcs_statics(np.full(N, LENGTH / N), EI, EA, GA, tip_force=(0.0, P_LARGE))
     st = statics(N, LARGE_LOAD)
-    np.testing.assert_allclose(st.tip_position[:2], expected.tip, atol=1e-5 * LENGTH, rtol=0)
+    np.testing.assert_allclose(st.tip_position[:2], expected.tip, atol=1e-8 * LENGTH, rtol=0)
     # q is ordered section by section as (kz, ex, ey)
     q = st.q.reshape(N, 3)
     for j, name in enumerate(("kz", "ex", "ey")):
@@ -215,14 +214,15 @@ def test_own_weight_large_deflection_matches_elastica():
 def test_own_weight_is_the_discrete_pcs_equilibrium():
     # Same discrete model solved by reference.planar_pcs_statics (gravity as a uniform
     # force per length; pcs-sym integrates it with 3 Gauss points per section, whose error
-    # is ~ (kappa l)^6 ~ 1e-6 relative at most). Tolerance 1e-5 L, as for the tip load.
+    # is ~ (kappa l)^6 ~ 1e-6 relative at most). Tolerance 1e-8 L, the README's claim
+    # (measured 7.4e-12 L).
     N = 20
     ei, ea, ga, rho_a, _ = rod_properties(YOUNG_OWN_WEIGHT)
     expected = ref.planar_pcs_statics(
         np.full(N, LENGTH / N), ei, ea, ga, distributed_force=(0.0, -rho_a * GRAVITY)
     )
     tip = statics(N, (), OWN_WEIGHT_GRAVITY, YOUNG_OWN_WEIGHT).tip_position
-    np.testing.assert_allclose(tip[:2], expected.tip, atol=1e-5 * LENGTH, rtol=0)
+    np.testing.assert_allclose(tip[:2], expected.tip, atol=1e-8 * LENGTH, rtol=0)
 
 
 # ---------------------------------------------------------------------------
@@ -267,11 +267,12 @@ def test_bending_frequencies_are_the_pcs_rayleigh_ritz_values(N):
     # PCS trial space (constant kz and ey per section), rotary inertia rho Iz and shear
     # stiffness GA: the linearization of planar PCS about the straight rod (the axial mode
     # decouples and is far higher, ~7.9 Hz). The Timoshenko terms shift f1, f2 by
-    # -2.1e-4, -1.5e-3, so a 1e-5 relative tolerance checks they are modelled right.
+    # -2.1e-4, -1.5e-3, so a 1e-5 relative tolerance would already check they are modelled
+    # right; the README claims agreement to 1e-8 (measured 3.3e-11, 3.3e-11, 1.2e-10).
     expected = ref.pcs_linear_bending_frequencies(
         np.full(N, LENGTH / N), EI, RHO_A, 2, GA=GA, rho_I=RHO_I
     )
-    np.testing.assert_allclose(frequencies(N), expected, rtol=1e-5)
+    np.testing.assert_allclose(frequencies(N), expected, rtol=1e-8)
 
 
 def test_bending_frequencies_converge_to_euler_bernoulli():
@@ -288,3 +289,53 @@ def test_bending_frequencies_converge_to_euler_bernoulli():
     assert np.all(np.diff(np.abs(errs), axis=0) < 0), errs
     assert abs(errs[-1, 0]) < 1e-3
     assert abs(errs[-1, 1]) < 5e-3
+
+
+# ---------------------------------------------------------------------------
+# N: the generalized force of a uniform acceleration field
+# ---------------------------------------------------------------------------
+
+
+def _hat(p):
+    return np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
+
+
+def test_N_maps_a_uniform_field_to_the_gradient_of_its_potential():
+    # N(q) Ad⁻¹_{g_r} 𝒢 is the generalized force of the uniform field 𝒢 = (0, 0, 0, a_W): it
+    # must equal −∂U/∂q, U = −∫ρA a_W·p_W dX, for every direction of a_W (each world axis
+    # in turn), with a tilted, offset base so that Ad⁻¹_{g_r} is not the identity. Ad⁻¹ is
+    # written here from its definition; U is the model's potential energy, differenced
+    # centrally (h = 1e-6: truncation ~1e-12, rounding ~1e-10 of |G|). Tolerance 1e-7 |G|.
+    c, s = np.cos(0.4), np.sin(0.4)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ np.array(
+        [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]
+    )
+    p = np.array([0.1, -0.2, 0.3])
+    Ad_inv = np.block([[R.T, np.zeros((3, 3))], [-R.T @ _hat(p), R.T]])
+    rng = np.random.default_rng(5)
+    q = None
+    for axis in range(3):
+        a_W = np.zeros(3)
+        a_W[axis] = GRAVITY
+        cfg = pcs_sym.octopus_arm(
+            rod={"sections": 2},
+            base={"rotation": R.tolist(), "position": p.tolist()},
+            environment={"gravity": a_W.tolist()},
+            loads=[],
+        )
+        model = pcs_sym.build_model(cfg)
+        if q is None:
+            q = 0.3 * rng.normal(size=model.n)
+        N = np.asarray(model.N(q), dtype=float)
+        assert N.shape == (model.n, 6)
+        G = N @ Ad_inv @ np.concatenate([np.zeros(3), a_W])
+
+        def U(qq, model=model):
+            return float(model.energy(qq, np.zeros(model.n))[3])
+
+        h = 1e-6
+        grad = np.array([(U(q + h * e) - U(q - h * e)) / (2 * h) for e in np.eye(model.n)])
+        scale = np.abs(G).max()
+        assert scale > 1.0  # the field does work on these coordinates
+        np.testing.assert_allclose(G, -grad, atol=1e-7 * scale, err_msg=f"axis {axis}")
+        np.testing.assert_allclose(G, np.asarray(model.G(q)).ravel(), atol=1e-12 * scale)
