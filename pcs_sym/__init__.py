@@ -22,6 +22,7 @@ from .config import (
     octopus_arm,
 )
 from .dynamics import CheckedFunction, PCSModel, ShapeError, build_model, cross_section_matrices
+from .inverse_statics import InverseStaticsResult, inverse_statics
 from .modal import ModesResult, linearize, natural_modes, tangent_stiffness
 from .statics import StaticsResult, solve_statics
 
@@ -35,6 +36,7 @@ __all__ = [
     "CheckedFunction",
     "ConfigError",
     "EnvironmentConfig",
+    "InverseStaticsResult",
     "LoadConfig",
     "ModesResult",
     "PCSModel",
@@ -45,6 +47,7 @@ __all__ = [
     "build_model",
     "config_from_dict",
     "config_hash",
+    "inverse_statics",
     "cross_section_matrices",
     "linearize",
     "load_config",

@@ -82,9 +82,9 @@ _LOAD_KEYS = {
     "point_wrench": ("kind", "at", "force", "moment", "frame"),
 }
 _ACTUATOR_KEYS = {
-    "generalized": ("kind", "until"),
-    "cable": ("kind", "offset", "until"),
-    "chamber": ("kind", "offset", "until", "area"),
+    "generalized": ("kind", "until", "min", "max"),
+    "cable": ("kind", "offset", "until", "min", "max"),
+    "chamber": ("kind", "offset", "until", "area", "min", "max"),
 }
 
 
@@ -459,8 +459,39 @@ class LoadConfig:
         _set(self, **_load_fields(self.kind, self.at, self.force, self.moment, self.frame, "load"))
 
 
-def _actuator_fields(kind: Any, offset: Any, until: Any, area: Any, path: str) -> dict[str, Any]:
+def _bound(value: Any, path: str, unit: str) -> float:
+    """A real number or ±inf (TOML ``inf``), as a float."""
+    if not _is_number(value) or math.isnan(float(value)):
+        raise _fail(path, f"a number or inf ({unit})", value)
+    return float(value) + 0.0
+
+
+def _actuator_bounds(kind: str, lo: Any, hi: Any, path: str) -> tuple[float, float]:
+    """(min, max) of one actuator input: N for cables, Pa for chambers, N or N·m generalized.
+
+    Cables pull only: their default and smallest allowed ``min`` is 0.
+    """
+    unit = {"cable": "N", "chamber": "Pa", "generalized": "N or N·m"}[kind]
+    low = _bound((0.0 if kind == "cable" else -math.inf) if lo is None else lo, f"{path}.min", unit)
+    high = _bound(math.inf if hi is None else hi, f"{path}.max", unit)
+    if kind == "cable" and low < 0.0:
+        raise _fail(f"{path}.min", "a non-negative tension (N; a cable cannot push)", lo)
+    if not low < high:
+        raise _fail(f"{path}.max", f"a number above min = {low!r} ({unit})", hi)
+    return low, high
+
+
+def _actuator_fields(
+    kind: Any,
+    offset: Any,
+    until: Any,
+    area: Any,
+    path: str,
+    lo: Any = None,
+    hi: Any = None,
+) -> dict[str, Any]:
     kind = _choice(kind, f"{path}.kind", ACTUATOR_KINDS)
+    low, high = _actuator_bounds(kind, lo, hi, path)
     off = _vector3(offset, f"{path}.offset", "m")
     if kind == "generalized":
         if off != (0.0, 0.0, 0.0):
@@ -482,6 +513,8 @@ def _actuator_fields(kind: Any, offset: Any, until: Any, area: Any, path: str) -
         "offset": off,
         "until": _positive(until, f"{path}.until", "m along the rod"),
         "area": a,
+        "min": low,
+        "max": high,
     }
 
 
@@ -500,15 +533,30 @@ class ActuatorConfig:
         Arc length up to which the cable/chamber runs (m), 0 < until <= length.
     area : float
         Chamber cross-section area (m^2), > 0 for chambers, 0 otherwise.
+    min, max : float
+        Bounds of the input (N for cables, Pa for chambers, N or N·m for generalized
+        forces; ±inf for none), used by inverse statics, the workspace and the OCP.
+        ``None`` takes the default: cables [0, inf), the others (-inf, inf).
     """
 
     kind: str
     offset: tuple[float, float, float]
     until: float
     area: float = 0.0
+    min: float | None = None
+    max: float | None = None
 
     def __post_init__(self) -> None:
-        _set(self, **_actuator_fields(self.kind, self.offset, self.until, self.area, "actuator"))
+        fields = _actuator_fields(
+            self.kind, self.offset, self.until, self.area, "actuator", self.min, self.max
+        )
+        _set(self, **fields)
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        """(min, max) of this actuator's input(s)."""
+        assert self.min is not None and self.max is not None  # set in __post_init__
+        return float(self.min), float(self.max)
 
 
 def _within_length(value: float, length: float, path: str, what: str) -> float:
@@ -582,6 +630,11 @@ class RobotConfig:
             entry["until"] = act.until
             if act.kind == "chamber":
                 entry["area"] = act.area
+            default = _actuator_bounds(act.kind, None, None, "actuator")
+            if act.bounds != default:  # keeps the hash of bound-free configs
+                entry["min"], entry["max"] = (
+                    b if b is not None and math.isfinite(b) else None for b in act.bounds
+                )
             actuators.append(entry)
         return {
             "name": self.name,
@@ -754,7 +807,13 @@ def _actuator_from_table(entry: Mapping[str, Any], path: str, length: float) -> 
         value = _number(entry["until"], f"{path}.until", "a number (m along the rod)")
         until = _within_length(value, length, f"{path}.until", "a number")
     fields = _actuator_fields(
-        kind, entry.get("offset", (0.0, 0.0, 0.0)), until, entry.get("area", 0.0), path
+        kind,
+        entry.get("offset", (0.0, 0.0, 0.0)),
+        until,
+        entry.get("area", 0.0),
+        path,
+        entry.get("min"),
+        entry.get("max"),
     )
     return ActuatorConfig(**fields)
 

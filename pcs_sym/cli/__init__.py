@@ -28,6 +28,7 @@ COMMAND_MODULES = (
     "pcs_sym.cli.properties",
     "pcs_sym.cli.codegen",
     "pcs_sym.cli.bench",
+    "pcs_sym.cli.reach",
     "ocp.cli",
 )
 

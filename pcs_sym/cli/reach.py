@@ -1,0 +1,94 @@
+"""``pcs-sym reach`` (inverse statics) and ``pcs-sym workspace`` (the sampled tip workspace)."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..inverse_statics import inverse_statics
+from ..workspace import plot_workspace, sample_workspace
+from .common import UsageError, cli_model
+
+__all__ = ["register"]
+
+
+def _finite(values: Any, option: str) -> np.ndarray:
+    arr = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise UsageError(f"{option}: expected finite numbers, got {list(values)}")
+    return arr
+
+
+def _out_dir(path: str) -> Path:
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out: expected a folder, got an existing file {out}")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--out: cannot create {out}: {exc.strerror}") from None
+    return out
+
+
+def cmd_reach(args: argparse.Namespace) -> dict[str, Any]:
+    target = _finite(args.target, "--target")
+    rotation = None if args.rotation is None else _finite(args.rotation, "--rotation")
+    model = cli_model(args)
+    start = time.perf_counter()
+    res = inverse_statics(
+        model, target, None if rotation is None else rotation.reshape(3, 3), at=args.at
+    )
+    out = res.as_dict()
+    out["target"] = target.tolist()
+    out["wall_time_s"] = time.perf_counter() - start
+    return out
+
+
+def cmd_workspace(args: argparse.Namespace) -> dict[str, Any]:
+    out = _out_dir(args.out)
+    target = None if args.target is None else _finite(args.target, "--target")
+    model = cli_model(args)
+    start = time.perf_counter()
+    ws = sample_workspace(model, args.samples, seed=args.seed, progress=not args.json)
+    reach = None if target is None else inverse_statics(model, target)
+    data = ws.save(out / "workspace.npz")
+    figure = plot_workspace(ws, out / "workspace.png", model=model, reach=reach, target=target)
+    result: dict[str, Any] = {
+        "samples": int(len(ws.u)),
+        "reachable_fraction": ws.reachable_fraction,
+        "planar": ws.planar,
+        "figure": str(figure),
+        "data": str(data),
+        "tip_min": np.nanmin(ws.tip_positions, axis=0).tolist(),
+        "tip_max": np.nanmax(ws.tip_positions, axis=0).tolist(),
+        "wall_time_s": time.perf_counter() - start,
+    }
+    if reach is not None:
+        result["reach"] = reach.as_dict()
+    return result
+
+
+def register(sub: Any, common: argparse.ArgumentParser) -> dict[str, Any]:
+    """Add ``reach`` and ``workspace``."""
+    p = sub.add_parser(
+        "reach", parents=[common], help="inverse statics: the actuation that holds the tip there"
+    )
+    p.add_argument("--target", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"))
+    p.add_argument(
+        "--rotation", nargs=9, type=float, metavar="R", help="target rotation, 9 numbers by rows"
+    )
+    p.add_argument("--at", type=float, default=None, help="arc length of the point (default tip)")
+    p = sub.add_parser(
+        "workspace", parents=[common], help="sample the actuator box: the tip workspace"
+    )
+    p.add_argument("--samples", type=int, default=256, help="Sobol samples (default 256)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="folder for workspace.npz and workspace.png")
+    p.add_argument(
+        "--target", nargs=3, type=float, metavar=("X", "Y", "Z"), help="draw a reach solution"
+    )
+    return {"reach": cmd_reach, "workspace": cmd_workspace}
