@@ -34,6 +34,8 @@ __all__ = [
     "EnvironmentConfig",
     "LoadConfig",
     "ActuatorConfig",
+    "ObstacleConfig",
+    "OBSTACLE_KINDS",
     "RobotConfig",
     "octopus_arm",
     "config_from_dict",
@@ -51,11 +53,12 @@ QUADRATURES: tuple[str, ...] = ("gauss", "uniform")
 LOAD_KINDS: tuple[str, ...] = ("tip_wrench", "point_wrench")
 LOAD_FRAMES: tuple[str, ...] = ("base", "world", "body")
 ACTUATOR_KINDS: tuple[str, ...] = ("generalized", "cable", "chamber")
+OBSTACLE_KINDS: tuple[str, ...] = ("plane", "sphere", "capsule")
 
 _ROTATION_TOL = 1e-9
 _LENGTH_RTOL = 1e-12
 
-_TOP_KEYS = ("name", "rod", "base", "environment", "loads", "actuators")
+_TOP_KEYS = ("name", "rod", "base", "environment", "loads", "actuators", "obstacles")
 _ROD_KEYS = (
     "sections",
     "length",
@@ -85,6 +88,12 @@ _ACTUATOR_KEYS = {
     "generalized": ("kind", "until", "min", "max"),
     "cable": ("kind", "offset", "until", "min", "max"),
     "chamber": ("kind", "offset", "until", "area", "min", "max"),
+}
+_CONTACT_KEYS = ("kind", "friction", "stiffness", "damping", "smoothing")
+_OBSTACLE_KEYS = {
+    "plane": (*_CONTACT_KEYS, "point", "normal"),
+    "sphere": (*_CONTACT_KEYS, "center", "radius"),
+    "capsule": (*_CONTACT_KEYS, "a", "b", "radius"),
 }
 
 
@@ -567,6 +576,96 @@ def _within_length(value: float, length: float, path: str, what: str) -> float:
 
 
 @dataclass(frozen=True)
+class ObstacleConfig:
+    """A rigid obstacle in the world frame that the rod's surface touches.
+
+    Attributes
+    ----------
+    kind : str
+        "plane" (``point``, unit ``normal`` pointing to the free side), "sphere"
+        (``center``, ``radius``) or "capsule" (segment ``a``–``b``, ``radius``).
+    friction : float
+        Coulomb coefficient μ ≥ 0 (regularized; 0: frictionless).
+    stiffness : float or None
+        Penalty stiffness k per contact point (N/m); None: chosen by
+        :func:`pcs_sym.contact.default_stiffness` (penetration ≤ 1 % of the radius).
+    damping : float
+        Hunt–Crossley coefficient c ≥ 0 (s/m): f_n = k s(δ) max(0, 1 + c δ̇).
+    smoothing : float
+        ε of the C¹ penalty, as a fraction of the rod radius (0 < ε ≤ 1).
+    """
+
+    kind: str
+    point: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    center: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    a: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    b: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    radius: float = 0.0
+    friction: float = 0.0
+    stiffness: float | None = None
+    damping: float = 1.0
+    smoothing: float = 1e-3
+
+    def __post_init__(self) -> None:
+        path = "obstacle"
+        kind = _choice(self.kind, f"{path}.kind", OBSTACLE_KINDS)
+        values: dict[str, Any] = {"kind": kind}
+        for key in ("point", "normal", "center", "a", "b"):
+            values[key] = _vector3(getattr(self, key), f"{path}.{key}", "m")
+        if kind == "plane":
+            nrm = math.sqrt(sum(c * c for c in values["normal"]))
+            if nrm == 0.0:
+                raise _fail(f"{path}.normal", "a non-zero vector", self.normal)
+            values["normal"] = tuple(c / nrm + 0.0 for c in values["normal"])
+            values["radius"] = _number(self.radius, f"{path}.radius")
+        else:
+            values["radius"] = _positive(self.radius, f"{path}.radius", "m")
+        if kind == "capsule" and values["a"] == values["b"]:
+            raise _fail(f"{path}.b", "a point different from a (use a sphere)", self.b)
+        values["friction"] = _nonnegative(self.friction, f"{path}.friction", "μ")
+        if self.stiffness is not None:
+            values["stiffness"] = _positive(self.stiffness, f"{path}.stiffness", "N/m")
+        values["damping"] = _nonnegative(self.damping, f"{path}.damping", "s/m")
+        eps = _positive(self.smoothing, f"{path}.smoothing", "fraction of the radius")
+        if eps > 1.0:
+            raise _fail(f"{path}.smoothing", "a fraction of the radius in (0, 1]", self.smoothing)
+        values["smoothing"] = eps
+        _set(self, **values)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The TOML table of this obstacle (only the keys its kind uses)."""
+        keys = {"plane": ("point", "normal"), "sphere": ("center", "radius")}.get(
+            self.kind, ("a", "b", "radius")
+        )
+        entry: dict[str, Any] = {"kind": self.kind}
+        for key in keys:
+            value = getattr(self, key)
+            entry[key] = list(value) if isinstance(value, tuple) else value
+        entry.update(friction=self.friction, damping=self.damping, smoothing=self.smoothing)
+        if self.stiffness is not None:
+            entry["stiffness"] = self.stiffness
+        return entry
+
+
+def _obstacle_from_table(entry: Mapping[str, Any], path: str) -> ObstacleConfig:
+    kind = _kind(entry, path, OBSTACLE_KINDS)
+    _table(entry, path, _OBSTACLE_KEYS[kind])
+    required = {"plane": ("point", "normal"), "sphere": ("center", "radius")}.get(
+        kind, ("a", "b", "radius")
+    )
+    for key in required:
+        if key not in entry:
+            raise ConfigError(
+                f"{path}.{key}: missing (a {kind} obstacle needs {', '.join(required)})"
+            )
+    try:
+        return ObstacleConfig(**{k: v for k, v in entry.items()})
+    except ConfigError as exc:  # re-anchor "obstacle.x" to this entry's path
+        raise ConfigError(str(exc).replace("obstacle.", f"{path}.", 1)) from None
+
+
+@dataclass(frozen=True)
 class RobotConfig:
     """A complete robot: rod, base pose, environment, loads and actuators."""
 
@@ -576,6 +675,7 @@ class RobotConfig:
     loads: tuple[LoadConfig, ...]
     actuators: tuple[ActuatorConfig, ...]
     name: str = "robot"
+    obstacles: tuple[ObstacleConfig, ...] = ()
 
     def __post_init__(self) -> None:
         for key, cls in (
@@ -595,7 +695,14 @@ class RobotConfig:
         for i, act in enumerate(self._items("actuators", ActuatorConfig)):
             until = _within_length(act.until, length, f"actuators[{i}].until", "a number")
             actuators.append(act if until == act.until else dataclasses.replace(act, until=until))
-        _set(self, name=_name(self.name, "name"), loads=tuple(loads), actuators=tuple(actuators))
+        obstacles = tuple(self._items("obstacles", ObstacleConfig))
+        _set(
+            self,
+            name=_name(self.name, "name"),
+            loads=tuple(loads),
+            actuators=tuple(actuators),
+            obstacles=obstacles,
+        )
 
     def _items(self, key: str, cls: type) -> list[Any]:
         items = _as_list(getattr(self, key))
@@ -662,6 +769,8 @@ class RobotConfig:
             },
             "loads": loads,
             "actuators": actuators,
+            # only when present, so configs without obstacles keep their hash
+            **({"obstacles": [ob.to_dict() for ob in self.obstacles]} if self.obstacles else {}),
         }
 
 
@@ -882,9 +991,22 @@ def config_from_dict(data: Mapping[str, Any], *, base: RobotConfig | None = None
             else a
             for a in ref.actuators
         )
+    if "obstacles" in data:
+        obstacles = tuple(
+            _obstacle_from_table(entry, f"obstacles[{i}]")
+            for i, entry in enumerate(_array_of_tables(data["obstacles"], "obstacles"))
+        )
+    else:
+        obstacles = ref.obstacles
     name = _name(data["name"], "name") if "name" in data else ref.name
     return RobotConfig(
-        rod=rod, base=base_cfg, environment=env, loads=loads, actuators=actuators, name=name
+        rod=rod,
+        base=base_cfg,
+        environment=env,
+        loads=loads,
+        actuators=actuators,
+        name=name,
+        obstacles=obstacles,
     )
 
 

@@ -33,6 +33,7 @@ import numpy as np
 
 from . import lie
 from .config import RobotConfig
+from .contact import ContactTerms, contact_abscissae, contact_terms
 from .errors import ShapeError
 from .kinematics import (
     XI0,
@@ -131,7 +132,8 @@ class PCSModel:
     ``D(q, dq)``, ``K()``, ``V()`` (no inputs; the matrices are also
     ``K_matrix``, ``V_matrix``), ``F(q)``, ``B(q)``, ``fd(q, dq, u)`` → q̈,
     ``id(q, dq, ddq)`` → τ, the generalized force B u that produces q̈,
-    ``energy(q, dq)`` → (total, kinetic, elastic, gravity, load),
+    ``energy(q, dq)`` → (total, kinetic, elastic, gravity, load, contact),
+    ``contact(q, dq)`` → Q_c, ``contact_state(q, dq)`` (penetrations and forces),
     ``tip_pose(q)`` (world 4×4), ``tip_jacobian(q)`` (6×n body), ``backbone(q)``
     (3×P world points along the rod).
     """
@@ -475,6 +477,21 @@ def _quadrature_points(rod: Any) -> tuple[np.ndarray, np.ndarray]:
     return X_quad, np.concatenate([ell * wts for ell in lengths])
 
 
+def _contact(
+    cfg: RobotConfig, basis: StrainBasis, q: Any, dq: Any, X_quad: Any, length: float
+) -> ContactTerms:
+    """Contact terms of ``cfg.obstacles`` at the quadrature points and the tip (world frame)."""
+    if not cfg.obstacles:
+        n = basis.n
+        zero = ca.SX.zeros(0, 0)
+        return ContactTerms(ca.SX.zeros(n, 1), ca.SX(0.0), zero, zero, zero, zero, ())
+    X_c = contact_abscissae(X_quad, length)
+    R_r = ca.DM(np.asarray(cfg.base.rotation, dtype=float))
+    p_r = ca.DM(np.asarray(cfg.base.position, dtype=float))
+    p_W = [ca.mtimes(R_r, g[0:3, 3]) + p_r for g in rod_poses(cfg.rod, basis, q, X_c)]
+    return contact_terms(cfg, p_W, q, dq, cfg.rod.radius)
+
+
 def build_model(cfg: RobotConfig, *, algorithm: str = "recursive") -> PCSModel:
     """Build the symbolic PCS model of ``cfg`` (SX expressions, named Functions).
 
@@ -547,6 +564,9 @@ def build_model(cfg: RobotConfig, *, algorithm: str = "recursive") -> PCSModel:
         forces = Bu + F + G - bias - ca.mtimes(D, dq) - Kq - Vdq
         tau = ca.mtimes(M, ddq) + bias + ca.mtimes(D, dq) + Kq + Vdq - F - G
         M_fd = M
+    ct = _contact(cfg, basis, q, dq, X_quad, float(lengths.sum()))
+    forces = forces + ct.generalized_force
+    tau = tau - ct.generalized_force
     D_ldl, LT, perm = ca.ldl(M_fd)
     ddq_expr = ca.ldl_solve(forces, D_ldl, LT, perm)
 
@@ -567,7 +587,7 @@ def build_model(cfg: RobotConfig, *, algorithm: str = "recursive") -> PCSModel:
     backbone = ca.horzcat(*[ca.mtimes(ca.DM(R_r), g[0:3, 3]) + ca.DM(p_r) for g in bb])
 
     elastic = 0.5 * ca.dot(q, Kq)
-    total = kinetic + elastic + U_gravity + U_load
+    total = kinetic + elastic + U_gravity + U_load + ct.potential
 
     def fn(name: str, ins: list[Any], in_names: list[str], outs: list[Any], out_names: list[str]):
         return CheckedFunction(ca.Function(name, ins, outs, in_names, out_names))
@@ -591,8 +611,16 @@ def build_model(cfg: RobotConfig, *, algorithm: str = "recursive") -> PCSModel:
             "energy",
             [q, dq],
             ["q", "dq"],
-            [total, kinetic, elastic, U_gravity, U_load],
-            ["total", "kinetic", "elastic", "gravity", "load"],
+            [total, kinetic, elastic, U_gravity, U_load, ct.potential],
+            ["total", "kinetic", "elastic", "gravity", "load", "contact"],
+        ),
+        "contact": fn("contact", [q, dq], ["q", "dq"], [ct.generalized_force], ["Q_c"]),
+        "contact_state": fn(
+            "contact_state",
+            [q, dq],
+            ["q", "dq"],
+            [ct.penetration, ct.normal_force, ct.normal_force_W, ct.force_W],
+            ["penetration", "normal_force", "normal_force_W", "force_W"],
         ),
         "tip_pose": fn("tip_pose", [q], ["q"], [tip_world], ["g_WT"]),
         "tip_jacobian": fn("tip_jacobian", [q], ["q"], [tip.J], ["J"]),

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from ..contact import contact_report
 from .common import UsageError, cli_config, cli_model
 
 __all__ = ["register"]
@@ -51,6 +52,8 @@ def cmd_statics(args: argparse.Namespace) -> dict[str, Any]:
     out = st.as_dict()
     out["wall_time_s"] = time.perf_counter() - start
     out["strains"] = model.strains(st.q).tolist()
+    if model.config.obstacles:
+        out["contact"] = contact_report(model, st.q)
     return out
 
 

@@ -1,0 +1,211 @@
+"""Contact of the rod's surface with rigid obstacles: penalty, Hunt–Crossley, Coulomb.
+
+Contact points are the backbone points X_k (the quadrature points and the tip), each a
+sphere of the section's radius r around p_W(X_k). With d_k the distance from p_W(X_k) to
+the obstacle's surface along its outward unit normal n_k, the penetration is
+δ_k = r − d_k and the force on the rod at X_k, in the world frame,
+
+    f_k = f_n n_k + f_t,
+    f_n = k s(δ) max(0, 1 + c δ̇),                         (Hunt & Crossley 1975)
+    f_t = −μ f_n v_t / √(‖v_t‖² + v_s²),                   (regularized Coulomb)
+
+with δ̇ = −n_k · v_k, v_t = v_k − (n_k · v_k) n_k, v_k = ∂p_W(X_k)/∂q q̇, and the C¹ penalty
+
+    s(δ) = 0 (δ ≤ 0),  δ² / (2ε) (0 < δ < ε),  δ − ε/2 (δ ≥ ε),
+
+whose potential U(δ) = ∫₀^δ s = δ³/(6ε), resp. ε²/6 + δ²/2 − εδ/2, enters the energy.
+The generalized force is Q_c = Σ_k (∂p_W(X_k)/∂q)ᵀ f_k. Damping and friction only remove
+energy: d/dt(E + k ΣU) = Q_cᵀq̇ + k Σ s δ̇ ≤ 0 (the docs derive it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .config import ObstacleConfig, RobotConfig
+
+__all__ = [
+    "SLIP_VELOCITY",
+    "ContactTerms",
+    "contact_abscissae",
+    "default_stiffness",
+    "signed_distance",
+    "contact_terms",
+    "penalty",
+    "penalty_potential",
+    "contact_report",
+]
+
+#: v_s of the regularized Coulomb law (m/s): below it friction grows linearly with slip.
+SLIP_VELOCITY = 1e-4
+
+#: Penetration the default stiffness allows under the model's weight and loads (× radius).
+DEFAULT_PENETRATION = 5e-3
+
+
+def contact_abscissae(X_quadrature: Sequence[float], length: float) -> np.ndarray:
+    """The contact points X_k: the quadrature points and the tip (ascending, unique)."""
+    return np.unique(np.concatenate([np.asarray(X_quadrature, dtype=float), [float(length)]]))
+
+
+def default_stiffness(cfg: RobotConfig) -> float:
+    """k (N/m) that keeps a point's penetration ≤ 0.5 % of r under the whole weight and loads.
+
+    k = F / (0.005 r), F = m ‖g‖ |1 − ρ_f/ρ| + Σ ‖load forces‖ (or 1e-3 E A when both vanish),
+    so even one point carrying everything penetrates ≤ 0.5 % r + ε/2: the 1 % of the docs.
+    """
+    rod, env = cfg.rod, cfg.environment
+    buoyant = abs(1.0 - env.fluid_density / rod.density) if rod.density > 0 else 1.0
+    weight = rod.mass * float(np.linalg.norm(env.gravity)) * buoyant
+    loads = sum(float(np.linalg.norm(ld.force)) for ld in cfg.loads)
+    force = weight + loads
+    if force <= 0.0:
+        force = 1e-3 * rod.youngs_modulus * rod.area
+    return force / (DEFAULT_PENETRATION * rod.radius)
+
+
+def signed_distance(ob: ObstacleConfig, p_W: Any) -> tuple[Any, Any]:
+    """(d, n): distance from p_W to the obstacle's surface (negative inside) and the unit
+    outward normal at the nearest surface point, as CasADi expressions."""
+    if ob.kind == "plane":
+        n = ca.DM(ob.normal)
+        return ca.dot(n, p_W - ca.DM(ob.point)), n
+    if ob.kind == "sphere":
+        rel = p_W - ca.DM(ob.center)
+    else:  # capsule: nearest point of the segment a–b
+        a, b = np.asarray(ob.a, dtype=float), np.asarray(ob.b, dtype=float)
+        ab = ca.DM(b - a)
+        t = ca.dot(p_W - ca.DM(a), ab) / float(np.dot(b - a, b - a))
+        t = ca.fmin(1.0, ca.fmax(0.0, t))
+        rel = p_W - (ca.DM(a) + t * ab)
+    # ‖rel‖ with a finite derivative at rel = 0 (the centre: any normal will do)
+    r2 = ca.dot(rel, rel)
+    dist = ca.sqrt(ca.if_else(r2 > 0, r2, 1.0))
+    n = ca.if_else(r2 > 0, rel / dist, ca.DM([0.0, 0.0, 1.0]))
+    return ca.if_else(r2 > 0, dist, 0.0) - ob.radius, n
+
+
+def penalty(delta: Any, eps: float) -> Any:
+    """s(δ): 0, δ²/(2ε), δ − ε/2 (C¹ in δ)."""
+    return ca.if_else(
+        delta <= 0, 0.0, ca.if_else(delta < eps, delta**2 / (2 * eps), delta - eps / 2)
+    )
+
+
+def penalty_potential(delta: Any, eps: float) -> Any:
+    """U(δ) = ∫₀^δ s: 0, δ³/(6ε), ε²/6 + δ²/2 − εδ/2."""
+    return ca.if_else(
+        delta <= 0,
+        0.0,
+        ca.if_else(delta < eps, delta**3 / (6 * eps), eps**2 / 6 + delta**2 / 2 - eps * delta / 2),
+    )
+
+
+@dataclass
+class ContactTerms:
+    """Expressions of (q, q̇): Q_c (n), the penalty energy, and per point and obstacle the
+    penetration δ (P × O) and normal-force magnitude f_n (P × O); per point the world
+    normal force Σ f_n n (3 × P) and the whole contact force with friction (3 × P)."""
+
+    generalized_force: Any
+    potential: Any
+    penetration: Any
+    normal_force: Any
+    normal_force_W: Any
+    force_W: Any
+    stiffness: tuple[float, ...]
+
+
+def contact_terms(
+    cfg: RobotConfig, p_W: Sequence[Any], q: Any, dq: Any, radius: float | Sequence[float]
+) -> ContactTerms:
+    """Contact forces of ``cfg.obstacles`` on the points ``p_W`` (world positions of q).
+
+    Parameters
+    ----------
+    cfg : RobotConfig
+        Its ``obstacles`` (and, for the default stiffness, mass and loads).
+    p_W : sequence of SX (3,)
+        World positions of the contact points as expressions of ``q``.
+    q, dq : SX
+        The generalized coordinates and rates the positions depend on.
+    radius : float or sequence
+        Section radius at each point (m).
+    """
+    n = q.shape[0]
+    radii = np.broadcast_to(np.asarray(radius, dtype=float), (len(p_W),))
+    Q = ca.SX.zeros(n, 1)
+    energy = ca.SX(0.0)
+    pen: list[list[Any]] = []
+    fn_mag: list[list[Any]] = []
+    forces: list[Any] = []
+    normals: list[Any] = []
+    k_all = tuple(
+        float(ob.stiffness) if ob.stiffness is not None else default_stiffness(cfg)
+        for ob in cfg.obstacles
+    )
+    for p, r in zip(p_W, radii, strict=True):
+        Jp = ca.jacobian(p, q)
+        v = ca.mtimes(Jp, dq)
+        f_point = ca.SX.zeros(3, 1)
+        f_normal = ca.SX.zeros(3, 1)
+        row_pen, row_fn = [], []
+        for ob, k in zip(cfg.obstacles, k_all, strict=True):
+            d, nrm = signed_distance(ob, p)
+            delta = r - d
+            eps = ob.smoothing * r
+            ddelta = -ca.dot(nrm, v)
+            f_n = k * penalty(delta, eps) * ca.fmax(0.0, 1.0 + ob.damping * ddelta)
+            f = f_n * nrm
+            f_normal = f_normal + f
+            if ob.friction > 0:
+                v_t = v - ca.dot(nrm, v) * nrm
+                f = f - ob.friction * f_n * v_t / ca.sqrt(ca.dot(v_t, v_t) + SLIP_VELOCITY**2)
+            f_point = f_point + f
+            energy = energy + k * penalty_potential(delta, eps)
+            row_pen.append(delta)
+            row_fn.append(f_n)
+        Q = Q + ca.mtimes(Jp.T, f_point)
+        forces.append(f_point)
+        normals.append(f_normal)
+        pen.append(row_pen)
+        fn_mag.append(row_fn)
+    to_mat = lambda rows: ca.vertcat(*[ca.horzcat(*row) for row in rows])  # noqa: E731
+    return ContactTerms(
+        generalized_force=Q,
+        potential=energy,
+        penetration=to_mat(pen),
+        normal_force=to_mat(fn_mag),
+        normal_force_W=ca.horzcat(*normals),
+        force_W=ca.horzcat(*forces),
+        stiffness=k_all,
+    )
+
+
+def contact_report(model: Any, q: Any, dq: Any = None) -> dict[str, Any]:
+    """``contact`` of the JSON outputs: active points, max penetration (m), total normal
+    force (N, world vector) at (q, q̇) (default q̇ = 0).
+
+    Examples
+    --------
+    >>> import pcs_sym
+    >>> floor = {"kind": "plane", "point": [0, 0, -0.05], "normal": [0, 0, 1]}
+    >>> cfg = pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": "planar"}, obstacles=[floor])
+    >>> contact_report(pcs_sym.build_model(cfg), [0.0, 0.0, 0.0])["active_points"]
+    0
+    """
+    dq = np.zeros(model.n) if dq is None else np.asarray(dq, dtype=float)
+    if not model.config.obstacles:
+        return {"active_points": 0, "max_penetration": 0.0, "total_normal_force": [0.0] * 3}
+    pen, f_n, f_nW, _ = (np.asarray(v) for v in model.contact_state(q, dq))
+    active = f_n > 0
+    return {
+        "active_points": int(np.count_nonzero(np.any(active, axis=1))),
+        "max_penetration": float(max(0.0, np.max(pen))),
+        "total_normal_force": np.sum(f_nW, axis=1).tolist(),
+    }
