@@ -447,6 +447,11 @@ def compile_model(
     ...                  cm.model.fd(np.zeros(3), np.zeros(3), np.zeros(3))))  # doctest: +SKIP
     True
     """
+    if model.config.obstacles:  # the kernels have no contact terms yet: never a silent omission
+        raise CodegenError(
+            "obstacles: the compiled library does not include contact yet; "
+            "use the symbolic model (no --compiled)"
+        )
     options = options or BuildOptions()
     key = cache_key(model, options)
     directory = (Path(cache) if cache is not None else cache_root()) / key[:24]

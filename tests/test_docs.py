@@ -76,7 +76,11 @@ def _kinds(table: str) -> list[str]:
 
 CONFIG = _read(DOCS / "configuration.md")
 TABLES = {"rod": "`[rod]`", "base": "`[base]`", "environment": "`[environment]`"}
-ARRAYS = {"loads": "`[[loads]]`", "actuators": "`[[actuators]]`"}
+ARRAYS = {
+    "loads": "`[[loads]]`",
+    "actuators": "`[[actuators]]`",
+    "obstacles": "`[[obstacles]]`",
+}
 
 
 def test_every_top_level_key_has_a_section():
