@@ -1,11 +1,14 @@
 """pcs-sym: symbolic piecewise-constant-strain (discrete Cosserat) soft-robot models in CasADi.
 
 Build a model with :func:`build_model` from a :class:`RobotConfig`
-(:func:`octopus_arm`, :func:`load_config`, :func:`config_from_dict`); every
+(:func:`octopus_arm`, :func:`load_config`, :func:`config_from_dict`): the
+configuration is resolved once into an immutable numeric :class:`Model`
+(:func:`resolve`), the algorithms of :mod:`pcs_sym.algorithms` read it, and every
 quantity of the dynamics is a named ``casadi.Function`` on the returned
 :class:`PCSModel`.
 """
 
+from . import sweep  # the package, callable: pcs_sym.sweep(spec, out, ...) runs a sweep
 from .config import (
     PLANAR_MODES,
     STRAIN_NAMES,
@@ -21,9 +24,11 @@ from .config import (
     load_config,
     octopus_arm,
 )
-from .dynamics import CheckedFunction, PCSModel, ShapeError, build_model, cross_section_matrices
+from .errors import ShapeError, UsageError
+from .functions import CheckedFunction, Functions, PCSModel, build_model
 from .inverse_statics import InverseStaticsResult, inverse_statics
 from .modal import ModesResult, linearize, natural_modes, tangent_stiffness
+from .model import Model, cross_section_matrices, resolve
 from .statics import StaticsResult, solve_statics
 
 __version__ = "0.1.0"
@@ -38,12 +43,15 @@ __all__ = [
     "EnvironmentConfig",
     "InverseStaticsResult",
     "LoadConfig",
+    "Model",
     "ModesResult",
+    "Functions",
     "PCSModel",
     "RobotConfig",
     "RodConfig",
     "ShapeError",
     "StaticsResult",
+    "UsageError",
     "build_model",
     "config_from_dict",
     "config_hash",
@@ -53,7 +61,9 @@ __all__ = [
     "load_config",
     "natural_modes",
     "octopus_arm",
+    "resolve",
     "solve_statics",
+    "sweep",
     "tangent_stiffness",
     "__version__",
 ]

@@ -8,12 +8,18 @@
     and, with ``regressor=True``, Y(q, dq, ddq),
 
 compiles it with gcc into a cache directory keyed by the configuration hash
-(:func:`pcs_sym.config_hash`), the pcs-sym version, a digest of the model's source and the
-build options, loads every function with ``casadi.external`` and can compare each one with
-the symbolic function it came from (:func:`verify`). A second call with the same key loads
-the cached library without compiling.
+(:func:`pcs_sym.config_hash`), the pcs-sym version, a digest of every ``.py`` file of the
+package and the build options, loads every function with ``casadi.external`` and can
+compare each one with the symbolic function it came from (:func:`verify`). A second call
+with the same key loads the cached library without compiling.
 
-Structure, not the compiler, makes the code fast (:mod:`pcs_sym.recursive`): every
+The cache is safe to share: each entry is built under a file lock (a second process
+waits, then loads), every file is written under a temporary name and renamed into place,
+and a cached library is loaded only if its size and SHA-256 digest match those recorded
+in ``meta.json`` at build time; a damaged library or an unreadable ``meta.json`` is
+rebuilt, with one line on stderr and the reason in :attr:`CompiledModel.rebuilt`.
+
+Structure, not the compiler, makes the code fast (:mod:`pcs_sym.algorithms`): every
 function is an MX skeleton that calls per-section SX kernels, so the C file holds each
 kernel once whatever the number of sections, the mass matrix is factorized numerically
 inside the generated code (CasADi's ``ldl`` linear solver), and the Jacobian of fd uses
@@ -28,11 +34,14 @@ derivatives (closed-loop Jacobians, implicit integrators, MPC).
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
 import shutil
 import subprocess
+import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -42,9 +51,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from . import algorithms
+from .algorithms import coriolis, crba, loads, regressor, rnea, sweeps  # noqa: F401
+from .atomic import atomic_path, file_lock, write_json
 from .config import config_hash
-from .dynamics import PCSModel, build_model
 from .errors import CodegenError
+from .functions import PCSModel
 
 __all__ = [
     "CODEGEN_FORMAT",
@@ -69,7 +81,8 @@ __all__ = [
 CODEGEN_FORMAT = 1
 #: Base name of the generated files (``pcs_dynamics.c``, ``.h``, ``.so``).
 LIBRARY_NAME = "pcs_dynamics"
-_SOURCES = ("lie.py", "kinematics.py", "recursive.py", "dynamics.py", "codegen.py")
+#: The package whose every ``.py`` file is digested into the cache key.
+PACKAGE_DIR = Path(__file__).resolve().parent
 
 
 @dataclass(frozen=True)
@@ -78,11 +91,11 @@ class BuildOptions:
 
     ``opt`` is the optimization flag (``-O2`` by default); ``native`` adds
     ``-O3 -march=native`` (machine-specific code, fused multiply-adds); ``regressor``
-    includes Y (by the recursion, :meth:`pcs_sym.recursive.Recursion.regressor`);
+    includes Y (by the recursion, :func:`pcs_sym.algorithms.regressor.regressor`);
     ``structure`` is
     ``"kernels"`` (MX skeleton calling per-section SX kernels) or ``"flat"`` (the model's
     own flat SX Functions for M, C, N, G, F, fd, id); ``granularity`` (``"hybrid"``,
-    ``"point"``, ``"section"``, :class:`pcs_sym.recursive.Recursion`) trades code size
+    ``"point"``, ``"section"``, :class:`pcs_sym.algorithms.sweeps.Sweep`) trades code size
     for speed; ``batch`` and ``threads`` size
     ``fd_map``; ``functions`` restricts the library to a subset of the names (dependencies
     such as ``fd`` for ``fd_map`` are generated anyway).
@@ -120,16 +133,13 @@ class BuildOptions:
 # ---------------------------------------------------------------- the functions
 
 
-def _recursion(model: PCSModel, granularity: str = "point") -> Any:
-    from .recursive import Recursion
-
-    return Recursion(model.config, model.basis, model.theta_nominal, granularity)
-
-
 def library_functions(
     model: PCSModel, options: BuildOptions | None = None
 ) -> dict[str, ca.Function]:
     """The Functions that go into the C file, by name (see the module docstring).
+
+    The same algorithms (:mod:`pcs_sym.algorithms`) as the model's SX Functions, called
+    with MX arguments, so that the per-section kernels stay calls.
 
     Parameters
     ----------
@@ -152,14 +162,14 @@ def library_functions(
     options = options or BuildOptions()
     if options.structure not in ("kernels", "flat"):
         raise CodegenError(f"structure: expected 'kernels' or 'flat', got {options.structure!r}")
-    rec = _recursion(model, options.granularity)
-    rec_jac = _recursion(model, "point")  # reverse sweeps through point kernels: small code
+    mdl, gran = model.model, options.granularity
     n, n_u = model.n, model.n_u
     q, dq, u, ddq = (ca.MX.sym(s, k) for s, k in (("q", n), ("dq", n), ("u", n_u), ("ddq", n)))
     K, V = ca.DM(model.K_matrix), ca.DM(model.V_matrix)
     B = model.B(q)
-    M_fd, rnea = rec.forward_dynamics_terms(q, dq)
-    forces = (ca.mtimes(B, u) if n_u else ca.MX(n, 1)) - rnea - ca.mtimes(K, q) - ca.mtimes(V, dq)
+    M_fd, rnea_fd = algorithms.rnea.forward_dynamics_terms(mdl, q, dq, granularity=gran)
+    forces = (ca.mtimes(B, u) if n_u else ca.MX(n, 1)) - rnea_fd - ca.mtimes(K, q)
+    forces = forces - ca.mtimes(V, dq)
     # numeric LDLᵀ of M inside the generated code; jac_fd solves for q̈, M⁻¹ (the adjoint
     # seeds of its rows) and M⁻¹ B with one factorization
     acc = ca.solve(M_fd, forces, "ldl")
@@ -171,25 +181,30 @@ def library_functions(
         out[name] = ca.Function(name, ins, outs, in_names, out_names)
 
     if options.structure == "kernels":
-        add("M", [q], ["q"], [rec.mass(q)[0]], ["M"])
-        add("C", [q, dq], ["q", "dq"], [rec.coriolis(q, dq)], ["C"])
-        add("N", [q], ["q"], [rec.gravity_matrix(q)], ["N"])
-        add("G", [q], ["q"], [rec.gravity_force(q)], ["G"])
-        add("F", [q], ["q"], [rec.load_force(q)[0]], ["F"])
+        M = algorithms.crba.mass_matrix(mdl, q, granularity=gran)[0]
+        add("M", [q], ["q"], [M], ["M"])
+        C = algorithms.coriolis.coriolis_matrix(mdl, q, dq, granularity=gran)
+        add("C", [q, dq], ["q", "dq"], [C], ["C"])
+        add("N", [q], ["q"], [algorithms.crba.gravity_matrix(mdl, q, granularity=gran)], ["N"])
+        add("G", [q], ["q"], [algorithms.rnea.gravity_force(mdl, q, granularity=gran)], ["G"])
+        add("F", [q], ["q"], [algorithms.loads.load_force(mdl, q, granularity=gran)[0]], ["F"])
         add("fd", [q, dq, u], ["q", "dq", "u"], [acc], ["ddq"])
-        tau = rec.rnea(q, dq, ddq)["tau"] + ca.mtimes(K, q) + ca.mtimes(V, dq)
+        tau = algorithms.rnea.rnea(mdl, q, dq, ddq, granularity=gran)["tau"]
+        tau = tau + ca.mtimes(K, q) + ca.mtimes(V, dq)
         add("id", [q, dq, ddq], ["q", "dq", "ddq"], [tau], ["tau"])
     else:
         for name in ("M", "C", "N", "G", "F", "fd", "id"):
-            f = model._functions[name]
+            f = model.function(name)
             sx_in = f.sx_in()
             out[name] = ca.Function(
                 name, sx_in, f.call(sx_in), f.name_in(), f.name_out(), {"cse": True}
             )
 
-    # Jacobian of fd (CasADi's naming: jac_fd(q, dq, u, out_ddq) → jac_ddq_q, …)
+    # Jacobian of fd (CasADi's naming: jac_fd(q, dq, u, out_ddq) → jac_ddq_q, …); the
+    # reverse sweeps go through point kernels (small code)
     qs, dqs, accs, us = (ca.MX.sym(s, k) for s, k in (("q", n), ("dq", n), ("a", n), ("u", n_u)))
-    residual = rec_jac.rnea(qs, dqs, accs)["tau"] + ca.mtimes(K, qs) + ca.mtimes(V, dqs)
+    residual = algorithms.rnea.rnea(mdl, qs, dqs, accs)["tau"]
+    residual = residual + ca.mtimes(K, qs) + ca.mtimes(V, dqs)
     if n_u:
         residual = residual - ca.mtimes(model.B(qs), us)
     r_fn = ca.Function(
@@ -205,7 +220,7 @@ def library_functions(
         [-adj[0].T, -adj[1].T, M_inv_B],
         ["jac_ddq_q", "jac_ddq_dq", "jac_ddq_u"],
     )
-    tip = model._functions["tip_pose"]
+    tip = model.tip_pose
     out["tip_pose"] = ca.Function("tip_pose", tip.sx_in(), tip.call(tip.sx_in()), ["q"], ["g_WT"])
     out["K"] = ca.Function("K", [], [K], [], ["K"])
     out["V"] = ca.Function("V", [], [V], [], ["V"])
@@ -213,11 +228,8 @@ def library_functions(
     out["fd_map"] = _renamed(fd.map(options.batch, "thread", options.threads), "fd_map")
     out["fd_map_serial"] = _renamed(fd.map(options.batch, "serial"), "fd_map_serial")
     if options.regressor:
-        if model.config.rod.quadrature == "gauss":  # the recursion gives the same Y
-            add("Y", [q, dq, ddq], ["q", "dq", "ddq"], [rec.regressor(q, dq, ddq)], ["Y"])
-        else:  # endpoint rules: the direct assembly's (boundary nodes, see Recursion)
-            Y = model.Y
-            out["Y"] = ca.Function("Y", Y.sx_in(), Y.call(Y.sx_in()), Y.name_in(), Y.name_out())
+        Y = algorithms.regressor.regressor(mdl, q, dq, ddq, granularity=gran)
+        add("Y", [q, dq, ddq], ["q", "dq", "ddq"], [Y], ["Y"])
     if options.functions is not None:
         unknown = sorted(set(options.functions) - set(out))
         if unknown:
@@ -256,10 +268,16 @@ def generate(functions: dict[str, ca.Function], directory: Path, name: str = LIB
     cg = ca.CodeGenerator(f"{name}.c", {"with_header": True})
     for f in functions.values():
         cg.add(f)
-    try:
-        cg.generate(str(directory) + os.sep)
-    except RuntimeError as exc:
-        raise CodegenError(f"code generation failed: {_first_line(str(exc))}") from None
+    # generated beside the target, then renamed into place: never a half-written file (the
+    # folder's name must not contain "<name>.c": CasADi takes that for the old signature)
+    with tempfile.TemporaryDirectory(prefix=".generate-", dir=directory) as tmp:
+        try:
+            cg.generate(tmp + os.sep)
+        except RuntimeError as exc:
+            raise CodegenError(f"code generation failed: {_first_line(str(exc))}") from None
+        for ext in (".h", ".c"):
+            os.chmod(Path(tmp) / f"{name}{ext}", 0o644)
+            os.replace(Path(tmp) / f"{name}{ext}", directory / f"{name}{ext}")
     return directory / f"{name}.c"
 
 
@@ -298,18 +316,19 @@ def compile_library(
     cc = shutil.which(compiler)
     if cc is None:
         raise CodegenError(f"compiler: {compiler!r} not found on PATH (install gcc or set CC)")
-    tmp = library.with_name(f".{library.name}.{os.getpid()}.tmp")
-    cmd = [cc, *flags, str(source), "-o", str(tmp), "-lm"]
-    start = time.perf_counter()
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False)
-    except subprocess.TimeoutExpired:
-        raise CodegenError(f"compile: {compiler} took longer than {timeout:g} s") from None
-    seconds = time.perf_counter() - start
-    if proc.returncode != 0:
-        tmp.unlink(missing_ok=True)
-        raise CodegenError(f"compile: {compiler} failed: {_first_line(proc.stderr)}")
-    os.replace(tmp, library)  # atomic: a concurrent reader never sees half a library
+    # compiled to a temporary name and renamed: a process that has the old library loaded
+    # keeps its (unchanged) file, and no reader ever sees half a library
+    with atomic_path(library) as tmp:
+        cmd = [cc, *flags, str(source), "-o", str(tmp), "-lm"]
+        start = time.perf_counter()
+        try:
+            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False)
+        except subprocess.TimeoutExpired:
+            raise CodegenError(f"compile: {compiler} took longer than {timeout:g} s") from None
+        seconds = time.perf_counter() - start
+        if proc.returncode != 0:
+            raise CodegenError(f"compile: {compiler} failed: {_first_line(proc.stderr)}")
+    os.chmod(library, 0o755)
     return seconds
 
 
@@ -322,11 +341,27 @@ def cache_root() -> Path:
     return Path(base) / "pcs-sym" / "codegen"
 
 
-def _source_digest() -> str:
-    here = Path(__file__).parent
+def _source_digest(package: Path | None = None) -> str:
+    """SHA-256 over every ``.py`` file of the package (relative path and bytes, sorted).
+
+    The generated code depends on most modules (config, kinematics, the recursion, the
+    regressor, …); digesting all of them, rather than a hand-kept list, means a formula
+    change anywhere never loads a stale library (at the price of a rebuild after edits
+    that could not have changed it).
+    """
+    root = Path(package) if package is not None else PACKAGE_DIR
     h = hashlib.sha256()
-    for name in _SOURCES:
-        h.update((here / name).read_bytes())
+    for path in sorted(root.rglob("*.py")):
+        h.update(path.relative_to(root).as_posix().encode() + b"\0")
+        h.update(hashlib.sha256(path.read_bytes()).digest())
+    return h.hexdigest()
+
+
+def _file_sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
     return h.hexdigest()
 
 
@@ -341,7 +376,7 @@ def _version() -> str:
 
 
 def cache_key(model: PCSModel, options: BuildOptions) -> str:
-    """SHA-256 of the config hash, pcs-sym version, source digest, CasADi version, options."""
+    """SHA-256 of the config hash, pcs-sym version, package digest, CasADi version, options."""
     payload = {
         "config": config_hash(model.config),
         "pcs_sym": _version(),
@@ -377,6 +412,8 @@ class CompiledModel:
     compile_time_s: float
     generate_time_s: float
     meta: dict[str, Any] = field(default_factory=dict)
+    #: Why a cached entry was rebuilt (damaged library, unreadable meta.json), else None.
+    rebuilt: str | None = None
     _symbolic: dict[str, ca.Function] | None = field(default=None, repr=False)
 
     def __getattr__(self, name: str) -> Any:
@@ -407,11 +444,11 @@ class _CompiledView:
 
 
 def _load(directory: Path, names: list[str]) -> dict[str, ca.Function]:
-    lib = str(directory / f"{LIBRARY_NAME}.so")
+    lib = str((directory / f"{LIBRARY_NAME}.so").resolve())
     try:
         return {name: ca.external(name, lib) for name in names}
     except RuntimeError as exc:
-        raise CodegenError(f"load: {_first_line(str(exc))}") from None
+        raise CodegenError(f"load {lib}: {_first_line(str(exc))}") from None
 
 
 def compile_model(
@@ -455,25 +492,76 @@ def compile_model(
     options = options or BuildOptions()
     key = cache_key(model, options)
     directory = (Path(cache) if cache is not None else cache_root()) / key[:24]
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CodegenError(f"cache: cannot create {directory} ({exc.strerror})") from None
+    with contextlib.ExitStack() as stack:
+        try:  # one build per entry: a second process waits here, then loads the entry
+            stack.enter_context(file_lock(directory / ".lock"))
+        except OSError as exc:
+            raise CodegenError(f"cache: cannot lock {directory} ({exc.strerror})") from None
+        rebuilt = None
+        if not force:
+            meta, rebuilt = _check_entry(directory, key)
+            if meta is not None:
+                return CompiledModel(
+                    model=model,
+                    options=options,
+                    key=key,
+                    directory=directory,
+                    library=directory / f"{LIBRARY_NAME}.so",
+                    source=directory / f"{LIBRARY_NAME}.c",
+                    header=directory / f"{LIBRARY_NAME}.h",
+                    functions=_load(directory, meta["functions"]),
+                    cached=True,
+                    compile_time_s=0.0,
+                    generate_time_s=0.0,
+                    meta=meta,
+                )
+            if rebuilt is not None:
+                print(f"pcs-sym: cache: {rebuilt}; rebuilding {directory}", file=sys.stderr)
+        return _build(model, options, key, directory, rebuilt)
+
+
+def _check_entry(directory: Path, key: str) -> tuple[dict[str, Any] | None, str | None]:
+    """(meta, None) for a sound cache entry, else (None, why it is not; None if absent).
+
+    Sound: ``meta.json`` parses, describes this key, and the library's size and SHA-256
+    equal those recorded at build time (a truncated library would crash the process on
+    loading, with a bus error and no message).
+    """
     library = directory / f"{LIBRARY_NAME}.so"
     meta_path = directory / "meta.json"
-    if not force and library.exists() and meta_path.exists():
+    if not meta_path.exists():
+        return None, (f"meta.json missing beside {library.name}" if library.exists() else None)
+    try:
         meta = json.loads(meta_path.read_text())
-        if meta.get("key") == key:
-            return CompiledModel(
-                model=model,
-                options=options,
-                key=key,
-                directory=directory,
-                library=library,
-                source=directory / f"{LIBRARY_NAME}.c",
-                header=directory / f"{LIBRARY_NAME}.h",
-                functions=_load(directory, meta["functions"]),
-                cached=True,
-                compile_time_s=0.0,
-                generate_time_s=0.0,
-                meta=meta,
-            )
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        return None, f"meta.json unreadable ({type(exc).__name__})"
+    needed = ("key", "functions", "library_bytes", "library_sha256")
+    if not isinstance(meta, dict) or any(k not in meta for k in needed):
+        return None, "meta.json incomplete (no key, function list or library digest)"
+    if meta["key"] != key:
+        return None, "meta.json describes another build"
+    if not library.exists():
+        return None, f"cached library {library.name} missing"
+    size = library.stat().st_size
+    if size != meta["library_bytes"]:
+        return None, (
+            f"cached library {library.name} has {size} bytes, "
+            f"{meta['library_bytes']} recorded at build time"
+        )
+    if _file_sha256(library) != meta["library_sha256"]:
+        return None, f"cached library {library.name}: SHA-256 differs from the build's"
+    return meta, None
+
+
+def _build(
+    model: PCSModel, options: BuildOptions, key: str, directory: Path, rebuilt: str | None
+) -> CompiledModel:
+    """Generate, compile and record one cache entry (the caller holds its lock)."""
+    library = directory / f"{LIBRARY_NAME}.so"
     start = time.perf_counter()
     functions = library_functions(model, options)
     source = generate(functions, directory)
@@ -491,9 +579,10 @@ def compile_model(
         "generate_time_s": generate_time,
         "source_bytes": source.stat().st_size,
         "library_bytes": library.stat().st_size,
+        "library_sha256": _file_sha256(library),
         "created": time.strftime("%Y-%m-%d %H:%M:%S"),
     }
-    meta_path.write_text(json.dumps(meta, indent=1))
+    write_json(directory / "meta.json", meta, indent=1)  # last: it validates the entry
     return CompiledModel(
         model=model,
         options=options,
@@ -507,6 +596,7 @@ def compile_model(
         compile_time_s=seconds,
         generate_time_s=generate_time,
         meta=meta,
+        rebuilt=rebuilt,
         _symbolic=functions,
     )
 
@@ -567,7 +657,7 @@ def verify(
     report: dict[str, dict[str, float]] = {}
     for name, ext in cm.functions.items():
         refs = {"generated": cm.symbolic[name]}
-        if name in model._functions or name == "Y":
+        if name in model.function_names:
             refs["model"] = getattr(model, name)
         errs = {k: [0.0, 0.0] for k in refs}
         for _ in range(samples if ext.n_in() else 1):
@@ -659,7 +749,7 @@ def benchmark(
         if name not in cm.functions:
             continue
         ext = cm.functions[name]
-        ref = getattr(cm.model, name) if name in cm.model._functions else cm.symbolic[name]
+        ref = cm.model.function(name) if name in cm.model.function_names else cm.symbolic[name]
         args = _random_inputs(ext, rng, 0.3)
         per: dict[str, Any] = {}
         for label, f in (("compiled", ext), ("casadi_python", ref)):
@@ -708,23 +798,19 @@ def batch_throughput(cm: CompiledModel, *, seed: int = 0, repeats: int = 5) -> d
 
 
 def instruction_counts(model: PCSModel, functions: dict[str, ca.Function]) -> dict[str, Any]:
-    """SX instructions before (direct assembly) and after (recursive) and of the kernels.
+    """SX instructions of the model's flat Functions and of the kernels the C file holds.
 
-    ``before``/``after``: the model's flat SX Functions built with ``algorithm="direct"``
-    and with the default recursion; ``kernels``: the SX kernels the C file holds (section
-    kernels of the forward-dynamics path and the point kernels of the Coriolis matrix and
-    of the Jacobian's reverse sweeps).
+    ``<name>.sx``: the model's flat SX Function (fd, M, C, id, G, N, Y); ``kernels``: the
+    SX kernels of the C file (section kernels of the forward-dynamics path and the point
+    kernels of the Coriolis matrix and of the Jacobian's reverse sweeps). The direct
+    assembly these replaced is the test oracle (tests/oracles/direct.py).
     """
-    direct = build_model(model.config, algorithm="direct")
-    k = _recursion(model, "hybrid").kernels
+    k = algorithms.sweeps.Sweep(model.model, granularity="hybrid").kernels
     sx = [k.dynamics, k.rnea, k.mass, k.gravity, k.pre("full"), k.kin("full")]
     sx += [k.point_coriolis, k.pre("rates"), k.kin("rates"), k.point_rnea, k.coriolis_end]
     counts: dict[str, Any] = {
-        name: {
-            "before": int(direct._functions[name].n_instructions()),
-            "after": int(model._functions[name].n_instructions()),
-        }
-        for name in ("fd", "M", "C", "id", "G", "N")
+        name: {"sx": int(model.function(name).n_instructions())}
+        for name in ("fd", "M", "C", "id", "G", "N", "Y")
     }
     counts["kernels"] = {f.name(): int(f.n_instructions()) for f in sx}
     return counts

@@ -14,14 +14,13 @@ with δ̇ = −n_k · v_k, v_t = v_k − (n_k · v_k) n_k, v_k = ∂p_W(X_k)/∂
     s(δ) = 0 (δ ≤ 0),  δ² / (2ε) (0 < δ < ε),  δ − ε/2 (δ ≥ ε),
 
 whose potential U(δ) = ∫₀^δ s = δ³/(6ε), resp. ε²/6 + δ²/2 − εδ/2, enters the energy.
-The generalized force is Q_c = Σ_k (∂p_W(X_k)/∂q)ᵀ f_k. Damping and friction only remove
-energy: d/dt(E + k ΣU) = Q_cᵀq̇ + k Σ s δ̇ ≤ 0 (the docs derive it).
+The generalized force is Q_c = Σ_k (∂p_W(X_k)/∂q)ᵀ f_k (:mod:`pcs_sym.algorithms.contact`).
+Damping and friction only remove energy (docs/math.md, eqs. (23)–(25)).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
@@ -31,11 +30,9 @@ from .config import ObstacleConfig, RobotConfig
 
 __all__ = [
     "SLIP_VELOCITY",
-    "ContactTerms",
     "contact_abscissae",
     "default_stiffness",
     "signed_distance",
-    "contact_terms",
     "penalty",
     "penalty_potential",
     "contact_report",
@@ -48,7 +45,7 @@ SLIP_VELOCITY = 1e-4
 DEFAULT_PENETRATION = 5e-3
 
 
-def contact_abscissae(X_quadrature: Sequence[float], length: float) -> np.ndarray:
+def contact_abscissae(X_quadrature: Sequence[float] | np.ndarray, length: float) -> np.ndarray:
     """The contact points X_k: the quadrature points and the tip (ascending, unique)."""
     return np.unique(np.concatenate([np.asarray(X_quadrature, dtype=float), [float(length)]]))
 
@@ -103,87 +100,6 @@ def penalty_potential(delta: Any, eps: float) -> Any:
         delta <= 0,
         0.0,
         ca.if_else(delta < eps, delta**3 / (6 * eps), eps**2 / 6 + delta**2 / 2 - eps * delta / 2),
-    )
-
-
-@dataclass
-class ContactTerms:
-    """Expressions of (q, q̇): Q_c (n), the penalty energy, and per point and obstacle the
-    penetration δ (P × O) and normal-force magnitude f_n (P × O); per point the world
-    normal force Σ f_n n (3 × P) and the whole contact force with friction (3 × P)."""
-
-    generalized_force: Any
-    potential: Any
-    penetration: Any
-    normal_force: Any
-    normal_force_W: Any
-    force_W: Any
-    stiffness: tuple[float, ...]
-
-
-def contact_terms(
-    cfg: RobotConfig, p_W: Sequence[Any], q: Any, dq: Any, radius: float | Sequence[float]
-) -> ContactTerms:
-    """Contact forces of ``cfg.obstacles`` on the points ``p_W`` (world positions of q).
-
-    Parameters
-    ----------
-    cfg : RobotConfig
-        Its ``obstacles`` (and, for the default stiffness, mass and loads).
-    p_W : sequence of SX (3,)
-        World positions of the contact points as expressions of ``q``.
-    q, dq : SX
-        The generalized coordinates and rates the positions depend on.
-    radius : float or sequence
-        Section radius at each point (m).
-    """
-    n = q.shape[0]
-    radii = np.broadcast_to(np.asarray(radius, dtype=float), (len(p_W),))
-    Q = ca.SX.zeros(n, 1)
-    energy = ca.SX(0.0)
-    pen: list[list[Any]] = []
-    fn_mag: list[list[Any]] = []
-    forces: list[Any] = []
-    normals: list[Any] = []
-    k_all = tuple(
-        float(ob.stiffness) if ob.stiffness is not None else default_stiffness(cfg)
-        for ob in cfg.obstacles
-    )
-    for p, r in zip(p_W, radii, strict=True):
-        Jp = ca.jacobian(p, q)
-        v = ca.mtimes(Jp, dq)
-        f_point = ca.SX.zeros(3, 1)
-        f_normal = ca.SX.zeros(3, 1)
-        row_pen, row_fn = [], []
-        for ob, k in zip(cfg.obstacles, k_all, strict=True):
-            d, nrm = signed_distance(ob, p)
-            delta = r - d
-            eps = ob.smoothing * r
-            ddelta = -ca.dot(nrm, v)
-            f_n = k * penalty(delta, eps) * ca.fmax(0.0, 1.0 + ob.damping * ddelta)
-            f = f_n * nrm
-            f_normal = f_normal + f
-            if ob.friction > 0:
-                v_t = v - ca.dot(nrm, v) * nrm
-                f = f - ob.friction * f_n * v_t / ca.sqrt(ca.dot(v_t, v_t) + SLIP_VELOCITY**2)
-            f_point = f_point + f
-            energy = energy + k * penalty_potential(delta, eps)
-            row_pen.append(delta)
-            row_fn.append(f_n)
-        Q = Q + ca.mtimes(Jp.T, f_point)
-        forces.append(f_point)
-        normals.append(f_normal)
-        pen.append(row_pen)
-        fn_mag.append(row_fn)
-    to_mat = lambda rows: ca.vertcat(*[ca.horzcat(*row) for row in rows])  # noqa: E731
-    return ContactTerms(
-        generalized_force=Q,
-        potential=energy,
-        penetration=to_mat(pen),
-        normal_force=to_mat(fn_mag),
-        normal_force_W=ca.horzcat(*normals),
-        force_W=ca.horzcat(*forces),
-        stiffness=k_all,
     )
 
 

@@ -30,9 +30,9 @@ import casadi as ca
 import numpy as np
 
 from . import lie
-from .dynamics import PCSModel
+from .algorithms.kinematics import locations, rod_poses
 from .errors import ShapeError, SolverError, UsageError
-from .kinematics import rod_poses
+from .functions import PCSModel
 from .statics import solve_statics, statics_residual
 
 __all__ = [
@@ -113,7 +113,7 @@ def point_pose_function(model: PCSModel, at: float | None = None) -> ca.Function
     if not (math.isfinite(X) and 0.0 <= X <= length * (1 + 1e-12)):
         raise UsageError(f"at: expected an arc length in [0, {length:g}] (m), got {at!r}")
     q = ca.SX.sym("q", model.n)
-    (g_B,) = rod_poses(model.config.rod, model.basis, q, [min(X, length)])
+    (g_B,) = rod_poses(model.model, q, locations(model.model, [min(X, length)]))
     R_r = ca.DM(np.asarray(model.config.base.rotation, dtype=float))
     p_r = ca.DM(np.asarray(model.config.base.position, dtype=float))
     g_W = ca.vertcat(

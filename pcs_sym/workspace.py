@@ -16,8 +16,8 @@ import numpy as np
 from scipy.stats import qmc
 
 from .atomic import save_figure, save_npz
-from .dynamics import PCSModel
 from .errors import UsageError
+from .functions import PCSModel
 from .inverse_statics import InverseStaticsResult, input_bounds
 from .statics import solve_statics
 

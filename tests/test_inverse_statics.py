@@ -172,6 +172,8 @@ def test_cli_reach_and_workspace(capsys, tmp_path, arm_toml):
     assert (tmp_path / "ws" / "workspace.png").stat().st_size > 1000
     data = np.load(ws["data"])
     assert data["tip_positions"].shape == (16, 3)
-    assert main(["reach", "--config", arm_toml, "--target", "nan", "0", "0"]) == 2
+    with pytest.raises(SystemExit) as bad:  # refused while parsing: exit 2, one line
+        main(["reach", "--config", arm_toml, "--target", "nan", "0", "0"])
+    assert bad.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--target" in err
