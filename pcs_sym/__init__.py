@@ -27,11 +27,27 @@ from .config import (
 from .errors import ShapeError, UsageError
 from .functions import CheckedFunction, Functions, PCSModel, build_model
 from .identification import identify
-from .modal import ModesResult, linearize, natural_modes, tangent_stiffness
+from .interop import export_functions, to_do_mpc, to_nlsys
+from .interop.control import linearize_ss as linearize  # contract: a control.StateSpace
+from .inverse_statics import InverseStaticsResult, inverse_statics
+from .modal import ModesResult, natural_modes, tangent_stiffness
 from .model import Model, cross_section_matrices, resolve
 from .statics import StaticsResult, solve_statics
 
 __version__ = "0.1.0"
+
+_RENDER = ("animate", "export_vtk")
+
+
+def __getattr__(name: str) -> object:
+    """``pcs_sym.animate``, ``pcs_sym.export_vtk`` from :mod:`pcs_sym.render`, imported (with
+    matplotlib) only when asked; the package itself is ``pcs_sym.render``."""
+    if name in _RENDER:
+        import importlib
+
+        return getattr(importlib.import_module("pcs_sym.render"), name)
+    raise AttributeError(f"module 'pcs_sym' has no attribute {name!r}")
+
 
 __all__ = [
     "PLANAR_MODES",
@@ -41,6 +57,7 @@ __all__ = [
     "CheckedFunction",
     "ConfigError",
     "EnvironmentConfig",
+    "InverseStaticsResult",
     "LoadConfig",
     "Model",
     "ModesResult",
@@ -54,6 +71,12 @@ __all__ = [
     "build_model",
     "config_from_dict",
     "config_hash",
+    "export_functions",
+    "to_do_mpc",
+    "to_nlsys",
+    "animate",
+    "export_vtk",
+    "inverse_statics",
     "cross_section_matrices",
     "identify",
     "linearize",

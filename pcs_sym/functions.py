@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 
 from .algorithms.actuation import actuation_matrix
+from .algorithms.contact import contact_terms
 from .algorithms.coriolis import christoffel, coriolis_matrix, mass_matrix_rate
 from .algorithms.crba import gravity_matrix, mass_matrix
 from .algorithms.dissipation import drag_matrix
@@ -108,8 +109,9 @@ class PCSModel:
     ``V_matrix``), ``F(q)``, ``B(q)``, ``fd(q, dq, u)`` → q̈, ``id(q, dq, ddq)`` → τ
     (the generalized force B u that produces q̈), ``Y(q, dq, ddq)`` and
     ``Y_r(q, dq, dq_r, ddq_r)`` (regressors), ``energy(q, dq)`` → (total, kinetic,
-    elastic, gravity, load), ``tip_pose(q)`` (world 4×4), ``tip_jacobian(q)`` (6×n
-    body), ``backbone(q)`` (3×P world points along the rod).
+    elastic, gravity, load, contact), ``tip_pose(q)`` (world 4×4), ``tip_jacobian(q)``
+    (6×n body), ``backbone(q)`` (3×P world points along the rod), ``contact(q, dq)`` → Q_c
+    and ``contact_state(q, dq)`` (penetrations and forces of ``[[obstacles]]``).
     """
 
     M: CheckedFunction
@@ -130,6 +132,8 @@ class PCSModel:
     tip_pose: CheckedFunction
     tip_jacobian: CheckedFunction
     backbone: CheckedFunction
+    contact: CheckedFunction
+    contact_state: CheckedFunction
 
     def __init__(self, config: RobotConfig, model: Model) -> None:
         self.config = config
@@ -165,8 +169,10 @@ class PCSModel:
         Kq, Vdq = ca.mtimes(K, q), ca.mtimes(V, dq)
         # one backward pass gives C q̇ + D q̇ − G − F (and with q̈, M q̈ + … for id)
         D_ldl, LT, perm = ca.ldl(M_fd)
-        ddq_expr = ca.ldl_solve(Bu - rnea_fd - Kq - Vdq, D_ldl, LT, perm)
-        tau = rnea(mdl, q, dq, ddq)["tau"] + Kq + Vdq
+        ct = contact_terms(mdl, q, dq)  # obstacles: a force on the right-hand side
+        Q_c = ct.generalized_force
+        ddq_expr = ca.ldl_solve(Bu - rnea_fd - Kq - Vdq + Q_c, D_ldl, LT, perm)
+        tau = rnea(mdl, q, dq, ddq)["tau"] + Kq + Vdq - Q_c
         bias = rnea(mdl, q, dq, gravity=False, drag=False, loads=False)["tau"]
         C_bar = coriolis_matrix(mdl, q, dq, skew=True)
         C_paper = coriolis_matrix(mdl, q, dq, skew=False)
@@ -201,8 +207,17 @@ class PCSModel:
         self.B = _fn("B", [q], ["q"], [B], ["B"])
         self.fd = _fn("fd", [q, dq, u], ["q", "dq", "u"], [ddq_expr], ["ddq"])
         self.id = _fn("id", [q, dq, ddq], ["q", "dq", "ddq"], [tau], ["tau"])
-        names = ["total", "kinetic", "elastic", "gravity", "load"]
+        names = ["total", "kinetic", "elastic", "gravity", "load", "contact"]
+        E = {**E, "total": E["total"] + ct.potential, "contact": ct.potential}
         self.energy = _fn("energy", [q, dq], ["q", "dq"], [E[k] for k in names], names)
+        self.contact = _fn("contact", [q, dq], ["q", "dq"], [Q_c], ["Q_c"])
+        self.contact_state = _fn(
+            "contact_state",
+            [q, dq],
+            ["q", "dq"],
+            [ct.penetration, ct.normal_force, ct.normal_force_W, ct.force_W],
+            ["penetration", "normal_force", "normal_force_W", "force_W"],
+        )
         self.tip_pose = _fn("tip_pose", [q], ["q"], [ca.mtimes(g_r, tip.g)], ["g_WT"])
         self.tip_jacobian = _fn("tip_jacobian", [q], ["q"], [tip.J], ["J"])
         self.backbone = _fn("backbone", [q], ["q"], [backbone], ["p_W"])
@@ -228,6 +243,8 @@ class PCSModel:
         "tip_pose",
         "tip_jacobian",
         "backbone",
+        "contact",
+        "contact_state",
         "C_christoffel",
         "M_dot",
         "Y",

@@ -22,12 +22,13 @@ their regressor.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from .config import STRAIN_NAMES, RobotConfig
+from .config import STRAIN_NAMES, ObstacleConfig, RobotConfig
+from .contact import contact_abscissae, default_stiffness
 from .errors import UsageError
 
 __all__ = [
@@ -258,6 +259,12 @@ class Model:
     loads: tuple[PointLoad, ...]
     actuators: tuple[Actuator, ...]
     theta: ThetaLayout
+    #: Rigid obstacles (world frame), the contact points (quadrature points and the tip),
+    #: the rod radius there, and each obstacle's penalty stiffness (N/m), resolved.
+    obstacles: tuple[ObstacleConfig, ...] = ()
+    contact_X: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    contact_radius: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    contact_stiffness: tuple[float, ...] = ()
 
     # ---------------------------------------------------------------- derived
 
@@ -469,4 +476,21 @@ def resolve(cfg: RobotConfig) -> Model:
         loads=tuple(loads),
         actuators=tuple(actuators),
         theta=theta,
+        **_contact_data(cfg, starts[section] + s),
     )
+
+
+def _contact_data(cfg: RobotConfig, X_quadrature: np.ndarray) -> dict[str, Any]:
+    """Obstacles, contact points (quadrature points and the tip), radii, stiffnesses."""
+    if not cfg.obstacles:
+        return {}
+    X_c = contact_abscissae(X_quadrature, cfg.rod.length)
+    k_default = default_stiffness(cfg)
+    return {
+        "obstacles": tuple(cfg.obstacles),
+        "contact_X": _frozen(X_c),
+        "contact_radius": _frozen(np.full(X_c.size, cfg.rod.radius)),
+        "contact_stiffness": tuple(
+            float(ob.stiffness) if ob.stiffness is not None else k_default for ob in cfg.obstacles
+        ),
+    }

@@ -40,6 +40,7 @@ COMMAND_MODULES = (
     "pcs_sym.cli.properties",
     "pcs_sym.cli.codegen",
     "pcs_sym.cli.bench",
+    "pcs_sym.cli.reach",
     "pcs_sym.cli.sweep",
     "pcs_sym.cli.viz",
     "ocp.cli",

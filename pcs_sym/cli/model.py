@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ..contact import contact_report
 from ..errors import SolverError
 from .common import UsageError, cli_config, cli_model
 
@@ -55,6 +56,8 @@ def cmd_statics(args: argparse.Namespace) -> dict[str, Any]:
     out["wall_time_s"] = time.perf_counter() - start
     out["strains"] = model.strains(st.q).tolist()
     out["q_final"] = out["q"]
+    if model.config.obstacles:
+        out["contact"] = contact_report(model, st.q)
     if not st.converged:  # exit 1, the JSON of the state reached still printed
         raise SolverError(f"statics did not converge: {st.message}", state=out)
     return out
