@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pcs_sym import build_model, config_from_dict, solve_statics
+from pcs_sym import build_model, config_from_dict, load_config, solve_statics
 from pcs_sym.cli import main
 from pcs_sym.errors import UsageError
 from pcs_sym.sweep import (
@@ -367,3 +367,34 @@ def test_scheduler_address_runs_on_that_cluster(tmp_path: Path) -> None:
         assert c.scheduler_address  # the cluster outlives the sweep: only our client closed
         assert len(c.scheduler_info["workers"]) == 1
     assert _comparable(read_table(res.table)) == _comparable(read_table(serial.table))
+
+
+def test_reach_task_matches_inverse_statics(tmp_path: Path, capsys) -> None:
+    """A `reach` sweep over two cable bounds: each row is pcs_sym.inverse_statics' answer."""
+    from pcs_sym.inverse_statics import inverse_statics
+
+    cable = '[[actuators]]\nkind = "cable"\noffset = [0, 0.01, 0]\n'
+    base = (
+        'loads = []\n[rod]\nsections = 2\nlength = 0.4\nradius = 0.02\nstrain_modes = "planar"\n'
+        "[environment]\ngravity = [0, 0, 0]\n" + cable + "max = 5.0\n"
+    )
+    (tmp_path / "cable.toml").write_text(base)
+    goal = solve_statics(build_model(load_config(tmp_path / "cable.toml")), u=[2.0]).tip_position
+    spec = tmp_path / "reach.toml"
+    spec.write_text(
+        f'task = "reach"\nconfig = "cable.toml"\n[task_options]\ntarget = {goal.tolist()}\n'
+        '[grid]\n"actuators[0].max" = [0.1, 5.0]\n'
+    )
+    code, out, _ = _run_cli(
+        capsys, "sweep", str(spec), "--out", str(tmp_path / "o"), "--workers", "0", "--json"
+    )
+    assert code == 0 and out["done"] == 2
+    rows = sorted(read_table(find_table(tmp_path / "o")), key=lambda r: r["actuators[0].max"])
+    base_cfg = load_config(tmp_path / "cable.toml")
+    for row in rows:
+        act = {"kind": "cable", "offset": [0, 0.01, 0], "max": row["actuators[0].max"]}
+        cfg = config_from_dict({"actuators": [act]}, base=base_cfg)
+        ref = inverse_statics(build_model(cfg), goal)
+        assert row["reachable"] == ref.reachable
+        assert row["tip_error"] == pytest.approx(ref.tip_error, rel=1e-6, abs=1e-12)
+    assert [r["reachable"] for r in rows] == [False, True]  # 0.1 N cannot hold what 2 N did

@@ -46,8 +46,8 @@ __all__ = [
     "job_config_data",
 ]
 
-#: Tasks a job can run; ``mpc`` and ``reach`` are not available yet (see the README).
-TASKS: tuple[str, ...] = ("statics", "modes", "simulate", "check")
+#: Tasks a job can run; ``mpc`` is not available yet (see the README).
+TASKS: tuple[str, ...] = ("statics", "modes", "simulate", "check", "reach")
 
 #: Options each task accepts in ``[task_options]`` (and as ``task_options.KEY`` paths).
 TASK_OPTIONS: dict[str, dict[str, Any]] = {
@@ -66,6 +66,7 @@ TASK_OPTIONS: dict[str, dict[str, Any]] = {
         "compiled": False,
     },
     "check": {"samples": 5, "seed": 0, "strain_range": None},
+    "reach": {"target": None, "rotation": None, "at": None},
 }
 
 _SPEC_KEYS = ("task", "config", "grid", "list", "random", "task_options", "name")
@@ -321,7 +322,7 @@ def spec_from_dict(data: Mapping[str, Any], folder: str | os.PathLike[str] = "."
             )
     task = data.get("task")
     if task not in TASKS:
-        extra = " (reach: not available yet)" if task in ("reach", "inverse_statics") else ""
+        extra = " (use 'reach')" if task == "inverse_statics" else ""
         extra = " (mpc: not available in sweeps yet)" if task == "mpc" else extra
         raise UsageError(
             f"sweep spec: task: expected one of {', '.join(TASKS)}, got {task!r}{extra}"

@@ -143,6 +143,27 @@ def _simulate(model: Any, opts: Mapping[str, Any]) -> Outputs:
     return out, arrays, None if traj.success else f"simulation failed: {traj.message}"
 
 
+def _reach(model: Any, opts: Mapping[str, Any]) -> Outputs:
+    """Inverse statics (``pcs-sym reach``): ``target`` [x, y, z] is required."""
+    from ..errors import UsageError
+    from ..inverse_statics import inverse_statics
+
+    if opts["target"] is None:
+        raise UsageError("task_options.target: the reach task needs a target [x, y, z] (m)")
+    rotation = None if opts["rotation"] is None else np.reshape(opts["rotation"], (3, 3))
+    res = inverse_statics(model, opts["target"], rotation, at=opts["at"])
+    out = {
+        "reachable": res.reachable,
+        "tip_error": res.tip_error,
+        "tip_position": res.tip_position,
+        "u": res.u,
+        "residual": res.residual,
+        "active_bounds": len(res.active_bounds),
+        "effort": res.effort,
+    }
+    return out, {"q": res.q, "u": res.u}, None
+
+
 def _check(model: Any, opts: Mapping[str, Any]) -> Outputs:
     from ..properties import DEFAULT_STRAIN_RANGE, check_properties
 
@@ -162,6 +183,7 @@ TASK_FUNCTIONS: dict[str, Callable[[Any, Mapping[str, Any]], Outputs]] = {
     "modes": _modes,
     "simulate": _simulate,
     "check": _check,
+    "reach": _reach,
 }
 
 
