@@ -217,3 +217,34 @@ def test_mp4_without_ffmpeg_is_one_clear_error(cable_arm, short_run, tmp_path, m
     with pytest.raises(ValueError, match="needs ffmpeg on PATH"):
         animate(short_run, cable_arm, tmp_path / "a.mp4", progress=False)
     assert not (tmp_path / "a.mp4").exists()
+
+
+def test_obstacles_are_drawn(tmp_path):
+    """A scene with a plane, a sphere and a capsule differs from the same arm without them,
+    and each obstacle's surface grid lies on the obstacle (plane: n·(p − p0) = 0; sphere and
+    capsule: distance radius from the centre or the axis)."""
+    from pcs_sym.render.scene import obstacle_surfaces
+
+    cfg = pcs_sym.load_config("examples/obstacles.toml")
+    bare = pcs_sym.config_from_dict({"obstacles": []}, base=cfg)
+    paths = []
+    for name, c in (("with", cfg), ("bare", bare)):
+        paths.append(tmp_path / f"{name}.png")
+        render(pcs_sym.build_model(c), path=paths[-1])
+    a, b = imread(paths[0]), imread(paths[1])
+    assert a.shape == b.shape and np.mean(np.abs(a - b) > 1e-3) > 1e-3
+    centre = np.array([0.25, 0.0, -0.05])
+    for ob in cfg.obstacles:
+        for grid in obstacle_surfaces(ob, centre, 0.3):
+            pts = grid.reshape(3, -1).T
+            if ob.kind == "plane":
+                d = (pts - ob.point) @ np.asarray(ob.normal)
+                np.testing.assert_allclose(d, 0.0, atol=1e-12)
+            elif ob.kind == "sphere":
+                d = np.linalg.norm(pts - ob.center, axis=1)
+                np.testing.assert_allclose(d, ob.radius, rtol=1e-12)
+            else:
+                a_, b_ = np.asarray(ob.a), np.asarray(ob.b)
+                t = np.clip((pts - a_) @ (b_ - a_) / np.dot(b_ - a_, b_ - a_), 0, 1)
+                d = np.linalg.norm(pts - (a_ + t[:, None] * (b_ - a_)), axis=1)
+                np.testing.assert_allclose(d, ob.radius, rtol=1e-12)

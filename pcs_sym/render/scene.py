@@ -98,6 +98,58 @@ def load_vectors(model: Any, mesh: TubeMesh) -> list[tuple[np.ndarray, np.ndarra
     return out
 
 
+def obstacle_surfaces(obstacle: Any, centre: np.ndarray, half: float) -> list[np.ndarray]:
+    """Grids (3, a, b) of points on an obstacle's surface, for ``plot_surface``.
+
+    A plane is a square of side 1.6 ``half`` around the projection of the scene's centre; a
+    sphere a (u, v) grid; a capsule a cylinder around a–b with hemispherical ends.
+    """
+    u = np.linspace(0.0, 2 * np.pi, 25)
+    if obstacle.kind == "plane":
+        n = np.asarray(obstacle.normal, dtype=float)
+        p0 = np.asarray(obstacle.point, dtype=float)
+        c = centre - np.dot(centre - p0, n) * n
+        e1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(n, e1)
+        s = np.linspace(-0.8 * half, 0.8 * half, 2)
+        S, T = np.meshgrid(s, s)
+        return [c[:, None, None] + e1[:, None, None] * S + e2[:, None, None] * T]
+    r = float(obstacle.radius)
+    v = np.linspace(0.0, np.pi, 13)
+    sphere = np.stack(
+        [
+            np.outer(np.cos(u), np.sin(v)),
+            np.outer(np.sin(u), np.sin(v)),
+            np.outer(np.ones_like(u), np.cos(v)),
+        ]
+    )
+    if obstacle.kind == "sphere":
+        return [np.asarray(obstacle.center, dtype=float)[:, None, None] + r * sphere]
+    a, b = np.asarray(obstacle.a, dtype=float), np.asarray(obstacle.b, dtype=float)
+    axis = (b - a) / np.linalg.norm(b - a)
+    e1 = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+    t = np.linspace(0.0, 1.0, 2)
+    ring = np.cos(u)[:, None] * e1 + np.sin(u)[:, None] * e2  # (25, 3)
+    cylinder = (a + np.outer(t, b - a))[None, :, :] + r * ring[:, None, :]  # (25, 2, 3)
+    w = np.linspace(0.0, np.pi / 2, 7)  # the outer hemispheres of the two ends
+    side = np.einsum("ui,w->iuw", ring, np.sin(w))
+    cap = [
+        end[:, None, None] + r * (side + sign * axis[:, None, None] * np.cos(w))
+        for end, sign in ((a, -1.0), (b, 1.0))
+    ]
+    return [np.moveaxis(cylinder, 2, 0), *cap]
+
+
+def draw_obstacles(ax: Any, model: Any, centre: np.ndarray, half: float) -> None:
+    """The config's ``[[obstacles]]`` as translucent grey surfaces."""
+    for ob in getattr(model.config, "obstacles", ()):
+        for X, Y, Z in obstacle_surfaces(ob, centre, half):
+            ax.plot_surface(X, Y, Z, color="0.6", alpha=0.35, linewidth=0, shade=True)
+
+
 def draw_arm(
     ax: Any,
     model: Any,
@@ -220,6 +272,7 @@ def render(
     fig, ax = new_figure()
     mappable = draw_arm(ax, model, mesh, color=color)
     centre, half = scene_limits(model, [mesh])
+    draw_obstacles(ax, model, centre, half)
     style_axes(ax, centre, half, view)
     bar = fig.colorbar(mappable, ax=ax, shrink=0.6, label=color)
     if color == "section":
