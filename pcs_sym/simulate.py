@@ -31,12 +31,19 @@ __all__ = [
     "simulate",
     "SCIPY_METHODS",
     "CASADI_METHODS",
+    "COMPILED_METHODS",
+    "METHODS",
     "DIVERGENCE",
     "MAX_SAMPLES",
 ]
 
 SCIPY_METHODS = {"RK45": RK45, "DOP853": DOP853, "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
 CASADI_METHODS = ("cvodes", "idas")
+#: Compiled closed loop (:mod:`pcs_sym.integrators`): fixed-step "rk4", "rk38" (one C call
+#: per 100 output samples), CVODES "adams" / "bdf" with the compiled RHS and Jacobian, and
+#: "auto" (adams or bdf from the spectrum of the linearization at x0).
+COMPILED_METHODS = ("rk4", "rk38", "adams", "bdf", "auto")
+METHODS = (*SCIPY_METHODS, *CASADI_METHODS, *COMPILED_METHODS)
 #: |x| above this counts as divergence.
 DIVERGENCE = 1e8
 #: Most output samples of one run (T / dt_out + 1): 10⁷ samples of a 24-coordinate arm
@@ -89,6 +96,11 @@ class Trajectory:
         return np.hstack([self.q, self.dq, self.z])
 
     def summary(self) -> dict[str, Any]:
+        chosen: dict[str, Any] = {
+            k: self.extras[k]
+            for k in ("method_chosen", "method_reason", "dt", "stability")
+            if k in self.extras
+        }
         return {
             "t": self.t[-1] if len(self.t) else 0.0,
             "q_final": self.q[-1].tolist() if len(self.q) else [],
@@ -100,6 +112,7 @@ class Trajectory:
             "rhs_evaluations": self.n_rhs,
             "steps": self.n_steps,
             "samples": len(self.t),
+            **chosen,
         }
 
 
@@ -177,6 +190,7 @@ def simulate(
     max_step: float = np.inf,
     progress: bool = False,
     compiled: Any = False,
+    dt: float | None = None,
 ) -> Trajectory:
     """Integrate the closed loop from x0 (default: the straight rod at rest) over [0, T].
 
@@ -188,11 +202,19 @@ def simulate(
         Horizon, s.
     method : str
         "RK45" (the adaptive Runge–Kutta pair of the paper's family), "DOP853",
-        "Radau", "BDF", "LSODA" (scipy) or "cvodes", "idas" (CasADi/SUNDIALS).
+        "Radau", "BDF", "LSODA" (scipy), "cvodes", "idas" (CasADi/SUNDIALS), or the
+        compiled closed loop (:mod:`pcs_sym.integrators`, plant and law in generated C):
+        "rk4", "rk38" (fixed step, whole horizons in C), "adams", "bdf" (CVODES with the
+        compiled RHS and Jacobian), "auto" (adams or bdf from the spectrum of the
+        linearization at x0; ``extras["method_chosen"]`` and ``["method_reason"]`` say which
+        and why).
     dt_out : float
         Output sampling period (the paper: 1 ms).
     compiled : bool or CompiledModel
         Use the compiled C fd (see :func:`closed_loop`); ignored for a prebuilt loop.
+    dt : float, optional
+        Step of "rk4"/"rk38" (default 0.9 × the stability limit); rounded down to divide
+        ``dt_out``; above the limit estimated from the linearization: :class:`UsageError`.
 
     Returns
     -------
@@ -237,14 +259,34 @@ def simulate(
     t_grid = np.arange(0.0, T + 0.5 * dt_out, dt_out)
     t_grid[-1] = min(t_grid[-1], T)
     start = time.perf_counter()
-    if method in CASADI_METHODS:
+    extras: dict[str, Any] = {}
+    if method in COMPILED_METHODS:
+        from . import integrators
+
+        if method == "auto":
+            t_build = time.perf_counter()
+            lam = integrators.linearization_eigenvalues(loop, x0)
+            start += time.perf_counter() - t_build  # the build is not simulation time
+            chosen, reason = integrators.choose_method(lam, T)
+            extras.update(method_chosen=chosen, method_reason=reason)
+        else:
+            chosen = method
+        if chosen in integrators.RK_METHODS:
+            run = integrators.run_rk(loop, t_grid, x0, chosen, dt)
+        else:
+            run = integrators.run_cvodes(loop, t_grid, x0, chosen, rtol, atol)
+        t_out, X, n_rhs, n_steps, ok, msg, more = run
+        extras.update(more)
+        extras.setdefault("method_chosen", chosen)
+        start += float(more.get("build_s", 0.0))  # generate + compile: not simulation time
+    elif method in CASADI_METHODS:
         t_out, X, n_rhs, n_steps, ok, msg = _run_casadi(loop, t_grid, x0, method, rtol, atol)
     elif method in SCIPY_METHODS:
         t_out, X, n_rhs, n_steps, ok, msg = _run_scipy(
             loop, t_grid, x0, method, rtol, atol, max_step, progress
         )
     else:
-        choices = ", ".join([*SCIPY_METHODS, *CASADI_METHODS])
+        choices = ", ".join(METHODS)
         raise UsageError(f"method: expected one of {choices}, got {method!r}")
     wall = time.perf_counter() - start
     n = model.n
@@ -270,6 +312,7 @@ def simulate(
         success=ok,
         message=msg,
         method=method,
+        extras=extras,
     )
 
 

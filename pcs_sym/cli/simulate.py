@@ -16,7 +16,7 @@ from ..paper import (
     run_paper,
     steady_state_error,
 )
-from ..simulate import CASADI_METHODS, SCIPY_METHODS, simulate
+from ..simulate import METHODS, simulate
 from .common import UsageError, check_writable_dir, cli_config, cli_model
 
 __all__ = ["register", "CONTROLLERS"]
@@ -39,7 +39,8 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
     p.add_argument("--kd", type=float, default=5.5)
     p.add_argument("--ki", type=float, default=0.5)
     p.add_argument("--reading", default="paper", help="paper (u replaces τ(q)) or physical")
-    p.add_argument("--method", default="BDF", help="RK45, DOP853, Radau, BDF, LSODA, cvodes, idas")
+    p.add_argument("--method", default="BDF", help=", ".join(METHODS))
+    p.add_argument("--dt", type=float, default=None, help="fixed step of rk4/rk38, s")
     p.add_argument("--progress", action="store_true")
     p.add_argument("--compiled", action="store_true", help="use the compiled C fd (codegen)")
     p.add_argument(
@@ -60,8 +61,8 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
 
 def _check_method(method: str) -> None:
 
-    if method not in (*SCIPY_METHODS, *CASADI_METHODS):
-        choices = ", ".join([*SCIPY_METHODS, *CASADI_METHODS])
+    if method not in METHODS:
+        choices = ", ".join(METHODS)
         raise UsageError(f"--method: expected one of {choices}, got {method!r}")
 
 
@@ -122,6 +123,7 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
         dt_out=1e-2,
         progress=args.progress,
         compiled=args.compiled,
+        dt=args.dt,
     )
     out = traj.summary()
     if not traj.success:  # exit 1; q_final is the last state reached
