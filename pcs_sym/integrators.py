@@ -89,7 +89,10 @@ CHUNK = 100
 #: Fraction of the stability limit used when no dt is given.
 SAFETY = 0.9
 DIVERGENCE = 1e8
+#: Compiler flags of ``cl_f`` + ``jac_cl_f`` (large: the composed Jacobian) …
 FLAGS = ["-O2", "-fPIC", "-shared"]
+#: … and of the fixed-step horizon functions (one hot loop: machine-specific code).
+RK_FLAGS = ["-O3", "-march=native", "-fPIC", "-shared"]
 
 
 # ---------------------------------------------------------------- the compiled loop
@@ -206,7 +209,7 @@ def _symbolic(loop: Any) -> tuple[ca.Function, ca.Function, ca.Function]:
 
 
 def _compiled(
-    functions: dict[str, ca.Function], cache: Path | str | None
+    functions: dict[str, ca.Function], cache: Path | str | None, flags: list[str] = FLAGS
 ) -> tuple[dict[str, ca.Function], Path, bool, float]:
     """Externals of ``functions`` from the content-addressed cache (compiled if absent)."""
     from .codegen import cache_root, compile_library, generate
@@ -220,7 +223,7 @@ def _compiled(
     with tempfile.TemporaryDirectory(prefix=".loop-", dir=root) as tmp:
         source = generate(functions, Path(tmp), name)
         h = hashlib.sha256(source.read_bytes())
-        h.update(" ".join(FLAGS).encode() + str(getattr(ca, "__version__", "")).encode())
+        h.update(" ".join(flags).encode() + str(getattr(ca, "__version__", "")).encode())
         key = h.hexdigest()
         directory = root / key[:24]
         directory.mkdir(parents=True, exist_ok=True)
@@ -231,11 +234,11 @@ def _compiled(
             if meta is None:
                 for suffix in (".c", ".h"):
                     os.replace(Path(tmp) / f"{name}{suffix}", directory / f"{name}{suffix}")
-                seconds = compile_library(directory / f"{name}.c", library, FLAGS)
+                seconds = compile_library(directory / f"{name}.c", library, flags)
                 meta = {
                     "key": key,
                     "functions": list(functions),
-                    "flags": FLAGS,
+                    "flags": flags,
                     "compile_time_s": seconds,
                     "library_bytes": library.stat().st_size,
                     "library_sha256": _sha256(library),
@@ -292,7 +295,8 @@ def compile_rk(
     if key not in memo:
         f = _symbolic(loop)[0]
         name = f"rk_{scheme}_{S}"
-        ext, _, cached, seconds = _compiled({name: _rk_function(f, scheme, S, loop.nx)}, cache)
+        functions = {name: _rk_function(f, scheme, S, loop.nx)}
+        ext, _, cached, seconds = _compiled(functions, cache, RK_FLAGS)
         memo[key] = (ext[name], cached, seconds)
     return memo[key]
 

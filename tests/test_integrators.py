@@ -150,3 +150,32 @@ def test_dt_above_the_limit_is_refused_with_the_estimate(free_loop):
     with pytest.raises(UsageError, match="stability limit") as info:
         simulate(free_loop, 0.01, method="rk4", dt=2 * limit["dt_limit_s"], dt_out=0.01)
     assert f"{limit['dt_limit_s']:.4g}" in str(info.value)
+
+
+SMALL = """
+[rod]
+sections = 1
+strain_modes = "planar"
+"""
+
+
+def test_cli_method_auto_reports_the_choice_and_refuses_a_large_dt(tmp_path, capsys):
+    import json
+
+    from pcs_sym.cli import main
+
+    path = tmp_path / "small.toml"
+    path.write_text(SMALL)
+    argv = ["simulate", "--config", str(path), "--controller", "none", "--time", "0.2"]
+    assert main([*argv, "--method", "auto", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["success"] and out["method"] == "auto"
+    assert out["method_chosen"] in ("adams", "bdf") and "ζ" in out["method_reason"]
+    assert main([*argv, "--method", "rk4", "--json"]) == 0
+    rk = json.loads(capsys.readouterr().out)
+    limit = rk["stability"]["dt_limit_s"]
+    assert rk["dt"] <= limit
+    assert np.allclose(rk["tip_position"], out["tip_position"], atol=1e-4)
+    assert main([*argv, "--method", "rk4", "--dt", str(3 * limit)]) == 2
+    err = capsys.readouterr().err
+    assert "stability limit" in err and err.count("\n") == 1
