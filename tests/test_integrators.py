@@ -179,3 +179,29 @@ def test_cli_method_auto_reports_the_choice_and_refuses_a_large_dt(tmp_path, cap
     assert main([*argv, "--method", "rk4", "--dt", str(3 * limit)]) == 2
     err = capsys.readouterr().err
     assert "stability limit" in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("law", ["pid-gravity", "lqr"])
+def test_compiled_laws_with_integral_states_and_lqr(law):
+    """PID (integrator states z = ∫q̃) and LQR compiled with the plant equal the symbolic loop."""
+    from pcs_sym.control import lqr_controller
+
+    model = _model()
+    q_d = np.array([2.0, 0.05, 0.0])
+    if law == "lqr":
+        ctrl = lqr_controller(model, q_d)
+    else:
+        ctrl = PDController(
+            Kp=5.0, Kd=0.5, Ki=1.0, reference=Reference.setpoint(q_d), compensate_gravity=True
+        )
+    loop = closed_loop(model, ctrl)
+    assert loop.nx == 2 * model.n + (model.n if law != "lqr" else 0)
+    cl = compile_loop(loop)
+    rng = np.random.default_rng(2)
+    t, x = 0.3, 0.2 * rng.standard_normal(loop.nx)
+    assert np.allclose(np.asarray(cl.f(t, x)), np.asarray(loop.f(t, x)), rtol=1e-12, atol=1e-9)
+    J_s = np.asarray(loop.jac(t, x))
+    assert np.max(np.abs(cl.jacobian(t, x) - J_s)) <= 1e-10 * np.max(np.abs(J_s))
+    sym = simulate(loop, 0.3, method="cvodes", rtol=1e-10, atol=1e-12, dt_out=0.01)
+    tr = simulate(loop, 0.3, method="bdf", rtol=1e-8, atol=1e-10, dt_out=0.01)
+    assert tr.success and np.max(np.abs(tr.x - sym.x)) < 1e-5 * max(1.0, np.max(np.abs(sym.x)))
