@@ -477,10 +477,14 @@ def run_cvodes(
     }
     try:
         res = integ(x0=x0)
-    except RuntimeError as exc:
-        text = str(exc).strip()
-        msg = f"cvodes ({method}) failed: {text.splitlines()[-1] if text else 'error'}"
-        return t_grid[:1], x0.reshape(1, -1), 0, 0, False, msg, extras
+    except RuntimeError:
+        # located as in pcs_sym.simulate: one output interval at a time (CVODES BDF on the
+        # same compiled RHS), so the samples up to the failure and the last state are kept
+        from .simulate import _run_casadi
+
+        shim = _Shim(cl.f, cl, loop.nx)
+        t_out, X, n_rhs, n_steps, _, msg = _run_casadi(shim, t_grid, x0, "cvodes", rtol, atol)
+        return t_out, X, n_rhs, n_steps, False, f"{method}: {msg}", extras
     X = np.hstack([x0.reshape(-1, 1), np.asarray(res["xf"])]).T
     stats = integ.stats()
     n_rhs, n_steps = int(stats.get("nfevals", 0)), int(stats.get("nsteps", 0))
@@ -492,6 +496,15 @@ def run_cvodes(
     if not bool(stats.get("success", True)):
         return t_grid, X, n_rhs, n_steps, False, f"cvodes ({method}) failed", extras
     return t_grid, X, n_rhs, n_steps, True, "reached the final time", extras
+
+
+@dataclass
+class _Shim:
+    """The part of a ClosedLoop that :func:`pcs_sym.simulate._run_casadi` reads."""
+
+    f: ca.Function
+    compiled: Any
+    nx: int
 
 
 def linearization_eigenvalues(loop: Any, x0: np.ndarray) -> np.ndarray:

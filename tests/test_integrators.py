@@ -205,3 +205,17 @@ def test_compiled_laws_with_integral_states_and_lqr(law):
     sym = simulate(loop, 0.3, method="cvodes", rtol=1e-10, atol=1e-12, dt_out=0.01)
     tr = simulate(loop, 0.3, method="bdf", rtol=1e-8, atol=1e-10, dt_out=0.01)
     assert tr.success and np.max(np.abs(tr.x - sym.x)) < 1e-5 * max(1.0, np.max(np.abs(sym.x)))
+
+
+def test_a_failing_compiled_run_keeps_the_samples_up_to_the_failure():
+    """An unstable loop (negative stiffness gain) blows up: success False, samples kept."""
+    model = _model(0.0)
+    ctrl = PDController(Kp=-1e6, Kd=0.0, reference=Reference.setpoint(np.zeros(model.n)))
+    loop = closed_loop(model, ctrl)
+    x0 = np.zeros(loop.nx)
+    x0[0] = 1e-3
+    tr = simulate(loop, 1.0, x0, method="bdf", dt_out=1e-3)
+    assert not tr.success
+    assert "diverged" in tr.message or "failed" in tr.message
+    assert 1 < len(tr.t) < 1001 and np.all(np.isfinite(tr.q))
+    assert np.max(np.abs(tr.x[-1])) > 1e3  # the last sample is the blow-up, not x0
