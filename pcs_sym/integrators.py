@@ -89,10 +89,11 @@ CHUNK = 100
 #: Fraction of the stability limit used when no dt is given.
 SAFETY = 0.9
 DIVERGENCE = 1e8
-#: Compiler flags of ``cl_f`` + ``jac_cl_f`` (large: the composed Jacobian) …
-FLAGS = ["-O2", "-fPIC", "-shared"]
-#: … and of the fixed-step horizon functions (one hot loop: machine-specific code).
-RK_FLAGS = ["-O3", "-march=native", "-fPIC", "-shared"]
+#: Compiler flags of ``cl_f`` + ``jac_cl_f`` and of the fixed-step horizon functions:
+#: machine-specific code (measured on the paper's arm: the Jacobian of fd 3.1 ms at -O2,
+#: 1.6 ms at -O3 -march=native); the host's CPU model is part of the cache key.
+FLAGS = ["-O3", "-march=native", "-fPIC", "-shared"]
+RK_FLAGS = FLAGS
 
 
 # ---------------------------------------------------------------- the compiled loop
@@ -224,6 +225,7 @@ def _compiled(
         source = generate(functions, Path(tmp), name)
         h = hashlib.sha256(source.read_bytes())
         h.update(" ".join(flags).encode() + str(getattr(ca, "__version__", "")).encode())
+        h.update(_host().encode())
         key = h.hexdigest()
         directory = root / key[:24]
         directory.mkdir(parents=True, exist_ok=True)
@@ -299,6 +301,19 @@ def compile_rk(
         ext, _, cached, seconds = _compiled(functions, cache, RK_FLAGS)
         memo[key] = (ext[name], cached, seconds)
     return memo[key]
+
+
+def _host() -> str:
+    """Machine and CPU model (``-march=native`` code runs only where it was built)."""
+    import platform
+
+    cpu = ""
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    return f"{platform.machine()} {cpu or platform.processor()}"
 
 
 def _sha256(path: Path) -> str:
