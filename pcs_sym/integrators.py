@@ -89,11 +89,12 @@ CHUNK = 100
 #: Fraction of the stability limit used when no dt is given.
 SAFETY = 0.9
 DIVERGENCE = 1e8
-#: Compiler flags of ``cl_f`` + ``jac_cl_f`` and of the fixed-step horizon functions:
-#: machine-specific code (measured on the paper's arm: the Jacobian of fd 3.1 ms at -O2,
-#: 1.6 ms at -O3 -march=native); the host's CPU model is part of the cache key.
-FLAGS = ["-O3", "-march=native", "-fPIC", "-shared"]
-RK_FLAGS = FLAGS
+#: Compiler flags of ``cl_f`` + ``jac_cl_f``: -O2 (on the paper's arm the composed Jacobian
+#: took 3.3 ms at -O3 -march=native against 3.9 ms at -O2, for 146 s of compile against 94 s) …
+FLAGS = ["-O2", "-fPIC", "-shared"]
+#: … and of the fixed-step horizon functions (one small hot loop): machine-specific code,
+#: so the host's CPU model is part of the cache key.
+RK_FLAGS = ["-O3", "-march=native", "-fPIC", "-shared"]
 
 
 # ---------------------------------------------------------------- the compiled loop
