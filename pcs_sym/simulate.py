@@ -213,8 +213,10 @@ def simulate(
     compiled : bool or CompiledModel
         Use the compiled C fd (see :func:`closed_loop`); ignored for a prebuilt loop.
     dt : float, optional
-        Step of "rk4"/"rk38" (default 0.9 × the stability limit); rounded down to divide
-        ``dt_out``; above the limit estimated from the linearization: :class:`UsageError`.
+        Step of "rk4"/"rk38" (default min(0.9 × the stability limit, ``dt_out``)), rounded
+        down to divide ``dt_out``; above the limit estimated from the linearization at x0:
+        :class:`UsageError` with the estimate. The compiled methods' ``wall_time_s`` leaves
+        out generating and compiling the loop (``extras["build_s"]``).
 
     Returns
     -------
@@ -258,6 +260,8 @@ def simulate(
     x0 = vector(x0, nx, "x0")
     t_grid = np.arange(0.0, T + 0.5 * dt_out, dt_out)
     t_grid[-1] = min(t_grid[-1], T)
+    if dt is not None and method not in ("rk4", "rk38"):
+        raise UsageError(f"dt: a fixed step is for method rk4 or rk38, not {method!r}")
     start = time.perf_counter()
     extras: dict[str, Any] = {}
     if method in COMPILED_METHODS:

@@ -150,6 +150,8 @@ def test_dt_above_the_limit_is_refused_with_the_estimate(free_loop):
     with pytest.raises(UsageError, match="stability limit") as info:
         simulate(free_loop, 0.01, method="rk4", dt=2 * limit["dt_limit_s"], dt_out=0.01)
     assert f"{limit['dt_limit_s']:.4g}" in str(info.value)
+    with pytest.raises(UsageError, match="fixed step"):
+        simulate(free_loop, 0.01, method="bdf", dt=1e-4)
 
 
 SMALL = """
