@@ -99,7 +99,9 @@ def rod(quick: bool, repeats: int) -> dict:
         "horizon_s": T,
         "pyelastica_wall_s": pe["wall_s"],
         "pyelastica_steps": pe["steps"],
-        "pyelastica_tip_gap_L": float(np.max(np.linalg.norm(ref.tip_position - tip_pe, axis=1)) / L),
+        "pyelastica_tip_gap_L": float(
+            np.max(np.linalg.norm(ref.tip_position - tip_pe, axis=1)) / L
+        ),
     }
     for method, kw in (("rk4", {}), ("rk38", {}), ("auto", {"rtol": 1e-7, "atol": 1e-9})):
         tr = _best(lambda m=method, kw=kw: simulate(loop, T, method=m, dt_out=1e-3, **kw), repeats)
