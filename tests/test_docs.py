@@ -173,7 +173,7 @@ TINY = '[rod]\nsections = 1\nstrain_modes = ["kz", "ex"]\n'
         ["modes", "--count", "2"],
         ["simulate", "--controller", "none", "--time", "0.01"],
         ["check", "--samples", "2"],
-        ["identify", "--time", "0.2", "--samples", "20"],
+        ["identify", "--time", "0.5", "--samples", "200"],
     ],
     ids=lambda argv: argv[0],
 )
