@@ -68,6 +68,14 @@ _ROD_KEYS = (
     "strain_modes",
     "quadrature",
     "quadrature_points",
+    "cross_section",
+    "inner_radius",
+    "width",
+    "height",
+    "semi_axes",
+    "shear_factor",
+    "rest_strain",
+    "segments",
 )
 _BASE_KEYS = ("rotation", "position")
 _ENV_KEYS = (
@@ -249,6 +257,206 @@ def _set(obj: Any, **values: Any) -> None:
 # ----------------------------------------------------------------------------- dataclasses
 
 
+CROSS_SECTIONS: tuple[str, ...] = ("circle", "rectangle", "ellipse")
+SHEAR_FACTORS: tuple[str, ...] = ("unit", "cowper")
+REST_STRAIN: tuple[float, ...] = (0.0, 0.0, 0.0, 1.0, 0.0, 0.0)
+"""Default rest strain ξ* (straight, unstretched), in `STRAIN_NAMES` order."""
+
+#: Keys a ``[[rod.segments]]`` table may hold besides ``length``/``sections``/
+#: ``section_lengths`` (defaults: the ``[rod]`` values).
+_SEGMENT_ROD_KEYS = (
+    "cross_section",
+    "radius",
+    "inner_radius",
+    "width",
+    "height",
+    "semi_axes",
+    "shear_factor",
+    "youngs_modulus",
+    "poisson_ratio",
+    "density",
+    "shear_viscosity",
+    "rest_strain",
+)
+_SEGMENT_KEYS = ("length", "sections", "section_lengths", *_SEGMENT_ROD_KEYS)
+
+Pair = tuple[float, float]
+
+
+def _taper(value: Any, path: str, unit: str, nonnegative: bool = False) -> Pair:
+    """A number (uniform) or [base, tip] (linear taper) as (base, tip)."""
+    what = "non-negative" if nonnegative else "positive"
+    expected = f"a {what} number or [base, tip] ({unit})"
+    items = _as_list(value)
+    if items is None:
+        items = [value, value]
+    if len(items) != 2:
+        raise _fail(path, expected, value)
+    out = []
+    for i, v in enumerate(items):
+        x = _number(v, f"{path}[{i}]" if _as_list(value) is not None else path, expected)
+        if x < 0.0 or (x == 0.0 and not nonnegative):
+            raise _fail(path, expected, value)
+        out.append(x)
+    return (out[0], out[1])
+
+
+def _semi_axes(value: Any, path: str) -> tuple[Pair, Pair]:
+    """[a_y, a_z] (uniform) or [[a_y, a_z] at the base, [a_y, a_z] at the tip]."""
+    expected = "[a_y, a_z] or [[a_y, a_z], [a_y, a_z]] of positive numbers (m)"
+    items = _as_list(value)
+    if items is None or len(items) != 2:
+        raise _fail(path, expected, value)
+    if all(_as_list(v) is None for v in items):
+        items = [items, items]
+    ends = []
+    for v in items:
+        pair = _as_list(v)
+        if pair is None or len(pair) != 2:
+            raise _fail(path, expected, value)
+        xs = tuple(_number(x, path, expected) for x in pair)
+        if min(xs) <= 0.0:
+            raise _fail(path, expected, value)
+        ends.append((xs[0], xs[1]))
+    return (ends[0], ends[1])
+
+
+def _strain6(value: Any, path: str) -> tuple[float, ...]:
+    items = _as_list(value)
+    if items is None or len(items) != 6:
+        raise _fail(path, "6 numbers [kx, ky, kz, ex, ey, ez] (1/m, 1)", value)
+    return tuple(_number(v, f"{path}[{i}]") for i, v in enumerate(items))
+
+
+def _rest_strain(value: Any, path: str, sections: int | None) -> tuple[tuple[float, ...], ...]:
+    """[kx, ky, kz, ex, ey, ez] (every section) or one such list per section."""
+    items = _as_list(value)
+    if items is not None and items and all(_as_list(v) is not None for v in items):
+        if sections is not None and len(items) not in (1, sections):
+            raise ConfigError(
+                f"{path}: expected one rest strain per section ({sections}), got {len(items)}"
+            )
+        return tuple(_strain6(v, f"{path}[{i}]") for i, v in enumerate(items))
+    return (_strain6(value, path),)
+
+
+def _check_shape(seg: Any, path: str) -> None:
+    """The geometry keys the cross section needs, and inner radius below the outer one."""
+    kind = seg.cross_section
+    need = {"rectangle": ("width", "height"), "ellipse": ("semi_axes",)}.get(kind, ())
+    for key in need:
+        if getattr(seg, key) is None:
+            raise ConfigError(f"{path}.{key}: missing (a {kind} cross section needs it)")
+    if kind == "circle":
+        for end, (r, ri) in enumerate(zip(seg.radius, seg.inner_radius, strict=True)):
+            if ri >= r:
+                where = ("base", "tip")[end]
+                raise ConfigError(
+                    f"{path}.inner_radius: expected a number below radius ({r!r} m) at the "
+                    f"{where}, got {ri!r}"
+                )
+    elif any(v != 0.0 for v in seg.inner_radius):
+        raise ConfigError(f"{path}.inner_radius: only a circle cross section can be hollow")
+
+
+def _segment_defaults(rod: Mapping[str, Any]) -> dict[str, Any]:
+    """The rod-level values (RodConfig fields) every segment starts from (raw, as in TOML)."""
+    radius = rod["radius"]
+    tip = radius if rod["radius_tip"] is None else rod["radius_tip"]
+    keys: tuple[str, ...] = ("cross_section", "inner_radius", "width", "height", "semi_axes")
+    keys += ("shear_factor", "youngs_modulus", "poisson_ratio", "density", "shear_viscosity")
+    out = {k: rod[k] for k in (*keys, "rest_strain")}
+    out["radius"] = (radius, tip)
+    out["section_lengths"] = rod["section_lengths"]
+    return out
+
+
+@dataclass(frozen=True)
+class SegmentConfig:
+    """One segment of the rod: its sections, cross section (tapered linearly), material
+    and rest strain. Every pair is (base, tip) of the segment.
+
+    Attributes
+    ----------
+    section_lengths : tuple of float
+        Lengths of the segment's sections (m).
+    cross_section : str
+        "circle" (``radius``, ``inner_radius``), "rectangle" (``width`` along body z,
+        ``height`` along body y) or "ellipse" (``semi_axes`` (a_y, a_z)).
+    rest_strain : tuple of 6-tuples
+        ξ* of every section (one entry per section).
+    """
+
+    section_lengths: tuple[float, ...]
+    cross_section: str
+    radius: Pair
+    inner_radius: Pair
+    width: Pair | None
+    height: Pair | None
+    semi_axes: tuple[Pair, Pair] | None
+    shear_factor: str
+    youngs_modulus: float
+    poisson_ratio: float
+    density: float
+    shear_viscosity: float
+    rest_strain: tuple[tuple[float, ...], ...]
+
+    @property
+    def length(self) -> float:
+        return math.fsum(self.section_lengths)
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"section_lengths": list(self.section_lengths)}
+        out["cross_section"] = self.cross_section
+        for key in ("radius", "inner_radius", "width", "height"):
+            pair = getattr(self, key)
+            if pair is not None:
+                out[key] = list(pair)
+        if self.semi_axes is not None:
+            out["semi_axes"] = [list(p) for p in self.semi_axes]
+        for key in ("shear_factor", "youngs_modulus", "poisson_ratio", "density"):
+            out[key] = getattr(self, key)
+        out["shear_viscosity"] = self.shear_viscosity
+        out["rest_strain"] = [list(x) for x in self.rest_strain]
+        return out
+
+
+def _segment(values: Mapping[str, Any], path: str) -> SegmentConfig:
+    """A validated SegmentConfig from raw values (every key present)."""
+    lengths = _section_lengths(values["section_lengths"], f"{path}.section_lengths")
+    nu = _number(values["poisson_ratio"], f"{path}.poisson_ratio", "a number in (-1, 0.5)")
+    if not -1.0 < nu < 0.5:
+        raise _fail(f"{path}.poisson_ratio", "a number in (-1, 0.5)", values["poisson_ratio"])
+
+    def opt(key: str) -> Pair | None:
+        v = values.get(key)
+        return None if v is None else _taper(v, f"{path}.{key}", "m")
+
+    rest = _rest_strain(values["rest_strain"], f"{path}.rest_strain", len(lengths))
+    if len(rest) == 1:
+        rest = rest * len(lengths)
+    semi = values.get("semi_axes")
+    seg = SegmentConfig(
+        section_lengths=lengths,
+        cross_section=_choice(values["cross_section"], f"{path}.cross_section", CROSS_SECTIONS),
+        radius=_taper(values["radius"], f"{path}.radius", "m"),
+        inner_radius=_taper(values["inner_radius"], f"{path}.inner_radius", "m", True),
+        width=opt("width"),
+        height=opt("height"),
+        semi_axes=None if semi is None else _semi_axes(semi, f"{path}.semi_axes"),
+        shear_factor=_choice(values["shear_factor"], f"{path}.shear_factor", SHEAR_FACTORS),
+        youngs_modulus=_positive(values["youngs_modulus"], f"{path}.youngs_modulus", "Pa"),
+        poisson_ratio=nu,
+        density=_positive(values["density"], f"{path}.density", "kg/m^3"),
+        shear_viscosity=_nonnegative(values["shear_viscosity"], f"{path}.shear_viscosity", "Pa s"),
+        rest_strain=rest,
+    )
+    _check_shape(seg, path)
+    if seg.shear_factor == "cowper" and seg.cross_section == "ellipse":
+        raise ConfigError(f"{path}.shear_factor: 'cowper' is not available for an ellipse")
+    return seg
+
+
 @dataclass(frozen=True)
 class RodConfig:
     """Geometry, material, strain modes and quadrature of the rod.
@@ -284,6 +492,15 @@ class RodConfig:
     strain_modes: tuple[str, ...]
     quadrature: str
     quadrature_points: int
+    cross_section: str = "circle"
+    radius_tip: float | None = None
+    inner_radius: Any = (0.0, 0.0)
+    width: Any = None
+    height: Any = None
+    semi_axes: Any = None
+    shear_factor: str = "unit"
+    rest_strain: Any = (REST_STRAIN,)
+    segments: tuple[SegmentConfig, ...] = ()
 
     def __post_init__(self) -> None:
         p = "rod"
@@ -307,6 +524,74 @@ class RodConfig:
             quadrature=quadrature,
             quadrature_points=points,
         )
+        self._validate_shape()
+
+    def _validate_shape(self) -> None:
+        """The cross-section, taper, rest-strain and segment fields (issue 12)."""
+        p = "rod"
+        tip = self.radius_tip
+        segments = tuple(self.segments)
+        _set(
+            self,
+            cross_section=_choice(self.cross_section, f"{p}.cross_section", CROSS_SECTIONS),
+            radius_tip=None if tip is None else _positive(tip, f"{p}.radius[1]", "m"),
+            inner_radius=_taper(self.inner_radius, f"{p}.inner_radius", "m", True),
+            width=None if self.width is None else _taper(self.width, f"{p}.width", "m"),
+            height=None if self.height is None else _taper(self.height, f"{p}.height", "m"),
+            semi_axes=None
+            if self.semi_axes is None
+            else _semi_axes(self.semi_axes, f"{p}.semi_axes"),
+            shear_factor=_choice(self.shear_factor, f"{p}.shear_factor", SHEAR_FACTORS),
+            rest_strain=_rest_strain(
+                self.rest_strain, f"{p}.rest_strain", None if segments else self.sections
+            ),
+            segments=segments,
+        )
+        if not segments:
+            _ = self.segment_configs  # validates the implied segment
+            return
+        for i, seg in enumerate(segments):
+            if not isinstance(seg, SegmentConfig):
+                raise _fail(f"{p}.segments[{i}]", "a SegmentConfig", seg)
+        joined = tuple(x for seg in segments for x in seg.section_lengths)
+        if joined != self.section_lengths:
+            raise ConfigError(
+                f"{p}.section_lengths: expected the segments' sections {list(joined)!r}, "
+                f"got {list(self.section_lengths)!r}"
+            )
+
+    @property
+    def segment_configs(self) -> tuple[SegmentConfig, ...]:
+        """The segments from the base (one segment of the rod-level values if none given)."""
+        if self.segments:
+            return tuple(self.segments)
+        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        return (_segment(_segment_defaults(fields), "rod"),)
+
+    @property
+    def is_uniform(self) -> bool:
+        """A straight solid circular rod of one material (the pre-issue-12 rods)."""
+        return not self.segments and not self._shape_dict()
+
+    def _shape_dict(self) -> dict[str, Any]:
+        """The issue-12 keys whose values differ from the defaults (for ``to_dict``)."""
+        out: dict[str, Any] = {}
+        if self.cross_section != "circle":
+            out["cross_section"] = self.cross_section
+        if self.radius_tip is not None:
+            out["radius"] = [self.radius, self.radius_tip]
+        if tuple(self.inner_radius) != (0.0, 0.0):
+            out["inner_radius"] = list(self.inner_radius)
+        for key in ("width", "height"):
+            if getattr(self, key) is not None:
+                out[key] = list(getattr(self, key))
+        if self.semi_axes is not None:
+            out["semi_axes"] = [list(x) for x in self.semi_axes]
+        if self.shear_factor != "unit":
+            out["shear_factor"] = self.shear_factor
+        if tuple(self.rest_strain) != (REST_STRAIN,):
+            out["rest_strain"] = [list(x) for x in self.rest_strain]
+        return out
 
     @property
     def sections(self) -> int:
@@ -583,7 +868,7 @@ class RobotConfig:
             if act.kind == "chamber":
                 entry["area"] = act.area
             actuators.append(entry)
-        return {
+        out: dict[str, Any] = {
             "name": self.name,
             "rod": {
                 "section_lengths": list(rod.section_lengths),
@@ -610,6 +895,10 @@ class RobotConfig:
             "loads": loads,
             "actuators": actuators,
         }
+        out["rod"].update(_shape_entries(rod))  # issue-12 keys, only when not default
+        if rod.segments:
+            del out["rod"]["section_lengths"]
+        return out
 
 
 # ----------------------------------------------------------------------------- building
@@ -656,9 +945,54 @@ def _octopus_preset() -> RobotConfig:
 _OCTOPUS = _octopus_preset()
 
 
+def _shape_entries(rod: RodConfig) -> dict[str, Any]:
+    """The issue-12 keys of ``to_dict`` (only the non-default ones keep old hashes)."""
+    out = rod._shape_dict()
+    if rod.segments:
+        out["segments"] = [seg.to_dict() for seg in rod.segments]
+    return out
+
+
+def _segment_lengths(tbl: Mapping[str, Any], path: str) -> tuple[float, ...]:
+    """A segment's section lengths from ``section_lengths`` or ``length`` and ``sections``."""
+    if "section_lengths" in tbl:
+        if "length" in tbl or "sections" in tbl:
+            raise ConfigError(f"{path}: give section_lengths or length and sections, not both")
+        return _section_lengths(tbl["section_lengths"], f"{path}.section_lengths")
+    for key in ("length", "sections"):
+        if key not in tbl:
+            raise ConfigError(f"{path}.{key}: missing (a segment needs length and sections)")
+    n = _integer(tbl["sections"], f"{path}.sections", 1)
+    return (_positive(tbl["length"], f"{path}.length", "m") / n,) * n
+
+
+def _with_segments(fields: dict[str, Any], value: Any, rod_table: Mapping[str, Any]) -> RodConfig:
+    """The rod with its ``[[rod.segments]]`` (each starts from the rod-level values)."""
+    clash = [k for k in ("length", "sections", "section_lengths") if k in rod_table]
+    if clash:
+        raise ConfigError(
+            f"rod.{clash[0]}: not allowed together with rod.segments (each segment gives its "
+            f"own length and sections)"
+        )
+    items = _array_of_tables(value, "rod.segments")
+    if not items:
+        raise _fail("rod.segments", "a non-empty array of tables", value)
+    segments = []
+    for j, entry in enumerate(items):
+        path = f"rod.segments[{j}]"
+        tbl = _table(entry, path, _SEGMENT_KEYS)
+        values = _segment_defaults(fields)
+        values.update({k: tbl[k] for k in _SEGMENT_ROD_KEYS if k in tbl})
+        values["section_lengths"] = _segment_lengths(tbl, path)
+        segments.append(_segment(values, path))
+    joined = tuple(x for seg in segments for x in seg.section_lengths)
+    return RodConfig(**(fields | {"section_lengths": joined, "segments": tuple(segments)}))
+
+
 def _rod_from_table(table: Any, base: RodConfig) -> RodConfig:
     tbl = _table(table, "rod", _ROD_KEYS)
     fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(RodConfig)}
+    fields["segments"] = ()
     sections = _integer(tbl["sections"], "rod.sections", 1) if "sections" in tbl else None
     length = _positive(tbl["length"], "rod.length", "m") if "length" in tbl else None
     if "section_lengths" in tbl:
@@ -681,6 +1015,14 @@ def _rod_from_table(table: Any, base: RodConfig) -> RodConfig:
     for key in _ROD_KEYS:
         if key in tbl and key in fields and key != "section_lengths":
             fields[key] = tbl[key]
+    if "radius" in tbl and _as_list(tbl["radius"]) is not None:
+        r0, r1 = _taper(tbl["radius"], "rod.radius", "m")
+        fields["radius"], fields["radius_tip"] = r0, (None if r1 == r0 else r1)
+    elif "radius" in tbl:
+        fields["radius_tip"] = None
+    segments = tbl.get("segments")
+    if segments is not None:
+        return _with_segments(fields, segments, tbl)
     return RodConfig(**fields)
 
 

@@ -32,7 +32,7 @@ from .algorithms.regressor import regressor, slotine_li_regressor
 from .algorithms.rnea import forward_dynamics_terms, gravity_force, rnea
 from .config import RobotConfig
 from .errors import ShapeError, UsageError
-from .model import XI0, Model, StrainBasis, resolve
+from .model import Model, StrainBasis, resolve
 
 __all__ = ["CheckedFunction", "PCSModel", "Functions", "build_model"]
 
@@ -297,12 +297,11 @@ class PCSModel:
         return np.zeros(self.n)
 
     def strains(self, q: Any) -> np.ndarray:
-        """Section strains ξ_i = ξ0 + B_i q_i as a (sections, 6) array."""
+        """Section strains ξ_i = ξ*_i + B_i q_i (ξ* the rest strain) as a (sections, 6) array."""
         CheckedFunction._check("q", (self.n, 1), q)
         q = np.asarray(q, dtype=float).reshape(-1)
-        return np.array(
-            [XI0 + B @ q[sl] for B, sl in zip(self.basis.B, self.basis.slices, strict=True)]
-        )
+        pairs = zip(self.basis.B, self.basis.slices, strict=True)
+        return np.array([self.model.section_rest(i) + B @ q[sl] for i, (B, sl) in enumerate(pairs)])
 
     def __repr__(self) -> str:
         return f"PCSModel({self.config.name!r}, n={self.n}, n_u={self.n_u})"

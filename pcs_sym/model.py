@@ -27,7 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from .config import STRAIN_NAMES, RobotConfig
+from . import geometry
+from .config import STRAIN_NAMES, RobotConfig, SegmentConfig
 from .errors import UsageError
 
 __all__ = [
@@ -140,7 +141,8 @@ class Parameters:
 
     ``inertia[i]`` diag 𝕄_a (6), ``stiffness[i]`` diag Σ (6), ``viscosity[i]`` diag Υ
     (6), ``weight[i]`` w (1) of section i; ``C_d``, ``C_ax`` the drag coefficients and
-    ``drag[i]`` = (ρ_f r C_d, ρ_f π r C_ax), the per-length constants c, c_ax of 𝒟(η).
+    ``drag[i]`` = (ρ_f r C_d, ρ_f π r C_ax) at each of the section's points (2 × P), the
+    per-length constants c, c_ax of 𝒟(η).
     """
 
     inertia: tuple[Any, ...]
@@ -223,7 +225,10 @@ class Model:
     ``points``): ``X``, ``w`` (weight, m), ``section``, ``s`` (local abscissa),
     ``inertia`` (𝕄, 6×6), ``added`` (𝕄_f), ``stiffness`` (Σ), ``viscosity`` (Υ),
     ``weight`` ((ρ − ρ_f) A, kg/m), ``drag_coefficients`` (C_d, C_ax),
-    ``drag_scale`` (ρ_f r, ρ_f π r), ``rest_strain`` (ξ0), ``basis_values`` (B, 6×m).
+    ``drag_scale`` (ρ_f d/2, ρ_f π d/2; d the mean projected width, 2r for a circle),
+    ``rest_strain`` (ξ0), ``basis_values`` (B, 6×m), ``theta_profile`` (points × 7: the
+    point's diag 𝕄_a and weight over the section's Θ entries, 1 on a uniform section).
+    Per section: ``section_density`` ρ_i (the buoyancy 1 − ρ_f/ρ_i of N).
     The quadrature rule of one section is ``nodes``, ``weights`` (on [0, 1]).
     """
 
@@ -251,6 +256,8 @@ class Model:
     drag_scale: np.ndarray
     rest_strain: np.ndarray
     basis_values: np.ndarray
+    theta_profile: np.ndarray
+    section_density: np.ndarray
     density: float
     fluid_density: float
     gravity: np.ndarray
@@ -289,8 +296,21 @@ class Model:
 
     @property
     def buoyancy(self) -> float:
-        """1 − ρ_f/ρ, the factor of N."""
+        """1 − ρ_f/ρ, the factor of N (the base section's density)."""
         return 1.0 - self.fluid_density / self.density
+
+    def section_buoyancy(self, i: int) -> float:
+        """1 − ρ_f/ρ_i of section i."""
+        return 1.0 - self.fluid_density / float(self.section_density[i])
+
+    def section_rest(self, i: int) -> np.ndarray:
+        """The rest strain ξ*_i of section i (constant on a section)."""
+        return self.section_value(self.rest_strain, i)
+
+    @property
+    def uniform_rest(self) -> bool:
+        """Every section straight and unstretched at rest (ξ* = ξ0)."""
+        return bool(np.all(self.rest_strain == XI0))
 
     @property
     def points(self) -> int:
@@ -322,8 +342,8 @@ class Model:
         C_d, C_ax = theta[th.C_d], theta[th.C_ax]
         drag: list[Any] = []
         for i in range(N):
-            c, c_ax = self.section_value(self.drag_scale, i)
-            drag.append((c * C_d, c_ax * C_ax))
+            scale = self.drag_scale[self.section_points(i)]  # P × 2
+            drag.append((scale[:, 0] * C_d, scale[:, 1] * C_ax))
         weight = [theta[th.block("weight", i)] for i in range(N)]
         if isinstance(theta, np.ndarray):
             weight = [float(np.asarray(x).reshape(-1)[0]) for x in weight]
@@ -362,6 +382,138 @@ def _theta_layout(
     return layout
 
 
+#: Gauss points of the section means of Θ on a tapered section (exact to degree 15).
+_MEAN_POINTS = 8
+
+
+def _lerp(pair: Any, u: float) -> float:
+    a, b = float(pair[0]), float(pair[1])
+    return a if a == b else (1.0 - u) * a + u * b
+
+
+def _shape(seg: SegmentConfig, u: float) -> geometry.Section:
+    """The cross section of a segment at arc fraction u ∈ [0, 1] (linear taper)."""
+    if seg.cross_section == "rectangle":
+        assert seg.width is not None and seg.height is not None
+        return geometry.Rectangle(width=_lerp(seg.width, u), height=_lerp(seg.height, u))
+    if seg.cross_section == "ellipse":
+        assert seg.semi_axes is not None
+        (ay0, az0), (ay1, az1) = seg.semi_axes
+        return geometry.Ellipse(_lerp((ay0, ay1), u), _lerp((az0, az1), u))
+    return geometry.Circle(_lerp(seg.radius, u), _lerp(seg.inner_radius, u))
+
+
+def _is_tapered(seg: SegmentConfig) -> bool:
+    pairs: list[Any] = [seg.radius, seg.inner_radius, seg.width, seg.height]
+    if seg.semi_axes is not None:
+        pairs += [tuple(x) for x in zip(*seg.semi_axes, strict=True)]
+    return any(p is not None and p[0] != p[1] for p in pairs)
+
+
+def mean_width(section: geometry.Section) -> float:
+    """The projected width averaged over flow directions in the (y, z) plane.
+
+    2r for a circle (the drag width of every direction), 2(w + h)/π for a rectangle,
+    perimeter/π for an ellipse (Cauchy's formula; periodic trapezoid rule, spectrally exact).
+    """
+    if isinstance(section, geometry.Circle):
+        return 2.0 * section.radius
+    if isinstance(section, geometry.Rectangle):
+        return 2.0 * (section.width + section.height) / np.pi
+    t = np.linspace(0.0, np.pi, 256, endpoint=False)
+    return float(np.mean([section.drag_width((np.cos(a), np.sin(a))) for a in t]))
+
+
+def _section_values(
+    section: geometry.Section, seg: SegmentConfig, rho_f: float, added_mass: bool
+) -> dict[str, Any]:
+    mats: dict[str, Any] = geometry.section_matrices(
+        section,
+        density=seg.density,
+        youngs_modulus=seg.youngs_modulus,
+        poisson_ratio=seg.poisson_ratio,
+        shear_viscosity=seg.shear_viscosity,
+        shear_factor=seg.shear_factor,  # type: ignore[arg-type]
+        fluid_density=rho_f,
+        added_mass=added_mass,
+    )
+    half = 0.5 * mean_width(section) if not isinstance(section, geometry.Circle) else None
+    r = section.radius if isinstance(section, geometry.Circle) else half
+    assert r is not None
+    mats["weight"] = (seg.density - rho_f) * section.area
+    mats["drag_scale"] = np.array([rho_f * r, rho_f * np.pi * r])
+    return mats
+
+
+def _point_data(cfg: RobotConfig, lengths: np.ndarray, nodes: np.ndarray) -> dict[str, Any]:
+    """Per-point 𝕄, 𝕄_f, Σ, Υ, weight, drag scale and rest strain; per-section Θ.
+
+    Θ of a section holds the section means (Gauss, :data:`_MEAN_POINTS` points) of diag 𝕄_a,
+    diag Σ, diag Υ and the weight, so K_i = ℓ_i B_iᵀ Σ̄_i B_i = ∫ B_iᵀ Σ(X) B_i dX exactly
+    for a constant strain; the points carry their 𝕄_a and weight as the profile
+    (value / Θ entry, 1 on a uniform section) that keeps the dynamics linear in Θ.
+    """
+    env = cfg.environment
+    rho_f = float(env.fluid_density)
+    keys = ("inertia", "added", "stiffness", "viscosity", "weight", "drag_scale")
+    out: dict[str, list[Any]] = {k: [] for k in keys}
+    out.update(rest_strain=[], profile=[], density=[])
+    th: dict[str, list[Any]] = {"inertia": [], "stiffness": [], "viscosity": [], "weight": []}
+    g_nodes, g_weights = quadrature_rule("gauss", _MEAN_POINTS)
+    i = 0
+    for seg in cfg.rod.segment_configs:
+        tapered = _is_tapered(seg)
+        base = _section_values(_shape(seg, 0.0), seg, rho_f, env.added_mass)
+        L_seg, start = seg.length, 0.0
+        for k, ell in enumerate(seg.section_lengths):
+            ell = float(lengths[i])
+
+            def at(
+                x: float, seg: SegmentConfig = seg, start: float = start, L_seg: float = L_seg
+            ) -> dict[str, Any]:
+                u = min(max((start + x) / L_seg, 0.0), 1.0)
+                return _section_values(_shape(seg, u), seg, rho_f, env.added_mass)
+
+            values = [at(ell * x) for x in nodes] if tapered else [base] * len(nodes)
+            if tapered:
+                means = [at(ell * x) for x in g_nodes]
+
+                def mean(key: str, means: list[Any] = means) -> Any:
+                    return sum(w * m[key] for w, m in zip(g_weights, means, strict=True))
+
+                theta = {
+                    "inertia": mean("inertia") + mean("added"),
+                    "stiffness": mean("stiffness"),
+                    "viscosity": mean("viscosity"),
+                    "weight": float(mean("weight")),
+                }
+            else:
+                theta = {
+                    "inertia": base["inertia"] + base["added"],
+                    "stiffness": base["stiffness"],
+                    "viscosity": base["viscosity"],
+                    "weight": float(base["weight"]),
+                }
+            for key in th:
+                th[key].append(theta[key])
+            ref = np.append(np.diag(theta["inertia"]), theta["weight"])
+            for v in values:
+                for key in keys:
+                    out[key].append(v[key])
+                own = np.append(np.diag(v["inertia"] + v["added"]), v["weight"])
+                prof = np.ones(7)
+                nz = ref != 0.0
+                prof[nz] = own[nz] / ref[nz] if tapered else 1.0
+                out["profile"].append(prof)
+                out["rest_strain"].append(np.asarray(seg.rest_strain[k], dtype=float))
+            out["density"].append(seg.density)
+            start += ell
+            i += 1
+    result: dict[str, Any] = {k: np.array(v, dtype=float) for k, v in out.items()}
+    result.update({f"theta_{k}": v for k, v in th.items()})
+    return result
+
+
 def resolve(cfg: RobotConfig) -> Model:
     """Build the :class:`Model` of a configuration (the only reader of RobotConfig).
 
@@ -385,7 +537,7 @@ def resolve(cfg: RobotConfig) -> Model:
     starts = np.cumsum(lengths) - lengths
     nodes, wts = quadrature_rule(rod.quadrature, rod.quadrature_points)
     P = nodes.size
-    mats = cross_section_matrices(cfg)
+    pts = _point_data(cfg, lengths, nodes)
     section = np.repeat(np.arange(N), P)
     s = np.concatenate([ell * nodes for ell in lengths])
     Np = section.size
@@ -394,7 +546,6 @@ def resolve(cfg: RobotConfig) -> Model:
         return np.broadcast_to(a, (Np, *np.shape(a)))
 
     rho_f = env.fluid_density
-    weight_per_length = (rod.density - rho_f) * rod.area
     R_r = np.asarray(cfg.base.rotation, dtype=float)
     g_r = np.eye(4)
     g_r[:3, :3], g_r[:3, 3] = R_r, np.asarray(cfg.base.position, dtype=float)
@@ -426,13 +577,12 @@ def resolve(cfg: RobotConfig) -> Model:
         actuators.append(Actuator(act.kind, _frozen(act.offset), area, spans))
         n_u += 1
 
-    inertia_a = mats["inertia"] + mats["added"]
     theta = _theta_layout(
         N,
-        [inertia_a] * N,
-        [mats["stiffness"]] * N,
-        [mats["viscosity"]] * N,
-        [weight_per_length] * N,
+        pts["theta_inertia"],
+        pts["theta_stiffness"],
+        pts["theta_viscosity"],
+        pts["theta_weight"],
         (env.drag_coefficient, env.axial_drag_coefficient),
     )
     return Model(
@@ -451,18 +601,20 @@ def resolve(cfg: RobotConfig) -> Model:
         w=_frozen(np.concatenate([ell * wts for ell in lengths])),
         section=_frozen_int(section),
         s=_frozen(s),
-        inertia=_frozen(tile(mats["inertia"])),
-        added=_frozen(tile(mats["added"])),
-        stiffness=_frozen(tile(mats["stiffness"])),
-        viscosity=_frozen(tile(mats["viscosity"])),
-        weight=_frozen(np.full(Np, weight_per_length)),
+        inertia=_frozen(pts["inertia"]),
+        added=_frozen(pts["added"]),
+        stiffness=_frozen(pts["stiffness"]),
+        viscosity=_frozen(pts["viscosity"]),
+        weight=_frozen(pts["weight"]),
         drag_coefficients=_frozen(
             tile(np.array([env.drag_coefficient, env.axial_drag_coefficient]))
         ),
-        drag_scale=_frozen(tile(np.array([rho_f * rod.radius, rho_f * np.pi * rod.radius]))),
-        rest_strain=_frozen(tile(XI0)),
+        drag_scale=_frozen(pts["drag_scale"]),
+        rest_strain=_frozen(pts["rest_strain"]),
         basis_values=_frozen(tile(basis.B[0])),
-        density=float(rod.density),
+        theta_profile=_frozen(pts["profile"]),
+        section_density=_frozen(pts["density"]),
+        density=float(pts["density"][0]),
         fluid_density=float(rho_f),
         gravity=_frozen(env.gravity),
         g_r=_frozen(g_r),

@@ -14,7 +14,6 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 
 from .. import lie
-from ..model import XI0
 
 if TYPE_CHECKING:
     from ..model import Model
@@ -35,10 +34,10 @@ def actuation_matrix(model: Model, q: Any) -> Any:
         d = ca.DM(act.offset)
         d_hat = lie.hat3(d)
         grad = zeros(n, 1)
-        for B_i, sl, x_i in zip(basis.B, basis.slices, act.spans, strict=True):
+        for i, (B_i, sl, x_i) in enumerate(zip(basis.B, basis.slices, act.spans, strict=True)):
             if x_i <= 0.0:
                 continue
-            xi = ca.DM(XI0) + ca.mtimes(ca.DM(B_i), q[sl])
+            xi = ca.DM(model.section_rest(i)) + ca.mtimes(ca.DM(B_i), q[sl])
             w = xi[3:6] + ca.cross(xi[0:3], d)
             t = w / ca.norm_2(w)
             block = x_i * ca.mtimes(ca.DM(B_i).T, ca.vertcat(ca.mtimes(d_hat, t), t))

@@ -37,11 +37,10 @@ def coriolis_matrix(
 ) -> Any:
     """C̄ (``skew``) or the paper's C₁+C₂ by the composite assembly."""
     sw = Sweep(model, params, granularity)
-    k = sw.kernels.coriolis
     eta0 = sw.zeros(q, 6)
     local = []
     for i in range(sw.N):
-        o = k.call(
+        o = sw.kernels_of(i).coriolis.call(
             {
                 "q": sw.part(q, i),
                 "dq": sw.part(dq, i),

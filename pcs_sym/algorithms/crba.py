@@ -14,7 +14,6 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 import casadi as ca
-import numpy as np
 
 from .. import lie
 from .sweeps import Sweep
@@ -38,9 +37,8 @@ def mass_matrix(
     ``inertia``: per-section diagonals replacing those of ``params`` (N uses the plain 𝕄).
     """
     sw = Sweep(model, params, granularity)
-    k = sw.kernels.mass
     local = [
-        k.call(
+        sw.kernels_of(i).mass.call(
             {
                 "q": sw.part(q, i),
                 "ell": sw.lengths[i],
@@ -57,10 +55,14 @@ def gravity_matrix(
 ) -> Any:
     """N(q) = (1 − ρ_f/ρ) Σ w Jᵀ 𝕄 Ad⁻¹_g: rows of section l are W_lᵀ Ad⁻¹_{g(L_{l−1})}."""
     sw = Sweep(model, params, granularity)
-    plain = [np.diag(model.section_value(model.inertia, i)) for i in range(sw.N)]
-    k = sw.kernels.mass
     local = [
-        k.call({"q": sw.part(q, i), "ell": sw.lengths[i], "inertia": ca.DM(plain[i])})
+        sw.kernels_of(i).mass.call(
+            {
+                "q": sw.part(q, i),
+                "ell": sw.lengths[i],
+                "inertia": model.section_buoyancy(i) * sw.plain_inertia(i),
+            }
+        )
         for i in range(sw.N)
     ]
     _, forces = sw.symmetric(q, local)
@@ -72,7 +74,7 @@ def gravity_matrix(
         Ad_inv = ca.vertcat(
             ca.horzcat(Rt, ca.DM.zeros(3, 3)), ca.horzcat(-ca.mtimes(Rt, lie.hat3(p)), Rt)
         )
-        rows.append(model.buoyancy * ca.mtimes(forces[i].T, Ad_inv))
+        rows.append(ca.mtimes(forces[i].T, Ad_inv))
         p = p + ca.mtimes(R, local[i]["t_E"])
         R = ca.mtimes(R, local[i]["R_E"])
     return ca.vertcat(*rows)

@@ -23,11 +23,10 @@ def drag_matrix(
     sw = Sweep(model, params, granularity)
     if not model.drag_on:
         return sw.zeros(q, sw.n, sw.n)
-    k = sw.kernels.drag
     eta0 = sw.zeros(q, 6)
     local = []
     for i in range(sw.N):
-        o = k.call(
+        o = sw.kernels_of(i).drag.call(
             {
                 "q": sw.part(q, i),
                 "dq": sw.part(dq, i),

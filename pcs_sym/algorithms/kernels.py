@@ -26,7 +26,7 @@ import casadi as ca
 import numpy as np
 
 from .. import lie
-from ..model import quadrature_rule
+from ..model import XI0, quadrature_rule
 from .drag import drag_diagonal, drag_force, safe_norm
 from .kinematics import (
     LocalPoint,
@@ -151,13 +151,19 @@ class SectionKernels:
     """
 
     def __init__(
-        self, B: np.ndarray, quadrature: str, points: int, granularity: str = "point"
+        self,
+        B: np.ndarray,
+        quadrature: str,
+        points: int,
+        granularity: str = "point",
+        xi0: Any = XI0,
     ) -> None:
         if granularity not in ("point", "section", "hybrid"):
             raise ValueError(
                 f"granularity: expected 'point', 'section' or 'hybrid', got {granularity!r}"
             )
         self.granularity = granularity
+        self.xi0 = np.asarray(xi0, dtype=float)
         self.B = np.asarray(B, dtype=float)
         self.m = self.B.shape[1]
         self.nodes, self.weights = quadrature_rule(quadrature, points)
@@ -196,7 +202,9 @@ class SectionKernels:
         """(q, dq) → the section's :class:`SectionPowers` (``level``: pose, rates, full)."""
         if level not in self._pre:
             q, dq, _ = self._sym()
-            pw = section_powers(self.B, q, dq, rates=level != "pose", S_dot=level == "full")
+            pw = section_powers(
+                self.B, q, dq, rates=level != "pose", S_dot=level == "full", xi0=self.xi0
+            )
             _, names, _ = self._powers_symbols(level)
             outs = [pw.k, pw.e, pw.K, pw.K2, pw.Ke, pw.K2e, ca.horzcat(*pw.P)]
             if level != "pose":
@@ -400,7 +408,8 @@ class SectionKernels:
         sym = ca.MX.sym
         ddq = sym("ddq", self.m)
         eta0, eta_dot0, a0 = sym("eta0", 6), sym("eta_dot0", 6), sym("a0", 3)
-        inertia, weight, drag = sym("inertia", 6), sym("weight"), sym("drag", 2)
+        P = self.P
+        inertia, weight, drag = sym("inertia", 6, P), sym("weight", 1, P), sym("drag", 2, P)
         quad, end = self._section_kinematics(q, dq, ell, "rates")
         w = ell * ca.DM(self.weights).T
         tau, W, kinetic, U_gravity, weight_sum = self._reduced(self.point_rnea, 5)(
@@ -442,7 +451,7 @@ class SectionKernels:
     def gravity(self) -> ca.Function:
         """(q, a0, ell, weight) → the section's Σ Sᵀ f, Σ Pᵀ f of its weight, end data."""
         q, dq, ell = self._mx()
-        a0, weight = ca.MX.sym("a0", 3), ca.MX.sym("weight")
+        a0, weight = ca.MX.sym("a0", 3), ca.MX.sym("weight", 1, self.P)
         quad, end = self._section_kinematics(q, ca.MX(self.m, 1), ell, "pose")
         w = ell * ca.DM(self.weights).T
         G, W = self._reduced(self.point_gravity, 2)(*quad, a0, w, weight)
@@ -458,7 +467,7 @@ class SectionKernels:
     @cached_property
     def mass(self) -> ca.Function:
         q, dq, ell = self._mx()
-        inertia = ca.MX.sym("inertia", 6)
+        inertia = ca.MX.sym("inertia", 6, self.P)
         quad, end = self._section_kinematics(q, ca.MX(self.m, 1), ell, "pose")
         w = ell * ca.DM(self.weights).T
         diag, W, Xc = self._reduced(self.point_mass, 3)(*quad, w, inertia)
@@ -473,7 +482,7 @@ class SectionKernels:
     @cached_property
     def drag(self) -> ca.Function:
         q, dq, ell = self._mx()
-        eta0, drag = ca.MX.sym("eta0", 6), ca.MX.sym("drag", 2)
+        eta0, drag = ca.MX.sym("eta0", 6), ca.MX.sym("drag", 2, self.P)
         quad, end = self._section_kinematics(q, dq, ell, "rates")
         w = ell * ca.DM(self.weights).T
         diag, W, Xc = self._reduced(self.point_drag, 3)(*quad, w, eta0, drag)
@@ -490,7 +499,7 @@ class SectionKernels:
     def coriolis(self) -> ca.Function:
         q, dq, ell = self._mx()
         sym = ca.MX.sym
-        eta0, inertia, skew = sym("eta0", 6), sym("inertia", 6), sym("skew")
+        eta0, inertia, skew = sym("eta0", 6), sym("inertia", 6, self.P), sym("skew")
         quad, end = self._section_kinematics(q, dq, ell, "full")
         w = ell * ca.DM(self.weights).T
         sums = self._reduced(self.point_coriolis, 6)(*quad, eta0, w, inertia, skew)
@@ -516,14 +525,14 @@ class SectionKernels:
             sym("ddq", self.m),
             sym("a0", 3),
         )
-        w, drag_scale = sym("w"), sym("drag_scale", 2)
+        w, drag_scale, prof = sym("w"), sym("drag_scale", 2), sym("profile", 7)
         eta, eta_dot = _point_state(lp, eta0, eta_dot0, ddq)
         coad = lie.coad(eta)
         cols = []
-        for c in range(6):  # ∂/∂θ_c of w (𝕄 η̇ + ad*_η 𝕄 η), 𝕄 = diag(θ)
+        for c in range(6):  # ∂/∂θ_c of w (𝕄 η̇ + ad*_η 𝕄 η), 𝕄 = diag(θ ⊙ profile)
             e_c = ca.DM.eye(6)[:, c]
-            cols.append(w * (e_c * eta_dot[c] + eta[c] * ca.mtimes(coad, e_c)))
-        cols.append(-w * ca.vertcat(0, 0, 0, ca.mtimes(lp.R.T, a0)))  # −G per unit weight
+            cols.append((w * prof[c]) * (e_c * eta_dot[c] + eta[c] * ca.mtimes(coad, e_c)))
+        cols.append(-(w * prof[6]) * ca.vertcat(0, 0, 0, ca.mtimes(lp.R.T, a0)))
         # 𝒟(η) η is linear in (C_d, C_ax): its columns are the force per unit coefficient
         cols.append(w * drag_force(eta, ca.vertcat(drag_scale[0], 0)))
         cols.append(w * drag_force(eta, ca.vertcat(0, drag_scale[1])))
@@ -531,9 +540,9 @@ class SectionKernels:
         moved = ca.horzcat(*[_adinv_T_wrench(lp.R, lp.t, F[:, j]) for j in range(F.shape[1])])
         return ca.Function(
             "pcs_point_regressor",
-            [*ins, eta0, eta_dot0, ddq, a0, w, drag_scale],
+            [*ins, eta0, eta_dot0, ddq, a0, w, drag_scale, prof],
             [ca.mtimes(lp.S.T, F), moved],
-            [*names, "eta0", "eta_dot0", "ddq", "a0", "w", "drag_scale"],
+            [*names, "eta0", "eta_dot0", "ddq", "a0", "w", "drag_scale", "profile"],
             ["SF", "PF"],
             self.opts,
         )
@@ -548,20 +557,21 @@ class SectionKernels:
             sym("eta0", 6),
             sym("eta_dot0", 6),
             sym("a0", 3),
-            sym("drag_scale", 2),
+            sym("drag_scale", 2, self.P),
         )
+        prof = sym("profile", 7, self.P)
         quad, end = self._section_kinematics(q, dq, ell, "rates")
         w = ell * ca.DM(self.weights).T
         SF, PF = self._reduced(self.point_regressor, 2)(
-            *quad, eta0, eta_dot0, ddq, a0, w, drag_scale
+            *quad, eta0, eta_dot0, ddq, a0, w, drag_scale, prof
         )
         eta_E, eta_dot_E = self.point_state(*end, eta0, eta_dot0, ddq)
         R_E, t_E, S_E = end[0], end[1], end[2]
         return self._finish(
             "pcs_regressor",
-            [q, dq, ddq, eta0, eta_dot0, a0, ell, drag_scale],
+            [q, dq, ddq, eta0, eta_dot0, a0, ell, drag_scale, prof],
             [SF, PF, eta_E, eta_dot_E, ca.mtimes(R_E.T, a0), R_E, t_E, S_E],
-            ["q", "dq", "ddq", "eta0", "eta_dot0", "a0", "ell", "drag_scale"],
+            ["q", "dq", "ddq", "eta0", "eta_dot0", "a0", "ell", "drag_scale", "profile"],
             ["SF", "PF", "eta_E", "eta_dot_E", "a_E", "R_E", "t_E", "S_E"],
         )
 
@@ -599,16 +609,16 @@ class SectionKernels:
         ref, ref_names = self._reference_symbols()
         eta0, eta_r0, alpha_r0, dq_r, ddq_r = ref
         sym = ca.SX.sym
-        a0, w, drag_scale = sym("a0", 3), sym("w"), sym("drag_scale", 2)
+        a0, w, drag_scale, prof = sym("a0", 3), sym("w"), sym("drag_scale", 2), sym("profile", 7)
         eta = _adinv_twist(lp.R, lp.t, eta0) + lp.d_eta
         eta_r, alpha_r = _reference_state(lp, eta_r0, alpha_r0, dq_r, ddq_r)
         acc = alpha_r + ca.mtimes(lie.ad(eta), eta_r)
         coad = lie.coad(eta)
         cols = []
-        for c in range(6):  # ∂/∂θ_c of w (𝕄 acc + ad*_η 𝕄 η_r), 𝕄 = diag(θ)
+        for c in range(6):  # ∂/∂θ_c of w (𝕄 acc + ad*_η 𝕄 η_r), 𝕄 = diag(θ ⊙ profile)
             e_c = ca.DM.eye(6)[:, c]
-            cols.append(w * (e_c * acc[c] + eta_r[c] * ca.mtimes(coad, e_c)))
-        cols.append(-w * ca.vertcat(0, 0, 0, ca.mtimes(lp.R.T, a0)))  # −G per unit weight
+            cols.append((w * prof[c]) * (e_c * acc[c] + eta_r[c] * ca.mtimes(coad, e_c)))
+        cols.append(-(w * prof[6]) * ca.vertcat(0, 0, 0, ca.mtimes(lp.R.T, a0)))
         # 𝒟(η) η_r is linear in (C_d, C_ax): its columns are the force per unit coefficient
         cols.append(w * drag_diagonal(eta, ca.vertcat(drag_scale[0], 0)) * eta_r)
         cols.append(w * drag_diagonal(eta, ca.vertcat(0, drag_scale[1])) * eta_r)
@@ -616,9 +626,9 @@ class SectionKernels:
         moved = ca.horzcat(*[_adinv_T_wrench(lp.R, lp.t, F[:, j]) for j in range(F.shape[1])])
         return ca.Function(
             "pcs_point_regressor_r",
-            [*ins, *ref, a0, w, drag_scale],
+            [*ins, *ref, a0, w, drag_scale, prof],
             [ca.mtimes(lp.S.T, F), moved],
-            [*names, *ref_names, "a0", "w", "drag_scale"],
+            [*names, *ref_names, "a0", "w", "drag_scale", "profile"],
             ["SF", "PF"],
             self.opts,
         )
@@ -630,18 +640,18 @@ class SectionKernels:
         sym, m = ca.MX.sym, self.m
         ref = [sym("eta0", 6), sym("eta_r0", 6), sym("alpha_r0", 6), sym("dq_r", m)]
         ref.append(sym("ddq_r", m))
-        a0, drag_scale = sym("a0", 3), sym("drag_scale", 2)
+        a0, drag_scale, prof = sym("a0", 3), sym("drag_scale", 2, self.P), sym("profile", 7, self.P)
         quad, end = self._section_kinematics(q, dq, ell, "full")
         w = ell * ca.DM(self.weights).T
-        SF, PF = self._reduced(self.point_regressor_r, 2)(*quad, *ref, a0, w, drag_scale)
+        SF, PF = self._reduced(self.point_regressor_r, 2)(*quad, *ref, a0, w, drag_scale, prof)
         eta_E, eta_r_E, alpha_r_E = self.point_reference_state(*end, *ref)
         R_E, t_E, S_E = end[0], end[1], end[2]
         return self._finish(
             "pcs_regressor_r",
-            [q, dq, *ref, a0, ell, drag_scale],
+            [q, dq, *ref, a0, ell, drag_scale, prof],
             [SF, PF, eta_E, eta_r_E, alpha_r_E, ca.mtimes(R_E.T, a0), R_E, t_E, S_E],
             ["q", "dq", "eta0", "eta_r0", "alpha_r0", "dq_r", "ddq_r", "a0", "ell"]
-            + ["drag_scale"],
+            + ["drag_scale", "profile"],
             ["SF", "PF", "eta_E", "eta_r_E", "alpha_r_E", "a_E", "R_E", "t_E", "S_E"],
         )
 
@@ -723,7 +733,7 @@ class SectionKernels:
     def point(self) -> ca.Function:
         q, dq, _ = self._sym()
         s = ca.SX.sym("s")
-        (lp,) = section_points(self.B, q, dq, [s], rates=False)
+        (lp,) = section_points(self.B, q, dq, [s], rates=False, xi0=self.xi0)
         return ca.Function(
             "pcs_point", [q, s], [lp.R, lp.t, lp.S], ["q", "s"], ["R", "t", "S"], self.opts
         )
@@ -738,14 +748,24 @@ class SectionKernels:
 
 @lru_cache(maxsize=32)
 def _kernels(
-    modes: tuple[int, ...], quadrature: str, points: int, granularity: str
+    modes: tuple[int, ...],
+    quadrature: str,
+    points: int,
+    granularity: str,
+    xi0: tuple[float, ...] = tuple(XI0),
 ) -> SectionKernels:
-    return SectionKernels(np.eye(6)[:, list(modes)], quadrature, points, granularity)
+    return SectionKernels(np.eye(6)[:, list(modes)], quadrature, points, granularity, xi0)
 
 
 def section_kernels(
-    B: np.ndarray, quadrature: str, points: int, granularity: str = "point"
+    B: np.ndarray,
+    quadrature: str,
+    points: int,
+    granularity: str = "point",
+    xi0: Any = XI0,
 ) -> SectionKernels:
-    """The (shared, cached) kernels of a strain basis B (columns of I6) and quadrature."""
+    """The (shared, cached) kernels of a strain basis B (columns of I6), quadrature and rest
+    strain ξ* (ξ = ξ* + B q_i; one kernel set per distinct ξ*)."""
     modes = tuple(int(np.flatnonzero(B[:, j])[0]) for j in range(B.shape[1]))
-    return _kernels(modes, quadrature, points, granularity)
+    rest = tuple(float(x) for x in np.asarray(xi0, dtype=float))
+    return _kernels(modes, quadrature, points, granularity, rest)

@@ -97,7 +97,7 @@ def rod_kinematics(
         sl = basis.slices[i]
         B_i = ca.DM(basis.B[i])
         q_i, dq_i = q[sl], dq[sl]
-        xi_i = ca.DM(XI0) + ca.mtimes(B_i, q_i)
+        xi_i = ca.DM(model.section_rest(i)) + ca.mtimes(B_i, q_i)
         local = list(by_section.get(i, []))
         if i < last:
             local.append(float(lengths[i]))  # section end: start of the next section
@@ -153,7 +153,7 @@ def rod_poses(model: Model, q: Any, where: Sequence[tuple[int, float]]) -> list[
     g0: Any = ca.SX.eye(4)
     last = max(by_section) if by_section else -1
     for i in range(last + 1):
-        xi_i = ca.DM(XI0) + ca.mtimes(ca.DM(basis.B[i]), q[basis.slices[i]])
+        xi_i = ca.DM(model.section_rest(i)) + ca.mtimes(ca.DM(basis.B[i]), q[basis.slices[i]])
         out.extend(ca.mtimes(g0, lie.exp(s * xi_i)) for s in by_section.get(i, []))
         if i < last:
             g0 = ca.mtimes(g0, lie.exp(float(lengths[i]) * xi_i))
@@ -226,12 +226,21 @@ class SectionPowers:
 
 
 def section_powers(
-    B_i: np.ndarray, q_i: Any, dq_i: Any, *, rates: bool = True, S_dot: bool = False
+    B_i: np.ndarray,
+    q_i: Any,
+    dq_i: Any,
+    *,
+    rates: bool = True,
+    S_dot: bool = False,
+    xi0: Any = XI0,
 ) -> SectionPowers:
-    """The powers of ad_ξ (and their rates) that every point of a section combines."""
+    """The powers of ad_ξ (and their rates) that every point of a section combines.
+
+    ξ = ξ* + B_i q_i with the rest strain ξ* = ``xi0`` (default: straight, unstretched).
+    """
     idx = [int(np.flatnonzero(B_i[:, j])[0]) for j in range(B_i.shape[1])]
     Bdm = ca.DM(B_i)
-    xi = ca.DM(XI0) + ca.mtimes(Bdm, q_i)
+    xi = ca.DM(np.asarray(xi0, dtype=float)) + ca.mtimes(Bdm, q_i)
     k, e = xi[0:3], xi[3:6]
     K = lie.hat3(k)
     K2 = ca.mtimes(K, K)
@@ -310,6 +319,7 @@ def section_points(
     *,
     rates: bool = True,
     S_dot: bool = False,
+    xi0: Any = XI0,
 ) -> list[LocalPoint]:
     """Section-local kinematics at the local abscissae ``s_values``, in their order.
 
@@ -331,5 +341,5 @@ def section_points(
     -------
     list of LocalPoint
     """
-    pw = section_powers(B_i, q_i, dq_i, rates=rates, S_dot=S_dot)
+    pw = section_powers(B_i, q_i, dq_i, rates=rates, S_dot=S_dot, xi0=xi0)
     return [point_from_powers(pw, s, q_i, dq_i) for s in s_values]

@@ -33,7 +33,7 @@ def load_terms(sw: Sweep, q: Any, outs: list[dict[str, Any]]) -> tuple[dict[int,
     back = sw.kernels.force_back(1)
     # base-frame vectors and their heights, carried from section start to section start
     for ld in sw.model.loads:
-        R, t, S = sw.kernels.point(sw.part(q, ld.section), ld.s)
+        R, t, S = sw.kernels_of(ld.section).point(sw.part(q, ld.section), ld.s)
         if ld.body is not None:
             f = ca.DM(ld.body)
         else:
@@ -57,10 +57,9 @@ def load_force(
     sw = Sweep(model, params, granularity)
     if not model.loads:
         return sw.zeros(q, sw.n), 0.0
-    point = sw.kernels.point
     outs = []
     for i in range(sw.N):
-        R, t, S = point(sw.part(q, i), sw.lengths[i])
+        R, t, S = sw.kernels_of(i).point(sw.part(q, i), sw.lengths[i])
         outs.append({"R_E": R, "t_E": t, "S_E": S})
     terms, U_load = load_terms(sw, q, outs)
     return -sw.backward(outs, None, terms), U_load

@@ -52,12 +52,11 @@ def _place(like: Any, block: Any, cols: Any, width: int) -> Any:
 def regressor(model: Model, q: Any, dq: Any, ddq: Any, *, granularity: str = "point") -> Any:
     """Y(q, q̇, q̈) = ∂τ/∂Θ (n × len Θ) by the recursion, in the layout of ``model.theta``."""
     sw = Sweep(model, None, granularity)
-    k = sw.kernels.regressor
     zero6 = sw.zeros(q, 6)
     eta0, eta_dot0, a0 = zero6, zero6, ca.DM(sw.gravity)
     outs = []
     for i in range(sw.N):
-        o = k.call(
+        o = sw.kernels_of(i).regressor.call(
             {
                 "q": sw.part(q, i),
                 "dq": sw.part(dq, i),
@@ -66,7 +65,8 @@ def regressor(model: Model, q: Any, dq: Any, ddq: Any, *, granularity: str = "po
                 "eta_dot0": eta_dot0,
                 "a0": a0,
                 "ell": sw.lengths[i],
-                "drag_scale": ca.DM(model.section_value(model.drag_scale, i)),
+                "drag_scale": sw.drag_scale(i),
+                "profile": ca.DM(sw.profile(i)),
             }
         )
         outs.append(o)
@@ -83,12 +83,11 @@ def slotine_li_regressor(
     (:attr:`~pcs_sym.algorithms.kernels.SectionKernels.point_regressor_r`).
     """
     sw = Sweep(model, None, granularity)
-    k = sw.kernels.regressor_r
     zero6 = sw.zeros(q, 6)
     eta0, eta_r0, alpha_r0, a0 = zero6, zero6, zero6, ca.DM(sw.gravity)
     outs = []
     for i in range(sw.N):
-        o = k.call(
+        o = sw.kernels_of(i).regressor_r.call(
             {
                 "q": sw.part(q, i),
                 "dq": sw.part(dq, i),
@@ -99,7 +98,8 @@ def slotine_li_regressor(
                 "alpha_r0": alpha_r0,
                 "a0": a0,
                 "ell": sw.lengths[i],
-                "drag_scale": ca.DM(model.section_value(model.drag_scale, i)),
+                "drag_scale": sw.drag_scale(i),
+                "profile": ca.DM(sw.profile(i)),
             }
         )
         outs.append(o)

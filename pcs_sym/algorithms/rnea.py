@@ -44,7 +44,7 @@ def rnea(
     ``U_load``.
     """
     sw = Sweep(model, params, granularity)
-    return _rnea_pass(sw, sw.kernels.rnea, q, dq, ddq, gravity, drag, loads)[0]
+    return _rnea_pass(sw, "rnea", q, dq, ddq, gravity, drag, loads)[0]
 
 
 def forward_dynamics_terms(
@@ -57,13 +57,13 @@ def forward_dynamics_terms(
 ) -> tuple[Any, Any]:
     """(M, C q̇ + D q̇ − G − F) from one kernel per section (shared kinematics; CRBA + RNEA)."""
     sw = Sweep(model, params, granularity)
-    out, local = _rnea_pass(sw, sw.kernels.dynamics, q, dq, None, True, True, True)
+    out, local = _rnea_pass(sw, "dynamics", q, dq, None, True, True, True)
     return sw.symmetric(q, local, force_key="Wm")[0], out["tau"]
 
 
 def _rnea_pass(
     sw: Sweep,
-    k: ca.Function,
+    kernel: str,
     q: Any,
     dq: Any,
     ddq: Any,
@@ -83,7 +83,7 @@ def _rnea_pass(
     kinetic: Any = 0.0
     U_gravity: Any = 0.0
     for i in range(sw.N):
-        o = k.call(
+        o = getattr(sw.kernels_of(i), kernel).call(
             {
                 "q": sw.part(q, i),
                 "dq": sw.part(dq, i),
@@ -94,7 +94,7 @@ def _rnea_pass(
                 "ell": sw.lengths[i],
                 "inertia": sw.inertia(i),
                 "weight": sw.weight(i),
-                "drag": sw.drag(i) if drag_on else ca.DM.zeros(2),
+                "drag": sw.drag(i) if drag_on else ca.DM.zeros(2, sw.kernels.P),
             }
         )
         outs.append(o)
@@ -118,11 +118,12 @@ def gravity_force(
 ) -> Any:
     """G(q) = Σ w w_g Jᵀ (0, Rᵀ a): one backward pass over the weights (poses only)."""
     sw = Sweep(model, params, granularity)
-    k = sw.kernels.gravity
     a0: Any = ca.DM(sw.gravity)
     outs = []
     for i in range(sw.N):
-        o = k.call({"q": sw.part(q, i), "a0": a0, "ell": sw.lengths[i], "weight": sw.weight(i)})
+        o = sw.kernels_of(i).gravity.call(
+            {"q": sw.part(q, i), "a0": a0, "ell": sw.lengths[i], "weight": sw.weight(i)}
+        )
         outs.append(o)
         a0 = o["a_E"]
     return sw.backward(outs, "G", {})

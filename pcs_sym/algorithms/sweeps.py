@@ -60,25 +60,55 @@ class Sweep:
         B0 = model.basis.B[0]
         if any(not np.array_equal(B, B0) for B in model.basis.B):
             raise ValueError("strain_modes: the recursion needs the same modes in every section")
-        self.kernels: SectionKernels = section_kernels(
-            B0, model.quadrature, int(model.nodes.size), granularity
-        )
+        P = int(model.nodes.size)
+        self.kernels: SectionKernels = section_kernels(B0, model.quadrature, P, granularity)
+        self._section_kernels = [
+            section_kernels(B0, model.quadrature, P, granularity, model.section_rest(i))
+            for i in range(self.N)
+        ]
         self.lengths = [float(x) for x in model.lengths]
         self.gravity = model.gravity_base
 
+    def kernels_of(self, i: int) -> SectionKernels:
+        """The kernels of section i (its rest strain ξ*_i is part of the kernel)."""
+        return self._section_kernels[i]
+
     # ------------------------------------------------------------------ parameters
 
+    def profile(self, i: int) -> np.ndarray:
+        """7 × P: each point's diag 𝕄_a and weight over the section's Θ entries."""
+        return np.asarray(self.model.theta_profile[self.model.section_points(i)]).T
+
+    def _scaled(self, theta: Any, prof: np.ndarray) -> Any:
+        """θ ⊙ profile at every point (rows × P): numbers give DM, SX/MX stay symbolic."""
+        if isinstance(theta, (ca.SX, ca.MX)):
+            theta = ca.reshape(theta, prof.shape[0], 1)
+            if np.all(prof == 1.0):
+                return ca.repmat(theta, 1, prof.shape[1])
+            return ca.repmat(theta, 1, prof.shape[1]) * ca.DM(prof)
+        th = np.asarray(theta, dtype=float).reshape(-1, 1)
+        return ca.DM(th * prof)
+
     def inertia(self, i: int) -> Any:
-        return _numeric(self.params.inertia[i])
+        return self._scaled(self.params.inertia[i], self.profile(i)[:6])
+
+    def plain_inertia(self, i: int) -> Any:
+        """6 × P: diag 𝕄 (no added mass) at the section's points."""
+        pts = self.model.section_points(i)
+        return ca.DM(np.array([np.diag(self.model.inertia[p]) for p in pts]).T)
 
     def weight(self, i: int) -> Any:
-        return _numeric(self.params.weight[i])
+        return self._scaled(self.params.weight[i], self.profile(i)[6:7])
 
     def drag(self, i: int) -> Any:
         d = self.params.drag[i]
         if isinstance(d, (tuple, list)) and any(isinstance(x, (ca.SX, ca.MX)) for x in d):
-            return ca.vertcat(*d)
-        return _numeric(d)
+            return ca.vertcat(*[ca.reshape(x, 1, -1) for x in d])
+        return ca.DM(np.array([np.asarray(x, dtype=float).reshape(-1) for x in d]))
+
+    def drag_scale(self, i: int) -> Any:
+        """2 × P: (ρ_f d/2, ρ_f π d/2) at the section's points (the drag columns of Y)."""
+        return ca.DM(np.asarray(self.model.drag_scale[self.model.section_points(i)]).T)
 
     # ------------------------------------------------------------------ helpers
 

@@ -1,0 +1,369 @@
+"""Rods as users build them, through the model: tapered, hollow and rectangular sections,
+segments of different materials, pre-curved rods (issue 12).
+
+References are written here, independently of the model: Timoshenko's cantilever by the
+unit-load method, δ = ∫ P (L − X)² / (E I(X)) dX + ∫ P / (G A(X)) dX (scipy ``quad``;
+P L³/(3EI) + P L/(GA) for a uniform rod), the exact arc and helix of a constant rest strain
+(``scipy.linalg.expm``), and the shooting solution of the loaded pre-curved planar rod of
+``tests/test_rods_statics.py``. Structural identities (M SPD, skew Ṁ − 2C̄, Y Θ = τ, the
+energy balance) on a tapered, a pre-curved and a two-material rod.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+
+import casadi as ca
+import numpy as np
+import pytest
+from scipy.integrate import quad
+from scipy.linalg import expm
+
+import pcs_sym
+from pcs_sym.config import config_from_dict, config_hash
+from pcs_sym.errors import ConfigError
+from pcs_sym.geometry import Circle, Rectangle, Section, Taper, shear_modulus
+from pcs_sym.statics import solve_statics
+
+from .test_rods_statics import precurved_reference
+
+E, NU, L = 1.0e6, 0.45, 0.5
+
+
+def rod_config(rod: dict, **env) -> pcs_sym.RobotConfig:
+    """A planar cantilever along base x (identity base), no gravity, no loads or inputs."""
+    base = {
+        "youngs_modulus": E,
+        "poisson_ratio": NU,
+        "density": 1000.0,
+        "shear_viscosity": 0.0,
+        "strain_modes": "planar",
+        "quadrature": "gauss",
+        "quadrature_points": 3,
+    }
+    return config_from_dict(
+        {
+            "name": "rod",
+            "rod": base | rod,
+            "base": {"rotation": np.eye(3).tolist(), "position": [0, 0, 0]},
+            "environment": {"gravity": [0, 0, 0], "fluid_density": 0.0} | env,
+            "loads": [],
+            "actuators": [],
+        }
+    )
+
+
+def timoshenko(section_at, P: float, E_at=lambda X: E) -> float:
+    """∫ P (L − X)²/(E I_z) dX + ∫ P/(G A) dX for a tip load P along y (unit-load method)."""
+
+    def bend(X: float) -> float:
+        return P * (L - X) ** 2 / (E_at(X) * section_at(X).Iz)
+
+    def shear(X: float) -> float:
+        return P / (shear_modulus(E_at(X), NU) * section_at(X).area)
+
+    opts = {"epsabs": 0, "epsrel": 1e-12, "points": [L / 2]}
+    return quad(bend, 0, L, **opts)[0] + quad(shear, 0, L, **opts)[0]
+
+
+def tip_deflection(cfg: pcs_sym.RobotConfig, P: float) -> float:
+    model = pcs_sym.build_model(cfg)
+    st = solve_statics(model, tip_force=[0.0, P, 0.0])
+    assert st.converged
+    return float(st.tip_position[1])
+
+
+def small_load(section_at, E_at=lambda X: E) -> float:
+    """A tip force deflecting the tip by 1e-3 L (geometric nonlinearity ≈ 1e-6)."""
+    return 1e-3 * L / timoshenko(section_at, 1.0, E_at)
+
+
+# ----------------------------------------------------------------------------- config
+
+
+def test_old_configs_keep_their_hash_and_new_keys_round_trip():
+    cfg = pcs_sym.octopus_arm()
+    d = cfg.to_dict()
+    assert "segments" not in d["rod"] and "rest_strain" not in d["rod"]
+    # the same configuration spelled with explicit defaults hashes the same
+    same = config_from_dict(d | {"rod": d["rod"] | {"rest_strain": [0, 0, 0, 1, 0, 0]}})
+    assert config_hash(same) == config_hash(cfg)
+    seg = rod_config(
+        {
+            "radius": [0.03, 0.012],
+            "inner_radius": 0.005,
+            "segments": [
+                {"length": 0.2, "sections": 2, "youngs_modulus": 4 * E},
+                {"length": 0.3, "sections": 3, "rest_strain": [0, 0, 2.0, 1, 0, 0]},
+            ],
+        }
+    )
+    assert seg.rod.sections == 5 and seg.rod.length == pytest.approx(L, rel=1e-15)
+    back = config_from_dict(seg.to_dict())
+    assert back == seg and config_hash(back) == config_hash(seg)
+    assert config_hash(seg) != config_hash(rod_config({"radius": [0.03, 0.012]}))
+
+
+@pytest.mark.parametrize(
+    ("rod", "message"),
+    [
+        ({"inner_radius": 0.03, "radius": 0.02}, "rod.inner_radius: expected a number below"),
+        ({"cross_section": "rectangle", "height": 0.01}, "rod.width: missing"),
+        ({"cross_section": "rectangle", "width": 0.0, "height": 0.01}, "rod.width: expected"),
+        ({"cross_section": "hexagon"}, "rod.cross_section: expected one of"),
+        ({"cross_section": "ellipse", "semi_axes": [0.01]}, "rod.semi_axes: expected"),
+        ({"radius": [0.02, -0.01]}, "rod.radius: expected a positive number or [base, tip]"),
+        ({"rest_strain": [0, 0, 1, 1]}, "rod.rest_strain: expected 6 numbers"),
+        ({"sections": 2, "rest_strain": [[0] * 6] * 3}, "rod.rest_strain: expected one rest"),
+        ({"shear_factor": "exact"}, "rod.shear_factor: expected one of"),
+        (
+            {"sections": 2, "segments": [{"length": 0.5, "sections": 2}]},
+            "rod.sections: not allowed together with rod.segments",
+        ),
+        ({"segments": [{"length": 0.5}]}, "rod.segments[0].sections: missing"),
+        ({"segments": [{"length": 0.5, "sections": 1, "color": 1}]}, "rod.segments[0].color"),
+        (
+            {"segments": [{"length": 0.5, "sections": 1, "youngs_modulus": -1.0}]},
+            "rod.segments[0].youngs_modulus: expected a positive number",
+        ),
+        ({"segments": []}, "rod.segments: expected a non-empty array of tables"),
+    ],
+)
+def test_invalid_rod_keys_are_one_line_config_errors(rod, message):
+    with pytest.raises(ConfigError) as err:
+        rod_config(rod)
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_rod_split_into_equal_segments_is_the_same_model():
+    """Two segments of the same material and section = the unsegmented rod (M, K, G, τ)."""
+    one = pcs_sym.build_model(rod_config({"length": L, "sections": 4, "radius": 0.02}))
+    two = pcs_sym.build_model(
+        rod_config({"radius": 0.02, "segments": [{"length": L / 2, "sections": 2}] * 2})
+    )
+    rng = np.random.default_rng(3)
+    q, dq, ddq = (rng.normal(size=one.n) * 0.3 for _ in range(3))
+    for name, args in (("M", (q,)), ("K", ()), ("id", (q, dq, ddq))):
+        a = np.asarray(one.function(name)(*args))
+        b = np.asarray(two.function(name)(*args))
+        np.testing.assert_allclose(b, a, rtol=1e-13, atol=1e-13 * np.max(np.abs(a)))
+
+
+# ----------------------------------------------------------------------------- statics
+
+
+def test_tapered_rod_follows_the_unit_load_integral():
+    taper = Taper(Circle(0.03), Circle(0.012))
+
+    def section_at(X: float) -> Section:
+        return taper.at(X / L)
+
+    P = small_load(section_at)
+    exact = timoshenko(section_at, P)
+    pcs = tip_deflection(rod_config({"length": L, "sections": 20, "radius": [0.03, 0.012]}), P)
+    # docs/rods.md: PCS with 20 sections −8.3e-4 relative (O(N⁻²))
+    assert abs(pcs - exact) < 2e-3 * abs(exact)
+    assert pcs / exact - 1 == pytest.approx(-8.28e-4, rel=0.05)
+    coarse = tip_deflection(rod_config({"length": L, "sections": 5, "radius": [0.03, 0.012]}), P)
+    assert coarse / exact - 1 == pytest.approx(-1.07e-2, rel=0.05)
+
+
+@pytest.mark.parametrize(
+    ("rod", "section"),
+    [
+        ({"radius": 0.02, "inner_radius": 0.015}, Circle(0.02, 0.015)),
+        ({"cross_section": "rectangle", "width": 0.03, "height": 0.01}, Rectangle(0.03, 0.01)),
+        ({"cross_section": "rectangle", "width": 0.01, "height": 0.03}, Rectangle(0.01, 0.03)),
+    ],
+)
+def test_hollow_and_rectangular_sections_bend_with_their_I_and_A(rod, section):
+    EI, GA = E * section.Iz, shear_modulus(E, NU) * section.area
+    P = 1e-3 * L / (L**3 / (3 * EI) + L / GA)
+    exact = P * L**3 / (3 * EI) + P * L / GA
+    pcs = tip_deflection(rod_config({"length": L, "sections": 20} | rod), P)
+    assert abs(pcs - exact) < 2e-3 * exact
+
+
+def test_two_materials_base_half_four_times_stiffer():
+    section = Circle(0.02)
+
+    def E_at(X: float) -> float:
+        return 4 * E if X < L / 2 else E
+
+    P = small_load(lambda X: section, E_at)
+    exact = timoshenko(lambda X: section, P, E_at)
+    cfg = rod_config(
+        {
+            "radius": 0.02,
+            "segments": [
+                {"length": L / 2, "sections": 10, "youngs_modulus": 4 * E},
+                {"length": L / 2, "sections": 10},
+            ],
+        }
+    )
+    assert abs(tip_deflection(cfg, P) - exact) < 2e-3 * exact
+
+
+@pytest.mark.parametrize("sections", [1, 3, 8])
+@pytest.mark.parametrize(
+    "rest", [[0, 0, math.pi / 2 / L, 1, 0, 0], [4.0, 0, 6.0, 1.0, 0, 0]], ids=["arc", "helix"]
+)
+def test_unloaded_precurved_rod_rests_on_its_exact_arc_or_helix(sections, rest):
+    cfg = rod_config({"length": L, "sections": sections, "radius": 0.02, "rest_strain": rest})
+    model = pcs_sym.build_model(cfg)
+    st = solve_statics(model)
+    assert st.converged and np.max(np.abs(st.q)) == 0.0
+    xi = np.asarray(rest, dtype=float)
+    twist = np.zeros((4, 4))
+    twist[:3, :3] = [[0, -xi[2], xi[1]], [xi[2], 0, -xi[0]], [-xi[1], xi[0], 0]]
+    twist[:3, 3] = xi[3:]
+    exact = expm(L * twist)
+    assert np.max(np.abs(st.tip_position - exact[:3, 3])) < 1e-9 * L
+    if rest[0] == 0:  # the quarter circle of radius 2L/π ends at (R, R)
+        R = 2 * L / math.pi
+        assert np.max(np.abs(st.tip_position[:2] - [R, R])) < 1e-9 * L
+
+
+def test_loaded_quarter_circle_matches_a_shooting_solution():
+    kappa0 = math.pi / 2 / L
+    section = Circle(0.02)
+    F = np.array([0.0, -1.0, 0.0]) * E * section.Iz / L**2  # opens it by 0.23 L
+    cfg = rod_config(
+        {"length": L, "sections": 20, "radius": 0.02, "rest_strain": [0, 0, kappa0, 1, 0, 0]}
+    )
+    st = solve_statics(pcs_sym.build_model(cfg), tip_force=F)
+    assert st.converged
+    reference = precurved_reference(kappa0, F, section)
+    # tests/test_rods_statics.py: PCS with 20 sections 1.9e-4 L
+    assert np.linalg.norm(st.tip_position[:2] - reference) < 3e-4 * L
+
+
+# ----------------------------------------------------------------------------- identities
+
+
+FEATURES = {
+    "tapered": {"length": L, "sections": 3, "radius": [0.03, 0.012], "inner_radius": [0, 0.005]},
+    "precurved": {
+        "length": L,
+        "sections": 3,
+        "radius": 0.02,
+        "rest_strain": [[0.5, 0, 3.0, 1.0, 0, 0], [0, 0.2, -2.0, 1.1, 0, 0], [0, 0, 1, 1, 0, 0]],
+    },
+    "two_materials": {
+        "radius": 0.02,
+        "segments": [
+            {"length": 0.2, "sections": 1, "youngs_modulus": 4 * E, "density": 1500.0},
+            {
+                "length": 0.3,
+                "sections": 2,
+                "cross_section": "ellipse",
+                "semi_axes": [[0.02, 0.01], [0.01, 0.008]],
+            },
+        ],
+    },
+}
+
+
+def feature_model(name: str, **env) -> pcs_sym.PCSModel:
+    rod = FEATURES[name] | {"strain_modes": "all", "shear_viscosity": 50.0}
+    env = {"gravity": [0.0, -9.81, 0.0], "fluid_density": 400.0} | env
+    return pcs_sym.build_model(rod_config(rod, **env))
+
+
+@pytest.fixture(scope="module", params=sorted(FEATURES))
+def feature(request):
+    return request.param, feature_model(request.param)
+
+
+def state(n: int, seed: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return 0.5 * rng.normal(size=n), rng.normal(size=n), rng.normal(size=n)
+
+
+def test_mass_matrix_is_spd_and_the_skew_property_holds(feature):
+    _, model = feature
+    q, dq, _ = state(model.n)
+    M = np.asarray(model.function("M")(q))
+    np.testing.assert_allclose(M, M.T, atol=1e-14 * np.max(np.abs(M)))
+    assert np.min(np.linalg.eigvalsh(M)) > 0
+    h = 1e-6  # Ṁ by central differences along q̇ (independent of the model's M_dot)
+    M_of = model.function("M")
+    Mdot = (np.asarray(M_of(q + h * dq)) - np.asarray(M_of(q - h * dq))) / (2 * h)
+    C = np.asarray(model.function("C_bar")(q, dq))
+    S = Mdot - 2 * C
+    assert np.max(np.abs(S + S.T)) < 1e-7 * np.max(np.abs(Mdot))
+
+
+def test_regressor_times_theta_is_the_inverse_dynamics(feature):
+    _, model = feature
+    q, dq, ddq = state(model.n, 2)
+    Y = np.asarray(model.function("Y")(q, dq, ddq))
+    tau = np.asarray(model.function("id")(q, dq, ddq)).ravel()
+    theta = model.model.theta.nominal
+    assert np.max(np.abs(Y @ theta - tau)) < 1e-10 * np.max(np.abs(tau))
+
+
+def test_energy_is_conserved_without_damping(feature):
+    """dE/dt = ∇_q E · q̇ + ∇_q̇ E · q̈ = 0 with q̈ = fd (no viscosity, drag or inputs; ∇E by AD
+    of the energy function, which the recursion of fd does not use)."""
+    name, _ = feature
+    rod = FEATURES[name] | {"strain_modes": "all", "shear_viscosity": 0.0}
+    model = pcs_sym.build_model(rod_config(rod, gravity=[0.0, -9.81, 0.0]))
+    q, dq, _ = state(model.n, 3)
+    ddq = np.asarray(model.function("fd")(q, dq, np.zeros(model.n_u))).ravel()
+    energy = model.function("energy")
+    qs, dqs = ca.SX.sym("q", model.n), ca.SX.sym("dq", model.n)
+    grad = ca.Function("g", [qs, dqs], [ca.gradient(energy(qs, dqs)[0], ca.vertcat(qs, dqs))])
+    rate = float(np.asarray(grad(q, dq)).ravel() @ np.concatenate([dq, ddq]))
+    K = np.asarray(model.function("K")())
+    elastic_power = abs(float(dq @ K @ q))  # the size of the terms that cancel
+    assert abs(rate) < 1e-11 * elastic_power, (rate, elastic_power)
+
+
+def test_tapered_inertia_and_weight_follow_the_section():
+    """M of a rigid-body motion: the mass of a tapered rod is ρ ∫ A dX (closed form)."""
+    cfg = rod_config({"length": L, "sections": 2, "radius": [0.03, 0.012]}, gravity=[0, -1.0, 0])
+    model = pcs_sym.build_model(cfg)
+    r0, r1 = 0.03, 0.012
+    mass = 1000.0 * math.pi * L * (r0**2 + r0 * r1 + r1**2) / 3
+    m = model.model
+    assert float(np.sum(m.w * m.weight)) == pytest.approx(mass, rel=1e-12)
+    # the shear ey of section 1 at q = 0 moves X ≤ ℓ₁ along y with speed X and the rest
+    # with ℓ₁ (no rotation): M_jj = ∫ ρA lever² dX, G_j = −g ∫ ρA lever dX
+    j = model.basis.names.index("s1.ey")
+
+    def rho_A(X: float) -> float:
+        return 1000.0 * math.pi * (r0 + (r1 - r0) * X / L) ** 2
+
+    def lever(X: float) -> float:
+        return min(X, L / 2)
+
+    opts = {"epsabs": 0, "epsrel": 1e-13, "points": [L / 2]}
+    M_jj = quad(lambda X: rho_A(X) * lever(X) ** 2, 0, L, **opts)[0]
+    G_j = -quad(lambda X: rho_A(X) * lever(X), 0, L, **opts)[0]
+    M = np.asarray(model.function("M")(np.zeros(model.n)))
+    G = np.asarray(model.function("G")(np.zeros(model.n))).ravel()
+    assert M[j, j] == pytest.approx(M_jj, rel=1e-12)
+    assert G[j] == pytest.approx(G_j, rel=1e-12)
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
+def test_compiled_fd_of_a_tapered_precurved_rod_matches_the_symbolic_one(tmp_path):
+    from pcs_sym.codegen import compile_model, verify
+
+    rod = {
+        "radius": [0.03, 0.012],
+        "segments": [
+            {"length": 0.2, "sections": 1, "youngs_modulus": 4 * E},
+            {"length": 0.3, "sections": 1, "rest_strain": [0, 0, 2.0, 1, 0, 0]},
+        ],
+    }
+    model = pcs_sym.build_model(rod_config(rod, gravity=[0.0, -9.81, 0.0]))
+    cm = compile_model(model, cache=tmp_path)
+    report = verify(cm, samples=2, seed=4)
+    assert report["functions"]["fd"]["max_rel_error"] <= 1e-12
+    q, dq, _ = state(model.n, 5)
+    u = np.zeros(model.n_u)
+    a, b = np.asarray(cm.fd(q, dq, u)), np.asarray(model.fd(q, dq, u))
+    assert np.linalg.norm(a - b) <= 1e-12 * np.linalg.norm(b)
