@@ -405,6 +405,27 @@ class SegmentConfig:
     def length(self) -> float:
         return math.fsum(self.section_lengths)
 
+    def describe(self) -> str:
+        """One line: length, sections, shape (base → tip), E and ρ."""
+
+        def pair(p: Any) -> str:
+            return f"{p[0]:g}" if p[0] == p[1] else f"{p[0]:g}→{p[1]:g}"
+
+        if self.cross_section == "rectangle":
+            shape = f"rectangle w {pair(self.width)} m, h {pair(self.height)} m"
+        elif self.cross_section == "ellipse":
+            assert self.semi_axes is not None
+            (ay0, az0), (ay1, az1) = self.semi_axes
+            shape = f"ellipse a_y {pair((ay0, ay1))} m, a_z {pair((az0, az1))} m"
+        else:
+            shape = f"circle r {pair(self.radius)} m"
+            if self.inner_radius != (0.0, 0.0):
+                shape += f", inner {pair(self.inner_radius)} m"
+        return (
+            f"{self.length:g} m in {len(self.section_lengths)} sections: {shape}; "
+            f"E {self.youngs_modulus:g} Pa, rho {self.density:g} kg/m^3"
+        )
+
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"section_lengths": list(self.section_lengths)}
         out["cross_section"] = self.cross_section
@@ -567,6 +588,11 @@ class RodConfig:
             return tuple(self.segments)
         fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         return (_segment(_segment_defaults(fields), "rod"),)
+
+    @property
+    def basis_label(self) -> str:
+        """The strain basis of every section ("constant": PCS)."""
+        return "constant"
 
     @property
     def is_uniform(self) -> bool:

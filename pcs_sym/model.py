@@ -299,6 +299,11 @@ class Model:
         """1 − ρ_f/ρ, the factor of N (the base section's density)."""
         return 1.0 - self.fluid_density / self.density
 
+    @property
+    def mass(self) -> float:
+        """Σ w ρ A over the quadrature points (kg): the rod's mass by the model's quadrature."""
+        return float(np.sum(self.w * self.inertia[:, 3, 3]))
+
     def section_buoyancy(self, i: int) -> float:
         """1 − ρ_f/ρ_i of section i."""
         return 1.0 - self.fluid_density / float(self.section_density[i])

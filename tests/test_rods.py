@@ -11,8 +11,10 @@ energy balance) on a tapered, a pre-curved and a two-material rod.
 
 from __future__ import annotations
 
+import json
 import math
 import shutil
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -367,3 +369,30 @@ def test_compiled_fd_of_a_tapered_precurved_rod_matches_the_symbolic_one(tmp_pat
     u = np.zeros(model.n_u)
     a, b = np.asarray(cm.fd(q, dq, u)), np.asarray(model.fd(q, dq, u))
     assert np.linalg.norm(a - b) <= 1e-12 * np.linalg.norm(b)
+
+
+# ----------------------------------------------------------------------------- examples, info
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+ROD_EXAMPLES = ("tapered_octopus_arm", "precurved_gripper_finger", "two_material_arm")
+
+
+@pytest.mark.parametrize("name", ROD_EXAMPLES)
+def test_rod_examples_load_and_reach_a_static_equilibrium(name):
+    cfg = pcs_sym.load_config(EXAMPLES / f"{name}.toml")
+    st = solve_statics(pcs_sym.build_model(cfg))
+    assert st.converged and st.residual < 1e-8
+
+
+def test_info_reports_basis_dof_and_sections(capsys):
+    from pcs_sym import cli
+
+    code = cli.main(["info", "--config", str(EXAMPLES / "tapered_octopus_arm.toml"), "--json"])
+    assert code in (0, None)
+    out = json.loads(capsys.readouterr().out)
+    assert out["basis"] == "constant" and out["dof_per_section"] == [6] * 6
+    assert out["cross_section"] == [
+        "0.8 m in 6 sections: circle r 0.1→0.04 m; E 110000 Pa, rho 1080 kg/m^3"
+    ]
+    r0, r1 = 0.1, 0.04  # a truncated cone: ρ π L (r0² + r0 r1 + r1²)/3
+    assert out["mass"] == pytest.approx(1080 * math.pi * 0.8 * (r0**2 + r0 * r1 + r1**2) / 3)

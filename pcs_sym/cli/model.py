@@ -23,9 +23,12 @@ def cmd_info(args: argparse.Namespace) -> dict[str, Any]:
         "sections": cfg.rod.sections,
         "strain_modes": list(cfg.rod.strain_modes),
         "length": cfg.rod.length,
-        "mass": cfg.rod.mass,
+        "mass": cfg.rod.mass if cfg.rod.is_uniform else model.model.mass,
         "section_lengths": list(cfg.rod.section_lengths),
         "quadrature": f"{cfg.rod.quadrature} ({cfg.rod.quadrature_points} points per section)",
+        "basis": cfg.rod.basis_label,
+        "dof_per_section": [sl.stop - sl.start for sl in model.basis.slices],
+        "cross_section": [seg.describe() for seg in cfg.rod.segment_configs],
         "loads": [
             f"{ld.kind} at {ld.at:g} m, force {list(ld.force)} N, frame {ld.frame}"
             for ld in cfg.loads

@@ -12,7 +12,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..kinematics import rod_poses
+from ..algorithms.kinematics import locations, rod_poses
 
 __all__ = ["world_poses_function", "base_pose"]
 
@@ -36,7 +36,7 @@ def world_poses_function(model: Any, X: Sequence[float] | np.ndarray) -> ca.Func
     n = int(model.n)
     q, dq = ca.SX.sym("q", n), ca.SX.sym("dq", n)
     g_WB = ca.DM(base_pose(model))
-    poses = rod_poses(model.config.rod, model.basis, q, np.asarray(X, dtype=float))
+    poses = rod_poses(model.model, q, locations(model.model, np.asarray(X, dtype=float)))
     g_W = [ca.mtimes(g_WB, g) for g in poses]
     p_W = ca.horzcat(*[g[0:3, 3] for g in g_W])
     v_W = ca.reshape(ca.jtimes(ca.vec(p_W), q, dq), p_W.shape)

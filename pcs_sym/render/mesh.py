@@ -5,7 +5,7 @@ every section (``per_section`` intervals, plus the actuator ends and load points
 ring in the body y–z plane of g_W(X) = g_r g(X): vertex = p_W(X) + R_W(X) (0, y, z).
 Consecutive rings are joined by two triangles per outline edge. Fields for colouring and
 export are given per ring (the value at a section boundary is that of the section it
-ends, as in :mod:`pcs_sym.kinematics`).
+ends, as in :mod:`pcs_sym.algorithms.kinematics`).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..config import STRAIN_NAMES
-from ..kinematics import XI0
+from ..model import XI0
 from .adapter import world_poses_function
 
 __all__ = ["TubeMesh", "Tube", "section_outline", "FIELDS", "sample_abscissae"]
