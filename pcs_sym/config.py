@@ -76,6 +76,7 @@ _ROD_KEYS = (
     "shear_factor",
     "rest_strain",
     "segments",
+    "strain_basis",
 )
 _BASE_KEYS = ("rotation", "position")
 _ENV_KEYS = (
@@ -340,6 +341,32 @@ def _rest_strain(value: Any, path: str, sections: int | None) -> tuple[tuple[flo
     return (_strain6(value, path),)
 
 
+STRAIN_BASES: tuple[str, ...] = ("constant", "legendre", "chebyshev", "monomial")
+
+
+def _strain_basis(value: Any, path: str) -> tuple[str, int]:
+    """ "constant", or { kind = "legendre" | "chebyshev" | "monomial", degree = p }."""
+    if isinstance(value, str):
+        if value != "constant":
+            raise _fail(path, "'constant' or a table { kind = ..., degree = p }", value)
+        return ("constant", 0)
+    if isinstance(value, Mapping):
+        tbl = _table(value, path, ("kind", "degree"))
+        if "kind" not in tbl:
+            raise ConfigError(f"{path}.kind: missing (expected one of {', '.join(STRAIN_BASES)})")
+        kind = _choice(tbl["kind"], f"{path}.kind", STRAIN_BASES)
+        degree = _integer(tbl.get("degree", 0), f"{path}.degree", 0)
+    else:
+        items = _as_list(value)
+        if items is None or len(items) != 2:
+            raise _fail(path, "'constant' or a table { kind = ..., degree = p }", value)
+        kind = _choice(items[0], f"{path}.kind", STRAIN_BASES)
+        degree = _integer(items[1], f"{path}.degree", 0)
+    if kind == "constant" and degree != 0:
+        raise ConfigError(f"{path}.degree: the constant basis has degree 0, got {degree}")
+    return (kind, degree)
+
+
 def _check_shape(seg: Any, path: str) -> None:
     """The geometry keys the cross section needs, and inner radius below the outer one."""
     kind = seg.cross_section
@@ -522,6 +549,7 @@ class RodConfig:
     shear_factor: str = "unit"
     rest_strain: Any = (REST_STRAIN,)
     segments: tuple[SegmentConfig, ...] = ()
+    strain_basis: Any = ("constant", 0)
 
     def __post_init__(self) -> None:
         p = "rod"
@@ -567,6 +595,7 @@ class RodConfig:
                 self.rest_strain, f"{p}.rest_strain", None if segments else self.sections
             ),
             segments=segments,
+            strain_basis=_strain_basis(self.strain_basis, f"{p}.strain_basis"),
         )
         if not segments:
             _ = self.segment_configs  # validates the implied segment
@@ -592,7 +621,8 @@ class RodConfig:
     @property
     def basis_label(self) -> str:
         """The strain basis of every section ("constant": PCS)."""
-        return "constant"
+        kind, degree = self.strain_basis
+        return "constant" if kind == "constant" else f"{kind} (degree {degree})"
 
     @property
     def is_uniform(self) -> bool:
@@ -617,6 +647,8 @@ class RodConfig:
             out["shear_factor"] = self.shear_factor
         if tuple(self.rest_strain) != (REST_STRAIN,):
             out["rest_strain"] = [list(x) for x in self.rest_strain]
+        if self.strain_basis != ("constant", 0):
+            out["strain_basis"] = {"kind": self.strain_basis[0], "degree": self.strain_basis[1]}
         return out
 
     @property

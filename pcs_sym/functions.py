@@ -301,6 +301,18 @@ class PCSModel:
         CheckedFunction._check("q", (self.n, 1), q)
         q = np.asarray(q, dtype=float).reshape(-1)
         pairs = zip(self.basis.B, self.basis.slices, strict=True)
+        if self.basis.variable:  # the section mean ξ* + B ∫Φ ds q_i (Gauss, exact)
+            x, w = np.polynomial.legendre.leggauss(self.basis.degree + 1)
+            poly = self.basis.polynomial
+            out = []
+            for i, (B, sl) in enumerate(pairs):
+                modes = [int(np.flatnonzero(B[:, j])[0]) for j in range(B.shape[1])]
+                mean = sum(
+                    0.5 * wk * np.asarray(poly.strain_matrix(0.5 * (xk + 1), modes))
+                    for xk, wk in zip(x, w, strict=True)
+                )
+                out.append(self.model.section_rest(i) + mean @ q[sl])
+            return np.array(out)
         return np.array([self.model.section_rest(i) + B @ q[sl] for i, (B, sl) in enumerate(pairs)])
 
     def __repr__(self) -> str:

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from . import geometry
+from .bases import PolynomialBasis
 from .config import STRAIN_NAMES, RobotConfig, SegmentConfig
 from .errors import UsageError
 
@@ -71,21 +72,48 @@ class StrainBasis:
     B: tuple[np.ndarray, ...]
     slices: tuple[slice, ...]
     names: tuple[str, ...]
+    kind: str = "constant"
+    degree: int = 0
+
+    @property
+    def polynomial(self) -> PolynomialBasis:
+        """The polynomial basis Φ(s) of every section (:mod:`pcs_sym.bases`)."""
+        return PolynomialBasis(self.kind, self.degree)
+
+    @property
+    def variable(self) -> bool:
+        """A variable-strain (GVS) basis: strain not constant on a section."""
+        return self.kind != "constant"
 
     @property
     def n(self) -> int:
         return self.slices[-1].stop if self.slices else 0
 
 
-def strain_basis(modes: tuple[int, ...], sections: int) -> StrainBasis:
-    """The same strain modes (indices into ξ) in every section, in canonical order."""
+def strain_basis(
+    modes: tuple[int, ...], sections: int, kind: str = "constant", degree: int = 0
+) -> StrainBasis:
+    """The same strain modes (indices into ξ) and basis in every section, in canonical order.
+
+    A polynomial basis of degree p gives each mode p + 1 coordinates, mode-major
+    ("s1.kz.0", "s1.kz.1", …; docs/rods.md).
+    """
     idx = list(modes)
     m = len(idx)
     B_i = np.eye(6)[:, idx]
     B_i.setflags(write=False)
-    slices = tuple(slice(i * m, (i + 1) * m) for i in range(sections))
-    names = tuple(f"s{i + 1}.{STRAIN_NAMES[j]}" for i in range(sections) for j in idx)
-    return StrainBasis(tuple(B_i for _ in range(sections)), slices, names)
+    if kind == "constant":
+        names = tuple(f"s{i + 1}.{STRAIN_NAMES[j]}" for i in range(sections) for j in idx)
+    else:
+        names = tuple(
+            f"s{i + 1}.{STRAIN_NAMES[j]}.{k}"
+            for i in range(sections)
+            for j in idx
+            for k in range(degree + 1)
+        )
+    d = m * (degree + 1)
+    slices = tuple(slice(i * d, (i + 1) * d) for i in range(sections))
+    return StrainBasis(tuple(B_i for _ in range(sections)), slices, names, kind, degree)
 
 
 def quadrature_rule(kind: str, points: int) -> tuple[np.ndarray, np.ndarray]:
@@ -228,6 +256,8 @@ class Model:
     ``drag_scale`` (ρ_f d/2, ρ_f π d/2; d the mean projected width, 2r for a circle),
     ``rest_strain`` (ξ0), ``basis_values`` (B, 6×m), ``theta_profile`` (points × 7: the
     point's diag 𝕄_a and weight over the section's Θ entries, 1 on a uniform section).
+    ``grams[i]`` (variable-strain bases only; 2 × 6 × d × d): ℓ_i ∫ (Σ_c(X)/Σ̄_c) Φ_cᵀ Φ_c ds
+    and the same with Υ, so that K_i = Σ_c Θ_Σ,c G_c and V_i = Σ_c Θ_Υ,c G'_c.
     Per section: ``section_density`` ρ_i (the buoyancy 1 − ρ_f/ρ_i of N).
     The quadrature rule of one section is ``nodes``, ``weights`` (on [0, 1]).
     """
@@ -257,6 +287,7 @@ class Model:
     rest_strain: np.ndarray
     basis_values: np.ndarray
     theta_profile: np.ndarray
+    grams: tuple[np.ndarray, ...]
     section_density: np.ndarray
     density: float
     fluid_density: float
@@ -519,6 +550,43 @@ def _point_data(cfg: RobotConfig, lengths: np.ndarray, nodes: np.ndarray) -> dic
     return result
 
 
+def _grams(
+    cfg: RobotConfig, basis: StrainBasis, lengths: np.ndarray, pts: dict[str, Any]
+) -> tuple[np.ndarray, ...]:
+    """Per section, ℓ ∫₀¹ (Σ_c(X)/Σ̄_c) Φ_cᵀ Φ_c ds and the same with Υ (2 × 6 × d × d).
+
+    Φ_c is row c of B Φ(s); Gauss with max(8, p + 3) points (exact for a polynomial section
+    parameter of degree ≤ 4 times Φ_j Φ_k of degree 2p). Empty for the constant basis.
+    """
+    if not basis.variable:
+        return ()
+    poly = basis.polynomial
+    modes = [int(np.flatnonzero(basis.B[0][:, j])[0]) for j in range(basis.B[0].shape[1])]
+    nodes, weights = quadrature_rule("gauss", max(8, basis.degree + 3))
+    rho_f = float(cfg.environment.fluid_density)
+    out = []
+    i = 0
+    for seg in cfg.rod.segment_configs:
+        start = 0.0
+        for _ in seg.section_lengths:
+            ell = float(lengths[i])
+            ref = [np.diag(pts[f"theta_{k}"][i]) for k in ("stiffness", "viscosity")]
+            G = np.zeros((2, 6, poly.dof(len(modes)), poly.dof(len(modes))))
+            for x, w in zip(nodes, weights, strict=True):
+                u = min(max((start + ell * x) / seg.length, 0.0), 1.0)
+                v = _section_values(_shape(seg, u), seg, rho_f, False)
+                BPhi = np.asarray(poly.strain_matrix(float(x), modes), dtype=float)
+                for a, key in enumerate(("stiffness", "viscosity")):
+                    own = np.diag(v[key])
+                    for c in range(6):
+                        r = own[c] / ref[a][c] if ref[a][c] != 0.0 else 1.0
+                        G[a, c] += (w * ell * r) * np.outer(BPhi[c], BPhi[c])
+            out.append(_frozen(G))
+            start += ell
+            i += 1
+    return tuple(out)
+
+
 def resolve(cfg: RobotConfig) -> Model:
     """Build the :class:`Model` of a configuration (the only reader of RobotConfig).
 
@@ -537,7 +605,7 @@ def resolve(cfg: RobotConfig) -> Model:
     rod, env = cfg.rod, cfg.environment
     modes = tuple(int(i) for i in rod.mode_indices)
     N = rod.sections
-    basis = strain_basis(modes, N)
+    basis = strain_basis(modes, N, *rod.strain_basis)
     lengths = np.asarray(rod.section_lengths, dtype=float)
     starts = np.cumsum(lengths) - lengths
     nodes, wts = quadrature_rule(rod.quadrature, rod.quadrature_points)
@@ -618,6 +686,7 @@ def resolve(cfg: RobotConfig) -> Model:
         rest_strain=_frozen(pts["rest_strain"]),
         basis_values=_frozen(tile(basis.B[0])),
         theta_profile=_frozen(pts["profile"]),
+        grams=_grams(cfg, basis, lengths, pts),
         section_density=_frozen(pts["density"]),
         density=float(pts["density"][0]),
         fluid_density=float(rho_f),

@@ -252,6 +252,13 @@ FEATURES = {
         "radius": 0.02,
         "rest_strain": [[0.5, 0, 3.0, 1.0, 0, 0], [0, 0.2, -2.0, 1.1, 0, 0], [0, 0, 1, 1, 0, 0]],
     },
+    "legendre": {
+        "length": L,
+        "sections": 2,
+        "radius": [0.03, 0.02],
+        "rest_strain": [0.3, 0, 1.0, 1, 0, 0],
+        "strain_basis": {"kind": "legendre", "degree": 1},
+    },
     "two_materials": {
         "radius": 0.02,
         "segments": [
@@ -374,7 +381,12 @@ def test_compiled_fd_of_a_tapered_precurved_rod_matches_the_symbolic_one(tmp_pat
 # ----------------------------------------------------------------------------- examples, info
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-ROD_EXAMPLES = ("tapered_octopus_arm", "precurved_gripper_finger", "two_material_arm")
+ROD_EXAMPLES = (
+    "tapered_octopus_arm",
+    "precurved_gripper_finger",
+    "two_material_arm",
+    "legendre_octopus_arm",
+)
 
 
 @pytest.mark.parametrize("name", ROD_EXAMPLES)
@@ -396,3 +408,120 @@ def test_info_reports_basis_dof_and_sections(capsys):
     ]
     r0, r1 = 0.1, 0.04  # a truncated cone: ρ π L (r0² + r0 r1 + r1²)/3
     assert out["mass"] == pytest.approx(1080 * math.pi * 0.8 * (r0**2 + r0 * r1 + r1**2) / 3)
+    code = cli.main(["info", "--config", str(EXAMPLES / "legendre_octopus_arm.toml"), "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert out["basis"] == "legendre (degree 2)" and out["dof_per_section"] == [18] * 4
+    assert out["n"] == 72
+
+
+# ----------------------------------------------------------------------------- strain bases
+
+LINEAR = {"kind": "legendre", "degree": 1}
+QUADRATIC = {"kind": "legendre", "degree": 2}
+
+
+@pytest.mark.parametrize(
+    ("basis", "message"),
+    [
+        ({"kind": "fourier", "degree": 1}, "rod.strain_basis.kind: expected one of"),
+        ({"kind": "legendre", "degree": -1}, "rod.strain_basis.degree: expected an integer >= 0"),
+        ({"kind": "constant", "degree": 2}, "rod.strain_basis.degree: the constant basis"),
+        ({"degree": 2}, "rod.strain_basis.kind: missing"),
+        ("linear", "rod.strain_basis: expected 'constant' or a table"),
+    ],
+)
+def test_invalid_strain_bases_are_one_line_config_errors(basis, message):
+    with pytest.raises(ConfigError) as err:
+        rod_config({"strain_basis": basis})
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_strain_basis_sizes_the_model_and_round_trips():
+    cfg = rod_config({"sections": 2, "strain_basis": QUADRATIC})
+    assert config_from_dict(cfg.to_dict()) == cfg
+    model = pcs_sym.build_model(cfg)
+    assert model.n == 2 * 3 * 3  # sections × (p + 1) × modes
+    assert model.basis.names[:3] == ("s1.kz.0", "s1.kz.1", "s1.kz.2")
+    same = rod_config({"sections": 2, "strain_basis": "constant"})
+    assert config_hash(same) == config_hash(rod_config({"sections": 2}))
+
+
+@pytest.mark.parametrize(("kind", "tol"), [("legendre", 1e-4), ("chebyshev", 1e-4)])
+def test_one_linear_element_captures_the_tip_load_that_pcs_misses_by_25_percent(kind, tol):
+    section = Circle(0.02)
+    P = small_load(lambda X: section)
+    exact = timoshenko(lambda X: section, P)
+    one = {"length": L, "sections": 1, "radius": 0.02}
+    pcs = tip_deflection(rod_config(one), P)
+    bending = P * L**3 / (3 * E * section.Iz)
+    assert (exact - pcs) / bending == pytest.approx(0.25, abs=2e-3)  # PL³/(4EI): 25 % short
+    linear = tip_deflection(rod_config(one | {"strain_basis": {"kind": kind, "degree": 1}}), P)
+    assert abs(linear - exact) < tol * exact
+
+
+def test_one_quadratic_element_captures_the_own_weight():
+    section = Circle(0.02)
+    rho = 1000.0
+    EI, GA = E * section.Iz, shear_modulus(E, NU) * section.area
+    unit = L**4 / (8 * EI) + L**2 / (2 * GA)  # deflection per unit weight per length
+    g = 1e-3 * L / (unit * rho * section.area)
+    exact = rho * section.area * g * unit
+    one = {"length": L, "sections": 1, "radius": 0.02, "density": rho}
+    for basis, tol in ((LINEAR, 1e-2), (QUADRATIC, 1e-2)):
+        cfg = rod_config(one | {"strain_basis": basis}, gravity=[0.0, g, 0.0])
+        st = solve_statics(pcs_sym.build_model(cfg))
+        assert st.converged
+        assert abs(st.tip_position[1] - exact) < tol * exact, basis
+
+
+def test_the_quadratic_element_captures_the_curvature_of_the_own_weight():
+    """κ(X) = w (L − X)²/(2EI) is quadratic: p = 2 has it at every point, p = 1 does not."""
+    section = Circle(0.02)
+    rho, g = 1000.0, 0.05
+    EI = E * section.Iz
+    w = rho * section.area * g
+    one = {"length": L, "sections": 1, "radius": 0.02, "density": rho}
+    X = np.linspace(0.0, L, 11)
+    kappa = w * (L - X) ** 2 / (2 * EI)
+    from pcs_sym.bases import PolynomialBasis
+
+    errors = {}
+    for basis in (LINEAR, QUADRATIC):
+        cfg = rod_config(one | {"strain_basis": basis}, gravity=[0.0, g, 0.0])
+        model = pcs_sym.build_model(cfg)
+        q = solve_statics(model).q
+        phi = PolynomialBasis(basis["kind"], basis["degree"])
+        kz = np.array(
+            [float(phi.values(np.array([x / L]))[0] @ q[: basis["degree"] + 1]) for x in X]
+        )
+        errors[basis["degree"]] = np.max(np.abs(kz - kappa)) / np.max(kappa)
+    assert errors[2] < 1e-3 and errors[1] > 5e-2
+
+
+def test_tapered_arm_one_element_converges_with_the_degree():
+    """docs/rods.md: one Legendre element, relative tip error −1.33e-2 (p = 1) … −7.4e-4 (p = 4)."""
+    taper = Taper(Circle(0.03), Circle(0.012))
+
+    def section_at(X: float) -> Section:
+        return taper.at(X / L)
+
+    P = small_load(section_at)
+    exact = timoshenko(section_at, P)
+    expected = {1: -1.33e-2, 2: -1.12e-2, 3: -3.66e-3, 4: -7.37e-4}
+    for p, value in expected.items():
+        rod = {"length": L, "sections": 1, "radius": [0.03, 0.012]}
+        rod["strain_basis"] = {"kind": "legendre", "degree": p}
+        err = tip_deflection(rod_config(rod), P) / exact - 1
+        assert err == pytest.approx(value, rel=0.02), (p, err)
+
+
+def test_loaded_quarter_circle_with_one_quadratic_element():
+    kappa0 = math.pi / 2 / L
+    section = Circle(0.02)
+    F = np.array([0.0, -1.0, 0.0]) * E * section.Iz / L**2
+    rod = {"length": L, "sections": 1, "radius": 0.02, "rest_strain": [0, 0, kappa0, 1, 0, 0]}
+    cfg = rod_config(rod | {"strain_basis": QUADRATIC})
+    st = solve_statics(pcs_sym.build_model(cfg), tip_force=F)
+    assert st.converged
+    # tests/test_rods_statics.py: one Legendre p = 2 element 2.4e-5 L
+    assert np.linalg.norm(st.tip_position[:2] - precurved_reference(kappa0, F, section)) < 5e-5 * L

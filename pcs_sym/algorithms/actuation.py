@@ -12,6 +12,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 import casadi as ca
+import numpy as np
 
 from .. import lie
 
@@ -37,6 +38,9 @@ def actuation_matrix(model: Model, q: Any) -> Any:
         for i, (B_i, sl, x_i) in enumerate(zip(basis.B, basis.slices, act.spans, strict=True)):
             if x_i <= 0.0:
                 continue
+            if basis.variable:  # ∫₀^{x_i} (BΦ)ᵀ [d̂ t; t] dX by Gauss (8 points)
+                grad[sl] = grad[sl] + _variable_block(model, i, q[sl], x_i, d, d_hat)
+                continue
             xi = ca.DM(model.section_rest(i)) + ca.mtimes(ca.DM(B_i), q[sl])
             w = xi[3:6] + ca.cross(xi[0:3], d)
             t = w / ca.norm_2(w)
@@ -44,3 +48,20 @@ def actuation_matrix(model: Model, q: Any) -> Any:
             grad[sl] = grad[sl] + block
         cols.append(-grad if act.kind == "cable" else act.area * grad)
     return ca.horzcat(*cols) if cols else zeros(n, 0)
+
+
+def _variable_block(model: Model, i: int, q_i: Any, span: float, d: Any, d_hat: Any) -> Any:
+    """∂ℓ_c/∂q_i of the part [0, span] of section i for a variable-strain basis."""
+    basis = model.basis
+    poly = basis.polynomial
+    modes = [int(np.flatnonzero(basis.B[i][:, j])[0]) for j in range(basis.B[i].shape[1])]
+    ell = float(model.lengths[i])
+    x, w = np.polynomial.legendre.leggauss(8)
+    block: Any = 0
+    for xk, wk in zip(0.5 * (x + 1.0) * span, 0.5 * w * span, strict=True):
+        BPhi = ca.DM(poly.strain_matrix(xk / ell, modes))
+        xi = ca.DM(model.section_rest(i)) + ca.mtimes(BPhi, q_i)
+        v = xi[3:6] + ca.cross(xi[0:3], d)
+        t = v / ca.norm_2(v)
+        block = block + wk * ca.mtimes(BPhi.T, ca.vertcat(ca.mtimes(d_hat, t), t))
+    return block

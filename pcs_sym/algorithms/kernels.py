@@ -26,7 +26,9 @@ import casadi as ca
 import numpy as np
 
 from .. import lie
+from ..bases import PolynomialBasis
 from ..model import XI0, quadrature_rule
+from . import gvs
 from .drag import drag_diagonal, drag_force, safe_norm
 from .kinematics import (
     LocalPoint,
@@ -157,6 +159,7 @@ class SectionKernels:
         points: int,
         granularity: str = "point",
         xi0: Any = XI0,
+        basis: tuple[str, int] = ("constant", 0),
     ) -> None:
         if granularity not in ("point", "section", "hybrid"):
             raise ValueError(
@@ -165,7 +168,11 @@ class SectionKernels:
         self.granularity = granularity
         self.xi0 = np.asarray(xi0, dtype=float)
         self.B = np.asarray(B, dtype=float)
-        self.m = self.B.shape[1]
+        self.modes = [int(np.flatnonzero(self.B[:, j])[0]) for j in range(self.B.shape[1])]
+        #: the strain basis of the section (constant: PCS, closed-form kinematics)
+        self.basis = PolynomialBasis(*basis)
+        self.gvs = self.basis.kind != "constant"
+        self.m = self.basis.dof(self.B.shape[1])
         self.nodes, self.weights = quadrature_rule(quadrature, points)
         self.P = len(self.nodes)
         self.opts = {"cse": True}
@@ -360,13 +367,43 @@ class SectionKernels:
         m = self.m
         return ca.SX.sym("q", m), ca.SX.sym("dq", m), ca.SX.sym("ell")
 
+    def gvs_kin(self, level: str) -> ca.Function:
+        """(q, dq, ell) → the points' and the end's (R, t, S[, d_eta, Sdot_dq[, S_dot]]),
+        each concatenated over the P + 1 abscissae, by the Magnus march (GVS sections)."""
+        key = f"gvs_{level}"
+        if key not in self._kin:
+            q, dq, ell = self._sym()
+            fractions = [float(x) for x in np.append(self.nodes, 1.0)]
+            sub = gvs.subintervals(self.basis.degree, len(fractions))
+            pts = gvs.march(
+                self.basis, self.modes, self.xi0, q, dq, ell, fractions, sub, rates=level != "pose"
+            )
+            cols: list[list[Any]] = [[] for _ in range(6)]
+            for g, S, Sd in pts:
+                vals = [g[:3, :3], g[:3, 3], S]
+                if level != "pose":
+                    vals += [ca.mtimes(S, dq), ca.mtimes(Sd, dq)]
+                if level == "full":
+                    vals.append(Sd)
+                for j, v in enumerate(vals):
+                    cols[j].append(v)
+            outs = [ca.horzcat(*c) for c in cols if c]
+            names = ["R", "t", "S", "d_eta", "Sdot_dq", "S_dot"][: len(outs)]
+            self._kin[key] = ca.Function(
+                f"pcs_gvs_kin_{level}", [q, dq, ell], outs, ["q", "dq", "ell"], names, self.opts
+            )
+        return self._kin[key]
+
     def _section_kinematics(self, q: Any, dq: Any, ell: Any, level: str) -> tuple[Any, Any]:
         """Kinematics of the quadrature points (concatenated) and of the end, MX."""
-        powers = self.pre(level)(q, dq)
         P = self.P
-        s = ell * ca.DM(np.append(self.nodes, 1.0)).T
-        kin = self.kin(level).map(P + 1, "serial")
-        outs = kin(*powers, s)
+        if self.gvs:
+            outs = self.gvs_kin(level)(q, dq, ell)
+        else:
+            powers = self.pre(level)(q, dq)
+            s = ell * ca.DM(np.append(self.nodes, 1.0)).T
+            kin = self.kin(level).map(P + 1, "serial")
+            outs = kin(*powers, s)
         outs = outs if isinstance(outs, (list, tuple)) else [outs]
         quad, end = [], []
         for o in outs:
@@ -731,11 +768,20 @@ class SectionKernels:
 
     @cached_property
     def point(self) -> ca.Function:
-        q, dq, _ = self._sym()
+        """(q, s, ell) → (R, t, S) at the local abscissa s of a section of length ell."""
+        q, dq, ell = self._sym()
         s = ca.SX.sym("s")
-        (lp,) = section_points(self.B, q, dq, [s], rates=False, xi0=self.xi0)
+        if self.gvs:
+            sub = gvs.subintervals(self.basis.degree, 1)
+            ((g, S, _),) = gvs.march(
+                self.basis, self.modes, self.xi0, q, dq, ell, [s / ell], sub, rates=False
+            )
+            R, t = g[:3, :3], g[:3, 3]
+        else:
+            (lp,) = section_points(self.B, q, dq, [s], rates=False, xi0=self.xi0)
+            R, t, S = lp.R, lp.t, lp.S
         return ca.Function(
-            "pcs_point", [q, s], [lp.R, lp.t, lp.S], ["q", "s"], ["R", "t", "S"], self.opts
+            "pcs_point", [q, s, ell], [R, t, S], ["q", "s", "ell"], ["R", "t", "S"], self.opts
         )
 
     def all(self) -> list[ca.Function]:
@@ -753,8 +799,10 @@ def _kernels(
     points: int,
     granularity: str,
     xi0: tuple[float, ...] = tuple(XI0),
+    basis: tuple[str, int] = ("constant", 0),
 ) -> SectionKernels:
-    return SectionKernels(np.eye(6)[:, list(modes)], quadrature, points, granularity, xi0)
+    B = np.eye(6)[:, list(modes)]
+    return SectionKernels(B, quadrature, points, granularity, xi0, basis)
 
 
 def section_kernels(
@@ -763,9 +811,11 @@ def section_kernels(
     points: int,
     granularity: str = "point",
     xi0: Any = XI0,
+    basis: tuple[str, int] = ("constant", 0),
 ) -> SectionKernels:
-    """The (shared, cached) kernels of a strain basis B (columns of I6), quadrature and rest
-    strain ξ* (ξ = ξ* + B q_i; one kernel set per distinct ξ*)."""
+    """The (shared, cached) kernels of the strain modes B (columns of I6), quadrature, rest
+    strain ξ* and polynomial basis (kind, degree): ξ = ξ* + B Φ(s) q_i (one kernel set per
+    distinct ξ*)."""
     modes = tuple(int(np.flatnonzero(B[:, j])[0]) for j in range(B.shape[1]))
     rest = tuple(float(x) for x in np.asarray(xi0, dtype=float))
-    return _kernels(modes, quadrature, points, granularity, rest)
+    return _kernels(modes, quadrature, points, granularity, rest, (basis[0], int(basis[1])))

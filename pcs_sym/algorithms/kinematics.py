@@ -97,14 +97,20 @@ def rod_kinematics(
         sl = basis.slices[i]
         B_i = ca.DM(basis.B[i])
         q_i, dq_i = q[sl], dq[sl]
-        xi_i = ca.DM(model.section_rest(i)) + ca.mtimes(B_i, q_i)
         local = list(by_section.get(i, []))
         if i < last:
             local.append(float(lengths[i]))  # section end: start of the next section
+        if basis.variable:
+            marched = _gvs_local(model, i, q_i, dq_i, local, with_rates)
+        else:
+            xi_i = ca.DM(model.section_rest(i)) + ca.mtimes(B_i, q_i)
         for k, s in enumerate(local):
-            h = lie.exp(s * xi_i)
+            if basis.variable:
+                h, S, S_dot_gvs = marched[k]
+            else:
+                h = lie.exp(s * xi_i)
+                S = s * ca.mtimes(lie.tangent(s * xi_i), B_i)
             Ad_h_inv = lie.Ad_inv(h)
-            S = s * ca.mtimes(lie.tangent(s * xi_i), B_i)
             transported = ca.mtimes(Ad_h_inv, J0)
             J = ca.horzcat(
                 transported[:, : sl.start], transported[:, sl] + S, transported[:, sl.stop :]
@@ -113,7 +119,10 @@ def rod_kinematics(
             Jdot: Any = None
             if with_rates:
                 d_eta = ca.mtimes(S, dq_i)
-                S_dot = ca.reshape(ca.jtimes(ca.vec(S), q_i, dq_i), S.shape)
+                if basis.variable:
+                    S_dot = S_dot_gvs
+                else:
+                    S_dot = ca.reshape(ca.jtimes(ca.vec(S), q_i, dq_i), S.shape)
                 Jdot_t = ca.mtimes(Ad_h_inv, Jdot0) - ca.mtimes(lie.ad(d_eta), transported)
                 Jdot = ca.horzcat(
                     Jdot_t[:, : sl.start], Jdot_t[:, sl] + S_dot, Jdot_t[:, sl.stop :]
@@ -153,11 +162,35 @@ def rod_poses(model: Model, q: Any, where: Sequence[tuple[int, float]]) -> list[
     g0: Any = ca.SX.eye(4)
     last = max(by_section) if by_section else -1
     for i in range(last + 1):
-        xi_i = ca.DM(model.section_rest(i)) + ca.mtimes(ca.DM(basis.B[i]), q[basis.slices[i]])
+        q_i = q[basis.slices[i]]
+        if basis.variable:
+            local = [*by_section.get(i, []), float(lengths[i])]
+            marched = _gvs_local(model, i, q_i, ca.DM.zeros(q_i.shape[0]), local, False)
+            out.extend(ca.mtimes(g0, h) for h, _, _ in marched[:-1])
+            if i < last:
+                g0 = ca.mtimes(g0, marched[-1][0])
+            continue
+        xi_i = ca.DM(model.section_rest(i)) + ca.mtimes(ca.DM(basis.B[i]), q_i)
         out.extend(ca.mtimes(g0, lie.exp(s * xi_i)) for s in by_section.get(i, []))
         if i < last:
             g0 = ca.mtimes(g0, lie.exp(float(lengths[i]) * xi_i))
     return out
+
+
+def _gvs_local(
+    model: Model, i: int, q_i: Any, dq_i: Any, local: Sequence[float], rates: bool
+) -> list[tuple[Any, Any, Any]]:
+    """(h, S, Ṡ) at the local abscissae of section i of a variable-strain basis (Magnus)."""
+    from .gvs import march, subintervals
+
+    basis = model.basis
+    modes = [int(np.flatnonzero(basis.B[i][:, j])[0]) for j in range(basis.B[i].shape[1])]
+    ell = float(model.lengths[i])
+    sub = subintervals(basis.degree, len(local) + 1)
+    fractions = [float(s) / ell for s in local]
+    return march(
+        basis.polynomial, modes, model.section_rest(i), q_i, dq_i, ell, fractions, sub, rates=rates
+    )
 
 
 # ------------------------------------------------------------- section-local kinematics

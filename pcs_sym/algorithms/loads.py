@@ -33,7 +33,9 @@ def load_terms(sw: Sweep, q: Any, outs: list[dict[str, Any]]) -> tuple[dict[int,
     back = sw.kernels.force_back(1)
     # base-frame vectors and their heights, carried from section start to section start
     for ld in sw.model.loads:
-        R, t, S = sw.kernels_of(ld.section).point(sw.part(q, ld.section), ld.s)
+        R, t, S = sw.kernels_of(ld.section).point(
+            sw.part(q, ld.section), ld.s, sw.lengths[ld.section]
+        )
         if ld.body is not None:
             f = ca.DM(ld.body)
         else:
@@ -59,7 +61,7 @@ def load_force(
         return sw.zeros(q, sw.n), 0.0
     outs = []
     for i in range(sw.N):
-        R, t, S = sw.kernels_of(i).point(sw.part(q, i), sw.lengths[i])
+        R, t, S = sw.kernels_of(i).point(sw.part(q, i), sw.lengths[i], sw.lengths[i])
         outs.append({"R_E": R, "t_E": t, "S_E": S})
     terms, U_load = load_terms(sw, q, outs)
     return -sw.backward(outs, None, terms), U_load

@@ -134,8 +134,14 @@ def _assemble(sw: Sweep, q: Any, dq_v: Any, outs: list[dict[str, Any]]) -> Any:
             rows[a][i] = _place(q, SW, inertia_cols, per)
         B = ca.DM(model.basis.B[i])
         ell = sw.lengths[i]
-        stiff = ell * ca.mtimes(B.T, ca.diag(ca.mtimes(B, sw.part(q, i))))
-        visc = ell * ca.mtimes(B.T, ca.diag(ca.mtimes(B, sw.part(dq_v, i))))
+        if model.basis.variable:  # columns ∂(K q)/∂Θ_Σ,c = G_c q (Model.grams)
+            G = model.grams[i]
+            qi, dqi = sw.part(q, i), sw.part(dq_v, i)
+            stiff = ca.horzcat(*[ca.mtimes(ca.DM(G[0, c]), qi) for c in range(6)])
+            visc = ca.horzcat(*[ca.mtimes(ca.DM(G[1, c]), dqi) for c in range(6)])
+        else:
+            stiff = ell * ca.mtimes(B.T, ca.diag(ca.mtimes(B, sw.part(q, i))))
+            visc = ell * ca.mtimes(B.T, ca.diag(ca.mtimes(B, sw.part(dq_v, i))))
         rows[i][i] = rows[i][i] + _place(q, ca.horzcat(stiff, visc), elastic_cols, per)
     drag = sw.backward(
         [
