@@ -525,3 +525,16 @@ def test_loaded_quarter_circle_with_one_quadratic_element():
     assert st.converged
     # tests/test_rods_statics.py: one Legendre p = 2 element 2.4e-5 L
     assert np.linalg.norm(st.tip_position[:2] - precurved_reference(kappa0, F, section)) < 5e-5 * L
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
+def test_compiled_fd_of_a_legendre_rod_matches_the_symbolic_one(tmp_path):
+    from pcs_sym.codegen import compile_model, instruction_counts, verify
+
+    rod = {"length": L, "sections": 1, "radius": [0.03, 0.02], "strain_basis": LINEAR}
+    model = pcs_sym.build_model(rod_config(rod, gravity=[0.0, -9.81, 0.0]))
+    cm = compile_model(model, cache=tmp_path)
+    report = verify(cm, samples=2, seed=6)
+    for name in ("fd", "M", "id"):
+        assert report["functions"][name]["max_rel_error"] <= 1e-12, name
+    assert instruction_counts(model, {})["kernels"]

@@ -206,7 +206,10 @@ class SectionKernels:
         return ins, names, pw
 
     def pre(self, level: str) -> ca.Function:
-        """(q, dq) → the section's :class:`SectionPowers` (``level``: pose, rates, full)."""
+        """(q, dq) → the section's :class:`SectionPowers` (``level``: pose, rates, full);
+        for a variable-strain basis the Magnus kinematics :meth:`gvs_kin` instead."""
+        if self.gvs:
+            return self.gvs_kin(level)
         if level not in self._pre:
             q, dq, _ = self._sym()
             pw = section_powers(
@@ -224,7 +227,10 @@ class SectionKernels:
         return self._pre[level]
 
     def kin(self, level: str) -> ca.Function:
-        """Powers and s → (R, t, S[, d_eta, Sdot_dq[, S_dot]]) at one point."""
+        """Powers and s → (R, t, S[, d_eta, Sdot_dq[, S_dot]]) at one point (variable-strain
+        basis: :meth:`gvs_kin`, all points at once)."""
+        if self.gvs:
+            return self.gvs_kin(level)
         if level not in self._kin:
             ins, names, pw = self._powers_symbols(level)
             s = ca.SX.sym("s")
