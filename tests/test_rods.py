@@ -396,6 +396,16 @@ def test_rod_examples_load_and_reach_a_static_equilibrium(name):
     assert st.converged and st.residual < 1e-8
 
 
+def test_the_gripper_finger_rests_on_its_quarter_circle():
+    cfg = pcs_sym.load_config(EXAMPLES / "precurved_gripper_finger.toml")
+    d = cfg.to_dict()
+    unloaded = config_from_dict(d | {"environment": d["environment"] | {"gravity": [0, 0, 0]}})
+    st = solve_statics(pcs_sym.build_model(unloaded))
+    R = 2 * cfg.rod.length / math.pi  # kz = π/(2L)
+    assert st.converged and np.max(np.abs(st.q)) == 0.0
+    assert np.max(np.abs(st.tip_position - [R, R, 0.0])) < 1e-9 * cfg.rod.length
+
+
 def test_info_reports_basis_dof_and_sections(capsys):
     from pcs_sym import cli
 
