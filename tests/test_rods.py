@@ -548,3 +548,25 @@ def test_compiled_fd_of_a_legendre_rod_matches_the_symbolic_one(tmp_path):
     for name in ("fd", "M", "id"):
         assert report["functions"][name]["max_rel_error"] <= 1e-12, name
     assert instruction_counts(model, {})["kernels"]
+
+
+def test_the_ocp_declaration_accepts_a_tapered_precurved_legendre_rod():
+    ocp = pytest.importorskip("ocp")
+    rod = {
+        "length": L,
+        "sections": 1,
+        "radius": [0.03, 0.02],
+        "rest_strain": [0, 0, 1.0, 1, 0, 0],
+        "strain_basis": LINEAR,
+    }
+    cfg = rod_config(rod, gravity=[0.0, -9.81, 0.0])
+    cfg = config_from_dict(
+        cfg.to_dict() | {"actuators": [{"kind": "cable", "offset": [0, 0.01, 0], "until": L}]}
+    )
+    model = pcs_sym.build_model(cfg)
+    B = np.asarray(model.function("B")(np.zeros(model.n)))
+    # a cable at offset d along y: ℓ_c = ∫ (1 − d kz) dX near rest, so B = −∂ℓ_c/∂q has
+    # d ℓ ∫ φ_k ds on the kz coefficients: d ℓ for P₀, 0 for P₁ (∫ P₁ = 0)
+    assert B[0, 0] == pytest.approx(0.01 * L, rel=1e-12) and abs(B[1, 0]) < 1e-15
+    problem = ocp.declare_ocp(model, horizon=2, u_max=10.0, Q_q=1.0)
+    assert ocp.transcribe(problem) is not None
