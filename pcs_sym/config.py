@@ -1050,7 +1050,6 @@ def _with_segments(fields: dict[str, Any], value: Any, rod_table: Mapping[str, A
 def _rod_from_table(table: Any, base: RodConfig) -> RodConfig:
     tbl = _table(table, "rod", _ROD_KEYS)
     fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(RodConfig)}
-    fields["segments"] = ()
     sections = _integer(tbl["sections"], "rod.sections", 1) if "sections" in tbl else None
     length = _positive(tbl["length"], "rod.length", "m") if "length" in tbl else None
     if "section_lengths" in tbl:
@@ -1070,6 +1069,7 @@ def _rod_from_table(table: Any, base: RodConfig) -> RodConfig:
         n = base.sections if sections is None else sections
         total = base.length if length is None else length
         fields["section_lengths"] = (total / n,) * n
+    fields["segments"] = ()
     for key in _ROD_KEYS:
         if key in tbl and key in fields and key != "section_lengths":
             fields[key] = tbl[key]
