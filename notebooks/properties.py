@@ -47,7 +47,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import pcs_sym  # noqa: E402
-from pcs_sym import properties, regressor  # noqa: E402
+from pcs_sym import identification, properties  # noqa: E402
 
 QUICK = os.environ.get("PCS_SYM_QUICK", "0") == "1"
 FIGURES = Path(os.environ.get("PCS_SYM_FIGURES", "figures"))
@@ -238,7 +238,7 @@ plt.close(fig)
 # columns vanish).
 
 # %%
-base = regressor.base_parameters(model)
+base = identification.base_parameters(model)
 print(f"rank {base.rank} of {len(model.theta_names)};  unidentifiable: {base.unidentifiable}")
 print(f"condition number of the column-scaled base regressor: {base.condition:.1f}")
 fig, ax = plt.subplots(figsize=(6.5, 3.5))
@@ -264,7 +264,6 @@ plt.close(fig)
 # 2-section arm (20 base parameters), so that it runs in seconds; the README quotes these.
 
 # %%
-from pcs_sym import identification  # noqa: E402
 
 id_model = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 2, "strain_modes": "planar"}))
 

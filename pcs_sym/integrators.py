@@ -45,6 +45,7 @@ import numpy as np
 
 from .atomic import file_lock, write_json
 from .errors import CodegenError, UsageError
+from .sundials import DIVERGENCE, run_casadi
 
 __all__ = [
     "RK_METHODS",
@@ -91,7 +92,6 @@ STIFF_PRODUCT = 100.0
 CHUNK = 100
 #: Fraction of the stability limit used when no dt is given.
 SAFETY = 0.9
-DIVERGENCE = 1e8
 #: Compiler flags of ``cl_f`` + ``jac_cl_f``: -O2 (on the paper's arm the composed Jacobian
 #: took 3.3 ms at -O3 -march=native against 3.9 ms at -O2, for 146 s of compile against 94 s) …
 FLAGS = ["-O2", "-fPIC", "-shared"]
@@ -499,10 +499,8 @@ def run_cvodes(
     except RuntimeError:
         # located as in pcs_sym.simulate: one output interval at a time (CVODES BDF on the
         # same compiled RHS), so the samples up to the failure and the last state are kept
-        from .simulate import _run_casadi
-
         shim = _Shim(cl.f, cl, loop.nx)
-        t_out, X, n_rhs, n_steps, _, msg = _run_casadi(shim, t_grid, x0, "cvodes", rtol, atol)
+        t_out, X, n_rhs, n_steps, _, msg = run_casadi(shim, t_grid, x0, "cvodes", rtol, atol)
         return t_out, X, n_rhs, n_steps, False, f"{method}: {msg}", extras
     X = np.hstack([x0.reshape(-1, 1), np.asarray(res["xf"])]).T
     stats = integ.stats()
@@ -519,7 +517,7 @@ def run_cvodes(
 
 @dataclass
 class _Shim:
-    """The part of a ClosedLoop that :func:`pcs_sym.simulate._run_casadi` reads."""
+    """The part of a ClosedLoop that :func:`pcs_sym.sundials.run_casadi` reads."""
 
     f: ca.Function
     compiled: Any

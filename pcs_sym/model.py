@@ -27,7 +27,9 @@ from typing import Any
 
 import numpy as np
 
-from .config import STRAIN_NAMES, ObstacleConfig, RobotConfig
+from . import geometry
+from .bases import PolynomialBasis
+from .config import STRAIN_NAMES, ObstacleConfig, RobotConfig, SegmentConfig
 from .contact import contact_abscissae, default_stiffness
 from .errors import UsageError
 
@@ -71,21 +73,48 @@ class StrainBasis:
     B: tuple[np.ndarray, ...]
     slices: tuple[slice, ...]
     names: tuple[str, ...]
+    kind: str = "constant"
+    degree: int = 0
+
+    @property
+    def polynomial(self) -> PolynomialBasis:
+        """The polynomial basis Φ(s) of every section (:mod:`pcs_sym.bases`)."""
+        return PolynomialBasis(self.kind, self.degree)
+
+    @property
+    def variable(self) -> bool:
+        """A variable-strain (GVS) basis: strain not constant on a section."""
+        return self.kind != "constant"
 
     @property
     def n(self) -> int:
         return self.slices[-1].stop if self.slices else 0
 
 
-def strain_basis(modes: tuple[int, ...], sections: int) -> StrainBasis:
-    """The same strain modes (indices into ξ) in every section, in canonical order."""
+def strain_basis(
+    modes: tuple[int, ...], sections: int, kind: str = "constant", degree: int = 0
+) -> StrainBasis:
+    """The same strain modes (indices into ξ) and basis in every section, in canonical order.
+
+    A polynomial basis of degree p gives each mode p + 1 coordinates, mode-major
+    ("s1.kz.0", "s1.kz.1", …; docs/rods.md).
+    """
     idx = list(modes)
     m = len(idx)
     B_i = np.eye(6)[:, idx]
     B_i.setflags(write=False)
-    slices = tuple(slice(i * m, (i + 1) * m) for i in range(sections))
-    names = tuple(f"s{i + 1}.{STRAIN_NAMES[j]}" for i in range(sections) for j in idx)
-    return StrainBasis(tuple(B_i for _ in range(sections)), slices, names)
+    if kind == "constant":
+        names = tuple(f"s{i + 1}.{STRAIN_NAMES[j]}" for i in range(sections) for j in idx)
+    else:
+        names = tuple(
+            f"s{i + 1}.{STRAIN_NAMES[j]}.{k}"
+            for i in range(sections)
+            for j in idx
+            for k in range(degree + 1)
+        )
+    d = m * (degree + 1)
+    slices = tuple(slice(i * d, (i + 1) * d) for i in range(sections))
+    return StrainBasis(tuple(B_i for _ in range(sections)), slices, names, kind, degree)
 
 
 def quadrature_rule(kind: str, points: int) -> tuple[np.ndarray, np.ndarray]:
@@ -141,7 +170,8 @@ class Parameters:
 
     ``inertia[i]`` diag 𝕄_a (6), ``stiffness[i]`` diag Σ (6), ``viscosity[i]`` diag Υ
     (6), ``weight[i]`` w (1) of section i; ``C_d``, ``C_ax`` the drag coefficients and
-    ``drag[i]`` = (ρ_f r C_d, ρ_f π r C_ax), the per-length constants c, c_ax of 𝒟(η).
+    ``drag[i]`` = (ρ_f r C_d, ρ_f π r C_ax) at each of the section's points (2 × P), the
+    per-length constants c, c_ax of 𝒟(η).
     """
 
     inertia: tuple[Any, ...]
@@ -224,7 +254,12 @@ class Model:
     ``points``): ``X``, ``w`` (weight, m), ``section``, ``s`` (local abscissa),
     ``inertia`` (𝕄, 6×6), ``added`` (𝕄_f), ``stiffness`` (Σ), ``viscosity`` (Υ),
     ``weight`` ((ρ − ρ_f) A, kg/m), ``drag_coefficients`` (C_d, C_ax),
-    ``drag_scale`` (ρ_f r, ρ_f π r), ``rest_strain`` (ξ0), ``basis_values`` (B, 6×m).
+    ``drag_scale`` (ρ_f d/2, ρ_f π d/2; d the mean projected width, 2r for a circle),
+    ``rest_strain`` (ξ0), ``basis_values`` (B, 6×m), ``theta_profile`` (points × 7: the
+    point's diag 𝕄_a and weight over the section's Θ entries, 1 on a uniform section).
+    ``grams[i]`` (variable-strain bases only; 2 × 6 × d × d): ℓ_i ∫ (Σ_c(X)/Σ̄_c) Φ_cᵀ Φ_c ds
+    and the same with Υ, so that K_i = Σ_c Θ_Σ,c G_c and V_i = Σ_c Θ_Υ,c G'_c.
+    Per section: ``section_density`` ρ_i (the buoyancy 1 − ρ_f/ρ_i of N).
     The quadrature rule of one section is ``nodes``, ``weights`` (on [0, 1]).
     """
 
@@ -252,6 +287,9 @@ class Model:
     drag_scale: np.ndarray
     rest_strain: np.ndarray
     basis_values: np.ndarray
+    theta_profile: np.ndarray
+    grams: tuple[np.ndarray, ...]
+    section_density: np.ndarray
     density: float
     fluid_density: float
     gravity: np.ndarray
@@ -296,8 +334,26 @@ class Model:
 
     @property
     def buoyancy(self) -> float:
-        """1 − ρ_f/ρ, the factor of N."""
+        """1 − ρ_f/ρ, the factor of N (the base section's density)."""
         return 1.0 - self.fluid_density / self.density
+
+    @property
+    def mass(self) -> float:
+        """Σ w ρ A over the quadrature points (kg): the rod's mass by the model's quadrature."""
+        return float(np.sum(self.w * self.inertia[:, 3, 3]))
+
+    def section_buoyancy(self, i: int) -> float:
+        """1 − ρ_f/ρ_i of section i."""
+        return 1.0 - self.fluid_density / float(self.section_density[i])
+
+    def section_rest(self, i: int) -> np.ndarray:
+        """The rest strain ξ*_i of section i (constant on a section)."""
+        return self.section_value(self.rest_strain, i)
+
+    @property
+    def uniform_rest(self) -> bool:
+        """Every section straight and unstretched at rest (ξ* = ξ0)."""
+        return bool(np.all(self.rest_strain == XI0))
 
     @property
     def points(self) -> int:
@@ -329,8 +385,8 @@ class Model:
         C_d, C_ax = theta[th.C_d], theta[th.C_ax]
         drag: list[Any] = []
         for i in range(N):
-            c, c_ax = self.section_value(self.drag_scale, i)
-            drag.append((c * C_d, c_ax * C_ax))
+            scale = self.drag_scale[self.section_points(i)]  # P × 2
+            drag.append((scale[:, 0] * C_d, scale[:, 1] * C_ax))
         weight = [theta[th.block("weight", i)] for i in range(N)]
         if isinstance(theta, np.ndarray):
             weight = [float(np.asarray(x).reshape(-1)[0]) for x in weight]
@@ -369,6 +425,175 @@ def _theta_layout(
     return layout
 
 
+#: Gauss points of the section means of Θ on a tapered section (exact to degree 15).
+_MEAN_POINTS = 8
+
+
+def _lerp(pair: Any, u: float) -> float:
+    a, b = float(pair[0]), float(pair[1])
+    return a if a == b else (1.0 - u) * a + u * b
+
+
+def _shape(seg: SegmentConfig, u: float) -> geometry.Section:
+    """The cross section of a segment at arc fraction u ∈ [0, 1] (linear taper)."""
+    if seg.cross_section == "rectangle":
+        assert seg.width is not None and seg.height is not None
+        return geometry.Rectangle(width=_lerp(seg.width, u), height=_lerp(seg.height, u))
+    if seg.cross_section == "ellipse":
+        assert seg.semi_axes is not None
+        (ay0, az0), (ay1, az1) = seg.semi_axes
+        return geometry.Ellipse(_lerp((ay0, ay1), u), _lerp((az0, az1), u))
+    return geometry.Circle(_lerp(seg.radius, u), _lerp(seg.inner_radius, u))
+
+
+def _is_tapered(seg: SegmentConfig) -> bool:
+    pairs: list[Any] = [seg.radius, seg.inner_radius, seg.width, seg.height]
+    if seg.semi_axes is not None:
+        pairs += [tuple(x) for x in zip(*seg.semi_axes, strict=True)]
+    return any(p is not None and p[0] != p[1] for p in pairs)
+
+
+def mean_width(section: geometry.Section) -> float:
+    """The projected width averaged over flow directions in the (y, z) plane.
+
+    2r for a circle (the drag width of every direction), 2(w + h)/π for a rectangle,
+    perimeter/π for an ellipse (Cauchy's formula; periodic trapezoid rule, spectrally exact).
+    """
+    if isinstance(section, geometry.Circle):
+        return 2.0 * section.radius
+    if isinstance(section, geometry.Rectangle):
+        return 2.0 * (section.width + section.height) / np.pi
+    t = np.linspace(0.0, np.pi, 256, endpoint=False)
+    return float(np.mean([section.drag_width((np.cos(a), np.sin(a))) for a in t]))
+
+
+def _section_values(
+    section: geometry.Section, seg: SegmentConfig, rho_f: float, added_mass: bool
+) -> dict[str, Any]:
+    mats: dict[str, Any] = geometry.section_matrices(
+        section,
+        density=seg.density,
+        youngs_modulus=seg.youngs_modulus,
+        poisson_ratio=seg.poisson_ratio,
+        shear_viscosity=seg.shear_viscosity,
+        shear_factor=seg.shear_factor,  # type: ignore[arg-type]
+        fluid_density=rho_f,
+        added_mass=added_mass,
+    )
+    half = 0.5 * mean_width(section) if not isinstance(section, geometry.Circle) else None
+    r = section.radius if isinstance(section, geometry.Circle) else half
+    assert r is not None
+    mats["weight"] = (seg.density - rho_f) * section.area
+    mats["drag_scale"] = np.array([rho_f * r, rho_f * np.pi * r])
+    return mats
+
+
+def _point_data(cfg: RobotConfig, lengths: np.ndarray, nodes: np.ndarray) -> dict[str, Any]:
+    """Per-point 𝕄, 𝕄_f, Σ, Υ, weight, drag scale and rest strain; per-section Θ.
+
+    Θ of a section holds the section means (Gauss, :data:`_MEAN_POINTS` points) of diag 𝕄_a,
+    diag Σ, diag Υ and the weight, so K_i = ℓ_i B_iᵀ Σ̄_i B_i = ∫ B_iᵀ Σ(X) B_i dX exactly
+    for a constant strain; the points carry their 𝕄_a and weight as the profile
+    (value / Θ entry, 1 on a uniform section) that keeps the dynamics linear in Θ.
+    """
+    env = cfg.environment
+    rho_f = float(env.fluid_density)
+    keys = ("inertia", "added", "stiffness", "viscosity", "weight", "drag_scale")
+    out: dict[str, list[Any]] = {k: [] for k in keys}
+    out.update(rest_strain=[], profile=[], density=[])
+    th: dict[str, list[Any]] = {"inertia": [], "stiffness": [], "viscosity": [], "weight": []}
+    g_nodes, g_weights = quadrature_rule("gauss", _MEAN_POINTS)
+    i = 0
+    for seg in cfg.rod.segment_configs:
+        tapered = _is_tapered(seg)
+        base = _section_values(_shape(seg, 0.0), seg, rho_f, env.added_mass)
+        L_seg, start = seg.length, 0.0
+        for k, ell in enumerate(seg.section_lengths):
+            ell = float(lengths[i])
+
+            def at(
+                x: float, seg: SegmentConfig = seg, start: float = start, L_seg: float = L_seg
+            ) -> dict[str, Any]:
+                u = min(max((start + x) / L_seg, 0.0), 1.0)
+                return _section_values(_shape(seg, u), seg, rho_f, env.added_mass)
+
+            values = [at(ell * x) for x in nodes] if tapered else [base] * len(nodes)
+            if tapered:
+                means = [at(ell * x) for x in g_nodes]
+
+                def mean(key: str, means: list[Any] = means) -> Any:
+                    return sum(w * m[key] for w, m in zip(g_weights, means, strict=True))
+
+                theta = {
+                    "inertia": mean("inertia") + mean("added"),
+                    "stiffness": mean("stiffness"),
+                    "viscosity": mean("viscosity"),
+                    "weight": float(mean("weight")),
+                }
+            else:
+                theta = {
+                    "inertia": base["inertia"] + base["added"],
+                    "stiffness": base["stiffness"],
+                    "viscosity": base["viscosity"],
+                    "weight": float(base["weight"]),
+                }
+            for key in th:
+                th[key].append(theta[key])
+            ref = np.append(np.diag(theta["inertia"]), theta["weight"])
+            for v in values:
+                for key in keys:
+                    out[key].append(v[key])
+                own = np.append(np.diag(v["inertia"] + v["added"]), v["weight"])
+                prof = np.ones(7)
+                nz = ref != 0.0
+                prof[nz] = own[nz] / ref[nz] if tapered else 1.0
+                out["profile"].append(prof)
+                out["rest_strain"].append(np.asarray(seg.rest_strain[k], dtype=float))
+            out["density"].append(seg.density)
+            start += ell
+            i += 1
+    result: dict[str, Any] = {k: np.array(v, dtype=float) for k, v in out.items()}
+    result.update({f"theta_{k}": v for k, v in th.items()})
+    return result
+
+
+def _grams(
+    cfg: RobotConfig, basis: StrainBasis, lengths: np.ndarray, pts: dict[str, Any]
+) -> tuple[np.ndarray, ...]:
+    """Per section, ℓ ∫₀¹ (Σ_c(X)/Σ̄_c) Φ_cᵀ Φ_c ds and the same with Υ (2 × 6 × d × d).
+
+    Φ_c is row c of B Φ(s); Gauss with max(8, p + 3) points (exact for a polynomial section
+    parameter of degree ≤ 4 times Φ_j Φ_k of degree 2p). Empty for the constant basis.
+    """
+    if not basis.variable:
+        return ()
+    poly = basis.polynomial
+    modes = [int(np.flatnonzero(basis.B[0][:, j])[0]) for j in range(basis.B[0].shape[1])]
+    nodes, weights = quadrature_rule("gauss", max(8, basis.degree + 3))
+    rho_f = float(cfg.environment.fluid_density)
+    out = []
+    i = 0
+    for seg in cfg.rod.segment_configs:
+        start = 0.0
+        for _ in seg.section_lengths:
+            ell = float(lengths[i])
+            ref = [np.diag(pts[f"theta_{k}"][i]) for k in ("stiffness", "viscosity")]
+            G = np.zeros((2, 6, poly.dof(len(modes)), poly.dof(len(modes))))
+            for x, w in zip(nodes, weights, strict=True):
+                u = min(max((start + ell * x) / seg.length, 0.0), 1.0)
+                v = _section_values(_shape(seg, u), seg, rho_f, False)
+                BPhi = np.asarray(poly.strain_matrix(float(x), modes), dtype=float)
+                for a, key in enumerate(("stiffness", "viscosity")):
+                    own = np.diag(v[key])
+                    for c in range(6):
+                        r = own[c] / ref[a][c] if ref[a][c] != 0.0 else 1.0
+                        G[a, c] += (w * ell * r) * np.outer(BPhi[c], BPhi[c])
+            out.append(_frozen(G))
+            start += ell
+            i += 1
+    return tuple(out)
+
+
 def resolve(cfg: RobotConfig) -> Model:
     """Build the :class:`Model` of a configuration (the only reader of RobotConfig).
 
@@ -387,12 +612,12 @@ def resolve(cfg: RobotConfig) -> Model:
     rod, env = cfg.rod, cfg.environment
     modes = tuple(int(i) for i in rod.mode_indices)
     N = rod.sections
-    basis = strain_basis(modes, N)
+    basis = strain_basis(modes, N, *rod.strain_basis)
     lengths = np.asarray(rod.section_lengths, dtype=float)
     starts = np.cumsum(lengths) - lengths
     nodes, wts = quadrature_rule(rod.quadrature, rod.quadrature_points)
     P = nodes.size
-    mats = cross_section_matrices(cfg)
+    pts = _point_data(cfg, lengths, nodes)
     section = np.repeat(np.arange(N), P)
     s = np.concatenate([ell * nodes for ell in lengths])
     Np = section.size
@@ -401,7 +626,6 @@ def resolve(cfg: RobotConfig) -> Model:
         return np.broadcast_to(a, (Np, *np.shape(a)))
 
     rho_f = env.fluid_density
-    weight_per_length = (rod.density - rho_f) * rod.area
     R_r = np.asarray(cfg.base.rotation, dtype=float)
     g_r = np.eye(4)
     g_r[:3, :3], g_r[:3, 3] = R_r, np.asarray(cfg.base.position, dtype=float)
@@ -433,13 +657,12 @@ def resolve(cfg: RobotConfig) -> Model:
         actuators.append(Actuator(act.kind, _frozen(act.offset), area, spans))
         n_u += 1
 
-    inertia_a = mats["inertia"] + mats["added"]
     theta = _theta_layout(
         N,
-        [inertia_a] * N,
-        [mats["stiffness"]] * N,
-        [mats["viscosity"]] * N,
-        [weight_per_length] * N,
+        pts["theta_inertia"],
+        pts["theta_stiffness"],
+        pts["theta_viscosity"],
+        pts["theta_weight"],
         (env.drag_coefficient, env.axial_drag_coefficient),
     )
     return Model(
@@ -458,18 +681,21 @@ def resolve(cfg: RobotConfig) -> Model:
         w=_frozen(np.concatenate([ell * wts for ell in lengths])),
         section=_frozen_int(section),
         s=_frozen(s),
-        inertia=_frozen(tile(mats["inertia"])),
-        added=_frozen(tile(mats["added"])),
-        stiffness=_frozen(tile(mats["stiffness"])),
-        viscosity=_frozen(tile(mats["viscosity"])),
-        weight=_frozen(np.full(Np, weight_per_length)),
+        inertia=_frozen(pts["inertia"]),
+        added=_frozen(pts["added"]),
+        stiffness=_frozen(pts["stiffness"]),
+        viscosity=_frozen(pts["viscosity"]),
+        weight=_frozen(pts["weight"]),
         drag_coefficients=_frozen(
             tile(np.array([env.drag_coefficient, env.axial_drag_coefficient]))
         ),
-        drag_scale=_frozen(tile(np.array([rho_f * rod.radius, rho_f * np.pi * rod.radius]))),
-        rest_strain=_frozen(tile(XI0)),
+        drag_scale=_frozen(pts["drag_scale"]),
+        rest_strain=_frozen(pts["rest_strain"]),
         basis_values=_frozen(tile(basis.B[0])),
-        density=float(rod.density),
+        theta_profile=_frozen(pts["profile"]),
+        grams=_grams(cfg, basis, lengths, pts),
+        section_density=_frozen(pts["density"]),
+        density=float(pts["density"][0]),
         fluid_density=float(rho_f),
         gravity=_frozen(env.gravity),
         g_r=_frozen(g_r),
@@ -478,6 +704,18 @@ def resolve(cfg: RobotConfig) -> Model:
         theta=theta,
         **_contact_data(cfg, starts[section] + s),
     )
+
+
+def _surface_radius(cfg: RobotConfig, X: float) -> float:
+    """Half the mean projected width of the section at X (r for a circle, tapered or not)."""
+    start = 0.0
+    segments = cfg.rod.segment_configs
+    for k, seg in enumerate(segments):
+        if X <= start + seg.length * (1 + 1e-12) or k == len(segments) - 1:
+            u = min(max((X - start) / seg.length, 0.0), 1.0)
+            return 0.5 * mean_width(_shape(seg, u))
+        start += seg.length
+    raise AssertionError("unreachable")  # pragma: no cover
 
 
 def _contact_data(cfg: RobotConfig, X_quadrature: np.ndarray) -> dict[str, Any]:
@@ -489,7 +727,7 @@ def _contact_data(cfg: RobotConfig, X_quadrature: np.ndarray) -> dict[str, Any]:
     return {
         "obstacles": tuple(cfg.obstacles),
         "contact_X": _frozen(X_c),
-        "contact_radius": _frozen(np.full(X_c.size, cfg.rod.radius)),
+        "contact_radius": _frozen([_surface_radius(cfg, x) for x in X_c]),
         "contact_stiffness": tuple(
             float(ob.stiffness) if ob.stiffness is not None else k_default for ob in cfg.obstacles
         ),

@@ -1,4 +1,4 @@
-"""Linearity in the parameters: the regressor Y, base parameters and identification.
+"""Linearity in the parameters: the regressor Y (identification: :mod:`pcs_sym.identification`).
 
 The PCS dynamics are linear in the parameter vector Θ of
 :class:`pcs_sym.model.ThetaLayout` (paper, Property 4; Slotine & Li 1987 for
@@ -16,10 +16,8 @@ parameters. Y and Y_r are the model's (``model.Y``, ``model.Y_r``, by the
 recursive algorithms of :mod:`pcs_sym.algorithms.regressor`), so there is no
 second implementation of the dynamics.
 
-Base parameters (the identifiable combinations) come from a QR decomposition
-with column pivoting of regressors stacked over random states, as Pinocchio
-does for rigid robots; identification solves a weighted least-squares
-problem on a simulated, persistently exciting trajectory.
+Base parameters and identification from sampled data live in
+:mod:`pcs_sym.identification`, which builds on the regressors here.
 """
 
 from __future__ import annotations
@@ -157,26 +155,3 @@ def random_states(
         rng.uniform(-rate_range, rate_range, shape),
         rng.uniform(-accel_range, accel_range, shape),
     )
-
-
-# ---------------------------------------------------------------- moved to identification.py
-
-_MOVED = (
-    "BaseParameters",
-    "base_parameters",
-    "base_parameters_from_matrix",
-    "ExcitationData",
-    "sum_of_sines",
-    "simulate_excitation",
-    "IdentificationResult",
-    "identify",
-)
-
-
-def __getattr__(name: str) -> Any:
-    """Thin re-export of what moved to :mod:`pcs_sym.identification` (lazy: no import cycle)."""
-    if name in _MOVED:
-        from . import identification
-
-        return getattr(identification, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

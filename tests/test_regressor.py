@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import pcs_sym
-from pcs_sym import regressor
+from pcs_sym import identification, regressor
 
 RHO_F = 997.0
 
@@ -160,12 +160,12 @@ def out_of_plane(names):
 
 def test_base_parameters_rank(arm, planar2, rod1, wet):
     # in air the drag coefficients do nothing; everything else is identifiable on its own
-    bp = regressor.base_parameters(arm)
+    bp = identification.base_parameters(arm)
     assert bp.rank == 4 * 19 and bp.unidentifiable == ["C_d", "C_ax"]
-    assert regressor.base_parameters(rod1).rank == 19
-    bp = regressor.base_parameters(wet)
+    assert identification.base_parameters(rod1).rank == 19
+    bp = identification.base_parameters(wet)
     assert bp.rank == 2 * 19 + 2 and bp.unidentifiable == []
-    bp = regressor.base_parameters(planar2)
+    bp = identification.base_parameters(planar2)
     assert bp.unidentifiable == out_of_plane(planar2.theta_names) + ["C_d", "C_ax"]
     assert bp.rank == 2 * 10
     assert bp.condition < 1e4
@@ -176,7 +176,7 @@ def test_base_parameters_of_dependent_columns():
     rng = np.random.default_rng(7)
     a, c, e = rng.normal(size=(3, 40))
     A = np.column_stack([a, 2 * a + c, c, np.zeros(40), e])
-    bp = regressor.base_parameters_from_matrix(A, ["a", "b", "c", "d", "e"])
+    bp = identification.base_parameters_from_matrix(A, ["a", "b", "c", "d", "e"])
     assert bp.rank == 3
     assert bp.unidentifiable == ["a", "b", "c", "d"] and list(bp.identifiable) == [0, 0, 0, 0, 1]
     theta = rng.normal(size=5)
@@ -184,4 +184,4 @@ def test_base_parameters_of_dependent_columns():
     np.testing.assert_allclose(A[:, bp.independent] @ bp.values(theta), A @ theta, atol=1e-12)
     assert any("+" in name for name in bp.names)
     with pytest.raises(ValueError, match="expected shape"):
-        regressor.base_parameters_from_matrix(A, ["a", "b"])
+        identification.base_parameters_from_matrix(A, ["a", "b"])

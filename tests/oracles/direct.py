@@ -189,8 +189,9 @@ def direct_functions(pm: Any, theta: Any = None) -> dict[str, ca.Function]:
             "energy",
             [q, dq],
             ["q", "dq"],
-            [total, ex["kinetic"], elastic, ex["U_gravity"], ex["U_load"]],
-            ["total", "kinetic", "elastic", "gravity", "load"],
+            # the oracle has no obstacles (its configs have none): the contact energy is 0
+            [total, ex["kinetic"], elastic, ex["U_gravity"], ex["U_load"], ca.SX(0.0)],
+            ["total", "kinetic", "elastic", "gravity", "load", "contact"],
         ),
     }
 
