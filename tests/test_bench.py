@@ -48,7 +48,7 @@ def tiny_run(tiny_arm, tmp_path_factory):
 
 
 def _check_case(case):
-    assert {"name", "seconds", "ratio", "baseline", "baseline_seconds"} <= set(case)
+    assert {"id", "name", "seconds", "ratio", "baseline", "baseline_seconds"} <= set(case)
     assert "error" not in case, case["error"]
     if "skipped" in case:
         assert case["skipped"].startswith("skipped: ")
@@ -79,6 +79,34 @@ def test_harness_runs_and_reports_ratios(tiny_run):
     assert "| realtime BDF |" in report and "| N | n |" in report
 
 
+def test_every_case_has_a_stable_unique_id(tiny_run):
+    result, _ = tiny_run
+    ids = [c["id"] for c in result["cases"]]
+    assert len(ids) == len(set(ids))
+    by_id = {c["id"]: c for c in result["cases"]}
+    assert {
+        "realtime/arm-b2",
+        "realtime/arm-b2/bdf",
+        "realtime/arm-b2/bdf-compiled",
+        "derivatives/jac-over-fd",
+        "build/closed-loop/N=1",
+        "build/closed-loop/N=2",
+        "scaling/fd-call",
+    } <= set(ids)
+    # the summary is the fastest run, wall over simulated time
+    runs = [c for c in result["cases"] if c["id"].startswith("realtime/arm-b2/")]
+    summary = by_id["realtime/arm-b2"]
+    assert summary["seconds"] == min(c["seconds"] for c in runs)
+    assert summary["ratio"] == pytest.approx(summary["seconds"] / 0.02)
+    # jac_fd of the compiled library over its fd (both timed through Function.buffer)
+    deriv = by_id["derivatives/jac-over-fd"]
+    assert deriv["ratio"] == pytest.approx(deriv["jac_fd_compiled_s"] / deriv["fd_compiled_s"])
+    # build/closed-loop: the symbolic build plus the cold compile of that N
+    build = by_id["build/closed-loop/N=2"]
+    assert build["includes_compile"] and build["sections"] == 2
+    assert build["seconds"] == pytest.approx(build["symbolic_s"] + build["codegen_s"])
+
+
 def test_fit_exponent_recovers_a_power_law():
     N = [1, 2, 4, 8, 16]
     assert bench.fit_exponent(N, [3.0 * n**1.5 for n in N]) == pytest.approx(1.5)
@@ -90,12 +118,15 @@ def test_missing_compiler_is_skipped(monkeypatch, tmp_path, tiny_arm):
     ok, why = bench.compiled_support()
     assert not ok and why == "no C compiler (gcc) on PATH"
     settings = BenchSettings(horizon=0.01, methods=(), cases=("realtime",))
-    (case,) = bench.realtime_cases(settings, tiny_arm)
+    case, deriv = bench.realtime_cases(settings, tiny_arm)
     assert case["name"] == "realtime BDF compiled"
     assert case["skipped"] == "skipped: no C compiler (gcc) on PATH"
+    assert deriv["id"] == "derivatives/jac-over-fd" and deriv["skipped"] == case["skipped"]
     settings = BenchSettings(sections=(1,), scaling_horizon=0.01, fd_calls=5, cases=("scaling",))
-    names = [c["name"] for c in run_benchmarks(settings, base=tiny_arm, out=None)["cases"]]
-    assert names[-1] == "scaling: compile" and "scaling: fd compiled evaluation" not in names
+    cases = run_benchmarks(settings, base=tiny_arm, out=None)["cases"]
+    names = [c["name"] for c in cases]
+    assert "scaling: compile" in names and "scaling: fd compiled evaluation" not in names
+    assert cases[-1]["id"] == "build/closed-loop/N=1" and not cases[-1]["includes_compile"]
 
 
 def test_failed_compile_is_an_error(monkeypatch, tiny_arm):
@@ -113,9 +144,11 @@ def test_failed_compile_is_an_error(monkeypatch, tiny_arm):
 
 def test_missing_pyelastica_is_skipped(monkeypatch):
     monkeypatch.setitem(sys.modules, "elastica", None)  # as if not installed
-    (case,) = bench.pyelastica_cases(BenchSettings())
-    _check_case(case)
-    assert case["skipped"].startswith("skipped: PyElastica not installed")
+    cases = bench.pyelastica_cases(BenchSettings())
+    assert [c["id"] for c in cases] == ["peer/pyelastica-dynamics", "peer/pyelastica-statics"]
+    for case in cases:
+        _check_case(case)
+        assert case["skipped"].startswith("skipped: PyElastica not installed")
 
 
 def test_missing_dcm_is_skipped(monkeypatch, tmp_path):
@@ -136,7 +169,11 @@ def test_cli_one_json_object_with_skipped_peers(monkeypatch, capsys, tmp_path):
     out = capsys.readouterr().out
     assert out.count("\n") == 1
     result = json.loads(out)
-    assert [c["name"] for c in result["cases"]] == ["pyelastica: dynamics", "dcm: rhs"]
+    assert [c["id"] for c in result["cases"]] == [
+        "peer/pyelastica-dynamics",
+        "peer/pyelastica-statics",
+        "peer/dcm-rhs",
+    ]
     assert all(c["skipped"].startswith("skipped: ") for c in result["cases"])
 
 
@@ -174,8 +211,20 @@ def test_pyelastica_case_runs_when_installed():
         pyelastica_elements=10,
         rod_horizon=0.01,
         relax_time=0.02,
+        reference_sections=4,
     )
     dynamics, statics = bench.pyelastica_cases(settings)
+    assert (
+        dynamics["id"] == "peer/pyelastica-dynamics" and statics["id"] == "peer/pyelastica-statics"
+    )
+    # both codes' tip errors against the same reference; 10 ms after release both are
+    # within 2e-3 L of the 4-section tight run (the swing itself is below 1e-2 L)
+    assert set(dynamics["tip_error_L"]) == {"pcs_sym", "peer"}
+    assert all(0 <= e < 2e-3 for e in dynamics["tip_error_L"].values())
+    assert statics["tip_error_L"] == {
+        "pcs_sym": pytest.approx(statics["pcs_vs_reissner_over_L"]),
+        "peer": pytest.approx(statics["pyelastica_vs_reissner_over_L"]),
+    }
     for case in (dynamics, statics):
         _check_case(case)
         assert "skipped" not in case
@@ -266,3 +315,78 @@ def test_dcm_driver_failure_is_an_error(monkeypatch, tmp_path):
     (case,) = bench.dcm_cases(BenchSettings())
     assert "skipped" not in case and case["error"] == "DCM driver failed: no DCM here"
     assert os.access(fake, os.X_OK)
+
+
+#: The MuJoCo case at a small size: 10 cable segments, pcs-sym with 2 sections, 50 ms of
+#: dynamics against a 4-section reference.
+MUJOCO_SMALL = BenchSettings(
+    rod_sections=2, pyelastica_elements=10, rod_horizon=0.05, reference_sections=4
+)
+
+
+def test_mujoco_case_runs_when_installed():
+    # skipped only where MuJoCo (with its cable plugin, MuJoCo < 4) is absent
+    mj = pytest.importorskip("mujoco")
+    from pcs_sym.bench.peers import mujoco_cable
+
+    try:
+        mujoco_cable._import_mujoco()
+    except ImportError as exc:
+        pytest.skip(str(exc))
+    dynamics, statics = bench.mujoco_cases(MUJOCO_SMALL)
+    for case in (dynamics, statics):
+        _check_case(case)
+        assert "skipped" not in case and set(case["tip_error_L"]) == {"pcs_sym", "peer"}
+    assert dynamics["id"] == "peer/mujoco-dynamics" and statics["id"] == "peer/mujoco-statics"
+    assert statics["mujoco_success"] and statics["mujoco_residual_max"] < 1e-10
+    # measured (this branch, 2026-12-16): MuJoCo's static tip with 10 segments is 7.44e-4 L
+    # from the elastica, pcs-sym's with 2 sections 1.55e-2 L; the equilibrium solves are
+    # deterministic, so 10 % each
+    assert statics["tip_error_L"]["peer"] == pytest.approx(7.44e-4, rel=0.1)
+    assert statics["tip_error_L"]["pcs_sym"] == pytest.approx(1.55e-2, rel=0.1)
+    # dynamics, 50 ms from rest (swing 8.4e-2 L): against the 4-section reference, MuJoCo
+    # 1.07e-3 L, pcs-sym (2 sections) 4.69e-3 L; within a factor 2
+    assert dynamics["tip_swing_max_over_L"] == pytest.approx(8.4e-2, rel=0.1)
+    for code, measured in (("peer", 1.07e-3), ("pcs_sym", 4.69e-3)):
+        assert measured / 2 < dynamics["tip_error_L"][code] < 2 * measured
+    # a step at half MuJoCo's semi-implicit Euler limit 2 / ω_max
+    assert dynamics["mujoco_dt"] <= 1 / dynamics["mujoco_omega_max"] * (1 + 1e-12)
+    del mj
+
+
+def test_mujoco_cable_converges_to_the_elastica_at_second_order():
+    # an independent check of the MuJoCo model (clamp, loads, section): its static tip
+    # error against the elastica falls about fourfold per doubling of the segments
+    mj = pytest.importorskip("mujoco")
+    from pcs_sym.bench.peers import mujoco_cable
+
+    try:
+        mujoco_cable._import_mujoco()
+    except ImportError as exc:
+        pytest.skip(str(exc))
+    rod = MUJOCO_SMALL.rod
+    tip_ref = bench.elastica_cantilever(rod.length, rod.EI, rod.tip_force, rod.weight_per_length)
+    errors = [
+        np.linalg.norm(mujoco_cable.mujoco_statics(mj, rod, n)["tip"][:2] - tip_ref)
+        for n in (10, 20)
+    ]
+    assert 3.0 < errors[0] / errors[1] < 5.0 and errors[1] < 1e-3 * rod.length
+
+
+def test_missing_mujoco_is_skipped(monkeypatch):
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # as if not installed
+    cases = bench.mujoco_cases(BenchSettings())
+    assert [c["id"] for c in cases] == ["peer/mujoco-dynamics", "peer/mujoco-statics"]
+    for case in cases:
+        _check_case(case)
+        assert case["skipped"].startswith("skipped: MuJoCo with its cable plugin not installed")
+
+
+def test_mpc_step_case_reports_median_and_max():
+    settings = BenchSettings(mpc_time=0.3)
+    (case,) = bench.mpc_cases(settings)
+    _check_case(case)
+    assert case["id"] == "mpc/rti-step" and case["steps"] == 3 and case["failed_steps"] == 0
+    assert 0 < case["median_ms"] <= case["max_ms"]
+    assert case["seconds"] == pytest.approx(1e-3 * case["median_ms"])
+    assert case["baseline_seconds"] == pytest.approx(0.1)  # the sample time

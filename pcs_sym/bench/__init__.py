@@ -16,10 +16,21 @@ worth comparing between runs). One module per case group:
    (planar cantilever under tip load and gravity, released from rest) in PyElastica: wall
    time, tip-trajectory difference, and the static tip of each code against the elastica
    and Reissner references of :mod:`pcs_sym.references`.
-4. :mod:`~pcs_sym.bench.peers.dcm` (``dcm: …``): the paper's own PyTorch code
+4. :mod:`~pcs_sym.bench.peers.mujoco_cable` (``mujoco: …``): the same rod in MuJoCo's
+   cable plugin (inextensible, unshearable) against pcs-sym's inextensible rod, statics
+   and dynamics, both codes' tip errors against the same references.
+5. :mod:`~pcs_sym.bench.peers.dcm` (``dcm: …``): the paper's own PyTorch code
    (robotsorcerer/DCM, a checkout outside this repository, ``PCS_SYM_DCM_PATH``): one
    right-hand-side evaluation and a fixed-step midpoint run of its 4-section closed loop,
    against pcs-sym on the same setting.
+6. :mod:`~pcs_sym.bench.mpc_step` (``mpc/rti-step``): the median and largest step of
+   the MPC's real-time iteration on ``pcs-sym mpc``'s setpoint task.
+
+Every case has a stable ``id`` (``realtime/arm-b2``, ``derivatives/jac-over-fd``,
+``build/closed-loop/N=…``, ``peer/pyelastica-dynamics``, ``peer/pyelastica-statics``,
+``peer/mujoco-dynamics``, ``peer/mujoco-statics``, ``peer/dcm-…``, ``mpc/rti-step``,
+``scaling/…``); the peer cases carry ``tip_error_L = {"pcs_sym": …, "peer": …}``, each
+code's largest tip error against the same reference, over L.
 
 :mod:`~pcs_sym.bench.run` runs the groups and writes ``bench.json`` and ``bench.md``
 (:mod:`~pcs_sym.bench.report`: the tables and the scaling plot). Only a missing optional
@@ -32,7 +43,9 @@ with the result so far (``pcs-sym bench`` exits with status 1).
 from __future__ import annotations
 
 from .common import fit_exponent, machine_info, time_evaluation, time_per_call
+from .mpc_step import MPC_ID, mpc_cases
 from .peers.dcm import DCM_PATH_ENV, DCM_PYTHON_ENV, dcm_cases
+from .peers.mujoco_cable import mujoco_cases
 from .peers.pyelastica import elastica_cantilever, pyelastica_cases
 from .realtime import compiled_support, realtime_cases
 from .report import markdown_report
@@ -51,6 +64,9 @@ __all__ = [
     "scaling_cases",
     "pyelastica_cases",
     "dcm_cases",
+    "mujoco_cases",
+    "mpc_cases",
+    "MPC_ID",
     "compiled_support",
     "elastica_cantilever",
     "fit_exponent",

@@ -1,6 +1,7 @@
 """Shared pieces of the benchmark cases: the case records, timers, the power-law fit, the machine.
 
-A case is a dict with ``name``, ``seconds``, ``ratio = seconds / baseline_seconds`` and
+A case is a dict with a stable ``id`` (``group/what``, e.g. ``peer/mujoco-statics``; the
+key to read a case by), ``name``, ``seconds``, ``ratio = seconds / baseline_seconds`` and
 ``baseline``; a missing optional peer gives ``"skipped": "skipped: …"`` (:func:`skipped`),
 a failure of pcs-sym's own case or of the comparison code gives ``"error": "…"``
 (:func:`failed`), which makes :func:`pcs_sym.bench.run_benchmarks` stop and raise.
@@ -35,12 +36,22 @@ __all__ = [
 
 
 def case(
-    name: str, seconds: float | None, baseline: str, baseline_seconds: float | None, **details: Any
+    name: str,
+    seconds: float | None,
+    baseline: str,
+    baseline_seconds: float | None,
+    *,
+    case_id: str,
+    **details: Any,
 ) -> dict[str, Any]:
-    """A measured case: ``ratio = seconds / baseline_seconds`` (None if either is missing)."""
+    """A measured case: ``ratio = seconds / baseline_seconds`` (None if either is missing).
+
+    ``case_id`` is the case's stable ``id`` in ``bench.json``.
+    """
     ok = seconds is not None and baseline_seconds is not None and baseline_seconds > 0
     ratio = float(seconds) / float(baseline_seconds) if ok else None  # type: ignore[arg-type]
     return {
+        "id": case_id,
         "name": name,
         "seconds": seconds,
         "ratio": ratio,
@@ -50,10 +61,11 @@ def case(
     }
 
 
-def skipped(name: str, baseline: str, reason: str) -> dict[str, Any]:
+def skipped(name: str, baseline: str, reason: str, *, case_id: str) -> dict[str, Any]:
     """A case not run because an optional peer is missing (the only reason to skip)."""
     message = reason if reason.startswith("skipped: ") else f"skipped: {reason}"
     return {
+        "id": case_id,
         "name": name,
         "seconds": None,
         "ratio": None,
@@ -63,15 +75,19 @@ def skipped(name: str, baseline: str, reason: str) -> dict[str, Any]:
     }
 
 
-def failed(name: str, baseline: str, message: str, **details: Any) -> dict[str, Any]:
+def failed(
+    name: str, baseline: str, message: str, *, case_id: str, **details: Any
+) -> dict[str, Any]:
     """A case that ran and failed (pcs-sym's own run or the comparison code): an error.
 
     Examples
     --------
-    >>> failed("realtime BDF", "simulated time (1 s)", "simulation failed")["error"]
-    'simulation failed'
+    >>> c = failed("realtime BDF", "simulated time (1 s)", "failed", case_id="realtime/x")
+    >>> c["id"], c["error"]
+    ('realtime/x', 'failed')
     """
     return {
+        "id": case_id,
         "name": name,
         "seconds": None,
         "ratio": None,

@@ -13,13 +13,15 @@ import tempfile
 import time
 from typing import Any
 
+import numpy as np
+
 from ..config import RobotConfig
 from ..dynamics import PCSModel, build_model
 from ..simulate import ClosedLoop, closed_loop, simulate
-from .common import case, failed, first_line, say, skipped
+from .common import case, failed, first_line, say, skipped, time_evaluation
 from .settings import ATOL, RTOL, BenchSettings
 
-__all__ = ["realtime_cases", "compiled_support"]
+__all__ = ["realtime_cases", "compiled_support", "REALTIME_ID", "DERIVATIVES_ID"]
 
 
 def _arm_experiment(base: RobotConfig | None) -> tuple[RobotConfig, Any]:
@@ -69,6 +71,11 @@ def compiled_support() -> tuple[bool, str]:
     return True, ""
 
 
+def _method_id(name: str) -> str:
+    """``realtime BDF compiled`` → ``realtime/arm-b2/bdf-compiled``."""
+    return "realtime/arm-b2/" + "-".join(name.split()[1:]).lower()
+
+
 def _run_realtime(
     name: str, model: PCSModel, loop: ClosedLoop, T: float, method: str, extra: dict[str, Any]
 ) -> dict[str, Any]:
@@ -81,6 +88,7 @@ def _run_realtime(
             name,
             f"simulated time ({T:g} s)",
             f"simulation failed at t = {traj.t[-1]:.4g} s: {traj.message}",
+            case_id=_method_id(name),
             method=method,
             n=model.n,
         )
@@ -89,6 +97,7 @@ def _run_realtime(
         traj.wall_time_s,
         f"simulated time ({T:g} s)",
         T,
+        case_id=_method_id(name),
         method=method,
         horizon_s=T,
         rtol=RTOL,
@@ -119,8 +128,10 @@ def realtime_cases(
     Returns
     -------
     list of dict
-        One case per method, then the compiled case: "skipped" without a C compiler,
-        an "error" case if a run fails (the cases after it are not run).
+        One case per method (``realtime/arm-b2/<method>``), then the compiled case and
+        ``derivatives/jac-over-fd`` ("skipped" without a C compiler), then the summary
+        ``realtime/arm-b2`` (the fastest run); an "error" case if a run fails (the cases
+        after it are not run).
     """
     cfg, exp = _arm_experiment(base)
     start = time.perf_counter()
@@ -139,20 +150,82 @@ def realtime_cases(
     name = "realtime BDF compiled"
     ok, why = compiled_support()
     if not ok:
-        cases.append(skipped(name, f"simulated time ({T:g} s)", why))
-        return cases
+        cases.append(skipped(name, f"simulated time ({T:g} s)", why, case_id=_method_id(name)))
+        cases.append(
+            skipped("derivatives: jac_fd / fd", "compiled fd", why, case_id=DERIVATIVES_ID)
+        )
+        return _with_summary(cases, T)
     say(progress, "realtime: BDF with compiled dynamics (cold build in a fresh cache)")
     try:
         with tempfile.TemporaryDirectory(prefix="pcs-sym-bench-") as cache:
             cm, facts = _compile(model, cache)
             cloop = _pd_loop(model, exp, compiled=cm)
             entry = _run_realtime(name, model, cloop, T, "BDF", facts)
+            derivatives = _derivative_case(model, cm, settings)
     except Exception as exc:  # pcs-sym's own code generation failed: an error
         message = f"compiled run failed ({first_line(exc)})"
-        cases.append(failed(name, f"simulated time ({T:g} s)", message))
+        cases.append(failed(name, f"simulated time ({T:g} s)", message, case_id=_method_id(name)))
         return cases
     plain = next((c for c in cases if c["name"] == "realtime BDF"), None)
     if plain is not None and plain["seconds"] and entry["seconds"]:
         entry["speedup_vs_casadi_vm"] = plain["seconds"] / entry["seconds"]
     cases.append(entry)
-    return cases
+    cases.append(derivatives)
+    return _with_summary(cases, T)
+
+
+#: The id of the headline real-time case and of the derivative case.
+REALTIME_ID, DERIVATIVES_ID = "realtime/arm-b2", "derivatives/jac-over-fd"
+
+
+def _with_summary(cases: list[dict[str, Any]], T: float) -> list[dict[str, Any]]:
+    """``cases`` and ``realtime/arm-b2``: the fastest of its runs (wall / simulated time)."""
+    runs = [
+        c for c in cases if c["id"].startswith(REALTIME_ID + "/") and c.get("seconds") is not None
+    ]
+    if not runs:
+        return cases
+    best = min(runs, key=lambda c: c["seconds"])
+    summary = case(
+        "realtime: arm b2, fastest path",
+        best["seconds"],
+        f"simulated time ({T:g} s)",
+        T,
+        case_id=REALTIME_ID,
+        fastest=best["id"],
+        method=best["method"],
+        unit="wall seconds per simulated second (ratio)",
+        runs={c["id"]: c["ratio"] for c in runs},
+    )
+    return [*cases, summary]
+
+
+def _derivative_case(model: PCSModel, cm: Any, settings: BenchSettings) -> dict[str, Any]:
+    """``derivatives/jac-over-fd``: compiled ``jac_fd`` per evaluation over compiled ``fd``.
+
+    Both through ``Function.buffer`` (:func:`~pcs_sym.bench.common.time_evaluation`) at
+    one random state; the same ratio in CasADi's virtual machine is reported alongside.
+    """
+    rng = np.random.default_rng(3)
+    q, dq = 0.05 * rng.standard_normal(model.n), 0.05 * rng.standard_normal(model.n)
+    u = np.zeros(model.n_u)
+    ddq = np.asarray(cm.fd(q, dq, u)).ravel()
+    calls = 10 * settings.fd_calls
+    fd_s = time_evaluation(cm.fd, [q, dq, u], calls=calls)
+    jac_s = time_evaluation(cm.jac_fd, [q, dq, u, ddq], calls=max(10, calls // 10))
+    sym = cm.symbolic
+    fd_vm = time_evaluation(sym["fd"], [q, dq, u], calls=max(10, calls // 10))
+    jac_vm = time_evaluation(sym["jac_fd"], [q, dq, u, ddq], calls=max(5, calls // 100))
+    return case(
+        "derivatives: jac_fd / fd",
+        jac_s,
+        "compiled fd",
+        fd_s,
+        case_id=DERIVATIVES_ID,
+        n=model.n,
+        jac_fd_compiled_s=jac_s,
+        fd_compiled_s=fd_s,
+        jac_fd_vm_s=jac_vm,
+        fd_vm_s=fd_vm,
+        ratio_vm=jac_vm / fd_vm if fd_vm > 0 else None,
+    )

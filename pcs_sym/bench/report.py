@@ -87,14 +87,32 @@ def markdown_report(result: dict[str, Any]) -> str:
         f"Python {m.get('python', '?')}, CasADi {m.get('casadi', '?')}, "
         f"NumPy {m.get('numpy', '?')}; total {_g(result.get('total_s'), '.0f')} s.",
         "",
-        "| case | seconds | baseline | baseline seconds | ratio | notes |",
-        "|---|---:|---|---:|---:|---|",
+        "| id | case | seconds | baseline | baseline seconds | ratio | notes |",
+        "|---|---|---:|---|---:|---:|---|",
     ]
     for c in result["cases"]:
+        cid, note = c.get("id", ""), ""
         if "error" in c:
             note = f"**error**: {c['error']}"
         elif "skipped" in c:
             note = c["skipped"]
+        elif cid == "realtime/arm-b2":
+            note = f"fastest: {c['fastest']}"
+        elif cid == "derivatives/jac-over-fd":
+            note = f"n = {c['n']}; in CasADi's VM: {_g(c.get('ratio_vm'), '.1f')}×"
+        elif cid == "mpc/rti-step":
+            note = (
+                f"median {_g(c['median_ms'], '.1f')} ms, max {_g(c['max_ms'], '.1f')} ms "
+                f"over {c['steps']} steps"
+            )
+        elif cid.startswith("build/"):
+            note = "symbolic build" + (" + cold compile" if c["includes_compile"] else "")
+        elif "tip_error_L" in c:
+            err = c["tip_error_L"]
+            note = (
+                f"tip error / L: pcs-sym {_g(err['pcs_sym'], '.1e')}, peer "
+                f"{_g(err['peer'], '.1e')} (vs {c.get('tip_error_reference', c.get('reference'))})"
+            )
         elif c["name"].startswith("realtime"):
             note = (
                 f"{c['rhs_evaluations']} RHS ({_g(c['rhs_per_simulated_second'], '.0f')}/s), "
@@ -107,13 +125,14 @@ def markdown_report(result: dict[str, Any]) -> str:
                 str(p["sections"]) for p in c["points"]
             )
             note += ")"
-        elif c["name"] == "pyelastica: dynamics":
-            note = (
-                f"max ‖Δtip‖/L {_g(c['tip_gap_max_over_L'], '.2e')} "
+        measured = "error" not in c and "skipped" not in c
+        if cid == "peer/pyelastica-dynamics" and measured:
+            note += (
+                f"; max ‖Δtip‖/L between the codes {_g(c['tip_gap_max_over_L'], '.2e')} "
                 f"(swing {_g(c['tip_swing_max_over_L'], '.2f')} L)"
             )
-        elif c["name"] == "pyelastica: statics":
-            note = (
+        elif cid == "peer/pyelastica-statics" and measured:
+            note += "; " + (
                 f"‖tip − elastica‖/L: pcs-sym {_g(c['pcs_vs_elastica_over_L'], '.1e')}, "
                 f"PyElastica {_g(c['pyelastica_vs_elastica_over_L'], '.1e')}; "
                 f"‖tip − Reissner‖/L: pcs-sym {_g(c['pcs_vs_reissner_over_L'], '.1e')} "
@@ -121,20 +140,18 @@ def markdown_report(result: dict[str, Any]) -> str:
                 f"{_g(c['pyelastica_vs_reissner_over_L'], '.1e')} "
                 f"({_g(c['pyelastica_2n_vs_reissner_over_L'], '.1e')} with 2n)"
             )
-        elif c["name"] == "dcm: rhs":
+        if c["name"] == "dcm: rhs" and measured:
             note = (
                 f"Gauss-5 pcs-sym: ratio {_g(c['ratio_gauss5'], '.2e')}; "
                 f"RHS at rest differs by {_g(c['rhs_at_rest_relative_difference'], '.2f')}"
             )
-        elif c["name"] == "dcm: run":
+        elif c["name"] == "dcm: run" and measured:
             note = (
                 f"final strains vs pcs-sym midpoint: "
                 f"{_g(c['final_strain_relative_difference_vs_pcs_midpoint'], '.2e')} (relative)"
             )
-        else:
-            note = ""
         lines.append(
-            f"| {c['name']} | {_g(c['seconds'])} | {c['baseline']} | "
+            f"| {cid} | {c['name']} | {_g(c['seconds'])} | {c['baseline']} | "
             f"{_g(c['baseline_seconds'])} | {_g(c['ratio'])} | {note} |"
         )
     details = cases.get("scaling: symbolic build", {}).get("details")

@@ -14,7 +14,9 @@ from ..atomic import write_json, write_text
 from ..config import RobotConfig
 from ..errors import SolverError
 from .common import failed, first_line, machine_info
+from .mpc_step import mpc_cases
 from .peers.dcm import dcm_cases
+from .peers.mujoco_cable import mujoco_cases
 from .peers.pyelastica import pyelastica_cases
 from .realtime import realtime_cases
 from .report import markdown_report
@@ -51,9 +53,10 @@ def run_benchmarks(
     Returns
     -------
     dict
-        ``cases`` (each with name, seconds, ratio, baseline), ``machine``, ``settings``,
-        ``command``, ``total_s``. A missing optional peer (PyElastica, the paper's DCM
-        code, a C compiler) is a case with ``"skipped": "skipped: …"``.
+        ``cases`` (each with a stable ``id``, name, seconds, ratio, baseline),
+        ``machine``, ``settings``, ``command``, ``total_s``. A missing optional peer
+        (PyElastica, MuJoCo, the paper's DCM code, a C compiler) is a case with
+        ``"skipped": "skipped: …"``.
 
     Raises
     ------
@@ -83,7 +86,9 @@ def run_benchmarks(
         "realtime": lambda: realtime_cases(settings, base, progress),
         "scaling": lambda: scaling_cases(settings, base, out_dir, progress),
         "pyelastica": lambda: pyelastica_cases(settings, progress),
+        "mujoco": lambda: mujoco_cases(settings, progress),
         "dcm": lambda: dcm_cases(settings, progress),
+        "mpc": lambda: mpc_cases(settings, progress),
     }
     cases: list[dict[str, Any]] = []
     for group in CASE_GROUPS:
@@ -92,7 +97,9 @@ def run_benchmarks(
         try:
             cases += groups[group]()
         except Exception as exc:  # pcs-sym's own code raised: an error case, then stop
-            cases.append(failed(group, "", f"{group} failed: {first_line(exc)}"))
+            cases.append(
+                failed(group, "", f"{group} failed: {first_line(exc)}", case_id=f"{group}/failed")
+            )
         if any("error" in c for c in cases):
             break
     errors = [c for c in cases if "error" in c]

@@ -118,7 +118,15 @@ def scaling_cases(
         say(progress, f"scaling: N = {N}")
         points.append(_scaling_point(N, settings, base, compiled, rng))
         if "error" in points[-1]:
-            return [failed("scaling", "N = smallest", points[-1]["error"], points=points)]
+            return [
+                failed(
+                    "scaling",
+                    "N = smallest",
+                    points[-1]["error"],
+                    case_id="scaling/failed",
+                    points=points,
+                )
+            ]
     sizes = [p["sections"] for p in points]
     keys = ["symbolic_s", "fd_s", "fd_vm_s", "simulate_s"]
     if compiled:
@@ -136,6 +144,14 @@ def scaling_cases(
         "compile_s": "scaling: compile",
         "fd_compiled_s": "scaling: fd compiled evaluation",
     }
+    ids = {
+        "symbolic_s": "symbolic-build",
+        "fd_s": "fd-call",
+        "fd_vm_s": "fd-vm",
+        "simulate_s": "simulate",
+        "compile_s": "compile",
+        "fd_compiled_s": "fd-compiled",
+    }
     for key in keys:
         cases.append(
             case(
@@ -143,6 +159,7 @@ def scaling_cases(
                 last.get(key),
                 baseline,
                 first.get(key),
+                case_id=f"scaling/{ids[key]}",
                 sections=last["sections"],
                 exponent=fits[key],
                 points=[
@@ -153,5 +170,34 @@ def scaling_cases(
         )
     cases[0]["details"] = points
     if not compiled:  # no C compiler here: the one optional part of this case
-        cases.append(skipped("scaling: compile", baseline, why))
+        cases.append(skipped("scaling: compile", baseline, why, case_id="scaling/compile"))
+    cases += _build_cases(points, compiled)
     return cases
+
+
+def _build_cases(points: list[dict[str, Any]], compiled: bool) -> list[dict[str, Any]]:
+    """``build/closed-loop/N=…``: the closed loop made ready to simulate, per N.
+
+    Seconds: symbolic build of the model and of the closed loop, plus, when a C compiler
+    is there, the cold generation and compilation of its library; baseline: the smallest N.
+    """
+    first = points[0]
+
+    def ready(p: dict[str, Any]) -> float:
+        return float(p["symbolic_s"] + (p.get("codegen_wall_s", 0.0) if compiled else 0.0))
+
+    return [
+        case(
+            f"build: closed loop N = {p['sections']}",
+            ready(p),
+            f"N = {first['sections']}",
+            ready(first),
+            case_id=f"build/closed-loop/N={p['sections']}",
+            sections=p["sections"],
+            n=p["n"],
+            symbolic_s=p["symbolic_s"],
+            codegen_s=p.get("codegen_wall_s") if compiled else None,
+            includes_compile=compiled,
+        )
+        for p in points
+    ]

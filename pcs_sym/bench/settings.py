@@ -11,7 +11,7 @@ __all__ = ["RTOL", "ATOL", "CASE_GROUPS", "PeerRod", "BenchSettings"]
 #: The paper's tolerances, used by every simulation of the benchmarks.
 RTOL, ATOL = 1e-7, 1e-9
 #: The case groups, in the order :func:`pcs_sym.bench.run_benchmarks` runs them.
-CASE_GROUPS = ("realtime", "scaling", "pyelastica", "dcm")
+CASE_GROUPS = ("realtime", "scaling", "pyelastica", "mujoco", "dcm", "mpc")
 
 
 @dataclass(frozen=True)
@@ -70,7 +70,9 @@ class BenchSettings:
     dcm_step: float = 4e-5
     dcm_pcs_horizon: float = 1.0
     dcm_grid_steps: int = 4
-    cases: tuple[str, ...] = ("realtime", "scaling", "pyelastica", "dcm")
+    reference_sections: int = 16
+    mpc_time: float = 5.0
+    cases: tuple[str, ...] = CASE_GROUPS
 
     @classmethod
     def full(cls) -> BenchSettings:
@@ -90,6 +92,8 @@ class BenchSettings:
             pyelastica_elements=20,
             rod_horizon=0.2,
             relax_time=0.6,
+            reference_sections=8,
+            mpc_time=1.0,
             dcm_steps=5,
             dcm_pcs_horizon=0.2,
             dcm_grid_steps=0,

@@ -122,7 +122,7 @@ def dcm_cases(
     """
     path, python_or_reason = location if location is not None else _dcm_location()
     if path is None:
-        return [skipped("dcm: rhs", "DCM (PyTorch)", python_or_reason)]
+        return [skipped("dcm: rhs", "DCM (PyTorch)", python_or_reason, case_id="peer/dcm-rhs")]
     python = python_or_reason
     h, steps = settings.dcm_step, settings.dcm_steps
     spec = {
@@ -142,7 +142,7 @@ def dcm_cases(
         dcm = _run_dcm_driver(python, path, spec)
         one = _run_dcm_driver(python, path, {**spec, "sections": 1, "steps": 0, "grid_steps": 0})
     except RuntimeError as exc:  # DCM and PyTorch are there but the run failed: an error
-        return [failed("dcm: rhs", "DCM (PyTorch)", str(exc))]
+        return [failed("dcm: rhs", "DCM (PyTorch)", str(exc), case_id="peer/dcm-rhs")]
 
     say(progress, "dcm: pcs-sym on the same setting")
     start = time.perf_counter()
@@ -165,6 +165,7 @@ def dcm_cases(
         rhs_s,
         "DCM (PyTorch), one RHS",
         dcm["rhs_seconds"],
+        case_id="peer/dcm-rhs",
         pcs_quadrature="uniform, 41 points per section (DCM's microsolids)",
         pcs_seconds_gauss5=rhs_gauss_s,
         ratio_gauss5=rhs_gauss_s / dcm["rhs_seconds"],
@@ -191,6 +192,7 @@ def dcm_cases(
         traj.wall_time_s / T,
         "DCM (PyTorch), fixed-step midpoint, per simulated second",
         dcm["run_seconds"] / dcm["run_time"],
+        case_id="peer/dcm-run",
         unit="wall seconds per simulated second",
         pcs_method="BDF",
         pcs_horizon_s=T,

@@ -26,6 +26,10 @@ from ..settings import ATOL, RTOL, BenchSettings, PeerRod
 
 __all__ = ["pyelastica_cases", "elastica_cantilever"]
 
+DYNAMICS_ID, STATICS_ID = "peer/pyelastica-dynamics", "peer/pyelastica-statics"
+#: Tolerances of the tight reference run (pcs-sym, ``reference_sections`` sections).
+REFERENCE_RTOL, REFERENCE_ATOL = 1e-10, 1e-12
+
 
 def elastica_cantilever(
     L: float,
@@ -55,7 +59,10 @@ def elastica_cantilever(
     return np.array([tip[0], -tip[1]])
 
 
-def _peer_rod_model(rod: PeerRod, sections: int, points: int) -> PCSModel:
+def _peer_rod_model(
+    rod: PeerRod, sections: int, points: int, modes: tuple[str, ...] | str = "planar"
+) -> PCSModel:
+    """The benchmark rod in pcs-sym: ``modes`` "planar" (kz, ex, ey) or ("kz",) (inextensible)."""
     cfg = config_from_dict(
         {
             "name": "peer_rod",
@@ -67,7 +74,7 @@ def _peer_rod_model(rod: PeerRod, sections: int, points: int) -> PCSModel:
                 "poisson_ratio": rod.poisson_ratio,
                 "density": rod.density,
                 "shear_viscosity": 0.0,
-                "strain_modes": "planar",
+                "strain_modes": modes if isinstance(modes, str) else list(modes),
                 "quadrature": "gauss",
                 "quadrature_points": points,
             },
@@ -160,6 +167,12 @@ def _pyelastica_run(
     }
 
 
+def _tip_error(t: np.ndarray, tip: np.ndarray, ref_t: np.ndarray, ref_tip: np.ndarray) -> float:
+    """Largest |tip(t) − reference(t)| (m) over the reference's grid (tips interpolated)."""
+    on_grid = np.column_stack([np.interp(ref_t, t, tip[:, k]) for k in range(3)])
+    return float(np.max(np.linalg.norm(on_grid - ref_tip, axis=1)))
+
+
 def _distribution_version(name: str) -> str | None:
     from importlib import metadata
 
@@ -195,18 +208,16 @@ def pyelastica_cases(settings: BenchSettings, progress: bool = False) -> list[di
     try:
         ea = _import_pyelastica()
     except ImportError:
+        why = "PyElastica not installed (pip install 'pcs-sym[bench]')"
         return [
-            skipped(
-                "pyelastica: dynamics",
-                "PyElastica",
-                "PyElastica not installed (pip install 'pcs-sym[bench]')",
-            )
+            skipped("pyelastica: dynamics", "PyElastica", why, case_id=DYNAMICS_ID),
+            skipped("pyelastica: statics", "PyElastica", why, case_id=STATICS_ID),
         ]
     try:
         return _pyelastica_compare(ea, settings, progress)
     except Exception as exc:  # installed but the comparison failed: an error, not a skip
         reason = f"PyElastica comparison failed ({first_line(exc)})"
-        return [failed("pyelastica: dynamics", "PyElastica", reason)]
+        return [failed("pyelastica: dynamics", "PyElastica", reason, case_id=DYNAMICS_ID)]
 
 
 def _pyelastica_compare(ea: Any, settings: BenchSettings, progress: bool) -> list[dict[str, Any]]:
@@ -244,6 +255,14 @@ def _pyelastica_compare(ea: Any, settings: BenchSettings, progress: bool) -> lis
     bdf = simulate(loop, T, method="BDF", rtol=RTOL, atol=ATOL, dt_out=1e-3)
     loose = simulate(loop, T, method="cvodes", rtol=1e-4, atol=1e-6, dt_out=1e-3)
     pe = _pyelastica_run(ea, rod, settings.pyelastica_elements, T)
+    say(progress, f"pyelastica: the tight reference ({settings.reference_sections} sections)")
+    reference_model = _peer_rod_model(
+        rod, settings.reference_sections, settings.rod_quadrature_points
+    )
+    fine_loop = closed_loop(reference_model)
+    tight = simulate(
+        fine_loop, T, method="cvodes", rtol=REFERENCE_RTOL, atol=REFERENCE_ATOL, dt_out=1e-3
+    )
     tip_pe = np.column_stack([np.interp(traj.t, pe["t"], pe["tip"][:, k]) for k in range(3)])
     gap = np.linalg.norm(traj.tip_position - tip_pe, axis=1) / L
     swing = np.linalg.norm(traj.tip_position - traj.tip_position[0], axis=1) / L
@@ -252,6 +271,16 @@ def _pyelastica_compare(ea: Any, settings: BenchSettings, progress: bool) -> lis
         traj.wall_time_s,
         "PyElastica",
         pe["wall_s"],
+        case_id=DYNAMICS_ID,
+        tip_error_L={
+            "pcs_sym": _tip_error(traj.t, traj.tip_position, tight.t, tight.tip_position) / L,
+            "peer": _tip_error(pe["t"], pe["tip"], tight.t, tight.tip_position) / L,
+        },
+        tip_error_reference=(
+            f"pcs-sym, planar strains, {settings.reference_sections} sections, "
+            f"CVODES rtol {REFERENCE_RTOL:g} atol {REFERENCE_ATOL:g}"
+        ),
+        reference_seconds=tight.wall_time_s,
         horizon_s=T,
         pcs_method="cvodes",
         pcs_success=traj.success,
@@ -297,11 +326,19 @@ def _pyelastica_compare(ea: Any, settings: BenchSettings, progress: bool) -> lis
         ea, rod, 2 * settings.pyelastica_elements, settings.relax_time, damping=2 * omega1
     )
     tip_rel_2 = relax_2["final_tip"][:2]
+    tip_reference = np.asarray(solve_statics(reference_model).tip_position)[:2]
+    dynamics["reference_statics_error_L"] = float(np.linalg.norm(tip_reference - cosserat) / L)
     statics = case(
         "pyelastica: statics",
         static_s,
         "PyElastica (damped relaxation)",
         relax["wall_s"],
+        case_id=STATICS_ID,
+        tip_error_L={
+            "pcs_sym": float(np.linalg.norm(tip_pcs - cosserat) / L),
+            "peer": float(np.linalg.norm(tip_rel - cosserat) / L),
+        },
+        tip_error_reference="Reissner's extensible, shearable rod (the same EA, GA)",
         pcs_converged=st.converged,
         pyelastica_relax_time_s=settings.relax_time,
         pyelastica_damping_constant=2 * omega1,
@@ -325,9 +362,8 @@ def _pyelastica_compare(ea: Any, settings: BenchSettings, progress: bool) -> lis
         **describe,
     )
     # pcs-sym's own runs failing is an error of the case, never a skip
-    bad = [
-        label for label, t in (("cvodes", traj), ("BDF", bdf), ("loose", loose)) if not t.success
-    ]
+    runs = (("cvodes", traj), ("BDF", bdf), ("loose", loose), ("reference", tight))
+    bad = [label for label, t in runs if not t.success]
     if bad:
         dynamics["error"] = f"pcs-sym simulation failed ({', '.join(bad)}): {traj.message}"
     if not st.converged:
