@@ -54,6 +54,11 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
         default=0.0,
         help="plant stiffness error (e.g. 0.1: the real arm is 10 %% stiffer)",
     )
+    p.add_argument(
+        "--no-codegen",
+        action="store_true",
+        help="evaluate the RTI's linearization in CasADi's VM, not as generated C",
+    )
     p.add_argument("--progress", action="store_true", help="show progress on stderr")
     return {"mpc": cmd_mpc}
 
@@ -69,6 +74,7 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
     from pcs_sym.errors import UsageError
 
     from . import tasks
+    from .compiled import compiler_available
     from .problem import input_kind
     from .solve import available_solvers, check_qpsol
     from .transcription import METHODS
@@ -105,6 +111,8 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
     if not (np.isfinite(t_max) and t_max > 0):
         raise UsageError(f"--t-max: expected a positive tension (N), got {t_max}")
 
+    # the RTI's linearization as generated C (cached) unless asked not to or no compiler
+    compiled = args.solver == "rti" and not args.no_codegen and compiler_available()
     start = time.perf_counter()
     cfg = load_config(args.config) if args.config else tasks.default_config()
     model = build_model(cfg)
@@ -149,6 +157,7 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         qpsol=args.qpsol,
         delay=args.delay,
         progress=args.progress and not args.json,
+        compiled=compiled,
     )
     mpc, pd = res["MPC"], res["PD"]
     run = mpc["run"]
@@ -199,6 +208,7 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         ),
         "delay": bool(args.delay),
         "rti_step_breakdown_ms": breakdown,
+        "rti_compiled": compiled,
         "failed_steps": mpc["failed_steps"],
         "steps": len(run.steps),
         "steps_at_bounds": {"T_max": at_upper, "zero": at_lower},

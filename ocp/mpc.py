@@ -250,6 +250,8 @@ class MPCController:
         Plan for an input applied one sample late (module docstring): the first interval's
         input is the committed one, the step returns the second (use with
         ``run_sampled(..., delay=True)``; needs a horizon ≥ 2).
+    compiled : bool
+        RTI only: the per-step linearization as generated C (``OCPSolver(compiled=True)``).
     """
 
     def __init__(
@@ -266,6 +268,7 @@ class MPCController:
         reference: ReferenceFn | None = None,
         max_iter: int = 100,
         delay: bool = False,
+        compiled: bool = False,
     ) -> None:
         self.problem = problem
         start = time.perf_counter()
@@ -278,6 +281,7 @@ class MPCController:
             warm_start=True,
             max_iter=max_iter,
             check_feasibility=False,
+            compiled=compiled and solver == "rti",
         )
         self.initial = (
             self.solver

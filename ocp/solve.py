@@ -38,6 +38,7 @@ import numpy as np
 
 from pcs_sym.errors import UsageError
 
+from .compiled import BufferedCall, compiled_function
 from .transcription import Transcription
 
 __all__ = [
@@ -132,6 +133,11 @@ class OCPSolver:
         "infeasible" (the solver's own status is kept in ``extras["solver_status"]``).
     feasibility_tol : float
         Σ |g| above which the phase-1 minimum certifies infeasibility.
+    compiled : bool
+        "rti" only: evaluate the stage linearization (collocation residuals, their
+        Jacobians, the Gauss–Newton cost blocks, over the horizon) as generated C
+        (:func:`ocp.compiled.compiled_function`, cached) instead of in CasADi's VM;
+        ``compile_facts`` says where and whether it was built.
 
     Examples
     --------
@@ -159,6 +165,7 @@ class OCPSolver:
         options: dict[str, Any] | None = None,
         check_feasibility: bool = True,
         feasibility_tol: float = 1e-6,
+        compiled: bool = False,
     ) -> None:
         if solver not in SOLVERS:
             raise ValueError(f"solver: expected one of {', '.join(SOLVERS)}, got {solver!r}")
@@ -222,6 +229,11 @@ class OCPSolver:
             self._nlp = ca.nlpsol("ocp_fatrop", "fatrop", nlp, o)
         else:
             self._lin = tr.function("stage_linearization").map(tr.N)
+            self._lin_call: BufferedCall | None = None
+            self.compile_facts: dict[str, Any] | None = None
+            if compiled:  # the same Function as generated C (ocp.compiled), cached
+                ext, self.compile_facts = compiled_function(self._lin)
+                self._lin_call = BufferedCall(ext)
             pr = tr.problem
             self._q_bounded = np.nonzero(np.isfinite(pr.q_min) | np.isfinite(pr.q_max))[0]
             # Rows per interval: the node and the collocation points but the last (= the node).
@@ -451,35 +463,31 @@ class OCPSolver:
         Z = guess[: N * nz].reshape(N, nz)
         x_next = np.vstack([Z[1:, :nx], guess[N * nz :][None, :]])
         refs = p[nx:].reshape(N + 1, pr.n_ref)
-        lin = self._lin(Z.T, refs[:N].T)
-        t_jac = clock()
-        c, xend, Jc, Jx, Hs, gs = (np.asarray(v) for v in lin)
-        t_np = clock()
+        if self._lin_call is not None:  # generated C, straight into NumPy buffers
+            c, xend, Jc, Jx, Hs, gs = self._lin_call(Z, refs[:N])
+            t_jac = t_np = clock()
+        else:
+            lin = self._lin(Z.T, refs[:N].T)
+            t_jac = clock()
+            c, xend, Jc, Jx, Hs, gs = (np.asarray(v) for v in lin)
+            t_np = clock()
         m = nx + nu
-        A = np.empty((N, nx, nx))
-        Bm = np.empty((N, nx, nu))
-        a = np.empty((N, nx))
-        S_c = np.zeros((N, ns))
-        S_x = np.zeros((N, ns, nx))
-        S_v = np.zeros((N, ns, nu))
-        for k in range(N):
-            cols = slice(k * nz, (k + 1) * nz)
-            Ex, Ev, Es = (
-                Jx[:, cols][:, :nx],
-                Jx[:, cols][:, nx : nx + nu],
-                Jx[:, cols][:, nx + nu :],
-            )
-            A[k], Bm[k] = Ex, Ev
-            a[k] = xend[:, k] - x_next[k]
-            if ns:
-                Ck = Jc[:, cols]
-                sol = np.linalg.solve(
-                    Ck[:, nx + nu :], np.column_stack([c[:, k], Ck[:, :nx], Ck[:, nx : nx + nu]])
-                )
-                S_c[k], S_x[k], S_v[k] = sol[:, 0], sol[:, 1 : 1 + nx], sol[:, 1 + nx :]
-                A[k] = Ex - Es @ S_x[k]
-                Bm[k] = Ev - Es @ S_v[k]
-                a[k] = a[k] - Es @ S_c[k]
+        # Per interval (all N at once): the constraint and end-state Jacobians by columns
+        # (x_k, v_k, s_k), then δs = −(S_c + S_x δx + S_v δv) and the reduced dynamics.
+        Xb = Jx.reshape(nx, N, nz).transpose(1, 0, 2)
+        x_gap = xend.T - x_next
+        if ns:
+            Cb = Jc.reshape(ns, N, nz).transpose(1, 0, 2)
+            rhs = np.concatenate([c.T[:, :, None], Cb[:, :, : nx + nu]], axis=2)
+            sol = np.linalg.solve(Cb[:, :, nx + nu :], rhs)
+            S_c, S_x, S_v = sol[:, :, 0], sol[:, :, 1 : 1 + nx], sol[:, :, 1 + nx :]
+            Es = Xb[:, :, nx + nu :]
+            A = Xb[:, :, :nx] - Es @ S_x
+            Bm = Xb[:, :, nx : nx + nu] - Es @ S_v
+            a = x_gap - (Es @ S_c[:, :, None])[:, :, 0]
+        else:
+            S_c, S_x, S_v = np.zeros((N, 0)), np.zeros((N, 0, nx)), np.zeros((N, 0, nu))
+            A, Bm, a = Xb[:, :, :nx].copy(), Xb[:, :, nx : nx + nu].copy(), x_gap
         # Gauss-Newton blocks of the stage costs (transcription._gauss_newton).
         H = Hs.reshape(m, N, m).transpose(1, 0, 2)
         g = gs.T
@@ -492,22 +500,22 @@ class OCPSolver:
         F[0] = p[:nx] - Z[0, :nx]
         for k in range(N):
             F[k + 1] = A[k] @ F[k] + a[k]
-            G[k + 1] = A[k] @ G[k]
-            G[k + 1][:, k * nu : (k + 1) * nu] += Bm[k]
+            G[k + 1][:, : k * nu] = A[k] @ G[k][:, : k * nu]
+            G[k + 1][:, k * nu : (k + 1) * nu] = Bm[k]
         x_ref = np.concatenate([refs[N, :n], np.zeros(n)])
         P = pr.P
         gN = P @ (guess[N * nz :] - x_ref)
         Hc = G[N].T @ P @ G[N]
         gc = G[N].T @ (P @ F[N] + gN)
+        Gk, Fk = G[:N], F[:N, :, None]
+        GkT = Gk.transpose(0, 2, 1)
+        Hc += ((GkT @ Hxx) @ Gk).sum(axis=0)
+        cross = (GkT @ Hxv).transpose(1, 0, 2).reshape(n_v, n_v)  # block column k: G_kᵀ Hxv_k
+        Hc += cross + cross.T
         for k in range(N):
-            sl = slice(k * nu, (k + 1) * nu)
-            GHxv = G[k].T @ Hxv[k]
-            Hc += G[k].T @ Hxx[k] @ G[k]
-            Hc[:, sl] += GHxv
-            Hc[sl, :] += GHxv.T
-            Hc[sl, sl] += Hvv[k]
-            gc += G[k].T @ (Hxx[k] @ F[k] + gx[k])
-            gc[sl] += Hxv[k].T @ F[k] + gv[k]
+            Hc[k * nu : (k + 1) * nu, k * nu : (k + 1) * nu] += Hvv[k]
+        gc += (GkT @ ((Hxx @ Fk)[:, :, 0] + gx)[:, :, None]).sum(axis=0)[:, 0]
+        gc += ((Hxv.transpose(0, 2, 1) @ Fk)[:, :, 0] + gv).ravel()
         Hc = 0.5 * (Hc + Hc.T)
         # A tiny Levenberg-Marquardt shift keeps the QP strictly convex when some input
         # direction has no cost (e.g. R = 0 and no terminal weight on the last interval).

@@ -502,6 +502,7 @@ def compare(
     delay: bool = False,
     outputs_per_sample: int = 5,
     progress: bool = False,
+    compiled: bool = False,
 ) -> dict[str, dict[str, Any]]:
     """Run the laws on the task and return their metrics (and runs under key "run").
 
@@ -525,6 +526,8 @@ def compare(
         continuous time either way (their delay, a call of ≈ 0.1 ms, is not modelled).
     outputs_per_sample : int
         Plant samples per MPC period (the baselines use the same output grid).
+    compiled : bool
+        The RTI's per-step linearization as generated C (:class:`MPCController`).
 
     Returns
     -------
@@ -550,6 +553,7 @@ def compare(
                 qpsol=qpsol,
                 reference=mpc_reference(task, problem),
                 delay=delay,
+                compiled=compiled,
             )
             run: Any = run_mpc(
                 ctrl,

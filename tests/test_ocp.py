@@ -635,3 +635,36 @@ def test_chamber_and_generalized_inputs():
     cable = pcs_sym.octopus_arm(rod={"sections": 1}, actuators=TWO_CABLES[:1])
     with pytest.raises(ValueError, match="T_max"):
         ocp.declare_ocp(pcs_sym.build_model(cable))
+
+
+def test_compiled_rti_matches_the_vm(strain_bounded, tmp_path, monkeypatch):
+    """The RTI with its linearization as generated C takes the VM's steps (to rounding).
+
+    Same stage linearization (residuals, Jacobians, Gauss-Newton blocks) evaluated in C
+    and in CasADi's VM: agreement to 1e-12 relative; twelve RTI steps from the same guess
+    agree to 1e-10 and reach IPOPT's optimum as the VM's do (1e-6). A second solver finds
+    the library in the cache.
+    """
+    from ocp.compiled import compiler_available
+
+    if not compiler_available():
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("PCS_SYM_CACHE", str(tmp_path))
+    tr, x0, ref, T_star, sol = strain_bounded
+    vm = ocp.OCPSolver(tr, "rti")
+    cc = ocp.OCPSolver(tr, "rti", compiled=True)
+    assert cc.compile_facts is not None and not cc.compile_facts["cached"]
+    assert ocp.OCPSolver(tr, "rti", compiled=True).compile_facts["cached"]
+    w = tr.initial_guess(x0, T_star)
+    Z = w[: tr.N * tr.nz].reshape(tr.N, tr.nz)
+    refs = tr.parameters(x0, ref)[tr.problem.nx :].reshape(tr.N + 1, -1)[: tr.N]
+    for a, b in zip(cc._lin_call(Z, refs), vm._lin(Z.T, refs.T), strict=True):
+        b = np.asarray(b)
+        assert np.max(np.abs(a - b)) <= 1e-12 * (1.0 + np.max(np.abs(b)))
+    w_vm, w_cc = w.copy(), w.copy()
+    for _ in range(12):
+        s_vm, s_cc = vm.solve(x0, ref, w_vm), cc.solve(x0, ref, w_cc)
+        assert s_vm.success and s_cc.success
+        w_vm, w_cc = s_vm.w, s_cc.w
+        assert np.max(np.abs(w_cc - w_vm)) < 1e-10
+    assert np.max(np.abs(w_cc - sol.w)) < 1e-6

@@ -1,8 +1,9 @@
 """Case 5: one step of the MPC's real-time iteration (``mpc/rti-step``).
 
 The setpoint task of ``pcs-sym mpc`` (the cable-driven arm, horizon 10, sample time
-0.1 s, collocation of degree 2, RTI) run for ``mpc_time`` seconds: the median and largest
-wall time of the whole MPC law call per step, and the median of each part of a step.
+0.1 s, collocation of degree 2, RTI, its linearization as generated C when a compiler is
+there, as ``pcs-sym mpc`` runs it) for ``mpc_time`` seconds: the median and largest wall
+time of the whole MPC law call per step, and the median of each part of a step.
 Baseline: the sample time (a ratio below 1 is a step that fits in its period).
 """
 
@@ -30,12 +31,14 @@ def mpc_cases(settings: BenchSettings, progress: bool = False) -> list[dict[str,
         One case; an "error" case when a step of the MPC fails.
     """
     from ocp import tasks
+    from ocp.compiled import compiler_available
 
+    compiled = compiler_available()
     say(progress, f"mpc: {settings.mpc_time:g} s of the setpoint task under the RTI")
     model = build_model(tasks.default_config())
     task = tasks.setpoint_task(model, duration=settings.mpc_time)
     problem = tasks.setpoint_ocp(task)
-    res = tasks.compare(task, problem, laws=("MPC",))["MPC"]
+    res = tasks.compare(task, problem, laws=("MPC",), compiled=compiled)["MPC"]
     run = res["run"]
     ms = run.compute_time_ms
     parts = ("jacobians", "to_numpy", "condensing", "qp", "expansion")
@@ -56,6 +59,7 @@ def mpc_cases(settings: BenchSettings, progress: bool = False) -> list[dict[str,
         steps=len(run.steps),
         failed_steps=run.failed_steps,
         breakdown_ms=breakdown,
+        rti_compiled=compiled,
         tracking_error_m=res["tip_error_rms_m"],
         horizon=problem.horizon,
         duration_s=settings.mpc_time,

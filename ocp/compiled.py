@@ -1,0 +1,115 @@
+"""The real-time iteration's linearization as generated C, cached like the dynamics.
+
+:func:`compiled_function` turns a ``casadi.Function`` (here the stage linearization of the
+RTI mapped over the horizon: collocation residuals, their Jacobians and the Gauss–Newton
+cost blocks) into a loaded external: written as C by
+:func:`pcs_sym.codegen.generate`, compiled by :func:`pcs_sym.codegen.compile_library` into
+``$PCS_SYM_CACHE/ocp/<key>/`` (the key: SHA-256 of the serialized Function, the flags and
+the CasADi version), reused on the next call with the same Function. :class:`BufferedCall`
+evaluates it through ``Function.buffer`` into preallocated NumPy arrays, so a step makes
+no conversion of CasADi matrices.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import time
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from pcs_sym.atomic import file_lock, write_json
+from pcs_sym.codegen import BuildOptions, cache_root, compile_library, generate
+from pcs_sym.errors import CodegenError
+
+__all__ = ["compiled_function", "compiler_available", "BufferedCall", "OCP_FLAGS"]
+
+#: Flags of the OCP libraries: -O1 compiles the ≈ 150k-instruction linearization of the
+#: default MPC in about a minute here; -O2 takes about twice as long for a few % less time.
+OCP_FLAGS = ("-O1", "-fPIC", "-shared")
+
+
+def compiler_available(compiler: str | None = None) -> bool:
+    """Whether the C compiler of :class:`pcs_sym.codegen.BuildOptions` is on PATH."""
+    return shutil.which(compiler or BuildOptions().compiler) is not None
+
+
+def compiled_function(
+    f: ca.Function, flags: tuple[str, ...] = OCP_FLAGS, cache: Path | str | None = None
+) -> tuple[ca.Function, dict[str, Any]]:
+    """``f`` as a compiled external (built once per distinct ``f`` and flags, then cached).
+
+    Parameters
+    ----------
+    f : casadi.Function
+        Generated as it is (a ``map`` of an SX Function: one loop over the SX body in
+        the C code; expanding it would unroll the loop N times).
+    flags : tuple of str
+        Compiler flags.
+    cache : path, optional
+        Cache root (default :func:`pcs_sym.codegen.cache_root`).
+
+    Returns
+    -------
+    (casadi.Function, dict)
+        The external, and ``{"key", "directory", "cached", "generate_s", "compile_s"}``.
+
+    Raises
+    ------
+    CodegenError
+        No compiler, or it failed.
+    """
+    sx = f
+    text = sx.serialize()
+    key = hashlib.sha256(
+        json.dumps([text, list(flags), str(getattr(ca, "__version__", ""))]).encode()
+    ).hexdigest()
+    root = Path(cache) if cache is not None else cache_root()
+    directory = root / "ocp" / key[:24]
+    name = "ocp_" + key[:12]
+    library = directory / f"{name}.so"
+    facts: dict[str, Any] = {"key": key, "directory": str(directory), "cached": True}
+    with file_lock(root / "ocp" / f"{key[:24]}.lock"):
+        if not (library.exists() and (directory / "meta.json").exists()):
+            facts["cached"] = False
+            start = time.perf_counter()
+            source = generate({sx.name(): sx}, directory, name)
+            facts["generate_s"] = time.perf_counter() - start
+            facts["compile_s"] = compile_library(source, library, list(flags))
+            write_json(directory / "meta.json", {"function": sx.name(), **facts}, indent=2)
+    try:
+        ext = ca.external(sx.name(), str(library))
+    except RuntimeError as exc:
+        raise CodegenError(f"loading {library} failed: {exc}") from None
+    return ext, facts
+
+
+class BufferedCall:
+    """Evaluate a Function through ``Function.buffer`` into preallocated dense arrays.
+
+    ``call(*args)`` takes C-contiguous float arrays whose flat order is the input's
+    column-major order and returns the outputs as arrays of the output's shape (views of
+    buffers reused by the next call).
+    """
+
+    def __init__(self, f: ca.Function) -> None:
+        self.f = f
+        self._buf, self._eval = f.buffer()
+        self._out = []
+        for i in range(f.n_out()):
+            r, c = f.size_out(i)
+            flat = np.zeros(r * c)
+            self._buf.set_res(i, memoryview(flat))  # type: ignore[call-arg, arg-type]
+            self._out.append((flat, r, c))
+        self._args: list[np.ndarray] = []
+
+    def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
+        self._args = [np.ascontiguousarray(a, dtype=float).ravel() for a in args]
+        for i, a in enumerate(self._args):
+            self._buf.set_arg(i, memoryview(a))  # type: ignore[call-arg, arg-type]
+        self._eval()
+        return [flat.reshape((r, c), order="F") for flat, r, c in self._out]
