@@ -28,6 +28,7 @@ import casadi as ca
 import numpy as np
 
 from pcs_sym.dynamics import PCSModel
+from pcs_sym.inverse_statics import input_bounds
 
 __all__ = [
     "INPUT_KINDS",
@@ -254,8 +255,9 @@ def declare_ocp(
     sample_time : float
         Interval length h (s) > 0.
     u_min, u_max : float or array_like, optional
-        Input bounds. Cables default to 0 ≤ T and need ``u_max`` (T_max); generalized
-        forces and chamber pressures default to unbounded.
+        Input bounds; default: the config's ``[[actuators]]`` ``min``/``max`` (cables
+        0 ≤ T, which need a finite ``max`` or ``u_max``; generalized forces and chamber
+        pressures unbounded unless given).
     q_min, q_max : float or array_like, optional
         Strain bounds (default unbounded).
     Q_q, Q_dq, W_tip, R : float or array_like
@@ -285,15 +287,17 @@ def declare_ocp(
         raise ValueError(f"horizon: expected a positive integer, got {horizon!r}")
     if not (np.isfinite(sample_time) and sample_time > 0):
         raise ValueError(f"sample_time: expected a positive duration (s), got {sample_time}")
+    cfg_lo, cfg_hi = input_bounds(model)  # the config's [[actuators]] min/max
+    lo = cfg_lo if u_min is None else _vector(u_min, nu, "u_min", 0.0)
+    hi = cfg_hi if u_max is None else _vector(u_max, nu, "u_max", np.inf)
     if kind == "cable":
-        if u_max is None:
-            raise ValueError("u_max: cables need a maximum tension T_max (N)")
-        lo = _vector(u_min, nu, "u_min", 0.0)
+        if not np.all(np.isfinite(hi)):
+            raise ValueError(
+                "u_max: cables need a maximum tension T_max (N): pass u_max or set max in "
+                "[[actuators]]"
+            )
         if np.any(lo < 0):
             raise ValueError("u_min: cable tensions cannot be negative (cables only pull)")
-    else:
-        lo = _vector(u_min, nu, "u_min", -np.inf)
-    hi = _vector(u_max, nu, "u_max", np.inf)
     if np.any(lo > hi):
         raise ValueError("u_min, u_max: expected u_min ≤ u_max")
     qlo = _vector(q_min, n, "q_min", -np.inf)

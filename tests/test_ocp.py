@@ -668,3 +668,23 @@ def test_compiled_rti_matches_the_vm(strain_bounded, tmp_path, monkeypatch):
         w_vm, w_cc = s_vm.w, s_cc.w
         assert np.max(np.abs(w_cc - w_vm)) < 1e-10
     assert np.max(np.abs(w_cc - sol.w)) < 1e-6
+
+
+def test_declaration_takes_the_actuator_bounds_of_the_config():
+    """`[[actuators]]` min/max are the OCP's input bounds unless u_min/u_max are given."""
+    cables = [
+        {"kind": "cable", "offset": [0, 0.05, 0], "max": 120.0},
+        {"kind": "cable", "offset": [0, -0.05, 0], "min": 5.0, "max": 80.0},
+    ]
+    cfg = pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": "planar"}, actuators=cables)
+    model = pcs_sym.build_model(cfg)
+    problem = ocp.declare_ocp(model, Q_q=1.0)
+    np.testing.assert_array_equal(problem.u_min, [0.0, 5.0])
+    np.testing.assert_array_equal(problem.u_max, [120.0, 80.0])
+    np.testing.assert_array_equal(ocp.declare_ocp(model, u_max=50.0, Q_q=1.0).u_max, [50.0, 50.0])
+    unbounded = pcs_sym.octopus_arm(
+        rod={"sections": 1, "strain_modes": "planar"},
+        actuators=[{**cables[0], "max": float("inf")}],
+    )
+    with pytest.raises(ValueError, match="cables need a maximum tension"):
+        ocp.declare_ocp(pcs_sym.build_model(unbounded), Q_q=1.0)
