@@ -27,7 +27,8 @@ the inverse-dynamics identity
 
     ∂fd/∂(q, q̇) = −M⁻¹ ∂τ/∂(q, q̇) |_{q̈ = fd},   ∂fd/∂u = M⁻¹ B,   τ = id(q, q̇, q̈) − B u,
 
-with the n rows of M⁻¹ ∂τ/∂x from one reverse sweep of τ each (a loop in C). The
+with ∂τ/∂x from one forward sweep of all 2n directions through the section kernels'
+Jacobians (:mod:`pcs_sym.algorithms.derivatives`) and one LDLᵀ of M. The
 ``jac_fd`` name and signature follow CasADi's convention, so the loaded ``fd`` has exact
 derivatives (closed-loop Jacobians, implicit integrators, MPC).
 """
@@ -52,7 +53,7 @@ import casadi as ca
 import numpy as np
 
 from . import algorithms
-from .algorithms import coriolis, crba, loads, regressor, rnea, sweeps  # noqa: F401
+from .algorithms import coriolis, crba, derivatives, loads, regressor, rnea, sweeps  # noqa: F401
 from .atomic import atomic_path, file_lock, write_json
 from .config import config_hash
 from .errors import CodegenError
@@ -170,11 +171,8 @@ def library_functions(
     M_fd, rnea_fd = algorithms.rnea.forward_dynamics_terms(mdl, q, dq, granularity=gran)
     forces = (ca.mtimes(B, u) if n_u else ca.MX(n, 1)) - rnea_fd - ca.mtimes(K, q)
     forces = forces - ca.mtimes(V, dq)
-    # numeric LDLᵀ of M inside the generated code; jac_fd solves for q̈, M⁻¹ (the adjoint
-    # seeds of its rows) and M⁻¹ B with one factorization
+    # numeric LDLᵀ of M inside the generated code
     acc = ca.solve(M_fd, forces, "ldl")
-    sol = ca.solve(M_fd, ca.horzcat(forces, ca.DM.eye(n), B), "ldl")
-    acc_j, M_inv, M_inv_B = sol[:, 0], sol[:, 1 : n + 1], sol[:, n + 1 :]
     out: dict[str, ca.Function] = {}
 
     def add(name: str, ins: list[Any], in_names: list[str], outs: list[Any], out_names: list[str]):
@@ -200,24 +198,15 @@ def library_functions(
                 name, sx_in, f.call(sx_in), f.name_in(), f.name_out(), {"cse": True}
             )
 
-    # Jacobian of fd (CasADi's naming: jac_fd(q, dq, u, out_ddq) → jac_ddq_q, …); the
-    # reverse sweeps go through point kernels (small code)
-    qs, dqs, accs, us = (ca.MX.sym(s, k) for s, k in (("q", n), ("dq", n), ("a", n), ("u", n_u)))
-    residual = algorithms.rnea.rnea(mdl, qs, dqs, accs)["tau"]
-    residual = residual + ca.mtimes(K, qs) + ca.mtimes(V, dqs)
-    if n_u:
-        residual = residual - ca.mtimes(model.B(qs), us)
-    r_fn = ca.Function(
-        "pcs_residual", [qs, dqs, accs, us], [residual], ["q", "dq", "a", "u"], ["r"]
-    )
-    rows = r_fn.reverse(1).map(n, "serial")
-    adj = rows(q, dq, acc_j, u, r_fn(q, dq, acc_j, u), M_inv)
+    # Jacobian of fd (CasADi's naming: jac_fd(q, dq, u, out_ddq) → jac_ddq_q, …) by one
+    # forward sweep through the section kernels' Jacobians (pcs_sym.algorithms.derivatives)
+    jac = algorithms.derivatives.fd_jacobian_terms(model, q, dq, u, granularity=gran)
     out_ddq = ca.MX.sym("out_ddq", n)
     add(
         "jac_fd",
         [q, dq, u, out_ddq],
         ["q", "dq", "u", "out_ddq"],
-        [-adj[0].T, -adj[1].T, M_inv_B],
+        [jac["jac_ddq_q"], jac["jac_ddq_dq"], jac["jac_ddq_u"]],
         ["jac_ddq_q", "jac_ddq_dq", "jac_ddq_u"],
     )
     tip = model.tip_pose
