@@ -16,6 +16,15 @@ oracle, tests/oracles/direct.py).
 
     python benchmarks/codegen_bench.py [--sizes 1 2 4 8 10] [--before] [--json out.json]
 
+``--options`` measures the build options instead, for each N of ``--sizes``: flat SX vs
+per-point kernels, ``-O2`` vs ``-O3 -march=native``, ``jac_fd`` by the forward sweep
+(pcs_sym.algorithms.derivatives) vs n adjoint sweeps; per variant the build (Python
+graph + C generation) and compile seconds, fd and jac_fd per call and their ratio, and
+the seconds until the closed loop's exact Jacobian (composed from the compiled jac_fd,
+:func:`pcs_sym.algorithms.derivatives.closed_loop_jacobian`) has been evaluated once:
+
+    python benchmarks/codegen_bench.py --options --sizes 1 2 4 [--variants kernels-O2-sweep]
+
 Prints a markdown table. Machine load changes timings on a shared machine: the load
 average is printed with the table.
 """
@@ -101,6 +110,77 @@ def case(N: int, cache: Path, budget: float) -> dict:
     return row
 
 
+#: name → (structure, native, jacobian) of the ``--options`` table
+VARIANTS = {
+    "kernels-O2-sweep": ("kernels", False, "sweep"),
+    "kernels-native-sweep": ("kernels", True, "sweep"),
+    "flat-O2-sweep": ("flat", False, "sweep"),
+    "kernels-O2-adjoint": ("kernels", False, "adjoint"),
+}
+
+
+def options_case(N: int, variant: str, cache: Path, budget: float) -> dict:
+    """One row of the ``--options`` table (module docstring)."""
+    from pcs_sym.algorithms.derivatives import closed_loop_jacobian
+
+    structure, native, jacobian = VARIANTS[variant]
+    cfg = pcs_sym.octopus_arm(rod={"sections": N, "length": 0.2 * N})
+    start = time.perf_counter()
+    model = pcs_sym.build_model(cfg)
+    options = BuildOptions(
+        structure=structure, native=native, jacobian=jacobian, functions=("fd", "jac_fd")
+    )
+    cm = compile_model(model, options, cache=cache, force=True)
+    # the closed loop (PD on every actuator) with its exact Jacobian, from compiled pieces
+    n, n_u = model.n, model.n_u
+    t, x = ca.SX.sym("t"), ca.SX.sym("x", 2 * n)
+    P = ca.DM(np.eye(n_u, n))
+    u = -10.0 * ca.mtimes(P, x[:n]) - 1.0 * ca.mtimes(P, x[n:])
+    J = closed_loop_jacobian(
+        cm.functions["jac_fd"],
+        ca.Function("u", [t, x], [u]),
+        ca.Function("z_dot", [t, x], [ca.SX(0, 1)]),
+        n,
+    )
+    J(0.0, np.zeros(2 * n))
+    ready_s = time.perf_counter() - start
+    rng = np.random.default_rng(0)
+    args = [0.3 * rng.normal(size=n), rng.normal(size=n), rng.normal(size=n_u)]
+    fd_us = _per_call(cm.functions["fd"], args, budget)
+    jac_us = _per_call(cm.functions["jac_fd"], [*args, np.zeros(n)], budget)
+    return {
+        "N": N,
+        "n": n,
+        "variant": variant,
+        "flags": " ".join(options.flags()[:2] if native else options.flags()[:1]),
+        "generate_s": cm.generate_time_s,
+        "compile_s": cm.compile_time_s,
+        "source_kb": cm.source.stat().st_size / 1024,
+        "fd_us": fd_us,
+        "jac_fd_us": jac_us,
+        "jac_over_fd": jac_us / fd_us,
+        "closed_loop_ready_s": ready_s,
+    }
+
+
+def options_markdown(rows: list[dict], meta: dict) -> str:
+    lines = [
+        f"Measured {meta['date']} on {meta['cpu']} ({meta['cores']} cores, load average "
+        f"{meta['load']}), CasADi {meta['casadi']}; command `{meta['command']}`.",
+        "",
+        "| N | n | variant | flags | C file (kB) | generate (s) | compile (s) | fd (µs) "
+        "| jac_fd (µs) | jac_fd / fd | closed loop + Jacobian ready (s) |",
+        "|---:|---:|---|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['N']} | {r['n']} | {r['variant']} | {r['flags']} | {r['source_kb']:.0f} "
+            f"| {r['generate_s']:.1f} | {r['compile_s']:.1f} | {r['fd_us']:.1f} "
+            f"| {r['jac_fd_us']:.1f} | {r['jac_over_fd']:.1f} | {r['closed_loop_ready_s']:.1f} |"
+        )
+    return "\n".join(lines)
+
+
 def before(cache: Path) -> dict:
     """The direct assembly's fd of the 4-section arm, flat SX, compiled with -O2."""
     import sys
@@ -168,8 +248,13 @@ def main() -> None:
     parser.add_argument("--before", action="store_true", help="also compile the direct fd")
     parser.add_argument("--budget", type=float, default=0.4, help="seconds per timing")
     parser.add_argument("--json", help="write the measurements here")
+    parser.add_argument("--options", action="store_true", help="the build-options table")
+    parser.add_argument("--variants", nargs="+", choices=sorted(VARIANTS), default=list(VARIANTS))
     args = parser.parse_args()
     cache = Path(tempfile.mkdtemp(prefix="pcs_codegen_bench_"))
+    if args.options:
+        _options_main(args, cache)
+        return
     rows = []
     for N in args.sizes:
         rows.append(case(N, cache, args.budget))
@@ -194,6 +279,43 @@ def main() -> None:
     print(markdown(rows, old, meta))
     if args.json:
         write_json(args.json, {"meta": meta, "rows": rows, "before": old}, indent=1)
+
+
+def _meta(command: str) -> dict:
+    return {
+        "date": time.strftime("%Y-%m-%d %H:%M"),
+        "cpu": _cpu(),
+        "cores": os.cpu_count(),
+        "load": ", ".join(f"{x:.1f}" for x in os.getloadavg()),
+        "casadi": getattr(ca, "__version__", "?"),
+        "command": command,
+    }
+
+
+def _options_main(args: argparse.Namespace, cache: Path) -> None:
+    rows = []
+    for N in args.sizes:
+        for variant in args.variants:
+            rows.append(options_case(N, variant, cache, args.budget))
+            r = rows[-1]
+            print(
+                f"N={N} {variant}: compile {r['compile_s']:.1f} s, fd {r['fd_us']:.1f} µs, "
+                f"jac_fd {r['jac_fd_us']:.1f} µs ({r['jac_over_fd']:.1f}×), "
+                f"closed loop ready {r['closed_loop_ready_s']:.1f} s",
+                flush=True,
+            )
+            if args.json:
+                write_json(args.json, {"rows": rows}, indent=1)
+    command = "python benchmarks/codegen_bench.py --options --sizes " + " ".join(
+        map(str, args.sizes)
+    )
+    if args.variants != list(VARIANTS):
+        command += " --variants " + " ".join(args.variants)
+    meta = _meta(command)
+    print()
+    print(options_markdown(rows, meta))
+    if args.json:
+        write_json(args.json, {"meta": meta, "rows": rows}, indent=1)
 
 
 if __name__ == "__main__":

@@ -99,7 +99,10 @@ class BuildOptions:
     ``"point"``, ``"section"``, :class:`pcs_sym.algorithms.sweeps.Sweep`) trades code size
     for speed; ``batch`` and ``threads`` size
     ``fd_map``; ``functions`` restricts the library to a subset of the names (dependencies
-    such as ``fd`` for ``fd_map`` are generated anyway).
+    such as ``fd`` for ``fd_map`` are generated anyway); ``jacobian`` is how ``jac_fd`` is
+    computed: ``"sweep"`` (one forward sweep through the section kernels' Jacobians,
+    :mod:`pcs_sym.algorithms.derivatives`; fastest per call, larger C file) or
+    ``"adjoint"`` (n reverse sweeps through point kernels; small C file, slower calls).
     """
 
     opt: str = "-O2"
@@ -111,6 +114,7 @@ class BuildOptions:
     threads: int = 2
     compiler: str = "gcc"
     functions: tuple[str, ...] | None = None
+    jacobian: str = "sweep"
 
     def flags(self) -> list[str]:
         """Compiler flags (optimization first)."""
@@ -128,6 +132,7 @@ class BuildOptions:
             "threads": self.threads,
             "compiler": self.compiler,
             "functions": None if self.functions is None else list(self.functions),
+            "jacobian": self.jacobian,
         }
 
 
@@ -198,15 +203,21 @@ def library_functions(
                 name, sx_in, f.call(sx_in), f.name_in(), f.name_out(), {"cse": True}
             )
 
-    # Jacobian of fd (CasADi's naming: jac_fd(q, dq, u, out_ddq) → jac_ddq_q, …) by one
-    # forward sweep through the section kernels' Jacobians (pcs_sym.algorithms.derivatives)
-    jac = algorithms.derivatives.fd_jacobian_terms(model, q, dq, u, granularity=gran)
+    # Jacobian of fd (CasADi's naming: jac_fd(q, dq, u, out_ddq) → jac_ddq_q, …)
+    if options.jacobian not in ("sweep", "adjoint"):
+        raise CodegenError(f"jacobian: expected 'sweep' or 'adjoint', got {options.jacobian!r}")
     out_ddq = ca.MX.sym("out_ddq", n)
+    if options.jacobian == "sweep":
+        # one forward sweep through the section kernels' Jacobians (algorithms.derivatives)
+        jac = algorithms.derivatives.fd_jacobian_terms(model, q, dq, u, granularity=gran)
+        jac_outs = [jac["jac_ddq_q"], jac["jac_ddq_dq"], jac["jac_ddq_u"]]
+    else:
+        jac_outs = _adjoint_jacobian(model, q, dq, u, M_fd, forces)
     add(
         "jac_fd",
         [q, dq, u, out_ddq],
         ["q", "dq", "u", "out_ddq"],
-        [jac["jac_ddq_q"], jac["jac_ddq_dq"], jac["jac_ddq_u"]],
+        jac_outs,
         ["jac_ddq_q", "jac_ddq_dq", "jac_ddq_u"],
     )
     tip = model.tip_pose
@@ -225,6 +236,30 @@ def library_functions(
             raise CodegenError(f"functions: unknown {unknown}; expected some of {sorted(out)}")
         out = {k: v for k, v in out.items() if k in options.functions}
     return out
+
+
+def _adjoint_jacobian(model: PCSModel, q: Any, dq: Any, u: Any, M: Any, forces: Any) -> list[Any]:
+    """(∂fd/∂q, ∂fd/∂q̇, ∂fd/∂u): the n rows of −M⁻¹ ∂τ/∂x by one reverse sweep each.
+
+    The reverse sweeps go through point kernels (small code); M⁻¹ (the adjoint seeds of
+    the rows) and M⁻¹ B come from one LDLᵀ factorization.
+    """
+    mdl, n, n_u = model.model, model.n, model.n_u
+    K, V = ca.DM(model.K_matrix), ca.DM(model.V_matrix)
+    B = model.B(q)
+    sol = ca.solve(M, ca.horzcat(forces, ca.DM.eye(n), B), "ldl")
+    acc_j, M_inv, M_inv_B = sol[:, 0], sol[:, 1 : n + 1], sol[:, n + 1 :]
+    qs, dqs, accs, us = (ca.MX.sym(s, k) for s, k in (("q", n), ("dq", n), ("a", n), ("u", n_u)))
+    residual = algorithms.rnea.rnea(mdl, qs, dqs, accs)["tau"]
+    residual = residual + ca.mtimes(K, qs) + ca.mtimes(V, dqs)
+    if n_u:
+        residual = residual - ca.mtimes(model.B(qs), us)
+    r_fn = ca.Function(
+        "pcs_residual", [qs, dqs, accs, us], [residual], ["q", "dq", "a", "u"], ["r"]
+    )
+    rows = r_fn.reverse(1).map(n, "serial")
+    adj = rows(q, dq, acc_j, u, r_fn(q, dq, acc_j, u), M_inv)
+    return [-adj[0].T, -adj[1].T, M_inv_B]
 
 
 def _renamed(f: ca.Function, name: str) -> ca.Function:

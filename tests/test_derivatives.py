@@ -120,3 +120,15 @@ def test_closed_loop_jacobian_composed_from_pieces(model, jac):
     rng = np.random.default_rng(12)
     x0 = np.concatenate([0.3 * rng.normal(size=n), rng.normal(size=n), [0.4]])
     assert rel(J(0.3, x0), ref(0.3, x0)) <= 1e-10
+
+
+def test_the_adjoint_jacobian_option_agrees_with_the_sweep():
+    from pcs_sym.codegen import BuildOptions, library_functions
+
+    model = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 2, "strain_modes": "planar"}))
+    sweep = library_functions(model, BuildOptions(functions=("jac_fd",)))["jac_fd"]
+    adjoint = library_functions(model, BuildOptions(jacobian="adjoint", functions=("jac_fd",)))
+    for q, dq, u in states(model, seed=21):
+        x = [q, dq, u, np.zeros(model.n)]
+        for a, b in zip(sweep(*x), adjoint["jac_fd"](*x), strict=True):
+            assert rel(a, b) <= 1e-10
