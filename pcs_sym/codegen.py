@@ -3,7 +3,8 @@
 :func:`compile_model` writes one C file (with a header) holding the model's
 
     M(q), C(q, dq) (skew form C̄), N(q), G(q), F(q), fd(q, dq, u), id(q, dq, ddq),
-    jac_fd(q, dq, u, out_ddq) → (∂fd/∂q, ∂fd/∂q̇, ∂fd/∂u), tip_pose(q), K(), V(),
+    jac_fd(q, dq, u, out_ddq) → (∂fd/∂q, ∂fd/∂q̇, ∂fd/∂u), jac_id(q, dq, ddq, out_tau) →
+    (∂τ/∂q, ∂τ/∂q̇, M) (``jacobian="sweep"``), tip_pose(q), K(), V(),
     fd_map / fd_map_serial (fd over a batch of states, threaded / serial),
     and, with ``regressor=True``, Y(q, dq, ddq),
 
@@ -220,6 +221,21 @@ def library_functions(
         jac_outs,
         ["jac_ddq_q", "jac_ddq_dq", "jac_ddq_u"],
     )
+    if options.jacobian == "sweep":
+        # ∂id/∂(q, q̇, q̈) by the same sweep (the same kernels in the C file): a loaded ``id``
+        # has exact derivatives too
+        _, tau_q, tau_dq = algorithms.derivatives.residual_jacobian(model, gran)(
+            q, dq, ddq, ca.MX(n_u, 1)
+        )
+        M_id = algorithms.crba.mass_matrix(mdl, q, granularity=gran)[0]
+        out_tau = ca.MX.sym("out_tau", n)
+        add(
+            "jac_id",
+            [q, dq, ddq, out_tau],
+            ["q", "dq", "ddq", "out_tau"],
+            [tau_q, tau_dq, M_id],
+            ["jac_tau_q", "jac_tau_dq", "jac_tau_ddq"],
+        )
     tip = model.tip_pose
     out["tip_pose"] = ca.Function("tip_pose", tip.sx_in(), tip.call(tip.sx_in()), ["q"], ["g_WT"])
     out["K"] = ca.Function("K", [], [K], [], ["K"])

@@ -132,3 +132,17 @@ def test_the_adjoint_jacobian_option_agrees_with_the_sweep():
         x = [q, dq, u, np.zeros(model.n)]
         for a, b in zip(sweep(*x), adjoint["jac_fd"](*x), strict=True):
             assert rel(a, b) <= 1e-10
+
+
+def test_jac_id_is_the_jacobian_of_id(model):
+    from pcs_sym.codegen import BuildOptions, library_functions
+
+    n = model.n
+    lib = library_functions(model, BuildOptions(functions=("id", "jac_id")))
+    q, dq, ddq = (ca.SX.sym(s, n) for s in ("q", "dq", "a"))
+    tau = model.id(q, dq, ddq)
+    ref = ca.Function("ref", [q, dq, ddq], [ca.jacobian(tau, v) for v in (q, dq, ddq)])
+    rng = np.random.default_rng(31)
+    x = [0.3 * rng.normal(size=n), rng.normal(size=n), rng.normal(size=n)]
+    for a, b in zip(lib["jac_id"](*x, np.zeros(n)), ref(*x), strict=True):
+        assert rel(a, b) <= 1e-10
