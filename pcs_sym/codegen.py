@@ -4,7 +4,7 @@
 
     M(q), C(q, dq) (skew form C̄), N(q), G(q), F(q), fd(q, dq, u), id(q, dq, ddq),
     jac_fd(q, dq, u, out_ddq) → (∂fd/∂q, ∂fd/∂q̇, ∂fd/∂u), jac_id(q, dq, ddq, out_tau) →
-    (∂τ/∂q, ∂τ/∂q̇, M) (``jacobian="sweep"``), tip_pose(q), K(), V(),
+    (∂τ/∂q, ∂τ/∂q̇, M) (when ``jac_fd`` is by the sweep), tip_pose(q), K(), V(),
     fd_map / fd_map_serial (fd over a batch of states, threaded / serial),
     and, with ``regressor=True``, Y(q, dq, ddq),
 
@@ -81,6 +81,9 @@ __all__ = [
 
 #: Bump when the generated function set or its layout changes (invalidates caches).
 CODEGEN_FORMAT = 1
+#: ``jacobian="auto"`` uses the forward sweep up to this many sections (above it the C file
+#: and its compile time grow with N: benchmarks/codegen_bench.py --options)
+SWEEP_MAX_SECTIONS = 4
 #: Base name of the generated files (``pcs_dynamics.c``, ``.h``, ``.so``).
 LIBRARY_NAME = "pcs_dynamics"
 #: The package whose every ``.py`` file is digested into the cache key.
@@ -102,8 +105,11 @@ class BuildOptions:
     ``fd_map``; ``functions`` restricts the library to a subset of the names (dependencies
     such as ``fd`` for ``fd_map`` are generated anyway); ``jacobian`` is how ``jac_fd`` is
     computed: ``"sweep"`` (one forward sweep through the section kernels' Jacobians,
-    :mod:`pcs_sym.algorithms.derivatives`; fastest per call, larger C file) or
-    ``"adjoint"`` (n reverse sweeps through point kernels; small C file, slower calls).
+    :mod:`pcs_sym.algorithms.derivatives`; 2.4–5.6× faster calls, a C file of 2.6–5.3 MB
+    that compiles in about a minute, growing with N), ``"adjoint"`` (n reverse sweeps
+    through point kernels; small C file, compiles in about 10 s) or ``"auto"`` (sweep up to
+    :data:`SWEEP_MAX_SECTIONS` sections, adjoint above: the choice of the table of
+    ``benchmarks/codegen_bench.py --options``).
     """
 
     opt: str = "-O2"
@@ -115,7 +121,7 @@ class BuildOptions:
     threads: int = 2
     compiler: str = "gcc"
     functions: tuple[str, ...] | None = None
-    jacobian: str = "sweep"
+    jacobian: str = "auto"
 
     def flags(self) -> list[str]:
         """Compiler flags (optimization first)."""
@@ -205,10 +211,15 @@ def library_functions(
             )
 
     # Jacobian of fd (CasADi's naming: jac_fd(q, dq, u, out_ddq) → jac_ddq_q, …)
-    if options.jacobian not in ("sweep", "adjoint"):
-        raise CodegenError(f"jacobian: expected 'sweep' or 'adjoint', got {options.jacobian!r}")
+    if options.jacobian not in ("auto", "sweep", "adjoint"):
+        raise CodegenError(
+            f"jacobian: expected 'auto', 'sweep' or 'adjoint', got {options.jacobian!r}"
+        )
+    method = options.jacobian
+    if method == "auto":
+        method = "sweep" if mdl.sections <= SWEEP_MAX_SECTIONS else "adjoint"
     out_ddq = ca.MX.sym("out_ddq", n)
-    if options.jacobian == "sweep":
+    if method == "sweep":
         # one forward sweep through the section kernels' Jacobians (algorithms.derivatives)
         jac = algorithms.derivatives.fd_jacobian_terms(model, q, dq, u, granularity=gran)
         jac_outs = [jac["jac_ddq_q"], jac["jac_ddq_dq"], jac["jac_ddq_u"]]
@@ -221,7 +232,7 @@ def library_functions(
         jac_outs,
         ["jac_ddq_q", "jac_ddq_dq", "jac_ddq_u"],
     )
-    if options.jacobian == "sweep":
+    if method == "sweep":
         # ∂id/∂(q, q̇, q̈) by the same sweep (the same kernels in the C file): a loaded ``id``
         # has exact derivatives too
         _, tau_q, tau_dq = algorithms.derivatives.residual_jacobian(model, gran)(

@@ -146,3 +146,18 @@ def test_jac_id_is_the_jacobian_of_id(model):
     x = [0.3 * rng.normal(size=n), rng.normal(size=n), rng.normal(size=n)]
     for a, b in zip(lib["jac_id"](*x, np.zeros(n)), ref(*x), strict=True):
         assert rel(a, b) <= 1e-10
+
+
+def test_jacobian_option_auto_and_bad_values():
+    from pcs_sym.codegen import SWEEP_MAX_SECTIONS, BuildOptions, CodegenError, library_functions
+
+    def names(sections, jacobian="auto"):
+        cfg = pcs_sym.octopus_arm(rod={"sections": sections, "strain_modes": "planar"})
+        opts = BuildOptions(jacobian=jacobian, functions=None)
+        return set(library_functions(pcs_sym.build_model(cfg), opts))
+
+    assert "jac_id" in names(2)  # sweep: jac_id comes with it
+    assert "jac_id" not in names(SWEEP_MAX_SECTIONS + 1)  # adjoint above the limit
+    assert "jac_id" in names(SWEEP_MAX_SECTIONS + 1, "sweep")
+    with pytest.raises(CodegenError, match="jacobian"):
+        names(1, "bogus")
