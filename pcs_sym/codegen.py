@@ -3,7 +3,8 @@
 :func:`compile_model` writes one C file (with a header) holding the model's
 
     M(q), C(q, dq) (skew form C̄), N(q), G(q), F(q), fd(q, dq, u), id(q, dq, ddq),
-    jac_fd(q, dq, u, out_ddq) → (∂fd/∂q, ∂fd/∂q̇, ∂fd/∂u), tip_pose(q), K(), V(),
+    jac_fd(q, dq, u, out_ddq) → (∂fd/∂q, ∂fd/∂q̇, ∂fd/∂u), jac_id(q, dq, ddq, out_tau) →
+    (∂τ/∂q, ∂τ/∂q̇, M) (when ``jac_fd`` is by the sweep), tip_pose(q), K(), V(),
     fd_map / fd_map_serial (fd over a batch of states, threaded / serial),
     and, with ``regressor=True``, Y(q, dq, ddq),
 
@@ -27,7 +28,8 @@ the inverse-dynamics identity
 
     ∂fd/∂(q, q̇) = −M⁻¹ ∂τ/∂(q, q̇) |_{q̈ = fd},   ∂fd/∂u = M⁻¹ B,   τ = id(q, q̇, q̈) − B u,
 
-with the n rows of M⁻¹ ∂τ/∂x from one reverse sweep of τ each (a loop in C). The
+with ∂τ/∂x from one forward sweep of all 2n directions through the section kernels'
+Jacobians (:mod:`pcs_sym.algorithms.derivatives`) and one LDLᵀ of M. The
 ``jac_fd`` name and signature follow CasADi's convention, so the loaded ``fd`` has exact
 derivatives (closed-loop Jacobians, implicit integrators, MPC).
 """
@@ -52,7 +54,7 @@ import casadi as ca
 import numpy as np
 
 from . import algorithms
-from .algorithms import coriolis, crba, loads, regressor, rnea, sweeps  # noqa: F401
+from .algorithms import coriolis, crba, derivatives, loads, regressor, rnea, sweeps  # noqa: F401
 from .atomic import atomic_path, file_lock, write_json
 from .config import config_hash
 from .errors import CodegenError
@@ -79,6 +81,9 @@ __all__ = [
 
 #: Bump when the generated function set or its layout changes (invalidates caches).
 CODEGEN_FORMAT = 1
+#: ``jacobian="auto"`` uses the forward sweep up to this many sections (above it the C file
+#: and its compile time grow with N: benchmarks/codegen_bench.py --options)
+SWEEP_MAX_SECTIONS = 4
 #: Base name of the generated files (``pcs_dynamics.c``, ``.h``, ``.so``).
 LIBRARY_NAME = "pcs_dynamics"
 #: The package whose every ``.py`` file is digested into the cache key.
@@ -98,7 +103,13 @@ class BuildOptions:
     ``"point"``, ``"section"``, :class:`pcs_sym.algorithms.sweeps.Sweep`) trades code size
     for speed; ``batch`` and ``threads`` size
     ``fd_map``; ``functions`` restricts the library to a subset of the names (dependencies
-    such as ``fd`` for ``fd_map`` are generated anyway).
+    such as ``fd`` for ``fd_map`` are generated anyway); ``jacobian`` is how ``jac_fd`` is
+    computed: ``"sweep"`` (one forward sweep through the section kernels' Jacobians,
+    :mod:`pcs_sym.algorithms.derivatives`; 2.4–5.6× faster calls, a C file of 2.6–5.3 MB
+    that compiles in about a minute, growing with N), ``"adjoint"`` (n reverse sweeps
+    through point kernels; small C file, compiles in about 10 s) or ``"auto"`` (sweep up to
+    :data:`SWEEP_MAX_SECTIONS` sections, adjoint above: the choice of the table of
+    ``benchmarks/codegen_bench.py --options``).
     """
 
     opt: str = "-O2"
@@ -110,6 +121,7 @@ class BuildOptions:
     threads: int = 2
     compiler: str = "gcc"
     functions: tuple[str, ...] | None = None
+    jacobian: str = "auto"
 
     def flags(self) -> list[str]:
         """Compiler flags (optimization first)."""
@@ -127,6 +139,7 @@ class BuildOptions:
             "threads": self.threads,
             "compiler": self.compiler,
             "functions": None if self.functions is None else list(self.functions),
+            "jacobian": self.jacobian,
         }
 
 
@@ -170,11 +183,8 @@ def library_functions(
     M_fd, rnea_fd = algorithms.rnea.forward_dynamics_terms(mdl, q, dq, granularity=gran)
     forces = (ca.mtimes(B, u) if n_u else ca.MX(n, 1)) - rnea_fd - ca.mtimes(K, q)
     forces = forces - ca.mtimes(V, dq)
-    # numeric LDLᵀ of M inside the generated code; jac_fd solves for q̈, M⁻¹ (the adjoint
-    # seeds of its rows) and M⁻¹ B with one factorization
+    # numeric LDLᵀ of M inside the generated code
     acc = ca.solve(M_fd, forces, "ldl")
-    sol = ca.solve(M_fd, ca.horzcat(forces, ca.DM.eye(n), B), "ldl")
-    acc_j, M_inv, M_inv_B = sol[:, 0], sol[:, 1 : n + 1], sol[:, n + 1 :]
     out: dict[str, ca.Function] = {}
 
     def add(name: str, ins: list[Any], in_names: list[str], outs: list[Any], out_names: list[str]):
@@ -200,26 +210,43 @@ def library_functions(
                 name, sx_in, f.call(sx_in), f.name_in(), f.name_out(), {"cse": True}
             )
 
-    # Jacobian of fd (CasADi's naming: jac_fd(q, dq, u, out_ddq) → jac_ddq_q, …); the
-    # reverse sweeps go through point kernels (small code)
-    qs, dqs, accs, us = (ca.MX.sym(s, k) for s, k in (("q", n), ("dq", n), ("a", n), ("u", n_u)))
-    residual = algorithms.rnea.rnea(mdl, qs, dqs, accs)["tau"]
-    residual = residual + ca.mtimes(K, qs) + ca.mtimes(V, dqs)
-    if n_u:
-        residual = residual - ca.mtimes(model.B(qs), us)
-    r_fn = ca.Function(
-        "pcs_residual", [qs, dqs, accs, us], [residual], ["q", "dq", "a", "u"], ["r"]
-    )
-    rows = r_fn.reverse(1).map(n, "serial")
-    adj = rows(q, dq, acc_j, u, r_fn(q, dq, acc_j, u), M_inv)
+    # Jacobian of fd (CasADi's naming: jac_fd(q, dq, u, out_ddq) → jac_ddq_q, …)
+    if options.jacobian not in ("auto", "sweep", "adjoint"):
+        raise CodegenError(
+            f"jacobian: expected 'auto', 'sweep' or 'adjoint', got {options.jacobian!r}"
+        )
+    method = options.jacobian
+    if method == "auto":
+        method = "sweep" if mdl.sections <= SWEEP_MAX_SECTIONS else "adjoint"
     out_ddq = ca.MX.sym("out_ddq", n)
+    if method == "sweep":
+        # one forward sweep through the section kernels' Jacobians (algorithms.derivatives)
+        jac = algorithms.derivatives.fd_jacobian_terms(model, q, dq, u, granularity=gran)
+        jac_outs = [jac["jac_ddq_q"], jac["jac_ddq_dq"], jac["jac_ddq_u"]]
+    else:
+        jac_outs = _adjoint_jacobian(model, q, dq, u, M_fd, forces)
     add(
         "jac_fd",
         [q, dq, u, out_ddq],
         ["q", "dq", "u", "out_ddq"],
-        [-adj[0].T, -adj[1].T, M_inv_B],
+        jac_outs,
         ["jac_ddq_q", "jac_ddq_dq", "jac_ddq_u"],
     )
+    if method == "sweep":
+        # ∂id/∂(q, q̇, q̈) by the same sweep (the same kernels in the C file): a loaded ``id``
+        # has exact derivatives too
+        _, tau_q, tau_dq = algorithms.derivatives.residual_jacobian(model, gran)(
+            q, dq, ddq, ca.MX(n_u, 1)
+        )
+        M_id = algorithms.crba.mass_matrix(mdl, q, granularity=gran)[0]
+        out_tau = ca.MX.sym("out_tau", n)
+        add(
+            "jac_id",
+            [q, dq, ddq, out_tau],
+            ["q", "dq", "ddq", "out_tau"],
+            [tau_q, tau_dq, M_id],
+            ["jac_tau_q", "jac_tau_dq", "jac_tau_ddq"],
+        )
     tip = model.tip_pose
     out["tip_pose"] = ca.Function("tip_pose", tip.sx_in(), tip.call(tip.sx_in()), ["q"], ["g_WT"])
     out["K"] = ca.Function("K", [], [K], [], ["K"])
@@ -236,6 +263,30 @@ def library_functions(
             raise CodegenError(f"functions: unknown {unknown}; expected some of {sorted(out)}")
         out = {k: v for k, v in out.items() if k in options.functions}
     return out
+
+
+def _adjoint_jacobian(model: PCSModel, q: Any, dq: Any, u: Any, M: Any, forces: Any) -> list[Any]:
+    """(∂fd/∂q, ∂fd/∂q̇, ∂fd/∂u): the n rows of −M⁻¹ ∂τ/∂x by one reverse sweep each.
+
+    The reverse sweeps go through point kernels (small code); M⁻¹ (the adjoint seeds of
+    the rows) and M⁻¹ B come from one LDLᵀ factorization.
+    """
+    mdl, n, n_u = model.model, model.n, model.n_u
+    K, V = ca.DM(model.K_matrix), ca.DM(model.V_matrix)
+    B = model.B(q)
+    sol = ca.solve(M, ca.horzcat(forces, ca.DM.eye(n), B), "ldl")
+    acc_j, M_inv, M_inv_B = sol[:, 0], sol[:, 1 : n + 1], sol[:, n + 1 :]
+    qs, dqs, accs, us = (ca.MX.sym(s, k) for s, k in (("q", n), ("dq", n), ("a", n), ("u", n_u)))
+    residual = algorithms.rnea.rnea(mdl, qs, dqs, accs)["tau"]
+    residual = residual + ca.mtimes(K, qs) + ca.mtimes(V, dqs)
+    if n_u:
+        residual = residual - ca.mtimes(model.B(qs), us)
+    r_fn = ca.Function(
+        "pcs_residual", [qs, dqs, accs, us], [residual], ["q", "dq", "a", "u"], ["r"]
+    )
+    rows = r_fn.reverse(1).map(n, "serial")
+    adj = rows(q, dq, acc_j, u, r_fn(q, dq, acc_j, u), M_inv)
+    return [-adj[0].T, -adj[1].T, M_inv_B]
 
 
 def _renamed(f: ca.Function, name: str) -> ca.Function:
