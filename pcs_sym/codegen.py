@@ -109,7 +109,8 @@ class BuildOptions:
     that compiles in about a minute, growing with N), ``"adjoint"`` (n reverse sweeps
     through point kernels; small C file, compiles in about 10 s) or ``"auto"`` (sweep up to
     :data:`SWEEP_MAX_SECTIONS` sections, adjoint above: the choice of the table of
-    ``benchmarks/codegen_bench.py --options``).
+    ``benchmarks/codegen_bench.py --options``). The default is ``"adjoint"``, which compiles
+    in seconds; ask for ``"auto"`` or ``"sweep"`` for long simulations or MPC.
     """
 
     opt: str = "-O2"
@@ -121,7 +122,9 @@ class BuildOptions:
     threads: int = 2
     compiler: str = "gcc"
     functions: tuple[str, ...] | None = None
-    jacobian: str = "auto"
+    # "adjoint" by default: the sweep's C file takes about a minute to compile (CI, cold
+    # caches); "auto" or "sweep" when jac_fd is called often enough to pay for it
+    jacobian: str = "adjoint"
 
     def flags(self) -> list[str]:
         """Compiler flags (optimization first)."""

@@ -126,7 +126,9 @@ def test_the_adjoint_jacobian_option_agrees_with_the_sweep():
     from pcs_sym.codegen import BuildOptions, library_functions
 
     model = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 2, "strain_modes": "planar"}))
-    sweep = library_functions(model, BuildOptions(functions=("jac_fd",)))["jac_fd"]
+    sweep = library_functions(model, BuildOptions(jacobian="sweep", functions=("jac_fd",)))[
+        "jac_fd"
+    ]
     adjoint = library_functions(model, BuildOptions(jacobian="adjoint", functions=("jac_fd",)))
     for q, dq, u in states(model, seed=21):
         x = [q, dq, u, np.zeros(model.n)]
@@ -138,7 +140,7 @@ def test_jac_id_is_the_jacobian_of_id(model):
     from pcs_sym.codegen import BuildOptions, library_functions
 
     n = model.n
-    lib = library_functions(model, BuildOptions(functions=("id", "jac_id")))
+    lib = library_functions(model, BuildOptions(functions=("id", "jac_id"), jacobian="sweep"))
     q, dq, ddq = (ca.SX.sym(s, n) for s in ("q", "dq", "a"))
     tau = model.id(q, dq, ddq)
     ref = ca.Function("ref", [q, dq, ddq], [ca.jacobian(tau, v) for v in (q, dq, ddq)])

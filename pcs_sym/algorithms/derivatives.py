@@ -108,8 +108,9 @@ def residual_jacobian(model: PCSModel, granularity: str = "hybrid") -> ca.Functi
     mdl, n, n_u = model.model, model.n, model.n_u
     sw = Sweep(mdl, None, granularity)
     sw.kernels = _tangent_kernels(sw.kernels)  # type: ignore[assignment]
+    sw._section_kernels = [_tangent_kernels(k) for k in sw._section_kernels]  # type: ignore[misc]
     q, dq, ddq, u = (ca.MX.sym(s, k) for s, k in (("q", n), ("dq", n), ("ddq", n), ("u", n_u)))
-    out, _ = _rnea._rnea_pass(sw, sw.kernels.rnea, q, dq, ddq, True, True, True)
+    out, _ = _rnea._rnea_pass(sw, "rnea", q, dq, ddq, True, True, True)
     r = out["tau"] + ca.mtimes(ca.DM(model.K_matrix), q) + ca.mtimes(ca.DM(model.V_matrix), dq)
     if n_u:
         r = r - ca.mtimes(model.B(q), u)
