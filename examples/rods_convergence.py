@@ -19,10 +19,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from tests.test_rods import L, rod_config, small_load, timoshenko, tip_deflection  # noqa: E402
-
 from pcs_sym.atomic import save_figure  # noqa: E402
 from pcs_sym.geometry import Circle, Taper  # noqa: E402
+from tests.test_rods import L, rod_config, small_load, timoshenko, tip_deflection  # noqa: E402
 
 
 def main() -> None:

@@ -1535,20 +1535,25 @@ def load_config(path: str | os.PathLike[str]) -> RobotConfig:
             f"path: expected the path of a TOML configuration file, got {type(path).__name__}"
         )
     file = Path(path)
-    try:
-        with file.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError(f"{file}: configuration file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{file}: invalid TOML: {exc}") from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{file}: invalid TOML (not UTF-8): {exc}") from None
-    except OSError as exc:
-        raise ConfigError(f"{file}: cannot read configuration file: {exc.strerror}") from None
+    data = read_toml(file, "configuration file", ConfigError)
     if "name" not in data:
         data["name"] = file.stem
     return config_from_dict(data)
+
+
+def read_toml(file: Path, what: str, error: type[Exception] = ConfigError) -> dict[str, Any]:
+    """The table of a TOML file; a missing, unreadable or invalid file is one line of ``error``."""
+    try:
+        with file.open("rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise error(f"{file}: {what} not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{file}: invalid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise error(f"{file}: invalid TOML (not UTF-8): {exc}") from None
+    except OSError as exc:
+        raise error(f"{file}: cannot read {what}: {exc.strerror}") from None
 
 
 def config_hash(cfg: RobotConfig) -> str:

@@ -44,6 +44,7 @@ import casadi as ca
 import numpy as np
 
 from .atomic import file_lock, write_json
+from .control.loop import loop_symbols
 from .errors import CodegenError, UsageError
 from .sundials import DIVERGENCE, run_casadi
 
@@ -123,15 +124,8 @@ class CompiledLoop:
 
 def _loop_sx(loop: Any) -> tuple[ca.Function, ca.Function, ca.Function]:
     """(f(t, x) flat SX, u(t, x) SX, z_dot(t, x) SX) of a closed loop's plant and law."""
-    model, controller = loop.model, loop.controller
-    n, n_z = model.n, loop.n_z
-    t = ca.SX.sym("t")
-    q, dq, z = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("z", n_z)
-    if controller is None:
-        u, z_dot = ca.SX.zeros(model.n_u), ca.SX(0, 1)
-    else:
-        u, z_dot = controller.expressions(model, t, q, dq, z)
-    x = ca.vertcat(q, dq, z)
+    model = loop.model
+    t, q, dq, z, x, u, z_dot = loop_symbols(model, loop.controller)
     xdot = ca.vertcat(dq, model.fd(q, dq, u), z_dot)
     opts = {"cse": True}
     f = ca.Function("cl_f", [t, x], [xdot], ["t", "x"], ["xdot"], opts)

@@ -20,6 +20,7 @@ import casadi as ca
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau, solve_ivp
 
+from .control.loop import loop_symbols
 from .dynamics import PCSModel
 from .errors import UsageError
 from .sundials import DIVERGENCE
@@ -128,15 +129,7 @@ def closed_loop(model: PCSModel, controller: Any = None, *, compiled: Any = Fals
     :func:`pcs_sym.codegen.compile_model`, with its exact Jacobian); the control law stays
     symbolic.
     """
-    n = model.n
-    n_z = int(getattr(controller, "n_z", 0)) if controller is not None else 0
-    t = ca.SX.sym("t")
-    q, dq, z = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("z", n_z)
-    if controller is None:
-        u, z_dot = ca.SX.zeros(model.n_u), ca.SX(0, 1)
-    else:
-        u, z_dot = controller.expressions(model, t, q, dq, z)
-    x = ca.vertcat(q, dq, z)
+    t, q, dq, z, x, u, z_dot = loop_symbols(model, controller)
     uf = ca.Function("u", [t, x], [u], ["t", "x"], ["u"])
     if compiled is not False and compiled is not None:
         return _compiled_loop(
@@ -146,7 +139,7 @@ def closed_loop(model: PCSModel, controller: Any = None, *, compiled: Any = Fals
     xdot = ca.vertcat(dq, ddq, z_dot)
     f = ca.Function("closed_loop", [t, x], [xdot], ["t", "x"], ["xdot"])
     jac = ca.Function("closed_loop_jac", [t, x], [ca.jacobian(xdot, x)], ["t", "x"], ["J"])
-    return ClosedLoop(model=model, f=f, u=uf, jac=jac, n_z=n_z, controller=controller)
+    return ClosedLoop(model=model, f=f, u=uf, jac=jac, n_z=z.shape[0], controller=controller)
 
 
 def _compiled_loop(

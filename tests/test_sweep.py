@@ -207,8 +207,8 @@ def test_unknown_key_path_is_one_line_before_any_job(
 
 
 def test_spec_errors() -> None:
-    with pytest.raises(UsageError, match="task: expected one of .*reach: not available"):
-        spec_from_dict({"task": "reach"})
+    with pytest.raises(UsageError, match="task: expected one of .*mpc: not available"):
+        spec_from_dict({"task": "mpc"})
     with pytest.raises(UsageError, match=r"\[list\]: expected lists of one length"):
         spec_from_dict({"task": "statics", "list": {"rod.radius": [0.1], "rod.density": [1, 2]}})
     with pytest.raises(UsageError, match="varied twice"):

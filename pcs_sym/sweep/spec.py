@@ -26,13 +26,12 @@ import json
 import math
 import os
 import re
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..config import RobotConfig, config_from_dict
+from ..config import RobotConfig, config_from_dict, read_toml
 from ..errors import ConfigError, UsageError
 
 __all__ = [
@@ -273,13 +272,7 @@ def _base_data(config: Any, folder: Path) -> dict[str, Any]:
         raise UsageError(f"sweep spec: config: expected a file name or a table, got {config!r}")
     file = Path(config)
     file = file if file.is_absolute() else folder / file
-    try:
-        with file.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError(f"{file}: configuration file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{file}: invalid TOML: {exc}") from None
+    data = read_toml(file, "configuration file", ConfigError)
     data.setdefault("name", file.stem)
     return data
 
@@ -369,13 +362,7 @@ def spec_from_dict(data: Mapping[str, Any], folder: str | os.PathLike[str] = "."
 def load_spec(path: str | os.PathLike[str]) -> SweepSpec:
     """Read and validate a sweep spec file (TOML); see :func:`spec_from_dict`."""
     file = Path(path)
-    try:
-        with file.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise UsageError(f"{file}: sweep spec not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise UsageError(f"{file}: invalid TOML: {exc}") from None
+    data = read_toml(file, "sweep spec", UsageError)
     data.setdefault("name", file.stem)
     return spec_from_dict(data, file.parent)
 
