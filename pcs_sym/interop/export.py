@@ -16,30 +16,14 @@ import casadi as ca
 
 from ..atomic import atomic_path, write_json
 from ..config import config_hash
+from ..functions import PCSModel
 
 __all__ = ["export_functions", "DEFAULT_FUNCTIONS"]
 
-#: Exported by default (the regressor ``Y`` only when asked: it is built on first use).
-DEFAULT_FUNCTIONS = (
-    "M",
-    "C",
-    "C_paper",
-    "bias",
-    "N",
-    "G",
-    "D",
-    "K",
-    "V",
-    "F",
-    "B",
-    "fd",
-    "id",
-    "energy",
-    "tip_pose",
-    "tip_jacobian",
-    "backbone",
-    "M_dot",
-    "C_christoffel",
+#: Exported by default: every Function of the bundle but the regressors ``Y``, ``Y_r``
+#: (exported only when asked: they are built on first use) and the aliased ``C_bar``.
+DEFAULT_FUNCTIONS = tuple(
+    name for name in PCSModel.FUNCTION_NAMES if name not in ("Y", "Y_r", "C_bar")
 )
 
 
