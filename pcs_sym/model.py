@@ -706,16 +706,20 @@ def resolve(cfg: RobotConfig) -> Model:
     )
 
 
-def _surface_radius(cfg: RobotConfig, X: float) -> float:
-    """Half the mean projected width of the section at X (r for a circle, tapered or not)."""
+def section_at(cfg: RobotConfig, X: float) -> geometry.Section:
+    """The cross section at arc length X (its segment's linear taper)."""
     start = 0.0
     segments = cfg.rod.segment_configs
     for k, seg in enumerate(segments):
         if X <= start + seg.length * (1 + 1e-12) or k == len(segments) - 1:
-            u = min(max((X - start) / seg.length, 0.0), 1.0)
-            return 0.5 * mean_width(_shape(seg, u))
+            return _shape(seg, min(max((X - start) / seg.length, 0.0), 1.0))
         start += seg.length
     raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _surface_radius(cfg: RobotConfig, X: float) -> float:
+    """Half the mean projected width of the section at X (r for a circle, tapered or not)."""
+    return 0.5 * mean_width(section_at(cfg, X))
 
 
 def _contact_data(cfg: RobotConfig, X_quadrature: np.ndarray) -> dict[str, Any]:

@@ -248,3 +248,20 @@ def test_obstacles_are_drawn(tmp_path):
                 t = np.clip((pts - a_) @ (b_ - a_) / np.dot(b_ - a_, b_ - a_), 0, 1)
                 d = np.linalg.norm(pts - (a_ + t[:, None] * (b_ - a_)), axis=1)
                 np.testing.assert_allclose(d, ob.radius, rtol=1e-12)
+
+
+def test_tube_follows_taper_and_rectangle():
+    """Ring radii follow a linear taper; a rectangular section's ring spans ±h/2 along body y
+    and ±w/2 along body z (the outline at polar angles 0 and π/2)."""
+    from pcs_sym.render.mesh import section_outline
+
+    rod = {"sections": 2, "length": 0.4, "strain_modes": "planar", "radius": [0.03, 0.01]}
+    cfg = pcs_sym.octopus_arm(rod=rod)
+    for X in (0.0, 0.1, 0.25, 0.4):
+        ring = section_outline(cfg.rod, X, 16, cfg)
+        np.testing.assert_allclose(np.hypot(*ring.T), 0.03 + (0.01 - 0.03) * X / 0.4, rtol=1e-9)
+    box = {"sections": 1, "length": 0.4, "strain_modes": "planar", "cross_section": "rectangle"}
+    cfg = pcs_sym.octopus_arm(rod={**box, "width": 0.02, "height": 0.01})
+    ring = section_outline(cfg.rod, 0.2, 16, cfg)
+    np.testing.assert_allclose(ring[0], [0.005, 0.0], atol=1e-12)  # +y: h/2
+    np.testing.assert_allclose(ring[4], [0.0, 0.01], atol=1e-12)  # +z: w/2

@@ -26,15 +26,31 @@ __all__ = ["TubeMesh", "Tube", "section_outline", "FIELDS", "sample_abscissae"]
 FIELDS = ("section", "curvature", "speed", "internal_force", "internal_moment", *STRAIN_NAMES)
 
 
-def section_outline(rod: Any, X: float, count: int) -> np.ndarray:
+def section_outline(rod: Any, X: float, count: int, config: Any = None) -> np.ndarray:
     """The cross-section outline at abscissa X: ``count`` points (y, z) in the body frame.
 
-    Circle of radius ``rod.radius`` today; rectangles, ellipses and tapers replace this
-    one function (counter-clockwise about body x, first point on body +y).
+    The outer contour of the section at X (circle, tube, rectangle, ellipse; tapered), from
+    :func:`pcs_sym.model.section_at` when ``config`` is given, resampled to ``count`` points
+    equally spaced in the polar angle about body x (counter-clockwise, first on body +y), so
+    rings of different shapes and sizes connect point to point. Without ``config``: the
+    circle of radius ``rod.radius``.
     """
     theta = np.linspace(0.0, 2.0 * np.pi, count, endpoint=False)
-    r = float(rod.radius)
-    return np.column_stack([r * np.cos(theta), r * np.sin(theta)])
+    if config is None:
+        r = float(rod.radius)
+        return np.column_stack([r * np.cos(theta), r * np.sin(theta)])
+    from ..model import section_at
+
+    outer = np.asarray(section_at(config, X).outline(512)[0], dtype=float)
+    angle = np.unwrap(np.arctan2(outer[:, 1], outer[:, 0]))
+    if angle[-1] < angle[0]:  # make it counter-clockwise
+        outer, angle = outer[::-1], angle[::-1]
+    radius = np.hypot(outer[:, 0], outer[:, 1])
+    a = np.mod(angle - angle[0], 2 * np.pi) + angle[0]
+    order = np.argsort(a)
+    a, radius = a[order], radius[order]
+    r_theta = np.interp(theta, a, radius, period=2 * np.pi)  # star-shaped about the centre
+    return np.column_stack([r_theta * np.cos(theta), r_theta * np.sin(theta)])
 
 
 def sample_abscissae(model: Any, per_section: int) -> np.ndarray:
@@ -117,7 +133,9 @@ class Tube:
         self.section = _section_index(self.X, lengths)
         self.points_around = points_around
         self.poses = world_poses_function(model, self.X)
-        self.outlines = [section_outline(model.config.rod, x, points_around) for x in self.X]
+        self.outlines = [
+            section_outline(model.config.rod, x, points_around, model.config) for x in self.X
+        ]
         P, K = len(self.X), points_around
         k = np.arange(K)
         tris = []
