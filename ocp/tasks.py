@@ -22,7 +22,7 @@ rate and the feedforward T_d(t) are Fourier series fitted to equilibria at 32 ph
 
 **Metrics** (``metrics``), the same for every law: tip error = ‖p_WT(t) − p_d(t)‖ (m),
 its RMS and max over the run; steady-state error = mean ‖q − q_d‖/‖q_d‖ over the last 5 %
-(DESIGN.md); settling time = when the tip error last leaves 2 % of its initial value;
+(docs/math.md); settling time = when the tip error last leaves 2 % of its initial value;
 effort = RMS of ‖T‖ of the applied tensions (N); requested violation = the largest bound
 violation of the tensions the law *asked for*, before any clip (N), and the clipped
 fraction = the share of the law's samples whose request was clipped; compute time = the

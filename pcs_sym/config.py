@@ -3,7 +3,7 @@
 A `RobotConfig` describes one piecewise-constant-strain rod (geometry, material, strain
 modes, quadrature), its base pose, the environment (gravity, fluid), point loads and
 actuators. Configurations are immutable and hashable; `config_from_dict` / `load_config`
-build them from the TOML schema of DESIGN.md, and every invalid input raises a
+build them from the TOML schema of docs/configuration.md, and every invalid input raises a
 `ConfigError` whose one-line message names the offending key and what was expected.
 """
 

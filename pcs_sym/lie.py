@@ -1,7 +1,7 @@
 """se(3) / SE(3) kernels in CasADi operations only.
 
 Every function accepts CasADi ``SX``, ``MX`` or plain numbers (lists, numpy
-arrays, ``DM``); numbers come back as ``DM``. Conventions (DESIGN.md):
+arrays, ``DM``); numbers come back as ``DM``. Conventions (docs/math.md):
 6-vectors are angular first, ξ = (k, e), η = (ω, v), wrench = (m, f);
 
     ξ̂ = [[k̂, e], [0, 0]],  Ad_g = [[R, 0], [p̂R, R]],

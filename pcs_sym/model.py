@@ -8,7 +8,7 @@ module reads :class:`~pcs_sym.config.RobotConfig`.
 Data are stored per quadrature point from the start (abscissa X, weight w, section,
 local abscissa s, the cross-section matrices 𝕄, 𝕄_f, Σ, Υ, the weight per length, the
 drag coefficients, the rest strain ξ0 and the strain-basis values B), and per section
-(length ℓ_i, start, the DoF slice of q). The cross-section matrices (DESIGN.md):
+(length ℓ_i, start, the DoF slice of q). The cross-section matrices (docs/math.md):
 
     𝕄 = ρ diag(Ix, Iy, Iz, A, A, A),    𝕄_f = ρ_f diag(0, Iy, Iz, 0, A, A) (added mass),
     Σ = diag(G Ix, E Iy, E Iz, E A, G A, G A),    Υ = μ diag(Ix, 3Iy, 3Iz, 3A, A, A).
@@ -138,7 +138,7 @@ def cross_section_matrices(cfg: RobotConfig) -> dict[str, np.ndarray]:
     """𝕄 (screw inertia per length), 𝕄_f (added mass), Σ (stiffness), Υ (viscosity).
 
     𝕄 = ρ diag(Ix, Iy, Iz, A, A, A); Σ = diag(G Ix, E Iy, E Iz, E A, G A, G A);
-    Υ = μ diag(Ix, 3Iy, 3Iz, 3A, A, A) (DESIGN.md); 𝕄_f = ρ_f diag(0, Iy, Iz, 0, A, A)
+    Υ = μ diag(Ix, 3Iy, 3Iz, 3A, A, A) (docs/math.md); 𝕄_f = ρ_f diag(0, Iy, Iz, 0, A, A)
     (potential-flow added mass of a cylinder moving sideways, coefficient 1),
     zero unless ``environment.added_mass``.
     """
@@ -160,7 +160,7 @@ _VISCOSITY_NAMES = ("mu_Ix", "mu_3Iy", "mu_3Iz", "mu_3A", "mu_A_y", "mu_A_z")
 
 #: Θ blocks of one section, in order, with their sizes.
 THETA_BLOCKS = (("inertia", 6), ("stiffness", 6), ("viscosity", 6), ("weight", 1))
-#: Parameter kinds of Θ per section (DESIGN.md).
+#: Parameter kinds of Θ per section (docs/math.md).
 THETA_KINDS = tuple(name for name, _ in THETA_BLOCKS)
 
 

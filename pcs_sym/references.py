@@ -386,7 +386,7 @@ def planar_pcs_statics(
     Model. Section i has constant strain (kz, 1 + ex, ey) in its body frame, so its
     centreline is p' = R(theta) (1 + ex, ey), theta' = kz (closed form, see
     :func:`_local_offset`). Strain energy sum_i l_i/2 (EI kz^2 + EA ex^2 + GA ey^2)
-    (Sigma of DESIGN.md restricted to the planar modes). Loads are dead (fixed in the
+    (Sigma of docs/math.md restricted to the planar modes). Loads are dead (fixed in the
     world = base frame): a tip force and moment and a uniform force per unit length.
 
     Equilibrium. For a cantilever the internal wrench at X is statically determinate:

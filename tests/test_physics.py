@@ -37,7 +37,7 @@ YOUNG_OWN_WEIGHT = 2e8
 
 
 def rod_properties(youngs_modulus=YOUNG):
-    """(EI, EA, GA, rho A, rho Iz) of the circular section of DESIGN.md, from first principles."""
+    """(EI, EA, GA, rho A, rho Iz) of the circular section (docs/math.md), first principles."""
     A = np.pi * RADIUS**2
     Iz = np.pi * RADIUS**4 / 4
     G = youngs_modulus / (2 * (1 + NU))
@@ -94,7 +94,7 @@ def statics(sections, loads=(), gravity=(0.0, 0.0, 0.0), youngs_modulus=YOUNG):
 
 
 def test_config_section_matches_reference_formulas():
-    # The references use A = pi r^2, Iz = pi r^4 / 4, G = E / (2 (1 + nu)) (DESIGN.md);
+    # The references use A = pi r^2, Iz = pi r^4 / 4, G = E / (2 (1 + nu)) (docs/math.md);
     # check pcs-sym derives the same, so both sides describe the same rod.
     rod = config(1).rod
     assert rod.area == pytest.approx(np.pi * RADIUS**2, rel=1e-14)

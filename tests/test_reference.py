@@ -203,7 +203,7 @@ def _timoshenko_cantilever_frequency(L, EI, GA, rho_A, rho_I, f_guess):
 
 
 def test_ritz_with_shear_and_rotary_inertia_tends_to_timoshenko():
-    # r/L = 0.01 rod of DESIGN.md's circular section; PCS has shear factor 1.
+    # r/L = 0.01 rod of docs/math.md's circular section; PCS has shear factor 1.
     r, E, nu, rho = 0.01, 1e6, 0.3, 1000.0
     A, Iz = np.pi * r**2, np.pi * r**4 / 4
     GA = E / (2 * (1 + nu)) * A

@@ -1,6 +1,6 @@
 """Fluid drag: the one algebraic form of 𝒟(η), used by every algorithm.
 
-Per unit length (DESIGN.md; paper eq. loads_full_form's D),
+Per unit length (docs/math.md; paper eq. loads_full_form's D),
 
     𝒟(η) = diag(0, 0, 0, c_ax |v_x|, c ‖v⊥‖, c ‖v⊥‖),   c = ½ ρ_f C_d (2r),
     c_ax = ½ ρ_f C_ax π (2r),   v = the linear part of η, v⊥ = (v_y, v_z),

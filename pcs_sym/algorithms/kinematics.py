@@ -1,6 +1,6 @@
 """Kinematics along the rod: g(X), J(X), J̇(X) (PCS), and the section-local kinematics.
 
-Generalized coordinates are strain deviations, ξ_i = ξ0 + B_i q_i (DESIGN.md).
+Generalized coordinates are strain deviations, ξ_i = ξ0 + B_i q_i (docs/math.md).
 For X in section i with local abscissa s = X − L_{i−1},
 
     g(X) = g(L_{i−1}) h,   h = exp(s ξ̂_i),

@@ -29,7 +29,7 @@ def base_pose(model: Any) -> np.ndarray:
 def world_poses_function(model: Any, X: Sequence[float] | np.ndarray) -> ca.Function:
     """(q, q̇) ↦ (g_W, p_W, v_W) at the ascending abscissae X.
 
-    g_W(X) = g_r g(X) with g(X) = exp(ℓ1 ξ̂1) ⋯ exp((X − L_{i−1}) ξ̂_i) (DESIGN.md,
+    g_W(X) = g_r g(X) with g(X) = exp(ℓ1 ξ̂1) ⋯ exp((X − L_{i−1}) ξ̂_i) (docs/conventions.md,
     conventions), ``g_W`` 4 × 4P (poses side by side), ``p_W`` = the 3 × P positions and
     ``v_W`` = ṗ_W = (∂p_W/∂q) q̇ (CasADi ``jtimes``, exact).
     """

@@ -191,7 +191,7 @@ class Tube:
 
 def _constitutive_wrench(model: Any, dev: np.ndarray, rate: np.ndarray) -> np.ndarray:
     """Λ_i = Σ (ξ_i − ξ0) + Υ ξ̇_i (body frame, (m, f)): the elastic and viscous stress
-    resultant of each section's constitutive law (DESIGN.md, cross-section)."""
+    resultant of each section's constitutive law (docs/math.md, cross-section matrices)."""
     Sigma = np.asarray(model.matrices["stiffness"])
     Upsilon = np.asarray(model.matrices["viscosity"])
     return dev @ Sigma.T + rate @ Upsilon.T
