@@ -110,7 +110,7 @@ def contact_report(model: Any, q: Any, dq: Any = None) -> dict[str, Any]:
     Examples
     --------
     >>> import pcs_sym
-    >>> floor = {"kind": "plane", "point": [0, 0, -0.05], "normal": [0, 0, 1]}
+    >>> floor = {"kind": "plane", "point": [0, 0, -0.2], "normal": [0, 0, 1]}  # r = 0.1 m
     >>> cfg = pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": "planar"}, obstacles=[floor])
     >>> contact_report(pcs_sym.build_model(cfg), [0.0, 0.0, 0.0])["active_points"]
     0

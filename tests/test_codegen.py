@@ -424,7 +424,10 @@ def test_codegen_out_is_replaced_never_overwritten_in_place(compiled_arm, cache,
 )
 def test_cli_codegen_bad_numbers_are_one_line(extra, message, tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("PCS_SYM_CACHE", str(tmp_path / "cache"))
-    code = cli.main(["codegen", "--out", str(tmp_path / "o"), *extra])
+    try:
+        code = cli.main(["codegen", "--out", str(tmp_path / "o"), *extra])
+    except SystemExit as exc:  # refused while parsing (non-finite numbers)
+        code = exc.code
     err = capsys.readouterr().err
     assert code == 2 and err.startswith(f"pcs-sym: error: {message}") and err.count("\n") == 1
     assert not (tmp_path / "cache").exists()  # refused before any build
