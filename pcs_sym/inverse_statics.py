@@ -31,9 +31,10 @@ import numpy as np
 
 from . import lie
 from .algorithms.kinematics import locations, rod_poses
-from .errors import ShapeError, SolverError, UsageError
+from .errors import SolverError, UsageError
 from .functions import PCSModel
 from .statics import solve_statics, statics_residual
+from .validate import vector
 
 __all__ = [
     "InverseStaticsResult",
@@ -123,20 +124,8 @@ def point_pose_function(model: PCSModel, at: float | None = None) -> ca.Function
     return ca.Function("point_pose", [q], [g_W], ["q"], ["g_W"])
 
 
-def _vector(value: Any, size: int, name: str) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ShapeError(f"{name}: expected {size} numbers, got {value!r}") from None
-    if arr.size != size:
-        raise ShapeError(f"{name}: expected shape ({size},), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ShapeError(f"{name}: expected finite numbers")
-    return arr.reshape(size)
-
-
 def _rotation(value: Any) -> np.ndarray:
-    R = _vector(value, 9, "target_rotation").reshape(3, 3)
+    R = vector(np.ravel(np.asarray(value, dtype=float)), 9, "target_rotation").reshape(3, 3)
     if np.max(np.abs(R.T @ R - np.eye(3))) > 1e-6 or np.linalg.det(R) < 0:
         raise UsageError("target_rotation: expected a rotation matrix (RᵀR = I, det R = 1)")
     return R
@@ -230,9 +219,9 @@ def inverse_statics(
     """
     if model.n_u == 0:
         raise UsageError("actuators: inverse statics needs at least one actuator ([[actuators]])")
-    p_star = _vector(target_position, 3, "target_position")
+    p_star = vector(target_position, 3, "target_position")
     R_star = None if target_rotation is None else _rotation(target_rotation)
-    W = np.ones(model.n_u) if weights is None else _vector(weights, model.n_u, "weights")
+    W = np.ones(model.n_u) if weights is None else vector(weights, model.n_u, "weights")
     if np.any(W <= 0):
         raise UsageError("weights: expected positive numbers, one per input")
     if not (math.isfinite(q_regularization) and q_regularization >= 0):

@@ -35,6 +35,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .atomic import save_figure
 from .dynamics import PCSModel
 from .regressor import applied_force, random_states, slotine_li_regressor
 
@@ -498,6 +499,6 @@ def plot_report(report: PropertyReport, path: str) -> str:
     for a in (ax, ax2):
         a.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
     return path

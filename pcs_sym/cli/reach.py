@@ -4,39 +4,21 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..inverse_statics import inverse_statics
 from ..workspace import plot_workspace, sample_workspace
-from .common import UsageError, cli_model
+from .common import check_writable_dir, cli_model
 
 __all__ = ["register"]
 
 
-def _finite(values: Any, option: str) -> np.ndarray:
-    arr = np.asarray(values, dtype=float)
-    if not np.all(np.isfinite(arr)):
-        raise UsageError(f"{option}: expected finite numbers, got {list(values)}")
-    return arr
-
-
-def _out_dir(path: str) -> Path:
-    out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out: expected a folder, got an existing file {out}")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UsageError(f"--out: cannot create {out}: {exc.strerror}") from None
-    return out
-
-
 def cmd_reach(args: argparse.Namespace) -> dict[str, Any]:
-    target = _finite(args.target, "--target")
-    rotation = None if args.rotation is None else _finite(args.rotation, "--rotation")
+    # non-finite numbers are refused while parsing (pcs_sym.cli), for every float option
+    target = np.asarray(args.target, dtype=float)
+    rotation = None if args.rotation is None else np.asarray(args.rotation, dtype=float)
     model = cli_model(args)
     start = time.perf_counter()
     res = inverse_statics(
@@ -49,9 +31,10 @@ def cmd_reach(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def cmd_workspace(args: argparse.Namespace) -> dict[str, Any]:
-    out = _out_dir(args.out)
-    target = None if args.target is None else _finite(args.target, "--target")
+    out = check_writable_dir(args.out, "--out")
+    target = None if args.target is None else np.asarray(args.target, dtype=float)
     model = cli_model(args)
+    out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     ws = sample_workspace(model, args.samples, seed=args.seed, progress=not args.json)
     reach = None if target is None else inverse_statics(model, target)
