@@ -26,7 +26,13 @@ from pcs_sym.atomic import file_lock, write_json
 from pcs_sym.codegen import BuildOptions, cache_root, compile_library, generate
 from pcs_sym.errors import CodegenError
 
-__all__ = ["compiled_function", "compiler_available", "BufferedCall", "OCP_FLAGS"]
+__all__ = [
+    "compiled_function",
+    "compiled_functions",
+    "compiler_available",
+    "BufferedCall",
+    "OCP_FLAGS",
+]
 
 #: Flags of the OCP libraries: -O1 compiles the ≈ 150k-instruction linearization of the
 #: default MPC in about a minute here; -O2 takes about twice as long for a few % less time.
@@ -63,10 +69,27 @@ def compiled_function(
     CodegenError
         No compiler, or it failed.
     """
-    sx = f
-    text = sx.serialize()
+    (ext,), facts = compiled_functions([f], flags, cache)
+    return ext, facts
+
+
+def compiled_functions(
+    fs: list[ca.Function], flags: tuple[str, ...] = OCP_FLAGS, cache: Path | str | None = None
+) -> tuple[list[ca.Function], dict[str, Any]]:
+    """The Functions ``fs`` as externals of one compiled library (cached like
+    :func:`compiled_function`; the key covers every Function, in order).
+
+    Returns
+    -------
+    (list of casadi.Function, dict)
+        The externals in the order of ``fs``, and the build facts.
+    """
+    names = [f.name() for f in fs]
+    if len(set(names)) != len(names):
+        raise ValueError(f"fs: Function names must be distinct, got {names}")
+    texts = [f.serialize() for f in fs]
     key = hashlib.sha256(
-        json.dumps([text, list(flags), str(getattr(ca, "__version__", ""))]).encode()
+        json.dumps([texts, list(flags), str(getattr(ca, "__version__", ""))]).encode()
     ).hexdigest()
     root = Path(cache) if cache is not None else cache_root()
     directory = root / "ocp" / key[:24]
@@ -77,15 +100,15 @@ def compiled_function(
         if not (library.exists() and (directory / "meta.json").exists()):
             facts["cached"] = False
             start = time.perf_counter()
-            source = generate({sx.name(): sx}, directory, name)
+            source = generate({f.name(): f for f in fs}, directory, name)
             facts["generate_s"] = time.perf_counter() - start
             facts["compile_s"] = compile_library(source, library, list(flags))
-            write_json(directory / "meta.json", {"function": sx.name(), **facts}, indent=2)
+            write_json(directory / "meta.json", {"functions": names, **facts}, indent=2)
     try:
-        ext = ca.external(sx.name(), str(library))
+        exts = [ca.external(nm, str(library)) for nm in names]
     except RuntimeError as exc:
         raise CodegenError(f"loading {library} failed: {exc}") from None
-    return ext, facts
+    return exts, facts
 
 
 class BufferedCall:

@@ -38,7 +38,7 @@ import numpy as np
 
 from pcs_sym.errors import UsageError
 
-from .compiled import BufferedCall, compiled_function
+from .compiled import BufferedCall, compiled_functions
 from .transcription import Transcription
 
 __all__ = [
@@ -229,11 +229,13 @@ class OCPSolver:
             self._nlp = ca.nlpsol("ocp_fatrop", "fatrop", nlp, o)
         else:
             self._lin = tr.function("stage_linearization").map(tr.N)
+            self._diag = tr.function("diagnostics")
             self._lin_call: BufferedCall | None = None
+            self._diag_call: BufferedCall | None = None
             self.compile_facts: dict[str, Any] | None = None
-            if compiled:  # the same Function as generated C (ocp.compiled), cached
-                ext, self.compile_facts = compiled_function(self._lin)
-                self._lin_call = BufferedCall(ext)
+            if compiled:  # the same Functions as generated C (ocp.compiled), cached
+                (lin, diag), self.compile_facts = compiled_functions([self._lin, self._diag])
+                self._lin_call, self._diag_call = BufferedCall(lin), BufferedCall(diag)
             pr = tr.problem
             self._q_bounded = np.nonzero(np.isfinite(pr.q_min) | np.isfinite(pr.q_max))[0]
             # Rows per interval: the node and the collocation points but the last (= the node).
@@ -599,6 +601,10 @@ class OCPSolver:
         w = guess + dw
         X, U = tr.unpack(w)
         end = clock()  # diagnostics below are not part of the step
+        # Objective and constraints at the new point, in one call (compiled when the
+        # linearization is).
+        f_w, g_w = self._diag_call(w, p) if self._diag_call is not None else self._diag(w, p)
+        cost, violation = float(np.asarray(f_w).ravel()[0]), tr.nlp_violation(w, p, g_w)
         return OCPSolution(
             status=status,
             success=ok,
@@ -607,8 +613,8 @@ class OCPSolver:
             lam_w=np.zeros(tr.n_w),
             X=X,
             U=U,
-            cost=float(tr.function("f")(w, p)),
-            nlp_violation=tr.nlp_violation(w, p),
+            cost=cost,
+            nlp_violation=violation,
             iterations=1,
             solve_time_s=end - start,
             solver="rti",

@@ -228,10 +228,16 @@ class Transcription:
         rows += list(range(nx + N * (nr + nx), self.n_g))
         return np.asarray(rows, dtype=int)
 
-    def nlp_violation(self, w: Any, p: Any) -> float:
-        """Largest violation of g = 0 and of the variable bounds at w (same units as g)."""
+    def nlp_violation(self, w: Any, p: Any, g: Any = None) -> float:
+        """Largest violation of g = 0 and of the variable bounds at w (same units as g).
+
+        ``g``: the constraint values g(w, p) when already evaluated (e.g. by the compiled
+        "diagnostics" Function), else evaluated here.
+        """
         w = np.asarray(w, dtype=float).ravel()
-        g = np.asarray(self.function("g")(w, p)).ravel()
+        if g is None:
+            g = self.function("g")(w, p)
+        g = np.asarray(g, dtype=float).ravel()
         vg = np.max(np.maximum(self.lbg - g, g - self.ubg), initial=0.0)
         vw = np.max(np.maximum(self.lbw - w, w - self.ubw), initial=0.0)
         return float(max(vg, vw, 0.0))
@@ -239,9 +245,9 @@ class Transcription:
     # ------------------------------------------------------------ derivatives
 
     def function(self, name: str) -> ca.Function:
-        """NLP Functions of (w, p): "f", "g", "jac_g" → (g, J), "hess_exact", "hess_gn"
-        → H (full symmetric; inputs w, p, lam_f, lam_g), "stage_jac", "stage_hess",
-        "stage_gn"."""
+        """NLP Functions of (w, p): "f", "g", "diagnostics" → (f, g), "jac_g" → (g, J),
+        "hess_exact", "hess_gn" → H (full symmetric; inputs w, p, lam_f, lam_g),
+        "stage_jac", "stage_hess", "stage_gn", "stage_linearization"."""
         if name not in self._fn:
             self._fn.update(_build_functions(self, name))
         return self._fn[name]
@@ -455,6 +461,8 @@ def _build_functions(tr: Transcription, name: str) -> dict[str, ca.Function]:
         return {"f": ca.Function("f", [w, p], [tr.nlp["f"]], ["w", "p"], ["f"])}
     if name == "g":
         return {"g": ca.Function("g", [w, p], [tr.nlp["g"]], ["w", "p"], ["g"])}
+    if name == "diagnostics":  # the objective and the constraints in one call
+        return {name: ca.Function(name, [w, p], [tr.nlp["f"], tr.nlp["g"]], ["w", "p"], ["f", "g"])}
     z, ref = ca.SX.sym("z", nz), ca.SX.sym("ref", pr.n_ref)
     c, xend = stage(z, ref)
     cost, r = tr.stage_cost(z, ref)
