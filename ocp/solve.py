@@ -39,6 +39,8 @@ import numpy as np
 from pcs_sym.errors import UsageError
 
 from .compiled import BufferedCall, compiled_functions
+from .elimination import IntervalElimination
+from .expansion import expansion_function
 from .transcription import Transcription
 
 __all__ = [
@@ -230,12 +232,14 @@ class OCPSolver:
         else:
             self._lin = tr.function("stage_linearization").map(tr.N)
             self._diag = tr.function("diagnostics")
+            self._eliminate = IntervalElimination(tr)
             self._lin_call: BufferedCall | None = None
-            self._diag_call: BufferedCall | None = None
+            self._expand_call: BufferedCall | None = None
             self.compile_facts: dict[str, Any] | None = None
-            if compiled:  # the same Functions as generated C (ocp.compiled), cached
-                (lin, diag), self.compile_facts = compiled_functions([self._lin, self._diag])
-                self._lin_call, self._diag_call = BufferedCall(lin), BufferedCall(diag)
+            if compiled:  # generated C (ocp.compiled, cached): linearization, expansion
+                fs = [self._lin, expansion_function(tr)]
+                (lin, expand), self.compile_facts = compiled_functions(fs)
+                self._lin_call, self._expand_call = BufferedCall(lin), BufferedCall(expand)
             pr = tr.problem
             self._q_bounded = np.nonzero(np.isfinite(pr.q_min) | np.isfinite(pr.q_max))[0]
             # Rows per interval: the node and the collocation points but the last (= the node).
@@ -479,15 +483,14 @@ class OCPSolver:
         Xb = Jx.reshape(nx, N, nz).transpose(1, 0, 2)
         x_gap = xend.T - x_next
         if ns:
-            Cb = Jc.reshape(ns, N, nz).transpose(1, 0, 2)
-            rhs = np.concatenate([c.T[:, :, None], Cb[:, :, : nx + nu]], axis=2)
-            sol = np.linalg.solve(Cb[:, :, nx + nu :], rhs)
+            sol = self._eliminate(c, Jc)  # [S_c, S_x, S_v] = C_s⁻¹ [c, C_x, C_v]
             S_c, S_x, S_v = sol[:, :, 0], sol[:, :, 1 : 1 + nx], sol[:, :, 1 + nx :]
             Es = Xb[:, :, nx + nu :]
             A = Xb[:, :, :nx] - Es @ S_x
             Bm = Xb[:, :, nx : nx + nu] - Es @ S_v
             a = x_gap - (Es @ S_c[:, :, None])[:, :, 0]
         else:
+            sol = np.zeros((N, 0, 1 + nx + nu))
             S_c, S_x, S_v = np.zeros((N, 0)), np.zeros((N, 0, nx)), np.zeros((N, 0, nu))
             A, Bm, a = Xb[:, :, :nx].copy(), Xb[:, :, nx : nx + nu].copy(), x_gap
         # Gauss-Newton blocks of the stage costs (transcription._gauss_newton).
@@ -586,24 +589,29 @@ class OCPSolver:
         excess = float(np.max(np.maximum(lba_v - A_con @ dV, A_con @ dV - uba_v), initial=0.0))
         if ok and excess > 1e-9 * scale:
             ok, status = False, f"QP point violates its constraints by {excess:.2g}"
-        # Expand: states, then the interval variables.
-        dw = np.empty_like(guess)
-        dx = F[0].copy()
-        for k in range(N):
-            dv = dV[k * nu : (k + 1) * nu]
-            base = k * nz
-            dw[base : base + nx] = dx
-            dw[base + nx : base + nx + nu] = dv
-            if ns:
-                dw[base + nx + nu : base + nz] = -(S_c[k] + S_x[k] @ dx + S_v[k] @ dv)
-            dx = A[k] @ dx + Bm[k] @ dv + a[k]
-        dw[N * nz :] = dx
-        w = guess + dw
+        if self._expand_call is not None:
+            # Expansion and the diagnostics (f, g at the new point) in one compiled call.
+            w_plus, f_w, g_w = self._expand_call(guess, p, sol, A, Bm, a, dV)
+            w = w_plus[:, 0].copy()  # the call's buffers are reused by the next step
+            dw = w - guess
+            end = clock()
+        else:
+            # Expand: states, then the interval variables.
+            dw = np.empty_like(guess)
+            dx = F[0].copy()
+            for k in range(N):
+                dv = dV[k * nu : (k + 1) * nu]
+                base = k * nz
+                dw[base : base + nx] = dx
+                dw[base + nx : base + nx + nu] = dv
+                if ns:
+                    dw[base + nx + nu : base + nz] = -(S_c[k] + S_x[k] @ dx + S_v[k] @ dv)
+                dx = A[k] @ dx + Bm[k] @ dv + a[k]
+            dw[N * nz :] = dx
+            w = guess + dw
+            end = clock()  # the diagnostics below are not part of the step
+            f_w, g_w = self._diag(w, p)
         X, U = tr.unpack(w)
-        end = clock()  # diagnostics below are not part of the step
-        # Objective and constraints at the new point, in one call (compiled when the
-        # linearization is).
-        f_w, g_w = self._diag_call(w, p) if self._diag_call is not None else self._diag(w, p)
         cost, violation = float(np.asarray(f_w).ravel()[0]), tr.nlp_violation(w, p, g_w)
         return OCPSolution(
             status=status,
