@@ -178,7 +178,7 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
     # Median per-step time of each part of a real-time iteration (ms).
     breakdown = {
         key: 1e3 * float(np.median([s.extras.get(f"{key}_s", np.nan) for s in run.steps]))
-        for key in ("jacobians", "to_numpy", "condensing", "qp", "expansion")
+        for key in ("jacobians", "to_numpy", "elimination", "condensing", "qp", "expansion")
         if run.steps and f"{key}_s" in run.steps[0].extras
     }
     return {

@@ -1,19 +1,23 @@
-"""The real-time iteration's linearization as generated C, cached like the dynamics.
+"""The real-time iteration's generated C, cached like the dynamics.
 
-:func:`compiled_function` turns a ``casadi.Function`` (here the stage linearization of the
-RTI mapped over the horizon: collocation residuals, their Jacobians and the Gauss–Newton
-cost blocks) into a loaded external: written as C by
-:func:`pcs_sym.codegen.generate`, compiled by :func:`pcs_sym.codegen.compile_library` into
-``$PCS_SYM_CACHE/ocp/<key>/`` (the key: SHA-256 of the serialized Function, the flags and
-the CasADi version), reused on the next call with the same Function. :class:`BufferedCall`
-evaluates it through ``Function.buffer`` into preallocated NumPy arrays, so a step makes
-no conversion of CasADi matrices.
+:func:`compiled_functions` turns ``casadi.Function`` s (here the stage linearization of
+the RTI mapped over the horizon: collocation residuals, their Jacobians and the
+Gauss–Newton cost blocks; and the step's expansion with its diagnostics,
+:func:`ocp.expansion.expansion_function`) into loaded externals of one library: written
+as C by :func:`pcs_sym.codegen.generate`, compiled by
+:func:`pcs_sym.codegen.compile_library` with :data:`OCP_FLAGS` into
+``$PCS_SYM_CACHE/ocp/<key>/`` (the key: SHA-256 of the serialized Functions, the flags,
+the CasADi version and, for -march=native, the host CPU), reused on the next call with
+the same Functions. :class:`BufferedCall` evaluates a Function (compiled, or any other,
+e.g. the QP solver) through ``Function.buffer`` into preallocated NumPy arrays, so a step
+makes no conversion of CasADi matrices.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import platform
 import shutil
 import time
 from pathlib import Path
@@ -32,11 +36,29 @@ __all__ = [
     "compiler_available",
     "BufferedCall",
     "OCP_FLAGS",
+    "host_cpu",
 ]
 
-#: Flags of the OCP libraries: -O1 compiles the ≈ 150k-instruction linearization of the
-#: default MPC in about a minute here; -O2 takes about twice as long for a few % less time.
-OCP_FLAGS = ("-O1", "-fPIC", "-shared")
+#: Flags of the OCP libraries. On the default MPC's linearization (median of 300 calls,
+#: measured once on the 2-core Xeon of the issue-13 session): -O1 1.19 ms, -O1 -march=native
+#: 0.55 ms, -O2 -march=native 0.38 ms (compiled in ≈ 46 s), -O3 -march=native 0.32 ms
+#: (≈ 97 s). The vector instructions of the host do most of it; -O2 keeps the build short.
+#: A library built with -march=native runs on its host's CPU only: the cache key
+#: includes the host's CPU description (:func:`host_cpu`).
+OCP_FLAGS = ("-O2", "-march=native", "-fPIC", "-shared")
+
+
+def host_cpu() -> str:
+    """The host CPU's model and instruction-set flags (Linux ``/proc/cpuinfo``), else
+    :func:`platform.processor` and :func:`platform.machine`."""
+    try:
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
+    except OSError:
+        lines = []
+    keep = [ln for ln in lines if ln.startswith(("model name", "flags", "Features", "CPU part"))]
+    if keep:
+        return "\n".join(sorted(set(keep)))
+    return f"{platform.processor()} {platform.machine()}"
 
 
 def compiler_available(compiler: str | None = None) -> bool:
@@ -88,8 +110,9 @@ def compiled_functions(
     if len(set(names)) != len(names):
         raise ValueError(f"fs: Function names must be distinct, got {names}")
     texts = [f.serialize() for f in fs]
+    host = host_cpu() if any(f.startswith(("-march=native", "-mcpu=native")) for f in flags) else ""
     key = hashlib.sha256(
-        json.dumps([texts, list(flags), str(getattr(ca, "__version__", ""))]).encode()
+        json.dumps([texts, list(flags), str(getattr(ca, "__version__", "")), host]).encode()
     ).hexdigest()
     root = Path(cache) if cache is not None else cache_root()
     directory = root / "ocp" / key[:24]
@@ -136,3 +159,7 @@ class BufferedCall:
             self._buf.set_arg(i, memoryview(a))  # type: ignore[call-arg, arg-type]
         self._eval()
         return [flat.reshape((r, c), order="F") for flat, r, c in self._out]
+
+    def stats(self) -> dict[str, Any]:
+        """The Function's statistics of the last call (e.g. a QP solver's status)."""
+        return dict(self._buf.stats())  # type: ignore[attr-defined]

@@ -294,6 +294,7 @@ class MPCController:
         self.committed: np.ndarray | None = None  # input already sent for [t, t + h)
         self.build_time_s = time.perf_counter() - start
         self.reference = reference
+        self._ref_cache: dict[float, np.ndarray] = {}
         self.name = f"MPC ({solver}, {method}{', delay' if self.delay else ''})"
         self.plan: OCPSolution | None = None
         self._plan_age = 0
@@ -303,12 +304,20 @@ class MPCController:
         self.initial_solution: OCPSolution | None = None
 
     def references(self, t: float) -> np.ndarray:
-        """Stage references (N+1, n_ref) for the horizon starting at t."""
+        """Stage references (N+1, n_ref) for the horizon starting at t.
+
+        The reference is a function of time: a value computed for the previous horizon at
+        the same time (the same float) is reused, so a step evaluates it about once.
+        """
         pr = self.problem
         if self.reference is None:
             return np.tile(pr.reference(), (pr.horizon + 1, 1))
         h = pr.sample_time
-        return np.vstack([self.reference(t + k * h) for k in range(pr.horizon + 1)])
+        times = [t + k * h for k in range(pr.horizon + 1)]
+        old = self._ref_cache
+        new = {s: old[s] if s in old else np.array(self.reference(s), dtype=float) for s in times}
+        self._ref_cache = new
+        return np.vstack([new[s] for s in times])
 
     def reset(self, x0: Any, t0: float = 0.0, u_guess: Any = None) -> OCPSolution:
         """Solve the first OCP to convergence (before the loop starts) and keep it as the plan.

@@ -11,7 +11,9 @@
   constraints are linearized at the warm start (the shifted previous plan), the Hessian is
   the Gauss–Newton Σ h J_rᵀ J_r of the least-squares cost, and the QP goes to a CasADi
   ``conic`` solver. The interval variables and states are condensed out (see
-  :meth:`OCPSolver._rti`), leaving a dense QP in the N·n_u inputs only, solved by an
+  :meth:`OCPSolver._rti`; the collocation states by the half-size Schur complement of
+  :class:`ocp.elimination.IntervalElimination`), leaving a dense QP in the N·n_u inputs
+  only, handed to the solver through ``Function.buffer``, solved by an
   active-set method (``qpsol`` "daqp" by default, or "qpoases": :data:`RTI_QPSOLS`),
   so input bounds hold to round-off. Other QP solvers are refused with a
   :class:`~pcs_sym.errors.UsageError` (:func:`check_qpsol`): osqp stops at "solved
@@ -137,9 +139,12 @@ class OCPSolver:
         Σ |g| above which the phase-1 minimum certifies infeasibility.
     compiled : bool
         "rti" only: evaluate the stage linearization (collocation residuals, their
-        Jacobians, the Gauss–Newton cost blocks, over the horizon) as generated C
-        (:func:`ocp.compiled.compiled_function`, cached) instead of in CasADi's VM;
-        ``compile_facts`` says where and whether it was built.
+        Jacobians, the Gauss–Newton cost blocks, over the horizon) and the expansion of
+        the step with its diagnostics (:func:`ocp.expansion.expansion_function`) as
+        generated C (:func:`ocp.compiled.compiled_functions`, one cached library) instead
+        of in CasADi's VM and NumPy; ``compile_facts`` says where and whether it was
+        built. The condensing stays in NumPy: as generated C (CasADi MX over the dense
+        blocks) it took longer than NumPy's BLAS on the default task.
 
     Examples
     --------
@@ -241,6 +246,8 @@ class OCPSolver:
                 (lin, expand), self.compile_facts = compiled_functions(fs)
                 self._lin_call, self._expand_call = BufferedCall(lin), BufferedCall(expand)
             pr = tr.problem
+            self._v_lo = np.tile(pr.u_min / pr.u_scale, tr.N)  # bounds of the scaled inputs
+            self._v_hi = np.tile(pr.u_max / pr.u_scale, tr.N)
             self._q_bounded = np.nonzero(np.isfinite(pr.q_min) | np.isfinite(pr.q_max))[0]
             # Rows per interval: the node and the collocation points but the last (= the node).
             points = 1 + max(0, tr.ns // pr.nx - 1) if pr.nx else 1
@@ -259,6 +266,12 @@ class OCPSolver:
                     {"h": ca.Sparsity.dense(n_v, n_v), "a": ca.Sparsity.dense(n_con, n_v)},
                     qo,
                 )
+                self._qp_call = BufferedCall(self._qp)  # allocates the solver's memory
+            names = self._qp.name_in()
+            # x0, lam_x0, lam_a0, q, p of conic: zeros (an active-set solver starts cold).
+            self._qp_rest = [
+                np.zeros(self._qp.nnz_in(i)) for i in range(names.index("x0"), len(names))
+            ]
         self.build_time_s = time.perf_counter() - start
 
     def solve(
@@ -484,6 +497,7 @@ class OCPSolver:
         x_gap = xend.T - x_next
         if ns:
             sol = self._eliminate(c, Jc)  # [S_c, S_x, S_v] = C_s⁻¹ [c, C_x, C_v]
+            t_elim = clock()
             S_c, S_x, S_v = sol[:, :, 0], sol[:, :, 1 : 1 + nx], sol[:, :, 1 + nx :]
             Es = Xb[:, :, nx + nu :]
             A = Xb[:, :, :nx] - Es @ S_x
@@ -491,6 +505,7 @@ class OCPSolver:
             a = x_gap - (Es @ S_c[:, :, None])[:, :, 0]
         else:
             sol = np.zeros((N, 0, 1 + nx + nu))
+            t_elim = clock()
             S_c, S_x, S_v = np.zeros((N, 0)), np.zeros((N, 0, nx)), np.zeros((N, 0, nu))
             A, Bm, a = Xb[:, :, :nx].copy(), Xb[:, :, nx : nx + nu].copy(), x_gap
         # Gauss-Newton blocks of the stage costs (transcription._gauss_newton).
@@ -524,10 +539,11 @@ class OCPSolver:
         Hc = 0.5 * (Hc + Hc.T)
         # A tiny Levenberg-Marquardt shift keeps the QP strictly convex when some input
         # direction has no cost (e.g. R = 0 and no terminal weight on the last interval).
-        Hc[np.diag_indices_from(Hc)] += 1e-10 * (1.0 + float(np.max(np.abs(np.diag(Hc)))))
+        diag = Hc.reshape(-1)[:: n_v + 1]  # a view of the diagonal
+        diag += 1e-10 * (1.0 + float(np.max(np.abs(diag))))
         v_bar = Z[:, nx : nx + nu].ravel()
-        lbv = np.tile(pr.u_min / pr.u_scale, N) - v_bar
-        ubv = np.tile(pr.u_max / pr.u_scale, N) - v_bar
+        lbv = self._v_lo - v_bar
+        ubv = self._v_hi - v_bar
         if v_first is not None:  # the first input is fixed (already sent)
             lbv[:nu] = ubv[:nu] = v_first - v_bar[:nu]
         rows, lba, uba = [], [], []
@@ -564,16 +580,10 @@ class OCPSolver:
         uba_v = np.concatenate(uba) if uba else np.zeros(0)
         t_cond = clock()
         try:
-            qp = self._qp(
-                h=Hc,
-                g=gc,
-                a=A_con,
-                lba=lba_v,
-                uba=uba_v,
-                lbx=lbv,
-                ubx=ubv,
-            )
-            stats = self._qp.stats()
+            # Through Function.buffer: no conversion of the dense QP data to CasADi matrices
+            # (A column-major: its transpose in C order). x0 and the multipliers are zero.
+            x_qp = self._qp_call(Hc, gc, A_con.T, lba_v, uba_v, lbv, ubv, *self._qp_rest)[0]
+            stats = self._qp_call.stats()
             status = str(stats.get("return_status", "unknown"))
             ok = bool(stats.get("success", False))
         except RuntimeError as exc:
@@ -581,7 +591,7 @@ class OCPSolver:
                 guess, p, f"QP error: {_last_line(exc, 'QP error')}", clock() - start
             )
         t_qp = clock()
-        dV = np.asarray(qp["x"]).ravel()
+        dV = x_qp[:, 0].copy()
         ok = ok and bool(np.all(np.isfinite(dV)))
         # A QP "success" whose point breaks its own constraints is not a step (qrqp
         # returns such points on active strain bounds).
@@ -631,7 +641,8 @@ class OCPSolver:
                 "step_norm": float(np.max(np.abs(dw), initial=0.0)),
                 "jacobians_s": t_jac - start,
                 "to_numpy_s": t_np - t_jac,
-                "condensing_s": t_cond - t_np,
+                "elimination_s": t_elim - t_np,
+                "condensing_s": t_cond - t_elim,
                 "qp_s": t_qp - t_cond,
                 "expansion_s": end - t_qp,
                 "qp_bound_excess": float(np.max(np.maximum(lbv - dV, dV - ubv), initial=0.0)),

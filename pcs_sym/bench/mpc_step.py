@@ -1,9 +1,9 @@
 """Case 5: one step of the MPC's real-time iteration (``mpc/rti-step``).
 
 The setpoint task of ``pcs-sym mpc`` (the cable-driven arm, horizon 10, sample time
-0.1 s, collocation of degree 2, RTI, its linearization as generated C when a compiler is
-there, as ``pcs-sym mpc`` runs it) for ``mpc_time`` seconds: the median and largest wall
-time of the whole MPC law call per step, and the median of each part of a step.
+0.1 s, collocation of degree 2, RTI, its linearization and expansion as generated C when
+a compiler is there, as ``pcs-sym mpc`` runs it) for ``mpc_time`` seconds: the median and
+largest wall time of the whole MPC law call per step, and the median of each part of a step.
 Baseline: the sample time (a ratio below 1 is a step that fits in its period).
 """
 
@@ -41,7 +41,7 @@ def mpc_cases(settings: BenchSettings, progress: bool = False) -> list[dict[str,
     res = tasks.compare(task, problem, laws=("MPC",), compiled=compiled)["MPC"]
     run = res["run"]
     ms = run.compute_time_ms
-    parts = ("jacobians", "to_numpy", "condensing", "qp", "expansion")
+    parts = ("jacobians", "to_numpy", "elimination", "condensing", "qp", "expansion")
     breakdown = {
         key: 1e3 * float(np.median([s.extras.get(f"{key}_s", np.nan) for s in run.steps]))
         for key in parts
