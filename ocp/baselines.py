@@ -67,15 +67,20 @@ class StrainReference:
 
     def _series(self, t: Any, c0: np.ndarray, cc: Any, cs: Any, symbolic: bool):
         """c0 + Σ_k (cc_k cos kωt + cs_k sin kωt) and its time derivative."""
-        cos, sin = (ca.cos, ca.sin) if symbolic else (np.cos, np.sin)
-        value: Any = ca.DM(c0) if symbolic else c0.copy()
-        rate: Any = ca.DM.zeros(len(c0)) if symbolic else np.zeros_like(c0)
+        if not symbolic:
+            if cc is None or self.omega == 0:
+                return c0.copy(), np.zeros_like(c0)
+            w = self.omega * np.arange(1, cc.shape[0] + 1)
+            cos_t, sin_t = np.cos(w * t), np.sin(w * t)
+            return c0 + cos_t @ cc + sin_t @ cs, (w * cos_t) @ cs - (w * sin_t) @ cc
+        cos, sin = ca.cos, ca.sin
+        value: Any = ca.DM(c0)
+        rate: Any = ca.DM.zeros(len(c0))
         if cc is None or self.omega == 0:
             return value, rate
         for k in range(cc.shape[0]):
             wk = (k + 1) * self.omega
-            ck = ca.DM(cc[k]) if symbolic else cc[k]
-            sk = ca.DM(cs[k]) if symbolic else cs[k]
+            ck, sk = ca.DM(cc[k]), ca.DM(cs[k])
             value = value + ck * cos(wk * t) + sk * sin(wk * t)
             rate = rate + wk * (sk * cos(wk * t) - ck * sin(wk * t))
         return value, rate

@@ -294,7 +294,7 @@ class MPCController:
         self.committed: np.ndarray | None = None  # input already sent for [t, t + h)
         self.build_time_s = time.perf_counter() - start
         self.reference = reference
-        self._ref_cache: dict[float, np.ndarray] = {}
+        self._ref_cache: dict[int, np.ndarray] = {}  # grid index → stage reference
         self.name = f"MPC ({solver}, {method}{', delay' if self.delay else ''})"
         self.plan: OCPSolution | None = None
         self._plan_age = 0
@@ -306,18 +306,24 @@ class MPCController:
     def references(self, t: float) -> np.ndarray:
         """Stage references (N+1, n_ref) for the horizon starting at t.
 
-        The reference is a function of time: a value computed for the previous horizon at
-        the same time (the same float) is reused, so a step evaluates it about once.
+        Stage k is at t + k h. When t is on the sample grid (t = j h to 1e-9 h, as in
+        :func:`run_sampled`) it is evaluated at (j + k) h and kept: the next step's
+        horizon shares all but one of these times, so a step evaluates the reference once.
         """
         pr = self.problem
         if self.reference is None:
             return np.tile(pr.reference(), (pr.horizon + 1, 1))
-        h = pr.sample_time
-        times = [t + k * h for k in range(pr.horizon + 1)]
+        h, ks = pr.sample_time, range(pr.horizon + 1)
+        j = round(t / h)
+        if abs(t / h - j) > 1e-9:  # off the grid: no reuse
+            return np.vstack([self.reference(t + k * h) for k in ks])
         old = self._ref_cache
-        new = {s: old[s] if s in old else np.array(self.reference(s), dtype=float) for s in times}
+        new = {
+            j + k: old[j + k] if j + k in old else np.array(self.reference((j + k) * h), float)
+            for k in ks
+        }
         self._ref_cache = new
-        return np.vstack([new[s] for s in times])
+        return np.vstack(list(new.values()))
 
     def reset(self, x0: Any, t0: float = 0.0, u_guess: Any = None) -> OCPSolution:
         """Solve the first OCP to convergence (before the loop starts) and keep it as the plan.
