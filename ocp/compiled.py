@@ -37,6 +37,7 @@ __all__ = [
     "BufferedCall",
     "OCP_FLAGS",
     "host_cpu",
+    "flags_for",
 ]
 
 #: Flags of the OCP libraries. On the default MPC's linearization (median of 300 calls,
@@ -46,6 +47,21 @@ __all__ = [
 #: A library built with -march=native runs on its host's CPU only: the cache key
 #: includes the host's CPU description (:func:`host_cpu`).
 OCP_FLAGS = ("-O2", "-march=native", "-fPIC", "-shared")
+
+
+#: Above this size (bytes) a generated C file is compiled at -O1: gcc's -O2 on the
+#: 29 MB file of a multiple-shooting linearization (RK4 of the symbolic forward dynamics)
+#: took more than 10 GB of memory and 8 minutes before it was stopped; the default MPC's
+#: library (linearization and expansion) is 4.2 MB.
+O2_MAX_SOURCE_BYTES = 8_000_000
+
+
+def flags_for(source: Path, flags: tuple[str, ...]) -> tuple[str, ...]:
+    """``flags``, with -O2/-O3 lowered to -O1 for a source above :data:`O2_MAX_SOURCE_BYTES`
+    (a function of the source, so the cache key of the requested flags stays valid)."""
+    if Path(source).stat().st_size <= O2_MAX_SOURCE_BYTES:
+        return tuple(flags)
+    return tuple("-O1" if f in ("-O2", "-O3") else f for f in flags)
 
 
 def host_cpu() -> str:
@@ -125,7 +141,9 @@ def compiled_functions(
             start = time.perf_counter()
             source = generate({f.name(): f for f in fs}, directory, name)
             facts["generate_s"] = time.perf_counter() - start
-            facts["compile_s"] = compile_library(source, library, list(flags))
+            used = flags_for(source, flags)
+            facts["flags"] = list(used)
+            facts["compile_s"] = compile_library(source, library, list(used))
             write_json(directory / "meta.json", {"functions": names, **facts}, indent=2)
     try:
         exts = [ca.external(nm, str(library)) for nm in names]

@@ -156,3 +156,17 @@ def test_compiled_mpc_loop_equals_the_vm_loop(setpoint, cache):
     assert np.max(np.abs(vm.u - cc.u)) < 1e-8
     assert np.max(np.abs(vm.tip_position - cc.tip_position)) < 1e-10
     assert cc.extras["qpsol"] == vm.extras["qpsol"] == "daqp"
+
+
+def test_large_sources_are_compiled_at_O1(tmp_path, monkeypatch):
+    """-O2 is kept below the size limit (8 MB; the default MPC's library is 4.2 MB) and
+    lowered to -O1 above it (gcc's -O2 on a 29 MB multiple-shooting linearization took
+    more than 10 GB)."""
+    from ocp import compiled
+
+    source = tmp_path / "f.c"
+    source.write_text("x" * 1000)
+    flags = ("-O2", "-march=native", "-fPIC", "-shared")
+    assert compiled.flags_for(source, flags) == flags
+    monkeypatch.setattr(compiled, "O2_MAX_SOURCE_BYTES", 999)
+    assert compiled.flags_for(source, flags) == ("-O1", "-march=native", "-fPIC", "-shared")
