@@ -93,9 +93,11 @@ STIFF_PRODUCT = 100.0
 CHUNK = 100
 #: Fraction of the stability limit used when no dt is given.
 SAFETY = 0.9
+#: How ``jac_fd`` inside ``jac_cl_f`` is computed (:class:`pcs_sym.codegen.BuildOptions`).
+JACOBIAN = "sweep"
 #: Compiler flags of ``cl_f`` + ``jac_cl_f``: -O2 (on the paper's arm the composed Jacobian
 #: took 3.3 ms at -O3 -march=native against 3.9 ms at -O2, for 146 s of compile against 94 s) …
-FLAGS = ["-O2", "-fPIC", "-shared"]
+FLAGS = ["-O1", "-fPIC", "-shared"]
 #: … and of the fixed-step horizon functions (one small hot loop): machine-specific code,
 #: so the host's CPU model is part of the cache key.
 RK_FLAGS = ["-O3", "-march=native", "-fPIC", "-shared"]
@@ -134,29 +136,34 @@ def _loop_sx(loop: Any) -> tuple[ca.Function, ca.Function, ca.Function]:
     return f, uf, zf
 
 
-def _loop_jacobian(loop: Any, uf: ca.Function, zf: ca.Function) -> ca.Function:
-    """``jac_cl_f`` composed from ``jac_fd`` and the law's Jacobian (chain rule)."""
+def _loop_jacobian(loop: Any, zf: ca.Function, jacobian: str) -> ca.Function:
+    """``jac_cl_f`` composed from ``jac_fd`` and the law's Jacobian (chain rule).
+
+    The law is evaluated on :class:`~pcs_sym.algorithms.derivatives.TangentPlant` with MX
+    symbols, so ∂u/∂x of F(q) and G(q) comes from the kernels' Jacobians (small code), not
+    from the flat SX Jacobian of G; ``jacobian`` is the library's method for ``jac_fd``.
+    """
+    from .algorithms.derivatives import TangentPlant
     from .codegen import BuildOptions, library_functions
 
-    model = loop.model
+    model, controller = loop.model, loop.controller
     n, n_z, n_u = model.n, loop.n_z, model.n_u
     nx = 2 * n + n_z
-    jac_fd = library_functions(model, BuildOptions(functions=("jac_fd",)))["jac_fd"]
-    # the law's derivatives are small SX Functions (gains, F(q), G(q))
-    ts, xs = ca.SX.sym("t"), ca.SX.sym("x", nx)
-    u_s, z_s = uf(ts, xs), zf(ts, xs)
-    law_jac = ca.Function(
-        "cl_law_jac",
-        [ts, xs],
-        [ca.jacobian(u_s, ts), ca.jacobian(u_s, xs), ca.jacobian(z_s, ts), ca.jacobian(z_s, xs)],
-        {"cse": True},
-    )
+    opts = BuildOptions(functions=("jac_fd",), jacobian=jacobian)
+    jac_fd = library_functions(model, opts)["jac_fd"]
     t, x, out = ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("out_xdot", nx)
-    q, dq = x[:n], x[n : 2 * n]
-    u = uf(t, x)
+    q, dq, z = x[:n], x[n : 2 * n], x[2 * n :]
+    if controller is None:
+        u: Any = ca.MX(n_u, 1)
+    else:
+        u = controller.expressions(TangentPlant(model), t, q, dq, z)[0]
     Jq, Jdq, Ju = jac_fd(q, dq, u, out[n : 2 * n])
-    Ut, Ux, Zt, Zx = law_jac(t, x)
+    ts, xs = ca.SX.sym("t"), ca.SX.sym("x", nx)
+    z_s = zf(ts, xs)
+    z_jac = ca.Function("cl_z_jac", [ts, xs], [ca.jacobian(z_s, ts), ca.jacobian(z_s, xs)])
+    Zt, Zx = z_jac(t, x)
     top = ca.horzcat(ca.MX(n, n), ca.MX.eye(n), ca.MX(n, n_z))
+    Ux, Ut = (ca.jacobian(u, x), ca.jacobian(u, t)) if n_u else (None, None)
     mid = ca.horzcat(Jq, Jdq, ca.MX(n, n_z)) + (ca.mtimes(Ju, Ux) if n_u else 0)
     J_x = ca.vertcat(top, mid, Zx) if n_z else ca.vertcat(top, mid)
     J_t = ca.vertcat(ca.MX(n, 1), ca.mtimes(Ju, Ut) if n_u else ca.MX(n, 1), Zt)
@@ -208,11 +215,12 @@ def _symbolic(loop: Any) -> tuple[ca.Function, ca.Function, ca.Function]:
 
 
 def _compiled(
-    functions: dict[str, ca.Function], cache: Path | str | None, flags: list[str] = FLAGS
+    functions: dict[str, ca.Function], cache: Path | str | None, flags: list[str] | None = None
 ) -> tuple[dict[str, ca.Function], Path, bool, float]:
     """Externals of ``functions`` from the content-addressed cache (compiled if absent)."""
     from .codegen import cache_root, compile_library, generate
 
+    flags = FLAGS if flags is None else flags
     root = (Path(cache) if cache is not None else cache_root()) / "loops"
     try:
         root.mkdir(parents=True, exist_ok=True)
@@ -269,8 +277,8 @@ def compile_loop(loop: Any, *, cache: Path | str | None = None) -> CompiledLoop:
     if ("base", str(cache)) in memo:
         return memo[("base", str(cache))]
     start = time.perf_counter()
-    f, uf, zf = _symbolic(loop)
-    functions = {"cl_f": f, "jac_cl_f": _loop_jacobian(loop, uf, zf)}
+    f, _, zf = _symbolic(loop)
+    functions = {"cl_f": f, "jac_cl_f": _loop_jacobian(loop, zf, JACOBIAN)}
     ext, directory, cached, seconds = _compiled(functions, cache)
     out = CompiledLoop(
         nx=loop.nx,

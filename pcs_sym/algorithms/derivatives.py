@@ -15,11 +15,11 @@ per section — the forward-mode counterpart of the analytical RNEA derivatives 
 Carpentier & Mansard (2018, RSS, "Analytical derivatives of rigid body dynamics
 algorithms"), applied to the PCS kernels instead of rigid joints.
 
-This is CasADi's own MX forward mode with every kernel built with ``jac_penalty = 0``
-(forward directions = kernel Jacobian × seeds, :class:`TangentKernels`), so the loads, the
-drag and the backward pass are differentiated by the same rule without hand-written
-tangents. The forward-dynamics Jacobian then follows from the inverse-dynamics identity
-at q̈ = fd (Carpentier & Mansard 2018, eq. 9):
+The tangents of all directions travel as one matrix per value
+(:mod:`pcs_sym.algorithms.dual`: one call of (x, p) ↦ (y, ∂y/∂x) and one sparse product
+per kernel call), so the generated code has as many operations as the pass itself,
+whatever n. The forward-dynamics Jacobian then follows from the inverse-dynamics
+identity at q̈ = fd (Carpentier & Mansard 2018, eq. 9):
 
     ∂fd/∂(q, q̇) = −M⁻¹ ∂τ/∂(q, q̇) |_{q̈ = fd},   ∂fd/∂u = M⁻¹ B,
 
@@ -28,65 +28,64 @@ with one LDLᵀ factorization of M for the 2n + n_u right-hand sides.
 
 from __future__ import annotations
 
-from functools import lru_cache
 from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 
+from . import dual
+from . import loads as _loads
 from . import rnea as _rnea
-from .kernels import SectionKernels
 from .sweeps import Sweep
 
 if TYPE_CHECKING:
     from ..functions import PCSModel
 
 __all__ = [
-    "TangentKernels",
+    "TangentPlant",
     "residual_jacobian",
     "fd_jacobian_terms",
     "closed_loop_jacobian",
 ]
 
 
-def _tangent(f: ca.Function) -> ca.Function:
-    """``f`` as an SX Function whose forward derivatives are its Jacobian times the seeds."""
-    g = f if f.is_a("SXFunction") else f.expand()
-    sx = g.sx_in()
-    opts = {"cse": True, "jac_penalty": 0}
-    return ca.Function(f"{f.name()}_t", sx, g.call(sx), f.name_in(), f.name_out(), opts)
+class TangentPlant:
+    """A :class:`~pcs_sym.functions.PCSModel` as a control law reads it, with F(q) and G(q)
+    MX Functions (kernel calls) whose Jacobians are the dual passes of
+    :mod:`pcs_sym.algorithms.dual` (CasADi's ``custom_jacobian``).
 
-
-class TangentKernels:
-    """The kernels of a :class:`~pcs_sym.algorithms.kernels.SectionKernels`, as SX
-    Functions whose forward derivatives are their (structurally sparse) Jacobians.
-
-    Attribute access returns the kernel of the same name expanded to SX (one Function per
-    kernel, cached), built with ``jac_penalty = 0``: CasADi's MX forward mode then
-    evaluates the kernel Jacobian once per call and multiplies it by all the seeds,
-    instead of propagating each direction through the kernel's operations.
+    A law written against the model (``u = −Kp q̃ − Kd q̇ − F(q) − G(q) …``) evaluated on
+    this plant with MX symbols has exact Jacobians ∂u/∂x whose code is the kernels'
+    Jacobians (the gravity and load passes), not the flat SX Jacobian of G(q) (≈ 2 MB of
+    C on the paper's arm). Every other attribute is the model's own.
     """
 
-    def __init__(self, kernels: SectionKernels) -> None:
-        self._kernels = kernels
-        self._cache: dict[str, ca.Function] = {}
-        self.m = kernels.m
-
-    def _t(self, f: ca.Function) -> ca.Function:
-        if f.name() not in self._cache:
-            self._cache[f.name()] = _tangent(f)
-        return self._cache[f.name()]
-
-    def force_back(self, cols: int) -> ca.Function:
-        return self._t(self._kernels.force_back(cols))
+    def __init__(self, model: PCSModel, granularity: str = "hybrid") -> None:
+        self._model = model
+        mdl, n = model.model, model.n
+        sw = Sweep(mdl, None, granularity)
+        (T,) = dual.seeds(n, 1)
+        q = ca.MX.sym("q", n)
+        G = _rnea.gravity_force(mdl, q, granularity=granularity)
+        F = _loads.load_force(mdl, q, granularity=granularity)[0]
+        tangents = {
+            "G": dual.gravity_tangent(sw, dual.Dual(q, T), n),
+            "F": dual.load_tangent(sw, dual.Dual(q, T), n),
+        }
+        for name, value in (("G", G), ("F", F)):
+            out = ca.MX.sym(f"out_{name}", n)
+            t = tangents[name].T
+            jac = ca.Function(
+                f"jac_{name}_t",
+                [q, out],
+                [ca.MX(n, n) if t is None else ca.densify(t)],
+                ["q", f"out_{name}"],
+                [f"jac_{name}_q"],
+            )
+            opts = {"custom_jacobian": jac, "jac_penalty": 0}
+            setattr(self, name, ca.Function(f"{name}_t", [q], [value], ["q"], [name], opts))
 
     def __getattr__(self, name: str) -> Any:
-        value = getattr(self._kernels, name)
-        return self._t(value) if isinstance(value, ca.Function) else value
-
-
-@lru_cache(maxsize=16)
-def _tangent_kernels(kernels: SectionKernels) -> TangentKernels:
-    return TangentKernels(kernels)
+        return getattr(self._model, name)
 
 
 def residual_jacobian(model: PCSModel, granularity: str = "hybrid") -> ca.Function:
@@ -107,14 +106,19 @@ def residual_jacobian(model: PCSModel, granularity: str = "hybrid") -> ca.Functi
     """
     mdl, n, n_u = model.model, model.n, model.n_u
     sw = Sweep(mdl, None, granularity)
-    sw.kernels = _tangent_kernels(sw.kernels)  # type: ignore[assignment]
-    sw._section_kernels = [_tangent_kernels(k) for k in sw._section_kernels]  # type: ignore[misc]
     q, dq, ddq, u = (ca.MX.sym(s, k) for s, k in (("q", n), ("dq", n), ("ddq", n), ("u", n_u)))
-    out, _ = _rnea._rnea_pass(sw, "rnea", q, dq, ddq, True, True, True)
-    r = out["tau"] + ca.mtimes(ca.DM(model.K_matrix), q) + ca.mtimes(ca.DM(model.V_matrix), dq)
+    T_q, T_dq = dual.seeds(n, 2)
+    tau = dual.rnea_tangent(sw, dual.Dual(q, T_q), dual.Dual(dq, T_dq), ddq, 2 * n)
+    K, V = ca.DM(model.K_matrix), ca.DM(model.V_matrix)
+    r = tau.v + ca.mtimes(K, q) + ca.mtimes(V, dq)
+    J = tau.T + ca.mtimes(K, T_q) + ca.mtimes(V, T_dq)
     if n_u:
-        r = r - ca.mtimes(model.B(q), u)
-    J = ca.jacobian(r, ca.vertcat(q, dq))
+        qs, us = ca.SX.sym("q", n), ca.SX.sym("u", n_u)
+        Bu = ca.mtimes(model.B(qs), us)
+        Bu_fn = ca.Function("pcs_Bu", [qs, us], [Bu, ca.jacobian(Bu, qs)], {"cse": True})
+        Bu_v, Bu_q = Bu_fn(q, u)
+        r = r - Bu_v
+        J = J - ca.horzcat(Bu_q, ca.MX(n, n))
     return ca.Function(
         "pcs_residual_jac",
         [q, dq, ddq, u],

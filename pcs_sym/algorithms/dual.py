@@ -1,0 +1,270 @@
+"""Forward-mode derivatives of the section passes, all directions in one matrix.
+
+A value of a pass carries its tangent: the pair (v, T) with T = ∂vec(v)/∂s (rows: the
+entries of v, columns: the n_d directions s, e.g. (q, q̇) with n_d = 2n). Each section
+kernel k (inputs x = the differentiable inputs stacked, p = its parameters) is called
+once as the SX Function (x, p) ↦ (y, ∂y/∂x), and the chain rule
+
+    T_y = (∂y/∂x) T_x                                                             (1)
+
+is one sparse-times-dense product per call. Sums add tangents, slices slice their rows.
+So the MX graph of the derivative has as many nodes as the pass itself, independent of
+n_d, unlike CasADi's MX forward mode (one node per operation *and* direction), whose
+generated skeleton grew to megabytes at 16 sections. This is the forward-mode analogue of
+the analytical RNEA derivatives of Carpentier & Mansard (2018), applied to the PCS
+kernels (docs/math.md, eq. 14 for the passes).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .sweeps import Sweep
+
+__all__ = [
+    "Dual",
+    "DualKernel",
+    "dual_kernel",
+    "seeds",
+    "vertcat",
+    "backward",
+    "load_terms",
+    "rnea_tangent",
+    "gravity_tangent",
+    "load_tangent",
+]
+
+#: Kernel inputs held constant (section parameters; q̈, fixed by the residual's Jacobian)
+#: and outputs no derivative reads (energies): not differentiated.
+CONSTANT_INPUTS = frozenset({"ddq", "ell", "inertia", "weight", "drag", "s", "w", "skew"})
+UNUSED_OUTPUTS = frozenset({"kinetic", "U_gravity", "weight_sum"})
+
+
+@dataclass(frozen=True)
+class Dual:
+    """A value ``v`` (MX or DM) and its tangent ``T`` (numel(v) × n_d; None: zero)."""
+
+    v: Any
+    T: Any = None
+
+    def __add__(self, other: Dual) -> Dual:
+        return Dual(self.v + other.v, _add(self.T, other.T))
+
+    def __sub__(self, other: Dual) -> Dual:
+        neg = None if other.T is None else -other.T
+        return Dual(self.v - other.v, _add(self.T, neg))
+
+    def rows(self, sl: slice) -> Dual:
+        """v[sl] of a column vector."""
+        return Dual(self.v[sl], None if self.T is None else self.T[sl, :])
+
+
+def _add(a: Any, b: Any) -> Any:
+    if a is None:
+        return b
+    return a if b is None else a + b
+
+
+def vertcat(parts: list[Dual], n_d: int) -> Dual:
+    """Stacked column vectors."""
+    T = [p.T if p.T is not None else ca.MX(p.v.numel(), n_d) for p in parts]
+    return Dual(ca.vertcat(*(p.v for p in parts)), ca.vertcat(*T))
+
+
+def seeds(n: int, blocks: int) -> list[Any]:
+    """Tangents of ``blocks`` independent n-vectors, directions (s_1, …, s_blocks):
+    block b is [0 … I … 0] (n × blocks·n, structurally sparse)."""
+    rows = list(range(n))
+    return [
+        ca.DM(ca.Sparsity.triplet(n, blocks * n, rows, [b * n + r for r in rows]), 1.0)
+        for b in range(blocks)
+    ]
+
+
+class DualKernel:
+    """A kernel as (x, p) ↦ (y, ∂y/∂x), called on :class:`Dual` inputs by name (eq. 1)."""
+
+    def __init__(self, f: ca.Function) -> None:
+        g = f if f.is_a("SXFunction") else f.expand()
+        sx = [ca.SX.sym(f.name_in(i), *f.size_in(i)) for i in range(f.n_in())]
+        outs = g.call(sx)
+        self.name_in, self.name_out = f.name_in(), f.name_out()
+        self.diff_in = [i for i, k in enumerate(self.name_in) if k not in CONSTANT_INPUTS]
+        self.const_in = [i for i, k in enumerate(self.name_in) if k in CONSTANT_INPUTS]
+        self.diff_out = [j for j, k in enumerate(self.name_out) if k not in UNUSED_OUTPUTS]
+        self.shape_out = [f.size_out(j) for j in self.diff_out]
+        x = ca.vertcat(*(ca.vec(sx[i]) for i in self.diff_in))
+        y = ca.vertcat(*(ca.vec(ca.densify(outs[j])) for j in self.diff_out))
+        x_sym = ca.SX.sym("x", x.numel())
+        y_x = ca.substitute(y, x, x_sym)
+        self.f = ca.Function(
+            f"{f.name()}_dual",
+            [x_sym, *(sx[i] for i in self.const_in)],
+            [y_x, ca.jacobian(y_x, x_sym)],
+            {"cse": True},
+        )
+
+    def call(self, args: dict[str, Any], n_d: int) -> dict[str, Dual]:
+        """Outputs (values and tangents) for inputs by name (Dual, or plain constants)."""
+        duals = [args[k] if isinstance(args[k], Dual) else Dual(args[k]) for k in self.name_in]
+        x = ca.vertcat(*(ca.vec(ca.densify(ca.MX(duals[i].v))) for i in self.diff_in))
+        T = [duals[i].T for i in self.diff_in]
+        consts = [duals[i].v for i in self.const_in]
+        y, J = self.f(x, *consts)
+        T_y = None
+        if any(t is not None for t in T):
+            T_x = ca.vertcat(
+                *(
+                    t if t is not None else ca.MX(duals[i].v.numel(), n_d)
+                    for i, t in zip(self.diff_in, T, strict=True)
+                )
+            )
+            T_y = ca.mtimes(J, T_x)
+        out, offset = {}, 0
+        for j, (r, c) in zip(self.diff_out, self.shape_out, strict=True):
+            k = r * c
+            out[self.name_out[j]] = Dual(
+                ca.reshape(y[offset : offset + k], r, c),
+                None if T_y is None else T_y[offset : offset + k, :],
+            )
+            offset += k
+        return out
+
+
+@lru_cache(maxsize=256)
+def dual_kernel(f: ca.Function) -> DualKernel:
+    """The (cached) :class:`DualKernel` of a kernel Function."""
+    return DualKernel(f)
+
+
+_R, _v = ca.SX.sym("R", 3, 3), ca.SX.sym("v", 3)
+#: v ↦ Rᵀ v (dead loads carried into a section's frame)
+_ROTATE = ca.Function("pcs_rotate_T", [_R, _v], [ca.mtimes(_R.T, _v)], ["R", "v"], ["Rv"])
+_m, _f = ca.SX.sym("m", 3), ca.SX.sym("f", 3)
+#: (m, f) ↦ (Rᵀ m, Rᵀ f) (a dead wrench in a point's body frame)
+_WRENCH = ca.Function(
+    "pcs_body_wrench",
+    [_R, _m, _f],
+    [ca.vertcat(ca.mtimes(_R.T, _m), ca.mtimes(_R.T, _f))],
+    ["R", "m", "f"],
+    ["F"],
+)
+
+
+def backward(
+    sw: Sweep, outs: list[dict[str, Dual]], key: str, terms: dict[int, list[Any]], n_d: int
+) -> Dual:
+    """The backward pass of :meth:`Sweep.backward` on duals (τ_l = τ_l^loc + S_Eᵀ W_l, …)."""
+    back = dual_kernel(sw.kernels.force_back(1))
+    parts: list[Dual] = [Dual(ca.DM())] * sw.N
+    W: Dual | None = None
+    for i in range(sw.N - 1, -1, -1):
+        o = outs[i]
+        tau_i = o[key] if key else Dual(ca.DM.zeros(sw.kernels.m))
+        W_i = o["W"] if key else Dual(ca.DM.zeros(6))
+        if W is not None:
+            m = back.call({"R": o["R_E"], "t": o["t_E"], "S": o["S_E"], "W": W}, n_d)
+            tau_i, W_i = tau_i + m["SW"], W_i + m["PW"]
+        for SW, PW in terms.get(i, []):
+            tau_i, W_i = tau_i - SW, W_i - PW
+        parts[i] = tau_i
+        W = W_i
+    return vertcat(parts, n_d)
+
+
+def _ends(sw: Sweep, q: Dual, n_d: int) -> list[dict[str, Dual]]:
+    outs = []
+    for i in range(sw.N):
+        k = dual_kernel(sw.kernels_of(i).point)
+        L = sw.lengths[i]
+        o = k.call({"q": q.rows(sw.basis.slices[i]), "s": L, "ell": L}, n_d)
+        outs.append({"R_E": o["R"], "t_E": o["t"], "S_E": o["S"]})
+    return outs
+
+
+def load_terms(sw: Sweep, q: Dual, outs: list[dict[str, Dual]], n_d: int) -> dict[int, list[Any]]:
+    """:func:`pcs_sym.algorithms.loads.load_terms` on duals (the potential is not needed)."""
+    terms: dict[int, list[Any]] = {}
+    back = dual_kernel(sw.kernels.force_back(1))
+    rotate, wrench = dual_kernel(_ROTATE), dual_kernel(_WRENCH)
+    for ld in sw.model.loads:
+        i = ld.section
+        point = dual_kernel(sw.kernels_of(i).point)
+        p = point.call({"q": q.rows(sw.basis.slices[i]), "s": ld.s, "ell": sw.lengths[i]}, n_d)
+        if ld.body is not None:
+            F = Dual(ca.DM(ld.body))
+        else:
+            m_i = Dual(ca.DM(np.asarray(ld.moment_base)))
+            f_i = Dual(ca.DM(np.asarray(ld.force_base)))
+            for a in range(i):
+                m_i = rotate.call({"R": outs[a]["R_E"], "v": m_i}, n_d)["Rv"]
+                f_i = rotate.call({"R": outs[a]["R_E"], "v": f_i}, n_d)["Rv"]
+            F = wrench.call({"R": p["R"], "m": m_i, "f": f_i}, n_d)["F"]
+        m = back.call({"R": p["R"], "t": p["t"], "S": p["S"], "W": F}, n_d)
+        terms.setdefault(i, []).append((m["SW"], m["PW"]))
+    return terms
+
+
+def rnea_tangent(sw: Sweep, q: Dual, dq: Dual, ddq: Any, n_d: int) -> Dual:
+    """τ(q, q̇, q̈) = M q̈ + C q̇ + D q̇ − G − F (the RNEA of
+    :func:`pcs_sym.algorithms.rnea.rnea`, all terms) and its tangent; q̈ held fixed."""
+    zero6 = Dual(ca.DM.zeros(6))
+    eta0, eta_dot0, a0 = zero6, zero6, Dual(ca.DM(sw.gravity))
+    drag_on = sw.model.drag_on
+    outs = []
+    for i in range(sw.N):
+        sl = sw.basis.slices[i]
+        k = dual_kernel(sw.kernels_of(i).rnea)
+        o = k.call(
+            {
+                "q": q.rows(sl),
+                "dq": dq.rows(sl),
+                "ddq": ddq[sl],
+                "eta0": eta0,
+                "eta_dot0": eta_dot0,
+                "a0": a0,
+                "ell": sw.lengths[i],
+                "inertia": sw.inertia(i),
+                "weight": sw.weight(i),
+                "drag": sw.drag(i) if drag_on else ca.DM.zeros(2, sw.kernels.P),
+            },
+            n_d,
+        )
+        outs.append(o)
+        eta0, eta_dot0, a0 = o["eta_E"], o["eta_dot_E"], o["a_E"]
+    terms = load_terms(sw, q, outs, n_d) if sw.model.loads else {}
+    return backward(sw, outs, "tau", terms, n_d)
+
+
+def gravity_tangent(sw: Sweep, q: Dual, n_d: int) -> Dual:
+    """G(q) of :func:`pcs_sym.algorithms.rnea.gravity_force` and its tangent."""
+    a0 = Dual(ca.DM(sw.gravity))
+    outs = []
+    for i in range(sw.N):
+        k = dual_kernel(sw.kernels_of(i).gravity)
+        o = k.call(
+            {
+                "q": q.rows(sw.basis.slices[i]),
+                "a0": a0,
+                "ell": sw.lengths[i],
+                "weight": sw.weight(i),
+            },
+            n_d,
+        )
+        outs.append(o)
+        a0 = o["a_E"]
+    return backward(sw, outs, "G", {}, n_d)
+
+
+def load_tangent(sw: Sweep, q: Dual, n_d: int) -> Dual:
+    """F(q) of :func:`pcs_sym.algorithms.loads.load_force` and its tangent."""
+    if not sw.model.loads:
+        return Dual(ca.DM.zeros(sw.n))
+    outs = _ends(sw, q, n_d)
+    tau = backward(sw, outs, "", load_terms(sw, q, outs, n_d), n_d)
+    return Dual(-tau.v, None if tau.T is None else -tau.T)
