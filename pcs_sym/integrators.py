@@ -163,10 +163,13 @@ def _loop_jacobian(loop: Any, zf: ca.Function, jacobian: str) -> ca.Function:
     z_jac = ca.Function("cl_z_jac", [ts, xs], [ca.jacobian(z_s, ts), ca.jacobian(z_s, xs)])
     Zt, Zx = z_jac(t, x)
     top = ca.horzcat(ca.MX(n, n), ca.MX.eye(n), ca.MX(n, n_z))
-    Ux, Ut = (ca.jacobian(u, x), ca.jacobian(u, t)) if n_u else (None, None)
-    mid = ca.horzcat(Jq, Jdq, ca.MX(n, n_z)) + (ca.mtimes(Ju, Ux) if n_u else 0)
+    mid = ca.horzcat(Jq, Jdq, ca.MX(n, n_z))
+    J_t: Any = ca.MX(n, 1)
+    if n_u:
+        mid = mid + ca.mtimes(Ju, ca.jacobian(u, x))
+        J_t = ca.mtimes(Ju, ca.jacobian(u, t))
     J_x = ca.vertcat(top, mid, Zx) if n_z else ca.vertcat(top, mid)
-    J_t = ca.vertcat(ca.MX(n, 1), ca.mtimes(Ju, Ut) if n_u else ca.MX(n, 1), Zt)
+    J_t = ca.vertcat(ca.MX(n, 1), J_t, Zt)
     return ca.Function(
         "jac_cl_f",
         [t, x, out],

@@ -81,8 +81,9 @@ class TangentPlant:
                 ["q", f"out_{name}"],
                 [f"jac_{name}_q"],
             )
-            opts = {"custom_jacobian": jac, "jac_penalty": 0}
-            setattr(self, name, ca.Function(f"{name}_t", [q], [value], ["q"], [name], opts))
+            opts: dict[str, Any] = {"custom_jacobian": jac, "jac_penalty": 0}
+            fn = ca.Function(f"{name}_t", [q], [value], ["q"], [name], opts)  # type: ignore[list-item]
+            setattr(self, name, fn)
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._model, name)
