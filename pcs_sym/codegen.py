@@ -81,9 +81,6 @@ __all__ = [
 
 #: Bump when the generated function set or its layout changes (invalidates caches).
 CODEGEN_FORMAT = 1
-#: ``jacobian="auto"`` uses the forward sweep up to this many sections (above it the C file
-#: and its compile time grow with N: benchmarks/codegen_bench.py --options)
-SWEEP_MAX_SECTIONS = 4
 #: Base name of the generated files (``pcs_dynamics.c``, ``.h``, ``.so``).
 LIBRARY_NAME = "pcs_dynamics"
 #: The package whose every ``.py`` file is digested into the cache key.
@@ -94,7 +91,9 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 class BuildOptions:
     """How the library is built; every field is part of the cache key.
 
-    ``opt`` is the optimization flag (``-O2`` by default); ``native`` adds
+    ``opt`` is the optimization flag (``-O1`` by default: gcc -O2 is superlinear on the
+    65k-instruction straight-line Jacobian of the section kernel, 25–140 s against 5 s,
+    for calls 10–20 % faster; ``benchmarks/codegen_bench.py --options``); ``native`` adds
     ``-O3 -march=native`` (machine-specific code, fused multiply-adds); ``regressor``
     includes Y (by the recursion, :func:`pcs_sym.algorithms.regressor.regressor`);
     ``structure`` is
@@ -104,16 +103,13 @@ class BuildOptions:
     for speed; ``batch`` and ``threads`` size
     ``fd_map``; ``functions`` restricts the library to a subset of the names (dependencies
     such as ``fd`` for ``fd_map`` are generated anyway); ``jacobian`` is how ``jac_fd`` is
-    computed: ``"sweep"`` (one forward sweep through the section kernels' Jacobians,
-    :mod:`pcs_sym.algorithms.derivatives`; 2.4–5.6× faster calls, a C file of 2.6–5.3 MB
-    that compiles in about a minute, growing with N), ``"adjoint"`` (n reverse sweeps
-    through point kernels; small C file, compiles in about 10 s) or ``"auto"`` (sweep up to
-    :data:`SWEEP_MAX_SECTIONS` sections, adjoint above: the choice of the table of
-    ``benchmarks/codegen_bench.py --options``). The default is ``"adjoint"``, which compiles
-    in seconds; ask for ``"auto"`` or ``"sweep"`` for long simulations or MPC.
+    computed: ``"sweep"`` (the default; one forward pass of all 2n directions through the
+    section kernels' Jacobians, :mod:`pcs_sym.algorithms.dual`; about 10× fd, with ``jac_id``
+    in the library too), ``"adjoint"`` (n reverse sweeps through point kernels; about 70×
+    fd, a smaller C file) or ``"auto"`` (the sweep).
     """
 
-    opt: str = "-O2"
+    opt: str = "-O1"
     native: bool = False
     regressor: bool = False
     structure: str = "kernels"
@@ -122,9 +118,7 @@ class BuildOptions:
     threads: int = 2
     compiler: str = "gcc"
     functions: tuple[str, ...] | None = None
-    # "adjoint" by default: the sweep's C file takes about a minute to compile (CI, cold
-    # caches); "auto" or "sweep" when jac_fd is called often enough to pay for it
-    jacobian: str = "adjoint"
+    jacobian: str = "sweep"
 
     def flags(self) -> list[str]:
         """Compiler flags (optimization first)."""
@@ -218,9 +212,7 @@ def library_functions(
         raise CodegenError(
             f"jacobian: expected 'auto', 'sweep' or 'adjoint', got {options.jacobian!r}"
         )
-    method = options.jacobian
-    if method == "auto":
-        method = "sweep" if mdl.sections <= SWEEP_MAX_SECTIONS else "adjoint"
+    method = "sweep" if options.jacobian == "auto" else options.jacobian
     out_ddq = ca.MX.sym("out_ddq", n)
     if method == "sweep":
         # one forward sweep through the section kernels' Jacobians (algorithms.derivatives)
@@ -518,7 +510,7 @@ def compile_model(
     ----------
     model : PCSModel
     options : BuildOptions, optional
-        Optimization level, regressor, structure, batch size (default: ``-O2``, kernels).
+        Optimization level, regressor, structure, batch size (default: ``-O1``, kernels).
     cache : path, optional
         Cache root (default :func:`cache_root`); the library lives in ``cache/<key>/``.
     force : bool

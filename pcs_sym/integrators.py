@@ -6,11 +6,14 @@ compiled once per loop (content-addressed cache under ``$PCS_SYM_CACHE/loops``: 
 the SHA-256 of the generated C file and the compiler flags, built under the cache's file
 lock, loaded only if the library's digest matches the one recorded at build time):
 
-- ``cl_f(t, x) → xdot``: the flat SX closed loop (plant and law in one C function);
+- ``cl_f(t, x) → xdot``: the flat SX closed loop (plant and law in one C function) up to
+  :data:`FLAT_MAX_SECTIONS` sections, above it MX calling the library's kernels;
 - ``jac_cl_f(t, x, out_xdot) → (∂f/∂t, ∂f/∂x)``: CasADi's Jacobian convention, composed
-  from the model's ``jac_fd`` (``∂fd/∂(q, q̇) = −M⁻¹ ∂τ/∂(q, q̇)``, ``∂fd/∂u = M⁻¹B``,
-  :func:`pcs_sym.codegen.library_functions`) and the law's SX Jacobian by the chain rule
-  ``∂q̈/∂x = ∂fd/∂x + ∂fd/∂u ∂u/∂x`` — never the flat symbolic Jacobian of the loop;
+  from the model's ``jac_fd`` (``∂fd/∂(q, q̇) = −M⁻¹ ∂τ/∂(q, q̇)``, ``∂fd/∂u = M⁻¹B``, by
+  the dual passes of :mod:`pcs_sym.algorithms.dual`) and the law's Jacobian by the chain
+  rule ``∂q̈/∂x = ∂fd/∂x + ∂fd/∂u ∂u/∂x``, the law's G(q) and F(q) differentiated by the
+  same passes (:class:`~pcs_sym.algorithms.derivatives.TangentPlant`) — never the flat
+  symbolic Jacobian of the loop;
 - ``rk_<scheme>_<S>(y0, h) → Y``: ``K`` output samples of ``S`` explicit Runge–Kutta steps
   each (``fold`` inside ``mapaccum``), so a whole horizon is ⌈samples / K⌉ C calls.
 
@@ -95,8 +98,12 @@ CHUNK = 100
 SAFETY = 0.9
 #: How ``jac_fd`` inside ``jac_cl_f`` is computed (:class:`pcs_sym.codegen.BuildOptions`).
 JACOBIAN = "sweep"
-#: Compiler flags of ``cl_f`` + ``jac_cl_f``: -O2 (on the paper's arm the composed Jacobian
-#: took 3.3 ms at -O3 -march=native against 3.9 ms at -O2, for 146 s of compile against 94 s) …
+#: Up to this many sections ``cl_f`` is one flat SX expression (the fastest calls); above,
+#: it calls the library's kernels (the flat fd and its C file grow as N²: 0.56 M
+#: instructions at N = 16).
+FLAT_MAX_SECTIONS = 4
+#: Compiler flags of ``cl_f`` + ``jac_cl_f``: -O1, as the library (gcc -O2 is superlinear
+#: on the kernels' 65k-instruction Jacobian; :class:`pcs_sym.codegen.BuildOptions`) …
 FLAGS = ["-O1", "-fPIC", "-shared"]
 #: … and of the fixed-step horizon functions (one small hot loop): machine-specific code,
 #: so the host's CPU model is part of the cache key.
@@ -136,6 +143,36 @@ def _loop_sx(loop: Any) -> tuple[ca.Function, ca.Function, ca.Function]:
     return f, uf, zf
 
 
+def _law_z(loop: Any) -> ca.Function:
+    """ż(t, x) of the law's internal states, SX (small: e.g. q̃ for a PID integral)."""
+    t, _, _, _, x, _, z_dot = loop_symbols(loop.model, loop.controller)
+    return ca.Function("cl_z", [t, x], [ca.densify(z_dot)], ["t", "x"], ["z_dot"], {"cse": True})
+
+
+def _law_u(loop: Any, t: Any, x: Any) -> Any:
+    """u(t, x) of the law as MX, G(q) and F(q) by kernel calls
+    (:class:`~pcs_sym.algorithms.derivatives.TangentPlant`)."""
+    from .algorithms.derivatives import TangentPlant
+
+    model, controller = loop.model, loop.controller
+    n = model.n
+    if controller is None:
+        return ca.MX(model.n_u, 1)
+    return controller.expressions(TangentPlant(model), t, x[:n], x[n : 2 * n], x[2 * n :])[0]
+
+
+def _loop_kernels(loop: Any, zf: ca.Function) -> ca.Function:
+    """``cl_f`` as MX calling the library's kernel ``fd`` (sections > FLAT_MAX_SECTIONS)."""
+    from .codegen import BuildOptions, library_functions
+
+    model = loop.model
+    n = model.n
+    fd = library_functions(model, BuildOptions(functions=("fd",)))["fd"]
+    t, x = ca.MX.sym("t"), ca.MX.sym("x", loop.nx)
+    xdot = ca.vertcat(x[n : 2 * n], fd(x[:n], x[n : 2 * n], _law_u(loop, t, x)), zf(t, x))
+    return ca.Function("cl_f", [t, x], [xdot], ["t", "x"], ["xdot"])
+
+
 def _loop_jacobian(loop: Any, zf: ca.Function, jacobian: str) -> ca.Function:
     """``jac_cl_f`` composed from ``jac_fd`` and the law's Jacobian (chain rule).
 
@@ -143,21 +180,16 @@ def _loop_jacobian(loop: Any, zf: ca.Function, jacobian: str) -> ca.Function:
     symbols, so ∂u/∂x of F(q) and G(q) comes from the kernels' Jacobians (small code), not
     from the flat SX Jacobian of G; ``jacobian`` is the library's method for ``jac_fd``.
     """
-    from .algorithms.derivatives import TangentPlant
     from .codegen import BuildOptions, library_functions
 
-    model, controller = loop.model, loop.controller
+    model = loop.model
     n, n_z, n_u = model.n, loop.n_z, model.n_u
     nx = 2 * n + n_z
     opts = BuildOptions(functions=("jac_fd",), jacobian=jacobian)
     jac_fd = library_functions(model, opts)["jac_fd"]
     t, x, out = ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("out_xdot", nx)
-    q, dq, z = x[:n], x[n : 2 * n], x[2 * n :]
-    if controller is None:
-        u: Any = ca.MX(n_u, 1)
-    else:
-        u = controller.expressions(TangentPlant(model), t, q, dq, z)[0]
-    Jq, Jdq, Ju = jac_fd(q, dq, u, out[n : 2 * n])
+    u = _law_u(loop, t, x)
+    Jq, Jdq, Ju = jac_fd(x[:n], x[n : 2 * n], u, out[n : 2 * n])
     ts, xs = ca.SX.sym("t"), ca.SX.sym("x", nx)
     z_s = zf(ts, xs)
     z_jac = ca.Function("cl_z_jac", [ts, xs], [ca.jacobian(z_s, ts), ca.jacobian(z_s, xs)])
@@ -280,7 +312,10 @@ def compile_loop(loop: Any, *, cache: Path | str | None = None) -> CompiledLoop:
     if ("base", str(cache)) in memo:
         return memo[("base", str(cache))]
     start = time.perf_counter()
-    f, _, zf = _symbolic(loop)
+    flat = loop.model.model.sections <= FLAT_MAX_SECTIONS
+    f, _, zf = _symbolic(loop) if flat else (None, None, _law_z(loop))
+    if f is None:
+        f = _loop_kernels(loop, zf)
     functions = {"cl_f": f, "jac_cl_f": _loop_jacobian(loop, zf, JACOBIAN)}
     ext, directory, cached, seconds = _compiled(functions, cache)
     out = CompiledLoop(
@@ -291,7 +326,7 @@ def compile_loop(loop: Any, *, cache: Path | str | None = None) -> CompiledLoop:
         cached=cached,
         compile_time_s=seconds,
         build_time_s=time.perf_counter() - start - seconds,
-        facts={"instructions_f": f.n_instructions()},
+        facts={"instructions_f": f.n_instructions(), "structure": "flat" if flat else "kernels"},
     )
     memo[("base", str(cache))] = out
     return out

@@ -55,19 +55,34 @@ MAX_SAMPLES = 10**7
 
 @dataclass
 class ClosedLoop:
-    """f(t, x) → ẋ and u(t, x) of a plant with a controller (x = (q, q̇, z))."""
+    """f(t, x) → ẋ and u(t, x) of a plant with a controller (x = (q, q̇, z)).
+
+    ``jac`` (∂f/∂x, CasADi's AD of ``f``) is built on first use: only the scipy methods
+    and the spectrum estimates read it, and for a flat symbolic loop it is the costly part
+    of the build (tens of seconds at 16 sections).
+    """
 
     model: PCSModel
     f: ca.Function
     u: ca.Function
-    jac: ca.Function
     n_z: int
     controller: Any = None
     compiled: Any = None  # the CompiledModel whose fd the loop calls (None: symbolic fd)
+    _jac: ca.Function | None = field(default=None, repr=False, compare=False)
 
     @property
     def nx(self) -> int:
         return 2 * self.model.n + self.n_z
+
+    @property
+    def jac(self) -> ca.Function:
+        """``closed_loop_jac(t, x) → J`` = ∂f/∂x."""
+        if self._jac is None:
+            sym: Any = ca.SX.sym if self.f.is_a("SXFunction") else ca.MX.sym
+            t, x = sym("t"), sym("x", self.nx)
+            J = ca.jacobian(self.f(t, x), x)
+            self._jac = ca.Function("closed_loop_jac", [t, x], [J], ["t", "x"], ["J"])
+        return self._jac
 
 
 @dataclass
@@ -138,8 +153,7 @@ def closed_loop(model: PCSModel, controller: Any = None, *, compiled: Any = Fals
     ddq = model.fd(q, dq, u)
     xdot = ca.vertcat(dq, ddq, z_dot)
     f = ca.Function("closed_loop", [t, x], [xdot], ["t", "x"], ["xdot"])
-    jac = ca.Function("closed_loop_jac", [t, x], [ca.jacobian(xdot, x)], ["t", "x"], ["J"])
-    return ClosedLoop(model=model, f=f, u=uf, jac=jac, n_z=z.shape[0], controller=controller)
+    return ClosedLoop(model=model, f=f, u=uf, n_z=z.shape[0], controller=controller)
 
 
 def _compiled_loop(
@@ -153,8 +167,7 @@ def _compiled_loop(
     t, x = ca.MX.sym("t"), ca.MX.sym("x", 2 * n + n_z)
     xdot = ca.vertcat(x[n : 2 * n], cm.fd(x[:n], x[n : 2 * n], uf(t, x)), zf(t, x))
     f = ca.Function("closed_loop", [t, x], [xdot], ["t", "x"], ["xdot"])
-    jac = ca.Function("closed_loop_jac", [t, x], [ca.jacobian(xdot, x)], ["t", "x"], ["J"])
-    return ClosedLoop(model=model, f=f, u=uf, jac=jac, n_z=n_z, controller=controller, compiled=cm)
+    return ClosedLoop(model=model, f=f, u=uf, n_z=n_z, controller=controller, compiled=cm)
 
 
 class _Diverged(RuntimeError):

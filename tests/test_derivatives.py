@@ -151,15 +151,15 @@ def test_jac_id_is_the_jacobian_of_id(model):
 
 
 def test_jacobian_option_auto_and_bad_values():
-    from pcs_sym.codegen import SWEEP_MAX_SECTIONS, BuildOptions, CodegenError, library_functions
+    from pcs_sym.codegen import BuildOptions, CodegenError, library_functions
 
     def names(sections, jacobian="auto"):
         cfg = pcs_sym.octopus_arm(rod={"sections": sections, "strain_modes": "planar"})
         opts = BuildOptions(jacobian=jacobian, functions=None)
         return set(library_functions(pcs_sym.build_model(cfg), opts))
 
-    assert "jac_id" in names(2)  # sweep: jac_id comes with it
-    assert "jac_id" not in names(SWEEP_MAX_SECTIONS + 1)  # adjoint above the limit
-    assert "jac_id" in names(SWEEP_MAX_SECTIONS + 1, "sweep")
+    assert "jac_id" in names(2)  # auto is the sweep: jac_id comes with it
+    assert "jac_id" in names(8)  # at any size
+    assert "jac_id" not in names(2, "adjoint")
     with pytest.raises(CodegenError, match="jacobian"):
         names(1, "bogus")

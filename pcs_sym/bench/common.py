@@ -15,7 +15,7 @@ import platform
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +30,7 @@ __all__ = [
     "first_line",
     "time_per_call",
     "time_evaluation",
+    "cache_env",
     "fit_exponent",
     "machine_info",
 ]
@@ -133,6 +134,20 @@ def time_per_call(f: Callable[[], Any], calls: int = 100, rounds: int = 5) -> fl
             f()
         per_round.append((time.perf_counter() - start) / n)
     return float(np.median(per_round))
+
+
+@contextlib.contextmanager
+def cache_env(root: str) -> Iterator[None]:
+    """``$PCS_SYM_CACHE`` set to ``root`` inside the block (a cold cache for a case)."""
+    old = os.environ.get("PCS_SYM_CACHE")
+    os.environ["PCS_SYM_CACHE"] = root
+    try:
+        yield
+    finally:
+        if old is None:
+            del os.environ["PCS_SYM_CACHE"]
+        else:
+            os.environ["PCS_SYM_CACHE"] = old
 
 
 def time_evaluation(

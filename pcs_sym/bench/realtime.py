@@ -18,7 +18,7 @@ import numpy as np
 from ..config import RobotConfig
 from ..dynamics import PCSModel, build_model
 from ..simulate import ClosedLoop, closed_loop, simulate
-from .common import case, failed, first_line, say, skipped, time_evaluation
+from .common import cache_env, case, failed, first_line, say, skipped, time_evaluation
 from .settings import ATOL, RTOL, BenchSettings
 
 __all__ = ["realtime_cases", "compiled_support", "REALTIME_ID", "DERIVATIVES_ID"]
@@ -128,8 +128,9 @@ def realtime_cases(
     Returns
     -------
     list of dict
-        One case per method (``realtime/arm-b2/<method>``), then the compiled case and
-        ``derivatives/jac-over-fd`` ("skipped" without a C compiler), then the summary
+        One case per method (``realtime/arm-b2/<method>``), then the compiled case,
+        ``derivatives/jac-over-fd`` and the compiled closed loop
+        (``realtime/arm-b2/bdf-compiled-loop``; "skipped" without a C compiler), then the summary
         ``realtime/arm-b2`` (the fastest run); an "error" case if a run fails (the cases
         after it are not run).
     """
@@ -154,6 +155,10 @@ def realtime_cases(
         cases.append(
             skipped("derivatives: jac_fd / fd", "compiled fd", why, case_id=DERIVATIVES_ID)
         )
+        loop_name = "realtime bdf compiled loop"
+        cases.append(
+            skipped(loop_name, f"simulated time ({T:g} s)", why, case_id=_method_id(loop_name))
+        )
         return _with_summary(cases, T)
     say(progress, "realtime: BDF with compiled dynamics (cold build in a fresh cache)")
     try:
@@ -171,7 +176,34 @@ def realtime_cases(
         entry["speedup_vs_casadi_vm"] = plain["seconds"] / entry["seconds"]
     cases.append(entry)
     cases.append(derivatives)
+    say(progress, "realtime: the compiled closed loop (plant and law in C), CVODES BDF")
+    loop_case = _compiled_loop_case(model, loop, T)
+    if plain is not None and plain["seconds"] and loop_case.get("seconds"):
+        loop_case["speedup_vs_casadi_vm"] = plain["seconds"] / loop_case["seconds"]
+    cases.append(loop_case)
     return _with_summary(cases, T)
+
+
+def _compiled_loop_case(model: PCSModel, loop: ClosedLoop, T: float) -> dict[str, Any]:
+    """``realtime/arm-b2/bdf-compiled-loop``: ``simulate(..., method="bdf")``, the closed
+    loop and its Jacobian as one generated library (:mod:`pcs_sym.integrators`), built
+    cold in a fresh cache (its build is reported, not timed as simulation)."""
+    from ..integrators import compile_loop
+
+    name = "realtime bdf compiled loop"
+    try:
+        with tempfile.TemporaryDirectory(prefix="pcs-sym-bench-") as cache, cache_env(cache):
+            start = time.perf_counter()
+            cl = compile_loop(loop)
+            facts = {
+                "compile_s": cl.compile_time_s,
+                "codegen_wall_s": time.perf_counter() - start,
+                "structure": cl.facts.get("structure"),
+            }
+            return _run_realtime(name, model, loop, T, "bdf", facts)
+    except Exception as exc:  # pcs-sym's own code generation failed: an error
+        message = f"compiled loop failed ({first_line(exc)})"
+        return failed(name, f"simulated time ({T:g} s)", message, case_id=_method_id(name))
 
 
 #: The id of the headline real-time case and of the derivative case.
@@ -223,6 +255,8 @@ def _derivative_case(model: PCSModel, cm: Any, settings: BenchSettings) -> dict[
         fd_s,
         case_id=DERIVATIVES_ID,
         n=model.n,
+        jacobian=cm.options.jacobian,
+        opt=cm.options.opt,
         jac_fd_compiled_s=jac_s,
         fd_compiled_s=fd_s,
         jac_fd_vm_s=jac_vm,

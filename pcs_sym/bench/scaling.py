@@ -18,8 +18,10 @@ import numpy as np
 
 from ..config import RobotConfig, config_from_dict, octopus_arm
 from ..dynamics import build_model
+from ..integrators import compile_loop
 from ..simulate import simulate
 from .common import (
+    cache_env,
     case,
     failed,
     first_line,
@@ -81,6 +83,12 @@ def _scaling_point(
                 point["fd_compiled_s"] = time_evaluation(
                     cm.fd, [q, dq, u], calls=10 * settings.fd_calls
                 )
+            with tempfile.TemporaryDirectory(prefix="pcs-sym-bench-") as cache, cache_env(cache):
+                start = time.perf_counter()
+                cl = compile_loop(loop)
+                point["loop_codegen_wall_s"] = time.perf_counter() - start
+                point["loop_compile_s"] = cl.compile_time_s
+                point["loop_structure"] = cl.facts.get("structure")
         except Exception as exc:  # pcs-sym's own code generation failed: an error
             point["error"] = f"N = {N}: compile failed ({first_line(exc)})"
     return point
@@ -176,15 +184,18 @@ def scaling_cases(
 
 
 def _build_cases(points: list[dict[str, Any]], compiled: bool) -> list[dict[str, Any]]:
-    """``build/closed-loop/N=…``: the closed loop made ready to simulate, per N.
+    """``build/closed-loop/N=…``: the closed loop with its exact Jacobian made ready to
+    simulate, per N.
 
     Seconds: symbolic build of the model and of the closed loop, plus, when a C compiler
-    is there, the cold generation and compilation of its library; baseline: the smallest N.
+    is there, the cold generation and compilation of the loop's library (``cl_f`` and
+    ``jac_cl_f``, :func:`pcs_sym.integrators.compile_loop`, what ``simulate(...,
+    method="bdf")`` runs); baseline: the smallest N.
     """
     first = points[0]
 
     def ready(p: dict[str, Any]) -> float:
-        return float(p["symbolic_s"] + (p.get("codegen_wall_s", 0.0) if compiled else 0.0))
+        return float(p["symbolic_s"] + (p.get("loop_codegen_wall_s", 0.0) if compiled else 0.0))
 
     return [
         case(
@@ -196,7 +207,9 @@ def _build_cases(points: list[dict[str, Any]], compiled: bool) -> list[dict[str,
             sections=p["sections"],
             n=p["n"],
             symbolic_s=p["symbolic_s"],
-            codegen_s=p.get("codegen_wall_s") if compiled else None,
+            codegen_s=p.get("loop_codegen_wall_s") if compiled else None,
+            compile_s=p.get("loop_compile_s") if compiled else None,
+            structure=p.get("loop_structure"),
             includes_compile=compiled,
         )
         for p in points

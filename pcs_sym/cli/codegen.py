@@ -29,7 +29,7 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
         "codegen", parents=[common], help="generate, compile, verify and time C dynamics"
     )
     p.add_argument("--out", required=True, help="folder for pcs_dynamics.{c,h,so}")
-    p.add_argument("--opt", default="-O2", help="optimization flag (default -O2)")
+    p.add_argument("--opt", default="-O1", help="optimization flag (default -O1)")
     p.add_argument("--native", action="store_true", help="-O3 -march=native instead")
     p.add_argument("--regressor", action="store_true", help="include Y (large)")
     p.add_argument("--structure", default="kernels", help="kernels (default) or flat")
