@@ -2,7 +2,7 @@
 
 For N = 1, 2, 4, 8 sections (all six strain modes, 0.2 m each, the paper's material and
 gravity) it builds the model, compiles a library holding fd, M and the regressor Y
-(gcc -O2, per-point kernels, pcs_sym.codegen), and times per call, through
+(gcc -O1, the default of pcs_sym.codegen, per-point kernels), and times per call, through
 ``Function.buffer`` (≈ 0.4 µs of Python overhead per call):
 
 - ``compiled``: the loaded C function;
@@ -17,13 +17,13 @@ oracle, tests/oracles/direct.py).
     python benchmarks/codegen_bench.py [--sizes 1 2 4 8 10] [--before] [--json out.json]
 
 ``--options`` measures the build options instead, for each N of ``--sizes``: flat SX vs
-per-point kernels, ``-O2`` vs ``-O3 -march=native``, ``jac_fd`` by the forward sweep
-(pcs_sym.algorithms.derivatives) vs n adjoint sweeps; per variant the build (Python
+per-point kernels, ``-O1`` vs ``-O2`` vs ``-O3 -march=native``, ``jac_fd`` by the forward
+sweep (pcs_sym.algorithms.dual) vs n adjoint sweeps; per variant the build (Python
 graph + C generation) and compile seconds, fd and jac_fd per call and their ratio, and
 the seconds until the closed loop's exact Jacobian (composed from the compiled jac_fd,
 :func:`pcs_sym.algorithms.derivatives.closed_loop_jacobian`) has been evaluated once:
 
-    python benchmarks/codegen_bench.py --options --sizes 1 2 4 [--variants kernels-O2-sweep]
+    python benchmarks/codegen_bench.py --options --sizes 1 2 4 [--variants kernels-O1-sweep]
 
 Prints a markdown table. Machine load changes timings on a shared machine: the load
 average is printed with the table.
@@ -110,12 +110,15 @@ def case(N: int, cache: Path, budget: float) -> dict:
     return row
 
 
-#: name → (structure, native, jacobian) of the ``--options`` table
+#: name → (structure, native, opt, jacobian) of the ``--options`` table; the first is
+#: the default of :class:`pcs_sym.codegen.BuildOptions`
 VARIANTS = {
-    "kernels-O2-sweep": ("kernels", False, "sweep"),
-    "kernels-native-sweep": ("kernels", True, "sweep"),
-    "flat-O2-sweep": ("flat", False, "sweep"),
-    "kernels-O2-adjoint": ("kernels", False, "adjoint"),
+    "kernels-O1-sweep": ("kernels", False, "-O1", "sweep"),
+    "kernels-O2-sweep": ("kernels", False, "-O2", "sweep"),
+    "kernels-native-sweep": ("kernels", True, "-O2", "sweep"),
+    "flat-O1-sweep": ("flat", False, "-O1", "sweep"),
+    "kernels-O1-adjoint": ("kernels", False, "-O1", "adjoint"),
+    "kernels-O2-adjoint": ("kernels", False, "-O2", "adjoint"),
 }
 
 
@@ -123,12 +126,16 @@ def options_case(N: int, variant: str, cache: Path, budget: float) -> dict:
     """One row of the ``--options`` table (module docstring)."""
     from pcs_sym.algorithms.derivatives import closed_loop_jacobian
 
-    structure, native, jacobian = VARIANTS[variant]
+    structure, native, opt, jacobian = VARIANTS[variant]
     cfg = pcs_sym.octopus_arm(rod={"sections": N, "length": 0.2 * N})
     start = time.perf_counter()
     model = pcs_sym.build_model(cfg)
     options = BuildOptions(
-        structure=structure, native=native, jacobian=jacobian, functions=("fd", "jac_fd")
+        structure=structure,
+        native=native,
+        opt=opt,
+        jacobian=jacobian,
+        functions=("fd", "jac_fd"),
     )
     cm = compile_model(model, options, cache=cache, force=True)
     # the closed loop (PD on every actuator) with its exact Jacobian, from compiled pieces
@@ -182,7 +189,7 @@ def options_markdown(rows: list[dict], meta: dict) -> str:
 
 
 def before(cache: Path) -> dict:
-    """The direct assembly's fd of the 4-section arm, flat SX, compiled with -O2."""
+    """The direct assembly's fd of the 4-section arm, flat SX, compiled with the default flags."""
     import sys
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -205,7 +212,7 @@ def before(cache: Path) -> dict:
 def markdown(rows: list[dict], old: dict | None, meta: dict) -> str:
     lines = [
         f"Measured {meta['date']} on {meta['cpu']} ({meta['cores']} cores, load average "
-        f"{meta['load']}), CasADi {meta['casadi']}, gcc -O2; command "
+        f"{meta['load']}), CasADi {meta['casadi']}, gcc {BuildOptions().opt}; command "
         f"`{meta['command']}`.",
         "",
         "| N | n | fd compiled (µs) | fd CasADi VM (µs) | M compiled | M VM | Y compiled | Y VM "

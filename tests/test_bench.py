@@ -88,6 +88,7 @@ def test_every_case_has_a_stable_unique_id(tiny_run):
         "realtime/arm-b2",
         "realtime/arm-b2/bdf",
         "realtime/arm-b2/bdf-compiled",
+        "realtime/arm-b2/bdf-compiled-loop",
         "derivatives/jac-over-fd",
         "build/closed-loop/N=1",
         "build/closed-loop/N=2",
@@ -101,10 +102,15 @@ def test_every_case_has_a_stable_unique_id(tiny_run):
     # jac_fd of the compiled library over its fd (both timed through Function.buffer)
     deriv = by_id["derivatives/jac-over-fd"]
     assert deriv["ratio"] == pytest.approx(deriv["jac_fd_compiled_s"] / deriv["fd_compiled_s"])
-    # build/closed-loop: the symbolic build plus the cold compile of that N
+    assert deriv["jacobian"] == "sweep"
+    # the compiled closed loop (plant and law in C) ran the same experiment
+    loop = by_id["realtime/arm-b2/bdf-compiled-loop"]
+    assert loop["success"] and loop["method"] == "bdf" and loop["compile_s"] > 0
+    # build/closed-loop: the symbolic build plus the cold build of that N's loop library
     build = by_id["build/closed-loop/N=2"]
     assert build["includes_compile"] and build["sections"] == 2
     assert build["seconds"] == pytest.approx(build["symbolic_s"] + build["codegen_s"])
+    assert build["compile_s"] > 0 and build["structure"] == "flat"
 
 
 def test_fit_exponent_recovers_a_power_law():
@@ -118,10 +124,12 @@ def test_missing_compiler_is_skipped(monkeypatch, tmp_path, tiny_arm):
     ok, why = bench.compiled_support()
     assert not ok and why == "no C compiler (gcc) on PATH"
     settings = BenchSettings(horizon=0.01, methods=(), cases=("realtime",))
-    case, deriv = bench.realtime_cases(settings, tiny_arm)
+    case, deriv, loop = bench.realtime_cases(settings, tiny_arm)
     assert case["name"] == "realtime BDF compiled"
     assert case["skipped"] == "skipped: no C compiler (gcc) on PATH"
     assert deriv["id"] == "derivatives/jac-over-fd" and deriv["skipped"] == case["skipped"]
+    assert loop["id"] == "realtime/arm-b2/bdf-compiled-loop"
+    assert loop["skipped"] == case["skipped"]
     settings = BenchSettings(sections=(1,), scaling_horizon=0.01, fd_calls=5, cases=("scaling",))
     cases = run_benchmarks(settings, base=tiny_arm, out=None)["cases"]
     names = [c["name"] for c in cases]

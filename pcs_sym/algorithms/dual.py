@@ -5,14 +5,14 @@ entries of v, columns: the n_d directions s, e.g. (q, q̇) with n_d = 2n). Each 
 kernel k (inputs x = the differentiable inputs stacked, p = its parameters) is called
 once as the SX Function (x, p) ↦ (y, ∂y/∂x), and the chain rule
 
-    T_y = (∂y/∂x) T_x                                                             (1)
+    T_y = (∂y/∂x) T_x                                        (docs/math.md, eq. 29)
 
 is one sparse-times-dense product per call. Sums add tangents, slices slice their rows.
 So the MX graph of the derivative has as many nodes as the pass itself, independent of
 n_d, unlike CasADi's MX forward mode (one node per operation *and* direction), whose
 generated skeleton grew to megabytes at 16 sections. This is the forward-mode analogue of
 the analytical RNEA derivatives of Carpentier & Mansard (2018), applied to the PCS
-kernels (docs/math.md, eq. 14 for the passes).
+kernels (docs/math.md, eqs. 28–29).
 """
 
 from __future__ import annotations
@@ -87,7 +87,7 @@ def seeds(n: int, blocks: int) -> list[Any]:
 
 
 class DualKernel:
-    """A kernel as (x, p) ↦ (y, ∂y/∂x), called on :class:`Dual` inputs by name (eq. 1)."""
+    """A kernel as (x, p) ↦ (y, ∂y/∂x), called on :class:`Dual` inputs by name (eq. 29)."""
 
     def __init__(self, f: ca.Function) -> None:
         g = f if f.is_a("SXFunction") else f.expand()
