@@ -12,13 +12,20 @@ lock, loaded only if the library's digest matches the one recorded at build time
   :func:`pcs_sym.codegen.library_functions`) and the law's SX Jacobian by the chain rule
   ``∂q̈/∂x = ∂fd/∂x + ∂fd/∂u ∂u/∂x`` — never the flat symbolic Jacobian of the loop;
 - ``rk_<scheme>_<S>(y0, h) → Y``: ``K`` output samples of ``S`` explicit Runge–Kutta steps
-  each (``fold`` inside ``mapaccum``), so a whole horizon is ⌈samples / K⌉ C calls.
+  each (``fold`` inside ``mapaccum``), so a whole horizon is ⌈samples / K⌉ C calls;
+- ``gauss<s>_<S>(y0, h) → Y``: the same for the s-stage Gauss–Legendre collocation method
+  (order 2s, symplectic, A-stable: Hairer, Lubich, Wanner, *Geometric Numerical
+  Integration*, VI.4) in the canonical coordinates w = (q, p = M(q) q̇, z), where it is
+  symplectic; the canonical right-hand side comes from the Lagrangian property Ṁ = C + Cᵀ
+  (:func:`canonical_rhs`), the stage equations are solved by Newton's method with the exact
+  Jacobian (CasADi's code-generated ``fast_newton``) inside the C function.
 
 Fixed steps are refused above the stability limit estimated from the linearization
 A = ∂f/∂x at x0: for each eigenvalue λ the step h must keep hλ inside the method's region
 |R(z)| ≤ 1, R(z) = 1 + z + z²/2 + z³/6 + z⁴/24 (every 4-stage fourth-order method has
 this R, so RK4 and the 3/8 rule share the limit: 2.785/|λ| on the negative real axis,
-2√2/|λ| on the imaginary one).
+2√2/|λ| on the imaginary one). Gauss–Legendre is A-stable (|R(z)| ≤ 1 on the whole left
+half plane, = 1 on the imaginary axis): no step is refused.
 
 ``method="auto"`` chooses from the same spectrum: when the fastest mode is damped
 (damping ratio ζ = −Re λ / |λ| above :data:`STIFF_DAMPING`) and fast against the horizon
@@ -50,6 +57,7 @@ from .sundials import DIVERGENCE, run_casadi
 
 __all__ = [
     "RK_METHODS",
+    "GAUSS_METHODS",
     "CVODES_METHODS",
     "COMPILED_METHODS",
     "STIFF_DAMPING",
@@ -57,10 +65,14 @@ __all__ = [
     "CompiledLoop",
     "compile_loop",
     "compile_rk",
+    "compile_gauss",
+    "gauss_tableau",
+    "canonical_rhs",
     "linearization_eigenvalues",
     "stability_limit",
     "choose_method",
     "run_rk",
+    "run_gauss",
     "run_cvodes",
 ]
 
@@ -84,11 +96,18 @@ RK_METHODS: dict[str, tuple[list[list[float]], list[float], list[float]]] = {
 }
 #: CVODES with the compiled RHS: "adams" (functional iteration), "bdf" (Newton, compiled J).
 CVODES_METHODS = ("adams", "bdf")
-COMPILED_METHODS = (*RK_METHODS, *CVODES_METHODS, "auto")
+#: Gauss–Legendre collocation in canonical coordinates (q, p = M(q) q̇, z): name → stages s
+#: (order 2s, symplectic, A-stable).
+GAUSS_METHODS = {"gauss": 2}
+COMPILED_METHODS = (*RK_METHODS, *GAUSS_METHODS, *CVODES_METHODS, "auto")
 #: ``auto`` treats the fastest mode as stiff above this damping ratio …
 STIFF_DAMPING = 0.1
 #: … and when it is this fast against the horizon (|λ|max T).
 STIFF_PRODUCT = 100.0
+#: Newton on the Gauss stage equations: the residual ‖r(K)‖∞ / (1 + ‖K‖∞) accepted …
+NEWTON_TOL = 1e-8
+#: … after at most this many full Newton iterations (exact Jacobian) per step.
+NEWTON_MAX_ITER = 12
 #: Output samples per generated RK call.
 CHUNK = 100
 #: Fraction of the stability limit used when no dt is given.
@@ -189,6 +208,98 @@ def _rk_function(f: ca.Function, scheme: str, S: int, nx: int) -> ca.Function:
     chunk = one.mapaccum(CHUNK)
     y0, H = ca.MX.sym("y0", nx + 1), ca.MX.sym("h", 1, CHUNK)
     return ca.Function(f"rk_{scheme}_{S}", [y0, H], [chunk(y0, H)], ["y0", "h"], ["Y"])
+
+
+def gauss_tableau(s: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A, b, c) of the s-stage Gauss–Legendre method (order 2s; Hairer–Wanner II, IV.5).
+
+    c are the roots of the shifted Legendre polynomial P_s(2τ − 1), b the Gauss weights,
+    A_ij = ∫₀^{c_i} ℓ_j(τ) dτ with ℓ_j the Lagrange polynomials on c (collocation).
+    """
+    if not (isinstance(s, int) and s >= 1):
+        raise UsageError(f"stages: expected a positive integer, got {s!r}")
+    x, w = np.polynomial.legendre.leggauss(s)
+    c, b = 0.5 * (x + 1.0), 0.5 * w
+    A = np.empty((s, s))
+    for j in range(s):
+        others = np.delete(c, j)
+        P = np.polynomial.Polynomial
+        ell = (P.fromroots(others) if len(others) else P([1.0])) / np.prod(c[j] - others)
+        L = ell.integ()
+        A[:, j] = L(c) - L(0.0)
+    return A, b, c
+
+
+def canonical_rhs(loop: Any) -> ca.Function:
+    """``cl_canon(t, w) → w_dot``: the closed loop in canonical coordinates w = (q, p, z).
+
+    q̇ = M(q)⁻¹ p (numeric LDLᵀ in the generated code) and, from p = M q̇ and the
+    Lagrangian property Ṁ = C + Cᵀ (C the skew form C̄, docs/math.md),
+
+        ṗ = M q̈ + Ṁ q̇ = M fd(q, q̇, u) + (C + Cᵀ) q̇,
+
+    which is B u + F + Cᵀ q̇ − N 𝒢 − K q − (V + D) q̇ with every generalized force of ``fd``.
+    """
+    memo = _memo(loop)
+    if "canon" in memo:
+        return memo["canon"]
+    model = loop.model
+    n, n_z = model.n, loop.n_z
+    t, q, dq, z, x, u, z_dot = loop_symbols(model, loop.controller)
+    C = model.C(q, dq)
+    Mq = model.M(q)
+    p_dot = ca.mtimes(Mq, model.fd(q, dq, u)) + ca.mtimes(C + C.T, dq)
+    opts = {"cse": True}
+    parts = ca.Function("cl_canon_parts", [t, x], [p_dot, ca.densify(z_dot)], opts)
+    qs = ca.SX.sym("q", n)
+    mass = ca.Function("cl_M", [qs], [model.M(qs)], opts)
+    tm, w = ca.MX.sym("t"), ca.MX.sym("w", 2 * n + n_z)
+    qm, pm, zm = w[:n], w[n : 2 * n], w[2 * n :]
+    dqm = ca.solve(mass(qm), pm, "ldl")
+    pd, zd = parts(tm, ca.vertcat(qm, dqm, zm))
+    g = ca.Function("cl_canon", [tm, w], [ca.vertcat(dqm, pd, zd)], ["t", "w"], ["w_dot"])
+    memo["canon"] = g
+    return g
+
+
+def _gauss_function(g: ca.Function, s: int, S: int, nx: int) -> ca.Function:
+    """``gauss<s>_<S>(y0, h) → Y``: CHUNK samples of S Gauss steps, y = (t, w, r).
+
+    Each step solves the collocation equations K_i = g(t + c_i h, w + h Σ_j a_ij K_j) for
+    the stage slopes K by Newton's method with the exact Jacobian (CasADi ``fast_newton``,
+    code-generated), from K_i = g(t, w); r carries the largest relative residual
+    ‖r(K)‖∞ / (1 + ‖K‖∞) met so far, so a step whose Newton iteration did not converge is
+    seen by the caller.
+    """
+    A, b, c = gauss_tableau(s)
+    K, w, th = ca.MX.sym("K", nx * s), ca.MX.sym("w", nx), ca.MX.sym("th", 2)
+    t, h = th[0], th[1]
+    Ks = [K[i * nx : (i + 1) * nx] for i in range(s)]
+    res = []
+    for i in range(s):
+        w_i = w + h * sum(float(A[i, j]) * Ks[j] for j in range(s))
+        res.append(Ks[i] - g(t + float(c[i]) * h, w_i))
+    r = ca.Function("gauss_res", [K, w, th], [ca.vertcat(*res)])
+    rf = ca.rootfinder(
+        "gauss_newton",
+        "fast_newton",
+        r,
+        {"abstol": 1e-13, "abstolStep": 1e-15, "max_iter": NEWTON_MAX_ITER, "error_on_fail": False},
+    )
+    y, hs = ca.MX.sym("y", nx + 2), ca.MX.sym("h")
+    t0, w0, r0 = y[0], y[1 : nx + 1], y[nx + 1]
+    th0 = ca.vertcat(t0, hs)
+    K0 = ca.repmat(g(t0, w0), s, 1)
+    Kf = rf(K0, w0, th0)
+    w1 = w0 + hs * sum(float(b[i]) * Kf[i * nx : (i + 1) * nx] for i in range(s))
+    rel = ca.norm_inf(r(Kf, w0, th0)) / (1 + ca.norm_inf(Kf))
+    step = ca.Function("gauss_step", [y, hs], [ca.vertcat(t0 + hs, w1, ca.fmax(r0, rel))])
+    sample = step.fold(S)
+    ys, hh = ca.MX.sym("y", nx + 2), ca.MX.sym("h")
+    one = ca.Function("gauss_sample", [ys, hh], [sample(ys, ca.repmat(hh, 1, S))])
+    chunk = one.mapaccum(CHUNK)
+    y0, H = ca.MX.sym("y0", nx + 2), ca.MX.sym("h", 1, CHUNK)
+    return ca.Function(f"gauss{s}_{S}", [y0, H], [chunk(y0, H)], ["y0", "h"], ["Y"])
 
 
 def _memo(loop: Any) -> dict[Any, Any]:
@@ -301,6 +412,20 @@ def compile_rk(
     return memo[key]
 
 
+def compile_gauss(
+    loop: Any, s: int, S: int, *, cache: Path | str | None = None
+) -> tuple[ca.Function, bool, float]:
+    """(``gauss<s>_<S>`` external, cached, compile seconds) of a closed loop."""
+    memo = _memo(loop)
+    key = ("gauss", s, S, str(cache))
+    if key not in memo:
+        name = f"gauss{s}_{S}"
+        functions = {name: _gauss_function(canonical_rhs(loop), s, S, loop.nx)}
+        ext, _, cached, seconds = _compiled(functions, cache, RK_FLAGS)
+        memo[key] = (ext[name], cached, seconds)
+    return memo[key]
+
+
 def _host() -> str:
     """Machine and CPU model (``-march=native`` code runs only where it was built)."""
     import platform
@@ -407,6 +532,54 @@ def choose_method(eigenvalues: np.ndarray, T: float) -> tuple[str, str]:
 # ---------------------------------------------------------------- runs
 
 
+def _fixed_steps(t_grid: np.ndarray, target: float) -> tuple[int, float, np.ndarray, int]:
+    """(S steps per sample, h, the padded per-sample step sizes H, samples) for a target step.
+
+    S = ⌈dt_out / target⌉, h = dt_out / S; the padding past the last sample has h = 0 (the
+    state stays where it is) and a shorter last interval (T not a multiple of dt_out) gets
+    its own h.
+    """
+    dt_out = float(t_grid[1] - t_grid[0]) if len(t_grid) > 1 else float(t_grid[-1])
+    S = max(1, int(np.ceil(dt_out / target - 1e-9)))
+    h = dt_out / S
+    n_samples = len(t_grid) - 1
+    H = np.full(int(np.ceil(n_samples / CHUNK)) * CHUNK, h)
+    H[n_samples:] = 0.0
+    last = t_grid[-1] - t_grid[-2] if n_samples else 0.0
+    if n_samples and abs(last - dt_out) > 1e-12:
+        H[n_samples - 1] = last / S
+    return S, h, H, n_samples
+
+
+def _drive(
+    fn: ca.Function, y: np.ndarray, H: np.ndarray, t_grid: np.ndarray, nw: int, check: Any = None
+) -> tuple[list[np.ndarray], bool, str]:
+    """The states of the horizon, CHUNK samples per call of ``fn`` (y = (t, w, …)).
+
+    Stops at the first sample that is non-finite, beyond DIVERGENCE, or that ``check(Yc)``
+    (the chunk's columns) flags: returns (samples, success, message).
+    """
+    n_samples = len(t_grid) - 1
+    X = [y[1 : nw + 1].copy()]
+    for c in range(0, len(H), CHUNK):
+        Y = np.asarray(fn(y, H[c : c + CHUNK].reshape(1, -1)))
+        m = max(0, min(CHUNK, n_samples - c))
+        Xc = Y[1 : nw + 1, :m].T
+        bad = ~np.all(np.isfinite(Xc), axis=1) | (np.max(np.abs(Xc), axis=1) > DIVERGENCE)
+        why = np.where(bad, f"state diverged (|x| > {DIVERGENCE:g})", "")
+        if check is not None:
+            flag, reason = check(Y[:, :m])
+            why = np.where(~bad & flag, reason, why)
+            bad = bad | flag
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            X.extend(Xc[: k + 1] if np.all(np.isfinite(Xc[k])) else Xc[:k])
+            return X, False, f"{why[k]} by t = {t_grid[c + k + 1]:.6g} s"
+        X.extend(Xc)
+        y = Y[:, m - 1] if m else y
+    return X, True, "reached the final time"
+
+
 def run_rk(
     loop: Any, t_grid: np.ndarray, x0: np.ndarray, scheme: str, dt: float | None
 ) -> tuple[np.ndarray, np.ndarray, int, int, bool, str, dict[str, Any]]:
@@ -421,43 +594,17 @@ def run_rk(
     est = stability_limit(lam)
     limit = est["dt_limit_s"]
     if dt is not None:
-        if not (np.isfinite(dt) and dt > 0):
-            raise UsageError(f"dt: expected a positive step (s), got {dt}")
+        _check_dt(dt)
         if dt > limit:
             raise UsageError(
                 f"dt: {dt:g} s is above {scheme}'s stability limit {limit:.4g} s estimated from "
                 f"the linearization at x0 (|λ|max = {est['abs_lambda_max']:.4g} rad/s); "
-                f"use dt ≤ {limit:.4g} or an implicit method (bdf)"
+                f"use dt ≤ {limit:.4g} or an implicit method (gauss, bdf)"
             )
-    dt_out = float(t_grid[1] - t_grid[0]) if len(t_grid) > 1 else float(t_grid[-1])
-    target = dt if dt is not None else SAFETY * limit
-    S = max(1, int(np.ceil(dt_out / target - 1e-9)))
-    h = dt_out / S
+    S, h, H, _ = _fixed_steps(t_grid, dt if dt is not None else SAFETY * limit)
     rk, cached, seconds = compile_rk(loop, scheme, S)
     build_s = time.perf_counter() - t_build
-    n_samples = len(t_grid) - 1
-    H = np.full(int(np.ceil(n_samples / CHUNK)) * CHUNK, h)
-    H[n_samples:] = 0.0  # padded samples: zero steps leave the state where it is
-    last = t_grid[-1] - t_grid[-2] if n_samples else 0.0
-    if n_samples and abs(last - dt_out) > 1e-12:  # a shorter last interval (T not a multiple)
-        H[n_samples - 1] = last / S
-    y = np.concatenate([[0.0], x0])
-    X = [x0.copy()]
-    ok, msg = True, "reached the final time"
-    for c in range(0, len(H), CHUNK):
-        Y = np.asarray(rk(y, H[c : c + CHUNK].reshape(1, -1)))
-        Xc = Y[1:, : max(0, min(CHUNK, n_samples - c))].T
-        bad = ~np.all(np.isfinite(Xc), axis=1) | (np.max(np.abs(Xc), axis=1) > DIVERGENCE)
-        if np.any(bad):
-            k = int(np.argmax(bad))
-            X.extend(Xc[: k + 1] if np.all(np.isfinite(Xc[k])) else Xc[:k])
-            ok, msg = (
-                False,
-                f"state diverged (|x| > {DIVERGENCE:g}) by t = {t_grid[c + k + 1]:.6g} s",
-            )
-            break
-        X.extend(Xc)
-        y = Y[:, -1]
+    X, ok, msg = _drive(rk, np.concatenate([[0.0], x0]), H, t_grid, loop.nx)
     X_arr = np.asarray(X)
     steps = (len(X_arr) - 1) * S
     extras = {
@@ -469,6 +616,69 @@ def run_rk(
         "cached": cached,
     }
     return t_grid[: len(X_arr)], X_arr, 4 * steps, steps, ok, msg, extras
+
+
+def _check_dt(dt: float) -> None:
+    if not (np.isfinite(dt) and dt > 0):
+        raise UsageError(f"dt: expected a positive step (s), got {dt}")
+
+
+def run_gauss(
+    loop: Any,
+    t_grid: np.ndarray,
+    x0: np.ndarray,
+    dt: float | None,
+    stages: int = 2,
+) -> tuple[np.ndarray, np.ndarray, int, int, bool, str, dict[str, Any]]:
+    """Gauss–Legendre collocation (s stages, order 2s) in w = (q, p = M q̇, z), in C.
+
+    Symplectic for the conservative rod (no damping, no control) and A-stable: no step is
+    refused. The default step is RK4's (min(0.9 × its stability limit at x0, dt_out)), so the
+    two are compared at the same h; any ``dt`` may be given. A step whose Newton iteration
+    leaves a relative residual above :data:`NEWTON_TOL` ends the run (success False).
+    Returns (t, X, rhs evaluations (s per Newton iteration, counted as s × NEWTON_MAX_ITER
+    per step at most: an upper bound), steps, success, message, extras).
+    """
+    t_build = time.perf_counter()
+    n = loop.model.n
+    extras: dict[str, Any] = {"stages": stages, "order": 2 * stages}
+    if dt is not None:
+        _check_dt(dt)
+        target = dt
+    else:
+        est = stability_limit(linearization_eigenvalues(loop, x0))
+        extras["rk4_dt_limit_s"] = est["dt_limit_s"]
+        target = SAFETY * est["dt_limit_s"]
+    S, h, H, _ = _fixed_steps(t_grid, target)
+    fn, cached, seconds = compile_gauss(loop, stages, S)
+    M0 = np.asarray(loop.model.M(x0[:n]))
+    w0 = np.concatenate([x0[:n], M0 @ x0[n : 2 * n], x0[2 * n :]])
+    build_s = time.perf_counter() - t_build
+    worst = [0.0]
+
+    def check(Yc: np.ndarray) -> tuple[np.ndarray, str]:
+        r = Yc[-1]
+        if len(r):
+            worst[0] = max(worst[0], float(np.nanmax(r)))
+        return ~(r <= NEWTON_TOL), f"Newton did not converge (residual > {NEWTON_TOL:g})"
+
+    W, ok, msg = _drive(fn, np.concatenate([[0.0], w0, [0.0]]), H, t_grid, loop.nx, check)
+    W_arr = np.asarray(W)
+    X_arr = W_arr.copy()
+    if len(W_arr):
+        M_all = np.asarray(loop.model.M.map(len(W_arr))(W_arr[:, :n].T))
+        M_all = M_all.reshape(n, len(W_arr), n).transpose(1, 0, 2)
+        X_arr[:, n : 2 * n] = np.linalg.solve(M_all, W_arr[:, n : 2 * n, None])[..., 0]
+    steps = (len(X_arr) - 1) * S
+    extras.update(
+        dt=h,
+        steps_per_sample=S,
+        newton_residual=worst[0],
+        compile_time_s=seconds,
+        build_s=build_s,
+        cached=cached,
+    )
+    return t_grid[: len(X_arr)], X_arr, stages * NEWTON_MAX_ITER * steps, steps, ok, msg, extras
 
 
 def run_cvodes(

@@ -35,6 +35,7 @@ __all__ = [
     "SCIPY_METHODS",
     "CASADI_METHODS",
     "COMPILED_METHODS",
+    "FIXED_STEP_METHODS",
     "METHODS",
     "DIVERGENCE",
     "MAX_SAMPLES",
@@ -43,9 +44,12 @@ __all__ = [
 SCIPY_METHODS = {"RK45": RK45, "DOP853": DOP853, "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
 CASADI_METHODS = ("cvodes", "idas")
 #: Compiled closed loop (:mod:`pcs_sym.integrators`): fixed-step "rk4", "rk38" (one C call
-#: per 100 output samples), CVODES "adams" / "bdf" with the compiled RHS and Jacobian, and
-#: "auto" (adams or bdf from the spectrum of the linearization at x0).
-COMPILED_METHODS = ("rk4", "rk38", "adams", "bdf", "auto")
+#: per 100 output samples), "gauss" (2-stage Gauss–Legendre, order 4, symplectic, in
+#: canonical coordinates (q, p)), CVODES "adams" / "bdf" with the compiled RHS and
+#: Jacobian, and "auto" (adams or bdf from the spectrum of the linearization at x0).
+COMPILED_METHODS = ("rk4", "rk38", "gauss", "adams", "bdf", "auto")
+#: Methods that take a fixed step ``dt``.
+FIXED_STEP_METHODS = ("rk4", "rk38", "gauss")
 METHODS = (*SCIPY_METHODS, *CASADI_METHODS, *COMPILED_METHODS)
 #: |x| above this counts as divergence.
 #: Most output samples of one run (T / dt_out + 1): 10⁷ samples of a 24-coordinate arm
@@ -198,18 +202,20 @@ def simulate(
         "RK45" (the adaptive Runge–Kutta pair of the paper's family), "DOP853",
         "Radau", "BDF", "LSODA" (scipy), "cvodes", "idas" (CasADi/SUNDIALS), or the
         compiled closed loop (:mod:`pcs_sym.integrators`, plant and law in generated C):
-        "rk4", "rk38" (fixed step, whole horizons in C), "adams", "bdf" (CVODES with the
-        compiled RHS and Jacobian), "auto" (adams or bdf from the spectrum of the
-        linearization at x0; ``extras["method_chosen"]`` and ``["method_reason"]`` say which
-        and why).
+        "rk4", "rk38" (fixed step, whole horizons in C), "gauss" (2-stage Gauss–Legendre
+        collocation, order 4, symplectic and A-stable, on (q, p = M q̇); Newton with the exact
+        Jacobian in C), "adams", "bdf" (CVODES with the compiled RHS and Jacobian), "auto"
+        (adams or bdf from the spectrum of the linearization at x0;
+        ``extras["method_chosen"]`` and ``["method_reason"]`` say which and why).
     dt_out : float
         Output sampling period (the paper: 1 ms).
     compiled : bool or CompiledModel
         Use the compiled C fd (see :func:`closed_loop`); ignored for a prebuilt loop.
     dt : float, optional
-        Step of "rk4"/"rk38" (default min(0.9 × the stability limit, ``dt_out``)), rounded
-        down to divide ``dt_out``; above the limit estimated from the linearization at x0:
-        :class:`UsageError` with the estimate. The compiled methods' ``wall_time_s`` leaves
+        Step of "rk4"/"rk38"/"gauss" (default min(0.9 × RK4's stability limit, ``dt_out``)),
+        rounded down to divide ``dt_out``; for "rk4"/"rk38" above the limit estimated from
+        the linearization at x0: :class:`UsageError` with the estimate ("gauss" is A-stable:
+        any step). The compiled methods' ``wall_time_s`` leaves
         out generating and compiling the loop (``extras["build_s"]``).
 
     Returns
@@ -254,8 +260,8 @@ def simulate(
     x0 = vector(x0, nx, "x0")
     t_grid = np.arange(0.0, T + 0.5 * dt_out, dt_out)
     t_grid[-1] = min(t_grid[-1], T)
-    if dt is not None and method not in ("rk4", "rk38"):
-        raise UsageError(f"dt: a fixed step is for method rk4 or rk38, not {method!r}")
+    if dt is not None and method not in FIXED_STEP_METHODS:
+        raise UsageError(f"dt: a fixed step is for method rk4, rk38 or gauss, not {method!r}")
     start = time.perf_counter()
     extras: dict[str, Any] = {}
     if method in COMPILED_METHODS:
@@ -271,6 +277,8 @@ def simulate(
             chosen = method
         if chosen in integrators.RK_METHODS:
             run = integrators.run_rk(loop, t_grid, x0, chosen, dt)
+        elif chosen in integrators.GAUSS_METHODS:
+            run = integrators.run_gauss(loop, t_grid, x0, dt, integrators.GAUSS_METHODS[chosen])
         else:
             run = integrators.run_cvodes(loop, t_grid, x0, chosen, rtol, atol)
         t_out, X, n_rhs, n_steps, ok, msg, more = run
