@@ -59,6 +59,7 @@ __all__ = [
     "RK_METHODS",
     "GAUSS_METHODS",
     "CVODES_METHODS",
+    "IDAS_METHODS",
     "COMPILED_METHODS",
     "STIFF_DAMPING",
     "STIFF_PRODUCT",
@@ -74,6 +75,8 @@ __all__ = [
     "run_rk",
     "run_gauss",
     "run_cvodes",
+    "run_idas",
+    "compile_dae",
 ]
 
 #: Butcher tableaux (a, b, c) of the fixed-step explicit methods.
@@ -96,10 +99,12 @@ RK_METHODS: dict[str, tuple[list[list[float]], list[float], list[float]]] = {
 }
 #: CVODES with the compiled RHS: "adams" (functional iteration), "bdf" (Newton, compiled J).
 CVODES_METHODS = ("adams", "bdf")
+#: IDAS on the implicit form M q̈ + bias − B u = 0 with the compiled residual and Jacobian.
+IDAS_METHODS = ("idas-dae",)
 #: Gauss–Legendre collocation in canonical coordinates (q, p = M(q) q̇, z): name → stages s
 #: (order 2s, symplectic, A-stable).
 GAUSS_METHODS = {"gauss": 2}
-COMPILED_METHODS = (*RK_METHODS, *GAUSS_METHODS, *CVODES_METHODS, "auto")
+COMPILED_METHODS = (*RK_METHODS, *GAUSS_METHODS, *CVODES_METHODS, *IDAS_METHODS, "auto")
 #: ``auto`` treats the fastest mode as stiff above this damping ratio …
 STIFF_DAMPING = 0.1
 #: … and when it is this fast against the horizon (|λ|max T).
@@ -717,6 +722,144 @@ def run_cvodes(
     if not bool(stats.get("success", True)):
         return t_grid, X, n_rhs, n_steps, False, f"cvodes ({method}) failed", extras
     return t_grid, X, n_rhs, n_steps, True, "reached the final time", extras
+
+
+# ---------------------------------------------------------------- IDAS on the implicit form
+
+
+def _dae_functions(loop: Any) -> dict[str, ca.Function]:
+    """``dae_f(t, x, a) → r`` and its Jacobian ``jac_dae_f`` (CasADi's naming) for IDAS.
+
+    The semi-explicit DAE of the closed loop in its implicit form, x = (q, q̇, z), the
+    algebraic variable a = q̈:
+
+        q̇' = a,   z' = ż(t, x),   0 = id(q, q̇, a) − B(q) u(t, x),
+
+    r = (q̇, a, ż, id − B u). ``id`` and ``jac_id`` (∂τ/∂q, ∂τ/∂q̇ and ∂τ/∂q̈ = M, one
+    forward sweep through the section kernels) are the model's library functions
+    (:func:`pcs_sym.codegen.library_functions`, jacobian "sweep"); the law's part B(q) u(t, x)
+    and ż(t, x) are small SX Functions differentiated symbolically, joined by the chain rule.
+    """
+    from .codegen import BuildOptions, library_functions
+
+    model = loop.model
+    n, n_z = model.n, loop.n_z
+    nx = 2 * n + n_z
+    lib = library_functions(model, BuildOptions(jacobian="sweep", functions=("id", "jac_id")))
+    t_s, q_s, dq_s, z_s, x_s, u_s, z_dot_s = loop_symbols(model, loop.controller)
+    Bu = ca.mtimes(model.B(q_s), u_s) if model.n_u else ca.SX.zeros(n)
+    z_dot_s = ca.densify(z_dot_s)
+    law = ca.Function(
+        "dae_law",
+        [t_s, x_s],
+        [Bu, z_dot_s, ca.jacobian(Bu, t_s), ca.jacobian(Bu, x_s)]
+        + [ca.jacobian(z_dot_s, t_s), ca.jacobian(z_dot_s, x_s)],
+        {"cse": True},
+    )
+    t, x, a = ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("a", n)
+    out = ca.MX.sym("out_r", nx + n)
+    q, dq = x[:n], x[n : 2 * n]
+    Bu_m, zd, Bu_t, Bu_x, Z_t, Z_x = law(t, x)
+    r = ca.vertcat(dq, a, zd, lib["id"](q, dq, a) - Bu_m)
+    f = ca.Function("dae_f", [t, x, a], [r], ["t", "x", "a"], ["r"])
+    tau_q, tau_dq, M = lib["jac_id"](q, dq, a, out[nx:])
+    tau_x = ca.horzcat(tau_q, tau_dq, ca.MX(n, n_z))
+    J_x = ca.vertcat(
+        ca.horzcat(ca.MX(n, n), ca.MX.eye(n), ca.MX(n, n_z)),
+        ca.MX(n, nx),
+        Z_x,
+        tau_x - Bu_x,
+    )
+    J_a = ca.vertcat(ca.MX(n, n), ca.MX.eye(n), ca.MX(n_z, n), M)
+    J_t = ca.vertcat(ca.MX(2 * n, 1), Z_t, -Bu_t)
+    jac = ca.Function(
+        "jac_dae_f",
+        [t, x, a, out],
+        [ca.densify(J_t), ca.densify(J_x), ca.densify(J_a)],
+        ["t", "x", "a", "out_r"],
+        ["jac_r_t", "jac_r_x", "jac_r_a"],
+    )
+    return {"dae_f": f, "jac_dae_f": jac}
+
+
+def compile_dae(loop: Any, *, cache: Path | str | None = None) -> tuple[ca.Function, bool, float]:
+    """(``dae_f`` external with its compiled Jacobian, cached, compile seconds)."""
+    memo = _memo(loop)
+    key = ("dae", str(cache))
+    if key not in memo:
+        ext, _, cached, seconds = _compiled(_dae_functions(loop), cache)
+        memo[key] = (ext["dae_f"], cached, seconds)
+    return memo[key]
+
+
+def run_idas(
+    loop: Any, t_grid: np.ndarray, x0: np.ndarray, rtol: float, atol: float
+) -> tuple[np.ndarray, np.ndarray, int, int, bool, str, dict[str, Any]]:
+    """IDAS over the grid on the compiled residual and Jacobian (:func:`_dae_functions`).
+
+    The algebraic variable starts consistent, a0 = fd(q0, q̇0, u(0, x0)), and IDAS's own
+    ``calc_ic`` refines it. After a failure the run is repeated one output interval at a
+    time, so the samples up to the failure are returned.
+    """
+    t_build = time.perf_counter()
+    n, nx = loop.model.n, loop.nx
+    f, cached, seconds = compile_dae(loop)
+    a0 = np.asarray(loop.f(0.0, x0)).ravel()[n : 2 * n]
+    extras = {"compile_time_s": seconds, "build_s": time.perf_counter() - t_build, "cached": cached}
+    # the error test on (q, q̇, z) only, as for the ODE methods (a = q̈ is index 1)
+    opts: dict[str, Any] = {
+        "abstol": atol,
+        "reltol": rtol,
+        "max_num_steps": 1000000,
+        "suppress_algebraic": True,
+    }
+
+    def dae(s: Any, scale: Any, t0: Any) -> dict[str, Any]:
+        x, a = ca.MX.sym("x", nx), ca.MX.sym("a", n)
+        r = f(t0 + scale * s, x, a)
+        frozen = ca.mmax(ca.fabs(x)) > DIVERGENCE  # beyond it: ẋ = 0, a = 0
+        ode = ca.if_else(frozen, ca.MX.zeros(nx), scale * r[:nx])
+        alg = ca.if_else(frozen, a, r[nx:])
+        return {"x": x, "z": a, "ode": ode, "alg": alg}
+
+    t = ca.MX.sym("t")
+    integ = ca.integrator("sim", "idas", {"t": t, **dae(t, 1.0, 0.0)}, 0.0, t_grid[1:], opts)
+    try:
+        res = integ(x0=x0, z0=a0)
+        X = np.hstack([x0.reshape(-1, 1), np.asarray(res["xf"])]).T
+        stats = integ.stats()
+        n_rhs, n_steps = int(stats.get("nfevals", 0)), int(stats.get("nsteps", 0))
+        ok = bool(stats.get("success", True))
+        msg = "reached the final time" if ok else "idas failed"
+    except RuntimeError as exc:
+        text = str(exc).strip()
+        first = f"idas failed: {text.splitlines()[-1] if text else 'integrator error'}"
+        # one output interval at a time (s ∈ [0, 1] ↦ t0 + h s, p = (t0, h))
+        s, p = ca.MX.sym("s"), ca.MX.sym("p", 2)
+        step = ca.integrator(
+            "sim_step", "idas", {"t": s, "p": p, **dae(s, p[1], p[0])}, 0.0, [1.0], opts
+        )
+        Xs, a_k, n_rhs, n_steps = [x0.copy()], a0, 0, 0
+        for k in range(len(t_grid) - 1):
+            try:
+                out = step(x0=Xs[-1], z0=a_k, p=[t_grid[k], t_grid[k + 1] - t_grid[k]])
+            except RuntimeError:
+                break
+            st = step.stats()
+            n_rhs, n_steps = n_rhs + int(st.get("nfevals", 0)), n_steps + int(st.get("nsteps", 0))
+            Xs.append(np.asarray(out["xf"]).ravel())
+            a_k = np.asarray(out["zf"]).ravel()
+            if not np.all(np.isfinite(Xs[-1])) or np.max(np.abs(Xs[-1])) > DIVERGENCE:
+                break
+        X, ok, msg = np.asarray(Xs), False, f"{first} (last state reached at t = "
+        msg += f"{t_grid[len(X) - 1]:.6g} s)"
+    bad = ~np.all(np.isfinite(X), axis=1) | (np.max(np.abs(X), axis=1) > DIVERGENCE)
+    if np.any(bad):
+        k = int(np.argmax(bad))
+        keep = k + 1 if np.all(np.isfinite(X[k])) else k
+        msg = f"state diverged (|x| > {DIVERGENCE:g}) by t = {t_grid[k]:.6g} s"
+        return t_grid[:keep], X[:keep], n_rhs, n_steps, False, msg, extras
+    return t_grid[: len(X)], X, n_rhs, n_steps, ok, msg, extras
 
 
 @dataclass

@@ -46,8 +46,9 @@ CASADI_METHODS = ("cvodes", "idas")
 #: Compiled closed loop (:mod:`pcs_sym.integrators`): fixed-step "rk4", "rk38" (one C call
 #: per 100 output samples), "gauss" (2-stage Gauss–Legendre, order 4, symplectic, in
 #: canonical coordinates (q, p)), CVODES "adams" / "bdf" with the compiled RHS and
-#: Jacobian, and "auto" (adams or bdf from the spectrum of the linearization at x0).
-COMPILED_METHODS = ("rk4", "rk38", "gauss", "adams", "bdf", "auto")
+#: Jacobian, IDAS "idas-dae" on the implicit form with the compiled residual and Jacobian,
+#: and "auto" (adams or bdf from the spectrum of the linearization at x0).
+COMPILED_METHODS = ("rk4", "rk38", "gauss", "adams", "bdf", "idas-dae", "auto")
 #: Methods that take a fixed step ``dt``.
 FIXED_STEP_METHODS = ("rk4", "rk38", "gauss")
 METHODS = (*SCIPY_METHODS, *CASADI_METHODS, *COMPILED_METHODS)
@@ -204,7 +205,9 @@ def simulate(
         compiled closed loop (:mod:`pcs_sym.integrators`, plant and law in generated C):
         "rk4", "rk38" (fixed step, whole horizons in C), "gauss" (2-stage Gauss–Legendre
         collocation, order 4, symplectic and A-stable, on (q, p = M q̇); Newton with the exact
-        Jacobian in C), "adams", "bdf" (CVODES with the compiled RHS and Jacobian), "auto"
+        Jacobian in C), "adams", "bdf" (CVODES with the compiled RHS and Jacobian),
+        "idas-dae" (IDAS on M q̈ + bias − B u = 0, x = (q, q̇, z), algebraic q̈, with the
+        compiled residual from ``id`` and its Jacobian from ``jac_id``), "auto"
         (adams or bdf from the spectrum of the linearization at x0;
         ``extras["method_chosen"]`` and ``["method_reason"]`` say which and why).
     dt_out : float
@@ -279,6 +282,8 @@ def simulate(
             run = integrators.run_rk(loop, t_grid, x0, chosen, dt)
         elif chosen in integrators.GAUSS_METHODS:
             run = integrators.run_gauss(loop, t_grid, x0, dt, integrators.GAUSS_METHODS[chosen])
+        elif chosen in integrators.IDAS_METHODS:
+            run = integrators.run_idas(loop, t_grid, x0, rtol, atol)
         else:
             run = integrators.run_cvodes(loop, t_grid, x0, chosen, rtol, atol)
         t_out, X, n_rhs, n_steps, ok, msg, more = run
