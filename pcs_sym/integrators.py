@@ -17,8 +17,9 @@ lock, loaded only if the library's digest matches the one recorded at build time
   (order 2s, symplectic, A-stable: Hairer, Lubich, Wanner, *Geometric Numerical
   Integration*, VI.4) in the canonical coordinates w = (q, p = M(q) q̇, z), where it is
   symplectic; the canonical right-hand side comes from the Lagrangian property Ṁ = C + Cᵀ
-  (:func:`canonical_rhs`), the stage equations are solved by Newton's method with the exact
-  Jacobian (CasADi's code-generated ``fast_newton``) inside the C function.
+  (:func:`canonical_rhs`), the stage equations are solved by simplified Newton iterations
+  inside the C function, with the iteration matrix from the compiled loop's Jacobian
+  (:func:`canonical_jacobian`).
 
 Fixed steps are refused above the stability limit estimated from the linearization
 A = ∂f/∂x at x0: for each eigenvalue λ the step h must keep hλ inside the method's region
@@ -69,6 +70,7 @@ __all__ = [
     "compile_gauss",
     "gauss_tableau",
     "canonical_rhs",
+    "canonical_jacobian",
     "linearization_eigenvalues",
     "stability_limit",
     "choose_method",
@@ -109,10 +111,13 @@ COMPILED_METHODS = (*RK_METHODS, *GAUSS_METHODS, *CVODES_METHODS, *IDAS_METHODS,
 STIFF_DAMPING = 0.1
 #: … and when it is this fast against the horizon (|λ|max T).
 STIFF_PRODUCT = 100.0
-#: Newton on the Gauss stage equations: the residual ‖r(K)‖∞ / (1 + ‖K‖∞) accepted …
+#: Simplified Newton on the Gauss stage equations: the residual ‖r(K)‖∞ / (1 + ‖K‖∞)
+#: accepted …
 NEWTON_TOL = 1e-8
-#: … after at most this many full Newton iterations (exact Jacobian) per step.
-NEWTON_MAX_ITER = 12
+#: … after this many iterations per step (fixed: the generated step has no data-dependent
+#: loop). On the undamped test section at h = 50 ms (0.59 × RK4's limit) the residual was
+#: 3e-10 after 8 iterations and 2e-15 after 12 (each iteration contracts the error ≈ 15×).
+NEWTON_ITER = 12
 #: Output samples per generated RK call.
 CHUNK = 100
 #: Fraction of the stability limit used when no dt is given.
@@ -238,43 +243,94 @@ def gauss_tableau(s: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def canonical_rhs(loop: Any) -> ca.Function:
     """``cl_canon(t, w) → w_dot``: the closed loop in canonical coordinates w = (q, p, z).
 
-    q̇ = M(q)⁻¹ p (numeric LDLᵀ in the generated code) and, from p = M q̇ and the
-    Lagrangian property Ṁ = C + Cᵀ (C the skew form C̄, docs/math.md),
+    q̇ = M(q)⁻¹ p (numeric LDLᵀ in the generated code) and, from p = M q̇, M q̈ = B u −
+    id(q, q̇, 0) and the Lagrangian property Ṁ = C + Cᵀ (C the skew form C̄, docs/math.md),
 
-        ṗ = M q̈ + Ṁ q̇ = M fd(q, q̇, u) + (C + Cᵀ) q̇,
+        ṗ = M q̈ + Ṁ q̇ = B u − id(q, q̇, 0) + (C + Cᵀ) q̇,
 
-    which is B u + F + Cᵀ q̇ − N 𝒢 − K q − (V + D) q̇ with every generalized force of ``fd``.
+    i.e. B u + Cᵀ q̇ − N 𝒢 − K q − (V + D) q̇ + F with every generalized force of ``id``.
+    M, C and id are the model's library functions (MX calling per-section SX kernels,
+    :func:`pcs_sym.codegen.library_functions`); the law u(t, x), ż(t, x) is SX.
     """
     memo = _memo(loop)
     if "canon" in memo:
         return memo["canon"]
+    from .codegen import BuildOptions, library_functions
+
     model = loop.model
     n, n_z = model.n, loop.n_z
+    lib = library_functions(model, BuildOptions(functions=("M", "C", "id")))
     t, q, dq, z, x, u, z_dot = loop_symbols(model, loop.controller)
-    C = model.C(q, dq)
-    Mq = model.M(q)
-    p_dot = ca.mtimes(Mq, model.fd(q, dq, u)) + ca.mtimes(C + C.T, dq)
-    opts = {"cse": True}
-    parts = ca.Function("cl_canon_parts", [t, x], [p_dot, ca.densify(z_dot)], opts)
-    qs = ca.SX.sym("q", n)
-    mass = ca.Function("cl_M", [qs], [model.M(qs)], opts)
+    Bu = ca.mtimes(model.B(q), u) if model.n_u else ca.SX.zeros(n)
+    law = ca.Function("cl_canon_law", [t, x], [Bu, ca.densify(z_dot)], {"cse": True})
     tm, w = ca.MX.sym("t"), ca.MX.sym("w", 2 * n + n_z)
     qm, pm, zm = w[:n], w[n : 2 * n], w[2 * n :]
-    dqm = ca.solve(mass(qm), pm, "ldl")
-    pd, zd = parts(tm, ca.vertcat(qm, dqm, zm))
-    g = ca.Function("cl_canon", [tm, w], [ca.vertcat(dqm, pd, zd)], ["t", "w"], ["w_dot"])
+    v = ca.solve(lib["M"](qm), pm, "ldl")
+    Bu_m, zd = law(tm, ca.vertcat(qm, v, zm))
+    C = lib["C"](qm, v)
+    p_dot = Bu_m - lib["id"](qm, v, ca.MX.zeros(n)) + ca.mtimes(C + C.T, v)
+    g = ca.Function("cl_canon", [tm, w], [ca.vertcat(v, p_dot, zd)], ["t", "w"], ["w_dot"])
     memo["canon"] = g
     return g
 
 
-def _gauss_function(g: ca.Function, s: int, S: int, nx: int) -> ca.Function:
+def canonical_jacobian(loop: Any) -> ca.Function:
+    """``cl_canon_jac(t, w) → J̃``: the Newton matrix's approximation of ∂ẇ/∂w.
+
+    By the chain rule through x = (q, q̇, z): ∂q̇/∂q|_p = −M⁻¹ P(q̇), ∂q̇/∂p = M⁻¹ with
+    P(c) = ∂(M(q) c)/∂q, and, from ṗ = M q̈ + Ṁ q̇ (Ṁ = C + Cᵀ),
+
+        ∂ṗ/∂q ≈ P(q̈) + M ∂q̈/∂q,   ∂ṗ/∂q̇ = M ∂q̈/∂q̇ + Ṁ + P(q̇),   ∂ṗ/∂z = M ∂q̈/∂z,
+
+    dropping only ∂(Ṁ q̇)/∂q (second derivatives of M, quadratic in q̇). ∂(q̈, ż)/∂x is
+    ``jac_cl_f`` (composed from ``jac_fd`` and the law's Jacobian, as for ``bdf``), P the
+    forward derivative of the library's M. Used only as the iteration matrix of the
+    simplified Newton method: the converged stages do not depend on it.
+    """
+    memo = _memo(loop)
+    if "canon_jac" in memo:
+        return memo["canon_jac"]
+    from .codegen import BuildOptions, library_functions
+
+    model = loop.model
+    n, n_z = model.n, loop.n_z
+    nx = 2 * n + n_z
+    f, uf, zf = _symbolic(loop)
+    jac_x = _loop_jacobian(loop, uf, zf)
+    lib = library_functions(model, BuildOptions(functions=("M", "C")))
+    qs, cs = ca.MX.sym("q", n), ca.MX.sym("c", n)
+    P_fn = ca.Function("cl_dMc_dq", [qs, cs], [ca.jacobian(ca.mtimes(lib["M"](qs), cs), qs)])
+    t, w = ca.MX.sym("t"), ca.MX.sym("w", nx)
+    q, p, z = w[:n], w[n : 2 * n], w[2 * n :]
+    M = lib["M"](q)
+    M_inv = ca.solve(M, ca.MX.eye(n), "ldl")
+    v = ca.mtimes(M_inv, p)
+    x = ca.vertcat(q, v, z)
+    xdot = f(t, x)
+    J = jac_x(t, x, xdot)[1]  # ∂ẋ/∂x
+    a_x, z_x = J[n : 2 * n, :], J[2 * n :, :]
+    C = lib["C"](q, v)
+    P_v = P_fn(q, v)
+    dp_dx = ca.mtimes(M, a_x) + ca.horzcat(P_fn(q, xdot[n : 2 * n]), C + C.T + P_v, ca.MX(n, n_z))
+    dw_dx = ca.vertcat(ca.horzcat(ca.MX(n, n), ca.MX.eye(n), ca.MX(n, n_z)), dp_dx, z_x)
+    dx_dw = ca.vertcat(
+        ca.horzcat(ca.MX.eye(n), ca.MX(n, n), ca.MX(n, n_z)),
+        ca.horzcat(-ca.mtimes(M_inv, P_v), M_inv, ca.MX(n, n_z)),
+        ca.horzcat(ca.MX(n_z, 2 * n), ca.MX.eye(n_z)),
+    )
+    out = ca.Function("cl_canon_jac", [t, w], [ca.mtimes(dw_dx, dx_dw)])
+    memo["canon_jac"] = out
+    return out
+
+
+def _gauss_function(g: ca.Function, jac: ca.Function, s: int, S: int, nx: int) -> ca.Function:
     """``gauss<s>_<S>(y0, h) → Y``: CHUNK samples of S Gauss steps, y = (t, w, r).
 
     Each step solves the collocation equations K_i = g(t + c_i h, w + h Σ_j a_ij K_j) for
-    the stage slopes K by Newton's method with the exact Jacobian (CasADi ``fast_newton``,
-    code-generated), from K_i = g(t, w); r carries the largest relative residual
-    ‖r(K)‖∞ / (1 + ‖K‖∞) met so far, so a step whose Newton iteration did not converge is
-    seen by the caller.
+    the stage slopes K by :data:`NEWTON_ITER` simplified Newton iterations from
+    K_i = g(t, w), with the iteration matrix I − h A ⊗ J̃ (J̃ = ``jac`` at the step's start,
+    inverted once per step); r carries the largest relative residual ‖r(K)‖∞ / (1 + ‖K‖∞)
+    met so far, so a step whose iteration did not converge is seen by the caller.
     """
     A, b, c = gauss_tableau(s)
     K, w, th = ca.MX.sym("K", nx * s), ca.MX.sym("w", nx), ca.MX.sym("th", 2)
@@ -285,17 +341,16 @@ def _gauss_function(g: ca.Function, s: int, S: int, nx: int) -> ca.Function:
         w_i = w + h * sum(float(A[i, j]) * Ks[j] for j in range(s))
         res.append(Ks[i] - g(t + float(c[i]) * h, w_i))
     r = ca.Function("gauss_res", [K, w, th], [ca.vertcat(*res)])
-    rf = ca.rootfinder(
-        "gauss_newton",
-        "fast_newton",
-        r,
-        {"abstol": 1e-13, "abstolStep": 1e-15, "max_iter": NEWTON_MAX_ITER, "error_on_fail": False},
-    )
+    N_inv = ca.MX.sym("N_inv", nx * s, nx * s)
+    it = ca.Function("gauss_iteration", [K, w, th, N_inv], [K - ca.mtimes(N_inv, r(K, w, th))])
     y, hs = ca.MX.sym("y", nx + 2), ca.MX.sym("h")
     t0, w0, r0 = y[0], y[1 : nx + 1], y[nx + 1]
     th0 = ca.vertcat(t0, hs)
-    K0 = ca.repmat(g(t0, w0), s, 1)
-    Kf = rf(K0, w0, th0)
+    N = ca.MX.eye(nx * s) - hs * ca.kron(ca.DM(A), jac(t0, w0))
+    Ni = ca.solve(N, ca.MX.eye(nx * s), "qr")
+    Kf = ca.repmat(g(t0, w0), s, 1)
+    for _ in range(NEWTON_ITER):
+        Kf = it(Kf, w0, th0, Ni)
     w1 = w0 + hs * sum(float(b[i]) * Kf[i * nx : (i + 1) * nx] for i in range(s))
     rel = ca.norm_inf(r(Kf, w0, th0)) / (1 + ca.norm_inf(Kf))
     step = ca.Function("gauss_step", [y, hs], [ca.vertcat(t0 + hs, w1, ca.fmax(r0, rel))])
@@ -425,8 +480,8 @@ def compile_gauss(
     key = ("gauss", s, S, str(cache))
     if key not in memo:
         name = f"gauss{s}_{S}"
-        functions = {name: _gauss_function(canonical_rhs(loop), s, S, loop.nx)}
-        ext, _, cached, seconds = _compiled(functions, cache, RK_FLAGS)
+        fn = _gauss_function(canonical_rhs(loop), canonical_jacobian(loop), s, S, loop.nx)
+        ext, _, cached, seconds = _compiled({name: fn}, cache)
         memo[key] = (ext[name], cached, seconds)
     return memo[key]
 
@@ -641,8 +696,8 @@ def run_gauss(
     refused. The default step is RK4's (min(0.9 × its stability limit at x0, dt_out)), so the
     two are compared at the same h; any ``dt`` may be given. A step whose Newton iteration
     leaves a relative residual above :data:`NEWTON_TOL` ends the run (success False).
-    Returns (t, X, rhs evaluations (s per Newton iteration, counted as s × NEWTON_MAX_ITER
-    per step at most: an upper bound), steps, success, message, extras).
+    Returns (t, X, rhs evaluations (1 + s (NEWTON_ITER + 1) per step), steps, success,
+    message, extras).
     """
     t_build = time.perf_counter()
     n = loop.model.n
@@ -651,7 +706,10 @@ def run_gauss(
         _check_dt(dt)
         target = dt
     else:
-        est = stability_limit(linearization_eigenvalues(loop, x0))
+        # the spectrum from the composed Jacobian, evaluated once (no compile needed)
+        _, uf, zf = _symbolic(loop)
+        J0 = np.asarray(_loop_jacobian(loop, uf, zf)(0.0, x0, np.zeros(loop.nx))[1])
+        est = stability_limit(np.linalg.eigvals(J0))
         extras["rk4_dt_limit_s"] = est["dt_limit_s"]
         target = SAFETY * est["dt_limit_s"]
     S, h, H, _ = _fixed_steps(t_grid, target)
@@ -683,7 +741,8 @@ def run_gauss(
         build_s=build_s,
         cached=cached,
     )
-    return t_grid[: len(X_arr)], X_arr, stages * NEWTON_MAX_ITER * steps, steps, ok, msg, extras
+    n_rhs = (1 + stages * (NEWTON_ITER + 1)) * steps
+    return t_grid[: len(X_arr)], X_arr, n_rhs, steps, ok, msg, extras
 
 
 def run_cvodes(

@@ -204,8 +204,8 @@ def simulate(
         "Radau", "BDF", "LSODA" (scipy), "cvodes", "idas" (CasADi/SUNDIALS), or the
         compiled closed loop (:mod:`pcs_sym.integrators`, plant and law in generated C):
         "rk4", "rk38" (fixed step, whole horizons in C), "gauss" (2-stage Gauss–Legendre
-        collocation, order 4, symplectic and A-stable, on (q, p = M q̇); Newton with the exact
-        Jacobian in C), "adams", "bdf" (CVODES with the compiled RHS and Jacobian),
+        collocation, order 4, symplectic and A-stable, on (q, p = M q̇); simplified Newton
+        iterations in C), "adams", "bdf" (CVODES with the compiled RHS and Jacobian),
         "idas-dae" (IDAS on M q̈ + bias − B u = 0, x = (q, q̇, z), algebraic q̈, with the
         compiled residual from ``id`` and its Jacobian from ``jac_id``), "auto"
         (adams or bdf from the spectrum of the linearization at x0;

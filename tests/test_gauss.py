@@ -107,11 +107,11 @@ def _one_step_map(loop, step):
 
 def test_the_gauss_step_is_symplectic_and_rk4s_is_not(free_loop):
     """Φᵀ J Φ = J for the Gauss step map in (q, p) (round-off), not for RK4 at the same h."""
-    from pcs_sym.integrators import _gauss_function
+    from pcs_sym.integrators import _gauss_function, canonical_jacobian
 
     n, nx, h = free_loop.model.n, free_loop.nx, 0.05
     g = canonical_rhs(free_loop)
-    chunk = _gauss_function(g, 2, 1, nx)
+    chunk = _gauss_function(g, canonical_jacobian(free_loop), 2, 1, nx)
     H = np.zeros((1, chunk.size1_in(1) * chunk.size2_in(1)))
     H[0, 0] = h
 
@@ -187,10 +187,26 @@ def test_gauss_converges_at_order_2s(free_loop, stages, h0):
 
 @needs_gcc
 def test_gauss_takes_any_step_and_reports_it(free_loop):
-    """A-stable: a step 3× RK4's limit is refused for rk4, accepted (and reported) for gauss."""
+    """A-stable: 250 ms (about 3× RK4's limit) is refused for rk4, taken by gauss from rest.
+
+    The step is limited only by the convergence of the simplified Newton iteration: from a
+    fast-moving state (strain rates up to 1 s⁻¹) 250 ms is too far, and the run stops with
+    the reason (success False) instead of returning unconverged stages.
+    """
     from pcs_sym.errors import UsageError
 
-    tr = simulate(free_loop, 0.5, X0, method="gauss", dt_out=0.25, dt=0.25)
-    assert tr.success and tr.extras["dt"] == 0.25 and tr.summary()["dt"] == 0.25
+    h, T = 0.25, 5.0
+    x0 = np.zeros(free_loop.nx)  # the straight rod at rest under its tip load: it swings
+    tr = simulate(free_loop, T, x0, method="gauss", dt_out=h, dt=h)
+    assert tr.success, tr.message
+    assert tr.extras["dt"] == h and tr.summary()["dt"] == h
+    assert tr.extras["newton_residual"] < 1e-10
+    total, kinetic = free_loop.model.energy.map(len(tr.t))(tr.q.T, tr.dq.T)[:2]
+    total, kinetic = np.asarray(total).ravel(), np.asarray(kinetic).ravel()
+    # still conservative: measured 1.3e-4 J against a kinetic-energy swing of 0.75 J
+    assert np.max(np.abs(total - total[0])) < 1e-3 * np.max(kinetic)
     with pytest.raises(UsageError, match="stability limit"):
-        simulate(free_loop, 0.5, X0, method="rk4", dt_out=0.25, dt=0.25)
+        simulate(free_loop, T, x0, method="rk4", dt_out=h, dt=h)
+    fast = simulate(free_loop, T, X0, method="gauss", dt_out=h, dt=h)
+    assert not fast.success and "Newton did not converge" in fast.message
+    assert 1 <= len(fast.t) < len(tr.t) and np.all(np.isfinite(fast.x))
