@@ -105,7 +105,7 @@ class Trajectory:
     def summary(self) -> dict[str, Any]:
         chosen: dict[str, Any] = {
             k: self.extras[k]
-            for k in ("method_chosen", "method_reason", "dt", "stability")
+            for k in ("method_chosen", "method_reason", "dt", "stability", "newton_residual")
             if k in self.extras
         }
         return {

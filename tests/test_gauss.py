@@ -201,6 +201,7 @@ def test_gauss_takes_any_step_and_reports_it(free_loop):
     assert tr.success, tr.message
     assert tr.extras["dt"] == h and tr.summary()["dt"] == h
     assert tr.extras["newton_residual"] < 1e-10
+    assert tr.summary()["newton_residual"] == tr.extras["newton_residual"]
     total, kinetic = free_loop.model.energy.map(len(tr.t))(tr.q.T, tr.dq.T)[:2]
     total, kinetic = np.asarray(total).ravel(), np.asarray(kinetic).ravel()
     # still conservative: measured 1.3e-4 J against a kinetic-energy swing of 0.75 J
@@ -210,3 +211,23 @@ def test_gauss_takes_any_step_and_reports_it(free_loop):
     fast = simulate(free_loop, T, X0, method="gauss", dt_out=h, dt=h)
     assert not fast.success and "Newton did not converge" in fast.message
     assert 1 <= len(fast.t) < len(tr.t) and np.all(np.isfinite(fast.x))
+
+
+@needs_gcc
+def test_gauss_with_a_law_and_integral_states_matches_cvodes():
+    """PID with gravity compensation (z = ∫q̃ in w) on a damped section: 0.5 s at h = 5 ms
+    against CVODES at rtol 1e-11: states within 1e-7 of their scale (measured 2.9e-9)."""
+    model = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": "planar"}))
+    ctrl = PDController(
+        Kp=5.0,
+        Kd=0.5,
+        Ki=1.0,
+        reference=Reference.setpoint(np.array([2.0, 0.05, 0.0])),
+        compensate_gravity=True,
+    )
+    loop = closed_loop(model, ctrl)
+    assert loop.n_z == model.n
+    ref = simulate(loop, 0.5, method="cvodes", rtol=1e-11, atol=1e-13, dt_out=0.01)
+    tr = simulate(loop, 0.5, method="gauss", dt=0.005, dt_out=0.01)
+    assert tr.success and tr.extras["steps_per_sample"] == 2, tr.message
+    assert np.max(np.abs(tr.x - ref.x)) < 1e-7 * np.max(np.abs(ref.x))
