@@ -13,13 +13,13 @@ lock, loaded only if the library's digest matches the one recorded at build time
   ``∂q̈/∂x = ∂fd/∂x + ∂fd/∂u ∂u/∂x`` — never the flat symbolic Jacobian of the loop;
 - ``rk_<scheme>_<S>(y0, h) → Y``: ``K`` output samples of ``S`` explicit Runge–Kutta steps
   each (``fold`` inside ``mapaccum``), so a whole horizon is ⌈samples / K⌉ C calls;
-- ``gauss<s>_<S>(y0, h) → Y``: the same for the s-stage Gauss–Legendre collocation method
-  (order 2s, symplectic, A-stable: Hairer, Lubich, Wanner, *Geometric Numerical
-  Integration*, VI.4) in the canonical coordinates w = (q, p = M(q) q̇, z), where it is
-  symplectic; the canonical right-hand side comes from the Lagrangian property Ṁ = C + Cᵀ
-  (:func:`canonical_rhs`), the stage equations are solved by simplified Newton iterations
-  inside the C function, with the iteration matrix from the compiled loop's Jacobian
-  (:func:`canonical_jacobian`).
+- ``gauss<s>(y0, h) → Y``: ``K`` steps of any sizes (one library serves every step) of
+  the s-stage Gauss–Legendre collocation method (order 2s, symplectic, A-stable: Hairer,
+  Lubich, Wanner, *Geometric Numerical Integration*, VI.4) in the canonical coordinates
+  w = (q, p = M(q) q̇, z), where it is symplectic; the canonical right-hand side comes
+  from the Lagrangian property Ṁ = C + Cᵀ (:func:`canonical_rhs`), the stage equations
+  are solved by simplified Newton iterations inside the C function, with the iteration
+  matrix from the compiled loop's Jacobian (:func:`canonical_jacobian`).
 
 Fixed steps are refused above the stability limit estimated from the linearization
 A = ∂f/∂x at x0: for each eigenvalue λ the step h must keep hλ inside the method's region
@@ -323,8 +323,8 @@ def canonical_jacobian(loop: Any) -> ca.Function:
     return out
 
 
-def _gauss_function(g: ca.Function, jac: ca.Function, s: int, S: int, nx: int) -> ca.Function:
-    """``gauss<s>_<S>(y0, h) → Y``: CHUNK samples of S Gauss steps, y = (t, w, r).
+def _gauss_function(g: ca.Function, jac: ca.Function, s: int, nx: int) -> ca.Function:
+    """``gauss<s>(y0, h) → Y``: CHUNK Gauss steps of sizes h (1 × CHUNK), y = (t, w, r).
 
     Each step solves the collocation equations K_i = g(t + c_i h, w + h Σ_j a_ij K_j) for
     the stage slopes K by :data:`NEWTON_ITER` simplified Newton iterations from
@@ -354,12 +354,9 @@ def _gauss_function(g: ca.Function, jac: ca.Function, s: int, S: int, nx: int) -
     w1 = w0 + hs * sum(float(b[i]) * Kf[i * nx : (i + 1) * nx] for i in range(s))
     rel = ca.norm_inf(r(Kf, w0, th0)) / (1 + ca.norm_inf(Kf))
     step = ca.Function("gauss_step", [y, hs], [ca.vertcat(t0 + hs, w1, ca.fmax(r0, rel))])
-    sample = step.fold(S)
-    ys, hh = ca.MX.sym("y", nx + 2), ca.MX.sym("h")
-    one = ca.Function("gauss_sample", [ys, hh], [sample(ys, ca.repmat(hh, 1, S))])
-    chunk = one.mapaccum(CHUNK)
+    chunk = step.mapaccum(CHUNK)
     y0, H = ca.MX.sym("y0", nx + 2), ca.MX.sym("h", 1, CHUNK)
-    return ca.Function(f"gauss{s}_{S}", [y0, H], [chunk(y0, H)], ["y0", "h"], ["Y"])
+    return ca.Function(f"gauss{s}", [y0, H], [chunk(y0, H)], ["y0", "h"], ["Y"])
 
 
 def _memo(loop: Any) -> dict[Any, Any]:
@@ -473,14 +470,14 @@ def compile_rk(
 
 
 def compile_gauss(
-    loop: Any, s: int, S: int, *, cache: Path | str | None = None
+    loop: Any, s: int, *, cache: Path | str | None = None
 ) -> tuple[ca.Function, bool, float]:
-    """(``gauss<s>_<S>`` external, cached, compile seconds) of a closed loop."""
+    """(``gauss<s>`` external, cached, compile seconds) of a closed loop (any step size)."""
     memo = _memo(loop)
-    key = ("gauss", s, S, str(cache))
+    key = ("gauss", s, str(cache))
     if key not in memo:
-        name = f"gauss{s}_{S}"
-        fn = _gauss_function(canonical_rhs(loop), canonical_jacobian(loop), s, S, loop.nx)
+        name = f"gauss{s}"
+        fn = _gauss_function(canonical_rhs(loop), canonical_jacobian(loop), s, loop.nx)
         ext, _, cached, seconds = _compiled({name: fn}, cache)
         memo[key] = (ext[name], cached, seconds)
     return memo[key]
@@ -612,18 +609,27 @@ def _fixed_steps(t_grid: np.ndarray, target: float) -> tuple[int, float, np.ndar
 
 
 def _drive(
-    fn: ca.Function, y: np.ndarray, H: np.ndarray, t_grid: np.ndarray, nw: int, check: Any = None
-) -> tuple[list[np.ndarray], bool, str]:
-    """The states of the horizon, CHUNK samples per call of ``fn`` (y = (t, w, …)).
+    fn: ca.Function,
+    y: np.ndarray,
+    H: np.ndarray,
+    t_grid: np.ndarray,
+    nw: int,
+    check: Any = None,
+    stride: int = 1,
+) -> tuple[np.ndarray, np.ndarray, bool, str]:
+    """The states of the horizon, CHUNK columns per call of ``fn`` (y = (t, w, …)).
 
-    Stops at the first sample that is non-finite, beyond DIVERGENCE, or that ``check(Yc)``
-    (the chunk's columns) flags: returns (samples, success, message).
+    Column j of the calls is the state after step j + 1 of ``H``; every ``stride``-th is an
+    output sample (t_grid[k] after k · stride steps). Stops at the first column that is
+    non-finite, beyond DIVERGENCE, or that ``check(Yc)`` flags; the last state reached
+    (finite) is then kept with its time even between samples. Returns (t, W, success,
+    message).
     """
-    n_samples = len(t_grid) - 1
-    X = [y[1 : nw + 1].copy()]
+    n_cols = (len(t_grid) - 1) * stride
+    t_out, X = [float(t_grid[0])], [y[1 : nw + 1].copy()]
     for c in range(0, len(H), CHUNK):
         Y = np.asarray(fn(y, H[c : c + CHUNK].reshape(1, -1)))
-        m = max(0, min(CHUNK, n_samples - c))
+        m = max(0, min(CHUNK, n_cols - c))
         Xc = Y[1 : nw + 1, :m].T
         bad = ~np.all(np.isfinite(Xc), axis=1) | (np.max(np.abs(Xc), axis=1) > DIVERGENCE)
         why = np.where(bad, f"state diverged (|x| > {DIVERGENCE:g})", "")
@@ -631,13 +637,21 @@ def _drive(
             flag, reason = check(Y[:, :m])
             why = np.where(~bad & flag, reason, why)
             bad = bad | flag
-        if np.any(bad):
-            k = int(np.argmax(bad))
-            X.extend(Xc[: k + 1] if np.all(np.isfinite(Xc[k])) else Xc[:k])
-            return X, False, f"{why[k]} by t = {t_grid[c + k + 1]:.6g} s"
-        X.extend(Xc)
+        stop = int(np.argmax(bad)) if np.any(bad) else m
+        for j in range(stop):
+            if (c + j + 1) % stride == 0:
+                t_out.append(float(t_grid[(c + j + 1) // stride]))
+                X.append(Xc[j])
+        if stop < m:
+            k = stop
+            last = k if np.all(np.isfinite(Xc[k])) else k - 1
+            if last >= 0 and (c + last + 1) % stride != 0:
+                t_out.append(float(Y[0, last]))
+                X.append(Xc[last])
+            t_k = float(Y[0, k]) if np.isfinite(Y[0, k]) else float(t_grid[-1])
+            return np.asarray(t_out), np.asarray(X), False, f"{why[k]} by t = {t_k:.6g} s"
         y = Y[:, m - 1] if m else y
-    return X, True, "reached the final time"
+    return np.asarray(t_out), np.asarray(X), True, "reached the final time"
 
 
 def run_rk(
@@ -664,8 +678,7 @@ def run_rk(
     S, h, H, _ = _fixed_steps(t_grid, dt if dt is not None else SAFETY * limit)
     rk, cached, seconds = compile_rk(loop, scheme, S)
     build_s = time.perf_counter() - t_build
-    X, ok, msg = _drive(rk, np.concatenate([[0.0], x0]), H, t_grid, loop.nx)
-    X_arr = np.asarray(X)
+    t_out, X_arr, ok, msg = _drive(rk, np.concatenate([[0.0], x0]), H, t_grid, loop.nx)
     steps = (len(X_arr) - 1) * S
     extras = {
         "dt": h,
@@ -675,7 +688,7 @@ def run_rk(
         "build_s": build_s,
         "cached": cached,
     }
-    return t_grid[: len(X_arr)], X_arr, 4 * steps, steps, ok, msg, extras
+    return t_out, X_arr, 4 * steps, steps, ok, msg, extras
 
 
 def _check_dt(dt: float) -> None:
@@ -712,8 +725,12 @@ def run_gauss(
         est = stability_limit(np.linalg.eigvals(J0))
         extras["rk4_dt_limit_s"] = est["dt_limit_s"]
         target = SAFETY * est["dt_limit_s"]
-    S, h, H, _ = _fixed_steps(t_grid, target)
-    fn, cached, seconds = compile_gauss(loop, stages, S)
+    S, h, _, n_samples = _fixed_steps(t_grid, target)
+    # one step per column (the library does not depend on S): S equal steps per sample
+    widths = np.repeat(np.diff(t_grid) / S, S)
+    H = np.zeros(int(np.ceil(len(widths) / CHUNK)) * CHUNK)
+    H[: len(widths)] = widths
+    fn, cached, seconds = compile_gauss(loop, stages)
     M0 = np.asarray(loop.model.M(x0[:n]))
     w0 = np.concatenate([x0[:n], M0 @ x0[n : 2 * n], x0[2 * n :]])
     build_s = time.perf_counter() - t_build
@@ -725,14 +742,14 @@ def run_gauss(
             worst[0] = max(worst[0], float(np.nanmax(r)))
         return ~(r <= NEWTON_TOL), f"Newton did not converge (residual > {NEWTON_TOL:g})"
 
-    W, ok, msg = _drive(fn, np.concatenate([[0.0], w0, [0.0]]), H, t_grid, loop.nx, check)
-    W_arr = np.asarray(W)
+    y0 = np.concatenate([[0.0], w0, [0.0]])
+    t_out, W_arr, ok, msg = _drive(fn, y0, H, t_grid, loop.nx, check, stride=S)
     X_arr = W_arr.copy()
     if len(W_arr):
         M_all = np.asarray(loop.model.M.map(len(W_arr))(W_arr[:, :n].T))
         M_all = M_all.reshape(n, len(W_arr), n).transpose(1, 0, 2)
         X_arr[:, n : 2 * n] = np.linalg.solve(M_all, W_arr[:, n : 2 * n, None])[..., 0]
-    steps = (len(X_arr) - 1) * S
+    steps = int(round(float(t_out[-1] - t_grid[0]) / h)) if len(t_out) else 0
     extras.update(
         dt=h,
         steps_per_sample=S,
@@ -742,7 +759,7 @@ def run_gauss(
         cached=cached,
     )
     n_rhs = (1 + stages * (NEWTON_ITER + 1)) * steps
-    return t_grid[: len(X_arr)], X_arr, n_rhs, steps, ok, msg, extras
+    return t_out, X_arr, n_rhs, steps, ok, msg, extras
 
 
 def run_cvodes(

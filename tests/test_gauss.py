@@ -111,7 +111,7 @@ def test_the_gauss_step_is_symplectic_and_rk4s_is_not(free_loop):
 
     n, nx, h = free_loop.model.n, free_loop.nx, 0.05
     g = canonical_rhs(free_loop)
-    chunk = _gauss_function(g, canonical_jacobian(free_loop), 2, 1, nx)
+    chunk = _gauss_function(g, canonical_jacobian(free_loop), 2, nx)
     H = np.zeros((1, chunk.size1_in(1) * chunk.size2_in(1)))
     H[0, 0] = h
 
