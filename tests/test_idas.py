@@ -88,8 +88,9 @@ def test_idas_equals_bdf_with_integral_states(pid_loop):
 
 
 def test_idas_equals_bdf_on_the_b2_closed_loop(b2_loop):
-    """10 s of b2 at rtol 1e-7 / atol 1e-9 (the paper's): states within 1e-5 of their scale,
-    and both reach the same steady state (error to q_d equal to 1e-6)."""
+    """10 s of b2 at rtol 1e-7 / atol 1e-9 (the paper's): states within 1e-5 of their scale
+    (measured 1.1e-7), tips within 1e-6 m (measured 1.8e-8 m), and both reach the same
+    steady state (error to q_d equal to 1e-6)."""
     T, rtol, atol = 10.0, 1e-7, 1e-9
     a = simulate(b2_loop, T, method="idas-dae", rtol=rtol, atol=atol, dt_out=0.01)
     b = simulate(b2_loop, T, method="bdf", rtol=rtol, atol=atol, dt_out=0.01)
