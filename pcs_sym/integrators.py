@@ -283,8 +283,8 @@ def canonical_jacobian(loop: Any) -> ca.Function:
         ∂ṗ/∂q ≈ P(q̈) + M ∂q̈/∂q,   ∂ṗ/∂q̇ = M ∂q̈/∂q̇ + Ṁ + P(q̇),   ∂ṗ/∂z = M ∂q̈/∂z,
 
     dropping only ∂(Ṁ q̇)/∂q (second derivatives of M, quadratic in q̇). ∂(q̈, ż)/∂x is
-    ``jac_cl_f`` (composed from ``jac_fd`` and the law's Jacobian, as for ``bdf``), P the
-    forward derivative of the library's M. Used only as the iteration matrix of the
+    ``jac_cl_f`` (composed from ``jac_fd`` and the law's Jacobian, as for ``bdf``), P by
+    central differences of the library's M. Used only as the iteration matrix of the
     simplified Newton method: the converged stages do not depend on it.
     """
     memo = _memo(loop)
@@ -295,23 +295,33 @@ def canonical_jacobian(loop: Any) -> ca.Function:
     model = loop.model
     n, n_z = model.n, loop.n_z
     nx = 2 * n + n_z
-    f, uf, zf = _symbolic(loop)
+    _, uf, zf = _symbolic(loop)
     jac_x = _loop_jacobian(loop, uf, zf)
+    g = canonical_rhs(loop)
     lib = library_functions(model, BuildOptions(functions=("M", "C")))
-    qs, cs = ca.MX.sym("q", n), ca.MX.sym("c", n)
-    P_fn = ca.Function("cl_dMc_dq", [qs, cs], [ca.jacobian(ca.mtimes(lib["M"](qs), cs), qs)])
     t, w = ca.MX.sym("t"), ca.MX.sym("w", nx)
     q, p, z = w[:n], w[n : 2 * n], w[2 * n :]
     M = lib["M"](q)
+    # P(c) by central differences of M (2n calls of its kernels; AD of them would be ~10 MB
+    # of C on the paper's arm): [M(q + ε e_k) − M(q − ε e_k)] c / 2ε, error O(ε²) + round-off
+    eps = 1e-6
+    E = eps * ca.MX.eye(n)
+    M_map = lib["M"].map(n)
+    dM = (M_map(ca.repmat(q, 1, n) + E) - M_map(ca.repmat(q, 1, n) - E)) / (2 * eps)
+
+    def P_fn(q_: Any, c_: Any) -> Any:  # column k: ∂M/∂q_k c
+        return ca.mtimes(dM, ca.kron(ca.MX.eye(n), c_))
+
     M_inv = ca.solve(M, ca.MX.eye(n), "ldl")
     v = ca.mtimes(M_inv, p)
     x = ca.vertcat(q, v, z)
-    xdot = f(t, x)
-    J = jac_x(t, x, xdot)[1]  # ∂ẋ/∂x
-    a_x, z_x = J[n : 2 * n, :], J[2 * n :, :]
     C = lib["C"](q, v)
+    w_dot = g(t, w)
+    a = ca.mtimes(M_inv, w_dot[n : 2 * n] - ca.mtimes(C + C.T, v))  # q̈ without the flat fd
+    J = jac_x(t, x, ca.vertcat(v, a, w_dot[2 * n :]))[1]  # ∂ẋ/∂x
+    a_x, z_x = J[n : 2 * n, :], J[2 * n :, :]
     P_v = P_fn(q, v)
-    dp_dx = ca.mtimes(M, a_x) + ca.horzcat(P_fn(q, xdot[n : 2 * n]), C + C.T + P_v, ca.MX(n, n_z))
+    dp_dx = ca.mtimes(M, a_x) + ca.horzcat(P_fn(q, a), C + C.T + P_v, ca.MX(n, n_z))
     dw_dx = ca.vertcat(ca.horzcat(ca.MX(n, n), ca.MX.eye(n), ca.MX(n, n_z)), dp_dx, z_x)
     dx_dw = ca.vertcat(
         ca.horzcat(ca.MX.eye(n), ca.MX(n, n), ca.MX(n, n_z)),
