@@ -15,13 +15,21 @@ lock, loaded only if the library's digest matches the one recorded at build time
   same passes (:class:`~pcs_sym.algorithms.derivatives.TangentPlant`) — never the flat
   symbolic Jacobian of the loop;
 - ``rk_<scheme>_<S>(y0, h) → Y``: ``K`` output samples of ``S`` explicit Runge–Kutta steps
-  each (``fold`` inside ``mapaccum``), so a whole horizon is ⌈samples / K⌉ C calls.
+  each (``fold`` inside ``mapaccum``), so a whole horizon is ⌈samples / K⌉ C calls;
+- ``gauss<s>(y0, h) → Y``: ``K`` steps of any sizes (one library serves every step) of
+  the s-stage Gauss–Legendre collocation method (order 2s, symplectic, A-stable: Hairer,
+  Lubich, Wanner, *Geometric Numerical Integration*, VI.4) in the canonical coordinates
+  w = (q, p = M(q) q̇, z), where it is symplectic; the canonical right-hand side comes
+  from the Lagrangian property Ṁ = C + Cᵀ (:func:`canonical_rhs`), the stage equations
+  are solved by simplified Newton iterations inside the C function, with the iteration
+  matrix from the compiled loop's Jacobian (:func:`canonical_jacobian`).
 
 Fixed steps are refused above the stability limit estimated from the linearization
 A = ∂f/∂x at x0: for each eigenvalue λ the step h must keep hλ inside the method's region
 |R(z)| ≤ 1, R(z) = 1 + z + z²/2 + z³/6 + z⁴/24 (every 4-stage fourth-order method has
 this R, so RK4 and the 3/8 rule share the limit: 2.785/|λ| on the negative real axis,
-2√2/|λ| on the imaginary one).
+2√2/|λ| on the imaginary one). Gauss–Legendre is A-stable (|R(z)| ≤ 1 on the whole left
+half plane, = 1 on the imaginary axis): no step is refused.
 
 ``method="auto"`` chooses from the same spectrum: when the fastest mode is damped
 (damping ratio ζ = −Re λ / |λ| above :data:`STIFF_DAMPING`) and fast against the horizon
@@ -53,18 +61,27 @@ from .sundials import DIVERGENCE, run_casadi
 
 __all__ = [
     "RK_METHODS",
+    "GAUSS_METHODS",
     "CVODES_METHODS",
+    "IDAS_METHODS",
     "COMPILED_METHODS",
     "STIFF_DAMPING",
     "STIFF_PRODUCT",
     "CompiledLoop",
     "compile_loop",
     "compile_rk",
+    "compile_gauss",
+    "gauss_tableau",
+    "canonical_rhs",
+    "canonical_jacobian",
     "linearization_eigenvalues",
     "stability_limit",
     "choose_method",
     "run_rk",
+    "run_gauss",
     "run_cvodes",
+    "run_idas",
+    "compile_dae",
 ]
 
 #: Butcher tableaux (a, b, c) of the fixed-step explicit methods.
@@ -87,11 +104,23 @@ RK_METHODS: dict[str, tuple[list[list[float]], list[float], list[float]]] = {
 }
 #: CVODES with the compiled RHS: "adams" (functional iteration), "bdf" (Newton, compiled J).
 CVODES_METHODS = ("adams", "bdf")
-COMPILED_METHODS = (*RK_METHODS, *CVODES_METHODS, "auto")
+#: IDAS on the implicit form M q̈ + bias − B u = 0 with the compiled residual and Jacobian.
+IDAS_METHODS = ("idas-dae",)
+#: Gauss–Legendre collocation in canonical coordinates (q, p = M(q) q̇, z): name → stages s
+#: (order 2s, symplectic, A-stable).
+GAUSS_METHODS = {"gauss": 2}
+COMPILED_METHODS = (*RK_METHODS, *GAUSS_METHODS, *CVODES_METHODS, *IDAS_METHODS, "auto")
 #: ``auto`` treats the fastest mode as stiff above this damping ratio …
 STIFF_DAMPING = 0.1
 #: … and when it is this fast against the horizon (|λ|max T).
 STIFF_PRODUCT = 100.0
+#: Simplified Newton on the Gauss stage equations: the residual ‖r(K)‖∞ / (1 + ‖K‖∞)
+#: accepted …
+NEWTON_TOL = 1e-8
+#: … after this many iterations per step (fixed: the generated step has no data-dependent
+#: loop). On the undamped test section at h = 50 ms (0.59 × RK4's limit) the residual was
+#: 3e-10 after 8 iterations and 2e-15 after 12 (each iteration contracts the error ≈ 15×).
+NEWTON_ITER = 12
 #: Output samples per generated RK call.
 CHUNK = 100
 #: Fraction of the stability limit used when no dt is given.
@@ -233,6 +262,155 @@ def _rk_function(f: ca.Function, scheme: str, S: int, nx: int) -> ca.Function:
     return ca.Function(f"rk_{scheme}_{S}", [y0, H], [chunk(y0, H)], ["y0", "h"], ["Y"])
 
 
+def gauss_tableau(s: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A, b, c) of the s-stage Gauss–Legendre method (order 2s; Hairer–Wanner II, IV.5).
+
+    c are the roots of the shifted Legendre polynomial P_s(2τ − 1), b the Gauss weights,
+    A_ij = ∫₀^{c_i} ℓ_j(τ) dτ with ℓ_j the Lagrange polynomials on c (collocation).
+    """
+    if not (isinstance(s, int) and s >= 1):
+        raise UsageError(f"stages: expected a positive integer, got {s!r}")
+    x, w = np.polynomial.legendre.leggauss(s)
+    c, b = 0.5 * (x + 1.0), 0.5 * w
+    A = np.empty((s, s))
+    for j in range(s):
+        others = np.delete(c, j)
+        P = np.polynomial.Polynomial
+        ell = (P.fromroots(others) if len(others) else P([1.0])) / np.prod(c[j] - others)
+        L = ell.integ()
+        A[:, j] = L(c) - L(0.0)
+    return A, b, c
+
+
+def canonical_rhs(loop: Any) -> ca.Function:
+    """``cl_canon(t, w) → w_dot``: the closed loop in canonical coordinates w = (q, p, z).
+
+    q̇ = M(q)⁻¹ p (numeric LDLᵀ in the generated code) and, from p = M q̇, M q̈ = B u −
+    id(q, q̇, 0) and the Lagrangian property Ṁ = C + Cᵀ (C the skew form C̄, docs/math.md),
+
+        ṗ = M q̈ + Ṁ q̇ = B u − id(q, q̇, 0) + (C + Cᵀ) q̇,
+
+    i.e. B u + Cᵀ q̇ − N 𝒢 − K q − (V + D) q̇ + F with every generalized force of ``id``.
+    M, C and id are the model's library functions (MX calling per-section SX kernels,
+    :func:`pcs_sym.codegen.library_functions`); the law u(t, x), ż(t, x) is SX.
+    """
+    memo = _memo(loop)
+    if "canon" in memo:
+        return memo["canon"]
+    from .codegen import BuildOptions, library_functions
+
+    model = loop.model
+    n, n_z = model.n, loop.n_z
+    lib = library_functions(model, BuildOptions(functions=("M", "C", "id")))
+    t, q, dq, z, x, u, z_dot = loop_symbols(model, loop.controller)
+    Bu = ca.mtimes(model.B(q), u) if model.n_u else ca.SX.zeros(n)
+    law = ca.Function("cl_canon_law", [t, x], [Bu, ca.densify(z_dot)], {"cse": True})
+    tm, w = ca.MX.sym("t"), ca.MX.sym("w", 2 * n + n_z)
+    qm, pm, zm = w[:n], w[n : 2 * n], w[2 * n :]
+    v = ca.solve(lib["M"](qm), pm, "ldl")
+    Bu_m, zd = law(tm, ca.vertcat(qm, v, zm))
+    C = lib["C"](qm, v)
+    p_dot = Bu_m - lib["id"](qm, v, ca.MX.zeros(n)) + ca.mtimes(C + C.T, v)
+    g = ca.Function("cl_canon", [tm, w], [ca.vertcat(v, p_dot, zd)], ["t", "w"], ["w_dot"])
+    memo["canon"] = g
+    return g
+
+
+def canonical_jacobian(loop: Any) -> ca.Function:
+    """``cl_canon_jac(t, w) → J̃``: the Newton matrix's approximation of ∂ẇ/∂w.
+
+    By the chain rule through x = (q, q̇, z): ∂q̇/∂q|_p = −M⁻¹ P(q̇), ∂q̇/∂p = M⁻¹ with
+    P(c) = ∂(M(q) c)/∂q, and, from ṗ = M q̈ + Ṁ q̇ (Ṁ = C + Cᵀ),
+
+        ∂ṗ/∂q ≈ P(q̈) + M ∂q̈/∂q,   ∂ṗ/∂q̇ = M ∂q̈/∂q̇ + Ṁ + P(q̇),   ∂ṗ/∂z = M ∂q̈/∂z,
+
+    dropping only ∂(Ṁ q̇)/∂q (second derivatives of M, quadratic in q̇). ∂(q̈, ż)/∂x is
+    ``jac_cl_f`` (composed from ``jac_fd`` and the law's Jacobian, as for ``bdf``), P by
+    central differences of the library's M. Used only as the iteration matrix of the
+    simplified Newton method: the converged stages do not depend on it.
+    """
+    memo = _memo(loop)
+    if "canon_jac" in memo:
+        return memo["canon_jac"]
+    from .codegen import BuildOptions, library_functions
+
+    model = loop.model
+    n, n_z = model.n, loop.n_z
+    nx = 2 * n + n_z
+    _, uf, zf = _symbolic(loop)
+    jac_x = _loop_jacobian(loop, uf, zf)
+    g = canonical_rhs(loop)
+    lib = library_functions(model, BuildOptions(functions=("M", "C")))
+    t, w = ca.MX.sym("t"), ca.MX.sym("w", nx)
+    q, p, z = w[:n], w[n : 2 * n], w[2 * n :]
+    M = lib["M"](q)
+    # P(c) by central differences of M (2n calls of its kernels; AD of them would be ~10 MB
+    # of C on the paper's arm): [M(q + ε e_k) − M(q − ε e_k)] c / 2ε, error O(ε²) + round-off
+    eps = 1e-6
+    E = eps * ca.MX.eye(n)
+    M_map = lib["M"].map(n)
+    dM = (M_map(ca.repmat(q, 1, n) + E) - M_map(ca.repmat(q, 1, n) - E)) / (2 * eps)
+
+    def P_fn(q_: Any, c_: Any) -> Any:  # column k: ∂M/∂q_k c
+        return ca.mtimes(dM, ca.kron(ca.MX.eye(n), c_))
+
+    M_inv = ca.solve(M, ca.MX.eye(n), "ldl")
+    v = ca.mtimes(M_inv, p)
+    x = ca.vertcat(q, v, z)
+    C = lib["C"](q, v)
+    w_dot = g(t, w)
+    a = ca.mtimes(M_inv, w_dot[n : 2 * n] - ca.mtimes(C + C.T, v))  # q̈ without the flat fd
+    J = jac_x(t, x, ca.vertcat(v, a, w_dot[2 * n :]))[1]  # ∂ẋ/∂x
+    a_x, z_x = J[n : 2 * n, :], J[2 * n :, :]
+    P_v = P_fn(q, v)
+    dp_dx = ca.mtimes(M, a_x) + ca.horzcat(P_fn(q, a), C + C.T + P_v, ca.MX(n, n_z))
+    dw_dx = ca.vertcat(ca.horzcat(ca.MX(n, n), ca.MX.eye(n), ca.MX(n, n_z)), dp_dx, z_x)
+    dx_dw = ca.vertcat(
+        ca.horzcat(ca.MX.eye(n), ca.MX(n, n), ca.MX(n, n_z)),
+        ca.horzcat(-ca.mtimes(M_inv, P_v), M_inv, ca.MX(n, n_z)),
+        ca.horzcat(ca.MX(n_z, 2 * n), ca.MX.eye(n_z)),
+    )
+    out = ca.Function("cl_canon_jac", [t, w], [ca.mtimes(dw_dx, dx_dw)])
+    memo["canon_jac"] = out
+    return out
+
+
+def _gauss_function(g: ca.Function, jac: ca.Function, s: int, nx: int) -> ca.Function:
+    """``gauss<s>(y0, h) → Y``: CHUNK Gauss steps of sizes h (1 × CHUNK), y = (t, w, r).
+
+    Each step solves the collocation equations K_i = g(t + c_i h, w + h Σ_j a_ij K_j) for
+    the stage slopes K by :data:`NEWTON_ITER` simplified Newton iterations from
+    K_i = g(t, w), with the iteration matrix I − h A ⊗ J̃ (J̃ = ``jac`` at the step's start,
+    inverted once per step); r carries the largest relative residual ‖r(K)‖∞ / (1 + ‖K‖∞)
+    met so far, so a step whose iteration did not converge is seen by the caller.
+    """
+    A, b, c = gauss_tableau(s)
+    K, w, th = ca.MX.sym("K", nx * s), ca.MX.sym("w", nx), ca.MX.sym("th", 2)
+    t, h = th[0], th[1]
+    Ks = [K[i * nx : (i + 1) * nx] for i in range(s)]
+    res = []
+    for i in range(s):
+        w_i = w + h * sum(float(A[i, j]) * Ks[j] for j in range(s))
+        res.append(Ks[i] - g(t + float(c[i]) * h, w_i))
+    r = ca.Function("gauss_res", [K, w, th], [ca.vertcat(*res)])
+    N_inv = ca.MX.sym("N_inv", nx * s, nx * s)
+    it = ca.Function("gauss_iteration", [K, w, th, N_inv], [K - ca.mtimes(N_inv, r(K, w, th))])
+    y, hs = ca.MX.sym("y", nx + 2), ca.MX.sym("h")
+    t0, w0, r0 = y[0], y[1 : nx + 1], y[nx + 1]
+    th0 = ca.vertcat(t0, hs)
+    N = ca.MX.eye(nx * s) - hs * ca.kron(ca.DM(A), jac(t0, w0))
+    Ni = ca.solve(N, ca.MX.eye(nx * s), "qr")
+    Kf = ca.repmat(g(t0, w0), s, 1)
+    for _ in range(NEWTON_ITER):
+        Kf = it(Kf, w0, th0, Ni)
+    w1 = w0 + hs * sum(float(b[i]) * Kf[i * nx : (i + 1) * nx] for i in range(s))
+    rel = ca.norm_inf(r(Kf, w0, th0)) / (1 + ca.norm_inf(Kf))
+    step = ca.Function("gauss_step", [y, hs], [ca.vertcat(t0 + hs, w1, ca.fmax(r0, rel))])
+    chunk = step.mapaccum(CHUNK)
+    y0, H = ca.MX.sym("y0", nx + 2), ca.MX.sym("h", 1, CHUNK)
+    return ca.Function(f"gauss{s}", [y0, H], [chunk(y0, H)], ["y0", "h"], ["Y"])
+
+
 def _memo(loop: Any) -> dict[Any, Any]:
     memo = getattr(loop, "_compiled_memo", None)
     if memo is None:
@@ -347,6 +525,20 @@ def compile_rk(
     return memo[key]
 
 
+def compile_gauss(
+    loop: Any, s: int, *, cache: Path | str | None = None
+) -> tuple[ca.Function, bool, float]:
+    """(``gauss<s>`` external, cached, compile seconds) of a closed loop (any step size)."""
+    memo = _memo(loop)
+    key = ("gauss", s, str(cache))
+    if key not in memo:
+        name = f"gauss{s}"
+        fn = _gauss_function(canonical_rhs(loop), canonical_jacobian(loop), s, loop.nx)
+        ext, _, cached, seconds = _compiled({name: fn}, cache)
+        memo[key] = (ext[name], cached, seconds)
+    return memo[key]
+
+
 def _host() -> str:
     """Machine and CPU model (``-march=native`` code runs only where it was built)."""
     import platform
@@ -453,6 +645,71 @@ def choose_method(eigenvalues: np.ndarray, T: float) -> tuple[str, str]:
 # ---------------------------------------------------------------- runs
 
 
+def _fixed_steps(t_grid: np.ndarray, target: float) -> tuple[int, float, np.ndarray, int]:
+    """(S steps per sample, h, the padded per-sample step sizes H, samples) for a target step.
+
+    S = ⌈dt_out / target⌉, h = dt_out / S; the padding past the last sample has h = 0 (the
+    state stays where it is) and a shorter last interval (T not a multiple of dt_out) gets
+    its own h.
+    """
+    dt_out = float(t_grid[1] - t_grid[0]) if len(t_grid) > 1 else float(t_grid[-1])
+    S = max(1, int(np.ceil(dt_out / target - 1e-9)))
+    h = dt_out / S
+    n_samples = len(t_grid) - 1
+    H = np.full(int(np.ceil(n_samples / CHUNK)) * CHUNK, h)
+    H[n_samples:] = 0.0
+    last = t_grid[-1] - t_grid[-2] if n_samples else 0.0
+    if n_samples and abs(last - dt_out) > 1e-12:
+        H[n_samples - 1] = last / S
+    return S, h, H, n_samples
+
+
+def _drive(
+    fn: ca.Function,
+    y: np.ndarray,
+    H: np.ndarray,
+    t_grid: np.ndarray,
+    nw: int,
+    check: Any = None,
+    stride: int = 1,
+) -> tuple[np.ndarray, np.ndarray, bool, str]:
+    """The states of the horizon, CHUNK columns per call of ``fn`` (y = (t, w, …)).
+
+    Column j of the calls is the state after step j + 1 of ``H``; every ``stride``-th is an
+    output sample (t_grid[k] after k · stride steps). Stops at the first column that is
+    non-finite, beyond DIVERGENCE, or that ``check(Yc)`` flags; the last state reached
+    (finite) is then kept with its time even between samples. Returns (t, W, success,
+    message).
+    """
+    n_cols = (len(t_grid) - 1) * stride
+    t_out, X = [float(t_grid[0])], [y[1 : nw + 1].copy()]
+    for c in range(0, len(H), CHUNK):
+        Y = np.asarray(fn(y, H[c : c + CHUNK].reshape(1, -1)))
+        m = max(0, min(CHUNK, n_cols - c))
+        Xc = Y[1 : nw + 1, :m].T
+        bad = ~np.all(np.isfinite(Xc), axis=1) | (np.max(np.abs(Xc), axis=1) > DIVERGENCE)
+        why = np.where(bad, f"state diverged (|x| > {DIVERGENCE:g})", "")
+        if check is not None:
+            flag, reason = check(Y[:, :m])
+            why = np.where(~bad & flag, reason, why)
+            bad = bad | flag
+        stop = int(np.argmax(bad)) if np.any(bad) else m
+        for j in range(stop):
+            if (c + j + 1) % stride == 0:
+                t_out.append(float(t_grid[(c + j + 1) // stride]))
+                X.append(Xc[j])
+        if stop < m:
+            k = stop
+            last = k if np.all(np.isfinite(Xc[k])) else k - 1
+            if last >= 0 and (c + last + 1) % stride != 0:
+                t_out.append(float(Y[0, last]))
+                X.append(Xc[last])
+            t_k = float(Y[0, k]) if np.isfinite(Y[0, k]) else float(t_grid[-1])
+            return np.asarray(t_out), np.asarray(X), False, f"{why[k]} by t = {t_k:.6g} s"
+        y = Y[:, m - 1] if m else y
+    return np.asarray(t_out), np.asarray(X), True, "reached the final time"
+
+
 def run_rk(
     loop: Any, t_grid: np.ndarray, x0: np.ndarray, scheme: str, dt: float | None
 ) -> tuple[np.ndarray, np.ndarray, int, int, bool, str, dict[str, Any]]:
@@ -467,44 +724,17 @@ def run_rk(
     est = stability_limit(lam)
     limit = est["dt_limit_s"]
     if dt is not None:
-        if not (np.isfinite(dt) and dt > 0):
-            raise UsageError(f"dt: expected a positive step (s), got {dt}")
+        _check_dt(dt)
         if dt > limit:
             raise UsageError(
                 f"dt: {dt:g} s is above {scheme}'s stability limit {limit:.4g} s estimated from "
                 f"the linearization at x0 (|λ|max = {est['abs_lambda_max']:.4g} rad/s); "
-                f"use dt ≤ {limit:.4g} or an implicit method (bdf)"
+                f"use dt ≤ {limit:.4g} or an implicit method (gauss, bdf)"
             )
-    dt_out = float(t_grid[1] - t_grid[0]) if len(t_grid) > 1 else float(t_grid[-1])
-    target = dt if dt is not None else SAFETY * limit
-    S = max(1, int(np.ceil(dt_out / target - 1e-9)))
-    h = dt_out / S
+    S, h, H, _ = _fixed_steps(t_grid, dt if dt is not None else SAFETY * limit)
     rk, cached, seconds = compile_rk(loop, scheme, S)
     build_s = time.perf_counter() - t_build
-    n_samples = len(t_grid) - 1
-    H = np.full(int(np.ceil(n_samples / CHUNK)) * CHUNK, h)
-    H[n_samples:] = 0.0  # padded samples: zero steps leave the state where it is
-    last = t_grid[-1] - t_grid[-2] if n_samples else 0.0
-    if n_samples and abs(last - dt_out) > 1e-12:  # a shorter last interval (T not a multiple)
-        H[n_samples - 1] = last / S
-    y = np.concatenate([[0.0], x0])
-    X = [x0.copy()]
-    ok, msg = True, "reached the final time"
-    for c in range(0, len(H), CHUNK):
-        Y = np.asarray(rk(y, H[c : c + CHUNK].reshape(1, -1)))
-        Xc = Y[1:, : max(0, min(CHUNK, n_samples - c))].T
-        bad = ~np.all(np.isfinite(Xc), axis=1) | (np.max(np.abs(Xc), axis=1) > DIVERGENCE)
-        if np.any(bad):
-            k = int(np.argmax(bad))
-            X.extend(Xc[: k + 1] if np.all(np.isfinite(Xc[k])) else Xc[:k])
-            ok, msg = (
-                False,
-                f"state diverged (|x| > {DIVERGENCE:g}) by t = {t_grid[c + k + 1]:.6g} s",
-            )
-            break
-        X.extend(Xc)
-        y = Y[:, -1]
-    X_arr = np.asarray(X)
+    t_out, X_arr, ok, msg = _drive(rk, np.concatenate([[0.0], x0]), H, t_grid, loop.nx)
     steps = (len(X_arr) - 1) * S
     extras = {
         "dt": h,
@@ -514,7 +744,78 @@ def run_rk(
         "build_s": build_s,
         "cached": cached,
     }
-    return t_grid[: len(X_arr)], X_arr, 4 * steps, steps, ok, msg, extras
+    return t_out, X_arr, 4 * steps, steps, ok, msg, extras
+
+
+def _check_dt(dt: float) -> None:
+    if not (np.isfinite(dt) and dt > 0):
+        raise UsageError(f"dt: expected a positive step (s), got {dt}")
+
+
+def run_gauss(
+    loop: Any,
+    t_grid: np.ndarray,
+    x0: np.ndarray,
+    dt: float | None,
+    stages: int = 2,
+) -> tuple[np.ndarray, np.ndarray, int, int, bool, str, dict[str, Any]]:
+    """Gauss–Legendre collocation (s stages, order 2s) in w = (q, p = M q̇, z), in C.
+
+    Symplectic for the conservative rod (no damping, no control) and A-stable: no step is
+    refused. The default step is RK4's (min(0.9 × its stability limit at x0, dt_out)), so the
+    two are compared at the same h; any ``dt`` may be given. A step whose Newton iteration
+    leaves a relative residual above :data:`NEWTON_TOL` ends the run (success False).
+    Returns (t, X, rhs evaluations (1 + s (NEWTON_ITER + 1) per step), steps, success,
+    message, extras).
+    """
+    t_build = time.perf_counter()
+    n = loop.model.n
+    extras: dict[str, Any] = {"stages": stages, "order": 2 * stages}
+    if dt is not None:
+        _check_dt(dt)
+        target = dt
+    else:
+        # the spectrum from the composed Jacobian, evaluated once (no compile needed)
+        _, uf, zf = _symbolic(loop)
+        J0 = np.asarray(_loop_jacobian(loop, uf, zf)(0.0, x0, np.zeros(loop.nx))[1])
+        est = stability_limit(np.linalg.eigvals(J0))
+        extras["rk4_dt_limit_s"] = est["dt_limit_s"]
+        target = SAFETY * est["dt_limit_s"]
+    S, h, _, n_samples = _fixed_steps(t_grid, target)
+    # one step per column (the library does not depend on S): S equal steps per sample
+    widths = np.repeat(np.diff(t_grid) / S, S)
+    H = np.zeros(int(np.ceil(len(widths) / CHUNK)) * CHUNK)
+    H[: len(widths)] = widths
+    fn, cached, seconds = compile_gauss(loop, stages)
+    M0 = np.asarray(loop.model.M(x0[:n]))
+    w0 = np.concatenate([x0[:n], M0 @ x0[n : 2 * n], x0[2 * n :]])
+    build_s = time.perf_counter() - t_build
+    worst = [0.0]
+
+    def check(Yc: np.ndarray) -> tuple[np.ndarray, str]:
+        r = Yc[-1]
+        if len(r):
+            worst[0] = max(worst[0], float(np.nanmax(r)))
+        return ~(r <= NEWTON_TOL), f"Newton did not converge (residual > {NEWTON_TOL:g})"
+
+    y0 = np.concatenate([[0.0], w0, [0.0]])
+    t_out, W_arr, ok, msg = _drive(fn, y0, H, t_grid, loop.nx, check, stride=S)
+    X_arr = W_arr.copy()
+    if len(W_arr):
+        M_all = np.asarray(loop.model.M.map(len(W_arr))(W_arr[:, :n].T))
+        M_all = M_all.reshape(n, len(W_arr), n).transpose(1, 0, 2)
+        X_arr[:, n : 2 * n] = np.linalg.solve(M_all, W_arr[:, n : 2 * n, None])[..., 0]
+    steps = int(round(float(t_out[-1] - t_grid[0]) / h)) if len(t_out) else 0
+    extras.update(
+        dt=h,
+        steps_per_sample=S,
+        newton_residual=worst[0],
+        compile_time_s=seconds,
+        build_s=build_s,
+        cached=cached,
+    )
+    n_rhs = (1 + stages * (NEWTON_ITER + 1)) * steps
+    return t_out, X_arr, n_rhs, steps, ok, msg, extras
 
 
 def run_cvodes(
@@ -553,6 +854,144 @@ def run_cvodes(
     if not bool(stats.get("success", True)):
         return t_grid, X, n_rhs, n_steps, False, f"cvodes ({method}) failed", extras
     return t_grid, X, n_rhs, n_steps, True, "reached the final time", extras
+
+
+# ---------------------------------------------------------------- IDAS on the implicit form
+
+
+def _dae_functions(loop: Any) -> dict[str, ca.Function]:
+    """``dae_f(t, x, a) → r`` and its Jacobian ``jac_dae_f`` (CasADi's naming) for IDAS.
+
+    The semi-explicit DAE of the closed loop in its implicit form, x = (q, q̇, z), the
+    algebraic variable a = q̈:
+
+        q̇' = a,   z' = ż(t, x),   0 = id(q, q̇, a) − B(q) u(t, x),
+
+    r = (q̇, a, ż, id − B u). ``id`` and ``jac_id`` (∂τ/∂q, ∂τ/∂q̇ and ∂τ/∂q̈ = M, one
+    forward sweep through the section kernels) are the model's library functions
+    (:func:`pcs_sym.codegen.library_functions`, jacobian "sweep"); the law's part B(q) u(t, x)
+    and ż(t, x) are small SX Functions differentiated symbolically, joined by the chain rule.
+    """
+    from .codegen import BuildOptions, library_functions
+
+    model = loop.model
+    n, n_z = model.n, loop.n_z
+    nx = 2 * n + n_z
+    lib = library_functions(model, BuildOptions(jacobian="sweep", functions=("id", "jac_id")))
+    t_s, q_s, dq_s, z_s, x_s, u_s, z_dot_s = loop_symbols(model, loop.controller)
+    Bu = ca.mtimes(model.B(q_s), u_s) if model.n_u else ca.SX.zeros(n)
+    z_dot_s = ca.densify(z_dot_s)
+    law = ca.Function(
+        "dae_law",
+        [t_s, x_s],
+        [Bu, z_dot_s, ca.jacobian(Bu, t_s), ca.jacobian(Bu, x_s)]
+        + [ca.jacobian(z_dot_s, t_s), ca.jacobian(z_dot_s, x_s)],
+        {"cse": True},
+    )
+    t, x, a = ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("a", n)
+    out = ca.MX.sym("out_r", nx + n)
+    q, dq = x[:n], x[n : 2 * n]
+    Bu_m, zd, Bu_t, Bu_x, Z_t, Z_x = law(t, x)
+    r = ca.vertcat(dq, a, zd, lib["id"](q, dq, a) - Bu_m)
+    f = ca.Function("dae_f", [t, x, a], [r], ["t", "x", "a"], ["r"])
+    tau_q, tau_dq, M = lib["jac_id"](q, dq, a, out[nx:])
+    tau_x = ca.horzcat(tau_q, tau_dq, ca.MX(n, n_z))
+    J_x = ca.vertcat(
+        ca.horzcat(ca.MX(n, n), ca.MX.eye(n), ca.MX(n, n_z)),
+        ca.MX(n, nx),
+        Z_x,
+        tau_x - Bu_x,
+    )
+    J_a = ca.vertcat(ca.MX(n, n), ca.MX.eye(n), ca.MX(n_z, n), M)
+    J_t = ca.vertcat(ca.MX(2 * n, 1), Z_t, -Bu_t)
+    jac = ca.Function(
+        "jac_dae_f",
+        [t, x, a, out],
+        [ca.densify(J_t), ca.densify(J_x), ca.densify(J_a)],
+        ["t", "x", "a", "out_r"],
+        ["jac_r_t", "jac_r_x", "jac_r_a"],
+    )
+    return {"dae_f": f, "jac_dae_f": jac}
+
+
+def compile_dae(loop: Any, *, cache: Path | str | None = None) -> tuple[ca.Function, bool, float]:
+    """(``dae_f`` external with its compiled Jacobian, cached, compile seconds)."""
+    memo = _memo(loop)
+    key = ("dae", str(cache))
+    if key not in memo:
+        ext, _, cached, seconds = _compiled(_dae_functions(loop), cache)
+        memo[key] = (ext["dae_f"], cached, seconds)
+    return memo[key]
+
+
+def run_idas(
+    loop: Any, t_grid: np.ndarray, x0: np.ndarray, rtol: float, atol: float
+) -> tuple[np.ndarray, np.ndarray, int, int, bool, str, dict[str, Any]]:
+    """IDAS over the grid on the compiled residual and Jacobian (:func:`_dae_functions`).
+
+    The algebraic variable starts consistent, a0 = fd(q0, q̇0, u(0, x0)), and IDAS's own
+    ``calc_ic`` refines it. After a failure the run is repeated one output interval at a
+    time, so the samples up to the failure are returned.
+    """
+    t_build = time.perf_counter()
+    n, nx = loop.model.n, loop.nx
+    f, cached, seconds = compile_dae(loop)
+    a0 = np.asarray(loop.f(0.0, x0)).ravel()[n : 2 * n]
+    extras = {"compile_time_s": seconds, "build_s": time.perf_counter() - t_build, "cached": cached}
+    # the error test on (q, q̇, z) only, as for the ODE methods (a = q̈ is index 1)
+    opts: dict[str, Any] = {
+        "abstol": atol,
+        "reltol": rtol,
+        "max_num_steps": 1000000,
+        "suppress_algebraic": True,
+    }
+
+    def dae(s: Any, scale: Any, t0: Any) -> dict[str, Any]:
+        x, a = ca.MX.sym("x", nx), ca.MX.sym("a", n)
+        r = f(t0 + scale * s, x, a)
+        frozen = ca.mmax(ca.fabs(x)) > DIVERGENCE  # beyond it: ẋ = 0, a = 0
+        ode = ca.if_else(frozen, ca.MX.zeros(nx), scale * r[:nx])
+        alg = ca.if_else(frozen, a, r[nx:])
+        return {"x": x, "z": a, "ode": ode, "alg": alg}
+
+    t = ca.MX.sym("t")
+    integ = ca.integrator("sim", "idas", {"t": t, **dae(t, 1.0, 0.0)}, 0.0, t_grid[1:], opts)
+    try:
+        res = integ(x0=x0, z0=a0)
+        X = np.hstack([x0.reshape(-1, 1), np.asarray(res["xf"])]).T
+        stats = integ.stats()
+        n_rhs, n_steps = int(stats.get("nfevals", 0)), int(stats.get("nsteps", 0))
+        ok = bool(stats.get("success", True))
+        msg = "reached the final time" if ok else "idas failed"
+    except RuntimeError as exc:
+        text = str(exc).strip()
+        first = f"idas failed: {text.splitlines()[-1] if text else 'integrator error'}"
+        # one output interval at a time (s ∈ [0, 1] ↦ t0 + h s, p = (t0, h))
+        s, p = ca.MX.sym("s"), ca.MX.sym("p", 2)
+        step = ca.integrator(
+            "sim_step", "idas", {"t": s, "p": p, **dae(s, p[1], p[0])}, 0.0, [1.0], opts
+        )
+        Xs, a_k, n_rhs, n_steps = [x0.copy()], a0, 0, 0
+        for k in range(len(t_grid) - 1):
+            try:
+                out = step(x0=Xs[-1], z0=a_k, p=[t_grid[k], t_grid[k + 1] - t_grid[k]])
+            except RuntimeError:
+                break
+            st = step.stats()
+            n_rhs, n_steps = n_rhs + int(st.get("nfevals", 0)), n_steps + int(st.get("nsteps", 0))
+            Xs.append(np.asarray(out["xf"]).ravel())
+            a_k = np.asarray(out["zf"]).ravel()
+            if not np.all(np.isfinite(Xs[-1])) or np.max(np.abs(Xs[-1])) > DIVERGENCE:
+                break
+        X, ok, msg = np.asarray(Xs), False, f"{first} (last state reached at t = "
+        msg += f"{t_grid[len(X) - 1]:.6g} s)"
+    bad = ~np.all(np.isfinite(X), axis=1) | (np.max(np.abs(X), axis=1) > DIVERGENCE)
+    if np.any(bad):
+        k = int(np.argmax(bad))
+        keep = k + 1 if np.all(np.isfinite(X[k])) else k
+        msg = f"state diverged (|x| > {DIVERGENCE:g}) by t = {t_grid[k]:.6g} s"
+        return t_grid[:keep], X[:keep], n_rhs, n_steps, False, msg, extras
+    return t_grid[: len(X)], X, n_rhs, n_steps, ok, msg, extras
 
 
 @dataclass
