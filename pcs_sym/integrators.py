@@ -337,8 +337,7 @@ def canonical_jacobian(loop: Any) -> ca.Function:
     model = loop.model
     n, n_z = model.n, loop.n_z
     nx = 2 * n + n_z
-    _, uf, zf = _symbolic(loop)
-    jac_x = _loop_jacobian(loop, uf, zf)
+    jac_x = _loop_jacobian(loop, _law_z(loop), JACOBIAN)
     g = canonical_rhs(loop)
     lib = library_functions(model, BuildOptions(functions=("M", "C")))
     t, w = ca.MX.sym("t"), ca.MX.sym("w", nx)
@@ -776,8 +775,8 @@ def run_gauss(
         target = dt
     else:
         # the spectrum from the composed Jacobian, evaluated once (no compile needed)
-        _, uf, zf = _symbolic(loop)
-        J0 = np.asarray(_loop_jacobian(loop, uf, zf)(0.0, x0, np.zeros(loop.nx))[1])
+        jac = _loop_jacobian(loop, _law_z(loop), JACOBIAN)
+        J0 = np.asarray(jac(0.0, x0, np.zeros(loop.nx))[1])
         est = stability_limit(np.linalg.eigvals(J0))
         extras["rk4_dt_limit_s"] = est["dt_limit_s"]
         target = SAFETY * est["dt_limit_s"]
@@ -869,8 +868,9 @@ def _dae_functions(loop: Any) -> dict[str, ca.Function]:
 
     r = (q̇, a, ż, id − B u). ``id`` and ``jac_id`` (∂τ/∂q, ∂τ/∂q̇ and ∂τ/∂q̈ = M, one
     forward sweep through the section kernels) are the model's library functions
-    (:func:`pcs_sym.codegen.library_functions`, jacobian "sweep"); the law's part B(q) u(t, x)
-    and ż(t, x) are small SX Functions differentiated symbolically, joined by the chain rule.
+    (:func:`pcs_sym.codegen.library_functions`, jacobian "sweep"); the law's B(q) u(t, x)
+    is differentiated through :class:`~pcs_sym.algorithms.derivatives.TangentPlant` (as for
+    ``jac_cl_f``), ż(t, x) symbolically, joined by the chain rule.
     """
     from .codegen import BuildOptions, library_functions
 
@@ -878,20 +878,15 @@ def _dae_functions(loop: Any) -> dict[str, ca.Function]:
     n, n_z = model.n, loop.n_z
     nx = 2 * n + n_z
     lib = library_functions(model, BuildOptions(jacobian="sweep", functions=("id", "jac_id")))
-    t_s, q_s, dq_s, z_s, x_s, u_s, z_dot_s = loop_symbols(model, loop.controller)
-    Bu = ca.mtimes(model.B(q_s), u_s) if model.n_u else ca.SX.zeros(n)
-    z_dot_s = ca.densify(z_dot_s)
-    law = ca.Function(
-        "dae_law",
-        [t_s, x_s],
-        [Bu, z_dot_s, ca.jacobian(Bu, t_s), ca.jacobian(Bu, x_s)]
-        + [ca.jacobian(z_dot_s, t_s), ca.jacobian(z_dot_s, x_s)],
-        {"cse": True},
-    )
     t, x, a = ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("a", n)
     out = ca.MX.sym("out_r", nx + n)
     q, dq = x[:n], x[n : 2 * n]
-    Bu_m, zd, Bu_t, Bu_x, Z_t, Z_x = law(t, x)
+    Bu_m = ca.mtimes(model.B(q), _law_u(loop, t, x)) if model.n_u else ca.MX(n, 1)
+    Bu_t, Bu_x = ca.jacobian(Bu_m, t), ca.jacobian(Bu_m, x)
+    ts, xs = ca.SX.sym("t"), ca.SX.sym("x", nx)
+    z_s = _law_z(loop)(ts, xs)
+    z_law = ca.Function("dae_z", [ts, xs], [z_s, ca.jacobian(z_s, ts), ca.jacobian(z_s, xs)])
+    zd, Z_t, Z_x = z_law(t, x)
     r = ca.vertcat(dq, a, zd, lib["id"](q, dq, a) - Bu_m)
     f = ca.Function("dae_f", [t, x, a], [r], ["t", "x", "a"], ["r"])
     tau_q, tau_dq, M = lib["jac_id"](q, dq, a, out[nx:])
