@@ -6,6 +6,60 @@ import pytest
 import pcs_sym
 
 IDENTITY_BASE = {"rotation": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "position": [0, 0, 0]}
+#: Gravity along −z: the planar arms of the OCP tests bend in a horizontal plane.
+HORIZONTAL = {"gravity": [0.0, 0.0, -9.81]}
+#: Two antagonistic cables over the first 0.4 m.
+TWO_CABLES = [
+    {"kind": "cable", "offset": [0, 0.05, 0], "until": 0.4},
+    {"kind": "cable", "offset": [0, -0.05, 0], "until": 0.4},
+]
+
+
+def cable_planar2():
+    """2 sections, planar strains (kz, ex, ey), two cables, 10 N tip load, horizontal."""
+    cfg = pcs_sym.octopus_arm(
+        rod={"sections": 2, "length": 0.4, "strain_modes": "planar"},
+        environment=HORIZONTAL,
+        actuators=TWO_CABLES,
+    )
+    return pcs_sym.build_model(cfg)
+
+
+def section_pd_loop(Ki=0.0):
+    """One damped planar section under gravity, PD (PID with ``Ki``) with gravity
+    compensation towards (2.0, 0.05, 0.0)."""
+    from pcs_sym.control import PDController, Reference
+    from pcs_sym.simulate import closed_loop
+
+    model = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": "planar"}))
+    ctrl = PDController(
+        Kp=5.0,
+        Kd=0.5,
+        Ki=Ki,
+        reference=Reference.setpoint(np.array([2.0, 0.05, 0.0])),
+        compensate_gravity=True,
+    )
+    return closed_loop(model, ctrl)
+
+
+def unstable_run(method):
+    """An undamped section under a negative stiffness gain, from a small strain: it blows
+    up; the run must fail and keep its samples up to the failure."""
+    from pcs_sym.control import PDController, Reference
+    from pcs_sym.simulate import closed_loop, simulate
+
+    model = pcs_sym.build_model(
+        pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": "planar", "shear_viscosity": 0.0})
+    )
+    ctrl = PDController(Kp=-1e6, Kd=0.0, reference=Reference.setpoint(np.zeros(model.n)))
+    loop = closed_loop(model, ctrl)
+    x0 = np.zeros(loop.nx)
+    x0[0] = 1e-3
+    tr = simulate(loop, 1.0, x0, method=method, dt_out=1e-3)
+    assert not tr.success
+    assert "diverged" in tr.message or "failed" in tr.message
+    assert 1 < len(tr.t) < 1001 and np.all(np.isfinite(tr.q))
+    return tr
 
 
 def small_config(**overrides):

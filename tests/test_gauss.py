@@ -18,9 +18,10 @@ import numpy as np
 import pytest
 
 import pcs_sym
-from pcs_sym.control import PDController, Reference
 from pcs_sym.integrators import canonical_rhs, gauss_tableau, run_gauss
 from pcs_sym.simulate import closed_loop, simulate
+
+from .conftest import section_pd_loop
 
 needs_gcc = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs a C compiler")
 
@@ -38,14 +39,7 @@ def free_loop():
 @pytest.fixture(scope="module")
 def pd_loop():
     """One damped section under gravity and PD with gravity compensation."""
-    model = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": "planar"}))
-    ctrl = PDController(
-        Kp=5.0,
-        Kd=0.5,
-        reference=Reference.setpoint(np.array([2.0, 0.05, 0.0])),
-        compensate_gravity=True,
-    )
-    return closed_loop(model, ctrl)
+    return section_pd_loop()
 
 
 X0 = np.array([2.0, 0.05, 0.0, 1.0, 0.0, 0.3])  # bent, stretched, moving
@@ -217,16 +211,8 @@ def test_gauss_takes_any_step_and_reports_it(free_loop):
 def test_gauss_with_a_law_and_integral_states_matches_cvodes():
     """PID with gravity compensation (z = ∫q̃ in w) on a damped section: 0.5 s at h = 5 ms
     against CVODES at rtol 1e-11: states within 1e-7 of their scale (measured 2.9e-9)."""
-    model = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": "planar"}))
-    ctrl = PDController(
-        Kp=5.0,
-        Kd=0.5,
-        Ki=1.0,
-        reference=Reference.setpoint(np.array([2.0, 0.05, 0.0])),
-        compensate_gravity=True,
-    )
-    loop = closed_loop(model, ctrl)
-    assert loop.n_z == model.n
+    loop = section_pd_loop(Ki=1.0)
+    assert loop.n_z == loop.model.n
     ref = simulate(loop, 0.5, method="cvodes", rtol=1e-11, atol=1e-13, dt_out=0.01)
     tr = simulate(loop, 0.5, method="gauss", dt=0.005, dt_out=0.01)
     assert tr.success and tr.extras["steps_per_sample"] == 2, tr.message

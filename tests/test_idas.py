@@ -16,9 +16,10 @@ import numpy as np
 import pytest
 
 import pcs_sym
-from pcs_sym.control import PDController, Reference
 from pcs_sym.integrators import compile_dae
 from pcs_sym.simulate import closed_loop, simulate
+
+from .conftest import section_pd_loop, unstable_run
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs a C compiler")
 
@@ -26,15 +27,7 @@ pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs a C c
 @pytest.fixture(scope="module")
 def pid_loop():
     """One damped section under PID with gravity compensation (integral states z)."""
-    model = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": "planar"}))
-    ctrl = PDController(
-        Kp=5.0,
-        Kd=0.5,
-        Ki=1.0,
-        reference=Reference.setpoint(np.array([2.0, 0.05, 0.0])),
-        compensate_gravity=True,
-    )
-    return closed_loop(model, ctrl)
+    return section_pd_loop(Ki=1.0)
 
 
 @pytest.fixture(scope="module")
@@ -104,15 +97,5 @@ def test_idas_equals_bdf_on_the_b2_closed_loop(b2_loop):
 
 def test_a_failing_idas_run_keeps_the_samples_up_to_the_failure():
     """An unstable loop (negative stiffness gain) blows up: success False, samples kept."""
-    model = pcs_sym.build_model(
-        pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": "planar", "shear_viscosity": 0.0})
-    )
-    ctrl = PDController(Kp=-1e6, Kd=0.0, reference=Reference.setpoint(np.zeros(model.n)))
-    loop = closed_loop(model, ctrl)
-    x0 = np.zeros(loop.nx)
-    x0[0] = 1e-3
-    tr = simulate(loop, 1.0, x0, method="idas-dae", dt_out=1e-3)
-    assert not tr.success
-    assert "diverged" in tr.message or "failed" in tr.message
-    assert 1 < len(tr.t) < 1001 and np.all(np.isfinite(tr.q))
+    tr = unstable_run("idas-dae")
     assert np.max(np.abs(tr.x[-1])) > 1e3

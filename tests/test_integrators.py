@@ -20,6 +20,8 @@ from pcs_sym.errors import UsageError
 from pcs_sym.integrators import choose_method, compile_loop, stability_limit
 from pcs_sym.simulate import closed_loop, simulate
 
+from .conftest import unstable_run
+
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs a C compiler")
 
 
@@ -211,13 +213,5 @@ def test_compiled_laws_with_integral_states_and_lqr(law):
 
 def test_a_failing_compiled_run_keeps_the_samples_up_to_the_failure():
     """An unstable loop (negative stiffness gain) blows up: success False, samples kept."""
-    model = _model(0.0)
-    ctrl = PDController(Kp=-1e6, Kd=0.0, reference=Reference.setpoint(np.zeros(model.n)))
-    loop = closed_loop(model, ctrl)
-    x0 = np.zeros(loop.nx)
-    x0[0] = 1e-3
-    tr = simulate(loop, 1.0, x0, method="bdf", dt_out=1e-3)
-    assert not tr.success
-    assert "diverged" in tr.message or "failed" in tr.message
-    assert 1 < len(tr.t) < 1001 and np.all(np.isfinite(tr.q))
+    tr = unstable_run("bdf")
     assert np.max(np.abs(tr.x[-1])) > 1e3  # the last sample is the blow-up, not x0

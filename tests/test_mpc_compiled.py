@@ -16,22 +16,13 @@ import pcs_sym
 from ocp.compiled import compiler_available
 from ocp.elimination import IntervalElimination
 
-HORIZONTAL = {"gravity": [0.0, 0.0, -9.81]}
-TWO_CABLES = [
-    {"kind": "cable", "offset": [0, 0.05, 0], "until": 0.4},
-    {"kind": "cable", "offset": [0, -0.05, 0], "until": 0.4},
-]
+from .conftest import HORIZONTAL, TWO_CABLES, cable_planar2
 
 
 @pytest.fixture(scope="module")
 def planar2():
     """2 sections, planar strains (kz, ex, ey), two cables, 10 N tip load."""
-    cfg = pcs_sym.octopus_arm(
-        rod={"sections": 2, "length": 0.4, "strain_modes": "planar"},
-        environment=HORIZONTAL,
-        actuators=TWO_CABLES,
-    )
-    return pcs_sym.build_model(cfg)
+    return cable_planar2()
 
 
 @pytest.fixture(scope="module")

@@ -23,11 +23,7 @@ from ocp import tasks
 from pcs_sym.cli import main
 from pcs_sym.errors import UsageError
 
-HORIZONTAL = {"gravity": [0.0, 0.0, -9.81]}
-TWO_CABLES = [
-    {"kind": "cable", "offset": [0, 0.05, 0], "until": 0.4},
-    {"kind": "cable", "offset": [0, -0.05, 0], "until": 0.4},
-]
+from .conftest import HORIZONTAL, TWO_CABLES, cable_planar2
 
 
 @pytest.fixture(scope="module")
@@ -44,12 +40,7 @@ def bending2():
 @pytest.fixture(scope="module")
 def planar2():
     """2 sections, planar strains (kz, ex, ey), two cables, 10 N tip load."""
-    cfg = pcs_sym.octopus_arm(
-        rod={"sections": 2, "length": 0.4, "strain_modes": "planar"},
-        environment=HORIZONTAL,
-        actuators=TWO_CABLES,
-    )
-    return pcs_sym.build_model(cfg)
+    return cable_planar2()
 
 
 def _setpoint(model, tensions):

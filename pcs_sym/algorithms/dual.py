@@ -215,26 +215,12 @@ def rnea_tangent(sw: Sweep, q: Dual, dq: Dual, ddq: Any, n_d: int) -> Dual:
     :func:`pcs_sym.algorithms.rnea.rnea`, all terms) and its tangent; q̈ held fixed."""
     zero6 = Dual(ca.DM.zeros(6))
     eta0, eta_dot0, a0 = zero6, zero6, Dual(ca.DM(sw.gravity))
-    drag_on = sw.model.drag_on
     outs = []
     for i in range(sw.N):
         sl = sw.basis.slices[i]
         k = dual_kernel(sw.kernels_of(i).rnea)
-        o = k.call(
-            {
-                "q": q.rows(sl),
-                "dq": dq.rows(sl),
-                "ddq": ddq[sl],
-                "eta0": eta0,
-                "eta_dot0": eta_dot0,
-                "a0": a0,
-                "ell": sw.lengths[i],
-                "inertia": sw.inertia(i),
-                "weight": sw.weight(i),
-                "drag": sw.drag(i) if drag_on else ca.DM.zeros(2, sw.kernels.P),
-            },
-            n_d,
-        )
+        inputs = sw.rnea_inputs(i, q.rows(sl), dq.rows(sl), ddq[sl], eta0, eta_dot0, a0, True)
+        o = k.call(inputs, n_d)
         outs.append(o)
         eta0, eta_dot0, a0 = o["eta_E"], o["eta_dot_E"], o["a_E"]
     terms = load_terms(sw, q, outs, n_d) if sw.model.loads else {}

@@ -77,25 +77,15 @@ def _rnea_pass(
     zero6 = sw.zeros(q, 6)
     eta0, eta_dot0 = zero6, zero6
     a0: Any = ca.DM(sw.gravity) if gravity else ca.DM.zeros(3)
-    drag_on = drag and sw.model.drag_on
     height: Any = 0.0
     outs: list[dict[str, Any]] = []
     kinetic: Any = 0.0
     U_gravity: Any = 0.0
     for i in range(sw.N):
         o = getattr(sw.kernels_of(i), kernel).call(
-            {
-                "q": sw.part(q, i),
-                "dq": sw.part(dq, i),
-                "ddq": sw.part(ddq, i),
-                "eta0": eta0,
-                "eta_dot0": eta_dot0,
-                "a0": a0,
-                "ell": sw.lengths[i],
-                "inertia": sw.inertia(i),
-                "weight": sw.weight(i),
-                "drag": sw.drag(i) if drag_on else ca.DM.zeros(2, sw.kernels.P),
-            }
+            sw.rnea_inputs(
+                i, sw.part(q, i), sw.part(dq, i), sw.part(ddq, i), eta0, eta_dot0, a0, drag
+            )
         )
         outs.append(o)
         kinetic = kinetic + o["kinetic"]

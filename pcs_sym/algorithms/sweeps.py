@@ -113,6 +113,25 @@ class Sweep:
         """2 × P: (ρ_f d/2, ρ_f π d/2) at the section's points (the drag columns of Y)."""
         return ca.DM(np.asarray(self.model.drag_scale[self.model.section_points(i)]).T)
 
+    def rnea_inputs(
+        self, i: int, q: Any, dq: Any, ddq: Any, eta0: Any, eta_dot0: Any, a0: Any, drag: bool
+    ) -> dict[str, Any]:
+        """The inputs of section i's ``rnea``/``dynamics`` kernel: its q, q̇, q̈, the state
+        handed on by the section before, its length and parameters (no drag: zeros)."""
+        drag_on = drag and self.model.drag_on
+        return {
+            "q": q,
+            "dq": dq,
+            "ddq": ddq,
+            "eta0": eta0,
+            "eta_dot0": eta_dot0,
+            "a0": a0,
+            "ell": self.lengths[i],
+            "inertia": self.inertia(i),
+            "weight": self.weight(i),
+            "drag": self.drag(i) if drag_on else ca.DM.zeros(2, self.kernels.P),
+        }
+
     # ------------------------------------------------------------------ helpers
 
     @staticmethod
