@@ -4,8 +4,8 @@
 
 1. The paper's arm (b2: gravity-compensated PD, paper reading, 4 sections, 24 strains),
    T s at rtol 1e-7 / atol 1e-9, output every 10 ms: wall / simulated for the compiled
-   loop (``bdf``, ``auto``), CVODES with the compiled fd (the ``--compiled`` path) and the
-   symbolic CVODES run; the largest state difference to the symbolic run.
+   loop (``bdf``, ``auto``, ``idas-dae``), CVODES with the compiled fd (the ``--compiled``
+   path) and the symbolic CVODES run; the largest state difference to the symbolic run.
 2. The undamped PyElastica benchmark rod (pcs_sym.bench.settings, 8 planar sections),
    0.5 s: pcs-sym ``rk4`` / ``rk38`` at the default step (0.9 × the stability limit) and
    ``auto`` against PyElastica (position Verlet, 50 elements), each code's wall time and
@@ -43,10 +43,12 @@ def arm(T: float, repeats: int) -> dict:
     start = time.perf_counter()
     simulate(loop, 0.01, method="bdf")  # generate + compile (or load) the loop library
     build = time.perf_counter() - start
+    simulate(loop, 0.01, method="idas-dae")  # and the DAE library (not timed)
     runs = {}
     for name, lp, method in (
         ("bdf", loop, "bdf"),
         ("auto", loop, "auto"),
+        ("idas_dae", loop, "idas-dae"),
         ("cvodes_compiled_fd", loop_fd, "cvodes"),
         ("cvodes_symbolic", loop, "cvodes"),
     ):
