@@ -92,8 +92,9 @@ class BuildOptions:
     """How the library is built; every field is part of the cache key.
 
     ``opt`` is the optimization flag (``-O1`` by default: gcc -O2 is superlinear on the
-    65k-instruction straight-line Jacobian of the section kernel, 25–140 s against 5 s,
-    for calls 10–20 % faster; ``benchmarks/codegen_bench.py --options``); ``native`` adds
+    65k-instruction straight-line Jacobian of the section kernel, 78 s against 10 s for fd
+    and ``jac_fd`` of the default arm, for calls up to 2× faster;
+    ``benchmarks/results/codegen_options.md``); ``native`` adds
     ``-O3 -march=native`` (machine-specific code, fused multiply-adds); ``regressor``
     includes Y (by the recursion, :func:`pcs_sym.algorithms.regressor.regressor`);
     ``structure`` is
