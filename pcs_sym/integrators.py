@@ -128,8 +128,8 @@ SAFETY = 0.9
 #: How ``jac_fd`` inside ``jac_cl_f`` is computed (:class:`pcs_sym.codegen.BuildOptions`).
 JACOBIAN = "sweep"
 #: Up to this many sections ``cl_f`` is one flat SX expression (the fastest calls); above,
-#: it calls the library's kernels (the flat fd and its C file grow as N²: 0.56 M
-#: instructions at N = 16).
+#: it calls the library's kernels (the flat fd and its C file grow as N²: about 0.55 M
+#: instructions at N = 16, the bench's scaling case).
 FLAT_MAX_SECTIONS = 4
 #: Compiler flags of ``cl_f`` + ``jac_cl_f``: -O1, as the library (gcc -O2 is superlinear
 #: on the kernels' 65k-instruction Jacobian; :class:`pcs_sym.codegen.BuildOptions`) …
