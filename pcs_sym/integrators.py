@@ -178,6 +178,18 @@ def _law_z(loop: Any) -> ca.Function:
     return ca.Function("cl_z", [t, x], [ca.densify(z_dot)], ["t", "x"], ["z_dot"], {"cse": True})
 
 
+def _library(loop: Any, jacobian: str = JACOBIAN) -> dict[str, ca.Function]:
+    """The model's library Functions (:func:`pcs_sym.codegen.library_functions`: fd, M, C,
+    id, ``jac_fd``, …), built once per loop and Jacobian method."""
+    memo = _memo(loop)
+    key = ("library", jacobian)
+    if key not in memo:
+        from .codegen import BuildOptions, library_functions
+
+        memo[key] = library_functions(loop.model, BuildOptions(jacobian=jacobian))
+    return memo[key]
+
+
 def _law_u(loop: Any, t: Any, x: Any) -> Any:
     """u(t, x) of the law as MX, G(q) and F(q) by kernel calls
     (:class:`~pcs_sym.algorithms.derivatives.TangentPlant`)."""
@@ -187,16 +199,17 @@ def _law_u(loop: Any, t: Any, x: Any) -> Any:
     n = model.n
     if controller is None:
         return ca.MX(model.n_u, 1)
-    return controller.expressions(TangentPlant(model), t, x[:n], x[n : 2 * n], x[2 * n :])[0]
+    memo = _memo(loop)
+    if "plant" not in memo:
+        memo["plant"] = TangentPlant(model)
+    return controller.expressions(memo["plant"], t, x[:n], x[n : 2 * n], x[2 * n :])[0]
 
 
 def _loop_kernels(loop: Any, zf: ca.Function) -> ca.Function:
     """``cl_f`` as MX calling the library's kernel ``fd`` (sections > FLAT_MAX_SECTIONS)."""
-    from .codegen import BuildOptions, library_functions
-
     model = loop.model
     n = model.n
-    fd = library_functions(model, BuildOptions(functions=("fd",)))["fd"]
+    fd = _library(loop)["fd"]
     t, x = ca.MX.sym("t"), ca.MX.sym("x", loop.nx)
     xdot = ca.vertcat(x[n : 2 * n], fd(x[:n], x[n : 2 * n], _law_u(loop, t, x)), zf(t, x))
     return ca.Function("cl_f", [t, x], [xdot], ["t", "x"], ["xdot"])
@@ -209,13 +222,10 @@ def _loop_jacobian(loop: Any, zf: ca.Function, jacobian: str) -> ca.Function:
     symbols, so ∂u/∂x of F(q) and G(q) comes from the kernels' Jacobians (small code), not
     from the flat SX Jacobian of G; ``jacobian`` is the library's method for ``jac_fd``.
     """
-    from .codegen import BuildOptions, library_functions
-
     model = loop.model
     n, n_z, n_u = model.n, loop.n_z, model.n_u
     nx = 2 * n + n_z
-    opts = BuildOptions(functions=("jac_fd",), jacobian=jacobian)
-    jac_fd = library_functions(model, opts)["jac_fd"]
+    jac_fd = _library(loop, jacobian)["jac_fd"]
     t, x, out = ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("out_xdot", nx)
     u = _law_u(loop, t, x)
     Jq, Jdq, Ju = jac_fd(x[:n], x[n : 2 * n], u, out[n : 2 * n])
@@ -297,11 +307,9 @@ def canonical_rhs(loop: Any) -> ca.Function:
     memo = _memo(loop)
     if "canon" in memo:
         return memo["canon"]
-    from .codegen import BuildOptions, library_functions
-
     model = loop.model
     n, n_z = model.n, loop.n_z
-    lib = library_functions(model, BuildOptions(functions=("M", "C", "id")))
+    lib = _library(loop)
     t, q, dq, z, x, u, z_dot = loop_symbols(model, loop.controller)
     Bu = ca.mtimes(model.B(q), u) if model.n_u else ca.SX.zeros(n)
     law = ca.Function("cl_canon_law", [t, x], [Bu, ca.densify(z_dot)], {"cse": True})
@@ -332,14 +340,12 @@ def canonical_jacobian(loop: Any) -> ca.Function:
     memo = _memo(loop)
     if "canon_jac" in memo:
         return memo["canon_jac"]
-    from .codegen import BuildOptions, library_functions
-
     model = loop.model
     n, n_z = model.n, loop.n_z
     nx = 2 * n + n_z
     jac_x = _loop_jacobian(loop, _law_z(loop), JACOBIAN)
     g = canonical_rhs(loop)
-    lib = library_functions(model, BuildOptions(functions=("M", "C")))
+    lib = _library(loop)
     t, w = ca.MX.sym("t"), ca.MX.sym("w", nx)
     q, p, z = w[:n], w[n : 2 * n], w[2 * n :]
     M = lib["M"](q)
@@ -872,12 +878,10 @@ def _dae_functions(loop: Any) -> dict[str, ca.Function]:
     is differentiated through :class:`~pcs_sym.algorithms.derivatives.TangentPlant` (as for
     ``jac_cl_f``), ż(t, x) symbolically, joined by the chain rule.
     """
-    from .codegen import BuildOptions, library_functions
-
     model = loop.model
     n, n_z = model.n, loop.n_z
     nx = 2 * n + n_z
-    lib = library_functions(model, BuildOptions(jacobian="sweep", functions=("id", "jac_id")))
+    lib = _library(loop, "sweep")
     t, x, a = ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("a", n)
     out = ca.MX.sym("out_r", nx + n)
     q, dq = x[:n], x[n : 2 * n]

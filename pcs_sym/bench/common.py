@@ -65,6 +65,11 @@ def case(
 def skipped(name: str, baseline: str, reason: str, *, case_id: str) -> dict[str, Any]:
     """A case not run because an optional peer is missing (the only reason to skip)."""
     message = reason if reason.startswith("skipped: ") else f"skipped: {reason}"
+    return {**_unmeasured(name, baseline, case_id), "skipped": message}
+
+
+def _unmeasured(name: str, baseline: str, case_id: str) -> dict[str, Any]:
+    """The keys of a case with no time (skipped or failed)."""
     return {
         "id": case_id,
         "name": name,
@@ -72,7 +77,6 @@ def skipped(name: str, baseline: str, reason: str, *, case_id: str) -> dict[str,
         "ratio": None,
         "baseline": baseline,
         "baseline_seconds": None,
-        "skipped": message,
     }
 
 
@@ -87,16 +91,7 @@ def failed(
     >>> c["id"], c["error"]
     ('realtime/x', 'failed')
     """
-    return {
-        "id": case_id,
-        "name": name,
-        "seconds": None,
-        "ratio": None,
-        "baseline": baseline,
-        "baseline_seconds": None,
-        "error": message,
-        **details,
-    }
+    return {**_unmeasured(name, baseline, case_id), "error": message, **details}
 
 
 def say(progress: bool, message: str) -> None:
