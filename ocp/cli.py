@@ -59,6 +59,13 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
         action="store_true",
         help="evaluate the RTI's linearization in CasADi's VM, not as generated C",
     )
+    p.add_argument(
+        "--compiled",
+        action="store_true",
+        help="the step solver's functions as generated C, and fail if that is impossible: "
+        "IPOPT's and fatrop's NLP library (compiled once, cached); the RTI's linearization "
+        "(its default when a compiler is there)",
+    )
     p.add_argument("--progress", action="store_true", help="show progress on stderr")
     return {"mpc": cmd_mpc}
 
@@ -71,7 +78,7 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
     """Run the MPC and the clipped PD on the setpoint task; the contract's keys and more."""
     from pcs_sym.config import load_config
     from pcs_sym.dynamics import build_model
-    from pcs_sym.errors import UsageError
+    from pcs_sym.errors import CodegenError, UsageError
 
     from . import tasks
     from .compiled import compiler_available
@@ -111,8 +118,19 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
     if not (np.isfinite(t_max) and t_max > 0):
         raise UsageError(f"--t-max: expected a positive tension (N), got {t_max}")
 
-    # the RTI's linearization as generated C (cached) unless asked not to or no compiler
-    compiled = args.solver == "rti" and not args.no_codegen and compiler_available()
+    if args.compiled and args.no_codegen:
+        raise UsageError("--compiled: contradicts --no-codegen")
+    if args.compiled and not compiler_available():
+        raise CodegenError(
+            "--compiled: no C compiler (gcc) on PATH; install one, or drop --compiled "
+            "to evaluate the solver's functions in CasADi's VM"
+        )
+    # the RTI's linearization as generated C (cached) unless asked not to or no compiler;
+    # IPOPT's and fatrop's NLP library when asked for (its first compile takes minutes)
+    if args.solver == "rti":
+        compiled = not args.no_codegen and compiler_available()
+    else:
+        compiled = bool(args.compiled)
     start = time.perf_counter()
     cfg = load_config(args.config) if args.config else tasks.default_config()
     model = build_model(cfg)
@@ -208,7 +226,9 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         ),
         "delay": bool(args.delay),
         "rti_step_breakdown_ms": breakdown,
-        "rti_compiled": compiled,
+        "rti_compiled": compiled and args.solver == "rti",
+        "nlp_compiled": compiled and args.solver != "rti",
+        "compile": _compile_summary(run.extras.get("compile_facts")),
         "failed_steps": mpc["failed_steps"],
         "steps": len(run.steps),
         "steps_at_bounds": {"T_max": at_upper, "zero": at_lower},
@@ -230,3 +250,11 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         "success": bool(all(res[law]["success"] for law in LAWS)),
         "wall_time_s": time.perf_counter() - start,
     }
+
+
+def _compile_summary(facts: dict[str, Any] | None) -> dict[str, Any] | None:
+    """The build facts of the step solver's compiled library (None: not compiled)."""
+    if not facts:
+        return None
+    keys = ("cached", "rebuilt", "generate_s", "compile_s", "source_bytes", "flags", "library")
+    return {k: facts[k] for k in keys if k in facts}

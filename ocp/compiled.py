@@ -10,7 +10,9 @@ as C by :func:`pcs_sym.codegen.generate`, compiled by
 the CasADi version and, for -march=native, the host CPU), reused on the next call with
 the same Functions. :class:`BufferedCall` evaluates a Function (compiled, or any other,
 e.g. the QP solver) through ``Function.buffer`` into preallocated NumPy arrays, so a step
-makes no conversion of CasADi matrices.
+makes no conversion of CasADi matrices. :func:`compiled_library` is the cache itself
+(also used by :mod:`ocp.compiled_nlp` for the NLP solvers' libraries): every entry's
+library is checked against the SHA-256 recorded when it was built before it is used.
 """
 
 from __future__ import annotations
@@ -33,6 +35,9 @@ from pcs_sym.errors import CodegenError
 __all__ = [
     "compiled_function",
     "compiled_functions",
+    "compiled_library",
+    "library_key",
+    "file_sha256",
     "compiler_available",
     "BufferedCall",
     "OCP_FLAGS",
@@ -120,36 +125,120 @@ def compiled_functions(
     Returns
     -------
     (list of casadi.Function, dict)
-        The externals in the order of ``fs``, and the build facts.
+        The externals in the order of ``fs``, and the build facts
+        (:func:`compiled_library`).
+    """
+    library, facts = compiled_library(fs, flags, cache)
+    try:
+        exts = [ca.external(f.name(), str(library)) for f in fs]
+    except RuntimeError as exc:
+        raise CodegenError(f"loading {library} failed: {exc}") from None
+    return exts, facts
+
+
+def library_key(fs: list[ca.Function], flags: tuple[str, ...]) -> str:
+    """SHA-256 of the serialized Functions (what the generated C is made of), the flags,
+    the CasADi version and, for -march/-mcpu=native, the host CPU (:func:`host_cpu`)."""
+    texts = [f.serialize() for f in fs]
+    host = host_cpu() if any(f.startswith(("-march=native", "-mcpu=native")) for f in flags) else ""
+    return hashlib.sha256(
+        json.dumps([texts, list(flags), str(getattr(ca, "__version__", "")), host]).encode()
+    ).hexdigest()
+
+
+def file_sha256(path: Path) -> str:
+    """SHA-256 of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _entry_problem(directory: Path, library: Path, key: str) -> str | None:
+    """Why the cache entry ``directory`` cannot be used (None: sound, or absent).
+
+    Sound: ``meta.json`` parses, names this key, and the library's size and SHA-256 are
+    those recorded when it was built (a truncated or overwritten library would crash
+    the process on loading, or compute something else).
+    """
+    meta_path = directory / "meta.json"
+    if not meta_path.exists():
+        return f"meta.json missing beside {library.name}" if library.exists() else None
+    try:
+        meta = json.loads(meta_path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        return f"meta.json unreadable ({type(exc).__name__})"
+    if not isinstance(meta, dict) or meta.get("key") != key:
+        return "meta.json describes another build"
+    if not library.exists():
+        return f"cached library {library.name} missing"
+    if "library_sha256" not in meta or "library_bytes" not in meta:
+        return "meta.json records no library digest"
+    if library.stat().st_size != meta["library_bytes"]:
+        return f"cached library {library.name}: size differs from the build's"
+    if file_sha256(library) != meta["library_sha256"]:
+        return f"cached library {library.name}: SHA-256 differs from the build's"
+    return None
+
+
+def compiled_library(
+    fs: list[ca.Function], flags: tuple[str, ...] = OCP_FLAGS, cache: Path | str | None = None
+) -> tuple[Path, dict[str, Any]]:
+    """The shared library holding ``fs`` (each under its own name), built once and cached.
+
+    The entry is ``<cache>/ocp/<key[:24]>/`` (key: :func:`library_key`), built under
+    :func:`pcs_sym.atomic.file_lock` (one builder per key, the others wait and reuse it),
+    compiled to a temporary name and renamed (:func:`pcs_sym.codegen.compile_library`);
+    ``meta.json``, written last, records the library's size and SHA-256, checked before
+    every use: a corrupted or foreign library is rebuilt, never loaded.
+
+    Returns
+    -------
+    (pathlib.Path, dict)
+        The library, and ``{"key", "directory", "library", "cached", "rebuilt"}`` plus, when
+        built, ``"generate_s"``, ``"compile_s"``, ``"flags"``, ``"source_bytes"``.
+
+    Raises
+    ------
+    CodegenError
+        No compiler, or it failed.
     """
     names = [f.name() for f in fs]
     if len(set(names)) != len(names):
         raise ValueError(f"fs: Function names must be distinct, got {names}")
-    texts = [f.serialize() for f in fs]
-    host = host_cpu() if any(f.startswith(("-march=native", "-mcpu=native")) for f in flags) else ""
-    key = hashlib.sha256(
-        json.dumps([texts, list(flags), str(getattr(ca, "__version__", "")), host]).encode()
-    ).hexdigest()
+    key = library_key(fs, flags)
     root = Path(cache) if cache is not None else cache_root()
     directory = root / "ocp" / key[:24]
     name = "ocp_" + key[:12]
     library = directory / f"{name}.so"
-    facts: dict[str, Any] = {"key": key, "directory": str(directory), "cached": True}
+    facts: dict[str, Any] = {
+        "key": key,
+        "directory": str(directory),
+        "library": str(library),
+        "cached": True,
+        "rebuilt": None,
+    }
     with file_lock(root / "ocp" / f"{key[:24]}.lock"):
-        if not (library.exists() and (directory / "meta.json").exists()):
-            facts["cached"] = False
+        problem = _entry_problem(directory, library, key)
+        if problem is not None or not library.exists():
+            facts["cached"], facts["rebuilt"] = False, problem
+            (directory / "meta.json").unlink(missing_ok=True)  # invalid until rebuilt
             start = time.perf_counter()
             source = generate({f.name(): f for f in fs}, directory, name)
             facts["generate_s"] = time.perf_counter() - start
             used = flags_for(source, flags)
             facts["flags"] = list(used)
+            facts["source_bytes"] = source.stat().st_size
             facts["compile_s"] = compile_library(source, library, list(used))
-            write_json(directory / "meta.json", {"functions": names, **facts}, indent=2)
-    try:
-        exts = [ca.external(nm, str(library)) for nm in names]
-    except RuntimeError as exc:
-        raise CodegenError(f"loading {library} failed: {exc}") from None
-    return exts, facts
+            meta = {
+                "functions": names,
+                **facts,
+                "library_bytes": library.stat().st_size,
+                "library_sha256": file_sha256(library),
+            }
+            write_json(directory / "meta.json", meta, indent=2)  # last: it validates the entry
+    return library, facts
 
 
 class BufferedCall:

@@ -251,7 +251,9 @@ class MPCController:
         input is the committed one, the step returns the second (use with
         ``run_sampled(..., delay=True)``; needs a horizon ≥ 2).
     compiled : bool
-        RTI only: the per-step linearization as generated C (``OCPSolver(compiled=True)``).
+        The step solver's functions as generated C (``OCPSolver(compiled=True)``): the
+        RTI's linearization and expansion, or IPOPT's and fatrop's NLP library. The
+        first, converged solve of :meth:`reset` by another solver stays in the VM.
     """
 
     def __init__(
@@ -281,7 +283,7 @@ class MPCController:
             warm_start=True,
             max_iter=max_iter,
             check_feasibility=False,
-            compiled=compiled and solver == "rti",
+            compiled=compiled,
         )
         self.initial = (
             self.solver
@@ -572,6 +574,8 @@ def run_mpc(
             "initial_iterations": init.iterations,
             "build_time_s": controller.build_time_s,
             "solver": controller.solver.name,
+            "compiled": controller.solver.compiled,
+            "compile_facts": controller.solver.compile_facts,
             "qpsol": controller.solver.qpsol if controller.solver.name == "rti" else None,
             "method": controller.tr.method,
             "horizon": pr.horizon,

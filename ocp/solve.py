@@ -40,7 +40,8 @@ import numpy as np
 
 from pcs_sym.errors import UsageError
 
-from .compiled import BufferedCall, compiled_functions
+from .compiled import OCP_FLAGS, BufferedCall, compiled_functions
+from .compiled_nlp import compiled_nlp_library
 from .elimination import IntervalElimination
 from .expansion import expansion_function
 from .transcription import Transcription
@@ -138,13 +139,21 @@ class OCPSolver:
     feasibility_tol : float
         Σ |g| above which the phase-1 minimum certifies infeasibility.
     compiled : bool
-        "rti" only: evaluate the stage linearization (collocation residuals, their
-        Jacobians, the Gauss–Newton cost blocks, over the horizon) and the expansion of
-        the step with its diagnostics (:func:`ocp.expansion.expansion_function`) as
-        generated C (:func:`ocp.compiled.compiled_functions`, one cached library) instead
-        of in CasADi's VM and NumPy; ``compile_facts`` says where and whether it was
-        built. The condensing stays in NumPy: as generated C (CasADi MX over the dense
-        blocks) it took longer than NumPy's BLAS on the default task.
+        "ipopt" and "fatrop": the NLP's Functions (objective, constraints, their
+        derivatives and the exact block-diagonal Hessian of the Lagrangian) from one
+        compiled library of the cache (:func:`ocp.compiled_nlp.compiled_nlp_library`),
+        parameters (x̂, references) left as inputs so one library serves every step;
+        fatrop then gets the block-diagonal Hessian too, instead of CasADi's generic AD.
+        The phase-1 problem (:meth:`phase1`) stays in the VM.
+        "rti": evaluate the stage linearization (collocation residuals, their Jacobians,
+        the Gauss–Newton cost blocks, over the horizon) and the expansion of the step
+        with its diagnostics (:func:`ocp.expansion.expansion_function`) as generated C
+        (:func:`ocp.compiled.compiled_functions`, one cached library) instead of in
+        CasADi's VM and NumPy. The condensing stays in NumPy: as generated C (CasADi MX
+        over the dense blocks) it took longer than NumPy's BLAS on the default task.
+        ``compile_facts`` says where and whether the library was built.
+    compile_flags : tuple of str, optional
+        Compiler flags of the compiled library (default :data:`ocp.compiled.OCP_FLAGS`).
 
     Examples
     --------
@@ -173,6 +182,7 @@ class OCPSolver:
         check_feasibility: bool = True,
         feasibility_tol: float = 1e-6,
         compiled: bool = False,
+        compile_flags: tuple[str, ...] | None = None,
     ) -> None:
         if solver not in SOLVERS:
             raise ValueError(f"solver: expected one of {', '.join(SOLVERS)}, got {solver!r}")
@@ -189,6 +199,10 @@ class OCPSolver:
         self._phase1: Any = None
         tr = transcription
         opts = dict(options or {})
+        #: Build facts of the compiled library (``compiled=True``), else None.
+        self.compile_facts: dict[str, Any] | None = None
+        self.compiled = bool(compiled)
+        flags = OCP_FLAGS if compile_flags is None else tuple(compile_flags)
         start = time.perf_counter()
         if solver == "ipopt":
             o = {
@@ -212,7 +226,12 @@ class OCPSolver:
                     }
                 )
             o.update(opts)
-            self._nlp = ca.nlpsol("ocp_ipopt", "ipopt", tr.nlp, o)
+            if compiled:  # the NLP's Functions from one cached library (ocp.compiled_nlp)
+                library, self.compile_facts = compiled_nlp_library(tr, flags=flags)
+                del o["jac_g"], o["hess_lag"]  # the library's nlp_jac_g and nlp_hess_l
+                self._nlp = ca.nlpsol("ocp_ipopt", "ipopt", str(library), o)
+            else:
+                self._nlp = ca.nlpsol("ocp_ipopt", "ipopt", tr.nlp, o)
         elif solver == "fatrop":
             self._perm = tr.stagewise_order()
             nlp = dict(tr.nlp)
@@ -233,17 +252,23 @@ class OCPSolver:
                 "error_on_fail": False,
             }
             o.update(opts)
-            self._nlp = ca.nlpsol("ocp_fatrop", "fatrop", nlp, o)
+            if compiled:  # the library's block-diagonal Hessian, not CasADi's generic AD
+                library, self.compile_facts = compiled_nlp_library(
+                    tr, self._perm, "fatrop", flags=flags
+                )
+                del o["expand"]
+                self._nlp = ca.nlpsol("ocp_fatrop", "fatrop", str(library), o)
+            else:
+                self._nlp = ca.nlpsol("ocp_fatrop", "fatrop", nlp, o)
         else:
             self._lin = tr.function("stage_linearization").map(tr.N)
             self._diag = tr.function("diagnostics")
             self._eliminate = IntervalElimination(tr)
             self._lin_call: BufferedCall | None = None
             self._expand_call: BufferedCall | None = None
-            self.compile_facts: dict[str, Any] | None = None
             if compiled:  # generated C (ocp.compiled, cached): linearization, expansion
                 fs = [self._lin, expansion_function(tr)]
-                (lin, expand), self.compile_facts = compiled_functions(fs)
+                (lin, expand), self.compile_facts = compiled_functions(fs, flags)
                 self._lin_call, self._expand_call = BufferedCall(lin), BufferedCall(expand)
             pr = tr.problem
             self._v_lo = np.tile(pr.u_min / pr.u_scale, tr.N)  # bounds of the scaled inputs
