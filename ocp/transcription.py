@@ -326,6 +326,69 @@ def _stage_shooting(problem: OCP, steps: int) -> tuple[ca.Function, int, int]:
     return stage, 0, 0
 
 
+def _shooting_sensitivities(problem: OCP, steps: int) -> ca.Function:
+    """z ↦ (F(z), ∂F/∂z) of the multiple-shooting interval: M RK4 steps with their
+    sensitivities.
+
+    One step maps (x, S) with S = ∂x/∂z, z = (x_k, v_k), by the RK4 rule applied to the
+    variational equation: k_i = f(x_i), K_i = A(x_i) S_i + [0, B_v(x_i)] with
+    x_i = x + c_i h k_{i−1}, S_i = S + c_i h K_{i−1}, A = ∂f/∂x = [[0, I], [∂fd/∂q, ∂fd/∂q̇]]
+    and B_v = [0; ∂fd/∂u diag(u_scale)], then x⁺ = x + h/6 (k_1 + 2k_2 + 2k_3 + k_4) and
+    S⁺ likewise — exactly the derivative of the RK4 step, since RK4 is linear in its
+    stages. fd and ∂fd/∂(q, q̇, u) are the model's kernel-structured Functions of
+    :func:`pcs_sym.codegen.library_functions` (the Jacobian by one forward sweep), called,
+    not inlined, and the M steps are a ``mapaccum``: the generated C holds one step,
+    not M unrolled ones. On the 2-section test arm (18 steps, sample time 0.05 s): 0.69 MB
+    of C, the same F and ∂F/∂z to 2e-15 relative; the SX Jacobian of the unrolled RK4 had
+    11.6 M instructions (63 s to build) and its C file was at 336 MB when stopped.
+    """
+    from pcs_sym.codegen import BuildOptions, library_functions
+
+    model = problem.model
+    lib = library_functions(model, BuildOptions(functions=("fd", "jac_fd")))
+    fd, jac_fd = lib["fd"], lib["jac_fd"]
+    n, nx, nu = problem.n, problem.nx, problem.nu
+    nz = nx + nu
+    X, S, V = ca.MX.sym("x", nx), ca.MX.sym("S", nx, nz), ca.MX.sym("v", nu)
+    u = ca.DM(problem.u_scale) * V
+    B_scale = ca.DM(np.diag(problem.u_scale)) if nu else ca.DM(0, 0)
+
+    def rhs(x: Any, Sx: Any) -> tuple[Any, Any]:
+        q, dq = x[:n], x[n:]
+        a = fd(q, dq, u)
+        J_q, J_dq, J_u = jac_fd(q, dq, u, a)
+        dS = ca.mtimes(ca.horzcat(J_q, J_dq), Sx)
+        if nu:
+            dS = dS + ca.horzcat(ca.MX(n, nx), ca.mtimes(J_u, B_scale))
+        return ca.vertcat(dq, a), ca.vertcat(Sx[n:, :], dS)
+
+    h = problem.sample_time / steps
+    k1, d1 = rhs(X, S)
+    k2, d2 = rhs(X + 0.5 * h * k1, S + 0.5 * h * d1)
+    k3, d3 = rhs(X + 0.5 * h * k2, S + 0.5 * h * d2)
+    k4, d4 = rhs(X + h * k3, S + h * d3)
+    x_next = X + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    S_next = S + h / 6.0 * (d1 + 2 * d2 + 2 * d3 + d4)
+    step = ca.Function(
+        "rk4_sensitivity_step",
+        [ca.vertcat(X, ca.vec(S)), V],
+        [ca.vertcat(x_next, ca.vec(S_next))],
+        ["xs", "v"],
+        ["xs_next"],
+    )
+    steps_f = step.mapaccum("rk4_sensitivity_steps", int(steps))
+    z = ca.MX.sym("z", nz)
+    S0 = ca.horzcat(ca.MX.eye(nx), ca.MX(nx, nu))
+    end = steps_f(ca.vertcat(z[:nx], ca.vec(S0)), ca.repmat(z[nx:], 1, int(steps)))[:, -1]
+    return ca.Function(
+        "shooting_sensitivities",
+        [z],
+        [end[:nx], ca.reshape(end[nx:], nx, nz)],
+        ["z"],
+        ["xend", "Jx"],
+    )
+
+
 def _stage_cost(problem: OCP, nz: int) -> ca.Function:
     """h ℓ(x_k, u_k; r_k) = ½ h ‖r‖² as a function of the stage vector z_k."""
     nx, nu = problem.nx, problem.nu
@@ -469,6 +532,25 @@ def _build_functions(tr: Transcription, name: str) -> dict[str, ca.Function]:
     refs = ca.reshape(p[nx:], pr.n_ref, N + 1)
     Z = ca.reshape(w[: N * nz], nz, N)
 
+    if name == "stage_linearization" and tr.method == "multiple_shooting":
+        # F and ∂F/∂z by the RK4 sensitivity recursion (:func:`_shooting_sensitivities`),
+        # not the SX Jacobian of the unrolled RK4 (11.6 M instructions on the test arm).
+        H_gn, g_gn = _gauss_newton(pr, r, z)
+        m = pr.nx + pr.nu
+        gn = ca.Function("stage_gn_blocks", [z, ref], [H_gn[:m, :m], g_gn[:m]])
+        zm, refm = ca.MX.sym("z", nz), ca.MX.sym("ref", pr.n_ref)
+        xe, Jx = _shooting_sensitivities(pr, tr.rk4_steps)(zm)
+        Hm, gm = gn(zm, refm)
+        outs = [ca.MX(0, 1), xe, ca.MX(0, nz), Jx, Hm, gm]
+        return {
+            name: ca.Function(
+                name,
+                [zm, refm],
+                [ca.densify(v) for v in outs],
+                ["z", "ref"],
+                ["c", "xend", "Jc", "Jx", "H", "g"],
+            )
+        }
     if name == "stage_linearization":
         # For the real-time iteration: constraint values and Jacobians, and the
         # Gauss-Newton Hessian and gradient of the cost on (x_k, v_k), per interval.
