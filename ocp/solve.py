@@ -7,6 +7,11 @@
   takes no user Hessian, so CasADi builds it by generic AD through the mapped
   intervals: on the default task it converges to IPOPT's optimum but each Hessian costs
   ≈ 0.7 s against 30 ms for the block-diagonal one IPOPT gets. A check, not a fast path.
+  With ``compiled=True`` it takes the NLP library of :mod:`ocp.compiled_nlp` instead,
+  whose ``nlp_hess_l`` is the block-diagonal exact Hessian (rows in fatrop's order).
+- ``compiled=True`` (IPOPT, fatrop): every NLP Function from one generated, compiled and
+  cached library (:func:`ocp.compiled_nlp.compiled_nlp_library`), the parameters
+  (x̂, references) still inputs, so one library serves every MPC step.
 - ``"rti"``: one Gauss–Newton SQP step per call (Diehl's real-time iteration): the
   constraints are linearized at the warm start (the shifted previous plan), the Hessian is
   the Gauss–Newton Σ h J_rᵀ J_r of the least-squares cost, and the QP goes to a CasADi
