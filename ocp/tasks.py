@@ -527,7 +527,8 @@ def compare(
     outputs_per_sample : int
         Plant samples per MPC period (the baselines use the same output grid).
     compiled : bool
-        The RTI's per-step linearization as generated C (:class:`MPCController`).
+        The step solver's functions as generated C (:class:`MPCController`): the RTI's
+        linearization, or IPOPT's and fatrop's NLP library.
 
     Returns
     -------
