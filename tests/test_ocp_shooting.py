@@ -78,3 +78,29 @@ def test_the_generated_c_does_not_grow_with_the_steps(tmp_path):
         sizes[steps] = (tmp_path / f"lin{steps}.c").stat().st_size
     assert sizes[18] < 2_000_000
     assert abs(sizes[18] - sizes[2]) < 0.05 * sizes[2]
+
+
+def test_compiled_shooting_rti_takes_the_vm_steps(one_section, tmp_path, monkeypatch):
+    """The RTI on the shooting transcription with its linearization and expansion as
+    generated C (-O0) takes the VM's steps: five steps from the same guess agree to 1e-10
+    in w, and they approach IPOPT's optimum (cost to 1e-4 relative)."""
+    from ocp.compiled import compiler_available
+
+    if not compiler_available():
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("PCS_SYM_CACHE", str(tmp_path))
+    tr = one_section
+    pr = tr.problem
+    T_star = np.array([0.0, 40.0])
+    q_star = pcs_sym.solve_statics(pr.model, u=T_star).q
+    x0, ref = np.zeros(pr.nx), pr.reference(q_star, u_ref=T_star)
+    vm = ocp.OCPSolver(tr, "rti")
+    cc = ocp.OCPSolver(tr, "rti", compiled=True, compile_flags=("-O0", "-fPIC", "-shared"))
+    w_vm = w_cc = tr.initial_guess(x0)
+    for _ in range(5):
+        s_vm, s_cc = vm.solve(x0, ref, w_vm), cc.solve(x0, ref, w_cc)
+        assert s_vm.success and s_cc.success
+        w_vm, w_cc = s_vm.w, s_cc.w
+        assert np.max(np.abs(w_cc - w_vm)) < 1e-10 * (1 + np.max(np.abs(w_vm)))
+    best = ocp.OCPSolver(tr, "ipopt").solve(x0, ref)
+    assert abs(s_cc.cost - best.cost) < 1e-4 * best.cost
