@@ -69,8 +69,11 @@ def nlp_functions(
     list of casadi.Function
         ``nlp`` (x, p) → (f, g); ``nlp_f``; ``nlp_g``; ``nlp_grad_f`` → (f, ∇f);
         ``nlp_grad`` (x, p, λ_f, λ_g) → (f, g, ∇_x γ, ∇_p γ) with γ = λ_f f + λ_gᵀ g;
-        ``nlp_jac_g`` → (g, ∂g/∂x); ``nlp_hess_l`` → ∇²_xx γ.
+        ``nlp_jac_g`` → (g, ∂g/∂x); ``nlp_hess_l`` → the upper triangle of ∇²_xx γ
+        (IPOPT), or (∇_x γ, ∇²_xx γ) (fatrop).
     """
+    if solver not in ("ipopt", "fatrop"):
+        raise ValueError(f"solver: expected 'ipopt' or 'fatrop', got {solver!r}")
     n_p = int(tr.nlp["p"].numel())
     x, p = ca.MX.sym("x", tr.n_w), ca.MX.sym("p", n_p)
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", tr.n_g)
