@@ -504,6 +504,61 @@ def transcribe(
     )
 
 
+def _collocation_hessian(tr: Transcription, z: Any, ref: Any, cost: Any) -> ca.Function:
+    """∇²_zz of the interval's Lagrangian σ ℓ − λ_xᵀ F + λ_cᵀ c, one kernel per point.
+
+    F and the kinematic rows of c are linear in z, so only the cost and the dynamic rows
+    μ_jᵀ (id(y_j) − B(q_j) u) contribute, with y_j = (q_j, q̇_j, a_j) = T_j z linear:
+    H = σ ∇²ℓ + Σ_j L_jᵀ P(L_j z, μ_j) L_j, L_j = [T_j; E_v] the constant map to (y_j, v)
+    and P the Hessian of μᵀ (id(y) − B(q) diag(u_scale) v) in (y, v): one SX kernel,
+    called (mapped) at the d·elements points instead of the Hessian of d inlined copies
+    of id in all of z.
+    """
+    pr = tr.problem
+    n, nx, nu, nz = pr.n, pr.nx, pr.nu, tr.nz
+    _, C, D = radau_coefficients(tr.degree)
+    d, h = tr.degree, pr.sample_time / tr.elements
+    # The points' (q_j, q̇_j, a_j) as linear functions of z, as in _stage_collocation.
+    ys, mu_rows = [], []
+    x_start = z[:nx]
+    for e in range(tr.elements):
+        off = nx + nu + e * d * nx
+        xs = [x_start] + [z[off + j * nx : off + (j + 1) * nx] for j in range(d)]
+        for j in range(1, d + 1):
+            xp = sum(C[r, j] * xs[r] for r in range(d + 1))
+            ys.append(ca.vertcat(xs[j][:n], xs[j][n:], xp[n:] / h, z[nx : nx + nu]))
+            base = 2 * n * (e * d + j - 1)
+            mu_rows.append(np.arange(base + n, base + 2 * n))
+        x_start = sum(D[r] * xs[r] for r in range(d + 1))
+    L = [ca.DM(ca.evalf(ca.substitute(ca.jacobian(y, z), z, ca.DM.zeros(nz)))) for y in ys]
+    y, v, mu = ca.SX.sym("y", 3 * n), ca.SX.sym("v", nu), ca.SX.sym("mu", n)
+    q = y[:n]
+    u = ca.DM(pr.u_scale) * v
+    res = pr.model.id(q, y[n : 2 * n], y[2 * n :]) - ca.mtimes(pr.model.B(q), u)
+    yv = ca.vertcat(y, v)
+    P = ca.Function("point_hess", [yv, mu], [ca.hessian(ca.dot(mu, res), yv)[0]])
+    sig_sx = ca.SX.sym("sigma")
+    H_cost = ca.Function("cost_hess", [z, ref, sig_sx], [ca.hessian(sig_sx * cost, z)[0]])
+    zm, refm = ca.MX.sym("z", nz), ca.MX.sym("ref", pr.n_ref)
+    sig, lc, lx = ca.MX.sym("sigma"), ca.MX.sym("lam_c", tr.n_res), ca.MX.sym("lam_x", nx)
+    points = len(L)
+    Ps = P.map(points)(
+        ca.horzcat(*[ca.mtimes(Lj, zm) for Lj in L]),
+        ca.horzcat(*[lc[rows.tolist()] for rows in mu_rows]),
+    )
+    m = 3 * n + nu
+    H = H_cost(zm, refm, sig)
+    for j, Lj in enumerate(L):
+        H = H + ca.mtimes(ca.mtimes(Lj.T, Ps[:, j * m : (j + 1) * m]), Lj)
+    return ca.Function(
+        "stage_hess",
+        [zm, refm, sig, lc, lx],
+        [H],
+        ["z", "ref", "sigma", "lam_c", "lam_x"],
+        ["H"],
+    )
+
+
 def _gauss_newton(problem: OCP, r: Any, z: Any) -> tuple[Any, Any]:
     """Gauss–Newton Hessian h J_rᵀ J_r and gradient h J_rᵀ r of the stage cost ½ h ‖r(z)‖².
 
@@ -607,15 +662,18 @@ def _build_functions(tr: Transcription, name: str) -> dict[str, ca.Function]:
 
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", tr.n_g)
     if name in ("hess_exact", "stage_hess"):
-        sig, lc, lx = ca.SX.sym("sigma"), ca.SX.sym("lam_c", n_res), ca.SX.sym("lam_x", nx)
-        lag = sig * cost - ca.dot(lx, xend) + (ca.dot(lc, c) if n_res else 0)
-        H_stage = ca.Function(
-            "stage_hess",
-            [z, ref, sig, lc, lx],
-            [ca.hessian(lag, z)[0]],
-            ["z", "ref", "sigma", "lam_c", "lam_x"],
-            ["H"],
-        )
+        if tr.method == "collocation":
+            H_stage = _collocation_hessian(tr, z, ref, cost)
+        else:
+            sig, lc, lx = ca.SX.sym("sigma"), ca.SX.sym("lam_c", n_res), ca.SX.sym("lam_x", nx)
+            lag = sig * cost - ca.dot(lx, xend) + (ca.dot(lc, c) if n_res else 0)
+            H_stage = ca.Function(
+                "stage_hess",
+                [z, ref, sig, lc, lx],
+                [ca.hessian(lag, z)[0]],
+                ["z", "ref", "sigma", "lam_c", "lam_x"],
+                ["H"],
+            )
         lam_blocks = ca.reshape(lam_g[nx : nx + N * (n_res + nx)], n_res + nx, N)
         Hs = H_stage.map(N)(
             Z, refs[:, :N], ca.repmat(lam_f, 1, N), lam_blocks[:n_res, :], lam_blocks[n_res:, :]

@@ -215,3 +215,33 @@ def test_mpc_loop_with_compiled_ipopt_matches_the_vm(small, cache):
         plans[compiled] = np.array([s.u for s in run.steps])
     assert plans[True].shape[0] >= 3
     assert _rel(plans[True], plans[False]) < 1e-8
+
+
+@pytest.mark.parametrize("degree, elements", [(2, 1), (3, 2)])
+def test_the_point_kernel_hessian_is_the_hessian_of_the_lagrangian(small, degree, elements):
+    """The interval's exact Hessian from one kernel per collocation point
+    (transcription._collocation_hessian) equals CasADi's SX Hessian of the whole interval
+    Lagrangian σ ℓ − λ_xᵀ F + λ_cᵀ c at seeded points to 1e-12 relative (measured ≤ 4e-16
+    on the 2-section arm), with the same sparsity."""
+    tr0 = small[0]
+    pr = tr0.problem
+    tr = ocp.transcribe(pr, "collocation", degree=degree, elements=elements)
+    z, ref = ca.SX.sym("z", tr.nz), ca.SX.sym("ref", pr.n_ref)
+    c, xend = tr.stage(z, ref)
+    cost, _ = tr.stage_cost(z, ref)
+    sig, lc, lx = ca.SX.sym("s"), ca.SX.sym("lc", tr.n_res), ca.SX.sym("lx", pr.nx)
+    lag = sig * cost - ca.dot(lx, xend) + ca.dot(lc, c)
+    H_sx = ca.Function("H_sx", [z, ref, sig, lc, lx], [ca.hessian(lag, z)[0]])
+    H = tr.function("stage_hess")
+    assert H.sparsity_out(0) == H_sx.sparsity_out(0)
+    rng = np.random.default_rng(2)
+    for _ in range(3):
+        args = [
+            1e-1 * rng.standard_normal(tr.nz),
+            rng.standard_normal(pr.n_ref),
+            1.3,
+            rng.standard_normal(tr.n_res),
+            rng.standard_normal(pr.nx),
+        ]
+        a, b = np.asarray(H(*args)), np.asarray(H_sx(*args))
+        assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
