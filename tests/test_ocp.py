@@ -461,6 +461,21 @@ README_TABLE = {
 LAWS = ("mpc", "pd", "pid", "lqr")
 
 
+def test_every_key_mpc_prints_is_documented(mpc_runs):
+    """Each top-level key of `pcs-sym mpc --json` has a row in docs/cli.md's mpc section."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "cli.md").read_text()
+    section = text[text.index("## `mpc`") :]
+    section = section[: section.index("\n## ", 1)]
+    first = "\n".join(r.split("|")[1] for r in section.splitlines() if r.startswith("| `"))
+    documented = set(re.findall(r"`([a-z_A-Z0-9]+)`", first))
+    for run in mpc_runs.values():
+        assert sorted(set(run) - documented) == []
+        assert run["nlp_compiled"] is False and run["rti_compiled"] in (True, False)
+
+
 def test_mpc_cli_prints_the_contract_keys(mpc_runs):
     data = mpc_runs[("setpoint", False)]
     for key in (
