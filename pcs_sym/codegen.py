@@ -56,6 +56,7 @@ import numpy as np
 from . import algorithms
 from .algorithms import coriolis, crba, derivatives, loads, regressor, rnea, sweeps  # noqa: F401
 from .atomic import atomic_path, file_lock, write_json
+from .cache_entry import file_sha256
 from .config import config_hash
 from .errors import CodegenError
 from .functions import PCSModel
@@ -85,6 +86,13 @@ CODEGEN_FORMAT = 1
 LIBRARY_NAME = "pcs_dynamics"
 #: The package whose every ``.py`` file is digested into the cache key.
 PACKAGE_DIR = Path(__file__).resolve().parent
+
+#: The library's Functions (``Y`` too with ``BuildOptions(regressor=True)``; ``jac_id`` only
+#: with the sweep Jacobian).
+LIBRARY_FUNCTIONS = (
+    *("M", "C", "N", "G", "F", "fd", "id", "jac_fd", "jac_id", "tip_pose", "K", "V"),
+    *("fd_map", "fd_map_serial"),
+)
 
 
 @dataclass(frozen=True)
@@ -173,6 +181,12 @@ def library_functions(
     options = options or BuildOptions()
     if options.structure not in ("kernels", "flat"):
         raise CodegenError(f"structure: expected 'kernels' or 'flat', got {options.structure!r}")
+    available = {*LIBRARY_FUNCTIONS, *(["Y"] if options.regressor else [])}
+    if options.jacobian == "adjoint":
+        available.discard("jac_id")
+    unknown = sorted(set(options.functions or ()) - available)
+    if unknown:
+        raise CodegenError(f"functions: unknown {unknown}; expected some of {sorted(available)}")
     mdl, gran = model.model, options.granularity
     n, n_u = model.n, model.n_u
     q, dq, u, ddq = (ca.MX.sym(s, k) for s, k in (("q", n), ("dq", n), ("u", n_u), ("ddq", n)))
@@ -184,24 +198,38 @@ def library_functions(
     # numeric LDLᵀ of M inside the generated code
     acc = ca.solve(M_fd, forces, "ldl")
     out: dict[str, ca.Function] = {}
+    wanted = None if options.functions is None else {*options.functions, "fd"}
+
+    def want(name: str) -> bool:
+        return wanted is None or name in wanted
 
     def add(name: str, ins: list[Any], in_names: list[str], outs: list[Any], out_names: list[str]):
         out[name] = ca.Function(name, ins, outs, in_names, out_names)
 
     if options.structure == "kernels":
-        M = algorithms.crba.mass_matrix(mdl, q, granularity=gran)[0]
-        add("M", [q], ["q"], [M], ["M"])
-        C = algorithms.coriolis.coriolis_matrix(mdl, q, dq, granularity=gran)
-        add("C", [q, dq], ["q", "dq"], [C], ["C"])
-        add("N", [q], ["q"], [algorithms.crba.gravity_matrix(mdl, q, granularity=gran)], ["N"])
-        add("G", [q], ["q"], [algorithms.rnea.gravity_force(mdl, q, granularity=gran)], ["G"])
-        add("F", [q], ["q"], [algorithms.loads.load_force(mdl, q, granularity=gran)[0]], ["F"])
+        if want("M"):
+            M = algorithms.crba.mass_matrix(mdl, q, granularity=gran)[0]
+            add("M", [q], ["q"], [M], ["M"])
+        if want("C"):
+            C = algorithms.coriolis.coriolis_matrix(mdl, q, dq, granularity=gran)
+            add("C", [q, dq], ["q", "dq"], [C], ["C"])
+        if want("N"):
+            N = algorithms.crba.gravity_matrix(mdl, q, granularity=gran)
+            add("N", [q], ["q"], [N], ["N"])
+        if want("G"):
+            add("G", [q], ["q"], [algorithms.rnea.gravity_force(mdl, q, granularity=gran)], ["G"])
+        if want("F"):
+            F = algorithms.loads.load_force(mdl, q, granularity=gran)[0]
+            add("F", [q], ["q"], [F], ["F"])
         add("fd", [q, dq, u], ["q", "dq", "u"], [acc], ["ddq"])
-        tau = algorithms.rnea.rnea(mdl, q, dq, ddq, granularity=gran)["tau"]
-        tau = tau + ca.mtimes(K, q) + ca.mtimes(V, dq)
-        add("id", [q, dq, ddq], ["q", "dq", "ddq"], [tau], ["tau"])
+        if want("id"):
+            tau = algorithms.rnea.rnea(mdl, q, dq, ddq, granularity=gran)["tau"]
+            tau = tau + ca.mtimes(K, q) + ca.mtimes(V, dq)
+            add("id", [q, dq, ddq], ["q", "dq", "ddq"], [tau], ["tau"])
     else:
         for name in ("M", "C", "N", "G", "F", "fd", "id"):
+            if not want(name):
+                continue
             f = model.function(name)
             sx_in = f.sx_in()
             out[name] = ca.Function(
@@ -228,7 +256,7 @@ def library_functions(
         jac_outs,
         ["jac_ddq_q", "jac_ddq_dq", "jac_ddq_u"],
     )
-    if method == "sweep":
+    if method == "sweep" and want("jac_id"):
         # ∂id/∂(q, q̇, q̈) by the same sweep (the same kernels in the C file): a loaded ``id``
         # has exact derivatives too
         _, tau_q, tau_dq = algorithms.derivatives.residual_jacobian(model, gran)(
@@ -248,15 +276,14 @@ def library_functions(
     out["K"] = ca.Function("K", [], [K], [], ["K"])
     out["V"] = ca.Function("V", [], [V], [], ["V"])
     fd = out["fd"]
-    out["fd_map"] = _renamed(fd.map(options.batch, "thread", options.threads), "fd_map")
-    out["fd_map_serial"] = _renamed(fd.map(options.batch, "serial"), "fd_map_serial")
-    if options.regressor:
+    if want("fd_map"):
+        out["fd_map"] = _renamed(fd.map(options.batch, "thread", options.threads), "fd_map")
+    if want("fd_map_serial"):
+        out["fd_map_serial"] = _renamed(fd.map(options.batch, "serial"), "fd_map_serial")
+    if options.regressor and want("Y"):
         Y = algorithms.regressor.regressor(mdl, q, dq, ddq, granularity=gran)
         add("Y", [q, dq, ddq], ["q", "dq", "ddq"], [Y], ["Y"])
     if options.functions is not None:
-        unknown = sorted(set(options.functions) - set(out))
-        if unknown:
-            raise CodegenError(f"functions: unknown {unknown}; expected some of {sorted(out)}")
         out = {k: v for k, v in out.items() if k in options.functions}
     return out
 
@@ -337,7 +364,12 @@ def _first_line(text: str) -> str:
 
 
 def compile_library(
-    source: Path, library: Path, flags: list[str], compiler: str = "gcc", timeout: float = 1800
+    source: Path,
+    library: Path,
+    flags: list[str],
+    compiler: str = "gcc",
+    timeout: float = 1800,
+    link: list[str] | None = None,
 ) -> float:
     """Compile ``source`` into the shared library ``library``; returns the seconds it took.
 
@@ -350,6 +382,9 @@ def compile_library(
         Looked up on PATH.
     timeout : float
         Seconds before giving up.
+    link : list of str, optional
+        Linker inputs after the source (libraries it calls, run paths:
+        :meth:`pcs_sym.kernel_library.KernelLibrary.link_args`).
 
     Returns
     -------
@@ -366,7 +401,7 @@ def compile_library(
     # compiled to a temporary name and renamed: a process that has the old library loaded
     # keeps its (unchanged) file, and no reader ever sees half a library
     with atomic_path(library) as tmp:
-        cmd = [cc, *flags, str(source), "-o", str(tmp), "-lm"]
+        cmd = [cc, *flags, str(source), *(link or []), "-o", str(tmp), "-lm"]
         start = time.perf_counter()
         try:
             proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False)
@@ -401,14 +436,6 @@ def _source_digest(package: Path | None = None) -> str:
     for path in sorted(root.rglob("*.py")):
         h.update(path.relative_to(root).as_posix().encode() + b"\0")
         h.update(hashlib.sha256(path.read_bytes()).digest())
-    return h.hexdigest()
-
-
-def _file_sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
     return h.hexdigest()
 
 
@@ -599,7 +626,7 @@ def _check_entry(directory: Path, key: str) -> tuple[dict[str, Any] | None, str 
             f"cached library {library.name} has {size} bytes, "
             f"{meta['library_bytes']} recorded at build time"
         )
-    if _file_sha256(library) != meta["library_sha256"]:
+    if file_sha256(library) != meta["library_sha256"]:
         return None, f"cached library {library.name}: SHA-256 differs from the build's"
     return meta, None
 
@@ -626,7 +653,7 @@ def _build(
         "generate_time_s": generate_time,
         "source_bytes": source.stat().st_size,
         "library_bytes": library.stat().st_size,
-        "library_sha256": _file_sha256(library),
+        "library_sha256": file_sha256(library),
         "created": time.strftime("%Y-%m-%d %H:%M:%S"),
     }
     write_json(directory / "meta.json", meta, indent=1)  # last: it validates the entry

@@ -112,28 +112,15 @@ class PCSModel:
     elastic, gravity, load, contact), ``tip_pose(q)`` (world 4×4), ``tip_jacobian(q)``
     (6×n body), ``backbone(q)`` (3×P world points along the rod), ``contact(q, dq)`` → Q_c
     and ``contact_state(q, dq)`` (penetrations and forces of ``[[obstacles]]``).
+    K, V, B, G, F and fd are built with the model; the others on first use.
     """
 
-    M: CheckedFunction
-    C: CheckedFunction
-    C_bar: CheckedFunction
-    C_paper: CheckedFunction
-    bias: CheckedFunction
-    N: CheckedFunction
-    G: CheckedFunction
-    D: CheckedFunction
     K: CheckedFunction
     V: CheckedFunction
-    F: CheckedFunction
     B: CheckedFunction
+    G: CheckedFunction
+    F: CheckedFunction
     fd: CheckedFunction
-    id: CheckedFunction
-    energy: CheckedFunction
-    tip_pose: CheckedFunction
-    tip_jacobian: CheckedFunction
-    backbone: CheckedFunction
-    contact: CheckedFunction
-    contact_state: CheckedFunction
 
     def __init__(self, config: RobotConfig, model: Model) -> None:
         self.config = config
@@ -155,32 +142,129 @@ class PCSModel:
     # ---------------------------------------------------------------- the Functions
 
     def _build(self) -> None:
-        mdl, q, dq, u, ddq = self.model, self.q, self.dq, self.u, self.ddq
+        """K, V, B, G, F and fd now (they validate the model: a pass that cannot be built
+        fails here); the other Functions on first use (cached properties below)."""
+        mdl, q, dq, u = self.model, self.q, self.dq, self.u
         n, n_u = self.n, self.n_u
         K_sx, V_sx = elastic_matrices(mdl)
         self.K_matrix = np.asarray(ca.evalf(K_sx))
         self.V_matrix = np.asarray(ca.evalf(V_sx))
         K, V = ca.DM(self.K_matrix), ca.DM(self.V_matrix)
-        M, _ = mass_matrix(mdl, q)
-        self._M_expr = M
         M_fd, rnea_fd = forward_dynamics_terms(mdl, q, dq)
         B = actuation_matrix(mdl, q)
         Bu = ca.mtimes(B, u) if n_u else ca.SX(n, 1)
-        Kq, Vdq = ca.mtimes(K, q), ca.mtimes(V, dq)
         # one backward pass gives C q̇ + D q̇ − G − F (and with q̈, M q̈ + … for id)
         D_ldl, LT, perm = ca.ldl(M_fd)
-        ct = contact_terms(mdl, q, dq)  # obstacles: a force on the right-hand side
-        Q_c = ct.generalized_force
-        ddq_expr = ca.ldl_solve(Bu - rnea_fd - Kq - Vdq + Q_c, D_ldl, LT, perm)
-        tau = rnea(mdl, q, dq, ddq)["tau"] + Kq + Vdq - Q_c
-        bias = rnea(mdl, q, dq, gravity=False, drag=False, loads=False)["tau"]
-        C_bar = coriolis_matrix(mdl, q, dq, skew=True)
-        C_paper = coriolis_matrix(mdl, q, dq, skew=False)
-        E = energy(mdl, q, dq, K)
+        Q_c = self._contact.generalized_force  # obstacles: a force on the right-hand side
+        ddq_expr = ca.ldl_solve(
+            Bu - rnea_fd - ca.mtimes(K, q) - ca.mtimes(V, dq) + Q_c, D_ldl, LT, perm
+        )
+        self.K = _fn("K", [], [], [K], ["K"])
+        self.V = _fn("V", [], [], [V], ["V"])
+        self.B = _fn("B", [q], ["q"], [B], ["B"])
+        self.G = _fn("G", [q], ["q"], [gravity_force(mdl, q)], ["G"])
+        self.F = _fn("F", [q], ["q"], [load_force(mdl, q)[0]], ["F"])
+        self.fd = _fn("fd", [q, dq, u], ["q", "dq", "u"], [ddq_expr], ["ddq"])
 
-        tip = rod_kinematics(mdl, q, dq, [mdl.locate(mdl.length)], with_rates=False)[0]
-        g_r = ca.DM(np.asarray(mdl.g_r))
-        per_section = 8
+    @cached_property
+    def _contact(self) -> Any:
+        return contact_terms(self.model, self.q, self.dq)
+
+    @cached_property
+    def _M_expr(self) -> Any:
+        return mass_matrix(self.model, self.q)[0]
+
+    @cached_property
+    def _C_bar_expr(self) -> Any:
+        return coriolis_matrix(self.model, self.q, self.dq, skew=True)
+
+    @cached_property
+    def _tip(self) -> Any:
+        mdl = self.model
+        return rod_kinematics(mdl, self.q, self.dq, [mdl.locate(mdl.length)], with_rates=False)[0]
+
+    @cached_property
+    def M(self) -> CheckedFunction:
+        return _fn("M", [self.q], ["q"], [self._M_expr], ["M"])
+
+    @cached_property
+    def C(self) -> CheckedFunction:
+        """The skew form C̄ (Ṁ − 2C̄ skew-symmetric)."""
+        return _fn("C", [self.q, self.dq], ["q", "dq"], [self._C_bar_expr], ["C"])
+
+    @cached_property
+    def C_bar(self) -> CheckedFunction:
+        return _fn("C_bar", [self.q, self.dq], ["q", "dq"], [self._C_bar_expr], ["C"])
+
+    @cached_property
+    def C_paper(self) -> CheckedFunction:
+        """C₁ + C₂ of the paper."""
+        q, dq = self.q, self.dq
+        C_paper = coriolis_matrix(self.model, q, dq, skew=False)
+        return _fn("C_paper", [q, dq], ["q", "dq"], [C_paper], ["C"])
+
+    @cached_property
+    def bias(self) -> CheckedFunction:
+        """C q̇ (the RNEA without gravity, drag and loads)."""
+        q, dq = self.q, self.dq
+        bias = rnea(self.model, q, dq, gravity=False, drag=False, loads=False)["tau"]
+        return _fn("bias", [q, dq], ["q", "dq"], [bias], ["Cdq"])
+
+    @cached_property
+    def N(self) -> CheckedFunction:
+        return _fn("N", [self.q], ["q"], [gravity_matrix(self.model, self.q)], ["N"])
+
+    @cached_property
+    def D(self) -> CheckedFunction:
+        q, dq = self.q, self.dq
+        return _fn("D", [q, dq], ["q", "dq"], [drag_matrix(self.model, q, dq)], ["D"])
+
+    @cached_property
+    def id(self) -> CheckedFunction:
+        """τ = M q̈ + C q̇ + D q̇ + K q + V q̇ − G − F − Q_c (the RNEA)."""
+        q, dq, ddq = self.q, self.dq, self.ddq
+        K, V = ca.DM(self.K_matrix), ca.DM(self.V_matrix)
+        tau = rnea(self.model, q, dq, ddq)["tau"] + ca.mtimes(K, q) + ca.mtimes(V, dq)
+        tau = tau - self._contact.generalized_force
+        return _fn("id", [q, dq, ddq], ["q", "dq", "ddq"], [tau], ["tau"])
+
+    @cached_property
+    def energy(self) -> CheckedFunction:
+        q, dq, ct = self.q, self.dq, self._contact
+        E = energy(self.model, q, dq, ca.DM(self.K_matrix))
+        names = ["total", "kinetic", "elastic", "gravity", "load", "contact"]
+        E = {**E, "total": E["total"] + ct.potential, "contact": ct.potential}
+        return _fn("energy", [q, dq], ["q", "dq"], [E[k] for k in names], names)
+
+    @cached_property
+    def contact(self) -> CheckedFunction:
+        q, dq = self.q, self.dq
+        return _fn("contact", [q, dq], ["q", "dq"], [self._contact.generalized_force], ["Q_c"])
+
+    @cached_property
+    def contact_state(self) -> CheckedFunction:
+        ct = self._contact
+        return _fn(
+            "contact_state",
+            [self.q, self.dq],
+            ["q", "dq"],
+            [ct.penetration, ct.normal_force, ct.normal_force_W, ct.force_W],
+            ["penetration", "normal_force", "normal_force_W", "force_W"],
+        )
+
+    @cached_property
+    def tip_pose(self) -> CheckedFunction:
+        g_r = ca.DM(np.asarray(self.model.g_r))
+        return _fn("tip_pose", [self.q], ["q"], [ca.mtimes(g_r, self._tip.g)], ["g_WT"])
+
+    @cached_property
+    def tip_jacobian(self) -> CheckedFunction:
+        return _fn("tip_jacobian", [self.q], ["q"], [self._tip.J], ["J"])
+
+    @cached_property
+    def backbone(self) -> CheckedFunction:
+        """World points along the rod, 8 per section and the section ends."""
+        mdl, per_section = self.model, 8
         X_backbone = np.unique(
             np.concatenate(
                 [
@@ -189,38 +273,10 @@ class PCSModel:
                 ]
             )
         )
-        bb = rod_poses(mdl, q, locations(mdl, X_backbone))
+        bb = rod_poses(mdl, self.q, locations(mdl, X_backbone))
         R_r, p_r = ca.DM(np.asarray(mdl.R_r)), ca.DM(np.asarray(mdl.p_r))
         backbone = ca.horzcat(*[ca.mtimes(R_r, g[0:3, 3]) + p_r for g in bb])
-
-        self.M = _fn("M", [q], ["q"], [M], ["M"])
-        self.C = _fn("C", [q, dq], ["q", "dq"], [C_bar], ["C"])
-        self.C_bar = _fn("C_bar", [q, dq], ["q", "dq"], [C_bar], ["C"])
-        self.C_paper = _fn("C_paper", [q, dq], ["q", "dq"], [C_paper], ["C"])
-        self.bias = _fn("bias", [q, dq], ["q", "dq"], [bias], ["Cdq"])
-        self.N = _fn("N", [q], ["q"], [gravity_matrix(mdl, q)], ["N"])
-        self.G = _fn("G", [q], ["q"], [gravity_force(mdl, q)], ["G"])
-        self.D = _fn("D", [q, dq], ["q", "dq"], [drag_matrix(mdl, q, dq)], ["D"])
-        self.K = _fn("K", [], [], [K], ["K"])
-        self.V = _fn("V", [], [], [V], ["V"])
-        self.F = _fn("F", [q], ["q"], [load_force(mdl, q)[0]], ["F"])
-        self.B = _fn("B", [q], ["q"], [B], ["B"])
-        self.fd = _fn("fd", [q, dq, u], ["q", "dq", "u"], [ddq_expr], ["ddq"])
-        self.id = _fn("id", [q, dq, ddq], ["q", "dq", "ddq"], [tau], ["tau"])
-        names = ["total", "kinetic", "elastic", "gravity", "load", "contact"]
-        E = {**E, "total": E["total"] + ct.potential, "contact": ct.potential}
-        self.energy = _fn("energy", [q, dq], ["q", "dq"], [E[k] for k in names], names)
-        self.contact = _fn("contact", [q, dq], ["q", "dq"], [Q_c], ["Q_c"])
-        self.contact_state = _fn(
-            "contact_state",
-            [q, dq],
-            ["q", "dq"],
-            [ct.penetration, ct.normal_force, ct.normal_force_W, ct.force_W],
-            ["penetration", "normal_force", "normal_force_W", "force_W"],
-        )
-        self.tip_pose = _fn("tip_pose", [q], ["q"], [ca.mtimes(g_r, tip.g)], ["g_WT"])
-        self.tip_jacobian = _fn("tip_jacobian", [q], ["q"], [tip.J], ["J"])
-        self.backbone = _fn("backbone", [q], ["q"], [backbone], ["p_W"])
+        return _fn("backbone", [self.q], ["q"], [backbone], ["p_W"])
 
     #: The Functions of the bundle, by name (``C_christoffel``, ``M_dot``, ``Y``, ``Y_r``
     #: are built on first use).

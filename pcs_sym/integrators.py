@@ -54,9 +54,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .algorithms.linkage import generation
 from .atomic import file_lock, write_json
+from .cache_entry import file_sha256, host, sound_entry
 from .control.loop import loop_symbols
 from .errors import CodegenError, UsageError
+from .kernel_library import KernelLibrary
 from .sundials import DIVERGENCE, run_casadi
 
 __all__ = [
@@ -179,14 +182,15 @@ def _law_z(loop: Any) -> ca.Function:
 
 
 def _library(loop: Any, jacobian: str = JACOBIAN) -> dict[str, ca.Function]:
-    """The model's library Functions (:func:`pcs_sym.codegen.library_functions`: fd, M, C,
-    id, ``jac_fd``, …), built once per loop and Jacobian method."""
+    """The model's ``fd`` and ``jac_fd`` (:func:`pcs_sym.codegen.library_functions`), built
+    once per loop and Jacobian method (afresh while kernels are being linked)."""
     memo = _memo(loop)
-    key = ("library", jacobian)
+    key = ("library", jacobian, generation())
     if key not in memo:
         from .codegen import BuildOptions, library_functions
 
-        memo[key] = library_functions(loop.model, BuildOptions(jacobian=jacobian))
+        options = BuildOptions(jacobian=jacobian, functions=("fd", "jac_fd"))
+        memo[key] = library_functions(loop.model, options)
     return memo[key]
 
 
@@ -200,9 +204,10 @@ def _law_u(loop: Any, t: Any, x: Any) -> Any:
     if controller is None:
         return ca.MX(model.n_u, 1)
     memo = _memo(loop)
-    if "plant" not in memo:
-        memo["plant"] = TangentPlant(model)
-    return controller.expressions(memo["plant"], t, x[:n], x[n : 2 * n], x[2 * n :])[0]
+    key = ("plant", generation())
+    if key not in memo:
+        memo[key] = TangentPlant(model)
+    return controller.expressions(memo[key], t, x[:n], x[n : 2 * n], x[2 * n :])[0]
 
 
 def _loop_kernels(loop: Any, zf: ca.Function) -> ca.Function:
@@ -432,14 +437,24 @@ def _symbolic(loop: Any) -> tuple[ca.Function, ca.Function, ca.Function]:
     return memo["sx"]
 
 
+def _cache_root(cache: Path | str | None) -> Path:
+    from .codegen import cache_root
+
+    return Path(cache) if cache is not None else cache_root()
+
+
 def _compiled(
-    functions: dict[str, ca.Function], cache: Path | str | None, flags: list[str] | None = None
+    functions: dict[str, ca.Function],
+    cache: Path | str | None,
+    flags: list[str] | None = None,
+    kernels: KernelLibrary | None = None,
 ) -> tuple[dict[str, ca.Function], Path, bool, float]:
-    """Externals of ``functions`` from the content-addressed cache (compiled if absent)."""
-    from .codegen import cache_root, compile_library, generate
+    """Externals of ``functions`` from the content-addressed cache (compiled if absent),
+    linked against ``kernels`` (the compiled kernels their calls were resolved to)."""
+    from .codegen import compile_library, generate
 
     flags = FLAGS if flags is None else flags
-    root = (Path(cache) if cache is not None else cache_root()) / "loops"
+    root = _cache_root(cache) / "loops"
     try:
         root.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -449,25 +464,27 @@ def _compiled(
         source = generate(functions, Path(tmp), name)
         h = hashlib.sha256(source.read_bytes())
         h.update(" ".join(flags).encode() + str(getattr(ca, "__version__", "")).encode())
-        h.update(_host().encode())
+        h.update(host().encode())
         key = h.hexdigest()
         directory = root / key[:24]
         directory.mkdir(parents=True, exist_ok=True)
         library = directory / f"{name}.so"
         with file_lock(directory / ".lock"):
-            meta = _sound_entry(directory, library, key)
+            meta = sound_entry(directory, library, key)
             cached, seconds = meta is not None, 0.0
             if meta is None:
                 for suffix in (".c", ".h"):
                     os.replace(Path(tmp) / f"{name}{suffix}", directory / f"{name}{suffix}")
-                seconds = compile_library(directory / f"{name}.c", library, flags)
+                link = kernels.link_args(directory) if kernels is not None else []
+                seconds = compile_library(directory / f"{name}.c", library, flags, link=link)
                 meta = {
                     "key": key,
                     "functions": list(functions),
                     "flags": flags,
+                    "kernels": sorted(kernels.used) if kernels is not None else [],
                     "compile_time_s": seconds,
                     "library_bytes": library.stat().st_size,
-                    "library_sha256": _sha256(library),
+                    "library_sha256": file_sha256(library),
                 }
                 write_json(directory / "meta.json", meta, indent=1)  # last: validates it
     try:
@@ -496,11 +513,23 @@ def compile_loop(loop: Any, *, cache: Path | str | None = None) -> CompiledLoop:
         return memo[("base", str(cache))]
     start = time.perf_counter()
     flat = loop.model.model.sections <= FLAT_MAX_SECTIONS
-    f, _, zf = _symbolic(loop) if flat else (None, None, _law_z(loop))
-    if f is None:
-        f = _loop_kernels(loop, zf)
-    functions = {"cl_f": f, "jac_cl_f": _loop_jacobian(loop, zf, JACOBIAN)}
-    ext, directory, cached, seconds = _compiled(functions, cache)
+    kernels = None
+    if flat:
+        f, _, zf = _symbolic(loop)
+        functions = {"cl_f": f, "jac_cl_f": _loop_jacobian(loop, zf, JACOBIAN)}
+    else:
+        zf = _law_z(loop)
+        kernels = KernelLibrary(_cache_root(cache) / "kernels")
+        functions = kernels.build(
+            lambda: {
+                "cl_f": _loop_kernels(loop, zf),
+                "jac_cl_f": _loop_jacobian(loop, zf, JACOBIAN),
+            }
+        )
+        f = functions["cl_f"]
+    ext, directory, cached, seconds = _compiled(functions, cache, kernels=kernels)
+    if kernels is not None:
+        seconds += kernels.compile_wall_s
     out = CompiledLoop(
         nx=loop.nx,
         f=ext["cl_f"],
@@ -509,7 +538,11 @@ def compile_loop(loop: Any, *, cache: Path | str | None = None) -> CompiledLoop:
         cached=cached,
         compile_time_s=seconds,
         build_time_s=time.perf_counter() - start - seconds,
-        facts={"instructions_f": f.n_instructions(), "structure": "flat" if flat else "kernels"},
+        facts={
+            "instructions_f": f.n_instructions(),
+            "structure": "flat" if flat else "kernels",
+            **(kernels.facts() if kernels is not None else {}),
+        },
     )
     memo[("base", str(cache))] = out
     return out
@@ -542,40 +575,6 @@ def compile_gauss(
         ext, _, cached, seconds = _compiled({name: fn}, cache)
         memo[key] = (ext[name], cached, seconds)
     return memo[key]
-
-
-def _host() -> str:
-    """Machine and CPU model (``-march=native`` code runs only where it was built)."""
-    import platform
-
-    cpu = ""
-    with contextlib.suppress(OSError):
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    return f"{platform.machine()} {cpu or platform.processor()}"
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
-def _sound_entry(directory: Path, library: Path, key: str) -> dict[str, Any] | None:
-    """meta.json of a complete entry whose library matches its recorded digest, else None."""
-    import json
-
-    try:
-        meta = json.loads((directory / "meta.json").read_text())
-    except (OSError, ValueError):
-        return None
-    if not isinstance(meta, dict) or meta.get("key") != key or not library.exists():
-        return None
-    if library.stat().st_size != meta.get("library_bytes") or _sha256(library) != meta.get(
-        "library_sha256"
-    ):
-        return None
-    return meta
 
 
 # ---------------------------------------------------------------- spectrum

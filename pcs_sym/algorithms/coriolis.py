@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 
+from .linkage import linked
 from .sweeps import Sweep
 
 if TYPE_CHECKING:
@@ -40,7 +41,7 @@ def coriolis_matrix(
     eta0 = sw.zeros(q, 6)
     local = []
     for i in range(sw.N):
-        o = sw.kernels_of(i).coriolis.call(
+        o = linked(sw.kernels_of(i).coriolis).call(
             {
                 "q": sw.part(q, i),
                 "dq": sw.part(dq, i),
@@ -52,8 +53,8 @@ def coriolis_matrix(
         )
         local.append(o)
         eta0 = o["eta_E"]
-    end, rows_back = sw.kernels.coriolis_end, sw.kernels.rows_back
-    back = sw.kernels.force_back(sw.kernels.m)
+    end, rows_back = linked(sw.kernels.coriolis_end), sw.kernels.rows_back
+    back = linked(sw.kernels.force_back(sw.kernels.m))
     names = ("diag", "W", "V", "U", "Xc", "Yc")
     blocks: dict[tuple[int, int], Any] = {}
     comp: Any = None

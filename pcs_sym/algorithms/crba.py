@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 
 from .. import lie
+from .linkage import linked
 from .sweeps import Sweep
 
 if TYPE_CHECKING:
@@ -38,7 +39,7 @@ def mass_matrix(
     """
     sw = Sweep(model, params, granularity)
     local = [
-        sw.kernels_of(i).mass.call(
+        linked(sw.kernels_of(i).mass).call(
             {
                 "q": sw.part(q, i),
                 "ell": sw.lengths[i],
@@ -56,7 +57,7 @@ def gravity_matrix(
     """N(q) = (1 − ρ_f/ρ) Σ w Jᵀ 𝕄 Ad⁻¹_g: rows of section l are W_lᵀ Ad⁻¹_{g(L_{l−1})}."""
     sw = Sweep(model, params, granularity)
     local = [
-        sw.kernels_of(i).mass.call(
+        linked(sw.kernels_of(i).mass).call(
             {
                 "q": sw.part(q, i),
                 "ell": sw.lengths[i],

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+from .linkage import linked
 from .sweeps import Sweep
 
 if TYPE_CHECKING:
@@ -26,7 +27,7 @@ def drag_matrix(
     eta0 = sw.zeros(q, 6)
     local = []
     for i in range(sw.N):
-        o = sw.kernels_of(i).drag.call(
+        o = linked(sw.kernels_of(i).drag).call(
             {
                 "q": sw.part(q, i),
                 "dq": sw.part(dq, i),

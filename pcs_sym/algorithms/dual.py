@@ -24,6 +24,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .linkage import linked
 from .sweeps import Sweep
 
 __all__ = [
@@ -115,7 +116,7 @@ class DualKernel:
         x = ca.vertcat(*(ca.vec(ca.densify(ca.MX(duals[i].v))) for i in self.diff_in))
         T = [duals[i].T for i in self.diff_in]
         consts = [duals[i].v for i in self.const_in]
-        y, J = self.f(x, *consts)
+        y, J = linked(self.f)(x, *consts)
         T_y = None
         if any(t is not None for t in T):
             T_x = ca.vertcat(

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
+from .linkage import linked
 from .sweeps import Sweep
 
 if TYPE_CHECKING:
@@ -30,10 +31,10 @@ def load_terms(sw: Sweep, q: Any, outs: list[dict[str, Any]]) -> tuple[dict[int,
     U_load: Any = 0.0
     if not sw.model.loads:
         return terms, U_load
-    back = sw.kernels.force_back(1)
+    back = linked(sw.kernels.force_back(1))
     # base-frame vectors and their heights, carried from section start to section start
     for ld in sw.model.loads:
-        R, t, S = sw.kernels_of(ld.section).point(
+        R, t, S = linked(sw.kernels_of(ld.section).point)(
             sw.part(q, ld.section), ld.s, sw.lengths[ld.section]
         )
         if ld.body is not None:
@@ -61,7 +62,7 @@ def load_force(
         return sw.zeros(q, sw.n), 0.0
     outs = []
     for i in range(sw.N):
-        R, t, S = sw.kernels_of(i).point(sw.part(q, i), sw.lengths[i], sw.lengths[i])
+        R, t, S = linked(sw.kernels_of(i).point)(sw.part(q, i), sw.lengths[i], sw.lengths[i])
         outs.append({"R_E": R, "t_E": t, "S_E": S})
     terms, U_load = load_terms(sw, q, outs)
     return -sw.backward(outs, None, terms), U_load

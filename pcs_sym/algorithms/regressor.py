@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 
+from .linkage import linked
 from .sweeps import Sweep
 
 if TYPE_CHECKING:
@@ -56,7 +57,7 @@ def regressor(model: Model, q: Any, dq: Any, ddq: Any, *, granularity: str = "po
     eta0, eta_dot0, a0 = zero6, zero6, ca.DM(sw.gravity)
     outs = []
     for i in range(sw.N):
-        o = sw.kernels_of(i).regressor.call(
+        o = linked(sw.kernels_of(i).regressor).call(
             {
                 "q": sw.part(q, i),
                 "dq": sw.part(dq, i),
@@ -87,7 +88,7 @@ def slotine_li_regressor(
     eta0, eta_r0, alpha_r0, a0 = zero6, zero6, zero6, ca.DM(sw.gravity)
     outs = []
     for i in range(sw.N):
-        o = sw.kernels_of(i).regressor_r.call(
+        o = linked(sw.kernels_of(i).regressor_r).call(
             {
                 "q": sw.part(q, i),
                 "dq": sw.part(dq, i),
@@ -122,7 +123,7 @@ def _assemble(sw: Sweep, q: Any, dq_v: Any, outs: list[dict[str, Any]]) -> Any:
     inertia_cols = local("inertia") + local("weight")
     elastic_cols = local("stiffness") + local("viscosity")
     n_inertia = len(inertia_cols)
-    back = sw.kernels.force_back(n_inertia)
+    back = linked(sw.kernels.force_back(n_inertia))
     rows: list[list[Any]] = [[sw.zeros(q, m, per) for _ in range(N)] for _ in range(N)]
     for i in range(N):
         SF, PF = outs[i]["SF"], outs[i]["PF"]

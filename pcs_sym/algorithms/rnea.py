@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 
+from .linkage import linked
 from .loads import load_terms
 from .sweeps import Sweep
 
@@ -82,7 +83,7 @@ def _rnea_pass(
     kinetic: Any = 0.0
     U_gravity: Any = 0.0
     for i in range(sw.N):
-        o = getattr(sw.kernels_of(i), kernel).call(
+        o = linked(getattr(sw.kernels_of(i), kernel)).call(
             sw.rnea_inputs(
                 i, sw.part(q, i), sw.part(dq, i), sw.part(ddq, i), eta0, eta_dot0, a0, drag
             )
@@ -111,7 +112,7 @@ def gravity_force(
     a0: Any = ca.DM(sw.gravity)
     outs = []
     for i in range(sw.N):
-        o = sw.kernels_of(i).gravity.call(
+        o = linked(sw.kernels_of(i).gravity).call(
             {"q": sw.part(q, i), "a0": a0, "ell": sw.lengths[i], "weight": sw.weight(i)}
         )
         outs.append(o)

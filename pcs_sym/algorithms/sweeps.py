@@ -26,6 +26,7 @@ import casadi as ca
 import numpy as np
 
 from .kernels import SectionKernels, section_kernels
+from .linkage import linked
 
 if TYPE_CHECKING:
     from ..model import Model, Parameters
@@ -162,7 +163,7 @@ class Sweep:
         cols: int = 1,
     ) -> Any:
         """The backward pass: τ_l = τ_l^loc + S_Eᵀ W_l, W_{l−1} = W_l^loc + P_Eᵀ W_l."""
-        back = self.kernels.force_back(cols)
+        back = linked(self.kernels.force_back(cols))
         parts: list[Any] = [None] * self.N
         W: Any = None
         for i in range(self.N - 1, -1, -1):
@@ -182,8 +183,8 @@ class Sweep:
         self, q: Any, local: list[dict[str, Any]], force_key: str = "W"
     ) -> tuple[Any, list[Any]]:
         """M-like symmetric assembly from per-section (diag, W, Xc, R_E, t_E, S_E)."""
-        end = self.kernels.mass_end
-        back = self.kernels.force_back(self.kernels.m)
+        end = linked(self.kernels.mass_end)
+        back = linked(self.kernels.force_back(self.kernels.m))
         blocks: dict[tuple[int, int], Any] = {}
         forces: list[Any] = [None] * self.N
         Xc: Any = None

@@ -1,0 +1,49 @@
+"""Which Function a pass calls for a kernel: the kernel itself, or a compiled stand-in.
+
+The passes (:mod:`~pcs_sym.algorithms.rnea`, :mod:`~pcs_sym.algorithms.crba`, …, the dual
+passes of :mod:`~pcs_sym.algorithms.dual`) call their section kernels through :func:`linked`. By
+default that is the kernel (an SX or MX Function, inlined into any generated C). Inside
+``with resolving(r):`` it is ``r(kernel)``: :class:`pcs_sym.kernel_library.KernelLibrary`
+returns the kernel's compiled library there, so the skeleton generated from the pass calls an
+``extern`` symbol instead of carrying the kernel's code.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable, Iterator
+from contextvars import ContextVar
+
+import casadi as ca
+
+__all__ = ["linked", "resolving", "generation"]
+
+Resolver = Callable[[ca.Function], ca.Function]
+
+_RESOLVER: ContextVar[Resolver | None] = ContextVar("pcs_sym_kernel_resolver", default=None)
+_GENERATION: ContextVar[int] = ContextVar("pcs_sym_kernel_generation", default=0)
+_COUNT = [0]
+
+
+def linked(f: ca.Function) -> ca.Function:
+    """``f``, or what the active resolver returns for it."""
+    r = _RESOLVER.get()
+    return f if r is None else r(f)
+
+
+def generation() -> int:
+    """0 outside :func:`resolving`, else a number unique to the block: graphs memoized
+    under another generation call other Functions and must not be reused."""
+    return _GENERATION.get()
+
+
+@contextlib.contextmanager
+def resolving(resolver: Resolver) -> Iterator[None]:
+    """Route every :func:`linked` kernel call of the block through ``resolver``."""
+    _COUNT[0] += 1
+    token, gen = _RESOLVER.set(resolver), _GENERATION.set(_COUNT[0])
+    try:
+        yield
+    finally:
+        _GENERATION.reset(gen)
+        _RESOLVER.reset(token)

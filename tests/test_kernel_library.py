@@ -1,0 +1,142 @@
+"""The compiled kernel library: closed loops linked against shared kernels.
+
+References: the loop's symbolic right-hand side in CasADi's virtual machine and its AD
+Jacobian (``ClosedLoop.jac``, the flat SX expression), independent of the generated code.
+"""
+
+from __future__ import annotations
+
+import shutil
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import pcs_sym
+from pcs_sym import integrators
+from pcs_sym.algorithms.linkage import generation, linked, resolving
+from pcs_sym.codegen import BuildOptions, library_functions
+from pcs_sym.control import PDController, Reference
+from pcs_sym.errors import CodegenError
+from pcs_sym.integrators import compile_loop
+from pcs_sym.kernel_library import KernelLibrary
+from pcs_sym.simulate import closed_loop
+
+from .conftest import HORIZONTAL
+
+#: relative agreement of compiled and symbolic (round-off of different operation orders)
+RTOL = 1e-10
+
+
+def _loop(sections: int):
+    """Planar rod, generalized actuation, tip load: PD with gravity and load compensation
+    (the law's G(q) and F(q) are the dual passes' tangent Functions in the skeleton)."""
+    cfg = pcs_sym.octopus_arm(
+        rod={"sections": sections, "length": 0.4, "strain_modes": "planar"},
+        environment=HORIZONTAL,
+        loads=[{"kind": "tip_wrench", "force": [0.0, 0.0, -2.0], "frame": "world"}],
+    )
+    model = pcs_sym.build_model(cfg)
+    ctrl = PDController(
+        Kp=2.0,
+        Kd=0.2,
+        reference=Reference.setpoint(np.full(model.n, 0.05)),
+        compensate_gravity=True,
+    )
+    return closed_loop(model, ctrl)
+
+
+@pytest.fixture()
+def kernels_path(monkeypatch):
+    """Every loop through the kernels path (MX skeleton over linked kernels)."""
+    monkeypatch.setattr(integrators, "FLAT_MAX_SECTIONS", 0)
+
+
+def _agree(loop, cl, seed=0):
+    rng = np.random.default_rng(seed)
+    x = 0.1 * rng.standard_normal(loop.nx)
+    f_ref = np.asarray(loop.f(0.3, x)).ravel()
+    J_ref = np.asarray(loop.jac(0.3, x))
+    f_c = np.asarray(cl.f(0.3, x)).ravel()
+    J_c = cl.jacobian(0.3, x)
+    assert np.max(np.abs(f_c - f_ref)) <= RTOL * np.max(np.abs(f_ref))
+    assert np.max(np.abs(J_c - J_ref)) <= RTOL * np.max(np.abs(J_ref))
+
+
+def test_linked_loop_matches_the_symbolic_loop(tmp_path, kernels_path):
+    loop = _loop(2)
+    cl = compile_loop(loop, cache=tmp_path)
+    assert cl.facts["structure"] == "kernels"
+    assert cl.facts["kernels"] >= 5 and cl.facts["kernels_compiled"] == cl.facts["kernels"]
+    # the skeleton carries no kernel code: it calls the kernels' exported symbols
+    source = (cl.directory / "pcs_loop.c").read_text()
+    assert source.count("pcsk_") >= cl.facts["kernels"]
+    assert "casadi_f0" in source
+    _agree(loop, cl)
+
+
+def test_kernels_are_compiled_once_for_every_loop(tmp_path, kernels_path):
+    first = compile_loop(_loop(2), cache=tmp_path)
+    loop3 = _loop(3)
+    second = compile_loop(loop3, cache=tmp_path)
+    assert second.facts["kernels_compiled"] == 0
+    assert not second.cached  # a new skeleton (n differs) over the same kernels
+    meta = (first.directory / "meta.json").read_text(), (second.directory / "meta.json").read_text()
+    assert all('"kernels"' in m for m in meta)
+    _agree(loop3, second, seed=1)
+
+
+def test_a_corrupted_kernel_is_rebuilt(tmp_path, kernels_path):
+    compile_loop(_loop(2), cache=tmp_path)
+    libs = sorted((tmp_path / "kernels").glob("*/libpcsk_*.so"))
+    assert libs
+    libs[0].write_bytes(b"\0" * 64)
+    loop = _loop(2)  # a fresh loop: no in-process memo
+    cl = compile_loop(loop, cache=tmp_path)
+    assert cl.facts["kernels_compiled"] == 1
+    assert cl.cached  # the skeleton is unchanged: kernels are linked by content
+    _agree(loop, cl, seed=2)
+
+
+def test_the_cache_can_move(tmp_path, kernels_path):
+    compile_loop(_loop(2), cache=tmp_path / "a")
+    shutil.copytree(tmp_path / "a", tmp_path / "b")
+    shutil.rmtree(tmp_path / "a")
+    loop = _loop(2)
+    cl = compile_loop(loop, cache=tmp_path / "b")
+    assert cl.cached and cl.facts["kernels_compiled"] == 0
+    _agree(loop, cl, seed=3)
+
+
+def test_linked_is_the_kernel_outside_resolving():
+    x = ca.SX.sym("x")
+    f, g = ca.Function("f", [x], [x]), ca.Function("g", [x], [2 * x])
+    assert linked(f) is f and generation() == 0
+    with resolving(lambda k: g):
+        first = generation()
+        assert linked(f) is g
+    with resolving(lambda k: k):
+        assert generation() not in (0, first)
+    assert linked(f) is f
+
+
+def test_kernel_library_refuses_a_failed_compile(tmp_path):
+    x = ca.SX.sym("x")
+    f = ca.Function("k", [x], [ca.sin(x)])
+    lib = KernelLibrary(tmp_path, flags=["-O0", "-fPIC", "-shared", "-Wl,--no-such-flag"])
+    with pytest.raises(CodegenError, match="compile"):
+        lib.build(lambda: {"y": _call(f)})
+    assert not lib.is_sound(lib.key(f))
+
+
+def _call(f):
+    x = ca.MX.sym("x")
+    return ca.Function("y", [x], [linked(f)(x)])
+
+
+def test_library_functions_builds_only_what_is_asked():
+    model = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 1}))
+    out = library_functions(model, BuildOptions(functions=("jac_fd",)))
+    assert set(out) == {"jac_fd"}
+    with pytest.raises(CodegenError, match="unknown \\['Q'\\]"):
+        library_functions(model, BuildOptions(functions=("Q",)))
