@@ -15,9 +15,10 @@ kernels' libraries with a run path relative to its own folder (the cache can mov
 Kernels that are missing are generated one after the other, then compiled in parallel (one gcc
 per core), and the skeleton is built again over them.
 
-The kernels are straight-line SX code, compiled at -O0 (:data:`KERNEL_FLAGS`): gcc's time on
-them grows superlinearly with the optimization level, while their speed barely changes
-(``python benchmarks/codegen_bench.py --kernels`` measures both).
+The kernels are compiled at -O1 (:data:`KERNEL_FLAGS`), like the model's library: at -O0
+gcc takes about half the time but the loop's calls are 2–3× slower
+(``python benchmarks/kernels_bench.py`` measures both against the kernels inlined at -O1).
+Their compilation is paid once per rod (strain basis, quadrature, rest strain), not per loop.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ from .errors import CodegenError
 __all__ = ["KERNEL_FLAGS", "KernelLibrary"]
 
 #: Flags of the kernels' libraries (``-Wl,-soname`` is added per kernel).
-KERNEL_FLAGS = ["-O0", "-fPIC", "-shared"]
+KERNEL_FLAGS = ["-O1", "-fPIC", "-shared"]
 
 
 @dataclass(frozen=True)

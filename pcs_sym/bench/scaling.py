@@ -8,6 +8,7 @@ exponent p of t ∝ N^p and a log-log plot (:func:`pcs_sym.bench.report.scaling_
 
 from __future__ import annotations
 
+import shutil
 import tempfile
 import time
 from pathlib import Path
@@ -83,15 +84,34 @@ def _scaling_point(
                 point["fd_compiled_s"] = time_evaluation(
                     cm.fd, [q, dq, u], calls=10 * settings.fd_calls
                 )
-            with tempfile.TemporaryDirectory(prefix="pcs-sym-bench-") as cache, cache_env(cache):
-                start = time.perf_counter()
-                cl = compile_loop(loop)
-                point["loop_codegen_wall_s"] = time.perf_counter() - start
-                point["loop_compile_s"] = cl.compile_time_s
-                point["loop_structure"] = cl.facts.get("structure")
+            with tempfile.TemporaryDirectory(prefix="pcs-sym-bench-") as cache:
+                point.update(_loop_build(loop, Path(cache) / "cold"))
+                if point["loop_structure"] == "kernels":
+                    # the same build over kernels compiled before (any loop of this rod):
+                    # a fresh cache holding only the kernels, and a fresh loop
+                    shutil.copytree(
+                        Path(cache) / "cold" / "kernels", Path(cache) / "warm" / "kernels"
+                    )
+                    warm = _loop_build(_pd_loop(model, exp), Path(cache) / "warm")
+                    point["loop_codegen_kernels_cached_s"] = warm["loop_codegen_wall_s"]
         except Exception as exc:  # pcs-sym's own code generation failed: an error
             point["error"] = f"N = {N}: compile failed ({first_line(exc)})"
     return point
+
+
+def _loop_build(loop: Any, cache: Path) -> dict[str, Any]:
+    """Wall time of :func:`~pcs_sym.integrators.compile_loop` in ``cache`` and its facts."""
+    with cache_env(cache):
+        start = time.perf_counter()
+        cl = compile_loop(loop)
+        wall = time.perf_counter() - start
+    return {
+        "loop_codegen_wall_s": wall,
+        "loop_compile_s": cl.compile_time_s,
+        "loop_structure": cl.facts.get("structure"),
+        "loop_kernels": cl.facts.get("kernels"),
+        "loop_kernels_compile_wall_s": cl.facts.get("kernels_compile_wall_s"),
+    }
 
 
 def scaling_cases(
@@ -190,12 +210,18 @@ def _build_cases(points: list[dict[str, Any]], compiled: bool) -> list[dict[str,
     Seconds: symbolic build of the model and of the closed loop, plus, when a C compiler
     is there, the cold generation and compilation of the loop's library (``cl_f`` and
     ``jac_cl_f``, :func:`pcs_sym.integrators.compile_loop`, what ``simulate(...,
-    method="bdf")`` runs); baseline: the smallest N.
+    method="bdf")`` runs) in an empty cache, its kernels included; ``kernels_cached_s``:
+    the same with the kernels already compiled (:mod:`pcs_sym.kernel_library`: by any loop
+    of the same rod, e.g. at another N); baseline: the smallest N.
     """
     first = points[0]
 
     def ready(p: dict[str, Any]) -> float:
         return float(p["symbolic_s"] + (p.get("loop_codegen_wall_s", 0.0) if compiled else 0.0))
+
+    def cached(p: dict[str, Any]) -> float | None:
+        s = p.get("loop_codegen_kernels_cached_s")
+        return None if s is None else float(p["symbolic_s"] + s)
 
     return [
         case(
@@ -210,6 +236,9 @@ def _build_cases(points: list[dict[str, Any]], compiled: bool) -> list[dict[str,
             codegen_s=p.get("loop_codegen_wall_s") if compiled else None,
             compile_s=p.get("loop_compile_s") if compiled else None,
             structure=p.get("loop_structure"),
+            kernels=p.get("loop_kernels"),
+            kernels_compile_wall_s=p.get("loop_kernels_compile_wall_s"),
+            kernels_cached_s=cached(p),
             includes_compile=compiled,
         )
         for p in points
