@@ -25,7 +25,6 @@ Prints a markdown table with the machine's load average (timings on a shared mac
 from __future__ import annotations
 
 import argparse
-import os
 import shutil
 import tempfile
 import time
@@ -34,11 +33,11 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from codegen_bench import _meta  # the same machine facts as the options table
 
 from pcs_sym import integrators
 from pcs_sym.atomic import write_json
 from pcs_sym.bench.realtime import _arm_experiment, _pd_loop
-from pcs_sym.cache_entry import host
 from pcs_sym.codegen import time_per_call
 from pcs_sym.config import config_from_dict, octopus_arm
 from pcs_sym.dynamics import build_model
@@ -117,14 +116,7 @@ def main() -> None:
                     shutil.copytree(cache / "kernels", warm / "kernels")
                     rows.append({**_build(N, variant, warm), "variant": variant + ", cached"})
                     print(f"N={N} {variant}, cached: {rows[-1]['build_s']:.1f} s", flush=True)
-    meta = {
-        "date": time.strftime("%Y-%m-%d %H:%M"),
-        "host": host(),
-        "cores": os.cpu_count(),
-        "load": ", ".join(f"{x:.1f}" for x in os.getloadavg()),
-        "casadi": getattr(ca, "__version__", "?"),
-        "command": "python benchmarks/kernels_bench.py --sizes " + " ".join(map(str, args.sizes)),
-    }
+    meta = _meta("python benchmarks/kernels_bench.py --sizes " + " ".join(map(str, args.sizes)))
     print()
     print(markdown(rows, meta))
     if args.json:
@@ -134,7 +126,7 @@ def main() -> None:
 def markdown(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
     """The table: per N and variant, seconds and per-call µs with ratios to inline -O1."""
     out = [
-        f"`{meta['command']}` — {meta['date']}, {meta['host']}, {meta['cores']} cores, "
+        f"`{meta['command']}` — {meta['date']}, {meta['cpu']}, {meta['cores']} cores, "
         f"load {meta['load']}, CasADi {meta['casadi']}",
         "",
         "| N | variant | build s | kernels compile s (wall) | cl_f µs | jac_cl_f µs "
