@@ -47,6 +47,7 @@ import hashlib
 import os
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -181,17 +182,25 @@ def _law_z(loop: Any) -> ca.Function:
     return ca.Function("cl_z", [t, x], [ca.densify(z_dot)], ["t", "x"], ["z_dot"], {"cse": True})
 
 
-def _library(loop: Any, jacobian: str = JACOBIAN) -> dict[str, ca.Function]:
-    """The model's ``fd`` and ``jac_fd`` (:func:`pcs_sym.codegen.library_functions`), built
-    once per loop and Jacobian method (afresh while kernels are being linked)."""
+def _library(
+    loop: Any, jacobian: str = JACOBIAN, names: tuple[str, ...] | None = None
+) -> dict[str, ca.Function]:
+    """The model's library Functions (:func:`pcs_sym.codegen.library_functions`: fd, M, C,
+    id, ``jac_fd``, …; only ``names`` if given), built once per loop, Jacobian method and
+    names (afresh while kernels are linked: :func:`~pcs_sym.algorithms.linkage.generation`)."""
     memo = _memo(loop)
-    key = ("library", jacobian, generation())
+    key = ("library", jacobian, names, generation())
     if key not in memo:
         from .codegen import BuildOptions, library_functions
 
-        options = BuildOptions(jacobian=jacobian, functions=("fd", "jac_fd"))
+        options = BuildOptions(jacobian=jacobian, functions=names)
         memo[key] = library_functions(loop.model, options)
     return memo[key]
+
+
+#: What the closed loop's ``cl_f`` and ``jac_cl_f`` call, and the canonical form's ẇ.
+LOOP_FUNCTIONS = ("fd", "jac_fd")
+CANONICAL_FUNCTIONS = ("M", "C", "id")
 
 
 def _law_u(loop: Any, t: Any, x: Any) -> Any:
@@ -214,7 +223,7 @@ def _loop_kernels(loop: Any, zf: ca.Function) -> ca.Function:
     """``cl_f`` as MX calling the library's kernel ``fd`` (sections > FLAT_MAX_SECTIONS)."""
     model = loop.model
     n = model.n
-    fd = _library(loop)["fd"]
+    fd = _library(loop, names=LOOP_FUNCTIONS)["fd"]
     t, x = ca.MX.sym("t"), ca.MX.sym("x", loop.nx)
     xdot = ca.vertcat(x[n : 2 * n], fd(x[:n], x[n : 2 * n], _law_u(loop, t, x)), zf(t, x))
     return ca.Function("cl_f", [t, x], [xdot], ["t", "x"], ["xdot"])
@@ -230,7 +239,7 @@ def _loop_jacobian(loop: Any, zf: ca.Function, jacobian: str) -> ca.Function:
     model = loop.model
     n, n_z, n_u = model.n, loop.n_z, model.n_u
     nx = 2 * n + n_z
-    jac_fd = _library(loop, jacobian)["jac_fd"]
+    jac_fd = _library(loop, jacobian, LOOP_FUNCTIONS)["jac_fd"]
     t, x, out = ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("out_xdot", nx)
     u = _law_u(loop, t, x)
     Jq, Jdq, Ju = jac_fd(x[:n], x[n : 2 * n], u, out[n : 2 * n])
@@ -309,12 +318,12 @@ def canonical_rhs(loop: Any) -> ca.Function:
     M, C and id are the model's library functions (MX calling per-section SX kernels,
     :func:`pcs_sym.codegen.library_functions`); the law u(t, x), ż(t, x) is SX.
     """
-    memo = _memo(loop)
-    if "canon" in memo:
-        return memo["canon"]
+    memo, key = _memo(loop), ("canon", generation())
+    if key in memo:
+        return memo[key]
     model = loop.model
     n, n_z = model.n, loop.n_z
-    lib = _library(loop)
+    lib = _library(loop, names=CANONICAL_FUNCTIONS)
     t, q, dq, z, x, u, z_dot = loop_symbols(model, loop.controller)
     Bu = ca.mtimes(model.B(q), u) if model.n_u else ca.SX.zeros(n)
     law = ca.Function("cl_canon_law", [t, x], [Bu, ca.densify(z_dot)], {"cse": True})
@@ -325,7 +334,7 @@ def canonical_rhs(loop: Any) -> ca.Function:
     C = lib["C"](qm, v)
     p_dot = Bu_m - lib["id"](qm, v, ca.MX.zeros(n)) + ca.mtimes(C + C.T, v)
     g = ca.Function("cl_canon", [tm, w], [ca.vertcat(v, p_dot, zd)], ["t", "w"], ["w_dot"])
-    memo["canon"] = g
+    memo[key] = g
     return g
 
 
@@ -342,15 +351,15 @@ def canonical_jacobian(loop: Any) -> ca.Function:
     central differences of the library's M. Used only as the iteration matrix of the
     simplified Newton method: the converged stages do not depend on it.
     """
-    memo = _memo(loop)
-    if "canon_jac" in memo:
-        return memo["canon_jac"]
+    memo, key = _memo(loop), ("canon_jac", generation())
+    if key in memo:
+        return memo[key]
     model = loop.model
     n, n_z = model.n, loop.n_z
     nx = 2 * n + n_z
     jac_x = _loop_jacobian(loop, _law_z(loop), JACOBIAN)
     g = canonical_rhs(loop)
-    lib = _library(loop)
+    lib = _library(loop, names=CANONICAL_FUNCTIONS)
     t, w = ca.MX.sym("t"), ca.MX.sym("w", nx)
     q, p, z = w[:n], w[n : 2 * n], w[2 * n :]
     M = lib["M"](q)
@@ -381,7 +390,7 @@ def canonical_jacobian(loop: Any) -> ca.Function:
         ca.horzcat(ca.MX(n_z, 2 * n), ca.MX.eye(n_z)),
     )
     out = ca.Function("cl_canon_jac", [t, w], [ca.mtimes(dw_dx, dx_dw)])
-    memo["canon_jac"] = out
+    memo[key] = out
     return out
 
 
@@ -441,6 +450,17 @@ def _cache_root(cache: Path | str | None) -> Path:
     from .codegen import cache_root
 
     return Path(cache) if cache is not None else cache_root()
+
+
+def _linked(
+    loop: Any, cache: Path | str | None, make: Callable[[], dict[str, ca.Function]]
+) -> tuple[dict[str, ca.Function], KernelLibrary | None]:
+    """``make()``, over compiled kernels (:mod:`pcs_sym.kernel_library`) above
+    :data:`FLAT_MAX_SECTIONS` sections; with the library to link against (or None)."""
+    if loop.model.model.sections <= FLAT_MAX_SECTIONS:
+        return make(), None
+    kernels = KernelLibrary(_cache_root(cache) / "kernels")
+    return kernels.build(make), kernels
 
 
 def _compiled(
@@ -513,18 +533,18 @@ def compile_loop(loop: Any, *, cache: Path | str | None = None) -> CompiledLoop:
         return memo[("base", str(cache))]
     start = time.perf_counter()
     flat = loop.model.model.sections <= FLAT_MAX_SECTIONS
-    kernels = None
     if flat:
         f, _, zf = _symbolic(loop)
-        functions = {"cl_f": f, "jac_cl_f": _loop_jacobian(loop, zf, JACOBIAN)}
+        functions, kernels = {"cl_f": f, "jac_cl_f": _loop_jacobian(loop, zf, JACOBIAN)}, None
     else:
         zf = _law_z(loop)
-        kernels = KernelLibrary(_cache_root(cache) / "kernels")
-        functions = kernels.build(
+        functions, kernels = _linked(
+            loop,
+            cache,
             lambda: {
                 "cl_f": _loop_kernels(loop, zf),
                 "jac_cl_f": _loop_jacobian(loop, zf, JACOBIAN),
-            }
+            },
         )
         f = functions["cl_f"]
     ext, directory, cached, seconds = _compiled(functions, cache, kernels=kernels)
@@ -571,8 +591,14 @@ def compile_gauss(
     key = ("gauss", s, str(cache))
     if key not in memo:
         name = f"gauss{s}"
-        fn = _gauss_function(canonical_rhs(loop), canonical_jacobian(loop), s, loop.nx)
-        ext, _, cached, seconds = _compiled({name: fn}, cache)
+        functions, kernels = _linked(
+            loop,
+            cache,
+            lambda: {
+                name: _gauss_function(canonical_rhs(loop), canonical_jacobian(loop), s, loop.nx)
+            },
+        )
+        ext, _, cached, seconds = _compiled(functions, cache, kernels=kernels)
         memo[key] = (ext[name], cached, seconds)
     return memo[key]
 
@@ -880,7 +906,7 @@ def _dae_functions(loop: Any) -> dict[str, ca.Function]:
     model = loop.model
     n, n_z = model.n, loop.n_z
     nx = 2 * n + n_z
-    lib = _library(loop, "sweep")
+    lib = _library(loop, "sweep", ("id", "jac_id"))
     t, x, a = ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("a", n)
     out = ca.MX.sym("out_r", nx + n)
     q, dq = x[:n], x[n : 2 * n]
@@ -917,7 +943,8 @@ def compile_dae(loop: Any, *, cache: Path | str | None = None) -> tuple[ca.Funct
     memo = _memo(loop)
     key = ("dae", str(cache))
     if key not in memo:
-        ext, _, cached, seconds = _compiled(_dae_functions(loop), cache)
+        functions, kernels = _linked(loop, cache, lambda: _dae_functions(loop))
+        ext, _, cached, seconds = _compiled(functions, cache, kernels=kernels)
         memo[key] = (ext["dae_f"], cached, seconds)
     return memo[key]
 

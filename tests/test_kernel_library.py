@@ -114,7 +114,10 @@ def test_linked_is_the_kernel_outside_resolving():
     assert linked(f) is f and generation() == 0
     with resolving(lambda k: g):
         first = generation()
-        assert linked(f) is g
+        assert float(linked(f)(3.0)) == 6.0  # numeric and MX calls: the resolved Function
+        y = ca.MX.sym("y")
+        assert float(ca.Function("h", [y], [linked(f)(y)])(3.0)) == 6.0
+        assert float(ca.evalf(ca.substitute(linked(f)(x), x, 3.0))) == 3.0  # SX: the kernel
     with resolving(lambda k: k):
         assert generation() not in (0, first)
     assert linked(f) is f
@@ -140,3 +143,32 @@ def test_library_functions_builds_only_what_is_asked():
     assert set(out) == {"jac_fd"}
     with pytest.raises(CodegenError, match="unknown \\['Q'\\]"):
         library_functions(model, BuildOptions(functions=("Q",)))
+
+
+def test_linked_dae_residual_vanishes_at_fd(tmp_path, kernels_path):
+    """IDAS's residual (q̇, a, ż, id − B u) over linked kernels: zero at a = fd."""
+    loop = _loop(2)
+    f, _, _ = integrators.compile_dae(loop, cache=tmp_path)
+    assert any((tmp_path / "kernels").iterdir())
+    n, nx = loop.model.n, loop.nx
+    x = 0.1 * np.random.default_rng(5).standard_normal(nx)
+    xdot = np.asarray(loop.f(0.2, x)).ravel()
+    r = np.asarray(f(0.2, x, xdot[n : 2 * n])).ravel()
+    assert np.allclose(r[:nx], xdot, rtol=1e-12, atol=1e-12)
+    tau_scale = np.max(np.abs(np.asarray(loop.model.M(x[:n])) @ xdot[n : 2 * n]))
+    assert np.max(np.abs(r[nx:])) <= 1e-10 * max(1.0, tau_scale)
+
+
+def test_linked_gauss_steps_equal_the_inlined_ones(tmp_path, monkeypatch):
+    """The same 100 Gauss steps with the kernels linked and inlined in the C file."""
+    steps = {}
+    for flat_max in (0, 100):
+        monkeypatch.setattr(integrators, "FLAT_MAX_SECTIONS", flat_max)
+        loop = _loop(2)
+        g, _, _ = integrators.compile_gauss(loop, 2, cache=tmp_path / str(flat_max))
+        y0 = np.concatenate([[0.0], 0.05 * np.ones(loop.nx), [0.0]])
+        steps[flat_max] = np.asarray(g(y0, np.full((1, integrators.CHUNK), 1e-3)))
+    assert any((tmp_path / "0" / "kernels").iterdir())
+    assert not (tmp_path / "100" / "kernels").exists()
+    scale = np.max(np.abs(steps[100]))
+    assert np.max(np.abs(steps[0] - steps[100])) <= RTOL * scale

@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Callable, Iterator
 from contextvars import ContextVar
+from typing import Any
 
 import casadi as ca
 
@@ -25,10 +26,31 @@ _GENERATION: ContextVar[int] = ContextVar("pcs_sym_kernel_generation", default=0
 _COUNT = [0]
 
 
-def linked(f: ca.Function) -> ca.Function:
-    """``f``, or what the active resolver returns for it."""
+def linked(f: ca.Function) -> Any:
+    """``f``, or (while resolving) a callable that calls what the resolver returns for it on
+    MX or numeric arguments and ``f`` itself on SX ones (an SX graph cannot call a compiled
+    library: e.g. a model's flat Function built lazily inside the block)."""
     r = _RESOLVER.get()
-    return f if r is None else r(f)
+    return f if r is None else _Resolved(f, r)
+
+
+class _Resolved:
+    """A kernel call that goes to ``resolver(kernel)`` unless an argument is SX."""
+
+    def __init__(self, kernel: ca.Function, resolver: Resolver) -> None:
+        self.kernel, self.resolver = kernel, resolver
+
+    def _target(self, args: Any) -> ca.Function:
+        values = args.values() if isinstance(args, dict) else args
+        if any(isinstance(a, ca.SX) for a in values):
+            return self.kernel
+        return self.resolver(self.kernel)
+
+    def __call__(self, *args: Any) -> Any:
+        return self._target(args)(*args)
+
+    def call(self, args: Any, *rest: Any) -> Any:
+        return self._target(args).call(args, *rest)
 
 
 def generation() -> int:

@@ -101,7 +101,7 @@ def _scaling_point(
 
 def _loop_build(loop: Any, cache: Path) -> dict[str, Any]:
     """Wall time of :func:`~pcs_sym.integrators.compile_loop` in ``cache`` and its facts."""
-    with cache_env(cache):
+    with cache_env(str(cache)):
         start = time.perf_counter()
         cl = compile_loop(loop)
         wall = time.perf_counter() - start
