@@ -12,8 +12,8 @@ exporting the symbol ``pcsk_<key>``. While a skeleton is built inside :meth:`Ker
 the passes call the kernels' compiled libraries (:mod:`pcs_sym.algorithms.linkage`); CasADi
 generates an ``extern`` declaration for such a call, and the skeleton is linked against the
 kernels' libraries with a run path relative to its own folder (the cache can move as a whole).
-Kernels that are missing are generated one after the other, then compiled in parallel (one gcc
-per core), and the skeleton is built again over them.
+A kernel that is missing is generated when the build meets it and compiled in the background
+(one gcc per core) while the build goes on; the skeleton is then built again over them.
 
 The kernels are compiled at -O1 (:data:`KERNEL_FLAGS`), like the model's library: at -O0
 gcc takes about half the time but the loop's calls are 2–3× slower
@@ -28,7 +28,7 @@ import os
 import tempfile
 import time
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -86,6 +86,10 @@ class KernelLibrary:
         self.compiled: dict[str, float] = {}
         self.compile_wall_s = 0.0
         self._missing: dict[str, ca.Function] = {}
+        self._jobs: dict[str, Future[None]] = {}
+        self._pool: ThreadPoolExecutor | None = None
+        self._tmp = self.root
+        self._started = 0.0
         self._keys: dict[int, tuple[ca.Function, str]] = {}
         self._externals: dict[str, ca.Function] = {}
 
@@ -113,13 +117,16 @@ class KernelLibrary:
     # ------------------------------------------------------------------ resolving
 
     def resolve(self, f: ca.Function) -> ca.Function:
-        """The kernel's compiled library as an external; ``f`` itself while it is missing."""
+        """The kernel's compiled library as an external; while it is missing, ``f`` itself
+        (and, inside :meth:`build`, its compilation is started at once)."""
         key = self.key(f)
         ext = self._externals.get(key)
         if ext is None:
             e = self.entry(key)
             if not self.is_sound(key):
                 self._missing[key] = f
+                if self._pool is not None and key not in self._jobs:
+                    self._jobs[key] = self._submit(e, f)
                 return f
             try:
                 ext = ca.external(e.symbol, str(e.library))
@@ -132,15 +139,29 @@ class KernelLibrary:
     def build(self, make: Callable[[], dict[str, ca.Function]]) -> dict[str, ca.Function]:
         """``make()`` with every kernel call resolved to a compiled kernel.
 
-        Missing kernels are compiled (in parallel) after a first pass, then ``make()`` runs
-        again over them; ``make`` must build afresh (no memoized graphs).
+        A first pass meets the missing kernels; each is generated when met and compiled in
+        the background (one compiler per worker) while the pass goes on; then ``make()``
+        runs again over the compiled kernels. ``make`` must build afresh (no graphs
+        memoized outside the current :func:`~pcs_sym.algorithms.linkage.generation`).
         """
-        self.used, self._missing = {}, {}
-        with resolving(self.resolve):
-            functions = make()
+        self.root.mkdir(parents=True, exist_ok=True)
+        self.used, self._missing, self._jobs = {}, {}, {}
+        with (
+            tempfile.TemporaryDirectory(prefix=".kernels-", dir=self.root) as tmp,
+            ThreadPoolExecutor(max_workers=self.workers) as pool,
+        ):
+            self._pool, self._tmp = pool, Path(tmp)
+            try:
+                with resolving(self.resolve):
+                    functions = make()
+                if self._jobs:
+                    for job in self._jobs.values():
+                        job.result()
+                    self.compile_wall_s += time.perf_counter() - self._started
+            finally:
+                self._pool = None
         if self._missing:
-            self.compile(self._missing)
-            self.used, self._missing = {}, {}
+            self.used, self._missing, self._jobs = {}, {}, {}
             with resolving(self.resolve):
                 functions = make()
             if self._missing:
@@ -149,44 +170,38 @@ class KernelLibrary:
 
     # ------------------------------------------------------------------ compiling
 
-    def compile(self, kernels: dict[str, ca.Function]) -> None:
-        """Generate the kernels' C (one after the other), then compile them in parallel."""
-        from .codegen import _renamed, compile_library, generate
+    def _submit(self, e: KernelEntry, f: ca.Function) -> Future[None]:
+        """Generate the kernel's C here (CasADi in this thread), compile it in the pool."""
+        from .codegen import _renamed, generate
 
-        self.root.mkdir(parents=True, exist_ok=True)
-        start = time.perf_counter()
-        with tempfile.TemporaryDirectory(prefix=".kernels-", dir=self.root) as tmp:
-            jobs = []
-            for key, f in kernels.items():
-                e = self.entry(key)
-                source = generate({e.symbol: _renamed(f, e.symbol)}, Path(tmp) / key[:24], e.symbol)
-                jobs.append((e, source, f.n_instructions()))
+        if not self._jobs:
+            self._started = time.perf_counter()
+        source = generate({e.symbol: _renamed(f, e.symbol)}, self._tmp / e.key[:24], e.symbol)
+        assert self._pool is not None
+        return self._pool.submit(self._compile, e, source, f.n_instructions())
 
-            def one(job: tuple[KernelEntry, Path, int]) -> None:
-                e, source, instructions = job
-                e.directory.mkdir(parents=True, exist_ok=True)
-                with file_lock(e.directory / ".lock"):
-                    if self.is_sound(e.key):
-                        return
-                    os.replace(source, e.directory / source.name)
-                    flags = [*self.flags, f"-Wl,-soname,{e.library.name}"]
-                    seconds = compile_library(e.directory / source.name, e.library, flags)
-                    meta: dict[str, Any] = {
-                        "key": e.key,
-                        "symbol": e.symbol,
-                        "flags": flags,
-                        "instructions": instructions,
-                        "compile_time_s": seconds,
-                        "library_bytes": e.library.stat().st_size,
-                        "library_sha256": file_sha256(e.library),
-                    }
-                    write_json(e.directory / "meta.json", meta, indent=1)  # last: validates it
-                    self.compiled[e.key] = seconds
+    def _compile(self, e: KernelEntry, source: Path, instructions: int) -> None:
+        """Compile one kernel into its entry under the entry's lock (no CasADi calls here)."""
+        from .codegen import compile_library
 
-            with ThreadPoolExecutor(max_workers=min(self.workers, len(jobs))) as pool:
-                for done in [pool.submit(one, job) for job in jobs]:
-                    done.result()
-        self.compile_wall_s += time.perf_counter() - start
+        e.directory.mkdir(parents=True, exist_ok=True)
+        with file_lock(e.directory / ".lock"):
+            if self.is_sound(e.key):  # built meanwhile by another process
+                return
+            os.replace(source, e.directory / source.name)
+            flags = [*self.flags, f"-Wl,-soname,{e.library.name}"]
+            seconds = compile_library(e.directory / source.name, e.library, flags)
+            meta: dict[str, Any] = {
+                "key": e.key,
+                "symbol": e.symbol,
+                "flags": flags,
+                "instructions": instructions,
+                "compile_time_s": seconds,
+                "library_bytes": e.library.stat().st_size,
+                "library_sha256": file_sha256(e.library),
+            }
+            write_json(e.directory / "meta.json", meta, indent=1)  # last: validates it
+            self.compiled[e.key] = seconds
 
     def link_args(self, directory: Path) -> list[str]:
         """Linker inputs of a skeleton in ``directory``: the used kernels' libraries and a
