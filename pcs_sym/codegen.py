@@ -371,7 +371,8 @@ def compile_library(
     timeout: float = 1800,
     link: list[str] | None = None,
 ) -> float:
-    """Compile ``source`` into the shared library ``library``; returns the seconds it took.
+    """Compile ``source`` into the shared library ``library`` (with ``-c`` in ``flags``: an
+    object file; a ``.o`` source with ``-shared``: link it); returns the seconds it took.
 
     Parameters
     ----------
@@ -401,7 +402,8 @@ def compile_library(
     # compiled to a temporary name and renamed: a process that has the old library loaded
     # keeps its (unchanged) file, and no reader ever sees half a library
     with atomic_path(library) as tmp:
-        cmd = [cc, *flags, str(source), *(link or []), "-o", str(tmp), "-lm"]
+        libm = [] if "-c" in flags else ["-lm"]  # "-c": an object file, nothing is linked
+        cmd = [cc, *flags, str(source), *(link or []), "-o", str(tmp), *libm]
         start = time.perf_counter()
         try:
             proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False)

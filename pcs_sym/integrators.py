@@ -455,12 +455,17 @@ def _cache_root(cache: Path | str | None) -> Path:
 def _linked(
     loop: Any, cache: Path | str | None, make: Callable[[], dict[str, ca.Function]]
 ) -> tuple[dict[str, ca.Function], KernelLibrary | None]:
-    """``make()``, over compiled kernels (:mod:`pcs_sym.kernel_library`) above
-    :data:`FLAT_MAX_SECTIONS` sections; with the library to link against (or None)."""
+    """``make()``, over compiled kernels (:mod:`pcs_sym.kernel_library`, some maybe still
+    compiling: :func:`_compiled` waits for them) above :data:`FLAT_MAX_SECTIONS` sections;
+    with the library to link against (or None)."""
     if loop.model.model.sections <= FLAT_MAX_SECTIONS:
         return make(), None
     kernels = KernelLibrary(_cache_root(cache) / "kernels")
-    return kernels.build(make), kernels
+    try:
+        return kernels.build(make), kernels
+    except BaseException:
+        kernels.close()
+        raise
 
 
 def _compiled(
@@ -470,10 +475,23 @@ def _compiled(
     kernels: KernelLibrary | None = None,
 ) -> tuple[dict[str, ca.Function], Path, bool, float]:
     """Externals of ``functions`` from the content-addressed cache (compiled if absent),
-    linked against ``kernels`` (the compiled kernels their calls were resolved to)."""
+    linked against ``kernels`` (the compiled kernels their calls were resolved to): the
+    skeleton is compiled while the kernels still compiling finish, then linked."""
+    try:
+        return _compile_skeleton(functions, cache, FLAGS if flags is None else flags, kernels)
+    finally:
+        if kernels is not None:
+            kernels.close()
+
+
+def _compile_skeleton(
+    functions: dict[str, ca.Function],
+    cache: Path | str | None,
+    flags: list[str],
+    kernels: KernelLibrary | None,
+) -> tuple[dict[str, ca.Function], Path, bool, float]:
     from .codegen import compile_library, generate
 
-    flags = FLAGS if flags is None else flags
     root = _cache_root(cache) / "loops"
     try:
         root.mkdir(parents=True, exist_ok=True)
@@ -495,8 +513,16 @@ def _compiled(
             if meta is None:
                 for suffix in (".c", ".h"):
                     os.replace(Path(tmp) / f"{name}{suffix}", directory / f"{name}{suffix}")
-                link = kernels.link_args(directory) if kernels is not None else []
-                seconds = compile_library(directory / f"{name}.c", library, flags, link=link)
+                if kernels is None:
+                    seconds = compile_library(directory / f"{name}.c", library, flags)
+                else:  # compiled while the kernels finish, linked once they are there
+                    start = time.perf_counter()
+                    obj = Path(tmp) / f"{name}.o"
+                    compile_library(directory / f"{name}.c", obj, _object_flags(flags))
+                    kernels.wait()
+                    link = kernels.link_args(directory)
+                    compile_library(obj, library, ["-shared"], link=link)
+                    seconds = time.perf_counter() - start
                 meta = {
                     "key": key,
                     "functions": list(functions),
@@ -507,11 +533,18 @@ def _compiled(
                     "library_sha256": file_sha256(library),
                 }
                 write_json(directory / "meta.json", meta, indent=1)  # last: validates it
+    if kernels is not None:
+        kernels.wait()  # a cached skeleton: its kernels (if any was rebuilt) must be there
     try:
         ext = {k: ca.external(k, str(library.resolve())) for k in functions}
     except RuntimeError as exc:
         raise CodegenError(f"load {library}: {str(exc).strip().splitlines()[-1]}") from None
     return ext, directory, cached, seconds
+
+
+def _object_flags(flags: list[str]) -> list[str]:
+    """``flags`` of a shared library as those of its object file."""
+    return [*(f for f in flags if f != "-shared"), "-c"]
 
 
 def compile_loop(loop: Any, *, cache: Path | str | None = None) -> CompiledLoop:
@@ -548,8 +581,6 @@ def compile_loop(loop: Any, *, cache: Path | str | None = None) -> CompiledLoop:
         )
         f = functions["cl_f"]
     ext, directory, cached, seconds = _compiled(functions, cache, kernels=kernels)
-    if kernels is not None:
-        seconds += kernels.compile_wall_s
     out = CompiledLoop(
         nx=loop.nx,
         f=ext["cl_f"],

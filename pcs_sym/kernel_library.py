@@ -12,8 +12,13 @@ exporting the symbol ``pcsk_<key>``. While a skeleton is built inside :meth:`Ker
 the passes call the kernels' compiled libraries (:mod:`pcs_sym.algorithms.linkage`); CasADi
 generates an ``extern`` declaration for such a call, and the skeleton is linked against the
 kernels' libraries with a run path relative to its own folder (the cache can move as a whole).
+
 A kernel that is missing is generated when the build meets it and compiled in the background
-(one gcc per core) while the build goes on; the skeleton is then built again over them.
+(one gcc per core). Meanwhile the build goes on over a stand-in: a small library with the
+kernel's inputs, outputs and work sizes (read from the kernel's generated C) whose call is an
+error, enough for CasADi to generate the skeleton against it. The skeleton is compiled while the
+kernels are, and linked when they are done (:meth:`KernelLibrary.wait`), after their work sizes
+have been checked against the stand-ins'.
 
 The kernels are compiled at -O1 (:data:`KERNEL_FLAGS`), like the model's library: at -O0
 gcc takes about half the time but the loop's calls are 2–3× slower
@@ -25,6 +30,8 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
+import shutil
 import tempfile
 import time
 from collections.abc import Callable
@@ -85,9 +92,10 @@ class KernelLibrary:
         #: kernels compiled by this object: key → compile seconds
         self.compiled: dict[str, float] = {}
         self.compile_wall_s = 0.0
-        self._missing: dict[str, ca.Function] = {}
         self._jobs: dict[str, Future[None]] = {}
+        self._standins: dict[str, ca.Function] = {}
         self._pool: ThreadPoolExecutor | None = None
+        self._tmp_dir: tempfile.TemporaryDirectory[str] | None = None
         self._tmp = self.root
         self._started = 0.0
         self._keys: dict[int, tuple[ca.Function, str]] = {}
@@ -117,68 +125,85 @@ class KernelLibrary:
     # ------------------------------------------------------------------ resolving
 
     def resolve(self, f: ca.Function) -> ca.Function:
-        """The kernel's compiled library as an external; while it is missing, ``f`` itself
-        (and, inside :meth:`build`, its compilation is started at once)."""
+        """The kernel's compiled library as an external. Inside :meth:`build`, a missing
+        kernel is compiled in the background and its stand-in returned; elsewhere ``f``."""
         key = self.key(f)
         ext = self._externals.get(key)
         if ext is None:
             e = self.entry(key)
             if not self.is_sound(key):
-                self._missing[key] = f
-                if self._pool is not None and key not in self._jobs:
-                    self._jobs[key] = self._submit(e, f)
-                return f
-            try:
-                ext = ca.external(e.symbol, str(e.library))
-            except RuntimeError as exc:
-                raise CodegenError(f"load {e.library}: {str(exc).strip()}") from None
+                if self._pool is None:
+                    return f
+                ext = self._standin(e, f)
+            else:
+                ext = _load(e.symbol, e.library)
             self._externals[key] = ext
         self.used[key] = self.entry(key)
         return ext
 
     def build(self, make: Callable[[], dict[str, ca.Function]]) -> dict[str, ca.Function]:
-        """``make()`` with every kernel call resolved to a compiled kernel.
-
-        A first pass meets the missing kernels; each is generated when met and compiled in
-        the background (one compiler per worker) while the pass goes on; then ``make()``
-        runs again over the compiled kernels. ``make`` must build afresh (no graphs
-        memoized outside the current :func:`~pcs_sym.algorithms.linkage.generation`).
-        """
+        """``make()`` with every kernel call resolved to a compiled kernel or, while it
+        compiles, its stand-in; call :meth:`wait` before linking or loading the result.
+        ``make`` must build afresh (no graphs memoized outside the current
+        :func:`~pcs_sym.algorithms.linkage.generation`)."""
         self.root.mkdir(parents=True, exist_ok=True)
-        self.used, self._missing, self._jobs = {}, {}, {}
-        with (
-            tempfile.TemporaryDirectory(prefix=".kernels-", dir=self.root) as tmp,
-            ThreadPoolExecutor(max_workers=self.workers) as pool,
-        ):
-            self._pool, self._tmp = pool, Path(tmp)
-            try:
-                with resolving(self.resolve):
-                    functions = make()
-                if self._jobs:
-                    for job in self._jobs.values():
-                        job.result()
-                    self.compile_wall_s += time.perf_counter() - self._started
-            finally:
-                self._pool = None
-        if self._missing:
-            self.used, self._missing, self._jobs = {}, {}, {}
-            with resolving(self.resolve):
-                functions = make()
-            if self._missing:
-                raise CodegenError("kernel library: kernels still missing after compiling them")
-        return functions
+        self.used = {}
+        if self._pool is None:
+            self._tmp_dir = tempfile.TemporaryDirectory(prefix=".kernels-", dir=self.root)
+            self._tmp = Path(self._tmp_dir.name)
+            self._pool = ThreadPoolExecutor(max_workers=self.workers)
+        with resolving(self.resolve):
+            return make()
+
+    def wait(self) -> None:
+        """Wait for the kernels compiling; check each against its stand-in; clean up."""
+        try:
+            for key, job in self._jobs.items():
+                job.result()
+                e, standin = self.entry(key), self._standins[key]
+                real = _load(e.symbol, e.library)
+                if _signature(real) != _signature(standin):
+                    raise CodegenError(f"kernel library: {e.library} does not match its stand-in")
+                self._externals[key] = real
+            if self._jobs:
+                self.compile_wall_s += time.perf_counter() - self._started
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Stop the pool (after the running compilers) and remove the temporary files."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+        if self._tmp_dir is not None:
+            self._tmp_dir.cleanup()
+            self._tmp_dir = None
+        self._jobs, self._standins = {}, {}
+
+    def __enter__(self) -> KernelLibrary:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     # ------------------------------------------------------------------ compiling
 
-    def _submit(self, e: KernelEntry, f: ca.Function) -> Future[None]:
-        """Generate the kernel's C here (CasADi in this thread), compile it in the pool."""
-        from .codegen import _renamed, generate
+    def _standin(self, e: KernelEntry, f: ca.Function) -> ca.Function:
+        """Generate the kernel's C here (CasADi in this thread), start its compilation in
+        the pool, and return its stand-in."""
+        from .codegen import _renamed, compile_library, generate
 
         if not self._jobs:
             self._started = time.perf_counter()
-        source = generate({e.symbol: _renamed(f, e.symbol)}, self._tmp / e.key[:24], e.symbol)
+        folder = self._tmp / e.key[:24]
+        source = generate({e.symbol: _renamed(f, e.symbol)}, folder, e.symbol)
         assert self._pool is not None
-        return self._pool.submit(self._compile, e, source, f.n_instructions())
+        self._jobs[e.key] = self._pool.submit(self._compile, e, source, f.n_instructions())
+        stub = folder / f"{e.symbol}_standin.c"
+        stub.write_text(_standin_source(e.symbol, f, source.read_text()))
+        compile_library(stub, stub.with_suffix(".so"), ["-O0", "-fPIC", "-shared"])
+        self._standins[e.key] = _load(e.symbol, stub.with_suffix(".so"))
+        return self._standins[e.key]
 
     def _compile(self, e: KernelEntry, source: Path, instructions: int) -> None:
         """Compile one kernel into its entry under the entry's lock (no CasADi calls here)."""
@@ -188,9 +213,10 @@ class KernelLibrary:
         with file_lock(e.directory / ".lock"):
             if self.is_sound(e.key):  # built meanwhile by another process
                 return
-            os.replace(source, e.directory / source.name)
+            target = e.directory / source.name
+            shutil.copyfile(source, target)
             flags = [*self.flags, f"-Wl,-soname,{e.library.name}"]
-            seconds = compile_library(e.directory / source.name, e.library, flags)
+            seconds = compile_library(target, e.library, flags)
             meta: dict[str, Any] = {
                 "key": e.key,
                 "symbol": e.symbol,
@@ -221,3 +247,70 @@ class KernelLibrary:
             "kernels_compile_s": sum(self.compiled.values()),
             "kernels_compile_wall_s": self.compile_wall_s,
         }
+
+
+def _load(symbol: str, library: Path) -> ca.Function:
+    try:
+        return ca.external(symbol, str(library))
+    except RuntimeError as exc:
+        raise CodegenError(f"load {library}: {str(exc).strip().splitlines()[-1]}") from None
+
+
+def _signature(f: ca.Function) -> tuple[Any, ...]:
+    """What a skeleton generated against ``f`` depends on: I/O, names and work sizes."""
+    io = [(f.sparsity_in(i).compress(), f.name_in(i)) for i in range(f.n_in())]
+    io += [(f.sparsity_out(i).compress(), f.name_out(i)) for i in range(f.n_out())]
+    return (tuple(map(str, io)), f.sz_arg(), f.sz_res(), f.sz_iw(), f.sz_w())
+
+
+_WORK = re.compile(r"\*sz_(arg|res|iw|w) = (\d+);")
+
+
+def _standin_source(symbol: str, f: ca.Function, generated: str) -> str:
+    """C of a library with ``symbol``'s interface (CasADi's external API: inputs, outputs,
+    names, sparsity, work sizes as the kernel's generated C reports them) whose call fails."""
+    start = generated.find(f"int {symbol}_work(")
+    body = generated[start : generated.find("}", start)] if start >= 0 else ""
+    sizes = dict(_WORK.findall(body))
+    if start < 0 or set(sizes) != {"arg", "res", "iw", "w"}:
+        raise CodegenError(f"kernel library: no work sizes in the generated C of {symbol}")
+
+    def table(kind: str, n: int, value: Callable[[int], str], ctype: str) -> str:
+        rows = ", ".join(value(i) for i in range(n))
+        return f"static {ctype} {kind}[{max(n, 1)}] = {{{rows or 0}}};"
+
+    sp_in = [f.sparsity_in(i).compress() for i in range(f.n_in())]
+    sp_out = [f.sparsity_out(i).compress() for i in range(f.n_out())]
+    lines = ["#define casadi_int long long int"]
+    for kind, pats in (("sin", sp_in), ("sout", sp_out)):
+        for i, pat in enumerate(pats):
+            lines.append(f"static const casadi_int {kind}{i}[] = {{{', '.join(map(str, pat))}}};")
+    lines += [
+        table("names_in", f.n_in(), lambda i: f'"{f.name_in(i)}"', "const char*"),
+        table("names_out", f.n_out(), lambda i: f'"{f.name_out(i)}"', "const char*"),
+        table("sp_in", f.n_in(), lambda i: f"sin{i}", "const casadi_int*"),
+        table("sp_out", f.n_out(), lambda i: f"sout{i}", "const casadi_int*"),
+        f"int {symbol}(const double** arg, double** res, casadi_int* iw, double* w, int m)"
+        " { return 1; }",
+        f"int {symbol}_checkout(void) {{ return 0; }}",
+        f"void {symbol}_release(int m) {{}}",
+        f"void {symbol}_incref(void) {{}}",
+        f"void {symbol}_decref(void) {{}}",
+        f"casadi_int {symbol}_n_in(void) {{ return {f.n_in()}; }}",
+        f"casadi_int {symbol}_n_out(void) {{ return {f.n_out()}; }}",
+        f"double {symbol}_default_in(casadi_int i) {{ return 0; }}",
+        f"const char* {symbol}_name_in(casadi_int i) "
+        f"{{ return i >= 0 && i < {f.n_in()} ? names_in[i] : 0; }}",
+        f"const char* {symbol}_name_out(casadi_int i) "
+        f"{{ return i >= 0 && i < {f.n_out()} ? names_out[i] : 0; }}",
+        f"const casadi_int* {symbol}_sparsity_in(casadi_int i) "
+        f"{{ return i >= 0 && i < {f.n_in()} ? sp_in[i] : 0; }}",
+        f"const casadi_int* {symbol}_sparsity_out(casadi_int i) "
+        f"{{ return i >= 0 && i < {f.n_out()} ? sp_out[i] : 0; }}",
+        f"int {symbol}_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, "
+        "casadi_int* sz_w) {",
+        *(f"  if (sz_{k}) *sz_{k} = {sizes[k]};" for k in ("arg", "res", "iw", "w")),
+        "  return 0;",
+        "}",
+    ]
+    return "\n".join(lines) + "\n"

@@ -126,10 +126,32 @@ def test_linked_is_the_kernel_outside_resolving():
 def test_kernel_library_refuses_a_failed_compile(tmp_path):
     x = ca.SX.sym("x")
     f = ca.Function("k", [x], [ca.sin(x)])
-    lib = KernelLibrary(tmp_path, flags=["-O0", "-fPIC", "-shared", "-Wl,--no-such-flag"])
-    with pytest.raises(CodegenError, match="compile"):
-        lib.build(lambda: {"y": _call(f)})
+    flags = ["-O0", "-fPIC", "-shared", "-Wl,--no-such-flag"]
+    with KernelLibrary(tmp_path, flags=flags) as lib:
+        lib.build(lambda: {"y": _call(f)})  # over the kernel's stand-in, compiling
+        with pytest.raises(CodegenError, match="compile"):
+            lib.wait()
     assert not lib.is_sound(lib.key(f))
+
+
+def test_a_stand_in_has_the_kernels_interface_and_refuses_a_call(tmp_path):
+    x, p = ca.SX.sym("x", 3), ca.SX.sym("p", 2, 2)
+    f = ca.Function("k", [x, p], [ca.sin(x) * p[0, 0], ca.mtimes(p, x[:2])], ["x", "p"], ["a", "b"])
+    with KernelLibrary(tmp_path) as lib:
+        g = lib.build(lambda: {"y": _call2(f)})["y"]
+        standin = lib._standins[lib.key(f)]
+        assert standin.name_in() == ["x", "p"] and standin.name_out() == ["a", "b"]
+        with pytest.raises(RuntimeError):
+            standin(np.ones(3), np.eye(2))
+        lib.wait()  # the compiled kernel matches its stand-in (else CodegenError)
+        real = lib.resolve(f)
+    assert np.allclose(np.asarray(real(np.ones(3), np.eye(2))[0]).ravel(), np.sin(1.0))
+    assert g.n_in() == 1
+
+
+def _call2(f):
+    x = ca.MX.sym("x", 3)
+    return ca.Function("y", [x], [linked(f)(x, ca.DM.eye(2))[0]])
 
 
 def _call(f):
