@@ -91,7 +91,7 @@ def _build(N: int, variant: str, cache: Path) -> dict[str, Any]:
         "variant": variant,
         "build_s": wall,
         "skeleton_compile_s": compile_s,
-        "kernels_compile_wall_s": kernels.compile_wall_s if kernels is not None else None,
+        "kernels_wait_s": kernels.wait_s if kernels is not None else None,
         "kernels_compiled": len(kernels.compiled) if kernels is not None else None,
         "cl_f_us": _per_call_us(ext["cl_f"], [np.array([0.1]), x]),
         "jac_cl_f_us": _per_call_us(ext["jac_cl_f"], [np.array([0.1]), x, xdot]),
@@ -129,14 +129,14 @@ def markdown(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         f"`{meta['command']}` — {meta['date']}, {meta['cpu']}, {meta['cores']} cores, "
         f"load {meta['load']}, CasADi {meta['casadi']}",
         "",
-        "| N | variant | build s | kernels compile s (wall) | cl_f µs | jac_cl_f µs "
+        "| N | variant | build s | waited for kernels s | cl_f µs | jac_cl_f µs "
         "| build / inline | jac_cl_f / inline |",
         "|---:|---|---:|---:|---:|---:|---:|---:|",
     ]
     inline = {r["N"]: r for r in rows if r["variant"] == "inline -O1"}
     for r in rows:
         ref = inline[r["N"]]
-        kern = r["kernels_compile_wall_s"]
+        kern = r["kernels_wait_s"]
         out.append(
             f"| {r['N']} | {r['variant']} | {r['build_s']:.1f} | "
             f"{'—' if kern is None else f'{kern:.1f}'} | {r['cl_f_us']:.0f} | "

@@ -466,6 +466,11 @@ def _linked(
     except BaseException:
         kernels.close()
         raise
+    finally:  # graphs memoized for that build only (they call its stand-ins)
+        memo = _memo(loop)
+        for key in [k for k in memo if isinstance(k, tuple) and isinstance(k[-1], int)]:
+            if key[-1] > 0:  # the generation of a resolving block (0: none)
+                del memo[key]
 
 
 def _compiled(

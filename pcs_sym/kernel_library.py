@@ -1,17 +1,18 @@
 """Section kernels compiled once, linked by every library that calls them.
 
 A generated skeleton (the closed loop's ``cl_f`` and ``jac_cl_f``, MX over the section
-kernels) used to carry the kernels' code: on the 16-section arm about 100k of its 120k lines
-of C, and most of gcc's time, although the kernels do not depend on N nor on the model beyond
-its strain basis, quadrature and rest strain. Here each kernel is a cache entry of its own,
+kernels) used to carry the kernels' code, most of its C and of gcc's time, although the
+kernels do not depend on N nor on the model beyond its strain basis, quadrature and rest
+strain. Here each kernel is a cache entry of its own,
 
-    <cache>/kernels/<key>/libpcsk_<key>.so,   key = SHA-256 of the serialized Function,
-                                              the compiler flags and CasADi's version,
+    <cache>/kernels/<k>/libpcsk_<k>.so,   k = the first 24 hex digits of the SHA-256 of the
+                                          serialized Function, the flags and CasADi's version,
 
-exporting the symbol ``pcsk_<key>``. While a skeleton is built inside :meth:`KernelLibrary.build`
-the passes call the kernels' compiled libraries (:mod:`pcs_sym.algorithms.linkage`); CasADi
-generates an ``extern`` declaration for such a call, and the skeleton is linked against the
-kernels' libraries with a run path relative to its own folder (the cache can move as a whole).
+exporting the symbol ``pcsk_<k>`` (and naming its library so: the loader matches it by name).
+While a skeleton is built inside :meth:`KernelLibrary.build` the passes call the kernels'
+compiled libraries (:mod:`pcs_sym.algorithms.linkage`); CasADi generates an ``extern``
+declaration for such a call, and the skeleton is linked against the kernels' libraries with a
+run path relative to its own folder (the cache can move as a whole).
 
 A kernel that is missing is generated when the build meets it and compiled in the background
 (one gcc per core). Meanwhile the build goes on over a stand-in: a small library with the
@@ -62,7 +63,7 @@ class KernelEntry:
 
     @property
     def symbol(self) -> str:
-        return f"pcsk_{self.key[:20]}"
+        return f"pcsk_{self.key[:24]}"
 
     @property
     def library(self) -> Path:
@@ -91,13 +92,12 @@ class KernelLibrary:
         self.used: dict[str, KernelEntry] = {}
         #: kernels compiled by this object: key → compile seconds
         self.compiled: dict[str, float] = {}
-        self.compile_wall_s = 0.0
+        #: seconds spent waiting for them (:meth:`wait`)
+        self.wait_s = 0.0
         self._jobs: dict[str, Future[None]] = {}
         self._standins: dict[str, ca.Function] = {}
         self._pool: ThreadPoolExecutor | None = None
         self._tmp_dir: tempfile.TemporaryDirectory[str] | None = None
-        self._tmp = self.root
-        self._started = 0.0
         self._keys: dict[int, tuple[ca.Function, str]] = {}
         self._externals: dict[str, ca.Function] = {}
 
@@ -120,7 +120,10 @@ class KernelLibrary:
     def is_sound(self, key: str) -> bool:
         """The entry exists, is complete, and its library matches its recorded digest."""
         e = self.entry(key)
-        return sound_entry(e.directory, e.library, key) is not None
+        try:
+            return sound_entry(e.directory, e.library, key) is not None
+        except OSError:
+            return False
 
     # ------------------------------------------------------------------ resolving
 
@@ -146,17 +149,19 @@ class KernelLibrary:
         compiles, its stand-in; call :meth:`wait` before linking or loading the result.
         ``make`` must build afresh (no graphs memoized outside the current
         :func:`~pcs_sym.algorithms.linkage.generation`)."""
-        self.root.mkdir(parents=True, exist_ok=True)
         self.used = {}
         if self._pool is None:
-            self._tmp_dir = tempfile.TemporaryDirectory(prefix=".kernels-", dir=self.root)
-            self._tmp = Path(self._tmp_dir.name)
             self._pool = ThreadPoolExecutor(max_workers=self.workers)
         with resolving(self.resolve):
-            return make()
+            functions = make()
+        # link only what the graphs call (a pass may have met kernels no output needs)
+        called = {g.name() for fn in functions.values() for g in fn.find_functions()}
+        self.used = {k: e for k, e in self.used.items() if e.symbol in called}
+        return functions
 
     def wait(self) -> None:
         """Wait for the kernels compiling; check each against its stand-in; clean up."""
+        start = time.perf_counter()
         try:
             for key, job in self._jobs.items():
                 job.result()
@@ -165,15 +170,14 @@ class KernelLibrary:
                 if _signature(real) != _signature(standin):
                     raise CodegenError(f"kernel library: {e.library} does not match its stand-in")
                 self._externals[key] = real
-            if self._jobs:
-                self.compile_wall_s += time.perf_counter() - self._started
         finally:
             self.close()
+            self.wait_s += time.perf_counter() - start
 
     def close(self) -> None:
         """Stop the pool (after the running compilers) and remove the temporary files."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True)
+        if self._pool is not None:  # on an error: the queued compilers are not started
+            self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
         if self._tmp_dir is not None:
             self._tmp_dir.cleanup()
@@ -193,11 +197,16 @@ class KernelLibrary:
         the pool, and return its stand-in."""
         from .codegen import _renamed, compile_library, generate
 
-        if not self._jobs:
-            self._started = time.perf_counter()
-        folder = self._tmp / e.key[:24]
+        if self._pool is None:
+            raise CodegenError("kernel library: a stand-in outside build()")
+        if self._tmp_dir is None:
+            try:
+                self.root.mkdir(parents=True, exist_ok=True)
+                self._tmp_dir = tempfile.TemporaryDirectory(prefix=".kernels-", dir=self.root)
+            except OSError as exc:
+                raise CodegenError(f"cache: cannot write {self.root} ({exc.strerror})") from None
+        folder = Path(self._tmp_dir.name) / e.key[:24]
         source = generate({e.symbol: _renamed(f, e.symbol)}, folder, e.symbol)
-        assert self._pool is not None
         self._jobs[e.key] = self._pool.submit(self._compile, e, source, f.n_instructions())
         stub = folder / f"{e.symbol}_standin.c"
         stub.write_text(_standin_source(e.symbol, f, source.read_text()))
@@ -209,8 +218,13 @@ class KernelLibrary:
         """Compile one kernel into its entry under the entry's lock (no CasADi calls here)."""
         from .codegen import compile_library
 
-        e.directory.mkdir(parents=True, exist_ok=True)
-        with file_lock(e.directory / ".lock"):
+        try:
+            e.directory.mkdir(parents=True, exist_ok=True)
+            lock = file_lock(e.directory / ".lock")
+            lock.__enter__()
+        except OSError as exc:
+            raise CodegenError(f"cache: cannot write {e.directory} ({exc.strerror})") from None
+        try:
             if self.is_sound(e.key):  # built meanwhile by another process
                 return
             target = e.directory / source.name
@@ -228,6 +242,8 @@ class KernelLibrary:
             }
             write_json(e.directory / "meta.json", meta, indent=1)  # last: validates it
             self.compiled[e.key] = seconds
+        finally:
+            lock.__exit__(None, None, None)
 
     def link_args(self, directory: Path) -> list[str]:
         """Linker inputs of a skeleton in ``directory``: the used kernels' libraries and a
@@ -245,7 +261,7 @@ class KernelLibrary:
             "kernels": len(self.used),
             "kernels_compiled": len(self.compiled),
             "kernels_compile_s": sum(self.compiled.values()),
-            "kernels_compile_wall_s": self.compile_wall_s,
+            "kernels_wait_s": self.wait_s,
         }
 
 

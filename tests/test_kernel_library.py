@@ -6,7 +6,13 @@ Jacobian (``ClosedLoop.jac``, the flat SX expression), independent of the genera
 
 from __future__ import annotations
 
+import hashlib
+import json
+import os
 import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -15,7 +21,7 @@ import pytest
 import pcs_sym
 from pcs_sym import integrators
 from pcs_sym.algorithms.linkage import generation, linked, resolving
-from pcs_sym.codegen import BuildOptions, library_functions
+from pcs_sym.codegen import LIBRARY_FUNCTIONS, BuildOptions, library_functions
 from pcs_sym.control import PDController, Reference
 from pcs_sym.errors import CodegenError
 from pcs_sym.integrators import compile_loop
@@ -90,22 +96,57 @@ def test_a_corrupted_kernel_is_rebuilt(tmp_path, kernels_path):
     compile_loop(_loop(2), cache=tmp_path)
     libs = sorted((tmp_path / "kernels").glob("*/libpcsk_*.so"))
     assert libs
-    libs[0].write_bytes(b"\0" * 64)
+    bad = libs[0].with_suffix(".bad")
+    bad.write_bytes(b"\0" * 64)
+    os.replace(bad, libs[0])  # as a damaged disk would leave it (never in place: it is loaded)
     loop = _loop(2)  # a fresh loop: no in-process memo
     cl = compile_loop(loop, cache=tmp_path)
     assert cl.facts["kernels_compiled"] == 1
     assert cl.cached  # the skeleton is unchanged: kernels are linked by content
+    meta = json.loads((libs[0].parent / "meta.json").read_text())
+    assert hashlib.sha256(libs[0].read_bytes()).hexdigest() == meta["library_sha256"]
     _agree(loop, cl, seed=2)
 
 
 def test_the_cache_can_move(tmp_path, kernels_path):
+    """A fresh process loads the moved skeleton by its run path alone (no kernel preloaded)."""
     compile_loop(_loop(2), cache=tmp_path / "a")
     shutil.copytree(tmp_path / "a", tmp_path / "b")
     shutil.rmtree(tmp_path / "a")
+    (skeleton,) = (tmp_path / "b" / "loops").glob("*/pcs_loop.so")
+    code = f"import ctypes; ctypes.CDLL({str(skeleton)!r}).cl_f"
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+    dynamic = subprocess.run(["readelf", "-d", str(skeleton)], capture_output=True, text=True)
+    if dynamic.returncode == 0:  # binutils present: the entries themselves
+        assert "$ORIGIN/../../kernels/" in dynamic.stdout
+        assert dynamic.stdout.count("libpcsk_") >= 2
     loop = _loop(2)
     cl = compile_loop(loop, cache=tmp_path / "b")
     assert cl.cached and cl.facts["kernels_compiled"] == 0
     _agree(loop, cl, seed=3)
+
+
+def test_two_processes_build_into_one_empty_cache(tmp_path, kernels_path):
+    """Both succeed; each kernel is compiled once (entries locked while built)."""
+    code = (
+        f"import sys; sys.path.insert(0, {str(Path(__file__).parents[1])!r}); "
+        "from pcs_sym import integrators; integrators.FLAT_MAX_SECTIONS = 0; "
+        "from tests.test_kernel_library import _loop; "
+        f"cl = integrators.compile_loop(_loop(2), cache={str(tmp_path)!r}); "
+        "print(cl.facts['kernels_compiled'], cl.facts['kernels'])"
+    )
+    procs = [
+        subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+        for _ in range(2)
+    ]
+    outs = [p.communicate(timeout=600)[0].split() for p in procs]
+    assert all(p.returncode == 0 for p in procs)
+    compiled, linked_ = [int(o[0]) for o in outs], {int(o[1]) for o in outs}
+    assert len(linked_) == 1 and sum(compiled) == linked_.pop()
+    loop = _loop(2)
+    cl = compile_loop(loop, cache=tmp_path)
+    assert cl.cached and cl.facts["kernels_compiled"] == 0
+    _agree(loop, cl, seed=4)
 
 
 def test_linked_is_the_kernel_outside_resolving():
@@ -161,8 +202,10 @@ def _call(f):
 
 def test_library_functions_builds_only_what_is_asked():
     model = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 1}))
+    assert set(library_functions(model)) == set(LIBRARY_FUNCTIONS)  # the list is complete
     out = library_functions(model, BuildOptions(functions=("jac_fd",)))
     assert set(out) == {"jac_fd"}
+
     with pytest.raises(CodegenError, match="unknown \\['Q'\\]"):
         library_functions(model, BuildOptions(functions=("Q",)))
 

@@ -53,7 +53,7 @@ def coriolis_matrix(
         )
         local.append(o)
         eta0 = o["eta_E"]
-    end, rows_back = linked(sw.kernels.coriolis_end), sw.kernels.rows_back
+    end, rows_back = linked(sw.kernels.coriolis_end), linked(sw.kernels.rows_back)
     back = linked(sw.kernels.force_back(sw.kernels.m))
     names = ("diag", "W", "V", "U", "Xc", "Yc")
     blocks: dict[tuple[int, int], Any] = {}

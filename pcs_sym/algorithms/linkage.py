@@ -11,6 +11,7 @@ returns the kernel's compiled library there, so the skeleton generated from the 
 from __future__ import annotations
 
 import contextlib
+import itertools
 from collections.abc import Callable, Iterator
 from contextvars import ContextVar
 from typing import Any
@@ -23,7 +24,7 @@ Resolver = Callable[[ca.Function], ca.Function]
 
 _RESOLVER: ContextVar[Resolver | None] = ContextVar("pcs_sym_kernel_resolver", default=None)
 _GENERATION: ContextVar[int] = ContextVar("pcs_sym_kernel_generation", default=0)
-_COUNT = [0]
+_COUNT = itertools.count(1)
 
 
 def linked(f: ca.Function) -> Any:
@@ -46,8 +47,8 @@ class _Resolved:
             return self.kernel
         return self.resolver(self.kernel)
 
-    def __call__(self, *args: Any) -> Any:
-        return self._target(args)(*args)
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        return self._target([*args, *kwargs.values()])(*args, **kwargs)
 
     def call(self, args: Any, *rest: Any) -> Any:
         return self._target(args).call(args, *rest)
@@ -62,8 +63,7 @@ def generation() -> int:
 @contextlib.contextmanager
 def resolving(resolver: Resolver) -> Iterator[None]:
     """Route every :func:`linked` kernel call of the block through ``resolver``."""
-    _COUNT[0] += 1
-    token, gen = _RESOLVER.set(resolver), _GENERATION.set(_COUNT[0])
+    token, gen = _RESOLVER.set(resolver), _GENERATION.set(next(_COUNT))
     try:
         yield
     finally:

@@ -110,7 +110,7 @@ def _loop_build(loop: Any, cache: Path) -> dict[str, Any]:
         "loop_compile_s": cl.compile_time_s,
         "loop_structure": cl.facts.get("structure"),
         "loop_kernels": cl.facts.get("kernels"),
-        "loop_kernels_compile_wall_s": cl.facts.get("kernels_compile_wall_s"),
+        "loop_kernels_wait_s": cl.facts.get("kernels_wait_s"),
     }
 
 
@@ -237,7 +237,7 @@ def _build_cases(points: list[dict[str, Any]], compiled: bool) -> list[dict[str,
             compile_s=p.get("loop_compile_s") if compiled else None,
             structure=p.get("loop_structure"),
             kernels=p.get("loop_kernels"),
-            kernels_compile_wall_s=p.get("loop_kernels_compile_wall_s"),
+            kernels_wait_s=p.get("loop_kernels_wait_s"),
             kernels_cached_s=cached(p),
             includes_compile=compiled,
         )
