@@ -47,6 +47,7 @@ import hashlib
 import os
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -54,9 +55,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .algorithms.linkage import generation
 from .atomic import file_lock, write_json
+from .cache_entry import file_sha256, host, sound_entry
 from .control.loop import loop_symbols
 from .errors import CodegenError, UsageError
+from .kernel_library import KernelLibrary
 from .sundials import DIVERGENCE, run_casadi
 
 __all__ = [
@@ -178,16 +182,25 @@ def _law_z(loop: Any) -> ca.Function:
     return ca.Function("cl_z", [t, x], [ca.densify(z_dot)], ["t", "x"], ["z_dot"], {"cse": True})
 
 
-def _library(loop: Any, jacobian: str = JACOBIAN) -> dict[str, ca.Function]:
+def _library(
+    loop: Any, jacobian: str = JACOBIAN, names: tuple[str, ...] | None = None
+) -> dict[str, ca.Function]:
     """The model's library Functions (:func:`pcs_sym.codegen.library_functions`: fd, M, C,
-    id, ``jac_fd``, …), built once per loop and Jacobian method."""
+    id, ``jac_fd``, …; only ``names`` if given), built once per loop, Jacobian method and
+    names (afresh while kernels are linked: :func:`~pcs_sym.algorithms.linkage.generation`)."""
     memo = _memo(loop)
-    key = ("library", jacobian)
+    key = ("library", jacobian, names, generation())
     if key not in memo:
         from .codegen import BuildOptions, library_functions
 
-        memo[key] = library_functions(loop.model, BuildOptions(jacobian=jacobian))
+        options = BuildOptions(jacobian=jacobian, functions=names)
+        memo[key] = library_functions(loop.model, options)
     return memo[key]
+
+
+#: What the closed loop's ``cl_f`` and ``jac_cl_f`` call, and the canonical form's ẇ.
+LOOP_FUNCTIONS = ("fd", "jac_fd")
+CANONICAL_FUNCTIONS = ("M", "C", "id")
 
 
 def _law_u(loop: Any, t: Any, x: Any) -> Any:
@@ -200,16 +213,17 @@ def _law_u(loop: Any, t: Any, x: Any) -> Any:
     if controller is None:
         return ca.MX(model.n_u, 1)
     memo = _memo(loop)
-    if "plant" not in memo:
-        memo["plant"] = TangentPlant(model)
-    return controller.expressions(memo["plant"], t, x[:n], x[n : 2 * n], x[2 * n :])[0]
+    key = ("plant", generation())
+    if key not in memo:
+        memo[key] = TangentPlant(model)
+    return controller.expressions(memo[key], t, x[:n], x[n : 2 * n], x[2 * n :])[0]
 
 
 def _loop_kernels(loop: Any, zf: ca.Function) -> ca.Function:
     """``cl_f`` as MX calling the library's kernel ``fd`` (sections > FLAT_MAX_SECTIONS)."""
     model = loop.model
     n = model.n
-    fd = _library(loop)["fd"]
+    fd = _library(loop, names=LOOP_FUNCTIONS)["fd"]
     t, x = ca.MX.sym("t"), ca.MX.sym("x", loop.nx)
     xdot = ca.vertcat(x[n : 2 * n], fd(x[:n], x[n : 2 * n], _law_u(loop, t, x)), zf(t, x))
     return ca.Function("cl_f", [t, x], [xdot], ["t", "x"], ["xdot"])
@@ -225,7 +239,7 @@ def _loop_jacobian(loop: Any, zf: ca.Function, jacobian: str) -> ca.Function:
     model = loop.model
     n, n_z, n_u = model.n, loop.n_z, model.n_u
     nx = 2 * n + n_z
-    jac_fd = _library(loop, jacobian)["jac_fd"]
+    jac_fd = _library(loop, jacobian, LOOP_FUNCTIONS)["jac_fd"]
     t, x, out = ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("out_xdot", nx)
     u = _law_u(loop, t, x)
     Jq, Jdq, Ju = jac_fd(x[:n], x[n : 2 * n], u, out[n : 2 * n])
@@ -304,12 +318,12 @@ def canonical_rhs(loop: Any) -> ca.Function:
     M, C and id are the model's library functions (MX calling per-section SX kernels,
     :func:`pcs_sym.codegen.library_functions`); the law u(t, x), ż(t, x) is SX.
     """
-    memo = _memo(loop)
-    if "canon" in memo:
-        return memo["canon"]
+    memo, key = _memo(loop), ("canon", generation())
+    if key in memo:
+        return memo[key]
     model = loop.model
     n, n_z = model.n, loop.n_z
-    lib = _library(loop)
+    lib = _library(loop, names=CANONICAL_FUNCTIONS)
     t, q, dq, z, x, u, z_dot = loop_symbols(model, loop.controller)
     Bu = ca.mtimes(model.B(q), u) if model.n_u else ca.SX.zeros(n)
     law = ca.Function("cl_canon_law", [t, x], [Bu, ca.densify(z_dot)], {"cse": True})
@@ -320,7 +334,7 @@ def canonical_rhs(loop: Any) -> ca.Function:
     C = lib["C"](qm, v)
     p_dot = Bu_m - lib["id"](qm, v, ca.MX.zeros(n)) + ca.mtimes(C + C.T, v)
     g = ca.Function("cl_canon", [tm, w], [ca.vertcat(v, p_dot, zd)], ["t", "w"], ["w_dot"])
-    memo["canon"] = g
+    memo[key] = g
     return g
 
 
@@ -337,15 +351,15 @@ def canonical_jacobian(loop: Any) -> ca.Function:
     central differences of the library's M. Used only as the iteration matrix of the
     simplified Newton method: the converged stages do not depend on it.
     """
-    memo = _memo(loop)
-    if "canon_jac" in memo:
-        return memo["canon_jac"]
+    memo, key = _memo(loop), ("canon_jac", generation())
+    if key in memo:
+        return memo[key]
     model = loop.model
     n, n_z = model.n, loop.n_z
     nx = 2 * n + n_z
     jac_x = _loop_jacobian(loop, _law_z(loop), JACOBIAN)
     g = canonical_rhs(loop)
-    lib = _library(loop)
+    lib = _library(loop, names=CANONICAL_FUNCTIONS)
     t, w = ca.MX.sym("t"), ca.MX.sym("w", nx)
     q, p, z = w[:n], w[n : 2 * n], w[2 * n :]
     M = lib["M"](q)
@@ -376,7 +390,7 @@ def canonical_jacobian(loop: Any) -> ca.Function:
         ca.horzcat(ca.MX(n_z, 2 * n), ca.MX.eye(n_z)),
     )
     out = ca.Function("cl_canon_jac", [t, w], [ca.mtimes(dw_dx, dx_dw)])
-    memo["canon_jac"] = out
+    memo[key] = out
     return out
 
 
@@ -432,14 +446,58 @@ def _symbolic(loop: Any) -> tuple[ca.Function, ca.Function, ca.Function]:
     return memo["sx"]
 
 
-def _compiled(
-    functions: dict[str, ca.Function], cache: Path | str | None, flags: list[str] | None = None
-) -> tuple[dict[str, ca.Function], Path, bool, float]:
-    """Externals of ``functions`` from the content-addressed cache (compiled if absent)."""
-    from .codegen import cache_root, compile_library, generate
+def _cache_root(cache: Path | str | None) -> Path:
+    from .codegen import cache_root
 
-    flags = FLAGS if flags is None else flags
-    root = (Path(cache) if cache is not None else cache_root()) / "loops"
+    return Path(cache) if cache is not None else cache_root()
+
+
+def _linked(
+    loop: Any, cache: Path | str | None, make: Callable[[], dict[str, ca.Function]]
+) -> tuple[dict[str, ca.Function], KernelLibrary | None]:
+    """``make()``, over compiled kernels (:mod:`pcs_sym.kernel_library`, some maybe still
+    compiling: :func:`_compiled` waits for them) above :data:`FLAT_MAX_SECTIONS` sections;
+    with the library to link against (or None)."""
+    if loop.model.model.sections <= FLAT_MAX_SECTIONS:
+        return make(), None
+    kernels = KernelLibrary(_cache_root(cache) / "kernels")
+    try:
+        return kernels.build(make), kernels
+    except BaseException:
+        kernels.close()
+        raise
+    finally:  # graphs memoized for that build only (they call its stand-ins)
+        memo = _memo(loop)
+        for key in [k for k in memo if isinstance(k, tuple) and isinstance(k[-1], int)]:
+            if key[-1] > 0:  # the generation of a resolving block (0: none)
+                del memo[key]
+
+
+def _compiled(
+    functions: dict[str, ca.Function],
+    cache: Path | str | None,
+    flags: list[str] | None = None,
+    kernels: KernelLibrary | None = None,
+) -> tuple[dict[str, ca.Function], Path, bool, float]:
+    """Externals of ``functions`` from the content-addressed cache (compiled if absent),
+    linked against ``kernels`` (the compiled kernels their calls were resolved to): the
+    skeleton is compiled while the kernels still compiling finish, then linked."""
+    try:
+        return _compile_skeleton(functions, cache, FLAGS if flags is None else flags, kernels)
+    finally:
+        if kernels is not None:
+            kernels.close()
+
+
+def _compile_skeleton(
+    functions: dict[str, ca.Function],
+    cache: Path | str | None,
+    flags: list[str],
+    kernels: KernelLibrary | None,
+) -> tuple[dict[str, ca.Function], Path, bool, float]:
+    from .codegen import compile_library, generate
+
+    root = _cache_root(cache) / "loops"
     try:
         root.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -449,32 +507,49 @@ def _compiled(
         source = generate(functions, Path(tmp), name)
         h = hashlib.sha256(source.read_bytes())
         h.update(" ".join(flags).encode() + str(getattr(ca, "__version__", "")).encode())
-        h.update(_host().encode())
+        h.update(host().encode())
         key = h.hexdigest()
         directory = root / key[:24]
         directory.mkdir(parents=True, exist_ok=True)
         library = directory / f"{name}.so"
         with file_lock(directory / ".lock"):
-            meta = _sound_entry(directory, library, key)
+            meta = sound_entry(directory, library, key)
             cached, seconds = meta is not None, 0.0
             if meta is None:
                 for suffix in (".c", ".h"):
                     os.replace(Path(tmp) / f"{name}{suffix}", directory / f"{name}{suffix}")
-                seconds = compile_library(directory / f"{name}.c", library, flags)
+                if kernels is None:
+                    seconds = compile_library(directory / f"{name}.c", library, flags)
+                else:  # compiled while the kernels finish, linked once they are there
+                    start = time.perf_counter()
+                    obj = Path(tmp) / f"{name}.o"
+                    compile_library(directory / f"{name}.c", obj, _object_flags(flags))
+                    kernels.wait()
+                    link = kernels.link_args(directory)
+                    compile_library(obj, library, ["-shared"], link=link)
+                    seconds = time.perf_counter() - start
                 meta = {
                     "key": key,
                     "functions": list(functions),
                     "flags": flags,
+                    "kernels": sorted(kernels.used) if kernels is not None else [],
                     "compile_time_s": seconds,
                     "library_bytes": library.stat().st_size,
-                    "library_sha256": _sha256(library),
+                    "library_sha256": file_sha256(library),
                 }
                 write_json(directory / "meta.json", meta, indent=1)  # last: validates it
+    if kernels is not None:
+        kernels.wait()  # a cached skeleton: its kernels (if any was rebuilt) must be there
     try:
         ext = {k: ca.external(k, str(library.resolve())) for k in functions}
     except RuntimeError as exc:
         raise CodegenError(f"load {library}: {str(exc).strip().splitlines()[-1]}") from None
     return ext, directory, cached, seconds
+
+
+def _object_flags(flags: list[str]) -> list[str]:
+    """``flags`` of a shared library as those of its object file."""
+    return [*(f for f in flags if f != "-shared"), "-c"]
 
 
 def compile_loop(loop: Any, *, cache: Path | str | None = None) -> CompiledLoop:
@@ -496,11 +571,21 @@ def compile_loop(loop: Any, *, cache: Path | str | None = None) -> CompiledLoop:
         return memo[("base", str(cache))]
     start = time.perf_counter()
     flat = loop.model.model.sections <= FLAT_MAX_SECTIONS
-    f, _, zf = _symbolic(loop) if flat else (None, None, _law_z(loop))
-    if f is None:
-        f = _loop_kernels(loop, zf)
-    functions = {"cl_f": f, "jac_cl_f": _loop_jacobian(loop, zf, JACOBIAN)}
-    ext, directory, cached, seconds = _compiled(functions, cache)
+    if flat:
+        f, _, zf = _symbolic(loop)
+        functions, kernels = {"cl_f": f, "jac_cl_f": _loop_jacobian(loop, zf, JACOBIAN)}, None
+    else:
+        zf = _law_z(loop)
+        functions, kernels = _linked(
+            loop,
+            cache,
+            lambda: {
+                "cl_f": _loop_kernels(loop, zf),
+                "jac_cl_f": _loop_jacobian(loop, zf, JACOBIAN),
+            },
+        )
+        f = functions["cl_f"]
+    ext, directory, cached, seconds = _compiled(functions, cache, kernels=kernels)
     out = CompiledLoop(
         nx=loop.nx,
         f=ext["cl_f"],
@@ -509,7 +594,11 @@ def compile_loop(loop: Any, *, cache: Path | str | None = None) -> CompiledLoop:
         cached=cached,
         compile_time_s=seconds,
         build_time_s=time.perf_counter() - start - seconds,
-        facts={"instructions_f": f.n_instructions(), "structure": "flat" if flat else "kernels"},
+        facts={
+            "instructions_f": f.n_instructions(),
+            "structure": "flat" if flat else "kernels",
+            **(kernels.facts() if kernels is not None else {}),
+        },
     )
     memo[("base", str(cache))] = out
     return out
@@ -538,44 +627,16 @@ def compile_gauss(
     key = ("gauss", s, str(cache))
     if key not in memo:
         name = f"gauss{s}"
-        fn = _gauss_function(canonical_rhs(loop), canonical_jacobian(loop), s, loop.nx)
-        ext, _, cached, seconds = _compiled({name: fn}, cache)
+        functions, kernels = _linked(
+            loop,
+            cache,
+            lambda: {
+                name: _gauss_function(canonical_rhs(loop), canonical_jacobian(loop), s, loop.nx)
+            },
+        )
+        ext, _, cached, seconds = _compiled(functions, cache, kernels=kernels)
         memo[key] = (ext[name], cached, seconds)
     return memo[key]
-
-
-def _host() -> str:
-    """Machine and CPU model (``-march=native`` code runs only where it was built)."""
-    import platform
-
-    cpu = ""
-    with contextlib.suppress(OSError):
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    return f"{platform.machine()} {cpu or platform.processor()}"
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
-def _sound_entry(directory: Path, library: Path, key: str) -> dict[str, Any] | None:
-    """meta.json of a complete entry whose library matches its recorded digest, else None."""
-    import json
-
-    try:
-        meta = json.loads((directory / "meta.json").read_text())
-    except (OSError, ValueError):
-        return None
-    if not isinstance(meta, dict) or meta.get("key") != key or not library.exists():
-        return None
-    if library.stat().st_size != meta.get("library_bytes") or _sha256(library) != meta.get(
-        "library_sha256"
-    ):
-        return None
-    return meta
 
 
 # ---------------------------------------------------------------- spectrum
@@ -881,7 +942,7 @@ def _dae_functions(loop: Any) -> dict[str, ca.Function]:
     model = loop.model
     n, n_z = model.n, loop.n_z
     nx = 2 * n + n_z
-    lib = _library(loop, "sweep")
+    lib = _library(loop, "sweep", ("id", "jac_id"))
     t, x, a = ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("a", n)
     out = ca.MX.sym("out_r", nx + n)
     q, dq = x[:n], x[n : 2 * n]
@@ -918,7 +979,8 @@ def compile_dae(loop: Any, *, cache: Path | str | None = None) -> tuple[ca.Funct
     memo = _memo(loop)
     key = ("dae", str(cache))
     if key not in memo:
-        ext, _, cached, seconds = _compiled(_dae_functions(loop), cache)
+        functions, kernels = _linked(loop, cache, lambda: _dae_functions(loop))
+        ext, _, cached, seconds = _compiled(functions, cache, kernels=kernels)
         memo[key] = (ext["dae_f"], cached, seconds)
     return memo[key]
 
