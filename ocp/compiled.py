@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from pcs_sym.atomic import file_lock, write_json
+from pcs_sym.cache_entry import file_sha256
 from pcs_sym.codegen import BuildOptions, cache_root, compile_library, generate
 from pcs_sym.errors import CodegenError
 
@@ -144,15 +145,6 @@ def library_key(fs: list[ca.Function], flags: tuple[str, ...]) -> str:
     return hashlib.sha256(
         json.dumps([texts, list(flags), str(getattr(ca, "__version__", "")), host]).encode()
     ).hexdigest()
-
-
-def file_sha256(path: Path) -> str:
-    """SHA-256 of a file's bytes."""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def _entry_problem(directory: Path, library: Path, key: str) -> str | None:

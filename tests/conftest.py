@@ -25,6 +25,16 @@ def cable_planar2():
     return pcs_sym.build_model(cfg)
 
 
+def cable_planar1():
+    """1 planar section of 0.2 m, two antagonistic cables over all of it, horizontal."""
+    cfg = pcs_sym.octopus_arm(
+        rod={"sections": 1, "length": 0.2, "strain_modes": "planar"},
+        environment=HORIZONTAL,
+        actuators=[{**c, "until": 0.2} for c in TWO_CABLES],
+    )
+    return pcs_sym.build_model(cfg)
+
+
 def section_pd_loop(Ki=0.0):
     """One damped planar section under gravity, PD (PID with ``Ki``) with gravity
     compensation towards (2.0, 0.05, 0.0)."""

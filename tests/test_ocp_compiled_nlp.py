@@ -24,7 +24,7 @@ from ocp.compiled import compiler_available
 from pcs_sym.cli import main
 from pcs_sym.errors import CodegenError
 
-from .conftest import HORIZONTAL
+from .conftest import cable_planar1
 
 FLAGS = ("-O0", "-fPIC", "-shared")
 
@@ -32,15 +32,7 @@ FLAGS = ("-O0", "-fPIC", "-shared")
 @pytest.fixture(scope="module")
 def small():
     """One planar section, two cables, 10 N tip load; a bent setpoint; horizon 4."""
-    cfg = pcs_sym.octopus_arm(
-        rod={"sections": 1, "length": 0.2, "strain_modes": "planar"},
-        environment=HORIZONTAL,
-        actuators=[
-            {"kind": "cable", "offset": [0, 0.05, 0], "until": 0.2},
-            {"kind": "cable", "offset": [0, -0.05, 0], "until": 0.2},
-        ],
-    )
-    model = pcs_sym.build_model(cfg)
+    model = cable_planar1()
     T_star = np.array([0.0, 40.0])
     q_free = pcs_sym.solve_statics(model).q
     q_star = pcs_sym.solve_statics(model, u=T_star).q

@@ -14,20 +14,12 @@ import pytest
 import ocp
 import pcs_sym
 
-from .conftest import HORIZONTAL, cable_planar2
+from .conftest import cable_planar1, cable_planar2
 
 
 @pytest.fixture(scope="module")
 def one_section():
-    cfg = pcs_sym.octopus_arm(
-        rod={"sections": 1, "length": 0.2, "strain_modes": "planar"},
-        environment=HORIZONTAL,
-        actuators=[
-            {"kind": "cable", "offset": [0, 0.05, 0], "until": 0.2},
-            {"kind": "cable", "offset": [0, -0.05, 0], "until": 0.2},
-        ],
-    )
-    model = pcs_sym.build_model(cfg)
+    model = cable_planar1()
     problem = ocp.declare_ocp(model, horizon=3, sample_time=0.02, u_max=100.0, Q_q=10.0, R=1e-4)
     return ocp.transcribe(problem, "multiple_shooting", rk4_steps=4)
 
