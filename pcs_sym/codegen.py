@@ -191,17 +191,29 @@ def library_functions(
     n, n_u = model.n, model.n_u
     q, dq, u, ddq = (ca.MX.sym(s, k) for s, k in (("q", n), ("dq", n), ("u", n_u), ("ddq", n)))
     K, V = ca.DM(model.K_matrix), ca.DM(model.V_matrix)
-    B = model.B(q)
-    M_fd, rnea_fd = algorithms.rnea.forward_dynamics_terms(mdl, q, dq, granularity=gran)
-    forces = (ca.mtimes(B, u) if n_u else ca.MX(n, 1)) - rnea_fd - ca.mtimes(K, q)
-    forces = forces - ca.mtimes(V, dq)
-    # numeric LDLᵀ of M inside the generated code
-    acc = ca.solve(M_fd, forces, "ldl")
     out: dict[str, ca.Function] = {}
-    wanted = None if options.functions is None else {*options.functions, "fd"}
+    maps = {"fd_map", "fd_map_serial"}
+    wanted = None if options.functions is None else set(options.functions)
+    if wanted is not None and wanted & maps:
+        wanted.add("fd")
+    if options.jacobian not in ("auto", "sweep", "adjoint"):
+        raise CodegenError(
+            f"jacobian: expected 'auto', 'sweep' or 'adjoint', got {options.jacobian!r}"
+        )
+    method = "sweep" if options.jacobian == "auto" else options.jacobian
 
     def want(name: str) -> bool:
         return wanted is None or name in wanted
+
+    M_fd: Any = None
+    forces: Any = None
+    if want("fd") or (want("jac_fd") and method == "adjoint"):
+        B = model.B(q)
+        M_fd, rnea_fd = algorithms.rnea.forward_dynamics_terms(mdl, q, dq, granularity=gran)
+        forces = (ca.mtimes(B, u) if n_u else ca.MX(n, 1)) - rnea_fd - ca.mtimes(K, q)
+        forces = forces - ca.mtimes(V, dq)
+        # numeric LDLᵀ of M inside the generated code
+        acc = ca.solve(M_fd, forces, "ldl")
 
     def add(name: str, ins: list[Any], in_names: list[str], outs: list[Any], out_names: list[str]):
         out[name] = ca.Function(name, ins, outs, in_names, out_names)
@@ -221,7 +233,8 @@ def library_functions(
         if want("F"):
             F = algorithms.loads.load_force(mdl, q, granularity=gran)[0]
             add("F", [q], ["q"], [F], ["F"])
-        add("fd", [q, dq, u], ["q", "dq", "u"], [acc], ["ddq"])
+        if want("fd"):
+            add("fd", [q, dq, u], ["q", "dq", "u"], [acc], ["ddq"])
         if want("id"):
             tau = algorithms.rnea.rnea(mdl, q, dq, ddq, granularity=gran)["tau"]
             tau = tau + ca.mtimes(K, q) + ca.mtimes(V, dq)
@@ -237,25 +250,8 @@ def library_functions(
             )
 
     # Jacobian of fd (CasADi's naming: jac_fd(q, dq, u, out_ddq) → jac_ddq_q, …)
-    if options.jacobian not in ("auto", "sweep", "adjoint"):
-        raise CodegenError(
-            f"jacobian: expected 'auto', 'sweep' or 'adjoint', got {options.jacobian!r}"
-        )
-    method = "sweep" if options.jacobian == "auto" else options.jacobian
-    out_ddq = ca.MX.sym("out_ddq", n)
-    if method == "sweep":
-        # one forward sweep through the section kernels' Jacobians (algorithms.derivatives)
-        jac = algorithms.derivatives.fd_jacobian_terms(model, q, dq, u, granularity=gran)
-        jac_outs = [jac["jac_ddq_q"], jac["jac_ddq_dq"], jac["jac_ddq_u"]]
-    else:
-        jac_outs = _adjoint_jacobian(model, q, dq, u, M_fd, forces)
-    add(
-        "jac_fd",
-        [q, dq, u, out_ddq],
-        ["q", "dq", "u", "out_ddq"],
-        jac_outs,
-        ["jac_ddq_q", "jac_ddq_dq", "jac_ddq_u"],
-    )
+    if want("jac_fd"):
+        out["jac_fd"] = _jac_fd(model, q, dq, u, method, gran, M_fd, forces)
     if method == "sweep" and want("jac_id"):
         # ∂id/∂(q, q̇, q̈) by the same sweep (the same kernels in the C file): a loaded ``id``
         # has exact derivatives too
@@ -271,21 +267,44 @@ def library_functions(
             [tau_q, tau_dq, M_id],
             ["jac_tau_q", "jac_tau_dq", "jac_tau_ddq"],
         )
-    tip = model.tip_pose
-    out["tip_pose"] = ca.Function("tip_pose", tip.sx_in(), tip.call(tip.sx_in()), ["q"], ["g_WT"])
+    if want("tip_pose"):
+        tip = model.tip_pose
+        out["tip_pose"] = ca.Function(
+            "tip_pose", tip.sx_in(), tip.call(tip.sx_in()), ["q"], ["g_WT"]
+        )
     out["K"] = ca.Function("K", [], [K], [], ["K"])
     out["V"] = ca.Function("V", [], [V], [], ["V"])
-    fd = out["fd"]
     if want("fd_map"):
-        out["fd_map"] = _renamed(fd.map(options.batch, "thread", options.threads), "fd_map")
+        fd_map = out["fd"].map(options.batch, "thread", options.threads)
+        out["fd_map"] = _renamed(fd_map, "fd_map")
     if want("fd_map_serial"):
-        out["fd_map_serial"] = _renamed(fd.map(options.batch, "serial"), "fd_map_serial")
+        out["fd_map_serial"] = _renamed(out["fd"].map(options.batch, "serial"), "fd_map_serial")
     if options.regressor and want("Y"):
         Y = algorithms.regressor.regressor(mdl, q, dq, ddq, granularity=gran)
         add("Y", [q, dq, ddq], ["q", "dq", "ddq"], [Y], ["Y"])
     if options.functions is not None:
         out = {k: v for k, v in out.items() if k in options.functions}
     return out
+
+
+def _jac_fd(
+    model: PCSModel, q: Any, dq: Any, u: Any, method: str, gran: str, M: Any, forces: Any
+) -> ca.Function:
+    """``jac_fd(q, dq, u, out_ddq) → (∂fd/∂q, ∂fd/∂q̇, ∂fd/∂u)`` by ``method``."""
+    if method == "sweep":
+        # one forward sweep through the section kernels' Jacobians (algorithms.derivatives)
+        jac = algorithms.derivatives.fd_jacobian_terms(model, q, dq, u, granularity=gran)
+        jac_outs = [jac["jac_ddq_q"], jac["jac_ddq_dq"], jac["jac_ddq_u"]]
+    else:
+        jac_outs = _adjoint_jacobian(model, q, dq, u, M, forces)
+    out_ddq = ca.MX.sym("out_ddq", model.n)
+    return ca.Function(
+        "jac_fd",
+        [q, dq, u, out_ddq],
+        jac_outs,
+        ["q", "dq", "u", "out_ddq"],
+        ["jac_ddq_q", "jac_ddq_dq", "jac_ddq_u"],
+    )
 
 
 def _adjoint_jacobian(model: PCSModel, q: Any, dq: Any, u: Any, M: Any, forces: Any) -> list[Any]:

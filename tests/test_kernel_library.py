@@ -205,6 +205,10 @@ def test_library_functions_builds_only_what_is_asked():
     assert set(library_functions(model)) == set(LIBRARY_FUNCTIONS)  # the list is complete
     out = library_functions(model, BuildOptions(functions=("jac_fd",)))
     assert set(out) == {"jac_fd"}
+    met: list[str] = []
+    with resolving(lambda k: met.append(k.name()) or k):
+        library_functions(model, BuildOptions(functions=("G",)))
+    assert met and all("dynamics" not in name and "mass" not in name for name in met)
 
     with pytest.raises(CodegenError, match="unknown \\['Q'\\]"):
         library_functions(model, BuildOptions(functions=("Q",)))
