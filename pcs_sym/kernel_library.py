@@ -21,10 +21,11 @@ error, enough for CasADi to generate the skeleton against it. The skeleton is co
 kernels are, and linked when they are done (:meth:`KernelLibrary.wait`), after their work sizes
 have been checked against the stand-ins'.
 
-The kernels are compiled at -O1 (:data:`KERNEL_FLAGS`), like the model's library: at -O0
-gcc takes about half the time but the loop's calls are 2–3× slower
-(``python benchmarks/kernels_bench.py`` measures both against the kernels inlined at -O1).
-Their compilation is paid once per rod (strain basis, quadrature, rest strain), not per loop.
+The kernels are compiled at -O1 (:data:`KERNEL_FLAGS`), like the model's library: with the
+kernels at -O0 a cold build took 0.4–0.6 of the time but the loop's calls were 1.1–1.6×
+slower (``python benchmarks/kernels_bench.py``, ``benchmarks/results/kernels.md``, against the
+kernels inlined at -O1). Their compilation is paid once per rod (strain basis, quadrature,
+rest strain), not per loop.
 """
 
 from __future__ import annotations
