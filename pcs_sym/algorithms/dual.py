@@ -7,7 +7,9 @@ once as the SX Function (x, p) ↦ (y, ∂y/∂x), and the chain rule
 
     T_y = (∂y/∂x) T_x                                        (docs/math.md, eq. 29)
 
-is one sparse-times-dense product per call. Sums add tangents, slices slice their rows.
+is one sparse product per call, itself straight-line SX code: :func:`tangent_product`
+groups the directions by their row pattern (those of one earlier section share one) and
+calls a small product kernel per group. Sums add tangents, slices slice their rows.
 So the MX graph of the derivative has as many nodes as the pass itself, independent of
 n_d, unlike CasADi's MX forward mode (one node per operation *and* direction), whose
 generated skeleton grew to megabytes at 16 sections. This is the forward-mode analogue of
@@ -37,6 +39,7 @@ __all__ = [
     "rnea_tangent",
     "gravity_tangent",
     "load_tangent",
+    "tangent_product",
 ]
 
 #: Kernel inputs held constant (section parameters; q̈, fixed by the residual's Jacobian)
@@ -118,13 +121,8 @@ class DualKernel:
         y, J = self.f(x, *consts)
         T_y = None
         if any(t is not None for t in T):
-            T_x = ca.vertcat(
-                *(
-                    t if t is not None else ca.MX(duals[i].v.numel(), n_d)
-                    for i, t in zip(self.diff_in, T, strict=True)
-                )
-            )
-            T_y = ca.mtimes(J, T_x)
+            sizes = [duals[i].v.numel() for i in self.diff_in]
+            T_y = tangent_product(J, list(zip(sizes, T, strict=True)), n_d)
         out, offset = {}, 0
         for j, (r, c) in zip(self.diff_out, self.shape_out, strict=True):
             k = r * c
@@ -134,6 +132,86 @@ class DualKernel:
             )
             offset += k
         return out
+
+
+#: Most columns of T per call of a product kernel: larger blocks are fewer calls and more
+#: code (the widest divisor of a column group's width up to this is used); 0: CasADi's
+#: sparse product instead
+PRODUCT_COLUMNS = 12
+_PRODUCTS: dict[tuple[Any, ...], ca.Function] = {}
+
+
+def _product_kernel(
+    spJ: ca.Sparsity, blocks: tuple[tuple[int, int, tuple[int, ...]], ...], width: int, k: int
+) -> ca.Function:
+    """(J, T_b…) ↦ J T: T stacked from blocks (row offset, rows, row pattern of every
+    column), ``k`` calls of ``width`` columns (J shared)."""
+    key = (spJ.size1(), spJ.size2(), tuple(spJ.colind()), tuple(spJ.row()), blocks, width, k)
+    if key not in _PRODUCTS:
+        J = ca.SX.sym("J", spJ)
+        Ts, stacked, top = [], [], 0
+        for offset, rows, pattern in blocks:
+            if offset > top:
+                stacked.append(ca.SX(offset - top, width))
+            cols = [c for c in range(width) for _ in pattern]
+            Ts.append(ca.SX.sym("T", ca.Sparsity.triplet(rows, width, list(pattern) * width, cols)))
+            stacked.append(Ts[-1])
+            top = offset + rows
+        if spJ.size2() > top:
+            stacked.append(ca.SX(spJ.size2() - top, width))
+        JT = ca.mtimes(J, ca.vertcat(*stacked))
+        name = f"pcs_tangent_product{len(_PRODUCTS)}"
+        f = ca.Function(name, [J, *Ts], [JT])
+        _PRODUCTS[key] = f if k == 1 else f.map(f"{name}_x{k}", "serial", k, [0], [])
+    return _PRODUCTS[key]
+
+
+def tangent_product(J: Any, blocks: list[tuple[int, Any]], n_d: int) -> Any:
+    """T_y = J T_x (eq. 29), T_x the stack of ``blocks`` (rows, tangent or None: zero),
+    with the structural zeros of J and T_x, as straight-line SX products.
+
+    The columns (directions) are grouped by their row pattern in T_x (the directions of
+    one earlier section share one); a group of columns is one call of an SX kernel
+    (J, T_b[:, group]…) ↦ J T_x[:, group], mapped over blocks of at most
+    :data:`PRODUCT_COLUMNS` columns with J shared. So T_x is never stacked (CasADi stacks
+    sparse matrices through transposes) and the C code holds one small kernel per pattern
+    instead of CasADi's generic sparse product; empty columns stay empty.
+    ``PRODUCT_COLUMNS = 0``: CasADi's sparse product of the stacked T_x (the reference).
+    """
+    if PRODUCT_COLUMNS == 0:
+        T_x = ca.vertcat(*(ca.MX(r, n_d) if t is None else t for r, t in blocks))
+        return ca.mtimes(J, T_x)
+    offsets, top = [], 0
+    for rows, _ in blocks:
+        offsets.append(top)
+        top += rows
+    patterns: list[list[tuple[int, tuple[int, ...]]]] = [[] for _ in range(n_d)]
+    for b, (_rows, t) in enumerate(blocks):
+        if t is None:
+            continue
+        colind, row = t.sparsity().colind(), t.sparsity().row()
+        for c in range(n_d):
+            if colind[c + 1] > colind[c]:
+                patterns[c].append((b, tuple(row[colind[c] : colind[c + 1]])))
+    groups: dict[tuple[tuple[int, tuple[int, ...]], ...], list[int]] = {}
+    for c, pat in enumerate(patterns):
+        if pat:
+            groups.setdefault(tuple(pat), []).append(c)
+    parts, order = [], []
+    for key, cols in groups.items():
+        width = max(w for w in range(1, PRODUCT_COLUMNS + 1) if len(cols) % w == 0)
+        spec = tuple((offsets[b], blocks[b][0], p) for b, p in key)
+        f = _product_kernel(J.sparsity(), spec, width, len(cols) // width)
+        sel = cols if len(cols) < n_d else slice(None)
+        parts.append(f(J, *(blocks[b][1][:, sel] for b, _ in key)))
+        order += cols
+    if not parts:
+        return None
+    if order == list(range(n_d)):
+        return ca.horzcat(*parts)
+    position = {c: i for i, c in enumerate(order)}
+    Z = ca.horzcat(*parts, ca.MX(J.size1(), 1))
+    return Z[:, [position.get(c, len(order)) for c in range(n_d)]]
 
 
 @lru_cache(maxsize=256)
