@@ -32,6 +32,7 @@ average is printed with the table.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import platform
 import tempfile
@@ -119,7 +120,11 @@ VARIANTS = {
     "flat-O1-sweep": ("flat", False, "-O1", "sweep"),
     "kernels-O1-adjoint": ("kernels", False, "-O1", "adjoint"),
     "kernels-O2-adjoint": ("kernels", False, "-O2", "adjoint"),
+    "kernels-O1-sweep-reference": ("kernels", False, "-O1", "sweep"),
 }
+#: the variant built under :func:`pcs_sym.algorithms.derivatives.reference_products`: the
+#: sweep as it was before issue 13's work, the same-run baseline
+REFERENCE_VARIANT = "kernels-O1-sweep-reference"
 
 
 def options_case(N: int, variant: str, cache: Path, budget: float) -> dict:
@@ -137,7 +142,10 @@ def options_case(N: int, variant: str, cache: Path, budget: float) -> dict:
         jacobian=jacobian,
         functions=("fd", "jac_fd"),
     )
-    cm = compile_model(model, options, cache=cache, force=True)
+    from pcs_sym.algorithms.derivatives import reference_products
+
+    with reference_products() if variant == REFERENCE_VARIANT else contextlib.nullcontext():
+        cm = compile_model(model, options, cache=cache, force=True)
     # the closed loop (PD on every actuator) with its exact Jacobian, from compiled pieces
     n, n_u = model.n, model.n_u
     t, x = ca.SX.sym("t"), ca.SX.sym("x", 2 * n)

@@ -103,6 +103,10 @@ def test_every_case_has_a_stable_unique_id(tiny_run):
     deriv = by_id["derivatives/jac-over-fd"]
     assert deriv["ratio"] == pytest.approx(deriv["jac_fd_compiled_s"] / deriv["fd_compiled_s"])
     assert deriv["jacobian"] == "sweep"
+    # the same-run reference (jac_fd as before issue 13's work) and the rounds' spread
+    lo, hi = deriv["ratio_spread"]
+    assert len(deriv["ratio_rounds"]) == 5 and lo == min(deriv["ratio_rounds"]) <= hi
+    assert deriv["jac_fd_reference_s"] > 0 and deriv["ratio_reference"] > 0
     # the compiled closed loop (plant and law in C) ran the same experiment
     loop = by_id["realtime/arm-b2/bdf-compiled-loop"]
     assert loop["success"] and loop["method"] == "bdf" and loop["compile_s"] > 0

@@ -23,11 +23,17 @@ identity at q̈ = fd (Carpentier & Mansard 2018, eq. 9):
 
     ∂fd/∂(q, q̇) = −M⁻¹ ∂τ/∂(q, q̇) |_{q̈ = fd},   ∂fd/∂u = M⁻¹ B,
 
-with one LDLᵀ factorization of M for the 2n + n_u right-hand sides.
+with one LDLᵀ factorization of M (CasADi's ``ldl``). For small n, M⁻¹ itself is formed
+and applied to the forces and to the 2n + n_u columns by the product kernels of
+:func:`pcs_sym.algorithms.dual.tangent_product` (one column per call: code small enough
+to stay in the instruction cache), which is faster than ``ldl``'s 2n + n_u solves; for
+large n the solves are (:data:`FD_JACOBIAN_SOLVE`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
 import casadi as ca
@@ -41,11 +47,40 @@ if TYPE_CHECKING:
     from ..functions import PCSModel
 
 __all__ = [
+    "FD_JACOBIAN_SOLVE",
+    "INVERSE_MAX_N",
+    "SOLVE_PRODUCT_FMAS",
     "TangentPlant",
     "residual_jacobian",
     "fd_jacobian_terms",
     "closed_loop_jacobian",
+    "reference_products",
 ]
+
+
+#: Multiply-adds per call of the M⁻¹ product kernel (its columns: this over n²)
+SOLVE_PRODUCT_FMAS = 1000
+#: How :func:`fd_jacobian_terms` applies M⁻¹: ``"inverse"`` (M⁻¹ by ``ldl``, then product
+#: kernels), ``"ldl"`` (2n + n_u solves by ``ldl``, the reference) or ``"auto"``:
+#: ``"inverse"`` up to :data:`INVERSE_MAX_N` unknowns (measured on the b2 arm, n = 24:
+#: ``jac_fd`` 144 against 159 µs; at n = 96 the product kernels' straight-line code, n²
+#: multiply-adds per column, no longer stays in the instruction cache: 7.8 against 5.1 ms)
+FD_JACOBIAN_SOLVE = "auto"
+INVERSE_MAX_N = 48
+
+
+@contextmanager
+def reference_products() -> Iterator[None]:
+    """While active, Jacobians are built as before issue 13's work: CasADi's sparse
+    products of the stacked tangents (``dual.PRODUCT_COLUMNS = 0``) and 2n + n_u ``ldl``
+    solves (``FD_JACOBIAN_SOLVE = "ldl"``); the same-run baseline of the benchmarks."""
+    global FD_JACOBIAN_SOLVE
+    saved = dual.PRODUCT_COLUMNS, FD_JACOBIAN_SOLVE
+    dual.PRODUCT_COLUMNS, FD_JACOBIAN_SOLVE = 0, "ldl"
+    try:
+        yield
+    finally:
+        dual.PRODUCT_COLUMNS, FD_JACOBIAN_SOLVE = saved
 
 
 class TangentPlant:
@@ -110,7 +145,7 @@ def residual_jacobian(model: PCSModel, granularity: str = "hybrid") -> ca.Functi
     q, dq, ddq, u = (ca.MX.sym(s, k) for s, k in (("q", n), ("dq", n), ("ddq", n), ("u", n_u)))
     T_q, T_dq = dual.seeds(n, 2)
     tau = dual.rnea_tangent(sw, dual.Dual(q, T_q), dual.Dual(dq, T_dq), ddq, 2 * n)
-    K, V = ca.DM(model.K_matrix), ca.DM(model.V_matrix)
+    K, V = ca.sparsify(ca.DM(model.K_matrix)), ca.sparsify(ca.DM(model.V_matrix))
     r = tau.v + ca.mtimes(K, q) + ca.mtimes(V, dq)
     J = tau.T + ca.mtimes(K, T_q) + ca.mtimes(V, T_dq)
     if n_u:
@@ -134,9 +169,11 @@ def fd_jacobian_terms(
 ) -> dict[str, Any]:
     """q̈ = fd(q, q̇, u) and its Jacobians as MX expressions of MX arguments.
 
-    One pass of the dynamics kernels gives M and the bias forces; q̈ by LDLᵀ; then
-    ∂fd/∂(q, q̇) = −M⁻¹ ∂τ/∂(q, q̇) at q̈ (:func:`residual_jacobian`) and
-    ∂fd/∂u = M⁻¹ B, from one factorization.
+    One pass of the dynamics kernels gives M and the bias forces, q̈ = M⁻¹ (B u − bias −
+    K q − V q̇), then ∂fd/∂(q, q̇) = −M⁻¹ ∂τ/∂(q, q̇) at q̈ (:func:`residual_jacobian`)
+    and ∂fd/∂u = M⁻¹ B. M⁻¹ is applied as :data:`FD_JACOBIAN_SOLVE` says: M⁻¹ by one
+    LDLᵀ, then product kernels (:func:`pcs_sym.algorithms.dual.tangent_product`,
+    :data:`SOLVE_PRODUCT_FMAS` per call, B's structural zeros kept), or LDLᵀ solves.
 
     Returns
     -------
@@ -146,12 +183,24 @@ def fd_jacobian_terms(
     mdl, n, n_u = model.model, model.n, model.n_u
     M, bias = _rnea.forward_dynamics_terms(mdl, q, dq, granularity=granularity)
     B = model.B(q)
-    forces = (ca.mtimes(B, u) if n_u else ca.MX(n, 1)) - bias - ca.mtimes(ca.DM(model.K_matrix), q)
-    forces = forces - ca.mtimes(ca.DM(model.V_matrix), dq)
-    ddq = ca.solve(M, forces, "ldl")
-    _, r_q, r_dq = residual_jacobian(model, granularity)(q, dq, ddq, u)
-    rhs = ca.horzcat(r_q, r_dq, B) if n_u else ca.horzcat(r_q, r_dq)
-    sol = ca.solve(M, rhs, "ldl")
+    K, V = ca.sparsify(ca.DM(model.K_matrix)), ca.sparsify(ca.DM(model.V_matrix))
+    forces = (ca.mtimes(B, u) if n_u else ca.MX(n, 1)) - bias - ca.mtimes(K, q)
+    forces = forces - ca.mtimes(V, dq)
+    solve = FD_JACOBIAN_SOLVE
+    if solve == "auto":
+        solve = "inverse" if n <= INVERSE_MAX_N else "ldl"
+    if solve == "ldl":
+        ddq = ca.solve(M, forces, "ldl")
+        _, r_q, r_dq = residual_jacobian(model, granularity)(q, dq, ddq, u)
+        rhs = ca.horzcat(r_q, r_dq, B) if n_u else ca.horzcat(r_q, r_dq)
+        sol = ca.solve(M, rhs, "ldl")
+    else:
+        M_inv = ca.solve(M, ca.MX.eye(n), "ldl")
+        columns = max(1, min(dual.PRODUCT_COLUMNS, SOLVE_PRODUCT_FMAS // (n * n)))
+        ddq = dual.tangent_product(M_inv, [(n, forces)], 1, 1)
+        _, r_q, r_dq = residual_jacobian(model, granularity)(q, dq, ddq, u)
+        rhs = ca.horzcat(r_q, r_dq, B) if n_u else ca.horzcat(r_q, r_dq)
+        sol = dual.tangent_product(M_inv, [(n, rhs)], rhs.size2(), columns)
     return {
         "ddq": ddq,
         "jac_ddq_q": -sol[:, :n],

@@ -137,7 +137,7 @@ class DualKernel:
 #: Most columns of T per call of a product kernel: larger blocks are fewer calls and more
 #: code (the widest divisor of a column group's width up to this is used); 0: CasADi's
 #: sparse product instead
-PRODUCT_COLUMNS = 12
+PRODUCT_COLUMNS = 3
 _PRODUCTS: dict[tuple[Any, ...], ca.Function] = {}
 
 
@@ -145,9 +145,9 @@ def _product_kernel(
     spJ: ca.Sparsity, blocks: tuple[tuple[int, int, tuple[int, ...]], ...], width: int, k: int
 ) -> ca.Function:
     """(J, T_b…) ↦ J T: T stacked from blocks (row offset, rows, row pattern of every
-    column), ``k`` calls of ``width`` columns (J shared)."""
-    key = (spJ.size1(), spJ.size2(), tuple(spJ.colind()), tuple(spJ.row()), blocks, width, k)
-    if key not in _PRODUCTS:
+    column), ``k`` calls of one kernel of ``width`` columns (J shared)."""
+    key = (spJ.size1(), spJ.size2(), tuple(spJ.colind()), tuple(spJ.row()), blocks, width)
+    if (*key, 1) not in _PRODUCTS:
         J = ca.SX.sym("J", spJ)
         Ts, stacked, top = [], [], 0
         for offset, rows, pattern in blocks:
@@ -161,12 +161,16 @@ def _product_kernel(
             stacked.append(ca.SX(spJ.size2() - top, width))
         JT = ca.mtimes(J, ca.vertcat(*stacked))
         name = f"pcs_tangent_product{len(_PRODUCTS)}"
-        f = ca.Function(name, [J, *Ts], [JT])
-        _PRODUCTS[key] = f if k == 1 else f.map(f"{name}_x{k}", "serial", k, [0], [])
-    return _PRODUCTS[key]
+        _PRODUCTS[(*key, 1)] = ca.Function(name, [J, *Ts], [JT])
+    if (*key, k) not in _PRODUCTS:
+        f = _PRODUCTS[(*key, 1)]
+        _PRODUCTS[(*key, k)] = f.map(f"{f.name()}_x{k}", "serial", k, [0], [])
+    return _PRODUCTS[(*key, k)]
 
 
-def tangent_product(J: Any, blocks: list[tuple[int, Any]], n_d: int) -> Any:
+def tangent_product(
+    J: Any, blocks: list[tuple[int, Any]], n_d: int, columns: int | None = None
+) -> Any:
     """T_y = J T_x (eq. 29), T_x the stack of ``blocks`` (rows, tangent or None: zero),
     with the structural zeros of J and T_x, as straight-line SX products.
 
@@ -175,8 +179,9 @@ def tangent_product(J: Any, blocks: list[tuple[int, Any]], n_d: int) -> Any:
     (J, T_b[:, group]…) ↦ J T_x[:, group], mapped over blocks of at most
     :data:`PRODUCT_COLUMNS` columns with J shared. So T_x is never stacked (CasADi stacks
     sparse matrices through transposes) and the C code holds one small kernel per pattern
-    instead of CasADi's generic sparse product; empty columns stay empty.
-    ``PRODUCT_COLUMNS = 0``: CasADi's sparse product of the stacked T_x (the reference).
+    instead of CasADi's generic sparse product; empty columns stay empty. ``columns``
+    overrides :data:`PRODUCT_COLUMNS` (``PRODUCT_COLUMNS = 0``: CasADi's sparse product
+    of the stacked T_x, the reference).
     """
     if PRODUCT_COLUMNS == 0:
         T_x = ca.vertcat(*(ca.MX(r, n_d) if t is None else t for r, t in blocks))
@@ -199,7 +204,8 @@ def tangent_product(J: Any, blocks: list[tuple[int, Any]], n_d: int) -> Any:
             groups.setdefault(tuple(pat), []).append(c)
     parts, order = [], []
     for key, cols in groups.items():
-        width = max(w for w in range(1, PRODUCT_COLUMNS + 1) if len(cols) % w == 0)
+        most = PRODUCT_COLUMNS if columns is None else columns
+        width = max(w for w in range(1, most + 1) if len(cols) % w == 0)
         spec = tuple((offsets[b], blocks[b][0], p) for b, p in key)
         f = _product_kernel(J.sparsity(), spec, width, len(cols) // width)
         sel = cols if len(cols) < n_d else slice(None)

@@ -236,15 +236,32 @@ def _derivative_case(model: PCSModel, cm: Any, settings: BenchSettings) -> dict[
     """``derivatives/jac-over-fd``: compiled ``jac_fd`` per evaluation over compiled ``fd``.
 
     Both through ``Function.buffer`` (:func:`~pcs_sym.bench.common.time_evaluation`) at
-    one random state; the same ratio in CasADi's virtual machine is reported alongside.
+    one random state, in five interleaved rounds (medians; ``ratio_rounds`` the rounds'
+    own ratios, ``ratio_spread`` their range). The same run also times ``jac_fd`` built as
+    before issue 13's work (:func:`pcs_sym.algorithms.derivatives.reference_products`,
+    compiled into a fresh cache: ``ratio_reference``) and the ratio in CasADi's virtual
+    machine.
     """
+    from ..algorithms.derivatives import reference_products
+    from ..codegen import BuildOptions, compile_model
+
     rng = np.random.default_rng(3)
     q, dq = 0.05 * rng.standard_normal(model.n), 0.05 * rng.standard_normal(model.n)
     u = np.zeros(model.n_u)
     ddq = np.asarray(cm.fd(q, dq, u)).ravel()
     calls = 10 * settings.fd_calls
-    fd_s = time_evaluation(cm.fd, [q, dq, u], calls=calls)
-    jac_s = time_evaluation(cm.jac_fd, [q, dq, u, ddq], calls=max(10, calls // 10))
+    with tempfile.TemporaryDirectory(prefix="pcs-sym-bench-") as cache, reference_products():
+        ref = compile_model(model, BuildOptions(functions=("fd", "jac_fd")), cache=cache)
+        rounds: list[tuple[float, float, float]] = []
+        for _ in range(5):
+            jac_args, jac_calls = [q, dq, u, ddq], max(2, calls // 10)
+            fd_r = time_evaluation(cm.fd, [q, dq, u], calls=calls, rounds=1)
+            jac_r = time_evaluation(cm.jac_fd, jac_args, calls=jac_calls, rounds=1)
+            ref_r = time_evaluation(ref.jac_fd, jac_args, calls=jac_calls, rounds=1)
+            rounds.append((fd_r, jac_r, ref_r))
+    fd_s, jac_s, ref_s = (float(np.median([r[k] for r in rounds])) for k in range(3))
+    ratios = [r[1] / r[0] for r in rounds]
+    ref_ratios = [r[2] / r[0] for r in rounds]
     sym = cm.symbolic
     fd_vm = time_evaluation(sym["fd"], [q, dq, u], calls=max(10, calls // 10))
     jac_vm = time_evaluation(sym["jac_fd"], [q, dq, u, ddq], calls=max(5, calls // 100))
@@ -259,6 +276,11 @@ def _derivative_case(model: PCSModel, cm: Any, settings: BenchSettings) -> dict[
         opt=cm.options.opt,
         jac_fd_compiled_s=jac_s,
         fd_compiled_s=fd_s,
+        jac_fd_reference_s=ref_s,
+        ratio_rounds=ratios,
+        ratio_spread=[min(ratios), max(ratios)],
+        ratio_reference=float(np.median(ref_ratios)),
+        ratio_reference_spread=[min(ref_ratios), max(ref_ratios)],
         jac_fd_vm_s=jac_vm,
         fd_vm_s=fd_vm,
         ratio_vm=jac_vm / fd_vm if fd_vm > 0 else None,
