@@ -18,8 +18,10 @@ oracle, tests/oracles/direct.py).
 
 ``--options`` measures the build options instead, for each N of ``--sizes``: flat SX vs
 per-point kernels, ``-O1`` vs ``-O2`` vs ``-O3 -march=native``, ``jac_fd`` by the forward
-sweep (pcs_sym.algorithms.dual) vs n adjoint sweeps; per variant the build (Python
-graph + C generation) and compile seconds, fd and jac_fd per call and their ratio, and
+sweep (pcs_sym.algorithms.dual) vs n adjoint sweeps, and ``kernels-O1-sweep-reference``
+(the sweep built as before issue 13's work, a same-run baseline); per variant the build (Python
+graph + C generation) and compile seconds, fd and jac_fd per call (CPU time; five rounds that visit
+the variants of one N in turn: medians) and their ratio with the rounds' range, and
 the seconds until the closed loop's exact Jacobian (composed from the compiled jac_fd,
 :func:`pcs_sym.algorithms.derivatives.closed_loop_jacobian`) has been evaluated once:
 
@@ -145,7 +147,9 @@ def options_case(N: int, variant: str, cache: Path, budget: float) -> dict:
     from pcs_sym.algorithms.derivatives import reference_products
 
     with reference_products() if variant == REFERENCE_VARIANT else contextlib.nullcontext():
-        cm = compile_model(model, options, cache=cache, force=True)
+        # a cache of its own: the reference has the same cache key (and a library loaded
+        # from the same path would be the one already loaded)
+        cm = compile_model(model, options, cache=cache / variant, force=True)
     # the closed loop (PD on every actuator) with its exact Jacobian, from compiled pieces
     n, n_u = model.n, model.n_u
     t, x = ca.SX.sym("t"), ca.SX.sym("x", 2 * n)
@@ -161,8 +165,6 @@ def options_case(N: int, variant: str, cache: Path, budget: float) -> dict:
     ready_s = time.perf_counter() - start
     rng = np.random.default_rng(0)
     args = [0.3 * rng.normal(size=n), rng.normal(size=n), rng.normal(size=n_u)]
-    fd_us = _per_call(cm.functions["fd"], args, budget)
-    jac_us = _per_call(cm.functions["jac_fd"], [*args, np.zeros(n)], budget)
     return {
         "N": N,
         "n": n,
@@ -171,11 +173,33 @@ def options_case(N: int, variant: str, cache: Path, budget: float) -> dict:
         "generate_s": cm.generate_time_s,
         "compile_s": cm.compile_time_s,
         "source_kb": cm.source.stat().st_size / 1024,
-        "fd_us": fd_us,
-        "jac_fd_us": jac_us,
-        "jac_over_fd": jac_us / fd_us,
         "closed_loop_ready_s": ready_s,
+        "_timed": (cm.functions["fd"], args, cm.functions["jac_fd"], [*args, np.zeros(n)]),
     }
+
+
+def time_interleaved(rows: list[dict], budget: float, rounds: int = 5) -> None:
+    """fd and jac_fd of every row, CPU seconds per call (``time.thread_time``: other
+    processes' time does not enter), in ``rounds`` rounds that visit the rows in turn (so
+    the remaining load, shared caches, hits them alike): medians, and the range of the
+    rounds' jac_fd / fd."""
+    samples: list[list[tuple[float, float]]] = [[] for _ in rows]
+    for _ in range(rounds):
+        for k, r in enumerate(rows):
+            fd, fd_args, jac, jac_args = r["_timed"]
+            us = []
+            for f, a in ((fd, fd_args), (jac, jac_args)):
+                probe = time_per_call(f, a, calls=3, repeats=1)
+                calls = int(np.clip(budget / rounds / max(probe, 1e-7), 3, 20000))
+                us.append(1e6 * time_per_call(f, a, calls, 1, clock=time.thread_time))
+            samples[k].append((us[0], us[1]))
+    for r, sm in zip(rows, samples, strict=True):
+        del r["_timed"]
+        ratios = [j / f for f, j in sm]
+        r["fd_us"] = float(np.median([f for f, _ in sm]))
+        r["jac_fd_us"] = float(np.median([j for _, j in sm]))
+        r["jac_over_fd"] = float(np.median(ratios))
+        r["jac_over_fd_range"] = [min(ratios), max(ratios)]
 
 
 def options_markdown(rows: list[dict], meta: dict) -> str:
@@ -184,14 +208,16 @@ def options_markdown(rows: list[dict], meta: dict) -> str:
         f"{meta['load']}), CasADi {meta['casadi']}; command `{meta['command']}`.",
         "",
         "| N | n | variant | flags | C file (kB) | generate (s) | compile (s) | fd (µs) "
-        "| jac_fd (µs) | jac_fd / fd | closed loop + Jacobian ready (s) |",
+        "| jac_fd (µs) | jac_fd / fd (rounds' range) | closed loop + Jacobian ready (s) |",
         "|---:|---:|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
+        lo, hi = r["jac_over_fd_range"]
         lines.append(
             f"| {r['N']} | {r['n']} | {r['variant']} | {r['flags']} | {r['source_kb']:.0f} "
             f"| {r['generate_s']:.1f} | {r['compile_s']:.1f} | {r['fd_us']:.1f} "
-            f"| {r['jac_fd_us']:.1f} | {r['jac_over_fd']:.1f} | {r['closed_loop_ready_s']:.1f} |"
+            f"| {r['jac_fd_us']:.1f} | {r['jac_over_fd']:.1f} ({lo:.1f}–{hi:.1f}) "
+            f"| {r['closed_loop_ready_s']:.1f} |"
         )
     return "\n".join(lines)
 
@@ -308,19 +334,20 @@ def _meta(command: str) -> dict:
 
 
 def _options_main(args: argparse.Namespace, cache: Path) -> None:
-    rows = []
+    rows: list[dict] = []
     for N in args.sizes:
-        for variant in args.variants:
-            rows.append(options_case(N, variant, cache, args.budget))
-            r = rows[-1]
+        built = [options_case(N, variant, cache, args.budget) for variant in args.variants]
+        time_interleaved(built, args.budget)
+        for r in built:
             print(
-                f"N={N} {variant}: compile {r['compile_s']:.1f} s, fd {r['fd_us']:.1f} µs, "
+                f"N={N} {r['variant']}: compile {r['compile_s']:.1f} s, fd {r['fd_us']:.1f} µs, "
                 f"jac_fd {r['jac_fd_us']:.1f} µs ({r['jac_over_fd']:.1f}×), "
                 f"closed loop ready {r['closed_loop_ready_s']:.1f} s",
                 flush=True,
             )
-            if args.json:
-                write_json(args.json, {"rows": rows}, indent=1)
+        rows += built
+        if args.json:
+            write_json(args.json, {"rows": rows}, indent=1)
     command = "python benchmarks/codegen_bench.py --options --sizes " + " ".join(
         map(str, args.sizes)
     )

@@ -732,7 +732,9 @@ def verify(
     }
 
 
-def time_per_call(f: ca.Function, args: list[Any], calls: int = 1000, repeats: int = 5) -> float:
+def time_per_call(
+    f: ca.Function, args: list[Any], calls: int = 1000, repeats: int = 5, clock: Any = None
+) -> float:
     """Median seconds per call of ``f`` through ``Function.buffer`` (≈ 0.4 µs overhead).
 
     Parameters
@@ -743,6 +745,9 @@ def time_per_call(f: ca.Function, args: list[Any], calls: int = 1000, repeats: i
     calls, repeats : int
         The median is over ``repeats`` batches of ``calls`` calls each (per-call average
         inside a batch), after one warm-up call.
+    clock : callable, optional
+        Seconds now (default ``time.perf_counter``, wall time; ``time.thread_time``: the
+        calling thread's CPU time, which time taken by other processes does not enter).
 
     Returns
     -------
@@ -757,12 +762,13 @@ def time_per_call(f: ca.Function, args: list[Any], calls: int = 1000, repeats: i
     for i, o in enumerate(outs):
         buf.set_res(i, memoryview(o))  # type: ignore[call-arg, arg-type]
     trigger()
+    now = clock or time.perf_counter
     batches = []
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = now()
         for _ in range(calls):
             trigger()
-        batches.append((time.perf_counter() - start) / calls)
+        batches.append((now() - start) / calls)
     return float(np.median(batches))
 
 

@@ -116,3 +116,48 @@ def test_fd_jacobian_by_both_solves_is_the_flat_ad_jacobian(monkeypatch, arm, so
         got, want = got_fn(*x), ref(*x)
         for k, g, w in zip(keys, got, want, strict=True):
             assert rel(g, w) < TOL, k
+
+
+def test_readme_jac_fd_numbers_are_the_benchmark_runs():
+    """The jac_fd / fd ratios in the README are those of the stored runs (to the digits
+    printed): the bench case (two runs) and the codegen options table."""
+    import json
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "README.md").read_text()
+    for name in ("bench_run1.json", "bench_run2.json"):
+        run = json.loads((root / "benchmarks/results/jac_fd" / name).read_text())
+        c = next(c for c in run["cases"] if c["id"] == "derivatives/jac-over-fd")
+        lo, hi = c["ratio_spread"]
+        assert f"{c['ratio']:.2f} (" in text and f"{lo:.2f}–{hi:.2f}" in text, name
+        assert f"{c['ratio_reference']:.2f}" in text, name
+    table = json.loads((root / "benchmarks/results/codegen_options.json").read_text())
+    assert table["meta"]["command"] in " ".join(text.split())
+    for r in table["rows"]:
+        lo, hi = r["jac_over_fd_range"]
+        assert f"{r['jac_over_fd']:.1f} ({lo:.1f}–{hi:.1f})" in text, r["variant"]
+
+
+def test_readme_profile_numbers_are_the_profile_run():
+    """The per-piece times in the README are those of benchmarks/results/jac_fd/profile.json
+    (to the digits printed)."""
+    import json
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    text = " ".join((root / "README.md").read_text().split())
+    run = json.loads((root / "benchmarks/results/jac_fd/profile.json").read_text())
+    assert run["meta"]["command"] in text
+    small, large = (next(r for r in run["rows"] if r["N"] == N)["us"] for N in (4, 16))
+    for key in ("fd", "jac_fd_before", "jac_fd_now", "residual_jac_before", "residual_jac_now"):
+        assert f"{small[key]:.1f}" in text, key
+    assert f"4 × {small['kernel_jacobian']:.1f}" in text
+    assert f"72 columns {small['ldl_solves']:.1f}" in text
+    assert f"take {large['ldl_solves']:.0f} of `jac_fd`'s {large['jac_fd_now']:.0f} µs" in text
+    table = json.loads((root / "benchmarks/results/codegen_options.json").read_text())
+    rows = {(r["N"], r["variant"]): r for r in table["rows"]}
+    for N in (4, 16):
+        now, ref = rows[(N, "kernels-O1-sweep")], rows[(N, "kernels-O1-sweep-reference")]
+        assert f"{now['compile_s']:.1f} / {ref['compile_s']:.1f} s" in text
+    assert f"{rows[(4, 'kernels-O1-sweep')]['source_kb']:.0f} against" in text

@@ -235,15 +235,19 @@ def _with_summary(cases: list[dict[str, Any]], T: float) -> list[dict[str, Any]]
 def _derivative_case(model: PCSModel, cm: Any, settings: BenchSettings) -> dict[str, Any]:
     """``derivatives/jac-over-fd``: compiled ``jac_fd`` per evaluation over compiled ``fd``.
 
-    Both through ``Function.buffer`` (:func:`~pcs_sym.bench.common.time_evaluation`) at
-    one random state, in five interleaved rounds (medians; ``ratio_rounds`` the rounds'
-    own ratios, ``ratio_spread`` their range). The same run also times ``jac_fd`` built as
-    before issue 13's work (:func:`pcs_sym.algorithms.derivatives.reference_products`,
-    compiled into a fresh cache: ``ratio_reference``) and the ratio in CasADi's virtual
-    machine.
+    Both through ``Function.buffer`` (:func:`pcs_sym.codegen.time_per_call`) at one
+    random state, as CPU time of the calling thread (``time.thread_time``: the time of the
+    other processes on a shared machine does not enter), in five interleaved rounds
+    (medians; ``ratio_rounds`` the rounds' own ratios, ``ratio_spread`` their range).
+    The same run also times ``jac_fd`` built as before issue 13's work
+    (:func:`pcs_sym.algorithms.derivatives.reference_products`, compiled into a fresh
+    cache: ``ratio_reference``) and the ratio in CasADi's virtual machine.
     """
     from ..algorithms.derivatives import reference_products
-    from ..codegen import BuildOptions, compile_model
+    from ..codegen import BuildOptions, compile_model, time_per_call
+
+    def cpu_s(f: Any, args: list[Any], calls: int) -> float:
+        return time_per_call(f, args, calls, 1, clock=time.thread_time)
 
     rng = np.random.default_rng(3)
     q, dq = 0.05 * rng.standard_normal(model.n), 0.05 * rng.standard_normal(model.n)
@@ -255,9 +259,9 @@ def _derivative_case(model: PCSModel, cm: Any, settings: BenchSettings) -> dict[
         rounds: list[tuple[float, float, float]] = []
         for _ in range(5):
             jac_args, jac_calls = [q, dq, u, ddq], max(2, calls // 10)
-            fd_r = time_evaluation(cm.fd, [q, dq, u], calls=calls, rounds=1)
-            jac_r = time_evaluation(cm.jac_fd, jac_args, calls=jac_calls, rounds=1)
-            ref_r = time_evaluation(ref.jac_fd, jac_args, calls=jac_calls, rounds=1)
+            fd_r = cpu_s(cm.fd, [q, dq, u], calls)
+            jac_r = cpu_s(cm.jac_fd, jac_args, jac_calls)
+            ref_r = cpu_s(ref.jac_fd, jac_args, jac_calls)
             rounds.append((fd_r, jac_r, ref_r))
     fd_s, jac_s, ref_s = (float(np.median([r[k] for r in rounds])) for k in range(3))
     ratios = [r[1] / r[0] for r in rounds]
