@@ -9,9 +9,10 @@ once as the SX Function (x, p) ↦ (y, ∂y/∂x), and the chain rule
 
 is one sparse product per call, itself straight-line SX code: :func:`tangent_product`
 groups the directions by their row pattern (those of one earlier section share one) and
-calls a small product kernel per group. Sums add tangents, slices slice their rows.
-So the MX graph of the derivative has as many nodes as the pass itself, independent of
-n_d, unlike CasADi's MX forward mode (one node per operation *and* direction), whose
+calls one small product kernel, the same for all sections, per block of
+:data:`PRODUCT_COLUMNS` directions of a group. Sums add tangents, slices slice their rows.
+So the MX graph of the derivative has the nodes of the pass plus one product call per
+block, unlike CasADi's MX forward mode (one node per operation *and* direction), whose
 generated skeleton grew to megabytes at 16 sections. This is the forward-mode analogue of
 the analytical RNEA derivatives of Carpentier & Mansard (2018), applied to the PCS
 kernels (docs/math.md, eqs. 28–29).
@@ -137,17 +138,17 @@ class DualKernel:
 #: Most columns of T per call of a product kernel: larger blocks are fewer calls and more
 #: code (the widest divisor of a column group's width up to this is used); 0: CasADi's
 #: sparse product instead
-PRODUCT_COLUMNS = 3
+PRODUCT_COLUMNS = 6
 _PRODUCTS: dict[tuple[Any, ...], ca.Function] = {}
 
 
 def _product_kernel(
-    spJ: ca.Sparsity, blocks: tuple[tuple[int, int, tuple[int, ...]], ...], width: int, k: int
+    spJ: ca.Sparsity, blocks: tuple[tuple[int, int, tuple[int, ...]], ...], width: int
 ) -> ca.Function:
-    """(J, T_b…) ↦ J T: T stacked from blocks (row offset, rows, row pattern of every
-    column), ``k`` calls of one kernel of ``width`` columns (J shared)."""
+    """(J, T_b…) ↦ J T: T (``width`` columns) stacked from blocks (row offset, rows, row
+    pattern of every column)."""
     key = (spJ.size1(), spJ.size2(), tuple(spJ.colind()), tuple(spJ.row()), blocks, width)
-    if (*key, 1) not in _PRODUCTS:
+    if key not in _PRODUCTS:
         J = ca.SX.sym("J", spJ)
         Ts, stacked, top = [], [], 0
         for offset, rows, pattern in blocks:
@@ -160,12 +161,8 @@ def _product_kernel(
         if spJ.size2() > top:
             stacked.append(ca.SX(spJ.size2() - top, width))
         JT = ca.mtimes(J, ca.vertcat(*stacked))
-        name = f"pcs_tangent_product{len(_PRODUCTS)}"
-        _PRODUCTS[(*key, 1)] = ca.Function(name, [J, *Ts], [JT])
-    if (*key, k) not in _PRODUCTS:
-        f = _PRODUCTS[(*key, 1)]
-        _PRODUCTS[(*key, k)] = f.map(f"{f.name()}_x{k}", "serial", k, [0], [])
-    return _PRODUCTS[(*key, k)]
+        _PRODUCTS[key] = ca.Function(f"pcs_tangent_product{len(_PRODUCTS)}", [J, *Ts], [JT])
+    return _PRODUCTS[key]
 
 
 def tangent_product(
@@ -175,9 +172,10 @@ def tangent_product(
     with the structural zeros of J and T_x, as straight-line SX products.
 
     The columns (directions) are grouped by their row pattern in T_x (the directions of
-    one earlier section share one); a group of columns is one call of an SX kernel
-    (J, T_b[:, group]…) ↦ J T_x[:, group], mapped over blocks of at most
-    :data:`PRODUCT_COLUMNS` columns with J shared. So T_x is never stacked (CasADi stacks
+    one earlier section share one); each block of at most :data:`PRODUCT_COLUMNS` columns
+    of a group is one call of an SX kernel (J, T_b[:, block]…) ↦ J T_x[:, block], the
+    same kernel for every block and section, J passed by pointer (CasADi's map would copy
+    it per block). So T_x is never stacked (CasADi stacks
     sparse matrices through transposes) and the C code holds one small kernel per pattern
     instead of CasADi's generic sparse product; empty columns stay empty. ``columns``
     overrides :data:`PRODUCT_COLUMNS` (``PRODUCT_COLUMNS = 0``: CasADi's sparse product
@@ -207,9 +205,11 @@ def tangent_product(
         most = PRODUCT_COLUMNS if columns is None else columns
         width = max(w for w in range(1, most + 1) if len(cols) % w == 0)
         spec = tuple((offsets[b], blocks[b][0], p) for b, p in key)
-        f = _product_kernel(J.sparsity(), spec, width, len(cols) // width)
-        sel = cols if len(cols) < n_d else slice(None)
-        parts.append(f(J, *(blocks[b][1][:, sel] for b, _ in key)))
+        f = _product_kernel(J.sparsity(), spec, width)
+        # one call per block of columns: J by pointer (CasADi's map copies J per block)
+        for c in range(0, len(cols), width):
+            sel = cols[c : c + width]
+            parts.append(f(J, *(blocks[b][1][:, sel] for b, _ in key)))
         order += cols
     if not parts:
         return None
