@@ -64,7 +64,8 @@ SOLVE_PRODUCT_FMAS = 1000
 #: kernels), ``"ldl"`` (2n + n_u solves by ``ldl``, the reference) or ``"auto"``:
 #: ``"inverse"`` up to :data:`INVERSE_MAX_N` unknowns (measured on the b2 arm, n = 24:
 #: ``jac_fd`` 144 against 159 µs; at n = 96 the product kernels' straight-line code, n²
-#: multiply-adds per column, no longer stays in the instruction cache: 7.8 against 5.1 ms)
+#: multiply-adds per column, no longer stays in the instruction cache: 7.8 against 5.1 ms;
+#: development runs of 2026-12-16, CPU time of a C driver, not a stored benchmark)
 FD_JACOBIAN_SOLVE = "auto"
 INVERSE_MAX_N = 48
 
