@@ -235,16 +235,37 @@ def _with_summary(cases: list[dict[str, Any]], T: float) -> list[dict[str, Any]]
 def _derivative_case(model: PCSModel, cm: Any, settings: BenchSettings) -> dict[str, Any]:
     """``derivatives/jac-over-fd``: compiled ``jac_fd`` per evaluation over compiled ``fd``.
 
-    Both through ``Function.buffer`` (:func:`~pcs_sym.bench.common.time_evaluation`) at
-    one random state; the same ratio in CasADi's virtual machine is reported alongside.
+    Both through ``Function.buffer`` (:func:`pcs_sym.codegen.time_per_call`) at one
+    random state, as CPU time of the calling thread (``time.thread_time``: the time of the
+    other processes on a shared machine does not enter), in five interleaved rounds
+    (medians; ``ratio_rounds`` the rounds' own ratios, ``ratio_spread`` their range).
+    The same run also times ``jac_fd`` built as before issue 13's work
+    (:func:`pcs_sym.algorithms.derivatives.reference_products`, compiled into a fresh
+    cache: ``ratio_reference``) and the ratio in CasADi's virtual machine.
     """
+    from ..algorithms.derivatives import reference_products
+    from ..codegen import BuildOptions, compile_model, time_per_call
+
+    def cpu_s(f: Any, args: list[Any], calls: int) -> float:
+        return time_per_call(f, args, calls, 1, clock=time.thread_time)
+
     rng = np.random.default_rng(3)
     q, dq = 0.05 * rng.standard_normal(model.n), 0.05 * rng.standard_normal(model.n)
     u = np.zeros(model.n_u)
     ddq = np.asarray(cm.fd(q, dq, u)).ravel()
     calls = 10 * settings.fd_calls
-    fd_s = time_evaluation(cm.fd, [q, dq, u], calls=calls)
-    jac_s = time_evaluation(cm.jac_fd, [q, dq, u, ddq], calls=max(10, calls // 10))
+    with tempfile.TemporaryDirectory(prefix="pcs-sym-bench-") as cache, reference_products():
+        ref = compile_model(model, BuildOptions(functions=("fd", "jac_fd")), cache=cache)
+        rounds: list[tuple[float, float, float]] = []
+        for _ in range(5):
+            jac_args, jac_calls = [q, dq, u, ddq], max(2, calls // 10)
+            fd_r = cpu_s(cm.fd, [q, dq, u], calls)
+            jac_r = cpu_s(cm.jac_fd, jac_args, jac_calls)
+            ref_r = cpu_s(ref.jac_fd, jac_args, jac_calls)
+            rounds.append((fd_r, jac_r, ref_r))
+    fd_s, jac_s, ref_s = (float(np.median([r[k] for r in rounds])) for k in range(3))
+    ratios = [r[1] / r[0] for r in rounds]
+    ref_ratios = [r[2] / r[0] for r in rounds]
     sym = cm.symbolic
     fd_vm = time_evaluation(sym["fd"], [q, dq, u], calls=max(10, calls // 10))
     jac_vm = time_evaluation(sym["jac_fd"], [q, dq, u, ddq], calls=max(5, calls // 100))
@@ -259,6 +280,11 @@ def _derivative_case(model: PCSModel, cm: Any, settings: BenchSettings) -> dict[
         opt=cm.options.opt,
         jac_fd_compiled_s=jac_s,
         fd_compiled_s=fd_s,
+        jac_fd_reference_s=ref_s,
+        ratio_rounds=ratios,
+        ratio_spread=[min(ratios), max(ratios)],
+        ratio_reference=float(np.median(ref_ratios)),
+        ratio_reference_spread=[min(ref_ratios), max(ref_ratios)],
         jac_fd_vm_s=jac_vm,
         fd_vm_s=fd_vm,
         ratio_vm=jac_vm / fd_vm if fd_vm > 0 else None,
