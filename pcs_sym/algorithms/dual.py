@@ -20,6 +20,7 @@ kernels (docs/math.md, eqs. 28–29).
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
@@ -140,6 +141,12 @@ class DualKernel:
 #: code (the widest divisor of a column group's width up to this is used); 0: CasADi's
 #: sparse product instead
 PRODUCT_COLUMNS = 6
+#: Above this many directions, CasADi's sparse product: at 16 sections (192 directions) the
+#: thousands of product calls made gcc take 19.5 s on the closed loop's skeleton (the
+#: product kernels compiled apart) against 6 s with CasADi's product, for a ``jac_cl_f``
+#: 1.2–1.4× faster (measured 2026-12-16); at 4 sections (48) the kernels give the faster
+#: ``jac_fd`` of ``benchmarks/results/codegen_options.md``.
+PRODUCT_MAX_DIRECTIONS = 48
 _PRODUCTS: dict[tuple[Any, ...], ca.Function] = {}
 
 
@@ -162,7 +169,10 @@ def _product_kernel(
         if spJ.size2() > top:
             stacked.append(ca.SX(spJ.size2() - top, width))
         JT = ca.mtimes(J, ca.vertcat(*stacked))
-        _PRODUCTS[key] = ca.Function(f"pcs_tangent_product{len(_PRODUCTS)}", [J, *Ts], [JT])
+        # named by its pattern, not by the order of creation: the generated C (and so
+        # every cache key made from it) must not depend on what the process built before
+        tag = hashlib.sha256(repr(key).encode()).hexdigest()[:12]
+        _PRODUCTS[key] = ca.Function(f"pcs_tangent_product_{tag}", [J, *Ts], [JT])
     return _PRODUCTS[key]
 
 
@@ -179,10 +189,11 @@ def tangent_product(
     it per block). So T_x is never stacked (CasADi stacks
     sparse matrices through transposes) and the C code holds one small kernel per pattern
     instead of CasADi's generic sparse product; empty columns stay empty. ``columns``
-    overrides :data:`PRODUCT_COLUMNS` (``PRODUCT_COLUMNS = 0``: CasADi's sparse product
-    of the stacked T_x, the reference).
+    overrides :data:`PRODUCT_COLUMNS` (``PRODUCT_COLUMNS = 0``, or more than
+    :data:`PRODUCT_MAX_DIRECTIONS` directions without ``columns``: CasADi's sparse product
+    of the stacked T_x).
     """
-    if PRODUCT_COLUMNS == 0:
+    if PRODUCT_COLUMNS == 0 or (columns is None and n_d > PRODUCT_MAX_DIRECTIONS):
         T_x = ca.vertcat(*(ca.MX(r, n_d) if t is None else t for r, t in blocks))
         return ca.mtimes(J, T_x)
     offsets, top = [], 0
