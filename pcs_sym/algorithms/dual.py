@@ -144,7 +144,7 @@ PRODUCT_COLUMNS = 6
 #: Above this many directions, CasADi's sparse product: at 16 sections (192 directions) the
 #: thousands of product calls made gcc take 19.5 s on the closed loop's skeleton (the
 #: product kernels compiled apart) against 6 s with CasADi's product, for a ``jac_cl_f``
-#: 1.2–1.4× faster (measured 2026-12-16); at 4 sections (48) the kernels give the faster
+#: 1.2–1.4× faster (measured by hand, 2026-12-16); at 4 sections (48) the kernels give the faster
 #: ``jac_fd`` of ``benchmarks/results/codegen_options.md``.
 PRODUCT_MAX_DIRECTIONS = 48
 _PRODUCTS: dict[tuple[Any, ...], ca.Function] = {}
