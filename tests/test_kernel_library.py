@@ -245,7 +245,8 @@ def test_linked_gauss_steps_equal_the_inlined_ones(tmp_path, monkeypatch):
 
 def test_readme_build_numbers_are_the_stored_runs():
     """The README's issue-13 table and kernel-library sentences quote the stored runs (to the
-    digits printed): ``benchmarks/results/issue13-s4/bench.json`` and ``kernels.json``."""
+    digits printed): ``benchmarks/results/issue13-s4/bench.json``, the later scaling run
+    ``issue13-s4-scaling/bench.json`` and ``kernels.json``."""
     root = Path(__file__).resolve().parents[1]
     text = " ".join((root / "README.md").read_text().split())
     run = json.loads((root / "benchmarks/results/issue13-s4/bench.json").read_text())
@@ -260,6 +261,11 @@ def test_readme_build_numbers_are_the_stored_runs():
     mpc = cases["mpc/rti-step"]
     assert f"{mpc['median_ms']:.2f} / {mpc['max_ms']:.2f} ms" in text
     assert f"| {cases['realtime/arm-b2']['ratio']:.4f} wall / simulated |" in text
+    quiet = json.loads((root / "benchmarks/results/issue13-s4-scaling/bench.json").read_text())
+    later = next(c for c in quiet["cases"] if c.get("id") == "build/closed-loop/N=16")
+    assert f"N = 16 build at {later['seconds']:.2f} s in an empty cache and " in text
+    assert f"{later['kernels_cached_s']:.2f} s with the kernels cached" in text
+    assert f"{later['seconds']:.2f}–{build['seconds']:.1f} s" in text
     rows = json.loads((root / "benchmarks/results/kernels.json").read_text())["rows"]
     by = {(r["N"], r["variant"]): r for r in rows}
     slow = [
