@@ -1,4 +1,4 @@
-"""Entries of the compiled-library caches: digests, the host, and the soundness check.
+"""Entries of the compiled-library caches: digests, the host, the soundness check, loading.
 
 An entry is a folder holding a shared library and ``meta.json`` (written last, so an entry
 without it is unfinished). It is used only when ``meta.json`` names the expected key and the
@@ -14,7 +14,11 @@ import platform
 from pathlib import Path
 from typing import Any
 
-__all__ = ["file_sha256", "host", "sound_entry"]
+import casadi as ca
+
+from .errors import CodegenError
+
+__all__ = ["file_sha256", "host", "load_external", "sound_entry"]
 
 
 def file_sha256(path: Path) -> str:
@@ -48,3 +52,11 @@ def sound_entry(directory: Path, library: Path, key: str) -> dict[str, Any] | No
     if library.stat().st_size != meta.get("library_bytes"):
         return None
     return meta if file_sha256(library) == meta.get("library_sha256") else None
+
+
+def load_external(symbol: str, library: Path) -> ca.Function:
+    """``casadi.external(symbol, library)``; a library that does not load is a CodegenError."""
+    try:
+        return ca.external(symbol, str(library))
+    except RuntimeError as exc:
+        raise CodegenError(f"load {library}: {str(exc).strip().splitlines()[-1]}") from None

@@ -57,7 +57,7 @@ import numpy as np
 
 from .algorithms.linkage import generation
 from .atomic import file_lock, write_json
-from .cache_entry import file_sha256, host, sound_entry
+from .cache_entry import file_sha256, host, load_external, sound_entry
 from .control.loop import loop_symbols
 from .errors import CodegenError, UsageError
 from .kernel_library import KernelLibrary
@@ -187,9 +187,9 @@ def _library(
 ) -> dict[str, ca.Function]:
     """The model's library Functions (:func:`pcs_sym.codegen.library_functions`: fd, M, C,
     id, ``jac_fd``, …; only ``names`` if given), built once per loop, Jacobian method and
-    names (afresh while kernels are linked: :func:`~pcs_sym.algorithms.linkage.generation`)."""
-    memo = _memo(loop)
-    key = ("library", jacobian, names, generation())
+    names (:func:`_pass_memo`)."""
+    memo = _pass_memo(loop)
+    key = ("library", jacobian, names)
     if key not in memo:
         from .codegen import BuildOptions, library_functions
 
@@ -212,11 +212,10 @@ def _law_u(loop: Any, t: Any, x: Any) -> Any:
     n = model.n
     if controller is None:
         return ca.MX(model.n_u, 1)
-    memo = _memo(loop)
-    key = ("plant", generation())
-    if key not in memo:
-        memo[key] = TangentPlant(model)
-    return controller.expressions(memo[key], t, x[:n], x[n : 2 * n], x[2 * n :])[0]
+    memo = _pass_memo(loop)
+    if "plant" not in memo:
+        memo["plant"] = TangentPlant(model)
+    return controller.expressions(memo["plant"], t, x[:n], x[n : 2 * n], x[2 * n :])[0]
 
 
 def _loop_kernels(loop: Any, zf: ca.Function) -> ca.Function:
@@ -318,7 +317,7 @@ def canonical_rhs(loop: Any) -> ca.Function:
     M, C and id are the model's library functions (MX calling per-section SX kernels,
     :func:`pcs_sym.codegen.library_functions`); the law u(t, x), ż(t, x) is SX.
     """
-    memo, key = _memo(loop), ("canon", generation())
+    memo, key = _pass_memo(loop), "canon"
     if key in memo:
         return memo[key]
     model = loop.model
@@ -351,7 +350,7 @@ def canonical_jacobian(loop: Any) -> ca.Function:
     central differences of the library's M. Used only as the iteration matrix of the
     simplified Newton method: the converged stages do not depend on it.
     """
-    memo, key = _memo(loop), ("canon_jac", generation())
+    memo, key = _pass_memo(loop), "canon_jac"
     if key in memo:
         return memo[key]
     model = loop.model
@@ -439,6 +438,14 @@ def _memo(loop: Any) -> dict[Any, Any]:
     return memo
 
 
+def _pass_memo(loop: Any) -> dict[Any, Any]:
+    """The loop's memo, or, while kernels are being linked, the memo of that build only:
+    its graphs call the build's compiled kernels (or stand-ins), the others inline them
+    (:func:`~pcs_sym.algorithms.linkage.generation`)."""
+    g = generation()
+    return _memo(loop) if g == 0 else _memo(loop).setdefault(("linking", g), {})
+
+
 def _symbolic(loop: Any) -> tuple[ca.Function, ca.Function, ca.Function]:
     memo = _memo(loop)
     if "sx" not in memo:
@@ -468,9 +475,8 @@ def _linked(
         raise
     finally:  # graphs memoized for that build only (they call its stand-ins)
         memo = _memo(loop)
-        for key in [k for k in memo if isinstance(k, tuple) and isinstance(k[-1], int)]:
-            if key[-1] > 0:  # the generation of a resolving block (0: none)
-                del memo[key]
+        for key in [k for k in memo if isinstance(k, tuple) and k[0] == "linking"]:
+            del memo[key]
 
 
 def _compiled(
@@ -540,10 +546,7 @@ def _compile_skeleton(
                 write_json(directory / "meta.json", meta, indent=1)  # last: validates it
     if kernels is not None:
         kernels.wait()  # a cached skeleton: its kernels (if any was rebuilt) must be there
-    try:
-        ext = {k: ca.external(k, str(library.resolve())) for k in functions}
-    except RuntimeError as exc:
-        raise CodegenError(f"load {library}: {str(exc).strip().splitlines()[-1]}") from None
+    ext = {k: load_external(k, library.resolve()) for k in functions}
     return ext, directory, cached, seconds
 
 

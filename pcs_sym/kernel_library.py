@@ -33,7 +33,6 @@ from __future__ import annotations
 import hashlib
 import os
 import re
-import shutil
 import tempfile
 import time
 from collections.abc import Callable
@@ -45,8 +44,8 @@ from typing import Any
 import casadi as ca
 
 from .algorithms.linkage import resolving
-from .atomic import file_lock, write_json
-from .cache_entry import file_sha256, sound_entry
+from .atomic import copy_file, file_lock, write_json, write_text
+from .cache_entry import file_sha256, load_external, sound_entry
 from .errors import CodegenError
 
 __all__ = ["KERNEL_FLAGS", "KernelLibrary"]
@@ -140,7 +139,7 @@ class KernelLibrary:
                     return f
                 ext = self._standin(e, f)
             else:
-                ext = _load(e.symbol, e.library)
+                ext = load_external(e.symbol, e.library)
             self._externals[key] = ext
         self.used[key] = self.entry(key)
         return ext
@@ -167,7 +166,7 @@ class KernelLibrary:
             for key, job in self._jobs.items():
                 job.result()
                 e, standin = self.entry(key), self._standins[key]
-                real = _load(e.symbol, e.library)
+                real = load_external(e.symbol, e.library)
                 if _signature(real) != _signature(standin):
                     raise CodegenError(f"kernel library: {e.library} does not match its stand-in")
                 self._externals[key] = real
@@ -209,10 +208,11 @@ class KernelLibrary:
         folder = Path(self._tmp_dir.name) / e.key[:24]
         source = generate({e.symbol: _renamed(f, e.symbol)}, folder, e.symbol)
         self._jobs[e.key] = self._pool.submit(self._compile, e, source, f.n_instructions())
-        stub = folder / f"{e.symbol}_standin.c"
-        stub.write_text(_standin_source(e.symbol, f, source.read_text()))
+        stub = write_text(
+            folder / f"{e.symbol}_standin.c", _standin_source(e.symbol, f, source.read_text())
+        )
         compile_library(stub, stub.with_suffix(".so"), ["-O0", "-fPIC", "-shared"])
-        self._standins[e.key] = _load(e.symbol, stub.with_suffix(".so"))
+        self._standins[e.key] = load_external(e.symbol, stub.with_suffix(".so"))
         return self._standins[e.key]
 
     def _compile(self, e: KernelEntry, source: Path, instructions: int) -> None:
@@ -221,30 +221,25 @@ class KernelLibrary:
 
         try:
             e.directory.mkdir(parents=True, exist_ok=True)
-            lock = file_lock(e.directory / ".lock")
-            lock.__enter__()
+            with file_lock(e.directory / ".lock"):
+                if self.is_sound(e.key):  # built meanwhile by another process
+                    return
+                target = copy_file(source, e.directory / source.name)
+                flags = [*self.flags, f"-Wl,-soname,{e.library.name}"]
+                seconds = compile_library(target, e.library, flags)
+                meta: dict[str, Any] = {
+                    "key": e.key,
+                    "symbol": e.symbol,
+                    "flags": flags,
+                    "instructions": instructions,
+                    "compile_time_s": seconds,
+                    "library_bytes": e.library.stat().st_size,
+                    "library_sha256": file_sha256(e.library),
+                }
+                write_json(e.directory / "meta.json", meta, indent=1)  # last: validates it
         except OSError as exc:
             raise CodegenError(f"cache: cannot write {e.directory} ({exc.strerror})") from None
-        try:
-            if self.is_sound(e.key):  # built meanwhile by another process
-                return
-            target = e.directory / source.name
-            shutil.copyfile(source, target)
-            flags = [*self.flags, f"-Wl,-soname,{e.library.name}"]
-            seconds = compile_library(target, e.library, flags)
-            meta: dict[str, Any] = {
-                "key": e.key,
-                "symbol": e.symbol,
-                "flags": flags,
-                "instructions": instructions,
-                "compile_time_s": seconds,
-                "library_bytes": e.library.stat().st_size,
-                "library_sha256": file_sha256(e.library),
-            }
-            write_json(e.directory / "meta.json", meta, indent=1)  # last: validates it
-            self.compiled[e.key] = seconds
-        finally:
-            lock.__exit__(None, None, None)
+        self.compiled[e.key] = seconds
 
     def link_args(self, directory: Path) -> list[str]:
         """Linker inputs of a skeleton in ``directory``: the used kernels' libraries and a
@@ -264,13 +259,6 @@ class KernelLibrary:
             "kernels_compile_s": sum(self.compiled.values()),
             "kernels_wait_s": self.wait_s,
         }
-
-
-def _load(symbol: str, library: Path) -> ca.Function:
-    try:
-        return ca.external(symbol, str(library))
-    except RuntimeError as exc:
-        raise CodegenError(f"load {library}: {str(exc).strip().splitlines()[-1]}") from None
 
 
 def _signature(f: ca.Function) -> tuple[Any, ...]:
