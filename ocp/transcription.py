@@ -81,6 +81,14 @@ def radau_coefficients(degree: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return tau, C, D
 
 
+def _combine(weights: Any, xs: list[Any]) -> Any:
+    """The collocation combination Σ_r w_r x_r (the points' states weighted by C or D)."""
+    out = weights[0] * xs[0]
+    for w, x in zip(weights[1:], xs[1:], strict=True):
+        out = out + w * x
+    return out
+
+
 def rk4_steps_for(problem: OCP, q: Any = None, u: Any = None, margin: float = 2.5) -> int:
     """RK4 substeps per interval so that h |λ_max| / M ≤ ``margin`` at the linearization (q, u).
 
@@ -293,11 +301,11 @@ def _stage_collocation(
         off = nx + nu + e * degree * nx
         xs = [x_start] + [z[off + j * nx : off + (j + 1) * nx] for j in range(degree)]
         for j in range(1, degree + 1):
-            xp = sum(C[r, j] * xs[r] for r in range(degree + 1))
+            xp = _combine(C[:, j], xs)
             q_j, dq_j = xs[j][:n], xs[j][n:]
             res.append(xp[:n] - h * dq_j)
             res.append(model.id(q_j, dq_j, xp[n:] / h) - ca.mtimes(model.B(q_j), u))
-        x_start = sum(D[r] * xs[r] for r in range(degree + 1))
+        x_start = _combine(D, xs)
     c = ca.vertcat(*res)
     stage = ca.Function("stage_con", [z, ref], [c, x_start], ["z", "ref"], ["c", "xend"])
     return stage, ns, int(c.numel())
@@ -525,11 +533,11 @@ def _collocation_hessian(tr: Transcription, z: Any, ref: Any, cost: Any) -> ca.F
         off = nx + nu + e * d * nx
         xs = [x_start] + [z[off + j * nx : off + (j + 1) * nx] for j in range(d)]
         for j in range(1, d + 1):
-            xp = sum(C[r, j] * xs[r] for r in range(d + 1))
+            xp = _combine(C[:, j], xs)
             ys.append(ca.vertcat(xs[j][:n], xs[j][n:], xp[n:] / h, z[nx : nx + nu]))
             base = 2 * n * (e * d + j - 1)
             mu_rows.append(np.arange(base + n, base + 2 * n))
-        x_start = sum(D[r] * xs[r] for r in range(d + 1))
+        x_start = _combine(D, xs)
     L = [ca.DM(ca.evalf(ca.substitute(ca.jacobian(y, z), z, ca.DM.zeros(nz)))) for y in ys]
     y, v, mu = ca.SX.sym("y", 3 * n), ca.SX.sym("v", nu), ca.SX.sym("mu", n)
     q = y[:n]

@@ -1267,7 +1267,8 @@ def _with_segments(fields: dict[str, Any], value: Any, rod_table: Mapping[str, A
         values["section_lengths"] = _segment_lengths(tbl, path)
         segments.append(_segment(values, path))
     joined = tuple(x for seg in segments for x in seg.section_lengths)
-    return RodConfig(**(fields | {"section_lengths": joined, "segments": tuple(segments)}))
+    merged: dict[str, Any] = {**fields, "section_lengths": joined, "segments": tuple(segments)}
+    return RodConfig(**merged)
 
 
 def _rod_from_table(table: Any, base: RodConfig) -> RodConfig:
