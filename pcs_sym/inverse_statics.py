@@ -1,22 +1,27 @@
 """Inverse statics: the actuation that holds a point of the rod at a target.
 
-One nonlinear program over the equilibrium q and the inputs u (CasADi ``nlpsol`` with
+Nonlinear programs over the equilibrium q and the inputs u (CasADi ``nlpsol`` with
 IPOPT and exact derivatives), the equilibrium as equality constraints:
 
     r(q, u) = F(q) + G(q) + B(q) u − K q = 0          (statics, the loads of the config)
-    u_min ≤ u ≤ u_max                                  (the actuators' bounds)
+    u_min ≤ u ≤ u_max                                  (the actuators' bounds, held exactly)
     q_j = q̄_j,  j ∈ prescribed                         (mixed problems, as in SoRoSim)
 
-solved in two phases. Phase A finds the reachable point nearest the target,
+From each of several warm starts (the workspace samples whose point lies nearest the
+target, and the lower bound), phase A finds the reachable point nearest the target,
 
-    min ½ ‖p_W(q) − p*‖² / L² + ½ ‖e_R(q)‖² + ρ (½‖W u‖² / s_u² + ½ ε ‖q‖²),
+    min ½ ‖p_W(q) − p*‖² / L² + (1 − cos θ) + ρ (½‖W u‖² / s_u² + ½ ε ‖q‖²),
 
-(ρ small, so the effort only breaks ties); the target is reachable when that distance is
-below ``tol`` (× L). Phase B, for reachable targets, minimises the stated effort
-½‖W u‖² + ½ ε‖q‖² with the target as an equality constraint, warm-started from phase A.
-An unreachable target is returned with ``reachable = False`` and the nearest point, never
-as a converged solution. e_R = ½ (R*ᵀR − RᵀR*)^∨ is the orientation error when a target
-rotation is given (zero at R = R*).
+(ρ = 1e-10, so the effort only breaks ties). Within 1e-3 L of the target, phase B
+minimises the effort ½‖W u‖² + ½ ε‖q‖² with the target as an equality constraint. When the
+target has more movable components than there are free inputs (one cable, a planar
+target) phase B is over-determined: the answer is then phase A's least-squares point
+(ρ = 0). ``reachable`` is True when a start reaches the target within ``tol`` × L, False
+when the starts give evidence that it cannot (see :func:`inverse_statics`), "unknown"
+otherwise. θ is the angle of R*ᵀR when a target rotation is given (1 − cos θ = ½ (3 − tr
+R*ᵀR)); phase B imposes e_R = ½ (R*ᵀR − RᵀR*)^∨ = 0, which also holds at θ = π, so a
+point is reached only when θ itself is within ``tol``. The equilibrium returned carries
+its stability (:mod:`pcs_sym.stability`).
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ from . import lie
 from .algorithms.kinematics import locations, rod_poses
 from .errors import SolverError, UsageError
 from .functions import PCSModel
+from .stability import equilibrium_stability
 from .statics import solve_statics, statics_residual
 from .validate import vector
 
@@ -48,9 +54,13 @@ __all__ = [
 class InverseStaticsResult:
     """The actuation u and equilibrium q that put the point ``at`` nearest the target.
 
-    ``tip_error`` is ‖p_W(q) − p*‖ (m); ``reachable`` says whether it is within the
-    tolerance; ``residual`` is ‖r(q, u)‖∞ (N, N·m); ``active_bounds`` lists the inputs at a
-    bound as ``{"index": i, "bound": "min" | "max", "value": u_i}``.
+    ``tip_error`` is ‖p_W(q) − p*‖ (m), the distance reached; ``reachable`` is True, False
+    or ``"unknown"``; ``residual`` is ‖r(q, u)‖∞ (N, N·m) at exactly the (q, u) returned;
+    ``active_bounds`` lists the inputs at a bound as ``{"index": i, "bound": "min" | "max",
+    "value": u_i}``. ``starts`` warm starts were tried; ``start_distances`` holds the
+    distance (m) of each one's phase-A point (None: no equilibrium from it).
+    ``least_squares``: the target over-determines the inputs, u is the least-squares point.
+    ``min_eigenvalue`` of the tangent stiffness and ``stable`` (positive definite).
     """
 
     u: np.ndarray
@@ -59,12 +69,17 @@ class InverseStaticsResult:
     tip_rotation: np.ndarray
     tip_error: float
     rotation_error: float | None
-    reachable: bool
+    reachable: bool | str
     residual: float
     active_bounds: list[dict[str, Any]]
     effort: float
     at: float
     message: str
+    starts: int
+    start_distances: list[float | None]
+    least_squares: bool
+    min_eigenvalue: float
+    stable: bool
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -80,6 +95,11 @@ class InverseStaticsResult:
             "effort": self.effort,
             "at": self.at,
             "message": self.message,
+            "starts": self.starts,
+            "start_distances": list(self.start_distances),
+            "least_squares": self.least_squares,
+            "min_eigenvalue": self.min_eigenvalue,
+            "stable": self.stable,
         }
 
 
@@ -145,19 +165,193 @@ def _active_bounds(u: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> list[dict[s
     return out
 
 
-def _movable_rows(e: Any, q: Any, n: int, trials: int = 3) -> Any:
-    """The rows of e(q) that q can move (e.g. not z of a planar rod), as one vector.
+#: A target is declared unreachable only when every converged start ended at least this far
+#: (× L, and in rotation) from it: nearer, a failed phase B proves nothing ("unknown").
+UNREACHABLE_GAP = 1e-6
+#: Phase B is tried from a phase-A point within this distance (× L, and in rotation).
+NEAR_GATE = 1e-3
+#: IPOPT statuses that end at a local minimum (a KKT point).
+_CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+@dataclass(frozen=True)
+class _ReachProgram:
+    """The NLPs of one model, point and problem kind; the target is a parameter p.
+
+    p = (p* (3), R* by rows (9), ρ); x = (q, u / s_u).
+    """
+
+    nearest: ca.Function
+    effort: ca.Function | None
+    evaluate: ca.Function
+    target_rows: int
+    u_scale: float
+    k_scale: float
+
+
+def _reach_program(
+    model: PCSModel,
+    at_X: float,
+    rotation: bool,
+    movable: tuple[bool, ...],
+    W: np.ndarray,
+    q_regularization: float,
+    fixed: Mapping[int, float],
+) -> _ReachProgram:
+    """Phase A (eq. 26) and, unless over-determined, phase B (eq. 27); built once per key."""
+    key = (
+        f"reach:{at_X!r}:{rotation}:{movable}:{tuple(W.tolist())}:{q_regularization!r}:"
+        f"{sorted(fixed.items())}"
+    )
+
+    def build() -> _ReachProgram:
+        lo, hi = input_bounds(model)
+        K = np.asarray(model.K_matrix, dtype=float)
+        k_scale = max(1.0, float(np.max(np.abs(np.diag(K))))) if model.n else 1.0
+        finite = np.concatenate([np.abs(lo[np.isfinite(lo)]), np.abs(hi[np.isfinite(hi)])])
+        u_scale = float(np.max(finite)) if finite.size and np.max(finite) > 0 else k_scale
+        q = ca.SX.sym("q", model.n)
+        u_scaled = ca.SX.sym("u_scaled", model.n_u)
+        p = ca.SX.sym("p", 13)
+        u = u_scaled * u_scale
+        length = float(model.config.rod.length)
+        r = statics_residual(model)(q, 1.0, u, ca.DM.zeros(6)) / k_scale
+        g_W = point_pose_function(model, at_X)(q)
+        errors, angle, misalignment = _target_errors(g_W, p, length, rotation)
+        p_err = errors[0:3]
+        distance = 0.5 * ca.sumsqr(p_err) + 0.5 * misalignment
+        effort = 0.5 * ca.sumsqr(ca.DM(W) * u_scaled) + 0.5 * q_regularization * ca.sumsqr(q)
+        g_eq = ca.vertcat(r, *[q[j] - float(v) for j, v in fixed.items()])
+        x = ca.vertcat(q, u_scaled)
+        opts: dict[str, Any] = {
+            "ipopt.print_level": 0,
+            "print_time": False,
+            "ipopt.sb": "yes",
+            "ipopt.tol": 1e-12,
+            # bounds held exactly: the u returned is the u whose residual is reported
+            "ipopt.bound_relax_factor": 0.0,
+        }
+        nearest = ca.nlpsol(
+            "reach_nearest",
+            "ipopt",
+            {"x": x, "p": p, "f": distance + p[12] * effort, "g": g_eq},
+            opts,
+        )
+        rows = [errors[i] for i in np.flatnonzero(movable)]
+        free = model.n_u - len(fixed) - len(rows)
+        phase_b = None
+        if free >= 0:
+            phase_b = ca.nlpsol(
+                "reach_effort",
+                "ipopt",
+                {"x": x, "p": p, "f": effort, "g": ca.vertcat(g_eq, *rows)},
+                opts,
+            )
+        evaluate = ca.Function(
+            "evaluate",
+            [q, u_scaled, p],
+            [ca.norm_inf(r) * k_scale, ca.norm_2(p_err) * length, angle, g_W, effort],
+        )
+        return _ReachProgram(nearest, phase_b, evaluate, len(rows), u_scale, k_scale)
+
+    return model.cached(key, build)
+
+
+def _target_errors(g_W: Any, p: Any, length: float, rotation: bool) -> tuple[Any, Any, Any]:
+    """(p − p*)/L and e_R = ½ (R*ᵀR − RᵀR*)^∨ stacked (the rows phase B imposes), the
+    rotation angle θ of R*ᵀR (rad) and 3 − tr(R*ᵀR) = 2 (1 − cos θ) (phase A's term).
+
+    e_R vanishes at θ = π as well as at R = R*; θ and 3 − tr vanish only at R = R*.
+    """
+    p_err = (g_W[0:3, 3] - p[0:3]) / length
+    if not rotation:
+        return p_err, ca.DM(0), ca.DM(0)
+    R_star = ca.reshape(p[3:12], 3, 3).T  # p holds R* by rows
+    S = ca.mtimes(R_star.T, g_W[0:3, 0:3])
+    e_R = 0.5 * lie.vee3(S - S.T)
+    angle = ca.atan2(ca.norm_2(e_R), 0.5 * (ca.trace(S) - 1))
+    return ca.vertcat(p_err, e_R), angle, 3 - ca.trace(S)
+
+
+def _movable(model: PCSModel, at_X: float, p: np.ndarray, rotation: bool) -> tuple[bool, ...]:
+    """Which target rows q can move (e.g. not z of a planar rod).
 
     A row whose gradient vanishes at several seeded random q is constant: imposing it as
     an equality would over-determine the NLP (it already holds, or never can).
     """
-    grad = ca.Function("grad", [q], [ca.jacobian(e, q)])
+
+    def build() -> ca.Function:
+        q = ca.SX.sym("q", model.n)
+        ps = ca.SX.sym("p", 13)
+        e = _target_errors(point_pose_function(model, at_X)(q), ps, 1.0, rotation)[0]
+        return ca.Function("grad", [q, ps], [ca.jacobian(e, q)])
+
+    grad = model.cached(f"reach_rows:{at_X!r}:{rotation}", build)
     rng = np.random.default_rng(0)
-    moving = np.zeros(e.shape[0], dtype=bool)
-    for _ in range(trials):
-        G = np.asarray(grad(rng.uniform(-0.5, 0.5, n)))
+    moving = np.zeros(6 if rotation else 3, dtype=bool)
+    for _ in range(3):
+        G = np.asarray(grad(rng.uniform(-0.5, 0.5, model.n), p))
         moving |= np.max(np.abs(G), axis=1) > 1e-12
-    return ca.vertcat(*[e[i] for i in np.flatnonzero(moving)])
+    return tuple(bool(m) for m in moving)
+
+
+@dataclass
+class _Candidate:
+    """One (q, u) with the numbers evaluated at exactly that (q, u)."""
+
+    q: np.ndarray
+    u: np.ndarray
+    residual: float
+    error: float
+    rotation_error: float
+    g_W: np.ndarray
+    effort: float
+
+    def distance(self, length: float) -> float:
+        """√(‖p − p*‖²/L² + θ²), θ the angle of R*ᵀR: a dimensionless distance."""
+        return math.hypot(self.error / length, self.rotation_error)
+
+
+def _warm_starts(
+    model: PCSModel,
+    count: int,
+    p_star: np.ndarray,
+    at_X: float,
+    workspace: Any,
+    u_scale: float,
+) -> tuple[list[tuple[str, np.ndarray, np.ndarray]], np.ndarray]:
+    """Up to ``count`` (source, q, u): the workspace samples whose point lies nearest the
+    target, the lower bound (the rest shape for slack cables) second.
+
+    Also returns the distances (m) of all sampled points to the target.
+    """
+    from .workspace import sample_workspace
+
+    lo, hi = input_bounds(model)
+    if workspace is None:
+        box_lo = np.where(np.isfinite(lo), lo, -u_scale)
+        box_hi = np.where(np.isfinite(hi), hi, box_lo + 2 * u_scale)
+        workspace = sample_workspace(model, 4 * count, seed=0, bounds=(box_lo, box_hi))
+    if workspace.q.shape[1:] != (model.n,) or workspace.u.shape[1:] != (model.n_u,):
+        raise UsageError(
+            f"workspace: expected samples of this model (q of {model.n}, u of {model.n_u})"
+        )
+    ok = np.flatnonzero(workspace.converged)
+    pose = point_pose_function(model, at_X)
+    points = np.array([np.asarray(pose(workspace.q[k]))[0:3, 3] for k in ok]).reshape(-1, 3)
+    gaps = np.linalg.norm(points - p_star, axis=1)
+    nearest = [("workspace", workspace.q[ok[k]], workspace.u[ok[k]]) for k in np.argsort(gaps)]
+    u0 = np.clip(np.zeros(model.n_u), lo, hi)
+    st = solve_statics(model, u=u0)
+    rest = ("lower bound", st.q if st.converged else np.zeros(model.n), u0)
+    starts = nearest[:1] + [rest] + nearest[1:]
+    chosen: list[tuple[str, np.ndarray, np.ndarray]] = []
+    for s in starts:
+        if len(chosen) == count:
+            break
+        if not any(np.allclose(s[2], c[2], rtol=1e-9, atol=1e-12) for c in chosen):
+            chosen.append(s)
+    return chosen, gaps
 
 
 def inverse_statics(
@@ -171,6 +365,8 @@ def inverse_statics(
     prescribed: Mapping[int, float] | None = None,
     tol: float = 1e-8,
     max_iter: int = 500,
+    starts: int = 8,
+    workspace: Any = None,
 ) -> InverseStaticsResult:
     """Actuation within bounds and equilibrium that put a backbone point at a target.
 
@@ -191,18 +387,28 @@ def inverse_statics(
     prescribed : mapping {index: value}, optional
         Strains q_j held at given values (mixed problems).
     tol : float
-        Reachability tolerance on ‖p − p*‖ / L (and on ‖e_R‖).
+        Reachability tolerance on ‖p − p*‖ / L (and on the angle θ of R*ᵀR, rad).
+    starts : int
+        Most warm starts tried (default 8): the workspace samples nearest the target and
+        the lower bound. A reachable target stops at the first start that reaches it.
+    workspace : WorkspaceResult, optional
+        Samples of this model to start from (default: 4 × ``starts`` Sobol samples of the
+        input box, infinite bounds replaced by ± the input scale).
 
     Returns
     -------
     InverseStaticsResult
+        ``reachable`` is True (reached within ``tol``), False (every start converged to a
+        local minimum of the distance at least 1e-6 L away, two or more of them, at least
+        half of those tried, and no workspace sample nearer) or ``"unknown"``.
 
     Raises
     ------
     UsageError
-        No actuator, a bad target, weights or prescribed index.
+        No actuator, a bad target, weights, prescribed index or ``starts``.
     SolverError
-        IPOPT failed to find any equilibrium (exit 1; the state reached attached).
+        IPOPT failed to find any equilibrium from any start (exit 1; the state reached
+        attached).
 
     Examples
     --------
@@ -214,8 +420,8 @@ def inverse_statics(
     >>> model = pcs_sym.build_model(cfg)
     >>> goal = pcs_sym.solve_statics(model, u=[2.0]).tip_position
     >>> res = pcs_sym.inverse_statics(model, goal)
-    >>> bool(res.reachable), round(float(res.u[0]), 6)
-    (True, 2.0)
+    >>> res.reachable is True, round(float(res.u[0]), 6), res.stable
+    (True, 2.0, True)
     """
     if model.n_u == 0:
         raise UsageError("actuators: inverse statics needs at least one actuator ([[actuators]])")
@@ -228,6 +434,8 @@ def inverse_statics(
         raise UsageError(
             f"q_regularization: expected a non-negative number, got {q_regularization}"
         )
+    if isinstance(starts, bool) or not isinstance(starts, (int, np.integer)) or starts < 1:
+        raise UsageError(f"starts: expected a positive integer, got {starts!r}")
     fixed = dict(prescribed or {})
     for j, v in fixed.items():
         if not (isinstance(j, int) and 0 <= j < model.n):
@@ -237,106 +445,105 @@ def inverse_statics(
     lo, hi = input_bounds(model)
     length = float(model.config.rod.length)
     at_X = length if at is None else float(at)
+    point_pose_function(model, at_X)  # checks `at`
+    rotation = R_star is not None
+    p = np.concatenate([p_star, (np.eye(3) if R_star is None else R_star).ravel(), [0.0]])
+    movable = _movable(model, at_X, p, rotation)
+    prog = _reach_program(model, at_X, rotation, movable, W, q_regularization, fixed)
+    least_squares = prog.effort is None
+    p[12] = 0.0 if least_squares else 1e-10  # ρ: the effort only breaks ties
+    lbx = np.concatenate([np.full(model.n, -np.inf), lo / prog.u_scale])
+    ubx = np.concatenate([np.full(model.n, np.inf), hi / prog.u_scale])
+    res_tol = 1e-6 * prog.k_scale
 
-    # Scales: u by its bound (or the stiffness force of a unit strain), r by the stiffness.
-    K = np.asarray(model.K_matrix, dtype=float)
-    k_scale = max(1.0, float(np.max(np.abs(np.diag(K))))) if model.n else 1.0
-    finite = np.concatenate([np.abs(lo[np.isfinite(lo)]), np.abs(hi[np.isfinite(hi)])])
-    u_scale = float(np.max(finite)) if finite.size and np.max(finite) > 0 else k_scale
+    def candidate(xv: np.ndarray) -> _Candidate:
+        # u is put inside its bounds before anything is evaluated (IPOPT holds them
+        # exactly; this only guards the last ulp): every number belongs to this (q, u).
+        qv = xv[: model.n]
+        uv = np.clip(xv[model.n :] * prog.u_scale, lo, hi)
+        res, err, rerr, g, eff = (np.asarray(v) for v in prog.evaluate(qv, uv / prog.u_scale, p))
+        return _Candidate(qv, uv, res.item(), err.item(), rerr.item(), g, eff.item())
 
-    q = ca.SX.sym("q", model.n)
-    u = ca.SX.sym("u", model.n_u)
-    r = statics_residual(model)(q, 1.0, u, ca.DM.zeros(6)) / k_scale
-    g_W = point_pose_function(model, at_X)(q)
-    p_err = (g_W[0:3, 3] - ca.DM(p_star)) / length
-    rot_err = None
-    if R_star is not None:
-        S = ca.mtimes(ca.DM(R_star).T, g_W[0:3, 0:3])
-        rot_err = 0.5 * lie.vee3(S - S.T)
-    effort = 0.5 * ca.sumsqr(ca.DM(W) * u / u_scale) + 0.5 * q_regularization * ca.sumsqr(q)
-    eq = [r] + [q[j] - float(v) for j, v in fixed.items()]
-    g_eq = ca.vertcat(*eq)
-    lbx = np.concatenate([np.full(model.n, -np.inf), lo / u_scale])
-    ubx = np.concatenate([np.full(model.n, np.inf), hi / u_scale])
-    u_scaled = ca.SX.sym("u_scaled", model.n_u)  # the NLP's variables: x = (q, u / u_scale)
+    def reached(c: _Candidate) -> bool:
+        return c.residual <= res_tol and c.error <= tol * length and c.rotation_error <= tol
 
-    def nlp(objective: Any, constraints: Any) -> dict[str, Any]:
-        f = ca.substitute(objective, u, u_scaled * u_scale)
-        g = ca.substitute(constraints, u, u_scaled * u_scale)
-        return {"x": ca.vertcat(q, u_scaled), "f": f, "g": g}
-
-    opts: dict[str, Any] = {
-        "ipopt.print_level": 0,
-        "print_time": False,
-        "ipopt.sb": "yes",
-        "ipopt.tol": 1e-12,
-        "ipopt.max_iter": max_iter,
-    }
-    # Warm start: forward statics with u at its lower bound (or zero), clipped into bounds.
-    u0 = np.clip(np.zeros(model.n_u), lo, hi)
-    st = solve_statics(model, u=u0)
-    x0 = np.concatenate([st.q if st.converged else np.zeros(model.n), u0 / u_scale])
-
-    distance = ca.sumsqr(p_err) + (0 if rot_err is None else ca.sumsqr(rot_err))
-    rho = 1e-10
-    phase_a = ca.nlpsol("reach_nearest", "ipopt", nlp(0.5 * distance + rho * effort, g_eq), opts)
-    sol_a = phase_a(x0=x0, lbx=lbx, ubx=ubx, lbg=0, ubg=0)
-    stats_a = phase_a.stats()
-    xa = np.asarray(sol_a["x"]).reshape(-1)
-
-    evaluate = ca.Function(
-        "evaluate",
-        [q, u],
-        [ca.norm_inf(r) * k_scale, ca.norm_2(p_err) * length]
-        + ([ca.norm_2(rot_err)] if rot_err is not None else [ca.DM(0)])
-        + [g_W, effort],
-    )
-
-    def state(
-        xv: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, float, float, float, np.ndarray, float]:
-        qv, uv = xv[: model.n], xv[model.n :] * u_scale
-        res, err, rerr, g, eff = (np.asarray(v) for v in evaluate(qv, uv))
-        return qv, uv, res.item(), err.item(), rerr.item(), g, eff.item()
-
-    qa, ua, res_a, err_a, rerr_a, g_a, eff_a = state(xa)
-    res_tol = 1e-6 * k_scale
-    if not np.isfinite(res_a) or res_a > res_tol:
+    warm, sample_gaps = _warm_starts(model, int(starts), p_star, at_X, workspace, prog.u_scale)
+    best: _Candidate | None = None
+    hit: _Candidate | None = None
+    distances: list[float | None] = []
+    converged: list[float] = []
+    status = ""
+    for _source, q0, u0 in warm:
+        x0 = np.concatenate([q0, u0 / prog.u_scale])
+        sol = prog.nearest(x0=x0, lbx=lbx, ubx=ubx, lbg=0, ubg=0, p=p)
+        status = str(prog.nearest.stats().get("return_status"))
+        near = candidate(np.asarray(sol["x"]).reshape(-1))
+        if not (np.isfinite(near.residual) and near.residual <= res_tol):
+            distances.append(None)  # no equilibrium from this start
+            continue
+        distances.append(near.error)
+        if status in _CONVERGED:
+            converged.append(near.distance(length))
+        if best is None or near.distance(length) < best.distance(length):
+            best = near
+        if least_squares:
+            if reached(near):
+                hit = near
+                break
+            continue
+        if near.error <= NEAR_GATE * length and near.rotation_error <= NEAR_GATE:
+            assert prog.effort is not None
+            sol_b = prog.effort(x0=sol["x"], lbx=lbx, ubx=ubx, lbg=0, ubg=0, p=p)
+            cand = candidate(np.asarray(sol_b["x"]).reshape(-1))
+            if reached(cand):
+                hit = cand
+                status = str(prog.effort.stats().get("return_status"))
+                break
+    if best is None:
         raise SolverError(
-            f"inverse statics: no equilibrium found (IPOPT: {stats_a.get('return_status')}, "
-            f"residual {res_a:.3g} N)",
-            state={"q": qa.tolist(), "u": ua.tolist(), "residual": res_a},
+            f"inverse statics: no equilibrium found from {len(warm)} starts (IPOPT: {status})",
+            state={"starts": len(warm), "status": status},
         )
-    best = (qa, ua, res_a, err_a, rerr_a, g_a, eff_a)
-    reachable = False
-    message = f"nearest reachable point {err_a:.3g} m from the target"
-    # Least squares stalls at ‖p − p*‖ ≈ √tol: near the target, feasibility of the
-    # constrained problem decides reachability.
-    if err_a <= 1e-3 * length and rerr_a <= 1e-3:
-        target = p_err if rot_err is None else ca.vertcat(p_err, rot_err)
-        target_eq = ca.vertcat(g_eq, _movable_rows(target, q, model.n))
-        phase_b = ca.nlpsol("reach_effort", "ipopt", nlp(effort, target_eq), opts)
-        sol_b = phase_b(x0=xa, lbx=lbx, ubx=ubx, lbg=0, ubg=0)
-        cand = state(np.asarray(sol_b["x"]).reshape(-1))
-        reachable = cand[2] <= res_tol and cand[3] <= tol * length and cand[4] <= max(tol, 1e-12)
-        if reachable:
-            best = cand
-            message = "reached with least effort"
-            if not phase_b.stats()["success"]:
-                message += f" (IPOPT: {phase_b.stats()['return_status']})"
-    qv, uv, res, err, rerr, g, eff = best
-    uv = np.clip(uv, lo, hi)
+    verdict: bool | str
+    if hit is not None:
+        final, verdict = hit, True
+        how = "least-squares point" if least_squares else "least effort"
+        message = f"reached ({how}, start {len(distances)} of {len(warm)})"
+        if status not in _CONVERGED:
+            message += f" (IPOPT: {status})"
+    else:
+        final = best
+        gap = best.distance(length)
+        nearer_sample = not rotation and bool(np.any(sample_gaps < best.error * (1 - 1e-6)))
+        evidence = (
+            len(converged) >= max(2, math.ceil(len(distances) / 2))
+            and gap > UNREACHABLE_GAP
+            and not nearer_sample
+        )
+        verdict = False if evidence else "unknown"
+        message = (
+            f"{'not reachable' if evidence else 'not reached, unknown'}: nearest point "
+            f"{best.error:.3g} m from the target after {len(distances)} starts "
+            f"({len(converged)} converged)"
+            + ("; over-determined, least-squares point" if least_squares else "")
+        )
+    stab = equilibrium_stability(model, final.q, final.u)
     return InverseStaticsResult(
-        u=uv,
-        q=qv,
-        tip_position=g[0:3, 3].copy(),
-        tip_rotation=g[0:3, 0:3].copy(),
-        tip_error=err,
-        rotation_error=None if R_star is None else rerr,
-        reachable=bool(reachable),
-        residual=res,
-        active_bounds=_active_bounds(uv, lo, hi),
-        effort=eff,
+        u=final.u,
+        q=final.q,
+        tip_position=final.g_W[0:3, 3].copy(),
+        tip_rotation=final.g_W[0:3, 0:3].copy(),
+        tip_error=final.error,
+        rotation_error=None if R_star is None else final.rotation_error,
+        reachable=verdict,
+        residual=final.residual,
+        active_bounds=_active_bounds(final.u, lo, hi),
+        effort=final.effort,
         at=at_X,
         message=message,
+        starts=len(distances),
+        start_distances=distances,
+        least_squares=least_squares,
+        min_eigenvalue=stab.min_eigenvalue,
+        stable=stab.stable,
     )

@@ -20,6 +20,7 @@ from .errors import UsageError
 from .functions import PCSModel
 from .inverse_statics import InverseStaticsResult, input_bounds
 from .statics import solve_statics
+from .validate import vector
 
 __all__ = ["WorkspaceResult", "sample_workspace", "plot_workspace"]
 
@@ -55,7 +56,12 @@ class WorkspaceResult:
 
 
 def sample_workspace(
-    model: PCSModel, samples: int = 256, *, seed: int = 0, progress: bool = False
+    model: PCSModel,
+    samples: int = 256,
+    *,
+    seed: int = 0,
+    progress: bool = False,
+    bounds: tuple[Any, Any] | None = None,
 ) -> WorkspaceResult:
     """Equilibria of ``samples`` Sobol points of the actuator box.
 
@@ -67,6 +73,9 @@ def sample_workspace(
         Number of inputs (a power of two keeps the Sobol points balanced).
     seed : int
         Seed of the scrambling.
+    bounds : (u_min, u_max), optional
+        The box to sample instead of the actuators' bounds (finite, inside them; used by
+        :func:`pcs_sym.inverse_statics` for its warm starts when a bound is infinite).
 
     Returns
     -------
@@ -89,6 +98,9 @@ def sample_workspace(
     if not (isinstance(samples, int) and samples >= 1):
         raise UsageError(f"--samples: expected a positive integer, got {samples!r}")
     lo, hi = input_bounds(model)
+    if bounds is not None:
+        lo = vector(bounds[0], model.n_u, "bounds[0]")
+        hi = vector(bounds[1], model.n_u, "bounds[1]")
     unbounded = np.flatnonzero(~(np.isfinite(lo) & np.isfinite(hi)))
     if unbounded.size:
         raise UsageError(

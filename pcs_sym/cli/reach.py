@@ -22,7 +22,11 @@ def cmd_reach(args: argparse.Namespace) -> dict[str, Any]:
     model = cli_model(args)
     start = time.perf_counter()
     res = inverse_statics(
-        model, target, None if rotation is None else rotation.reshape(3, 3), at=args.at
+        model,
+        target,
+        None if rotation is None else rotation.reshape(3, 3),
+        at=args.at,
+        starts=args.starts,
     )
     out = res.as_dict()
     out["target"] = target.tolist()
@@ -37,7 +41,8 @@ def cmd_workspace(args: argparse.Namespace) -> dict[str, Any]:
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     ws = sample_workspace(model, args.samples, seed=args.seed, progress=not args.json)
-    reach = None if target is None else inverse_statics(model, target)
+    # the cloud just sampled gives the warm starts of the reach solution
+    reach = None if target is None else inverse_statics(model, target, workspace=ws)
     data = ws.save(out / "workspace.npz")
     figure = plot_workspace(ws, out / "workspace.png", model=model, reach=reach, target=target)
     result: dict[str, Any] = {
@@ -65,6 +70,9 @@ def register(sub: Any, common: argparse.ArgumentParser) -> dict[str, Any]:
         "--rotation", nargs=9, type=float, metavar="R", help="target rotation, 9 numbers by rows"
     )
     p.add_argument("--at", type=float, default=None, help="arc length of the point (default tip)")
+    p.add_argument(
+        "--starts", type=int, default=8, help="most warm starts tried (default 8, at least 1)"
+    )
     p = sub.add_parser(
         "workspace", parents=[common], help="sample the actuator box: the tip workspace"
     )

@@ -1,0 +1,57 @@
+"""Stability of a static equilibrium: the smallest eigenvalue of the tangent stiffness.
+
+An equilibrium q* of r(q, u) = F + G + B u + Q_c − K q = 0 is stable (a strict minimum of
+the potential for conservative loads) when the tangent stiffness K_t = −∂r/∂q at q*
+(:func:`pcs_sym.modal.tangent_stiffness`) is positive definite. For non-conservative
+loads (followers) K_t is not symmetric; the criterion is then the smallest real part of
+its eigenvalues (divergence stability; flutter needs the dynamics).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .functions import PCSModel
+from .modal import tangent_stiffness
+
+__all__ = ["Stability", "equilibrium_stability"]
+
+#: Relative margin: λ_min above it × max |λ| is positive (a neutral equilibrium is not stable).
+STABLE_MARGIN = 1e-9
+
+
+@dataclass(frozen=True)
+class Stability:
+    """``min_eigenvalue`` of K_t (its units mix N·m and N: those of q's rows); ``stable``."""
+
+    min_eigenvalue: float
+    stable: bool
+
+
+def equilibrium_stability(model: PCSModel, q: Any, u: Any = None) -> Stability:
+    """λ_min(K_t(q, u)) and whether it is positive (> 1e-9 max |λ|).
+
+    Examples
+    --------
+    >>> import pcs_sym
+    >>> cfg = pcs_sym.octopus_arm(rod={"sections": 2}, environment={"gravity": [0, 0, 0]})
+    >>> model = pcs_sym.build_model(cfg)
+    >>> equilibrium_stability(model, model.zeros()).stable
+    True
+    """
+    if model.n == 0:
+        return Stability(min_eigenvalue=float("inf"), stable=True)
+    Kt = tangent_stiffness(model, q, u)
+    asym = float(np.linalg.norm(Kt - Kt.T)) / max(float(np.linalg.norm(Kt)), 1e-300)
+    if asym < 1e-8:
+        lam = np.linalg.eigvalsh(0.5 * (Kt + Kt.T))
+    else:
+        lam = np.linalg.eigvals(Kt).real
+    smallest = float(np.min(lam))
+    return Stability(
+        min_eigenvalue=smallest,
+        stable=bool(smallest > STABLE_MARGIN * float(np.max(np.abs(lam)))),
+    )
