@@ -340,7 +340,9 @@ def _warm_starts(
     pose = point_pose_function(model, at_X)
     points = np.array([np.asarray(pose(workspace.q[k]))[0:3, 3] for k in ok]).reshape(-1, 3)
     gaps = np.linalg.norm(points - p_star, axis=1)
-    nearest = [("workspace", workspace.q[ok[k]], workspace.u[ok[k]]) for k in np.argsort(gaps)]
+    nearest = [
+        ("workspace sample", workspace.q[ok[k]], workspace.u[ok[k]]) for k in np.argsort(gaps)
+    ]
     u0 = np.clip(np.zeros(model.n_u), lo, hi)
     st = solve_statics(model, u=u0)
     rest = ("lower bound", st.q if st.converged else np.zeros(model.n), u0)
@@ -435,7 +437,7 @@ def inverse_statics(
             f"q_regularization: expected a non-negative number, got {q_regularization}"
         )
     if isinstance(starts, bool) or not isinstance(starts, (int, np.integer)) or starts < 1:
-        raise UsageError(f"starts: expected a positive integer, got {starts!r}")
+        raise UsageError(f"--starts: expected a positive integer, got {starts!r}")
     fixed = dict(prescribed or {})
     for j, v in fixed.items():
         if not (isinstance(j, int) and 0 <= j < model.n):
@@ -472,8 +474,8 @@ def inverse_statics(
     hit: _Candidate | None = None
     distances: list[float | None] = []
     converged: list[float] = []
-    status = ""
-    for _source, q0, u0 in warm:
+    status, source, how = "", "", ""
+    for label, q0, u0 in warm:
         x0 = np.concatenate([q0, u0 / prog.u_scale])
         sol = prog.nearest(x0=x0, lbx=lbx, ubx=ubx, lbg=0, ubg=0, p=p)
         status = str(prog.nearest.stats().get("return_status"))
@@ -488,7 +490,7 @@ def inverse_statics(
             best = near
         if least_squares:
             if reached(near):
-                hit = near
+                hit, how, source = near, "least-squares point", label
                 break
             continue
         if near.error <= NEAR_GATE * length and near.rotation_error <= NEAR_GATE:
@@ -496,8 +498,13 @@ def inverse_statics(
             sol_b = prog.effort(x0=sol["x"], lbx=lbx, ubx=ubx, lbg=0, ubg=0, p=p)
             cand = candidate(np.asarray(sol_b["x"]).reshape(-1))
             if reached(cand):
-                hit = cand
+                hit, how, source = cand, "least effort", label
                 status = str(prog.effort.stats().get("return_status"))
+                break
+            if reached(near):  # reached, but the effort could not be minimised from here
+                effort_status = prog.effort.stats().get("return_status")
+                hit, source = near, label
+                how = f"nearest point; least effort failed: {effort_status}"
                 break
     if best is None:
         raise SolverError(
@@ -507,8 +514,7 @@ def inverse_statics(
     verdict: bool | str
     if hit is not None:
         final, verdict = hit, True
-        how = "least-squares point" if least_squares else "least effort"
-        message = f"reached ({how}, start {len(distances)} of {len(warm)})"
+        message = f"reached ({how}; start {len(distances)} of {len(warm)}: {source})"
         if status not in _CONVERGED:
             message += f" (IPOPT: {status})"
     else:
