@@ -163,6 +163,19 @@ def test_fifty_workspace_targets_are_all_reachable(two_cables, two_cable_workspa
         assert res.stable is True and res.min_eigenvalue > 0
 
 
+def test_curled_arm_target_missed_by_one_local_solve_is_reached():
+    """One cable up to 30 N curls the arm past a full turn (κL = u d L / EI ≈ 8.7 rad), so
+    ‖p(u) − p*‖ has several local minima along u. The tip at u = 10 N (forward statics):
+    one solve from the lower bound stops at another minimum 0.19 m away; starting from the
+    nearest workspace sample reaches it, with u = 10 N to 1e-6."""
+    model = cable_model([{**UP, "max": 30.0}])
+    target = pcs_sym.solve_statics(model, u=[10.0]).tip_position
+    res = inverse_statics(model, target)
+    assert res.reachable is True and res.least_squares is True
+    assert res.tip_error <= 1e-8 * L
+    assert res.u[0] == pytest.approx(10.0, abs=1e-6)
+
+
 def test_one_start_is_no_evidence_of_unreachability(two_cables, two_cable_workspace):
     """The same target beyond the tip from a single start: "unknown", not false."""
     res = inverse_statics(two_cables, [0.0, 0.5, 0.0], starts=1, workspace=two_cable_workspace)
