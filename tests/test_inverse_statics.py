@@ -19,7 +19,7 @@ from pcs_sym.cli import main
 from pcs_sym.errors import ShapeError, UsageError
 from pcs_sym.inverse_statics import input_bounds, inverse_statics
 from pcs_sym.statics import statics_residual
-from pcs_sym.workspace import sample_workspace
+from pcs_sym.workspace import WorkspaceResult, sample_workspace
 from tests.test_docs import CLI, _first_column, _section
 
 L = 0.4
@@ -174,6 +174,10 @@ def test_curled_arm_target_missed_by_one_local_solve_is_reached():
     assert res.reachable is True and res.least_squares is True
     assert res.tip_error <= 1e-8 * L
     assert res.u[0] == pytest.approx(10.0, abs=1e-6)
+    empty = WorkspaceResult(np.zeros((0, 1)), np.zeros((0, model.n)), np.zeros((0, 3)), np.zeros(0))
+    alone = inverse_statics(model, target, starts=1, workspace=empty)  # the lower bound only
+    assert alone.reachable == "unknown" and alone.starts == 1
+    assert alone.tip_error == pytest.approx(0.19, abs=0.005) and alone.u[0] == pytest.approx(30.0)
 
 
 def test_one_start_is_no_evidence_of_unreachability(two_cables, two_cable_workspace):
