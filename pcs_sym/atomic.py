@@ -111,16 +111,24 @@ def save_npz(path: str | os.PathLike[str], **arrays: Any) -> Path:
 
 
 @contextlib.contextmanager
-def file_lock(path: str | os.PathLike[str]) -> Iterator[IO[str]]:
+def file_lock(
+    path: str | os.PathLike[str], on_wait: Callable[[], None] | None = None
+) -> Iterator[IO[str]]:
     """Hold an exclusive ``fcntl`` lock on ``path`` (created if missing) for the block.
 
     Used per cache entry, so two processes building the same library do not both
-    build: the second waits, then finds the finished entry.
+    build: the second waits, then finds the finished entry (and per sweep folder).
+    ``on_wait`` is called once, before waiting, when another process holds the lock.
     """
     lock = Path(path)
     lock.parent.mkdir(parents=True, exist_ok=True)
     with open(lock, "a+") as fh:
-        fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            if on_wait is not None:
+                on_wait()
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
         try:
             yield fh
         finally:

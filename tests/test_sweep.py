@@ -398,3 +398,122 @@ def test_reach_task_matches_inverse_statics(tmp_path: Path, capsys) -> None:
         assert row["reachable"] == ref.reachable
         assert row["tip_error"] == pytest.approx(ref.tip_error, rel=1e-6, abs=1e-12)
     assert [r["reachable"] for r in rows] == [False, True]  # 0.1 N cannot hold what 2 N did
+
+
+# ------------------------------------------------- issue 29: one sweep per --out (rel-io)
+
+ONE = {"sections": 1, "strain_modes": "planar"}
+
+
+def _statics_spec(name: str, key: str, values: list) -> dict:
+    return {"task": "statics", "name": name, "config": {"rod": ONE}, "grid": {key: values}}
+
+
+def test_another_specs_folder_is_refused_naming_both(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    first = sweep(_statics_spec("stiffness", "rod.youngs_modulus", [1e5, 2e5]), out, workers=0)
+    table, spec_json = Path(first.table).read_bytes(), (out / "spec.json").read_bytes()
+    with pytest.raises(UsageError, match=r"another sweep \(spec 'stiffness'.*spec 'radius'"):
+        sweep(_statics_spec("radius", "rod.radius", [0.05]), out, workers=0)
+    assert Path(first.table).read_bytes() == table  # nothing replaced
+    assert (out / "spec.json").read_bytes() == spec_json
+    longer = sweep(
+        _statics_spec("stiffness", "rod.youngs_modulus", [1e5, 2e5, 4e5]), out, workers=0
+    )
+    assert (longer.jobs, longer.skipped, longer.ran) == (3, 2, 1)  # a longer grid resumes
+
+
+class _HoldsTheFolder(SerialEngine):
+    """Runs the jobs serially, but first starts a second sweep on the same folder and waits
+    until that one says it is waiting for the lock."""
+
+    def __init__(self, second) -> None:  # type: ignore[no-untyped-def]
+        self.second = second
+
+    def run(self, fn, payloads):  # type: ignore[no-untyped-def]
+        self.second.start()
+        assert self.second.waiting.wait(timeout=60), "the second sweep did not wait"
+        yield from super().run(fn, payloads)
+
+
+def test_two_sweeps_on_one_folder_compute_each_job_once(tmp_path: Path) -> None:
+    import threading
+
+    spec = _statics_spec("stiffness", "rod.youngs_modulus", [1e5, 2e5, 4e5])
+    out = tmp_path / "out"
+    results: list = []
+    waiting = threading.Event()
+
+    def announce(text: str) -> None:
+        if "waiting" in text:
+            waiting.set()
+
+    second = threading.Thread(
+        target=lambda: results.append(sweep(spec, out, workers=0, announce=announce))
+    )
+    second.waiting = waiting  # type: ignore[attr-defined]
+    first = sweep(spec, out, engine=_HoldsTheFolder(second))
+    second.join(timeout=120)
+    (again,) = results
+    assert (first.ran, first.done) == (3, 3)
+    assert (again.ran, again.skipped, again.done) == (0, 3, 3)  # waited, then found them done
+
+
+def test_killing_the_parent_ends_process_pool_workers(tmp_path: Path) -> None:
+    import signal
+    import subprocess
+    import time
+
+    script = (
+        "import sys, time\n"
+        "from pcs_sym.sweep import ProcessPoolEngine\n"
+        "engine = ProcessPoolEngine(1)\n"
+        "engine._pool.submit(time.sleep, 120)\n"
+        "while not engine._pool._processes: time.sleep(0.05)\n"
+        "print(*engine._pool._processes, flush=True)\n"
+        "time.sleep(120)\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, env=env)
+    assert parent.stdout is not None
+    workers = [int(pid) for pid in parent.stdout.readline().split()]
+    assert workers
+
+    def alive(pid: int) -> bool:
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except (FileNotFoundError, ProcessLookupError):
+            return False
+        return state not in ("Z", "X")  # a zombie waiting for a reaper is gone
+
+    try:
+        time.sleep(1.0)  # the worker is sleeping in its job
+        assert all(alive(pid) for pid in workers)
+        parent.send_signal(signal.SIGKILL)
+        parent.wait(timeout=30)
+        deadline = time.monotonic() + 15
+        while any(alive(pid) for pid in workers) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not any(alive(pid) for pid in workers), "a worker outlived its parent"
+    finally:
+        for pid in workers:  # only the processes this test started
+            if alive(pid):
+                os.kill(pid, signal.SIGKILL)
+
+
+def test_task_options_are_checked_before_any_job_or_folder(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    spec = _write_spec(
+        tmp_path, 'task = "reach"\nconfig = "arm2.toml"\n[grid]\n"rod.radius" = [0.05, 0.06]\n'
+    )
+    out = tmp_path / "out"
+    code = main(["sweep", str(spec), "--out", str(out), "--workers", "0"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1, err
+    assert "task_options.target" in err and "Traceback" not in err
+    assert not out.exists()  # validated before the folder was made
+    bad = {"task": "simulate", "config": {"rod": ONE}, "grid": {"task_options.time": [1.0, -1.0]}}
+    with pytest.raises(UsageError, match=r"task_options\.time: expected a positive duration"):
+        sweep(bad, out, workers=0)
+    assert not out.exists()

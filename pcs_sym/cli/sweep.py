@@ -9,7 +9,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from .common import UsageError
+from .common import UsageError, check_writable_dir
 
 __all__ = ["register"]
 
@@ -36,6 +36,7 @@ def cmd_sweep(args: argparse.Namespace) -> dict[str, Any]:
         spec = spec_from_dict(data, file.parent)
     else:
         spec = load_spec(args.spec)
+    check_writable_dir(args.out, "--out")
     result = sweep(
         spec,
         args.out,

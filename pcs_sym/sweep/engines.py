@@ -11,7 +11,8 @@ that job as failed and goes on. The job function itself never raises
 - :class:`DaskEngine`: ``dask.distributed``; a ``LocalCluster`` of ``workers``
   single-threaded processes, or the scheduler at ``address`` (a real cluster).
 - :class:`ProcessPoolEngine`: ``concurrent.futures.ProcessPoolExecutor``, the
-  baseline against which the benchmark measures Dask's per-job overhead.
+  baseline against which the benchmark measures Dask's per-job overhead; its workers
+  exit when the parent dies (:func:`die_with_parent`).
 """
 
 from __future__ import annotations
@@ -19,11 +20,19 @@ from __future__ import annotations
 import logging
 import os
 import sys
+import time
 import uuid
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
-__all__ = ["Engine", "SerialEngine", "ProcessPoolEngine", "DaskEngine", "make_engine"]
+__all__ = [
+    "Engine",
+    "SerialEngine",
+    "ProcessPoolEngine",
+    "DaskEngine",
+    "make_engine",
+    "die_with_parent",
+]
 
 Job = Callable[[Any], Any]
 
@@ -68,7 +77,10 @@ class ProcessPoolEngine(Engine):
 
         self.workers = workers
         self._pool: Any = ProcessPoolExecutor(
-            max_workers=workers, mp_context=multiprocessing.get_context("spawn")
+            max_workers=workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=die_with_parent,
+            initargs=(os.getpid(),),
         )
 
     def close(self) -> None:
@@ -89,6 +101,36 @@ class ProcessPoolEngine(Engine):
         finally:
             for fut in futures:
                 fut.cancel()
+
+
+def die_with_parent(parent: int, poll_s: float = 1.0) -> None:
+    """In a worker process: exit when the process ``parent`` is gone.
+
+    A pool's workers otherwise outlive a parent that was killed (``kill -9``, an OOM
+    kill) and go on computing jobs nobody collects. On Linux the kernel sends SIGKILL
+    at the parent's death (``prctl(PR_SET_PDEATHSIG)``); elsewhere, and as a fallback, a
+    daemon thread checks every ``poll_s`` seconds that the parent is still ours.
+    """
+    import threading
+
+    if sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+        except (OSError, AttributeError):  # no prctl: the thread below still watches
+            pass
+    if os.getppid() != parent:  # died before the signal was armed
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(poll_s)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="pcs-sym-parent-watch", daemon=True).start()
 
 
 class DaskEngine(Engine):

@@ -8,6 +8,7 @@ loses at most the jobs that were running, and the table is written on the way ou
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 import time
@@ -16,15 +17,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..atomic import write_json
+from ..atomic import file_lock, write_json
 from ..errors import UsageError
 from .engines import Engine, make_engine
 from .jobs import Job, expand
 from .spec import SweepSpec, job_config_data, job_task_options, load_spec, spec_from_dict
 from .table import ResultStore, versions, write_table
-from .tasks import run_job
+from .tasks import check_task_options, run_job
 
-__all__ = ["SweepResult", "sweep", "job_payload"]
+#: The lock file in ``--out`` that one sweep at a time holds.
+LOCK_NAME = ".lock"
+
+__all__ = ["SweepResult", "sweep", "job_payload", "check_same_sweep", "LOCK_NAME"]
 
 
 @dataclass
@@ -145,6 +149,73 @@ def sweep(
     if limit is not None and limit < 0:
         raise UsageError(f"limit: expected a non-negative integer, got {limit}")
     jobs = expand(spec)
+    for job in jobs:  # every job's options, before any job runs or any file is written
+        check_task_options(spec.task, job_task_options(spec, job.values))
+    say = announce or (lambda text: sys.stderr.write(text + "\n"))
+
+    def waiting() -> None:
+        say(f"pcs-sym: sweep: another sweep is running in {folder}; waiting for it")
+
+    # one sweep per folder at a time: a second waits, then skips what the first finished
+    with file_lock(folder / LOCK_NAME, on_wait=waiting):
+        return _run_locked(
+            spec, jobs, folder, start, workers, scheduler, engine, retry_failed, progress,
+            table_format, limit, announce,
+        )  # fmt: skip
+
+
+def _spec_name(metadata: Mapping[str, Any]) -> str:
+    source = metadata.get("spec")
+    name = source.get("name") if isinstance(source, Mapping) else None
+    return repr(name) if isinstance(name, str) else "(unnamed)"
+
+
+def check_same_sweep(folder: Path, spec: SweepSpec, jobs: list[Job]) -> None:
+    """Refuse ``folder`` if its ``spec.json`` records jobs that ``spec`` does not have.
+
+    Each job's row is kept by its id, but the table and ``spec.json`` are the folder's
+    one sweep: a second spec there would replace them and drop the first one's rows
+    from the table. The same spec, or one that only adds jobs (a longer grid), resumes.
+    """
+    try:
+        old = json.loads((folder / "spec.json").read_text())
+    except FileNotFoundError:
+        return
+    except (OSError, ValueError):
+        raise UsageError(
+            f"--out: {folder / 'spec.json'} is not a sweep's record; use another folder"
+        ) from None
+    recorded = old.get("jobs") if isinstance(old, dict) else None
+    if not isinstance(recorded, list):
+        raise UsageError(
+            f"--out: {folder / 'spec.json'} is not a sweep's record; use another folder"
+        )
+    ids = {job.id for job in jobs}
+    foreign = [j for j in recorded if not (isinstance(j, dict) and j.get("id") in ids)]
+    if foreign:
+        raise UsageError(
+            f"--out: {folder} holds the results of another sweep (spec {_spec_name(old)}, "
+            f"{len(recorded)} jobs, {len(foreign)} not in spec {spec.name!r}); "
+            "use another folder, or remove it to start over"
+        )
+
+
+def _run_locked(
+    spec: SweepSpec,
+    jobs: list[Job],
+    folder: Path,
+    start: float,
+    workers: int | None,
+    scheduler: str | None,
+    engine: str | Engine | None,
+    retry_failed: bool,
+    progress: bool,
+    table_format: str,
+    limit: int | None,
+    announce: Callable[[str], None] | None,
+) -> SweepResult:
+    """The body of :func:`sweep`, with the folder's lock held."""
+    check_same_sweep(folder, spec, jobs)
     store = ResultStore(folder)
     store.prepare()
     metadata = {

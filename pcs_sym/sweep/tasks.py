@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["run_job", "flatten", "TASK_FUNCTIONS"]
+__all__ = ["run_job", "flatten", "check_task_options", "TASK_FUNCTIONS", "CONTROLLERS"]
 
 _MODELS: OrderedDict[str, Any] = OrderedDict()
 _MODEL_CACHE_SIZE = 8
@@ -73,16 +73,11 @@ def _modes(model: Any, opts: Mapping[str, Any]) -> Outputs:
 
 def _controller(model: Any, opts: Mapping[str, Any]) -> Any:
     """The feedback law of ``pcs-sym simulate --controller NAME`` with the given gains."""
-    from ..control import READINGS, SlotineLiController, lqr_controller
+    from ..control import SlotineLiController, lqr_controller
     from ..errors import UsageError
     from ..paper import DESIRED_STRAIN, Experiment, controller_for, reference_for
 
     name = opts["controller"]
-    choices = ("none", "pd", "pd-cable", "pd-gravity", "pid-gravity", "lqr", "adaptive")
-    if name not in choices:
-        raise UsageError(f"controller: expected one of {', '.join(choices)}, got {name!r}")
-    if opts["reading"] not in READINGS:
-        raise UsageError(f"reading: expected one of {', '.join(READINGS)}, got {opts['reading']!r}")
     if name == "none":
         return None
     if model.n_u != model.n:
@@ -111,17 +106,13 @@ def _controller(model: Any, opts: Mapping[str, Any]) -> Any:
 
 
 def _simulate(model: Any, opts: Mapping[str, Any]) -> Outputs:
-    from ..errors import UsageError
     from ..paper import steady_state_error
     from ..simulate import simulate
 
-    T = opts["time"]
-    if not (isinstance(T, (int, float)) and np.isfinite(T) and T > 0):
-        raise UsageError(f"time: expected a positive duration (s), got {T!r}")
     ctrl = _controller(model, opts)
     traj = simulate(
         model,
-        float(T),
+        float(opts["time"]),
         controller=ctrl,
         method=opts["method"],
         dt_out=float(opts["dt_out"]),
@@ -145,11 +136,8 @@ def _simulate(model: Any, opts: Mapping[str, Any]) -> Outputs:
 
 def _reach(model: Any, opts: Mapping[str, Any]) -> Outputs:
     """Inverse statics (``pcs-sym reach``): ``target`` [x, y, z] is required."""
-    from ..errors import UsageError
     from ..inverse_statics import inverse_statics
 
-    if opts["target"] is None:
-        raise UsageError("task_options.target: the reach task needs a target [x, y, z] (m)")
     rotation = None if opts["rotation"] is None else np.reshape(opts["rotation"], (3, 3))
     res = inverse_statics(model, opts["target"], rotation, at=opts["at"])
     out = {
@@ -176,6 +164,70 @@ def _check(model: Any, opts: Mapping[str, Any]) -> Outputs:
         out.pop(constant, None)
     out["check_wall_time_s"] = out.pop("wall_time_s", None)
     return out, {}, None
+
+
+#: The feedback laws of the ``simulate`` task (``pcs-sym simulate --controller``).
+CONTROLLERS = ("none", "pd", "pd-cable", "pd-gravity", "pid-gravity", "lqr", "adaptive")
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value)
+
+
+def _numbers(value: Any, count: int) -> bool:
+    flat = np.ravel(np.asarray(value, dtype=object)) if isinstance(value, list) else None
+    return flat is not None and flat.size == count and all(_is_number(v) for v in flat)
+
+
+def check_task_options(task: str, opts: Mapping[str, Any]) -> None:
+    """A job's task options, checked without a model (one-line UsageError naming the option).
+
+    :func:`~pcs_sym.sweep.run.sweep` calls it on every job before any runs, so a spec whose
+    jobs would all fail on their options (a ``reach`` without a target) is bad input.
+    """
+    from ..control import READINGS
+    from ..errors import UsageError
+
+    def bad(key: str, expected: str) -> UsageError:
+        return UsageError(f"task_options.{key}: expected {expected}, got {opts[key]!r}")
+
+    if task == "reach":
+        if opts["target"] is None:
+            raise UsageError("task_options.target: the reach task needs a target [x, y, z] (m)")
+        if not _numbers(opts["target"], 3):
+            raise bad("target", "[x, y, z], three finite numbers (m)")
+        if opts["rotation"] is not None and not _numbers(opts["rotation"], 9):
+            raise bad("rotation", "a 3x3 rotation matrix (nine finite numbers)")
+        if opts["at"] is not None and not (_is_number(opts["at"]) and opts["at"] > 0):
+            raise bad("at", "a positive arc length (m)")
+    elif task == "simulate":
+        if opts["controller"] not in CONTROLLERS:
+            raise bad("controller", f"one of {', '.join(CONTROLLERS)}")
+        if opts["reading"] not in READINGS:
+            raise bad("reading", f"one of {', '.join(READINGS)}")
+        for key in ("time", "dt_out"):
+            if not (_is_number(opts[key]) and opts[key] > 0):
+                raise bad(key, "a positive duration (s)")
+        for key in ("kp", "kd", "ki"):
+            if not _is_number(opts[key]):
+                raise bad(key, "a finite number")
+        if opts["setpoint"] is not None and not _is_number(opts["setpoint"]):
+            raise bad("setpoint", "a finite number")
+    elif task == "statics":
+        if opts["tip_force"] is not None and not _numbers(opts["tip_force"], 3):
+            raise bad("tip_force", "[fx, fy, fz], three finite numbers (N)")
+    elif task == "modes":
+        count = opts["count"]
+        if count is not None and not (isinstance(count, int) and count >= 1):
+            raise bad("count", "a positive integer")
+    elif task == "check":
+        for key, low in (("samples", 1), ("seed", 0)):
+            value = opts[key]
+            if not (isinstance(value, int) and not isinstance(value, bool) and value >= low):
+                raise bad(key, "a positive integer" if low else "a non-negative integer")
+        R = opts["strain_range"]
+        if R is not None and not (_is_number(R) and R > 0):
+            raise bad("strain_range", "a positive number")
 
 
 TASK_FUNCTIONS: dict[str, Callable[[Any, Mapping[str, Any]], Outputs]] = {
@@ -252,6 +304,7 @@ def run_job(payload: Mapping[str, Any]) -> dict[str, Any]:
     row.update(payload["values"])
     arrays: dict[str, np.ndarray] = {}
     try:
+        check_task_options(payload["task"], payload["options"])
         cfg = config_from_dict(payload["config"])
         model = _model(cfg)
         outputs, arrays, failure = TASK_FUNCTIONS[payload["task"]](model, payload["options"])
