@@ -532,6 +532,18 @@ def _twist_note(results: dict[str, Any], T: float) -> list[str]:
     ]
 
 
+def _a2_rate_note(results: dict[str, Any]) -> str:
+    """a2's slowest-mode rate as this run measured it (nothing when the run has none)."""
+    mode = results.get("a2", {}).get("slowest_mode") or {}
+    if mode.get("decay_rate_per_s") is None:
+        return ""
+    return (
+        f" (a2 in this run: σ = {_fmt(mode['decay_rate_per_s'], '.2g')} 1/s at "
+        f"{_fmt(mode['at_time_s'], 'g')} s; `tests/test_paper.py` checks that a2's rate at 25 s "
+        "predicts its error at 60 s within a factor 2)"
+    )
+
+
 def _report_markdown(results: dict[str, Any], T: float, quick: bool, method: str) -> str:
     lines = [
         "# pcs-sym: the paper's experiments",
@@ -551,10 +563,9 @@ def _report_markdown(results: dict[str, Any], T: float, quick: bool, method: str
         "overshoot: worst section's ξ_y (python-control `step_info`). Slowest mode: eigenvalue "
         "of largest real part of the closed loop's exact Jacobian at the reference state at "
         f"t = {T:g} s; decay rate σ = −Re λ (only where the theorem's hypotheses hold, so that "
-        "the reference is the loop's attractor). Horizon needed (runs above {SETTLED:g}): "
-        f"T + ln(error/{SETTLED:g})/σ, an estimate: σ changes as the twist arm shears (a2: "
-        "0.040 1/s at 25 s, 0.017 at 60 s), yet it predicts a2's error at 60 s within 10 % "
-        "(`tests/test_paper.py`).",
+        f"the reference is the loop's attractor). Horizon needed (runs above {SETTLED:g}): "
+        f"T + ln(error/{SETTLED:g})/σ, an estimate: σ changes as the twist arm shears"
+        f"{_a2_rate_note(results)}.",
         "",
         "| exp | setting | reading | steady-state error | settling (s) | overshoot (%) "
         "| slowest σ (1/s) | horizon needed (s) | max ξ_y at end | wall (s) | RHS evals |",

@@ -184,3 +184,24 @@ def test_bdf_gives_the_rk45_trajectory():
     assert bdf.success and rk45.success
     assert np.abs(bdf.q - rk45.q).max() < 3e-8 * np.abs(rk45.q).max()
     assert rk45.n_rhs > 20 * bdf.n_rhs  # the stiffness the README describes
+
+
+# ------------------------------------------- issue 29: report.md from the run (rel-io)
+
+
+def test_report_has_no_template_left_and_the_runs_decay_rate(paper):
+    import copy
+
+    from pcs_sym.paper import _report_markdown
+
+    out, result = paper
+    report = (out / "report.md").read_text()
+    assert "{" not in report and "}" not in report  # no f-string left unformatted
+    sigma = result["experiments"]["a2"]["slowest_mode"]["decay_rate_per_s"]
+    assert f"a2 in this run: σ = {sigma:.2g} 1/s at 25 s" in report
+    # another run (a --quick one, say): the text follows its numbers, none measured once
+    other = copy.deepcopy(json.loads((out / "results.json").read_text())["experiments"])
+    other["a2"]["slowest_mode"].update(decay_rate_per_s=0.123, at_time_s=5.0)
+    quick = _report_markdown(other, 5.0, True, "BDF")
+    assert "a2 in this run: σ = 0.12 1/s at 5 s" in quick
+    assert "0.040" not in quick and "0.017" not in quick
