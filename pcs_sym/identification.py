@@ -47,6 +47,7 @@ __all__ = [
     "IdentificationResult",
     "identify",
     "validate",
+    "check_data",
     "estimate_derivatives",
     "identified_dynamics",
 ]
@@ -364,10 +365,28 @@ def simulate_excitation(
 # ---------------------------------------------------------------- signal processing
 
 
-def _check_data(model: PCSModel, t: Any, q: Any, u: Any) -> tuple[np.ndarray, ...]:
-    t = np.asarray(t, dtype=float)
-    q = np.asarray(q, dtype=float)
-    u = np.asarray(u, dtype=float)
+def _numeric(name: str, value: Any) -> np.ndarray:
+    """``value`` as a float array; text, objects or booleans are a one-line UsageError."""
+    try:
+        a = np.asarray(value)
+    except ValueError:  # ragged nested lists
+        raise UsageError(f"{name}: expected a rectangular array of numbers") from None
+    if a.dtype.kind not in "iuf":
+        raise UsageError(
+            f"{name}: expected an array of numbers, got dtype {a.dtype}, shape {a.shape}"
+        )
+    return a.astype(float)
+
+
+def check_data(model: PCSModel, t: Any, q: Any, u: Any) -> tuple[np.ndarray, ...]:
+    """(t, q, u) as float arrays of shapes (T,), (T, n), (T, n_u), finite, t uniform.
+
+    Raises
+    ------
+    UsageError
+        One line naming the array and the shape or type expected.
+    """
+    t, q, u = _numeric("t", t), _numeric("q", q), _numeric("u", u)
     if t.ndim != 1 or t.size < 2:
         raise UsageError(f"t: expected shape (T,) with T >= 2, got {t.shape}")
     T = t.size
@@ -650,7 +669,7 @@ def identify(
     >>> bool(r.base_error < 1e-4)
     True
     """
-    t, q, u = _check_data(model, t, q, u)
+    t, q, u = check_data(model, t, q, u)
     fs = 1.0 / float(np.mean(np.diff(t)))
     cutoff = min(fs / 5.0, 20.0) if cutoff_hz is None else float(cutoff_hz)
     if base is None:
@@ -769,7 +788,7 @@ def validate(
     samples) from the held-out initial state (q[0], and q̇[0] from the
     Savitzky–Golay estimate); RMS of q_sim − q over RMS of q.
     """
-    t, q, u = _check_data(model, t, q, u)
+    t, q, u = check_data(model, t, q, u)
     st = result.settings
     Yf, tauf, _, _ = _regression_data(
         model, t, q, u, st["window"], st["polyorder"], st["cutoff_hz"], st["filter_order"]

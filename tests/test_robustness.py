@@ -465,3 +465,148 @@ def test_statics_far_outside_validity_warns(small_model):
     assert huge.converged
     assert len(huge.warnings) == 1 and "strain" in huge.warnings[0]
     assert "warnings" in huge.as_dict()
+
+
+# =============================================================================================
+# issue 29 (rel-io): identify's files, codegen's documented --opt, no --out folder on bad input,
+# and the README's count of the cases in this file. Other blocks of this file belong to others.
+# =============================================================================================
+
+OBSTACLE = SMALL + '\n[[obstacles]]\nkind = "plane"\npoint = [0, 0, -0.5]\nnormal = [0, 0, 1]\n'
+
+
+def _trajectory(path, model, T=400, n=None, t=None):
+    t = np.arange(T) * 1e-3 if t is None else t
+    q = np.zeros((T, model.n if n is None else n))
+    np.savez(path, t=t, q=q, u=np.zeros((T, model.n_u)))
+    return str(path)
+
+
+@pytest.fixture
+def no_identification(monkeypatch):
+    import pcs_sym.cli.properties as cli_props
+
+    monkeypatch.setattr(cli_props, "identify", refuse)
+
+
+def test_identify_data_with_text_times_is_a_type_error(
+    capsys, tmp_path, small, small_model, no_identification
+):
+    text = np.array([f"t{k}" for k in range(400)])
+    data = _trajectory(tmp_path / "text.npz", small_model, t=text)
+    code, out, err = run(capsys, ["identify", "--config", small, "--data", data])
+    assert_usage_error(code, out, err, "--data", "t: expected an array of numbers", "<U")
+    with pytest.raises(UsageError, match="t: expected an array of numbers"):
+        pcs_sym.identify(small_model, text, np.zeros((400, 6)), np.zeros((400, 6)))
+
+
+def test_identify_validate_with_the_wrong_n_names_validate(
+    capsys, tmp_path, small, small_model, no_identification
+):
+    data = _trajectory(tmp_path / "data.npz", small_model)
+    held = _trajectory(tmp_path / "held.npz", small_model, n=small_model.n + 3)
+    code, out, err = run(
+        capsys, ["identify", "--config", small, "--data", data, "--validate", held]
+    )
+    assert_usage_error(code, out, err, "--validate", "held.npz", "q: expected shape (400, 6)")
+
+
+@pytest.mark.parametrize(
+    "content,needle",
+    [
+        ("hello, a text file\n", "is not an .npz archive"),
+        (None, "is one array, not an .npz archive"),  # an .npy file
+        ("", "is not an .npz archive"),  # an empty file
+    ],
+)
+def test_identify_file_that_is_not_an_npz_archive(
+    capsys, tmp_path, small, no_identification, content, needle
+):
+    path = tmp_path / "data.npz"
+    if content is None:
+        with open(path, "wb") as fh:
+            np.save(fh, np.zeros(3))
+    else:
+        path.write_text(content)
+    code, out, err = run(capsys, ["identify", "--config", small, "--data", str(path)])
+    assert_usage_error(code, out, err, "--data", needle, "expected arrays t (T,), q (T, 6)")
+    assert "pickle" not in err
+
+
+def test_codegen_opt_with_a_space_as_documented():
+    from pcs_sym.cli import build_parser
+
+    parser = build_parser()
+    for flag in ("-O0", "-O2", "-O3", "-Os", "-Ofast"):
+        assert parser.parse_args(["codegen", "--out", "x", "--opt", flag]).opt == flag
+    assert parser.parse_args(["statics", "--tip-force", "-1e3", "0", "-2"]).tip_force == [
+        -1000.0,
+        0.0,
+        -2.0,
+    ]
+
+
+@pytest.mark.parametrize(
+    "argv,needle",
+    [
+        (["codegen", "--config", "{obstacle}", "--opt", "-O2"], "obstacles"),
+        (["workspace", "--config", "{small}", "--samples", "0"], "--samples"),
+        (["paper", "--method", "euler"], "--method"),
+        (["sweep", "{reach}"], "task_options.target"),
+    ],
+)
+def test_bad_input_leaves_no_output_folder(capsys, tmp_path, argv, needle):
+    files = {
+        "obstacle": write(tmp_path, OBSTACLE, "obstacle.toml"),
+        "small": write(tmp_path, SMALL, "small.toml"),
+        "reach": write(tmp_path, 'task = "reach"\n[grid]\n"rod.radius" = [0.05]\n', "r.toml"),
+    }
+    out = tmp_path / "new" / "out"
+    argv = [a.format(**files) for a in argv] + ["--out", str(out)]
+    code, printed, err = run(capsys, argv)
+    assert_usage_error(code, printed, err, needle)
+    assert not (tmp_path / "new").exists()
+
+
+# The README's reliability paragraph states how many cases this file holds and what each class
+# gets. A case is one test function, or one parameter set of a parametrized one; its class is
+# read from what it asserts.
+_BAD_INPUT = (
+    r"assert_usage_error\(|pytest\.raises\((UsageError|ConfigError|ShapeError|CodegenError)"
+    r"|(code|returncode) == 2\b"
+)
+_FAILED = r"pytest\.raises\(SolverError|(code|returncode) == 1\b"
+
+
+def robustness_cases():
+    """{"bad input": count, "failed computation": count} over this file's cases."""
+    import ast
+    import re
+
+    source = open(__file__, encoding="utf-8").read()
+    counts = {"bad input": 0, "failed computation": 0}
+    for node in ast.parse(source).body:
+        if not (isinstance(node, ast.FunctionDef) and node.name.startswith("test_")):
+            continue
+        cases = 1
+        for deco in node.decorator_list:
+            if isinstance(deco, ast.Call) and ast.unparse(deco.func) == "pytest.mark.parametrize":
+                values = deco.args[1]
+                cases *= len(values.elts) if isinstance(values, (ast.List, ast.Tuple)) else 1
+        body = ast.get_source_segment(source, node) or ""
+        counts["bad input"] += cases if re.search(_BAD_INPUT, body) else 0
+        counts["failed computation"] += cases if re.search(_FAILED, body) else 0
+    return counts
+
+
+def test_readme_states_the_count_of_bad_input_cases():
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    counts = robustness_cases()
+    found = re.search(r"`tests/test_robustness.py` runs (\d+) bad-input cases", readme)
+    assert found, "README: the reliability paragraph does not state the count"
+    assert int(found.group(1)) == counts["bad input"], counts
+    found = re.search(r"and (\d+) failed computations", readme)
+    assert found and int(found.group(1)) == counts["failed computation"], counts

@@ -49,15 +49,18 @@ COMMAND_MODULES = (
 COMMANDS: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {}
 
 
-#: A negative number as an option's value, e-notation and ``-inf`` included (argparse's own
-#: pattern takes ``-1e3`` for an option name).
-_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-inf(inity)?$|^-nan$", re.I)
+#: Option values that start with a dash: a negative number, e-notation and ``-inf`` included
+#: (argparse's own pattern takes ``-1e3`` for an option name), and a compiler's optimization
+#: flag (``codegen --opt -O2``; no pcs-sym option is spelled like one).
+_DASHED_VALUE = re.compile(
+    r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-inf(inity)?$|^-nan$|^-O([0-3sgz]|fast)?$", re.I
+)
 
 
 class _Parser(argparse.ArgumentParser):
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self._negative_number_matcher = _NEGATIVE_NUMBER
+        self._negative_number_matcher = _DASHED_VALUE
 
     def error(self, message: str) -> NoReturn:  # one line, exit 2
         sys.stderr.write(f"pcs-sym: error: {message}\n")

@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
-import tempfile
-from pathlib import Path
 from typing import Any
 
 from ..atomic import copy_file
@@ -18,7 +15,7 @@ from ..codegen import (
     verify,
 )
 from ..errors import CodegenError
-from .common import cli_model
+from .common import check_writable_dir, cli_model
 
 __all__ = ["register"]
 
@@ -40,25 +37,6 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
     return {"codegen": cmd_codegen}
 
 
-def writable_folder(out: Path, option: str = "--out") -> Path:
-    """Create ``out`` (and its parents) and check a file can be written in it, or raise.
-
-    Called before any work, so that an output folder under a file, in a read-only place
-    or otherwise unwritable is one line (exit 2) instead of a traceback after compiling.
-    """
-    if out.exists() and not out.is_dir():
-        raise CodegenError(f"{option}: expected a folder, got an existing file {out}")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        fd, probe = tempfile.mkstemp(prefix=".pcs-sym-probe.", dir=out)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        why = exc.strerror or type(exc).__name__
-        raise CodegenError(f"{option}: cannot write into {out} ({why})") from None
-    return out
-
-
 def cmd_codegen(args: Any) -> dict[str, Any]:
     if args.samples < 1:
         raise CodegenError(f"--samples: expected a positive integer, got {args.samples}")
@@ -66,12 +44,16 @@ def cmd_codegen(args: Any) -> dict[str, Any]:
         raise CodegenError(f"--budget: expected a positive number of seconds, got {args.budget}")
     if not args.opt.startswith("-O"):
         raise CodegenError(f"--opt: expected a flag like -O2, got {args.opt!r}")
-    out = writable_folder(Path(args.out))
+    out = check_writable_dir(args.out, "--out")  # checked, not made: bad input leaves none
     model = cli_model(args)
     options = BuildOptions(
         opt=args.opt, native=args.native, regressor=args.regressor, structure=args.structure
     )
     cm = compile_model(model, options, force=args.force)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CodegenError(f"--out: cannot write into {out} ({exc.strerror})") from None
     for path in (cm.source, cm.header, cm.library):
         # a new file renamed into place: a process that has the old library loaded keeps it
         copy_file(path, out / path.name)

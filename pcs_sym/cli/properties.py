@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from ..identification import identify, simulate_excitation, validate
+from ..identification import check_data, identify, simulate_excitation, validate
 from ..properties import DEFAULT_STRAIN_RANGE, check_properties, plot_report
 from .common import UsageError, cli_model
 
@@ -64,21 +64,38 @@ def _plot_path(plot: str) -> str:
     return plot
 
 
-def _load_trajectory(path: str, option: str) -> tuple[Any, Any, Any]:
-    """(t, q, u) from an .npz file with arrays t (T,), q (T, n), u (T, n_u)."""
+def _load_trajectory(path: str, option: str, model: Any) -> tuple[np.ndarray, ...]:
+    """(t, q, u) from an .npz file with arrays t (T,), q (T, n), u (T, n_u), checked.
+
+    Every problem (not an .npz archive, a missing array, text instead of numbers, the wrong
+    n) is one line naming ``option`` and the file, before any computation.
+    """
+    expected = f"expected arrays t (T,), q (T, {model.n}), u (T, {model.n_u}) saved by numpy.savez"
     try:
-        with np.load(path) as data:
+        loaded = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError):  # EOFError: an empty file
+        if not os.path.isfile(path):
+            what = "not a readable file" if os.path.exists(path) else "no such file"
+            raise UsageError(f"{option}: {path}: {what} ({expected})") from None
+        raise UsageError(f"{option}: {path} is not an .npz archive ({expected})") from None
+    if not isinstance(loaded, np.lib.npyio.NpzFile):  # a single .npy array
+        raise UsageError(f"{option}: {path} is one array, not an .npz archive ({expected})")
+    try:
+        with loaded as data:
             missing = [k for k in ("t", "q", "u") if k not in data.files]
             if missing:
                 raise UsageError(
-                    f"{option}: {path} lacks array(s) {', '.join(missing)} "
-                    "(expected t (T,), q (T, n), u (T, n_u))"
+                    f"{option}: {path} lacks array(s) {', '.join(missing)} ({expected})"
                 )
-            return data["t"], data["q"], data["u"]
-    except (OSError, ValueError) as exc:
+            arrays = data["t"], data["q"], data["u"]
+    except (OSError, ValueError) as exc:  # a damaged member, an object array
         if isinstance(exc, UsageError):
             raise
         raise UsageError(f"{option}: cannot read {path} as .npz: {exc}".splitlines()[0]) from None
+    try:
+        return check_data(model, *arrays)
+    except UsageError as exc:
+        raise UsageError(f"{option}: {path}: {exc}") from None
 
 
 def cmd_identify(args: argparse.Namespace) -> dict[str, Any]:
@@ -97,10 +114,10 @@ def cmd_identify(args: argparse.Namespace) -> dict[str, Any]:
     if args.cutoff is not None:
         opts["cutoff_hz"] = args.cutoff
     out: dict[str, Any]
-    if args.data:
-        t, q, u = _load_trajectory(args.data, "--data")
+    if args.data:  # both files checked before the identification runs
+        t, q, u = _load_trajectory(args.data, "--data", model)
+        held_out = _load_trajectory(args.validate, "--validate", model) if args.validate else None
         result = identify(model, t, q, u, **opts)
-        held_out = _load_trajectory(args.validate, "--validate") if args.validate else None
         out = {"data": args.data}
     else:
         if args.validate:

@@ -34,10 +34,10 @@ def cmd_workspace(args: argparse.Namespace) -> dict[str, Any]:
     out = check_writable_dir(args.out, "--out")
     target = None if args.target is None else np.asarray(args.target, dtype=float)
     model = cli_model(args)
-    out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     ws = sample_workspace(model, args.samples, seed=args.seed, progress=not args.json)
     reach = None if target is None else inverse_statics(model, target)
+    out.mkdir(parents=True, exist_ok=True)  # after the checks: bad input leaves no folder
     data = ws.save(out / "workspace.npz")
     figure = plot_workspace(ws, out / "workspace.png", model=model, reach=reach, target=target)
     result: dict[str, Any] = {

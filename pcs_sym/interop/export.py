@@ -63,7 +63,6 @@ def export_functions(
     ['q', 'dq', 'u']
     """
     out = Path(folder)
-    out.mkdir(parents=True, exist_ok=True)
     chosen = list(DEFAULT_FUNCTIONS if names is None else names)
     available = set(model.function_names)
     unknown = [n for n in chosen if n not in available]
@@ -71,6 +70,7 @@ def export_functions(
         raise ValueError(
             f"names: unknown Functions {unknown}; expected some of {sorted(available)}"
         )
+    out.mkdir(parents=True, exist_ok=True)  # after the checks: bad input leaves no folder
     files: dict[str, str] = {}
     entries: dict[str, Any] = {}
     for name in chosen:

@@ -4,6 +4,8 @@ Nothing is lost: each job's row (and ``.npz``) is written atomically as soon as 
 finishes; a rerun with the same ``out`` skips every finished job and reruns the
 failed ones only with ``retry_failed``; an interruption (Ctrl-C, a killed worker)
 loses at most the jobs that were running, and the table is written on the way out.
+One sweep at a time works in a folder (a file lock; a second waits, then skips what the
+first finished), and a folder holding another spec's jobs is refused, not overwritten.
 """
 
 from __future__ import annotations

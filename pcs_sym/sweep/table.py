@@ -2,6 +2,7 @@
 
 Layout of ``--out``::
 
+    DIR/.lock                held by the sweep running there (a second one waits)
     DIR/spec.json            the spec as given, the versions, the job list
     DIR/jobs/<id>.json       one finished job's row (written last: its presence = finished)
     DIR/jobs/<id>.npz        that job's arrays (trajectory, q, mode shapes)
