@@ -568,6 +568,16 @@ def test_bad_input_leaves_no_output_folder(capsys, tmp_path, argv, needle):
     assert not (tmp_path / "new").exists()
 
 
+def test_bench_out_is_checked_before_the_runs(capsys, monkeypatch, tmp_path):
+    import pcs_sym.cli.bench as cli_bench
+
+    monkeypatch.setattr(cli_bench, "run_benchmarks", refuse)
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    code, out, err = run(capsys, ["bench", "--quick", "--out", str(blocker / "sub")])
+    assert_usage_error(code, out, err, "--out", "a_file")
+
+
 # The README's reliability paragraph states how many cases this file holds and what each class
 # gets. A case is one test function, or one parameter set of a parametrized one; its class is
 # read from what it asserts.

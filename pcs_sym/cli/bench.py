@@ -8,7 +8,7 @@ from typing import Any
 
 from ..bench import CASE_GROUPS, BenchSettings, jsonable, run_benchmarks
 from ..config import load_config
-from .common import UsageError
+from .common import UsageError, check_writable_dir
 
 __all__ = ["register"]
 
@@ -39,6 +39,7 @@ def cmd_bench(args: Any) -> dict[str, Any]:
     bad = [c for c in args.cases if c not in CASE_GROUPS]
     if bad:
         raise UsageError(f"--cases: expected some of {', '.join(CASE_GROUPS)}, got {bad[0]!r}")
+    check_writable_dir(args.out, "--out")  # before the runs, not after them
     settings = BenchSettings.quick_settings() if args.quick else BenchSettings.full()
     settings = replace(settings, cases=tuple(args.cases))
     base = None
