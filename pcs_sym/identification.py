@@ -366,10 +366,12 @@ def simulate_excitation(
 
 
 def _numeric(name: str, value: Any) -> np.ndarray:
-    """``value`` as a float array; text, objects or booleans are a one-line UsageError."""
+    """``value`` as a float array; text or booleans are a one-line UsageError."""
     try:
         a = np.asarray(value)
-    except ValueError:  # ragged nested lists
+        if a.dtype.kind == "O":  # numbers held as Python objects convert; anything else not
+            a = a.astype(float)
+    except (ValueError, TypeError):  # ragged nested lists, objects that are not numbers
         raise UsageError(f"{name}: expected a rectangular array of numbers") from None
     if a.dtype.kind not in "iuf":
         raise UsageError(

@@ -183,10 +183,8 @@ def check_same_sweep(folder: Path, spec: SweepSpec, jobs: list[Job]) -> None:
         old = json.loads((folder / "spec.json").read_text())
     except FileNotFoundError:
         return
-    except (OSError, ValueError):
-        raise UsageError(
-            f"--out: {folder / 'spec.json'} is not a sweep's record; use another folder"
-        ) from None
+    except (OSError, ValueError):  # unreadable, not JSON: not a record to resume from
+        old = None
     recorded = old.get("jobs") if isinstance(old, dict) else None
     if not isinstance(recorded, list):
         raise UsageError(
