@@ -1,21 +1,31 @@
-"""Contact of the rod's surface with rigid obstacles: penalty, Hunt–Crossley, Coulomb.
+"""Contact of the rod's surface with rigid obstacles: a line contact with penalty,
+Hunt–Crossley damping and Coulomb friction.
 
-Contact points are the backbone points X_k (the quadrature points and the tip), each a
-sphere of the section's radius r around p_W(X_k). With d_k the distance from p_W(X_k) to
-the obstacle's surface along its outward unit normal n_k, the penetration is
-δ_k = r − d_k and the force on the rod at X_k, in the world frame,
+The rod touches along its length (per unit length, integrated with the quadrature weights
+w_k at the quadrature points X_k) and with its end cap at the tip (a contact length of the
+tip's half-thickness). With d_k the distance of the centreline point p_W(X_k) from the
+obstacle's surface along its outward unit normal n_k, the surface point of the section
+nearest the obstacle is r_k, the support point of the section's outline in the direction
+−n_k (body frame; :meth:`pcs_sym.geometry.Section.support`), at the support distance h_k:
+r for a circle whose plane contains n_k, h/2 or w/2 for a rectangle lying on a face. The
+penetration is δ_k = h_k − d_k and the force on the rod at the surface point, in the world
+frame,
 
-    f_k = f_n n_k + f_t,
+    f_k = w_k (f_n n_k + f_t),
     f_n = k s(δ) max(0, 1 + c δ̇),                         (Hunt & Crossley 1975)
     f_t = −μ f_n v_t / √(‖v_t‖² + v_s²),                   (regularized Coulomb)
 
-with δ̇ = −n_k · v_k, v_t = v_k − (n_k · v_k) n_k, v_k = ∂p_W(X_k)/∂q q̇, and the C¹ penalty
+with k the stiffness per unit length (N/m²), the slip velocity v = v_c + ω × r_k of the
+surface point (centreline velocity and the section's spin), δ̇ = −n_k · v, v_t = v − (n_k · v) n_k,
+and the C¹ penalty
 
     s(δ) = 0 (δ ≤ 0),  δ² / (2ε) (0 < δ < ε),  δ − ε/2 (δ ≥ ε),
 
-whose potential U(δ) = ∫₀^δ s = δ³/(6ε), resp. ε²/6 + δ²/2 − εδ/2, enters the energy.
-The generalized force is Q_c = Σ_k (∂p_W(X_k)/∂q)ᵀ f_k (:mod:`pcs_sym.algorithms.contact`).
-Damping and friction only remove energy (docs/math.md, eqs. (23)–(25)).
+whose potential U(δ) = ∫₀^δ s = δ³/(6ε), resp. ε²/6 + δ²/2 − εδ/2, enters the energy as
+Σ_k w_k k U(δ_k). The force acts at the surface point: its moment about the centreline
+r_k × f_k (friction resisting spin and rolling) is part of the generalized force
+Q_c = Σ_k J_kᵀ (r_k × f_k, f_k) (body frame; :mod:`pcs_sym.algorithms.contact`). Damping
+and friction only remove energy (docs/math.md, eqs. (23)–(25)).
 """
 
 from __future__ import annotations
@@ -26,11 +36,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .config import ObstacleConfig, RobotConfig
+from .config import ObstacleConfig
 
 __all__ = [
     "SLIP_VELOCITY",
-    "contact_abscissae",
+    "DEFAULT_PENETRATION",
+    "contact_points",
     "default_stiffness",
     "signed_distance",
     "penalty",
@@ -41,29 +52,45 @@ __all__ = [
 #: v_s of the regularized Coulomb law (m/s): below it friction grows linearly with slip.
 SLIP_VELOCITY = 1e-4
 
-#: Penetration the default stiffness allows under the model's weight and loads (× radius).
+#: Penetration the default stiffness allows, as a fraction of the local half-thickness,
+#: when a contact length of one half-thickness carries the model's whole weight and loads.
 DEFAULT_PENETRATION = 5e-3
 
 
-def contact_abscissae(X_quadrature: Sequence[float] | np.ndarray, length: float) -> np.ndarray:
-    """The contact points X_k: the quadrature points and the tip (ascending, unique)."""
-    return np.unique(np.concatenate([np.asarray(X_quadrature, dtype=float), [float(length)]]))
+def contact_points(
+    X: Sequence[float] | np.ndarray,
+    w: Sequence[float] | np.ndarray,
+    length: float,
+    cap: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(X_k, w_k): the quadrature points with their weights (m), a point shared by two
+    sections (uniform rule) once with the sum, and the tip with the end cap's length
+    ``cap`` added (ascending).
 
-
-def default_stiffness(cfg: RobotConfig) -> float:
-    """k (N/m) that keeps a point's penetration ≤ 0.5 % of r under the whole weight and loads.
-
-    k = F / (0.005 r), F = m ‖g‖ |1 − ρ_f/ρ| + Σ ‖load forces‖ (or 1e-3 E A when both vanish),
-    so even one point carrying everything penetrates ≤ 0.5 % r + ε/2: the 1 % of the docs.
+    >>> contact_points([0.25, 0.5, 0.5, 1.0], [0.25, 0.25, 0.25, 0.25], 1.0, 0.01)
+    (array([0.25, 0.5 , 1.  ]), array([0.25, 0.5 , 0.26]))
     """
-    rod, env = cfg.rod, cfg.environment
-    buoyant = abs(1.0 - env.fluid_density / rod.density) if rod.density > 0 else 1.0
-    weight = rod.mass * float(np.linalg.norm(env.gravity)) * buoyant
-    loads = sum(float(np.linalg.norm(ld.force)) for ld in cfg.loads)
-    force = weight + loads
-    if force <= 0.0:
-        force = 1e-3 * rod.youngs_modulus * rod.area
-    return force / (DEFAULT_PENETRATION * rod.radius)
+    X_all = np.concatenate([np.asarray(X, dtype=float), [float(length)]])
+    w_all = np.concatenate([np.asarray(w, dtype=float), [float(cap)]])
+    X_c, inverse = np.unique(X_all, return_inverse=True)
+    w_c = np.zeros(X_c.size)
+    np.add.at(w_c, inverse, w_all)
+    return X_c, w_c
+
+
+def default_stiffness(force: float, half_thickness: float) -> float:
+    """k (N/m²) per unit length at a point of half-thickness t: F / (0.005 t²).
+
+    F is the model's whole (buoyant) weight plus the magnitudes of its load forces; a contact
+    length t (the end cap, or any stretch of the rod as long as its half-thickness) carrying
+    all of F then penetrates 0.5 % of t (+ ε/2 of the smoothing); a rod lying on a surface,
+    its weight per length q spread along it, penetrates q/k = 0.5 % t · (q t / F), about
+    0.5 % t · t/L (in the quadratic branch of s when that is below ε: √(2ε q/k)).
+
+    >>> round(default_stiffness(1.0, 0.01))
+    2000000
+    """
+    return float(force) / (DEFAULT_PENETRATION * float(half_thickness) ** 2)
 
 
 def signed_distance(ob: ObstacleConfig, p_W: Any) -> tuple[Any, Any]:

@@ -33,6 +33,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Literal
 
+import casadi as ca
 import numpy as np
 from scipy.special import zeta
 
@@ -148,12 +149,44 @@ class Section:
         """The drag width for flow along body y (2r for a circle, today's drag width)."""
         return float(self.drag_width((1.0, 0.0)))
 
+    @property
+    def half_extents(self) -> tuple[float, float]:
+        """(a_y, a_z): the largest |y| and |z| of the outline (m); (r, r) for a circle."""
+        raise NotImplementedError
+
+    @property
+    def half_thickness(self) -> float:
+        """The smallest distance from the centre to the outline (m): r, min(w, h)/2, min a."""
+        return min(self.half_extents)
+
+    @property
+    def outer_radius(self) -> float:
+        """The largest distance from the centre to the outline (m): r, the half-diagonal."""
+        return max(self.half_extents)
+
+    def support(self, direction_yz: Any) -> tuple[Any, Any, Any]:
+        """(h, y, z): the outline's point (y, z) farthest along the unit direction u in the
+        (y, z) plane, and h = u · (y, z), its distance along u (the support function).
+
+        Written with arithmetic, ``fabs``/``sign`` and ``sqrt`` only, so it also takes CasADi
+        expressions (u need not be normalized for the rectangle and the ellipse; the
+        circle normalizes it, regularized at u = 0).
+        """
+        raise NotImplementedError
+
 
 def _unit_normal(flow_yz: Any) -> tuple[Any, Any]:
     """(p_y, p_z): the flow direction turned by 90°, normalized."""
     fy, fz = flow_yz[0], flow_yz[1]
     norm = (fy * fy + fz * fz) ** 0.5
     return -fz / norm, fy / norm
+
+
+def _sign(x: Any) -> Any:
+    """sign(x) (0 at 0) for numbers and CasADi expressions."""
+    if isinstance(x, (int, float, np.floating)):
+        return float(np.sign(x))
+    return ca.sign(x)
 
 
 def _ring(a_y: float, a_z: float, points: int, clockwise: bool = False) -> np.ndarray:
@@ -226,6 +259,17 @@ class Circle(Section):
     def drag_width(self, flow_yz: Any = (1.0, 0.0)) -> Any:
         return 2.0 * self.radius + 0.0 * flow_yz[0]
 
+    @property
+    def half_extents(self) -> tuple[float, float]:
+        return self.radius, self.radius
+
+    def support(self, direction_yz: Any) -> tuple[Any, Any, Any]:
+        """r‖u‖ at r u/‖u‖ (‖u‖ regularized by 1e-12 where the direction vanishes)."""
+        u_y, u_z = direction_yz[0], direction_yz[1]
+        norm = (u_y * u_y + u_z * u_z + 1e-24) ** 0.5
+        y, z = self.radius * u_y / norm, self.radius * u_z / norm
+        return u_y * y + u_z * z, y, z
+
 
 @dataclass(frozen=True)
 class Rectangle(Section):
@@ -278,6 +322,22 @@ class Rectangle(Section):
         p_y, p_z = _unit_normal(flow_yz)
         return self.height * abs(p_y) + self.width * abs(p_z)
 
+    @property
+    def half_extents(self) -> tuple[float, float]:
+        return self.height / 2.0, self.width / 2.0
+
+    @property
+    def outer_radius(self) -> float:
+        return math.hypot(self.height, self.width) / 2.0
+
+    def support(self, direction_yz: Any) -> tuple[Any, Any, Any]:
+        """(h/2) |u_y| + (w/2) |u_z| at the corner (h/2 sign u_y, w/2 sign u_z): a face
+        parallel to the direction (u_y = 0 or u_z = 0) gives its middle."""
+        u_y, u_z = direction_yz[0], direction_yz[1]
+        a_y, a_z = self.height / 2.0, self.width / 2.0
+        y, z = a_y * _sign(u_y), a_z * _sign(u_z)
+        return u_y * y + u_z * z, y, z
+
 
 @dataclass(frozen=True)
 class Ellipse(Section):
@@ -322,6 +382,17 @@ class Ellipse(Section):
     def drag_width(self, flow_yz: Any = (1.0, 0.0)) -> Any:
         p_y, p_z = _unit_normal(flow_yz)
         return 2.0 * (self.a_y**2 * p_y * p_y + self.a_z**2 * p_z * p_z) ** 0.5
+
+    @property
+    def half_extents(self) -> tuple[float, float]:
+        return self.a_y, self.a_z
+
+    def support(self, direction_yz: Any) -> tuple[Any, Any, Any]:
+        """√(a_y² u_y² + a_z² u_z²) at (a_y² u_y, a_z² u_z)/h (regularized at u = 0)."""
+        u_y, u_z = direction_yz[0], direction_yz[1]
+        h = (self.a_y**2 * u_y * u_y + self.a_z**2 * u_z * u_z + 1e-24) ** 0.5
+        y, z = self.a_y**2 * u_y / h, self.a_z**2 * u_z / h
+        return u_y * y + u_z * z, y, z
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ import numpy as np
 from . import geometry
 from .bases import PolynomialBasis
 from .config import STRAIN_NAMES, ObstacleConfig, RobotConfig, SegmentConfig
-from .contact import contact_abscissae, default_stiffness
+from .contact import contact_points, default_stiffness
 from .errors import UsageError
 
 __all__ = [
@@ -297,12 +297,16 @@ class Model:
     loads: tuple[PointLoad, ...]
     actuators: tuple[Actuator, ...]
     theta: ThetaLayout
-    #: Rigid obstacles (world frame), the contact points (quadrature points and the tip),
-    #: the rod radius there, and each obstacle's penalty stiffness (N/m), resolved.
+    #: Rigid obstacles (world frame); the contact points X_k (quadrature points and the
+    #: tip), their contact lengths w_k (m: quadrature weights, the tip's end cap added),
+    #: sections and half-thicknesses (m); the penalty stiffness per unit length (N/m²),
+    #: obstacles × points (docs/math.md eqs. (23)–(25)).
     obstacles: tuple[ObstacleConfig, ...] = ()
     contact_X: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    contact_w: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    contact_sections: tuple[geometry.Section, ...] = ()
     contact_radius: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    contact_stiffness: tuple[float, ...] = ()
+    contact_stiffness: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     # ---------------------------------------------------------------- derived
 
@@ -621,6 +625,7 @@ def resolve(cfg: RobotConfig) -> Model:
     section = np.repeat(np.arange(N), P)
     s = np.concatenate([ell * nodes for ell in lengths])
     Np = section.size
+    w = np.concatenate([ell * wts for ell in lengths])
 
     def tile(a: np.ndarray) -> np.ndarray:
         return np.broadcast_to(a, (Np, *np.shape(a)))
@@ -678,7 +683,7 @@ def resolve(cfg: RobotConfig) -> Model:
         nodes=_frozen(nodes),
         weights=_frozen(wts),
         X=_frozen(starts[section] + s),
-        w=_frozen(np.concatenate([ell * wts for ell in lengths])),
+        w=_frozen(w),
         section=_frozen_int(section),
         s=_frozen(s),
         inertia=_frozen(pts["inertia"]),
@@ -702,7 +707,7 @@ def resolve(cfg: RobotConfig) -> Model:
         loads=tuple(loads),
         actuators=tuple(actuators),
         theta=theta,
-        **_contact_data(cfg, starts[section] + s),
+        **_contact_data(cfg, starts[section] + s, w, pts),
     )
 
 
@@ -717,22 +722,34 @@ def section_at(cfg: RobotConfig, X: float) -> geometry.Section:
     raise AssertionError("unreachable")  # pragma: no cover
 
 
-def _surface_radius(cfg: RobotConfig, X: float) -> float:
-    """Half the mean projected width of the section at X (r for a circle, tapered or not)."""
-    return 0.5 * mean_width(section_at(cfg, X))
-
-
-def _contact_data(cfg: RobotConfig, X_quadrature: np.ndarray) -> dict[str, Any]:
-    """Obstacles, contact points (quadrature points and the tip), radii, stiffnesses."""
+def _contact_data(
+    cfg: RobotConfig, X: np.ndarray, w: np.ndarray, pts: dict[str, Any]
+) -> dict[str, Any]:
+    """Obstacles, contact points (quadrature points and the tip's end cap) with their
+    lengths, sections and half-thicknesses, and the stiffness per unit length (N/m²)."""
     if not cfg.obstacles:
         return {}
-    X_c = contact_abscissae(X_quadrature, cfg.rod.length)
-    k_default = default_stiffness(cfg)
+    cap = section_at(cfg, cfg.rod.length).half_thickness
+    X_c, w_c = contact_points(X, w, cfg.rod.length, cap)
+    sections = tuple(section_at(cfg, float(x)) for x in X_c)
+    thickness = np.array([sec.half_thickness for sec in sections])
+    env = cfg.environment
+    # the whole (buoyant) weight ∫ |ρ − ρ_f| A ‖g‖ dX plus the load forces (docs: 1e-3 E A)
+    force = float(np.sum(w * np.abs(pts["weight"]))) * float(np.linalg.norm(env.gravity))
+    force += sum(float(np.linalg.norm(ld.force)) for ld in cfg.loads)
+    if force <= 0.0:
+        force = 1e-3 * float(np.sum(w * pts["stiffness"][:, 3, 3])) / float(np.sum(w))
+    stiffness = [
+        [float(ob.stiffness)] * X_c.size
+        if ob.stiffness is not None
+        else [default_stiffness(force, t) for t in thickness]
+        for ob in cfg.obstacles
+    ]
     return {
         "obstacles": tuple(cfg.obstacles),
         "contact_X": _frozen(X_c),
-        "contact_radius": _frozen([_surface_radius(cfg, x) for x in X_c]),
-        "contact_stiffness": tuple(
-            float(ob.stiffness) if ob.stiffness is not None else k_default for ob in cfg.obstacles
-        ),
+        "contact_w": _frozen(w_c),
+        "contact_sections": sections,
+        "contact_radius": _frozen(thickness),
+        "contact_stiffness": _frozen(stiffness),
     }

@@ -1,10 +1,14 @@
 """Contact forces of the obstacles on the rod (docs/math.md eqs. (23)–(25)).
 
-At the contact points X_k of the Model (quadrature points and the tip), with p_k = p_W(X_k),
-v_k = (∂p_k/∂q) q̇ and the penetration δ_k = r_k − d_k (d_k: the distance from the obstacle's
-surface, :func:`pcs_sym.contact.signed_distance`), the force f_k = f_n n_k + f_t of eqs.
-(23)–(24) acts on the rod and Q_c = Σ_k (∂p_k/∂q)ᵀ f_k on the generalized coordinates; the
-penalty energy Σ_k k U(δ_k) joins the energy.
+At the contact points X_k of the Model (quadrature points and the tip) with contact lengths
+w_k, pose g_k (world rotation R_k, centreline point p_k) and body twist η_k = J_k q̇ =
+(ω_k, v_k), each obstacle's outward normal n_k in the body frame n_B = R_kᵀ n_k picks the
+section's surface point r_k (the support point of the outline in the direction −n_B, at the
+support distance h_k). The penetration is δ_k = h_k − d_k (d_k: the centreline's distance from
+the obstacle's surface, :func:`pcs_sym.contact.signed_distance`), the surface point moves
+with v_k + ω_k × r_k, and the force w_k (f_n n + f_t) of eqs. (23)–(24) acts there: the
+body wrench (r_k × f, f) enters Q_c = Σ_k J_kᵀ (r_k × f, f); the penalty energy
+Σ_k w_k k U(δ_k) joins the energy.
 """
 
 from __future__ import annotations
@@ -13,10 +17,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
+import numpy as np
 
 from ..contact import SLIP_VELOCITY, penalty, penalty_potential, signed_distance
 from ..model import Model
-from .kinematics import locations, rod_poses
+from .kinematics import locations, rod_kinematics
 
 __all__ = ["ContactTerms", "contact_terms"]
 
@@ -24,8 +29,9 @@ __all__ = ["ContactTerms", "contact_terms"]
 @dataclass
 class ContactTerms:
     """Expressions of (q, q̇): Q_c (n), the penalty energy, and per point and obstacle the
-    penetration δ (P × O) and normal-force magnitude f_n (P × O); per point the world
-    normal force Σ f_n n (3 × P) and the whole contact force with friction (3 × P)."""
+    penetration δ (P × O) and normal-force magnitude w f_n (N, P × O); per point the world
+    normal force Σ w f_n n (3 × P), the whole contact force with friction (3 × P) and its
+    moment about the centreline Σ r × f (world, 3 × P)."""
 
     generalized_force: Any
     potential: Any
@@ -33,7 +39,8 @@ class ContactTerms:
     normal_force: Any
     normal_force_W: Any
     force_W: Any
-    stiffness: tuple[float, ...]
+    moment_W: Any
+    stiffness: np.ndarray
 
 
 def contact_terms(mdl: Model, q: Any, dq: Any) -> ContactTerms:
@@ -41,41 +48,55 @@ def contact_terms(mdl: Model, q: Any, dq: Any) -> ContactTerms:
     n = q.shape[0]
     if not mdl.obstacles:
         zero = ca.SX.zeros(0, 0)
-        return ContactTerms(ca.SX.zeros(n, 1), ca.SX(0.0), zero, zero, zero, zero, ())
+        return ContactTerms(
+            ca.SX.zeros(n, 1), ca.SX(0.0), zero, zero, zero, zero, zero, np.zeros((0, 0))
+        )
     R_r, p_r = ca.DM(mdl.R_r), ca.DM(mdl.p_r)
-    poses = rod_poses(mdl, q, locations(mdl, mdl.contact_X))
-    p_W = [ca.mtimes(R_r, g[0:3, 3]) + p_r for g in poses]
-    radii = mdl.contact_radius
+    points = rod_kinematics(mdl, q, dq, locations(mdl, mdl.contact_X), with_rates=False)
     Q = ca.SX.zeros(n, 1)
     energy = ca.SX(0.0)
     pen: list[list[Any]] = []
     fn_mag: list[list[Any]] = []
     forces: list[Any] = []
+    moments: list[Any] = []
     normals: list[Any] = []
-    k_all = mdl.contact_stiffness
-    for p, r in zip(p_W, radii, strict=True):
-        Jp = ca.jacobian(p, q)
-        v = ca.mtimes(Jp, dq)
+    for k, pk in enumerate(points):
+        R_W = ca.mtimes(R_r, pk.g[0:3, 0:3])
+        p_W = ca.mtimes(R_r, pk.g[0:3, 3]) + p_r
+        omega_B, v_B = pk.eta[0:3], pk.eta[3:6]
+        section, w_k, t_k = mdl.contact_sections[k], mdl.contact_w[k], mdl.contact_radius[k]
+        wrench_B = ca.SX.zeros(6, 1)
         f_point = ca.SX.zeros(3, 1)
+        m_point = ca.SX.zeros(3, 1)
         f_normal = ca.SX.zeros(3, 1)
         row_pen, row_fn = [], []
-        for ob, k in zip(mdl.obstacles, k_all, strict=True):
-            d, nrm = signed_distance(ob, p)
-            delta = r - d
-            eps = ob.smoothing * r
-            ddelta = -ca.dot(nrm, v)
-            f_n = k * penalty(delta, eps) * ca.fmax(0.0, 1.0 + ob.damping * ddelta)
+        for o, ob in enumerate(mdl.obstacles):
+            d, nrm = signed_distance(ob, p_W)
+            n_B = ca.mtimes(R_W.T, nrm)
+            h, y, z = section.support((-n_B[1], -n_B[2]))
+            r_B = ca.vertcat(0.0, y, z)
+            delta = h - d
+            eps = ob.smoothing * t_k
+            v_W = ca.mtimes(R_W, v_B + ca.cross(omega_B, r_B))  # the surface point's velocity
+            ddelta = -ca.dot(nrm, v_W)
+            k_point = float(mdl.contact_stiffness[o, k]) * float(w_k)
+            f_n = k_point * penalty(delta, eps) * ca.fmax(0.0, 1.0 + ob.damping * ddelta)
             f = f_n * nrm
             f_normal = f_normal + f
             if ob.friction > 0:
-                v_t = v - ca.dot(nrm, v) * nrm
+                v_t = v_W - ca.dot(nrm, v_W) * nrm
                 f = f - ob.friction * f_n * v_t / ca.sqrt(ca.dot(v_t, v_t) + SLIP_VELOCITY**2)
+            f_B = ca.mtimes(R_W.T, f)
+            m_B = ca.cross(r_B, f_B)
+            wrench_B = wrench_B + ca.vertcat(m_B, f_B)
             f_point = f_point + f
-            energy = energy + k * penalty_potential(delta, eps)
+            m_point = m_point + ca.mtimes(R_W, m_B)
+            energy = energy + k_point * penalty_potential(delta, eps)
             row_pen.append(delta)
             row_fn.append(f_n)
-        Q = Q + ca.mtimes(Jp.T, f_point)
+        Q = Q + ca.mtimes(pk.J.T, wrench_B)
         forces.append(f_point)
+        moments.append(m_point)
         normals.append(f_normal)
         pen.append(row_pen)
         fn_mag.append(row_fn)
@@ -87,5 +108,6 @@ def contact_terms(mdl: Model, q: Any, dq: Any) -> ContactTerms:
         normal_force=to_mat(fn_mag),
         normal_force_W=ca.horzcat(*normals),
         force_W=ca.horzcat(*forces),
-        stiffness=k_all,
+        moment_W=ca.horzcat(*moments),
+        stiffness=np.asarray(mdl.contact_stiffness),
     )
