@@ -14,6 +14,7 @@ import numpy as np
 
 from .dynamics import PCSModel
 from .errors import UsageError
+from .model import section_at
 from .validate import finite_scalar, vector
 
 __all__ = [
@@ -84,8 +85,11 @@ def _statics_residual(model: PCSModel) -> ca.Function:
 def validity_warnings(model: PCSModel, q: Any) -> list[str]:
     """Warnings when q lies outside the model's validity (empty list: inside).
 
-    Criterion: the largest material strain of a section — r·|κ − κ*| for bending and
-    torsion (r the radius: the strain at the surface), |ε − ε*| for stretch and shear — above
+    Criterion: the largest material strain of a section — ρ·|κ − κ*| for bending and
+    torsion (ρ the section's own distance of the surface from the centreline: its largest
+    over the section of the outer radius for torsion, of the half-width along z for bending
+    about y, of the half-height along y for bending about z; r for a circle, the local r of a
+    taper), |ε − ε*| for stretch and shear — above
     :data:`MAX_MATERIAL_STRAIN` (100 %), or a non-positive axial stretch (the rod folded
     onto itself). The linear elastic law K and the rigid cross-sections are then far from
     any real material.
@@ -94,10 +98,13 @@ def validity_warnings(model: PCSModel, q: Any) -> list[str]:
         return []
     xi = np.asarray(model.strains(q), dtype=float)
     rest = np.asarray(model.strains(model.zeros()), dtype=float)
-    radius = float(model.config.rod.radius)
-    material = np.hstack(
-        [radius * np.abs(xi[:, :3] - rest[:, :3]), np.abs(xi[:, 3:] - rest[:, 3:])]
+    mdl = model.model
+    inside = 1e-9 * mdl.lengths  # each section's own ends (a segment's boundary is shared)
+    ends = zip(mdl.starts + inside, mdl.ends - inside, strict=True)
+    reach = np.array(
+        [np.max([_surface_reach(section_at(model.config, x)) for x in e], axis=0) for e in ends]
     )
+    material = np.hstack([reach * np.abs(xi[:, :3] - rest[:, :3]), np.abs(xi[:, 3:] - rest[:, 3:])])
     warnings = []
     worst = float(np.max(material))
     if worst > MAX_MATERIAL_STRAIN or np.any(xi[:, 3] <= 0):
@@ -109,6 +116,12 @@ def validity_warnings(model: PCSModel, q: Any) -> list[str]:
             + ("; the axial stretch is not positive" if np.any(xi[:, 3] <= 0) else "")
         )
     return warnings
+
+
+def _surface_reach(section: Any) -> np.ndarray:
+    """(ρ_x, ρ_y, ρ_z): the surface's distance that torsion and bending about y, z strain."""
+    a_y, a_z = section.half_extents
+    return np.array([section.outer_radius, a_z, a_y])
 
 
 def _extra_wrench_base(model: PCSModel, force: Any, moment: Any, frame: str) -> np.ndarray:
