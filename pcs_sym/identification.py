@@ -5,6 +5,7 @@ sampled trajectory (t, q, u) — q only, no measured q̇ or q̈ —
 
 1. q̇ and q̈ are estimated from q by Savitzky–Golay differentiation (scipy);
 2. the regressor Y(q, q̇, q̈) and the known generalized force τ = B(q) u + F(q)
+   (+ Q_c(q, q̇) of the obstacles: a function of the state, not linear in Θ)
    are low-pass filtered by the same zero-phase Butterworth filter (``filtfilt``)
    on both sides, so that Y_f Θ = τ_f still holds (the filter is linear) while the
    noise amplified by the differentiation is cut above the excitation band;
@@ -453,6 +454,8 @@ def _regression_data(
     if model.n_u:
         B = np.asarray(model.B.map(T)(q_s.T), dtype=float).reshape(model.n, T, model.n_u)
         tau = tau + np.einsum("ntu,tu->tn", B, u)
+    if model.config.obstacles:  # contact: a known force of the state, not linear in Θ
+        tau = tau + np.asarray(model.contact.map(T)(q_s.T, dq.T), dtype=float).T
     if not (np.isfinite(cutoff_hz) and 0 < cutoff_hz < fs / 2):
         raise UsageError(
             f"cutoff_hz: expected 0 < cutoff < {fs / 2:g} Hz (Nyquist), got {cutoff_hz}"
@@ -595,7 +598,7 @@ def identify(
 ) -> IdentificationResult:
     """Estimate Θ from a sampled trajectory (t, q, u) by filtered, weighted least squares.
 
-    Y(q, q̇, q̈) Θ = B(q) u + F(q) with q̇, q̈ estimated from q
+    Y(q, q̇, q̈) Θ = B(q) u + F(q) + Q_c(q, q̇) with q̇, q̈ estimated from q
     (:func:`estimate_derivatives`), both sides low-pass filtered alike, on the
     base parameters (module docstring).
 
@@ -709,19 +712,26 @@ def identify(
 # ---------------------------------------------------------------- validation
 
 
+def _known_force(model: PCSModel, q: Any, dq: Any, u: Any) -> Any:
+    """τ = F(q) + B(q) u + Q_c(q, q̇): the generalized force that is not in Y Θ."""
+    known = model.F(q)
+    if model.n_u:
+        known = known + ca.mtimes(model.B(q), u)
+    if model.config.obstacles:
+        known = known + model.contact(q, dq)
+    return known
+
+
 def _identified_terms(model: PCSModel, theta: Any) -> tuple[ca.Function, ca.Function]:
     """``terms(q, dq, u) -> (M̂, rhs)`` with M̂ q̈ = rhs, and ``rjac(q, dq, ddq, u) -> (r_q, r_dq)``.
 
-    r = Y(q, q̇, q̈) Θ̂ − F(q) − B(q) u is zero along the identified dynamics, so
+    r = Y(q, q̇, q̈) Θ̂ − F(q) − B(q) u − Q_c(q, q̇) is zero along the identified dynamics, so
     ∂q̈/∂(q, q̇) = −M̂⁻¹ ∂r/∂(q, q̇) at q̈ = fd̂ (one Jacobian of r, no derivative of M̂⁻¹).
     """
     theta = ca.DM(np.asarray(theta, dtype=float))
     qs, dqs = ca.SX.sym("q", model.n), ca.SX.sym("dq", model.n)
     ddqs, us = ca.SX.sym("ddq", model.n), ca.SX.sym("u", model.n_u)
-    known = model.F(qs)
-    if model.n_u:
-        known = known + ca.mtimes(model.B(qs), us)
-    r = ca.mtimes(model.Y(qs, dqs, ddqs), theta) - known
+    r = ca.mtimes(model.Y(qs, dqs, ddqs), theta) - _known_force(model, qs, dqs, us)
     M_hat = ca.jacobian(r, ddqs)
     rhs = -ca.substitute(r, ddqs, ca.DM.zeros(model.n))
     terms = ca.Function("terms", [qs, dqs, us], [M_hat, rhs])
@@ -730,7 +740,7 @@ def _identified_terms(model: PCSModel, theta: Any) -> tuple[ca.Function, ca.Func
 
 
 def identified_dynamics(model: PCSModel, theta: Any) -> ca.Function:
-    """Forward dynamics q̈ = M̂⁻¹(B u + F − ĥ) of the model with parameters Θ̂.
+    """Forward dynamics q̈ = M̂⁻¹(B u + F + Q_c − ĥ) of the model with parameters Θ̂.
 
     From the regressor alone: τ̂(q, q̇, q̈) = Y(q, q̇, q̈) Θ̂ is affine in q̈, so
     M̂ = ∂τ̂/∂q̈ and ĥ = τ̂(q, q̇, 0). Returns ``fd_hat(q, dq, u) -> ddq``.
@@ -740,9 +750,7 @@ def identified_dynamics(model: PCSModel, theta: Any) -> ca.Function:
     ddqs, us = ca.SX.sym("ddq", model.n), ca.SX.sym("u", model.n_u)
     tau = ca.mtimes(model.Y(qs, dqs, ddqs), theta)
     M_hat = ca.jacobian(tau, ddqs)
-    rhs = model.F(qs) - ca.substitute(tau, ddqs, ca.DM.zeros(model.n))
-    if model.n_u:
-        rhs = rhs + ca.mtimes(model.B(qs), us)
+    rhs = _known_force(model, qs, dqs, us) - ca.substitute(tau, ddqs, ca.DM.zeros(model.n))
     terms = ca.Function("terms", [qs, dqs, us], [M_hat, rhs])
     # the solve as an MX node (numeric LDL at evaluation), not a symbolic factorization
     qm, dqm, um = ca.MX.sym("q", model.n), ca.MX.sym("dq", model.n), ca.MX.sym("u", model.n_u)
@@ -762,7 +770,7 @@ def validate(
 ) -> dict[str, Any]:
     """Errors of the identified model on a held-out trajectory (t, q, u).
 
-    ``torque_nrmse``: RMS of τ_f − Y_f Θ̂ over RMS of τ_f (τ = B u + F; both
+    ``torque_nrmse``: RMS of τ_f − Y_f Θ̂ over RMS of τ_f (τ = B u + F + Q_c; both
     filtered and trimmed as in :func:`identify`, with its settings).
     ``simulation_nrmse``: the identified model (:func:`identified_dynamics`)
     integrated (scipy BDF with the Jacobian −M̂⁻¹ ∂r/∂x) under the held-out u (linear between
