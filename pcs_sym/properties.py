@@ -11,13 +11,14 @@ equilibrium, as a residual that could fail:
    literal C₁ + C₂ (``model.C_paper``) and the Christoffel form
    (``model.C_christoffel``); also ‖Ṁ − C − Cᵀ‖/‖Ṁ‖ (the remark after
    Property 3) and ‖C q̇ − bias‖/‖bias‖ (every form must give the same C q̇).
-4. Linearity in the parameters: ‖Y Θ − τ‖/‖τ‖, τ = ``model.id`` + F, and
+4. Linearity in the parameters: ‖Y Θ − τ‖/‖τ‖, τ = ``model.id`` + F (+ Q_c), and
    the Slotine–Li form Y_r Θ = M q̈_r + C̄ q̇_r + D q̇_r + K q + V q̇_r − G.
 
 and the energy balance dE/dt = q̇ᵀ(B u + F_nc − D q̇ − V q̇), with dE/dt by
 automatic differentiation of ``model.energy`` along (q̇, q̈ = fd(q, q̇, u)) and
 F_nc = F + ∂U_load/∂q the part of the point loads that has no potential in
-``model.energy`` (follower loads and dead moments).
+``model.energy`` (follower loads and dead moments), and Q_c + ∂U_c/∂q the contact's
+(Hunt–Crossley damping and friction) with obstacles.
 
 The paper's literal C₁ + C₂ (with the true J̇) is expected to fail the skew
 test, and it does; C̄ and the Christoffel form pass. :func:`check_properties`
@@ -91,7 +92,8 @@ def coriolis_forms(model: PCSModel) -> dict[str, Callable[..., Any]]:
 
 
 def _energy_rate_function(model: PCSModel) -> ca.Function:
-    """(q, q̇, q̈) ↦ (dE/dt, F_nc): AD of ``model.energy``; F_nc = F + ∂U_load/∂q (cached)."""
+    """(q, q̇, q̈) ↦ (dE/dt, F_nc): AD of ``model.energy``; F_nc = F + ∂U_load/∂q, and with
+    obstacles + Q_c + ∂U_c/∂q, the contact's damping and friction (cached)."""
     return model.cached("energy_rate", lambda: _energy_rate(model))
 
 
@@ -101,6 +103,8 @@ def _energy_rate(model: PCSModel) -> ca.Function:
     energy = model.energy(q, dq)
     rate = ca.jtimes(energy[0], ca.vertcat(q, dq), ca.vertcat(dq, ddq))
     f_nc = model.F(q) + ca.gradient(energy[4], q)
+    if model.config.obstacles:  # contact: damping and friction, Q_c + ∂U_c/∂q
+        f_nc = f_nc + model.contact(q, dq) + ca.gradient(energy[5], q)
     return ca.Function(
         "energy_rate", [q, dq, ddq], [rate, f_nc], ["q", "dq", "ddq"], ["dE", "F_nc"]
     )
@@ -154,6 +158,8 @@ def evaluate_state(
             out[f"coriolis.{name}"] = _rel(C @ dq - bias, bias)
         theta = model.theta_nominal
         tau = _arr(model.id(q, dq, ddq)).ravel() + _arr(model.F(q)).ravel()
+        if model.config.obstacles:  # Q_c is a force of the state, not in Y Θ
+            tau = tau + _arr(model.contact(q, dq)).ravel()
         out["regressor"] = _rel(_arr(model.Y(q, dq, ddq)) @ theta - tau, tau)
         # Slotine–Li with independent reference rates: the same terms from the model's Functions
         dq_r, ddq_r = ddq / 10.0, dq * 10.0

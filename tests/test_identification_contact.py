@@ -8,18 +8,36 @@ the data were simulated with).
 import numpy as np
 
 import pcs_sym
+from pcs_sym import properties
 from pcs_sym.contact import contact_report
 from pcs_sym.identification import identify, simulate_excitation
 
 
-def test_identify_on_a_rod_lying_on_a_floor_recovers_theta():
+def on_floor(**over):
     cfg = pcs_sym.octopus_arm(
         rod={"sections": 1, "strain_modes": "planar"},
         base={"rotation": [[1, 0, 0], [0, 0, -1], [0, 1, 0]]},
         environment={"gravity": [0, 0, -9.81]},
-        obstacles=[{"kind": "plane", "point": [0, 0, -0.3], "normal": [0, 0, 1]}],
+        obstacles=[{"kind": "plane", "point": [0, 0, -0.3], "normal": [0, 0, 1], **over}],
     )
-    m = pcs_sym.build_model(cfg)
+    return pcs_sym.build_model(cfg)
+
+
+def test_regressor_and_energy_balance_hold_in_contact():
+    """Y Θ = id + F + Q_c and dE/dt = q̇ᵀ(B u + F_nc − D q̇ − V q̇) with F_nc carrying the
+    contact's damping and friction, at a state pressed into the floor and sliding on it."""
+    m = on_floor(friction=0.5, damping=2.0)
+    q = pcs_sym.solve_statics(m).q
+    rng = np.random.default_rng(3)
+    dq, ddq, u = 0.1 * rng.normal(size=m.n), rng.normal(size=m.n), rng.uniform(0, 1, m.n_u)
+    assert contact_report(m, q, dq)["active_points"] >= 1
+    r = properties.evaluate_state(m, q, dq, ddq, u, properties.coriolis_forms(m))
+    assert r["regressor"] <= 1e-10
+    assert r["energy_balance"] <= 1e-10
+
+
+def test_identify_on_a_rod_lying_on_a_floor_recovers_theta():
+    m = on_floor()
     data = simulate_excitation(m, time=0.5, samples=500, noise=0.0)
     assert data.success
     assert all(contact_report(m, q)["active_points"] >= 1 for q in data.q)  # contact-rich
