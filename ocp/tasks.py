@@ -117,11 +117,17 @@ def default_config(**overrides: Any) -> RobotConfig:
 
 
 def perturbed_config(cfg: RobotConfig, stiffness_error: float) -> RobotConfig:
-    """The same arm with Young's modulus (so every stiffness, bending to shear) × (1 + error)."""
+    """The same arm with Young's modulus (so every stiffness, bending to shear) × (1 + error),
+    in ``[rod]`` and in every ``[[rod.segments]]`` (each its own modulus)."""
     if not stiffness_error:
         return cfg
-    E = cfg.rod.youngs_modulus * (1.0 + float(stiffness_error))
-    return config_from_dict({"rod": {"youngs_modulus": E}}, base=cfg)
+    factor = 1.0 + float(stiffness_error)
+    data = cfg.to_dict()
+    rod = data["rod"]
+    rod["youngs_modulus"] = rod["youngs_modulus"] * factor
+    for seg in rod.get("segments", []):
+        seg["youngs_modulus"] = seg["youngs_modulus"] * factor
+    return config_from_dict(data)
 
 
 @dataclass

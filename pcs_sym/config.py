@@ -991,12 +991,14 @@ class ObstacleConfig:
     friction : float
         Coulomb coefficient μ ≥ 0 (regularized; 0: frictionless).
     stiffness : float or None
-        Penalty stiffness k per contact point (N/m); None: chosen by
-        :func:`pcs_sym.contact.default_stiffness` (penetration ≤ 1 % of the radius).
+        Penalty stiffness k per unit length of rod (N/m²; the tip's end cap counts as a
+        length of its half-thickness); None: F / (0.005 t²) along the rod
+        (:func:`pcs_sym.contact.default_stiffness`, penetration ≤ 1 % of the local
+        half-thickness t).
     damping : float
         Hunt–Crossley coefficient c ≥ 0 (s/m): f_n = k s(δ) max(0, 1 + c δ̇).
     smoothing : float
-        ε of the C¹ penalty, as a fraction of the rod radius (0 < ε ≤ 1).
+        ε of the C¹ penalty, as a fraction of the local half-thickness (0 < ε ≤ 1).
     """
 
     kind: str
@@ -1029,11 +1031,13 @@ class ObstacleConfig:
             raise _fail(f"{path}.b", "a point different from a (use a sphere)", self.b)
         values["friction"] = _nonnegative(self.friction, f"{path}.friction", "μ")
         if self.stiffness is not None:
-            values["stiffness"] = _positive(self.stiffness, f"{path}.stiffness", "N/m")
+            values["stiffness"] = _positive(self.stiffness, f"{path}.stiffness", "N/m²")
         values["damping"] = _nonnegative(self.damping, f"{path}.damping", "s/m")
-        eps = _positive(self.smoothing, f"{path}.smoothing", "fraction of the radius")
+        eps = _positive(self.smoothing, f"{path}.smoothing", "fraction of the half-thickness")
         if eps > 1.0:
-            raise _fail(f"{path}.smoothing", "a fraction of the radius in (0, 1]", self.smoothing)
+            raise _fail(
+                f"{path}.smoothing", "a fraction of the half-thickness in (0, 1]", self.smoothing
+            )
         values["smoothing"] = eps
         _set(self, **values)
 

@@ -508,6 +508,7 @@ class IdentificationResult:
     relative_error: float | None = None
     base_error: float | None = None
     extras: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
         se = self.standard_errors
@@ -526,6 +527,7 @@ class IdentificationResult:
             "equations": self.equations,
             "residual": self.residual,
             **self.settings,
+            "warnings": list(self.warnings),
         }
         if self.theta_true is not None:
             out["theta_true"] = self.theta_true.tolist()
@@ -537,6 +539,20 @@ class IdentificationResult:
                 float(np.median(self.relative_errors[ident])) if ident.any() else None
             )
         return out
+
+
+def _taper_warning(model: PCSModel) -> list[str]:
+    """The limit of Θ on sections that vary along their length (one line, or none)."""
+    profile = np.asarray(model.model.theta_profile)
+    varying = sorted({int(i) for i in model.model.section[np.any(profile != 1.0, axis=1)]})
+    if not varying:
+        return []
+    names = ", ".join(f"s{i + 1}" for i in varying)
+    return [
+        f"sections {names} vary along their length: Θ holds their means with the config's "
+        "taper profile fixed, so a rod tapered otherwise is fitted only approximately "
+        "(more sections refine it)"
+    ]
 
 
 def _relative_errors(estimate: np.ndarray, true: np.ndarray) -> np.ndarray:
@@ -697,6 +713,7 @@ def identify(
         residual=rel,
         weights=weights,
         settings={**info, "filter_order": filter_order, "samples_used": int(keep.size)},
+        warnings=_taper_warning(model),
     )
     if theta_true is not None:
         true = np.asarray(theta_true, dtype=float).reshape(p)
