@@ -127,3 +127,24 @@ def test_spinning_rod_on_a_plane_with_friction_slows_its_spin():
     assert np.max(np.abs(energies[0.0] - E0)) <= 1e-3 * E0
     assert np.max(np.diff(energies[0.4])) <= 1e-9 * E0  # never gains energy
     assert energies[0.4][-1] <= 0.05 * E0
+
+
+@pytest.mark.parametrize(
+    "section",
+    [
+        pcs_sym.geometry.Circle(0.02, 0.01),
+        pcs_sym.geometry.Rectangle(width=0.03, height=0.01),
+        pcs_sym.geometry.Ellipse(0.03, 0.01),
+    ],
+    ids=["tube", "rectangle", "ellipse"],
+)
+def test_support_point_is_the_outlines_farthest_point(section):
+    """h(u) = max over the outline of u · p (brute force on 4000 outline points), at p*."""
+    outline = section.outline(4000)[0]
+    rng = np.random.default_rng(0)
+    for u in rng.normal(size=(20, 2)):
+        u = u / np.linalg.norm(u)
+        h, y, z = section.support(u)
+        dots = outline @ u
+        assert h == pytest.approx(dots.max(), rel=1e-5)
+        assert np.hypot(*(outline[np.argmax(dots)] - [y, z])) <= 0.02 * section.outer_radius
