@@ -9,6 +9,7 @@ quantity of the dynamics is a named ``casadi.Function`` on the returned
 """
 
 from . import sweep  # the package, callable: pcs_sym.sweep(spec, out, ...) runs a sweep
+from .branches import ContinuationResult, continuation
 from .config import (
     PLANAR_MODES,
     STRAIN_NAMES,
@@ -56,6 +57,7 @@ __all__ = [
     "BaseConfig",
     "CheckedFunction",
     "ConfigError",
+    "ContinuationResult",
     "EnvironmentConfig",
     "InverseStaticsResult",
     "LoadConfig",
@@ -71,6 +73,7 @@ __all__ = [
     "build_model",
     "config_from_dict",
     "config_hash",
+    "continuation",
     "export_functions",
     "to_do_mpc",
     "to_nlsys",

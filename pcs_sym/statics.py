@@ -21,6 +21,7 @@ __all__ = [
     "statics_residual",
     "solve_statics",
     "validity_warnings",
+    "at_fold",
     "FRAMES",
     "MAX_MATERIAL_STRAIN",
 ]
@@ -111,6 +112,23 @@ def validity_warnings(model: PCSModel, q: Any) -> list[str]:
     return warnings
 
 
+#: A stalled load continuation is at a fold when the smallest |eigenvalue| of the tangent
+#: stiffness is below this fraction of the smallest eigenvalue of K (near a fold it vanishes
+#: like the square root of the remaining load step, here below 1e-5).
+FOLD_EIGENVALUE_RATIO = 0.05
+
+
+def at_fold(model: PCSModel, q: Any, lam: float, u: Any, w: Any) -> bool:
+    """Whether (q, λ) is at a fold of r(q, λ, u, w) = 0: K_t = −∂r/∂q nearly singular
+    (:data:`FOLD_EIGENVALUE_RATIO`); :mod:`pcs_sym.branches` locates folds exactly."""
+    qs = ca.SX.sym("q", model.n)
+    r = statics_residual(model)
+    Kt = -np.asarray(ca.Function("Kt", [qs], [ca.jacobian(r(qs, lam, u, w), qs)])(q))
+    smallest = float(np.min(np.abs(np.linalg.eigvals(Kt))))
+    reference = float(np.min(np.abs(np.linalg.eigvalsh(model.K_matrix))))
+    return smallest < FOLD_EIGENVALUE_RATIO * reference
+
+
 def _extra_wrench_base(model: PCSModel, force: Any, moment: Any, frame: str) -> np.ndarray:
     if frame not in FRAMES:
         raise UsageError(f"frame: expected one of {', '.join(FRAMES)}, got {frame!r}")
@@ -181,6 +199,12 @@ def solve_statics(
     while lam < 1.0:
         if steps >= max_steps or step < 1e-5:
             message = f"load continuation stalled at λ = {lam:.4g}"
+            if at_fold(model, q, lam, u_val, w):
+                message = (
+                    f"load continuation met a fold (limit point: the tangent stiffness is "
+                    f"singular) at λ = {lam:.4g}; no equilibrium nearby beyond it "
+                    f"(`pcs-sym branches` traces through it)"
+                )
             break
         target = min(1.0, lam + step)
         p = np.concatenate([[target], u_val, w])

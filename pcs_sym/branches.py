@@ -1,0 +1,667 @@
+"""Equilibria as branches: pseudo-arclength continuation, stability and bifurcations.
+
+The equilibria R(q, p) = 0 of :mod:`pcs_sym.branch_parameter` form curves in (q, p). With
+the scaled unknowns y = (q / √n, (p − p_start) / (p_stop − p_start)), one step is
+
+- predictor y + h t, t the unit tangent, [R_y; t_prevᵀ] t = (0, 1) (Keller 1977);
+- corrector: Newton on R = 0, tᵀ (y − y_pred) = 0 (the pseudo-arclength condition), with
+  the exact Jacobian of the model; h grows after an easy step and halves after a failure.
+
+Stability: the eigenvalues of the tangent stiffness K_t = −∂R/∂q (stable: all positive;
+with M positive definite, the same signs as the squared frequencies of K_t φ = ω² M φ).
+
+Test functions, evaluated at every point: τ_fold = dp/ds (the parameter component of t)
+changes sign at a fold (limit point); τ_bp = det [R_y; tᵀ] changes sign at a simple branch
+point and not at a fold (the tangent's orientation is carried along). A sign change is
+located by Newton on an augmented system with exact second derivatives
+(ψ a left null vector, L = ψᵀ R, x = (q, p)):
+
+- fold (2n + 1 unknowns q, p, ψ): R = 0, ∂L/∂q = R_qᵀ ψ = 0, ψᵀψ − 1 = 0;
+- branch point (2n + 2 unknowns q, p, ψ, μ; Moore 1980): R + μ ψ = 0, ∂L/∂x = 0
+  (R_qᵀ ψ = 0 and R_pᵀ ψ = 0), ψᵀψ − 1 = 0 (μ = 0 at the solution).
+
+Branch switching: at a branch point the kernel of R_y is two-dimensional; the direction in
+it orthogonal to the incoming tangent starts the bifurcating branch (exact for a
+symmetry-breaking pitchfork, such as Euler buckling).
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+
+from .branch_parameter import BranchParameter, branch_parameter
+from .config import RobotConfig
+from .dynamics import PCSModel, build_model
+from .errors import SolverError, UsageError
+from .statics import solve_statics
+from .validate import finite_scalar
+
+__all__ = [
+    "BranchPoint",
+    "SpecialPoint",
+    "ContinuationResult",
+    "continuation",
+    "plot_branches",
+    "OUTPUTS",
+]
+
+#: Outputs a branch diagram can plot against the parameter ("auto": the tip coordinate
+#: that varies most).
+OUTPUTS = ("auto", "tip_x", "tip_y", "tip_z", "tip_angle")
+
+
+@dataclass
+class BranchPoint:
+    """One equilibrium on a branch: parameter, q, world tip position, tip rotation angle
+    (rad, relative to the base), stability, the smallest eigenvalues of K_t."""
+
+    parameter: float
+    q: np.ndarray
+    tip_position: np.ndarray
+    tip_angle: float
+    stable: bool
+    eigenvalues: np.ndarray
+    branch: int
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "parameter": self.parameter,
+            "tip_position": self.tip_position.tolist(),
+            "tip_angle": self.tip_angle,
+            "stable": self.stable,
+            "eigenvalues": self.eigenvalues.tolist(),
+            "branch": self.branch,
+        }
+
+
+@dataclass
+class SpecialPoint:
+    """A fold or branch point, located by Newton on its augmented system."""
+
+    kind: str  # "fold" | "branch_point"
+    parameter: float
+    q: np.ndarray
+    tip_position: np.ndarray
+    tip_angle: float
+    eigenvalues: np.ndarray
+    branch: int
+    located: bool
+    newton_steps: int
+    last_step: float  # |Δp| of the last Newton step (the location's accuracy), parameter units
+    residual: float  # ‖augmented residual‖∞ at the solution
+    tangent: np.ndarray | None = None  # the incoming branch's unit tangent (scaled y)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "kind": self.kind,
+            "parameter": self.parameter,
+            "tip_position": self.tip_position.tolist(),
+            "tip_angle": self.tip_angle,
+            "eigenvalues": self.eigenvalues.tolist(),
+            "branch": self.branch,
+            "located": self.located,
+            "newton_steps": self.newton_steps,
+            "last_step": self.last_step,
+            "residual": self.residual,
+        }
+
+
+@dataclass
+class ContinuationResult:
+    """The traced branches: every point, the special points, and how each branch ended."""
+
+    parameter: str
+    unit: str
+    start: float
+    stop: float
+    points: list[BranchPoint]
+    special_points: list[SpecialPoint]
+    branches: list[dict[str, Any]] = field(default_factory=list)
+
+    @property
+    def success(self) -> bool:
+        """Every branch reached its end (the range's end or the point budget)."""
+        return all(b["completed"] for b in self.branches)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "param": self.parameter,
+            "unit": self.unit,
+            "start": self.start,
+            "stop": self.stop,
+            "points": [p.as_dict() for p in self.points],
+            "special_points": [s.as_dict() for s in self.special_points],
+            "branches": list(self.branches),
+            "success": self.success,
+        }
+
+
+class _System:
+    """R and its exact derivatives in the scaled unknowns y, and the augmented systems."""
+
+    def __init__(self, model: PCSModel, bp: BranchParameter, start: float, stop: float):
+        self.model, self.bp, self.start, self.span = model, bp, start, stop - start
+        n = model.n
+        self.n, self.sq = n, float(np.sqrt(max(n, 1)))
+        q, p = ca.SX.sym("q", n), ca.SX.sym("p")
+        R = bp.residual(q, p)
+        self.f = ca.Function("R_all", [q, p], [R, ca.jacobian(R, q), ca.jacobian(R, p)])
+        self._q, self._p, self._R = q, p, R
+        self._hessian: ca.Function | None = None
+        g_r = np.asarray(model.config.base.rotation, dtype=float)
+        self.R_base = g_r
+
+    # scaled <-> physical
+    def x_of(self, y: np.ndarray) -> tuple[np.ndarray, float]:
+        return y[: self.n] * self.sq, self.start + float(y[self.n]) * self.span
+
+    def y_of(self, q: np.ndarray, p: float) -> np.ndarray:
+        return np.concatenate([q / self.sq, [(p - self.start) / self.span]])
+
+    def eval(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """R, R_q and R_y (n × (n+1)) at y."""
+        q, p = self.x_of(y)
+        R, Rq, Rp = (np.asarray(a, dtype=float) for a in self.f(q, p))
+        Ry = np.hstack([Rq * self.sq, Rp.reshape(-1, 1) * self.span])
+        return R.reshape(-1), Rq, Ry
+
+    def hessian(self) -> ca.Function:
+        """H(q, p, ψ) = ∂²(ψᵀR)/∂x², x = (q, p): the second derivatives of both systems."""
+        if self._hessian is None:
+            psi = ca.SX.sym("psi", self.n)
+            H, _ = ca.hessian(ca.dot(psi, self._R), ca.vertcat(self._q, self._p))
+            self._hessian = ca.Function("H_psiR", [self._q, self._p, psi], [H])
+        return self._hessian
+
+    def augmented(self, kind: str, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The fold or branch-point system G(z) and its exact Jacobian (module docstring)."""
+        n = self.n
+        q, p, psi = z[:n], float(z[n]), z[n + 1 : 2 * n + 1]
+        R, Rq, Rp = (np.asarray(a, dtype=float) for a in self.f(q, p))
+        R, Rx = R.reshape(-1), np.hstack([Rq, Rp.reshape(-1, 1)])
+        H = np.asarray(self.hessian()(q, p, psi), dtype=float)
+        if kind == "fold":  # z = (q, p, ψ)
+            G = np.concatenate([R, Rq.T @ psi, [psi @ psi - 1.0]])
+            J = np.zeros((2 * n + 1, 2 * n + 1))
+            J[:n, : n + 1] = Rx
+            J[n : 2 * n, : n + 1] = H[:n, :]
+            J[n : 2 * n, n + 1 :] = Rq.T
+            J[2 * n, n + 1 :] = 2.0 * psi
+            return G, J
+        mu = float(z[2 * n + 1])  # z = (q, p, ψ, μ)
+        G = np.concatenate([R + mu * psi, Rx.T @ psi, [psi @ psi - 1.0]])
+        J = np.zeros((2 * n + 2, 2 * n + 2))
+        J[:n, : n + 1] = Rx
+        J[:n, n + 1 : 2 * n + 1] = mu * np.eye(n)
+        J[:n, 2 * n + 1] = psi
+        J[n : 2 * n + 1, : n + 1] = H
+        J[n : 2 * n + 1, n + 1 : 2 * n + 1] = Rx.T
+        J[2 * n + 1, n + 1 : 2 * n + 1] = 2.0 * psi
+        return G, J
+
+
+def continuation(
+    model: PCSModel | RobotConfig,
+    parameter: str,
+    start: float,
+    stop: float,
+    *,
+    u: Any = None,
+    initial_step: float = 0.02,
+    max_step: float = 0.05,
+    min_step: float = 1e-8,
+    max_points: int = 400,
+    switch: int = 1,
+    eigenvalue_count: int = 3,
+    progress: bool = False,
+) -> ContinuationResult:
+    """Trace the equilibria of ``model`` as ``parameter`` goes from ``start`` to ``stop``.
+
+    Parameters
+    ----------
+    model : PCSModel or RobotConfig
+        A built model, or a config (built here).
+    parameter : str
+        A config path: ``loads[i].force[j]``, ``loads[i].moment[j]`` (tip loads), ``u[k]``,
+        ``environment.gravity[j]`` or ``rod.youngs_modulus`` (:mod:`pcs_sym.branch_parameter`).
+    start, stop : float
+        The parameter range (its unit: that of the path). The branch starts at the
+        equilibrium at ``start`` (reached from the config's equilibrium by Newton steps in p).
+    u : array_like, optional
+        Actuator inputs held constant (default zero).
+    initial_step, max_step, min_step : float
+        Arclength steps in the scaled unknowns (the parameter range is 1).
+    max_points : int
+        Points per branch at most.
+    switch : int
+        How many branch points to switch at (onto the bifurcating branch), in the order found.
+    eigenvalue_count : int
+        How many of the smallest eigenvalues of K_t each point reports.
+    progress : bool
+        A tqdm progress bar on stderr.
+
+    Returns
+    -------
+    ContinuationResult
+
+    Examples
+    --------
+    >>> import pcs_sym
+    >>> cfg = pcs_sym.config_from_dict({"rod": {"sections": 2, "strain_modes": "planar"},
+    ...     "environment": {"gravity": [0, 0, 0]}})
+    >>> res = pcs_sym.continuation(cfg, "loads[0].force[1]", 0.0, 5.0)
+    >>> res.points[-1].parameter
+    5.0
+    """
+    if isinstance(model, RobotConfig):
+        model = build_model(model)
+    start = finite_scalar(start, "--from")
+    stop = finite_scalar(stop, "--to")
+    if start == stop:
+        raise UsageError(f"--to: expected a value different from --from ({start:g})")
+    for name, value in (("initial_step", initial_step), ("max_step", max_step)):
+        if not finite_scalar(value, name) > 0:
+            raise UsageError(f"{name}: expected a positive step, got {value}")
+    if not isinstance(max_points, int) or max_points < 2:
+        raise UsageError(f"max_points: expected an integer of at least 2, got {max_points!r}")
+    if model.n == 0:
+        raise UsageError("continuation: the model has no strain coordinates (n = 0)")
+    bp = branch_parameter(model, parameter, u)
+    system = _System(model, bp, start, stop)
+    y0 = _start_point(system)
+    tracer = _Tracer(system, initial_step, max_step, min_step, max_points, eigenvalue_count)
+    result = ContinuationResult(parameter, bp.unit, start, stop, [], [])
+    bar = _bar(progress)
+    queue: list[tuple[np.ndarray, np.ndarray | None, int, int | None]] = [(y0, None, 0, None)]
+    switches = 0
+    try:
+        while queue:
+            y_b, t_b, branch, origin = queue.pop(0)
+            info = tracer.trace(y_b, t_b, branch, result, bar)
+            info["from_special_point"] = origin
+            result.branches.append(info)
+            for idx in info.pop("_branch_points"):
+                if switches >= switch:
+                    break
+                sp = result.special_points[idx]
+                if not sp.located:
+                    continue
+                direction = tracer.switch_direction(sp)
+                if direction is None:
+                    continue
+                switches += 1
+                queue.append((system.y_of(sp.q, sp.parameter), direction, switches, idx))
+    finally:
+        if bar is not None:
+            bar.close()
+    return result
+
+
+def _bar(enabled: bool) -> Any:
+    if not enabled:
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(unit="point", file=sys.stderr, desc="branches")
+
+
+def _start_point(system: _System) -> np.ndarray:
+    """y at p = start: the config's equilibrium, then Newton steps in p to the start."""
+    bp = system.bp
+    st = solve_statics(system.model, u=bp.u)
+    if not st.converged:
+        raise SolverError(
+            f"continuation: no equilibrium at the config's {bp.path} = {bp.nominal:g}: "
+            f"{st.message}",
+            state=st.as_dict(),
+        )
+    q, p, step = st.q, bp.nominal, system.start - bp.nominal
+    while p != system.start:
+        target = system.start if abs(system.start - p) <= abs(step) else p + step
+        y = system.y_of(q, target)
+        ok, y, _ = _newton_fixed(system, y)
+        if ok:
+            q, p = system.x_of(y)[0], target
+            step *= 2.0
+        else:
+            step *= 0.5
+            if abs(step) < 1e-9 * max(1.0, abs(system.start - bp.nominal)):
+                raise SolverError(
+                    f"continuation: no equilibrium path from {bp.path} = {bp.nominal:g} to "
+                    f"{system.start:g} (stalled at {p:g})",
+                    state={"q": q.tolist(), "parameter": p},
+                )
+    return system.y_of(q, system.start)
+
+
+_NEWTON_TOL = 1e-11  # scaled unknowns (q / √n, the parameter over its range)
+_NEWTON_MAX = 12
+
+
+def _newton_fixed(system: _System, y: np.ndarray) -> tuple[bool, np.ndarray, int]:
+    """Newton on R(q, p) = 0 at the fixed parameter of y."""
+    y = y.copy()
+    n = system.n
+    for it in range(1, _NEWTON_MAX + 1):
+        R, _, Ry = system.eval(y)
+        try:
+            dq = np.linalg.solve(Ry[:, :n], -R)
+        except np.linalg.LinAlgError:
+            return False, y, it
+        if not np.all(np.isfinite(dq)):
+            return False, y, it
+        y[:n] += dq
+        if np.max(np.abs(dq)) <= _NEWTON_TOL:
+            return True, y, it
+    return False, y, _NEWTON_MAX
+
+
+class _Tracer:
+    """One branch at a time: steps, test functions, special points, stop criteria."""
+
+    def __init__(
+        self,
+        system: _System,
+        h0: float,
+        h_max: float,
+        h_min: float,
+        max_points: int,
+        k_eig: int,
+    ) -> None:
+        self.s, self.h0, self.h_max, self.h_min = system, h0, h_max, h_min
+        self.max_points, self.k_eig = max_points, k_eig
+
+    # ------------------------------------------------------------------ pieces
+    def tangent(self, Ry: np.ndarray, t_prev: np.ndarray) -> np.ndarray:
+        A = np.vstack([Ry, t_prev])
+        rhs = np.zeros(len(t_prev))
+        rhs[-1] = 1.0
+        t = np.linalg.solve(A, rhs)
+        return np.asarray(t / np.linalg.norm(t))
+
+    def correct(self, y_pred: np.ndarray, t: np.ndarray) -> tuple[bool, np.ndarray, int]:
+        """Newton on R = 0, tᵀ (y − y_pred) = 0."""
+        y = y_pred.copy()
+        for it in range(1, _NEWTON_MAX + 1):
+            R, _, Ry = self.s.eval(y)
+            A = np.vstack([Ry, t])
+            rhs = -np.concatenate([R, [t @ (y - y_pred)]])
+            try:
+                dy = np.linalg.solve(A, rhs)
+            except np.linalg.LinAlgError:
+                return False, y, it
+            if not np.all(np.isfinite(dy)) or np.max(np.abs(dy)) > 10.0:
+                return False, y, it
+            y = y + dy
+            if np.max(np.abs(dy)) <= _NEWTON_TOL:
+                return True, y, it
+        return False, y, _NEWTON_MAX
+
+    def point(self, y: np.ndarray, Rq: np.ndarray, branch: int) -> BranchPoint:
+        q, p = self.s.x_of(y)
+        eig = _eigenvalues(-Rq)
+        pos, angle = self.tip(q)
+        return BranchPoint(p, q, pos, angle, bool(eig[0] > 0), eig[: self.k_eig], branch)
+
+    def tip(self, q: np.ndarray) -> tuple[np.ndarray, float]:
+        g = np.asarray(self.s.model.tip_pose(q), dtype=float)
+        R_rel = self.s.R_base.T @ g[:3, :3]
+        angle = float(np.arccos(np.clip((np.trace(R_rel) - 1.0) / 2.0, -1.0, 1.0)))
+        return g[:3, 3].copy(), angle
+
+    # ------------------------------------------------------------------ one branch
+    def trace(
+        self,
+        y: np.ndarray,
+        t: np.ndarray | None,
+        branch: int,
+        result: ContinuationResult,
+        bar: Any,
+    ) -> dict[str, Any]:
+        s = self.s
+        _, Rq, Ry = s.eval(y)
+        if t is None:  # the first branch: towards the stop
+            t = self.tangent(Ry, np.eye(s.n + 1)[-1])
+        else:  # a switched branch: leave the branch point along t first
+            ok, y1, _ = self.correct(y + self.h0 * t, t)
+            if not ok:
+                return self._info(branch, 0, False, "could not leave the branch point", [])
+            y, (_, Rq, Ry) = y1, s.eval(y1)
+            t = self.tangent(Ry, t)
+        result.points.append(self.point(y, Rq, branch))
+        count, h = 1, self.h0
+        det_prev = _det_sign(Ry, t)
+        found: list[int] = []
+        message, completed = "reached the end of the parameter range", True
+        while True:
+            if count >= self.max_points:
+                message = f"stopped after {self.max_points} points (max_points)"
+                break
+            ok, y_new, its = self.correct(y + h * t, t)
+            if ok:
+                _, Rq_new, Ry_new = s.eval(y_new)
+                t_new = self.tangent(Ry_new, t)
+                ok = float(t_new @ t) > 0.9  # a sharp turn: probably a jump between branches
+            if not ok:
+                h *= 0.5
+                if h < self.h_min:
+                    message, completed = f"step below {self.h_min:g} (no convergence)", False
+                    break
+                continue
+            lam = float(y_new[-1])
+            leaving = lam > 1.0 or lam < 0.0
+            if leaving:  # land exactly on the range's end
+                end = 1.0 if lam > 1.0 else 0.0
+                frac = (end - y[-1]) / (lam - y[-1])
+                y_try = y + frac * (y_new - y)
+                y_try[-1] = end
+                ok_end, y_end, _ = _newton_fixed(s, y_try)
+                if ok_end:
+                    y_new = y_end
+                    _, Rq_new, Ry_new = s.eval(y_new)
+                    t_new = self.tangent(Ry_new, t)
+            det_new = _det_sign(Ry_new, t_new)
+            if det_new != det_prev and det_prev != 0 and det_new != 0:
+                idx = self.locate("branch_point", y, y_new, Rq, Rq_new, branch, result)
+                result.special_points[idx].tangent = _unit(t + t_new)
+                found.append(idx)
+            if np.sign(t_new[-1]) != np.sign(t[-1]) and not leaving:
+                self.locate("fold", y, y_new, Rq, Rq_new, branch, result)
+            result.points.append(self.point(y_new, Rq_new, branch))
+            count += 1
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(branch=branch, p=f"{s.x_of(y_new)[1]:.4g}")
+            y, t, Rq, Ry, det_prev = y_new, t_new, Rq_new, Ry_new, det_new
+            if leaving:
+                break
+            h = min(self.h_max, h * (1.5 if its <= 3 else (1.0 if its <= 5 else 0.5)))
+        return self._info(branch, count, completed, message, found)
+
+    @staticmethod
+    def _info(
+        branch: int, count: int, completed: bool, message: str, found: list[int]
+    ) -> dict[str, Any]:
+        return {
+            "branch": branch,
+            "points": count,
+            "completed": completed,
+            "message": message,
+            "_branch_points": found,
+        }
+
+    # ------------------------------------------------------------------ special points
+    def locate(
+        self,
+        kind: str,
+        y_a: np.ndarray,
+        y_b: np.ndarray,
+        Rq_a: np.ndarray,
+        Rq_b: np.ndarray,
+        branch: int,
+        result: ContinuationResult,
+    ) -> int:
+        """Newton on the augmented system from the interpolated zero of the eigenvalue of
+        K_t nearest zero; the special point's index in ``result.special_points``."""
+        s, n = self.s, self.s.n
+        ea, eb = _nearest_zero(-Rq_a), _nearest_zero(-Rq_b)
+        frac = ea / (ea - eb) if ea != eb else 0.5
+        frac = float(np.clip(frac, 0.0, 1.0))
+        y_g = y_a + frac * (y_b - y_a)
+        q, p = s.x_of(y_g)
+        _, Rq, _ = s.eval(y_g)
+        w, V = np.linalg.eig(Rq.T)
+        psi = np.real(V[:, int(np.argmin(np.abs(w)))])
+        psi /= np.linalg.norm(psi)
+        tail = np.zeros(1 if kind == "branch_point" else 0)  # μ = 0
+        z: np.ndarray = np.concatenate([q, np.array([p]), psi, tail])
+        located, steps, last = False, 0, float("inf")
+        while steps < 30:
+            steps += 1
+            G, JG = s.augmented(kind, z)
+            try:
+                dz = np.linalg.solve(JG, -G.reshape(-1))
+            except np.linalg.LinAlgError:
+                break
+            if not np.all(np.isfinite(dz)):
+                break
+            z = z + dz
+            last = abs(float(dz[n]))
+            scaled = np.concatenate([dz[:n] / s.sq, [dz[n] / abs(s.span)]])
+            if np.max(np.abs(scaled)) <= 1e-13 or (
+                last <= 1e-12 * max(1.0, abs(z[n])) and np.max(np.abs(scaled)) <= 1e-10
+            ):
+                located = True
+                break
+        G = s.augmented(kind, z)[0]
+        q_s, p_s = z[:n], float(z[n])
+        lo, hi = sorted((s.x_of(y_a)[1], s.x_of(y_b)[1]))
+        margin = 0.5 * (hi - lo) + 1e-12 * max(1.0, abs(p_s))
+        if not located or not (lo - margin <= p_s <= hi + margin):
+            located = False  # diverged, or converged to another special point
+            q_s, p_s = q, p
+        _, Rq_s, _ = s.eval(s.y_of(q_s, p_s))
+        pos, angle = self.tip(q_s)
+        sp = SpecialPoint(
+            kind=kind,
+            parameter=p_s,
+            q=q_s,
+            tip_position=pos,
+            tip_angle=angle,
+            eigenvalues=_eigenvalues(-Rq_s)[: self.k_eig],
+            branch=branch,
+            located=located,
+            newton_steps=steps,
+            last_step=last,
+            residual=float(np.max(np.abs(G))),
+        )
+        result.special_points.append(sp)
+        return len(result.special_points) - 1
+
+    def switch_direction(self, sp: SpecialPoint) -> np.ndarray | None:
+        """The kernel direction of R_y at a branch point orthogonal to the incoming tangent."""
+        s = self.s
+        y = s.y_of(sp.q, sp.parameter)
+        _, _, Ry = s.eval(y)
+        _, sv, Vt = np.linalg.svd(Ry)
+        kernel = Vt[-2:].T  # (n+1) × 2
+        if sv[-1] > 1e-6 * sv[0]:
+            return None  # not a two-dimensional kernel: no bifurcating branch to switch to
+        basis = kernel.T @ (sp.tangent if sp.tangent is not None else np.eye(s.n + 1)[-1])
+        if np.linalg.norm(basis) < 1e-12:
+            return None
+        c_in = basis / np.linalg.norm(basis)
+        t2 = kernel @ np.array([-c_in[1], c_in[0]])
+        t2 /= np.linalg.norm(t2)
+        return np.asarray(t2 if t2[int(np.argmax(np.abs(t2)))] > 0 else -t2)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return np.asarray(v / np.linalg.norm(v))
+
+
+def _det_sign(Ry: np.ndarray, t: np.ndarray) -> int:
+    sign, _ = np.linalg.slogdet(np.vstack([Ry, t]))
+    return int(np.sign(sign))
+
+
+def _eigenvalues(Kt: np.ndarray) -> np.ndarray:
+    """Eigenvalues of K_t by real part, ascending (symmetric K_t: eigvalsh)."""
+    asym = float(np.linalg.norm(Kt - Kt.T)) / max(float(np.linalg.norm(Kt)), 1e-300)
+    if asym < 1e-9:  # LAPACK's MRRR driver: the quickest for these sizes
+        return np.asarray(scipy.linalg.eigh(0.5 * (Kt + Kt.T), eigvals_only=True, driver="evr"))
+    return np.asarray(np.sort(np.real(np.linalg.eigvals(Kt))))
+
+
+def _nearest_zero(Kt: np.ndarray) -> float:
+    eig = _eigenvalues(Kt)
+    return float(eig[int(np.argmin(np.abs(eig)))])
+
+
+def plot_branches(
+    result: ContinuationResult, path: str | Path, *, output: str = "auto", title: str = ""
+) -> tuple[Path, str]:
+    """Parameter vs ``output`` (:data:`OUTPUTS`): stable solid, unstable dashed, folds ▲ and
+    branch points ■; written atomically. Returns (path, the output plotted)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .atomic import save_figure
+
+    if output not in OUTPUTS:
+        raise UsageError(f"--output: expected one of {', '.join(OUTPUTS)}, got {output!r}")
+    tips = np.array([p.tip_position for p in result.points])
+    if output == "auto":
+        ranges = np.ptp(tips, axis=0) if len(tips) else np.zeros(3)
+        output = ("tip_x", "tip_y", "tip_z")[int(np.argmax(ranges))]
+
+    def value(pt: BranchPoint | SpecialPoint) -> float:
+        if output == "tip_angle":
+            return float(np.degrees(pt.tip_angle))
+        return float(pt.tip_position["xyz".index(output[-1])])
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for b in sorted({p.branch for p in result.points}):
+        pts = [p for p in result.points if p.branch == b]
+        color = colors[b % len(colors)]
+        for i in range(len(pts) - 1):
+            a, c = pts[i], pts[i + 1]
+            ax.plot(
+                [a.parameter, c.parameter],
+                [value(a), value(c)],
+                color=color,
+                ls="-" if (a.stable and c.stable) else "--",
+                lw=1.6,
+                label=f"branch {b}" if i == 0 else None,
+            )
+    for kind, marker in (("branch_point", "s"), ("fold", "^")):
+        sps = [sp for sp in result.special_points if sp.kind == kind]
+        if sps:
+            ax.plot(
+                [sp.parameter for sp in sps],
+                [value(sp) for sp in sps],
+                marker,
+                color="k",
+                ms=6,
+                label=kind.replace("_", " "),
+            )
+    ax.plot([], [], "k-", label="stable")
+    ax.plot([], [], "k--", label="unstable")
+    ax.set_xlabel(f"{result.parameter} ({result.unit})")
+    ax.set_ylabel("tip rotation (deg)" if output == "tip_angle" else f"{output} (m)")
+    ax.set_title(title or f"equilibrium branches in {result.parameter}", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    out = save_figure(fig, path, dpi=110)
+    plt.close(fig)
+    return out, output
