@@ -30,7 +30,7 @@ from .errors import UsageError
 from .statics import statics_residual
 from .validate import vector
 
-__all__ = ["BranchParameter", "branch_parameter", "PARAMETER_PATHS"]
+__all__ = ["BranchParameter", "branch_parameter", "check_path", "PARAMETER_PATHS"]
 
 #: The paths a branch can follow (one line, for error messages and docs).
 PARAMETER_PATHS = (
@@ -54,6 +54,17 @@ class BranchParameter:
     u: np.ndarray  # the actuator inputs held fixed (u[k] itself replaced by p)
 
 
+def check_path(path: Any) -> str:
+    """``path`` if it has one of the forms of :data:`PARAMETER_PATHS` (else UsageError);
+    cheap: no model needed, so the CLI checks it before building one."""
+    forms = (_LOAD, _INPUT, _GRAVITY)
+    if not isinstance(path, str) or not (
+        path == "rod.youngs_modulus" or any(f.fullmatch(path) for f in forms)
+    ):
+        raise UsageError(f"--param: expected one of {PARAMETER_PATHS}; got {path!r}")
+    return path
+
+
 def branch_parameter(model: PCSModel, path: str, u: Any = None) -> BranchParameter:
     """R(q, p) for the config path ``path`` (see the module docstring for the paths).
 
@@ -66,8 +77,7 @@ def branch_parameter(model: PCSModel, path: str, u: Any = None) -> BranchParamet
     >>> bp.nominal, bp.unit
     (10.0, 'N')
     """
-    if not isinstance(path, str):
-        raise UsageError(f"--param: expected a config path ({PARAMETER_PATHS}), got {path!r}")
+    check_path(path)
     u0 = np.zeros(model.n_u) if u is None else vector(u, model.n_u, "u")
     q = ca.SX.sym("q", model.n)
     p = ca.SX.sym("p")
@@ -115,7 +125,7 @@ def branch_parameter(model: PCSModel, path: str, u: Any = None) -> BranchParamet
         twist = np.concatenate([np.zeros(3), np.asarray(cfg.base.rotation, dtype=float).T @ e])
         R = r(q, 1.0, u0, zero_w) + (p - nominal) * ca.mtimes(model.N(q), ca.DM(twist))
         unit = "m/s^2"
-    elif path == "rod.youngs_modulus":
+    else:  # rod.youngs_modulus (check_path admits nothing else)
         moduli = {seg.youngs_modulus for seg in cfg.rod.segment_configs}
         if len(moduli) != 1:
             raise UsageError(
@@ -125,8 +135,6 @@ def branch_parameter(model: PCSModel, path: str, u: Any = None) -> BranchParamet
         K = ca.DM(model.K_matrix)
         R = r(q, 1.0, u0, zero_w) + (1.0 - p / nominal) * ca.mtimes(K, q)
         unit = "Pa"
-    else:
-        raise UsageError(f"--param: expected one of {PARAMETER_PATHS}; got {path!r}")
     fn = ca.Function("branch_residual", [q, p], [R], ["q", "p"], ["r"])
     return BranchParameter(path=path, unit=unit, nominal=nominal, residual=fn, u=u0)
 

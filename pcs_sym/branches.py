@@ -96,6 +96,7 @@ class SpecialPoint:
     newton_steps: int
     last_step: float  # |Δp| of the last Newton step (the location's accuracy), parameter units
     residual: float  # ‖augmented residual‖∞ at the solution
+    after_point: int = -1  # index in ``points`` of the point before it on its branch
     tangent: np.ndarray | None = None  # the incoming branch's unit tangent (scaled y)
 
     def as_dict(self) -> dict[str, Any]:
@@ -110,6 +111,7 @@ class SpecialPoint:
             "newton_steps": self.newton_steps,
             "last_step": self.last_step,
             "residual": self.residual,
+            "after_point": self.after_point,
         }
 
 
@@ -542,9 +544,9 @@ class _Tracer:
                 break
         G = s.augmented(kind, z)[0]
         q_s, p_s = z[:n], float(z[n])
-        lo, hi = sorted((s.x_of(y_a)[1], s.x_of(y_b)[1]))
-        margin = 0.5 * (hi - lo) + 1e-12 * max(1.0, abs(p_s))
-        if not located or not (lo - margin <= p_s <= hi + margin):
+        y_s = s.y_of(q_s, p_s)
+        near = np.linalg.norm(y_s - 0.5 * (y_a + y_b)) <= np.linalg.norm(y_b - y_a)
+        if not located or not near:
             located = False  # diverged, or converged to another special point
             q_s, p_s = q, p
         _, Rq_s, _ = s.eval(s.y_of(q_s, p_s))
@@ -561,6 +563,7 @@ class _Tracer:
             newton_steps=steps,
             last_step=last,
             residual=float(np.max(np.abs(G))),
+            after_point=len(result.points) - 1,
         )
         result.special_points.append(sp)
         return len(result.special_points) - 1

@@ -8,6 +8,7 @@ import time
 from typing import Any
 
 from ..atomic import write_json
+from ..branch_parameter import check_path
 from ..branches import OUTPUTS, continuation, plot_branches
 from ..errors import SolverError
 from .common import check_writable_dir, cli_model, to_jsonable
@@ -16,6 +17,7 @@ __all__ = ["register"]
 
 
 def cmd_branches(args: argparse.Namespace) -> dict[str, Any]:
+    check_path(args.param)
     out_dir = None if args.out is None else check_writable_dir(args.out, "--out")
     model = cli_model(args)
     start = time.perf_counter()

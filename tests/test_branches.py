@@ -1,0 +1,302 @@
+"""Equilibrium branches (pcs_sym.branches) against classical solutions written here.
+
+- Euler buckling of a clamped–free column (r/L = 0.01): the branch points of the straight
+  branch at P_k = (2k − 1)² π² EI / (4 L²) (Euler 1744), k = 1, 2;
+- the post-buckling elastica: P / P_cr = (2 K(k) / π)², k = sin(θ_tip / 2) (Love, §263);
+- snap-through of a shallow pre-curved strip (rest curvature κ₀, axial load P > P_cr) under a
+  lateral tip load: the folds of the inextensible elastica EI θ'' = −P sin θ − H cos θ,
+  θ(0) = 0, θ'(L) = κ₀, found here by shooting (scipy) — a code independent of the model.
+
+The model is extensible and shearable; with r/L = 0.01 its own critical load differs from
+Euler's by O(r²/L²) ≈ 1e-4 (shear and stretch), below the tolerances used here.
+"""
+
+import io
+import json
+from contextlib import redirect_stderr, redirect_stdout
+
+import numpy as np
+import pytest
+import scipy.integrate
+import scipy.optimize
+from scipy.special import ellipk
+
+import pcs_sym
+from pcs_sym.branch_parameter import branch_parameter
+from pcs_sym.cli import main
+from pcs_sym.statics import at_fold, statics_residual
+
+E, R_ROD, L = 1e9, 0.01, 1.0
+EI = E * np.pi * R_ROD**4 / 4
+P_CR = np.pi**2 * EI / (4 * L**2)
+
+
+def column(sections, rest_kz=0.0, loads=None):
+    """A planar clamped–free rod along base x, no gravity, tip loads in the base frame."""
+    tip = {"kind": "tip_wrench", "force": [0, 0, 0], "moment": [0, 0, 0], "frame": "base"}
+    return pcs_sym.config_from_dict(
+        {
+            "rod": {
+                "sections": sections,
+                "length": L,
+                "radius": R_ROD,
+                "youngs_modulus": E,
+                "poisson_ratio": 0.45,
+                "density": 1000.0,
+                "strain_modes": "planar",
+                "quadrature_points": 1,
+                "shear_viscosity": 0.0,
+                "rest_strain": [0, 0, rest_kz, 1, 0, 0],
+            },
+            "base": {"rotation": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "position": [0, 0, 0]},
+            "environment": {"gravity": [0, 0, 0]},
+            "loads": loads if loads is not None else [tip],
+        }
+    )
+
+
+@pytest.fixture(scope="module")
+def buckling():
+    """The 32-section column from P = 0 to 9.3 P_cr, switched onto the buckled branch."""
+    model = pcs_sym.build_model(column(32))
+    return pcs_sym.continuation(model, "loads[0].force[0]", 0.0, -9.3 * P_CR)
+
+
+@pytest.mark.slow
+def test_euler_branch_points_at_32_sections(buckling):
+    bps = [sp for sp in buckling.special_points if sp.kind == "branch_point" and sp.branch == 0]
+    assert len(bps) == 2
+    first, second = (-sp.parameter for sp in bps)
+    assert abs(first / P_CR - 1) < 2e-3  # measured 8.4e-5
+    assert abs(second / (9 * P_CR) - 1) < 1e-2  # measured 7.5e-4
+    for sp in bps:  # located to 1e-10: Newton's last step, and a singular K_t there
+        assert sp.located and sp.last_step < 1e-10 * P_CR and sp.residual < 1e-8
+        assert np.min(np.abs(sp.eigenvalues)) < 1e-9 * np.max(np.abs(sp.eigenvalues))
+        assert np.allclose(sp.tip_position[1:], 0.0, atol=1e-12)  # on the straight branch
+
+
+@pytest.mark.slow
+def test_stability_along_the_straight_and_the_buckled_branch(buckling):
+    first, second = (-sp.parameter for sp in buckling.special_points[:2])
+    for pt in (p for p in buckling.points if p.branch == 0):
+        negative = int(np.sum(pt.eigenvalues < 0))
+        load = -pt.parameter
+        if abs(load - first) > 1e-6 * P_CR and abs(load - second) > 1e-6 * P_CR:
+            assert negative == (load > first) + (load > second)
+            assert pt.stable == (load < first)
+    buckled = [p for p in buckling.points if p.branch == 1]
+    assert len(buckled) > 20 and all(p.stable for p in buckled)
+    assert buckling.branches[1]["from_special_point"] == 0 and buckling.success
+
+
+@pytest.mark.slow
+def test_post_buckling_branch_is_the_elastica(buckling):
+    buckled = [p for p in buckling.points if p.branch == 1]
+    angles = np.array([p.tip_angle for p in buckled])
+    assert angles.max() > np.radians(120)
+    first = -buckling.special_points[0].parameter
+    checked = 0
+    for pt in buckled:
+        if pt.tip_angle > np.radians(120):
+            continue
+        k = np.sin(pt.tip_angle / 2)
+        ratio = (2 * ellipk(k**2) / np.pi) ** 2
+        assert abs(-pt.parameter / P_CR / ratio - 1) < 1e-3  # Euler's P_cr (measured 8e-5)
+        assert abs(-pt.parameter / first / ratio - 1) < 1e-3  # the rod's own (1.3e-4)
+        checked += 1
+    assert checked >= 8
+
+
+#: The first branch point's relative error against π²EI/(4L²) for N sections (README and
+#: docs/cli.md quote them; N = 32 is asserted above with the same numbers).
+CONVERGENCE = {8: 3.1e-3, 16: 6.9e-4, 32: 8.4e-5}
+
+
+@pytest.mark.parametrize("sections", [8, 16])
+def test_first_branch_point_converges_with_sections(sections):
+    res = pcs_sym.continuation(column(sections), "loads[0].force[0]", 0.0, -1.3 * P_CR, switch=0)
+    (bp,) = [sp for sp in res.special_points if sp.kind == "branch_point"]
+    error = -bp.parameter / P_CR - 1
+    assert error == pytest.approx(CONVERGENCE[sections], rel=0.05)
+
+
+def test_convergence_table_at_32_matches(buckling):
+    error = -buckling.special_points[0].parameter / P_CR - 1
+    assert error == pytest.approx(CONVERGENCE[32], rel=0.05)
+
+
+# --------------------------------------------------------------------------- snap-through
+
+KAPPA0 = 0.02 / L  # shallow: the rest shape turns 0.02 rad (1.1°) over the length
+P_SNAP = 1.1 * P_CR
+
+
+def _elastica_fold(sigma0, H0):
+    """A fold in H of the inextensible elastica at fixed P: g = 0 and ∂g/∂σ = 0, with
+    g(σ, H) = θ'(L) − κ₀ from the shooting θ(0) = 0, θ'(0) = σ."""
+
+    def g(sigma, H):
+        def rhs(s, y):
+            return [y[1], (-P_SNAP * np.sin(y[0]) - H * np.cos(y[0])) / EI]
+
+        sol = scipy.integrate.solve_ivp(
+            rhs, (0, L), [0.0, sigma], method="DOP853", rtol=1e-12, atol=1e-13
+        )
+        return sol.y[1, -1] - KAPPA0
+
+    def system(z):
+        sigma, H = z
+        d = 1e-6
+        return [g(sigma, H), (g(sigma + d, H) - g(sigma - d, H)) / (2 * d)]
+
+    z, _, ok, _ = scipy.optimize.fsolve(system, [sigma0, H0], xtol=1e-12, full_output=True)
+    assert ok == 1 and abs(g(*z)) < 1e-9
+    return z[1]
+
+
+@pytest.fixture(scope="module")
+def snap():
+    tip = {"kind": "tip_wrench", "force": [-P_SNAP, 0, 0], "moment": [0, 0, 0], "frame": "base"}
+    lateral = {"kind": "tip_wrench", "force": [0, 0, 0], "moment": [0, 0, 0], "frame": "base"}
+    model = pcs_sym.build_model(column(16, KAPPA0, [tip, lateral]))
+    res = pcs_sym.continuation(model, "loads[1].force[1]", 0.08 * P_CR, -0.08 * P_CR)
+    return model, res
+
+
+def test_snap_through_folds_against_the_elastica(snap):
+    _, res = snap
+    folds = [sp for sp in res.special_points if sp.kind == "fold"]
+    assert [sp.kind for sp in res.special_points] == ["fold", "fold"] and res.success
+    for sp in folds:
+        assert sp.located and sp.last_step < 1e-10 * P_CR and sp.residual < 1e-8
+        root_curvature = KAPPA0 + sp.q[0]  # kz of the first section
+        reference = _elastica_fold(root_curvature, sp.parameter)
+        assert abs(sp.parameter - reference) < 1e-3 * P_CR  # measured 3.1e-4, 5.6e-4 P_cr
+    # the pre-curvature breaks the symmetry: the push against it needs more
+    assert folds[0].parameter < -abs(folds[1].parameter) < 0 < folds[1].parameter
+
+
+def test_snap_through_stability_flips_exactly_at_the_folds(snap):
+    _, res = snap
+    pts = res.points
+    flips = [i for i in range(1, len(pts)) if pts[i].stable != pts[i - 1].stable]
+    assert flips == [sp.after_point + 1 for sp in res.special_points]  # one flip per fold
+    for i, sp in zip(flips, res.special_points, strict=True):
+        # a fold is an extremum of the parameter: both neighbours on the same side
+        sides = np.sign([pts[i - 1].parameter - sp.parameter, pts[i].parameter - sp.parameter])
+        assert sides[0] == sides[1] != 0
+    # stable, then unstable between the folds (the parameter goes back), then stable
+    assert pts[0].stable and pts[-1].stable
+    middle = pts[flips[0] : flips[1]]
+    assert not any(p.stable for p in middle)
+    assert all(sum(p.eigenvalues < 0) == 1 for p in middle)
+    steps = np.diff([p.parameter for p in middle])
+    assert np.all(steps > 0)  # traced back between the folds (the range goes downwards)
+    # the jump: the tip's lateral position has changed sign between the two stable ends
+    assert pts[0].tip_position[1] > 0 > pts[-1].tip_position[1]
+
+
+def test_solve_statics_names_the_fold(snap):
+    model, res = snap
+    fold = res.special_points[0]
+    w = np.array([0, 0, 0, 0, fold.parameter, 0])  # the lateral load as an extra tip wrench
+    assert at_fold(model, fold.q, 1.0, np.zeros(0), w)
+    assert not at_fold(model, res.points[0].q, 1.0, np.zeros(0), np.zeros(6))
+
+
+# --------------------------------------------------------------------------- R(q, p)
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "change"),
+    [
+        ("loads[0].force[1]", 3.0, {"loads": [{"kind": "tip_wrench", "force": [0, 3.0, 0]}]}),
+        (
+            "loads[0].moment[2]",
+            0.4,
+            {"loads": [{"kind": "tip_wrench", "force": [0, 1.0, 0], "moment": [0, 0, 0.4]}]},
+        ),
+        ("environment.gravity[1]", -4.0, {"environment": {"gravity": [0, -4.0, 0]}}),
+        ("rod.youngs_modulus", 2e5, {"rod": {"youngs_modulus": 2e5}}),
+    ],
+)
+def test_parameter_residual_equals_the_rebuilt_model(path, value, change):
+    """R(q, p) at p = value is the statics residual of the config with that value."""
+    data = {
+        "rod": {"sections": 2, "length": 0.4, "radius": 0.02, "strain_modes": "planar"},
+        "environment": {"gravity": [0, -9.81, 0]},
+        "loads": [{"kind": "tip_wrench", "force": [0, 1.0, 0]}],
+    }
+    base = pcs_sym.build_model(pcs_sym.config_from_dict(data))
+    merged = {**data, **change, "rod": {**data["rod"], **change.get("rod", {})}}
+    changed = pcs_sym.build_model(pcs_sym.config_from_dict(merged))
+    bp = branch_parameter(base, path)
+    q = np.random.default_rng(0).normal(scale=0.3, size=base.n)
+    expected = np.asarray(statics_residual(changed)(q, 1.0, np.zeros(0), np.zeros(6)))
+    got = np.asarray(bp.residual(q, value))
+    assert np.allclose(got, expected, rtol=1e-10, atol=1e-10 * np.max(np.abs(expected)))
+
+
+def test_unknown_parameter_is_bad_input():
+    model = pcs_sym.build_model(column(2))
+    with pytest.raises(pcs_sym.UsageError, match="expected one of"):
+        branch_parameter(model, "rod.radius")
+    with pytest.raises(pcs_sym.UsageError, match="1 load"):
+        branch_parameter(model, "loads[3].force[0]")
+
+
+# --------------------------------------------------------------------------- CLI
+
+
+def _run(argv):
+    out, err = io.StringIO(), io.StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        status = main(argv)
+    return status, out.getvalue(), err.getvalue()
+
+
+def test_cli_branches_json_and_figure(tmp_path):
+    toml = tmp_path / "column.toml"
+    toml.write_text(
+        "[rod]\nsections = 4\nlength = 1.0\nradius = 0.01\nyoungs_modulus = 1e9\n"
+        'strain_modes = "planar"\nquadrature_points = 1\n'
+        "[base]\nrotation = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]\n"
+        "[environment]\ngravity = [0, 0, 0]\n"
+        '[[loads]]\nkind = "tip_wrench"\nforce = [0, 0, 0]\n'
+    )
+    out = tmp_path / "out"
+    status, stdout, _ = _run(
+        [
+            "branches",
+            "--config",
+            str(toml),
+            "--param",
+            "loads[0].force[0]",
+            "--from",
+            "0",
+            "--to=-30",
+            "--out",
+            str(out),
+            "--json",
+        ]
+    )
+    assert status == 0
+    result = json.loads(stdout)
+    for key in ("points", "special_points"):
+        assert result[key]
+    pt = result["points"][0]
+    assert {"parameter", "tip_position", "stable", "eigenvalues"} <= set(pt)
+    sp = result["special_points"][0]
+    assert sp["kind"] == "branch_point" and {"parameter", "tip_position"} <= set(sp)
+    # 4 sections: the first branch point within 2 % of Euler's (a coarse rod)
+    assert abs(-sp["parameter"] / P_CR - 1) < 2e-2
+    assert (out / "branches.png").stat().st_size > 1000
+    assert json.loads((out / "branches.json").read_text())["points"] == result["points"]
+
+
+def test_cli_branches_bad_input(tmp_path):
+    status, stdout, stderr = _run(
+        ["branches", "--param", "rod.radius", "--from", "0", "--to", "1", "--json"]
+    )
+    assert status == 2 and stdout == "" and stderr.count("\n") == 1
+    assert "--param" in stderr
