@@ -634,16 +634,33 @@ def plot_branches(
 
     fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    # the special points joined into their branch's polyline, each segment drawn with the
+    # stability of its regular end
+    inserted: dict[int, list[SpecialPoint]] = {}
+    for sp in result.special_points:
+        inserted.setdefault(sp.after_point, []).append(sp)
     for b in sorted({p.branch for p in result.points}):
-        pts = [p for p in result.points if p.branch == b]
         color = colors[b % len(colors)]
-        for i in range(len(pts) - 1):
-            a, c = pts[i], pts[i + 1]
+        xs: list[float] = []
+        ys: list[float] = []
+        flags: list[bool | None] = []
+        for i, pt in enumerate(result.points):
+            if pt.branch != b:
+                continue
+            xs.append(pt.parameter)
+            ys.append(value(pt))
+            flags.append(pt.stable)
+            for sp in sorted(inserted.get(i, []), key=lambda sp: abs(sp.parameter - pt.parameter)):
+                xs.append(sp.parameter)
+                ys.append(value(sp))
+                flags.append(None)
+        for i in range(len(xs) - 1):
+            ends = [f for f in (flags[i], flags[i + 1]) if f is not None]
             ax.plot(
-                [a.parameter, c.parameter],
-                [value(a), value(c)],
+                xs[i : i + 2],
+                ys[i : i + 2],
                 color=color,
-                ls="-" if (a.stable and c.stable) else "--",
+                ls="-" if all(ends) else "--",
                 lw=1.6,
                 label=f"branch {b}" if i == 0 else None,
             )

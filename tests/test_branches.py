@@ -68,7 +68,8 @@ def test_euler_branch_points_at_32_sections(buckling):
     assert len(bps) == 2
     first, second = (-sp.parameter for sp in bps)
     assert abs(first / P_CR - 1) < 2e-3  # measured 8.4e-5
-    assert abs(second / (9 * P_CR) - 1) < 1e-2  # measured 7.5e-4
+    assert abs(second / (9 * P_CR) - 1) < 1e-2
+    assert second / (9 * P_CR) - 1 == pytest.approx(7.5e-4, rel=0.05)  # the README's number
     for sp in bps:  # located to 1e-10: Newton's last step, and a singular K_t there
         assert sp.located and sp.last_step < 1e-10 * P_CR and sp.residual < 1e-8
         assert np.min(np.abs(sp.eigenvalues)) < 1e-9 * np.max(np.abs(sp.eigenvalues))
@@ -95,16 +96,17 @@ def test_post_buckling_branch_is_the_elastica(buckling):
     angles = np.array([p.tip_angle for p in buckled])
     assert angles.max() > np.radians(120)
     first = -buckling.special_points[0].parameter
-    checked = 0
+    errors = []
     for pt in buckled:
         if pt.tip_angle > np.radians(120):
             continue
         k = np.sin(pt.tip_angle / 2)
         ratio = (2 * ellipk(k**2) / np.pi) ** 2
-        assert abs(-pt.parameter / P_CR / ratio - 1) < 1e-3  # Euler's P_cr (measured 8e-5)
-        assert abs(-pt.parameter / first / ratio - 1) < 1e-3  # the rod's own (1.3e-4)
-        checked += 1
-    assert checked >= 8
+        errors.append(abs(-pt.parameter / P_CR / ratio - 1))  # Euler's P_cr
+        errors.append(abs(-pt.parameter / first / ratio - 1))  # the rod's own
+    assert len(errors) >= 16
+    assert max(errors) < 1e-3  # the tolerance
+    assert max(errors) < 2e-4  # the README's "within 2e-4" (measured 1.3e-4)
 
 
 #: The first branch point's relative error against π²EI/(4L²) for N sections (README and
@@ -167,11 +169,12 @@ def test_snap_through_folds_against_the_elastica(snap):
     _, res = snap
     folds = [sp for sp in res.special_points if sp.kind == "fold"]
     assert [sp.kind for sp in res.special_points] == ["fold", "fold"] and res.success
-    for sp in folds:
+    for sp, measured in zip(folds, (3.1e-4, 3.1e-4), strict=True):
         assert sp.located and sp.last_step < 1e-10 * P_CR and sp.residual < 1e-8
         root_curvature = KAPPA0 + sp.q[0]  # kz of the first section
         reference = _elastica_fold(root_curvature, sp.parameter)
-        assert abs(sp.parameter - reference) < 1e-3 * P_CR  # measured 3.1e-4, 5.6e-4 P_cr
+        assert abs(sp.parameter - reference) < 1e-3 * P_CR
+        assert abs(sp.parameter - reference) / P_CR == pytest.approx(measured, rel=0.1)
     # the pre-curvature breaks the symmetry: the push against it needs more
     assert folds[0].parameter < -abs(folds[1].parameter) < 0 < folds[1].parameter
 

@@ -174,6 +174,7 @@ TINY = '[rod]\nsections = 1\nstrain_modes = ["kz", "ex"]\n'
         ["simulate", "--controller", "none", "--time", "0.01"],
         ["check", "--samples", "2"],
         ["identify", "--time", "0.5", "--samples", "200"],
+        ["branches", "--param", "loads[0].force[1]", "--from", "10", "--to", "5"],
     ],
     ids=lambda argv: argv[0],
 )
