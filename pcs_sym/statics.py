@@ -200,10 +200,9 @@ def solve_statics(
         if steps >= max_steps or step < 1e-5:
             message = f"load continuation stalled at λ = {lam:.4g}"
             if at_fold(model, q, lam, u_val, w):
-                message = (
-                    f"load continuation met a fold (limit point: the tangent stiffness is "
-                    f"singular) at λ = {lam:.4g}; no equilibrium nearby beyond it "
-                    f"(`pcs-sym branches` traces through it)"
+                message += (
+                    ": a fold (limit point; the tangent stiffness is singular there), no "
+                    "equilibrium nearby beyond it (`pcs-sym branches` traces through it)"
                 )
             break
         target = min(1.0, lam + step)
