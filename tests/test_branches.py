@@ -303,3 +303,33 @@ def test_cli_branches_bad_input(tmp_path):
     )
     assert status == 2 and stdout == "" and stderr.count("\n") == 1
     assert "--param" in stderr
+
+
+def test_branches_sweep_task_scales_as_r4(tmp_path):
+    """A sweep of the radius with the branches task: Euler's load π²EI/(4L²) ∝ r⁴."""
+    from pcs_sym.sweep import find_table, read_table
+
+    base = (
+        "[rod]\nsections = 6\nlength = 1.0\nradius = 0.01\nyoungs_modulus = 1e9\n"
+        'strain_modes = "planar"\nquadrature_points = 1\n'
+        "[base]\nrotation = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]\n"
+        "[environment]\ngravity = [0, 0, 0]\n"
+        '[[loads]]\nkind = "tip_wrench"\nforce = [0, 0, 0]\n'
+    )
+    (tmp_path / "column.toml").write_text(base)
+    (tmp_path / "spec.toml").write_text(
+        'task = "branches"\nconfig = "column.toml"\n'
+        '[task_options]\nparam = "loads[0].force[0]"\nstart = 0.0\nstop = -120.0\nswitch = 0\n'
+        '[grid]\n"rod.radius" = [0.01, 0.014]\n'
+    )
+    status, stdout, _ = _run(
+        ["sweep", str(tmp_path / "spec.toml"), "--out", str(tmp_path / "o"), "--workers", "0"]
+        + ["--no-progress", "--json"]
+    )
+    assert status == 0 and json.loads(stdout)["done"] == 2
+    rows = sorted(read_table(find_table(tmp_path / "o")), key=lambda r: r["rod.radius"])
+    loads = [-row["first_branch_point"] for row in rows]
+    euler = [np.pi**2 * E * np.pi * r**4 / 4 / (4 * L**2) for r in (0.01, 0.014)]
+    for load, ref in zip(loads, euler, strict=True):
+        assert abs(load / ref - 1) < 1e-2  # 6 sections: ~5e-3
+    assert loads[1] / loads[0] == pytest.approx(1.4**4, rel=1e-3)  # same N: the error cancels

@@ -46,7 +46,7 @@ __all__ = [
 ]
 
 #: Tasks a job can run; ``mpc`` is not available yet (see the README).
-TASKS: tuple[str, ...] = ("statics", "modes", "simulate", "check", "reach")
+TASKS: tuple[str, ...] = ("statics", "modes", "simulate", "check", "reach", "branches")
 
 #: Options each task accepts in ``[task_options]`` (and as ``task_options.KEY`` paths).
 TASK_OPTIONS: dict[str, dict[str, Any]] = {
@@ -66,6 +66,7 @@ TASK_OPTIONS: dict[str, dict[str, Any]] = {
     },
     "check": {"samples": 5, "seed": 0, "strain_range": None},
     "reach": {"target": None, "rotation": None, "at": None},
+    "branches": {"param": None, "start": None, "stop": None, "switch": 1, "max_points": 400},
 }
 
 _SPEC_KEYS = ("task", "config", "grid", "list", "random", "task_options", "name")

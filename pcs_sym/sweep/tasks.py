@@ -164,6 +164,46 @@ def _reach(model: Any, opts: Mapping[str, Any]) -> Outputs:
     return out, {"q": res.q, "u": res.u}, None
 
 
+def _branches(model: Any, opts: Mapping[str, Any]) -> Outputs:
+    """Equilibrium branches (``pcs-sym branches``): ``param``, ``start``, ``stop`` required."""
+    from ..branches import continuation
+    from ..errors import UsageError
+
+    for key in ("param", "start", "stop"):
+        if opts[key] is None:
+            raise UsageError(f"task_options.{key}: the branches task needs {key}")
+    res = continuation(
+        model,
+        opts["param"],
+        opts["start"],
+        opts["stop"],
+        switch=int(opts["switch"]),
+        max_points=int(opts["max_points"]),
+    )
+
+    def first(kind: str) -> float:
+        found = [sp.parameter for sp in res.special_points if sp.kind == kind]
+        return found[0] if found else float("nan")
+
+    out = {
+        "points": len(res.points),
+        "special_points": len(res.special_points),
+        "first_branch_point": first("branch_point"),
+        "first_fold": first("fold"),
+        "success": res.success,
+    }
+    arrays = {
+        "parameter": np.array([p.parameter for p in res.points]),
+        "tip_position": np.array([p.tip_position for p in res.points]),
+        "stable": np.array([p.stable for p in res.points]),
+        "branch": np.array([p.branch for p in res.points]),
+        "special_parameter": np.array([sp.parameter for sp in res.special_points]),
+        "special_kind": np.array([sp.kind for sp in res.special_points], dtype=str),
+    }
+    ended = "; ".join(b["message"] for b in res.branches if not b["completed"])
+    return out, arrays, None if res.success else f"continuation stopped early: {ended}"
+
+
 def _check(model: Any, opts: Mapping[str, Any]) -> Outputs:
     from ..properties import DEFAULT_STRAIN_RANGE, check_properties
 
@@ -184,6 +224,7 @@ TASK_FUNCTIONS: dict[str, Callable[[Any, Mapping[str, Any]], Outputs]] = {
     "simulate": _simulate,
     "check": _check,
     "reach": _reach,
+    "branches": _branches,
 }
 
 
