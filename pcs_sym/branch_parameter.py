@@ -10,10 +10,14 @@ as a symbol, never through a rebuilt model:
 - ``u[k]``: actuator input k (cable tension N, pressure Pa, generalized force);
 - ``environment.gravity[j]``: R(q, p) = r(q) + (p − p₀) N(q) (0, R_rᵀ e_j);
 - ``rod.youngs_modulus`` of a one-material rod (G = E / (2(1 + ν)), so K ∝ E):
-  R(q, p) = r(q) + (1 − p / p₀) K q.
+  R(q, p) = r(q) + (1 − p / p₀) K q;
+- ``rod.rest_strain[j]`` (component j of ξ* in every section; a modelled mode of a
+  constant-strain basis): with q measured from the config's rest strain ξ*₀ (so the
+  kinematics ξ = ξ*₀ + B q do not change), the elastic force is K (q − Bᵀ Δξ*), and
+  R(q, p) = r(q) + (p − p₀) K d, d_i = B_iᵀ e_j. The points' q are then deviations from ξ*₀.
 
-Other paths (a rest strain, a radius) change the kinematics or the cross-section
-integrals and are refused with the list above.
+Other paths (a radius, a density) change the cross-section integrals and are refused
+with the list above.
 """
 
 from __future__ import annotations
@@ -35,12 +39,14 @@ __all__ = ["BranchParameter", "branch_parameter", "check_path", "PARAMETER_PATHS
 #: The paths a branch can follow (one line, for error messages and docs).
 PARAMETER_PATHS = (
     "loads[i].force[j] or loads[i].moment[j] (a tip load), u[k] (actuator input), "
-    "environment.gravity[j], rod.youngs_modulus"
+    "environment.gravity[j], rod.youngs_modulus, rod.rest_strain[j] (a modelled mode, "
+    "every section)"
 )
 
 _LOAD = re.compile(r"loads\[(\d+)\]\.(force|moment)\[([0-2])\]")
 _INPUT = re.compile(r"u\[(\d+)\]")
 _GRAVITY = re.compile(r"environment\.gravity\[([0-2])\]")
+_REST = re.compile(r"rod\.rest_strain\[([0-5])\]")
 
 
 @dataclass(frozen=True)
@@ -57,7 +63,7 @@ class BranchParameter:
 def check_path(path: Any) -> str:
     """``path`` if it has one of the forms of :data:`PARAMETER_PATHS` (else UsageError);
     cheap: no model needed, so the CLI checks it before building one."""
-    forms = (_LOAD, _INPUT, _GRAVITY)
+    forms = (_LOAD, _INPUT, _GRAVITY, _REST)
     if not isinstance(path, str) or not (
         path == "rod.youngs_modulus" or any(f.fullmatch(path) for f in forms)
     ):
@@ -125,6 +131,9 @@ def branch_parameter(model: PCSModel, path: str, u: Any = None) -> BranchParamet
         twist = np.concatenate([np.zeros(3), np.asarray(cfg.base.rotation, dtype=float).T @ e])
         R = r(q, 1.0, u0, zero_w) + (p - nominal) * ca.mtimes(model.N(q), ca.DM(twist))
         unit = "m/s^2"
+    elif m := _REST.fullmatch(path):
+        R, nominal = _rest_strain_residual(model, int(m.group(1)), q, p, r(q, 1.0, u0, zero_w))
+        unit = "1/m" if int(m.group(1)) < 3 else "1"
     else:  # rod.youngs_modulus (check_path admits nothing else)
         moduli = {seg.youngs_modulus for seg in cfg.rod.segment_configs}
         if len(moduli) != 1:
@@ -137,6 +146,25 @@ def branch_parameter(model: PCSModel, path: str, u: Any = None) -> BranchParamet
         unit = "Pa"
     fn = ca.Function("branch_residual", [q, p], [R], ["q", "p"], ["r"])
     return BranchParameter(path=path, unit=unit, nominal=nominal, residual=fn, u=u0)
+
+
+def _rest_strain_residual(model: PCSModel, j: int, q: Any, p: Any, r0: Any) -> tuple[Any, float]:
+    """R(q, p) and p₀ for component j of the rest strain (module docstring)."""
+    path = f"rod.rest_strain[{j}]"
+    basis = model.basis
+    if basis.variable:
+        raise UsageError(f"--param: {path}: expected a constant-strain (PCS) basis")
+    rests = {float(model.model.section_rest(i)[j]) for i in range(len(basis.slices))}
+    if len(rests) != 1:
+        raise UsageError(f"--param: {path}: expected the same rest strain in every section")
+    d = np.zeros(model.n)
+    for B, sl in zip(basis.B, basis.slices, strict=True):
+        if not np.any(B[j, :]):
+            names = ("kx", "ky", "kz", "ex", "ey", "ez")
+            raise UsageError(f"--param: {path}: {names[j]} is not among the strain modes")
+        d[sl] = B[j, :]
+    nominal = rests.pop()
+    return r0 + (p - nominal) * ca.mtimes(ca.DM(model.K_matrix), ca.DM(d)), nominal
 
 
 def _actuator_kind(cfg: Any, k: int) -> str:

@@ -232,7 +232,8 @@ def continuation(
         A built model, or a config (built here).
     parameter : str
         A config path: ``loads[i].force[j]``, ``loads[i].moment[j]`` (tip loads), ``u[k]``,
-        ``environment.gravity[j]`` or ``rod.youngs_modulus`` (:mod:`pcs_sym.branch_parameter`).
+        ``environment.gravity[j]``, ``rod.youngs_modulus`` or ``rod.rest_strain[j]``
+        (:mod:`pcs_sym.branch_parameter`).
     start, stop : float
         The parameter range (its unit: that of the path). The branch starts at the
         equilibrium at ``start`` (reached from the config's equilibrium by Newton steps in p).

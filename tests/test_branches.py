@@ -240,6 +240,30 @@ def test_parameter_residual_equals_the_rebuilt_model(path, value, change):
     assert np.allclose(got, expected, rtol=1e-10, atol=1e-10 * np.max(np.abs(expected)))
 
 
+def test_rest_strain_parameter_equals_the_rebuilt_model():
+    """R(q', p) with q' measured from the config's rest strain is the rebuilt model's residual
+    at q = q' − d (p − p₀) (the same shape, ξ = ξ*₀ + B q')."""
+    data = {
+        "rod": {"sections": 3, "length": 0.4, "radius": 0.02, "strain_modes": "planar"},
+        "environment": {"gravity": [0, -9.81, 0]},
+        "loads": [{"kind": "tip_wrench", "force": [0, 1.0, 0]}],
+    }
+    base = pcs_sym.build_model(pcs_sym.config_from_dict(data))
+    p = 2.5  # rest curvature kz, 1/m (nominal 0)
+    rest = {**data["rod"], "rest_strain": [0, 0, p, 1, 0, 0]}
+    changed = pcs_sym.build_model(pcs_sym.config_from_dict({**data, "rod": rest}))
+    bp = branch_parameter(base, "rod.rest_strain[2]")
+    assert bp.nominal == 0.0 and bp.unit == "1/m"
+    q_prime = np.random.default_rng(1).normal(scale=0.3, size=base.n)
+    q_new = q_prime.copy()
+    q_new[0::3] -= p  # kz is the first planar mode of each section
+    expected = np.asarray(statics_residual(changed)(q_new, 1.0, np.zeros(0), np.zeros(6)))
+    got = np.asarray(bp.residual(q_prime, p))
+    assert np.allclose(got, expected, rtol=1e-10, atol=1e-10 * np.max(np.abs(expected)))
+    with pytest.raises(pcs_sym.UsageError, match="not among the strain modes"):
+        branch_parameter(base, "rod.rest_strain[1]")
+
+
 def test_unknown_parameter_is_bad_input():
     model = pcs_sym.build_model(column(2))
     with pytest.raises(pcs_sym.UsageError, match="expected one of"):

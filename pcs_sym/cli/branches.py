@@ -58,7 +58,7 @@ def register(sub: Any, common: argparse.ArgumentParser) -> dict[str, Any]:
         required=True,
         metavar="PATH",
         help="the config value to follow: loads[i].force[j], loads[i].moment[j] (a tip load), "
-        "u[k], environment.gravity[j] or rod.youngs_modulus",
+        "u[k], environment.gravity[j], rod.youngs_modulus or rod.rest_strain[j]",
     )
     p.add_argument("--from", dest="start", type=float, required=True, metavar="A")
     p.add_argument("--to", dest="stop", type=float, required=True, metavar="B")
