@@ -69,6 +69,7 @@ class BranchPoint:
     stable: bool
     eigenvalues: np.ndarray
     branch: int
+    unstable_modes: int = 0  # how many eigenvalues of K_t are negative
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -77,6 +78,7 @@ class BranchPoint:
             "tip_angle": self.tip_angle,
             "stable": self.stable,
             "eigenvalues": self.eigenvalues.tolist(),
+            "unstable_modes": self.unstable_modes,
             "branch": self.branch,
         }
 
@@ -97,6 +99,7 @@ class SpecialPoint:
     last_step: float  # |Δp| of the last Newton step (the location's accuracy), parameter units
     residual: float  # ‖augmented residual‖∞ at the solution
     after_point: int = -1  # index in ``points`` of the point before it on its branch
+    multiplicity: int = 1  # eigenvalues of K_t crossing zero there (2: a double branch point)
     tangent: np.ndarray | None = None  # the incoming branch's unit tangent (scaled y)
 
     def as_dict(self) -> dict[str, Any]:
@@ -112,6 +115,7 @@ class SpecialPoint:
             "last_step": self.last_step,
             "residual": self.residual,
             "after_point": self.after_point,
+            "multiplicity": self.multiplicity,
         }
 
 
@@ -294,7 +298,7 @@ def continuation(
                 if switches >= switch:
                     break
                 sp = result.special_points[idx]
-                if not sp.located:
+                if not sp.located or sp.multiplicity > 1:
                     continue
                 direction = tracer.switch_direction(sp)
                 if direction is None:
@@ -411,7 +415,8 @@ class _Tracer:
         q, p = self.s.x_of(y)
         eig = _eigenvalues(-Rq)
         pos, angle = self.tip(q)
-        return BranchPoint(p, q, pos, angle, bool(eig[0] > 0), eig[: self.k_eig], branch)
+        negative = int(np.sum(eig < 0))
+        return BranchPoint(p, q, pos, angle, negative == 0, eig[: self.k_eig], branch, negative)
 
     def tip(self, q: np.ndarray) -> tuple[np.ndarray, float]:
         g = np.asarray(self.s.model.tip_pose(q), dtype=float)
@@ -475,9 +480,15 @@ class _Tracer:
                 idx = self.locate("branch_point", y, y_new, Rq, Rq_new, branch, result)
                 result.special_points[idx].tangent = _unit(t + t_new)
                 found.append(idx)
-            if np.sign(t_new[-1]) != np.sign(t[-1]) and not leaving:
+            simple = det_new != det_prev and det_prev != 0 and det_new != 0
+            fold = bool(np.sign(t_new[-1]) != np.sign(t[-1]) and not leaving)
+            if fold:
                 self.locate("fold", y, y_new, Rq, Rq_new, branch, result)
-            result.points.append(self.point(y_new, Rq_new, branch))
+            new_point = self.point(y_new, Rq_new, branch)
+            crossed = new_point.unstable_modes - result.points[-1].unstable_modes
+            if not simple and not fold and crossed != 0 and crossed % 2 == 0:
+                self.locate_multiple(y, y_new, abs(crossed), branch, result)
+            result.points.append(new_point)
             count += 1
             if bar is not None:
                 bar.update(1)
@@ -568,6 +579,74 @@ class _Tracer:
         )
         result.special_points.append(sp)
         return len(result.special_points) - 1
+
+    def locate_multiple(
+        self,
+        y_a: np.ndarray,
+        y_b: np.ndarray,
+        multiplicity: int,
+        branch: int,
+        result: ContinuationResult,
+    ) -> None:
+        """A branch point where an even number of eigenvalues of K_t cross zero together
+        (τ_bp keeps its sign): the zero of the eigenvalue that changes sign, located by the
+        Illinois (regula falsi) method along the branch between y_a and y_b, each trial point
+        corrected onto the branch on the hyperplane normal to y_b − y_a."""
+        s = self.s
+        chord = y_b - y_a
+        t = chord / np.linalg.norm(chord)
+        k = result.points[-1].unstable_modes  # the eigenvalue index that changes sign
+
+        def on_branch(frac: float) -> tuple[float, np.ndarray, np.ndarray] | None:
+            ok, y, _ = self.correct(y_a + frac * chord, t)
+            if not ok:
+                return None
+            _, Rq, _ = s.eval(y)
+            return float(_eigenvalues(-Rq)[k]), y, Rq
+
+        a, b = on_branch(0.0), on_branch(1.0)
+        if a is None or b is None:
+            return
+        (fa, _, _), (fb, yb, Rq) = a, b
+        lo, hi, side, steps, last, y_s = 0.0, 1.0, 0, 0, float("inf"), yb
+        p_prev = s.x_of(yb)[1]
+        while steps < 60:
+            steps += 1
+            frac = (lo * fb - hi * fa) / (fb - fa)
+            trial = on_branch(frac)
+            if trial is None:
+                break
+            f, y_s, Rq = trial
+            p_now = s.x_of(y_s)[1]
+            last, p_prev = abs(p_now - p_prev), p_now
+            if f * fb > 0:  # replaces the b end (Illinois: halve fa if b moved twice)
+                hi, fb = frac, f
+                fa, side = (fa / 2 if side == -1 else fa), -1
+            else:
+                lo, fa = frac, f
+                fb, side = (fb / 2 if side == 1 else fb), 1
+            if f == 0.0 or last <= 1e-12 * max(1.0, abs(p_now)):
+                break
+        q_s, p_s = s.x_of(y_s)
+        pos, angle = self.tip(q_s)
+        R, _, _ = s.eval(y_s)
+        result.special_points.append(
+            SpecialPoint(
+                kind="branch_point",
+                parameter=p_s,
+                q=q_s,
+                tip_position=pos,
+                tip_angle=angle,
+                eigenvalues=_eigenvalues(-Rq)[: self.k_eig],
+                branch=branch,
+                located=last <= 1e-10 * max(1.0, abs(p_s)),
+                newton_steps=steps,
+                last_step=last,
+                residual=float(np.max(np.abs(R))),
+                after_point=len(result.points) - 1,
+                multiplicity=multiplicity,
+            )
+        )
 
     def switch_direction(self, sp: SpecialPoint) -> np.ndarray | None:
         """The kernel direction of R_y at a branch point orthogonal to the incoming tangent."""

@@ -122,6 +122,24 @@ def test_first_branch_point_converges_with_sections(sections):
     assert error == pytest.approx(CONVERGENCE[sections], rel=0.05)
 
 
+def test_round_rod_in_3d_has_a_double_branch_point():
+    """All six strain modes: the round rod buckles in two planes at once (two eigenvalues of
+    K_t cross zero together, τ_bp keeps its sign); found from the count of negative
+    eigenvalues, at the planar rod's load (the same discretization) and near Euler's."""
+    cfg = pcs_sym.config_from_dict({"rod": {"strain_modes": "all"}}, base=column(8))
+    res = pcs_sym.continuation(cfg, "loads[0].force[0]", 0.0, -1.3 * P_CR)
+    (bp,) = res.special_points
+    assert bp.kind == "branch_point" and bp.multiplicity == 2 and bp.located
+    assert -bp.parameter / P_CR - 1 == pytest.approx(CONVERGENCE[8], rel=0.05)
+    planar = pcs_sym.continuation(column(8), "loads[0].force[0]", 0.0, -1.3 * P_CR, switch=0)
+    assert bp.parameter == pytest.approx(planar.special_points[0].parameter, rel=1e-9)
+    assert np.all(np.abs(bp.eigenvalues[:2]) < 1e-9 * bp.eigenvalues[2])
+    assert len(res.branches) == 1  # no switching at a multiple branch point
+    assert [p.unstable_modes for p in res.points if -p.parameter > -bp.parameter] == [2] * sum(
+        -p.parameter > -bp.parameter for p in res.points
+    )
+
+
 def test_convergence_table_at_32_matches(buckling):
     error = -buckling.special_points[0].parameter / P_CR - 1
     assert error == pytest.approx(CONVERGENCE[32], rel=0.05)
