@@ -8,8 +8,9 @@ import time
 from typing import Any
 
 from ..atomic import write_json
+from ..branch_diagram import DIAGRAM_OUTPUTS, plot_branches
 from ..branch_parameter import check_path
-from ..branches import OUTPUTS, continuation, plot_branches
+from ..branches import continuation
 from ..errors import SolverError
 from .common import check_writable_dir, cli_model, to_jsonable
 
@@ -65,7 +66,7 @@ def register(sub: Any, common: argparse.ArgumentParser) -> dict[str, Any]:
     p.add_argument("--out", metavar="DIR", help="write branches.png and branches.json here")
     p.add_argument(
         "--output",
-        choices=OUTPUTS,
+        choices=DIAGRAM_OUTPUTS,
         default="auto",
         help="what the figure plots against the parameter (auto: the tip coordinate that "
         "varies most)",
