@@ -229,24 +229,46 @@ def test_solve_statics_names_the_fold(snap):
 
 
 @pytest.mark.parametrize(
-    ("path", "value", "change"),
+    ("path", "value", "change", "frame"),
     [
-        ("loads[0].force[1]", 3.0, {"loads": [{"kind": "tip_wrench", "force": [0, 3.0, 0]}]}),
+        (
+            "loads[0].force[1]",
+            3.0,
+            {"loads": [{"kind": "tip_wrench", "force": [0, 3.0, 0]}]},
+            "base",
+        ),
+        (
+            "loads[0].force[0]",
+            -2.0,
+            {"loads": [{"kind": "tip_wrench", "force": [-2.0, 1.0, 0]}]},
+            "world",
+        ),
+        (
+            "loads[0].force[1]",
+            3.0,
+            {"loads": [{"kind": "tip_wrench", "force": [0, 3.0, 0]}]},
+            "body",
+        ),
         (
             "loads[0].moment[2]",
             0.4,
             {"loads": [{"kind": "tip_wrench", "force": [0, 1.0, 0], "moment": [0, 0, 0.4]}]},
+            "base",
         ),
-        ("environment.gravity[1]", -4.0, {"environment": {"gravity": [0, -4.0, 0]}}),
-        ("rod.youngs_modulus", 2e5, {"rod": {"youngs_modulus": 2e5}}),
+        ("environment.gravity[1]", -4.0, {"environment": {"gravity": [0, -4.0, 0]}}, "base"),
+        ("rod.youngs_modulus", 2e5, {"rod": {"youngs_modulus": 2e5}}, "base"),
     ],
 )
-def test_parameter_residual_equals_the_rebuilt_model(path, value, change):
-    """R(q, p) at p = value is the statics residual of the config with that value."""
+def test_parameter_residual_equals_the_rebuilt_model(path, value, change, frame):
+    """R(q, p) at p = value is the statics residual of the config with that value (dead
+    loads in the base or world frame, follower loads in the body frame)."""
     data = {
         "rod": {"sections": 2, "length": 0.4, "radius": 0.02, "strain_modes": "planar"},
         "environment": {"gravity": [0, -9.81, 0]},
-        "loads": [{"kind": "tip_wrench", "force": [0, 1.0, 0]}],
+        "loads": [{"kind": "tip_wrench", "force": [0, 1.0, 0], "frame": frame}],
+    }
+    change = {
+        k: [{**ld, "frame": frame} for ld in v] if k == "loads" else v for k, v in change.items()
     }
     base = pcs_sym.build_model(pcs_sym.config_from_dict(data))
     merged = {**data, **change, "rod": {**data["rod"], **change.get("rod", {})}}
@@ -256,6 +278,29 @@ def test_parameter_residual_equals_the_rebuilt_model(path, value, change):
     expected = np.asarray(statics_residual(changed)(q, 1.0, np.zeros(0), np.zeros(6)))
     got = np.asarray(bp.residual(q, value))
     assert np.allclose(got, expected, rtol=1e-10, atol=1e-10 * np.max(np.abs(expected)))
+
+
+def test_actuator_branch_matches_solve_statics():
+    """Along u[0] of a cable arm, every point is the equilibrium that solve_statics (CasADi's
+    rootfinder with load continuation, a second method) finds at that tension."""
+    cables = [
+        {"kind": "cable", "offset": [0, 0.01, 0], "max": 5.0},
+        {"kind": "cable", "offset": [0, -0.01, 0], "max": 5.0},
+    ]
+    cfg = pcs_sym.octopus_arm(
+        rod={"sections": 2, "length": 0.4, "radius": 0.02, "strain_modes": "planar"},
+        environment={"gravity": [0, 0, 0]},
+        loads=[],
+        actuators=cables,
+    )
+    model = pcs_sym.build_model(cfg)
+    res = pcs_sym.continuation(model, "u[0]", 0.0, 5.0, u=[0.0, 1.0])
+    assert res.success and res.points[-1].parameter == 5.0 and not res.special_points
+    for pt in res.points[:: max(1, len(res.points) // 4)] + [res.points[-1]]:
+        st = pcs_sym.solve_statics(model, u=[pt.parameter, 1.0])
+        assert st.converged
+        assert np.allclose(pt.tip_position, st.tip_position, atol=1e-9 * 0.4)
+        assert np.allclose(pt.q, st.q, atol=1e-7)
 
 
 def test_rest_strain_parameter_equals_the_rebuilt_model():
