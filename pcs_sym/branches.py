@@ -154,8 +154,7 @@ class _System:
         self.f = ca.Function("R_all", [q, p], [R, ca.jacobian(R, q), ca.jacobian(R, p)])
         self._q, self._p, self._R = q, p, R
         self._hessian: ca.Function | None = None
-        g_r = np.asarray(model.config.base.rotation, dtype=float)
-        self.R_base = g_r
+        self.R_base = np.asarray(model.config.base.rotation, dtype=float)  # R of g_r
 
     # scaled <-> physical
     def x_of(self, y: np.ndarray) -> tuple[np.ndarray, float]:

@@ -327,6 +327,29 @@ def test_rest_strain_parameter_equals_the_rebuilt_model():
         branch_parameter(base, "rod.rest_strain[1]")
 
 
+@pytest.mark.parametrize("kind", ["fold", "branch_point"])
+def test_augmented_jacobians_match_finite_differences(kind):
+    """The exact Jacobians of the fold and branch-point systems (eqs. (32)-(33) of
+    docs/math.md) against central differences of the systems themselves."""
+    from pcs_sym.branches import _System
+
+    model = pcs_sym.build_model(column(3, 0.3))
+    system = _System(model, branch_parameter(model, "loads[0].force[1]"), 0.0, 1.0)
+    rng = np.random.default_rng(2)
+    n = model.n
+    z = rng.normal(scale=0.2, size=2 * n + 1 + (kind == "branch_point"))
+    z[n] = 0.7  # the load, N
+    G, J = system.augmented(kind, z)
+    h = 1e-6
+    fd = np.column_stack(
+        [
+            (system.augmented(kind, z + h * e)[0] - system.augmented(kind, z - h * e)[0]) / (2 * h)
+            for e in np.eye(len(z))
+        ]
+    )
+    assert np.allclose(J, fd, rtol=1e-6, atol=1e-6 * np.max(np.abs(J)))
+
+
 def test_unknown_parameter_is_bad_input():
     model = pcs_sym.build_model(column(2))
     with pytest.raises(pcs_sym.UsageError, match="expected one of"):
