@@ -554,22 +554,40 @@ class _Tracer:
             located = False  # diverged, or converged to another special point
             q_s, p_s = q, p
         _, Rq_s, _ = s.eval(s.y_of(q_s, p_s))
-        pos, angle = self.tip(q_s)
-        sp = SpecialPoint(
-            kind=kind,
-            parameter=p_s,
-            q=q_s,
-            tip_position=pos,
-            tip_angle=angle,
-            eigenvalues=_eigenvalues(-Rq_s)[: self.k_eig],
-            branch=branch,
-            located=located,
-            newton_steps=steps,
-            last_step=last,
-            residual=float(np.max(np.abs(G))),
-            after_point=len(result.points) - 1,
+        record = (located, steps, last, float(np.max(np.abs(G))))
+        return self.record(kind, q_s, p_s, Rq_s, branch, record, result)
+
+    def record(
+        self,
+        kind: str,
+        q: np.ndarray,
+        p: float,
+        Rq: np.ndarray,
+        branch: int,
+        how: tuple[bool, int, float, float],
+        result: ContinuationResult,
+        multiplicity: int = 1,
+    ) -> int:
+        """Append a special point (``how``: located, steps, last step, residual); its index."""
+        pos, angle = self.tip(q)
+        located, steps, last, residual = how
+        result.special_points.append(
+            SpecialPoint(
+                kind=kind,
+                parameter=p,
+                q=q,
+                tip_position=pos,
+                tip_angle=angle,
+                eigenvalues=_eigenvalues(-Rq)[: self.k_eig],
+                branch=branch,
+                located=located,
+                newton_steps=steps,
+                last_step=last,
+                residual=residual,
+                after_point=len(result.points) - 1,
+                multiplicity=multiplicity,
+            )
         )
-        result.special_points.append(sp)
         return len(result.special_points) - 1
 
     def locate_multiple(
@@ -620,25 +638,9 @@ class _Tracer:
             if f == 0.0 or last <= 1e-12 * max(1.0, abs(p_now)):
                 break
         q_s, p_s = s.x_of(y_s)
-        pos, angle = self.tip(q_s)
         R, _, _ = s.eval(y_s)
-        result.special_points.append(
-            SpecialPoint(
-                kind="branch_point",
-                parameter=p_s,
-                q=q_s,
-                tip_position=pos,
-                tip_angle=angle,
-                eigenvalues=_eigenvalues(-Rq)[: self.k_eig],
-                branch=branch,
-                located=last <= 1e-10 * max(1.0, abs(p_s)),
-                newton_steps=steps,
-                last_step=last,
-                residual=float(np.max(np.abs(R))),
-                after_point=len(result.points) - 1,
-                multiplicity=multiplicity,
-            )
-        )
+        how = (last <= 1e-10 * max(1.0, abs(p_s)), steps, last, float(np.max(np.abs(R))))
+        self.record("branch_point", q_s, p_s, Rq, branch, how, result, multiplicity)
 
     def switch_direction(self, sp: SpecialPoint) -> np.ndarray | None:
         """The kernel direction of R_y at a branch point orthogonal to the incoming tangent."""
