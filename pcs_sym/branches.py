@@ -47,6 +47,7 @@ __all__ = [
     "SpecialPoint",
     "ContinuationResult",
     "continuation",
+    "check_options",
 ]
 
 
@@ -205,6 +206,25 @@ class _System:
         return G, J
 
 
+def check_options(
+    start: Any, stop: Any, initial_step: Any, max_step: Any, max_points: Any, switch: Any
+) -> tuple[float, float]:
+    """The options of :func:`continuation` (UsageError naming the bad one); (start, stop).
+    Cheap: the CLI calls it before building a model."""
+    start = finite_scalar(start, "--from")
+    stop = finite_scalar(stop, "--to")
+    if start == stop:
+        raise UsageError(f"--to: expected a value different from --from ({start:g})")
+    for name, value in (("--initial-step", initial_step), ("--max-step", max_step)):
+        if not finite_scalar(value, name) > 0:
+            raise UsageError(f"{name}: expected a positive step, got {value}")
+    if not isinstance(max_points, int) or max_points < 2:
+        raise UsageError(f"--max-points: expected an integer of at least 2, got {max_points!r}")
+    if not isinstance(switch, int) or switch < 0:
+        raise UsageError(f"--switch: expected a non-negative integer, got {switch!r}")
+    return start, stop
+
+
 def continuation(
     model: PCSModel | RobotConfig,
     parameter: str,
@@ -261,15 +281,7 @@ def continuation(
     """
     if isinstance(model, RobotConfig):
         model = build_model(model)
-    start = finite_scalar(start, "--from")
-    stop = finite_scalar(stop, "--to")
-    if start == stop:
-        raise UsageError(f"--to: expected a value different from --from ({start:g})")
-    for name, value in (("initial_step", initial_step), ("max_step", max_step)):
-        if not finite_scalar(value, name) > 0:
-            raise UsageError(f"{name}: expected a positive step, got {value}")
-    if not isinstance(max_points, int) or max_points < 2:
-        raise UsageError(f"max_points: expected an integer of at least 2, got {max_points!r}")
+    start, stop = check_options(start, stop, initial_step, max_step, max_points, switch)
     if model.n == 0:
         raise UsageError("continuation: the model has no strain coordinates (n = 0)")
     bp = branch_parameter(model, parameter, u)

@@ -26,6 +26,8 @@ from pcs_sym.branch_parameter import branch_parameter
 from pcs_sym.cli import main
 from pcs_sym.statics import at_fold, statics_residual
 
+from .conftest import cable_planar2
+
 E, R_ROD, L = 1e9, 0.01, 1.0
 EI = E * np.pi * R_ROD**4 / 4
 P_CR = np.pi**2 * EI / (4 * L**2)
@@ -283,23 +285,13 @@ def test_parameter_residual_equals_the_rebuilt_model(path, value, change, frame)
 def test_actuator_branch_matches_solve_statics():
     """Along u[0] of a cable arm, every point is the equilibrium that solve_statics (CasADi's
     rootfinder with load continuation, a second method) finds at that tension."""
-    cables = [
-        {"kind": "cable", "offset": [0, 0.01, 0], "max": 5.0},
-        {"kind": "cable", "offset": [0, -0.01, 0], "max": 5.0},
-    ]
-    cfg = pcs_sym.octopus_arm(
-        rod={"sections": 2, "length": 0.4, "radius": 0.02, "strain_modes": "planar"},
-        environment={"gravity": [0, 0, 0]},
-        loads=[],
-        actuators=cables,
-    )
-    model = pcs_sym.build_model(cfg)
+    model = cable_planar2()  # two antagonistic cables, a 10 N tip load, gravity out of plane
     res = pcs_sym.continuation(model, "u[0]", 0.0, 5.0, u=[0.0, 1.0])
     assert res.success and res.points[-1].parameter == 5.0 and not res.special_points
     for pt in res.points[:: max(1, len(res.points) // 4)] + [res.points[-1]]:
         st = pcs_sym.solve_statics(model, u=[pt.parameter, 1.0])
         assert st.converged
-        assert np.allclose(pt.tip_position, st.tip_position, atol=1e-9 * 0.4)
+        assert np.allclose(pt.tip_position, st.tip_position, atol=1e-9)
         assert np.allclose(pt.q, st.q, atol=1e-7)
 
 
@@ -407,12 +399,25 @@ def test_cli_branches_json_and_figure(tmp_path):
     assert json.loads((out / "branches.json").read_text())["points"] == result["points"]
 
 
+def _tiny(folder):
+    path = folder / "tiny.toml"
+    path.write_text(
+        '[rod]\nsections = 1\nstrain_modes = ["kz", "ex"]\n[[actuators]]\nkind = "cable"\n'
+        "offset = [0, 0.05, 0]\n"
+    )
+    return path
+
+
 def test_cli_branches_bad_input(tmp_path):
     status, stdout, stderr = _run(
         ["branches", "--param", "rod.radius", "--from", "0", "--to", "1", "--json"]
     )
     assert status == 2 and stdout == "" and stderr.count("\n") == 1
     assert "--param" in stderr
+    for option, value in (("--switch", "-1"), ("--max-points", "1"), ("--max-step", "0")):
+        argv = ["branches", "--param", "u[0]", "--from", "0", "--to", "1", option, value]
+        status, stdout, stderr = _run([*argv, "--config", str(_tiny(tmp_path)), "--json"])
+        assert status == 2 and stdout == "" and option in stderr and stderr.count("\n") == 1
 
 
 def test_branches_sweep_task_scales_as_r4(tmp_path):

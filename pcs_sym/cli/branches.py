@@ -10,7 +10,7 @@ from typing import Any
 from ..atomic import write_json
 from ..branch_diagram import DIAGRAM_OUTPUTS, plot_branches
 from ..branch_parameter import check_path
-from ..branches import continuation
+from ..branches import check_options, continuation
 from ..errors import SolverError
 from .common import check_writable_dir, cli_model, to_jsonable
 
@@ -19,6 +19,9 @@ __all__ = ["register"]
 
 def cmd_branches(args: argparse.Namespace) -> dict[str, Any]:
     check_path(args.param)
+    check_options(
+        args.start, args.stop, args.initial_step, args.max_step, args.max_points, args.switch
+    )
     out_dir = None if args.out is None else check_writable_dir(args.out, "--out")
     model = cli_model(args)
     start = time.perf_counter()
