@@ -1,0 +1,172 @@
+"""A numeric config value as a CasADi symbol of the static residual: R(q, p).
+
+Continuation (:mod:`pcs_sym.branches`) needs ∂R/∂p exactly, so the parameter p enters the
+residual r(q) = F + G + B u + J_tipᵀ ℱ − K q of :func:`pcs_sym.statics.statics_residual`
+as a symbol, never through a rebuilt model:
+
+- ``loads[i].force[j]``, ``loads[i].moment[j]`` of a tip load: the residual is linear in
+  the wrench, R(q, p) = r(q) + (p − p₀) J_tipᵀ ℱ(e_j), ℱ(e_j) the unit wrench of that
+  component as the load applies it (base or world frame: dead; body: follower);
+- ``u[k]``: actuator input k (cable tension N, pressure Pa, generalized force);
+- ``environment.gravity[j]``: R(q, p) = r(q) + (p − p₀) N(q) (0, R_rᵀ e_j);
+- ``rod.youngs_modulus`` of a one-material rod (G = E / (2(1 + ν)), so K ∝ E):
+  R(q, p) = r(q) + (1 − p / p₀) K q;
+- ``rod.rest_strain[j]`` (component j of ξ* in every section; a modelled mode of a
+  constant-strain basis): with q measured from the config's rest strain ξ*₀ (so the
+  kinematics ξ = ξ*₀ + B q do not change), the elastic force is K (q − Bᵀ Δξ*), and
+  R(q, p) = r(q) + (p − p₀) K d, d_i = B_iᵀ e_j. The points' q are then deviations from ξ*₀.
+
+Other paths (a radius, a density) change the cross-section integrals and are refused
+with the list above.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .dynamics import PCSModel
+from .errors import UsageError
+from .statics import statics_residual
+from .validate import vector
+
+__all__ = ["BranchParameter", "branch_parameter", "check_path", "PARAMETER_PATHS"]
+
+#: The paths a branch can follow (one line, for error messages and docs).
+PARAMETER_PATHS = (
+    "loads[i].force[j] or loads[i].moment[j] (a tip load), u[k] (actuator input), "
+    "environment.gravity[j], rod.youngs_modulus, rod.rest_strain[j] (a modelled mode, "
+    "every section)"
+)
+
+_LOAD = re.compile(r"loads\[(\d+)\]\.(force|moment)\[([0-2])\]")
+_INPUT = re.compile(r"u\[(\d+)\]")
+_GRAVITY = re.compile(r"environment\.gravity\[([0-2])\]")
+_REST = re.compile(r"rod\.rest_strain\[([0-5])\]")
+
+
+@dataclass(frozen=True)
+class BranchParameter:
+    """The parameter p of a branch: its path, unit, value in the config, and R(q, p)."""
+
+    path: str
+    unit: str
+    nominal: float
+    residual: ca.Function  # (q, p) -> r
+    u: np.ndarray  # the actuator inputs held fixed (u[k] itself replaced by p)
+
+
+def check_path(path: Any) -> str:
+    """``path`` if it has one of the forms of :data:`PARAMETER_PATHS` (else UsageError);
+    cheap: no model needed, so the CLI checks it before building one."""
+    forms = (_LOAD, _INPUT, _GRAVITY, _REST)
+    if not isinstance(path, str) or not (
+        path == "rod.youngs_modulus" or any(f.fullmatch(path) for f in forms)
+    ):
+        raise UsageError(f"--param: expected one of {PARAMETER_PATHS}; got {path!r}")
+    return path
+
+
+def branch_parameter(model: PCSModel, path: str, u: Any = None) -> BranchParameter:
+    """R(q, p) for the config path ``path`` (see the module docstring for the paths).
+
+    Examples
+    --------
+    >>> import pcs_sym
+    >>> from pcs_sym.branch_parameter import branch_parameter
+    >>> cfg = pcs_sym.octopus_arm(rod={"sections": 1})
+    >>> bp = branch_parameter(pcs_sym.build_model(cfg), "loads[0].force[1]")
+    >>> bp.nominal, bp.unit
+    (10.0, 'N')
+    """
+    check_path(path)
+    u0 = np.zeros(model.n_u) if u is None else vector(u, model.n_u, "u")
+    q = ca.SX.sym("q", model.n)
+    p = ca.SX.sym("p")
+    r = statics_residual(model)
+    zero_w = ca.DM.zeros(6)
+    cfg = model.config
+    if m := _LOAD.fullmatch(path):
+        i, what, j = int(m.group(1)), m.group(2), int(m.group(3))
+        if i >= len(cfg.loads):
+            raise UsageError(f"--param: {path}: the config has {len(cfg.loads)} load(s)")
+        ld = cfg.loads[i]
+        if abs(ld.at - cfg.rod.length) > 1e-12 * max(1.0, cfg.rod.length):
+            raise UsageError(
+                f"--param: {path}: expected a tip load (kind tip_wrench), got a load at {ld.at:g} m"
+            )
+        nominal = float((ld.force if what == "force" else ld.moment)[j])
+        e = np.zeros(3)
+        e[j] = 1.0
+        offset = 3 if what == "force" else 0
+        if ld.frame == "body":  # follower: the body wrench itself
+            unit_wrench = np.zeros(6)
+            unit_wrench[offset + j] = 1.0
+            extra = ca.mtimes(model.tip_jacobian(q).T, ca.DM(unit_wrench))
+            R = r(q, 1.0, u0, zero_w) + (p - nominal) * extra
+        else:
+            if ld.frame == "world":
+                e = np.asarray(cfg.base.rotation, dtype=float).T @ e
+            w = np.zeros(6)
+            w[offset : offset + 3] = e
+            R = r(q, 1.0, u0, (p - nominal) * ca.DM(w))
+        unit = "N" if what == "force" else "N·m"
+    elif m := _INPUT.fullmatch(path):
+        k = int(m.group(1))
+        if k >= model.n_u:
+            raise UsageError(f"--param: {path}: the model has {model.n_u} actuator input(s)")
+        nominal = float(u0[k])
+        us = ca.vertcat(*[p if i == k else float(u0[i]) for i in range(model.n_u)])
+        R = r(q, 1.0, us, zero_w)
+        unit = {"cable": "N", "chamber": "Pa"}.get(_actuator_kind(cfg, k), "N or N·m")
+    elif m := _GRAVITY.fullmatch(path):
+        j = int(m.group(1))
+        nominal = float(cfg.environment.gravity[j])
+        e = np.zeros(3)
+        e[j] = 1.0
+        twist = np.concatenate([np.zeros(3), np.asarray(cfg.base.rotation, dtype=float).T @ e])
+        R = r(q, 1.0, u0, zero_w) + (p - nominal) * ca.mtimes(model.N(q), ca.DM(twist))
+        unit = "m/s^2"
+    elif m := _REST.fullmatch(path):
+        R, nominal = _rest_strain_residual(model, int(m.group(1)), q, p, r(q, 1.0, u0, zero_w))
+        unit = "1/m" if int(m.group(1)) < 3 else "1"
+    else:  # rod.youngs_modulus (check_path admits nothing else)
+        moduli = {seg.youngs_modulus for seg in cfg.rod.segment_configs}
+        if len(moduli) != 1:
+            raise UsageError(
+                f"--param: {path}: expected a rod of one material, got {len(moduli)} moduli"
+            )
+        nominal = float(cfg.rod.youngs_modulus)
+        K = ca.DM(model.K_matrix)
+        R = r(q, 1.0, u0, zero_w) + (1.0 - p / nominal) * ca.mtimes(K, q)
+        unit = "Pa"
+    fn = ca.Function("branch_residual", [q, p], [R], ["q", "p"], ["r"])
+    return BranchParameter(path=path, unit=unit, nominal=nominal, residual=fn, u=u0)
+
+
+def _rest_strain_residual(model: PCSModel, j: int, q: Any, p: Any, r0: Any) -> tuple[Any, float]:
+    """R(q, p) and p₀ for component j of the rest strain (module docstring)."""
+    path = f"rod.rest_strain[{j}]"
+    basis = model.basis
+    if basis.variable:
+        raise UsageError(f"--param: {path}: expected a constant-strain (PCS) basis")
+    rests = {float(model.model.section_rest(i)[j]) for i in range(len(basis.slices))}
+    if len(rests) != 1:
+        raise UsageError(f"--param: {path}: expected the same rest strain in every section")
+    d = np.zeros(model.n)
+    for B, sl in zip(basis.B, basis.slices, strict=True):
+        if not np.any(B[j, :]):
+            names = ("kx", "ky", "kz", "ex", "ey", "ez")
+            raise UsageError(f"--param: {path}: {names[j]} is not among the strain modes")
+        d[sl] = B[j, :]
+    nominal = rests.pop()
+    return r0 + (p - nominal) * ca.mtimes(ca.DM(model.K_matrix), ca.DM(d)), nominal
+
+
+def _actuator_kind(cfg: Any, k: int) -> str:
+    kinds = [a.kind for a in cfg.actuators]
+    return kinds[k] if k < len(kinds) else "generalized"
