@@ -6,20 +6,19 @@ Gauss–Newton cost blocks; and the step's expansion with its diagnostics,
 :func:`ocp.expansion.expansion_function`) into loaded externals of one library: written
 as C by :func:`pcs_sym.codegen.generate`, compiled by
 :func:`pcs_sym.codegen.compile_library` with :data:`OCP_FLAGS` into
-``$PCS_SYM_CACHE/ocp/<key>/`` (the key: SHA-256 of the serialized Functions, the flags,
-the CasADi version and, for -march=native, the host CPU), reused on the next call with
+``$PCS_SYM_CACHE/ocp/<key>/`` (the key, :func:`pcs_sym.cache.entry_key`: SHA-256 of the
+serialized Functions, the flags, the CasADi version and, for -march=native, the host CPU
+with its instruction-set flags), reused on the next call with
 the same Functions. :class:`BufferedCall` evaluates a Function (compiled, or any other,
 e.g. the QP solver) through ``Function.buffer`` into preallocated NumPy arrays, so a step
 makes no conversion of CasADi matrices. :func:`compiled_library` is the cache itself
-(also used by :mod:`ocp.compiled_nlp` for the NLP solvers' libraries): every entry's
-library is checked against the SHA-256 recorded when it was built before it is used.
+(also used by :mod:`ocp.compiled_nlp` for the NLP solvers' libraries), an entry of
+:mod:`pcs_sym.cache`: its library is checked against the SHA-256 recorded when it was built
+before it is used, and rebuilt with one line on stderr when it does not match.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
-import platform
 import shutil
 import time
 from pathlib import Path
@@ -28,21 +27,17 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from pcs_sym.atomic import file_lock, write_json
-from pcs_sym.cache_entry import file_sha256
-from pcs_sym.codegen import BuildOptions, cache_root, compile_library, generate
-from pcs_sym.errors import CodegenError
+from pcs_sym.cache import Entry, announce, entry_key, load_external
+from pcs_sym.codegen import BuildOptions, compile_library, generate
 
 __all__ = [
     "compiled_function",
     "compiled_functions",
     "compiled_library",
     "library_key",
-    "file_sha256",
     "compiler_available",
     "BufferedCall",
     "OCP_FLAGS",
-    "host_cpu",
     "flags_for",
 ]
 
@@ -51,7 +46,7 @@ __all__ = [
 #: 0.55 ms, -O2 -march=native 0.38 ms (compiled in ≈ 46 s), -O3 -march=native 0.32 ms
 #: (≈ 97 s). The vector instructions of the host do most of it; -O2 keeps the build short.
 #: A library built with -march=native runs on its host's CPU only: the cache key
-#: includes the host's CPU description (:func:`host_cpu`).
+#: includes the host's CPU and its instruction-set flags (:func:`pcs_sym.cache.host`).
 OCP_FLAGS = ("-O2", "-march=native", "-fPIC", "-shared")
 
 
@@ -68,19 +63,6 @@ def flags_for(source: Path, flags: tuple[str, ...]) -> tuple[str, ...]:
     if Path(source).stat().st_size <= O2_MAX_SOURCE_BYTES:
         return tuple(flags)
     return tuple("-O1" if f in ("-O2", "-O3") else f for f in flags)
-
-
-def host_cpu() -> str:
-    """The host CPU's model and instruction-set flags (Linux ``/proc/cpuinfo``), else
-    :func:`platform.processor` and :func:`platform.machine`."""
-    try:
-        lines = Path("/proc/cpuinfo").read_text().splitlines()
-    except OSError:
-        lines = []
-    keep = [ln for ln in lines if ln.startswith(("model name", "flags", "Features", "CPU part"))]
-    if keep:
-        return "\n".join(sorted(set(keep)))
-    return f"{platform.processor()} {platform.machine()}"
 
 
 def compiler_available(compiler: str | None = None) -> bool:
@@ -101,7 +83,7 @@ def compiled_function(
     flags : tuple of str
         Compiler flags.
     cache : path, optional
-        Cache root (default :func:`pcs_sym.codegen.cache_root`).
+        Cache root (default :func:`pcs_sym.cache.cache_root`).
 
     Returns
     -------
@@ -130,48 +112,13 @@ def compiled_functions(
         (:func:`compiled_library`).
     """
     library, facts = compiled_library(fs, flags, cache)
-    try:
-        exts = [ca.external(f.name(), str(library)) for f in fs]
-    except RuntimeError as exc:
-        raise CodegenError(f"loading {library} failed: {exc}") from None
-    return exts, facts
+    return [load_external(f.name(), library) for f in fs], facts
 
 
 def library_key(fs: list[ca.Function], flags: tuple[str, ...]) -> str:
-    """SHA-256 of the serialized Functions (what the generated C is made of), the flags,
-    the CasADi version and, for -march/-mcpu=native, the host CPU (:func:`host_cpu`)."""
-    texts = [f.serialize() for f in fs]
-    host = host_cpu() if any(f.startswith(("-march=native", "-mcpu=native")) for f in flags) else ""
-    return hashlib.sha256(
-        json.dumps([texts, list(flags), str(getattr(ca, "__version__", "")), host]).encode()
-    ).hexdigest()
-
-
-def _entry_problem(directory: Path, library: Path, key: str) -> str | None:
-    """Why the cache entry ``directory`` cannot be used (None: sound, or absent).
-
-    Sound: ``meta.json`` parses, names this key, and the library's size and SHA-256 are
-    those recorded when it was built (a truncated or overwritten library would crash
-    the process on loading, or compute something else).
-    """
-    meta_path = directory / "meta.json"
-    if not meta_path.exists():
-        return f"meta.json missing beside {library.name}" if library.exists() else None
-    try:
-        meta = json.loads(meta_path.read_text())
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
-        return f"meta.json unreadable ({type(exc).__name__})"
-    if not isinstance(meta, dict) or meta.get("key") != key:
-        return "meta.json describes another build"
-    if not library.exists():
-        return f"cached library {library.name} missing"
-    if "library_sha256" not in meta or "library_bytes" not in meta:
-        return "meta.json records no library digest"
-    if library.stat().st_size != meta["library_bytes"]:
-        return f"cached library {library.name}: size differs from the build's"
-    if file_sha256(library) != meta["library_sha256"]:
-        return f"cached library {library.name}: SHA-256 differs from the build's"
-    return None
+    """The OCP entry's key (:func:`pcs_sym.cache.entry_key`) of the serialized Functions
+    (what the generated C is made of) and the flags."""
+    return entry_key("ocp", [f.serialize() for f in fs], flags)
 
 
 def compiled_library(
@@ -179,17 +126,18 @@ def compiled_library(
 ) -> tuple[Path, dict[str, Any]]:
     """The shared library holding ``fs`` (each under its own name), built once and cached.
 
-    The entry is ``<cache>/ocp/<key[:24]>/`` (key: :func:`library_key`), built under
-    :func:`pcs_sym.atomic.file_lock` (one builder per key, the others wait and reuse it),
-    compiled to a temporary name and renamed (:func:`pcs_sym.codegen.compile_library`);
-    ``meta.json``, written last, records the library's size and SHA-256, checked before
-    every use: a corrupted or foreign library is rebuilt, never loaded.
+    The entry is ``<cache>/ocp/<key[:24]>/`` (key: :func:`library_key`), built under its
+    lock (one builder per key, the others wait and reuse it), compiled to a temporary name
+    and renamed (:func:`pcs_sym.codegen.compile_library`); ``meta.json``, written last,
+    records the library's size and SHA-256, checked before every use: a corrupted or
+    foreign library is rebuilt (one line on stderr), never loaded.
 
     Returns
     -------
     (pathlib.Path, dict)
-        The library, and ``{"key", "directory", "library", "cached", "rebuilt"}`` plus, when
-        built, ``"generate_s"``, ``"compile_s"``, ``"flags"``, ``"source_bytes"``.
+        The library, and ``{"key", "directory", "library", "cached", "rebuilt"}`` (rebuilt:
+        why a cached entry was not used, or None) plus, when built, ``"generate_s"``,
+        ``"compile_s"``, ``"flags"``, ``"source_bytes"``.
 
     Raises
     ------
@@ -200,37 +148,31 @@ def compiled_library(
     if len(set(names)) != len(names):
         raise ValueError(f"fs: Function names must be distinct, got {names}")
     key = library_key(fs, flags)
-    root = Path(cache) if cache is not None else cache_root()
-    directory = root / "ocp" / key[:24]
     name = "ocp_" + key[:12]
-    library = directory / f"{name}.so"
+    entry = Entry.at("ocp", key, f"{name}.so", cache)
     facts: dict[str, Any] = {
         "key": key,
-        "directory": str(directory),
-        "library": str(library),
+        "directory": str(entry.directory),
+        "library": str(entry.library),
         "cached": True,
         "rebuilt": None,
     }
-    with file_lock(root / "ocp" / f"{key[:24]}.lock"):
-        problem = _entry_problem(directory, library, key)
-        if problem is not None or not library.exists():
+    with entry.lock():
+        meta, problem = entry.check()
+        if meta is None:
+            if problem is not None:
+                announce(entry, problem)
             facts["cached"], facts["rebuilt"] = False, problem
-            (directory / "meta.json").unlink(missing_ok=True)  # invalid until rebuilt
+            entry.invalidate()
             start = time.perf_counter()
-            source = generate({f.name(): f for f in fs}, directory, name)
+            source = generate({f.name(): f for f in fs}, entry.directory, name)
             facts["generate_s"] = time.perf_counter() - start
             used = flags_for(source, flags)
             facts["flags"] = list(used)
             facts["source_bytes"] = source.stat().st_size
-            facts["compile_s"] = compile_library(source, library, list(used))
-            meta = {
-                "functions": names,
-                **facts,
-                "library_bytes": library.stat().st_size,
-                "library_sha256": file_sha256(library),
-            }
-            write_json(directory / "meta.json", meta, indent=2)  # last: it validates the entry
-    return library, facts
+            facts["compile_s"] = compile_library(source, entry.library, list(used))
+            entry.record(functions=names, **{k: v for k, v in facts.items() if k != "key"})
+    return entry.library, facts
 
 
 class BufferedCall:

@@ -36,13 +36,10 @@ derivatives (closed-loop Jacobians, implicit integrators, MPC).
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
-import json
 import os
 import shutil
 import subprocess
-import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -55,8 +52,8 @@ import numpy as np
 
 from . import algorithms
 from .algorithms import coriolis, crba, derivatives, loads, regressor, rnea, sweeps  # noqa: F401
-from .atomic import atomic_path, file_lock, write_json
-from .cache_entry import file_sha256
+from .atomic import atomic_path
+from .cache import Entry, announce, cache_root, entry_key, load_external
 from .config import config_hash
 from .errors import CodegenError
 from .functions import PCSModel
@@ -435,15 +432,6 @@ def compile_library(
     return seconds
 
 
-def cache_root() -> Path:
-    """``$PCS_SYM_CACHE`` or ``~/.cache/pcs-sym/codegen`` (``$XDG_CACHE_HOME`` honoured)."""
-    env = os.environ.get("PCS_SYM_CACHE")
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "pcs-sym" / "codegen"
-
-
 def _source_digest(package: Path | None = None) -> str:
     """SHA-256 over every ``.py`` file of the package (relative path and bytes, sorted).
 
@@ -460,10 +448,6 @@ def _source_digest(package: Path | None = None) -> str:
     return h.hexdigest()
 
 
-def _casadi_version() -> str:
-    return str(getattr(ca, "__version__", "unknown"))
-
-
 def _version() -> str:
     from . import __version__
 
@@ -471,16 +455,20 @@ def _version() -> str:
 
 
 def cache_key(model: PCSModel, options: BuildOptions) -> str:
-    """SHA-256 of the config hash, pcs-sym version, package digest, CasADi version, options."""
+    """The model entry's key (:func:`pcs_sym.cache.entry_key`): config hash, pcs-sym version,
+    package digest, :data:`CODEGEN_FORMAT` and the build options."""
     payload = {
         "config": config_hash(model.config),
         "pcs_sym": _version(),
         "format": CODEGEN_FORMAT,
         "source": _source_digest(),
-        "casadi": _casadi_version(),
         "options": options.as_dict(),
     }
-    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+    return entry_key("model", payload, options.flags())
+
+
+def _entry(key: str, cache: Path | str | None) -> Entry:
+    return Entry.at("model", key, f"{LIBRARY_NAME}.so", cache)
 
 
 # ---------------------------------------------------------------- the compiled model
@@ -538,12 +526,8 @@ class _CompiledView:
         return getattr(self._model, name)
 
 
-def _load(directory: Path, names: list[str]) -> dict[str, ca.Function]:
-    lib = str((directory / f"{LIBRARY_NAME}.so").resolve())
-    try:
-        return {name: ca.external(name, lib) for name in names}
-    except RuntimeError as exc:
-        raise CodegenError(f"load {lib}: {_first_line(str(exc))}") from None
+def _load(library: Path, names: list[str]) -> dict[str, ca.Function]:
+    return {name: load_external(name, library.resolve()) for name in names}
 
 
 def compile_model(
@@ -586,107 +570,60 @@ def compile_model(
         )
     options = options or BuildOptions()
     key = cache_key(model, options)
-    directory = (Path(cache) if cache is not None else cache_root()) / key[:24]
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise CodegenError(f"cache: cannot create {directory} ({exc.strerror})") from None
-    with contextlib.ExitStack() as stack:
-        try:  # one build per entry: a second process waits here, then loads the entry
-            stack.enter_context(file_lock(directory / ".lock"))
-        except OSError as exc:
-            raise CodegenError(f"cache: cannot lock {directory} ({exc.strerror})") from None
+    entry = _entry(key, cache)
+    with entry.lock():  # one build per entry: a second process waits here, then loads it
         rebuilt = None
         if not force:
-            meta, rebuilt = _check_entry(directory, key)
+            meta, rebuilt = entry.check()
             if meta is not None:
                 return CompiledModel(
                     model=model,
                     options=options,
                     key=key,
-                    directory=directory,
-                    library=directory / f"{LIBRARY_NAME}.so",
-                    source=directory / f"{LIBRARY_NAME}.c",
-                    header=directory / f"{LIBRARY_NAME}.h",
-                    functions=_load(directory, meta["functions"]),
+                    directory=entry.directory,
+                    library=entry.library,
+                    source=entry.directory / f"{LIBRARY_NAME}.c",
+                    header=entry.directory / f"{LIBRARY_NAME}.h",
+                    functions=_load(entry.library, meta["functions"]),
                     cached=True,
                     compile_time_s=0.0,
                     generate_time_s=0.0,
                     meta=meta,
                 )
             if rebuilt is not None:
-                print(f"pcs-sym: cache: {rebuilt}; rebuilding {directory}", file=sys.stderr)
-        return _build(model, options, key, directory, rebuilt)
-
-
-def _check_entry(directory: Path, key: str) -> tuple[dict[str, Any] | None, str | None]:
-    """(meta, None) for a sound cache entry, else (None, why it is not; None if absent).
-
-    Sound: ``meta.json`` parses, describes this key, and the library's size and SHA-256
-    equal those recorded at build time (a truncated library would crash the process on
-    loading, with a bus error and no message).
-    """
-    library = directory / f"{LIBRARY_NAME}.so"
-    meta_path = directory / "meta.json"
-    if not meta_path.exists():
-        return None, (f"meta.json missing beside {library.name}" if library.exists() else None)
-    try:
-        meta = json.loads(meta_path.read_text())
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
-        return None, f"meta.json unreadable ({type(exc).__name__})"
-    needed = ("key", "functions", "library_bytes", "library_sha256")
-    if not isinstance(meta, dict) or any(k not in meta for k in needed):
-        return None, "meta.json incomplete (no key, function list or library digest)"
-    if meta["key"] != key:
-        return None, "meta.json describes another build"
-    if not library.exists():
-        return None, f"cached library {library.name} missing"
-    size = library.stat().st_size
-    if size != meta["library_bytes"]:
-        return None, (
-            f"cached library {library.name} has {size} bytes, "
-            f"{meta['library_bytes']} recorded at build time"
-        )
-    if file_sha256(library) != meta["library_sha256"]:
-        return None, f"cached library {library.name}: SHA-256 differs from the build's"
-    return meta, None
+                announce(entry, rebuilt)
+        return _build(model, options, entry, rebuilt)
 
 
 def _build(
-    model: PCSModel, options: BuildOptions, key: str, directory: Path, rebuilt: str | None
+    model: PCSModel, options: BuildOptions, entry: Entry, rebuilt: str | None
 ) -> CompiledModel:
     """Generate, compile and record one cache entry (the caller holds its lock)."""
-    library = directory / f"{LIBRARY_NAME}.so"
+    entry.invalidate()
     start = time.perf_counter()
     functions = library_functions(model, options)
-    source = generate(functions, directory)
+    source = generate(functions, entry.directory)
     generate_time = time.perf_counter() - start
-    seconds = compile_library(source, library, options.flags(), options.compiler)
-    meta = {
-        "key": key,
-        "config_hash": config_hash(model.config),
-        "pcs_sym": _version(),
-        "casadi": _casadi_version(),
-        "options": options.as_dict(),
-        "flags": options.flags(),
-        "functions": list(functions),
-        "compile_time_s": seconds,
-        "generate_time_s": generate_time,
-        "source_bytes": source.stat().st_size,
-        "library_bytes": library.stat().st_size,
-        "library_sha256": file_sha256(library),
-        "created": time.strftime("%Y-%m-%d %H:%M:%S"),
-    }
-    write_json(directory / "meta.json", meta, indent=1)  # last: it validates the entry
+    seconds = compile_library(source, entry.library, options.flags(), options.compiler)
+    meta = entry.record(
+        config_hash=config_hash(model.config),
+        pcs_sym=_version(),
+        options=options.as_dict(),
+        flags=options.flags(),
+        functions=list(functions),
+        compile_time_s=seconds,
+        generate_time_s=generate_time,
+        source_bytes=source.stat().st_size,
+    )
     return CompiledModel(
         model=model,
         options=options,
-        key=key,
-        directory=directory,
-        library=library,
+        key=entry.key,
+        directory=entry.directory,
+        library=entry.library,
         source=source,
-        header=directory / f"{LIBRARY_NAME}.h",
-        functions=_load(directory, list(functions)),
+        header=entry.directory / f"{LIBRARY_NAME}.h",
+        functions=_load(entry.library, list(functions)),
         cached=False,
         compile_time_s=seconds,
         generate_time_s=generate_time,

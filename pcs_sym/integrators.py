@@ -2,9 +2,11 @@
 
 The closed loop ẋ = f(t, x), x = (q, q̇, z), plant ``fd`` with the controller's law
 inlined (:func:`pcs_sym.simulate.closed_loop`), is generated as C with its Jacobian and
-compiled once per loop (content-addressed cache under ``$PCS_SYM_CACHE/loops``: the key is
-the SHA-256 of the generated C file and the compiler flags, built under the cache's file
-lock, loaded only if the library's digest matches the one recorded at build time):
+compiled once per loop (content-addressed entries of :mod:`pcs_sym.cache` under
+``$PCS_SYM_CACHE/loops``: the key is the SHA-256 of the generated C file and the compiler
+flags, built under the entry's lock, loaded only if the library's digest matches the one
+recorded at build time, else rebuilt with one line on stderr and the reason in the run's
+``extras["rebuilt"]``):
 
 - ``cl_f(t, x) → xdot``: the flat SX closed loop (plant and law in one C function) up to
   :data:`FLAT_MAX_SECTIONS` sections, above it MX calling the library's kernels;
@@ -56,8 +58,7 @@ import casadi as ca
 import numpy as np
 
 from .algorithms.linkage import generation
-from .atomic import file_lock, write_json
-from .cache_entry import file_sha256, host, load_external, sound_entry
+from .cache import Entry, announce, cache_root, entry_key, load_external
 from .control.loop import loop_symbols
 from .errors import CodegenError, UsageError
 from .kernel_library import KernelLibrary
@@ -139,7 +140,7 @@ FLAT_MAX_SECTIONS = 4
 #: on the kernels' 65k-instruction Jacobian; :class:`pcs_sym.codegen.BuildOptions`) …
 FLAGS = ["-O1", "-fPIC", "-shared"]
 #: … and of the fixed-step horizon functions (one small hot loop): machine-specific code,
-#: so the host's CPU model is part of the cache key.
+#: so the host's CPU and its instruction-set flags are part of the cache key.
 RK_FLAGS = ["-O3", "-march=native", "-fPIC", "-shared"]
 
 
@@ -454,9 +455,13 @@ def _symbolic(loop: Any) -> tuple[ca.Function, ca.Function, ca.Function]:
 
 
 def _cache_root(cache: Path | str | None) -> Path:
-    from .codegen import cache_root
-
     return Path(cache) if cache is not None else cache_root()
+
+
+def _rebuilt(loop: Any) -> str | None:
+    """Why the entries this run's compiles met were rebuilt (taken from the loop), or None."""
+    reasons = _memo(loop).pop("rebuilt", [])
+    return "; ".join(reasons) if reasons else None
 
 
 def _linked(
@@ -484,12 +489,16 @@ def _compiled(
     cache: Path | str | None,
     flags: list[str] | None = None,
     kernels: KernelLibrary | None = None,
+    rebuilt: list[str] | None = None,
 ) -> tuple[dict[str, ca.Function], Path, bool, float]:
     """Externals of ``functions`` from the content-addressed cache (compiled if absent),
     linked against ``kernels`` (the compiled kernels their calls were resolved to): the
-    skeleton is compiled while the kernels still compiling finish, then linked."""
+    skeleton is compiled while the kernels still compiling finish, then linked. Why an
+    unsound entry (the skeleton's, a kernel's) was rebuilt is appended to ``rebuilt``."""
     try:
-        return _compile_skeleton(functions, cache, FLAGS if flags is None else flags, kernels)
+        return _compile_skeleton(
+            functions, cache, FLAGS if flags is None else flags, kernels, rebuilt
+        )
     finally:
         if kernels is not None:
             kernels.close()
@@ -500,6 +509,7 @@ def _compile_skeleton(
     cache: Path | str | None,
     flags: list[str],
     kernels: KernelLibrary | None,
+    rebuilt: list[str] | None,
 ) -> tuple[dict[str, ca.Function], Path, bool, float]:
     from .codegen import compile_library, generate
 
@@ -509,45 +519,45 @@ def _compile_skeleton(
     except OSError as exc:
         raise CodegenError(f"cache: cannot create {root} ({exc.strerror})") from None
     name = "pcs_loop"
+    reasons: list[str] = []
     with tempfile.TemporaryDirectory(prefix=".loop-", dir=root) as tmp:
         source = generate(functions, Path(tmp), name)
-        h = hashlib.sha256(source.read_bytes())
-        h.update(" ".join(flags).encode() + str(getattr(ca, "__version__", "")).encode())
-        h.update(host().encode())
-        key = h.hexdigest()
-        directory = root / key[:24]
-        directory.mkdir(parents=True, exist_ok=True)
-        library = directory / f"{name}.so"
-        with file_lock(directory / ".lock"):
-            meta = sound_entry(directory, library, key)
+        digest = hashlib.sha256(source.read_bytes()).hexdigest()
+        entry = Entry.at("loop", entry_key("loop", digest, flags), f"{name}.so", cache)
+        library = entry.library
+        with entry.lock():
+            meta, why = entry.check()
             cached, seconds = meta is not None, 0.0
             if meta is None:
+                if why is not None:
+                    announce(entry, why)
+                    reasons.append(why)
+                entry.invalidate()
                 for suffix in (".c", ".h"):
-                    os.replace(Path(tmp) / f"{name}{suffix}", directory / f"{name}{suffix}")
+                    os.replace(Path(tmp) / f"{name}{suffix}", entry.directory / f"{name}{suffix}")
                 if kernels is None:
-                    seconds = compile_library(directory / f"{name}.c", library, flags)
+                    seconds = compile_library(entry.directory / f"{name}.c", library, flags)
                 else:  # compiled while the kernels finish, linked once they are there
                     start = time.perf_counter()
                     obj = Path(tmp) / f"{name}.o"
-                    compile_library(directory / f"{name}.c", obj, _object_flags(flags))
+                    compile_library(entry.directory / f"{name}.c", obj, _object_flags(flags))
                     kernels.wait()
-                    link = kernels.link_args(directory)
+                    link = kernels.link_args(entry.directory)
                     compile_library(obj, library, ["-shared"], link=link)
                     seconds = time.perf_counter() - start
-                meta = {
-                    "key": key,
-                    "functions": list(functions),
-                    "flags": flags,
-                    "kernels": sorted(kernels.used) if kernels is not None else [],
-                    "compile_time_s": seconds,
-                    "library_bytes": library.stat().st_size,
-                    "library_sha256": file_sha256(library),
-                }
-                write_json(directory / "meta.json", meta, indent=1)  # last: validates it
+                entry.record(
+                    functions=list(functions),
+                    flags=flags,
+                    kernels=sorted(kernels.used) if kernels is not None else [],
+                    compile_time_s=seconds,
+                )
     if kernels is not None:
         kernels.wait()  # a cached skeleton: its kernels (if any was rebuilt) must be there
+        reasons += [f"kernel {k[:24]}: {why}" for k, why in kernels.rebuilt.items()]
+    if rebuilt is not None:
+        rebuilt.extend(reasons)
     ext = {k: load_external(k, library.resolve()) for k in functions}
-    return ext, directory, cached, seconds
+    return ext, entry.directory, cached, seconds
 
 
 def _object_flags(flags: list[str]) -> list[str]:
@@ -563,7 +573,7 @@ def compile_loop(loop: Any, *, cache: Path | str | None = None) -> CompiledLoop:
     loop : pcs_sym.simulate.ClosedLoop
         Its model and controller (the law must build from SX symbols).
     cache : path, optional
-        Cache root (default :func:`pcs_sym.codegen.cache_root`); entries in ``loops/``.
+        Cache root (default :func:`pcs_sym.cache.cache_root`); entries in ``loops/``.
 
     Returns
     -------
@@ -588,7 +598,9 @@ def compile_loop(loop: Any, *, cache: Path | str | None = None) -> CompiledLoop:
             },
         )
         f = functions["cl_f"]
-    ext, directory, cached, seconds = _compiled(functions, cache, kernels=kernels)
+    ext, directory, cached, seconds = _compiled(
+        functions, cache, kernels=kernels, rebuilt=memo.setdefault("rebuilt", [])
+    )
     out = CompiledLoop(
         nx=loop.nx,
         f=ext["cl_f"],
@@ -617,7 +629,9 @@ def compile_rk(
         f = _symbolic(loop)[0]
         name = f"rk_{scheme}_{S}"
         functions = {name: _rk_function(f, scheme, S, loop.nx)}
-        ext, _, cached, seconds = _compiled(functions, cache, RK_FLAGS)
+        ext, _, cached, seconds = _compiled(
+            functions, cache, RK_FLAGS, rebuilt=memo.setdefault("rebuilt", [])
+        )
         memo[key] = (ext[name], cached, seconds)
     return memo[key]
 
@@ -637,7 +651,9 @@ def compile_gauss(
                 name: _gauss_function(canonical_rhs(loop), canonical_jacobian(loop), s, loop.nx)
             },
         )
-        ext, _, cached, seconds = _compiled(functions, cache, kernels=kernels)
+        ext, _, cached, seconds = _compiled(
+            functions, cache, kernels=kernels, rebuilt=memo.setdefault("rebuilt", [])
+        )
         memo[key] = (ext[name], cached, seconds)
     return memo[key]
 
@@ -812,6 +828,7 @@ def run_rk(
         "compile_time_s": seconds,
         "build_s": build_s,
         "cached": cached,
+        "rebuilt": _rebuilt(loop),
     }
     return t_out, X_arr, 4 * steps, steps, ok, msg, extras
 
@@ -882,6 +899,7 @@ def run_gauss(
         compile_time_s=seconds,
         build_s=build_s,
         cached=cached,
+        rebuilt=_rebuilt(loop),
     )
     n_rhs = (1 + stages * (NEWTON_ITER + 1)) * steps
     return t_out, X_arr, n_rhs, steps, ok, msg, extras
@@ -903,6 +921,7 @@ def run_cvodes(
         "compile_time_s": cl.compile_time_s,
         "build_s": time.perf_counter() - t_build,
         "cached": cl.cached,
+        "rebuilt": _rebuilt(loop),
     }
     try:
         res = integ(x0=x0)
@@ -983,7 +1002,9 @@ def compile_dae(loop: Any, *, cache: Path | str | None = None) -> tuple[ca.Funct
     key = ("dae", str(cache))
     if key not in memo:
         functions, kernels = _linked(loop, cache, lambda: _dae_functions(loop))
-        ext, _, cached, seconds = _compiled(functions, cache, kernels=kernels)
+        ext, _, cached, seconds = _compiled(
+            functions, cache, kernels=kernels, rebuilt=memo.setdefault("rebuilt", [])
+        )
         memo[key] = (ext["dae_f"], cached, seconds)
     return memo[key]
 
@@ -1001,7 +1022,12 @@ def run_idas(
     n, nx = loop.model.n, loop.nx
     f, cached, seconds = compile_dae(loop)
     a0 = np.asarray(loop.f(0.0, x0)).ravel()[n : 2 * n]
-    extras = {"compile_time_s": seconds, "build_s": time.perf_counter() - t_build, "cached": cached}
+    extras = {
+        "compile_time_s": seconds,
+        "build_s": time.perf_counter() - t_build,
+        "cached": cached,
+        "rebuilt": _rebuilt(loop),
+    }
     # the error test on (q, q̇, z) only, as for the ODE methods (a = q̈ is index 1)
     opts: dict[str, Any] = {
         "abstol": atol,

@@ -5,8 +5,9 @@ kernels) used to carry the kernels' code, most of its C and of gcc's time, altho
 kernels do not depend on N nor on the model beyond its strain basis, quadrature and rest
 strain. Here each kernel is a cache entry of its own,
 
-    <cache>/kernels/<k>/libpcsk_<k>.so,   k = the first 24 hex digits of the SHA-256 of the
-                                          serialized Function, the flags and CasADi's version,
+    <cache>/kernels/<k>/libpcsk_<k>.so,   k = the first 24 hex digits of its key
+                                          (:func:`pcs_sym.cache.entry_key` of the serialized
+                                          Function and the flags),
 
 exporting the symbol ``pcsk_<k>`` (and naming its library so: the loader matches it by name).
 While a skeleton is built inside :meth:`KernelLibrary.build` the passes call the kernels'
@@ -30,22 +31,20 @@ rest strain), not per loop.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import re
 import tempfile
 import time
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import casadi as ca
 
 from .algorithms.linkage import resolving
-from .atomic import copy_file, file_lock, write_json, write_text
-from .cache_entry import file_sha256, load_external, sound_entry
+from .atomic import copy_file, write_text
+from .cache import Entry, announce, entry_key, load_external
 from .errors import CodegenError
 
 __all__ = ["KERNEL_FLAGS", "KernelLibrary"]
@@ -54,20 +53,9 @@ __all__ = ["KERNEL_FLAGS", "KernelLibrary"]
 KERNEL_FLAGS = ["-O1", "-fPIC", "-shared"]
 
 
-@dataclass(frozen=True)
-class KernelEntry:
-    """One kernel's cache entry: folder, library and exported symbol."""
-
-    key: str
-    directory: Path
-
-    @property
-    def symbol(self) -> str:
-        return f"pcsk_{self.key[:24]}"
-
-    @property
-    def library(self) -> Path:
-        return self.directory / f"lib{self.symbol}.so"
+def symbol(e: Entry) -> str:
+    """The symbol a kernel's library exports (its library is named after it)."""
+    return f"pcsk_{e.key[:24]}"
 
 
 class KernelLibrary:
@@ -89,9 +77,11 @@ class KernelLibrary:
         self.flags = list(KERNEL_FLAGS if flags is None else flags)
         self.workers = max(1, workers or os.cpu_count() or 1)
         #: entries the last build linked, by key
-        self.used: dict[str, KernelEntry] = {}
+        self.used: dict[str, Entry] = {}
         #: kernels compiled by this object: key → compile seconds
         self.compiled: dict[str, float] = {}
+        #: unsound entries met (damaged library, bad meta.json): key → why, rebuilt
+        self.rebuilt: dict[str, str] = {}
         #: seconds spent waiting for them (:meth:`wait`)
         self.wait_s = 0.0
         self._jobs: dict[str, Future[None]] = {}
@@ -104,26 +94,20 @@ class KernelLibrary:
     # ------------------------------------------------------------------ keys, entries
 
     def key(self, f: ca.Function) -> str:
-        """Content key of a kernel (serialized Function, flags, CasADi version)."""
+        """Content key of a kernel (serialized Function, flags; :func:`entry_key`)."""
         known = self._keys.get(id(f))
         if known is not None and known[0] is f:
             return known[1]
-        h = hashlib.sha256(f.serialize().encode())
-        h.update(" ".join(self.flags).encode() + str(getattr(ca, "__version__", "")).encode())
-        key = h.hexdigest()
+        key = entry_key("kernel", f.serialize(), self.flags)
         self._keys[id(f)] = (f, key)
         return key
 
-    def entry(self, key: str) -> KernelEntry:
-        return KernelEntry(key, self.root / key[:24])
+    def entry(self, key: str) -> Entry:
+        return Entry("kernel", key, self.root / key[:24], f"libpcsk_{key[:24]}.so")
 
     def is_sound(self, key: str) -> bool:
         """The entry exists, is complete, and its library matches its recorded digest."""
-        e = self.entry(key)
-        try:
-            return sound_entry(e.directory, e.library, key) is not None
-        except OSError:
-            return False
+        return self.entry(key).check()[0] is not None
 
     # ------------------------------------------------------------------ resolving
 
@@ -139,7 +123,7 @@ class KernelLibrary:
                     return f
                 ext = self._standin(e, f)
             else:
-                ext = load_external(e.symbol, e.library)
+                ext = load_external(symbol(e), e.library)
             self._externals[key] = ext
         self.used[key] = self.entry(key)
         return ext
@@ -156,7 +140,7 @@ class KernelLibrary:
             functions = make()
         # link only what the graphs call (a pass may have met kernels no output needs)
         called = {g.name() for fn in functions.values() for g in fn.find_functions()}
-        self.used = {k: e for k, e in self.used.items() if e.symbol in called}
+        self.used = {k: e for k, e in self.used.items() if symbol(e) in called}
         return functions
 
     def wait(self) -> None:
@@ -166,7 +150,7 @@ class KernelLibrary:
             for key, job in self._jobs.items():
                 job.result()
                 e, standin = self.entry(key), self._standins[key]
-                real = load_external(e.symbol, e.library)
+                real = load_external(symbol(e), e.library)
                 if _signature(real) != _signature(standin):
                     raise CodegenError(f"kernel library: {e.library} does not match its stand-in")
                 self._externals[key] = real
@@ -192,7 +176,7 @@ class KernelLibrary:
 
     # ------------------------------------------------------------------ compiling
 
-    def _standin(self, e: KernelEntry, f: ca.Function) -> ca.Function:
+    def _standin(self, e: Entry, f: ca.Function) -> ca.Function:
         """Generate the kernel's C here (CasADi in this thread), start its compilation in
         the pool, and return its stand-in."""
         from .codegen import _renamed, compile_library, generate
@@ -206,39 +190,37 @@ class KernelLibrary:
             except OSError as exc:
                 raise CodegenError(f"cache: cannot write {self.root} ({exc.strerror})") from None
         folder = Path(self._tmp_dir.name) / e.key[:24]
-        source = generate({e.symbol: _renamed(f, e.symbol)}, folder, e.symbol)
+        name = symbol(e)
+        source = generate({name: _renamed(f, name)}, folder, name)
         self._jobs[e.key] = self._pool.submit(self._compile, e, source, f.n_instructions())
         stub = write_text(
-            folder / f"{e.symbol}_standin.c", _standin_source(e.symbol, f, source.read_text())
+            folder / f"{name}_standin.c", _standin_source(name, f, source.read_text())
         )
         compile_library(stub, stub.with_suffix(".so"), ["-O0", "-fPIC", "-shared"])
-        self._standins[e.key] = load_external(e.symbol, stub.with_suffix(".so"))
+        self._standins[e.key] = load_external(name, stub.with_suffix(".so"))
         return self._standins[e.key]
 
-    def _compile(self, e: KernelEntry, source: Path, instructions: int) -> None:
+    def _compile(self, e: Entry, source: Path, instructions: int) -> None:
         """Compile one kernel into its entry under the entry's lock (no CasADi calls here)."""
         from .codegen import compile_library
 
-        try:
-            e.directory.mkdir(parents=True, exist_ok=True)
-            with file_lock(e.directory / ".lock"):
-                if self.is_sound(e.key):  # built meanwhile by another process
-                    return
+        with e.lock():
+            meta, why = e.check()
+            if meta is not None:  # built meanwhile by another process
+                return
+            if why is not None:  # damaged (said here, under the lock: never a build under way)
+                announce(e, why)
+                self.rebuilt[e.key] = why
+            flags = [*self.flags, f"-Wl,-soname,{e.library.name}"]
+            try:
+                e.invalidate()
                 target = copy_file(source, e.directory / source.name)
-                flags = [*self.flags, f"-Wl,-soname,{e.library.name}"]
                 seconds = compile_library(target, e.library, flags)
-                meta: dict[str, Any] = {
-                    "key": e.key,
-                    "symbol": e.symbol,
-                    "flags": flags,
-                    "instructions": instructions,
-                    "compile_time_s": seconds,
-                    "library_bytes": e.library.stat().st_size,
-                    "library_sha256": file_sha256(e.library),
-                }
-                write_json(e.directory / "meta.json", meta, indent=1)  # last: validates it
-        except OSError as exc:
-            raise CodegenError(f"cache: cannot write {e.directory} ({exc.strerror})") from None
+                e.record(
+                    symbol=symbol(e), flags=flags, instructions=instructions, compile_time_s=seconds
+                )
+            except OSError as exc:
+                raise CodegenError(f"cache: cannot write {e.directory} ({exc.strerror})") from None
         self.compiled[e.key] = seconds
 
     def link_args(self, directory: Path) -> list[str]:

@@ -120,7 +120,10 @@ class Trajectory:
     def summary(self) -> dict[str, Any]:
         chosen: dict[str, Any] = {
             k: self.extras[k]
-            for k in ("method_chosen", "method_reason", "dt", "stability", "newton_residual")
+            for k in (
+                *("method_chosen", "method_reason", "dt", "stability", "newton_residual"),
+                *("cached", "rebuilt"),
+            )
             if k in self.extras
         }
         return {
@@ -282,6 +285,8 @@ def simulate(
         _ = loop.jac  # the symbolic Jacobian is built before the clock starts (not simulation)
     start = time.perf_counter()
     extras: dict[str, Any] = {}
+    if loop.compiled is not None:  # the compiled fd (codegen cache): loaded or rebuilt
+        extras.update(cached=loop.compiled.cached, rebuilt=loop.compiled.rebuilt)
     if method in COMPILED_METHODS:
         from . import integrators
 

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -26,7 +25,7 @@ from pcs_sym.control import PDController, Reference
 from pcs_sym.errors import CodegenError
 from pcs_sym.integrators import compile_loop
 from pcs_sym.kernel_library import KernelLibrary
-from pcs_sym.simulate import closed_loop
+from pcs_sym.simulate import closed_loop, simulate
 
 from .conftest import HORIZONTAL
 
@@ -92,19 +91,34 @@ def test_kernels_are_compiled_once_for_every_loop(tmp_path, kernels_path):
     _agree(loop3, second, seed=1)
 
 
-def test_a_corrupted_kernel_is_rebuilt(tmp_path, kernels_path):
-    compile_loop(_loop(2), cache=tmp_path)
-    libs = sorted((tmp_path / "kernels").glob("*/libpcsk_*.so"))
-    assert libs
-    bad = libs[0].with_suffix(".bad")
-    bad.write_bytes(b"\0" * 64)
-    os.replace(bad, libs[0])  # as a damaged disk would leave it (never in place: it is loaded)
+def test_a_corrupted_kernel_is_rebuilt(tmp_path, kernels_path, monkeypatch, capsys):
+    """Five kernels damaged five ways (truncated, flipped, emptied, meta.json missing or
+    garbage): each rebuilt, with one line on stderr, named in simulate's ``rebuilt``."""
+    from .test_cache import DAMAGE
+
+    monkeypatch.setenv("PCS_SYM_CACHE", str(tmp_path))
+    compile_loop(_loop(2))
+    folders = sorted((tmp_path / "kernels").iterdir())
+    assert len(folders) >= len(DAMAGE)
+    damaged = {}
+    for folder, (word, apply) in zip(folders, DAMAGE.values(), strict=False):
+        key = json.loads((folder / "meta.json").read_text())["key"]
+        apply(KernelLibrary(tmp_path / "kernels").entry(key))
+        damaged[folder] = word
+    capsys.readouterr()
     loop = _loop(2)  # a fresh loop: no in-process memo
-    cl = compile_loop(loop, cache=tmp_path)
-    assert cl.facts["kernels_compiled"] == 1
+    cl = compile_loop(loop)
+    assert cl.facts["kernels_compiled"] == len(damaged)
     assert cl.cached  # the skeleton is unchanged: kernels are linked by content
-    meta = json.loads((libs[0].parent / "meta.json").read_text())
-    assert hashlib.sha256(libs[0].read_bytes()).hexdigest() == meta["library_sha256"]
+    err = capsys.readouterr().err.splitlines()
+    for folder, word in damaged.items():
+        (line,) = [ln for ln in err if ln.endswith(f"rebuilding {folder}")]
+        assert line.startswith("pcs-sym: cache: ") and word in line
+        meta = json.loads((folder / "meta.json").read_text())
+        (lib,) = folder.glob("libpcsk_*.so")
+        assert hashlib.sha256(lib.read_bytes()).hexdigest() == meta["library_sha256"]
+    run = simulate(loop, 0.02, method="bdf")  # the same loop: its compile's reasons
+    assert run.success and run.summary()["rebuilt"].count("kernel ") == len(damaged)
     _agree(loop, cl, seed=2)
 
 

@@ -43,6 +43,7 @@ COMMAND_MODULES = (
     "pcs_sym.cli.reach",
     "pcs_sym.cli.sweep",
     "pcs_sym.cli.viz",
+    "pcs_sym.cli.cache",
     "ocp.cli",
 )
 
