@@ -148,8 +148,8 @@ def compiled_library(
     if len(set(names)) != len(names):
         raise ValueError(f"fs: Function names must be distinct, got {names}")
     key = library_key(fs, flags)
-    name = "ocp_" + key[:12]
-    entry = Entry.at("ocp", key, f"{name}.so", cache)
+    entry = Entry.at("ocp", key, cache)
+    name = entry.library.stem
     facts: dict[str, Any] = {
         "key": key,
         "directory": str(entry.directory),

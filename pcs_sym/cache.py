@@ -50,6 +50,7 @@ __all__ = [
     "entry_key",
     "file_sha256",
     "host",
+    "library_name",
     "load_external",
 ]
 
@@ -139,6 +140,16 @@ def load_external(symbol: str, library: Path) -> ca.Function:
         raise CodegenError(f"load {library}: {str(exc).strip().splitlines()[-1]}") from None
 
 
+def library_name(kind: str, key: str) -> str:
+    """The file name of an entry's library."""
+    return {
+        "model": "pcs_dynamics.so",
+        "loop": "pcs_loop.so",
+        "kernel": f"libpcsk_{key[:24]}.so",
+        "ocp": f"ocp_{key[:12]}.so",
+    }[kind]
+
+
 @dataclass(frozen=True)
 class Entry:
     """One cache entry: its kind, key, folder and library file name."""
@@ -149,10 +160,10 @@ class Entry:
     library_name: str
 
     @classmethod
-    def at(cls, kind: str, key: str, library_name: str, cache: Path | str | None = None) -> Entry:
+    def at(cls, kind: str, key: str, cache: Path | str | None = None) -> Entry:
         """The entry of ``key`` under the cache root ``cache`` (default :func:`cache_root`)."""
         root = Path(cache) if cache is not None else cache_root()
-        return cls(kind, key, root / KINDS[kind] / key[:24], library_name)
+        return cls(kind, key, root / KINDS[kind] / key[:24], library_name(kind, key))
 
     @property
     def library(self) -> Path:
@@ -234,16 +245,6 @@ class Entry:
 # ---------------------------------------------------------------- pcs-sym cache info|clear
 
 
-def _library_name(kind: str, key: str) -> str:
-    """An entry's library name when its ``meta.json`` does not say it."""
-    return {
-        "model": "pcs_dynamics.so",
-        "loop": "pcs_loop.so",
-        "kernel": f"libpcsk_{key[:24]}.so",
-        "ocp": f"ocp_{key[:12]}.so",
-    }[kind]
-
-
 def _folders(root: Path) -> Iterator[tuple[str, Path]]:
     """(kind, folder) of every entry under ``root`` (hidden names are builds in progress)."""
     reserved = {sub for sub in KINDS.values() if sub}
@@ -264,7 +265,7 @@ def _entry_of(kind: str, folder: Path) -> tuple[Entry, dict[str, Any]]:
     meta = meta if isinstance(meta, dict) else {}
     key, name = meta.get("key"), meta.get("library")
     key = key if isinstance(key, str) else folder.name
-    name = name if isinstance(name, str) else _library_name(kind, key)
+    name = name if isinstance(name, str) else library_name(kind, key)
     return Entry(kind, key, folder, name), meta
 
 
@@ -294,7 +295,7 @@ def entries(cache: Path | str | None = None) -> list[dict[str, Any]]:
         if why is None and kind == "loop":
             for k in meta.get("kernels") or []:
                 if k not in kernels:
-                    dep = Entry.at("kernel", k, _library_name("kernel", k), root)
+                    dep = Entry.at("kernel", k, root)
                     kernels[k] = dep.check()[1] if dep.library.exists() else "missing"
                 if kernels[k] is not None:
                     why = f"kernel {k[:24]}: {kernels[k]}"

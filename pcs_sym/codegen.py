@@ -467,10 +467,6 @@ def cache_key(model: PCSModel, options: BuildOptions) -> str:
     return entry_key("model", payload, options.flags())
 
 
-def _entry(key: str, cache: Path | str | None) -> Entry:
-    return Entry.at("model", key, f"{LIBRARY_NAME}.so", cache)
-
-
 # ---------------------------------------------------------------- the compiled model
 
 
@@ -570,7 +566,7 @@ def compile_model(
         )
     options = options or BuildOptions()
     key = cache_key(model, options)
-    entry = _entry(key, cache)
+    entry = Entry.at("model", key, cache)
     with entry.lock():  # one build per entry: a second process waits here, then loads it
         rebuilt = None
         if not force:

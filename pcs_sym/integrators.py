@@ -523,7 +523,7 @@ def _compile_skeleton(
     with tempfile.TemporaryDirectory(prefix=".loop-", dir=root) as tmp:
         source = generate(functions, Path(tmp), name)
         digest = hashlib.sha256(source.read_bytes()).hexdigest()
-        entry = Entry.at("loop", entry_key("loop", digest, flags), f"{name}.so", cache)
+        entry = Entry.at("loop", entry_key("loop", digest, flags), cache)
         library = entry.library
         with entry.lock():
             meta, why = entry.check()

@@ -44,7 +44,7 @@ import casadi as ca
 
 from .algorithms.linkage import resolving
 from .atomic import copy_file, write_text
-from .cache import Entry, announce, entry_key, load_external
+from .cache import Entry, announce, entry_key, library_name, load_external
 from .errors import CodegenError
 
 __all__ = ["KERNEL_FLAGS", "KernelLibrary"]
@@ -54,8 +54,8 @@ KERNEL_FLAGS = ["-O1", "-fPIC", "-shared"]
 
 
 def symbol(e: Entry) -> str:
-    """The symbol a kernel's library exports (its library is named after it)."""
-    return f"pcsk_{e.key[:24]}"
+    """The symbol a kernel's library exports (``lib<symbol>.so``: the loader matches it)."""
+    return e.library_name[3:-3]
 
 
 class KernelLibrary:
@@ -103,7 +103,7 @@ class KernelLibrary:
         return key
 
     def entry(self, key: str) -> Entry:
-        return Entry("kernel", key, self.root / key[:24], f"libpcsk_{key[:24]}.so")
+        return Entry("kernel", key, self.root / key[:24], library_name("kernel", key))
 
     def is_sound(self, key: str) -> bool:
         """The entry exists, is complete, and its library matches its recorded digest."""

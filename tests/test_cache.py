@@ -55,8 +55,7 @@ def _replace(path: Path, change) -> None:
 def _fake(root: Path, kind: str, seed: int, size: int = 4096) -> Entry:
     """A complete entry whose 'library' is random bytes (the check reads bytes only)."""
     key = hashlib.sha256(f"{kind}{seed}".encode()).hexdigest()
-    names = {"model": "pcs_dynamics.so", "loop": "pcs_loop.so", "ocp": f"ocp_{key[:12]}.so"}
-    entry = Entry.at(kind, key, names.get(kind, f"libpcsk_{key[:24]}.so"), root)
+    entry = Entry.at(kind, key, root)
     entry.directory.mkdir(parents=True)
     entry.library.write_bytes(np.random.default_rng(seed).bytes(size))
     entry.record(functions=["f"])
