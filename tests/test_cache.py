@@ -196,9 +196,9 @@ def tiny_config(tmp_path_factory):
 
 
 def test_a_damaged_loop_is_rebuilt_with_a_message(tiny_config, tmp_path, monkeypatch):
-    """A damaged library and a missing meta.json of the compiled loop (CVODES BDF on its cl_f
-    and jac_cl_f): one line on stderr naming the entry, ``rebuilt`` in the JSON, and the
-    trajectory of the symbolic loop (scipy's BDF)."""
+    """A truncated library of the compiled loop (CVODES BDF on its cl_f and jac_cl_f): one
+    line on stderr naming the entry, ``rebuilt`` in the JSON, and the trajectory of the
+    symbolic loop (scipy's BDF)."""
     monkeypatch.setenv("PCS_SYM_CACHE", str(tmp_path))
     argv = ["simulate", "--config", str(tiny_config), "--controller", "none", "--time", "0.05"]
     argv += ["--method", "bdf", "--json"]
@@ -209,7 +209,7 @@ def test_a_damaged_loop_is_rebuilt_with_a_message(tiny_config, tmp_path, monkeyp
     entry = Entry("loop", key, folder, "pcs_loop.so")
     model = pcs_sym.build_model(pcs_sym.load_config(tiny_config))
     ref = simulate(model, 0.05, method="BDF", dt_out=0.01).q[-1]  # scipy, symbolic
-    for damage in ("truncated", "meta missing"):  # every damage: the test above, per kind
+    for damage in ("truncated",):  # every damage: the tests above, each kind's check
         word, apply = DAMAGE[damage]
         apply(entry)
         code, result, err = _cli(argv)
@@ -220,3 +220,22 @@ def test_a_damaged_loop_is_rebuilt_with_a_message(tiny_config, tmp_path, monkeyp
         assert np.max(np.abs(np.array(result["q_final"]) - ref)) <= 1e-6 * np.max(np.abs(ref))
     code, again, err = _cli(argv)
     assert again["cached"] is True and again["rebuilt"] is None and "cache" not in err
+
+
+def test_simulate_compiled_reports_a_rebuilt_model_library(tiny_config, tmp_path, capsys):
+    """``simulate(..., compiled=cm)`` (the CLI's ``--compiled``) carries the model library's
+    ``cached`` and ``rebuilt`` into its JSON; the trajectory is the symbolic one's."""
+    from pcs_sym.codegen import BuildOptions, cache_key, compile_model
+
+    model = pcs_sym.build_model(pcs_sym.load_config(tiny_config))
+    options = BuildOptions(functions=("fd", "jac_fd"))  # jac_fd: scipy's BDF differentiates fd
+    compile_model(model, options, cache=tmp_path)
+    word, apply = DAMAGE["flipped"]
+    apply(Entry.at("model", cache_key(model, options), tmp_path))
+    capsys.readouterr()
+    cm = compile_model(model, options, cache=tmp_path)
+    assert word in capsys.readouterr().err
+    summary = simulate(model, 0.05, compiled=cm, method="BDF", dt_out=0.01).summary()
+    assert summary["cached"] is False and word in summary["rebuilt"]
+    ref = simulate(model, 0.05, method="BDF", dt_out=0.01).summary()["q_final"]
+    assert np.max(np.abs(np.subtract(summary["q_final"], ref))) <= 1e-6 * np.max(np.abs(ref))
