@@ -44,6 +44,7 @@ COMMAND_MODULES = (
     "pcs_sym.cli.sweep",
     "pcs_sym.cli.viz",
     "pcs_sym.cli.branches",
+    "pcs_sym.cli.cache",
     "ocp.cli",
 )
 
