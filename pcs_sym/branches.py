@@ -33,12 +33,12 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-import scipy.linalg
 
 from .branch_parameter import BranchParameter, branch_parameter
 from .config import RobotConfig
 from .dynamics import PCSModel, build_model
 from .errors import SolverError, UsageError
+from .stability import tangent_eigenvalues
 from .statics import solve_statics
 from .validate import finite_scalar
 
@@ -417,7 +417,7 @@ class _Tracer:
 
     def point(self, y: np.ndarray, Rq: np.ndarray, branch: int) -> BranchPoint:
         q, p = self.s.x_of(y)
-        eig = _eigenvalues(-Rq)
+        eig = tangent_eigenvalues(-Rq)
         pos, angle = self.tip(q)
         negative = int(np.sum(eig < 0))
         return BranchPoint(p, q, pos, angle, negative == 0, eig[: self.k_eig], branch, negative)
@@ -590,7 +590,7 @@ class _Tracer:
                 q=q,
                 tip_position=pos,
                 tip_angle=angle,
-                eigenvalues=_eigenvalues(-Rq)[: self.k_eig],
+                eigenvalues=tangent_eigenvalues(-Rq)[: self.k_eig],
                 branch=branch,
                 located=located,
                 newton_steps=steps,
@@ -624,7 +624,7 @@ class _Tracer:
             if not ok:
                 return None
             _, Rq, _ = s.eval(y)
-            return float(_eigenvalues(-Rq)[k]), y, Rq
+            return float(tangent_eigenvalues(-Rq)[k]), y, Rq
 
         a, b = on_branch(0.0), on_branch(1.0)
         if a is None or b is None:
@@ -681,14 +681,6 @@ def _det_sign(Ry: np.ndarray, t: np.ndarray) -> int:
     return int(np.sign(sign))
 
 
-def _eigenvalues(Kt: np.ndarray) -> np.ndarray:
-    """Eigenvalues of K_t by real part, ascending (symmetric K_t: eigvalsh)."""
-    asym = float(np.linalg.norm(Kt - Kt.T)) / max(float(np.linalg.norm(Kt)), 1e-300)
-    if asym < 1e-9:  # LAPACK's MRRR driver: the quickest for these sizes
-        return np.asarray(scipy.linalg.eigh(0.5 * (Kt + Kt.T), eigvals_only=True, driver="evr"))
-    return np.asarray(np.sort(np.real(np.linalg.eigvals(Kt))))
-
-
 def _nearest_zero(Kt: np.ndarray) -> float:
-    eig = _eigenvalues(Kt)
+    eig = tangent_eigenvalues(Kt)
     return float(eig[int(np.argmin(np.abs(eig)))])

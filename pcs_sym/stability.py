@@ -13,11 +13,12 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import scipy.linalg
 
 from .functions import PCSModel
 from .modal import tangent_stiffness
 
-__all__ = ["Stability", "equilibrium_stability"]
+__all__ = ["Stability", "equilibrium_stability", "tangent_eigenvalues"]
 
 #: Relative margin: λ_min above it × max |λ| is positive (a neutral equilibrium is not stable).
 STABLE_MARGIN = 1e-9
@@ -29,6 +30,14 @@ class Stability:
 
     min_eigenvalue: float
     stable: bool
+
+
+def tangent_eigenvalues(Kt: np.ndarray) -> np.ndarray:
+    """Eigenvalues of K_t by real part, ascending (a symmetric K_t, to 1e-8 relative: eigh)."""
+    asym = float(np.linalg.norm(Kt - Kt.T)) / max(float(np.linalg.norm(Kt)), 1e-300)
+    if asym < 1e-8:  # LAPACK's MRRR driver: the quickest for these sizes
+        return np.asarray(scipy.linalg.eigh(0.5 * (Kt + Kt.T), eigvals_only=True, driver="evr"))
+    return np.asarray(np.sort(np.real(np.linalg.eigvals(Kt))))
 
 
 def equilibrium_stability(model: PCSModel, q: Any, u: Any = None) -> Stability:
@@ -44,13 +53,8 @@ def equilibrium_stability(model: PCSModel, q: Any, u: Any = None) -> Stability:
     """
     if model.n == 0:
         return Stability(min_eigenvalue=float("inf"), stable=True)
-    Kt = tangent_stiffness(model, q, u)
-    asym = float(np.linalg.norm(Kt - Kt.T)) / max(float(np.linalg.norm(Kt)), 1e-300)
-    if asym < 1e-8:
-        lam = np.linalg.eigvalsh(0.5 * (Kt + Kt.T))
-    else:
-        lam = np.linalg.eigvals(Kt).real
-    smallest = float(np.min(lam))
+    lam = tangent_eigenvalues(tangent_stiffness(model, q, u))
+    smallest = float(lam[0])
     return Stability(
         min_eigenvalue=smallest,
         stable=bool(smallest > STABLE_MARGIN * float(np.max(np.abs(lam)))),
