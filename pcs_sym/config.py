@@ -24,6 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from .bases import REGISTRY as BASIS_REGISTRY
+from .bases import strain_basis as make_strain_basis
 from .errors import ConfigError, UsageError
 
 __all__ = [
@@ -369,7 +371,8 @@ def _rest_strain(value: Any, path: str, sections: int | None) -> tuple[tuple[flo
     return (_strain6(value, path),)
 
 
-STRAIN_BASES: tuple[str, ...] = ("constant", "legendre", "chebyshev", "monomial")
+#: The registered strain bases (:data:`pcs_sym.bases.REGISTRY`).
+STRAIN_BASES: tuple[str, ...] = tuple(BASIS_REGISTRY)
 
 
 def _strain_basis(value: Any, path: str) -> tuple[str, int]:
@@ -390,8 +393,10 @@ def _strain_basis(value: Any, path: str) -> tuple[str, int]:
             raise _fail(path, "'constant' or a table { kind = ..., degree = p }", value)
         kind = _choice(items[0], f"{path}.kind", STRAIN_BASES)
         degree = _integer(items[1], f"{path}.degree", 0)
-    if kind == "constant" and degree != 0:
-        raise ConfigError(f"{path}.degree: the constant basis has degree 0, got {degree}")
+    try:
+        make_strain_basis(kind, degree)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}.{str(exc).split('.', 1)[1]}") from None
     return (kind, degree)
 
 
@@ -667,6 +672,7 @@ class RodConfig:
             segments=segments,
             strain_basis=_strain_basis(self.strain_basis, f"{p}.strain_basis"),
         )
+        self._follow_basis()
         if not segments:
             _ = self.segment_configs  # validates the implied segment
             return
@@ -679,6 +685,18 @@ class RodConfig:
                 f"{p}.section_lengths: expected the segments' sections {list(joined)!r}, "
                 f"got {list(self.section_lengths)!r}"
             )
+
+    def _follow_basis(self) -> None:
+        """The quadrature follows the basis: at least the points it needs for M and K to be
+        exact at q = 0 (:attr:`pcs_sym.bases.StrainBasis.quadrature_points`, p + 2)."""
+        need = make_strain_basis(*self.strain_basis).quadrature_points
+        if need > MAX_QUADRATURE_POINTS:
+            raise ConfigError(
+                f"rod.strain_basis.degree: expected at most {MAX_QUADRATURE_POINTS - 2} (degree "
+                f"{self.strain_basis[1]} needs {need} quadrature points per section)"
+            )
+        if self.quadrature_points < need:
+            _set(self, quadrature_points=need)
 
     @property
     def segment_configs(self) -> tuple[SegmentConfig, ...]:

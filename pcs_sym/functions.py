@@ -33,7 +33,7 @@ from .algorithms.regressor import regressor, slotine_li_regressor
 from .algorithms.rnea import forward_dynamics_terms, gravity_force, rnea
 from .config import RobotConfig
 from .errors import ShapeError, UsageError
-from .model import Model, StrainBasis, resolve
+from .model import Model, StrainLayout, resolve
 
 __all__ = ["CheckedFunction", "PCSModel", "Functions", "build_model"]
 
@@ -125,7 +125,7 @@ class PCSModel:
     def __init__(self, config: RobotConfig, model: Model) -> None:
         self.config = config
         self.model = model
-        self.basis: StrainBasis = model.basis
+        self.basis: StrainLayout = model.basis
         self.n, self.n_u = model.n, model.n_u
         self.theta_names: tuple[str, ...] = model.theta.names
         self.theta_nominal: np.ndarray = np.array(model.theta.nominal)
@@ -370,23 +370,31 @@ class PCSModel:
         return np.zeros(self.n)
 
     def strains(self, q: Any) -> np.ndarray:
-        """Section strains ξ_i = ξ*_i + B_i q_i (ξ* the rest strain) as a (sections, 6) array."""
+        """Section strains as a (sections, 6) array: the section means ξ*_i + B ∫₀¹ Φ ds q_i
+        (ξ* the rest strain; Gauss with p + 1 points, exact; ξ_i itself for PCS)."""
         CheckedFunction._check("q", (self.n, 1), q)
         q = np.asarray(q, dtype=float).reshape(-1)
-        pairs = zip(self.basis.B, self.basis.slices, strict=True)
-        if self.basis.variable:  # the section mean ξ* + B ∫Φ ds q_i (Gauss, exact)
-            x, w = np.polynomial.legendre.leggauss(self.basis.degree + 1)
-            poly = self.basis.polynomial
-            out = []
-            for i, (B, sl) in enumerate(pairs):
-                modes = [int(np.flatnonzero(B[:, j])[0]) for j in range(B.shape[1])]
-                mean = sum(
-                    0.5 * wk * np.asarray(poly.strain_matrix(0.5 * (xk + 1), modes))
-                    for xk, wk in zip(x, w, strict=True)
-                )
-                out.append(self.model.section_rest(i) + mean @ q[sl])
-            return np.array(out)
-        return np.array([self.model.section_rest(i) + B @ q[sl] for i, (B, sl) in enumerate(pairs)])
+        layout = self.basis
+        x, w = np.polynomial.legendre.leggauss(layout.degree + 1)
+        mean = sum(
+            0.5 * wk * np.asarray(layout.basis.strain_matrix(0.5 * (xk + 1), layout.modes))
+            for xk, wk in zip(x, w, strict=True)
+        )
+        return np.array(
+            [self.model.section_rest(i) + mean @ q[sl] for i, sl in enumerate(layout.slices)]
+        )
+
+    def strain_at(self, q: Any, X: Any) -> np.ndarray:
+        """ξ(X) = ξ*_i + B Φ(s) q_i at the abscissae X (m), as a (len(X), 6) array."""
+        CheckedFunction._check("q", (self.n, 1), q)
+        q = np.asarray(q, dtype=float).reshape(-1)
+        layout, mdl = self.basis, self.model
+        out = []
+        for x in np.atleast_1d(np.asarray(X, dtype=float)):
+            i, s = mdl.locate(float(x))
+            BPhi = layout.basis.strain_matrix(s / float(mdl.lengths[i]), layout.modes)
+            out.append(mdl.section_rest(i) + BPhi @ q[layout.slices[i]])
+        return np.array(out)
 
     def __repr__(self) -> str:
         return f"PCSModel({self.config.name!r}, n={self.n}, n_u={self.n_u})"

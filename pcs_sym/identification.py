@@ -265,8 +265,8 @@ def sum_of_sines(
         if act.kind == "generalized":
             target = np.array(
                 [
-                    curvature_amplitude if name.split(".")[-1].startswith("k") else strain_amplitude
-                    for name in model.basis.names
+                    curvature_amplitude if mode.startswith("k") else strain_amplitude
+                    for mode in model.basis.coordinate_modes
                 ]
             )
             amplitude[col : col + model.n] = stiffness * target

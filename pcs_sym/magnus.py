@@ -50,7 +50,7 @@ import casadi as ca
 import numpy as np
 
 from pcs_sym import lie
-from pcs_sym.bases import PolynomialBasis
+from pcs_sym.bases import StrainBasis
 
 __all__ = [
     "GAUSS_NODES",
@@ -212,7 +212,7 @@ def integrate(
 
 
 def section_strain(
-    basis: PolynomialBasis,
+    basis: StrainBasis,
     mode_indices: Sequence[int],
     q: Any,
     length: float,

@@ -28,14 +28,15 @@ from typing import Any
 import numpy as np
 
 from . import geometry
-from .bases import PolynomialBasis
+from .bases import StrainBasis, mode_selection, strain_basis
 from .config import STRAIN_NAMES, ObstacleConfig, RobotConfig, SegmentConfig
 from .contact import contact_abscissae, default_stiffness
 from .errors import UsageError
 
 __all__ = [
     "XI0",
-    "StrainBasis",
+    "StrainLayout",
+    "strain_layout",
     "ThetaLayout",
     "Parameters",
     "PointLoad",
@@ -63,58 +64,114 @@ def _frozen(a: Any) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class StrainBasis:
-    """Which strain components each section keeps, and where they sit in q.
+class StrainLayout:
+    """Where each strain coordinate sits in q: sections × selected modes × basis functions.
 
-    ``B[i]`` is the 6×m_i selection of columns of I6, ``slices[i]`` the slice
-    of q holding q_i, ``names`` the coordinate names ("s1.kz", ...).
+    ``basis`` is the section's :class:`~pcs_sym.bases.StrainBasis` (the same in every
+    section), ``modes`` the selected strain components (indices into ξ, 0 = kx … 5 = ez),
+    ``B[i]`` their 6 × m selection of columns of I6, ``slices[i]`` the slice of q holding
+    q_i and ``names`` the coordinate names ("s1.kz", or "s1.kz.0", "s1.kz.1", …). Every
+    user of q's layout (references, controllers' targets, plots, reports) asks
+    :meth:`index` or :meth:`columns`, never does index arithmetic of its own.
     """
 
     B: tuple[np.ndarray, ...]
     slices: tuple[slice, ...]
     names: tuple[str, ...]
-    kind: str = "constant"
-    degree: int = 0
+    basis: StrainBasis
+    modes: tuple[int, ...]
 
     @property
-    def polynomial(self) -> PolynomialBasis:
-        """The polynomial basis Φ(s) of every section (:mod:`pcs_sym.bases`)."""
-        return PolynomialBasis(self.kind, self.degree)
+    def kind(self) -> str:
+        return self.basis.kind
+
+    @property
+    def degree(self) -> int:
+        return self.basis.degree
+
+    @property
+    def polynomial(self) -> StrainBasis:
+        """The basis Φ(s) of every section (:mod:`pcs_sym.bases`)."""
+        return self.basis
 
     @property
     def variable(self) -> bool:
         """A variable-strain (GVS) basis: strain not constant on a section."""
-        return self.kind != "constant"
+        return self.basis.variable
 
     @property
     def n(self) -> int:
         return self.slices[-1].stop if self.slices else 0
 
+    @property
+    def sections(self) -> int:
+        return len(self.slices)
 
-def strain_basis(
-    modes: tuple[int, ...], sections: int, kind: str = "constant", degree: int = 0
-) -> StrainBasis:
+    def _mode_position(self, mode: int | str) -> int:
+        j = STRAIN_NAMES.index(mode) if isinstance(mode, str) else int(mode)
+        if j not in self.modes:
+            have = ", ".join(STRAIN_NAMES[m] for m in self.modes)
+            raise UsageError(
+                f"strain mode: expected one of the model's modes ({have}), got "
+                f"{STRAIN_NAMES[j] if 0 <= j < 6 else mode!r}"
+            )
+        return self.modes.index(j)
+
+    def index(self, section: int, mode: int | str, k: int = 0) -> int:
+        """Position in q of coefficient k of strain ``mode`` ("ey" or 4) in ``section``."""
+        if not 0 <= section < self.sections:
+            raise UsageError(f"section: expected 0..{self.sections - 1}, got {section}")
+        return self.slices[section].start + self.basis.index(self._mode_position(mode), k)
+
+    def columns(self, mode: int | str, k: int = 0) -> list[int]:
+        """:meth:`index` of ``mode``, coefficient k, in every section (base to tip)."""
+        return [self.index(i, mode, k) for i in range(self.sections)]
+
+    @property
+    def coordinate_modes(self) -> tuple[str, ...]:
+        """The strain mode ("kz", "ey", …) of each coordinate of q, in q order."""
+        out = [""] * self.n
+        for i in range(self.sections):
+            for j in self.modes:
+                for k in range(self.basis.size):
+                    out[self.index(i, j, k)] = STRAIN_NAMES[j]
+        return tuple(out)
+
+    def section_means(self, q: Any, mode: int | str) -> np.ndarray:
+        """The section-mean deviation of strain ``mode``, ∫₀¹ φ ds · q_{i,mode}, of q (…, n):
+        an array (…, sections); the coordinate itself for PCS."""
+        q = np.asarray(q, dtype=float)
+        w = self.basis.means
+        cols = [
+            sum(w[k] * q[..., self.index(i, mode, k)] for k in range(self.basis.size))
+            for i in range(self.sections)
+        ]
+        return np.stack(cols, axis=-1)
+
+    def constant_strain(self, mode: int | str, value: float) -> np.ndarray:
+        """q (length n) whose strain ``mode`` equals ``value`` along the whole rod."""
+        q = np.zeros(self.n)
+        c = self.basis.constant(value)
+        for i in range(self.sections):
+            for k, ck in enumerate(c):
+                q[self.index(i, mode, k)] = ck
+        return q
+
+
+def strain_layout(modes: tuple[int, ...], sections: int, basis: StrainBasis) -> StrainLayout:
     """The same strain modes (indices into ξ) and basis in every section, in canonical order.
 
-    A polynomial basis of degree p gives each mode p + 1 coordinates, mode-major
-    ("s1.kz.0", "s1.kz.1", …; docs/rods.md).
+    A basis of degree p gives each mode p + 1 coordinates, mode-major ("s1.kz.0",
+    "s1.kz.1", …; docs/rods.md).
     """
     idx = list(modes)
-    m = len(idx)
-    B_i = np.eye(6)[:, idx]
+    B_i = mode_selection(idx)
     B_i.setflags(write=False)
-    if kind == "constant":
-        names = tuple(f"s{i + 1}.{STRAIN_NAMES[j]}" for i in range(sections) for j in idx)
-    else:
-        names = tuple(
-            f"s{i + 1}.{STRAIN_NAMES[j]}.{k}"
-            for i in range(sections)
-            for j in idx
-            for k in range(degree + 1)
-        )
-    d = m * (degree + 1)
+    local = basis.names([STRAIN_NAMES[j] for j in idx])
+    names = tuple(f"s{i + 1}.{name}" for i in range(sections) for name in local)
+    d = basis.dof(len(idx))
     slices = tuple(slice(i * d, (i + 1) * d) for i in range(sections))
-    return StrainBasis(tuple(B_i for _ in range(sections)), slices, names, kind, degree)
+    return StrainLayout(tuple(B_i for _ in range(sections)), slices, names, basis, tuple(idx))
 
 
 def quadrature_rule(kind: str, points: int) -> tuple[np.ndarray, np.ndarray]:
@@ -268,7 +325,7 @@ class Model:
     n_u: int
     sections: int
     modes: tuple[int, ...]
-    basis: StrainBasis
+    basis: StrainLayout
     lengths: np.ndarray
     starts: np.ndarray
     quadrature: str
@@ -558,7 +615,7 @@ def _point_data(cfg: RobotConfig, lengths: np.ndarray, nodes: np.ndarray) -> dic
 
 
 def _grams(
-    cfg: RobotConfig, basis: StrainBasis, lengths: np.ndarray, pts: dict[str, Any]
+    cfg: RobotConfig, basis: StrainLayout, lengths: np.ndarray, pts: dict[str, Any]
 ) -> tuple[np.ndarray, ...]:
     """Per section, ℓ ∫₀¹ (Σ_c(X)/Σ̄_c) Φ_cᵀ Φ_c ds and the same with Υ (2 × 6 × d × d).
 
@@ -568,7 +625,7 @@ def _grams(
     if not basis.variable:
         return ()
     poly = basis.polynomial
-    modes = [int(np.flatnonzero(basis.B[0][:, j])[0]) for j in range(basis.B[0].shape[1])]
+    modes = list(basis.modes)
     nodes, weights = quadrature_rule("gauss", max(8, basis.degree + 3))
     rho_f = float(cfg.environment.fluid_density)
     out = []
@@ -612,7 +669,7 @@ def resolve(cfg: RobotConfig) -> Model:
     rod, env = cfg.rod, cfg.environment
     modes = tuple(int(i) for i in rod.mode_indices)
     N = rod.sections
-    basis = strain_basis(modes, N, *rod.strain_basis)
+    basis = strain_layout(modes, N, strain_basis(*rod.strain_basis))
     lengths = np.asarray(rod.section_lengths, dtype=float)
     starts = np.cumsum(lengths) - lengths
     nodes, wts = quadrature_rule(rod.quadrature, rod.quadrature_points)

@@ -172,10 +172,7 @@ def experiment_config(exp: Experiment, base: RobotConfig | None = None) -> Robot
 
 
 def reference_for(exp: Experiment, model: PCSModel, d: float = DESIRED_STRAIN) -> Reference:
-    idx = model.config.rod.strain_modes.index("ey")
-    m = len(model.config.rod.strain_modes)
-    target = np.zeros(model.n)
-    target[idx::m] = d
+    target = model.basis.constant_strain("ey", d)  # ξ_y = ξ*_y + d along the rod
     return Reference.rate(target) if exp.kind == "rate" else Reference.setpoint(target)
 
 
@@ -215,13 +212,12 @@ def _response_metrics(
     """Settling time (2 %) and overshoot of each section's ξ_y, worst section (python-control)."""
     import control
 
-    idx = model.config.rod.strain_modes.index("ey")
-    m = len(model.config.rod.strain_modes)
+    layout = model.basis
+    ys = layout.section_means(traj.dq if rate else traj.q, "ey")
+    finals = layout.section_means(reference.dq_d if rate else reference.q_d, "ey")
     settling, overshoot = [], []
-    for i in range(model.config.rod.sections):
-        k = i * m + idx
-        y = traj.dq[:, k] if rate else traj.q[:, k]
-        y_final = reference.dq_d[k] if rate else reference.q_d[k]
+    for i in range(layout.sections):
+        y, y_final = ys[:, i], finals[i]
         try:
             info = control.step_info(y, T=traj.t, yfinal=y_final, SettlingTimeThreshold=0.02)
             settling.append(float(info["SettlingTime"]))
@@ -316,10 +312,10 @@ def slowest_mode(loop: ClosedLoop, reference: Reference, t: float) -> dict[str, 
 
 
 def _max_shear(traj: Trajectory, model: PCSModel) -> float:
-    """Largest |ξ_y| deviation over the sections at the end of the run."""
-    idx = model.config.rod.strain_modes.index("ey")
-    m = len(model.config.rod.strain_modes)
-    return float(np.abs(traj.q[-1, idx::m]).max()) if len(traj.t) else float("nan")
+    """Largest |ξ_y| deviation (section mean) over the sections at the end of the run."""
+    if not len(traj.t):
+        return float("nan")
+    return float(np.abs(model.basis.section_means(traj.q[-1], "ey")).max())
 
 
 def experiment_model(

@@ -29,16 +29,15 @@ def plot_strains(
     path: str | Path | None = None,
     annotation: str = "",
 ) -> Any:
-    """Per-section strain (or strain-rate) trajectories against the reference, time in seconds."""
-    idx = model.config.rod.strain_modes.index(component)
-    m = len(model.config.rod.strain_modes)
-    data = traj.dq if rate else traj.q
+    """Per-section strain (or strain-rate) trajectories against the reference, time in seconds
+    (the section mean of the component's deviation, from the model's strain basis)."""
+    data = model.basis.section_means(traj.dq if rate else traj.q, component)
     fig, ax = plt.subplots(figsize=(7.0, 3.6), constrained_layout=True)
     styles = ["-.", "--", ":", (0, (3, 1, 1, 1))]
-    for i in range(model.config.rod.sections):
+    for i in range(data.shape[1]):
         ax.plot(
             traj.t,
-            data[:, i * m + idx],
+            data[:, i],
             linestyle=styles[i % len(styles)],
             lw=1.6,
             label=f"section {i + 1}",

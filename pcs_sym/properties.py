@@ -36,6 +36,7 @@ import casadi as ca
 import numpy as np
 
 from .atomic import save_figure
+from .config import STRAIN_NAMES
 from .dynamics import PCSModel
 from .regressor import applied_force, random_states, slotine_li_regressor
 
@@ -450,10 +451,12 @@ def mass_bounds_scan(model: PCSModel, magnitudes: Any, modes: str = "curvature")
     of zero length).
     """
     prefix = {"curvature": "k", "stretch": "ex"}[modes]
-    mask = np.array([name.split(".")[-1].startswith(prefix) for name in model.basis.names])
+    layout = model.basis
+    chosen = [j for j in layout.modes if STRAIN_NAMES[j].startswith(prefix)]
+    unit = sum((layout.constant_strain(j, 1.0) for j in chosen), np.zeros(model.n))
     out = []
     for s in np.asarray(magnitudes, dtype=float):
-        q = np.where(mask, s, 0.0)
+        q = s * unit
         eig = np.linalg.eigvalsh(_arr(model.M(q)))
         out.append((eig[0], eig[-1]))
     return np.array(out)

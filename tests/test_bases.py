@@ -9,7 +9,7 @@ from numpy.polynomial import chebyshev as C
 from numpy.polynomial import legendre as L
 from numpy.polynomial import polynomial as P
 
-from pcs_sym.bases import PolynomialBasis, mode_selection
+from pcs_sym.bases import mode_selection, strain_basis
 from pcs_sym.errors import ConfigError
 
 S = np.linspace(0.0, 1.0, 23)
@@ -30,7 +30,7 @@ def reference(kind: str, k: int, s: np.ndarray, derivative: int) -> np.ndarray:
 @pytest.mark.parametrize("kind", ["legendre", "chebyshev", "monomial"])
 @pytest.mark.parametrize("derivative", [0, 1, 2, 3])
 def test_values_and_derivatives_match_numpy_polynomial(kind: str, derivative: int) -> None:
-    basis = PolynomialBasis(kind, P_MAX)
+    basis = strain_basis(kind, P_MAX)
     got = basis.values(S, derivative)
     assert got.shape == (S.size, P_MAX + 1)
     for k in range(P_MAX + 1):
@@ -42,7 +42,7 @@ def test_values_and_derivatives_match_numpy_polynomial(kind: str, derivative: in
 @pytest.mark.parametrize("kind", ["legendre", "chebyshev", "monomial", "constant"])
 def test_symbolic_equals_numeric_and_its_ad_derivative(kind: str) -> None:
     p = 0 if kind == "constant" else 5
-    basis = PolynomialBasis(kind, p)
+    basis = strain_basis(kind, p)
     s = ca.SX.sym("s")
     phi = basis.symbolic(s)
     f = ca.Function("f", [s], [phi, basis.symbolic(s, 1), ca.jacobian(phi, s)])
@@ -56,7 +56,7 @@ def test_symbolic_equals_numeric_and_its_ad_derivative(kind: str) -> None:
 def test_shifted_legendre_orthogonality() -> None:
     x, w = L.leggauss(20)
     s, w = (x + 1) / 2, w / 2
-    V = PolynomialBasis("legendre", P_MAX).values(s)
+    V = strain_basis("legendre", P_MAX).values(s)
     gram = V.T @ (w[:, None] * V)
     np.testing.assert_allclose(gram, np.diag(1.0 / (2 * np.arange(P_MAX + 1) + 1)), atol=1e-14)
 
@@ -64,14 +64,14 @@ def test_shifted_legendre_orthogonality() -> None:
 def test_chebyshev_orthogonality_with_its_weight() -> None:
     # Gauss–Chebyshev nodes integrate f(x)/√(1 − x²) exactly for polynomial f of degree < 2n
     x, w = C.chebgauss(20)
-    V = PolynomialBasis("chebyshev", P_MAX).values((x + 1) / 2)
+    V = strain_basis("chebyshev", P_MAX).values((x + 1) / 2)
     gram = V.T @ (w[:, None] * V)
     expected = np.diag([np.pi] + [np.pi / 2] * P_MAX)
     np.testing.assert_allclose(gram, expected, atol=1e-13)
 
 
 def test_Phi_layout_is_mode_major_and_strain_matrix_selects_modes() -> None:
-    basis = PolynomialBasis("legendre", 2)
+    basis = strain_basis("legendre", 2)
     s = 0.3
     phi = basis.values(s)[0]
     Phi = basis.Phi(s, 2)
@@ -93,7 +93,7 @@ def test_Phi_layout_is_mode_major_and_strain_matrix_selects_modes() -> None:
 
 
 def test_constant_basis_is_pcs() -> None:
-    pcs = PolynomialBasis()
+    pcs = strain_basis()
     np.testing.assert_array_equal(pcs.strain_matrix(0.7, [0, 1, 2, 3, 4, 5]), np.eye(6))
     assert pcs.values(S).tolist() == [[1.0]] * S.size
     assert not pcs.values(S, 1).any()
@@ -112,7 +112,7 @@ def test_constant_basis_is_pcs() -> None:
 )
 def test_invalid_bases_raise_config_errors(kind: str, degree: object, message: str) -> None:
     with pytest.raises(ConfigError, match=message):
-        PolynomialBasis(kind, degree)  # type: ignore[arg-type]
+        strain_basis(kind, degree)  # type: ignore[arg-type]
 
 
 def test_mode_selection_validates() -> None:

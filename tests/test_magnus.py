@@ -12,7 +12,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from pcs_sym import lie
-from pcs_sym.bases import PolynomialBasis
+from pcs_sym.bases import StrainBasis, strain_basis
 from pcs_sym.magnus import (
     GAUSS_NODES,
     integrate,
@@ -51,7 +51,7 @@ def reference_pose(xi_of_X: Any, length: float) -> np.ndarray:
     return g
 
 
-def random_q(basis: PolynomialBasis, scale: float = 1.5, seed: int | None = None) -> np.ndarray:
+def random_q(basis: StrainBasis, scale: float = 1.5, seed: int | None = None) -> np.ndarray:
     # curvatures of a few rad/m over 0.8 m (total bending > 1 rad), strains ~ 0.2
     rng = RNG if seed is None else np.random.default_rng(seed)
     q = rng.uniform(-1.0, 1.0, basis.dof(6))
@@ -59,7 +59,7 @@ def random_q(basis: PolynomialBasis, scale: float = 1.5, seed: int | None = None
     return q * weights
 
 
-def magnus_pose(basis: PolynomialBasis, q: np.ndarray, K: int, sign: float = 1.0) -> np.ndarray:
+def magnus_pose(basis: StrainBasis, q: np.ndarray, K: int, sign: float = 1.0) -> np.ndarray:
     field = section_strain(basis, ALL_MODES, q, LENGTH, xi_rest=XI_REST)
     if sign == 1.0:
         gs, _ = integrate(field, 0.0, LENGTH, K)
@@ -74,7 +74,7 @@ def magnus_pose(basis: PolynomialBasis, q: np.ndarray, K: int, sign: float = 1.0
     return np.asarray(g)
 
 
-def convergence(basis: PolynomialBasis, sign: float = 1.0) -> tuple[list[float], list[float]]:
+def convergence(basis: StrainBasis, sign: float = 1.0) -> tuple[list[float], list[float]]:
     q = random_q(basis, seed=7)
 
     def xi_of_X(X: float) -> np.ndarray:
@@ -96,7 +96,7 @@ DOCS_TABLE = {
 
 @pytest.mark.parametrize(("kind", "degree"), [("legendre", 1), ("chebyshev", 2)])
 def test_magnus_product_converges_at_fourth_order(kind: str, degree: int) -> None:
-    errors, ratios = convergence(PolynomialBasis(kind, degree))
+    errors, ratios = convergence(strain_basis(kind, degree))
     assert errors == pytest.approx(DOCS_TABLE[kind, degree, 1.0], rel=0.05)
     orders = [math.log2(r) for r in ratios]
     # measured (docs/rods.md): error ratio per halving of the sub-interval 15.9–16.04
@@ -107,14 +107,14 @@ def test_magnus_product_converges_at_fourth_order(kind: str, degree: int) -> Non
 def test_opposite_commutator_sign_is_only_second_order() -> None:
     # the sign of (M1) matters: with the left-multiplication sign the product converges
     # at second order only, so the test above distinguishes them
-    errors, ratios = convergence(PolynomialBasis("legendre", 1), sign=-1.0)
+    errors, ratios = convergence(strain_basis("legendre", 1), sign=-1.0)
     assert errors == pytest.approx(DOCS_TABLE["legendre", 1, -1.0], rel=0.05)
     orders = [math.log2(r) for r in ratios]
     assert all(1.9 < p < 2.1 for p in orders), orders
 
 
 def test_jacobian_recursion_is_the_derivative_of_the_pose() -> None:
-    basis = PolynomialBasis("legendre", 2)
+    basis = strain_basis("legendre", 2)
     n = basis.dof(6)
     q = ca.SX.sym("q", n)
     field = section_strain(basis, ALL_MODES, q, LENGTH, xi_rest=XI_REST)
@@ -144,7 +144,7 @@ def test_jacobian_recursion_is_the_derivative_of_the_pose() -> None:
 @pytest.mark.parametrize(("kind", "degree", "modes"), [("legendre", 2, ALL_MODES),
                                                       ("chebyshev", 1, [2, 3, 4])])  # fmt: skip
 def test_jdot_recursion_is_the_time_derivative_of_j(kind: str, degree: int, modes: list) -> None:
-    basis = PolynomialBasis(kind, degree)
+    basis = strain_basis(kind, degree)
     n = basis.dof(len(modes)) + 3  # the section's columns sit inside a larger q
     q, dq = ca.SX.sym("q", n), ca.SX.sym("dq", n)
     field = section_strain(basis, modes, q, LENGTH, xi_rest=XI_REST, offset=2)
@@ -190,7 +190,7 @@ def test_pcs_is_exact() -> None:
     np.testing.assert_allclose(np.asarray(lie.exp(Om)), g_exact, rtol=0, atol=1e-15)
     # a constant basis over K sub-intervals: the product of K exponentials of ξ h/K is
     # exp(ξ L) exactly (one-parameter subgroup), and J is today's PCS recursion
-    basis = PolynomialBasis()
+    basis = strain_basis()
     q = xi - XI_REST
     field = section_strain(basis, ALL_MODES, q, LENGTH, xi_rest=XI_REST)
     gs, Js = integrate(field, 0.0, LENGTH, 5)
@@ -217,7 +217,7 @@ def test_step_works_on_sx_mx_and_numbers() -> None:
 
 
 def test_section_strain_places_columns_and_validates() -> None:
-    basis = PolynomialBasis("legendre", 1)
+    basis = strain_basis("legendre", 1)
     q = np.arange(8.0)
     field = section_strain(basis, [2, 3], q, 0.5, X0=1.0, offset=4)
     xi, Phi = field(1.25)  # s = 0.5: P0 = 1, P1 = 0
@@ -232,7 +232,7 @@ def test_unloaded_precurved_rod_is_the_exact_arc_and_helix(K: int) -> None:
     # q = 0 with a rest strain ξ*: a quarter circle (κ L = π/2) and a helix, for any K
     kappa = math.pi / 2 / LENGTH
     arc = np.array([0.0, 0.0, kappa, 1.0, 0.0, 0.0])
-    basis = PolynomialBasis("legendre", 2)
+    basis = strain_basis("legendre", 2)
     zero = np.zeros(basis.dof(6))
     gs, _ = integrate(section_strain(basis, ALL_MODES, zero, LENGTH, xi_rest=arc), 0, LENGTH, K)
     p = np.asarray(gs[-1])[:3, 3]
@@ -275,7 +275,7 @@ def test_our_jacobian_step_equals_rendas_left_tangent_form() -> None:
 if __name__ == "__main__":
     # the convergence table of docs/rods.md: PYTHONPATH=. python tests/test_magnus.py
     for kind, degree, sign in [("legendre", 1, 1.0), ("chebyshev", 2, 1.0), ("legendre", 1, -1.0)]:
-        errs, rats = convergence(PolynomialBasis(kind, degree), sign)
+        errs, rats = convergence(strain_basis(kind, degree), sign)
         label = f"{kind} p={degree}" + (" (opposite sign)" if sign < 0 else "")
         print(label, "K =", SUBINTERVALS)
         print("  max |g_K(L) - g_ref(L)|:", ", ".join(f"{e:.3e}" for e in errs))

@@ -493,14 +493,14 @@ def test_the_quadratic_element_captures_the_curvature_of_the_own_weight():
     one = {"length": L, "sections": 1, "radius": 0.02, "density": rho}
     X = np.linspace(0.0, L, 11)
     kappa = w * (L - X) ** 2 / (2 * EI)
-    from pcs_sym.bases import PolynomialBasis
+    from pcs_sym.bases import strain_basis
 
     errors = {}
     for basis in (LINEAR, QUADRATIC):
         cfg = rod_config(one | {"strain_basis": basis}, gravity=[0.0, g, 0.0])
         model = pcs_sym.build_model(cfg)
         q = solve_statics(model).q
-        phi = PolynomialBasis(basis["kind"], basis["degree"])
+        phi = strain_basis(basis["kind"], basis["degree"])
         kz = np.array(
             [float(phi.values(np.array([x / L]))[0] @ q[: basis["degree"] + 1]) for x in X]
         )

@@ -20,7 +20,7 @@ import pytest
 from scipy.integrate import quad, solve_ivp
 from scipy.optimize import brentq
 
-from pcs_sym.bases import PolynomialBasis
+from pcs_sym.bases import StrainBasis, strain_basis
 from pcs_sym.geometry import Circle, Rectangle, Section, Taper, shear_modulus, stiffness_matrix
 from pcs_sym.magnus import integrate, section_strain
 
@@ -35,7 +35,7 @@ class Piece:
 
     length: float
     taper: Taper
-    basis: PolynomialBasis
+    basis: StrainBasis
     youngs_modulus: float = E
     modes: list[int] = field(default_factory=lambda: list(PLANAR))
     xi_rest: np.ndarray = field(default_factory=lambda: XI_REST.copy())
@@ -130,8 +130,8 @@ def small_load(taper: Taper, fraction: float = 1e-3) -> float:
 def test_one_linear_element_captures_the_tip_load_that_pcs_misses_by_25_percent() -> None:
     P = small_load(ARM)
     exact = timoshenko(ARM, LENGTH, P)
-    pcs = tip_deflection([Piece(LENGTH, ARM, PolynomialBasis())], tip_force=P)
-    linear = tip_deflection([Piece(LENGTH, ARM, PolynomialBasis("legendre", 1))], tip_force=P)
+    pcs = tip_deflection([Piece(LENGTH, ARM, strain_basis())], tip_force=P)
+    linear = tip_deflection([Piece(LENGTH, ARM, strain_basis("legendre", 1))], tip_force=P)
     bending = P * LENGTH**3 / (3 * E * ARM.base.Iz)
     shear = exact - bending
     # PCS with one section: constant curvature PL/(2EI), bending deflection PL³/(4EI)
@@ -149,7 +149,7 @@ def test_one_quadratic_element_captures_the_own_weight() -> None:
     kappa = w * (LENGTH * (1 - s)) ** 2 / (2 * E * I)  # the own-weight curvature, quadratic
     errors = {}
     for degree in (1, 2):
-        basis = PolynomialBasis("legendre", degree)
+        basis = strain_basis("legendre", degree)
         # 16 sub-intervals: the composite Simpson rule of the weight is then 1e-5 accurate
         tip_position, q = cantilever([Piece(LENGTH, ARM, basis)], weight=w, sub=16)
         tip = tip_position[1]
@@ -177,7 +177,7 @@ def test_hollow_and_rectangular_sections_bend_with_their_I_and_A(section: Sectio
     expected = P * LENGTH**3 / (3 * E * section.Iz) + P * LENGTH / (
         shear_modulus(E, NU) * section.area
     )
-    got = tip_deflection([Piece(LENGTH, taper, PolynomialBasis("legendre", 1))], tip_force=P)
+    got = tip_deflection([Piece(LENGTH, taper, strain_basis("legendre", 1))], tip_force=P)
     assert got == pytest.approx(expected, rel=1e-4)
 
 
@@ -200,13 +200,13 @@ def taper_error(kind: str, count: int) -> tuple[int, float]:
     P = small_load(TAPER)
     exact = timoshenko(TAPER, LENGTH, P)
     if kind == "legendre":
-        pieces = [Piece(LENGTH, TAPER, PolynomialBasis("legendre", count))]
+        pieces = [Piece(LENGTH, TAPER, strain_basis("legendre", count))]
         # the Magnus sub-intervals must resolve the basis: 4 (p + 1) per element (at p = 5,
         # 8 sub-intervals still leave 2e-4 of quadrature error in the generalized force)
         got = tip_deflection(pieces, tip_force=P, sub=4 * (count + 1))
     else:
         pieces = [Piece(LENGTH / count, Taper(TAPER.at(i / count), TAPER.at((i + 1) / count)),
-                        PolynomialBasis()) for i in range(count)]  # fmt: skip
+                        strain_basis()) for i in range(count)]  # fmt: skip
         got = tip_deflection(pieces, tip_force=P, sub=1)  # PCS: one Magnus step is exact
     dof = sum(p.basis.dof(len(p.modes)) for p in pieces)
     return dof, (got - exact) / exact
@@ -224,8 +224,8 @@ def test_tapered_arm_converges_to_the_unit_load_integral() -> None:
 def test_two_materials_base_half_four_times_stiffer() -> None:
     half = LENGTH / 2
     pieces = [
-        Piece(half, ARM, PolynomialBasis("legendre", 1), youngs_modulus=4 * E),
-        Piece(half, ARM, PolynomialBasis("legendre", 1), youngs_modulus=E),
+        Piece(half, ARM, strain_basis("legendre", 1), youngs_modulus=4 * E),
+        Piece(half, ARM, strain_basis("legendre", 1), youngs_modulus=E),
     ]
     P = small_load(ARM)
     exact = timoshenko(ARM, LENGTH, P, E_of_X=lambda X: 4 * E if X < half else E)
@@ -268,10 +268,10 @@ def test_loaded_quarter_circle_matches_a_shooting_solution(
     rest = np.array([0.0, 0.0, kappa0, 1.0, 0.0, 0.0])
     F = np.array([0.0, -1.0, 0.0]) * E * section.Iz / LENGTH**2  # opens it by 0.23 L
     if kind == "pcs":
-        pieces = [Piece(LENGTH / count, ARM, PolynomialBasis(), xi_rest=rest) for _ in range(count)]
+        pieces = [Piece(LENGTH / count, ARM, strain_basis(), xi_rest=rest) for _ in range(count)]
         sub = 1
     else:
-        pieces = [Piece(LENGTH, ARM, PolynomialBasis("legendre", count), xi_rest=rest)]
+        pieces = [Piece(LENGTH, ARM, strain_basis("legendre", count), xi_rest=rest)]
         sub = 8
     tip, _ = cantilever(
         pieces, tip_force=float(np.linalg.norm(F)), sub=sub, direction=(0, -1, 0), steps=4

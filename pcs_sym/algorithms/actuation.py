@@ -54,7 +54,7 @@ def _variable_block(model: Model, i: int, q_i: Any, span: float, d: Any, d_hat: 
     """∂ℓ_c/∂q_i of the part [0, span] of section i for a variable-strain basis."""
     basis = model.basis
     poly = basis.polynomial
-    modes = [int(np.flatnonzero(basis.B[i][:, j])[0]) for j in range(basis.B[i].shape[1])]
+    modes = list(basis.modes)
     ell = float(model.lengths[i])
     x, w = np.polynomial.legendre.leggauss(8)
     block: Any = 0

@@ -26,7 +26,7 @@ import casadi as ca
 import numpy as np
 
 from .. import lie
-from ..bases import PolynomialBasis
+from ..bases import mode_selection, strain_basis
 from ..model import XI0, quadrature_rule
 from . import gvs
 from .drag import drag_diagonal, drag_force, safe_norm
@@ -154,7 +154,7 @@ class SectionKernels:
 
     def __init__(
         self,
-        B: np.ndarray,
+        modes: tuple[int, ...],
         quadrature: str,
         points: int,
         granularity: str = "point",
@@ -167,11 +167,11 @@ class SectionKernels:
             )
         self.granularity = granularity
         self.xi0 = np.asarray(xi0, dtype=float)
-        self.B = np.asarray(B, dtype=float)
-        self.modes = [int(np.flatnonzero(self.B[:, j])[0]) for j in range(self.B.shape[1])]
+        self.modes = list(modes)
+        self.B = mode_selection(self.modes)
         #: the strain basis of the section (constant: PCS, closed-form kinematics)
-        self.basis = PolynomialBasis(*basis)
-        self.gvs = self.basis.kind != "constant"
+        self.basis = strain_basis(*basis)
+        self.gvs = self.basis.variable
         self.m = self.basis.dof(self.B.shape[1])
         self.nodes, self.weights = quadrature_rule(quadrature, points)
         self.P = len(self.nodes)
@@ -380,9 +380,8 @@ class SectionKernels:
         if key not in self._kin:
             q, dq, ell = self._sym()
             fractions = [float(x) for x in np.append(self.nodes, 1.0)]
-            sub = gvs.subintervals(self.basis.degree, len(fractions))
             pts = gvs.march(
-                self.basis, self.modes, self.xi0, q, dq, ell, fractions, sub, rates=level != "pose"
+                self.basis, self.modes, self.xi0, q, dq, ell, fractions, rates=level != "pose"
             )
             cols: list[list[Any]] = [[] for _ in range(6)]
             for g, S, Sd in pts:
@@ -778,10 +777,7 @@ class SectionKernels:
         q, dq, ell = self._sym()
         s = ca.SX.sym("s")
         if self.gvs:
-            sub = gvs.subintervals(self.basis.degree, 1)
-            ((g, S, _),) = gvs.march(
-                self.basis, self.modes, self.xi0, q, dq, ell, [s / ell], sub, rates=False
-            )
+            g, S = gvs.march_symbolic(self.basis, self.modes, self.xi0, q, ell, s / ell)
             R, t = g[:3, :3], g[:3, 3]
         else:
             (lp,) = section_points(self.B, q, dq, [s], rates=False, xi0=self.xi0)
@@ -807,21 +803,19 @@ def _kernels(
     xi0: tuple[float, ...] = tuple(XI0),
     basis: tuple[str, int] = ("constant", 0),
 ) -> SectionKernels:
-    B = np.eye(6)[:, list(modes)]
-    return SectionKernels(B, quadrature, points, granularity, xi0, basis)
+    return SectionKernels(modes, quadrature, points, granularity, xi0, basis)
 
 
 def section_kernels(
-    B: np.ndarray,
+    modes: tuple[int, ...],
     quadrature: str,
     points: int,
     granularity: str = "point",
     xi0: Any = XI0,
     basis: tuple[str, int] = ("constant", 0),
 ) -> SectionKernels:
-    """The (shared, cached) kernels of the strain modes B (columns of I6), quadrature, rest
-    strain ξ* and polynomial basis (kind, degree): ξ = ξ* + B Φ(s) q_i (one kernel set per
-    distinct ξ*)."""
-    modes = tuple(int(np.flatnonzero(B[:, j])[0]) for j in range(B.shape[1]))
+    """The (shared, cached) kernels of the strain modes (indices into ξ), quadrature, rest
+    strain ξ* and basis (kind, degree): ξ = ξ* + B Φ(s) q_i (one kernel set per distinct ξ*)."""
+    modes = tuple(int(j) for j in modes)
     rest = tuple(float(x) for x in np.asarray(xi0, dtype=float))
     return _kernels(modes, quadrature, points, granularity, rest, (basis[0], int(basis[1])))

@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from .. import lie
+from ..bases import selected_modes
 from ..model import XI0
 
 if TYPE_CHECKING:
@@ -180,16 +181,15 @@ def rod_poses(model: Model, q: Any, where: Sequence[tuple[int, float]]) -> list[
 def _gvs_local(
     model: Model, i: int, q_i: Any, dq_i: Any, local: Sequence[float], rates: bool
 ) -> list[tuple[Any, Any, Any]]:
-    """(h, S, Ṡ) at the local abscissae of section i of a variable-strain basis (Magnus)."""
-    from .gvs import march, subintervals
+    """(h, S, Ṡ) at the local abscissae of section i of a variable-strain basis: the one
+    Magnus march of :func:`pcs_sym.algorithms.gvs.march`."""
+    from .gvs import march
 
-    basis = model.basis
-    modes = [int(np.flatnonzero(basis.B[i][:, j])[0]) for j in range(basis.B[i].shape[1])]
+    layout = model.basis
     ell = float(model.lengths[i])
-    sub = subintervals(basis.degree, len(local) + 1)
-    fractions = [float(s) / ell for s in local]
+    fractions = [min(float(s) / ell, 1.0) for s in local]
     return march(
-        basis.polynomial, modes, model.section_rest(i), q_i, dq_i, ell, fractions, sub, rates=rates
+        layout.basis, layout.modes, model.section_rest(i), q_i, dq_i, ell, fractions, rates=rates
     )
 
 
@@ -271,7 +271,7 @@ def section_powers(
 
     ξ = ξ* + B_i q_i with the rest strain ξ* = ``xi0`` (default: straight, unstretched).
     """
-    idx = [int(np.flatnonzero(B_i[:, j])[0]) for j in range(B_i.shape[1])]
+    idx = selected_modes(B_i)
     Bdm = ca.DM(B_i)
     xi = ca.DM(np.asarray(xi0, dtype=float)) + ca.mtimes(Bdm, q_i)
     k, e = xi[0:3], xi[3:6]

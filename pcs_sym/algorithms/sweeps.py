@@ -62,12 +62,12 @@ class Sweep:
         if any(not np.array_equal(B, B0) for B in model.basis.B):
             raise ValueError("strain_modes: the recursion needs the same modes in every section")
         P = int(model.nodes.size)
-        kind = (model.basis.kind, model.basis.degree)
+        kind, modes = model.basis.basis.key, model.basis.modes
         self.kernels: SectionKernels = section_kernels(
-            B0, model.quadrature, P, granularity, basis=kind
+            modes, model.quadrature, P, granularity, basis=kind
         )
         self._section_kernels = [
-            section_kernels(B0, model.quadrature, P, granularity, model.section_rest(i), kind)
+            section_kernels(modes, model.quadrature, P, granularity, model.section_rest(i), kind)
             for i in range(self.N)
         ]
         self.lengths = [float(x) for x in model.lengths]

@@ -161,16 +161,16 @@ class Tube:
             p_W[i] + outline[:, 0:1] * R_W[i, :, 1] + outline[:, 1:2] * R_W[i, :, 2]
             for i, outline in enumerate(self.outlines)
         ]
-        xi = model.strains(q)  # sections × 6
-        dxi = model.strains(dq) - XI0  # ξ̇_i = B_i q̇_i
-        dev = (xi - XI0)[self.section]
+        xi = model.strain_at(q, self.X)  # rings × 6: ξ(X) from the strain basis
+        dxi = model.strain_at(dq, self.X) - model.strain_at(np.zeros(model.n), self.X)
+        dev = xi - XI0
         fields: dict[str, np.ndarray] = {
             "section": self.section.astype(float) + 1.0,
-            "curvature": np.linalg.norm(xi[self.section, 0:3], axis=1),
+            "curvature": np.linalg.norm(xi[:, 0:3], axis=1),
             "speed": np.linalg.norm(v_W, axis=1),
             "strain": dev,
             "velocity": v_W,
-            "internal_wrench": _constitutive_wrench(model, xi - XI0, dxi)[self.section],
+            "internal_wrench": _constitutive_wrench(model, dev, dxi),
         }
         fields["internal_moment"] = np.linalg.norm(fields["internal_wrench"][:, 0:3], axis=1)
         fields["internal_force"] = np.linalg.norm(fields["internal_wrench"][:, 3:6], axis=1)

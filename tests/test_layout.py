@@ -1,0 +1,112 @@
+"""q's layout belongs to the strain basis (issue 24): references, controllers' targets and
+reports ask it; the quadrature follows the basis (issue 29: degree 7 gave a singular M)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pcs_sym
+from pcs_sym.bases import KINDS, REGISTRY, StrainBasis, strain_basis
+from pcs_sym.paper import Experiment, reference_for
+
+ROOT = Path(__file__).resolve().parents[1]
+PD_GRAVITY = Experiment("cli", "pd-gravity", "position", True, 0.0, 4.0, 5.5,
+                        compensate_gravity=True)  # fmt: skip
+
+
+def test_every_registered_basis_is_one_class_with_its_layout() -> None:
+    assert KINDS == tuple(REGISTRY) and "chebyshev" in KINDS
+    for kind, cls in REGISTRY.items():
+        assert issubclass(cls, StrainBasis) and cls.kind == kind
+    b = strain_basis("chebyshev", 3)
+    assert b.index(2, 1) == 2 * 4 + 1 and b.names(["kz", "ey"])[5] == "ey.1"
+    np.testing.assert_allclose(b.values(np.linspace(0, 1, 7)) @ b.constant(0.5), 0.5)
+    # ∫₀¹ T_k(2s − 1) ds = (1 + (−1)^k) / (2 (1 − k²)) for k ≠ 1, 0 for k = 1
+    expected = [1.0, 0.0, -1.0 / 3.0, 0.0]
+    np.testing.assert_allclose(b.means, expected, atol=1e-15)
+
+
+def test_index_follows_the_mode_major_order_of_the_names() -> None:
+    model = pcs_sym.build_model(
+        pcs_sym.octopus_arm(
+            rod={
+                "sections": 2,
+                "strain_modes": "planar",
+                "strain_basis": {"kind": "legendre", "degree": 2},
+            },
+        )  # fmt: skip
+    )
+    layout = model.basis
+    for i in range(2):
+        for mode in ("kz", "ex", "ey"):
+            for k in range(3):
+                assert layout.names[layout.index(i, mode, k)] == f"s{i + 1}.{mode}.{k}"
+    assert layout.columns("ey") == [6, 15]
+    assert layout.coordinate_modes[layout.index(1, "ex", 2)] == "ex"
+    with pytest.raises(ValueError, match="ky"):
+        layout.index(0, "ky")
+
+
+def test_the_legendre_arm_default_setpoint_is_on_ey() -> None:
+    """examples/legendre_octopus_arm.toml (6 modes, p = 2): ξ_y = 0.5 on each section."""
+    cfg = pcs_sym.config_from_dict(
+        {"actuators": [{"kind": "generalized"}]},
+        base=pcs_sym.load_config(ROOT / "examples" / "legendre_octopus_arm.toml"),
+    )
+    model = pcs_sym.build_model(cfg)
+    q_d = reference_for(PD_GRAVITY, model).q_d
+    set_names = [name for name, v in zip(model.basis.names, q_d, strict=True) if v != 0.0]
+    assert set_names == ["s1.ey.0", "s2.ey.0", "s3.ey.0", "s4.ey.0"]
+    np.testing.assert_allclose(model.strain_at(q_d, np.linspace(0, 0.8, 17))[:, 4], 0.5)
+
+
+def test_pd_gravity_regulates_q_ey0_of_a_linear_legendre_section() -> None:
+    """One planar Legendre p = 1 section: 3 s of pd-gravity approach q_ey,0 = 0.5 and leave
+    the other coordinates near 0 (main: q_ey,0 = 0.000, q_ex,0 = 0.444, q_ey,1 = 0.444)."""
+    from pcs_sym.paper import controller_for
+    from pcs_sym.simulate import simulate
+
+    cfg = pcs_sym.octopus_arm(
+        rod={"sections": 1, "strain_modes": "planar",
+             "strain_basis": {"kind": "legendre", "degree": 1}},
+        actuators=[{"kind": "generalized"}],
+    )  # fmt: skip
+    model = pcs_sym.build_model(cfg)
+    ctrl = controller_for(PD_GRAVITY, model)
+    ey0 = model.basis.index(0, "ey", 0)
+    np.testing.assert_array_equal(ctrl.reference.q_d, np.eye(model.n)[ey0] * 0.5)
+    traj = simulate(model, 3.0, controller=ctrl, dt_out=1e-2)
+    q = traj.q[-1]
+    others = np.delete(q, ey0)
+    named = dict(zip(model.basis.names, q, strict=True))
+    assert 0.35 < q[ey0] < 0.6 and np.abs(others).max() < 0.05, named
+
+
+def test_degree_7_gets_the_quadrature_it_needs_and_modes_works(tmp_path: Path) -> None:
+    """Legendre p = 7 needs p + 2 = 9 Gauss points; 5 made M singular (a modes traceback)."""
+    basis = {"kind": "legendre", "degree": 7}
+    cfg = pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": "planar", "strain_basis": basis})
+    assert cfg.rod.quadrature_points == 9
+    toml = tmp_path / "degree7.toml"
+    toml.write_text(
+        '[rod]\nsections = 1\nstrain_modes = "planar"\n'
+        'strain_basis = { kind = "legendre", degree = 7 }\n'
+    )
+    run = subprocess.run(
+        [sys.executable, "-m", "pcs_sym.cli", "modes", "--json", "--count", "3", "--config",
+         str(toml)],
+        capture_output=True, text=True, check=False, cwd=ROOT,
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr[-2000:]
+    freqs = json.loads(run.stdout)["frequencies_hz"]
+    assert len(freqs) == 3 and 0.0 < freqs[0] <= freqs[1] <= freqs[2]
+    model = pcs_sym.build_model(cfg)
+    M = np.asarray(model.M(np.zeros(model.n)))
+    eig = np.linalg.eigvalsh(0.5 * (M + M.T))
+    assert eig[0] > 1e-12 * eig[-1], eig[:3]
