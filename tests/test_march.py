@@ -2,16 +2,18 @@
 and that march converges at 4th order to an independent fine integration (issue 24).
 
 Reference: scipy DOP853 (rtol 1e-12) of g' = g ξ̂(X) with ξ(X) = ξ0 + B Φ(X/ℓ) q and
-Φ written here from numpy.polynomial (shifted Legendre P_k(2s − 1), docs/rods.md), not
-from pcs_sym.bases.
+Φ written here from numpy.polynomial (shifted Legendre P_k(2s − 1) and Chebyshev
+T_k(2s − 1), docs/rods.md), not from pcs_sym.bases.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 import casadi as ca
 import numpy as np
 import pytest
-from numpy.polynomial import legendre
+from numpy.polynomial import chebyshev, legendre
 from scipy.integrate import solve_ivp
 
 import pcs_sym
@@ -23,21 +25,26 @@ COEFFICIENT = 5.0  # 1/m: bending about y and z, every coefficient
 TIP_FORCE = np.array([1.0, 2.0, 3.0])  # N, base frame (dead load)
 
 
-def _xi(X: float, q: np.ndarray, p: int) -> np.ndarray:
+CASES = [("constant", 0), ("legendre", 1), ("legendre", 2), ("legendre", 3), ("chebyshev", 1)]
+
+
+def _xi(X: float, q: np.ndarray, kind: str, p: int) -> np.ndarray:
     """ξ(X) of a spatial section (all six modes, mode-major coefficients)."""
+    val = chebyshev.chebval if kind == "chebyshev" else legendre.legval
     xi = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
     for j in range(6):
-        xi[j] += legendre.legval(2.0 * X / ELL - 1.0, q[j * (p + 1) : (j + 1) * (p + 1)])
+        xi[j] += val(2.0 * X / ELL - 1.0, q[j * (p + 1) : (j + 1) * (p + 1)])
     return xi
 
 
-def reference_pose(q: np.ndarray, p: int) -> np.ndarray:
+def reference_pose(q: np.ndarray, kind: str, p: int) -> np.ndarray:
     """g(ℓ) by DOP853 at rtol 1e-12 of g' = g ξ̂."""
 
     def rhs(X: float, y: np.ndarray) -> np.ndarray:
         g = np.eye(4)
         g[:3] = y.reshape(3, 4)
-        (kx, ky, kz), e = _xi(X, q, p)[:3], _xi(X, q, p)[3:]
+        xi = _xi(X, q, kind, p)
+        (kx, ky, kz), e = xi[:3], xi[3:]
         H = np.zeros((4, 4))
         H[:3, :3] = [[0, -kz, ky], [kz, 0, -kx], [-ky, kx, 0]]
         H[:3, 3] = e
@@ -49,11 +56,11 @@ def reference_pose(q: np.ndarray, p: int) -> np.ndarray:
     return g
 
 
-@pytest.fixture(scope="module", params=[0, 1, 2, 3])
-def section(request: pytest.FixtureRequest) -> tuple[int, pcs_sym.PCSModel, np.ndarray]:
-    """One 0.2 m spatial Legendre section of degree p, a tip dead load, the bending state."""
-    p = request.param
-    basis = "constant" if p == 0 else {"kind": "legendre", "degree": p}
+@pytest.fixture(scope="module", params=CASES, ids=[f"{k}{p}" for k, p in CASES])
+def section(request: pytest.FixtureRequest) -> tuple[tuple[str, int], pcs_sym.PCSModel, Any]:
+    """One 0.2 m spatial section of a basis of degree p, a tip dead load, the bending state."""
+    kind, p = request.param
+    basis = "constant" if p == 0 else {"kind": kind, "degree": p}
     cfg = pcs_sym.octopus_arm(
         rod={"sections": 1, "length": ELL, "strain_basis": basis},
         loads=[{"kind": "tip_wrench", "force": list(TIP_FORCE), "frame": "base"}],
@@ -63,7 +70,7 @@ def section(request: pytest.FixtureRequest) -> tuple[int, pcs_sym.PCSModel, np.n
     for mode in ("ky", "kz"):
         for k in range(p + 1):
             q[model.basis.index(0, mode, k)] = COEFFICIENT
-    return p, model, q
+    return (kind, p), model, q
 
 
 def _base_pose(model: pcs_sym.PCSModel, q: np.ndarray) -> np.ndarray:
@@ -71,7 +78,7 @@ def _base_pose(model: pcs_sym.PCSModel, q: np.ndarray) -> np.ndarray:
 
 
 def test_dynamics_loads_tip_pose_and_backbone_share_one_march(section) -> None:
-    p, model, q = section
+    _, model, q = section
     g = _base_pose(model, q)
     kern = Sweep(model.model).kernels_of(0)
     _, _, _, R_E, t_E, _ = kern.mass(q, ELL, np.ones((6, kern.P)))  # the dynamics' g(ℓ)
@@ -90,15 +97,15 @@ def test_dynamics_loads_tip_pose_and_backbone_share_one_march(section) -> None:
 
 
 def test_default_steps_within_1e5_of_the_section_length(section) -> None:
-    p, model, q = section
-    err = np.linalg.norm(_base_pose(model, q)[:3, 3] - reference_pose(q, p)[:3, 3]) / ELL
+    (kind, p), model, q = section
+    err = np.linalg.norm(_base_pose(model, q)[:3, 3] - reference_pose(q, kind, p)[:3, 3]) / ELL
     assert err < (1e-12 if p == 0 else 1e-5), err
 
 
 def test_the_march_converges_at_fourth_order(section) -> None:
-    p, model, q = section
+    (kind, p), model, q = section
     layout = model.basis
-    ref = reference_pose(q, p)
+    ref = reference_pose(q, kind, p)
     errors = []
     for K in (4, 8, 16, 32):
         ((g, _, _),) = gvs.march(
@@ -115,7 +122,7 @@ def test_the_march_converges_at_fourth_order(section) -> None:
 
 def test_symbolic_point_equals_the_numeric_march_inside_a_section(section) -> None:
     """A point load at 0.37 ℓ sits on the same grid as rod_poses' point there."""
-    p, model, q = section
+    _, model, q = section
     kern = Sweep(model.model).kernels_of(0)
     X = 0.37 * ELL
     _, t_p, _ = kern.point(q, X, ELL)

@@ -190,16 +190,20 @@ class StrainBasis(ABC):
 
         The fewest K whose section-end pose on the design field (:data:`DESIGN_ANGLE`) is
         within the tolerance of a march with 4K steps (the 4th-order error is then
-        (1 + 1/256) times that difference): found once per basis, numerically (from the
-        error of 4 steps and the K⁻⁴ law, then checked one step at a time).
+        (1 + 1/256) times that difference), searched upwards from the K⁻⁴ law (each miss
+        predicts the next K, at least one more): found once per basis, numerically; at
+        most :data:`MAX_MAGNUS_STEPS`.
         """
         if not self.variable:
             return 1
         K = 4  # the 4th-order error ∝ K⁻⁴ predicts K from one march, then check upwards
         K = max(1, math.ceil(K * (_design_error(self, K) / MAGNUS_TOLERANCE) ** 0.25) - 1)
-        while K < MAX_MAGNUS_STEPS and _design_error(self, K) > MAGNUS_TOLERANCE:
-            K += 1
-        return K
+        while K < MAX_MAGNUS_STEPS:
+            err = _design_error(self, K)
+            if err <= MAGNUS_TOLERANCE:
+                break
+            K = max(K + 1, math.ceil(K * (err / MAGNUS_TOLERANCE) ** 0.25) - 1)
+        return min(K, MAX_MAGNUS_STEPS)
 
 
 def _design_field(basis: StrainBasis) -> tuple[list[int], np.ndarray]:
