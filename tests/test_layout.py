@@ -66,26 +66,29 @@ def test_the_legendre_arm_default_setpoint_is_on_ey() -> None:
     np.testing.assert_allclose(model.strain_at(q_d, np.linspace(0, 0.8, 17))[:, 4], 0.5)
 
 
-def test_pd_gravity_regulates_q_ey0_of_a_linear_legendre_section() -> None:
-    """One planar Legendre p = 1 section: 3 s of pd-gravity approach q_ey,0 = 0.5 and leave
-    the other coordinates near 0 (main: q_ey,0 = 0.000, q_ex,0 = 0.444, q_ey,1 = 0.444)."""
-    from pcs_sym.paper import controller_for
-    from pcs_sym.simulate import simulate
+def test_pd_gravity_regulates_q_ey0_of_a_linear_legendre_section(tmp_path: Path) -> None:
+    """One planar Legendre p = 1 section: 3 s of ``pcs-sym simulate --controller pd-gravity``
+    approach q_ey,0 = 0.5 and leave the other coordinates near 0 (main: q_ey,0 = 0.000,
+    q_ex,0 = 0.444, q_ey,1 = 0.444: the setpoint landed on the wrong coordinates)."""
+    from pcs_sym.model import resolve
 
-    cfg = pcs_sym.octopus_arm(
-        rod={"sections": 1, "strain_modes": "planar",
-             "strain_basis": {"kind": "legendre", "degree": 1}},
-        actuators=[{"kind": "generalized"}],
+    toml = tmp_path / "linear.toml"
+    toml.write_text(
+        '[rod]\nsections = 1\nstrain_modes = "planar"\n'
+        'strain_basis = { kind = "legendre", degree = 1 }\n'
+    )
+    layout = resolve(pcs_sym.load_config(toml)).basis
+    ey0 = layout.index(0, "ey", 0)
+    assert layout.names[ey0] == "s1.ey.0"
+    run = subprocess.run(
+        [sys.executable, "-m", "pcs_sym.cli", "simulate", "--json", "--controller",
+         "pd-gravity", "--time", "3", "--config", str(toml)],
+        capture_output=True, text=True, check=False, cwd=ROOT,
     )  # fmt: skip
-    model = pcs_sym.build_model(cfg)
-    ctrl = controller_for(PD_GRAVITY, model)
-    ey0 = model.basis.index(0, "ey", 0)
-    np.testing.assert_array_equal(ctrl.reference.q_d, np.eye(model.n)[ey0] * 0.5)
-    traj = simulate(model, 3.0, controller=ctrl, dt_out=1e-2)
-    q = traj.q[-1]
-    others = np.delete(q, ey0)
-    named = dict(zip(model.basis.names, q, strict=True))
-    assert 0.35 < q[ey0] < 0.6 and np.abs(others).max() < 0.05, named
+    assert run.returncode == 0, run.stderr[-2000:]
+    q = np.asarray(json.loads(run.stdout)["q_final"])
+    named = dict(zip(layout.names, q, strict=True))
+    assert 0.35 < q[ey0] < 0.6 and np.abs(np.delete(q, ey0)).max() < 0.05, named
 
 
 def test_degree_7_gets_the_quadrature_it_needs_and_modes_works(tmp_path: Path) -> None:
