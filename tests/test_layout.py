@@ -113,3 +113,14 @@ def test_degree_7_gets_the_quadrature_it_needs_and_modes_works(tmp_path: Path) -
     M = np.asarray(model.M(np.zeros(model.n)))
     eig = np.linalg.eigvalsh(0.5 * (M + M.T))
     assert eig[0] > 1e-12 * eig[-1], eig[:3]
+
+
+def test_a_degree_beyond_the_quadrature_limit_is_a_config_error() -> None:
+    from pcs_sym.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"rod\.strain_basis\.degree: expected at most 198"):
+        pcs_sym.octopus_arm(rod={"strain_basis": {"kind": "monomial", "degree": 200}})
+    explicit = pcs_sym.octopus_arm(
+        rod={"quadrature_points": 12, "strain_basis": {"kind": "legendre", "degree": 3}}
+    )
+    assert explicit.rod.quadrature_points == 12  # more than p + 2 is kept
