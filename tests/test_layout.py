@@ -98,8 +98,8 @@ def test_degree_7_gets_the_quadrature_it_needs_and_modes_works(tmp_path: Path) -
     assert cfg.rod.quadrature_points == 9
     toml = tmp_path / "degree7.toml"
     toml.write_text(
-        '[rod]\nsections = 1\nstrain_modes = "planar"\n'
-        'strain_basis = { kind = "legendre", degree = 7 }\n'
+        'loads = []\n[rod]\nsections = 1\nstrain_modes = "planar"\n'
+        'strain_basis = { kind = "legendre", degree = 7 }\n[environment]\ngravity = [0, 0, 0]\n'
     )
     run = subprocess.run(
         [sys.executable, "-m", "pcs_sym.cli", "modes", "--json", "--count", "3", "--config",
@@ -107,12 +107,14 @@ def test_degree_7_gets_the_quadrature_it_needs_and_modes_works(tmp_path: Path) -
         capture_output=True, text=True, check=False, cwd=ROOT,
     )  # fmt: skip
     assert run.returncode == 0, run.stderr[-2000:]
-    freqs = json.loads(run.stdout)["frequencies_hz"]
+    freqs = json.loads(run.stdout)["frequencies_hz"]  # eigh(K, M) needs M positive definite
     assert len(freqs) == 3 and 0.0 < freqs[0] <= freqs[1] <= freqs[2]
-    model = pcs_sym.build_model(cfg)
-    M = np.asarray(model.M(np.zeros(model.n)))
-    eig = np.linalg.eigvalsh(0.5 * (M + M.T))
-    assert eig[0] > 1e-12 * eig[-1], eig[:3]
+    # Euler–Bernoulli cantilever, (1.8751² / 2π L²) √(EI / ρA): shear and rotary inertia
+    # (r/L = 1/8, Timoshenko) lower it by a few per cent
+    rod = cfg.rod
+    EI, rhoA = rod.youngs_modulus * np.pi * rod.radius**4 / 4, rod.density * np.pi * rod.radius**2
+    f_eb = 1.8751041**2 / (2 * np.pi * rod.length**2) * np.sqrt(EI / rhoA)
+    assert 0.9 * f_eb < freqs[0] < f_eb, (freqs[0], f_eb)
 
 
 def test_a_degree_beyond_the_quadrature_limit_is_a_config_error() -> None:
