@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from numpy.polynomial import legendre
 
 import pcs_sym
 from pcs_sym.bases import KINDS, REGISTRY, StrainBasis, strain_basis
@@ -51,6 +52,15 @@ def test_index_follows_the_mode_major_order_of_the_names() -> None:
     assert layout.coordinate_modes[layout.index(1, "ex", 2)] == "ex"
     with pytest.raises(ValueError, match="ky"):
         layout.index(0, "ky")
+    # ξ(X) (the renderer's colours) and the section means, against numpy.polynomial
+    q = np.random.default_rng(3).normal(size=model.n)
+    X = np.array([0.05, 0.3, 0.55, 0.75])
+    xi = model.strain_at(q, X)
+    for x, row in zip(X, xi, strict=True):
+        i, s = (0, x / 0.4) if x <= 0.4 else (1, (x - 0.4) / 0.4)
+        ey = legendre.legval(2 * s - 1, q[[layout.index(i, "ey", k) for k in range(3)]])
+        assert abs(row[4] - ey) < 1e-12
+    np.testing.assert_allclose(layout.section_means(q, "ey"), q[layout.columns("ey")], atol=1e-15)
 
 
 def test_the_legendre_arm_default_setpoint_is_on_ey() -> None:
