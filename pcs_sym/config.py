@@ -89,6 +89,9 @@ _ROD_KEYS = (
     "rest_strain",
     "segments",
     "strain_basis",
+    "shear_modulus",
+    "damping",
+    "rayleigh",
 )
 _BASE_KEYS = ("rotation", "position")
 _ENV_KEYS = (
@@ -306,8 +309,9 @@ _SEGMENT_ROD_KEYS = (
     "density",
     "shear_viscosity",
     "rest_strain",
+    "damping",
 )
-_SEGMENT_KEYS = ("length", "sections", "section_lengths", *_SEGMENT_ROD_KEYS)
+_SEGMENT_KEYS = ("length", "sections", "section_lengths", "shear_modulus", *_SEGMENT_ROD_KEYS)
 
 Pair = tuple[float, float]
 
@@ -369,6 +373,71 @@ def _rest_strain(value: Any, path: str, sections: int | None) -> tuple[tuple[flo
     return (_strain6(value, path),)
 
 
+# --- parameters as peers give them (issue 25): G instead of ν, generalized and Rayleigh damping
+
+NO_DAMPING: tuple[float, ...] = (0.0,) * 6
+"""Default generalized damping d per unit length (none), in `STRAIN_NAMES` order."""
+_DAMPING = "6 non-negative numbers [d_kx, d_ky, d_kz, d_ex, d_ey, d_ez] (N m^2 s, N s)"
+_POISSON = "a number in (-1, 0.5]"
+
+
+def _poisson(value: Any, path: str) -> float:
+    """ν ∈ (−1, 0.5] (0.5: incompressible, G = E/3)."""
+    nu = _number(value, path, _POISSON)
+    if not -1.0 < nu <= 0.5:
+        raise _fail(path, _POISSON, value)
+    return nu
+
+
+def _poisson_from_shear(G: Any, E: Any, path: str) -> float:
+    """ν = E/(2G) − 1 of a given shear modulus G ≥ E/3 (G = E/3 to rounding gives 0.5)."""
+    E = _positive(E, path.rsplit(".", 1)[0] + ".youngs_modulus", "Pa")
+    expected = f"a number >= E/3 = {E / 3.0:g} Pa (an isotropic material has nu <= 0.5)"
+    G = _number(G, path, expected)
+    if G <= 0.0:
+        raise _fail(path, expected, G)
+    nu = (E - 2.0 * G) / (2.0 * G)
+    if 0.5 < nu <= 0.5 + 1e-12:  # G = E/3 rounded
+        nu = 0.5
+    if nu > 0.5:
+        raise _fail(path, expected, G)
+    return nu + 0.0
+
+
+def _damping(value: Any, path: str, sections: int | None) -> tuple[tuple[float, ...], ...]:
+    """d = [d_kx, …, d_ez] (every section) or one such list per section, each d_c ≥ 0."""
+    items = _as_list(value)
+    per_section = items is not None and items and all(_as_list(v) is not None for v in items)
+    rows = items if per_section and items is not None else [value]
+    if per_section and sections is not None and len(rows) not in (1, sections):
+        raise ConfigError(f"{path}: expected one damping per section ({sections}), got {len(rows)}")
+    out = []
+    for i, row in enumerate(rows):
+        where = f"{path}[{i}]" if per_section else path
+        entries = _as_list(row)
+        if entries is None or len(entries) != 6:
+            raise _fail(where, _DAMPING, row)
+        out.append(
+            tuple(_nonnegative(v, f"{where}[{c}]", "N m^2 s or N s") for c, v in enumerate(entries))
+        )
+    return tuple(out)
+
+
+def _rayleigh(value: Any, path: str) -> tuple[float, float]:
+    """{ alpha = α (1/s), beta = β (s) } of the Rayleigh damping α M(q) + β K, both ≥ 0."""
+    if isinstance(value, Mapping):
+        tbl = _table(value, path, ("alpha", "beta"))
+        pair = (tbl.get("alpha", 0.0), tbl.get("beta", 0.0))
+    else:
+        items = _as_list(value)
+        if items is None or len(items) != 2:
+            raise _fail(path, "a table { alpha = 1/s, beta = s } of non-negative numbers", value)
+        pair = (items[0], items[1])
+    alpha = _nonnegative(pair[0], f"{path}.alpha", "1/s")
+    beta = _nonnegative(pair[1], f"{path}.beta", "s")
+    return (alpha, beta)
+
+
 STRAIN_BASES: tuple[str, ...] = ("constant", "legendre", "chebyshev", "monomial")
 
 
@@ -420,7 +489,7 @@ def _segment_defaults(rod: Mapping[str, Any]) -> dict[str, Any]:
     tip = radius if rod["radius_tip"] is None else rod["radius_tip"]
     keys: tuple[str, ...] = ("cross_section", "inner_radius", "width", "height", "semi_axes")
     keys += ("shear_factor", "youngs_modulus", "poisson_ratio", "density", "shear_viscosity")
-    out = {k: rod[k] for k in (*keys, "rest_strain")}
+    out = {k: rod[k] for k in (*keys, "rest_strain", "damping")}
     out["radius"] = (radius, tip)
     out["section_lengths"] = rod["section_lengths"]
     return out
@@ -440,6 +509,8 @@ class SegmentConfig:
         ``height`` along body y) or "ellipse" (``semi_axes`` (a_y, a_z)).
     rest_strain : tuple of 6-tuples
         ξ* of every section (one entry per section).
+    damping : tuple of 6-tuples
+        Generalized damping d per unit length of every section (one entry per section).
     """
 
     section_lengths: tuple[float, ...]
@@ -455,6 +526,7 @@ class SegmentConfig:
     density: float
     shear_viscosity: float
     rest_strain: tuple[tuple[float, ...], ...]
+    damping: tuple[tuple[float, ...], ...] = (NO_DAMPING,)
 
     @property
     def length(self) -> float:
@@ -494,15 +566,15 @@ class SegmentConfig:
             out[key] = getattr(self, key)
         out["shear_viscosity"] = self.shear_viscosity
         out["rest_strain"] = [list(x) for x in self.rest_strain]
+        if any(any(d) for d in self.damping):  # only when given: keeps older hashes
+            out["damping"] = [list(d) for d in self.damping]
         return out
 
 
 def _segment(values: Mapping[str, Any], path: str) -> SegmentConfig:
     """A validated SegmentConfig from raw values (every key present)."""
     lengths = _section_lengths(values["section_lengths"], f"{path}.section_lengths")
-    nu = _number(values["poisson_ratio"], f"{path}.poisson_ratio", "a number in (-1, 0.5)")
-    if not -1.0 < nu < 0.5:
-        raise _fail(f"{path}.poisson_ratio", "a number in (-1, 0.5)", values["poisson_ratio"])
+    nu = _poisson(values["poisson_ratio"], f"{path}.poisson_ratio")
 
     def opt(key: str) -> Pair | None:
         v = values.get(key)
@@ -511,6 +583,9 @@ def _segment(values: Mapping[str, Any], path: str) -> SegmentConfig:
     rest = _rest_strain(values["rest_strain"], f"{path}.rest_strain", len(lengths))
     if len(rest) == 1:
         rest = rest * len(lengths)
+    damping = _damping(values.get("damping", NO_DAMPING), f"{path}.damping", len(lengths))
+    if len(damping) == 1:
+        damping = damping * len(lengths)
     semi = values.get("semi_axes")
     seg = SegmentConfig(
         section_lengths=lengths,
@@ -526,6 +601,7 @@ def _segment(values: Mapping[str, Any], path: str) -> SegmentConfig:
         density=_positive(values["density"], f"{path}.density", "kg/m^3"),
         shear_viscosity=_nonnegative(values["shear_viscosity"], f"{path}.shear_viscosity", "Pa s"),
         rest_strain=rest,
+        damping=damping,
     )
     _check_shape(seg, path)
     if seg.shear_factor == "cowper" and seg.cross_section == "ellipse":
@@ -546,7 +622,7 @@ class RodConfig:
     youngs_modulus : float
         Young's modulus E (Pa).
     poisson_ratio : float
-        Poisson ratio, in (-1, 0.5).
+        Poisson ratio, in (-1, 0.5] (``shear_modulus`` G on input sets it to E/(2G) - 1).
     density : float
         Mass density (kg/m^3).
     shear_viscosity : float
@@ -557,6 +633,10 @@ class RodConfig:
         "gauss" (Gauss-Legendre) or "uniform" (equally spaced points per section).
     quadrature_points : int
         Points per section (>= 1 for gauss, >= 2 for uniform).
+    damping : tuple of 6-tuples
+        Generalized damping d per unit length (one for every section, or one per section).
+    rayleigh : (float, float)
+        (alpha, beta) of the Rayleigh damping alpha M(q) + beta K.
     """
 
     section_lengths: tuple[float, ...]
@@ -578,12 +658,12 @@ class RodConfig:
     rest_strain: Any = (REST_STRAIN,)
     segments: tuple[SegmentConfig, ...] = ()
     strain_basis: Any = ("constant", 0)
+    damping: Any = (NO_DAMPING,)
+    rayleigh: Any = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         p = "rod"
-        nu = _number(self.poisson_ratio, f"{p}.poisson_ratio", "a number in (-1, 0.5)")
-        if not -1.0 < nu < 0.5:
-            raise _fail(f"{p}.poisson_ratio", "a number in (-1, 0.5)", self.poisson_ratio)
+        nu = _poisson(self.poisson_ratio, f"{p}.poisson_ratio")
         quadrature = _choice(self.quadrature, f"{p}.quadrature", QUADRATURES)
         minimum = 2 if quadrature == "uniform" else 1
         points = _integer(
@@ -666,6 +746,8 @@ class RodConfig:
             ),
             segments=segments,
             strain_basis=_strain_basis(self.strain_basis, f"{p}.strain_basis"),
+            damping=_damping(self.damping, f"{p}.damping", None if segments else self.sections),
+            rayleigh=_rayleigh(self.rayleigh, f"{p}.rayleigh"),
         )
         if not segments:
             _ = self.segment_configs  # validates the implied segment
@@ -719,6 +801,10 @@ class RodConfig:
             out["rest_strain"] = [list(x) for x in self.rest_strain]
         if self.strain_basis != ("constant", 0):
             out["strain_basis"] = {"kind": self.strain_basis[0], "degree": self.strain_basis[1]}
+        if tuple(self.damping) != (NO_DAMPING,):  # issue 25: only when given (older hashes)
+            out["damping"] = [list(x) for x in self.damping]
+        if tuple(self.rayleigh) != (0.0, 0.0):
+            out["rayleigh"] = {"alpha": self.rayleigh[0], "beta": self.rayleigh[1]}
         return out
 
     @property
@@ -1247,6 +1333,25 @@ def _segment_lengths(tbl: Mapping[str, Any], path: str) -> tuple[float, ...]:
     return (_positive(tbl["length"], f"{path}.length", "m") / n,) * n
 
 
+def _shear_modulus(
+    values: dict[str, Any],
+    tbl: Mapping[str, Any],
+    path: str,
+    rod_table: Mapping[str, Any] | None = None,
+) -> None:
+    """``shear_modulus`` G of a table sets ν = E/(2G) − 1 (not both); a segment without
+    either keeps the rod's G (not its ν) when the rod gives G."""
+    if "shear_modulus" in tbl and "poisson_ratio" in tbl:
+        raise ConfigError(f"{path}: give shear_modulus or poisson_ratio, not both")
+    if "shear_modulus" in tbl:
+        G, where = tbl["shear_modulus"], f"{path}.shear_modulus"
+    elif rod_table is not None and "shear_modulus" in rod_table and "poisson_ratio" not in tbl:
+        G, where = rod_table["shear_modulus"], "rod.shear_modulus"
+    else:
+        return
+    values["poisson_ratio"] = _poisson_from_shear(G, values["youngs_modulus"], where)
+
+
 def _with_segments(fields: dict[str, Any], value: Any, rod_table: Mapping[str, Any]) -> RodConfig:
     """The rod with its ``[[rod.segments]]`` (each starts from the rod-level values)."""
     clash = [k for k in ("length", "sections", "section_lengths") if k in rod_table]
@@ -1264,6 +1369,7 @@ def _with_segments(fields: dict[str, Any], value: Any, rod_table: Mapping[str, A
         tbl = _table(entry, path, _SEGMENT_KEYS)
         values = _segment_defaults(fields)
         values.update({k: tbl[k] for k in _SEGMENT_ROD_KEYS if k in tbl})
+        _shear_modulus(values, tbl, path, rod_table)
         values["section_lengths"] = _segment_lengths(tbl, path)
         segments.append(_segment(values, path))
     joined = tuple(x for seg in segments for x in seg.section_lengths)
@@ -1301,6 +1407,7 @@ def _rod_from_table(table: Any, base: RodConfig) -> RodConfig:
     for key in _ROD_KEYS:
         if key in tbl and key in fields and key != "section_lengths":
             fields[key] = tbl[key]
+    _shear_modulus(fields, tbl, "rod")
     if "radius" in tbl and _as_list(tbl["radius"]) is not None:
         r0, r1 = _taper(tbl["radius"], "rod.radius", "m")
         fields["radius"], fields["radius_tip"] = r0, (None if r1 == r0 else r1)

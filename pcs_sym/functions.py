@@ -159,6 +159,7 @@ class PCSModel:
         ddq_expr = ca.ldl_solve(
             Bu - rnea_fd - ca.mtimes(K, q) - ca.mtimes(V, dq) + Q_c, D_ldl, LT, perm
         )
+        ddq_expr = ddq_expr - mdl.rayleigh_alpha * dq  # Rayleigh: M⁻¹(α M q̇) = α q̇
         self.K = _fn("K", [], [], [K], ["K"])
         self.V = _fn("V", [], [], [V], ["V"])
         self.B = _fn("B", [q], ["q"], [B], ["B"])
@@ -221,10 +222,14 @@ class PCSModel:
 
     @cached_property
     def id(self) -> CheckedFunction:
-        """τ = M q̈ + C q̇ + D q̇ + K q + V q̇ − G − F − Q_c (the RNEA)."""
+        """τ = M (q̈ + α q̇) + C q̇ + D q̇ + K q + V q̇ − G − F − Q_c (the RNEA; α Rayleigh's)."""
         q, dq, ddq = self.q, self.dq, self.ddq
         K, V = ca.DM(self.K_matrix), ca.DM(self.V_matrix)
-        tau = rnea(self.model, q, dq, ddq)["tau"] + ca.mtimes(K, q) + ca.mtimes(V, dq)
+        tau = (
+            rnea(self.model, q, dq, self.model.rayleigh_shift(ddq, dq))["tau"]
+            + ca.mtimes(K, q)
+            + ca.mtimes(V, dq)
+        )
         tau = tau - self._contact.generalized_force
         return _fn("id", [q, dq, ddq], ["q", "dq", "ddq"], [tau], ["tau"])
 

@@ -303,6 +303,14 @@ class Model:
     contact_X: np.ndarray = field(default_factory=lambda: np.zeros(0))
     contact_radius: np.ndarray = field(default_factory=lambda: np.zeros(0))
     contact_stiffness: tuple[float, ...] = ()
+    #: α of the Rayleigh damping α M(q) + β K (1/s); β K is in Υ (``viscosity``) already.
+    rayleigh_alpha: float = 0.0
+
+    # ---------------------------------------------------------------- Rayleigh
+
+    def rayleigh_shift(self, ddq: Any, dq: Any) -> Any:
+        """q̈ + α q̇: the RNEA at this acceleration adds Rayleigh's α M(q) q̇ to τ."""
+        return ddq if self.rayleigh_alpha == 0.0 else ddq + self.rayleigh_alpha * dq
 
     # ---------------------------------------------------------------- derived
 
@@ -488,6 +496,17 @@ def _section_values(
     return mats
 
 
+def _damped(values: dict[str, Any], damping: Any, beta: float) -> dict[str, Any]:
+    """The section values with Υ + diag(d) + β Σ: the generalized damping d per unit length
+    and Rayleigh's β K both add to the viscous diagonal (docs/math.md, generalized damping)."""
+    if beta == 0.0 and not any(damping):
+        return values
+    out = dict(values)
+    out["viscosity"] = values["viscosity"] + np.diag(np.asarray(damping, dtype=float))
+    out["viscosity"] = out["viscosity"] + beta * values["stiffness"]
+    return out
+
+
 def _point_data(cfg: RobotConfig, lengths: np.ndarray, nodes: np.ndarray) -> dict[str, Any]:
     """Per-point 𝕄, 𝕄_f, Σ, Υ, weight, drag scale and rest strain; per-section Θ.
 
@@ -503,6 +522,7 @@ def _point_data(cfg: RobotConfig, lengths: np.ndarray, nodes: np.ndarray) -> dic
     out.update(rest_strain=[], profile=[], density=[])
     th: dict[str, list[Any]] = {"inertia": [], "stiffness": [], "viscosity": [], "weight": []}
     g_nodes, g_weights = quadrature_rule("gauss", _MEAN_POINTS)
+    beta = float(cfg.rod.rayleigh[1])
     i = 0
     for seg in cfg.rod.segment_configs:
         tapered = _is_tapered(seg)
@@ -512,12 +532,18 @@ def _point_data(cfg: RobotConfig, lengths: np.ndarray, nodes: np.ndarray) -> dic
             ell = float(lengths[i])
 
             def at(
-                x: float, seg: SegmentConfig = seg, start: float = start, L_seg: float = L_seg
+                x: float,
+                seg: SegmentConfig = seg,
+                start: float = start,
+                L_seg: float = L_seg,
+                k: int = k,
             ) -> dict[str, Any]:
                 u = min(max((start + x) / L_seg, 0.0), 1.0)
-                return _section_values(_shape(seg, u), seg, rho_f, env.added_mass)
+                own = _section_values(_shape(seg, u), seg, rho_f, env.added_mass)
+                return _damped(own, seg.damping[k], beta)
 
-            values = [at(ell * x) for x in nodes] if tapered else [base] * len(nodes)
+            uniform = _damped(base, seg.damping[k], beta)
+            values = [at(ell * x) for x in nodes] if tapered else [uniform] * len(nodes)
             if tapered:
                 means = [at(ell * x) for x in g_nodes]
 
@@ -532,10 +558,10 @@ def _point_data(cfg: RobotConfig, lengths: np.ndarray, nodes: np.ndarray) -> dic
                 }
             else:
                 theta = {
-                    "inertia": base["inertia"] + base["added"],
-                    "stiffness": base["stiffness"],
-                    "viscosity": base["viscosity"],
-                    "weight": float(base["weight"]),
+                    "inertia": uniform["inertia"] + uniform["added"],
+                    "stiffness": uniform["stiffness"],
+                    "viscosity": uniform["viscosity"],
+                    "weight": float(uniform["weight"]),
                 }
             for key in th:
                 th[key].append(theta[key])
@@ -571,17 +597,20 @@ def _grams(
     modes = [int(np.flatnonzero(basis.B[0][:, j])[0]) for j in range(basis.B[0].shape[1])]
     nodes, weights = quadrature_rule("gauss", max(8, basis.degree + 3))
     rho_f = float(cfg.environment.fluid_density)
+    beta = float(cfg.rod.rayleigh[1])
     out = []
     i = 0
     for seg in cfg.rod.segment_configs:
         start = 0.0
-        for _ in seg.section_lengths:
+        for sec in range(len(seg.section_lengths)):
             ell = float(lengths[i])
             ref = [np.diag(pts[f"theta_{k}"][i]) for k in ("stiffness", "viscosity")]
             G = np.zeros((2, 6, poly.dof(len(modes)), poly.dof(len(modes))))
             for x, w in zip(nodes, weights, strict=True):
                 u = min(max((start + ell * x) / seg.length, 0.0), 1.0)
-                v = _section_values(_shape(seg, u), seg, rho_f, False)
+                v = _damped(
+                    _section_values(_shape(seg, u), seg, rho_f, False), seg.damping[sec], beta
+                )
                 BPhi = np.asarray(poly.strain_matrix(float(x), modes), dtype=float)
                 for a, key in enumerate(("stiffness", "viscosity")):
                     own = np.diag(v[key])
@@ -702,6 +731,7 @@ def resolve(cfg: RobotConfig) -> Model:
         loads=tuple(loads),
         actuators=tuple(actuators),
         theta=theta,
+        rayleigh_alpha=float(rod.rayleigh[0]),
         **_contact_data(cfg, starts[section] + s),
     )
 

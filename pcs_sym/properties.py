@@ -157,8 +157,9 @@ def evaluate_state(
         out["regressor"] = _rel(_arr(model.Y(q, dq, ddq)) @ theta - tau, tau)
         # Slotine–Li with independent reference rates: the same terms from the model's Functions
         dq_r, ddq_r = ddq / 10.0, dq * 10.0
+        alpha = model.model.rayleigh_alpha  # Rayleigh's α M q̇_r
         tau_r = (
-            M @ ddq_r
+            M @ (ddq_r + alpha * dq_r)
             + _arr(model.C(q, dq)) @ dq_r
             + _arr(model.D(q, dq)) @ dq_r
             + model.K_matrix @ q
@@ -181,6 +182,7 @@ def evaluate_state(
                     dq @ f_nc,
                     -dq @ _arr(model.D(q, dq)) @ dq,
                     -dq @ model.V_matrix @ dq,
+                    -alpha * dq @ M @ dq,
                 ]
             )
             lhs = np.array(

@@ -64,7 +64,7 @@ def test_simulate_keys(capsys, small_toml):
     [
         ("[rod]\nradius = -0.1\n", "rod.radius"),
         ("[rod]\ncolour = 1\n", "rod.colour"),
-        ("[rod]\npoisson_ratio = 0.5\n", "rod.poisson_ratio"),
+        ("[rod]\npoisson_ratio = 0.51\n", "rod.poisson_ratio"),
         ("[rod]\nsections = 0\n", "rod.sections"),
         ("[[loads]]\nkind = 'tip_wrench'\nforce = [1, 2]\n", "loads[0].force"),
         ("[rod\n", "toml"),

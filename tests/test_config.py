@@ -398,7 +398,7 @@ REJECTIONS: list[tuple[str, dict[str, Any]]] = [
     ("rod.density", {"rod": {"density": 0}}),
     ("rod.density", {"rod": {"density": -1000}}),
     ("rod.shear_viscosity", {"rod": {"shear_viscosity": -1}}),
-    ("rod.poisson_ratio", {"rod": {"poisson_ratio": 0.5}}),
+    ("rod.poisson_ratio", {"rod": {"poisson_ratio": 0.5000001}}),
     ("rod.poisson_ratio", {"rod": {"poisson_ratio": -1}}),
     ("rod.poisson_ratio", {"rod": {"poisson_ratio": 0.7}}),
     ("rod.poisson_ratio", {"rod": {"poisson_ratio": False}}),
@@ -494,8 +494,8 @@ def test_error_messages_read_well() -> None:
     assert (
         _error({"rod": {"radius": -0.1}}) == "rod.radius: expected a positive number (m), got -0.1"
     )
-    assert _error({"rod": {"poisson_ratio": 0.5}}) == (
-        "rod.poisson_ratio: expected a number in (-1, 0.5), got 0.5"
+    assert _error({"rod": {"poisson_ratio": 0.6}}) == (
+        "rod.poisson_ratio: expected a number in (-1, 0.5], got 0.6"
     )
     assert (
         _error({"rod": {"sections": 0}}) == "rod.sections: expected an integer in [1, 1000], got 0"

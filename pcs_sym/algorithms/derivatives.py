@@ -128,7 +128,8 @@ class TangentPlant:
 def residual_jacobian(model: PCSModel, granularity: str = "hybrid") -> ca.Function:
     """``pcs_residual_jac(q, dq, ddq, u) → (r, r_q, r_dq)``, r = τ − B u.
 
-    τ = id(q, q̇, q̈) (RNEA with gravity, drag, point loads, K q and V q̇); the two
+    τ = id(q, q̇, q̈) without Rayleigh's α M(q) q̇ (RNEA with gravity, drag, point loads,
+    K q and V q̇; :func:`fd_jacobian_terms` and ``codegen``'s ``jac_id`` add it); the two
     Jacobians (n × n each) by one forward sweep of 2n directions through the section
     kernels (module docstring). ``ddq`` is held fixed (∂r/∂q̈ = M is not formed).
 
@@ -202,10 +203,11 @@ def fd_jacobian_terms(
         _, r_q, r_dq = residual_jacobian(model, granularity)(q, dq, ddq, u)
         rhs = ca.horzcat(r_q, r_dq, B) if n_u else ca.horzcat(r_q, r_dq)
         sol = dual.tangent_product(M_inv, [(n, rhs)], rhs.size2(), columns)
+    alpha = mdl.rayleigh_alpha  # Rayleigh: fd − α q̇, ∂/∂q̇ − α I (r is without α M q̇)
     return {
-        "ddq": ddq,
+        "ddq": ddq - alpha * dq,
         "jac_ddq_q": -sol[:, :n],
-        "jac_ddq_dq": -sol[:, n : 2 * n],
+        "jac_ddq_dq": -sol[:, n : 2 * n] - alpha * ca.MX.eye(n),
         "jac_ddq_u": sol[:, 2 * n :] if n_u else ca.MX(n, 0),
         "M": M,
     }

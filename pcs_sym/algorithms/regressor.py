@@ -3,6 +3,9 @@
     Y Θ   = M q̈ + C q̇ + D q̇ + K q + V q̇ − G            (Θ of :class:`~pcs_sym.model.ThetaLayout`)
     Y_r Θ = M q̈_r + C̄(q, q̇) q̇_r + D(q, q̇) q̇_r + K q + V q̇_r − G   (Slotine & Li 1987)
 
+With Rayleigh damping α M(q) + β K the acceleration arguments are q̈ + α q̇ (q̈_r + α q̇_r):
+M is linear in the inertia entries of Θ; β K and the generalized damping are in Υ's entries.
+
 Y by the recursion: the RNEA's wrench f_p is linear in Θ, so its columns ∂f_p/∂Θ (inertia:
 w (e_c η̇_c + η_c ad*_η e_c); weight: −w (0, Rᵀ a); drag: w 𝒟(η) η per unit coefficient)
 go through the same backward pass as f_p (the inertia and weight columns of section l:
@@ -61,7 +64,7 @@ def regressor(model: Model, q: Any, dq: Any, ddq: Any, *, granularity: str = "po
             {
                 "q": sw.part(q, i),
                 "dq": sw.part(dq, i),
-                "ddq": sw.part(ddq, i),
+                "ddq": sw.part(model.rayleigh_shift(ddq, dq), i),
                 "eta0": eta0,
                 "eta_dot0": eta_dot0,
                 "a0": a0,
@@ -93,7 +96,7 @@ def slotine_li_regressor(
                 "q": sw.part(q, i),
                 "dq": sw.part(dq, i),
                 "dq_r": sw.part(dq_r, i),
-                "ddq_r": sw.part(ddq_r, i),
+                "ddq_r": sw.part(model.rayleigh_shift(ddq_r, dq_r), i),
                 "eta0": eta0,
                 "eta_r0": eta_r0,
                 "alpha_r0": alpha_r0,
