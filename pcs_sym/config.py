@@ -389,19 +389,15 @@ def _poisson(value: Any, path: str) -> float:
     return nu
 
 
-def _poisson_from_shear(G: Any, E: Any, path: str) -> float:
-    """ν = E/(2G) − 1 of a given shear modulus G ≥ E/3 (G = E/3 to rounding gives 0.5)."""
-    E = _positive(E, path.rsplit(".", 1)[0] + ".youngs_modulus", "Pa")
-    expected = f"a number >= E/3 = {E / 3.0:g} Pa (an isotropic material has nu <= 0.5)"
-    G = _number(G, path, expected)
-    if G <= 0.0:
-        raise _fail(path, expected, G)
-    nu = (E - 2.0 * G) / (2.0 * G)
-    if 0.5 < nu <= 0.5 + 1e-12:  # G = E/3 rounded
-        nu = 0.5
-    if nu > 0.5:
-        raise _fail(path, expected, G)
-    return nu + 0.0
+def _poisson_of(values: Mapping[str, Any], path: str) -> float:
+    """ν of a table: the given ``poisson_ratio`` ∈ (−1, 0.5], or E/(2G) − 1 of a given shear
+    modulus G > 0 (``given_shear_modulus``; any G: a peer's E/3 rounded down is ν > 0.5)."""
+    G = values.get("given_shear_modulus")
+    if G is None:
+        return _poisson(values["poisson_ratio"], f"{path}.poisson_ratio")
+    E = _positive(values["youngs_modulus"], f"{path}.youngs_modulus", "Pa")
+    G = _positive(G, f"{path}.shear_modulus", "Pa")
+    return (E - 2.0 * G) / (2.0 * G) + 0.0
 
 
 def _damping(value: Any, path: str, sections: int | None) -> tuple[tuple[float, ...], ...]:
@@ -489,7 +485,7 @@ def _segment_defaults(rod: Mapping[str, Any]) -> dict[str, Any]:
     tip = radius if rod["radius_tip"] is None else rod["radius_tip"]
     keys: tuple[str, ...] = ("cross_section", "inner_radius", "width", "height", "semi_axes")
     keys += ("shear_factor", "youngs_modulus", "poisson_ratio", "density", "shear_viscosity")
-    out = {k: rod[k] for k in (*keys, "rest_strain", "damping")}
+    out = {k: rod[k] for k in (*keys, "rest_strain", "damping", "given_shear_modulus")}
     out["radius"] = (radius, tip)
     out["section_lengths"] = rod["section_lengths"]
     return out
@@ -527,6 +523,7 @@ class SegmentConfig:
     shear_viscosity: float
     rest_strain: tuple[tuple[float, ...], ...]
     damping: tuple[tuple[float, ...], ...] = (NO_DAMPING,)
+    given_shear_modulus: float | None = None
 
     @property
     def length(self) -> float:
@@ -568,13 +565,16 @@ class SegmentConfig:
         out["rest_strain"] = [list(x) for x in self.rest_strain]
         if any(any(d) for d in self.damping):  # only when given: keeps older hashes
             out["damping"] = [list(d) for d in self.damping]
+        if self.given_shear_modulus is not None:
+            del out["poisson_ratio"]
+            out["shear_modulus"] = self.given_shear_modulus
         return out
 
 
 def _segment(values: Mapping[str, Any], path: str) -> SegmentConfig:
     """A validated SegmentConfig from raw values (every key present)."""
     lengths = _section_lengths(values["section_lengths"], f"{path}.section_lengths")
-    nu = _poisson(values["poisson_ratio"], f"{path}.poisson_ratio")
+    nu = _poisson_of(values, path)
 
     def opt(key: str) -> Pair | None:
         v = values.get(key)
@@ -602,6 +602,9 @@ def _segment(values: Mapping[str, Any], path: str) -> SegmentConfig:
         shear_viscosity=_nonnegative(values["shear_viscosity"], f"{path}.shear_viscosity", "Pa s"),
         rest_strain=rest,
         damping=damping,
+        given_shear_modulus=None
+        if values.get("given_shear_modulus") is None
+        else _positive(values["given_shear_modulus"], f"{path}.shear_modulus", "Pa"),
     )
     _check_shape(seg, path)
     if seg.shear_factor == "cowper" and seg.cross_section == "ellipse":
@@ -637,6 +640,8 @@ class RodConfig:
         Generalized damping d per unit length (one for every section, or one per section).
     rayleigh : (float, float)
         (alpha, beta) of the Rayleigh damping alpha M(q) + beta K.
+    given_shear_modulus : float or None
+        G when given (``shear_modulus``) instead of nu; then nu = E/(2G) - 1.
     """
 
     section_lengths: tuple[float, ...]
@@ -660,10 +665,12 @@ class RodConfig:
     strain_basis: Any = ("constant", 0)
     damping: Any = (NO_DAMPING,)
     rayleigh: Any = (0.0, 0.0)
+    given_shear_modulus: Any = None
 
     def __post_init__(self) -> None:
         p = "rod"
-        nu = _poisson(self.poisson_ratio, f"{p}.poisson_ratio")
+        keys = ("poisson_ratio", "youngs_modulus", "given_shear_modulus")
+        nu = _poisson_of({k: getattr(self, k) for k in keys}, p)
         quadrature = _choice(self.quadrature, f"{p}.quadrature", QUADRATURES)
         minimum = 2 if quadrature == "uniform" else 1
         points = _integer(
@@ -747,6 +754,9 @@ class RodConfig:
             segments=segments,
             strain_basis=_strain_basis(self.strain_basis, f"{p}.strain_basis"),
             damping=_damping(self.damping, f"{p}.damping", None if segments else self.sections),
+            given_shear_modulus=None
+            if self.given_shear_modulus is None
+            else _positive(self.given_shear_modulus, f"{p}.shear_modulus", "Pa"),
             rayleigh=_rayleigh(self.rayleigh, f"{p}.rayleigh"),
         )
         if not segments:
@@ -1263,6 +1273,9 @@ class RobotConfig:
             **({"obstacles": [ob.to_dict() for ob in self.obstacles]} if self.obstacles else {}),
         }
         out["rod"].update(_shape_entries(rod))  # issue-12 keys, only when not default
+        if rod.given_shear_modulus is not None:  # issue 25: G given instead of ν
+            del out["rod"]["poisson_ratio"]
+            out["rod"]["shear_modulus"] = rod.given_shear_modulus
         if rod.segments:
             del out["rod"]["section_lengths"]
         return out
@@ -1333,23 +1346,15 @@ def _segment_lengths(tbl: Mapping[str, Any], path: str) -> tuple[float, ...]:
     return (_positive(tbl["length"], f"{path}.length", "m") / n,) * n
 
 
-def _shear_modulus(
-    values: dict[str, Any],
-    tbl: Mapping[str, Any],
-    path: str,
-    rod_table: Mapping[str, Any] | None = None,
-) -> None:
-    """``shear_modulus`` G of a table sets ν = E/(2G) − 1 (not both); a segment without
-    either keeps the rod's G (not its ν) when the rod gives G."""
+def _shear_modulus(values: dict[str, Any], tbl: Mapping[str, Any], path: str) -> None:
+    """A table's ``shear_modulus`` G replaces ν (not both); its ``poisson_ratio`` drops an
+    inherited G (a segment without either keeps the rod's G, its ν then from its own E)."""
     if "shear_modulus" in tbl and "poisson_ratio" in tbl:
         raise ConfigError(f"{path}: give shear_modulus or poisson_ratio, not both")
     if "shear_modulus" in tbl:
-        G, where = tbl["shear_modulus"], f"{path}.shear_modulus"
-    elif rod_table is not None and "shear_modulus" in rod_table and "poisson_ratio" not in tbl:
-        G, where = rod_table["shear_modulus"], "rod.shear_modulus"
-    else:
-        return
-    values["poisson_ratio"] = _poisson_from_shear(G, values["youngs_modulus"], where)
+        values["given_shear_modulus"] = tbl["shear_modulus"]
+    elif "poisson_ratio" in tbl:
+        values["given_shear_modulus"] = None
 
 
 def _with_segments(fields: dict[str, Any], value: Any, rod_table: Mapping[str, Any]) -> RodConfig:
@@ -1369,7 +1374,7 @@ def _with_segments(fields: dict[str, Any], value: Any, rod_table: Mapping[str, A
         tbl = _table(entry, path, _SEGMENT_KEYS)
         values = _segment_defaults(fields)
         values.update({k: tbl[k] for k in _SEGMENT_ROD_KEYS if k in tbl})
-        _shear_modulus(values, tbl, path, rod_table)
+        _shear_modulus(values, tbl, path)
         values["section_lengths"] = _segment_lengths(tbl, path)
         segments.append(_segment(values, path))
     joined = tuple(x for seg in segments for x in seg.section_lengths)
