@@ -65,6 +65,7 @@ def test_simulate_keys(capsys, small_toml):
         ("[rod]\nradius = -0.1\n", "rod.radius"),
         ("[rod]\ncolour = 1\n", "rod.colour"),
         ("[rod]\npoisson_ratio = 0.51\n", "rod.poisson_ratio"),
+        ("[rod]\nshear_modulus = 1e4\npoisson_ratio = 0.3\n", "give shear_modulus or"),
         ("[rod]\nsections = 0\n", "rod.sections"),
         ("[[loads]]\nkind = 'tip_wrench'\nforce = [1, 2]\n", "loads[0].force"),
         ("[rod\n", "toml"),
