@@ -312,3 +312,15 @@ def test_generated_functions_carry_rayleigh_alpha(jacobian, rng):
         jac_id = lib["jac_id"](q, dq, ddq, tau)
         np.testing.assert_allclose(np.asarray(jac_id[1]), id_dq, rtol=1e-6,
                                    atol=1e-6 * abs(id_dq).max())  # fmt: skip
+
+
+def test_energy_balance_and_slotine_li_hold_with_rayleigh_and_damping():
+    """dE/dt = q̇ᵀ (B u − V q̇ − D q̇) − α q̇ᵀ M q̇ (AD of the energy against the power terms)
+    and Y_r Θ = M (q̈_r + α q̇_r) + C̄ q̇_r + D q̇_r + K q + V q̇_r − G, on random states."""
+    from pcs_sym.properties import check_properties
+
+    cfg = _rod(sections=2, length=0.4, strain_modes="planar", damping=[0.01, 0, 0.01, 3, 3, 0],
+               rayleigh={"alpha": 2.0, "beta": 1e-3})  # fmt: skip
+    report = check_properties(pcs_sym.build_model(cfg), samples=4, equilibrium=False)
+    assert report.energy_balance < 1e-12
+    assert report.slotine_li_residual < 1e-12 and report.regressor_residual < 1e-12
