@@ -107,7 +107,7 @@ _LOAD_KEYS = {
 }
 _ACTUATOR_KEYS = {
     "generalized": ("kind", "until", "min", "max"),
-    "cable": ("kind", "offset", "until", "min", "max"),
+    "cable": ("kind", "offset", "until", "min", "max", "routing"),
     "chamber": ("kind", "offset", "until", "area", "min", "max"),
 }
 _CONTACT_KEYS = ("kind", "friction", "stiffness", "damping", "smoothing")
@@ -1046,6 +1046,9 @@ class ActuatorConfig:
         Bounds of the input (N for cables, Pa for chambers, N or N·m for generalized
         forces; ±inf for none), used by inverse statics, the workspace and the OCP.
         ``None`` takes the default: cables [0, inf), the others (-inf, inf).
+    routing : tuple of (X, d_y, d_z)
+        A cable's offset along the rod (issue 25): points from X = 0 to X = until, the
+        offset (0, d_y, d_z) linear between them; () for a constant ``offset``.
     """
 
     kind: str
@@ -1054,12 +1057,21 @@ class ActuatorConfig:
     area: float = 0.0
     min: float | None = None
     max: float | None = None
+    routing: Any = ()
 
     def __post_init__(self) -> None:
         fields = _actuator_fields(
             self.kind, self.offset, self.until, self.area, "actuator", self.min, self.max
         )
         _set(self, **fields)
+        if self.routing:
+            routing = _routing(self.routing, "actuator.routing")
+            if self.kind != "cable" or routing[-1][0] != self.until:
+                raise ConfigError(
+                    f"actuator.routing: expected a cable whose routing ends at until "
+                    f"({self.until!r} m), got a {self.kind} ending at {routing[-1][0]!r} m"
+                )
+            _set(self, routing=routing)
 
     @property
     def bounds(self) -> tuple[float, float]:
@@ -1232,9 +1244,12 @@ class RobotConfig:
         actuators = []
         for act in self.actuators:
             entry = {"kind": act.kind}
-            if act.kind != "generalized":
+            if act.routing:  # issue 25: the points give the offset and the end
+                entry["routing"] = [list(p) for p in act.routing]
+            elif act.kind != "generalized":
                 entry["offset"] = list(act.offset)
-            entry["until"] = act.until
+            if not act.routing:
+                entry["until"] = act.until
             if act.kind == "chamber":
                 entry["area"] = act.area
             default = _actuator_bounds(act.kind, None, None, "actuator")
@@ -1477,8 +1492,47 @@ def _load_from_table(entry: Mapping[str, Any], path: str, length: float) -> Load
     return LoadConfig(**fields)
 
 
+def _routing(value: Any, path: str) -> tuple[tuple[float, float, float], ...]:
+    """[[X, d_y, d_z], …]: ≥ 2 points, X from 0 strictly increasing, some offset non-zero."""
+    expected = "an array of [X, d_y, d_z] points (m), X from 0 increasing"
+    items = _as_list(value)
+    if items is None or len(items) < 2:
+        raise _fail(path, expected + ", at least 2 points", value)
+    out = []
+    for i, item in enumerate(items):
+        row = _as_list(item)
+        if row is None or len(row) != 3:
+            raise _fail(f"{path}[{i}]", "[X, d_y, d_z] (m)", item)
+        out.append(tuple(_number(v, f"{path}[{i}][{c}]") for c, v in enumerate(row)))
+    X = [p[0] for p in out]
+    if X[0] != 0.0 or any(b <= a for a, b in zip(X, X[1:], strict=False)):
+        raise _fail(path, expected + " (the first X = 0)", value)
+    if all(p[1] == 0.0 and p[2] == 0.0 for p in out):
+        raise _fail(path, "a non-zero offset at some point", value)
+    return tuple((p[0], p[1], p[2]) for p in out)
+
+
+def _routed_cable(entry: Mapping[str, Any], path: str, length: float) -> ActuatorConfig:
+    """A cable given by ``routing`` (its end is the last point; no offset, no until)."""
+    for key in ("offset", "until"):
+        if key in entry:
+            raise ConfigError(f"{path}.{key}: not used with routing (the points give it)")
+    routing = _routing(entry["routing"], f"{path}.routing")
+    until = _within_length(routing[-1][0], length, f"{path}.routing[-1][0]", "an end X")
+    if until != routing[-1][0]:
+        routing = (*routing[:-1], (until, routing[-1][1], routing[-1][2]))
+    first = next(p for p in routing if p[1] != 0.0 or p[2] != 0.0)
+    fields = _actuator_fields(
+        "cable", (0.0, first[1], first[2]), until, 0.0, path, entry.get("min"), entry.get("max")
+    )
+    return ActuatorConfig(**fields, routing=routing)
+
+
 def _actuator_from_table(entry: Mapping[str, Any], path: str, length: float) -> ActuatorConfig:
     kind = _kind(entry, path, ACTUATOR_KINDS)
+    if kind == "cable" and "routing" in entry:
+        _table(entry, path, _ACTUATOR_KEYS[kind])
+        return _routed_cable(entry, path, length)
     for key in ("offset", "area"):
         if key in entry and key not in _ACTUATOR_KEYS[kind]:
             raise ConfigError(f"{path}.{key}: not used by a {kind} actuator")
@@ -1565,7 +1619,7 @@ def config_from_dict(data: Mapping[str, Any], *, base: RobotConfig | None = None
         old = ref.rod.length
         actuators = tuple(
             dataclasses.replace(a, until=length)
-            if abs(a.until - old) <= _LENGTH_RTOL * old and a.until != length
+            if abs(a.until - old) <= _LENGTH_RTOL * old and a.until != length and not a.routing
             else a
             for a in ref.actuators
         )

@@ -237,12 +237,14 @@ class PointLoad:
 @dataclass(frozen=True)
 class Actuator:
     """An actuator: ``kind`` (generalized, cable, chamber), body ``offset`` d, chamber
-    ``area``, and ``spans[i]``, the length of section i it runs along (cable/chamber)."""
+    ``area``, and ``spans[i]``, the length of section i it runs along (cable/chamber);
+    ``routing`` (k × 3: X, d_y, d_z) for a cable whose offset varies along the rod."""
 
     kind: str
     offset: np.ndarray
     area: float
     spans: tuple[float, ...]
+    routing: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -683,7 +685,8 @@ def resolve(cfg: RobotConfig) -> Model:
             continue
         spans = tuple(float(np.clip(act.until - starts[i], 0.0, lengths[i])) for i in range(N))
         area = float(getattr(act, "area", 0.0) or 0.0)
-        actuators.append(Actuator(act.kind, _frozen(act.offset), area, spans))
+        routing = _frozen(act.routing) if act.routing else None
+        actuators.append(Actuator(act.kind, _frozen(act.offset), area, spans, routing))
         n_u += 1
 
     theta = _theta_layout(

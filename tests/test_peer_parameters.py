@@ -324,3 +324,98 @@ def test_energy_balance_and_slotine_li_hold_with_rayleigh_and_damping():
     report = check_properties(pcs_sym.build_model(cfg), samples=4, equilibrium=False)
     assert report.energy_balance < 1e-12
     assert report.slotine_li_residual < 1e-12 and report.regressor_residual < 1e-12
+
+
+# ---------------------------------------------------------------- routed cables
+
+
+def _routed(routing, **rod):
+    data = {
+        "rod": {"shear_viscosity": 0.0, **rod},
+        "environment": {"gravity": [0, 0, 0]},
+        "loads": [],
+        "actuators": [{"kind": "cable", "routing": routing}],
+    }
+    return pcs_sym.build_model(config_from_dict(data))
+
+
+def test_routed_cable_column_on_a_straight_rod_by_hand():
+    """d_y = a + bX on [0, ℓ]: t = (1, b, 0)/√(1 + b²), so B = −ℓ_c' has kz entry
+    (aℓ + bℓ²/2)/√(1 + b²), ex −ℓ/√(1 + b²), ey −bℓ/√(1 + b²) (a cable pulls)."""
+    ell, a, b = 0.4, 0.02, -0.03
+    model = _routed([[0.0, a, 0.0], [ell, a + b * ell, 0.0]], section_lengths=[ell],
+                    strain_modes="planar")  # fmt: skip
+    col = np.asarray(model.B(np.zeros(3))).ravel()
+    root = math.sqrt(1 + b * b)
+    expected = [(a * ell + b * ell**2 / 2) / root, -ell / root, -b * ell / root]
+    np.testing.assert_allclose(col, expected, rtol=1e-13)
+
+
+def _cable_length(xi, routing, points=3001):
+    """Length of the polyline p(X) + R(X) d(X), g(X) = exp(X ξ̂) (one constant-strain section)."""
+    from scipy.linalg import expm
+
+    X = np.linspace(0.0, routing[-1][0], points)
+    pts = np.array(routing)
+    d = np.column_stack([np.zeros(points), *(np.interp(X, pts[:, 0], pts[:, c]) for c in (1, 2))])
+    k, nu = xi[:3], xi[3:]
+    hat = np.zeros((4, 4))
+    hat[:3, :3] = [[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]]
+    hat[:3, 3] = nu
+    step, g, path = expm((X[1] - X[0]) * hat), np.eye(4), []
+    for dj in d:  # g(X_j) = exp(ΔX ξ̂)^j
+        path.append(g[:3, 3] + g[:3, :3] @ dj)
+        g = g @ step
+    return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
+
+
+def test_routed_cable_column_is_minus_the_gradient_of_the_cable_length(rng):
+    """At a curved, twisted, sheared state: B = −∂ℓ_c/∂q with ℓ_c the length of the cable's
+    path from the exponential of the constant strain (central differences), 3 routing pieces."""
+    ell = 0.3
+    routing = [[0.0, 0.01, 0.0], [0.1, 0.004, 0.006], [0.22, -0.003, 0.008], [ell, 0.0, 0.012]]
+    model = _routed(routing, section_lengths=[ell])
+    q = np.array([0.8, -1.1, 1.5, 0.05, -0.04, 0.03])
+    col = np.asarray(model.B(q)).ravel()
+    rest = np.array([0, 0, 0, 1, 0, 0], dtype=float)
+    h = 1e-5
+    grad = np.array(
+        [
+            (_cable_length(rest + q + h * e, routing) - _cable_length(rest + q - h * e, routing))
+            / (2 * h)
+            for e in np.eye(6)
+        ]
+    )
+    np.testing.assert_allclose(col, -grad, rtol=1e-5, atol=1e-8)
+
+
+@pytest.mark.parametrize(
+    "cable,needle",
+    [
+        ({"routing": [[0.0, 0.01, 0.0]]}, "actuators[0].routing: expected an array of"),
+        ({"routing": [[0.1, 0.01, 0.0], [0.5, 0.0, 0.0]]}, "(the first X = 0)"),
+        ({"routing": [[0.0, 0.01, 0.0], [0.0, 0.0, 0.0]]}, "(the first X = 0)"),
+        ({"routing": [[0.0, 0.0, 0.0], [0.5, 0.0, 0.0]]}, "a non-zero offset at some point"),
+        ({"routing": [[0.0, 0.01], [0.5, 0.0, 0.0]]}, "actuators[0].routing[0]: expected [X,"),
+        ({"routing": [[0.0, 0.01, 0.0], [0.9, 0.0, 0.0]]}, "routing[-1][0]: expected an end X"),
+        ({"routing": [[0.0, 0.01, 0.0], [0.5, 0.0, 0.0]], "until": 0.5}, ".until: not used"),
+        ({"routing": [[0.0, 0.01, 0.0], [0.5, 0.0, 0.0]], "offset": [0, 1, 0]}, ".offset: not"),
+        ({"routing": [[0.0, 0.01, float("nan")], [0.5, 0, 0]]}, "routing[0][2]: expected a finite"),
+    ],
+)
+def test_bad_routing_is_a_one_line_config_error(cable, needle):
+    with pytest.raises(ConfigError) as exc:
+        config_from_dict({"rod": {"length": 0.8}, "actuators": [{"kind": "cable", **cable}]})
+    assert needle in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_routed_cable_round_trips_and_a_constant_routing_is_a_constant_offset():
+    routing = [[0.0, 0.0, 0.02], [0.5, 0.0, 0.02]]
+    data = {"rod": {"section_lengths": [0.2, 0.3]}, "loads": []}
+    cfg = config_from_dict({**data, "actuators": [{"kind": "cable", "routing": routing}]})
+    assert config_from_dict(cfg.to_dict()) == cfg
+    plain = config_from_dict({**data, "actuators": [{"kind": "cable", "offset": [0, 0, 0.02]}]})
+    q = 0.3 * np.arange(12) / 12
+    B1 = np.asarray(pcs_sym.build_model(cfg).B(q))
+    B2 = np.asarray(pcs_sym.build_model(plain).B(q))
+    np.testing.assert_allclose(B1, B2, rtol=1e-13, atol=1e-15)

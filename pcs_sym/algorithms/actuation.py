@@ -5,6 +5,10 @@ Cable with body offset d, routed parallel to the backbone up to X̄: its length 
 does virtual work −T δℓ_c, so its column is −∂ℓ_c/∂q = −Σ x_i B_iᵀ [d̂ t; t], t the
 unit cable tangent (body frame). A chamber of area A_c at offset d does work p A_c δℓ_c:
 column +A_c ∂ℓ_c/∂q. Generalized forces add the n columns of I.
+
+A routed cable (offset d(X) linear between points, issue 25) runs along p + R d(X), whose
+tangent is R (ν + k × d + d'): ℓ_c = ∫ ‖ν + k × d(X) + d'(X)‖ dX and the same column with
+t = (ν + k × d + d')/‖·‖, integrated by Gauss (8 points) on each piece where d is linear.
 """
 
 from __future__ import annotations
@@ -31,6 +35,9 @@ def actuation_matrix(model: Model, q: Any) -> Any:
     for act in model.actuators:
         if act.kind == "generalized":
             cols.extend(zeros(ca.DM.eye(n)[:, j]) for j in range(n))
+            continue
+        if act.routing is not None:
+            cols.append(-_routed_gradient(model, act.routing, act.spans, q, zeros))
             continue
         d = ca.DM(act.offset)
         d_hat = lie.hat3(d)
@@ -65,3 +72,33 @@ def _variable_block(model: Model, i: int, q_i: Any, span: float, d: Any, d_hat: 
         t = v / ca.norm_2(v)
         block = block + wk * ca.mtimes(BPhi.T, ca.vertcat(ca.mtimes(d_hat, t), t))
     return block
+
+
+def _routed_gradient(model: Model, routing: np.ndarray, spans: Any, q: Any, zeros: Any) -> Any:
+    """∂ℓ_c/∂q of a cable with offset d(X) = (0, d_y, d_z) linear between ``routing`` points."""
+    basis = model.basis
+    X_pts, d_pts = routing[:, 0], np.column_stack([np.zeros(len(routing)), routing[:, 1:]])
+    x, w = np.polynomial.legendre.leggauss(8)
+    grad = zeros(basis.n, 1)
+    for i, (B_i, sl, x_i) in enumerate(zip(basis.B, basis.slices, spans, strict=True)):
+        if x_i <= 0.0:
+            continue
+        start, ell = float(model.starts[i]), float(model.lengths[i])
+        cuts = [X for X in X_pts if start < X < start + x_i]
+        edges = [start, *cuts, start + x_i]
+        modes = [int(np.flatnonzero(B_i[:, j])[0]) for j in range(B_i.shape[1])]
+        for a, b in zip(edges, edges[1:], strict=False):
+            k = min(int(np.searchsorted(X_pts, 0.5 * (a + b))) - 1, len(X_pts) - 2)
+            slope = (d_pts[k + 1] - d_pts[k]) / (X_pts[k + 1] - X_pts[k])
+            for xk, wk in zip(a + 0.5 * (x + 1.0) * (b - a), 0.5 * w * (b - a), strict=True):
+                d_np = d_pts[k] + slope * (xk - X_pts[k])
+                s_k = (xk - start) / ell
+                BPhi = ca.DM(basis.polynomial.strain_matrix(s_k, modes) if basis.variable else B_i)
+                xi = ca.DM(model.section_rest(i)) + ca.mtimes(BPhi, q[sl])
+                d = ca.DM(d_np)
+                v = xi[3:6] + ca.cross(xi[0:3], d) + ca.DM(slope)
+                t = v / ca.norm_2(v)
+                grad[sl] = grad[sl] + wk * ca.mtimes(
+                    BPhi.T, ca.vertcat(ca.mtimes(lie.hat3(d), t), t)
+                )
+    return grad
