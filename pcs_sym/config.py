@@ -209,17 +209,23 @@ def _vector3(value: Any, path: str, unit: str = "") -> tuple[float, float, float
     return (x, y, z)
 
 
+def _number_rows(rows: list[Any], path: str, width: int, row: str) -> list[tuple[float, ...]]:
+    """Each entry of ``rows`` as ``width`` finite numbers (``row`` names the expected row)."""
+    out = []
+    for i, entry in enumerate(rows):
+        items = _as_list(entry)
+        if items is None or len(items) != width:
+            raise _fail(f"{path}[{i}]", row, entry)
+        out.append(tuple(_number(v, f"{path}[{i}][{j}]") for j, v in enumerate(items)))
+    return out
+
+
 def _rotation(value: Any, path: str) -> tuple[tuple[float, float, float], ...]:
     expected = "a 3x3 proper rotation matrix"
     rows = _as_list(value)
     if rows is None or len(rows) != 3:
         raise _fail(path, f"{expected} (3 rows of 3 numbers)", value)
-    matrix = []
-    for i, row in enumerate(rows):
-        items = _as_list(row)
-        if items is None or len(items) != 3:
-            raise _fail(f"{path}[{i}]", "a row of 3 numbers", row)
-        matrix.append(tuple(_number(v, f"{path}[{i}][{j}]") for j, v in enumerate(items)))
+    matrix = _number_rows(rows, path, 3, "a row of 3 numbers")
     r = np.array(matrix)
     orthogonal = np.max(np.abs(r.T @ r - np.eye(3))) <= _ROTATION_TOL
     if not orthogonal or abs(np.linalg.det(r) - 1.0) > _ROTATION_TOL:
@@ -1498,12 +1504,7 @@ def _routing(value: Any, path: str) -> tuple[tuple[float, float, float], ...]:
     items = _as_list(value)
     if items is None or len(items) < 2:
         raise _fail(path, expected + ", at least 2 points", value)
-    out = []
-    for i, item in enumerate(items):
-        row = _as_list(item)
-        if row is None or len(row) != 3:
-            raise _fail(f"{path}[{i}]", "[X, d_y, d_z] (m)", item)
-        out.append(tuple(_number(v, f"{path}[{i}][{c}]") for c, v in enumerate(row)))
+    out = _number_rows(items, path, 3, "[X, d_y, d_z] (m)")
     X = [p[0] for p in out]
     if X[0] != 0.0 or any(b <= a for a, b in zip(X, X[1:], strict=False)):
         raise _fail(path, expected + " (the first X = 0)", value)
