@@ -419,3 +419,19 @@ def test_routed_cable_round_trips_and_a_constant_routing_is_a_constant_offset():
     B1 = np.asarray(pcs_sym.build_model(cfg).B(q))
     B2 = np.asarray(pcs_sym.build_model(plain).B(q))
     np.testing.assert_allclose(B1, B2, rtol=1e-13, atol=1e-15)
+
+
+def test_soromox_spatial_pcs_parameters_are_expressible():
+    """examples/soromox_spatial_pcs.toml: D_i = 10⁻² diag(2, 2, 2, 10³, 10³, 10³) ℓ_i, the
+    base quaternion (w, x, y, z) = (0.5, 0.5, −0.5, 0.5) as a rotation taking body x to world z."""
+    cfg = pcs_sym.load_config(ROOT / "examples" / "soromox_spatial_pcs.toml")
+    model = pcs_sym.build_model(cfg)
+    D_i = 1e-2 * np.diag([2.0, 2.0, 2.0, 1e3, 1e3, 1e3]) * 0.3
+    np.testing.assert_allclose(model.V_matrix, np.kron(np.eye(2), D_i), rtol=1e-14, atol=0)
+    w, x, y, z = 0.5, 0.5, -0.5, 0.5  # the rotation matrix of a unit quaternion, by hand
+    R = [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ]
+    np.testing.assert_allclose(cfg.base.rotation, R, atol=1e-15)
