@@ -213,7 +213,7 @@ def library_functions(
         forces = (ca.mtimes(B, u) if n_u else ca.MX(n, 1)) - rnea_fd - ca.mtimes(K, q)
         forces = forces - ca.mtimes(V, dq)
         # numeric LDLᵀ of M inside the generated code
-        acc = ca.solve(M_fd, forces, "ldl") - mdl.rayleigh_alpha * dq  # Rayleigh α M q̇
+        acc = mdl.rayleigh_damped(ca.solve(M_fd, forces, "ldl"), dq)  # Rayleigh α M q̇
 
     def add(name: str, ins: list[Any], in_names: list[str], outs: list[Any], out_names: list[str]):
         out[name] = ca.Function(name, ins, outs, in_names, out_names)
@@ -259,7 +259,7 @@ def library_functions(
             q, dq, mdl.rayleigh_shift(ddq, dq), ca.MX(n_u, 1)
         )
         M_id = algorithms.crba.mass_matrix(mdl, q, granularity=gran)[0]
-        tau_dq = tau_dq + mdl.rayleigh_alpha * M_id  # ∂(α M q̇)/∂q̇; ∂/∂q is in tau_q
+        tau_dq = mdl.rayleigh_shift(tau_dq, M_id)  # ∂(α M q̇)/∂q̇; ∂/∂q is in tau_q
         out_tau = ca.MX.sym("out_tau", n)
         add(
             "jac_id",
@@ -330,7 +330,7 @@ def _adjoint_jacobian(model: PCSModel, q: Any, dq: Any, u: Any, M: Any, forces: 
     rows = r_fn.reverse(1).map(n, "serial")
     adj = rows(q, dq, acc_j, u, r_fn(q, dq, acc_j, u), M_inv)
     # Rayleigh: fd − α q̇ (forces and the residual are without α M q̇)
-    return [-adj[0].T, -adj[1].T - mdl.rayleigh_alpha * ca.MX.eye(n), M_inv_B]
+    return [-adj[0].T, mdl.rayleigh_damped(-adj[1].T, ca.MX.eye(n)), M_inv_B]
 
 
 def _renamed(f: ca.Function, name: str) -> ca.Function:

@@ -159,7 +159,7 @@ class PCSModel:
         ddq_expr = ca.ldl_solve(
             Bu - rnea_fd - ca.mtimes(K, q) - ca.mtimes(V, dq) + Q_c, D_ldl, LT, perm
         )
-        ddq_expr = ddq_expr - mdl.rayleigh_alpha * dq  # Rayleigh: M⁻¹(α M q̇) = α q̇
+        ddq_expr = mdl.rayleigh_damped(ddq_expr, dq)
         self.K = _fn("K", [], [], [K], ["K"])
         self.V = _fn("V", [], [], [V], ["V"])
         self.B = _fn("B", [q], ["q"], [B], ["B"])

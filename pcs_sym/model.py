@@ -311,8 +311,13 @@ class Model:
     # ---------------------------------------------------------------- Rayleigh
 
     def rayleigh_shift(self, ddq: Any, dq: Any) -> Any:
-        """q̈ + α q̇: the RNEA at this acceleration adds Rayleigh's α M(q) q̇ to τ."""
+        """q̈ + α q̇: the RNEA at this acceleration adds Rayleigh's α M(q) q̇ to τ (also any
+        x + α y; ``x`` itself when α = 0, so that undamped expressions stay as they were)."""
         return ddq if self.rayleigh_alpha == 0.0 else ddq + self.rayleigh_alpha * dq
+
+    def rayleigh_damped(self, ddq: Any, dq: Any) -> Any:
+        """q̈ − α q̇: fd with Rayleigh's α M q̇ (M⁻¹ α M q̇ = α q̇); ``ddq`` when α = 0."""
+        return ddq if self.rayleigh_alpha == 0.0 else ddq - self.rayleigh_alpha * dq
 
     # ---------------------------------------------------------------- derived
 

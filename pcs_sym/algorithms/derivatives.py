@@ -203,11 +203,11 @@ def fd_jacobian_terms(
         _, r_q, r_dq = residual_jacobian(model, granularity)(q, dq, ddq, u)
         rhs = ca.horzcat(r_q, r_dq, B) if n_u else ca.horzcat(r_q, r_dq)
         sol = dual.tangent_product(M_inv, [(n, rhs)], rhs.size2(), columns)
-    alpha = mdl.rayleigh_alpha  # Rayleigh: fd − α q̇, ∂/∂q̇ − α I (r is without α M q̇)
+    # Rayleigh: fd − α q̇, ∂/∂q̇ − α I (r is without α M q̇)
     return {
-        "ddq": ddq - alpha * dq,
+        "ddq": mdl.rayleigh_damped(ddq, dq),
         "jac_ddq_q": -sol[:, :n],
-        "jac_ddq_dq": -sol[:, n : 2 * n] - alpha * ca.MX.eye(n),
+        "jac_ddq_dq": mdl.rayleigh_damped(-sol[:, n : 2 * n], ca.MX.eye(n)),
         "jac_ddq_u": sol[:, 2 * n :] if n_u else ca.MX(n, 0),
         "M": M,
     }
