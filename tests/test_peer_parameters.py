@@ -351,21 +351,33 @@ def test_routed_cable_column_on_a_straight_rod_by_hand():
     np.testing.assert_allclose(col, expected, rtol=1e-13)
 
 
+def _hat(xi):
+    k, nu = xi[:3], xi[3:]
+    hat = np.zeros((4, 4))
+    hat[:3, :3] = [[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]]
+    hat[:3, 3] = nu
+    return hat
+
+
 def _cable_length(xi, routing, points=3001):
-    """Length of the polyline p(X) + R(X) d(X), g(X) = exp(X ξ̂) (one constant-strain section)."""
+    """Length of the polyline p(X) + R(X) d(X): g(X) = exp(X ξ̂) for a constant strain ξ, or
+    for a strain ξ(X) (a callable) g(X_j+1) = g(X_j) exp(ΔX ξ̂(midpoint)) (second order)."""
     from scipy.linalg import expm
 
     X = np.linspace(0.0, routing[-1][0], points)
     pts = np.array(routing)
     d = np.column_stack([np.zeros(points), *(np.interp(X, pts[:, 0], pts[:, c]) for c in (1, 2))])
-    k, nu = xi[:3], xi[3:]
-    hat = np.zeros((4, 4))
-    hat[:3, :3] = [[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]]
-    hat[:3, 3] = nu
-    step, g, path = expm((X[1] - X[0]) * hat), np.eye(4), []
-    for dj in d:  # g(X_j) = exp(ΔX ξ̂)^j
+    h = X[1] - X[0]
+    steps = (
+        expm(h * np.array([_hat(xi(x)) for x in X[:-1] + h / 2]))  # batched
+        if callable(xi)
+        else [expm(h * _hat(xi))] * (points - 1)
+    )
+    g, path = np.eye(4), []
+    for j, dj in enumerate(d):
         path.append(g[:3, 3] + g[:3, :3] @ dj)
-        g = g @ step
+        if j < points - 1:
+            g = g @ steps[j]
     return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
 
 
@@ -435,3 +447,29 @@ def test_soromox_spatial_pcs_parameters_are_expressible():
         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
     ]
     np.testing.assert_allclose(cfg.base.rotation, R, atol=1e-15)
+
+
+def test_routed_cable_on_a_variable_strain_section(rng):
+    """Legendre degree 1 (ξ linear along the section): B = −∂ℓ_c/∂q against the length of the
+    path integrated from ξ(X) = ξ* + BΦ(X/ℓ) q; a constant routing gives the offset's column."""
+    ell = 0.3
+    basis = {"strain_basis": {"kind": "legendre", "degree": 1}, "section_lengths": [ell]}
+    routing = [[0.0, 0.012, 0.0], [0.17, 0.004, 0.007], [ell, -0.002, 0.01]]
+    model = _routed(routing, **basis)
+    poly, modes = model.model.basis.polynomial, list(range(6))
+    q = 0.3 * rng.standard_normal(model.n)
+    rest = np.array([0, 0, 0, 1, 0, 0], dtype=float)
+
+    def length(qq):
+        xi = lambda x: rest + poly.strain_matrix(x / ell, modes) @ qq  # noqa: E731
+        return _cable_length(xi, routing, points=1501)
+
+    h = 1e-5
+    grad = [(length(q + h * e) - length(q - h * e)) / (2 * h) for e in np.eye(model.n)]
+    col = np.asarray(model.B(q)).ravel()
+    np.testing.assert_allclose(col, -np.array(grad), rtol=1e-5, atol=2e-8)
+    flat = _routed([[0.0, 0.0, 0.02], [ell, 0.0, 0.02]], **basis)
+    data = {"rod": {"shear_viscosity": 0.0, **basis}, "loads": []}
+    plain = config_from_dict({**data, "actuators": [{"kind": "cable", "offset": [0, 0, 0.02]}]})
+    B_plain = np.asarray(pcs_sym.build_model(plain).B(q))
+    np.testing.assert_allclose(np.asarray(flat.B(q)), B_plain, rtol=1e-12, atol=1e-15)
