@@ -91,6 +91,9 @@ _ROD_KEYS = (
     "rest_strain",
     "segments",
     "strain_basis",
+    "shear_modulus",
+    "damping",
+    "rayleigh",
 )
 _BASE_KEYS = ("rotation", "position")
 _ENV_KEYS = (
@@ -106,7 +109,7 @@ _LOAD_KEYS = {
 }
 _ACTUATOR_KEYS = {
     "generalized": ("kind", "until", "min", "max"),
-    "cable": ("kind", "offset", "until", "min", "max"),
+    "cable": ("kind", "offset", "until", "min", "max", "routing"),
     "chamber": ("kind", "offset", "until", "area", "min", "max"),
 }
 _CONTACT_KEYS = ("kind", "friction", "stiffness", "damping", "smoothing")
@@ -208,17 +211,23 @@ def _vector3(value: Any, path: str, unit: str = "") -> tuple[float, float, float
     return (x, y, z)
 
 
+def _number_rows(rows: list[Any], path: str, width: int, row: str) -> list[tuple[float, ...]]:
+    """Each entry of ``rows`` as ``width`` finite numbers (``row`` names the expected row)."""
+    out = []
+    for i, entry in enumerate(rows):
+        items = _as_list(entry)
+        if items is None or len(items) != width:
+            raise _fail(f"{path}[{i}]", row, entry)
+        out.append(tuple(_number(v, f"{path}[{i}][{j}]") for j, v in enumerate(items)))
+    return out
+
+
 def _rotation(value: Any, path: str) -> tuple[tuple[float, float, float], ...]:
     expected = "a 3x3 proper rotation matrix"
     rows = _as_list(value)
     if rows is None or len(rows) != 3:
         raise _fail(path, f"{expected} (3 rows of 3 numbers)", value)
-    matrix = []
-    for i, row in enumerate(rows):
-        items = _as_list(row)
-        if items is None or len(items) != 3:
-            raise _fail(f"{path}[{i}]", "a row of 3 numbers", row)
-        matrix.append(tuple(_number(v, f"{path}[{i}][{j}]") for j, v in enumerate(items)))
+    matrix = _number_rows(rows, path, 3, "a row of 3 numbers")
     r = np.array(matrix)
     orthogonal = np.max(np.abs(r.T @ r - np.eye(3))) <= _ROTATION_TOL
     if not orthogonal or abs(np.linalg.det(r) - 1.0) > _ROTATION_TOL:
@@ -308,8 +317,9 @@ _SEGMENT_ROD_KEYS = (
     "density",
     "shear_viscosity",
     "rest_strain",
+    "damping",
 )
-_SEGMENT_KEYS = ("length", "sections", "section_lengths", *_SEGMENT_ROD_KEYS)
+_SEGMENT_KEYS = ("length", "sections", "section_lengths", "shear_modulus", *_SEGMENT_ROD_KEYS)
 
 Pair = tuple[float, float]
 
@@ -371,6 +381,67 @@ def _rest_strain(value: Any, path: str, sections: int | None) -> tuple[tuple[flo
     return (_strain6(value, path),)
 
 
+# --- parameters as peers give them (issue 25): G instead of ν, generalized and Rayleigh damping
+
+NO_DAMPING: tuple[float, ...] = (0.0,) * 6
+"""Default generalized damping d per unit length (none), in `STRAIN_NAMES` order."""
+_DAMPING = "6 non-negative numbers [d_kx, d_ky, d_kz, d_ex, d_ey, d_ez] (N m^2 s, N s)"
+_POISSON = "a number in (-1, 0.5]"
+
+
+def _poisson(value: Any, path: str) -> float:
+    """ν ∈ (−1, 0.5] (0.5: incompressible, G = E/3)."""
+    nu = _number(value, path, _POISSON)
+    if not -1.0 < nu <= 0.5:
+        raise _fail(path, _POISSON, value)
+    return nu
+
+
+def _poisson_of(values: Mapping[str, Any], path: str) -> float:
+    """ν of a table: the given ``poisson_ratio`` ∈ (−1, 0.5], or E/(2G) − 1 of a given shear
+    modulus G > 0 (``given_shear_modulus``; any G: a peer's E/3 rounded down is ν > 0.5)."""
+    G = values.get("given_shear_modulus")
+    if G is None:
+        return _poisson(values["poisson_ratio"], f"{path}.poisson_ratio")
+    E = _positive(values["youngs_modulus"], f"{path}.youngs_modulus", "Pa")
+    G = _positive(G, f"{path}.shear_modulus", "Pa")
+    return (E - 2.0 * G) / (2.0 * G) + 0.0
+
+
+def _damping(value: Any, path: str, sections: int | None) -> tuple[tuple[float, ...], ...]:
+    """d = [d_kx, …, d_ez] (every section) or one such list per section, each d_c ≥ 0."""
+    items = _as_list(value)
+    per_section = items is not None and items and all(_as_list(v) is not None for v in items)
+    rows = items if per_section and items is not None else [value]
+    if per_section and sections is not None and len(rows) not in (1, sections):
+        raise ConfigError(f"{path}: expected one damping per section ({sections}), got {len(rows)}")
+    out = []
+    for i, row in enumerate(rows):
+        where = f"{path}[{i}]" if per_section else path
+        entries = _as_list(row)
+        if entries is None or len(entries) != 6:
+            raise _fail(where, _DAMPING, row)
+        out.append(
+            tuple(_nonnegative(v, f"{where}[{c}]", "N m^2 s or N s") for c, v in enumerate(entries))
+        )
+    return tuple(out)
+
+
+def _rayleigh(value: Any, path: str) -> tuple[float, float]:
+    """{ alpha = α (1/s), beta = β (s) } of the Rayleigh damping α M(q) + β K, both ≥ 0."""
+    if isinstance(value, Mapping):
+        tbl = _table(value, path, ("alpha", "beta"))
+        pair = (tbl.get("alpha", 0.0), tbl.get("beta", 0.0))
+    else:
+        items = _as_list(value)
+        if items is None or len(items) != 2:
+            raise _fail(path, "a table { alpha = 1/s, beta = s } of non-negative numbers", value)
+        pair = (items[0], items[1])
+    alpha = _nonnegative(pair[0], f"{path}.alpha", "1/s")
+    beta = _nonnegative(pair[1], f"{path}.beta", "s")
+    return (alpha, beta)
+
+
 #: The registered strain bases (:data:`pcs_sym.bases.REGISTRY`).
 STRAIN_BASES: tuple[str, ...] = tuple(BASIS_REGISTRY)
 
@@ -425,7 +496,7 @@ def _segment_defaults(rod: Mapping[str, Any]) -> dict[str, Any]:
     tip = radius if rod["radius_tip"] is None else rod["radius_tip"]
     keys: tuple[str, ...] = ("cross_section", "inner_radius", "width", "height", "semi_axes")
     keys += ("shear_factor", "youngs_modulus", "poisson_ratio", "density", "shear_viscosity")
-    out = {k: rod[k] for k in (*keys, "rest_strain")}
+    out = {k: rod[k] for k in (*keys, "rest_strain", "damping", "given_shear_modulus")}
     out["radius"] = (radius, tip)
     out["section_lengths"] = rod["section_lengths"]
     return out
@@ -445,6 +516,8 @@ class SegmentConfig:
         ``height`` along body y) or "ellipse" (``semi_axes`` (a_y, a_z)).
     rest_strain : tuple of 6-tuples
         ξ* of every section (one entry per section).
+    damping : tuple of 6-tuples
+        Generalized damping d per unit length of every section (one entry per section).
     """
 
     section_lengths: tuple[float, ...]
@@ -460,6 +533,8 @@ class SegmentConfig:
     density: float
     shear_viscosity: float
     rest_strain: tuple[tuple[float, ...], ...]
+    damping: tuple[tuple[float, ...], ...] = (NO_DAMPING,)
+    given_shear_modulus: float | None = None
 
     @property
     def length(self) -> float:
@@ -499,15 +574,18 @@ class SegmentConfig:
             out[key] = getattr(self, key)
         out["shear_viscosity"] = self.shear_viscosity
         out["rest_strain"] = [list(x) for x in self.rest_strain]
+        if any(any(d) for d in self.damping):  # only when given: keeps older hashes
+            out["damping"] = [list(d) for d in self.damping]
+        if self.given_shear_modulus is not None:
+            del out["poisson_ratio"]
+            out["shear_modulus"] = self.given_shear_modulus
         return out
 
 
 def _segment(values: Mapping[str, Any], path: str) -> SegmentConfig:
     """A validated SegmentConfig from raw values (every key present)."""
     lengths = _section_lengths(values["section_lengths"], f"{path}.section_lengths")
-    nu = _number(values["poisson_ratio"], f"{path}.poisson_ratio", "a number in (-1, 0.5)")
-    if not -1.0 < nu < 0.5:
-        raise _fail(f"{path}.poisson_ratio", "a number in (-1, 0.5)", values["poisson_ratio"])
+    nu = _poisson_of(values, path)
 
     def opt(key: str) -> Pair | None:
         v = values.get(key)
@@ -516,6 +594,9 @@ def _segment(values: Mapping[str, Any], path: str) -> SegmentConfig:
     rest = _rest_strain(values["rest_strain"], f"{path}.rest_strain", len(lengths))
     if len(rest) == 1:
         rest = rest * len(lengths)
+    damping = _damping(values.get("damping", NO_DAMPING), f"{path}.damping", len(lengths))
+    if len(damping) == 1:
+        damping = damping * len(lengths)
     semi = values.get("semi_axes")
     seg = SegmentConfig(
         section_lengths=lengths,
@@ -531,6 +612,10 @@ def _segment(values: Mapping[str, Any], path: str) -> SegmentConfig:
         density=_positive(values["density"], f"{path}.density", "kg/m^3"),
         shear_viscosity=_nonnegative(values["shear_viscosity"], f"{path}.shear_viscosity", "Pa s"),
         rest_strain=rest,
+        damping=damping,
+        given_shear_modulus=None
+        if values.get("given_shear_modulus") is None
+        else _positive(values["given_shear_modulus"], f"{path}.shear_modulus", "Pa"),
     )
     _check_shape(seg, path)
     if seg.shear_factor == "cowper" and seg.cross_section == "ellipse":
@@ -551,7 +636,7 @@ class RodConfig:
     youngs_modulus : float
         Young's modulus E (Pa).
     poisson_ratio : float
-        Poisson ratio, in (-1, 0.5).
+        Poisson ratio, in (-1, 0.5] (``shear_modulus`` G on input sets it to E/(2G) - 1).
     density : float
         Mass density (kg/m^3).
     shear_viscosity : float
@@ -562,6 +647,12 @@ class RodConfig:
         "gauss" (Gauss-Legendre) or "uniform" (equally spaced points per section).
     quadrature_points : int
         Points per section (>= 1 for gauss, >= 2 for uniform).
+    damping : tuple of 6-tuples
+        Generalized damping d per unit length (one for every section, or one per section).
+    rayleigh : (float, float)
+        (alpha, beta) of the Rayleigh damping alpha M(q) + beta K.
+    given_shear_modulus : float or None
+        G when given (``shear_modulus``) instead of nu; then nu = E/(2G) - 1.
     """
 
     section_lengths: tuple[float, ...]
@@ -583,12 +674,14 @@ class RodConfig:
     rest_strain: Any = (REST_STRAIN,)
     segments: tuple[SegmentConfig, ...] = ()
     strain_basis: Any = ("constant", 0)
+    damping: Any = (NO_DAMPING,)
+    rayleigh: Any = (0.0, 0.0)
+    given_shear_modulus: Any = None
 
     def __post_init__(self) -> None:
         p = "rod"
-        nu = _number(self.poisson_ratio, f"{p}.poisson_ratio", "a number in (-1, 0.5)")
-        if not -1.0 < nu < 0.5:
-            raise _fail(f"{p}.poisson_ratio", "a number in (-1, 0.5)", self.poisson_ratio)
+        keys = ("poisson_ratio", "youngs_modulus", "given_shear_modulus")
+        nu = _poisson_of({k: getattr(self, k) for k in keys}, p)
         quadrature = _choice(self.quadrature, f"{p}.quadrature", QUADRATURES)
         minimum = 2 if quadrature == "uniform" else 1
         points = _integer(
@@ -671,6 +764,11 @@ class RodConfig:
             ),
             segments=segments,
             strain_basis=_strain_basis(self.strain_basis, f"{p}.strain_basis"),
+            damping=_damping(self.damping, f"{p}.damping", None if segments else self.sections),
+            given_shear_modulus=None
+            if self.given_shear_modulus is None
+            else _positive(self.given_shear_modulus, f"{p}.shear_modulus", "Pa"),
+            rayleigh=_rayleigh(self.rayleigh, f"{p}.rayleigh"),
         )
         self._follow_basis()
         if not segments:
@@ -737,6 +835,10 @@ class RodConfig:
             out["rest_strain"] = [list(x) for x in self.rest_strain]
         if self.strain_basis != ("constant", 0):
             out["strain_basis"] = {"kind": self.strain_basis[0], "degree": self.strain_basis[1]}
+        if tuple(self.damping) != (NO_DAMPING,):  # issue 25: only when given (older hashes)
+            out["damping"] = [list(x) for x in self.damping]
+        if tuple(self.rayleigh) != (0.0, 0.0):
+            out["rayleigh"] = {"alpha": self.rayleigh[0], "beta": self.rayleigh[1]}
         return out
 
     @property
@@ -968,6 +1070,9 @@ class ActuatorConfig:
         Bounds of the input (N for cables, Pa for chambers, N or N·m for generalized
         forces; ±inf for none), used by inverse statics, the workspace and the OCP.
         ``None`` takes the default: cables [0, inf), the others (-inf, inf).
+    routing : tuple of (X, d_y, d_z)
+        A cable's offset along the rod (issue 25): points from X = 0 to X = until, the
+        offset (0, d_y, d_z) linear between them; () for a constant ``offset``.
     """
 
     kind: str
@@ -976,12 +1081,21 @@ class ActuatorConfig:
     area: float = 0.0
     min: float | None = None
     max: float | None = None
+    routing: Any = ()
 
     def __post_init__(self) -> None:
         fields = _actuator_fields(
             self.kind, self.offset, self.until, self.area, "actuator", self.min, self.max
         )
         _set(self, **fields)
+        if self.routing:
+            routing = _routing(self.routing, "actuator.routing")
+            if self.kind != "cable" or routing[-1][0] != self.until:
+                raise ConfigError(
+                    f"actuator.routing: expected a cable whose routing ends at until "
+                    f"({self.until!r} m), got a {self.kind} ending at {routing[-1][0]!r} m"
+                )
+            _set(self, routing=routing)
 
     @property
     def bounds(self) -> tuple[float, float]:
@@ -1158,9 +1272,12 @@ class RobotConfig:
         actuators = []
         for act in self.actuators:
             entry = {"kind": act.kind}
-            if act.kind != "generalized":
+            if act.routing:  # issue 25: the points give the offset and the end
+                entry["routing"] = [list(p) for p in act.routing]
+            elif act.kind != "generalized":
                 entry["offset"] = list(act.offset)
-            entry["until"] = act.until
+            if not act.routing:
+                entry["until"] = act.until
             if act.kind == "chamber":
                 entry["area"] = act.area
             default = _actuator_bounds(act.kind, None, None, "actuator")
@@ -1199,6 +1316,9 @@ class RobotConfig:
             **({"obstacles": [ob.to_dict() for ob in self.obstacles]} if self.obstacles else {}),
         }
         out["rod"].update(_shape_entries(rod))  # issue-12 keys, only when not default
+        if rod.given_shear_modulus is not None:  # issue 25: G given instead of ν
+            del out["rod"]["poisson_ratio"]
+            out["rod"]["shear_modulus"] = rod.given_shear_modulus
         if rod.segments:
             del out["rod"]["section_lengths"]
         return out
@@ -1269,6 +1389,17 @@ def _segment_lengths(tbl: Mapping[str, Any], path: str) -> tuple[float, ...]:
     return (_positive(tbl["length"], f"{path}.length", "m") / n,) * n
 
 
+def _shear_modulus(values: dict[str, Any], tbl: Mapping[str, Any], path: str) -> None:
+    """A table's ``shear_modulus`` G replaces ν (not both); its ``poisson_ratio`` drops an
+    inherited G (a segment without either keeps the rod's G, its ν then from its own E)."""
+    if "shear_modulus" in tbl and "poisson_ratio" in tbl:
+        raise ConfigError(f"{path}: give shear_modulus or poisson_ratio, not both")
+    if "shear_modulus" in tbl:
+        values["given_shear_modulus"] = tbl["shear_modulus"]
+    elif "poisson_ratio" in tbl:
+        values["given_shear_modulus"] = None
+
+
 def _with_segments(fields: dict[str, Any], value: Any, rod_table: Mapping[str, Any]) -> RodConfig:
     """The rod with its ``[[rod.segments]]`` (each starts from the rod-level values)."""
     clash = [k for k in ("length", "sections", "section_lengths") if k in rod_table]
@@ -1286,6 +1417,7 @@ def _with_segments(fields: dict[str, Any], value: Any, rod_table: Mapping[str, A
         tbl = _table(entry, path, _SEGMENT_KEYS)
         values = _segment_defaults(fields)
         values.update({k: tbl[k] for k in _SEGMENT_ROD_KEYS if k in tbl})
+        _shear_modulus(values, tbl, path)
         values["section_lengths"] = _segment_lengths(tbl, path)
         segments.append(_segment(values, path))
     joined = tuple(x for seg in segments for x in seg.section_lengths)
@@ -1323,6 +1455,7 @@ def _rod_from_table(table: Any, base: RodConfig) -> RodConfig:
     for key in _ROD_KEYS:
         if key in tbl and key in fields and key != "section_lengths":
             fields[key] = tbl[key]
+    _shear_modulus(fields, tbl, "rod")
     if "radius" in tbl and _as_list(tbl["radius"]) is not None:
         r0, r1 = _taper(tbl["radius"], "rod.radius", "m")
         fields["radius"], fields["radius_tip"] = r0, (None if r1 == r0 else r1)
@@ -1387,8 +1520,42 @@ def _load_from_table(entry: Mapping[str, Any], path: str, length: float) -> Load
     return LoadConfig(**fields)
 
 
+def _routing(value: Any, path: str) -> tuple[tuple[float, float, float], ...]:
+    """[[X, d_y, d_z], …]: ≥ 2 points, X from 0 strictly increasing, some offset non-zero."""
+    expected = "an array of [X, d_y, d_z] points (m), X from 0 increasing"
+    items = _as_list(value)
+    if items is None or len(items) < 2:
+        raise _fail(path, expected + ", at least 2 points", value)
+    out = _number_rows(items, path, 3, "[X, d_y, d_z] (m)")
+    X = [p[0] for p in out]
+    if X[0] != 0.0 or any(b <= a for a, b in zip(X, X[1:], strict=False)):
+        raise _fail(path, expected + " (the first X = 0)", value)
+    if all(p[1] == 0.0 and p[2] == 0.0 for p in out):
+        raise _fail(path, "a non-zero offset at some point", value)
+    return tuple((p[0], p[1], p[2]) for p in out)
+
+
+def _routed_cable(entry: Mapping[str, Any], path: str, length: float) -> ActuatorConfig:
+    """A cable given by ``routing`` (its end is the last point; no offset, no until)."""
+    for key in ("offset", "until"):
+        if key in entry:
+            raise ConfigError(f"{path}.{key}: not used with routing (the points give it)")
+    routing = _routing(entry["routing"], f"{path}.routing")
+    until = _within_length(routing[-1][0], length, f"{path}.routing[-1][0]", "an end X")
+    if until != routing[-1][0]:
+        routing = (*routing[:-1], (until, routing[-1][1], routing[-1][2]))
+    first = next(p for p in routing if p[1] != 0.0 or p[2] != 0.0)
+    fields = _actuator_fields(
+        "cable", (0.0, first[1], first[2]), until, 0.0, path, entry.get("min"), entry.get("max")
+    )
+    return ActuatorConfig(**fields, routing=routing)
+
+
 def _actuator_from_table(entry: Mapping[str, Any], path: str, length: float) -> ActuatorConfig:
     kind = _kind(entry, path, ACTUATOR_KINDS)
+    if kind == "cable" and "routing" in entry:
+        _table(entry, path, _ACTUATOR_KEYS[kind])
+        return _routed_cable(entry, path, length)
     for key in ("offset", "area"):
         if key in entry and key not in _ACTUATOR_KEYS[kind]:
             raise ConfigError(f"{path}.{key}: not used by a {kind} actuator")
@@ -1475,7 +1642,7 @@ def config_from_dict(data: Mapping[str, Any], *, base: RobotConfig | None = None
         old = ref.rod.length
         actuators = tuple(
             dataclasses.replace(a, until=length)
-            if abs(a.until - old) <= _LENGTH_RTOL * old and a.until != length
+            if abs(a.until - old) <= _LENGTH_RTOL * old and a.until != length and not a.routing
             else a
             for a in ref.actuators
         )

@@ -294,12 +294,14 @@ class PointLoad:
 @dataclass(frozen=True)
 class Actuator:
     """An actuator: ``kind`` (generalized, cable, chamber), body ``offset`` d, chamber
-    ``area``, and ``spans[i]``, the length of section i it runs along (cable/chamber)."""
+    ``area``, and ``spans[i]``, the length of section i it runs along (cable/chamber);
+    ``routing`` (k × 3: X, d_y, d_z) for a cable whose offset varies along the rod."""
 
     kind: str
     offset: np.ndarray
     area: float
     spans: tuple[float, ...]
+    routing: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -364,6 +366,19 @@ class Model:
     contact_sections: tuple[geometry.Section, ...] = ()
     contact_radius: np.ndarray = field(default_factory=lambda: np.zeros(0))
     contact_stiffness: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    #: α of the Rayleigh damping α M(q) + β K (1/s); β K is in Υ (``viscosity``) already.
+    rayleigh_alpha: float = 0.0
+
+    # ---------------------------------------------------------------- Rayleigh
+
+    def rayleigh_shift(self, ddq: Any, dq: Any) -> Any:
+        """q̈ + α q̇: the RNEA at this acceleration adds Rayleigh's α M(q) q̇ to τ (also any
+        x + α y; ``x`` itself when α = 0, so that undamped expressions stay as they were)."""
+        return ddq if self.rayleigh_alpha == 0.0 else ddq + self.rayleigh_alpha * dq
+
+    def rayleigh_damped(self, ddq: Any, dq: Any) -> Any:
+        """q̈ − α q̇: fd with Rayleigh's α M q̇ (M⁻¹ α M q̇ = α q̇); ``ddq`` when α = 0."""
+        return ddq if self.rayleigh_alpha == 0.0 else ddq - self.rayleigh_alpha * dq
 
     # ---------------------------------------------------------------- derived
 
@@ -549,6 +564,17 @@ def _section_values(
     return mats
 
 
+def _damped(values: dict[str, Any], damping: Any, beta: float) -> dict[str, Any]:
+    """The section values with Υ + diag(d) + β Σ: the generalized damping d per unit length
+    and Rayleigh's β K both add to the viscous diagonal (docs/math.md, generalized damping)."""
+    if beta == 0.0 and not any(damping):
+        return values
+    out = dict(values)
+    out["viscosity"] = values["viscosity"] + np.diag(np.asarray(damping, dtype=float))
+    out["viscosity"] = out["viscosity"] + beta * values["stiffness"]
+    return out
+
+
 def _point_data(cfg: RobotConfig, lengths: np.ndarray, nodes: np.ndarray) -> dict[str, Any]:
     """Per-point 𝕄, 𝕄_f, Σ, Υ, weight, drag scale and rest strain; per-section Θ.
 
@@ -564,6 +590,7 @@ def _point_data(cfg: RobotConfig, lengths: np.ndarray, nodes: np.ndarray) -> dic
     out.update(rest_strain=[], profile=[], density=[])
     th: dict[str, list[Any]] = {"inertia": [], "stiffness": [], "viscosity": [], "weight": []}
     g_nodes, g_weights = quadrature_rule("gauss", _MEAN_POINTS)
+    beta = float(cfg.rod.rayleigh[1])
     i = 0
     for seg in cfg.rod.segment_configs:
         tapered = _is_tapered(seg)
@@ -573,12 +600,18 @@ def _point_data(cfg: RobotConfig, lengths: np.ndarray, nodes: np.ndarray) -> dic
             ell = float(lengths[i])
 
             def at(
-                x: float, seg: SegmentConfig = seg, start: float = start, L_seg: float = L_seg
+                x: float,
+                seg: SegmentConfig = seg,
+                start: float = start,
+                L_seg: float = L_seg,
+                k: int = k,
             ) -> dict[str, Any]:
                 u = min(max((start + x) / L_seg, 0.0), 1.0)
-                return _section_values(_shape(seg, u), seg, rho_f, env.added_mass)
+                own = _section_values(_shape(seg, u), seg, rho_f, env.added_mass)
+                return _damped(own, seg.damping[k], beta)
 
-            values = [at(ell * x) for x in nodes] if tapered else [base] * len(nodes)
+            uniform = _damped(base, seg.damping[k], beta)
+            values = [at(ell * x) for x in nodes] if tapered else [uniform] * len(nodes)
             if tapered:
                 means = [at(ell * x) for x in g_nodes]
 
@@ -593,10 +626,10 @@ def _point_data(cfg: RobotConfig, lengths: np.ndarray, nodes: np.ndarray) -> dic
                 }
             else:
                 theta = {
-                    "inertia": base["inertia"] + base["added"],
-                    "stiffness": base["stiffness"],
-                    "viscosity": base["viscosity"],
-                    "weight": float(base["weight"]),
+                    "inertia": uniform["inertia"] + uniform["added"],
+                    "stiffness": uniform["stiffness"],
+                    "viscosity": uniform["viscosity"],
+                    "weight": float(uniform["weight"]),
                 }
             for key in th:
                 th[key].append(theta[key])
@@ -632,17 +665,20 @@ def _grams(
     modes = list(basis.modes)
     nodes, weights = quadrature_rule("gauss", max(8, basis.degree + 3))
     rho_f = float(cfg.environment.fluid_density)
+    beta = float(cfg.rod.rayleigh[1])
     out = []
     i = 0
     for seg in cfg.rod.segment_configs:
         start = 0.0
-        for _ in seg.section_lengths:
+        for sec in range(len(seg.section_lengths)):
             ell = float(lengths[i])
             ref = [np.diag(pts[f"theta_{k}"][i]) for k in ("stiffness", "viscosity")]
             G = np.zeros((2, 6, poly.dof(len(modes)), poly.dof(len(modes))))
             for x, w in zip(nodes, weights, strict=True):
                 u = min(max((start + ell * x) / seg.length, 0.0), 1.0)
-                v = _section_values(_shape(seg, u), seg, rho_f, False)
+                v = _damped(
+                    _section_values(_shape(seg, u), seg, rho_f, False), seg.damping[sec], beta
+                )
                 BPhi = np.asarray(poly.strain_matrix(float(x), modes), dtype=float)
                 for a, key in enumerate(("stiffness", "viscosity")):
                     own = np.diag(v[key])
@@ -716,7 +752,8 @@ def resolve(cfg: RobotConfig) -> Model:
             continue
         spans = tuple(float(np.clip(act.until - starts[i], 0.0, lengths[i])) for i in range(N))
         area = float(getattr(act, "area", 0.0) or 0.0)
-        actuators.append(Actuator(act.kind, _frozen(act.offset), area, spans))
+        routing = _frozen(act.routing) if act.routing else None
+        actuators.append(Actuator(act.kind, _frozen(act.offset), area, spans, routing))
         n_u += 1
 
     theta = _theta_layout(
@@ -764,6 +801,7 @@ def resolve(cfg: RobotConfig) -> Model:
         loads=tuple(loads),
         actuators=tuple(actuators),
         theta=theta,
+        rayleigh_alpha=float(rod.rayleigh[0]),
         **_contact_data(cfg, starts[section] + s, w, pts),
     )
 
