@@ -38,9 +38,11 @@ from . import lie
 from .algorithms.kinematics import locations, rod_poses
 from .errors import SolverError, UsageError
 from .functions import PCSModel
+from .input_bounds import input_bounds
 from .stability import equilibrium_stability
 from .statics import solve_statics, statics_residual
 from .validate import vector
+from .workspace import sample_workspace
 
 __all__ = [
     "InverseStaticsResult",
@@ -101,30 +103,6 @@ class InverseStaticsResult:
             "min_eigenvalue": self.min_eigenvalue,
             "stable": self.stable,
         }
-
-
-def input_bounds(model: PCSModel) -> tuple[np.ndarray, np.ndarray]:
-    """(u_min, u_max), one entry per input, from the config's ``[[actuators]]`` min/max.
-
-    A generalized actuator contributes n inputs with its bounds; cables default to
-    [0, inf), the others to (-inf, inf).
-
-    Examples
-    --------
-    >>> import pcs_sym
-    >>> cable = {"kind": "cable", "offset": [0, 0.05, 0], "max": 50.0}
-    >>> cfg = pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": "planar"}, actuators=[cable])
-    >>> input_bounds(pcs_sym.build_model(cfg))
-    (array([0.]), array([50.]))
-    """
-    lo: list[float] = []
-    hi: list[float] = []
-    for act in model.config.actuators:
-        count = model.n if act.kind == "generalized" else 1
-        low, high = act.bounds
-        lo.extend([low] * count)
-        hi.extend([high] * count)
-    return np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
 
 
 def point_pose_function(model: PCSModel, at: float | None = None) -> ca.Function:
@@ -325,7 +303,6 @@ def _warm_starts(
 
     Also returns the distances (m) of all sampled points to the target.
     """
-    from .workspace import sample_workspace
 
     lo, hi = input_bounds(model)
     if workspace is None:

@@ -18,7 +18,7 @@ from scipy.stats import qmc
 from .atomic import save_figure, save_npz
 from .errors import UsageError
 from .functions import PCSModel
-from .inverse_statics import InverseStaticsResult, input_bounds
+from .input_bounds import input_bounds
 from .statics import solve_statics
 from .validate import vector
 
@@ -171,12 +171,13 @@ def plot_workspace(
     path: str | Path,
     *,
     model: PCSModel | None = None,
-    reach: InverseStaticsResult | None = None,
+    reach: Any = None,
     target: Any = None,
 ) -> Path:
     """Figure of the workspace: the filled region (planar) or a 3-D cloud with its hull.
 
-    With ``reach`` (and its ``model``), the arm of the inverse-statics solution and the
+    With ``reach`` (an :class:`~pcs_sym.inverse_statics.InverseStaticsResult`, and its
+    ``model``), the arm of the inverse-statics solution and the
     target are drawn over it.
     """
     import matplotlib
