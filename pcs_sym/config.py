@@ -383,6 +383,8 @@ def _strain_basis(value: Any, path: str) -> tuple[str, int]:
         if "kind" not in tbl:
             raise ConfigError(f"{path}.kind: missing (expected one of {', '.join(STRAIN_BASES)})")
         kind = _choice(tbl["kind"], f"{path}.kind", STRAIN_BASES)
+        if "degree" not in tbl and kind != "constant":
+            raise ConfigError(f"{path}.degree: missing (a {kind} basis needs its degree p >= 0)")
         degree = _integer(tbl.get("degree", 0), f"{path}.degree", 0)
     else:
         items = _as_list(value)
@@ -1265,6 +1267,7 @@ def _with_segments(fields: dict[str, Any], value: Any, rod_table: Mapping[str, A
         values = _segment_defaults(fields)
         values.update({k: tbl[k] for k in _SEGMENT_ROD_KEYS if k in tbl})
         values["section_lengths"] = _segment_lengths(tbl, path)
+        _refuse_unused_radius(tbl, values["cross_section"], path)
         segments.append(_segment(values, path))
     joined = tuple(x for seg in segments for x in seg.section_lengths)
     merged: dict[str, Any] = {**fields, "section_lengths": joined, "segments": tuple(segments)}
@@ -1309,7 +1312,18 @@ def _rod_from_table(table: Any, base: RodConfig) -> RodConfig:
     segments = tbl.get("segments")
     if segments is not None:
         return _with_segments(fields, segments, tbl)
+    _refuse_unused_radius(tbl, fields["cross_section"], "rod")
     return RodConfig(**fields)
+
+
+def _refuse_unused_radius(tbl: Mapping[str, Any], cross_section: Any, path: str) -> None:
+    """A ``radius`` given for a rectangle or ellipse, which never read it: ConfigError."""
+    takes = {"rectangle": "width and height", "ellipse": "semi_axes"}.get(str(cross_section))
+    if "radius" in tbl and takes is not None:
+        raise ConfigError(
+            f"{path}.radius: not used by a {cross_section} cross section (it takes {takes}); "
+            "remove it"
+        )
 
 
 def _fields_from_table(

@@ -86,6 +86,12 @@ __all__ = [
     "run_cvodes",
     "run_idas",
     "compile_dae",
+    "refuse_dropped_contact",
+    "check_step_budget",
+    "step_cost",
+    "MAX_FIXED_STEPS",
+    "contact_stiffness_bound",
+    "contact_aware_jacobian",
 ]
 
 #: Butcher tableaux (a, b, c) of the fixed-step explicit methods.
@@ -127,6 +133,16 @@ NEWTON_TOL = 1e-8
 NEWTON_ITER = 12
 #: Output samples per generated RK call.
 CHUNK = 100
+#: The step budget of the fixed-step methods: a run of more steps (T / dt) is refused with
+#: the count and an estimated time unless ``max_steps=None`` (``--force``); memory stays
+#: bounded either way (only output samples are stored, step sizes are made per chunk).
+MAX_FIXED_STEPS = 10**7
+#: At most this many steps unrolled (``fold``) in one column of a generated RK call.
+MAX_STEPS_PER_COLUMN = 1000
+#: Wall time of one SX instruction of the compiled right-hand side, for the budget's time
+#: estimate: 0.53–0.61 ns measured with rk4 at 10⁻⁵ and 10⁻⁶ s (2·10⁶ steps of a 2-section
+#: planar rod on a floor, 8950 instructions per cl_f call, 2 shared cores).
+SECONDS_PER_INSTRUCTION = 6e-10
 #: Fraction of the stability limit used when no dt is given.
 SAFETY = 0.9
 #: How ``jac_fd`` inside ``jac_cl_f`` is computed (:class:`pcs_sym.codegen.BuildOptions`).
@@ -715,32 +731,79 @@ def choose_method(eigenvalues: np.ndarray, T: float) -> tuple[str, str]:
 
 
 def _fixed_steps(t_grid: np.ndarray, target: float) -> tuple[int, float, np.ndarray, int]:
-    """(S steps per sample, h, the padded per-sample step sizes H, samples) for a target step.
+    """(S steps per sample, h, the step size of each sample interval, samples).
 
-    S = ⌈dt_out / target⌉, h = dt_out / S; the padding past the last sample has h = 0 (the
-    state stays where it is) and a shorter last interval (T not a multiple of dt_out) gets
-    its own h.
+    S = ⌈dt_out / target⌉, h = dt_out / S; a shorter last interval (T not a multiple of
+    dt_out) gets its own step, last / S.
     """
     dt_out = float(t_grid[1] - t_grid[0]) if len(t_grid) > 1 else float(t_grid[-1])
     S = max(1, int(np.ceil(dt_out / target - 1e-9)))
     h = dt_out / S
     n_samples = len(t_grid) - 1
-    H = np.full(int(np.ceil(n_samples / CHUNK)) * CHUNK, h)
-    H[n_samples:] = 0.0
+    per_sample = np.full(n_samples, h)
     last = t_grid[-1] - t_grid[-2] if n_samples else 0.0
     if n_samples and abs(last - dt_out) > 1e-12:
-        H[n_samples - 1] = last / S
-    return S, h, H, n_samples
+        per_sample[n_samples - 1] = last / S
+    return S, h, per_sample, n_samples
+
+
+class _ColumnSteps:
+    """The step size of every C-call column, made a chunk at a time (memory independent of
+    the step count): column i lies in sample interval i // stride; past the last sample the
+    width is 0 (the state stays where it is), padding to whole chunks of CHUNK."""
+
+    def __init__(self, per_sample: np.ndarray, stride: int) -> None:
+        self.per_sample, self.stride = per_sample, int(stride)
+        columns = len(per_sample) * self.stride
+        self.length = int(np.ceil(columns / CHUNK)) * CHUNK
+
+    def __len__(self) -> int:
+        return self.length
+
+    def __getitem__(self, window: slice) -> np.ndarray:
+        i = np.arange(*window.indices(self.length))
+        k = i // self.stride
+        inside = k < len(self.per_sample)
+        return np.where(inside, self.per_sample[np.minimum(k, len(self.per_sample) - 1)], 0.0)
+
+
+def step_cost(method: str, instructions: int) -> float:
+    """Estimated seconds per step of ``method`` on a right-hand side of ``instructions``
+    (4 evaluations per RK step, 1 + s (NEWTON_ITER + 1) per Gauss step)."""
+    calls = len(RK_METHODS[method][1]) if method in RK_METHODS else 1
+    if method in GAUSS_METHODS:
+        calls = 1 + GAUSS_METHODS[method] * (NEWTON_ITER + 1)
+    return calls * instructions * SECONDS_PER_INSTRUCTION
+
+
+def check_step_budget(
+    T: float, h: float, method: str, max_steps: float | None, cost: float | None = None
+) -> int:
+    """The number of fixed steps T / h, or :class:`UsageError` above ``max_steps``.
+
+    ``cost`` (s per step, :func:`step_cost`) turns the count into an estimated wall time.
+    ``None`` lifts the budget: memory stays bounded either way (outputs are sampled).
+    """
+    steps = int(np.ceil(T / h - 1e-9))
+    if max_steps is not None and steps > max_steps:
+        eta = f" (estimated {steps * cost:.3g} s)" if cost else ""
+        raise UsageError(
+            f"--dt: {method} over {T:g} s at a step of {h:.3g} s is {steps:.3g} steps{eta}, "
+            f"above the budget of {max_steps:.0e} fixed steps; use a larger --dt, an adaptive "
+            "method (bdf, BDF), or pass --force to run it anyway"
+        )
+    return steps
 
 
 def _drive(
     fn: ca.Function,
     y: np.ndarray,
-    H: np.ndarray,
+    H: Any,
     t_grid: np.ndarray,
     nw: int,
     check: Any = None,
     stride: int = 1,
+    bar: Any = None,
 ) -> tuple[np.ndarray, np.ndarray, bool, str]:
     """The states of the horizon, CHUNK columns per call of ``fn`` (y = (t, w, …)).
 
@@ -748,7 +811,7 @@ def _drive(
     output sample (t_grid[k] after k · stride steps). Stops at the first column that is
     non-finite, beyond DIVERGENCE, or that ``check(Yc)`` flags; the last state reached
     (finite) is then kept with its time even between samples. Returns (t, W, success,
-    message).
+    message). ``bar`` (a tqdm bar in simulated seconds) follows the chunks.
     """
     n_cols = (len(t_grid) - 1) * stride
     t_out, X = [float(t_grid[0])], [y[1 : nw + 1].copy()]
@@ -776,34 +839,64 @@ def _drive(
             t_k = float(Y[0, k]) if np.isfinite(Y[0, k]) else float(t_grid[-1])
             return np.asarray(t_out), np.asarray(X), False, f"{why[k]} by t = {t_k:.6g} s"
         y = Y[:, m - 1] if m else y
+        if bar is not None and m:
+            bar.update(float(Y[0, m - 1]) - bar.n)
     return np.asarray(t_out), np.asarray(X), True, "reached the final time"
 
 
 def run_rk(
-    loop: Any, t_grid: np.ndarray, x0: np.ndarray, scheme: str, dt: float | None
+    loop: Any,
+    t_grid: np.ndarray,
+    x0: np.ndarray,
+    scheme: str,
+    dt: float | None,
+    max_steps: float | None = MAX_FIXED_STEPS,
+    bar: Any = None,
 ) -> tuple[np.ndarray, np.ndarray, int, int, bool, str, dict[str, Any]]:
     """Fixed-step ``scheme`` over the uniform grid, whole chunks per C call.
 
     Returns (t, X, rhs evaluations, steps, success, message, extras). A ``dt`` above the
-    stability limit of the linearization at x0 raises :class:`UsageError` with the estimate.
+    stability limit of the linearization at x0 (with obstacles: also with every contact
+    point pressed in, :func:`contact_aware_jacobian`) raises :class:`UsageError` with the
+    estimate, and so do more than ``max_steps`` steps (:func:`check_step_budget`).
     """
     t_build = time.perf_counter()
     base = compile_loop(loop)
-    lam = np.linalg.eigvals(base.jacobian(0.0, x0))
-    est = stability_limit(lam)
+    A0 = base.jacobian(0.0, x0)
+    est = stability_limit(np.linalg.eigvals(A0))
+    contact = ""
+    if loop.model.config.obstacles:  # the smaller of the limits without and with contact
+        pressed = stability_limit(np.linalg.eigvals(contact_aware_jacobian(loop, A0, x0)))
+        est["dt_limit_contact_s"] = pressed["dt_limit_s"]
+        if pressed["dt_limit_s"] < est["dt_limit_s"]:
+            est, contact = (
+                {**pressed, "dt_limit_contact_s": pressed["dt_limit_s"]},
+                (" with every contact point pressed in"),
+            )
     limit = est["dt_limit_s"]
     if dt is not None:
         _check_dt(dt)
         if dt > limit:
             raise UsageError(
                 f"dt: {dt:g} s is above {scheme}'s stability limit {limit:.4g} s estimated from "
-                f"the linearization at x0 (|λ|max = {est['abs_lambda_max']:.4g} rad/s); "
-                f"use dt ≤ {limit:.4g} or an implicit method (gauss, bdf)"
+                f"the linearization at x0{contact} (|λ|max = {est['abs_lambda_max']:.4g} "
+                f"rad/s); use dt ≤ {limit:.4g} or an implicit method (gauss, bdf)"
             )
-    S, h, H, _ = _fixed_steps(t_grid, dt if dt is not None else SAFETY * limit)
-    rk, cached, seconds = compile_rk(loop, scheme, S)
+    S, h, per_sample, _ = _fixed_steps(t_grid, dt if dt is not None else SAFETY * limit)
+    cost = step_cost(scheme, loop.model.fd.n_instructions())
+    check_step_budget(float(t_grid[-1] - t_grid[0]), h, scheme, max_steps, cost)
+    # at most MAX_STEPS_PER_COLUMN steps inside one column of the C call: a finer step makes
+    # more columns per output sample (stride), never a longer unrolled fold
+    stride = int(np.ceil(S / MAX_STEPS_PER_COLUMN))
+    S_column = int(np.ceil(S / stride))
+    per_sample *= S / (S_column * stride)
+    h *= S / (S_column * stride)
+    S = S_column * stride
+    rk, cached, seconds = compile_rk(loop, scheme, S_column)
     build_s = time.perf_counter() - t_build
-    t_out, X_arr, ok, msg = _drive(rk, np.concatenate([[0.0], x0]), H, t_grid, loop.nx)
+    columns = _ColumnSteps(per_sample, stride)
+    y0 = np.concatenate([[0.0], x0])
+    t_out, X_arr, ok, msg = _drive(rk, y0, columns, t_grid, loop.nx, stride=stride, bar=bar)
     steps = (len(X_arr) - 1) * S
     extras = {
         "dt": h,
@@ -827,6 +920,8 @@ def run_gauss(
     x0: np.ndarray,
     dt: float | None,
     stages: int = 2,
+    max_steps: float | None = MAX_FIXED_STEPS,
+    bar: Any = None,
 ) -> tuple[np.ndarray, np.ndarray, int, int, bool, str, dict[str, Any]]:
     """Gauss–Legendre collocation (s stages, order 2s) in w = (q, p = M q̇, z), in C.
 
@@ -851,10 +946,10 @@ def run_gauss(
         extras["rk4_dt_limit_s"] = est["dt_limit_s"]
         target = SAFETY * est["dt_limit_s"]
     S, h, _, n_samples = _fixed_steps(t_grid, target)
+    cost = step_cost("gauss", loop.model.fd.n_instructions())
+    check_step_budget(float(t_grid[-1] - t_grid[0]), h, "gauss", max_steps, cost)
     # one step per column (the library does not depend on S): S equal steps per sample
-    widths = np.repeat(np.diff(t_grid) / S, S)
-    H = np.zeros(int(np.ceil(len(widths) / CHUNK)) * CHUNK)
-    H[: len(widths)] = widths
+    H = _ColumnSteps(np.diff(t_grid) / S, S)
     fn, cached, seconds = compile_gauss(loop, stages)
     M0 = np.asarray(loop.model.M(x0[:n]))
     w0 = np.concatenate([x0[:n], M0 @ x0[n : 2 * n], x0[2 * n :]])
@@ -868,7 +963,7 @@ def run_gauss(
         return ~(r <= NEWTON_TOL), f"Newton did not converge (residual > {NEWTON_TOL:g})"
 
     y0 = np.concatenate([[0.0], w0, [0.0]])
-    t_out, W_arr, ok, msg = _drive(fn, y0, H, t_grid, loop.nx, check, stride=S)
+    t_out, W_arr, ok, msg = _drive(fn, y0, H, t_grid, loop.nx, check, stride=S, bar=bar)
     X_arr = W_arr.copy()
     if len(W_arr):
         M_all = np.asarray(loop.model.M.map(len(W_arr))(W_arr[:, :n].T))
@@ -1070,3 +1165,59 @@ class _Shim:
 def linearization_eigenvalues(loop: Any, x0: np.ndarray) -> np.ndarray:
     """Eigenvalues of ∂f/∂x at (0, x0), from the compiled Jacobian."""
     return np.linalg.eigvals(compile_loop(loop).jacobian(0.0, x0))
+
+
+def refuse_dropped_contact(model: Any, method: str) -> None:
+    """:class:`UsageError` when ``method`` would run a closed loop without the contact terms.
+
+    The compiled library (:func:`pcs_sym.codegen.library_functions`) has no contact terms:
+    "gauss" (canonical form from its M, C, id) and "idas-dae" (its id) always, and every
+    compiled method above :data:`FLAT_MAX_SECTIONS` sections (``cl_f`` calls its fd). Only
+    the flat ``cl_f`` (the model's own fd, contact included) keeps the obstacles.
+    """
+    if not model.config.obstacles:
+        return
+    library_only = method in (*GAUSS_METHODS, *IDAS_METHODS)
+    if library_only or model.model.sections > FLAT_MAX_SECTIONS:
+        why = (
+            f"{method} runs the compiled library"
+            if library_only
+            else f"above {FLAT_MAX_SECTIONS} sections the compiled loop calls the library"
+        )
+        raise UsageError(
+            f"--method {method}: [[obstacles]] need the contact terms, and {why}, which has "
+            "none; use BDF, Radau, cvodes or idas (or rk4, rk38, adams, bdf up to "
+            f"{FLAT_MAX_SECTIONS} sections)"
+        )
+
+
+def contact_stiffness_bound(model: Any, q: np.ndarray) -> np.ndarray | None:
+    """K̄_c = (Σ_o k_o) Σ_k J_kᵀ J_k at q (n × n), None without obstacles.
+
+    J_k = ∂p_k/∂q at the contact points X_k: the stiffness the penalty contacts of docs/math.md
+    eq. (23) add when every contact point is pressed into every obstacle (the penalty's
+    slope is at most k_o, and n nᵀ ≤ I), an upper bound of ∂Q_c/∂q without the damping term.
+    """
+    mdl = model.model
+    if not mdl.obstacles:
+        return None
+    from .algorithms.kinematics import locations, rod_poses
+
+    qs = ca.SX.sym("q", model.n)
+    poses = rod_poses(mdl, qs, locations(mdl, mdl.contact_X))
+    J = ca.vertcat(*[ca.jacobian(g[0:3, 3], qs) for g in poses])  # base frame: JᵀJ as world
+    JtJ = ca.Function("contact_JtJ", [qs], [ca.mtimes(J.T, J)])
+    return float(sum(mdl.contact_stiffness)) * np.asarray(JtJ(q))
+
+
+def contact_aware_jacobian(loop: Any, A: np.ndarray, x0: np.ndarray) -> np.ndarray:
+    """∂f/∂x with −M⁻¹ K̄_c added to ∂q̈/∂q (:func:`contact_stiffness_bound`): the spectrum a
+    fixed step must resolve once the rod touches an obstacle (the compiled Jacobian has no
+    contact terms, and at x0 the rod may touch nothing)."""
+    n = loop.model.n
+    Kc = contact_stiffness_bound(loop.model, x0[:n])
+    if Kc is None:
+        return A
+    A = np.array(A, dtype=float)
+    A[n : 2 * n, :n] -= np.linalg.solve(np.asarray(loop.model.M(x0[:n])), Kc)
+    return A

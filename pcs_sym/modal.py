@@ -17,6 +17,7 @@ import scipy.linalg
 
 from .dynamics import PCSModel
 from .errors import SolverError, UsageError
+from .mass_check import require_positive_mass
 from .statics import solve_statics, statics_residual
 from .validate import vector
 
@@ -94,7 +95,7 @@ def natural_modes(
     else:
         q, about = model.zeros(), "straight rod (the config has no loads and no gravity)"
     Kt = tangent_stiffness(model, q, u)
-    M = np.asarray(model.M(q))
+    M = require_positive_mass(model, q)
     asym = float(np.linalg.norm(Kt - Kt.T)) / max(float(np.linalg.norm(Kt)), 1e-300)
     if asym < 1e-8:
         lam, vec = scipy.linalg.eigh(0.5 * (Kt + Kt.T), M)

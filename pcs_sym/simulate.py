@@ -12,6 +12,7 @@ the trajectory up to the failure — never a silent truncation.
 
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -23,6 +24,7 @@ from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau, solve_ivp
 from .control.loop import loop_symbols
 from .dynamics import PCSModel
 from .errors import UsageError
+from .mass_check import require_positive_mass
 from .sundials import DIVERGENCE
 from .sundials import run_casadi as _run_casadi
 from .validate import finite_scalar, vector
@@ -39,6 +41,7 @@ __all__ = [
     "METHODS",
     "DIVERGENCE",
     "MAX_SAMPLES",
+    "MAX_ADAPTIVE_STEPS",
 ]
 
 SCIPY_METHODS = {"RK45": RK45, "DOP853": DOP853, "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
@@ -56,6 +59,14 @@ METHODS = (*SCIPY_METHODS, *CASADI_METHODS, *COMPILED_METHODS)
 #: Most output samples of one run (T / dt_out + 1): 10⁷ samples of a 24-coordinate arm
 #: already take 4 GB.
 MAX_SAMPLES = 10**7
+#: Most steps of one scipy run (CVODES's ``max_num_steps`` here): beyond it the run stops
+#: with success False and the state reached (exit 1), a bound on a run that cannot end
+#: (RK45 on the paper's stiff arm takes about 8·10³ steps per simulated second). A 1e6 N
+#: follower load on a 2-section rod spins it ever faster: RK45 took 1480 steps for its
+#: first 10 ms and would not end.
+MAX_ADAPTIVE_STEPS = 10**6
+#: Without a progress bar, a scipy run still says where it is on stderr this often (wall s).
+HEARTBEAT_S = 30.0
 
 
 @dataclass
@@ -120,7 +131,14 @@ class Trajectory:
     def summary(self) -> dict[str, Any]:
         chosen: dict[str, Any] = {
             k: self.extras[k]
-            for k in ("method_chosen", "method_reason", "dt", "stability", "newton_residual")
+            for k in (
+                "method_chosen",
+                "method_reason",
+                "dt",
+                "stability",
+                "newton_residual",
+                "warnings",
+            )
             if k in self.extras
         }
         return {
@@ -203,6 +221,7 @@ def simulate(
     progress: bool = False,
     compiled: Any = False,
     dt: float | None = None,
+    max_steps: float | None = None,
 ) -> Trajectory:
     """Integrate the closed loop from x0 (default: the straight rod at rest) over [0, T].
 
@@ -233,6 +252,12 @@ def simulate(
         the linearization at x0: :class:`UsageError` with the estimate ("gauss" is A-stable:
         any step). The compiled methods' ``wall_time_s`` leaves
         out generating and compiling the loop (``extras["build_s"]``).
+    max_steps : float, optional
+        The step budget of "rk4"/"rk38"/"gauss": more steps than this (T / dt) raise
+        :class:`UsageError` with the count and an estimated time before anything runs.
+        Default :data:`pcs_sym.integrators.MAX_FIXED_STEPS` (10⁷); ``float("inf")`` lifts
+        it (the CLI's ``--force``). Memory does not grow with the step count: only the
+        output samples are kept.
 
     Returns
     -------
@@ -274,10 +299,22 @@ def simulate(
         if z0 is not None:
             x0[2 * model.n :] = z0
     x0 = vector(x0, nx, "x0")
+    require_positive_mass(model, x0[: model.n], "x0")  # a singular M: no solver would end
     t_grid = np.arange(0.0, T + 0.5 * dt_out, dt_out)
     t_grid[-1] = min(t_grid[-1], T)
     if dt is not None and method not in FIXED_STEP_METHODS:
         raise UsageError(f"dt: a fixed step is for method rk4, rk38 or gauss, not {method!r}")
+    if method in FIXED_STEP_METHODS:
+        from .integrators import MAX_FIXED_STEPS, check_step_budget, step_cost
+
+        max_steps = MAX_FIXED_STEPS if max_steps is None else max_steps
+        if dt is not None:  # the budget before anything is built
+            cost = step_cost(method, model.fd.n_instructions())
+            check_step_budget(T, finite_scalar(dt, "dt"), method, max_steps, cost)
+    if method in COMPILED_METHODS:  # before anything is compiled
+        from .integrators import refuse_dropped_contact
+
+        refuse_dropped_contact(model, method)
     if method in SCIPY_METHODS:
         _ = loop.jac  # the symbolic Jacobian is built before the clock starts (not simulation)
     start = time.perf_counter()
@@ -293,10 +330,8 @@ def simulate(
             extras.update(method_chosen=chosen, method_reason=reason)
         else:
             chosen = method
-        if chosen in integrators.RK_METHODS:
-            run = integrators.run_rk(loop, t_grid, x0, chosen, dt)
-        elif chosen in integrators.GAUSS_METHODS:
-            run = integrators.run_gauss(loop, t_grid, x0, dt, integrators.GAUSS_METHODS[chosen])
+        if chosen in FIXED_STEP_METHODS:
+            run = _run_fixed_step(loop, t_grid, x0, chosen, dt, max_steps, progress)
         elif chosen in integrators.IDAS_METHODS:
             run = integrators.run_idas(loop, t_grid, x0, rtol, atol)
         else:
@@ -325,6 +360,7 @@ def simulate(
         tip_map = model.tip_pose.map(len(t_out))
         G = np.asarray(tip_map(X[:, :n].T))
         tips = G[:3, 3::4].T
+    extras["warnings"] = trajectory_warnings(model, t_out, X[:, :n])
     return Trajectory(
         t=t_out,
         q=X[:, :n],
@@ -367,6 +403,17 @@ def _run_scipy(loop, t_grid, x0, method, rtol, atol, max_step, progress):
     bar = _progress(progress, T)
     solvers: list[Any] = []
     steps = [0]
+    beat = [time.perf_counter(), time.perf_counter()]  # start, last note
+
+    def heartbeat(solver: Any) -> None:
+        now = time.perf_counter()
+        if bar is None and now - beat[1] > HEARTBEAT_S:
+            beat[1] = now
+            sys.stderr.write(
+                f"pcs-sym: {method} at t = {solver.t:.4g} of {T:g} s after {now - beat[0]:.0f} s "
+                f"({steps[0]} steps, last {solver.step_size:.3g} s; it stops after "
+                f"{MAX_ADAPTIVE_STEPS:.0e} steps)\n"
+            )
 
     class Stepper(SCIPY_METHODS[method]):  # type: ignore[misc, valid-type]
         def __init__(self, *args: Any, **kwargs: Any) -> None:
@@ -375,6 +422,12 @@ def _run_scipy(loop, t_grid, x0, method, rtol, atol, max_step, progress):
 
         def step(self) -> str | None:
             t_prev = self.t
+            if steps[0] >= MAX_ADAPTIVE_STEPS:  # a bound, never a run without end
+                self.status = "failed"
+                return (
+                    f"{MAX_ADAPTIVE_STEPS:.0e} steps taken (last step {self.step_size:.3g} s): "
+                    "the problem is stiff or the state runs away; try BDF or a shorter --time"
+                )
             try:
                 message = super().step()
             except _Diverged as exc:
@@ -383,6 +436,7 @@ def _run_scipy(loop, t_grid, x0, method, rtol, atol, max_step, progress):
             steps[0] += 1
             if bar is not None:
                 bar.update(self.t - t_prev)
+            heartbeat(self)
             return message
 
     kwargs: dict[str, Any] = {"rtol": rtol, "atol": atol, "max_step": max_step}
@@ -417,3 +471,35 @@ def _run_scipy(loop, t_grid, x0, method, rtol, atol, max_step, progress):
         out_t.append(t_end)
         out_x.append(np.asarray(x_end, dtype=float).copy())
     return np.asarray(out_t), np.asarray(out_x), count[0], steps[0], False, msg
+
+
+def _run_fixed_step(loop, t_grid, x0, method, dt, max_steps, progress):
+    """rk4 / rk38 / gauss (:mod:`pcs_sym.integrators`), with a progress bar if asked."""
+    from . import integrators
+
+    bar = _progress(progress, float(t_grid[-1]))
+    try:
+        if method in integrators.RK_METHODS:
+            return integrators.run_rk(loop, t_grid, x0, method, dt, max_steps, bar)
+        stages = integrators.GAUSS_METHODS[method]
+        return integrators.run_gauss(loop, t_grid, x0, dt, stages, max_steps, bar)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+#: The validity check of a trajectory looks at this many evenly spaced samples (and the last).
+VALIDITY_SAMPLES = 200
+
+
+def trajectory_warnings(model: PCSModel, t: np.ndarray, q: np.ndarray) -> list[str]:
+    """:func:`pcs_sym.statics.validity_warnings` at the sample of the largest material strain
+    (of :data:`VALIDITY_SAMPLES` evenly spaced ones and the last), with its time."""
+    from .statics import material_strain, validity_warnings
+
+    if not len(t) or model.n == 0:
+        return []
+    picks = np.unique(np.r_[np.linspace(0, len(t) - 1, VALIDITY_SAMPLES).astype(int), len(t) - 1])
+    worst = [float(np.max(material_strain(model, q[k]))) for k in picks]
+    k = int(picks[int(np.argmax(worst))])
+    return [f"{w} (at t = {t[k]:.4g} s)" for w in validity_warnings(model, q[k])]

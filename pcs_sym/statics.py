@@ -21,6 +21,8 @@ __all__ = [
     "statics_residual",
     "solve_statics",
     "validity_warnings",
+    "material_strain",
+    "overlap_warnings",
     "FRAMES",
     "MAX_MATERIAL_STRAIN",
 ]
@@ -81,6 +83,14 @@ def _statics_residual(model: PCSModel) -> ca.Function:
     return ca.Function("statics_residual", [q, lam, u, w], [r], ["q", "lam", "u", "w"], ["r"])
 
 
+def material_strain(model: PCSModel, q: Any) -> np.ndarray:
+    """(sections, 6): r·|κ − κ*| for torsion and bending, |ε − ε*| for stretch and shear."""
+    xi = np.asarray(model.strains(q), dtype=float)
+    rest = np.asarray(model.strains(model.zeros()), dtype=float)
+    radius = float(model.config.rod.radius)
+    return np.hstack([radius * np.abs(xi[:, :3] - rest[:, :3]), np.abs(xi[:, 3:] - rest[:, 3:])])
+
+
 def validity_warnings(model: PCSModel, q: Any) -> list[str]:
     """Warnings when q lies outside the model's validity (empty list: inside).
 
@@ -93,11 +103,7 @@ def validity_warnings(model: PCSModel, q: Any) -> list[str]:
     if model.n == 0:
         return []
     xi = np.asarray(model.strains(q), dtype=float)
-    rest = np.asarray(model.strains(model.zeros()), dtype=float)
-    radius = float(model.config.rod.radius)
-    material = np.hstack(
-        [radius * np.abs(xi[:, :3] - rest[:, :3]), np.abs(xi[:, 3:] - rest[:, 3:])]
-    )
+    material = material_strain(model, q)
     warnings = []
     worst = float(np.max(material))
     if worst > MAX_MATERIAL_STRAIN or np.any(xi[:, 3] <= 0):
@@ -176,7 +182,7 @@ def solve_statics(
         ca.Function("g", [qs, ps], [res]),
         {"abstol": tol * scale, "max_iter": 30, "error_on_fail": False, "print_iteration": False},
     )
-    q = np.zeros(model.n) if q0 is None else vector(q0, model.n, "q0")
+    q_start = q = np.zeros(model.n) if q0 is None else vector(q0, model.n, "q0")
     lam, step, steps, message = (0.0, 1.0, 0, "converged")
     while lam < 1.0:
         if steps >= max_steps or step < 1e-5:
@@ -204,5 +210,30 @@ def solve_statics(
         converged=bool(converged),
         load_steps=steps,
         message=message,
-        warnings=validity_warnings(model, q),
+        warnings=overlap_warnings(model, q_start) + validity_warnings(model, q),
     )
+
+
+#: Contact points deeper than this fraction of the rod's radius inside an obstacle at the
+#: initial state are an overlap, not a resting contact (the default penalty stiffness keeps a
+#: point carrying the whole weight at ≤ 0.5 % of r, :func:`pcs_sym.contact.default_stiffness`).
+OVERLAP_FRACTION = 0.1
+
+
+def overlap_warnings(model: PCSModel, q: Any) -> list[str]:
+    """A warning when the rod at q already penetrates an obstacle by more than
+    :data:`OVERLAP_FRACTION` of its radius (empty list otherwise)."""
+    if not model.config.obstacles:
+        return []
+    from .contact import contact_report
+
+    depth = float(contact_report(model, q)["max_penetration"])
+    radius = float(np.min(model.model.contact_radius))
+    if not depth > OVERLAP_FRACTION * radius:
+        return []
+    where = "the straight rod (q = 0)" if not np.any(q) else "the initial q"
+    return [
+        f"{where} already penetrates an obstacle by {depth:.3g} m ({depth / radius:.3g} r): "
+        "the obstacles overlap the initial state, so the equilibrium is the penalty pushing "
+        "the rod out, not a resting contact; move the obstacles clear of the rod"
+    ]

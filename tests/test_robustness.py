@@ -465,3 +465,238 @@ def test_statics_far_outside_validity_warns(small_model):
     assert huge.converged
     assert len(huge.warnings) == 1 and "strain" in huge.warnings[0]
     assert "warnings" in huge.as_dict()
+
+
+# ======================================================================================
+# Issue 29, simulation and numerics (branch rel-sim): singular M, the basis-degree size
+# guard, the fixed-step budget, contact in compiled and fixed-step methods, bounded adaptive
+# runs, validity warnings of simulate, obstacles overlapping q = 0, silent config values.
+# ======================================================================================
+
+# One planar section, a Legendre basis of degree 5 (6 functions per mode) on 5 Gauss points:
+# the columns of J are dependent at the points, M is singular (λmin/λmax ≈ −6e-17).
+UNDER_INTEGRATED = """
+[rod]
+sections = 1
+length = 0.2
+strain_modes = "planar"
+strain_basis = { kind = "legendre", degree = 5 }
+quadrature_points = 5
+"""
+
+# Two undamped planar sections of 0.4 m (r = 0.1 m) falling under gravity onto a floor 0.1 m
+# below the axis (the rod touches at once and bounces); penalty stiffness 4.9e5 N/m.
+FLOOR = """
+[rod]
+sections = 2
+length = 0.4
+strain_modes = "planar"
+shear_viscosity = 0.0
+[[obstacles]]
+kind = "plane"
+point = [-0.2, 0, 0]
+normal = [1, 0, 0]
+"""
+
+
+def assert_one_line_failure(code, err, *needles):
+    """Exit 1 or 2, exactly one line on stderr, no traceback."""
+    assert code in (1, 2), err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    for needle in needles:
+        assert needle.lower() in lines[0].lower(), lines[0]
+
+
+@pytest.mark.parametrize("argv", [["modes"], ["simulate", "--time", "0.2"]])
+def test_singular_mass_is_one_line_never_a_traceback(capsys, tmp_path, argv):
+    path = write(tmp_path, UNDER_INTEGRATED)
+    code, out, err = run(capsys, [*argv, "--config", path, "--json"])
+    assert_one_line_failure(code, err, "positive definite", "quadrature_points >= 6")
+
+
+def test_singular_mass_refused_by_the_api():
+    from pcs_sym.mass_check import require_positive_mass
+    from pcs_sym.modal import natural_modes
+    from pcs_sym.simulate import simulate
+
+    cfg = pcs_sym.config_from_dict(
+        {
+            "rod": {
+                "sections": 1,
+                "length": 0.2,
+                "strain_modes": "planar",
+                "strain_basis": {"kind": "legendre", "degree": 5},
+                "quadrature_points": 5,
+            }
+        }
+    )
+    model = pcs_sym.build_model(cfg)
+    with pytest.raises(ConfigError, match="quadrature_points"):
+        natural_modes(model)
+    with pytest.raises(ConfigError, match="M\\(x0\\)"):
+        simulate(model, 0.1, method="BDF")
+    # the same basis on 6 points (the p + 1 Gauss points that integrate M exactly) passes
+    resolved = pcs_sym.build_model(
+        pcs_sym.config_from_dict({"rod": {**cfg.to_dict()["rod"], "quadrature_points": 6}})
+    )
+    M = require_positive_mass(resolved, np.zeros(resolved.n))
+    assert np.min(np.linalg.eigvalsh(M)) > 1e-12 * np.max(np.linalg.eigvalsh(M))
+
+
+def test_size_guard_sees_the_basis_degree(capsys, monkeypatch, tmp_path):
+    import pcs_sym.cli.common as common
+
+    basis = '[rod]\nsections = 1\nstrain_modes = "planar"\n'
+    path = write(tmp_path, basis + 'strain_basis = { kind = "monomial", degree = 200 }\n')
+    monkeypatch.setattr(common, "build_model", refuse)
+    code, out, err = run(capsys, ["info", "--config", path])
+    assert_usage_error(code, out, err, "estimated", "--force", "n = 603")
+    # measured builds (the estimate's docstring): 4.1 s at p = 10, 30 s at p = 30; a factor 3
+    cfg = lambda p: pcs_sym.config_from_dict(  # noqa: E731
+        {"rod": {"sections": 1, "strain_modes": "planar", "strain_basis": ["monomial", p]}}
+    )
+    assert 4.1 / 3 < common.estimate_build_seconds(cfg(10)) < 4.1 * 3
+    assert 30 / 3 < common.estimate_build_seconds(cfg(30)) < 30 * 3
+
+
+def test_fixed_step_budget_refuses_up_front_unless_forced(capsys, monkeypatch, small, small_model):
+    import pcs_sym.integrators as integrators
+    from pcs_sym.simulate import simulate
+
+    monkeypatch.setattr(integrators, "compile_loop", refuse)
+    argv = ["simulate", "--config", small, "--method", "rk4", "--dt", "1e-9", "--time", "1"]
+    code, out, err = run(capsys, argv)
+    assert_usage_error(code, out, err, "1e+09 steps", "budget", "--force", "estimated")
+    with pytest.raises(UsageError, match="budget"):
+        simulate(small_model, 1.0, method="gauss", dt=1e-9)
+    with pytest.raises(AssertionError, match="before the input was checked"):  # forced: runs
+        simulate(small_model, 1.0, method="rk4", dt=1e-9, max_steps=float("inf"))
+
+
+def test_fixed_step_memory_does_not_grow_with_the_step_count():
+    from pcs_sym.integrators import CHUNK, _ColumnSteps
+
+    columns = _ColumnSteps(np.full(10**5, 1e-9), 10**7)  # 10¹² steps: nothing allocated
+    assert len(columns) == 10**12
+    window = columns[len(columns) - CHUNK : len(columns)]
+    assert window.shape == (CHUNK,) and np.all(window == 1e-9)
+    padded = _ColumnSteps(np.array([1e-3, 5e-4]), 3)  # 6 columns, padded with zero steps
+    np.testing.assert_array_equal(padded[0:CHUNK][:7], [1e-3] * 3 + [5e-4] * 3 + [0.0])
+
+
+def test_fixed_step_finer_than_one_column_holds_matches_the_coarse_run(small_model):
+    """5000 steps per 10 ms sample: 5 columns of 1000 unrolled steps each; rk4 is 4th order,
+    so the runs at 2 µs and 0.1 ms agree to far better than 1e-6 of the tip position."""
+    from pcs_sym.integrators import MAX_STEPS_PER_COLUMN
+    from pcs_sym.simulate import simulate
+
+    fine = simulate(small_model, 0.02, method="rk4", dt_out=1e-2, dt=2e-6)
+    coarse = simulate(small_model, 0.02, method="rk4", dt_out=1e-2, dt=1e-4)
+    assert fine.success and fine.extras["steps_per_sample"] == 5000 > MAX_STEPS_PER_COLUMN
+    np.testing.assert_allclose(fine.tip_position, coarse.tip_position, atol=1e-8)
+
+
+@pytest.mark.parametrize("method", ["gauss", "idas-dae"])
+def test_compiled_methods_without_contact_refuse_obstacles(capsys, monkeypatch, tmp_path, method):
+    import pcs_sym.integrators as integrators
+
+    monkeypatch.setattr(integrators, "compile_gauss", refuse)
+    monkeypatch.setattr(integrators, "compile_dae", refuse)
+    path = write(tmp_path, FLOOR)
+    argv = ["simulate", "--config", path, "--controller", "none", "--method", method]
+    code, out, err = run(capsys, [*argv, "--time", "0.1"])
+    assert_usage_error(code, out, err, method, "obstacles", "contact")
+
+
+def test_rk4_default_step_resolves_the_contact(capsys, tmp_path):
+    """The rod lands on the floor at once: at the step of the free rod's limit (10 ms) rk4
+    flung it to (−0.03, 0.28) and reported success. The default step now resolves the
+    contact stiffness: its tip matches rk4 at 0.5 ms (converged: the same to 1 mm at 1 ms)
+    within 5 mm after 1 s."""
+    path = write(tmp_path, FLOOR)
+    argv = ["simulate", "--config", path, "--controller", "none", "--method", "rk4"]
+    argv += ["--time", "1", "--json"]
+    code, out, err = run(capsys, argv)
+    assert code == 0, err
+    default = json.loads(out)
+    code, out, err = run(capsys, [*argv, "--dt", "5e-4"])
+    assert code == 0, err
+    fine = json.loads(out)
+    assert default["dt"] <= default["stability"]["dt_limit_contact_s"] < 0.01
+    np.testing.assert_allclose(default["tip_position"], fine["tip_position"], atol=5e-3)
+
+
+def test_adaptive_run_is_bounded_exit_1_with_the_state(capsys, monkeypatch, tmp_path):
+    import pcs_sym.simulate as sim
+
+    monkeypatch.setattr(sim, "MAX_ADAPTIVE_STEPS", 300)
+    monkeypatch.setattr(sim, "HEARTBEAT_S", 0.0)  # every step says where it is
+    follower = SMALL + '[[loads]]\nkind = "tip_wrench"\nforce = [0, 1e6, 0]\nframe = "body"\n'
+    argv = ["simulate", "--config", write(tmp_path, follower), "--controller", "none"]
+    code, out, err = run(capsys, [*argv, "--method", "RK45", "--time", "1", "--json"])
+    assert code == 1, err
+    state = json.loads(out)
+    assert state["success"] is False and state["steps"] == 300 and 0 < state["t"] < 1
+    assert "3e+02 steps" in state["message"] and "stiff" in state["message"]
+    assert err.count("pcs-sym: RK45 at t =") >= 299, "no silent run: it says where it is"
+
+
+def test_simulate_reports_the_validity_warning(capsys, tmp_path):
+    huge = SMALL + '[[loads]]\nkind = "tip_wrench"\nforce = [0, 1e9, 0]\n'
+    argv = ["simulate", "--config", write(tmp_path, huge), "--controller", "none"]
+    code, out, err = run(capsys, [*argv, "--time", "0.05", "--json"])
+    assert code == 0, err
+    result = json.loads(out)
+    assert len(result["warnings"]) == 1 and "validity" in result["warnings"][0]
+    assert "at t = " in result["warnings"][0]
+    assert err.startswith("pcs-sym: warning: material strain")
+    code, out, err = run(capsys, ["simulate", "--config", write(tmp_path, SMALL), "--time", "0.05"])
+    assert code == 0 and "warning" not in err
+
+
+def test_statics_warns_when_obstacles_overlap_the_straight_rod(capsys, tmp_path):
+    """A sphere of radius 0.15 m centred on the base: the first contact point (X ≈ 9 mm) is
+    0.14 m inside it, a penetration r − d ≈ 0.24 m = 2.4 r of a rod of r = 0.1 m."""
+    sphere = SMALL + '[[obstacles]]\nkind = "sphere"\ncenter = [0, 0, 0]\nradius = 0.15\n'
+    code, out, err = run(capsys, ["statics", "--config", write(tmp_path, sphere), "--json"])
+    assert code in (0, 1), err
+    st = json.loads(out)
+    overlap = [w for w in st["warnings"] if "already penetrates" in w]
+    assert len(overlap) == 1 and "q = 0" in overlap[0]
+    depth = float(overlap[0].split(" penetrates an obstacle by ")[1].split(" m")[0])
+    assert 0.23 < depth <= 0.25  # 0.25 m at the base itself, 0.2406 m at X = 9.4 mm
+    assert "pcs-sym: warning: the straight rod (q = 0) already penetrates" in err
+    clear = SMALL + '[[obstacles]]\nkind = "plane"\npoint = [-0.5, 0, 0]\nnormal = [1, 0, 0]\n'
+    code, out, err = run(capsys, ["statics", "--config", write(tmp_path, clear, "c.toml")])
+    assert code == 0 and "penetrates" not in err
+
+
+@pytest.mark.parametrize(
+    "rod,needle",
+    [
+        ({"strain_basis": {"kind": "legendre"}}, "rod.strain_basis.degree: missing"),
+        (
+            {"cross_section": "rectangle", "width": 0.02, "height": 0.01, "radius": 0.3},
+            "rod.radius: not used by a rectangle",
+        ),
+        (
+            {"cross_section": "ellipse", "semi_axes": [0.02, 0.01], "radius": 0.3},
+            "rod.radius: not used by a ellipse",
+        ),
+    ],
+)
+def test_config_values_that_were_silently_ignored(rod, needle):
+    with pytest.raises(ConfigError, match=needle.replace("(", "\\(")):
+        pcs_sym.config_from_dict({"rod": rod})
+
+
+def test_impossible_rest_curvature_warns(capsys, tmp_path):
+    rest = SMALL + "rest_strain = [0, 0, 1e12, 1, 0, 0]\n"
+    code, out, err = run(capsys, ["info", "--config", write(tmp_path, rest), "--json"])
+    assert code == 0, err
+    assert err.startswith("pcs-sym: warning: rod.rest_strain: rest curvature 1e+12 1/m")
+    assert "surface strain of 1e+11" in err  # r κ* = 0.1 m × 1e12 1/m
+    curved = SMALL + "rest_strain = [0, 0, 5, 1, 0, 0]\n"  # r κ* = 0.5: a possible rest shape
+    code, out, err = run(capsys, ["info", "--config", write(tmp_path, curved, "c.toml")])
+    assert code == 0 and err == ""

@@ -14,6 +14,7 @@ import numpy as np
 from ..config import RobotConfig, load_config, octopus_arm
 from ..dynamics import build_model
 from ..errors import UsageError
+from ..rest_shape import rest_shape_warnings
 
 __all__ = [
     "UsageError",
@@ -60,29 +61,45 @@ def estimate_build_seconds(cfg: RobotConfig) -> float:
     for the octopus arm with 1–32 sections, planar and all six modes, 5 and 10 Gauss
     points: 17 s for 32 sections × 6 modes (n = 192, estimate 17 s), 2.8 s for 16 (estimate
     4.5 s). Expect a factor of about 3 either way; refit when the build changes.
+
+    A variable strain basis of degree p has d = p + 1 functions per mode (n grows d-fold)
+    and needs at least d Gauss points per section to integrate M (P counts
+    max(quadrature_points, d) per section); its graphs cost more per point and coordinate,
+    the term c3·P·n·(1 − 1/d) (zero for the constant basis). c3 from ``build_model`` of one
+    planar section, monomial basis, d Gauss points: 4.1 s at p = 10 (estimate 4.6 s),
+    20 s at p = 20 (16 s), 30 s at p = 30 (35 s).
     """
     rod = cfg.rod
-    n = rod.sections * len(rod.strain_modes)
-    points = rod.sections * rod.quadrature_points
-    return _BUILD_C0 + _BUILD_C1 * points * n + _BUILD_C2 * points * n**2
+    d = basis_functions_per_mode(cfg)
+    n = rod.sections * len(rod.strain_modes) * d
+    points = rod.sections * max(rod.quadrature_points, d)
+    basis = _BUILD_C3 * points * n * (1.0 - 1.0 / d)
+    return _BUILD_C0 + _BUILD_C1 * points * n + _BUILD_C2 * points * n**2 + basis
 
 
-_BUILD_C0, _BUILD_C1, _BUILD_C2 = 0.5, 2.4e-4, 1.3e-6
+_BUILD_C0, _BUILD_C1, _BUILD_C2, _BUILD_C3 = 0.5, 2.4e-4, 1.3e-6, 1.2e-2
+
+
+def basis_functions_per_mode(cfg: RobotConfig) -> int:
+    """d = degree + 1 strain functions per mode and section (1: piecewise constant)."""
+    return int(cfg.rod.strain_basis[1]) + 1
 
 
 def cli_model(args: argparse.Namespace) -> Any:
     """The model of ``--config``, behind the size guard.
 
     Builds estimated above :data:`BUILD_WARN_S` print the estimate on stderr; above
-    :data:`BUILD_LIMIT_S` they are refused unless ``--force``.
+    :data:`BUILD_LIMIT_S` they are refused unless ``--force``. A rest shape that folds
+    through itself (:func:`pcs_sym.rest_shape.rest_shape_warnings`) is a warning on stderr.
     """
     cached = getattr(args, "_model", None)
     if cached is not None:
         return cached
     cfg = cli_config(args)
     estimate = estimate_build_seconds(cfg)
-    size = f"n = {cfg.rod.sections * len(cfg.rod.strain_modes)}, " + (
-        f"{cfg.rod.sections} x {cfg.rod.quadrature_points} quadrature points"
+    d = basis_functions_per_mode(cfg)
+    size = f"n = {cfg.rod.sections * len(cfg.rod.strain_modes) * d}, " + (
+        f"{cfg.rod.sections} x {max(cfg.rod.quadrature_points, d)} quadrature points"
     )
     if estimate > BUILD_LIMIT_S and not getattr(args, "force", False):
         raise UsageError(
@@ -94,6 +111,8 @@ def cli_model(args: argparse.Namespace) -> Any:
             f"pcs-sym: warning: building the model ({size}) is estimated at {estimate:.0f} s\n"
         )
     model = build_model(cfg)
+    for warning in rest_shape_warnings(model):  # a possible model of an impossible rod
+        sys.stderr.write(f"pcs-sym: warning: {warning}\n")
     args._model = model
     return model
 

@@ -48,7 +48,10 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
     )
     p.add_argument("--vtk", metavar="DIR", help="ParaView files: one .vtp per sample and a .pvd")
     p.add_argument(
-        "--force", action="store_true", help="build even above the size guard's limit (600 s)"
+        "--force",
+        action="store_true",
+        help="build even above the size guard's limit (600 s), and run a fixed-step method "
+        "(rk4, rk38, gauss) even above the step budget (1e7 steps)",
     )
     p = sub.add_parser(
         "paper", parents=[common], help="reproduce the paper's experiments with figures"
@@ -124,6 +127,7 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
         progress=args.progress,
         compiled=args.compiled,
         dt=args.dt,
+        max_steps=float("inf") if args.force else None,
     )
     out = traj.summary()
     if not traj.success:  # exit 1; q_final is the last state reached
