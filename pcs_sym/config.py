@@ -488,7 +488,7 @@ class SegmentConfig:
         out["cross_section"] = self.cross_section
         for key in ("radius", "inner_radius", "width", "height"):
             pair = getattr(self, key)
-            if pair is not None:
+            if pair is not None and (key != "radius" or self.cross_section == "circle"):
                 out[key] = list(pair)
         if self.semi_axes is not None:
             out["semi_axes"] = [list(p) for p in self.semi_axes]
@@ -1181,6 +1181,8 @@ class RobotConfig:
         out["rod"].update(_shape_entries(rod))  # issue-12 keys, only when not default
         if rod.segments:
             del out["rod"]["section_lengths"]
+        elif rod.cross_section != "circle":  # never read; refused on input
+            del out["rod"]["radius"]
         return out
 
 

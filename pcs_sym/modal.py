@@ -47,7 +47,9 @@ def tangent_stiffness(model: PCSModel, q: Any, u: Any = None) -> np.ndarray:
 
 
 def linearize(model: PCSModel, q: Any, u: Any = None) -> tuple[np.ndarray, np.ndarray]:
-    """(A, B) of ẋ = f(x, u), x = (q, q̇), at (q, 0, u), by exact CasADi Jacobians of fd."""
+    """(A, B) of ẋ = f(x, u), x = (q, q̇), at (q, 0, u), by exact CasADi Jacobians of fd
+    (M(q) must be positive definite: :func:`pcs_sym.mass_check.require_positive_mass`)."""
+    require_positive_mass(model, vector(q, model.n, "q"))
     qs, dqs, us = ca.SX.sym("q", model.n), ca.SX.sym("dq", model.n), ca.SX.sym("u", model.n_u)
     x = ca.vertcat(qs, dqs)
     f = ca.vertcat(dqs, model.fd(qs, dqs, us))

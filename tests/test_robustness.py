@@ -508,7 +508,15 @@ def assert_one_line_failure(code, err, *needles):
         assert needle.lower() in lines[0].lower(), lines[0]
 
 
-@pytest.mark.parametrize("argv", [["modes"], ["simulate", "--time", "0.2"]])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["modes"],
+        ["simulate", "--time", "0.2"],
+        ["simulate", "--controller", "lqr", "--time", "0.1"],
+        ["statics"],
+    ],
+)
 def test_singular_mass_is_one_line_never_a_traceback(capsys, tmp_path, argv):
     path = write(tmp_path, UNDER_INTEGRATED)
     code, out, err = run(capsys, [*argv, "--config", path, "--json"])
@@ -700,3 +708,28 @@ def test_impossible_rest_curvature_warns(capsys, tmp_path):
     curved = SMALL + "rest_strain = [0, 0, 5, 1, 0, 0]\n"  # r κ* = 0.5: a possible rest shape
     code, out, err = run(capsys, ["info", "--config", write(tmp_path, curved, "c.toml")])
     assert code == 0 and err == ""
+
+
+def test_documented_limits_are_the_codes():
+    """The numbers README.md and docs/cli.md give for the limits of this block."""
+    import pcs_sym.integrators as integrators
+    import pcs_sym.simulate as sim
+    from pcs_sym.cli.common import estimate_build_seconds
+    from pcs_sym.rest_shape import MAX_REST_SURFACE_STRAIN
+    from pcs_sym.statics import OVERLAP_FRACTION
+
+    assert integrators.MAX_FIXED_STEPS == 10**7 and integrators.MAX_STEPS_PER_COLUMN == 1000
+    assert integrators.CHUNK == 100
+    assert sim.MAX_ADAPTIVE_STEPS == 10**6 and sim.HEARTBEAT_S == 30.0
+    assert sim.VALIDITY_SAMPLES == 200 and OVERLAP_FRACTION == 0.1
+    assert MAX_REST_SURFACE_STRAIN == 1.0
+    from pcs_sym.mass_check import RELATIVE_EIGENVALUE_MIN
+
+    assert RELATIVE_EIGENVALUE_MIN == 1e-12  # docs/cli.md: λmin ≤ 10⁻¹² λmax
+    degree_200 = pcs_sym.config_from_dict(
+        {"rod": {"sections": 1, "strain_modes": "planar", "strain_basis": ["monomial", 200]}}
+    )
+    assert estimate_build_seconds(degree_200) == pytest.approx(1600, rel=0.05)  # "about 1600 s"
+    for doc in ("README.md", "docs/cli.md"):
+        text = open(os.path.join(os.path.dirname(__file__), "..", doc)).read()
+        assert "10⁷" in text and "--force" in text and "10⁶ steps" in text

@@ -14,6 +14,7 @@ import numpy as np
 from ..config import RobotConfig, load_config, octopus_arm
 from ..dynamics import build_model
 from ..errors import UsageError
+from ..mass_check import require_positive_mass
 from ..rest_shape import rest_shape_warnings
 
 __all__ = [
@@ -85,15 +86,20 @@ def basis_functions_per_mode(cfg: RobotConfig) -> int:
     return int(cfg.rod.strain_basis[1]) + 1
 
 
-def cli_model(args: argparse.Namespace) -> Any:
+def cli_model(args: argparse.Namespace, *, positive_mass: bool = True) -> Any:
     """The model of ``--config``, behind the size guard.
 
     Builds estimated above :data:`BUILD_WARN_S` print the estimate on stderr; above
     :data:`BUILD_LIMIT_S` they are refused unless ``--force``. A rest shape that folds
     through itself (:func:`pcs_sym.rest_shape.rest_shape_warnings`) is a warning on stderr.
+    A mass matrix M(0) that is not positive definite is refused (ConfigError naming the
+    quadrature, :func:`pcs_sym.mass_check.require_positive_mass`) unless ``positive_mass`` is
+    False (``info``, and ``check``, which measures it).
     """
     cached = getattr(args, "_model", None)
     if cached is not None:
+        if positive_mass:
+            require_positive_mass(cached, cached.zeros(), "q = 0")
         return cached
     cfg = cli_config(args)
     estimate = estimate_build_seconds(cfg)
@@ -114,6 +120,8 @@ def cli_model(args: argparse.Namespace) -> Any:
     for warning in rest_shape_warnings(model):  # a possible model of an impossible rod
         sys.stderr.write(f"pcs-sym: warning: {warning}\n")
     args._model = model
+    if positive_mass:  # every factorization of M fails on it, some only after a long run
+        require_positive_mass(model, model.zeros(), "q = 0")
     return model
 
 

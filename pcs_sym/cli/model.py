@@ -19,7 +19,7 @@ __all__ = ["register"]
 
 def cmd_info(args: argparse.Namespace) -> dict[str, Any]:
     cfg = cli_config(args)
-    model = cli_model(args)
+    model = cli_model(args, positive_mass=False)
     return {
         "name": cfg.name,
         "n": model.n,

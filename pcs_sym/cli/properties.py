@@ -24,7 +24,7 @@ def cmd_check(args: argparse.Namespace) -> dict[str, Any]:
     if not (np.isfinite(args.strain_range) and args.strain_range > 0):
         raise UsageError(f"--strain-range: expected a positive number, got {args.strain_range}")
     plot = _plot_path(args.plot) if args.plot else None
-    model = cli_model(args)
+    model = cli_model(args, positive_mass=False)  # mass_min_eig reports it
     report = check_properties(
         model, samples=args.samples, seed=args.seed, strain_range=args.strain_range
     )
