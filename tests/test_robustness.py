@@ -473,15 +473,15 @@ def test_statics_far_outside_validity_warns(small_model):
 # runs, validity warnings of simulate, obstacles overlapping q = 0, silent config values.
 # ======================================================================================
 
-# One planar section, a Legendre basis of degree 5 (6 functions per mode) on 5 Gauss points:
-# the columns of J are dependent at the points, M is singular (λmin/λmax ≈ −6e-17).
+# One planar section, a Legendre basis of degree 3 (4 functions per mode) on 3 Gauss points:
+# the columns of J are dependent at the points, M is singular (λmin/λmax at rounding level).
 UNDER_INTEGRATED = """
 [rod]
 sections = 1
 length = 0.2
 strain_modes = "planar"
-strain_basis = { kind = "legendre", degree = 5 }
-quadrature_points = 5
+strain_basis = { kind = "legendre", degree = 3 }
+quadrature_points = 3
 """
 
 # Two undamped planar sections of 0.4 m (r = 0.1 m) falling under gravity onto a floor 0.1 m
@@ -520,7 +520,7 @@ def assert_one_line_failure(code, err, *needles):
 def test_singular_mass_is_one_line_never_a_traceback(capsys, tmp_path, argv):
     path = write(tmp_path, UNDER_INTEGRATED)
     code, out, err = run(capsys, [*argv, "--config", path, "--json"])
-    assert_one_line_failure(code, err, "positive definite", "quadrature_points >= 6")
+    assert_one_line_failure(code, err, "positive definite", "quadrature_points >= 4")
 
 
 def test_singular_mass_refused_by_the_api():
@@ -534,8 +534,8 @@ def test_singular_mass_refused_by_the_api():
                 "sections": 1,
                 "length": 0.2,
                 "strain_modes": "planar",
-                "strain_basis": {"kind": "legendre", "degree": 5},
-                "quadrature_points": 5,
+                "strain_basis": {"kind": "legendre", "degree": 3},
+                "quadrature_points": 3,
             }
         }
     )
@@ -544,9 +544,9 @@ def test_singular_mass_refused_by_the_api():
         natural_modes(model)
     with pytest.raises(ConfigError, match="M\\(x0\\)"):
         simulate(model, 0.1, method="BDF")
-    # the same basis on 6 points (the p + 1 Gauss points that integrate M exactly) passes
+    # the same basis on 4 points (the p + 1 Gauss points that integrate M exactly) passes
     resolved = pcs_sym.build_model(
-        pcs_sym.config_from_dict({"rod": {**cfg.to_dict()["rod"], "quadrature_points": 6}})
+        pcs_sym.config_from_dict({"rod": {**cfg.to_dict()["rod"], "quadrature_points": 4}})
     )
     M = require_positive_mass(resolved, np.zeros(resolved.n))
     assert np.min(np.linalg.eigvalsh(M)) > 1e-12 * np.max(np.linalg.eigvalsh(M))
