@@ -141,7 +141,8 @@ MAX_FIXED_STEPS = 10**7
 MAX_STEPS_PER_COLUMN = 1000
 #: Wall time of one SX instruction of the compiled right-hand side, for the budget's time
 #: estimate: 0.53–0.61 ns measured with rk4 at 10⁻⁵ and 10⁻⁶ s (2·10⁶ steps of a 2-section
-#: planar rod on a floor, 8950 instructions per cl_f call, 2 shared cores).
+#: planar rod on a floor, 8950 instructions per cl_f call, 2 shared loaded cores), 0.24 ns for
+#: 10⁶ steps of 10⁻⁹ s on a quieter machine; the estimate takes the loaded figure.
 SECONDS_PER_INSTRUCTION = 6e-10
 #: Fraction of the stability limit used when no dt is given.
 SAFETY = 0.9

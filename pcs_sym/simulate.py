@@ -193,6 +193,17 @@ def _compiled_loop(
     return ClosedLoop(model=model, f=f, u=uf, n_z=n_z, controller=controller, compiled=cm)
 
 
+def output_grid(T: float, dt_out: float) -> np.ndarray:
+    """0, dt_out, 2 dt_out, … and T itself as the last sample (a shorter last interval when
+    T is not a multiple of dt_out, one interval [0, T] when T < dt_out)."""
+    k = int(np.floor(T / dt_out + 1e-9))
+    t_grid = dt_out * np.arange(k + 1, dtype=float)
+    if T - t_grid[-1] > 1e-9 * dt_out:
+        return np.append(t_grid, T)
+    t_grid[-1] = T
+    return t_grid
+
+
 class _Diverged(RuntimeError):
     pass
 
@@ -300,8 +311,7 @@ def simulate(
             x0[2 * model.n :] = z0
     x0 = vector(x0, nx, "x0")
     require_positive_mass(model, x0[: model.n], "x0")  # a singular M: no solver would end
-    t_grid = np.arange(0.0, T + 0.5 * dt_out, dt_out)
-    t_grid[-1] = min(t_grid[-1], T)
+    t_grid = output_grid(T, dt_out)
     if dt is not None and method not in FIXED_STEP_METHODS:
         raise UsageError(f"dt: a fixed step is for method rk4, rk38 or gauss, not {method!r}")
     if method in FIXED_STEP_METHODS:

@@ -733,3 +733,14 @@ def test_documented_limits_are_the_codes():
     for doc in ("README.md", "docs/cli.md"):
         text = open(os.path.join(os.path.dirname(__file__), "..", doc)).read()
         assert "10⁷" in text and "--force" in text and "10⁶ steps" in text
+
+
+@pytest.mark.parametrize("T", [0.015, 0.004])
+def test_simulate_reaches_a_horizon_off_the_output_grid(capsys, small, T):
+    """--time 0.015 with 10 ms samples ended at 0.01 s and reported success; 0.004 s (below
+    one sample) was a traceback. The last sample is T itself."""
+    code, out, err = run(capsys, ["simulate", "--config", small, "--time", str(T), "--json"])
+    assert code == 0, err
+    result = json.loads(out)
+    assert result["t"] == pytest.approx(T, abs=1e-15) and result["success"] is True
+    assert result["samples"] == (3 if T > 0.01 else 2)
