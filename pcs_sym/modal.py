@@ -17,6 +17,7 @@ import scipy.linalg
 
 from .dynamics import PCSModel
 from .errors import SolverError, UsageError
+from .mass_check import require_positive_mass
 from .statics import solve_statics, statics_residual
 from .validate import vector
 
@@ -46,7 +47,9 @@ def tangent_stiffness(model: PCSModel, q: Any, u: Any = None) -> np.ndarray:
 
 
 def linearize(model: PCSModel, q: Any, u: Any = None) -> tuple[np.ndarray, np.ndarray]:
-    """(A, B) of ẋ = f(x, u), x = (q, q̇), at (q, 0, u), by exact CasADi Jacobians of fd."""
+    """(A, B) of ẋ = f(x, u), x = (q, q̇), at (q, 0, u), by exact CasADi Jacobians of fd
+    (M(q) must be positive definite: :func:`pcs_sym.mass_check.require_positive_mass`)."""
+    require_positive_mass(model, vector(q, model.n, "q"))
     qs, dqs, us = ca.SX.sym("q", model.n), ca.SX.sym("dq", model.n), ca.SX.sym("u", model.n_u)
     x = ca.vertcat(qs, dqs)
     f = ca.vertcat(dqs, model.fd(qs, dqs, us))
@@ -94,7 +97,7 @@ def natural_modes(
     else:
         q, about = model.zeros(), "straight rod (the config has no loads and no gravity)"
     Kt = tangent_stiffness(model, q, u)
-    M = np.asarray(model.M(q))
+    M = require_positive_mass(model, q)
     asym = float(np.linalg.norm(Kt - Kt.T)) / max(float(np.linalg.norm(Kt)), 1e-300)
     if asym < 1e-8:
         lam, vec = scipy.linalg.eigh(0.5 * (Kt + Kt.T), M)
