@@ -1219,11 +1219,11 @@ def refuse_dropped_contact(model: Any, method: str) -> None:
 
 
 def contact_stiffness_bound(model: Any, q: np.ndarray) -> np.ndarray | None:
-    """K̄_c = (Σ_o k_o) Σ_k J_kᵀ J_k at q (n × n), None without obstacles.
+    """K̄_c = Σ_k (Σ_o k_o,k) w_k J_kᵀ J_k at q (n × n), None without obstacles.
 
     J_k = ∂p_k/∂q at the contact points X_k: the stiffness the penalty contacts of docs/math.md
     eq. (23) add when every contact point is pressed into every obstacle (the penalty's
-    slope is at most k_o, and n nᵀ ≤ I), an upper bound of ∂Q_c/∂q without the damping term.
+    slope is at most k_o,k w_k at point k, and n nᵀ ≤ I), an upper bound of ∂Q_c/∂q without the damping term.
     """
     mdl = model.model
     if not mdl.obstacles:
@@ -1232,9 +1232,13 @@ def contact_stiffness_bound(model: Any, q: np.ndarray) -> np.ndarray | None:
 
     qs = ca.SX.sym("q", model.n)
     poses = rod_poses(mdl, qs, locations(mdl, mdl.contact_X))
-    J = ca.vertcat(*[ca.jacobian(g[0:3, 3], qs) for g in poses])  # base frame: JᵀJ as world
-    JtJ = ca.Function("contact_JtJ", [qs], [ca.mtimes(J.T, J)])
-    return float(sum(mdl.contact_stiffness)) * np.asarray(JtJ(q))
+    # each point's penalty slope: Σ_o k_o,k (N/m², per unit length) times its contact length w_k
+    slope = np.asarray(mdl.contact_stiffness, dtype=float).sum(axis=0) * np.asarray(mdl.contact_w)
+    Kc = sum(
+        float(k) * ca.mtimes(J.T, J)  # base frame: JᵀJ as in the world
+        for k, J in zip(slope, [ca.jacobian(g[0:3, 3], qs) for g in poses], strict=True)
+    )
+    return np.asarray(ca.Function("contact_JtJ", [qs], [Kc])(q))
 
 
 def contact_aware_jacobian(loop: Any, A: np.ndarray, x0: np.ndarray) -> np.ndarray:

@@ -1,11 +1,12 @@
 """The mass matrix must be symmetric positive definite before anything factors it.
 
 M(q) = ∫ Jᵀ 𝕄_a J dX (docs/math.md) is positive definite when the quadrature resolves the
-strain basis: a section whose basis has d functions per mode needs at least d quadrature
-points, otherwise the columns of J are linearly dependent at the points and M is singular
-(Gauss–Legendre with P points integrates M exactly for P ≥ d). A singular M makes every
-factorization (Cholesky, LDLᵀ) and every integrator of M q̈ = … fail or run forever, so it
-is refused here, with the reason, before a solver sees it.
+strain basis (the config raises ``quadrature_points`` to the basis's p + 2, so Gauss–Legendre
+integrates M exactly at q = 0) and the basis functions stay numerically independent: a
+monomial basis of degree 8 on one 0.2 m section already has λmin/λmax at rounding level (its
+Gram matrix is Hilbert-like). A singular M makes every factorization (Cholesky, LDLᵀ) and
+every integrator of M q̈ = … fail or run forever, so it is refused here, with the reason,
+before a solver sees it.
 """
 
 from __future__ import annotations
@@ -36,12 +37,18 @@ def require_positive_mass(model: Any, q: Any, where: str = "q") -> np.ndarray:
         return M
     kind, degree = model.config.rod.strain_basis
     need, points = int(degree) + 1, len(model.model.nodes)
-    hint = (
-        f"{points} quadrature points per section are fewer than the {need} a {kind} strain "
-        f"basis of degree {degree} needs; set rod.quadrature_points >= {need}"
-        if points < need
-        else "check the cross-section and density values"
-    )
+    if points < need:
+        hint = (
+            f"{points} quadrature points per section are fewer than the {need} a {kind} strain "
+            f"basis of degree {degree} needs; set rod.quadrature_points >= {need}"
+        )
+    elif int(degree) > 0:
+        hint = (
+            f"the {kind} strain basis of degree {degree} is numerically dependent; use a lower "
+            f"rod.strain_basis.degree or an orthogonal basis (legendre, chebyshev)"
+        )
+    else:
+        hint = "check the cross-section and density values"
     raise ConfigError(
         f"M({where}) is not positive definite (smallest eigenvalue {lam[0]:.3g}, "
         f"largest {top:.3g}): {hint}"

@@ -628,15 +628,14 @@ def test_readme_states_the_count_of_bad_input_cases():
 # runs, validity warnings of simulate, obstacles overlapping q = 0, silent config values.
 # ======================================================================================
 
-# One planar section, a Legendre basis of degree 3 (4 functions per mode) on 3 Gauss points:
-# the columns of J are dependent at the points, M is singular (λmin/λmax at rounding level).
-UNDER_INTEGRATED = """
+# One planar 0.2 m section, a monomial basis of degree 8 (its default 10 Gauss points integrate
+# M exactly): the powers of X are numerically dependent, λmin/λmax of M is at rounding level.
+ILL_CONDITIONED = """
 [rod]
 sections = 1
 length = 0.2
 strain_modes = "planar"
-strain_basis = { kind = "legendre", degree = 3 }
-quadrature_points = 3
+strain_basis = { kind = "monomial", degree = 8 }
 """
 
 # Two undamped planar sections of 0.4 m (r = 0.1 m) falling under gravity onto a floor 0.1 m
@@ -673,9 +672,9 @@ def assert_one_line_failure(code, err, *needles):
     ],
 )
 def test_singular_mass_is_one_line_never_a_traceback(capsys, tmp_path, argv):
-    path = write(tmp_path, UNDER_INTEGRATED)
+    path = write(tmp_path, ILL_CONDITIONED)
     code, out, err = run(capsys, [*argv, "--config", path, "--json"])
-    assert_one_line_failure(code, err, "positive definite", "quadrature_points >= 4")
+    assert_one_line_failure(code, err, "positive definite", "rod.strain_basis.degree")
 
 
 def test_singular_mass_refused_by_the_api():
@@ -683,26 +682,16 @@ def test_singular_mass_refused_by_the_api():
     from pcs_sym.modal import natural_modes
     from pcs_sym.simulate import simulate
 
-    cfg = pcs_sym.config_from_dict(
-        {
-            "rod": {
-                "sections": 1,
-                "length": 0.2,
-                "strain_modes": "planar",
-                "strain_basis": {"kind": "legendre", "degree": 3},
-                "quadrature_points": 3,
-            }
-        }
-    )
-    model = pcs_sym.build_model(cfg)
-    with pytest.raises(ConfigError, match="quadrature_points"):
+    rod = {"sections": 1, "length": 0.2, "strain_modes": "planar"}
+    ill = {**rod, "strain_basis": {"kind": "monomial", "degree": 8}}
+    model = pcs_sym.build_model(pcs_sym.config_from_dict({"rod": ill}))
+    with pytest.raises(ConfigError, match="strain_basis.degree"):
         natural_modes(model)
     with pytest.raises(ConfigError, match="M\\(x0\\)"):
         simulate(model, 0.1, method="BDF")
-    # the same basis on 4 points (the p + 1 Gauss points that integrate M exactly) passes
-    resolved = pcs_sym.build_model(
-        pcs_sym.config_from_dict({"rod": {**cfg.to_dict()["rod"], "quadrature_points": 4}})
-    )
+    # the same functions' span in the orthogonal Legendre basis is well conditioned
+    legendre = {**rod, "strain_basis": {"kind": "legendre", "degree": 8}}
+    resolved = pcs_sym.build_model(pcs_sym.config_from_dict({"rod": legendre}))
     M = require_positive_mass(resolved, np.zeros(resolved.n))
     assert np.min(np.linalg.eigvalsh(M)) > 1e-12 * np.max(np.linalg.eigvalsh(M))
 
@@ -711,10 +700,10 @@ def test_size_guard_sees_the_basis_degree(capsys, monkeypatch, tmp_path):
     import pcs_sym.cli.common as common
 
     basis = '[rod]\nsections = 1\nstrain_modes = "planar"\n'
-    path = write(tmp_path, basis + 'strain_basis = { kind = "monomial", degree = 200 }\n')
+    path = write(tmp_path, basis + 'strain_basis = { kind = "monomial", degree = 198 }\n')
     monkeypatch.setattr(common, "build_model", refuse)
     code, out, err = run(capsys, ["info", "--config", path])
-    assert_usage_error(code, out, err, "estimated", "--force", "n = 603")
+    assert_usage_error(code, out, err, "estimated", "--force", "n = 597")
     # measured builds (the estimate's docstring): 4.1 s at p = 10, 30 s at p = 30; a factor 3
     cfg = lambda p: pcs_sym.config_from_dict(  # noqa: E731
         {"rod": {"sections": 1, "strain_modes": "planar", "strain_basis": ["monomial", p]}}
@@ -819,8 +808,9 @@ def test_simulate_reports_the_validity_warning(capsys, tmp_path):
 
 
 def test_statics_warns_when_obstacles_overlap_the_straight_rod(capsys, tmp_path):
-    """A sphere of radius 0.15 m centred on the base: the first contact point (X ≈ 9 mm) is
-    0.14 m inside it, a penetration r − d ≈ 0.24 m = 2.4 r of a rod of r = 0.1 m."""
+    """A sphere of radius 0.15 m centred on the base: the first contact point (X ≈ 9.4 mm) is
+    0.1406 m inside it; the normal there runs along the rod's axis, so the cross section adds no
+    support distance (docs/math.md, contact) and the penetration is 0.15 − X ≈ 0.14 m = 1.4 r."""
     sphere = SMALL + '[[obstacles]]\nkind = "sphere"\ncenter = [0, 0, 0]\nradius = 0.15\n'
     code, out, err = run(capsys, ["statics", "--config", write(tmp_path, sphere), "--json"])
     assert code in (0, 1), err
@@ -828,7 +818,7 @@ def test_statics_warns_when_obstacles_overlap_the_straight_rod(capsys, tmp_path)
     overlap = [w for w in st["warnings"] if "already penetrates" in w]
     assert len(overlap) == 1 and "q = 0" in overlap[0]
     depth = float(overlap[0].split(" penetrates an obstacle by ")[1].split(" m")[0])
-    assert 0.23 < depth <= 0.25  # 0.25 m at the base itself, 0.2406 m at X = 9.4 mm
+    assert 0.139 < depth <= 0.15  # 0.15 m at the base itself, 0.1406 m at X = 9.4 mm
     assert "pcs-sym: warning: the straight rod (q = 0) already penetrates" in err
     clear = SMALL + '[[obstacles]]\nkind = "plane"\npoint = [-0.5, 0, 0]\nnormal = [1, 0, 0]\n'
     code, out, err = run(capsys, ["statics", "--config", write(tmp_path, clear, "c.toml")])
@@ -881,10 +871,10 @@ def test_documented_limits_are_the_codes():
     from pcs_sym.mass_check import RELATIVE_EIGENVALUE_MIN
 
     assert RELATIVE_EIGENVALUE_MIN == 1e-12  # docs/cli.md: λmin ≤ 10⁻¹² λmax
-    degree_200 = pcs_sym.config_from_dict(
-        {"rod": {"sections": 1, "strain_modes": "planar", "strain_basis": ["monomial", 200]}}
+    degree_198 = pcs_sym.config_from_dict(
+        {"rod": {"sections": 1, "strain_modes": "planar", "strain_basis": ["monomial", 198]}}
     )
-    assert estimate_build_seconds(degree_200) == pytest.approx(1600, rel=0.05)  # "about 1600 s"
+    assert estimate_build_seconds(degree_198) == pytest.approx(1550, rel=0.05)  # "about 1550 s"
     for doc in ("README.md", "docs/cli.md"):
         text = open(os.path.join(os.path.dirname(__file__), "..", doc)).read()
         assert "10⁷" in text and "--force" in text and "10⁶ steps" in text

@@ -98,6 +98,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _warn(result: dict[str, Any]) -> None:
+    """The result's ``warnings`` on stderr, one line each (they are in the JSON too)."""
+    for warning in result.get("warnings") or []:
+        sys.stderr.write(f"pcs-sym: warning: {warning}\n")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -109,8 +115,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.write(f"pcs-sym: error: {message}\n")
         return 2
     except SolverError as exc:  # the computation ran and failed: the state reached, exit 1
-        sys.stderr.write(f"pcs-sym: failed: {str(exc).splitlines()[0] if str(exc) else ''}\n")
         state = {"success": False, "error": str(exc), **exc.state}
+        _warn(state)  # what was seen on the way (an overlapping obstacle, say) explains it
+        sys.stderr.write(f"pcs-sym: failed: {str(exc).splitlines()[0] if str(exc) else ''}\n")
         if args.json:
             sys.stdout.write(json.dumps(to_jsonable(state)) + "\n")
         else:
@@ -119,8 +126,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("pcs-sym: interrupted\n")
         return 130
-    for warning in result.get("warnings") or []:  # also in the JSON; stderr for a reader
-        sys.stderr.write(f"pcs-sym: warning: {warning}\n")
+    _warn(result)
     if args.json:
         sys.stdout.write(json.dumps(to_jsonable(result)) + "\n")
     else:
