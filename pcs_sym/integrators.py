@@ -1223,7 +1223,8 @@ def contact_stiffness_bound(model: Any, q: np.ndarray) -> np.ndarray | None:
 
     J_k = ∂p_k/∂q at the contact points X_k: the stiffness the penalty contacts of docs/math.md
     eq. (23) add when every contact point is pressed into every obstacle (the penalty's
-    slope is at most k_o,k w_k at point k, and n nᵀ ≤ I), an upper bound of ∂Q_c/∂q without the damping term.
+    slope is at most k_o,k w_k at point k, and n nᵀ ≤ I), an upper bound of ∂Q_c/∂q without
+    the damping term.
     """
     mdl = model.model
     if not mdl.obstacles:
