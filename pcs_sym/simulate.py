@@ -42,6 +42,8 @@ __all__ = [
     "DIVERGENCE",
     "MAX_SAMPLES",
     "MAX_ADAPTIVE_STEPS",
+    "RTOL",
+    "ATOL",
 ]
 
 SCIPY_METHODS = {"RK45": RK45, "DOP853": DOP853, "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
@@ -55,6 +57,8 @@ COMPILED_METHODS = ("rk4", "rk38", "gauss", "adams", "bdf", "idas-dae", "auto")
 #: Methods that take a fixed step ``dt``.
 FIXED_STEP_METHODS = ("rk4", "rk38", "gauss")
 METHODS = (*SCIPY_METHODS, *CASADI_METHODS, *COMPILED_METHODS)
+#: Default tolerances of the adaptive methods (the paper's): relative and absolute.
+RTOL, ATOL = 1e-7, 1e-9
 #: |x| above this counts as divergence.
 #: Most output samples of one run (T / dt_out + 1): 10⁷ samples of a 24-coordinate arm
 #: already take 4 GB.
@@ -123,6 +127,8 @@ class Trajectory:
     message: str
     method: str
     extras: dict[str, Any] = field(default_factory=dict)
+    #: R_WT of the tip at each sample (k × 3 × 3), the rotation of ``model.tip_pose``.
+    tip_rotation: np.ndarray = field(default_factory=lambda: np.zeros((0, 3, 3)))
 
     @property
     def x(self) -> np.ndarray:
@@ -221,8 +227,8 @@ def simulate(
     *,
     controller: Any = None,
     method: str = "RK45",
-    rtol: float = 1e-7,
-    atol: float = 1e-9,
+    rtol: float = RTOL,
+    atol: float = ATOL,
     dt_out: float = 1e-3,
     max_step: float = np.inf,
     progress: bool = False,
@@ -362,12 +368,14 @@ def simulate(
     X = np.asarray(X).reshape(len(t_out), nx)
     U = np.zeros((len(t_out), model.n_u))
     tips = np.zeros((len(t_out), 3))
+    rotations = np.zeros((len(t_out), 3, 3))
     if len(t_out):
         u_map = loop.u.map(len(t_out))
         U = np.asarray(u_map(t_out.reshape(1, -1), X.T)).T.reshape(len(t_out), model.n_u)
         tip_map = model.tip_pose.map(len(t_out))
         G = np.asarray(tip_map(X[:, :n].T))
         tips = G[:3, 3::4].T
+        rotations = G[:3, :].reshape(3, len(t_out), 4)[:, :, :3].transpose(1, 0, 2)
     extras["warnings"] = trajectory_warnings(model, t_out, X[:, :n])
     return Trajectory(
         t=t_out,
@@ -383,6 +391,7 @@ def simulate(
         message=msg,
         method=method,
         extras=extras,
+        tip_rotation=np.ascontiguousarray(rotations),
     )
 
 

@@ -16,7 +16,8 @@ from ..paper import (
     run_paper,
     steady_state_error,
 )
-from ..simulate import METHODS, simulate
+from ..simulate import ATOL, FIXED_STEP_METHODS, METHODS, RTOL, simulate
+from ..validate import finite_scalar
 from .common import UsageError, check_writable_dir, cli_config, cli_model
 
 __all__ = ["register", "CONTROLLERS"]
@@ -53,6 +54,7 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
         help="build even above the size guard's limit (600 s), and run a fixed-step method "
         "(rk4, rk38, gauss) even above the step budget (1e7 steps)",
     )
+    _add_accuracy_and_output(p)
     p = sub.add_parser(
         "paper", parents=[common], help="reproduce the paper's experiments with figures"
     )
@@ -81,6 +83,7 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
     from .viz import check_run_outputs, write_run
 
     check_run_outputs(args.animate, args.vtk)
+    rtol, atol = _tolerances(args)
     if not (np.isfinite(args.time) and args.time > 0):
         raise UsageError(f"--time: expected a positive duration (s), got {args.time}")
     cfg = cli_config(args)
@@ -128,14 +131,70 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
         compiled=args.compiled,
         dt=args.dt,
         max_steps=float("inf") if args.force else None,
+        rtol=rtol,
+        atol=atol,
     )
     out = traj.summary()
+    out.update(_accuracy_and_output(traj, model, args, rtol, atol))
     if not traj.success:  # exit 1; q_final is the last state reached
         raise SolverError(f"simulate: {traj.message}", state=out)
     if ctrl is not None and hasattr(ctrl, "reference"):
         out["steady_state_error"] = steady_state_error(traj, ctrl.reference, rate=False)
     if args.animate or args.vtk:  # pcs_sym.render: the run as a 3-D tube
         out.update(write_run(traj, model, args.animate, args.vtk, progress=args.progress))
+    return out
+
+
+def _add_accuracy_and_output(p: Any) -> None:
+    """``simulate``'s --rtol, --atol (adaptive methods) and --out (the trajectory file)."""
+    p.add_argument(
+        "--rtol", type=float, default=None, help=f"relative tolerance (default {RTOL:g})"
+    )
+    p.add_argument(
+        "--atol", type=float, default=None, help=f"absolute tolerance (default {ATOL:g})"
+    )
+    p.add_argument(
+        "--out",
+        metavar="FILE",
+        help="the trajectory (t, q, dq, u, tip pose) as .npz or .csv",
+    )
+
+
+def _tolerances(args: Any) -> tuple[float, float]:
+    """(rtol, atol) of the run, checked before anything is built (UsageError: exit 2).
+
+    Positive finite numbers; a fixed-step method has no tolerance and refuses them. Also
+    checks ``--out`` (a .npz or .csv file in an existing folder).
+    """
+    if args.out is not None:
+        from ..trajectory_file import check_trajectory_path
+
+        check_trajectory_path(args.out, "--out")
+    given = {"--rtol": args.rtol, "--atol": args.atol}
+    for option, value in given.items():
+        if value is not None and not finite_scalar(value, option) > 0:
+            raise UsageError(f"{option}: expected a positive tolerance, got {value}")
+    if args.method in FIXED_STEP_METHODS:
+        for option, value in given.items():
+            if value is not None:
+                raise UsageError(
+                    f"{option}: {args.method} takes a fixed step and has no tolerance; set "
+                    "its step with --dt, or use an adaptive method (e.g. --method BDF)"
+                )
+    return (RTOL if args.rtol is None else args.rtol, ATOL if args.atol is None else args.atol)
+
+
+def _accuracy_and_output(
+    traj: Any, model: Any, args: Any, rtol: float, atol: float
+) -> dict[str, Any]:
+    """The tolerances an adaptive run used and the trajectory file written (``--out``)."""
+    out: dict[str, Any] = {}
+    if traj.extras.get("method_chosen", traj.method) not in FIXED_STEP_METHODS:
+        out.update(rtol=rtol, atol=atol)
+    if args.out is not None:  # also after a failure: the samples up to the state reached
+        from ..trajectory_file import write_trajectory
+
+        out["out"] = str(write_trajectory(traj, args.out, model.basis.names))
     return out
 
 
