@@ -9,6 +9,7 @@ quantity of the dynamics is a named ``casadi.Function`` on the returned
 """
 
 from . import sweep  # the package, callable: pcs_sym.sweep(spec, out, ...) runs a sweep
+from .batch_rollouts import Rollouts, rollouts
 from .branches import ContinuationResult, continuation
 from .config import (
     PLANAR_MODES,
@@ -67,6 +68,7 @@ __all__ = [
     "PCSModel",
     "RobotConfig",
     "RodConfig",
+    "Rollouts",
     "ShapeError",
     "StaticsResult",
     "UsageError",
@@ -87,6 +89,7 @@ __all__ = [
     "natural_modes",
     "octopus_arm",
     "resolve",
+    "rollouts",
     "solve_statics",
     "sweep",
     "tangent_stiffness",

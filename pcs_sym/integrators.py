@@ -83,6 +83,7 @@ __all__ = [
     "stability_limit",
     "choose_method",
     "run_rk",
+    "rk_step",
     "run_gauss",
     "run_cvodes",
     "run_idas",
@@ -281,11 +282,9 @@ def _loop_jacobian(loop: Any, zf: ca.Function, jacobian: str) -> ca.Function:
     )
 
 
-def _rk_function(f: ca.Function, scheme: str, S: int, nx: int) -> ca.Function:
-    """``rk_<scheme>_<S>(y0, h) → Y``: CHUNK samples of S steps, y = (t, x)."""
+def rk_step(f: Any, t: Any, x: Any, h: Any, scheme: str) -> Any:
+    """x(t + h) by one explicit step of ``scheme`` (:data:`RK_METHODS`) of ẋ = f(t, x)."""
     a, b, c = RK_METHODS[scheme]
-    y, h = ca.MX.sym("y", nx + 1), ca.MX.sym("h")
-    t, x = y[0], y[1:]
     k: list[Any] = []
     for i in range(len(b)):
         xi = x
@@ -293,7 +292,14 @@ def _rk_function(f: ca.Function, scheme: str, S: int, nx: int) -> ca.Function:
             if aij != 0.0:
                 xi = xi + h * aij * k[j]
         k.append(f(t + c[i] * h, xi))
-    x_next = x + h * sum(bi * ki for bi, ki in zip(b, k, strict=True))
+    return x + h * sum(bi * ki for bi, ki in zip(b, k, strict=True))
+
+
+def _rk_function(f: ca.Function, scheme: str, S: int, nx: int) -> ca.Function:
+    """``rk_<scheme>_<S>(y0, h) → Y``: CHUNK samples of S steps, y = (t, x)."""
+    y, h = ca.MX.sym("y", nx + 1), ca.MX.sym("h")
+    t, x = y[0], y[1:]
+    x_next = rk_step(f, t, x, h, scheme)
     step = ca.Function("rk_step", [y, h], [ca.vertcat(t + h, x_next)])
     sample = step.fold(S)
     ys, hs = ca.MX.sym("y", nx + 1), ca.MX.sym("h")

@@ -1,0 +1,170 @@
+"""Batched open-loop rollouts: many initial states and input sequences in one call.
+
+Each rollout integrates ẋ = (q̇, fd(q, q̇, u)) (eq. (14): M q̈ = −bias + B u) from its own
+x0 under its own input, held constant over each output interval (zero-order hold), by a
+fixed-step explicit Runge–Kutta scheme (:data:`pcs_sym.integrators.RK_METHODS`, S steps
+per interval, S and h as ``simulate(method="rk4")`` chooses them). One output interval is
+a CasADi ``fold`` of S steps, the horizon its ``mapaccum``, and the batch a ``map`` over
+the rollouts evaluated on ``threads`` threads in CasADi's virtual machine.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .errors import ShapeError, UsageError
+from .integrators import RK_METHODS, SAFETY, _fixed_steps, rk_step, stability_limit
+from .mass_check import require_positive_mass
+from .simulate import output_grid
+from .sundials import DIVERGENCE
+from .validate import finite_array, finite_scalar
+
+__all__ = ["Rollouts", "rollouts"]
+
+
+@dataclass
+class Rollouts:
+    """B rollouts on one output grid t (K + 1 samples): arrays indexed [rollout, sample]."""
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    u: np.ndarray
+    tip_position: np.ndarray
+    success: np.ndarray
+    dt: float
+    steps_per_sample: int
+    wall_time_s: float
+
+    @property
+    def x(self) -> np.ndarray:
+        return np.concatenate([self.q, self.dq], axis=2)
+
+
+def _inputs(inputs: Any, B: int, K: int, n_u: int) -> np.ndarray:
+    """``inputs`` as (B, K, n_u): None → 0, (n_u,) or (B, n_u) held over the whole horizon."""
+    if inputs is None:
+        return np.zeros((B, K, n_u))
+    U = finite_array(inputs, "inputs")
+    shapes = f"({n_u},), ({B}, {n_u}) or ({B}, {K}, {n_u})"
+    if U.shape == (n_u,):
+        U = np.broadcast_to(U, (B, n_u))
+    if U.shape == (B, n_u):
+        return np.repeat(U[:, None, :], K, axis=1)
+    if U.shape != (B, K, n_u):
+        raise ShapeError(f"inputs: expected shape {shapes}, got {U.shape}")
+    return U
+
+
+def rollouts(
+    model: Any,
+    x0s: Any,
+    inputs: Any,
+    T: float,
+    *,
+    dt_out: float = 1e-2,
+    dt: float | None = None,
+    scheme: str = "rk4",
+    threads: int = 1,
+) -> Rollouts:
+    """Integrate B rollouts of ``model`` over [0, T], sampled every ``dt_out``.
+
+    Parameters
+    ----------
+    x0s : (B, 2n) array
+        Initial states (q, q̇), one row per rollout.
+    inputs : None, (n_u,), (B, n_u) or (B, K, n_u) array
+        Actuator inputs u: zero, one for all, one per rollout, or one per rollout and output
+        interval (K = number of intervals of the grid, held over each).
+    dt : float, optional
+        Step (default 0.9 × the smallest RK4 stability limit of the linearizations at the
+        x0s, u of the first interval), rounded down to divide ``dt_out``.
+    scheme : str
+        "rk4" or "rk38".
+    threads : int
+        Threads of the batch ``map`` (the results do not depend on it).
+
+    Returns
+    -------
+    Rollouts
+        ``success[b]``: rollout b stayed finite with |x| ≤ DIVERGENCE (its samples after a
+        divergence are not meaningful).
+
+    Examples
+    --------
+    >>> import numpy as np, pcs_sym
+    >>> m = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": ["kz"]}))
+    >>> r = rollouts(m, np.array([[0.0, 0.0], [1.0, 0.0]]), None, 0.05)
+    >>> r.q.shape, bool(r.success.all())
+    ((2, 6, 1), True)
+    """
+    if scheme not in RK_METHODS:
+        raise UsageError(f"scheme: expected one of {', '.join(RK_METHODS)}, got {scheme!r}")
+    if not (isinstance(threads, int) and threads >= 1):
+        raise UsageError(f"threads: expected a positive integer, got {threads!r}")
+    T = finite_scalar(T, "T")
+    if not T > 0:
+        raise UsageError(f"T: expected a positive duration (s), got {T}")
+    if not finite_scalar(dt_out, "dt_out") > 0:
+        raise UsageError(f"dt_out: expected a positive period (s), got {dt_out}")
+    n, n_u = model.n, model.n_u
+    X0 = finite_array(x0s, "x0s")
+    if X0.ndim != 2 or X0.shape[1] != 2 * n or X0.shape[0] < 1:
+        raise ShapeError(f"x0s: expected shape (B, {2 * n}), got {X0.shape}")
+    B = X0.shape[0]
+    for b in range(B):
+        require_positive_mass(model, X0[b, :n], f"x0s[{b}]")
+    t_grid = output_grid(T, dt_out)
+    K = len(t_grid) - 1
+    U = _inputs(inputs, B, K, n_u)
+
+    x, u = ca.SX.sym("x", 2 * n), ca.SX.sym("u", n_u)
+    xdot = ca.vertcat(x[n:], model.fd(x[:n], x[n:], u))
+    f = ca.Function("f", [x, u], [xdot])
+    if dt is None:
+        A = ca.Function("A", [x, u], [ca.jacobian(xdot, x)])
+        limit = min(
+            stability_limit(np.linalg.eigvals(np.asarray(A(X0[b], U[b, 0]))))["dt_limit_s"]
+            for b in range(B)
+        )
+        target = min(SAFETY * limit, dt_out)
+    else:
+        target = finite_scalar(dt, "dt")
+        if not target > 0:
+            raise UsageError(f"dt: expected a positive step (s), got {dt}")
+    S, h, per_sample, _ = _fixed_steps(t_grid, target)
+
+    xs, us, hs = ca.SX.sym("x", 2 * n), ca.SX.sym("u", n_u), ca.SX.sym("h")
+    step = ca.Function("step", [xs, us, hs], [rk_step(lambda _t, z: f(z, us), 0.0, xs, hs, scheme)])
+    xm, um, hm = ca.MX.sym("x", 2 * n), ca.MX.sym("u", n_u), ca.MX.sym("h")
+    steps = step.fold(S)(xm, ca.repmat(um, 1, S), ca.repmat(hm, 1, S))
+    interval = ca.Function("interval", [xm, um, hm], [steps])  # S steps of h, one u
+    horizon = interval.mapaccum(K)  # (x0, U n_u×K, h 1×K) → X (2n × K)
+    batch = horizon.map(B, "thread", threads)
+    widths = np.tile(per_sample, B).reshape(1, -1)  # the step of each interval
+    start = time.perf_counter()
+    X = np.asarray(batch(X0.T, np.hstack([U[b].T for b in range(B)]), widths))
+    wall = time.perf_counter() - start
+    traj = np.concatenate([X0[:, :, None], X.reshape(2 * n, B, K).transpose(1, 0, 2)], axis=2)
+    traj = traj.transpose(0, 2, 1)  # (B, K + 1, 2n)
+    tip_map = model.tip_pose.map(B * (K + 1))
+    G = np.asarray(tip_map(traj[:, :, :n].reshape(-1, n).T))
+    tips = G[:3, 3::4].T.reshape(B, K + 1, 3)
+    with np.errstate(invalid="ignore"):  # NaN compares False: not a success
+        success = np.max(np.abs(traj), axis=(1, 2)) <= DIVERGENCE
+    return Rollouts(
+        t=t_grid,
+        q=traj[:, :, :n],
+        dq=traj[:, :, n:],
+        u=U,
+        tip_position=tips,
+        success=success,
+        dt=float(h),
+        steps_per_sample=S,
+        wall_time_s=wall,
+    )
