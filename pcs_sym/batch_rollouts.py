@@ -18,7 +18,15 @@ import casadi as ca
 import numpy as np
 
 from .errors import ShapeError, UsageError
-from .integrators import RK_METHODS, SAFETY, _fixed_steps, rk_step, stability_limit
+from .integrators import (
+    RK_FLAGS,
+    RK_METHODS,
+    SAFETY,
+    _compiled,
+    _fixed_steps,
+    rk_step,
+    stability_limit,
+)
 from .mass_check import require_positive_mass
 from .simulate import output_grid
 from .sundials import DIVERGENCE
@@ -40,6 +48,7 @@ class Rollouts:
     dt: float
     steps_per_sample: int
     wall_time_s: float
+    build_s: float = 0.0
 
     @property
     def x(self) -> np.ndarray:
@@ -71,6 +80,7 @@ def rollouts(
     dt: float | None = None,
     scheme: str = "rk4",
     threads: int = 1,
+    compiled: bool = False,
 ) -> Rollouts:
     """Integrate B rollouts of ``model`` over [0, T], sampled every ``dt_out``.
 
@@ -88,6 +98,10 @@ def rollouts(
         "rk4" or "rk38".
     threads : int
         Threads of the batch ``map`` (the results do not depend on it).
+    compiled : bool
+        Evaluate each output interval (S steps) in generated C, compiled with the fixed-step
+        flags of :mod:`pcs_sym.integrators` and cached under ``$PCS_SYM_CACHE/loops``
+        (``build_s``: generate and compile, not in ``wall_time_s``); else in the VM.
 
     Returns
     -------
@@ -143,7 +157,12 @@ def rollouts(
     step = ca.Function("step", [xs, us, hs], [rk_step(lambda _t, z: f(z, us), 0.0, xs, hs, scheme)])
     xm, um, hm = ca.MX.sym("x", 2 * n), ca.MX.sym("u", n_u), ca.MX.sym("h")
     steps = step.fold(S)(xm, ca.repmat(um, 1, S), ca.repmat(hm, 1, S))
-    interval = ca.Function("interval", [xm, um, hm], [steps])  # S steps of h, one u
+    interval = ca.Function("rollout_interval", [xm, um, hm], [steps])  # S steps, one u
+    build_s = 0.0
+    if compiled:
+        t_build = time.perf_counter()
+        interval = _compiled({"rollout_interval": interval}, None, RK_FLAGS)[0]["rollout_interval"]
+        build_s = time.perf_counter() - t_build
     horizon = interval.mapaccum(K)  # (x0, U n_u×K, h 1×K) → X (2n × K)
     batch = horizon.map(B, "thread", threads)
     widths = np.tile(per_sample, B).reshape(1, -1)  # the step of each interval
@@ -167,4 +186,5 @@ def rollouts(
         dt=float(h),
         steps_per_sample=S,
         wall_time_s=wall,
+        build_s=build_s,
     )

@@ -79,3 +79,11 @@ def test_a_diverging_rollout_is_flagged_and_bad_shapes_refused(section):
         rollouts(model, X0, np.zeros((5, 3, model.n_u)), T)
     with pytest.raises(pcs_sym.UsageError, match="^threads: expected a positive integer"):
         rollouts(model, X0, None, T, threads=0)
+
+
+def test_compiled_intervals_equal_the_vm(section):
+    model, X0, rng = section
+    U = rng.normal(size=(len(X0), 20, model.n_u)) * 0.05
+    vm = rollouts(model, X0, U, T, dt_out=DT_OUT, dt=DT)
+    c = rollouts(model, X0, U, T, dt_out=DT_OUT, dt=DT, compiled=True, threads=2)
+    assert c.success.all() and _close(c.x, vm.x)
