@@ -276,6 +276,19 @@ def test_readme_points_to_the_docs():
         assert f"({page})" in readme, f"README.md does not link {page}"
 
 
+def test_readme_is_a_landing_page_and_the_index_lists_every_page():
+    """The README stays under 250 lines and links every page of docs/; docs/README.md lists
+    every page."""
+    readme = _read(ROOT / "README.md")
+    assert len(readme.splitlines()) < 250
+    index = _read(DOCS / "README.md")
+    for page in PAGES:
+        if page.name == "README.md":
+            continue
+        assert f"(docs/{page.name})" in readme, f"README.md does not link docs/{page.name}"
+        assert f"({page.name})" in index, f"docs/README.md does not list {page.name}"
+
+
 PYTHON_BLOCKS = [
     (path, i, block)
     for path in STANDALONE

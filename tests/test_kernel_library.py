@@ -258,11 +258,12 @@ def test_linked_gauss_steps_equal_the_inlined_ones(tmp_path, monkeypatch):
 
 
 def test_readme_build_numbers_are_the_stored_runs():
-    """The README's issue-13 table and kernel-library sentences quote the stored runs (to the
+    """The issue-13 table and kernel-library sentences (benchmarks/results/compiled_speed.md,
+    moved from the README) quote the stored runs (to the
     digits printed): ``benchmarks/results/issue13-s4/bench.json``, the later scaling run
     ``issue13-s4-scaling/bench.json`` and ``kernels.json``."""
     root = Path(__file__).resolve().parents[1]
-    text = " ".join((root / "README.md").read_text().split())
+    text = " ".join((root / "benchmarks/results/compiled_speed.md").read_text().split())
     run = json.loads((root / "benchmarks/results/issue13-s4/bench.json").read_text())
     cases = {c["id"]: c for c in run["cases"] if "id" in c}
     build = cases["build/closed-loop/N=16"]

@@ -856,7 +856,7 @@ def test_impossible_rest_curvature_warns(capsys, tmp_path):
 
 
 def test_documented_limits_are_the_codes():
-    """The numbers README.md and docs/cli.md give for the limits of this block."""
+    """The numbers docs/simulation.md and docs/cli.md give for the limits of this block."""
     import pcs_sym.integrators as integrators
     import pcs_sym.simulate as sim
     from pcs_sym.cli.common import estimate_build_seconds
@@ -875,7 +875,7 @@ def test_documented_limits_are_the_codes():
         {"rod": {"sections": 1, "strain_modes": "planar", "strain_basis": ["monomial", 198]}}
     )
     assert estimate_build_seconds(degree_198) == pytest.approx(1550, rel=0.05)  # "about 1550 s"
-    for doc in ("README.md", "docs/cli.md"):
+    for doc in ("docs/simulation.md", "docs/cli.md"):
         text = open(os.path.join(os.path.dirname(__file__), "..", doc)).read()
         assert "10⁷" in text and "--force" in text and "10⁶ steps" in text
 

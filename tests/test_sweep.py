@@ -288,12 +288,13 @@ def test_killed_process_worker_is_recorded_not_fatal() -> None:
     assert isinstance(results[1], Exception)  # BrokenProcessPool, yielded, not raised
 
 
-def test_readme_sweep_numbers_are_the_benchmark_run() -> None:
-    """Every ratio in the README's Sweeps section is in benchmarks/results/sweep_bench.json."""
+def test_docs_sweep_numbers_are_the_benchmark_run() -> None:
+    """Every ratio of docs/sweeps.md's Throughput section is in
+    benchmarks/results/sweep_bench.json."""
     root = Path(__file__).resolve().parents[1]
     bench = json.loads((root / "benchmarks" / "results" / "sweep_bench.json").read_text())
-    text = (root / "README.md").read_text()
-    section = text.split("\n## Sweeps\n", 1)[1].split("\n## ", 1)[0]
+    text = (root / "docs" / "sweeps.md").read_text()
+    section = text.split("\n## Throughput\n", 1)[1].split("\n## ", 1)[0]
     assert bench["command"] in section
     rows = {(r["task"], r["engine"]): r for r in bench["throughput"]}
     seen = 0

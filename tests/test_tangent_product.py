@@ -119,13 +119,13 @@ def test_fd_jacobian_by_both_solves_is_the_flat_ad_jacobian(monkeypatch, arm, so
 
 
 def test_readme_jac_fd_numbers_are_the_benchmark_runs():
-    """The jac_fd / fd ratios in the README are those of the stored runs (to the digits
-    printed): the bench case (two runs) and the codegen options table."""
+    """The jac_fd / fd ratios in benchmarks/results/compiled_speed.md are those of the stored
+    runs (to the digits printed): the bench case (two runs) and the codegen options table."""
     import json
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
-    text = (root / "README.md").read_text()
+    text = (root / "benchmarks/results/compiled_speed.md").read_text()
     for name in ("bench_run1.json", "bench_run2.json"):
         run = json.loads((root / "benchmarks/results/jac_fd" / name).read_text())
         c = next(c for c in run["cases"] if c["id"] == "derivatives/jac-over-fd")
@@ -140,13 +140,13 @@ def test_readme_jac_fd_numbers_are_the_benchmark_runs():
 
 
 def test_readme_profile_numbers_are_the_profile_run():
-    """The per-piece times in the README are those of benchmarks/results/jac_fd/profile.json
-    (to the digits printed)."""
+    """The per-piece times in benchmarks/results/compiled_speed.md are those of
+    benchmarks/results/jac_fd/profile.json (to the digits printed)."""
     import json
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
-    text = " ".join((root / "README.md").read_text().split())
+    text = " ".join((root / "benchmarks/results/compiled_speed.md").read_text().split())
     run = json.loads((root / "benchmarks/results/jac_fd/profile.json").read_text())
     assert run["meta"]["command"] in text
     small, large = (next(r for r in run["rows"] if r["N"] == N)["us"] for N in (4, 16))

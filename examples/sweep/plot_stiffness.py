@@ -1,7 +1,7 @@
 """Plot the tip deflection of ``examples/sweep/stiffness.toml`` against E and radius.
 
     pcs-sym sweep examples/sweep/stiffness.toml --out sweep-out
-    python examples/sweep/plot_stiffness.py sweep-out --out examples/sweep/stiffness.png
+    python examples/sweep/plot_stiffness.py sweep-out --out docs/img/sweep_stiffness.png
 
 The straight arm points along world +y (the paper's base rotation); the tip load and
 gravity push it along world -x, so the deflection is -x of the tip (m).
