@@ -1,4 +1,4 @@
-"""Figures of the README's "Inverse statics, workspace and contact" section.
+"""Figures of docs/contact.md (inverse statics, workspace and contact).
 
     python examples/reach_and_contact.py [--out docs/img]
 

@@ -1,4 +1,4 @@
-"""Tip error against DoF for PCS and one Legendre element on the tapered arm (README figure).
+"""Tip error against DoF for PCS and one Legendre element on the tapered arm (docs/rods.md figure).
 
     python examples/rods_convergence.py [--out docs/img/rods_convergence.png]
 

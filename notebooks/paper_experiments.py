@@ -63,7 +63,7 @@ for reading, err, wall in rows:
 # Both readings leave offsets far above the paper's ~20 %: the arm weighs
 # ≈ 490 N (616 N per metre) against Kp = 4 per unit strain, so uncompensated
 # gravity dominates. The paper's own code ran with gravity switched off (see
-# the README).
+# docs/control.md).
 
 # %%
 assert traj.success and np.isfinite(metrics["steady_state_error"])

@@ -261,7 +261,8 @@ plt.close(fig)
 # parameters. Noise: Gaussian on q only, standard deviation *level* in q's units. A second
 # run with other phases is held out: torque NRMSE and the NRMSE of q when the identified
 # model is simulated under the held-out u (`identification.validate`). On the planar
-# 2-section arm (20 base parameters), so that it runs in seconds; the README quotes these.
+# 2-section arm (20 base parameters), so that it runs in seconds; docs/identification.md
+# quotes these.
 
 # %%
 

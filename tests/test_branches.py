@@ -71,7 +71,7 @@ def test_euler_branch_points_at_32_sections(buckling):
     first, second = (-sp.parameter for sp in bps)
     assert abs(first / P_CR - 1) < 2e-3  # measured 8.4e-5
     assert abs(second / (9 * P_CR) - 1) < 1e-2
-    assert second / (9 * P_CR) - 1 == pytest.approx(7.5e-4, rel=0.05)  # the README's number
+    assert second / (9 * P_CR) - 1 == pytest.approx(7.5e-4, rel=0.05)  # docs/branches.md's number
     for sp in bps:  # located to 1e-10: Newton's last step, and a singular K_t there
         assert sp.located and sp.last_step < 1e-10 * P_CR and sp.residual < 1e-8
         assert np.min(np.abs(sp.eigenvalues)) < 1e-9 * np.max(np.abs(sp.eigenvalues))
@@ -108,11 +108,11 @@ def test_post_buckling_branch_is_the_elastica(buckling):
         errors.append(abs(-pt.parameter / first / ratio - 1))  # the rod's own
     assert len(errors) >= 16
     assert max(errors) < 1e-3  # the tolerance
-    assert max(errors) < 2e-4  # the README's "within 2e-4" (measured 1.3e-4)
+    assert max(errors) < 2e-4  # docs/branches.md's "within 2e-4" (measured 1.3e-4)
 
 
-#: The first branch point's relative error against π²EI/(4L²) for N sections (README and
-#: docs/cli.md quote them; N = 32 is asserted above with the same numbers).
+#: The first branch point's relative error against π²EI/(4L²) for N sections
+#: (docs/branches.md and docs/cli.md quote them; N = 32 is asserted above with the same numbers).
 CONVERGENCE = {8: 3.1e-3, 16: 6.9e-4, 32: 8.4e-5}
 
 

@@ -2,7 +2,7 @@
 active strain bounds), MPC keeps the tension bounds and beats the paper's clipped PD and the
 LQR with the same weights, infeasible problems are reported as infeasible, QP solvers that
 cannot run are refused, and ``pcs-sym mpc --json`` prints the contract's keys and the
-README's numbers.
+docs/mpc.md's numbers.
 
 References are independent of the code under test where it matters: the two transcriptions
 discretize the same OCP differently (Radau collocation with implicit inverse dynamics vs
@@ -365,7 +365,7 @@ def _mpc_json(*argv):
 
 @pytest.fixture(scope="module")
 def mpc_runs():
-    """The README's four commands: `pcs-sym mpc --json --task T [--delay]` (default settings)."""
+    """The four commands of docs/mpc.md: `pcs-sym mpc --json --task T [--delay]` (defaults)."""
     return {
         (task, delay): _mpc_json("--task", task, *(["--delay"] if delay else []))
         for task in ("setpoint", "tracking")
@@ -373,7 +373,7 @@ def mpc_runs():
     }
 
 
-#: The README's MPC table (`pcs-sym mpc --json --task T [--delay]`), asserted to 2 %:
+#: The MPC table of docs/mpc.md (`pcs-sym mpc --json --task T [--delay]`), asserted to 2 %:
 #: tip error RMS and max (mm), effort RMS (N), requested violation (N), clipped fraction.
 README_TABLE = {
     ("setpoint", False, "mpc"): {
@@ -519,7 +519,7 @@ def test_mpc_keeps_the_bounds_it_asks_for_and_the_baselines_do_not(mpc_runs):
 
 
 def test_mpc_beats_the_lqr_with_the_same_weights_on_tracking(mpc_runs):
-    """The README's tracking claims: the MPC's tip error RMS is below the LQR's (the same
+    """The tracking claims of docs/mpc.md: the MPC's tip error RMS is below the LQR's (the same
     weights, tip term included) by a factor ≥ 1.8, and below the PD's and PID's by ≥ 4."""
     for delay in (False, True):
         laws = mpc_runs[("tracking", delay)]["laws"]
@@ -538,7 +538,7 @@ def test_mpc_setpoint_claims(mpc_runs):
 
 
 def test_mpc_table_matches_the_readme(mpc_runs):
-    """Every number of the README's MPC table but the timings, to 2 %."""
+    """Every number of docs/mpc.md's MPC table but the timings, to 2 %."""
     assert README_TABLE, "the README table is not recorded here"
     for (task, delay, law), row in README_TABLE.items():
         got = mpc_runs[(task, delay)]["laws"][law]
@@ -556,7 +556,7 @@ def test_mpc_table_matches_the_readme(mpc_runs):
 
 
 def test_baselines_are_not_delayed(mpc_runs):
-    """The README: the baselines' rows are the same with --delay (continuous-time laws)."""
+    """docs/mpc.md: the baselines' rows are the same with --delay (continuous-time laws)."""
     for task in ("setpoint", "tracking"):
         for law in ("pd", "pid", "lqr"):
             fresh = mpc_runs[(task, False)]["laws"][law]

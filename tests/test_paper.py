@@ -1,7 +1,7 @@
-"""`pcs-sym paper`: the headline table of the README, every figure, the animations, the report.
+"""`pcs-sym paper`: the headline table of docs/control.md, every figure, the animations, the report.
 
-One full run (25 s horizons, as in the README; ≈ 75 s of CPU) is shared by the tests. The
-README values below are those of "The paper's experiments"; each test states its factor.
+One full run (25 s horizons, as in docs/control.md; ≈ 75 s of CPU) is shared by the tests. The
+docs/control.md values below are those of "The paper's experiments"; each test states its factor.
 """
 
 import json
@@ -12,7 +12,7 @@ import pytest
 from pcs_sym.cli import main
 from pcs_sym.paper import EXPERIMENTS, run_experiment, settings_for
 
-# README, "The paper's experiments": the theorem's setting of each experiment
+# docs/control.md, "The paper's experiments": the theorem's setting of each experiment
 README = {
     "a1": 7.1e-5,
     "a2": 0.19,
@@ -23,7 +23,7 @@ README = {
     "c1": 7.2e-3,
     "c2": 7.1e-5,
 }
-# README, the extra settings (label -> value)
+# docs/control.md, the extra settings (label -> value)
 README_EXTRAS = {
     ("a1", "gravity_uncompensated"): 0.094,
     ("a2", "gravity_uncompensated"): 3.4,
@@ -35,7 +35,7 @@ README_EXTRAS = {
     ("b2", "physical"): 0.98,
     ("c1", "physical"): 0.94,
 }
-# the README prints two significant digits; values at the integrator's tolerance (rtol 1e-7)
+# docs/control.md prints two significant digits; values at the integrator's tolerance (rtol 1e-7)
 # are only meaningful to a factor of 10
 FACTOR = 1.1
 FACTOR_AT_TOLERANCE = 10.0
@@ -170,7 +170,7 @@ def test_paper_bad_input(tmp_path, capsys):
 
 
 def test_bdf_gives_the_rk45_trajectory():
-    # README ("Stiffness"): the default BDF (rtol 1e-7, exact Jacobian) gives the trajectory of
+    # docs/control.md, "Stiffness": default BDF (rtol 1e-7, exact Jacobian) gives the trajectory of
     # explicit RK45 on the paper's closed loop; measured over 0.5 s of b2: 1.7e-8 of max |q|
     # against RK45 at rtol 1e-10 (which is 2.8e-12 from RK45 at 1e-7). Tolerance 3e-8.
     from pcs_sym.paper import controller_for, experiment_model
@@ -183,7 +183,7 @@ def test_bdf_gives_the_rk45_trajectory():
     rk45 = simulate(loop, 0.2, method="RK45", rtol=1e-10, atol=1e-12, dt_out=1e-2)
     assert bdf.success and rk45.success
     assert np.abs(bdf.q - rk45.q).max() < 3e-8 * np.abs(rk45.q).max()
-    assert rk45.n_rhs > 20 * bdf.n_rhs  # the stiffness the README describes
+    assert rk45.n_rhs > 20 * bdf.n_rhs  # the stiffness docs/control.md describes
 
 
 # ------------------------------------------- issue 29: report.md from the run (rel-io)

@@ -118,7 +118,7 @@ def test_small_tip_load_is_the_exact_pcs_linear_deflection(N):
     # timoshenko_pcs_linear_tip_deflection is the exact small-load answer of PCS with N
     # sections (section strain = Sigma^-1 x section-average internal wrench); the rest is
     # geometric nonlinearity, O((P L^2/EI)^2) ~ 1e-7 relative (y is odd in P). Tolerance
-    # README: "agrees to 1e-8"; measured 2.6e-9 for every N.
+    # docs/validation.md: "agrees to 1e-8"; measured 2.6e-9 for every N.
     st = statics(N, SMALL_LOAD)
     predicted = ref.timoshenko_pcs_linear_tip_deflection(P_SMALL, np.full(N, LENGTH / N), EI, GA)
     assert st.tip_position[1] == pytest.approx(predicted, rel=1e-8)
@@ -180,7 +180,7 @@ def test_large_tip_load_error_falls_with_N():
 def test_large_tip_load_is_the_discrete_pcs_equilibrium(N):
     # reference.planar_pcs_statics solves the same discrete model (constant strain per
     # section, Sigma = diag(EI, EA, GA), dead tip force) with its own kinematics and
-    # virtual-work equilibrium to ~1e-14. Tolerance 1e-8 L, the README's "agrees to 1e-8"
+    # virtual-work equilibrium to ~1e-14. Tolerance 1e-8 L, docs/validation.md's "agrees to 1e-8"
     # (measured 1.6e-9 L for N = 2, 3.0e-9 L for N = 20: pcs-sym's Newton tolerance).
     expected = ref.planar_pcs_statics(np.full(N, LENGTH / N), EI, EA, GA, tip_force=(0.0, P_LARGE))
     st = statics(N, LARGE_LOAD)
@@ -214,7 +214,7 @@ def test_own_weight_large_deflection_matches_elastica():
 def test_own_weight_is_the_discrete_pcs_equilibrium():
     # Same discrete model solved by reference.planar_pcs_statics (gravity as a uniform
     # force per length; pcs-sym integrates it with 3 Gauss points per section, whose error
-    # is ~ (kappa l)^6 ~ 1e-6 relative at most). Tolerance 1e-8 L, the README's claim
+    # is ~ (kappa l)^6 ~ 1e-6 relative at most). Tolerance 1e-8 L, docs/validation.md's claim
     # (measured 7.4e-12 L).
     N = 20
     ei, ea, ga, rho_a, _ = rod_properties(YOUNG_OWN_WEIGHT)
@@ -268,7 +268,7 @@ def test_bending_frequencies_are_the_pcs_rayleigh_ritz_values(N):
     # stiffness GA: the linearization of planar PCS about the straight rod (the axial mode
     # decouples and is far higher, ~7.9 Hz). The Timoshenko terms shift f1, f2 by
     # -2.1e-4, -1.5e-3, so a 1e-5 relative tolerance would already check they are modelled
-    # right; the README claims agreement to 1e-8 (measured 3.3e-11, 3.3e-11, 1.2e-10).
+    # right; docs/validation.md claims agreement to 1e-8 (measured 3.3e-11, 3.3e-11, 1.2e-10).
     expected = ref.pcs_linear_bending_frequencies(
         np.full(N, LENGTH / N), EI, RHO_A, 2, GA=GA, rho_I=RHO_I
     )

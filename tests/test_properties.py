@@ -191,7 +191,7 @@ def test_cli_check_default_arm(capsys):
     assert out["skew"]["C_bar"] < 1e-9 and out["skew"]["christoffel"] < 1e-9
     assert out["skew"]["C_paper"] > 0.1
     assert out["claims"]["skew"].startswith("Property 3")
-    # the README's table ("The paper's structural properties"), from this same command:
+    # docs/validation.md's table ("The paper's structural properties"), from this same command:
     # O(1) values to 2 % of the printed digits, round-off values as the stated bounds
     assert out["mass_symmetry"] < 1e-15
     assert out["mass_min_eig"] == pytest.approx(1.3e-4, rel=0.05)
@@ -207,7 +207,8 @@ def test_cli_check_default_arm(capsys):
 
 
 def test_property_2_bound_at_large_curvature_is_the_readme(arm):
-    # README: λ_min(M) = 2.4e-8 at κ = 1000 1/m on the default arm (notebooks/properties.py)
+    # docs/validation.md: λ_min(M) = 2.4e-8 at κ = 1000 1/m on the default arm
+    # (notebooks/properties.py)
     lam = properties.mass_bounds_scan(arm, [1000.0])
     assert lam[0, 0] == pytest.approx(2.4e-8, rel=0.05)
 
