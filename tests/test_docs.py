@@ -289,6 +289,13 @@ def test_readme_is_a_landing_page_and_the_index_lists_every_page():
         assert f"({page.name})" in index, f"docs/README.md does not list {page.name}"
 
 
+def test_the_site_navigation_lists_every_page():
+    """mkdocs.yml (built by .ci/run with --strict) has each page of docs/ in its nav once."""
+    site = _read(ROOT / "mkdocs.yml")
+    listed = re.findall(r"^\s*- (?:[^:\n]+: )?([\w./-]+\.md)\s*$", site, flags=re.M)
+    assert sorted(listed) == sorted(p.name for p in PAGES), "mkdocs.yml nav and docs/*.md differ"
+
+
 PYTHON_BLOCKS = [
     (path, i, block)
     for path in STANDALONE
@@ -352,7 +359,9 @@ def _fake_ci(tmp_path: Path, pytest_status: int) -> subprocess.CompletedProcess:
     fake.write_text(
         "#!/usr/bin/env bash\n"
         'mkdir -p "$3/bin"\n'
-        'for tool in pip ruff mypy; do printf "#!/bin/sh\\nexit 0\\n" > "$3/bin/$tool"; done\n'
+        "for tool in pip ruff mypy mkdocs; do\n"
+        '  printf "#!/bin/sh\\nexit 0\\n" > "$3/bin/$tool"\n'
+        "done\n"
         f'printf "#!/bin/sh\\nexit {pytest_status}\\n" > "$3/bin/pytest"\n'
         'chmod +x "$3"/bin/*\n'
     )
