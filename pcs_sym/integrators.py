@@ -236,6 +236,43 @@ def _law_u(loop: Any, t: Any, x: Any) -> Any:
     return controller.expressions(memo["plant"], t, x[:n], x[n : 2 * n], x[2 * n :])[0]
 
 
+#: The calls a law may make in a compiled loop and keep the cheap Jacobians: F(q) and G(q)
+#: of :class:`~pcs_sym.algorithms.derivatives.TangentPlant` (the kernels' dual passes).
+CHEAP_LAW_CALLS = ("F_t", "G_t")
+
+
+def law_fallback(loop: Any) -> str | None:
+    """Why the compiled loop's law falls back to flat SX, or None.
+
+    The law is evaluated on :class:`~pcs_sym.algorithms.derivatives.TangentPlant`; any
+    model Function it calls besides :data:`CHEAP_LAW_CALLS` (e.g. ``Y_r`` of the adaptive
+    law, ``D`` of drag compensation) is the model's flat SX Function, inlined in
+    ``jac_cl_f`` (and in ``cl_f`` above :data:`FLAT_MAX_SECTIONS` sections) with CasADi's
+    symbolic Jacobian. The reason names them with their SX instruction counts (the run's
+    ``loop_fallback``; docs/cli.md).
+    """
+    memo = _memo(loop)
+    if "fallback" not in memo:
+        t, x = ca.MX.sym("t"), ca.MX.sym("x", loop.nx)
+        probe = ca.Function("law_u", [t, x], [_law_u(loop, t, x)])
+        called: dict[str, int] = {}
+        for k in range(probe.n_instructions()):
+            node = probe.instruction_MX(k)
+            if node.is_call():
+                fn = node.which_function()
+                if fn.name() not in CHEAP_LAW_CALLS:
+                    called[fn.name()] = fn.n_instructions()
+        memo["fallback"] = (
+            None
+            if not called
+            else "the law calls "
+            + ", ".join(f"{k} ({v} SX instructions)" for k, v in sorted(called.items()))
+            + f" besides {' and '.join(c[0] for c in CHEAP_LAW_CALLS)}: their flat SX and "
+            "its symbolic Jacobian are inlined in the compiled loop"
+        )
+    return memo["fallback"]
+
+
 def _loop_kernels(loop: Any, zf: ca.Function) -> ca.Function:
     """``cl_f`` as MX calling the library's kernel ``fd`` (sections > FLAT_MAX_SECTIONS)."""
     model = loop.model
@@ -923,6 +960,7 @@ def run_rk(
         "build_s": build_s,
         "cached": cached,
         "rebuilt": _rebuilt(loop),
+        "loop_fallback": law_fallback(loop),
     }
     return t_out, X_arr, 4 * steps, steps, ok, msg, extras
 
@@ -996,6 +1034,7 @@ def run_gauss(
         build_s=build_s,
         cached=cached,
         rebuilt=_rebuilt(loop),
+        loop_fallback=law_fallback(loop),
     )
     n_rhs = (1 + stages * (NEWTON_ITER + 1)) * steps
     return t_out, X_arr, n_rhs, steps, ok, msg, extras
@@ -1018,6 +1057,7 @@ def run_cvodes(
         "build_s": time.perf_counter() - t_build,
         "cached": cl.cached,
         "rebuilt": _rebuilt(loop),
+        "loop_fallback": law_fallback(loop),
     }
     try:
         res = integ(x0=x0)
@@ -1123,6 +1163,7 @@ def run_idas(
         "build_s": time.perf_counter() - t_build,
         "cached": cached,
         "rebuilt": _rebuilt(loop),
+        "loop_fallback": law_fallback(loop),
     }
     # the error test on (q, q̇, z) only, as for the ODE methods (a = q̈ is index 1)
     opts: dict[str, Any] = {

@@ -22,6 +22,7 @@ import numpy as np
 from .atomic import atomic_path, save_figure, write_json, write_text
 from .config import RobotConfig, config_from_dict, octopus_arm
 from .control import PDController, Reference
+from .control.registry import DESIRED_STRAIN, strain_reference
 from .dynamics import PCSModel, build_model
 from .simulate import ClosedLoop, Trajectory, closed_loop, simulate
 
@@ -158,8 +159,6 @@ EXPERIMENTS: dict[str, Experiment] = _experiments(
     ),
 )
 
-DESIRED_STRAIN = 0.5
-
 
 def experiment_config(exp: Experiment, base: RobotConfig | None = None) -> RobotConfig:
     """The plant of an experiment: the paper's arm with its tip load and medium."""
@@ -172,8 +171,9 @@ def experiment_config(exp: Experiment, base: RobotConfig | None = None) -> Robot
 
 
 def reference_for(exp: Experiment, model: PCSModel, d: float = DESIRED_STRAIN) -> Reference:
-    target = model.basis.constant_strain("ey", d)  # ξ_y = ξ*_y + d along the rod
-    return Reference.rate(target) if exp.kind == "rate" else Reference.setpoint(target)
+    """ξ_y = ξ*_y + d along the rod: a rate (twist) or position setpoint
+    (:func:`pcs_sym.control.registry.strain_reference`, as the CLI's laws)."""
+    return strain_reference(model, d, rate=exp.kind == "rate")
 
 
 def controller_for(

@@ -133,7 +133,7 @@ class Trajectory:
             k: self.extras[k]
             for k in (
                 *("method_chosen", "method_reason", "dt", "stability", "newton_residual"),
-                *("warnings", "cached", "rebuilt"),
+                *("warnings", "cached", "rebuilt", "loop_fallback"),
             )
             if k in self.extras
         }

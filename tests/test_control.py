@@ -173,3 +173,133 @@ def test_slotine_li_adaptive_control(arm2):
     err = np.linalg.norm(tr.q[-1] - q_d) / np.linalg.norm(q_d)
     err_frozen = np.linalg.norm(tr_frozen.q[-1] - q_d) / np.linalg.norm(q_d)
     assert err < 0.01 and err < 0.2 * err_frozen
+
+
+# ---------------------------------------------------------------- the controller registry
+
+#: A fully actuated planar rod, no gravity, base = world, a 0.5 N dead tip load along y.
+DAMPED_ROD = {
+    "rod": {"sections": 1, "strain_modes": "planar"},
+    "environment": {"gravity": [0.0, 0.0, 0.0]},
+    "base": {"rotation": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]},
+    "loads": [{"kind": "tip_wrench", "force": [0.0, 0.5, 0.0], "frame": "base"}],
+    "actuators": [{"kind": "generalized"}],
+}
+DAMPED_ROD_TOML = """
+[rod]
+sections = 1
+strain_modes = "planar"
+[environment]
+gravity = [0, 0, 0]
+[base]
+rotation = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
+[[loads]]
+kind = "tip_wrench"
+force = [0, 0.5, 0]
+frame = "base"
+[[actuators]]
+kind = "generalized"
+"""
+
+
+@pytest.fixture
+def damping_law(monkeypatch):
+    """The example law of docs/extending-controllers.md, registered by running that block
+    (on a copy of the registry, dropped after the test)."""
+    import re
+    from pathlib import Path
+
+    from pcs_sym.control import registry
+
+    monkeypatch.setattr(registry, "CONTROLLERS", dict(registry.CONTROLLERS))
+    doc = Path(__file__).parent.parent / "docs" / "extending-controllers.md"
+    (code,) = re.findall(r"```python\n(.*?)```", doc.read_text(), re.S)
+    namespace: dict = {}
+    exec(compile(code, str(doc), "exec"), namespace)
+    return namespace["DampingController"]
+
+
+def _energy(model, q, dq, tip, force):
+    """E = ½ q̇ᵀ M q̇ + ½ qᵀ K q − fᵀ p_tip (a dead load in the world frame)."""
+    return np.array(
+        [
+            0.5 * v @ np.asarray(model.M(x)) @ v + 0.5 * x @ model.K_matrix @ x - force @ p
+            for x, v, p in zip(q, dq, tip, strict=True)
+        ]
+    )
+
+
+def test_registered_damping_law(damping_law, capsys, tmp_path):
+    """One file + one register line: the law runs through `pcs-sym simulate` and a sweep
+    job. Independent expectations: dE/dt = −q̇ᵀ (K_d + V) q̇ ≤ 0, so E decreases at every
+    sample (to 1e-9 J, the integrator's error), and the rest state is the undamped statics
+    equilibrium (solve_statics, Newton on the static residual) to 1e-4 relative (BDF at its
+    default tolerances, 8 s: 6e-6 reached)."""
+    import json
+
+    from pcs_sym.cli import main
+    from pcs_sym.sweep.spec import TASK_OPTIONS
+    from pcs_sym.sweep.tasks import run_job
+
+    model = pcs_sym.build_model(pcs_sym.config_from_dict(DAMPED_ROD))
+    q_eq = pcs_sym.solve_statics(model).q
+    assert np.abs(q_eq).max() > 1e-2  # the load bends the rod: a non-trivial equilibrium
+    toml = tmp_path / "rod.toml"
+    toml.write_text(DAMPED_ROD_TOML)
+    argv = ["simulate", "--config", str(toml), "--controller", "damping", "--time", "8"]
+    assert main([*argv, "--json"]) == 0
+    cli = json.loads(capsys.readouterr().out)
+    assert cli["success"] and "steady_state_error" not in cli  # the law has no reference
+    np.testing.assert_allclose(cli["q_final"], q_eq, rtol=0, atol=1e-4 * np.abs(q_eq).max())
+
+    opts = {**TASK_OPTIONS["simulate"], "controller": "damping", "time": 8.0}
+    payload = {"id": "d", "index": 0, "values": {}, "task": "simulate"}
+    job = run_job({**payload, "options": opts, "config": DAMPED_ROD})
+    assert job["row"]["status"] == "done", job["row"]
+    a = job["arrays"]
+    np.testing.assert_allclose(a["q"][-1], cli["q_final"], rtol=0, atol=1e-12)
+    E = _energy(model, a["q"], a["dq"], a["tip_position"], np.array([0.0, 0.5, 0.0]))
+    assert E[0] == pytest.approx(0.0, abs=1e-15)  # straight at rest: the reference level
+    assert np.all(np.diff(E) < 1e-9)
+    assert E[-1] < -1e-3  # it did fall: the load's work is partly dissipated
+    assert np.abs(a["u"] + 5.5 * a["dq"]).max() < 1e-12  # u = −K_d q̇ with the default kd
+
+
+def test_registry_refuses_unknown_and_duplicate_names(damping_law):
+    from pcs_sym.control.registry import CONTROLLERS, ControllerEntry, make_controller, register
+    from pcs_sym.errors import UsageError
+
+    with pytest.raises(UsageError, match="already registered"):
+        register(ControllerEntry("damping", lambda m, o: None, "again"))
+    with pytest.raises(UsageError, match="expected one of none, pd,"):
+        make_controller("magic", None)
+    assert list(CONTROLLERS)[-1] == "damping"
+
+
+def test_compiled_loop_reports_flat_sx_fallback(damping_law, capsys, tmp_path):
+    """A law that calls only F and G (pd-gravity) or nothing (damping) keeps the cheap
+    Jacobians: ``loop_fallback`` is null; the adaptive law calls the regressor Y_r and a law
+    calling M(q) calls M: both are named with their instruction counts."""
+    import json
+
+    from pcs_sym.cli import main
+    from pcs_sym.control.registry import make_controller
+    from pcs_sym.integrators import law_fallback
+
+    model = pcs_sym.build_model(pcs_sym.config_from_dict(DAMPED_ROD))
+
+    class MassLaw(damping_law):
+        def expressions(self, model, t, q, dq, z):
+            return -self.K_d * ca.mtimes(model.M(q), dq), ca.SX(0, 1)
+
+    for name in ("pd-gravity", "damping"):
+        assert law_fallback(closed_loop(model, make_controller(name, model))) is None
+    adaptive = law_fallback(closed_loop(model, make_controller("adaptive", model)))
+    assert adaptive.startswith("the law calls Y_r (") and "besides F and G" in adaptive
+    mass = law_fallback(closed_loop(model, MassLaw(K_d=1.0)))
+    assert mass.startswith("the law calls M (") and str(model.M.n_instructions()) in mass
+    toml = tmp_path / "rod.toml"
+    toml.write_text(DAMPED_ROD_TOML)
+    argv = ["simulate", "--config", str(toml), "--time", "0.1", "--method", "adams", "--json"]
+    assert main([*argv, "--controller", "adaptive"]) == 0  # one compiled run: the JSON key
+    assert json.loads(capsys.readouterr().out)["loop_fallback"] == adaptive

@@ -162,6 +162,25 @@ def test_every_command_and_option_is_documented():
         assert documented <= options, f"cli.md, {name}: unknown options {documented - options}"
 
 
+def test_the_controller_registry_is_documented():
+    """Every registered law is in cli.md's ``--controller`` row, with the registry's defaults
+    (pcs_sym/control/registry.py: the CLI and the sweeps read the same ones)."""
+    from pcs_sym.control.registry import BUILTIN, DEFAULT_CONTROLLER, DEFAULTS
+
+    rows = {
+        r.split(" | ")[0].strip("| "): r for r in _section(CLI, "`simulate`", "cli.md").splitlines()
+    }
+    controller = rows["`--controller`"]
+    assert f"| `{DEFAULT_CONTROLLER}` |" in controller
+    missing = [e.name for e in BUILTIN if f"`{e.name}`" not in controller]
+    assert missing == [], f"cli.md: --controller does not list {missing}"
+    assert f"| `{DEFAULTS.setpoint}` |" in rows["`--setpoint D`"]
+    assert (
+        f"| `{DEFAULTS.kp}`, `{DEFAULTS.kd}`, `{DEFAULTS.ki}` |" in rows["`--kp`, `--kd`, `--ki`"]
+    )
+    assert f"| `{DEFAULTS.reading}` |" in rows["`--reading`"]
+
+
 TINY = '[rod]\nsections = 1\nstrain_modes = ["kz", "ex"]\n'
 
 

@@ -6,39 +6,44 @@ from typing import Any
 
 import numpy as np
 
-from ..control import READINGS, SlotineLiController, lqr_controller
-from ..errors import SolverError
-from ..paper import (
-    DESIRED_STRAIN,
-    Experiment,
-    controller_for,
-    reference_for,
-    run_paper,
-    steady_state_error,
+from ..control import READINGS
+from ..control.registry import (
+    DEFAULT_CONTROLLER,
+    DEFAULTS,
+    controller_names,
+    entry_for,
+    make_controller,
+    options_from,
 )
+from ..errors import SolverError
+from ..paper import run_paper, steady_state_error
 from ..simulate import METHODS, simulate
 from .common import UsageError, check_writable_dir, cli_config, cli_model
 
-__all__ = ["register", "CONTROLLERS"]
-
-CONTROLLERS = ("none", "pd", "pd-cable", "pd-gravity", "pid-gravity", "lqr", "adaptive")
+__all__ = ["register"]
 
 
 def register(sub: Any, common: Any) -> dict[str, Any]:
     """Add ``simulate`` and ``paper``."""
     p = sub.add_parser("simulate", parents=[common], help="simulate the arm under a feedback law")
-    p.add_argument("--controller", default="pd-gravity", help=f"one of {', '.join(CONTROLLERS)}")
+    p.add_argument(
+        "--controller",
+        default=DEFAULT_CONTROLLER,
+        help=f"one of {', '.join(controller_names())} (pcs_sym.control.registry)",
+    )
     p.add_argument("--time", type=float, default=5.0, help="horizon, s")
     p.add_argument(
         "--setpoint",
         type=float,
-        default=DESIRED_STRAIN,
+        default=DEFAULTS.setpoint,
         help="shear strain deviation ξ_y per section",
     )
-    p.add_argument("--kp", type=float, default=4.0)
-    p.add_argument("--kd", type=float, default=5.5)
-    p.add_argument("--ki", type=float, default=0.5)
-    p.add_argument("--reading", default="paper", help="paper (u replaces τ(q)) or physical")
+    p.add_argument("--kp", type=float, default=DEFAULTS.kp)
+    p.add_argument("--kd", type=float, default=DEFAULTS.kd)
+    p.add_argument("--ki", type=float, default=DEFAULTS.ki)
+    p.add_argument(
+        "--reading", default=DEFAULTS.reading, help="paper (u replaces τ(q)) or physical"
+    )
     p.add_argument("--method", default="BDF", help=", ".join(METHODS))
     p.add_argument("--dt", type=float, default=None, help="fixed step of rk4/rk38/gauss, s")
     p.add_argument("--progress", action="store_true")
@@ -71,10 +76,7 @@ def _check_method(method: str) -> None:
 
 def cmd_simulate(args: Any) -> dict[str, Any]:
 
-    if args.controller not in CONTROLLERS:
-        raise UsageError(
-            f"--controller: expected one of {', '.join(CONTROLLERS)}, got {args.controller!r}"
-        )
+    entry = entry_for(args.controller, "--controller")
     if args.reading not in READINGS:
         raise UsageError(f"--reading: expected one of {', '.join(READINGS)}, got {args.reading!r}")
     _check_method(args.method)
@@ -84,7 +86,7 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
     if not (np.isfinite(args.time) and args.time > 0):
         raise UsageError(f"--time: expected a positive duration (s), got {args.time}")
     cfg = cli_config(args)
-    if args.controller != "none" and any(a.kind != "generalized" for a in cfg.actuators):
+    if entry.generalized and any(a.kind != "generalized" for a in cfg.actuators):
         kinds = ", ".join(sorted({a.kind for a in cfg.actuators}))
         raise UsageError(
             f"--controller {args.controller}: the feedback laws compute generalized forces τ "
@@ -94,30 +96,7 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
             "or simulate them open loop with --controller none"
         )
     model = cli_model(args)
-    if args.controller != "none" and model.n_u != model.n:
-        raise UsageError(
-            "--controller: the feedback laws need generalized actuation "
-            "([[actuators]] kind = 'generalized')"
-        )
-    exp = Experiment(
-        "cli",
-        args.controller,
-        "position",
-        args.controller != "pd",
-        0.0,
-        args.kp,
-        args.kd,
-        Ki=args.ki if args.controller == "pid-gravity" else 0.0,
-        compensate_gravity=args.controller in ("pd-gravity", "pid-gravity"),
-    )
-    ctrl: Any = None
-    if args.controller in ("pd", "pd-cable", "pd-gravity", "pid-gravity"):
-        ctrl = controller_for(exp, model, args.reading, d=args.setpoint)
-    elif args.controller == "lqr":
-        ctrl = lqr_controller(model, reference_for(exp, model, args.setpoint).q_d)
-    elif args.controller == "adaptive":  # Slotine–Li, starting from half the true parameters
-        ref = reference_for(exp, model, args.setpoint)
-        ctrl = SlotineLiController.scaled(model, ref, 0.5 * model.theta_nominal)
+    ctrl = make_controller(args.controller, model, options_from(vars(args)), what="--controller")
     traj = simulate(
         model,
         args.time,

@@ -2,7 +2,8 @@
 
 A controller has ``n_z`` integrator states and
 ``expressions(model, t, q, dq, z) -> (u, z_dot)``, so the same law serves
-simulation, linearization, code generation and MPC comparisons.
+simulation, linearization, code generation and MPC comparisons; the named laws of the
+CLI and the sweeps are in :mod:`pcs_sym.control.registry`.
 """
 
 from .adaptive import SlotineLiController, adaptive_lyapunov_function
@@ -15,8 +16,24 @@ from .laws import (
     lqr_controller,
     lyapunov_function,
 )
+from .registry import (
+    DESIRED_STRAIN,
+    Controller,
+    ControllerEntry,
+    ControllerOptions,
+    controller_names,
+    make_controller,
+    register,
+)
 
 __all__ = [
+    "DESIRED_STRAIN",
+    "Controller",
+    "ControllerEntry",
+    "ControllerOptions",
+    "controller_names",
+    "make_controller",
+    "register",
     "READINGS",
     "LQRController",
     "PDController",

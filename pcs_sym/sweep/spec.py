@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from ..config import RobotConfig, config_from_dict, read_toml
+from ..control.registry import DEFAULT_CONTROLLER, DEFAULTS
 from ..errors import ConfigError, UsageError
 
 __all__ = [
@@ -53,13 +54,13 @@ TASK_OPTIONS: dict[str, dict[str, Any]] = {
     "statics": {"tip_force": None, "frame": "base"},
     "modes": {"count": None},
     "simulate": {
-        "controller": "pd-gravity",
+        "controller": DEFAULT_CONTROLLER,
         "time": 1.0,
-        "setpoint": None,  # default: the paper's desired shear strain
-        "kp": 4.0,
-        "kd": 5.5,
-        "ki": 0.5,
-        "reading": "paper",
+        "setpoint": None,  # default: the paper's desired shear strain (DEFAULTS.setpoint)
+        "kp": DEFAULTS.kp,
+        "kd": DEFAULTS.kd,
+        "ki": DEFAULTS.ki,
+        "reading": DEFAULTS.reading,
         "method": "BDF",
         "dt_out": 1e-2,
         "compiled": False,

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["run_job", "flatten", "check_task_options", "TASK_FUNCTIONS", "CONTROLLERS"]
+__all__ = ["run_job", "flatten", "check_task_options", "TASK_FUNCTIONS"]
 
 _MODELS: OrderedDict[str, Any] = OrderedDict()
 _MODEL_CACHE_SIZE = 8
@@ -72,37 +72,11 @@ def _modes(model: Any, opts: Mapping[str, Any]) -> Outputs:
 
 
 def _controller(model: Any, opts: Mapping[str, Any]) -> Any:
-    """The feedback law of ``pcs-sym simulate --controller NAME`` with the given gains."""
-    from ..control import SlotineLiController, lqr_controller
-    from ..errors import UsageError
-    from ..paper import DESIRED_STRAIN, Experiment, controller_for, reference_for
+    """The feedback law of ``pcs-sym simulate --controller NAME`` with the given gains
+    (:mod:`pcs_sym.control.registry`; ``setpoint = None``: the default)."""
+    from ..control.registry import make_controller, options_from
 
-    name = opts["controller"]
-    if name == "none":
-        return None
-    if model.n_u != model.n:
-        raise UsageError(
-            "controller: the feedback laws need generalized actuation "
-            "([[actuators]] kind = 'generalized')"
-        )
-    d = DESIRED_STRAIN if opts["setpoint"] is None else float(opts["setpoint"])
-    exp = Experiment(
-        "sweep",
-        name,
-        "position",
-        name != "pd",
-        0.0,
-        float(opts["kp"]),
-        float(opts["kd"]),
-        Ki=float(opts["ki"]) if name == "pid-gravity" else 0.0,
-        compensate_gravity=name in ("pd-gravity", "pid-gravity"),
-    )
-    if name == "lqr":
-        return lqr_controller(model, reference_for(exp, model, d).q_d)
-    if name == "adaptive":
-        ref = reference_for(exp, model, d)
-        return SlotineLiController.scaled(model, ref, 0.5 * model.theta_nominal)
-    return controller_for(exp, model, opts["reading"], d=d)
+    return make_controller(opts["controller"], model, options_from(dict(opts)))
 
 
 def _simulate(model: Any, opts: Mapping[str, Any]) -> Outputs:
@@ -206,10 +180,6 @@ def _check(model: Any, opts: Mapping[str, Any]) -> Outputs:
     return out, {}, None
 
 
-#: The feedback laws of the ``simulate`` task (``pcs-sym simulate --controller``).
-CONTROLLERS = ("none", "pd", "pd-cable", "pd-gravity", "pid-gravity", "lqr", "adaptive")
-
-
 def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value)
 
@@ -226,6 +196,7 @@ def check_task_options(task: str, opts: Mapping[str, Any]) -> None:
     jobs would all fail on their options (a ``reach`` without a target) is bad input.
     """
     from ..control import READINGS
+    from ..control.registry import controller_names
     from ..errors import UsageError
 
     def bad(key: str, expected: str) -> UsageError:
@@ -241,8 +212,8 @@ def check_task_options(task: str, opts: Mapping[str, Any]) -> None:
         if opts["at"] is not None and not (_is_number(opts["at"]) and opts["at"] > 0):
             raise bad("at", "a positive arc length (m)")
     elif task == "simulate":
-        if opts["controller"] not in CONTROLLERS:
-            raise bad("controller", f"one of {', '.join(CONTROLLERS)}")
+        if opts["controller"] not in controller_names():
+            raise bad("controller", f"one of {', '.join(controller_names())}")
         if opts["reading"] not in READINGS:
             raise bad("reading", f"one of {', '.join(READINGS)}")
         for key in ("time", "dt_out"):
