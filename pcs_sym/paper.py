@@ -22,7 +22,7 @@ import numpy as np
 from .atomic import atomic_path, save_figure, write_json, write_text
 from .config import RobotConfig, config_from_dict, octopus_arm
 from .control import PDController, Reference
-from .control.registry import DESIRED_STRAIN, strain_reference
+from .control.registry import DESIRED_STRAIN, ControllerOptions, pd_law, strain_reference
 from .dynamics import PCSModel, build_model
 from .simulate import ClosedLoop, Trajectory, closed_loop, simulate
 
@@ -179,17 +179,19 @@ def reference_for(exp: Experiment, model: PCSModel, d: float = DESIRED_STRAIN) -
 def controller_for(
     exp: Experiment, model: PCSModel, reading: str = "paper", d: float = DESIRED_STRAIN
 ) -> PDController:
-    return PDController(
-        Kp=exp.Kp,
-        Kd=exp.Kd,
-        Ki=exp.Ki,
-        reference=reference_for(exp, model, d),
-        cancel_load=exp.cable,
-        compensate_gravity=exp.compensate_gravity,
-        compensate_drag=exp.compensate_drag,
-        reading=reading,
-        name=exp.key,
+    """The experiment's law: the registry's PD/PID family (:func:`pcs_sym.control.registry.
+    pd_law`, as ``--controller pd…``) with its gains, reference and compensations."""
+    gains = ControllerOptions(setpoint=d, kp=exp.Kp, kd=exp.Kd, ki=exp.Ki, reading=reading)
+    law = pd_law(
+        reference_for(exp, model, d),
+        gains,
+        cable=exp.cable,
+        gravity=exp.compensate_gravity,
+        integral=exp.Ki != 0,
+        drag=exp.compensate_drag,
     )
+    law.name = exp.key
+    return law
 
 
 def steady_state_error(

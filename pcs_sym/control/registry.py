@@ -34,6 +34,7 @@ __all__ = [
     "ControllerOptions",
     "controller_names",
     "make_controller",
+    "pd_law",
     "register",
     "strain_reference",
 ]
@@ -100,20 +101,36 @@ def strain_reference(model: Any, d: float, *, rate: bool = False) -> Reference:
     return Reference.rate(target) if rate else Reference.setpoint(target)
 
 
-def _pd(*, cable: bool, gravity: bool, integral: bool) -> Factory:
+def pd_law(
+    reference: Reference,
+    o: ControllerOptions,
+    *,
+    cable: bool,
+    gravity: bool,
+    integral: bool,
+    drag: bool = False,
+) -> PDController:
     """The paper's PD/PID family (eqs. pd_controller_fluidic, pd_controller_no_grav,
-    control_grav_buoy, cable_control_grav_all) regulating the setpoint."""
+    control_grav_buoy, cable_control_grav_all) towards ``reference``: ``cable`` cancels
+    F(q), ``gravity`` G(q), ``drag`` adds D(q, q̇) q̇, ``integral`` uses ``o.ki``."""
+    return PDController(
+        Kp=o.kp,
+        Kd=o.kd,
+        Ki=o.ki if integral else 0.0,
+        reference=reference,
+        cancel_load=cable,
+        compensate_gravity=gravity,
+        compensate_drag=drag,
+        reading=o.reading,
+    )
+
+
+def _pd(*, cable: bool, gravity: bool, integral: bool) -> Factory:
+    """A :func:`pd_law` regulating the setpoint."""
 
     def make(model: Any, o: ControllerOptions) -> PDController:
-        return PDController(
-            Kp=o.kp,
-            Kd=o.kd,
-            Ki=o.ki if integral else 0.0,
-            reference=strain_reference(model, o.setpoint),
-            cancel_load=cable,
-            compensate_gravity=gravity,
-            reading=o.reading,
-        )
+        ref = strain_reference(model, o.setpoint)
+        return pd_law(ref, o, cable=cable, gravity=gravity, integral=integral)
 
     return make
 
