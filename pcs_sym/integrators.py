@@ -15,7 +15,9 @@ recorded at build time, else rebuilt with one line on stderr and the reason in t
   the dual passes of :mod:`pcs_sym.algorithms.dual`) and the law's Jacobian by the chain
   rule ``∂q̈/∂x = ∂fd/∂x + ∂fd/∂u ∂u/∂x``, the law's G(q) and F(q) differentiated by the
   same passes (:class:`~pcs_sym.algorithms.derivatives.TangentPlant`) — never the flat
-  symbolic Jacobian of the loop;
+  symbolic Jacobian of the loop; a law that calls other model Functions (``Y_r``, ``D``,
+  ``M``) inlines their flat SX and its Jacobian, reported by :func:`law_fallback` (the
+  run's ``loop_fallback``);
 - ``rk_<scheme>_<S>(y0, h) → Y``: ``K`` output samples of ``S`` explicit Runge–Kutta steps
   each (``fold`` inside ``mapaccum``), so a whole horizon is ⌈samples / K⌉ C calls;
 - ``gauss<s>(y0, h) → Y``: ``K`` steps of any sizes (one library serves every step) of

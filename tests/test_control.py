@@ -283,7 +283,7 @@ def test_compiled_loop_reports_flat_sx_fallback(damping_law, capsys, tmp_path):
     import json
 
     from pcs_sym.cli import main
-    from pcs_sym.control.registry import make_controller
+    from pcs_sym.control.registry import ControllerEntry, make_controller, register
     from pcs_sym.integrators import law_fallback
 
     model = pcs_sym.build_model(pcs_sym.config_from_dict(DAMPED_ROD))
@@ -301,5 +301,6 @@ def test_compiled_loop_reports_flat_sx_fallback(damping_law, capsys, tmp_path):
     toml = tmp_path / "rod.toml"
     toml.write_text(DAMPED_ROD_TOML)
     argv = ["simulate", "--config", str(toml), "--time", "0.1", "--method", "adams", "--json"]
-    assert main([*argv, "--controller", "adaptive"]) == 0  # one compiled run: the JSON key
-    assert json.loads(capsys.readouterr().out)["loop_fallback"] == adaptive
+    register(ControllerEntry("mass-damping", lambda m, o: MassLaw(K_d=1.0), "u = −M q̇"))
+    assert main([*argv, "--controller", "mass-damping"]) == 0  # one compiled run: the key
+    assert json.loads(capsys.readouterr().out)["loop_fallback"] == mass

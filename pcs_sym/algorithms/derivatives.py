@@ -92,7 +92,8 @@ class TangentPlant:
     A law written against the model (``u = −Kp q̃ − Kd q̇ − F(q) − G(q) …``) evaluated on
     this plant with MX symbols has exact Jacobians ∂u/∂x whose code is the kernels'
     Jacobians (the gravity and load passes), not the flat SX Jacobian of G(q) (≈ 2 MB of
-    C on the paper's arm). Every other attribute is the model's own.
+    C on the paper's arm). Every other attribute is the model's own (its flat SX Functions:
+    :func:`pcs_sym.integrators.law_fallback` names those a law calls).
     """
 
     def __init__(self, model: PCSModel, granularity: str = "hybrid") -> None:

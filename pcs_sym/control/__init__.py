@@ -16,25 +16,15 @@ from .laws import (
     lqr_controller,
     lyapunov_function,
 )
-from .registry import (
-    DESIRED_STRAIN,
-    Controller,
-    ControllerEntry,
-    ControllerOptions,
-    controller_names,
-    make_controller,
-    register,
-)
+from .registry import Controller, ControllerEntry, ControllerOptions, make_controller, register
 
 __all__ = [
-    "DESIRED_STRAIN",
+    "READINGS",
     "Controller",
     "ControllerEntry",
     "ControllerOptions",
-    "controller_names",
-    "make_controller",
     "register",
-    "READINGS",
+    "make_controller",
     "LQRController",
     "PDController",
     "SlotineLiController",
