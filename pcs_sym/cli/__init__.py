@@ -45,6 +45,7 @@ COMMAND_MODULES = (
     "pcs_sym.cli.viz",
     "pcs_sym.cli.branches",
     "pcs_sym.cli.cache",
+    "pcs_sym.cli.validation",
     "ocp.cli",
 )
 
