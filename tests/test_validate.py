@@ -1,0 +1,159 @@
+"""``pcs-sym validate`` (pcs_sym.validation_suite): the analytic cases pass at their stated
+tolerances and converge at second order in N; the published runs' fixtures are what
+SoRoMoX's repository holds (shape, grid, rest tip) and give the distances docs/validation.md
+quotes; the exit codes 0/1/2; every JSON key has a row in docs/cli.md; docs/validation.md's
+tables are the command's own output."""
+
+import io
+import json
+import re
+from contextlib import redirect_stderr, redirect_stdout
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pcs_sym.cli import main
+from pcs_sym.validation_report import _peer_table, summary_table
+from pcs_sym.validation_suite import (
+    CASES,
+    DEFAULT_SECTIONS,
+    PEERS,
+    PUBLISHED,
+    QUICK_SECTIONS,
+    Settings,
+    max_distance_mm,
+    peer_trajectories,
+    run_suite,
+    select_cases,
+)
+
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+QUICK_SIM = {"rtol": 1e-6, "atol": 1e-8}  # the --quick simulation tolerances
+
+
+def _cli(*argv: str) -> tuple[int, dict, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        code = main(["validate", *argv, "--json"])
+    return code, (json.loads(out.getvalue()) if out.getvalue() else {}), err.getvalue()
+
+
+@pytest.fixture(scope="module")
+def analytic():
+    return run_suite(select_cases(["analytic"]), Settings(sections=DEFAULT_SECTIONS))
+
+
+@pytest.fixture(scope="module")
+def published():
+    return run_suite(select_cases(["published"]), Settings(**QUICK_SIM))
+
+
+def test_analytic_cases_pass_at_quick_settings():
+    results = run_suite(select_cases(["analytic"]), Settings(sections=QUICK_SECTIONS))
+    assert [r.id for r in results if not r.passed] == []
+    for r in results:
+        assert r.tolerance == pytest.approx(float(r.extra["tolerance_rule"].split("/")[0]) / 64)
+
+
+def test_analytic_cases_pass_and_converge_at_second_order(analytic):
+    assert len(analytic) == 5
+    for r in analytic:
+        assert r.passed, r.as_dict()
+        errors = [row["error"] for row in r.convergence]
+        assert np.all(np.diff(errors) < 0), r.id  # monotone in N
+        assert 1.8 < r.extra["order"] < 2.6, r.id  # PCS: O(1/N^2)
+    small = next(r for r in analytic if r.id == "cantilever/small-load")
+    # the bending deficit of PCS is exactly 1/(4 N^2) of the Euler-Bernoulli part
+    assert small.error == pytest.approx(0.25 / 16**2, rel=0.02)
+
+
+def test_fixtures_hold_the_published_runs():
+    for _, fixture, _ in PUBLISHED.values():
+        peers = peer_trajectories(fixture)
+        for t, tip in peers.values():
+            assert t.shape == (1501,) and tip.shape == (1501, 3)
+            assert t[0] == 0.0 and t[-1] == pytest.approx(3.0, abs=1e-9)
+            np.testing.assert_allclose(np.diff(t), 2e-3, atol=1e-9)
+            np.testing.assert_allclose(tip[0], [0, 0, 0.6], atol=1e-12)  # straight, L = 0.6 m
+    size = sum(p.stat().st_size for p in (DOCS.parent / "tests/fixtures/peers").iterdir())
+    assert size < 1_000_000
+
+
+def test_distance_is_symmetric_and_zero_on_itself():
+    peers = peer_trajectories("planar_pcs.npz")
+    a, b = peers["soromox"], peers["sorosim"]
+    assert max_distance_mm(a, a) == 0.0
+    assert max_distance_mm(a, b) == pytest.approx(max_distance_mm(b, a), rel=1e-12)
+
+
+def test_published_cases_sit_among_the_peers(published):
+    planar, spatial = published
+    # the two PCS peers (the same model as pcs-sym) are within 16 mm (2.7 % of L)
+    for r in published:
+        assert r.passed
+        assert max(r.extra["distance_mm"][p] for p in ("soromox", "sorosim")) < 16.0
+        assert set(r.extra["distance_mm"]) == set(PEERS)
+    # measured by another developer from the same files: 2.55 / 5.37 mm and 15.7 / 4.96 mm
+    assert planar.extra["distance_mm"]["soromox"] == pytest.approx(2.55, abs=0.01)
+    assert planar.extra["distance_mm"]["sorosim"] == pytest.approx(5.37, abs=0.01)
+    assert spatial.extra["distance_mm"]["soromox"] == pytest.approx(15.7, abs=0.05)
+    assert spatial.extra["distance_mm"]["sorosim"] == pytest.approx(4.96, abs=0.01)
+
+
+def test_docs_validation_tables_are_the_commands_output(analytic, published):
+    text = (DOCS / "validation.md").read_text(encoding="utf-8")
+    results = [*analytic, *published]
+    for line in summary_table(results).splitlines()[2:]:
+        assert line in text, f"docs/validation.md: row not current: {line}"
+    for line in _peer_table(results).splitlines()[4:]:
+        assert line in text, f"docs/validation.md: row not current: {line}"
+
+
+def test_exit_0_and_every_json_key_documented(tmp_path):
+    code, result, _ = _cli("--cases", "cantilever/small-load", "--quick", "--out", str(tmp_path))
+    assert code == 0 and result["passed"] and result["failed"] == []
+    (row,) = result["cases"]
+    assert {"id", "error", "tolerance", "passed", "reference"} <= set(row)
+    assert (tmp_path / "report.md").exists() and not list(tmp_path.glob("*.tmp*"))
+    section = re.split(r"^## ", (DOCS / "cli.md").read_text(encoding="utf-8"), flags=re.M)
+    (validate,) = [s for s in section if s.startswith("`validate`")]
+    documented = set(re.findall(r"`([a-z_A-Z0-9]+)`", validate))
+    keys = set(result) | set(row) | {"distance_mm", "distance_L", "peer_distances_mm"}
+    keys |= {"horizon_s", "method", "failing", "figure", "N"}
+    assert sorted(keys - documented) == []
+
+
+def test_exit_1_with_the_failing_rows():
+    code, result, err = _cli("--cases", "buckling/euler", "--quick", "--tolerance-scale", "0.01")
+    assert code == 1 and not result["passed"] and result["failed"] == ["buckling/euler"]
+    (row,) = result["failing"]
+    assert row["id"] == "buckling/euler" and row["error"] > row["tolerance"]
+    assert "1 case(s) failed: buckling/euler" in err
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--cases", "nope"], "--cases: unknown case 'nope'"),
+        (["--tolerance-scale", "0"], "--tolerance-scale: expected a positive number"),
+        (["--sections", "0"], "--sections: expected positive integers"),
+    ],
+)
+def test_exit_2_on_bad_input(argv, message):
+    code, result, err = _cli(*argv)
+    assert code == 2 and result == {}
+    assert err.count("\n") == 1 and message in err
+
+
+def test_out_is_a_file_is_bad_input(tmp_path):
+    path = tmp_path / "file"
+    path.write_text("x")
+    code, _, err = _cli("--cases", "analytic", "--out", str(path))
+    assert code == 2 and "--out" in err
+
+
+def test_every_case_has_a_documented_row():
+    text = (DOCS / "validation.md").read_text(encoding="utf-8")
+    for case_id in CASES:
+        assert f"`{case_id}`" in text
