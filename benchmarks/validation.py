@@ -27,6 +27,7 @@ from tqdm import tqdm
 
 import pcs_sym
 from pcs_sym import references as ref
+from pcs_sym.validation_suite import cantilever_model
 
 LENGTH, RADIUS, NU, RHO, GRAVITY = 1.0, 0.01, 0.3, 1000.0, 9.81
 YOUNG, YOUNG_OWN_WEIGHT = 1e6, 2e8
@@ -44,32 +45,8 @@ def properties(E):
 
 
 def build(N, *, E=YOUNG, gravity=(0.0, 0.0, 0.0), force=None):
-    loads = (
-        []
-        if force is None
-        else [{"kind": "tip_wrench", "force": list(force), "moment": [0, 0, 0], "frame": "base"}]
-    )
-    cfg = pcs_sym.config_from_dict(
-        {
-            "rod": {
-                "sections": N,
-                "length": LENGTH,
-                "radius": RADIUS,
-                "youngs_modulus": E,
-                "poisson_ratio": NU,
-                "density": RHO,
-                "shear_viscosity": 0.0,
-                "strain_modes": "planar",
-                "quadrature": "gauss",
-                "quadrature_points": 3,
-            },
-            "base": {"rotation": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "position": [0, 0, 0]},
-            "environment": {"gravity": list(gravity), "fluid_density": 0.0},
-            "loads": loads,
-            "actuators": [],
-        }
-    )
-    return pcs_sym.build_model(cfg)
+    """The cantilever of ``pcs-sym validate``'s analytic cases (the same rod)."""
+    return cantilever_model(N, E=E, gravity=gravity, force=force)
 
 
 def tip_xy(model):

@@ -57,6 +57,9 @@ __all__ = [
     "run_suite",
     "peer_trajectories",
     "max_distance_mm",
+    "cantilever_model",
+    "helix_tip",
+    "follower_elastica_tip",
 ]
 
 LENGTH, RADIUS, NU, RHO, GRAVITY = 1.0, 0.01, 0.3, 1000.0, 9.81
@@ -121,6 +124,7 @@ class Case:
     id: str
     group: str
     reference: str
+    measure: str
     run: Callable[[Settings], CaseResult]
 
 
@@ -134,13 +138,16 @@ def _properties(E: float) -> dict[str, float]:
     return {"EI": E * Iz, "GA": E / (2 * (1 + NU)) * A, "rho_A": RHO * A}
 
 
-def _cantilever(
+def cantilever_model(
     N: int,
     *,
     E: float = YOUNG,
     gravity: Sequence[float] = (0.0, 0.0, 0.0),
     force: Sequence[float] | None = None,
+    frame: str = "base",
     quadrature_points: int = 3,
+    rest_strain: Sequence[float] | None = None,
+    strain_modes: str = "planar",
 ) -> Any:
     """The planar cantilever of the analytic cases with N sections (a built model)."""
     from . import build_model, config_from_dict
@@ -148,7 +155,7 @@ def _cantilever(
     loads = (
         []
         if force is None
-        else [{"kind": "tip_wrench", "force": list(force), "moment": [0, 0, 0], "frame": "base"}]
+        else [{"kind": "tip_wrench", "force": list(force), "moment": [0, 0, 0], "frame": frame}]
     )
     rod = {
         "sections": N,
@@ -158,10 +165,12 @@ def _cantilever(
         "poisson_ratio": NU,
         "density": RHO,
         "shear_viscosity": 0.0,
-        "strain_modes": "planar",
+        "strain_modes": strain_modes,
         "quadrature": "gauss",
         "quadrature_points": quadrature_points,
     }
+    if rest_strain is not None:
+        rod["rest_strain"] = list(rest_strain)
     return build_model(
         config_from_dict(
             {
@@ -196,86 +205,72 @@ def _order(rows: list[dict[str, Any]]) -> float | None:
 
 def _converging(
     case_id: str,
-    reference: str,
-    measure: str,
     constant: float,
     error_of: Callable[[int], float],
     settings: Settings,
 ) -> CaseResult:
+    """The case's error for each N, judged at the largest N against ``constant`` / N²
+    (``constant`` alone for a case that is exact at every N, ``constant`` < 1e-6)."""
+    case = CASES[case_id]
     start = time.perf_counter()
     rows = [{"N": N, "error": float(error_of(N))} for N in sorted(settings.sections)]
     N = rows[-1]["N"]
     return CaseResult(
         id=case_id,
         error=rows[-1]["error"],
-        tolerance=settings.tolerance_scale * constant / N**2,
-        reference=reference,
-        measure=measure,
+        tolerance=settings.tolerance_scale * constant / (N**2 if constant >= 1e-6 else 1),
+        reference=case.reference,
+        measure=case.measure,
         convergence=rows,
-        extra={"sections": N, "order": _order(rows), "tolerance_rule": f"{constant:g}/N^2"},
+        extra={
+            "sections": N,
+            "order": _order(rows) if constant >= 1e-6 else None,
+            "tolerance_rule": f"{constant:g}/N^2" if constant >= 1e-6 else f"{constant:g}",
+        },
         seconds=time.perf_counter() - start,
     )
 
 
-def small_load(settings: Settings) -> CaseResult:
+def small_load() -> Callable[[int], float]:
     """Tip deflection under a small tip load against Euler–Bernoulli + Timoshenko shear."""
     p = _properties(YOUNG)
     P = 3e-4 * p["EI"] / LENGTH**2
     exact = ref.euler_bernoulli_tip_deflection(P, LENGTH, p["EI"]) + P * LENGTH / p["GA"]
-
-    def error(N: int) -> float:
-        return abs(_tip_xy(_cantilever(N, force=(0.0, P, 0.0)))[1] / exact - 1)
-
-    return _converging(
-        "cantilever/small-load",
-        "Timoshenko: P L^3/(3 EI) + P L/(G A), P L^2/EI = 3e-4",
-        "|delta/delta_ref - 1|",
-        0.3,
-        error,
-        settings,
-    )
+    return lambda N: abs(_tip_xy(cantilever_model(N, force=(0.0, P, 0.0)))[1] / exact - 1)
 
 
-def elastica_tip_load(settings: Settings) -> CaseResult:
+def elastica_tip_load() -> Callable[[int], float]:
     """Tip under a large dead tip load against the elastica solved by shooting."""
     p = _properties(YOUNG)
     P = 3.0 * p["EI"] / LENGTH**2
     exact = ref.elastica_tip_load_shooting(LENGTH, p["EI"], P)
-
-    def error(N: int) -> float:
-        return float(np.linalg.norm(_tip_xy(_cantilever(N, force=(0.0, P, 0.0))) - exact))
-
-    return _converging(
-        "elastica/tip-load",
-        "elastica EI theta'' = -P cos(theta), P L^2/EI = 3, by shooting (solve_ivp + brentq)",
-        "|tip - tip_ref| / L",
-        0.15,
-        error,
-        settings,
+    return lambda N: float(
+        np.linalg.norm(_tip_xy(cantilever_model(N, force=(0.0, P, 0.0))) - exact)
     )
 
 
-def own_weight(settings: Settings) -> CaseResult:
+def elastica_follower_load() -> Callable[[int], float]:
+    """Tip under a large follower tip load (normal to the tip) against shooting."""
+    p = _properties(YOUNG)
+    P = 3.0 * p["EI"] / LENGTH**2
+    exact = follower_elastica_tip(LENGTH, p["EI"], P)
+    return lambda N: float(
+        np.linalg.norm(_tip_xy(cantilever_model(N, force=(0.0, P, 0.0), frame="body")) - exact)
+    )
+
+
+def own_weight() -> Callable[[int], float]:
     """Tip under own weight against the elastica under a uniform load."""
     p = _properties(YOUNG_OWN_WEIGHT)
     w = p["rho_A"] * GRAVITY
     exact = ref.elastica_distributed_load(LENGTH, p["EI"], w).tip * np.array([1.0, -1.0])
-
-    def error(N: int) -> float:
-        model = _cantilever(N, E=YOUNG_OWN_WEIGHT, gravity=(0.0, -GRAVITY, 0.0))
-        return float(np.linalg.norm(_tip_xy(model) - exact))
-
-    return _converging(
-        "cantilever/own-weight",
-        "elastica EI theta'' = -w (L - s) cos(theta), w L^3/EI = 1.96 (solve_bvp)",
-        "|tip - tip_ref| / L",
-        0.1,
-        error,
-        settings,
+    gravity = (0.0, -GRAVITY, 0.0)
+    return lambda N: float(
+        np.linalg.norm(_tip_xy(cantilever_model(N, E=YOUNG_OWN_WEIGHT, gravity=gravity)) - exact)
     )
 
 
-def bending_frequencies(settings: Settings) -> CaseResult:
+def bending_frequencies() -> Callable[[int], float]:
     """The first two bending frequencies against Euler–Bernoulli's (1.875², 4.694²)."""
     from .modal import natural_modes
 
@@ -283,20 +278,13 @@ def bending_frequencies(settings: Settings) -> CaseResult:
     exact = ref.cantilever_bending_frequencies(LENGTH, p["EI"], p["rho_A"], 2)
 
     def error(N: int) -> float:
-        f = np.asarray(natural_modes(_cantilever(N), count=2).frequencies_hz)
+        f = np.asarray(natural_modes(cantilever_model(N), count=2).frequencies_hz)
         return float(np.max(np.abs(f / exact - 1)))
 
-    return _converging(
-        "frequencies/bending",
-        "Euler-Bernoulli f_k = (beta_k L)^2/(2 pi L^2) sqrt(EI/(rho A)), beta L = 1.875, 4.694",
-        "max_k |f_k/f_k,ref - 1|, k = 1, 2",
-        2.0,
-        error,
-        settings,
-    )
+    return error
 
 
-def euler_buckling(settings: Settings) -> CaseResult:
+def euler_buckling() -> Callable[[int], float]:
     """The first branch point of an axially loaded column against Euler's load."""
     from .branches import continuation
 
@@ -304,19 +292,68 @@ def euler_buckling(settings: Settings) -> CaseResult:
     P_cr = np.pi**2 * p["EI"] / (4 * LENGTH**2)
 
     def error(N: int) -> float:
-        model = _cantilever(N, E=YOUNG_COLUMN, force=(0.0, 0.0, 0.0), quadrature_points=1)
+        model = cantilever_model(N, E=YOUNG_COLUMN, force=(0.0, 0.0, 0.0), quadrature_points=1)
         res = continuation(model, "loads[0].force[0]", 0.0, -1.3 * P_cr, switch=0)
         first = [sp for sp in res.special_points if sp.kind == "branch_point"]
         return abs(-first[0].parameter / P_cr - 1) if first else float("inf")
 
-    return _converging(
-        "buckling/euler",
-        "Euler: P_cr = pi^2 EI/(4 L^2) (clamped-free), first branch point of pcs_sym.continuation",
-        "|P_bp/P_cr - 1|",
-        0.3,
-        error,
-        settings,
-    )
+    return error
+
+
+def helix_at_rest() -> Callable[[int], float]:
+    """Tip of the unloaded rod with a helical rest strain against the helix's closed form."""
+    kappa, tau = 2.0, 1.5  # 1/m: curvature (about z) and torsion
+    exact = helix_tip(LENGTH, kappa, tau)
+    rest = [tau, 0.0, kappa, 1.0, 0.0, 0.0]
+
+    def error(N: int) -> float:
+        from .statics import solve_statics
+
+        model = cantilever_model(N, rest_strain=rest, strain_modes="all")
+        return float(np.linalg.norm(np.asarray(solve_statics(model).tip_position) - exact))
+
+    return error
+
+
+def helix_tip(L: float, kappa: float, tau: float) -> np.ndarray:
+    """Tip of a helix of curvature kappa, torsion tau and length L, tangent +x, normal +y.
+
+    The helix winds about the Darboux axis d = (tau, 0, kappa)/w, w = sqrt(kappa² + tau²),
+    with radius a = kappa/w² and rises (tau/w) s along d; the centre of its circle is at
+    a·ŷ and the point at the start is at −a·ŷ from it: r(s) = (tau/w) s d + a ŷ
+    + a (−cos(w s) ŷ + sin(w s) (ŷ × d)), from the Frenet–Serret equations.
+    """
+    w = np.hypot(kappa, tau)
+    d = np.array([tau, 0.0, kappa]) / w
+    a = kappa / w**2
+    y = np.array([0.0, 1.0, 0.0])
+    return (tau / w) * L * d + a * y + a * (-np.cos(w * L) * y + np.sin(w * L) * np.cross(y, d))
+
+
+def follower_elastica_tip(L: float, EI: float, P: float) -> np.ndarray:
+    """Tip (x, y) of the elastica under a follower tip force P normal to the tip tangent.
+
+    The force P (−sin θ_L, cos θ_L) turns with the tip, so EI θ'' = −P cos(θ − θ_L),
+    θ(0) = 0, θ'(L) = 0, θ(L) = θ_L: shooting on (θ'(0), θ_L) with solve_ivp (rtol 1e-12)
+    and scipy.optimize.root, started from the linear solution (θ'(0) = P L/EI,
+    θ_L = P L²/(2 EI)).
+    """
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import root
+
+    def end(unknowns: np.ndarray) -> np.ndarray:
+        kappa0, theta_tip = unknowns
+
+        def rhs(_s: float, z: np.ndarray) -> list[float]:
+            return [z[1], -P * np.cos(z[0] - theta_tip) / EI, np.cos(z[0]), np.sin(z[0])]
+
+        out = solve_ivp(rhs, (0.0, L), [0.0, kappa0, 0.0, 0.0], rtol=1e-12, atol=1e-14)
+        return np.asarray(out.y[:, -1], float)
+
+    sol = root(lambda u: end(u)[:2] - [u[1], 0.0], [P * L / EI, P * L**2 / (2 * EI)], tol=1e-14)
+    if not sol.success:
+        raise RuntimeError(f"follower elastica shooting failed: {sol.message}")
+    return end(sol.x)[2:]
 
 
 # ---------------------------------------------------------------------------
@@ -374,10 +411,8 @@ def _published(case_id: str) -> Callable[[Settings], CaseResult]:
             id=case_id,
             error=max(distance.values()),
             tolerance=settings.tolerance_scale * max(mutual.values()),
-            reference="tip trajectories published by SoRoMoX, SoRoSim and PyElastica "
-            "(tud-phi/soromox, paper_results/secIVa_benchmarking_sequential_cpu, MIT)",
-            measure="max over peers of max_t |tip(t) - tip_peer(t)| (mm); tolerance: the "
-            "peers' largest mutual distance",
+            reference=CASES[case_id].reference,
+            measure=CASES[case_id].measure,
             extra={
                 "distance_mm": distance,
                 "distance_L": {k: v * 1e-3 / length for k, v in distance.items()},
@@ -397,20 +432,84 @@ def _published(case_id: str) -> Callable[[Settings], CaseResult]:
     return run
 
 
-CASES: dict[str, Case] = {
-    c.id: c
-    for c in [
-        Case("cantilever/small-load", "analytic", "Euler-Bernoulli + Timoshenko shear", small_load),
-        Case("elastica/tip-load", "analytic", "elastica by shooting", elastica_tip_load),
-        Case("cantilever/own-weight", "analytic", "elastica, uniform load", own_weight),
-        Case("frequencies/bending", "analytic", "Euler-Bernoulli frequencies", bending_frequencies),
-        Case("buckling/euler", "analytic", "Euler's buckling load", euler_buckling),
+def _analytic(case_id: str, constant: float, errors: Callable[[], Callable[[int], float]]):
+    return lambda settings: _converging(case_id, constant, errors(), settings)
+
+
+def _cases() -> list[Case]:
+    analytic = [
+        # id, reference, measure, tolerance constant c (c/N^2), error function
+        (
+            "cantilever/small-load",
+            "Timoshenko: P L^3/(3 EI) + P L/(G A), P L^2/EI = 3e-4",
+            "|delta/delta_ref - 1|",
+            0.3,
+            small_load,
+        ),
+        (
+            "elastica/tip-load",
+            "elastica EI theta'' = -P cos(theta), P L^2/EI = 3, by shooting (solve_ivp + brentq)",
+            "|tip - tip_ref| / L",
+            0.15,
+            elastica_tip_load,
+        ),
+        (
+            "elastica/follower-load",
+            "elastica EI theta'' = -P cos(theta - theta_L), follower "
+            "P L^2/EI = 3, by shooting (solve_ivp + root)",
+            "|tip - tip_ref| / L",
+            0.3,
+            elastica_follower_load,
+        ),
+        (
+            "cantilever/own-weight",
+            "elastica EI theta'' = -w (L - s) cos(theta), w L^3/EI = 1.96 (solve_bvp)",
+            "|tip - tip_ref| / L",
+            0.1,
+            own_weight,
+        ),
+        (
+            "frequencies/bending",
+            "Euler-Bernoulli f_k = (beta_k L)^2/(2 pi L^2) sqrt(EI/(rho A)), beta L = 1.875, 4.694",
+            "max_k |f_k/f_k,ref - 1|, k = 1, 2",
+            2.0,
+            bending_frequencies,
+        ),
+        (
+            "buckling/euler",
+            "Euler: P_cr = pi^2 EI/(4 L^2) (clamped-free), first branch point "
+            "of pcs_sym.continuation",
+            "|P_bp/P_cr - 1|",
+            0.3,
+            euler_buckling,
+        ),
+        (
+            "helix/rest",
+            "helix of curvature 2/m, torsion 1.5/m (Frenet-Serret closed form); "
+            "constant strain: exact for every N",
+            "|tip - tip_ref| / L",
+            1e-9,
+            helix_at_rest,
+        ),
+    ]
+    return [
+        *(Case(i, "analytic", r, m, _analytic(i, c, e)) for i, r, m, c, e in analytic),
         *(
-            Case(case_id, "published", "SoRoMoX, SoRoSim, PyElastica runs", _published(case_id))
+            Case(
+                case_id,
+                "published",
+                "tip trajectories published by SoRoMoX, SoRoSim and PyElastica "
+                "(tud-phi/soromox, paper_results/secIVa_benchmarking_sequential_cpu, MIT)",
+                "max over peers of max_t |tip(t) - tip_peer(t)| (mm); tolerance: the "
+                "peers' largest mutual distance",
+                _published(case_id),
+            )
             for case_id in PUBLISHED
         ),
     ]
-}
+
+
+CASES: dict[str, Case] = {c.id: c for c in _cases()}
 #: Group names accepted by ``--cases`` beside case ids.
 GROUPS = ("analytic", "published")
 

@@ -12,8 +12,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
 from pcs_sym.cli import main
+from pcs_sym.references import elastica_tip_load_shooting
 from pcs_sym.validation_report import _peer_table, summary_table
 from pcs_sym.validation_suite import (
     CASES,
@@ -22,6 +24,8 @@ from pcs_sym.validation_suite import (
     PUBLISHED,
     QUICK_SECTIONS,
     Settings,
+    follower_elastica_tip,
+    helix_tip,
     max_distance_mm,
     peer_trajectories,
     run_suite,
@@ -53,19 +57,43 @@ def test_analytic_cases_pass_at_quick_settings():
     results = run_suite(select_cases(["analytic"]), Settings(sections=QUICK_SECTIONS))
     assert [r.id for r in results if not r.passed] == []
     for r in results:
-        assert r.tolerance == pytest.approx(float(r.extra["tolerance_rule"].split("/")[0]) / 64)
+        rule = r.extra["tolerance_rule"]
+        c = float(rule.split("/")[0])
+        assert r.tolerance == pytest.approx(c / 64 if rule.endswith("/N^2") else c)
 
 
 def test_analytic_cases_pass_and_converge_at_second_order(analytic):
-    assert len(analytic) == 5
+    assert len(analytic) == 7
     for r in analytic:
         assert r.passed, r.as_dict()
+        if r.id == "helix/rest":  # constant strain: exact at every N, round-off only
+            assert r.extra["order"] is None and r.error < 1e-12
+            continue
         errors = [row["error"] for row in r.convergence]
         assert np.all(np.diff(errors) < 0), r.id  # monotone in N
         assert 1.8 < r.extra["order"] < 2.6, r.id  # PCS: O(1/N^2)
     small = next(r for r in analytic if r.id == "cantilever/small-load")
     # the bending deficit of PCS is exactly 1/(4 N^2) of the Euler-Bernoulli part
     assert small.error == pytest.approx(0.25 / 16**2, rel=0.02)
+
+
+def test_closed_forms_of_the_new_references():
+    """The helix against integrating the Frenet-Serret frame; the follower elastica's small-load
+    limit against Euler-Bernoulli P L^3/(3EI) (a follower and a dead load agree to first order)."""
+    kappa, tau = 2.0, 1.5
+
+    def frenet(_s, z):
+        T, N, B = z[3:6], z[6:9], z[9:12]
+        return np.r_[T, kappa * N, -kappa * T + tau * B, -tau * N]
+
+    z0 = np.r_[0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1]
+    end = solve_ivp(frenet, (0, 1.0), z0, rtol=1e-12, atol=1e-14).y[:3, -1]
+    np.testing.assert_allclose(helix_tip(1.0, kappa, tau), end, atol=1e-10)
+    P, EI = 1e-4, 1.0
+    assert follower_elastica_tip(1.0, EI, P)[1] == pytest.approx(P / (3 * EI), rel=1e-3)
+    # large load: the follower bends the rod more than the dead load (its arm never shrinks)
+    dead = elastica_tip_load_shooting(1.0, EI, 3.0)[1]
+    assert follower_elastica_tip(1.0, EI, 3.0)[1] > dead
 
 
 def test_fixtures_hold_the_published_runs():
