@@ -76,9 +76,11 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 @dataclass(frozen=True)
 class Settings:
-    """How the cases run: section counts, the simulations' tolerances, the tolerance scale."""
+    """How the cases run: section counts, the simulations' method (CVODES through CasADi: no
+    C compilation, so a cold cache costs seconds) and tolerances, the tolerance scale."""
 
     sections: tuple[int, ...] = DEFAULT_SECTIONS
+    method: str = "cvodes"
     rtol: float = 1e-8
     atol: float = 1e-10
     tolerance_scale: float = 1.0
@@ -398,7 +400,12 @@ def _published(case_id: str) -> Callable[[Settings], CaseResult]:
         model = build_model(load_config(EXAMPLES / toml))
         horizon = float(min(t[-1] for t, _ in peers.values()))
         traj = simulate(
-            model, horizon, method="auto", rtol=settings.rtol, atol=settings.atol, dt_out=2e-3
+            model,
+            horizon,
+            method=settings.method,
+            rtol=settings.rtol,
+            atol=settings.atol,
+            dt_out=2e-3,
         )
         ours = (traj.t, np.asarray(traj.tip_position) @ to_peer.T)
         distance = {peer: max_distance_mm(ours, peers[peer]) for peer in PEERS}
