@@ -14,6 +14,13 @@ from .validation_suite import PEERS, PUBLISHED, CaseResult, peer_trajectories
 
 __all__ = ["summary_table", "write_report"]
 
+#: What the suite does not check yet (the report says so rather than leaving it out silently).
+NOT_COVERED = (
+    "Not in the suite: SoRoMoX's tendon-driven and complex GVS rods (tendons routed along "
+    "the rod, variable-strain bases); live peers (running SoRoMoX, PyElastica or MuJoCo "
+    "here): only their stored runs are compared."
+)
+
 _LABELS = {"soromox": "SoRoMoX", "sorosim": "SoRoSim", "pyelastica": "PyElastica"}
 
 
@@ -108,6 +115,7 @@ def write_report(results: Sequence[CaseResult], out_dir: Path) -> dict[str, str]
     ]
     if figure is not None:
         parts += ["", f"![tip trajectories]({figure.name})"]
+    parts += ["", NOT_COVERED]
     report = write_text(out_dir / "report.md", "\n".join(parts).rstrip() + "\n")
     paths = {"report": str(report)}
     if figure is not None:

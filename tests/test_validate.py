@@ -16,7 +16,7 @@ from scipy.integrate import solve_ivp
 
 from pcs_sym.cli import main
 from pcs_sym.references import elastica_tip_load_shooting
-from pcs_sym.validation_report import _peer_table, summary_table
+from pcs_sym.validation_report import NOT_COVERED, _peer_table, summary_table, write_report
 from pcs_sym.validation_suite import (
     CASES,
     DEFAULT_SECTIONS,
@@ -136,6 +136,15 @@ def test_docs_validation_tables_are_the_commands_output(analytic, published):
         assert line in text, f"docs/validation.md: row not current: {line}"
     for line in _peer_table(results).splitlines()[4:]:
         assert line in text, f"docs/validation.md: row not current: {line}"
+
+
+def test_report_and_figure_are_written_atomically(analytic, published, tmp_path):
+    paths = write_report([*analytic, *published], tmp_path / "out")
+    report = Path(paths["report"]).read_text(encoding="utf-8")
+    assert "9 of 9 cases passed." in report and NOT_COVERED in report
+    assert "| `soromox/planar-pcs` | 2.55 (4.3e-03) | 5.37 (9.0e-03) |" in report
+    assert Path(paths["figure"]).stat().st_size > 10_000
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["report.md", "validation.png"]
 
 
 def test_exit_0_and_every_json_key_documented(tmp_path):

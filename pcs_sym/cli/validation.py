@@ -58,9 +58,11 @@ def cmd_validate(args: argparse.Namespace) -> dict[str, Any]:
         "failed": [r.id for r in results if not r.passed],
         "sections": list(sections),
     }
-    if out_dir is not None:
-        from ..validation_report import write_report
+    from ..validation_report import summary_table, write_report
 
+    if not args.json:
+        sys.stderr.write(summary_table(results) + "\n")
+    if out_dir is not None:
         result.update(write_report(results, out_dir))
     if not result["passed"]:
         failing = [row for row in rows if not row["passed"]]
