@@ -114,7 +114,7 @@ class CaseResult:
         }
         if self.convergence:
             row["convergence"] = self.convergence
-        row.update(self.extra)
+        row.update({k: v for k, v in self.extra.items() if k != "trajectory"})  # arrays: figure
         row["seconds"] = self.seconds
         return row
 
@@ -540,10 +540,28 @@ def run_suite(
     settings: Settings = Settings(),
     progress: Callable[[str], None] | None = None,
 ) -> list[CaseResult]:
-    """Run ``cases`` in order (``progress(id)`` before each)."""
+    """Run ``cases`` in order (``progress(id)`` before each).
+
+    A case whose computation fails (:class:`SolverError`: statics or a simulation) is a failed
+    row with an infinite error and the ``message``; the other cases still run.
+    """
+    from .errors import SolverError
+
     results = []
     for case in cases:
         if progress is not None:
             progress(case.id)
-        results.append(case.run(settings))
+        try:
+            results.append(case.run(settings))
+        except SolverError as exc:
+            results.append(
+                CaseResult(
+                    id=case.id,
+                    error=float("inf"),
+                    tolerance=float("nan"),
+                    reference=case.reference,
+                    measure=case.measure,
+                    extra={"message": str(exc).splitlines()[0] if str(exc) else "failed"},
+                )
+            )
     return results

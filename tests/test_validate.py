@@ -15,6 +15,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from pcs_sym.cli import main
+from pcs_sym.errors import SolverError
 from pcs_sym.references import elastica_tip_load_shooting
 from pcs_sym.validation_report import NOT_COVERED, _peer_table, summary_table, write_report
 from pcs_sym.validation_suite import (
@@ -23,6 +24,7 @@ from pcs_sym.validation_suite import (
     PEERS,
     PUBLISHED,
     QUICK_SECTIONS,
+    Case,
     Settings,
     follower_elastica_tip,
     helix_tip,
@@ -157,7 +159,7 @@ def test_exit_0_and_every_json_key_documented(tmp_path):
     (validate,) = [s for s in section if s.startswith("`validate`")]
     documented = set(re.findall(r"`([a-z_A-Z0-9]+)`", validate))
     keys = set(result) | set(row) | {"distance_mm", "distance_L", "peer_distances_mm"}
-    keys |= {"horizon_s", "method", "failing", "figure", "N"}
+    keys |= {"horizon_s", "method", "failing", "figure", "N", "message"}
     assert sorted(keys - documented) == []
 
 
@@ -167,6 +169,20 @@ def test_exit_1_with_the_failing_rows():
     (row,) = result["failing"]
     assert row["id"] == "buckling/euler" and row["error"] > row["tolerance"]
     assert "1 case(s) failed: buckling/euler" in err
+
+
+def test_a_failed_computation_is_a_failed_row_and_the_rest_run(monkeypatch):
+    def diverge(settings):
+        raise SolverError("statics did not converge: forced here")
+
+    case = CASES["cantilever/own-weight"]
+    monkeypatch.setitem(CASES, case.id, Case(case.id, case.group, "r", "m", diverge))
+    code, result, _ = _cli("--cases", "cantilever/own-weight", "helix/rest", "--quick")
+    assert code == 1 and result["failed"] == ["cantilever/own-weight"]
+    failed, helix = result["cases"]
+    assert failed["error"] is None and failed["passed"] is False
+    assert failed["message"] == "statics did not converge: forced here"
+    assert helix["passed"] is True
 
 
 @pytest.mark.parametrize(

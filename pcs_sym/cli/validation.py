@@ -50,8 +50,6 @@ def cmd_validate(args: argparse.Namespace) -> dict[str, Any]:
 
     results = run_suite(cases, settings, progress)
     rows = [r.as_dict() for r in results]
-    for row in rows:
-        row.pop("trajectory", None)
     result: dict[str, Any] = {
         "cases": rows,
         "passed": all(r.passed for r in results),
