@@ -25,7 +25,9 @@ nav:
       - Visualization and interop: visualization.md
   - Validation: validation.md
   - Benchmarks: benchmarks.md
-  - Extending: extending.md
+  - Extending:
+      - Extending: extending.md
+      - Adding a controller: extending-controllers.md
 validation:
   nav:
     omitted_files: warn
