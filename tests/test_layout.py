@@ -101,6 +101,28 @@ def test_pd_gravity_regulates_q_ey0_of_a_linear_legendre_section(tmp_path: Path)
     assert 0.35 < q[ey0] < 0.6 and np.abs(np.delete(q, ey0)).max() < 0.05, named
 
 
+@pytest.mark.slow
+def test_pd_gravity_regulates_the_ey_coordinates_of_the_legendre_arm() -> None:
+    """``pcs-sym simulate --config examples/legendre_octopus_arm.toml --controller pd-gravity``
+    (72 coordinates, p = 2): after 3 s each section's q_ey,0 is near its 0.5 target (measured
+    0.489, 0.483, 0.471, 0.454 from base to tip) and every other coordinate stays below 0.05
+    (measured ≤ 0.02); main put the setpoint on s1.ky.1, s1.ex.1, s1.ez.1, …"""
+    config = ROOT / "examples" / "legendre_octopus_arm.toml"
+    run = subprocess.run(
+        [sys.executable, "-m", "pcs_sym.cli", "simulate", "--json", "--controller",
+         "pd-gravity", "--time", "3", "--config", str(config)],
+        capture_output=True, text=True, check=False, cwd=ROOT,
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr[-2000:]
+    layout = pcs_sym.build_model(pcs_sym.load_config(config)).basis
+    q = np.asarray(json.loads(run.stdout)["q_final"])
+    ey0 = [layout.index(i, "ey", 0) for i in range(4)]
+    assert [layout.names[j] for j in ey0] == ["s1.ey.0", "s2.ey.0", "s3.ey.0", "s4.ey.0"]
+    named = dict(zip(layout.names, q, strict=True))
+    assert np.all((q[ey0] > 0.42) & (q[ey0] < 0.55)), named
+    assert np.abs(np.delete(q, ey0)).max() < 0.05, named
+
+
 def test_degree_7_gets_the_quadrature_it_needs_and_modes_works(tmp_path: Path) -> None:
     """Legendre p = 7 needs p + 2 = 9 Gauss points; 5 made M singular (a modes traceback)."""
     basis = {"kind": "legendre", "degree": 7}
