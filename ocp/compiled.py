@@ -29,6 +29,7 @@ import numpy as np
 
 from pcs_sym.cache import Entry, announce, entry_key, load_external
 from pcs_sym.codegen import BuildOptions, compile_library, generate
+from pcs_sym.errors import UsageError
 
 __all__ = [
     "compiled_function",
@@ -146,7 +147,7 @@ def compiled_library(
     """
     names = [f.name() for f in fs]
     if len(set(names)) != len(names):
-        raise ValueError(f"fs: Function names must be distinct, got {names}")
+        raise UsageError(f"fs: Function names must be distinct, got {names}")
     key = library_key(fs, flags)
     entry = Entry.at("ocp", key, cache)
     name = entry.library.stem

@@ -32,6 +32,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from pcs_sym.errors import UsageError
+
 from .compiled import OCP_FLAGS, compiled_library
 from .transcription import Transcription
 
@@ -73,7 +75,7 @@ def nlp_functions(
         (IPOPT), or (∇_x γ, ∇²_xx γ) (fatrop).
     """
     if solver not in ("ipopt", "fatrop"):
-        raise ValueError(f"solver: expected 'ipopt' or 'fatrop', got {solver!r}")
+        raise UsageError(f"solver: expected 'ipopt' or 'fatrop', got {solver!r}")
     n_p = int(tr.nlp["p"].numel())
     x, p = ca.MX.sym("x", tr.n_w), ca.MX.sym("p", n_p)
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", tr.n_g)

@@ -32,6 +32,7 @@ import casadi as ca
 import numpy as np
 
 from pcs_sym.dynamics import PCSModel
+from pcs_sym.errors import UsageError
 from pcs_sym.simulate import closed_loop, simulate
 
 from .problem import OCP
@@ -292,7 +293,7 @@ class MPCController:
         )
         self.delay = bool(delay)
         if self.delay and problem.horizon < 2:
-            raise ValueError("delay: planning past a committed input needs a horizon ≥ 2")
+            raise UsageError("delay: planning past a committed input needs a horizon ≥ 2")
         self.committed: np.ndarray | None = None  # input already sent for [t, t + h)
         self.build_time_s = time.perf_counter() - start
         self.reference = reference
@@ -471,7 +472,7 @@ def run_sampled(
     n = model.n
     x = np.asarray(x0, dtype=float).reshape(2 * n).copy()
     if delay and u0 is None:
-        raise ValueError("u0: a delayed loop needs the input held over the first sample")
+        raise UsageError("u0: a delayed loop needs the input held over the first sample")
     u_held = None if u0 is None else np.asarray(u0, dtype=float).reshape(model.n_u)
     steps_total = int(round(duration / sample_time))
     ts, Xs, Us = [0.0], [x.copy()], []

@@ -27,7 +27,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from pcs_sym.dynamics import PCSModel
+from pcs_sym.errors import ConfigError, ShapeError, UsageError
+from pcs_sym.functions import PCSModel
 from pcs_sym.inverse_statics import input_bounds
 
 __all__ = [
@@ -64,9 +65,9 @@ def input_kind(model: PCSModel) -> str:
     """
     kinds = {a.kind for a in model.config.actuators}
     if not kinds:
-        raise ValueError("actuators: the OCP needs at least one actuator, got none")
+        raise ConfigError("actuators: the OCP needs at least one actuator, got none")
     if len(kinds) > 1:
-        raise ValueError(f"actuators: expected one kind of actuator, got {sorted(kinds)}")
+        raise ConfigError(f"actuators: expected one kind of actuator, got {sorted(kinds)}")
     return kinds.pop()
 
 
@@ -80,11 +81,11 @@ def _matrix(value: Any, size: int, name: str) -> np.ndarray:
     elif arr.shape == (size, size):
         out = arr
     else:
-        raise ValueError(
+        raise ShapeError(
             f"{name}: expected a scalar, ({size},) or ({size}, {size}), got shape {arr.shape}"
         )
     if not np.allclose(out, out.T) or np.min(np.linalg.eigvalsh(0.5 * (out + out.T))) < -1e-12:
-        raise ValueError(f"{name}: expected a symmetric positive semidefinite weight")
+        raise UsageError(f"{name}: expected a symmetric positive semidefinite weight")
     return 0.5 * (out + out.T)
 
 
@@ -95,7 +96,7 @@ def _vector(value: Any, size: int, name: str, default: float) -> np.ndarray:
     if arr.ndim == 0:
         return np.full(size, float(arr))
     if arr.shape != (size,):
-        raise ValueError(f"{name}: expected a scalar or shape ({size},), got {arr.shape}")
+        raise ShapeError(f"{name}: expected a scalar or shape ({size},), got {arr.shape}")
     return arr.copy()
 
 
@@ -284,26 +285,26 @@ def declare_ocp(
     kind = input_kind(model)
     n, nu = model.n, model.n_u
     if not (isinstance(horizon, (int, np.integer)) and horizon >= 1):
-        raise ValueError(f"horizon: expected a positive integer, got {horizon!r}")
+        raise UsageError(f"horizon: expected a positive integer, got {horizon!r}")
     if not (np.isfinite(sample_time) and sample_time > 0):
-        raise ValueError(f"sample_time: expected a positive duration (s), got {sample_time}")
+        raise UsageError(f"sample_time: expected a positive duration (s), got {sample_time}")
     cfg_lo, cfg_hi = input_bounds(model)  # the config's [[actuators]] min/max
     lo = cfg_lo if u_min is None else _vector(u_min, nu, "u_min", 0.0)
     hi = cfg_hi if u_max is None else _vector(u_max, nu, "u_max", np.inf)
     if kind == "cable":
         if not np.all(np.isfinite(hi)):
-            raise ValueError(
+            raise UsageError(
                 "u_max: cables need a maximum tension T_max (N): pass u_max or set max in "
                 "[[actuators]]"
             )
         if np.any(lo < 0):
-            raise ValueError("u_min: cable tensions cannot be negative (cables only pull)")
+            raise UsageError("u_min: cable tensions cannot be negative (cables only pull)")
     if np.any(lo > hi):
-        raise ValueError("u_min, u_max: expected u_min ≤ u_max")
+        raise UsageError("u_min, u_max: expected u_min ≤ u_max")
     qlo = _vector(q_min, n, "q_min", -np.inf)
     qhi = _vector(q_max, n, "q_max", np.inf)
     if np.any(qlo > qhi):
-        raise ValueError("q_min, q_max: expected q_min ≤ q_max")
+        raise UsageError("q_min, q_max: expected q_min ≤ q_max")
     return OCP(
         model=model,
         horizon=int(horizon),

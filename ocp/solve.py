@@ -190,9 +190,9 @@ class OCPSolver:
         compile_flags: tuple[str, ...] | None = None,
     ) -> None:
         if solver not in SOLVERS:
-            raise ValueError(f"solver: expected one of {', '.join(SOLVERS)}, got {solver!r}")
+            raise UsageError(f"solver: expected one of {', '.join(SOLVERS)}, got {solver!r}")
         if solver != "rti" and not ca.has_nlpsol(solver):
-            raise ValueError(f"solver: {solver!r} is not available in this CasADi build")
+            raise UsageError(f"solver: {solver!r} is not available in this CasADi build")
         self.tr = transcription
         self.name = solver
         if qpsol is None:  # dense active set for the small condensed QP

@@ -41,7 +41,8 @@ import numpy as np
 
 import pcs_sym
 from pcs_sym.config import RobotConfig, config_from_dict
-from pcs_sym.dynamics import PCSModel, build_model
+from pcs_sym.errors import ConfigError, UsageError
+from pcs_sym.functions import PCSModel, build_model
 from pcs_sym.simulate import Trajectory, closed_loop, simulate
 from pcs_sym.statics import solve_statics
 
@@ -188,7 +189,7 @@ def setpoint_task(
     """
     T_star = np.asarray(tensions, dtype=float).reshape(model.n_u)
     if np.any(T_star < 0) or np.any(T_star > u_max):
-        raise ValueError(f"tensions: expected values in [0, {u_max:g}] N, got {T_star}")
+        raise UsageError(f"tensions: expected values in [0, {u_max:g}] N, got {T_star}")
     q_free = _equilibrium(model, np.zeros(model.n_u))
     q_star = _equilibrium(model, T_star)
     p_star = np.asarray(model.tip_pose(q_star))[:3, 3]
@@ -250,7 +251,7 @@ def tracking_task(
     Task
     """
     if model.n_u != 4:
-        raise ValueError(f"actuators: the tracking task sweeps 4 cables, got {model.n_u}")
+        raise ConfigError(f"actuators: the tracking task sweeps 4 cables, got {model.n_u}")
     omega = 2 * np.pi / period
     ts = np.arange(phases) * period / phases
 
@@ -395,7 +396,7 @@ def run_baseline(
             u_max=task.u_max,
         )
     else:
-        raise ValueError(f"law: expected PD, PID or LQR, got {law!r}")
+        raise UsageError(f"law: expected PD, PID or LQR, got {law!r}")
     x0 = np.concatenate([task.x0, np.zeros(ctrl.n_z)])
     loop = closed_loop(plant_model, ctrl)
     traj = simulate(loop, task.duration, x0, method="BDF", rtol=1e-6, atol=1e-8, dt_out=dt_out)

@@ -44,6 +44,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from pcs_sym.errors import ShapeError, UsageError
+
 from .problem import OCP
 
 __all__ = ["METHODS", "Transcription", "transcribe", "radau_coefficients", "rk4_steps_for"]
@@ -170,7 +172,7 @@ class Transcription:
         if refs.ndim == 1:
             refs = np.tile(refs, (self.N + 1, 1))
         if refs.shape != (self.N + 1, pr.n_ref):
-            raise ValueError(
+            raise ShapeError(
                 f"refs: expected shape ({pr.n_ref},) or ({self.N + 1}, {pr.n_ref}), "
                 f"got {refs.shape}"
             )
@@ -446,20 +448,20 @@ def transcribe(
     (82, 78)
     """
     if method not in METHODS:
-        raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+        raise UsageError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
     pr = problem
     n, nx, nu, N = pr.n, pr.nx, pr.nu, pr.horizon
     if method == "collocation":
         if not (isinstance(degree, (int, np.integer)) and 1 <= degree <= 9):
-            raise ValueError(f"degree: expected an integer in 1…9, got {degree!r}")
+            raise UsageError(f"degree: expected an integer in 1…9, got {degree!r}")
         if not (isinstance(elements, (int, np.integer)) and elements >= 1):
-            raise ValueError(f"elements: expected a positive integer, got {elements!r}")
+            raise UsageError(f"elements: expected a positive integer, got {elements!r}")
         steps = 0
         stage, ns, n_res = _stage_collocation(pr, int(degree), int(elements))
     else:
         steps = rk4_steps_for(pr) if rk4_steps is None else int(rk4_steps)
         if steps < 1:
-            raise ValueError(f"rk4_steps: expected a positive integer, got {rk4_steps!r}")
+            raise UsageError(f"rk4_steps: expected a positive integer, got {rk4_steps!r}")
         stage, ns, n_res = _stage_shooting(pr, steps)
     nz = nx + nu + ns
     stage_cost = _stage_cost(pr, nz)

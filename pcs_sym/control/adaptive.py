@@ -19,7 +19,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..dynamics import PCSModel
+from ..errors import ShapeError
+from ..functions import PCSModel
 from .laws import Reference, _gain, _require_generalized
 
 __all__ = ["SlotineLiController", "adaptive_lyapunov_function"]
@@ -72,7 +73,7 @@ class SlotineLiController:
         _require_generalized(model, self.name)
         n, p = model.n, len(model.theta_nominal)
         if self.n_z != p:
-            raise ValueError(f"theta0: expected {p} parameters, got {self.n_z}")
+            raise ShapeError(f"theta0: expected {p} parameters, got {self.n_z}")
         Lam = ca.DM(_gain(self.Lambda, n, "Lambda"))
         K_D = ca.DM(_gain(self.K_D, n, "K_D"))
         Gamma = ca.DM(_gain(self.Gamma, p, "Gamma"))

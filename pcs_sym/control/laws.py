@@ -20,7 +20,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..dynamics import PCSModel
+from ..errors import ConfigError, ShapeError, UsageError
+from ..functions import PCSModel
 from ..validate import finite_array, vector
 
 __all__ = [
@@ -70,7 +71,7 @@ def _gain(value: Any, n: int, name: str) -> np.ndarray:
         return np.diag(arr)
     if arr.shape == (n, n):
         return arr
-    raise ValueError(f"{name}: expected a scalar, ({n},) or ({n}, {n}), got shape {arr.shape}")
+    raise ShapeError(f"{name}: expected a scalar, ({n},) or ({n}, {n}), got shape {arr.shape}")
 
 
 def actuator_input(
@@ -78,7 +79,7 @@ def actuator_input(
 ) -> Any:
     """The input applied to the plant for a commanded generalized force u_cmd."""
     if reading not in READINGS:
-        raise ValueError(f"reading: expected one of {READINGS}, got {reading!r}")
+        raise UsageError(f"reading: expected one of {READINGS}, got {reading!r}")
     extra = 0
     if reading == "paper":
         extra = ca.mtimes(ca.DM(model.K_matrix), q) + ca.mtimes(ca.DM(model.V_matrix), dq)
@@ -89,7 +90,7 @@ def actuator_input(
 
 def _require_generalized(model: PCSModel, what: str) -> None:
     if model.n_u != model.n:
-        raise ValueError(
+        raise ConfigError(
             f"{what}: needs generalized actuation (B = I, n_u = n = {model.n}), "
             f"got n_u = {model.n_u}"
         )
@@ -119,7 +120,7 @@ class PDController:
 
     def __post_init__(self) -> None:
         if self.reading not in READINGS:
-            raise ValueError(f"reading: expected one of {READINGS}, got {self.reading!r}")
+            raise UsageError(f"reading: expected one of {READINGS}, got {self.reading!r}")
         self._n_z = len(self.reference.q_d) if np.any(np.asarray(self.Ki) != 0) else 0
 
     @property
@@ -130,7 +131,7 @@ class PDController:
         _require_generalized(model, self.name)
         n = model.n
         if len(self.reference.q_d) != n:
-            raise ValueError(f"reference: expected {n} strains, got {len(self.reference.q_d)}")
+            raise ShapeError(f"reference: expected {n} strains, got {len(self.reference.q_d)}")
         finite_array(self.reference.q_d, "reference.q_d")
         finite_array(self.reference.dq_d, "reference.dq_d")
         Kp, Kd = ca.DM(_gain(self.Kp, n, "Kp")), ca.DM(_gain(self.Kd, n, "Kd"))
