@@ -40,7 +40,7 @@ from pcs_sym.atomic import write_json
 from pcs_sym.bench.realtime import _arm_experiment, _pd_loop
 from pcs_sym.codegen import time_per_call
 from pcs_sym.config import config_from_dict, octopus_arm
-from pcs_sym.dynamics import build_model
+from pcs_sym.functions import build_model
 from pcs_sym.kernel_library import KERNEL_FLAGS, KernelLibrary
 
 VARIANTS = ("inline -O1", "linked, kernels -O1", "linked, kernels -O0")

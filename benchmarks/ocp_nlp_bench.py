@@ -31,7 +31,7 @@ import numpy as np
 import ocp
 from ocp import tasks
 from pcs_sym.atomic import write_json
-from pcs_sym.dynamics import build_model
+from pcs_sym.functions import build_model
 
 
 def _cold(solver: ocp.OCPSolver, task: Any, ref: np.ndarray, repeats: int) -> dict[str, Any]:

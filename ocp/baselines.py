@@ -33,7 +33,7 @@ import numpy as np
 
 from pcs_sym.config import config_from_dict
 from pcs_sym.control import PDController, Reference, lqr_controller
-from pcs_sym.dynamics import PCSModel, build_model
+from pcs_sym.functions import PCSModel, build_model
 
 __all__ = [
     "StrainReference",

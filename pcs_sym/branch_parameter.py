@@ -29,8 +29,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .dynamics import PCSModel
 from .errors import UsageError
+from .functions import PCSModel
 from .statics import statics_residual
 from .validate import vector
 

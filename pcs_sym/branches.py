@@ -36,8 +36,8 @@ import numpy as np
 
 from .branch_parameter import BranchParameter, branch_parameter
 from .config import RobotConfig
-from .dynamics import PCSModel, build_model
 from .errors import SolverError, UsageError
+from .functions import PCSModel, build_model
 from .stability import tangent_eigenvalues
 from .statics import solve_statics
 from .validate import finite_scalar

@@ -16,7 +16,7 @@ matrices with the torsion constant and the shear factors made explicit)::
     Υ = μ diag(J, 3 I_y, 3 I_z, 3 A, κ_y A, κ_z A)
 
 For a solid circle with κ = 1 these are exactly today's
-:func:`pcs_sym.dynamics.cross_section_matrices` (J = J_p there).
+:func:`pcs_sym.model.cross_section_matrices` (J = J_p there).
 
 >>> c = Circle(radius=0.1)
 >>> round(c.area / (3.141592653589793 * 0.01), 12), c.J == c.polar

@@ -34,8 +34,8 @@ import numpy as np
 import scipy.linalg
 import scipy.signal
 
-from .dynamics import PCSModel
 from .errors import UsageError
+from .functions import PCSModel
 from .regressor import random_states, stack_regressor
 
 __all__ = [

@@ -15,8 +15,8 @@ import casadi as ca
 import numpy as np
 import scipy.linalg
 
-from .dynamics import PCSModel
 from .errors import SolverError, UsageError
+from .functions import PCSModel
 from .mass_check import require_positive_mass
 from .statics import solve_statics, statics_residual
 from .validate import vector

@@ -23,7 +23,7 @@ from .atomic import atomic_path, save_figure, write_json, write_text
 from .config import RobotConfig, config_from_dict, octopus_arm
 from .control import PDController, Reference
 from .control.registry import DESIRED_STRAIN, ControllerOptions, pd_law, strain_reference
-from .dynamics import PCSModel, build_model
+from .functions import PCSModel, build_model
 from .simulate import ClosedLoop, Trajectory, closed_loop, simulate
 
 __all__ = [

@@ -38,7 +38,7 @@ import numpy as np
 
 from .atomic import save_figure
 from .config import STRAIN_NAMES
-from .dynamics import PCSModel
+from .functions import PCSModel
 from .regressor import applied_force, random_states, slotine_li_regressor
 
 __all__ = [

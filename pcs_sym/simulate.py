@@ -22,8 +22,8 @@ import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau, solve_ivp
 
 from .control.loop import loop_symbols
-from .dynamics import PCSModel
 from .errors import UsageError
+from .functions import PCSModel
 from .mass_check import require_positive_mass
 from .sundials import DIVERGENCE
 from .sundials import run_casadi as _run_casadi

@@ -12,8 +12,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .dynamics import PCSModel
 from .errors import UsageError
+from .functions import PCSModel
 from .model import section_at
 from .validate import finite_scalar, vector
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ..dynamics import build_model
+from ..functions import build_model
 from .common import case, failed, say
 from .settings import BenchSettings
 

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..config import RobotConfig
-from ..dynamics import PCSModel, build_model
+from ..functions import PCSModel, build_model
 from ..simulate import ClosedLoop, closed_loop, simulate
 from .common import cache_env, case, failed, first_line, say, skipped, time_evaluation
 from .settings import ATOL, RTOL, BenchSettings

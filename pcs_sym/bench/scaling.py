@@ -18,7 +18,7 @@ import casadi as ca
 import numpy as np
 
 from ..config import RobotConfig, config_from_dict, octopus_arm
-from ..dynamics import build_model
+from ..functions import build_model
 from ..integrators import compile_loop
 from ..simulate import simulate
 from .common import (

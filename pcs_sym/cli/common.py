@@ -12,8 +12,8 @@ from typing import Any
 import numpy as np
 
 from ..config import RobotConfig, load_config, octopus_arm
-from ..dynamics import build_model
 from ..errors import UsageError
+from ..functions import build_model
 from ..mass_check import require_positive_mass
 from ..rest_shape import rest_shape_warnings
 

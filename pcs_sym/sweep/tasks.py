@@ -34,7 +34,7 @@ Outputs = tuple[dict[str, Any], dict[str, np.ndarray], str | None]
 
 def _model(cfg: Any) -> Any:
     from ..config import config_hash
-    from ..dynamics import build_model
+    from ..functions import build_model
 
     key = config_hash(cfg)
     if key in _MODELS:

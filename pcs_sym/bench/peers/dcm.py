@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ...config import octopus_arm
-from ...dynamics import PCSModel, build_model
+from ...functions import PCSModel, build_model
 from ...simulate import ClosedLoop, simulate
 from ..common import case, failed, first_line, say, skipped, time_per_call
 from ..realtime import _arm_experiment, _pd_loop

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ...config import config_from_dict
-from ...dynamics import PCSModel, build_model
+from ...functions import PCSModel, build_model
 from ...references import reissner_cantilever
 from ...simulate import closed_loop, simulate
 from ..common import case, failed, first_line, say, skipped

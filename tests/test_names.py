@@ -1,0 +1,86 @@
+"""Names and errors (issue 23, part 4): one error hierarchy, no internal shim imports."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pcs_sym.errors import ConfigError, ShapeError, UsageError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _raised_names(path: Path) -> list[tuple[int, str]]:
+    """(line, name) of every ``raise Name(...)`` / ``raise Name`` in a file."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Raise) and node.exc is not None:
+            exc = node.exc.func if isinstance(node.exc, ast.Call) else node.exc
+            if isinstance(exc, ast.Name):
+                out.append((node.lineno, exc.id))
+    return out
+
+
+@pytest.mark.parametrize("folder", ["ocp", "pcs_sym/control"])
+def test_no_bare_value_error(folder):
+    """Bad input in the OCP and control packages raises the hierarchy's classes."""
+    files = sorted((ROOT / folder).rglob("*.py"))
+    assert files
+    bare = [
+        f"{p.relative_to(ROOT)}:{line}"
+        for p in files
+        for line, name in _raised_names(p)
+        if name == "ValueError"
+    ]
+    assert not bare, bare
+
+
+def test_hierarchy_keeps_value_error():
+    """``except ValueError`` callers keep working: each input error is a ValueError."""
+    for cls in (UsageError, ConfigError, ShapeError):
+        assert issubclass(cls, ValueError)
+
+
+def test_input_errors_carry_the_class():
+    """A shape error and a usage error raised by the OCP and control helpers."""
+    from ocp.problem import _matrix, _vector
+    from pcs_sym.control.laws import _gain
+
+    with pytest.raises(ShapeError, match=r"u_min: expected a scalar or shape \(3,\)"):
+        _vector(np.zeros(2), 3, "u_min", 0.0)
+    with pytest.raises(ShapeError, match="Q_q: expected a scalar"):
+        _matrix(np.zeros((2, 3)), 3, "Q_q")
+    with pytest.raises(UsageError, match="symmetric positive semidefinite"):
+        _matrix(-1.0, 2, "Q_q")
+    with pytest.raises(ShapeError, match="Kp: expected a scalar"):
+        _gain(np.zeros(3), 2, "Kp")
+
+
+def test_no_internal_import_of_the_shim():
+    """Only users import :mod:`pcs_sym.dynamics`; the package imports the real modules."""
+    # ocp/mpc.py and ocp/cli.py are under the OCP back-end refactor (issue 23 part 2)
+    pending = {"ocp/mpc.py", "ocp/cli.py"}
+    users = []
+    for folder in ("pcs_sym", "ocp", "benchmarks"):
+        for p in sorted((ROOT / folder).rglob("*.py")):
+            rel = str(p.relative_to(ROOT))
+            if rel == "pcs_sym/dynamics.py" or rel in pending:
+                continue
+            for node in ast.walk(ast.parse(p.read_text(encoding="utf-8"))):
+                if isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[-1] == (
+                    "dynamics"
+                ):
+                    users.append(f"{rel}:{node.lineno}")
+    assert not users, users
+
+
+def test_shim_names_are_the_real_objects():
+    """The compatibility module re-exports the same objects, not copies."""
+    import pcs_sym.dynamics as shim
+    from pcs_sym import functions, model
+
+    assert shim.PCSModel is functions.PCSModel and shim.build_model is functions.build_model
+    assert shim.cross_section_matrices is model.cross_section_matrices
