@@ -49,9 +49,9 @@ from pcs_sym.atomic import write_json
 from pcs_sym.codegen import (
     BuildOptions,
     batch_throughput,
+    buffered_time_per_call,
     compile_functions,
     compile_model,
-    time_per_call,
 )
 
 
@@ -67,9 +67,9 @@ def _cpu() -> str:
 
 def _per_call(f: ca.Function, args: list[np.ndarray], budget: float = 0.4) -> float:
     """Median µs per call, batches sized to about ``budget`` seconds in total."""
-    probe = time_per_call(f, args, calls=3, repeats=1)
+    probe = buffered_time_per_call(f, args, calls=3, repeats=1)
     calls = int(np.clip(budget / 5 / max(probe, 1e-7), 3, 20000))
-    return 1e6 * time_per_call(f, args, calls=calls, repeats=5)
+    return 1e6 * buffered_time_per_call(f, args, calls=calls, repeats=5)
 
 
 def case(N: int, cache: Path, budget: float) -> dict:
@@ -189,9 +189,9 @@ def time_interleaved(rows: list[dict], budget: float, rounds: int = 5) -> None:
             fd, fd_args, jac, jac_args = r["_timed"]
             us = []
             for f, a in ((fd, fd_args), (jac, jac_args)):
-                probe = time_per_call(f, a, calls=3, repeats=1)
+                probe = buffered_time_per_call(f, a, calls=3, repeats=1)
                 calls = int(np.clip(budget / rounds / max(probe, 1e-7), 3, 20000))
-                us.append(1e6 * time_per_call(f, a, calls, 1, clock=time.thread_time))
+                us.append(1e6 * buffered_time_per_call(f, a, calls, 1, clock=time.thread_time))
             samples[k].append((us[0], us[1]))
     for r, sm in zip(rows, samples, strict=True):
         del r["_timed"]

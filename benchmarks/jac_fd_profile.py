@@ -27,7 +27,12 @@ import pcs_sym
 from pcs_sym.algorithms import derivatives, dual
 from pcs_sym.algorithms.sweeps import Sweep
 from pcs_sym.atomic import write_json
-from pcs_sym.codegen import BuildOptions, compile_functions, library_functions, time_per_call
+from pcs_sym.codegen import (
+    BuildOptions,
+    buffered_time_per_call,
+    compile_functions,
+    library_functions,
+)
 
 
 def _arm(N: int) -> pcs_sym.RobotConfig:
@@ -81,9 +86,11 @@ def profile(N: int, rounds: int = 5, budget: float = 0.05) -> dict:
         samples: dict[str, list[float]] = {k: [] for k in loaded}
         for _ in range(rounds):
             for k, f in loaded.items():
-                probe = time_per_call(f, args[k], calls=3, repeats=1)
+                probe = buffered_time_per_call(f, args[k], calls=3, repeats=1)
                 calls = int(np.clip(budget / max(probe, 1e-7), 3, 20000))
-                samples[k].append(1e6 * time_per_call(f, args[k], calls, 1, time.thread_time))
+                samples[k].append(
+                    1e6 * buffered_time_per_call(f, args[k], calls, 1, time.thread_time)
+                )
     us = {k: float(np.median(v)) for k, v in samples.items()}
     ratio = {
         tag: [j / f for j, f in zip(samples[f"jac_fd_{tag}"], samples["fd"], strict=True)]

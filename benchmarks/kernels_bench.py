@@ -38,7 +38,7 @@ from codegen_bench import _meta  # the same machine facts as the options table
 from pcs_sym import integrators
 from pcs_sym.atomic import write_json
 from pcs_sym.bench.realtime import _arm_experiment, _pd_loop
-from pcs_sym.codegen import time_per_call
+from pcs_sym.codegen import buffered_time_per_call
 from pcs_sym.config import config_from_dict, octopus_arm
 from pcs_sym.functions import build_model
 from pcs_sym.kernel_library import KERNEL_FLAGS, KernelLibrary
@@ -47,9 +47,9 @@ VARIANTS = ("inline -O1", "linked, kernels -O1", "linked, kernels -O0")
 
 
 def _per_call_us(f: ca.Function, args: list[np.ndarray], budget: float = 0.5) -> float:
-    probe = time_per_call(f, args, calls=3, repeats=1)
+    probe = buffered_time_per_call(f, args, calls=3, repeats=1)
     calls = int(np.clip(budget / 5 / max(probe, 1e-7), 3, 20000))
-    return 1e6 * time_per_call(f, args, calls=calls, repeats=5)
+    return 1e6 * buffered_time_per_call(f, args, calls=calls, repeats=5)
 
 
 def _loop(N: int) -> Any:

@@ -18,6 +18,7 @@ from .problem import (
     linearized_state_weight,
     lqr_terminal_cost,
     tip_jacobian,
+    tip_position_jacobian_world,
 )
 from .solve import (
     RTI_QPSOLS,
@@ -28,11 +29,19 @@ from .solve import (
     check_qpsol,
     solve_ocp,
 )
-from .transcription import METHODS, Transcription, radau_coefficients, rk4_steps_for, transcribe
+from .transcription import (
+    METHODS,
+    TRANSCRIPTION_METHODS,
+    Transcription,
+    radau_coefficients,
+    rk4_steps_for,
+    transcribe,
+)
 
 __all__ = [
     "INPUT_KINDS",
     "METHODS",
+    "TRANSCRIPTION_METHODS",
     "RTI_QPSOLS",
     "OCP",
     "OCPSolution",
@@ -58,5 +67,6 @@ __all__ = [
     "run_sampled",
     "solve_ocp",
     "tip_jacobian",
+    "tip_position_jacobian_world",
     "transcribe",
 ]

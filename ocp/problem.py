@@ -40,6 +40,7 @@ __all__ = [
     "check_setpoint",
     "lqr_terminal_cost",
     "linearized_state_weight",
+    "tip_position_jacobian_world",
     "tip_jacobian",
     "discretize",
 ]
@@ -402,11 +403,17 @@ def discretize(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.n
     return E[:nx, :nx], E[:nx, nx:]
 
 
-def tip_jacobian(model: PCSModel, q: Any) -> np.ndarray:
+def tip_position_jacobian_world(model: PCSModel, q: Any) -> np.ndarray:
     """J_p(q) = ∂p_WT/∂q (3 × n), the Jacobian of the world tip position (m per strain unit)."""
     qs = ca.SX.sym("q", model.n)
     J = ca.Function("J_p", [qs], [ca.jacobian(model.tip_pose(qs)[0:3, 3], qs)])
     return np.asarray(J(np.asarray(q, dtype=float).reshape(model.n)))
+
+
+tip_jacobian = tip_position_jacobian_world
+"""Deprecated name of :func:`tip_position_jacobian_world` (3 × n, world); the model's
+``tip_jacobian`` is the 6 × n body Jacobian
+(:attr:`pcs_sym.functions.PCSModel.tip_jacobian_body`)."""
 
 
 def linearized_state_weight(problem: OCP, q_lin: Any) -> np.ndarray:
@@ -432,7 +439,7 @@ def linearized_state_weight(problem: OCP, q_lin: Any) -> np.ndarray:
     Qx = np.zeros((2 * n, 2 * n))
     Qx[:n, :n] = problem.Q_q
     if np.any(problem.W_tip):
-        Jp = tip_jacobian(problem.model, q_lin)
+        Jp = tip_position_jacobian_world(problem.model, q_lin)
         Qx[:n, :n] += Jp.T @ problem.W_tip @ Jp
     Qx[n:, n:] = problem.Q_dq
     return 0.5 * (Qx + Qx.T)

@@ -48,9 +48,19 @@ from pcs_sym.errors import ShapeError, UsageError
 
 from .problem import OCP
 
-__all__ = ["METHODS", "Transcription", "transcribe", "radau_coefficients", "rk4_steps_for"]
+__all__ = [
+    "TRANSCRIPTION_METHODS",
+    "METHODS",
+    "Transcription",
+    "transcribe",
+    "radau_coefficients",
+    "rk4_steps_for",
+]
 
-METHODS = ("collocation", "multiple_shooting")
+TRANSCRIPTION_METHODS = ("collocation", "multiple_shooting")
+METHODS = TRANSCRIPTION_METHODS
+"""Deprecated name of :data:`TRANSCRIPTION_METHODS` (the simulator's are
+:data:`pcs_sym.simulate.METHODS`)."""
 
 
 def radau_coefficients(degree: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -447,8 +457,10 @@ def transcribe(
     >>> tr.n_w, tr.n_g
     (82, 78)
     """
-    if method not in METHODS:
-        raise UsageError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+    if method not in TRANSCRIPTION_METHODS:
+        raise UsageError(
+            f"method: expected one of {', '.join(TRANSCRIPTION_METHODS)}, got {method!r}"
+        )
     pr = problem
     n, nx, nu, N = pr.n, pr.nx, pr.nu, pr.horizon
     if method == "collocation":

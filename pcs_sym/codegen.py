@@ -69,6 +69,7 @@ __all__ = [
     "compile_model",
     "compile_functions",
     "verify",
+    "buffered_time_per_call",
     "time_per_call",
     "benchmark",
     "batch_throughput",
@@ -715,7 +716,7 @@ def verify(
     }
 
 
-def time_per_call(
+def buffered_time_per_call(
     f: ca.Function, args: list[Any], calls: int = 1000, repeats: int = 5, clock: Any = None
 ) -> float:
     """Median seconds per call of ``f`` through ``Function.buffer`` (≈ 0.4 µs overhead).
@@ -755,6 +756,11 @@ def time_per_call(
     return float(np.median(batches))
 
 
+time_per_call = buffered_time_per_call
+"""Deprecated name of :func:`buffered_time_per_call`; the benchmarks' timer of a callable
+is :func:`pcs_sym.bench.common.time_per_call`."""
+
+
 def _python_call(f: ca.Function, args: list[Any], calls: int) -> float:
     samples = []
     for _ in range(calls):
@@ -789,9 +795,9 @@ def benchmark(
         args = _random_inputs(ext, rng, 0.3)
         per: dict[str, Any] = {}
         for label, f in (("compiled", ext), ("casadi_python", ref)):
-            probe = time_per_call(f, args, calls=3, repeats=1)
+            probe = buffered_time_per_call(f, args, calls=3, repeats=1)
             calls = int(np.clip(budget_s / 5 / max(probe, 1e-7), 5, 20000))
-            per[label] = 1e6 * time_per_call(f, args, calls=calls, repeats=5)
+            per[label] = 1e6 * buffered_time_per_call(f, args, calls=calls, repeats=5)
         per["speedup"] = per["casadi_python"] / per["compiled"]
         per["python_call"] = {
             "compiled": 1e6 * _python_call(ext, args, 200),
@@ -816,7 +822,7 @@ def batch_throughput(cm: CompiledModel, *, seed: int = 0, repeats: int = 5) -> d
         ("serial", "fd_map_serial", 1),
         ("threaded", "fd_map", cm.options.threads),
     ):
-        seconds = time_per_call(cm.functions[name], args, calls=20, repeats=repeats)
+        seconds = buffered_time_per_call(cm.functions[name], args, calls=20, repeats=repeats)
         rate = batch / seconds
         result[label] = {
             "threads": threads,

@@ -264,7 +264,14 @@ class PCSModel:
 
     @cached_property
     def tip_jacobian(self) -> CheckedFunction:
+        """J(L)(q), the tip's 6 × n Jacobian in its body frame (also :attr:`tip_jacobian_body`)."""
         return _fn("tip_jacobian", [self.q], ["q"], [self._tip.J], ["J"])
+
+    @property
+    def tip_jacobian_body(self) -> CheckedFunction:
+        """The frame-explicit name of :attr:`tip_jacobian` (6 × n, tip body frame); the world
+        tip-position Jacobian (3 × n) is :func:`ocp.problem.tip_position_jacobian_world`."""
+        return self.tip_jacobian
 
     @cached_property
     def backbone(self) -> CheckedFunction:

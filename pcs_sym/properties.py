@@ -39,7 +39,7 @@ import numpy as np
 from .atomic import save_figure
 from .config import STRAIN_NAMES
 from .functions import PCSModel
-from .regressor import applied_force, random_states, slotine_li_regressor
+from .regressor import applied_force, random_states, slotine_li_regressor_function
 
 __all__ = [
     "PAPER_CLAIMS",
@@ -173,7 +173,7 @@ def evaluate_state(
             + model.V_matrix @ dq_r
             - _arr(model.G(q)).ravel()
         )
-        Y_r = _arr(slotine_li_regressor(model)(q, dq, dq_r, ddq_r))
+        Y_r = _arr(slotine_li_regressor_function(model)(q, dq, dq_r, ddq_r))
         out["slotine_li"] = _rel(Y_r @ theta - tau_r, tau_r)
         # energy balance along the motion the input u produces; the scale is the sum of the
         # magnitudes of every power term (kinetic, elastic, gravity, loads, input, dissipation),

@@ -32,6 +32,7 @@ from .functions import PCSModel
 
 __all__ = [
     "regressor_function",
+    "slotine_li_regressor_function",
     "slotine_li_regressor",
     "applied_force",
     "stack_regressor",
@@ -74,7 +75,7 @@ def regressor_function(model: PCSModel) -> ca.Function:
     return model.Y
 
 
-def slotine_li_regressor(model: PCSModel) -> ca.Function:
+def slotine_li_regressor_function(model: PCSModel) -> ca.Function:
     """The Slotine–Li regressor Y_r(q, q̇, q̇_r, q̈_r) for adaptive control (``model.Y_r``).
 
     Y_r Θ = M(q) q̈_r + C̄(q, q̇) q̇_r + D(q, q̇) q̇_r + K q + V q̇_r − G(q), with C̄
@@ -94,12 +95,17 @@ def slotine_li_regressor(model: PCSModel) -> ca.Function:
     --------
     >>> import numpy as np, pcs_sym
     >>> model = pcs_sym.build_model(pcs_sym.octopus_arm(rod={"sections": 1}))
-    >>> Yr = pcs_sym.regressor.slotine_li_regressor(model)
+    >>> Yr = pcs_sym.regressor.slotine_li_regressor_function(model)
     >>> x = 0.1 * np.arange(6)
     >>> bool(np.allclose(np.asarray(Yr(x, x, x, x)), np.asarray(model.Y(x, x, x))))
     True
     """
     return model.Y_r
+
+
+slotine_li_regressor = slotine_li_regressor_function
+"""Deprecated name of :func:`slotine_li_regressor_function`; the expression by the recursion
+is :func:`pcs_sym.algorithms.regressor.slotine_li_regressor`."""
 
 
 def applied_force(model: PCSModel, q: Any, u: Any) -> np.ndarray:

@@ -84,3 +84,41 @@ def test_shim_names_are_the_real_objects():
 
     assert shim.PCSModel is functions.PCSModel and shim.build_model is functions.build_model
     assert shim.cross_section_matrices is model.cross_section_matrices
+
+
+def test_old_names_are_aliases():
+    """Renamed duplicates keep their old public names (deprecated) as the same objects."""
+    import ocp
+    from ocp import problem, transcription
+    from pcs_sym import codegen, regressor
+    from pcs_sym.bench import common
+
+    assert problem.tip_jacobian is problem.tip_position_jacobian_world
+    assert ocp.tip_jacobian is ocp.tip_position_jacobian_world
+    assert transcription.METHODS is transcription.TRANSCRIPTION_METHODS is ocp.TRANSCRIPTION_METHODS
+    assert codegen.time_per_call is codegen.buffered_time_per_call
+    assert common.time_per_call is not codegen.time_per_call  # a callable's timer, kept
+    assert regressor.slotine_li_regressor is regressor.slotine_li_regressor_function
+
+
+def test_tip_jacobians_name_their_frames(planar2, rng):
+    """The world position Jacobian is R_WT times the body Jacobian's linear rows (twist (ω, v)),
+    and matches central differences of p_WT(q)."""
+    from ocp.problem import tip_position_jacobian_world
+
+    model = planar2
+    q = 0.3 * rng.standard_normal(model.n)
+    J_W = tip_position_jacobian_world(model, q)
+    J_B = np.asarray(model.tip_jacobian_body(q))
+    assert J_W.shape == (3, model.n) and J_B.shape == (6, model.n)
+    assert model.tip_jacobian_body is model.tip_jacobian
+    R_WT = np.asarray(model.tip_pose(q))[:3, :3]
+    np.testing.assert_allclose(R_WT @ J_B[3:6], J_W, atol=1e-12)
+    h, fd = 1e-6, np.zeros_like(J_W)
+    for k in range(model.n):
+        e = np.zeros(model.n)
+        e[k] = h
+        p_plus = np.asarray(model.tip_pose(q + e))[:3, 3]
+        p_minus = np.asarray(model.tip_pose(q - e))[:3, 3]
+        fd[:, k] = (p_plus - p_minus) / (2 * h)
+    np.testing.assert_allclose(fd, J_W, atol=1e-7)

@@ -167,7 +167,7 @@ def time_evaluation(
     float
         Seconds per evaluation.
     """
-    from ..codegen import time_per_call as buffered_time_per_call
+    from ..codegen import buffered_time_per_call
 
     return buffered_time_per_call(f, list(args), calls=max(1, calls // rounds), repeats=rounds)
 

@@ -235,7 +235,7 @@ def _with_summary(cases: list[dict[str, Any]], T: float) -> list[dict[str, Any]]
 def _derivative_case(model: PCSModel, cm: Any, settings: BenchSettings) -> dict[str, Any]:
     """``derivatives/jac-over-fd``: compiled ``jac_fd`` per evaluation over compiled ``fd``.
 
-    Both through ``Function.buffer`` (:func:`pcs_sym.codegen.time_per_call`) at one
+    Both through ``Function.buffer`` (:func:`pcs_sym.codegen.buffered_time_per_call`) at one
     random state, as CPU time of the calling thread (``time.thread_time``: the time of the
     other processes on a shared machine does not enter), in five interleaved rounds
     (medians; ``ratio_rounds`` the rounds' own ratios, ``ratio_spread`` their range).
@@ -244,10 +244,10 @@ def _derivative_case(model: PCSModel, cm: Any, settings: BenchSettings) -> dict[
     cache: ``ratio_reference``) and the ratio in CasADi's virtual machine.
     """
     from ..algorithms.derivatives import reference_products
-    from ..codegen import BuildOptions, compile_model, time_per_call
+    from ..codegen import BuildOptions, buffered_time_per_call, compile_model
 
     def cpu_s(f: Any, args: list[Any], calls: int) -> float:
-        return time_per_call(f, args, calls, 1, clock=time.thread_time)
+        return buffered_time_per_call(f, args, calls, 1, clock=time.thread_time)
 
     rng = np.random.default_rng(3)
     q, dq = 0.05 * rng.standard_normal(model.n), 0.05 * rng.standard_normal(model.n)

@@ -68,7 +68,7 @@ class SlotineLiController:
         return np.asarray(self.theta0, dtype=float)
 
     def expressions(self, model: PCSModel, t: Any, q: Any, dq: Any, z: Any) -> tuple[Any, Any]:
-        from ..regressor import slotine_li_regressor
+        from ..regressor import slotine_li_regressor_function
 
         _require_generalized(model, self.name)
         n, p = model.n, len(model.theta_nominal)
@@ -81,7 +81,7 @@ class SlotineLiController:
         dq_r = dq_d - ca.mtimes(Lam, q - q_d)
         ddq_r = -ca.mtimes(Lam, dq - dq_d)  # q̈_d = 0 for setpoints and constant rates
         s = dq - dq_r
-        Y_r = slotine_li_regressor(model)(q, dq, dq_r, ddq_r)
+        Y_r = slotine_li_regressor_function(model)(q, dq, dq_r, ddq_r)
         u = ca.mtimes(Y_r, z) - ca.mtimes(K_D, s)
         if self.cancel_load:
             u -= model.F(q)
