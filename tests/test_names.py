@@ -122,3 +122,19 @@ def test_tip_jacobians_name_their_frames(planar2, rng):
         p_minus = np.asarray(model.tip_pose(q - e))[:3, 3]
         fd[:, k] = (p_plus - p_minus) / (2 * h)
     np.testing.assert_allclose(fd, J_W, atol=1e-7)
+
+
+def test_pcs_sym_ocp_is_the_ocp_package():
+    """``pcs_sym.ocp`` and its submodules are :mod:`ocp`'s own objects, not copies."""
+    import pcs_sym.ocp.problem
+    from pcs_sym.ocp.tasks import setpoint_task
+
+    import ocp
+    import ocp.problem
+    import ocp.tasks
+    import pcs_sym.ocp
+
+    assert pcs_sym.ocp.problem is ocp.problem and pcs_sym.ocp.OCP is ocp.OCP
+    assert setpoint_task is ocp.tasks.setpoint_task
+    assert set(pcs_sym.ocp.__all__) == set(ocp.__all__)
+    assert all(getattr(pcs_sym.ocp, name) is getattr(ocp, name) for name in ocp.__all__)
