@@ -81,6 +81,7 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
     from pcs_sym.errors import CodegenError, UsageError
 
     from . import tasks
+    from .backends import BACKENDS
     from .compiled import compiler_available
     from .problem import input_kind
     from .solve import available_solvers, check_qpsol
@@ -90,8 +91,9 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         raise UsageError(f"--task: expected one of {', '.join(TASKS)}, got {args.task!r}")
     if args.time is None:
         args.time = 5.0 if args.task == "setpoint" else 8.0
+    backend = BACKENDS.get(args.solver)
     if args.qpsol is not None:
-        if args.solver != "rti":
+        if backend is None or not backend.uses_qp:
             raise UsageError("--qpsol: only the real-time iteration (--solver rti) uses a QP")
         check_qpsol(args.qpsol)  # a one-line UsageError for a solver that cannot run
     if args.task == "tracking" and args.tensions is not None:
@@ -127,7 +129,8 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         )
     # the RTI's linearization as generated C (cached) unless asked not to or no compiler;
     # IPOPT's and fatrop's NLP library when asked for (its first compile takes minutes)
-    if args.solver == "rti":
+    backend = BACKENDS[args.solver]  # available, so registered
+    if backend.compile_by_default:
         compiled = not args.no_codegen and compiler_available()
     else:
         compiled = bool(args.compiled)
@@ -226,8 +229,8 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         ),
         "delay": bool(args.delay),
         "rti_step_breakdown_ms": breakdown,
-        "rti_compiled": compiled and args.solver == "rti",
-        "nlp_compiled": compiled and args.solver != "rti",
+        "rti_compiled": compiled and backend.uses_qp,
+        "nlp_compiled": compiled and not backend.uses_qp,
         "compile": _compile_summary(run.extras.get("compile_facts")),
         "failed_steps": mpc["failed_steps"],
         "steps": len(run.steps),

@@ -576,7 +576,7 @@ def run_mpc(
             "solver": controller.solver.name,
             "compiled": controller.solver.compiled,
             "compile_facts": controller.solver.compile_facts,
-            "qpsol": controller.solver.qpsol if controller.solver.name == "rti" else None,
+            "qpsol": controller.solver.qpsol,  # None unless the back-end uses a QP
             "method": controller.tr.method,
             "horizon": pr.horizon,
         }

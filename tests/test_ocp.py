@@ -664,7 +664,7 @@ def test_compiled_rti_matches_the_vm(strain_bounded, tmp_path, monkeypatch):
     w = tr.initial_guess(x0, T_star)
     Z = w[: tr.N * tr.nz].reshape(tr.N, tr.nz)
     refs = tr.parameters(x0, ref)[tr.problem.nx :].reshape(tr.N + 1, -1)[: tr.N]
-    for a, b in zip(cc._lin_call(Z, refs), vm._lin(Z.T, refs.T), strict=True):
+    for a, b in zip(cc.backend._lin_call(Z, refs), vm.backend._lin(Z.T, refs.T), strict=True):
         b = np.asarray(b)
         assert np.max(np.abs(a - b)) <= 1e-12 * (1.0 + np.max(np.abs(b)))
     w_vm, w_cc = w.copy(), w.copy()
