@@ -2,7 +2,8 @@
 
 Declare a problem from a :class:`pcs_sym.PCSModel` (:func:`declare_ocp`), transcribe it
 (:func:`transcribe`: multiple shooting with RK4, or Radau collocation), solve it
-(:class:`OCPSolver`: IPOPT or fatrop with exact Hessians, or a real-time iteration), and
+(:class:`OCPSolver` over the back-ends of :mod:`ocp.backends`: IPOPT or fatrop with
+exact Hessians, or a real-time iteration), and
 close the loop (:class:`MPCController`, :func:`run_mpc`).
 """
 

@@ -44,7 +44,7 @@ class OCPSolution:
     status : str
         The solver's own status ("Solve_Succeeded", "Maximum_Iterations_Exceeded", "1", …),
         or "infeasible" when a failed NLP solve's phase-1 problem certifies that no point
-        satisfies the constraints (:meth:`OCPSolver.phase1`).
+        satisfies the constraints (:meth:`NLPBackend.phase1`).
     success : bool
         Whether the solver reports success and the result is finite.
     w, lam_g, lam_w : ndarray

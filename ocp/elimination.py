@@ -2,7 +2,7 @@
 
 Per interval the linearized collocation constraints c + C_x δx + C_v δv + C_s δs = 0 are
 solved for the collocation states, δs = −(S_c + S_x δx + S_v δv), with
-[S_c, S_x, S_v] = C_s⁻¹ [c, C_x, C_v] (:meth:`ocp.OCPSolver._rti`). Half of the rows of
+[S_c, S_x, S_v] = C_s⁻¹ [c, C_x, C_v] (:meth:`ocp.rti.RTIBackend.condense`). Half of the rows of
 C_s are the kinematic residuals Σ_r C_rj q_r − h q̇_j (:func:`ocp.transcription`'s Radau
 collocation), linear in s with constant coefficients: with the rows split into kinematic
 (K) and dynamic (D) ones and s into positions (Q) and velocities (V),

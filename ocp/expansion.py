@@ -1,6 +1,6 @@
 """The expansion of the real-time iteration's step and its diagnostics, as one Function.
 
-After the condensed QP (:meth:`ocp.OCPSolver._rti`) returns δV = (δv_0, …, δv_{N−1}),
+After the condensed QP (:meth:`ocp.rti.RTIBackend.solve_qp`) returns δV = (δv_0, …, δv_{N−1}),
 the states follow from the reduced dynamics δx_{k+1} = A_k δx_k + B_k δv_k + a_k
 (δx_0 = x̂ − x̄_0), the collocation states from δs_k = −(S_c + S_x δx_k + S_v δv_k)
 (:class:`ocp.elimination.IntervalElimination`), and the new point is w⁺ = w + δw; the
@@ -22,7 +22,7 @@ __all__ = ["expansion_function"]
 def expansion_function(tr: Transcription) -> ca.Function:
     """``rti_expand(w, p, S, A, B, a, dV)`` → (w⁺, f(w⁺), g(w⁺)).
 
-    The arguments are laid out as the NumPy arrays of :meth:`ocp.OCPSolver._rti` are in
+    The arguments are laid out as the NumPy arrays of :meth:`ocp.rti.RTIBackend.condense` are in
     memory (C order), so they are passed without a copy: ``S`` (N, ns, 1 + nx + nu) as
     (1 + nx + nu) × N·ns, ``A`` (N, nx, nx) as nx × N·nx, ``B`` (N, nx, nu) as
     nu × N·nx, ``a`` (N, nx) as nx × N. The states δx_{k+1} = A_k δx_k + B_k δv_k + a_k
