@@ -31,8 +31,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from pcs_sym.dynamics import PCSModel
 from pcs_sym.errors import UsageError
+from pcs_sym.functions import PCSModel
 from pcs_sym.simulate import closed_loop, simulate
 
 from .problem import OCP
@@ -577,7 +577,7 @@ def run_mpc(
             "solver": controller.solver.name,
             "compiled": controller.solver.compiled,
             "compile_facts": controller.solver.compile_facts,
-            "qpsol": controller.solver.qpsol if controller.solver.name == "rti" else None,
+            "qpsol": controller.solver.qpsol,  # None unless the back-end uses a QP
             "method": controller.tr.method,
             "horizon": pr.horizon,
         }

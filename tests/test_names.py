@@ -61,13 +61,11 @@ def test_input_errors_carry_the_class():
 
 def test_no_internal_import_of_the_shim():
     """Only users import :mod:`pcs_sym.dynamics`; the package imports the real modules."""
-    # ocp/mpc.py and ocp/cli.py are under the OCP back-end refactor (issue 23 part 2)
-    pending = {"ocp/mpc.py", "ocp/cli.py"}
     users = []
     for folder in ("pcs_sym", "ocp", "benchmarks"):
         for p in sorted((ROOT / folder).rglob("*.py")):
             rel = str(p.relative_to(ROOT))
-            if rel == "pcs_sym/dynamics.py" or rel in pending:
+            if rel == "pcs_sym/dynamics.py":
                 continue
             for node in ast.walk(ast.parse(p.read_text(encoding="utf-8"))):
                 if isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[-1] == (
