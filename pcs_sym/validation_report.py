@@ -17,8 +17,8 @@ __all__ = ["summary_table", "write_report"]
 #: What the suite does not check yet (the report says so rather than leaving it out silently).
 NOT_COVERED = (
     "Not in the suite: SoRoMoX's tendon-driven and complex GVS rods (tendons routed along "
-    "the rod, variable-strain bases); live peers (running SoRoMoX, PyElastica or MuJoCo "
-    "here): only their stored runs are compared."
+    "the rod, variable-strain bases); live runs of PyElastica and MuJoCo (only their stored "
+    "runs are compared; SoRoMoX runs live with --peers)."
 )
 
 _LABELS = {"soromox": "SoRoMoX", "sorosim": "SoRoSim", "pyelastica": "PyElastica"}
@@ -34,7 +34,9 @@ def summary_table(results: Sequence[CaseResult]) -> str:
         conv = ", ".join(f"{row['N']}: {row['error']:.2e}" for row in r.convergence)
         if "distance_mm" in r.extra:
             conv = ", ".join(f"{_LABELS[p]} {r.extra['distance_mm'][p]:.2f} mm" for p in PEERS)
-        unit = " mm" if "distance_mm" in r.extra else ""
+        if "defaults_distance_L" in r.extra:  # a live peer: in L, with each code's defaults
+            conv = f"own defaults: {r.extra['defaults_distance_L']:.2e} L"
+        unit = " mm" if "distance_mm" in r.extra else (" L" if "distance_L" in r.extra else "")
         lines.append(
             f"| `{r.id}` | {r.error:.3g}{unit} | {r.tolerance:.3g}{unit} "
             f"| {'yes' if r.passed else '**no**'} | {conv} | {r.reference} |"
@@ -98,8 +100,11 @@ def _figure(results: Sequence[CaseResult], path: Path) -> Path | None:
     return path
 
 
-def write_report(results: Sequence[CaseResult], out_dir: Path) -> dict[str, str]:
-    """report.md and (with a published case) validation.png in ``out_dir``; their paths."""
+def write_report(
+    results: Sequence[CaseResult], out_dir: Path, peers: dict[str, str] | None = None
+) -> dict[str, str]:
+    """report.md and (with a published case) validation.png in ``out_dir``; their paths.
+    ``peers`` (with --peers): peer → version or "not installed", one line each."""
     out_dir.mkdir(parents=True, exist_ok=True)
     figure = _figure(results, out_dir / "validation.png")
     failed = [r.id for r in results if not r.passed]
@@ -115,6 +120,8 @@ def write_report(results: Sequence[CaseResult], out_dir: Path) -> dict[str, str]
     ]
     if figure is not None:
         parts += ["", f"![tip trajectories]({figure.name})"]
+    if peers:
+        parts += ["", *(f"Live peer {p}: {v}." for p, v in peers.items())]
     parts += ["", NOT_COVERED]
     report = write_text(out_dir / "report.md", "\n".join(parts).rstrip() + "\n")
     paths = {"report": str(report)}

@@ -44,6 +44,7 @@ import numpy as np
 
 from . import references as ref
 from .errors import UsageError
+from .validation_peers import LIVE, live_case
 
 __all__ = [
     "Case",
@@ -513,18 +514,30 @@ def _cases() -> list[Case]:
             )
             for case_id in PUBLISHED
         ),
+        *(
+            Case(
+                case_id,
+                "peers",
+                f"SoRoMoX run here on the rod of {published} (same PCS model, 5 Gauss points "
+                "per section): pcs_sym.validation_peers",
+                "max_t |tip(t) - tip_soromox(t)| / L, 3 s from rest",
+                live_case(case_id),
+            )
+            for case_id, published in LIVE.items()
+        ),
     ]
 
 
 CASES: dict[str, Case] = {c.id: c for c in _cases()}
-#: Group names accepted by ``--cases`` beside case ids.
-GROUPS = ("analytic", "published")
+#: Group names accepted by ``--cases`` beside case ids (``peers``: the live ones, --peers).
+GROUPS = ("analytic", "published", "peers")
 
 
-def select_cases(names: Sequence[str] | None) -> list[Case]:
-    """The cases named (ids or group names, in the registry's order); all when None."""
+def select_cases(names: Sequence[str] | None, peers: bool = False) -> list[Case]:
+    """The cases named (ids or group names, in the registry's order); when None, all but the
+    live peers' (``peers``: those too)."""
     if not names:
-        return list(CASES.values())
+        return [c for c in CASES.values() if peers or c.group != "peers"]
     unknown = [n for n in names if n not in CASES and n not in GROUPS]
     if unknown:
         raise UsageError(

@@ -7,6 +7,7 @@ import sys
 from typing import Any
 
 from ..errors import SolverError, UsageError
+from ..validation_peers import peer_status
 from ..validation_suite import (
     CASES,
     DEFAULT_SECTIONS,
@@ -22,7 +23,7 @@ __all__ = ["register"]
 
 
 def cmd_validate(args: argparse.Namespace) -> dict[str, Any]:
-    cases = select_cases(args.cases)
+    cases = select_cases(args.cases, peers=args.peers)
     if not args.tolerance_scale > 0:
         raise UsageError(
             f"--tolerance-scale: expected a positive number, got {args.tolerance_scale}"
@@ -37,6 +38,16 @@ def cmd_validate(args: argparse.Namespace) -> dict[str, Any]:
             f"--sections: expected positive integers, got {' '.join(map(str, sections))}"
         )
     out_dir = None if args.out is None else check_writable_dir(args.out, "--out")
+    status: dict[str, str] = {}
+    if args.peers and args.cases:  # --peers adds the live cases to the ones named
+        cases += [c for c in select_cases(["peers"]) if c not in cases]
+    if any(c.group == "peers" for c in cases):  # --peers, or a live case named
+        status = peer_status()
+        missing = [p for p, v in status.items() if v == "not installed"]
+        for peer in missing:  # never skipped silently: one line, and ``peers`` in the JSON
+            sys.stderr.write(f"pcs-sym validate: {peer}: not installed\n")
+        if missing:
+            cases = [c for c in cases if c.group != "peers"]
     settings = Settings(
         sections=sections,
         rtol=1e-6 if args.quick else 1e-8,
@@ -56,12 +67,14 @@ def cmd_validate(args: argparse.Namespace) -> dict[str, Any]:
         "failed": [r.id for r in results if not r.passed],
         "sections": list(sections),
     }
+    if status:
+        result["peers"] = status
     from ..validation_report import summary_table, write_report
 
     if not args.json:
         sys.stderr.write(summary_table(results) + "\n")
     if out_dir is not None:
-        result.update(write_report(results, out_dir))
+        result.update(write_report(results, out_dir, status or None))
     if not result["passed"]:
         failing = [row for row in rows if not row["passed"]]
         raise SolverError(
@@ -83,6 +96,11 @@ def register(sub: Any, common: argparse.ArgumentParser) -> dict[str, Any]:
         nargs="+",
         metavar="ID",
         help=f"case ids ({', '.join(CASES)}) or groups ({', '.join(GROUPS)}); default all",
+    )
+    p.add_argument(
+        "--peers",
+        action="store_true",
+        help="also run the live peers (SoRoMoX, the extra 'peers'): 'not installed' if absent",
     )
     p.add_argument("--out", metavar="DIR", help="write report.md and validation.png here")
     p.add_argument(
