@@ -13,7 +13,7 @@ tip_SoRoMoX(t)‖ / L:
   SoRoMoX's model), both integrators tight (CVODES rtol 1e-12; Dopri8 rtol 1e-10);
 - ``quadrature_distance_L``: the same, with SoRoMoX's own nodes: its Newton iteration for
   the Legendre roots stops once the next update is below float32's epsilon (1.2e-7), so its
-  5 nodes are off by 2.8e-8 and its weights sum to 1 − 5e-8; M and the weight move by ~6e-8
+  5 nodes are off by 2.8e-8 and its weights sum to 1 + 5.2e-8; M and the weight move by ~6e-8
   relative, the tip by ~1e-7 L;
 - ``defaults_distance_L``: each code's own defaults (SoRoMoX's nodes and its ``rollout_to``
   default, Tsit5 at a fixed 1e-4 s step; pcs-sym at the suite's CVODES tolerances).

@@ -12,6 +12,7 @@ import re
 from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pcs_sym import validation_peers
@@ -82,6 +83,17 @@ def test_live_soromox_same_equations():
         code, result, err = _cli("--cases", "helix/rest", "--quick", "--peers")
         assert result["peers"] == {"soromox": "not installed"} and "not installed" in err
         return
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    from soromox.utils.integration import gauss_quadrature
+
+    from pcs_sym.model import quadrature_rule
+
+    nodes, weights, _ = gauss_quadrature(5)  # docs: nodes off by 2.8e-8, weights sum 1 + 5.2e-8
+    x, w = quadrature_rule("gauss", 5)
+    assert float(abs(np.sort(np.asarray(nodes)[1:-1]) - x).max()) == pytest.approx(2.8e-8, rel=0.1)
+    assert float(np.sum(weights)) - 1 == pytest.approx(5.2e-8, rel=0.1)
     for case_id in validation_peers.LIVE:
         row = CASES[case_id].run(Settings()).as_dict()
         assert row["passed"] and row["distance_L"] <= validation_peers.TOLERANCE_L
