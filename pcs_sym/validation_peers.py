@@ -23,9 +23,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.metadata
-import time
 import tomllib
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -36,7 +34,8 @@ __all__ = [
     "peer_status",
     "soromox_tip",
     "pcs_tip",
-    "live_case",
+    "live_distances",
+    "max_distance_mm",
 ]
 
 #: Live case id → the published case whose example rod it runs.
@@ -59,13 +58,6 @@ def peer_status() -> dict[str, str]:
     except ImportError:
         return {"soromox": "not installed"}
     return {"soromox": importlib.metadata.version("soromox")}
-
-
-def _example(case_id: str) -> dict[str, Any]:
-    from .validation_suite import EXAMPLES, PUBLISHED
-
-    with open(EXAMPLES / PUBLISHED[LIVE[case_id]][0], "rb") as fh:
-        return tomllib.load(fh)
 
 
 def _quaternion_xyzw(R: np.ndarray) -> np.ndarray:
@@ -166,40 +158,35 @@ def pcs_tip(data: dict[str, Any], rtol: float, atol: float) -> tuple[np.ndarray,
     return np.asarray(traj.t, float), np.asarray(traj.tip_position, float)
 
 
-def _distance_L(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> float:
-    from .validation_suite import max_distance_mm
+def max_distance_mm(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> float:
+    """max over a's samples (within b's span) of ‖tip_a(t) − tip_b(t)‖ in mm, b interpolated."""
+    (ta, pa), (tb, pb) = a, b
+    inside = (ta >= tb[0] - 1e-9) & (ta <= tb[-1] + 1e-9)
+    pb_at = np.column_stack([np.interp(ta[inside], tb, pb[:, k]) for k in range(3)])
+    return float(1e3 * np.max(np.linalg.norm(pa[inside] - pb_at, axis=1)))
 
+
+def _distance_L(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> float:
     return max_distance_mm(a, b) * 1e-3
 
 
-def live_case(case_id: str) -> Callable[[Any], Any]:
-    """The run of a live case: a :class:`~pcs_sym.validation_suite.CaseResult` (error in L)."""
-
-    def run(settings: Any) -> Any:
-        from .validation_suite import CASES, CaseResult
-
-        start = time.perf_counter()
-        data = _example(case_id)
-        length = float(sum(data["rod"]["section_lengths"]))
-        ours = pcs_tip(data, 1e-12, 1e-14)
-        same = _distance_L(ours, soromox_tip(data, exact_nodes=True, tight=True)) / length
-        nodes = _distance_L(ours, soromox_tip(data, exact_nodes=False, tight=True)) / length
-        own = pcs_tip(data, settings.rtol, settings.atol)
-        defaults = _distance_L(own, soromox_tip(data, exact_nodes=False, tight=False)) / length
-        return CaseResult(
-            id=case_id,
-            error=same,
-            tolerance=settings.tolerance_scale * TOLERANCE_L,
-            reference=CASES[case_id].reference,
-            measure=CASES[case_id].measure,
-            extra={
-                "distance_L": same,
-                "quadrature_distance_L": nodes,
-                "defaults_distance_L": defaults,
-                "horizon_s": HORIZON,
-                "peer_version": peer_status()["soromox"],
-            },
-            seconds=time.perf_counter() - start,
-        )
-
-    return run
+def live_distances(example: Any, rtol: float, atol: float) -> dict[str, Any]:
+    """The live comparison on the rod of the TOML file ``example``: max_t ‖Δtip‖ / L with the
+    same model and quadrature (``distance_L``, the judged one), with SoRoMoX's own Gauss nodes
+    (``quadrature_distance_L``) and with each code's defaults (``defaults_distance_L``;
+    pcs-sym at ``rtol``/``atol``), the horizon and SoRoMoX's version."""
+    with open(example, "rb") as fh:
+        data = tomllib.load(fh)
+    length = float(sum(data["rod"]["section_lengths"]))
+    ours = pcs_tip(data, 1e-12, 1e-14)
+    same = _distance_L(ours, soromox_tip(data, exact_nodes=True, tight=True)) / length
+    nodes = _distance_L(ours, soromox_tip(data, exact_nodes=False, tight=True)) / length
+    own = pcs_tip(data, rtol, atol)
+    defaults = _distance_L(own, soromox_tip(data, exact_nodes=False, tight=False)) / length
+    return {
+        "distance_L": same,
+        "quadrature_distance_L": nodes,
+        "defaults_distance_L": defaults,
+        "horizon_s": HORIZON,
+        "peer_version": peer_status()["soromox"],
+    }

@@ -44,7 +44,7 @@ import numpy as np
 
 from . import references as ref
 from .errors import UsageError
-from .validation_peers import LIVE, live_case
+from .validation_peers import LIVE, TOLERANCE_L, live_distances, max_distance_mm
 
 __all__ = [
     "Case",
@@ -380,12 +380,24 @@ def peer_trajectories(fixture: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         return {peer: (data[f"{peer}_t"], data[f"{peer}_tip"]) for peer in PEERS}
 
 
-def max_distance_mm(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> float:
-    """max over a's samples (within b's span) of ‖tip_a(t) − tip_b(t)‖ in mm, b interpolated."""
-    (ta, pa), (tb, pb) = a, b
-    inside = (ta >= tb[0] - 1e-9) & (ta <= tb[-1] + 1e-9)
-    pb_at = np.column_stack([np.interp(ta[inside], tb, pb[:, k]) for k in range(3)])
-    return float(1e3 * np.max(np.linalg.norm(pa[inside] - pb_at, axis=1)))
+def _live(case_id: str) -> Callable[[Settings], CaseResult]:
+    """A live case: SoRoMoX run here on the rod of its published case (error in L)."""
+
+    def run(settings: Settings) -> CaseResult:
+        start = time.perf_counter()
+        example = EXAMPLES / PUBLISHED[LIVE[case_id]][0]
+        extra = live_distances(example, settings.rtol, settings.atol)
+        return CaseResult(
+            id=case_id,
+            error=extra["distance_L"],
+            tolerance=settings.tolerance_scale * TOLERANCE_L,
+            reference=CASES[case_id].reference,
+            measure=CASES[case_id].measure,
+            extra=extra,
+            seconds=time.perf_counter() - start,
+        )
+
+    return run
 
 
 def _published(case_id: str) -> Callable[[Settings], CaseResult]:
@@ -521,7 +533,7 @@ def _cases() -> list[Case]:
                 f"SoRoMoX run here on the rod of {published} (same PCS model, 5 Gauss points "
                 "per section): pcs_sym.validation_peers",
                 "max_t |tip(t) - tip_soromox(t)| / L, 3 s from rest",
-                live_case(case_id),
+                _live(case_id),
             )
             for case_id, published in LIVE.items()
         ),
