@@ -14,6 +14,7 @@ from numpy.polynomial import legendre
 
 import pcs_sym
 from pcs_sym.bases import KINDS, REGISTRY, StrainBasis, strain_basis
+from pcs_sym.model import resolve
 from pcs_sym.paper import Experiment, reference_for
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -76,12 +77,21 @@ def test_the_legendre_arm_default_setpoint_is_on_ey() -> None:
     np.testing.assert_allclose(model.strain_at(q_d, np.linspace(0, 0.8, 17))[:, 4], 0.5)
 
 
+def _pd_gravity_q_final(config: Path) -> np.ndarray:
+    """q at the end of ``pcs-sym simulate --controller pd-gravity --time 3`` on ``config``."""
+    run = subprocess.run(
+        [sys.executable, "-m", "pcs_sym.cli", "simulate", "--json", "--controller",
+         "pd-gravity", "--time", "3", "--config", str(config)],
+        capture_output=True, text=True, check=False, cwd=ROOT,
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr[-2000:]
+    return np.asarray(json.loads(run.stdout)["q_final"])
+
+
 def test_pd_gravity_regulates_q_ey0_of_a_linear_legendre_section(tmp_path: Path) -> None:
     """One planar Legendre p = 1 section: 3 s of ``pcs-sym simulate --controller pd-gravity``
     approach q_ey,0 = 0.5 and leave the other coordinates near 0 (main: q_ey,0 = 0.000,
     q_ex,0 = 0.444, q_ey,1 = 0.444: the setpoint landed on the wrong coordinates)."""
-    from pcs_sym.model import resolve
-
     toml = tmp_path / "linear.toml"
     toml.write_text(
         '[rod]\nsections = 1\nstrain_modes = "planar"\n'
@@ -90,13 +100,7 @@ def test_pd_gravity_regulates_q_ey0_of_a_linear_legendre_section(tmp_path: Path)
     layout = resolve(pcs_sym.load_config(toml)).basis
     ey0 = layout.index(0, "ey", 0)
     assert layout.names[ey0] == "s1.ey.0"
-    run = subprocess.run(
-        [sys.executable, "-m", "pcs_sym.cli", "simulate", "--json", "--controller",
-         "pd-gravity", "--time", "3", "--config", str(toml)],
-        capture_output=True, text=True, check=False, cwd=ROOT,
-    )  # fmt: skip
-    assert run.returncode == 0, run.stderr[-2000:]
-    q = np.asarray(json.loads(run.stdout)["q_final"])
+    q = _pd_gravity_q_final(toml)
     named = dict(zip(layout.names, q, strict=True))
     assert 0.35 < q[ey0] < 0.6 and np.abs(np.delete(q, ey0)).max() < 0.05, named
 
@@ -108,14 +112,8 @@ def test_pd_gravity_regulates_the_ey_coordinates_of_the_legendre_arm() -> None:
     0.489, 0.483, 0.471, 0.454 from base to tip) and every other coordinate stays below 0.05
     (measured ≤ 0.02); main put the setpoint on s1.ky.1, s1.ex.1, s1.ez.1, …"""
     config = ROOT / "examples" / "legendre_octopus_arm.toml"
-    run = subprocess.run(
-        [sys.executable, "-m", "pcs_sym.cli", "simulate", "--json", "--controller",
-         "pd-gravity", "--time", "3", "--config", str(config)],
-        capture_output=True, text=True, check=False, cwd=ROOT,
-    )  # fmt: skip
-    assert run.returncode == 0, run.stderr[-2000:]
-    layout = pcs_sym.build_model(pcs_sym.load_config(config)).basis
-    q = np.asarray(json.loads(run.stdout)["q_final"])
+    q = _pd_gravity_q_final(config)
+    layout = resolve(pcs_sym.load_config(config)).basis  # the layout alone: no Functions
     ey0 = [layout.index(i, "ey", 0) for i in range(4)]
     assert [layout.names[j] for j in ey0] == ["s1.ey.0", "s2.ey.0", "s3.ey.0", "s4.ey.0"]
     named = dict(zip(layout.names, q, strict=True))
