@@ -14,7 +14,11 @@ as a symbol, never through a rebuilt model:
 - ``rod.rest_strain[j]`` (component j of ξ* in every section; a modelled mode of a
   constant-strain basis): with q measured from the config's rest strain ξ*₀ (so the
   kinematics ξ = ξ*₀ + B q do not change), the elastic force is K (q − Bᵀ Δξ*), and
-  R(q, p) = r(q) + (p − p₀) K d, d_i = B_iᵀ e_j. The points' q are then deviations from ξ*₀.
+  R(q, p) = r(q) + (p − p₀) K d, d_i = B_iᵀ e_j. The points' q are then deviations from ξ*₀;
+- ``tip_position[j]`` with ``free = k`` (the tip held, an input solved for): the unknowns are
+  x = (q, u_k) and R(x, p) = (r(q, u), p_tip,j(q) − p), p_tip the world tip position. A fold
+  of this branch in p is a tip coordinate that no u_k reaches beyond: an extreme point of the
+  workspace along the edge of the input box where the other inputs are held (docs/branches.md).
 
 Other paths (a radius, a density) change the cross-section integrals and are refused
 with the list above.
@@ -40,13 +44,14 @@ __all__ = ["BranchParameter", "branch_parameter", "check_path", "PARAMETER_PATHS
 PARAMETER_PATHS = (
     "loads[i].force[j] or loads[i].moment[j] (a tip load), u[k] (actuator input), "
     "environment.gravity[j], rod.youngs_modulus, rod.rest_strain[j] (a modelled mode, "
-    "every section)"
+    "every section), tip_position[j] (the world tip coordinate held, with --free k)"
 )
 
 _LOAD = re.compile(r"loads\[(\d+)\]\.(force|moment)\[([0-2])\]")
 _INPUT = re.compile(r"u\[(\d+)\]")
 _GRAVITY = re.compile(r"environment\.gravity\[([0-2])\]")
 _REST = re.compile(r"rod\.rest_strain\[([0-5])\]")
+_TIP = re.compile(r"tip_position\[([0-2])\]")
 
 
 @dataclass(frozen=True)
@@ -56,14 +61,28 @@ class BranchParameter:
     path: str
     unit: str
     nominal: float
-    residual: ca.Function  # (q, p) -> r
+    residual: ca.Function  # (x, p) -> r; x = q, or (q, u_k) with ``free``
     u: np.ndarray  # the actuator inputs held fixed (u[k] itself replaced by p)
+    free: int | None = None  # the input solved for (tip_position[j] only)
+
+    def unknowns(self, q: np.ndarray) -> np.ndarray:
+        """x of the equilibrium q at the held inputs u."""
+        return q if self.free is None else np.concatenate([q, [self.u[self.free]]])
+
+    def inputs(self, x: np.ndarray, n: int, p: float) -> np.ndarray:
+        """The actuator inputs at the point (x, p) of a model with n strain coordinates."""
+        u = self.u.copy()
+        if self.free is not None:
+            u[self.free] = x[n]
+        elif m := _INPUT.fullmatch(self.path):
+            u[int(m.group(1))] = p
+        return u
 
 
 def check_path(path: Any) -> str:
     """``path`` if it has one of the forms of :data:`PARAMETER_PATHS` (else UsageError);
     cheap: no model needed, so the CLI checks it before building one."""
-    forms = (_LOAD, _INPUT, _GRAVITY, _REST)
+    forms = (_LOAD, _INPUT, _GRAVITY, _REST, _TIP)
     if not isinstance(path, str) or not (
         path == "rod.youngs_modulus" or any(f.fullmatch(path) for f in forms)
     ):
@@ -71,8 +90,11 @@ def check_path(path: Any) -> str:
     return path
 
 
-def branch_parameter(model: PCSModel, path: str, u: Any = None) -> BranchParameter:
-    """R(q, p) for the config path ``path`` (see the module docstring for the paths).
+def branch_parameter(
+    model: PCSModel, path: str, u: Any = None, free: int | None = None
+) -> BranchParameter:
+    """R(q, p) for the config path ``path`` (see the module docstring for the paths);
+    ``free``: the input solved for when the path is ``tip_position[j]``.
 
     Examples
     --------
@@ -85,6 +107,10 @@ def branch_parameter(model: PCSModel, path: str, u: Any = None) -> BranchParamet
     """
     check_path(path)
     u0 = np.zeros(model.n_u) if u is None else vector(u, model.n_u, "u")
+    if m := _TIP.fullmatch(path):
+        return _held_tip(model, path, int(m.group(1)), u0, free)
+    if free is not None:
+        raise UsageError(f"--free: expected only with --param tip_position[j], got {path}")
     q = ca.SX.sym("q", model.n)
     p = ca.SX.sym("p")
     r = statics_residual(model)
@@ -146,6 +172,27 @@ def branch_parameter(model: PCSModel, path: str, u: Any = None) -> BranchParamet
         unit = "Pa"
     fn = ca.Function("branch_residual", [q, p], [R], ["q", "p"], ["r"])
     return BranchParameter(path=path, unit=unit, nominal=nominal, residual=fn, u=u0)
+
+
+def _held_tip(
+    model: PCSModel, path: str, j: int, u0: np.ndarray, free: int | None
+) -> BranchParameter:
+    """R(x, p) = (r(q, u), p_tip,j(q) − p), x = (q, u_k) (module docstring)."""
+    from .statics import solve_statics
+
+    if free is None or not isinstance(free, int) or isinstance(free, bool):
+        raise UsageError(f"--free: {path} needs the input solved for (--free k), got {free!r}")
+    if not 0 <= free < model.n_u:
+        raise UsageError(f"--free: expected an input index below {model.n_u}, got {free}")
+    x = ca.SX.sym("x", model.n + 1)
+    q, p = x[: model.n], ca.SX.sym("p")
+    us = ca.vertcat(*[x[model.n] if i == free else float(u0[i]) for i in range(model.n_u)])
+    tip = model.tip_pose(q)[j, 3]
+    R = ca.vertcat(statics_residual(model)(q, 1.0, us, ca.DM.zeros(6)), tip - p)
+    st = solve_statics(model, u=u0)
+    nominal = float(st.tip_position[j]) if st.converged else float("nan")
+    fn = ca.Function("branch_residual", [x, p], [R], ["x", "p"], ["r"])
+    return BranchParameter(path=path, unit="m", nominal=nominal, residual=fn, u=u0, free=free)
 
 
 def _rest_strain_residual(model: PCSModel, j: int, q: Any, p: Any, r0: Any) -> tuple[Any, float]:

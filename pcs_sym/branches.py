@@ -64,10 +64,12 @@ class BranchPoint:
     eigenvalues: np.ndarray
     branch: int
     unstable_modes: int = 0  # how many eigenvalues of K_t are negative
+    u: np.ndarray = field(default_factory=lambda: np.zeros(0))  # the actuator inputs
 
     def as_dict(self) -> dict[str, Any]:
         return {
             "parameter": self.parameter,
+            "u": self.u.tolist(),
             "tip_position": self.tip_position.tolist(),
             "tip_angle": self.tip_angle,
             "stable": self.stable,
@@ -95,11 +97,14 @@ class SpecialPoint:
     after_point: int = -1  # index in ``points`` of the point before it on its branch
     multiplicity: int = 1  # eigenvalues of K_t crossing zero there (2: a double branch point)
     tangent: np.ndarray | None = None  # the incoming branch's unit tangent (scaled y)
+    u: np.ndarray = field(default_factory=lambda: np.zeros(0))  # the actuator inputs
+    x: np.ndarray | None = None  # the unknowns: q, or (q, u_k) with a held tip
 
     def as_dict(self) -> dict[str, Any]:
         return {
             "kind": self.kind,
             "parameter": self.parameter,
+            "u": self.u.tolist(),
             "tip_position": self.tip_position.tolist(),
             "tip_angle": self.tip_angle,
             "eigenvalues": self.eigenvalues.tolist(),
@@ -148,28 +153,38 @@ class _System:
 
     def __init__(self, model: PCSModel, bp: BranchParameter, start: float, stop: float):
         self.model, self.bp, self.start, self.span = model, bp, start, stop - start
-        n = model.n
-        self.n, self.sq = n, float(np.sqrt(max(n, 1)))
+        n = int(bp.residual.size1_in(0))  # the unknowns: q, or (q, u_k) with a held tip
+        self.n, self.nq, self.sq = n, model.n, float(np.sqrt(max(n, 1)))
         q, p = ca.SX.sym("q", n), ca.SX.sym("p")
         R = bp.residual(q, p)
         self.f = ca.Function("R_all", [q, p], [R, ca.jacobian(R, q), ca.jacobian(R, p)])
         self._q, self._p, self._R = q, p, R
         self._hessian: ca.Function | None = None
+        self.scale = np.full(n, self.sq)  # x = scale · y
+        if n > self.nq:  # a free input: scaled so that a unit moves q as a unit of q does
+            x0 = bp.unknowns(np.zeros(self.nq))
+            J = np.asarray(self.f(x0, start)[1], dtype=float)
+            dq = np.linalg.lstsq(J[: self.nq, : self.nq], J[: self.nq, self.nq :], rcond=None)[0]
+            self.scale[self.nq :] = self.sq / max(float(np.linalg.norm(dq)), 1e-300)
         self.R_base = np.asarray(model.config.base.rotation, dtype=float)  # R of g_r
 
     # scaled <-> physical
     def x_of(self, y: np.ndarray) -> tuple[np.ndarray, float]:
-        return y[: self.n] * self.sq, self.start + float(y[self.n]) * self.span
+        return y[: self.n] * self.scale, self.start + float(y[self.n]) * self.span
 
     def y_of(self, q: np.ndarray, p: float) -> np.ndarray:
-        return np.concatenate([q / self.sq, [(p - self.start) / self.span]])
+        return np.concatenate([q / self.scale, [(p - self.start) / self.span]])
 
     def eval(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """R, R_q and R_y (n × (n+1)) at y."""
         q, p = self.x_of(y)
         R, Rq, Rp = (np.asarray(a, dtype=float) for a in self.f(q, p))
-        Ry = np.hstack([Rq * self.sq, Rp.reshape(-1, 1) * self.span])
+        Ry = np.hstack([Rq * self.scale, Rp.reshape(-1, 1) * self.span])
         return R.reshape(-1), Rq, Ry
+
+    def stiffness(self, Rq: np.ndarray) -> np.ndarray:
+        """K_t = −∂r/∂q at the point's inputs (the q block of the unknowns' Jacobian)."""
+        return -Rq[: self.nq, : self.nq]
 
     def hessian(self) -> ca.Function:
         """H(q, p, ψ) = ∂²(ψᵀR)/∂x², x = (q, p): the second derivatives of both systems."""
@@ -232,6 +247,7 @@ def continuation(
     stop: float,
     *,
     u: Any = None,
+    free: int | None = None,
     initial_step: float = 0.02,
     max_step: float = 0.05,
     min_step: float = 1e-8,
@@ -248,13 +264,16 @@ def continuation(
         A built model, or a config (built here).
     parameter : str
         A config path: ``loads[i].force[j]``, ``loads[i].moment[j]`` (tip loads), ``u[k]``,
-        ``environment.gravity[j]``, ``rod.youngs_modulus`` or ``rod.rest_strain[j]``
-        (:mod:`pcs_sym.branch_parameter`).
+        ``environment.gravity[j]``, ``rod.youngs_modulus``, ``rod.rest_strain[j]`` or
+        ``tip_position[j]`` with ``free`` (:mod:`pcs_sym.branch_parameter`).
     start, stop : float
         The parameter range (its unit: that of the path). The branch starts at the
         equilibrium at ``start`` (reached from the config's equilibrium by Newton steps in p).
     u : array_like, optional
         Actuator inputs held constant (default zero).
+    free : int, optional
+        With ``parameter`` = ``tip_position[j]`` (the world tip coordinate held at p):
+        the actuator input solved for (an unknown of the branch, its start value from ``u``).
     initial_step, max_step, min_step : float
         Arclength steps in the scaled unknowns (the parameter range is 1).
     max_points : int
@@ -284,7 +303,7 @@ def continuation(
     start, stop = check_options(start, stop, initial_step, max_step, max_points, switch)
     if model.n == 0:
         raise UsageError("continuation: the model has no strain coordinates (n = 0)")
-    bp = branch_parameter(model, parameter, u)
+    bp = branch_parameter(model, parameter, u, free)
     system = _System(model, bp, start, stop)
     y0 = _start_point(system)
     tracer = _Tracer(system, initial_step, max_step, min_step, max_points, eigenvalue_count)
@@ -308,7 +327,8 @@ def continuation(
                 if direction is None:
                     continue
                 switches += 1
-                queue.append((system.y_of(sp.q, sp.parameter), direction, switches, idx))
+                x = sp.x if sp.x is not None else sp.q
+                queue.append((system.y_of(x, sp.parameter), direction, switches, idx))
     finally:
         if bar is not None:
             bar.close()
@@ -333,7 +353,7 @@ def _start_point(system: _System) -> np.ndarray:
             f"{st.message}",
             state=st.as_dict(),
         )
-    q, p, step = st.q, bp.nominal, system.start - bp.nominal
+    q, p, step = bp.unknowns(st.q), bp.nominal, system.start - bp.nominal
     while p != system.start:
         target = system.start if abs(system.start - p) <= abs(step) else p + step
         y = system.y_of(q, target)
@@ -416,14 +436,16 @@ class _Tracer:
         return False, y, _NEWTON_MAX
 
     def point(self, y: np.ndarray, Rq: np.ndarray, branch: int) -> BranchPoint:
-        q, p = self.s.x_of(y)
-        eig = tangent_eigenvalues(-Rq)
-        pos, angle = self.tip(q)
+        x, p = self.s.x_of(y)
+        eig = tangent_eigenvalues(self.s.stiffness(Rq))
+        pos, angle = self.tip(x)
         negative = int(np.sum(eig < 0))
-        return BranchPoint(p, q, pos, angle, negative == 0, eig[: self.k_eig], branch, negative)
+        q, u = x[: self.s.nq], self.s.bp.inputs(x, self.s.nq, p)
+        stable = negative == 0
+        return BranchPoint(p, q, pos, angle, stable, eig[: self.k_eig], branch, negative, u)
 
-    def tip(self, q: np.ndarray) -> tuple[np.ndarray, float]:
-        g = np.asarray(self.s.model.tip_pose(q), dtype=float)
+    def tip(self, x: np.ndarray) -> tuple[np.ndarray, float]:
+        g = np.asarray(self.s.model.tip_pose(x[: self.s.nq]), dtype=float)
         R_rel = self.s.R_base.T @ g[:3, :3]
         angle = float(np.arccos(np.clip((np.trace(R_rel) - 1.0) / 2.0, -1.0, 1.0)))
         return g[:3, 3].copy(), angle
@@ -490,7 +512,8 @@ class _Tracer:
                 self.locate("fold", y, y_new, Rq, Rq_new, branch, result)
             new_point = self.point(y_new, Rq_new, branch)
             crossed = new_point.unstable_modes - result.points[-1].unstable_modes
-            if not simple and not fold and crossed != 0 and crossed % 2 == 0:
+            held = s.bp.free is not None  # K_t is then not the Jacobian of the unknowns
+            if not simple and not fold and not held and crossed != 0 and crossed % 2 == 0:
                 self.locate_multiple(y, y_new, abs(crossed), branch, result)
             result.points.append(new_point)
             count += 1
@@ -552,7 +575,7 @@ class _Tracer:
                 break
             z = z + dz
             last = abs(float(dz[n]))
-            scaled = np.concatenate([dz[:n] / s.sq, [dz[n] / abs(s.span)]])
+            scaled = np.concatenate([dz[:n] / s.scale, [dz[n] / abs(s.span)]])
             if np.max(np.abs(scaled)) <= 1e-13 or (
                 last <= 1e-12 * max(1.0, abs(z[n])) and np.max(np.abs(scaled)) <= 1e-10
             ):
@@ -580,17 +603,21 @@ class _Tracer:
         result: ContinuationResult,
         multiplicity: int = 1,
     ) -> int:
-        """Append a special point (``how``: located, steps, last step, residual); its index."""
+        """Append a special point at the unknowns q (``how``: located, steps, last step,
+        residual); its index."""
         pos, angle = self.tip(q)
         located, steps, last, residual = how
+        nq = self.s.nq
         result.special_points.append(
             SpecialPoint(
                 kind=kind,
                 parameter=p,
-                q=q,
+                q=q[:nq],
+                x=q,
+                u=self.s.bp.inputs(q, nq, p),
                 tip_position=pos,
                 tip_angle=angle,
-                eigenvalues=tangent_eigenvalues(-Rq)[: self.k_eig],
+                eigenvalues=tangent_eigenvalues(self.s.stiffness(Rq))[: self.k_eig],
                 branch=branch,
                 located=located,
                 newton_steps=steps,
@@ -624,7 +651,7 @@ class _Tracer:
             if not ok:
                 return None
             _, Rq, _ = s.eval(y)
-            return float(tangent_eigenvalues(-Rq)[k]), y, Rq
+            return float(tangent_eigenvalues(s.stiffness(Rq))[k]), y, Rq
 
         a, b = on_branch(0.0), on_branch(1.0)
         if a is None or b is None:
@@ -657,7 +684,7 @@ class _Tracer:
     def switch_direction(self, sp: SpecialPoint) -> np.ndarray | None:
         """The kernel direction of R_y at a branch point orthogonal to the incoming tangent."""
         s = self.s
-        y = s.y_of(sp.q, sp.parameter)
+        y = s.y_of(sp.x if sp.x is not None else sp.q, sp.parameter)
         _, _, Ry = s.eval(y)
         _, sv, Vt = np.linalg.svd(Ry)
         kernel = Vt[-2:].T  # (n+1) × 2

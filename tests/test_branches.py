@@ -14,6 +14,7 @@ Euler's by O(r²/L²) ≈ 1e-4 (shear and stretch), below the tolerances used he
 import io
 import json
 from contextlib import redirect_stderr, redirect_stdout
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -28,6 +29,7 @@ from pcs_sym.statics import at_fold, statics_residual
 
 from .conftest import cable_planar2
 
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 E, R_ROD, L = 1e9, 0.01, 1.0
 EI = E * np.pi * R_ROD**4 / 4
 P_CR = np.pi**2 * EI / (4 * L**2)
@@ -418,6 +420,10 @@ def test_cli_branches_bad_input(tmp_path):
         argv = ["branches", "--param", "u[0]", "--from", "0", "--to", "1", option, value]
         status, stdout, stderr = _run([*argv, "--config", str(_tiny(tmp_path)), "--json"])
         assert status == 2 and stdout == "" and option in stderr and stderr.count("\n") == 1
+    for extra in (["u[0]", "--free", "0"], ["tip_position[0]"], ["tip_position[0]", "--free", "1"]):
+        argv = ["branches", "--from", "0", "--to", "1", "--param", *extra]
+        status, stdout, stderr = _run([*argv, "--config", str(_tiny(tmp_path)), "--json"])
+        assert status == 2 and stdout == "" and "--free" in stderr and stderr.count("\n") == 1
 
 
 def test_branches_sweep_task_scales_as_r4(tmp_path):
@@ -448,3 +454,51 @@ def test_branches_sweep_task_scales_as_r4(tmp_path):
     for load, ref in zip(loads, euler, strict=True):
         assert abs(load / ref - 1) < 1e-2  # 6 sections: ~5e-3
     assert loads[1] / loads[0] == pytest.approx(1.4**4, rel=1e-3)  # same N: the error cancels
+
+
+def test_cable_arm_fold_is_the_workspace_boundary_point(tmp_path):
+    """The 2-cable arm (examples/cable_arm_fold.toml, cable 1 slack): holding the tip's world
+    x with the tension u_0 as an unknown, the branch folds where no tension takes the tip
+    further, x* = min x. That point must be the extreme of `pcs-sym workspace`'s sampled cloud
+    (forward statics at sampled tensions, a second method): no sample of the tension box
+    beyond it, and the samples along the box's edge u_1 = 0, refined around their extreme,
+    within 1e-3 L of it (docs/branches.md: 2e-4 L)."""
+    from pcs_sym.workspace import sample_workspace
+
+    example = str(EXAMPLES / "cable_arm_fold.toml")
+    length, u_max = 0.4, 1200.0
+    argv = ["branches", "--config", example, "--param", "tip_position[0]", "--free", "0"]
+    status, stdout, _ = _run([*argv, "--from=-0.03", "--to=-0.25", "--max-points", "90", "--json"])
+    result = json.loads(stdout)
+    folds = [sp for sp in result["special_points"] if sp["kind"] == "fold"]
+    assert status == 0 and len(folds) == 1 and folds[0]["located"]
+    fold = folds[0]
+    tip, u = np.array(fold["tip_position"]), np.array(fold["u"])
+    assert 0 < u[0] < u_max and u[1] == 0.0  # inside the tension box
+    assert fold["last_step"] < 1e-10 and abs(fold["parameter"] - tip[0]) < 1e-12
+    # the numbers of docs/branches.md
+    assert abs(tip[0] + 0.21504) < 1e-5 and abs(u[0] - 820.7) < 0.05
+    assert abs(np.degrees(fold["tip_angle"]) - 110) < 1
+    # the forward statics at the fold's tension: the same tip, and x larger on either side
+    model = pcs_sym.build_model(pcs_sym.load_config(example))
+    assert np.allclose(pcs_sym.solve_statics(model, u=u).tip_position, tip, atol=1e-9)
+    for du in (-5.0, 5.0):
+        assert pcs_sym.solve_statics(model, u=u + [du, 0.0]).tip_position[0] > tip[0] + 1e-8
+    # pcs-sym workspace over the box [0, 1200 N]²: no sampled tip beyond the fold
+    argv = ["workspace", "--config", example, "--samples", "128", "--out", str(tmp_path)]
+    status, stdout, _ = _run([*argv, "--json"])
+    cloud = np.load(tmp_path / "workspace.npz")
+    assert status == 0 and json.loads(stdout)["reachable_fraction"] == 1.0
+    assert cloud["tip_positions"][:, 0].min() > tip[0] - 1e-9
+    # its sampler along the edge u_1 = 0, then four times around the extreme sample (a
+    # quarter of the interval each time: 0.3 N apart at the end, 1e-4 m of tip travel)
+    lo, hi = 0.0, u_max
+    for _ in range(5):
+        edge = sample_workspace(model, 16, bounds=([lo, 0.0], [hi, 0.0]))
+        best = int(np.argmin(edge.tip_positions[:, 0]))
+        width = (hi - lo) / 8
+        lo, hi = edge.u[best, 0] - width, edge.u[best, 0] + width
+    assert edge.tip_positions[best, 0] >= tip[0] - 1e-12
+    distance = np.linalg.norm(edge.tip_positions[best] - tip)
+    print(f"fold: u_0 = {u[0]:.4f} N, x = {tip[0]:.6f} m; {distance / length:.1e} L")
+    assert distance < 2e-4 * length

@@ -34,6 +34,7 @@ def cmd_branches(args: argparse.Namespace) -> dict[str, Any]:
         max_step=args.max_step,
         max_points=args.max_points,
         switch=args.switch,
+        free=args.free,
         progress=not args.json,
     )
     result = res.as_dict()
@@ -62,7 +63,15 @@ def register(sub: Any, common: argparse.ArgumentParser) -> dict[str, Any]:
         required=True,
         metavar="PATH",
         help="the config value to follow: loads[i].force[j], loads[i].moment[j] (a tip load), "
-        "u[k], environment.gravity[j], rod.youngs_modulus or rod.rest_strain[j]",
+        "u[k], environment.gravity[j], rod.youngs_modulus, rod.rest_strain[j], or "
+        "tip_position[j] (the world tip coordinate held, with --free)",
+    )
+    p.add_argument(
+        "--free",
+        type=int,
+        default=None,
+        metavar="K",
+        help="with --param tip_position[j]: the actuator input solved for (the others zero)",
     )
     p.add_argument("--from", dest="start", type=float, required=True, metavar="A")
     p.add_argument("--to", dest="stop", type=float, required=True, metavar="B")
