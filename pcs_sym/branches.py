@@ -20,9 +20,13 @@ located by Newton on an augmented system with exact second derivatives
 - branch point (2n + 2 unknowns q, p, ψ, μ; Moore 1980): R + μ ψ = 0, ∂L/∂x = 0
   (R_qᵀ ψ = 0 and R_pᵀ ψ = 0), ψᵀψ − 1 = 0 (μ = 0 at the solution).
 
-Branch switching: at a branch point the kernel of R_y is two-dimensional; the direction in
-it orthogonal to the incoming tangent starts the bifurcating branch (exact for a
-symmetry-breaking pitchfork, such as Euler buckling).
+Branch switching: at a simple branch point the kernel of R_y is two-dimensional and the
+branches' tangents are the roots of the algebraic bifurcation equation ψᵀ R_yy[v, v] = 0 in
+it (Keller 1977): orthogonal to the incoming tangent at a symmetry-breaking pitchfork (Euler
+buckling), oblique at a transcritical point. A double point (a round rod buckling in two
+planes at once) is located, not switched at: the rod's rotations about its axis turn one
+buckled equilibrium into a circle of them, so the bifurcating set is a surface, not a
+branch (its continuation would need a phase condition).
 """
 
 from __future__ import annotations
@@ -242,7 +246,7 @@ def check_options(
 
 def continuation(
     model: PCSModel | RobotConfig,
-    parameter: str,
+    parameter: str | BranchParameter,
     start: float,
     stop: float,
     *,
@@ -262,10 +266,12 @@ def continuation(
     ----------
     model : PCSModel or RobotConfig
         A built model, or a config (built here).
-    parameter : str
+    parameter : str or BranchParameter
         A config path: ``loads[i].force[j]``, ``loads[i].moment[j]`` (tip loads), ``u[k]``,
         ``environment.gravity[j]``, ``rod.youngs_modulus``, ``rod.rest_strain[j]`` or
-        ``tip_position[j]`` with ``free`` (:mod:`pcs_sym.branch_parameter`).
+        ``tip_position[j]`` with ``free`` (:mod:`pcs_sym.branch_parameter`); or a
+        BranchParameter of the caller's own residual R(x, p) (started from the config's
+        equilibrium at p = its nominal value).
     start, stop : float
         The parameter range (its unit: that of the path). The branch starts at the
         equilibrium at ``start`` (reached from the config's equilibrium by Newton steps in p).
@@ -303,11 +309,14 @@ def continuation(
     start, stop = check_options(start, stop, initial_step, max_step, max_points, switch)
     if model.n == 0:
         raise UsageError("continuation: the model has no strain coordinates (n = 0)")
-    bp = branch_parameter(model, parameter, u, free)
+    if isinstance(parameter, BranchParameter):  # a residual R(x, p) of the caller's
+        bp = parameter
+    else:
+        bp = branch_parameter(model, parameter, u, free)
     system = _System(model, bp, start, stop)
     y0 = _start_point(system)
     tracer = _Tracer(system, initial_step, max_step, min_step, max_points, eigenvalue_count)
-    result = ContinuationResult(parameter, bp.unit, start, stop, [], [])
+    result = ContinuationResult(bp.path, bp.unit, start, stop, [], [])
     bar = _bar(progress)
     queue: list[tuple[np.ndarray, np.ndarray | None, int, int | None]] = [(y0, None, 0, None)]
     switches = 0
@@ -322,7 +331,7 @@ def continuation(
                     break
                 sp = result.special_points[idx]
                 if not sp.located or sp.multiplicity > 1:
-                    continue
+                    continue  # a round rod's buckled equilibria form a surface: not isolated
                 direction = tracer.switch_direction(sp)
                 if direction is None:
                     continue
@@ -636,11 +645,11 @@ class _Tracer:
         multiplicity: int,
         branch: int,
         result: ContinuationResult,
-    ) -> None:
+    ) -> int | None:
         """A branch point where an even number of eigenvalues of K_t cross zero together
         (τ_bp keeps its sign): the zero of the eigenvalue that changes sign, located by the
         Illinois (regula falsi) method along the branch between y_a and y_b, each trial point
-        corrected onto the branch on the hyperplane normal to y_b − y_a."""
+        corrected onto the branch on the hyperplane normal to y_b − y_a; its index, or None."""
         s = self.s
         chord = y_b - y_a
         t = chord / np.linalg.norm(chord)
@@ -655,7 +664,7 @@ class _Tracer:
 
         a, b = on_branch(0.0), on_branch(1.0)
         if a is None or b is None:
-            return
+            return None
         (fa, _, _), (fb, yb, Rq) = a, b
         lo, hi, side, steps, last, y_s = 0.0, 1.0, 0, 0, float("inf"), yb
         p_prev = s.x_of(yb)[1]
@@ -679,24 +688,54 @@ class _Tracer:
         q_s, p_s = s.x_of(y_s)
         R, _, _ = s.eval(y_s)
         how = (last <= 1e-10 * max(1.0, abs(p_s)), steps, last, float(np.max(np.abs(R))))
-        self.record("branch_point", q_s, p_s, Rq, branch, how, result, multiplicity)
+        return self.record("branch_point", q_s, p_s, Rq, branch, how, result, multiplicity)
 
     def switch_direction(self, sp: SpecialPoint) -> np.ndarray | None:
-        """The kernel direction of R_y at a branch point orthogonal to the incoming tangent."""
+        """The bifurcating branch's tangent at a branch point (scaled y), or None.
+
+        Simple point (kernel of R_y spanned by e₁, e₂): the tangents v = a e₁ + b e₂ solve the
+        algebraic bifurcation equation ψᵀ R_yy[v, v] = 0 (ψ the left null vector; Keller
+        1977); of its two roots, the one farther from the incoming tangent (a pitchfork: the
+        direction orthogonal to it; a transcritical point: oblique)."""
         s = self.s
         y = s.y_of(sp.x if sp.x is not None else sp.q, sp.parameter)
         _, _, Ry = s.eval(y)
-        _, sv, Vt = np.linalg.svd(Ry)
-        kernel = Vt[-2:].T  # (n+1) × 2
+        U, sv, Vt = np.linalg.svd(Ry)
         if sv[-1] > 1e-6 * sv[0]:
             return None  # not a two-dimensional kernel: no bifurcating branch to switch to
-        basis = kernel.T @ (sp.tangent if sp.tangent is not None else np.eye(s.n + 1)[-1])
-        if np.linalg.norm(basis) < 1e-12:
+        kernel = Vt[-2:].T  # (n+1) × 2
+        incoming = sp.tangent if sp.tangent is not None else np.eye(s.n + 1)[-1]
+        c_in = kernel.T @ incoming
+        if np.linalg.norm(c_in) < 1e-12:
             return None
-        c_in = basis / np.linalg.norm(basis)
-        t2 = kernel @ np.array([-c_in[1], c_in[0]])
+        c_in /= np.linalg.norm(c_in)
+        t2 = kernel @ self._bifurcation_root(U[:, -1], y, kernel, c_in)
         t2 /= np.linalg.norm(t2)
         return np.asarray(t2 if t2[int(np.argmax(np.abs(t2)))] > 0 else -t2)
+
+    def _bifurcation_root(
+        self, psi: np.ndarray, y: np.ndarray, kernel: np.ndarray, c_in: np.ndarray
+    ) -> np.ndarray:
+        """Coefficients (a, b) in the kernel of the root of ψᵀ R_yy[v, v] = 0 farther from
+        c_in (the direction orthogonal to c_in if the equation is degenerate)."""
+        s = self.s
+        x, p = s.x_of(y)
+        D = np.concatenate([s.scale, [s.span]])  # x = D y (up to the offset of p)
+        H = np.asarray(s.hessian()(x, p, psi), dtype=float)
+        E = kernel * D[:, None]
+        C = E.T @ H @ E  # the 2 × 2 quadratic form in the kernel coordinates
+        c11, c12, c22 = float(C[0, 0]), float(C[0, 1]), float(C[1, 1])
+        disc = c12 * c12 - c11 * c22
+        orthogonal = np.array([-c_in[1], c_in[0]])
+        if disc <= 0 or np.max(np.abs(C)) == 0:
+            return orthogonal
+        root = np.sqrt(disc)
+        if abs(c22) >= abs(c11):  # b/a = (−c12 ± √disc)/c22
+            roots = [np.array([c22, -c12 + sg * root]) for sg in (1.0, -1.0)]
+        else:  # a/b = (−c12 ± √disc)/c11
+            roots = [np.array([-c12 + sg * root, c11]) for sg in (1.0, -1.0)]
+        roots = [r / np.linalg.norm(r) for r in roots]
+        return min(roots, key=lambda r: abs(float(r @ c_in)))
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

@@ -398,6 +398,9 @@ def test_cli_branches_json_and_figure(tmp_path):
     # 4 sections: the first branch point within 2 % of Euler's (a coarse rod)
     assert abs(-sp["parameter"] / P_CR - 1) < 2e-2
     assert (out / "branches.png").stat().st_size > 1000
+    shapes = [out / f"shape_{i}_{sp['kind']}.png" for i, sp in enumerate(result["special_points"])]
+    assert result["shapes"] == [str(path) for path in shapes]
+    assert all(path.stat().st_size > 1000 for path in shapes)
     assert json.loads((out / "branches.json").read_text())["points"] == result["points"]
 
 
@@ -463,12 +466,14 @@ def test_cable_arm_fold_is_the_workspace_boundary_point(tmp_path):
     (forward statics at sampled tensions, a second method): no sample of the tension box
     beyond it, and the samples along the box's edge u_1 = 0, refined around their extreme,
     within 1e-3 L of it (docs/branches.md: 2e-4 L)."""
+    from pcs_sym.branch_shapes import shape_figure
     from pcs_sym.workspace import sample_workspace
 
     example = str(EXAMPLES / "cable_arm_fold.toml")
     length, u_max = 0.4, 1200.0
     argv = ["branches", "--config", example, "--param", "tip_position[0]", "--free", "0"]
-    status, stdout, _ = _run([*argv, "--from=-0.03", "--to=-0.25", "--max-points", "90", "--json"])
+    argv += ["--from=-0.03", "--to=-0.25", "--max-points", "90", "--out", str(tmp_path / "b")]
+    status, stdout, _ = _run([*argv, "--json"])
     result = json.loads(stdout)
     folds = [sp for sp in result["special_points"] if sp["kind"] == "fold"]
     assert status == 0 and len(folds) == 1 and folds[0]["located"]
@@ -479,8 +484,15 @@ def test_cable_arm_fold_is_the_workspace_boundary_point(tmp_path):
     # the numbers of docs/branches.md
     assert abs(tip[0] + 0.21504) < 1e-5 and abs(u[0] - 820.7) < 0.05
     assert abs(np.degrees(fold["tip_angle"]) - 110) < 1
-    # the forward statics at the fold's tension: the same tip, and x larger on either side
     model = pcs_sym.build_model(pcs_sym.load_config(example))
+    # the 3-D shape written at the fold: its drawn backbone ends at the fold's tip
+    assert Path(result["shapes"][0]).name == "shape_0_fold.png"
+    assert Path(result["shapes"][0]).stat().st_size > 1000
+    res = pcs_sym.continuation(model, "tip_position[0]", -0.03, -0.25, free=0, max_points=90)
+    backbone = shape_figure(model, res, 0).axes[0].lines[0].get_data_3d()
+    assert np.allclose(np.array(backbone)[:, -1], tip, atol=1e-9)
+    assert np.allclose(np.array(backbone)[:, 0], model.config.base.position, atol=1e-12)
+    # the forward statics at the fold's tension: the same tip, and x larger on either side
     assert np.allclose(pcs_sym.solve_statics(model, u=u).tip_position, tip, atol=1e-9)
     for du in (-5.0, 5.0):
         assert pcs_sym.solve_statics(model, u=u + [du, 0.0]).tip_position[0] > tip[0] + 1e-8
@@ -490,6 +502,18 @@ def test_cable_arm_fold_is_the_workspace_boundary_point(tmp_path):
     cloud = np.load(tmp_path / "workspace.npz")
     assert status == 0 and json.loads(stdout)["reachable_fraction"] == 1.0
     assert cloud["tip_positions"][:, 0].min() > tip[0] - 1e-9
+    # and no fold of the map u -> tip inside the box: det d(tip x, y)/du keeps its sign there
+    import casadi as ca
+
+    qs, us = ca.SX.sym("q", model.n), ca.SX.sym("u", 2)
+    r = statics_residual(model)(qs, 1.0, us, ca.DM.zeros(6))
+    xy = model.tip_pose(qs)[:2, 3]
+    jac = ca.Function("j", [qs, us], [ca.jacobian(r, qs), ca.jacobian(r, us), ca.jacobian(xy, qs)])
+    dets = []
+    for q_k, u_k in zip(cloud["q"], cloud["u"], strict=True):
+        Rq, Ru, Jq = (np.asarray(m) for m in jac(q_k, u_k))
+        dets.append(np.linalg.det(Jq @ np.linalg.solve(Rq, -Ru)))
+    assert np.min(dets) * np.max(dets) > 0 and np.min(np.abs(dets)) > 1e-2 * np.max(np.abs(dets))
     # its sampler along the edge u_1 = 0, then four times around the extreme sample (a
     # quarter of the interval each time: 0.3 N apart at the end, 1e-4 m of tip travel)
     lo, hi = 0.0, u_max
@@ -502,3 +526,35 @@ def test_cable_arm_fold_is_the_workspace_boundary_point(tmp_path):
     distance = np.linalg.norm(edge.tip_positions[best] - tip)
     print(f"fold: u_0 = {u[0]:.4f} N, x = {tip[0]:.6f} m; {distance / length:.1e} L")
     assert distance < 2e-4 * length
+
+
+def test_switching_at_a_transcritical_branch_point():
+    """An asymmetric (transcritical) branch point: R = (a p q₀ − b q₀², −q₁, …), whose
+    branches are q₀ = 0 and q₀ = a p / b (the normal form, solved by hand), crossing at
+    p = 0. The algebraic bifurcation equation gives the oblique tangent (q₀, p) ∝ (a/b, 1)
+    (the direction orthogonal to the incoming one would be (1, 0)), and the switched branch
+    is q₀ = a p / b."""
+    import casadi as ca
+
+    from pcs_sym.branch_parameter import BranchParameter
+    from pcs_sym.branches import _System, _Tracer
+
+    model = pcs_sym.build_model(column(1))
+    a, b = 2.0, 3.0
+    q, p = ca.SX.sym("q", model.n), ca.SX.sym("p")
+    R = ca.vertcat(a * p * q[0] - b * q[0] ** 2, -q[1:])
+    bp = BranchParameter("normal_form", "1", -1.0, ca.Function("R", [q, p], [R]), model.zeros())
+    res = pcs_sym.continuation(model, bp, -1.0, 1.0)
+    (sp,) = res.special_points
+    assert sp.kind == "branch_point" and sp.located and abs(sp.parameter) < 1e-10
+    assert res.success and res.branches[1]["from_special_point"] == 0
+    switched = [pt for pt in res.points if pt.branch == 1]
+    assert len(switched) > 5 and max(pt.parameter for pt in switched) == 1.0
+    for pt in switched:
+        assert abs(pt.q[0] - a * pt.parameter / b) < 1e-12 and np.all(pt.q[1:] == 0)
+    system = _System(model, bp, -1.0, 1.0)
+    tangent = _Tracer(system, 0.02, 0.05, 1e-8, 10, 3).switch_direction(sp)
+    physical = tangent * np.concatenate([system.scale, [system.span]])
+    expected = np.zeros(model.n + 1)
+    expected[0], expected[-1] = a / b, 1.0
+    assert np.allclose(physical / np.linalg.norm(physical), expected / np.linalg.norm(expected))

@@ -10,6 +10,7 @@ from typing import Any
 from ..atomic import write_json
 from ..branch_diagram import DIAGRAM_OUTPUTS, plot_branches
 from ..branch_parameter import check_path
+from ..branch_shapes import write_special_shapes
 from ..branches import check_options, continuation
 from ..errors import SolverError
 from .common import check_writable_dir, cli_model, to_jsonable
@@ -43,6 +44,8 @@ def cmd_branches(args: argparse.Namespace) -> dict[str, Any]:
         out_dir.mkdir(parents=True, exist_ok=True)
         figure, output = plot_branches(res, out_dir / "branches.png", output=args.output)
         result["figure"], result["output"] = str(figure), output
+        shapes = write_special_shapes(model, res, out_dir)
+        result["shapes"] = [str(path) for path in shapes]
         result["data"] = str(out_dir / "branches.json")
         write_json(out_dir / "branches.json", to_jsonable(result))
     if not res.success:
@@ -75,7 +78,11 @@ def register(sub: Any, common: argparse.ArgumentParser) -> dict[str, Any]:
     )
     p.add_argument("--from", dest="start", type=float, required=True, metavar="A")
     p.add_argument("--to", dest="stop", type=float, required=True, metavar="B")
-    p.add_argument("--out", metavar="DIR", help="write branches.png and branches.json here")
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        help="write branches.png, branches.json and the shapes at the special points here",
+    )
     p.add_argument(
         "--output",
         choices=DIAGRAM_OUTPUTS,
