@@ -46,6 +46,7 @@ import numpy as np
 
 import pcs_sym
 from pcs_sym.atomic import write_json
+from pcs_sym.bench.tables import codegen_options_table
 from pcs_sym.codegen import (
     BuildOptions,
     batch_throughput,
@@ -202,26 +203,6 @@ def time_interleaved(rows: list[dict], budget: float, rounds: int = 5) -> None:
         r["jac_over_fd_range"] = [min(ratios), max(ratios)]
 
 
-def options_markdown(rows: list[dict], meta: dict) -> str:
-    lines = [
-        f"Measured {meta['date']} on {meta['cpu']} ({meta['cores']} cores, load average "
-        f"{meta['load']}), CasADi {meta['casadi']}; command `{meta['command']}`.",
-        "",
-        "| N | n | variant | flags | C file (kB) | generate (s) | compile (s) | fd (µs) "
-        "| jac_fd (µs) | jac_fd / fd (rounds' range) | closed loop + Jacobian ready (s) |",
-        "|---:|---:|---|---|---:|---:|---:|---:|---:|---:|---:|",
-    ]
-    for r in rows:
-        lo, hi = r["jac_over_fd_range"]
-        lines.append(
-            f"| {r['N']} | {r['n']} | {r['variant']} | {r['flags']} | {r['source_kb']:.0f} "
-            f"| {r['generate_s']:.1f} | {r['compile_s']:.1f} | {r['fd_us']:.1f} "
-            f"| {r['jac_fd_us']:.1f} | {r['jac_over_fd']:.1f} ({lo:.1f}–{hi:.1f}) "
-            f"| {r['closed_loop_ready_s']:.1f} |"
-        )
-    return "\n".join(lines)
-
-
 def before(cache: Path) -> dict:
     """The direct assembly's fd of the 4-section arm, flat SX, compiled with the default flags."""
     import sys
@@ -355,7 +336,7 @@ def _options_main(args: argparse.Namespace, cache: Path) -> None:
         command += " --variants " + " ".join(args.variants)
     meta = _meta(command)
     print()
-    print(options_markdown(rows, meta))
+    print(codegen_options_table({"meta": meta, "rows": rows}))
     if args.json:
         write_json(args.json, {"meta": meta, "rows": rows}, indent=1)
 

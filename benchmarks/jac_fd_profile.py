@@ -27,6 +27,7 @@ import pcs_sym
 from pcs_sym.algorithms import derivatives, dual
 from pcs_sym.algorithms.sweeps import Sweep
 from pcs_sym.atomic import write_json
+from pcs_sym.bench.tables import jac_fd_profile_table
 from pcs_sym.codegen import (
     BuildOptions,
     buffered_time_per_call,
@@ -107,35 +108,6 @@ def profile(N: int, rounds: int = 5, budget: float = 0.05) -> dict:
     }
 
 
-def markdown(rows: list[dict], meta: dict) -> str:
-    names = [
-        "fd",
-        "jac_fd_now",
-        "jac_fd_before",
-        "residual_jac_now",
-        "residual_jac_before",
-        "kernel_jacobian",
-        "ldl_solves",
-    ]
-    lines = [
-        f"Measured {meta['date']}, load average {meta['load']}; command `{meta['command']}`. "
-        "CPU µs per call, medians of five rounds.",
-        "",
-        "| N | n | n_u | " + " | ".join(names) + " | jac_fd / fd now | before |",
-        "|" + "---:|" * (len(names) + 5),
-    ]
-    for r in rows:
-        lo, hi = r["jac_over_fd_range"]["now"]
-        blo, bhi = r["jac_over_fd_range"]["before"]
-        lines.append(
-            f"| {r['N']} | {r['n']} | {r['n_u']} | "
-            + " | ".join(f"{r['us'][k]:.1f}" for k in names)
-            + f" | {r['jac_over_fd']['now']:.1f} ({lo:.1f}–{hi:.1f})"
-            + f" | {r['jac_over_fd']['before']:.1f} ({blo:.1f}–{bhi:.1f}) |"
-        )
-    return "\n".join(lines)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[4])
@@ -152,7 +124,7 @@ def main() -> None:
         "command": command,
     }
     print()
-    print(markdown(rows, meta))
+    print(jac_fd_profile_table({"meta": meta, "rows": rows}))
     if args.json:
         write_json(args.json, {"meta": meta, "rows": rows}, indent=1)
 

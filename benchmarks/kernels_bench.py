@@ -38,6 +38,7 @@ from codegen_bench import _meta  # the same machine facts as the options table
 from pcs_sym import integrators
 from pcs_sym.atomic import write_json
 from pcs_sym.bench.realtime import _arm_experiment, _pd_loop
+from pcs_sym.bench.tables import kernels_table
 from pcs_sym.codegen import buffered_time_per_call
 from pcs_sym.config import config_from_dict, octopus_arm
 from pcs_sym.functions import build_model
@@ -118,32 +119,9 @@ def main() -> None:
                     print(f"N={N} {variant}, cached: {rows[-1]['build_s']:.1f} s", flush=True)
     meta = _meta("python benchmarks/kernels_bench.py --sizes " + " ".join(map(str, args.sizes)))
     print()
-    print(markdown(rows, meta))
+    print(kernels_table({"meta": meta, "rows": rows}))
     if args.json:
         write_json(args.json, {"meta": meta, "rows": rows}, indent=1)
-
-
-def markdown(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
-    """The table: per N and variant, seconds and per-call µs with ratios to inline -O1."""
-    out = [
-        f"`{meta['command']}` — {meta['date']}, {meta['cpu']}, {meta['cores']} cores, "
-        f"load {meta['load']}, CasADi {meta['casadi']}",
-        "",
-        "| N | variant | build s | waited for kernels s | cl_f µs | jac_cl_f µs "
-        "| build / inline | jac_cl_f / inline |",
-        "|---:|---|---:|---:|---:|---:|---:|---:|",
-    ]
-    inline = {r["N"]: r for r in rows if r["variant"] == "inline -O1"}
-    for r in rows:
-        ref = inline[r["N"]]
-        kern = r["kernels_wait_s"]
-        out.append(
-            f"| {r['N']} | {r['variant']} | {r['build_s']:.1f} | "
-            f"{'—' if kern is None else f'{kern:.1f}'} | {r['cl_f_us']:.0f} | "
-            f"{r['jac_cl_f_us']:.0f} | {r['build_s'] / ref['build_s']:.2f} | "
-            f"{r['jac_cl_f_us'] / ref['jac_cl_f_us']:.2f} |"
-        )
-    return "\n".join(out)
 
 
 if __name__ == "__main__":

@@ -22,12 +22,12 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
+from pcs_sym.bench.tables import sweep_table
 from pcs_sym.sweep import DaskEngine, ProcessPoolEngine, SerialEngine, sweep
 from pcs_sym.sweep.table import versions
 
@@ -114,34 +114,19 @@ def main() -> None:
     load = os.getloadavg()
     rows = throughput("statics", args.jobs) + throughput("simulate", args.jobs)
     over = overhead(args.trivial)
-    print(f"load average {load[0]:.2f} (cores: {os.cpu_count()}), {platform.processor() or ''}")
-    print("| task | engine | jobs | jobs/s | ratio to serial | start-up s |")
-    print("|---|---|---|---|---|---|")
-    for r in rows:
-        print(
-            f"| {r['task']} | {r['engine']} | {r['jobs']} | {r['jobs_per_s']:.2f} "
-            f"| {r['ratio_to_serial']:.2f} | {r['startup_s']:.2f} |"
-        )
-    print(
-        f"\nper-job overhead, {over['trivial_jobs']} no-op jobs on one worker: "
-        f"Dask {over['dask_per_job_ms']:.2f} ms, process pool "
-        f"{over['process_pool_per_job_ms']:.2f} ms, ratio {over['dask_over_pool']:.1f}"
-    )
+    result = {
+        "command": f"python benchmarks/sweep_bench.py --jobs {args.jobs} --trivial {args.trivial}",
+        "load_average": load[0],
+        "cores": os.cpu_count(),
+        "throughput": rows,
+        "overhead": over,
+        "versions": versions(),
+    }
+    print(sweep_table(result))
     if args.json:
         from pcs_sym.atomic import write_json
 
-        write_json(
-            args.json,
-            {
-                "command": "python benchmarks/sweep_bench.py "
-                f"--jobs {args.jobs} --trivial {args.trivial}",
-                "load_average": load[0],
-                "cores": os.cpu_count(),
-                "throughput": rows,
-                "overhead": over,
-                "versions": versions(),
-            },
-        )
+        write_json(args.json, result)
 
 
 if __name__ == "__main__":

@@ -100,7 +100,7 @@ class BuildOptions:
     ``opt`` is the optimization flag (``-O1`` by default: gcc -O2 is superlinear on the
     65k-instruction straight-line Jacobian of the section kernel, 78 s against 10 s for fd
     and ``jac_fd`` of the default arm, for calls up to 2× faster;
-    ``benchmarks/results/codegen_options.md``); ``native`` adds
+    ``benchmarks/results/archive/codegen_options-2026-12-16.md``); ``native`` adds
     ``-O3 -march=native`` (machine-specific code, fused multiply-adds); ``regressor``
     includes Y (by the recursion, :func:`pcs_sym.algorithms.regressor.regressor`);
     ``structure`` is

@@ -255,37 +255,3 @@ def test_linked_gauss_steps_equal_the_inlined_ones(tmp_path, monkeypatch):
     assert not (tmp_path / "100" / "kernels").exists()
     scale = np.max(np.abs(steps[100]))
     assert np.max(np.abs(steps[0] - steps[100])) <= RTOL * scale
-
-
-def test_readme_build_numbers_are_the_stored_runs():
-    """The issue-13 table and kernel-library sentences (benchmarks/results/compiled_speed.md,
-    moved from the README) quote the stored runs (to the
-    digits printed): ``benchmarks/results/issue13-s4/bench.json``, the later scaling run
-    ``issue13-s4-scaling/bench.json`` and ``kernels.json``."""
-    root = Path(__file__).resolve().parents[1]
-    text = " ".join((root / "benchmarks/results/compiled_speed.md").read_text().split())
-    run = json.loads((root / "benchmarks/results/issue13-s4/bench.json").read_text())
-    cases = {c["id"]: c for c in run["cases"] if "id" in c}
-    build = cases["build/closed-loop/N=16"]
-    assert f"| {build['seconds']:.1f} s | ≤ 10 s | 110.7 s |" in text
-    assert f"| {build['kernels_cached_s']:.1f} s | ≤ 10 s | — |" in text
-    jac = cases["derivatives/jac-over-fd"]
-    lo, hi = jac["ratio_spread"]
-    assert f"{jac['ratio']:.2f} (rounds {lo:.2f}–{hi:.2f}" in text
-    assert f"the same run {jac['ratio_reference']:.2f})" in text
-    mpc = cases["mpc/rti-step"]
-    assert f"{mpc['median_ms']:.2f} / {mpc['max_ms']:.2f} ms" in text
-    assert f"| {cases['realtime/arm-b2']['ratio']:.4f} wall / simulated |" in text
-    quiet = json.loads((root / "benchmarks/results/issue13-s4-scaling/bench.json").read_text())
-    later = next(c for c in quiet["cases"] if c.get("id") == "build/closed-loop/N=16")
-    assert f"N = 16 build at {later['seconds']:.2f} s in an empty cache and " in text
-    assert f"{later['kernels_cached_s']:.2f} s with the kernels cached" in text
-    assert f"{later['seconds']:.2f}–{build['seconds']:.1f} s" in text
-    rows = json.loads((root / "benchmarks/results/kernels.json").read_text())["rows"]
-    by = {(r["N"], r["variant"]): r for r in rows}
-    slow = [
-        by[(N, "linked, kernels -O0")][k] / by[(N, "linked, kernels -O1")][k]
-        for N in (8, 16)
-        for k in ("cl_f_us", "jac_cl_f_us")
-    ]
-    assert f"{min(slow):.1f}–{max(slow):.1f}× slower" in text

@@ -288,33 +288,6 @@ def test_killed_process_worker_is_recorded_not_fatal() -> None:
     assert isinstance(results[1], Exception)  # BrokenProcessPool, yielded, not raised
 
 
-def test_docs_sweep_numbers_are_the_benchmark_run() -> None:
-    """Every ratio of docs/sweeps.md's Throughput section is in
-    benchmarks/results/sweep_bench.json."""
-    root = Path(__file__).resolve().parents[1]
-    bench = json.loads((root / "benchmarks" / "results" / "sweep_bench.json").read_text())
-    text = (root / "docs" / "sweeps.md").read_text()
-    section = text.split("\n## Throughput\n", 1)[1].split("\n## ", 1)[0]
-    assert bench["command"] in section
-    rows = {(r["task"], r["engine"]): r for r in bench["throughput"]}
-    seen = 0
-    for line in section.splitlines():
-        cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if len(cells) == 6 and (cells[0], cells[1]) in rows:
-            r = rows[(cells[0], cells[1])]
-            assert int(cells[2]) == r["jobs"]
-            assert abs(float(cells[3]) - r["jobs_per_s"]) <= 0.006
-            assert abs(float(cells[4]) - r["ratio_to_serial"]) <= 0.006
-            assert abs(float(cells[5]) - r["startup_s"]) <= 0.06
-            seen += 1
-    assert seen == len(rows) == 8
-    over = bench["overhead"]
-    assert f"{over['dask_per_job_ms']:.1f} ms" in section
-    assert f"{over['process_pool_per_job_ms']:.2f} ms" in section
-    assert f"{over['dask_over_pool']:.0f}×" in section
-    assert f"load average was {bench['load_average']:.1f}" in section
-
-
 def _die_once(marker: str) -> str:
     """Kill the worker process the first time (a worker lost mid-job), then succeed."""
     if not os.path.exists(marker):

@@ -1,4 +1,8 @@
-"""What people read: the markdown tables of a run and the scaling plot."""
+"""What people read: the markdown tables of a run and the scaling plot.
+
+``python -m pcs_sym.bench.tables FILE.json`` prints the page of a stored result
+(:mod:`pcs_sym.bench.tables`); for ``pcs-sym bench``'s JSON that is :func:`markdown_report`.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +13,10 @@ import numpy as np
 
 from ..atomic import save_figure
 
-__all__ = ["markdown_report", "scaling_plot"]
+__all__ = ["REPORT_COMMAND", "header", "markdown_report", "scaling_plot"]
+
+#: The command that prints a stored result's page (followed by the JSON's path).
+REPORT_COMMAND = "python -m pcs_sym.bench.tables"
 
 
 def scaling_plot(points: list[dict[str, Any]], fits: dict[str, float | None], path: Path) -> str:
@@ -55,6 +62,23 @@ def scaling_plot(points: list[dict[str, Any]], fits: dict[str, float | None], pa
     return str(path)
 
 
+_TITLES = {
+    "bench": "`pcs-sym bench`: every case against a baseline of the same run",
+    "sweep": "Sweep throughput: serial, Dask workers and a process pool",
+    "kernels": "Kernel library: kernels inlined in the loop's C file vs compiled once and linked",
+    "codegen-options": "Generated code by variant and flags: sizes, compile and per-call times",
+    "jac-fd-profile": "Where the compiled `jac_fd` spends its time: its pieces compiled alone",
+}
+
+
+def header(source: str, what: str) -> str:
+    """The lines above a generated table: its title and the command that prints it."""
+    return (
+        f"## {_TITLES[what]}\n\n"
+        f"Generated from `{source}` by `{REPORT_COMMAND} {source}` (do not edit: rerun it).\n"
+    )
+
+
 def _g(x: Any, spec: str = ".3g") -> str:
     if x is None:
         return "—"
@@ -65,13 +89,16 @@ def _g(x: Any, spec: str = ".3g") -> str:
     return str(x)
 
 
-def markdown_report(result: dict[str, Any]) -> str:
+def markdown_report(result: dict[str, Any], source: str | None = None) -> str:
     """Markdown tables of a :func:`run_benchmarks` result (what the README shows).
 
     Parameters
     ----------
     result : dict
         The return value of :func:`run_benchmarks` (or its JSON).
+    source : str, optional
+        The path of the stored JSON: the page then starts with its title and the command
+        that prints it (``python -m pcs_sym.bench.tables SOURCE``).
 
     Returns
     -------
@@ -80,7 +107,8 @@ def markdown_report(result: dict[str, Any]) -> str:
     """
     cases = {c["name"]: c for c in result["cases"]}
     m = result.get("machine", {})
-    lines = [
+    lines = [] if source is None else [header(source, "bench")]
+    lines += [
         f"Measured {m.get('date', '?')} by `{result.get('command') or 'pcs-sym bench'}` on "
         f"{m.get('cpu', '?')} ({m.get('cores', '?')} cores, load average "
         f"{_g((m.get('load_average') or [None])[0], '.2f')} at the start), "

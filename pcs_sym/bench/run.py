@@ -116,7 +116,8 @@ def run_benchmarks(
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         write_json(out_dir / "bench.json", jsonable(result), indent=2)
-        write_text(out_dir / "bench.md", markdown_report(result))
+        source = str(out_dir / "bench.json")  # bench.md is what the report prints from it
+        write_text(out_dir / "bench.md", markdown_report(result, source=source))
     if errors:
         raise SolverError(f"bench: {result['error']}", state=jsonable(result))
     return result
