@@ -1,4 +1,5 @@
-# The docs site: `mkdocs build --strict` (CI runs it in .ci/run); the pages are docs/*.md.
+# The docs site: `mkdocs build --strict` (CI runs it in .ci/run); the pages are docs/*.md and
+# the API reference docs/api/*.md, generated from the docstrings by mkdocstrings.
 site_name: pcs-sym
 docs_dir: docs
 site_dir: site
@@ -28,6 +29,29 @@ nav:
   - Extending:
       - Extending: extending.md
       - Adding a controller: extending-controllers.md
+  - API reference:
+      - Overview: api/index.md
+      - Models: api/model.md
+      - Simulation: api/simulate.md
+      - Statics and continuation: api/statics.md
+      - Controllers: api/control.md
+      - Strain bases: api/bases.md
+      - Cache: api/cache.md
+      - Errors: api/errors.md
+      - OCP: api/ocp.md
+plugins:
+  - search
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: numpy
+            show_source: false
+            show_root_heading: true
+            members_order: source
+            filters: ["!^_"]
 validation:
   nav:
     omitted_files: warn

@@ -309,10 +309,12 @@ def test_readme_is_a_landing_page_and_the_index_lists_every_page():
 
 
 def test_the_site_navigation_lists_every_page():
-    """mkdocs.yml (built by .ci/run with --strict) has each page of docs/ in its nav once."""
+    """mkdocs.yml (built by .ci/run with --strict) has each page of docs/ and of the API
+    reference docs/api/ in its nav once."""
     site = _read(ROOT / "mkdocs.yml")
     listed = re.findall(r"^\s*- (?:[^:\n]+: )?([\w./-]+\.md)\s*$", site, flags=re.M)
-    assert sorted(listed) == sorted(p.name for p in PAGES), "mkdocs.yml nav and docs/*.md differ"
+    pages = [p.name for p in PAGES] + [f"api/{p.name}" for p in sorted(DOCS.glob("api/*.md"))]
+    assert sorted(listed) == sorted(pages), "mkdocs.yml nav and docs/*.md, docs/api/*.md differ"
 
 
 PYTHON_BLOCKS = [

@@ -66,7 +66,7 @@ class StrainBasis(ABC):
 
     @abstractmethod
     def functions(self, s: Any, derivative: int = 0) -> list[Any]:
-        """[d^j φ_k / ds^j](s) for k = 0…p, j = ``derivative``; s a number, array or SX/MX."""
+        """d^j φ_k(s) / ds^j for k = 0…p, j = ``derivative``; s a number, array or SX/MX."""
 
     # ------------------------------------------------------------------ identity
 
