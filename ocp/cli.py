@@ -137,10 +137,7 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
     start = time.perf_counter()
     cfg = load_config(args.config) if args.config else tasks.default_config()
     model = build_model(cfg)
-    try:
-        kind = input_kind(model)
-    except ValueError as exc:
-        raise UsageError(f"--config: {exc}") from None
+    kind = input_kind(model)  # a ConfigError naming `actuators` (exit 2) if mixed or none
     if kind != "cable":
         raise UsageError(f"--config: the mpc task needs cable actuators, got {kind!r}")
     if args.tensions is not None:

@@ -136,3 +136,37 @@ def test_pcs_sym_ocp_is_the_ocp_package():
     assert setpoint_task is ocp.tasks.setpoint_task
     assert set(pcs_sym.ocp.__all__) == set(ocp.__all__)
     assert all(getattr(pcs_sym.ocp, name) is getattr(ocp, name) for name in ocp.__all__)
+
+
+def test_model_is_the_resolved_data_and_functions_the_bundle():
+    """docs/conventions.md, "Model and Functions": ``resolve`` gives the numeric Model,
+    ``build_model`` the Function bundle (PCSModel, also named Functions) that keeps it."""
+    import casadi as ca
+
+    import pcs_sym
+
+    cfg = pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": "planar"})
+    data = pcs_sym.resolve(cfg)
+    assert pcs_sym.Functions is pcs_sym.PCSModel
+    assert not any(isinstance(v, ca.Function) for v in vars(data).values())
+    model = pcs_sym.build_model(cfg)
+    assert isinstance(model, pcs_sym.Functions) and isinstance(model.model, pcs_sym.Model)
+    assert model.config is cfg and model.model.n == data.n == model.n
+    np.testing.assert_array_equal(model.model.lengths, data.lengths)
+
+
+def test_mpc_reports_the_config_error_once(tmp_path, capsys):
+    """ocp/cli.py does not re-validate what ``input_kind`` checks: a config with two kinds of
+    actuator is the ConfigError's one line naming ``actuators``, exit 2."""
+    from pcs_sym.cli import main
+
+    cfg = tmp_path / "mixed.toml"
+    cfg.write_text(
+        '[rod]\nsections = 1\nstrain_modes = "planar"\n\n'
+        '[[actuators]]\nkind = "cable"\noffset = [0, 0.05, 0]\n\n'
+        '[[actuators]]\nkind = "chamber"\noffset = [0, 0, 0.03]\narea = 1e-4\n'
+    )
+    assert main(["mpc", "--config", str(cfg), "--time", "0.1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "actuators: expected one kind of actuator" in err[0], err
+    assert "--config" not in err[0]  # not wrapped a second time
