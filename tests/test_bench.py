@@ -77,6 +77,9 @@ def test_harness_runs_and_reports_ratios(tiny_run):
     assert {"cpu", "cores", "date", "casadi"} <= set(result["machine"])
     report = (out / "bench.md").read_text()
     assert "| realtime BDF |" in report and "| N | n |" in report
+    from pcs_sym.bench.tables import render
+
+    assert report == render(str(out / "bench.json"))  # what the table command reprints
 
 
 def test_every_case_has_a_stable_unique_id(tiny_run):

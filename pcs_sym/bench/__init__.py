@@ -33,7 +33,9 @@ Every case has a stable ``id`` (``realtime/arm-b2``, ``derivatives/jac-over-fd``
 code's largest tip error against the same reference, over L.
 
 :mod:`~pcs_sym.bench.run` runs the groups and writes ``bench.json`` and ``bench.md``
-(:mod:`~pcs_sym.bench.report`: the tables and the scaling plot). Only a missing optional
+(:mod:`~pcs_sym.bench.report`: the tables and the scaling plot; ``bench.md`` is what
+``python -m pcs_sym.bench.tables DIR/bench.json`` prints, :mod:`~pcs_sym.bench.tables`
+also prints the stored results of the scripts in ``benchmarks/``). Only a missing optional
 peer (PyElastica, DCM or PyTorch, a C compiler) gives a case ``"skipped": "skipped: …"``;
 a failure of pcs-sym's own case or of the comparison code is a case with ``"error"``, the
 run stops there and :func:`run_benchmarks` raises :class:`pcs_sym.errors.SolverError`
