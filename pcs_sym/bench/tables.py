@@ -28,6 +28,14 @@ __all__ = [
 ]
 
 
+def _measured(meta: dict[str, Any]) -> str:
+    """The machine facts of a script's run (``benchmarks/codegen_bench.py``'s ``_meta``)."""
+    return (
+        f"Measured {meta['date']} on {meta['cpu']} ({meta['cores']} cores, load average "
+        f"{meta['load']}), CasADi {meta['casadi']}; command `{meta['command']}`."
+    )
+
+
 def kernels_table(result: dict[str, Any]) -> str:
     """Per N and variant of ``benchmarks/kernels_bench.py``: build seconds and per-call µs.
 
@@ -35,8 +43,7 @@ def kernels_table(result: dict[str, Any]) -> str:
     """
     meta, rows = result["meta"], result["rows"]
     out = [
-        f"`{meta['command']}` — {meta['date']}, {meta['cpu']}, {meta['cores']} cores, "
-        f"load {meta['load']}, CasADi {meta['casadi']}",
+        _measured(meta),
         "",
         "| N | variant | build s | waited for kernels s | cl_f µs | jac_cl_f µs "
         "| build / inline | jac_cl_f / inline |",
@@ -59,8 +66,7 @@ def codegen_options_table(result: dict[str, Any]) -> str:
     """Per N and variant of ``benchmarks/codegen_bench.py --options``: sizes and times."""
     meta, rows = result["meta"], result["rows"]
     lines = [
-        f"Measured {meta['date']} on {meta['cpu']} ({meta['cores']} cores, load average "
-        f"{meta['load']}), CasADi {meta['casadi']}; command `{meta['command']}`.",
+        _measured(meta),
         "",
         "| N | n | variant | flags | C file (kB) | generate (s) | compile (s) | fd (µs) "
         "| jac_fd (µs) | jac_fd / fd (rounds' range) | closed loop + Jacobian ready (s) |",
