@@ -45,6 +45,7 @@ import numpy as np
 from . import references as ref
 from .errors import UsageError
 from .validation_peers import LIVE, TOLERANCE_L, live_distances, max_distance_mm
+from .validation_rod_peers import ELEMENTS, ROD_LIVE, SECTIONS, rod_distances
 
 __all__ = [
     "Case",
@@ -129,6 +130,8 @@ class Case:
     reference: str
     measure: str
     run: Callable[[Settings], CaseResult]
+    #: A live case's peer (its key in the ``peers`` status): not run when not installed.
+    peer: str = ""
 
 
 # ---------------------------------------------------------------------------
@@ -400,6 +403,28 @@ def _live(case_id: str) -> Callable[[Settings], CaseResult]:
     return run
 
 
+def _rod_live(case_id: str) -> Callable[[Settings], CaseResult]:
+    """A live discrete-rod peer (PyElastica, MuJoCo's cable) on the planar published rod's
+    equilibrium; error and tolerance in L (:mod:`pcs_sym.validation_rod_peers`)."""
+
+    def run(settings: Settings) -> CaseResult:
+        start = time.perf_counter()
+        extra = rod_distances(EXAMPLES / PUBLISHED["soromox/planar-pcs"][0], ROD_LIVE[case_id])
+        convergence = extra.pop("convergence")
+        return CaseResult(
+            id=case_id,
+            error=extra["distance_L"],
+            tolerance=settings.tolerance_scale * extra.pop("tolerance_L"),
+            reference=CASES[case_id].reference,
+            measure=CASES[case_id].measure,
+            convergence=convergence,
+            extra=extra,
+            seconds=time.perf_counter() - start,
+        )
+
+    return run
+
+
 def _published(case_id: str) -> Callable[[Settings], CaseResult]:
     toml, fixture, to_peer = PUBLISHED[case_id]
 
@@ -457,6 +482,7 @@ def _analytic(case_id: str, constant: float, errors: Callable[[], Callable[[int]
 
 
 def _cases() -> list[Case]:
+    _ns = ", ".join(map(str, ELEMENTS))
     analytic = [
         # id, reference, measure, tolerance constant c (c/N^2), error function
         (
@@ -534,8 +560,34 @@ def _cases() -> list[Case]:
                 "per section): pcs_sym.validation_peers",
                 "max_t |tip(t) - tip_soromox(t)| / L, 3 s from rest",
                 _live(case_id),
+                peer="soromox",
             )
             for case_id, published in LIVE.items()
+        ),
+        Case(
+            "peer/pyelastica-planar-statics",
+            "peers",
+            "PyElastica run here (discrete Cosserat rod, n = 25, 50, 100 elements, damped "
+            "relaxation) on the rod of soromox/planar-pcs at rest under its weight, against "
+            f"pcs-sym's planar rod (N = {SECTIONS[-1]}): pcs_sym.validation_rod_peers",
+            f"|tip_pyelastica(n = {ELEMENTS[-1]}) - tip(N = {SECTIONS[-1]})| / L; tolerance: "
+            "the sum of both codes' "
+            "tip changes under halving their mesh",
+            _rod_live("peer/pyelastica-planar-statics"),
+            peer="pyelastica",
+        ),
+        Case(
+            "peer/mujoco-planar-statics",
+            "peers",
+            f"MuJoCo's cable run here (inextensible, n = {_ns} segments, its own "
+            "equilibrium) on the rod of soromox/planar-pcs at rest under its weight, against "
+            f"pcs-sym's inextensible rod (kz only, N = {SECTIONS[-1]}): "
+            "pcs_sym.validation_rod_peers",
+            f"|tip_mujoco(n = {ELEMENTS[-1]}) - tip(N = {SECTIONS[-1]})| / L; tolerance: the sum "
+            "of both codes' "
+            "tip changes under halving their mesh",
+            _rod_live("peer/mujoco-planar-statics"),
+            peer="mujoco",
         ),
     ]
 

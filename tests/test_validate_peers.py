@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pcs_sym import validation_peers
+from pcs_sym import validation_peers, validation_rod_peers
 from pcs_sym.cli import main
 from pcs_sym.validation_suite import CASES, Settings, select_cases
 
@@ -47,16 +47,26 @@ def no_soromox(monkeypatch):
     monkeypatch.setattr(validation_peers.importlib, "import_module", fail)
 
 
+@pytest.fixture
+def no_peers(no_soromox, monkeypatch):
+    """SoRoMoX, PyElastica and MuJoCo all made to fail (--peers then runs no live case)."""
+
+    def fail(peer):
+        raise ImportError(f"No module for {peer} (made to fail by the test)")
+
+    monkeypatch.setattr(validation_rod_peers, "_import", fail)
+
+
 def test_live_cases_only_with_peers():
     ids = {c.id for c in select_cases(None)}
     assert not ids & set(validation_peers.LIVE)
     assert set(validation_peers.LIVE) <= {c.id for c in select_cases(None, peers=True)}
 
 
-def test_not_installed_is_one_line_and_in_the_json(no_soromox, tmp_path):
+def test_not_installed_is_one_line_and_in_the_json(no_peers, tmp_path):
     assert validation_peers.peer_status() == {"soromox": "not installed"}
     code, result, err = _cli("--cases", "helix/rest", "--quick", "--peers", "--out", str(tmp_path))
-    assert code == 0 and result["peers"] == {"soromox": "not installed"}
+    assert code == 0 and result["peers"]["soromox"] == "not installed"
     assert [r["id"] for r in result["cases"]] == ["helix/rest"]
     assert err.count("soromox: not installed") == 1
     report = (tmp_path / "report.md").read_text(encoding="utf-8")
@@ -73,15 +83,18 @@ def test_new_keys_documented():
     (validate,) = [s for s in section if s.startswith("`validate`")]
     documented = set(re.findall(r"`([a-z_A-Z0-9/-]+)`", validate))
     keys = {"peers", "quadrature_distance_L", "defaults_distance_L", "peer_version", "--peers"}
-    assert sorted((keys | set(validation_peers.LIVE)) - documented) == []
+    keys |= {"elements", "pcs_sections", "pcs_strain_modes", "continuum", "order"}
+    keys |= {"continuum_distance_L", "peer_residual", "inextensible_gap_L", "extrapolated"}
+    keys |= set(validation_peers.LIVE) | set(validation_rod_peers.ROD_LIVE)
+    assert sorted(keys - documented) == []
 
 
 def test_live_soromox_same_equations():
     """Where SoRoMoX is installed: ≤ 1e-8 L; its own nodes: docs' numbers. Elsewhere the
     command must say "not installed" (this test then checks exactly that)."""
     if not INSTALLED:
-        code, result, err = _cli("--cases", "helix/rest", "--quick", "--peers")
-        assert result["peers"] == {"soromox": "not installed"} and "not installed" in err
+        code, result, err = _cli("--cases", "helix/rest", *validation_peers.LIVE, "--quick")
+        assert result["peers"]["soromox"] == "not installed" and "not installed" in err
         return
     import jax
 
@@ -105,6 +118,7 @@ def test_live_soromox_same_equations():
 
 def test_a_live_case_named_without_peers_reports_too(no_soromox):
     code, result, err = _cli("--cases", "peer/soromox-planar-live", "helix/rest", "--quick")
-    assert code == 0 and result["peers"] == {"soromox": "not installed"}
+    assert code == 0 and result["peers"]["soromox"] == "not installed"
     assert [r["id"] for r in result["cases"]] == ["helix/rest"]
-    assert err.count("\n") == 1 and "soromox: not installed" in err
+    missing = sum(v == "not installed" for v in result["peers"].values())
+    assert err.count("\n") == missing and "soromox: not installed" in err

@@ -8,6 +8,7 @@ from typing import Any
 
 from ..errors import SolverError, UsageError
 from ..validation_peers import peer_status
+from ..validation_rod_peers import rod_peer_status
 from ..validation_suite import (
     CASES,
     DEFAULT_SECTIONS,
@@ -42,12 +43,11 @@ def cmd_validate(args: argparse.Namespace) -> dict[str, Any]:
     if args.peers and args.cases:  # --peers adds the live cases to the ones named
         cases += [c for c in select_cases(["peers"]) if c not in cases]
     if any(c.group == "peers" for c in cases):  # --peers, or a live case named
-        status = peer_status()
+        status = {**peer_status(), **rod_peer_status()}
         missing = [p for p, v in status.items() if v == "not installed"]
         for peer in missing:  # never skipped silently: one line, and ``peers`` in the JSON
             sys.stderr.write(f"pcs-sym validate: {peer}: not installed\n")
-        if missing:
-            cases = [c for c in cases if c.group != "peers"]
+        cases = [c for c in cases if c.group != "peers" or c.peer not in missing]
     settings = Settings(
         sections=sections,
         rtol=1e-6 if args.quick else 1e-8,
@@ -100,7 +100,8 @@ def register(sub: Any, common: argparse.ArgumentParser) -> dict[str, Any]:
     p.add_argument(
         "--peers",
         action="store_true",
-        help="also run the live peers (SoRoMoX, the extra 'peers'): 'not installed' if absent",
+        help="also run the live peers (SoRoMoX: the extra 'peers'; PyElastica, MuJoCo's cable: "
+        "the extra 'test'): 'not installed' if absent",
     )
     p.add_argument("--out", metavar="DIR", help="write report.md and validation.png here")
     p.add_argument(
