@@ -4,11 +4,13 @@
 
 Reads, from the git repository of tud-phi/soromox (MIT licence) at its HEAD, the end-effector
 trajectories that SoRoMoX (CSV), SoRoSim (MAT) and PyElastica (XLSX) computed for the planar
-and spatial PCS rods of paper_results/secIVa_benchmarking_sequential_cpu/data, and writes
+and spatial PCS rods and the tendon-driven GVS rod of
+paper_results/secIVa_benchmarking_sequential_cpu/data, and writes
 tests/fixtures/peers/<case>.npz: for each peer ``<peer>_t`` (s) and ``<peer>_tip`` (m, one
 row per sample, in the peers' world frame x, y, z; z along the rod at rest), every sample
 of the common 2 ms grid (SoRoMoX 1 ms and SoRoSim 0.1 ms runs subsampled, PyElastica's at
-its own 2 ms). SOURCE.json next to them records the origin, commit, files and licence; the
+its own 2 ms; SoRoMoX saved its tendon run every 10 ms, kept as it is). SOURCE.json next
+to them records the origin, commit, files and licence; the
 licence text is copied as LICENSE.soromox.txt. Only numbers are taken, no code. The XLSX
 sheets are read with the standard library (zip + XML).
 """
@@ -42,6 +44,11 @@ FILES = {
         "soromox": "end_effector_position_spatial_pcs_soromox.csv",
         "sorosim": "end_effector_position_spatial_pcs_sorosim.mat",
         "pyelastica": "end_effector_position_spatial_pyelastica.xlsx",
+    },
+    "tendon_gvs": {
+        "soromox": "end_effector_position_tendon_driven_gvs_soromox.csv",
+        "sorosim": "end_effector_position_tendon_driven_gvs_sorosim.mat",
+        "pyelastica": "end_effector_position_tendon_driven_pyelastica.xlsx",
     },
 }
 OUT = Path(__file__).resolve().parents[1] / "tests" / "fixtures" / "peers"

@@ -16,10 +16,9 @@ __all__ = ["summary_table", "write_report"]
 
 #: What the suite does not check yet (the report says so rather than leaving it out silently).
 NOT_COVERED = (
-    "Not in the suite: SoRoMoX's tendon-driven and complex GVS rods (tendons routed along "
-    "the rod, variable-strain bases); PyElastica's own validation cases; live trajectories "
-    "of PyElastica and MuJoCo (with --peers they run live on the planar rod's equilibrium; "
-    "SoRoMoX runs live on both trajectories)."
+    "Not in the suite: SoRoMoX's complex GVS rod; PyElastica's own validation cases; live "
+    "trajectories of PyElastica and MuJoCo (with --peers they run live on the planar rod's "
+    "equilibrium; SoRoMoX runs live on both PCS trajectories)."
 )
 
 _LABELS = {"soromox": "SoRoMoX", "sorosim": "SoRoSim", "pyelastica": "PyElastica"}

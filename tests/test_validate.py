@@ -101,10 +101,12 @@ def test_closed_forms_of_the_new_references():
 def test_fixtures_hold_the_published_runs():
     for _, fixture, _ in PUBLISHED.values():
         peers = peer_trajectories(fixture)
-        for t, tip in peers.values():
-            assert t.shape == (1501,) and tip.shape == (1501, 3)
-            assert t[0] == 0.0 and t[-1] == pytest.approx(3.0, abs=1e-9)
-            np.testing.assert_allclose(np.diff(t), 2e-3, atol=1e-9)
+        for peer, (t, tip) in peers.items():
+            # the tendon rod: SoRoMoX saved every 10 ms; PyElastica's run ends at 2.9999 s
+            step = 1e-2 if (fixture, peer) == ("tendon_gvs.npz", "soromox") else 2e-3
+            assert len(t) in (round(3 / step), round(3 / step) + 1) and tip.shape == (len(t), 3)
+            assert t[0] == 0.0 and t[-1] == pytest.approx(3.0, abs=2.1e-3)
+            np.testing.assert_allclose(np.diff(t), step, atol=1e-9)
             np.testing.assert_allclose(tip[0], [0, 0, 0.6], atol=1e-12)  # straight, L = 0.6 m
     size = sum(p.stat().st_size for p in (DOCS.parent / "tests/fixtures/peers").iterdir())
     assert size < 1_000_000
@@ -118,7 +120,7 @@ def test_distance_is_symmetric_and_zero_on_itself():
 
 
 def test_published_cases_sit_among_the_peers(published):
-    planar, spatial = published
+    planar, spatial, tendon = published
     # the two PCS peers (the same model as pcs-sym) are within 16 mm (2.7 % of L)
     for r in published:
         assert r.passed
@@ -129,6 +131,11 @@ def test_published_cases_sit_among_the_peers(published):
     assert planar.extra["distance_mm"]["sorosim"] == pytest.approx(5.37, abs=0.01)
     assert spatial.extra["distance_mm"]["soromox"] == pytest.approx(15.7, abs=0.05)
     assert spatial.extra["distance_mm"]["sorosim"] == pytest.approx(4.96, abs=0.01)
+    # the tendon-driven GVS rod: on SoRoSim's run to 0.07 mm, 10.4 mm from SoRoMoX's
+    assert tendon.extra["distance_mm"]["sorosim"] == pytest.approx(0.07, abs=0.01)
+    assert tendon.extra["distance_mm"]["soromox"] == pytest.approx(10.36, abs=0.02)
+    assert tendon.extra["judged_peers"] == ["soromox", "sorosim"]
+    assert tendon.error == max(tendon.extra["distance_mm"][p] for p in ("soromox", "sorosim"))
 
 
 def test_docs_validation_tables_are_the_commands_output(analytic, published):
@@ -143,7 +150,7 @@ def test_docs_validation_tables_are_the_commands_output(analytic, published):
 def test_report_and_figure_are_written_atomically(analytic, published, tmp_path):
     paths = write_report([*analytic, *published], tmp_path / "out")
     report = Path(paths["report"]).read_text(encoding="utf-8")
-    assert "9 of 9 cases passed." in report and NOT_COVERED in report
+    assert "10 of 10 cases passed." in report and NOT_COVERED in report
     assert "| `soromox/planar-pcs` | 2.55 (4.3e-03) | 5.37 (9.0e-03) |" in report
     assert Path(paths["figure"]).stat().st_size > 10_000
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["report.md", "validation.png"]
@@ -159,7 +166,7 @@ def test_exit_0_and_every_json_key_documented(tmp_path):
     (validate,) = [s for s in section if s.startswith("`validate`")]
     documented = set(re.findall(r"`([a-z_A-Z0-9]+)`", validate))
     keys = set(result) | set(row) | {"distance_mm", "distance_L", "peer_distances_mm"}
-    keys |= {"horizon_s", "method", "failing", "figure", "N", "message"}
+    keys |= {"horizon_s", "method", "failing", "figure", "N", "message", "judged_peers"}
     assert sorted(keys - documented) == []
 
 
