@@ -4,7 +4,7 @@
 
 Reads, from the git repository of tud-phi/soromox (MIT licence) at its HEAD, the end-effector
 trajectories that SoRoMoX (CSV), SoRoSim (MAT) and PyElastica (XLSX) computed for the planar
-and spatial PCS rods and the tendon-driven GVS rod of
+and spatial PCS rods and the tendon-driven and complex GVS rods (no PyElastica run) of
 paper_results/secIVa_benchmarking_sequential_cpu/data, and writes
 tests/fixtures/peers/<case>.npz: for each peer ``<peer>_t`` (s) and ``<peer>_tip`` (m, one
 row per sample, in the peers' world frame x, y, z; z along the rod at rest), every sample
@@ -49,6 +49,10 @@ FILES = {
         "soromox": "end_effector_position_tendon_driven_gvs_soromox.csv",
         "sorosim": "end_effector_position_tendon_driven_gvs_sorosim.mat",
         "pyelastica": "end_effector_position_tendon_driven_pyelastica.xlsx",
+    },
+    "complex_gvs": {  # PyElastica published no run of this rod
+        "soromox": "end_effector_position_complex_gvs_soromox.csv",
+        "sorosim": "end_effector_position_complex_gvs_sorosim.mat",
     },
 }
 OUT = Path(__file__).resolve().parents[1] / "tests" / "fixtures" / "peers"

@@ -4,6 +4,7 @@ both written atomically."""
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -16,7 +17,7 @@ __all__ = ["summary_table", "write_report"]
 
 #: What the suite does not check yet (the report says so rather than leaving it out silently).
 NOT_COVERED = (
-    "Not in the suite: SoRoMoX's complex GVS rod; PyElastica's own validation cases; live "
+    "Not in the suite: PyElastica's own validation cases; live "
     "trajectories of PyElastica and MuJoCo (with --peers they run live on the planar rod's "
     "equilibrium; SoRoMoX runs live on both PCS trajectories)."
 )
@@ -33,7 +34,7 @@ def summary_table(results: Sequence[CaseResult]) -> str:
     for r in results:
         conv = ", ".join(f"{row['N']}: {row['error']:.2e}" for row in r.convergence)
         if "distance_mm" in r.extra:
-            conv = ", ".join(f"{_LABELS[p]} {r.extra['distance_mm'][p]:.2f} mm" for p in PEERS)
+            conv = ", ".join(f"{_LABELS[p]} {d:.2f} mm" for p, d in r.extra["distance_mm"].items())
         if "defaults_distance_L" in r.extra:  # a live peer: in L, with each code's defaults
             conv = f"own defaults: {r.extra['defaults_distance_L']:.2e} L"
         unit = " mm" if "distance_mm" in r.extra else (" L" if "distance_L" in r.extra else "")
@@ -56,8 +57,16 @@ def _peer_table(results: Sequence[CaseResult]) -> str:
         "|---|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
-        ours = [f"{r.extra['distance_mm'][p]:.2f} ({r.extra['distance_L'][p]:.1e})" for p in PEERS]
-        mutual = [f"{v:.2f}" for v in r.extra["peer_distances_mm"].values()]
+        mm, in_L, pairs = (
+            r.extra["distance_mm"],
+            r.extra["distance_L"],
+            r.extra["peer_distances_mm"],
+        )
+        ours = [f"{mm[p]:.2f} ({in_L[p]:.1e})" if p in mm else "—" for p in PEERS]
+        mutual = [
+            f"{pairs[f'{a}-{b}']:.2f}" if f"{a}-{b}" in pairs else "—"
+            for a, b in itertools.combinations(PEERS, 2)
+        ]
         lines.append(f"| `{r.id}` | {' | '.join(ours)} | {' | '.join(mutual)} |")
     return "\n".join(lines)
 
@@ -82,8 +91,7 @@ def _figure(results: Sequence[CaseResult], path: Path) -> Path | None:
             ):
                 continue  # a planar case has no y
             ax.plot(t, tip[:, k], color=color, lw=2.5, alpha=0.5, label=f"pcs-sym {coord}")
-            for peer in PEERS:
-                tp, pp = peers[peer]
+            for peer, (tp, pp) in peers.items():
                 ax.plot(
                     tp,
                     pp[:, k],

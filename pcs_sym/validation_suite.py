@@ -21,9 +21,10 @@ PCS converges at second order in N on these, so each tolerance is c / N² at the
 with c stated per case (above the measured constant, never fitted to one run).
 
 Published runs of other simulators (``soromox/planar-pcs``, ``soromox/spatial-pcs``,
-``soromox/tendon-gvs``): the rods of SoRoMoX's paper benchmark (examples/soromox_*.toml:
-G = E/3, generalized damping; the tendon rod with a degree-1 Legendre basis, Kelvin–Voigt
-viscosity and two tendons held at 1 N, :data:`INPUTS`) simulated for 3 s from rest under
+``soromox/tendon-gvs``, ``soromox/complex-gvs``): the rods of SoRoMoX's paper benchmark
+(examples/soromox_*.toml: G = E/3, generalized damping; the GVS rods with degree-1 Legendre
+bases and Kelvin–Voigt viscosity, the tendon rod's two tendons held at 1 N, :data:`INPUTS`;
+PyElastica published no run of the complex rod) simulated for 3 s from rest under
 gravity; the tip trajectory against the ones SoRoMoX, SoRoSim and PyElastica published
 (tests/fixtures/peers, written by benchmarks/soromox_fixtures.py; SOURCE.json there says
 from where). ``distance_mm`` per peer: max over the 3 s of ‖tip_pcs-sym(t) − tip_peer(t)‖;
@@ -377,6 +378,7 @@ PUBLISHED = {
     ),
     "soromox/spatial-pcs": ("soromox_spatial_pcs.toml", "spatial_pcs.npz", np.eye(3)),
     "soromox/tendon-gvs": ("soromox_tendon_gvs.toml", "tendon_gvs.npz", np.eye(3)),
+    "soromox/complex-gvs": ("soromox_complex_gvs.toml", "complex_gvs.npz", np.eye(3)),
 }
 #: The constant actuator inputs of a published case (the tendons' tensions, N), else none.
 INPUTS = {"soromox/tendon-gvs": (1.0, 1.0)}
@@ -400,9 +402,10 @@ class ConstantInput:
 
 
 def peer_trajectories(fixture: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """peer → (t, tip (n, 3)) of a stored fixture (tests/fixtures/peers)."""
+    """peer → (t, tip (n, 3)) of a stored fixture (tests/fixtures/peers), for the peers that
+    published the case (PyElastica has no run of the complex GVS rod)."""
     with np.load(FIXTURES / fixture) as data:
-        return {peer: (data[f"{peer}_t"], data[f"{peer}_tip"]) for peer in PEERS}
+        return {p: (data[f"{p}_t"], data[f"{p}_tip"]) for p in PEERS if f"{p}_t" in data.files}
 
 
 def _live(case_id: str) -> Callable[[Settings], CaseResult]:
@@ -470,21 +473,21 @@ def _published(case_id: str) -> Callable[[Settings], CaseResult]:
             dt_out=2e-3,
         )
         ours = (traj.t, np.asarray(traj.tip_position) @ to_peer.T)
-        distance = {peer: max_distance_mm(ours, peers[peer]) for peer in PEERS}
+        distance = {peer: max_distance_mm(ours, peers[peer]) for peer in peers}
         mutual = {
             f"{a}-{b}": max_distance_mm(peers[a], peers[b])
-            for a, b in itertools.combinations(PEERS, 2)
+            for a, b in itertools.combinations(peers, 2)
         }
         length = float(np.linalg.norm(peers["soromox"][1][0]))  # the straight rod's tip: L
         result = CaseResult(
             id=case_id,
-            error=max(distance[p] for p in JUDGED.get(case_id, PEERS)),
+            error=max(distance[p] for p in JUDGED.get(case_id, tuple(peers))),
             tolerance=settings.tolerance_scale * max(mutual.values()),
             reference=CASES[case_id].reference,
             measure=CASES[case_id].measure,
             extra={
                 "distance_mm": distance,
-                "judged_peers": list(JUDGED.get(case_id, PEERS)),
+                "judged_peers": list(JUDGED.get(case_id, tuple(peers))),
                 "distance_L": {k: v * 1e-3 / length for k, v in distance.items()},
                 "peer_distances_mm": mutual,
                 "horizon_s": horizon,
@@ -504,6 +507,12 @@ def _published(case_id: str) -> Callable[[Settings], CaseResult]:
 
 def _analytic(case_id: str, constant: float, errors: Callable[[], Callable[[int], float]]):
     return lambda settings: _converging(case_id, constant, errors(), settings)
+
+
+def _publishers(case_id: str) -> str:
+    if case_id == "soromox/complex-gvs":  # the fixture holds no PyElastica run
+        return "SoRoMoX and SoRoSim (PyElastica published none)"
+    return "SoRoMoX, SoRoSim and PyElastica"
 
 
 def _pulled(case_id: str) -> str:
@@ -574,7 +583,7 @@ def _cases() -> list[Case]:
             Case(
                 case_id,
                 "published",
-                f"tip trajectories published by SoRoMoX, SoRoSim and PyElastica{_pulled(case_id)} "
+                f"tip trajectories published by {_publishers(case_id)}{_pulled(case_id)} "
                 "(tud-phi/soromox, paper_results/secIVa_benchmarking_sequential_cpu, MIT)",
                 "max over peers of max_t |tip(t) - tip_peer(t)| (mm); tolerance: the "
                 "peers' largest mutual distance",

@@ -120,12 +120,14 @@ def test_distance_is_symmetric_and_zero_on_itself():
 
 
 def test_published_cases_sit_among_the_peers(published):
-    planar, spatial, tendon = published
+    planar, spatial, tendon, complex_gvs = published
     # the two PCS peers (the same model as pcs-sym) are within 16 mm (2.7 % of L)
     for r in published:
         assert r.passed
         assert max(r.extra["distance_mm"][p] for p in ("soromox", "sorosim")) < 16.0
-        assert set(r.extra["distance_mm"]) == set(PEERS)
+        published_by = set(PEERS) - ({"pyelastica"} if r is complex_gvs else set())
+        assert set(r.extra["distance_mm"]) == published_by
+        assert ("PyElastica published none" in r.reference) == (r is complex_gvs)
     # measured by another developer from the same files: 2.55 / 5.37 mm and 15.7 / 4.96 mm
     assert planar.extra["distance_mm"]["soromox"] == pytest.approx(2.55, abs=0.01)
     assert planar.extra["distance_mm"]["sorosim"] == pytest.approx(5.37, abs=0.01)
@@ -136,6 +138,10 @@ def test_published_cases_sit_among_the_peers(published):
     assert tendon.extra["distance_mm"]["soromox"] == pytest.approx(10.36, abs=0.02)
     assert tendon.extra["judged_peers"] == ["soromox", "sorosim"]
     assert tendon.error == max(tendon.extra["distance_mm"][p] for p in ("soromox", "sorosim"))
+    # the complex GVS rod (no PyElastica run): 0.09 mm from SoRoSim, 1.74 mm from SoRoMoX
+    assert complex_gvs.extra["distance_mm"]["sorosim"] == pytest.approx(0.09, abs=0.01)
+    assert complex_gvs.extra["distance_mm"]["soromox"] == pytest.approx(1.74, abs=0.01)
+    assert complex_gvs.tolerance == pytest.approx(1.82, abs=0.01)
 
 
 def test_docs_validation_tables_are_the_commands_output(analytic, published):
@@ -150,7 +156,7 @@ def test_docs_validation_tables_are_the_commands_output(analytic, published):
 def test_report_and_figure_are_written_atomically(analytic, published, tmp_path):
     paths = write_report([*analytic, *published], tmp_path / "out")
     report = Path(paths["report"]).read_text(encoding="utf-8")
-    assert "10 of 10 cases passed." in report and NOT_COVERED in report
+    assert "11 of 11 cases passed." in report and NOT_COVERED in report
     assert "| `soromox/planar-pcs` | 2.55 (4.3e-03) | 5.37 (9.0e-03) |" in report
     assert Path(paths["figure"]).stat().st_size > 10_000
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["report.md", "validation.png"]
