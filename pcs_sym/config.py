@@ -69,7 +69,18 @@ MAX_QUADRATURE_POINTS = 200
 _ROTATION_TOL = 1e-9
 _LENGTH_RTOL = 1e-12
 
-_TOP_KEYS = ("name", "rod", "base", "environment", "loads", "actuators", "obstacles")
+_TOP_KEYS = (
+    "name",
+    "rod",
+    "base",
+    "environment",
+    "loads",
+    "actuators",
+    "obstacles",
+    "bodies",
+    "joints",
+    "constraints",
+)
 _ROD_KEYS = (
     "sections",
     "length",
@@ -1218,6 +1229,10 @@ class RobotConfig:
     actuators: tuple[ActuatorConfig, ...]
     name: str = "robot"
     obstacles: tuple[ObstacleConfig, ...] = ()
+    #: rigid bodies (:class:`~pcs_sym.config_bodies.RigidBodyConfig`) and their fixed
+    #: joints (:class:`~pcs_sym.config_bodies.JointConfig`), docs/bodies.md
+    bodies: tuple[Any, ...] = ()
+    joints: tuple[Any, ...] = ()
 
     def __post_init__(self) -> None:
         for key, cls in (
@@ -1238,6 +1253,19 @@ class RobotConfig:
             until = _within_length(act.until, length, f"actuators[{i}].until", "a number")
             actuators.append(act if until == act.until else dataclasses.replace(act, until=until))
         obstacles = tuple(self._items("obstacles", ObstacleConfig))
+        from .config_bodies import JointConfig, RigidBodyConfig, check_topology
+
+        bodies = tuple(self._items("bodies", RigidBodyConfig))
+        joints = tuple(self._items("joints", JointConfig))
+        check_topology(bodies, joints)
+        for i, jt in enumerate(joints):
+            if jt.at is not None:
+                _within_length(jt.at, length, f"joints[{i}].at", "a number")
+        _set(
+            self,
+            bodies=bodies,
+            joints=joints,
+        )
         _set(
             self,
             name=_name(self.name, "name"),
@@ -1317,6 +1345,9 @@ class RobotConfig:
             # only when present, so configs without obstacles keep their hash
             **({"obstacles": [ob.to_dict() for ob in self.obstacles]} if self.obstacles else {}),
         }
+        if self.bodies:  # only when present, so configs without bodies keep their hash
+            out["bodies"] = [b.to_dict() for b in self.bodies]
+            out["joints"] = [jt.to_dict() for jt in self.joints]
         out["rod"].update(_shape_entries(rod))  # issue-12 keys, only when not default
         if rod.given_shear_modulus is not None:  # issue 25: G given instead of ν
             del out["rod"]["poisson_ratio"]
@@ -1669,6 +1700,12 @@ def config_from_dict(data: Mapping[str, Any], *, base: RobotConfig | None = None
         )
     else:
         obstacles = ref.obstacles
+    if any(key in data for key in ("bodies", "joints", "constraints")):
+        from .config_bodies import bodies_from_tables
+
+        bodies, joints = bodies_from_tables(data, length)
+    else:
+        bodies, joints = ref.bodies, ref.joints
     name = _name(data["name"], "name") if "name" in data else ref.name
     return RobotConfig(
         rod=rod,
@@ -1678,6 +1715,8 @@ def config_from_dict(data: Mapping[str, Any], *, base: RobotConfig | None = None
         actuators=actuators,
         name=name,
         obstacles=obstacles,
+        bodies=bodies,
+        joints=joints,
     )
 
 

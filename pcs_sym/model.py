@@ -41,6 +41,8 @@ __all__ = [
     "Parameters",
     "PointLoad",
     "Actuator",
+    "RigidBody",
+    "BODY_PARAMETERS",
     "Model",
     "resolve",
     "quadrature_rule",
@@ -238,15 +240,24 @@ class Parameters:
     C_d: Any
     C_ax: Any
     drag: tuple[Any, ...]
+    #: per rigid body, its ten inertial parameters (:data:`BODY_PARAMETERS`)
+    bodies: tuple[Any, ...] = ()
+
+
+#: The ten inertial parameters of a rigid body in Θ (docs/bodies.md): mass, first moment
+#: m c and the inertia about the body frame's origin (body axes), I_O = I_c + m (|c|² 1 − c cᵀ).
+BODY_PARAMETERS = ("m", "mcx", "mcy", "mcz", "Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz")
 
 
 @dataclass(frozen=True)
 class ThetaLayout:
-    """Names, nominal values and positions of the entries of Θ."""
+    """Names, nominal values and positions of the entries of Θ: the sections' blocks,
+    C_d, C_ax, then :data:`BODY_PARAMETERS` of each rigid body (``bodies``: their names)."""
 
     names: tuple[str, ...]
     nominal: np.ndarray
     sections: int
+    bodies: tuple[str, ...] = ()
 
     @property
     def per_section(self) -> int:
@@ -255,7 +266,12 @@ class ThetaLayout:
 
     @property
     def size(self) -> int:
-        return self.per_section * self.sections + 2
+        return self.per_section * self.sections + 2 + len(BODY_PARAMETERS) * len(self.bodies)
+
+    def body(self, k: int) -> slice:
+        """Slice of Θ holding the ten inertial parameters of rigid body k."""
+        start = self.per_section * self.sections + 2 + len(BODY_PARAMETERS) * k
+        return slice(start, start + len(BODY_PARAMETERS))
 
     def block(self, kind: str, section: int) -> slice:
         """Slice of Θ holding ``kind`` (one of :data:`THETA_KINDS`) of ``section``."""
@@ -302,6 +318,42 @@ class Actuator:
     area: float
     spans: tuple[float, ...]
     routing: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class RigidBody:
+    """A rigid body fixed to the rod at abscissa X (section ``section``, local ``s``).
+
+    ``offset`` g_XB (4 × 4): the body frame in the rod's frame at X (its fixed joints from
+    the rod, composed); ``parameters``: its nominal :data:`BODY_PARAMETERS` (body frame);
+    ``shape``: the rendering shape (``kind`` sphere/box, centred at the centre of mass).
+    """
+
+    name: str
+    X: float
+    section: int
+    s: float
+    offset: np.ndarray
+    parameters: np.ndarray
+    shape: tuple[tuple[str, Any], ...] = ()
+
+    @property
+    def mass(self) -> float:
+        return float(self.parameters[0])
+
+    @property
+    def com(self) -> np.ndarray:
+        """The centre of mass in the body frame (m)."""
+        return np.asarray(self.parameters[1:4]) / self.mass
+
+
+def body_parameters(mass: float, com: Any, inertia_com: Any) -> np.ndarray:
+    """The ten parameters (m, m c, I_O) of a body from its mass, com and I_c (body frame)."""
+    c = np.asarray(com, dtype=float)
+    I_O = np.asarray(inertia_com, dtype=float) + mass * (float(c @ c) * np.eye(3) - np.outer(c, c))
+    return _frozen(
+        [mass, *(mass * c), I_O[0, 0], I_O[1, 1], I_O[2, 2], I_O[0, 1], I_O[0, 2], I_O[1, 2]]
+    )
 
 
 @dataclass(frozen=True)
@@ -368,6 +420,8 @@ class Model:
     contact_stiffness: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     #: α of the Rayleigh damping α M(q) + β K (1/s); β K is in Υ (``viscosity``) already.
     rayleigh_alpha: float = 0.0
+    #: rigid bodies on the rod by fixed joints (docs/bodies.md); no fluid acts on them
+    bodies: tuple[RigidBody, ...] = ()
 
     # ---------------------------------------------------------------- Rayleigh
 
@@ -475,6 +529,7 @@ class Model:
             C_d=C_d,
             C_ax=C_ax,
             drag=tuple(drag),
+            bodies=tuple(theta[th.body(k)] for k in range(len(self.bodies))),
         )
 
 
@@ -485,6 +540,7 @@ def _theta_layout(
     viscosity: list[np.ndarray],
     weight: list[float],
     drag: tuple[float, float],
+    bodies: tuple[RigidBody, ...] = (),
 ) -> ThetaLayout:
     names: list[str] = []
     values: list[float] = []
@@ -496,7 +552,12 @@ def _theta_layout(
         values.append(weight[i])
     names += ["C_d", "C_ax"]
     values += list(drag)
-    layout = ThetaLayout(tuple(names), _frozen(values), sections)
+    for body in bodies:
+        names += [f"{body.name}.{p}" for p in BODY_PARAMETERS]
+        values += list(body.parameters)
+    layout = ThetaLayout(
+        tuple(names), _frozen(values), sections, tuple(body.name for body in bodies)
+    )
     assert len(names) == layout.size
     return layout
 
@@ -756,6 +817,7 @@ def resolve(cfg: RobotConfig) -> Model:
         actuators.append(Actuator(act.kind, _frozen(act.offset), area, spans, routing))
         n_u += 1
 
+    bodies = _rigid_bodies(cfg, lengths, starts)
     theta = _theta_layout(
         N,
         pts["theta_inertia"],
@@ -763,6 +825,7 @@ def resolve(cfg: RobotConfig) -> Model:
         pts["theta_viscosity"],
         pts["theta_weight"],
         (env.drag_coefficient, env.axial_drag_coefficient),
+        bodies,
     )
     return Model(
         name=cfg.name,
@@ -802,8 +865,26 @@ def resolve(cfg: RobotConfig) -> Model:
         actuators=tuple(actuators),
         theta=theta,
         rayleigh_alpha=float(rod.rayleigh[0]),
+        bodies=bodies,
         **_contact_data(cfg, starts[section] + s, w, pts),
     )
+
+
+def _rigid_bodies(
+    cfg: RobotConfig, lengths: np.ndarray, starts: np.ndarray
+) -> tuple[RigidBody, ...]:
+    """The rigid bodies with their arc length, section and composed offset g_XB."""
+    from .config_bodies import root_placements
+
+    ends = np.cumsum(lengths)
+    out = []
+    for body, X, g_XB in root_placements(cfg.bodies, cfg.joints):
+        i = min(int(np.searchsorted(ends, X - 1e-12 * ends[-1], side="left")), len(lengths) - 1)
+        params = body_parameters(body.mass, body.com, body.inertia)
+        out.append(
+            RigidBody(body.name, X, i, float(X - starts[i]), _frozen(g_XB), params, body.shape)
+        )
+    return tuple(out)
 
 
 def section_at(cfg: RobotConfig, X: float) -> geometry.Section:

@@ -51,6 +51,10 @@ def coriolis_matrix(
                 "skew": 1.0 if skew else 0.0,
             }
         )
+        for _, bk, pi in sw.bodies_of(i):  # a rigid body: one more point of the section
+            extra = bk.coriolis(sw.part(q, i), sw.part(dq, i), eta0, pi, 1.0 if skew else 0.0)
+            for key, value in zip(("diag", "W", "V", "U", "Xc", "Yc"), extra, strict=True):
+                o[key] = o[key] + value
         local.append(o)
         eta0 = o["eta_E"]
     end, rows_back = linked(sw.kernels.coriolis_end), linked(sw.kernels.rows_back)

@@ -6,7 +6,8 @@ Featherstone 2008, eq. 6.4 (composite-rigid-body algorithm) on the quadrature po
     N(q) = (1 − ρ_f/ρ) Σ w Jᵀ 𝕄 Ad⁻¹_g     (n × 6, paper eq. loads_full_form)
 
 has for the rows of section l the force matrix W_l of the CRBA with the plain 𝕄 (no
-added mass), W_lᵀ Ad⁻¹_{g(L_{l−1})}.
+added mass), W_lᵀ Ad⁻¹_{g(L_{l−1})}. A rigid body on section l is one more point with
+its full spatial inertia 𝕄_X (:mod:`pcs_sym.algorithms.bodies`).
 """
 
 from __future__ import annotations
@@ -48,7 +49,17 @@ def mass_matrix(
         )
         for i in range(sw.N)
     ]
+    _add_bodies(sw, q, local)
     return sw.symmetric(q, local)
+
+
+def _add_bodies(sw: Sweep, q: Any, local: list[dict[str, Any]]) -> None:
+    """Each rigid body's (Sᵀ 𝕄_X S, Pᵀ 𝕄_X S, Pᵀ 𝕄_X P) added to its section's composites."""
+    for i in range(sw.N):
+        for _, bk, pi in sw.bodies_of(i):
+            diag, W, Xc = bk.mass(sw.part(q, i), pi)
+            o = local[i]
+            o["diag"], o["W"], o["Xc"] = o["diag"] + diag, o["W"] + W, o["Xc"] + Xc
 
 
 def gravity_matrix(
@@ -66,6 +77,7 @@ def gravity_matrix(
         )
         for i in range(sw.N)
     ]
+    _add_bodies(sw, q, local)  # a rigid body has no buoyancy: its plain 𝕄_X
     _, forces = sw.symmetric(q, local)
     R: Any = ca.DM.eye(3)
     p: Any = ca.DM.zeros(3)

@@ -59,6 +59,7 @@ def regressor(model: Model, q: Any, dq: Any, ddq: Any, *, granularity: str = "po
     zero6 = sw.zeros(q, 6)
     eta0, eta_dot0, a0 = zero6, zero6, ca.DM(sw.gravity)
     outs = []
+    bodies: dict[int, tuple[int, Any]] = {}
     for i in range(sw.N):
         o = linked(sw.kernels_of(i).regressor).call(
             {
@@ -74,8 +75,20 @@ def regressor(model: Model, q: Any, dq: Any, ddq: Any, *, granularity: str = "po
             }
         )
         outs.append(o)
+        for k, bk, _ in sw.bodies_of(i):
+            bodies[k] = (
+                i,
+                bk.regressor(
+                    sw.part(q, i),
+                    sw.part(dq, i),
+                    sw.part(model.rayleigh_shift(ddq, dq), i),
+                    eta0,
+                    eta_dot0,
+                    a0,
+                ),
+            )
         eta0, eta_dot0, a0 = o["eta_E"], o["eta_dot_E"], o["a_E"]
-    return _assemble(sw, q, dq, outs)
+    return ca.horzcat(_assemble(sw, q, dq, outs), _body_columns(sw, q, outs, bodies))
 
 
 def slotine_li_regressor(
@@ -90,6 +103,7 @@ def slotine_li_regressor(
     zero6 = sw.zeros(q, 6)
     eta0, eta_r0, alpha_r0, a0 = zero6, zero6, zero6, ca.DM(sw.gravity)
     outs = []
+    bodies: dict[int, tuple[int, Any]] = {}
     for i in range(sw.N):
         o = linked(sw.kernels_of(i).regressor_r).call(
             {
@@ -107,8 +121,32 @@ def slotine_li_regressor(
             }
         )
         outs.append(o)
+        for k, bk, _ in sw.bodies_of(i):
+            args = (sw.part(q, i), sw.part(dq, i), eta0, eta_r0, alpha_r0, sw.part(dq_r, i))
+            ddq_r_i = sw.part(model.rayleigh_shift(ddq_r, dq_r), i)
+            bodies[k] = (i, bk.regressor_r(*args, ddq_r_i, a0))
         eta0, eta_r0, alpha_r0, a0 = o["eta_E"], o["eta_r_E"], o["alpha_r_E"], o["a_E"]
-    return _assemble(sw, q, dq_r, outs)
+    return ca.horzcat(_assemble(sw, q, dq_r, outs), _body_columns(sw, q, outs, bodies))
+
+
+def _body_columns(
+    sw: Sweep, q: Any, outs: list[dict[str, Any]], bodies: dict[int, tuple[int, Any]]
+) -> Any:
+    """The ten columns of each rigid body: its wrench columns (Sᵀ F, Pᵀ F) on its section,
+    moved towards the base by the backward pass (zero on the sections beyond it)."""
+    cols = []
+    for k in range(len(sw.model.bodies)):
+        i, (SF, PF) = bodies[k]
+        per = [
+            {
+                "tau": SF if a == i else sw.zeros(q, sw.kernels.m, SF.shape[1]),
+                "W": PF if a == i else sw.zeros(q, 6, SF.shape[1]),
+            }
+            | {"R_E": o["R_E"], "t_E": o["t_E"], "S_E": o["S_E"]}
+            for a, o in enumerate(outs)
+        ]
+        cols.append(sw.backward(per, "tau", {}, cols=SF.shape[1]))
+    return ca.horzcat(*cols) if cols else sw.zeros(q, sw.n, 0)
 
 
 def _assemble(sw: Sweep, q: Any, dq_v: Any, outs: list[dict[str, Any]]) -> Any:

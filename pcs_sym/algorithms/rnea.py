@@ -82,6 +82,7 @@ def _rnea_pass(
     outs: list[dict[str, Any]] = []
     kinetic: Any = 0.0
     U_gravity: Any = 0.0
+    inertial: dict[int, list[Any]] = {}
     for i in range(sw.N):
         o = linked(getattr(sw.kernels_of(i), kernel)).call(
             sw.rnea_inputs(
@@ -92,9 +93,20 @@ def _rnea_pass(
         kinetic = kinetic + o["kinetic"]
         if gravity:
             U_gravity = U_gravity + o["U_gravity"] - o["weight_sum"] * height
+        for _, bk, pi in sw.bodies_of(i):  # a rigid body: one more point (algorithms.bodies)
+            b = bk.rnea(sw.part(q, i), sw.part(dq, i), sw.part(ddq, i), eta0, eta_dot0, a0, pi)
+            inertial.setdefault(i, []).append((-b[0], -b[1]))
+            kinetic = kinetic + b[2]
+            if gravity:
+                U_gravity = U_gravity + b[3] - b[4] * height
+            if kernel == "dynamics":
+                o["diag"], o["Wm"], o["Xc"] = o["diag"] + b[5], o["Wm"] + b[6], o["Xc"] + b[7]
+        if gravity:
             height = height + ca.dot(o["t_E"], a0)
         eta0, eta_dot0, a0 = o["eta_E"], o["eta_dot_E"], o["a_E"]
     load, U_load = load_terms(sw, q, outs) if loads else ({}, 0.0)
+    for i, extra in inertial.items():
+        load = {**load, i: [*load.get(i, []), *extra]}
     result = {
         "tau": sw.backward(outs, "tau", load),
         "kinetic": kinetic,
@@ -111,10 +123,14 @@ def gravity_force(
     sw = Sweep(model, params, granularity)
     a0: Any = ca.DM(sw.gravity)
     outs = []
+    weights: dict[int, list[Any]] = {}
     for i in range(sw.N):
         o = linked(sw.kernels_of(i).gravity).call(
             {"q": sw.part(q, i), "a0": a0, "ell": sw.lengths[i], "weight": sw.weight(i)}
         )
         outs.append(o)
+        for _, bk, pi in sw.bodies_of(i):
+            G_b, W_b = bk.gravity(sw.part(q, i), a0, pi)
+            weights.setdefault(i, []).append((-G_b, -W_b))
         a0 = o["a_E"]
-    return sw.backward(outs, "G", {})
+    return sw.backward(outs, "G", weights)

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
+from .bodies import BodyKernels, body_kernels
 from .kernels import SectionKernels, section_kernels
 from .linkage import linked
 
@@ -72,6 +73,15 @@ class Sweep:
         ]
         self.lengths = [float(x) for x in model.lengths]
         self.gravity = model.gravity_base
+
+    def bodies_of(self, i: int) -> list[tuple[int, BodyKernels, Any]]:
+        """The rigid bodies on section i: (index, kernels, their ten parameters π)."""
+        out = []
+        for k, body in enumerate(self.model.bodies):
+            if body.section == i:
+                pi = _numeric(self.params.bodies[k])
+                out.append((k, body_kernels(self.kernels_of(i), body, self.lengths[i]), pi))
+        return out
 
     def kernels_of(self, i: int) -> SectionKernels:
         """The kernels of section i (its rest strain ξ*_i is part of the kernel)."""
