@@ -193,7 +193,10 @@ def _joint(entry: Mapping[str, Any], path: str, length: float) -> JointConfig:
     if parent == ROD_PARENT:
         raw = entry.get("at", length)
         at = c._within_length(
-            c._number(raw, f"{path}.at", "a number (m along the rod)"), length, f"{path}.at", "a number"
+            c._number(raw, f"{path}.at", "a number (m along the rod)"),
+            length,
+            f"{path}.at",
+            "a number",
         )
     elif "at" in entry:
         raise ConfigError(f"{path}.at: only for a joint on the rod (parent = {parent!r} is rigid)")
@@ -202,7 +205,9 @@ def _joint(entry: Mapping[str, Any], path: str, length: float) -> JointConfig:
         child=child,
         at=at,
         position=c._vector3(entry.get("position", [0.0, 0.0, 0.0]), f"{path}.position", "m"),
-        rotation=c._rotation(entry.get("rotation", [list(r) for r in _IDENTITY]), f"{path}.rotation"),
+        rotation=c._rotation(
+            entry.get("rotation", [list(r) for r in _IDENTITY]), f"{path}.rotation"
+        ),
     )
 
 
@@ -253,7 +258,9 @@ def check_topology(bodies: tuple[RigidBodyConfig, ...], joints: tuple[JointConfi
         seen, node = {name}, parent_of[name]
         while node != ROD_PARENT:
             if node in seen:
-                raise ConfigError(f"joints: the bodies around {name!r} form a loop (expected a tree)")
+                raise ConfigError(
+                    f"joints: the bodies around {name!r} form a loop (expected a tree)"
+                )
             seen.add(node)
             node = parent_of[node]
 

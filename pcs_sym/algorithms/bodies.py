@@ -233,7 +233,9 @@ class BodyKernels:
 
 
 @lru_cache(maxsize=256)
-def _cached(kernels: SectionKernels, s: float, ell: float, offset: tuple[float, ...]) -> BodyKernels:
+def _cached(
+    kernels: SectionKernels, s: float, ell: float, offset: tuple[float, ...]
+) -> BodyKernels:
     return BodyKernels(kernels, s, ell, np.array(offset).reshape(4, 4))
 
 
