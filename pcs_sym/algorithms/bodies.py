@@ -74,6 +74,7 @@ class BodyKernels:
     - ``rnea(q, dq, ddq, eta0, eta_dot0, a0, pi)`` → ``tau`` (Sᵀ f), ``W`` (Pᵀ f),
       ``kinetic``, ``U_gravity`` (−a0 · (m t + R h_X)), ``mass`` and the composite terms
       ``diag``, ``Wm``, ``Xc`` of M;
+    - ``wrench``: ``rnea``'s ``tau`` and ``W`` alone (for the derivative passes);
     - ``gravity(q, a0, pi)`` → ``G``, ``W`` of the weight 𝕄_X (0, Rᵀ a0);
     - ``mass(q, pi)`` → ``diag``, ``W``, ``Xc``;
     - ``coriolis(q, dq, eta0, pi, skew)`` → ``diag``, ``W``, ``V``, ``U``, ``Xc``, ``Yc``;
@@ -155,6 +156,24 @@ class BodyKernels:
                 "Wm": Wm,
                 "Xc": Xc,
             },
+        )
+
+    @cached_property
+    def wrench(self) -> ca.Function:
+        """``rnea``'s ``tau`` and ``W`` only (the derivative passes differentiate these)."""
+        moved = self._moved(self._wrench())
+        return self._f(
+            "pcs_body_wrench",
+            {
+                "q": self.q,
+                "dq": self.dq,
+                "ddq": self.ddq,
+                "eta0": self.eta0,
+                "eta_dot0": self.eta_dot0,
+                "a0": self.a0,
+                "pi": self.pi,
+            },
+            {"tau": moved["S"], "W": moved["P"]},
         )
 
     @cached_property

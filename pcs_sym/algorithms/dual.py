@@ -47,7 +47,9 @@ __all__ = [
 
 #: Kernel inputs held constant (section parameters; q̈, fixed by the residual's Jacobian)
 #: and outputs no derivative reads (energies): not differentiated.
-CONSTANT_INPUTS = frozenset({"ddq", "ell", "inertia", "weight", "drag", "s", "w", "skew"})
+CONSTANT_INPUTS = frozenset(
+    {"ddq", "ell", "inertia", "weight", "drag", "s", "w", "skew", "pi"}
+)
 UNUSED_OUTPUTS = frozenset({"kinetic", "U_gravity", "weight_sum"})
 
 
@@ -312,21 +314,34 @@ def rnea_tangent(sw: Sweep, q: Dual, dq: Dual, ddq: Any, n_d: int) -> Dual:
     zero6 = Dual(ca.DM.zeros(6))
     eta0, eta_dot0, a0 = zero6, zero6, Dual(ca.DM(sw.gravity))
     outs = []
+    bodies: dict[int, list[Any]] = {}
     for i in range(sw.N):
         sl = sw.basis.slices[i]
         k = dual_kernel(sw.kernels_of(i).rnea)
         inputs = sw.rnea_inputs(i, q.rows(sl), dq.rows(sl), ddq[sl], eta0, eta_dot0, a0, True)
         o = k.call(inputs, n_d)
         outs.append(o)
+        for _, bk, pi in sw.bodies_of(i):  # a rigid body (algorithms.bodies)
+            args = {"q": q.rows(sl), "dq": dq.rows(sl), "ddq": ddq[sl], "eta0": eta0}
+            args |= {"eta_dot0": eta_dot0, "a0": a0, "pi": pi}
+            b = dual_kernel(bk.wrench).call(args, n_d)
+            bodies.setdefault(i, []).append((_negated(b["tau"]), _negated(b["W"])))
         eta0, eta_dot0, a0 = o["eta_E"], o["eta_dot_E"], o["a_E"]
     terms = load_terms(sw, q, outs, n_d) if sw.model.loads else {}
+    for i, extra in bodies.items():
+        terms[i] = [*terms.get(i, []), *extra]
     return backward(sw, outs, "tau", terms, n_d)
+
+
+def _negated(x: Dual) -> Dual:
+    return Dual(-x.v, None if x.T is None else -x.T)
 
 
 def gravity_tangent(sw: Sweep, q: Dual, n_d: int) -> Dual:
     """G(q) of :func:`pcs_sym.algorithms.rnea.gravity_force` and its tangent."""
     a0 = Dual(ca.DM(sw.gravity))
     outs = []
+    weights: dict[int, list[Any]] = {}
     for i in range(sw.N):
         k = dual_kernel(sw.kernels_of(i).gravity)
         o = k.call(
@@ -339,8 +354,12 @@ def gravity_tangent(sw: Sweep, q: Dual, n_d: int) -> Dual:
             n_d,
         )
         outs.append(o)
+        for _, bk, pi in sw.bodies_of(i):
+            args = {"q": q.rows(sw.basis.slices[i]), "a0": a0, "pi": pi}
+            b = dual_kernel(bk.gravity).call(args, n_d)
+            weights.setdefault(i, []).append((_negated(b["G"]), _negated(b["W"])))
         a0 = o["a_E"]
-    return backward(sw, outs, "G", {}, n_d)
+    return backward(sw, outs, "G", weights, n_d)
 
 
 def load_tangent(sw: Sweep, q: Dual, n_d: int) -> Dual:
