@@ -14,6 +14,7 @@ nav:
       - Equations: math.md
   - Guide:
       - Rods: rods.md
+      - Rigid bodies: bodies.md
       - Simulation: simulation.md
       - Control: control.md
       - MPC: mpc.md

@@ -150,13 +150,13 @@ class JointConfig:
 
 def _body(entry: Mapping[str, Any], path: str) -> RigidBodyConfig:
     c = _helpers()
+    c._table(entry, path, _BODY_KEYS)
     kind = c._kind(entry, path, BODY_KINDS)
     if kind == "rod":
         raise ConfigError(
             f'{path}.kind: "rod" bodies are not supported yet (expected "rigid"; the one rod '
             "is the [rod] table)"
         )
-    c._table(entry, path, _BODY_KEYS)
     for key in ("name", "mass", "inertia"):
         if key not in entry:
             raise ConfigError(f"{path}.{key}: missing (a rigid body needs name, mass, inertia)")

@@ -80,6 +80,8 @@ ARRAYS = {
     "loads": "`[[loads]]`",
     "actuators": "`[[actuators]]`",
     "obstacles": "`[[obstacles]]`",
+    "bodies": "`[[bodies]]`",
+    "joints": "`[[joints]]`",
 }
 
 

@@ -47,9 +47,7 @@ __all__ = [
 
 #: Kernel inputs held constant (section parameters; q̈, fixed by the residual's Jacobian)
 #: and outputs no derivative reads (energies): not differentiated.
-CONSTANT_INPUTS = frozenset(
-    {"ddq", "ell", "inertia", "weight", "drag", "s", "w", "skew", "pi"}
-)
+CONSTANT_INPUTS = frozenset({"ddq", "ell", "inertia", "weight", "drag", "s", "w", "skew", "pi"})
 UNUSED_OUTPUTS = frozenset({"kinetic", "U_gravity", "weight_sum"})
 
 

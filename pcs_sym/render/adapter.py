@@ -14,7 +14,7 @@ import numpy as np
 
 from ..algorithms.kinematics import locations, rod_poses
 
-__all__ = ["world_poses_function", "base_pose"]
+__all__ = ["world_poses_function", "base_pose", "body_poses"]
 
 
 def base_pose(model: Any) -> np.ndarray:
@@ -43,3 +43,15 @@ def world_poses_function(model: Any, X: Sequence[float] | np.ndarray) -> ca.Func
     return ca.Function(
         "world_poses", [q, dq], [ca.horzcat(*g_W), p_W, v_W], ["q", "dq"], ["g_W", "p_W", "v_W"]
     )
+
+
+def body_poses(model: Any, q: Any) -> list[np.ndarray]:
+    """g_WB of each rigid body (docs/bodies.md): g_r g(X) g_XB, numeric 4 × 4 at q."""
+    bodies = model.model.bodies
+    if not bodies:
+        return []
+    X = sorted({float(b.X) for b in bodies})
+    g_W = np.asarray(world_poses_function(model, X)(q, np.zeros(int(model.n)))[0])
+    return [
+        g_W[:, 4 * X.index(float(b.X)) : 4 * X.index(float(b.X)) + 4] @ b.offset for b in bodies
+    ]

@@ -20,7 +20,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from ..atomic import save_figure
 from ..errors import UsageError
-from .adapter import base_pose
+from .adapter import base_pose, body_poses
 from .mesh import FIELDS, Tube, TubeMesh
 
 __all__ = [
@@ -32,6 +32,8 @@ __all__ = [
     "style_axes",
     "load_vectors",
     "check_field",
+    "draw_bodies",
+    "body_surfaces",
 ]
 
 _AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")
@@ -148,6 +150,43 @@ def draw_obstacles(ax: Any, model: Any, centre: np.ndarray, half: float) -> None
     for ob in getattr(model.config, "obstacles", ()):
         for X, Y, Z in obstacle_surfaces(ob, centre, half):
             ax.plot_surface(X, Y, Z, color="0.6", alpha=0.35, linewidth=0, shade=True)
+
+
+def body_surfaces(body: Any, g_WB: np.ndarray, default_size: float) -> list[np.ndarray]:
+    """Grids (3, a, b) on a rigid body's ``shape`` (sphere or box, centred at its centre of
+    mass, body axes), or a sphere of ``default_size`` without one."""
+    shape = dict(body.shape) or {"kind": "sphere", "radius": default_size}
+    R, c = g_WB[:3, :3], g_WB[:3, :3] @ body.com + g_WB[:3, 3]
+    if shape["kind"] == "sphere":
+        u, v = np.linspace(0.0, 2 * np.pi, 25), np.linspace(0.0, np.pi, 13)
+        unit = np.stack(
+            [
+                np.outer(np.cos(u), np.sin(v)),
+                np.outer(np.sin(u), np.sin(v)),
+                np.outer(np.ones_like(u), np.cos(v)),
+            ]
+        )
+        return [c[:, None, None] + float(shape["radius"]) * unit]
+    half = 0.5 * np.asarray(shape["size"], dtype=float)
+    faces = []
+    s = np.array([-1.0, 1.0])
+    for axis in range(3):
+        a, b = [k for k in range(3) if k != axis]
+        for side in (-1.0, 1.0):
+            A, B = np.meshgrid(s, s)
+            local = np.zeros((3, 2, 2))
+            local[axis], local[a], local[b] = side * half[axis], A * half[a], B * half[b]
+            faces.append(c[:, None, None] + np.einsum("ij,jab->iab", R, local))
+    return faces
+
+
+def draw_bodies(ax: Any, model: Any, q: Any) -> None:
+    """The rigid bodies (``[[bodies]]``) at q as shaded surfaces, with their frames."""
+    L = float(model.config.rod.length)
+    for body, g_WB in zip(model.model.bodies, body_poses(model, q), strict=True):
+        for X, Y, Z in body_surfaces(body, g_WB, 0.04 * L):
+            ax.plot_surface(X, Y, Z, color="tab:purple", alpha=0.8, linewidth=0, shade=True)
+        _triad(ax, g_WB, 0.1 * L, body.name)
 
 
 def draw_arm(
@@ -273,6 +312,7 @@ def render(
     mappable = draw_arm(ax, model, mesh, color=color)
     centre, half = scene_limits(model, [mesh])
     draw_obstacles(ax, model, centre, half)
+    draw_bodies(ax, model, model.zeros() if q is None else q)
     style_axes(ax, centre, half, view)
     bar = fig.colorbar(mappable, ax=ax, shrink=0.6, label=color)
     if color == "section":

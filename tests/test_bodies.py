@@ -1,0 +1,342 @@
+"""Rigid bodies on the rod by fixed joints ([[bodies]], [[joints]]; docs/bodies.md).
+
+References written here, independent of pcs_sym.algorithms.bodies: the matching point
+load (statics), the rod-only model's kinematics with a spatial inertia built in this file
+(M, the static wrench of an offset centre of mass), the exact frequency equation of a
+cantilever with a tip mass (Euler–Bernoulli), energy conservation and finite differences.
+"""
+
+import numpy as np
+import pytest
+import scipy.optimize
+
+import pcs_sym
+import pcs_sym.model
+from pcs_sym import config_hash
+from pcs_sym.cli import main
+from pcs_sym.config import config_from_dict
+from pcs_sym.errors import ConfigError
+from pcs_sym.simulate import simulate
+
+L = 0.2
+G_WORLD = np.array([0.0, 0.0, -9.81])
+ROD = {
+    "sections": 4,
+    "length": L,
+    "radius": 0.01,
+    "youngs_modulus": 1e6,
+    "poisson_ratio": 0.45,
+    "density": 1100.0,
+    "shear_viscosity": 0.0,
+    "strain_modes": "all",
+}
+BASE = {"rotation": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "position": [0, 0, 0]}
+INERTIA = [[2e-6, 1e-7, 0.0], [1e-7, 3e-6, 0.0], [0.0, 0.0, 1.5e-6]]
+ROTATION = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]
+
+
+def robot(bodies=(), joints=(), loads=(), gravity=G_WORLD, rod=None):
+    data = {
+        "rod": rod or ROD,
+        "base": BASE,
+        "environment": {"gravity": list(gravity)},
+        "loads": list(loads),
+        "actuators": [],
+    }
+    if bodies:
+        data |= {"bodies": list(bodies), "joints": list(joints)}
+    return config_from_dict(data)
+
+
+def body(name, mass, com=(0.0, 0.0, 0.0), inertia=INERTIA):
+    return {"name": name, "kind": "rigid", "mass": mass, "com": list(com), "inertia": inertia}
+
+
+def hat(v):
+    return np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+
+
+def spatial_inertia(mass, com, inertia_com):
+    """[[I_c − m ĉĉ, m ĉ], [−m ĉ, m 1]] (ω, v order): ½ ηᵀ 𝕄 η = ½ m |v + ω × c|² + ½ ωᵀ I_c ω."""
+    c = hat(np.asarray(com, dtype=float))
+    return np.block(
+        [[np.asarray(inertia_com) - mass * c @ c, mass * c], [-mass * c, mass * np.eye(3)]]
+    )
+
+
+def ad_inverse(R, p):
+    out = np.zeros((6, 6))
+    out[:3, :3] = out[3:, 3:] = R.T
+    out[3:, :3] = -R.T @ hat(p)
+    return out
+
+
+@pytest.fixture(scope="module")
+def rod_only():
+    return pcs_sym.build_model(robot())
+
+
+#: a body on section 3 with a rotated, offset joint frame and a second body on it
+TREE = (
+    [
+        body("a", 0.05, com=(0.01, 0.02, -0.005)),
+        body("b", 0.02, com=(0.0, 0.01, 0.0), inertia=[[1e-6, 0, 0], [0, 2e-6, 0], [0, 0, 1e-6]]),
+    ],
+    [
+        {"parent": "rod", "child": "a", "kind": "fixed", "at": 0.13, "position": [0, 0.01, 0]}
+        | {"rotation": ROTATION},
+        {"parent": "a", "child": "b", "kind": "fixed", "position": [0.02, 0.0, 0.01]},
+    ],
+)
+
+
+@pytest.fixture(scope="module")
+def tree():
+    return pcs_sym.build_model(robot(*TREE))
+
+
+def test_no_bodies_keeps_hash_and_model():
+    cfg = robot()
+    assert "bodies" not in cfg.to_dict() and cfg.bodies == ()
+    data = {k: v for k, v in cfg.to_dict().items()}
+    assert config_hash(config_from_dict(data)) == config_hash(cfg)
+    cfg_b = robot(*TREE)
+    assert config_from_dict(cfg_b.to_dict()) == cfg_b
+    assert config_hash(cfg_b) != config_hash(cfg)
+
+
+def test_mass_matrix_adds_the_bodies_inertia(tree, rod_only, rng):
+    """M − M_rod = J_Xᵀ (Σ Ad⁻ᵀ 𝕄_B Ad⁻¹) J_X with J_X from the rod-only kinematics."""
+    X = 0.13
+    R_a, p_a = np.array(ROTATION, dtype=float), np.array([0.0, 0.01, 0.0])
+    # b's frame in the rod frame at X: g_XA g_AB
+    R_b, p_b = R_a, p_a + R_a @ np.array([0.02, 0.0, 0.01])
+    Ma = spatial_inertia(0.05, (0.01, 0.02, -0.005), INERTIA)
+    Mb = spatial_inertia(0.02, (0.0, 0.01, 0.0), np.diag([1e-6, 2e-6, 1e-6]))
+    A_a, A_b = ad_inverse(R_a, p_a), ad_inverse(R_b, p_b)
+    M_X = A_a.T @ Ma @ A_a + A_b.T @ Mb @ A_b
+    kin = rod_only.kinematics([X])
+    for _ in range(3):
+        q = 0.5 * rng.standard_normal(tree.n)
+        J = np.asarray(kin(q, np.zeros(tree.n))[1])
+        M = np.asarray(tree.M(q))
+        dM = M - np.asarray(rod_only.M(q))
+        np.testing.assert_allclose(dM, J.T @ M_X @ J, rtol=0, atol=1e-12 * np.abs(dM).max())
+        assert np.linalg.eigvalsh(0.5 * (M + M.T)).min() > 0
+
+
+def test_properties_with_bodies(tree, rng):
+    """M SPD; Ṁ (finite differences along q̇) − 2C̄ skew; C q̇ = Christoffel; Y Θ = τ."""
+    n = tree.n
+    for _ in range(3):
+        q, dq, ddq = (rng.standard_normal(n) for _ in range(3))
+        M = np.asarray(tree.M(q))
+        assert np.abs(M - M.T).max() <= 1e-15 * np.abs(M).max()
+        h = 1e-6
+        Mdot = (np.asarray(tree.M(q + h * dq)) - np.asarray(tree.M(q - h * dq))) / (2 * h)
+        S = Mdot - 2 * np.asarray(tree.C(q, dq))
+        assert np.abs(S + S.T).max() <= 1e-7 * np.abs(Mdot).max()
+        Cg = np.asarray(tree.C_christoffel(q, dq))
+        np.testing.assert_allclose(np.asarray(tree.C(q, dq)) @ dq, Cg @ dq, atol=1e-14)
+        tau = np.asarray(tree.id(q, dq, ddq)).ravel()
+        Y = np.asarray(tree.Y(q, dq, ddq))
+        assert np.abs(Y @ tree.theta_nominal - tau).max() <= 1e-12 * np.abs(tau).max()
+        dq_r, ddq_r = rng.standard_normal(n), rng.standard_normal(n)
+        ref = M @ ddq_r + np.asarray(tree.C(q, dq)) @ dq_r + tree.K_matrix @ q
+        ref = ref - np.asarray(tree.G(q)).ravel()
+        Y_r = np.asarray(tree.Y_r(q, dq, dq_r, ddq_r))
+        assert np.abs(Y_r @ tree.theta_nominal - ref).max() <= 1e-12 * np.abs(ref).max()
+
+
+def test_regressor_columns_are_the_bodies_parameters(tree, rng):
+    """Θ ends with each body's (m, m c, I_O) in its frame; its columns equal ∂τ/∂π of the
+    difference of two models whose body masses differ (τ linear in π)."""
+    names = tree.theta_names
+    assert names[-20:-10] == tuple(f"a.{p}" for p in pcs_sym.model.BODY_PARAMETERS)
+    c = np.array([0.01, 0.02, -0.005])
+    I_O = np.array(INERTIA) + 0.05 * (c @ c * np.eye(3) - np.outer(c, c))
+    expect = [0.05, *(0.05 * c), I_O[0, 0], I_O[1, 1], I_O[2, 2], I_O[0, 1], I_O[0, 2], I_O[1, 2]]
+    np.testing.assert_allclose(tree.theta_nominal[-20:-10], expect, rtol=1e-15)
+    heavier = TREE[0][0] | {"mass": 0.08}
+    other = pcs_sym.build_model(robot([heavier, TREE[0][1]], TREE[1]))
+    q, dq, ddq = (rng.standard_normal(tree.n) for _ in range(3))
+    d_tau = np.asarray(other.id(q, dq, ddq)).ravel() - np.asarray(tree.id(q, dq, ddq)).ravel()
+    d_theta = other.theta_nominal - tree.theta_nominal
+    Y = np.asarray(tree.Y(q, dq, ddq))
+    np.testing.assert_allclose(Y @ d_theta, d_tau, rtol=0, atol=1e-12 * np.abs(d_tau).max())
+
+
+@pytest.mark.parametrize("at", [L, 0.13])
+def test_payload_equals_point_load_at_equilibrium(at):
+    """A payload with its centre at the joint weighs as the dead force m g there."""
+    m = 0.03
+    payload = robot([body("p", m)], [{"parent": "rod", "child": "p", "kind": "fixed", "at": at}])
+    load = {"kind": "point_wrench", "at": at, "force": list(m * G_WORLD), "frame": "world"}
+    loaded = robot(loads=[load])
+    tips = []
+    for cfg in (payload, loaded):
+        st = pcs_sym.solve_statics(pcs_sym.build_model(cfg), tol=1e-13)
+        assert st.converged
+        tips.append(np.asarray(st.tip_position))
+    assert np.linalg.norm(tips[0] - tips[1]) <= 1e-10 * L
+    assert np.linalg.norm(tips[0]) > 0  # it bends: a real load
+
+
+def test_offset_payload_equilibrium_is_the_wrench_of_its_weight(rod_only):
+    """At the payload's equilibrium, K q = G_rod + J_Xᵀ (c_X × f_X, f_X): the weight m g at
+    its centre of mass, in the rod frame at X (rod-only model's kinematics and gravity)."""
+    m, com = 0.04, np.array([0.015, -0.01, 0.005])
+    joint = {"parent": "rod", "child": "p", "kind": "fixed", "at": L, "position": [0.01, 0, 0]}
+    cfg = robot([body("p", m, com=com)], [joint | {"rotation": ROTATION}])
+    st = pcs_sym.solve_statics(pcs_sym.build_model(cfg), tol=1e-13)
+    assert st.converged
+    q = np.asarray(st.q)
+    g, J = (np.asarray(x) for x in rod_only.kinematics([L])(q, np.zeros(q.size))[:2])
+    R = g[:3, :3]  # base = world here
+    c_X = np.array([0.01, 0, 0]) + np.array(ROTATION) @ com
+    f_X = R.T @ (m * G_WORLD)
+    wrench = np.concatenate([np.cross(c_X, f_X), f_X])
+    r = rod_only.K_matrix @ q - np.asarray(rod_only.G(q)).ravel() - J.T @ wrench
+    assert np.abs(r).max() <= 1e-10 * np.abs(J.T @ wrench).max()
+
+
+def test_energy_is_conserved_without_damping():
+    """Undamped rod + offset payload under gravity: E(t) constant to 1e-7 of its swing."""
+    cfg = robot(
+        [body("p", 0.03, com=(0.01, 0.005, 0.0))],
+        [{"parent": "rod", "child": "p", "kind": "fixed", "at": L, "rotation": ROTATION}],
+        gravity=(0.0, -9.81, 0.0),  # in the plane of the planar strains
+        rod=ROD | {"sections": 2, "strain_modes": "planar", "youngs_modulus": 2e5},
+    )
+    model = pcs_sym.build_model(cfg)
+    traj = simulate(model, 0.1, method="DOP853", rtol=1e-12, atol=1e-14, dt_out=0.005)
+    assert traj.success
+    energies = np.array(
+        [np.asarray(model.energy(q, dq)[:2]).ravel() for q, dq in zip(traj.q, traj.dq, strict=True)]
+    )
+    E, kinetic = energies[:, 0], energies[:, 1]
+    swing = kinetic.max() - kinetic.min()
+    assert swing > 1e-2  # J: the payload swings down through the plane
+    assert np.abs(E - E[0]).max() <= 1e-7 * swing
+
+
+def test_tip_mass_cantilever_frequency():
+    """First bending frequency of a cantilever with a tip mass (mass ratio μ = m_t/m_rod)
+    against the root of 1 + cos β cosh β + μ β (cos β sinh β − sin β cosh β) = 0
+    (Euler–Bernoulli, point mass; e.g. Blevins, Formulas for natural frequency, table 8-8)."""
+    rod = ROD | {
+        "sections": 16,
+        "length": 0.5,
+        "radius": 0.002,
+        "youngs_modulus": 2e9,
+        "strain_modes": ["kz"],
+        "quadrature_points": 3,
+    }
+    cfg0 = robot(gravity=(0, 0, 0), rod=rod)
+    m_rod = cfg0.rod.mass
+    mu = 1.0
+    tiny = [[1e-14, 0, 0], [0, 1e-14, 0], [0, 0, 1e-14]]
+    cfg = robot(
+        [body("tip", mu * m_rod, inertia=tiny)],
+        [{"parent": "rod", "child": "tip", "kind": "fixed"}],
+        gravity=(0, 0, 0),
+        rod=rod,
+    )
+    f = pcs_sym.natural_modes(pcs_sym.build_model(cfg), count=1).frequencies_hz[0]
+
+    def char(b):
+        return (
+            1 + np.cos(b) * np.cosh(b) + mu * b * (np.cos(b) * np.sinh(b) - np.sin(b) * np.cosh(b))
+        )
+
+    beta = scipy.optimize.brentq(char, 0.5, 1.8)  # βL
+    EI = 2e9 * np.pi * 0.002**4 / 4
+    f_ref = beta**2 * np.sqrt(EI / (m_rod / 0.5 * 0.5**4)) / (2 * np.pi)
+    assert abs(f - f_ref) <= 1e-3 * f_ref  # measured 5.2e-4 (16 PCS sections)
+    # the classical estimate ω² = 3EI/(L³ (m_t + 0.2357 m_rod)) (Rayleigh, static shape)
+    f_rayleigh = np.sqrt(3 * EI / (0.5**3 * (mu + 0.2357) * m_rod)) / (2 * np.pi)
+    assert abs(f - f_rayleigh) <= 1e-3 * f_rayleigh
+
+
+def _cli_error(tmp_path, capsys, text):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    code = main(["info", "--config", str(path), "--json"])
+    return code, capsys.readouterr().err.strip()
+
+
+PAYLOAD = """
+[[bodies]]
+name = "p"
+kind = "rigid"
+mass = 0.05
+inertia = {inertia}
+[[joints]]
+parent = "{parent}"
+child = "p"
+kind = "{kind}"
+"""
+
+
+@pytest.mark.parametrize(
+    ("inertia", "parent", "kind", "message"),
+    [
+        ("[[1e-6, 0, 0], [0, -1e-6, 0], [0, 0, 1e-6]]", "rod", "fixed", "positive definite"),
+        ("[[1e-6, 2e-7, 0], [0, 1e-6, 0], [0, 0, 1e-6]]", "rod", "fixed", "symmetric"),
+        ("[[1e-6, 0, 0], [0, 1e-6, 0], [0, 0, 1e-6]]", "arm", "fixed", "joints[0].parent"),
+        ("[[1e-6, 0, 0], [0, 1e-6, 0], [0, 0, 1e-6]]", "rod", "revolute", "not supported yet"),
+    ],
+)
+def test_bad_bodies_exit_2_with_one_line(tmp_path, capsys, inertia, parent, kind, message):
+    code, err = _cli_error(
+        tmp_path, capsys, PAYLOAD.format(inertia=inertia, parent=parent, kind=kind)
+    )
+    assert code == 2
+    assert len(err.splitlines()) == 1 and message in err
+
+
+def test_unsupported_topology_is_refused():
+    for data, message in (
+        ({"constraints": [{}]}, "not supported yet"),
+        ({"bodies": [{"name": "r", "kind": "rod"}], "joints": []}, "not supported yet"),
+        ({"bodies": [body("p", 0.1)], "joints": []}, "attached by no joint"),
+        (
+            {
+                "bodies": [body("p", 0.1)],
+                "joints": [{"parent": "world", "child": "p", "kind": "fixed"}],
+            },
+            "not supported yet",
+        ),
+        (
+            {
+                "bodies": [body("p", 0.1)],
+                "joints": [{"parent": "rod", "child": "p", "kind": "fixed", "at": 2.0}],
+            },
+            "joints[0].at",
+        ),
+    ):
+        with pytest.raises(ConfigError, match=message.replace("[", r"\[").replace("]", r"\]")):
+            config_from_dict(data)
+
+
+def test_identification_finds_the_payloads_planar_parameters():
+    """Noise-free planar run of an arm with a tip payload: the base parameters to 1e-4, and
+    exactly the payload's planar parameters (m, m c_x, m c_y, I_zz) identifiable."""
+    from pcs_sym import identification as ident
+
+    payload = body(
+        "p", 2.0, com=(0.05, 0.02, 0.0), inertia=[[0.01, 0, 0], [0, 0.02, 0], [0, 0, 0.03]]
+    )
+    cfg = pcs_sym.octopus_arm(
+        rod={"sections": 2, "strain_modes": "planar"},
+        bodies=[payload],
+        joints=[{"parent": "rod", "child": "p", "kind": "fixed"}],
+    )
+    model = pcs_sym.build_model(cfg)
+    d = ident.simulate_excitation(model, time=1.0, samples=1000, seed=0)
+    assert d.success
+    r = pcs_sym.identify(model, d.t, d.q, d.u, theta_true=model.theta_nominal)
+    assert r.base_error <= 1e-4  # measured 3.4e-5
+    hidden = {name for name in r.base.unidentifiable if name.startswith("p.")}
+    assert hidden == {"p.mcz", "p.Ixx", "p.Iyy", "p.Ixy", "p.Ixz", "p.Iyz"}
+    assert r.base.rank == 20 + 4  # the rod's 20 (tests/test_identification.py) + 4
