@@ -13,7 +13,6 @@ import dataclasses
 import hashlib
 import json
 import math
-import numbers
 import os
 import sys
 import tomllib
@@ -26,6 +25,27 @@ import numpy as np
 
 from .bases import REGISTRY as BASIS_REGISTRY
 from .bases import strain_basis as make_strain_basis
+from .config_bodies import JointConfig, RigidBodyConfig, bodies_from_tables, check_topology
+from .config_values import (
+    _LENGTH_RTOL,
+    _array_of_tables,
+    _as_list,
+    _choice,
+    _fail,
+    _integer,
+    _is_number,
+    _kind,
+    _name,
+    _nonnegative,
+    _number,
+    _number_rows,
+    _positive,
+    _rotation,
+    _set,
+    _table,
+    _vector3,
+    _within_length,
+)
 from .errors import ConfigError, UsageError
 
 __all__ = [
@@ -66,8 +86,6 @@ MAX_SECTIONS = 1000
 MAX_QUADRATURE_POINTS = 200
 """Most quadrature points per section."""
 
-_ROTATION_TOL = 1e-9
-_LENGTH_RTOL = 1e-12
 
 _TOP_KEYS = (
     "name",
@@ -134,121 +152,6 @@ _OBSTACLE_KEYS = {
 # ----------------------------------------------------------------------------- value checks
 
 
-def _show(value: Any) -> str:
-    """Short one-line representation of an offending value."""
-    if isinstance(value, np.ndarray):
-        value = value.tolist()
-    text = repr(value)
-    return text if len(text) <= 80 else text[:77] + "..."
-
-
-def _fail(path: str, expected: str, value: Any) -> ConfigError:
-    return ConfigError(f"{path}: expected {expected}, got {_show(value)}")
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
-
-
-def _number(value: Any, path: str, expected: str = "a number") -> float:
-    """A finite real number (ints accepted, bools rejected) as a Python float."""
-    if not _is_number(value):
-        raise _fail(path, expected, value)
-    try:
-        x = float(value)
-    except OverflowError:  # an integer literal beyond the float range, e.g. 10**400
-        x = math.inf
-    if not math.isfinite(x):
-        finite = "a finite " + expected[2:] if expected.startswith("a ") else "a finite number"
-        raise _fail(path, finite, value)
-    return x + 0.0  # normalizes -0.0 to 0.0 so that equal configs hash equally
-
-
-def _positive(value: Any, path: str, unit: str) -> float:
-    expected = f"a positive number ({unit})"
-    x = _number(value, path, expected)
-    if x <= 0.0:
-        raise _fail(path, expected, value)
-    return x
-
-
-def _nonnegative(value: Any, path: str, unit: str) -> float:
-    expected = f"a non-negative number ({unit})"
-    x = _number(value, path, expected)
-    if x < 0.0:
-        raise _fail(path, expected, value)
-    return x
-
-
-def _integer(
-    value: Any, path: str, minimum: int, what: str = "", maximum: int | None = None
-) -> int:
-    if maximum is None:
-        expected = f"an integer >= {minimum}{what}"
-    else:
-        expected = f"an integer in [{minimum}, {maximum}]{what}"
-    if not isinstance(value, numbers.Integral) or isinstance(value, (bool, np.bool_)):
-        raise _fail(path, expected, value)
-    n = int(value)
-    if n < minimum or (maximum is not None and n > maximum):
-        raise _fail(path, expected, value)
-    return n
-
-
-def _choice(value: Any, path: str, options: Sequence[str]) -> str:
-    if not isinstance(value, str) or value not in options:
-        listed = ", ".join(repr(o) for o in options)
-        raise _fail(path, f"one of {listed}", value)
-    return value
-
-
-def _as_list(value: Any) -> list[Any] | None:
-    """A list/tuple/ndarray as a list; anything else (including strings) as None."""
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, (list, tuple)):
-        return list(value)
-    return None
-
-
-def _vector3(value: Any, path: str, unit: str = "") -> tuple[float, float, float]:
-    suffix = f" ({unit})" if unit else ""
-    items = _as_list(value)
-    if items is None:
-        raise _fail(path, f"3 numbers{suffix}", value)
-    if len(items) != 3:
-        raise ConfigError(f"{path}: expected 3 numbers{suffix}, got {len(items)}")
-    x, y, z = (_number(v, f"{path}[{i}]") for i, v in enumerate(items))
-    return (x, y, z)
-
-
-def _number_rows(rows: list[Any], path: str, width: int, row: str) -> list[tuple[float, ...]]:
-    """Each entry of ``rows`` as ``width`` finite numbers (``row`` names the expected row)."""
-    out = []
-    for i, entry in enumerate(rows):
-        items = _as_list(entry)
-        if items is None or len(items) != width:
-            raise _fail(f"{path}[{i}]", row, entry)
-        out.append(tuple(_number(v, f"{path}[{i}][{j}]") for j, v in enumerate(items)))
-    return out
-
-
-def _rotation(value: Any, path: str) -> tuple[tuple[float, float, float], ...]:
-    expected = "a 3x3 proper rotation matrix"
-    rows = _as_list(value)
-    if rows is None or len(rows) != 3:
-        raise _fail(path, f"{expected} (3 rows of 3 numbers)", value)
-    matrix = _number_rows(rows, path, 3, "a row of 3 numbers")
-    r = np.array(matrix)
-    orthogonal = np.max(np.abs(r.T @ r - np.eye(3))) <= _ROTATION_TOL
-    if not orthogonal or abs(np.linalg.det(r) - 1.0) > _ROTATION_TOL:
-        raise ConfigError(
-            f"{path}: expected {expected} (R^T R = I within 1e-9, det = +1), "
-            f"got {_show(r.tolist())}"
-        )
-    return tuple(matrix)  # type: ignore[return-value, arg-type]
-
-
 def _section_lengths(value: Any, path: str) -> tuple[float, ...]:
     items = _as_list(value)
     if items is None or not items:
@@ -279,30 +182,6 @@ def _strain_modes(value: Any, path: str) -> tuple[str, ...]:
             raise ConfigError(f"{path}: expected distinct strain modes, got {mode!r} twice")
         seen.add(mode)
     return tuple(m for m in STRAIN_NAMES if m in seen)
-
-
-def _name(value: Any, path: str) -> str:
-    if not isinstance(value, str) or not value.strip():
-        raise _fail(path, "a non-empty string", value)
-    return value
-
-
-def _table(value: Any, path: str, allowed: Sequence[str]) -> Mapping[str, Any]:
-    """A mapping with only the allowed keys."""
-    if not isinstance(value, Mapping):
-        raise _fail(path, "a table", value)
-    for key in value:
-        if key not in allowed:
-            full = f"{path}.{key}" if path else str(key)
-            raise ConfigError(
-                f"{full}: unknown key (expected one of: {', '.join(sorted(allowed))})"
-            )
-    return value
-
-
-def _set(obj: Any, **values: Any) -> None:
-    for key, val in values.items():
-        object.__setattr__(obj, key, val)
 
 
 # ----------------------------------------------------------------------------- dataclasses
@@ -1117,13 +996,6 @@ class ActuatorConfig:
         return float(self.min), float(self.max)
 
 
-def _within_length(value: float, length: float, path: str, what: str) -> float:
-    """Check 0 < value <= length (with a relative round-off tolerance); clamp to length."""
-    if not 0.0 < value <= length * (1.0 + _LENGTH_RTOL):
-        raise _fail(path, f"{what} in (0, {length!r}] (m, the rod length)", value)
-    return min(value, length)
-
-
 @dataclass(frozen=True)
 class ObstacleConfig:
     """A rigid obstacle in the world frame that the rod's surface touches.
@@ -1253,8 +1125,6 @@ class RobotConfig:
             until = _within_length(act.until, length, f"actuators[{i}].until", "a number")
             actuators.append(act if until == act.until else dataclasses.replace(act, until=until))
         obstacles = tuple(self._items("obstacles", ObstacleConfig))
-        from .config_bodies import JointConfig, RigidBodyConfig, check_topology
-
         bodies = tuple(self._items("bodies", RigidBodyConfig))
         joints = tuple(self._items("joints", JointConfig))
         check_topology(bodies, joints)
@@ -1523,22 +1393,6 @@ def _fields_from_table(
     return fields
 
 
-def _array_of_tables(value: Any, path: str) -> list[Mapping[str, Any]]:
-    items = _as_list(value)
-    if items is None:
-        raise _fail(path, "an array of tables", value)
-    for i, item in enumerate(items):
-        if not isinstance(item, Mapping):
-            raise _fail(f"{path}[{i}]", "a table", item)
-    return items
-
-
-def _kind(entry: Mapping[str, Any], path: str, kinds: Sequence[str]) -> str:
-    if "kind" not in entry:
-        raise ConfigError(f"{path}.kind: missing (expected one of {', '.join(kinds)})")
-    return _choice(entry["kind"], f"{path}.kind", kinds)
-
-
 def _load_from_table(entry: Mapping[str, Any], path: str, length: float) -> LoadConfig:
     kind = _kind(entry, path, LOAD_KINDS)
     if kind == "tip_wrench" and "at" in entry:
@@ -1701,8 +1555,6 @@ def config_from_dict(data: Mapping[str, Any], *, base: RobotConfig | None = None
     else:
         obstacles = ref.obstacles
     if any(key in data for key in ("bodies", "joints", "constraints")):
-        from .config_bodies import bodies_from_tables
-
         bodies, joints = bodies_from_tables(data, length)
     else:
         bodies, joints = ref.bodies, ref.joints

@@ -20,6 +20,20 @@ from typing import Any
 
 import numpy as np
 
+from .config_values import (
+    _array_of_tables,
+    _as_list,
+    _fail,
+    _kind,
+    _name,
+    _number,
+    _number_rows,
+    _positive,
+    _rotation,
+    _table,
+    _vector3,
+    _within_length,
+)
 from .errors import ConfigError
 
 __all__ = [
@@ -45,18 +59,12 @@ _IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 _SYMMETRY_RTOL = 1e-12
 
 
-def _helpers() -> Any:
-    from . import config  # the value checks of the configuration (imported late: no cycle)
-
-    return config
-
-
 def _matrix3(value: Any, path: str, unit: str) -> tuple[tuple[float, float, float], ...]:
-    c = _helpers()
-    rows = c._as_list(value)
+    rows = _as_list(value)
     if rows is None or len(rows) != 3:
-        raise c._fail(path, f"a 3x3 matrix ({unit}; 3 rows of 3 numbers)", value)
-    return tuple(c._number_rows(rows, path, 3, "a row of 3 numbers"))  # type: ignore[return-value]
+        raise _fail(path, f"a 3x3 matrix ({unit}; 3 rows of 3 numbers)", value)
+    matrix = _number_rows(rows, path, 3, "a row of 3 numbers")
+    return tuple(matrix)  # type: ignore[arg-type]
 
 
 def _inertia(value: Any, path: str) -> tuple[tuple[float, float, float], ...]:
@@ -76,20 +84,22 @@ def _inertia(value: Any, path: str) -> tuple[tuple[float, float, float], ...]:
 
 def _shape(value: Any, path: str) -> tuple[tuple[str, Any], ...]:
     """``{kind = "sphere", radius = r}`` or ``{kind = "box", size = [a, b, c]}`` (m)."""
-    c = _helpers()
     if not isinstance(value, Mapping):
-        raise c._fail(path, 'a table such as {kind = "sphere", radius = 0.02}', value)
-    kind = c._kind(value, path, SHAPE_KINDS)
-    c._table(value, path, _SHAPE_KEYS[kind])
+        raise _fail(path, 'a table such as {kind = "sphere", radius = 0.02}', value)
+    kind = _kind(value, path, SHAPE_KINDS)
+    _table(value, path, _SHAPE_KEYS[kind])
     if kind == "sphere":
         if "radius" not in value:
             raise ConfigError(f"{path}.radius: missing (a sphere needs radius, m)")
-        return (("kind", kind), ("radius", c._positive(value["radius"], f"{path}.radius", "m")))
+        return (
+            ("kind", kind),
+            ("radius", _positive(value["radius"], f"{path}.radius", "m")),
+        )
     if "size" not in value:
         raise ConfigError(f"{path}.size: missing (a box needs size = [x, y, z], m)")
-    size = c._vector3(value["size"], f"{path}.size", "m")
+    size = _vector3(value["size"], f"{path}.size", "m")
     if min(size) <= 0.0:
-        raise c._fail(f"{path}.size", "3 positive numbers (m)", value["size"])
+        raise _fail(f"{path}.size", "3 positive numbers (m)", value["size"])
     return (("kind", kind), ("size", size))
 
 
@@ -149,9 +159,8 @@ class JointConfig:
 
 
 def _body(entry: Mapping[str, Any], path: str) -> RigidBodyConfig:
-    c = _helpers()
-    c._table(entry, path, _BODY_KEYS)
-    kind = c._kind(entry, path, BODY_KINDS)
+    _table(entry, path, _BODY_KEYS)
+    kind = _kind(entry, path, BODY_KINDS)
     if kind == "rod":
         raise ConfigError(
             f'{path}.kind: "rod" bodies are not supported yet (expected "rigid"; the one rod '
@@ -160,30 +169,29 @@ def _body(entry: Mapping[str, Any], path: str) -> RigidBodyConfig:
     for key in ("name", "mass", "inertia"):
         if key not in entry:
             raise ConfigError(f"{path}.{key}: missing (a rigid body needs name, mass, inertia)")
-    name = c._name(entry["name"], f"{path}.name")
+    name = _name(entry["name"], f"{path}.name")
     if name in (ROD_PARENT, "world"):
-        raise c._fail(f"{path}.name", f'a name other than "{ROD_PARENT}" and "world"', name)
+        raise _fail(f"{path}.name", f'a name other than "{ROD_PARENT}" and "world"', name)
     shape = _shape(entry["shape"], f"{path}.shape") if "shape" in entry else ()
     return RigidBodyConfig(
         name=name,
-        mass=c._positive(entry["mass"], f"{path}.mass", "kg"),
-        com=c._vector3(entry.get("com", [0.0, 0.0, 0.0]), f"{path}.com", "m"),
+        mass=_positive(entry["mass"], f"{path}.mass", "kg"),
+        com=_vector3(entry.get("com", [0.0, 0.0, 0.0]), f"{path}.com", "m"),
         inertia=_inertia(entry["inertia"], f"{path}.inertia"),
         shape=shape,
     )
 
 
 def _joint(entry: Mapping[str, Any], path: str, length: float) -> JointConfig:
-    c = _helpers()
-    c._table(entry, path, _JOINT_KEYS)
-    kind = c._kind(entry, path, JOINT_KINDS)
+    _table(entry, path, _JOINT_KEYS)
+    kind = _kind(entry, path, JOINT_KINDS)
     if kind != "fixed":
         raise ConfigError(f'{path}.kind: "{kind}" joints are not supported yet (expected "fixed")')
     for key in ("parent", "child"):
         if key not in entry:
             raise ConfigError(f"{path}.{key}: missing (a joint needs parent and child)")
-    parent = c._name(entry["parent"], f"{path}.parent")
-    child = c._name(entry["child"], f"{path}.child")
+    parent = _name(entry["parent"], f"{path}.parent")
+    child = _name(entry["child"], f"{path}.child")
     if parent == "world":
         raise ConfigError(
             f'{path}.parent: "world" parents are not supported yet (expected "{ROD_PARENT}" '
@@ -192,8 +200,8 @@ def _joint(entry: Mapping[str, Any], path: str, length: float) -> JointConfig:
     at: float | None = None
     if parent == ROD_PARENT:
         raw = entry.get("at", length)
-        at = c._within_length(
-            c._number(raw, f"{path}.at", "a number (m along the rod)"),
+        at = _within_length(
+            _number(raw, f"{path}.at", "a number (m along the rod)"),
             length,
             f"{path}.at",
             "a number",
@@ -204,10 +212,8 @@ def _joint(entry: Mapping[str, Any], path: str, length: float) -> JointConfig:
         parent=parent,
         child=child,
         at=at,
-        position=c._vector3(entry.get("position", [0.0, 0.0, 0.0]), f"{path}.position", "m"),
-        rotation=c._rotation(
-            entry.get("rotation", [list(r) for r in _IDENTITY]), f"{path}.rotation"
-        ),
+        position=_vector3(entry.get("position", [0.0, 0.0, 0.0]), f"{path}.position", "m"),
+        rotation=_rotation(entry.get("rotation", [list(r) for r in _IDENTITY]), f"{path}.rotation"),
     )
 
 
@@ -215,16 +221,15 @@ def bodies_from_tables(
     data: Mapping[str, Any], length: float
 ) -> tuple[tuple[RigidBodyConfig, ...], tuple[JointConfig, ...]]:
     """The ``[[bodies]]`` and ``[[joints]]`` of a configuration dict, validated."""
-    c = _helpers()
     if "constraints" in data:
         raise ConfigError("constraints: closed chains ([[constraints]]) are not supported yet")
     bodies = tuple(
         _body(e, f"bodies[{i}]")
-        for i, e in enumerate(c._array_of_tables(data.get("bodies", []), "bodies"))
+        for i, e in enumerate(_array_of_tables(data.get("bodies", []), "bodies"))
     )
     joints = tuple(
         _joint(e, f"joints[{i}]", length)
-        for i, e in enumerate(c._array_of_tables(data.get("joints", []), "joints"))
+        for i, e in enumerate(_array_of_tables(data.get("joints", []), "joints"))
     )
     check_topology(bodies, joints)
     return bodies, joints
