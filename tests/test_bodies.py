@@ -6,6 +6,10 @@ load (statics), the rod-only model's kinematics with a spatial inertia built in 
 cantilever with a tip mass (Euler–Bernoulli), energy conservation and finite differences.
 """
 
+import dataclasses
+import json
+import pathlib
+
 import numpy as np
 import pytest
 import scipy.optimize
@@ -340,3 +344,23 @@ def test_identification_finds_the_payloads_planar_parameters():
     hidden = {name for name in r.base.unidentifiable if name.startswith("p.")}
     assert hidden == {"p.mcz", "p.Ixx", "p.Iyy", "p.Ixy", "p.Ixz", "p.Iyz"}
     assert r.base.rank == 20 + 4  # the rod's 20 (tests/test_identification.py) + 4
+
+
+EXAMPLE = str(pathlib.Path(__file__).resolve().parent.parent / "examples" / "tip_payload.toml")
+
+
+def test_the_example_checks_and_renders_with_its_payload(tmp_path, capsys):
+    """`check` passes on examples/tip_payload.toml; `render` draws the payload at g_WT g_TB."""
+    from pcs_sym.render.adapter import body_poses
+    from pcs_sym.render.scene import render
+
+    assert main(["check", "--samples", "2", "--config", EXAMPLE, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["passed"] is True
+    model = pcs_sym.build_model(pcs_sym.load_config(EXAMPLE))
+    q = np.linspace(-1.0, 1.0, model.n)
+    (g_WB,) = body_poses(model, q)
+    np.testing.assert_allclose(g_WB, np.asarray(model.tip_pose(q)), atol=1e-14)  # no offset
+    cfg = pcs_sym.load_config(EXAMPLE)
+    bare = pcs_sym.build_model(dataclasses.replace(cfg, bodies=(), joints=()))
+    with_body = len(render(model, q).axes[0].collections)
+    assert with_body > len(render(bare, q).axes[0].collections)

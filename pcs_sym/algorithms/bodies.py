@@ -119,6 +119,18 @@ class BodyKernels:
             lie.coad(self.eta), ca.mtimes(M, self.eta)
         )
 
+    def _state_inputs(self) -> dict[str, Any]:
+        """The inputs of the RNEA-like Functions: q, q̇, q̈, the section-start state, π."""
+        return {
+            "q": self.q,
+            "dq": self.dq,
+            "ddq": self.ddq,
+            "eta0": self.eta0,
+            "eta_dot0": self.eta_dot0,
+            "a0": self.a0,
+            "pi": self.pi,
+        }
+
     def _mass_terms(self) -> tuple[Any, Any, Any]:
         S, P, M = self.lp.S, self.P, self.M_X
         return (
@@ -137,15 +149,7 @@ class BodyKernels:
         moved = self._moved(f)
         return self._f(
             "pcs_body_rnea",
-            {
-                "q": self.q,
-                "dq": self.dq,
-                "ddq": self.ddq,
-                "eta0": self.eta0,
-                "eta_dot0": self.eta_dot0,
-                "a0": self.a0,
-                "pi": self.pi,
-            },
+            self._state_inputs(),
             {
                 "tau": moved["S"],
                 "W": moved["P"],
@@ -164,15 +168,7 @@ class BodyKernels:
         moved = self._moved(self._wrench())
         return self._f(
             "pcs_body_wrench",
-            {
-                "q": self.q,
-                "dq": self.dq,
-                "ddq": self.ddq,
-                "eta0": self.eta0,
-                "eta_dot0": self.eta_dot0,
-                "a0": self.a0,
-                "pi": self.pi,
-            },
+            self._state_inputs(),
             {"tau": moved["S"], "W": moved["P"]},
         )
 
@@ -213,14 +209,7 @@ class BodyKernels:
     def regressor(self) -> ca.Function:
         return self._f(
             "pcs_body_regressor",
-            {
-                "q": self.q,
-                "dq": self.dq,
-                "ddq": self.ddq,
-                "eta0": self.eta0,
-                "eta_dot0": self.eta_dot0,
-                "a0": self.a0,
-            },
+            {k: v for k, v in self._state_inputs().items() if k != "pi"},
             self._columns(self._wrench()),
         )
 
