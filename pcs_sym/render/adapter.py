@@ -51,7 +51,8 @@ def body_poses(model: Any, q: Any) -> list[np.ndarray]:
     if not bodies:
         return []
     X = sorted({float(b.X) for b in bodies})
-    g_W = np.asarray(world_poses_function(model, X)(q, np.zeros(int(model.n)))[0])
+    poses = model.cached("body_poses", lambda: world_poses_function(model, X))
+    g_W = np.asarray(poses(q, np.zeros(int(model.n)))[0])
     return [
         g_W[:, 4 * X.index(float(b.X)) : 4 * X.index(float(b.X)) + 4] @ b.offset for b in bodies
     ]

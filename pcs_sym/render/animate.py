@@ -16,7 +16,15 @@ import numpy as np
 from ..atomic import atomic_path
 from ..errors import UsageError
 from .mesh import Tube
-from .scene import draw_arm, draw_obstacles, field_range, new_figure, scene_limits, style_axes
+from .scene import (
+    draw_arm,
+    draw_bodies,
+    draw_obstacles,
+    field_range,
+    new_figure,
+    scene_limits,
+    style_axes,
+)
 
 __all__ = ["animate", "frame_indices"]
 
@@ -86,6 +94,7 @@ def animate(
         ax.cla()
         draw_arm(ax, model, meshes[j], color=color, norm=norm)
         draw_obstacles(ax, model, centre, half)
+        draw_bodies(ax, model, traj.q[idx[j]])
         style_axes(ax, centre, half, view)
         ax.set_title(f"{head}t = {traj.t[idx[j]]:.2f} s", fontsize=10)
         return []

@@ -48,6 +48,10 @@ def render_pyvista(
     scene's centre from direction (cos el cos az, cos el sin az, sin el).
     """
     check_field(color)
+    if model.model.bodies:
+        raise UsageError(
+            "--backend: pyvista does not draw [[bodies]] yet; use --backend matplotlib"
+        )
     pv = _pyvista()
     tube = tube or Tube(model)
     mesh = tube.mesh(model.zeros() if q is None else q)

@@ -129,6 +129,8 @@ def export_vtk(
     out = Path(folder)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--vtk: expected a folder, got an existing file {out}")
+    if model.model.bodies:
+        raise UsageError("--vtk: the VTK export does not write [[bodies]] yet (render draws them)")
     require_vtk()
     out.mkdir(parents=True, exist_ok=True)
     tube = tube or Tube(model, per_section=8, points_around=16)
