@@ -364,3 +364,12 @@ def test_the_example_checks_and_renders_with_its_payload(tmp_path, capsys):
     bare = pcs_sym.build_model(dataclasses.replace(cfg, bodies=(), joints=()))
     with_body = len(render(model, q).axes[0].collections)
     assert with_body > len(render(bare, q).axes[0].collections)
+
+
+def test_info_lists_the_bodies_and_docs_say_so(capsys):
+    assert main(["info", "--config", EXAMPLE, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["bodies"] == ["payload: rigid, 0.05 kg at 0.2 m"]
+    cli = (pathlib.Path(EXAMPLE).parent.parent / "docs" / "cli.md").read_text(encoding="utf-8")
+    info = cli.split("## `info`")[1].split("\n## ")[0]
+    assert "| `bodies` |" in info

@@ -38,6 +38,11 @@ def cmd_info(args: argparse.Namespace) -> dict[str, Any]:
             for ld in cfg.loads
         ],
         "actuators": [a.kind for a in cfg.actuators],
+        **(
+            {"bodies": [f"{b.name}: rigid, {b.mass:g} kg at {b.X:g} m" for b in model.model.bodies]}
+            if model.model.bodies
+            else {}
+        ),
         "instructions": {
             name: int(model.function(name).n_instructions()) for name in ("M", "bias", "fd", "Y")
         },
