@@ -25,7 +25,13 @@ import numpy as np
 
 from .bases import REGISTRY as BASIS_REGISTRY
 from .bases import strain_basis as make_strain_basis
-from .config_bodies import JointConfig, RigidBodyConfig, bodies_from_tables, check_topology
+from .config_bodies import (
+    ROD_PARENT,
+    JointConfig,
+    RigidBodyConfig,
+    bodies_from_tables,
+    check_topology,
+)
 from .config_values import (
     _LENGTH_RTOL,
     _array_of_tables,
@@ -1128,14 +1134,16 @@ class RobotConfig:
         bodies = tuple(self._items("bodies", RigidBodyConfig))
         joints = tuple(self._items("joints", JointConfig))
         check_topology(bodies, joints)
+        placed = []
         for i, jt in enumerate(joints):
-            if jt.at is not None:
-                _within_length(jt.at, length, f"joints[{i}].at", "a number")
-        _set(
-            self,
-            bodies=bodies,
-            joints=joints,
-        )
+            if jt.parent == ROD_PARENT:  # on the rod: at the tip unless given (like tip loads)
+                at = length if jt.at is None else jt.at
+                at = _within_length(at, length, f"joints[{i}].at", "a number")
+                jt = jt if at == jt.at else dataclasses.replace(jt, at=at)
+            elif jt.at is not None:
+                raise ConfigError(f"joints[{i}].at: only for a joint on the rod")
+            placed.append(jt)
+        _set(self, bodies=bodies, joints=tuple(placed))
         _set(
             self,
             name=_name(self.name, "name"),

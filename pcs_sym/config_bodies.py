@@ -30,6 +30,7 @@ from .config_values import (
     _number_rows,
     _positive,
     _rotation,
+    _set,
     _table,
     _vector3,
     _within_length,
@@ -114,6 +115,17 @@ class RigidBodyConfig:
     inertia: tuple[tuple[float, float, float], ...]
     shape: tuple[tuple[str, Any], ...] = ()
 
+    def __post_init__(self) -> None:  # also for bodies built in Python, not from TOML
+        path = f"bodies[{self.name!r}]"
+        _set(
+            self,
+            name=_name(self.name, f"{path}.name"),
+            mass=_positive(self.mass, f"{path}.mass", "kg"),
+            com=_vector3(self.com, f"{path}.com", "m"),
+            inertia=_inertia(self.inertia, f"{path}.inertia"),
+            shape=tuple(self.shape),
+        )
+
     @property
     def shape_dict(self) -> dict[str, Any]:
         return dict(self.shape)
@@ -141,6 +153,16 @@ class JointConfig:
     at: float | None
     position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     rotation: tuple[tuple[float, float, float], ...] = _IDENTITY
+
+    def __post_init__(self) -> None:  # also for joints built in Python, not from TOML
+        path = f"joints[{self.child!r}]"
+        _set(
+            self,
+            parent=_name(self.parent, f"{path}.parent"),
+            child=_name(self.child, f"{path}.child"),
+            position=_vector3(self.position, f"{path}.position", "m"),
+            rotation=_rotation(self.rotation, f"{path}.rotation"),
+        )
 
     @property
     def offset(self) -> np.ndarray:
