@@ -20,21 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from .config_values import (
-    _array_of_tables,
-    _as_list,
-    _fail,
-    _kind,
-    _name,
-    _number,
-    _number_rows,
-    _positive,
-    _rotation,
-    _set,
-    _table,
-    _vector3,
-    _within_length,
-)
+from . import config_values as values
 from .errors import ConfigError
 
 __all__ = [
@@ -61,10 +47,10 @@ _SYMMETRY_RTOL = 1e-12
 
 
 def _matrix3(value: Any, path: str, unit: str) -> tuple[tuple[float, float, float], ...]:
-    rows = _as_list(value)
+    rows = values._as_list(value)
     if rows is None or len(rows) != 3:
-        raise _fail(path, f"a 3x3 matrix ({unit}; 3 rows of 3 numbers)", value)
-    matrix = _number_rows(rows, path, 3, "a row of 3 numbers")
+        raise values._fail(path, f"a 3x3 matrix ({unit}; 3 rows of 3 numbers)", value)
+    matrix = values._number_rows(rows, path, 3, "a row of 3 numbers")
     return tuple(matrix)  # type: ignore[arg-type]
 
 
@@ -86,21 +72,21 @@ def _inertia(value: Any, path: str) -> tuple[tuple[float, float, float], ...]:
 def _shape(value: Any, path: str) -> tuple[tuple[str, Any], ...]:
     """``{kind = "sphere", radius = r}`` or ``{kind = "box", size = [a, b, c]}`` (m)."""
     if not isinstance(value, Mapping):
-        raise _fail(path, 'a table such as {kind = "sphere", radius = 0.02}', value)
-    kind = _kind(value, path, SHAPE_KINDS)
-    _table(value, path, _SHAPE_KEYS[kind])
+        raise values._fail(path, 'a table such as {kind = "sphere", radius = 0.02}', value)
+    kind = values._kind(value, path, SHAPE_KINDS)
+    values._table(value, path, _SHAPE_KEYS[kind])
     if kind == "sphere":
         if "radius" not in value:
             raise ConfigError(f"{path}.radius: missing (a sphere needs radius, m)")
         return (
             ("kind", kind),
-            ("radius", _positive(value["radius"], f"{path}.radius", "m")),
+            ("radius", values._positive(value["radius"], f"{path}.radius", "m")),
         )
     if "size" not in value:
         raise ConfigError(f"{path}.size: missing (a box needs size = [x, y, z], m)")
-    size = _vector3(value["size"], f"{path}.size", "m")
+    size = values._vector3(value["size"], f"{path}.size", "m")
     if min(size) <= 0.0:
-        raise _fail(f"{path}.size", "3 positive numbers (m)", value["size"])
+        raise values._fail(f"{path}.size", "3 positive numbers (m)", value["size"])
     return (("kind", kind), ("size", size))
 
 
@@ -117,11 +103,11 @@ class RigidBodyConfig:
 
     def __post_init__(self) -> None:  # also for bodies built in Python, not from TOML
         path = f"bodies[{self.name!r}]"
-        _set(
+        values._set(
             self,
-            name=_name(self.name, f"{path}.name"),
-            mass=_positive(self.mass, f"{path}.mass", "kg"),
-            com=_vector3(self.com, f"{path}.com", "m"),
+            name=values._name(self.name, f"{path}.name"),
+            mass=values._positive(self.mass, f"{path}.mass", "kg"),
+            com=values._vector3(self.com, f"{path}.com", "m"),
             inertia=_inertia(self.inertia, f"{path}.inertia"),
             shape=tuple(self.shape),
         )
@@ -156,12 +142,12 @@ class JointConfig:
 
     def __post_init__(self) -> None:  # also for joints built in Python, not from TOML
         path = f"joints[{self.child!r}]"
-        _set(
+        values._set(
             self,
-            parent=_name(self.parent, f"{path}.parent"),
-            child=_name(self.child, f"{path}.child"),
-            position=_vector3(self.position, f"{path}.position", "m"),
-            rotation=_rotation(self.rotation, f"{path}.rotation"),
+            parent=values._name(self.parent, f"{path}.parent"),
+            child=values._name(self.child, f"{path}.child"),
+            position=values._vector3(self.position, f"{path}.position", "m"),
+            rotation=values._rotation(self.rotation, f"{path}.rotation"),
         )
 
     @property
@@ -181,8 +167,8 @@ class JointConfig:
 
 
 def _body(entry: Mapping[str, Any], path: str) -> RigidBodyConfig:
-    _table(entry, path, _BODY_KEYS)
-    kind = _kind(entry, path, BODY_KINDS)
+    values._table(entry, path, _BODY_KEYS)
+    kind = values._kind(entry, path, BODY_KINDS)
     if kind == "rod":
         raise ConfigError(
             f'{path}.kind: "rod" bodies are not supported yet (expected "rigid"; the one rod '
@@ -191,29 +177,29 @@ def _body(entry: Mapping[str, Any], path: str) -> RigidBodyConfig:
     for key in ("name", "mass", "inertia"):
         if key not in entry:
             raise ConfigError(f"{path}.{key}: missing (a rigid body needs name, mass, inertia)")
-    name = _name(entry["name"], f"{path}.name")
+    name = values._name(entry["name"], f"{path}.name")
     if name in (ROD_PARENT, "world"):
-        raise _fail(f"{path}.name", f'a name other than "{ROD_PARENT}" and "world"', name)
+        raise values._fail(f"{path}.name", f'a name other than "{ROD_PARENT}" and "world"', name)
     shape = _shape(entry["shape"], f"{path}.shape") if "shape" in entry else ()
     return RigidBodyConfig(
         name=name,
-        mass=_positive(entry["mass"], f"{path}.mass", "kg"),
-        com=_vector3(entry.get("com", [0.0, 0.0, 0.0]), f"{path}.com", "m"),
+        mass=values._positive(entry["mass"], f"{path}.mass", "kg"),
+        com=values._vector3(entry.get("com", [0.0, 0.0, 0.0]), f"{path}.com", "m"),
         inertia=_inertia(entry["inertia"], f"{path}.inertia"),
         shape=shape,
     )
 
 
 def _joint(entry: Mapping[str, Any], path: str, length: float) -> JointConfig:
-    _table(entry, path, _JOINT_KEYS)
-    kind = _kind(entry, path, JOINT_KINDS)
+    values._table(entry, path, _JOINT_KEYS)
+    kind = values._kind(entry, path, JOINT_KINDS)
     if kind != "fixed":
         raise ConfigError(f'{path}.kind: "{kind}" joints are not supported yet (expected "fixed")')
     for key in ("parent", "child"):
         if key not in entry:
             raise ConfigError(f"{path}.{key}: missing (a joint needs parent and child)")
-    parent = _name(entry["parent"], f"{path}.parent")
-    child = _name(entry["child"], f"{path}.child")
+    parent = values._name(entry["parent"], f"{path}.parent")
+    child = values._name(entry["child"], f"{path}.child")
     if parent == "world":
         raise ConfigError(
             f'{path}.parent: "world" parents are not supported yet (expected "{ROD_PARENT}" '
@@ -222,8 +208,8 @@ def _joint(entry: Mapping[str, Any], path: str, length: float) -> JointConfig:
     at: float | None = None
     if parent == ROD_PARENT:
         raw = entry.get("at", length)
-        at = _within_length(
-            _number(raw, f"{path}.at", "a number (m along the rod)"),
+        at = values._within_length(
+            values._number(raw, f"{path}.at", "a number (m along the rod)"),
             length,
             f"{path}.at",
             "a number",
@@ -234,8 +220,8 @@ def _joint(entry: Mapping[str, Any], path: str, length: float) -> JointConfig:
         parent=parent,
         child=child,
         at=at,
-        position=_vector3(entry.get("position", [0.0, 0.0, 0.0]), f"{path}.position", "m"),
-        rotation=_rotation(entry.get("rotation", [list(r) for r in _IDENTITY]), f"{path}.rotation"),
+        position=values._vector3(entry.get("position", [0.0, 0.0, 0.0]), f"{path}.position", "m"),
+        rotation=values._rotation(entry.get("rotation", _IDENTITY), f"{path}.rotation"),
     )
 
 
@@ -247,11 +233,11 @@ def bodies_from_tables(
         raise ConfigError("constraints: closed chains ([[constraints]]) are not supported yet")
     bodies = tuple(
         _body(e, f"bodies[{i}]")
-        for i, e in enumerate(_array_of_tables(data.get("bodies", []), "bodies"))
+        for i, e in enumerate(values._array_of_tables(data.get("bodies", []), "bodies"))
     )
     joints = tuple(
         _joint(e, f"joints[{i}]", length)
-        for i, e in enumerate(_array_of_tables(data.get("joints", []), "joints"))
+        for i, e in enumerate(values._array_of_tables(data.get("joints", []), "joints"))
     )
     check_topology(bodies, joints)
     return bodies, joints
