@@ -15,6 +15,7 @@ nav:
       - Equations: math.md
   - Guide:
       - Rods: rods.md
+      - Rigid bodies: bodies.md
       - Simulation: simulation.md
       - Control: control.md
       - MPC: mpc.md
