@@ -143,16 +143,6 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         raise UsageError(f"--config: {exc}") from None
     if kind != "cable":
         raise UsageError(f"--config: the mpc task needs cable actuators, got {kind!r}")
-    if args.tensions is not None:
-        tensions = np.asarray(args.tensions, dtype=float)
-    elif model.n_u == len(tasks.SETPOINT_TENSIONS):
-        tensions = np.asarray(tasks.SETPOINT_TENSIONS)
-    else:
-        raise UsageError(f"--tensions: expected {model.n_u} tensions (N) for this arm's cables")
-    if tensions.shape != (model.n_u,):
-        raise UsageError(f"--tensions: expected {model.n_u} values, got {tensions.size}")
-    if np.any(tensions < 0) or np.any(tensions > t_max):
-        raise UsageError(f"--tensions: expected values in [0, {t_max:g}] N")
     if args.task == "tracking":
         if model.n_u != 4:
             raise UsageError(f"--config: the tracking task sweeps 4 cables, got {model.n_u}")
@@ -162,6 +152,7 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
             raise UsageError(f"--config: no equilibrium along the sweep ({exc})") from None
         problem = tasks.tracking_ocp(task, horizon=args.horizon, sample_time=args.sample_time)
     else:
+        tensions = _setpoint_tensions(args.tensions, model.n_u, t_max)
         try:
             task = tasks.setpoint_task(model, tensions, u_max=t_max, duration=args.time)
         except RuntimeError as exc:
@@ -253,6 +244,25 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         "success": bool(all(res[law]["success"] for law in LAWS)),
         "wall_time_s": time.perf_counter() - start,
     }
+
+
+def _setpoint_tensions(values: Any, n_u: int, t_max: float) -> np.ndarray:
+    """``--tensions`` (default: the planar task's, for four cables), checked."""
+    from pcs_sym.errors import UsageError
+
+    from . import tasks
+
+    if values is not None:
+        tensions = np.asarray(values, dtype=float)
+    elif n_u == len(tasks.SETPOINT_TENSIONS):
+        tensions = np.asarray(tasks.SETPOINT_TENSIONS)
+    else:
+        raise UsageError(f"--tensions: expected {n_u} tensions (N) for this arm's cables")
+    if tensions.shape != (n_u,):
+        raise UsageError(f"--tensions: expected {n_u} values, got {tensions.size}")
+    if np.any(tensions < 0) or np.any(tensions > t_max):
+        raise UsageError(f"--tensions: expected values in [0, {t_max:g}] N")
+    return tensions
 
 
 def _compile_summary(facts: dict[str, Any] | None) -> dict[str, Any] | None:

@@ -140,6 +140,7 @@ class StepInfo:
     nlp_violation: float = 0.0
     message: str = ""
     call_time_s: float = float("nan")
+    call_cpu_s: float = float("nan")  # CPU time of the calling thread during the call
     extras: dict[str, Any] = field(default_factory=dict)
 
 
@@ -189,6 +190,12 @@ class ClosedLoopRun:
     def compute_time_ms(self) -> dict[str, float]:
         """Median and max wall time of the whole law call per step (ms)."""
         return _median_max_ms(self.call_times_s)
+
+    @property
+    def compute_cpu_ms(self) -> dict[str, float]:
+        """Median and max CPU time of the calling thread per law call (ms): the wall time
+        less the time the thread waited for a core (on a shared machine)."""
+        return _median_max_ms(np.array([s.call_cpu_s for s in self.steps]))
 
     @property
     def requested_inputs(self) -> np.ndarray:
@@ -441,7 +448,8 @@ def run_sampled(
 ) -> ClosedLoopRun:
     """Run a sampled-data law on the plant from x0 for ``duration`` seconds.
 
-    Each law call is timed as a whole (:attr:`StepInfo.call_time_s`).
+    Each law call is timed as a whole (:attr:`StepInfo.call_time_s`, wall; and
+    :attr:`StepInfo.call_cpu_s`, the calling thread's CPU time).
 
     Parameters
     ----------
@@ -486,9 +494,10 @@ def run_sampled(
         bar = tqdm(total=steps_total, desc=name, unit="step", leave=False)
     for k in range(steps_total):
         t = k * sample_time
-        call_start = time.perf_counter()
+        call_start, cpu_start = time.perf_counter(), time.thread_time()
         info = law(t, x)
         info.call_time_s = time.perf_counter() - call_start
+        info.call_cpu_s = time.thread_time() - cpu_start
         steps.append(info)
         u_apply = u_held if delay else info.u
         assert u_apply is not None

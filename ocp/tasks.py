@@ -60,6 +60,9 @@ __all__ = [
     "task_summary",
     "cable_actuators",
     "default_config",
+    "ARM24_TENSIONS",
+    "spatial_cable_actuators",
+    "arm24_config",
     "perturbed_config",
     "Task",
     "setpoint_task",
@@ -115,6 +118,40 @@ def default_config(**overrides: Any) -> RobotConfig:
         else:
             data[key] = value
     return pcs_sym.octopus_arm(**data)
+
+
+#: Tensions whose equilibrium is the 24-strain arm's setpoint (N), in the order of
+#: :func:`spatial_cable_actuators`: −y to the tip 100, +z to the tip 60, −y to mid-length
+#: 50, +z to mid-length 30 (the arm bent about both axes, tip ≈ 0.1 m from its start).
+ARM24_TENSIONS = (0.0, 100.0, 60.0, 0.0, 0.0, 50.0, 30.0, 0.0)
+
+
+def spatial_cable_actuators(offset: float = 0.05, length: float = 0.8) -> list[dict[str, Any]]:
+    """Eight cables at ``offset``: the pairs ±y, ±z to the tip, then the same to mid-length.
+
+    One antagonistic pair per bending plane and half of the arm, as :func:`cable_actuators`
+    has in its one plane; torsion, shear and stretch have no input of their own.
+    """
+    sides = ([0.0, offset, 0.0], [0.0, -offset, 0.0], [0.0, 0.0, offset], [0.0, 0.0, -offset])
+    return [
+        {"kind": "cable", "offset": list(side), "until": until}
+        for until in (length, length / 2)
+        for side in sides
+    ]
+
+
+def arm24_config() -> RobotConfig:
+    """The paper's arm with all six strain modes (n = 24) and eight cables, hanging.
+
+    ``examples/arm24_cables.toml``: :func:`spatial_cable_actuators`, the paper's 10 N tip
+    load, gravity along the arm's axis (+x): the 50 kg arm hangs from its base, carried
+    by its stretch, so the cables (T ≤ :data:`T_MAX`) need not hold its weight.
+    """
+    return pcs_sym.octopus_arm(
+        name="arm24_cables",
+        environment={"gravity": [9.81, 0.0, 0.0]},
+        actuators=spatial_cable_actuators(),
+    )
 
 
 def perturbed_config(cfg: RobotConfig, stiffness_error: float) -> RobotConfig:

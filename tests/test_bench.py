@@ -396,9 +396,11 @@ def test_missing_mujoco_is_skipped(monkeypatch):
 
 def test_mpc_step_case_reports_median_and_max():
     settings = BenchSettings(mpc_time=0.3)
-    (case,) = bench.mpc_cases(settings)
+    (case,) = bench.mpc_cases(settings, arms=("planar",))
     _check_case(case)
     assert case["id"] == "mpc/rti-step" and case["steps"] == 3 and case["failed_steps"] == 0
     assert 0 < case["median_ms"] <= case["max_ms"]
+    assert case["compute_ms"] == {"median": case["median_ms"], "max": case["max_ms"]}
+    assert 0 < case["cpu_ms"]["median"] <= case["cpu_ms"]["max"]
     assert case["seconds"] == pytest.approx(1e-3 * case["median_ms"])
     assert case["baseline_seconds"] == pytest.approx(0.1)  # the sample time

@@ -100,7 +100,7 @@ def markdown_report(result: dict[str, Any]) -> str:
             note = f"fastest: {c['fastest']}"
         elif cid == "derivatives/jac-over-fd":
             note = f"n = {c['n']}; in CasADi's VM: {_g(c.get('ratio_vm'), '.1f')}×"
-        elif cid == "mpc/rti-step":
+        elif cid.startswith("mpc/rti-step"):
             note = (
                 f"median {_g(c['median_ms'], '.1f')} ms, max {_g(c['max_ms'], '.1f')} ms "
                 f"over {c['steps']} steps"

@@ -88,7 +88,8 @@ def run_benchmarks(
         "pyelastica": lambda: pyelastica_cases(settings, progress),
         "mujoco": lambda: mujoco_cases(settings, progress),
         "dcm": lambda: dcm_cases(settings, progress),
-        "mpc": lambda: mpc_cases(settings, progress),
+        "mpc": lambda: mpc_cases(settings, progress, arms=("planar",)),
+        "mpc24": lambda: mpc_cases(settings, progress, arms=("arm24",)),
     }
     cases: list[dict[str, Any]] = []
     for group in CASE_GROUPS:

@@ -11,7 +11,7 @@ __all__ = ["RTOL", "ATOL", "CASE_GROUPS", "PeerRod", "BenchSettings"]
 #: The paper's tolerances, used by every simulation of the benchmarks.
 RTOL, ATOL = 1e-7, 1e-9
 #: The case groups, in the order :func:`pcs_sym.bench.run_benchmarks` runs them.
-CASE_GROUPS = ("realtime", "scaling", "pyelastica", "mujoco", "dcm", "mpc")
+CASE_GROUPS = ("realtime", "scaling", "pyelastica", "mujoco", "dcm", "mpc", "mpc24")
 
 
 @dataclass(frozen=True)
