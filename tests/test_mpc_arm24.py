@@ -48,7 +48,7 @@ def test_arm24_mpc_reaches_the_statics_target(arm24_run):
     p_star = np.asarray(model.tip_pose(st.q))[:3, 3].ravel()
     start = np.linalg.norm(run.tip_position[0] - p_star)
     final = np.linalg.norm(run.tip_position[-1] - p_star)
-    assert start > 0.08
+    assert abs(start - 0.086) < 0.001  # docs/mpc.md: 86 mm away
     assert final < 0.010, f"final tip error {final:.4f} m"
     assert run.failed_steps == 0
     assert res["requested_violation_N"] < 1e-6

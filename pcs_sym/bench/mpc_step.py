@@ -2,7 +2,8 @@
 
 The setpoint task of ``pcs-sym mpc`` (horizon 10, sample time 0.1 s, collocation of
 degree 2, RTI, its linearization and expansion as generated C when a compiler is there,
-as ``pcs-sym mpc`` runs it) for ``mpc_time`` seconds, on the planar cable arm
+as ``pcs-sym mpc`` runs it; the 24-strain arm in CasADi's VM, ``--no-codegen``) for
+``mpc_time`` seconds, on the planar cable arm
 (``mpc/rti-step``, :func:`ocp.tasks.default_config`) and on the paper's 24-strain arm with
 eight cables (``mpc/rti-step/arm24``, :func:`ocp.tasks.arm24_config`, the setpoint of
 :data:`ocp.tasks.ARM24_TENSIONS`): the median and largest wall time of the whole MPC law
@@ -41,9 +42,9 @@ def mpc_cases(
     Parameters
     ----------
     arms : tuple of str
-        Any of :data:`MPC_ARMS`: "planar" (``mpc/rti-step``), "arm24"
-        (``mpc/rti-step/arm24``; its compiled library is 43 MB of C, compiled once at -O1,
-        which takes tens of minutes on a cold cache).
+        Any of :data:`MPC_ARMS`: "planar" (``mpc/rti-step``, generated C when a compiler
+        is there), "arm24" (``mpc/rti-step/arm24``, in CasADi's VM: its linearization is
+        43 MB of C, which gcc -O1 did not compile within 30 minutes here).
 
     Returns
     -------
@@ -51,17 +52,21 @@ def mpc_cases(
         One case per arm; a failed step makes its case an "error" case.
     """
     from ocp import tasks
+    from ocp.compiled import compiler_available
 
     out = []
     for arm in arms:
         if arm == "planar":
             cfg, tensions, case_id, name = tasks.default_config(), None, MPC_ID, "mpc: RTI step"
+            compiled = compiler_available()
         elif arm == "arm24":
+            # In CasADi's VM: its linearization is 43 MB of C, which gcc -O1 did not
+            # compile within codegen's 30-minute limit on the 2 shared cores.
             cfg, tensions = tasks.arm24_config(), tasks.ARM24_TENSIONS
-            case_id, name = MPC_ARM24_ID, "mpc: RTI step, 24-strain arm"
+            case_id, name, compiled = MPC_ARM24_ID, "mpc: RTI step, 24-strain arm", False
         else:
             raise ValueError(f"arms: expected names from {MPC_ARMS}, got {arm!r}")
-        out.append(_rti_case(settings, case_id, name, cfg, tensions, progress))
+        out.append(_rti_case(settings, case_id, name, cfg, tensions, compiled, progress))
     return out
 
 
@@ -71,13 +76,12 @@ def _rti_case(
     name: str,
     cfg: Any,
     tensions: Any,
+    compiled: bool,
     progress: bool,
 ) -> dict[str, Any]:
     """One arm's setpoint task under the RTI, as ``pcs-sym mpc`` runs it."""
     from ocp import tasks
-    from ocp.compiled import compiler_available
 
-    compiled = compiler_available()
     say(progress, f"{name}: {settings.mpc_time:g} s of the setpoint task under the RTI")
     model = build_model(cfg)
     if tensions is None:
