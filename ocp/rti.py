@@ -129,6 +129,8 @@ class RTIBackend(Backend):
         self._expand_call: BufferedCall | None = None
         if opts.compiled:  # generated C (ocp.compiled, cached): linearization, expansion
             self._lin_call, self._expand_call = self.compiled_library()
+        else:  # the VM's linearization through Function.buffer: no DM → NumPy conversion
+            self._lin_call = BufferedCall(self._lin)
         pr = tr.problem
         self._v_lo = np.tile(pr.u_min / pr.u_scale, tr.N)  # bounds of the scaled inputs
         self._v_hi = np.tile(pr.u_max / pr.u_scale, tr.N)
@@ -168,13 +170,10 @@ class RTIBackend(Backend):
         Z = guess[: N * nz].reshape(N, nz)
         x_next = np.vstack([Z[1:, :nx], guess[N * nz :][None, :]])
         refs = p[nx:].reshape(N + 1, pr.n_ref)
-        if self._lin_call is not None:  # generated C, straight into NumPy buffers
-            c, xend, Jc, Jx, Hs, gs = self._lin_call(Z, refs[:N])
-            t_jac = time.perf_counter()
-        else:
-            lin = self._lin(Z.T, refs[:N].T)
-            t_jac = time.perf_counter()
-            c, xend, Jc, Jx, Hs, gs = (np.asarray(v) for v in lin)
+        # Generated C or the VM, straight into NumPy buffers (reused by the next call).
+        assert self._lin_call is not None
+        c, xend, Jc, Jx, Hs, gs = self._lin_call(Z, refs[:N])
+        t_jac = time.perf_counter()
         return Linearization(Z, x_next, refs, c, xend, Jc, Jx, Hs, gs), t_jac
 
     def condense(
@@ -357,7 +356,7 @@ class RTIBackend(Backend):
         clock = time.perf_counter
         start = clock()
         L, t_jac = self.linearize(p, guess)
-        t_np = clock() if self._lin_call is None else t_jac
+        t_np = t_jac  # no conversion: the outputs are NumPy buffers
         qp, _, _ = self.condense(L, p, guess, v_first)
         t_cond = clock()
         try:
