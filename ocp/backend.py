@@ -90,6 +90,9 @@ class BackendOptions:
     feasibility_tol: float = 1e-6
     compiled: bool = False
     compile_flags: tuple[str, ...] = OCP_FLAGS
+    #: Compiling is the default, not a demand: a library whose generated C is too large
+    #: (:class:`ocp.compiled.SourceTooLarge`) is skipped and the VM used instead.
+    compile_fallback: bool = False
 
 
 IPOPT_QUIET = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False}

@@ -131,7 +131,10 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
     # IPOPT's and fatrop's NLP library when asked for (its first compile takes minutes)
     backend = BACKENDS[args.solver]  # available, so registered
     if backend.compile_by_default:
-        compiled = not args.no_codegen and compiler_available()
+        # asked for: compile or fail; by default: "auto" skips a library too large to build
+        compiled: bool | str = args.compiled or (
+            "auto" if not args.no_codegen and compiler_available() else False
+        )
     else:
         compiled = bool(args.compiled)
     start = time.perf_counter()
@@ -217,8 +220,8 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         ),
         "delay": bool(args.delay),
         "rti_step_breakdown_ms": breakdown,
-        "rti_compiled": compiled and backend.uses_qp,
-        "nlp_compiled": compiled and not backend.uses_qp,
+        "rti_compiled": bool(run.extras["compiled"]) and backend.uses_qp,
+        "nlp_compiled": bool(run.extras["compiled"]) and not backend.uses_qp,
         "compile": _compile_summary(run.extras.get("compile_facts")),
         "failed_steps": mpc["failed_steps"],
         "steps": len(run.steps),
@@ -266,5 +269,6 @@ def _compile_summary(facts: dict[str, Any] | None) -> dict[str, Any] | None:
     """The build facts of the step solver's compiled library (None: not compiled)."""
     if not facts:
         return None
-    keys = ("cached", "rebuilt", "generate_s", "compile_s", "source_bytes", "flags", "library")
+    keys: tuple[str, ...] = ("cached", "rebuilt", "generate_s", "compile_s", "source_bytes")
+    keys += ("flags", "library", "skipped")
     return {k: facts[k] for k in keys if k in facts}

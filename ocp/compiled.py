@@ -29,7 +29,7 @@ import numpy as np
 
 from pcs_sym.cache import Entry, announce, entry_key, load_external
 from pcs_sym.codegen import BuildOptions, compile_library, generate
-from pcs_sym.errors import UsageError
+from pcs_sym.errors import CodegenError, UsageError
 
 __all__ = [
     "compiled_function",
@@ -40,6 +40,8 @@ __all__ = [
     "BufferedCall",
     "OCP_FLAGS",
     "flags_for",
+    "SourceTooLarge",
+    "AUTO_MAX_SOURCE_BYTES",
 ]
 
 #: Flags of the OCP libraries. On the default MPC's linearization (median of 300 calls,
@@ -56,6 +58,17 @@ OCP_FLAGS = ("-O2", "-march=native", "-fPIC", "-shared")
 #: took more than 10 GB of memory and 8 minutes before it was stopped; the default MPC's
 #: library (linearization and expansion) is 4.2 MB.
 O2_MAX_SOURCE_BYTES = 8_000_000
+
+
+class SourceTooLarge(CodegenError):
+    """The generated C is above the size compiled by default (:data:`AUTO_MAX_SOURCE_BYTES`)."""
+
+
+#: Above this size (bytes) a generated C file is not compiled when compiling was the default
+#: rather than asked for (``compiled="auto"``): the 24-strain arm's RTI linearization is
+#: 43 MB of C, which gcc -O1 did not compile within 30 minutes on 2 shared cores; the
+#: planar arm's is 4.2 MB (about a minute).
+AUTO_MAX_SOURCE_BYTES = 16_000_000
 
 
 def flags_for(source: Path, flags: tuple[str, ...]) -> tuple[str, ...]:
@@ -101,7 +114,10 @@ def compiled_function(
 
 
 def compiled_functions(
-    fs: list[ca.Function], flags: tuple[str, ...] = OCP_FLAGS, cache: Path | str | None = None
+    fs: list[ca.Function],
+    flags: tuple[str, ...] = OCP_FLAGS,
+    cache: Path | str | None = None,
+    max_source_bytes: int | None = None,
 ) -> tuple[list[ca.Function], dict[str, Any]]:
     """The Functions ``fs`` as externals of one compiled library (cached like
     :func:`compiled_function`; the key covers every Function, in order).
@@ -112,7 +128,7 @@ def compiled_functions(
         The externals in the order of ``fs``, and the build facts
         (:func:`compiled_library`).
     """
-    library, facts = compiled_library(fs, flags, cache)
+    library, facts = compiled_library(fs, flags, cache, max_source_bytes)
     return [load_external(f.name(), library) for f in fs], facts
 
 
@@ -123,7 +139,10 @@ def library_key(fs: list[ca.Function], flags: tuple[str, ...]) -> str:
 
 
 def compiled_library(
-    fs: list[ca.Function], flags: tuple[str, ...] = OCP_FLAGS, cache: Path | str | None = None
+    fs: list[ca.Function],
+    flags: tuple[str, ...] = OCP_FLAGS,
+    cache: Path | str | None = None,
+    max_source_bytes: int | None = None,
 ) -> tuple[Path, dict[str, Any]]:
     """The shared library holding ``fs`` (each under its own name), built once and cached.
 
@@ -144,6 +163,9 @@ def compiled_library(
     ------
     CodegenError
         No compiler, or it failed.
+    SourceTooLarge
+        The generated C is above ``max_source_bytes`` (not compiled; the entry is left
+        empty).
     """
     names = [f.name() for f in fs]
     if len(set(names)) != len(names):
@@ -168,6 +190,13 @@ def compiled_library(
             start = time.perf_counter()
             source = generate({f.name(): f for f in fs}, entry.directory, name)
             facts["generate_s"] = time.perf_counter() - start
+            size = source.stat().st_size
+            if max_source_bytes is not None and size > max_source_bytes:
+                entry.invalidate()
+                raise SourceTooLarge(
+                    f"the generated C is {size / 1e6:.3g} MB, above the "
+                    f"{max_source_bytes / 1e6:.3g} MB that is compiled by default"
+                )
             used = flags_for(source, flags)
             facts["flags"] = list(used)
             facts["source_bytes"] = source.stat().st_size

@@ -258,7 +258,7 @@ class MPCController:
         Plan for an input applied one sample late (module docstring): the first interval's
         input is the committed one, the step returns the second (use with
         ``run_sampled(..., delay=True)``; needs a horizon ≥ 2).
-    compiled : bool
+    compiled : bool or "auto"
         The step solver's functions as generated C (``OCPSolver(compiled=True)``): the
         RTI's linearization and expansion, or IPOPT's and fatrop's NLP library. The
         first, converged solve of :meth:`reset` by another solver stays in the VM.
@@ -278,7 +278,7 @@ class MPCController:
         reference: ReferenceFn | None = None,
         max_iter: int = 100,
         delay: bool = False,
-        compiled: bool = False,
+        compiled: bool | str = False,
     ) -> None:
         self.problem = problem
         start = time.perf_counter()

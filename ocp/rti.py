@@ -23,6 +23,7 @@ The initial state enters linearly (x_0 = x̂), so the step itself absorbs a new 
 from __future__ import annotations
 
 import contextlib
+import sys
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -33,7 +34,7 @@ import numpy as np
 from pcs_sym.errors import UsageError
 
 from .backend import Backend, OCPSolution, c_stdout_silenced, last_line
-from .compiled import BufferedCall, compiled_functions
+from .compiled import AUTO_MAX_SOURCE_BYTES, BufferedCall, SourceTooLarge, compiled_functions
 from .elimination import IntervalElimination
 from .expansion import expansion_function
 
@@ -128,8 +129,14 @@ class RTIBackend(Backend):
         self._lin_call: BufferedCall | None = None
         self._expand_call: BufferedCall | None = None
         if opts.compiled:  # generated C (ocp.compiled, cached): linearization, expansion
-            self._lin_call, self._expand_call = self.compiled_library()
-        else:  # the VM's linearization through Function.buffer: no DM → NumPy conversion
+            try:
+                self._lin_call, self._expand_call = self.compiled_library()
+            except SourceTooLarge as exc:
+                if not opts.compile_fallback:
+                    raise
+                self.compile_facts = {"skipped": str(exc)}
+                print(f"pcs-sym: {exc}: the RTI runs in CasADi's VM", file=sys.stderr)
+        if self._lin_call is None:  # the VM's linearization: no DM → NumPy conversion
             self._lin_call = BufferedCall(self._lin)
         pr = tr.problem
         self._v_lo = np.tile(pr.u_min / pr.u_scale, tr.N)  # bounds of the scaled inputs
@@ -160,7 +167,10 @@ class RTIBackend(Backend):
     def compiled_library(self) -> tuple[BufferedCall, BufferedCall]:
         """The linearization and the expansion (with diagnostics) as one compiled library."""
         fs = [self._lin, expansion_function(self.tr)]
-        (lin, expand), self.compile_facts = compiled_functions(fs, self.opts.compile_flags)
+        limit = AUTO_MAX_SOURCE_BYTES if self.opts.compile_fallback else None
+        (lin, expand), self.compile_facts = compiled_functions(
+            fs, self.opts.compile_flags, max_source_bytes=limit
+        )
         return BufferedCall(lin), BufferedCall(expand)
 
     def linearize(self, p: np.ndarray, guess: np.ndarray) -> tuple[Linearization, float]:

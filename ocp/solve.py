@@ -75,7 +75,7 @@ class OCPSolver:
         "infeasible" (the solver's own status is kept in ``extras["solver_status"]``).
     feasibility_tol : float
         Σ |g| above which the phase-1 minimum certifies infeasibility.
-    compiled : bool
+    compiled : bool or "auto"
         "ipopt" and "fatrop": the NLP's Functions (objective, constraints, their
         derivatives and the exact block-diagonal Hessian of the Lagrangian) from one
         compiled library of the cache (:func:`ocp.compiled_nlp.compiled_nlp_library`),
@@ -89,6 +89,9 @@ class OCPSolver:
         CasADi's VM and NumPy. The condensing stays in NumPy: as generated C (CasADi MX
         over the dense blocks) it took longer than NumPy's BLAS on the default task.
         ``compile_facts`` says where and whether the library was built.
+        ``"auto"``: compile as with True, but when the generated C is above
+        :data:`ocp.compiled.AUTO_MAX_SOURCE_BYTES` skip the compiler and stay in the VM
+        (one line on stderr, ``compile_facts == {"skipped": why}``, :attr:`compiled` False).
     compile_flags : tuple of str, optional
         Compiler flags of the compiled library (default :data:`ocp.compiled.OCP_FLAGS`).
 
@@ -118,7 +121,7 @@ class OCPSolver:
         options: dict[str, Any] | None = None,
         check_feasibility: bool = True,
         feasibility_tol: float = 1e-6,
-        compiled: bool = False,
+        compiled: bool | str = False,
         compile_flags: tuple[str, ...] | None = None,
     ) -> None:
         if solver not in BACKENDS:
@@ -129,7 +132,8 @@ class OCPSolver:
         self.name = solver
         self.warm_start = warm_start
         self.feasibility_tol = float(feasibility_tol)
-        self.compiled = bool(compiled)
+        if compiled not in (True, False, "auto"):
+            raise UsageError(f"compiled: expected True, False or 'auto', got {compiled!r}")
         opts = BackendOptions(
             qpsol="daqp" if qpsol is None else qpsol,  # dense active set, small condensed QP
             max_iter=max_iter,
@@ -138,7 +142,8 @@ class OCPSolver:
             options=dict(options or {}),
             check_feasibility=check_feasibility,
             feasibility_tol=self.feasibility_tol,
-            compiled=self.compiled,
+            compiled=compiled is not False,
+            compile_fallback=compiled == "auto",
             **({} if compile_flags is None else {"compile_flags": tuple(compile_flags)}),
         )
         start = time.perf_counter()
@@ -160,6 +165,13 @@ class OCPSolver:
     def check_feasibility(self) -> bool:
         """Whether a failed NLP solve is followed by the phase-1 problem."""
         return self.backend.check_feasibility
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the step solver's functions run as generated C (after ``"auto"``'s
+        choice: a library too large to compile by default leaves them in the VM)."""
+        facts = self.backend.compile_facts
+        return bool(self.backend.opts.compiled) and not (facts and "skipped" in facts)
 
     @property
     def compile_facts(self) -> dict[str, Any] | None:

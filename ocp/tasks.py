@@ -546,7 +546,7 @@ def compare(
     delay: bool = False,
     outputs_per_sample: int = 5,
     progress: bool = False,
-    compiled: bool = False,
+    compiled: bool | str = False,
 ) -> dict[str, dict[str, Any]]:
     """Run the laws on the task and return their metrics (and runs under key "run").
 
@@ -570,7 +570,7 @@ def compare(
         continuous time either way (their delay, a call of ≈ 0.1 ms, is not modelled).
     outputs_per_sample : int
         Plant samples per MPC period (the baselines use the same output grid).
-    compiled : bool
+    compiled : bool or "auto"
         The step solver's functions as generated C (:class:`MPCController`): the RTI's
         linearization, or IPOPT's and fatrop's NLP library.
 

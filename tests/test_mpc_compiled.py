@@ -161,3 +161,28 @@ def test_large_sources_are_compiled_at_O1(tmp_path, monkeypatch):
     assert compiled.flags_for(source, flags) == flags
     monkeypatch.setattr(compiled, "O2_MAX_SOURCE_BYTES", 999)
     assert compiled.flags_for(source, flags) == ("-O1", "-march=native", "-fPIC", "-shared")
+
+
+def test_auto_skips_a_source_too_large_and_steps_in_the_vm(setpoint, cache, monkeypatch, capsys):
+    """``compiled="auto"`` with the size limit lowered below this library's generated C
+    (4 MB on the default task): nothing is compiled (no library in the cache), one line on
+    stderr says why, ``compiled`` is False, and the step equals the VM's to 1e-12 (the same
+    arithmetic); ``compiled=True`` ignores the limit, and a bad value is a UsageError."""
+    from ocp import compiled
+
+    problem, x0, ref, T_star = setpoint
+    tr = ocp.transcribe(problem, "collocation", degree=1)
+    monkeypatch.setattr(compiled, "AUTO_MAX_SOURCE_BYTES", 1000)
+    monkeypatch.setattr("ocp.rti.AUTO_MAX_SOURCE_BYTES", 1000)
+    auto = ocp.OCPSolver(tr, "rti", compiled="auto")
+    err = capsys.readouterr().err
+    assert "above the 0.001 MB that is compiled by default" in err and err.count("\n") == 1
+    assert auto.compiled is False and set(auto.compile_facts) == {"skipped"}
+    assert not list(cache.rglob("*.so"))
+    vm = ocp.OCPSolver(tr, "rti")
+    w = _random_point(tr, x0, T_star, seed=2)
+    a, b = vm.solve(x0, ref, w), auto.solve(x0, ref, w)
+    assert a.success and b.success
+    assert np.max(np.abs(a.w - b.w)) < 1e-12
+    with pytest.raises(pcs_sym.errors.UsageError, match="compiled: expected True, False"):
+        ocp.OCPSolver(tr, "rti", compiled="yes")
