@@ -35,13 +35,12 @@ this R, so RK4 and the 3/8 rule share the limit: 2.785/|λ| on the negative real
 2√2/|λ| on the imaginary one). Gauss–Legendre is A-stable (|R(z)| ≤ 1 on the whole left
 half plane, = 1 on the imaginary axis): no step is refused.
 
-``method="auto"`` chooses from the same spectrum: when the fastest mode is damped
+:func:`choose_method` classifies the same spectrum: when the fastest mode is damped
 (damping ratio ζ = −Re λ / |λ| above :data:`STIFF_DAMPING`) and fast against the horizon
 (|λ|max T above :data:`STIFF_PRODUCT`), an explicit method would be held at the stability
-limit for the whole run while an implicit one steps over the decayed mode: CVODES BDF with
-Newton iteration and the compiled Jacobian. Otherwise (undamped or lightly damped rods:
-eigenvalues near the imaginary axis) CVODES Adams with functional iteration, which needs
-no Jacobian at all.
+limit for the whole run while an implicit one steps over the decayed mode (CVODES BDF);
+otherwise CVODES Adams. ``method="auto"`` goes further (:func:`choose_auto`): it estimates
+the wall time of each candidate, build included, by :mod:`pcs_sym.method_cost`.
 """
 
 from __future__ import annotations
@@ -82,6 +81,9 @@ __all__ = [
     "canonical_rhs",
     "canonical_jacobian",
     "linearization_eigenvalues",
+    "jacobian_vm",
+    "choose_auto",
+    "loop_cached",
     "stability_limit",
     "choose_method",
     "run_rk",
@@ -678,7 +680,52 @@ def compile_loop(loop: Any, *, cache: Path | str | None = None) -> CompiledLoop:
         },
     )
     memo[("base", str(cache))] = out
+    _remember(loop, cache, directory)
     return out
+
+
+def _index_path(loop: Any, cache: Path | str | None) -> Path | None:
+    """Where the cache index names the compiled-loop entry of ``loop`` (keyed by the digest
+    of its serialized symbolic ``f``, the flags and CasADi's version: known without
+    generating any C), or None when ``f`` cannot be serialized."""
+    try:
+        blob = loop.f.serialize()
+    except RuntimeError:
+        return None
+    text = "\n".join([blob, " ".join(FLAGS), str(getattr(ca, "__version__", ""))])
+    key = hashlib.sha256(text.encode()).hexdigest()
+    return _cache_root(cache) / "loops" / ".index" / f"{key[:32]}.json"
+
+
+def _remember(loop: Any, cache: Path | str | None, directory: Path) -> None:
+    """Record in the index that ``loop``'s compiled entry is ``directory`` (best effort)."""
+    path = _index_path(loop, cache)
+    if path is None:
+        return
+    from .atomic import write_json
+
+    with contextlib.suppress(OSError):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_json(path, {"directory": directory.name})
+
+
+def loop_cached(loop: Any, *, cache: Path | str | None = None) -> bool:
+    """Whether :func:`compile_loop` would load ``loop`` without compiling: already loaded in
+    this process, or the index names an entry with its ``meta.json`` (the full check of
+    :meth:`pcs_sym.cache.Entry.check` still runs when it is loaded)."""
+    if ("base", str(cache)) in _memo(loop):
+        return True
+    path = _index_path(loop, cache)
+    if path is None or not path.exists():
+        return False
+    try:
+        import json
+
+        name = json.loads(path.read_text())["directory"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return False
+    entry = _cache_root(cache) / "loops" / str(name)
+    return (entry / "meta.json").exists()
 
 
 def compile_rk(
@@ -1241,6 +1288,47 @@ class _Shim:
 def linearization_eigenvalues(loop: Any, x0: np.ndarray) -> np.ndarray:
     """Eigenvalues of ∂f/∂x at (0, x0), from the compiled Jacobian."""
     return np.linalg.eigvals(compile_loop(loop).jacobian(0.0, x0))
+
+
+def jacobian_vm(loop: Any, x0: np.ndarray) -> np.ndarray:
+    """∂f/∂x at (0, x0) by central differences of the loop's ``f`` in CasADi's
+    VM: 2 nx evaluations in one mapped call, relative steps 1e-6, nothing compiled (truncation
+    error O(h²), round-off about 1e-10 of ‖f‖ per entry: ample for a cost estimate)."""
+    nx = loop.nx
+    x0 = np.asarray(x0, dtype=float).ravel()
+    h = 1e-6 * np.maximum(1.0, np.abs(x0))
+    X = np.hstack([x0[:, None] + np.diag(h), x0[:, None] - np.diag(h)])
+    F = np.asarray(loop.f.map(2 * nx)(np.zeros((1, 2 * nx)), X))
+    return (F[:, :nx] - F[:, nx:]) / (2 * h)
+
+
+def choose_auto(loop: Any, x0: np.ndarray, T: float, rtol: float) -> tuple[Any, str, list[Any]]:
+    """``auto``'s choice for ``loop`` from x0 (:func:`pcs_sym.method_cost.choose_by_cost`):
+    the VM spectrum (:func:`jacobian_vm`, with obstacles also with every contact point pressed
+    in for RK4's limit), the horizon, ``rtol``, and whether the compiled loop is cached
+    (:func:`loop_cached`); above :data:`FLAT_MAX_SECTIONS` sections with obstacles only the VM
+    keeps the contact terms. Returns (the chosen :class:`~pcs_sym.method_cost.MethodCost`,
+    the reason, every estimate)."""
+    from .method_cost import choose_by_cost
+
+    model = loop.model
+    A = jacobian_vm(loop, x0)
+    lam = np.linalg.eigvals(A)
+    limit = stability_limit(lam)["dt_limit_s"]
+    if model.config.obstacles:  # RK4's limit also with every contact point pressed in
+        pressed = np.linalg.eigvals(contact_aware_jacobian(loop, A, x0))
+        limit = min(limit, stability_limit(pressed)["dt_limit_s"])
+    compiled_ok = not (model.config.obstacles and model.model.sections > FLAT_MAX_SECTIONS)
+    return choose_by_cost(
+        lam,
+        T,
+        rtol,
+        int(model.fd.n_instructions()),
+        loop_cached=loop_cached(loop),
+        rk_limit_s=limit,
+        compiled_ok=compiled_ok,
+        max_fixed_steps=MAX_FIXED_STEPS,
+    )
 
 
 def refuse_dropped_contact(model: Any, method: str) -> None:

@@ -52,7 +52,7 @@ CASADI_METHODS = ("cvodes", "idas")
 #: per 100 output samples), "gauss" (2-stage Gauss–Legendre, order 4, symplectic, in
 #: canonical coordinates (q, p)), CVODES "adams" / "bdf" with the compiled RHS and
 #: Jacobian, IDAS "idas-dae" on the implicit form with the compiled residual and Jacobian,
-#: and "auto" (adams or bdf from the spectrum of the linearization at x0).
+#: and "auto" (the cheapest of the VM's cvodes, adams, bdf and rk4 by :mod:`pcs_sym.method_cost`).
 COMPILED_METHODS = ("rk4", "rk38", "gauss", "adams", "bdf", "idas-dae", "auto")
 #: Methods that take a fixed step ``dt``.
 FIXED_STEP_METHODS = ("rk4", "rk38", "gauss")
@@ -138,7 +138,8 @@ class Trajectory:
         chosen: dict[str, Any] = {
             k: self.extras[k]
             for k in (
-                *("method_chosen", "method_reason", "dt", "stability", "newton_residual"),
+                *("method_chosen", "method_reason", "method_estimates_s", "decision_s"),
+                *("dt", "stability", "newton_residual"),
                 *("warnings", "cached", "rebuilt", "loop_fallback"),
             )
             if k in self.extras
@@ -253,8 +254,11 @@ def simulate(
         iterations in C), "adams", "bdf" (CVODES with the compiled RHS and Jacobian),
         "idas-dae" (IDAS on M q̈ + bias − B u = 0, x = (q, q̇, z), algebraic q̈, with the
         compiled residual from ``id`` and its Jacobian from ``jac_id``), "auto"
-        (adams or bdf from the spectrum of the linearization at x0;
-        ``extras["method_chosen"]`` and ``["method_reason"]`` say which and why).
+        (the candidate of least estimated wall time, build included, among "cvodes" in the
+        VM and the compiled "adams", "bdf", "rk4": :mod:`pcs_sym.method_cost`, from the
+        spectrum at x0, T, ``rtol`` and the cache; ``extras["method_chosen"]``,
+        ``["method_reason"]`` and ``["method_estimates_s"]`` say which and why; the decision
+        is part of ``wall_time_s``).
     dt_out : float
         Output sampling period (the paper: 1 ms).
     compiled : bool or CompiledModel
@@ -323,7 +327,7 @@ def simulate(
         if dt is not None:  # the budget before anything is built
             cost = step_cost(method, model.fd.n_instructions())
             check_step_budget(T, finite_scalar(dt, "dt"), method, max_steps, cost)
-    if method in COMPILED_METHODS:  # before anything is compiled
+    if method in COMPILED_METHODS and method != "auto":  # before anything is compiled
         from .integrators import refuse_dropped_contact
 
         refuse_dropped_contact(model, method)
@@ -333,17 +337,23 @@ def simulate(
     extras: dict[str, Any] = {}
     if loop.compiled is not None:  # the compiled fd (codegen cache): loaded or rebuilt
         extras.update(cached=loop.compiled.cached, rebuilt=loop.compiled.rebuilt)
-    if method in COMPILED_METHODS:
+    chosen = method
+    if method == "auto":  # the cheapest candidate (pcs_sym.method_cost); the decision is timed
+        from .integrators import choose_auto
+
+        best, reason, costs = choose_auto(loop, x0, T, rtol)
+        chosen = best.method
+        if chosen == "rk4":
+            dt = best.dt
+        extras.update(
+            method_chosen=chosen,
+            method_reason=reason,
+            method_estimates_s={c.method: c.total_s for c in costs if c.available},
+            decision_s=time.perf_counter() - start,
+        )
+    if chosen in COMPILED_METHODS:
         from . import integrators
 
-        if method == "auto":
-            t_build = time.perf_counter()
-            lam = integrators.linearization_eigenvalues(loop, x0)
-            start += time.perf_counter() - t_build  # the build is not simulation time
-            chosen, reason = integrators.choose_method(lam, T)
-            extras.update(method_chosen=chosen, method_reason=reason)
-        else:
-            chosen = method
         if chosen in FIXED_STEP_METHODS:
             run = _run_fixed_step(loop, t_grid, x0, chosen, dt, max_steps, progress)
         elif chosen in integrators.IDAS_METHODS:
@@ -354,8 +364,8 @@ def simulate(
         extras.update(more)
         extras.setdefault("method_chosen", chosen)
         start += float(more.get("build_s", 0.0))  # generate + compile: not simulation time
-    elif method in CASADI_METHODS:
-        t_out, X, n_rhs, n_steps, ok, msg = _run_casadi(loop, t_grid, x0, method, rtol, atol)
+    elif chosen in CASADI_METHODS:
+        t_out, X, n_rhs, n_steps, ok, msg = _run_casadi(loop, t_grid, x0, chosen, rtol, atol)
     elif method in SCIPY_METHODS:
         t_out, X, n_rhs, n_steps, ok, msg = _run_scipy(
             loop, t_grid, x0, method, rtol, atol, max_step, progress

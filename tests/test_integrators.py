@@ -17,7 +17,7 @@ import pytest
 import pcs_sym
 from pcs_sym.control import PDController, Reference
 from pcs_sym.errors import UsageError
-from pcs_sym.integrators import choose_method, compile_loop, stability_limit
+from pcs_sym.integrators import choose_method, compile_loop, loop_cached, stability_limit
 from pcs_sym.simulate import closed_loop, simulate
 
 from .conftest import unstable_run
@@ -117,11 +117,17 @@ def test_rk4_agrees_with_symbolic_on_the_undamped_rod(free_loop):
 
 
 def test_auto_picks_explicit_for_the_undamped_rod(free_loop):
+    compile_loop(free_loop)  # cached: auto weighs the runs only
+    # a fresh loop of the same plant finds the compiled entry through the cache's index
+    assert loop_cached(closed_loop(free_loop.model))
     tr = simulate(free_loop, 0.05, method="auto", dt_out=0.01)
     assert tr.success
     assert tr.extras["method_chosen"] == "adams"
-    assert "ζ" in tr.extras["method_reason"]
+    why = tr.extras["method_reason"]
+    assert "ζ" in why and "compiled loop cached" in why
     assert tr.summary()["method_chosen"] == "adams"
+    ref = simulate(free_loop, 0.05, method="adams", dt_out=0.01)
+    assert np.array_equal(tr.x, ref.x)
 
 
 def test_auto_picks_implicit_for_the_damped_closed_loop():
@@ -174,7 +180,8 @@ def test_cli_method_auto_reports_the_choice_and_refuses_a_large_dt(tmp_path, cap
     assert main([*argv, "--method", "auto", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["success"] and out["method"] == "auto"
-    assert out["method_chosen"] in ("adams", "bdf") and "ζ" in out["method_reason"]
+    assert out["method_chosen"] in out["method_estimates_s"] and "ζ" in out["method_reason"]
+    assert out["method_chosen"] == min(out["method_estimates_s"], key=out["method_estimates_s"].get)
     assert main([*argv, "--method", "rk4", "--json"]) == 0
     rk = json.loads(capsys.readouterr().out)
     limit = rk["stability"]["dt_limit_s"]

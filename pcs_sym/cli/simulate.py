@@ -45,7 +45,7 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
     p.add_argument(
         "--reading", default=DEFAULTS.reading, help="paper (u replaces τ(q)) or physical"
     )
-    p.add_argument("--method", default="BDF", help=", ".join(METHODS))
+    p.add_argument("--method", default="auto", help=", ".join(METHODS))
     p.add_argument("--dt", type=float, default=None, help="fixed step of rk4/rk38/gauss, s")
     p.add_argument("--progress", action="store_true")
     p.add_argument("--compiled", action="store_true", help="use the compiled C fd (codegen)")

@@ -1,0 +1,203 @@
+"""The cost model behind ``method="auto"``: which integrator gives the result first.
+
+For each candidate the wall time to the result is estimated as
+
+    build + steps × (RHS evaluations per step) × (seconds per evaluation),
+
+from the spectrum of the linearization A = ∂f/∂x at x0 (central differences of the loop in
+CasADi's VM: nothing is compiled to decide), the horizon T, the relative tolerance and
+whether the compiled closed loop is already in the cache. Candidates:
+
+- ``cvodes``: CVODES BDF in CasADi's VM (nothing to build, the slowest evaluations);
+- ``adams``: CVODES Adams (functional iteration) on the compiled loop: explicit-like, its
+  steps bounded by stability on the fastest mode (|λ|max h ≲ :data:`ADAMS_RADIUS`) and by
+  accuracy;
+- ``bdf``: CVODES BDF with the compiled Jacobian: steps bounded by accuracy only;
+- ``rk4``: fixed steps (no error control): h = min(0.9 × RK4's stability limit, the step
+  whose global phase error on the fastest persistent mode, ω T (h ω)⁴ / 120, is ``rtol``).
+
+Steps for accuracy, N = s(rtol) (ω_p T + :data:`TRANSIENT_RADIANS` × decades): ω_p is the
+largest |λ| of the persistent modes (|Re λ| T < :data:`PERSISTENT`: they move until T and
+must be resolved throughout), ``decades`` = log10 of the span from the slowest decaying
+mode to the fastest (each decade of decaying modes costs a transient resolved at its own
+time scale), s(rtol) = :data:`STEPS_PER_RADIAN` × (rtol / 1e-7)^(−1/:data:`ORDER`) by method.
+
+Calibration (2 shared, loaded cores, ``benchmarks/auto_cost.py`` prints the measurements):
+the damped bench rod (two 0.3 m planar sections, r = 3 cm, E = 1 MPa, μ = 5·10⁴ Pa·s, 3 s
+under gravity from rest: |λ|max = 1.26·10⁵ s⁻¹, ζ = 1, one persistent pair at 4.8 rad/s,
+4.3 decades of decaying modes) and the undamped PyElastica bench rod (4 planar sections,
+0.2 s: |λ|max = 4.7·10³ s⁻¹, ζ = 0): at rtol 1e-7 CVODES BDF took 589 and 9866 steps (VM:
+593, 9928), Adams 495,102 (ρT / 0.76: stability) and 6450, with 1.25, 1.14 (BDF) and 1.8
+(Adams) evaluations per step; 0.36–0.41 ms per VM evaluation (with its Jacobians), 18–20 µs
+per compiled Adams evaluation, 37–47 µs per BDF evaluation (with Jacobian and solves);
+building the compiled loop 26.5–28 s (+ 1.5 s generating it), RK4's horizon function 10.6 s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "CANDIDATES",
+    "MethodCost",
+    "spectrum_facts",
+    "estimate_costs",
+    "choose_by_cost",
+    "PERSISTENT",
+    "TRANSIENT_RADIANS",
+    "STEPS_PER_RADIAN",
+    "ORDER",
+    "ADAMS_RADIUS",
+    "LOOP_BUILD_S",
+    "RK_BUILD_S",
+]
+
+#: The integrators ``auto`` chooses among.
+CANDIDATES = ("cvodes", "adams", "bdf", "rk4")
+#: A mode is persistent when it decays by less than e^−PERSISTENT over the horizon.
+PERSISTENT = 10.0
+#: Radians of accuracy-resolved motion one decade of decaying modes costs (the transient).
+TRANSIENT_RADIANS = 10.0
+#: Steps per radian of persistent motion at rtol 1e-7, by method (BDF the VM's and compiled).
+STEPS_PER_RADIAN = {"adams": 6.8, "bdf": 10.4, "cvodes": 10.4}
+#: The steps grow as rtol^(−1/ORDER): measured over rtol 1e-5 … 1e-9 on both rods, Adams's
+#: steps grew 1.4–1.7× per factor 100 in rtol, BDF's 1.8–2.2×.
+ORDER = {"adams": 9.0, "bdf": 6.0, "cvodes": 6.0}
+#: Adams with functional iteration: |λ|max h stays below this (measured ρT / steps = 0.76).
+ADAMS_RADIUS = 0.76
+#: Evaluations of the right-hand side per step.
+RHS_PER_STEP = {"adams": 1.8, "bdf": 1.25, "cvodes": 1.25, "rk4": 4.0}
+#: Seconds per evaluation: a + b × (SX instructions of fd) (the compiled BDF's carries its
+#: Jacobians and solves as the factor BDF_OVERHEAD, the VM's its Jacobians).
+VM_RHS_S = (300e-6, 10e-9)
+COMPILED_RHS_S = (12e-6, 0.8e-9)
+BDF_OVERHEAD = 2.2
+RK_RHS_S = (0.0, 2.6e-9)
+#: Generating and compiling the closed loop (``cl_f`` and ``jac_cl_f``), and RK4's horizon
+#: function on top of it, when not cached (s).
+LOOP_BUILD_S = 27.5
+RK_BUILD_S = 11.0
+#: Safety factor on RK4's stability limit (as :data:`pcs_sym.integrators.SAFETY`).
+RK_SAFETY = 0.9
+
+
+@dataclass(frozen=True)
+class MethodCost:
+    """The estimate of one candidate: build and run seconds, steps, and rk4's step."""
+
+    method: str
+    build_s: float
+    run_s: float
+    steps: float
+    dt: float | None = None
+    available: bool = True
+    why_not: str = ""
+
+    @property
+    def total_s(self) -> float:
+        return self.build_s + self.run_s
+
+
+def spectrum_facts(eigenvalues: np.ndarray, T: float) -> dict[str, float]:
+    """|λ|max (ρ), its damping ratio ζ, ρT, the fastest persistent |λ| (ω_p) and the decades
+    of decaying modes (module docstring), from the eigenvalues of A at x0."""
+    lam = np.asarray(eigenvalues, dtype=complex).ravel()
+    lam = lam[np.abs(lam) > 1e-9 * max(1.0, float(np.max(np.abs(lam), initial=0.0)))]
+    if not len(lam):
+        return {"rho": 0.0, "zeta": 0.0, "rho_T": 0.0, "omega_persistent": 0.0, "decades": 0.0}
+    mag = np.abs(lam)
+    i = int(np.argmax(mag))
+    rho = float(mag[i])
+    decay = np.maximum(-lam.real, 0.0)
+    persistent = decay * T < PERSISTENT
+    omega_p = float(np.max(mag[persistent], initial=0.0))
+    decaying = mag[~persistent]
+    decades = float(np.log10(rho / np.min(decaying))) + 1.0 if len(decaying) else 0.0
+    return {
+        "rho": rho,
+        "zeta": float(-lam[i].real / rho),
+        "rho_T": rho * T,
+        "omega_persistent": omega_p,
+        "decades": decades,
+    }
+
+
+def _affine(coef: tuple[float, float], instructions: int) -> float:
+    return coef[0] + coef[1] * instructions
+
+
+def estimate_costs(
+    eigenvalues: np.ndarray,
+    T: float,
+    rtol: float,
+    instructions: int,
+    *,
+    loop_cached: bool,
+    rk_limit_s: float,
+    compiled_ok: bool = True,
+    max_fixed_steps: float = 1e7,
+) -> list[MethodCost]:
+    """The estimate of every candidate (:data:`CANDIDATES`, in that order).
+
+    ``instructions``: SX instructions of ``fd``; ``loop_cached``: the compiled loop is in the
+    cache (no build); ``rk_limit_s``: RK4's stability limit at x0
+    (:func:`pcs_sym.integrators.stability_limit`); ``compiled_ok`` False leaves only the VM
+    (obstacles above the flat loop's size: the compiled library has no contact terms).
+    """
+    s = spectrum_facts(eigenvalues, T)
+    motion = s["omega_persistent"] * T + TRANSIENT_RADIANS * s["decades"]
+    build = 0.0 if loop_cached else LOOP_BUILD_S
+    out = []
+    for m in CANDIDATES:
+        if m != "cvodes" and not compiled_ok:
+            out.append(MethodCost(m, 0.0, np.inf, np.inf, None, False, "no contact terms"))
+            continue
+        dt = None
+        if m in STEPS_PER_RADIAN:
+            scale = (rtol / 1e-7) ** (-1.0 / ORDER[m])
+            steps = max(1.0, STEPS_PER_RADIAN[m] * scale * motion)
+            if m == "adams":
+                steps = max(steps, s["rho_T"] / ADAMS_RADIUS)
+            per = (
+                _affine(VM_RHS_S, instructions)
+                if m == "cvodes"
+                else _affine(COMPILED_RHS_S, instructions) * (BDF_OVERHEAD if m == "bdf" else 1)
+            )
+            b = 0.0 if m == "cvodes" else build
+        else:  # rk4: stability or the phase-error step, whichever is smaller
+            w = s["omega_persistent"]
+            h_acc = (120 * rtol / (w * T)) ** 0.25 / w if w > 0 else np.inf
+            dt = float(min(RK_SAFETY * rk_limit_s, h_acc, T))
+            steps = T / dt
+            per = _affine(RK_RHS_S, instructions)
+            b = build + RK_BUILD_S
+            if steps > max_fixed_steps:
+                out.append(
+                    MethodCost(m, b, np.inf, steps, dt, False, f"{steps:.2g} steps > budget")
+                )
+                continue
+        out.append(MethodCost(m, b, steps * RHS_PER_STEP[m] * per, steps, dt))
+    return out
+
+
+def choose_by_cost(
+    eigenvalues: np.ndarray, T: float, rtol: float, instructions: int, **kwargs: Any
+) -> tuple[MethodCost, str, list[MethodCost]]:
+    """(the cheapest candidate, why, every estimate) of :func:`estimate_costs`."""
+    costs = estimate_costs(eigenvalues, T, rtol, instructions, **kwargs)
+    best = min((c for c in costs if c.available), key=lambda c: c.total_s)
+    s = spectrum_facts(eigenvalues, T)
+    facts = (
+        f"|λ|max = {s['rho']:.4g} rad/s, its damping ratio ζ = {s['zeta']:.3g}, "
+        f"|λ|max·T = {s['rho_T']:.3g}, persistent |λ| ≤ {s['omega_persistent']:.3g} rad/s, "
+        f"rtol {rtol:g}, compiled loop {'cached' if kwargs.get('loop_cached') else 'not cached'}"
+    )
+    table = ", ".join(
+        f"{c.method} {c.total_s:.3g} s" + (f" (build {c.build_s:.3g} s)" if c.build_s else "")
+        for c in costs
+        if c.available
+    )
+    return best, f"{facts}: estimated {table}; {best.method} is the cheapest", costs

@@ -1,0 +1,103 @@
+"""``method="auto"``: the cost model's choice on a stiff and on a non-stiff rod.
+
+Nothing is compiled here: the spectrum comes from central differences of the loop in the
+VM (checked against the symbolic Jacobian), and ``simulate(method="auto")`` runs on an
+empty cache, where building a compiled loop (≈ 27 s) costs more than the VM's run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pcs_sym.bench.peers.pyelastica import _peer_rod_model
+from pcs_sym.bench.rods import damped_rod
+from pcs_sym.bench.settings import PeerRod
+from pcs_sym.integrators import jacobian_vm, stability_limit
+from pcs_sym.method_cost import choose_by_cost, spectrum_facts
+from pcs_sym.simulate import closed_loop, simulate
+
+
+@pytest.fixture(scope="module")
+def stiff_loop():
+    return closed_loop(damped_rod())
+
+
+@pytest.fixture(scope="module")
+def free_loop():
+    return closed_loop(_peer_rod_model(PeerRod(), 2, 3))
+
+
+def _choose(loop, T, rtol=1e-7, cached=True):
+    x0 = np.zeros(loop.nx)
+    lam = np.linalg.eigvals(jacobian_vm(loop, x0))
+    return choose_by_cost(
+        lam,
+        T,
+        rtol,
+        loop.model.fd.n_instructions(),
+        loop_cached=cached,
+        rk_limit_s=stability_limit(lam)["dt_limit_s"],
+    )
+
+
+@pytest.mark.parametrize("name", ["stiff_loop", "free_loop"])
+def test_vm_jacobian_equals_the_symbolic_one(name, request):
+    loop = request.getfixturevalue(name)
+    x = 0.05 * np.random.default_rng(3).standard_normal(loop.nx)
+    J = np.asarray(loop.jac(0.0, x))
+    assert np.max(np.abs(jacobian_vm(loop, x) - J)) <= 1e-6 * np.max(np.abs(J))
+
+
+def test_stiff_damped_rod_gets_bdf_or_the_vm(stiff_loop):
+    lam = np.linalg.eigvals(jacobian_vm(stiff_loop, np.zeros(stiff_loop.nx)))
+    s = spectrum_facts(lam, 3.0)
+    assert s["zeta"] == pytest.approx(1.0) and s["rho_T"] > 1e5  # a damped fast mode
+    best, why, costs = _choose(stiff_loop, 3.0)
+    assert best.method == "bdf", why
+    est = {c.method: c for c in costs}
+    # an explicit method is held at the stability limit |λ|max h ≲ 2.8 for the whole run
+    assert est["rk4"].steps >= 3.0 * s["rho"] / 2.785 * 0.99
+    assert est["adams"].steps > 100 * est["bdf"].steps
+    # nothing cached: a one-off run is faster in the VM than building the compiled loop
+    assert _choose(stiff_loop, 3.0, cached=False)[0].method == "cvodes"
+
+
+def test_undamped_rod_gets_adams(free_loop):
+    lam = np.linalg.eigvals(jacobian_vm(free_loop, np.zeros(free_loop.nx)))
+    s = spectrum_facts(lam, 0.5)
+    assert abs(s["zeta"]) < 1e-6 and s["omega_persistent"] == pytest.approx(s["rho"])
+    best, why, _ = _choose(free_loop, 0.5)
+    assert best.method == "adams", why
+    # RK4's step: its phase error bound ω T (h ω)⁴ / 120 = rtol, below its stability limit
+    limit = stability_limit(lam)["dt_limit_s"]
+    rk4 = {c.method: c for c in _choose(free_loop, 0.5)[2]}["rk4"]
+    assert rk4.dt == pytest.approx((120e-7 / (s["rho"] * 0.5)) ** 0.25 / s["rho"])
+    assert rk4.dt < 0.9 * limit
+
+
+def test_auto_on_an_empty_cache_runs_the_vm(stiff_loop, tmp_path, monkeypatch):
+    monkeypatch.setenv("PCS_SYM_CACHE", str(tmp_path))
+    loop = closed_loop(stiff_loop.model)  # a fresh loop: nothing compiled in this process
+    tr = simulate(loop, 0.2, method="auto", dt_out=0.05)
+    assert tr.success and tr.extras["method_chosen"] == "cvodes"
+    assert "not cached" in tr.extras["method_reason"]
+    assert set(tr.extras["method_estimates_s"]) == {"cvodes", "adams", "bdf", "rk4"}
+    ref = simulate(loop, 0.2, method="cvodes", dt_out=0.05)
+    assert np.array_equal(tr.x, ref.x)  # the same integrator on the same loop
+    assert not any(tmp_path.iterdir())  # nothing was built
+
+
+def test_the_documented_spectra_and_steps(stiff_loop, free_loop):
+    """docs/simulation.md, "Choosing the integrator": the bench rods' spectra (1 %) and the
+    damped rod's VM BDF steps at rtol 1e-7 over 3 s (≈ 590, 5 %)."""
+    stiff = spectrum_facts(np.linalg.eigvals(jacobian_vm(stiff_loop, np.zeros(12))), 3.0)
+    assert stiff["rho"] == pytest.approx(1.26e5, rel=0.01)
+    assert stiff["omega_persistent"] == pytest.approx(4.8, rel=0.01)
+    costs = {c.method: c for c in _choose(stiff_loop, 3.0)[2]}
+    assert costs["rk4"].steps == pytest.approx(1.5e5, rel=0.05)
+    tr = simulate(stiff_loop, 3.0, method="cvodes", rtol=1e-7, atol=1e-9, dt_out=0.01)
+    assert tr.success and tr.n_steps == pytest.approx(590, rel=0.05)
+    four = closed_loop(_peer_rod_model(PeerRod(), 4, 3))
+    free = spectrum_facts(np.linalg.eigvals(jacobian_vm(four, np.zeros(four.nx))), 0.2)
+    assert free["rho"] == pytest.approx(4.7e3, rel=0.01) and abs(free["zeta"]) < 1e-6
