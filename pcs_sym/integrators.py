@@ -687,13 +687,19 @@ def compile_loop(loop: Any, *, cache: Path | str | None = None) -> CompiledLoop:
 def _index_path(loop: Any, cache: Path | str | None) -> Path | None:
     """Where the cache index names the compiled-loop entry of ``loop`` (keyed by the digest
     of its serialized symbolic ``f``, the flags and CasADi's version: known without
-    generating any C), or None when ``f`` cannot be serialized."""
-    try:
-        blob = loop.f.serialize()
-    except RuntimeError:
+    generating any C), or None when ``f`` cannot be serialized (memoized on the loop)."""
+    memo = _memo(loop)
+    if "index_key" not in memo:
+        try:
+            text = "\n".join(
+                [loop.f.serialize(), " ".join(FLAGS), str(getattr(ca, "__version__", ""))]
+            )
+            memo["index_key"] = hashlib.sha256(text.encode()).hexdigest()
+        except RuntimeError:
+            memo["index_key"] = None
+    key = memo["index_key"]
+    if key is None:
         return None
-    text = "\n".join([blob, " ".join(FLAGS), str(getattr(ca, "__version__", ""))])
-    key = hashlib.sha256(text.encode()).hexdigest()
     return _cache_root(cache) / "loops" / ".index" / f"{key[:32]}.json"
 
 
@@ -800,6 +806,9 @@ def stability_limit(eigenvalues: np.ndarray) -> dict[str, Any]:
     lam = lam[np.abs(lam) > 1e-12]
     if not len(lam):
         return {"dt_limit_s": float("inf"), "abs_lambda_max": 0.0, "lambda_limiting": None}
+    # the boundary's radius over θ ∈ [π/2, π] lies between 2.61 and 2.97 (< 2 × its least):
+    # an eigenvalue below half of |λ|max cannot set the limit
+    lam = lam[np.abs(lam) >= 0.5 * np.max(np.abs(lam))]
     theta = np.clip(np.abs(np.angle(lam)), np.pi / 2, np.pi)
     radii = {}
     h = np.empty(len(lam))
@@ -1298,7 +1307,10 @@ def jacobian_vm(loop: Any, x0: np.ndarray) -> np.ndarray:
     x0 = np.asarray(x0, dtype=float).ravel()
     h = 1e-6 * np.maximum(1.0, np.abs(x0))
     X = np.hstack([x0[:, None] + np.diag(h), x0[:, None] - np.diag(h)])
-    F = np.asarray(loop.f.map(2 * nx)(np.zeros((1, 2 * nx)), X))
+    memo = _memo(loop)
+    if "f_map" not in memo:
+        memo["f_map"] = loop.f.map(2 * nx)
+    F = np.asarray(memo["f_map"](np.zeros((1, 2 * nx)), X))
     return (F[:, :nx] - F[:, nx:]) / (2 * h)
 
 

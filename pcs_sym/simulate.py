@@ -39,6 +39,7 @@ __all__ = [
     "COMPILED_METHODS",
     "FIXED_STEP_METHODS",
     "METHODS",
+    "DEFAULT_METHOD",
     "DIVERGENCE",
     "MAX_SAMPLES",
     "MAX_ADAPTIVE_STEPS",
@@ -54,6 +55,8 @@ CASADI_METHODS = ("cvodes", "idas")
 #: Jacobian, IDAS "idas-dae" on the implicit form with the compiled residual and Jacobian,
 #: and "auto" (the cheapest of the VM's cvodes, adams, bdf and rk4 by :mod:`pcs_sym.method_cost`).
 COMPILED_METHODS = ("rk4", "rk38", "gauss", "adams", "bdf", "idas-dae", "auto")
+#: ``pcs-sym simulate``'s default method (the cost model's choice, :mod:`pcs_sym.method_cost`).
+DEFAULT_METHOD = "auto"
 #: Methods that take a fixed step ``dt``.
 FIXED_STEP_METHODS = ("rk4", "rk38", "gauss")
 METHODS = (*SCIPY_METHODS, *CASADI_METHODS, *COMPILED_METHODS)
@@ -522,11 +525,11 @@ VALIDITY_SAMPLES = 200
 def trajectory_warnings(model: PCSModel, t: np.ndarray, q: np.ndarray) -> list[str]:
     """:func:`pcs_sym.statics.validity_warnings` at the sample of the largest material strain
     (of :data:`VALIDITY_SAMPLES` evenly spaced ones and the last), with its time."""
-    from .statics import material_strain, validity_warnings
+    from .statics import material_strains, validity_warnings
 
     if not len(t) or model.n == 0:
         return []
     picks = np.unique(np.r_[np.linspace(0, len(t) - 1, VALIDITY_SAMPLES).astype(int), len(t) - 1])
-    worst = [float(np.max(material_strain(model, q[k]))) for k in picks]
+    worst = np.max(material_strains(model, q[picks]), axis=(1, 2))
     k = int(picks[int(np.argmax(worst))])
     return [f"{w} (at t = {t[k]:.4g} s)" for w in validity_warnings(model, q[k])]

@@ -88,15 +88,26 @@ def _statics_residual(model: PCSModel) -> ca.Function:
 def material_strain(model: PCSModel, q: Any) -> np.ndarray:
     """(sections, 6): ρ·|κ − κ*| for torsion and bending (ρ: the section's own surface
     distance, see :func:`validity_warnings`), |ε − ε*| for stretch and shear."""
-    xi = np.asarray(model.strains(q), dtype=float)
+    return material_strains(model, np.asarray(q, dtype=float).reshape(1, -1))[0]
+
+
+def material_strains(model: PCSModel, Q: Any) -> np.ndarray:
+    """:func:`material_strain` at every row of Q (k × n) as (k, sections, 6): the section
+    strains are affine in q (ξ*_i + B ∫Φ q_i), so ``model.strains`` is evaluated n + 1 times,
+    not once per row."""
+    Q = np.asarray(Q, dtype=float).reshape(-1, model.n)
     rest = np.asarray(model.strains(model.zeros()), dtype=float)
+    cols = np.stack(
+        [np.asarray(model.strains(e), dtype=float) - rest for e in np.eye(model.n)], axis=-1
+    )
+    dxi = np.einsum("sjn,kn->ksj", cols.reshape(*rest.shape, model.n), Q)
     mdl = model.model
     inside = 1e-9 * mdl.lengths  # each section's own ends (a segment's boundary is shared)
     ends = zip(mdl.starts + inside, mdl.ends - inside, strict=True)
     reach = np.array(
         [np.max([_surface_reach(section_at(model.config, x)) for x in e], axis=0) for e in ends]
     )
-    return np.hstack([reach * np.abs(xi[:, :3] - rest[:, :3]), np.abs(xi[:, 3:] - rest[:, 3:])])
+    return np.concatenate([reach * np.abs(dxi[..., :3]), np.abs(dxi[..., 3:])], axis=-1)
 
 
 def validity_warnings(model: PCSModel, q: Any) -> list[str]:

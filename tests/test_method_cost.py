@@ -101,3 +101,15 @@ def test_the_documented_spectra_and_steps(stiff_loop, free_loop):
     four = closed_loop(_peer_rod_model(PeerRod(), 4, 3))
     free = spectrum_facts(np.linalg.eigvals(jacobian_vm(four, np.zeros(four.nx))), 0.2)
     assert free["rho"] == pytest.approx(4.7e3, rel=0.01) and abs(free["zeta"]) < 1e-6
+
+
+def test_rk4_radius_bounds_behind_the_stability_shortcut():
+    """stability_limit skips eigenvalues below |λ|max / 2: RK4's boundary radius over
+    θ ∈ [π/2, π] stays within a factor 2 (2.61 … 2.97), and the limit is unchanged."""
+    from pcs_sym.integrators import _rk4_radius
+
+    r = np.array([_rk4_radius(t) for t in np.linspace(np.pi / 2, np.pi, 50)])
+    assert 2.6 < r.min() and r.max() < 2.97 and r.max() < 2 * r.min()
+    lam = np.array([-1e4, -2e3 + 4e3j, 6e3j, -30.0 + 1j])
+    h = min(_rk4_radius(min(max(abs(np.angle(z)), np.pi / 2), np.pi)) / abs(z) for z in lam)
+    assert stability_limit(lam)["dt_limit_s"] == pytest.approx(h, rel=1e-9)

@@ -22,6 +22,7 @@ from .realtime import realtime_cases
 from .report import markdown_report
 from .scaling import scaling_cases
 from .settings import CASE_GROUPS, BenchSettings
+from .simulate_cases import rollouts_cases, simulate_cases
 
 __all__ = ["run_benchmarks", "jsonable"]
 
@@ -89,6 +90,8 @@ def run_benchmarks(
         "mujoco": lambda: mujoco_cases(settings, progress),
         "dcm": lambda: dcm_cases(settings, progress),
         "mpc": lambda: mpc_cases(settings, progress),
+        "simulate": lambda: simulate_cases(settings, progress),
+        "rollouts": lambda: rollouts_cases(settings, progress),
     }
     cases: list[dict[str, Any]] = []
     for group in CASE_GROUPS:

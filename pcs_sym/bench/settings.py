@@ -11,7 +11,7 @@ __all__ = ["RTOL", "ATOL", "CASE_GROUPS", "PeerRod", "BenchSettings"]
 #: The paper's tolerances, used by every simulation of the benchmarks.
 RTOL, ATOL = 1e-7, 1e-9
 #: The case groups, in the order :func:`pcs_sym.bench.run_benchmarks` runs them.
-CASE_GROUPS = ("realtime", "scaling", "pyelastica", "mujoco", "dcm", "mpc")
+CASE_GROUPS = ("realtime", "scaling", "pyelastica", "mujoco", "dcm", "mpc", "simulate", "rollouts")
 
 
 @dataclass(frozen=True)
@@ -72,6 +72,9 @@ class BenchSettings:
     dcm_grid_steps: int = 4
     reference_sections: int = 16
     mpc_time: float = 5.0
+    repeats: int = 3
+    rollouts_runs: int = 256
+    rollouts_horizon: float = 0.2
     cases: tuple[str, ...] = CASE_GROUPS
 
     @classmethod
@@ -94,6 +97,8 @@ class BenchSettings:
             relax_time=0.6,
             reference_sections=8,
             mpc_time=1.0,
+            repeats=2,
+            rollouts_horizon=0.1,
             dcm_steps=5,
             dcm_pcs_horizon=0.2,
             dcm_grid_steps=0,

@@ -17,7 +17,7 @@ from ..control.registry import (
 )
 from ..errors import SolverError
 from ..paper import run_paper, steady_state_error
-from ..simulate import ATOL, FIXED_STEP_METHODS, METHODS, RTOL, simulate
+from ..simulate import ATOL, DEFAULT_METHOD, FIXED_STEP_METHODS, METHODS, RTOL, simulate
 from ..validate import finite_scalar
 from .common import UsageError, check_writable_dir, cli_config, cli_model
 
@@ -45,7 +45,7 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
     p.add_argument(
         "--reading", default=DEFAULTS.reading, help="paper (u replaces τ(q)) or physical"
     )
-    p.add_argument("--method", default="auto", help=", ".join(METHODS))
+    p.add_argument("--method", default=DEFAULT_METHOD, help=", ".join(METHODS))
     p.add_argument("--dt", type=float, default=None, help="fixed step of rk4/rk38/gauss, s")
     p.add_argument("--progress", action="store_true")
     p.add_argument("--compiled", action="store_true", help="use the compiled C fd (codegen)")

@@ -33,6 +33,7 @@ import numpy as np
 
 from ...simulate import closed_loop, simulate
 from ..common import case, failed, first_line, say, skipped
+from ..default_path import default_run
 from ..settings import ATOL, RTOL, BenchSettings, PeerRod
 from .pyelastica import _distribution_version, _peer_rod_model, _tip_error, elastica_cantilever
 
@@ -255,7 +256,8 @@ def _mujoco_compare(mj: Any, settings: BenchSettings, progress: bool) -> list[di
 
     say(progress, f"mujoco: {T:g} s of dynamics in both codes and the tight reference")
     loop = closed_loop(model)
-    traj = simulate(loop, T, method="cvodes", rtol=RTOL, atol=ATOL, dt_out=1e-3)
+    traj, path = default_run(loop, T)
+    vm = simulate(loop, T, method="cvodes", rtol=RTOL, atol=ATOL, dt_out=1e-3)
     fine = _peer_rod_model(rod, settings.reference_sections, points, modes=("kz",))
     tight = simulate(
         closed_loop(fine), T, method="cvodes", rtol=REFERENCE_RTOL, atol=REFERENCE_ATOL, dt_out=1e-3
@@ -273,7 +275,8 @@ def _mujoco_compare(mj: Any, settings: BenchSettings, progress: bool) -> list[di
         case_id=DYNAMICS_ID,
         tip_error_L={"pcs_sym": err_pcs, "peer": err_mj},
         horizon_s=T,
-        pcs_method="cvodes",
+        **path,
+        pcs_cvodes_seconds=vm.wall_time_s,
         pcs_success=traj.success,
         pcs_rhs_evaluations=traj.n_rhs,
         reference_seconds=tight.wall_time_s,

@@ -22,6 +22,7 @@ from ...functions import PCSModel, build_model
 from ...references import reissner_cantilever
 from ...simulate import closed_loop, simulate
 from ..common import case, failed, first_line, say, skipped
+from ..default_path import default_run
 from ..settings import ATOL, RTOL, BenchSettings, PeerRod
 
 __all__ = ["pyelastica_cases", "elastica_cantilever"]
@@ -251,7 +252,8 @@ def _pyelastica_compare(ea: Any, settings: BenchSettings, progress: bool) -> lis
     model = _peer_rod_model(rod, settings.rod_sections, settings.rod_quadrature_points)
     build_s = time.perf_counter() - start
     loop = closed_loop(model)
-    traj = simulate(loop, T, method="cvodes", rtol=RTOL, atol=ATOL, dt_out=1e-3)
+    traj, path = default_run(loop, T)
+    vm = simulate(loop, T, method="cvodes", rtol=RTOL, atol=ATOL, dt_out=1e-3)
     bdf = simulate(loop, T, method="BDF", rtol=RTOL, atol=ATOL, dt_out=1e-3)
     loose = simulate(loop, T, method="cvodes", rtol=1e-4, atol=1e-6, dt_out=1e-3)
     pe = _pyelastica_run(ea, rod, settings.pyelastica_elements, T)
@@ -282,10 +284,14 @@ def _pyelastica_compare(ea: Any, settings: BenchSettings, progress: bool) -> lis
         ),
         reference_seconds=tight.wall_time_s,
         horizon_s=T,
-        pcs_method="cvodes",
+        **path,
         pcs_success=traj.success,
         pcs_rhs_evaluations=traj.n_rhs,
         pcs_build_s=build_s,
+        pcs_cvodes_seconds=vm.wall_time_s,
+        pcs_cvodes_vs_default_tip_over_L=float(
+            np.max(np.linalg.norm(vm.tip_position - traj.tip_position, axis=1)) / L
+        ),
         pcs_bdf_seconds=bdf.wall_time_s,
         pcs_bdf_rhs_evaluations=bdf.n_rhs,
         pcs_bdf_vs_cvodes_tip_over_L=float(

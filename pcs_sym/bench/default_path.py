@@ -1,0 +1,38 @@
+"""pcs-sym's side of a peer case as a user runs it: ``simulate`` with its default method.
+
+The compiled loop is built first when a C compiler is there (not timed, as PyElastica's
+numba warm-up is not: the cost of a first build is ``simulate/first-result``'s case), then
+``simulate(method=DEFAULT_METHOD)`` runs at the bench's tolerances and the case records what
+``auto`` picked and why.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from ..simulate import DEFAULT_METHOD, Trajectory, simulate
+from .realtime import compiled_support
+from .settings import ATOL, RTOL
+
+__all__ = ["default_run"]
+
+
+def default_run(loop: Any, T: float, dt_out: float = 1e-3) -> tuple[Trajectory, dict[str, Any]]:
+    """(the trajectory, the case's ``pcs_method``, ``pcs_method_reason``,
+    ``pcs_loop_build_s``, ``pcs_tolerances``)."""
+    build_s = None
+    if compiled_support()[0]:
+        from ..integrators import compile_loop
+
+        start = time.perf_counter()
+        compile_loop(loop)
+        build_s = time.perf_counter() - start
+    traj = simulate(loop, T, method=DEFAULT_METHOD, rtol=RTOL, atol=ATOL, dt_out=dt_out)
+    return traj, {
+        "pcs_method": traj.extras.get("method_chosen", traj.method),
+        "pcs_default_method": DEFAULT_METHOD,
+        "pcs_method_reason": traj.extras.get("method_reason"),
+        "pcs_loop_build_s": build_s,
+        "pcs_tolerances": [RTOL, ATOL],
+    }

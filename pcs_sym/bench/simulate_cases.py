@@ -1,0 +1,187 @@
+"""The user's path of ``simulate``: ``simulate/auto-vs-best``, ``simulate/first-result``,
+``rollouts/threads``.
+
+- ``simulate/auto-vs-best`` (``ratio``): on each bench rod (:mod:`pcs_sym.bench.rods`: the
+  damped 6-DoF rod over 3 s, the undamped PyElastica rod with ``rod_sections`` planar
+  sections over ``rod_horizon``), with the compiled loop cached (built first, not timed),
+  ``auto``'s wall time (its decision included) over that of the fastest of the adaptive
+  candidates ``cvodes`` (VM), ``adams`` and ``bdf`` at the same rtol / atol (the bench's
+  1e-7 / 1e-9; the fixed-step rk4 has no tolerance and is not in the comparison); each time
+  the best of ``repeats``; the case's ratio is the worst rod's. In quick mode a candidate
+  whose cost-model estimate is above :data:`QUICK_SKIP` times the fastest measured one is
+  not run (listed in ``not_run`` with its estimate; the damped rod's Adams, ≈ 18 s).
+- ``simulate/first-result`` (``seconds``): the damped 6-DoF rod from its config to the
+  result of 3 s simulated with ``simulate``'s default method, on an empty cache (a fresh
+  temporary ``$PCS_SYM_CACHE``): model build, closed loop, decision and run. Baseline: the
+  simulated time.
+- ``rollouts/threads`` (``speedup``): ``rollouts_runs`` rollouts of a 6-DoF rod (two planar
+  0.2 m sections of the octopus arm's material, random bent states and input sequences,
+  ``rollouts_horizon`` s, rk4 in compiled intervals) on 1 and 2 threads (build untimed, best
+  of ``repeats``); ``speedup`` = 1 thread / 2 threads.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from typing import Any
+
+import numpy as np
+
+from ..simulate import DEFAULT_METHOD, closed_loop, simulate
+from .common import cache_env, case, say
+from .peers.pyelastica import _peer_rod_model
+from .rods import DAMPED_HORIZON, damped_rod, damped_rod_config
+from .settings import ATOL, RTOL, BenchSettings
+
+__all__ = ["simulate_cases", "rollouts_cases", "AUTO_ID", "FIRST_ID", "THREADS_ID"]
+
+AUTO_ID, FIRST_ID, THREADS_ID = "simulate/auto-vs-best", "simulate/first-result", "rollouts/threads"
+#: The adaptive candidates auto is compared against.
+ADAPTIVE = ("cvodes", "adams", "bdf")
+#: Quick mode: candidates estimated above this many times the fastest measured are not run.
+QUICK_SKIP = 30.0
+
+
+def _best_wall(loop: Any, T: float, method: str, repeats: int) -> tuple[float, Any]:
+    runs = [
+        simulate(loop, T, method=method, rtol=RTOL, atol=ATOL, dt_out=1e-2) for _ in range(repeats)
+    ]
+    tr = min(runs, key=lambda r: r.wall_time_s)
+    if not tr.success:
+        raise RuntimeError(f"{method}: {tr.message}")
+    return tr.wall_time_s, tr
+
+
+def _auto_vs_best(settings: BenchSettings, progress: bool) -> dict[str, Any]:
+    from ..integrators import compile_loop
+
+    rods = {
+        "damped": (damped_rod(), DAMPED_HORIZON),
+        "undamped": (
+            _peer_rod_model(settings.rod, settings.rod_sections, settings.rod_quadrature_points),
+            settings.rod_horizon,
+        ),
+    }
+    per_rod: dict[str, Any] = {}
+    for name, (model, T) in rods.items():
+        loop = closed_loop(model)
+        say(progress, f"simulate/auto-vs-best: {name} rod, building its compiled loop (untimed)")
+        compile_loop(loop)
+        auto_s, auto = _best_wall(loop, T, "auto", settings.repeats)
+        estimates = auto.extras["method_estimates_s"]
+        times: dict[str, float] = {}
+        not_run: dict[str, float] = {}
+        tips = {}
+        for m in sorted(ADAPTIVE, key=lambda m: estimates.get(m, np.inf)):
+            fastest = min(times.values(), default=np.inf)
+            if settings.quick and times and estimates.get(m, np.inf) > QUICK_SKIP * fastest:
+                not_run[m] = estimates.get(m, np.inf)
+                continue
+            say(progress, f"simulate/auto-vs-best: {name} rod, {m}")
+            times[m], tr = _best_wall(loop, T, m, settings.repeats)
+            tips[m] = tr.tip_position[-1]
+        best = min(times, key=times.__getitem__)
+        per_rod[name] = {
+            "horizon_s": T,
+            "n": model.n,
+            "auto_method": auto.extras["method_chosen"],
+            "auto_seconds": auto_s,
+            "auto_decision_s": auto.extras.get("decision_s"),
+            "method_reason": auto.extras["method_reason"],
+            "seconds": times,
+            "estimates_s": estimates,
+            "not_run": not_run,
+            "fastest": best,
+            "ratio": auto_s / times[best],
+            "tip_spread_m": float(
+                max(np.linalg.norm(tips[m] - auto.tip_position[-1]) for m in tips)
+            ),
+        }
+    worst = max(per_rod, key=lambda k: per_rod[k]["ratio"])
+    w = per_rod[worst]
+    return case(
+        "simulate: auto over the fastest method",
+        w["auto_seconds"],
+        f"the fastest adaptive method ({w['fastest']}) on the {worst} rod",
+        w["seconds"][w["fastest"]],
+        case_id=AUTO_ID,
+        worst_rod=worst,
+        rods=per_rod,
+        rtol=RTOL,
+        atol=ATOL,
+    )
+
+
+def _first_result(progress: bool) -> dict[str, Any]:
+    from ..functions import build_model
+
+    say(progress, "simulate/first-result: the damped 6-DoF rod on an empty cache")
+    with tempfile.TemporaryDirectory(prefix="pcs-first-") as root, cache_env(root):
+        start = time.perf_counter()
+        model = build_model(damped_rod_config())
+        built = time.perf_counter()
+        tr = simulate(model, DAMPED_HORIZON, method=DEFAULT_METHOD, dt_out=1e-2)
+        seconds = time.perf_counter() - start
+    if not tr.success:
+        raise RuntimeError(f"first result: {tr.message}")
+    return case(
+        "simulate: first result, empty cache",
+        seconds,
+        f"simulated time ({DAMPED_HORIZON:g} s)",
+        DAMPED_HORIZON,
+        case_id=FIRST_ID,
+        method=DEFAULT_METHOD,
+        method_chosen=tr.extras.get("method_chosen", tr.method),
+        model_build_s=built - start,
+        simulate_s=seconds - (built - start),
+        run_wall_time_s=tr.wall_time_s,
+        n=model.n,
+    )
+
+
+def simulate_cases(settings: BenchSettings, progress: bool = False) -> list[dict[str, Any]]:
+    """``simulate/auto-vs-best`` and ``simulate/first-result`` (module docstring)."""
+    return [_auto_vs_best(settings, progress), _first_result(progress)]
+
+
+def rollouts_cases(settings: BenchSettings, progress: bool = False) -> list[dict[str, Any]]:
+    """``rollouts/threads`` (module docstring)."""
+    from ..batch_rollouts import rollouts
+    from ..config import octopus_arm
+    from ..functions import build_model
+
+    model = build_model(octopus_arm(rod={"sections": 2, "length": 0.4, "strain_modes": "planar"}))
+    B, T = settings.rollouts_runs, settings.rollouts_horizon
+    rng = np.random.default_rng(26)
+    X0 = np.zeros((B, 2 * model.n))
+    X0[:, : model.n] = rng.normal(size=(B, model.n)) * np.tile([1.0, 0.02, 0.02], 2)
+    K = int(round(T / 1e-2))
+    U = 0.05 * rng.normal(size=(B, K, model.n_u))
+    say(progress, f"rollouts/threads: {B} rollouts, building the interval (untimed)")
+    rollouts(model, X0[:1], U[:1], T, compiled=True)
+
+    def best(threads: int) -> tuple[float, Any]:
+        runs = [
+            rollouts(model, X0, U, T, threads=threads, compiled=True)
+            for _ in range(settings.repeats)
+        ]
+        return min(r.wall_time_s for r in runs), runs[0]
+
+    one, r1 = best(1)
+    two, r2 = best(2)
+    return [
+        case(
+            "rollouts: 2 threads over 1",
+            two,
+            "1 thread",
+            one,
+            case_id=THREADS_ID,
+            speedup=one / two,
+            runs=B,
+            horizon_s=T,
+            dt=r1.dt,
+            n=model.n,
+            max_difference_1_vs_2_threads=float(np.max(np.abs(r1.x - r2.x))),
+        )
+    ]
