@@ -60,6 +60,13 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
         "(rk4, rk38, gauss) even above the step budget (1e7 steps)",
     )
     _add_accuracy_and_output(p)
+    p.add_argument(
+        "--batch",
+        metavar="FILE.npz",
+        help="many rollouts in one call (pcs_sym.rollouts): arrays x0 (B × 2n) and optionally "
+        "u; open loop (--controller none), rk4/rk38; the arrays go to --out FILE.npz",
+    )
+    p.add_argument("--threads", type=int, default=1, help="threads of --batch (default 1)")
     p = sub.add_parser(
         "paper", parents=[common], help="reproduce the paper's experiments with figures"
     )
@@ -82,6 +89,8 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
     if args.reading not in READINGS:
         raise UsageError(f"--reading: expected one of {', '.join(READINGS)}, got {args.reading!r}")
     _check_method(args.method)
+    if args.batch is not None:
+        return _cmd_batch(args)
     from .viz import check_run_outputs, write_run
 
     check_run_outputs(args.animate, args.vtk)
@@ -121,6 +130,70 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
         out["steady_state_error"] = steady_state_error(traj, ctrl.reference, rate=False)
     if args.animate or args.vtk:  # pcs_sym.render: the run as a 3-D tube
         out.update(write_run(traj, model, args.animate, args.vtk, progress=args.progress))
+    return out
+
+
+#: The methods of ``--batch`` (``auto`` runs rk4 there).
+BATCH_METHODS = ("auto", "rk4", "rk38")
+
+
+def _cmd_batch(args: Any) -> dict[str, Any]:
+    """``simulate --batch FILE.npz --out OUT.npz``: :func:`pcs_sym.rollouts` on the file's x0s
+    and inputs, written atomically (:mod:`pcs_sym.batch_file`); exit 1 if one diverged."""
+    from ..batch_file import check_batch_out, read_batch, write_batch
+    from ..batch_rollouts import rollouts
+
+    if args.controller != "none":
+        raise UsageError(
+            f"--batch: rollouts are open loop (inputs u from the file), got --controller "
+            f"{args.controller}; pass --controller none"
+        )
+    if args.method not in BATCH_METHODS:
+        raise UsageError(
+            f"--method: --batch runs {', '.join(BATCH_METHODS)} (auto: rk4), got {args.method!r}"
+        )
+    for option in ("rtol", "atol", "animate", "vtk"):
+        if getattr(args, option) is not None:
+            raise UsageError(f"--{option}: not with --batch (fixed steps; arrays in --out)")
+    if not (np.isfinite(args.time) and args.time > 0):
+        raise UsageError(f"--time: expected a positive duration (s), got {args.time}")
+    if args.threads < 1:
+        raise UsageError(f"--threads: expected a positive integer, got {args.threads}")
+    out_path = check_batch_out(args.out)
+    cli_config(args)
+    model = cli_model(args)
+    x0s, u = read_batch(args.batch, model.n)
+    scheme = "rk4" if args.method == "auto" else args.method
+    r = rollouts(
+        model,
+        x0s,
+        u,
+        args.time,
+        dt_out=1e-2,
+        dt=args.dt,
+        scheme=scheme,
+        threads=args.threads,
+        compiled=args.compiled,
+    )
+    written = write_batch(r, out_path, model.basis.names)
+    out: dict[str, Any] = {
+        "t": float(r.t[-1]),
+        "q_final": r.q[:, -1].tolist(),
+        "tip_position": r.tip_position[:, -1].tolist(),
+        "wall_time_s": r.wall_time_s,
+        "success": bool(r.success.all()),
+        "method": args.method,
+        "method_chosen": scheme,
+        "batch": int(len(x0s)),
+        "samples": int(len(r.t)),
+        "dt": r.dt,
+        "steps_per_sample": r.steps_per_sample,
+        "threads": args.threads,
+        "failed": [int(b) for b in np.flatnonzero(~r.success)],
+        "out": str(written),
+    }
+    if not out["success"]:
+        raise SolverError(f"simulate --batch: rollouts {out['failed']} diverged", state=out)
     return out
 
 
