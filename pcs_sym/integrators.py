@@ -719,7 +719,8 @@ def loop_cached(loop: Any, *, cache: Path | str | None = None) -> bool:
     """Whether :func:`compile_loop` would load ``loop`` without compiling: already loaded in
     this process, or the index names an entry with its ``meta.json`` (the full check of
     :meth:`pcs_sym.cache.Entry.check` still runs when it is loaded)."""
-    if ("base", str(cache)) in _memo(loop):
+    memo = _memo(loop)
+    if ("base", str(cache)) in memo or ("indexed", str(cache)) in memo:
         return True
     path = _index_path(loop, cache)
     if path is None or not path.exists():
@@ -730,8 +731,10 @@ def loop_cached(loop: Any, *, cache: Path | str | None = None) -> bool:
         name = json.loads(path.read_text())["directory"]
     except (OSError, ValueError, KeyError, TypeError):
         return False
-    entry = _cache_root(cache) / "loops" / str(name)
-    return (entry / "meta.json").exists()
+    found = (_cache_root(cache) / "loops" / str(name) / "meta.json").exists()
+    if found:  # within this process the entry stays (a removed one is rebuilt when loaded)
+        _memo(loop)[("indexed", str(cache))] = True
+    return found
 
 
 def compile_rk(
@@ -1318,13 +1321,15 @@ def choose_auto(loop: Any, x0: np.ndarray, T: float, rtol: float) -> tuple[Any, 
     """``auto``'s choice for ``loop`` from x0 (:func:`pcs_sym.method_cost.choose_by_cost`):
     the VM spectrum (:func:`jacobian_vm`, with obstacles also with every contact point pressed
     in for RK4's limit), the horizon, ``rtol``, and whether the compiled loop is cached
-    (:func:`loop_cached`); above :data:`FLAT_MAX_SECTIONS` sections with obstacles only the VM
-    keeps the contact terms. Returns (the chosen :class:`~pcs_sym.method_cost.MethodCost`,
-    the reason, every estimate)."""
+    (:func:`loop_cached`; a loop already loaded in this process gives its compiled Jacobian
+    instead of the VM's differences); above :data:`FLAT_MAX_SECTIONS` sections with
+    obstacles only the VM keeps the contact terms. Returns (the chosen
+    :class:`~pcs_sym.method_cost.MethodCost`, the reason, every estimate)."""
     from .method_cost import choose_by_cost
 
     model = loop.model
-    A = jacobian_vm(loop, x0)
+    loaded = _memo(loop).get(("base", "None"))  # compiled and loaded in this process
+    A = loaded.jacobian(0.0, x0) if loaded is not None else jacobian_vm(loop, x0)
     lam = np.linalg.eigvals(A)
     limit = stability_limit(lam)["dt_limit_s"]
     if model.config.obstacles:  # RK4's limit also with every contact point pressed in
