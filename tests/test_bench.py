@@ -402,3 +402,15 @@ def test_mpc_step_case_reports_median_and_max():
     assert 0 < case["median_ms"] <= case["max_ms"]
     assert case["seconds"] == pytest.approx(1e-3 * case["median_ms"])
     assert case["baseline_seconds"] == pytest.approx(0.1)  # the sample time
+
+
+def test_first_result_case_runs_the_default_on_an_empty_cache():
+    """``simulate/first-result``: the damped 6-DoF rod, 3 s, the default method (auto: the
+    VM, since nothing is cached), seconds = build + simulate, ratio over the 3 s simulated."""
+    from pcs_sym.bench.simulate_cases import FIRST_ID, first_result_case
+
+    c = first_result_case()
+    _check_case(c)
+    assert c["id"] == FIRST_ID and c["baseline_seconds"] == 3.0 and c["n"] == 6
+    assert c["method"] == "auto" and c["method_chosen"] == "cvodes"
+    assert c["seconds"] == pytest.approx(c["model_build_s"] + c["simulate_s"])

@@ -25,6 +25,10 @@ worth comparing between runs). One module per case group:
    against pcs-sym on the same setting.
 6. :mod:`~pcs_sym.bench.mpc_step` (``mpc/rti-step``): the median and largest step of
    the MPC's real-time iteration on ``pcs-sym mpc``'s setpoint task.
+7. :mod:`~pcs_sym.bench.simulate_cases` (``simulate/auto-vs-best``,
+   ``simulate/first-result``, ``rollouts/threads``): the user's path of ``simulate`` (its
+   default ``auto`` against the fastest method, the first result on an empty cache) and
+   the batched rollouts on 1 and 2 threads.
 
 Every case has a stable ``id`` (``realtime/arm-b2``, ``derivatives/jac-over-fd``,
 ``build/closed-loop/N=…``, ``peer/pyelastica-dynamics``, ``peer/pyelastica-statics``,

@@ -11,9 +11,9 @@
   whose cost-model estimate is above :data:`QUICK_SKIP` times the fastest measured one is
   not run (listed in ``not_run`` with its estimate; the damped rod's Adams, ≈ 18 s).
 - ``simulate/first-result`` (``seconds``): the damped 6-DoF rod from its config to the
-  result of 3 s simulated with ``simulate``'s default method, on an empty cache (a fresh
-  temporary ``$PCS_SYM_CACHE``): model build, closed loop, decision and run. Baseline: the
-  simulated time.
+  result of 3 s simulated with ``simulate``'s default method, in a fresh process on an
+  empty cache (a temporary ``$PCS_SYM_CACHE``): model build, closed loop, decision and run
+  (the imports, ``import_s``, not counted). Baseline: the simulated time.
 - ``rollouts/threads`` (``speedup``): ``rollouts_runs`` rollouts of a 6-DoF rod (two planar
   0.2 m sections of the octopus arm's material, random bent states and input sequences,
   ``rollouts_horizon`` s, rk4 in compiled intervals) on 1 and 2 threads (build untimed, best
@@ -23,18 +23,24 @@
 from __future__ import annotations
 
 import tempfile
-import time
 from typing import Any
 
 import numpy as np
 
-from ..simulate import DEFAULT_METHOD, closed_loop, simulate
-from .common import cache_env, case, say
+from ..simulate import closed_loop, simulate
+from .common import case, say
 from .peers.pyelastica import _peer_rod_model
-from .rods import DAMPED_HORIZON, damped_rod, damped_rod_config
+from .rods import DAMPED_HORIZON, damped_rod
 from .settings import ATOL, RTOL, BenchSettings
 
-__all__ = ["simulate_cases", "rollouts_cases", "AUTO_ID", "FIRST_ID", "THREADS_ID"]
+__all__ = [
+    "simulate_cases",
+    "rollouts_cases",
+    "first_result_case",
+    "AUTO_ID",
+    "FIRST_ID",
+    "THREADS_ID",
+]
 
 AUTO_ID, FIRST_ID, THREADS_ID = "simulate/auto-vs-best", "simulate/first-result", "rollouts/threads"
 #: The adaptive candidates auto is compared against.
@@ -113,36 +119,60 @@ def _auto_vs_best(settings: BenchSettings, progress: bool) -> dict[str, Any]:
     )
 
 
-def _first_result(progress: bool) -> dict[str, Any]:
-    from ..functions import build_model
+#: The fresh process of ``simulate/first-result``: imports, then times config → result.
+_FIRST = """
+import json, sys, time
+t0 = time.perf_counter()
+from pcs_sym.bench.rods import DAMPED_HORIZON, damped_rod_config
+from pcs_sym.functions import build_model
+from pcs_sym.simulate import DEFAULT_METHOD, simulate
+t1 = time.perf_counter()
+model = build_model(damped_rod_config())
+t2 = time.perf_counter()
+tr = simulate(model, DAMPED_HORIZON, method=DEFAULT_METHOD, dt_out=1e-2)
+t3 = time.perf_counter()
+print(json.dumps({"import_s": t1 - t0, "model_build_s": t2 - t1, "simulate_s": t3 - t2,
+    "success": bool(tr.success), "message": tr.message, "method": DEFAULT_METHOD,
+    "method_chosen": tr.extras.get("method_chosen", tr.method), "n": model.n,
+    "run_wall_time_s": tr.wall_time_s}))
+"""
 
-    say(progress, "simulate/first-result: the damped 6-DoF rod on an empty cache")
-    with tempfile.TemporaryDirectory(prefix="pcs-first-") as root, cache_env(root):
-        start = time.perf_counter()
-        model = build_model(damped_rod_config())
-        built = time.perf_counter()
-        tr = simulate(model, DAMPED_HORIZON, method=DEFAULT_METHOD, dt_out=1e-2)
-        seconds = time.perf_counter() - start
-    if not tr.success:
-        raise RuntimeError(f"first result: {tr.message}")
+
+def first_result_case(progress: bool = False) -> dict[str, Any]:
+    """``simulate/first-result`` (module docstring), in a fresh Python process (nothing built
+    in memory either) with an empty ``$PCS_SYM_CACHE``; ``import_s`` is reported, not
+    counted."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    say(progress, "simulate/first-result: the damped 6-DoF rod, a fresh process, empty cache")
+    with tempfile.TemporaryDirectory(prefix="pcs-first-") as root:
+        env = dict(os.environ, PCS_SYM_CACHE=root)
+        done = subprocess.run(
+            [sys.executable, "-c", _FIRST], env=env, capture_output=True, text=True, check=False
+        )
+    if done.returncode != 0:
+        lines = (done.stderr or "no output").strip().splitlines()
+        raise RuntimeError(f"first result: the fresh process failed: {lines[-1]}")
+    facts = json.loads(done.stdout.strip().splitlines()[-1])
+    if not facts.pop("success"):
+        raise RuntimeError(f"first result: {facts['message']}")
+    seconds = facts["model_build_s"] + facts["simulate_s"]
     return case(
         "simulate: first result, empty cache",
         seconds,
         f"simulated time ({DAMPED_HORIZON:g} s)",
         DAMPED_HORIZON,
         case_id=FIRST_ID,
-        method=DEFAULT_METHOD,
-        method_chosen=tr.extras.get("method_chosen", tr.method),
-        model_build_s=built - start,
-        simulate_s=seconds - (built - start),
-        run_wall_time_s=tr.wall_time_s,
-        n=model.n,
+        **facts,
     )
 
 
 def simulate_cases(settings: BenchSettings, progress: bool = False) -> list[dict[str, Any]]:
     """``simulate/auto-vs-best`` and ``simulate/first-result`` (module docstring)."""
-    return [_auto_vs_best(settings, progress), _first_result(progress)]
+    return [_auto_vs_best(settings, progress), first_result_case(progress)]
 
 
 def rollouts_cases(settings: BenchSettings, progress: bool = False) -> list[dict[str, Any]]:
