@@ -247,7 +247,7 @@ def test_registered_damping_law(damping_law, capsys, tmp_path):
     toml = tmp_path / "rod.toml"
     toml.write_text(DAMPED_ROD_TOML)
     argv = ["simulate", "--config", str(toml), "--controller", "damping", "--time", "8"]
-    assert main([*argv, "--json"]) == 0
+    assert main([*argv, "--method", "BDF", "--json"]) == 0  # the sweep task's default method
     cli = json.loads(capsys.readouterr().out)
     assert cli["success"] and "steady_state_error" not in cli  # the law has no reference
     np.testing.assert_allclose(cli["q_final"], q_eq, rtol=0, atol=1e-4 * np.abs(q_eq).max())
