@@ -7,7 +7,8 @@
   ``auto``'s wall time (its decision included) over that of the fastest of the adaptive
   candidates ``cvodes`` (VM), ``adams`` and ``bdf`` at the same rtol / atol (the bench's
   1e-7 / 1e-9; the fixed-step rk4 has no tolerance and is not in the comparison); each time
-  the best of ``repeats``; the case's ratio is the worst rod's. In quick mode a candidate
+  the best of ``repeats`` (short runs repeated until they add up to 0.5 s, at most 15); the
+  case's ratio is the worst rod's. In quick mode a candidate
   whose cost-model estimate is above :data:`QUICK_SKIP` times the fastest measured one is
   not run (listed in ``not_run`` with its estimate; the damped rod's Adams, ≈ 18 s).
 - ``simulate/first-result`` (``seconds``): the damped 6-DoF rod from its config to the
@@ -49,10 +50,17 @@ ADAPTIVE = ("cvodes", "adams", "bdf")
 QUICK_SKIP = 30.0
 
 
+#: Short runs are repeated until they add up to this many seconds (at most MAX_REPEATS):
+#: a 20 ms run on a shared machine needs more than the best of 2.
+MIN_TOTAL_S, MAX_REPEATS = 0.5, 15
+
+
 def _best_wall(loop: Any, T: float, method: str, repeats: int) -> tuple[float, Any]:
-    runs = [
-        simulate(loop, T, method=method, rtol=RTOL, atol=ATOL, dt_out=1e-2) for _ in range(repeats)
-    ]
+    runs: list[Any] = []
+    while len(runs) < repeats or (
+        sum(r.wall_time_s for r in runs) < MIN_TOTAL_S and len(runs) < MAX_REPEATS
+    ):
+        runs.append(simulate(loop, T, method=method, rtol=RTOL, atol=ATOL, dt_out=1e-2))
     tr = min(runs, key=lambda r: r.wall_time_s)
     if not tr.success:
         raise RuntimeError(f"{method}: {tr.message}")
