@@ -22,6 +22,7 @@ from .realtime import realtime_cases
 from .report import markdown_report
 from .scaling import scaling_cases
 from .settings import CASE_GROUPS, BenchSettings
+from .simulate_cases import rollouts_cases, simulate_cases
 
 __all__ = ["run_benchmarks", "jsonable"]
 
@@ -90,6 +91,8 @@ def run_benchmarks(
         "dcm": lambda: dcm_cases(settings, progress),
         "mpc": lambda: mpc_cases(settings, progress, arms=("planar",)),
         "mpc24": lambda: mpc_cases(settings, progress, arms=("arm24",)),
+        "simulate": lambda: simulate_cases(settings, progress),
+        "rollouts": lambda: rollouts_cases(settings, progress),
     }
     cases: list[dict[str, Any]] = []
     for group in CASE_GROUPS:
