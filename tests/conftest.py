@@ -1,5 +1,7 @@
 """Shared small models (built once per session: symbolic builds take seconds)."""
 
+import importlib.util
+
 import numpy as np
 import pytest
 
@@ -13,6 +15,15 @@ TWO_CABLES = [
     {"kind": "cable", "offset": [0, 0.05, 0], "until": 0.4},
     {"kind": "cable", "offset": [0, -0.05, 0], "until": 0.4},
 ]
+
+
+def pytest_addoption(parser):
+    """Without pytest-xdist (an environment older than the test extra), accept the ``-n`` and
+    ``--dist`` of pyproject's addopts and run the suite in one process."""
+    if importlib.util.find_spec("xdist") is None:
+        group = parser.getgroup("xdist", "pytest-xdist absent: one process")
+        group._addoption("-n", "--numprocesses", dest="numprocesses", default=None)
+        group._addoption("--dist", dest="dist", default="no")
 
 
 def cable_planar2():

@@ -1,6 +1,7 @@
 """3-D rendering: the tube mesh follows the model's backbone, figures show the configuration."""
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -181,8 +182,12 @@ def test_cli_simulate_animate_and_vtk(tmp_path, capsys):
 
 
 def test_pyvista_backend(cable_arm, tmp_path):
-    """The optional PyVista backend: a PNG whose pixels follow the configuration."""
-    pytest.importorskip("pyvista")
+    """The optional PyVista backend: a PNG whose pixels follow the configuration. The test
+    extra installs pyvista, so under CI (``CI`` set) a missing one fails instead of skipping."""
+    if os.environ.get("CI"):
+        import pyvista  # noqa: F401
+    else:
+        pytest.importorskip("pyvista", reason="pyvista: install the test extra")
     from pcs_sym.render.pyvista_backend import render_pyvista
 
     tube = Tube(cable_arm, per_section=6, points_around=12)
