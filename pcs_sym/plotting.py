@@ -106,8 +106,14 @@ def plot_backbones(
 def animate_backbone(
     traj: Any, model: Any, path: str | Path, *, frames: int = 60, fps: int = 15, title: str = ""
 ) -> Path:
-    """GIF of the arm's shape over time (matplotlib PillowWriter)."""
-    from matplotlib.animation import FuncAnimation, PillowWriter
+    """GIF of the arm's shape over time (matplotlib PillowWriter).
+
+    Each frame is drawn once, straight into the writer (``FuncAnimation.save`` draws it
+    twice, each time with constrained layout), in one layout: the limits, labels and title
+    are fixed, so the layout is found once, before the first frame.
+    """
+    import matplotlib as mpl
+    from matplotlib.animation import PillowWriter
 
     t, shapes = _backbones(traj, model, frames)
     lim = 1.1 * max(np.abs(shapes[:, :2]).max(), 1e-3)
@@ -121,15 +127,27 @@ def animate_backbone(
     ax.set_xlabel("world y (m)")
     ax.set_ylabel("world x (m)")
     ax.set_title(title, fontsize=9)
-
-    def update(k: int):
-        line.set_data(shapes[k][1], shapes[k][0])
-        label.set_text(f"t = {t[k]:.2f} s")
-        return line, label
-
-    anim = FuncAnimation(fig, update, frames=len(t), blit=True)
+    # constrained layout with an equal aspect moves the axes a little at every draw (the
+    # frames of FuncAnimation.save drifted by pixels): draw until it moves < 1e-5 of the
+    # figure (0.004 px here), keep that layout
+    where = np.full(4, np.inf)
+    for _ in range(50):
+        fig.canvas.draw()
+        now = np.array(ax.get_position().bounds)
+        if np.abs(now - where).max() < 1e-5:
+            break
+        where = now
+    fig.set_layout_engine("none")
+    writer = PillowWriter(fps=fps)
     path = Path(path)
-    with atomic_path(path) as tmp:  # the temporary name keeps the suffix (.gif)
-        anim.save(tmp, writer=PillowWriter(fps=fps))
+    with (
+        mpl.rc_context({"savefig.bbox": None}),
+        atomic_path(path) as tmp,  # the temporary name keeps the suffix (.gif)
+        writer.saving(fig, tmp, fig.dpi),
+    ):
+        for k in range(len(t)):
+            line.set_data(shapes[k][1], shapes[k][0])
+            label.set_text(f"t = {t[k]:.2f} s")
+            writer.grab_frame()
     plt.close(fig)
     return path
