@@ -204,7 +204,8 @@ def test_a_damaged_loop_is_rebuilt_with_a_message(tiny_config, tmp_path, monkeyp
     argv += ["--method", "bdf", "--json"]
     code, first, err = _cli(argv)
     assert code == 0 and first["rebuilt"] is None and "cache" not in err
-    (folder,) = (tmp_path / "loops").iterdir()
+    # the entry (the dot-folder beside it is the index of loops, `.index`)
+    (folder,) = [p for p in (tmp_path / "loops").iterdir() if not p.name.startswith(".")]
     key = json.loads((folder / "meta.json").read_text())["key"]
     entry = Entry("loop", key, folder, "pcs_loop.so")
     model = pcs_sym.build_model(pcs_sym.load_config(tiny_config))

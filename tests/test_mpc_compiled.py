@@ -174,11 +174,12 @@ def test_auto_skips_a_source_too_large_and_steps_in_the_vm(setpoint, cache, monk
     tr = ocp.transcribe(problem, "collocation", degree=1)
     monkeypatch.setattr(compiled, "AUTO_MAX_SOURCE_BYTES", 1000)
     monkeypatch.setattr("ocp.rti.AUTO_MAX_SOURCE_BYTES", 1000)
+    libraries = set(cache.rglob("*.so"))  # the module's other tests compile into this cache
     auto = ocp.OCPSolver(tr, "rti", compiled="auto")
     err = capsys.readouterr().err
     assert "above the 0.001 MB that is compiled by default" in err and err.count("\n") == 1
     assert auto.compiled is False and set(auto.compile_facts) == {"skipped"}
-    assert not list(cache.rglob("*.so"))
+    assert set(cache.rglob("*.so")) == libraries
     vm = ocp.OCPSolver(tr, "rti")
     w = _random_point(tr, x0, T_star, seed=2)
     a, b = vm.solve(x0, ref, w), auto.solve(x0, ref, w)
