@@ -440,13 +440,78 @@ def test_soromox_spatial_pcs_parameters_are_expressible():
     model = pcs_sym.build_model(cfg)
     D_i = 1e-2 * np.diag([2.0, 2.0, 2.0, 1e3, 1e3, 1e3]) * 0.3
     np.testing.assert_allclose(model.V_matrix, np.kron(np.eye(2), D_i), rtol=1e-14, atol=0)
-    w, x, y, z = 0.5, 0.5, -0.5, 0.5  # the rotation matrix of a unit quaternion, by hand
-    R = [
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ]
-    np.testing.assert_allclose(cfg.base.rotation, R, atol=1e-15)
+    np.testing.assert_allclose(
+        cfg.base.rotation, _quaternion_matrix(0.5, 0.5, -0.5, 0.5), atol=1e-15
+    )
+
+
+def _quaternion_matrix(w, x, y, z):
+    """The rotation matrix of a unit quaternion (Hamilton, scalar first), by hand."""
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def _soromox_euler(phi, theta, psi):
+    """SoRoMoX's base rotation before its quaternion poses (tud-phi/soromox PR #80):
+    R_z(ψ) R_x(θ) R_z(φ), multiplied in this order in floating point as SoRoMoX did."""
+
+    def rz(a):
+        return np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1]])
+
+    c, s = math.cos(theta), math.sin(theta)
+    return rz(psi) @ np.array([[1, 0, 0], [0, c, -s], [0, s, c]]) @ rz(phi)
+
+
+def test_soromox_base_poses_follow_one_rule():
+    """docs/validation.md, Frames: [base] rotation is the matrix of the base quaternion the
+    published run was made with (the spatial and complex scripts' (½, ½, −½, ½); for the
+    tendon rod R_y(−90°) = (√½, 0, −√½, 0), SoRoMoX's old pose (π/2, π/2, −π/2), where the
+    script's quaternion is the old default pose (π/2, π/2, 0)); the tendons' offsets are the
+    script's material-frame intercept rows."""
+    h = math.sqrt(0.5)
+    quaternions = {"spatial_pcs": (0.5, 0.5, -0.5, 0.5), "complex_gvs": (0.5, 0.5, -0.5, 0.5),
+                   "tendon_gvs": (h, 0.0, -h, 0.0)}  # fmt: skip
+    rotation = {}
+    for case, q in quaternions.items():
+        cfg = pcs_sym.load_config(ROOT / "examples" / f"soromox_{case}.toml")
+        rotation[case] = np.asarray(cfg.base.rotation)
+        np.testing.assert_allclose(rotation[case], _quaternion_matrix(*q), atol=1e-15)
+        np.testing.assert_allclose(rotation[case][:, 0], [0, 0, 1], atol=1e-15)  # the rod up z
+    half = math.pi / 2
+    np.testing.assert_allclose(
+        _soromox_euler(half, half, -half), rotation["tendon_gvs"], atol=1e-15
+    )
+    scripts = _quaternion_matrix(0.5, 0.5, -0.5, 0.5)
+    np.testing.assert_allclose(_soromox_euler(half, half, 0.0), scripts, atol=1e-15)
+    # the two differ by a quarter turn about the rod's axis: body y to world +y, not to -x
+    quarter_roll = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]  # R_x(90°)
+    np.testing.assert_allclose(rotation["tendon_gvs"].T @ scripts, quarter_roll, atol=1e-15)
+    cfg = pcs_sym.load_config(ROOT / "examples" / "soromox_tendon_gvs.toml")
+    assert [a.offset for a in cfg.actuators] == [(0.0, 0.0, 0.02), (0.0, 0.02, 0.0)]
+
+
+def test_soromox_first_rows_show_the_base_each_run_was_made_with():
+    """A SoRoMoX run's first row is 0.6 R e_x as SoRoMoX computed R. The quaternion
+    (½, ½, −½, ½) has exact entries: the spatial and complex runs start at exactly
+    (0, 0, 0.6). The tendon run starts at 0.6 (cos π/2, −cos π/2, 1) (cos π/2 = 6.1e-17 in
+    floating point): the old Euler pose's rounding, not the script's quaternion."""
+    from pcs_sym.validation_suite import peer_trajectories
+
+    for fixture in ("spatial_pcs.npz", "complex_gvs.npz"):
+        assert tuple(peer_trajectories(fixture)["soromox"][1][0]) == (0.0, 0.0, 0.6)
+    assert tuple(0.6 * _quaternion_matrix(0.5, 0.5, -0.5, 0.5)[:, 0]) == (0.0, 0.0, 0.6)
+    first = peer_trajectories("tendon_gvs.npz")["soromox"][1][0]
+    half = math.pi / 2
+    np.testing.assert_allclose(
+        first, 0.6 * _soromox_euler(half, half, -half)[:, 0], rtol=1e-12, atol=0
+    )
+    assert first[0] > 0.0 > first[1]  # not the old default pose (π/2, π/2, 0): (+, +)
+    assert np.all(_soromox_euler(half, half, 0.0)[:2, 0] > 0.0)
 
 
 def test_routed_cable_on_a_variable_strain_section(rng):
@@ -473,3 +538,21 @@ def test_routed_cable_on_a_variable_strain_section(rng):
     plain = config_from_dict({**data, "actuators": [{"kind": "cable", "offset": [0, 0, 0.02]}]})
     B_plain = np.asarray(pcs_sym.build_model(plain).B(q))
     np.testing.assert_allclose(np.asarray(flat.B(q)), B_plain, rtol=1e-12, atol=1e-15)
+
+
+def test_a_roll_about_the_axis_leaves_the_complex_rods_tip_path_unchanged():
+    """docs/validation.md, Frames: SoRoSim's R_y(−90°) and SoRoMoX's quaternion (½, ½, −½, ½)
+    differ by a quarter turn about the rod's axis, immaterial for an isotropic section whose
+    basis treats κ_y and κ_z alike under gravity alone: the same tip path over 0.5 s."""
+    import dataclasses
+
+    from pcs_sym.simulate import simulate
+
+    cfg = pcs_sym.load_config(ROOT / "examples" / "soromox_complex_gvs.toml")
+    rolled = ((0.0, 0.0, -1.0), (0.0, 1.0, 0.0), (1.0, 0.0, 0.0))  # R_y(−90°)
+    tips = []
+    for c in (cfg, dataclasses.replace(cfg, base=dataclasses.replace(cfg.base, rotation=rolled))):
+        traj = simulate(pcs_sym.build_model(c), 0.5, method="cvodes", rtol=1e-9, atol=1e-11)
+        tips.append(np.asarray(traj.tip_position))
+    assert np.linalg.norm(tips[0][-1] - [0, 0, 0.6]) > 0.01  # the rod has moved
+    np.testing.assert_allclose(tips[1], tips[0], rtol=0, atol=1e-9)
