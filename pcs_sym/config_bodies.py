@@ -66,6 +66,12 @@ def _inertia(value: Any, path: str) -> tuple[tuple[float, float, float], ...]:
             f"{path}: expected a positive definite inertia (kg m^2; eigenvalues > 0), "
             f"got eigenvalues {np.linalg.eigvalsh(a).tolist()}"
         )
+    J = np.linalg.eigvalsh(a)  # principal moments: each at most the sum of the other two
+    if J[2] > (J[0] + J[1]) * (1.0 + _SYMMETRY_RTOL):
+        raise ConfigError(
+            f"{path}: expected the inertia of a body (principal moments with "
+            f"J3 <= J1 + J2), got principal moments {J.tolist()}"
+        )
     return matrix
 
 
@@ -103,6 +109,10 @@ class RigidBodyConfig:
 
     def __post_init__(self) -> None:  # also for bodies built in Python, not from TOML
         path = f"bodies[{self.name!r}]"
+        if self.name in (ROD_PARENT, "world"):
+            raise values._fail(
+                f"{path}.name", f'a name other than "{ROD_PARENT}" and "world"', self.name
+            )
         values._set(
             self,
             name=values._name(self.name, f"{path}.name"),

@@ -289,6 +289,7 @@ kind = "{kind}"
         ("[[1e-6, 2e-7, 0], [0, 1e-6, 0], [0, 0, 1e-6]]", "rod", "fixed", "symmetric"),
         ("[[1e-6, 0, 0], [0, 1e-6, 0], [0, 0, 1e-6]]", "arm", "fixed", "joints[0].parent"),
         ("[[1e-6, 0, 0], [0, 1e-6, 0], [0, 0, 1e-6]]", "rod", "revolute", "not supported yet"),
+        ("[[1e-6, 0, 0], [0, 1e-6, 0], [0, 0, 3e-6]]", "rod", "fixed", "J3 <= J1 + J2"),
     ],
 )
 def test_bad_bodies_exit_2_with_one_line(tmp_path, capsys, inertia, parent, kind, message):
@@ -373,3 +374,102 @@ def test_info_lists_the_bodies_and_docs_say_so(capsys):
     cli = (pathlib.Path(EXAMPLE).parent.parent / "docs" / "cli.md").read_text(encoding="utf-8")
     info = cli.split("## `info`")[1].split("\n## ")[0]
     assert "| `bodies` |" in info
+
+
+def test_reserved_body_names_are_refused_in_python_too():
+    """ "rod" and "world" name the parents: a body of that name is a ConfigError also when
+    built in Python (not only from TOML)."""
+    from pcs_sym.config_bodies import RigidBodyConfig
+
+    for name in ("rod", "world"):
+        with pytest.raises(ConfigError, match="a name other than"):
+            RigidBodyConfig(name, 0.01, (0.0, 0.0, 0.0), tuple(map(tuple, INERTIA)))
+
+
+def test_configs_without_bodies_keep_their_hash():
+    """The hashes of configs without bodies are those of the code before bodies existed
+    (main 4ccf367, computed there): ``octopus_arm()`` and two examples."""
+    root = pathlib.Path(__file__).parents[1] / "examples"
+    assert config_hash(pcs_sym.octopus_arm())[:16] == "91ea757cf5203767"
+    assert config_hash(pcs_sym.load_config(root / "euler_column.toml"))[:16] == "c5e240e0a264a6d1"
+    legendre = pcs_sym.load_config(root / "legendre_octopus_arm.toml")
+    assert config_hash(legendre)[:16] == "732b7f4d2008adc5"
+
+
+def _rot(axis, a):
+    c, s_ = np.cos(a), np.sin(a)
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    R = np.eye(3)
+    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s_, s_, c
+    return R
+
+
+@pytest.mark.parametrize("basis", ["constant", "legendre"])
+def test_inverse_dynamics_is_euler_lagrange_of_an_energy_built_here(basis):
+    """3-D check of ``id``, ``Y Θ`` and M, C, G against the Euler–Lagrange equations of a
+    Lagrangian written in this test: the rod-only model's energy plus, per body,
+    ½ m |v_X + ω_X × c_X|² + ½ ω_Bᵀ I_c ω_B − m 𝒢·p_c (frames composed by hand, g_XA g_AB),
+    differentiated exactly by CasADi. Two chained bodies with rotated, offset joints,
+    offset centres and non-diagonal inertias, inside a section, a rotated base, 3-D
+    gravity, all six strains; constant and Legendre strains. Tolerance 1e-11 relative
+    (measured ≤ 5e-16); the body's Y columns times its parameters computed here (inertia
+    about the joint frame by the parallel-axis theorem) give τ − τ_rod to 1e-10."""
+    import casadi as ca
+
+    g_world = np.array([0.3, -2.0, -9.81])
+    rod = dict(ROD, sections=3)
+    if basis != "constant":
+        rod["strain_basis"] = {"kind": basis, "degree": 1}
+    R1, R2 = _rot(2, 0.7) @ _rot(0, 0.4), _rot(0, -1.1) @ _rot(2, 0.3)
+    I1 = np.array([[2e-6, 3e-7, -2e-7], [3e-7, 3e-6, 4e-7], [-2e-7, 4e-7, 1.5e-6]])
+    I2 = np.array([[1e-6, -1e-7, 2e-7], [-1e-7, 2e-6, 0.0], [2e-7, 0.0, 1.2e-6]])
+    specs = [(0.05, [0.01, 0.02, -0.005], I1), (0.02, [-0.004, 0.01, 0.003], I2)]
+    bodies = [body(nm, m, c, I.tolist()) for nm, (m, c, I) in zip("ab", specs, strict=True)]
+    p1, p2, X = [0.003, 0.01, -0.002], [0.02, -0.005, 0.01], 0.11
+    joints = [
+        {"parent": "rod", "child": "a", "kind": "fixed", "at": X, "position": p1},
+        {"parent": "a", "child": "b", "kind": "fixed", "position": p2},
+    ]
+    joints[0]["rotation"], joints[1]["rotation"] = R1.tolist(), R2.tolist()
+    base_R = _rot(2, 0.2) @ _rot(0, 0.5)
+    d = {"rod": rod, "base": {"rotation": base_R.tolist(), "position": [0.0, 0, 0]}}
+    d |= {"environment": {"gravity": list(g_world)}, "loads": [], "actuators": []}
+    tree = pcs_sym.build_model(config_from_dict(d | {"bodies": bodies, "joints": joints}))
+    plain = pcs_sym.build_model(config_from_dict(d))
+    n = tree.n
+    g_XA, g_AB = np.eye(4), np.eye(4)
+    g_XA[:3, :3], g_XA[:3, 3], g_AB[:3, :3], g_AB[:3, 3] = R1, p1, R2, p2
+    q, dq, ddq = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("ddq", n)
+    g, J, _ = plain.kinematics([X])(q, dq)
+    eta = ca.mtimes(J, dq)
+    w_X, v_X, R_X, p_X = eta[0:3], eta[3:6], g[:3, :3], g[:3, 3]
+    E = plain.energy(q, dq)
+    T, U = E[1], E[2] + E[3]
+    for (m, c, Ic), gXB in zip(specs, [g_XA, g_XA @ g_AB], strict=True):
+        c_X = ca.DM(gXB[:3, 3] + gXB[:3, :3] @ np.array(c))
+        v_c, w_B = v_X + ca.cross(w_X, c_X), ca.mtimes(ca.DM(gXB[:3, :3].T), w_X)
+        T += 0.5 * m * ca.dot(v_c, v_c) + 0.5 * ca.dot(w_B, ca.mtimes(ca.DM(Ic), w_B))
+        U -= m * ca.dot(ca.DM(g_world), ca.mtimes(ca.DM(base_R), p_X + ca.mtimes(R_X, c_X)))
+    dL = ca.gradient(T - U, dq)
+    tau = ca.jtimes(dL, q, dq) + ca.jtimes(dL, dq, ddq) - ca.gradient(T - U, q)
+    ref = ca.Function("ref", [q, dq, ddq], [tau])
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        qn, dqn, ddqn = (0.8 * rng.standard_normal(n) for _ in range(3))
+        t_ref = np.asarray(ref(qn, dqn, ddqn)).ravel()
+        scale = np.abs(t_ref).max()
+        M, C, G = np.asarray(tree.M(qn)), np.asarray(tree.C(qn, dqn)), np.asarray(tree.G(qn))
+        for tau_code in (
+            np.asarray(tree.id(qn, dqn, ddqn)).ravel(),
+            np.asarray(tree.Y(qn, dqn, ddqn)) @ tree.theta_nominal,
+            M @ ddqn + C @ dqn + tree.K_matrix @ qn - G.ravel(),
+        ):
+            assert np.abs(tau_code - t_ref).max() <= 1e-11 * scale
+    pis = []
+    for m, c, Ic in specs:
+        c = np.array(c)
+        I_O = Ic + m * (c @ c * np.eye(3) - np.outer(c, c))
+        pis += [m, *(m * c), I_O[0, 0], I_O[1, 1], I_O[2, 2], I_O[0, 1], I_O[0, 2], I_O[1, 2]]
+    body_part = np.asarray(tree.Y(qn, dqn, ddqn))[:, -20:] @ np.array(pis)
+    t_rod = np.asarray(plain.id(qn, dqn, ddqn)).ravel()
+    assert np.abs(body_part - (t_ref - t_rod)).max() <= 1e-10 * np.abs(t_ref - t_rod).max()
