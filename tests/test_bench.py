@@ -332,10 +332,18 @@ def test_dcm_driver_failure_is_an_error(monkeypatch, tmp_path):
     assert os.access(fake, os.X_OK)
 
 
-#: The MuJoCo case at a small size: 10 cable segments, pcs-sym with 2 sections, 50 ms of
-#: dynamics against a 4-section reference.
+#: The MuJoCo case at a small size: statics with 10 cable segments and 2 sections; 50 ms of
+#: dynamics, each code refined until its tip error against the Richardson reference of
+#: pcs-sym at 2, 4, 8 sections is ≤ 1.2e-3 L (pcs-sym 4, 6 sections; MuJoCo 5, 10, 20).
 MUJOCO_SMALL = BenchSettings(
-    rod_sections=2, pyelastica_elements=10, rod_horizon=0.05, reference_sections=4
+    rod_sections=2,
+    pyelastica_elements=10,
+    rod_horizon=0.05,
+    reference_sections=8,
+    mujoco_target_error_L=1.2e-3,
+    mujoco_pcs_ladder=(4, 6),
+    mujoco_ladder=(5, 10, 20),
+    repeats=1,
 )
 
 
@@ -359,11 +367,30 @@ def test_mujoco_case_runs_when_installed():
     # deterministic, so 10 % each
     assert statics["tip_error_L"]["peer"] == pytest.approx(7.44e-4, rel=0.1)
     assert statics["tip_error_L"]["pcs_sym"] == pytest.approx(1.55e-2, rel=0.1)
-    # dynamics, 50 ms from rest (swing 8.4e-2 L): against the 4-section reference, MuJoCo
-    # 1.07e-3 L, pcs-sym (2 sections) 4.69e-3 L; within a factor 2
-    assert dynamics["tip_swing_max_over_L"] == pytest.approx(8.4e-2, rel=0.1)
-    for code, measured in (("peer", 1.07e-3), ("pcs_sym", 4.69e-3)):
-        assert measured / 2 < dynamics["tip_error_L"][code] < 2 * measured
+    # dynamics, 50 ms from rest (swing 8.5e-2 L), measured (this branch, 2026-12-22; the
+    # adaptive runs and MuJoCo's steps are deterministic, so 10 % each): the reference's
+    # tip changes 4.69e-3 → 1.13e-3 L (2 → 4 → 8 sections), order 2.06; its recipe on the
+    # static tip is 1.2e-6 L from the elastica
+    dyn = dynamics
+    assert dyn["tip_swing_max_over_L"] == pytest.approx(8.5e-2, rel=0.1)
+    assert dyn["reference_sections"] == [2, 4, 8] and 1.7 < dyn["reference_order"] < 2.4
+    assert dyn["reference_statics_error_L"] < 1e-5
+    # pcs-sym: 4 sections 1.50e-3 L (> target at rtol 1e-7: too coarse), 6 sections
+    # 7.03e-4 L at rtol 1e-7, then 7.04e-4 at the loosest rtol 1e-3, the chosen rung
+    rungs = [(r["sections"], r["rtol"], r["chosen"]) for r in dyn["pcs_ladder"]]
+    assert rungs == [(4, 1e-7, False), (6, 1e-7, False), (6, 1e-3, True)]
+    errs = [r["tip_error_L"] for r in dyn["pcs_ladder"]]
+    assert errs == pytest.approx([1.50e-3, 7.03e-4, 7.04e-4], rel=0.1)
+    assert dyn["pcs_sections"] == 6 and dyn["pcs_rtol"] == 1e-3
+    # MuJoCo, a code that did not compute the reference, converges to it: 5 segments
+    # 1.47e-3 L, 10 segments 9.7e-4 L (the first under the target); halving its step moves
+    # its tip 2.7e-4 L
+    mj_errs = [r["tip_error_L"] for r in dyn["mujoco_ladder"]]
+    assert [r["elements"] for r in dyn["mujoco_ladder"]] == [5, 10] and dyn["mujoco_elements"] == 10
+    assert mj_errs == pytest.approx([1.47e-3, 9.7e-4], rel=0.1) and mj_errs[1] < mj_errs[0]
+    assert dyn["mujoco_dt_halved_change_L"] < dyn["target_tip_error_L"]
+    assert dyn["equal_accuracy"]
+    assert dyn["tip_error_L"] == {"pcs_sym": errs[-1], "peer": mj_errs[-1]}
     # a step at half MuJoCo's semi-implicit Euler limit 2 / ω_max
     assert dynamics["mujoco_dt"] <= 1 / dynamics["mujoco_omega_max"] * (1 + 1e-12)
     del mj

@@ -18,9 +18,11 @@ from .settings import ATOL, RTOL
 __all__ = ["default_run"]
 
 
-def default_run(loop: Any, T: float, dt_out: float = 1e-3) -> tuple[Trajectory, dict[str, Any]]:
+def default_run(
+    loop: Any, T: float, dt_out: float = 1e-3, rtol: float = RTOL, atol: float = ATOL
+) -> tuple[Trajectory, dict[str, Any]]:
     """(the trajectory, the case's ``pcs_method``, ``pcs_method_reason``,
-    ``pcs_loop_build_s``, ``pcs_tolerances``)."""
+    ``pcs_loop_build_s``, ``pcs_tolerances``); the bench's tolerances unless given."""
     build_s = None
     if compiled_support()[0]:
         from ..integrators import compile_loop
@@ -28,11 +30,11 @@ def default_run(loop: Any, T: float, dt_out: float = 1e-3) -> tuple[Trajectory, 
         start = time.perf_counter()
         compile_loop(loop)
         build_s = time.perf_counter() - start
-    traj = simulate(loop, T, method=DEFAULT_METHOD, rtol=RTOL, atol=ATOL, dt_out=dt_out)
+    traj = simulate(loop, T, method=DEFAULT_METHOD, rtol=rtol, atol=atol, dt_out=dt_out)
     return traj, {
         "pcs_method": traj.extras.get("method_chosen", traj.method),
         "pcs_default_method": DEFAULT_METHOD,
         "pcs_method_reason": traj.extras.get("method_reason"),
         "pcs_loop_build_s": build_s,
-        "pcs_tolerances": [RTOL, ATOL],
+        "pcs_tolerances": [rtol, atol],
     }

@@ -135,6 +135,15 @@ def markdown_report(result: dict[str, Any], source: str | None = None) -> str:
             )
         elif cid.startswith("build/"):
             note = "symbolic build" + (" + cold compile" if c["includes_compile"] else "")
+        elif "target_tip_error_L" in c:  # peer/mujoco-dynamics: both refined to a target
+            err = c["tip_error_L"]
+            met = "met" if c["equal_accuracy"] else "**not met**"
+            note = (
+                f"tip error / L ≤ {c['target_tip_error_L']:.0e} {met}: pcs-sym "
+                f"{c['pcs_sections']} sections {_g(err['pcs_sym'], '.1e')}, MuJoCo "
+                f"{c['mujoco_elements']} segments {_g(err['peer'], '.1e')} (vs {c['reference']}, "
+                f"its error ≈ {_g(c['reference_error_estimate_L'], '.0e')})"
+            )
         elif "tip_error_L" in c:
             err = c["tip_error_L"]
             note = (

@@ -81,6 +81,10 @@ class BenchSettings:
     dcm_pcs_horizon: float = 1.0
     dcm_grid_steps: int = 4
     reference_sections: int = 16
+    mujoco_target_error_L: float = 3e-3
+    mujoco_pcs_ladder: tuple[int, ...] = (4, 5, 6, 8, 10, 12)
+    mujoco_ladder: tuple[int, ...] = (5, 7, 10, 14, 20, 28, 40, 56, 80)
+    mujoco_pcs_rtols: tuple[float, ...] = (1e-3, 1e-5, 1e-7)
     mpc_time: float = 5.0
     repeats: int = 3
     rollouts_runs: int = 256
@@ -106,6 +110,9 @@ class BenchSettings:
             rod_horizon=0.2,
             relax_time=0.6,
             reference_sections=8,
+            mujoco_target_error_L=1e-2,
+            mujoco_pcs_ladder=(2, 3, 4, 5, 6),
+            mujoco_ladder=(5, 7, 10, 14, 20, 28, 40),
             mpc_time=1.0,
             repeats=2,
             rollouts_horizon=0.1,

@@ -16,8 +16,9 @@ world-fixed site's frame), and compared with pcs-sym's inextensible, unshearable
 - dynamics: both undamped from the straight rod at rest for ``rod_horizon``; MuJoCo with
   its semi-implicit Euler at half its stability limit 2/ω_max (ω_max from the
   linearization at rest), the whole run in one ``mujoco.rollout`` call; pcs-sym with
-  CVODES at the paper's tolerances; both tips against one tight reference, pcs-sym's
-  inextensible rod with ``reference_sections`` sections at rtol 1e-10.
+  ``simulate``'s default method at the paper's tolerances; each code refined until its tip
+  error against a Richardson-extrapolated pcs-sym reference meets a target, and timed there
+  (:mod:`pcs_sym.bench.peers.mujoco_ladder`).
 
 MuJoCo missing (or a version without the cable plugin) gives "skipped" cases; a failure
 of a run or of the comparison is an "error" case.
@@ -31,17 +32,14 @@ from typing import Any
 
 import numpy as np
 
-from ...simulate import closed_loop, simulate
 from ..common import case, failed, first_line, say, skipped
-from ..default_path import default_run
-from ..settings import ATOL, RTOL, BenchSettings, PeerRod
-from .pyelastica import _distribution_version, _peer_rod_model, _tip_error, elastica_cantilever
+from ..settings import BenchSettings, PeerRod
+from .mujoco_ladder import equal_accuracy_dynamics
+from .pyelastica import _distribution_version, _peer_rod_model, elastica_cantilever
 
 __all__ = ["mujoco_cases", "mujoco_cable_model", "mujoco_statics", "mujoco_dynamics"]
 
 DYNAMICS_ID, STATICS_ID = "peer/mujoco-dynamics", "peer/mujoco-statics"
-#: Tolerances of the tight reference run (pcs-sym, ``reference_sections`` sections).
-REFERENCE_RTOL, REFERENCE_ATOL = 1e-10, 1e-12
 
 
 def _import_mujoco() -> Any:
@@ -150,13 +148,18 @@ def _omega_max(mj: Any, model: Any) -> float:
     return float(np.sqrt(np.max(np.abs(lam))))
 
 
-def mujoco_dynamics(mj: Any, rod: PeerRod, elements: int, T: float) -> dict[str, Any]:
-    """Undamped release from rest: the tip every step, wall time of the rollout."""
+def mujoco_dynamics(
+    mj: Any, rod: PeerRod, elements: int, T: float, dt_factor: float = 1.0
+) -> dict[str, Any]:
+    """Undamped release from rest: the tip every step, wall time of the rollout.
+
+    The step is ``dt_factor`` / ω_max (1: half the semi-implicit Euler limit 2/ω_max).
+    """
     from mujoco import rollout
 
     model, _ = mujoco_cable_model(mj, rod, elements)
     omega = _omega_max(mj, model)
-    steps = int(np.ceil(T * omega))  # dt ≤ 1/ω_max: half the limit 2/ω_max
+    steps = int(np.ceil(T * omega / dt_factor))
     dt = T / steps
     model.opt.timestep = dt
     data = mj.MjData(model)
@@ -219,10 +222,6 @@ def _mujoco_compare(mj: Any, settings: BenchSettings, progress: bool) -> list[di
         "mujoco_elements": n_el,
         "pcs_sections": N,
         "pcs_strain_modes": "kz (inextensible, unshearable)",
-        "reference": (
-            f"pcs-sym, strain mode kz, {settings.reference_sections} sections, "
-            f"CVODES rtol {REFERENCE_RTOL:g} atol {REFERENCE_ATOL:g}"
-        ),
     }
     say(progress, "mujoco: statics against the elastica")
     ref = elastica_cantilever(L, rod.EI, rod.tip_force, rod.weight_per_length)
@@ -254,44 +253,29 @@ def _mujoco_compare(mj: Any, settings: BenchSettings, progress: bool) -> list[di
         **describe,
     )
 
-    say(progress, f"mujoco: {T:g} s of dynamics in both codes and the tight reference")
-    loop = closed_loop(model)
-    traj, path = default_run(loop, T)
-    vm = simulate(loop, T, method="cvodes", rtol=RTOL, atol=ATOL, dt_out=1e-3)
-    fine = _peer_rod_model(rod, settings.reference_sections, points, modes=("kz",))
-    tight = simulate(
-        closed_loop(fine), T, method="cvodes", rtol=REFERENCE_RTOL, atol=REFERENCE_ATOL, dt_out=1e-3
+    say(progress, f"mujoco: {T:g} s of dynamics, both codes refined to equal accuracy")
+    facts = equal_accuracy_dynamics(mj, settings, progress, mujoco_dynamics)
+    errors = facts.pop("errors")
+    seconds, baseline_s = facts.pop("seconds"), facts.pop("baseline_seconds")
+    # the reference's recipe checked on statics against the elastica (a classical solution)
+    half, full = (
+        np.asarray(solve_statics(_peer_rod_model(rod, n, points, ("kz",))).tip_position)[:2]
+        for n in facts["reference_sections"][1:]
     )
-    mdyn = mujoco_dynamics(mj, rod, n_el, T)
-    tip_fine = np.asarray(solve_statics(fine).tip_position)[:2]
-    err_pcs = _tip_error(traj.t, traj.tip_position, tight.t, tight.tip_position) / L
-    err_mj = _tip_error(mdyn["t"], mdyn["tip"], tight.t, tight.tip_position) / L
-    swing = np.linalg.norm(tight.tip_position - tight.tip_position[0], axis=1) / L
+    tip_fine = full + (full - half) / 3.0
     dynamics = case(
         "mujoco: dynamics",
-        traj.wall_time_s,
+        seconds,
         "MuJoCo cable (semi-implicit Euler, one rollout)",
-        mdyn["wall_s"],
+        baseline_s,
         case_id=DYNAMICS_ID,
-        tip_error_L={"pcs_sym": err_pcs, "peer": err_mj},
-        horizon_s=T,
-        **path,
-        pcs_cvodes_seconds=vm.wall_time_s,
-        pcs_success=traj.success,
-        pcs_rhs_evaluations=traj.n_rhs,
-        reference_seconds=tight.wall_time_s,
-        reference_success=tight.success,
+        **facts,
         reference_statics_error_L=float(np.linalg.norm(tip_fine - ref) / L),
-        mujoco_dt=mdyn["dt"],
-        mujoco_steps=mdyn["steps"],
-        mujoco_omega_max=mdyn["omega_max"],
-        tip_swing_max_over_L=float(np.max(swing)),
-        **describe,
+        mujoco_version=describe["mujoco_version"],
+        pcs_strain_modes=describe["pcs_strain_modes"],
     )
-    if not (traj.success and tight.success):
-        dynamics["error"] = f"pcs-sym simulation failed: {traj.message or tight.message}"
-    if not mdyn["finite"]:
-        dynamics["error"] = "MuJoCo rollout diverged"
+    if errors:
+        dynamics["error"] = "; ".join(errors)
     if not st.converged:
         statics["error"] = "pcs-sym statics did not converge"
     if not mst["success"]:
