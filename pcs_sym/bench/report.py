@@ -142,7 +142,8 @@ def markdown_report(result: dict[str, Any], source: str | None = None) -> str:
                 f"tip error / L ≤ {c['target_tip_error_L']:.0e} {met}: pcs-sym "
                 f"{c['pcs_sections']} sections {_g(err['pcs_sym'], '.1e')}, MuJoCo "
                 f"{c['mujoco_elements']} segments {_g(err['peer'], '.1e')} (vs {c['reference']}, "
-                f"its error ≈ {_g(c['reference_error_estimate_L'], '.0e')})"
+                f"its error estimates {_g(c['reference_error_estimate_L'], '.0e')}, "
+                f"{_g(c.get('reference_extrapolation_change_L'), '.0e')})"
             )
         elif "tip_error_L" in c:
             err = c["tip_error_L"]

@@ -8,8 +8,8 @@ stretch plays no part in the comparison.
   (N = ``reference_sections``), CVODES at rtol 1e-10 / atol 1e-12, tips every millisecond;
   the observed order p = log₂(‖y_{N/2} − y_{N/4}‖ / ‖y_N − y_{N/2}‖) checks that the
   sections' error is in its asymptotic c/N² range, and the reference is the Richardson
-  value R = y_N + (y_N − y_{N/2}) / 3 (order 2). Its estimated error is
-  ‖y_N − y_{N/2}‖ / 3 (the error of y_N; R's is smaller).
+  value R = y_N + (y_N − y_{N/2}) / 3 (order 2). Its error is bounded by two estimates:
+  ‖y_N − y_{N/2}‖ / 3 (y_N's) and R's change from the extrapolation of N/4 and N/2.
 - **ladders**: pcs-sym as a user runs it (``simulate`` with its default method,
   :func:`~pcs_sym.bench.default_path.default_run`) for each section count of
   ``mujoco_pcs_ladder`` and each rtol of ``mujoco_pcs_rtols`` (atol = rtol / 100; the
@@ -49,7 +49,9 @@ def richardson_reference(
     -------
     (R, facts): ``reference_convergence_L`` (largest ‖y_{N/2} − y_{N/4}‖ and ‖y_N − y_{N/2}‖
     over the run, over L), ``reference_order`` (their observed order, log₂ of the ratio),
-    ``reference_error_estimate_L`` (‖y_N − y_{N/2}‖ / 3 / L).
+    ``reference_error_estimate_L`` (‖y_N − y_{N/2}‖ / 3 / L: y_N's estimated error) and
+    ``reference_extrapolation_change_L`` (R against the same extrapolation from N/4 and N/2:
+    the coarser R's estimated error, an upper estimate of R's).
 
     Examples
     --------
@@ -62,10 +64,14 @@ def richardson_reference(
     d1 = float(np.max(np.linalg.norm(half - quarter, axis=1)))
     d2 = float(np.max(np.linalg.norm(full - half, axis=1)))
     order = float(np.log2(d1 / d2)) if d2 > 0 else None
-    return full + (full - half) / 3.0, {
+    coarse, R = half + (half - quarter) / 3.0, full + (full - half) / 3.0
+    return R, {
         "reference_convergence_L": [d1 / length, d2 / length],
         "reference_order": order,
         "reference_error_estimate_L": d2 / 3.0 / length,
+        "reference_extrapolation_change_L": float(
+            np.max(np.linalg.norm(R - coarse, axis=1)) / length
+        ),
     }
 
 
