@@ -457,7 +457,7 @@ def _quaternion_matrix(w, x, y, z):
 
 
 def _soromox_euler(phi, theta, psi):
-    """SoRoMoX's base rotation before its quaternion poses (tud-phi/soromox PR #80):
+    """SoRoMoX's base rotation before its quaternion poses (mid-2026):
     R_z(ψ) R_x(θ) R_z(φ), multiplied in this order in floating point as SoRoMoX did."""
 
     def rz(a):
