@@ -830,12 +830,12 @@ def stability_limit(eigenvalues: np.ndarray) -> dict[str, Any]:
 
 def choose_method(eigenvalues: np.ndarray, T: float) -> tuple[str, str]:
     """("adams" or "bdf", why) from the spectrum of the linearization (see module doc)."""
-    lam = np.asarray(eigenvalues, dtype=complex).ravel()
-    if not len(lam) or np.max(np.abs(lam)) == 0:
+    from .method_cost import spectrum_facts
+
+    spectrum = spectrum_facts(eigenvalues, T)
+    mag, zeta = spectrum["rho"], spectrum["zeta"]
+    if mag == 0:
         return "adams", "the linearization has no nonzero eigenvalue: non-stiff, CVODES Adams"
-    i = int(np.argmax(np.abs(lam)))
-    mag = float(abs(lam[i]))
-    zeta = float(-lam[i].real / mag)
     facts = f"|λ|max = {mag:.4g} rad/s, its damping ratio ζ = {zeta:.3g}, |λ|max·T = {mag * T:.3g}"
     if zeta > STIFF_DAMPING and mag * T > STIFF_PRODUCT:
         return "bdf", (

@@ -130,18 +130,18 @@ def test_auto_picks_explicit_for_the_undamped_rod(free_loop):
     assert np.array_equal(tr.x, ref.x)
 
 
-def test_auto_picks_implicit_for_the_damped_closed_loop():
+def test_choose_method_picks_implicit_for_a_damped_fast_mode():
     # a damped fast mode: ζ = 1 (real eigenvalue), |λ| T = 1e4
     assert choose_method(np.array([-1e4, -1.0 + 3j, -1.0 - 3j]), 1.0)[0] == "bdf"
     # undamped: eigenvalues on the imaginary axis
     assert choose_method(np.array([5000j, -5000j, 30j, -30j]), 1.0)[0] == "adams"
 
 
-def test_auto_picks_implicit_for_the_paper_arm():
+def test_choose_method_picks_implicit_for_the_paper_arm():
     """The paper's b2 closed loop (4 sections, 24 strains): stiff by its spectrum.
 
-    The decision needs only its symbolic Jacobian at x0 (no compile here); ``auto`` inside
-    ``simulate`` takes the same decision from the compiled Jacobian, equal to 1e-10.
+    The classification needs only its symbolic Jacobian at x0 (no compile here); ``auto``
+    inside ``simulate`` estimates costs instead (:mod:`pcs_sym.method_cost`).
     """
     from pcs_sym.paper import EXPERIMENTS, controller_for, experiment_config
 
