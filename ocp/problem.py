@@ -27,6 +27,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from pcs_sym.config import TENSION_KINDS
 from pcs_sym.errors import ConfigError, ShapeError, UsageError
 from pcs_sym.functions import PCSModel
 from pcs_sym.inverse_statics import input_bounds
@@ -49,7 +50,8 @@ INPUT_KINDS = ("generalized", "cable", "chamber")
 
 
 def input_kind(model: PCSModel) -> str:
-    """The kind of the model's actuators: "generalized", "cable" or "chamber".
+    """The kind of the model's inputs: "generalized", "cable" (tensions, of cables and
+    tendons through guides alike) or "chamber".
 
     Parameters
     ----------
@@ -64,7 +66,7 @@ def input_kind(model: PCSModel) -> str:
     ValueError
         If the model has no actuators or mixes kinds.
     """
-    kinds = {a.kind for a in model.config.actuators}
+    kinds = {"cable" if a.kind in TENSION_KINDS else a.kind for a in model.config.actuators}
     if not kinds:
         raise ConfigError("actuators: the OCP needs at least one actuator, got none")
     if len(kinds) > 1:

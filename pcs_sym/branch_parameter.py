@@ -148,7 +148,9 @@ def branch_parameter(
         nominal = float(u0[k])
         us = ca.vertcat(*[p if i == k else float(u0[i]) for i in range(model.n_u)])
         R = r(q, 1.0, us, zero_w)
-        unit = {"cable": "N", "chamber": "Pa"}.get(_actuator_kind(cfg, k), "N or N·m")
+        unit = {"cable": "N", "tendon": "N", "chamber": "Pa"}.get(
+            _actuator_kind(cfg, k), "N or N·m"
+        )
     elif m := _GRAVITY.fullmatch(path):
         j = int(m.group(1))
         nominal = float(cfg.environment.gravity[j])

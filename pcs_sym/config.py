@@ -32,6 +32,7 @@ from .config_bodies import (
     bodies_from_tables,
     check_topology,
 )
+from .config_tendons import ViaPointConfig, check_via, via_points
 from .config_values import (
     _LENGTH_RTOL,
     _array_of_tables,
@@ -63,6 +64,8 @@ __all__ = [
     "EnvironmentConfig",
     "LoadConfig",
     "ActuatorConfig",
+    "ViaPointConfig",
+    "TENSION_KINDS",
     "ObstacleConfig",
     "OBSTACLE_KINDS",
     "RobotConfig",
@@ -83,7 +86,9 @@ PLANAR_MODES: tuple[str, ...] = ("kz", "ex", "ey")
 QUADRATURES: tuple[str, ...] = ("gauss", "uniform")
 LOAD_KINDS: tuple[str, ...] = ("tip_wrench", "point_wrench")
 LOAD_FRAMES: tuple[str, ...] = ("base", "world", "body")
-ACTUATOR_KINDS: tuple[str, ...] = ("generalized", "cable", "chamber")
+ACTUATOR_KINDS: tuple[str, ...] = ("generalized", "cable", "chamber", "tendon")
+#: The actuators whose input is a tension T ≥ 0 (N): they pull, they cannot push.
+TENSION_KINDS: tuple[str, ...] = ("cable", "tendon")
 OBSTACLE_KINDS: tuple[str, ...] = ("plane", "sphere", "capsule")
 
 MAX_SECTIONS = 1000
@@ -146,6 +151,7 @@ _ACTUATOR_KEYS = {
     "generalized": ("kind", "until", "min", "max"),
     "cable": ("kind", "offset", "until", "min", "max", "routing"),
     "chamber": ("kind", "offset", "until", "area", "min", "max"),
+    "tendon": ("kind", "via", "min", "max"),
 }
 _CONTACT_KEYS = ("kind", "friction", "stiffness", "damping", "smoothing")
 _OBSTACLE_KEYS = {
@@ -900,13 +906,14 @@ def _bound(value: Any, path: str, unit: str) -> float:
 def _actuator_bounds(kind: str, lo: Any, hi: Any, path: str) -> tuple[float, float]:
     """(min, max) of one actuator input: N for cables, Pa for chambers, N or N·m generalized.
 
-    Cables pull only: their default and smallest allowed ``min`` is 0.
+    Cables and tendons pull only: their default and smallest allowed ``min`` is 0.
     """
-    unit = {"cable": "N", "chamber": "Pa", "generalized": "N or N·m"}[kind]
-    low = _bound((0.0 if kind == "cable" else -math.inf) if lo is None else lo, f"{path}.min", unit)
+    unit = {"chamber": "Pa", "generalized": "N or N·m"}.get(kind, "N")
+    pulls = kind in TENSION_KINDS
+    low = _bound((0.0 if pulls else -math.inf) if lo is None else lo, f"{path}.min", unit)
     high = _bound(math.inf if hi is None else hi, f"{path}.max", unit)
-    if kind == "cable" and low < 0.0:
-        raise _fail(f"{path}.min", "a non-negative tension (N; a cable cannot push)", lo)
+    if pulls and low < 0.0:
+        raise _fail(f"{path}.min", f"a non-negative tension (N; a {kind} cannot push)", lo)
     if not low < high:
         raise _fail(f"{path}.max", f"a number above min = {low!r} ({unit})", hi)
     return low, high
@@ -924,9 +931,9 @@ def _actuator_fields(
     kind = _choice(kind, f"{path}.kind", ACTUATOR_KINDS)
     low, high = _actuator_bounds(kind, lo, hi, path)
     off = _vector3(offset, f"{path}.offset", "m")
-    if kind == "generalized":
+    if kind in ("generalized", "tendon"):  # a tendon's via points place it
         if off != (0.0, 0.0, 0.0):
-            raise _fail(f"{path}.offset", "(0, 0, 0) for a generalized actuator", offset)
+            raise _fail(f"{path}.offset", f"(0, 0, 0) for a {kind} actuator", offset)
     elif off[0] != 0.0 or off == (0.0, 0.0, 0.0):
         raise _fail(
             f"{path}.offset",
@@ -971,6 +978,9 @@ class ActuatorConfig:
     routing : tuple of (X, d_y, d_z)
         A cable's offset along the rod (issue 25): points from X = 0 to X = until, the
         offset (0, d_y, d_z) linear between them; () for a constant ``offset``.
+    via : tuple of :class:`~pcs_sym.config_tendons.ViaPointConfig`
+        A tendon's guides, the last its anchor (≥ 2; straight between them); () otherwise.
+        A tendon's ``until`` is the rod length (set by :class:`RobotConfig`).
     """
 
     kind: str
@@ -980,6 +990,7 @@ class ActuatorConfig:
     min: float | None = None
     max: float | None = None
     routing: Any = ()
+    via: Any = ()
 
     def __post_init__(self) -> None:
         fields = _actuator_fields(
@@ -994,6 +1005,15 @@ class ActuatorConfig:
                     f"({self.until!r} m), got a {self.kind} ending at {routing[-1][0]!r} m"
                 )
             _set(self, routing=routing)
+        via = _as_list(self.via)
+        if via is None or any(not isinstance(p, ViaPointConfig) for p in via):
+            raise _fail("actuator.via", "a sequence of ViaPointConfig", self.via)
+        if (self.kind == "tendon") != bool(via):
+            raise ConfigError(
+                f"actuator.via: expected via points for a tendon and only for a tendon, "
+                f"got {len(via)} for a {self.kind}"
+            )
+        _set(self, via=tuple(via))
 
     @property
     def bounds(self) -> tuple[float, float]:
@@ -1128,10 +1148,14 @@ class RobotConfig:
             loads.append(load if at == load.at else dataclasses.replace(load, at=at))
         actuators = []
         for i, act in enumerate(self._items("actuators", ActuatorConfig)):
-            until = _within_length(act.until, length, f"actuators[{i}].until", "a number")
+            until = length if act.via else act.until  # a tendon: its via points place it
+            until = _within_length(until, length, f"actuators[{i}].until", "a number")
             actuators.append(act if until == act.until else dataclasses.replace(act, until=until))
         obstacles = tuple(self._items("obstacles", ObstacleConfig))
         bodies = tuple(self._items("bodies", RigidBodyConfig))
+        for i, act in enumerate(actuators):
+            if act.via:  # a tendon's guides: on the rod and on bodies that exist
+                check_via(act.via, length, [b.name for b in bodies], f"actuators[{i}].via")
         joints = tuple(self._items("joints", JointConfig))
         check_topology(bodies, joints)
         placed = []
@@ -1182,9 +1206,11 @@ class RobotConfig:
             entry = {"kind": act.kind}
             if act.routing:  # issue 25: the points give the offset and the end
                 entry["routing"] = [list(p) for p in act.routing]
+            elif act.via:  # a tendon: its via points give it all
+                entry["via"] = [p.to_dict() for p in act.via]
             elif act.kind != "generalized":
                 entry["offset"] = list(act.offset)
-            if not act.routing:
+            if not act.routing and not act.via:
                 entry["until"] = act.until
             if act.kind == "chamber":
                 entry["area"] = act.area
@@ -1460,8 +1486,22 @@ def _routed_cable(entry: Mapping[str, Any], path: str, length: float) -> Actuato
     return ActuatorConfig(**fields, routing=routing)
 
 
+def _tendon(entry: Mapping[str, Any], path: str, length: float) -> ActuatorConfig:
+    """A tendon through the guides ``via`` (its until is the rod length, unused)."""
+    if "via" not in entry:
+        raise ConfigError(f"{path}.via: missing (a tendon needs at least 2 via points)")
+    via = via_points(entry["via"], f"{path}.via", length)
+    fields = _actuator_fields(
+        "tendon", (0.0, 0.0, 0.0), length, 0.0, path, entry.get("min"), entry.get("max")
+    )
+    return ActuatorConfig(**fields, via=via)
+
+
 def _actuator_from_table(entry: Mapping[str, Any], path: str, length: float) -> ActuatorConfig:
     kind = _kind(entry, path, ACTUATOR_KINDS)
+    if kind == "tendon":
+        _table(entry, path, _ACTUATOR_KEYS[kind])
+        return _tendon(entry, path, length)
     if kind == "cable" and "routing" in entry:
         _table(entry, path, _ACTUATOR_KEYS[kind])
         return _routed_cable(entry, path, length)

@@ -309,15 +309,18 @@ class PointLoad:
 
 @dataclass(frozen=True)
 class Actuator:
-    """An actuator: ``kind`` (generalized, cable, chamber), body ``offset`` d, chamber
-    ``area``, and ``spans[i]``, the length of section i it runs along (cable/chamber);
-    ``routing`` (k × 3: X, d_y, d_z) for a cable whose offset varies along the rod."""
+    """An actuator: ``kind`` (generalized, cable, chamber, tendon), body ``offset`` d,
+    chamber ``area``, and ``spans[i]``, the length of section i it runs along (cable/chamber);
+    ``routing`` (k × 3: X, d_y, d_z) for a cable whose offset varies along the rod; ``via``
+    (k × 4: X, r) for a tendon, its guide k at r in the rod's frame at X (a body's point
+    moved to its rod frame, r = g_XB p)."""
 
     kind: str
     offset: np.ndarray
     area: float
     spans: tuple[float, ...]
     routing: np.ndarray | None = None
+    via: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -804,9 +807,15 @@ def resolve(cfg: RobotConfig) -> Model:
             loads.append(
                 PointLoad(float(ld.at), i, float(ld.at - starts[i]), None, _frozen(m), _frozen(f))
             )
+    bodies = _rigid_bodies(cfg, lengths, starts)
     actuators = []
     n_u = 0
     for act in cfg.actuators:
+        if act.via:
+            via = _frozen(_guides(act.via, bodies))
+            actuators.append(Actuator("tendon", _frozen(np.zeros(3)), 0.0, (), None, via))
+            n_u += 1
+            continue
         if act.kind == "generalized":
             actuators.append(Actuator("generalized", _frozen(np.zeros(3)), 0.0, ()))
             n_u += basis.n
@@ -817,7 +826,6 @@ def resolve(cfg: RobotConfig) -> Model:
         actuators.append(Actuator(act.kind, _frozen(act.offset), area, spans, routing))
         n_u += 1
 
-    bodies = _rigid_bodies(cfg, lengths, starts)
     theta = _theta_layout(
         N,
         pts["theta_inertia"],
@@ -885,6 +893,20 @@ def _rigid_bodies(
             RigidBody(body.name, X, i, float(X - starts[i]), _frozen(g_XB), params, body.shape)
         )
     return tuple(out)
+
+
+def _guides(via: Any, bodies: tuple[RigidBody, ...]) -> np.ndarray:
+    """A tendon's via points as rows (X, r): r in the rod's frame at X (r = g_XB p on a body)."""
+    placed = {b.name: b for b in bodies}
+    rows = []
+    for p in via:
+        if p.body is None:
+            rows.append([p.at, *p.offset])
+            continue
+        body = placed[p.body]
+        g_XB = np.asarray(body.offset)
+        rows.append([body.X, *(g_XB[:3, :3] @ np.asarray(p.point) + g_XB[:3, 3])])
+    return np.asarray(rows, dtype=float)
 
 
 def section_at(cfg: RobotConfig, X: float) -> geometry.Section:

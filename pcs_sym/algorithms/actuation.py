@@ -19,6 +19,7 @@ import casadi as ca
 import numpy as np
 
 from .. import lie
+from .tendon import tendon_column
 
 if TYPE_CHECKING:
     from ..model import Model
@@ -35,6 +36,9 @@ def actuation_matrix(model: Model, q: Any) -> Any:
     for act in model.actuators:
         if act.kind == "generalized":
             cols.extend(zeros(ca.DM.eye(n)[:, j]) for j in range(n))
+            continue
+        if act.via is not None:
+            cols.append(tendon_column(model, act.via, q))
             continue
         if act.routing is not None:
             cols.append(-_routed_gradient(model, act.routing, act.spans, q, zeros))

@@ -38,7 +38,7 @@ def actuator_bounds(model: Any) -> tuple[np.ndarray, np.ndarray]:
         lo = getattr(act, "min", None)
         hi = getattr(act, "max", None)
         if lo is None:
-            lo = 0.0 if act.kind == "cable" else -np.inf
+            lo = 0.0 if act.kind in ("cable", "tendon") else -np.inf
         if hi is None:
             hi = np.inf
         lower += [float(lo)] * width

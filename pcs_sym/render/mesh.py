@@ -18,6 +18,7 @@ import numpy as np
 from ..config import STRAIN_NAMES
 from ..model import XI0
 from .adapter import world_poses_function
+from .tendons import guide_abscissae
 
 __all__ = ["TubeMesh", "Tube", "section_outline", "FIELDS", "sample_abscissae"]
 
@@ -63,6 +64,7 @@ def sample_abscissae(model: Any, per_section: int) -> np.ndarray:
         for s, ell in zip(starts, lengths, strict=True)
     ]
     extra = [a.until for a in model.config.actuators if a.kind != "generalized"]
+    extra += guide_abscissae(model)
     extra += [ld.at for ld in model.config.loads]
     X_all = np.concatenate([*X, np.asarray(extra, dtype=float)])
     X_all = np.unique(np.round(X_all, 15))

@@ -18,6 +18,7 @@ from ..errors import UsageError
 from .adapter import base_pose
 from .mesh import Tube
 from .scene import check_field, field_range, load_vectors, scene_limits
+from .tendons import tendon_polylines
 
 __all__ = ["render_pyvista"]
 
@@ -83,10 +84,12 @@ def render_pyvista(
                 o = g[:3, 3]
                 plotter.add_lines(np.array([o, o + length * g[:3, j]]), color=c, width=4)
         for act in model.config.actuators:
-            if act.kind == "generalized":
+            if act.kind in ("generalized", "tendon"):
                 continue
             sel = mesh.X <= act.until * (1 + 1e-12)
             pts = mesh.p_W[sel] + np.einsum("pij,j->pi", mesh.R_W[sel], np.asarray(act.offset))
+            plotter.add_mesh(pv.lines_from_points(pts), color="orange", line_width=4)
+        for pts in tendon_polylines(model, mesh):
             plotter.add_mesh(pv.lines_from_points(pts), color="orange", line_width=4)
         vectors = load_vectors(model, mesh)
         scale = max((np.linalg.norm(v) for _, f, m in vectors for v in (f, m)), default=0.0)

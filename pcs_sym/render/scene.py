@@ -22,6 +22,7 @@ from ..atomic import save_figure
 from ..errors import UsageError
 from .adapter import base_pose, body_poses
 from .mesh import FIELDS, Tube, TubeMesh
+from .tendons import tendon_polylines
 
 __all__ = [
     "render",
@@ -237,12 +238,14 @@ def draw_arm(
         _triad(ax, g_WT, 0.2 * L, "T")
     if cables:
         for act in model.config.actuators:
-            if act.kind == "generalized":
+            if act.kind in ("generalized", "tendon"):
                 continue
             d = np.asarray(act.offset, dtype=float)
             sel = mesh.X <= act.until * (1 + 1e-12)
             c = p[sel] + np.einsum("pij,j->pi", mesh.R_W[sel], d)
             ax.plot(c[:, 0], c[:, 1], c[:, 2], color="tab:orange", lw=1.5)
+        for c in tendon_polylines(model, mesh):  # straight between guides, guides marked
+            ax.plot(c[:, 0], c[:, 1], c[:, 2], color="tab:orange", lw=1.5, marker="o", ms=3)
     if loads:
         vectors = load_vectors(model, mesh)
         scale = max((np.linalg.norm(v) for _, f, m in vectors for v in (f, m)), default=0.0)

@@ -1,0 +1,53 @@
+"""A tendon through guides: its length ℓ(q) and its column −∂ℓ/∂q of B(q) (math.md (13b)).
+
+Guide k sits at r_k in the rod's frame at X_k (a rod point's section offset, or a rigid
+body's point moved to its rod frame), so in the base frame p_k(q) = p(X_k) + R(X_k) r_k.
+Between guides the tendon is straight and slides without friction, so
+
+    ℓ(q) = Σ_k ‖p_{k+1} − p_k‖,
+
+and a tension T ≥ 0 does the virtual work −T δℓ: the column is −∂ℓ/∂q (CasADi's exact
+jacobian of ℓ). It equals Σ_k J_kᵀ (r_k × f_k, f_k) with the point force at each guide
+f_k = T (û_k − û_{k−1}) (body frame; û the unit segment directions).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+import numpy as np
+
+from .kinematics import locations, rod_poses
+
+if TYPE_CHECKING:
+    from ..model import Model
+
+__all__ = ["guide_positions", "tendon_length", "tendon_column"]
+
+
+def guide_positions(model: Model, via: np.ndarray, q: Any) -> list[Any]:
+    """p_k(q) = p(X_k) + R(X_k) r_k (base frame, 3 × 1 each) of the guides ``via`` (k × 4)."""
+    X = np.unique(via[:, 0])  # rod_poses wants ascending abscissae, each once
+    poses = rod_poses(model, q, locations(model, X))
+    at = {float(x): g for x, g in zip(X, poses, strict=True)}
+    out = []
+    for row in via:
+        g = at[float(row[0])]
+        out.append(g[0:3, 3] + ca.mtimes(g[0:3, 0:3], ca.DM(row[1:4])))
+    return out
+
+
+def tendon_length(model: Model, via: np.ndarray, q: Any) -> Any:
+    """ℓ(q) = Σ_k ‖p_{k+1} − p_k‖ (m), straight between the guides (q an SX vector)."""
+    p = guide_positions(model, via, q)
+    return sum((ca.norm_2(b - a) for a, b in zip(p, p[1:], strict=False)), ca.SX(0))
+
+
+def tendon_column(model: Model, via: np.ndarray, q: Any) -> Any:
+    """The column −∂ℓ/∂q (n × 1) of a tendon, SX or MX like ``q``."""
+    q_sx = ca.SX.sym("q", model.basis.n)
+    column = -ca.jacobian(tendon_length(model, via, q_sx), q_sx).T
+    if isinstance(q, ca.SX):  # the same expression graph as the other columns
+        return ca.substitute(column, q_sx, q)
+    return ca.Function("tendon_column", [q_sx], [column])(q)
