@@ -266,8 +266,11 @@ def test_the_example_round_trips_and_renders_its_polylines():
 
 
 def test_statics_reach_and_mpc_run_on_the_example(capsys):
-    """`statics`, `reach` (a target held by tensions 1.5, 0 N) and `mpc --config` exit 0 on
-    examples/guided_tendon.toml; reach finds the target within 1e-6 m, tensions ≥ 0."""
+    """`check`, `statics`, `reach` (a target held by tensions 1.5, 0 N) and `mpc --config`
+    exit 0 on examples/guided_tendon.toml; reach finds the target within 1e-6 m, tensions
+    within [0, max]."""
+    assert main(["check", "--samples", "2", "--config", str(EXAMPLE), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["passed"] is True
     assert main(["statics", "--config", str(EXAMPLE), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["converged"] is True
     model = pcs_sym.build_model(pcs_sym.load_config(EXAMPLE))
@@ -282,3 +285,21 @@ def test_statics_reach_and_mpc_run_on_the_example(capsys):
     assert main([*argv, "--horizon", "3", "--no-codegen", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["constraint_violation"] <= 1e-9
+
+
+def test_tendons_and_cables_are_tension_inputs_together():
+    """A tendon and a cable in one arm: the OCP sees tensions ("cable" inputs) with the
+    config's bounds [0, max] for both."""
+    import ocp
+
+    cfg = pcs_sym.octopus_arm(
+        rod={"sections": 1, "strain_modes": "planar"},
+        actuators=[
+            {"kind": "cable", "offset": [0, 0.05, 0], "max": 50.0},
+            _tendon([(0.0, [0, -0.05, 0]), (0.4, [0, -0.05, 0]), (0.8, [0, -0.04, 0])], max=30.0),
+        ],
+    )
+    problem = ocp.declare_ocp(pcs_sym.build_model(cfg), horizon=2, sample_time=0.1, Q_q=1.0)
+    assert problem.input_kind == "cable"
+    np.testing.assert_array_equal(problem.u_min, [0.0, 0.0])
+    np.testing.assert_array_equal(problem.u_max, [50.0, 30.0])
