@@ -85,7 +85,7 @@ def _static_force(model, q):
 def test_equilibrium_equals_the_guides_point_forces():
     """At a solved equilibrium (T = 1.5 N through five guides winding round a 3-D rod under
     gravity), K q − G equals Σ J_kᵀ (r_k × f_k, f_k) with the frictionless guide forces
-    F_k = T (û_k − û_{k−1}), to 1e-10 N·m (the solve's residual ~1e-13)."""
+    F_k = T (û_k − û_{k−1}), to 1e-10 N·m (measured 3e-17; the solve's residual ~1e-13)."""
     cfg = pcs_sym.config_from_dict(
         {"rod": ROD3, "environment": GRAVITY, "loads": [], "actuators": [_tendon(WINDING)]}
     )
@@ -101,7 +101,8 @@ def test_equilibrium_equals_the_guides_point_forces():
 @pytest.mark.parametrize("basis", ["constant", "legendre"])
 def test_column_is_minus_the_derivative_of_the_length(basis, rng):
     """B(q) = −∂ℓ/∂q (virtual work −T δℓ) against central differences of the polyline length
-    built here from the guide positions, at a random q: 1e-7 of the column's size."""
+    built here from the guide positions, at a random q: 1e-7 of the column's size (measured
+    5e-10 constant, 2e-9 Legendre: the differences' own error)."""
     rod = dict(ROD3, strain_basis={"kind": basis, "degree": 1}) if basis != "constant" else ROD3
     cfg = pcs_sym.config_from_dict({"rod": rod, "actuators": [_tendon(WINDING)]})
     model = pcs_sym.build_model(cfg)
@@ -242,6 +243,24 @@ def test_bad_via_points_exit_2_with_one_line(tmp_path, capsys, via, extra, messa
     assert main(["info", "--config", str(path), "--json"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and message in err, err
+
+
+def test_guides_at_the_same_place_are_refused():
+    """A rod guide at the tip's centre then a body anchor at the body's origin there: the
+    same point in the rest shape, a segment of no length (ℓ not differentiable): exit 2."""
+    cap = {"name": "cap", "kind": "rigid", "mass": 0.01, "com": [0, 0, 0]}
+    cap["inertia"] = [[1e-7, 0, 0], [0, 1e-7, 0], [0, 0, 1e-7]]
+    via = [{"at": 0.0, "offset": [0, 0.01, 0]}, {"at": 0.2}, {"body": "cap"}]
+    cfg = pcs_sym.config_from_dict(
+        {
+            "rod": {"sections": 2, "length": 0.2},
+            "actuators": [{"kind": "tendon", "via": via}],
+            "bodies": [cap],
+            "joints": [{"parent": "rod", "child": "cap", "kind": "fixed"}],
+        }
+    )
+    with pytest.raises(pcs_sym.ConfigError, match=r"^actuators\[0\]\.via\[2\]: expected a guide"):
+        pcs_sym.build_model(cfg)
 
 
 def test_the_example_round_trips_and_renders_its_polylines():

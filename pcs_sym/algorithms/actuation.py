@@ -33,12 +33,12 @@ def actuation_matrix(model: Model, q: Any) -> Any:
     n = basis.n
     zeros = ca.MX if isinstance(q, ca.MX) else ca.SX
     cols: list[Any] = []
-    for act in model.actuators:
+    for index, act in enumerate(model.actuators):
         if act.kind == "generalized":
             cols.extend(zeros(ca.DM.eye(n)[:, j]) for j in range(n))
             continue
         if act.via is not None:
-            cols.append(tendon_column(model, act.via, q))
+            cols.append(tendon_column(model, act.via, q, f"actuators[{index}].via"))
             continue
         if act.routing is not None:
             cols.append(-_routed_gradient(model, act.routing, act.spans, q, zeros))

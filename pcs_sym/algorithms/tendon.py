@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
+from ..errors import ConfigError
 from .kinematics import locations, rod_poses
 
 if TYPE_CHECKING:
@@ -44,9 +45,28 @@ def tendon_length(model: Model, via: np.ndarray, q: Any) -> Any:
     return sum((ca.norm_2(b - a) for a, b in zip(p, p[1:], strict=False)), ca.SX(0))
 
 
-def tendon_column(model: Model, via: np.ndarray, q: Any) -> Any:
-    """The column −∂ℓ/∂q (n × 1) of a tendon, SX or MX like ``q``."""
+def tendon_column(model: Model, via: np.ndarray, q: Any, path: str = "actuator.via") -> Any:
+    """The column −∂ℓ/∂q (n × 1) of a tendon, SX or MX like ``q``.
+
+    Raises ConfigError (``path``) if two consecutive guides coincide in the rest shape (q = 0):
+    ℓ is not differentiable where a segment has no length.
+    """
     q_sx = ca.SX.sym("q", model.basis.n)
+    p = guide_positions(model, via, q_sx)
+    segments = ca.Function(
+        "segments",
+        [q_sx],
+        [ca.vertcat(*[ca.norm_2(b - a) for a, b in zip(p, p[1:], strict=False)])],
+    )
+    short = np.flatnonzero(
+        np.asarray(segments(np.zeros(model.basis.n))).ravel() <= 1e-9 * model.length
+    )
+    if short.size:
+        k = int(short[0])
+        raise ConfigError(
+            f"{path}[{k + 1}]: expected a guide apart from via[{k}], got the same point "
+            "in the rest shape (a segment of no length)"
+        )
     column = -ca.jacobian(tendon_length(model, via, q_sx), q_sx).T
     if isinstance(q, ca.SX):  # the same expression graph as the other columns
         return ca.substitute(column, q_sx, q)
