@@ -24,7 +24,7 @@ from .kinematics import locations, rod_poses
 if TYPE_CHECKING:
     from ..model import Model
 
-__all__ = ["guide_positions", "tendon_length", "tendon_column"]
+__all__ = ["guide_positions", "segment_lengths", "tendon_length", "tendon_column"]
 
 
 def guide_positions(model: Model, via: np.ndarray, q: Any) -> list[Any]:
@@ -39,10 +39,15 @@ def guide_positions(model: Model, via: np.ndarray, q: Any) -> list[Any]:
     return out
 
 
+def segment_lengths(model: Model, via: np.ndarray, q: Any) -> list[Any]:
+    """‖p_{k+1} − p_k‖ (m) of each straight segment between consecutive guides."""
+    p = guide_positions(model, via, q)
+    return [ca.norm_2(b - a) for a, b in zip(p, p[1:], strict=False)]
+
+
 def tendon_length(model: Model, via: np.ndarray, q: Any) -> Any:
     """ℓ(q) = Σ_k ‖p_{k+1} − p_k‖ (m), straight between the guides (q an SX vector)."""
-    p = guide_positions(model, via, q)
-    return sum((ca.norm_2(b - a) for a, b in zip(p, p[1:], strict=False)), ca.SX(0))
+    return sum(segment_lengths(model, via, q), ca.SX(0))
 
 
 def tendon_column(model: Model, via: np.ndarray, q: Any, path: str = "actuator.via") -> Any:
@@ -52,22 +57,16 @@ def tendon_column(model: Model, via: np.ndarray, q: Any, path: str = "actuator.v
     ℓ is not differentiable where a segment has no length.
     """
     q_sx = ca.SX.sym("q", model.basis.n)
-    p = guide_positions(model, via, q_sx)
-    segments = ca.Function(
-        "segments",
-        [q_sx],
-        [ca.vertcat(*[ca.norm_2(b - a) for a, b in zip(p, p[1:], strict=False)])],
-    )
-    short = np.flatnonzero(
-        np.asarray(segments(np.zeros(model.basis.n))).ravel() <= 1e-9 * model.length
-    )
+    segments = segment_lengths(model, via, q_sx)
+    at_rest = ca.Function("segments", [q_sx], [ca.vertcat(*segments)])(np.zeros(q_sx.shape[0]))
+    short = np.flatnonzero(np.asarray(at_rest).ravel() <= 1e-9 * model.length)
     if short.size:
         k = int(short[0])
         raise ConfigError(
             f"{path}[{k + 1}]: expected a guide apart from via[{k}], got the same point "
             "in the rest shape (a segment of no length)"
         )
-    column = -ca.jacobian(tendon_length(model, via, q_sx), q_sx).T
+    column = -ca.jacobian(sum(segments, ca.SX(0)), q_sx).T
     if isinstance(q, ca.SX):  # the same expression graph as the other columns
         return ca.substitute(column, q_sx, q)
     return ca.Function("tendon_column", [q_sx], [column])(q)
