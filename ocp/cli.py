@@ -142,7 +142,7 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
     model = build_model(cfg)
     kind = input_kind(model)  # a ConfigError naming `actuators` (exit 2) if mixed or none
     if kind != "cable":
-        raise UsageError(f"--config: the mpc task needs cable actuators, got {kind!r}")
+        raise UsageError(f"--config: the mpc task needs cable or tendon actuators, got {kind!r}")
     if args.task == "tracking":
         if model.n_u != 4:
             raise UsageError(f"--config: the tracking task sweeps 4 cables, got {model.n_u}")
