@@ -32,6 +32,7 @@ from .config_bodies import (
     bodies_from_tables,
     check_topology,
 )
+from .config_constraints import ConstraintConfig, check_constraints, constraints_from_tables
 from .config_values import (
     _LENGTH_RTOL,
     _array_of_tables,
@@ -1111,6 +1112,8 @@ class RobotConfig:
     #: joints (:class:`~pcs_sym.config_bodies.JointConfig`), docs/bodies.md
     bodies: tuple[Any, ...] = ()
     joints: tuple[Any, ...] = ()
+    #: closed chains (:class:`~pcs_sym.config_constraints.ConstraintConfig`), docs/constraints.md
+    constraints: tuple[Any, ...] = ()
 
     def __post_init__(self) -> None:
         for key, cls in (
@@ -1144,6 +1147,9 @@ class RobotConfig:
                 raise ConfigError(f"joints[{i}].at: only for a joint on the rod")
             placed.append(jt)
         _set(self, bodies=bodies, joints=tuple(placed))
+        constraints = tuple(self._items("constraints", ConstraintConfig))
+        names = tuple(b.name for b in bodies)
+        _set(self, constraints=check_constraints(constraints, names, length))
         _set(
             self,
             name=_name(self.name, "name"),
@@ -1226,6 +1232,8 @@ class RobotConfig:
         if self.bodies:  # only when present, so configs without bodies keep their hash
             out["bodies"] = [b.to_dict() for b in self.bodies]
             out["joints"] = [jt.to_dict() for jt in self.joints]
+        if self.constraints:  # only when present, so configs without them keep their hash
+            out["constraints"] = [c.to_dict() for c in self.constraints]
         out["rod"].update(_shape_entries(rod))  # issue-12 keys, only when not default
         if rod.given_shear_modulus is not None:  # issue 25: G given instead of ν
             del out["rod"]["poisson_ratio"]
@@ -1562,10 +1570,11 @@ def config_from_dict(data: Mapping[str, Any], *, base: RobotConfig | None = None
         )
     else:
         obstacles = ref.obstacles
-    if any(key in data for key in ("bodies", "joints", "constraints")):
+    if any(key in data for key in ("bodies", "joints")):
         bodies, joints = bodies_from_tables(data, length)
     else:
         bodies, joints = ref.bodies, ref.joints
+    constraints = constraints_from_tables(data) if "constraints" in data else ref.constraints
     name = _name(data["name"], "name") if "name" in data else ref.name
     return RobotConfig(
         rod=rod,
@@ -1577,6 +1586,7 @@ def config_from_dict(data: Mapping[str, Any], *, base: RobotConfig | None = None
         obstacles=obstacles,
         bodies=bodies,
         joints=joints,
+        constraints=constraints,
     )
 
 

@@ -8,8 +8,8 @@ puts the body's frame at its parent's frame: on the rod (``parent = "rod"``, the
 that body's frame; ``position`` (m) and ``rotation`` (3 × 3) are the pose offset of the
 child frame in the parent frame, g_PC = (rotation, position). Fixed joints compose, so a
 tree of rigid bodies on the rod is one lumped spatial inertia at each root's arc length
-(docs/bodies.md). Joints with degrees of freedom, rods as bodies and ``[[constraints]]``
-are refused (not supported yet).
+(docs/bodies.md). Joints with degrees of freedom and rods as bodies are refused (not supported
+yet); closed chains are :mod:`pcs_sym.config_constraints`.
 """
 
 from __future__ import annotations
@@ -239,8 +239,6 @@ def bodies_from_tables(
     data: Mapping[str, Any], length: float
 ) -> tuple[tuple[RigidBodyConfig, ...], tuple[JointConfig, ...]]:
     """The ``[[bodies]]`` and ``[[joints]]`` of a configuration dict, validated."""
-    if "constraints" in data:
-        raise ConfigError("constraints: closed chains ([[constraints]]) are not supported yet")
     bodies = tuple(
         _body(e, f"bodies[{i}]")
         for i, e in enumerate(values._array_of_tables(data.get("bodies", []), "bodies"))

@@ -121,6 +121,14 @@ class PCSModel:
     G: CheckedFunction
     F: CheckedFunction
     fd: CheckedFunction
+    #: rows of Φ (0 without ``[[constraints]]``); with them also ``fd_free``,
+    #: ``constraint_forces``, ``constraint_state``, ``constraint_dae`` (see ``_constrain``)
+    n_lambda: int = 0
+    fd_free: CheckedFunction
+    constraint_forces: CheckedFunction
+    constraint_state: CheckedFunction
+    constraint_dae: CheckedFunction
+    constraint_terms: Any
 
     def __init__(self, config: RobotConfig, model: Model) -> None:
         self.config = config
@@ -160,12 +168,52 @@ class PCSModel:
             Bu - rnea_fd - ca.mtimes(K, q) - ca.mtimes(V, dq) + Q_c, D_ldl, LT, perm
         )
         ddq_expr = mdl.rayleigh_damped(ddq_expr, dq)
+        if self.config.constraints:  # closed chains: the Baumgarte KKT solve (constraints.py)
+            self._constrain(ddq_expr, (D_ldl, LT, perm))
+            ddq_expr = self._ddq_constrained
         self.K = _fn("K", [], [], [K], ["K"])
         self.V = _fn("V", [], [], [V], ["V"])
         self.B = _fn("B", [q], ["q"], [B], ["B"])
         self.G = _fn("G", [q], ["q"], [gravity_force(mdl, q)], ["G"])
         self.F = _fn("F", [q], ["q"], [load_force(mdl, q)[0]], ["F"])
         self.fd = _fn("fd", [q, dq, u], ["q", "dq", "u"], [ddq_expr], ["ddq"])
+
+    def _constrain(self, ddq_free: Any, ldl: Any) -> None:
+        """The constrained model's Functions (docs/constraints.md): ``fd`` becomes the
+        Baumgarte-stabilized q̈; ``fd_free(q, dq, u)`` is the unconstrained q̈,
+        ``constraint_forces(q, dq, u)`` → λ (every row; zero at rows that hold for every q),
+        ``constraint_state(q, dq)`` → (Φ, Φ̇ of every row, A of the kept rows),
+        ``constraint_dae(q, dq, u, lam)`` → (q̈ = q̈_free − M⁻¹Aᵀλ, the residual of A q̈ = γ;
+        λ of the kept rows)."""
+        from .constraints import constrained_acceleration, constraint_terms
+
+        q, dq, u = self.q, self.dq, self.u
+        terms = constraint_terms(self.model, self.config.constraints, q, dq)
+        self._ddq_constrained, lam_kept = constrained_acceleration(terms, ddq_free, ldl)
+        lam = terms.full(lam_kept)  # zeros at rows that hold for every q
+        self.n_lambda = terms.total
+        self.constraint_terms = terms
+        lam_s = ca.SX.sym("lam", len(terms.keep))
+        ddq_lam = ddq_free - ca.mtimes(ca.ldl_solve(terms.A.T, *ldl), lam_s)
+        alg = ca.mtimes(terms.A, ddq_lam) - terms.gamma()
+        self.fd_free = _fn("fd_free", [q, dq, u], ["q", "dq", "u"], [ddq_free], ["ddq"])
+        self.constraint_forces = _fn(
+            "constraint_forces", [q, dq, u], ["q", "dq", "u"], [lam], ["lam"]
+        )
+        self.constraint_state = _fn(
+            "constraint_state",
+            [q, dq],
+            ["q", "dq"],
+            [terms.full(terms.phi), terms.full(terms.phi_dot), terms.A],
+            ["phi", "phi_dot", "A"],
+        )
+        self.constraint_dae = _fn(
+            "constraint_dae",
+            [q, dq, u, lam_s],
+            ["q", "dq", "u", "lam"],
+            [ddq_lam, alg],
+            ["ddq", "alg"],
+        )
 
     @cached_property
     def _contact(self) -> Any:

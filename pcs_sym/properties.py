@@ -190,6 +190,7 @@ def evaluate_state(
                     -dq @ _arr(model.D(q, dq)) @ dq,
                     -dq @ model.V_matrix @ dq,
                     -alpha * dq @ M @ dq,
+                    *_constraint_power(model, q, dq, u),
                 ]
             )
             lhs = np.array(
@@ -204,7 +205,19 @@ def evaluate_state(
             scale = float(np.abs(rhs).sum() + np.abs(lhs).sum())
             err = abs(float(dE[0]) - rhs.sum())
             out["energy_balance"] = err / scale if scale > 0 else err
+        if model.n_lambda:
+            from .constraints import constraint_acceleration_residual
+
+            out["constraint_acceleration"] = constraint_acceleration_residual(model, q, dq, u)
     return out
+
+
+def _constraint_power(model: PCSModel, q: Any, dq: Any, u: Any) -> list[float]:
+    """[−Φ̇ · λ]: the power of the constraint forces −Aᵀλ (none without constraints)."""
+    if not model.n_lambda:
+        return []
+    phi_dot = _arr(model.constraint_state(q, dq)[1]).ravel()
+    return [-float(phi_dot @ _arr(model.constraint_forces(q, dq, u)).ravel())]
 
 
 @dataclass
@@ -238,6 +251,9 @@ class PropertyReport:
     passed: bool
     wall_time_s: float = 0.0
     per_sample: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    #: with ``[[constraints]]``: drift, work and the stabilized-constraint residual
+    #: (:func:`pcs_sym.constraints.constraint_check`)
+    constraints: dict[str, Any] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
         """The report as plain numbers (the JSON of ``pcs-sym check``), without per-sample data."""
@@ -264,6 +280,7 @@ class PropertyReport:
             "failures": list(self.failures),
             "passed": self.passed,
             "wall_time_s": self.wall_time_s,
+            **({"constraints": dict(self.constraints)} if self.constraints else {}),
         }
 
 
@@ -396,12 +413,14 @@ def check_properties(
     per_sample = {k: np.array([r[k] for r in rows]) for k in rows[0]}
 
     eq: dict[str, Any] = {"evaluated": False}
+    q_eq = model.zeros()  # where a closed chain's check run starts
     if equilibrium:
         from .statics import solve_statics
 
         st = solve_statics(model)
         eq = {"evaluated": True, "converged": st.converged, "q_norm": float(np.linalg.norm(st.q))}
         if st.converged:
+            q_eq = st.q
             m = min(samples, 5)
             eq_rows = [evaluate_state(model, st.q, dq[k], ddq[k], u[k], forms) for k in range(m)]
             eq_failures, eq_singular = _judge(eq_rows, required_forms, "equilibrium")
@@ -420,6 +439,23 @@ def check_properties(
 
     def worst(key: str, lowest: bool = False) -> float:
         return _worst(per_sample[key], lowest)
+
+    constraints: dict[str, Any] = {}
+    if model.n_lambda:
+        from .constraints import CHECK_TOLERANCES, constraint_check
+
+        constraints = {
+            **constraint_check(model, q_eq, seed),
+            "acceleration_residual": worst("constraint_acceleration"),
+        }
+        for key, sentence in (
+            ("drift", "constraint drift"),
+            ("work", "work of the constraint forces"),
+            ("acceleration_residual", "stabilized constraint A qdd != gamma"),
+        ):
+            limit = CHECK_TOLERANCES[key.split("_")[0]]
+            if not constraints[key] <= limit:
+                failures.append(f"constraints: {sentence} {constraints[key]:.3g} > {limit:g}")
 
     return PropertyReport(
         n=model.n,
@@ -447,6 +483,7 @@ def check_properties(
         passed=not failures,
         wall_time_s=time.perf_counter() - start,
         per_sample=per_sample,
+        constraints=constraints,
     )
 
 

@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau, solve_ivp
 
+from .constraints import require_unconstrained
 from .control.loop import loop_symbols
 from .errors import UsageError
 from .functions import PCSModel
@@ -40,6 +41,7 @@ __all__ = [
     "FIXED_STEP_METHODS",
     "METHODS",
     "DEFAULT_METHOD",
+    "CONSTRAINT_METHODS",
     "DIVERGENCE",
     "MAX_SAMPLES",
     "MAX_ADAPTIVE_STEPS",
@@ -60,6 +62,8 @@ DEFAULT_METHOD = "auto"
 #: Methods that take a fixed step ``dt``.
 FIXED_STEP_METHODS = ("rk4", "rk38", "gauss")
 METHODS = (*SCIPY_METHODS, *CASADI_METHODS, *COMPILED_METHODS)
+#: How a closed chain is integrated (docs/constraints.md): the Baumgarte ODE or IDAS's DAE.
+CONSTRAINT_METHODS = ("baumgarte", "dae")
 #: Default tolerances of the adaptive methods (the paper's): relative and absolute.
 RTOL, ATOL = 1e-7, 1e-9
 #: |x| above this counts as divergence.
@@ -144,9 +148,12 @@ class Trajectory:
                 *("method_chosen", "method_reason", "method_estimates_s", "decision_s"),
                 *("dt", "stability", "newton_residual"),
                 *("warnings", "cached", "rebuilt", "loop_fallback"),
+                "constraint_drift",
             )
             if k in self.extras
         }
+        if "constraint_forces" in self.extras:  # λ at the last sample (docs/constraints.md)
+            chosen["constraint_forces"] = self.extras["constraint_forces"][-1].tolist()
         return {
             "t": self.t[-1] if len(self.t) else 0.0,
             "q_final": self.q[-1].tolist() if len(self.q) else [],
@@ -239,6 +246,7 @@ def simulate(
     compiled: Any = False,
     dt: float | None = None,
     max_steps: float | None = None,
+    constraints: str = "baumgarte",
 ) -> Trajectory:
     """Integrate the closed loop from x0 (default: the straight rod at rest) over [0, T].
 
@@ -278,6 +286,13 @@ def simulate(
         Default :data:`pcs_sym.integrators.MAX_FIXED_STEPS` (10⁷); ``float("inf")`` lifts
         it (the CLI's ``--force``). Memory does not grow with the step count: only the
         output samples are kept.
+    constraints : str
+        With ``[[constraints]]`` (docs/constraints.md): "baumgarte" (the stabilized ODE in
+        ``fd``, for the scipy methods and "cvodes"/"idas"; "auto" runs "cvodes") or "dae"
+        (IDAS on the index-1 DAE with λ algebraic; ``method`` is then ignored). The compiled
+        methods do not carry constraints yet (:class:`UsageError`).
+        ``extras["constraint_forces"]`` holds λ at every sample, ``["constraint_drift"]``
+        the largest |Φ| (m, rad) of the run.
 
     Returns
     -------
@@ -330,6 +345,13 @@ def simulate(
         if dt is not None:  # the budget before anything is built
             cost = step_cost(method, model.fd.n_instructions())
             check_step_budget(T, finite_scalar(dt, "dt"), method, max_steps, cost)
+    if constraints not in CONSTRAINT_METHODS:
+        raise UsageError(
+            f"constraints: expected one of {', '.join(CONSTRAINT_METHODS)}, got {constraints!r}"
+        )
+    if model.n_lambda and (loop.compiled is not None or method in COMPILED_METHODS):
+        if method != "auto" or loop.compiled is not None:
+            require_unconstrained(model, f"method {method!r} (compiled)")
     if method in COMPILED_METHODS and method != "auto":  # before anything is compiled
         from .integrators import refuse_dropped_contact
 
@@ -341,7 +363,19 @@ def simulate(
     if loop.compiled is not None:  # the compiled fd (codegen cache): loaded or rebuilt
         extras.update(cached=loop.compiled.cached, rebuilt=loop.compiled.rebuilt)
     chosen = method
-    if method == "auto":  # the cheapest candidate (pcs_sym.method_cost); the decision is timed
+    lam_t = None
+    if model.n_lambda and (method == "auto" or constraints == "dae"):
+        chosen = "idas-constrained" if constraints == "dae" else "cvodes"
+        extras.update(
+            method_chosen=chosen,
+            method_reason="closed chains: "
+            + (
+                "the index-1 DAE with λ algebraic (IDAS)"
+                if constraints == "dae"
+                else "the Baumgarte ODE in the VM (the compiled loops do not carry constraints)"
+            ),
+        )
+    elif method == "auto":  # the cheapest candidate (pcs_sym.method_cost); the decision is timed
         from .integrators import choose_auto
 
         best, reason, costs = choose_auto(loop, x0, T, rtol)
@@ -354,7 +388,11 @@ def simulate(
             method_estimates_s={c.method: c.total_s for c in costs if c.available},
             decision_s=time.perf_counter() - start,
         )
-    if chosen in COMPILED_METHODS:
+    if chosen == "idas-constrained":
+        from .constrained_dae import run_dae
+
+        t_out, X, n_rhs, n_steps, ok, msg, lam_t = run_dae(loop, t_grid, x0, rtol, atol)
+    elif chosen in COMPILED_METHODS:
         from . import integrators
 
         if chosen in FIXED_STEP_METHODS:
@@ -390,6 +428,8 @@ def simulate(
         tips = G[:3, 3::4].T
         rotations = G[:3, :].reshape(3, len(t_out), 4)[:, :, :3].transpose(1, 0, 2)
     extras["warnings"] = trajectory_warnings(model, t_out, X[:, :n])
+    if model.n_lambda and len(t_out):
+        extras.update(_constraint_samples(loop, t_out, X, lam_t))
     return Trajectory(
         t=t_out,
         q=X[:, :n],
@@ -406,6 +446,21 @@ def simulate(
         extras=extras,
         tip_rotation=np.ascontiguousarray(rotations),
     )
+
+
+def _constraint_samples(
+    loop: ClosedLoop, t: np.ndarray, X: np.ndarray, lam: np.ndarray | None
+) -> dict[str, Any]:
+    """λ at every sample (the KKT solve's unless the DAE gave them) and the drift max |Φ|."""
+    model, n, k = loop.model, loop.model.n, len(t)
+    if lam is None:
+        U = np.asarray(loop.u.map(k)(t.reshape(1, -1), X.T))
+        lam = np.asarray(model.constraint_forces.map(k)(X[:, :n].T, X[:, n : 2 * n].T, U)).T
+    phi = np.asarray(model.constraint_state.map(k)(X[:, :n].T, X[:, n : 2 * n].T)[0])
+    return {
+        "constraint_forces": np.asarray(lam).reshape(k, model.n_lambda),
+        "constraint_drift": float(np.max(np.abs(phi))) if phi.size else 0.0,
+    }
 
 
 def _run_scipy(loop, t_grid, x0, method, rtol, atol, max_step, progress):

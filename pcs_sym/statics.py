@@ -46,9 +46,20 @@ class StaticsResult:
     load_steps: int
     message: str
     warnings: list[str] = field(default_factory=list)
+    #: with ``[[constraints]]``: the multipliers λ (every row; docs/constraints.md) and the
+    #: per-constraint report (:func:`pcs_sym.constraints.constraint_report`)
+    constraint_forces: np.ndarray | None = None
+    constraints: list[dict[str, Any]] | None = None
 
     def as_dict(self) -> dict[str, Any]:
+        extra: dict[str, Any] = {}
+        if self.constraints is not None and self.constraint_forces is not None:
+            extra = {
+                "constraint_forces": self.constraint_forces.tolist(),
+                "constraints": self.constraints,
+            }
         return {
+            **extra,
             "q": self.q.tolist(),
             "tip_position": self.tip_position.tolist(),
             "tip_rotation": self.tip_rotation.tolist(),
@@ -217,22 +228,31 @@ def solve_statics(
     w = _extra_wrench_base(model, tip_force, tip_moment, frame)
     u_val = np.zeros(model.n_u) if u is None else vector(u, model.n_u, "u")
     r = statics_residual(model)
-    qs = ca.SX.sym("q", model.n)
+    q_start = q = np.zeros(model.n) if q0 is None else vector(q0, model.n, "q0")
+    n_mu = len(model.constraint_terms.keep) if model.n_lambda else 0
+    xs = ca.SX.sym("x", model.n + n_mu)
+    qs = xs[: model.n]
     ps = ca.SX.sym("p", 1 + model.n_u + 6)
     res = r(qs, ps[0], ps[1 : 1 + model.n_u], ps[1 + model.n_u :])
+    if n_mu:  # K q − loads + Aᵀμ = 0 and Φ(q) = (1 − λ) Φ(q_start): a homotopy from q_start
+        phi_A = _constraint_equations(model)
+        phi, A = phi_A(qs)
+        phi_start = np.asarray(phi_A(q_start)[0], dtype=float).ravel()
+        res = ca.vertcat(res - ca.mtimes(A.T, xs[model.n :]), phi - (1 - ps[0]) * phi_start)
     scale = max(1.0, float(np.max(np.abs(np.diag(model.K_matrix)))) * 1e-6)
     newton = ca.rootfinder(
         "statics",
         "newton",
-        ca.Function("g", [qs, ps], [res]),
+        ca.Function("g", [xs, ps], [res]),
         {"abstol": tol * scale, "max_iter": 30, "error_on_fail": False, "print_iteration": False},
     )
-    q_start = q = np.zeros(model.n) if q0 is None else vector(q0, model.n, "q0")
+    full = ca.Function("r_full", [xs, ps], [res])
+    q = np.concatenate([q, np.zeros(n_mu)])
     lam, step, steps, message = (0.0, 1.0, 0, "converged")
     while lam < 1.0:
         if steps >= max_steps or step < 1e-5:
             message = f"load continuation stalled at λ = {lam:.4g}"
-            if at_fold(model, q, lam, u_val, w):
+            if at_fold(model, q[: model.n], lam, u_val, w):
                 message += (
                     ": a fold (limit point; the tangent stiffness is singular there), no "
                     "equilibrium nearby beyond it (`pcs-sym branches` traces through it)"
@@ -247,7 +267,9 @@ def solve_statics(
             q, lam, step = q_new, target, min(1.0, step * 2.0)
         else:
             step *= 0.5
-    residual = float(np.max(np.abs(np.asarray(r(q, 1.0, u_val, w))))) if model.n else 0.0
+    p_end = np.concatenate([[1.0], u_val, w])
+    residual = float(np.max(np.abs(np.asarray(full(q, p_end))))) if model.n else 0.0
+    q, mu = q[: model.n], q[model.n :]
     converged = lam >= 1.0 and residual <= max(10 * tol * scale, 1e-8)
     if lam >= 1.0 and not converged:
         message = f"residual {residual:.3g} above tolerance"
@@ -261,7 +283,26 @@ def solve_statics(
         load_steps=steps,
         message=message,
         warnings=overlap_warnings(model, q_start) + validity_warnings(model, q),
+        **_constraint_results(model, q, mu),
     )
+
+
+def _constraint_equations(model: PCSModel) -> ca.Function:
+    """q ↦ (Φ, A) of the constraint rows kept (:func:`pcs_sym.constraints.independent_rows`)."""
+    terms = model.constraint_terms
+    return model.cached(
+        "constraint_equations", lambda: ca.Function("phi_A", [model.q], [terms.phi, terms.A])
+    )
+
+
+def _constraint_results(model: PCSModel, q: np.ndarray, mu: np.ndarray) -> dict[str, Any]:
+    """``constraint_forces`` (every row) and ``constraints`` (the report) of a solve."""
+    if not model.n_lambda:
+        return {}
+    from .constraints import constraint_report
+
+    lam = np.asarray(model.constraint_terms.full(ca.DM(mu)), dtype=float).ravel()
+    return {"constraint_forces": lam, "constraints": constraint_report(model, q, lam)}
 
 
 #: Contact points deeper than this fraction of the rod's radius inside an obstacle at the

@@ -50,6 +50,12 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
     p.add_argument("--progress", action="store_true")
     p.add_argument("--compiled", action="store_true", help="use the compiled C fd (codegen)")
     p.add_argument(
+        "--constraints",
+        default="baumgarte",
+        help="closed chains: baumgarte (stabilized ODE, the --method's) or dae (IDAS, "
+        "λ algebraic); docs/constraints.md",
+    )
+    p.add_argument(
         "--animate", metavar="FILE", help="3-D tube animation (.gif, or .mp4 with ffmpeg)"
     )
     p.add_argument("--vtk", metavar="DIR", help="ParaView files: one .vtp per sample and a .pvd")
@@ -123,6 +129,7 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
         max_steps=float("inf") if args.force else None,
         rtol=rtol,
         atol=atol,
+        constraints=args.constraints,
     )
     out = traj.summary()
     out.update(_accuracy_and_output(traj, model, args, rtol, atol))
