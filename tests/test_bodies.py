@@ -302,7 +302,7 @@ def test_bad_bodies_exit_2_with_one_line(tmp_path, capsys, inertia, parent, kind
 
 def test_unsupported_topology_is_refused():
     for data, message in (
-        ({"constraints": [{}]}, "not supported yet"),
+        ({"constraints": [{}]}, "constraints[0].kind"),  # parsed now (test_constraints.py)
         ({"bodies": [{"name": "r", "kind": "rod"}], "joints": []}, "not supported yet"),
         ({"bodies": [body("p", 0.1)], "joints": []}, "attached by no joint"),
         (
