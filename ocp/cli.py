@@ -139,6 +139,9 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         compiled = bool(args.compiled)
     start = time.perf_counter()
     cfg = load_config(args.config) if args.config else tasks.default_config()
+    from pcs_sym.constraints import require_unconstrained
+
+    require_unconstrained(cfg, "pcs-sym mpc")
     model = build_model(cfg)
     kind = input_kind(model)  # a ConfigError naming `actuators` (exit 2) if mixed or none
     if kind != "cable":

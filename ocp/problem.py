@@ -283,6 +283,9 @@ def declare_ocp(
     >>> problem.input_kind, problem.nx, problem.nu
     ('cable', 6, 1)
     """
+    from pcs_sym.constraints import require_unconstrained
+
+    require_unconstrained(model, "the OCP (mpc)")
     kind = input_kind(model)
     n, nu = model.n, model.n_u
     if not (isinstance(horizon, (int, np.integer)) and horizon >= 1):

@@ -117,6 +117,9 @@ def rollouts(
     >>> r.q.shape, bool(r.success.all())
     ((2, 6, 1), True)
     """
+    from .constraints import require_unconstrained
+
+    require_unconstrained(model, "rollouts")
     if scheme not in RK_METHODS:
         raise UsageError(f"scheme: expected one of {', '.join(RK_METHODS)}, got {scheme!r}")
     if not (isinstance(threads, int) and threads >= 1):

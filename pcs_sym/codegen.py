@@ -562,6 +562,9 @@ def compile_model(
     ...                  cm.model.fd(np.zeros(3), np.zeros(3), np.zeros(3))))  # doctest: +SKIP
     True
     """
+    from .constraints import require_unconstrained
+
+    require_unconstrained(model, "codegen")
     if model.config.obstacles:  # the kernels have no contact terms yet: never a silent omission
         raise CodegenError(
             "obstacles: the compiled library does not include contact yet; "

@@ -258,3 +258,32 @@ def constraint_check(model: PCSModel, q0: Any, seed: int = 0) -> dict[str, Any]:
         "success": bool(tr.success),
         "tolerances": dict(CHECK_TOLERANCES),
     }
+
+
+def reduce_to_manifold(
+    model: PCSModel, q: Any, u: Any, Kt: np.ndarray, M: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Zᵀ K_c Z, Zᵀ M Z, Z) about q: Z an orthonormal basis of the null space of A(q) (the
+    motions the constraints allow), K_c = K_t + ∂²(λᵀΦ)/∂q² with λ the multipliers that
+    balance the static residual there (least squares of Aᵀλ = F + G + B u − K q)."""
+    from .statics import statics_residual
+
+    terms = model.constraint_terms
+    q = np.asarray(q, dtype=float).ravel()
+    u_val = np.zeros(model.n_u) if u is None else np.asarray(u, dtype=float).ravel()
+    lam = ca.SX.sym("lam", len(terms.keep))
+    f = model.cached(
+        "constraint_hessian",
+        lambda: ca.Function(
+            "H", [model.q, lam], [terms.A, ca.hessian(ca.dot(lam, terms.phi), model.q)[0]]
+        ),
+    )
+    A = np.asarray(f(q, np.zeros(len(terms.keep)))[0], dtype=float)
+    r = np.asarray(statics_residual(model)(q, 1.0, u_val, np.zeros(6)), dtype=float).ravel()
+    lam_val = np.linalg.lstsq(A.T, r, rcond=None)[0]
+    H = np.asarray(f(q, lam_val)[1], dtype=float)
+    _, s, Vt = np.linalg.svd(A)
+    rank = int(np.sum(s > 1e-10 * max(float(s.max()) if s.size else 0.0, 1e-300)))
+    Z = Vt[rank:].T
+    Kc = Kt + H
+    return Z.T @ Kc @ Z, Z.T @ M @ Z, Z

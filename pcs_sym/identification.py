@@ -690,6 +690,9 @@ def identify(
     >>> bool(r.base_error < 1e-4)
     True
     """
+    from .constraints import require_unconstrained
+
+    require_unconstrained(model, "identify")
     t, q, u = check_data(model, t, q, u)
     fs = 1.0 / float(np.mean(np.diff(t)))
     cutoff = min(fs / 5.0, 20.0) if cutoff_hz is None else float(cutoff_hz)

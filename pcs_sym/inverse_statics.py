@@ -402,6 +402,9 @@ def inverse_statics(
     >>> res.reachable is True, round(float(res.u[0]), 6), res.stable
     (True, 2.0, True)
     """
+    from .constraints import require_unconstrained
+
+    require_unconstrained(model, "inverse_statics (reach)")
     if model.n_u == 0:
         raise UsageError("actuators: inverse statics needs at least one actuator ([[actuators]])")
     p_star = vector(target_position, 3, "target_position")

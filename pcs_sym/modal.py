@@ -3,7 +3,9 @@
 About q*: M(q*) δq̈ + V δq̇ + K_t δq = 0 with the tangent stiffness
 K_t = K − ∂(F + G + B u)/∂q at q* (geometric stiffness of the loads included).
 Undamped natural frequencies solve the generalized eigenproblem K_t φ = ω² M φ
-(scipy ``eigh`` when K_t is symmetric, as for conservative loads; ``eig`` else).
+(scipy ``eigh`` when K_t is symmetric, as for conservative loads; ``eig`` else). A closed
+chain's modes are those on its constraint manifold, φ = Z ψ with A Z = 0 and K_t plus the
+multipliers' geometric stiffness ∂²(λᵀΦ)/∂q² (:func:`pcs_sym.constraints.reduce_to_manifold`).
 """
 
 from __future__ import annotations
@@ -98,6 +100,11 @@ def natural_modes(
         q, about = model.zeros(), "straight rod (the config has no loads and no gravity)"
     Kt = tangent_stiffness(model, q, u)
     M = require_positive_mass(model, q)
+    Z = None
+    if model.n_lambda:  # closed chains: the modes on the constraint manifold
+        from .constraints import reduce_to_manifold
+
+        Kt, M, Z = reduce_to_manifold(model, q, u, Kt, M)
     asym = float(np.linalg.norm(Kt - Kt.T)) / max(float(np.linalg.norm(Kt)), 1e-300)
     if asym < 1e-8:
         lam, vec = scipy.linalg.eigh(0.5 * (Kt + Kt.T), M)
@@ -108,6 +115,8 @@ def natural_modes(
     stable = bool(np.all(lam > -1e-9 * np.max(np.abs(lam))))
     freqs = np.sqrt(np.clip(lam, 0.0, None)) / (2 * np.pi)
     k = len(freqs) if count is None else min(int(count), len(freqs))
+    if Z is not None:
+        vec = Z @ vec
     return ModesResult(
         frequencies_hz=freqs[:k],
         eigenvalues=lam[:k],

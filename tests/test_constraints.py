@@ -237,3 +237,30 @@ def test_pinned_arm_example_through_the_cli(tmp_path, capsys):
     assert code == 0 and chk["passed"] and chk["constraints"]["drift"] < 1e-8
     code, fig = run("render", "--statics", "--out", str(tmp_path / "pinned.png"))
     assert code == 0 and (tmp_path / "pinned.png").stat().st_size > 0
+
+
+def test_modes_on_the_constraint_manifold():
+    """Without gravity, the first bending frequencies of the clamped–pinned and
+    clamped–clamped beams, ω = (β L)² √(EI / ρA) / L² with β L = 3.926602 and 4.730041
+    (Euler–Bernoulli): within 5e-3 and 1e-2 at 16 sections (1.7e-2 and 3.3e-2 at 8: second
+    order), the Richardson extrapolation of 8 and 16 within 2e-3."""
+
+    def first(kind, N):
+        cfg = beam(N, [{"kind": kind, **TIP_TO_WORLD}])
+        cfg = config_from_dict({**cfg.to_dict(), "environment": {"gravity": [0.0, 0.0, 0.0]}})
+        return pcs_sym.natural_modes(pcs_sym.build_model(cfg), count=1).frequencies_hz[0]
+
+    scale = np.sqrt(E * INERTIA / (RHO * AREA)) / L**2 / (2 * np.pi)
+    pin8, pin16 = first("pin", 8), first("pin", 16)
+    assert abs(pin16 / (3.926602**2 * scale) - 1) < 5e-3
+    assert abs((4 * pin16 - pin8) / 3 / (3.926602**2 * scale) - 1) < 2e-3
+    assert abs(first("weld", 16) / (4.730041**2 * scale) - 1) < 1e-2
+
+
+def test_commands_without_constraints_refuse_a_closed_chain(capsys):
+    """reach, mpc and codegen do not carry constraints yet: exit 2 with one line."""
+    config = ["--config", "examples/pinned_arm.toml", "--json"]
+    for args in (["reach", "--target", "0.1", "0.1", "0"], ["mpc", "--time", "0.1"]):
+        code = main([*args, *config])
+        err = capsys.readouterr().err.strip()
+        assert code == 2 and len(err.splitlines()) == 1 and "closed chains" in err

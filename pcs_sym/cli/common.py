@@ -86,6 +86,21 @@ def basis_functions_per_mode(cfg: RobotConfig) -> int:
     return int(cfg.rod.strain_basis[1]) + 1
 
 
+#: The commands that carry ``[[constraints]]`` (docs/constraints.md); the others refuse a
+#: closed chain with exit 2 rather than ignore it.
+CONSTRAINED_COMMANDS = ("info", "statics", "modes", "check", "simulate", "render")
+
+
+def _refuse_constraints(cfg: Any, args: argparse.Namespace) -> None:
+    from ..constraints import require_unconstrained
+
+    command = getattr(args, "command", None)
+    if command not in CONSTRAINED_COMMANDS:
+        require_unconstrained(cfg, f"pcs-sym {command}")
+    elif getattr(args, "batch", None) is not None:
+        require_unconstrained(cfg, f"pcs-sym {command} --batch")
+
+
 def cli_model(args: argparse.Namespace, *, positive_mass: bool = True) -> Any:
     """The model of ``--config``, behind the size guard.
 
@@ -102,6 +117,7 @@ def cli_model(args: argparse.Namespace, *, positive_mass: bool = True) -> Any:
             require_positive_mass(cached, cached.zeros(), "q = 0")
         return cached
     cfg = cli_config(args)
+    _refuse_constraints(cfg, args)
     estimate = estimate_build_seconds(cfg)
     d = basis_functions_per_mode(cfg)
     size = f"n = {cfg.rod.sections * len(cfg.rod.strain_modes) * d}, " + (
