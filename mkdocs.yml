@@ -16,6 +16,7 @@ nav:
   - Guide:
       - Rods: rods.md
       - Rigid bodies: bodies.md
+      - Closed chains: constraints.md
       - Simulation: simulation.md
       - Control: control.md
       - MPC: mpc.md

@@ -195,7 +195,7 @@ def require_unconstrained(model: Any, what: str) -> None:
     if getattr(config, "constraints", ()):
         raise UsageError(
             f"{what}: closed chains ([[constraints]]) are not supported here yet "
-            "(statics, simulate and check are; docs/constraints.md)"
+            "(statics, modes, simulate, check and render are; docs/constraints.md)"
         )
 
 

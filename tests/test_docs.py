@@ -82,6 +82,7 @@ ARRAYS = {
     "obstacles": "`[[obstacles]]`",
     "bodies": "`[[bodies]]`",
     "joints": "`[[joints]]`",
+    "constraints": "`[[constraints]]`",
 }
 
 

@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from ..constraints import require_unconstrained
 from ..control import READINGS
 from ..control.registry import (
     DEFAULT_CONTROLLER,
@@ -265,6 +266,7 @@ def cmd_paper(args: Any) -> dict[str, Any]:
     overwrote = existing.exists()
     _check_method(args.method)
     base = cli_config(args)
+    require_unconstrained(base, "pcs-sym paper")
     if "ey" not in base.rod.strain_modes:
         raise UsageError("rod.strain_modes: the paper's experiments regulate 'ey'; include it")
     summary = run_paper(
