@@ -163,17 +163,11 @@ class JointConfig:
     @property
     def offset(self) -> np.ndarray:
         """g_PC (4 × 4): the child frame in the parent frame."""
-        g = np.eye(4)
-        g[:3, :3], g[:3, 3] = np.array(self.rotation), np.array(self.position)
-        return g
+        return values._pose(self.rotation, self.position)
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"parent": self.parent, "child": self.child, "kind": "fixed"}
-        if self.at is not None:
-            out["at"] = self.at
-        out["position"] = list(self.position)
-        out["rotation"] = [list(r) for r in self.rotation]
-        return out
+        return {**out, **values._placement(self.at, self.position, self.rotation)}
 
 
 def _body(entry: Mapping[str, Any], path: str) -> RigidBodyConfig:

@@ -61,17 +61,11 @@ class FrameRef:
     @property
     def offset(self) -> np.ndarray:
         """The 4 × 4 offset of the constrained frame in the named frame."""
-        g = np.eye(4)
-        g[:3, :3], g[:3, 3] = np.array(self.rotation), np.array(self.position)
-        return g
+        return values._pose(self.rotation, self.position)
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"frame": self.frame}
-        if self.at is not None:
-            out["at"] = self.at
-        out["position"] = list(self.position)
-        out["rotation"] = [list(r) for r in self.rotation]
-        return out
+        return {**out, **values._placement(self.at, self.position, self.rotation)}
 
 
 @dataclass(frozen=True)

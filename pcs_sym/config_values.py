@@ -179,3 +179,18 @@ def _kind(entry: Mapping[str, Any], path: str, kinds: Sequence[str]) -> str:
     if "kind" not in entry:
         raise ConfigError(f"{path}.kind: missing (expected one of {', '.join(kinds)})")
     return _choice(entry["kind"], f"{path}.kind", kinds)
+
+
+def _pose(rotation: Any, position: Any) -> np.ndarray:
+    """The 4 × 4 pose (``rotation``, ``position``) of a frame offset."""
+    g = np.eye(4)
+    g[:3, :3], g[:3, 3] = np.array(rotation), np.array(position)
+    return g
+
+
+def _placement(at: float | None, position: Any, rotation: Any) -> dict[str, Any]:
+    """The TOML entries of a frame offset: ``at`` (when set), ``position``, ``rotation``."""
+    out: dict[str, Any] = {} if at is None else {"at": at}
+    out["position"] = list(position)
+    out["rotation"] = [list(r) for r in rotation]
+    return out
