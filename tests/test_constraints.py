@@ -52,18 +52,29 @@ def beam(sections, constraints, modes=("kz", "ex"), **rod):
 TIP_TO_WORLD = {"a": "rod", "b": {"frame": "world", "position": [L, 0.0, 0.0]}}
 
 
-def test_propped_cantilever_reactions():
-    """The pin's reaction → 3/8 of the weight (2e-3 at 8 sections: the PCS error is
+SUPPORTS = {  # a tip support that holds the tip's height: its vertical reaction's row
+    "pin": ({"kind": "pin"}, 1),
+    "roller_line": ({"kind": "point_on_line", "axis": [1.0, 0.0, 0.0]}, 1),
+    "roller_plane": ({"kind": "point_on_plane", "axis": [0.0, 1.0, 0.0]}, 0),
+}
+
+
+@pytest.mark.parametrize("support", sorted(SUPPORTS))
+def test_propped_cantilever_reactions(support):
+    """A pin, or a roller (the tip on the beam's line, or on the horizontal plane): the
+    support's vertical reaction → 3/8 of the weight (2e-3 at 8 sections: the PCS error is
     O(1/N²), 1.3e-3 measured); the clamp's reaction, from the beam's own bending moments
     (section means of EI κ, fitted to M(X) = M₀ + R X − w X²/2), is 5/8 of it, and the two
     sum to the weight to 1e-6."""
     N = 8
-    model = pcs_sym.build_model(beam(N, [{"kind": "pin", **TIP_TO_WORLD}]))
+    entry, row = SUPPORTS[support]
+    model = pcs_sym.build_model(beam(N, [{**entry, **TIP_TO_WORLD}]))
     st = pcs_sym.solve_statics(model)
     assert st.converged and st.residual < 1e-10
     lam = st.constraint_forces
-    assert lam.shape == (3,) and lam[2] == 0.0  # the out-of-plane row holds for every q
-    tip = lam[1]  # the force the pin exerts on the rod, world y
+    if support == "pin":
+        assert lam.shape == (3,) and lam[2] == 0.0  # the out-of-plane row holds for every q
+    tip = abs(lam[row])  # the vertical force the support exerts on the rod
     assert abs(tip / WEIGHT - 3 / 8) < 2e-3
     np.testing.assert_allclose(st.tip_position, [L, 0, 0], atol=1e-10 * L)
     # the clamp's reaction from the elastic solution alone: K_i q_i = ℓ EI κ̄_i = ∫ M dX
@@ -264,3 +275,35 @@ def test_commands_without_constraints_refuse_a_closed_chain(capsys):
         code = main([*args, *config])
         err = capsys.readouterr().err.strip()
         assert code == 2 and len(err.splitlines()) == 1 and "closed chains" in err
+
+
+def test_frames_of_bodies_and_rod_offsets_agree_and_configs_keep_their_hash():
+    """A pin on a payload's frame (fixed 1 cm above the tip) equals the pin on the rod's tip
+    frame with the same offset (q to 1e-12); a config without constraints serializes
+    without the key (same hash as before), and a constrained one round-trips."""
+    payload = {
+        "bodies": [
+            {
+                "name": "p",
+                "kind": "rigid",
+                "mass": 0.01,
+                "inertia": [[1e-7, 0, 0], [0, 1e-7, 0], [0, 0, 1e-7]],
+            }
+        ],
+        "joints": [{"parent": "rod", "child": "p", "kind": "fixed", "position": [0, 0.01, 0]}],
+    }
+    b = {"frame": "world", "position": [L, 0.01, 0.0]}
+    solutions = []
+    for a in ("p", {"frame": "rod", "position": [0.0, 0.01, 0.0]}):
+        constraints = [{"kind": "pin", "a": a, "b": b}]
+        cfg = config_from_dict({**beam(4, []).to_dict(), **payload, "constraints": constraints})
+        st = pcs_sym.solve_statics(pcs_sym.build_model(cfg))
+        assert st.converged
+        solutions.append(st)
+    np.testing.assert_allclose(solutions[0].q, solutions[1].q, atol=1e-12)
+    np.testing.assert_allclose(
+        solutions[0].constraint_forces, solutions[1].constraint_forces, atol=1e-12
+    )
+    assert "constraints" not in beam(4, []).to_dict()
+    cfg = beam(4, [{"kind": "weld", **TIP_TO_WORLD}])
+    assert config_from_dict(cfg.to_dict()) == cfg
