@@ -307,3 +307,18 @@ def test_frames_of_bodies_and_rod_offsets_agree_and_configs_keep_their_hash():
     assert "constraints" not in beam(4, []).to_dict()
     cfg = beam(4, [{"kind": "weld", **TIP_TO_WORLD}])
     assert config_from_dict(cfg.to_dict()) == cfg
+
+
+def test_a_loop_open_at_the_start_is_assembled():
+    """A pin 3 cm in and 6 cm up from the soft rod's unloaded tip: the statics homotopy
+    Φ(q) = (1 − s) Φ(q₀) closes it (|Φ| ≤ 1e-12 m), and the cantilever under the pin's
+    force as a dead tip load puts its tip on the pin (1e-9 L)."""
+    target = [0.17, 0.06, 0.0]
+    pin = [{"kind": "pin", "a": "rod", "b": {"frame": "world", "position": target}}]
+    soft = {"radius": 0.01, "youngs_modulus": 2e5}
+    st = pcs_sym.solve_statics(pcs_sym.build_model(beam(4, pin, modes=("kz", "ex"), **soft)))
+    assert st.converged and st.constraints[0]["violation"] <= 1e-12
+    free = pcs_sym.build_model(beam(4, [], modes=("kz", "ex"), **soft))
+    st_free = pcs_sym.solve_statics(free, tip_force=st.constraint_forces, frame="world")
+    assert st_free.converged
+    np.testing.assert_allclose(st_free.tip_position, target, atol=1e-9 * L)
