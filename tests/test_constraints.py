@@ -18,6 +18,7 @@ import pytest
 import pcs_sym
 from pcs_sym.cli import main
 from pcs_sym.config import config_from_dict
+from pcs_sym.render.constraint_marks import constraint_points
 from pcs_sym.simulate import simulate
 
 L, RADIUS, E, RHO, G0 = 0.2, 0.005, 1e9, 1000.0, 9.81
@@ -316,8 +317,14 @@ def test_a_loop_open_at_the_start_is_assembled():
     target = [0.17, 0.06, 0.0]
     pin = [{"kind": "pin", "a": "rod", "b": {"frame": "world", "position": target}}]
     soft = {"radius": 0.01, "youngs_modulus": 2e5}
-    st = pcs_sym.solve_statics(pcs_sym.build_model(beam(4, pin, modes=("kz", "ex"), **soft)))
+    model = pcs_sym.build_model(beam(4, pin, modes=("kz", "ex"), **soft))
+    st = pcs_sym.solve_statics(model)
     assert st.converged and st.constraints[0]["violation"] <= 1e-12
+    # what render marks: the frames' origins, apart at q = 0 and together at the solution
+    ((kind, p_A, p_B),) = constraint_points(model, model.zeros())
+    assert kind == "pin" and np.allclose(p_A, [L, 0, 0]) and np.allclose(p_B, target)
+    ((_, p_A, p_B),) = constraint_points(model, st.q)
+    np.testing.assert_allclose(p_A, p_B, atol=1e-12)
     free = pcs_sym.build_model(beam(4, [], modes=("kz", "ex"), **soft))
     st_free = pcs_sym.solve_statics(free, tip_force=st.constraint_forces, frame="world")
     assert st_free.converged

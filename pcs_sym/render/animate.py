@@ -15,6 +15,7 @@ import numpy as np
 
 from ..atomic import atomic_path
 from ..errors import UsageError
+from .constraint_marks import draw_constraints
 from .mesh import Tube
 from .scene import (
     draw_arm,
@@ -95,6 +96,7 @@ def animate(
         draw_arm(ax, model, meshes[j], color=color, norm=norm)
         draw_obstacles(ax, model, centre, half)
         draw_bodies(ax, model, traj.q[idx[j]])
+        draw_constraints(ax, model, traj.q[idx[j]])
         style_axes(ax, centre, half, view)
         ax.set_title(f"{head}t = {traj.t[idx[j]]:.2f} s", fontsize=10)
         return []

@@ -21,6 +21,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from ..atomic import save_figure
 from ..errors import UsageError
 from .adapter import base_pose, body_poses
+from .constraint_marks import draw_constraints
 from .mesh import FIELDS, Tube, TubeMesh
 
 __all__ = [
@@ -313,6 +314,7 @@ def render(
     centre, half = scene_limits(model, [mesh])
     draw_obstacles(ax, model, centre, half)
     draw_bodies(ax, model, model.zeros() if q is None else q)
+    draw_constraints(ax, model, model.zeros() if q is None else q)
     style_axes(ax, centre, half, view)
     bar = fig.colorbar(mappable, ax=ax, shrink=0.6, label=color)
     if color == "section":
