@@ -19,7 +19,7 @@ import pcs_sym
 from pcs_sym.cli import main
 from pcs_sym.config import config_from_dict
 from pcs_sym.render.constraint_marks import constraint_points
-from pcs_sym.simulate import simulate
+from pcs_sym.simulate import closed_loop, simulate
 
 L, RADIUS, E, RHO, G0 = 0.2, 0.005, 1e9, 1000.0, 9.81
 AREA, INERTIA = np.pi * RADIUS**2, np.pi * RADIUS**4 / 4
@@ -169,6 +169,20 @@ def test_dae_agrees_with_baumgarte(swinging):
     weight = RHO * np.pi * 0.01**2 * L * G0
     lam_dae, lam_ode = dae.extras["constraint_forces"], ode.extras["constraint_forces"]
     assert np.max(np.abs(lam_dae - lam_ode)) < 1e-5 * weight
+
+
+def test_every_vm_method_runs_the_baumgarte_ode(swinging):
+    """The scipy methods and CasADi's idas integrate the constrained fd: over 0.1 s at rtol
+    1e-9 each matches CVODES at rtol 1e-11 within 1e-7 (1.1e-8 worst measured, BDF) and
+    keeps the drift below 1e-10 m."""
+    model = swinging
+    loop = closed_loop(model)  # one loop: its Jacobian is built once for the implicit methods
+    ref = simulate(loop, 0.1, method="cvodes", rtol=1e-11, atol=1e-13, dt_out=0.01)
+    for method in ("RK45", "DOP853", "Radau", "BDF", "LSODA", "idas"):
+        tr = simulate(loop, 0.1, method=method, rtol=1e-9, atol=1e-11, dt_out=0.01)
+        assert tr.success, method
+        assert np.max(np.abs(tr.q - ref.q)) < 1e-7, method
+        assert tr.extras["constraint_drift"] < 1e-10, method
 
 
 def test_compiled_methods_refuse_constraints(swinging):
