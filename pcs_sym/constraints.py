@@ -158,12 +158,12 @@ def constrained_acceleration(terms: ConstraintTerms, ddq_free: Any, ldl: Any) ->
 
 
 def constraint_labels(constraints: tuple[ConstraintConfig, ...]) -> list[str]:
-    """``kind a→b`` of each constraint, for reports."""
+    """``kind a to b`` of each constraint (``rod@X`` the rod at arc length X), for ``info``."""
 
     def name(ref: Any) -> str:
         return f"rod@{ref.at:g}" if ref.frame == "rod" else ref.frame
 
-    return [f"{c.kind} {name(c.a)}-{name(c.b)}" for c in constraints]
+    return [f"{c.kind} {name(c.a)} to {name(c.b)}" for c in constraints]
 
 
 def constraint_report(model: PCSModel, q: Any, lam: Any) -> list[dict[str, Any]]:

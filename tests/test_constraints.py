@@ -243,13 +243,15 @@ def _toml(entry):
 
 
 def test_pinned_arm_example_through_the_cli(tmp_path, capsys):
-    """examples/pinned_arm.toml through statics, simulate (both ways), check and render."""
+    """examples/pinned_arm.toml through info, statics, simulate (both ways), check, render."""
     config = ["--config", "examples/pinned_arm.toml", "--json"]
 
     def run(*args):
         code = main([*args, *config])
         return code, json.loads(capsys.readouterr().out)
 
+    code, info = run("info")
+    assert code == 0 and info["constraints"] == ["pin rod@0.2 to world"]
     code, st = run("statics")
     assert code == 0 and st["converged"]
     assert st["constraints"][0]["violation"] < 1e-9

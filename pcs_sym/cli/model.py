@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ..constraints import constraint_labels
 from ..contact import contact_report
 from ..errors import SolverError
 from .common import UsageError, cli_config, cli_model
@@ -43,6 +44,7 @@ def cmd_info(args: argparse.Namespace) -> dict[str, Any]:
             if model.model.bodies
             else {}
         ),
+        **({"constraints": constraint_labels(cfg.constraints)} if cfg.constraints else {}),
         "instructions": {
             name: int(model.function(name).n_instructions()) for name in ("M", "bias", "fd", "Y")
         },
