@@ -51,6 +51,11 @@ __all__ = [
     "independent_rows",
     "constraint_report",
     "constraint_labels",
+    "constraint_check",
+    "constraint_acceleration_residual",
+    "reduce_to_manifold",
+    "null_space",
+    "CHECK_TOLERANCES",
 ]
 
 
@@ -200,7 +205,7 @@ def require_unconstrained(model: Any, what: str) -> None:
 
 
 #: ``check``'s limits on a closed chain: drift max |Φ| (m, rad) over :data:`CHECK_HORIZON_S`
-#: of motion, the constraint forces' work relative to the largest kinetic energy, and the
+#: of motion at u = 0, the constraint forces' work relative to the largest kinetic energy, and the
 #: relative residual of the stabilized constraint A q̈ = γ at random states.
 CHECK_TOLERANCES = {"drift": 1e-8, "work": 1e-7, "acceleration": 1e-9}
 CHECK_HORIZON_S = 0.2
@@ -223,19 +228,18 @@ def constraint_acceleration_residual(model: PCSModel, q: Any, dq: Any, u: Any) -
 
 
 def constraint_check(model: PCSModel, q0: Any, seed: int = 0) -> dict[str, Any]:
-    """A short unforced run from (q0, q̇0), q̇0 a seeded random rate in the null space of A
+    """A short run at u = 0 from (q0, q̇0), q̇0 a seeded random rate in the null space of A
     (so Φ̇(0) = 0): the drift max |Φ|, the work ∫ Φ̇ · λ dt of the constraint forces relative
     to the largest kinetic energy, and the limits (:data:`CHECK_TOLERANCES`)."""
     from .simulate import simulate
 
     n = model.n
-    A = np.asarray(model.constraint_state(q0, np.zeros(n))[2], dtype=float)
-    _, s, Vt = np.linalg.svd(A)
-    null = Vt[int(np.sum(s > 1e-10 * max(s.max(), 1e-300))) :]
+    null = null_space(np.asarray(model.constraint_state(q0, np.zeros(n))[2], dtype=float)).T
     rng = np.random.default_rng([seed, 7])
     # a rate that moves the rod by about 0.1 of its strain scale over the horizon
     dq0 = null.T @ rng.normal(size=null.shape[0]) if null.size else np.zeros(n)
-    dq0 *= 0.1 / CHECK_HORIZON_S / max(float(np.max(np.abs(dq0))), 1e-300) if null.size else 1
+    if null.size:
+        dq0 *= 0.1 / CHECK_HORIZON_S / max(float(np.max(np.abs(dq0))), 1e-300)
     tr = simulate(
         model,
         CHECK_HORIZON_S,
@@ -260,6 +264,13 @@ def constraint_check(model: PCSModel, q0: Any, seed: int = 0) -> dict[str, Any]:
     }
 
 
+def null_space(A: np.ndarray) -> np.ndarray:
+    """An orthonormal basis (columns) of the null space of A (SVD, relative rank 1e-10)."""
+    _, s, Vt = np.linalg.svd(A)
+    rank = int(np.sum(s > 1e-10 * max(float(s.max()) if s.size else 0.0, 1e-300)))
+    return np.asarray(Vt[rank:].T)
+
+
 def reduce_to_manifold(
     model: PCSModel, q: Any, u: Any, Kt: np.ndarray, M: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -282,8 +293,6 @@ def reduce_to_manifold(
     r = np.asarray(statics_residual(model)(q, 1.0, u_val, np.zeros(6)), dtype=float).ravel()
     lam_val = np.linalg.lstsq(A.T, r, rcond=None)[0]
     H = np.asarray(f(q, lam_val)[1], dtype=float)
-    _, s, Vt = np.linalg.svd(A)
-    rank = int(np.sum(s > 1e-10 * max(float(s.max()) if s.size else 0.0, 1e-300)))
-    Z = Vt[rank:].T
+    Z = null_space(A)
     Kc = Kt + H
     return Z.T @ Kc @ Z, Z.T @ M @ Z, Z
