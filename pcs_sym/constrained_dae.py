@@ -1,7 +1,7 @@
 """A closed chain as the index-1 DAE with the multipliers λ as algebraic states (IDAS).
 
-States x = (q, q̇, z), algebraic λ (the rows of Φ kept, :func:`pcs_sym.constraints.
-independent_rows`):
+States x = (q, q̇, z), algebraic λ (the rows of Φ kept by
+:func:`pcs_sym.constraint_terms.independent_rows`):
 
     q̇ = v,   v̇ = q̈_free(q, v, u) − M⁻¹ Aᵀ λ,   ż = (the controller's),
     0 = A v̇ + Ȧ v + 2α Φ̇ + β² Φ

@@ -185,7 +185,7 @@ class PCSModel:
         ``constraint_state(q, dq)`` → (Φ, Φ̇ of every row, A of the kept rows),
         ``constraint_dae(q, dq, u, lam)`` → (q̈ = q̈_free − M⁻¹Aᵀλ, the residual of A q̈ = γ;
         λ of the kept rows)."""
-        from .constraints import constrained_acceleration, constraint_terms
+        from .constraint_terms import constrained_acceleration, constraint_terms
 
         q, dq, u = self.q, self.dq, self.u
         terms = constraint_terms(self.model, self.config.constraints, q, dq)

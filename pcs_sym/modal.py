@@ -5,7 +5,8 @@ K_t = K − ∂(F + G + B u)/∂q at q* (geometric stiffness of the loads includ
 Undamped natural frequencies solve the generalized eigenproblem K_t φ = ω² M φ
 (scipy ``eigh`` when K_t is symmetric, as for conservative loads; ``eig`` else). A closed
 chain's modes are those on its constraint manifold, φ = Z ψ with A Z = 0 and K_t plus the
-multipliers' geometric stiffness ∂²(λᵀΦ)/∂q² (:func:`pcs_sym.constraints.reduce_to_manifold`).
+multipliers' geometric stiffness ∂²(λᵀΦ)/∂q²
+(:func:`pcs_sym.constraint_analysis.reduce_to_manifold`).
 """
 
 from __future__ import annotations
@@ -102,7 +103,7 @@ def natural_modes(
     M = require_positive_mass(model, q)
     Z = None
     if model.n_lambda:  # closed chains: the modes on the constraint manifold
-        from .constraints import reduce_to_manifold
+        from .constraint_analysis import reduce_to_manifold
 
         Kt, M, Z = reduce_to_manifold(model, q, u, Kt, M)
     asym = float(np.linalg.norm(Kt - Kt.T)) / max(float(np.linalg.norm(Kt)), 1e-300)

@@ -206,7 +206,7 @@ def evaluate_state(
             err = abs(float(dE[0]) - rhs.sum())
             out["energy_balance"] = err / scale if scale > 0 else err
         if model.n_lambda:
-            from .constraints import constraint_acceleration_residual
+            from .constraint_analysis import constraint_acceleration_residual
 
             out["constraint_acceleration"] = constraint_acceleration_residual(model, q, dq, u)
     return out
@@ -252,7 +252,7 @@ class PropertyReport:
     wall_time_s: float = 0.0
     per_sample: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
     #: with ``[[constraints]]``: drift, work and the stabilized-constraint residual
-    #: (:func:`pcs_sym.constraints.constraint_check`)
+    #: (:func:`pcs_sym.constraint_analysis.constraint_check`)
     constraints: dict[str, Any] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
@@ -442,7 +442,7 @@ def check_properties(
 
     constraints: dict[str, Any] = {}
     if model.n_lambda:
-        from .constraints import CHECK_TOLERANCES, constraint_check
+        from .constraint_analysis import CHECK_TOLERANCES, constraint_check
 
         constraints = {
             **constraint_check(model, q_eq, seed),

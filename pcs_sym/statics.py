@@ -288,7 +288,8 @@ def solve_statics(
 
 
 def _constraint_equations(model: PCSModel) -> ca.Function:
-    """q ↦ (Φ, A) of the constraint rows kept (:func:`pcs_sym.constraints.independent_rows`)."""
+    """q ↦ (Φ, A) of the constraint rows kept
+    (:func:`pcs_sym.constraint_terms.independent_rows`)."""
     terms = model.constraint_terms
     return model.cached(
         "constraint_equations", lambda: ca.Function("phi_A", [model.q], [terms.phi, terms.A])
