@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -190,8 +191,9 @@ def test_compiled_methods_refuse_constraints(swinging):
         simulate(swinging, 0.1, method="rk4")
 
 
-def test_constraint_jacobian_against_finite_differences(swinging):
-    """A = ∂Φ/∂q (CasADi) against central differences of Φ at a random q (1e-7)."""
+def test_constraint_jacobian_against_finite_differences():
+    """A = ∂Φ/∂q (CasADi) against central differences of Φ at a random q (1e-7), and Ȧ q̇
+    against central differences of A along q̇ (1e-6)."""
     model = pcs_sym.build_model(beam(3, [{"kind": "weld", **TIP_TO_WORLD}], modes=("kz", "ex")))
     q = np.random.default_rng(3).uniform(-0.5, 0.5, model.n)
     z = np.zeros(model.n)
@@ -209,6 +211,16 @@ def test_constraint_jacobian_against_finite_differences(swinging):
         ]
     )
     np.testing.assert_allclose(A, fd, atol=1e-7)
+    # Ȧ q̇ against central differences of A along q̇
+    dq = np.random.default_rng(4).uniform(-1, 1, model.n)
+    terms = model.constraint_terms
+    Adot_dq = ca.Function("Adq", [model.q, model.dq], [terms.Adot_dq])(q, dq)
+
+    def A_of(x):
+        return np.asarray(model.constraint_state(x, z)[2])
+
+    fd_rate = (A_of(q + h * dq) - A_of(q - h * dq)) / (2 * h) @ dq
+    np.testing.assert_allclose(np.asarray(Adot_dq).ravel(), fd_rate, atol=1e-6)
 
 
 @pytest.mark.parametrize(
