@@ -77,7 +77,10 @@ def write_trajectory(traj: Any, path: Any, names: tuple[str, ...] | list[str]) -
         "tip_rotation": np.asarray(traj.tip_rotation, dtype=float),
     }
     if target.suffix.lower() == ".npz":
-        return save_npz(target, names=np.asarray(names, dtype=str), **arrays)
+        extra = {}
+        if "constraint_forces" in traj.extras:  # closed chains: λ at every sample
+            extra["constraint_forces"] = np.asarray(traj.extras["constraint_forces"], float)
+        return save_npz(target, names=np.asarray(names, dtype=str), **arrays, **extra)
     k = len(arrays["t"])
     table = np.hstack(
         [

@@ -270,9 +270,14 @@ def test_pinned_arm_example_through_the_cli(tmp_path, capsys):
     weight = RHO * np.pi * 0.01**2 * L * G0
     assert 0.3 * weight < st["constraint_forces"][1] < 0.45 * weight  # ≈ 3/8 (soft, large)
     for extra in ([], ["--constraints", "dae"]):
-        code, sim = run("simulate", "--controller", "none", "--time", "0.2", *extra)
+        out = tmp_path / "run.npz"
+        args = ("simulate", "--controller", "none", "--time", "0.2", "--out", str(out))
+        code, sim = run(*args, *extra)
         assert code == 0 and sim["success"] and sim["constraint_drift"] < 1e-8
         assert len(sim["constraint_forces"]) == 3
+        with np.load(out) as data:
+            assert data["constraint_forces"].shape == (21, 3)
+            np.testing.assert_allclose(data["constraint_forces"][-1], sim["constraint_forces"])
     code, chk = run("check", "--samples", "3")
     assert code == 0 and chk["passed"] and chk["constraints"]["drift"] < 1e-8
     code, fig = run("render", "--statics", "--out", str(tmp_path / "pinned.png"))
