@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from ..constraints import require_unconstrained
 from ..control import READINGS
 from ..control.registry import (
     DEFAULT_CONTROLLER,
@@ -49,6 +50,12 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
     p.add_argument("--dt", type=float, default=None, help="fixed step of rk4/rk38/gauss, s")
     p.add_argument("--progress", action="store_true")
     p.add_argument("--compiled", action="store_true", help="use the compiled C fd (codegen)")
+    p.add_argument(
+        "--constraints",
+        default="baumgarte",
+        help="closed chains: baumgarte (stabilized ODE, the --method's) or dae (IDAS, "
+        "λ algebraic); docs/constraints.md",
+    )
     p.add_argument(
         "--animate", metavar="FILE", help="3-D tube animation (.gif, or .mp4 with ffmpeg)"
     )
@@ -123,6 +130,7 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
         max_steps=float("inf") if args.force else None,
         rtol=rtol,
         atol=atol,
+        constraints=args.constraints,
     )
     out = traj.summary()
     out.update(_accuracy_and_output(traj, model, args, rtol, atol))
@@ -258,6 +266,7 @@ def cmd_paper(args: Any) -> dict[str, Any]:
     overwrote = existing.exists()
     _check_method(args.method)
     base = cli_config(args)
+    require_unconstrained(base, "pcs-sym paper")
     if "ey" not in base.rod.strain_modes:
         raise UsageError("rod.strain_modes: the paper's experiments regulate 'ey'; include it")
     summary = run_paper(
