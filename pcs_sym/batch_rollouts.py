@@ -1,11 +1,14 @@
-"""Batched open-loop rollouts: many initial states and input sequences in one call.
+"""Batched open-loop rollouts: many initial states, input sequences and parameter sets in one call.
 
 Each rollout integrates ẋ = (q̇, fd(q, q̇, u)) (eq. (14): M q̈ = −bias + B u) from its own
-x0 under its own input, held constant over each output interval (zero-order hold), by a
+x0 under its own input, held constant over each output interval (zero-order hold), with
+its own parameter vector Θ if given (:attr:`pcs_sym.functions.PCSModel.fd_theta`), by a
 fixed-step explicit Runge–Kutta scheme (:data:`pcs_sym.integrators.RK_METHODS`, S steps
 per interval, S and h as ``simulate(method="rk4")`` chooses them). One output interval is
 a CasADi ``fold`` of S steps, the horizon its ``mapaccum``, and the batch a ``map`` over
-the rollouts evaluated on ``threads`` threads in CasADi's virtual machine.
+the rollouts evaluated on ``threads`` threads in CasADi's virtual machine (a ``map`` of
+B over T threads runs B / T rollouts per thread, so the work is split evenly). The
+symbolic and compiled intervals are memoized on the model.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .cache import cache_root
 from .errors import ShapeError, UsageError
 from .integrators import (
     RK_FLAGS,
@@ -27,7 +31,7 @@ from .integrators import (
     rk_step,
     stability_limit,
 )
-from .mass_check import require_positive_mass
+from .mass_check import RELATIVE_EIGENVALUE_MIN, require_positive_mass
 from .simulate import output_grid
 from .sundials import DIVERGENCE
 from .validate import finite_array, finite_scalar
@@ -49,6 +53,7 @@ class Rollouts:
     steps_per_sample: int
     wall_time_s: float
     build_s: float = 0.0
+    params: np.ndarray | None = None
 
     @property
     def x(self) -> np.ndarray:
@@ -70,6 +75,87 @@ def _inputs(inputs: Any, B: int, K: int, n_u: int) -> np.ndarray:
     return U
 
 
+def _params(params: Any, B: int, names: tuple[str, ...]) -> np.ndarray | None:
+    """``params`` as (B, p): None stays None, (p,) is the same Θ for every rollout."""
+    if params is None:
+        return None
+    P = finite_array(params, "params")
+    p = len(names)
+    if P.shape == (p,):
+        P = np.broadcast_to(P, (B, p))
+    if P.shape != (B, p):
+        raise ShapeError(
+            f"params: expected shape ({p},) or ({B}, {p}) (Θ, model.theta_names), got {P.shape}"
+        )
+    return np.array(P, dtype=float)
+
+
+def _memo(model: Any) -> dict[Any, Any]:
+    """The rollouts' builds memoized on ``model`` (symbolic Functions, compiled intervals)."""
+    memo = getattr(model, "_rollouts_memo", None)
+    if memo is None:
+        memo = {}
+        object.__setattr__(model, "_rollouts_memo", memo)
+    return memo
+
+
+def _rhs(model: Any, parametric: bool) -> tuple[ca.Function, ca.Function]:
+    """(f(x, u[, θ]) → ẋ, its Jacobian ∂f/∂x), memoized."""
+    memo = _memo(model)
+    if ("rhs", parametric) not in memo:
+        n = model.n
+        x, u = ca.SX.sym("x", 2 * n), ca.SX.sym("u", model.n_u)
+        th = [ca.SX.sym("theta", len(model.theta_names))] if parametric else []
+        fd = model.fd_theta if parametric else model.fd
+        xdot = ca.vertcat(x[n:], fd(x[:n], x[n:], u, *th))
+        memo[("rhs", parametric)] = (
+            ca.Function("f", [x, u, *th], [xdot]),
+            ca.Function("A", [x, u, *th], [ca.jacobian(xdot, x)]),
+        )
+    return memo[("rhs", parametric)]
+
+
+def _interval(
+    model: Any, f: ca.Function, scheme: str, S: int, parametric: bool, compiled: bool
+) -> tuple[ca.Function, float]:
+    """(S steps of ``scheme`` under one held u (and θ), seconds to build it), memoized:
+    compiled with the fixed-step flags and cached under ``$PCS_SYM_CACHE/loops``."""
+    memo = _memo(model)
+    key = ("interval", scheme, S, parametric, compiled and str(cache_root()))
+    if key in memo:
+        return memo[key], 0.0
+    start = time.perf_counter()
+    n2, n_u = 2 * model.n, model.n_u
+    xs, us, hs = ca.SX.sym("x", n2), ca.SX.sym("u", n_u), ca.SX.sym("h")
+    ths = [ca.SX.sym("theta", f.size1_in(2))] if parametric else []
+    step = ca.Function(
+        "step", [xs, us, hs, *ths], [rk_step(lambda _t, z: f(z, us, *ths), 0.0, xs, hs, scheme)]
+    )
+    xm, um, hm = ca.MX.sym("x", n2), ca.MX.sym("u", n_u), ca.MX.sym("h")
+    thm = [ca.MX.sym("theta", f.size1_in(2))] if parametric else []
+    steps = step.fold(S)(
+        xm, ca.repmat(um, 1, S), ca.repmat(hm, 1, S), *[ca.repmat(t, 1, S) for t in thm]
+    )
+    interval = ca.Function("rollout_interval", [xm, um, hm, *thm], [steps])
+    if compiled:
+        interval = _compiled({"rollout_interval": interval}, None, RK_FLAGS)[0]["rollout_interval"]
+    memo[key] = interval
+    return interval, time.perf_counter() - start
+
+
+def _require_positive_masses(model: Any, Q: np.ndarray) -> None:
+    """:func:`require_positive_mass` at every row of Q, the matrices in one mapped call."""
+    B, n = Q.shape
+    Ms = np.asarray(model.M.map(B)(Q.T)).reshape(n, B, n).transpose(1, 0, 2)
+    with np.errstate(invalid="ignore"):
+        ok = np.all(np.isfinite(Ms), axis=(1, 2))
+        sym = np.where(ok[:, None, None], 0.5 * (Ms + Ms.transpose(0, 2, 1)), np.eye(n))
+        lam = np.linalg.eigvalsh(sym)
+        ok &= lam[:, 0] > RELATIVE_EIGENVALUE_MIN * np.max(np.abs(lam), axis=1)
+    for b in np.flatnonzero(~ok)[:1]:  # the first failure, with its message
+        require_positive_mass(model, Q[b], f"x0s[{b}]")
+
+
 def rollouts(
     model: Any,
     x0s: Any,
@@ -81,6 +167,7 @@ def rollouts(
     scheme: str = "rk4",
     threads: int = 1,
     compiled: bool = False,
+    params: Any = None,
 ) -> Rollouts:
     """Integrate B rollouts of ``model`` over [0, T], sampled every ``dt_out``.
 
@@ -102,6 +189,10 @@ def rollouts(
         Evaluate each output interval (S steps) in generated C, compiled with the fixed-step
         flags of :mod:`pcs_sym.integrators` and cached under ``$PCS_SYM_CACHE/loops``
         (``build_s``: generate and compile, not in ``wall_time_s``); else in the VM.
+    params : None, (p,) or (B, p) array
+        Parameter vectors Θ (layout ``model.theta_names``, nominal ``model.theta_nominal``):
+        one for all or one per rollout (``fd_theta``; every entry independent); None: the
+        model's own.
 
     Returns
     -------
@@ -131,43 +222,32 @@ def rollouts(
     if X0.ndim != 2 or X0.shape[1] != 2 * n or X0.shape[0] < 1:
         raise ShapeError(f"x0s: expected shape (B, {2 * n}), got {X0.shape}")
     B = X0.shape[0]
-    for b in range(B):
-        require_positive_mass(model, X0[b, :n], f"x0s[{b}]")
     t_grid = output_grid(T, dt_out)
     K = len(t_grid) - 1
     U = _inputs(inputs, B, K, n_u)
-
-    x, u = ca.SX.sym("x", 2 * n), ca.SX.sym("u", n_u)
-    xdot = ca.vertcat(x[n:], model.fd(x[:n], x[n:], u))
-    f = ca.Function("f", [x, u], [xdot])
-    if dt is None:
-        A = ca.Function("A", [x, u], [ca.jacobian(xdot, x)])
-        limit = min(
-            stability_limit(np.linalg.eigvals(np.asarray(A(X0[b], U[b, 0]))))["dt_limit_s"]
-            for b in range(B)
-        )
+    P = _params(params, B, model.theta_names)
+    _require_positive_masses(model, X0[:, :n])
+    parametric = P is not None
+    f, A = _rhs(model, parametric)
+    if dt is None:  # the smallest limit over the rollouts: that of all their eigenvalues
+        args = [X0.T, U[:, 0].T, *([] if P is None else [P.T])]
+        As = np.asarray(A.map(B)(*args)).reshape(2 * n, B, 2 * n).transpose(1, 0, 2)
+        limit = stability_limit(np.linalg.eigvals(As))["dt_limit_s"]
         target = min(SAFETY * limit, dt_out)
     else:
         target = finite_scalar(dt, "dt")
         if not target > 0:
             raise UsageError(f"dt: expected a positive step (s), got {dt}")
     S, h, per_sample, _ = _fixed_steps(t_grid, target)
-
-    xs, us, hs = ca.SX.sym("x", 2 * n), ca.SX.sym("u", n_u), ca.SX.sym("h")
-    step = ca.Function("step", [xs, us, hs], [rk_step(lambda _t, z: f(z, us), 0.0, xs, hs, scheme)])
-    xm, um, hm = ca.MX.sym("x", 2 * n), ca.MX.sym("u", n_u), ca.MX.sym("h")
-    steps = step.fold(S)(xm, ca.repmat(um, 1, S), ca.repmat(hm, 1, S))
-    interval = ca.Function("rollout_interval", [xm, um, hm], [steps])  # S steps, one u
-    build_s = 0.0
-    if compiled:
-        t_build = time.perf_counter()
-        interval = _compiled({"rollout_interval": interval}, None, RK_FLAGS)[0]["rollout_interval"]
-        build_s = time.perf_counter() - t_build
-    horizon = interval.mapaccum(K)  # (x0, U n_u×K, h 1×K) → X (2n × K)
+    interval, build_s = _interval(model, f, scheme, S, parametric, compiled)
+    horizon = interval.mapaccum(K)  # (x0, U n_u×K, h 1×K[, Θ p×K]) → X (2n × K)
     batch = horizon.map(B, "thread", threads)
     widths = np.tile(per_sample, B).reshape(1, -1)  # the step of each interval
+    args = [X0.T, U.reshape(B * K, n_u).T, widths]
+    if P is not None:
+        args.append(np.repeat(P, K, axis=0).T)  # Θ_b over each of rollout b's intervals
     start = time.perf_counter()
-    X = np.asarray(batch(X0.T, np.hstack([U[b].T for b in range(B)]), widths))
+    X = np.asarray(batch(*args))
     wall = time.perf_counter() - start
     traj = np.concatenate([X0[:, :, None], X.reshape(2 * n, B, K).transpose(1, 0, 2)], axis=2)
     traj = traj.transpose(0, 2, 1)  # (B, K + 1, 2n)
@@ -187,4 +267,5 @@ def rollouts(
         steps_per_sample=S,
         wall_time_s=wall,
         build_s=build_s,
+        params=P,
     )

@@ -145,27 +145,41 @@ class PCSModel:
         """K, V, B, G, F and fd now (they validate the model: a pass that cannot be built
         fails here); the other Functions on first use (cached properties below)."""
         mdl, q, dq, u = self.model, self.q, self.dq, self.u
-        n, n_u = self.n, self.n_u
         K_sx, V_sx = elastic_matrices(mdl)
         self.K_matrix = np.asarray(ca.evalf(K_sx))
         self.V_matrix = np.asarray(ca.evalf(V_sx))
         K, V = ca.DM(self.K_matrix), ca.DM(self.V_matrix)
-        M_fd, rnea_fd = forward_dynamics_terms(mdl, q, dq)
         B = actuation_matrix(mdl, q)
-        Bu = ca.mtimes(B, u) if n_u else ca.SX(n, 1)
-        # one backward pass gives C q̇ + D q̇ − G − F (and with q̈, M q̈ + … for id)
-        D_ldl, LT, perm = ca.ldl(M_fd)
-        Q_c = self._contact.generalized_force  # obstacles: a force on the right-hand side
-        ddq_expr = ca.ldl_solve(
-            Bu - rnea_fd - ca.mtimes(K, q) - ca.mtimes(V, dq) + Q_c, D_ldl, LT, perm
-        )
-        ddq_expr = mdl.rayleigh_damped(ddq_expr, dq)
+        ddq_expr = self._ddq(B, K, V, None)
         self.K = _fn("K", [], [], [K], ["K"])
         self.V = _fn("V", [], [], [V], ["V"])
         self.B = _fn("B", [q], ["q"], [B], ["B"])
         self.G = _fn("G", [q], ["q"], [gravity_force(mdl, q)], ["G"])
         self.F = _fn("F", [q], ["q"], [load_force(mdl, q)[0]], ["F"])
         self.fd = _fn("fd", [q, dq, u], ["q", "dq", "u"], [ddq_expr], ["ddq"])
+
+    def _ddq(self, B: Any, K: Any, V: Any, params: Any) -> Any:
+        """q̈ = M⁻¹ (B u − C q̇ − D q̇ + G + F − K q − V q̇ + Q_c) (eq. (14)) at the
+        parameters ``params`` (:meth:`pcs_sym.model.Model.parameters`; None: nominal)."""
+        mdl, q, dq, u = self.model, self.q, self.dq, self.u
+        M_fd, rnea_fd = forward_dynamics_terms(mdl, q, dq, params=params)
+        Bu = ca.mtimes(B, u) if self.n_u else ca.SX(self.n, 1)
+        # one backward pass gives C q̇ + D q̇ − G − F (and with q̈, M q̈ + … for id)
+        D_ldl, LT, perm = ca.ldl(M_fd)
+        Q_c = self._contact.generalized_force  # obstacles: a force on the right-hand side
+        ddq = ca.ldl_solve(Bu - rnea_fd - ca.mtimes(K, q) - ca.mtimes(V, dq) + Q_c, D_ldl, LT, perm)
+        return mdl.rayleigh_damped(ddq, dq)
+
+    @cached_property
+    def fd_theta(self) -> CheckedFunction:
+        """fd(q, dq, u, theta) → q̈ at the parameter vector Θ (layout ``theta_names``; every
+        entry independent: Υ is not rescaled with Σ, the rest of the model is fixed)."""
+        theta = ca.SX.sym("theta", len(self.theta_names))
+        params = self.model.parameters(theta)
+        K, V = elastic_matrices(self.model, params)
+        ddq = self._ddq(actuation_matrix(self.model, self.q), K, V, params)
+        ins = [self.q, self.dq, self.u, theta]
+        return _fn("fd_theta", ins, ["q", "dq", "u", "theta"], [ddq], ["ddq"])
 
     @cached_property
     def _contact(self) -> Any:

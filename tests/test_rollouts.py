@@ -87,3 +87,41 @@ def test_compiled_intervals_equal_the_vm(section):
     vm = rollouts(model, X0, U, T, dt_out=DT_OUT, dt=DT)
     c = rollouts(model, X0, U, T, dt_out=DT_OUT, dt=DT, compiled=True, threads=2)
     assert c.success.all() and _close(c.x, vm.x)
+
+
+def test_parameter_sets_equal_single_runs_and_the_models_built_with_them(section, tmp_path):
+    """Θ per rollout: the batch equals each rollout run alone (1e-12); Θ of a rod built with
+    another material (E × 2, ρ × 1.5, μ × 0.5) equals a NumPy RK4 on that model's own fd
+    (1e-10: two expression graphs of the same dynamics); nominal Θ equals ``params=None``."""
+    model, X0, rng = section
+    U = rng.normal(size=(len(X0), 20, model.n_u)) * 0.05
+    nominal = model.theta_nominal
+    P = nominal * rng.uniform(0.6, 1.5, size=(len(X0), len(nominal)))
+    r = rollouts(model, X0, U, T, dt_out=DT_OUT, dt=DT, params=P, threads=2)
+    assert r.success.all() and np.array_equal(r.params, P)
+    for b in range(len(X0)):
+        one = rollouts(model, X0[b : b + 1], U[b : b + 1], T, dt_out=DT_OUT, dt=DT, params=P[b])
+        assert _close(r.x[b], one.x[0]) and _close(r.tip_position[b], one.tip_position[0])
+    assert np.max(np.abs(r.q - rollouts(model, X0, U, T, dt_out=DT_OUT, dt=DT).q)) > 1e-3
+    same = rollouts(model, X0, U, T, dt_out=DT_OUT, dt=DT, params=nominal)
+    assert _close(same.x, rollouts(model, X0, U, T, dt_out=DT_OUT, dt=DT).x)
+    rod = {"sections": 1, "strain_modes": "planar"}
+    E, rho, mu = (
+        model.config.rod.youngs_modulus,
+        model.config.rod.density,
+        model.config.rod.shear_viscosity,
+    )
+    other = pcs_sym.build_model(
+        pcs_sym.octopus_arm(
+            rod={**rod, "youngs_modulus": 2 * E, "density": 1.5 * rho, "shear_viscosity": mu / 2}
+        )
+    )
+    theta = other.theta_nominal
+    k = model.theta_names.index("s1.E_Iz")
+    assert theta[k] == pytest.approx(2 * nominal[k], rel=1e-12)
+    c = rollouts(model, X0, U, T, dt_out=DT_OUT, dt=DT, params=theta, compiled=True)
+    for b in range(len(X0)):
+        ref = _rk4_numpy(other, X0[b], U[b], DT, 4)
+        assert np.max(np.abs(c.x[b] - ref)) <= 1e-10 * max(1.0, np.max(np.abs(ref)))
+    with pytest.raises(pcs_sym.ShapeError, match=r"^params: expected shape \(21,\) or \(5, 21\)"):
+        rollouts(model, X0, None, T, params=P[:, :3])

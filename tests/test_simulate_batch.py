@@ -69,6 +69,27 @@ def test_batch_inputs_reach_the_rollouts(setup, capsys):
     assert np.max(np.abs(ref.q - free.q)) > 1e-6  # the inputs changed the motion
 
 
+def test_batch_parameter_sets_equal_single_runs(setup, capsys):
+    """``theta`` (B × p) in the file: each rollout equals ``pcs_sym.rollouts`` of that x0
+    alone with its Θ (1e-12), and the output file carries Θ with its names."""
+    root, cfg, model, X0, rng = setup
+    P = model.theta_nominal * rng.uniform(0.5, 2.0, size=(3, len(model.theta_names)))
+    batch, out = root / "xtheta.npz", root / "out_theta.npz"
+    np.savez(batch, x0=X0, theta=P)
+    code, cap = _run(capsys, cfg, batch, out, "--threads", "2")
+    assert code == 0, cap.err
+    assert json.loads(cap.out)["parameter_sets"] is True
+    with np.load(out) as data:
+        assert np.array_equal(data["theta"], P)
+        assert list(data["theta_names"]) == list(model.theta_names)
+        for b in range(3):
+            one = pcs_sym.rollouts(model, X0[b : b + 1], None, T, dt=DT, params=P[b])
+            scale = max(1.0, np.max(np.abs(one.q)))
+            assert np.max(np.abs(data["q"][b] - one.q[0])) <= 1e-12 * scale
+        nominal = pcs_sym.rollouts(model, X0, None, T, dt=DT)
+        assert np.max(np.abs(data["q"] - nominal.q)) > 1e-6  # Θ changed the motion
+
+
 @pytest.mark.parametrize(
     "arrays,extra,needle",
     [
@@ -76,6 +97,7 @@ def test_batch_inputs_reach_the_rollouts(setup, capsys):
         ({"u": np.zeros(3)}, (), "'x0'"),
         ({"x0": np.zeros((2, 5))}, (), "shape (B, 6)"),
         ({"x0": np.zeros((2, 6)), "u": np.zeros((2, 7))}, (), "inputs"),
+        ({"x0": np.zeros((2, 6)), "theta": np.ones((2, 3))}, (), "theta: expected shape (21,)"),
         ({"x0": np.full((1, 6), np.nan)}, (), "finite"),
         ({"x0": np.zeros((1, 6))}, ("--method", "bdf"), "--batch runs"),
         ({"x0": np.zeros((1, 6))}, ("--rtol", "1e-6"), "--rtol"),

@@ -164,7 +164,7 @@ def _cmd_batch(args: Any) -> dict[str, Any]:
     out_path = check_batch_out(args.out)
     cli_config(args)
     model = cli_model(args)
-    x0s, u = read_batch(args.batch, model.n)
+    x0s, u, theta = read_batch(args.batch, model.n, len(model.theta_names))
     scheme = "rk4" if args.method == "auto" else args.method
     r = rollouts(
         model,
@@ -176,8 +176,9 @@ def _cmd_batch(args: Any) -> dict[str, Any]:
         scheme=scheme,
         threads=args.threads,
         compiled=args.compiled,
+        params=theta,
     )
-    written = write_batch(r, out_path, model.basis.names)
+    written = write_batch(r, out_path, model.basis.names, model.theta_names)
     out: dict[str, Any] = {
         "t": float(r.t[-1]),
         "q_final": r.q[:, -1].tolist(),
@@ -187,6 +188,7 @@ def _cmd_batch(args: Any) -> dict[str, Any]:
         "method": args.method,
         "method_chosen": scheme,
         "batch": int(len(x0s)),
+        "parameter_sets": theta is not None,
         "samples": int(len(r.t)),
         "dt": r.dt,
         "steps_per_sample": r.steps_per_sample,
