@@ -3,10 +3,13 @@
 The closed loop ẋ = f(t, x), x = (q, q̇, z), plant ``fd`` with the controller's law
 inlined (:func:`pcs_sym.simulate.closed_loop`), is generated as C with its Jacobian and
 compiled once per loop (content-addressed entries of :mod:`pcs_sym.cache` under
-``$PCS_SYM_CACHE/loops``: the key is the SHA-256 of the generated C file and the compiler
-flags, built under the entry's lock, loaded only if the library's digest matches the one
-recorded at build time, else rebuilt with one line on stderr and the reason in the run's
-``extras["rebuilt"]``):
+``$PCS_SYM_CACHE/loops``: the key digests the compiler flags and what the C is generated
+from — each Function's serialization (:func:`_serialized`), for ``cl_f`` / ``jac_cl_f``
+``cl_f``'s and the package's sources (``jac_cl_f`` is then built only to compile it), or,
+for a Function that cannot be serialized or calls compiled kernels, the generated C file
+itself — so a cached entry is found without generating any C; built under the entry's
+lock, loaded only if the library's digest matches the one recorded at build time, else
+rebuilt with one line on stderr and the reason in the run's ``extras["rebuilt"]``):
 
 - ``cl_f(t, x) → xdot``: the flat SX closed loop (plant and law in one C function) up to
   :data:`FLAT_MAX_SECTIONS` sections, above it MX calling the library's kernels;
@@ -46,6 +49,7 @@ the wall time of each candidate, build included, by :mod:`pcs_sym.method_cost`.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import os
 import tempfile
@@ -548,8 +552,51 @@ def _linked(
             del memo[key]
 
 
+@dataclass(frozen=True)
+class Deferred:
+    """Functions to compile known by a key before they are built: ``names`` (the externals
+    to load), ``payload`` (what the C is generated from, JSON: the entry's key) and
+    ``make()`` (the Functions, called only when the entry is built)."""
+
+    names: tuple[str, ...]
+    payload: Any
+    make: Callable[[], dict[str, ca.Function]]
+
+
+@functools.cache
+def _generator() -> str:
+    """SHA-256 of :func:`pcs_sym.codegen.generate`'s source (its CodeGenerator options)."""
+    import inspect
+
+    from .codegen import generate
+
+    return hashlib.sha256(inspect.getsource(generate).encode()).hexdigest()
+
+
+@functools.cache
+def _sources() -> str:
+    """The digest of the package's sources (:func:`pcs_sym.codegen._source_digest`), once
+    per process."""
+    from .codegen import _source_digest
+
+    return _source_digest()
+
+
+def _serialized(functions: dict[str, ca.Function]) -> dict[str, Any] | None:
+    """The key payload of ``functions`` from their serializations (the generated C is a
+    function of them, of CasADi's version and of the generator: the C need not be
+    generated to find the entry), or None if one cannot be serialized."""
+    try:
+        digests = {
+            k: hashlib.sha256(f.serialize().encode()).hexdigest() for k, f in functions.items()
+        }
+    except RuntimeError:
+        return None
+    return {"serialized": digests, "generator": _generator()}
+
+
 def _compiled(
-    functions: dict[str, ca.Function],
+    functions: dict[str, ca.Function] | Deferred,
     cache: Path | str | None,
     flags: list[str] | None = None,
     kernels: KernelLibrary | None = None,
@@ -569,7 +616,7 @@ def _compiled(
 
 
 def _compile_skeleton(
-    functions: dict[str, ca.Function],
+    functions: dict[str, ca.Function] | Deferred,
     cache: Path | str | None,
     flags: list[str],
     kernels: KernelLibrary | None,
@@ -584,10 +631,18 @@ def _compile_skeleton(
         raise CodegenError(f"cache: cannot create {root} ({exc.strerror})") from None
     name = "pcs_loop"
     reasons: list[str] = []
+    if isinstance(functions, Deferred):
+        names, payload, make = functions.names, functions.payload, functions.make
+    else:
+        built = functions
+        names, make = tuple(built), lambda: built
+        payload = None if kernels is not None else _serialized(built)
     with tempfile.TemporaryDirectory(prefix=".loop-", dir=root) as tmp:
-        source = generate(functions, Path(tmp), name)
-        digest = hashlib.sha256(source.read_bytes()).hexdigest()
-        entry = Entry.at("loop", entry_key("loop", digest, flags), cache)
+        source = None
+        if payload is None:  # keyed by the generated C (it calls kernels, or no serialization)
+            source = generate(make(), Path(tmp), name)
+            payload = hashlib.sha256(source.read_bytes()).hexdigest()
+        entry = Entry.at("loop", entry_key("loop", payload, flags), cache)
         library = entry.library
         with entry.lock():
             meta, why = entry.check()
@@ -597,6 +652,8 @@ def _compile_skeleton(
                     announce(entry, why)
                     reasons.append(why)
                 entry.invalidate()
+                if source is None:
+                    source = generate(make(), Path(tmp), name)
                 for suffix in (".c", ".h"):
                     os.replace(Path(tmp) / f"{name}{suffix}", entry.directory / f"{name}{suffix}")
                 if kernels is None:
@@ -610,7 +667,7 @@ def _compile_skeleton(
                     compile_library(obj, library, ["-shared"], link=link)
                     seconds = time.perf_counter() - start
                 entry.record(
-                    functions=list(functions),
+                    functions=list(names),
                     flags=flags,
                     kernels=sorted(kernels.used) if kernels is not None else [],
                     compile_time_s=seconds,
@@ -620,7 +677,7 @@ def _compile_skeleton(
         reasons += [f"kernel {k[:24]}: {why}" for k, why in kernels.rebuilt.items()]
     if rebuilt is not None:
         rebuilt.extend(reasons)
-    ext = {k: load_external(k, library.resolve()) for k in functions}
+    ext = {k: load_external(k, library.resolve()) for k in names}
     return ext, entry.directory, cached, seconds
 
 
@@ -648,9 +705,10 @@ def compile_loop(loop: Any, *, cache: Path | str | None = None) -> CompiledLoop:
         return memo[("base", str(cache))]
     start = time.perf_counter()
     flat = loop.model.model.sections <= FLAT_MAX_SECTIONS
+    functions: dict[str, ca.Function] | Deferred
     if flat:
         f, _, zf = _symbolic(loop)
-        functions, kernels = {"cl_f": f, "jac_cl_f": _loop_jacobian(loop, zf, JACOBIAN)}, None
+        functions, kernels = _deferred_loop(loop, f, zf), None
     else:
         zf = _law_z(loop)
         functions, kernels = _linked(
@@ -684,15 +742,43 @@ def compile_loop(loop: Any, *, cache: Path | str | None = None) -> CompiledLoop:
     return out
 
 
+def _deferred_loop(loop: Any, f: ca.Function, zf: ca.Function) -> Deferred:
+    """The flat ``cl_f`` and ``jac_cl_f`` keyed before ``jac_cl_f`` is built: by ``cl_f``'s
+    serialization (the plant and the law, every number) and the digest of the package's
+    sources (the code that composes ``jac_cl_f`` from them, :data:`JACOBIAN`)."""
+
+    def make() -> dict[str, ca.Function]:
+        return {"cl_f": f, "jac_cl_f": _loop_jacobian(loop, zf, JACOBIAN)}
+
+    payload: Any = None
+    with contextlib.suppress(RuntimeError):
+        payload = {
+            "cl_f": hashlib.sha256(f.serialize().encode()).hexdigest(),
+            "jac_cl_f": JACOBIAN,
+            "source": _sources(),
+            "generator": _generator(),
+        }
+    if payload is None:
+        built = make()
+        return Deferred(tuple(built), _serialized(built), lambda: built)
+    return Deferred(("cl_f", "jac_cl_f"), payload, make)
+
+
 def _index_path(loop: Any, cache: Path | str | None) -> Path | None:
     """Where the cache index names the compiled-loop entry of ``loop`` (keyed by the digest
-    of its serialized symbolic ``f``, the flags and CasADi's version: known without
-    generating any C), or None when ``f`` cannot be serialized (memoized on the loop)."""
+    of its serialized symbolic ``f``, the flags, CasADi's version and the package's sources,
+    as the entry's key: known without generating any C), or None when ``f`` cannot be
+    serialized (memoized on the loop)."""
     memo = _memo(loop)
     if "index_key" not in memo:
         try:
             text = "\n".join(
-                [loop.f.serialize(), " ".join(FLAGS), str(getattr(ca, "__version__", ""))]
+                [
+                    loop.f.serialize(),
+                    " ".join(FLAGS),
+                    str(getattr(ca, "__version__", "")),
+                    _sources(),
+                ]
             )
             memo["index_key"] = hashlib.sha256(text.encode()).hexdigest()
         except RuntimeError:

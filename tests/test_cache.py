@@ -223,6 +223,38 @@ def test_a_damaged_loop_is_rebuilt_with_a_message(tiny_config, tmp_path, monkeyp
     assert again["cached"] is True and again["rebuilt"] is None and "cache" not in err
 
 
+def test_a_cached_loop_is_found_without_generating_c(tmp_path, monkeypatch):
+    """The loop entry's key is known from the loop's serialization: a fresh loop of the same
+    model loads the entry with no C generated (``generate`` would raise) and evaluates as the
+    symbolic loop does (1e-12); a rod of another stiffness has another key."""
+    from pcs_sym import codegen
+    from pcs_sym.integrators import _deferred_loop, _symbolic, compile_loop
+    from pcs_sym.simulate import closed_loop
+
+    cfg = pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": ["kz"]})
+    model = pcs_sym.build_model(cfg)
+    first = compile_loop(closed_loop(model), cache=tmp_path)
+    assert first.cached is False
+
+    def refuse(*_args, **_kwargs):
+        raise AssertionError("C generated for a cached loop")
+
+    monkeypatch.setattr(codegen, "generate", refuse)
+    loop = closed_loop(model)
+    again = compile_loop(loop, cache=tmp_path)
+    assert again.cached is True and again.directory == first.directory
+    x = np.random.default_rng(3).normal(size=loop.nx) * 0.1
+    want = np.asarray(loop.f(0.0, x)).ravel()
+    got = np.asarray(again.f(0.0, x)).ravel()
+    assert np.max(np.abs(got - want)) <= 1e-12 * max(1.0, np.max(np.abs(want)))
+    E = model.config.rod.youngs_modulus
+    stiffer = pcs_sym.build_model(
+        pcs_sym.octopus_arm(rod={"sections": 1, "strain_modes": ["kz"], "youngs_modulus": 2 * E})
+    )
+    keys = [_deferred_loop(lp, *_symbolic(lp)[::2]).payload for lp in (loop, closed_loop(stiffer))]
+    assert keys[0]["cl_f"] != keys[1]["cl_f"] and keys[0]["source"] == keys[1]["source"]
+
+
 def test_simulate_compiled_reports_a_rebuilt_model_library(tiny_config, tmp_path, capsys):
     """``simulate(..., compiled=cm)`` (the CLI's ``--compiled``) carries the model library's
     ``cached`` and ``rebuilt`` into its JSON; the trajectory is the symbolic one's."""
