@@ -54,6 +54,8 @@ class Rollouts:
     wall_time_s: float
     build_s: float = 0.0
     params: np.ndarray | None = None
+    #: CPU seconds of this process (all its threads) over ``wall_time_s``
+    cpu_time_s: float = 0.0
 
     @property
     def x(self) -> np.ndarray:
@@ -230,8 +232,10 @@ def rollouts(
     parametric = P is not None
     f, A = _rhs(model, parametric)
     if dt is None:  # the smallest limit over the rollouts: that of all their eigenvalues
+        # A in the VM, on the threads (compiled it would take ~20 s to build for ~0.4 ms each)
         args = [X0.T, U[:, 0].T, *([] if P is None else [P.T])]
-        As = np.asarray(A.map(B)(*args)).reshape(2 * n, B, 2 * n).transpose(1, 0, 2)
+        As = np.asarray(A.map(B, "thread", threads)(*args))
+        As = As.reshape(2 * n, B, 2 * n).transpose(1, 0, 2)
         limit = stability_limit(np.linalg.eigvals(As))["dt_limit_s"]
         target = min(SAFETY * limit, dt_out)
     else:
@@ -246,9 +250,9 @@ def rollouts(
     args = [X0.T, U.reshape(B * K, n_u).T, widths]
     if P is not None:
         args.append(np.repeat(P, K, axis=0).T)  # Θ_b over each of rollout b's intervals
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     X = np.asarray(batch(*args))
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     traj = np.concatenate([X0[:, :, None], X.reshape(2 * n, B, K).transpose(1, 0, 2)], axis=2)
     traj = traj.transpose(0, 2, 1)  # (B, K + 1, 2n)
     tip_map = model.tip_pose.map(B * (K + 1))
@@ -268,4 +272,5 @@ def rollouts(
         wall_time_s=wall,
         build_s=build_s,
         params=P,
+        cpu_time_s=cpu,
     )

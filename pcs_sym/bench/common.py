@@ -33,6 +33,8 @@ __all__ = [
     "cache_env",
     "fit_exponent",
     "machine_info",
+    "machine_busy_s",
+    "others_cores",
 ]
 
 
@@ -92,6 +94,30 @@ def failed(
     ('realtime/x', 'failed')
     """
     return {**_unmeasured(name, baseline, case_id), "error": message, **details}
+
+
+def machine_busy_s() -> float | None:
+    """CPU seconds all processes of the machine have used since boot (``/proc/stat``: every
+    state but idle and iowait), or None where it is not readable."""
+    try:
+        with open("/proc/stat") as fh:
+            ticks = [int(x) for x in fh.readline().split()[1:9]]
+    except (OSError, ValueError):
+        return None
+    return (sum(ticks) - ticks[3] - ticks[4]) / os.sysconf("SC_CLK_TCK")
+
+
+def others_cores(f: Callable[[], Any]) -> tuple[Any, float | None]:
+    """(``f()``, the mean number of cores the machine's other processes used meanwhile:
+    the machine's CPU seconds minus this process's, over the wall time; None without
+    ``/proc/stat``)."""
+    busy, own, start = machine_busy_s(), time.process_time(), time.perf_counter()
+    out = f()
+    wall, own = time.perf_counter() - start, time.process_time() - own
+    after = machine_busy_s()
+    if busy is None or after is None or wall <= 0:
+        return out, None
+    return out, max(after - busy - own, 0.0) / wall
 
 
 def say(progress: bool, message: str) -> None:

@@ -158,6 +158,14 @@ def markdown_report(result: dict[str, Any], source: str | None = None) -> str:
             )
             if "compile_s" in c:
                 note += f", compile {_g(c['compile_s'], '.1f')} s"
+        elif cid == "rollouts/threads" and "cpu_s" in c:
+            cpu, oth, call = c["cpu_s"], c["others_cores"], c["call_seconds"]
+            note = (
+                f"speedup {_g(c['speedup'], '.2f')}; CPU s 1 / 2 threads "
+                f"{_g(cpu['1_thread'], '.3g')} / {_g(cpu['2_threads'], '.3g')}; other "
+                f"processes' cores {_g(oth['1_thread'], '.2f')} / {_g(oth['2_threads'], '.2f')}; "
+                f"whole call {_g(call['1_thread'], '.3g')} / {_g(call['2_threads'], '.3g')} s"
+            )
         elif c["name"].startswith("scaling"):
             note = f"t ∝ N^{_g(c.get('exponent'), '.2f')} (fit over N = " + ", ".join(
                 str(p["sections"]) for p in c["points"]

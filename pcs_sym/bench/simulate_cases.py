@@ -18,18 +18,24 @@
 - ``rollouts/threads`` (``speedup``): ``rollouts_runs`` rollouts of a 6-DoF rod (two planar
   0.2 m sections of the octopus arm's material, random bent states and input sequences,
   ``rollouts_horizon`` s, rk4 in compiled intervals) on 1 and 2 threads (build untimed, best
-  of ``repeats``); ``speedup`` = 1 thread / 2 threads.
+  of ``repeats``); ``speedup`` = 1 thread / 2 threads of the batch's evaluation. Beside it,
+  to tell a shared machine from a bottleneck: ``cpu_s`` (this process's CPU seconds over
+  that evaluation, all threads: equal on 1 and 2 threads when threading adds no work, and
+  above the wall time when the threads ran at once), ``others_cores`` (the mean number of
+  cores the machine's other processes used during the whole call, from ``/proc/stat``) and
+  ``call_seconds`` (the whole call: checks, step choice, evaluation, tip poses).
 """
 
 from __future__ import annotations
 
 import tempfile
+import time
 from typing import Any
 
 import numpy as np
 
 from ..simulate import closed_loop, simulate
-from .common import case, say
+from .common import case, others_cores, say
 from .peers.pyelastica import _peer_rod_model
 from .rods import DAMPED_HORIZON, damped_rod
 from .settings import ATOL, RTOL, BenchSettings
@@ -197,17 +203,22 @@ def rollouts_cases(settings: BenchSettings, progress: bool = False) -> list[dict
     K = int(round(T / 1e-2))
     U = 0.05 * rng.normal(size=(B, K, model.n_u))
     say(progress, f"rollouts/threads: {B} rollouts, building the interval (untimed)")
-    rollouts(model, X0[:1], U[:1], T, compiled=True)
+    rollouts(model, X0, U, T, compiled=True)  # the batch's own step: its interval memoized
 
-    def best(threads: int) -> tuple[float, Any]:
-        runs = [
-            rollouts(model, X0, U, T, threads=threads, compiled=True)
-            for _ in range(settings.repeats)
-        ]
-        return min(r.wall_time_s for r in runs), runs[0]
+    def run(threads: int) -> tuple[Any, float, float | None]:
+        """(the rollouts, the whole call's wall time, the other processes' cores meanwhile)."""
+        start = time.perf_counter()
+        r, others = others_cores(lambda: rollouts(model, X0, U, T, threads=threads, compiled=True))
+        return r, time.perf_counter() - start, others
 
-    one, r1 = best(1)
-    two, r2 = best(2)
+    runs: dict[int, list[Any]] = {1: [], 2: []}
+    for _ in range(settings.repeats):  # alternated: a change of load meets both
+        for threads in (1, 2):
+            runs[threads].append(run(threads))
+    (r1, call1, others1), (r2, call2, others2) = (
+        min(runs[k], key=lambda item: item[0].wall_time_s) for k in (1, 2)
+    )
+    one, two = r1.wall_time_s, r2.wall_time_s
     return [
         case(
             "rollouts: 2 threads over 1",
@@ -216,6 +227,9 @@ def rollouts_cases(settings: BenchSettings, progress: bool = False) -> list[dict
             one,
             case_id=THREADS_ID,
             speedup=one / two,
+            cpu_s={"1_thread": r1.cpu_time_s, "2_threads": r2.cpu_time_s},
+            others_cores={"1_thread": others1, "2_threads": others2},
+            call_seconds={"1_thread": call1, "2_threads": call2},
             runs=B,
             horizon_s=T,
             dt=r1.dt,
