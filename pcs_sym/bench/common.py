@@ -35,6 +35,7 @@ __all__ = [
     "machine_info",
     "machine_busy_s",
     "others_cores",
+    "worker_times",
 ]
 
 
@@ -118,6 +119,48 @@ def others_cores(f: Callable[[], Any]) -> tuple[Any, float | None]:
     if busy is None or after is None or wall <= 0:
         return out, None
     return out, max(after - busy - own, 0.0) / wall
+
+
+def _schedstat() -> dict[str, tuple[int, int]]:
+    """Thread id → (ns on a CPU, ns runnable but waiting for one) of this process's threads
+    (Linux ``/proc/self/task/*/schedstat``; empty elsewhere)."""
+    out = {}
+    with contextlib.suppress(OSError):
+        for task in os.listdir("/proc/self/task"):
+            with contextlib.suppress(OSError, ValueError, IndexError):
+                with open(f"/proc/self/task/{task}/schedstat") as fh:
+                    run, wait = fh.read().split()[:2]
+                out[task] = (int(run), int(wait))
+    return out
+
+
+def worker_times(f: Callable[[], Any], period_s: float = 1e-3) -> tuple[Any, list[list[float]]]:
+    """(``f()``, [CPU seconds, seconds waiting for a CPU] of each thread that ``f`` started),
+    sampled every ``period_s`` while ``f`` runs (CasADi releases the GIL in its calls): what
+    each worker of a threaded ``map`` computed, and how long other processes kept it off a
+    core. The last ``period_s`` of a thread may be missed; empty without ``/proc``."""
+    import threading
+
+    before = set(_schedstat())
+    seen: dict[str, tuple[int, int]] = {}
+    done = threading.Event()
+
+    def sample() -> None:
+        while not done.is_set():
+            for tid, times in _schedstat().items():
+                if tid not in before:
+                    seen[tid] = times
+            done.wait(period_s)
+
+    sampler = threading.Thread(target=sample, daemon=True)
+    sampler.start()
+    try:
+        out = f()
+    finally:
+        done.set()
+        sampler.join()
+    seen.pop(str(sampler.native_id), None)
+    return out, [[run * 1e-9, wait * 1e-9] for run, wait in seen.values()]
 
 
 def say(progress: bool, message: str) -> None:

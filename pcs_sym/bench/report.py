@@ -166,6 +166,14 @@ def markdown_report(result: dict[str, Any], source: str | None = None) -> str:
                 f"processes' cores {_g(oth['1_thread'], '.2f')} / {_g(oth['2_threads'], '.2f')}; "
                 f"whole call {_g(call['1_thread'], '.3g')} / {_g(call['2_threads'], '.3g')} s"
             )
+            if "speedup_free_cores" in c:
+                waits = [w[1] for w in c["workers_2_threads"]]
+                note += (
+                    f"; on free cores {_g(c['speedup_free_cores'], '.2f')} (CPU s of the 2 "
+                    f"workers "
+                    + ", ".join(_g(w[0], ".3g") for w in c["workers_2_threads"])
+                    + f", each waiting up to {_g(max(waits, default=None), '.3g')} s for a core)"
+                )
         elif c["name"].startswith("scaling"):
             note = f"t ∝ N^{_g(c.get('exponent'), '.2f')} (fit over N = " + ", ".join(
                 str(p["sections"]) for p in c["points"]

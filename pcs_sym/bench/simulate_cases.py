@@ -23,7 +23,13 @@
   that evaluation, all threads: equal on 1 and 2 threads when threading adds no work, and
   above the wall time when the threads ran at once), ``others_cores`` (the mean number of
   cores the machine's other processes used during the whole call, from ``/proc/stat``) and
-  ``call_seconds`` (the whole call: checks, step choice, evaluation, tip poses).
+  ``call_seconds`` (the whole call: checks, step choice, evaluation, tip poses; the step is
+  the default one, found once before and then given), ``workers_2_threads`` ([CPU s,
+  s waiting for a CPU] of each thread of the 2-thread evaluation, from
+  ``/proc/self/task/*/schedstat``) and ``speedup_free_cores`` (the workers' CPU seconds
+  over the busier worker's: the speedup of the split on two cores free of other processes;
+  CPU seconds of one run are compared, not two runs': on a shared machine the same work
+  costs a thread more CPU seconds when its core's sibling is busy).
 """
 
 from __future__ import annotations
@@ -35,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from ..simulate import closed_loop, simulate
-from .common import case, others_cores, say
+from .common import case, others_cores, say, worker_times
 from .peers.pyelastica import _peer_rod_model
 from .rods import DAMPED_HORIZON, damped_rod
 from .settings import ATOL, RTOL, BenchSettings
@@ -203,22 +209,29 @@ def rollouts_cases(settings: BenchSettings, progress: bool = False) -> list[dict
     K = int(round(T / 1e-2))
     U = 0.05 * rng.normal(size=(B, K, model.n_u))
     say(progress, f"rollouts/threads: {B} rollouts, building the interval (untimed)")
-    rollouts(model, X0, U, T, compiled=True)  # the batch's own step: its interval memoized
+    dt = rollouts(model, X0, U, T, compiled=True).dt  # the default step; interval memoized
 
-    def run(threads: int) -> tuple[Any, float, float | None]:
-        """(the rollouts, the whole call's wall time, the other processes' cores meanwhile)."""
+    def run(threads: int) -> tuple[Any, float, float | None, list[list[float]]]:
+        """(the rollouts, the whole call's wall time, the other processes' cores meanwhile,
+        [CPU s, s waiting for a CPU] of each thread the call started)."""
         start = time.perf_counter()
-        r, others = others_cores(lambda: rollouts(model, X0, U, T, threads=threads, compiled=True))
-        return r, time.perf_counter() - start, others
+        (r, others), workers = worker_times(
+            lambda: others_cores(
+                lambda: rollouts(model, X0, U, T, dt=dt, threads=threads, compiled=True)
+            )
+        )
+        return r, time.perf_counter() - start, others, workers
 
     runs: dict[int, list[Any]] = {1: [], 2: []}
     for _ in range(settings.repeats):  # alternated: a change of load meets both
         for threads in (1, 2):
             runs[threads].append(run(threads))
-    (r1, call1, others1), (r2, call2, others2) = (
+    (r1, call1, others1, _), (r2, call2, others2, workers) = (
         min(runs[k], key=lambda item: item[0].wall_time_s) for k in (1, 2)
     )
     one, two = r1.wall_time_s, r2.wall_time_s
+    critical = max((w[0] for w in workers), default=0.0)
+    work = sum(w[0] for w in workers)
     return [
         case(
             "rollouts: 2 threads over 1",
@@ -230,6 +243,8 @@ def rollouts_cases(settings: BenchSettings, progress: bool = False) -> list[dict
             cpu_s={"1_thread": r1.cpu_time_s, "2_threads": r2.cpu_time_s},
             others_cores={"1_thread": others1, "2_threads": others2},
             call_seconds={"1_thread": call1, "2_threads": call2},
+            workers_2_threads=workers,
+            speedup_free_cores=work / critical if critical > 0 else None,
             runs=B,
             horizon_s=T,
             dt=r1.dt,
