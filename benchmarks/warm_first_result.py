@@ -44,11 +44,11 @@ def main() -> None:
 
     def child() -> dict[str, object]:
         out = subprocess.run(
-            [sys.executable, "-c", code], capture_output=True, text=True, check=True
+            [sys.executable, "-P", "-c", code], capture_output=True, text=True, check=True
         )
         return dict(json.loads(out.stdout.strip().splitlines()[-1]))
 
-    child()  # fills the cache
+    child()  # fills the cache (-P: the package from the path, not the working folder)
     runs = [child() for _ in range(args.runs)]
     print(
         json.dumps(
