@@ -143,7 +143,7 @@ class Trajectory:
             for k in (
                 *("method_chosen", "method_reason", "method_estimates_s", "decision_s"),
                 *("dt", "stability", "newton_residual"),
-                *("warnings", "cached", "rebuilt", "loop_fallback"),
+                *("warnings", "cached", "rebuilt", "loop_fallback", "background_build"),
             )
             if k in self.extras
         }
@@ -239,6 +239,7 @@ def simulate(
     compiled: Any = False,
     dt: float | None = None,
     max_steps: float | None = None,
+    background_build: bool = False,
 ) -> Trajectory:
     """Integrate the closed loop from x0 (default: the straight rod at rest) over [0, T].
 
@@ -278,6 +279,11 @@ def simulate(
         Default :data:`pcs_sym.integrators.MAX_FIXED_STEPS` (10⁷); ``float("inf")`` lifts
         it (the CLI's ``--force``). Memory does not grow with the step count: only the
         output samples are kept.
+    background_build : bool
+        With "auto": when the VM answers because the compiled loop is not cached, but a
+        compiled candidate would run faster once built, a forked process builds it into
+        the cache meanwhile (:mod:`pcs_sym.background_build`; ``extras["background_build"]``:
+        its ``pid`` and ``reason``, or None).
 
     Returns
     -------
@@ -354,6 +360,13 @@ def simulate(
             method_estimates_s={c.method: c.total_s for c in costs if c.available},
             decision_s=time.perf_counter() - start,
         )
+        if background_build:
+            from . import background_build as bg
+            from .integrators import loop_cached
+
+            why = bg.worth_building(best, costs, loop_cached(loop))
+            pid = bg.start(loop) if why is not None else None
+            extras["background_build"] = None if pid is None else {"pid": pid, "reason": why}
     if chosen in COMPILED_METHODS:
         from . import integrators
 

@@ -59,6 +59,12 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
         help="build even above the size guard's limit (600 s), and run a fixed-step method "
         "(rk4, rk38, gauss) even above the step budget (1e7 steps)",
     )
+    p.add_argument(
+        "--background-build",
+        action="store_true",
+        help="with --method auto: when the VM answers because the compiled loop is not cached "
+        "but would run faster, build it in a background process for the next run",
+    )
     _add_accuracy_and_output(p)
     p.add_argument(
         "--batch",
@@ -123,6 +129,7 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
         max_steps=float("inf") if args.force else None,
         rtol=rtol,
         atol=atol,
+        background_build=args.background_build,
     )
     out = traj.summary()
     out.update(_accuracy_and_output(traj, model, args, rtol, atol))
