@@ -70,7 +70,8 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
         "--batch",
         metavar="FILE.npz",
         help="many rollouts in one call (pcs_sym.rollouts): arrays x0 (B × 2n) and optionally "
-        "u; open loop (--controller none), rk4/rk38; the arrays go to --out FILE.npz",
+        "u and theta (parameter sets); open loop (--controller none), rk4/rk38; the arrays go "
+        "to --out FILE.npz",
     )
     p.add_argument("--threads", type=int, default=1, help="threads of --batch (default 1)")
     p = sub.add_parser(
