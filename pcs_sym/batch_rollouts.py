@@ -250,9 +250,18 @@ def rollouts(
     args = [X0.T, U.reshape(B * K, n_u).T, widths]
     if P is not None:
         args.append(np.repeat(P, K, axis=0).T)  # Θ_b over each of rollout b's intervals
+    # through Function.buffer: NumPy memory in and out, no DM conversions (serial work
+    # beside the threads: ~7% of a 256-rollout, 0.1 s batch)
+    ins = [np.asarray(a, dtype=float).reshape(-1, order="F") for a in args]
+    out = np.empty(batch.nnz_out(0))
+    buf, trigger = batch.buffer()
+    for i, a in enumerate(ins):
+        buf.set_arg(i, memoryview(a))  # type: ignore[call-arg, arg-type]
+    buf.set_res(0, memoryview(out))  # type: ignore[call-arg, arg-type]
     start, cpu = time.perf_counter(), time.process_time()
-    X = np.asarray(batch(*args))
+    trigger()
     wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+    X = out.reshape(2 * n, B * K, order="F")
     traj = np.concatenate([X0[:, :, None], X.reshape(2 * n, B, K).transpose(1, 0, 2)], axis=2)
     traj = traj.transpose(0, 2, 1)  # (B, K + 1, 2n)
     tip_map = model.tip_pose.map(B * (K + 1))
