@@ -147,7 +147,7 @@ class Trajectory:
             for k in (
                 *("method_chosen", "method_reason", "method_estimates_s", "decision_s"),
                 *("dt", "stability", "newton_residual"),
-                *("warnings", "cached", "rebuilt", "loop_fallback"),
+                *("warnings", "cached", "rebuilt", "loop_fallback", "background_build"),
                 "constraint_drift",
             )
             if k in self.extras
@@ -247,6 +247,7 @@ def simulate(
     dt: float | None = None,
     max_steps: float | None = None,
     constraints: str = "baumgarte",
+    background_build: bool = False,
 ) -> Trajectory:
     """Integrate the closed loop from x0 (default: the straight rod at rest) over [0, T].
 
@@ -286,13 +287,8 @@ def simulate(
         Default :data:`pcs_sym.integrators.MAX_FIXED_STEPS` (10⁷); ``float("inf")`` lifts
         it (the CLI's ``--force``). Memory does not grow with the step count: only the
         output samples are kept.
-    constraints : str
-        With ``[[constraints]]`` (docs/constraints.md): "baumgarte" (the stabilized ODE in
-        ``fd``, for the scipy methods and "cvodes"/"idas"; "auto" runs "cvodes") or "dae"
-        (IDAS on the index-1 DAE with λ algebraic; ``method`` is then ignored). The compiled
-        methods do not carry constraints yet (:class:`UsageError`).
-        ``extras["constraint_forces"]`` holds λ at every sample, ``["constraint_drift"]``
-        the largest |Φ| (m, rad) of the run.
+                *("warnings", "cached", "rebuilt", "loop_fallback", "background_build"),
+                "constraint_drift",
 
     Returns
     -------
@@ -388,6 +384,13 @@ def simulate(
             method_estimates_s={c.method: c.total_s for c in costs if c.available},
             decision_s=time.perf_counter() - start,
         )
+        if background_build:
+            from . import background_build as bg
+            from .integrators import loop_cached
+
+            why = bg.worth_building(best, costs, loop_cached(loop))
+            pid = bg.start(loop) if why is not None else None
+            extras["background_build"] = None if pid is None else {"pid": pid, "reason": why}
     if chosen == "idas-constrained":
         from .constrained_dae import run_dae
 

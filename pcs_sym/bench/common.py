@@ -33,6 +33,9 @@ __all__ = [
     "cache_env",
     "fit_exponent",
     "machine_info",
+    "machine_busy_s",
+    "others_cores",
+    "worker_times",
 ]
 
 
@@ -92,6 +95,72 @@ def failed(
     ('realtime/x', 'failed')
     """
     return {**_unmeasured(name, baseline, case_id), "error": message, **details}
+
+
+def machine_busy_s() -> float | None:
+    """CPU seconds all processes of the machine have used since boot (``/proc/stat``: every
+    state but idle and iowait), or None where it is not readable."""
+    try:
+        with open("/proc/stat") as fh:
+            ticks = [int(x) for x in fh.readline().split()[1:9]]
+    except (OSError, ValueError):
+        return None
+    return (sum(ticks) - ticks[3] - ticks[4]) / os.sysconf("SC_CLK_TCK")
+
+
+def others_cores(f: Callable[[], Any]) -> tuple[Any, float | None]:
+    """(``f()``, the mean number of cores the machine's other processes used meanwhile:
+    the machine's CPU seconds minus this process's, over the wall time; None without
+    ``/proc/stat``)."""
+    busy, own, start = machine_busy_s(), time.process_time(), time.perf_counter()
+    out = f()
+    wall, own = time.perf_counter() - start, time.process_time() - own
+    after = machine_busy_s()
+    if busy is None or after is None or wall <= 0:
+        return out, None
+    return out, max(after - busy - own, 0.0) / wall
+
+
+def _schedstat() -> dict[str, tuple[int, int]]:
+    """Thread id → (ns on a CPU, ns runnable but waiting for one) of this process's threads
+    (Linux ``/proc/self/task/*/schedstat``; empty elsewhere)."""
+    out = {}
+    with contextlib.suppress(OSError):
+        for task in os.listdir("/proc/self/task"):
+            with contextlib.suppress(OSError, ValueError, IndexError):
+                with open(f"/proc/self/task/{task}/schedstat") as fh:
+                    run, wait = fh.read().split()[:2]
+                out[task] = (int(run), int(wait))
+    return out
+
+
+def worker_times(f: Callable[[], Any], period_s: float = 1e-3) -> tuple[Any, list[list[float]]]:
+    """(``f()``, [CPU seconds, seconds waiting for a CPU] of each thread that ``f`` started),
+    sampled every ``period_s`` while ``f`` runs (CasADi releases the GIL in its calls): what
+    each worker of a threaded ``map`` computed, and how long other processes kept it off a
+    core. The last ``period_s`` of a thread may be missed; empty without ``/proc``."""
+    import threading
+
+    before = set(_schedstat())
+    seen: dict[str, tuple[int, int]] = {}
+    done = threading.Event()
+
+    def sample() -> None:
+        while not done.is_set():
+            for tid, times in _schedstat().items():
+                if tid not in before:
+                    seen[tid] = times
+            done.wait(period_s)
+
+    sampler = threading.Thread(target=sample, daemon=True)
+    sampler.start()
+    try:
+        out = f()
+    finally:
+        done.set()
+        sampler.join()
+    seen.pop(str(sampler.native_id), None)
+    return out, [[run * 1e-9, wait * 1e-9] for run, wait in seen.values()]
 
 
 def say(progress: bool, message: str) -> None:

@@ -66,12 +66,19 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
         help="build even above the size guard's limit (600 s), and run a fixed-step method "
         "(rk4, rk38, gauss) even above the step budget (1e7 steps)",
     )
+    p.add_argument(
+        "--background-build",
+        action="store_true",
+        help="with --method auto: when the VM answers because the compiled loop is not cached "
+        "but would run faster, build it in a background process for the next run",
+    )
     _add_accuracy_and_output(p)
     p.add_argument(
         "--batch",
         metavar="FILE.npz",
         help="many rollouts in one call (pcs_sym.rollouts): arrays x0 (B × 2n) and optionally "
-        "u; open loop (--controller none), rk4/rk38; the arrays go to --out FILE.npz",
+        "u and theta (parameter sets); open loop (--controller none), rk4/rk38; the arrays go "
+        "to --out FILE.npz",
     )
     p.add_argument("--threads", type=int, default=1, help="threads of --batch (default 1)")
     p = sub.add_parser(
@@ -131,6 +138,7 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
         rtol=rtol,
         atol=atol,
         constraints=args.constraints,
+        background_build=args.background_build,
     )
     out = traj.summary()
     out.update(_accuracy_and_output(traj, model, args, rtol, atol))
@@ -172,7 +180,7 @@ def _cmd_batch(args: Any) -> dict[str, Any]:
     out_path = check_batch_out(args.out)
     cli_config(args)
     model = cli_model(args)
-    x0s, u = read_batch(args.batch, model.n)
+    x0s, u, theta = read_batch(args.batch, model.n, len(model.theta_names))
     scheme = "rk4" if args.method == "auto" else args.method
     r = rollouts(
         model,
@@ -184,8 +192,9 @@ def _cmd_batch(args: Any) -> dict[str, Any]:
         scheme=scheme,
         threads=args.threads,
         compiled=args.compiled,
+        params=theta,
     )
-    written = write_batch(r, out_path, model.basis.names)
+    written = write_batch(r, out_path, model.basis.names, model.theta_names)
     out: dict[str, Any] = {
         "t": float(r.t[-1]),
         "q_final": r.q[:, -1].tolist(),
@@ -195,6 +204,7 @@ def _cmd_batch(args: Any) -> dict[str, Any]:
         "method": args.method,
         "method_chosen": scheme,
         "batch": int(len(x0s)),
+        "parameter_sets": theta is not None,
         "samples": int(len(r.t)),
         "dt": r.dt,
         "steps_per_sample": r.steps_per_sample,
