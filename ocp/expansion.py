@@ -19,8 +19,11 @@ from .transcription import Transcription
 __all__ = ["expansion_function"]
 
 
-def expansion_function(tr: Transcription) -> ca.Function:
+def expansion_function(tr: Transcription, diagnostics: ca.Function | None = None) -> ca.Function:
     """``rti_expand(w, p, S, A, B, a, dV)`` → (w⁺, f(w⁺), g(w⁺)).
+
+    ``diagnostics`` (w, p) → (f, g) is the NLP's (default ``tr.function("diagnostics")``;
+    e.g. :func:`ocp.kernel_stage.kernel_stage`'s, the same values over the section kernels).
 
     The arguments are laid out as the NumPy arrays of :meth:`ocp.rti.RTIBackend.condense` are in
     memory (C order), so they are passed without a copy: ``S`` (N, ns, 1 + nx + nu) as
@@ -51,7 +54,7 @@ def expansion_function(tr: Transcription) -> ca.Function:
         dx = ca.mtimes(A[:, cols].T, dx) + ca.mtimes(B[:, cols].T, dv) + a[:, k]
     parts.append(dx)
     w_plus = w + ca.vertcat(*parts)
-    f, g = tr.function("diagnostics")(w_plus, p)
+    f, g = (diagnostics or tr.function("diagnostics"))(w_plus, p)
     return ca.Function(
         "rti_expand",
         [w, p, S, A, B, a, dV],

@@ -37,8 +37,9 @@ from .backend import Backend, OCPSolution, c_stdout_silenced, last_line
 from .compiled import AUTO_MAX_SOURCE_BYTES, BufferedCall, SourceTooLarge, compiled_functions
 from .elimination import IntervalElimination
 from .expansion import expansion_function
+from .kernel_stage import kernel_stage
 
-__all__ = ["RTI_QPSOLS", "RTIBackend", "check_qpsol"]
+__all__ = ["KERNEL_STAGE_ABOVE", "RTI_QPSOLS", "RTIBackend", "check_qpsol"]
 
 #: QP solvers of the real-time iteration that solve its dense condensed QP (tested).
 RTI_QPSOLS = ("daqp", "qpoases")
@@ -52,6 +53,14 @@ _REFUSED_QPSOLS = {
     "hpipm": "hpipm needs the OCP structure (N, nx, nu per stage), which the condensed dense "
     "QP does not have (CasADi's dense hpipm interface segfaults on it)",
 }
+
+
+#: Above this many instructions of the flat SX linearization of one interval the
+#: compiled RTI uses the kernel stage (:func:`ocp.kernel_stage.kernel_stage`). The planar
+#: arm's (147 k, degree 2) compiles to 4.1 MB of C whose linearization took 0.79 ms a step
+#: against 1.73 ms for the kernel stage's 1.1 MB; the 24-strain arm's (1.6 M) is 43 MB of C
+#: that gcc did not compile in 30 minutes (development runs of 2026-12-22, 2 shared cores).
+KERNEL_STAGE_ABOVE = 400_000
 
 
 def check_qpsol(qpsol: str) -> str:
@@ -165,13 +174,27 @@ class RTIBackend(Backend):
         self._qp_rest = [np.zeros(self._qp.nnz_in(i)) for i in range(names.index("x0"), len(names))]
 
     def compiled_library(self) -> tuple[BufferedCall, BufferedCall]:
-        """The linearization and the expansion (with diagnostics) as one compiled library."""
-        fs = [self._lin, expansion_function(self.tr)]
+        """The linearization and the expansion (with diagnostics) as one compiled library.
+
+        For collocation with a flat SX linearization above :data:`KERNEL_STAGE_ABOVE`
+        instructions both are the MX skeletons over the section kernels
+        (:func:`ocp.kernel_stage.kernel_stage`: each kernel once in the C, whatever n).
+        """
+        tr = self.tr
+        lin, diagnostics = self._lin, None
+        if tr.method == "collocation" and self._flat_size() > KERNEL_STAGE_ABOVE:
+            ks = kernel_stage(tr)
+            lin, diagnostics = ks["stage_linearization"].map(tr.N), ks["diagnostics"]
+        fs = [lin, expansion_function(tr, diagnostics)]
         limit = AUTO_MAX_SOURCE_BYTES if self.opts.compile_fallback else None
         (lin, expand), self.compile_facts = compiled_functions(
             fs, self.opts.compile_flags, max_source_bytes=limit
         )
         return BufferedCall(lin), BufferedCall(expand)
+
+    def _flat_size(self) -> int:
+        """Instructions of one interval's flat SX linearization."""
+        return int(self.tr.function("stage_linearization").n_instructions())
 
     def linearize(self, p: np.ndarray, guess: np.ndarray) -> tuple[Linearization, float]:
         """The stage linearization at ``guess``; also the time when the Jacobians were done."""

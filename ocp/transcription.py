@@ -296,16 +296,24 @@ class Transcription:
         return {"jac_g": self.function("jac_g"), "hess_lag": H}
 
 
-def _stage_collocation(
-    problem: OCP, degree: int, elements: int = 1
-) -> tuple[ca.Function, int, int]:
+def collocation_residuals(
+    problem: OCP, degree: int, elements: int, z: Any, dynamics: Any = None
+) -> tuple[Any, Any]:
+    """The interval's collocation residuals c(z) and end state F(z) (module docstring).
+
+    ``dynamics(q_j, q̇_j, a_j, u)`` is the residual of the dynamics at a point (default
+    id(q_j, q̇_j, a_j) − B(q_j) u with the model's SX Functions); ``z`` is SX or MX. The
+    rows come per element and point: n kinematic rows, then n dynamic rows.
+    """
     model = problem.model
     n, nx, nu = problem.n, problem.nx, problem.nu
+    if dynamics is None:
+
+        def dynamics(q: Any, dq: Any, a: Any, u: Any) -> Any:
+            return model.id(q, dq, a) - ca.mtimes(model.B(q), u)
+
     h = problem.sample_time / elements
     _, C, D = radau_coefficients(degree)
-    ns = nx * degree * elements
-    z = ca.SX.sym("z", nx + nu + ns)
-    ref = ca.SX.sym("ref", problem.n_ref)
     u = ca.DM(problem.u_scale) * z[nx : nx + nu]
     x_start = z[:nx]
     res = []
@@ -316,10 +324,20 @@ def _stage_collocation(
             xp = _combine(C[:, j], xs)
             q_j, dq_j = xs[j][:n], xs[j][n:]
             res.append(xp[:n] - h * dq_j)
-            res.append(model.id(q_j, dq_j, xp[n:] / h) - ca.mtimes(model.B(q_j), u))
+            res.append(dynamics(q_j, dq_j, xp[n:] / h, u))
         x_start = _combine(D, xs)
-    c = ca.vertcat(*res)
-    stage = ca.Function("stage_con", [z, ref], [c, x_start], ["z", "ref"], ["c", "xend"])
+    return ca.vertcat(*res), x_start
+
+
+def _stage_collocation(
+    problem: OCP, degree: int, elements: int = 1
+) -> tuple[ca.Function, int, int]:
+    nx, nu = problem.nx, problem.nu
+    ns = nx * degree * elements
+    z = ca.SX.sym("z", nx + nu + ns)
+    ref = ca.SX.sym("ref", problem.n_ref)
+    c, x_end = collocation_residuals(problem, degree, elements, z)
+    stage = ca.Function("stage_con", [z, ref], [c, x_end], ["z", "ref"], ["c", "xend"])
     return stage, ns, int(c.numel())
 
 
@@ -419,6 +437,28 @@ def _stage_cost(problem: OCP, nz: int) -> ca.Function:
     return ca.Function("stage_cost", [z, ref], [cost, r], ["z", "ref"], ["cost", "r"])
 
 
+def objective_constraints(
+    problem: OCP, stage: ca.Function, stage_cost: ca.Function, w: Any, p: Any
+) -> tuple[Any, Any]:
+    """The NLP's f(w, p) and g(w, p) (module docstring) from the interval Functions."""
+    pr = problem
+    n, nx, N = pr.n, pr.nx, pr.horizon
+    nz = stage.size1_in(0)
+    x0 = p[:nx]
+    refs = ca.reshape(p[nx:], pr.n_ref, N + 1)
+    Z = ca.reshape(w[: N * nz], nz, N)
+    X_next = ca.horzcat(Z[:nx, 1:], w[N * nz :]) if N > 1 else w[N * nz :]
+    c, xend = stage.map(N)(Z, refs[:, :N])
+    cost, _ = stage_cost.map(N)(Z, refs[:, :N])
+    xN = w[N * nz :]
+    f = ca.sum2(cost) + pr.terminal_function(xN, refs[:, N])
+    blocks = ca.vertcat(c, X_next - xend) if stage.numel_out(0) else X_next - xend
+    g_parts = [Z[:nx, 0] - x0, ca.vec(blocks)]
+    if pr.terminal_constraint:
+        g_parts.append(xN[:n] - refs[:n, N])
+    return f, ca.vertcat(*g_parts)
+
+
 def transcribe(
     problem: OCP,
     method: str = "collocation",
@@ -480,19 +520,7 @@ def transcribe(
 
     w = ca.MX.sym("w", N * nz + nx)
     p = ca.MX.sym("p", nx + (N + 1) * pr.n_ref)
-    x0 = p[:nx]
-    refs = ca.reshape(p[nx:], pr.n_ref, N + 1)
-    Z = ca.reshape(w[: N * nz], nz, N)
-    X_next = ca.horzcat(Z[:nx, 1:], w[N * nz :]) if N > 1 else w[N * nz :]
-    c, xend = stage.map(N)(Z, refs[:, :N])
-    cost, _ = stage_cost.map(N)(Z, refs[:, :N])
-    xN = w[N * nz :]
-    f = ca.sum2(cost) + pr.terminal_function(xN, refs[:, N])
-    blocks = ca.vertcat(c, X_next - xend) if n_res else X_next - xend
-    g_parts = [Z[:nx, 0] - x0, ca.vec(blocks)]
-    if pr.terminal_constraint:
-        g_parts.append(xN[:n] - refs[:n, N])
-    g = ca.vertcat(*g_parts)
+    f, g = objective_constraints(pr, stage, stage_cost, w, p)
 
     inf = np.inf
     x_lo = np.concatenate([pr.q_min, np.full(n, -inf)])

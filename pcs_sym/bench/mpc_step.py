@@ -2,7 +2,8 @@
 
 The setpoint task of ``pcs-sym mpc`` (horizon 10, sample time 0.1 s, collocation of
 degree 2, RTI, its linearization and expansion as generated C when a compiler is there,
-as ``pcs-sym mpc`` runs it; the 24-strain arm in CasADi's VM, ``--no-codegen``) for
+as ``pcs-sym mpc`` runs it; on the 24-strain arm the linearization over the section
+kernels, :func:`ocp.kernel_stage.kernel_stage`) for
 ``mpc_time`` seconds, on the planar cable arm
 (``mpc/rti-step``, :func:`ocp.tasks.default_config`) and on the paper's 24-strain arm with
 eight cables (``mpc/rti-step/arm24``, :func:`ocp.tasks.arm24_config`, the setpoint of
@@ -42,9 +43,8 @@ def mpc_cases(
     Parameters
     ----------
     arms : tuple of str
-        Any of :data:`MPC_ARMS`: "planar" (``mpc/rti-step``, generated C when a compiler
-        is there), "arm24" (``mpc/rti-step/arm24``, in CasADi's VM: its linearization is
-        43 MB of C, which gcc -O1 did not compile within 30 minutes here).
+        Any of :data:`MPC_ARMS`: "planar" (``mpc/rti-step``), "arm24"
+        (``mpc/rti-step/arm24``); both as generated C when a compiler is there.
 
     Returns
     -------
@@ -60,10 +60,9 @@ def mpc_cases(
             cfg, tensions, case_id, name = tasks.default_config(), None, MPC_ID, "mpc: RTI step"
             compiled = compiler_available()
         elif arm == "arm24":
-            # In CasADi's VM: its linearization is 43 MB of C, which gcc -O1 did not
-            # compile within codegen's 30-minute limit on the 2 shared cores.
             cfg, tensions = tasks.arm24_config(), tasks.ARM24_TENSIONS
-            case_id, name, compiled = MPC_ARM24_ID, "mpc: RTI step, 24-strain arm", False
+            case_id, name = MPC_ARM24_ID, "mpc: RTI step, 24-strain arm"
+            compiled = compiler_available()
         else:
             raise ValueError(f"arms: expected names from {MPC_ARMS}, got {arm!r}")
         out.append(_rti_case(settings, case_id, name, cfg, tensions, compiled, progress))
