@@ -65,8 +65,9 @@ class SourceTooLarge(CodegenError):
 
 
 #: Above this size (bytes) a generated C file is not compiled when compiling was the default
-#: rather than asked for (``compiled="auto"``): the 24-strain arm's RTI linearization is
-#: 43 MB of C, which gcc -O1 did not compile within 30 minutes on 2 shared cores; the
+#: rather than asked for (``compiled="auto"``): the 24-strain arm's flat SX RTI linearization
+#: is 43 MB of C, which gcc -O1 did not compile within 30 minutes on 2 shared cores (the RTI
+#: now builds it over the section kernels, :data:`ocp.rti.KERNEL_STAGE_ABOVE`: 3.1 MB); the
 #: planar arm's is 4.2 MB (about a minute).
 AUTO_MAX_SOURCE_BYTES = 16_000_000
 

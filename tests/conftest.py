@@ -116,3 +116,17 @@ def planar2():
 @pytest.fixture(scope="session")
 def rng():
     return np.random.default_rng(20261213)
+
+
+@pytest.fixture(scope="module")
+def ocp_cache(tmp_path_factory):
+    """A codegen cache of the module's own (each transcription compiles once); skips without
+    a C compiler."""
+    from ocp.compiled import compiler_available
+
+    if not compiler_available():
+        pytest.skip("no C compiler")
+    root = tmp_path_factory.mktemp("ocp-cache")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("PCS_SYM_CACHE", str(root))
+        yield root

@@ -13,7 +13,6 @@ import pytest
 
 import ocp
 import pcs_sym
-from ocp.compiled import compiler_available
 from ocp.elimination import IntervalElimination
 
 from .conftest import HORIZONTAL, TWO_CABLES, cable_planar2
@@ -40,17 +39,6 @@ def setpoint(planar2):
     problem = problem.with_terminal_cost(ocp.lqr_terminal_cost(problem, q_star, T_star))
     x0 = np.concatenate([q_free, np.zeros(model.n)])
     return problem, x0, problem.reference(q_star, u_ref=T_star), T_star
-
-
-@pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    """One codegen cache for the module (each transcription compiles once)."""
-    if not compiler_available():
-        pytest.skip("no C compiler")
-    root = tmp_path_factory.mktemp("ocp-cache")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("PCS_SYM_CACHE", str(root))
-        yield root
 
 
 def _random_point(tr, x0, T_star, seed=0):
@@ -110,17 +98,25 @@ def terminal():
     return problem, x0, problem.reference(q_star, u_ref=T_star), T_star
 
 
-@pytest.mark.parametrize("case", ["setpoint", "terminal"])
-def test_compiled_step_equals_the_vm_step(request, cache, case):
+@pytest.mark.parametrize(
+    "case, stage", [("setpoint", "flat"), ("terminal", "flat"), ("setpoint", "kernels")]
+)
+def test_compiled_step_equals_the_vm_step(request, ocp_cache, monkeypatch, case, stage):
     """One RTI step from a random point: the new point, its objective and its constraint
     violation (compiled: one generated call for the expansion and the diagnostics; VM:
     NumPy and CasADi's VM) agree to 1e-10 (w), 1e-10 relative (cost), 1e-10 (violation),
     measured ≤ 5e-16; with the strain-bound rows (setpoint) or the terminal equality
-    (terminal) in the QP."""
+    (terminal) in the QP; with the flat SX linearization or, forced by a threshold of 0,
+    the one over the section kernels (``ocp.kernel_stage``, built at -O1: a third of -O2's
+    build time, the same arithmetic)."""
     problem, x0, ref, T_star = request.getfixturevalue(case)
     tr = ocp.transcribe(problem, "collocation", degree=2)
     vm = ocp.OCPSolver(tr, "rti")
-    cc = ocp.OCPSolver(tr, "rti", compiled=True)
+    flags = {}
+    if stage == "kernels":
+        monkeypatch.setattr("ocp.rti.KERNEL_STAGE_ABOVE", 0)
+        flags = {"compile_flags": ("-O1", "-fPIC", "-shared")}
+    cc = ocp.OCPSolver(tr, "rti", compiled=True, **flags)
     w = _random_point(tr, x0, T_star, seed=1)
     a, b = vm.solve(x0, ref, w), cc.solve(x0, ref, w)
     assert a.success and b.success, (a.status, b.status)
@@ -132,7 +128,7 @@ def test_compiled_step_equals_the_vm_step(request, cache, case):
     assert abs(b.nlp_violation - tr.nlp_violation(b.w, tr.parameters(x0, ref))) < 1e-12
 
 
-def test_compiled_mpc_loop_equals_the_vm_loop(setpoint, cache):
+def test_compiled_mpc_loop_equals_the_vm_loop(setpoint, ocp_cache):
     """Ten samples of the closed loop on the simulated arm (plant: BDF at rtol 1e-7): inputs
     and tip positions of the compiled and the VM controller agree to 1e-8 N and 1e-10 m
     (the steps agree to rounding; the plant integration amplifies nothing over 0.5 s)."""
@@ -163,7 +159,9 @@ def test_large_sources_are_compiled_at_O1(tmp_path, monkeypatch):
     assert compiled.flags_for(source, flags) == ("-O1", "-march=native", "-fPIC", "-shared")
 
 
-def test_auto_skips_a_source_too_large_and_steps_in_the_vm(setpoint, cache, monkeypatch, capsys):
+def test_auto_skips_a_source_too_large_and_steps_in_the_vm(
+    setpoint, ocp_cache, monkeypatch, capsys
+):
     """``compiled="auto"`` with the size limit lowered below this library's generated C
     (4 MB on the default task): nothing is compiled (no library in the cache), one line on
     stderr says why, ``compiled`` is False, and the step equals the VM's to 1e-12 (the same
@@ -174,12 +172,12 @@ def test_auto_skips_a_source_too_large_and_steps_in_the_vm(setpoint, cache, monk
     tr = ocp.transcribe(problem, "collocation", degree=1)
     monkeypatch.setattr(compiled, "AUTO_MAX_SOURCE_BYTES", 1000)
     monkeypatch.setattr("ocp.rti.AUTO_MAX_SOURCE_BYTES", 1000)
-    libraries = set(cache.rglob("*.so"))  # the module's other tests compile into this cache
+    libraries = set(ocp_cache.rglob("*.so"))  # the module's other tests compile into this cache
     auto = ocp.OCPSolver(tr, "rti", compiled="auto")
     err = capsys.readouterr().err
     assert "above the 0.001 MB that is compiled by default" in err and err.count("\n") == 1
     assert auto.compiled is False and set(auto.compile_facts) == {"skipped"}
-    assert set(cache.rglob("*.so")) == libraries
+    assert set(ocp_cache.rglob("*.so")) == libraries
     vm = ocp.OCPSolver(tr, "rti")
     w = _random_point(tr, x0, T_star, seed=2)
     a, b = vm.solve(x0, ref, w), auto.solve(x0, ref, w)

@@ -20,7 +20,6 @@ import pytest
 
 import ocp
 import pcs_sym
-from ocp.compiled import compiler_available
 from pcs_sym.cli import main
 from pcs_sym.errors import CodegenError
 
@@ -45,14 +44,9 @@ def small():
 
 
 @pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    """One cache for the module: each library compiles once."""
-    if not compiler_available():
-        pytest.skip("no C compiler")
-    root = tmp_path_factory.mktemp("nlp-cache")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("PCS_SYM_CACHE", str(root))
-        yield root
+def cache(ocp_cache):
+    """One cache for the module (``conftest.ocp_cache``): each library compiles once."""
+    return ocp_cache
 
 
 @pytest.fixture(scope="module")

@@ -4,18 +4,20 @@
 ``id`` and ``jac_id`` (one sweep through the section kernels) instead of the flat SX
 inverse dynamics: its residuals, Jacobians, Gauss–Newton blocks and NLP diagnostics must
 equal the SX stage's, and its Jacobian must equal central differences of the SX residuals
-(code the kernel stage does not share). A compiled RTI step over the kernel stage must
-take the VM's step.
+(code the kernel stage does not share); ``tests/test_mpc_compiled.py`` checks that a
+compiled RTI step over it takes the VM's step.
 
 Random linearization points come from a fixed seed.
 """
+
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import ocp
 import pcs_sym
-from ocp.compiled import compiler_available
 from ocp.kernel_stage import kernel_stage
 
 from .conftest import HORIZONTAL, cable_planar2
@@ -93,30 +95,32 @@ def test_kernel_jacobian_equals_finite_differences(request, case):
     assert np.max(np.abs(Jc - fd)) <= 1e-6 * np.max(np.abs(Jc))
 
 
-@pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    """One codegen cache for the module."""
-    if not compiler_available():
-        pytest.skip("no C compiler")
-    root = tmp_path_factory.mktemp("ocp-cache")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("PCS_SYM_CACHE", str(root))
-        yield root
-
-
-def test_compiled_kernel_step_equals_the_vm_step(planar, cache, monkeypatch):
-    """With the kernel stage forced (threshold 0), the compiled step — kernel linearization,
-    expansion and diagnostics in generated C — takes the VM's step from a random
-    point: w to 1e-10, cost to 1e-10 relative, NLP violation to 1e-10 (measured ≤ 1e-15)."""
-    monkeypatch.setattr("ocp.rti.KERNEL_STAGE_ABOVE", 0)
-    problem, x0, ref, T_star = planar
-    tr = ocp.transcribe(problem, "collocation", degree=2)
-    vm = ocp.OCPSolver(tr, "rti")
-    cc = ocp.OCPSolver(tr, "rti", compiled=True)
-    w = _point(tr, x0, T_star, seed=5)
-    a, b = vm.solve(x0, ref, w), cc.solve(x0, ref, w)
-    assert a.success and b.success, (a.status, b.status)
-    assert np.max(np.abs(a.w - b.w)) < 1e-10
-    assert abs(a.cost - b.cost) <= 1e-10 * abs(a.cost)
-    assert abs(a.nlp_violation - b.nlp_violation) < 1e-10
-    assert a.nlp_violation > 1e-6  # a real step: the linearization error from a random point
+def test_docs_quote_the_stored_rti_bench():
+    """docs/mpc.md's step times and its verdicts on the issue's targets (10 / 20 ms on the
+    24-strain arm, 1 / 2 ms on the planar arm, wall time) are those of the stored runs
+    ``benchmarks/results/issue26/mpc-rti.json`` and ``mpc-rti-load7.json`` (to the text's
+    rounding)."""
+    root = Path(__file__).resolve().parents[1]
+    text = " ".join((root / "docs/mpc.md").read_text(encoding="utf-8").split())
+    runs = {}
+    for name in ("mpc-rti", "mpc-rti-load7"):
+        stored = json.loads((root / f"benchmarks/results/issue26/{name}.json").read_text())
+        runs[name] = {c["id"]: c for c in stored["cases"]}
+        assert all(c["rti_compiled"] and c["failed_steps"] == 0 for c in stored["cases"])
+    arm24, planar = runs["mpc-rti"]["mpc/rti-step/arm24"], runs["mpc-rti"]["mpc/rti-step"]
+    a_ms, p_ms = arm24["compute_ms"], planar["compute_ms"]
+    assert (
+        f"(median {a_ms['median']:.2f} ms, largest {a_ms['max']:.2f} ms, wall) meets both" in text
+    )
+    assert a_ms["median"] <= 10.0 and a_ms["max"] <= 20.0
+    assert f"the planar arm's ({p_ms['median']:.2f} / {p_ms['max']:.2f} ms) misses both" in text
+    assert p_ms["median"] > 1.0 and p_ms["max"] > 2.0
+    busy_arm24, busy_planar = (
+        runs["mpc-rti-load7"][k] for k in ("mpc/rti-step/arm24", "mpc/rti-step")
+    )
+    for c, arm in ((busy_arm24, "the 24-strain arm's step"), (busy_planar, "the planar arm's")):
+        wall, cpu = c["compute_ms"], c["cpu_ms"]
+        assert (
+            f"{arm} at {wall['median']:.3g} / {wall['max']:.3g} ms wall and "
+            f"{cpu['median']:.3g} / {cpu['max']:.3g} ms CPU"
+        ) in text, arm

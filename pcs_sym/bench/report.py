@@ -133,6 +133,16 @@ def markdown_report(result: dict[str, Any], source: str | None = None) -> str:
                 f"median {_g(c['median_ms'], '.1f')} ms, max {_g(c['max_ms'], '.1f')} ms "
                 f"over {c['steps']} steps"
             )
+            if "cpu_ms" in c:  # runs since issue 26: CPU time and the parts of a step
+                cpu, parts = c["cpu_ms"], c.get("breakdown_ms", {})
+                note += (
+                    f"; CPU median {_g(cpu['median'], '.2f')} ms, max {_g(cpu['max'], '.2f')} ms"
+                    f"; {'generated C' if c.get('rti_compiled') else 'CasADi VM'}"
+                )
+                if parts:
+                    note += "; parts (median wall ms): " + ", ".join(
+                        f"{k} {_g(v, '.2f')}" for k, v in parts.items() if k != "to_numpy"
+                    )
         elif cid.startswith("build/"):
             note = "symbolic build" + (" + cold compile" if c["includes_compile"] else "")
         elif "target_tip_error_L" in c:  # peer/mujoco-dynamics: both refined to a target
