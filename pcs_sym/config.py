@@ -29,8 +29,10 @@ from .config_bodies import (
     ROD_PARENT,
     JointConfig,
     RigidBodyConfig,
+    RodBodyConfig,
     bodies_from_tables,
     check_topology,
+    place_joints,
 )
 from .config_values import (
     _LENGTH_RTOL,
@@ -1131,19 +1133,16 @@ class RobotConfig:
             until = _within_length(act.until, length, f"actuators[{i}].until", "a number")
             actuators.append(act if until == act.until else dataclasses.replace(act, until=until))
         obstacles = tuple(self._items("obstacles", ObstacleConfig))
-        bodies = tuple(self._items("bodies", RigidBodyConfig))
+        bodies = tuple(self._items("bodies", (RigidBodyConfig, RodBodyConfig)))
         joints = tuple(self._items("joints", JointConfig))
+        for i, b in enumerate(bodies):
+            if isinstance(b, RodBodyConfig) and not isinstance(b.rod, RodConfig):
+                raise _fail(f"bodies[{i}].rod", "a RodConfig", b.rod)
         check_topology(bodies, joints)
-        placed = []
-        for i, jt in enumerate(joints):
-            if jt.parent == ROD_PARENT:  # on the rod: at the tip unless given (like tip loads)
-                at = length if jt.at is None else jt.at
-                at = _within_length(at, length, f"joints[{i}].at", "a number")
-                jt = jt if at == jt.at else dataclasses.replace(jt, at=at)
-            elif jt.at is not None:
-                raise ConfigError(f"joints[{i}].at: only for a joint on the rod")
-            placed.append(jt)
-        _set(self, bodies=bodies, joints=tuple(placed))
+        rods = {ROD_PARENT: self.rod} | {
+            b.name: b.rod for b in bodies if isinstance(b, RodBodyConfig)
+        }
+        _set(self, bodies=bodies, joints=place_joints(joints, rods))
         _set(
             self,
             name=_name(self.name, "name"),
@@ -1152,14 +1151,21 @@ class RobotConfig:
             obstacles=obstacles,
         )
 
-    def _items(self, key: str, cls: type) -> list[Any]:
+    def _items(self, key: str, cls: type | tuple[type, ...]) -> list[Any]:
+        classes = cls if isinstance(cls, tuple) else (cls,)
+        what = " or ".join(c.__name__ for c in classes)
         items = _as_list(getattr(self, key))
         if items is None:
-            raise _fail(key, f"a sequence of {cls.__name__}", getattr(self, key))
+            raise _fail(key, f"a sequence of {what}", getattr(self, key))
         for i, item in enumerate(items):
-            if not isinstance(item, cls):
-                raise _fail(f"{key}[{i}]", f"a {cls.__name__}", item)
+            if not isinstance(item, classes):
+                raise _fail(f"{key}[{i}]", f"a {what}", item)
         return items
+
+    @property
+    def rod_bodies(self) -> tuple[Any, ...]:
+        """The rod bodies (:class:`~pcs_sym.config_bodies.RodBodyConfig`), in file order."""
+        return tuple(b for b in self.bodies if isinstance(b, RodBodyConfig))
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict in the TOML schema; `config_from_dict(cfg.to_dict()) == cfg`.
@@ -1196,17 +1202,7 @@ class RobotConfig:
             actuators.append(entry)
         out: dict[str, Any] = {
             "name": self.name,
-            "rod": {
-                "section_lengths": list(rod.section_lengths),
-                "radius": rod.radius,
-                "youngs_modulus": rod.youngs_modulus,
-                "poisson_ratio": rod.poisson_ratio,
-                "density": rod.density,
-                "shear_viscosity": rod.shear_viscosity,
-                "strain_modes": list(rod.strain_modes),
-                "quadrature": rod.quadrature,
-                "quadrature_points": rod.quadrature_points,
-            },
+            "rod": rod_dict(rod),
             "base": {
                 "rotation": [list(row) for row in self.base.rotation],
                 "position": list(self.base.position),
@@ -1226,15 +1222,31 @@ class RobotConfig:
         if self.bodies:  # only when present, so configs without bodies keep their hash
             out["bodies"] = [b.to_dict() for b in self.bodies]
             out["joints"] = [jt.to_dict() for jt in self.joints]
-        out["rod"].update(_shape_entries(rod))  # issue-12 keys, only when not default
-        if rod.given_shear_modulus is not None:  # issue 25: G given instead of ν
-            del out["rod"]["poisson_ratio"]
-            out["rod"]["shear_modulus"] = rod.given_shear_modulus
-        if rod.segments:
-            del out["rod"]["section_lengths"]
-        elif rod.cross_section != "circle":  # never read; refused on input
-            del out["rod"]["radius"]
         return out
+
+
+def rod_dict(rod: RodConfig) -> dict[str, Any]:
+    """A rod's keys in the TOML schema (the ``[rod]`` table, or a rod body's keys)."""
+    out: dict[str, Any] = {
+        "section_lengths": list(rod.section_lengths),
+        "radius": rod.radius,
+        "youngs_modulus": rod.youngs_modulus,
+        "poisson_ratio": rod.poisson_ratio,
+        "density": rod.density,
+        "shear_viscosity": rod.shear_viscosity,
+        "strain_modes": list(rod.strain_modes),
+        "quadrature": rod.quadrature,
+        "quadrature_points": rod.quadrature_points,
+    }
+    out.update(_shape_entries(rod))  # issue-12 keys, only when not default
+    if rod.given_shear_modulus is not None:  # issue 25: G given instead of ν
+        del out["poisson_ratio"]
+        out["shear_modulus"] = rod.given_shear_modulus
+    if rod.segments:
+        del out["section_lengths"]
+    elif rod.cross_section != "circle":  # never read; refused on input
+        del out["radius"]
+    return out
 
 
 # ----------------------------------------------------------------------------- building
@@ -1339,26 +1351,27 @@ def _with_segments(fields: dict[str, Any], value: Any, rod_table: Mapping[str, A
     return RodConfig(**merged)
 
 
-def _rod_from_table(table: Any, base: RodConfig) -> RodConfig:
-    tbl = _table(table, "rod", _ROD_KEYS)
+def _rod_from_table(table: Any, base: RodConfig, path: str = "rod") -> RodConfig:
+    """A rod from its table (``[rod]``, or a rod body's keys), missing keys from ``base``."""
+    tbl = _table(table, path, _ROD_KEYS)
     fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(RodConfig)}
     sections = (
-        _integer(tbl["sections"], "rod.sections", 1, maximum=MAX_SECTIONS)
+        _integer(tbl["sections"], f"{path}.sections", 1, maximum=MAX_SECTIONS)
         if "sections" in tbl
         else None
     )
-    length = _positive(tbl["length"], "rod.length", "m") if "length" in tbl else None
+    length = _positive(tbl["length"], f"{path}.length", "m") if "length" in tbl else None
     if "section_lengths" in tbl:
-        lengths = _section_lengths(tbl["section_lengths"], "rod.section_lengths")
+        lengths = _section_lengths(tbl["section_lengths"], f"{path}.section_lengths")
         total = math.fsum(lengths)
         if sections is not None and sections != len(lengths):
             raise ConfigError(
-                f"rod.sections: expected {len(lengths)} (the number of section_lengths), "
+                f"{path}.sections: expected {len(lengths)} (the number of section_lengths), "
                 f"got {sections}"
             )
         if length is not None and abs(length - total) > _LENGTH_RTOL * total:
             raise ConfigError(
-                f"rod.length: expected the sum of section_lengths ({total!r} m), got {length!r}"
+                f"{path}.length: expected the sum of section_lengths ({total!r} m), got {length!r}"
             )
         fields["section_lengths"] = lengths
     elif sections is not None or length is not None:
@@ -1369,16 +1382,16 @@ def _rod_from_table(table: Any, base: RodConfig) -> RodConfig:
     for key in _ROD_KEYS:
         if key in tbl and key in fields and key != "section_lengths":
             fields[key] = tbl[key]
-    _shear_modulus(fields, tbl, "rod")
+    _shear_modulus(fields, tbl, path)
     if "radius" in tbl and _as_list(tbl["radius"]) is not None:
-        r0, r1 = _taper(tbl["radius"], "rod.radius", "m")
+        r0, r1 = _taper(tbl["radius"], f"{path}.radius", "m")
         fields["radius"], fields["radius_tip"] = r0, (None if r1 == r0 else r1)
     elif "radius" in tbl:
         fields["radius_tip"] = None
     segments = tbl.get("segments")
     if segments is not None:
         return _with_segments(fields, segments, tbl)
-    _refuse_unused_radius(tbl, fields["cross_section"], "rod")
+    _refuse_unused_radius(tbl, fields["cross_section"], path)
     return RodConfig(**fields)
 
 
@@ -1563,7 +1576,9 @@ def config_from_dict(data: Mapping[str, Any], *, base: RobotConfig | None = None
     else:
         obstacles = ref.obstacles
     if any(key in data for key in ("bodies", "joints", "constraints")):
-        bodies, joints = bodies_from_tables(data, length)
+        bodies, joints = bodies_from_tables(
+            data, lambda tbl, path: _rod_from_table(tbl, rod, path), _ROD_KEYS
+        )
     else:
         bodies, joints = ref.bodies, ref.joints
     name = _name(data["name"], "name") if "name" in data else ref.name

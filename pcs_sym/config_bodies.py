@@ -1,4 +1,4 @@
-"""Rigid bodies on the rod by fixed joints: the ``[[bodies]]`` and ``[[joints]]`` tables.
+"""Bodies joined by fixed joints: the ``[[bodies]]`` and ``[[joints]]`` tables.
 
 A rigid body (``kind = "rigid"``) has a ``mass``, its centre of mass ``com`` (m, body frame,
 from the body's origin) and ``inertia`` (3 × 3, kg m², about the centre of mass, body
@@ -8,13 +8,19 @@ puts the body's frame at its parent's frame: on the rod (``parent = "rod"``, the
 that body's frame; ``position`` (m) and ``rotation`` (3 × 3) are the pose offset of the
 child frame in the parent frame, g_PC = (rotation, position). Fixed joints compose, so a
 tree of rigid bodies on the rod is one lumped spatial inertia at each root's arc length
-(docs/bodies.md). Joints with degrees of freedom, rods as bodies and ``[[constraints]]``
-are refused (not supported yet).
+(docs/bodies.md).
+
+A rod body (``kind = "rod"``) takes every key of ``[rod]`` inline (missing keys from
+``[rod]``); with the ``[rod]`` itself it forms a tree of rods: a rod joined to ``"world"``
+starts at the joint's pose in the world (its base pose), a rod joined to a rod starts at
+that rod's frame at ``at`` (a section end of it) times the offset. Rigid bodies may sit on
+any rod. Joints with degrees of freedom and ``[[constraints]]`` are refused (not supported
+yet).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,16 +31,22 @@ from .errors import ConfigError
 
 __all__ = [
     "RigidBodyConfig",
+    "RodBodyConfig",
     "JointConfig",
     "ROD_PARENT",
+    "WORLD",
     "SHAPE_KINDS",
     "bodies_from_tables",
     "check_topology",
+    "place_joints",
+    "rod_lengths",
     "root_placements",
 ]
 
-#: The name of the one ``[rod]`` as a joint parent.
+#: The name of the ``[rod]`` as a joint parent.
 ROD_PARENT = "rod"
+#: The fixed world frame as a joint parent (a rod body's base).
+WORLD = "world"
 #: Rendering shapes of a rigid body (centred at its centre of mass, body axes).
 SHAPE_KINDS: tuple[str, ...] = ("sphere", "box")
 BODY_KINDS: tuple[str, ...] = ("rigid", "rod")
@@ -140,9 +152,30 @@ class RigidBodyConfig:
 
 
 @dataclass(frozen=True)
+class RodBodyConfig:
+    """A rod body: its ``name`` and its rod (a :class:`~pcs_sym.config.RodConfig`)."""
+
+    name: str
+    rod: Any
+
+    def __post_init__(self) -> None:  # also for bodies built in Python, not from TOML
+        path = f"bodies[{self.name!r}]"
+        if self.name in (ROD_PARENT, WORLD):
+            raise values._fail(
+                f"{path}.name", f'a name other than "{ROD_PARENT}" and "world"', self.name
+            )
+        values._set(self, name=values._name(self.name, f"{path}.name"))
+
+    def to_dict(self) -> dict[str, Any]:
+        from .config import rod_dict
+
+        return {"name": self.name, "kind": "rod", **rod_dict(self.rod)}
+
+
+@dataclass(frozen=True)
 class JointConfig:
-    """A fixed joint: ``child``'s frame is ``parent``'s frame (at arc length ``at`` on the
-    rod; None on a rigid parent) times the offset (``rotation``, ``position``)."""
+    """A fixed joint: ``child``'s frame is ``parent``'s frame (at arc length ``at`` on a
+    rod; None on a rigid parent or the world) times the offset (``rotation``, ``position``)."""
 
     parent: str
     child: str
@@ -176,19 +209,29 @@ class JointConfig:
         return out
 
 
-def _body(entry: Mapping[str, Any], path: str) -> RigidBodyConfig:
-    values._table(entry, path, _BODY_KEYS)
+#: Parses a rod body's keys (its table without ``name`` and ``kind``) at a path.
+RodParser = Callable[[Mapping[str, Any], str], Any]
+
+
+def _body(
+    entry: Mapping[str, Any], path: str, rod_parser: RodParser | None, rod_keys: tuple[str, ...]
+) -> RigidBodyConfig | RodBodyConfig:
     kind = values._kind(entry, path, BODY_KINDS)
     if kind == "rod":
-        raise ConfigError(
-            f'{path}.kind: "rod" bodies are not supported yet (expected "rigid"; the one rod '
-            "is the [rod] table)"
-        )
+        if rod_parser is None:
+            raise ConfigError(f'{path}.kind: "rod" bodies need a configuration with a [rod]')
+        values._table(entry, path, ("name", "kind", *rod_keys))
+        if "name" not in entry:
+            raise ConfigError(f"{path}.name: missing (a rod body needs a name)")
+        name = values._name(entry["name"], f"{path}.name")
+        rod = rod_parser({k: v for k, v in entry.items() if k not in ("name", "kind")}, path)
+        return RodBodyConfig(name=name, rod=rod)
+    values._table(entry, path, _BODY_KEYS)
     for key in ("name", "mass", "inertia"):
         if key not in entry:
             raise ConfigError(f"{path}.{key}: missing (a rigid body needs name, mass, inertia)")
     name = values._name(entry["name"], f"{path}.name")
-    if name in (ROD_PARENT, "world"):
+    if name in (ROD_PARENT, WORLD):
         raise values._fail(f"{path}.name", f'a name other than "{ROD_PARENT}" and "world"', name)
     shape = _shape(entry["shape"], f"{path}.shape") if "shape" in entry else ()
     return RigidBodyConfig(
@@ -200,7 +243,7 @@ def _body(entry: Mapping[str, Any], path: str) -> RigidBodyConfig:
     )
 
 
-def _joint(entry: Mapping[str, Any], path: str, length: float) -> JointConfig:
+def _joint(entry: Mapping[str, Any], path: str) -> JointConfig:
     values._table(entry, path, _JOINT_KEYS)
     kind = values._kind(entry, path, JOINT_KINDS)
     if kind != "fixed":
@@ -208,27 +251,12 @@ def _joint(entry: Mapping[str, Any], path: str, length: float) -> JointConfig:
     for key in ("parent", "child"):
         if key not in entry:
             raise ConfigError(f"{path}.{key}: missing (a joint needs parent and child)")
-    parent = values._name(entry["parent"], f"{path}.parent")
-    child = values._name(entry["child"], f"{path}.child")
-    if parent == "world":
-        raise ConfigError(
-            f'{path}.parent: "world" parents are not supported yet (expected "{ROD_PARENT}" '
-            "or a rigid body's name)"
-        )
-    at: float | None = None
-    if parent == ROD_PARENT:
-        raw = entry.get("at", length)
-        at = values._within_length(
-            values._number(raw, f"{path}.at", "a number (m along the rod)"),
-            length,
-            f"{path}.at",
-            "a number",
-        )
-    elif "at" in entry:
-        raise ConfigError(f"{path}.at: only for a joint on the rod (parent = {parent!r} is rigid)")
+    at = None
+    if "at" in entry:
+        at = values._number(entry["at"], f"{path}.at", "a number (m along the rod)")
     return JointConfig(
-        parent=parent,
-        child=child,
+        parent=values._name(entry["parent"], f"{path}.parent"),
+        child=values._name(entry["child"], f"{path}.child"),
         at=at,
         position=values._vector3(entry.get("position", [0.0, 0.0, 0.0]), f"{path}.position", "m"),
         rotation=values._rotation(entry.get("rotation", _IDENTITY), f"{path}.rotation"),
@@ -236,26 +264,41 @@ def _joint(entry: Mapping[str, Any], path: str, length: float) -> JointConfig:
 
 
 def bodies_from_tables(
-    data: Mapping[str, Any], length: float
-) -> tuple[tuple[RigidBodyConfig, ...], tuple[JointConfig, ...]]:
-    """The ``[[bodies]]`` and ``[[joints]]`` of a configuration dict, validated."""
+    data: Mapping[str, Any], rod_parser: RodParser | None = None, rod_keys: tuple[str, ...] = ()
+) -> tuple[tuple[RigidBodyConfig | RodBodyConfig, ...], tuple[JointConfig, ...]]:
+    """The ``[[bodies]]`` and ``[[joints]]`` of a configuration dict, parsed (the
+    :class:`~pcs_sym.config.RobotConfig` checks the tree and places the joints); a rod
+    body's keys (``rod_keys``, those of ``[rod]``) are parsed by ``rod_parser``."""
     if "constraints" in data:
         raise ConfigError("constraints: closed chains ([[constraints]]) are not supported yet")
     bodies = tuple(
-        _body(e, f"bodies[{i}]")
+        _body(e, f"bodies[{i}]", rod_parser, rod_keys)
         for i, e in enumerate(values._array_of_tables(data.get("bodies", []), "bodies"))
     )
     joints = tuple(
-        _joint(e, f"joints[{i}]", length)
+        _joint(e, f"joints[{i}]")
         for i, e in enumerate(values._array_of_tables(data.get("joints", []), "joints"))
     )
-    check_topology(bodies, joints)
     return bodies, joints
 
 
-def check_topology(bodies: tuple[RigidBodyConfig, ...], joints: tuple[JointConfig, ...]) -> None:
-    """Unique names; every body the child of exactly one joint; parents exist; a tree."""
+def rod_lengths(
+    rod_length: float, bodies: tuple[RigidBodyConfig | RodBodyConfig, ...]
+) -> dict[str, float]:
+    """The length of every rod by name: the ``[rod]`` (``"rod"``) and the rod bodies."""
+    out = {ROD_PARENT: float(rod_length)}
+    out.update({b.name: float(b.rod.length) for b in bodies if isinstance(b, RodBodyConfig)})
+    return out
+
+
+def check_topology(
+    bodies: tuple[RigidBodyConfig | RodBodyConfig, ...], joints: tuple[JointConfig, ...]
+) -> None:
+    """Unique names; every body the child of exactly one joint; parents exist; a tree
+    rooted at the ``[rod]`` or the world; a rigid body's root is a rod, a rod body's
+    parent is a rod or the world."""
     names = [b.name for b in bodies]
+    rods = {ROD_PARENT} | {b.name for b in bodies if isinstance(b, RodBodyConfig)}
     for i, name in enumerate(names):
         if name in names[:i]:
             raise ConfigError(f"bodies[{i}].name: expected a unique name, got {name!r} twice")
@@ -266,11 +309,20 @@ def check_topology(bodies: tuple[RigidBodyConfig, ...], joints: tuple[JointConfi
                 f"joints[{i}].child: expected a body name ({', '.join(names) or 'none given'}), "
                 f"got {jt.child!r}"
             )
-        if jt.parent != ROD_PARENT and jt.parent not in names:
-            have = ", ".join([ROD_PARENT, *names])
+        if jt.parent not in (ROD_PARENT, WORLD) and jt.parent not in names:
+            have = ", ".join([ROD_PARENT, WORLD, *names])
             raise ConfigError(f"joints[{i}].parent: expected one of {have}, got {jt.parent!r}")
         if jt.child in parent_of:
             raise ConfigError(f"joints[{i}].child: {jt.child!r} already has a parent joint")
+        if jt.child in rods and jt.parent not in rods | {WORLD}:
+            raise ConfigError(
+                f"joints[{i}].parent: a rod on a rigid body is not supported yet (expected "
+                f'"world" or a rod: {", ".join(sorted(rods))}), got {jt.parent!r}'
+            )
+        if jt.at is not None and jt.parent not in rods:
+            raise ConfigError(
+                f"joints[{i}].at: only for a joint on a rod (parent = {jt.parent!r} is not a rod)"
+            )
         parent_of[jt.child] = jt.parent
     for i, name in enumerate(names):
         if name not in parent_of:
@@ -279,31 +331,71 @@ def check_topology(bodies: tuple[RigidBodyConfig, ...], joints: tuple[JointConfi
                 f'with child = "{name}")'
             )
         seen, node = {name}, parent_of[name]
-        while node != ROD_PARENT:
+        while node not in (ROD_PARENT, WORLD):
             if node in seen:
                 raise ConfigError(
                     f"joints: the bodies around {name!r} form a loop (expected a tree)"
                 )
+            if name not in rods and node in rods:
+                break  # a rigid body's root: the rod it sits on
             seen.add(node)
             node = parent_of[node]
+        if name not in rods and node == WORLD:
+            raise ConfigError(
+                f'bodies[{i}]: a rigid body on "world" is not supported yet (expected a rod '
+                f"at the root of {name!r})"
+            )
+
+
+def place_joints(
+    joints: tuple[JointConfig, ...], rods: Mapping[str, Any]
+) -> tuple[JointConfig, ...]:
+    """The joints with ``at`` on a rod parent filled in (its tip unless given) and checked
+    (within the rod; for a rod child, at one of the parent's section ends). ``rods``: the
+    :class:`~pcs_sym.config.RodConfig` of every rod by name (``"rod"`` and the rod bodies)."""
+    import dataclasses
+
+    placed = []
+    for i, jt in enumerate(joints):
+        if jt.parent in rods:  # on a rod: at its tip unless given (like tip loads)
+            length = float(rods[jt.parent].length)
+            at = length if jt.at is None else jt.at
+            at = values._within_length(at, length, f"joints[{i}].at", "a number")
+            if jt.child in rods:
+                ends = np.cumsum(rods[jt.parent].section_lengths)
+                k = int(np.argmin(np.abs(ends - at)))
+                if abs(ends[k] - at) > 1e-12 * length:
+                    raise ConfigError(
+                        f"joints[{i}].at: a rod starts at a section end of its parent rod "
+                        f"(expected one of {[float(x) for x in ends]} m on {jt.parent!r}), "
+                        f"got {at!r}"
+                    )
+                at = float(ends[k])
+            jt = jt if at == jt.at else dataclasses.replace(jt, at=at)
+        placed.append(jt)
+    return tuple(placed)
 
 
 def root_placements(
-    bodies: tuple[RigidBodyConfig, ...], joints: tuple[JointConfig, ...]
-) -> list[tuple[RigidBodyConfig, float, np.ndarray]]:
-    """Each body with its rod arc length X and its frame in the rod's frame at X
-    (g_XB = g_XJ1 g_J1J2 ⋯: the fixed joints from its root on the rod, composed)."""
+    bodies: tuple[RigidBodyConfig | RodBodyConfig, ...], joints: tuple[JointConfig, ...]
+) -> list[tuple[RigidBodyConfig, str, float, np.ndarray]]:
+    """Each rigid body with its rod (``"rod"`` or a rod body's name), arc length X on it and
+    its frame in the rod's frame at X (g_XB = g_XJ1 g_J1J2 ⋯: the fixed joints from its
+    root on that rod, composed)."""
     joint_of = {jt.child: jt for jt in joints}
+    rods = {ROD_PARENT} | {b.name for b in bodies if isinstance(b, RodBodyConfig)}
     out = []
     for body in bodies:
+        if not isinstance(body, RigidBodyConfig):
+            continue
         g = np.eye(4)
         node = body.name
         while True:
             jt = joint_of[node]
             g = jt.offset @ g
-            if jt.parent == ROD_PARENT:
+            if jt.parent in rods:
                 assert jt.at is not None
-                out.append((body, float(jt.at), g))
+                out.append((body, jt.parent, float(jt.at), g))
                 break
             node = jt.parent
     return out

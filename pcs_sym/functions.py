@@ -275,13 +275,14 @@ class PCSModel:
 
     @cached_property
     def backbone(self) -> CheckedFunction:
-        """World points along the rod, 8 per section and the section ends."""
-        mdl, per_section = self.model, 8
+        """World points along the rod (the ``[rod]`` of a tree of rods), 8 per section and
+        the section ends."""
+        mdl, per_section, N = self.model, 8, self.model.rod_sections
         X_backbone = np.unique(
             np.concatenate(
                 [
                     s + ell * np.linspace(0, 1, per_section + 1)
-                    for s, ell in zip(mdl.starts, mdl.lengths, strict=True)
+                    for s, ell in zip(mdl.starts[:N], mdl.lengths[:N], strict=True)
                 ]
             )
         )
@@ -396,14 +397,16 @@ class PCSModel:
             [self.model.section_rest(i) + mean @ q[sl] for i, sl in enumerate(layout.slices)]
         )
 
-    def strain_at(self, q: Any, X: Any) -> np.ndarray:
-        """ξ(X) = ξ*_i + B Φ(s) q_i at the abscissae X (m), as a (len(X), 6) array."""
+    def strain_at(self, q: Any, X: Any, where: Any = None) -> np.ndarray:
+        """ξ(X) = ξ*_i + B Φ(s) q_i at the abscissae X (m) of the ``[rod]`` (or at the points
+        ``where`` = [(section, local s), …] of any rod of a tree), as a (len(X), 6) array."""
         CheckedFunction._check("q", (self.n, 1), q)
         q = np.asarray(q, dtype=float).reshape(-1)
         layout, mdl = self.basis, self.model
+        if where is None:
+            where = [mdl.locate(float(x)) for x in np.atleast_1d(np.asarray(X, dtype=float))]
         out = []
-        for x in np.atleast_1d(np.asarray(X, dtype=float)):
-            i, s = mdl.locate(float(x))
+        for i, s in where:
             BPhi = layout.basis.strain_matrix(s / float(mdl.lengths[i]), layout.modes)
             out.append(mdl.section_rest(i) + BPhi @ q[layout.slices[i]])
         return np.array(out)

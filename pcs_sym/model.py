@@ -357,6 +357,23 @@ def body_parameters(mass: float, com: Any, inertia_com: Any) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class RodPart:
+    """One rod of a tree of rods (docs/bodies.md): sections ``first`` … ``first + count − 1``
+    of q, started at the end of section ``parent`` (−1: at the base) times ``offset``
+    (4 × 4, g_PC: its start frame in the parent section's end frame, or in the base frame)."""
+
+    name: str
+    first: int
+    count: int
+    parent: int
+    offset: np.ndarray
+
+    @property
+    def sections(self) -> range:
+        return range(self.first, self.first + self.count)
+
+
+@dataclass(frozen=True)
 class Model:
     """Everything numeric the algorithms need (immutable; see the module docstring).
 
@@ -422,6 +439,45 @@ class Model:
     rayleigh_alpha: float = 0.0
     #: rigid bodies on the rod by fixed joints (docs/bodies.md); no fluid acts on them
     bodies: tuple[RigidBody, ...] = ()
+    #: a tree of rods (docs/bodies.md): the ``[rod]`` first, then the rod bodies, each
+    #: with its sections and where it starts; empty for the one ``[rod]``
+    rods: tuple[RodPart, ...] = ()
+
+    # ---------------------------------------------------------------- topology
+
+    @property
+    def is_tree(self) -> bool:
+        """Several rods (rod bodies): the sections form a tree, not a chain."""
+        return bool(self.rods)
+
+    def section_parent(self, i: int) -> int:
+        """The section whose end section i starts at (−1: the base)."""
+        for rod in self.rods:
+            if i == rod.first:
+                return rod.parent
+        return i - 1
+
+    def section_offset(self, i: int) -> np.ndarray | None:
+        """g_PC of section i's start frame in its parent's end frame (None: the identity)."""
+        for rod in self.rods:
+            if i == rod.first and not np.array_equal(rod.offset, np.eye(4)):
+                return rod.offset
+        return None
+
+    @property
+    def rod_sections(self) -> int:
+        """The sections of the ``[rod]`` (all sections unless a tree)."""
+        return self.rods[0].count if self.rods else self.sections
+
+    def refuse_tree(self, what: str) -> None:
+        """ConfigError naming ``what`` if the model is a tree of rods (not tree-aware yet)."""
+        if self.rods:
+            from .errors import ConfigError
+
+            raise ConfigError(
+                f"bodies: a tree of rods is not supported by {what} yet (expected no "
+                f'[[bodies]] of kind "rod")'
+            )
 
     # ---------------------------------------------------------------- Rayleigh
 
@@ -438,7 +494,8 @@ class Model:
 
     @property
     def length(self) -> float:
-        return float(self.lengths.sum())
+        """The length of the ``[rod]`` (the whole rod unless a tree)."""
+        return float(self.lengths[: self.rod_sections].sum())
 
     @property
     def ends(self) -> np.ndarray:
@@ -469,8 +526,10 @@ class Model:
 
     @property
     def mass(self) -> float:
-        """Σ w ρ A over the quadrature points (kg): the rod's mass by the model's quadrature."""
-        return float(np.sum(self.w * self.inertia[:, 3, 3]))
+        """Σ w ρ A over the quadrature points (kg): the rod's mass by the model's quadrature
+        (the ``[rod]``'s alone on a tree of rods)."""
+        on_rod = self.section < self.rod_sections
+        return float(np.sum(self.w[on_rod] * self.inertia[on_rod, 3, 3]))
 
     def section_buoyancy(self, i: int) -> float:
         """1 − ρ_f/ρ_i of section i."""
@@ -501,10 +560,11 @@ class Model:
         return values[0]
 
     def locate(self, X: float) -> tuple[int, float]:
-        """(section, local abscissa) of X ∈ [0, L]; a boundary belongs to the section it ends."""
-        ends = self.ends
+        """(section, local abscissa) of X ∈ [0, L] on the ``[rod]``; a boundary belongs to
+        the section it ends."""
+        ends = self.ends[: self.rod_sections]
         i = int(np.searchsorted(ends, X - 1e-12 * ends[-1], side="left"))
-        i = min(i, self.sections - 1)
+        i = min(i, self.rod_sections - 1)
         return i, float(X - self.starts[i])
 
     def parameters(self, theta: Any = None) -> Parameters:
@@ -769,13 +829,23 @@ def resolve(cfg: RobotConfig) -> Model:
         )
     rod, env = cfg.rod, cfg.environment
     modes = tuple(int(i) for i in rod.mode_indices)
-    N = rod.sections
+    names, rod_cfgs = _tree_rods(cfg)
+    N = sum(r.sections for r in rod_cfgs)
     basis = strain_layout(modes, N, strain_basis(*rod.strain_basis))
-    lengths = np.asarray(rod.section_lengths, dtype=float)
-    starts = np.cumsum(lengths) - lengths
+    lengths = np.concatenate([np.asarray(r.section_lengths, dtype=float) for r in rod_cfgs])
+    starts = np.concatenate(
+        [np.cumsum(r.section_lengths) - np.asarray(r.section_lengths) for r in rod_cfgs]
+    )
     nodes, wts = quadrature_rule(rod.quadrature, rod.quadrature_points)
     P = nodes.size
-    pts = _point_data(cfg, lengths, nodes)
+    per_rod = [
+        _point_data(_rod_view(cfg, r), np.asarray(r.section_lengths), nodes) for r in rod_cfgs
+    ]
+    pts: dict[str, Any] = {}
+    for key in per_rod[0]:  # per point (arrays), per section (theta_*: lists)
+        joined = [x for p in per_rod for x in p[key]]
+        pts[key] = joined if key.startswith("theta_") else np.array(joined, dtype=float)
+    rods = _rod_parts(cfg, names, rod_cfgs) if len(rod_cfgs) > 1 else ()
     section = np.repeat(np.arange(N), P)
     s = np.concatenate([ell * nodes for ell in lengths])
     Np = section.size
@@ -790,9 +860,10 @@ def resolve(cfg: RobotConfig) -> Model:
     g_r[:3, :3], g_r[:3, 3] = R_r, np.asarray(cfg.base.position, dtype=float)
 
     loads = []
-    ends = np.cumsum(lengths)
+    N_rod = rod.sections
+    ends = np.cumsum(lengths[:N_rod])
     for ld in cfg.loads:
-        i = min(int(np.searchsorted(ends, ld.at - 1e-12 * ends[-1], side="left")), N - 1)
+        i = min(int(np.searchsorted(ends, ld.at - 1e-12 * ends[-1], side="left")), N_rod - 1)
         m, f = np.asarray(ld.moment, dtype=float), np.asarray(ld.force, dtype=float)
         if ld.frame == "body":
             loads.append(
@@ -811,13 +882,16 @@ def resolve(cfg: RobotConfig) -> Model:
             actuators.append(Actuator("generalized", _frozen(np.zeros(3)), 0.0, ()))
             n_u += basis.n
             continue
-        spans = tuple(float(np.clip(act.until - starts[i], 0.0, lengths[i])) for i in range(N))
+        spans = tuple(  # along the [rod] (its sections come first)
+            float(np.clip(act.until - starts[i], 0.0, lengths[i])) if i < N_rod else 0.0
+            for i in range(N)
+        )
         area = float(getattr(act, "area", 0.0) or 0.0)
         routing = _frozen(act.routing) if act.routing else None
         actuators.append(Actuator(act.kind, _frozen(act.offset), area, spans, routing))
         n_u += 1
 
-    bodies = _rigid_bodies(cfg, lengths, starts)
+    bodies = _rigid_bodies(cfg, names, rod_cfgs)
     theta = _theta_layout(
         N,
         pts["theta_inertia"],
@@ -855,7 +929,11 @@ def resolve(cfg: RobotConfig) -> Model:
         rest_strain=_frozen(pts["rest_strain"]),
         basis_values=_frozen(tile(basis.B[0])),
         theta_profile=_frozen(pts["profile"]),
-        grams=_grams(cfg, basis, lengths, pts),
+        grams=tuple(
+            g
+            for r, p in zip(rod_cfgs, per_rod, strict=True)
+            for g in _grams(_rod_view(cfg, r), basis, np.asarray(r.section_lengths), p)
+        ),
         section_density=_frozen(pts["density"]),
         density=float(pts["density"][0]),
         fluid_density=float(rho_f),
@@ -866,25 +944,101 @@ def resolve(cfg: RobotConfig) -> Model:
         theta=theta,
         rayleigh_alpha=float(rod.rayleigh[0]),
         bodies=bodies,
+        rods=rods,
         **_contact_data(cfg, starts[section] + s, w, pts),
     )
 
 
-def _rigid_bodies(
-    cfg: RobotConfig, lengths: np.ndarray, starts: np.ndarray
-) -> tuple[RigidBody, ...]:
-    """The rigid bodies with their arc length, section and composed offset g_XB."""
+def _rod_view(cfg: RobotConfig, rod: Any) -> Any:
+    """``cfg`` seen with ``rod`` as its rod (what the per-point data read: rod, environment)."""
+    from types import SimpleNamespace
+
+    return SimpleNamespace(rod=rod, environment=cfg.environment)
+
+
+def _tree_rods(cfg: RobotConfig) -> tuple[list[str], list[Any]]:
+    """The rods of the tree by name, ``[rod]`` first, each after its parent rod (file order
+    otherwise); every rod with the strain modes, basis, quadrature and α of ``[rod]``."""
+    from .config_bodies import ROD_PARENT
+    from .errors import ConfigError
+
+    parent = {jt.child: jt.parent for jt in cfg.joints}
+    pending = list(cfg.rod_bodies)
+    names, rods = [ROD_PARENT], [cfg.rod]
+    if pending and cfg.obstacles:
+        raise ConfigError(
+            "obstacles: a tree of rods is not supported by contact yet (expected no "
+            '[[bodies]] of kind "rod")'
+        )
+    ref = cfg.rod
+    for body in pending:
+        for key in ("mode_indices", "strain_basis", "quadrature", "quadrature_points"):
+            if getattr(body.rod, key) != getattr(ref, key):
+                what = "strain_modes" if key == "mode_indices" else key
+                raise ConfigError(
+                    f"bodies[{body.name!r}]: expected the {what} "
+                    f"of [rod] ({getattr(ref, key)!r}; the recursion needs the same in every rod), "
+                    f"got {getattr(body.rod, key)!r}"
+                )
+        if body.rod.rayleigh[0] != ref.rayleigh[0]:
+            raise ConfigError(
+                f"bodies[{body.name!r}].rayleigh: expected the α of [rod] ({ref.rayleigh[0]!r}; "
+                f"α M is one term of the whole tree), got {body.rod.rayleigh[0]!r}"
+            )
+    while pending:
+        body = next(b for b in pending if parent[b.name] in (*names, "world"))
+        pending.remove(body)
+        names.append(body.name)
+        rods.append(body.rod)
+    return names, rods
+
+
+def _rod_parts(cfg: RobotConfig, names: list[str], rods: list[Any]) -> tuple[RodPart, ...]:
+    """Each rod's sections and start: the end of its parent's section at the joint's ``at``
+    times the joint's offset, or the joint's world pose in the base frame (g_r⁻¹ g_WJ)."""
+    joint = {jt.child: jt for jt in cfg.joints}
+    first = np.cumsum([0, *(r.sections for r in rods)])
+    g_r = np.eye(4)
+    g_r[:3, :3], g_r[:3, 3] = np.asarray(cfg.base.rotation), np.asarray(cfg.base.position)
+    out = [RodPart(names[0], 0, rods[0].sections, -1, _frozen(np.eye(4)))]
+    for k in range(1, len(rods)):
+        jt = joint[names[k]]
+        if jt.parent == "world":
+            parent, offset = -1, np.linalg.solve(g_r, jt.offset)
+        else:
+            j = names.index(jt.parent)
+            ends = np.cumsum(rods[j].section_lengths)
+            parent = int(first[j]) + int(np.argmin(np.abs(ends - float(jt.at))))
+            offset = jt.offset
+        out.append(RodPart(names[k], int(first[k]), rods[k].sections, parent, _frozen(offset)))
+    return tuple(out)
+
+
+def _rigid_bodies(cfg: RobotConfig, names: list[str], rods: list[Any]) -> tuple[RigidBody, ...]:
+    """The rigid bodies with their section, arc length on their rod and offset g_XB."""
     from .config_bodies import root_placements
 
-    ends = np.cumsum(lengths)
+    first = np.cumsum([0, *(r.sections for r in rods)])
     out = []
-    for body, X, g_XB in root_placements(cfg.bodies, cfg.joints):
-        i = min(int(np.searchsorted(ends, X - 1e-12 * ends[-1], side="left")), len(lengths) - 1)
+    for body, rod_name, X, g_XB in root_placements(cfg.bodies, cfg.joints):
+        k = names.index(rod_name)
+        lengths = np.asarray(rods[k].section_lengths, dtype=float)
+        ends = np.cumsum(lengths)
+        j = min(int(np.searchsorted(ends, X - 1e-12 * ends[-1], side="left")), len(lengths) - 1)
         params = body_parameters(body.mass, body.com, body.inertia)
-        out.append(
-            RigidBody(body.name, X, i, float(X - starts[i]), _frozen(g_XB), params, body.shape)
-        )
+        s = float(X - (ends[j] - lengths[j]))
+        i = int(first[k]) + j
+        out.append(RigidBody(body.name, X, i, s, _frozen(g_XB), params, body.shape))
     return tuple(out)
+
+
+def rod_config_of(cfg: RobotConfig, model: Model, i: int) -> Any:
+    """``cfg`` seen with the rod of section i as its rod (``cfg`` itself unless a tree), for
+    :func:`section_at` at that rod's own arc lengths (``model.starts`` are those)."""
+    for part in model.rods[1:]:
+        if i in part.sections:
+            return _rod_view(cfg, next(b.rod for b in cfg.rod_bodies if b.name == part.name))
+    return cfg
 
 
 def section_at(cfg: RobotConfig, X: float) -> geometry.Section:

@@ -23,13 +23,14 @@ MAX_REST_SURFACE_STRAIN = 1.0
 
 def rest_shape_warnings(model: Any) -> list[str]:
     """One warning per kind of impossible rest strain (empty list: a possible rest shape)."""
-    from .model import mean_width, section_at
+    from .model import mean_width, rod_config_of, section_at
 
     mdl = model.model
     bend, twist, stretch = [], [], []
     for i in range(len(mdl.lengths)):
         xi = np.asarray(mdl.section_rest(i), dtype=float)
-        r = 0.5 * mean_width(section_at(model.config, float(mdl.starts[i] + 0.5 * mdl.lengths[i])))
+        cfg = rod_config_of(model.config, mdl, i)  # a tree of rods: the section's own rod
+        r = 0.5 * mean_width(section_at(cfg, float(mdl.starts[i] + 0.5 * mdl.lengths[i])))
         bend.append((r * float(np.hypot(xi[1], xi[2])), i, float(np.hypot(xi[1], xi[2])), r))
         twist.append((r * abs(float(xi[0])), i, abs(float(xi[0])), r))
         stretch.append((float(xi[3]), i))

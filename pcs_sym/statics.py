@@ -14,7 +14,7 @@ import numpy as np
 
 from .errors import UsageError
 from .functions import PCSModel
-from .model import section_at
+from .model import rod_config_of, section_at
 from .validate import finite_scalar, vector
 
 __all__ = [
@@ -104,8 +104,12 @@ def material_strains(model: PCSModel, Q: Any) -> np.ndarray:
     mdl = model.model
     inside = 1e-9 * mdl.lengths  # each section's own ends (a segment's boundary is shared)
     ends = zip(mdl.starts + inside, mdl.ends - inside, strict=True)
+    views = [rod_config_of(model.config, mdl, i) for i in range(mdl.sections)]  # tree: own rod
     reach = np.array(
-        [np.max([_surface_reach(section_at(model.config, x)) for x in e], axis=0) for e in ends]
+        [
+            np.max([_surface_reach(section_at(cfg, x)) for x in e], axis=0)
+            for cfg, e in zip(views, ends, strict=True)
+        ]
     )
     return np.concatenate([reach * np.abs(dxi[..., :3]), np.abs(dxi[..., 3:])], axis=-1)
 

@@ -83,6 +83,19 @@ def unstable_run(method):
     return tr
 
 
+def energy_drift(model, T, dt_out):
+    """An undamped free run (DOP853, rtol 1e-12): max |E(t) − E(0)| and the kinetic swing."""
+    from pcs_sym.simulate import simulate
+
+    traj = simulate(model, T, method="DOP853", rtol=1e-12, atol=1e-14, dt_out=dt_out)
+    assert traj.success
+    energies = np.array(
+        [np.asarray(model.energy(q, dq)[:2]).ravel() for q, dq in zip(traj.q, traj.dq, strict=True)]
+    )
+    E, kinetic = energies[:, 0], energies[:, 1]
+    return float(np.abs(E - E[0]).max()), float(kinetic.max() - kinetic.min())
+
+
 def small_config(**overrides):
     """A 3-section rod, unequal sections, all six modes, gravity and a tip load."""
     data = {

@@ -20,7 +20,8 @@ from pcs_sym import config_hash
 from pcs_sym.cli import main
 from pcs_sym.config import config_from_dict
 from pcs_sym.errors import ConfigError
-from pcs_sym.simulate import simulate
+
+from .conftest import energy_drift
 
 L = 0.2
 G_WORLD = np.array([0.0, 0.0, -9.81])
@@ -212,16 +213,9 @@ def test_energy_is_conserved_without_damping():
         gravity=(0.0, -9.81, 0.0),  # in the plane of the planar strains
         rod=ROD | {"sections": 2, "strain_modes": "planar", "youngs_modulus": 2e5},
     )
-    model = pcs_sym.build_model(cfg)
-    traj = simulate(model, 0.1, method="DOP853", rtol=1e-12, atol=1e-14, dt_out=0.005)
-    assert traj.success
-    energies = np.array(
-        [np.asarray(model.energy(q, dq)[:2]).ravel() for q, dq in zip(traj.q, traj.dq, strict=True)]
-    )
-    E, kinetic = energies[:, 0], energies[:, 1]
-    swing = kinetic.max() - kinetic.min()
+    drift, swing = energy_drift(pcs_sym.build_model(cfg), 0.1, 0.005)
     assert swing > 1e-2  # J: the payload swings down through the plane
-    assert np.abs(E - E[0]).max() <= 1e-7 * swing
+    assert drift <= 1e-7 * swing
 
 
 def test_tip_mass_cantilever_frequency():
@@ -303,7 +297,7 @@ def test_bad_bodies_exit_2_with_one_line(tmp_path, capsys, inertia, parent, kind
 def test_unsupported_topology_is_refused():
     for data, message in (
         ({"constraints": [{}]}, "not supported yet"),
-        ({"bodies": [{"name": "r", "kind": "rod"}], "joints": []}, "not supported yet"),
+        ({"bodies": [{"name": "r", "kind": "rod"}], "joints": []}, "attached by no joint"),
         ({"bodies": [body("p", 0.1)], "joints": []}, "attached by no joint"),
         (
             {

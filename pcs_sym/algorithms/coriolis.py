@@ -38,9 +38,10 @@ def coriolis_matrix(
 ) -> Any:
     """C̄ (``skew``) or the paper's C₁+C₂ by the composite assembly."""
     sw = Sweep(model, params, granularity)
-    eta0 = sw.zeros(q, 6)
-    local = []
+    base = {"eta": sw.zeros(q, 6)}
+    local: list[dict[str, Any]] = []
     for i in range(sw.N):
+        eta0 = sw.start(i, local, base)["eta"]
         o = linked(sw.kernels_of(i).coriolis).call(
             {
                 "q": sw.part(q, i),
@@ -56,29 +57,35 @@ def coriolis_matrix(
             for key, value in zip(("diag", "W", "V", "U", "Xc", "Yc"), extra, strict=True):
                 o[key] = o[key] + value
         local.append(o)
-        eta0 = o["eta_E"]
     end, rows_back = linked(sw.kernels.coriolis_end), linked(sw.kernels.rows_back)
     back = linked(sw.kernels.force_back(sw.kernels.m))
     names = ("diag", "W", "V", "U", "Xc", "Yc")
     blocks: dict[tuple[int, int], Any] = {}
-    comp: Any = None
+    arriving: dict[int, tuple[Any, Any]] = {}  # the children's composites at each end
     for i in range(sw.N - 1, -1, -1):
         o = local[i]
         acc = [o[k2] for k2 in names]
         edata = [o["R_E"], o["t_E"], o["S_E"], o["Sdot_E"], o["deta_E"]]
+        comp = arriving.get(i)
         if comp is not None:
             extra = end(*edata, *comp)
             acc = [a + b for a, b in zip(acc, extra, strict=True)]
         diag, W, V, U, Xc, Yc = acc
         blocks[(i, i)] = diag
-        comp = (Xc, Yc)
-        for a in range(i - 1, -1, -1):
+        p = sw.parent[i]
+        if p >= 0:  # a tree: the children's composites add at the parent's end
+            moved = (sw.composite_to_parent(i, Xc), sw.composite_to_parent(i, Yc))
+            old = arriving.get(p)
+            arriving[p] = moved if old is None else (old[0] + moved[0], old[1] + moved[1])
+        c = i
+        for a in sw.ancestors(i):  # blocks with the ancestors only (zero across branches)
             e = local[a]
             ed = [e["R_E"], e["t_E"], e["S_E"], e["Sdot_E"], e["deta_E"]]
-            SW, W = back(e["R_E"], e["t_E"], e["S_E"], W)
+            SW, W = back(e["R_E"], e["t_E"], e["S_E"], sw.to_parent(c, W))
             blocks[(a, i)] = SW
-            low, V, U = rows_back(*ed, V, U)
+            low, V, U = rows_back(*ed, sw.rows_to_parent(c, V), sw.rows_to_parent(c, U))
             blocks[(i, a)] = low
+            c = a
     return sw.blocks(q, blocks)
 
 

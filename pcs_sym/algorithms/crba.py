@@ -79,15 +79,11 @@ def gravity_matrix(
     ]
     _add_bodies(sw, q, local)  # a rigid body has no buoyancy: its plain 𝕄_X
     _, forces = sw.symmetric(q, local)
-    R: Any = ca.DM.eye(3)
-    p: Any = ca.DM.zeros(3)
     rows = []
-    for i in range(sw.N):
+    for i, (R, p) in enumerate(sw.start_poses(local)):
         Rt = R.T
         Ad_inv = ca.vertcat(
             ca.horzcat(Rt, ca.DM.zeros(3, 3)), ca.horzcat(-ca.mtimes(Rt, lie.hat3(p)), Rt)
         )
         rows.append(ca.mtimes(forces[i].T, Ad_inv))
-        p = p + ca.mtimes(R, local[i]["t_E"])
-        R = ca.mtimes(R, local[i]["R_E"])
     return ca.vertcat(*rows)

@@ -24,9 +24,10 @@ def drag_matrix(
     sw = Sweep(model, params, granularity)
     if not model.drag_on:
         return sw.zeros(q, sw.n, sw.n)
-    eta0 = sw.zeros(q, 6)
-    local = []
+    base = {"eta": sw.zeros(q, 6)}
+    local: list[dict[str, Any]] = []
     for i in range(sw.N):
+        eta0 = sw.start(i, local, base)["eta"]
         o = linked(sw.kernels_of(i).drag).call(
             {
                 "q": sw.part(q, i),
@@ -37,5 +38,4 @@ def drag_matrix(
             }
         )
         local.append(o)
-        eta0 = o["eta_E"]
     return sw.symmetric(q, local)[0]

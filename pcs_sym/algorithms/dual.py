@@ -255,22 +255,29 @@ _WRENCH = ca.Function(
 def backward(
     sw: Sweep, outs: list[dict[str, Dual]], key: str, terms: dict[int, list[Any]], n_d: int
 ) -> Dual:
-    """The backward pass of :meth:`Sweep.backward` on duals (τ_l = τ_l^loc + S_Eᵀ W_l, …)."""
+    """The backward pass of :meth:`Sweep.backward` on duals (τ_l = τ_l^loc + S_Eᵀ W_l, …;
+    on a tree, the children's root wrenches add at their parent's end)."""
     back = dual_kernel(sw.kernels.force_back(1))
     parts: list[Dual] = [Dual(ca.DM())] * sw.N
-    W: Dual | None = None
+    arriving: dict[int, Dual] = {}
     for i in range(sw.N - 1, -1, -1):
         o = outs[i]
         tau_i = o[key] if key else Dual(ca.DM.zeros(sw.kernels.m))
         W_i = o["W"] if key else Dual(ca.DM.zeros(6))
+        W = arriving.get(i)
         if W is not None:
             m = back.call({"R": o["R_E"], "t": o["t_E"], "S": o["S_E"], "W": W}, n_d)
             tau_i, W_i = tau_i + m["SW"], W_i + m["PW"]
         for SW, PW in terms.get(i, []):
             tau_i, W_i = tau_i - SW, W_i - PW
         parts[i] = tau_i
-        W = W_i
+        sw.arrive(arriving, i, sw.to_parent(i, W_i, constant_times))
     return vertcat(parts, n_d)
+
+
+def constant_times(A: Any, x: Dual) -> Dual:
+    """A x for a constant matrix A (a joint's offset on a tree of rods)."""
+    return Dual(ca.mtimes(A, x.v), None if x.T is None else ca.mtimes(A, x.T))
 
 
 def _ends(sw: Sweep, q: Dual, n_d: int) -> list[dict[str, Dual]]:
@@ -310,10 +317,12 @@ def rnea_tangent(sw: Sweep, q: Dual, dq: Dual, ddq: Any, n_d: int) -> Dual:
     """τ(q, q̇, q̈) = M q̈ + C q̇ + D q̇ − G − F (the RNEA of
     :func:`pcs_sym.algorithms.rnea.rnea`, all terms) and its tangent; q̈ held fixed."""
     zero6 = Dual(ca.DM.zeros(6))
-    eta0, eta_dot0, a0 = zero6, zero6, Dual(ca.DM(sw.gravity))
-    outs = []
+    base = {"eta": zero6, "eta_dot": zero6, "a": Dual(ca.DM(sw.gravity))}
+    outs: list[dict[str, Any]] = []
     bodies: dict[int, list[Any]] = {}
     for i in range(sw.N):
+        st = sw.start(i, outs, base, constant_times)
+        eta0, eta_dot0, a0 = st["eta"], st["eta_dot"], st["a"]
         sl = sw.basis.slices[i]
         k = dual_kernel(sw.kernels_of(i).rnea)
         inputs = sw.rnea_inputs(i, q.rows(sl), dq.rows(sl), ddq[sl], eta0, eta_dot0, a0, True)
@@ -324,7 +333,6 @@ def rnea_tangent(sw: Sweep, q: Dual, dq: Dual, ddq: Any, n_d: int) -> Dual:
             args |= {"eta_dot0": eta_dot0, "a0": a0, "pi": pi}
             b = dual_kernel(bk.wrench).call(args, n_d)
             bodies.setdefault(i, []).append((_negated(b["tau"]), _negated(b["W"])))
-        eta0, eta_dot0, a0 = o["eta_E"], o["eta_dot_E"], o["a_E"]
     terms = load_terms(sw, q, outs, n_d) if sw.model.loads else {}
     for i, extra in bodies.items():
         terms[i] = [*terms.get(i, []), *extra]
@@ -337,10 +345,11 @@ def _negated(x: Dual) -> Dual:
 
 def gravity_tangent(sw: Sweep, q: Dual, n_d: int) -> Dual:
     """G(q) of :func:`pcs_sym.algorithms.rnea.gravity_force` and its tangent."""
-    a0 = Dual(ca.DM(sw.gravity))
-    outs = []
+    base = {"a": Dual(ca.DM(sw.gravity))}
+    outs: list[dict[str, Any]] = []
     weights: dict[int, list[Any]] = {}
     for i in range(sw.N):
+        a0 = sw.start(i, outs, base, constant_times)["a"]
         k = dual_kernel(sw.kernels_of(i).gravity)
         o = k.call(
             {
@@ -356,7 +365,6 @@ def gravity_tangent(sw: Sweep, q: Dual, n_d: int) -> Dual:
             args = {"q": q.rows(sw.basis.slices[i]), "a0": a0, "pi": pi}
             b = dual_kernel(bk.gravity).call(args, n_d)
             weights.setdefault(i, []).append((_negated(b["G"]), _negated(b["W"])))
-        a0 = o["a_E"]
     return backward(sw, outs, "G", weights, n_d)
 
 

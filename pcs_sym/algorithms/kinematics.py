@@ -90,17 +90,16 @@ def rod_kinematics(
     if any(b < a for a, b in zip(list(by_section), list(by_section)[1:], strict=False)):
         raise ValueError("where: expected ascending sections")
     out: list[PointKinematics] = []
-    g0 = ca.SX.eye(4)
-    J0 = ca.SX(6, n)
-    Jdot0 = ca.SX(6, n)
-    last = max(by_section) if by_section else -1
-    for i in range(last + 1):
+    need, is_parent = _needed(model, by_section)
+    ends: dict[int, tuple[Any, Any, Any]] = {}
+    for i in need:
+        g0, J0, Jdot0 = _start(model, i, ends, (ca.SX.eye(4), ca.SX(6, n), ca.SX(6, n)))
         sl = basis.slices[i]
         B_i = ca.DM(basis.B[i])
         q_i, dq_i = q[sl], dq[sl]
         local = list(by_section.get(i, []))
-        if i < last:
-            local.append(float(lengths[i]))  # section end: start of the next section
+        if i in is_parent:
+            local.append(float(lengths[i]))  # section end: start of the next sections
         if basis.variable:
             marched = _gvs_local(model, i, q_i, dq_i, local, with_rates)
         else:
@@ -128,11 +127,9 @@ def rod_kinematics(
                 Jdot = ca.horzcat(
                     Jdot_t[:, : sl.start], Jdot_t[:, sl] + S_dot, Jdot_t[:, sl.stop :]
                 )
-            is_end = i < last and k == len(local) - 1
+            is_end = i in is_parent and k == len(local) - 1
             if is_end:
-                g0, J0 = g, J
-                if with_rates:
-                    Jdot0 = Jdot
+                ends[i] = (g, J, Jdot)
             else:
                 eta = ca.mtimes(J, dq)
                 out.append(
@@ -149,6 +146,36 @@ def rod_kinematics(
     return out
 
 
+def _needed(model: Model, by_section: dict[int, list[float]]) -> tuple[list[int], set[int]]:
+    """The sections to visit for points on ``by_section`` (those and their ancestors, in
+    order) and those among them whose end starts another visited section."""
+    need: set[int] = set()
+    for i in by_section:
+        while i >= 0 and i not in need:
+            need.add(i)
+            i = model.section_parent(i)
+    parents = {model.section_parent(i) for i in need} - {-1}
+    return sorted(need), parents
+
+
+def _start(
+    model: Model, i: int, ends: dict[int, tuple[Any, Any, Any]], base: tuple[Any, Any, Any]
+) -> tuple[Any, Any, Any]:
+    """(g, J, J̇) at section i's start: the base's, or its parent's end times the offset
+    (g ← g g_PC, J ← Ad_{g_PC⁻¹} J)."""
+    p = model.section_parent(i)
+    g, J, Jdot = base if p < 0 else ends[p]
+    off = model.section_offset(i)
+    if off is None:
+        return g, J, Jdot
+    A = lie.Ad_inv(ca.DM(off))
+    return (
+        ca.mtimes(g, ca.DM(off)),
+        None if J is None else ca.mtimes(A, J),
+        None if Jdot is None else ca.mtimes(A, Jdot),
+    )
+
+
 def rod_poses(model: Model, q: Any, where: Sequence[tuple[int, float]]) -> list[Any]:
     """Poses g (base frame, 4×4) at the points ``where``, without Jacobians.
 
@@ -160,21 +187,22 @@ def rod_poses(model: Model, q: Any, where: Sequence[tuple[int, float]]) -> list[
     for i, s in where:
         by_section.setdefault(int(i), []).append(float(s))
     out: list[Any] = []
-    g0: Any = ca.SX.eye(4)
-    last = max(by_section) if by_section else -1
-    for i in range(last + 1):
+    need, is_parent = _needed(model, by_section)
+    ends: dict[int, tuple[Any, Any, Any]] = {}
+    for i in need:
+        g0 = _start(model, i, ends, (ca.SX.eye(4), None, None))[0]
         q_i = q[basis.slices[i]]
         if basis.variable:
             local = [*by_section.get(i, []), float(lengths[i])]
             marched = _gvs_local(model, i, q_i, ca.DM.zeros(q_i.shape[0]), local, False)
             out.extend(ca.mtimes(g0, h) for h, _, _ in marched[:-1])
-            if i < last:
-                g0 = ca.mtimes(g0, marched[-1][0])
+            if i in is_parent:
+                ends[i] = (ca.mtimes(g0, marched[-1][0]), None, None)
             continue
         xi_i = ca.DM(model.section_rest(i)) + ca.mtimes(ca.DM(basis.B[i]), q_i)
         out.extend(ca.mtimes(g0, lie.exp(s * xi_i)) for s in by_section.get(i, []))
-        if i < last:
-            g0 = ca.mtimes(g0, lie.exp(float(lengths[i]) * xi_i))
+        if i in is_parent:
+            ends[i] = (ca.mtimes(g0, lie.exp(float(lengths[i]) * xi_i)), None, None)
     return out
 
 

@@ -57,10 +57,12 @@ def regressor(model: Model, q: Any, dq: Any, ddq: Any, *, granularity: str = "po
     """Y(q, q̇, q̈) = ∂τ/∂Θ (n × len Θ) by the recursion, in the layout of ``model.theta``."""
     sw = Sweep(model, None, granularity)
     zero6 = sw.zeros(q, 6)
-    eta0, eta_dot0, a0 = zero6, zero6, ca.DM(sw.gravity)
-    outs = []
+    base = {"eta": zero6, "eta_dot": zero6, "a": ca.DM(sw.gravity)}
+    outs: list[dict[str, Any]] = []
     bodies: dict[int, tuple[int, Any]] = {}
     for i in range(sw.N):
+        st = sw.start(i, outs, base)
+        eta0, eta_dot0, a0 = st["eta"], st["eta_dot"], st["a"]
         o = linked(sw.kernels_of(i).regressor).call(
             {
                 "q": sw.part(q, i),
@@ -87,7 +89,6 @@ def regressor(model: Model, q: Any, dq: Any, ddq: Any, *, granularity: str = "po
                     a0,
                 ),
             )
-        eta0, eta_dot0, a0 = o["eta_E"], o["eta_dot_E"], o["a_E"]
     return ca.horzcat(_assemble(sw, q, dq, outs), _body_columns(sw, q, outs, bodies))
 
 
@@ -101,10 +102,12 @@ def slotine_li_regressor(
     """
     sw = Sweep(model, None, granularity)
     zero6 = sw.zeros(q, 6)
-    eta0, eta_r0, alpha_r0, a0 = zero6, zero6, zero6, ca.DM(sw.gravity)
-    outs = []
+    base = {"eta": zero6, "eta_r": zero6, "alpha_r": zero6, "a": ca.DM(sw.gravity)}
+    outs: list[dict[str, Any]] = []
     bodies: dict[int, tuple[int, Any]] = {}
     for i in range(sw.N):
+        st = sw.start(i, outs, base)
+        eta0, eta_r0, alpha_r0, a0 = st["eta"], st["eta_r"], st["alpha_r"], st["a"]
         o = linked(sw.kernels_of(i).regressor_r).call(
             {
                 "q": sw.part(q, i),
@@ -125,7 +128,6 @@ def slotine_li_regressor(
             args = (sw.part(q, i), sw.part(dq, i), eta0, eta_r0, alpha_r0, sw.part(dq_r, i))
             ddq_r_i = sw.part(model.rayleigh_shift(ddq_r, dq_r), i)
             bodies[k] = (i, bk.regressor_r(*args, ddq_r_i, a0))
-        eta0, eta_r0, alpha_r0, a0 = o["eta_E"], o["eta_r_E"], o["alpha_r_E"], o["a_E"]
     return ca.horzcat(_assemble(sw, q, dq_r, outs), _body_columns(sw, q, outs, bodies))
 
 
@@ -170,9 +172,7 @@ def _assemble(sw: Sweep, q: Any, dq_v: Any, outs: list[dict[str, Any]]) -> Any:
         SF, PF = outs[i]["SF"], outs[i]["PF"]
         W = PF[:, :n_inertia]
         rows[i][i] = _place(q, SF[:, :n_inertia], inertia_cols, per)
-        for a in range(i - 1, -1, -1):
-            e = outs[a]
-            SW, W = back(e["R_E"], e["t_E"], e["S_E"], W)
+        for a, SW in sw.up(i, W, outs, back):  # the ancestors (zero across branches)
             rows[a][i] = _place(q, SW, inertia_cols, per)
         B = ca.DM(model.basis.B[i])
         ell = sw.lengths[i]

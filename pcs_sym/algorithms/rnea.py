@@ -76,14 +76,20 @@ def _rnea_pass(
     dq = z if dq is None else dq
     ddq = z if ddq is None else ddq
     zero6 = sw.zeros(q, 6)
-    eta0, eta_dot0 = zero6, zero6
-    a0: Any = ca.DM(sw.gravity) if gravity else ca.DM.zeros(3)
-    height: Any = 0.0
+    a_base: Any = ca.DM(sw.gravity) if gravity else ca.DM.zeros(3)
+    base = {"eta": zero6, "eta_dot": zero6, "a": a_base}
+    heights: list[Any] = []
+    starts: list[Any] = []
     outs: list[dict[str, Any]] = []
     kinetic: Any = 0.0
     U_gravity: Any = 0.0
     inertial: dict[int, list[Any]] = {}
     for i in range(sw.N):
+        st = sw.start(i, outs, base)
+        eta0, eta_dot0, a0 = st["eta"], st["eta_dot"], st["a"]
+        starts.append(a0)
+        height = sw.start_height(i, outs, heights, starts) if gravity else 0.0
+        heights.append(height)
         o = linked(getattr(sw.kernels_of(i), kernel)).call(
             sw.rnea_inputs(
                 i, sw.part(q, i), sw.part(dq, i), sw.part(ddq, i), eta0, eta_dot0, a0, drag
@@ -101,9 +107,6 @@ def _rnea_pass(
                 U_gravity = U_gravity + b[3] - b[4] * height
             if kernel == "dynamics":
                 o["diag"], o["Wm"], o["Xc"] = o["diag"] + b[5], o["Wm"] + b[6], o["Xc"] + b[7]
-        if gravity:
-            height = height + ca.dot(o["t_E"], a0)
-        eta0, eta_dot0, a0 = o["eta_E"], o["eta_dot_E"], o["a_E"]
     load, U_load = load_terms(sw, q, outs) if loads else ({}, 0.0)
     for i, extra in inertial.items():
         load = {**load, i: [*load.get(i, []), *extra]}
@@ -121,10 +124,11 @@ def gravity_force(
 ) -> Any:
     """G(q) = Σ w w_g Jᵀ (0, Rᵀ a): one backward pass over the weights (poses only)."""
     sw = Sweep(model, params, granularity)
-    a0: Any = ca.DM(sw.gravity)
-    outs = []
+    base = {"a": ca.DM(sw.gravity)}
+    outs: list[dict[str, Any]] = []
     weights: dict[int, list[Any]] = {}
     for i in range(sw.N):
+        a0 = sw.start(i, outs, base)["a"]
         o = linked(sw.kernels_of(i).gravity).call(
             {"q": sw.part(q, i), "a0": a0, "ell": sw.lengths[i], "weight": sw.weight(i)}
         )
@@ -132,5 +136,4 @@ def gravity_force(
         for _, bk, pi in sw.bodies_of(i):
             G_b, W_b = bk.gravity(sw.part(q, i), a0, pi)
             weights.setdefault(i, []).append((-G_b, -W_b))
-        a0 = o["a_E"]
     return sw.backward(outs, "G", weights)

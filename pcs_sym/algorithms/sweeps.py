@@ -14,6 +14,13 @@ b running over the points of section l and its end E_l (which carries X^c_l): th
 diagonal block is Σ_b S_bᵀ X_b S_b, the blocks above it come from the force matrix
 W_l = Σ_b P_bᵀ X_b S_b moved towards the base (W ← P_Eᵀ W, block (a, l) = S_{E_a}ᵀ W).
 
+A tree of rods (docs/bodies.md): each section starts at the end E_p of a parent section p
+(or at the base) times a fixed offset g_PC. Its start state is the parent's end state moved
+by A = Ad_{g_PC⁻¹} (η₀ = A η_E, a₀ = R_PCᵀ a_E); in the backward pass its root wrench
+Aᵀ W arrives at E_p and the wrenches of all children add there (a child at E_p acts on p
+like a rigid body at E_p); composites move by Aᵀ X A; the off-diagonal blocks of M exist
+between a section and its ancestors only. A chain is the tree with p = l − 1 and A = 1.
+
 :class:`Sweep` holds what every pass reads (the :class:`~pcs_sym.model.Model`, the
 per-section parameters, the kernels) and works on SX (inlined) and MX (kernel calls).
 """
@@ -25,7 +32,7 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
-from .bodies import BodyKernels, body_kernels
+from .bodies import BodyKernels, adjoint_inverse, body_kernels
 from .kernels import SectionKernels, section_kernels
 from .linkage import linked
 
@@ -73,6 +80,95 @@ class Sweep:
         ]
         self.lengths = [float(x) for x in model.lengths]
         self.gravity = model.gravity_base
+        self.parent = [model.section_parent(i) for i in range(self.N)]
+        self._junction: list[tuple[Any, Any, Any] | None] = []
+        for i in range(self.N):
+            g = model.section_offset(i)
+            self._junction.append(
+                None
+                if g is None
+                else (ca.DM(adjoint_inverse(g)), ca.DM(g[:3, :3]), ca.DM(g[:3, 3]))
+            )
+
+    # ------------------------------------------------------------------ topology
+
+    def start(
+        self, i: int, outs: list[dict[str, Any]], base: dict[str, Any], mul: Any = ca.mtimes
+    ) -> dict[str, Any]:
+        """Section i's start state: ``base`` (at the base) or its parent's end (``key_E``),
+        moved by the offset (twists by A = Ad_{g_PC⁻¹}, the gravity ``a`` by R_PCᵀ; ``mul``
+        multiplies a constant matrix and a value, :func:`casadi.mtimes` or on duals)."""
+        p = self.parent[i]
+        vals = dict(base) if p < 0 else {k: outs[p][k + "_E"] for k in base}
+        J = self._junction[i]
+        if J is None:
+            return vals
+        A, R, _ = J
+        return {k: mul(R.T if k == "a" else A, v) for k, v in vals.items()}
+
+    def to_parent(self, i: int, W: Any, mul: Any = ca.mtimes) -> Any:
+        """Section i's root wrench (columns) in its parent's end frame: Aᵀ W."""
+        J = self._junction[i]
+        return W if J is None else mul(J[0].T, W)
+
+    def rows_to_parent(self, i: int, V: Any) -> Any:
+        """Row matrices acting on section i's start twist, on its parent's end twist: V A."""
+        J = self._junction[i]
+        return V if J is None else ca.mtimes(V, J[0])
+
+    def composite_to_parent(self, i: int, X: Any) -> Any:
+        """A composite at section i's start, at its parent's end: Aᵀ X A."""
+        J = self._junction[i]
+        return X if J is None else ca.mtimes(J[0].T, ca.mtimes(X, J[0]))
+
+    def start_height(self, i: int, outs: list[dict[str, Any]], heights: list[Any], a: Any) -> Any:
+        """a · p of section i's start (base frame) from its parent's start height, its end
+        position t_E in the parent's frame and ``a`` (the gravity there, parent's frame)."""
+        p = self.parent[i]
+        J = self._junction[i]
+        h: Any = 0.0 if p < 0 else heights[p] + ca.dot(outs[p]["t_E"], a[p])
+        if J is not None:
+            a_E = ca.DM(self.gravity) if p < 0 else outs[p]["a_E"]
+            h = h + ca.dot(J[2], a_E)
+        return h
+
+    def start_poses(self, ends: list[dict[str, Any]]) -> list[tuple[Any, Any]]:
+        """(R, p) of every section's start in the base frame from the end poses (R_E, t_E)."""
+        out: list[tuple[Any, Any]] = []
+        for i in range(self.N):
+            p = self.parent[i]
+            R: Any = ca.DM.eye(3)
+            t: Any = ca.DM.zeros(3)
+            if p >= 0:
+                Rp, tp = out[p]
+                t = tp + ca.mtimes(Rp, ends[p]["t_E"])
+                R = ca.mtimes(Rp, ends[p]["R_E"])
+            J = self._junction[i]
+            if J is not None:
+                t = t + ca.mtimes(R, J[2])
+                R = ca.mtimes(R, J[1])
+            out.append((R, t))
+        return out
+
+    def ancestors(self, i: int) -> list[int]:
+        """The sections from i's parent to the base (nearest first)."""
+        out, a = [], self.parent[i]
+        while a >= 0:
+            out.append(a)
+            a = self.parent[a]
+        return out
+
+    def up(self, i: int, W: Any, ends: list[dict[str, Any]], back: Any) -> list[tuple[int, Any]]:
+        """(a, S_{E_a}ᵀ W) for each ancestor a of section i: W (section i's force matrix at
+        its start) carried towards the base (W ← P_{E_a}ᵀ Aᵀ W)."""
+        out = []
+        c = i
+        for a in self.ancestors(i):
+            e = ends[a]
+            SW, W = back(e["R_E"], e["t_E"], e["S_E"], self.to_parent(c, W))
+            out.append((a, SW))
+            c = a
+        return out
 
     def bodies_of(self, i: int) -> list[tuple[int, BodyKernels, Any]]:
         """The rigid bodies on section i: (index, kernels, their ten parameters π)."""
@@ -153,14 +249,17 @@ class Sweep:
         return v[self.basis.slices[i]]
 
     def blocks(self, like: Any, blocks: dict[tuple[int, int], Any]) -> Any:
-        """The n × n matrix of N × N blocks; a missing (a, b) is the transpose of (b, a)."""
+        """The n × n matrix of N × N blocks; a missing (a, b) is the transpose of (b, a),
+        zero if both are missing (sections of different branches of a tree)."""
         rows = []
+        m = self.kernels.m
         for a in range(self.N):
             row = []
             for b in range(self.N):
                 blk = blocks.get((a, b))
                 if blk is None:
-                    blk = blocks[(b, a)].T
+                    other = blocks.get((b, a))
+                    blk = self.zeros(like, m, m) if other is None else other.T
                 row.append(blk)
             rows.append(ca.horzcat(*row))
         return ca.vertcat(*rows)
@@ -175,19 +274,26 @@ class Sweep:
         """The backward pass: τ_l = τ_l^loc + S_Eᵀ W_l, W_{l−1} = W_l^loc + P_Eᵀ W_l."""
         back = linked(self.kernels.force_back(cols))
         parts: list[Any] = [None] * self.N
-        W: Any = None
+        arriving: dict[int, Any] = {}  # the children's root wrenches at each section's end
         for i in range(self.N - 1, -1, -1):
             o = outs[i]
             tau_i = o[tau_key] if tau_key else self.zeros(o["S_E"], self.kernels.m, cols)
             W_i = o["W"] if tau_key else self.zeros(o["S_E"], 6, cols)
+            W = arriving.get(i)
             if W is not None:
                 SW, PW = back(o["R_E"], o["t_E"], o["S_E"], W)
                 tau_i, W_i = tau_i + SW, W_i + PW
             for SW, PW in terms.get(i, []):
                 tau_i, W_i = tau_i - SW, W_i - PW
             parts[i] = tau_i
-            W = W_i
+            self.arrive(arriving, i, self.to_parent(i, W_i))
         return ca.vertcat(*parts)
+
+    def arrive(self, arriving: dict[int, Any], i: int, value: Any) -> None:
+        """Add section i's ``value`` (moved to its parent's end) to its parent's entry."""
+        p = self.parent[i]
+        if p >= 0:
+            arriving[p] = value if p not in arriving else arriving[p] + value
 
     def symmetric(
         self, q: Any, local: list[dict[str, Any]], force_key: str = "W"
@@ -197,19 +303,17 @@ class Sweep:
         back = linked(self.kernels.force_back(self.kernels.m))
         blocks: dict[tuple[int, int], Any] = {}
         forces: list[Any] = [None] * self.N
-        Xc: Any = None
+        arriving: dict[int, Any] = {}  # the children's composites at each section's end
         for i in range(self.N - 1, -1, -1):
             o = local[i]
             diag, W, Xc_i = o["diag"], o[force_key], o["Xc"]
+            Xc = arriving.get(i)
             if Xc is not None:
                 d2, W2, X2 = end(o["R_E"], o["t_E"], o["S_E"], Xc)
                 diag, W, Xc_i = diag + d2, W + W2, Xc_i + X2
             blocks[(i, i)] = diag
             forces[i] = W
-            Xc = Xc_i
-            for a in range(i - 1, -1, -1):
-                e = local[a]
-                SW, PW = back(e["R_E"], e["t_E"], e["S_E"], W)
+            self.arrive(arriving, i, self.composite_to_parent(i, Xc_i))
+            for a, SW in self.up(i, W, local, back):
                 blocks[(a, i)] = SW
-                W = PW
         return self.blocks(q, blocks), forces

@@ -38,15 +38,27 @@ def cmd_info(args: argparse.Namespace) -> dict[str, Any]:
             for ld in cfg.loads
         ],
         "actuators": [a.kind for a in cfg.actuators],
-        **(
-            {"bodies": [f"{b.name}: rigid, {b.mass:g} kg at {b.X:g} m" for b in model.model.bodies]}
-            if model.model.bodies
-            else {}
-        ),
+        **({"bodies": _body_lines(model)} if cfg.bodies else {}),
         "instructions": {
             name: int(model.function(name).n_instructions()) for name in ("M", "bias", "fd", "Y")
         },
     }
+
+
+def _body_lines(model: Any) -> list[str]:
+    """One line per body of ``[[bodies]]``: a rigid body's mass and arc length, a rod
+    body's sections, length and start (docs/bodies.md)."""
+    joint = {jt.child: jt for jt in model.config.joints}
+    rigid = {b.name: b for b in model.model.bodies}
+    lines = []
+    for b in model.config.bodies:
+        if b.name in rigid:
+            lines.append(f"{b.name}: rigid, {rigid[b.name].mass:g} kg at {rigid[b.name].X:g} m")
+            continue
+        jt = joint[b.name]
+        where = "the world" if jt.at is None else f"{jt.parent!r} at {jt.at:g} m"
+        lines.append(f"{b.name}: rod, {b.rod.sections} sections, {b.rod.length:g} m, on {where}")
+    return lines
 
 
 def cmd_statics(args: argparse.Namespace) -> dict[str, Any]:

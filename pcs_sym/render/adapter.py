@@ -26,8 +26,11 @@ def base_pose(model: Any) -> np.ndarray:
     return g_WB
 
 
-def world_poses_function(model: Any, X: Sequence[float] | np.ndarray) -> ca.Function:
-    """(q, q̇) ↦ (g_W, p_W, v_W) at the ascending abscissae X.
+def world_poses_function(
+    model: Any, X: Sequence[float] | np.ndarray, where: Sequence[tuple[int, float]] | None = None
+) -> ca.Function:
+    """(q, q̇) ↦ (g_W, p_W, v_W) at the ascending abscissae X of the ``[rod]`` (or at the
+    points ``where`` = [(section, local s), …], sections ascending: any rod of a tree).
 
     g_W(X) = g_r g(X) with g(X) = exp(ℓ1 ξ̂1) ⋯ exp((X − L_{i−1}) ξ̂_i) (docs/conventions.md,
     conventions), ``g_W`` 4 × 4P (poses side by side), ``p_W`` = the 3 × P positions and
@@ -36,7 +39,9 @@ def world_poses_function(model: Any, X: Sequence[float] | np.ndarray) -> ca.Func
     n = int(model.n)
     q, dq = ca.SX.sym("q", n), ca.SX.sym("dq", n)
     g_WB = ca.DM(base_pose(model))
-    poses = rod_poses(model.model, q, locations(model.model, np.asarray(X, dtype=float)))
+    if where is None:
+        where = locations(model.model, np.asarray(X, dtype=float))
+    poses = rod_poses(model.model, q, where)
     g_W = [ca.mtimes(g_WB, g) for g in poses]
     p_W = ca.horzcat(*[g[0:3, 3] for g in g_W])
     v_W = ca.reshape(ca.jtimes(ca.vec(p_W), q, dq), p_W.shape)
@@ -50,9 +55,8 @@ def body_poses(model: Any, q: Any) -> list[np.ndarray]:
     bodies = model.model.bodies
     if not bodies:
         return []
-    X = sorted({float(b.X) for b in bodies})
-    poses = model.cached("body_poses", lambda: world_poses_function(model, X))
+    where = sorted({(int(b.section), float(b.s)) for b in bodies})
+    poses = model.cached("body_poses", lambda: world_poses_function(model, [], where))
     g_W = np.asarray(poses(q, np.zeros(int(model.n)))[0])
-    return [
-        g_W[:, 4 * X.index(float(b.X)) : 4 * X.index(float(b.X)) + 4] @ b.offset for b in bodies
-    ]
+    k = [where.index((int(b.section), float(b.s))) for b in bodies]
+    return [g_W[:, 4 * j : 4 * j + 4] @ b.offset for j, b in zip(k, bodies, strict=True)]

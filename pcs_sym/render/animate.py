@@ -78,6 +78,7 @@ def animate(
         raise UsageError("--animate: writing .mp4 needs ffmpeg on PATH; install it or use .gif")
     if len(traj.t) == 0:
         raise UsageError("traj: expected at least one sample")
+    model.model.refuse_tree("--animate")
     tube = tube or Tube(model, per_section=8, points_around=16)
     idx = frame_indices(len(traj.t), frames)
     meshes = [tube.mesh(traj.q[k], traj.dq[k]) for k in idx]

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..config import STRAIN_NAMES
-from ..model import XI0
+from ..model import XI0, rod_config_of
 from .adapter import world_poses_function
 
 __all__ = ["TubeMesh", "Tube", "section_outline", "FIELDS", "sample_abscissae"]
@@ -124,18 +124,39 @@ class Tube:
     ((72, 3), (128, 3))
     """
 
-    def __init__(self, model: Any, *, per_section: int = 16, points_around: int = 24) -> None:
+    def __init__(
+        self, model: Any, *, per_section: int = 16, points_around: int = 24, rod: int = 0
+    ) -> None:
         if per_section < 1 or points_around < 3:
             raise ValueError("per_section >= 1 and points_around >= 3 expected")
         self.model = model
-        self.X = sample_abscissae(model, per_section)
-        lengths = np.asarray(model.config.rod.section_lengths, dtype=float)
-        self.section = _section_index(self.X, lengths)
         self.points_around = points_around
-        self.poses = world_poses_function(model, self.X)
-        self.outlines = [
-            section_outline(model.config.rod, x, points_around, model.config) for x in self.X
-        ]
+        self.where: list[tuple[int, float]] | None = None
+        if rod == 0:  # the [rod]
+            self.X = sample_abscissae(model, per_section)
+            lengths = np.asarray(model.config.rod.section_lengths, dtype=float)
+            self.section = _section_index(self.X, lengths)
+            self.poses = world_poses_function(model, self.X)
+            rod_cfg, view = model.config.rod, model.config
+        else:  # a rod body of a tree (docs/bodies.md): its own sections, from its start
+            part = model.model.rods[rod]
+            view = rod_config_of(model.config, model.model, part.first)
+            rod_cfg = view.rod
+            lengths = np.asarray(rod_cfg.section_lengths, dtype=float)
+            starts = np.cumsum(lengths) - lengths
+            grid = [
+                st + ell * np.linspace(0.0, 1.0, per_section + 1)
+                for st, ell in zip(starts, lengths, strict=True)
+            ]
+            self.X = np.unique(np.round(np.concatenate(grid), 15))
+            idx = _section_index(self.X, lengths)
+            self.section = idx + part.first
+            self.where = [
+                (int(i) + part.first, float(x - starts[i]))
+                for i, x in zip(idx, self.X, strict=True)
+            ]
+            self.poses = world_poses_function(model, self.X, where=self.where)
+        self.outlines = [section_outline(rod_cfg, x, points_around, view) for x in self.X]
         P, K = len(self.X), points_around
         k = np.arange(K)
         tris = []
@@ -161,8 +182,9 @@ class Tube:
             p_W[i] + outline[:, 0:1] * R_W[i, :, 1] + outline[:, 1:2] * R_W[i, :, 2]
             for i, outline in enumerate(self.outlines)
         ]
-        xi = model.strain_at(q, self.X)  # rings × 6: ξ(X) from the strain basis
-        dxi = model.strain_at(dq, self.X) - model.strain_at(np.zeros(model.n), self.X)
+        where = self.where
+        xi = model.strain_at(q, self.X, where)  # rings × 6: ξ(X) from the strain basis
+        dxi = model.strain_at(dq, self.X, where) - model.strain_at(model.zeros(), self.X, where)
         dev = xi - XI0
         fields: dict[str, np.ndarray] = {
             "section": self.section.astype(float) + 1.0,
@@ -170,7 +192,7 @@ class Tube:
             "speed": np.linalg.norm(v_W, axis=1),
             "strain": dev,
             "velocity": v_W,
-            "internal_wrench": _constitutive_wrench(model, dev, dxi),
+            "internal_wrench": _constitutive_wrench(model, dev, dxi, self.section),
         }
         fields["internal_moment"] = np.linalg.norm(fields["internal_wrench"][:, 0:3], axis=1)
         fields["internal_force"] = np.linalg.norm(fields["internal_wrench"][:, 3:6], axis=1)
@@ -189,9 +211,17 @@ class Tube:
         )
 
 
-def _constitutive_wrench(model: Any, dev: np.ndarray, rate: np.ndarray) -> np.ndarray:
+def _constitutive_wrench(
+    model: Any, dev: np.ndarray, rate: np.ndarray, section: np.ndarray
+) -> np.ndarray:
     """Λ_i = Σ (ξ_i − ξ0) + Υ ξ̇_i (body frame, (m, f)): the elastic and viscous stress
-    resultant of each section's constitutive law (docs/math.md, cross-section matrices)."""
-    Sigma = np.asarray(model.matrices["stiffness"])
-    Upsilon = np.asarray(model.matrices["viscosity"])
-    return dev @ Sigma.T + rate @ Upsilon.T
+    resultant of each section's constitutive law (docs/math.md, cross-section matrices;
+    on a tree of rods, each rod's own at its sections' first points)."""
+    if not model.model.is_tree:
+        Sigma = np.asarray(model.matrices["stiffness"])
+        Upsilon = np.asarray(model.matrices["viscosity"])
+        return dev @ Sigma.T + rate @ Upsilon.T
+    mdl = model.model
+    first = [int(mdl.section_points(int(i))[0]) for i in section]
+    Sig, Ups = mdl.stiffness[first], mdl.viscosity[first]
+    return np.einsum("pij,pj->pi", Sig, dev) + np.einsum("pij,pj->pi", Ups, rate)

@@ -48,6 +48,7 @@ def render_pyvista(
     scene's centre from direction (cos el cos az, cos el sin az, sin el).
     """
     check_field(color)
+    model.model.refuse_tree("--backend pyvista")
     if model.model.bodies:
         raise UsageError(
             "--backend: pyvista does not draw [[bodies]] yet; use --backend matplotlib"

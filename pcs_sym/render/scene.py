@@ -202,7 +202,7 @@ def draw_arm(
 ) -> ScalarMappable:
     """Draw the tube and its decorations on a 3-D axes; returns the colour mapping."""
     check_field(color)
-    sections = model.config.rod.sections
+    sections = model.model.sections  # all rods of a tree
     has_cables = any(a.kind != "generalized" for a in model.config.actuators)
     alpha = 0.55 if cables and has_cables else 0.95  # cables run inside the tube
     cmap = _colormap(color, sections)
@@ -307,16 +307,22 @@ def render(
     """
     check_field(color)
     tube = tube or Tube(model)
-    mesh = tube.mesh(model.zeros() if q is None else q, dq)
+    q = model.zeros() if q is None else q
+    mesh = tube.mesh(q, dq)
+    # a tree of rods (docs/bodies.md): each rod body's tube too, on one colour scale
+    others = [Tube(model, rod=k).mesh(q, dq) for k in range(1, len(model.model.rods))]
     fig, ax = new_figure()
-    mappable = draw_arm(ax, model, mesh, color=color)
-    centre, half = scene_limits(model, [mesh])
+    norm = field_range([mesh, *others], color, model.model.sections)
+    mappable = draw_arm(ax, model, mesh, color=color, norm=norm)
+    for other in others:
+        draw_arm(ax, model, other, color=color, norm=norm, frames=False, cables=False, loads=False)
+    centre, half = scene_limits(model, [mesh, *others])
     draw_obstacles(ax, model, centre, half)
-    draw_bodies(ax, model, model.zeros() if q is None else q)
+    draw_bodies(ax, model, q)
     style_axes(ax, centre, half, view)
     bar = fig.colorbar(mappable, ax=ax, shrink=0.6, label=color)
     if color == "section":
-        bar.set_ticks(range(1, model.config.rod.sections + 1))
+        bar.set_ticks(range(1, model.model.sections + 1))
     ax.set_title(title if title is not None else model.config.name, fontsize=10)
     if path is not None:
         save_figure(fig, path, dpi=dpi)

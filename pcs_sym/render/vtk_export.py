@@ -129,6 +129,7 @@ def export_vtk(
     out = Path(folder)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--vtk: expected a folder, got an existing file {out}")
+    model.model.refuse_tree("--vtk")
     if model.model.bodies:
         raise UsageError("--vtk: the VTK export does not write [[bodies]] yet (render draws them)")
     require_vtk()
