@@ -1220,7 +1220,12 @@ class RobotConfig:
             **({"obstacles": [ob.to_dict() for ob in self.obstacles]} if self.obstacles else {}),
         }
         if self.bodies:  # only when present, so configs without bodies keep their hash
-            out["bodies"] = [b.to_dict() for b in self.bodies]
+            out["bodies"] = [
+                {"name": b.name, "kind": "rod", **rod_dict(b.rod)}
+                if isinstance(b, RodBodyConfig)
+                else b.to_dict()
+                for b in self.bodies
+            ]
             out["joints"] = [jt.to_dict() for jt in self.joints]
         return out
 

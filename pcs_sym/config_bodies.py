@@ -153,7 +153,8 @@ class RigidBodyConfig:
 
 @dataclass(frozen=True)
 class RodBodyConfig:
-    """A rod body: its ``name`` and its rod (a :class:`~pcs_sym.config.RodConfig`)."""
+    """A rod body: its ``name`` and its rod (a :class:`~pcs_sym.config.RodConfig`; its TOML
+    keys are :func:`pcs_sym.config.rod_dict`)."""
 
     name: str
     rod: Any
@@ -165,11 +166,6 @@ class RodBodyConfig:
                 f"{path}.name", f'a name other than "{ROD_PARENT}" and "world"', self.name
             )
         values._set(self, name=values._name(self.name, f"{path}.name"))
-
-    def to_dict(self) -> dict[str, Any]:
-        from .config import rod_dict
-
-        return {"name": self.name, "kind": "rod", **rod_dict(self.rod)}
 
 
 @dataclass(frozen=True)
