@@ -83,6 +83,15 @@ def unstable_run(method):
     return tr
 
 
+def rotation(axis, a):
+    """The rotation by angle a (rad) about axis 0, 1 or 2 (x, y, z)."""
+    c, s_ = np.cos(a), np.sin(a)
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    R = np.eye(3)
+    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s_, s_, c
+    return R
+
+
 def energy_drift(model, T, dt_out):
     """An undamped free run (DOP853, rtol 1e-12): max |E(t) − E(0)| and the kinetic swing."""
     from pcs_sym.simulate import simulate

@@ -21,7 +21,7 @@ from pcs_sym.cli import main
 from pcs_sym.config import config_from_dict
 from pcs_sym.errors import ConfigError
 
-from .conftest import energy_drift
+from .conftest import energy_drift, rotation
 
 L = 0.2
 G_WORLD = np.array([0.0, 0.0, -9.81])
@@ -390,14 +390,6 @@ def test_configs_without_bodies_keep_their_hash():
     assert config_hash(legendre)[:16] == "732b7f4d2008adc5"
 
 
-def _rot(axis, a):
-    c, s_ = np.cos(a), np.sin(a)
-    i, j = [(1, 2), (2, 0), (0, 1)][axis]
-    R = np.eye(3)
-    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s_, s_, c
-    return R
-
-
 @pytest.mark.parametrize("basis", ["constant", "legendre"])
 def test_inverse_dynamics_is_euler_lagrange_of_an_energy_built_here(basis):
     """3-D check of ``id``, ``Y Θ`` and M, C, G against the Euler–Lagrange equations of a
@@ -414,7 +406,7 @@ def test_inverse_dynamics_is_euler_lagrange_of_an_energy_built_here(basis):
     rod = dict(ROD, sections=3)
     if basis != "constant":
         rod["strain_basis"] = {"kind": basis, "degree": 1}
-    R1, R2 = _rot(2, 0.7) @ _rot(0, 0.4), _rot(0, -1.1) @ _rot(2, 0.3)
+    R1, R2 = rotation(2, 0.7) @ rotation(0, 0.4), rotation(0, -1.1) @ rotation(2, 0.3)
     I1 = np.array([[2e-6, 3e-7, -2e-7], [3e-7, 3e-6, 4e-7], [-2e-7, 4e-7, 1.5e-6]])
     I2 = np.array([[1e-6, -1e-7, 2e-7], [-1e-7, 2e-6, 0.0], [2e-7, 0.0, 1.2e-6]])
     specs = [(0.05, [0.01, 0.02, -0.005], I1), (0.02, [-0.004, 0.01, 0.003], I2)]
@@ -425,7 +417,7 @@ def test_inverse_dynamics_is_euler_lagrange_of_an_energy_built_here(basis):
         {"parent": "a", "child": "b", "kind": "fixed", "position": p2},
     ]
     joints[0]["rotation"], joints[1]["rotation"] = R1.tolist(), R2.tolist()
-    base_R = _rot(2, 0.2) @ _rot(0, 0.5)
+    base_R = rotation(2, 0.2) @ rotation(0, 0.5)
     d = {"rod": rod, "base": {"rotation": base_R.tolist(), "position": [0.0, 0, 0]}}
     d |= {"environment": {"gravity": list(g_world)}, "loads": [], "actuators": []}
     tree = pcs_sym.build_model(config_from_dict(d | {"bodies": bodies, "joints": joints}))

@@ -23,7 +23,8 @@ from pcs_sym.cli import main
 from pcs_sym.config import config_from_dict
 from pcs_sym.errors import ConfigError
 
-from .conftest import energy_drift
+from .conftest import energy_drift, rotation
+from .test_bodies import ROD as BODIES_ROD
 
 EXAMPLE = pathlib.Path(__file__).resolve().parent.parent / "examples" / "y_branch.toml"
 L_T = 0.2  # the trunk's length (the example's [rod])
@@ -32,14 +33,6 @@ G_WORLD = np.array([0.0, -9.81, 0.0])
 
 def hat(v):
     return np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-
-
-def _rot(axis, a):
-    c, s_ = np.cos(a), np.sin(a)
-    i, j = [(1, 2), (2, 0), (0, 1)][axis]
-    R = np.eye(3)
-    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s_, s_, c
-    return R
 
 
 def _ad_inv(g):
@@ -143,19 +136,14 @@ def test_each_branch_is_a_single_rod_and_the_trunk_carries_their_sum(y_cfg):
 
 # --------------------------------------------------------------------------- 3-D tree
 
-ROD = {
-    "sections": 2,
-    "length": 0.2,
-    "radius": 0.01,
-    "youngs_modulus": 1e6,
-    "poisson_ratio": 0.45,
-    "density": 1100.0,
-    "shear_viscosity": 0.0,
-    "strain_modes": "all",
-}
-R_A, R_B, R_W = _rot(2, 0.7) @ _rot(0, 0.4), _rot(1, -0.9), _rot(0, 0.5) @ _rot(2, 1.2)
+ROD = BODIES_ROD | {"sections": 2}  # test_bodies' undamped rod, all six strains
+R_A, R_B, R_W = (
+    rotation(2, 0.7) @ rotation(0, 0.4),
+    rotation(1, -0.9),
+    rotation(0, 0.5) @ rotation(2, 1.2),
+)
 P_A, P_B, P_W = [0.003, 0.01, -0.002], [0.0, 0.004, 0.002], [0.05, -0.03, 0.02]
-BASE_R = _rot(2, 0.2) @ _rot(0, 0.5)
+BASE_R = rotation(2, 0.2) @ rotation(0, 0.5)
 
 
 def tree_dict():
