@@ -29,8 +29,10 @@ from .config_bodies import (
     ROD_PARENT,
     JointConfig,
     RigidBodyConfig,
+    RodBodyConfig,
     bodies_from_tables,
     check_topology,
+    place_joints,
 )
 from .config_constraints import ConstraintConfig, check_constraints, constraints_from_tables
 from .config_tendons import ViaPointConfig, check_via, via_points
@@ -1155,25 +1157,27 @@ class RobotConfig:
             until = _within_length(until, length, f"actuators[{i}].until", "a number")
             actuators.append(act if until == act.until else dataclasses.replace(act, until=until))
         obstacles = tuple(self._items("obstacles", ObstacleConfig))
-        bodies = tuple(self._items("bodies", RigidBodyConfig))
+        bodies = tuple(self._items("bodies", (RigidBodyConfig, RodBodyConfig)))
+        rigid_names = [x.name for x in bodies if isinstance(x, RigidBodyConfig)]
         for i, act in enumerate(actuators):
             if act.via:  # a tendon's guides: on the rod and on bodies that exist
-                check_via(act.via, length, [b.name for b in bodies], f"actuators[{i}].via")
+                check_via(act.via, length, rigid_names, f"actuators[{i}].via")
         joints = tuple(self._items("joints", JointConfig))
+        for i, b in enumerate(bodies):
+            if isinstance(b, RodBodyConfig) and not isinstance(b.rod, RodConfig):
+                raise _fail(f"bodies[{i}].rod", "a RodConfig", b.rod)
         check_topology(bodies, joints)
-        placed = []
-        for i, jt in enumerate(joints):
-            if jt.parent == ROD_PARENT:  # on the rod: at the tip unless given (like tip loads)
-                at = length if jt.at is None else jt.at
-                at = _within_length(at, length, f"joints[{i}].at", "a number")
-                jt = jt if at == jt.at else dataclasses.replace(jt, at=at)
-            elif jt.at is not None:
-                raise ConfigError(f"joints[{i}].at: only for a joint on the rod")
-            placed.append(jt)
-        _set(self, bodies=bodies, joints=tuple(placed))
+        rods = {ROD_PARENT: self.rod} | {
+            b.name: b.rod for b in bodies if isinstance(b, RodBodyConfig)
+        }
+        _set(self, bodies=bodies, joints=place_joints(joints, rods))
         constraints = tuple(self._items("constraints", ConstraintConfig))
-        names = tuple(b.name for b in bodies)
-        _set(self, constraints=check_constraints(constraints, names, length))
+        if constraints and len(rods) > 1:
+            raise ConfigError(
+                "constraints: closed chains on a tree of rods are not supported yet "
+                "(expected one rod with rigid bodies)"
+            )
+        _set(self, constraints=check_constraints(constraints, tuple(rigid_names), length))
         _set(
             self,
             name=_name(self.name, "name"),
@@ -1182,14 +1186,21 @@ class RobotConfig:
             obstacles=obstacles,
         )
 
-    def _items(self, key: str, cls: type) -> list[Any]:
+    def _items(self, key: str, cls: type | tuple[type, ...]) -> list[Any]:
+        classes = cls if isinstance(cls, tuple) else (cls,)
+        what = " or ".join(c.__name__ for c in classes)
         items = _as_list(getattr(self, key))
         if items is None:
-            raise _fail(key, f"a sequence of {cls.__name__}", getattr(self, key))
+            raise _fail(key, f"a sequence of {what}", getattr(self, key))
         for i, item in enumerate(items):
-            if not isinstance(item, cls):
-                raise _fail(f"{key}[{i}]", f"a {cls.__name__}", item)
+            if not isinstance(item, classes):
+                raise _fail(f"{key}[{i}]", f"a {what}", item)
         return items
+
+    @property
+    def rod_bodies(self) -> tuple[Any, ...]:
+        """The rod bodies (:class:`~pcs_sym.config_bodies.RodBodyConfig`), in file order."""
+        return tuple(b for b in self.bodies if isinstance(b, RodBodyConfig))
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict in the TOML schema; `config_from_dict(cfg.to_dict()) == cfg`.
@@ -1228,17 +1239,7 @@ class RobotConfig:
             actuators.append(entry)
         out: dict[str, Any] = {
             "name": self.name,
-            "rod": {
-                "section_lengths": list(rod.section_lengths),
-                "radius": rod.radius,
-                "youngs_modulus": rod.youngs_modulus,
-                "poisson_ratio": rod.poisson_ratio,
-                "density": rod.density,
-                "shear_viscosity": rod.shear_viscosity,
-                "strain_modes": list(rod.strain_modes),
-                "quadrature": rod.quadrature,
-                "quadrature_points": rod.quadrature_points,
-            },
+            "rod": rod_dict(rod),
             "base": {
                 "rotation": [list(row) for row in self.base.rotation],
                 "position": list(self.base.position),
@@ -1256,19 +1257,40 @@ class RobotConfig:
             **({"obstacles": [ob.to_dict() for ob in self.obstacles]} if self.obstacles else {}),
         }
         if self.bodies:  # only when present, so configs without bodies keep their hash
-            out["bodies"] = [b.to_dict() for b in self.bodies]
+            out["bodies"] = [
+                {"name": b.name, "kind": "rod", **rod_dict(b.rod)}
+                if isinstance(b, RodBodyConfig)
+                else b.to_dict()
+                for b in self.bodies
+            ]
             out["joints"] = [jt.to_dict() for jt in self.joints]
         if self.constraints:  # only when present, so configs without them keep their hash
             out["constraints"] = [c.to_dict() for c in self.constraints]
-        out["rod"].update(_shape_entries(rod))  # issue-12 keys, only when not default
-        if rod.given_shear_modulus is not None:  # issue 25: G given instead of ν
-            del out["rod"]["poisson_ratio"]
-            out["rod"]["shear_modulus"] = rod.given_shear_modulus
-        if rod.segments:
-            del out["rod"]["section_lengths"]
-        elif rod.cross_section != "circle":  # never read; refused on input
-            del out["rod"]["radius"]
         return out
+
+
+def rod_dict(rod: RodConfig) -> dict[str, Any]:
+    """A rod's keys in the TOML schema (the ``[rod]`` table, or a rod body's keys)."""
+    out: dict[str, Any] = {
+        "section_lengths": list(rod.section_lengths),
+        "radius": rod.radius,
+        "youngs_modulus": rod.youngs_modulus,
+        "poisson_ratio": rod.poisson_ratio,
+        "density": rod.density,
+        "shear_viscosity": rod.shear_viscosity,
+        "strain_modes": list(rod.strain_modes),
+        "quadrature": rod.quadrature,
+        "quadrature_points": rod.quadrature_points,
+    }
+    out.update(_shape_entries(rod))  # issue-12 keys, only when not default
+    if rod.given_shear_modulus is not None:  # issue 25: G given instead of ν
+        del out["poisson_ratio"]
+        out["shear_modulus"] = rod.given_shear_modulus
+    if rod.segments:
+        del out["section_lengths"]
+    elif rod.cross_section != "circle":  # never read; refused on input
+        del out["radius"]
+    return out
 
 
 # ----------------------------------------------------------------------------- building
@@ -1373,26 +1395,27 @@ def _with_segments(fields: dict[str, Any], value: Any, rod_table: Mapping[str, A
     return RodConfig(**merged)
 
 
-def _rod_from_table(table: Any, base: RodConfig) -> RodConfig:
-    tbl = _table(table, "rod", _ROD_KEYS)
+def _rod_from_table(table: Any, base: RodConfig, path: str = "rod") -> RodConfig:
+    """A rod from its table (``[rod]``, or a rod body's keys), missing keys from ``base``."""
+    tbl = _table(table, path, _ROD_KEYS)
     fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(RodConfig)}
     sections = (
-        _integer(tbl["sections"], "rod.sections", 1, maximum=MAX_SECTIONS)
+        _integer(tbl["sections"], f"{path}.sections", 1, maximum=MAX_SECTIONS)
         if "sections" in tbl
         else None
     )
-    length = _positive(tbl["length"], "rod.length", "m") if "length" in tbl else None
+    length = _positive(tbl["length"], f"{path}.length", "m") if "length" in tbl else None
     if "section_lengths" in tbl:
-        lengths = _section_lengths(tbl["section_lengths"], "rod.section_lengths")
+        lengths = _section_lengths(tbl["section_lengths"], f"{path}.section_lengths")
         total = math.fsum(lengths)
         if sections is not None and sections != len(lengths):
             raise ConfigError(
-                f"rod.sections: expected {len(lengths)} (the number of section_lengths), "
+                f"{path}.sections: expected {len(lengths)} (the number of section_lengths), "
                 f"got {sections}"
             )
         if length is not None and abs(length - total) > _LENGTH_RTOL * total:
             raise ConfigError(
-                f"rod.length: expected the sum of section_lengths ({total!r} m), got {length!r}"
+                f"{path}.length: expected the sum of section_lengths ({total!r} m), got {length!r}"
             )
         fields["section_lengths"] = lengths
     elif sections is not None or length is not None:
@@ -1403,16 +1426,16 @@ def _rod_from_table(table: Any, base: RodConfig) -> RodConfig:
     for key in _ROD_KEYS:
         if key in tbl and key in fields and key != "section_lengths":
             fields[key] = tbl[key]
-    _shear_modulus(fields, tbl, "rod")
+    _shear_modulus(fields, tbl, path)
     if "radius" in tbl and _as_list(tbl["radius"]) is not None:
-        r0, r1 = _taper(tbl["radius"], "rod.radius", "m")
+        r0, r1 = _taper(tbl["radius"], f"{path}.radius", "m")
         fields["radius"], fields["radius_tip"] = r0, (None if r1 == r0 else r1)
     elif "radius" in tbl:
         fields["radius_tip"] = None
     segments = tbl.get("segments")
     if segments is not None:
         return _with_segments(fields, segments, tbl)
-    _refuse_unused_radius(tbl, fields["cross_section"], "rod")
+    _refuse_unused_radius(tbl, fields["cross_section"], path)
     return RodConfig(**fields)
 
 
@@ -1611,7 +1634,9 @@ def config_from_dict(data: Mapping[str, Any], *, base: RobotConfig | None = None
     else:
         obstacles = ref.obstacles
     if any(key in data for key in ("bodies", "joints")):
-        bodies, joints = bodies_from_tables(data, length)
+        bodies, joints = bodies_from_tables(
+            data, lambda tbl, path: _rod_from_table(tbl, rod, path), _ROD_KEYS
+        )
     else:
         bodies, joints = ref.bodies, ref.joints
     constraints = constraints_from_tables(data) if "constraints" in data else ref.constraints

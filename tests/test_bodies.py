@@ -20,7 +20,8 @@ from pcs_sym import config_hash
 from pcs_sym.cli import main
 from pcs_sym.config import config_from_dict
 from pcs_sym.errors import ConfigError
-from pcs_sym.simulate import simulate
+
+from .conftest import energy_drift, rotation
 
 L = 0.2
 G_WORLD = np.array([0.0, 0.0, -9.81])
@@ -212,16 +213,9 @@ def test_energy_is_conserved_without_damping():
         gravity=(0.0, -9.81, 0.0),  # in the plane of the planar strains
         rod=ROD | {"sections": 2, "strain_modes": "planar", "youngs_modulus": 2e5},
     )
-    model = pcs_sym.build_model(cfg)
-    traj = simulate(model, 0.1, method="DOP853", rtol=1e-12, atol=1e-14, dt_out=0.005)
-    assert traj.success
-    energies = np.array(
-        [np.asarray(model.energy(q, dq)[:2]).ravel() for q, dq in zip(traj.q, traj.dq, strict=True)]
-    )
-    E, kinetic = energies[:, 0], energies[:, 1]
-    swing = kinetic.max() - kinetic.min()
+    drift, swing = energy_drift(pcs_sym.build_model(cfg), 0.1, 0.005)
     assert swing > 1e-2  # J: the payload swings down through the plane
-    assert np.abs(E - E[0]).max() <= 1e-7 * swing
+    assert drift <= 1e-7 * swing
 
 
 def test_tip_mass_cantilever_frequency():
@@ -303,7 +297,7 @@ def test_bad_bodies_exit_2_with_one_line(tmp_path, capsys, inertia, parent, kind
 def test_unsupported_topology_is_refused():
     for data, message in (
         ({"constraints": [{}]}, "constraints[0].kind"),  # parsed now (test_constraints.py)
-        ({"bodies": [{"name": "r", "kind": "rod"}], "joints": []}, "not supported yet"),
+        ({"bodies": [{"name": "r", "kind": "rod"}], "joints": []}, "attached by no joint"),
         ({"bodies": [body("p", 0.1)], "joints": []}, "attached by no joint"),
         (
             {
@@ -396,14 +390,6 @@ def test_configs_without_bodies_keep_their_hash():
     assert config_hash(legendre)[:16] == "732b7f4d2008adc5"
 
 
-def _rot(axis, a):
-    c, s_ = np.cos(a), np.sin(a)
-    i, j = [(1, 2), (2, 0), (0, 1)][axis]
-    R = np.eye(3)
-    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s_, s_, c
-    return R
-
-
 @pytest.mark.parametrize("basis", ["constant", "legendre"])
 def test_inverse_dynamics_is_euler_lagrange_of_an_energy_built_here(basis):
     """3-D check of ``id``, ``Y Θ`` and M, C, G against the Euler–Lagrange equations of a
@@ -420,7 +406,7 @@ def test_inverse_dynamics_is_euler_lagrange_of_an_energy_built_here(basis):
     rod = dict(ROD, sections=3)
     if basis != "constant":
         rod["strain_basis"] = {"kind": basis, "degree": 1}
-    R1, R2 = _rot(2, 0.7) @ _rot(0, 0.4), _rot(0, -1.1) @ _rot(2, 0.3)
+    R1, R2 = rotation(2, 0.7) @ rotation(0, 0.4), rotation(0, -1.1) @ rotation(2, 0.3)
     I1 = np.array([[2e-6, 3e-7, -2e-7], [3e-7, 3e-6, 4e-7], [-2e-7, 4e-7, 1.5e-6]])
     I2 = np.array([[1e-6, -1e-7, 2e-7], [-1e-7, 2e-6, 0.0], [2e-7, 0.0, 1.2e-6]])
     specs = [(0.05, [0.01, 0.02, -0.005], I1), (0.02, [-0.004, 0.01, 0.003], I2)]
@@ -431,7 +417,7 @@ def test_inverse_dynamics_is_euler_lagrange_of_an_energy_built_here(basis):
         {"parent": "a", "child": "b", "kind": "fixed", "position": p2},
     ]
     joints[0]["rotation"], joints[1]["rotation"] = R1.tolist(), R2.tolist()
-    base_R = _rot(2, 0.2) @ _rot(0, 0.5)
+    base_R = rotation(2, 0.2) @ rotation(0, 0.5)
     d = {"rod": rod, "base": {"rotation": base_R.tolist(), "position": [0.0, 0, 0]}}
     d |= {"environment": {"gravity": list(g_world)}, "loads": [], "actuators": []}
     tree = pcs_sym.build_model(config_from_dict(d | {"bodies": bodies, "joints": joints}))
