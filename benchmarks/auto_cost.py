@@ -4,7 +4,7 @@
 
 On the two bench rods of ``pcs_sym.bench.rods`` (the damped 6-DoF rod, 3 s; the undamped
 PyElastica rod with 4 planar sections, 0.2 s), for each candidate (``cvodes`` in the VM,
-the compiled ``adams``, ``bdf``, ``rk4`` at its default step) and each rtol: steps, RHS
+the compiled ``adams``, ``bdf``, ``dopri5``, ``rk4`` at its default step) and each rtol: steps, RHS
 evaluations, wall time (best of 2, compiles not timed), the build seconds of the first
 compile, and auto's estimate of the same run (cache warm) beside it.
 """
@@ -34,7 +34,7 @@ def measure(rtols: list[float]) -> dict:
         x0 = np.zeros(loop.nx)
         rows = []
         for rtol in rtols:
-            for method in ("cvodes", "adams", "bdf", "rk4"):
+            for method in ("cvodes", "adams", "bdf", "dopri5", "rk4"):
                 if method == "rk4" and rtol != rtols[0]:
                     continue
                 kw = {} if method == "rk4" else {"rtol": rtol, "atol": rtol * 1e-2}
@@ -45,6 +45,7 @@ def measure(rtols: list[float]) -> dict:
                         "method": method,
                         "rtol": None if method == "rk4" else rtol,
                         "steps": tr.n_steps,
+                        "rejected": tr.extras.get("rejected_steps"),
                         "rhs": tr.n_rhs,
                         "wall_s": tr.wall_time_s,
                         "build_s": runs[0].extras.get("build_s"),

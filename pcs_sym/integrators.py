@@ -70,6 +70,7 @@ __all__ = [
     "GAUSS_METHODS",
     "CVODES_METHODS",
     "IDAS_METHODS",
+    "EMBEDDED_METHODS",
     "COMPILED_METHODS",
     "STIFF_DAMPING",
     "STIFF_PRODUCT",
@@ -77,6 +78,9 @@ __all__ = [
     "compile_loop",
     "compile_rk",
     "compile_gauss",
+    "compile_embedded",
+    "embedded_cached",
+    "run_embedded",
     "gauss_tableau",
     "canonical_rhs",
     "canonical_jacobian",
@@ -125,7 +129,16 @@ IDAS_METHODS = ("idas-dae",)
 #: Gauss–Legendre collocation in canonical coordinates (q, p = M(q) q̇, z): name → stages s
 #: (order 2s, symplectic, A-stable).
 GAUSS_METHODS = {"gauss": 2}
-COMPILED_METHODS = (*RK_METHODS, *GAUSS_METHODS, *CVODES_METHODS, *IDAS_METHODS, "auto")
+#: Embedded explicit pairs with error control, the step loop in C (:mod:`pcs_sym.embedded_rk`).
+EMBEDDED_METHODS = ("dopri5",)
+COMPILED_METHODS = (
+    *RK_METHODS,
+    *GAUSS_METHODS,
+    *CVODES_METHODS,
+    *IDAS_METHODS,
+    *EMBEDDED_METHODS,
+    "auto",
+)
 #: ``auto`` treats the fastest mode as stiff above this damping ratio …
 STIFF_DAMPING = 0.1
 #: … and when it is this fast against the horizon (|λ|max T).
@@ -684,7 +697,7 @@ def compile_loop(loop: Any, *, cache: Path | str | None = None) -> CompiledLoop:
     return out
 
 
-def _index_path(loop: Any, cache: Path | str | None) -> Path | None:
+def _index_path(loop: Any, cache: Path | str | None, suffix: str = "") -> Path | None:
     """Where the cache index names the compiled-loop entry of ``loop`` (keyed by the digest
     of its serialized symbolic ``f``, the flags and CasADi's version: known without
     generating any C), or None when ``f`` cannot be serialized (memoized on the loop)."""
@@ -700,12 +713,13 @@ def _index_path(loop: Any, cache: Path | str | None) -> Path | None:
     key = memo["index_key"]
     if key is None:
         return None
-    return _cache_root(cache) / "loops" / ".index" / f"{key[:32]}.json"
+    return _cache_root(cache) / "loops" / ".index" / f"{key[:32]}{suffix}.json"
 
 
-def _remember(loop: Any, cache: Path | str | None, directory: Path) -> None:
-    """Record in the index that ``loop``'s compiled entry is ``directory`` (best effort)."""
-    path = _index_path(loop, cache)
+def _remember(loop: Any, cache: Path | str | None, directory: Path, suffix: str = "") -> None:
+    """Record in the index that ``loop``'s compiled entry (``suffix``: of which function,
+    "" the loop's) is ``directory`` (best effort)."""
+    path = _index_path(loop, cache, suffix)
     if path is None:
         return
     from .atomic import write_json
@@ -720,9 +734,18 @@ def loop_cached(loop: Any, *, cache: Path | str | None = None) -> bool:
     this process, or the index names an entry with its ``meta.json`` (the full check of
     :meth:`pcs_sym.cache.Entry.check` still runs when it is loaded)."""
     memo = _memo(loop)
-    if ("base", str(cache)) in memo or ("indexed", str(cache)) in memo:
+    if ("base", str(cache)) in memo:
         return True
-    path = _index_path(loop, cache)
+    return _indexed(loop, cache, "")
+
+
+def _indexed(loop: Any, cache: Path | str | None, suffix: str) -> bool:
+    """Whether the index names an entry of ``loop`` (``suffix``: which function) with its
+    ``meta.json`` (memoized once found: within this process the entry stays)."""
+    memo = _memo(loop)
+    if ("indexed", suffix, str(cache)) in memo:
+        return True
+    path = _index_path(loop, cache, suffix)
     if path is None or not path.exists():
         return False
     try:
@@ -733,7 +756,7 @@ def loop_cached(loop: Any, *, cache: Path | str | None = None) -> bool:
         return False
     found = (_cache_root(cache) / "loops" / str(name) / "meta.json").exists()
     if found:  # within this process the entry stays (a removed one is rebuilt when loaded)
-        _memo(loop)[("indexed", str(cache))] = True
+        memo[("indexed", suffix, str(cache))] = True
     return found
 
 
@@ -752,6 +775,33 @@ def compile_rk(
         )
         memo[key] = (ext[name], cached, seconds)
     return memo[key]
+
+
+def compile_embedded(
+    loop: Any, *, cache: Path | str | None = None
+) -> tuple[ca.Function, ca.Function, bool, float]:
+    """(``dopri5_<ATTEMPTS>`` external, ``cl_f`` (the loop's ẋ, from the same library),
+    cached, compile seconds) of a closed loop (:mod:`pcs_sym.embedded_rk`; flat SX ``cl_f``
+    inlined, compiled with :data:`RK_FLAGS`; every tolerance and horizon)."""
+    from .embedded_rk import ATTEMPTS, chunk_function
+
+    memo = _memo(loop)
+    key = ("dopri5", str(cache))
+    if key not in memo:
+        f = _symbolic(loop)[0]
+        name = f"dopri5_{ATTEMPTS}"
+        functions = {name: chunk_function(f, loop.nx), "cl_f": f}
+        ext, directory, cached, seconds = _compiled(
+            functions, cache, RK_FLAGS, rebuilt=memo.setdefault("rebuilt", [])
+        )
+        memo[key] = (ext[name], ext["cl_f"], cached, seconds)
+        _remember(loop, cache, directory, ".dopri5")
+    return memo[key]
+
+
+def embedded_cached(loop: Any, *, cache: Path | str | None = None) -> bool:
+    """Whether :func:`compile_embedded` would load without compiling (as :func:`loop_cached`)."""
+    return ("dopri5", str(cache)) in _memo(loop) or _indexed(loop, cache, ".dopri5")
 
 
 def compile_gauss(
@@ -1107,6 +1157,38 @@ def run_gauss(
     return t_out, X_arr, n_rhs, steps, ok, msg, extras
 
 
+def run_embedded(
+    loop: Any, t_grid: np.ndarray, x0: np.ndarray, rtol: float, atol: float
+) -> tuple[np.ndarray, np.ndarray, int, int, bool, str, dict[str, Any]]:
+    """Dormand–Prince 5(4) with error control over the grid (:mod:`pcs_sym.embedded_rk`):
+    :data:`~pcs_sym.embedded_rk.ATTEMPTS` step attempts per C call, samples from the
+    continuous extension; at most ``MAX_ADAPTIVE_STEPS`` attempts (as CVODES's steps)."""
+    from .embedded_rk import integrate
+    from .simulate import MAX_ADAPTIVE_STEPS
+
+    t_build = time.perf_counter()
+    fn, f, cached, seconds = compile_embedded(loop)
+    extras: dict[str, Any] = {
+        "compile_time_s": seconds,
+        "build_s": time.perf_counter() - t_build,
+        "cached": cached,
+        "rebuilt": _rebuilt(loop),
+        "loop_fallback": law_fallback(loop),
+    }
+    t_out, X, n_rhs, n_steps, ok, msg, facts = integrate(
+        fn,
+        f,
+        t_grid,
+        np.asarray(x0, dtype=float),
+        rtol,
+        atol,
+        divergence=DIVERGENCE,
+        max_attempts=MAX_ADAPTIVE_STEPS,
+    )
+    extras.update(facts)
+    return t_out, X, n_rhs, n_steps, ok, msg, extras
+
+
 def run_cvodes(
     loop: Any, t_grid: np.ndarray, x0: np.ndarray, method: str, rtol: float, atol: float
 ) -> tuple[np.ndarray, np.ndarray, int, int, bool, str, dict[str, Any]]:
@@ -1322,7 +1404,8 @@ def choose_auto(loop: Any, x0: np.ndarray, T: float, rtol: float) -> tuple[Any, 
     the VM spectrum (:func:`jacobian_vm`, with obstacles also with every contact point pressed
     in for RK4's limit), the horizon, ``rtol``, and whether the compiled loop is cached
     (:func:`loop_cached`; a loop already loaded in this process gives its compiled Jacobian
-    instead of the VM's differences); above :data:`FLAT_MAX_SECTIONS` sections with
+    instead of the VM's differences) or dopri5's library (:func:`embedded_cached`); above
+    :data:`FLAT_MAX_SECTIONS` sections with
     obstacles only the VM keeps the contact terms. Returns (the chosen
     :class:`~pcs_sym.method_cost.MethodCost`, the reason, every estimate)."""
     from .method_cost import choose_by_cost
@@ -1336,6 +1419,8 @@ def choose_auto(loop: Any, x0: np.ndarray, T: float, rtol: float) -> tuple[Any, 
         pressed = np.linalg.eigvals(contact_aware_jacobian(loop, A, x0))
         limit = min(limit, stability_limit(pressed)["dt_limit_s"])
     compiled_ok = not (model.config.obstacles and model.model.sections > FLAT_MAX_SECTIONS)
+    from .simulate import MAX_ADAPTIVE_STEPS
+
     return choose_by_cost(
         lam,
         T,
@@ -1345,6 +1430,8 @@ def choose_auto(loop: Any, x0: np.ndarray, T: float, rtol: float) -> tuple[Any, 
         rk_limit_s=limit,
         compiled_ok=compiled_ok,
         max_fixed_steps=MAX_FIXED_STEPS,
+        embedded_cached=embedded_cached(loop),
+        max_adaptive_steps=MAX_ADAPTIVE_STEPS,
     )
 
 

@@ -13,8 +13,14 @@ whether the compiled closed loop is already in the cache. Candidates:
   steps bounded by stability on the fastest mode (|λ|max h ≲ :data:`ADAMS_RADIUS`) and by
   accuracy;
 - ``bdf``: CVODES BDF with the compiled Jacobian: steps bounded by accuracy only;
-- ``rk4``: fixed steps (no error control): h = min(0.9 × RK4's stability limit, the step
-  whose global phase error on the fastest persistent mode, ω T (h ω)⁴ / 120, is ``rtol``).
+- ``dopri5``: Dormand–Prince 5(4) with error control, the step loop in generated C
+  (:mod:`pcs_sym.embedded_rk`): steps bounded by stability (|λ|max h ≲
+  :data:`DOPRI5_RADIUS`) and by accuracy; its own library, built unless cached (the
+  compiled loop is not needed);
+- ``rk4``: fixed steps: h = min(0.9 × RK4's stability limit, the step whose global phase
+  error on the fastest persistent mode, ω T (h ω)⁴ / 120, is ``rtol``). Estimated and
+  listed, never chosen: a fixed step has no error control, so nothing checks the
+  tolerance; at a tolerance the explicit candidate is ``dopri5``.
 
 Steps for accuracy, N = s(rtol) (ω_p T + :data:`TRANSIENT_RADIANS` × decades): ω_p is the
 largest |λ| of the persistent modes (|Re λ| T < :data:`PERSISTENT`: they move until T and
@@ -31,6 +37,11 @@ under gravity from rest: |λ|max = 1.26·10⁵ s⁻¹, ζ = 1, one persistent pa
 (Adams) evaluations per step; 0.36–0.41 ms per VM evaluation (with its Jacobians), 18–20 µs
 per compiled Adams evaluation, 37–47 µs per BDF evaluation (with Jacobian and solves);
 building the compiled loop 26.5–28 s (+ 1.5 s generating it), RK4's horizon function 10.6 s.
+``dopri5`` (``benchmarks/auto_cost.py``, the PyElastica rod, 0.2 s, atol = rtol / 100): 817,
+2019 and 5181 accepted steps at rtol 1e-3, 1e-5, 1e-7 (192, 249, 226 rejected): at the
+loosest held by stability, |λ|max T / steps = 1.16 (undamped modes on the imaginary axis,
+where |R(z)| of the pair exceeds 1 from |z| ≈ 1), then 5.5 steps per radian at 1e-7 growing
+2.6× per factor 100 in rtol (order 5); 0.3–0.75 ns per SX instruction and evaluation.
 """
 
 from __future__ import annotations
@@ -51,31 +62,37 @@ __all__ = [
     "STEPS_PER_RADIAN",
     "ORDER",
     "ADAMS_RADIUS",
+    "DOPRI5_RADIUS",
     "LOOP_BUILD_S",
     "RK_BUILD_S",
 ]
 
 #: The integrators ``auto`` chooses among.
-CANDIDATES = ("cvodes", "adams", "bdf", "rk4")
+CANDIDATES = ("cvodes", "adams", "bdf", "dopri5", "rk4")
 #: A mode is persistent when it decays by less than e^−PERSISTENT over the horizon.
 PERSISTENT = 10.0
 #: Radians of accuracy-resolved motion one decade of decaying modes costs (the transient).
 TRANSIENT_RADIANS = 10.0
 #: Steps per radian of persistent motion at rtol 1e-7, by method (BDF the VM's and compiled).
-STEPS_PER_RADIAN = {"adams": 6.8, "bdf": 10.4, "cvodes": 10.4}
+STEPS_PER_RADIAN = {"adams": 6.8, "bdf": 10.4, "cvodes": 10.4, "dopri5": 5.5}
 #: The steps grow as rtol^(−1/ORDER): measured over rtol 1e-5 … 1e-9 on both rods, Adams's
 #: steps grew 1.4–1.7× per factor 100 in rtol, BDF's 1.8–2.2×.
-ORDER = {"adams": 9.0, "bdf": 6.0, "cvodes": 6.0}
+ORDER = {"adams": 9.0, "bdf": 6.0, "cvodes": 6.0, "dopri5": 5.0}
 #: Adams with functional iteration: |λ|max h stays below this (measured ρT / steps = 0.76).
 ADAMS_RADIUS = 0.76
+#: dopri5 on undamped rods: |λ|max h stays near this (measured ρT / accepted steps = 1.16;
+#: on the negative real axis its stability boundary is at 3.3, so damped rods fare better).
+DOPRI5_RADIUS = 1.1
 #: Evaluations of the right-hand side per step.
-RHS_PER_STEP = {"adams": 1.8, "bdf": 1.25, "cvodes": 1.25, "rk4": 4.0}
+#: dopri5: six per attempt (FSAL), × 1.25 for the rejected attempts (19–24 % measured).
+RHS_PER_STEP = {"adams": 1.8, "bdf": 1.25, "cvodes": 1.25, "dopri5": 7.5, "rk4": 4.0}
 #: Seconds per evaluation: a + b × (SX instructions of fd) (the compiled BDF's carries its
 #: Jacobians and solves as the factor BDF_OVERHEAD, the VM's its Jacobians).
 VM_RHS_S = (300e-6, 10e-9)
 COMPILED_RHS_S = (12e-6, 0.8e-9)
 BDF_OVERHEAD = 2.2
 RK_RHS_S = (0.0, 2.6e-9)
+DOPRI5_RHS_S = (0.0, 0.8e-9)
 #: Generating and compiling the closed loop (``cl_f`` and ``jac_cl_f``), and RK4's horizon
 #: function on top of it, when not cached (s).
 LOOP_BUILD_S = 27.5
@@ -139,13 +156,17 @@ def estimate_costs(
     rk_limit_s: float,
     compiled_ok: bool = True,
     max_fixed_steps: float = 1e7,
+    embedded_cached: bool = False,
+    max_adaptive_steps: float = 1e6,
 ) -> list[MethodCost]:
     """The estimate of every candidate (:data:`CANDIDATES`, in that order).
 
     ``instructions``: SX instructions of ``fd``; ``loop_cached``: the compiled loop is in the
     cache (no build); ``rk_limit_s``: RK4's stability limit at x0
     (:func:`pcs_sym.integrators.stability_limit`); ``compiled_ok`` False leaves only the VM
-    (obstacles above the flat loop's size: the compiled library has no contact terms).
+    (obstacles above the flat loop's size: the compiled library has no contact terms);
+    ``embedded_cached``: dopri5's library is in the cache. rk4 is estimated but never
+    available (module docstring).
     """
     s = spectrum_facts(eigenvalues, T)
     motion = s["omega_persistent"] * T + TRANSIENT_RADIANS * s["decades"]
@@ -161,6 +182,19 @@ def estimate_costs(
             steps = max(1.0, STEPS_PER_RADIAN[m] * scale * motion)
             if m == "adams":
                 steps = max(steps, s["rho_T"] / ADAMS_RADIUS)
+            if m == "dopri5":
+                steps = max(steps, s["rho_T"] / DOPRI5_RADIUS)
+                b = 0.0 if embedded_cached else RK_BUILD_S
+                if steps * RHS_PER_STEP[m] / 6 > max_adaptive_steps:
+                    why = f"{steps:.2g} steps > budget"
+                    out.append(MethodCost(m, b, np.inf, steps, None, False, why))
+                    continue
+                out.append(
+                    MethodCost(
+                        m, b, steps * RHS_PER_STEP[m] * _affine(DOPRI5_RHS_S, instructions), steps
+                    )
+                )
+                continue
             per = (
                 _affine(VM_RHS_S, instructions)
                 if m == "cvodes"
@@ -179,7 +213,11 @@ def estimate_costs(
                     MethodCost(m, b, np.inf, steps, dt, False, f"{steps:.2g} steps > budget")
                 )
                 continue
-        out.append(MethodCost(m, b, steps * RHS_PER_STEP[m] * per, steps, dt))
+        run = steps * RHS_PER_STEP[m] * per
+        if m == "rk4":  # estimated for comparison, never chosen: no error control
+            out.append(MethodCost(m, b, run, steps, dt, False, "a fixed step: no error control"))
+            continue
+        out.append(MethodCost(m, b, run, steps, dt))
     return out
 
 
@@ -193,7 +231,8 @@ def choose_by_cost(
     facts = (
         f"|λ|max = {s['rho']:.4g} rad/s, its damping ratio ζ = {s['zeta']:.3g}, "
         f"|λ|max·T = {s['rho_T']:.3g}, persistent |λ| ≤ {s['omega_persistent']:.3g} rad/s, "
-        f"rtol {rtol:g}, compiled loop {'cached' if kwargs.get('loop_cached') else 'not cached'}"
+        f"rtol {rtol:g}, compiled loop {'cached' if kwargs.get('loop_cached') else 'not cached'}, "
+        f"dopri5 {'cached' if kwargs.get('embedded_cached') else 'not cached'}"
     )
     table = ", ".join(
         f"{c.method} {c.total_s:.3g} s" + (f" (build {c.build_s:.3g} s)" if c.build_s else "")

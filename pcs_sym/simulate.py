@@ -53,8 +53,10 @@ CASADI_METHODS = ("cvodes", "idas")
 #: per 100 output samples), "gauss" (2-stage Gauss–Legendre, order 4, symplectic, in
 #: canonical coordinates (q, p)), CVODES "adams" / "bdf" with the compiled RHS and
 #: Jacobian, IDAS "idas-dae" on the implicit form with the compiled residual and Jacobian,
-#: and "auto" (the cheapest of the VM's cvodes, adams, bdf and rk4 by :mod:`pcs_sym.method_cost`).
-COMPILED_METHODS = ("rk4", "rk38", "gauss", "adams", "bdf", "idas-dae", "auto")
+#: "dopri5" (Dormand–Prince 5(4) with error control, the step loop in C,
+#: :mod:`pcs_sym.embedded_rk`) and "auto" (the cheapest of the VM's cvodes, adams, bdf and
+#: dopri5 by :mod:`pcs_sym.method_cost`).
+COMPILED_METHODS = ("rk4", "rk38", "gauss", "adams", "bdf", "idas-dae", "dopri5", "auto")
 #: ``pcs-sym simulate``'s default method (the cost model's choice, :mod:`pcs_sym.method_cost`).
 DEFAULT_METHOD = "auto"
 #: Methods that take a fixed step ``dt``.
@@ -142,7 +144,7 @@ class Trajectory:
             k: self.extras[k]
             for k in (
                 *("method_chosen", "method_reason", "method_estimates_s", "decision_s"),
-                *("dt", "stability", "newton_residual"),
+                *("dt", "stability", "newton_residual", "rejected_steps"),
                 *("warnings", "cached", "rebuilt", "loop_fallback"),
             )
             if k in self.extras
@@ -256,9 +258,11 @@ def simulate(
         collocation, order 4, symplectic and A-stable, on (q, p = M q̇); simplified Newton
         iterations in C), "adams", "bdf" (CVODES with the compiled RHS and Jacobian),
         "idas-dae" (IDAS on M q̈ + bias − B u = 0, x = (q, q̇, z), algebraic q̈, with the
-        compiled residual from ``id`` and its Jacobian from ``jac_id``), "auto"
+        compiled residual from ``id`` and its Jacobian from ``jac_id``), "dopri5"
+        (Dormand–Prince 5(4) with error control at ``rtol``/``atol``, the step loop in C,
+        samples by its continuous extension: :mod:`pcs_sym.embedded_rk`), "auto"
         (the candidate of least estimated wall time, build included, among "cvodes" in the
-        VM and the compiled "adams", "bdf", "rk4": :mod:`pcs_sym.method_cost`, from the
+        VM and the compiled "adams", "bdf", "dopri5": :mod:`pcs_sym.method_cost`, from the
         spectrum at x0, T, ``rtol`` and the cache; ``extras["method_chosen"]``,
         ``["method_reason"]`` and ``["method_estimates_s"]`` say which and why; the decision
         is part of ``wall_time_s``).
@@ -346,8 +350,6 @@ def simulate(
 
         best, reason, costs = choose_auto(loop, x0, T, rtol)
         chosen = best.method
-        if chosen == "rk4":
-            dt = best.dt
         extras.update(
             method_chosen=chosen,
             method_reason=reason,
@@ -361,6 +363,8 @@ def simulate(
             run = _run_fixed_step(loop, t_grid, x0, chosen, dt, max_steps, progress)
         elif chosen in integrators.IDAS_METHODS:
             run = integrators.run_idas(loop, t_grid, x0, rtol, atol)
+        elif chosen in integrators.EMBEDDED_METHODS:
+            run = integrators.run_embedded(loop, t_grid, x0, rtol, atol)
         else:
             run = integrators.run_cvodes(loop, t_grid, x0, chosen, rtol, atol)
         t_out, X, n_rhs, n_steps, ok, msg, more = run

@@ -17,7 +17,14 @@ import pytest
 import pcs_sym
 from pcs_sym.control import PDController, Reference
 from pcs_sym.errors import UsageError
-from pcs_sym.integrators import choose_method, compile_loop, loop_cached, stability_limit
+from pcs_sym.integrators import (
+    choose_method,
+    compile_embedded,
+    compile_loop,
+    embedded_cached,
+    loop_cached,
+    stability_limit,
+)
 from pcs_sym.simulate import closed_loop, simulate
 
 from .conftest import unstable_run
@@ -118,15 +125,17 @@ def test_rk4_agrees_with_symbolic_on_the_undamped_rod(free_loop):
 
 def test_auto_picks_explicit_for_the_undamped_rod(free_loop):
     compile_loop(free_loop)  # cached: auto weighs the runs only
-    # a fresh loop of the same plant finds the compiled entry through the cache's index
-    assert loop_cached(closed_loop(free_loop.model))
+    compile_embedded(free_loop)  # and dopri5's library (without it: adams, test_method_cost)
+    # a fresh loop of the same plant finds the compiled entries through the cache's index
+    fresh = closed_loop(free_loop.model)
+    assert loop_cached(fresh) and embedded_cached(fresh)
     tr = simulate(free_loop, 0.05, method="auto", dt_out=0.01)
     assert tr.success
-    assert tr.extras["method_chosen"] == "adams"
+    assert tr.extras["method_chosen"] == "dopri5"
     why = tr.extras["method_reason"]
-    assert "ζ" in why and "compiled loop cached" in why
-    assert tr.summary()["method_chosen"] == "adams"
-    ref = simulate(free_loop, 0.05, method="adams", dt_out=0.01)
+    assert "ζ" in why and "compiled loop cached" in why and "dopri5 cached" in why
+    assert tr.summary()["method_chosen"] == "dopri5"
+    ref = simulate(free_loop, 0.05, method="dopri5", dt_out=0.01)
     assert np.array_equal(tr.x, ref.x)
 
 

@@ -1,5 +1,9 @@
 """``method="auto"``: the cost model's choice on a stiff and on a non-stiff rod.
 
+The damped rod goes to BDF (an explicit method, dopri5 included, is held at the stability
+limit), the undamped one to dopri5 once its library is cached (else CVODES Adams on the
+cached loop); rk4 is estimated but never chosen (no error control).
+
 Nothing is compiled here: the spectrum comes from central differences of the loop in the
 VM (checked against the symbolic Jacobian), and ``simulate(method="auto")`` runs on an
 empty cache, where building a compiled loop (≈ 27 s) costs more than the VM's run.
@@ -28,7 +32,7 @@ def free_loop():
     return closed_loop(_peer_rod_model(PeerRod(), 2, 3))
 
 
-def _choose(loop, T, rtol=1e-7, cached=True):
+def _choose(loop, T, rtol=1e-7, cached=True, embedded=False):
     x0 = np.zeros(loop.nx)
     lam = np.linalg.eigvals(jacobian_vm(loop, x0))
     return choose_by_cost(
@@ -38,6 +42,7 @@ def _choose(loop, T, rtol=1e-7, cached=True):
         loop.model.fd.n_instructions(),
         loop_cached=cached,
         rk_limit_s=stability_limit(lam)["dt_limit_s"],
+        embedded_cached=embedded,
     )
 
 
@@ -55,7 +60,11 @@ def test_stiff_damped_rod_gets_bdf_or_the_vm(stiff_loop):
     assert s["zeta"] == pytest.approx(1.0) and s["rho_T"] > 1e5  # a damped fast mode
     best, why, costs = _choose(stiff_loop, 3.0)
     assert best.method == "bdf", why
+    assert _choose(stiff_loop, 3.0, embedded=True)[0].method == "bdf"
     est = {c.method: c for c in costs}
+    # dopri5 too: |λ|max h ≲ 1.1 over 3 s is 3.4e5 steps
+    assert est["dopri5"].steps >= 3.0 * s["rho"] / 1.1 * 0.99
+    assert not est["rk4"].available
     # an explicit method is held at the stability limit |λ|max h ≲ 2.8 for the whole run
     assert est["rk4"].steps >= 3.0 * s["rho"] / 2.785 * 0.99
     assert est["adams"].steps > 100 * est["bdf"].steps
@@ -63,12 +72,16 @@ def test_stiff_damped_rod_gets_bdf_or_the_vm(stiff_loop):
     assert _choose(stiff_loop, 3.0, cached=False)[0].method == "cvodes"
 
 
-def test_undamped_rod_gets_adams(free_loop):
+def test_undamped_rod_gets_dopri5_when_cached_else_adams(free_loop):
     lam = np.linalg.eigvals(jacobian_vm(free_loop, np.zeros(free_loop.nx)))
     s = spectrum_facts(lam, 0.5)
     assert abs(s["zeta"]) < 1e-6 and s["omega_persistent"] == pytest.approx(s["rho"])
-    best, why, _ = _choose(free_loop, 0.5)
-    assert best.method == "adams", why
+    for rtol in (1e-3, 1e-7):
+        best, why, _ = _choose(free_loop, 0.5, rtol, embedded=True)
+        assert best.method == "dopri5" and "dopri5 cached" in why, why
+        # its library not built yet: ≈ 11 s of compiling is more than Adams's whole run
+        best, why, _ = _choose(free_loop, 0.5, rtol)
+        assert best.method == "adams" and "dopri5 not cached" in why, why
     # RK4's step: its phase error bound ω T (h ω)⁴ / 120 = rtol, below its stability limit
     limit = stability_limit(lam)["dt_limit_s"]
     rk4 = {c.method: c for c in _choose(free_loop, 0.5)[2]}["rk4"]
@@ -82,7 +95,7 @@ def test_auto_on_an_empty_cache_runs_the_vm(stiff_loop, tmp_path, monkeypatch):
     tr = simulate(loop, 0.2, method="auto", dt_out=0.05)
     assert tr.success and tr.extras["method_chosen"] == "cvodes"
     assert "not cached" in tr.extras["method_reason"]
-    assert set(tr.extras["method_estimates_s"]) == {"cvodes", "adams", "bdf", "rk4"}
+    assert set(tr.extras["method_estimates_s"]) == {"cvodes", "adams", "bdf", "dopri5"}
     ref = simulate(loop, 0.2, method="cvodes", dt_out=0.05)
     assert np.array_equal(tr.x, ref.x)  # the same integrator on the same loop
     assert not any(tmp_path.iterdir())  # nothing was built
