@@ -71,9 +71,11 @@ SAFETY, FAC_MIN, FAC_MAX = 0.9, 0.2, 10.0
 #: … and the PI controller of their code DOPRI5 (Gustafsson's; Hairer & Wanner II, IV.2,
 #: "step size control at the stability boundary"): h_new = h ‖e‖^(−ALPHA) ‖e_old‖^BETA on
 #: an accepted step, ‖e‖^(−1/5) after a rejected one, and no growth on the step after a
-#: rejection. At the stability limit of an undamped rod the I controller alone rejected
-#: a third of the steps.
-BETA = 0.04
+#: rejection; ALPHA = 1/5 − 0.75 BETA as in DOPRI5. At the stability limit of the undamped
+#: PyElastica bench rod (rtol 1e-3, atol 1e-5) the I controller alone rejected 26 % of the
+#: attempts, BETA = 0.04 (DOPRI5's default) 19 %, 0.06 12 % (6 % fewer evaluations; at rtol
+#: 1e-7 1.6 % more), 0.08 with ALPHA = 0.14 (Hairer & Wanner's) 0.5 % but 10 % more steps.
+BETA = 0.06
 ALPHA = 0.2 - 0.75 * BETA
 #: ‖e_old‖ of the first step, and its floor.
 ERR_OLD = 1e-4

@@ -37,11 +37,14 @@ under gravity from rest: |λ|max = 1.26·10⁵ s⁻¹, ζ = 1, one persistent pa
 (Adams) evaluations per step; 0.36–0.41 ms per VM evaluation (with its Jacobians), 18–20 µs
 per compiled Adams evaluation, 37–47 µs per BDF evaluation (with Jacobian and solves);
 building the compiled loop 26.5–28 s (+ 1.5 s generating it), RK4's horizon function 10.6 s.
-``dopri5`` (``benchmarks/auto_cost.py``, the PyElastica rod, 0.2 s, atol = rtol / 100): 817,
-2019 and 5181 accepted steps at rtol 1e-3, 1e-5, 1e-7 (192, 249, 226 rejected): at the
-loosest held by stability, |λ|max T / steps = 1.16 (undamped modes on the imaginary axis,
-where |R(z)| of the pair exceeds 1 from |z| ≈ 1), then 5.5 steps per radian at 1e-7 growing
-2.6× per factor 100 in rtol (order 5); 0.3–0.75 ns per SX instruction and evaluation.
+``dopri5`` (``benchmarks/auto_cost.py --rtol 1e-3 1e-5 1e-7``, atol = rtol / 100): on the
+undamped rod 837, 2092 and 5460 accepted steps (109, 58, 36 rejected): at the loosest held by
+stability, |λ|max T / steps = 1.13 (undamped modes on the imaginary axis, where |R(z)| of the
+pair exceeds 1 from |z| ≈ 1), at the tightest 5.8 steps per radian, 2.6× more per factor 100
+in rtol (order 5); 6.0–6.8 evaluations per accepted step; 0.3–0.7 ns per SX instruction and
+evaluation (both rods). On the damped rod 1.13·10⁵ steps at every rtol (|λ|max T / steps =
+3.3, the pair's boundary on the negative real axis: the estimate's 1.1 is 3× conservative
+there). Its library built in 8–8.5 s.
 """
 
 from __future__ import annotations
@@ -74,18 +77,18 @@ PERSISTENT = 10.0
 #: Radians of accuracy-resolved motion one decade of decaying modes costs (the transient).
 TRANSIENT_RADIANS = 10.0
 #: Steps per radian of persistent motion at rtol 1e-7, by method (BDF the VM's and compiled).
-STEPS_PER_RADIAN = {"adams": 6.8, "bdf": 10.4, "cvodes": 10.4, "dopri5": 5.5}
+STEPS_PER_RADIAN = {"adams": 6.8, "bdf": 10.4, "cvodes": 10.4, "dopri5": 5.8}
 #: The steps grow as rtol^(−1/ORDER): measured over rtol 1e-5 … 1e-9 on both rods, Adams's
 #: steps grew 1.4–1.7× per factor 100 in rtol, BDF's 1.8–2.2×.
 ORDER = {"adams": 9.0, "bdf": 6.0, "cvodes": 6.0, "dopri5": 5.0}
 #: Adams with functional iteration: |λ|max h stays below this (measured ρT / steps = 0.76).
 ADAMS_RADIUS = 0.76
-#: dopri5 on undamped rods: |λ|max h stays near this (measured ρT / accepted steps = 1.16;
+#: dopri5 on undamped rods: |λ|max h stays near this (measured ρT / accepted steps = 1.13;
 #: on the negative real axis its stability boundary is at 3.3, so damped rods fare better).
 DOPRI5_RADIUS = 1.1
 #: Evaluations of the right-hand side per step.
-#: dopri5: six per attempt (FSAL), × 1.25 for the rejected attempts (19–24 % measured).
-RHS_PER_STEP = {"adams": 1.8, "bdf": 1.25, "cvodes": 1.25, "dopri5": 7.5, "rk4": 4.0}
+#: dopri5: six per attempt (FSAL), with the rejected attempts 6.0–6.8 per accepted step.
+RHS_PER_STEP = {"adams": 1.8, "bdf": 1.25, "cvodes": 1.25, "dopri5": 6.8, "rk4": 4.0}
 #: Seconds per evaluation: a + b × (SX instructions of fd) (the compiled BDF's carries its
 #: Jacobians and solves as the factor BDF_OVERHEAD, the VM's its Jacobians).
 VM_RHS_S = (300e-6, 10e-9)

@@ -244,6 +244,12 @@ def test_pyelastica_case_runs_when_installed():
         _check_case(case)
         assert "skipped" not in case
     assert dynamics["pcs_success"] and np.isfinite(dynamics["tip_gap_max_over_L"])
+    # the default at the case's stated tolerances, the compiled methods beside it at the same:
+    # their tip errors differ by far less than the sections' error they share
+    assert dynamics["pcs_tolerances"] == [1e-3, 1e-5]
+    beside = dynamics["pcs_methods_tip_error_L"]
+    assert set(beside) == set(dynamics["pcs_methods_seconds"]) == {"adams", "bdf", "dopri5"}
+    assert all(abs(e - dynamics["tip_error_L"]["pcs_sym"]) < 1e-4 for e in beside.values())
     assert statics["pcs_converged"] and np.isfinite(statics["pcs_vs_elastica_over_L"])
     # 10 ms after release from rest both codes have barely moved the tip: they agree to
     # well under a millimetre, i.e. 2e-3 L (the swing itself is below 1e-2 L)
@@ -391,6 +397,9 @@ def test_mujoco_case_runs_when_installed():
     assert dyn["mujoco_dt_halved_change_L"] < dyn["target_tip_error_L"]
     assert dyn["equal_accuracy"]
     assert dyn["tip_error_L"] == {"pcs_sym": errs[-1], "peer": mj_errs[-1]}
+    # pcs-sym is timed at a tip error no larger than MuJoCo's
+    assert dyn["pcs_target_tip_error_L"] == min(dyn["target_tip_error_L"], mj_errs[-1])
+    assert dyn["tip_error_L"]["pcs_sym"] <= dyn["tip_error_L"]["peer"]
     # a step at half MuJoCo's semi-implicit Euler limit 2 / ω_max
     assert dynamics["mujoco_dt"] <= 1 / dynamics["mujoco_omega_max"] * (1 + 1e-12)
     del mj

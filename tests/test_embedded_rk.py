@@ -116,3 +116,23 @@ def test_dopri5_agrees_with_dop853_on_a_rod():
     loose = simulate(loop, 0.1, method="dopri5", rtol=1e-6, atol=1e-8, dt_out=0.01)
     assert loose.n_steps < tr.n_steps / 5
     assert np.max(np.abs(loose.x - ref.x)) <= 1e-4 * scale
+
+
+def test_the_documented_dopri5_steps():
+    """docs/simulation.md, "Choosing the integrator": on the undamped PyElastica bench rod
+    (4 planar sections, 0.2 s, |λ|max T = 947) dopri5 takes 837 accepted steps at rtol 1e-3
+    (|λ|max T / steps = 1.13) and 5460 at 1e-7 (5.8 per radian), atol = rtol / 100, with at
+    most 6.8 evaluations per accepted step (2 %: the step sequence is deterministic up to
+    the compiler's floating point)."""
+    from pcs_sym.bench.peers.pyelastica import _peer_rod_model
+    from pcs_sym.bench.settings import PeerRod
+    from pcs_sym.integrators import jacobian_vm
+    from pcs_sym.method_cost import spectrum_facts
+
+    loop = closed_loop(_peer_rod_model(PeerRod(), 4, 3))
+    rho_T = spectrum_facts(np.linalg.eigvals(jacobian_vm(loop, np.zeros(loop.nx))), 0.2)["rho_T"]
+    assert rho_T == pytest.approx(947, rel=0.01)
+    for rtol, steps in ((1e-3, 837), (1e-7, 5460)):
+        tr = simulate(loop, 0.2, method="dopri5", rtol=rtol, atol=rtol / 100, dt_out=1e-2)
+        assert tr.success and tr.n_steps == pytest.approx(steps, rel=0.02)
+        assert tr.n_rhs / tr.n_steps <= 6.8 * 1.02

@@ -1,9 +1,9 @@
 """pcs-sym's side of a peer case as a user runs it: ``simulate`` with its default method.
 
-The compiled loop is built first when a C compiler is there (not timed, as PyElastica's
-numba warm-up is not: the cost of a first build is ``simulate/first-result``'s case), then
-``simulate(method=DEFAULT_METHOD)`` runs at the bench's tolerances and the case records what
-``auto`` picked and why.
+The compiled loop and dopri5's library are built first when a C compiler is there (not
+timed, as PyElastica's numba warm-up is not: the cost of a first build is
+``simulate/first-result``'s case), then ``simulate(method=DEFAULT_METHOD)`` runs at the
+case's tolerances and the case records what ``auto`` picked and why.
 """
 
 from __future__ import annotations
@@ -25,10 +25,11 @@ def default_run(
     ``pcs_loop_build_s``, ``pcs_tolerances``); the bench's tolerances unless given."""
     build_s = None
     if compiled_support()[0]:
-        from ..integrators import compile_loop
+        from ..integrators import compile_embedded, compile_loop
 
         start = time.perf_counter()
         compile_loop(loop)
+        compile_embedded(loop)
         build_s = time.perf_counter() - start
     traj = simulate(loop, T, method=DEFAULT_METHOD, rtol=rtol, atol=atol, dt_out=dt_out)
     return traj, {

@@ -139,8 +139,13 @@ def markdown_report(result: dict[str, Any], source: str | None = None) -> str:
             err = c["tip_error_L"]
             met = "met" if c["equal_accuracy"] else "**not met**"
             note = (
-                f"tip error / L ≤ {c['target_tip_error_L']:.0e} {met}: pcs-sym "
-                f"{c['pcs_sections']} sections {_g(err['pcs_sym'], '.1e')}, MuJoCo "
+                f"tip error / L ≤ {c['target_tip_error_L']:.0e} {met}"
+                + (
+                    f" (pcs-sym ≤ MuJoCo's, {c['pcs_target_tip_error_L']:.1e})"
+                    if "pcs_target_tip_error_L" in c
+                    else ""
+                )
+                + f": pcs-sym {c['pcs_sections']} sections {_g(err['pcs_sym'], '.1e')}, MuJoCo "
                 f"{c['mujoco_elements']} segments {_g(err['peer'], '.1e')} (vs {c['reference']}, "
                 f"its error estimates {_g(c['reference_error_estimate_L'], '.0e')}, "
                 f"{_g(c.get('reference_extrapolation_change_L'), '.0e')})"

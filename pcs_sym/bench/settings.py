@@ -6,10 +6,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["RTOL", "ATOL", "CASE_GROUPS", "PeerRod", "BenchSettings"]
+__all__ = ["RTOL", "ATOL", "PEER_RTOL", "PEER_ATOL", "CASE_GROUPS", "PeerRod", "BenchSettings"]
 
-#: The paper's tolerances, used by every simulation of the benchmarks.
+#: The paper's tolerances, used by the simulations of the benchmarks unless a case says …
 RTOL, ATOL = 1e-7, 1e-9
+#: … as ``peer/pyelastica-dynamics`` does: its pcs-sym run as a user runs it, at rtol 1e-3,
+#: atol 1e-5. The 4-section rod's time-stepping error there (4e-7 L against the same rod at
+#: rtol 1e-10) is 10⁴ times below its sections' error against the 8-section reference
+#: (9e-3 L), itself below PyElastica's (5e-2 L).
+PEER_RTOL, PEER_ATOL = 1e-3, 1e-5
 #: The case groups, in the order :func:`pcs_sym.bench.run_benchmarks` runs them.
 CASE_GROUPS = (
     "realtime",

@@ -14,9 +14,11 @@ stretch plays no part in the comparison.
   :func:`~pcs_sym.bench.default_path.default_run`) for each section count of
   ``mujoco_pcs_ladder`` and each rtol of ``mujoco_pcs_rtols`` (atol = rtol / 100; the
   tightest first, to see whether N is fine enough, then the loosest first); MuJoCo for each
-  segment count of ``mujoco_ladder`` at a step of 1/ω_max (half its stability limit). Each
-  ladder stops at the first rung whose largest tip error against R, over L, is
-  ≤ ``mujoco_target_error_L``.
+  segment count of ``mujoco_ladder`` at a step of 1/ω_max (half its stability limit).
+  MuJoCo's ladder runs first and stops at the first rung whose largest tip error against
+  R, over L, is ≤ ``mujoco_target_error_L``; pcs-sym's stops at the first rung at least as
+  accurate as both that target and MuJoCo's chosen rung (``pcs_target_tip_error_L``), so
+  pcs-sym is timed at an equal or better tip error.
 - **timing**: the first rung that meets the target of each code, best of ``repeats`` runs;
   MuJoCo's step halved at its rung measures its time-step error (``mujoco_dt_halved_change_L``).
 """
@@ -81,7 +83,11 @@ def _best_of(run: Callable[[], float], repeats: int, first: float) -> float:
 
 
 def _pcs_ladder(
-    settings: BenchSettings, error: Callable[[Any], float], errors: list[str], progress: bool
+    settings: BenchSettings,
+    error: Callable[[Any], float],
+    errors: list[str],
+    progress: bool,
+    target: float,
 ) -> tuple[list[dict[str, Any]], tuple[Any, Any, dict[str, Any]]]:
     """pcs-sym's rungs: per section count, the tightest rtol first (is N fine enough?), then,
     if it met the target, the looser ones from the loosest; the first (N, rtol) that meets it.
@@ -90,7 +96,7 @@ def _pcs_ladder(
     ``pcs_method``, ``chosen``) and the chosen one's (loop, trajectory, :func:`default_run`
     facts); when none meets the target, the last section count at its tightest rtol.
     """
-    rod, T, target = settings.rod, settings.rod_horizon, settings.mujoco_target_error_L
+    rod, T = settings.rod, settings.rod_horizon
     rungs: list[dict[str, Any]] = []
     last: tuple[Any, Any, dict[str, Any]] | None = None
     for n in settings.mujoco_pcs_ladder:
@@ -139,8 +145,9 @@ def equal_accuracy_dynamics(
     dict
         ``seconds`` and ``baseline_seconds`` (pcs-sym's and MuJoCo's wall time at their
         chosen rungs), ``tip_error_L`` {"pcs_sym", "peer"}, ``target_tip_error_L``,
-        ``equal_accuracy`` (both met the target), ``pcs_ladder``, ``mujoco_ladder`` and the
-        reference's facts; ``errors``: what failed (empty when all ran).
+        ``pcs_target_tip_error_L`` (the smaller of it and MuJoCo's chosen error),
+        ``equal_accuracy`` (MuJoCo met the target, pcs-sym its own), ``pcs_ladder``,
+        ``mujoco_ladder`` and the reference's facts; ``errors``: what failed (empty when all ran).
     """
     rod, L, T = settings.rod, settings.rod.length, settings.rod_horizon
     points, target = settings.rod_quadrature_points, settings.mujoco_target_error_L
@@ -169,17 +176,6 @@ def equal_accuracy_dynamics(
 
     def pcs_error(traj: Any) -> float:
         return _tip_error(traj.t, traj.tip_position, ref_t, ref_tip) / L
-
-    pcs_rungs, (loop, traj, path) = _pcs_ladder(settings, pcs_error, errors, progress)
-    rtol, atol = path["pcs_tolerances"]
-
-    def pcs_once() -> float:
-        method = path["pcs_default_method"]
-        return simulate(loop, T, method=method, rtol=rtol, atol=atol, dt_out=1e-3).wall_time_s
-
-    pcs_seconds = _best_of(pcs_once, settings.repeats, traj.wall_time_s)
-    vm = simulate(loop, T, method="cvodes", rtol=rtol, atol=atol, dt_out=1e-3)
-    chosen = next(r for r in pcs_rungs if r["chosen"])
 
     mj_rungs: list[dict[str, Any]] = []
     mdyn: dict[str, Any] = {}
@@ -215,13 +211,27 @@ def equal_accuracy_dynamics(
     halved = mujoco_dynamics(mj, rod, finest, T, dt_factor=0.5)
     dt_change = _tip_error(halved["t"], halved["tip"], mdyn["t"], mdyn["tip"]) / L
 
+    # pcs-sym at least as accurate as the target and as MuJoCo's chosen rung
+    pcs_target = min(target, mj_rungs[-1]["tip_error_L"])
+    pcs_rungs, (loop, traj, path) = _pcs_ladder(settings, pcs_error, errors, progress, pcs_target)
+    rtol, atol = path["pcs_tolerances"]
+
+    def pcs_once() -> float:
+        method = path["pcs_default_method"]
+        return simulate(loop, T, method=method, rtol=rtol, atol=atol, dt_out=1e-3).wall_time_s
+
+    pcs_seconds = _best_of(pcs_once, settings.repeats, traj.wall_time_s)
+    vm = simulate(loop, T, method="cvodes", rtol=rtol, atol=atol, dt_out=1e-3)
+    chosen = next(r for r in pcs_rungs if r["chosen"])
+
     err_pcs, err_mj = chosen["tip_error_L"], mj_rungs[-1]["tip_error_L"]
     return {
         "seconds": pcs_seconds,
         "baseline_seconds": mj_seconds,
         "tip_error_L": {"pcs_sym": err_pcs, "peer": err_mj},
         "target_tip_error_L": target,
-        "equal_accuracy": bool(err_pcs <= target and err_mj <= target),
+        "pcs_target_tip_error_L": pcs_target,
+        "equal_accuracy": bool(err_pcs <= pcs_target and err_mj <= target),
         "pcs_sections": chosen["sections"],
         "pcs_rtol": chosen["rtol"],
         "mujoco_elements": finest,

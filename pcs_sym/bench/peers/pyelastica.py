@@ -23,7 +23,7 @@ from ...references import reissner_cantilever
 from ...simulate import closed_loop, simulate
 from ..common import case, failed, first_line, say, skipped
 from ..default_path import default_run
-from ..settings import ATOL, RTOL, BenchSettings, PeerRod
+from ..settings import ATOL, PEER_ATOL, PEER_RTOL, RTOL, BenchSettings, PeerRod
 
 __all__ = ["pyelastica_cases", "elastica_cantilever"]
 
@@ -252,7 +252,12 @@ def _pyelastica_compare(ea: Any, settings: BenchSettings, progress: bool) -> lis
     model = _peer_rod_model(rod, settings.rod_sections, settings.rod_quadrature_points)
     build_s = time.perf_counter() - start
     loop = closed_loop(model)
-    traj, path = default_run(loop, T)
+    traj, path = default_run(loop, T, rtol=PEER_RTOL, atol=PEER_ATOL)
+    # the compiled methods beside the default, at its tolerances (all built by default_run)
+    others = {
+        m: simulate(loop, T, method=m, rtol=PEER_RTOL, atol=PEER_ATOL, dt_out=1e-3)
+        for m in ("adams", "bdf", "dopri5")
+    }
     vm = simulate(loop, T, method="cvodes", rtol=RTOL, atol=ATOL, dt_out=1e-3)
     bdf = simulate(loop, T, method="BDF", rtol=RTOL, atol=ATOL, dt_out=1e-3)
     loose = simulate(loop, T, method="cvodes", rtol=1e-4, atol=1e-6, dt_out=1e-3)
@@ -287,6 +292,13 @@ def _pyelastica_compare(ea: Any, settings: BenchSettings, progress: bool) -> lis
         **path,
         pcs_success=traj.success,
         pcs_rhs_evaluations=traj.n_rhs,
+        pcs_steps=traj.n_steps,
+        pcs_rejected_steps=traj.extras.get("rejected_steps"),
+        pcs_methods_seconds={m: t.wall_time_s for m, t in others.items()},
+        pcs_methods_tip_error_L={
+            m: _tip_error(t.t, t.tip_position, tight.t, tight.tip_position) / L
+            for m, t in others.items()
+        },
         pcs_build_s=build_s,
         pcs_cvodes_seconds=vm.wall_time_s,
         pcs_cvodes_vs_default_tip_over_L=float(
