@@ -3,9 +3,10 @@
 
 - ``simulate/auto-vs-best`` (``ratio``): on each bench rod (:mod:`pcs_sym.bench.rods`: the
   damped 6-DoF rod over 3 s, the undamped PyElastica rod with ``rod_sections`` planar
-  sections over ``rod_horizon``), with the compiled loop cached (built first, not timed),
+  sections over ``rod_horizon``), with the compiled loop and dopri5's library cached (built
+  first, not timed),
   ``auto``'s wall time (its decision included) over that of the fastest of the adaptive
-  candidates ``cvodes`` (VM), ``adams`` and ``bdf`` at the same rtol / atol (the bench's
+  candidates ``cvodes`` (VM), ``adams``, ``bdf`` and ``dopri5`` at the same rtol / atol (the bench's
   1e-7 / 1e-9; the fixed-step rk4 has no tolerance and is not in the comparison); each time
   the best of ``repeats`` (short runs repeated until they add up to 0.5 s, at most 15); the
   case's ratio is the worst rod's. In quick mode a candidate
@@ -45,7 +46,7 @@ __all__ = [
 
 AUTO_ID, FIRST_ID, THREADS_ID = "simulate/auto-vs-best", "simulate/first-result", "rollouts/threads"
 #: The adaptive candidates auto is compared against.
-ADAPTIVE = ("cvodes", "adams", "bdf")
+ADAPTIVE = ("cvodes", "adams", "bdf", "dopri5")
 #: Quick mode: candidates estimated above this many times the fastest measured are not run.
 QUICK_SKIP = 30.0
 
@@ -68,7 +69,7 @@ def _best_wall(loop: Any, T: float, method: str, repeats: int) -> tuple[float, A
 
 
 def _auto_vs_best(settings: BenchSettings, progress: bool) -> dict[str, Any]:
-    from ..integrators import compile_loop
+    from ..integrators import compile_embedded, compile_loop
 
     rods = {
         "damped": (damped_rod(), DAMPED_HORIZON),
@@ -82,6 +83,7 @@ def _auto_vs_best(settings: BenchSettings, progress: bool) -> dict[str, Any]:
         loop = closed_loop(model)
         say(progress, f"simulate/auto-vs-best: {name} rod, building its compiled loop (untimed)")
         compile_loop(loop)
+        compile_embedded(loop)
         auto_s, auto = _best_wall(loop, T, "auto", settings.repeats)
         estimates = auto.extras["method_estimates_s"]
         times: dict[str, float] = {}
