@@ -101,14 +101,15 @@ def test_the_issue26_prose_quotes_the_stored_runs():
     before, after = cases("bench.json"), cases("dopri5.json")
     pe, mj, auto = (after[k] for k in ("peer/pyelastica-dynamics", "peer/mujoco-dynamics", AUTO))
     assert f"{before['peer/pyelastica-dynamics']['ratio']:.2f}" == "0.72"
-    assert f"{pe['ratio']:.2f}" == "0.19" and pe["pcs_method"] == "dopri5"
+    assert f"{pe['ratio']:.2f}" == "0.15" and pe["pcs_method"] == "dopri5"
     assert pe["pcs_rhs_evaluations"] == 5678 and pe["pcs_tolerances"] == [1e-3, 1e-5]
-    assert f"{mj['ratio']:.1f}" == "3.3" and mj["pcs_method"] == "dopri5"
+    assert f"{mj['ratio']:.1f}" == "4.4" and mj["pcs_method"] == "dopri5"
     assert mj["mujoco_steps"] == 248 and mj["pcs_rhs_evaluations"] == 2708
     assert mj["tip_error_L"]["pcs_sym"] <= mj["tip_error_L"]["peer"]
-    assert f"{before[AUTO]['ratio']:.2f}" == "1.11" and f"{auto['ratio']:.2f}" == "1.92"
-    assert f"{auto['rods']['damped']['auto_decision_s'] * 1e3:.1f}" == "1.8"
+    assert f"{before[AUTO]['ratio']:.2f}" == "1.11" and f"{auto['ratio']:.2f}" == "0.89"
+    decisions = [r["auto_decision_s"] * 1e3 for r in auto["rods"].values()]
+    assert [f"{d:.1f}" for d in sorted(decisions)] == ["1.0", "1.3"]
     text = (ROOT / "docs" / "benchmarks.md").read_text()
-    for quoted in ("0.72 → 0.19", "5678 evaluations", "3.3 in the second run", "248 steps"):
+    for quoted in ("0.72 → 0.15", "5678 evaluations", "accuracy: 4.4", "248 steps", "1.11 → 0.89"):
         assert quoted in text
-    assert "2708\nevaluations" in text or "2708 evaluations" in text
+    assert "2708 evaluations" in text
