@@ -20,6 +20,8 @@ recorded at build time, else rebuilt with one line on stderr and the reason in t
   run's ``loop_fallback``);
 - ``rk_<scheme>_<S>(y0, h) → Y``: ``K`` output samples of ``S`` explicit Runge–Kutta steps
   each (``fold`` inside ``mapaccum``), so a whole horizon is ⌈samples / K⌉ C calls;
+- ``dopri5_100(y, p) → (Y, D)``: 100 step attempts of Dormand–Prince 5(4) with error
+  control (:mod:`pcs_sym.embedded_rk`), in a library of its own (:func:`compile_embedded`);
 - ``gauss<s>(y0, h) → Y``: ``K`` steps of any sizes (one library serves every step) of
   the s-stage Gauss–Legendre collocation method (order 2s, symplectic, A-stable: Hairer,
   Lubich, Wanner, *Geometric Numerical Integration*, VI.4) in the canonical coordinates
