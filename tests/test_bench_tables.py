@@ -113,3 +113,29 @@ def test_the_issue26_prose_quotes_the_stored_runs():
     for quoted in ("0.72 → 0.15", "5678 evaluations", "accuracy: 4.4", "248 steps", "1.11 → 0.89"):
         assert quoted in text
     assert "2708 evaluations" in text
+
+
+def test_the_targets_table_reads_the_stored_runs():
+    """README's targets table: each row's latest value is the one in its stored run (read here
+    with json alone), and "met" is that value against the target."""
+    import json
+
+    source = "benchmarks/results/issue26/targets.json"
+    assert any(p.name == "README.md" and s == source for p, s, _ in BLOCKS)
+    lines = render(source, ROOT).splitlines()
+    rows = json.loads((ROOT / source).read_text())["targets"]["rows"]
+    assert len(rows) == 9
+    for row in rows:
+        run = json.loads((ROOT / row["after"]["file"]).read_text())
+        (case,) = [c for c in run["cases"] if c.get("id") == row["id"]]
+        x = case
+        for part in row["key"].split("."):
+            x = x[part]
+        op, bound = row["target"]
+        met = "yes" if (x <= bound if op == "<=" else x >= bound) else "no"
+        line = f"| `{row['id']}` | {row['label']} |"
+        (found,) = [ln for ln in lines if ln.startswith(line)]
+        cells = [c.strip() for c in found.split("|")[1:-1]]
+        assert cells[3] == format(float(x), ".3g") and cells[5] == met, found
+    # the first stored PyElastica ratio, CVODES before `auto` (9.68), met by none of the two
+    assert "| 9.68 | 0.146 | ≤ 0.1 | no |" in "\n".join(lines)

@@ -68,6 +68,7 @@ _TITLES = {
     "kernels": "Kernel library: kernels inlined in the loop's C file vs compiled once and linked",
     "codegen-options": "Generated code by variant and flags: sizes, compile and per-call times",
     "jac-fd-profile": "Where the compiled `jac_fd` spends its time: its pieces compiled alone",
+    "targets": "Speed targets: the first stored run and the latest of each case",
 }
 
 

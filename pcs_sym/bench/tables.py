@@ -146,12 +146,14 @@ def sweep_table(result: dict[str, Any]) -> str:
 
 def kind(result: dict[str, Any]) -> str:
     """Which benchmark wrote ``result``: ``bench``, ``sweep``, ``kernels``,
-    ``codegen-options`` or ``jac-fd-profile`` (a :class:`~pcs_sym.errors.UsageError`
+    ``codegen-options``, ``jac-fd-profile`` or ``targets`` (a :class:`~pcs_sym.errors.UsageError`
     otherwise)."""
     from ..errors import UsageError
 
     if "cases" in result:
         return "bench"
+    if "targets" in result:
+        return "targets"
     if "throughput" in result:
         return "sweep"
     rows = result.get("rows") or [{}]
@@ -163,7 +165,7 @@ def kind(result: dict[str, Any]) -> str:
         return "codegen-options"
     raise UsageError(
         "expected the JSON of pcs-sym bench, benchmarks/sweep_bench.py, kernels_bench.py, "
-        "codegen_bench.py --options or jac_fd_profile.py"
+        "codegen_bench.py --options, jac_fd_profile.py or a targets file"
     )
 
 
@@ -180,6 +182,11 @@ def render(source: str | Path, root: Path | None = None) -> str:
     what = kind(result)
     if what == "bench":
         return markdown_report(result, source=str(source))
+    if what == "targets":
+        from .targets import targets_table
+
+        body = targets_table(result, Path.cwd() if root is None else root)
+        return header(str(source), what) + "\n" + body + "\n"
     body = {
         "sweep": sweep_table,
         "kernels": kernels_table,
