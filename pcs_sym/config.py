@@ -1172,12 +1172,8 @@ class RobotConfig:
         }
         _set(self, bodies=bodies, joints=place_joints(joints, rods))
         constraints = tuple(self._items("constraints", ConstraintConfig))
-        if constraints and len(rods) > 1:
-            raise ConfigError(
-                "constraints: closed chains on a tree of rods are not supported yet "
-                "(expected one rod with rigid bodies)"
-            )
-        _set(self, constraints=check_constraints(constraints, tuple(rigid_names), length))
+        lengths = {name: float(r.length) for name, r in rods.items()}
+        _set(self, constraints=check_constraints(constraints, tuple(rigid_names), lengths))
         _set(
             self,
             name=_name(self.name, "name"),

@@ -1,7 +1,8 @@
 """Closed chains: the ``[[constraints]]`` tables (docs/constraints.md).
 
-A constraint ties frame A to frame B. Each frame is ``"world"``, ``"rod"`` (the rod's body
-frame at arc length ``at``, the tip by default), or a rigid body's name (its frame), written
+A constraint ties frame A to frame B. Each frame is ``"world"``, a rod (``"rod"`` for
+``[rod]``, or a rod body's name: that rod's body frame at its arc length ``at``, its tip by
+default), or a rigid body's name (its frame, on whichever rod it sits), written
 as that string or as a table ``{frame = …, at = …, position = […], rotation = [[…]]}`` whose
 ``position`` (m) and ``rotation`` are the pose offset in that frame. Kinds:
 
@@ -50,8 +51,9 @@ _IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 
 @dataclass(frozen=True)
 class FrameRef:
-    """A named frame: ``frame`` ("world", "rod" at arc length ``at``, or a rigid body's
-    name), times the offset (``rotation``, ``position``) given in that frame."""
+    """A named frame: ``frame`` ("world", a rod — "rod" or a rod body's name — at arc length
+    ``at``, or a rigid body's name), times the offset (``rotation``, ``position``) given in
+    that frame."""
 
     frame: str
     at: float | None = None
@@ -118,9 +120,9 @@ def _frame(value: Any, path: str) -> FrameRef:
         raise ConfigError(f'{path}.frame: missing ("world", "rod" or a body name)')
     name = values._name(value["frame"], f"{path}.frame")
     at = None
-    if "at" in value:
-        if name != ROD:
-            raise ConfigError(f'{path}.at: only for frame = "{ROD}" (got frame = {name!r})')
+    if "at" in value:  # a rod's frame: "rod" or a rod body (checked by check_constraints)
+        if name == WORLD:
+            raise ConfigError(f'{path}.at: only for a rod\'s frame (got frame = "{WORLD}")')
         at = values._number(value["at"], f"{path}.at", "a number (m along the rod)")
     return FrameRef(
         frame=name,
@@ -162,13 +164,16 @@ def constraints_from_tables(data: Mapping[str, Any]) -> tuple[ConstraintConfig, 
 
 
 def check_constraints(
-    constraints: tuple[ConstraintConfig, ...], body_names: tuple[str, ...], length: float
+    constraints: tuple[ConstraintConfig, ...],
+    body_names: tuple[str, ...],
+    rod_lengths: Mapping[str, float],
 ) -> tuple[ConstraintConfig, ...]:
-    """Every frame names the world, the rod or a body; rod frames get ``at`` (the tip by
-    default) within the rod; a and b differ. Returns the constraints with ``at`` filled in."""
+    """Every frame names the world, a rod (``rod_lengths``: "rod" and the rod bodies, each
+    with its length) or a rigid body; rod frames get ``at`` (the rod's tip by default) within
+    that rod; a and b differ. Returns the constraints with ``at`` filled in."""
     import dataclasses
 
-    names = (WORLD, ROD, *body_names)
+    names = (WORLD, *rod_lengths, *body_names)
     out = []
     for i, c in enumerate(constraints):
         if not isinstance(c, ConstraintConfig):
@@ -181,12 +186,16 @@ def check_constraints(
                 raise ConfigError(
                     f"{path}.frame: expected one of {', '.join(names)}, got {ref.frame!r}"
                 )
-            if ref.frame == ROD:
+            if ref.frame in rod_lengths:
+                length = float(rod_lengths[ref.frame])
                 at = length if ref.at is None else ref.at
                 at = values._within_length(at, length, f"{path}.at", "a number")
                 ref = ref if at == ref.at else dataclasses.replace(ref, at=at)
             elif ref.at is not None:
-                raise ConfigError(f'{path}.at: only for frame = "{ROD}"')
+                raise ConfigError(
+                    f"{path}.at: only for a rod's frame ({', '.join(rod_lengths)}; "
+                    f"got frame = {ref.frame!r})"
+                )
             frames[key] = ref
         if frames["a"] == frames["b"]:
             raise ConfigError(f"constraints[{i}]: a and b are the same frame (expected two frames)")

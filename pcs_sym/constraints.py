@@ -18,10 +18,11 @@ __all__ = ["constraint_labels", "constraint_report", "require_unconstrained", "n
 
 
 def constraint_labels(constraints: tuple[ConstraintConfig, ...]) -> list[str]:
-    """``kind a to b`` of each constraint (``rod@X`` the rod at arc length X), for ``info``."""
+    """``kind a to b`` of each constraint (``rod@X``: a rod — ``rod`` or a rod body's name —
+    at arc length X), for ``info``."""
 
     def name(ref: Any) -> str:
-        return f"rod@{ref.at:g}" if ref.frame == "rod" else ref.frame
+        return ref.frame if ref.at is None else f"{ref.frame}@{ref.at:g}"
 
     return [f"{c.kind} {name(c.a)} to {name(c.b)}" for c in constraints]
 
