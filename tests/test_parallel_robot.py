@@ -165,7 +165,8 @@ def test_undamped_loop_drift_and_energy():
 
 
 def test_example_through_the_cli(tmp_path, capsys):
-    """info, statics, simulate, check and render on the example."""
+    """info, statics, simulate (Baumgarte and the IDAS DAE), modes, check and render on the
+    example."""
     config = ["--config", str(EXAMPLE), "--json"]
 
     def run(*args):
@@ -178,8 +179,11 @@ def test_example_through_the_cli(tmp_path, capsys):
     assert code == 0 and st["converged"] and st["constraints"][0]["violation"] < 1e-9
     assert abs(st["constraints"][0]["multipliers"][4] + W / 2) < 1e-6 * W
     args = ("simulate", "--controller", "none", "--time", "0.1")
-    code, sim = run(*args)
-    assert code == 0 and sim["success"] and sim["constraint_drift"] < 1e-8
+    for extra in ([], ["--constraints", "dae"]):
+        code, sim = run(*args, *extra)
+        assert code == 0 and sim["success"] and sim["constraint_drift"] < 1e-8
+    code, modes = run("modes", "--count", "2")
+    assert code == 0 and modes["stable"] and len(modes["frequencies_hz"]) == 2
     code, chk = run("check", "--samples", "2")
     assert code == 0 and chk["passed"] and chk["constraints"]["drift"] < 1e-8
     code, _ = run("render", "--statics", "--out", str(tmp_path / "robot.png"))
