@@ -14,7 +14,9 @@ A rod body (``kind = "rod"``) takes every key of ``[rod]`` inline (missing keys 
 ``[rod]``); with the ``[rod]`` itself it forms a tree of rods: a rod joined to ``"world"``
 starts at the joint's pose in the world (its base pose), a rod joined to a rod starts at
 that rod's frame at ``at`` (a section end of it) times the offset. Rigid bodies may sit on
-any rod. Joints with degrees of freedom are refused (not supported yet); closed chains are
+any rod, and a rod on a rigid body starts at that body's frame times the offset (on the
+world the body is static: no DoF, drawn). Joints with degrees of freedom are refused (not
+supported yet); closed chains are
 :mod:`pcs_sym.config_constraints`.
 """
 
@@ -40,7 +42,9 @@ __all__ = [
     "check_topology",
     "place_joints",
     "rod_lengths",
+    "body_root",
     "root_placements",
+    "static_placements",
 ]
 
 #: The name of the ``[rod]`` as a joint parent.
@@ -283,8 +287,8 @@ def check_topology(
     bodies: tuple[RigidBodyConfig | RodBodyConfig, ...], joints: tuple[JointConfig, ...]
 ) -> None:
     """Unique names; every body the child of exactly one joint; parents exist; a tree
-    rooted at the ``[rod]`` or the world; a rigid body's root is a rod, a rod body's
-    parent is a rod or the world."""
+    rooted at the ``[rod]`` or the world (a rigid body on the world is static; a rod
+    may sit on a rigid body)."""
     names = [b.name for b in bodies]
     rods = {ROD_PARENT} | {b.name for b in bodies if isinstance(b, RodBodyConfig)}
     for i, name in enumerate(names):
@@ -302,11 +306,6 @@ def check_topology(
             raise ConfigError(f"joints[{i}].parent: expected one of {have}, got {jt.parent!r}")
         if jt.child in parent_of:
             raise ConfigError(f"joints[{i}].child: {jt.child!r} already has a parent joint")
-        if jt.child in rods and jt.parent not in rods | {WORLD}:
-            raise ConfigError(
-                f"joints[{i}].parent: a rod on a rigid body is not supported yet (expected "
-                f'"world" or a rod: {", ".join(sorted(rods))}), got {jt.parent!r}'
-            )
         if jt.at is not None and jt.parent not in rods:
             raise ConfigError(
                 f"joints[{i}].at: only for a joint on a rod (parent = {jt.parent!r} is not a rod)"
@@ -324,15 +323,10 @@ def check_topology(
                 raise ConfigError(
                     f"joints: the bodies around {name!r} form a loop (expected a tree)"
                 )
-            if name not in rods and node in rods:
-                break  # a rigid body's root: the rod it sits on
+            if node in rods:
+                break  # a body's root: the rod it sits on
             seen.add(node)
             node = parent_of[node]
-        if name not in rods and node == WORLD:
-            raise ConfigError(
-                f'bodies[{i}]: a rigid body on "world" is not supported yet (expected a rod '
-                f"at the root of {name!r})"
-            )
 
 
 def place_joints(
@@ -343,18 +337,28 @@ def place_joints(
     :class:`~pcs_sym.config.RodConfig` of every rod by name (``"rod"`` and the rod bodies)."""
     import dataclasses
 
+    joint_of = {jt.child: jt for jt in joints}
+    carries_rod = set()  # the bodies from which a rod starts (a rod, or rigid bodies under one)
+    for name in rods:
+        node = name
+        while node in joint_of:
+            carries_rod.add(node)
+            node = joint_of[node].parent
+            if node in rods:
+                break
     placed = []
     for i, jt in enumerate(joints):
         if jt.parent in rods:  # on a rod: at its tip unless given (like tip loads)
             length = float(rods[jt.parent].length)
             at = length if jt.at is None else jt.at
             at = values._within_length(at, length, f"joints[{i}].at", "a number")
-            if jt.child in rods:
+            if jt.child in carries_rod:
                 ends = np.cumsum(rods[jt.parent].section_lengths)
                 k = int(np.argmin(np.abs(ends - at)))
                 if abs(ends[k] - at) > 1e-12 * length:
                     raise ConfigError(
-                        f"joints[{i}].at: a rod starts at a section end of its parent rod "
+                        f"joints[{i}].at: a rod (or a body carrying one) starts at a section "
+                        f"end of its parent rod "
                         f"(expected one of {[float(x) for x in ends]} m on {jt.parent!r}), "
                         f"got {at!r}"
                     )
@@ -364,26 +368,51 @@ def place_joints(
     return tuple(placed)
 
 
+def body_root(
+    name: str, bodies: tuple[RigidBodyConfig | RodBodyConfig, ...], joints: tuple[JointConfig, ...]
+) -> tuple[str, float | None, np.ndarray]:
+    """(root, X, g): the rod (``"rod"`` or a rod body's name) or ``"world"`` at the root of
+    body ``name``'s chain of fixed joints, the arc length X on that rod (None on the world)
+    and the body's frame in the root's frame (the rod's at X, or the world's):
+    g = g_PJ1 g_J1J2 ⋯, the joints' offsets through the rigid bodies between, composed."""
+    joint_of = {jt.child: jt for jt in joints}
+    rods = {ROD_PARENT} | {b.name for b in bodies if isinstance(b, RodBodyConfig)}
+    g = np.eye(4)
+    node = name
+    while True:
+        jt = joint_of[node]
+        g = jt.offset @ g
+        if jt.parent in rods or jt.parent == WORLD:
+            return jt.parent, None if jt.at is None else float(jt.at), g
+        node = jt.parent
+
+
 def root_placements(
     bodies: tuple[RigidBodyConfig | RodBodyConfig, ...], joints: tuple[JointConfig, ...]
 ) -> list[tuple[RigidBodyConfig, str, float, np.ndarray]]:
     """Each rigid body with its rod (``"rod"`` or a rod body's name), arc length X on it and
     its frame in the rod's frame at X (g_XB = g_XJ1 g_J1J2 ⋯: the fixed joints from its
-    root on that rod, composed)."""
-    joint_of = {jt.child: jt for jt in joints}
-    rods = {ROD_PARENT} | {b.name for b in bodies if isinstance(b, RodBodyConfig)}
+    root on that rod, composed); the static bodies (root ``"world"``) are
+    :func:`static_placements`."""
     out = []
     for body in bodies:
-        if not isinstance(body, RigidBodyConfig):
-            continue
-        g = np.eye(4)
-        node = body.name
-        while True:
-            jt = joint_of[node]
-            g = jt.offset @ g
-            if jt.parent in rods:
-                assert jt.at is not None
-                out.append((body, jt.parent, float(jt.at), g))
-                break
-            node = jt.parent
+        if isinstance(body, RigidBodyConfig):
+            root, X, g = body_root(body.name, bodies, joints)
+            if root != WORLD:
+                assert X is not None
+                out.append((body, root, X, g))
+    return out
+
+
+def static_placements(
+    bodies: tuple[RigidBodyConfig | RodBodyConfig, ...], joints: tuple[JointConfig, ...]
+) -> list[tuple[RigidBodyConfig, np.ndarray]]:
+    """Each rigid body fixed (through fixed joints) to the world, with its world pose g_WB:
+    a static body (no DoF; drawn, and a base for rods)."""
+    out = []
+    for body in bodies:
+        if isinstance(body, RigidBodyConfig):
+            root, _, g = body_root(body.name, bodies, joints)
+            if root == WORLD:
+                out.append((body, g))
     return out

@@ -1558,10 +1558,10 @@ def contact_stiffness_bound(model: Any, q: np.ndarray) -> np.ndarray | None:
     mdl = model.model
     if not mdl.obstacles:
         return None
-    from .algorithms.kinematics import locations, rod_poses
+    from .algorithms.kinematics import rod_poses
 
     qs = ca.SX.sym("q", model.n)
-    poses = rod_poses(mdl, qs, locations(mdl, mdl.contact_X))
+    poses = rod_poses(mdl, qs, mdl.contact_where)
     # each point's penalty slope: Σ_o k_o,k (N/m², per unit length) times its contact length w_k
     slope = np.asarray(mdl.contact_stiffness, dtype=float).sum(axis=0) * np.asarray(mdl.contact_w)
     Kc = sum(

@@ -429,12 +429,14 @@ class Model:
     actuators: tuple[Actuator, ...]
     theta: ThetaLayout
     #: Rigid obstacles (world frame); the contact points X_k (quadrature points and the
-    #: tip), their contact lengths w_k (m: quadrature weights, the tip's end cap added),
+    #: tip of every rod; X_k on the point's own rod, ``contact_where`` its (section, s)),
+    #: their contact lengths w_k (m: quadrature weights, the tip's end cap added), cross
     #: sections and half-thicknesses (m); the penalty stiffness per unit length (N/m²),
     #: obstacles × points (docs/math.md eqs. (23)–(25)).
     obstacles: tuple[ObstacleConfig, ...] = ()
     contact_X: np.ndarray = field(default_factory=lambda: np.zeros(0))
     contact_w: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    contact_where: tuple[tuple[int, float], ...] = ()
     contact_sections: tuple[geometry.Section, ...] = ()
     contact_radius: np.ndarray = field(default_factory=lambda: np.zeros(0))
     contact_stiffness: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
@@ -442,6 +444,9 @@ class Model:
     rayleigh_alpha: float = 0.0
     #: rigid bodies on the rod by fixed joints (docs/bodies.md); no fluid acts on them
     bodies: tuple[RigidBody, ...] = ()
+    #: rigid bodies fixed to the world (static: no DoF; drawn): ``offset`` is g_WB, the
+    #: body frame in the world (section −1, X = s = 0)
+    static_bodies: tuple[RigidBody, ...] = ()
     #: a tree of rods (docs/bodies.md): the ``[rod]`` first, then the rod bodies, each
     #: with its sections and where it starts; empty for the one ``[rod]``
     rods: tuple[RodPart, ...] = ()
@@ -952,8 +957,9 @@ def resolve(cfg: RobotConfig) -> Model:
         theta=theta,
         rayleigh_alpha=float(rod.rayleigh[0]),
         bodies=bodies,
+        static_bodies=_static_bodies(cfg),
         rods=rods,
-        **_contact_data(cfg, starts[section] + s, w, pts),
+        **_contact_data(cfg, rod_cfgs, w, pts),
     )
 
 
@@ -967,17 +973,12 @@ def _rod_view(cfg: RobotConfig, rod: Any) -> Any:
 def _tree_rods(cfg: RobotConfig) -> tuple[list[str], list[Any]]:
     """The rods of the tree by name, ``[rod]`` first, each after its parent rod (file order
     otherwise); every rod with the strain modes, basis, quadrature and α of ``[rod]``."""
-    from .config_bodies import ROD_PARENT
+    from .config_bodies import ROD_PARENT, body_root
     from .errors import ConfigError
 
-    parent = {jt.child: jt.parent for jt in cfg.joints}
     pending = list(cfg.rod_bodies)
+    parent = {b.name: body_root(b.name, cfg.bodies, cfg.joints)[0] for b in pending}
     names, rods = [ROD_PARENT], [cfg.rod]
-    if pending and cfg.obstacles:
-        raise ConfigError(
-            "obstacles: a tree of rods is not supported by contact yet (expected no "
-            '[[bodies]] of kind "rod")'
-        )
     ref = cfg.rod
     for body in pending:
         for key in ("mode_indices", "strain_basis", "quadrature", "quadrature_points"):
@@ -1002,22 +1003,24 @@ def _tree_rods(cfg: RobotConfig) -> tuple[list[str], list[Any]]:
 
 
 def _rod_parts(cfg: RobotConfig, names: list[str], rods: list[Any]) -> tuple[RodPart, ...]:
-    """Each rod's sections and start: the end of its parent's section at the joint's ``at``
-    times the joint's offset, or the joint's world pose in the base frame (g_r⁻¹ g_WJ)."""
-    joint = {jt.child: jt for jt in cfg.joints}
+    """Each rod's sections and start: the end of its root rod's section at the joint's
+    ``at`` times the offsets (through the rigid bodies between, composed), or its world
+    pose in the base frame (g_r⁻¹ g_WJ)."""
+    from .config_bodies import body_root
+
     first = np.cumsum([0, *(r.sections for r in rods)])
     g_r = np.eye(4)
     g_r[:3, :3], g_r[:3, 3] = np.asarray(cfg.base.rotation), np.asarray(cfg.base.position)
     out = [RodPart(names[0], 0, rods[0].sections, -1, _frozen(np.eye(4)))]
     for k in range(1, len(rods)):
-        jt = joint[names[k]]
-        if jt.parent == "world":
-            parent, offset = -1, np.linalg.solve(g_r, jt.offset)
+        root, at, g = body_root(names[k], cfg.bodies, cfg.joints)
+        if root == "world":
+            parent, offset = -1, np.linalg.solve(g_r, g)
         else:
-            j = names.index(jt.parent)
+            j = names.index(root)
             ends = np.cumsum(rods[j].section_lengths)
-            parent = int(first[j]) + int(np.argmin(np.abs(ends - float(jt.at))))
-            offset = jt.offset
+            parent = int(first[j]) + int(np.argmin(np.abs(ends - float(at))))  # type: ignore[arg-type]
+            offset = g
         out.append(RodPart(names[k], int(first[k]), rods[k].sections, parent, _frozen(offset)))
     return tuple(out)
 
@@ -1040,6 +1043,18 @@ def _rigid_bodies(cfg: RobotConfig, names: list[str], rods: list[Any]) -> tuple[
     return tuple(out)
 
 
+def _static_bodies(cfg: RobotConfig) -> tuple[RigidBody, ...]:
+    """The rigid bodies fixed to the world, with their world pose g_WB as ``offset``."""
+    from .config_bodies import static_placements
+
+    return tuple(
+        RigidBody(
+            b.name, 0.0, -1, 0.0, _frozen(g), body_parameters(b.mass, b.com, b.inertia), b.shape
+        )
+        for b, g in static_placements(cfg.bodies, cfg.joints)
+    )
+
+
 def _guides(via: Any, bodies: tuple[RigidBody, ...], N_rod: int) -> np.ndarray:
     """A tendon's via points as rows (X, r): r in the rod's frame at X (r = g_XB p on a body)."""
     placed = {b.name: b for b in bodies}
@@ -1048,6 +1063,11 @@ def _guides(via: Any, bodies: tuple[RigidBody, ...], N_rod: int) -> np.ndarray:
         if p.body is None:
             rows.append([p.at, *p.offset])
             continue
+        if p.body not in placed:  # a static body: the world, not a point on [rod]
+            raise ConfigError(
+                f"actuators.via: expected a body on [rod] (tendons run along [rod]), "
+                f"got {p.body!r} fixed to the world"
+            )
         body = placed[p.body]
         if body.section >= N_rod:  # a tendon runs along the [rod] (docs/bodies.md)
             raise ConfigError(
@@ -1080,15 +1100,32 @@ def section_at(cfg: RobotConfig, X: float) -> geometry.Section:
 
 
 def _contact_data(
-    cfg: RobotConfig, X: np.ndarray, w: np.ndarray, pts: dict[str, Any]
+    cfg: RobotConfig, rod_cfgs: list[Any], w: np.ndarray, pts: dict[str, Any]
 ) -> dict[str, Any]:
-    """Obstacles, contact points (quadrature points and the tip's end cap) with their
-    lengths, sections and half-thicknesses, and the stiffness per unit length (N/m²)."""
+    """Obstacles, contact points (each rod's quadrature points and its tip's end cap) with
+    their lengths, (section, s), cross sections and half-thicknesses, and the stiffness per
+    unit length (N/m²)."""
     if not cfg.obstacles:
         return {}
-    cap = section_at(cfg, cfg.rod.length).half_thickness
-    X_c, w_c = contact_points(X, w, cfg.rod.length, cap)
-    sections = tuple(section_at(cfg, float(x)) for x in X_c)
+    nodes, _ = quadrature_rule(cfg.rod.quadrature, cfg.rod.quadrature_points)
+    X_all, w_all, where, sections = [], [], [], []
+    first = 0
+    for rod in rod_cfgs:  # every rod of the tree, in section order
+        view = cfg if rod is cfg.rod else _rod_view(cfg, rod)
+        ell = np.asarray(rod.section_lengths, dtype=float)
+        ends = np.cumsum(ell)
+        X_rod = np.concatenate([e - l + l * nodes for l, e in zip(ell, ends, strict=True)])
+        w_rod = w[first * nodes.size : (first + rod.sections) * nodes.size]
+        cap = section_at(view, rod.length).half_thickness
+        X_c, w_c = contact_points(X_rod, w_rod, rod.length, cap)
+        for x in X_c:  # a boundary belongs to the section it ends (Model.locate)
+            j = min(int(np.searchsorted(ends, x - 1e-12 * ends[-1], side="left")), rod.sections - 1)
+            where.append((first + j, float(x - (ends[j] - ell[j]))))
+            sections.append(section_at(view, float(x)))
+        X_all.append(X_c)
+        w_all.append(w_c)
+        first += rod.sections
+    X_c, w_c = np.concatenate(X_all), np.concatenate(w_all)
     thickness = np.array([sec.half_thickness for sec in sections])
     env = cfg.environment
     # the whole (buoyant) weight ∫ |ρ − ρ_f| A ‖g‖ dX plus the load forces (docs: 1e-3 E A)
@@ -1106,7 +1143,8 @@ def _contact_data(
         "obstacles": tuple(cfg.obstacles),
         "contact_X": _frozen(X_c),
         "contact_w": _frozen(w_c),
-        "contact_sections": sections,
+        "contact_where": tuple(where),
+        "contact_sections": tuple(sections),
         "contact_radius": _frozen(thickness),
         "contact_stiffness": _frozen(stiffness),
     }

@@ -302,13 +302,6 @@ def test_unsupported_topology_is_refused():
         (
             {
                 "bodies": [body("p", 0.1)],
-                "joints": [{"parent": "world", "child": "p", "kind": "fixed"}],
-            },
-            "not supported yet",
-        ),
-        (
-            {
-                "bodies": [body("p", 0.1)],
                 "joints": [{"parent": "rod", "child": "p", "kind": "fixed", "at": 2.0}],
             },
             "joints[0].at",

@@ -351,31 +351,12 @@ def _with(extra_bodies=(), extra_joints=(), **over):
             "strain_modes",
         ),
         (
-            _with([{"name": "c", "kind": "rod"}], [{"parent": "p", "child": "c", "kind": "fixed"}]),
-            "a rod on a rigid body",
-        ),
-        (
             _with(
                 [{"name": "c", "kind": "rod"}],
                 [{"parent": "rod", "child": "c", "kind": "fixed", "at": 0.15}],
             ),
             "section end",
         ),
-        (
-            _with(
-                [
-                    {
-                        "name": "q",
-                        "kind": "rigid",
-                        "mass": 0.1,
-                        "inertia": [[1e-6, 0, 0], [0, 1e-6, 0], [0, 0, 1e-6]],
-                    }
-                ],
-                [{"parent": "world", "child": "q", "kind": "fixed"}],
-            ),
-            'rigid body on "world"',
-        ),
-        (_with(obstacles=[{"kind": "plane", "point": [0, 0, -1], "normal": [0, 0, 1]}]), "contact"),
     ],
 )
 def test_what_is_not_tree_aware_is_refused(data, message):

@@ -1,6 +1,7 @@
 """Contact forces of the obstacles on the rod (docs/math.md eqs. (23)–(25)).
 
-At the contact points X_k of the Model (quadrature points and the tip) with contact lengths
+At the contact points X_k of the Model (each rod's quadrature points and tip, on a tree of
+rods too: the Jacobian J_k of a branch point carries its ancestors' columns) with contact lengths
 w_k, pose g_k (world rotation R_k, centreline point p_k) and body twist η_k = J_k q̇ =
 (ω_k, v_k), each obstacle's outward normal n_k in the body frame n_B = R_kᵀ n_k picks the
 section's surface point r_k (the support point of the outline in the direction −n_B, at the
@@ -21,7 +22,7 @@ import numpy as np
 
 from ..contact import SLIP_VELOCITY, penalty, penalty_potential, signed_distance
 from ..model import Model
-from .kinematics import locations, rod_kinematics
+from .kinematics import rod_kinematics
 
 __all__ = ["ContactTerms", "contact_terms"]
 
@@ -44,7 +45,8 @@ class ContactTerms:
 
 
 def contact_terms(mdl: Model, q: Any, dq: Any) -> ContactTerms:
-    """Contact terms of ``mdl.obstacles`` at ``mdl.contact_X`` as expressions of (q, q̇)."""
+    """Contact terms of ``mdl.obstacles`` at ``mdl.contact_where`` (every rod's contact
+    points) as expressions of (q, q̇)."""
     n = q.shape[0]
     if not mdl.obstacles:
         zero = ca.SX.zeros(0, 0)
@@ -52,7 +54,7 @@ def contact_terms(mdl: Model, q: Any, dq: Any) -> ContactTerms:
             ca.SX.zeros(n, 1), ca.SX(0.0), zero, zero, zero, zero, zero, np.zeros((0, 0))
         )
     R_r, p_r = ca.DM(mdl.R_r), ca.DM(mdl.p_r)
-    points = rod_kinematics(mdl, q, dq, locations(mdl, mdl.contact_X), with_rates=False)
+    points = rod_kinematics(mdl, q, dq, mdl.contact_where, with_rates=False)
     Q = ca.SX.zeros(n, 1)
     energy = ca.SX(0.0)
     pen: list[list[Any]] = []

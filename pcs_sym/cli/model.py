@@ -52,13 +52,18 @@ def _body_lines(model: Any) -> list[str]:
     body's sections, length and start (docs/bodies.md)."""
     joint = {jt.child: jt for jt in model.config.joints}
     rigid = {b.name: b for b in model.model.bodies}
+    static = {b.name for b in model.model.static_bodies}
     lines = []
     for b in model.config.bodies:
+        if b.name in static:
+            lines.append(f"{b.name}: rigid, {b.mass:g} kg, fixed to the world (static)")
+            continue
         if b.name in rigid:
             lines.append(f"{b.name}: rigid, {rigid[b.name].mass:g} kg at {rigid[b.name].X:g} m")
             continue
         jt = joint[b.name]
-        where = "the world" if jt.at is None else f"{jt.parent!r} at {jt.at:g} m"
+        where = f"{jt.parent!r}" if jt.at is None else f"{jt.parent!r} at {jt.at:g} m"
+        where = "the world" if jt.parent == "world" else where
         lines.append(f"{b.name}: rod, {b.rod.sections} sections, {b.rod.length:g} m, on {where}")
     return lines
 
@@ -72,8 +77,15 @@ def cmd_statics(args: argparse.Namespace) -> dict[str, Any]:
             "--frame: a body-frame (follower) tip force belongs in the config's [[loads]]"
         )
     model = cli_model(args)
+    u = None
+    if args.u is not None:
+        if len(args.u) != model.n_u:
+            raise UsageError(
+                f"--u: expected {model.n_u} values (the config's inputs), got {len(args.u)}"
+            )
+        u = np.asarray(args.u, dtype=float)
     start = time.perf_counter()
-    st = solve_statics(model, tip_force=force, frame=args.frame)
+    st = solve_statics(model, u=u, tip_force=force, frame=args.frame)
     out = st.as_dict()
     out["wall_time_s"] = time.perf_counter() - start
     out["strains"] = model.strains(st.q).tolist()
@@ -158,6 +170,14 @@ def register(sub: Any, common: argparse.ArgumentParser) -> dict[str, Any]:
     )
     p.add_argument(
         "--frame", choices=["base", "world", "body"], default="base", help="frame of --tip-force"
+    )
+    p.add_argument(
+        "--u",
+        nargs="+",
+        type=float,
+        metavar="U",
+        help="constant actuator inputs (n_u values: tensions, pressures, generalized forces; "
+        "default 0)",
     )
     p.add_argument("--force", action="store_true", help=force_help)
     p = sub.add_parser("modes", parents=[common], help="natural frequencies about the equilibrium")

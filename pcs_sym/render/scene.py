@@ -183,9 +183,12 @@ def body_surfaces(body: Any, g_WB: np.ndarray, default_size: float) -> list[np.n
 
 
 def draw_bodies(ax: Any, model: Any, q: Any) -> None:
-    """The rigid bodies (``[[bodies]]``) at q as shaded surfaces, with their frames."""
+    """The rigid bodies (``[[bodies]]``) at q as shaded surfaces, with their frames (the
+    static bodies, fixed to the world, at their world pose)."""
     L = float(model.config.rod.length)
-    for body, g_WB in zip(model.model.bodies, body_poses(model, q), strict=True):
+    static = [(b, np.asarray(b.offset)) for b in model.model.static_bodies]
+    moving = list(zip(model.model.bodies, body_poses(model, q), strict=True))
+    for body, g_WB in moving + static:
         for X, Y, Z in body_surfaces(body, g_WB, 0.04 * L):
             ax.plot_surface(X, Y, Z, color="tab:purple", alpha=0.8, linewidth=0, shade=True)
         _triad(ax, g_WB, 0.1 * L, body.name)
