@@ -233,5 +233,9 @@ def test_the_gripper_runs_through_the_cli(tmp_path, capsys):
     capsys.readouterr()
     assert main(["check", "--config", str(EXAMPLE), "--json"]) == 0  # skew, regressor, energy
     capsys.readouterr()
+    assert main(["info", "--config", str(EXAMPLE), "--json"]) == 0
+    lines = json.loads(capsys.readouterr().out)["bodies"]
+    assert lines[0] == "palm: rigid, 0.2 kg, fixed to the world (static)"
+    assert lines[1].endswith("on 'palm'")
     assert main(["statics", "--config", str(EXAMPLE), "--u", "1", "--json"]) == 2
     assert "--u" in capsys.readouterr().err
