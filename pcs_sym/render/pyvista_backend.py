@@ -50,7 +50,7 @@ def render_pyvista(
     """
     check_field(color)
     model.model.refuse_tree("--backend pyvista")
-    if model.model.bodies:
+    if model.model.bodies or model.model.static_bodies:
         raise UsageError(
             "--backend: pyvista does not draw [[bodies]] yet; use --backend matplotlib"
         )

@@ -130,7 +130,7 @@ def export_vtk(
     if out.exists() and not out.is_dir():
         raise UsageError(f"--vtk: expected a folder, got an existing file {out}")
     model.model.refuse_tree("--vtk")
-    if model.model.bodies:
+    if model.model.bodies or model.model.static_bodies:
         raise UsageError("--vtk: the VTK export does not write [[bodies]] yet (render draws them)")
     require_vtk()
     out.mkdir(parents=True, exist_ok=True)
