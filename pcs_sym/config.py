@@ -152,8 +152,8 @@ _LOAD_KEYS = {
 }
 _ACTUATOR_KEYS = {
     "generalized": ("kind", "until", "min", "max"),
-    "cable": ("kind", "offset", "until", "min", "max", "routing"),
-    "chamber": ("kind", "offset", "until", "area", "min", "max"),
+    "cable": ("kind", "offset", "until", "min", "max", "routing", "rod"),
+    "chamber": ("kind", "offset", "until", "area", "min", "max", "rod"),
     "tendon": ("kind", "via", "min", "max"),
 }
 _CONTACT_KEYS = ("kind", "friction", "stiffness", "damping", "smoothing")
@@ -984,6 +984,9 @@ class ActuatorConfig:
     via : tuple of :class:`~pcs_sym.config_tendons.ViaPointConfig`
         A tendon's guides, the last its anchor (≥ 2; straight between them); () otherwise.
         A tendon's ``until`` is the rod length (set by :class:`RobotConfig`).
+    rod : str
+        The rod a cable or chamber (constant offset) runs along, from its start: ``"rod"``
+        (the ``[rod]``) or a rod body's name (``until`` is then on that rod).
     """
 
     kind: str
@@ -994,12 +997,18 @@ class ActuatorConfig:
     max: float | None = None
     routing: Any = ()
     via: Any = ()
+    rod: str = "rod"
 
     def __post_init__(self) -> None:
         fields = _actuator_fields(
             self.kind, self.offset, self.until, self.area, "actuator", self.min, self.max
         )
-        _set(self, **fields)
+        _set(self, **fields, rod=_name(self.rod, "actuator.rod"))
+        if self.rod != "rod" and (self.kind not in ("cable", "chamber") or self.routing):
+            raise ConfigError(
+                f"actuator.rod: only a cable or chamber with a constant offset runs along a "
+                f'rod body (expected "rod" for a {self.kind}), got {self.rod!r}'
+            )
         if self.routing:
             routing = _routing(self.routing, "actuator.routing")
             if self.kind != "cable" or routing[-1][0] != self.until:
@@ -1146,6 +1155,11 @@ class RobotConfig:
             if not isinstance(getattr(self, key), cls):
                 raise _fail(key, f"a {cls.__name__}", getattr(self, key))
         length = self.rod.length
+        rod_length = {"rod": length} | {
+            b.name: b.rod.length
+            for b in self._items("bodies", (RigidBodyConfig, RodBodyConfig))
+            if isinstance(b, RodBodyConfig)
+        }
         loads = []
         for i, load in enumerate(self._items("loads", LoadConfig)):
             at = length if load.kind == "tip_wrench" else load.at
@@ -1153,8 +1167,10 @@ class RobotConfig:
             loads.append(load if at == load.at else dataclasses.replace(load, at=at))
         actuators = []
         for i, act in enumerate(self._items("actuators", ActuatorConfig)):
+            if act.rod not in rod_length:
+                raise _fail(f"actuators[{i}].rod", f"a rod ({', '.join(rod_length)})", act.rod)
             until = length if act.via else act.until  # a tendon: its via points place it
-            until = _within_length(until, length, f"actuators[{i}].until", "a number")
+            until = _within_length(until, rod_length[act.rod], f"actuators[{i}].until", "a number")
             actuators.append(act if until == act.until else dataclasses.replace(act, until=until))
         obstacles = tuple(self._items("obstacles", ObstacleConfig))
         bodies = tuple(self._items("bodies", (RigidBodyConfig, RodBodyConfig)))
@@ -1231,6 +1247,8 @@ class RobotConfig:
                 entry["until"] = act.until
             if act.kind == "chamber":
                 entry["area"] = act.area
+            if act.rod != "rod":  # only when given: configs without it keep their hash
+                entry["rod"] = act.rod
             default = _actuator_bounds(act.kind, None, None, "actuator")
             if act.bounds != default:  # keeps the hash of bound-free configs
                 entry["min"], entry["max"] = (
@@ -1535,6 +1553,8 @@ def _actuator_from_table(entry: Mapping[str, Any], path: str, length: float) -> 
         return _tendon(entry, path, length)
     if kind == "cable" and "routing" in entry:
         _table(entry, path, _ACTUATOR_KEYS[kind])
+        if "rod" in entry:
+            raise ConfigError(f"{path}.rod: not used with routing (a routed cable is on [rod])")
         return _routed_cable(entry, path, length)
     for key in ("offset", "area"):
         if key in entry and key not in _ACTUATOR_KEYS[kind]:
@@ -1546,10 +1566,15 @@ def _actuator_from_table(entry: Mapping[str, Any], path: str, length: float) -> 
         )
     if kind == "chamber" and "area" not in entry:
         raise ConfigError(f"{path}.area: missing (a chamber actuator needs a positive area, m^2)")
+    rod = _name(entry.get("rod", "rod"), f"{path}.rod")
     until = length
+    if rod != "rod" and "until" not in entry:
+        raise ConfigError(f"{path}.until: missing (a {kind} on a rod body needs until, m on it)")
     if "until" in entry:
         value = _number(entry["until"], f"{path}.until", "a number (m along the rod)")
-        until = _within_length(value, length, f"{path}.until", "a number")
+        if rod == "rod":  # on a rod body: checked with the bodies (RobotConfig)
+            value = _within_length(value, length, f"{path}.until", "a number")
+        until = value
     fields = _actuator_fields(
         kind,
         entry.get("offset", (0.0, 0.0, 0.0)),
@@ -1559,7 +1584,7 @@ def _actuator_from_table(entry: Mapping[str, Any], path: str, length: float) -> 
         entry.get("min"),
         entry.get("max"),
     )
-    return ActuatorConfig(**fields)
+    return ActuatorConfig(**fields, rod=rod)
 
 
 def config_from_dict(data: Mapping[str, Any], *, base: RobotConfig | None = None) -> RobotConfig:

@@ -884,6 +884,7 @@ def resolve(cfg: RobotConfig) -> Model:
                 PointLoad(float(ld.at), i, float(ld.at - starts[i]), None, _frozen(m), _frozen(f))
             )
     bodies = _rigid_bodies(cfg, names, rod_cfgs)
+    first = np.cumsum([0, *(r.sections for r in rod_cfgs)])
     actuators = []
     n_u = 0
     for act in cfg.actuators:
@@ -896,8 +897,10 @@ def resolve(cfg: RobotConfig) -> Model:
             actuators.append(Actuator("generalized", _frozen(np.zeros(3)), 0.0, ()))
             n_u += basis.n
             continue
-        spans = tuple(  # along the [rod] (its sections come first)
-            float(np.clip(act.until - starts[i], 0.0, lengths[i])) if i < N_rod else 0.0
+        k = names.index(act.rod)  # the rod it runs along (the [rod] unless given)
+        own = range(int(first[k]), int(first[k]) + rod_cfgs[k].sections)
+        spans = tuple(
+            float(np.clip(act.until - starts[i], 0.0, lengths[i])) if i in own else 0.0
             for i in range(N)
         )
         area = float(getattr(act, "area", 0.0) or 0.0)

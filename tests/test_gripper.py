@@ -170,14 +170,13 @@ def test_a_branch_on_a_wall_is_the_branch_alone_on_the_wall():
 
 # ------------------------------------------------------------------ the gripper
 
-U_CLOSE = 0.0004  # N m², on each section's kz (generalized inputs): closes the fingers
+U_CLOSE = 2.0  # N in each finger's cable: closes the fingers on the sphere
 
 
 @pytest.fixture(scope="module")
 def gripper():
     model = pcs_sym.build_model(pcs_sym.load_config(EXAMPLE))
-    u = np.zeros(model.n_u)
-    u[0::3] = U_CLOSE
+    u = np.full(model.n_u, U_CLOSE)
     st = pcs_sym.solve_statics(model, u=u, tol=1e-12)
     assert st.converged
     return model, np.asarray(st.q)
@@ -215,8 +214,41 @@ def test_contact_forces_are_along_the_sphere_normal(gripper):
         assert f @ n > 0
 
 
+def test_a_finger_on_the_palm_is_the_finger_alone_with_its_cable_on_the_sphere():
+    """finger2 (a rod body on the static palm, its cable given by ``rod = "finger2"``) at
+    2 N equals the same rod alone, on the world at the palm's frame times its joint offset,
+    with the same cable on its [rod] (the single-rod cable and contact paths) and the same
+    sphere (explicit stiffness: the default is the whole weight's): tips within 1e-9 L."""
+    cfg = pcs_sym.load_config(EXAMPLE)
+    sphere = dataclasses.replace(cfg.obstacles[0], stiffness=3e4)
+    cfg = dataclasses.replace(cfg, obstacles=(sphere,))
+    tree = pcs_sym.build_model(cfg)
+    st = pcs_sym.solve_statics(tree, u=np.full(3, U_CLOSE), tol=1e-12)
+    assert st.converged
+    (jt,) = [j for j in cfg.joints if j.child == "finger2"]
+    g = np.eye(4) @ jt.offset  # the palm is at the world origin (its joint: identity)
+    rod = next(b.rod for b in cfg.rod_bodies if b.name == "finger2")
+    cable = dataclasses.replace(cfg.actuators[1], rod="rod")
+    base = dataclasses.replace(
+        cfg.base, rotation=tuple(map(tuple, g[:3, :3])), position=tuple(g[:3, 3])
+    )
+    alone_cfg = dataclasses.replace(
+        cfg, rod=rod, base=base, bodies=(), joints=(), actuators=(cable,), obstacles=(sphere,)
+    )
+    alone = pcs_sym.build_model(alone_cfg)
+    sa = pcs_sym.solve_statics(alone, u=[U_CLOSE], tol=1e-12)
+    assert sa.converged
+    part = tree.model.rods[1]
+    assert part.name == "finger2"
+    tip = _branch_tip(tree.model, np.asarray(st.q), part)
+    assert np.linalg.norm(tip - np.asarray(sa.tip_position)) <= 1e-9 * 0.1
+    assert pcs_sym.contact.contact_report(alone, sa.q)["active_points"] >= 1
+    B = np.asarray(tree.B(np.asarray(st.q)))
+    assert np.all(B[: part.first * 3, 1] == 0) and np.any(B[part.first * 3 :, 1] != 0)
+
+
 def test_the_gripper_runs_through_the_cli(tmp_path, capsys):
-    u = [str(U_CLOSE), "0", "0"] * 6
+    u = [str(U_CLOSE)] * 3
     assert main(["statics", "--config", str(EXAMPLE), "--u", *u, "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["converged"] and out["contact"]["active_points"] >= 3
@@ -239,3 +271,19 @@ def test_the_gripper_runs_through_the_cli(tmp_path, capsys):
     assert lines[1].endswith("on 'palm'")
     assert main(["statics", "--config", str(EXAMPLE), "--u", "1", "--json"]) == 2
     assert "--u" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        ({"rod": "palm"}, r"actuators\[0\].rod: expected a rod"),
+        ({"rod": "finger2", "until": 0.2}, r"actuators\[0\].until"),
+        ({"rod": "finger2", "until": None}, r"actuators\[0\].until: missing"),
+    ],
+)
+def test_a_cable_on_a_body_that_is_not_a_rod_is_refused(extra, message):
+    data = pcs_sym.load_config(EXAMPLE).to_dict()
+    cable = {"kind": "cable", "offset": [0, 0.004, 0], "until": 0.1} | extra
+    data["actuators"] = [{k: v for k, v in cable.items() if v is not None}]
+    with pytest.raises(pcs_sym.errors.ConfigError, match=message):
+        config_from_dict(data)

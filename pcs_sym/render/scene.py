@@ -241,14 +241,18 @@ def draw_arm(
         g_WT[:3, :3], g_WT[:3, 3] = mesh.R_W[-1], p[-1]
         _triad(ax, g_WT, 0.2 * L, "T")
     if cables:
+        on = "rod"  # the rod this tube draws (each rod's cables on its own tube)
+        for part in model.model.rods:
+            if int(mesh.section[0]) in part.sections:
+                on = part.name
         for act in model.config.actuators:
-            if act.kind in ("generalized", "tendon"):
+            if act.kind in ("generalized", "tendon") or act.rod != on:
                 continue
             d = np.asarray(act.offset, dtype=float)
             sel = mesh.X <= act.until * (1 + 1e-12)
             c = p[sel] + np.einsum("pij,j->pi", mesh.R_W[sel], d)
             ax.plot(c[:, 0], c[:, 1], c[:, 2], color="tab:orange", lw=1.5)
-        for c in tendon_polylines(model, mesh):  # straight between guides, guides marked
+        for c in tendon_polylines(model, mesh) if on == "rod" else ():  # straight between guides
             ax.plot(c[:, 0], c[:, 1], c[:, 2], color="tab:orange", lw=1.5, marker="o", ms=3)
     if loads:
         vectors = load_vectors(model, mesh)
@@ -322,7 +326,7 @@ def render(
     norm = field_range([mesh, *others], color, model.model.sections)
     mappable = draw_arm(ax, model, mesh, color=color, norm=norm)
     for other in others:
-        draw_arm(ax, model, other, color=color, norm=norm, frames=False, cables=False, loads=False)
+        draw_arm(ax, model, other, color=color, norm=norm, frames=False, loads=False)
     centre, half = scene_limits(model, [mesh, *others])
     draw_obstacles(ax, model, centre, half)
     draw_bodies(ax, model, q)
