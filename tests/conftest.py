@@ -152,3 +152,17 @@ def ocp_cache(tmp_path_factory):
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("PCS_SYM_CACHE", str(root))
         yield root
+
+
+@pytest.fixture
+def cli_json(capsys):
+    """``run(*args)`` → (exit code, the JSON it printed) of ``pcs-sym`` in this process."""
+    import json
+
+    from pcs_sym.cli import main
+
+    def run(*args):
+        code = main(list(args))
+        return code, json.loads(capsys.readouterr().out)
+
+    return run

@@ -254,13 +254,12 @@ def _toml(entry):
     return "[[constraints]]\n" + "".join(f"{k} = {value(v)}\n" for k, v in entry.items())
 
 
-def test_pinned_arm_example_through_the_cli(tmp_path, capsys):
+def test_pinned_arm_example_through_the_cli(tmp_path, capsys, cli_json):
     """examples/pinned_arm.toml through info, statics, simulate (both ways), check, render."""
     config = ["--config", "examples/pinned_arm.toml", "--json"]
 
     def run(*args):
-        code = main([*args, *config])
-        return code, json.loads(capsys.readouterr().out)
+        return cli_json(*args, *config)
 
     code, info = run("info")
     assert code == 0 and info["constraints"] == ["pin rod@0.2 to world"]

@@ -20,7 +20,6 @@ the constraint rows, the KKT solves):
 from __future__ import annotations
 
 import dataclasses
-import json
 import pathlib
 
 import casadi as ca
@@ -164,14 +163,13 @@ def test_undamped_loop_drift_and_energy():
     np.testing.assert_allclose(tr.q[:, 4:], tr.q[:, :4] * [-1, 1, -1, 1], atol=1e-8)  # mirror
 
 
-def test_example_through_the_cli(tmp_path, capsys):
+def test_example_through_the_cli(tmp_path, capsys, cli_json):
     """info, statics, simulate (Baumgarte and the IDAS DAE), modes, check and render on the
     example."""
     config = ["--config", str(EXAMPLE), "--json"]
 
     def run(*args):
-        code = main([*args, *config])
-        return code, json.loads(capsys.readouterr().out)
+        return cli_json(*args, *config)
 
     code, info = run("info")
     assert code == 0 and info["constraints"] == ["weld right@0.2 to platform"]
