@@ -70,7 +70,8 @@ def _has_loads(model: PCSModel) -> bool:
 def natural_modes(
     model: PCSModel, q: Any = None, count: int | None = None, u: Any = None
 ) -> ModesResult:
-    """Undamped natural modes about q (default: the equilibrium under the config's loads).
+    """Undamped natural modes about q (default: the equilibrium under the config's loads;
+    on a closed chain always the solved equilibrium, where its loop is closed).
 
     ``count`` (a positive integer) keeps the lowest modes, at most n. When q is not given
     and the equilibrium does not converge, :class:`SolverError` is raised (its ``state``
@@ -90,7 +91,11 @@ def natural_modes(
         raise UsageError(f"count: expected a positive integer, got {count!r}")
     if q is not None:
         q, about = vector(q, model.n, "q"), "the given q"
-    elif _has_loads(model) or (u is not None and np.any(np.asarray(u) != 0)):
+    elif (
+        _has_loads(model)
+        or (u is not None and np.any(np.asarray(u) != 0))
+        or model.n_lambda  # a closed chain: its loop need not close at q = 0
+    ):
         st = solve_statics(model, u=u)
         if not st.converged:
             raise SolverError(

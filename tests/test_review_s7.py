@@ -1,0 +1,234 @@
+"""Review checks of trees of rods, closed chains, tendons, dopri5 and rollouts(params=Θ).
+
+References written here, not shared with the code under test: a closed chain's equilibrium
+against the open rod under the multipliers read as a dead wrench (the force on frame A at
+its origin, the moment about it, world frame) and its Φ written by hand from the rod's
+pose; a tree's Θ against the model built from the changed config; dopri5 against scipy's
+DOP853 at tight tolerance.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import pcs_sym
+from pcs_sym.algorithms.kinematics import rod_poses
+from pcs_sym.config import config_from_dict
+
+from .conftest import rotation
+
+# --------------------------------------------------------------------------- constraints
+
+L_C = 0.2
+AT = 0.15  # an interior section end of the 4-section rod
+OFF_A = {"position": [0.004, 0.01, -0.006], "rotation": (rotation(2, 0.3) @ rotation(0, 0.5))}
+R_B = rotation(1, 0.4) @ rotation(2, -0.6)
+
+
+def soft_rod(constraints, loads=()):
+    """A 3-D soft rod (all six strains) along x from the world, gravity −y."""
+    return config_from_dict(
+        {
+            "rod": {
+                "sections": 4,
+                "length": L_C,
+                "radius": 0.006,
+                "youngs_modulus": 2e6,
+                "density": 1000.0,
+                "shear_viscosity": 0.0,
+            },
+            "base": {"rotation": np.eye(3).tolist()},
+            "environment": {"gravity": [0.0, -9.81, 0.0]},
+            "loads": list(loads),
+            "actuators": [],
+            "constraints": constraints,
+        }
+    )
+
+
+def frame_a(model, q):
+    """(R_WX, p_WX) of the rod frame at AT and (R_WA, p_WA) of the offset frame A."""
+    (g,) = rod_poses(model.model, ca.DM(q), [model.model.locate(AT)])
+    g = np.asarray(model.model.g_r) @ np.asarray(ca.evalf(g))
+    R_X, p_X = g[:3, :3], g[:3, 3]
+    R_off, p_off = np.asarray(OFF_A["rotation"]), np.asarray(OFF_A["position"])
+    return R_X, p_X, R_X @ R_off, p_X + R_X @ p_off
+
+
+@pytest.fixture(scope="module")
+def rest_pose():
+    free = pcs_sym.build_model(soft_rod([]))
+    return frame_a(free, np.zeros(free.n))
+
+
+@pytest.mark.parametrize("kind", ["weld", "pin", "point_on_line", "point_on_plane"])
+def test_offset_rotated_frames_equal_the_open_rod_under_the_multipliers(kind, rest_pose):
+    """Frame A: the rod's frame at an interior section end times a rotated offset; frame B:
+    the world at a rotated pose 5 mm and 0.1 rad from A's rest pose (the homotopy closes
+    it), the line/plane axis tilted in B. At the closed equilibrium Φ written here from the
+    rod's pose vanishes (1e-10), and the open rod under the dead wrench read from λ (the
+    force on A's origin and, for a weld, the moment about it, world frame: docs) moved to
+    the rod point at AT reaches the same q (1e-8 relative)."""
+    _, _, R_A0, p_A0 = rest_pose
+    R_Bw = R_A0 @ rotation(0, 0.1) @ rotation(1, -0.05) if kind == "weld" else R_B
+    p_Bw = p_A0 + np.array([0.002, 0.004, -0.003])
+    axis = [0.3, 1.0, -0.2]
+    c = {
+        "kind": kind,
+        "a": {"frame": "rod", "at": AT, "position": OFF_A["position"]}
+        | {"rotation": OFF_A["rotation"].tolist()},
+        "b": {"frame": "world", "position": p_Bw.tolist(), "rotation": R_Bw.tolist()},
+    }
+    if kind in ("point_on_line", "point_on_plane"):
+        c["axis"] = axis
+    model = pcs_sym.build_model(soft_rod([c]))
+    st = pcs_sym.solve_statics(model, tol=1e-12)
+    assert st.converged
+    q, lam = np.asarray(st.q), np.asarray(st.constraint_forces)
+    R_X, p_X, R_A, p_A = frame_a(model, q)
+    gap = p_Bw - p_A
+    n_w = R_Bw @ (np.asarray(axis) / np.linalg.norm(axis))
+    moment = np.zeros(3)
+    if kind == "weld":
+        S = R_Bw @ R_A.T
+        assert np.abs(S - np.eye(3)).max() <= 1e-10 and np.abs(gap).max() <= 1e-10 * L_C
+        moment, force = lam[:3], lam[3:]
+    elif kind == "pin":
+        assert np.abs(gap).max() <= 1e-10 * L_C
+        force = lam
+    elif kind == "point_on_line":
+        assert np.linalg.norm(gap - n_w * (n_w @ gap)) <= 1e-10 * L_C
+        assert abs(n_w @ gap) > 1e-4  # it slid along the line
+        # the force is ⊥ the line; its two components are λ in the code's row basis,
+        # so compare the force's magnitude and direction through the residual below
+        from pcs_sym.constraint_terms import perpendicular_axes
+
+        force = (R_Bw @ perpendicular_axes(axis).T) @ lam
+        assert abs(force @ n_w) <= 1e-12 * np.linalg.norm(force)
+    else:
+        assert abs(n_w @ gap) <= 1e-10 * L_C
+        assert np.linalg.norm(gap - n_w * (n_w @ gap)) > 1e-4  # it slid on the plane
+        force = lam[0] * n_w
+    assert np.linalg.norm(force) > 1e-3  # N: the support carries load
+    m_X = moment + np.cross(p_A - p_X, force)
+    load = {"kind": "point_wrench", "at": AT, "frame": "world"}
+    load |= {"force": force.tolist(), "moment": m_X.tolist()}
+    free = pcs_sym.build_model(soft_rod([], [load]))
+    st_free = pcs_sym.solve_statics(free, tol=1e-12)
+    assert st_free.converged
+    np.testing.assert_allclose(st_free.q, q, rtol=0, atol=1e-8 * np.abs(q).max())
+
+
+# --------------------------------------------------------------------------- trees and Θ
+
+
+def _tree(scale_a=1.0, mass_p=0.01):
+    """test_tree's 3-D tree (a branch at an interior section end with a rotated offset, a
+    rod from the world, a payload on the branch), branch "a"'s density and stiffness scaled
+    by ``scale_a`` and the payload's mass ``mass_p``."""
+    from .test_tree import tree_dict
+
+    d = tree_dict()
+    d["bodies"][0] |= {"density": 1000.0 * scale_a, "youngs_modulus": 5e6 * scale_a}
+    d["bodies"][3] |= {"mass": mass_p}
+    return config_from_dict(d)
+
+
+def test_theta_of_a_tree_is_the_model_built_with_its_parameters(rng):
+    """Θ on a tree (its per-section blocks in tree order, then the bodies' ten parameters):
+    fd_theta of the tree at the Θ of the tree built with another branch material and payload
+    mass equals that model's own fd (1e-10), and differs from the nominal (the blocks move);
+    rollouts(params=Θ) equal the other model's rollouts (1e-10)."""
+    from pcs_sym.batch_rollouts import rollouts
+
+    base = pcs_sym.build_model(_tree())
+    other = pcs_sym.build_model(_tree(scale_a=1.7, mass_p=0.03))
+    theta = other.theta_nominal
+    assert theta.shape == base.theta_nominal.shape
+    n = base.n
+    for _ in range(2):
+        q, dq = 0.5 * rng.standard_normal(n), rng.standard_normal(n)
+        u = np.zeros(base.n_u)
+        ref = np.asarray(other.fd(q, dq, u)).ravel()
+        got = np.asarray(base.fd_theta(q, dq, u, theta)).ravel()
+        nominal = np.asarray(base.fd(q, dq, u)).ravel()
+        assert np.abs(got - ref).max() <= 1e-10 * np.abs(ref).max()
+        assert np.abs(nominal - ref).max() > 1e-3 * np.abs(ref).max()
+    x0 = 0.05 * rng.standard_normal((2, 2 * n))
+    kw = {"dt_out": 0.002, "dt": 1e-4}
+    r = rollouts(base, x0, None, 0.01, params=theta, **kw)
+    r_ref = rollouts(other, x0, None, 0.01, **kw)
+    assert r.success.all() and r_ref.success.all()
+    assert np.abs(r.x - r_ref.x).max() <= 1e-10 * max(1.0, np.abs(r_ref.x).max())
+
+
+# --------------------------------------------------------------------------- dopri5
+
+
+class _Forced:
+    """A law with time in it and one internal state: u = a sin(ω t) + b z − c q̇₀,
+    ż = cos(ω₂ t) − q₀ (what the dense output must carry between the steps)."""
+
+    n_z = 1
+
+    def expressions(self, model, t, q, dq, z):
+        u = ca.vertcat(*[(0.4 + 0.1 * k) * ca.sin(37.0 * t) for k in range(model.n_u)])
+        u = u + 0.5 * z[0] - 0.02 * dq[0]
+        return u, ca.cos(23.0 * t) - q[0]
+
+
+def test_dopri5_with_a_time_varying_law_and_samples_between_steps():
+    """Two planar sections driven by the cables through a law with time and an integrator
+    state, samples every 13.7 ms (never on a step) and a horizon that is not a multiple of
+    them: dopri5 equals DOP853 at rtol 1e-11 (1e-10 of the state's scale) at every sample,
+    and at rtol 1e-5 within 1e-4 (its steps rejected near the end included)."""
+    from pcs_sym.simulate import closed_loop, simulate
+
+    rod = {"sections": 2, "strain_modes": "planar", "shear_viscosity": 0.0}
+    model = pcs_sym.build_model(pcs_sym.octopus_arm(rod=rod))
+    loop = closed_loop(model, _Forced())
+    kw = {"rtol": 1e-11, "atol": 1e-13, "dt_out": 0.0137}
+    ref = simulate(loop, 0.25, method="DOP853", **kw)
+    tr = simulate(loop, 0.25, method="dopri5", **kw)
+    assert ref.success and tr.success, tr.message
+    np.testing.assert_array_equal(tr.t, ref.t)
+    assert tr.t[-1] == pytest.approx(0.25, abs=1e-15)
+    scale = np.max(np.abs(ref.x))
+    assert np.max(np.abs(ref.x[:, -1])) > 1e-3  # z moves
+    assert np.max(np.abs(tr.x - ref.x)) <= 1e-10 * scale
+    loose = simulate(loop, 0.25, method="dopri5", rtol=1e-5, atol=1e-7, dt_out=0.0137)
+    assert loose.success
+    assert np.max(np.abs(loose.x - ref.x)) <= 1e-4 * scale
+
+
+@pytest.mark.parametrize("gravity", [0.0, -9.81])
+def test_modes_of_a_loop_closed_away_from_rest_are_the_linearized_constrained_motion(gravity):
+    """A soft rod whose tip is pinned 1.5 cm in and 7 cm up (the loop is open at q = 0 and
+    pulls the rod up): ``natural_modes`` (default q) linearizes about the closed equilibrium
+    (even with no load or gravity at all), and its ω² equal the nonzero eigenvalues of
+    −∂q̈/∂q of the constrained forward dynamics (α = β = 0, central differences: a second
+    formulation, the multipliers' geometric stiffness coming through λ(q)) to 1e-6."""
+    from .test_constraints import beam
+
+    pin = {"kind": "pin", "a": "rod", "b": {"frame": "world", "position": [0.185, 0.07, 0.0]}}
+    cfg = beam(4, [pin | {"alpha": 0.0, "beta": 0.0}], modes=("kz", "ex"), radius=0.01)
+    data = cfg.to_dict()
+    data["rod"]["youngs_modulus"] = 2e5
+    data["environment"]["gravity"] = [0.0, gravity, 0.0]
+    model = pcs_sym.build_model(config_from_dict(data))
+    st = pcs_sym.solve_statics(model, tol=1e-13)
+    assert st.converged and np.linalg.norm(st.constraint_forces) > 0.05
+    md = pcs_sym.natural_modes(model)
+    np.testing.assert_allclose(md.q, st.q, atol=1e-9)
+    n, h = model.n, 1e-6
+    u, dq = np.zeros(model.n_u), np.zeros(n)
+    J = np.zeros((n, n))
+    for k in range(n):
+        e = np.zeros(n)
+        e[k] = h
+        J[:, k] = np.asarray(model.fd(st.q + e, dq, u) - model.fd(st.q - e, dq, u)).ravel()
+    w2 = np.sort(-np.linalg.eigvals(J / (2 * h)).real)[2:]  # two constrained: 0
+    assert md.stable
+    np.testing.assert_allclose(md.eigenvalues, w2, rtol=1e-6)
