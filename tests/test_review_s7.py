@@ -232,3 +232,93 @@ def test_modes_of_a_loop_closed_away_from_rest_are_the_linearized_constrained_mo
     w2 = np.sort(-np.linalg.eigvals(J / (2 * h)).real)[2:]  # two constrained: 0
     assert md.stable
     np.testing.assert_allclose(md.eigenvalues, w2, rtol=1e-6)
+
+
+# --------------------------------------------------------------------------- tendons
+
+
+def test_a_tendon_through_a_body_on_a_chain_of_rotated_joints(rng):
+    """A guide on body "k", itself on body "h" at an interior arc length (both joints
+    rotated and offset), between two rod guides: ℓ(q) composed here from the config's joint
+    poses (g_WX g_Xh g_hk p) and B's column = −∂ℓ/∂q against central differences of it
+    (1e-7), at random q."""
+    from .test_tendons import GRAVITY, ROD3
+
+    R_h, R_k = rotation(2, 0.6) @ rotation(0, -0.3), rotation(1, 0.8)
+    t_h, t_k, p_k = [0.002, 0.012, -0.004], [0.006, 0.0, 0.008], [0.001, -0.004, 0.01]
+    inertia = [[1e-7, 0, 0], [0, 1e-7, 0], [0, 0, 1e-7]]
+    bodies = [
+        {"name": n, "kind": "rigid", "mass": 0.005, "inertia": inertia} for n in ("h", "k")
+    ]
+    joints = [
+        {"parent": "rod", "child": "h", "kind": "fixed", "at": 0.11, "position": t_h}
+        | {"rotation": R_h.tolist()},
+        {"parent": "h", "child": "k", "kind": "fixed", "position": t_k}
+        | {"rotation": R_k.tolist()},
+    ]
+    rows = [(0.03, [0.0, 0.01, 0.0]), None, (0.24, [0.0, -0.008, 0.004])]
+    via = [{"at": rows[0][0], "offset": rows[0][1]}, {"body": "k", "point": p_k}]
+    via.append({"at": rows[2][0], "offset": rows[2][1]})
+    data = {"rod": ROD3, "environment": GRAVITY, "loads": [], "bodies": bodies}
+    data |= {"joints": joints, "actuators": [{"kind": "tendon", "via": via}]}
+    model = pcs_sym.build_model(config_from_dict(data))
+
+    def pose(q, X):
+        (g,) = rod_poses(model.model, ca.DM(q), [model.model.locate(X)])
+        return np.asarray(ca.evalf(g))
+
+    def length(q):
+        pts = []
+        for row in rows:
+            if row is None:
+                g = pose(q, 0.11)
+                g_h = np.eye(4)
+                g_h[:3, :3], g_h[:3, 3] = R_h, t_h
+                g_k = np.eye(4)
+                g_k[:3, :3], g_k[:3, 3] = R_k, t_k
+                pts.append((g @ g_h @ g_k @ np.array([*p_k, 1.0]))[:3])
+            else:
+                g = pose(q, row[0])
+                pts.append(g[:3, 3] + g[:3, :3] @ np.asarray(row[1]))
+        return sum(np.linalg.norm(b - a) for a, b in zip(pts, pts[1:], strict=False))
+
+    h = 1e-6
+    for _ in range(2):
+        q = 0.5 * rng.standard_normal(model.n)
+        col = np.asarray(model.B(q)).ravel()
+        fd = np.array(
+            [(length(q + h * e) - length(q - h * e)) / (2 * h) for e in np.eye(model.n)]
+        )
+        assert np.abs(col + fd).max() <= 1e-7 * np.abs(fd).max()
+
+
+def test_a_tree_in_a_fluid_weighs_each_rod_by_its_own_density(rng):
+    """test_tree's 3-D tree in a fluid (ρ_f = 800) with branches of other densities (1500,
+    2500 kg/m³): G(q) = −∂U/∂q with U = −Σ w (ρ_i − ρ_f) π r_i² a·p − m_p a·p_c written
+    here (each rod's net weight per length from its own config; the payload, a rigid body,
+    without buoyancy), by CasADi's gradient of that U (1e-10)."""
+    from .test_tree import BASE_R, tree_dict
+
+    d = tree_dict()
+    d["environment"] |= {"fluid_density": 800.0}
+    d["bodies"][0] |= {"density": 1500.0}
+    d["bodies"][1] |= {"density": 2500.0}
+    cfg = config_from_dict(d)
+    model = pcs_sym.build_model(cfg)
+    mdl = model.model
+    rods = [cfg.rod, *(b.rod for b in cfg.rod_bodies)]  # a, b, w: file order = tree order
+    net = [(r.density - 800.0) * np.pi * r.radius**2 for r in rods for _ in range(r.sections)]
+    a = BASE_R.T @ np.array([0.3, -2.0, -9.81])  # gravity in the base frame
+    q = ca.SX.sym("q", model.n)
+    where = [(int(i), float(s)) for i, s in zip(mdl.section, mdl.s, strict=True)]
+    U = 0.0
+    for (i, _), w, g in zip(where, mdl.w, rod_poses(mdl, q, where), strict=True):
+        U -= w * net[i] * ca.dot(ca.DM(a), g[:3, 3])
+    (g_p,) = rod_poses(mdl, q, [(2, 0.06)])  # the payload on "a" (section 2) at 0.06
+    U -= 0.01 * ca.dot(ca.DM(a), (ca.mtimes(g_p, ca.DM([0.002, 0.0, 0.001, 1.0])))[:3])
+    minus_grad = ca.Function("G_ref", [q], [-ca.gradient(U, q)])
+    for _ in range(2):
+        qn = 0.5 * rng.standard_normal(model.n)
+        ref = np.asarray(minus_grad(qn)).ravel()
+        got = np.asarray(model.G(qn)).ravel()
+        assert np.abs(got - ref).max() <= 1e-10 * np.abs(ref).max()
