@@ -247,9 +247,7 @@ def test_a_tendon_through_a_body_on_a_chain_of_rotated_joints(rng):
     R_h, R_k = rotation(2, 0.6) @ rotation(0, -0.3), rotation(1, 0.8)
     t_h, t_k, p_k = [0.002, 0.012, -0.004], [0.006, 0.0, 0.008], [0.001, -0.004, 0.01]
     inertia = [[1e-7, 0, 0], [0, 1e-7, 0], [0, 0, 1e-7]]
-    bodies = [
-        {"name": n, "kind": "rigid", "mass": 0.005, "inertia": inertia} for n in ("h", "k")
-    ]
+    bodies = [{"name": n, "kind": "rigid", "mass": 0.005, "inertia": inertia} for n in ("h", "k")]
     joints = [
         {"parent": "rod", "child": "h", "kind": "fixed", "at": 0.11, "position": t_h}
         | {"rotation": R_h.tolist()},
@@ -286,9 +284,7 @@ def test_a_tendon_through_a_body_on_a_chain_of_rotated_joints(rng):
     for _ in range(2):
         q = 0.5 * rng.standard_normal(model.n)
         col = np.asarray(model.B(q)).ravel()
-        fd = np.array(
-            [(length(q + h * e) - length(q - h * e)) / (2 * h) for e in np.eye(model.n)]
-        )
+        fd = np.array([(length(q + h * e) - length(q - h * e)) / (2 * h) for e in np.eye(model.n)])
         assert np.abs(col + fd).max() <= 1e-7 * np.abs(fd).max()
 
 
@@ -296,7 +292,8 @@ def test_a_tree_in_a_fluid_weighs_each_rod_by_its_own_density(rng):
     """test_tree's 3-D tree in a fluid (ρ_f = 800) with branches of other densities (1500,
     2500 kg/m³): G(q) = −∂U/∂q with U = −Σ w (ρ_i − ρ_f) π r_i² a·p − m_p a·p_c written
     here (each rod's net weight per length from its own config; the payload, a rigid body,
-    without buoyancy), by CasADi's gradient of that U (1e-10)."""
+    without buoyancy), by CasADi's gradient of that U (1e-10); the model's own energy there:
+    its kinetic part ½ q̇ᵀ M q̇ (1e-12) and ∂U/∂q = K q − G (differences, 1e-8)."""
     from .test_tree import BASE_R, tree_dict
 
     d = tree_dict()
@@ -322,3 +319,59 @@ def test_a_tree_in_a_fluid_weighs_each_rod_by_its_own_density(rng):
         ref = np.asarray(minus_grad(qn)).ravel()
         got = np.asarray(model.G(qn)).ravel()
         assert np.abs(got - ref).max() <= 1e-10 * np.abs(ref).max()
+        # the model's energy on the tree: T = ½ q̇ᵀ M q̇, ∂U/∂q = K q − G (differences)
+        dq = rng.standard_normal(model.n)
+        E_, T_ = (float(v) for v in np.asarray(model.energy(qn, dq)[:2]).ravel()[:2])
+        M = np.asarray(model.M(qn))
+        assert abs(T_ - 0.5 * dq @ M @ dq) <= 1e-12 * abs(T_)
+
+        def U_model(x):
+            return float(np.asarray(model.energy(x, np.zeros(model.n))[0]).ravel()[0])
+
+        h = 1e-6
+        dU = [(U_model(qn + h * e) - U_model(qn - h * e)) / (2 * h) for e in np.eye(model.n)]
+        force = model.K_matrix @ qn - got
+        assert np.abs(np.array(dU) - force).max() <= 1e-8 * np.abs(force).max()
+
+
+def test_dopri5_ends_and_chunk_boundaries_over_many_horizons():
+    """The step loop in chunks of 3 attempts (chunk boundaries everywhere), a stiff-ish
+    forced oscillator (ω = 40 rad/s, so steps are rejected), horizons and sample periods that
+    do not divide each other: every sample, the last at exactly T, within 10 rtol of the
+    exact solution written here; the attempts = accepted + rejected."""
+    from pcs_sym import embedded_rk as E
+    from pcs_sym.simulate import output_grid
+
+    w = 40.0
+    t, x = ca.SX.sym("t"), ca.SX.sym("x", 2)
+    f = ca.Function("f", [t, x], [ca.vertcat(x[1], -(w**2) * x[0] + ca.cos(3.0 * t))])
+    fn = E.chunk_function(f, 2, attempts=3)
+
+    def exact(tt):  # x(0) = (1, 0): the free cosine plus the forced response
+        c = 1.0 / (w**2 - 9.0)
+        x1 = (1.0 - c) * np.cos(w * tt) + c * np.cos(3.0 * tt)
+        v1 = -(1.0 - c) * w * np.sin(w * tt) - 3.0 * c * np.sin(3.0 * tt)
+        return np.column_stack([x1, v1])
+
+    rtol = 1e-6
+    rejected = 0
+    for T, dt_out in ((0.37, 0.05), (1.013, 0.0113), (0.2, 0.2), (0.951, 0.3)):
+        grid = output_grid(T, dt_out)
+        t_out, X, n_rhs, accepted, ok, msg, facts = E.integrate(
+            fn,
+            f,
+            grid,
+            np.array([1.0, 0.0]),
+            rtol,
+            rtol * 1e-2,
+            divergence=1e9,
+            max_attempts=10**6,
+        )
+        assert ok, msg
+        np.testing.assert_array_equal(t_out, grid)
+        assert t_out[-1] == pytest.approx(T, abs=1e-15)
+        ref = exact(t_out)
+        assert np.abs(X - ref).max() <= 10 * rtol * np.abs(ref).max()
+        assert n_rhs == 2 + 6 * (accepted + facts["rejected_steps"])
+        rejected += facts["rejected_steps"]
+    assert rejected > 0
