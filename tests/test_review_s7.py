@@ -27,8 +27,9 @@ OFF_A = {"position": [0.004, 0.01, -0.006], "rotation": (rotation(2, 0.3) @ rota
 R_B = rotation(1, 0.4) @ rotation(2, -0.6)
 
 
-def soft_rod(constraints, loads=()):
-    """A 3-D soft rod (all six strains) along x from the world, gravity −y."""
+def soft_rod(constraints, loads=(), **extra):
+    """A 3-D soft rod (all six strains) along x from the world, gravity −y (``extra``:
+    more top-level tables, e.g. bodies and joints)."""
     return config_from_dict(
         {
             "rod": {
@@ -44,6 +45,7 @@ def soft_rod(constraints, loads=()):
             "loads": list(loads),
             "actuators": [],
             "constraints": constraints,
+            **extra,
         }
     )
 
@@ -375,3 +377,97 @@ def test_dopri5_ends_and_chunk_boundaries_over_many_horizons():
         assert n_rhs == 2 + 6 * (accepted + facts["rejected_steps"])
         rejected += facts["rejected_steps"]
     assert rejected > 0
+
+
+def test_the_multipliers_of_dynamics_equal_those_of_statics():
+    """The offset, rotated weld at rest at its equilibrium: the KKT multipliers of the
+    Baumgarte ODE (CVODES) and of the DAE (IDAS) at every sample equal the statics' (1e-10
+    relative), and the rod stays there (1e-10)."""
+    from pcs_sym.simulate import simulate
+
+    _, _, R_A0, p_A0 = frame_a(pcs_sym.build_model(soft_rod([])), np.zeros(24))
+    c = {
+        "kind": "weld",
+        "a": {"frame": "rod", "at": AT, "position": OFF_A["position"]}
+        | {"rotation": OFF_A["rotation"].tolist()},
+        "b": {"frame": "world", "position": (p_A0 + [0.002, 0.004, -0.003]).tolist()}
+        | {"rotation": (R_A0 @ rotation(0, 0.1)).tolist()},
+    }
+    model = pcs_sym.build_model(soft_rod([c]))
+    st = pcs_sym.solve_statics(model, tol=1e-12)
+    assert st.converged
+    x0 = np.concatenate([st.q, np.zeros(model.n)])
+    for how, method in (("baumgarte", "cvodes"), ("dae", "idas")):
+        kw = {"rtol": 1e-10, "atol": 1e-12, "dt_out": 0.005, "constraints": how}
+        tr = simulate(model, 0.01, x0, method=method, **kw)
+        assert tr.success
+        lam = np.asarray(tr.extras["constraint_forces"])
+        scale = np.abs(st.constraint_forces).max()
+        assert scale > 0.1
+        assert np.abs(lam - st.constraint_forces).max() <= 1e-10 * scale
+        assert np.abs(tr.q - st.q).max() <= 1e-10 * np.abs(st.q).max()
+
+
+@pytest.mark.parametrize("kind", ["weld", "pin", "point_on_line", "point_on_plane"])
+def test_a_loop_between_two_moving_frames_is_a_pair_of_opposite_loads(kind):
+    """Frame A on the rod at AT (offset, rotated), frame B on a payload at the tip (its joint
+    rotated, the constraint's offset rotated) reaching back near A: at the closed
+    equilibrium, the open rod with the same payload under the dead loads read from λ — the
+    force f (and moment m) on A at A's origin, −f (−m) on B at the same point (Newton's third
+    law: B's rotation terms of A included) — reaches the same q (1e-8 relative)."""
+    R_j, t_j = rotation(0, 0.4) @ rotation(2, -0.3), np.array([0.004, 0.002, 0.003])
+    payload = {"name": "p", "kind": "rigid", "mass": 0.004, "com": [0.002, 0.0, 0.0]}
+    payload["inertia"] = [[1e-7, 0, 0], [0, 1e-7, 0], [0, 0, 1e-7]]
+    joint = {"parent": "rod", "child": "p", "kind": "fixed", "position": t_j.tolist()}
+    joint["rotation"] = R_j.tolist()
+    extra = {"bodies": [payload], "joints": [joint]}
+
+    def build(constraints, loads=()):
+        return pcs_sym.build_model(soft_rod(constraints, loads, **extra))
+
+    open0 = build([])
+    _, _, R_A0, p_A0 = frame_a(open0, np.zeros(open0.n))
+    g_T0 = np.asarray(open0.tip_pose(np.zeros(open0.n)))
+    g_WP = g_T0.copy()
+    g_WP[:3, :3], g_WP[:3, 3] = g_T0[:3, :3] @ R_j, g_T0[:3, :3] @ t_j + g_T0[:3, 3]
+    # B's offset in the payload frame: near A's rest pose (3 mm, 0.08 rad away)
+    R_off = g_WP[:3, :3].T @ R_A0 @ rotation(1, 0.08)
+    p_off = g_WP[:3, :3].T @ (p_A0 + [0.003, -0.002, 0.001] - g_WP[:3, 3])
+    axis = [0.2, 1.0, 0.4]
+    c = {
+        "kind": kind,
+        "a": {"frame": "rod", "at": AT, "position": OFF_A["position"]}
+        | {"rotation": OFF_A["rotation"].tolist()},
+        "b": {"frame": "p", "position": p_off.tolist(), "rotation": R_off.tolist()},
+    }
+    if kind in ("point_on_line", "point_on_plane"):
+        c["axis"] = axis
+    model = build([c])
+    st = pcs_sym.solve_statics(model, tol=1e-12)
+    assert st.converged
+    q, lam = np.asarray(st.q), np.asarray(st.constraint_forces)
+    _, p_X, _, p_A = frame_a(model, q)
+    g_T = np.asarray(model.tip_pose(q))
+    R_B = g_T[:3, :3] @ R_j @ R_off
+    n = R_B @ (np.asarray(axis) / np.linalg.norm(axis))
+    m = np.zeros(3)
+    if kind == "weld":
+        m, f = lam[:3], lam[3:]
+    elif kind == "pin":
+        f = lam
+    elif kind == "point_on_line":
+        from pcs_sym.constraint_terms import perpendicular_axes
+
+        f = (R_B @ perpendicular_axes(axis).T) @ lam
+    else:
+        f = lam[0] * n
+    assert np.linalg.norm(f) > 1e-3
+    loads = [
+        {"kind": "point_wrench", "at": AT, "force": f.tolist()}
+        | {"moment": (m + np.cross(p_A - p_X, f)).tolist(), "frame": "world"},
+        {"kind": "point_wrench", "at": L_C, "force": (-f).tolist()}
+        | {"moment": (-m - np.cross(p_A - g_T[:3, 3], f)).tolist(), "frame": "world"},
+    ]
+    st_open = pcs_sym.solve_statics(build([], loads), tol=1e-12)
+    assert st_open.converged
+    np.testing.assert_allclose(st_open.q, q, rtol=0, atol=1e-8 * np.abs(q).max())
