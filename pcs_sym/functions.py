@@ -222,11 +222,16 @@ class PCSModel:
     @cached_property
     def fd_theta(self) -> CheckedFunction:
         """fd(q, dq, u, theta) → q̈ at the parameter vector Θ (layout ``theta_names``; every
-        entry independent: Υ is not rescaled with Σ, the rest of the model is fixed)."""
+        entry independent: Υ is not rescaled with Σ, the rest of the model is fixed); on a
+        closed chain the Baumgarte KKT solve at M(Θ), as ``fd``."""
         theta = ca.SX.sym("theta", len(self.theta_names))
         params = self.model.parameters(theta)
         K, V = elastic_matrices(self.model, params)
-        ddq, _ = self._ddq(actuation_matrix(self.model, self.q), K, V, params)
+        ddq, ldl = self._ddq(actuation_matrix(self.model, self.q), K, V, params)
+        if self.config.constraints:  # Φ is kinematic: the same rows, M(Θ) in the KKT solve
+            from .constraint_terms import constrained_acceleration
+
+            ddq = constrained_acceleration(self.constraint_terms, ddq, ldl)[0]
         ins = [self.q, self.dq, self.u, theta]
         return _fn("fd_theta", ins, ["q", "dq", "u", "theta"], [ddq], ["ddq"])
 

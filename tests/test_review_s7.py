@@ -471,3 +471,21 @@ def test_a_loop_between_two_moving_frames_is_a_pair_of_opposite_loads(kind):
     st_open = pcs_sym.solve_statics(build([], loads), tol=1e-12)
     assert st_open.converged
     np.testing.assert_allclose(st_open.q, q, rtol=0, atol=1e-8 * np.abs(q).max())
+
+
+def test_fd_theta_of_a_closed_chain_keeps_its_constraints(rng):
+    """``fd_theta`` on a closed chain (what a user's parameter study calls) is the
+    constrained q̈ like ``fd``: at the Θ of the chain built with another density and
+    stiffness it equals that model's ``fd`` (1e-10), which the constraint changes."""
+    pin = {"kind": "pin", "a": "rod", "b": {"frame": "world", "position": [0.19, 0.02, 0.0]}}
+    model = pcs_sym.build_model(soft_rod([pin]))
+    data = soft_rod([pin]).to_dict()
+    data["rod"] |= {"density": 1700.0, "youngs_modulus": 3e6}
+    other = pcs_sym.build_model(config_from_dict(data))
+    q, dq = 0.3 * rng.standard_normal(model.n), rng.standard_normal(model.n)
+    u = np.zeros(model.n_u)
+    ref = np.asarray(other.fd(q, dq, u)).ravel()
+    got = np.asarray(model.fd_theta(q, dq, u, other.theta_nominal)).ravel()
+    free = np.asarray(other.fd_free(q, dq, u)).ravel()
+    assert np.abs(free - ref).max() > 1e-3 * np.abs(ref).max()  # the constraint acts
+    assert np.abs(got - ref).max() <= 1e-10 * np.abs(ref).max()
