@@ -59,6 +59,35 @@ def frame_a(model, q):
     return R_X, p_X, R_X @ R_off, p_X + R_X @ p_off
 
 
+def constraint(kind, b, axis):
+    """A ``kind`` constraint from frame A (the rod at AT times OFF_A) to the frame ``b``."""
+    c = {
+        "kind": kind,
+        "a": {"frame": "rod", "at": AT, "position": OFF_A["position"]}
+        | {"rotation": OFF_A["rotation"].tolist()},
+        "b": b,
+    }
+    return c | ({"axis": axis} if kind in ("point_on_line", "point_on_plane") else {})
+
+
+def wrench_on_a(kind, lam, R_B, axis):
+    """(moment, force) on frame A in the world frame read from λ as the docs define it: a
+    weld's (moment, force), a pin's force, the line's force ⊥ its axis (in the code's row
+    basis of two normals), the plane's λ n (n = R_B axis)."""
+    from pcs_sym.constraint_terms import perpendicular_axes
+
+    n = R_B @ (np.asarray(axis) / np.linalg.norm(axis))
+    if kind == "weld":
+        return lam[:3], lam[3:]
+    if kind == "pin":
+        return np.zeros(3), lam
+    if kind == "point_on_line":
+        f = (R_B @ perpendicular_axes(axis).T) @ lam
+        assert abs(f @ n) <= 1e-12 * np.linalg.norm(f)
+        return np.zeros(3), f
+    return np.zeros(3), lam[0] * n
+
+
 @pytest.fixture(scope="module")
 def rest_pose():
     free = pcs_sym.build_model(soft_rod([]))
@@ -77,42 +106,26 @@ def test_offset_rotated_frames_equal_the_open_rod_under_the_multipliers(kind, re
     R_Bw = R_A0 @ rotation(0, 0.1) @ rotation(1, -0.05) if kind == "weld" else R_B
     p_Bw = p_A0 + np.array([0.002, 0.004, -0.003])
     axis = [0.3, 1.0, -0.2]
-    c = {
-        "kind": kind,
-        "a": {"frame": "rod", "at": AT, "position": OFF_A["position"]}
-        | {"rotation": OFF_A["rotation"].tolist()},
-        "b": {"frame": "world", "position": p_Bw.tolist(), "rotation": R_Bw.tolist()},
-    }
-    if kind in ("point_on_line", "point_on_plane"):
-        c["axis"] = axis
-    model = pcs_sym.build_model(soft_rod([c]))
+    b = {"frame": "world", "position": p_Bw.tolist(), "rotation": R_Bw.tolist()}
+    model = pcs_sym.build_model(soft_rod([constraint(kind, b, axis)]))
     st = pcs_sym.solve_statics(model, tol=1e-12)
     assert st.converged
     q, lam = np.asarray(st.q), np.asarray(st.constraint_forces)
     R_X, p_X, R_A, p_A = frame_a(model, q)
     gap = p_Bw - p_A
     n_w = R_Bw @ (np.asarray(axis) / np.linalg.norm(axis))
-    moment = np.zeros(3)
     if kind == "weld":
         S = R_Bw @ R_A.T
         assert np.abs(S - np.eye(3)).max() <= 1e-10 and np.abs(gap).max() <= 1e-10 * L_C
-        moment, force = lam[:3], lam[3:]
     elif kind == "pin":
         assert np.abs(gap).max() <= 1e-10 * L_C
-        force = lam
     elif kind == "point_on_line":
         assert np.linalg.norm(gap - n_w * (n_w @ gap)) <= 1e-10 * L_C
         assert abs(n_w @ gap) > 1e-4  # it slid along the line
-        # the force is ⊥ the line; its two components are λ in the code's row basis,
-        # so compare the force's magnitude and direction through the residual below
-        from pcs_sym.constraint_terms import perpendicular_axes
-
-        force = (R_Bw @ perpendicular_axes(axis).T) @ lam
-        assert abs(force @ n_w) <= 1e-12 * np.linalg.norm(force)
     else:
         assert abs(n_w @ gap) <= 1e-10 * L_C
         assert np.linalg.norm(gap - n_w * (n_w @ gap)) > 1e-4  # it slid on the plane
-        force = lam[0] * n_w
+    moment, force = wrench_on_a(kind, lam, R_Bw, axis)
     assert np.linalg.norm(force) > 1e-3  # N: the support carries load
     m_X = moment + np.cross(p_A - p_X, force)
     load = {"kind": "point_wrench", "at": AT, "frame": "world"}
@@ -434,33 +447,15 @@ def test_a_loop_between_two_moving_frames_is_a_pair_of_opposite_loads(kind):
     R_off = g_WP[:3, :3].T @ R_A0 @ rotation(1, 0.08)
     p_off = g_WP[:3, :3].T @ (p_A0 + [0.003, -0.002, 0.001] - g_WP[:3, 3])
     axis = [0.2, 1.0, 0.4]
-    c = {
-        "kind": kind,
-        "a": {"frame": "rod", "at": AT, "position": OFF_A["position"]}
-        | {"rotation": OFF_A["rotation"].tolist()},
-        "b": {"frame": "p", "position": p_off.tolist(), "rotation": R_off.tolist()},
-    }
-    if kind in ("point_on_line", "point_on_plane"):
-        c["axis"] = axis
-    model = build([c])
+    b = {"frame": "p", "position": p_off.tolist(), "rotation": R_off.tolist()}
+    model = build([constraint(kind, b, axis)])
     st = pcs_sym.solve_statics(model, tol=1e-12)
     assert st.converged
     q, lam = np.asarray(st.q), np.asarray(st.constraint_forces)
     _, p_X, _, p_A = frame_a(model, q)
     g_T = np.asarray(model.tip_pose(q))
     R_B = g_T[:3, :3] @ R_j @ R_off
-    n = R_B @ (np.asarray(axis) / np.linalg.norm(axis))
-    m = np.zeros(3)
-    if kind == "weld":
-        m, f = lam[:3], lam[3:]
-    elif kind == "pin":
-        f = lam
-    elif kind == "point_on_line":
-        from pcs_sym.constraint_terms import perpendicular_axes
-
-        f = (R_B @ perpendicular_axes(axis).T) @ lam
-    else:
-        f = lam[0] * n
+    m, f = wrench_on_a(kind, lam, R_B, axis)
     assert np.linalg.norm(f) > 1e-3
     loads = [
         {"kind": "point_wrench", "at": AT, "force": f.tolist()}
