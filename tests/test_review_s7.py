@@ -306,15 +306,27 @@ def test_a_tendon_through_a_body_on_a_chain_of_rotated_joints(rng):
 def test_a_tree_in_a_fluid_weighs_each_rod_by_its_own_density(rng):
     """test_tree's 3-D tree in a fluid (ρ_f = 800) with branches of other densities (1500,
     2500 kg/m³): G(q) = −∂U/∂q with U = −Σ w (ρ_i − ρ_f) π r_i² a·p − m_p a·p_c written
-    here (each rod's net weight per length from its own config; the payload, a rigid body,
-    without buoyancy), by CasADi's gradient of that U (1e-10); the model's own energy there:
-    its kinetic part ½ q̇ᵀ M q̇ (1e-12) and ∂U/∂q = K q − G (differences, 1e-8)."""
+    here (each rod's net weight per length from its own config; the payloads — on "a", on
+    "b" (a branch of a branch) and on "w" (a rod from the world), the last two on rotated
+    joints — rigid bodies without buoyancy), by CasADi's gradient of that U (1e-10); the
+    model's own energy there: its kinetic part ½ q̇ᵀ M q̇ (1e-12) and ∂U/∂q = K q − G
+    (differences, 1e-8)."""
     from .test_tree import BASE_R, tree_dict
 
     d = tree_dict()
     d["environment"] |= {"fluid_density": 800.0}
     d["bodies"][0] |= {"density": 1500.0}
     d["bodies"][1] |= {"density": 2500.0}
+    extra = [  # (name, parent rod, section, at, mass, com, joint rotation, joint position)
+        ("p2", "b", 3, 0.05, 0.02, [0.001, 0.002, 0.0], rotation(2, 0.7), [0.003, 0.002, 0.0]),
+        ("p3", "w", 4, 0.12, 0.015, [0.0, 0.0, 0.003], rotation(0, 0.9), [0.0, 0.004, 0.002]),
+    ]
+    inertia = [[1e-7, 0, 0], [0, 2e-7, 0], [0, 0, 1.5e-7]]
+    for name, parent, _, at, mass, com, R, t in extra:
+        d["bodies"].append({"name": name, "kind": "rigid", "mass": mass, "com": com})
+        d["bodies"][-1]["inertia"] = inertia
+        d["joints"].append({"parent": parent, "child": name, "kind": "fixed", "at": at})
+        d["joints"][-1] |= {"rotation": R.tolist(), "position": t}
     cfg = config_from_dict(d)
     model = pcs_sym.build_model(cfg)
     mdl = model.model
@@ -328,6 +340,12 @@ def test_a_tree_in_a_fluid_weighs_each_rod_by_its_own_density(rng):
         U -= w * net[i] * ca.dot(ca.DM(a), g[:3, 3])
     (g_p,) = rod_poses(mdl, q, [(2, 0.06)])  # the payload on "a" (section 2) at 0.06
     U -= 0.01 * ca.dot(ca.DM(a), (ca.mtimes(g_p, ca.DM([0.002, 0.0, 0.001, 1.0])))[:3])
+    for _, _, i, at, mass, com, R, t in extra:  # on rods "b" and "w", rotated joints
+        (g_X,) = rod_poses(mdl, q, [(i, at)])
+        g_J = np.eye(4)
+        g_J[:3, :3], g_J[:3, 3] = R, t
+        p_c = ca.mtimes(g_X, ca.DM(g_J @ np.array([*com, 1.0])))[:3]
+        U -= mass * ca.dot(ca.DM(a), p_c)
     minus_grad = ca.Function("G_ref", [q], [-ca.gradient(U, q)])
     for _ in range(2):
         qn = 0.5 * rng.standard_normal(model.n)
