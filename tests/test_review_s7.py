@@ -310,7 +310,8 @@ def test_a_tree_in_a_fluid_weighs_each_rod_by_its_own_density(rng):
     "b" (a branch of a branch) and on "w" (a rod from the world), the last two on rotated
     joints — rigid bodies without buoyancy), by CasADi's gradient of that U (1e-10); the
     model's own energy there: its kinetic part ½ q̇ᵀ M q̇ (1e-12) and ∂U/∂q = K q − G
-    (differences, 1e-8)."""
+    (differences, 1e-8); M adds the last two payloads' kinetic energy written here from
+    their rods' point twists (1e-12)."""
     from .test_tree import BASE_R, tree_dict
 
     d = tree_dict()
@@ -347,6 +348,22 @@ def test_a_tree_in_a_fluid_weighs_each_rod_by_its_own_density(rng):
         p_c = ca.mtimes(g_X, ca.DM(g_J @ np.array([*com, 1.0])))[:3]
         U -= mass * ca.dot(ca.DM(a), p_c)
     minus_grad = ca.Function("G_ref", [q], [-ca.gradient(U, q)])
+    # the payloads' kinetic energy from their rods' point twists η_X = J q̇ (angular first):
+    # ω_B = R_Jᵀ ω, v_B = R_Jᵀ (v + ω × t_J), ½ m |v_B + ω_B × c|² + ½ ω_Bᵀ I_c ω_B
+    from pcs_sym.algorithms.kinematics import rod_kinematics
+
+    dq_s = ca.SX.sym("dq", model.n)
+    T_p = 0.0
+    for _, _, i, at, mass, com, R, t in extra:
+        (pk,) = rod_kinematics(mdl, q, dq_s, [(i, at)], with_rates=False)
+        eta = ca.mtimes(pk.J, dq_s)
+        w_B = ca.mtimes(ca.DM(R.T), eta[:3])
+        v_B = ca.mtimes(ca.DM(R.T), eta[3:] + ca.cross(eta[:3], ca.DM(t)))
+        v_c = v_B + ca.cross(w_B, ca.DM(com))
+        T_p += 0.5 * mass * ca.dot(v_c, v_c) + 0.5 * ca.dot(w_B, ca.mtimes(ca.DM(inertia), w_B))
+    kinetic_payloads = ca.Function("T_p", [q, dq_s], [T_p])
+    bare_data = d | {"bodies": d["bodies"][: -len(extra)], "joints": d["joints"][: -len(extra)]}
+    bare = pcs_sym.build_model(config_from_dict(bare_data))
     for _ in range(2):
         qn = 0.5 * rng.standard_normal(model.n)
         ref = np.asarray(minus_grad(qn)).ravel()
@@ -357,6 +374,8 @@ def test_a_tree_in_a_fluid_weighs_each_rod_by_its_own_density(rng):
         E_, T_ = (float(v) for v in np.asarray(model.energy(qn, dq)[:2]).ravel()[:2])
         M = np.asarray(model.M(qn))
         assert abs(T_ - 0.5 * dq @ M @ dq) <= 1e-12 * abs(T_)
+        T_ref = 0.5 * dq @ np.asarray(bare.M(qn)) @ dq + float(kinetic_payloads(qn, dq))
+        assert abs(0.5 * dq @ M @ dq - T_ref) <= 1e-12 * T_ref
 
         def U_model(x):
             return float(np.asarray(model.energy(x, np.zeros(model.n))[0]).ravel()[0])
