@@ -72,6 +72,21 @@ def _equations(mdl: Model, c: ConstraintConfig, q: Any) -> Any:
     return ca.vertcat(*[ca.dot(ca.mtimes(R_B, ca.DM(n)), gap) for n in normals])
 
 
+def weld_angles(mdl: Model, constraints: tuple[ConstraintConfig, ...], q: Any) -> Any:
+    """The angle (rad) of R_B R_Aᵀ of each weld, arccos((tr − 1)/2): Φ's rotation rows,
+    ½ vee(S − Sᵀ) = sin θ n, vanish at θ = π too, so a weld is held only where this is 0."""
+    out = []
+    for c in constraints:
+        if c.kind != "weld":
+            continue
+        g_A = frame_pose_world(mdl, q, c.a.frame, c.a.at, c.a.offset)
+        g_B = frame_pose_world(mdl, q, c.b.frame, c.b.at, c.b.offset)
+        S = ca.mtimes(g_B[0:3, 0:3], g_A[0:3, 0:3].T)
+        # atan2(|sin θ|, cos θ): accurate near 0 and π (arccos loses digits near 0)
+        out.append(ca.atan2(ca.norm_2(0.5 * lie.vee3(S - S.T)), 0.5 * (ca.trace(S) - 1)))
+    return ca.vertcat(*out) if out else ca.SX(0, 1)
+
+
 def constraint_residual(mdl: Model, constraints: tuple[ConstraintConfig, ...], q: Any) -> Any:
     """Φ(q): the equations of every constraint, stacked in order (module docstring)."""
     return ca.vertcat(*[_equations(mdl, c, q) for c in constraints])

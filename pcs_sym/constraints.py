@@ -29,20 +29,33 @@ def constraint_labels(constraints: tuple[ConstraintConfig, ...]) -> list[str]:
 
 def constraint_report(model: PCSModel, q: Any, lam: Any) -> list[dict[str, Any]]:
     """Per constraint: ``kind``, ``a``, ``b``, ``multipliers`` (its rows of λ: N, and N·m
-    first for a weld; on frame A, world frame) and ``violation`` (‖Φ‖∞, m or rad)."""
+    first for a weld; on frame A, world frame) and ``violation`` (‖Φ‖∞, m or rad; for a weld
+    its rotation part is the angle between the frames, which Φ's sin θ rows miss near π)."""
+    import casadi as ca
+
+    from .constraint_terms import weld_angles
+
     cons = model.config.constraints
     phi = np.asarray(model.constraint_state(q, np.zeros(model.n))[0], dtype=float).ravel()
+
+    def build() -> ca.Function:
+        return ca.Function("weld_angles", [model.q], [weld_angles(model.model, cons, model.q)])
+
+    angles = iter(np.asarray(model.cached("weld_angles", build)(q), dtype=float).ravel())
     lam = np.asarray(lam, dtype=float).ravel()
     out, k = [], 0
     for c in cons:
         rows = slice(k, k + c.rows)
+        violation = float(np.max(np.abs(phi[rows])))
+        if c.kind == "weld":
+            violation = max(violation, float(next(angles)))
         out.append(
             {
                 "kind": c.kind,
                 "a": c.a.to_dict(),
                 "b": c.b.to_dict(),
                 "multipliers": lam[rows].tolist(),
-                "violation": float(np.max(np.abs(phi[rows]))),
+                "violation": violation,
             }
         )
         k += c.rows

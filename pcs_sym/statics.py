@@ -277,6 +277,14 @@ def solve_statics(
     converged = lam >= 1.0 and residual <= max(10 * tol * scale, 1e-8)
     if lam >= 1.0 and not converged:
         message = f"residual {residual:.3g} above tolerance"
+    held = _constraint_results(model, q, mu)
+    worst = max((c["violation"] for c in held.get("constraints", [])), default=0.0)
+    if converged and worst > 1e-6:  # e.g. a weld's frames half a turn apart (Φ = 0 there)
+        converged = False
+        message = (
+            f"a constraint is not held (violation {worst:.3g} m or rad): the solve reached "
+            "another root of Φ, such as a weld turned by π; start nearer the closed loop"
+        )
     g_WT = np.asarray(model.tip_pose(q))
     return StaticsResult(
         q=q,
@@ -287,7 +295,7 @@ def solve_statics(
         load_steps=steps,
         message=message,
         warnings=overlap_warnings(model, q_start) + validity_warnings(model, q),
-        **_constraint_results(model, q, mu),
+        **held,
     )
 
 

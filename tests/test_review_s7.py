@@ -521,3 +521,25 @@ def test_fd_theta_of_a_closed_chain_keeps_its_constraints(rng):
     free = np.asarray(other.fd_free(q, dq, u)).ravel()
     assert np.abs(free - ref).max() > 1e-3 * np.abs(ref).max()  # the constraint acts
     assert np.abs(got - ref).max() <= 1e-10 * np.abs(ref).max()
+
+
+def test_a_weld_half_a_turn_apart_is_not_held():
+    """The weld's rotation rows ½ vee(S − Sᵀ) = sin θ n vanish at θ = π: a straight rod whose
+    tip frame is welded to the world's tip frame turned by π about x has Φ = 0 at rest, but
+    the frames are half a turn apart. The report gives that angle (π, from the rotation
+    matrices here) and statics does not call it converged."""
+    from pcs_sym.constraints import constraint_report
+
+    R_pi = rotation(0, np.pi)
+    b = {"frame": "world", "position": [L_C, 0.0, 0.0], "rotation": R_pi.tolist()}
+    cfg = soft_rod([{"kind": "weld", "a": "rod", "b": b}])
+    cfg = config_from_dict(cfg.to_dict() | {"environment": {"gravity": [0.0, 0.0, 0.0]}})
+    model = pcs_sym.build_model(cfg)
+    q0 = np.zeros(model.n)
+    phi = np.asarray(model.constraint_state(q0, q0)[0], dtype=float).ravel()
+    assert np.max(np.abs(phi)) < 1e-12  # Φ's rows miss it
+    (report,) = constraint_report(model, q0, np.zeros(6))
+    angle = np.arccos(np.clip((np.trace(R_pi) - 1) / 2, -1, 1))  # π
+    assert abs(report["violation"] - angle) < 1e-9
+    st = pcs_sym.solve_statics(model)
+    assert not st.converged and "not held" in st.message
