@@ -14,7 +14,10 @@ A rod body (``kind = "rod"``) takes every key of ``[rod]`` inline (missing keys 
 ``[rod]``); with the ``[rod]`` itself it forms a tree of rods: a rod joined to ``"world"``
 starts at the joint's pose in the world (its base pose), a rod joined to a rod starts at
 that rod's frame at ``at`` (a section end of it) times the offset. Rigid bodies may sit on
-any rod. Joints with degrees of freedom are refused (not supported yet); closed chains are
+any rod. A ``revolute`` or ``prismatic`` joint (about or along its unit ``axis`` in the
+joint frame, with ``stiffness``, ``damping`` and a ``rest`` value) is one more section of
+the tree with one degree of freedom (docs/bodies.md, joints); ``universal`` and
+``spherical`` joints and ``limits`` are refused (not supported yet); closed chains are
 :mod:`pcs_sym.config_constraints`.
 """
 
@@ -36,6 +39,8 @@ __all__ = [
     "ROD_PARENT",
     "WORLD",
     "SHAPE_KINDS",
+    "DOF_JOINT_KINDS",
+    "joint_part",
     "bodies_from_tables",
     "check_topology",
     "place_joints",
@@ -53,6 +58,9 @@ BODY_KINDS: tuple[str, ...] = ("rigid", "rod")
 JOINT_KINDS: tuple[str, ...] = ("fixed", "revolute", "prismatic", "universal", "spherical")
 _BODY_KEYS = ("name", "kind", "mass", "com", "inertia", "shape")
 _JOINT_KEYS = ("parent", "child", "kind", "at", "position", "rotation")
+_DOF_KEYS = ("axis", "stiffness", "damping", "rest", "limits")
+#: The joints with degrees of freedom that are built (one each).
+DOF_JOINT_KINDS: tuple[str, ...] = ("revolute", "prismatic")
 _SHAPE_KEYS = {"sphere": ("kind", "radius"), "box": ("kind", "size")}
 _IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 _SYMMETRY_RTOL = 1e-12
@@ -170,24 +178,59 @@ class RodBodyConfig:
 
 @dataclass(frozen=True)
 class JointConfig:
-    """A fixed joint: ``child``'s frame is ``parent``'s frame (at arc length ``at`` on a
-    rod; None on a rigid parent or the world) times the offset (``rotation``, ``position``)."""
+    """A joint: the joint frame J is ``parent``'s frame (at arc length ``at`` on a rod;
+    None on a rigid parent or the world) times the offset (``rotation``, ``position``).
+    ``fixed``: ``child``'s frame is J. ``revolute``/``prismatic``: ``child``'s frame is
+    J exp(θ â) (rad) or J translated by d a (m), a the unit ``axis`` in J; ``stiffness``
+    (N m/rad or N/m) and ``damping`` (N m s/rad or N s/m) act on θ − ``rest``."""
 
     parent: str
     child: str
     at: float | None
     position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     rotation: tuple[tuple[float, float, float], ...] = _IDENTITY
+    kind: str = "fixed"
+    axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    stiffness: float = 0.0
+    damping: float = 0.0
+    rest: float = 0.0
 
     def __post_init__(self) -> None:  # also for joints built in Python, not from TOML
         path = f"joints[{self.child!r}]"
+        if self.kind not in ("fixed", *DOF_JOINT_KINDS):
+            raise ConfigError(
+                f'{path}.kind: "{self.kind}" joints are not supported yet (expected "fixed", '
+                f'"revolute" or "prismatic")'
+            )
+        axis = np.asarray(values._vector3(self.axis, f"{path}.axis"), dtype=float)
+        if abs(float(np.linalg.norm(axis)) - 1.0) > 1e-9:
+            raise values._fail(f"{path}.axis", "a unit vector (norm 1 within 1e-9)", self.axis)
         values._set(
             self,
             parent=values._name(self.parent, f"{path}.parent"),
             child=values._name(self.child, f"{path}.child"),
             position=values._vector3(self.position, f"{path}.position", "m"),
             rotation=values._rotation(self.rotation, f"{path}.rotation"),
+            axis=tuple(float(x) for x in axis),
+            stiffness=values._nonnegative(self.stiffness, f"{path}.stiffness", "N m/rad or N/m"),
+            damping=values._nonnegative(self.damping, f"{path}.damping", "N m s/rad or N s/m"),
+            rest=values._number(self.rest, f"{path}.rest", "a number (rad or m)"),
         )
+
+    @property
+    def dof(self) -> bool:
+        """A joint with a degree of freedom (revolute, prismatic)."""
+        return self.kind != "fixed"
+
+    @property
+    def axis_frame(self) -> np.ndarray:
+        """R_a (3 × 3, proper): a rotation with R_a e_z = ``axis`` (the joint's section
+        turns about or moves along its own z axis, R_aᵀ â R_a = ê_z)."""
+        a = np.asarray(self.axis, dtype=float)
+        e = np.eye(3)[int(np.argmin(np.abs(a)))]
+        x = np.cross(e, a)
+        x /= np.linalg.norm(x)
+        return np.column_stack([x, np.cross(a, x), a])
 
     @property
     def offset(self) -> np.ndarray:
@@ -195,8 +238,16 @@ class JointConfig:
         return values._pose(self.rotation, self.position)
 
     def to_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"parent": self.parent, "child": self.child, "kind": "fixed"}
+        out: dict[str, Any] = {"parent": self.parent, "child": self.child, "kind": self.kind}
+        if self.dof:  # a fixed joint's keys (and so its hash) stay those of before
+            out.update(axis=list(self.axis), stiffness=self.stiffness, damping=self.damping)
+            out["rest"] = self.rest
         return {**out, **values._placement(self.at, self.position, self.rotation)}
+
+
+def joint_part(child: str) -> str:
+    """The name of the section of the joint with a degree of freedom above ``child``."""
+    return f"joint:{child}"
 
 
 #: Parses a rod body's keys (its table without ``name`` and ``kind``) at a path.
@@ -234,10 +285,18 @@ def _body(
 
 
 def _joint(entry: Mapping[str, Any], path: str) -> JointConfig:
-    values._table(entry, path, _JOINT_KEYS)
     kind = values._kind(entry, path, JOINT_KINDS)
-    if kind != "fixed":
-        raise ConfigError(f'{path}.kind: "{kind}" joints are not supported yet (expected "fixed")')
+    values._table(entry, path, _JOINT_KEYS + (_DOF_KEYS if kind != "fixed" else ()))
+    if kind not in ("fixed", *DOF_JOINT_KINDS):
+        raise ConfigError(
+            f'{path}.kind: "{kind}" joints are not supported yet (expected "fixed", '
+            f'"revolute" or "prismatic")'
+        )
+    if "limits" in entry:
+        raise ConfigError(
+            f"{path}.limits: joint limits are not enforced yet (expected no limits; a "
+            f"stiffness about rest keeps a joint near it)"
+        )
     for key in ("parent", "child"):
         if key not in entry:
             raise ConfigError(f"{path}.{key}: missing (a joint needs parent and child)")
@@ -250,6 +309,11 @@ def _joint(entry: Mapping[str, Any], path: str) -> JointConfig:
         at=at,
         position=values._vector3(entry.get("position", [0.0, 0.0, 0.0]), f"{path}.position", "m"),
         rotation=values._rotation(entry.get("rotation", _IDENTITY), f"{path}.rotation"),
+        kind=kind,
+        axis=values._vector3(entry.get("axis", [0.0, 0.0, 1.0]), f"{path}.axis"),
+        stiffness=entry.get("stiffness", 0.0),
+        damping=entry.get("damping", 0.0),
+        rest=entry.get("rest", 0.0),
     )
 
 
@@ -291,6 +355,18 @@ def check_topology(
         if name in names[:i]:
             raise ConfigError(f"bodies[{i}].name: expected a unique name, got {name!r} twice")
     parent_of: dict[str, str] = {}
+    joint_of = {jt.child: jt for jt in joints}
+
+    def on_joint(name: str) -> bool:
+        """A rigid body riding on a joint with a degree of freedom (at its section's end)."""
+        seen = set()
+        while name not in rods | {WORLD} and name in joint_of and name not in seen:
+            seen.add(name)
+            if joint_of[name].dof:
+                return True
+            name = joint_of[name].parent
+        return False
+
     for i, jt in enumerate(joints):
         if jt.child not in names:
             raise ConfigError(
@@ -302,16 +378,18 @@ def check_topology(
             raise ConfigError(f"joints[{i}].parent: expected one of {have}, got {jt.parent!r}")
         if jt.child in parent_of:
             raise ConfigError(f"joints[{i}].child: {jt.child!r} already has a parent joint")
-        if jt.child in rods and jt.parent not in rods | {WORLD}:
+        if jt.child in rods and jt.parent not in rods | {WORLD} and not on_joint(jt.parent):
             raise ConfigError(
-                f"joints[{i}].parent: a rod on a rigid body is not supported yet (expected "
-                f'"world" or a rod: {", ".join(sorted(rods))}), got {jt.parent!r}'
+                f"joints[{i}].parent: a rod on a rigid body is not supported yet unless the "
+                f'body rides on a revolute or prismatic joint (expected "world", a rod: '
+                f"{', '.join(sorted(rods))}, or such a body), got {jt.parent!r}"
             )
         if jt.at is not None and jt.parent not in rods:
             raise ConfigError(
                 f"joints[{i}].at: only for a joint on a rod (parent = {jt.parent!r} is not a rod)"
             )
         parent_of[jt.child] = jt.parent
+    dof = {jt.child for jt in joints if jt.dof}  # bodies on a joint's own section
     for i, name in enumerate(names):
         if name not in parent_of:
             raise ConfigError(
@@ -319,7 +397,9 @@ def check_topology(
                 f'with child = "{name}")'
             )
         seen, node = {name}, parent_of[name]
+        rooted = name in dof
         while node not in (ROD_PARENT, WORLD):
+            rooted = rooted or node in dof
             if node in seen:
                 raise ConfigError(
                     f"joints: the bodies around {name!r} form a loop (expected a tree)"
@@ -328,7 +408,7 @@ def check_topology(
                 break  # a rigid body's root: the rod it sits on
             seen.add(node)
             node = parent_of[node]
-        if name not in rods and node == WORLD:
+        if name not in rods and node == WORLD and not rooted:
             raise ConfigError(
                 f'bodies[{i}]: a rigid body on "world" is not supported yet (expected a rod '
                 f"at the root of {name!r})"
@@ -349,12 +429,13 @@ def place_joints(
             length = float(rods[jt.parent].length)
             at = length if jt.at is None else jt.at
             at = values._within_length(at, length, f"joints[{i}].at", "a number")
-            if jt.child in rods:
+            if jt.child in rods or jt.dof:
                 ends = np.cumsum(rods[jt.parent].section_lengths)
                 k = int(np.argmin(np.abs(ends - at)))
                 if abs(ends[k] - at) > 1e-12 * length:
                     raise ConfigError(
-                        f"joints[{i}].at: a rod starts at a section end of its parent rod "
+                        f"joints[{i}].at: a rod or a joint with a degree of freedom starts "
+                        f"at a section end of its parent rod "
                         f"(expected one of {[float(x) for x in ends]} m on {jt.parent!r}), "
                         f"got {at!r}"
                     )
@@ -366,13 +447,14 @@ def place_joints(
 
 def root_placements(
     bodies: tuple[RigidBodyConfig | RodBodyConfig, ...], joints: tuple[JointConfig, ...]
-) -> list[tuple[RigidBodyConfig, str, float, np.ndarray]]:
-    """Each rigid body with its rod (``"rod"`` or a rod body's name), arc length X on it and
-    its frame in the rod's frame at X (g_XB = g_XJ1 g_J1J2 ⋯: the fixed joints from its
-    root on that rod, composed)."""
+) -> list[tuple[RigidBodyConfig, str, float | None, np.ndarray]]:
+    """Each rigid body with its root, arc length X on it and its frame in the root's frame
+    at X (g_XB = g_XJ1 g_J1J2 ⋯: the fixed joints from its root, composed). The root is a
+    rod (``"rod"`` or a rod body's name) or the section of the nearest joint with a degree
+    of freedom below it (:func:`joint_part`, X None: the frame J exp(ξ q) at its end)."""
     joint_of = {jt.child: jt for jt in joints}
     rods = {ROD_PARENT} | {b.name for b in bodies if isinstance(b, RodBodyConfig)}
-    out = []
+    out: list[tuple[RigidBodyConfig, str, float | None, np.ndarray]] = []
     for body in bodies:
         if not isinstance(body, RigidBodyConfig):
             continue
@@ -380,6 +462,9 @@ def root_placements(
         node = body.name
         while True:
             jt = joint_of[node]
+            if jt.dof:
+                out.append((body, joint_part(jt.child), None, g))
+                break
             g = jt.offset @ g
             if jt.parent in rods:
                 assert jt.at is not None

@@ -456,8 +456,12 @@ class PCSModel:
             0.5 * wk * np.asarray(layout.basis.strain_matrix(0.5 * (xk + 1), layout.modes))
             for xk, wk in zip(x, w, strict=True)
         )
-        return np.array(
-            [self.model.section_rest(i) + mean @ q[sl] for i, sl in enumerate(layout.slices)]
+        return np.array(  # a joint's section: its own one mode, constant strain
+            [
+                self.model.section_rest(i)
+                + (mean if layout.modes_of(i) == layout.modes else layout.B[i]) @ q[sl]
+                for i, sl in enumerate(layout.slices)
+            ]
         )
 
     def strain_at(self, q: Any, X: Any, where: Any = None) -> np.ndarray:

@@ -82,6 +82,12 @@ class StrainLayout:
     names: tuple[str, ...]
     basis: StrainBasis
     modes: tuple[int, ...]
+    #: per section, its modes where they differ (joints with one mode); empty: ``modes``
+    section_modes: tuple[tuple[int, ...], ...] = ()
+
+    def modes_of(self, section: int) -> tuple[int, ...]:
+        """The strain modes of ``section``."""
+        return self.section_modes[section] if self.section_modes else self.modes
 
     @property
     def kind(self) -> str:
@@ -109,31 +115,41 @@ class StrainLayout:
     def sections(self) -> int:
         return len(self.slices)
 
-    def _mode_position(self, mode: int | str) -> int:
+    def _mode_position(self, mode: int | str, section: int | None = None) -> int:
+        modes = self.modes if section is None else self.modes_of(section)
         j = STRAIN_NAMES.index(mode) if isinstance(mode, str) else int(mode)
-        if j not in self.modes:
-            have = ", ".join(STRAIN_NAMES[m] for m in self.modes)
+        if j not in modes:
+            have = ", ".join(STRAIN_NAMES[m] for m in modes)
             raise UsageError(
                 f"strain mode: expected one of the model's modes ({have}), got "
                 f"{STRAIN_NAMES[j] if 0 <= j < 6 else mode!r}"
             )
-        return self.modes.index(j)
+        return modes.index(j)
 
     def index(self, section: int, mode: int | str, k: int = 0) -> int:
         """Position in q of coefficient k of strain ``mode`` ("ey" or 4) in ``section``."""
         if not 0 <= section < self.sections:
             raise UsageError(f"section: expected 0..{self.sections - 1}, got {section}")
+        if self.section_modes and self.section_modes[section] != self.modes:
+            return self.slices[section].start + self._mode_position(mode, section)
         return self.slices[section].start + self.basis.index(self._mode_position(mode), k)
 
     def columns(self, mode: int | str, k: int = 0) -> list[int]:
-        """:meth:`index` of ``mode``, coefficient k, in every section (base to tip)."""
-        return [self.index(i, mode, k) for i in range(self.sections)]
+        """:meth:`index` of ``mode``, coefficient k, in every section with the rod's modes
+        (base to tip; a joint's section has its own)."""
+        return [
+            self.index(i, mode, k) for i in range(self.sections) if self.modes_of(i) == self.modes
+        ]
 
     @property
     def coordinate_modes(self) -> tuple[str, ...]:
         """The strain mode ("kz", "ey", …) of each coordinate of q, in q order."""
         out = [""] * self.n
         for i in range(self.sections):
+            if self.modes_of(i) != self.modes:
+                for j in self.modes_of(i):
+                    out[self.index(i, j)] = STRAIN_NAMES[j]
+                continue
             for j in self.modes:
                 for k in range(self.basis.size):
                     out[self.index(i, j, k)] = STRAIN_NAMES[j]
@@ -160,20 +176,49 @@ class StrainLayout:
         return q
 
 
-def strain_layout(modes: tuple[int, ...], sections: int, basis: StrainBasis) -> StrainLayout:
+def strain_layout(
+    modes: tuple[int, ...],
+    sections: int,
+    basis: StrainBasis,
+    joints: dict[int, tuple[str, int]] | None = None,
+) -> StrainLayout:
     """The same strain modes (indices into ξ) and basis in every section, in canonical order.
 
     A basis of degree p gives each mode p + 1 coordinates, mode-major ("s1.kz.0",
-    "s1.kz.1", …; docs/rods.md).
+    "s1.kz.1", …; docs/rods.md). ``joints``: section → (name, mode) of the joints' sections,
+    one coordinate each (named "joint:<child>.kz", a turn, or "joint:<child>.ez", a slide).
     """
     idx = list(modes)
     B_i = mode_selection(idx)
     B_i.setflags(write=False)
     local = basis.names([STRAIN_NAMES[j] for j in idx])
-    names = tuple(f"s{i + 1}.{name}" for i in range(sections) for name in local)
     d = basis.dof(len(idx))
-    slices = tuple(slice(i * d, (i + 1) * d) for i in range(sections))
-    return StrainLayout(tuple(B_i for _ in range(sections)), slices, names, basis, tuple(idx))
+    if not joints:
+        names = tuple(f"s{i + 1}.{name}" for i in range(sections) for name in local)
+        slices = tuple(slice(i * d, (i + 1) * d) for i in range(sections))
+        return StrainLayout(tuple(B_i for _ in range(sections)), slices, names, basis, tuple(idx))
+    Bs: list[np.ndarray] = []
+    sl: list[slice] = []
+    nm: list[str] = []
+    per: list[tuple[int, ...]] = []
+    start = 0
+    for i in range(sections):
+        if i in joints:
+            name, mode = joints[i]
+            B_j = mode_selection([mode])
+            B_j.setflags(write=False)
+            Bs.append(B_j)
+            sl.append(slice(start, start + 1))
+            nm.append(f"{name}.{STRAIN_NAMES[mode]}")
+            per.append((mode,))
+            start += 1
+            continue
+        Bs.append(B_i)
+        sl.append(slice(start, start + d))
+        nm += [f"s{i + 1}.{name}" for name in local]
+        per.append(tuple(idx))
+        start += d
+    return StrainLayout(tuple(Bs), tuple(sl), tuple(nm), basis, tuple(idx), tuple(per))
 
 
 def quadrature_rule(kind: str, points: int) -> tuple[np.ndarray, np.ndarray]:
@@ -377,6 +422,23 @@ class RodPart:
 
 
 @dataclass(frozen=True)
+class JointSection:
+    """A joint with a degree of freedom as one section of the tree (docs/bodies.md, joints):
+    section ``section`` of unit length, massless, strain ξ = ξ* + e_k q (k = ``mode``: 2,
+    a turn θ about its z axis, or 5, a slide d along it; ξ* = ``rest`` e_k), started at the
+    end of section ``parent`` (−1: the base) times ``offset`` (g_PJ R_a, its z axis the
+    joint's ``axis``). Its stiffness and damping are that section's Σ_k, Υ_k in Θ."""
+
+    name: str
+    kind: str
+    section: int
+    mode: int
+    parent: int
+    offset: np.ndarray
+    axis_frame: np.ndarray
+
+
+@dataclass(frozen=True)
 class Model:
     """Everything numeric the algorithms need (immutable; see the module docstring).
 
@@ -445,16 +507,28 @@ class Model:
     #: a tree of rods (docs/bodies.md): the ``[rod]`` first, then the rod bodies, each
     #: with its sections and where it starts; empty for the one ``[rod]``
     rods: tuple[RodPart, ...] = ()
+    #: joints with a degree of freedom, each one section of the tree (after its parent)
+    joints: tuple[JointSection, ...] = ()
 
     # ---------------------------------------------------------------- topology
 
     @property
     def is_tree(self) -> bool:
-        """Several rods (rod bodies): the sections form a tree, not a chain."""
-        return bool(self.rods)
+        """Several rods (rod bodies) or joints: the sections form a tree, not a chain."""
+        return bool(self.rods) or bool(self.joints)
+
+    def section_modes(self, i: int) -> tuple[int, ...]:
+        """The strain modes of section i (the rod's, or a joint's one mode)."""
+        for jt in self.joints:
+            if i == jt.section:
+                return (jt.mode,)
+        return self.modes
 
     def section_parent(self, i: int) -> int:
         """The section whose end section i starts at (−1: the base)."""
+        for jt in self.joints:
+            if i == jt.section:
+                return jt.parent
         for rod in self.rods:
             if i == rod.first:
                 return rod.parent
@@ -462,6 +536,9 @@ class Model:
 
     def section_offset(self, i: int) -> np.ndarray | None:
         """g_PC of section i's start frame in its parent's end frame (None: the identity)."""
+        for jt in self.joints:
+            if i == jt.section:
+                return jt.offset
         for rod in self.rods:
             if i == rod.first and not np.array_equal(rod.offset, np.eye(4)):
                 return rod.offset
@@ -834,7 +911,18 @@ def resolve(cfg: RobotConfig) -> Model:
     modes = tuple(int(i) for i in rod.mode_indices)
     names, rod_cfgs = _tree_rods(cfg)
     N = sum(r.sections for r in rod_cfgs)
-    basis = strain_layout(modes, N, strain_basis(*rod.strain_basis))
+    first = np.cumsum([0, *(r.sections for r in rod_cfgs)])
+    joint_modes = {
+        int(first[k]): (names[k], r.mode)
+        for k, r in enumerate(rod_cfgs)
+        if isinstance(r, _JointPart)
+    }
+    if joint_modes and strain_basis(*rod.strain_basis).variable:
+        raise ConfigError(
+            "joints: a joint with a degree of freedom needs the constant strain basis of "
+            f"PCS (expected strain_basis = constant), got {rod.strain_basis[0]!r}"
+        )
+    basis = strain_layout(modes, N, strain_basis(*rod.strain_basis), joint_modes)
     lengths = np.concatenate([np.asarray(r.section_lengths, dtype=float) for r in rod_cfgs])
     starts = np.concatenate(
         [np.cumsum(r.section_lengths) - np.asarray(r.section_lengths) for r in rod_cfgs]
@@ -842,13 +930,18 @@ def resolve(cfg: RobotConfig) -> Model:
     nodes, wts = quadrature_rule(rod.quadrature, rod.quadrature_points)
     P = nodes.size
     per_rod = [
-        _point_data(_rod_view(cfg, r), np.asarray(r.section_lengths), nodes) for r in rod_cfgs
+        r.point_data(P, float(pts_density(cfg)))
+        if isinstance(r, _JointPart)
+        else _point_data(_rod_view(cfg, r), np.asarray(r.section_lengths), nodes)
+        for r in rod_cfgs
     ]
     pts: dict[str, Any] = {}
     for key in per_rod[0]:  # per point (arrays), per section (theta_*: lists)
         joined = [x for p in per_rod for x in p[key]]
         pts[key] = joined if key.startswith("theta_") else np.array(joined, dtype=float)
-    rods = _rod_parts(cfg, names, rod_cfgs) if len(rod_cfgs) > 1 else ()
+    is_rod = [not isinstance(r, _JointPart) for r in rod_cfgs]
+    rods = _rod_parts(cfg, names, rod_cfgs) if sum(is_rod) > 1 else ()
+    joints = _joint_sections(cfg, names, rod_cfgs)
     section = np.repeat(np.arange(N), P)
     s = np.concatenate([ell * nodes for ell in lengths])
     Np = section.size
@@ -940,6 +1033,7 @@ def resolve(cfg: RobotConfig) -> Model:
         grams=tuple(
             g
             for r, p in zip(rod_cfgs, per_rod, strict=True)
+            if not isinstance(r, _JointPart)
             for g in _grams(_rod_view(cfg, r), basis, np.asarray(r.section_lengths), p)
         ),
         section_density=_frozen(pts["density"]),
@@ -953,6 +1047,7 @@ def resolve(cfg: RobotConfig) -> Model:
         rayleigh_alpha=float(rod.rayleigh[0]),
         bodies=bodies,
         rods=rods,
+        joints=joints,
         **_contact_data(cfg, starts[section] + s, w, pts),
     )
 
@@ -993,12 +1088,144 @@ def _tree_rods(cfg: RobotConfig) -> tuple[list[str], list[Any]]:
                 f"bodies[{body.name!r}].rayleigh: expected the α of [rod] ({ref.rayleigh[0]!r}; "
                 f"α M is one term of the whole tree), got {body.rod.rayleigh[0]!r}"
             )
-    while pending:
-        body = next(b for b in pending if parent[b.name] in (*names, "world"))
-        pending.remove(body)
-        names.append(body.name)
-        rods.append(body.rod)
+    if not any(jt.dof for jt in cfg.joints):
+        while pending:
+            body = next(b for b in pending if parent[b.name] in (*names, "world"))
+            pending.remove(body)
+            names.append(body.name)
+            rods.append(body.rod)
+        return names, rods
+    # with joints of one degree of freedom: each joint's section after its parent's root
+    from .config_bodies import joint_part, root_placements
+
+    root = {b.name: r for b, r, _, _ in root_placements(cfg.bodies, cfg.joints)}
+    joint = {jt.child: jt for jt in cfg.joints}
+    items: list[tuple[str, Any, str]] = []
+    for body in pending:
+        jt = joint[body.name]
+        up = joint_part(body.name) if jt.dof else root.get(jt.parent, jt.parent)
+        items.append((body.name, body.rod, up))
+    for jt in cfg.joints:
+        if jt.dof:
+            up = root.get(jt.parent, jt.parent)
+            items.append((joint_part(jt.child), _JointPart(jt), up))
+    while items:
+        item = next(x for x in items if x[2] in (*names, "world"))
+        items.remove(item)
+        names.append(item[0])
+        rods.append(item[1])
     return names, rods
+
+
+def pts_density(cfg: RobotConfig) -> float:
+    """The density of the ``[rod]``'s first segment (a joint section's ρ: only 1 − ρ_f/ρ
+    of its zero weight reads it)."""
+    return float(cfg.rod.segment_configs[0].density)
+
+
+@dataclass(frozen=True)
+class _JointPart:
+    """A joint with a degree of freedom among the rods of :func:`_tree_rods` (one section
+    of unit length; :class:`JointSection`)."""
+
+    joint: Any
+
+    sections = 1
+    section_lengths = (1.0,)
+
+    @property
+    def mode(self) -> int:
+        """The strain mode of the joint's section: 2 (κ_z, a turn) or 5 (ε_z, a slide)."""
+        return 2 if self.joint.kind == "revolute" else 5
+
+    def point_data(self, P: int, density: float) -> dict[str, Any]:
+        """The per-point data of :func:`_point_data` for the joint's section: no inertia,
+        no weight, Σ_k = stiffness, Υ_k = damping, ξ* = rest e_k (k the mode)."""
+        k = self.mode
+        e = np.zeros(6)
+        e[k] = 1.0
+        Sigma = np.diag(self.joint.stiffness * e)
+        Upsilon = np.diag(self.joint.damping * e)
+        rest = self.joint.rest * e
+        Z = np.zeros((6, 6))
+        out: dict[str, Any] = {
+            "inertia": np.array([Z] * P),
+            "added": np.array([Z] * P),
+            "stiffness": np.array([Sigma] * P),
+            "viscosity": np.array([Upsilon] * P),
+            "weight": np.zeros(P),
+            "drag_scale": np.zeros((P, 2)),
+            "rest_strain": np.array([rest] * P),
+            "profile": np.ones((P, 7)),
+            "density": np.array([density]),
+        }
+        out.update(
+            theta_inertia=[Z],
+            theta_stiffness=[Sigma],
+            theta_viscosity=[Upsilon],
+            theta_weight=[0.0],
+        )
+        return out
+
+
+def _pose_R(R: np.ndarray) -> np.ndarray:
+    g = np.eye(4)
+    g[:3, :3] = R
+    return g
+
+
+def _frame_of(
+    cfg: RobotConfig, names: list[str], rods: list[Any], name: str, at: float | None
+) -> tuple[int, np.ndarray]:
+    """(section, g): the frame of ``name`` (world, a rod at ``at``, a rigid body, a joint's
+    section) as the end of a section (−1: the base) times g."""
+    from .config_bodies import root_placements
+
+    first = np.cumsum([0, *(r.sections for r in rods)])
+    if name == "world":
+        g_r = np.eye(4)
+        g_r[:3, :3], g_r[:3, 3] = np.asarray(cfg.base.rotation), np.asarray(cfg.base.position)
+        return -1, np.linalg.inv(g_r)
+    if name in names:
+        k = names.index(name)
+        part = rods[k]
+        if isinstance(part, _JointPart):  # its moving frame J exp(ξ q) = end · R_aᵀ
+            return int(first[k]), _pose_R(part.joint.axis_frame.T)
+        ends = np.cumsum(part.section_lengths)
+        assert at is not None
+        j = int(np.argmin(np.abs(ends - float(at))))
+        if abs(ends[j] - float(at)) > 1e-12 * float(ends[-1]):
+            raise ConfigError(
+                f"joints: a joint with a degree of freedom starts at a section end (expected "
+                f"one of {[float(x) for x in ends]} m on {name!r}), got {at!r}"
+            )
+        return int(first[k]) + j, np.eye(4)
+    for body, root, X, g_XB in root_placements(cfg.bodies, cfg.joints):
+        if body.name == name:
+            sec, g = _frame_of(cfg, names, rods, root, X)
+            return sec, g @ g_XB
+    raise AssertionError(f"unplaced {name!r}")  # pragma: no cover
+
+
+def _joint_sections(
+    cfg: RobotConfig, names: list[str], rods: list[Any]
+) -> tuple[JointSection, ...]:
+    """Each joint's section: its parent frame's section end times g_PJ R_a."""
+    first = np.cumsum([0, *(r.sections for r in rods)])
+    out = []
+    for k, part in enumerate(rods):
+        if not isinstance(part, _JointPart):
+            continue
+        jt = part.joint
+        sec, g = _frame_of(cfg, names, rods, jt.parent, jt.at)
+        R_a = jt.axis_frame
+        offset = g @ jt.offset @ _pose_R(R_a)
+        out.append(
+            JointSection(
+                names[k], jt.kind, int(first[k]), part.mode, sec, _frozen(offset), _frozen(R_a)
+            )
+        )
+    return tuple(out)
 
 
 def _rod_parts(cfg: RobotConfig, names: list[str], rods: list[Any]) -> tuple[RodPart, ...]:
@@ -1010,8 +1237,15 @@ def _rod_parts(cfg: RobotConfig, names: list[str], rods: list[Any]) -> tuple[Rod
     g_r[:3, :3], g_r[:3, 3] = np.asarray(cfg.base.rotation), np.asarray(cfg.base.position)
     out = [RodPart(names[0], 0, rods[0].sections, -1, _frozen(np.eye(4)))]
     for k in range(1, len(rods)):
+        if isinstance(rods[k], _JointPart):
+            continue
         jt = joint[names[k]]
-        if jt.parent == "world":
+        if jt.dof:  # on the joint's section: its moving frame, end · R_aᵀ
+            parent, offset = _frame_of(cfg, names, rods, f"joint:{jt.child}", None)
+        elif jt.parent not in names and jt.parent != "world":  # a body riding on a joint
+            parent, g = _frame_of(cfg, names, rods, jt.parent, None)
+            offset = g @ jt.offset
+        elif jt.parent == "world":
             parent, offset = -1, np.linalg.solve(g_r, jt.offset)
         else:
             j = names.index(jt.parent)
@@ -1030,6 +1264,11 @@ def _rigid_bodies(cfg: RobotConfig, names: list[str], rods: list[Any]) -> tuple[
     out = []
     for body, rod_name, X, g_XB in root_placements(cfg.bodies, cfg.joints):
         k = names.index(rod_name)
+        if X is None:  # on a joint's section: at its end, in its moving frame
+            i, g = _frame_of(cfg, names, rods, rod_name, None)
+            params = body_parameters(body.mass, body.com, body.inertia)
+            out.append(RigidBody(body.name, 1.0, i, 1.0, _frozen(g @ g_XB), params, body.shape))
+            continue
         lengths = np.asarray(rods[k].section_lengths, dtype=float)
         ends = np.cumsum(lengths)
         j = min(int(np.searchsorted(ends, X - 1e-12 * ends[-1], side="left")), len(lengths) - 1)

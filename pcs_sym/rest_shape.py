@@ -27,7 +27,10 @@ def rest_shape_warnings(model: Any) -> list[str]:
 
     mdl = model.model
     bend, twist, stretch = [], [], []
+    joints = {jt.section for jt in mdl.joints}  # a joint's rest value is no rest shape
     for i in range(len(mdl.lengths)):
+        if i in joints:
+            continue
         xi = np.asarray(mdl.section_rest(i), dtype=float)
         cfg = rod_config_of(model.config, mdl, i)  # a tree of rods: the section's own rod
         r = 0.5 * mean_width(section_at(cfg, float(mdl.starts[i] + 0.5 * mdl.lengths[i])))

@@ -122,7 +122,9 @@ def material_strains(model: PCSModel, Q: Any) -> np.ndarray:
             for cfg, e in zip(views, ends, strict=True)
         ]
     )
-    return np.concatenate([reach * np.abs(dxi[..., :3]), np.abs(dxi[..., 3:])], axis=-1)
+    out = np.concatenate([reach * np.abs(dxi[..., :3]), np.abs(dxi[..., 3:])], axis=-1)
+    out[:, [jt.section for jt in mdl.joints]] = 0.0  # a joint's section is no material
+    return out
 
 
 def validity_warnings(model: PCSModel, q: Any) -> list[str]:
@@ -140,6 +142,7 @@ def validity_warnings(model: PCSModel, q: Any) -> list[str]:
     if model.n == 0:
         return []
     xi = np.asarray(model.strains(q), dtype=float)
+    xi[[jt.section for jt in model.model.joints], 3] = 1.0  # a joint's section: no stretch
     material = material_strain(model, q)
     warnings = []
     worst = float(np.max(material))

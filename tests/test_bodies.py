@@ -282,7 +282,7 @@ kind = "{kind}"
         ("[[1e-6, 0, 0], [0, -1e-6, 0], [0, 0, 1e-6]]", "rod", "fixed", "positive definite"),
         ("[[1e-6, 2e-7, 0], [0, 1e-6, 0], [0, 0, 1e-6]]", "rod", "fixed", "symmetric"),
         ("[[1e-6, 0, 0], [0, 1e-6, 0], [0, 0, 1e-6]]", "arm", "fixed", "joints[0].parent"),
-        ("[[1e-6, 0, 0], [0, 1e-6, 0], [0, 0, 1e-6]]", "rod", "revolute", "not supported yet"),
+        ("[[1e-6, 0, 0], [0, 1e-6, 0], [0, 0, 1e-6]]", "rod", "universal", "not supported yet"),
         ("[[1e-6, 0, 0], [0, 1e-6, 0], [0, 0, 3e-6]]", "rod", "fixed", "J3 <= J1 + J2"),
     ],
 )

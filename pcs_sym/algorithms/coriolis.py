@@ -57,8 +57,6 @@ def coriolis_matrix(
             for key, value in zip(("diag", "W", "V", "U", "Xc", "Yc"), extra, strict=True):
                 o[key] = o[key] + value
         local.append(o)
-    end, rows_back = linked(sw.kernels.coriolis_end), linked(sw.kernels.rows_back)
-    back = linked(sw.kernels.force_back(sw.kernels.m))
     names = ("diag", "W", "V", "U", "Xc", "Yc")
     blocks: dict[tuple[int, int], Any] = {}
     arriving: dict[int, tuple[Any, Any]] = {}  # the children's composites at each end
@@ -68,7 +66,7 @@ def coriolis_matrix(
         edata = [o["R_E"], o["t_E"], o["S_E"], o["Sdot_E"], o["deta_E"]]
         comp = arriving.get(i)
         if comp is not None:
-            extra = end(*edata, *comp)
+            extra = linked(sw.end_kernels(i).coriolis_end)(*edata, *comp)
             acc = [a + b for a, b in zip(acc, extra, strict=True)]
         diag, W, V, U, Xc, Yc = acc
         blocks[(i, i)] = diag
@@ -81,8 +79,9 @@ def coriolis_matrix(
         for a in sw.ancestors(i):  # blocks with the ancestors only (zero across branches)
             e = local[a]
             ed = [e["R_E"], e["t_E"], e["S_E"], e["Sdot_E"], e["deta_E"]]
-            SW, W = back(e["R_E"], e["t_E"], e["S_E"], sw.to_parent(c, W))
+            SW, W = sw.back(a, sw.m_of(i))(e["R_E"], e["t_E"], e["S_E"], sw.to_parent(c, W))
             blocks[(a, i)] = SW
+            rows_back = linked(sw.end_kernels(a).rows_back_of(sw.m_of(i)))
             low, V, U = rows_back(*ed, sw.rows_to_parent(c, V), sw.rows_to_parent(c, U))
             blocks[(i, a)] = low
             c = a

@@ -257,16 +257,18 @@ def backward(
 ) -> Dual:
     """The backward pass of :meth:`Sweep.backward` on duals (τ_l = τ_l^loc + S_Eᵀ W_l, …;
     on a tree, the children's root wrenches add at their parent's end)."""
-    back = dual_kernel(sw.kernels.force_back(1))
+    backs = {id(k): dual_kernel(k.force_back(1)) for k in map(sw.end_kernels, range(sw.N))}
     parts: list[Dual] = [Dual(ca.DM())] * sw.N
     arriving: dict[int, Dual] = {}
     for i in range(sw.N - 1, -1, -1):
         o = outs[i]
-        tau_i = o[key] if key else Dual(ca.DM.zeros(sw.kernels.m))
+        tau_i = o[key] if key else Dual(ca.DM.zeros(sw.m_of(i)))
         W_i = o["W"] if key else Dual(ca.DM.zeros(6))
         W = arriving.get(i)
         if W is not None:
-            m = back.call({"R": o["R_E"], "t": o["t_E"], "S": o["S_E"], "W": W}, n_d)
+            m = backs[id(sw.end_kernels(i))].call(
+                {"R": o["R_E"], "t": o["t_E"], "S": o["S_E"], "W": W}, n_d
+            )
             tau_i, W_i = tau_i + m["SW"], W_i + m["PW"]
         for SW, PW in terms.get(i, []):
             tau_i, W_i = tau_i - SW, W_i - PW

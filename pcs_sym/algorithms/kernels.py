@@ -177,6 +177,7 @@ class SectionKernels:
         self.P = len(self.nodes)
         self.opts = {"cse": True}
         self._force_back: dict[int, ca.Function] = {}
+        self._rows_back: dict[int, ca.Function] = {}
         self._pre: dict[str, ca.Function] = {}
         self._kin: dict[str, ca.Function] = {}
 
@@ -737,14 +738,23 @@ class SectionKernels:
 
     @cached_property
     def rows_back(self) -> ca.Function:
+        return self.rows_back_of(self.m)
+
+    def rows_back_of(self, rows: int) -> ca.Function:
+        """``rows_back`` for ``rows`` × 6 row matrices V, U (a descendant section's
+        coordinates, which may differ from this section's m on a tree with joints)."""
+        if rows not in self._rows_back:
+            self._rows_back[rows] = self._make_rows_back(rows)
+        return self._rows_back[rows]
+
+    def _make_rows_back(self, m: int) -> ca.Function:
         ins, lp = self._end_symbols()
-        m = self.m
         V, U = ca.SX.sym("V", m, 6), ca.SX.sym("U", m, 6)
         block = ca.mtimes(V, lp.S) + ca.mtimes(U, lp.S_dot)
         P = lp.Ad_inv
         V_next = ca.mtimes(V - ca.mtimes(U, lie.ad(lp.d_eta)), P)
         return ca.Function(
-            "pcs_rows_back",
+            "pcs_rows_back" if m == self.m else f"pcs_rows_back_{m}",
             [*ins, V, U],
             [block, V_next, ca.mtimes(U, P)],
             ["R_E", "t_E", "S_E", "Sdot_E", "deta_E", "V", "U"],

@@ -141,7 +141,7 @@ def _body_columns(
         i, (SF, PF) = bodies[k]
         per = [
             {
-                "tau": SF if a == i else sw.zeros(q, sw.kernels.m, SF.shape[1]),
+                "tau": SF if a == i else sw.zeros(q, sw.m_of(a), SF.shape[1]),
                 "W": PF if a == i else sw.zeros(q, 6, SF.shape[1]),
             }
             | {"R_E": o["R_E"], "t_E": o["t_E"], "S_E": o["S_E"]}
@@ -155,7 +155,7 @@ def _assemble(sw: Sweep, q: Any, dq_v: Any, outs: list[dict[str, Any]]) -> Any:
     """Y from the sections' wrench columns: inertia and weight moved towards the base,
     stiffness ℓ Bᵀ diag(B q), viscosity ℓ Bᵀ diag(B q̇_v), drag one backward pass."""
     model = sw.model
-    m, N = sw.kernels.m, sw.N
+    N = sw.N
     layout = model.theta
     per = layout.per_section
 
@@ -166,13 +166,12 @@ def _assemble(sw: Sweep, q: Any, dq_v: Any, outs: list[dict[str, Any]]) -> Any:
     inertia_cols = local("inertia") + local("weight")
     elastic_cols = local("stiffness") + local("viscosity")
     n_inertia = len(inertia_cols)
-    back = linked(sw.kernels.force_back(n_inertia))
-    rows: list[list[Any]] = [[sw.zeros(q, m, per) for _ in range(N)] for _ in range(N)]
+    rows: list[list[Any]] = [[sw.zeros(q, sw.m_of(a), per) for _ in range(N)] for a in range(N)]
     for i in range(N):
         SF, PF = outs[i]["SF"], outs[i]["PF"]
         W = PF[:, :n_inertia]
         rows[i][i] = _place(q, SF[:, :n_inertia], inertia_cols, per)
-        for a, SW in sw.up(i, W, outs, back):  # the ancestors (zero across branches)
+        for a, SW in sw.up(i, W, outs, n_inertia):  # the ancestors (zero across branches)
             rows[a][i] = _place(q, SW, inertia_cols, per)
         B = ca.DM(model.basis.B[i])
         ell = sw.lengths[i]

@@ -66,9 +66,6 @@ class Sweep:
         self.params = model.parameters() if params is None else params
         self.basis = model.basis
         self.N, self.n = model.sections, model.n
-        B0 = model.basis.B[0]
-        if any(not np.array_equal(B, B0) for B in model.basis.B):
-            raise ValueError("strain_modes: the recursion needs the same modes in every section")
         P = int(model.nodes.size)
         kind, modes = model.basis.basis.key, model.basis.modes
         self.kernels: SectionKernels = section_kernels(
@@ -76,8 +73,18 @@ class Sweep:
         )
         self._section_kernels = [
             section_kernels(modes, model.quadrature, P, granularity, model.section_rest(i), kind)
+            if model.section_modes(i) == modes
+            else section_kernels(  # a joint's section: its own mode, constant strain
+                model.section_modes(i), model.quadrature, P, granularity, model.section_rest(i)
+            )
             for i in range(self.N)
         ]
+        #: the kernels of the sections' end data (independent of ξ*): the rod's, or a joint's
+        self._end_kernels = [
+            self.kernels if model.section_modes(i) == modes else self._section_kernels[i]
+            for i in range(self.N)
+        ]
+        self._backs: dict[tuple[int, int], Any] = {}
         self.lengths = [float(x) for x in model.lengths]
         self.gravity = model.gravity_base
         self.parent = [model.section_parent(i) for i in range(self.N)]
@@ -158,14 +165,30 @@ class Sweep:
             a = self.parent[a]
         return out
 
-    def up(self, i: int, W: Any, ends: list[dict[str, Any]], back: Any) -> list[tuple[int, Any]]:
+    def end_kernels(self, i: int) -> SectionKernels:
+        """The kernels of section i's end data (``force_back``, ``mass_end``,
+        ``coriolis_end``, ``rows_back``): those of its number of modes."""
+        return self._end_kernels[i]
+
+    def m_of(self, i: int) -> int:
+        """The number of coordinates of section i."""
+        return self._end_kernels[i].m
+
+    def back(self, i: int, cols: int) -> Any:
+        """Section i's ``force_back(cols)`` kernel, linked: (R, t, S, W) → (Sᵀ W, Pᵀ W)."""
+        key = (id(self._end_kernels[i]), cols)
+        if key not in self._backs:
+            self._backs[key] = linked(self._end_kernels[i].force_back(cols))
+        return self._backs[key]
+
+    def up(self, i: int, W: Any, ends: list[dict[str, Any]], cols: int) -> list[tuple[int, Any]]:
         """(a, S_{E_a}ᵀ W) for each ancestor a of section i: W (section i's force matrix at
-        its start) carried towards the base (W ← P_{E_a}ᵀ Aᵀ W)."""
+        its start, 6 × ``cols``) carried towards the base (W ← P_{E_a}ᵀ Aᵀ W)."""
         out = []
         c = i
         for a in self.ancestors(i):
             e = ends[a]
-            SW, W = back(e["R_E"], e["t_E"], e["S_E"], self.to_parent(c, W))
+            SW, W = self.back(a, cols)(e["R_E"], e["t_E"], e["S_E"], self.to_parent(c, W))
             out.append((a, SW))
             c = a
         return out
@@ -252,14 +275,13 @@ class Sweep:
         """The n × n matrix of N × N blocks; a missing (a, b) is the transpose of (b, a),
         zero if both are missing (sections of different branches of a tree)."""
         rows = []
-        m = self.kernels.m
         for a in range(self.N):
             row = []
             for b in range(self.N):
                 blk = blocks.get((a, b))
                 if blk is None:
                     other = blocks.get((b, a))
-                    blk = self.zeros(like, m, m) if other is None else other.T
+                    blk = self.zeros(like, self.m_of(a), self.m_of(b)) if other is None else other.T
                 row.append(blk)
             rows.append(ca.horzcat(*row))
         return ca.vertcat(*rows)
@@ -272,16 +294,15 @@ class Sweep:
         cols: int = 1,
     ) -> Any:
         """The backward pass: τ_l = τ_l^loc + S_Eᵀ W_l, W_{l−1} = W_l^loc + P_Eᵀ W_l."""
-        back = linked(self.kernels.force_back(cols))
         parts: list[Any] = [None] * self.N
         arriving: dict[int, Any] = {}  # the children's root wrenches at each section's end
         for i in range(self.N - 1, -1, -1):
             o = outs[i]
-            tau_i = o[tau_key] if tau_key else self.zeros(o["S_E"], self.kernels.m, cols)
+            tau_i = o[tau_key] if tau_key else self.zeros(o["S_E"], self.m_of(i), cols)
             W_i = o["W"] if tau_key else self.zeros(o["S_E"], 6, cols)
             W = arriving.get(i)
             if W is not None:
-                SW, PW = back(o["R_E"], o["t_E"], o["S_E"], W)
+                SW, PW = self.back(i, cols)(o["R_E"], o["t_E"], o["S_E"], W)
                 tau_i, W_i = tau_i + SW, W_i + PW
             for SW, PW in terms.get(i, []):
                 tau_i, W_i = tau_i - SW, W_i - PW
@@ -299,8 +320,6 @@ class Sweep:
         self, q: Any, local: list[dict[str, Any]], force_key: str = "W"
     ) -> tuple[Any, list[Any]]:
         """M-like symmetric assembly from per-section (diag, W, Xc, R_E, t_E, S_E)."""
-        end = linked(self.kernels.mass_end)
-        back = linked(self.kernels.force_back(self.kernels.m))
         blocks: dict[tuple[int, int], Any] = {}
         forces: list[Any] = [None] * self.N
         arriving: dict[int, Any] = {}  # the children's composites at each section's end
@@ -309,11 +328,11 @@ class Sweep:
             diag, W, Xc_i = o["diag"], o[force_key], o["Xc"]
             Xc = arriving.get(i)
             if Xc is not None:
-                d2, W2, X2 = end(o["R_E"], o["t_E"], o["S_E"], Xc)
+                d2, W2, X2 = linked(self.end_kernels(i).mass_end)(o["R_E"], o["t_E"], o["S_E"], Xc)
                 diag, W, Xc_i = diag + d2, W + W2, Xc_i + X2
             blocks[(i, i)] = diag
             forces[i] = W
             self.arrive(arriving, i, self.composite_to_parent(i, Xc_i))
-            for a, SW in self.up(i, W, local, back):
+            for a, SW in self.up(i, W, local, self.m_of(i)):
                 blocks[(a, i)] = SW
         return self.blocks(q, blocks), forces

@@ -54,11 +54,20 @@ def _body_lines(model: Any) -> list[str]:
     rigid = {b.name: b for b in model.model.bodies}
     lines = []
     for b in model.config.bodies:
-        if b.name in rigid:
-            lines.append(f"{b.name}: rigid, {rigid[b.name].mass:g} kg at {rigid[b.name].X:g} m")
-            continue
         jt = joint[b.name]
+        on_joint = {j.section: j.name for j in model.model.joints}
+        if b.name in rigid:
+            body = rigid[b.name]
+            where = f"at {body.X:g} m"
+            if body.section in on_joint:  # riding on a joint with a degree of freedom
+                where = f"on {on_joint[body.section]}"
+            lines.append(f"{b.name}: rigid, {body.mass:g} kg {where}")
+            continue
         where = "the world" if jt.at is None else f"{jt.parent!r} at {jt.at:g} m"
+        if jt.dof:
+            where = f"{jt.parent!r} by a {jt.kind} joint"
+        elif jt.parent not in ("world", "rod") and jt.at is None:
+            where = f"{jt.parent!r}"
         lines.append(f"{b.name}: rod, {b.rod.sections} sections, {b.rod.length:g} m, on {where}")
     return lines
 

@@ -1,0 +1,340 @@
+"""Joints with a degree of freedom ([[joints]] kind revolute, prismatic; docs/bodies.md).
+
+References written here, independent of pcs_sym.algorithms: the textbook equations of a
+compound double pendulum (Lagrange, absolute angles) integrated by scipy's solve_ivp, the
+exact cosine of a mass on a spring, the same rod on a fixed joint turned by the joint's
+angle, energy conservation and finite differences.
+"""
+
+import numpy as np
+import pytest
+import scipy.integrate
+
+import pcs_sym
+from pcs_sym.cli import main
+from pcs_sym.config import config_from_dict
+from pcs_sym.simulate import simulate
+
+from .conftest import energy_drift, rotation
+
+#: joint frames whose x axis points down (world −y), z out of the plane
+DOWN = [[0, 1, 0], [-1, 0, 0], [0, 0, 1]]
+G = 9.81
+M1, M2, C1, C2, L1, I1, I2 = 1.0, 0.5, 0.2, 0.15, 0.4, 2e-4, 3e-4
+#: a short [rod] hanging along gravity (only bending, so q = 0 stays its equilibrium)
+HANGING_ROD = {
+    "sections": 1,
+    "length": 0.1,
+    "radius": 0.005,
+    "youngs_modulus": 1e6,
+    "poisson_ratio": 0.45,
+    "density": 1000.0,
+    "shear_viscosity": 0.0,
+    "strain_modes": ["kz"],
+}
+
+
+def inertia(I):
+    return [[I, 0, 0], [0, I, 0], [0, 0, I]]
+
+
+def robot(bodies, joints, rod=HANGING_ROD, base=None):
+    return config_from_dict(
+        {
+            "rod": rod,
+            "base": base or {"rotation": DOWN, "position": [0.5, 0, 0]},
+            "environment": {"gravity": [0, -G, 0]},
+            "loads": [],
+            "actuators": [],
+            "bodies": bodies,
+            "joints": joints,
+        }
+    )
+
+
+def pendulum(stiffness=0.0, damping=0.0):
+    """Two rigid links on two revolute joints hung from the world beside the [rod]."""
+    return robot(
+        [
+            {"name": "l1", "kind": "rigid", "mass": M1, "com": [C1, 0, 0], "inertia": inertia(I1)},
+            {"name": "l2", "kind": "rigid", "mass": M2, "com": [C2, 0, 0], "inertia": inertia(I2)},
+        ],
+        [
+            {"parent": "world", "child": "l1", "kind": "revolute", "rotation": DOWN},
+            {
+                "parent": "l1",
+                "child": "l2",
+                "kind": "revolute",
+                "position": [L1, 0, 0],
+                "axis": [0, 0, 1],
+                "stiffness": stiffness,
+                "damping": damping,
+            },
+        ],
+    )
+
+
+def textbook_mass(th1, th2):
+    """The double pendulum's mass matrix in the absolute angles (θ1, θ2) from the vertical."""
+    a12 = M2 * L1 * C2 * np.cos(th1 - th2)
+    return np.array([[M1 * C1**2 + I1 + M2 * L1**2, a12], [a12, M2 * C2**2 + I2]])
+
+
+def textbook_rhs(t, x):
+    """Lagrange's equations of the compound double pendulum (absolute angles)."""
+    th1, th2, w1, w2 = x
+    s = np.sin(th1 - th2)
+    rhs = np.array(
+        [
+            -M2 * L1 * C2 * s * w2**2 - (M1 * C1 + M2 * L1) * G * np.sin(th1),
+            M2 * L1 * C2 * s * w1**2 - M2 * G * C2 * np.sin(th2),
+        ]
+    )
+    return np.concatenate([[w1, w2], np.linalg.solve(textbook_mass(th1, th2), rhs)])
+
+
+@pytest.fixture(scope="module")
+def double_pendulum():
+    return pcs_sym.build_model(pendulum())
+
+
+def test_double_pendulum_mass_matrix_is_the_textbook_one(double_pendulum, rng):
+    """q = (κ_rod, θ1, φ2) with θ2 = θ1 + φ2: M's joint block is Tᵀ A(θ) T."""
+    m = double_pendulum
+    assert m.n == 3
+    T = np.array([[1.0, 0.0], [1.0, 1.0]])
+    for _ in range(3):
+        q = np.concatenate([[0.0], rng.uniform(-2, 2, 2)])
+        M = np.asarray(m.M(q))
+        ref = T.T @ textbook_mass(q[1], q[1] + q[2]) @ T
+        np.testing.assert_allclose(M[1:, 1:], ref, rtol=0, atol=1e-13)
+        assert np.abs(M[0, 1:]).max() == 0.0  # the rod and the pendulum: other branches
+
+
+def test_double_pendulum_motion_matches_solve_ivp(double_pendulum):
+    """5 s of free swing from (θ1, φ2) = (0.6, −0.4) rad: the joint angles equal the
+    textbook equations' within 1e-8 rad (both DOP853, rtol 1e-12)."""
+    m = double_pendulum
+    q0 = np.array([0.0, 0.6, -0.4])
+    x0 = np.concatenate([q0, np.zeros(3)])
+    traj = simulate(m, 5.0, x0, method="DOP853", rtol=1e-12, atol=1e-14, dt_out=0.05)
+    assert traj.success
+    assert np.abs(traj.q[:, 0]).max() == 0.0  # the hanging rod stays at rest
+    ref = scipy.integrate.solve_ivp(
+        textbook_rhs,
+        (0.0, 5.0),
+        [0.6, 0.2, 0.0, 0.0],
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-14,
+        t_eval=traj.t,
+    )
+    th1, th2 = ref.y[0], ref.y[1]
+    assert np.ptp(th2) > 0.5  # a real swing
+    assert np.abs(traj.q[:, 1] - th1).max() <= 1e-8
+    assert np.abs(traj.q[:, 1] + traj.q[:, 2] - th2).max() <= 1e-8
+
+
+def test_prismatic_spring_is_an_exact_cosine():
+    """A mass m on a prismatic joint along gravity with spring k about ``rest``: from
+    rest, d(t) − rest = (m g / k)(1 − cos √(k/m) t) (q is d − rest)."""
+    m_, k, rest = 0.2, 50.0, 0.05
+    cfg = robot(
+        [{"name": "bob", "kind": "rigid", "mass": m_, "inertia": inertia(1e-5)}],
+        [
+            {
+                "parent": "world",
+                "child": "bob",
+                "kind": "prismatic",
+                "rotation": rotation(2, 0.3).tolist(),
+                "axis": [0, -1, 0],  # joint y turned by 0.3 rad about z: a tilted axis
+                "stiffness": k,
+                "rest": rest,
+            }
+        ],
+    )
+    model = pcs_sym.build_model(cfg)
+    traj = simulate(model, 1.0, None, method="DOP853", rtol=1e-12, atol=1e-14, dt_out=0.01)
+    assert traj.success
+    a = np.array([np.sin(0.3), -np.cos(0.3), 0.0])  # the axis in the world
+    amp = m_ * G * (-a[1]) / k
+    ref = amp * (1.0 - np.cos(np.sqrt(k / m_) * traj.t))
+    assert np.abs(traj.q[:, 1] - ref).max() <= 1e-9 * amp
+
+
+def hybrid(kind="revolute", angle=None):
+    """A planar rod with a revolute joint on its tip carrying a link, a prismatic joint on
+    the link carrying a box, and a rod body on a revolute joint on the world."""
+    rod = HANGING_ROD | {"sections": 2, "strain_modes": "planar", "length": 0.2}
+    arm = {"name": "arm", "kind": "rod", "sections": 2, "length": 0.15, "radius": 0.004}
+    if kind == "fixed":
+        root = {"parent": "world", "child": "arm", "kind": "fixed", "rotation": angle}
+    else:
+        root = {
+            "parent": "world",
+            "child": "arm",
+            "kind": "revolute",
+            "axis": [0.0, 0.6, 0.8],
+            "stiffness": 0.3,
+            "damping": 0.01,
+        }
+    return robot(
+        [
+            {
+                "name": "link",
+                "kind": "rigid",
+                "mass": 0.05,
+                "com": [0.03, 0.01, 0.0],
+                "inertia": [[2e-5, 1e-6, 0], [1e-6, 3e-5, 0], [0, 0, 4e-5]],
+            },
+            {
+                "name": "box",
+                "kind": "rigid",
+                "mass": 0.02,
+                "com": [0.0, 0.0, 0.01],
+                "inertia": inertia(1e-6),
+            },
+            arm,
+        ],
+        [
+            {
+                "parent": "rod",
+                "child": "link",
+                "kind": "revolute",
+                "stiffness": 0.2,
+                "damping": 0.003,
+                "rest": 0.1,
+                "rotation": rotation(0, 0.4).tolist(),
+                "axis": [0.0, 0.0, 1.0],
+            },
+            {
+                "parent": "link",
+                "child": "box",
+                "kind": "prismatic",
+                "position": [0.06, 0, 0],
+                "axis": [0.6, 0.0, 0.8],
+                "stiffness": 5.0,
+                "damping": 0.02,
+            },
+            root,
+        ],
+        rod=rod,
+    )
+
+
+@pytest.fixture(scope="module")
+def hybrid_model():
+    return pcs_sym.build_model(hybrid())
+
+
+def test_properties_with_joints(hybrid_model, rng):
+    """M SPD; Ṁ (finite differences along q̇) − 2C̄ skew; C q̇ = Christoffel; Y Θ = τ and
+    Y_r Θ with the joints' stiffness and damping among Θ's entries."""
+    tree = hybrid_model
+    n = tree.n
+    assert n == 6 + 3 + 6  # rod (2 × 3), three joints, arm (2 × 3)
+    for _ in range(2):
+        q, dq, ddq = (rng.standard_normal(n) for _ in range(3))
+        M = np.asarray(tree.M(q))
+        assert np.abs(M - M.T).max() <= 1e-15 * np.abs(M).max()
+        assert np.linalg.eigvalsh(0.5 * (M + M.T)).min() > 0
+        h = 1e-6
+        Mdot = (np.asarray(tree.M(q + h * dq)) - np.asarray(tree.M(q - h * dq))) / (2 * h)
+        S = Mdot - 2 * np.asarray(tree.C(q, dq))
+        assert np.abs(S + S.T).max() <= 1e-7 * np.abs(Mdot).max()
+        Cg = np.asarray(tree.C_christoffel(q, dq))
+        np.testing.assert_allclose(np.asarray(tree.C(q, dq)) @ dq, Cg @ dq, atol=1e-13)
+        tau = np.asarray(tree.id(q, dq, ddq)).ravel()
+        Y = np.asarray(tree.Y(q, dq, ddq))
+        assert np.abs(Y @ tree.theta_nominal - tau).max() <= 1e-12 * np.abs(tau).max()
+        dq_r, ddq_r = rng.standard_normal(n), rng.standard_normal(n)
+        ref = M @ ddq_r + np.asarray(tree.C(q, dq)) @ dq_r + tree.K_matrix @ q
+        ref = ref + tree.V_matrix @ dq_r - np.asarray(tree.G(q)).ravel()  # D = 0: no fluid
+        Y_r = np.asarray(tree.Y_r(q, dq, dq_r, ddq_r))
+        assert np.abs(Y_r @ tree.theta_nominal - ref).max() <= 1e-12 * np.abs(ref).max()
+
+
+def test_joint_stiffness_and_damping_are_their_entries(hybrid_model):
+    """The joints' K and D entries are their stiffness and damping, nothing else couples."""
+    tree = hybrid_model
+    names = list(tree.model.basis.names)
+    i, j, k = (
+        names.index(f"joint:{c}.{m}") for c, m in (("link", "kz"), ("box", "ez"), ("arm", "kz"))
+    )
+    K = np.asarray(tree.K_matrix)
+    assert (K[i, i], K[j, j], K[k, k]) == (0.2, 5.0, 0.3)
+    for r in (i, j, k):
+        assert np.count_nonzero(K[r]) == 1
+
+
+def test_a_rod_on_a_revolute_joint_is_the_rod_turned_by_its_angle(hybrid_model, rng):
+    """At joint angle θ (axis a) the arm's M block and gravity equal those of the arm on a
+    fixed joint whose rotation is exp(θ â) (Rodrigues, written here)."""
+    a = np.array([0.0, 0.6, 0.8])
+    theta = 0.7
+    A = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    R = np.eye(3) + np.sin(theta) * A + (1 - np.cos(theta)) * A @ A
+    fixed = pcs_sym.build_model(hybrid("fixed", R.tolist()))
+    names = list(hybrid_model.model.basis.names)
+    # the arm's sections are s6, s7 after the joints; on the fixed joint s3, s4 after [rod]
+    rename = {"s3": "s6", "s4": "s7"}
+    fixed_names = [
+        rename.get(x.split(".")[0], x.split(".")[0]) + x[2:] if x[0] == "s" else x
+        for x in fixed.model.basis.names
+    ]
+    keep = [names.index(x) for x in fixed_names]
+    arm = [names.index(x) for x in fixed_names if x[:3] in ("s6.", "s7.")]
+    fixed_arm = [fixed_names.index(names[c]) for c in arm]
+    q_f = rng.standard_normal(fixed.n)
+    q = np.zeros(hybrid_model.n)
+    q[keep] = q_f
+    q[names.index("joint:arm.kz")] = theta
+    Mj, Mf = np.asarray(hybrid_model.M(q)), np.asarray(fixed.M(q_f))
+    np.testing.assert_allclose(Mj[np.ix_(arm, arm)], Mf[np.ix_(fixed_arm, fixed_arm)], atol=1e-14)
+    Gj, Gf = np.asarray(hybrid_model.G(q)).ravel(), np.asarray(fixed.G(q_f)).ravel()
+    np.testing.assert_allclose(Gj[arm], Gf[fixed_arm], rtol=0, atol=1e-12 * np.abs(Gf).max())
+
+
+def test_energy_is_conserved_without_damping():
+    """The double pendulum with a spring at its elbow: E(t) constant to 1e-7 of its swing."""
+    model = pcs_sym.build_model(pendulum(stiffness=0.5))
+    drift, swing = energy_drift(model, 0.5, 0.01)
+    assert swing > 1e-2 or swing == 0.0
+    assert drift <= 1e-7 * max(swing, 1.0)
+
+
+BAD = """
+[rod]
+sections = 2
+length = 0.2
+[[bodies]]
+name = "p"
+kind = "rigid"
+mass = 0.05
+inertia = [[1e-6, 0, 0], [0, 1e-6, 0], [0, 0, 1e-6]]
+[[joints]]
+parent = "{parent}"
+child = "p"
+{extra}
+"""
+
+
+@pytest.mark.parametrize(
+    "parent, extra, word",
+    [
+        ("rod", 'kind = "universal"', "universal"),
+        ("rod", 'kind = "spherical"', "spherical"),
+        ("rod", 'kind = "revolute"\nlimits = [-1.0, 1.0]', "limits"),
+        ("rod", 'kind = "revolute"\naxis = [0, 0, 2]', "axis"),
+        ("rod", 'kind = "prismatic"\nstiffness = -1.0', "stiffness"),
+        ("rod", 'kind = "revolute"\nat = 0.05', "at"),
+        ("rod", 'kind = "fixed"\naxis = [0, 0, 1]', "axis"),
+    ],
+)
+def test_bad_joints_exit_2(tmp_path, capsys, parent, extra, word):
+    """What is not built or not valid: exit 2 and one line naming the key."""
+    path = tmp_path / "bad.toml"
+    path.write_text(BAD.format(parent=parent, extra=extra))
+    assert main(["info", "--config", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and word in err[0]
