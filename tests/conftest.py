@@ -152,3 +152,58 @@ def ocp_cache(tmp_path_factory):
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("PCS_SYM_CACHE", str(root))
         yield root
+
+
+def check_properties(model, rng, samples=3, atol_christoffel=1e-14):
+    """At random states: M symmetric, Ṁ (finite differences along q̇) − 2C̄ skew,
+    C̄ q̇ = C_Γ q̇, Y Θ = τ and Y_r Θ = M q̈_r + C̄ q̇_r + K q + V q̇_r − G (no fluid)."""
+    n = model.n
+    for _ in range(samples):
+        q, dq, ddq = (rng.standard_normal(n) for _ in range(3))
+        M = np.asarray(model.M(q))
+        assert np.abs(M - M.T).max() <= 1e-15 * np.abs(M).max()
+        h = 1e-6
+        Mdot = (np.asarray(model.M(q + h * dq)) - np.asarray(model.M(q - h * dq))) / (2 * h)
+        S = Mdot - 2 * np.asarray(model.C(q, dq))
+        assert np.abs(S + S.T).max() <= 1e-7 * np.abs(Mdot).max()
+        Cg = np.asarray(model.C_christoffel(q, dq))
+        np.testing.assert_allclose(np.asarray(model.C(q, dq)) @ dq, Cg @ dq, atol=atol_christoffel)
+        tau = np.asarray(model.id(q, dq, ddq)).ravel()
+        Y = np.asarray(model.Y(q, dq, ddq))
+        assert np.abs(Y @ model.theta_nominal - tau).max() <= 1e-12 * np.abs(tau).max()
+        dq_r, ddq_r = rng.standard_normal(n), rng.standard_normal(n)
+        ref = M @ ddq_r + np.asarray(model.C(q, dq)) @ dq_r + model.K_matrix @ q
+        ref = ref + model.V_matrix @ dq_r - np.asarray(model.G(q)).ravel()
+        Y_r = np.asarray(model.Y_r(q, dq, dq_r, ddq_r))
+        assert np.abs(Y_r @ model.theta_nominal - ref).max() <= 1e-12 * np.abs(ref).max()
+        yield M
+
+
+def run_example(main, example, tmp_path, capsys):
+    """`statics`, `check`, `simulate` (0.02 s, RK45, saved) and `render` of an example
+    through the CLI, each exiting 0 and `check` passing; returns `statics`' JSON."""
+    import json
+
+    ex = str(example)
+    assert main(["statics", "--config", ex, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["converged"] is True
+    assert main(["check", "--samples", "2", "--config", ex, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["passed"] is True
+    traj = tmp_path / "run.npz"
+    args = ["simulate", "--config", ex, "--controller", "none", "--time", "0.02"]
+    assert main([*args, "--method", "RK45", "--out", str(traj), "--json"]) == 0
+    capsys.readouterr()
+    assert traj.exists()
+    png = tmp_path / "run.png"
+    assert main(["render", "--config", ex, "--statics", "--out", str(png)]) == 0
+    assert png.stat().st_size > 0
+    return out
+
+
+def cli_error(main, tmp_path, capsys, text):
+    """`info` on a config of TOML ``text``: (exit code, stderr stripped)."""
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    code = main(["info", "--config", str(path)])
+    return code, capsys.readouterr().err.strip()

@@ -21,7 +21,7 @@ from pcs_sym.cli import main
 from pcs_sym.config import config_from_dict
 from pcs_sym.errors import ConfigError
 
-from .conftest import energy_drift, rotation
+from .conftest import check_properties, energy_drift, rotation
 
 L = 0.2
 G_WORLD = np.array([0.0, 0.0, -9.81])
@@ -132,25 +132,8 @@ def test_mass_matrix_adds_the_bodies_inertia(tree, rod_only, rng):
 
 def test_properties_with_bodies(tree, rng):
     """M SPD; Ṁ (finite differences along q̇) − 2C̄ skew; C q̇ = Christoffel; Y Θ = τ."""
-    n = tree.n
-    for _ in range(3):
-        q, dq, ddq = (rng.standard_normal(n) for _ in range(3))
-        M = np.asarray(tree.M(q))
-        assert np.abs(M - M.T).max() <= 1e-15 * np.abs(M).max()
-        h = 1e-6
-        Mdot = (np.asarray(tree.M(q + h * dq)) - np.asarray(tree.M(q - h * dq))) / (2 * h)
-        S = Mdot - 2 * np.asarray(tree.C(q, dq))
-        assert np.abs(S + S.T).max() <= 1e-7 * np.abs(Mdot).max()
-        Cg = np.asarray(tree.C_christoffel(q, dq))
-        np.testing.assert_allclose(np.asarray(tree.C(q, dq)) @ dq, Cg @ dq, atol=1e-14)
-        tau = np.asarray(tree.id(q, dq, ddq)).ravel()
-        Y = np.asarray(tree.Y(q, dq, ddq))
-        assert np.abs(Y @ tree.theta_nominal - tau).max() <= 1e-12 * np.abs(tau).max()
-        dq_r, ddq_r = rng.standard_normal(n), rng.standard_normal(n)
-        ref = M @ ddq_r + np.asarray(tree.C(q, dq)) @ dq_r + tree.K_matrix @ q
-        ref = ref - np.asarray(tree.G(q)).ravel()
-        Y_r = np.asarray(tree.Y_r(q, dq, dq_r, ddq_r))
-        assert np.abs(Y_r @ tree.theta_nominal - ref).max() <= 1e-12 * np.abs(ref).max()
+    for _ in check_properties(tree, rng):
+        pass
 
 
 def test_regressor_columns_are_the_bodies_parameters(tree, rng):

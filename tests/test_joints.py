@@ -6,6 +6,8 @@ exact cosine of a mass on a spring, the same rod on a fixed joint turned by the 
 angle, energy conservation and finite differences.
 """
 
+import pathlib
+
 import numpy as np
 import pytest
 import scipy.integrate
@@ -15,7 +17,7 @@ from pcs_sym.cli import main
 from pcs_sym.config import config_from_dict
 from pcs_sym.simulate import simulate
 
-from .conftest import energy_drift, rotation
+from .conftest import check_properties, cli_error, rotation, run_example
 
 #: joint frames whose x axis points down (world −y), z out of the plane
 DOWN = [[0, 1, 0], [-1, 0, 0], [0, 0, 1]]
@@ -230,28 +232,9 @@ def hybrid_model():
 def test_properties_with_joints(hybrid_model, rng):
     """M SPD; Ṁ (finite differences along q̇) − 2C̄ skew; C q̇ = Christoffel; Y Θ = τ and
     Y_r Θ with the joints' stiffness and damping among Θ's entries."""
-    tree = hybrid_model
-    n = tree.n
-    assert n == 6 + 3 + 6  # rod (2 × 3), three joints, arm (2 × 3)
-    for _ in range(2):
-        q, dq, ddq = (rng.standard_normal(n) for _ in range(3))
-        M = np.asarray(tree.M(q))
-        assert np.abs(M - M.T).max() <= 1e-15 * np.abs(M).max()
+    assert hybrid_model.n == 6 + 3 + 6  # rod (2 × 3), three joints, arm (2 × 3)
+    for M in check_properties(hybrid_model, rng, samples=2, atol_christoffel=1e-13):
         assert np.linalg.eigvalsh(0.5 * (M + M.T)).min() > 0
-        h = 1e-6
-        Mdot = (np.asarray(tree.M(q + h * dq)) - np.asarray(tree.M(q - h * dq))) / (2 * h)
-        S = Mdot - 2 * np.asarray(tree.C(q, dq))
-        assert np.abs(S + S.T).max() <= 1e-7 * np.abs(Mdot).max()
-        Cg = np.asarray(tree.C_christoffel(q, dq))
-        np.testing.assert_allclose(np.asarray(tree.C(q, dq)) @ dq, Cg @ dq, atol=1e-13)
-        tau = np.asarray(tree.id(q, dq, ddq)).ravel()
-        Y = np.asarray(tree.Y(q, dq, ddq))
-        assert np.abs(Y @ tree.theta_nominal - tau).max() <= 1e-12 * np.abs(tau).max()
-        dq_r, ddq_r = rng.standard_normal(n), rng.standard_normal(n)
-        ref = M @ ddq_r + np.asarray(tree.C(q, dq)) @ dq_r + tree.K_matrix @ q
-        ref = ref + tree.V_matrix @ dq_r - np.asarray(tree.G(q)).ravel()  # D = 0: no fluid
-        Y_r = np.asarray(tree.Y_r(q, dq, dq_r, ddq_r))
-        assert np.abs(Y_r @ tree.theta_nominal - ref).max() <= 1e-12 * np.abs(ref).max()
 
 
 def test_joint_stiffness_and_damping_are_their_entries(hybrid_model):
@@ -296,11 +279,28 @@ def test_a_rod_on_a_revolute_joint_is_the_rod_turned_by_its_angle(hybrid_model, 
 
 
 def test_energy_is_conserved_without_damping():
-    """The double pendulum with a spring at its elbow: E(t) constant to 1e-7 of its swing."""
+    """The double pendulum with a spring at its elbow, released at (θ1, φ2) = (0.8, 0.5):
+    E(t) constant to 1e-7 of its kinetic swing (DOP853, rtol 1e-12)."""
     model = pcs_sym.build_model(pendulum(stiffness=0.5))
-    drift, swing = energy_drift(model, 0.5, 0.01)
-    assert swing > 1e-2 or swing == 0.0
-    assert drift <= 1e-7 * max(swing, 1.0)
+    x0 = np.array([0.0, 0.8, 0.5, 0.0, 0.0, 0.0])
+    traj = simulate(model, 1.0, x0, method="DOP853", rtol=1e-12, atol=1e-14, dt_out=0.01)
+    assert traj.success
+    E = np.array(
+        [np.asarray(model.energy(q, dq)[:2]).ravel() for q, dq in zip(traj.q, traj.dq, strict=True)]
+    )
+    swing = np.ptp(E[:, 1])
+    assert swing > 0.1  # J: a real swing
+    assert np.abs(E[:, 0] - E[0, 0]).max() <= 1e-7 * swing
+    # the energy is the textbook one: T + V of the links plus ½ k φ2²
+    th1, th2 = traj.q[-1, 1], traj.q[-1, 1] + traj.q[-1, 2]
+    w = np.array([traj.dq[-1, 1], traj.dq[-1, 1] + traj.dq[-1, 2]])
+    T = 0.5 * w @ textbook_mass(th1, th2) @ w
+    V = -M1 * G * C1 * np.cos(th1) - M2 * G * (L1 * np.cos(th1) + C2 * np.cos(th2))
+    V += 0.25 * traj.q[-1, 2] ** 2
+    # the hanging rod's own energy: the model's at θ = 0 minus the links' V there
+    E_0 = float(np.asarray(model.energy(traj.q[-1] * [1, 0, 0], 0 * traj.dq[-1])[0]).ravel()[0])
+    E_rod = E_0 + M1 * G * C1 + M2 * G * (L1 + C2)
+    assert abs(E[-1, 0] - E_rod - (T + V)) <= 1e-9 * swing
 
 
 BAD = """
@@ -333,8 +333,23 @@ child = "p"
 )
 def test_bad_joints_exit_2(tmp_path, capsys, parent, extra, word):
     """What is not built or not valid: exit 2 and one line naming the key."""
-    path = tmp_path / "bad.toml"
-    path.write_text(BAD.format(parent=parent, extra=extra))
-    assert main(["info", "--config", str(path)]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and word in err[0]
+    code, err = cli_error(main, tmp_path, capsys, BAD.format(parent=parent, extra=extra))
+    assert code == 2
+    assert len(err.splitlines()) == 1 and word in err
+
+
+EXAMPLE = pathlib.Path(__file__).resolve().parent.parent / "examples" / "hybrid_arm.toml"
+
+
+def test_the_hybrid_arm_runs_through_the_cli(tmp_path, capsys):
+    """`statics`, `simulate`, `check` and `render` on examples/hybrid_arm.toml, exit 0; at the
+    equilibrium the shoulder's spring torque k (θ − θ*) balances the weights beyond it:
+    K q = G on the shoulder's coordinate (the rows of a joint hold k and its own G only)."""
+    ex = str(EXAMPLE)
+    out = run_example(main, EXAMPLE, tmp_path, capsys)
+    model = pcs_sym.build_model(pcs_sym.load_config(ex))
+    q = np.asarray(out["q"])
+    j = list(model.model.basis.names).index("joint:upper.kz")
+    G = np.asarray(model.G(q)).ravel()
+    assert abs(0.6 * q[j] - G[j]) <= 1e-9 * abs(G[j])
+    assert abs(q[j]) > 1e-2  # the weights turn the shoulder off its rest angle

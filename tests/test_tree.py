@@ -9,7 +9,6 @@ conservation.
 """
 
 import dataclasses
-import json
 import pathlib
 
 import casadi as ca
@@ -23,7 +22,7 @@ from pcs_sym.cli import main
 from pcs_sym.config import config_from_dict
 from pcs_sym.errors import ConfigError
 
-from .conftest import energy_drift, rotation
+from .conftest import energy_drift, rotation, run_example
 from .test_bodies import ROD as BODIES_ROD
 
 EXAMPLE = pathlib.Path(__file__).resolve().parent.parent / "examples" / "y_branch.toml"
@@ -312,19 +311,7 @@ def test_the_example_runs_through_the_cli(tmp_path, capsys):
     from pcs_sym.render.scene import render
 
     ex = str(EXAMPLE)
-    assert main(["statics", "--config", ex, "--json"]) == 0
-    out = json.loads(capsys.readouterr().out)
-    assert out["converged"] is True
-    assert main(["check", "--samples", "2", "--config", ex, "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["passed"] is True
-    traj = tmp_path / "y.npz"
-    args = ["simulate", "--config", ex, "--controller", "none", "--time", "0.02"]
-    assert main([*args, "--method", "RK45", "--out", str(traj), "--json"]) == 0
-    capsys.readouterr()
-    assert traj.exists()
-    png = tmp_path / "y.png"
-    assert main(["render", "--config", ex, "--statics", "--out", str(png)]) == 0
-    assert png.stat().st_size > 0
+    run_example(main, EXAMPLE, tmp_path, capsys)
     model = pcs_sym.build_model(pcs_sym.load_config(ex))
     trunk = pcs_sym.build_model(dataclasses.replace(model.config, bodies=(), joints=()))
     q = np.zeros(model.n)
