@@ -546,14 +546,19 @@ class Model:
 
     @property
     def rod_sections(self) -> int:
-        """The sections of the ``[rod]`` (all sections unless a tree)."""
-        return self.rods[0].count if self.rods else self.sections
+        """The sections of the ``[rod]`` (all sections unless a tree; the joints' and the
+        rod bodies' sections come after them)."""
+        return self.rods[0].count if self.rods else self.sections - len(self.joints)
 
     def refuse_tree(self, what: str) -> None:
-        """ConfigError naming ``what`` if the model is a tree of rods (not tree-aware yet)."""
+        """ConfigError naming ``what`` if the model is a tree of rods or has joints with a
+        degree of freedom (not tree-aware yet)."""
+        if self.joints and not self.rods:
+            raise ConfigError(
+                f"joints: revolute and prismatic joints are not supported by {what} yet "
+                f'(expected only kind = "fixed" joints)'
+            )
         if self.rods:
-            from .errors import ConfigError
-
             raise ConfigError(
                 f"bodies: a tree of rods is not supported by {what} yet (expected no "
                 f'[[bodies]] of kind "rod")'
@@ -1095,6 +1100,11 @@ def _tree_rods(cfg: RobotConfig) -> tuple[list[str], list[Any]]:
             names.append(body.name)
             rods.append(body.rod)
         return names, rods
+    if cfg.obstacles:
+        raise ConfigError(
+            "obstacles: revolute and prismatic joints are not supported by contact yet "
+            '(expected only kind = "fixed" joints)'
+        )
     # with joints of one degree of freedom: each joint's section after its parent's root
     from .config_bodies import joint_part, root_placements
 

@@ -104,6 +104,7 @@ def test_double_pendulum_mass_matrix_is_the_textbook_one(double_pendulum, rng):
     """q = (κ_rod, θ1, φ2) with θ2 = θ1 + φ2: M's joint block is Tᵀ A(θ) T."""
     m = double_pendulum
     assert m.n == 3
+    assert m.model.length == 0.1 and m.model.rod_sections == 1  # the [rod] alone
     T = np.array([[1.0, 0.0], [1.0, 1.0]])
     for _ in range(3):
         q = np.concatenate([[0.0], rng.uniform(-2, 2, 2)])

@@ -84,7 +84,6 @@ class Sweep:
             self.kernels if model.section_modes(i) == modes else self._section_kernels[i]
             for i in range(self.N)
         ]
-        self._backs: dict[tuple[int, int], Any] = {}
         self.lengths = [float(x) for x in model.lengths]
         self.gravity = model.gravity_base
         self.parent = [model.section_parent(i) for i in range(self.N)]
@@ -176,10 +175,7 @@ class Sweep:
 
     def back(self, i: int, cols: int) -> Any:
         """Section i's ``force_back(cols)`` kernel, linked: (R, t, S, W) → (Sᵀ W, Pᵀ W)."""
-        key = (id(self._end_kernels[i]), cols)
-        if key not in self._backs:
-            self._backs[key] = linked(self._end_kernels[i].force_back(cols))
-        return self._backs[key]
+        return linked(self._end_kernels[i].force_back(cols))  # linked at each call
 
     def up(self, i: int, W: Any, ends: list[dict[str, Any]], cols: int) -> list[tuple[int, Any]]:
         """(a, S_{E_a}ᵀ W) for each ancestor a of section i: W (section i's force matrix at
