@@ -16,9 +16,9 @@ starts at the joint's pose in the world (its base pose), a rod joined to a rod s
 that rod's frame at ``at`` (a section end of it) times the offset. Rigid bodies may sit on
 any rod. A ``revolute`` or ``prismatic`` joint (about or along its unit ``axis`` in the
 joint frame, with ``stiffness``, ``damping`` and a ``rest`` value) is one more section of
-the tree with one degree of freedom (docs/bodies.md, joints); ``universal`` and
-``spherical`` joints and ``limits`` are refused (not supported yet); closed chains are
-:mod:`pcs_sym.config_constraints`.
+the tree with one degree of freedom, a ``spherical`` joint one with three (its rotation
+vector; docs/bodies.md, joints); ``universal`` joints and ``limits`` are refused (not
+supported yet); closed chains are :mod:`pcs_sym.config_constraints`.
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ _BODY_KEYS = ("name", "kind", "mass", "com", "inertia", "shape")
 _JOINT_KEYS = ("parent", "child", "kind", "at", "position", "rotation")
 _DOF_KEYS = ("axis", "stiffness", "damping", "rest", "limits")
 #: The joints with degrees of freedom that are built (one each).
-DOF_JOINT_KINDS: tuple[str, ...] = ("revolute", "prismatic")
+DOF_JOINT_KINDS: tuple[str, ...] = ("revolute", "prismatic", "spherical")
 _SHAPE_KEYS = {"sphere": ("kind", "radius"), "box": ("kind", "size")}
 _IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 _SYMMETRY_RTOL = 1e-12
@@ -182,7 +182,8 @@ class JointConfig:
     None on a rigid parent or the world) times the offset (``rotation``, ``position``).
     ``fixed``: ``child``'s frame is J. ``revolute``/``prismatic``: ``child``'s frame is
     J exp(θ â) (rad) or J translated by d a (m), a the unit ``axis`` in J; ``stiffness``
-    (N m/rad or N/m) and ``damping`` (N m s/rad or N s/m) act on θ − ``rest``."""
+    (N m/rad or N/m) and ``damping`` (N m s/rad or N s/m) act on θ − ``rest``.
+    ``spherical``: J exp(ψ̂), ψ the rotation vector (no axis, no rest)."""
 
     parent: str
     child: str
@@ -200,7 +201,7 @@ class JointConfig:
         if self.kind not in ("fixed", *DOF_JOINT_KINDS):
             raise ConfigError(
                 f'{path}.kind: "{self.kind}" joints are not supported yet (expected "fixed", '
-                f'"revolute" or "prismatic")'
+                f'"revolute", "prismatic" or "spherical")'
             )
         axis = np.asarray(values._vector3(self.axis, f"{path}.axis"), dtype=float)
         if abs(float(np.linalg.norm(axis)) - 1.0) > 1e-9:
@@ -225,7 +226,9 @@ class JointConfig:
     @property
     def axis_frame(self) -> np.ndarray:
         """R_a (3 × 3, proper): a rotation with R_a e_z = ``axis`` (the joint's section
-        turns about or moves along its own z axis, R_aᵀ â R_a = ê_z)."""
+        turns about or moves along its own z axis, R_aᵀ â R_a = ê_z); 1 if spherical."""
+        if self.kind == "spherical":
+            return np.eye(3)
         a = np.asarray(self.axis, dtype=float)
         e = np.eye(3)[int(np.argmin(np.abs(a)))]
         x = np.cross(e, a)
@@ -290,7 +293,13 @@ def _joint(entry: Mapping[str, Any], path: str) -> JointConfig:
     if kind not in ("fixed", *DOF_JOINT_KINDS):
         raise ConfigError(
             f'{path}.kind: "{kind}" joints are not supported yet (expected "fixed", '
-            f'"revolute" or "prismatic")'
+            f'"revolute", "prismatic" or "spherical")'
+        )
+    if kind == "spherical" and ("axis" in entry or "rest" in entry):
+        key = "axis" if "axis" in entry else "rest"
+        raise ConfigError(
+            f"{path}.{key}: a spherical joint has no {key} (expected none; it turns "
+            f"about every axis of the joint frame)"
         )
     if "limits" in entry:
         raise ConfigError(
@@ -381,7 +390,7 @@ def check_topology(
         if jt.child in rods and jt.parent not in rods | {WORLD} and not on_joint(jt.parent):
             raise ConfigError(
                 f"joints[{i}].parent: a rod on a rigid body is not supported yet unless the "
-                f'body rides on a revolute or prismatic joint (expected "world", a rod: '
+                f'body rides on a revolute, prismatic or spherical joint (expected "world", a rod: '
                 f"{', '.join(sorted(rods))}, or such a body), got {jt.parent!r}"
             )
         if jt.at is not None and jt.parent not in rods:

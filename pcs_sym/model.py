@@ -180,13 +180,14 @@ def strain_layout(
     modes: tuple[int, ...],
     sections: int,
     basis: StrainBasis,
-    joints: dict[int, tuple[str, int]] | None = None,
+    joints: dict[int, tuple[str, tuple[int, ...]]] | None = None,
 ) -> StrainLayout:
     """The same strain modes (indices into ξ) and basis in every section, in canonical order.
 
     A basis of degree p gives each mode p + 1 coordinates, mode-major ("s1.kz.0",
-    "s1.kz.1", …; docs/rods.md). ``joints``: section → (name, mode) of the joints' sections,
-    one coordinate each (named "joint:<child>.kz", a turn, or "joint:<child>.ez", a slide).
+    "s1.kz.1", …; docs/rods.md). ``joints``: section → (name, modes) of the joints' sections,
+    one coordinate per mode ("joint:<child>.kz": a turn, ".ez": a slide, ".kx", ".ky",
+    ".kz": a spherical joint's rotation vector).
     """
     idx = list(modes)
     B_i = mode_selection(idx)
@@ -204,14 +205,14 @@ def strain_layout(
     start = 0
     for i in range(sections):
         if i in joints:
-            name, mode = joints[i]
-            B_j = mode_selection([mode])
+            name, jmodes = joints[i]
+            B_j = mode_selection(list(jmodes))
             B_j.setflags(write=False)
             Bs.append(B_j)
-            sl.append(slice(start, start + 1))
-            nm.append(f"{name}.{STRAIN_NAMES[mode]}")
-            per.append((mode,))
-            start += 1
+            sl.append(slice(start, start + len(jmodes)))
+            nm += [f"{name}.{STRAIN_NAMES[j]}" for j in jmodes]
+            per.append(tuple(jmodes))
+            start += len(jmodes)
             continue
         Bs.append(B_i)
         sl.append(slice(start, start + d))
@@ -424,15 +425,16 @@ class RodPart:
 @dataclass(frozen=True)
 class JointSection:
     """A joint with a degree of freedom as one section of the tree (docs/bodies.md, joints):
-    section ``section`` of unit length, massless, strain ξ = ξ* + e_k q (k = ``mode``: 2,
-    a turn θ about its z axis, or 5, a slide d along it; ξ* = ``rest`` e_k), started at the
-    end of section ``parent`` (−1: the base) times ``offset`` (g_PJ R_a, its z axis the
-    joint's ``axis``). Its stiffness and damping are that section's Σ_k, Υ_k in Θ."""
+    section ``section`` of unit length, massless, strain ξ = ξ* + B q (``modes``: (2,), a
+    turn θ about its z axis; (5,), a slide d along it; (0, 1, 2), a spherical joint's
+    rotation vector ψ; ξ* = ``rest`` e_k), started at the end of section ``parent`` (−1:
+    the base) times ``offset`` (g_PJ R_a, its z axis the joint's ``axis``). Its stiffness
+    and damping are that section's Σ_k, Υ_k in Θ."""
 
     name: str
     kind: str
     section: int
-    mode: int
+    modes: tuple[int, ...]
     parent: int
     offset: np.ndarray
     axis_frame: np.ndarray
@@ -521,7 +523,7 @@ class Model:
         """The strain modes of section i (the rod's, or a joint's one mode)."""
         for jt in self.joints:
             if i == jt.section:
-                return (jt.mode,)
+                return jt.modes
         return self.modes
 
     def section_parent(self, i: int) -> int:
@@ -555,7 +557,7 @@ class Model:
         degree of freedom (not tree-aware yet)."""
         if self.joints and not self.rods:
             raise ConfigError(
-                f"joints: revolute and prismatic joints are not supported by {what} yet "
+                f"joints: revolute, prismatic and spherical joints are not supported by {what} yet "
                 f'(expected only kind = "fixed" joints)'
             )
         if self.rods:
@@ -918,7 +920,7 @@ def resolve(cfg: RobotConfig) -> Model:
     N = sum(r.sections for r in rod_cfgs)
     first = np.cumsum([0, *(r.sections for r in rod_cfgs)])
     joint_modes = {
-        int(first[k]): (names[k], r.mode)
+        int(first[k]): (names[k], r.modes)
         for k, r in enumerate(rod_cfgs)
         if isinstance(r, _JointPart)
     }
@@ -1102,7 +1104,7 @@ def _tree_rods(cfg: RobotConfig) -> tuple[list[str], list[Any]]:
         return names, rods
     if cfg.obstacles:
         raise ConfigError(
-            "obstacles: revolute and prismatic joints are not supported by contact yet "
+            "obstacles: revolute, prismatic and spherical joints are not supported by contact yet "
             '(expected only kind = "fixed" joints)'
         )
     # with joints of one degree of freedom: each joint's section after its parent's root
@@ -1144,19 +1146,19 @@ class _JointPart:
     section_lengths = (1.0,)
 
     @property
-    def mode(self) -> int:
-        """The strain mode of the joint's section: 2 (κ_z, a turn) or 5 (ε_z, a slide)."""
-        return 2 if self.joint.kind == "revolute" else 5
+    def modes(self) -> tuple[int, ...]:
+        """The strain modes of the joint's section: (2,) (κ_z, a turn), (5,) (ε_z, a slide)
+        or (0, 1, 2) (κ, a spherical joint's rotation vector)."""
+        return {"revolute": (2,), "prismatic": (5,), "spherical": (0, 1, 2)}[self.joint.kind]
 
     def point_data(self, P: int, density: float) -> dict[str, Any]:
         """The per-point data of :func:`_point_data` for the joint's section: no inertia,
-        no weight, Σ_k = stiffness, Υ_k = damping, ξ* = rest e_k (k the mode)."""
-        k = self.mode
+        no weight, Σ_k = stiffness, Υ_k = damping, ξ* = rest e_k (k its modes)."""
         e = np.zeros(6)
-        e[k] = 1.0
+        e[list(self.modes)] = 1.0
         Sigma = np.diag(self.joint.stiffness * e)
         Upsilon = np.diag(self.joint.damping * e)
-        rest = self.joint.rest * e
+        rest = self.joint.rest * e if len(self.modes) == 1 else np.zeros(6)
         Z = np.zeros((6, 6))
         out: dict[str, Any] = {
             "inertia": np.array([Z] * P),
@@ -1232,7 +1234,7 @@ def _joint_sections(
         offset = g @ jt.offset @ _pose_R(R_a)
         out.append(
             JointSection(
-                names[k], jt.kind, int(first[k]), part.mode, sec, _frozen(offset), _frozen(R_a)
+                names[k], jt.kind, int(first[k]), part.modes, sec, _frozen(offset), _frozen(R_a)
             )
         )
     return tuple(out)

@@ -172,6 +172,8 @@ def hybrid(kind="revolute", angle=None):
     arm = {"name": "arm", "kind": "rod", "sections": 2, "length": 0.15, "radius": 0.004}
     if kind == "fixed":
         root = {"parent": "world", "child": "arm", "kind": "fixed", "rotation": angle}
+    elif kind == "spherical":
+        root = {"parent": "world", "child": "arm", "kind": "spherical", "stiffness": 0.3}
     else:
         root = {
             "parent": "world",
@@ -230,11 +232,15 @@ def hybrid_model():
     return pcs_sym.build_model(hybrid())
 
 
-def test_properties_with_joints(hybrid_model, rng):
+@pytest.mark.parametrize("root", ["revolute", "spherical"])
+def test_properties_with_joints(hybrid_model, root, rng):
     """M SPD; Ṁ (finite differences along q̇) − 2C̄ skew; C q̇ = Christoffel; Y Θ = τ and
-    Y_r Θ with the joints' stiffness and damping among Θ's entries."""
-    assert hybrid_model.n == 6 + 3 + 6  # rod (2 × 3), three joints, arm (2 × 3)
-    for M in check_properties(hybrid_model, rng, samples=2, atol_christoffel=1e-13):
+    Y_r Θ with the joints' stiffness and damping among Θ's entries (the arm on a revolute
+    or a spherical joint)."""
+    model = hybrid_model if root == "revolute" else pcs_sym.build_model(hybrid(root))
+    # rod (2 × 3), the link's and the box's joints, the arm's joint (1 or 3), arm (2 × 3)
+    assert model.n == 6 + 2 + (1 if root == "revolute" else 3) + 6
+    for M in check_properties(model, rng, samples=2, atol_christoffel=1e-13):
         assert np.linalg.eigvalsh(0.5 * (M + M.T)).min() > 0
 
 
@@ -324,7 +330,7 @@ child = "p"
     "parent, extra, word",
     [
         ("rod", 'kind = "universal"', "universal"),
-        ("rod", 'kind = "spherical"', "spherical"),
+        ("rod", 'kind = "spherical"\naxis = [0, 0, 1]', "axis"),
         ("rod", 'kind = "revolute"\nlimits = [-1.0, 1.0]', "limits"),
         ("rod", 'kind = "revolute"\naxis = [0, 0, 2]', "axis"),
         ("rod", 'kind = "prismatic"\nstiffness = -1.0', "stiffness"),
@@ -354,3 +360,51 @@ def test_the_hybrid_arm_runs_through_the_cli(tmp_path, capsys):
     G = np.asarray(model.G(q)).ravel()
     assert abs(0.6 * q[j] - G[j]) <= 1e-9 * abs(G[j])
     assert abs(q[j]) > 1e-2  # the weights turn the shoulder off its rest angle
+
+
+def rodrigues(psi):
+    """exp(ψ̂) and the right Jacobian J_r(ψ) of SO(3) (ω_body = J_r ψ̇)."""
+    th = float(np.linalg.norm(psi))
+    A = np.array([[0, -psi[2], psi[1]], [psi[2], 0, -psi[0]], [-psi[1], psi[0], 0]])
+    R = np.eye(3) + np.sin(th) / th * A + (1 - np.cos(th)) / th**2 * A @ A
+    J = np.eye(3) - (1 - np.cos(th)) / th**2 * A + (th - np.sin(th)) / th**3 * A @ A
+    return R, J
+
+
+def test_spherical_joint_holds_a_conical_pendulum():
+    """A rigid body (axisymmetric about its link) on a spherical joint, started on the cone
+    of half-angle α at the precession rate Ω² = m g l / ((I_⊥ + m l² − I_x) cos α) (Euler's
+    equations about the pivot, steady precession): over 2 s its link keeps the angle α to
+    the vertical and turns at Ω, both within 1e-8 rad."""
+    m_, l, Ix, Ip = 0.3, 0.25, 2e-4, 6e-4
+    cfg = robot(
+        [
+            {
+                "name": "bob",
+                "kind": "rigid",
+                "mass": m_,
+                "com": [l, 0, 0],
+                "inertia": [[Ix, 0, 0], [0, Ip, 0], [0, 0, Ip]],
+            }
+        ],
+        [{"parent": "world", "child": "bob", "kind": "spherical", "rotation": DOWN}],
+    )
+    model = pcs_sym.build_model(cfg)
+    assert model.n == 4 and model.model.basis.names[1:] == tuple(
+        f"joint:bob.{k}" for k in ("kx", "ky", "kz")
+    )
+    alpha = 0.5
+    Omega = np.sqrt(m_ * G * l / ((Ip + m_ * l**2 - Ix) * np.cos(alpha)))
+    psi0 = np.array([0.0, 0.0, alpha])  # x_J (down) tilted towards world +x
+    R0, Jr = rodrigues(psi0)
+    R_J = np.array(DOWN, dtype=float)
+    w_body = R0.T @ R_J.T @ np.array([0.0, Omega, 0.0])  # Ω about the world's vertical
+    x0 = np.concatenate([[0.0], psi0, [0.0], np.linalg.solve(Jr, w_body)])
+    traj = simulate(model, 2.0, x0, method="DOP853", rtol=1e-12, atol=1e-14, dt_out=0.05)
+    assert traj.success
+    links = np.array([R_J @ rodrigues(q[1:])[0] @ [1.0, 0, 0] for q in traj.q])
+    cone = np.arccos(-links[:, 1])  # the angle to the downward vertical
+    assert np.abs(cone - alpha).max() <= 1e-8
+    azimuth = np.unwrap(np.arctan2(-links[:, 2], links[:, 0]))
+    assert np.abs(azimuth - Omega * traj.t).max() <= 1e-8
+    assert Omega * traj.t[-1] > 2 * np.pi  # more than a turn
