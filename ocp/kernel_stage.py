@@ -26,6 +26,8 @@ from typing import Any
 
 import casadi as ca
 
+from pcs_sym.errors import UsageError
+
 from .transcription import (
     Transcription,
     _gauss_newton,
@@ -43,7 +45,7 @@ def _constant(expr: Any, z: Any) -> ca.DM:
     """∂expr/∂z of an expression linear and homogeneous in z (checked), as a sparse DM."""
     J = ca.jacobian(expr, z)
     if ca.depends_on(J, z) or float(ca.norm_inf(ca.evalf(ca.substitute(expr, z, 0 * z)))):
-        raise ValueError("kernel_stage: the collocation combinations must be linear in z")
+        raise UsageError("kernel_stage: expected collocation combinations linear in z")
     return ca.DM(ca.evalf(J))
 
 
@@ -61,7 +63,7 @@ def kernel_stage(tr: Transcription) -> dict[str, ca.Function]:
     from pcs_sym.codegen import BuildOptions, library_functions
 
     if tr.method != "collocation":
-        raise ValueError(f"kernel_stage: expected a collocation transcription, got {tr.method!r}")
+        raise UsageError(f"kernel_stage: expected a collocation transcription, got {tr.method!r}")
     pr = tr.problem
     model = pr.model
     n, nx, nu, nz = pr.n, pr.nx, pr.nu, tr.nz

@@ -1252,7 +1252,7 @@ def run_embedded(
     :data:`~pcs_sym.embedded_rk.ATTEMPTS` step attempts per C call, samples from the
     continuous extension; at most ``MAX_ADAPTIVE_STEPS`` attempts (as CVODES's steps)."""
     from .embedded_rk import integrate
-    from .simulate import MAX_ADAPTIVE_STEPS
+    from .sundials import MAX_ADAPTIVE_STEPS
 
     t_build = time.perf_counter()
     fn, f, cached, seconds = compile_embedded(loop)
@@ -1507,7 +1507,7 @@ def choose_auto(loop: Any, x0: np.ndarray, T: float, rtol: float) -> tuple[Any, 
         pressed = np.linalg.eigvals(contact_aware_jacobian(loop, A, x0))
         limit = min(limit, stability_limit(pressed)["dt_limit_s"])
     compiled_ok = not (model.config.obstacles and model.model.sections > FLAT_MAX_SECTIONS)
-    from .simulate import MAX_ADAPTIVE_STEPS
+    from .sundials import MAX_ADAPTIVE_STEPS
 
     return choose_by_cost(
         lam,

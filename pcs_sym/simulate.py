@@ -26,7 +26,7 @@ from .control.loop import loop_symbols
 from .errors import UsageError
 from .functions import PCSModel
 from .mass_check import require_positive_mass
-from .sundials import DIVERGENCE
+from .sundials import DIVERGENCE, MAX_ADAPTIVE_STEPS
 from .sundials import run_casadi as _run_casadi
 from .validate import finite_scalar, vector
 
@@ -72,12 +72,6 @@ RTOL, ATOL = 1e-7, 1e-9
 #: Most output samples of one run (T / dt_out + 1): 10⁷ samples of a 24-coordinate arm
 #: already take 4 GB.
 MAX_SAMPLES = 10**7
-#: Most steps of one scipy run (CVODES's ``max_num_steps`` here): beyond it the run stops
-#: with success False and the state reached (exit 1), a bound on a run that cannot end
-#: (RK45 on the paper's stiff arm takes about 8·10³ steps per simulated second). A 1e6 N
-#: follower load on a 2-section rod spins it ever faster: RK45 took 1480 steps for its
-#: first 10 ms and would not end.
-MAX_ADAPTIVE_STEPS = 10**6
 #: Without a progress bar, a scipy run still says where it is on stderr this often (wall s).
 HEARTBEAT_S = 30.0
 
