@@ -17,9 +17,9 @@ __all__ = ["DIVERGENCE", "MAX_ADAPTIVE_STEPS", "run_casadi"]
 DIVERGENCE = 1e8
 #: Most steps of one adaptive run (scipy's; CVODES's and dopri5's ``max_num_steps``):
 #: beyond it the run stops with success False and the state reached (exit 1), a bound on
-#: a run that cannot end (RK45 on the paper's stiff arm takes about 8·10³ steps per simulated second). A 1e6 N
-#: follower load on a 2-section rod spins it ever faster: RK45 took 1480 steps for its
-#: first 10 ms and would not end.
+#: a run that cannot end (RK45 on the paper's stiff arm takes about 8·10³ steps per
+#: simulated second). A 1e6 N follower load on a 2-section rod spins it ever faster: RK45
+#: took 1480 steps for its first 10 ms and would not end.
 MAX_ADAPTIVE_STEPS = 10**6
 
 
