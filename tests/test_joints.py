@@ -138,6 +138,27 @@ def test_double_pendulum_motion_matches_solve_ivp(double_pendulum):
     assert np.abs(traj.q[:, 1] + traj.q[:, 2] - th2).max() <= 1e-8
 
 
+@pytest.mark.parametrize("method", ["dopri5", "bdf"])
+def test_compiled_methods_on_the_double_pendulum_match_the_textbook(double_pendulum, method):
+    """The generated-C loops (dopri5's embedded pair, CVODES BDF) on the joints' sections:
+    2 s of free swing equal the textbook equations' solve_ivp within 1e-6 rad (rtol 1e-10)."""
+    q0 = np.array([0.0, 0.6, -0.4])
+    x0 = np.concatenate([q0, np.zeros(3)])
+    traj = simulate(double_pendulum, 2.0, x0, method=method, rtol=1e-10, atol=1e-12, dt_out=0.05)
+    assert traj.success and traj.summary()["method"] == method  # the compiled loop ran
+    ref = scipy.integrate.solve_ivp(
+        textbook_rhs,
+        (0.0, 2.0),
+        [0.6, 0.2, 0.0, 0.0],
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-14,
+        t_eval=traj.t,
+    )
+    assert np.abs(traj.q[:, 1] - ref.y[0]).max() <= 1e-6
+    assert np.abs(traj.q[:, 1] + traj.q[:, 2] - ref.y[1]).max() <= 1e-6
+
+
 def test_prismatic_spring_is_an_exact_cosine():
     """A mass m on a prismatic joint along gravity with spring k about ``rest``: from
     rest, d(t) − rest = (m g / k)(1 − cos √(k/m) t) (q is d − rest)."""
