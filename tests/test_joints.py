@@ -114,25 +114,32 @@ def test_double_pendulum_mass_matrix_is_the_textbook_one(double_pendulum, rng):
         assert np.abs(M[0, 1:]).max() == 0.0  # the rod and the pendulum: other branches
 
 
-def test_double_pendulum_motion_matches_solve_ivp(double_pendulum):
-    """5 s of free swing from (θ1, φ2) = (0.6, −0.4) rad: the joint angles equal the
-    textbook equations' within 1e-8 rad (both DOP853, rtol 1e-12)."""
-    m = double_pendulum
-    q0 = np.array([0.0, 0.6, -0.4])
-    x0 = np.concatenate([q0, np.zeros(3)])
-    traj = simulate(m, 5.0, x0, method="DOP853", rtol=1e-12, atol=1e-14, dt_out=0.05)
+#: The double pendulum's start: q = (κ_rod, θ1, φ2), from rest.
+X0_PENDULUM = np.concatenate([[0.0, 0.6, -0.4], np.zeros(3)])
+
+
+def swing(model, T, method, rtol, atol):
+    """The pendulum's run from X0_PENDULUM and the textbook angles (θ1, θ2) at its samples
+    (solve_ivp of the textbook equations, DOP853 at rtol 1e-12)."""
+    traj = simulate(model, T, X0_PENDULUM, method=method, rtol=rtol, atol=atol, dt_out=0.05)
     assert traj.success
-    assert np.abs(traj.q[:, 0]).max() == 0.0  # the hanging rod stays at rest
     ref = scipy.integrate.solve_ivp(
         textbook_rhs,
-        (0.0, 5.0),
+        (0.0, T),
         [0.6, 0.2, 0.0, 0.0],
         method="DOP853",
         rtol=1e-12,
         atol=1e-14,
         t_eval=traj.t,
     )
-    th1, th2 = ref.y[0], ref.y[1]
+    return traj, ref.y[0], ref.y[1]
+
+
+def test_double_pendulum_motion_matches_solve_ivp(double_pendulum):
+    """5 s of free swing from (θ1, φ2) = (0.6, −0.4) rad: the joint angles equal the
+    textbook equations' within 1e-8 rad (both DOP853, rtol 1e-12)."""
+    traj, th1, th2 = swing(double_pendulum, 5.0, "DOP853", 1e-12, 1e-14)
+    assert np.abs(traj.q[:, 0]).max() == 0.0  # the hanging rod stays at rest
     assert np.ptp(th2) > 0.5  # a real swing
     assert np.abs(traj.q[:, 1] - th1).max() <= 1e-8
     assert np.abs(traj.q[:, 1] + traj.q[:, 2] - th2).max() <= 1e-8
@@ -142,21 +149,10 @@ def test_double_pendulum_motion_matches_solve_ivp(double_pendulum):
 def test_compiled_methods_on_the_double_pendulum_match_the_textbook(double_pendulum, method):
     """The generated-C loops (dopri5's embedded pair, CVODES BDF) on the joints' sections:
     2 s of free swing equal the textbook equations' solve_ivp within 1e-6 rad (rtol 1e-10)."""
-    q0 = np.array([0.0, 0.6, -0.4])
-    x0 = np.concatenate([q0, np.zeros(3)])
-    traj = simulate(double_pendulum, 2.0, x0, method=method, rtol=1e-10, atol=1e-12, dt_out=0.05)
-    assert traj.success and traj.summary()["method"] == method  # the compiled loop ran
-    ref = scipy.integrate.solve_ivp(
-        textbook_rhs,
-        (0.0, 2.0),
-        [0.6, 0.2, 0.0, 0.0],
-        method="DOP853",
-        rtol=1e-12,
-        atol=1e-14,
-        t_eval=traj.t,
-    )
-    assert np.abs(traj.q[:, 1] - ref.y[0]).max() <= 1e-6
-    assert np.abs(traj.q[:, 1] + traj.q[:, 2] - ref.y[1]).max() <= 1e-6
+    traj, th1, th2 = swing(double_pendulum, 2.0, method, 1e-10, 1e-12)
+    assert traj.summary()["method"] == method  # the compiled loop ran
+    assert np.abs(traj.q[:, 1] - th1).max() <= 1e-6
+    assert np.abs(traj.q[:, 1] + traj.q[:, 2] - th2).max() <= 1e-6
 
 
 def test_prismatic_spring_is_an_exact_cosine():
