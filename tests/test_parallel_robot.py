@@ -59,7 +59,9 @@ def robot():
 def guided(robot):
     """The single-rod reference (module docstring): (statics result, H, M)."""
     cfg = robot[0]
-    one = pcs_sym.build_model(dataclasses.replace(cfg, bodies=(), joints=(), constraints=()))
+    one = pcs_sym.build_model(
+        dataclasses.replace(cfg, bodies=(), joints=(), constraints=(), actuators=())
+    )
     R0 = np.asarray(cfg.base.rotation)
     x_tip = cfg.base.position[0] + L * R0[0, 0]  # where the guided tip stays: −d + L sin 30°
 
@@ -131,7 +133,9 @@ def test_a_rod_bodys_frame_is_that_rods_own_kinematics(robot):
         rotation=tuple(map(tuple, joint.offset[:3, :3])),
         position=tuple(joint.offset[:3, 3]),
     )
-    alone = dataclasses.replace(cfg, rod=right.rod, base=base, bodies=(), joints=(), constraints=())
+    alone = dataclasses.replace(
+        cfg, rod=right.rod, base=base, bodies=(), joints=(), constraints=(), actuators=()
+    )
     single = pcs_sym.build_model(alone)
     rng = np.random.default_rng(3)
     for X in (0.05, 0.1, 0.17, L):
