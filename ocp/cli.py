@@ -46,7 +46,11 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
     p.add_argument("--degree", type=int, default=2, help="collocation points per interval")
     p.add_argument("--t-max", type=float, default=None, help="maximum cable tension, N")
     p.add_argument(
-        "--tensions", type=float, nargs="+", default=None, help="tensions holding the setpoint, N"
+        "--tensions",
+        type=float,
+        nargs="+",
+        default=None,
+        help="inputs holding the setpoint: tensions, N (a joint motor: N m or N)",
     )
     p.add_argument(
         "--mismatch",
@@ -144,8 +148,10 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
     require_unconstrained(cfg, "pcs-sym mpc")
     model = build_model(cfg)
     kind = input_kind(model)  # a ConfigError naming `actuators` (exit 2) if mixed or none
-    if kind != "cable":
-        raise UsageError(f"--config: the mpc task needs cable or tendon actuators, got {kind!r}")
+    if kind not in ("cable", "joint"):
+        raise UsageError(
+            f"--config: the mpc task needs cable, tendon or joint-motor actuators, got {kind!r}"
+        )
     if args.task == "tracking":
         if model.n_u != 4:
             raise UsageError(f"--config: the tracking task sweeps 4 cables, got {model.n_u}")
@@ -156,6 +162,12 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         problem = tasks.tracking_ocp(task, horizon=args.horizon, sample_time=args.sample_time)
     else:
         tensions = _setpoint_tensions(args.tensions, model.n_u, t_max)
+        lo, hi = tasks.input_box(model, t_max)  # joint motors: their own min/max
+        if np.any(tensions < lo) or np.any(tensions > hi):
+            raise UsageError(
+                f"--tensions: expected values in [0, {t_max:g}] N (joint motors within their "
+                f"min/max: from {lo.tolist()} to {hi.tolist()})"
+            )
         try:
             task = tasks.setpoint_task(model, tensions, u_max=t_max, duration=args.time)
         except RuntimeError as exc:
@@ -178,7 +190,7 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
     run = mpc["run"]
     planned = run.requested_inputs
     at_upper = int(np.sum(np.any(planned >= task.u_max - 1e-6, axis=1)))
-    at_lower = int(np.sum(np.any(planned <= 1e-6, axis=1)))
+    at_lower = int(np.sum(np.any(planned <= task.lower + 1e-6, axis=1)))
     solve_ms = mpc["compute_ms"]
     sample_ms = 1e3 * args.sample_time
     laws = {
@@ -263,8 +275,6 @@ def _setpoint_tensions(values: Any, n_u: int, t_max: float) -> np.ndarray:
         raise UsageError(f"--tensions: expected {n_u} tensions (N) for this arm's cables")
     if tensions.shape != (n_u,):
         raise UsageError(f"--tensions: expected {n_u} values, got {tensions.size}")
-    if np.any(tensions < 0) or np.any(tensions > t_max):
-        raise UsageError(f"--tensions: expected values in [0, {t_max:g}] N")
     return tensions
 
 

@@ -28,6 +28,7 @@ import casadi as ca
 import numpy as np
 
 from pcs_sym.config import TENSION_KINDS
+from pcs_sym.config_motors import input_widths
 from pcs_sym.errors import ConfigError, ShapeError, UsageError
 from pcs_sym.functions import PCSModel
 from pcs_sym.inverse_statics import input_bounds
@@ -37,6 +38,7 @@ __all__ = [
     "OCP",
     "declare_ocp",
     "input_kind",
+    "tension_inputs",
     "equilibrium_input",
     "check_setpoint",
     "lqr_terminal_cost",
@@ -46,12 +48,13 @@ __all__ = [
     "discretize",
 ]
 
-INPUT_KINDS = ("generalized", "cable", "chamber")
+INPUT_KINDS = ("generalized", "cable", "chamber", "joint")
 
 
 def input_kind(model: PCSModel) -> str:
     """The kind of the model's inputs: "generalized", "cable" (tensions, of cables and
-    tendons through guides alike) or "chamber".
+    tendons through guides alike), "chamber" or "joint" (joint motors only; motors beside
+    inputs of another kind take that kind).
 
     Parameters
     ----------
@@ -69,9 +72,18 @@ def input_kind(model: PCSModel) -> str:
     kinds = {"cable" if a.kind in TENSION_KINDS else a.kind for a in model.config.actuators}
     if not kinds:
         raise ConfigError("actuators: the OCP needs at least one actuator, got none")
+    if len(kinds) > 1:  # joint motors join the others' kind (their bounds are per input)
+        kinds.discard("joint")
     if len(kinds) > 1:
         raise ConfigError(f"actuators: expected one kind of actuator, got {sorted(kinds)}")
     return kinds.pop()
+
+
+def tension_inputs(model: PCSModel) -> np.ndarray:
+    """A mask over the inputs: True where the input is a cable's or tendon's tension."""
+    widths = input_widths(model.config, model.n)
+    kinds = [a.kind in TENSION_KINDS for a in model.config.actuators]
+    return np.repeat(np.asarray(kinds, dtype=bool), widths)
 
 
 def _matrix(value: Any, size: int, name: str) -> np.ndarray:
@@ -125,7 +137,7 @@ class OCP:
     sample_time : float
         Interval length h (s); also the MPC sample time.
     input_kind : str
-        "generalized", "cable" or "chamber".
+        "generalized", "cable", "chamber" or "joint" (:func:`input_kind`).
     u_min, u_max : ndarray
         Input bounds (N or N·m for generalized forces, N for tensions, Pa for pressures).
     q_min, q_max : ndarray
@@ -297,13 +309,15 @@ def declare_ocp(
     cfg_lo, cfg_hi = input_bounds(model)  # the config's [[actuators]] min/max
     lo = cfg_lo if u_min is None else _vector(u_min, nu, "u_min", 0.0)
     hi = cfg_hi if u_max is None else _vector(u_max, nu, "u_max", np.inf)
-    if kind == "cable":
-        if not np.all(np.isfinite(hi)):
+    if kind == "cable":  # the tensions' bounds (joint motors keep theirs)
+        pulls = tension_inputs(model)
+        lo_t, hi_t = lo[pulls], hi[pulls]
+        if not np.all(np.isfinite(hi_t)):
             raise UsageError(
                 "u_max: cables need a maximum tension T_max (N): pass u_max or set max in "
                 "[[actuators]]"
             )
-        if np.any(lo < 0):
+        if np.any(lo_t < 0):
             raise UsageError("u_min: cable tensions cannot be negative (cables only pull)")
     if np.any(lo > hi):
         raise UsageError("u_min, u_max: expected u_min ≤ u_max")

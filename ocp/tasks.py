@@ -43,12 +43,19 @@ import pcs_sym
 from pcs_sym.config import RobotConfig, config_from_dict
 from pcs_sym.errors import ConfigError, UsageError
 from pcs_sym.functions import PCSModel, build_model
+from pcs_sym.input_bounds import input_bounds
 from pcs_sym.simulate import Trajectory, closed_loop, simulate
 from pcs_sym.statics import solve_statics
 
 from .baselines import CableMappedPD, ClippedLQR, StrainReference, generalized_twin
 from .mpc import CLIP_TOL, ClosedLoopRun, MPCController, Plant, bound_excess, run_mpc
-from .problem import OCP, declare_ocp, linearized_state_weight, lqr_terminal_cost
+from .problem import (
+    OCP,
+    declare_ocp,
+    linearized_state_weight,
+    lqr_terminal_cost,
+    tension_inputs,
+)
 
 __all__ = [
     "T_MAX",
@@ -183,6 +190,13 @@ class Task:
     tip_reference: Any  # t ↦ p_d(t) (3,)
     u_max: np.ndarray
     extras: dict[str, Any] = field(default_factory=dict)
+    #: the inputs' lower bounds (None: 0, tensions); a joint motor's from its ``min``
+    u_min: np.ndarray | None = None
+
+    @property
+    def lower(self) -> np.ndarray:
+        """The inputs' lower bounds (n_u,)."""
+        return np.zeros(self.model.n_u) if self.u_min is None else self.u_min
 
     def p_d(self, t: np.ndarray) -> np.ndarray:
         """Desired tip positions at times t, (len(t), 3)."""
@@ -200,6 +214,14 @@ def _equilibrium(model: PCSModel, T: np.ndarray, q0: Any = None) -> np.ndarray:
     return st.q
 
 
+def input_box(model: PCSModel, u_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) of the inputs: tensions in [0, ``u_max``], joint motors (and any
+    other input) within their ``[[actuators]]`` min/max."""
+    lo, hi = input_bounds(model)
+    pulls = tension_inputs(model)
+    return np.where(pulls, 0.0, lo), np.where(pulls, float(u_max), hi)
+
+
 def setpoint_task(
     model: PCSModel,
     tensions: Any = SETPOINT_TENSIONS,
@@ -214,7 +236,8 @@ def setpoint_task(
     model : PCSModel
         The controller's (nominal) cable-driven model.
     tensions : array_like
-        T* (N), within [0, u_max]; the setpoint is its equilibrium.
+        T* (N), within [0, u_max] (a joint motor's torque or force within its min/max,
+        :func:`input_box`); the setpoint is its equilibrium.
     u_max : float
         T_max (N).
     duration : float
@@ -225,8 +248,12 @@ def setpoint_task(
     Task
     """
     T_star = np.asarray(tensions, dtype=float).reshape(model.n_u)
-    if np.any(T_star < 0) or np.any(T_star > u_max):
-        raise UsageError(f"tensions: expected values in [0, {u_max:g}] N, got {T_star}")
+    lo, hi = input_box(model, u_max)
+    if np.any(T_star < lo) or np.any(T_star > hi):
+        raise UsageError(
+            f"tensions: expected values in [0, {u_max:g}] N (joint motors within their "
+            f"min/max: {lo.tolist()} to {hi.tolist()}), got {T_star}"
+        )
     q_free = _equilibrium(model, np.zeros(model.n_u))
     q_star = _equilibrium(model, T_star)
     p_star = np.asarray(model.tip_pose(q_star))[:3, 3]
@@ -243,8 +270,9 @@ def setpoint_task(
         u_lin=T_star,
         strain_reference=StrainReference.setpoint(q_star, T_star),
         tip_reference=lambda t: p_star,
-        u_max=np.full(model.n_u, float(u_max)),
+        u_max=hi,
         extras={"T_star": T_star, "p_star": p_star, "q_star": q_star},
+        u_min=lo,
     )
 
 
@@ -338,7 +366,12 @@ TRACKING_WEIGHTS = {"Q_q": 1.0, "Q_dq": 0.1, "W_tip": 1e3, "R": 1e-5}
 
 def _ocp(task: Task, weights: dict[str, Any], horizon: int, sample_time: float) -> OCP:
     problem = declare_ocp(
-        task.model, horizon=horizon, sample_time=sample_time, u_max=task.u_max, **weights
+        task.model,
+        horizon=horizon,
+        sample_time=sample_time,
+        u_min=task.lower,
+        u_max=task.u_max,
+        **weights,
     )
     return problem.with_terminal_cost(lqr_terminal_cost(problem, task.q_lin, task.u_lin))
 
@@ -408,7 +441,6 @@ def run_baseline(
     """
     model = task.model
     plant_model = model if plant_model is None else plant_model
-    zeros = np.zeros(model.n_u)
     if law in ("PD", "PID"):
         twin = generalized_twin(model) if twin is None else twin
         ctrl: Any = CableMappedPD(
@@ -418,7 +450,7 @@ def run_baseline(
             Kd=PAPER_GAINS["Kd"],
             Ki=PAPER_GAINS["Ki"] if law == "PID" else 0.0,
             reference=task.strain_reference,
-            u_min=zeros,
+            u_min=task.lower,
             u_max=task.u_max,
         )
     elif law == "LQR":
@@ -429,7 +461,7 @@ def run_baseline(
             Q=Q,
             R=R,
             reference=task.strain_reference,
-            u_min=zeros,
+            u_min=task.lower,
             u_max=task.u_max,
         )
     else:
@@ -514,7 +546,7 @@ def metrics(task: Task, run: ClosedLoopRun | Trajectory) -> dict[str, Any]:
         "effort_rms_N": float(np.sqrt(np.mean(np.sum(u**2, axis=1)))),
         "success": bool(run.success),
     }
-    lo, hi = np.zeros(task.model.n_u), task.u_max
+    lo, hi = task.lower, task.u_max
     if isinstance(run, ClosedLoopRun):
         out["requested_violation_N"] = run.requested_violation
         out["clipped_fraction"] = run.clipped_fraction
@@ -627,7 +659,7 @@ def task_summary(task: Task) -> dict[str, Any]:
         "name": task.name,
         "description": task.description,
         "duration_s": task.duration,
-        "T_max_N": float(task.u_max[0]),
+        "T_max_N": float(np.max(task.u_max[tension_inputs(task.model)], initial=0.0)),
         "arm": task.model.config.name,
         "n": task.model.n,
         "n_u": task.model.n_u,

@@ -35,6 +35,7 @@ from .config_bodies import (
     place_joints,
 )
 from .config_constraints import ConstraintConfig, check_constraints, constraints_from_tables
+from .config_motors import motor_joint
 from .config_tendons import ViaPointConfig, check_via, via_points
 from .config_values import (
     _LENGTH_RTOL,
@@ -89,7 +90,7 @@ PLANAR_MODES: tuple[str, ...] = ("kz", "ex", "ey")
 QUADRATURES: tuple[str, ...] = ("gauss", "uniform")
 LOAD_KINDS: tuple[str, ...] = ("tip_wrench", "point_wrench")
 LOAD_FRAMES: tuple[str, ...] = ("base", "world", "body")
-ACTUATOR_KINDS: tuple[str, ...] = ("generalized", "cable", "chamber", "tendon")
+ACTUATOR_KINDS: tuple[str, ...] = ("generalized", "cable", "chamber", "tendon", "joint")
 #: The actuators whose input is a tension T ≥ 0 (N): they pull, they cannot push.
 TENSION_KINDS: tuple[str, ...] = ("cable", "tendon")
 OBSTACLE_KINDS: tuple[str, ...] = ("plane", "sphere", "capsule")
@@ -155,6 +156,7 @@ _ACTUATOR_KEYS = {
     "cable": ("kind", "offset", "until", "min", "max", "routing", "rod"),
     "chamber": ("kind", "offset", "until", "area", "min", "max", "rod"),
     "tendon": ("kind", "via", "min", "max"),
+    "joint": ("kind", "joint", "min", "max"),
 }
 _CONTACT_KEYS = ("kind", "friction", "stiffness", "damping", "smoothing")
 _OBSTACLE_KEYS = {
@@ -911,7 +913,7 @@ def _actuator_bounds(kind: str, lo: Any, hi: Any, path: str) -> tuple[float, flo
 
     Cables and tendons pull only: their default and smallest allowed ``min`` is 0.
     """
-    unit = {"chamber": "Pa", "generalized": "N or N·m"}.get(kind, "N")
+    unit = {"chamber": "Pa", "generalized": "N or N·m", "joint": "N m or N"}.get(kind, "N")
     pulls = kind in TENSION_KINDS
     low = _bound((0.0 if pulls else -math.inf) if lo is None else lo, f"{path}.min", unit)
     high = _bound(math.inf if hi is None else hi, f"{path}.max", unit)
@@ -934,7 +936,7 @@ def _actuator_fields(
     kind = _choice(kind, f"{path}.kind", ACTUATOR_KINDS)
     low, high = _actuator_bounds(kind, lo, hi, path)
     off = _vector3(offset, f"{path}.offset", "m")
-    if kind in ("generalized", "tendon"):  # a tendon's via points place it
+    if kind in ("generalized", "tendon", "joint"):  # a tendon's via points place it
         if off != (0.0, 0.0, 0.0):
             raise _fail(f"{path}.offset", f"(0, 0, 0) for a {kind} actuator", offset)
     elif off[0] != 0.0 or off == (0.0, 0.0, 0.0):
@@ -966,7 +968,8 @@ class ActuatorConfig:
     Attributes
     ----------
     kind : str
-        "generalized" (u are generalized forces, B = I), "cable" or "chamber".
+        "generalized" (u are generalized forces, B = I), "cable", "chamber", "tendon" or
+        "joint" (a motor on a joint with a degree of freedom).
     offset : tuple of 3 floats
         Cable/chamber location in the cross-section, body frame (m); x = 0, non-zero.
         (0, 0, 0) for generalized.
@@ -987,6 +990,9 @@ class ActuatorConfig:
     rod : str
         The rod a cable or chamber (constant offset) runs along, from its start: ``"rod"``
         (the ``[rod]``) or a rod body's name (``until`` is then on that rod).
+    joint : str
+        A joint motor's joint, named by its child body (:mod:`pcs_sym.config_motors`);
+        "" otherwise. Its ``until`` is the rod length (set by :class:`RobotConfig`).
     """
 
     kind: str
@@ -998,6 +1004,7 @@ class ActuatorConfig:
     routing: Any = ()
     via: Any = ()
     rod: str = "rod"
+    joint: str = ""
 
     def __post_init__(self) -> None:
         fields = _actuator_fields(
@@ -1026,6 +1033,15 @@ class ActuatorConfig:
                 f"got {len(via)} for a {self.kind}"
             )
         _set(self, via=tuple(via))
+        if (self.kind == "joint") != (self.joint != ""):
+            raise ConfigError(
+                f"actuator.joint: expected the child body of the joint for a joint motor and "
+                f'only for it, got {self.joint!r} for a "{self.kind}" actuator'
+            )
+        if self.joint:
+            _set(self, joint=_name(self.joint, "actuator.joint"))
+            if self.rod != "rod":
+                raise ConfigError(f"actuator.rod: not used by a joint motor, got {self.rod!r}")
 
     @property
     def bounds(self) -> tuple[float, float]:
@@ -1169,7 +1185,8 @@ class RobotConfig:
         for i, act in enumerate(self._items("actuators", ActuatorConfig)):
             if act.rod not in rod_length:
                 raise _fail(f"actuators[{i}].rod", f"a rod ({', '.join(rod_length)})", act.rod)
-            until = length if act.via else act.until  # a tendon: its via points place it
+            # a tendon: its via points place it; a motor: its joint
+            until = length if act.via or act.joint else act.until
             until = _within_length(until, rod_length[act.rod], f"actuators[{i}].until", "a number")
             actuators.append(act if until == act.until else dataclasses.replace(act, until=until))
         obstacles = tuple(self._items("obstacles", ObstacleConfig))
@@ -1179,6 +1196,9 @@ class RobotConfig:
             if act.via:  # a tendon's guides: on the rod and on bodies that exist
                 check_via(act.via, length, rigid_names, f"actuators[{i}].via")
         joints = tuple(self._items("joints", JointConfig))
+        for i, act in enumerate(actuators):
+            if act.joint:  # a motor drives a joint with a degree of freedom
+                motor_joint(act.joint, joints, f"actuators[{i}].joint")
         for i, b in enumerate(bodies):
             if isinstance(b, RodBodyConfig) and not isinstance(b.rod, RodConfig):
                 raise _fail(f"bodies[{i}].rod", "a RodConfig", b.rod)
@@ -1237,9 +1257,11 @@ class RobotConfig:
                 entry["routing"] = [list(p) for p in act.routing]
             elif act.via:  # a tendon: its via points give it all
                 entry["via"] = [p.to_dict() for p in act.via]
+            elif act.joint:  # a motor: its joint
+                entry["joint"] = act.joint
             elif act.kind != "generalized":
                 entry["offset"] = list(act.offset)
-            if not act.routing and not act.via:
+            if not act.routing and not act.via and not act.joint:
                 entry["until"] = act.until
             if act.kind == "chamber":
                 entry["area"] = act.area
@@ -1542,8 +1564,21 @@ def _tendon(entry: Mapping[str, Any], path: str, length: float) -> ActuatorConfi
     return ActuatorConfig(**fields, via=via)
 
 
+def _joint_motor(entry: Mapping[str, Any], path: str, length: float) -> ActuatorConfig:
+    """A motor on the joint whose child is ``joint`` (checked with the joints, RobotConfig)."""
+    if "joint" not in entry:
+        raise ConfigError(f"{path}.joint: missing (a joint motor names its joint's child body)")
+    fields = _actuator_fields(
+        "joint", (0.0, 0.0, 0.0), length, 0.0, path, entry.get("min"), entry.get("max")
+    )
+    return ActuatorConfig(**fields, joint=_name(entry["joint"], f"{path}.joint"))
+
+
 def _actuator_from_table(entry: Mapping[str, Any], path: str, length: float) -> ActuatorConfig:
     kind = _kind(entry, path, ACTUATOR_KINDS)
+    if kind == "joint":
+        _table(entry, path, _ACTUATOR_KEYS[kind])
+        return _joint_motor(entry, path, length)
     if kind == "tendon":
         _table(entry, path, _ACTUATOR_KEYS[kind])
         return _tendon(entry, path, length)

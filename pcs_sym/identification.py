@@ -34,6 +34,7 @@ import numpy as np
 import scipy.linalg
 import scipy.signal
 
+from .config_motors import input_widths
 from .errors import UsageError
 from .functions import PCSModel
 from .regressor import random_states, stack_regressor
@@ -263,7 +264,7 @@ def sum_of_sines(
     amplitude = np.full(model.n_u, float(input_amplitude))
     col = 0
     stiffness = np.diag(model.K_matrix)
-    for act in model.config.actuators:
+    for act, width in zip(model.config.actuators, input_widths(model.config, model.n), strict=True):
         if act.kind == "generalized":
             target = np.array(
                 [
@@ -274,7 +275,7 @@ def sum_of_sines(
             amplitude[col : col + model.n] = stiffness * target
             col += model.n
         else:
-            col += 1
+            col += width
     norm = np.sqrt(freqs.size)
 
     def u(t: Any) -> Any:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .config_motors import input_widths
 from .functions import PCSModel
 
 __all__ = ["input_bounds"]
@@ -13,8 +14,8 @@ __all__ = ["input_bounds"]
 def input_bounds(model: PCSModel) -> tuple[np.ndarray, np.ndarray]:
     """(u_min, u_max), one entry per input, from the config's ``[[actuators]]`` min/max.
 
-    A generalized actuator contributes n inputs with its bounds; cables default to
-    [0, inf), the others to (-inf, inf).
+    A generalized actuator contributes n inputs with its bounds, a motor on a spherical
+    joint 3; cables default to [0, inf), the others to (-inf, inf).
 
     Examples
     --------
@@ -26,8 +27,7 @@ def input_bounds(model: PCSModel) -> tuple[np.ndarray, np.ndarray]:
     """
     lo: list[float] = []
     hi: list[float] = []
-    for act in model.config.actuators:
-        count = model.n if act.kind == "generalized" else 1
+    for act, count in zip(model.config.actuators, input_widths(model.config, model.n), strict=True):
         low, high = act.bounds
         lo.extend([low] * count)
         hi.extend([high] * count)

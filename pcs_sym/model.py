@@ -30,6 +30,7 @@ import numpy as np
 from . import geometry
 from .bases import StrainBasis, mode_selection, strain_basis
 from .config import STRAIN_NAMES, ObstacleConfig, RobotConfig, SegmentConfig
+from .config_bodies import joint_part
 from .contact import contact_points, default_stiffness
 from .errors import ConfigError, UsageError
 
@@ -359,7 +360,7 @@ class Actuator:
     chamber ``area``, and ``spans[i]``, the length of section i it runs along (cable/chamber);
     ``routing`` (k × 3: X, d_y, d_z) for a cable whose offset varies along the rod; ``via``
     (k × 4: X, r) for a tendon, its guide k at r in the rod's frame at X (a body's point
-    moved to its rod frame, r = g_XB p)."""
+    moved to its rod frame, r = g_XB p); ``joint``, a motor's joint section (kind "joint")."""
 
     kind: str
     offset: np.ndarray
@@ -367,6 +368,7 @@ class Actuator:
     spans: tuple[float, ...]
     routing: np.ndarray | None = None
     via: np.ndarray | None = None
+    joint: int = -1
 
 
 @dataclass(frozen=True)
@@ -997,6 +999,11 @@ def resolve(cfg: RobotConfig) -> Model:
             actuators.append(Actuator("generalized", _frozen(np.zeros(3)), 0.0, ()))
             n_u += basis.n
             continue
+        if act.joint:  # a motor: its joint's section (docs/bodies.md, motors)
+            jt = next(j for j in joints if j.name == joint_part(act.joint))
+            actuators.append(Actuator("joint", _frozen(np.zeros(3)), 0.0, (), joint=jt.section))
+            n_u += len(jt.modes)
+            continue
         k = names.index(act.rod)  # the rod it runs along (the [rod] unless given)
         own = range(int(first[k]), int(first[k]) + rod_cfgs[k].sections)
         spans = tuple(
@@ -1112,7 +1119,7 @@ def _tree_rods(cfg: RobotConfig) -> tuple[list[str], list[Any]]:
             '(expected only kind = "fixed" joints)'
         )
     # with joints of one degree of freedom: each joint's section after its parent's root
-    from .config_bodies import joint_part, root_placements, static_placements
+    from .config_bodies import root_placements, static_placements
 
     root = {b.name: r for b, r, _, _ in root_placements(cfg.bodies, cfg.joints)}
     root |= {b.name: "world" for b, _ in static_placements(cfg.bodies, cfg.joints)}

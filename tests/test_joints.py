@@ -10,89 +10,27 @@ import pathlib
 
 import numpy as np
 import pytest
-import scipy.integrate
 
 import pcs_sym
 from pcs_sym.cli import main
-from pcs_sym.config import config_from_dict
 from pcs_sym.simulate import simulate
 
 from .conftest import check_properties, cli_error, rotation, run_example
-
-#: joint frames whose x axis points down (world −y), z out of the plane
-DOWN = [[0, 1, 0], [-1, 0, 0], [0, 0, 1]]
-G = 9.81
-M1, M2, C1, C2, L1, I1, I2 = 1.0, 0.5, 0.2, 0.15, 0.4, 2e-4, 3e-4
-#: a short [rod] hanging along gravity (only bending, so q = 0 stays its equilibrium)
-HANGING_ROD = {
-    "sections": 1,
-    "length": 0.1,
-    "radius": 0.005,
-    "youngs_modulus": 1e6,
-    "poisson_ratio": 0.45,
-    "density": 1000.0,
-    "shear_viscosity": 0.0,
-    "strain_modes": ["kz"],
-}
-
-
-def inertia(I):
-    return [[I, 0, 0], [0, I, 0], [0, 0, I]]
-
-
-def robot(bodies, joints, rod=HANGING_ROD, base=None):
-    return config_from_dict(
-        {
-            "rod": rod,
-            "base": base or {"rotation": DOWN, "position": [0.5, 0, 0]},
-            "environment": {"gravity": [0, -G, 0]},
-            "loads": [],
-            "actuators": [],
-            "bodies": bodies,
-            "joints": joints,
-        }
-    )
-
-
-def pendulum(stiffness=0.0, damping=0.0):
-    """Two rigid links on two revolute joints hung from the world beside the [rod]."""
-    return robot(
-        [
-            {"name": "l1", "kind": "rigid", "mass": M1, "com": [C1, 0, 0], "inertia": inertia(I1)},
-            {"name": "l2", "kind": "rigid", "mass": M2, "com": [C2, 0, 0], "inertia": inertia(I2)},
-        ],
-        [
-            {"parent": "world", "child": "l1", "kind": "revolute", "rotation": DOWN},
-            {
-                "parent": "l1",
-                "child": "l2",
-                "kind": "revolute",
-                "position": [L1, 0, 0],
-                "axis": [0, 0, 1],
-                "stiffness": stiffness,
-                "damping": damping,
-            },
-        ],
-    )
-
-
-def textbook_mass(th1, th2):
-    """The double pendulum's mass matrix in the absolute angles (θ1, θ2) from the vertical."""
-    a12 = M2 * L1 * C2 * np.cos(th1 - th2)
-    return np.array([[M1 * C1**2 + I1 + M2 * L1**2, a12], [a12, M2 * C2**2 + I2]])
-
-
-def textbook_rhs(t, x):
-    """Lagrange's equations of the compound double pendulum (absolute angles)."""
-    th1, th2, w1, w2 = x
-    s = np.sin(th1 - th2)
-    rhs = np.array(
-        [
-            -M2 * L1 * C2 * s * w2**2 - (M1 * C1 + M2 * L1) * G * np.sin(th1),
-            M2 * L1 * C2 * s * w1**2 - M2 * G * C2 * np.sin(th2),
-        ]
-    )
-    return np.concatenate([[w1, w2], np.linalg.solve(textbook_mass(th1, th2), rhs)])
+from .double_pendulum import (
+    C1,
+    C2,
+    DOWN,
+    HANGING_ROD,
+    L1,
+    M1,
+    M2,
+    G,
+    inertia,
+    pendulum,
+    robot,
+    swing,
+    textbook_mass,
+)
 
 
 @pytest.fixture(scope="module")
@@ -112,27 +50,6 @@ def test_double_pendulum_mass_matrix_is_the_textbook_one(double_pendulum, rng):
         ref = T.T @ textbook_mass(q[1], q[1] + q[2]) @ T
         np.testing.assert_allclose(M[1:, 1:], ref, rtol=0, atol=1e-13)
         assert np.abs(M[0, 1:]).max() == 0.0  # the rod and the pendulum: other branches
-
-
-#: The double pendulum's start: q = (κ_rod, θ1, φ2), from rest.
-X0_PENDULUM = np.concatenate([[0.0, 0.6, -0.4], np.zeros(3)])
-
-
-def swing(model, T, method, rtol, atol):
-    """The pendulum's run from X0_PENDULUM and the textbook angles (θ1, θ2) at its samples
-    (solve_ivp of the textbook equations, DOP853 at rtol 1e-12)."""
-    traj = simulate(model, T, X0_PENDULUM, method=method, rtol=rtol, atol=atol, dt_out=0.05)
-    assert traj.success
-    ref = scipy.integrate.solve_ivp(
-        textbook_rhs,
-        (0.0, T),
-        [0.6, 0.2, 0.0, 0.0],
-        method="DOP853",
-        rtol=1e-12,
-        atol=1e-14,
-        t_eval=traj.t,
-    )
-    return traj, ref.y[0], ref.y[1]
 
 
 def test_double_pendulum_motion_matches_solve_ivp(double_pendulum):

@@ -9,6 +9,12 @@ column +A_c ∂ℓ_c/∂q. Generalized forces add the n columns of I.
 A routed cable (offset d(X) linear between points, issue 25) runs along p + R d(X), whose
 tangent is R (ν + k × d + d'): ℓ_c = ∫ ‖ν + k × d(X) + d'(X)‖ dX and the same column with
 t = (ν + k × d + d')/‖·‖, integrated by Gauss (8 points) on each piece where d is linear.
+
+A joint motor (docs/bodies.md) drives the joint's own coordinates: a revolute joint's
+torque τ and a prismatic joint's force f are unit entries on θ and d (ω = θ̇ a, v = ḋ a
+exactly). A spherical joint's torque τ_J, components in the joint frame J, does the work
+τ_J · (δR Rᵀ)^∨ = τ_J · R J_r(ψ) δψ (R = exp ψ̂, J_r the top-left block of T(ξ), ξ = (ψ, 0)):
+its three columns are (R J_r)ᵀ, the unit entries at ψ = 0.
 """
 
 from __future__ import annotations
@@ -37,6 +43,9 @@ def actuation_matrix(model: Model, q: Any) -> Any:
         if act.kind == "generalized":
             cols.extend(zeros(ca.DM.eye(n)[:, j]) for j in range(n))
             continue
+        if act.kind == "joint":
+            cols.extend(_motor_columns(model, act.joint, q, zeros))
+            continue
         if act.via is not None:
             cols.append(tendon_column(model, act.via, q, f"actuators[{index}].via"))
             continue
@@ -59,6 +68,24 @@ def actuation_matrix(model: Model, q: Any) -> Any:
             grad[sl] = grad[sl] + block
         cols.append(-grad if act.kind == "cable" else act.area * grad)
     return ca.horzcat(*cols) if cols else zeros(n, 0)
+
+
+def _motor_columns(model: Model, section: int, q: Any, zeros: Any) -> list[Any]:
+    """The columns of a motor on the joint of ``section`` (one, or three if spherical)."""
+    sl = model.basis.slices[section]
+    width = sl.stop - sl.start
+    if width == 1:  # revolute or prismatic: τ on θ, f on d
+        col = zeros(model.basis.n, 1)
+        col[sl.start] = 1.0
+        return [col]
+    xi = ca.vertcat(q[sl], zeros(3, 1))  # spherical: ξ = (ψ, 0) on a unit section
+    R_J = ca.mtimes(lie.exp(xi)[0:3, 0:3], lie.tangent(xi)[0:3, 0:3])  # R J_r: δψ ↦ δφ_J
+    cols = []
+    for k in range(width):
+        col = zeros(model.basis.n, 1)
+        col[sl] = R_J[k, :].T  # (R J_r)ᵀ e_k
+        cols.append(col)
+    return cols
 
 
 def _variable_block(model: Model, i: int, q_i: Any, span: float, d: Any, d_hat: Any) -> Any:

@@ -31,19 +31,11 @@ def _do_mpc() -> Any:
 
 def actuator_bounds(model: Any) -> tuple[np.ndarray, np.ndarray]:
     """(lower, upper) of u: the config's ``min``/``max`` where given, else a cable's
-    tension ≥ 0 (cables pull, they cannot push) and ±inf otherwise."""
-    lower, upper = [], []
-    for act in model.config.actuators:
-        width = int(model.n) if act.kind == "generalized" else 1
-        lo = getattr(act, "min", None)
-        hi = getattr(act, "max", None)
-        if lo is None:
-            lo = 0.0 if act.kind in ("cable", "tendon") else -np.inf
-        if hi is None:
-            hi = np.inf
-        lower += [float(lo)] * width
-        upper += [float(hi)] * width
-    return np.asarray(lower), np.asarray(upper)
+    tension ≥ 0 (cables pull, they cannot push) and ±inf otherwise
+    (:func:`pcs_sym.input_bounds.input_bounds`)."""
+    from ..input_bounds import input_bounds
+
+    return input_bounds(model)
 
 
 def to_do_mpc(model: Any, *, with_tip: bool = True) -> Any:

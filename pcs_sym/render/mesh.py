@@ -63,7 +63,11 @@ def sample_abscissae(model: Any, per_section: int) -> np.ndarray:
         s + ell * np.linspace(0.0, 1.0, per_section + 1)
         for s, ell in zip(starts, lengths, strict=True)
     ]
-    extra = [a.until for a in model.config.actuators if a.kind != "generalized" and a.rod == "rod"]
+    extra = [
+        a.until
+        for a in model.config.actuators
+        if a.kind not in ("generalized", "joint") and a.rod == "rod"
+    ]
     extra += guide_abscissae(model)
     extra += [ld.at for ld in model.config.loads]
     X_all = np.concatenate([*X, np.asarray(extra, dtype=float)])

@@ -75,7 +75,9 @@ def render_pyvista(
             cmap=cmap,
             clim=(norm.vmin, norm.vmax),
             smooth_shading=True,
-            opacity=0.6 if any(a.kind != "generalized" for a in model.config.actuators) else 1.0,
+            opacity=0.6
+            if any(a.kind not in ("generalized", "joint") for a in model.config.actuators)
+            else 1.0,
             scalar_bar_args={"title": color},
         )
         g_WT = np.eye(4)
@@ -85,7 +87,7 @@ def render_pyvista(
                 o = g[:3, 3]
                 plotter.add_lines(np.array([o, o + length * g[:3, j]]), color=c, width=4)
         for act in model.config.actuators:
-            if act.kind in ("generalized", "tendon"):
+            if act.kind in ("generalized", "tendon", "joint"):
                 continue
             sel = mesh.X <= act.until * (1 + 1e-12)
             pts = mesh.p_W[sel] + np.einsum("pij,j->pi", mesh.R_W[sel], np.asarray(act.offset))

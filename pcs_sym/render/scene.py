@@ -208,7 +208,7 @@ def draw_arm(
     """Draw the tube and its decorations on a 3-D axes; returns the colour mapping."""
     check_field(color)
     sections = model.model.sections  # all rods of a tree
-    has_cables = any(a.kind != "generalized" for a in model.config.actuators)
+    has_cables = any(a.kind not in ("generalized", "joint") for a in model.config.actuators)
     alpha = 0.55 if cables and has_cables else 0.95  # cables run inside the tube
     cmap = _colormap(color, sections)
     norm = norm or field_range([mesh], color, sections)
@@ -246,7 +246,7 @@ def draw_arm(
             if int(mesh.section[0]) in part.sections:
                 on = part.name
         for act in model.config.actuators:
-            if act.kind in ("generalized", "tendon") or act.rod != on:
+            if act.kind in ("generalized", "tendon", "joint") or act.rod != on:
                 continue
             d = np.asarray(act.offset, dtype=float)
             sel = mesh.X <= act.until * (1 + 1e-12)
