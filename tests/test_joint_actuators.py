@@ -175,7 +175,8 @@ def run_json(capsys, args):
 def test_hybrid_arm_statics_reach_and_mpc(capsys):
     """examples/hybrid_arm.toml (a shoulder motor, a forearm cable): `statics --u 0.1 2`
     converges with K q = G + τ on the shoulder (k = 0.6 N m/rad); `reach` of that tip
-    finds inputs within the bounds that put the tip there (1e-9 m); `mpc` exits 0."""
+    finds inputs within the bounds that put the tip there (1e-9 m); `mpc` exits 0 (with
+    explicit --tensions: its default is the four-cable task's)."""
     code, st = run_json(capsys, ["statics", "--config", HYBRID, "--u", "0.1", "2.0"])
     assert code == 0 and st["converged"]
     model = pcs_sym.build_model(pcs_sym.load_config(HYBRID))
@@ -184,6 +185,8 @@ def test_hybrid_arm_statics_reach_and_mpc(capsys):
     q = np.asarray(st["q"])
     Gj = float(np.asarray(model.G(q)).ravel()[j])
     assert abs(0.6 * q[j] - (Gj + 0.1)) <= 1e-9
+    # the target docs/bodies.md gives `reach` (the mount's tip, 7 digits)
+    np.testing.assert_allclose(st["tip_position"], [-0.0015920, 0.0499386, 0.0], atol=1e-7)
     target = [str(x) for x in st["tip_position"]]
     code, rc = run_json(capsys, ["reach", "--config", HYBRID, "--target", *target])
     assert code == 0 and rc["reachable"]

@@ -47,13 +47,15 @@ def _ad_inv(g):
 
 
 def single(cfg, rod, rotation=None, position=None, loads=()):
-    """A one-rod config: ``rod`` alone, on the base pose given (default: cfg's)."""
+    """A one-rod config: ``rod`` alone, on the base pose given (default: cfg's), without
+    actuators."""
     base = cfg.base
     if rotation is not None:
         base = dataclasses.replace(
             base, rotation=tuple(map(tuple, rotation)), position=tuple(position)
         )
-    one = dataclasses.replace(cfg, rod=rod, base=base, bodies=(), joints=(), loads=())
+    # the branches' cables run on rods this config does not have
+    one = dataclasses.replace(cfg, rod=rod, base=base, bodies=(), joints=(), loads=(), actuators=())
     if not loads:
         return one
     data = one.to_dict() | {"loads": list(loads)}
@@ -78,7 +80,8 @@ def test_a_config_without_rod_bodies_is_todays_model():
     assert config_hash(cfg)[:16] == "91ea757cf5203767"
     y = pcs_sym.load_config(EXAMPLE)
     assert config_from_dict(y.to_dict()) == y
-    assert config_hash(y) != config_hash(dataclasses.replace(y, bodies=(), joints=()))
+    bare = dataclasses.replace(y, bodies=(), joints=(), actuators=())  # cables on branches
+    assert config_hash(y) != config_hash(bare)
 
 
 def test_each_branch_is_a_single_rod_and_the_trunk_carries_their_sum(y_cfg):
@@ -90,6 +93,7 @@ def test_each_branch_is_a_single_rod_and_the_trunk_carries_their_sum(y_cfg):
     quadrature points: statics of a free body, written here)."""
     data = y_cfg.to_dict()
     data["bodies"][1]["section_lengths"] = [0.04, 0.04]
+    data["actuators"] = []  # slack cables; the right one would outrun its branch
     y_cfg = config_from_dict(data)
     y_model = pcs_sym.build_model(y_cfg)
     st = pcs_sym.solve_statics(y_model, tol=1e-14)
@@ -313,7 +317,8 @@ def test_the_example_runs_through_the_cli(tmp_path, capsys):
     ex = str(EXAMPLE)
     run_example(main, EXAMPLE, tmp_path, capsys)
     model = pcs_sym.build_model(pcs_sym.load_config(ex))
-    trunk = pcs_sym.build_model(dataclasses.replace(model.config, bodies=(), joints=()))
+    trunk_cfg = dataclasses.replace(model.config, bodies=(), joints=(), actuators=())
+    trunk = pcs_sym.build_model(trunk_cfg)
     q = np.zeros(model.n)
     assert len(render(model, q).axes[0].collections) > len(
         render(trunk, q[: trunk.n]).axes[0].collections
