@@ -166,6 +166,27 @@ def test_motors_in_fd_id_and_the_regressor(driven_pendulum, rng):
         np.testing.assert_array_equal(np.asarray(m.B(q))[1:], np.eye(2))
 
 
+def test_the_ocp_keeps_each_motor_bounds(driven_pendulum):
+    """The OCP's input kind and box: motors alone are "joint" (bounds from the config,
+    −2 ≤ τ1 ≤ 2 and τ2 unbounded); beside a cable they take its kind and keep their own
+    bounds while the tension's is [0, T_max]."""
+    import ocp
+
+    problem = ocp.declare_ocp(pcs_sym.build_model(pendulum(actuators=BOUNDED)), Q_q=1.0)
+    assert problem.input_kind == "joint"
+    np.testing.assert_array_equal(problem.u_min, [-2.0, -np.inf])
+    np.testing.assert_array_equal(problem.u_max, [2.0, np.inf])
+    cable = {"kind": "cable", "offset": [0, 0.004, 0], "until": 0.1, "max": 3.0}
+    model = pcs_sym.build_model(pendulum(actuators=[*BOUNDED, cable]))
+    problem = ocp.declare_ocp(model, Q_q=1.0)
+    assert problem.input_kind == "cable"
+    np.testing.assert_array_equal(problem.u_min, [-2.0, -np.inf, 0.0])
+    np.testing.assert_array_equal(problem.u_max, [2.0, np.inf, 3.0])
+
+
+BOUNDED = [{**MOTORS[0], "min": -2.0, "max": 2.0}, MOTORS[1]]
+
+
 def run_json(capsys, args):
     code = main([*args, "--json"])
     out = capsys.readouterr().out

@@ -1,7 +1,8 @@
 """Joints with a degree of freedom ([[joints]] kind revolute, prismatic; docs/bodies.md).
 
 References written here, independent of pcs_sym.algorithms: the textbook equations of a
-compound double pendulum (Lagrange, absolute angles) integrated by scipy's solve_ivp, the
+compound double pendulum (Lagrange, absolute angles; tests/double_pendulum.py, shared with
+the joint-motor tests) integrated by scipy's solve_ivp, the
 exact cosine of a mass on a spring, the same rod on a fixed joint turned by the joint's
 angle, energy conservation and finite differences.
 """
