@@ -21,6 +21,7 @@ from pcs_sym.statics import solve_statics
 
 from .conftest import cli_error
 from .double_pendulum import DOWN, G, inertia, pendulum, robot, swing
+from .test_joints import rodrigues
 
 EXAMPLES = pathlib.Path(__file__).resolve().parent.parent / "examples"
 HYBRID = str(EXAMPLES / "hybrid_arm.toml")
@@ -66,13 +67,6 @@ def test_prismatic_motor_holds_a_mass_with_m_g():
         assert abs(st.q[j] - d) <= 1e-12
 
 
-def rotation_vector(psi):
-    """exp(ψ̂) by Rodrigues' formula."""
-    th = float(np.linalg.norm(psi))
-    A = np.array([[0, -psi[2], psi[1]], [psi[2], 0, -psi[0]], [-psi[1], psi[0], 0]]) / th
-    return np.eye(3) + np.sin(th) * A + (1 - np.cos(th)) * A @ A
-
-
 def test_spherical_motor_torques_are_about_the_joint_frame_axes(rng):
     """A body on a spherical joint (frame J = the world's) at ψ, held by the torque
     τ_J = −(R c) × m g about the pivot (J components, three inputs): its generalized force
@@ -87,7 +81,7 @@ def test_spherical_motor_torques_are_about_the_joint_frame_axes(rng):
         q = np.zeros(model.n)
         q[sl] = rng.uniform(-1.0, 1.0, 3)
         q[sl] *= rng.uniform(0.5, 2.0) / np.linalg.norm(q[sl])
-        tau_J = -np.cross(rotation_vector(q[sl]) @ c, weight)
+        tau_J = -np.cross(rodrigues(q[sl])[0] @ c, weight)
         K, Gq = np.asarray(model.K_matrix), np.asarray(model.G(q)).ravel()
         B = np.asarray(model.B(q))
         residual = (K @ q - Gq - B @ tau_J)[sl]
