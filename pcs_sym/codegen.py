@@ -565,6 +565,11 @@ def compile_model(
     from .constraints import require_unconstrained
 
     require_unconstrained(model, "codegen")
+    if model.has_limits:  # nor limit terms
+        raise CodegenError(
+            "joints.limits: the compiled library does not include joint limits yet; "
+            "use the symbolic model (no --compiled)"
+        )
     if model.config.obstacles:  # the kernels have no contact terms yet: never a silent omission
         raise CodegenError(
             "obstacles: the compiled library does not include contact yet; "

@@ -17,9 +17,11 @@ that rod's frame at ``at`` (a section end of it) times the offset. Rigid bodies 
 any rod, and a rod on a rigid body starts at that body's frame times the offset (on the
 world the body is static: no DoF, drawn). A ``revolute`` or ``prismatic`` joint (about or
 along its unit ``axis`` in the joint frame, with ``stiffness``, ``damping`` and a ``rest``
-value) is one more section of the tree with one degree of freedom, a ``spherical`` joint
-one with three (its rotation vector; docs/bodies.md, joints); ``universal`` joints and
-``limits`` are refused (not supported yet); closed chains are
+value) is one more section of the tree with one degree of freedom, a ``universal`` joint
+two such sections (two revolute ``axes``, the second turned by the first), a ``spherical``
+joint one with three (its rotation vector; docs/bodies.md, joints). ``limits`` = [lo, hi]
+(per axis on a universal joint) bound a revolute, prismatic or universal joint by a stiff
+one-sided penalty (:mod:`pcs_sym.joint_limits`); closed chains are
 :mod:`pcs_sym.config_constraints`.
 """
 
@@ -43,6 +45,7 @@ __all__ = [
     "SHAPE_KINDS",
     "DOF_JOINT_KINDS",
     "joint_part",
+    "joint_parts",
     "bodies_from_tables",
     "check_topology",
     "place_joints",
@@ -62,9 +65,19 @@ BODY_KINDS: tuple[str, ...] = ("rigid", "rod")
 JOINT_KINDS: tuple[str, ...] = ("fixed", "revolute", "prismatic", "universal", "spherical")
 _BODY_KEYS = ("name", "kind", "mass", "com", "inertia", "shape")
 _JOINT_KEYS = ("parent", "child", "kind", "at", "position", "rotation")
-_DOF_KEYS = ("axis", "stiffness", "damping", "rest", "limits")
-#: The joints with degrees of freedom that are built (one each).
-DOF_JOINT_KINDS: tuple[str, ...] = ("revolute", "prismatic", "spherical")
+_DOF_KEYS = ("axis", "stiffness", "damping", "rest")
+_LIMIT_KEYS = ("limits", "limit_stiffness", "limit_damping")
+#: The joints with degrees of freedom that are built.
+DOF_JOINT_KINDS: tuple[str, ...] = ("revolute", "prismatic", "universal", "spherical")
+#: The joints whose coordinates may be bounded by ``limits`` (one value per axis).
+LIMITED_JOINT_KINDS: tuple[str, ...] = ("revolute", "prismatic", "universal")
+#: A universal joint's default ``axes`` in its joint frame: y, then z turned by the first
+#: (a child along x keeps its twist about x: a Cardan joint).
+UNIVERSAL_AXES = ((0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+#: Hunt–Crossley damping of a limit (s/rad or s/m) unless ``limit_damping`` is given.
+DEFAULT_LIMIT_DAMPING = 1.0
+#: Smallest |a1 × a2| of a universal joint's axes (not parallel).
+_AXES_MIN_SINE = 1e-6
 _SHAPE_KEYS = {"sphere": ("kind", "radius"), "box": ("kind", "size")}
 _IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 _SYMMETRY_RTOL = 1e-12
@@ -180,6 +193,67 @@ class RodBodyConfig:
         values._set(self, name=values._name(self.name, f"{path}.name"))
 
 
+def _unit(value: Any, path: str) -> tuple[float, float, float]:
+    a = np.asarray(values._vector3(value, path), dtype=float)
+    if abs(float(np.linalg.norm(a)) - 1.0) > 1e-9:
+        raise values._fail(path, "a unit vector (norm 1 within 1e-9)", value)
+    return (float(a[0]), float(a[1]), float(a[2]))
+
+
+def _axes(value: Any, path: str) -> tuple[tuple[float, float, float], ...]:
+    """A universal joint's two unit, non-parallel axes (in its joint frame)."""
+    rows = values._as_list(value)
+    if rows is None or len(rows) != 2:
+        raise values._fail(path, "2 unit axes [[ax, ay, az], [bx, by, bz]]", value)
+    a1, a2 = (_unit(r, f"{path}[{i}]") for i, r in enumerate(rows))
+    if float(np.linalg.norm(np.cross(a1, a2))) < _AXES_MIN_SINE:
+        raise values._fail(path, "2 axes that are not parallel", value)
+    return (a1, a2)
+
+
+def _per_axis(value: Any, count: int, path: str, check: Callable[[Any, str], float]) -> Any:
+    """A number (one axis), or on a universal joint a number (both axes) or 2 numbers."""
+    items = values._as_list(value)
+    if items is None:
+        x = check(value, path)
+        return x if count == 1 else (x,) * count
+    if count == 1 or len(items) != count:
+        expected = "a number" if count == 1 else f"a number or {count} numbers (one per axis)"
+        raise values._fail(path, expected, value)
+    return tuple(check(v, f"{path}[{i}]") for i, v in enumerate(items))
+
+
+def _limits(value: Any, count: int, path: str) -> tuple[tuple[float, float], ...]:
+    """``[lo, hi]`` (rad or m, lo < hi), on a universal joint for both axes or one per axis."""
+    expected = "[lo, hi] with lo < hi (rad or m)" + (
+        " or one [lo, hi] per axis" if count > 1 else ""
+    )
+    items = values._as_list(value)
+    if items is None or not items:
+        raise values._fail(path, expected, value)
+    nested = all(values._as_list(x) is not None for x in items)
+    if nested and len(items) != count:
+        raise values._fail(path, expected, value)
+    rows = items if nested else [items] * count
+    out = []
+    for i, row in enumerate(rows):
+        where = f"{path}[{i}]" if nested else path
+        pair = values._as_list(row)
+        if pair is None or len(pair) != 2:
+            raise values._fail(where, expected, row)
+        lo, hi = (
+            values._number(v, f"{where}[{j}]", "a number (rad or m)") for j, v in enumerate(pair)
+        )
+        if not lo < hi:
+            raise values._fail(where, expected, row)
+        out.append((lo, hi))
+    return tuple(out)
+
+
+def _limit_stiffness(value: Any, path: str) -> float:
+    return values._positive(value, path, "N m/rad or N/m")
+
+
 @dataclass(frozen=True)
 class JointConfig:
     """A joint: the joint frame J is ``parent``'s frame (at arc length ``at`` on a rod;
@@ -187,7 +261,11 @@ class JointConfig:
     ``fixed``: ``child``'s frame is J. ``revolute``/``prismatic``: ``child``'s frame is
     J exp(θ â) (rad) or J translated by d a (m), a the unit ``axis`` in J; ``stiffness``
     (N m/rad or N/m) and ``damping`` (N m s/rad or N s/m) act on θ − ``rest``.
-    ``spherical``: J exp(ψ̂), ψ the rotation vector (no axis, no rest)."""
+    ``universal``: J exp(θ₁ â₁) exp(θ₂ â₂), a₁, a₂ the unit ``axes`` in J (stiffness,
+    damping, rest: 2-tuples, one per axis). ``spherical``: J exp(ψ̂), ψ the rotation
+    vector (no axis, no rest). ``limits``: (lo, hi) per axis (empty: none), with the
+    penalty's ``limit_stiffness`` (None: :func:`pcs_sym.joint_limits.default_limit_stiffness`)
+    and Hunt–Crossley ``limit_damping`` (s/rad or s/m) per axis."""
 
     parent: str
     child: str
@@ -196,44 +274,90 @@ class JointConfig:
     rotation: tuple[tuple[float, float, float], ...] = _IDENTITY
     kind: str = "fixed"
     axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
-    stiffness: float = 0.0
-    damping: float = 0.0
-    rest: float = 0.0
+    stiffness: Any = 0.0
+    damping: Any = 0.0
+    rest: Any = 0.0
+    axes: tuple[tuple[float, float, float], ...] = UNIVERSAL_AXES
+    limits: tuple[tuple[float, float], ...] = ()
+    limit_stiffness: Any = None
+    limit_damping: Any = DEFAULT_LIMIT_DAMPING
 
     def __post_init__(self) -> None:  # also for joints built in Python, not from TOML
         path = f"joints[{self.child!r}]"
         if self.kind not in ("fixed", *DOF_JOINT_KINDS):
             raise ConfigError(
-                f'{path}.kind: "{self.kind}" joints are not supported yet (expected "fixed", '
-                f'"revolute", "prismatic" or "spherical")'
+                f'{path}.kind: expected "fixed", "revolute", "prismatic", "universal" or '
+                f'"spherical", got {self.kind!r}'
             )
-        axis = np.asarray(values._vector3(self.axis, f"{path}.axis"), dtype=float)
-        if abs(float(np.linalg.norm(axis)) - 1.0) > 1e-9:
-            raise values._fail(f"{path}.axis", "a unit vector (norm 1 within 1e-9)", self.axis)
+        count = self.axis_count
+        if self.limits and self.kind not in LIMITED_JOINT_KINDS:
+            raise ConfigError(
+                f"{path}.limits: a {self.kind} joint has no limits (expected limits only on a "
+                f"revolute, prismatic or universal joint)"
+            )
+        limits = _limits(self.limits, count, f"{path}.limits") if self.limits else ()
+        nonneg = lambda unit: lambda v, p: values._nonnegative(v, p, unit)  # noqa: E731
         values._set(
             self,
             parent=values._name(self.parent, f"{path}.parent"),
             child=values._name(self.child, f"{path}.child"),
             position=values._vector3(self.position, f"{path}.position", "m"),
             rotation=values._rotation(self.rotation, f"{path}.rotation"),
-            axis=tuple(float(x) for x in axis),
-            stiffness=values._nonnegative(self.stiffness, f"{path}.stiffness", "N m/rad or N/m"),
-            damping=values._nonnegative(self.damping, f"{path}.damping", "N m s/rad or N s/m"),
-            rest=values._number(self.rest, f"{path}.rest", "a number (rad or m)"),
+            axis=_unit(self.axis, f"{path}.axis"),
+            axes=_axes(self.axes, f"{path}.axes") if self.kind == "universal" else UNIVERSAL_AXES,
+            stiffness=_per_axis(
+                self.stiffness, count, f"{path}.stiffness", nonneg("N m/rad or N/m")
+            ),
+            damping=_per_axis(self.damping, count, f"{path}.damping", nonneg("N m s/rad or N s/m")),
+            rest=_per_axis(
+                self.rest,
+                count,
+                f"{path}.rest",
+                lambda v, p: values._number(v, p, "a number (rad or m)"),
+            ),
+            limits=limits,
+            limit_stiffness=None
+            if self.limit_stiffness is None
+            else _per_axis(
+                self.limit_stiffness, count, f"{path}.limit_stiffness", _limit_stiffness
+            ),
+            limit_damping=_per_axis(
+                self.limit_damping, count, f"{path}.limit_damping", nonneg("s/rad or s/m")
+            ),
         )
 
     @property
     def dof(self) -> bool:
-        """A joint with a degree of freedom (revolute, prismatic)."""
+        """A joint with a degree of freedom (revolute, prismatic, universal, spherical)."""
         return self.kind != "fixed"
+
+    @property
+    def axis_count(self) -> int:
+        """The joint's sections: 2 on a universal joint (one per axis), 1 otherwise."""
+        return 2 if self.kind == "universal" else 1
+
+    def per_axis(self, key: str) -> tuple[Any, ...]:
+        """``stiffness``, ``damping``, ``rest``, ``limits``, ``limit_stiffness`` or
+        ``limit_damping`` with one entry per axis (``limits``: None on an unlimited joint)."""
+        value = getattr(self, key)
+        if key == "limits":
+            return tuple(value) if value else (None,) * self.axis_count
+        if self.axis_count > 1 and value is not None:
+            return tuple(value)
+        return (value,) * self.axis_count
 
     @property
     def axis_frame(self) -> np.ndarray:
         """R_a (3 × 3, proper): a rotation with R_a e_z = ``axis`` (the joint's section
-        turns about or moves along its own z axis, R_aᵀ â R_a = ê_z); 1 if spherical."""
+        turns about or moves along its own z axis, R_aᵀ â R_a = ê_z); 1 if spherical
+        (a universal joint's first axis: :meth:`axis_frame_of`)."""
+        return self.axis_frame_of(0)
+
+    def axis_frame_of(self, k: int) -> np.ndarray:
+        """R_a of axis k (0, or 1 on a universal joint: its ``axes[k]``)."""
         if self.kind == "spherical":
             return np.eye(3)
-        a = np.asarray(self.axis, dtype=float)
+        a = np.asarray(self.axes[k] if self.kind == "universal" else self.axis, dtype=float)
         e = np.eye(3)[int(np.argmin(np.abs(a)))]
         x = np.cross(e, a)
         x /= np.linalg.norm(x)
@@ -246,15 +370,35 @@ class JointConfig:
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"parent": self.parent, "child": self.child, "kind": self.kind}
-        if self.dof:  # a fixed joint's keys (and so its hash) stay those of before
-            out.update(axis=list(self.axis), stiffness=self.stiffness, damping=self.damping)
-            out["rest"] = self.rest
+        listed = lambda v: list(v) if isinstance(v, tuple) else v  # noqa: E731
+        if self.kind == "universal":
+            out["axes"] = [list(a) for a in self.axes]
+        elif self.dof:  # a fixed joint's keys (and so its hash) stay those of before
+            out["axis"] = list(self.axis)
+        if self.dof:
+            out.update(stiffness=listed(self.stiffness), damping=listed(self.damping))
+            out["rest"] = listed(self.rest)
+        if self.limits:  # only when set, so joints without limits keep their hash
+            pairs = [list(p) for p in self.limits]
+            out["limits"] = pairs if self.axis_count > 1 else pairs[0]
+            if self.limit_stiffness is not None:
+                out["limit_stiffness"] = listed(self.limit_stiffness)
+            out["limit_damping"] = listed(self.limit_damping)
         return {**out, **values._placement(self.at, self.position, self.rotation)}
 
 
-def joint_part(child: str) -> str:
-    """The name of the section of the joint with a degree of freedom above ``child``."""
-    return f"joint:{child}"
+def joint_part(child: str, axis: int | None = None) -> str:
+    """The name of the section of the joint with a degree of freedom above ``child``
+    (``axis`` k of a universal joint: ``joint:<child>.<k + 1>``, one section per axis)."""
+    return f"joint:{child}" if axis is None else f"joint:{child}.{axis + 1}"
+
+
+def joint_parts(jt: JointConfig) -> tuple[str, ...]:
+    """The names of the sections of joint ``jt`` (a universal joint: one per axis, in order;
+    the child rides on the last)."""
+    if jt.axis_count == 1:
+        return (joint_part(jt.child),)
+    return tuple(joint_part(jt.child, k) for k in range(jt.axis_count))
 
 
 #: Parses a rod body's keys (its table without ``name`` and ``kind``) at a path.
@@ -293,23 +437,25 @@ def _body(
 
 def _joint(entry: Mapping[str, Any], path: str) -> JointConfig:
     kind = values._kind(entry, path, JOINT_KINDS)
-    values._table(entry, path, _JOINT_KEYS + (_DOF_KEYS if kind != "fixed" else ()))
-    if kind not in ("fixed", *DOF_JOINT_KINDS):
-        raise ConfigError(
-            f'{path}.kind: "{kind}" joints are not supported yet (expected "fixed", '
-            f'"revolute", "prismatic" or "spherical")'
-        )
-    if kind == "spherical" and ("axis" in entry or "rest" in entry):
-        key = "axis" if "axis" in entry else "rest"
-        raise ConfigError(
-            f"{path}.{key}: a spherical joint has no {key} (expected none; it turns "
-            f"about every axis of the joint frame)"
-        )
+    dof_keys = (*_DOF_KEYS, "axes", *_LIMIT_KEYS) if kind != "fixed" else ()
+    values._table(entry, path, _JOINT_KEYS + dof_keys)
+    refused = {
+        "spherical": {
+            "axis": "it turns about every axis of the joint frame",
+            "rest": "it turns about every axis of the joint frame",
+            "limits": "a bound on a rotation vector is no joint stop",
+        },
+        "universal": {"axis": "it has two: axes = [[ax, ay, az], [bx, by, bz]]"},
+    }.get(kind, {})
+    refused.update({"axes": "only a universal joint has two axes"} if kind != "universal" else {})
+    for key, why in refused.items():
+        if key in entry:
+            raise ConfigError(f"{path}.{key}: a {kind} joint has no {key} (expected none; {why})")
+    for key in ("limit_stiffness", "limit_damping"):
+        if key in entry and "limits" not in entry:
+            raise ConfigError(f"{path}.{key}: only with limits (expected limits = [lo, hi] too)")
     if "limits" in entry:
-        raise ConfigError(
-            f"{path}.limits: joint limits are not enforced yet (expected no limits; a "
-            f"stiffness about rest keeps a joint near it)"
-        )
+        _limits(entry["limits"], 2 if kind == "universal" else 1, f"{path}.limits")
     for key in ("parent", "child"):
         if key not in entry:
             raise ConfigError(f"{path}.{key}: missing (a joint needs parent and child)")
@@ -327,6 +473,10 @@ def _joint(entry: Mapping[str, Any], path: str) -> JointConfig:
         stiffness=entry.get("stiffness", 0.0),
         damping=entry.get("damping", 0.0),
         rest=entry.get("rest", 0.0),
+        axes=entry.get("axes", UNIVERSAL_AXES),
+        limits=entry.get("limits", ()),
+        limit_stiffness=entry.get("limit_stiffness"),
+        limit_damping=entry.get("limit_damping", DEFAULT_LIMIT_DAMPING),
     )
 
 
@@ -456,7 +606,7 @@ def body_root(
     while True:
         jt = joint_of[node]
         if jt.dof:  # the frame at the end of the joint's section, J exp(ξ q)
-            return joint_part(jt.child), None, g
+            return joint_parts(jt)[-1], None, g
         g = jt.offset @ g
         if jt.parent in rods or jt.parent == WORLD:
             return jt.parent, None if jt.at is None else float(jt.at), g

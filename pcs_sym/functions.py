@@ -28,6 +28,7 @@ from .algorithms.dissipation import drag_matrix
 from .algorithms.elastic import elastic_matrices
 from .algorithms.energy import energy
 from .algorithms.kinematics import locations, rod_kinematics, rod_poses
+from .algorithms.limits import limit_terms
 from .algorithms.loads import load_force
 from .algorithms.regressor import regressor, slotine_li_regressor
 from .algorithms.rnea import forward_dynamics_terms, gravity_force, rnea
@@ -109,9 +110,11 @@ class PCSModel:
     ``V_matrix``), ``F(q)``, ``B(q)``, ``fd(q, dq, u)`` → q̈, ``id(q, dq, ddq)`` → τ
     (the generalized force B u that produces q̈), ``Y(q, dq, ddq)`` and
     ``Y_r(q, dq, dq_r, ddq_r)`` (regressors), ``energy(q, dq)`` → (total, kinetic,
-    elastic, gravity, load, contact), ``tip_pose(q)`` (world 4×4), ``tip_jacobian(q)``
+    elastic, gravity, load, contact, limits), ``tip_pose(q)`` (world 4×4), ``tip_jacobian(q)``
     (6×n body), ``backbone(q)`` (3×P world points along the rod), ``contact(q, dq)`` → Q_c
-    and ``contact_state(q, dq)`` (penetrations and forces of ``[[obstacles]]``).
+    and ``contact_state(q, dq)`` (penetrations and forces of ``[[obstacles]]``),
+    ``limits(q, dq)`` → Q_l (the joints' ``limits``) and ``state_force(q, dq)`` → Q_c + Q_l
+    (the forces of the state outside Y Θ).
     K, V, B, G, F and fd are built with the model; the others on first use.
     """
 
@@ -215,8 +218,8 @@ class PCSModel:
         Bu = ca.mtimes(B, u) if self.n_u else ca.SX(self.n, 1)
         # one backward pass gives C q̇ + D q̇ − G − F (and with q̈, M q̈ + … for id)
         D_ldl, LT, perm = ca.ldl(M_fd)
-        Q_c = self._contact.generalized_force  # obstacles: a force on the right-hand side
-        ddq = ca.ldl_solve(Bu - rnea_fd - ca.mtimes(K, q) - ca.mtimes(V, dq) + Q_c, D_ldl, LT, perm)
+        Q_s = self._state_force  # obstacles, joint limits: a force on the right-hand side
+        ddq = ca.ldl_solve(Bu - rnea_fd - ca.mtimes(K, q) - ca.mtimes(V, dq) + Q_s, D_ldl, LT, perm)
         return mdl.rayleigh_damped(ddq, dq), (D_ldl, LT, perm)
 
     @cached_property
@@ -238,6 +241,24 @@ class PCSModel:
     @cached_property
     def _contact(self) -> Any:
         return contact_terms(self.model, self.q, self.dq)
+
+    @cached_property
+    def _limits(self) -> Any:
+        return limit_terms(self.model, self.q, self.dq)
+
+    @property
+    def has_limits(self) -> bool:
+        """Whether a joint has ``limits`` (a force of the state outside Y Θ, as contact)."""
+        return any(jt.limit is not None for jt in self.model.joints)
+
+    @property
+    def has_state_force(self) -> bool:
+        """Whether Q_c + Q_l is not identically zero: ``[[obstacles]]`` or joint limits."""
+        return bool(self.config.obstacles) or self.has_limits
+
+    @cached_property
+    def _state_force(self) -> Any:
+        return self._contact.generalized_force + self._limits.generalized_force
 
     @cached_property
     def _M_expr(self) -> Any:
@@ -290,7 +311,8 @@ class PCSModel:
 
     @cached_property
     def id(self) -> CheckedFunction:
-        """τ = M (q̈ + α q̇) + C q̇ + D q̇ + K q + V q̇ − G − F − Q_c (the RNEA; α Rayleigh's)."""
+        """τ = M (q̈ + α q̇) + C q̇ + D q̇ + K q + V q̇ − G − F − Q_c − Q_l (the RNEA; α
+        Rayleigh's)."""
         q, dq, ddq = self.q, self.dq, self.ddq
         K, V = ca.DM(self.K_matrix), ca.DM(self.V_matrix)
         tau = (
@@ -298,21 +320,32 @@ class PCSModel:
             + ca.mtimes(K, q)
             + ca.mtimes(V, dq)
         )
-        tau = tau - self._contact.generalized_force
+        tau = tau - self._state_force
         return _fn("id", [q, dq, ddq], ["q", "dq", "ddq"], [tau], ["tau"])
 
     @cached_property
     def energy(self) -> CheckedFunction:
-        q, dq, ct = self.q, self.dq, self._contact
+        q, dq, ct, lt = self.q, self.dq, self._contact, self._limits
         E = energy(self.model, q, dq, ca.DM(self.K_matrix))
-        names = ["total", "kinetic", "elastic", "gravity", "load", "contact"]
-        E = {**E, "total": E["total"] + ct.potential, "contact": ct.potential}
+        names = ["total", "kinetic", "elastic", "gravity", "load", "contact", "limits"]
+        total = E["total"] + ct.potential + lt.potential
+        E = {**E, "total": total, "contact": ct.potential, "limits": lt.potential}
         return _fn("energy", [q, dq], ["q", "dq"], [E[k] for k in names], names)
 
     @cached_property
     def contact(self) -> CheckedFunction:
         q, dq = self.q, self.dq
         return _fn("contact", [q, dq], ["q", "dq"], [self._contact.generalized_force], ["Q_c"])
+
+    @cached_property
+    def limits(self) -> CheckedFunction:
+        q, dq = self.q, self.dq
+        return _fn("limits", [q, dq], ["q", "dq"], [self._limits.generalized_force], ["Q_l"])
+
+    @cached_property
+    def state_force(self) -> CheckedFunction:
+        q, dq = self.q, self.dq
+        return _fn("state_force", [q, dq], ["q", "dq"], [self._state_force], ["Q_s"])
 
     @cached_property
     def contact_state(self) -> CheckedFunction:
@@ -382,6 +415,8 @@ class PCSModel:
         "backbone",
         "contact",
         "contact_state",
+        "limits",
+        "state_force",
         "C_christoffel",
         "M_dot",
         "Y",

@@ -475,8 +475,8 @@ def _regression_data(
     if model.n_u:
         B = np.asarray(model.B.map(T)(q_s.T), dtype=float).reshape(model.n, T, model.n_u)
         tau = tau + np.einsum("ntu,tu->tn", B, u)
-    if model.config.obstacles:  # contact: a known force of the state, not linear in Θ
-        tau = tau + np.asarray(model.contact.map(T)(q_s.T, dq.T), dtype=float).T
+    if model.has_state_force:  # contact, joint limits: known forces of the state, not in Θ
+        tau = tau + np.asarray(model.state_force.map(T)(q_s.T, dq.T), dtype=float).T
     if not (np.isfinite(cutoff_hz) and 0 < cutoff_hz < fs / 2):
         raise UsageError(
             f"cutoff_hz: expected 0 < cutoff < {fs / 2:g} Hz (Nyquist), got {cutoff_hz}"
@@ -754,12 +754,12 @@ def identify(
 
 
 def _known_force(model: PCSModel, q: Any, dq: Any, u: Any) -> Any:
-    """τ = F(q) + B(q) u + Q_c(q, q̇): the generalized force that is not in Y Θ."""
+    """τ = F(q) + B(q) u + Q_c(q, q̇) + Q_l(q, q̇): the generalized force not in Y Θ."""
     known = model.F(q)
     if model.n_u:
         known = known + ca.mtimes(model.B(q), u)
-    if model.config.obstacles:
-        known = known + model.contact(q, dq)
+    if model.has_state_force:
+        known = known + model.state_force(q, dq)
     return known
 
 

@@ -1124,7 +1124,7 @@ def run_rk(
     A0 = base.jacobian(0.0, x0)
     est = stability_limit(np.linalg.eigvals(A0))
     contact = ""
-    if loop.model.config.obstacles:  # the smaller of the limits without and with contact
+    if loop.model.has_state_force:  # the smaller of the limits without and with contact
         pressed = stability_limit(np.linalg.eigvals(contact_aware_jacobian(loop, A0, x0)))
         est["dt_limit_contact_s"] = pressed["dt_limit_s"]
         if pressed["dt_limit_s"] < est["dt_limit_s"]:
@@ -1503,10 +1503,10 @@ def choose_auto(loop: Any, x0: np.ndarray, T: float, rtol: float) -> tuple[Any, 
     A = loaded.jacobian(0.0, x0) if loaded is not None else jacobian_vm(loop, x0)
     lam = np.linalg.eigvals(A)
     limit = stability_limit(lam)["dt_limit_s"]
-    if model.config.obstacles:  # RK4's limit also with every contact point pressed in
+    if model.has_state_force:  # RK4's limit also with every contact point pressed in
         pressed = np.linalg.eigvals(contact_aware_jacobian(loop, A, x0))
         limit = min(limit, stability_limit(pressed)["dt_limit_s"])
-    compiled_ok = not (model.config.obstacles and model.model.sections > FLAT_MAX_SECTIONS)
+    compiled_ok = not (model.has_state_force and model.model.sections > FLAT_MAX_SECTIONS)
     from .sundials import MAX_ADAPTIVE_STEPS
 
     return choose_by_cost(
@@ -1529,9 +1529,10 @@ def refuse_dropped_contact(model: Any, method: str) -> None:
     The compiled library (:func:`pcs_sym.codegen.library_functions`) has no contact terms:
     "gauss" (canonical form from its M, C, id) and "idas-dae" (its id) always, and every
     compiled method above :data:`FLAT_MAX_SECTIONS` sections (``cl_f`` calls its fd). Only
-    the flat ``cl_f`` (the model's own fd, contact included) keeps the obstacles.
+    the flat ``cl_f`` (the model's own fd, contact included) keeps the obstacles; the same
+    for joint limits.
     """
-    if not model.config.obstacles:
+    if not model.has_state_force:
         return
     library_only = method in (*GAUSS_METHODS, *IDAS_METHODS)
     if library_only or model.model.sections > FLAT_MAX_SECTIONS:
@@ -1541,23 +1542,29 @@ def refuse_dropped_contact(model: Any, method: str) -> None:
             else f"above {FLAT_MAX_SECTIONS} sections the compiled loop calls the library"
         )
         raise UsageError(
-            f"--method {method}: [[obstacles]] need the contact terms, and {why}, which has "
+            f"--method {method}: [[obstacles]] and joint limits need their terms, and {why}, "
+            "which has "
             "none; use BDF, Radau, cvodes or idas (or rk4, rk38, adams, bdf up to "
             f"{FLAT_MAX_SECTIONS} sections)"
         )
 
 
 def contact_stiffness_bound(model: Any, q: np.ndarray) -> np.ndarray | None:
-    """K̄_c = Σ_k (Σ_o k_o,k) w_k J_kᵀ J_k at q (n × n), None without obstacles.
+    """K̄_c = Σ_k (Σ_o k_o,k) w_k J_kᵀ J_k at q (n × n), None without obstacles or limits.
 
     J_k = ∂p_k/∂q at the contact points X_k: the stiffness the penalty contacts of docs/math.md
     eq. (23) add when every contact point is pressed into every obstacle (the penalty's
     slope is at most k_o,k w_k at point k, and n nᵀ ≤ I), an upper bound of ∂Q_c/∂q without
-    the damping term.
+    the damping term; plus each joint limit's k on its coordinate (its penalty's slope).
     """
     mdl = model.model
+    limits = np.zeros((model.n, model.n))
+    for jt in mdl.joints:
+        if jt.limit is not None:
+            i = mdl.basis.slices[jt.section].start
+            limits[i, i] = jt.limit.stiffness
     if not mdl.obstacles:
-        return None
+        return limits if model.has_limits else None
     from .algorithms.kinematics import rod_poses
 
     qs = ca.SX.sym("q", model.n)
@@ -1568,7 +1575,7 @@ def contact_stiffness_bound(model: Any, q: np.ndarray) -> np.ndarray | None:
         float(k) * ca.mtimes(J.T, J)  # base frame: JᵀJ as in the world
         for k, J in zip(slope, [ca.jacobian(g[0:3, 3], qs) for g in poses], strict=True)
     )
-    return np.asarray(ca.Function("contact_JtJ", [qs], [Kc])(q))
+    return np.asarray(ca.Function("contact_JtJ", [qs], [Kc])(q)) + limits
 
 
 def contact_aware_jacobian(loop: Any, A: np.ndarray, x0: np.ndarray) -> np.ndarray:

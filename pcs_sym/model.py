@@ -32,6 +32,7 @@ from .bases import StrainBasis, mode_selection, strain_basis
 from .config import STRAIN_NAMES, ObstacleConfig, RobotConfig, SegmentConfig
 from .contact import contact_points, default_stiffness
 from .errors import ConfigError, UsageError
+from .joint_limits import JointLimit
 
 __all__ = [
     "XI0",
@@ -438,6 +439,10 @@ class JointSection:
     parent: int
     offset: np.ndarray
     axis_frame: np.ndarray
+    #: the joint's axis of this section (0; 1 for a universal joint's second axis)
+    axis: int = 0
+    #: the bounds of its coordinate with their penalty (:mod:`pcs_sym.joint_limits`)
+    limit: JointLimit | None = None
 
 
 @dataclass(frozen=True)
@@ -562,7 +567,8 @@ class Model:
         degree of freedom (not tree-aware yet)."""
         if self.joints and not self.rods:
             raise ConfigError(
-                f"joints: revolute, prismatic and spherical joints are not supported by {what} yet "
+                f"joints: revolute, prismatic, universal and spherical joints are not supported by "
+                f"{what} yet "
                 f'(expected only kind = "fixed" joints)'
             )
         if self.rods:
@@ -953,11 +959,13 @@ def resolve(cfg: RobotConfig) -> Model:
         pts[key] = joined if key.startswith("theta_") else np.array(joined, dtype=float)
     is_rod = [not isinstance(r, _JointPart) for r in rod_cfgs]
     rods = _rod_parts(cfg, names, rod_cfgs) if sum(is_rod) > 1 else ()
-    joints = _joint_sections(cfg, names, rod_cfgs)
     section = np.repeat(np.arange(N), P)
     s = np.concatenate([ell * nodes for ell in lengths])
     Np = section.size
     w = np.concatenate([ell * wts for ell in lengths])
+    rod_points = np.repeat(is_rod, [r.sections * P for r in rod_cfgs])
+    scale = (_scale_force(cfg, w, pts, rod_points), _reach(cfg))  # of the joints' limits
+    joints = _joint_sections(cfg, names, rod_cfgs, scale)
 
     def tile(a: np.ndarray) -> np.ndarray:
         return np.broadcast_to(a, (Np, *np.shape(a)))
@@ -1108,11 +1116,12 @@ def _tree_rods(cfg: RobotConfig) -> tuple[list[str], list[Any]]:
         return names, rods
     if cfg.obstacles:
         raise ConfigError(
-            "obstacles: revolute, prismatic and spherical joints are not supported by contact yet "
-            '(expected only kind = "fixed" joints)'
+            "obstacles: revolute, prismatic, universal and spherical joints are not supported "
+            'by contact yet (expected only kind = "fixed" joints)'
         )
     # with joints of one degree of freedom: each joint's section after its parent's root
-    from .config_bodies import joint_part, root_placements, static_placements
+    # (a universal joint's second axis after its first)
+    from .config_bodies import joint_parts, root_placements, static_placements
 
     root = {b.name: r for b, r, _, _ in root_placements(cfg.bodies, cfg.joints)}
     root |= {b.name: "world" for b, _ in static_placements(cfg.bodies, cfg.joints)}
@@ -1120,12 +1129,14 @@ def _tree_rods(cfg: RobotConfig) -> tuple[list[str], list[Any]]:
     items: list[tuple[str, Any, str]] = []
     for body in pending:
         jt = joint[body.name]
-        up = joint_part(body.name) if jt.dof else root.get(jt.parent, jt.parent)
+        up = joint_parts(jt)[-1] if jt.dof else root.get(jt.parent, jt.parent)
         items.append((body.name, body.rod, up))
     for jt in cfg.joints:
         if jt.dof:
             up = root.get(jt.parent, jt.parent)
-            items.append((joint_part(jt.child), _JointPart(jt), up))
+            for k, part in enumerate(joint_parts(jt)):
+                items.append((part, _JointPart(jt, k), up))
+                up = part
     while items:
         item = next(x for x in items if x[2] in (*names, "world"))
         items.remove(item)
@@ -1143,27 +1154,40 @@ def pts_density(cfg: RobotConfig) -> float:
 @dataclass(frozen=True)
 class _JointPart:
     """A joint with a degree of freedom among the rods of :func:`_tree_rods` (one section
-    of unit length; :class:`JointSection`)."""
+    of unit length; :class:`JointSection`): axis ``axis`` of ``joint`` (0, or 1 for a
+    universal joint's second)."""
 
     joint: Any
+    axis: int = 0
 
     sections = 1
     section_lengths = (1.0,)
 
     @property
     def modes(self) -> tuple[int, ...]:
-        """The strain modes of the joint's section: (2,) (κ_z, a turn), (5,) (ε_z, a slide)
-        or (0, 1, 2) (κ, a spherical joint's rotation vector)."""
-        return {"revolute": (2,), "prismatic": (5,), "spherical": (0, 1, 2)}[self.joint.kind]
+        """The strain modes of the joint's section: (2,) (κ_z, a turn; also each axis of a
+        universal joint), (5,) (ε_z, a slide) or (0, 1, 2) (κ, a spherical joint's rotation
+        vector)."""
+        kinds = {"revolute": (2,), "universal": (2,), "prismatic": (5,), "spherical": (0, 1, 2)}
+        return kinds[self.joint.kind]
+
+    @property
+    def axis_frame(self) -> np.ndarray:
+        """R_a of the section's axis (its z axis in the joint frame)."""
+        return np.asarray(self.joint.axis_frame_of(self.axis))
+
+    def value(self, key: str) -> Any:
+        """The joint's ``key`` (stiffness, damping, rest, limits, …) on this axis."""
+        return self.joint.per_axis(key)[self.axis]
 
     def point_data(self, P: int, density: float) -> dict[str, Any]:
         """The per-point data of :func:`_point_data` for the joint's section: no inertia,
         no weight, Σ_k = stiffness, Υ_k = damping, ξ* = rest e_k (k its modes)."""
         e = np.zeros(6)
         e[list(self.modes)] = 1.0
-        Sigma = np.diag(self.joint.stiffness * e)
-        Upsilon = np.diag(self.joint.damping * e)
-        rest = self.joint.rest * e if len(self.modes) == 1 else np.zeros(6)
+        Sigma = np.diag(self.value("stiffness") * e)
+        Upsilon = np.diag(self.value("damping") * e)
+        rest = self.value("rest") * e if len(self.modes) == 1 else np.zeros(6)
         Z = np.zeros((6, 6))
         out: dict[str, Any] = {
             "inertia": np.array([Z] * P),
@@ -1207,7 +1231,7 @@ def _frame_of(
         k = names.index(name)
         part = rods[k]
         if isinstance(part, _JointPart):  # its moving frame J exp(ξ q) = end · R_aᵀ
-            return int(first[k]), _pose_R(part.joint.axis_frame.T)
+            return int(first[k]), _pose_R(part.axis_frame.T)
         ends = np.cumsum(part.section_lengths)
         assert at is not None
         j = int(np.argmin(np.abs(ends - float(at))))
@@ -1229,21 +1253,37 @@ def _frame_of(
 
 
 def _joint_sections(
-    cfg: RobotConfig, names: list[str], rods: list[Any]
+    cfg: RobotConfig, names: list[str], rods: list[Any], scale: tuple[float, float]
 ) -> tuple[JointSection, ...]:
-    """Each joint's section: its parent frame's section end times g_PJ R_a."""
+    """Each joint's section: its parent frame's section end times g_PJ R_a (a universal
+    joint's second axis: the first axis's moving frame J exp(θ₁ â₁) times R_a₂), with its
+    limits (``scale``: the force and reach of :func:`pcs_sym.joint_limits.joint_limit`)."""
+    from .joint_limits import joint_limit
+
     first = np.cumsum([0, *(r.sections for r in rods)])
     out = []
     for k, part in enumerate(rods):
         if not isinstance(part, _JointPart):
             continue
         jt = part.joint
-        sec, g = _frame_of(cfg, names, rods, jt.parent, jt.at)
-        R_a = jt.axis_frame
-        offset = g @ jt.offset @ _pose_R(R_a)
+        if part.axis == 0:
+            sec, g = _frame_of(cfg, names, rods, jt.parent, jt.at)
+            g = g @ jt.offset
+        else:
+            sec, g = _frame_of(cfg, names, rods, names[k - 1], None)
+        R_a = part.axis_frame
+        offset = g @ _pose_R(R_a)
         out.append(
             JointSection(
-                names[k], jt.kind, int(first[k]), part.modes, sec, _frozen(offset), _frozen(R_a)
+                names[k],
+                jt.kind,
+                int(first[k]),
+                part.modes,
+                sec,
+                _frozen(offset),
+                _frozen(R_a),
+                part.axis,
+                joint_limit(part, *scale),
             )
         )
     return tuple(out)
@@ -1253,6 +1293,8 @@ def _rod_parts(cfg: RobotConfig, names: list[str], rods: list[Any]) -> tuple[Rod
     """Each rod's sections and start: the frame of its joint's parent (a rod's section end
     at ``at``, a rigid body — static, on a rod or on a joint —, the world: g_r⁻¹ g_WJ) times
     the joint's offset, or the moving end of its own joint's section."""
+    from .config_bodies import joint_parts
+
     joint = {jt.child: jt for jt in cfg.joints}
     first = np.cumsum([0, *(r.sections for r in rods)])
     out = [RodPart(names[0], 0, rods[0].sections, -1, _frozen(np.eye(4)))]
@@ -1260,8 +1302,8 @@ def _rod_parts(cfg: RobotConfig, names: list[str], rods: list[Any]) -> tuple[Rod
         if isinstance(rods[k], _JointPart):
             continue
         jt = joint[names[k]]
-        if jt.dof:  # on the joint's section: its moving frame, end · R_aᵀ
-            parent, offset = _frame_of(cfg, names, rods, f"joint:{jt.child}", None)
+        if jt.dof:  # on the joint's (last) section: its moving frame, end · R_aᵀ
+            parent, offset = _frame_of(cfg, names, rods, joint_parts(jt)[-1], None)
         else:  # on the world, a rod at ``at`` or a rigid body
             parent, g = _frame_of(cfg, names, rods, jt.parent, jt.at)
             offset = g @ jt.offset
@@ -1348,6 +1390,33 @@ def section_at(cfg: RobotConfig, X: float) -> geometry.Section:
     raise AssertionError("unreachable")  # pragma: no cover
 
 
+def _scale_force(
+    cfg: RobotConfig, w: np.ndarray, pts: dict[str, Any], rods: np.ndarray | None = None
+) -> float:
+    """The force scale of the default penalty stiffnesses (N): the whole (buoyant) weight
+    ∫ |ρ − ρ_f| A ‖g‖ dX plus the load forces, without either 1e-3 E A (docs). ``rods``
+    (a mask of the rods' points, not the joints'): the rigid bodies' weights too, and the
+    mean E A of those points."""
+    g = float(np.linalg.norm(cfg.environment.gravity))
+    force = float(np.sum(w * np.abs(pts["weight"]))) * g
+    if rods is not None:
+        force += sum(float(b.mass) for b in cfg.bodies if hasattr(b, "mass")) * g
+    force += sum(float(np.linalg.norm(ld.force)) for ld in cfg.loads)
+    if force <= 0.0:
+        on = slice(None) if rods is None else rods
+        force = 1e-3 * float(np.sum(w[on] * pts["stiffness"][on, 3, 3])) / float(np.sum(w[on]))
+    return force
+
+
+def _reach(cfg: RobotConfig) -> float:
+    """The length scale of the default limit stiffness (m): every rod's length plus the
+    distances of every joint's offset and every rigid body's centre of mass."""
+    reach = float(cfg.rod.length)
+    reach += sum(float(b.rod.length) for b in cfg.bodies if hasattr(b, "rod"))
+    reach += sum(float(np.linalg.norm(jt.position)) for jt in cfg.joints)
+    return reach + sum(float(np.linalg.norm(b.com)) for b in cfg.bodies if hasattr(b, "com"))
+
+
 def _contact_data(
     cfg: RobotConfig, rod_cfgs: list[Any], w: np.ndarray, pts: dict[str, Any]
 ) -> dict[str, Any]:
@@ -1376,12 +1445,7 @@ def _contact_data(
         first += rod.sections
     X_c, w_c = np.concatenate(X_all), np.concatenate(w_all)
     thickness = np.array([sec.half_thickness for sec in sections])
-    env = cfg.environment
-    # the whole (buoyant) weight ∫ |ρ − ρ_f| A ‖g‖ dX plus the load forces (docs: 1e-3 E A)
-    force = float(np.sum(w * np.abs(pts["weight"]))) * float(np.linalg.norm(env.gravity))
-    force += sum(float(np.linalg.norm(ld.force)) for ld in cfg.loads)
-    if force <= 0.0:
-        force = 1e-3 * float(np.sum(w * pts["stiffness"][:, 3, 3])) / float(np.sum(w))
+    force = _scale_force(cfg, w, pts)
     stiffness = [
         [float(ob.stiffness)] * X_c.size
         if ob.stiffness is not None

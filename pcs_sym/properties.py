@@ -94,7 +94,8 @@ def coriolis_forms(model: PCSModel) -> dict[str, Callable[..., Any]]:
 
 def _energy_rate_function(model: PCSModel) -> ca.Function:
     """(q, q̇, q̈) ↦ (dE/dt, F_nc): AD of ``model.energy``; F_nc = F + ∂U_load/∂q, and with
-    obstacles + Q_c + ∂U_c/∂q, the contact's damping and friction (cached)."""
+    obstacles or joint limits + Q_c + Q_l + ∂(U_c + U_l)/∂q, the contact's damping and
+    friction and the limits' dampers (cached)."""
     return model.cached("energy_rate", lambda: _energy_rate(model))
 
 
@@ -104,8 +105,8 @@ def _energy_rate(model: PCSModel) -> ca.Function:
     energy = model.energy(q, dq)
     rate = ca.jtimes(energy[0], ca.vertcat(q, dq), ca.vertcat(dq, ddq))
     f_nc = model.F(q) + ca.gradient(energy[4], q)
-    if model.config.obstacles:  # contact: damping and friction, Q_c + ∂U_c/∂q
-        f_nc = f_nc + model.contact(q, dq) + ca.gradient(energy[5], q)
+    if model.has_state_force:  # contact's and limits' damping, friction: Q_s + ∂U/∂q
+        f_nc = f_nc + model.state_force(q, dq) + ca.gradient(energy[5] + energy[6], q)
     return ca.Function(
         "energy_rate", [q, dq, ddq], [rate, f_nc], ["q", "dq", "ddq"], ["dE", "F_nc"]
     )
@@ -159,8 +160,8 @@ def evaluate_state(
             out[f"coriolis.{name}"] = _rel(C @ dq - bias, bias)
         theta = model.theta_nominal
         tau = _arr(model.id(q, dq, ddq)).ravel() + _arr(model.F(q)).ravel()
-        if model.config.obstacles:  # Q_c is a force of the state, not in Y Θ
-            tau = tau + _arr(model.contact(q, dq)).ravel()
+        if model.has_state_force:  # Q_c + Q_l is a force of the state, not in Y Θ
+            tau = tau + _arr(model.state_force(q, dq)).ravel()
         out["regressor"] = _rel(_arr(model.Y(q, dq, ddq)) @ theta - tau, tau)
         # Slotine–Li with independent reference rates: the same terms from the model's Functions
         dq_r, ddq_r = ddq / 10.0, dq * 10.0

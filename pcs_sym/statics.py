@@ -89,7 +89,8 @@ def _statics_residual(model: PCSModel) -> ca.Function:
     R_base = ca.mtimes(ca.DM(np.asarray(model.config.base.rotation)).T, g_WT[0:3, 0:3])
     wrench_body = ca.vertcat(ca.mtimes(R_base.T, w[0:3]), ca.mtimes(R_base.T, w[3:6]))
     load = model.F(q) + model.G(q) + ca.mtimes(model.tip_jacobian(q).T, wrench_body)
-    load += model.contact(q, ca.DM.zeros(model.n))  # obstacles (friction needs slip: none)
+    # obstacles (friction needs slip: none) and joint limits (their dampers need a rate: none)
+    load += model.state_force(q, ca.DM.zeros(model.n))
     if model.n_u:
         load += ca.mtimes(model.B(q), u)
     r = lam * load - ca.mtimes(ca.DM(model.K_matrix), q)

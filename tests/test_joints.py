@@ -191,6 +191,16 @@ def hybrid(kind="revolute", angle=None):
         root = {"parent": "world", "child": "arm", "kind": "fixed", "rotation": angle}
     elif kind == "spherical":
         root = {"parent": "world", "child": "arm", "kind": "spherical", "stiffness": 0.3}
+    elif kind == "universal":  # two tilted axes, not perpendicular
+        root = {
+            "parent": "world",
+            "child": "arm",
+            "kind": "universal",
+            "axes": [[0.0, 0.6, 0.8], [0.8, 0.0, 0.6]],
+            "stiffness": [0.3, 0.4],
+            "damping": 0.01,
+            "rest": [0.1, -0.2],
+        }
     else:
         root = {
             "parent": "world",
@@ -346,9 +356,7 @@ child = "p"
 @pytest.mark.parametrize(
     "parent, extra, word",
     [
-        ("rod", 'kind = "universal"', "universal"),
         ("rod", 'kind = "spherical"\naxis = [0, 0, 1]', "axis"),
-        ("rod", 'kind = "revolute"\nlimits = [-1.0, 1.0]', "limits"),
         ("rod", 'kind = "revolute"\naxis = [0, 0, 2]', "axis"),
         ("rod", 'kind = "prismatic"\nstiffness = -1.0', "stiffness"),
         ("rod", 'kind = "revolute"\nat = 0.05', "at"),

@@ -13,6 +13,7 @@ import numpy as np
 from ..constraints import constraint_labels
 from ..contact import contact_report
 from ..errors import SolverError
+from ..joint_limits import limits_report
 from .common import UsageError, cli_config, cli_model
 
 __all__ = ["register"]
@@ -100,6 +101,8 @@ def cmd_statics(args: argparse.Namespace) -> dict[str, Any]:
     out["q_final"] = out["q"]
     if model.config.obstacles:
         out["contact"] = contact_report(model, st.q)
+    if model.has_limits:
+        out["joint_limits"] = limits_report(model, st.q)
     if not st.converged:  # exit 1, the JSON of the state reached still printed
         raise SolverError(f"statics did not converge: {st.message}", state=out)
     return out
