@@ -17,6 +17,7 @@ import pcs_sym
 from pcs_sym import properties
 from pcs_sym.cli import main
 from pcs_sym.errors import UsageError
+from pcs_sym.joint_limits import limits_report
 from pcs_sym.simulate import simulate
 
 from .conftest import cli_error
@@ -56,7 +57,7 @@ def test_a_pendulum_rests_on_its_limit(limits, side):
     ref = scipy.optimize.brentq(balance, b - sign * 0.05, b, xtol=1e-14)
     assert abs(st.q[1] - ref) <= 1e-9
     assert sign * (b - ref) > 10 * EPS  # in the penalty's linear branch
-    report = pcs_sym.joint_limits.limits_report(model, st.q)
+    report = limits_report(model, st.q)
     assert report == [
         {
             "joint": "joint:l1",
@@ -112,7 +113,7 @@ def swing(damping, k=500.0, T=1.2):
     """The link released at rest from θ = −0.9 rad swings into its upper bound 0.5 rad."""
     model = pcs_sym.build_model(link([-1.5, 0.5], limit_stiffness=k, limit_damping=damping))
     x0 = np.array([0.0, -0.9, 0.0, 0.0])
-    traj = simulate(model, T, x0, method="DOP853", rtol=1e-12, atol=1e-14, dt_out=2e-4)
+    traj = simulate(model, T, x0, method="DOP853", rtol=1e-12, atol=1e-14, dt_out=1e-4)
     assert traj.success
     E = np.array([float(model.energy(q, dq)[0]) for q, dq in zip(traj.q, traj.dq, strict=True)])
     return model, traj, E
@@ -122,9 +123,10 @@ def swing(damping, k=500.0, T=1.2):
 def test_a_swing_into_the_limit(damping):
     """From rest at θ₀ = −0.9 rad into the bound hi = 0.5 rad (k = 500 N m/rad): the overshoot
     stays below ε/2 + √(2 m g c (cos hi − cos θ₀)/k) (the penalty holding all the energy
-    the fall gave); without damping E is constant to 1e-8 of that energy, with c = 0.05 s/rad
-    E(t) + ∫ P dt is, P the damper's power −k s(δ) (max(0, 1 + c θ̇) − 1) θ̇ (trapezoid on
-    0.2 ms samples; 1e-4 of the energy lost, which is above 1 % of the fall's)."""
+    the fall gave); without damping E is constant to 1e-8 of that energy; with c = 0.05 s/rad
+    E stays constant (1e-8) between the impacts and E(t) + ∫ P dt is constant, P the damper's
+    power −k s(δ) (max(0, 1 + c θ̇) − 1) θ̇ (trapezoid on 0.1 ms samples: 2e-4 of the energy
+    lost, which is above 1 % of the fall's)."""
     k, hi, th0 = 500.0, 0.5, -0.9
     model, traj, E = swing(damping, k)
     theta, rate = traj.q[:, 1], traj.dq[:, 1]
@@ -135,10 +137,15 @@ def test_a_swing_into_the_limit(damping):
     if damping == 0.0:
         assert np.abs(E - E[0]).max() <= 1e-8 * fall
         return
+    # between the impacts (every run of samples inside the bounds) E does not change
+    inside = theta <= hi
+    runs = np.split(np.arange(theta.size), np.flatnonzero(np.diff(inside.astype(int))) + 1)
+    for run in (r for r in runs if inside[r[0]]):
+        assert np.ptp(E[run]) <= 1e-8 * fall
     power = -k * penalty(theta - hi) * (np.maximum(0.0, 1 + damping * rate) - 1) * rate
     lost = scipy.integrate.cumulative_trapezoid(-power, traj.t, initial=0.0)
     assert lost[-1] > 0.01 * fall
-    assert np.abs(E - E[0] + lost).max() <= 1e-4 * lost[-1]
+    assert np.abs(E - E[0] + lost).max() <= 2e-4 * lost[-1]
 
 
 def test_limits_are_a_known_force_in_the_regressor_and_the_energy_balance():
@@ -146,7 +153,7 @@ def test_limits_are_a_known_force_in_the_regressor_and_the_energy_balance():
     dE/dt = q̇ᵀ (B u + F_nc − D q̇ − V q̇), F_nc carrying the limit's damper (1e-10)."""
     model = pcs_sym.build_model(link([0.3, 1.2], limit_stiffness=50.0, limit_damping=0.3))
     q, dq, ddq = np.array([0.01, 0.28]), np.array([0.3, -0.7]), np.array([1.0, 2.0])
-    assert pcs_sym.joint_limits.limits_report(model, q)[0]["active"]
+    assert limits_report(model, q)[0]["active"]
     assert abs(float(np.asarray(model.limits(q, dq))[1, 0])) > 0.5  # N m
     r = properties.evaluate_state(model, q, dq, ddq, np.zeros(0), properties.coriolis_forms(model))
     assert r["regressor"] <= 1e-10

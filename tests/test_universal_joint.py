@@ -17,8 +17,8 @@ import pcs_sym
 from pcs_sym.cli import main
 from pcs_sym.simulate import simulate
 
-from .conftest import check_properties
-from .test_joints import G, hybrid, robot
+from .conftest import check_properties, cli_error
+from .test_joints import BAD, G, hybrid, robot
 
 M_B = 0.3
 COM = np.array([0.03, -0.2, 0.02])  # hanging down (world −y) from the pivot
@@ -231,3 +231,23 @@ def test_a_universal_joint_runs_through_the_cli(tmp_path, capsys):
     png = tmp_path / "u.png"
     assert main(["render", "--config", str(cfg), "--statics", "--out", str(png)]) == 0
     assert png.stat().st_size > 0
+
+
+@pytest.mark.parametrize(
+    "extra, word",
+    [
+        ('kind = "universal"\naxes = [[1, 0, 0]]', "axes"),
+        ('kind = "universal"\naxes = [[1, 0, 0], [0, 2, 0]]', "axes[1]"),
+        ('kind = "universal"\naxes = [[1, 0, 0], [-1, 0, 0]]', "parallel"),
+        ('kind = "universal"\naxis = [0, 0, 1]', "axis"),
+        ('kind = "revolute"\naxes = [[1, 0, 0], [0, 1, 0]]', "axes"),
+        ('kind = "spherical"\naxes = [[1, 0, 0], [0, 1, 0]]', "axes"),
+        ('kind = "universal"\nstiffness = [1, 2, 3]', "stiffness"),
+        ('kind = "universal"\nrest = "a"', "rest"),
+        ('kind = "revolute"\ndamping = [1, 2]', "damping"),
+    ],
+)
+def test_bad_universal_joints_exit_2(tmp_path, capsys, extra, word):
+    code, err = cli_error(main, tmp_path, capsys, BAD.format(parent="rod", extra=extra))
+    assert code == 2
+    assert len(err.splitlines()) == 1 and word in err
