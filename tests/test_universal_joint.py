@@ -251,3 +251,39 @@ def test_bad_universal_joints_exit_2(tmp_path, capsys, extra, word):
     code, err = cli_error(main, tmp_path, capsys, BAD.format(parent="rod", extra=extra))
     assert code == 2
     assert len(err.splitlines()) == 1 and word in err
+
+
+def rodrigues(a, th):
+    """exp(th â) of a unit axis a (Rodrigues' formula)."""
+    A = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    return np.eye(3) + np.sin(th) * A + (1 - np.cos(th)) * A @ A
+
+
+def test_a_rod_on_a_universal_joint_is_the_rod_turned_by_its_angles(rng):
+    """At angles θ = θ* + q on the tilted axes a₁, a₂ the arm's M block, N rows and gravity
+    equal those of the arm on a fixed joint turned by exp(θ₁ â₁) exp(θ₂ â₂) (Rodrigues)."""
+    a1, a2 = np.array([0.0, 0.6, 0.8]), np.array([0.8, 0.0, 0.6])
+    theta = np.array([0.7, -0.4])
+    R = rodrigues(a1, theta[0]) @ rodrigues(a2, theta[1])
+    uni = pcs_sym.build_model(hybrid("universal"))
+    fixed = pcs_sym.build_model(hybrid("fixed", R.tolist()))
+    names = list(uni.model.basis.names)
+    # the arm's sections: s7, s8 after the joints' five; on the fixed joint s3, s4
+    rename = {"s3": "s7", "s4": "s8"}
+    fixed_names = [
+        rename.get(x.split(".")[0], x.split(".")[0]) + x[2:] if x[0] == "s" else x
+        for x in fixed.model.basis.names
+    ]
+    keep = [names.index(x) for x in fixed_names]
+    arm = [names.index(x) for x in fixed_names if x[:3] in ("s7.", "s8.")]
+    fixed_arm = [fixed_names.index(names[c]) for c in arm]
+    q_f = rng.standard_normal(fixed.n)
+    q = np.zeros(uni.n)
+    q[keep] = q_f
+    q[[names.index("joint:arm.1.kz"), names.index("joint:arm.2.kz")]] = theta - [0.1, -0.2]
+    Mu, Mf = np.asarray(uni.M(q)), np.asarray(fixed.M(q_f))
+    np.testing.assert_allclose(Mu[np.ix_(arm, arm)], Mf[np.ix_(fixed_arm, fixed_arm)], atol=1e-14)
+    Nu, Nf = np.asarray(uni.N(q)), np.asarray(fixed.N(q_f))
+    np.testing.assert_allclose(Nu[arm], Nf[fixed_arm], rtol=0, atol=1e-12 * np.abs(Nf).max())
+    Gu, Gf = np.asarray(uni.G(q)).ravel(), np.asarray(fixed.G(q_f)).ravel()
+    np.testing.assert_allclose(Gu[arm], Gf[fixed_arm], rtol=0, atol=1e-12 * np.abs(Gf).max())
