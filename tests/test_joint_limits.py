@@ -160,6 +160,17 @@ def test_limits_are_a_known_force_in_the_regressor_and_the_energy_balance():
     assert r["energy_balance"] <= 1e-10
 
 
+def test_rk4_stability_limit_counts_the_limit_stiffness():
+    """rk4's step bound at rest inside the bounds is that of the limit pressed in (as the
+    contacts'): 2√2 / ω, ω² = (k + m g c) / (m c² + I) of the link on its bound (1e-8)."""
+    k = 500.0
+    model = pcs_sym.build_model(link([-1.5, 0.5], limit_stiffness=k))
+    traj = simulate(model, 0.01, None, method="rk4")
+    omega = np.sqrt((k + M_L * G * C_L) / (M_L * C_L**2 + I_L))
+    limit = traj.summary()["stability"]["dt_limit_contact_s"]
+    assert abs(limit - 2 * np.sqrt(2) / omega) <= 1e-8 * limit
+
+
 def test_the_compiled_library_refuses_limits():
     """gauss runs the compiled library, which has no limit terms: a UsageError, not a
     silent omission."""
