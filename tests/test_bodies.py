@@ -265,7 +265,7 @@ kind = "{kind}"
         ("[[1e-6, 0, 0], [0, -1e-6, 0], [0, 0, 1e-6]]", "rod", "fixed", "positive definite"),
         ("[[1e-6, 2e-7, 0], [0, 1e-6, 0], [0, 0, 1e-6]]", "rod", "fixed", "symmetric"),
         ("[[1e-6, 0, 0], [0, 1e-6, 0], [0, 0, 1e-6]]", "arm", "fixed", "joints[0].parent"),
-        ("[[1e-6, 0, 0], [0, 1e-6, 0], [0, 0, 1e-6]]", "rod", "universal", "not supported yet"),
+        ("[[1e-6, 0, 0], [0, 1e-6, 0], [0, 0, 1e-6]]", "rod", "gimbal", "joints[0].kind"),
         ("[[1e-6, 0, 0], [0, 1e-6, 0], [0, 0, 3e-6]]", "rod", "fixed", "J3 <= J1 + J2"),
     ],
 )
