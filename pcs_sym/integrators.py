@@ -1542,9 +1542,9 @@ def refuse_dropped_contact(model: Any, method: str) -> None:
             else f"above {FLAT_MAX_SECTIONS} sections the compiled loop calls the library"
         )
         raise UsageError(
-            f"--method {method}: [[obstacles]] and joint limits need their terms, and {why}, "
-            "which has "
-            "none; use BDF, Radau, cvodes or idas (or rk4, rk38, adams, bdf up to "
+            f"--method {method}: [[obstacles]] and joint limits need the contact and limit "
+            f"terms, and {why}, which has none; use BDF, Radau, cvodes or idas (or rk4, rk38, "
+            "adams, bdf up to "
             f"{FLAT_MAX_SECTIONS} sections)"
         )
 
