@@ -1258,6 +1258,7 @@ def _joint_sections(
     """Each joint's section: its parent frame's section end times g_PJ R_a (a universal
     joint's second axis: the first axis's moving frame J exp(θ₁ â₁) times R_a₂), with its
     limits (``scale``: the force and reach of :func:`pcs_sym.joint_limits.joint_limit`)."""
+    from .config_bodies import joint_parts
     from .joint_limits import joint_limit
 
     first = np.cumsum([0, *(r.sections for r in rods)])
@@ -1270,7 +1271,7 @@ def _joint_sections(
             sec, g = _frame_of(cfg, names, rods, jt.parent, jt.at)
             g = g @ jt.offset
         else:
-            sec, g = _frame_of(cfg, names, rods, names[k - 1], None)
+            sec, g = _frame_of(cfg, names, rods, joint_parts(jt)[part.axis - 1], None)
         R_a = part.axis_frame
         offset = g @ _pose_R(R_a)
         out.append(
