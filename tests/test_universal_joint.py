@@ -97,6 +97,8 @@ def test_mass_matrix_is_the_lagrangian_one(axes, rng):
 
 
 PARAMS = {"stiffness": (0.05, 0.02), "damping": (2e-3, 1e-3), "rest": (0.1, -0.2)}
+#: the swing's start: θ (rad) and θ̇ (rad/s)
+TH0, W0 = np.array([0.5, -0.4]), np.array([0.3, 1.0])
 
 
 def test_motion_matches_the_euler_lagrange_equations():
@@ -105,24 +107,42 @@ def test_motion_matches_the_euler_lagrange_equations():
     equations within 1e-8 rad (both DOP853, rtol 1e-12)."""
     model = pcs_sym.build_model(hung(**PARAMS))
     rest = np.array(PARAMS["rest"])
-    th0, w0 = np.array([0.5, -0.4]), np.array([0.3, 1.0])
-    x0 = np.concatenate([[0.0], th0 - rest, [0.0], w0])
+    x0 = np.concatenate([[0.0], TH0 - rest, [0.0], W0])
     traj = simulate(model, 2.0, x0, method="DOP853", rtol=1e-12, atol=1e-14, dt_out=0.02)
     assert traj.success
-    acc = lagrange((0, 1), **PARAMS)[1]
-    ref = scipy.integrate.solve_ivp(
-        lambda t, x: np.concatenate([x[2:], np.asarray(acc(x[:2], x[2:])).ravel()]),
-        (0.0, 2.0),
-        np.concatenate([th0, w0]),
-        method="DOP853",
-        rtol=1e-12,
-        atol=1e-14,
-        t_eval=traj.t,
-    )
     theta = traj.q[:, 1:] + rest
     assert np.ptp(theta[:, 0]) > 0.3 and np.ptp(theta[:, 1]) > 0.3  # both axes swing
     assert np.abs(traj.q[:, 0]).max() == 0.0  # the hanging [rod] stays at rest
-    assert np.abs(theta - ref.y[:2].T).max() <= 1e-8
+    assert np.abs(theta - reference_swing(traj.t)).max() <= 1e-8
+
+
+def reference_swing(t_eval):
+    """solve_ivp (DOP853, rtol 1e-12) of the Lagrangian's equations from the start below."""
+    acc = lagrange((0, 1), **PARAMS)[1]
+    return (
+        scipy.integrate.solve_ivp(
+            lambda t, x: np.concatenate([x[2:], np.asarray(acc(x[:2], x[2:])).ravel()]),
+            (0.0, float(t_eval[-1])),
+            np.concatenate([TH0, W0]),
+            method="DOP853",
+            rtol=1e-12,
+            atol=1e-14,
+            t_eval=t_eval,
+        )
+        .y[:2]
+        .T
+    )
+
+
+def test_the_compiled_dopri5_matches_the_euler_lagrange_equations():
+    """The generated-C dopri5 loop on the two sections: 2 s of the same swing equal the
+    Lagrangian's within 1e-8 rad (rtol 1e-10)."""
+    model = pcs_sym.build_model(hung(**PARAMS))
+    rest = np.array(PARAMS["rest"])
+    x0 = np.concatenate([[0.0], TH0 - rest, [0.0], W0])
+    traj = simulate(model, 2.0, x0, method="dopri5", rtol=1e-10, atol=1e-12, dt_out=0.05)
+    assert traj.success and traj.summary()["method"] == "dopri5"
+    assert np.abs(traj.q[:, 1:] + rest - reference_swing(traj.t)).max() <= 1e-8
 
 
 def test_energy_is_conserved_without_damping():
