@@ -18,6 +18,7 @@ __all__ = [
     "CHECK_HORIZON_S",
     "constraint_acceleration_residual",
     "constraint_check",
+    "balancing_multipliers",
     "reduce_to_manifold",
 ]
 
@@ -82,17 +83,26 @@ def constraint_check(model: PCSModel, q0: Any, seed: int = 0) -> dict[str, Any]:
     }
 
 
+def balancing_multipliers(model: PCSModel, q: Any, u: Any = None) -> np.ndarray:
+    """λ of the rows kept that balance the static residual at (q, u): the least-squares
+    solution of Aᵀλ = r = F + G + B u − K q (exact at an equilibrium)."""
+    from .statics import constraint_equations, statics_residual
+
+    q = np.asarray(q, dtype=float).ravel()
+    u_val = np.zeros(model.n_u) if u is None else np.asarray(u, dtype=float).ravel()
+    A = np.asarray(constraint_equations(model)(q)[1], dtype=float)
+    r = np.asarray(statics_residual(model)(q, 1.0, u_val, np.zeros(6)), dtype=float).ravel()
+    return np.asarray(np.linalg.lstsq(A.T, r, rcond=None)[0])
+
+
 def reduce_to_manifold(
     model: PCSModel, q: Any, u: Any, Kt: np.ndarray, M: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(Zᵀ K_c Z, Zᵀ M Z, Z) about q: Z an orthonormal basis of the null space of A(q) (the
     motions the constraints allow), K_c = K_t + ∂²(λᵀΦ)/∂q² with λ the multipliers that
     balance the static residual there (least squares of Aᵀλ = F + G + B u − K q)."""
-    from .statics import statics_residual
-
     terms = model.constraint_terms
     q = np.asarray(q, dtype=float).ravel()
-    u_val = np.zeros(model.n_u) if u is None else np.asarray(u, dtype=float).ravel()
     lam = ca.SX.sym("lam", len(terms.keep))
     f = model.cached(
         "constraint_hessian",
@@ -101,9 +111,7 @@ def reduce_to_manifold(
         ),
     )
     A = np.asarray(f(q, np.zeros(len(terms.keep)))[0], dtype=float)
-    r = np.asarray(statics_residual(model)(q, 1.0, u_val, np.zeros(6)), dtype=float).ravel()
-    lam_val = np.linalg.lstsq(A.T, r, rcond=None)[0]
-    H = np.asarray(f(q, lam_val)[1], dtype=float)
+    H = np.asarray(f(q, balancing_multipliers(model, q, u))[1], dtype=float)
     Z = null_space(A)
     Kc = Kt + H
     return Z.T @ Kc @ Z, Z.T @ M @ Z, Z

@@ -1,4 +1,4 @@
-"""Inverse statics: the actuation that holds a point of the rod at a target.
+"""Inverse statics: the actuation that holds a point of the robot at a target.
 
 Nonlinear programs over the equilibrium q and the inputs u (CasADi ``nlpsol`` with
 IPOPT and exact derivatives), the equilibrium as equality constraints:
@@ -7,6 +7,14 @@ IPOPT and exact derivatives), the equilibrium as equality constraints:
     u_min ≤ u ≤ u_max                                  (the actuators' bounds, held exactly)
     q_j = q̄_j,  j ∈ prescribed                         (mixed problems, as in SoRoSim)
 
+and on a closed chain ([[constraints]]) the equilibrium of forward statics with the
+multipliers μ of the rows kept as unknowns too (:func:`pcs_sym.statics.constrained_residual`):
+
+    r(q, u) − A(q)ᵀ μ = 0,    Φ(q) = 0.
+
+The point is a rod's backbone point at an arc length or a rigid body's frame, times an
+offset (:mod:`pcs_sym.body_point`).
+
 From each of several warm starts (the workspace samples whose point lies nearest the
 target, and the lower bound), phase A finds the reachable point nearest the target,
 
@@ -14,14 +22,15 @@ target, and the lower bound), phase A finds the reachable point nearest the targ
 
 (ρ = 1e-10, so the effort only breaks ties). Within 1e-3 L of the target, phase B
 minimises the effort ½‖W u‖² + ½ ε‖q‖² with the target as an equality constraint. When the
-target has more movable components than there are free inputs (one cable, a planar
+target has more movable directions than there are free inputs (one cable, a planar
 target) phase B is over-determined: the answer is then phase A's least-squares point
-(ρ = 0). ``reachable`` is True when a start reaches the target within ``tol`` × L, False
-when the starts give evidence that it cannot (see :func:`inverse_statics`), "unknown"
-otherwise. θ is the angle of R*ᵀR when a target rotation is given (1 − cos θ = ½ (3 − tr
-R*ᵀR)); phase B imposes e_R = ½ (R*ᵀR − RᵀR*)^∨ = 0, which also holds at θ = π, so a
-point is reached only when θ itself is within ``tol``. The equilibrium returned carries
-its stability (:mod:`pcs_sym.stability`).
+(ρ = 0). ``reachable`` is True when a start reaches the target within ``tol`` × L (a
+loop's constraints held within ``tol`` × L, or rad), False when the starts give evidence
+that it cannot (see :func:`inverse_statics`), "unknown" otherwise. θ is the angle of R*ᵀR
+when a target rotation is given (1 − cos θ = ½ (3 − tr R*ᵀR)); phase B imposes
+e_R = ½ (R*ᵀR − RᵀR*)^∨ = 0, which also holds at θ = π, so a point is reached only when
+θ itself is within ``tol``. The equilibrium returned carries its stability
+(:mod:`pcs_sym.stability`; on a loop the reduced Hessian on the manifold).
 """
 
 from __future__ import annotations
@@ -35,12 +44,14 @@ import casadi as ca
 import numpy as np
 
 from . import lie
-from .algorithms.kinematics import locations, rod_poses
+from .body_point import BodyPoint, body_point, body_point_pose
+from .constraint_analysis import balancing_multipliers
+from .constraint_terms import weld_angles
 from .errors import SolverError, UsageError
 from .functions import PCSModel
 from .input_bounds import input_bounds
 from .stability import equilibrium_stability
-from .statics import solve_statics, statics_residual
+from .statics import constrained_residual, constraint_results, solve_statics, statics_residual
 from .validate import vector
 from .workspace import sample_workspace
 
@@ -54,7 +65,8 @@ __all__ = [
 
 @dataclass
 class InverseStaticsResult:
-    """The actuation u and equilibrium q that put the point ``at`` nearest the target.
+    """The actuation u and equilibrium q that put the point (``body``, ``at``, ``point``)
+    nearest the target.
 
     ``tip_error`` is ‖p_W(q) − p*‖ (m), the distance reached; ``reachable`` is True, False
     or ``"unknown"``; ``residual`` is ‖r(q, u)‖∞ (N, N·m) at exactly the (q, u) returned;
@@ -62,7 +74,10 @@ class InverseStaticsResult:
     "value": u_i}``. ``starts`` warm starts were tried; ``start_distances`` holds the
     distance (m) of each one's phase-A point (None: no equilibrium from it).
     ``least_squares``: the target over-determines the inputs, u is the least-squares point.
-    ``min_eigenvalue`` of the tangent stiffness and ``stable`` (positive definite).
+    ``min_eigenvalue`` of the tangent stiffness (on a loop: of the reduced Hessian) and
+    ``stable`` (positive definite). On a closed chain ``constraint_forces`` (λ, every row),
+    ``constraints`` (the report of forward statics) and ``constraint_violation`` (the largest
+    of their violations, m or rad); None otherwise.
     """
 
     u: np.ndarray
@@ -75,15 +90,27 @@ class InverseStaticsResult:
     residual: float
     active_bounds: list[dict[str, Any]]
     effort: float
-    at: float
+    at: float | None
     message: str
     starts: int
     start_distances: list[float | None]
     least_squares: bool
     min_eigenvalue: float
     stable: bool
+    body: str = "rod"
+    point: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    constraint_forces: np.ndarray | None = None
+    constraints: list[dict[str, Any]] | None = None
+    constraint_violation: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
+        extra: dict[str, Any] = {}
+        if self.constraint_forces is not None:  # the keys and shapes of `statics`
+            extra = {
+                "constraint_forces": self.constraint_forces.tolist(),
+                "constraints": self.constraints,
+                "constraint_violation": self.constraint_violation,
+            }
         return {
             "u": self.u.tolist(),
             "q": self.q.tolist(),
@@ -95,31 +122,25 @@ class InverseStaticsResult:
             "residual": self.residual,
             "active_bounds": self.active_bounds,
             "effort": self.effort,
+            "body": self.body,
             "at": self.at,
+            "point": list(self.point),
             "message": self.message,
             "starts": self.starts,
             "start_distances": list(self.start_distances),
             "least_squares": self.least_squares,
             "min_eigenvalue": self.min_eigenvalue,
             "stable": self.stable,
+            **extra,
         }
 
 
-def point_pose_function(model: PCSModel, at: float | None = None) -> ca.Function:
-    """g_W(q) of the backbone point at arc length ``at`` (default: the tip), world 4×4."""
-    length = float(model.config.rod.length)
-    X = length if at is None else float(at)
-    if not (math.isfinite(X) and 0.0 <= X <= length * (1 + 1e-12)):
-        raise UsageError(f"at: expected an arc length in [0, {length:g}] (m), got {at!r}")
-    q = ca.SX.sym("q", model.n)
-    (g_B,) = rod_poses(model.model, q, locations(model.model, [min(X, length)]))
-    R_r = ca.DM(np.asarray(model.config.base.rotation, dtype=float))
-    p_r = ca.DM(np.asarray(model.config.base.position, dtype=float))
-    g_W = ca.vertcat(
-        ca.horzcat(ca.mtimes(R_r, g_B[0:3, 0:3]), ca.mtimes(R_r, g_B[0:3, 3]) + p_r),
-        ca.DM([[0, 0, 0, 1]]),
-    )
-    return ca.Function("point_pose", [q], [g_W], ["q"], ["g_W"])
+def point_pose_function(
+    model: PCSModel, at: float | None = None, body: str | None = None, point: Any = None
+) -> ca.Function:
+    """g_W(q) of the point (world 4×4): ``body``'s frame (default the ``[rod]``) at arc length
+    ``at`` (a rod's; default its tip) times the offset ``point`` (m, in that frame)."""
+    return body_point_pose(model, body_point(model, body, at, point))
 
 
 def _rotation(value: Any) -> np.ndarray:
@@ -156,7 +177,8 @@ _CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 class _ReachProgram:
     """The NLPs of one model, point and problem kind; the target is a parameter p.
 
-    p = (p* (3), R* by rows (9), ρ); x = (q, u / s_u).
+    p = (p* (3), R* by rows (9), ρ); x = (q, u / s_u, μ / s_u), μ the multipliers of a
+    loop's rows kept (none without ``[[constraints]]``).
     """
 
     nearest: ca.Function
@@ -169,17 +191,18 @@ class _ReachProgram:
 
 def _reach_program(
     model: PCSModel,
-    at_X: float,
+    target: BodyPoint,
     rotation: bool,
-    movable: tuple[bool, ...],
+    rows: np.ndarray,
     W: np.ndarray,
     q_regularization: float,
     fixed: Mapping[int, float],
 ) -> _ReachProgram:
-    """Phase A (eq. 26) and, unless over-determined, phase B (eq. 27); built once per key."""
+    """Phase A (eq. 26) and, unless over-determined, phase B (eq. 27); built once per key.
+    ``rows`` (k × 3 or 6) projects the target's errors on the directions q moves them."""
     key = (
-        f"reach:{at_X!r}:{rotation}:{movable}:{tuple(W.tolist())}:{q_regularization!r}:"
-        f"{sorted(fixed.items())}"
+        f"reach:{target.key}:{rotation}:{rows.round(12).tolist()}:{tuple(W.tolist())}:"
+        f"{q_regularization!r}:{sorted(fixed.items())}"
     )
 
     def build() -> _ReachProgram:
@@ -188,19 +211,28 @@ def _reach_program(
         k_scale = max(1.0, float(np.max(np.abs(np.diag(K))))) if model.n else 1.0
         finite = np.concatenate([np.abs(lo[np.isfinite(lo)]), np.abs(hi[np.isfinite(hi)])])
         u_scale = float(np.max(finite)) if finite.size and np.max(finite) > 0 else k_scale
+        n_mu = len(model.constraint_terms.keep) if model.n_lambda else 0
         q = ca.SX.sym("q", model.n)
         u_scaled = ca.SX.sym("u_scaled", model.n_u)
+        mu_scaled = ca.SX.sym("mu_scaled", n_mu)  # the multipliers in the inputs' scale
         p = ca.SX.sym("p", 13)
         u = u_scaled * u_scale
         length = float(model.config.rod.length)
-        r = statics_residual(model)(q, 1.0, u, ca.DM.zeros(6)) / k_scale
-        g_W = point_pose_function(model, at_X)(q)
+        if n_mu:  # the loop: r − Aᵀμ = 0 and Φ = 0 (forward statics' equations)
+            r, phi = constrained_residual(model)(q, 1.0, u, ca.DM.zeros(6), mu_scaled * u_scale)
+            cons = model.config.constraints
+            violation = ca.mmax(ca.vertcat(ca.fabs(phi), weld_angles(model.model, cons, q)))
+        else:
+            r, phi = statics_residual(model)(q, 1.0, u, ca.DM.zeros(6)), ca.SX(0, 1)
+            violation = ca.SX(0)
+        r = r / k_scale
+        g_W = body_point_pose(model, target)(q)
         errors, angle, misalignment = _target_errors(g_W, p, length, rotation)
         p_err = errors[0:3]
         distance = 0.5 * ca.sumsqr(p_err) + 0.5 * misalignment
         effort = 0.5 * ca.sumsqr(ca.DM(W) * u_scaled) + 0.5 * q_regularization * ca.sumsqr(q)
-        g_eq = ca.vertcat(r, *[q[j] - float(v) for j, v in fixed.items()])
-        x = ca.vertcat(q, u_scaled)
+        g_eq = ca.vertcat(r, phi, *[q[j] - float(v) for j, v in fixed.items()])
+        x = ca.vertcat(q, u_scaled, mu_scaled)
         opts: dict[str, Any] = {
             "ipopt.print_level": 0,
             "print_time": False,
@@ -215,22 +247,26 @@ def _reach_program(
             {"x": x, "p": p, "f": distance + p[12] * effort, "g": g_eq},
             opts,
         )
-        rows = [errors[i] for i in np.flatnonzero(movable)]
-        free = model.n_u - len(fixed) - len(rows)
+        free = model.n_u - len(fixed) - rows.shape[0]
         phase_b = None
         if free >= 0:
+            g_b = ca.vertcat(g_eq, ca.mtimes(ca.DM(rows), errors))
             phase_b = ca.nlpsol(
-                "reach_effort",
-                "ipopt",
-                {"x": x, "p": p, "f": effort, "g": ca.vertcat(g_eq, *rows)},
-                opts,
+                "reach_effort", "ipopt", {"x": x, "p": p, "f": effort, "g": g_b}, opts
             )
         evaluate = ca.Function(
             "evaluate",
-            [q, u_scaled, p],
-            [ca.norm_inf(r) * k_scale, ca.norm_2(p_err) * length, angle, g_W, effort],
+            [x, p],
+            [
+                ca.norm_inf(r) * k_scale,
+                ca.norm_2(p_err) * length,
+                angle,
+                g_W,
+                effort,
+                violation,
+            ],
         )
-        return _ReachProgram(nearest, phase_b, evaluate, len(rows), u_scale, k_scale)
+        return _ReachProgram(nearest, phase_b, evaluate, rows.shape[0], u_scale, k_scale)
 
     return model.cached(key, build)
 
@@ -251,39 +287,45 @@ def _target_errors(g_W: Any, p: Any, length: float, rotation: bool) -> tuple[Any
     return ca.vertcat(p_err, e_R), angle, 3 - ca.trace(S)
 
 
-def _movable(model: PCSModel, at_X: float, p: np.ndarray, rotation: bool) -> tuple[bool, ...]:
-    """Which target rows q can move (e.g. not z of a planar rod).
+def _movable(model: PCSModel, target: BodyPoint, p: np.ndarray, rotation: bool) -> np.ndarray:
+    """An orthonormal basis (rows) of the target directions q can move (e.g. not z of a
+    planar rod; a finger's radial plane at 120°: not the normal of that plane).
 
-    A row whose gradient vanishes at several seeded random q is constant: imposing it as
-    an equality would over-determine the NLP (it already holds, or never can).
+    The row space of the errors' Jacobian, stacked at several seeded random q (relative rank
+    1e-12): imposing a direction that stays constant would over-determine the NLP (it
+    already holds, or never can). For a coordinate plane the basis is the unit rows.
     """
 
     def build() -> ca.Function:
         q = ca.SX.sym("q", model.n)
         ps = ca.SX.sym("p", 13)
-        e = _target_errors(point_pose_function(model, at_X)(q), ps, 1.0, rotation)[0]
+        e = _target_errors(body_point_pose(model, target)(q), ps, 1.0, rotation)[0]
         return ca.Function("grad", [q, ps], [ca.jacobian(e, q)])
 
-    grad = model.cached(f"reach_rows:{at_X!r}:{rotation}", build)
+    grad = model.cached(f"reach_rows:{target.key}:{rotation}", build)
     rng = np.random.default_rng(0)
-    moving = np.zeros(6 if rotation else 3, dtype=bool)
-    for _ in range(3):
-        G = np.asarray(grad(rng.uniform(-0.5, 0.5, model.n), p))
-        moving |= np.max(np.abs(G), axis=1) > 1e-12
-    return tuple(bool(m) for m in moving)
+    G = np.hstack([np.asarray(grad(rng.uniform(-0.5, 0.5, model.n), p)) for _ in range(3)])
+    U, sv, _ = np.linalg.svd(G, full_matrices=False)
+    rank = int(np.sum(sv > 1e-12 * max(float(sv.max()) if sv.size else 0.0, 1e-300)))
+    moving = np.max(np.abs(G), axis=1) > 1e-12
+    if rank == int(np.sum(moving)):  # whole components (the usual case): the unit rows
+        return np.eye(G.shape[0])[moving]
+    return np.asarray(U[:, :rank].T)
 
 
 @dataclass
 class _Candidate:
-    """One (q, u) with the numbers evaluated at exactly that (q, u)."""
+    """One (q, u, μ) with the numbers evaluated at exactly that (q, u, μ)."""
 
     q: np.ndarray
     u: np.ndarray
+    mu: np.ndarray
     residual: float
     error: float
     rotation_error: float
     g_W: np.ndarray
     effort: float
+    violation: float
 
     def distance(self, length: float) -> float:
         """√(‖p − p*‖²/L² + θ²), θ the angle of R*ᵀR: a dimensionless distance."""
@@ -294,7 +336,7 @@ def _warm_starts(
     model: PCSModel,
     count: int,
     p_star: np.ndarray,
-    at_X: float,
+    target: BodyPoint,
     workspace: Any,
     u_scale: float,
 ) -> tuple[list[tuple[str, np.ndarray, np.ndarray]], np.ndarray]:
@@ -314,7 +356,7 @@ def _warm_starts(
             f"workspace: expected samples of this model (q of {model.n}, u of {model.n_u})"
         )
     ok = np.flatnonzero(workspace.converged)
-    pose = point_pose_function(model, at_X)
+    pose = body_point_pose(model, target)
     points = np.array([np.asarray(pose(workspace.q[k]))[0:3, 3] for k in ok]).reshape(-1, 3)
     gaps = np.linalg.norm(points - p_star, axis=1)
     nearest = [
@@ -339,6 +381,8 @@ def inverse_statics(
     target_rotation: Any = None,
     *,
     at: float | None = None,
+    body: str | None = None,
+    point: Any = None,
     weights: Any = None,
     q_regularization: float = 1e-8,
     prescribed: Mapping[int, float] | None = None,
@@ -347,18 +391,25 @@ def inverse_statics(
     starts: int = 8,
     workspace: Any = None,
 ) -> InverseStaticsResult:
-    """Actuation within bounds and equilibrium that put a backbone point at a target.
+    """Actuation within bounds and equilibrium that put a point of the robot at a target.
 
     Parameters
     ----------
     model : PCSModel
-        With at least one actuator input (``[[actuators]]``; bounds from min/max).
+        With at least one actuator input (``[[actuators]]``; bounds from min/max). On a
+        closed chain (``[[constraints]]``) the loop is held at the equilibrium and its
+        multipliers are reported, as by :func:`pcs_sym.solve_statics`.
     target_position : array_like, shape (3,)
         p* in the world frame (m).
     target_rotation : array_like, shape (3, 3), optional
         R* (world), also imposed when given.
     at : float, optional
-        Arc length of the point (m); default the tip.
+        Arc length of the point on the rod ``body`` (m); default its tip.
+    body : str, optional
+        The body the point is on: ``"rod"`` (the default, ``[rod]``), a rod body, or a
+        movable rigid body (then its frame's origin; no ``at``).
+    point : array_like, shape (3,), optional
+        An offset of the point in the body's frame there (m); default the origin.
     weights : array_like, shape (n_u,), optional
         W in the effort ½‖W u‖² (default ones).
     q_regularization : float
@@ -366,7 +417,8 @@ def inverse_statics(
     prescribed : mapping {index: value}, optional
         Strains q_j held at given values (mixed problems).
     tol : float
-        Reachability tolerance on ‖p − p*‖ / L (and on the angle θ of R*ᵀR, rad).
+        Reachability tolerance on ‖p − p*‖ / L (and on the angle θ of R*ᵀR, rad; and on a
+        loop's violation, / L or rad), L the ``[rod]``'s length.
     starts : int
         Most warm starts tried (default 8): the workspace samples nearest the target and
         the lower bound. A reachable target stops at the first start that reaches it.
@@ -384,7 +436,8 @@ def inverse_statics(
     Raises
     ------
     UsageError
-        No actuator, a bad target, weights, prescribed index or ``starts``.
+        No actuator, a bad target, body, at, point, weights, prescribed index or
+        ``starts``.
     SolverError
         IPOPT failed to find any equilibrium from any start (exit 1; the state reached
         attached).
@@ -402,9 +455,6 @@ def inverse_statics(
     >>> res.reachable is True, round(float(res.u[0]), 6), res.stable
     (True, 2.0, True)
     """
-    from .constraints import require_unconstrained
-
-    require_unconstrained(model, "inverse_statics (reach)")
     if model.n_u == 0:
         raise UsageError("actuators: inverse statics needs at least one actuator ([[actuators]])")
     p_star = vector(target_position, 3, "target_position")
@@ -426,42 +476,67 @@ def inverse_statics(
             raise UsageError(f"prescribed[{j}]: expected a finite strain, got {v!r}")
     lo, hi = input_bounds(model)
     length = float(model.config.rod.length)
-    at_X = length if at is None else float(at)
-    point_pose_function(model, at_X)  # checks `at`
+    target = body_point(model, body, at, point)
     rotation = R_star is not None
     p = np.concatenate([p_star, (np.eye(3) if R_star is None else R_star).ravel(), [0.0]])
-    movable = _movable(model, at_X, p, rotation)
-    prog = _reach_program(model, at_X, rotation, movable, W, q_regularization, fixed)
+    rows = _movable(model, target, p, rotation)
+    prog = _reach_program(model, target, rotation, rows, W, q_regularization, fixed)
     least_squares = prog.effort is None
     p[12] = 0.0 if least_squares else 1e-10  # ρ: the effort only breaks ties
-    lbx = np.concatenate([np.full(model.n, -np.inf), lo / prog.u_scale])
-    ubx = np.concatenate([np.full(model.n, np.inf), hi / prog.u_scale])
+    n_mu = len(model.constraint_terms.keep) if model.n_lambda else 0
+    free_mu = np.full(n_mu, np.inf)
+    lbx = np.concatenate([np.full(model.n, -np.inf), lo / prog.u_scale, -free_mu])
+    ubx = np.concatenate([np.full(model.n, np.inf), hi / prog.u_scale, free_mu])
     res_tol = 1e-6 * prog.k_scale
+    nu = model.n + model.n_u
 
     def candidate(xv: np.ndarray) -> _Candidate:
         # u is put inside its bounds before anything is evaluated (IPOPT holds them
-        # exactly; this only guards the last ulp): every number belongs to this (q, u).
-        qv = xv[: model.n]
-        uv = np.clip(xv[model.n :] * prog.u_scale, lo, hi)
-        res, err, rerr, g, eff = (np.asarray(v) for v in prog.evaluate(qv, uv / prog.u_scale, p))
-        return _Candidate(qv, uv, res.item(), err.item(), rerr.item(), g, eff.item())
+        # exactly; this only guards the last ulp): every number belongs to this (q, u, μ).
+        qv, uv = xv[: model.n], np.clip(xv[model.n : nu] * prog.u_scale, lo, hi)
+        out = [np.asarray(v) for v in prog.evaluate(np.r_[qv, uv / prog.u_scale, xv[nu:]], p)]
+        res, err, rerr, g, eff, vio = out
+        return _Candidate(
+            qv,
+            uv,
+            xv[nu:] * prog.u_scale,
+            res.item(),
+            err.item(),
+            rerr.item(),
+            g,
+            eff.item(),
+            vio.item(),
+        )
+
+    def equilibrium(c: _Candidate) -> bool:
+        return bool(np.isfinite(c.residual) and c.residual <= res_tol) and (
+            c.violation <= NEAR_GATE * length
+        )
 
     def reached(c: _Candidate) -> bool:
-        return c.residual <= res_tol and c.error <= tol * length and c.rotation_error <= tol
+        return (
+            c.residual <= res_tol
+            and c.violation <= tol * length
+            and c.error <= tol * length
+            and c.rotation_error <= tol
+        )
 
-    warm, sample_gaps = _warm_starts(model, int(starts), p_star, at_X, workspace, prog.u_scale)
+    def start_point(q0: np.ndarray, u0: np.ndarray) -> np.ndarray:
+        mu0 = balancing_multipliers(model, q0, u0) if n_mu else np.zeros(0)
+        return np.concatenate([q0, u0 / prog.u_scale, mu0 / prog.u_scale])
+
+    warm, sample_gaps = _warm_starts(model, int(starts), p_star, target, workspace, prog.u_scale)
     best: _Candidate | None = None
     hit: _Candidate | None = None
     distances: list[float | None] = []
     converged: list[float] = []
     status, source, how = "", "", ""
     for label, q0, u0 in warm:
-        x0 = np.concatenate([q0, u0 / prog.u_scale])
-        sol = prog.nearest(x0=x0, lbx=lbx, ubx=ubx, lbg=0, ubg=0, p=p)
+        sol = prog.nearest(x0=start_point(q0, u0), lbx=lbx, ubx=ubx, lbg=0, ubg=0, p=p)
         status = str(prog.nearest.stats().get("return_status"))
         near = candidate(np.asarray(sol["x"]).reshape(-1))
-        if not (np.isfinite(near.residual) and near.residual <= res_tol):
-            distances.append(None)  # no equilibrium from this start
+        if not equilibrium(near):
+            distances.append(None)  # no equilibrium (with the loop closed) from this start
             continue
         distances.append(near.error)
         if status in _CONVERGED:
@@ -514,6 +589,7 @@ def inverse_statics(
             + ("; over-determined, least-squares point" if least_squares else "")
         )
     stab = equilibrium_stability(model, final.q, final.u)
+    held = constraint_results(model, final.q, final.mu)
     return InverseStaticsResult(
         u=final.u,
         q=final.q,
@@ -525,11 +601,15 @@ def inverse_statics(
         residual=final.residual,
         active_bounds=_active_bounds(final.u, lo, hi),
         effort=final.effort,
-        at=at_X,
+        at=target.at,
         message=message,
         starts=len(distances),
         start_distances=distances,
         least_squares=least_squares,
         min_eigenvalue=stab.min_eigenvalue,
         stable=stab.stable,
+        body=target.body,
+        point=target.point,
+        constraint_violation=final.violation if n_mu else None,
+        **held,
     )

@@ -4,7 +4,9 @@ An equilibrium q* of r(q, u) = F + G + B u + Q_c − K q = 0 is stable (a strict
 the potential for conservative loads) when the tangent stiffness K_t = −∂r/∂q at q*
 (:func:`pcs_sym.modal.tangent_stiffness`) is positive definite. For non-conservative
 loads (followers) K_t is not symmetric; the criterion is then the smallest real part of
-its eigenvalues (divergence stability; flutter needs the dynamics).
+its eigenvalues (divergence stability; flutter needs the dynamics). On a closed chain it is
+the reduced Hessian Zᵀ (K_t + ∂²(λᵀΦ)/∂q²) Z on the constraint manifold, Z a basis of the
+null space of A (:func:`pcs_sym.constraint_analysis.reduce_to_manifold`, as the modes).
 """
 
 from __future__ import annotations
@@ -53,7 +55,14 @@ def equilibrium_stability(model: PCSModel, q: Any, u: Any = None) -> Stability:
     """
     if model.n == 0:
         return Stability(min_eigenvalue=float("inf"), stable=True)
-    lam = tangent_eigenvalues(tangent_stiffness(model, q, u))
+    Kt = tangent_stiffness(model, q, u)
+    if model.n_lambda:  # a closed chain: the reduced Hessian Zᵀ (K_t + ∂²(λᵀΦ)/∂q²) Z
+        from .constraint_analysis import reduce_to_manifold
+
+        Kt = reduce_to_manifold(model, q, u, Kt, np.eye(model.n))[0]
+        if Kt.size == 0:  # the constraints leave no motion: nothing can buckle
+            return Stability(min_eigenvalue=float("inf"), stable=True)
+    lam = tangent_eigenvalues(Kt)
     smallest = float(lam[0])
     return Stability(
         min_eigenvalue=smallest,

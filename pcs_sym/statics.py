@@ -20,6 +20,9 @@ from .validate import finite_scalar, vector
 __all__ = [
     "StaticsResult",
     "statics_residual",
+    "constrained_residual",
+    "constraint_equations",
+    "constraint_results",
     "solve_statics",
     "validity_warnings",
     "at_fold",
@@ -242,10 +245,11 @@ def solve_statics(
     ps = ca.SX.sym("p", 1 + model.n_u + 6)
     res = r(qs, ps[0], ps[1 : 1 + model.n_u], ps[1 + model.n_u :])
     if n_mu:  # K q − loads + Aᵀμ = 0 and Φ(q) = (1 − λ) Φ(q_start): a homotopy from q_start
-        phi_A = _constraint_equations(model)
-        phi, A = phi_A(qs)
-        phi_start = np.asarray(phi_A(q_start)[0], dtype=float).ravel()
-        res = ca.vertcat(res - ca.mtimes(A.T, xs[model.n :]), phi - (1 - ps[0]) * phi_start)
+        res, phi = constrained_residual(model)(
+            qs, ps[0], ps[1 : 1 + model.n_u], ps[1 + model.n_u :], xs[model.n :]
+        )
+        phi_start = np.asarray(constraint_equations(model)(q_start)[0], dtype=float).ravel()
+        res = ca.vertcat(res, phi - (1 - ps[0]) * phi_start)
     scale = max(1.0, float(np.max(np.abs(np.diag(model.K_matrix)))) * 1e-6)
     newton = ca.rootfinder(
         "statics",
@@ -280,7 +284,7 @@ def solve_statics(
     converged = lam >= 1.0 and residual <= max(10 * tol * scale, 1e-8)
     if lam >= 1.0 and not converged:
         message = f"residual {residual:.3g} above tolerance"
-    held = _constraint_results(model, q, mu)
+    held = constraint_results(model, q, mu)
     worst = max((c["violation"] for c in held.get("constraints", [])), default=0.0)
     if converged and worst > 1e-6:  # e.g. a weld's frames half a turn apart (Φ = 0 there)
         converged = False
@@ -302,7 +306,7 @@ def solve_statics(
     )
 
 
-def _constraint_equations(model: PCSModel) -> ca.Function:
+def constraint_equations(model: PCSModel) -> ca.Function:
     """q ↦ (Φ, A) of the constraint rows kept
     (:func:`pcs_sym.constraint_terms.independent_rows`)."""
     terms = model.constraint_terms
@@ -311,7 +315,23 @@ def _constraint_equations(model: PCSModel) -> ca.Function:
     )
 
 
-def _constraint_results(model: PCSModel, q: np.ndarray, mu: np.ndarray) -> dict[str, Any]:
+def constrained_residual(model: PCSModel) -> ca.Function:
+    """(q, λ, u, w, μ) ↦ (r − Aᵀμ, Φ(q)): a closed chain's equilibrium (docs/constraints.md),
+    r of :func:`statics_residual`, μ the multipliers of the rows kept (N, N·m)."""
+
+    def build() -> ca.Function:
+        q, lam = ca.SX.sym("q", model.n), ca.SX.sym("lam")
+        u, w = ca.SX.sym("u", model.n_u), ca.SX.sym("w", 6)
+        mu = ca.SX.sym("mu", len(model.constraint_terms.keep))
+        phi, A = constraint_equations(model)(q)
+        res = statics_residual(model)(q, lam, u, w) - ca.mtimes(A.T, mu)
+        names = (["q", "lam", "u", "w", "mu"], ["r", "phi"])
+        return ca.Function("constrained_residual", [q, lam, u, w, mu], [res, phi], *names)
+
+    return model.cached("constrained_residual", build)
+
+
+def constraint_results(model: PCSModel, q: np.ndarray, mu: np.ndarray) -> dict[str, Any]:
     """``constraint_forces`` (every row) and ``constraints`` (the report) of a solve."""
     if not model.n_lambda:
         return {}

@@ -26,6 +26,8 @@ def cmd_reach(args: argparse.Namespace) -> dict[str, Any]:
         target,
         None if rotation is None else rotation.reshape(3, 3),
         at=args.at,
+        body=args.body,
+        point=args.point,
         starts=args.starts,
     )
     out = res.as_dict()
@@ -63,13 +65,28 @@ def cmd_workspace(args: argparse.Namespace) -> dict[str, Any]:
 def register(sub: Any, common: argparse.ArgumentParser) -> dict[str, Any]:
     """Add ``reach`` and ``workspace``."""
     p = sub.add_parser(
-        "reach", parents=[common], help="inverse statics: the actuation that holds the tip there"
+        "reach", parents=[common], help="inverse statics: the actuation that holds a point there"
     )
     p.add_argument("--target", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"))
     p.add_argument(
         "--rotation", nargs=9, type=float, metavar="R", help="target rotation, 9 numbers by rows"
     )
-    p.add_argument("--at", type=float, default=None, help="arc length of the point (default tip)")
+    p.add_argument(
+        "--body",
+        default=None,
+        help='the body of the point: "rod" (default), a rod body or a movable rigid body',
+    )
+    p.add_argument(
+        "--at", type=float, default=None, help="arc length of the point on the rod (default tip)"
+    )
+    p.add_argument(
+        "--point",
+        nargs=3,
+        type=float,
+        default=None,
+        metavar=("X", "Y", "Z"),
+        help="offset of the point in the body's frame, m (default its origin)",
+    )
     p.add_argument(
         "--starts", type=int, default=8, help="most warm starts tried (default 8, at least 1)"
     )
