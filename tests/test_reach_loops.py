@@ -136,7 +136,8 @@ def test_the_loops_stability_is_the_reduced_hessian(robot):
 def test_a_finger_of_the_gripper_by_name():
     """``body = "finger2"`` (a rod body of a tree, no loop): its tip at a target made by
     forward statics at u = (0, 1, 0) is reached, and forward statics at reach's u puts it
-    there (1e-8 of the finger's length); its plane at 120° is no coordinate plane."""
+    there (1e-8 of the finger's length); its plane at 120° is no coordinate plane. Its own
+    cable carries the 1 N (1e-5), the other two below 1e-5 N."""
     model = pcs_sym.build_model(pcs_sym.load_config(EXAMPLES / "gripper.toml"))
     st = pcs_sym.solve_statics(model, u=[0.0, 1.0, 0.0])
     target = np.asarray(point_pose_function(model, body="finger2")(st.q))[:3, 3]
@@ -147,6 +148,7 @@ def test_a_finger_of_the_gripper_by_name():
     tip = np.asarray(point_pose_function(model, body="finger2")(fwd.q))[:3, 3]
     assert np.linalg.norm(tip - target) <= 1e-8 * 0.1
     assert res.u[1] == pytest.approx(1.0, rel=1e-5)  # its own cable does it
+    assert max(res.u[0], res.u[2]) <= 1e-5  # the others slack (docs/bodies.md)
 
 
 def test_the_examples_through_the_cli(cli_json):
@@ -174,6 +176,7 @@ def test_the_examples_through_the_cli(cli_json):
     code, out = cli_json("reach", "--target", *FINGER2_TIP, *argv)
     assert code == 0 and out["reachable"] is True and out["body"] == "finger2"
     assert "constraint_forces" not in out
+    assert out["u"][1] == pytest.approx(1.0, rel=1e-5) and max(out["u"][0], out["u"][2]) <= 1e-5
 
 
 @pytest.mark.parametrize(
