@@ -47,11 +47,18 @@ from . import lie
 from .body_point import BodyPoint, body_point, body_point_pose
 from .constraint_analysis import balancing_multipliers
 from .constraint_terms import weld_angles
+from .constraints import null_space
 from .errors import SolverError, UsageError
 from .functions import PCSModel
 from .input_bounds import input_bounds
 from .stability import equilibrium_stability
-from .statics import constrained_residual, constraint_results, solve_statics, statics_residual
+from .statics import (
+    constrained_residual,
+    constraint_equations,
+    constraint_results,
+    solve_statics,
+    statics_residual,
+)
 from .validate import vector
 from .workspace import sample_workspace
 
@@ -206,11 +213,7 @@ def _reach_program(
     )
 
     def build() -> _ReachProgram:
-        lo, hi = input_bounds(model)
-        K = np.asarray(model.K_matrix, dtype=float)
-        k_scale = max(1.0, float(np.max(np.abs(np.diag(K))))) if model.n else 1.0
-        finite = np.concatenate([np.abs(lo[np.isfinite(lo)]), np.abs(hi[np.isfinite(hi)])])
-        u_scale = float(np.max(finite)) if finite.size and np.max(finite) > 0 else k_scale
+        u_scale, k_scale = _scales(model)
         n_mu = len(model.constraint_terms.keep) if model.n_lambda else 0
         q = ca.SX.sym("q", model.n)
         u_scaled = ca.SX.sym("u_scaled", model.n_u)
@@ -271,6 +274,17 @@ def _reach_program(
     return model.cached(key, build)
 
 
+def _scales(model: PCSModel) -> tuple[float, float]:
+    """(s_u, s_K): the inputs' scale (their largest finite bound; else s_K) and the
+    residual's (the largest diagonal entry of K, at least 1)."""
+    lo, hi = input_bounds(model)
+    K = np.asarray(model.K_matrix, dtype=float)
+    k_scale = max(1.0, float(np.max(np.abs(np.diag(K))))) if model.n else 1.0
+    finite = np.concatenate([np.abs(lo[np.isfinite(lo)]), np.abs(hi[np.isfinite(hi)])])
+    u_scale = float(np.max(finite)) if finite.size and np.max(finite) > 0 else k_scale
+    return u_scale, k_scale
+
+
 def _target_errors(g_W: Any, p: Any, length: float, rotation: bool) -> tuple[Any, Any, Any]:
     """(p − p*)/L and e_R = ½ (R*ᵀR − RᵀR*)^∨ stacked (the rows phase B imposes), the
     rotation angle θ of R*ᵀR (rad) and 3 − tr(R*ᵀR) = 2 (1 − cos θ) (phase A's term).
@@ -287,13 +301,16 @@ def _target_errors(g_W: Any, p: Any, length: float, rotation: bool) -> tuple[Any
     return ca.vertcat(p_err, e_R), angle, 3 - ca.trace(S)
 
 
-def _movable(model: PCSModel, target: BodyPoint, p: np.ndarray, rotation: bool) -> np.ndarray:
+def _movable(
+    model: PCSModel, target: BodyPoint, p: np.ndarray, rotation: bool, states: list[np.ndarray]
+) -> np.ndarray:
     """An orthonormal basis (rows) of the target directions q can move (e.g. not z of a
     planar rod; a finger's radial plane at 120°: not the normal of that plane).
 
-    The row space of the errors' Jacobian, stacked at several seeded random q (relative rank
-    1e-12): imposing a direction that stays constant would over-determine the NLP (it
-    already holds, or never can). For a coordinate plane the basis is the unit rows.
+    The column space of the errors' Jacobian J, stacked at several seeded random q
+    (relative rank 1e-12): imposing a direction that stays constant would over-determine the
+    NLP (it already holds, or never can). On a closed chain, of J Z at the equilibria
+    ``states``. For a coordinate plane the basis is the unit rows.
     """
 
     def build() -> ca.Function:
@@ -305,12 +322,25 @@ def _movable(model: PCSModel, target: BodyPoint, p: np.ndarray, rotation: bool) 
     grad = model.cached(f"reach_rows:{target.key}:{rotation}", build)
     rng = np.random.default_rng(0)
     G = np.hstack([np.asarray(grad(rng.uniform(-0.5, 0.5, model.n), p)) for _ in range(3)])
+    rows = _row_space(G, np.eye(G.shape[0]))
+    if not model.n_lambda or not rows.size:
+        return rows
+    # a loop: only the motions the constraints allow, δq = Z ξ (Z the null space of A), at
+    # the equilibria the starts hold (a pin leaves its point's components no direction)
+    A = constraint_equations(model)
+    GZ = [rows @ np.asarray(grad(q, p)) @ null_space(np.asarray(A(q)[1])) for q in states]
+    return _row_space(np.hstack(GZ), rows)
+
+
+def _row_space(G: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """An orthonormal basis (rows) of the column space of G (relative rank 1e-12) in the
+    coordinates of ``rows``: unit rows when whole components move (the usual case)."""
     U, sv, _ = np.linalg.svd(G, full_matrices=False)
     rank = int(np.sum(sv > 1e-12 * max(float(sv.max()) if sv.size else 0.0, 1e-300)))
-    moving = np.max(np.abs(G), axis=1) > 1e-12
-    if rank == int(np.sum(moving)):  # whole components (the usual case): the unit rows
-        return np.eye(G.shape[0])[moving]
-    return np.asarray(U[:, :rank].T)
+    moving = np.max(np.abs(G), axis=1) > 1e-12 * max(float(np.max(np.abs(G))), 1e-300)
+    if rank == int(np.sum(moving)):
+        return np.asarray(rows[moving])
+    return np.asarray(U[:, :rank].T @ rows)
 
 
 @dataclass
@@ -479,7 +509,9 @@ def inverse_statics(
     target = body_point(model, body, at, point)
     rotation = R_star is not None
     p = np.concatenate([p_star, (np.eye(3) if R_star is None else R_star).ravel(), [0.0]])
-    rows = _movable(model, target, p, rotation)
+    u_scale, k_scale = _scales(model)
+    warm, sample_gaps = _warm_starts(model, int(starts), p_star, target, workspace, u_scale)
+    rows = _movable(model, target, p, rotation, [q0 for _, q0, _ in warm])
     prog = _reach_program(model, target, rotation, rows, W, q_regularization, fixed)
     least_squares = prog.effort is None
     p[12] = 0.0 if least_squares else 1e-10  # ρ: the effort only breaks ties
@@ -525,7 +557,6 @@ def inverse_statics(
         mu0 = balancing_multipliers(model, q0, u0) if n_mu else np.zeros(0)
         return np.concatenate([q0, u0 / prog.u_scale, mu0 / prog.u_scale])
 
-    warm, sample_gaps = _warm_starts(model, int(starts), p_star, target, workspace, prog.u_scale)
     best: _Candidate | None = None
     hit: _Candidate | None = None
     distances: list[float | None] = []

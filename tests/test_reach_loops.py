@@ -10,6 +10,8 @@ References independent of the reach NLP:
   internal to each rod: only the weight is shared);
 - the weld itself: the platform's right end (``--point``) is the right rod's tip, so both
   targets need the same inputs;
+- a slider-crank of two rigid links (a point on a rigid body, `--point`): the torques of the
+  virtual-work balance and the two-link inverse kinematics, by hand;
 - the reduced Hessian against central differences of r(q, u) − A(q)ᵀλ (λ held) on the null
   space of A;
 - the examples through the CLI (the docs' commands), and bad points (exit 2, one line).
@@ -24,6 +26,7 @@ import pytest
 
 import pcs_sym
 from pcs_sym.cli import main
+from pcs_sym.constraint_terms import perpendicular_axes
 from pcs_sym.constraints import null_space
 from pcs_sym.frames import frame_pose_world
 from pcs_sym.inverse_statics import inverse_statics, point_pose_function
@@ -131,6 +134,75 @@ def test_the_loops_stability_is_the_reduced_hessian(robot):
     smallest = float(np.min(np.linalg.eigvalsh(reduced)))
     assert Z.shape[1] == n - len(keep)
     assert res.min_eigenvalue == pytest.approx(smallest, rel=1e-6)
+
+
+#: joint frames whose x axis points down (world −y); the slider-crank's links and line
+DOWN = [[0, 1, 0], [-1, 0, 0], [0, 0, 1]]
+M1, M2, C1, C2, L1, L2, X0 = 1.0, 0.5, 0.2, 0.15, 0.4, 0.3, 0.3
+
+
+def slider_crank():
+    """Two rigid links on revolute joints hung from the world (x down, z out of the plane),
+    the second link's end on the vertical line x = X0 (`point_on_line`, a slider), torques
+    on both joints (a `generalized` actuator: also one on the short [rod] hanging beside)."""
+    rod = {"sections": 1, "length": 0.1, "radius": 0.005, "strain_modes": ["kz"]}
+    rigid = [
+        {"name": f"l{k}", "kind": "rigid", "mass": m, "com": [c, 0, 0], "inertia": np.eye(3) * i}
+        for k, m, c, i in ((1, M1, C1, 2e-4), (2, M2, C2, 3e-4))
+    ]
+    return pcs_sym.config_from_dict(
+        {
+            "rod": {**rod, "youngs_modulus": 1e6, "density": 1000.0, "shear_viscosity": 0.0},
+            "base": {"rotation": DOWN, "position": [0.5, 0, 0]},
+            "environment": {"gravity": [0, -G0, 0]},
+            "loads": [],
+            "actuators": [{"kind": "generalized", "min": -20.0, "max": 20.0}],
+            "bodies": [{**b, "inertia": b["inertia"].tolist()} for b in rigid],
+            "joints": [
+                {"parent": "world", "child": "l1", "kind": "revolute", "rotation": DOWN},
+                {"parent": "l1", "child": "l2", "kind": "revolute", "position": [L1, 0, 0]},
+            ],
+            "constraints": [
+                {
+                    "kind": "point_on_line",
+                    "a": {"frame": "l2", "position": [L2, 0, 0]},
+                    "b": {"frame": "world", "position": [X0, 0, 0]},
+                    "axis": [0, 1, 0],
+                }
+            ],
+        }
+    )
+
+
+def test_the_slider_cranks_torques_by_virtual_work():
+    """The slider's end at (X0, −0.5): the angles are the two-link inverse kinematics (law
+    of cosines, the elbow branch reach took; 1e-9 rad), the torques the least-norm τ of the
+    virtual-work balance τ·z = ∂V/∂q·z along the motion z the slider allows (1e-8 of |τ|),
+    V = −g (m₁ y₁ + m₂ y₂) written here, and the slider's force normal to its line with the
+    magnitude of J_endᵀ F = ∂V/∂q − τ (1e-8); forward statics at τ holds the same q."""
+    model = pcs_sym.build_model(slider_crank())
+    Y = -0.5
+    res = inverse_statics(model, [X0, Y, 0.0], body="l2", point=[L2, 0, 0])
+    assert res.reachable is True and res.body == "l2" and res.point == (L2, 0.0, 0.0)
+    rod, q1, q2 = res.q
+    elbow = np.sign(q2) * np.arccos((X0**2 + Y**2 - L1**2 - L2**2) / (2 * L1 * L2))
+    th1 = np.arctan2(X0, -Y) - np.arctan2(L2 * np.sin(elbow), L1 + L2 * np.cos(elbow))
+    th2 = th1 + elbow  # absolute angles from the downward vertical
+    assert abs(q1 - th1) <= 1e-9 and abs(q2 - elbow) <= 1e-9 and abs(rod) <= 1e-9
+    s1, c1, s2, c2 = np.sin(th1), np.cos(th1), np.sin(th2), np.cos(th2)
+    dV = G0 * np.array([(M1 * C1 + M2 * L1) * s1 + M2 * C2 * s2, M2 * C2 * s2])  # ∂V/∂(q1, q2)
+    J_end = np.array([[L1 * c1 + L2 * c2, L2 * c2], [L1 * s1 + L2 * s2, L2 * s2]])
+    z = np.array([J_end[0, 1], -J_end[0, 0]])  # δx_end = 0: the slider's motion
+    tau = (dV @ z) / (z @ z) * z
+    assert np.max(np.abs(res.u[1:] - tau)) <= 1e-8 * np.linalg.norm(tau)
+    assert abs(res.u[0]) <= 1e-9  # the [rod] hangs straight: no torque of its own
+    force = np.linalg.solve(J_end.T, dV - tau)  # the slider's force on the end, world
+    assert abs(force[1]) <= 1e-9 * abs(force[0])  # normal to the line (frictionless)
+    lam = np.asarray(res.constraint_forces)
+    normals = perpendicular_axes([0, 1, 0])  # the rows' directions (docs/constraints.md)
+    np.testing.assert_allclose(lam @ normals, [force[0], force[1], 0], atol=1e-8 * abs(force[0]))
+    fwd = pcs_sym.solve_statics(model, u=res.u)
+    assert fwd.converged and np.max(np.abs(fwd.q - res.q)) <= 1e-9
 
 
 def test_a_finger_of_the_gripper_by_name():
