@@ -79,7 +79,7 @@ def body_point_pose(model: PCSModel, target: BodyPoint) -> ca.Function:
         q = ca.SX.sym("q", model.n)
         offset = np.eye(4)
         offset[0:3, 3] = target.point
-        g_W = frame_pose_world(model.model, q, target.body, target.at, offset)
-        return ca.Function("point_pose", [q], [g_W], ["q"], ["g_W"])
+        g_WP = frame_pose_world(model.model, q, target.body, target.at, offset)
+        return ca.Function("point_pose", [q], [g_WP], ["q"], ["g_W"])
 
     return model.cached(f"body_point_pose:{target.key}", build)

@@ -322,22 +322,25 @@ def _movable(
     grad = model.cached(f"reach_rows:{target.key}:{rotation}", build)
     rng = np.random.default_rng(0)
     G = np.hstack([np.asarray(grad(rng.uniform(-0.5, 0.5, model.n), p)) for _ in range(3)])
-    rows = _row_space(G, np.eye(G.shape[0]))
+    scale = float(np.max(np.abs(G))) if G.size else 0.0
+    rows = _row_space(G, np.eye(G.shape[0]), scale)
     if not model.n_lambda or not rows.size:
         return rows
     # a loop: only the motions the constraints allow, δq = Z ξ (Z the null space of A), at
     # the equilibria the starts hold (a pin leaves its point's components no direction)
     A = constraint_equations(model)
     GZ = [rows @ np.asarray(grad(q, p)) @ null_space(np.asarray(A(q)[1])) for q in states]
-    return _row_space(np.hstack(GZ), rows)
+    return _row_space(np.hstack(GZ), rows, scale)
 
 
-def _row_space(G: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """An orthonormal basis (rows) of the column space of G (relative rank 1e-12) in the
-    coordinates of ``rows``: unit rows when whole components move (the usual case)."""
+def _row_space(G: np.ndarray, rows: np.ndarray, scale: float) -> np.ndarray:
+    """An orthonormal basis (rows) of the column space of G (rank: singular values above
+    1e-12 ``scale``, the unconstrained Jacobian's largest entry) in the coordinates of
+    ``rows``: unit rows when whole components move (the usual case)."""
+    tiny = 1e-12 * max(scale, 1e-300)
     U, sv, _ = np.linalg.svd(G, full_matrices=False)
-    rank = int(np.sum(sv > 1e-12 * max(float(sv.max()) if sv.size else 0.0, 1e-300)))
-    moving = np.max(np.abs(G), axis=1) > 1e-12 * max(float(np.max(np.abs(G))), 1e-300)
+    rank = int(np.sum(sv > tiny))
+    moving = np.max(np.abs(G), axis=1) > tiny if G.size else np.zeros(len(G), dtype=bool)
     if rank == int(np.sum(moving)):
         return np.asarray(rows[moving])
     return np.asarray(U[:, :rank].T @ rows)

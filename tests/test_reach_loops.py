@@ -12,6 +12,7 @@ References independent of the reach NLP:
   targets need the same inputs;
 - a slider-crank of two rigid links (a point on a rigid body, `--point`): the torques of the
   virtual-work balance and the two-link inverse kinematics, by hand;
+- a pinned point: it stays at the pin whatever u (distance to an off target by hand);
 - the reduced Hessian against central differences of r(q, u) − A(q)ᵀλ (λ held) on the null
   space of A;
 - the examples through the CLI (the docs' commands), and bad points (exit 2, one line).
@@ -139,6 +140,18 @@ def test_the_loops_stability_is_the_reduced_hessian(robot):
 #: joint frames whose x axis points down (world −y); the slider-crank's links and line
 DOWN = [[0, 1, 0], [-1, 0, 0], [0, 0, 1]]
 M1, M2, C1, C2, L1, L2, X0 = 1.0, 0.5, 0.2, 0.15, 0.4, 0.3, 0.3
+
+
+def test_a_pinned_point_cannot_move():
+    """The pinned arm's tip is held at the pin (0.2, 0, 0): no target direction is left to
+    impose. At the pin any u holds it, so the least effort is u ≈ 0 (≤ 1e-5 N, the ε‖q‖²
+    tie-break); 1 cm from it nothing is nearer than the pin: not reachable, 0.01 m away
+    (1e-9 m)."""
+    model = pcs_sym.build_model(pcs_sym.load_config(EXAMPLES / "pinned_arm.toml"))
+    at_pin = inverse_statics(model, [0.2, 0.0, 0.0])
+    assert at_pin.reachable is True and not at_pin.least_squares and at_pin.u[0] <= 1e-5
+    off = inverse_statics(model, [0.19, 0.0, 0.0])
+    assert off.reachable is False and abs(off.tip_error - 0.01) <= 1e-9
 
 
 def slider_crank():
