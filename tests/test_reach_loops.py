@@ -33,11 +33,10 @@ from pcs_sym.frames import frame_pose_world
 from pcs_sym.inverse_statics import inverse_statics, point_pose_function
 from pcs_sym.statics import constraint_equations, statics_residual
 
+from .test_joints import DOWN
+from .test_parallel_robot import G0, MIRROR, L, W
+
 EXAMPLES = pathlib.Path(__file__).resolve().parent.parent / "examples"
-L, G0, MASS = 0.2, 9.81, 0.05  # the parallel robot's rod length, g, platform mass
-W = MASS * G0  # the platform's weight (N)
-#: the mirror x → −x on a planar rod's q (kz, ex, ey per section): bending and shear flip
-MIRROR = np.array([-1.0, 1.0, -1.0])
 #: the docs' targets (docs/constraints.md, docs/bodies.md)
 ON_AXIS = [0.0, 0.1729, 0.0]  # below the platform's rest height 0.1731 m
 PINNED_MID = ["0.1001503008", "-0.0089106384", "0"]  # forward statics at u = 0.5, --at 0.1
@@ -137,8 +136,7 @@ def test_the_loops_stability_is_the_reduced_hessian(robot):
     assert res.min_eigenvalue == pytest.approx(smallest, rel=1e-6)
 
 
-#: joint frames whose x axis points down (world −y); the slider-crank's links and line
-DOWN = [[0, 1, 0], [-1, 0, 0], [0, 0, 1]]
+#: the slider-crank's links (kg, m; DOWN: joint frames whose x axis points down) and line
 M1, M2, C1, C2, L1, L2, X0 = 1.0, 0.5, 0.2, 0.15, 0.4, 0.3, 0.3
 
 
