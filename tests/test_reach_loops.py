@@ -262,6 +262,27 @@ def test_the_examples_through_the_cli(cli_json):
     assert out["u"][1] == pytest.approx(1.0, rel=1e-5) and max(out["u"][0], out["u"][2]) <= 1e-5
 
 
+def test_a_reach_sweep_names_the_platform(tmp_path, robot, cli_json):
+    """A `reach` sweep with ``body = "platform"`` over one job: its row reaches the target
+    that tensions (3, 1) N made (forward statics), with those tensions (1e-6 relative)."""
+    from pcs_sym.sweep import find_table, read_table
+
+    st = pcs_sym.solve_statics(robot, u=[3.0, 1.0])
+    target = pose(robot, st.q, "platform")[:3, 3]
+    spec = tmp_path / "reach.toml"
+    spec.write_text(
+        f'task = "reach"\nconfig = "{EXAMPLES / "parallel_robot.toml"}"\n[task_options]\n'
+        f'target = {target.tolist()}\nbody = "platform"\n[grid]\n"actuators[0].max" = [10.0]\n'
+    )
+    code, out = cli_json(
+        "sweep", str(spec), "--out", str(tmp_path / "o"), "--workers", "0", "--json"
+    )
+    assert code == 0 and out["done"] == 1
+    (row,) = read_table(find_table(tmp_path / "o"))
+    assert row["reachable"] is True and row["tip_error"] <= 1e-8 * L
+    np.testing.assert_allclose([row["u[0]"], row["u[1]"]], [3.0, 1.0], rtol=1e-6)
+
+
 @pytest.mark.parametrize(
     ("config", "extra", "words"),
     [

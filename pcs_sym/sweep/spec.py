@@ -66,7 +66,7 @@ TASK_OPTIONS: dict[str, dict[str, Any]] = {
         "compiled": False,
     },
     "check": {"samples": 5, "seed": 0, "strain_range": None},
-    "reach": {"target": None, "rotation": None, "at": None},
+    "reach": {"target": None, "rotation": None, "at": None, "body": None, "point": None},
     "branches": {"param": None, "start": None, "stop": None, "switch": 1, "max_points": 400},
 }
 

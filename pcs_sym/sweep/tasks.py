@@ -109,11 +109,14 @@ def _simulate(model: Any, opts: Mapping[str, Any]) -> Outputs:
 
 
 def _reach(model: Any, opts: Mapping[str, Any]) -> Outputs:
-    """Inverse statics (``pcs-sym reach``): ``target`` [x, y, z] is required."""
+    """Inverse statics (``pcs-sym reach``): ``target`` [x, y, z] is required; ``body``,
+    ``at`` and ``point`` name the point (:mod:`pcs_sym.body_point`)."""
     from ..inverse_statics import inverse_statics
 
     rotation = None if opts["rotation"] is None else np.reshape(opts["rotation"], (3, 3))
-    res = inverse_statics(model, opts["target"], rotation, at=opts["at"])
+    res = inverse_statics(
+        model, opts["target"], rotation, at=opts["at"], body=opts["body"], point=opts["point"]
+    )
     out = {
         "reachable": res.reachable,
         "tip_error": res.tip_error,
@@ -211,6 +214,10 @@ def check_task_options(task: str, opts: Mapping[str, Any]) -> None:
             raise bad("rotation", "a 3x3 rotation matrix (nine finite numbers)")
         if opts["at"] is not None and not (_is_number(opts["at"]) and opts["at"] > 0):
             raise bad("at", "a positive arc length (m)")
+        if opts["body"] is not None and not (isinstance(opts["body"], str) and opts["body"]):
+            raise bad("body", 'a body name ("rod", a rod body or a rigid body)')
+        if opts["point"] is not None and not _numbers(opts["point"], 3):
+            raise bad("point", "[x, y, z] in the body's frame, three finite numbers (m)")
     elif task == "simulate":
         if opts["controller"] not in controller_names():
             raise bad("controller", f"one of {', '.join(controller_names())}")
