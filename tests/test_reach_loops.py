@@ -15,7 +15,8 @@ References independent of the reach NLP:
 - a pinned point: it stays at the pin whatever u (distance to an off target by hand);
 - the reduced Hessian against central differences of r(q, u) − A(q)ᵀλ (λ held) on the null
   space of A;
-- the examples through the CLI (the docs' commands), and bad points (exit 2, one line).
+- the examples through the CLI (the docs' commands), a `reach` sweep naming the platform,
+  and bad points (exit 2, one line).
 """
 
 import json
