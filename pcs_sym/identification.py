@@ -41,6 +41,7 @@ from .regressor import random_states, stack_regressor
 __all__ = [
     "BaseParameters",
     "base_parameters",
+    "structural_zeros",
     "base_parameters_from_matrix",
     "ExcitationData",
     "sum_of_sines",
@@ -80,6 +81,8 @@ class BaseParameters:
     theta_names : tuple of str
     singular_values : ndarray
         Of the column-scaled stacked regressor (descending).
+    fixed : ndarray of bool, shape (len Θ,)
+        Entries known by the structure (held at the prior, not estimated).
     """
 
     rank: int
@@ -91,6 +94,7 @@ class BaseParameters:
     theta_names: tuple[str, ...]
     singular_values: np.ndarray
     column_scale: np.ndarray = field(repr=False)
+    fixed: np.ndarray | None = field(default=None, repr=False)
 
     def values(self, theta: Any) -> np.ndarray:
         """Base parameters θ_b = θ_I + β θ_D of a full parameter vector."""
@@ -98,9 +102,22 @@ class BaseParameters:
         return theta[self.independent] + self.beta @ theta[self.dependent]
 
     @property
+    def fixed_mask(self) -> np.ndarray:
+        """The ``fixed`` entries as a boolean mask (none fixed by default)."""
+        if self.fixed is None:
+            return np.zeros(len(self.theta_names), dtype=bool)
+        return np.asarray(self.fixed, dtype=bool)
+
+    @property
     def unidentifiable(self) -> list[str]:
-        """Names of the parameters that are not identifiable on their own."""
-        return [n for n, ok in zip(self.theta_names, self.identifiable, strict=True) if not ok]
+        """Names of the parameters that are not identifiable on their own (fixed ones aside)."""
+        free = ~self.identifiable & ~self.fixed_mask
+        return [n for n, bad in zip(self.theta_names, free, strict=True) if bad]
+
+    @property
+    def fixed_names(self) -> list[str]:
+        """Names of the entries known by the structure (:func:`structural_zeros`)."""
+        return [n for n, f in zip(self.theta_names, self.fixed_mask, strict=True) if f]
 
     @property
     def condition(self) -> float:
@@ -110,7 +127,7 @@ class BaseParameters:
 
 
 def base_parameters_from_matrix(
-    A: Any, theta_names: tuple[str, ...] | list[str], rtol: float = 1e-9
+    A: Any, theta_names: tuple[str, ...] | list[str], rtol: float = 1e-9, fixed: Any = None
 ) -> BaseParameters:
     """Base parameters of a stacked regressor matrix A (rows: equations, columns: Θ).
 
@@ -120,6 +137,8 @@ def base_parameters_from_matrix(
     theta_names : sequence of p names
     rtol : float
         A pivot |R_kk| ≤ rtol |R_00| of the column-normalized A counts as zero.
+    fixed : array_like of bool (p,), optional
+        Columns of known entries: set aside as zero columns, never independent.
 
     Returns
     -------
@@ -137,7 +156,10 @@ def base_parameters_from_matrix(
     names = tuple(theta_names)
     if A.ndim != 2 or A.shape[1] != len(names):
         raise ValueError(f"A: expected shape (m, {len(names)}), got {A.shape}")
-    norms = np.linalg.norm(A, axis=0)
+    if not np.all(np.isfinite(A)):
+        raise UsageError("identify: the stacked regressor has non-finite entries")
+    known = np.zeros(len(names), dtype=bool) if fixed is None else np.asarray(fixed, dtype=bool)
+    norms = np.where(known, 0.0, np.linalg.norm(A, axis=0))
     nonzero = np.flatnonzero(norms > 0)
     zero = np.flatnonzero(norms == 0)
     scale = np.where(norms > 0, norms, 1.0)
@@ -177,6 +199,7 @@ def base_parameters_from_matrix(
         theta_names=names,
         singular_values=singular_values,
         column_scale=norms,
+        fixed=known,
     )
 
 
@@ -217,7 +240,32 @@ def base_parameters(
     if samples is None:
         samples = max(8, int(np.ceil(4 * p / max(model.n, 1))))
     q, dq, ddq = random_states(model, samples, seed, strain_range=strain_range)
-    return base_parameters_from_matrix(stack_regressor(model, q, dq, ddq), model.theta_names, rtol)
+    A = stack_regressor(model, q, dq, ddq)
+    return base_parameters_from_matrix(A, model.theta_names, rtol, structural_zeros(model))
+
+
+def structural_zeros(model: PCSModel) -> np.ndarray:
+    """Θ entries that the structure fixes at zero: those of a joint's section.
+
+    A joint with a degree of freedom is a massless section (docs/bodies.md, joints):
+    its inertia and weight entries and its stiffness and damping off the joint's
+    modes are zero by construction (a point mass "on the joint" would otherwise
+    be a combination with its child's mass), so identification holds them at the
+    prior; only the joint's k and c (its modes' Σ and Υ entries) are estimated.
+
+    Returns
+    -------
+    ndarray of bool, shape (len Θ,)
+    """
+    layout = model.model.theta
+    fixed = np.zeros(layout.size, dtype=bool)
+    for joint in model.model.joints:
+        for kind in ("inertia", "stiffness", "viscosity", "weight"):
+            block = np.arange(layout.size)[layout.block(kind, joint.section)]
+            if kind in ("stiffness", "viscosity"):
+                block = np.delete(block, list(joint.modes))
+            fixed[block] = True
+    return fixed
 
 
 # ---------------------------------------------------------------- excitation (the demo's data)
@@ -330,6 +378,11 @@ def simulate_excitation(
     if not (np.isfinite(noise) and noise >= 0):
         raise UsageError(f"noise: expected a non-negative number, got {noise}")
     n = model.n
+    if u is None and model.n_u == 0:
+        raise UsageError(
+            "identify: the demo excites the config's actuators and it has none: expected "
+            '[[actuators]] (e.g. kind = "generalized"), or measured data (--data)'
+        )
     u_fn = u if u is not None else sum_of_sines(model, seed)
     if q0 is None:
         from .statics import solve_statics
@@ -544,6 +597,7 @@ class IdentificationResult:
             .tolist(),
             "rank": self.base.rank,
             "unidentifiable": self.base.unidentifiable,
+            "fixed": self.base.fixed_names,
             "condition_number": self.condition_number,
             "equations": self.equations,
             "residual": self.residual,
@@ -700,6 +754,18 @@ def identify(
         base = base_parameters(model)
     Yf, tauf, keep, info = _regression_data(model, t, q, u, window, polyorder, cutoff, filter_order)
     n, p = model.n, Yf.shape[2]
+    prior = np.asarray(
+        model.theta_nominal if theta_prior is None else theta_prior, dtype=float
+    ).reshape(p)
+    fixed = base.fixed_mask
+    if fixed.any():  # known entries: their (prior) force moves to the right-hand side
+        tauf = tauf - Yf[:, :, fixed] @ prior[fixed]
+    if not np.any(tauf):
+        raise UsageError(
+            "identify: the known generalized force B u + F is zero on every sample (no "
+            "actuator input and no [[loads]]): Y Θ = 0 fixes Θ only up to a common factor; "
+            "expected data with a known excitation (the config's actuators)"
+        )
     A = Yf[:, :, base.independent].reshape(-1, base.rank)
     b = tauf.reshape(-1)
     if A.shape[0] < base.rank:
@@ -714,9 +780,6 @@ def identify(
             f"(condition number {cond:.3g} > {max_condition:.3g}): the trajectory is too "
             "short, constant or not exciting enough"
         )
-    prior = np.asarray(
-        model.theta_nominal if theta_prior is None else theta_prior, dtype=float
-    ).reshape(p)
     # Θ closest to the prior (column-scaled) with base values z: θ_I + β θ_D = z
     c = np.where(base.column_scale > 0, base.column_scale, 1.0)
     E = np.zeros((base.rank, p))
