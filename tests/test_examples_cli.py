@@ -1,14 +1,19 @@
 """Every tree, joint and loop example through the downstream commands (docs/bodies.md,
 docs/constraints.md, "what is built"): `info` and `check` exit 0 on each, `check`'s
 skew-symmetry, regressor and energy residuals within its tolerances; `identify` on the
-examples without actuators (Y Θ = 0: no scale) or with a loop is a one-line exit 2."""
+examples without actuators (Y Θ = 0: no scale) or with a loop is a one-line exit 2; a
+`sweep` of statics jobs on a tree or a loop gives the example's own equilibrium."""
 
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+import pcs_sym
 from pcs_sym.cli import main
+from pcs_sym.config import load_config
+from pcs_sym.sweep import find_table, read_table
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 TREES = [
@@ -46,3 +51,21 @@ def test_identify_without_actuators_is_one_line_exit_2(example, capsys):
     assert main(["identify", "--config", config, "--time", "0.2", "--samples", "200"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "identify" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("example", ["y_branch", "pinned_arm", "parallel_robot"])
+def test_a_statics_sweep_on_a_tree_or_loop_is_the_statics(example, tmp_path, capsys):
+    # one job at the config's own gravity: its q equals solve_statics of the example (1e-10)
+    config = EXAMPLES / f"{example}.toml"
+    spec = tmp_path / "spec.toml"
+    spec.write_text(
+        f'task = "statics"\nconfig = "{config}"\n[list]\n"environment.gravity[1]" = [-9.81]\n'
+    )
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec), "--out", str(out), "--workers", "0", "--no-progress"]) == 0
+    capsys.readouterr()
+    (row,) = read_table(find_table(out))
+    assert row["status"] == "done"
+    q = np.load(out / row["arrays"])["q"]
+    ref = pcs_sym.solve_statics(pcs_sym.build_model(load_config(config))).q
+    np.testing.assert_allclose(q, ref, rtol=0, atol=1e-10 * max(1.0, np.abs(ref).max()))
