@@ -1,5 +1,6 @@
 """Every tree, joint and loop example through the downstream commands (docs/bodies.md,
-docs/constraints.md, "what is built"): `info` and `check` exit 0 on each, `check`'s
+docs/constraints.md, "what is built"): `info`, `check`, `statics`, `modes` and `simulate`
+exit 0 on each, `check`'s
 skew-symmetry, regressor and energy residuals within its tolerances; `identify` on the
 examples without actuators (Y Θ = 0: no scale) or with a loop is a one-line exit 2; a
 `sweep` of statics jobs on a tree or a loop gives the example's own equilibrium."""
@@ -25,6 +26,26 @@ TREES = [
     "guided_tendon",
     "tip_payload",
 ]
+
+
+def run_json(capsys, *argv):
+    """One CLI command's exit code and JSON."""
+    code = main([*argv, "--json"])
+    return code, json.loads(capsys.readouterr().out)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("example", TREES)
+def test_statics_modes_and_simulate_run_on_each_example(example, capsys):
+    config = str(EXAMPLES / f"{example}.toml")
+    code, out = run_json(capsys, "statics", "--config", config)
+    assert code == 0 and out["converged"] is True
+    code, out = run_json(capsys, "modes", "--config", config, "--count", "2")
+    f = out["frequencies_hz"]
+    assert code == 0 and out["stable"] is True and 0 < f[0] <= f[1]
+    sim = ["simulate", "--config", config, "--controller", "none", "--time", "0.01"]
+    code, out = run_json(capsys, *sim)
+    assert code == 0 and out["success"] is True and out["t"] == pytest.approx(0.01)
 
 
 @pytest.mark.slow
