@@ -12,6 +12,8 @@ import pcs_sym
 from pcs_sym.codegen import compile_model, verify
 from pcs_sym.config import load_config
 
+from .test_codegen import rel
+
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -20,11 +22,6 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory):
     return tmp_path_factory.mktemp("pcs_sym_cache_trees")
-
-
-def rel(a, b):
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    return np.linalg.norm(a - b) / np.linalg.norm(b)
 
 
 @pytest.mark.slow
