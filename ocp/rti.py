@@ -123,8 +123,8 @@ class CondensedQP:
 
 
 def _end_selection(tr: Any) -> np.ndarray | None:
-    """Rows r of s with F(z) = s[r] (∂F/∂z a constant row selection: Radau collocation,
-    whose last point is the end of the interval), else None."""
+    """Rows r of s with F(z) = s[r] (∂F/∂z a constant row selection, to the round-off of
+    the Radau end weights: the last point is the end of the interval), else None."""
     pr = tr.problem
     if not tr.ns:
         return None
@@ -138,7 +138,7 @@ def _end_selection(tr: Any) -> np.ndarray | None:
     rows = np.argmax(D[:, m:], axis=1)
     E = np.zeros_like(D[:, m:])
     E[np.arange(len(rows)), rows] = 1.0
-    if np.any(D[:, :m]) or not np.array_equal(D[:, m:], E):
+    if np.any(D[:, :m]) or np.max(np.abs(D[:, m:] - E)) > 1e-14:
         return None
     return rows
 
@@ -173,11 +173,6 @@ class RTIBackend(Backend):
         self._v_hi = np.tile(pr.u_max / pr.u_scale, tr.N)
         self._q_bounded = np.nonzero(np.isfinite(pr.q_min) | np.isfinite(pr.q_max))[0]
         self._end_rows = _end_selection(tr)
-        # The ones of E_k in condense's M (stage k, row nx + i, column 1 + k nu + i).
-        ks, i = np.repeat(np.arange(tr.N), pr.nu), np.tile(np.arange(pr.nu), tr.N)
-        self._input_rows = (ks, pr.nx + i, 1 + ks * pr.nu + i)
-        self._H_terminal = np.zeros((pr.nx + pr.nu, pr.nx + pr.nu))
-        self._H_terminal[: pr.nx, : pr.nx] = pr.P
         # Rows per interval: the node and the collocation points but the last (= the node).
         points = 1 + max(0, tr.ns // pr.nx - 1) if pr.nx else 1
         n_con = tr.N * points * len(self._q_bounded) + (pr.n if pr.terminal_constraint else 0)
@@ -244,10 +239,8 @@ class RTIBackend(Backend):
         Per interval the linearized constraints c + C_x δx + C_v δv + C_s δs = 0 are solved
         for the interval's own variables, δs = −C_s⁻¹ (c + C_x δx + C_v δv), which leaves
         δx_{k+1} = A_k δx_k + B_k δv_k + a_k; the states are then eliminated
-        (δx = F + G δV), and with (δx_k, δv_k) = M_k [1; δV] and the terminal state as
-        stage N the QP is H = Σ_k M_kᵀ H_k M_k, g = Σ_k M_kᵀ (H_k M_k e_0 + g_k): two
-        matrix products over the stacked stages (tests/test_rti_condensing.py checks H and
-        g against a dense elimination of the NLP's dynamics rows). The strain bounds are
+        (δx = F + G δV; tests/test_rti_condensing.py checks the QP's H and g against a
+        dense elimination of the NLP's dynamics rows). The strain bounds are
         imposed where the NLP imposes them: at the nodes x_1 … x_N and at every collocation
         point (through δs; the last Radau point of an interval is its end, the next node),
         so the QP's fixed point is the NLP's KKT point also when strain bounds are active.
@@ -277,33 +270,36 @@ class RTIBackend(Backend):
             t_elim = time.perf_counter()
             S_c, S_x, S_v = np.zeros((N, 0)), np.zeros((N, 0, nx)), np.zeros((N, 0, nu))
             A, Bm, a = Xb[:, :, :nx].copy(), Xb[:, :, nx : nx + nu].copy(), x_gap
-        # Condense: (δx_k, δv_k) = M_k [1; δV], M_k = [[F_k, G_k], [0, E_k]] (E_k picks
-        # δv_k), δx_0 = x̂ − x̄_0, δx_{k+1} = A_k δx_k + B_k δv_k + a_k; the terminal
-        # state is stage N (its input rows zero).
+        # Condense: δx_k = F_k + G_k δV, as one array [F_k, G_k] per node (one product a
+        # step): δx_0 = x̂ − x̄_0, δx_{k+1} = A_k δx_k + B_k δv_k + a_k.
         n_v = N * nu
-        M = np.zeros((N + 1, m, 1 + n_v))
-        M[0, :nx, 0] = p[:nx] - Z[0, :nx]
+        M = np.zeros((N + 1, nx, 1 + n_v))
+        M[0, :, 0] = p[:nx] - Z[0, :nx]
         for k in range(N):
             cols = 1 + k * nu
-            M[k + 1, :nx, :cols] = A[k] @ M[k, :nx, :cols]
-            M[k + 1, :nx, 0] += a[k]
-            M[k + 1, :nx, cols : cols + nu] = Bm[k]
-        M[self._input_rows] = 1.0
-        F, G = M[:, :nx, 0], M[:, :nx, 1:]
-        # Gauss-Newton blocks of the stage costs (transcription._gauss_newton), and the
-        # terminal cost ½ (x_N − x_ref)ᵀ P (x_N − x_ref) as stage N.
-        H_all = np.empty((N + 1, m, m))
-        H_all[:N] = L.Hs.reshape(m, N, m).transpose(1, 0, 2)
-        H_all[N] = self._H_terminal
-        g_all = np.zeros((N + 1, m))
-        g_all[:N] = L.gs.T
+            M[k + 1, :, :cols] = A[k] @ M[k, :, :cols]
+            M[k + 1, :, 0] += a[k]
+            M[k + 1, :, cols : cols + nu] = Bm[k]
+        F, G = M[:, :, 0], M[:, :, 1:]
+        # Gauss-Newton blocks of the stage costs (transcription._gauss_newton).
+        H = L.Hs.reshape(m, N, m).transpose(1, 0, 2)
+        g = L.gs.T
+        Hxx, Hxv, Hvv = H[:, :nx, :nx], H[:, :nx, nx:], H[:, nx:, nx:]
+        gx, gv = g[:, :nx], g[:, nx:]
         x_ref = np.concatenate([refs[N, :n], np.zeros(n)])
-        g_all[N, :nx] = pr.P @ (guess[N * nz :] - x_ref)
-        # Σ_k M_kᵀ H_k M_k and Σ_k M_kᵀ g_k: two matrix products over all stages at once.
-        M2 = M.reshape((N + 1) * m, 1 + n_v)
-        H_ext = M2.T @ (H_all @ M).reshape((N + 1) * m, 1 + n_v)
-        Hc = H_ext[1:, 1:]
-        gc = H_ext[1:, 0] + M2[:, 1:].T @ g_all.ravel()
+        P = pr.P
+        gN = P @ (guess[N * nz :] - x_ref)
+        Hc = G[N].T @ P @ G[N]
+        gc = G[N].T @ (P @ F[N] + gN)
+        Gk, Fk = G[:N], F[:N, :, None]
+        GkT = Gk.transpose(0, 2, 1)
+        Hc += ((GkT @ Hxx) @ Gk).sum(axis=0)
+        cross = (GkT @ Hxv).transpose(1, 0, 2).reshape(n_v, n_v)  # block column k: G_kᵀ Hxv_k
+        Hc += cross + cross.T
+        for k in range(N):
+            Hc[k * nu : (k + 1) * nu, k * nu : (k + 1) * nu] += Hvv[k]
+        gc += (GkT @ ((Hxx @ Fk)[:, :, 0] + gx)[:, :, None]).sum(axis=0)[:, 0]
+        gc += ((Hxv.transpose(0, 2, 1) @ Fk)[:, :, 0] + gv).ravel()
         Hc = 0.5 * (Hc + Hc.T)
         # A tiny Levenberg-Marquardt shift keeps the QP strictly convex when some input
         # direction has no cost (e.g. R = 0 and no terminal weight on the last interval).
