@@ -130,7 +130,7 @@ def test_rti_step_is_the_kkt_solution_on_the_bench_scenario(bench_scenario):
     """From rest with every input at zero (the bench's start), and again from the shifted
     plan at a perturbed state: the condensed QP equals the dense reference to 1e-9 and the
     step the dense KKT solution to 1e-8 of its size, with input bounds active (measured:
-    16 and 9 of 40 inputs at a bound; H_c 6e-15 and 7e-15, g_c 1e-14 and 5e-14, the step
+    16 and 9 of 40 inputs at a bound; H_c 5e-15 and 1e-14, g_c 1e-14 and 8e-14, the step
     7e-14 and 1e-13)."""
     task, problem, refs = bench_scenario
     tr = ocp.transcribe(problem, "collocation", degree=2)
@@ -149,7 +149,7 @@ def test_rti_step_is_the_kkt_solution_on_the_bench_scenario(bench_scenario):
 def test_rti_step_is_the_kkt_solution_with_a_terminal_constraint():
     """With the terminal equality q_N = q_ref among the QP's rows (two sections, six
     intervals of 0.1 s, from the unloaded arm at rest), the condensed QP equals the dense
-    reference to 1e-9 (measured 2e-15, 5e-15) and the step the dense KKT solution to 1e-8
+    reference to 1e-9 (measured 2e-15, 6e-15) and the step the dense KKT solution to 1e-8
     of its size (measured 2e-9: daqp's tolerance on the equality rows, 1e-10)."""
     model = cable_planar2()
     T_star = np.array([0.0, 40.0])
@@ -172,3 +172,30 @@ def test_rti_step_is_the_kkt_solution_with_a_terminal_constraint():
     sol, qp = _step(ocp.OCPSolver(tr, "rti"), tr, x0, refs, guess)
     assert qp.A.shape[0] == model.n  # the terminal rows
     _check_step(tr, tr.parameters(x0, refs), guess, sol, qp, min_active=0)
+
+
+def test_docs_quote_the_loaded_run_after_the_gathered_end_rows():
+    """docs/mpc.md's step times at a load average of 8.7 are those of the stored run
+    ``benchmarks/results/issue26/mpc-rti-load9.json`` (to the text's rounding), whose steps
+    all succeeded with the generated C."""
+    import json
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    text = " ".join((root / "docs/mpc.md").read_text(encoding="utf-8").split())
+    stored = json.loads((root / "benchmarks/results/issue26/mpc-rti-load9.json").read_text())
+    assert f"{stored['machine']['load_average'][0]:.2g}" == "8.7"
+    assert "At a load average of 8.7 (`benchmarks/results/issue26/mpc-rti-load9.json`" in text
+    cases = {c["id"]: c for c in stored["cases"]}
+    assert all(c["rti_compiled"] and c["failed_steps"] == 0 for c in cases.values())
+    for key, arm in (("mpc/rti-step", "the planar arm's step measured"),
+                     ("mpc/rti-step/arm24", "the 24-strain arm's")):  # fmt: skip
+        wall, cpu = cases[key]["compute_ms"], cases[key]["cpu_ms"]
+        quoted = (
+            f"{arm} {wall['median']:.3g} / {wall['max']:.3g} ms wall and "
+            f"{cpu['median']:.3g} / {cpu['max']:.3g} ms CPU"
+        )
+        assert quoted in text, quoted
+    jac = cases["mpc/rti-step"]["breakdown_ms"]["jacobians"]
+    assert f"the linearization alone takes {jac:.2f} ms of a step" in text
+    assert cases["mpc/rti-step"]["compute_ms"]["median"] > 2.0  # "missed by more than 2×"
