@@ -122,6 +122,27 @@ class CondensedQP:
     t_elim: float
 
 
+def _end_selection(tr: Any) -> np.ndarray | None:
+    """Rows r of s with F(z) = s[r] (∂F/∂z a constant row selection, to the round-off of
+    the Radau end weights: the last point is the end of the interval), else None."""
+    pr = tr.problem
+    if not tr.ns:
+        return None
+    z, ref = ca.SX.sym("z", tr.nz), ca.SX.sym("ref", pr.n_ref)
+    _, xend = tr.stage(z, ref)
+    J = ca.jacobian(xend, z)
+    if ca.depends_on(J, ca.vertcat(z, ref)):
+        return None
+    D = np.asarray(ca.evalf(ca.densify(J)))
+    m = pr.nx + pr.nu
+    rows = np.argmax(D[:, m:], axis=1)
+    E = np.zeros_like(D[:, m:])
+    E[np.arange(len(rows)), rows] = 1.0
+    if np.any(D[:, :m]) or np.max(np.abs(D[:, m:] - E)) > 1e-14:
+        return None
+    return rows
+
+
 class RTIBackend(Backend):
     """One Gauss–Newton step per call, condensed onto the inputs (module docstring)."""
 
@@ -151,6 +172,7 @@ class RTIBackend(Backend):
         self._v_lo = np.tile(pr.u_min / pr.u_scale, tr.N)  # bounds of the scaled inputs
         self._v_hi = np.tile(pr.u_max / pr.u_scale, tr.N)
         self._q_bounded = np.nonzero(np.isfinite(pr.q_min) | np.isfinite(pr.q_max))[0]
+        self._end_rows = _end_selection(tr)
         # Rows per interval: the node and the collocation points but the last (= the node).
         points = 1 + max(0, tr.ns // pr.nx - 1) if pr.nx else 1
         n_con = tr.N * points * len(self._q_bounded) + (pr.n if pr.terminal_constraint else 0)
@@ -217,10 +239,12 @@ class RTIBackend(Backend):
         Per interval the linearized constraints c + C_x δx + C_v δv + C_s δs = 0 are solved
         for the interval's own variables, δs = −C_s⁻¹ (c + C_x δx + C_v δv), which leaves
         δx_{k+1} = A_k δx_k + B_k δv_k + a_k; the states are then eliminated
-        (δx = F + G δV). The strain bounds are imposed where the NLP imposes them: at the
-        nodes x_1 … x_N and at every collocation point (through δs; the last Radau point of
-        an interval is its end, the next node), so the QP's fixed point is the NLP's KKT
-        point also when strain bounds are active. Returns the QP and F, G.
+        (δx = F + G δV; tests/test_rti_condensing.py checks the QP's H and g against a
+        dense elimination of the NLP's dynamics rows). The strain bounds are
+        imposed where the NLP imposes them: at the nodes x_1 … x_N and at every collocation
+        point (through δs; the last Radau point of an interval is its end, the next node),
+        so the QP's fixed point is the NLP's KKT point also when strain bounds are active.
+        Returns the QP and F, G.
         """
         tr, pr = self.tr, self.tr.problem
         N, n, nx, nu, nz, ns = tr.N, pr.n, pr.nx, pr.nu, tr.nz, tr.ns
@@ -234,29 +258,34 @@ class RTIBackend(Backend):
             sol = self._eliminate(L.c, L.Jc)  # [S_c, S_x, S_v] = C_s⁻¹ [c, C_x, C_v]
             t_elim = time.perf_counter()
             S_c, S_x, S_v = sol[:, :, 0], sol[:, :, 1 : 1 + nx], sol[:, :, 1 + nx :]
-            Es = Xb[:, :, nx + nu :]
-            A = Xb[:, :, :nx] - Es @ S_x
-            Bm = Xb[:, :, nx : nx + nu] - Es @ S_v
-            a = x_gap - (Es @ S_c[:, :, None])[:, :, 0]
+            # [a, A, B] = [x_gap, X_x, X_v] − E_s [S_c, S_x, S_v]; E_s a row selection
+            # (Radau: the end is the last point) is a gather, X_x = X_v = 0 then.
+            sel = self._end_rows
+            EsS = sol[:, sel, :] if sel is not None else Xb[:, :, m:] @ sol
+            A = Xb[:, :, :nx] - EsS[:, :, 1 : 1 + nx]
+            Bm = Xb[:, :, nx:m] - EsS[:, :, 1 + nx :]
+            a = x_gap - EsS[:, :, 0]
         else:
             sol = np.zeros((N, 0, 1 + nx + nu))
             t_elim = time.perf_counter()
             S_c, S_x, S_v = np.zeros((N, 0)), np.zeros((N, 0, nx)), np.zeros((N, 0, nu))
             A, Bm, a = Xb[:, :, :nx].copy(), Xb[:, :, nx : nx + nu].copy(), x_gap
+        # Condense: δx_k = F_k + G_k δV, as one array [F_k, G_k] per node (one product a
+        # step): δx_0 = x̂ − x̄_0, δx_{k+1} = A_k δx_k + B_k δv_k + a_k.
+        n_v = N * nu
+        M = np.zeros((N + 1, nx, 1 + n_v))
+        M[0, :, 0] = p[:nx] - Z[0, :nx]
+        for k in range(N):
+            cols = 1 + k * nu
+            M[k + 1, :, :cols] = A[k] @ M[k, :, :cols]
+            M[k + 1, :, 0] += a[k]
+            M[k + 1, :, cols : cols + nu] = Bm[k]
+        F, G = M[:, :, 0], M[:, :, 1:]
         # Gauss-Newton blocks of the stage costs (transcription._gauss_newton).
         H = L.Hs.reshape(m, N, m).transpose(1, 0, 2)
         g = L.gs.T
         Hxx, Hxv, Hvv = H[:, :nx, :nx], H[:, :nx, nx:], H[:, nx:, nx:]
         gx, gv = g[:, :nx], g[:, nx:]
-        # Condense: δx_k = F_k + G_k δV.
-        n_v = N * nu
-        F = np.empty((N + 1, nx))
-        G = np.zeros((N + 1, nx, n_v))
-        F[0] = p[:nx] - Z[0, :nx]
-        for k in range(N):
-            F[k + 1] = A[k] @ F[k] + a[k]
-            G[k + 1][:, : k * nu] = A[k] @ G[k][:, : k * nu]
-            G[k + 1][:, k * nu : (k + 1) * nu] = Bm[k]
         x_ref = np.concatenate([refs[N, :n], np.zeros(n)])
         P = pr.P
         gN = P @ (guess[N * nz :] - x_ref)
