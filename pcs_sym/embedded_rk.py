@@ -20,6 +20,8 @@ last step is clipped to t_end; past it the attempts leave y unchanged.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
@@ -32,11 +34,14 @@ __all__ = [
     "C",
     "DENSE",
     "ATTEMPTS",
+    "step_control",
     "attempt_function",
     "chunk_function",
     "starting_step",
     "dense_samples",
     "integrate",
+    "EmbeddedPair",
+    "DOPRI5",
 ]
 
 #: The Butcher tableau of RK5(4)7M (Dormand & Prince 1980, Table 2): a_ij, …
@@ -87,6 +92,30 @@ ATTEMPTS = 100
 ERR_FLOOR = 1e-10
 
 
+def step_control(
+    err: Any, e_old: Any, rej: Any, hs: Any, h: Any, t: Any, t_end: Any, h_max: Any, p: int
+) -> tuple[Any, Any, Any, Any]:
+    """(accepted, next proposal, next t, next ‖e_old‖) of one attempt whose error norm is
+    ``err`` (module docstring: eq. (4.13) of Hairer, Nørsett, Wanner I with the PI controller
+    of :data:`BETA`), for a pair whose error estimate is O(h^p) (p = 5 for RK5(4), 4 for a
+    4(3) pair): the exponents are 1/p − 0.75 β on an accepted step, 1/p after a rejected one.
+    ``hs`` is the step taken, ``h`` the proposal, ``t`` its start."""
+    accepted = err <= 1.0
+    e = ca.fmax(err, ERR_FLOOR)
+    alpha = 1.0 / p - 0.75 * BETA
+    grow = ca.fmin(FAC_MAX, ca.fmax(FAC_MIN, SAFETY * e ** (-alpha) * e_old**BETA))
+    grow = ca.if_else(rej, ca.fmin(grow, 1.0), grow)  # no growth right after a rejection
+    shrink = ca.fmax(FAC_MIN, SAFETY * e ** (-1.0 / p))
+    fac = ca.if_else(accepted, grow, shrink)
+    clipped = hs < h
+    # a step shortened to reach t_end and accepted keeps the proposal for the next one
+    h_next = ca.if_else(accepted * clipped, h, ca.fmin(h_max, hs * fac))
+    last = accepted * (h >= t_end - t)
+    t_next = ca.if_else(last, t_end, ca.if_else(accepted, t + hs, t))
+    e_next = ca.if_else(accepted, ca.fmax(err, ERR_OLD), e_old)
+    return accepted, h_next, t_next, e_next
+
+
 def attempt_function(f: ca.Function, nx: int) -> ca.Function:
     """``dopri5_attempt(y, p) → (y⁺, d)``: one step attempt of RK5(4)7M.
 
@@ -110,21 +139,11 @@ def attempt_function(f: ca.Function, nx: int) -> ca.Function:
     e = hs * sum((B[i] - B_HAT[i]) * ks[i] for i in range(7) if B[i] != B_HAT[i])
     sc = atol + rtol * ca.fmax(ca.fabs(x), ca.fabs(x5))
     err = ca.sqrt(ca.sumsqr(e / sc) / nx)
-    accepted = err <= 1.0
-    e = ca.fmax(err, ERR_FLOOR)
-    grow = ca.fmin(FAC_MAX, ca.fmax(FAC_MIN, SAFETY * e ** (-ALPHA) * e_old**BETA))
-    grow = ca.if_else(rej, ca.fmin(grow, 1.0), grow)  # no growth right after a rejection
-    shrink = ca.fmax(FAC_MIN, SAFETY * e ** (-0.2))
-    fac = ca.if_else(accepted, grow, shrink)
-    clipped = hs < h
-    # a step shortened to reach t_end and accepted keeps the proposal for the next one
-    h_next = ca.if_else(accepted * clipped, h, ca.fmin(h_max, hs * fac))
-    last = accepted * (h >= t_end - t)
-    t_next = ca.if_else(last, t_end, ca.if_else(accepted, t + hs, t))
+    accepted, h_next, t_next, e_next = step_control(err, e_old, rej, hs, h, t, t_end, h_max, 5)
     y_next = ca.vertcat(
         t_next,
         h_next,
-        ca.if_else(accepted, ca.fmax(err, ERR_OLD), e_old),
+        e_next,
         1 - accepted,
         ca.if_else(accepted, x5, x),
         ca.if_else(accepted, ks[6], k1),
@@ -149,11 +168,18 @@ def _rms(v: np.ndarray, sc: np.ndarray) -> float:
 
 
 def starting_step(
-    f: Any, t0: float, x0: np.ndarray, f0: np.ndarray, rtol: float, atol: float, h_max: float
+    f: Any,
+    t0: float,
+    x0: np.ndarray,
+    f0: np.ndarray,
+    rtol: float,
+    atol: float,
+    h_max: float,
+    order: int = 5,
 ) -> float:
-    """The first step (Hairer, Nørsett, Wanner I, II.4, "Starting step size", order 5):
+    """The first step (Hairer, Nørsett, Wanner I, II.4, "Starting step size", of ``order``):
     h₀ = 0.01 ‖x₀‖ / ‖f₀‖, one Euler step to estimate ‖x''‖, then h₁ = (0.01 / max(‖f₀‖,
-    ‖x''‖ h₀))^(1/5); the smaller of 100 h₀ and h₁ (norms scaled by atol + rtol |x₀|)."""
+    ‖x''‖ h₀))^(1/order); the smaller of 100 h₀ and h₁ (norms scaled by atol + rtol |x₀|)."""
     sc = atol + rtol * np.abs(x0)
     d0, d1 = _rms(x0, sc), _rms(f0, sc)
     h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
@@ -161,7 +187,7 @@ def starting_step(
     f1 = np.asarray(f(t0 + h0, x0 + h0 * f0), dtype=float).ravel()
     d2 = _rms(f1 - f0, sc) / h0
     top = max(d1, d2)
-    h1 = max(1e-6, h0 * 1e-3) if top <= 1e-15 else (0.01 / top) ** 0.2
+    h1 = max(1e-6, h0 * 1e-3) if top <= 1e-15 else (0.01 / top) ** (1.0 / order)
     return float(min(100 * h0, h1, h_max))
 
 
@@ -185,6 +211,23 @@ def dense_samples(
     return x0 + theta * (r2 + one * (r3 + theta * (r4 + one * r5)))
 
 
+@dataclass(frozen=True)
+class EmbeddedPair:
+    """What :func:`integrate` needs of a pair whose chunk function follows this module's
+    layout (y = (t, h, ‖e_old‖, rejected, x, k₁), d = (accepted, step, ‖e‖, extra…)): its
+    name, the order of its starting step, right-hand-side evaluations per attempt and its
+    dense output ``dense(t_grid, t0, h, x0, k1, x1, k_new, extra)``."""
+
+    name: str
+    order: int
+    evaluations: int
+    dense: Callable[..., np.ndarray]
+
+
+#: Dormand–Prince 5(4): six evaluations per attempt (FSAL), the dense output of :data:`DENSE`.
+DOPRI5 = EmbeddedPair("dopri5", 5, 6, dense_samples)
+
+
 def integrate(
     fn: ca.Function,
     f: Any,
@@ -196,8 +239,10 @@ def integrate(
     divergence: float,
     max_attempts: int,
     h_max: float | None = None,
+    pair: EmbeddedPair | None = None,
 ) -> tuple[np.ndarray, np.ndarray, int, int, bool, str, dict[str, Any]]:
-    """Run the chunk function ``fn`` over ``t_grid`` (ascending, t_grid[0] the start).
+    """Run the chunk function ``fn`` of ``pair`` (default :data:`DOPRI5`) over ``t_grid``
+    (ascending, t_grid[0] the start).
 
     ``f(t, x)`` (any evaluation of the same right-hand side) gives k₁ and the starting
     step. Stops at a non-finite state or one beyond ``divergence``, a step below 1e-12 of
@@ -205,11 +250,12 @@ def integrate(
     last accepted state are kept. Returns (t, X, rhs evaluations, accepted steps, success,
     message, facts: ``rejected_steps``, ``h_first``, ``h_last``).
     """
+    pair = DOPRI5 if pair is None else pair
     nx = len(x0)
     t_start, t_end = float(t_grid[0]), float(t_grid[-1])
     h_max = t_end - t_start if h_max is None else float(h_max)
     f0 = np.asarray(f(t_start, x0), dtype=float).ravel()
-    h = starting_step(f, t_start, x0, f0, rtol, atol, h_max)
+    h = starting_step(f, t_start, x0, f0, rtol, atol, h_max, pair.order)
     y = np.concatenate([[t_start, h, ERR_OLD, 0.0], x0, f0])
     p = np.array([t_end, rtol, atol, h_max])
     t_out, X = [t_start], [np.asarray(x0, dtype=float).copy()]
@@ -238,7 +284,7 @@ def integrate(
             ks = np.arange(k, last_sample)
             if len(ks):
                 j = cols[np.searchsorted(t1, t_grid[ks], side="left")]
-                Xs = dense_samples(
+                Xs = pair.dense(
                     t_grid[ks],
                     prev[0, j],
                     D[1, j],
@@ -262,15 +308,16 @@ def integrate(
                 why = f"state diverged (|x| > {divergence:g} or not finite)"
             else:
                 why = f"step size below 1e-12 of the time (h = {D[1, m]:.3g} s)"
-            msg = f"dopri5: {why} by t = {t_bad:.6g} s"
+            msg = f"{pair.name}: {why} by t = {t_bad:.6g} s"
             break
         y = Y[:, -1]
         if attempts >= max_attempts and k < len(t_grid):
-            ok, msg = False, f"dopri5: {max_attempts} step attempts by t = {y[0]:.6g} s"
+            ok, msg = False, f"{pair.name}: {max_attempts} step attempts by t = {y[0]:.6g} s"
             if y[0] > t_out[-1]:
                 t_out.append(float(y[0]))
                 X.append(y[HEAD : HEAD + nx].copy())
             break
     facts = {"rejected_steps": rejected, "h_first": float(h), "h_last": float(y[1])}
-    n_rhs = 2 + 6 * attempts  # k₁ and the starting step's evaluation, six per attempt
+    # k₁ and the starting step's evaluation, then the pair's per attempt
+    n_rhs = 2 + pair.evaluations * attempts
     return np.asarray(t_out), np.asarray(X), n_rhs, accepted, ok, msg, facts

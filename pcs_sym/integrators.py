@@ -85,6 +85,7 @@ __all__ = [
     "compile_rk",
     "compile_gauss",
     "compile_embedded",
+    "compile_rosenbrock",
     "embedded_cached",
     "run_embedded",
     "gauss_tableau",
@@ -136,7 +137,9 @@ IDAS_METHODS = ("idas-dae",)
 #: (order 2s, symplectic, A-stable).
 GAUSS_METHODS = {"gauss": 2}
 #: Embedded explicit pairs with error control, the step loop in C (:mod:`pcs_sym.embedded_rk`).
-EMBEDDED_METHODS = ("dopri5",)
+#: "ros4": Shampine's Rosenbrock 4(3), linearly implicit with the exact compiled Jacobian,
+#: A-stable (:mod:`pcs_sym.rosenbrock`): its steps are bounded by accuracy, not stability.
+EMBEDDED_METHODS = ("dopri5", "ros4")
 COMPILED_METHODS = (
     *RK_METHODS,
     *GAUSS_METHODS,
@@ -887,9 +890,38 @@ def compile_embedded(
     return memo[key]
 
 
-def embedded_cached(loop: Any, *, cache: Path | str | None = None) -> bool:
-    """Whether :func:`compile_embedded` would load without compiling (as :func:`loop_cached`)."""
-    return ("dopri5", str(cache)) in _memo(loop) or _indexed(loop, cache, ".dopri5")
+def embedded_cached(loop: Any, *, cache: Path | str | None = None, method: str = "dopri5") -> bool:
+    """Whether :func:`compile_embedded` (``method`` "dopri5") or :func:`compile_rosenbrock`
+    ("ros4") would load without compiling (as :func:`loop_cached`)."""
+    return (method, str(cache)) in _memo(loop) or _indexed(loop, cache, f".{method}")
+
+
+#: Compiler flags of ``ros4``'s library: -O2, its flat SX Jacobian being large (68,624
+#: instructions on the 4-section planar bench rod, 23 s of gcc -O2 alone on a loaded core).
+ROS_FLAGS = ["-O2", "-march=native", "-fPIC", "-shared"]
+
+
+def compile_rosenbrock(
+    loop: Any, *, cache: Path | str | None = None
+) -> tuple[ca.Function, ca.Function, bool, float]:
+    """(``ros4_<ATTEMPTS>`` external, ``cl_f``, cached, compile seconds) of a closed loop
+    (:mod:`pcs_sym.rosenbrock`: the flat SX ``cl_f`` and its flat SX Jacobian inlined, one
+    library for every tolerance and horizon)."""
+    from .rosenbrock import ATTEMPTS, chunk_function, jacobian_function
+
+    memo = _memo(loop)
+    key = ("ros4", str(cache))
+    if key not in memo:
+        f = _symbolic(loop)[0]
+        name = f"ros4_{ATTEMPTS}"
+        jac = jacobian_function(f, loop.nx)
+        functions = {name: chunk_function(f, jac, loop.nx, loop.model.n), "cl_f": f}
+        ext, directory, cached, seconds = _compiled(
+            functions, cache, ROS_FLAGS, rebuilt=memo.setdefault("rebuilt", [])
+        )
+        memo[key] = (ext[name], ext["cl_f"], cached, seconds)
+        _remember(loop, cache, directory, ".ros4")
+    return memo[key]
 
 
 def compile_gauss(
@@ -917,8 +949,10 @@ def compile_gauss(
 # ---------------------------------------------------------------- spectrum
 
 
+@functools.lru_cache(maxsize=4096)
 def _rk4_radius(theta: float) -> float:
-    """Distance from 0 to the boundary of RK4's stability region along angle θ."""
+    """Distance from 0 to the boundary of RK4's stability region along angle θ (memoized:
+    ``auto``'s decision is part of a run's wall time)."""
 
     def R(rho: Any) -> Any:
         z = rho * np.exp(1j * theta)
@@ -1246,16 +1280,26 @@ def run_gauss(
 
 
 def run_embedded(
-    loop: Any, t_grid: np.ndarray, x0: np.ndarray, rtol: float, atol: float
+    loop: Any,
+    t_grid: np.ndarray,
+    x0: np.ndarray,
+    rtol: float,
+    atol: float,
+    method: str = "dopri5",
 ) -> tuple[np.ndarray, np.ndarray, int, int, bool, str, dict[str, Any]]:
-    """Dormand–Prince 5(4) with error control over the grid (:mod:`pcs_sym.embedded_rk`):
-    :data:`~pcs_sym.embedded_rk.ATTEMPTS` step attempts per C call, samples from the
-    continuous extension; at most ``MAX_ADAPTIVE_STEPS`` attempts (as CVODES's steps)."""
-    from .embedded_rk import integrate
+    """Dormand–Prince 5(4) (``method`` "dopri5", :mod:`pcs_sym.embedded_rk`) or Shampine's
+    Rosenbrock 4(3) ("ros4", :mod:`pcs_sym.rosenbrock`) with error control over the grid:
+    :data:`~pcs_sym.embedded_rk.ATTEMPTS` step attempts per C call, samples from the pair's
+    continuous output; at most ``MAX_ADAPTIVE_STEPS`` attempts (as CVODES's steps)."""
+    from .embedded_rk import DOPRI5, integrate
+    from .rosenbrock import ROS4
     from .sundials import MAX_ADAPTIVE_STEPS
 
+    if method not in EMBEDDED_METHODS:
+        raise UsageError(f"method: expected one of {', '.join(EMBEDDED_METHODS)}, got {method!r}")
     t_build = time.perf_counter()
-    fn, f, cached, seconds = compile_embedded(loop)
+    build = compile_rosenbrock if method == "ros4" else compile_embedded
+    fn, f, cached, seconds = build(loop)
     extras: dict[str, Any] = {
         "compile_time_s": seconds,
         "build_s": time.perf_counter() - t_build,
@@ -1272,6 +1316,7 @@ def run_embedded(
         atol,
         divergence=DIVERGENCE,
         max_attempts=MAX_ADAPTIVE_STEPS,
+        pair=ROS4 if method == "ros4" else DOPRI5,
     )
     extras.update(facts)
     return t_out, X, n_rhs, n_steps, ok, msg, extras
@@ -1496,12 +1541,13 @@ def choose_auto(loop: Any, x0: np.ndarray, T: float, rtol: float) -> tuple[Any, 
     :data:`FLAT_MAX_SECTIONS` sections with
     obstacles only the VM keeps the contact terms. Returns (the chosen
     :class:`~pcs_sym.method_cost.MethodCost`, the reason, every estimate)."""
-    from .method_cost import choose_by_cost
+    from .method_cost import choose_by_cost, modal_amplitudes
 
     model = loop.model
     loaded = _memo(loop).get(("base", "None"))  # compiled and loaded in this process
     A = loaded.jacobian(0.0, x0) if loaded is not None else jacobian_vm(loop, x0)
     lam = np.linalg.eigvals(A)
+    xdot0 = np.asarray((loaded.f if loaded is not None else loop.f)(0.0, x0)).ravel()
     limit = stability_limit(lam)["dt_limit_s"]
     if model.config.obstacles:  # RK4's limit also with every contact point pressed in
         pressed = np.linalg.eigvals(contact_aware_jacobian(loop, A, x0))
@@ -1520,6 +1566,8 @@ def choose_auto(loop: Any, x0: np.ndarray, T: float, rtol: float) -> tuple[Any, 
         max_fixed_steps=MAX_FIXED_STEPS,
         embedded_cached=embedded_cached(loop),
         max_adaptive_steps=MAX_ADAPTIVE_STEPS,
+        rosenbrock_cached=embedded_cached(loop, method="ros4"),
+        modal=modal_amplitudes(A, x0, xdot0, model.n),
     )
 
 

@@ -17,6 +17,11 @@ whether the compiled closed loop is already in the cache. Candidates:
   (:mod:`pcs_sym.embedded_rk`): steps bounded by stability (|λ|max h ≲
   :data:`DOPRI5_RADIUS`) and by accuracy; its own library, built unless cached (the
   compiled loop is not needed);
+- ``ros4``: Shampine's Rosenbrock 4(3) with the exact compiled Jacobian, the step loop in
+  generated C (:mod:`pcs_sym.rosenbrock`): A-stable, its error test on q only, so its
+  steps are bounded by accuracy alone; one Jacobian, one inverse of W and three
+  evaluations per attempt (:data:`ROS4_ATTEMPT_S`); its own library, built unless cached
+  (:data:`ROS4_BUILD_S`: the flat Jacobian is large);
 - ``rk4``: fixed steps: h = min(0.9 × RK4's stability limit, the step whose global phase
   error on the fastest persistent mode, ω T (h ω)⁴ / 120, is ``rtol``). Estimated and
   listed, never chosen: a fixed step has no error control, so nothing checks the
@@ -66,16 +71,34 @@ __all__ = [
     "ORDER",
     "ADAMS_RADIUS",
     "DOPRI5_RADIUS",
+    "ROS4_ATTEMPT_S",
+    "ROS4_STEPS",
+    "modal_amplitudes",
+    "ros4_steps",
+    "ROS4_BUILD_S",
     "LOOP_BUILD_S",
     "RK_BUILD_S",
 ]
 
 #: The integrators ``auto`` chooses among.
-CANDIDATES = ("cvodes", "adams", "bdf", "dopri5", "rk4")
+CANDIDATES = ("cvodes", "adams", "bdf", "dopri5", "ros4", "rk4")
 #: A mode is persistent when it decays by less than e^−PERSISTENT over the horizon.
 PERSISTENT = 10.0
 #: Radians of accuracy-resolved motion one decade of decaying modes costs (the transient).
 TRANSIENT_RADIANS = 10.0
+#: ros4 (:mod:`pcs_sym.rosenbrock`, its error test on q): steps = ROS4_STEPS × T × max_k ω_k
+#: (a_k ω_k T / rtol)^(1/3) over the modes k of ∂q̈/∂q at x0 (:func:`modal_amplitudes`:
+#: ω_k and a_k, the mode's amplitude in q over the scale of q). Fitted on the two undamped
+#: bench rods (4 planar sections; 6 bending-only sections, 0.2 s) at rtol 1e-3, 1e-5, 1e-7:
+#: 207, 1152, 4529 and 424, 1740, 5443 accepted steps, measured / formula 0.041–0.069.
+ROS4_STEPS = 0.057
+#: … attempts per accepted step (1.15 on the planar rod at rtol 1e-3, 1.16 on the other),
+#: the seconds of one attempt (the Jacobian, W's inverse and three evaluations: ≈ 12 of
+#: dopri5's evaluations, measured side by side on the planar rod) and the build (s: the flat
+#: Jacobian; 52–78 s on the planar rod, 146 s on the bending-only one, loaded cores).
+ROS4_ATTEMPTS_PER_STEP = 1.16
+ROS4_ATTEMPT_S = (0.0, 12 * 0.8e-9)
+ROS4_BUILD_S = 60.0
 #: Steps per radian of persistent motion at rtol 1e-7, by method (BDF the VM's and compiled).
 STEPS_PER_RADIAN = {"adams": 6.8, "bdf": 10.4, "cvodes": 10.4, "dopri5": 5.8}
 #: The steps grow as rtol^(−1/ORDER): measured over rtol 1e-5 … 1e-9 on both rods, Adams's
@@ -145,6 +168,42 @@ def spectrum_facts(eigenvalues: np.ndarray, T: float) -> dict[str, float]:
     }
 
 
+def modal_amplitudes(
+    A: np.ndarray, x0: np.ndarray, xdot0: np.ndarray, n: int
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """(ω_k, a_k) of the modes of A_q = ∂q̈/∂q (the q̈ rows of A = ∂f/∂x at x0, x = (q, q̇, …)):
+    A_q's eigenvalues −ω_k², and each mode's amplitude in q of the linearized free vibration
+    from x0 about its equilibrium q0 + δ (A_q δ = −q̈0), max_i |V_ik| √(c_k² + (d_k/ω_k)²)
+    with c = V⁻¹(−δ), d = V⁻¹ q̇0, over max(‖q0‖∞, ‖q0 + δ‖∞). None when A_q is singular or
+    has no oscillating mode (no estimate: ros4 is then costed at |λ|max)."""
+    x0, xdot0 = np.asarray(x0, dtype=float).ravel(), np.asarray(xdot0, dtype=float).ravel()
+    A_q = np.asarray(A, dtype=float)[n : 2 * n, :n]
+    try:
+        delta = np.linalg.solve(A_q, -xdot0[n : 2 * n])
+        lam, V = np.linalg.eig(A_q)
+        c = np.linalg.solve(V, -delta.astype(complex))
+        d = np.linalg.solve(V, x0[n : 2 * n].astype(complex))
+    except np.linalg.LinAlgError:
+        return None
+    w = np.sqrt(np.maximum(-lam.real, 0.0))
+    scale = max(float(np.max(np.abs(x0[:n]), initial=0.0)), float(np.max(np.abs(x0[:n] + delta))))
+    if not np.all(np.isfinite(delta)) or scale == 0.0 or not np.any(w > 0):
+        return None
+    w_safe = np.where(w > 0, w, 1.0)
+    amp = np.max(np.abs(V), axis=0) * np.sqrt(np.abs(c) ** 2 + np.abs(d / w_safe) ** 2) / scale
+    return w, np.where(w > 0, amp, 0.0)
+
+
+def ros4_steps(
+    modal: tuple[np.ndarray, np.ndarray] | None, rho: float, T: float, rtol: float
+) -> float:
+    """ros4's accepted steps, :data:`ROS4_STEPS` × T × max_k ω_k (a_k ω_k T / rtol)^(1/3)
+    (at least 1); without ``modal`` one mode at |λ|max of amplitude 1."""
+    w, a = (np.array([rho]), np.array([1.0])) if modal is None else modal
+    per_mode = w * np.cbrt(np.maximum(a, 0.0) * w * T / rtol)
+    return max(1.0, ROS4_STEPS * T * float(np.max(per_mode, initial=0.0)))
+
+
 def _affine(coef: tuple[float, float], instructions: int) -> float:
     return coef[0] + coef[1] * instructions
 
@@ -161,6 +220,8 @@ def estimate_costs(
     max_fixed_steps: float = 1e7,
     embedded_cached: bool = False,
     max_adaptive_steps: float = 1e6,
+    rosenbrock_cached: bool = False,
+    modal: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> list[MethodCost]:
     """The estimate of every candidate (:data:`CANDIDATES`, in that order).
 
@@ -168,8 +229,9 @@ def estimate_costs(
     cache (no build); ``rk_limit_s``: RK4's stability limit at x0
     (:func:`pcs_sym.integrators.stability_limit`); ``compiled_ok`` False leaves only the VM
     (obstacles above the flat loop's size: the compiled library has no contact terms);
-    ``embedded_cached``: dopri5's library is in the cache. rk4 is estimated but never
-    available (module docstring).
+    ``embedded_cached``: dopri5's library is in the cache, ``rosenbrock_cached`` ros4's;
+    ``modal``: :func:`modal_amplitudes` at x0 (None: every mode at |λ|max, amplitude 1).
+    rk4 is estimated but never available (module docstring).
     """
     s = spectrum_facts(eigenvalues, T)
     motion = s["omega_persistent"] * T + TRANSIENT_RADIANS * s["decades"]
@@ -204,6 +266,16 @@ def estimate_costs(
                 else _affine(COMPILED_RHS_S, instructions) * (BDF_OVERHEAD if m == "bdf" else 1)
             )
             b = 0.0 if m == "cvodes" else build
+        elif m == "ros4":
+            steps = ros4_steps(modal, s["rho"], T, rtol)
+            b = 0.0 if rosenbrock_cached else ROS4_BUILD_S
+            if steps * ROS4_ATTEMPTS_PER_STEP > max_adaptive_steps:
+                why = f"{steps:.2g} steps > budget"
+                out.append(MethodCost(m, b, np.inf, steps, None, False, why))
+                continue
+            run = steps * ROS4_ATTEMPTS_PER_STEP * _affine(ROS4_ATTEMPT_S, instructions)
+            out.append(MethodCost(m, b, run, steps))
+            continue
         else:  # rk4: stability or the phase-error step, whichever is smaller
             w = s["omega_persistent"]
             h_acc = (120 * rtol / (w * T)) ** 0.25 / w if w > 0 else np.inf
@@ -235,7 +307,8 @@ def choose_by_cost(
         f"|λ|max = {s['rho']:.4g} rad/s, its damping ratio ζ = {s['zeta']:.3g}, "
         f"|λ|max·T = {s['rho_T']:.3g}, persistent |λ| ≤ {s['omega_persistent']:.3g} rad/s, "
         f"rtol {rtol:g}, compiled loop {'cached' if kwargs.get('loop_cached') else 'not cached'}, "
-        f"dopri5 {'cached' if kwargs.get('embedded_cached') else 'not cached'}"
+        f"dopri5 {'cached' if kwargs.get('embedded_cached') else 'not cached'}, "
+        f"ros4 {'cached' if kwargs.get('rosenbrock_cached') else 'not cached'}"
     )
     table = ", ".join(
         f"{c.method} {c.total_s:.3g} s" + (f" (build {c.build_s:.3g} s)" if c.build_s else "")

@@ -56,9 +56,20 @@ CASADI_METHODS = ("cvodes", "idas")
 #: canonical coordinates (q, p)), CVODES "adams" / "bdf" with the compiled RHS and
 #: Jacobian, IDAS "idas-dae" on the implicit form with the compiled residual and Jacobian,
 #: "dopri5" (Dormand–Prince 5(4) with error control, the step loop in C,
-#: :mod:`pcs_sym.embedded_rk`) and "auto" (the cheapest of the VM's cvodes, adams, bdf and
-#: dopri5 by :mod:`pcs_sym.method_cost`).
-COMPILED_METHODS = ("rk4", "rk38", "gauss", "adams", "bdf", "idas-dae", "dopri5", "auto")
+#: :mod:`pcs_sym.embedded_rk`), "ros4" (Shampine's Rosenbrock 4(3), linearly implicit with
+#: the compiled Jacobian, A-stable: :mod:`pcs_sym.rosenbrock`) and "auto" (the cheapest of
+#: the VM's cvodes, adams, bdf, dopri5 and ros4 by :mod:`pcs_sym.method_cost`).
+COMPILED_METHODS = (
+    "rk4",
+    "rk38",
+    "gauss",
+    "adams",
+    "bdf",
+    "idas-dae",
+    "dopri5",
+    "ros4",
+    "auto",
+)
 #: ``pcs-sym simulate``'s default method (the cost model's choice, :mod:`pcs_sym.method_cost`).
 DEFAULT_METHOD = "auto"
 #: Methods that take a fixed step ``dt``.
@@ -399,7 +410,7 @@ def simulate(
         elif chosen in integrators.IDAS_METHODS:
             run = integrators.run_idas(loop, t_grid, x0, rtol, atol)
         elif chosen in integrators.EMBEDDED_METHODS:
-            run = integrators.run_embedded(loop, t_grid, x0, rtol, atol)
+            run = integrators.run_embedded(loop, t_grid, x0, rtol, atol, chosen)
         else:
             run = integrators.run_cvodes(loop, t_grid, x0, chosen, rtol, atol)
         t_out, X, n_rhs, n_steps, ok, msg, more = run

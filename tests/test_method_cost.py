@@ -126,3 +126,68 @@ def test_rk4_radius_bounds_behind_the_stability_shortcut():
     lam = np.array([-1e4, -2e3 + 4e3j, 6e3j, -30.0 + 1j])
     h = min(_rk4_radius(min(max(abs(np.angle(z)), np.pi / 2), np.pi)) / abs(z) for z in lam)
     assert stability_limit(lam)["dt_limit_s"] == pytest.approx(h, rel=1e-9)
+
+
+def _modal(loop):
+    from pcs_sym.method_cost import modal_amplitudes
+
+    x0 = np.zeros(loop.nx)
+    xdot0 = np.asarray(loop.f(0.0, x0)).ravel()
+    return modal_amplitudes(jacobian_vm(loop, x0), x0, xdot0, loop.model.n)
+
+
+def test_modal_amplitudes_of_a_linear_oscillator():
+    """Two uncoupled oscillators q̈ = −ω² q + g from rest: each mode's amplitude in q is
+    |g| / ω² (the static offset), over the scale max|q_eq|; with q̇0 it is √(δ² + (v/ω)²)."""
+    from pcs_sym.method_cost import modal_amplitudes
+
+    w = np.array([2.0, 30.0])
+    g = np.array([4.0, 9.0])
+    A = np.zeros((4, 4))
+    A[:2, 2:] = np.eye(2)
+    A[2:, :2] = -np.diag(w**2)
+    x0 = np.zeros(4)
+    xdot0 = np.concatenate([np.zeros(2), g])
+    om, amp = modal_amplitudes(A, x0, xdot0, 2)
+    order = np.argsort(om)
+    assert np.allclose(om[order], w)
+    static = g / w**2  # 1.0 and 0.01
+    assert np.allclose(amp[order], static / static.max(), rtol=1e-12)
+    x0[2:] = [0.0, 3.0]  # the fast mode also moving: amplitude √(0.01² + (3/30)²)
+    om, amp = modal_amplitudes(A, x0, xdot0, 2)
+    assert amp[np.argmax(om)] == pytest.approx(np.hypot(0.01, 0.1), rel=1e-12)
+
+
+def test_ros4_is_costed_by_the_modes_that_move(free_loop):
+    """docs/simulation.md, "ros4 and the undamped rod": on the PyElastica bench rod the two
+    fastest modes (the axial and shear ones) move by 5–7·10⁻⁵ of the deflection, on the
+    bending-only 6-section rod the least-moving mode by 7·10⁻³ (5 %); with both libraries
+    cached auto picks ros4 on the first at rtol 1e-3 and dopri5 on the second."""
+    from pcs_sym.method_cost import ros4_steps
+
+    four = closed_loop(_peer_rod_model(PeerRod(), 4, 3))
+    w, a = _modal(four)
+    fastest = a[np.argsort(w)[-2:]]
+    assert np.all((5e-5 <= fastest) & (fastest <= 7e-5)), fastest
+    six = closed_loop(_peer_rod_model(PeerRod(), 6, 3, ("kz",)))
+    assert np.min(_modal(six)[1]) == pytest.approx(7.4e-3, rel=0.05)
+    for loop, method in ((four, "ros4"), (six, "dopri5")):
+        x0 = np.zeros(loop.nx)
+        lam = np.linalg.eigvals(jacobian_vm(loop, x0))
+        best, why, costs = choose_by_cost(
+            lam,
+            0.2,
+            1e-3,
+            loop.model.fd.n_instructions(),
+            loop_cached=True,
+            rk_limit_s=stability_limit(lam)["dt_limit_s"],
+            embedded_cached=True,
+            rosenbrock_cached=True,
+            modal=_modal(loop),
+        )
+        assert best.method == method, why
+    # not cached: its build outweighs the run, dopri5 (cached) stays
+    best = _choose(four, 0.2, 1e-3, embedded=True)[0]
+    assert best.method == "dopri5"
+    # without modal facts every mode counts at |λ|max with amplitude 1: many more steps
+    assert ros4_steps(None, 4.7e3, 0.2, 1e-3) > 10 * ros4_steps(_modal(four), 0.0, 0.2, 1e-3)

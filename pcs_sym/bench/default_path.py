@@ -1,6 +1,7 @@
 """pcs-sym's side of a peer case as a user runs it: ``simulate`` with its default method.
 
-The compiled loop and dopri5's library are built first when a C compiler is there (not
+The compiled loop and the libraries of dopri5 and ros4 are built first when a C compiler is
+there (not
 timed, as PyElastica's numba warm-up is not: the cost of a first build is
 ``simulate/first-result``'s case), then ``simulate(method=DEFAULT_METHOD)`` runs at the
 case's tolerances and the case records what ``auto`` picked and why.
@@ -25,11 +26,12 @@ def default_run(
     ``pcs_loop_build_s``, ``pcs_tolerances``); the bench's tolerances unless given."""
     build_s = None
     if compiled_support()[0]:
-        from ..integrators import compile_embedded, compile_loop
+        from ..integrators import compile_embedded, compile_loop, compile_rosenbrock
 
         start = time.perf_counter()
         compile_loop(loop)
         compile_embedded(loop)
+        compile_rosenbrock(loop)
         build_s = time.perf_counter() - start
     traj = simulate(loop, T, method=DEFAULT_METHOD, rtol=rtol, atol=atol, dt_out=dt_out)
     return traj, {

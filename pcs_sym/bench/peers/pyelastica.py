@@ -256,7 +256,7 @@ def _pyelastica_compare(ea: Any, settings: BenchSettings, progress: bool) -> lis
     # the compiled methods beside the default, at its tolerances (all built by default_run)
     others = {
         m: simulate(loop, T, method=m, rtol=PEER_RTOL, atol=PEER_ATOL, dt_out=1e-3)
-        for m in ("adams", "bdf", "dopri5")
+        for m in ("adams", "bdf", "dopri5", "ros4")
     }
     vm = simulate(loop, T, method="cvodes", rtol=RTOL, atol=ATOL, dt_out=1e-3)
     bdf = simulate(loop, T, method="BDF", rtol=RTOL, atol=ATOL, dt_out=1e-3)
