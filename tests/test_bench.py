@@ -248,7 +248,8 @@ def test_pyelastica_case_runs_when_installed():
     # their tip errors differ by far less than the sections' error they share
     assert dynamics["pcs_tolerances"] == [1e-3, 1e-5]
     beside = dynamics["pcs_methods_tip_error_L"]
-    assert set(beside) == set(dynamics["pcs_methods_seconds"]) == {"adams", "bdf", "dopri5"}
+    methods = {"adams", "bdf", "dopri5", "ros4"}
+    assert set(beside) == set(dynamics["pcs_methods_seconds"]) == methods
     assert all(abs(e - dynamics["tip_error_L"]["pcs_sym"]) < 1e-4 for e in beside.values())
     assert statics["pcs_converged"] and np.isfinite(statics["pcs_vs_elastica_over_L"])
     # 10 ms after release from rest both codes have barely moved the tip: they agree to

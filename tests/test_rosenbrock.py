@@ -116,14 +116,14 @@ def swinging():
 
 
 def test_ros4_agrees_with_dopri5_at_a_tight_tolerance(swinging):
-    """0.1 s at rtol 1e-10 (ros4's error test on q) and 1e-12 (dopri5): the states agree
-    within 1e-7 of their scale, the positions within 1e-8."""
+    """0.1 s at rtol 1e-10 (ros4's error test on q) and 1e-12 (dopri5): the states and the
+    positions agree within 1e-9 of their scale (measured 5e-11 and 7e-11)."""
     ref = simulate(swinging, 0.1, method="dopri5", rtol=1e-12, atol=1e-14, dt_out=0.01)
     tr = simulate(swinging, 0.1, method="ros4", rtol=1e-10, atol=1e-12, dt_out=0.01)
     assert ref.success and tr.success, tr.message
     assert np.array_equal(tr.t, ref.t)
-    assert np.max(np.abs(tr.x - ref.x)) <= 1e-7 * np.max(np.abs(ref.x))
-    assert np.max(np.abs(tr.q - ref.q)) <= 1e-8 * np.max(np.abs(ref.q))
+    assert np.max(np.abs(tr.x - ref.x)) <= 1e-9 * np.max(np.abs(ref.x))
+    assert np.max(np.abs(tr.q - ref.q)) <= 1e-9 * np.max(np.abs(ref.q))
     assert tr.extras["method_chosen"] == "ros4" and tr.n_rhs == 2 + 3 * (
         tr.n_steps + tr.extras["rejected_steps"]
     )
@@ -131,8 +131,8 @@ def test_ros4_agrees_with_dopri5_at_a_tight_tolerance(swinging):
 
 def test_energy_is_conserved_on_an_undamped_rod(swinging):
     """No damping, no control: the total energy (kinetic + elastic + gravity) stays within
-    1e-5 of its swing (the largest |E(t) − E(0)| over the kinetic energy's maximum) at
-    rtol 1e-7 over 0.5 s."""
+    1e-6 of its swing (the largest |E(t) − E(0)| over the kinetic energy's maximum; measured
+    2.3e-8) at rtol 1e-7 over 0.5 s."""
     model = swinging.model
     tr = simulate(swinging, 0.5, method="ros4", rtol=1e-7, atol=1e-9, dt_out=0.005)
     assert tr.success, tr.message
@@ -141,7 +141,7 @@ def test_energy_is_conserved_on_an_undamped_rod(swinging):
     swing = np.max(kinetic)
     assert swing > 0
     drift = np.max(np.abs(total - total[0])) / swing
-    assert drift <= 1e-5, drift
+    assert drift <= 1e-6, drift
 
 
 def test_the_documented_ros4_steps():
