@@ -95,7 +95,7 @@ def test_auto_on_an_empty_cache_runs_the_vm(stiff_loop, tmp_path, monkeypatch):
     tr = simulate(loop, 0.2, method="auto", dt_out=0.05)
     assert tr.success and tr.extras["method_chosen"] == "cvodes"
     assert "not cached" in tr.extras["method_reason"]
-    assert set(tr.extras["method_estimates_s"]) == {"cvodes", "adams", "bdf", "dopri5"}
+    assert set(tr.extras["method_estimates_s"]) == {"cvodes", "adams", "bdf", "dopri5", "ros4"}
     ref = simulate(loop, 0.2, method="cvodes", dt_out=0.05)
     assert np.array_equal(tr.x, ref.x)  # the same integrator on the same loop
     assert not any(tmp_path.iterdir())  # nothing was built
