@@ -27,6 +27,7 @@ __all__ = [
     "skipped",
     "failed",
     "say",
+    "best_of",
     "first_line",
     "time_per_call",
     "time_evaluation",
@@ -161,6 +162,11 @@ def worker_times(f: Callable[[], Any], period_s: float = 1e-3) -> tuple[Any, lis
         sampler.join()
     seen.pop(str(sampler.native_id), None)
     return out, [[run * 1e-9, wait * 1e-9] for run, wait in seen.values()]
+
+
+def best_of(run: Callable[[], float], repeats: int, first: float) -> float:
+    """The smallest of ``first`` and ``repeats − 1`` more wall times of ``run``."""
+    return min([first, *(run() for _ in range(max(0, repeats - 1)))])
 
 
 def say(progress: bool, message: str) -> None:

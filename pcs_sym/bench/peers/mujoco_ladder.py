@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from ...simulate import closed_loop, simulate
-from ..common import say
+from ..common import best_of, say
 from ..default_path import default_run
 from ..settings import ATOL, RTOL, BenchSettings
 from .pyelastica import _peer_rod_model, _tip_error
@@ -75,11 +75,6 @@ def richardson_reference(
             np.max(np.linalg.norm(R - coarse, axis=1)) / length
         ),
     }
-
-
-def _best_of(run: Callable[[], float], repeats: int, first: float) -> float:
-    """The smallest of ``first`` and ``repeats − 1`` more wall times of ``run``."""
-    return min([first, *(run() for _ in range(max(0, repeats - 1)))])
 
 
 def _pcs_ladder(
@@ -203,7 +198,7 @@ def equal_accuracy_dynamics(
         if err <= target:
             break
     finest = n_el
-    mj_seconds = _best_of(
+    mj_seconds = best_of(
         lambda: float(mujoco_dynamics(mj, rod, finest, T)["wall_s"]),
         settings.repeats,
         mdyn["wall_s"],
@@ -220,7 +215,7 @@ def equal_accuracy_dynamics(
         method = path["pcs_default_method"]
         return simulate(loop, T, method=method, rtol=rtol, atol=atol, dt_out=1e-3).wall_time_s
 
-    pcs_seconds = _best_of(pcs_once, settings.repeats, traj.wall_time_s)
+    pcs_seconds = best_of(pcs_once, settings.repeats, traj.wall_time_s)
     vm = simulate(loop, T, method="cvodes", rtol=rtol, atol=atol, dt_out=1e-3)
     chosen = next(r for r in pcs_rungs if r["chosen"])
 

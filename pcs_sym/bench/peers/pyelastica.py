@@ -21,7 +21,7 @@ from ...config import config_from_dict
 from ...functions import PCSModel, build_model
 from ...references import reissner_cantilever
 from ...simulate import closed_loop, simulate
-from ..common import case, failed, first_line, say, skipped
+from ..common import best_of, case, failed, first_line, say, skipped
 from ..default_path import default_run
 from ..settings import ATOL, PEER_ATOL, PEER_RTOL, RTOL, BenchSettings, PeerRod
 
@@ -194,7 +194,8 @@ def pyelastica_cases(settings: BenchSettings, progress: bool = False) -> list[di
     a damper) from the straight rod at rest to ``rod_horizon``; pcs-sym with CVODES (BDF
     in C, the fastest of its integrators on this undamped rod; scipy's BDF and a looser
     tolerance are reported too) at the paper's tolerances, PyElastica with position Verlet
-    at a quarter of its axial CFL step. Statics: pcs-sym's Newton solve; PyElastica relaxed
+    at a quarter of its axial CFL step, each timed as its best of ``repeats`` runs.
+    Statics: pcs-sym's Newton solve; PyElastica relaxed
     with its analytical linear damper (constant 2ω₁) for ``relax_time``; both against the
     elastica, and again with twice the sections and twice the elements.
 
@@ -262,6 +263,18 @@ def _pyelastica_compare(ea: Any, settings: BenchSettings, progress: bool) -> lis
     bdf = simulate(loop, T, method="BDF", rtol=RTOL, atol=ATOL, dt_out=1e-3)
     loose = simulate(loop, T, method="cvodes", rtol=1e-4, atol=1e-6, dt_out=1e-3)
     pe = _pyelastica_run(ea, rod, settings.pyelastica_elements, T)
+    # each code's best of ``repeats`` runs (as peer/mujoco-dynamics): a shared machine's noise
+    method = path["pcs_default_method"]
+    pcs_seconds = best_of(
+        lambda: simulate(loop, T, method=method, rtol=PEER_RTOL, atol=PEER_ATOL).wall_time_s,
+        settings.repeats,
+        traj.wall_time_s,
+    )
+    pe_seconds = best_of(
+        lambda: float(_pyelastica_run(ea, rod, settings.pyelastica_elements, T)["wall_s"]),
+        settings.repeats,
+        pe["wall_s"],
+    )
     say(progress, f"pyelastica: the tight reference ({settings.reference_sections} sections)")
     reference_model = _peer_rod_model(
         rod, settings.reference_sections, settings.rod_quadrature_points
@@ -275,10 +288,12 @@ def _pyelastica_compare(ea: Any, settings: BenchSettings, progress: bool) -> lis
     swing = np.linalg.norm(traj.tip_position - traj.tip_position[0], axis=1) / L
     dynamics = case(
         "pyelastica: dynamics",
-        traj.wall_time_s,
+        pcs_seconds,
         "PyElastica",
-        pe["wall_s"],
+        pe_seconds,
         case_id=DYNAMICS_ID,
+        timing=f"each code's best of {settings.repeats} runs",
+        pcs_first_timed_s=traj.wall_time_s,
         tip_error_L={
             "pcs_sym": _tip_error(traj.t, traj.tip_position, tight.t, tight.tip_position) / L,
             "peer": _tip_error(pe["t"], pe["tip"], tight.t, tight.tip_position) / L,
