@@ -137,5 +137,6 @@ def test_the_targets_table_reads_the_stored_runs():
         (found,) = [ln for ln in lines if ln.startswith(line)]
         cells = [c.strip() for c in found.split("|")[1:-1]]
         assert cells[3] == format(float(x), ".3g") and cells[5] == met, found
-    # the first stored PyElastica ratio, CVODES before `auto` (9.68), met by none of the two
-    assert "| 9.68 | 0.146 | ≤ 0.1 | no |" in "\n".join(lines)
+    # the first stored PyElastica ratio, CVODES before `auto` (9.68), and the latest, auto's
+    # ros4 (the median of three runs, docs/benchmarks.md), which meets the target
+    assert "| 9.68 | 0.0943 | ≤ 0.1 | yes |" in "\n".join(lines)
