@@ -37,6 +37,7 @@ __all__ = [
     "step_control",
     "attempt_function",
     "chunk_function",
+    "chain",
     "starting_step",
     "dense_samples",
     "integrate",
@@ -156,11 +157,16 @@ def attempt_function(f: ca.Function, nx: int) -> ca.Function:
 def chunk_function(f: ca.Function, nx: int, attempts: int = ATTEMPTS) -> ca.Function:
     """``dopri5_<attempts>(y, p) → (Y, D)``: ``attempts`` attempts of :func:`attempt_function`
     from y, column j of Y and D the state and facts after attempt j + 1."""
-    step = attempt_function(f, nx)
-    chain = step.mapaccum(attempts)
+    return chain(attempt_function(f, nx), nx, "dopri5", attempts)
+
+
+def chain(step: ca.Function, nx: int, name: str, attempts: int) -> ca.Function:
+    """``<name>_<attempts>(y, p) → (Y, D)``: ``attempts`` calls of an attempt function
+    ``step(y, p) → (y⁺, d)`` of this module's layout (``mapaccum``: no data-dependent loop)."""
+    chained = step.mapaccum(attempts)
     y, p = ca.MX.sym("y", HEAD + 2 * nx), ca.MX.sym("p", 4)
-    Y, D = chain(y, ca.repmat(p, 1, attempts))
-    return ca.Function(f"dopri5_{attempts}", [y, p], [Y, D], ["y", "p"], ["Y", "D"])
+    Y, D = chained(y, ca.repmat(p, 1, attempts))
+    return ca.Function(f"{name}_{attempts}", [y, p], [Y, D], ["y", "p"], ["Y", "D"])
 
 
 def _rms(v: np.ndarray, sc: np.ndarray) -> float:

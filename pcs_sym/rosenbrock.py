@@ -38,7 +38,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .embedded_rk import HEAD, EmbeddedPair, step_control
+from .embedded_rk import HEAD, EmbeddedPair, chain, step_control
 
 __all__ = [
     "GAMMA",
@@ -172,11 +172,7 @@ def chunk_function(
     f: ca.Function, jac: ca.Function, nx: int, n: int | None, attempts: int = ATTEMPTS
 ) -> ca.Function:
     """``ros4_<attempts>(y, p) → (Y, D)``: ``attempts`` attempts of :func:`attempt_function`."""
-    step = attempt_function(f, jac, nx, n)
-    chain = step.mapaccum(attempts)
-    y, p = ca.MX.sym("y", HEAD + 2 * nx), ca.MX.sym("p", 4)
-    Y, D = chain(y, ca.repmat(p, 1, attempts))
-    return ca.Function(f"ros4_{attempts}", [y, p], [Y, D], ["y", "p"], ["Y", "D"])
+    return chain(attempt_function(f, jac, nx, n), nx, "ros4", attempts)
 
 
 def hermite_samples(
