@@ -159,7 +159,7 @@ def test_modal_amplitudes_of_a_linear_oscillator():
 
 
 def test_ros4_is_costed_by_the_modes_that_move(free_loop):
-    """docs/simulation.md, "ros4 and the undamped rod": on the PyElastica bench rod the two
+    """docs/simulation.md, "`ros4` and the undamped rod": on the PyElastica bench rod the two
     fastest modes (the axial and shear ones) move by 5–7·10⁻⁵ of the deflection, on the
     bending-only 6-section rod the least-moving mode by 7·10⁻³ (5 %); with both libraries
     cached auto picks ros4 on the first at rtol 1e-3 and dopri5 on the second."""

@@ -145,7 +145,7 @@ def test_energy_is_conserved_on_an_undamped_rod(swinging):
 
 
 def test_the_documented_ros4_steps():
-    """docs/simulation.md, "ros4 and the undamped rod": on the PyElastica bench rod (4 planar
+    """docs/simulation.md, "`ros4` and the undamped rod": on the PyElastica bench rod (4 planar
     sections, 0.2 s) ros4 takes 207 accepted steps at rtol 1e-3, atol 1e-5 (2 %: the step
     sequence is deterministic up to the compiler's floating point), under a quarter of
     dopri5's 837, its tip within 1e-4 L of dopri5 at rtol 1e-10; auto's estimate of its
