@@ -116,9 +116,8 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         raise UsageError(f"--degree: expected an integer in 1…9, got {args.degree}")
     if not (np.isfinite(args.mismatch) and args.mismatch > -1):
         raise UsageError(f"--mismatch: expected a stiffness error > -1, got {args.mismatch}")
-    t_max = tasks.T_MAX if args.t_max is None else args.t_max
-    if not (np.isfinite(t_max) and t_max > 0):
-        raise UsageError(f"--t-max: expected a positive tension (N), got {t_max}")
+    if args.t_max is not None and not (np.isfinite(args.t_max) and args.t_max > 0):
+        raise UsageError(f"--t-max: expected a positive tension (N), got {args.t_max}")
 
     if args.compiled and args.no_codegen:
         raise UsageError("--compiled: contradicts --no-codegen")
@@ -139,13 +138,11 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         compiled = bool(args.compiled)
     start = time.perf_counter()
     cfg = load_config(args.config) if args.config else tasks.default_config()
-    from pcs_sym.constraints import require_unconstrained
-
-    require_unconstrained(cfg, "pcs-sym mpc")
     model = build_model(cfg)
     kind = input_kind(model)  # a ConfigError naming `actuators` (exit 2) if mixed or none
     if kind != "cable":
         raise UsageError(f"--config: the mpc task needs cable or tendon actuators, got {kind!r}")
+    t_max = tasks.cable_limits(model, args.t_max)  # per cable: --t-max, the config's, 200 N
     if args.task == "tracking":
         if model.n_u != 4:
             raise UsageError(f"--config: the tracking task sweeps 4 cables, got {model.n_u}")
@@ -155,7 +152,7 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
             raise UsageError(f"--config: no equilibrium along the sweep ({exc})") from None
         problem = tasks.tracking_ocp(task, horizon=args.horizon, sample_time=args.sample_time)
     else:
-        tensions = _setpoint_tensions(args.tensions, model.n_u, t_max)
+        tensions = _setpoint_tensions(args.tensions, t_max)
         try:
             task = tasks.setpoint_task(model, tensions, u_max=t_max, duration=args.time)
         except RuntimeError as exc:
@@ -175,6 +172,7 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         compiled=compiled,
     )
     mpc, pd = res["MPC"], res["PD"]
+    chain_keys = ("final_tip_error_m", "constraint_violation_max")
     run = mpc["run"]
     planned = run.requested_inputs
     at_upper = int(np.sum(np.any(planned >= task.u_max - 1e-6, axis=1)))
@@ -187,6 +185,7 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
             "settling_time_s": res[law]["settling_time_s"],
             "delay_s": res[law]["delay_s"],
             "failed_steps": res[law]["failed_steps"],
+            **{key: res[law][key] for key in chain_keys},
         }
         for law in LAWS
     }
@@ -209,6 +208,12 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         "pd_steady_state_error": pd["steady_state_error"],
         "settling_time_s": mpc["settling_time_s"],
         "pd_settling_time_s": pd["settling_time_s"],
+        "final_tip_error_m": mpc["final_tip_error_m"],
+        "constraint_violation_max": mpc["constraint_violation_max"],
+        "constraint_violation_max_definition": (
+            "largest |Φ| (m, rad) of the closed chains' equations over the closed loop's "
+            "plant samples; null without [[constraints]]"
+        ),
         "effort_rms_N": mpc["effort_rms_N"],
         "pd_effort_rms_N": pd["effort_rms_N"],
         "pd_constraint_violation": pd["requested_violation_N"],
@@ -249,22 +254,19 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
     }
 
 
-def _setpoint_tensions(values: Any, n_u: int, t_max: float) -> np.ndarray:
-    """``--tensions`` (default: the planar task's, for four cables), checked."""
+def _setpoint_tensions(values: Any, t_max: np.ndarray) -> np.ndarray:
+    """``--tensions`` (default :func:`ocp.tasks.default_tensions`), checked against the
+    cables' limits ``t_max`` (n_u,)."""
     from pcs_sym.errors import UsageError
 
     from . import tasks
 
-    if values is not None:
-        tensions = np.asarray(values, dtype=float)
-    elif n_u == len(tasks.SETPOINT_TENSIONS):
-        tensions = np.asarray(tasks.SETPOINT_TENSIONS)
-    else:
-        raise UsageError(f"--tensions: expected {n_u} tensions (N) for this arm's cables")
+    n_u = len(t_max)
+    tensions = tasks.default_tensions(t_max) if values is None else np.asarray(values, float)
     if tensions.shape != (n_u,):
         raise UsageError(f"--tensions: expected {n_u} values, got {tensions.size}")
     if np.any(tensions < 0) or np.any(tensions > t_max):
-        raise UsageError(f"--tensions: expected values in [0, {t_max:g}] N")
+        raise UsageError(f"--tensions: expected values in [0, {tasks.limits_text(t_max)}] N")
     return tensions
 
 

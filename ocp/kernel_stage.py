@@ -66,6 +66,11 @@ def kernel_stage(tr: Transcription) -> dict[str, ca.Function]:
         raise UsageError(f"kernel_stage: expected a collocation transcription, got {tr.method!r}")
     pr = tr.problem
     model = pr.model
+    if model.n_lambda:  # the library's id has no constraint forces
+        raise UsageError(
+            "kernel_stage: closed chains ([[constraints]]) are not carried by the section "
+            "kernels; use the SX stage (a − fd, the constrained q̈)"
+        )
     n, nx, nu, nz = pr.n, pr.nx, pr.nu, tr.nz
     lib = library_functions(model, BuildOptions(jacobian="sweep", functions=KERNEL_FUNCTIONS))
     # The linear structure, from the SX residuals with each point's dynamics a new symbol.

@@ -41,6 +41,7 @@ from .transcription import transcribe
 
 __all__ = [
     "HeldInput",
+    "plant_method",
     "Plant",
     "StepInfo",
     "ClosedLoopRun",
@@ -71,6 +72,16 @@ class HeldInput:
         return z, ca.SX.zeros(self.n_z)
 
 
+def plant_method(model: PCSModel) -> str:
+    """The plant's integrator: "BDF" (scipy, exact Jacobian) for a single rod; on a closed
+    chain or a tree of bodies "cvodes" (CVODES's BDF in CasADi's VM, on a closed chain the
+    integrator ``simulate``'s "auto" picks for the Baumgarte ODE). Development runs of
+    2026-12-22: one 0.1 s sample of examples/parallel_robot.toml (|λ| up to 2.6e3 s⁻¹,
+    lightly damped) 0.9 s against scipy's 1.5 s; of examples/gripper.toml 3 s against more
+    than 30 s."""
+    return "cvodes" if model.n_lambda or model.config.bodies else "BDF"
+
+
 class Plant:
     """The simulated arm: :func:`pcs_sym.simulate` over one sample with the input held.
 
@@ -78,17 +89,18 @@ class Plant:
     ----------
     model : PCSModel
         The true arm (may differ from the controller's model).
-    method : str
-        Integrator of :func:`pcs_sym.simulate` (default BDF with the exact Jacobian).
+    method : str, optional
+        Integrator of :func:`pcs_sym.simulate` (default :func:`plant_method`: scipy's BDF
+        with the exact Jacobian, or on a closed chain or a tree CVODES's BDF in the VM).
     rtol, atol : float
         Integrator tolerances.
     """
 
     def __init__(
-        self, model: PCSModel, method: str = "BDF", rtol: float = 1e-7, atol: float = 1e-9
+        self, model: PCSModel, method: str | None = None, rtol: float = 1e-7, atol: float = 1e-9
     ) -> None:
         self.model = model
-        self.method = method
+        self.method = plant_method(model) if method is None else method
         self.rtol, self.atol = rtol, atol
         self.loop = closed_loop(model, HeldInput(model.n_u))
         self.n_rhs = 0
@@ -474,7 +486,9 @@ def run_sampled(
     Returns
     -------
     ClosedLoopRun
-        ``success`` is False (with the message) if the plant integration fails.
+        ``success`` is False (with the message) if the plant integration fails;
+        ``extras["constraint_violation_max"]``: on a closed chain the largest |Φ| (m, rad)
+        over the plant samples, else None.
     """
     model = plant.model
     n = model.n
@@ -518,6 +532,10 @@ def run_sampled(
     X = np.asarray(Xs)
     U = np.vstack([Us[0] if Us else np.zeros(model.n_u), *Us]) if Us else np.zeros((1, model.n_u))
     tips = np.asarray(model.tip_pose.map(len(X))(X[:, :n].T))[:3, 3::4].T
+    violation = None  # a closed chain's largest |Φ| over the samples (m, rad)
+    if model.n_lambda:
+        phi = np.asarray(model.constraint_state.map(len(X))(X[:, :n].T, X[:, n:].T)[0])
+        violation = float(np.max(np.abs(phi), initial=0.0))
     return ClosedLoopRun(
         name=name,
         t=np.asarray(ts),
@@ -532,7 +550,10 @@ def run_sampled(
         success=ok,
         message=message,
         wall_time_s=wall,
-        extras={"delay_s": sample_time if delay else 0.0},
+        extras={
+            "delay_s": sample_time if delay else 0.0,
+            "constraint_violation_max": violation,
+        },
     )
 
 

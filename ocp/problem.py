@@ -285,9 +285,6 @@ def declare_ocp(
     >>> problem.input_kind, problem.nx, problem.nu
     ('cable', 6, 1)
     """
-    from pcs_sym.constraints import require_unconstrained
-
-    require_unconstrained(model, "the OCP (mpc)")
     kind = input_kind(model)
     n, nu = model.n, model.n_u
     if not (isinstance(horizon, (int, np.integer)) and horizon >= 1):
@@ -335,6 +332,8 @@ def equilibrium_input(
     """The constant input that best holds q at rest: B(q) u ≈ K q − F(q) − G(q).
 
     Bounded least squares (scipy ``lsq_linear``), so cable tensions stay in [u_min, u_max].
+    On a closed chain the constraint forces take their share, B u − A(q)ᵀ λ ≈ K q − F − G
+    (the static balance of docs/constraints.md), with the multipliers λ free.
 
     Parameters
     ----------
@@ -358,6 +357,15 @@ def equilibrium_input(
     need = model.K_matrix @ q - np.asarray(model.F(q)).ravel() - np.asarray(model.G(q)).ravel()
     lo = _vector(u_min, model.n_u, "u_min", -np.inf)
     hi = _vector(u_max, model.n_u, "u_max", np.inf)
+    if model.n_lambda:  # [B, −Aᵀ] (u, λ), λ unbounded
+        A = np.asarray(model.constraint_state(q, np.zeros(model.n))[2], dtype=float)
+        free = np.full(A.shape[0], np.inf)
+        B_all = np.hstack([B, -A.T])
+        sol = lsq_linear(
+            B_all, need, bounds=(np.r_[lo, -free], np.r_[hi, free]), method="bvls", tol=1e-12
+        )
+        u = np.clip(sol.x[: model.n_u], lo, hi)
+        return u, float(np.max(np.abs(B_all @ np.r_[u, sol.x[model.n_u :]] - need)))
     sol = lsq_linear(B, need, bounds=(lo, hi), method="bvls", tol=1e-12)
     u = np.clip(sol.x, lo, hi)
     return u, float(np.max(np.abs(B @ u - need)))
@@ -378,14 +386,22 @@ def check_setpoint(problem: OCP, q_ref: Any, tol: float = 1e-6) -> tuple[bool, s
     -------
     feasible : bool
     status : str
-        "feasible", or what fails: the strain bounds, or the force balance
-        B(q) u = K q − F − G with u in its bounds (e.g. cables would have to push).
+        "feasible", or what fails: the strain bounds, a closed chain's Φ(q) = 0, or the
+        force balance B(q) u = K q − F − G (+ Aᵀλ on a closed chain) with u in its bounds
+        (e.g. cables would have to push).
     """
     model = problem.model
     q_ref = _vector(q_ref, model.n, "q_ref", 0.0)
     out = np.nonzero((q_ref < problem.q_min - tol) | (q_ref > problem.q_max + tol))[0]
     if len(out):
         return False, f"infeasible setpoint: strains {out.tolist()} outside their bounds"
+    if model.n_lambda:  # a closed chain rests only on its constraint manifold Φ(q) = 0
+        phi = np.asarray(model.constraint_state(q_ref, np.zeros(model.n))[0], dtype=float)
+        if phi.size and float(np.max(np.abs(phi))) > tol:
+            return False, (
+                f"infeasible setpoint: it violates the closed chains' equations "
+                f"(max |Φ| = {float(np.max(np.abs(phi))):.3g} m or rad)"
+            )
     u, residual = equilibrium_input(model, q_ref, problem.u_min, problem.u_max)
     need = model.K_matrix @ q_ref - np.asarray(model.F(q_ref)).ravel()
     need = need - np.asarray(model.G(q_ref)).ravel()

@@ -178,11 +178,13 @@ class RTIBackend(Backend):
 
         For collocation with a flat SX linearization above :data:`KERNEL_STAGE_ABOVE`
         instructions both are the MX skeletons over the section kernels
-        (:func:`ocp.kernel_stage.kernel_stage`: each kernel once in the C, whatever n).
+        (:func:`ocp.kernel_stage.kernel_stage`: each kernel once in the C, whatever n);
+        on a closed chain always the SX stage (the kernels' id has no constraint forces).
         """
         tr = self.tr
         lin, diagnostics = self._lin, None
-        if tr.method == "collocation" and self._flat_size() > KERNEL_STAGE_ABOVE:
+        kernels = tr.method == "collocation" and not tr.problem.model.n_lambda
+        if kernels and self._flat_size() > KERNEL_STAGE_ABOVE:
             ks = kernel_stage(tr)
             lin, diagnostics = ks["stage_linearization"].map(tr.N), ks["diagnostics"]
         fs = [lin, expansion_function(tr, diagnostics)]

@@ -32,6 +32,7 @@ from .rti import RTI_QPSOLS, check_qpsol
 from .transcription import Transcription
 
 __all__ = [
+    "CLOSED_CHAIN_VM",
     "SOLVERS",
     "RTI_QPSOLS",
     "OCPSolution",
@@ -48,6 +49,18 @@ SOLVERS = tuple(BACKENDS)
 def available_solvers() -> tuple[str, ...]:
     """The solvers of :data:`ocp.backends.BACKENDS` this CasADi build provides."""
     return available_backends()
+
+
+#: Why ``compiled="auto"`` leaves a closed chain's step solver in CasADi's VM. Its generated
+#: C carries the constraints (it is the same SX: a − fd with the KKT solve at every
+#: collocation point), but it is large: the RTI's library of examples/parallel_robot.toml is
+#: 7.1 MB of C, which gcc -O2 compiled in 292 s (2 shared cores, development run of
+#: 2026-12-22). ``compiled=True`` (``--compiled``) builds it (once: it is cached).
+CLOSED_CHAIN_VM = (
+    "closed chains ([[constraints]]): the step solver in CasADi's VM by default (its "
+    "generated C, 7 MB on examples/parallel_robot.toml, takes minutes to compile; "
+    "--compiled builds it)"
+)
 
 
 class OCPSolver:
@@ -92,6 +105,8 @@ class OCPSolver:
         ``"auto"``: compile as with True, but when the generated C is above
         :data:`ocp.compiled.AUTO_MAX_SOURCE_BYTES` skip the compiler and stay in the VM
         (one line on stderr, ``compile_facts == {"skipped": why}``, :attr:`compiled` False).
+        On a closed chain ``"auto"`` stays in the VM (``{"skipped": CLOSED_CHAIN_VM}``);
+        True compiles it (the same SX, the constraints included).
     compile_flags : tuple of str, optional
         Compiler flags of the compiled library (default :data:`ocp.compiled.OCP_FLAGS`).
 
@@ -134,6 +149,9 @@ class OCPSolver:
         self.feasibility_tol = float(feasibility_tol)
         if compiled not in (True, False, "auto"):
             raise UsageError(f"compiled: expected True, False or 'auto', got {compiled!r}")
+        self._vm_reason: str | None = None
+        if compiled == "auto" and transcription.problem.model.n_lambda:
+            compiled, self._vm_reason = False, CLOSED_CHAIN_VM  # the VM, and why
         opts = BackendOptions(
             qpsol="daqp" if qpsol is None else qpsol,  # dense active set, small condensed QP
             max_iter=max_iter,
@@ -175,7 +193,10 @@ class OCPSolver:
 
     @property
     def compile_facts(self) -> dict[str, Any] | None:
-        """Build facts of the compiled library (``compiled=True``), else None."""
+        """Build facts of the compiled library (``compiled=True``), else None; ``"auto"``
+        on a closed chain: ``{"skipped": why}`` (:data:`CLOSED_CHAIN_VM`)."""
+        if self._vm_reason is not None:
+            return {"skipped": self._vm_reason}
         return self.backend.compile_facts
 
     def solve(

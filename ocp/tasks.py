@@ -43,16 +43,29 @@ import pcs_sym
 from pcs_sym.config import RobotConfig, config_from_dict
 from pcs_sym.errors import ConfigError, UsageError
 from pcs_sym.functions import PCSModel, build_model
+from pcs_sym.input_bounds import input_bounds
 from pcs_sym.simulate import Trajectory, closed_loop, simulate
 from pcs_sym.statics import solve_statics
 
 from .baselines import CableMappedPD, ClippedLQR, StrainReference, generalized_twin
-from .mpc import CLIP_TOL, ClosedLoopRun, MPCController, Plant, bound_excess, run_mpc
+from .mpc import (
+    CLIP_TOL,
+    ClosedLoopRun,
+    MPCController,
+    Plant,
+    bound_excess,
+    plant_method,
+    run_mpc,
+)
 from .problem import OCP, declare_ocp, linearized_state_weight, lqr_terminal_cost
 
 __all__ = [
     "T_MAX",
     "SETPOINT_TENSIONS",
+    "SETPOINT_FRACTION",
+    "cable_limits",
+    "default_tensions",
+    "limits_text",
     "PAPER_GAINS",
     "SETPOINT_WEIGHTS",
     "TRACKING_WEIGHTS",
@@ -80,8 +93,31 @@ __all__ = [
 T_MAX = 200.0
 #: Tensions that hold the default setpoint (N): −y cable to the tip 100 N, to mid-length 50 N.
 SETPOINT_TENSIONS = (0.0, 100.0, 0.0, 50.0)
+#: The default setpoint of an arm that is not the planar task's (n_u ≠ 4, or T* above
+#: T_max): this share of each cable's T_max (:func:`default_tensions`).
+SETPOINT_FRACTION = 0.25
 #: The paper's gains: a1/b2 (Kp 4, Kd 5.5) and c1's integral gain (Ki 0.5).
 PAPER_GAINS = {"Kp": 4.0, "Kd": 5.5, "Ki": 0.5}
+
+
+def cable_limits(model: PCSModel, t_max: float | None = None) -> np.ndarray:
+    """T_max per cable (N): ``t_max`` for every cable if given, else each ``[[actuators]]``
+    ``max`` where the config sets one, else :data:`T_MAX`."""
+    if t_max is not None:
+        return np.full(model.n_u, float(t_max))
+    _, hi = input_bounds(model)
+    return np.where(np.isfinite(hi), hi, T_MAX)
+
+
+def default_tensions(u_max: Any) -> np.ndarray:
+    """The setpoint task's default T* (N) for cables of limits ``u_max`` (n_u,): the planar
+    task's :data:`SETPOINT_TENSIONS` for four cables when they fit under their limits (as
+    ever), otherwise :data:`SETPOINT_FRACTION` × each cable's T_max."""
+    u_max = np.asarray(u_max, dtype=float).ravel()
+    planar = np.asarray(SETPOINT_TENSIONS)
+    if u_max.shape == planar.shape and np.all(planar <= u_max):
+        return planar
+    return SETPOINT_FRACTION * u_max
 
 
 def cable_actuators(offset: float = 0.05, length: float = 0.8) -> list[dict[str, Any]]:
@@ -193,21 +229,34 @@ class Task:
         return np.array([self.strain_reference(float(s))[0] for s in np.atleast_1d(t)])
 
 
-def _equilibrium(model: PCSModel, T: np.ndarray, q0: Any = None) -> np.ndarray:
+def _statics(model: PCSModel, T: np.ndarray, q0: Any = None) -> Any:
+    """The equilibrium under tensions T (constrained statics on a closed chain)."""
     st = solve_statics(model, u=np.asarray(T, dtype=float), q0=q0)
     if not st.converged:
         raise RuntimeError(f"statics did not converge for tensions {T}: {st.message}")
-    return st.q
+    return st
+
+
+def _equilibrium(model: PCSModel, T: np.ndarray, q0: Any = None) -> np.ndarray:
+    return _statics(model, T, q0).q
+
+
+def limits_text(u_max: np.ndarray) -> str:
+    """T_max for messages: one number if every cable has it, else the list."""
+    return f"{u_max[0]:g}" if np.all(u_max == u_max[0]) else str(u_max.tolist())
 
 
 def setpoint_task(
     model: PCSModel,
     tensions: Any = SETPOINT_TENSIONS,
     *,
-    u_max: float = T_MAX,
+    u_max: Any = T_MAX,
     duration: float = 5.0,
 ) -> Task:
     """Reach the strains that ``tensions`` hold under the tip load, from rest at T = 0.
+
+    On a closed chain both equilibria are the constrained statics' (the multipliers in
+    ``extras["lambda_star"]``), so the setpoint lies on the constraint manifold.
 
     Parameters
     ----------
@@ -215,8 +264,8 @@ def setpoint_task(
         The controller's (nominal) cable-driven model.
     tensions : array_like
         T* (N), within [0, u_max]; the setpoint is its equilibrium.
-    u_max : float
-        T_max (N).
+    u_max : float or array_like
+        T_max (N), one for all cables or one per cable.
     duration : float
         Run length (s).
 
@@ -225,10 +274,12 @@ def setpoint_task(
     Task
     """
     T_star = np.asarray(tensions, dtype=float).reshape(model.n_u)
-    if np.any(T_star < 0) or np.any(T_star > u_max):
-        raise UsageError(f"tensions: expected values in [0, {u_max:g}] N, got {T_star}")
+    T_max = np.broadcast_to(np.asarray(u_max, dtype=float), (model.n_u,)).copy()
+    if np.any(T_star < 0) or np.any(T_star > T_max):
+        raise UsageError(f"tensions: expected values in [0, {limits_text(T_max)}] N, got {T_star}")
     q_free = _equilibrium(model, np.zeros(model.n_u))
-    q_star = _equilibrium(model, T_star)
+    st = _statics(model, T_star)
+    q_star = st.q
     p_star = np.asarray(model.tip_pose(q_star))[:3, 3]
     return Task(
         name="setpoint",
@@ -243,8 +294,13 @@ def setpoint_task(
         u_lin=T_star,
         strain_reference=StrainReference.setpoint(q_star, T_star),
         tip_reference=lambda t: p_star,
-        u_max=np.full(model.n_u, float(u_max)),
-        extras={"T_star": T_star, "p_star": p_star, "q_star": q_star},
+        u_max=T_max,
+        extras={
+            "T_star": T_star,
+            "p_star": p_star,
+            "q_star": q_star,
+            "lambda_star": st.constraint_forces,
+        },
     )
 
 
@@ -262,7 +318,7 @@ def tracking_task(
     model: PCSModel,
     *,
     period: float = 4.0,
-    u_max: float = T_MAX,
+    u_max: Any = T_MAX,
     duration: float = 8.0,
     phases: int = 32,
     harmonics: int = 5,
@@ -278,8 +334,8 @@ def tracking_task(
     model : PCSModel
     period : float
         Period of the sweep (s).
-    u_max : float
-        T_max (N).
+    u_max : float or array_like
+        T_max (N), one for all cables or one per cable.
     duration : float
         Run length (s).
 
@@ -326,7 +382,7 @@ def tracking_task(
         u_lin=u0c,
         strain_reference=ref,
         tip_reference=p_d,
-        u_max=np.full(model.n_u, float(u_max)),
+        u_max=np.broadcast_to(np.asarray(u_max, dtype=float), (model.n_u,)).copy(),
         extras={"period": period, "fourier_fit_error": fit_error},
     )
 
@@ -436,7 +492,8 @@ def run_baseline(
         raise UsageError(f"law: expected PD, PID or LQR, got {law!r}")
     x0 = np.concatenate([task.x0, np.zeros(ctrl.n_z)])
     loop = closed_loop(plant_model, ctrl)
-    traj = simulate(loop, task.duration, x0, method="BDF", rtol=1e-6, atol=1e-8, dt_out=dt_out)
+    method = plant_method(plant_model)
+    traj = simulate(loop, task.duration, x0, method=method, rtol=1e-6, atol=1e-8, dt_out=dt_out)
     # The requested (unclipped) tensions on the output samples.
     n, n_z = model.n, ctrl.n_z
     ts, xs = ca.SX.sym("t"), ca.SX.sym("x", 2 * n + n_z)
@@ -497,7 +554,9 @@ def metrics(task: Task, run: ClosedLoopRun | Trajectory) -> dict[str, Any]:
         ``clipped_fraction`` (of the law's samples: control steps, or output samples of a
         continuous law, whose request was clipped), ``compute_ms`` {median, max} (wall time
         of the whole law call) — and ``settling_time_s``, ``final_tip_error_m``,
-        ``failed_steps``, ``delay_s``, ``success``.
+        ``failed_steps``, ``delay_s``, ``success``, and ``constraint_violation_max``
+        (largest |Φ| of a closed chain over the run's samples, m or rad; None without
+        ``[[constraints]]``).
     """
     t = run.t
     err = np.linalg.norm(run.tip_position - task.p_d(t), axis=1)
@@ -521,6 +580,7 @@ def metrics(task: Task, run: ClosedLoopRun | Trajectory) -> dict[str, Any]:
         out["compute_ms"] = run.compute_time_ms
         out["failed_steps"] = run.failed_steps
         out["delay_s"] = float(run.extras.get("delay_s", 0.0))
+        out["constraint_violation_max"] = run.extras.get("constraint_violation_max")
     else:
         excess = bound_excess(run.extras["requested"], lo, hi)
         out["requested_violation_N"] = float(np.max(excess, initial=0.0))
@@ -529,6 +589,8 @@ def metrics(task: Task, run: ClosedLoopRun | Trajectory) -> dict[str, Any]:
         out["compute_ms"] = {"median": float(np.median(calls)), "max": float(np.max(calls))}
         out["failed_steps"] = 0
         out["delay_s"] = 0.0
+        drift = run.extras.get("constraint_drift")  # simulate's max |Φ| over the samples
+        out["constraint_violation_max"] = None if drift is None else float(drift)
     return out
 
 
@@ -627,7 +689,8 @@ def task_summary(task: Task) -> dict[str, Any]:
         "name": task.name,
         "description": task.description,
         "duration_s": task.duration,
-        "T_max_N": float(task.u_max[0]),
+        "T_max_N": float(np.max(task.u_max)),
+        "T_max_per_cable_N": task.u_max.tolist(),
         "arm": task.model.config.name,
         "n": task.model.n,
         "n_u": task.model.n_u,

@@ -296,6 +296,19 @@ class Transcription:
         return {"jac_g": self.function("jac_g"), "hess_lag": H}
 
 
+def point_dynamics(model: Any) -> Any:
+    """The residual of the dynamics at a collocation point, (q, q̇, a, u) ↦ r.
+
+    Without ``[[constraints]]``: id(q, q̇, a) − B(q) u (N, N·m; no mass-matrix solve). On a
+    closed chain: a − fd(q, q̇, u), fd the model's Baumgarte-stabilized constrained q̈ (the
+    KKT solve that ``simulate`` integrates, the multipliers eliminated), so the prediction
+    holds Φ̈ + 2α Φ̇ + β² Φ = 0 as the plant does.
+    """
+    if model.n_lambda:
+        return lambda q, dq, a, u: a - model.fd(q, dq, u)
+    return lambda q, dq, a, u: model.id(q, dq, a) - ca.mtimes(model.B(q), u)
+
+
 def collocation_residuals(
     problem: OCP, degree: int, elements: int, z: Any, dynamics: Any = None
 ) -> tuple[Any, Any]:
@@ -305,13 +318,9 @@ def collocation_residuals(
     id(q_j, q̇_j, a_j) − B(q_j) u with the model's SX Functions); ``z`` is SX or MX. The
     rows come per element and point: n kinematic rows, then n dynamic rows.
     """
-    model = problem.model
     n, nx, nu = problem.n, problem.nx, problem.nu
     if dynamics is None:
-
-        def dynamics(q: Any, dq: Any, a: Any, u: Any) -> Any:
-            return model.id(q, dq, a) - ca.mtimes(model.B(q), u)
-
+        dynamics = point_dynamics(problem.model)
     h = problem.sample_time / elements
     _, C, D = radau_coefficients(degree)
     u = ca.DM(problem.u_scale) * z[nx : nx + nu]
@@ -364,6 +373,23 @@ def _stage_shooting(problem: OCP, steps: int) -> tuple[ca.Function, int, int]:
     return stage, 0, 0
 
 
+def _fd_and_jacobian(model: Any) -> tuple[Any, Any]:
+    """fd(q, q̇, u) and jac_fd(q, q̇, u, q̈) → (∂fd/∂q, ∂fd/∂q̇, ∂fd/∂u): the kernel-structured
+    library Functions (:func:`pcs_sym.codegen.library_functions`), or on a closed chain the
+    model's SX ``fd`` (the Baumgarte KKT solve, which the library's fd does not carry) and
+    its SX Jacobians."""
+    if not model.n_lambda:
+        from pcs_sym.codegen import BuildOptions, library_functions
+
+        lib = library_functions(model, BuildOptions(functions=("fd", "jac_fd")))
+        return lib["fd"], lib["jac_fd"]
+    q, dq, u, a = model.q, model.dq, model.u, model.ddq
+    ddq = model.fd(q, dq, u)
+    jac = [ca.jacobian(ddq, v) for v in (q, dq, u)]
+    names = (["q", "dq", "u", "ddq"], ["J_q", "J_dq", "J_u"])
+    return model.fd, ca.Function("jac_fd", [q, dq, u, a], jac, *names)
+
+
 def _shooting_sensitivities(problem: OCP, steps: int) -> ca.Function:
     """z ↦ (F(z), ∂F/∂z) of the multiple-shooting interval: M RK4 steps with their
     sensitivities.
@@ -380,11 +406,8 @@ def _shooting_sensitivities(problem: OCP, steps: int) -> ca.Function:
     of C, the same F and ∂F/∂z to 2e-15 relative; the SX Jacobian of the unrolled RK4 had
     11.6 M instructions (63 s to build) and its C file was at 336 MB when stopped.
     """
-    from pcs_sym.codegen import BuildOptions, library_functions
-
     model = problem.model
-    lib = library_functions(model, BuildOptions(functions=("fd", "jac_fd")))
-    fd, jac_fd = lib["fd"], lib["jac_fd"]
+    fd, jac_fd = _fd_and_jacobian(model)
     n, nx, nu = problem.n, problem.nx, problem.nu
     nz = nx + nu
     X, S, V = ca.MX.sym("x", nx), ca.MX.sym("S", nx, nz), ca.MX.sym("v", nu)
@@ -584,7 +607,7 @@ def _collocation_hessian(tr: Transcription, z: Any, ref: Any, cost: Any) -> ca.F
     y, v, mu = ca.SX.sym("y", 3 * n), ca.SX.sym("v", nu), ca.SX.sym("mu", n)
     q = y[:n]
     u = ca.DM(pr.u_scale) * v
-    res = pr.model.id(q, y[n : 2 * n], y[2 * n :]) - ca.mtimes(pr.model.B(q), u)
+    res = point_dynamics(pr.model)(q, y[n : 2 * n], y[2 * n :], u)
     yv = ca.vertcat(y, v)
     P = ca.Function("point_hess", [yv, mu], [ca.hessian(ca.dot(mu, res), yv)[0]])
     sig_sx = ca.SX.sym("sigma")

@@ -302,9 +302,10 @@ def test_modes_on_the_constraint_manifold():
 
 
 def test_commands_without_constraints_refuse_a_closed_chain(capsys):
-    """reach, mpc and codegen do not carry constraints yet: exit 2 with one line."""
+    """reach does not carry constraints yet: exit 2 with one line (mpc does:
+    tests/test_mpc_loops.py)."""
     config = ["--config", "examples/pinned_arm.toml", "--json"]
-    for args in (["reach", "--target", "0.1", "0.1", "0"], ["mpc", "--time", "0.1"]):
+    for args in (["reach", "--target", "0.1", "0.1", "0"],):
         code = main([*args, *config])
         err = capsys.readouterr().err.strip()
         assert code == 2 and len(err.splitlines()) == 1 and "closed chains" in err
