@@ -56,10 +56,11 @@ def test_arm24_mpc_reaches_the_statics_target(arm24_run):
 
 @pytest.mark.parametrize(
     "extra, fragment",
-    [([], "--tensions"), (["--task", "tracking"], "--config")],
+    [(["--task", "tracking"], "--config"), (["--tensions", "0", "100"], "--tensions")],
 )
 def test_arm24_cli_bad_input_exits_2(extra, fragment, capsys):
-    """Eight cables: the setpoint needs --tensions, the tracking task (4 cables) is refused."""
+    """Eight cables: the tracking task (4 cables) is refused, and two tensions for eight
+    (without --tensions the setpoint is a quarter of each T_max: tests/test_mpc_loops.py)."""
     assert main(["mpc", "--config", str(EXAMPLE), *extra]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and fragment in err[0]
