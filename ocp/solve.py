@@ -58,8 +58,8 @@ def available_solvers() -> tuple[str, ...]:
 #: 2026-12-22). ``compiled=True`` (``--compiled``) builds it (once: it is cached).
 CLOSED_CHAIN_VM = (
     "closed chains ([[constraints]]): the step solver in CasADi's VM by default (its "
-    "generated C, 7 MB on examples/parallel_robot.toml, takes minutes to compile; "
-    "--compiled builds it)"
+    "generated C, with the constrained dynamics at every collocation point, takes minutes "
+    "to compile; --compiled builds it)"
 )
 
 
