@@ -22,6 +22,10 @@ as a symbol, never through a rebuilt model:
 
 Other paths (a radius, a density) change the cross-section integrals and are refused
 with the list above.
+
+On a closed chain (``[[constraints]]``) the multipliers μ of the rows kept are unknowns as
+well (:func:`pcs_sym.statics.constrained_residual`): x = (q, [u_k,] μ) and
+R(x, p) = (R_q − Aᵀμ, [the held tip,] Φ(q)), A = ∂Φ/∂q (docs/constraints.md).
 """
 
 from __future__ import annotations
@@ -35,7 +39,7 @@ import numpy as np
 
 from .errors import UsageError
 from .functions import PCSModel
-from .statics import statics_residual
+from .statics import constraint_equations, statics_residual
 from .validate import vector
 
 __all__ = ["BranchParameter", "branch_parameter", "check_path", "PARAMETER_PATHS"]
@@ -64,10 +68,14 @@ class BranchParameter:
     residual: ca.Function  # (x, p) -> r; x = q, or (q, u_k) with ``free``
     u: np.ndarray  # the actuator inputs held fixed (u[k] itself replaced by p)
     free: int | None = None  # the input solved for (tip_position[j] only)
+    multipliers: int = 0  # the constraint rows kept, whose μ are the last unknowns
 
-    def unknowns(self, q: np.ndarray) -> np.ndarray:
-        """x of the equilibrium q at the held inputs u."""
-        return q if self.free is None else np.concatenate([q, [self.u[self.free]]])
+    def unknowns(self, q: np.ndarray, mu: Any = None) -> np.ndarray:
+        """x of the equilibrium q at the held inputs u (and multipliers μ of a closed chain)."""
+        x = q if self.free is None else np.concatenate([q, [self.u[self.free]]])
+        if not self.multipliers:
+            return x
+        return np.concatenate([x, np.zeros(self.multipliers) if mu is None else mu])
 
     def inputs(self, x: np.ndarray, n: int, p: float) -> np.ndarray:
         """The actuator inputs at the point (x, p) of a model with n strain coordinates."""
@@ -107,6 +115,26 @@ def branch_parameter(
     """
     check_path(path)
     u0 = np.zeros(model.n_u) if u is None else vector(u, model.n_u, "u")
+    return _closed(model, _open_chain(model, path, u0, free))
+
+
+def _closed(model: PCSModel, bp: BranchParameter) -> BranchParameter:
+    """``bp`` with the multipliers μ of the kept rows as unknowns (module docstring)."""
+    if not model.n_lambda:
+        return bp
+    m = len(model.constraint_terms.keep)
+    x = ca.SX.sym("x", int(bp.residual.size1_in(0)) + m)
+    p = ca.SX.sym("p")
+    q, mu = x[: model.n], x[x.shape[0] - m :]
+    R = bp.residual(x[: x.shape[0] - m], p)
+    phi, A = constraint_equations(model)(q)
+    R = ca.vertcat(R[: model.n] - ca.mtimes(A.T, mu), R[model.n :], phi)
+    fn = ca.Function("branch_residual", [x, p], [R], ["x", "p"], ["r"])
+    return BranchParameter(bp.path, bp.unit, bp.nominal, fn, bp.u, bp.free, m)
+
+
+def _open_chain(model: PCSModel, path: str, u0: np.ndarray, free: int | None) -> BranchParameter:
+    """R(x, p) of the path without the constraints' terms."""
     if m := _TIP.fullmatch(path):
         return _held_tip(model, path, int(m.group(1)), u0, free)
     if free is not None:

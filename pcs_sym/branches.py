@@ -40,6 +40,7 @@ import numpy as np
 
 from .branch_parameter import BranchParameter, branch_parameter
 from .config import RobotConfig
+from .constraints import null_space
 from .errors import SolverError, UsageError
 from .functions import PCSModel, build_model
 from .stability import tangent_eigenvalues
@@ -165,11 +166,11 @@ class _System:
         self._q, self._p, self._R = q, p, R
         self._hessian: ca.Function | None = None
         self.scale = np.full(n, self.sq)  # x = scale · y
-        if n > self.nq:  # a free input: scaled so that a unit moves q as a unit of q does
-            x0 = bp.unknowns(np.zeros(self.nq))
+        if n > self.nq:  # a free input, multipliers: each scaled so that a unit moves q as a
+            x0 = bp.unknowns(np.zeros(self.nq))  # unit of q does
             J = np.asarray(self.f(x0, start)[1], dtype=float)
             dq = np.linalg.lstsq(J[: self.nq, : self.nq], J[: self.nq, self.nq :], rcond=None)[0]
-            self.scale[self.nq :] = self.sq / max(float(np.linalg.norm(dq)), 1e-300)
+            self.scale[self.nq :] = self.sq / np.maximum(np.linalg.norm(dq, axis=0), 1e-300)
         self.R_base = np.asarray(model.config.base.rotation, dtype=float)  # R of g_r
 
     # scaled <-> physical
@@ -187,8 +188,16 @@ class _System:
         return R.reshape(-1), Rq, Ry
 
     def stiffness(self, Rq: np.ndarray) -> np.ndarray:
-        """K_t = −∂r/∂q at the point's inputs (the q block of the unknowns' Jacobian)."""
-        return -Rq[: self.nq, : self.nq]
+        """K_t = −∂r/∂q at the point's inputs (the q block of the unknowns' Jacobian); on a
+        closed chain the reduced Zᵀ K_t Z, Z a basis of the null space of A = ∂Φ/∂q (the
+        last rows) and K_t = −∂(r − Aᵀμ)/∂q: the Hessian of the Lagrangian on the motions
+        the constraints allow."""
+        Kt = -Rq[: self.nq, : self.nq]
+        m = self.bp.multipliers
+        if not m:
+            return Kt
+        Z = null_space(Rq[Rq.shape[0] - m :, : self.nq])
+        return np.asarray(Z.T @ Kt @ Z)
 
     def hessian(self) -> ca.Function:
         """H(q, p, ψ) = ∂²(ψᵀR)/∂x², x = (q, p): the second derivatives of both systems."""
@@ -362,7 +371,11 @@ def _start_point(system: _System) -> np.ndarray:
             f"{st.message}",
             state=st.as_dict(),
         )
-    q, p, step = bp.unknowns(st.q), bp.nominal, system.start - bp.nominal
+    mu = None
+    if bp.multipliers:  # the kept rows' multipliers of the statics
+        assert st.constraint_forces is not None
+        mu = np.asarray(st.constraint_forces)[system.model.constraint_terms.keep]
+    q, p, step = bp.unknowns(st.q, mu), bp.nominal, system.start - bp.nominal
     while p != system.start:
         target = system.start if abs(system.start - p) <= abs(step) else p + step
         y = system.y_of(q, target)

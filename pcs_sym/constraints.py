@@ -69,7 +69,8 @@ def require_unconstrained(model: Any, what: str) -> None:
     if getattr(config, "constraints", ()):
         raise UsageError(
             f"{what}: closed chains ([[constraints]]) are not supported here yet "
-            "(statics, modes, simulate, check, render and reach are; docs/constraints.md)"
+            "(statics, modes, simulate, check, render, reach, workspace, export and branches "
+            "are; docs/constraints.md)"
         )
 
 

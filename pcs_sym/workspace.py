@@ -1,9 +1,13 @@
-"""The workspace: where the tip can be held, sampled over the actuators' box.
+"""The workspace: where a point (the tip by default) can be held, sampled over the
+actuators' box.
 
 Inputs u are drawn from the box [u_min, u_max] by a scrambled Sobol sequence
 (``scipy.stats.qmc``); each equilibrium is solved by :func:`pcs_sym.solve_statics`,
 starting from the equilibrium of the nearest sample already solved (continuation in u),
-so most samples need one or two Newton steps.
+so most samples need one or two Newton steps. On a closed chain the statics carries the
+multipliers (docs/constraints.md); a sample is reachable when its statics converged and
+every constraint holds to ``tol`` (m or rad); the others are reported with the reason.
+The point drawn is any body point (:mod:`pcs_sym.body_point`): g_WP(q) at each equilibrium.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import numpy as np
 from scipy.stats import qmc
 
 from .atomic import save_figure, save_npz
+from .body_point import BodyPoint, body_point_pose
 from .errors import UsageError
 from .functions import PCSModel
 from .input_bounds import input_bounds
@@ -27,12 +32,45 @@ __all__ = ["WorkspaceResult", "sample_workspace", "plot_workspace"]
 
 @dataclass
 class WorkspaceResult:
-    """Samples u (S, n_u), equilibria q (S, n), world tip points (S, 3), convergence (S,)."""
+    """Samples u (S, n_u), equilibria q (S, n), world tip points (S, 3), reachable (S,).
+
+    ``converged``: the statics converged and every constraint holds (reachable);
+    ``positions``: the world points of ``target`` (S, 3; the tip when None);
+    ``violation``: the largest constraint violation of each solved sample (m or rad; 0
+    without ``[[constraints]]``, NaN where statics failed); ``reasons``: "" where
+    reachable, else why not.
+    """
 
     u: np.ndarray
     q: np.ndarray
     tip_positions: np.ndarray
     converged: np.ndarray
+    positions: np.ndarray | None = None
+    violation: np.ndarray | None = None
+    reasons: list[str] | None = None
+    target: BodyPoint | None = None
+
+    def __post_init__(self) -> None:
+        if self.positions is None:
+            self.positions = self.tip_positions
+        if self.violation is None:
+            self.violation = np.where(self.converged, 0.0, np.nan)
+        if self.reasons is None:
+            self.reasons = ["" if ok else "not solved" for ok in self.converged]
+
+    @property
+    def points(self) -> np.ndarray:
+        """The world points of ``target`` (S, 3): the tip's without one."""
+        assert self.positions is not None
+        return self.positions
+
+    def failures(self) -> list[dict[str, Any]]:
+        """The samples not reachable: ``sample`` (index), ``u``, ``reason``."""
+        assert self.reasons is not None
+        return [
+            {"sample": int(k), "u": self.u[k].tolist(), "reason": self.reasons[k]}
+            for k in np.flatnonzero(~self.converged)
+        ]
 
     @property
     def reachable_fraction(self) -> float:
@@ -42,16 +80,23 @@ class WorkspaceResult:
     @property
     def planar(self) -> bool:
         """Whether the tip points lie in one plane (the smallest spread ≤ 1e-9 of the largest)."""
-        pts = self.tip_positions[self.converged]
+        pts = self.points[self.converged]
         if len(pts) < 3:
             return True
         s = np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False)
         return bool(s[-1] <= 1e-9 * max(s[0], 1e-300))
 
     def save(self, path: str | Path) -> Path:
-        """Write the cloud as ``.npz`` (u, q, tip_positions, converged), atomically."""
+        """Write the cloud as ``.npz`` (u, q, tip_positions, converged, positions,
+        violation), atomically."""
         return save_npz(
-            path, u=self.u, q=self.q, tip_positions=self.tip_positions, converged=self.converged
+            path,
+            u=self.u,
+            q=self.q,
+            tip_positions=self.tip_positions,
+            converged=self.converged,
+            positions=self.points,
+            violation=np.asarray(self.violation),
         )
 
 
@@ -62,6 +107,8 @@ def sample_workspace(
     seed: int = 0,
     progress: bool = False,
     bounds: tuple[Any, Any] | None = None,
+    target: BodyPoint | None = None,
+    tol: float = 1e-9,
 ) -> WorkspaceResult:
     """Equilibria of ``samples`` Sobol points of the actuator box.
 
@@ -76,6 +123,12 @@ def sample_workspace(
     bounds : (u_min, u_max), optional
         The box to sample instead of the actuators' bounds (finite, inside them; used by
         :func:`pcs_sym.inverse_statics` for its warm starts when a bound is infinite).
+    target : BodyPoint, optional
+        The point whose world positions are recorded (:func:`pcs_sym.body_point.body_point`;
+        default the ``[rod]``'s tip).
+    tol : float
+        The statics' Newton tolerance (:func:`pcs_sym.solve_statics`), and the largest
+        constraint violation (m or rad) of a reachable sample.
 
     Returns
     -------
@@ -111,7 +164,11 @@ def sample_workspace(
     U = lo + unit * (hi - lo)
     Q = np.full((samples, model.n), np.nan)
     P = np.full((samples, 3), np.nan)
+    X = np.full((samples, 3), np.nan)
+    vio = np.full(samples, np.nan)
+    reasons = [""] * samples
     ok = np.zeros(samples, dtype=bool)
+    pose = None if target is None else body_point_pose(model, target)
     scale = np.where(hi > lo, hi - lo, 1.0)
     order = np.argsort(np.linalg.norm((U - lo) / scale, axis=1))  # from the box's low corner
     iterator: Any = order
@@ -125,12 +182,28 @@ def sample_workspace(
         if solved.size:
             near = solved[np.argmin(np.linalg.norm((U[solved] - U[k]) / scale, axis=1))]
             q0 = Q[near]
-        st = solve_statics(model, u=U[k], q0=q0)
+        st = solve_statics(model, u=U[k], q0=q0, tol=tol)
         if not st.converged and q0 is not None:  # retry from the rest shape
-            st = solve_statics(model, u=U[k])
-        if st.converged:
-            Q[k], P[k], ok[k] = st.q, st.tip_position, True
-    return WorkspaceResult(u=U, q=Q, tip_positions=P, converged=ok)
+            st = solve_statics(model, u=U[k], tol=tol)
+        if not st.converged:
+            reasons[k] = f"statics did not converge: {st.message}"
+            continue
+        vio[k] = max((c["violation"] for c in st.constraints or []), default=0.0)
+        if not vio[k] <= tol:
+            reasons[k] = f"a constraint is violated by {vio[k]:.3g} (m or rad), above {tol:g}"
+            continue
+        Q[k], P[k], ok[k] = st.q, st.tip_position, True
+        X[k] = st.tip_position if pose is None else np.asarray(pose(st.q))[0:3, 3]
+    return WorkspaceResult(
+        u=U,
+        q=Q,
+        tip_positions=P,
+        converged=ok,
+        positions=X,
+        violation=vio,
+        reasons=reasons,
+        target=target,
+    )
 
 
 def _plane_axes(points: np.ndarray) -> tuple[np.ndarray, list[str]]:
@@ -166,6 +239,18 @@ def _filled_triangles(xy: np.ndarray) -> np.ndarray:
     return tri[np.max(edges, axis=1) <= 4.0 * spacing]
 
 
+def _title(ws: WorkspaceResult) -> str:
+    """ "<point> workspace: N equilibria" (and how many samples are not reachable)."""
+    t = ws.target
+    name = "tip" if t is None else t.body + ("" if t.at is None else f" at {t.at:g} m")
+    if t is not None and any(t.point):
+        name += " + (" + ", ".join(f"{v:g}" for v in t.point) + ")"
+    failed = int((~ws.converged).sum())
+    return f"{name} workspace: {int(ws.converged.sum())} equilibria" + (
+        f", {failed} samples not reachable" if failed else ""
+    )
+
+
 def plot_workspace(
     ws: WorkspaceResult,
     path: str | Path,
@@ -174,7 +259,8 @@ def plot_workspace(
     reach: Any = None,
     target: Any = None,
 ) -> Path:
-    """Figure of the workspace: the filled region (planar) or a 3-D cloud with its hull.
+    """Figure of the workspace: the filled region (planar) or a 3-D cloud with its hull, of
+    the reachable samples only (the title counts the others).
 
     With ``reach`` (an :class:`~pcs_sym.inverse_statics.InverseStaticsResult`, and its
     ``model``), the arm of the inverse-statics solution and the
@@ -185,7 +271,7 @@ def plot_workspace(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    pts = ws.tip_positions[ws.converged]
+    pts = ws.points[ws.converged]
     if len(pts) == 0:
         raise UsageError("workspace: no sample converged; nothing to draw")
     arm = None if reach is None or model is None else np.asarray(model.backbone(reach.q)).T
@@ -209,7 +295,7 @@ def plot_workspace(
         ax.set_aspect("equal")
         ax.set_xlabel(labels[0])
         ax.set_ylabel(labels[1])
-        ax.set_title(f"tip workspace: {int(ws.converged.sum())} equilibria")
+        ax.set_title(_title(ws))
         ax.legend(loc="best", fontsize=8)
     else:
         fig = plt.figure(figsize=(6, 5))
@@ -227,7 +313,7 @@ def plot_workspace(
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.set_zlabel("z (m)")
-        ax.set_title(f"tip workspace: {int(ws.converged.sum())} equilibria")
+        ax.set_title(_title(ws))
     fig.tight_layout()
     out = save_figure(fig, path, dpi=120)
     plt.close(fig)

@@ -302,9 +302,9 @@ def test_modes_on_the_constraint_manifold():
 
 
 def test_commands_without_constraints_refuse_a_closed_chain(capsys):
-    """workspace, mpc and codegen do not carry constraints yet: exit 2 with one line."""
+    """identify and mpc do not carry constraints yet: exit 2 with one line."""
     config = ["--config", "examples/pinned_arm.toml", "--json"]
-    for args in (["workspace", "--out", "unused"], ["mpc", "--time", "0.1"]):
+    for args in (["identify", "--time", "0.2", "--samples", "200"], ["mpc", "--time", "0.1"]):
         code = main([*args, *config])
         err = capsys.readouterr().err.strip()
         assert code == 2 and len(err.splitlines()) == 1 and "closed chains" in err

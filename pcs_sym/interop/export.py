@@ -4,6 +4,14 @@
 ``casadi.Function.load`` (Python, C++, MATLAB) reads back without pcs-sym. The manifest
 lists per Function its file, input and output names and shapes, and the config hash and
 CasADi version that produced it.
+
+On a closed chain (``[[constraints]]``, docs/constraints.md) ``fd`` is the constrained,
+Baumgarte-stabilized q̈, and the set also holds :data:`CONSTRAINT_FUNCTIONS`: ``fd_free``
+(q̈ without the constraint forces), ``constraint_forces`` (q, q̇, u) → λ (every row),
+``constraint_state`` (q, q̇) → (Φ, Φ̇ of every row, A of the rows kept) and
+``constraint_dae`` (q, q̇, u, λ_kept) → (q̈, A q̈ − γ); the manifest's ``constraints`` lists
+the rows (``rows``, ``kept``: indices into every row) and each constraint's ``kind``,
+``a``, ``b``, ``alpha`` and ``beta``.
 """
 
 from __future__ import annotations
@@ -18,13 +26,25 @@ from ..atomic import atomic_path, write_json
 from ..config import config_hash
 from ..functions import PCSModel
 
-__all__ = ["export_functions", "DEFAULT_FUNCTIONS"]
+__all__ = ["export_functions", "DEFAULT_FUNCTIONS", "CONSTRAINT_FUNCTIONS"]
 
 #: Exported by default: every Function of the bundle but the regressors ``Y``, ``Y_r``
 #: (exported only when asked: they are built on first use) and the aliased ``C_bar``.
 DEFAULT_FUNCTIONS = tuple(
     name for name in PCSModel.FUNCTION_NAMES if name not in ("Y", "Y_r", "C_bar")
 )
+#: Exported by default as well on a closed chain (the model's Functions of ``_constrain``).
+CONSTRAINT_FUNCTIONS = ("fd_free", "constraint_forces", "constraint_state", "constraint_dae")
+
+
+def _constraints_entry(model: Any) -> dict[str, Any]:
+    """The manifest's ``constraints``: the rows of Φ and every constraint's keys."""
+    terms = model.constraint_terms
+    return {
+        "rows": int(terms.total),
+        "kept": [int(k) for k in terms.keep],
+        "items": [c.to_dict() for c in model.config.constraints],
+    }
 
 
 def _signature(f: ca.Function, io: str) -> list[dict[str, Any]]:
@@ -45,8 +65,9 @@ def export_functions(
     folder : str or Path
         Created if missing; files are written atomically.
     names : sequence of str, optional
-        Which Functions (default :data:`DEFAULT_FUNCTIONS`; any name of
-        ``model.function_names``).
+        Which Functions (default :data:`DEFAULT_FUNCTIONS`, and on a closed chain
+        :data:`CONSTRAINT_FUNCTIONS`; any name of ``model.function_names``, or of
+        :data:`CONSTRAINT_FUNCTIONS` on a closed chain).
 
     Returns
     -------
@@ -63,8 +84,10 @@ def export_functions(
     ['q', 'dq', 'u']
     """
     out = Path(folder)
-    chosen = list(DEFAULT_FUNCTIONS if names is None else names)
-    available = set(model.function_names)
+    loop = bool(getattr(model, "n_lambda", 0))
+    extra = CONSTRAINT_FUNCTIONS if loop else ()
+    chosen = list((*DEFAULT_FUNCTIONS, *extra) if names is None else names)
+    available = {*model.function_names, *extra}
     unknown = [n for n in chosen if n not in available]
     if unknown:
         raise ValueError(
@@ -94,5 +117,7 @@ def export_functions(
         "coordinates": list(model.basis.names),
         "functions": entries,
     }
+    if loop:
+        manifest["constraints"] = _constraints_entry(model)
     manifest_path = write_json(out / "manifest.json", manifest)
     return {"functions": files, "manifest": str(manifest_path)}
