@@ -70,8 +70,13 @@ class BranchPoint:
     branch: int
     unstable_modes: int = 0  # how many eigenvalues of K_t are negative
     u: np.ndarray = field(default_factory=lambda: np.zeros(0))  # the actuator inputs
+    #: closed chains: λ, every row of Φ (zeros at the rows dropped), as in ``statics``
+    constraint_forces: np.ndarray | None = None
 
     def as_dict(self) -> dict[str, Any]:
+        extra = {}
+        if self.constraint_forces is not None:
+            extra = {"constraint_forces": self.constraint_forces.tolist()}
         return {
             "parameter": self.parameter,
             "u": self.u.tolist(),
@@ -81,6 +86,7 @@ class BranchPoint:
             "eigenvalues": self.eigenvalues.tolist(),
             "unstable_modes": self.unstable_modes,
             "branch": self.branch,
+            **extra,
         }
 
 
@@ -103,10 +109,15 @@ class SpecialPoint:
     multiplicity: int = 1  # eigenvalues of K_t crossing zero there (2: a double branch point)
     tangent: np.ndarray | None = None  # the incoming branch's unit tangent (scaled y)
     u: np.ndarray = field(default_factory=lambda: np.zeros(0))  # the actuator inputs
-    x: np.ndarray | None = None  # the unknowns: q, or (q, u_k) with a held tip
+    x: np.ndarray | None = None  # the unknowns: q, or (q, u_k) with a held tip; then μ
+    constraint_forces: np.ndarray | None = None  # closed chains: λ, as in BranchPoint
 
     def as_dict(self) -> dict[str, Any]:
+        extra = {}
+        if self.constraint_forces is not None:
+            extra = {"constraint_forces": self.constraint_forces.tolist()}
         return {
+            **extra,
             "kind": self.kind,
             "parameter": self.parameter,
             "u": self.u.tolist(),
@@ -186,6 +197,14 @@ class _System:
         R, Rq, Rp = (np.asarray(a, dtype=float) for a in self.f(q, p))
         Ry = np.hstack([Rq * self.scale, Rp.reshape(-1, 1) * self.span])
         return R.reshape(-1), Rq, Ry
+
+    def forces(self, x: np.ndarray) -> np.ndarray | None:
+        """λ (every row of Φ) of the unknowns x on a closed chain, else None."""
+        m = self.bp.multipliers
+        if not m:
+            return None
+        lam = self.model.constraint_terms.full(ca.DM(x[len(x) - m :]))
+        return np.asarray(lam, dtype=float).ravel()
 
     def stiffness(self, Rq: np.ndarray) -> np.ndarray:
         """K_t = −∂r/∂q at the point's inputs (the q block of the unknowns' Jacobian); on a
@@ -464,7 +483,8 @@ class _Tracer:
         negative = int(np.sum(eig < 0))
         q, u = x[: self.s.nq], self.s.bp.inputs(x, self.s.nq, p)
         stable = negative == 0
-        return BranchPoint(p, q, pos, angle, stable, eig[: self.k_eig], branch, negative, u)
+        lam = self.s.forces(x)
+        return BranchPoint(p, q, pos, angle, stable, eig[: self.k_eig], branch, negative, u, lam)
 
     def tip(self, x: np.ndarray) -> tuple[np.ndarray, float]:
         g = np.asarray(self.s.model.tip_pose(x[: self.s.nq]), dtype=float)
@@ -647,6 +667,7 @@ class _Tracer:
                 residual=residual,
                 after_point=len(result.points) - 1,
                 multiplicity=multiplicity,
+                constraint_forces=self.s.forces(q),
             )
         )
         return len(result.special_points) - 1

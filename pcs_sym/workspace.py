@@ -239,6 +239,29 @@ def _filled_triangles(xy: np.ndarray) -> np.ndarray:
     return tri[np.max(edges, axis=1) <= 4.0 * spacing]
 
 
+def _rod_curves(model: PCSModel, q: np.ndarray) -> list[np.ndarray]:
+    """World points (k × 3) along every rod of the tree (``[rod]`` first) at q: g_WF(q) of
+    :func:`pcs_sym.frames.frame_pose_world` at 17 arc lengths per rod."""
+    import casadi as ca
+
+    from .config_bodies import rod_lengths
+    from .frames import frame_pose_world
+
+    lengths = rod_lengths(model.config.rod.length, model.config.bodies)
+
+    def build() -> ca.Function:
+        qs = ca.SX.sym("q", model.n)
+        pts = [
+            frame_pose_world(model.model, qs, name, float(X), np.eye(4))[0:3, 3]
+            for name, length in lengths.items()
+            for X in np.linspace(0.0, length, 17)
+        ]
+        return ca.Function("rod_curves", [qs], [ca.horzcat(*pts)])
+
+    P = np.asarray(model.cached("workspace_rod_curves", build)(q), dtype=float).T
+    return [P[17 * i : 17 * (i + 1)] for i in range(len(lengths))]
+
+
 def _title(ws: WorkspaceResult) -> str:
     """ "<point> workspace: N equilibria" (and how many samples are not reachable)."""
     t = ws.target
@@ -263,7 +286,7 @@ def plot_workspace(
     the reachable samples only (the title counts the others).
 
     With ``reach`` (an :class:`~pcs_sym.inverse_statics.InverseStaticsResult`, and its
-    ``model``), the arm of the inverse-statics solution and the
+    ``model``), the rods of the inverse-statics solution (every rod of a tree) and the
     target are drawn over it.
     """
     import matplotlib
@@ -274,7 +297,7 @@ def plot_workspace(
     pts = ws.points[ws.converged]
     if len(pts) == 0:
         raise UsageError("workspace: no sample converged; nothing to draw")
-    arm = None if reach is None or model is None else np.asarray(model.backbone(reach.q)).T
+    arms = [] if reach is None or model is None else _rod_curves(model, reach.q)
     if ws.planar and len(pts) >= 3:
         axes, labels = _plane_axes(pts)
         xy = pts @ axes.T
@@ -286,9 +309,10 @@ def plot_workspace(
             mesh = Triangulation(xy[:, 0], xy[:, 1], tri)
             ax.tripcolor(mesh, np.zeros(len(tri)), cmap="Blues", vmin=-1, vmax=1.5)
         ax.plot(xy[:, 0], xy[:, 1], ".", ms=2, color="tab:blue", label="sampled equilibria")
-        if arm is not None:
+        for i, arm in enumerate(arms):
             a = arm @ axes.T
-            ax.plot(a[:, 0], a[:, 1], "-", lw=3, color="tab:orange", label="reach solution")
+            label = "reach solution" if i == 0 else None
+            ax.plot(a[:, 0], a[:, 1], "-", lw=3, color="tab:orange", label=label)
         if target is not None:
             t = np.asarray(target, dtype=float) @ axes.T
             ax.plot(t[0], t[1], "x", ms=10, mew=2, color="tab:red", label="target")
@@ -306,8 +330,9 @@ def plot_workspace(
 
             hull = ConvexHull(pts)
             ax.plot_trisurf(*pts.T, triangles=hull.simplices, alpha=0.15, color="tab:blue")
-        if arm is not None:
-            ax.plot(*arm.T, "-", lw=3, color="tab:orange", label="reach solution")
+        for i, arm in enumerate(arms):
+            label = "reach solution" if i == 0 else None
+            ax.plot(*arm.T, "-", lw=3, color="tab:orange", label=label)
         if target is not None:
             ax.scatter(*np.asarray(target, dtype=float), marker="x", s=60, color="tab:red")
         ax.set_xlabel("x (m)")

@@ -12,7 +12,8 @@ References independent of the command under test:
   statics' multipliers (1e-8);
 - forward statics at each point of a `branches` path on the pinned arm (1e-9); the buckling
   load of a clamped column whose tip slides on its axis (a roller): β² E I / L², β the first
-  root of tan β = β (Timoshenko & Gere, *Theory of Elastic Stability*, § 2.3: 20.19 E I / L²).
+  root of tan β = β (Timoshenko & Gere, *Theory of Elastic Stability*, § 2.3: 20.19 E I / L²);
+  its buckled branch as the free cantilever's equilibrium under the roller's reaction.
 """
 
 import json
@@ -71,6 +72,7 @@ def test_workspace_on_the_parallel_robot_is_forward_statics(robot, tmp_path, cap
         ],
     )
     assert code == 0 and out["body"] == "platform" and out["at"] is None
+    assert pathlib.Path(out["figure"]).stat().st_size > 0
     assert out["reachable_fraction"] == 1.0 and out["unreachable"] == []
     assert out["constraint_violation_max"] <= 1e-9
     data = np.load(out["data"])
@@ -205,7 +207,8 @@ def test_export_round_trip_on_the_parallel_robot(robot, tmp_path, capsys):
 
 def test_branches_on_the_pinned_arm_is_forward_statics(capsys):
     """`branches --param u[0]` on the pinned arm: at every point forward statics at its u
-    puts the tip where the branch does (1e-9 L); stable (a cable lifting a propped beam)."""
+    holds the same q (1e-9) and the rod's middle where the branch does (1e-9 L), with the
+    same pin force (1e-8); stable (a cable lifting a propped beam)."""
     argv = ["branches", "--config", str(EXAMPLES / "pinned_arm.toml"), "--param", "u[0]"]
     code, out = run(capsys, [*argv, "--from", "0", "--to", "1"])
     assert code == 0 and out["success"] and out["special_points"] == []
@@ -220,11 +223,13 @@ def test_branches_on_the_pinned_arm_is_forward_statics(capsys):
         mid = pose(model, pt.q, "rod", 0.1)[:3, 3]
         assert np.linalg.norm(mid - pose(model, st.q, "rod", 0.1)[:3, 3]) <= 1e-9 * L
         assert js["stable"] and min(js["eigenvalues"]) > 0
+        lam = np.asarray(js["constraint_forces"])
+        assert np.max(np.abs(lam - st.constraint_forces)) <= 1e-8 * np.max(np.abs(lam))
     lift = [pose(model, pt.q, "rod", 0.1)[1, 3] for pt in (res.points[0], res.points[-1])]
     assert lift[1] - lift[0] > 1e-3  # the cable does lift the middle
 
 
-def _roller_column(sections):
+def _roller_column(sections, roller=True):
     E, r, length = 1e9, 0.01, 1.0
     cfg = pcs_sym.config_from_dict(
         {
@@ -249,7 +254,9 @@ def _roller_column(sections):
                     "b": {"frame": "world", "position": [length, 0.0, 0.0]},
                     "axis": [1.0, 0.0, 0.0],
                 }
-            ],
+            ]
+            if roller
+            else [],
         }
     )
     return pcs_sym.build_model(cfg), E * math.pi * r**4 / 4 / length**2
@@ -275,3 +282,33 @@ def test_branches_find_the_buckling_load_of_a_propped_column():
     assert abs(loads[1] / exact - 1) <= 1e-2
     assert abs((4 * loads[1] - loads[0]) / 3 / exact - 1) <= 3e-3
     assert abs(loads[0] / exact - 1) > abs(loads[1] / exact - 1)  # converging with N
+
+
+def test_the_buckled_branch_of_the_propped_column_is_a_cantilever_under_its_reaction():
+    """Switched at the branch point (8 sections): the buckled column keeps its tip on the axis
+    (1e-12 m), is stable and carries a rising load (a supercritical pitchfork); each point is
+    an equilibrium of the free cantilever (no constraint code) under the dead tip force
+    p x̂ + λ₂ n₂, n₂ = x̂ × (x̂ × ŷ) = −ŷ the line's second normal (Φ₂ = n₂ · (p_B − p_A), so
+    −Aᵀλ is the force λ₂ n₂ on the tip): its residual ≤ 1e-9 of ‖K q‖."""
+    from pcs_sym.statics import statics_residual
+
+    model, ei_l2 = _roller_column(8)
+    free, _ = _roller_column(8, roller=False)
+    exact = 4.4934**2 * ei_l2
+    res = continuation(model, "loads[0].force[0]", 0.0, -1.3 * exact, switch=1, max_points=30)
+    buckled = [pt for pt in res.points if pt.branch == 1]
+    assert len(buckled) == 30 and res.branches[1]["from_special_point"] == 0
+    n2 = np.cross([1.0, 0, 0], np.cross([1.0, 0, 0], [0, 1.0, 0]))
+    r = statics_residual(free)
+    for pt in buckled:
+        assert abs(pt.tip_position[1]) <= 1e-12 and abs(pt.tip_position[2]) <= 1e-12
+        assert pt.stable
+        lam = pt.constraint_forces
+        assert lam is not None and lam.shape == (2,) and lam[0] == 0.0  # z: holds for every q
+        force = pt.parameter * np.array([1.0, 0, 0]) + lam[1] * n2
+        res_free = np.asarray(r(pt.q, 1.0, [], np.r_[np.zeros(3), force]), dtype=float)
+        assert np.max(np.abs(res_free)) <= 1e-9 * np.linalg.norm(free.K_matrix @ pt.q)
+    loads = [-pt.parameter for pt in buckled]
+    assert loads[0] > 0.99 * exact and np.all(np.diff(loads) > 0)
+    assert buckled[-1].tip_position[0] < 0.95  # the tip slides towards the clamp
+    assert abs(buckled[-1].q).max() > 0.1  # bent
