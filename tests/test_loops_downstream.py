@@ -33,6 +33,7 @@ from pcs_sym.interop.export import CONSTRAINT_FUNCTIONS
 
 EXAMPLES = pathlib.Path(__file__).resolve().parent.parent / "examples"
 L = 0.2  # the parallel robot's rods and the pinned arm (m)
+ON_AXIS = ["0", "0.1729", "0"]  # a platform target below its rest height (docs/constraints.md)
 
 
 def run(capsys, argv):
@@ -67,11 +68,18 @@ def test_workspace_on_the_parallel_robot_is_forward_statics(robot, tmp_path, cap
             "platform",
             "--tol",
             "1e-12",
+            "--target",
+            *ON_AXIS,
             "--out",
             str(tmp_path),
         ],
     )
     assert code == 0 and out["body"] == "platform" and out["at"] is None
+    reach = out["reach"]  # of the same point, warm-started from these samples
+    assert reach["reachable"] is True and reach["body"] == "platform"
+    assert (
+        np.linalg.norm(np.asarray(reach["tip_position"], dtype=float) - [0, 0.1729, 0]) <= 1e-8 * L
+    )
     assert pathlib.Path(out["figure"]).stat().st_size > 0
     assert out["reachable_fraction"] == 1.0 and out["unreachable"] == []
     assert out["constraint_violation_max"] <= 1e-9
@@ -147,6 +155,34 @@ def test_workspace_reports_the_samples_without_an_equilibrium(tmp_path, capsys):
     assert [f["sample"] for f in out["unreachable"]] == [0, 1]
     assert all(f["reason"].startswith("statics did not converge") for f in out["unreachable"])
     assert "figure" not in out and not (tmp_path / "w" / "workspace.png").exists()
+
+
+def test_workspace_reports_a_sample_that_violates_its_constraint(monkeypatch):
+    """A statics result whose q is moved 1e-4 off the equilibrium (so the pin is violated by
+    about 1e-5 m, measured by the constraint report at that q) is reported, not drawn; the
+    other samples stay reachable."""
+    import pcs_sym.workspace as ws_module
+    from pcs_sym.statics import constraint_results
+
+    model = pcs_sym.build_model(pcs_sym.load_config(EXAMPLES / "pinned_arm.toml"))
+    solve = ws_module.solve_statics
+
+    def moved(m, *, u, **kw):
+        st = solve(m, u=u, **kw)
+        if u[0] > 0.5:
+            st.q = st.q + 1e-4
+            mu = np.asarray(st.constraint_forces)[m.constraint_terms.keep]
+            st.constraints = constraint_results(m, st.q, mu)["constraints"]
+        return st
+
+    monkeypatch.setattr(ws_module, "solve_statics", moved)
+    ws = ws_module.sample_workspace(model, 4)
+    high = ws.u[:, 0] > 0.5
+    assert 0 < high.sum() < 4 and np.array_equal(ws.converged, ~high)
+    assert np.all(ws.violation[high] > 1e-7) and np.all(ws.violation[~high] <= 1e-9)
+    assert all(ws.reasons[k].startswith("a constraint is violated") for k in np.flatnonzero(high))
+    assert np.all(np.isnan(ws.points[high])) and np.all(np.isfinite(ws.points[~high]))
+    assert [f["sample"] for f in ws.failures()] == np.flatnonzero(high).tolist()
 
 
 def test_workspace_bad_point_exit_2(capsys):
