@@ -40,6 +40,7 @@ import numpy as np
 
 from .branch_parameter import BranchParameter, branch_parameter
 from .config import RobotConfig
+from .constraints import null_space
 from .errors import SolverError, UsageError
 from .functions import PCSModel, build_model
 from .stability import tangent_eigenvalues
@@ -69,8 +70,13 @@ class BranchPoint:
     branch: int
     unstable_modes: int = 0  # how many eigenvalues of K_t are negative
     u: np.ndarray = field(default_factory=lambda: np.zeros(0))  # the actuator inputs
+    #: closed chains: λ, every row of Φ (zeros at the rows dropped), as in ``statics``
+    constraint_forces: np.ndarray | None = None
 
     def as_dict(self) -> dict[str, Any]:
+        extra = {}
+        if self.constraint_forces is not None:
+            extra = {"constraint_forces": self.constraint_forces.tolist()}
         return {
             "parameter": self.parameter,
             "u": self.u.tolist(),
@@ -80,6 +86,7 @@ class BranchPoint:
             "eigenvalues": self.eigenvalues.tolist(),
             "unstable_modes": self.unstable_modes,
             "branch": self.branch,
+            **extra,
         }
 
 
@@ -102,10 +109,15 @@ class SpecialPoint:
     multiplicity: int = 1  # eigenvalues of K_t crossing zero there (2: a double branch point)
     tangent: np.ndarray | None = None  # the incoming branch's unit tangent (scaled y)
     u: np.ndarray = field(default_factory=lambda: np.zeros(0))  # the actuator inputs
-    x: np.ndarray | None = None  # the unknowns: q, or (q, u_k) with a held tip
+    x: np.ndarray | None = None  # the unknowns: q, or (q, u_k) with a held tip; then μ
+    constraint_forces: np.ndarray | None = None  # closed chains: λ, as in BranchPoint
 
     def as_dict(self) -> dict[str, Any]:
+        extra = {}
+        if self.constraint_forces is not None:
+            extra = {"constraint_forces": self.constraint_forces.tolist()}
         return {
+            **extra,
             "kind": self.kind,
             "parameter": self.parameter,
             "u": self.u.tolist(),
@@ -165,11 +177,11 @@ class _System:
         self._q, self._p, self._R = q, p, R
         self._hessian: ca.Function | None = None
         self.scale = np.full(n, self.sq)  # x = scale · y
-        if n > self.nq:  # a free input: scaled so that a unit moves q as a unit of q does
-            x0 = bp.unknowns(np.zeros(self.nq))
+        if n > self.nq:  # a free input, multipliers: each scaled so that a unit moves q as a
+            x0 = bp.unknowns(np.zeros(self.nq))  # unit of q does
             J = np.asarray(self.f(x0, start)[1], dtype=float)
             dq = np.linalg.lstsq(J[: self.nq, : self.nq], J[: self.nq, self.nq :], rcond=None)[0]
-            self.scale[self.nq :] = self.sq / max(float(np.linalg.norm(dq)), 1e-300)
+            self.scale[self.nq :] = self.sq / np.maximum(np.linalg.norm(dq, axis=0), 1e-300)
         self.R_base = np.asarray(model.config.base.rotation, dtype=float)  # R of g_r
 
     # scaled <-> physical
@@ -186,9 +198,25 @@ class _System:
         Ry = np.hstack([Rq * self.scale, Rp.reshape(-1, 1) * self.span])
         return R.reshape(-1), Rq, Ry
 
+    def forces(self, x: np.ndarray) -> np.ndarray | None:
+        """λ (every row of Φ) of the unknowns x on a closed chain, else None."""
+        m = self.bp.multipliers
+        if not m:
+            return None
+        lam = self.model.constraint_terms.full(ca.DM(x[len(x) - m :]))
+        return np.asarray(lam, dtype=float).ravel()
+
     def stiffness(self, Rq: np.ndarray) -> np.ndarray:
-        """K_t = −∂r/∂q at the point's inputs (the q block of the unknowns' Jacobian)."""
-        return -Rq[: self.nq, : self.nq]
+        """K_t = −∂r/∂q at the point's inputs (the q block of the unknowns' Jacobian); on a
+        closed chain the reduced Zᵀ K_t Z, Z a basis of the null space of A = ∂Φ/∂q (the
+        last rows) and K_t = −∂(r − Aᵀμ)/∂q: the Hessian of the Lagrangian on the motions
+        the constraints allow."""
+        Kt = -Rq[: self.nq, : self.nq]
+        m = self.bp.multipliers
+        if not m:
+            return Kt
+        Z = null_space(Rq[Rq.shape[0] - m :, : self.nq])
+        return np.asarray(Z.T @ Kt @ Z)
 
     def hessian(self) -> ca.Function:
         """H(q, p, ψ) = ∂²(ψᵀR)/∂x², x = (q, p): the second derivatives of both systems."""
@@ -362,7 +390,11 @@ def _start_point(system: _System) -> np.ndarray:
             f"{st.message}",
             state=st.as_dict(),
         )
-    q, p, step = bp.unknowns(st.q), bp.nominal, system.start - bp.nominal
+    mu = None
+    if bp.multipliers:  # the kept rows' multipliers of the statics
+        assert st.constraint_forces is not None
+        mu = np.asarray(st.constraint_forces)[system.model.constraint_terms.keep]
+    q, p, step = bp.unknowns(st.q, mu), bp.nominal, system.start - bp.nominal
     while p != system.start:
         target = system.start if abs(system.start - p) <= abs(step) else p + step
         y = system.y_of(q, target)
@@ -451,7 +483,8 @@ class _Tracer:
         negative = int(np.sum(eig < 0))
         q, u = x[: self.s.nq], self.s.bp.inputs(x, self.s.nq, p)
         stable = negative == 0
-        return BranchPoint(p, q, pos, angle, stable, eig[: self.k_eig], branch, negative, u)
+        lam = self.s.forces(x)
+        return BranchPoint(p, q, pos, angle, stable, eig[: self.k_eig], branch, negative, u, lam)
 
     def tip(self, x: np.ndarray) -> tuple[np.ndarray, float]:
         g = np.asarray(self.s.model.tip_pose(x[: self.s.nq]), dtype=float)
@@ -634,6 +667,7 @@ class _Tracer:
                 residual=residual,
                 after_point=len(result.points) - 1,
                 multiplicity=multiplicity,
+                constraint_forces=self.s.forces(q),
             )
         )
         return len(result.special_points) - 1
