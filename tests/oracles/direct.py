@@ -189,9 +189,10 @@ def direct_functions(pm: Any, theta: Any = None) -> dict[str, ca.Function]:
             "energy",
             [q, dq],
             ["q", "dq"],
-            # the oracle has no obstacles (its configs have none): the contact energy is 0
-            [total, ex["kinetic"], elastic, ex["U_gravity"], ex["U_load"], ca.SX(0.0)],
-            ["total", "kinetic", "elastic", "gravity", "load", "contact"],
+            # the oracle has no obstacles and no joint limits (its configs have none): the
+            # contact and limit energies are 0
+            [total, ex["kinetic"], elastic, ex["U_gravity"], ex["U_load"], ca.SX(0.0), ca.SX(0.0)],
+            ["total", "kinetic", "elastic", "gravity", "load", "contact", "limits"],
         ),
     }
 
