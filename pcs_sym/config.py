@@ -148,8 +148,8 @@ _ENV_KEYS = (
     "added_mass",
 )
 _LOAD_KEYS = {
-    "tip_wrench": ("kind", "force", "moment", "frame"),
-    "point_wrench": ("kind", "at", "force", "moment", "frame"),
+    "tip_wrench": ("kind", "force", "moment", "frame", "rod"),
+    "point_wrench": ("kind", "at", "force", "moment", "frame", "rod"),
 }
 _ACTUATOR_KEYS = {
     "generalized": ("kind", "until", "min", "max"),
@@ -889,6 +889,9 @@ class LoadConfig:
         Moment (N m).
     frame : str
         Frame of force and moment: "base", "world" (dead loads) or "body" (follower load).
+    rod : str
+        The rod it acts on: ``"rod"`` (the ``[rod]``) or a rod body's name (``at`` is then
+        that rod's arc length, a tip wrench at that rod's tip).
     """
 
     kind: str
@@ -896,9 +899,11 @@ class LoadConfig:
     force: tuple[float, float, float]
     moment: tuple[float, float, float]
     frame: str
+    rod: str = "rod"
 
     def __post_init__(self) -> None:
         _set(self, **_load_fields(self.kind, self.at, self.force, self.moment, self.frame, "load"))
+        _set(self, rod=_name(self.rod, "load.rod"))
 
 
 def _bound(value: Any, path: str, unit: str) -> float:
@@ -1011,10 +1016,11 @@ class ActuatorConfig:
             self.kind, self.offset, self.until, self.area, "actuator", self.min, self.max
         )
         _set(self, **fields, rod=_name(self.rod, "actuator.rod"))
-        if self.rod != "rod" and (self.kind not in ("cable", "chamber") or self.routing):
+        if self.rod != "rod" and self.kind not in ("cable", "chamber"):
             raise ConfigError(
-                f"actuator.rod: only a cable or chamber with a constant offset runs along a "
-                f'rod body (expected "rod" for a {self.kind}), got {self.rod!r}'
+                f"actuator.rod: only a cable or chamber runs along a rod body (expected "
+                f'"rod" for a {self.kind}; a tendon names its rod in each via point), '
+                f"got {self.rod!r}"
             )
         if self.routing:
             routing = _routing(self.routing, "actuator.routing")
@@ -1178,8 +1184,11 @@ class RobotConfig:
         }
         loads = []
         for i, load in enumerate(self._items("loads", LoadConfig)):
-            at = length if load.kind == "tip_wrench" else load.at
-            at = _within_length(at, length, f"loads[{i}].at", "a number")
+            if load.rod not in rod_length:
+                raise _fail(f"loads[{i}].rod", f"a rod ({', '.join(rod_length)})", load.rod)
+            own = rod_length[load.rod]  # the arc lengths of the rod it acts on
+            at = own if load.kind == "tip_wrench" else load.at
+            at = _within_length(at, own, f"loads[{i}].at", "a number")
             loads.append(load if at == load.at else dataclasses.replace(load, at=at))
         actuators = []
         for i, act in enumerate(self._items("actuators", ActuatorConfig)):
@@ -1188,13 +1197,16 @@ class RobotConfig:
             # a tendon: its via points place it; a motor: its joint
             until = length if act.via or act.joint else act.until
             until = _within_length(until, rod_length[act.rod], f"actuators[{i}].until", "a number")
-            actuators.append(act if until == act.until else dataclasses.replace(act, until=until))
+            if until != act.until:
+                routing = _routing_until(act.routing, until) if act.routing else ()
+                act = dataclasses.replace(act, until=until, routing=routing)
+            actuators.append(act)
         obstacles = tuple(self._items("obstacles", ObstacleConfig))
         bodies = tuple(self._items("bodies", (RigidBodyConfig, RodBodyConfig)))
         rigid_names = [x.name for x in bodies if isinstance(x, RigidBodyConfig)]
         for i, act in enumerate(actuators):
             if act.via:  # a tendon's guides: on the rod and on bodies that exist
-                check_via(act.via, length, rigid_names, f"actuators[{i}].via")
+                check_via(act.via, rod_length, rigid_names, f"actuators[{i}].via")
         joints = tuple(self._items("joints", JointConfig))
         for i, act in enumerate(actuators):
             if act.joint:  # a motor drives a joint with a degree of freedom
@@ -1249,6 +1261,8 @@ class RobotConfig:
             if load.kind == "point_wrench":
                 entry["at"] = load.at
             entry.update(force=list(load.force), moment=list(load.moment), frame=load.frame)
+            if load.rod != "rod":  # only when given: configs without it keep their hash
+                entry["rod"] = load.rod
             loads.append(entry)
         actuators = []
         for act in self.actuators:
@@ -1499,15 +1513,13 @@ def _load_from_table(entry: Mapping[str, Any], path: str, length: float) -> Load
     if kind == "tip_wrench" and "at" in entry:
         raise ConfigError(f"{path}.at: not allowed for a tip_wrench (it always acts at the tip)")
     _table(entry, path, _LOAD_KEYS[kind])
+    rod = _name(entry.get("rod", "rod"), f"{path}.rod")
     if kind == "point_wrench":
         if "at" not in entry:
             raise ConfigError(f"{path}.at: missing (a point_wrench needs at, m along the rod)")
-        at = _within_length(
-            _number(entry["at"], f"{path}.at", "a number (m along the rod)"),
-            length,
-            f"{path}.at",
-            "a number",
-        )
+        at = _number(entry["at"], f"{path}.at", "a number (m along the rod)")
+        if rod == "rod":  # on a rod body: checked with the bodies (RobotConfig)
+            at = _within_length(at, length, f"{path}.at", "a number")
     else:
         at = length
     zero = (0.0, 0.0, 0.0)
@@ -1519,7 +1531,7 @@ def _load_from_table(entry: Mapping[str, Any], path: str, length: float) -> Load
         entry.get("frame", "base"),
         path,
     )
-    return LoadConfig(**fields)
+    return LoadConfig(**fields, rod=rod)
 
 
 def _routing(value: Any, path: str) -> tuple[tuple[float, float, float], ...]:
@@ -1543,14 +1555,23 @@ def _routed_cable(entry: Mapping[str, Any], path: str, length: float) -> Actuato
         if key in entry:
             raise ConfigError(f"{path}.{key}: not used with routing (the points give it)")
     routing = _routing(entry["routing"], f"{path}.routing")
-    until = _within_length(routing[-1][0], length, f"{path}.routing[-1][0]", "an end X")
-    if until != routing[-1][0]:
-        routing = (*routing[:-1], (until, routing[-1][1], routing[-1][2]))
+    rod = _name(entry.get("rod", "rod"), f"{path}.rod")
+    until = routing[-1][0]
+    if rod == "rod":  # on a rod body: checked with the bodies (RobotConfig)
+        until = _within_length(until, length, f"{path}.routing[-1][0]", "an end X")
+    routing = _routing_until(routing, until)
     first = next(p for p in routing if p[1] != 0.0 or p[2] != 0.0)
     fields = _actuator_fields(
         "cable", (0.0, first[1], first[2]), until, 0.0, path, entry.get("min"), entry.get("max")
     )
-    return ActuatorConfig(**fields, routing=routing)
+    return ActuatorConfig(**fields, routing=routing, rod=rod)
+
+
+def _routing_until(routing: Any, until: float) -> Any:
+    """``routing`` with its last X set to ``until`` (a round-off clamp to the rod's tip)."""
+    if until == routing[-1][0]:
+        return routing
+    return (*routing[:-1], (until, routing[-1][1], routing[-1][2]))
 
 
 def _tendon(entry: Mapping[str, Any], path: str, length: float) -> ActuatorConfig:
@@ -1584,8 +1605,6 @@ def _actuator_from_table(entry: Mapping[str, Any], path: str, length: float) -> 
         return _tendon(entry, path, length)
     if kind == "cable" and "routing" in entry:
         _table(entry, path, _ACTUATOR_KEYS[kind])
-        if "rod" in entry:
-            raise ConfigError(f"{path}.rod: not used with routing (a routed cable is on [rod])")
         return _routed_cable(entry, path, length)
     for key in ("offset", "area"):
         if key in entry and key not in _ACTUATOR_KEYS[kind]:

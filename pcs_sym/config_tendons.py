@@ -1,9 +1,11 @@
 """Tendons through guides: the ``via`` points of a ``kind = "tendon"`` actuator.
 
 Each via point is a guide the tendon passes through (frictionless), or its anchor (the
-last point): on the rod, ``{at = X, offset = [0, d_y, d_z]}`` (arc length X, the offset
-in the section's frame at X), or on a rigid body, ``{body = "name", point = [x, y, z]}``
-(in the body's frame). Between two guides the tendon is straight (docs/math.md, eq. (13b)).
+last point): on a rod, ``{at = X, offset = [0, d_y, d_z]}`` (arc length X, the offset
+in the section's frame at X; ``rod = "<name>"`` a rod body of a tree, X then on that rod),
+or on a rigid body, ``{body = "name", point = [x, y, z]}`` (in the body's frame; a body
+fixed to the world is a fixed guide). Between two guides the tendon is straight
+(docs/math.md, eq. (13b)); it may run across several rods of a tree.
 """
 
 from __future__ import annotations
@@ -17,20 +19,22 @@ from .errors import ConfigError
 
 __all__ = ["ViaPointConfig", "via_points", "check_via"]
 
-_ROD_KEYS = ("at", "offset")
+_ROD_KEYS = ("at", "offset", "rod")
 _BODY_KEYS = ("body", "point")
 _ZERO = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
 class ViaPointConfig:
-    """A tendon's guide: on the rod (``at``, m; ``offset`` (0, d_y, d_z), m, section frame)
-    or on a rigid body (``body``; ``point``, m, body frame). ``at`` is None on a body."""
+    """A tendon's guide: on a rod (``at``, m; ``offset`` (0, d_y, d_z), m, section frame;
+    ``rod`` the ``[rod]`` or a rod body) or on a rigid body (``body``; ``point``, m, body
+    frame). ``at`` is None on a body."""
 
     at: float | None = None
     offset: tuple[float, float, float] = _ZERO
     body: str | None = None
     point: tuple[float, float, float] = _ZERO
+    rod: str = "rod"
 
     def __post_init__(self) -> None:  # also for points built in Python, not from TOML
         path = "via"
@@ -44,6 +48,8 @@ class ViaPointConfig:
         if self.body is not None:
             if offset != _ZERO:
                 raise ConfigError(f"{path}.offset: not used on a body (give point)")
+            if self.rod != "rod":
+                raise ConfigError(f"{path}.rod: not used on a body (the body names its place)")
             values._set(self, body=values._name(self.body, f"{path}.body"), point=point)
             return
         if point != _ZERO:
@@ -53,12 +59,13 @@ class ViaPointConfig:
             raise values._fail(f"{path}.at", "an arc length >= 0 (m along the rod)", self.at)
         if offset[0] != 0.0:
             raise values._fail(f"{path}.offset", "(0, d_y, d_z) in the section (m)", offset)
-        values._set(self, at=at, offset=offset)
+        values._set(self, at=at, offset=offset, rod=values._name(self.rod, f"{path}.rod"))
 
     def to_dict(self) -> dict[str, Any]:
         if self.body is not None:
             return {"body": self.body, "point": list(self.point)}
-        return {"at": self.at, "offset": list(self.offset)}
+        on = {"rod": self.rod} if self.rod != "rod" else {}  # configs without it keep their hash
+        return {"at": self.at, "offset": list(self.offset), **on}
 
 
 def _point(entry: Any, path: str, length: float) -> ViaPointConfig:
@@ -72,7 +79,7 @@ def _point(entry: Any, path: str, length: float) -> ViaPointConfig:
         via = ViaPointConfig(**entry)
     except ConfigError as exc:  # re-anchor "via.x" to this point's path
         raise ConfigError(str(exc).replace("via", path, 1)) from None
-    if via.at is not None:
+    if via.at is not None and via.rod == "rod":  # on a rod body: checked with the bodies
         _within(via.at, length, f"{path}.at")
     return via
 
@@ -93,15 +100,18 @@ def via_points(value: Any, path: str, length: float) -> tuple[ViaPointConfig, ..
 
 
 def check_via(
-    via: Sequence[ViaPointConfig], length: float, bodies: Sequence[str], path: str
+    via: Sequence[ViaPointConfig], lengths: Mapping[str, float], bodies: Sequence[str], path: str
 ) -> None:
-    """The checks that need the robot: rod points within [0, L], bodies that exist, two
-    consecutive points not the same guide, some point off the base."""
+    """The checks that need the robot: rod points on a rod that exists (``lengths``: each
+    rod's length by name, ``"rod"`` first) within [0, L], bodies that exist, two consecutive
+    points not the same guide, some point off the base."""
     if len(via) < 2:
         raise values._fail(path, "at least 2 via points", len(via))
     for k, p in enumerate(via):
         if p.at is not None:
-            _within(p.at, length, f"{path}[{k}].at")
+            if p.rod not in lengths:
+                raise values._fail(f"{path}[{k}].rod", f"a rod ({', '.join(lengths)})", p.rod)
+            _within(p.at, lengths[p.rod], f"{path}[{k}].at")
         elif p.body not in bodies:
             known = ", ".join(repr(b) for b in bodies) or "none"
             raise ConfigError(
@@ -112,5 +122,5 @@ def check_via(
             raise ConfigError(
                 f"{path}[{k + 1}]: expected a point other than via[{k}] (the same guide)"
             )
-    if all(p.at == 0.0 for p in via):
+    if all(p.at == 0.0 and p.rod == "rod" for p in via):
         raise ConfigError(f"{path}: expected a point beyond the base (every point has at = 0)")

@@ -361,7 +361,9 @@ class Actuator:
     chamber ``area``, and ``spans[i]``, the length of section i it runs along (cable/chamber);
     ``routing`` (k × 3: X, d_y, d_z) for a cable whose offset varies along the rod; ``via``
     (k × 4: X, r) for a tendon, its guide k at r in the rod's frame at X (a body's point
-    moved to its rod frame, r = g_XB p); ``joint``, a motor's joint section (kind "joint")."""
+    moved to its rod frame, r = g_XB p) and ``via_at`` its (section, local s) in the tree
+    (section −1: a fixed guide, r in the base frame; empty: X on the ``[rod]``);
+    ``joint``, a motor's joint section (kind "joint")."""
 
     kind: str
     offset: np.ndarray
@@ -370,6 +372,7 @@ class Actuator:
     routing: np.ndarray | None = None
     via: np.ndarray | None = None
     joint: int = -1
+    via_at: tuple[tuple[int, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -978,29 +981,25 @@ def resolve(cfg: RobotConfig) -> Model:
     g_r[:3, :3], g_r[:3, 3] = R_r, np.asarray(cfg.base.position, dtype=float)
 
     loads = []
-    N_rod = rod.sections
-    ends = np.cumsum(lengths[:N_rod])
-    for ld in cfg.loads:
-        i = min(int(np.searchsorted(ends, ld.at - 1e-12 * ends[-1], side="left")), N_rod - 1)
+    for ld in cfg.loads:  # at on its own rod (the [rod] unless given)
+        i, s_i = _on_rod(names, rod_cfgs, ld.rod, float(ld.at))
         m, f = np.asarray(ld.moment, dtype=float), np.asarray(ld.force, dtype=float)
         if ld.frame == "body":
-            loads.append(
-                PointLoad(float(ld.at), i, float(ld.at - starts[i]), _frozen([*m, *f]), None, None)
-            )
+            loads.append(PointLoad(float(ld.at), i, s_i, _frozen([*m, *f]), None, None))
         else:
             if ld.frame == "world":
                 m, f = R_r.T @ m, R_r.T @ f
-            loads.append(
-                PointLoad(float(ld.at), i, float(ld.at - starts[i]), None, _frozen(m), _frozen(f))
-            )
+            loads.append(PointLoad(float(ld.at), i, s_i, None, _frozen(m), _frozen(f)))
     bodies = _rigid_bodies(cfg, names, rod_cfgs)
     first = np.cumsum([0, *(r.sections for r in rod_cfgs)])
     actuators = []
     n_u = 0
     for act in cfg.actuators:
         if act.via:
-            via = _frozen(_guides(act.via, bodies, N_rod))
-            actuators.append(Actuator("tendon", _frozen(np.zeros(3)), 0.0, (), None, via))
+            rows, where = _guides(act.via, bodies, _static_bodies(cfg), g_r, names, rod_cfgs)
+            actuators.append(
+                Actuator("tendon", _frozen(np.zeros(3)), 0.0, (), None, _frozen(rows), via_at=where)
+            )
             n_u += 1
             continue
         if act.kind == "generalized":
@@ -1323,23 +1322,28 @@ def _rigid_bodies(cfg: RobotConfig, names: list[str], rods: list[Any]) -> tuple[
     """The rigid bodies with their section, arc length on their rod and offset g_XB."""
     from .config_bodies import root_placements
 
-    first = np.cumsum([0, *(r.sections for r in rods)])
     out = []
     for body, rod_name, X, g_XB in root_placements(cfg.bodies, cfg.joints):
-        k = names.index(rod_name)
         if X is None:  # on a joint's section: at its end, in its moving frame
             i, g = _frame_of(cfg, names, rods, rod_name, None)
             params = body_parameters(body.mass, body.com, body.inertia)
             out.append(RigidBody(body.name, 1.0, i, 1.0, _frozen(g @ g_XB), params, body.shape))
             continue
-        lengths = np.asarray(rods[k].section_lengths, dtype=float)
-        ends = np.cumsum(lengths)
-        j = min(int(np.searchsorted(ends, X - 1e-12 * ends[-1], side="left")), len(lengths) - 1)
+        i, s = _on_rod(names, rods, rod_name, X)
         params = body_parameters(body.mass, body.com, body.inertia)
-        s = float(X - (ends[j] - lengths[j]))
-        i = int(first[k]) + j
         out.append(RigidBody(body.name, X, i, s, _frozen(g_XB), params, body.shape))
     return tuple(out)
+
+
+def _on_rod(names: list[str], rods: list[Any], rod: str, X: float) -> tuple[int, float]:
+    """(section of the tree, local s) of arc length X on the rod named ``rod`` (its own
+    arc lengths; a section end belongs to the section it ends)."""
+    k = names.index(rod)
+    lengths = np.asarray(rods[k].section_lengths, dtype=float)
+    ends = np.cumsum(lengths)
+    j = min(int(np.searchsorted(ends, X - 1e-12 * ends[-1], side="left")), len(lengths) - 1)
+    first = sum(r.sections for r in rods[:k])
+    return int(first) + j, float(X - (ends[j] - lengths[j]))
 
 
 def _static_bodies(cfg: RobotConfig) -> tuple[RigidBody, ...]:
@@ -1354,28 +1358,35 @@ def _static_bodies(cfg: RobotConfig) -> tuple[RigidBody, ...]:
     )
 
 
-def _guides(via: Any, bodies: tuple[RigidBody, ...], N_rod: int) -> np.ndarray:
-    """A tendon's via points as rows (X, r): r in the rod's frame at X (r = g_XB p on a body)."""
+def _guides(
+    via: Any,
+    bodies: tuple[RigidBody, ...],
+    static: tuple[RigidBody, ...],
+    g_r: np.ndarray,
+    names: list[str],
+    rods: list[Any],
+) -> tuple[np.ndarray, tuple[tuple[int, float], ...]]:
+    """A tendon's via points as rows (X, r), r in its rod's frame at X (r = g_XB p on a
+    body), and each one's (section, s) in the tree; a guide on a body fixed to the world
+    is fixed: section −1, r = g_r⁻¹ g_WB p in the base frame."""
     placed = {b.name: b for b in bodies}
-    rows = []
+    fixed = {b.name: b for b in static}
+    rows, where = [], []
     for p in via:
         if p.body is None:
             rows.append([p.at, *p.offset])
+            where.append(_on_rod(names, rods, p.rod, float(p.at)))
             continue
-        if p.body not in placed:  # a static body: the world, not a point on [rod]
-            raise ConfigError(
-                f"actuators.via: expected a body on [rod] (tendons run along [rod]), "
-                f"got {p.body!r} fixed to the world"
-            )
+        if p.body in fixed:  # a static body: a fixed guide in the base frame
+            g = np.linalg.solve(g_r, np.asarray(fixed[p.body].offset))
+            rows.append([0.0, *(g[:3, :3] @ np.asarray(p.point) + g[:3, 3])])
+            where.append((-1, 0.0))
+            continue
         body = placed[p.body]
-        if body.section >= N_rod:  # a tendon runs along the [rod] (docs/bodies.md)
-            raise ConfigError(
-                f"actuators.via: expected a body on [rod] (tendons run along [rod]), "
-                f"got {p.body!r} on another rod"
-            )
         g_XB = np.asarray(body.offset)
         rows.append([body.X, *(g_XB[:3, :3] @ np.asarray(p.point) + g_XB[:3, 3])])
-    return np.asarray(rows, dtype=float)
+        where.append((body.section, body.s))
+    return np.asarray(rows, dtype=float), tuple(where)
 
 
 def rod_config_of(cfg: RobotConfig, model: Model, i: int) -> Any:

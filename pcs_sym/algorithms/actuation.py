@@ -47,7 +47,8 @@ def actuation_matrix(model: Model, q: Any) -> Any:
             cols.extend(_motor_columns(model, act.joint, q, zeros))
             continue
         if act.via is not None:
-            cols.append(tendon_column(model, act.via, q, f"actuators[{index}].via"))
+            path = f"actuators[{index}].via"
+            cols.append(tendon_column(model, act.via, q, path, act.via_at))
             continue
         if act.routing is not None:
             cols.append(-_routed_gradient(model, act.routing, act.spans, q, zeros))

@@ -306,7 +306,12 @@ def load_terms(sw: Sweep, q: Dual, outs: list[dict[str, Dual]], n_d: int) -> dic
         else:
             m_i = Dual(ca.DM(np.asarray(ld.moment_base)))
             f_i = Dual(ca.DM(np.asarray(ld.force_base)))
-            for a in range(i):
+            for a in sw.path(i):  # base → the load's section, as in loads.load_terms
+                J = sw.junction(a)
+                if J is not None:
+                    m_i, f_i = constant_times(J[0].T, m_i), constant_times(J[0].T, f_i)
+                if a == i:
+                    break
                 m_i = rotate.call({"R": outs[a]["R_E"], "v": m_i}, n_d)["Rv"]
                 f_i = rotate.call({"R": outs[a]["R_E"], "v": f_i}, n_d)["Rv"]
             F = wrench.call({"R": p["R"], "m": m_i, "f": f_i}, n_d)["F"]

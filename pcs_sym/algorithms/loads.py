@@ -3,7 +3,9 @@
 A follower (body-frame) wrench enters as given; a dead wrench (m, f) in the base frame
 is rotated into the body frame of its point, ℱ = (Rᵀ m, Rᵀ f), and has the potential
 −f · p(X̄). Both are moved to the base by the backward pass of
-:mod:`pcs_sym.algorithms.sweeps` (only the section poses are needed).
+:mod:`pcs_sym.algorithms.sweeps` (only the section poses are needed). On a tree of rods
+a load on any rod's section is carried from the base along that section's path (each
+ancestor's end pose, each junction's offset g_PC), then enters the same backward pass.
 """
 
 from __future__ import annotations
@@ -43,7 +45,13 @@ def load_terms(sw: Sweep, q: Any, outs: list[dict[str, Any]]) -> tuple[dict[int,
             m_i: Any = ca.DM(np.asarray(ld.moment_base))
             f_i: Any = ca.DM(np.asarray(ld.force_base))
             height: Any = 0.0
-            for i in range(ld.section):
+            for i in sw.path(ld.section):  # base → the load's section (a chain: 0 … section)
+                J = sw.junction(i)
+                if J is not None:  # into section i's start frame, g_PC = (R_J, t_J)
+                    height = height + ca.dot(J[1], f_i)
+                    m_i, f_i = ca.mtimes(J[0].T, m_i), ca.mtimes(J[0].T, f_i)
+                if i == ld.section:
+                    break
                 height = height + ca.dot(outs[i]["t_E"], f_i)
                 m_i = ca.mtimes(outs[i]["R_E"].T, m_i)
                 f_i = ca.mtimes(outs[i]["R_E"].T, f_i)

@@ -156,6 +156,16 @@ class Sweep:
             out.append((R, t))
         return out
 
+    def junction(self, i: int) -> tuple[Any, Any] | None:
+        """(R_PC, t_PC): section i's start frame in its parent's end frame (or in the base
+        frame if it starts at the base); None for the identity (along a rod)."""
+        J = self._junction[i]
+        return None if J is None else (J[1], J[2])
+
+    def path(self, i: int) -> list[int]:
+        """The sections from the base to section i (i last): its ancestors, base first."""
+        return [*reversed(self.ancestors(i)), i]
+
     def ancestors(self, i: int) -> list[int]:
         """The sections from i's parent to the base (nearest first)."""
         out, a = [], self.parent[i]

@@ -36,7 +36,9 @@ def cmd_info(args: argparse.Namespace) -> dict[str, Any]:
         "dof_per_section": [sl.stop - sl.start for sl in model.basis.slices],
         "cross_section": [seg.describe() for seg in cfg.rod.segment_configs],
         "loads": [
-            f"{ld.kind} at {ld.at:g} m, force {list(ld.force)} N, frame {ld.frame}"
+            f"{ld.kind} at {ld.at:g} m"
+            + (f" on {ld.rod}" if ld.rod != "rod" else "")
+            + f", force {list(ld.force)} N, frame {ld.frame}"
             for ld in cfg.loads
         ],
         "actuators": [a.kind for a in cfg.actuators],

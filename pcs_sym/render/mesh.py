@@ -69,7 +69,7 @@ def sample_abscissae(model: Any, per_section: int) -> np.ndarray:
         if a.kind not in ("generalized", "joint") and a.rod == "rod"
     ]
     extra += guide_abscissae(model)
-    extra += [ld.at for ld in model.config.loads]
+    extra += [ld.at for ld in model.config.loads if ld.rod == "rod"]
     X_all = np.concatenate([*X, np.asarray(extra, dtype=float)])
     X_all = np.unique(np.round(X_all, 15))
     # merge points closer than a round-off of the length (a load exactly at a grid point)

@@ -91,10 +91,13 @@ def _triad(ax: Any, g: np.ndarray, length: float, label: str, **kw: Any) -> None
 
 
 def load_vectors(model: Any, mesh: TubeMesh) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """(point, force, moment) of every load, world frame."""
+    """(point, force, moment) of every load on the ``[rod]``, world frame (a tree's loads
+    on other rods are not drawn)."""
     R_r = base_pose(model)[:3, :3]
     out = []
     for load in model.config.loads:
+        if load.rod != "rod":
+            continue
         i = int(np.argmin(np.abs(mesh.X - load.at)))
         f, m = np.asarray(load.force, dtype=float), np.asarray(load.moment, dtype=float)
         R = {"base": R_r, "world": np.eye(3), "body": mesh.R_W[i]}[load.frame]

@@ -14,16 +14,24 @@ import numpy as np
 __all__ = ["guide_abscissae", "tendon_polylines"]
 
 
+def _on_rod(model: Any, act: Any) -> bool:
+    """A tendon with every guide on the ``[rod]`` (the mesh's rod); a tree's tendons that
+    leave it are not drawn."""
+    return act.via is not None and all(0 <= i < model.model.rod_sections for i, _ in act.via_at)
+
+
 def guide_abscissae(model: Any) -> list[float]:
-    """The arc lengths X of every tendon guide of ``model`` (a PCSModel)."""
-    return [float(x) for a in model.model.actuators if a.via is not None for x in a.via[:, 0]]
+    """The arc lengths X of every tendon guide of ``model`` (a PCSModel) on the ``[rod]``."""
+    acts = [a for a in model.model.actuators if _on_rod(model, a)]
+    return [float(x) for a in acts for x in a.via[:, 0]]
 
 
 def tendon_polylines(model: Any, mesh: Any) -> list[np.ndarray]:
-    """One (k × 3) array of world guide positions per tendon of ``model``, at ``mesh``."""
+    """One (k × 3) array of world guide positions per tendon of ``model`` on the ``[rod]``,
+    at ``mesh``."""
     out = []
     for act in model.model.actuators:
-        if act.via is None:
+        if not _on_rod(model, act):
             continue
         rows = [int(np.argmin(np.abs(mesh.X - x))) for x in act.via[:, 0]]
         out.append(
