@@ -121,7 +121,8 @@ def test_loads_on_the_branches_equal_each_branch_alone_and_the_trunk_their_root_
 def test_the_potential_of_dead_loads_on_a_branch_is_minus_f_dot_p(y_cfg):
     """F(q) = −∂U_load/∂q with U_load = −f · p_W(X) of a dead world force on the left
     branch at X = 0.09 m (p_W from the branch's world frame, finite differences here; 1e-7
-    relative), at a bent state of the tree."""
+    relative), at a bent state of the tree; the energy's ``load`` output is that U_load
+    (1e-12 |f| L)."""
     f = np.array([0.2, -0.1, 0.05])
     data = y_cfg.to_dict() | {"actuators": []}
     data["loads"] = [
@@ -140,6 +141,9 @@ def test_the_potential_of_dead_loads_on_a_branch_is_minus_f_dot_p(y_cfg):
     grad = np.array([(U(q + h * e) - U(q - h * e)) / (2 * h) for e in np.eye(mdl.n)])
     F = np.asarray(model.function("F")(q)).ravel()
     assert np.linalg.norm(F - (-grad)) <= 1e-7 * np.linalg.norm(grad)
+    energy = model.function("energy")
+    U_model = float(energy.call([q, np.zeros(mdl.n)])[energy.index_out("load")])
+    assert abs(U_model - U(q)) <= 1e-12 * np.linalg.norm(f) * L_T
     assert np.linalg.norm(grad[6:12]) > 1e-3  # N: the left branch feels it
     np.testing.assert_array_equal(F[12:], 0.0)  # the right branch does not
 
@@ -326,6 +330,52 @@ def test_a_tendon_on_a_branch_balances_the_moment_of_its_chord():
     assert abs(st.q[0]) <= 1e-12
     assert abs(kappa - T * D / (EI - T * L**2 / 12)) <= 0.01 * kappa
     assert kappa > 1.02 * T * D / EI
+
+
+_CLI_EXTRA = """
+[[loads]]
+kind = "tip_wrench"
+rod = "left"
+force = [0.0, 0.05, 0.0]
+frame = "world"
+
+[[bodies]]
+name = "anchor"
+kind = "rigid"
+mass = 0.005
+inertia = [[1e-7, 0, 0], [0, 1e-7, 0], [0, 0, 1e-7]]
+
+[[joints]]
+parent = "world"
+child = "anchor"
+kind = "fixed"
+position = [0.05, 0.3, 0.01]
+
+[[actuators]]
+kind = "tendon"
+via = [{body = "anchor"}, {at = 0.2, offset = [0, 0.003, 0]}, {rod = "right", at = 0.12}]
+max = 5.0
+"""
+
+
+def test_the_cli_runs_a_tree_with_branch_loads_and_a_tendon(tmp_path, capsys):
+    """`statics --u` (the tendon pulls: the right tip moves), `check` (M SPD, Ṁ − 2C̄ skew,
+    Y Θ, energy balance with the branch load's potential) and `render` exit 0."""
+    import json
+
+    text = EXAMPLE.read_text().replace("loads = []\n", "") + _CLI_EXTRA
+    path = tmp_path / "tree.toml"
+    path.write_text(text)
+    ex = str(path)
+    out = []
+    for u in ("0", "2"):
+        assert main(["statics", "--config", ex, "--u", "0", "0", u, "--json"]) == 0
+        out.append(json.loads(capsys.readouterr().out))
+        assert out[-1]["converged"] is True
+    assert np.linalg.norm(np.subtract(out[1]["q"], out[0]["q"])[12:]) > 1e-2
+    assert main(["check", "--samples", "2", "--config", ex, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["passed"] is True
+    assert main(["render", "--config", ex, "--statics", "--out", str(tmp_path / "t.png")]) == 0
 
 
 # ----------------------------------------------------------------------------- bad input
