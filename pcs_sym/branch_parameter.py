@@ -121,6 +121,10 @@ def branch_parameter(
         if i >= len(cfg.loads):
             raise UsageError(f"--param: {path}: the config has {len(cfg.loads)} load(s)")
         ld = cfg.loads[i]
+        if ld.rod != "rod":  # the held parameter enters at the [rod]'s tip (tip_jacobian)
+            raise UsageError(
+                f"--param: {path}: expected a tip load on [rod], got a load on {ld.rod!r}"
+            )
         if abs(ld.at - cfg.rod.length) > 1e-12 * max(1.0, cfg.rod.length):
             raise UsageError(
                 f"--param: {path}: expected a tip load (kind tip_wrench), got a load at {ld.at:g} m"

@@ -446,3 +446,28 @@ def test_loads_and_tendons_on_rod_bodies_round_trip(y_cfg):
     assert config_from_dict(cfg.to_dict()) == cfg
     assert cfg.to_dict()["actuators"][-1]["via"][1] == {"at": 0.1, "offset": [0, 0.003, 0.001]}
     assert cfg.loads[0].at == L_B
+
+
+def test_a_branch_load_is_not_a_tip_parameter_of_branches(y_cfg):
+    """`branches --param loads[i].force[j]` holds a load at the [rod]'s tip: a load on a
+    branch is refused with one line (a usage error, exit 2)."""
+    from pcs_sym.branch_parameter import branch_parameter
+
+    data = y_cfg.to_dict() | {"actuators": []}
+    data["loads"] = [{"kind": "tip_wrench", "rod": "left", "force": [0.0, 0.05, 0.0]}]
+    model = pcs_sym.build_model(config_from_dict(data))
+    with pytest.raises(pcs_sym.UsageError, match=r"expected a tip load on \[rod\], got .* 'left'"):
+        branch_parameter(model, "loads[0].force[1]")
+
+
+def test_a_tendon_through_fixed_guides_only_is_refused(y_cfg, tmp_path, capsys):
+    """Guides on a body fixed to the world and on the base of a rod on the world: its
+    length cannot change, exit 2 with one line."""
+    text = EXAMPLE.read_text().replace("loads = []\n", "") + _CLI_EXTRA
+    text = text.replace('{rod = "right", at = 0.12}', "{at = 0.0, offset = [0, 0.003, 0]}")
+    text = text.replace("{at = 0.2, offset = [0, 0.003, 0]}, ", "")
+    path = tmp_path / "fixed.toml"
+    path.write_text(text)
+    assert main(["info", "--config", str(path), "--json"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "expected a guide that moves with q" in err, err

@@ -67,7 +67,7 @@ def tendon_column(
     """The column −∂ℓ/∂q (n × 1) of a tendon, SX or MX like ``q``.
 
     Raises ConfigError (``path``) if two consecutive guides coincide in the rest shape (q = 0):
-    ℓ is not differentiable where a segment has no length.
+    ℓ is not differentiable where a segment has no length; or if no guide moves with q.
     """
     q_sx = ca.SX.sym("q", model.basis.n)
     segments = segment_lengths(model, via, q_sx, where)
@@ -80,6 +80,11 @@ def tendon_column(
             "in the rest shape (a segment of no length)"
         )
     column = -ca.jacobian(sum(segments, ca.SX(0)), q_sx).T
+    if column.nnz() == 0:  # e.g. guides on bodies fixed to the world and rod bases only
+        raise ConfigError(
+            f"{path}: expected a guide that moves with q, got only fixed guides (the tendon's "
+            "length is constant)"
+        )
     if isinstance(q, ca.SX):  # the same expression graph as the other columns
         return ca.substitute(column, q_sx, q)
     return ca.Function("tendon_column", [q_sx], [column])(q)
