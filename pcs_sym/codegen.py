@@ -180,6 +180,8 @@ def library_functions(
     if options.structure not in ("kernels", "flat"):
         raise CodegenError(f"structure: expected 'kernels' or 'flat', got {options.structure!r}")
     available = {*LIBRARY_FUNCTIONS, *(["Y"] if options.regressor else [])}
+    if model.n_lambda:  # a closed chain: Φ, Φ̇ and A of its rows too
+        available.add("constraint_state")
     if options.jacobian == "adjoint":
         available.discard("jac_id")
     unknown = sorted(set(options.functions or ()) - available)
@@ -205,13 +207,15 @@ def library_functions(
 
     M_fd: Any = None
     forces: Any = None
-    if want("fd") or (want("jac_fd") and method == "adjoint"):
+    if want("fd") or (want("jac_fd") and (method == "adjoint" or model.n_lambda)):
         B = model.B(q)
         M_fd, rnea_fd = algorithms.rnea.forward_dynamics_terms(mdl, q, dq, granularity=gran)
         forces = (ca.mtimes(B, u) if n_u else ca.MX(n, 1)) - rnea_fd - ca.mtimes(K, q)
         forces = forces - ca.mtimes(V, dq)
         # numeric LDLᵀ of M inside the generated code
         acc = mdl.rayleigh_damped(ca.solve(M_fd, forces, "ldl"), dq)  # Rayleigh α M q̇
+        if model.n_lambda:  # the Baumgarte-stabilized q̈ of the model's own constraint rows
+            acc = _constrained_fd(model, q, dq, M_fd, acc)
 
     def add(name: str, ins: list[Any], in_names: list[str], outs: list[Any], out_names: list[str]):
         out[name] = ca.Function(name, ins, outs, in_names, out_names)
@@ -248,8 +252,17 @@ def library_functions(
             )
 
     # Jacobian of fd (CasADi's naming: jac_fd(q, dq, u, out_ddq) → jac_ddq_q, …)
-    if want("jac_fd"):
+    if want("jac_fd") and model.n_lambda:  # the KKT solve's: CasADi's AD of the MX graph
+        jac_outs = [ca.jacobian(acc, v) for v in (q, dq, u)]
+        out_ddq = ca.MX.sym("out_ddq", n)
+        add("jac_fd", [q, dq, u, out_ddq], ["q", "dq", "u", "out_ddq"], jac_outs, JAC_FD_OUT)
+    elif want("jac_fd"):
         out["jac_fd"] = _jac_fd(model, q, dq, u, method, gran, M_fd, forces)
+    if model.n_lambda and want("constraint_state"):  # kinematic and small: the model's SX
+        cs = model.constraint_state
+        out["constraint_state"] = ca.Function(
+            "constraint_state", cs.sx_in(), cs.call(cs.sx_in()), cs.name_in(), cs.name_out()
+        )
     if method == "sweep" and want("jac_id"):
         # ∂id/∂(q, q̇, q̈) by the same sweep (the same kernels in the C file): a loaded ``id``
         # has exact derivatives too
@@ -286,6 +299,25 @@ def library_functions(
     return out
 
 
+#: ``jac_fd``'s outputs (CasADi's naming for the Jacobian of ``fd``'s ``ddq``).
+JAC_FD_OUT = ["jac_ddq_q", "jac_ddq_dq", "jac_ddq_u"]
+
+
+def _constrained_fd(model: PCSModel, q: Any, dq: Any, M: Any, ddq_free: Any) -> Any:
+    """q̈ = q̈_free − M⁻¹Aᵀλ of a closed chain (:func:`pcs_sym.constraint_terms.
+    schur_acceleration`) with M from the kernels and A, γ = −Ȧ q̇ − 2α Φ̇ − β² Φ from the
+    model's own constraint rows (one SX function of (q, q̇) in the C file)."""
+    from .constraint_terms import schur_acceleration
+
+    terms = model.constraint_terms
+    rows = ca.Function(
+        "constraint_rows", [model.q, model.dq], [terms.A, terms.gamma()], ["q", "dq"], ["A", "g"]
+    )
+    A, gamma = rows(q, dq)
+    Minv_AT = ca.solve(M, A.T, "ldl")
+    return schur_acceleration(A, gamma, ddq_free, Minv_AT, lambda S, b: ca.solve(S, b, "ldl"))[0]
+
+
 def _jac_fd(
     model: PCSModel, q: Any, dq: Any, u: Any, method: str, gran: str, M: Any, forces: Any
 ) -> ca.Function:
@@ -302,7 +334,7 @@ def _jac_fd(
         [q, dq, u, out_ddq],
         jac_outs,
         ["q", "dq", "u", "out_ddq"],
-        ["jac_ddq_q", "jac_ddq_dq", "jac_ddq_u"],
+        JAC_FD_OUT,
     )
 
 
@@ -562,9 +594,6 @@ def compile_model(
     ...                  cm.model.fd(np.zeros(3), np.zeros(3), np.zeros(3))))  # doctest: +SKIP
     True
     """
-    from .constraints import require_unconstrained
-
-    require_unconstrained(model, "codegen")
     if model.has_limits:  # nor limit terms
         raise CodegenError(
             "joints.limits: the compiled library does not include joint limits yet; "
@@ -696,7 +725,7 @@ def verify(
     report: dict[str, dict[str, float]] = {}
     for name, ext in cm.functions.items():
         refs = {"generated": cm.symbolic[name]}
-        if name in model.function_names:
+        if name in model.function_names or name == "constraint_state":
             refs["model"] = getattr(model, name)
         errs = {k: [0.0, 0.0] for k in refs}
         for _ in range(samples if ext.n_in() else 1):

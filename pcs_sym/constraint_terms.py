@@ -44,6 +44,7 @@ __all__ = [
     "constraint_residual",
     "constraint_terms",
     "constrained_acceleration",
+    "schur_acceleration",
     "perpendicular_axes",
     "independent_rows",
 ]
@@ -160,8 +161,18 @@ def constrained_acceleration(terms: ConstraintTerms, ddq_free: Any, ldl: Any) ->
     """(q̈, λ) of the Baumgarte KKT system by the Schur complement (module docstring);
     ``ldl`` = (D, Lᵀ, p) of M (``ca.ldl``), ``ddq_free`` the unconstrained q̈."""
     Minv_AT = ca.ldl_solve(terms.A.T, *ldl)
-    S = ca.mtimes(terms.A, Minv_AT)
+    return schur_acceleration(
+        terms.A, terms.gamma(), ddq_free, Minv_AT, lambda S, b: ca.ldl_solve(b, *ca.ldl(S))
+    )
+
+
+def schur_acceleration(
+    A: Any, gamma: Any, ddq_free: Any, Minv_AT: Any, solve: Any
+) -> tuple[Any, Any]:
+    """(q̈, λ) = (q̈_free − M⁻¹Aᵀλ, (A M⁻¹ Aᵀ)⁻¹ (A q̈_free − γ)) (module docstring) from
+    M⁻¹Aᵀ, SX or MX alike: ``solve(S, b)`` solves the symmetric S x = b (``ca.ldl`` for the
+    model's SX, CasADi's "ldl" linear solver in the generated code)."""
+    S = ca.mtimes(A, Minv_AT)
     S = 0.5 * (S + S.T)  # symmetric in value; LDLᵀ also needs a symmetric sparsity
-    rhs = ca.mtimes(terms.A, ddq_free) - terms.gamma()
-    lam = ca.ldl_solve(rhs, *ca.ldl(S))
+    lam = solve(S, ca.mtimes(A, ddq_free) - gamma)
     return ddq_free - ca.mtimes(Minv_AT, lam), lam

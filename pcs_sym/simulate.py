@@ -75,6 +75,12 @@ DEFAULT_METHOD = "auto"
 #: Methods that take a fixed step ``dt``.
 FIXED_STEP_METHODS = ("rk4", "rk38", "gauss")
 METHODS = (*SCIPY_METHODS, *CASADI_METHODS, *COMPILED_METHODS)
+#: The compiled methods that refuse a closed chain, and why: the others integrate the
+#: Baumgarte ODE's fd (docs/constraints.md), these a form of their own without its rows.
+UNCONSTRAINED_METHODS = {
+    "gauss": "its canonical form (q, p = M q̇) has no constraint rows",
+    "idas-dae": "its implicit residual has no constraint rows; use --constraints dae",
+}
 #: How a closed chain is integrated (docs/constraints.md): the Baumgarte ODE or IDAS's DAE.
 CONSTRAINT_METHODS = ("baumgarte", "dae")
 #: Default tolerances of the adaptive methods (the paper's): relative and absolute.
@@ -354,9 +360,8 @@ def simulate(
         raise UsageError(
             f"constraints: expected one of {', '.join(CONSTRAINT_METHODS)}, got {constraints!r}"
         )
-    if model.n_lambda and (loop.compiled is not None or method in COMPILED_METHODS):
-        if method != "auto" or loop.compiled is not None:
-            require_unconstrained(model, f"method {method!r} (compiled)")
+    if model.n_lambda and method in UNCONSTRAINED_METHODS:
+        require_unconstrained(model, f"method {method!r} ({UNCONSTRAINED_METHODS[method]})")
     if method in COMPILED_METHODS and method != "auto":  # before anything is compiled
         from .integrators import refuse_dropped_contact
 
@@ -369,22 +374,21 @@ def simulate(
         extras.update(cached=loop.compiled.cached, rebuilt=loop.compiled.rebuilt)
     chosen = method
     lam_t = None
-    if model.n_lambda and (method == "auto" or constraints == "dae"):
-        chosen = "idas-constrained" if constraints == "dae" else "cvodes"
+    if model.n_lambda and constraints == "dae":
+        chosen = "idas-constrained"
         extras.update(
             method_chosen=chosen,
-            method_reason="closed chains: "
-            + (
-                "the index-1 DAE with λ algebraic (IDAS)"
-                if constraints == "dae"
-                else "the Baumgarte ODE in the VM (the compiled loops do not carry constraints)"
-            ),
+            method_reason="closed chains: the index-1 DAE with λ algebraic (IDAS)",
         )
     elif method == "auto":  # the cheapest candidate (pcs_sym.method_cost); the decision is timed
         from .integrators import choose_auto
 
         best, reason, costs = choose_auto(loop, x0, T, rtol)
         chosen = best.method
+        if model.n_lambda:  # every candidate integrates the same Baumgarte ODE
+            reason = (
+                f"closed chains: the Baumgarte ODE, cvodes or compiled with its KKT rows; {reason}"
+            )
         extras.update(
             method_chosen=chosen,
             method_reason=reason,

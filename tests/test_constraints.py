@@ -187,8 +187,10 @@ def test_every_vm_method_runs_the_baumgarte_ode(swinging):
 
 
 def test_compiled_methods_refuse_constraints(swinging):
+    """gauss (its canonical form) has no constraint rows; rk4 etc. do
+    (tests/test_compiled_loops_constrained.py)."""
     with pytest.raises(ValueError, match="closed chains"):
-        simulate(swinging, 0.1, method="rk4")
+        simulate(swinging, 0.1, method="gauss")
 
 
 def test_constraint_jacobian_against_finite_differences():
@@ -302,7 +304,7 @@ def test_modes_on_the_constraint_manifold():
 
 
 def test_commands_without_constraints_refuse_a_closed_chain(capsys):
-    """workspace, mpc and codegen do not carry constraints yet: exit 2 with one line."""
+    """workspace and mpc do not carry constraints yet: exit 2 with one line."""
     config = ["--config", "examples/pinned_arm.toml", "--json"]
     for args in (["workspace", "--out", "unused"], ["mpc", "--time", "0.1"]):
         code = main([*args, *config])

@@ -88,7 +88,9 @@ def basis_functions_per_mode(cfg: RobotConfig) -> int:
 
 #: The commands that carry ``[[constraints]]`` (docs/constraints.md); the others refuse a
 #: closed chain with exit 2 rather than ignore it.
-CONSTRAINED_COMMANDS = ("info", "statics", "modes", "check", "simulate", "render", "reach")
+CONSTRAINED_COMMANDS = (
+    *("info", "statics", "modes", "check", "simulate", "render", "reach", "codegen"),
+)
 
 
 def _refuse_constraints(cfg: Any, args: argparse.Namespace) -> None:
