@@ -6,7 +6,10 @@
     jac_fd(q, dq, u, out_ddq) → (∂fd/∂q, ∂fd/∂q̇, ∂fd/∂u), jac_id(q, dq, ddq, out_tau) →
     (∂τ/∂q, ∂τ/∂q̇, M) (when ``jac_fd`` is by the sweep), tip_pose(q), K(), V(),
     fd_map / fd_map_serial (fd over a batch of states, threaded / serial),
-    and, with ``regressor=True``, Y(q, dq, ddq),
+    and, with ``regressor=True``, Y(q, dq, ddq); on a closed chain (``[[constraints]]``)
+    fd is the Baumgarte-stabilized q̈ (:func:`pcs_sym.constraint_terms.schur_acceleration`
+    on the model's constraint rows), jac_fd its AD Jacobian, and
+    constraint_state(q, dq) → (Φ, Φ̇, A) is in the library too,
 
 compiles it with gcc into a cache directory keyed by the configuration hash
 (:func:`pcs_sym.config_hash`), the pcs-sym version, a digest of every ``.py`` file of the

@@ -722,7 +722,9 @@ def compile_loop(loop: Any, *, cache: Path | str | None = None) -> CompiledLoop:
     if ("base", str(cache)) in memo:
         return memo[("base", str(cache))]
     start = time.perf_counter()
-    flat = loop.model.model.sections <= FLAT_MAX_SECTIONS
+    # a closed chain's jac_fd is CasADi's AD through the KKT solve, which the linked kernels
+    # (externals without derivatives) do not allow: its cl_f is flat at every size
+    flat = loop.model.model.sections <= FLAT_MAX_SECTIONS or bool(loop.model.n_lambda)
     functions: dict[str, ca.Function] | Deferred
     if flat:
         f, _, zf = _symbolic(loop)

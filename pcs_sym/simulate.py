@@ -285,7 +285,8 @@ def simulate(
         VM and the compiled "adams", "bdf", "dopri5": :mod:`pcs_sym.method_cost`, from the
         spectrum at x0, T, ``rtol`` and the cache; ``extras["method_chosen"]``,
         ``["method_reason"]`` and ``["method_estimates_s"]`` say which and why; the decision
-        is part of ``wall_time_s``).
+        is part of ``wall_time_s``). On a closed chain every method but "gauss" and
+        "idas-dae" (:data:`UNCONSTRAINED_METHODS`: UsageError) integrates the Baumgarte fd.
     dt_out : float
         Output sampling period (the paper: 1 ms).
     compiled : bool or CompiledModel

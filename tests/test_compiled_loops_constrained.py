@@ -18,6 +18,7 @@ from pcs_sym.cli import main
 from pcs_sym.codegen import BuildOptions, compile_model, library_functions, verify
 from pcs_sym.config import config_from_dict, load_config
 from pcs_sym.simulate import closed_loop, simulate
+from pcs_sym.validation_suite import ConstantInput
 
 T, DT_OUT = 0.5, 0.01
 #: |q − q_ref| (strains, 1/m; q reaches 8.5 on the pinned arm) of an adaptive compiled
@@ -28,12 +29,17 @@ Q_TOL = 1e-7
 DRIFT_TOL = 1e-8
 
 
+#: the parallel robot's cable tensions (N): unequal, the platform moves sideways
+HELD = ConstantInput((6.0, 1.0))
+
+
 @pytest.fixture(scope="module")
 def parallel():
     model = pcs_sym.build_model(load_config("examples/parallel_robot.toml"))
-    loop = closed_loop(model)
+    loop = closed_loop(model, HELD)
     ref = simulate(loop, T, method="cvodes", rtol=1e-10, atol=1e-12, dt_out=DT_OUT)
     assert ref.success and ref.extras["constraint_drift"] < DRIFT_TOL
+    assert np.ptp(ref.tip_position[:, 0]) > 5e-4  # the held tensions move the platform
     return model, loop, ref
 
 
@@ -140,6 +146,11 @@ def test_codegen_library_carries_the_constrained_fd_and_rows(parallel):
     assert set(report["functions"]) == {"fd", "jac_fd", "constraint_state"}
     assert report["max_rel_error"] < 1e-10 and report["model_max_rel_error"] < 1e-10
     tr = simulate(
-        closed_loop(model, compiled=cm), T, method="cvodes", rtol=1e-10, atol=1e-12, dt_out=DT_OUT
+        closed_loop(model, HELD, compiled=cm),
+        T,
+        method="cvodes",
+        rtol=1e-10,
+        atol=1e-12,
+        dt_out=DT_OUT,
     )
     _agrees(tr, ref, model.model.length)
