@@ -69,8 +69,8 @@ def require_unconstrained(model: Any, what: str) -> None:
     if getattr(config, "constraints", ()):
         raise UsageError(
             f"{what}: closed chains ([[constraints]]) are not supported here yet "
-            "(statics, modes, simulate, check, render, reach, workspace, export, branches "
-            "and mpc are; docs/constraints.md)"
+            "(statics, modes, simulate, check, render, reach, workspace, export, branches, "
+            "codegen and mpc are; docs/constraints.md)"
         )
 
 

@@ -187,8 +187,10 @@ def test_every_vm_method_runs_the_baumgarte_ode(swinging):
 
 
 def test_compiled_methods_refuse_constraints(swinging):
+    """gauss (its canonical form) has no constraint rows; rk4 etc. do
+    (tests/test_compiled_loops_constrained.py)."""
     with pytest.raises(ValueError, match="closed chains"):
-        simulate(swinging, 0.1, method="rk4")
+        simulate(swinging, 0.1, method="gauss")
 
 
 def test_constraint_jacobian_against_finite_differences():

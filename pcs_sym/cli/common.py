@@ -99,6 +99,7 @@ CONSTRAINED_COMMANDS = (
     "workspace",
     "export",
     "branches",
+    "codegen",
 )
 
 
