@@ -145,6 +145,17 @@ def _interval(
     return interval, time.perf_counter() - start
 
 
+def _batch(model: Any, interval: ca.Function, K: int, B: int, threads: int) -> ca.Function:
+    """The horizon (``interval``'s ``mapaccum`` over K samples: (x0, U n_u×K, h 1×K[, Θ
+    p×K]) → X 2n×K) mapped over B rollouts on ``threads`` threads, memoized: a new map's
+    first evaluation sets up its threads' memory (a few ms, as long as a short batch)."""
+    memo = _memo(model)
+    key = ("batch", id(interval), K, B, threads)
+    if key not in memo:
+        memo[key] = (interval, interval.mapaccum(K).map(B, "thread", threads))
+    return memo[key][1]
+
+
 def _require_positive_masses(model: Any, Q: np.ndarray) -> None:
     """:func:`require_positive_mass` at every row of Q, the matrices in one mapped call."""
     B, n = Q.shape
@@ -247,8 +258,7 @@ def rollouts(
             raise UsageError(f"dt: expected a positive step (s), got {dt}")
     S, h, per_sample, _ = _fixed_steps(t_grid, target)
     interval, build_s = _interval(model, f, scheme, S, parametric, compiled)
-    horizon = interval.mapaccum(K)  # (x0, U n_u×K, h 1×K[, Θ p×K]) → X (2n × K)
-    batch = horizon.map(B, "thread", threads)
+    batch = _batch(model, interval, K, B, threads)
     widths = np.tile(per_sample, B).reshape(1, -1)  # the step of each interval
     args = [X0.T, U.reshape(B * K, n_u).T, widths]
     if P is not None:

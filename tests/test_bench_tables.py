@@ -140,3 +140,16 @@ def test_the_targets_table_reads_the_stored_runs():
     # the first stored PyElastica ratio, CVODES before `auto` (9.68), and the latest, auto's
     # ros4 (the median of three runs, docs/benchmarks.md), which meets the target
     assert "| 9.68 | 0.0943 | ≤ 0.1 | yes |" in "\n".join(lines)
+
+
+def test_the_rollouts_prose_quotes_the_stored_run():
+    """docs/benchmarks.md: the rollouts speedup it quotes is the stored run's, over 1 s of
+    motion of 256 rollouts, and the 2-thread result equals the 1-thread one."""
+    import json
+
+    data = json.loads((RESULTS / "issue26" / "rollouts.json").read_text())
+    (case,) = [c for c in data["cases"] if c["id"] == "rollouts/threads"]
+    assert case["runs"] == 256 and case["horizon_s"] == 1.0
+    assert case["max_difference_1_vs_2_threads"] == 0.0
+    text = (ROOT / "docs" / "benchmarks.md").read_text()
+    assert f"{case['speedup']:.2f} (below, stored as `issue26/rollouts.json`)" in text

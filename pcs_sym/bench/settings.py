@@ -93,7 +93,7 @@ class BenchSettings:
     mpc_time: float = 5.0
     repeats: int = 3
     rollouts_runs: int = 256
-    rollouts_horizon: float = 0.2
+    rollouts_horizon: float = 1.0
     cases: tuple[str, ...] = CASE_GROUPS
 
     @classmethod
@@ -120,7 +120,6 @@ class BenchSettings:
             mujoco_ladder=(5, 7, 10, 14, 20, 28, 40),
             mpc_time=1.0,
             repeats=2,
-            rollouts_horizon=0.1,
             dcm_steps=5,
             dcm_pcs_horizon=0.2,
             dcm_grid_steps=0,

@@ -18,15 +18,17 @@
   (the imports, ``import_s``, not counted). Baseline: the simulated time.
 - ``rollouts/threads`` (``speedup``): ``rollouts_runs`` rollouts of a 6-DoF rod (two planar
   0.2 m sections of the octopus arm's material, random bent states and input sequences,
-  ``rollouts_horizon`` s, rk4 in compiled intervals) on 1 and 2 threads (build untimed, best
-  of ``repeats``); ``speedup`` = 1 thread / 2 threads of the batch's evaluation. Beside it,
+  ``rollouts_horizon`` s, 1 s also in ``--quick``: over 0.1 s the 256 rollouts are 70 ms of
+  work, which the threads' start measures as much as the split; rk4 in compiled
+  intervals) on 1 and 2 threads (build untimed, best of ``repeats``, at least 5);
+  ``speedup`` = 1 thread / 2 threads of the batch's evaluation. Beside it,
   to tell a shared machine from a bottleneck: ``cpu_s`` (this process's CPU seconds over
   that evaluation, all threads: equal on 1 and 2 threads when threading adds no work, and
   above the wall time when the threads ran at once), ``others_cores`` (the mean number of
   cores the machine's other processes used during the whole call, from ``/proc/stat``) and
   ``call_seconds`` (the whole call: checks, step choice, evaluation, tip poses; the step is
   the default one, found once before and then given), ``workers_2_threads`` ([CPU s,
-  s waiting for a CPU] of each thread of the 2-thread evaluation, from
+  s waiting for a CPU] of each thread of one more, untimed 2-thread evaluation, from
   ``/proc/self/task/*/schedstat``) and ``speedup_free_cores`` (the workers' CPU seconds
   over the busier worker's: the speedup of the split on two cores free of other processes;
   CPU seconds of one run are compared, not two runs': on a shared machine the same work
@@ -57,6 +59,9 @@ __all__ = [
 ]
 
 AUTO_ID, FIRST_ID, THREADS_ID = "simulate/auto-vs-best", "simulate/first-result", "rollouts/threads"
+
+#: The fewest repeats of ``rollouts/threads`` (each pair of runs is about 1 s).
+ROLLOUT_REPEATS = 5
 #: The adaptive candidates auto is compared against.
 ADAPTIVE = ("cvodes", "adams", "bdf", "dopri5")
 #: Quick mode: candidates estimated above this many times the fastest measured are not run.
@@ -213,24 +218,26 @@ def rollouts_cases(settings: BenchSettings, progress: bool = False) -> list[dict
     say(progress, f"rollouts/threads: {B} rollouts, building the interval (untimed)")
     dt = rollouts(model, X0, U, T, compiled=True).dt  # the default step; interval memoized
 
-    def run(threads: int) -> tuple[Any, float, float | None, list[list[float]]]:
-        """(the rollouts, the whole call's wall time, the other processes' cores meanwhile,
-        [CPU s, s waiting for a CPU] of each thread the call started)."""
+    def call(threads: int) -> Any:
+        return rollouts(model, X0, U, T, dt=dt, threads=threads, compiled=True)
+
+    def run(threads: int) -> tuple[Any, float, float | None]:
+        """(the rollouts, the whole call's wall time, the other processes' cores meanwhile)."""
         start = time.perf_counter()
-        (r, others), workers = worker_times(
-            lambda: others_cores(
-                lambda: rollouts(model, X0, U, T, dt=dt, threads=threads, compiled=True)
-            )
-        )
-        return r, time.perf_counter() - start, others, workers
+        r, others = others_cores(lambda: call(threads))
+        return r, time.perf_counter() - start, others
 
     runs: dict[int, list[Any]] = {1: [], 2: []}
-    for _ in range(settings.repeats):  # alternated: a change of load meets both
+    # Best of at least 5 (a pair is ~1 s), alternated: a change of load meets both.
+    for _ in range(max(settings.repeats, ROLLOUT_REPEATS)):
         for threads in (1, 2):
             runs[threads].append(run(threads))
-    (r1, call1, others1, _), (r2, call2, others2, workers) = (
+    (r1, call1, others1), (r2, call2, others2) = (
         min(runs[k], key=lambda item: item[0].wall_time_s) for k in (1, 2)
     )
+    # The workers' CPU and waiting times in one more, untimed run: the sampler (a Python
+    # thread reading /proc every ms) takes a core's share from the workers it watches.
+    _, workers = worker_times(lambda: call(2))
     one, two = r1.wall_time_s, r2.wall_time_s
     critical = max((w[0] for w in workers), default=0.0)
     work = sum(w[0] for w in workers)
