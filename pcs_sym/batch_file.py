@@ -7,8 +7,9 @@ vectors Θ, layout ``theta_names`` of the model: p for all or B × p, one per ro
 ``params`` of :func:`pcs_sym.rollouts`). Output (a ``.npz``,
 written to a temporary name and renamed into place): ``t`` (K + 1), ``q``, ``dq``
 (B × (K + 1) × n), ``u`` (B × K × n_u), ``tip_position`` (B × (K + 1) × 3, world, m),
-``success`` (B), ``names`` (the n coordinate names) and, with ``theta`` in the input,
-``theta`` (B × p) and ``theta_names``.
+``success`` (B), ``names`` (the n coordinate names), with ``theta`` in the input,
+``theta`` (B × p) and ``theta_names``, and on a closed chain ``constraint_drift`` (B: each
+rollout's max |Φ| over its samples, m and rad).
 """
 
 from __future__ import annotations
@@ -91,6 +92,8 @@ def write_batch(
     extra: dict[str, np.ndarray] = {}
     if r.params is not None:
         extra = {"theta": r.params, "theta_names": np.asarray(list(theta_names))}
+    if r.constraint_drift is not None:
+        extra["constraint_drift"] = r.constraint_drift
     return save_npz(
         path,
         t=r.t,

@@ -8,7 +8,10 @@ per interval, S and h as ``simulate(method="rk4")`` chooses them). One output in
 a CasADi ``fold`` of S steps, the horizon its ``mapaccum``, and the batch a ``map`` over
 the rollouts evaluated on ``threads`` threads in CasADi's virtual machine (a ``map`` of
 B over T threads runs B / T rollouts per thread, so the work is split evenly). The
-symbolic and compiled intervals are memoized on the model.
+symbolic and compiled intervals are memoized on the model. On a closed chain
+(``[[constraints]]``) fd is the Baumgarte-stabilized q̈ of the KKT solve, the ODE
+``simulate`` integrates (docs/constraints.md), and each rollout's drift max |Φ| over its
+samples is :attr:`Rollouts.constraint_drift`.
 """
 
 from __future__ import annotations
@@ -56,6 +59,8 @@ class Rollouts:
     params: np.ndarray | None = None
     #: CPU seconds of this process (all its threads) over ``wall_time_s``
     cpu_time_s: float = 0.0
+    #: on a closed chain, each rollout's drift: max |Φ| over its samples (m, rad); else None
+    constraint_drift: np.ndarray | None = None
 
     @property
     def x(self) -> np.ndarray:
@@ -221,9 +226,6 @@ def rollouts(
     >>> r.q.shape, bool(r.success.all())
     ((2, 6, 1), True)
     """
-    from .constraints import require_unconstrained
-
-    require_unconstrained(model, "rollouts")
     if scheme not in RK_METHODS:
         raise UsageError(f"scheme: expected one of {', '.join(RK_METHODS)}, got {scheme!r}")
     if not (isinstance(threads, int) and threads >= 1):
@@ -282,6 +284,7 @@ def rollouts(
     tips = G[:3, 3::4].T.reshape(B, K + 1, 3)
     with np.errstate(invalid="ignore"):  # NaN compares False: not a success
         success = np.max(np.abs(traj), axis=(1, 2)) <= DIVERGENCE
+    drift = _constraint_drift(model, traj) if model.n_lambda else None
     return Rollouts(
         t=t_grid,
         q=traj[:, :, :n],
@@ -295,4 +298,17 @@ def rollouts(
         build_s=build_s,
         params=P,
         cpu_time_s=cpu,
+        constraint_drift=drift,
     )
+
+
+def _constraint_drift(model: Any, traj: np.ndarray) -> np.ndarray:
+    """Each rollout's max |Φ| over its samples (``traj`` B × (K + 1) × 2n), one mapped call."""
+    B, k1, n2 = traj.shape
+    n = n2 // 2
+    X = traj.reshape(B * k1, n2).T
+    phi = np.asarray(model.constraint_state.map(B * k1)(X[:n], X[n:])[0])
+    if not phi.size:
+        return np.zeros(B)
+    with np.errstate(invalid="ignore"):
+        return np.max(np.abs(phi).reshape(-1, B, k1), axis=(0, 2))

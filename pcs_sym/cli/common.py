@@ -109,8 +109,6 @@ def _refuse_constraints(cfg: Any, args: argparse.Namespace) -> None:
     command = getattr(args, "command", None)
     if command not in CONSTRAINED_COMMANDS:
         require_unconstrained(cfg, f"pcs-sym {command}")
-    elif getattr(args, "batch", None) is not None:
-        require_unconstrained(cfg, f"pcs-sym {command} --batch")
 
 
 def cli_model(args: argparse.Namespace, *, positive_mass: bool = True) -> Any:

@@ -212,6 +212,8 @@ def _cmd_batch(args: Any) -> dict[str, Any]:
         "failed": [int(b) for b in np.flatnonzero(~r.success)],
         "out": str(written),
     }
+    if r.constraint_drift is not None:  # closed chains: the worst rollout's max |Φ|
+        out["constraint_drift"] = float(np.max(r.constraint_drift))
     if not out["success"]:
         raise SolverError(f"simulate --batch: rollouts {out['failed']} diverged", state=out)
     return out
