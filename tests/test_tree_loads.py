@@ -471,3 +471,47 @@ def test_a_tendon_through_fixed_guides_only_is_refused(y_cfg, tmp_path, capsys):
     assert main(["info", "--config", str(path), "--json"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "expected a guide that moves with q" in err, err
+
+
+def test_render_draws_tendons_and_loads_on_every_body_at_their_world_points(y_cfg):
+    """The figure's tendon polyline and load arrows on a tree (guides on the trunk, a branch,
+    a body on the world and a body on the branch; loads on both branches), at a random q:
+    each guide at its body's world frame times its offset (:func:`frame_pose_world`,
+    1e-12 m), each load at its rod's point, a dead force as given in the world and a
+    follower force turned with its point's frame (1e-12)."""
+    from pcs_sym.render.mesh import Tube
+    from pcs_sym.render.scene import load_vectors
+    from pcs_sym.render.tendons import tendon_polylines
+
+    cfg, via = _tendon_tree(y_cfg)
+    data = cfg.to_dict()
+    f_dead, f_follow = [0.01, -0.02, 0.03], [0.0, 0.04, 0.0]
+    data["loads"] = [
+        {"kind": "point_wrench", "at": 0.05, "force": f_dead, "frame": "world", "rod": "left"},
+        {"kind": "tip_wrench", "force": f_follow, "frame": "body", "rod": "right"},
+    ]
+    model = pcs_sym.build_model(config_from_dict(data))
+    mdl = model.model
+    q = 0.3 * np.random.default_rng(5).standard_normal(mdl.n)
+    mesh = Tube(model, per_section=2, points_around=6).mesh(q)
+
+    def world(body, at=None):
+        return np.asarray(ca.evalf(frame_pose_world(mdl, ca.DM(q), body, at)))
+
+    expected = []
+    for v in via:
+        if v.get("body") == "anchor":
+            expected.append(np.add(ANCHOR, v["point"]))
+        elif "body" in v:
+            expected.append((world(v["body"]) @ [*v["point"], 1.0])[:3])
+        else:
+            expected.append((world(v.get("rod", "rod"), v["at"]) @ [*v["offset"], 1.0])[:3])
+    (drawn,) = tendon_polylines(model, mesh)
+    np.testing.assert_allclose(drawn, np.array(expected), rtol=0, atol=1e-12)
+    (p1, f1, m1), (p2, f2, m2) = load_vectors(model, mesh)
+    g_left, g_right = world("left", 0.05), world("right", L_B)
+    np.testing.assert_allclose(p1, g_left[:3, 3], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(f1, f_dead, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(p2, g_right[:3, 3], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(f2, g_right[:3, :3] @ f_follow, rtol=0, atol=1e-12)
+    assert np.all(m1 == 0) and np.all(m2 == 0)

@@ -89,7 +89,8 @@ class TubeMesh:
 
     ``points`` (P·K × 3, world), ``triangles`` (2K(P−1) × 3 vertex indices), ``X`` (P,),
     ``section`` (P,), ``p_W`` (P × 3, the centreline), ``R_W`` (P × 3 × 3), ``v_W``
-    (P × 3, centreline velocity), ``fields`` (name → (P,) or (P, k) arrays).
+    (P × 3, centreline velocity), ``fields`` (name → (P,) or (P, k) arrays), ``q`` (the
+    configuration).
     """
 
     points: np.ndarray
@@ -100,6 +101,8 @@ class TubeMesh:
     R_W: np.ndarray
     v_W: np.ndarray
     ring_size: int
+    #: the configuration (n,) the mesh was built at
+    q: np.ndarray
     fields: dict[str, np.ndarray] = field(default_factory=dict)
 
     def face_values(self, name: str) -> np.ndarray:
@@ -214,6 +217,7 @@ class Tube:
             v_W=v_W,
             ring_size=self.points_around,
             fields=fields,
+            q=q,
         )
 
 

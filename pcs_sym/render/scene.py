@@ -20,7 +20,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from ..atomic import save_figure
 from ..errors import UsageError
-from .adapter import base_pose, body_poses
+from .adapter import base_pose, body_poses, world_poses_function
 from .constraint_marks import draw_constraints
 from .mesh import FIELDS, Tube, TubeMesh
 from .tendons import tendon_polylines
@@ -91,17 +91,26 @@ def _triad(ax: Any, g: np.ndarray, length: float, label: str, **kw: Any) -> None
 
 
 def load_vectors(model: Any, mesh: TubeMesh) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """(point, force, moment) of every load on the ``[rod]``, world frame (a tree's loads
-    on other rods are not drawn)."""
-    R_r = base_pose(model)[:3, :3]
+    """(point, force, moment) of every load, world frame, at the configuration ``mesh.q``:
+    on the ``[rod]`` or on any rod of a tree (its point's pose through the tree's kinematics;
+    dead loads as given, follower loads turned with their point's frame)."""
+    loads = model.model.loads
+    if not loads:
+        return []
+    q = mesh.q
+    where = sorted({(int(ld.section), float(ld.s)) for ld in loads})
+    poses = model.cached("render_load_points", lambda: world_poses_function(model, [], where))
+    g_W = np.asarray(poses(q, np.zeros(int(model.n)))[0])
+    R_WB = base_pose(model)[:3, :3]
     out = []
-    for load in model.config.loads:
-        if load.rod != "rod":
-            continue
-        i = int(np.argmin(np.abs(mesh.X - load.at)))
-        f, m = np.asarray(load.force, dtype=float), np.asarray(load.moment, dtype=float)
-        R = {"base": R_r, "world": np.eye(3), "body": mesh.R_W[i]}[load.frame]
-        out.append((mesh.p_W[i], R @ f, R @ m))
+    for ld in loads:
+        j = where.index((int(ld.section), float(ld.s)))
+        g = g_W[:, 4 * j : 4 * j + 4]
+        if ld.body is not None:  # a follower wrench (m, f) in the point's body frame
+            m, f = g[:3, :3] @ np.asarray(ld.body[:3]), g[:3, :3] @ np.asarray(ld.body[3:])
+        else:  # a dead wrench, held in the base frame
+            m, f = R_WB @ np.asarray(ld.moment_base), R_WB @ np.asarray(ld.force_base)
+        out.append((g[:3, 3].copy(), f, m))
     return out
 
 
@@ -255,7 +264,7 @@ def draw_arm(
             sel = mesh.X <= act.until * (1 + 1e-12)
             c = p[sel] + np.einsum("pij,j->pi", mesh.R_W[sel], d)
             ax.plot(c[:, 0], c[:, 1], c[:, 2], color="tab:orange", lw=1.5)
-        for c in tendon_polylines(model, mesh) if on == "rod" else ():  # straight between guides
+        for c in tendon_polylines(model, mesh) if on == "rod" else ():  # every tendon, once
             ax.plot(c[:, 0], c[:, 1], c[:, 2], color="tab:orange", lw=1.5, marker="o", ms=3)
     if loads:
         vectors = load_vectors(model, mesh)
