@@ -372,16 +372,23 @@ def test_the_derivative_passes_follow_the_tree(tree3, rng):
         assert np.abs(mine - ref).max() <= 1e-12 * np.abs(ref).max()
 
 
-@pytest.mark.parametrize(
-    "args",
-    [
-        ["render", "--backend", "pyvista", "--out", "x.png"],
-        ["simulate", "--controller", "none", "--time", "0.004", "--animate", "x.gif"],
-    ],
-)
+@pytest.mark.parametrize("args", [["render", "--backend", "pyvista", "--out", "x.png"]])
 def test_what_does_not_draw_a_tree_exits_2(args, tmp_path, capsys, monkeypatch):
-    """PyVista and the animation do not draw a tree of rods yet: exit 2, one line."""
+    """PyVista does not draw a tree of rods yet: exit 2, one line."""
     monkeypatch.chdir(tmp_path)
     code = main([*args, "--config", str(EXAMPLE)])
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and "tree of rods" in err
+
+
+def test_simulate_animates_a_tree(tmp_path, capsys, monkeypatch):
+    """``simulate --animate`` on the Y-branch: exit 0 and a GIF of a frame per sample (0,
+    10 and 20 ms), the trunk and both branches drawn in each (docs/bodies.md)."""
+    from PIL import Image
+
+    monkeypatch.chdir(tmp_path)
+    args = ["simulate", "--controller", "none", "--time", "0.02", "--animate", "y.gif"]
+    code = main([*args, "--config", str(EXAMPLE)])
+    assert code == 0, capsys.readouterr().err
+    with Image.open(tmp_path / "y.gif") as gif:
+        assert gif.n_frames == 3

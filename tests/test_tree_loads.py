@@ -515,3 +515,64 @@ def test_render_draws_tendons_and_loads_on_every_body_at_their_world_points(y_cf
     np.testing.assert_allclose(p2, g_right[:3, 3], rtol=0, atol=1e-12)
     np.testing.assert_allclose(f2, g_right[:3, :3] @ f_follow, rtol=0, atol=1e-12)
     assert np.all(m1 == 0) and np.all(m2 == 0)
+
+
+def test_vtk_writes_every_rod_and_body_of_a_tree(y_cfg, tmp_path):
+    """``export_vtk`` on the Y-branch with a body on the world and one on a branch: per time
+    step a part per rod (the trunk, ``left``, ``right``) and one of the bodies; the left
+    branch's centreline at its point data ``X`` is its world frame's origin there
+    (:func:`frame_pose_world`, 1e-12 m), and each body's points lie on its default sphere
+    (radius 0.04 L about its centre of mass: its frame times ``com``, 1e-12 m)."""
+    import xml.etree.ElementTree as ET
+    from types import SimpleNamespace
+
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
+
+    from pcs_sym.render import export_vtk
+
+    cfg, _ = _tendon_tree(y_cfg)
+    model = pcs_sym.build_model(cfg)
+    mdl = model.model
+    rng = np.random.default_rng(8)
+    q = 0.3 * rng.standard_normal((2, mdl.n))
+    traj = SimpleNamespace(t=np.array([0.0, 0.1]), q=q, dq=np.zeros_like(q))
+    pvd = export_vtk(traj, model, tmp_path / "vtk")
+    sets = ET.parse(pvd).getroot().find("Collection").findall("DataSet")
+    files = [s.get("file") for s in sets]
+    assert files == [
+        f"arm{part}_{j:05d}.vtp" for j in range(2) for part in ("", "_left", "_right", "_bodies")
+    ]
+    assert [s.get("part") for s in sets] == ["0", "1", "2", "3"] * 2
+
+    def read(name):
+        reader = vtkXMLPolyDataReader()
+        reader.SetFileName(str(tmp_path / "vtk" / name))
+        reader.Update()
+        poly = reader.GetOutput()
+        xyz = vtk_to_numpy(poly.GetPoints().GetData())
+        data = poly.GetPointData()
+        return xyz, {
+            data.GetArrayName(i): vtk_to_numpy(data.GetArray(i))
+            for i in range(data.GetNumberOfArrays())
+        }
+
+    def world(body, at=None):
+        return np.asarray(ca.evalf(frame_pose_world(mdl, ca.DM(q[1]), body, at)))
+
+    xyz, data = read("arm_left_00001.vtp")
+    P = len(data["X"]) // 17  # 16 ring points + the centreline point per sample
+    X, centre = data["X"][-P:], xyz[-P:]
+    expected = np.array([world("left", float(x))[:3, 3] for x in X])
+    assert X[0] == 0.0 and X[-1] == pytest.approx(L_B, abs=1e-15)
+    np.testing.assert_allclose(centre, expected, rtol=0, atol=1e-12)
+    xyz, data = read("arm_bodies_00001.vtp")
+    radius = 0.04 * cfg.rod.length
+    clip, anchor = (
+        next(b for b in mdl.bodies + mdl.static_bodies if b.name == n) for n in ("clip", "anchor")
+    )
+    centres = [world("clip") @ [*clip.com, 1.0], np.append(np.add(ANCHOR, anchor.com), 1.0)]
+    for label, c in zip((1.0, 2.0), centres, strict=True):
+        pts = xyz[data["body"] == label]
+        assert len(pts) > 0
+        np.testing.assert_allclose(np.linalg.norm(pts - c[:3], axis=1), radius, rtol=0, atol=1e-12)

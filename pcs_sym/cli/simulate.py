@@ -121,8 +121,6 @@ def cmd_simulate(args: Any) -> dict[str, Any]:
             "cable-actuated law); drive cable or chamber actuators with `pcs-sym mpc`, "
             "or simulate them open loop with --controller none"
         )
-    if args.vtk and cfg.bodies:  # before the run (render/vtk_export.py says the same)
-        raise UsageError("--vtk: the VTK export does not write [[bodies]] yet (render draws them)")
     model = cli_model(args)
     ctrl = make_controller(args.controller, model, options_from(vars(args)), what="--controller")
     traj = simulate(

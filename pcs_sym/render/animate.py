@@ -79,22 +79,30 @@ def animate(
         raise UsageError("--animate: writing .mp4 needs ffmpeg on PATH; install it or use .gif")
     if len(traj.t) == 0:
         raise UsageError("traj: expected at least one sample")
-    model.model.refuse_tree("--animate")
     tube = tube or Tube(model, per_section=8, points_around=16)
+    # a tree of rods (docs/bodies.md): each rod body's tube too, on one colour scale
+    rods = [
+        Tube(model, per_section=8, points_around=16, rod=k) for k in range(1, len(model.model.rods))
+    ]
     idx = frame_indices(len(traj.t), frames)
     meshes = [tube.mesh(traj.q[k], traj.dq[k]) for k in idx]
-    norm = field_range(meshes, color, model.config.rod.sections)
-    centre, half = scene_limits(model, meshes)
+    others = [[r.mesh(traj.q[k], traj.dq[k]) for r in rods] for k in idx]
+    every = meshes + [m for frame in others for m in frame]
+    sections = model.model.sections
+    norm = field_range(every, color, sections)
+    centre, half = scene_limits(model, every)
     fig, ax = new_figure((5.5, 4.6))
     head = f"{title}  " if title else ""
     mappable = draw_arm(ax, model, meshes[0], color=color, norm=norm)
     cbar = fig.colorbar(mappable, ax=ax, shrink=0.6, label=color)
     if color == "section":
-        cbar.set_ticks(range(1, model.config.rod.sections + 1))
+        cbar.set_ticks(range(1, sections + 1))
 
     def update(j: int) -> list[Any]:
         ax.cla()
         draw_arm(ax, model, meshes[j], color=color, norm=norm)
+        for other in others[j]:
+            draw_arm(ax, model, other, color=color, norm=norm, frames=False, loads=False)
         draw_obstacles(ax, model, centre, half)
         draw_bodies(ax, model, traj.q[idx[j]])
         draw_constraints(ax, model, traj.q[idx[j]])

@@ -6,9 +6,13 @@ its points are the tube vertices (P rings of K) followed by the P centreline poi
 with point data ``X`` (m along the rod), ``section`` (1 … N), ``strain`` (ξ − ξ0, 6),
 ``velocity`` (ṗ_W, m/s), ``internal_wrench`` (the constitutive stress resultant
 Σ (ξ − ξ0) + Υ ξ̇ in the body frame, (m, f)); a tube vertex carries its ring's values.
-The ``.pvd`` lists the files with their times. meshio 5.3 writes neither ``.vtp`` nor
-``.pvd`` (its XML writer is ``.vtu`` only), hence ``vtk`` for the frames; the ``.pvd`` is a
-four-tag index, written with ``xml.etree``. Every file is written atomically.
+On a tree of rods each rod body's tube is a file of its own (``<name>_<rod>_*.vtp``), and
+the rigid bodies' shapes (:func:`pcs_sym.render.scene.body_surfaces`, as quads) one more
+(``<name>_bodies_*.vtp``, point data ``body``: 1 … the bodies, moving then static), each
+a ``part`` of the same time step. The ``.pvd`` lists the files with their times. meshio
+5.3 writes neither ``.vtp`` nor ``.pvd`` (its XML writer is ``.vtu`` only), hence ``vtk``
+for the frames; the ``.pvd`` is a four-tag index, written with ``xml.etree``. Every file
+is written atomically.
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ from ..errors import UsageError
 from .animate import frame_indices
 from .mesh import Tube, TubeMesh
 
-__all__ = ["export_vtk", "require_vtk", "POINT_DATA", "frame_polydata"]
+__all__ = ["export_vtk", "require_vtk", "POINT_DATA", "bodies_polydata", "frame_polydata"]
 
 #: Point-data arrays of every frame.
 POINT_DATA = ("X", "section", "strain", "velocity", "internal_wrench")
@@ -89,6 +93,45 @@ def frame_polydata(mesh: TubeMesh) -> Any:
     return poly
 
 
+def bodies_polydata(model: Any, q: Any) -> Any:
+    """The rigid bodies' shapes at q as one ``vtkPolyData`` of quads (the surface grids that
+    :func:`pcs_sym.render.scene.draw_bodies` draws), point data ``body`` (1, 2, …)."""
+    from .adapter import body_poses
+    from .scene import body_surfaces
+
+    ns, vtkPoints, vtkCellArray, vtkPolyData, _ = require_vtk()
+    L = float(model.config.rod.length)
+    moving = list(zip(model.model.bodies, body_poses(model, q), strict=True))
+    static = [(b, np.asarray(b.offset)) for b in model.model.static_bodies]
+    xyz, quads, label = [], [], []
+    start = 0
+    for i, (body, g_WB) in enumerate(moving + static):
+        for grid in body_surfaces(body, g_WB, 0.04 * L):
+            a, b = grid.shape[1:]
+            xyz.append(grid.reshape(3, -1).T)
+            k = start + np.arange(a * b).reshape(a, b)
+            quads.append(
+                np.stack([k[:-1, :-1], k[1:, :-1], k[1:, 1:], k[:-1, 1:]], -1).reshape(-1, 4)
+            )
+            label.append(np.full(a * b, i + 1.0))
+            start += a * b
+    points = vtkPoints()
+    points.SetData(ns.numpy_to_vtk(np.ascontiguousarray(np.vstack(xyz), dtype=float), deep=True))
+    conn = np.vstack(quads)
+    polys = vtkCellArray()
+    polys.SetData(
+        ns.numpy_to_vtkIdTypeArray(np.arange(0, 4 * len(conn) + 1, 4, dtype=np.int64), deep=True),
+        ns.numpy_to_vtkIdTypeArray(np.ascontiguousarray(conn.ravel(), dtype=np.int64), deep=True),
+    )
+    poly = vtkPolyData()
+    poly.SetPoints(points)
+    poly.SetPolys(polys)
+    arr = ns.numpy_to_vtk(np.concatenate(label), deep=True)
+    arr.SetName("body")
+    poly.GetPointData().AddArray(arr)
+    return poly
+
+
 def _write_vtp(poly: Any, path: Path) -> None:
     *_, vtkXMLPolyDataWriter = require_vtk()
     with atomic_path(path) as tmp:
@@ -129,20 +172,36 @@ def export_vtk(
     out = Path(folder)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--vtk: expected a folder, got an existing file {out}")
-    model.model.refuse_tree("--vtk")
-    if model.model.bodies or model.model.static_bodies:
-        raise UsageError("--vtk: the VTK export does not write [[bodies]] yet (render draws them)")
     require_vtk()
     out.mkdir(parents=True, exist_ok=True)
     tube = tube or Tube(model, per_section=8, points_around=16)
+    rods = model.model.rods  # a tree: the [rod] first, then each rod body
+    tubes = [("", tube)] + [
+        (f"_{rods[r].name}", Tube(model, per_section=8, points_around=16, rod=r))
+        for r in range(1, len(rods))
+    ]
+    has_bodies = bool(model.model.bodies or model.model.static_bodies)
     root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order="LittleEndian")
     collection = ET.SubElement(root, "Collection")
     for j, k in enumerate(frame_indices(len(traj.t), frames)):
-        file = f"{name}_{j:05d}.vtp"
-        _write_vtp(frame_polydata(tube.mesh(traj.q[k], traj.dq[k])), out / file)
-        ET.SubElement(
-            collection, "DataSet", timestep=repr(float(traj.t[k])), group="", part="0", file=file
-        )
+        written = []
+        for suffix, t in tubes:
+            file = f"{name}{suffix}_{j:05d}.vtp"
+            _write_vtp(frame_polydata(t.mesh(traj.q[k], traj.dq[k])), out / file)
+            written.append(file)
+        if has_bodies:
+            file = f"{name}_bodies_{j:05d}.vtp"
+            _write_vtp(bodies_polydata(model, traj.q[k]), out / file)
+            written.append(file)
+        for part, file in enumerate(written):
+            ET.SubElement(
+                collection,
+                "DataSet",
+                timestep=repr(float(traj.t[k])),
+                group="",
+                part=str(part),
+                file=file,
+            )
     ET.indent(root)
     pvd = out / f"{name}.pvd"
     write_text(pvd, '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n")
