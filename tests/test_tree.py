@@ -372,13 +372,27 @@ def test_the_derivative_passes_follow_the_tree(tree3, rng):
         assert np.abs(mine - ref).max() <= 1e-12 * np.abs(ref).max()
 
 
-@pytest.mark.parametrize("args", [["render", "--backend", "pyvista", "--out", "x.png"]])
-def test_what_does_not_draw_a_tree_exits_2(args, tmp_path, capsys, monkeypatch):
-    """PyVista does not draw a tree of rods yet: exit 2, one line."""
-    monkeypatch.chdir(tmp_path)
-    code = main([*args, "--config", str(EXAMPLE)])
-    err = capsys.readouterr().err.strip()
-    assert code == 2 and len(err.splitlines()) == 1 and "tree of rods" in err
+def test_pyvista_draws_the_branches(tmp_path, capsys):
+    """``render --backend pyvista`` on the Y-branch: exit 0, and the picture differs from
+    that of the trunk alone (the branches' bodies removed) on more than 1 % of its pixels."""
+    import pyvista  # noqa: F401  (the test extra installs it)
+    from matplotlib.image import imread
+
+    from pcs_sym.render.pyvista_backend import render_pyvista
+
+    out = tmp_path / "cli.png"
+    args = ["render", "--backend", "pyvista", "--out", str(out), "--config", str(EXAMPLE)]
+    assert main(args) == 0, capsys.readouterr().err
+    data = pcs_sym.load_config(EXAMPLE).to_dict()
+    trunk = {k: v for k, v in data.items() if k not in ("bodies", "joints", "actuators", "loads")}
+    pictures = []
+    for name, d in (("tree", data), ("trunk", trunk)):
+        model = pcs_sym.build_model(pcs_sym.config_from_dict(d))
+        path = render_pyvista(model, path=tmp_path / f"{name}.png", window_size=(320, 240))
+        pictures.append(imread(path))
+    A, B = pictures
+    assert A.shape == B.shape == (240, 320, A.shape[2])
+    assert np.mean(np.any(np.abs(A - B) > 0.05, axis=2)) > 0.01
 
 
 def test_simulate_animates_a_tree(tmp_path, capsys, monkeypatch):

@@ -15,9 +15,9 @@ import numpy as np
 
 from ..atomic import atomic_path
 from ..errors import UsageError
-from .adapter import base_pose
+from .adapter import base_pose, body_poses
 from .mesh import Tube
-from .scene import check_field, field_range, load_vectors, scene_limits
+from .scene import body_surfaces, check_field, field_range, load_vectors, scene_limits
 from .tendons import tendon_polylines
 
 __all__ = ["render_pyvista"]
@@ -33,6 +33,17 @@ def _pyvista() -> Any:
     return pyvista
 
 
+def _tube_surface(pv: Any, mesh: Any, color: str) -> Any:
+    """A tube mesh as PyVista PolyData with its end caps, ``color`` as cell data."""
+    K, P = mesh.ring_size, len(mesh.X)
+    tri = np.hstack([np.full((len(mesh.triangles), 1), 3), mesh.triangles])
+    caps = np.array([[K, *range(K)], [K, *range((P - 1) * K, P * K)]])
+    surface = pv.PolyData(mesh.points, faces=np.concatenate([tri.ravel(), caps.ravel()]))
+    ring = np.asarray(mesh.fields[color])
+    surface.cell_data[color] = np.concatenate([mesh.face_values(color), ring[[0, -1]]])
+    return surface
+
+
 def render_pyvista(
     model: Any,
     q: Any = None,
@@ -43,54 +54,55 @@ def render_pyvista(
     tube: Tube | None = None,
     window_size: tuple[int, int] = (800, 640),
 ) -> Path:
-    """Write a PNG of the arm at q with PyVista (tube, frames, cables, loads).
+    """Write a PNG of the arm at q with PyVista (every rod's tube, the rigid bodies' shapes,
+    frames, cables, tendons, loads).
 
     ``view`` = (azimuth, elevation) in degrees, as matplotlib's: the camera looks at the
     scene's centre from direction (cos el cos az, cos el sin az, sin el).
     """
     check_field(color)
-    model.model.refuse_tree("--backend pyvista")
-    if model.model.bodies or model.model.static_bodies:
-        raise UsageError(
-            "--backend: pyvista does not draw [[bodies]] yet; use --backend matplotlib"
-        )
     pv = _pyvista()
     tube = tube or Tube(model)
-    mesh = tube.mesh(model.zeros() if q is None else q)
-    K, P = mesh.ring_size, len(mesh.X)
-    tri = np.hstack([np.full((len(mesh.triangles), 1), 3), mesh.triangles])
-    caps = np.array([[K, *range(K)], [K, *range((P - 1) * K, P * K)]])
-    faces = np.concatenate([tri.ravel(), caps.ravel()])
-    surface = pv.PolyData(mesh.points, faces=faces)
-    ring = np.asarray(mesh.fields[color])
-    surface.cell_data[color] = np.concatenate([mesh.face_values(color), ring[[0, -1]]])
-    norm = field_range([mesh], color, model.config.rod.sections)
+    q = model.zeros() if q is None else q
+    mesh = tube.mesh(q)
+    # a tree of rods (docs/bodies.md): each rod body's tube too, on one colour scale
+    rods = model.model.rods
+    others = [Tube(model, rod=k).mesh(q) for k in range(1, len(rods))]
+    names = ["rod", *(rods[k].name for k in range(1, len(rods)))]
+    meshes = [mesh, *others]
+    norm = field_range(meshes, color, model.model.sections)
     L = float(model.config.rod.length)
+    cabled = any(a.kind not in ("generalized", "joint") for a in model.config.actuators)
     try:
         plotter = pv.Plotter(off_screen=True, window_size=list(window_size))
         cmap = "tab10" if color == "section" else "viridis"
-        plotter.add_mesh(
-            surface,
-            scalars=color,
-            cmap=cmap,
-            clim=(norm.vmin, norm.vmax),
-            smooth_shading=True,
-            opacity=0.6
-            if any(a.kind not in ("generalized", "joint") for a in model.config.actuators)
-            else 1.0,
-            scalar_bar_args={"title": color},
-        )
+        for k, each in enumerate(meshes):
+            plotter.add_mesh(
+                _tube_surface(pv, each, color),
+                scalars=color,
+                cmap=cmap,
+                clim=(norm.vmin, norm.vmax),
+                smooth_shading=True,
+                opacity=0.6 if cabled else 1.0,
+                scalar_bar_args={"title": color},
+                show_scalar_bar=k == 0,
+            )
+        static = [(b, np.asarray(b.offset)) for b in model.model.static_bodies]
+        for body, g_WB in list(zip(model.model.bodies, body_poses(model, q), strict=True)) + static:
+            for X, Y, Z in body_surfaces(body, g_WB, 0.04 * L):
+                plotter.add_mesh(pv.StructuredGrid(X, Y, Z), color="purple", smooth_shading=True)
         g_WT = np.eye(4)
         g_WT[:3, :3], g_WT[:3, 3] = mesh.R_W[-1], mesh.p_W[-1]
         for g, length in ((np.eye(4), 0.3 * L), (base_pose(model), 0.2 * L), (g_WT, 0.2 * L)):
             for j, c in enumerate(("red", "green", "blue")):
                 o = g[:3, 3]
                 plotter.add_lines(np.array([o, o + length * g[:3, j]]), color=c, width=4)
-        for act in model.config.actuators:
+        for act in model.config.actuators:  # each cable along its own rod's tube
             if act.kind in ("generalized", "tendon", "joint"):
                 continue
-            sel = mesh.X <= act.until * (1 + 1e-12)
-            pts = mesh.p_W[sel] + np.einsum("pij,j->pi", mesh.R_W[sel], np.asarray(act.offset))
+            on = meshes[names.index(act.rod)]
+            sel = on.X <= act.until * (1 + 1e-12)
+            pts = on.p_W[sel] + np.einsum("pij,j->pi", on.R_W[sel], np.asarray(act.offset))
             plotter.add_mesh(pv.lines_from_points(pts), color="orange", line_width=4)
         for pts in tendon_polylines(model, mesh):
             plotter.add_mesh(pv.lines_from_points(pts), color="orange", line_width=4)
@@ -105,7 +117,7 @@ def render_pyvista(
                         scale=0.3 * L * np.linalg.norm(vec) / scale,
                     )
                     plotter.add_mesh(arrow, color=c)
-        centre, half = scene_limits(model, [mesh])
+        centre, half = scene_limits(model, meshes)
         az, el = np.radians(view[0]), np.radians(view[1])
         direction = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
         plotter.camera_position = [tuple(centre + 4.0 * half * direction), tuple(centre), (0, 0, 1)]
