@@ -70,7 +70,7 @@ def require_unconstrained(model: Any, what: str) -> None:
         raise UsageError(
             f"{what}: closed chains ([[constraints]]) are not supported here yet "
             "(statics, modes, simulate, check, render, reach, workspace, export, branches, "
-            "codegen and mpc are; docs/constraints.md)"
+            "codegen, identify and mpc are; docs/constraints.md)"
         )
 
 

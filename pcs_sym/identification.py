@@ -17,6 +17,11 @@ sampled trajectory (t, q, u) — q only, no measured q̇ or q̈ —
    residual (they assume uncorrelated residuals; the filtered residuals are
    correlated over about a filter time constant, so read them as a lower bound).
 
+On a closed chain (``[[constraints]]``) Y and τ of every sample are first projected onto
+the motions the constraints allow, P(q) = I − A⁺A (:mod:`pcs_sym.constraint_projection`),
+which removes the unknown constraint forces Aᵀλ: P Y Θ = P τ; the base parameters are
+those of the projected regressor.
+
 A regressor that is rank-deficient on the base parameters (a too-short or
 constant trajectory) is an error, never an estimate. The built-in demo
 (:func:`simulate_excitation`) integrates the closed loop with the model's
@@ -35,6 +40,7 @@ import scipy.linalg
 import scipy.signal
 
 from .config_motors import input_widths
+from .constraint_projection import constraint_projectors
 from .errors import UsageError
 from .functions import PCSModel
 from .regressor import random_states, stack_regressor
@@ -242,6 +248,9 @@ def base_parameters(
         samples = max(8, int(np.ceil(4 * p / max(model.n, 1))))
     q, dq, ddq = random_states(model, samples, seed, strain_range=strain_range)
     A = stack_regressor(model, q, dq, ddq)
+    if model.n_lambda:  # a closed chain: the equations free of the constraint forces
+        n = model.n
+        A = (constraint_projectors(model, q) @ A.reshape(samples, n, -1)).reshape(samples * n, -1)
     return base_parameters_from_matrix(A, model.theta_names, rtol, structural_zeros(model))
 
 
@@ -531,6 +540,9 @@ def _regression_data(
         tau = tau + np.einsum("ntu,tu->tn", B, u)
     if model.has_state_force:  # contact, joint limits: known forces of the state, not in Θ
         tau = tau + np.asarray(model.state_force.map(T)(q_s.T, dq.T), dtype=float).T
+    if model.n_lambda:  # a closed chain: P Y Θ = P τ, free of λ (module docstring)
+        P = constraint_projectors(model, q_s)
+        Y, tau = P @ Y, (P @ tau[:, :, None])[:, :, 0]
     if not (np.isfinite(cutoff_hz) and 0 < cutoff_hz < fs / 2):
         raise UsageError(
             f"cutoff_hz: expected 0 < cutoff < {fs / 2:g} Hz (Nyquist), got {cutoff_hz}"
@@ -745,9 +757,6 @@ def identify(
     >>> bool(r.base_error < 1e-4)
     True
     """
-    from .constraints import require_unconstrained
-
-    require_unconstrained(model, "identify")
     t, q, u = check_data(model, t, q, u)
     fs = 1.0 / float(np.mean(np.diff(t)))
     cutoff = min(fs / 5.0, 20.0) if cutoff_hz is None else float(cutoff_hz)
@@ -864,6 +873,47 @@ def identified_dynamics(model: PCSModel, theta: Any) -> ca.Function:
     return ca.Function("fd_hat", [qm, dqm, um], [ddq], ["q", "dq", "u"], ["ddq"])
 
 
+def _constrained_identified(model: PCSModel, theta: Any) -> ca.Function:
+    """``f(x, u) -> ẋ`` of a closed chain with parameters Θ̂: M̂ and ĥ from the regressor
+    (:func:`identified_dynamics`), then the model's Baumgarte KKT rows
+    (:func:`pcs_sym.constraint_terms.constrained_acceleration`) with M̂ in their solve."""
+    from .constraint_terms import constrained_acceleration
+
+    q, dq, u = model.q, model.dq, model.u  # the symbols of the model's constraint terms
+    ddqs = ca.SX.sym("ddq", model.n)
+    tau = ca.mtimes(model.Y(q, dq, ddqs), ca.DM(np.asarray(theta, dtype=float)))
+    M_hat = ca.jacobian(tau, ddqs)
+    rhs = _known_force(model, q, dq, u) - ca.substitute(tau, ddqs, ca.DM.zeros(model.n))
+    ldl = ca.ldl(M_hat)
+    ddq = constrained_acceleration(model.constraint_terms, ca.ldl_solve(rhs, *ldl), ldl)[0]
+    return ca.Function("f_hat", [ca.vertcat(q, dq), u], [ca.vertcat(dq, ddq)])
+
+
+def _simulate_constrained(
+    model: PCSModel, theta: Any, t: np.ndarray, u: np.ndarray, x0: np.ndarray
+) -> tuple[bool, str, np.ndarray]:
+    """(success, message, q on t) of the identified closed chain from x0 under u, linear
+    between samples: CasADi's CVODES (rtol 1e-8, atol 1e-10) on its Baumgarte ODE, one
+    call per sample interval (the input's corners are the intervals' ends)."""
+    f_hat = _constrained_identified(model, theta)
+    x, s, h = ca.SX.sym("x", 2 * model.n), ca.SX.sym("s"), ca.SX.sym("h")
+    ua, ub = ca.SX.sym("ua", model.n_u), ca.SX.sym("ub", model.n_u)
+    ode = {"x": x, "t": s, "p": ca.vertcat(ua, ub, h), "ode": f_hat(x, ua + s / h * (ub - ua))}
+    opts = {"abstol": 1e-10, "reltol": 1e-8}
+    dt = float(t[1] - t[0])
+    X = np.zeros((t.size, 2 * model.n))
+    X[0] = x0
+    try:
+        step = ca.integrator("validate", "cvodes", ode, 0.0, dt, opts)
+        for k in range(t.size - 1):
+            p = np.concatenate([u[k], u[k + 1], [dt]])
+            X[k + 1] = np.asarray(step(x0=X[k], p=p)["xf"], dtype=float).ravel()
+    except RuntimeError as exc:
+        return False, str(exc).strip().splitlines()[-1], X[:, : model.n]
+    ok = bool(np.all(np.isfinite(X)))
+    return ok, "CVODES reached the end" if ok else "non-finite state", X[:, : model.n]
+
+
 def validate(
     model: PCSModel,
     result: IdentificationResult,
@@ -920,10 +970,15 @@ def validate(
 
     _, dq0, _ = estimate_derivatives(t, q, window=st["window"], polyorder=st["polyorder"])
     x0 = np.concatenate([q[0], dq0[0]])
-    sol = solve_ivp(f, (t[0], t[-1]), x0, method="BDF", t_eval=t, rtol=1e-8, atol=1e-10, jac=jac)
-    ok = bool(sol.success) and sol.y.shape[1] == t.size and bool(np.all(np.isfinite(sol.y)))
-    message = str(sol.message)
-    q_sim = sol.y[:n].T if ok else q
+    if model.n_lambda:  # a closed chain: the identified M̂ in the model's KKT rows
+        ok, message, q_sim = _simulate_constrained(model, result.theta_estimate, t, u, x0)
+    else:
+        sol = solve_ivp(
+            f, (t[0], t[-1]), x0, method="BDF", t_eval=t, rtol=1e-8, atol=1e-10, jac=jac
+        )
+        ok = bool(sol.success) and sol.y.shape[1] == t.size and bool(np.all(np.isfinite(sol.y)))
+        message = str(sol.message)
+        q_sim = sol.y[:n].T if ok else q
     out["simulation_success"] = ok
     if ok:
         out["simulation_nrmse"] = float(np.sqrt(np.mean((q_sim - q) ** 2)) / np.sqrt(np.mean(q**2)))

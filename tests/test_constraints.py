@@ -304,9 +304,10 @@ def test_modes_on_the_constraint_manifold():
 
 
 def test_commands_without_constraints_refuse_a_closed_chain(capsys):
-    """identify does not carry constraints yet: exit 2 with one line."""
-    config = ["--config", "examples/pinned_arm.toml", "--json"]
-    for args in (["identify", "--time", "0.2", "--samples", "200"],):
+    """paper (the paper's experiments on its single rod) does not carry constraints: exit 2
+    with one line."""
+    config = ["--config", "examples/pinned_arm.toml"]
+    for args in (["paper", "--out", "paper-out"],):
         code = main([*args, *config])
         err = capsys.readouterr().err.strip()
         assert code == 2 and len(err.splitlines()) == 1 and "closed chains" in err

@@ -1,8 +1,9 @@
 """Every tree, joint and loop example through the downstream commands (docs/bodies.md,
 docs/constraints.md, "what is built"): `info`, `check`, `statics`, `modes` and `simulate`
 exit 0 on each, `check`'s
-skew-symmetry, regressor and energy residuals within its tolerances; `identify` on the
-examples with a loop is a one-line exit 2 (without actuators: tests/test_identification_tree.py); a
+skew-symmetry, regressor and energy residuals within its tolerances; a too short `identify`
+demo on the examples with a loop is a one-line exit 2 (the identification on a loop:
+tests/test_identify_loops.py; without actuators: tests/test_identification_tree.py); a
 `sweep` of statics jobs on a tree or a loop gives the example's own equilibrium."""
 
 import json
@@ -67,11 +68,11 @@ def test_info_and_check_pass_on_each_example(example, capsys):
 
 
 @pytest.mark.parametrize("example", ["pinned_arm", "parallel_robot"])
-def test_identify_on_a_loop_is_one_line_exit_2(example, capsys):
+def test_a_too_short_identify_on_a_loop_is_one_line_exit_2(example, capsys):
     config = str(EXAMPLES / f"{example}.toml")
     assert main(["identify", "--config", config, "--time", "0.2", "--samples", "200"]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "identify" in err and "Traceback" not in err
+    assert len(err.splitlines()) == 1 and "too short" in err and "Traceback" not in err
 
 
 @pytest.mark.parametrize("example", ["y_branch", "pinned_arm", "parallel_robot"])

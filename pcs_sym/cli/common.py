@@ -100,6 +100,7 @@ CONSTRAINED_COMMANDS = (
     "export",
     "branches",
     "codegen",
+    "identify",
 )
 
 
