@@ -53,7 +53,8 @@ def test_identify_recovers_the_other_robots_stiffness_and_platform_mass(robots):
     (measured ≤ 2.3e-4) and its platform's mass within 1e-3 (measured 2.3e-4), from the
     nominal model's prior 30 % and 60 % away; the held-out torque residual below 1e-3 of τ
     (measured 1e-4). The sections' rotary inertia ρ I is poorly determined on the loop
-    (relative errors of order 1, noise-free; docs/constraints.md)."""
+    (relative errors above 0.3, noise-free; measured 1.9–3.9): docs/identification.md says
+    so, and this assertion makes it change when it improves."""
     model, other, data = robots
     r = identify(model, data.t, data.q, data.u, theta_true=other.theta_nominal)
     errors = dict(zip(r.theta_names, r.relative_errors, strict=True))
@@ -61,6 +62,7 @@ def test_identify_recovers_the_other_robots_stiffness_and_platform_mass(robots):
     assert len(stiff) == 12
     assert max(errors[k] for k in stiff) < 2e-3
     assert errors["platform.m"] < 1e-3
+    assert max(errors[k] for k in errors if k.endswith(".rho_Iz")) > 0.3
     prior = dict(zip(r.theta_names, model.theta_nominal, strict=True))
     assert abs(prior["platform.m"] - 0.05) < 1e-12
     held = simulate_excitation(other, time=1.0, samples=1000, seed=3)
