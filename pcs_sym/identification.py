@@ -540,9 +540,11 @@ def _regression_data(
         tau = tau + np.einsum("ntu,tu->tn", B, u)
     if model.has_state_force:  # contact, joint limits: known forces of the state, not in Θ
         tau = tau + np.asarray(model.state_force.map(T)(q_s.T, dq.T), dtype=float).T
+    rank = float(model.n)  # independent equations per sample
     if model.n_lambda:  # a closed chain: P Y Θ = P τ, free of λ (module docstring)
         P = constraint_projectors(model, q_s)
         Y, tau = P @ Y, (P @ tau[:, :, None])[:, :, 0]
+        rank = float(np.mean(np.trace(P, axis1=1, axis2=2)))  # rank of a projector
     if not (np.isfinite(cutoff_hz) and 0 < cutoff_hz < fs / 2):
         raise UsageError(
             f"cutoff_hz: expected 0 < cutoff < {fs / 2:g} Hz (Nyquist), got {cutoff_hz}"
@@ -560,6 +562,7 @@ def _regression_data(
             "(rank-deficient: the trajectory is too short)"
         )
     info = {"window": w, "polyorder": polyorder, "cutoff_hz": cutoff_hz, "trimmed": trim}
+    info["equations_per_sample"] = round(rank, 6)
     return Yf[keep], tauf[keep], keep, info
 
 
@@ -649,9 +652,10 @@ def _relative_errors(estimate: np.ndarray, true: np.ndarray) -> np.ndarray:
 
 
 def _whitened_solve(
-    A: np.ndarray, b: np.ndarray, n: int, weighted: bool
+    A: np.ndarray, b: np.ndarray, n: int, weighted: bool, rank_per_sample: float | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray, float]:
-    """(Weighted) least squares A z ≈ b with rows cycling over n coordinates.
+    """(Weighted) least squares A z ≈ b with rows cycling over n coordinates, of which
+    ``rank_per_sample`` (default n) are independent (the residual's degrees of freedom).
 
     Returns z, its standard errors, the per-coordinate weights, the condition number
     of the weighted, column-scaled A, the weighted residual and its relative norm.
@@ -676,7 +680,8 @@ def _whitened_solve(
         floor = 1e-12 * max(float(tau_rms.max()), 1e-300)
         weights = 1.0 / np.maximum(sigma, np.maximum(1e-6 * tau_rms, floor))
     rw = As @ z - bw
-    dof = max(As.shape[0] - As.shape[1], 1)
+    rows = As.shape[0] if rank_per_sample is None else K * rank_per_sample
+    dof = max(rows - As.shape[1], 1.0)
     s2 = float(rw @ rw) / dof
     Rinv = scipy.linalg.solve_triangular(R, np.eye(R.shape[0]))
     se = np.sqrt(s2 * np.sum(Rinv**2, axis=1)) / scale
@@ -783,7 +788,7 @@ def identify(
             f"identify: {A.shape[0]} equations for {base.rank} base parameters "
             "(rank-deficient: the trajectory is too short)"
         )
-    z, se, weights, cond, _, rel = _whitened_solve(A, b, n, weighted)
+    z, se, weights, cond, _, rel = _whitened_solve(A, b, n, weighted, info["equations_per_sample"])
     if not cond <= max_condition:
         raise UsageError(
             f"identify: the regressor is rank-deficient on the {base.rank} base parameters "
@@ -928,7 +933,8 @@ def validate(
     ``torque_nrmse``: RMS of τ_f − Y_f Θ̂ over RMS of τ_f (τ = B u + F + Q_c; both
     filtered and trimmed as in :func:`identify`, with its settings).
     ``simulation_nrmse``: the identified model (:func:`identified_dynamics`)
-    integrated (scipy BDF with the Jacobian −M̂⁻¹ ∂r/∂x) under the held-out u (linear between
+    integrated (scipy BDF with the Jacobian −M̂⁻¹ ∂r/∂x; on a closed chain CasADi's CVODES
+    with M̂ in the model's Baumgarte KKT rows) under the held-out u (linear between
     samples) from the held-out initial state (q[0], and q̇[0] from the
     Savitzky–Golay estimate); RMS of q_sim − q over RMS of q.
     """

@@ -90,3 +90,20 @@ def test_simulate_batch_on_a_closed_chain(tmp_path, cli_json):
     # rk4 at its default step (0.9 of the stability limit) drifts more (measured 2.0e-7)
     assert drift.shape == (2,) and np.all(drift < 1e-6)
     assert printed["constraint_drift"] == float(drift.max())
+
+
+def test_simulate_batch_refuses_the_dae_route(tmp_path, capsys):
+    """``--batch`` integrates the Baumgarte ODE: ``--constraints dae`` (or any other value)
+    is one line and exit 2, before anything runs."""
+    from pcs_sym.cli import main
+
+    batch = tmp_path / "in.npz"
+    np.savez(batch, x0=np.zeros((1, 24)), u=TENSIONS[:1])
+    for value in ("dae", "bogus"):
+        args = ["simulate", "--config", CONFIG, "--batch", str(batch), "--out"]
+        code = main(
+            [*args, str(tmp_path / "o.npz"), "--controller", "none", "--constraints", value]
+        )
+        err = capsys.readouterr().err.strip()
+        assert code == 2 and len(err.splitlines()) == 1 and "--constraints" in err
+        assert not (tmp_path / "o.npz").exists()

@@ -372,37 +372,61 @@ def test_the_derivative_passes_follow_the_tree(tree3, rng):
         assert np.abs(mine - ref).max() <= 1e-12 * np.abs(ref).max()
 
 
-def test_pyvista_draws_the_branches(tmp_path, capsys):
-    """``render --backend pyvista`` on the Y-branch: exit 0, and the picture differs from
-    that of the trunk alone (the branches' bodies removed) on more than 1 % of its pixels."""
-    import pyvista  # noqa: F401  (the test extra installs it)
-    from matplotlib.image import imread
+def test_pyvista_draws_the_branches(tmp_path, capsys, monkeypatch):
+    """``render --backend pyvista`` on the Y-branch: exit 0, and the plotter receives each
+    rod's tube: for the trunk and both branches a surface whose points are that rod's tube
+    at the statics-free q = 0."""
+    import pyvista
 
+    from pcs_sym.render.mesh import Tube
     from pcs_sym.render.pyvista_backend import render_pyvista
 
     out = tmp_path / "cli.png"
     args = ["render", "--backend", "pyvista", "--out", str(out), "--config", str(EXAMPLE)]
     assert main(args) == 0, capsys.readouterr().err
-    data = pcs_sym.load_config(EXAMPLE).to_dict()
-    trunk = {k: v for k, v in data.items() if k not in ("bodies", "joints", "actuators", "loads")}
-    pictures = []
-    for name, d in (("tree", data), ("trunk", trunk)):
-        model = pcs_sym.build_model(pcs_sym.config_from_dict(d))
-        path = render_pyvista(model, path=tmp_path / f"{name}.png", window_size=(320, 240))
-        pictures.append(imread(path))
-    A, B = pictures
-    assert A.shape == B.shape == (240, 320, A.shape[2])
-    assert np.mean(np.any(np.abs(A - B) > 0.05, axis=2)) > 0.01
+    drawn = []
+    add_mesh = pyvista.Plotter.add_mesh
+
+    def spy(self, mesh, *a, **kw):
+        drawn.append(np.asarray(getattr(mesh, "points", np.zeros((0, 3)))))
+        return add_mesh(self, mesh, *a, **kw)
+
+    monkeypatch.setattr(pyvista.Plotter, "add_mesh", spy)
+    model = pcs_sym.build_model(pcs_sym.load_config(EXAMPLE))
+    render_pyvista(model, path=tmp_path / "tree.png", window_size=(320, 240))
+    rods = model.model.rods
+    assert len(rods) == 3
+    for k in range(len(rods)):
+        tube = Tube(model, rod=k).mesh(model.zeros()).points
+        assert any(p.shape == tube.shape and np.allclose(p, tube, atol=1e-12) for p in drawn), k
 
 
 def test_simulate_animates_a_tree(tmp_path, capsys, monkeypatch):
     """``simulate --animate`` on the Y-branch: exit 0 and a GIF of a frame per sample (0,
-    10 and 20 ms), the trunk and both branches drawn in each (docs/bodies.md)."""
+    10 and 20 ms), each frame drawing the trunk's and both branches' tubes (the meshes the
+    frames hand to ``draw_arm`` start at each rod's first section)."""
+    import importlib
+
     from PIL import Image
 
+    anim = importlib.import_module("pcs_sym.render.animate")  # the module, not the function
+
+    first_sections = []
+    draw_arm = anim.draw_arm
+
+    def spy(ax, model, mesh, **kw):
+        first_sections.append(int(mesh.section[0]))
+        return draw_arm(ax, model, mesh, **kw)
+
+    monkeypatch.setattr(anim, "draw_arm", spy)
     monkeypatch.chdir(tmp_path)
     args = ["simulate", "--controller", "none", "--time", "0.02", "--animate", "y.gif"]
     code = main([*args, "--config", str(EXAMPLE)])
     assert code == 0, capsys.readouterr().err
     with Image.open(tmp_path / "y.gif") as gif:
         assert gif.n_frames == 3
+    rods = pcs_sym.build_model(pcs_sym.load_config(EXAMPLE)).model.rods
+    firsts = [r.first for r in rods]
+    assert len(set(firsts)) == 3
+    for f in firsts:  # the first (colour-bar) draw, then every frame: each rod at least 3 times
+        assert first_sections.count(f) >= 3, (f, first_sections)

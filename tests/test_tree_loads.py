@@ -519,7 +519,8 @@ def test_render_draws_tendons_and_loads_on_every_body_at_their_world_points(y_cf
 
 def test_vtk_writes_every_rod_and_body_of_a_tree(y_cfg, tmp_path):
     """``export_vtk`` on the Y-branch with a body on the world and one on a branch: per time
-    step a part per rod (the trunk, ``left``, ``right``) and one of the bodies; the left
+    step a part per rod (the trunk, ``left`` as rod 1, ``right`` as rod 2) and one of the
+    bodies; the left
     branch's centreline at its point data ``X`` is its world frame's origin there
     (:func:`frame_pose_world`, 1e-12 m), and each body's points lie on its default sphere
     (radius 0.04 L about its centre of mass: its frame times ``com``, 1e-12 m)."""
@@ -541,7 +542,7 @@ def test_vtk_writes_every_rod_and_body_of_a_tree(y_cfg, tmp_path):
     sets = ET.parse(pvd).getroot().find("Collection").findall("DataSet")
     files = [s.get("file") for s in sets]
     assert files == [
-        f"arm{part}_{j:05d}.vtp" for j in range(2) for part in ("", "_left", "_right", "_bodies")
+        f"arm{part}_{j:05d}.vtp" for j in range(2) for part in ("", "_rod1", "_rod2", "_rigid")
     ]
     assert [s.get("part") for s in sets] == ["0", "1", "2", "3"] * 2
 
@@ -560,13 +561,13 @@ def test_vtk_writes_every_rod_and_body_of_a_tree(y_cfg, tmp_path):
     def world(body, at=None):
         return np.asarray(ca.evalf(frame_pose_world(mdl, ca.DM(q[1]), body, at)))
 
-    xyz, data = read("arm_left_00001.vtp")
+    xyz, data = read("arm_rod1_00001.vtp")
     P = len(data["X"]) // 17  # 16 ring points + the centreline point per sample
     X, centre = data["X"][-P:], xyz[-P:]
     expected = np.array([world("left", float(x))[:3, 3] for x in X])
     assert X[0] == 0.0 and X[-1] == pytest.approx(L_B, abs=1e-15)
     np.testing.assert_allclose(centre, expected, rtol=0, atol=1e-12)
-    xyz, data = read("arm_bodies_00001.vtp")
+    xyz, data = read("arm_rigid_00001.vtp")
     radius = 0.04 * cfg.rod.length
     clip, anchor = (
         next(b for b in mdl.bodies + mdl.static_bodies if b.name == n) for n in ("clip", "anchor")

@@ -171,6 +171,11 @@ def _cmd_batch(args: Any) -> dict[str, Any]:
     for option in ("rtol", "atol", "animate", "vtk"):
         if getattr(args, option) is not None:
             raise UsageError(f"--{option}: not with --batch (fixed steps; arrays in --out)")
+    if args.constraints != "baumgarte":
+        raise UsageError(
+            f"--constraints: --batch integrates the Baumgarte ODE (fixed-step RK), expected "
+            f"baumgarte, got {args.constraints!r}"
+        )
     if not (np.isfinite(args.time) and args.time > 0):
         raise UsageError(f"--time: expected a positive duration (s), got {args.time}")
     if args.threads < 1:
@@ -210,8 +215,9 @@ def _cmd_batch(args: Any) -> dict[str, Any]:
         "failed": [int(b) for b in np.flatnonzero(~r.success)],
         "out": str(written),
     }
-    if r.constraint_drift is not None:  # closed chains: the worst rollout's max |Φ|
-        out["constraint_drift"] = float(np.max(r.constraint_drift))
+    if r.constraint_drift is not None:  # closed chains: the worst finite rollout's max |Φ|
+        finite = r.constraint_drift[np.isfinite(r.constraint_drift)]
+        out["constraint_drift"] = float(finite.max()) if finite.size else None
     if not out["success"]:
         raise SolverError(f"simulate --batch: rollouts {out['failed']} diverged", state=out)
     return out

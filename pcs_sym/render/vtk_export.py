@@ -6,13 +6,14 @@ its points are the tube vertices (P rings of K) followed by the P centreline poi
 with point data ``X`` (m along the rod), ``section`` (1 … N), ``strain`` (ξ − ξ0, 6),
 ``velocity`` (ṗ_W, m/s), ``internal_wrench`` (the constitutive stress resultant
 Σ (ξ − ξ0) + Υ ξ̇ in the body frame, (m, f)); a tube vertex carries its ring's values.
-On a tree of rods each rod body's tube is a file of its own (``<name>_<rod>_*.vtp``), and
-the rigid bodies' shapes (:func:`pcs_sym.render.scene.body_surfaces`, as quads) one more
-(``<name>_bodies_*.vtp``, point data ``body``: 1 … the bodies, moving then static), each
-a ``part`` of the same time step. The ``.pvd`` lists the files with their times. meshio
-5.3 writes neither ``.vtp`` nor ``.pvd`` (its XML writer is ``.vtu`` only), hence ``vtk``
-for the frames; the ``.pvd`` is a four-tag index, written with ``xml.etree``. Every file
-is written atomically.
+On a tree of rods each rod body's tube is a file of its own (``<name>_rod<k>_*.vtp``, k the
+rod's index in ``[[bodies]]`` order of the rods, 1 for the first rod body), and the rigid
+bodies' shapes (:func:`pcs_sym.render.scene.body_surfaces`, as quads) one more
+(``<name>_rigid_*.vtp``, point data ``body``: 1 … the bodies, moving then static), each a
+``part`` of the same time step (rod names stay out of file names: any string is a name).
+The ``.pvd`` lists the files with their times. meshio 5.3 writes neither ``.vtp`` nor
+``.pvd`` (its XML writer is ``.vtu`` only), hence ``vtk`` for the frames; the ``.pvd`` is a
+four-tag index, written with ``xml.etree``. Every file is written atomically.
 """
 
 from __future__ import annotations
@@ -177,7 +178,7 @@ def export_vtk(
     tube = tube or Tube(model, per_section=8, points_around=16)
     rods = model.model.rods  # a tree: the [rod] first, then each rod body
     tubes = [("", tube)] + [
-        (f"_{rods[r].name}", Tube(model, per_section=8, points_around=16, rod=r))
+        (f"_rod{r}", Tube(model, per_section=8, points_around=16, rod=r))
         for r in range(1, len(rods))
     ]
     has_bodies = bool(model.model.bodies or model.model.static_bodies)
@@ -190,7 +191,7 @@ def export_vtk(
             _write_vtp(frame_polydata(t.mesh(traj.q[k], traj.dq[k])), out / file)
             written.append(file)
         if has_bodies:
-            file = f"{name}_bodies_{j:05d}.vtp"
+            file = f"{name}_rigid_{j:05d}.vtp"
             _write_vtp(bodies_polydata(model, traj.q[k]), out / file)
             written.append(file)
         for part, file in enumerate(written):
