@@ -1,11 +1,10 @@
 """Batched rollouts on closed chains (``pcs_sym.rollouts``, ``simulate --batch``).
 
 On a closed chain fd is the Baumgarte-stabilized q̈ of the KKT solve (docs/constraints.md),
-so each rollout integrates the ODE ``simulate`` does. References: each rollout's own
-``simulate`` run with the same scheme and step (equal to round-off), CasADi's CVODES at
-rtol 1e-10 on that ODE (rk4's error falls at its order 4 under halving the step), and the
-constraint itself: the
-platform stays welded to every rod's tip (max |Φ| on the output grid).
+so each rollout integrates the ODE ``simulate`` does. References: classical RK4 written in
+the test with the same step on that fd (equal to round-off), CasADi's CVODES at rtol 1e-10
+on that ODE (rk4's error falls at its order 4 under halving the step), and the constraint
+itself: the platform stays welded to every rod's tip (max |Φ| on the output grid).
 """
 
 from __future__ import annotations
@@ -36,21 +35,30 @@ def parallel():
     return model, X0, r
 
 
-def test_each_rollout_equals_its_own_simulate_run(parallel):
-    """Same scheme, step and held input: the batch is each run of ``simulate`` (1e-12)."""
+def test_each_rollout_is_classical_rk4_on_the_constrained_fd(parallel):
+    """Same scheme, step and held input: each rollout is the classical RK4 written here on
+    ẋ = (q̇, fd(q, q̇, u)) with the model's constrained fd (1e-12 in q, and in the tip
+    through ``tip_pose``)."""
     model, X0, r = parallel
-    assert r.success.all() and r.steps_per_sample == round(DT_OUT / DT)
+    S = round(DT_OUT / DT)
+    assert r.success.all() and r.steps_per_sample == S
+    n = model.n
+
+    def f(x, u):
+        return np.concatenate([x[n:], np.asarray(model.fd(x[:n], x[n:], u)).ravel()])
+
     for b, u in enumerate(TENSIONS):
-        tr = simulate(
-            closed_loop(model, ConstantInput(tuple(u))),
-            T,
-            x0=X0[b],
-            method="rk4",
-            dt=DT,
-            dt_out=DT_OUT,
-        )
-        assert np.max(np.abs(r.q[b] - tr.q)) < 1e-12
-        assert np.max(np.abs(r.tip_position[b] - tr.tip_position)) < 1e-12
+        x = X0[b].copy()
+        for k in range(1, len(r.t)):
+            for _ in range(S):
+                k1 = f(x, u)
+                k2 = f(x + 0.5 * DT * k1, u)
+                k3 = f(x + 0.5 * DT * k2, u)
+                k4 = f(x + DT * k3, u)
+                x = x + DT / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            assert np.max(np.abs(r.q[b, k] - x[:n])) < 1e-12
+        tip = np.asarray(model.tip_pose(x[:n]))[:3, 3]
+        assert np.max(np.abs(r.tip_position[b, -1] - tip)) < 1e-12
 
 
 def test_rollouts_hold_the_welds_and_converge_to_cvodes(parallel):
