@@ -14,7 +14,7 @@ import numpy as np
 
 from ..algorithms.kinematics import locations, rod_poses
 
-__all__ = ["world_poses_function", "base_pose", "body_poses"]
+__all__ = ["world_poses_function", "base_pose", "body_poses", "bodies_in_world"]
 
 
 def base_pose(model: Any) -> np.ndarray:
@@ -60,3 +60,10 @@ def body_poses(model: Any, q: Any) -> list[np.ndarray]:
     g_W = np.asarray(poses(q, np.zeros(int(model.n)))[0])
     k = [where.index((int(b.section), float(b.s))) for b in bodies]
     return [g_W[:, 4 * j : 4 * j + 4] @ b.offset for j, b in zip(k, bodies, strict=True)]
+
+
+def bodies_in_world(model: Any, q: Any) -> list[tuple[Any, np.ndarray]]:
+    """(body, g_WB) of every rigid body at q: the moving ones (:func:`body_poses`), then
+    those fixed to the world (their ``offset`` is their world pose)."""
+    moving = list(zip(model.model.bodies, body_poses(model, q), strict=True))
+    return moving + [(b, np.asarray(b.offset)) for b in model.model.static_bodies]

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..atomic import atomic_path
 from ..errors import UsageError
-from .adapter import base_pose, body_poses
+from .adapter import base_pose, bodies_in_world
 from .mesh import Tube
 from .scene import body_surfaces, check_field, field_range, load_vectors, scene_limits
 from .tendons import tendon_polylines
@@ -87,8 +87,7 @@ def render_pyvista(
                 scalar_bar_args={"title": color},
                 show_scalar_bar=k == 0,
             )
-        static = [(b, np.asarray(b.offset)) for b in model.model.static_bodies]
-        for body, g_WB in list(zip(model.model.bodies, body_poses(model, q), strict=True)) + static:
+        for body, g_WB in bodies_in_world(model, q):
             for X, Y, Z in body_surfaces(body, g_WB, 0.04 * L):
                 plotter.add_mesh(pv.StructuredGrid(X, Y, Z), color="purple", smooth_shading=True)
         g_WT = np.eye(4)

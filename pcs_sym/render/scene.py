@@ -20,7 +20,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from ..atomic import save_figure
 from ..errors import UsageError
-from .adapter import base_pose, body_poses, world_poses_function
+from .adapter import base_pose, bodies_in_world, world_poses_function
 from .constraint_marks import draw_constraints
 from .mesh import FIELDS, Tube, TubeMesh
 from .tendons import tendon_polylines
@@ -198,9 +198,7 @@ def draw_bodies(ax: Any, model: Any, q: Any) -> None:
     """The rigid bodies (``[[bodies]]``) at q as shaded surfaces, with their frames (the
     static bodies, fixed to the world, at their world pose)."""
     L = float(model.config.rod.length)
-    static = [(b, np.asarray(b.offset)) for b in model.model.static_bodies]
-    moving = list(zip(model.model.bodies, body_poses(model, q), strict=True))
-    for body, g_WB in moving + static:
+    for body, g_WB in bodies_in_world(model, q):
         for X, Y, Z in body_surfaces(body, g_WB, 0.04 * L):
             ax.plot_surface(X, Y, Z, color="tab:purple", alpha=0.8, linewidth=0, shade=True)
         _triad(ax, g_WB, 0.1 * L, body.name)

@@ -97,16 +97,14 @@ def frame_polydata(mesh: TubeMesh) -> Any:
 def bodies_polydata(model: Any, q: Any) -> Any:
     """The rigid bodies' shapes at q as one ``vtkPolyData`` of quads (the surface grids that
     :func:`pcs_sym.render.scene.draw_bodies` draws), point data ``body`` (1, 2, …)."""
-    from .adapter import body_poses
+    from .adapter import bodies_in_world
     from .scene import body_surfaces
 
     ns, vtkPoints, vtkCellArray, vtkPolyData, _ = require_vtk()
     L = float(model.config.rod.length)
-    moving = list(zip(model.model.bodies, body_poses(model, q), strict=True))
-    static = [(b, np.asarray(b.offset)) for b in model.model.static_bodies]
     xyz, quads, label = [], [], []
     start = 0
-    for i, (body, g_WB) in enumerate(moving + static):
+    for i, (body, g_WB) in enumerate(bodies_in_world(model, q)):
         for grid in body_surfaces(body, g_WB, 0.04 * L):
             a, b = grid.shape[1:]
             xyz.append(grid.reshape(3, -1).T)
