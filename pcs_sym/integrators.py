@@ -402,23 +402,31 @@ def canonical_rhs(loop: Any) -> ca.Function:
 
     i.e. B u + Cᵀ q̇ − N 𝒢 − K q − (V + D) q̇ + F with every generalized force of ``id``.
     M, C and id are the model's library functions (MX calling per-section SX kernels,
-    :func:`pcs_sym.codegen.library_functions`); the law u(t, x), ż(t, x) is SX.
+    :func:`pcs_sym.codegen.library_functions`); the law u(t, x), ż(t, x) is SX. On a
+    closed chain ṗ = M q̈ + (C + Cᵀ) q̇ with q̈ the library's Baumgarte fd, which carries
+    the constraint force −M⁻¹Aᵀλ (docs/constraints.md).
     """
     memo, key = _pass_memo(loop), "canon"
     if key in memo:
         return memo[key]
     model = loop.model
     n, n_z = model.n, loop.n_z
-    lib = _library(loop, names=CANONICAL_FUNCTIONS)
+    closed = bool(model.n_lambda)
+    lib = _library(loop, names=CANONICAL_FUNCTIONS + (("fd",) if closed else ()))
     t, q, dq, z, x, u, z_dot = loop_symbols(model, loop.controller)
     Bu = ca.mtimes(model.B(q), u) if model.n_u else ca.SX.zeros(n)
-    law = ca.Function("cl_canon_law", [t, x], [Bu, ca.densify(z_dot)], {"cse": True})
+    u = ca.densify(u) if model.n_u else ca.SX(0, 1)
+    law = ca.Function("cl_canon_law", [t, x], [Bu, u, ca.densify(z_dot)], {"cse": True})
     tm, w = ca.MX.sym("t"), ca.MX.sym("w", 2 * n + n_z)
     qm, pm, zm = w[:n], w[n : 2 * n], w[2 * n :]
-    v = ca.solve(lib["M"](qm), pm, "ldl")
-    Bu_m, zd = law(tm, ca.vertcat(qm, v, zm))
+    M = lib["M"](qm)
+    v = ca.solve(M, pm, "ldl")
+    Bu_m, u_m, zd = law(tm, ca.vertcat(qm, v, zm))
     C = lib["C"](qm, v)
-    p_dot = Bu_m - lib["id"](qm, v, ca.MX.zeros(n)) + ca.mtimes(C + C.T, v)
+    if closed:  # ṗ = M q̈ + Ṁ q̇ with q̈ the Baumgarte fd (its KKT rows: −Aᵀλ in ṗ)
+        p_dot = ca.mtimes(M, lib["fd"](qm, v, u_m)) + ca.mtimes(C + C.T, v)
+    else:
+        p_dot = Bu_m - lib["id"](qm, v, ca.MX.zeros(n)) + ca.mtimes(C + C.T, v)
     g = ca.Function("cl_canon", [tm, w], [ca.vertcat(v, p_dot, zd)], ["t", "w"], ["w_dot"])
     memo[key] = g
     return g
@@ -556,7 +564,9 @@ def _linked(
     """``make()``, over compiled kernels (:mod:`pcs_sym.kernel_library`, some maybe still
     compiling: :func:`_compiled` waits for them) above :data:`FLAT_MAX_SECTIONS` sections;
     with the library to link against (or None)."""
-    if loop.model.model.sections <= FLAT_MAX_SECTIONS:
+    # a closed chain's jac_fd is CasADi's AD through the KKT solve, which externals without
+    # derivatives (the linked kernels) do not allow: one library, kernels inlined
+    if loop.model.model.sections <= FLAT_MAX_SECTIONS or loop.model.n_lambda:
         return make(), None
     kernels = KernelLibrary(_cache_root(cache) / "kernels")
     try:
@@ -1380,13 +1390,22 @@ def _dae_functions(loop: Any) -> dict[str, ca.Function]:
     (:func:`pcs_sym.codegen.library_functions`, jacobian "sweep"); the law's B(q) u(t, x)
     is differentiated through :class:`~pcs_sym.algorithms.derivatives.TangentPlant` (as for
     ``jac_cl_f``), ż(t, x) symbolically, joined by the chain rule.
+
+    On a closed chain a = (q̈, λ) (the kept rows) and the Baumgarte KKT rows join the
+    residual (index 1: ∂/∂a is [[M, Aᵀ], [A, 0]], regular; docs/constraints.md):
+
+        0 = id(q, q̇, q̈) − B u + Aᵀ λ,   0 = A q̈ − γ,   γ = −Ȧ q̇ − 2α Φ̇ − β² Φ,
+
+    the rows and their derivatives by CasADi's AD of the model's SX constraint terms.
     """
     model = loop.model
     n, n_z = model.n, loop.n_z
+    m = len(model.constraint_terms.keep) if model.n_lambda else 0
     nx = 2 * n + n_z
     lib = _library(loop, "sweep", ("id", "jac_id"))
-    t, x, a = ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("a", n)
-    out = ca.MX.sym("out_r", nx + n)
+    t, x, alg = ca.MX.sym("t"), ca.MX.sym("x", nx), ca.MX.sym("a", n + m)
+    a, lam = alg[:n], alg[n:]
+    out = ca.MX.sym("out_r", nx + n + m)
     q, dq = x[:n], x[n : 2 * n]
     Bu_m = ca.mtimes(model.B(q), _law_u(loop, t, x)) if model.n_u else ca.MX(n, 1)
     Bu_t, Bu_x = ca.jacobian(Bu_m, t), ca.jacobian(Bu_m, x)
@@ -1394,26 +1413,55 @@ def _dae_functions(loop: Any) -> dict[str, ca.Function]:
     z_s = _law_z(loop)(ts, xs)
     z_law = ca.Function("dae_z", [ts, xs], [z_s, ca.jacobian(z_s, ts), ca.jacobian(z_s, xs)])
     zd, Z_t, Z_x = z_law(t, x)
-    r = ca.vertcat(dq, a, zd, lib["id"](q, dq, a) - Bu_m)
-    f = ca.Function("dae_f", [t, x, a], [r], ["t", "x", "a"], ["r"])
-    tau_q, tau_dq, M = lib["jac_id"](q, dq, a, out[nx:])
+    tau_q, tau_dq, M = lib["jac_id"](q, dq, a, out[nx : nx + n])
     tau_x = ca.horzcat(tau_q, tau_dq, ca.MX(n, n_z))
+    tau = lib["id"](q, dq, a) - Bu_m
+    rows_x, rows_a, rows = ca.MX(m, nx), ca.MX(m, n + m), ca.MX(m, 1)
+    if m:
+        kkt = _kkt_rows(model)(q, dq, a, lam)
+        tau = tau + kkt[0]
+        rows = kkt[1]
+        tau_x = tau_x + ca.horzcat(kkt[2], ca.MX(n, n + n_z))
+        rows_x = ca.horzcat(kkt[3], kkt[4], ca.MX(m, n_z))
+        rows_a = ca.horzcat(kkt[5], ca.MX(m, m))
+    r = ca.vertcat(dq, a, zd, tau, rows)
+    f = ca.Function("dae_f", [t, x, alg], [r], ["t", "x", "a"], ["r"])
     J_x = ca.vertcat(
         ca.horzcat(ca.MX(n, n), ca.MX.eye(n), ca.MX(n, n_z)),
         ca.MX(n, nx),
         Z_x,
         tau_x - Bu_x,
+        rows_x,
     )
-    J_a = ca.vertcat(ca.MX(n, n), ca.MX.eye(n), ca.MX(n_z, n), M)
-    J_t = ca.vertcat(ca.MX(2 * n, 1), Z_t, -Bu_t)
+    A_T = rows_a[:, :n].T
+    J_a = ca.vertcat(
+        ca.MX(n, n + m),
+        ca.horzcat(ca.MX.eye(n), ca.MX(n, m)),
+        ca.MX(n_z, n + m),
+        ca.horzcat(M, A_T),
+        rows_a,
+    )
+    J_t = ca.vertcat(ca.MX(2 * n, 1), Z_t, -Bu_t, ca.MX(m, 1))
     jac = ca.Function(
         "jac_dae_f",
-        [t, x, a, out],
+        [t, x, alg, out],
         [ca.densify(J_t), ca.densify(J_x), ca.densify(J_a)],
         ["t", "x", "a", "out_r"],
         ["jac_r_t", "jac_r_x", "jac_r_a"],
     )
     return {"dae_f": f, "jac_dae_f": jac}
+
+
+def _kkt_rows(model: Any) -> ca.Function:
+    """(Aᵀλ, A q̈ − γ, ∂(Aᵀλ)/∂q, ∂(A q̈ − γ)/∂q, ∂(A q̈ − γ)/∂q̇, A) of a closed chain's kept
+    rows at (q, q̇, q̈, λ): SX of the model's constraint terms (small, kinematic)."""
+    terms = model.constraint_terms
+    q, dq = model.q, model.dq
+    ddq, lam = ca.SX.sym("ddq", model.n), ca.SX.sym("lam", len(terms.keep))
+    force = ca.mtimes(terms.A.T, lam)
+    rows = ca.mtimes(terms.A, ddq) - terms.gamma()
+    outs = [force, rows, ca.jacobian(force, q), ca.jacobian(rows, q), ca.jacobian(rows, dq)]
+    return ca.Function("kkt_rows", [q, dq, ddq, lam], [*outs, terms.A], {"cse": True})
 
 
 def compile_dae(loop: Any, *, cache: Path | str | None = None) -> tuple[ca.Function, bool, float]:
@@ -1442,6 +1490,11 @@ def run_idas(
     n, nx = loop.model.n, loop.nx
     f, cached, seconds = compile_dae(loop)
     a0 = np.asarray(loop.f(0.0, x0)).ravel()[n : 2 * n]
+    if loop.model.n_lambda:  # λ of the KKT solve at x0 (consistent)
+        from .constrained_dae import consistent_multipliers
+
+        u0 = np.asarray(loop.u(0.0, x0)).ravel()
+        a0 = np.concatenate([a0, consistent_multipliers(loop.model, x0[:n], x0[n : 2 * n], u0)])
     extras = {
         "compile_time_s": seconds,
         "build_s": time.perf_counter() - t_build,
@@ -1458,7 +1511,7 @@ def run_idas(
     }
 
     def dae(s: Any, scale: Any, t0: Any) -> dict[str, Any]:
-        x, a = ca.MX.sym("x", nx), ca.MX.sym("a", n)
+        x, a = ca.MX.sym("x", nx), ca.MX.sym("a", len(a0))
         r = f(t0 + scale * s, x, a)
         frozen = ca.mmax(ca.fabs(x)) > DIVERGENCE  # beyond it: ẋ = 0, a = 0
         ode = ca.if_else(frozen, ca.MX.zeros(nx), scale * r[:nx])

@@ -21,7 +21,6 @@ import casadi as ca
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau, solve_ivp
 
-from .constraints import require_unconstrained
 from .control.loop import loop_symbols
 from .errors import UsageError
 from .functions import PCSModel
@@ -75,12 +74,6 @@ DEFAULT_METHOD = "auto"
 #: Methods that take a fixed step ``dt``.
 FIXED_STEP_METHODS = ("rk4", "rk38", "gauss")
 METHODS = (*SCIPY_METHODS, *CASADI_METHODS, *COMPILED_METHODS)
-#: The compiled methods that refuse a closed chain, and why: the others integrate the
-#: Baumgarte ODE's fd (docs/constraints.md), these a form of their own without its rows.
-UNCONSTRAINED_METHODS = {
-    "gauss": "its canonical form (q, p = M q̇) has no constraint rows",
-    "idas-dae": "its implicit residual has no constraint rows; use --constraints dae",
-}
 #: How a closed chain is integrated (docs/constraints.md): the Baumgarte ODE or IDAS's DAE.
 CONSTRAINT_METHODS = ("baumgarte", "dae")
 #: Default tolerances of the adaptive methods (the paper's): relative and absolute.
@@ -285,8 +278,8 @@ def simulate(
         VM and the compiled "adams", "bdf", "dopri5": :mod:`pcs_sym.method_cost`, from the
         spectrum at x0, T, ``rtol`` and the cache; ``extras["method_chosen"]``,
         ``["method_reason"]`` and ``["method_estimates_s"]`` say which and why; the decision
-        is part of ``wall_time_s``). On a closed chain every method but "gauss" and
-        "idas-dae" (:data:`UNCONSTRAINED_METHODS`: UsageError) integrates the Baumgarte fd.
+        is part of ``wall_time_s``). On a closed chain every method integrates the
+        Baumgarte fd ("gauss" in (q, p), "idas-dae" with q̈ and λ algebraic).
     dt_out : float
         Output sampling period (the paper: 1 ms).
     compiled : bool or CompiledModel
@@ -361,8 +354,6 @@ def simulate(
         raise UsageError(
             f"constraints: expected one of {', '.join(CONSTRAINT_METHODS)}, got {constraints!r}"
         )
-    if model.n_lambda and method in UNCONSTRAINED_METHODS:
-        require_unconstrained(model, f"method {method!r} ({UNCONSTRAINED_METHODS[method]})")
     if method in COMPILED_METHODS and method != "auto":  # before anything is compiled
         from .integrators import refuse_dropped_contact
 

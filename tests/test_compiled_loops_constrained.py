@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 import pcs_sym
-from pcs_sym.cli import main
 from pcs_sym.codegen import BuildOptions, compile_model, library_functions, verify
 from pcs_sym.config import config_from_dict, load_config
 from pcs_sym.simulate import closed_loop, simulate
@@ -95,15 +94,52 @@ def test_fixed_step_methods_conserve_the_undamped_chains_energy(undamped_pin, me
     assert np.max(np.abs(energy[:, 0] - energy[0, 0])) < 1e-9 * kinetic_max
 
 
-def test_gauss_and_idas_dae_refuse_a_closed_chain(undamped_pin, capsys):
-    _, loop, _ = undamped_pin
-    for method in ("gauss", "idas-dae"):
-        with pytest.raises(ValueError, match="closed chains"):
-            simulate(loop, 0.1, method=method)
-    args = ["simulate", "--config", "examples/pinned_arm.toml", "--method", "gauss"]
-    code = main([*args, "--controller", "none", "--time", "0.01", "--json"])
-    err = capsys.readouterr().err.strip()
-    assert code == 2 and len(err.splitlines()) == 1 and "closed chains" in err
+def test_idas_dae_equals_cvodes_on_the_closed_chain(undamped_pin):
+    """IDAS on the implicit residual with the KKT rows (algebraic q̈ and λ) equals CVODES on
+    the Baumgarte ODE (measured 1.4e-9 in q, drift 4e-14)."""
+    model, loop, ref = undamped_pin
+    tr = simulate(loop, T, method="idas-dae", rtol=1e-10, atol=1e-12, dt_out=DT_OUT)
+    _agrees(tr, ref, model.model.length)
+
+
+def test_gauss_on_the_closed_chain_equals_cvodes_and_keeps_its_energy(undamped_pin):
+    """``gauss`` in (q, p = M q̇) with ṗ = M q̈ + Ṁ q̇, q̈ the Baumgarte fd: equal to CVODES
+    (measured 2.4e-9 in q at dt = 1e-4 s) and E(t) − E(0) below 1e-9 of the largest kinetic
+    energy (measured 3.4e-13)."""
+    model, loop, ref = undamped_pin
+    tr = simulate(loop, T, method="gauss", dt=1e-4, dt_out=DT_OUT)
+    _agrees(tr, ref, model.model.length)
+    pairs = zip(tr.q, tr.dq, strict=True)
+    energy = np.array([np.asarray(model.energy(q, v)[:2]).ravel() for q, v in pairs])
+    assert np.max(energy[:, 1]) > 0.1
+    assert np.max(np.abs(energy[:, 0] - energy[0, 0])) < 1e-9 * np.max(energy[:, 1])
+
+
+def test_dae_residual_of_a_closed_chain_vanishes_on_the_kkt_solution(parallel):
+    """The idas-dae residual is zero at the model's own (q̈, λ) of the Baumgarte KKT system
+    (its SX fd and constraint forces), and its hand-built Jacobian equals CasADi's AD of the
+    residual (VM, 1e-9 relative), at random states."""
+    from pcs_sym.integrators import _dae_functions
+
+    model, loop, _ = parallel
+    fns = _dae_functions(loop)
+    f, jac = fns["dae_f"], fns["jac_dae_f"]
+    t, x, a = (ca.MX.sym(k, *f.size_in(i)) for i, k in enumerate(("t", "x", "a")))
+    ad = ca.Function("ad", [t, x, a], [ca.jacobian(f(t, x, a), v) for v in (t, x, a)])
+    keep = model.constraint_terms.keep
+    n = model.n
+    for q, dq, _ in _random_states(model, np.random.default_rng(3)):
+        xs = np.concatenate([q, dq])
+        u = np.asarray(loop.u(0.0, xs)).ravel()
+        ddq = np.asarray(model.fd(q, dq, u)).ravel()
+        lam = np.asarray(model.constraint_forces(q, dq, u)).ravel()[keep]
+        alg = np.concatenate([ddq, lam])
+        r = np.asarray(f(0.0, xs, alg)).ravel()
+        scale = np.max(np.abs(np.asarray(model.M(q)) @ ddq))
+        assert np.max(np.abs(r[2 * n :])) < 1e-9 * scale
+        for got, want in zip(jac(0.0, xs, alg, r), ad(0.0, xs, alg), strict=True):
+            got, want = np.asarray(got), np.asarray(want)
+            assert np.max(np.abs(got - want)) <= 1e-9 * max(np.max(np.abs(want)), 1.0)
 
 
 def _random_states(model, rng, k=4):
