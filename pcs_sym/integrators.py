@@ -103,7 +103,6 @@ __all__ = [
     "run_cvodes",
     "run_idas",
     "compile_dae",
-    "refuse_dropped_contact",
     "check_step_budget",
     "step_cost",
     "MAX_FIXED_STEPS",
@@ -1607,7 +1606,6 @@ def choose_auto(loop: Any, x0: np.ndarray, T: float, rtol: float) -> tuple[Any, 
     if model.has_state_force:  # RK4's limit also with every contact point pressed in
         pressed = np.linalg.eigvals(contact_aware_jacobian(loop, A, x0))
         limit = min(limit, stability_limit(pressed)["dt_limit_s"])
-    compiled_ok = not (model.has_state_force and model.model.sections > FLAT_MAX_SECTIONS)
     from .sundials import MAX_ADAPTIVE_STEPS
 
     return choose_by_cost(
@@ -1617,39 +1615,12 @@ def choose_auto(loop: Any, x0: np.ndarray, T: float, rtol: float) -> tuple[Any, 
         int(model.fd.n_instructions()),
         loop_cached=loop_cached(loop),
         rk_limit_s=limit,
-        compiled_ok=compiled_ok,
         max_fixed_steps=MAX_FIXED_STEPS,
         embedded_cached=embedded_cached(loop),
         max_adaptive_steps=MAX_ADAPTIVE_STEPS,
         rosenbrock_cached=embedded_cached(loop, method="ros4"),
         modal=modal_amplitudes(A, x0, xdot0, model.n),
     )
-
-
-def refuse_dropped_contact(model: Any, method: str) -> None:
-    """:class:`UsageError` when ``method`` would run a closed loop without the contact terms.
-
-    The compiled library (:func:`pcs_sym.codegen.library_functions`) has no contact terms:
-    "gauss" (canonical form from its M, C, id) and "idas-dae" (its id) always, and every
-    compiled method above :data:`FLAT_MAX_SECTIONS` sections (``cl_f`` calls its fd). Only
-    the flat ``cl_f`` (the model's own fd, contact included) keeps the obstacles; the same
-    for joint limits.
-    """
-    if not model.has_state_force:
-        return
-    library_only = method in (*GAUSS_METHODS, *IDAS_METHODS)
-    if library_only or model.model.sections > FLAT_MAX_SECTIONS:
-        why = (
-            f"{method} runs the compiled library"
-            if library_only
-            else f"above {FLAT_MAX_SECTIONS} sections the compiled loop calls the library"
-        )
-        raise UsageError(
-            f"--method {method}: [[obstacles]] and joint limits need the contact and limit "
-            f"terms, and {why}, which has none; use BDF, Radau, cvodes or idas (or rk4, rk38, "
-            "adams, bdf up to "
-            f"{FLAT_MAX_SECTIONS} sections)"
-        )
 
 
 def contact_stiffness_bound(model: Any, q: np.ndarray) -> np.ndarray | None:

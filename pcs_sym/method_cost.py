@@ -216,7 +216,6 @@ def estimate_costs(
     *,
     loop_cached: bool,
     rk_limit_s: float,
-    compiled_ok: bool = True,
     max_fixed_steps: float = 1e7,
     embedded_cached: bool = False,
     max_adaptive_steps: float = 1e6,
@@ -227,9 +226,8 @@ def estimate_costs(
 
     ``instructions``: SX instructions of ``fd``; ``loop_cached``: the compiled loop is in the
     cache (no build); ``rk_limit_s``: RK4's stability limit at x0
-    (:func:`pcs_sym.integrators.stability_limit`); ``compiled_ok`` False leaves only the VM
-    (obstacles above the flat loop's size: the compiled library has no contact terms);
-    ``embedded_cached``: dopri5's library is in the cache, ``rosenbrock_cached`` ros4's;
+    (:func:`pcs_sym.integrators.stability_limit`); ``embedded_cached``: dopri5's library is
+    in the cache, ``rosenbrock_cached`` ros4's;
     ``modal``: :func:`modal_amplitudes` at x0 (None: every mode at |λ|max, amplitude 1).
     rk4 is estimated but never available (module docstring).
     """
@@ -238,9 +236,6 @@ def estimate_costs(
     build = 0.0 if loop_cached else LOOP_BUILD_S
     out = []
     for m in CANDIDATES:
-        if m != "cvodes" and not compiled_ok:
-            out.append(MethodCost(m, 0.0, np.inf, np.inf, None, False, "no contact terms"))
-            continue
         dt = None
         if m in STEPS_PER_RADIAN:
             scale = (rtol / 1e-7) ** (-1.0 / ORDER[m])

@@ -354,10 +354,6 @@ def simulate(
         raise UsageError(
             f"constraints: expected one of {', '.join(CONSTRAINT_METHODS)}, got {constraints!r}"
         )
-    if method in COMPILED_METHODS and method != "auto":  # before anything is compiled
-        from .integrators import refuse_dropped_contact
-
-        refuse_dropped_contact(model, method)
     if method in SCIPY_METHODS:
         _ = loop.jac  # the symbolic Jacobian is built before the clock starts (not simulation)
     start = time.perf_counter()

@@ -170,12 +170,3 @@ def test_cli_statics_reports_contact(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert set(out["contact"]) == {"active_points", "max_penetration", "total_normal_force"}
     assert out["contact"]["active_points"] >= 1 and out["contact"]["total_normal_force"][2] > 0
-
-
-def test_codegen_refuses_obstacles_rather_than_dropping_contact():
-    from pcs_sym.codegen import compile_model
-    from pcs_sym.errors import CodegenError
-
-    floor = {"kind": "plane", "point": [0, 0, -0.05], "normal": [0, 0, 1]}
-    with pytest.raises(CodegenError, match="obstacles"):
-        compile_model(model([floor], {"sections": 1}))

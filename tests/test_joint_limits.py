@@ -16,7 +16,6 @@ import scipy.optimize
 import pcs_sym
 from pcs_sym import properties
 from pcs_sym.cli import main
-from pcs_sym.errors import CodegenError, UsageError
 from pcs_sym.joint_limits import limits_report
 from pcs_sym.simulate import simulate
 
@@ -169,18 +168,6 @@ def test_rk4_stability_limit_counts_the_limit_stiffness():
     omega = np.sqrt((k + M_L * G * C_L) / (M_L * C_L**2 + I_L))
     limit = traj.summary()["stability"]["dt_limit_contact_s"]
     assert abs(limit - 2 * np.sqrt(2) / omega) <= 1e-8 * limit
-
-
-def test_the_compiled_library_refuses_limits():
-    """gauss runs the compiled library, which has no limit terms: a UsageError, not a
-    silent omission; codegen refuses to build that library."""
-    from pcs_sym.codegen import compile_model
-
-    model = pcs_sym.build_model(link([0.3, 1.2]))
-    with pytest.raises(UsageError, match="joint limits"):
-        simulate(model, 0.1, None, method="gauss", dt=1e-3)
-    with pytest.raises(CodegenError, match="joint limits"):
-        compile_model(model)
 
 
 LIMIT_TOML = """

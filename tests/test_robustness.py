@@ -472,8 +472,6 @@ def test_statics_far_outside_validity_warns(small_model):
 # and the README's count of the cases in this file. Other blocks of this file belong to others.
 # =============================================================================================
 
-OBSTACLE = SMALL + '\n[[obstacles]]\nkind = "plane"\npoint = [0, 0, -0.5]\nnormal = [0, 0, 1]\n'
-
 
 def _trajectory(path, model, T=400, n=None, t=None):
     t = np.arange(T) * 1e-3 if t is None else t
@@ -549,7 +547,7 @@ def test_codegen_opt_with_a_space_as_documented():
 @pytest.mark.parametrize(
     "argv,needle",
     [
-        (["codegen", "--config", "{obstacle}", "--opt", "-O2"], "obstacles"),
+        (["codegen", "--config", "{small}", "--structure", "tangled"], "structure"),
         (["workspace", "--config", "{small}", "--samples", "0"], "--samples"),
         (["paper", "--method", "euler"], "--method"),
         (["sweep", "{reach}"], "task_options.target"),
@@ -557,7 +555,6 @@ def test_codegen_opt_with_a_space_as_documented():
 )
 def test_bad_input_leaves_no_output_folder(capsys, tmp_path, argv, needle):
     files = {
-        "obstacle": write(tmp_path, OBSTACLE, "obstacle.toml"),
         "small": write(tmp_path, SMALL, "small.toml"),
         "reach": write(tmp_path, 'task = "reach"\n[grid]\n"rod.radius" = [0.05]\n', "r.toml"),
     }
@@ -747,18 +744,6 @@ def test_fixed_step_finer_than_one_column_holds_matches_the_coarse_run(small_mod
     coarse = simulate(small_model, 0.02, method="rk4", dt_out=1e-2, dt=1e-4)
     assert fine.success and fine.extras["steps_per_sample"] == 5000 > MAX_STEPS_PER_COLUMN
     np.testing.assert_allclose(fine.tip_position, coarse.tip_position, atol=1e-8)
-
-
-@pytest.mark.parametrize("method", ["gauss", "idas-dae"])
-def test_compiled_methods_without_contact_refuse_obstacles(capsys, monkeypatch, tmp_path, method):
-    import pcs_sym.integrators as integrators
-
-    monkeypatch.setattr(integrators, "compile_gauss", refuse)
-    monkeypatch.setattr(integrators, "compile_dae", refuse)
-    path = write(tmp_path, FLOOR)
-    argv = ["simulate", "--config", path, "--controller", "none", "--method", method]
-    code, out, err = run(capsys, [*argv, "--time", "0.1"])
-    assert_usage_error(code, out, err, method, "obstacles", "contact")
 
 
 def test_rk4_default_step_resolves_the_contact(capsys, tmp_path):

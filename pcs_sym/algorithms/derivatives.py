@@ -168,13 +168,21 @@ def residual_jacobian(model: PCSModel, granularity: str = "hybrid") -> ca.Functi
 
 
 def fd_jacobian_terms(
-    model: PCSModel, q: Any, dq: Any, u: Any, *, granularity: str = "hybrid"
+    model: PCSModel,
+    q: Any,
+    dq: Any,
+    u: Any,
+    *,
+    granularity: str = "hybrid",
+    state_force: ca.Function | None = None,
 ) -> dict[str, Any]:
     """q̈ = fd(q, q̇, u) and its Jacobians as MX expressions of MX arguments.
 
     One pass of the dynamics kernels gives M and the bias forces, q̈ = M⁻¹ (B u − bias −
-    K q − V q̇), then ∂fd/∂(q, q̇) = −M⁻¹ ∂τ/∂(q, q̇) at q̈ (:func:`residual_jacobian`)
-    and ∂fd/∂u = M⁻¹ B. M⁻¹ is applied as :data:`FD_JACOBIAN_SOLVE` says: M⁻¹ by one
+    K q − V q̇ + Q_s), then ∂fd/∂(q, q̇) = −M⁻¹ ∂τ/∂(q, q̇) at q̈ (:func:`residual_jacobian`,
+    less ∂Q_s/∂(q, q̇)) and ∂fd/∂u = M⁻¹ B; Q_s, the obstacles' and joint limits' force,
+    from ``state_force(q, dq)`` → (Q_s, ∂Q_s/∂q, ∂Q_s/∂q̇) (:func:`pcs_sym.codegen.
+    state_force_terms`; None: none). M⁻¹ is applied as :data:`FD_JACOBIAN_SOLVE` says: M⁻¹ by one
     LDLᵀ, then product kernels (:func:`pcs_sym.algorithms.dual.tangent_product`,
     :data:`SOLVE_PRODUCT_FMAS` per call, B's structural zeros kept), or LDLᵀ solves.
 
@@ -189,12 +197,18 @@ def fd_jacobian_terms(
     K, V = ca.sparsify(ca.DM(model.K_matrix)), ca.sparsify(ca.DM(model.V_matrix))
     forces = (ca.mtimes(B, u) if n_u else ca.MX(n, 1)) - bias - ca.mtimes(K, q)
     forces = forces - ca.mtimes(V, dq)
+    Q_q: Any = 0
+    Q_dq: Any = 0
+    if state_force is not None:
+        Q_s, Q_q, Q_dq = state_force(q, dq)
+        forces = forces + Q_s
     solve = FD_JACOBIAN_SOLVE
     if solve == "auto":
         solve = "inverse" if n <= INVERSE_MAX_N else "ldl"
     if solve == "ldl":
         ddq = ca.solve(M, forces, "ldl")
         _, r_q, r_dq = residual_jacobian(model, granularity)(q, dq, ddq, u)
+        r_q, r_dq = r_q - Q_q, r_dq - Q_dq
         rhs = ca.horzcat(r_q, r_dq, B) if n_u else ca.horzcat(r_q, r_dq)
         sol = ca.solve(M, rhs, "ldl")
     else:
@@ -202,6 +216,7 @@ def fd_jacobian_terms(
         columns = max(1, min(dual.PRODUCT_COLUMNS, SOLVE_PRODUCT_FMAS // (n * n)))
         ddq = dual.tangent_product(M_inv, [(n, forces)], 1, 1)
         _, r_q, r_dq = residual_jacobian(model, granularity)(q, dq, ddq, u)
+        r_q, r_dq = r_q - Q_q, r_dq - Q_dq
         rhs = ca.horzcat(r_q, r_dq, B) if n_u else ca.horzcat(r_q, r_dq)
         sol = dual.tangent_product(M_inv, [(n, rhs)], rhs.size2(), columns)
     # Rayleigh: fd − α q̇, ∂/∂q̇ − α I (r is without α M q̇)
