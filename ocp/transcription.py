@@ -375,9 +375,9 @@ def _stage_shooting(problem: OCP, steps: int) -> tuple[ca.Function, int, int]:
 
 def _fd_and_jacobian(model: Any) -> tuple[Any, Any]:
     """fd(q, q̇, u) and jac_fd(q, q̇, u, q̈) → (∂fd/∂q, ∂fd/∂q̇, ∂fd/∂u): the kernel-structured
-    library Functions (:func:`pcs_sym.codegen.library_functions`), or on a closed chain the
-    model's SX ``fd`` (the Baumgarte KKT solve, which the library's fd does not carry) and
-    its SX Jacobians."""
+    library Functions (:func:`pcs_sym.codegen.library_functions`, with the obstacles' and
+    joint limits' force), or on a closed chain the model's SX ``fd`` (the Baumgarte KKT solve)
+    and its SX Jacobians."""
     if not model.n_lambda:
         from pcs_sym.codegen import BuildOptions, library_functions
 

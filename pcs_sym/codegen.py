@@ -60,6 +60,7 @@ from .cache import Entry, announce, cache_root, entry_key, load_external
 from .config import config_hash
 from .errors import CodegenError
 from .functions import PCSModel
+from .state_force import state_force_function, state_force_jacobian
 
 __all__ = [
     "CODEGEN_FORMAT",
@@ -210,14 +211,14 @@ def library_functions(
 
     M_fd: Any = None
     forces: Any = None
-    state_force = state_force_terms(model)
+    state_force = state_force_function(model)
     if want("fd") or (want("jac_fd") and (method == "adjoint" or model.n_lambda)):
         B = model.B(q)
         M_fd, rnea_fd = algorithms.rnea.forward_dynamics_terms(mdl, q, dq, granularity=gran)
         forces = (ca.mtimes(B, u) if n_u else ca.MX(n, 1)) - rnea_fd - ca.mtimes(K, q)
         forces = forces - ca.mtimes(V, dq)
         if state_force is not None:  # obstacles, joint limits: Q_s(q, q̇) on the right
-            forces = forces + state_force(q, dq)[0]
+            forces = forces + state_force(q, dq)
         # numeric LDLᵀ of M inside the generated code
         acc = mdl.rayleigh_damped(ca.solve(M_fd, forces, "ldl"), dq)  # Rayleigh α M q̇
         if model.n_lambda:  # the Baumgarte-stabilized q̈ of the model's own constraint rows
@@ -247,7 +248,7 @@ def library_functions(
             tau = algorithms.rnea.rnea(mdl, q, dq, mdl.rayleigh_shift(ddq, dq), granularity=gran)
             tau = tau["tau"] + ca.mtimes(K, q) + ca.mtimes(V, dq)
             if state_force is not None:
-                tau = tau - state_force(q, dq)[0]
+                tau = tau - state_force(q, dq)
             add("id", [q, dq, ddq], ["q", "dq", "ddq"], [tau], ["tau"])
     else:
         for name in ("M", "C", "N", "G", "F", "fd", "id"):
@@ -265,7 +266,7 @@ def library_functions(
         out_ddq = ca.MX.sym("out_ddq", n)
         add("jac_fd", [q, dq, u, out_ddq], ["q", "dq", "u", "out_ddq"], jac_outs, JAC_FD_OUT)
     elif want("jac_fd"):
-        out["jac_fd"] = _jac_fd(model, q, dq, u, method, gran, M_fd, forces, state_force)
+        out["jac_fd"] = _jac_fd(model, q, dq, u, method, gran, M_fd, forces)
     if model.n_lambda and want("constraint_state"):  # kinematic and small: the model's SX
         cs = model.constraint_state
         out["constraint_state"] = ca.Function(
@@ -279,8 +280,9 @@ def library_functions(
         )
         M_id = algorithms.crba.mass_matrix(mdl, q, granularity=gran)[0]
         tau_dq = mdl.rayleigh_shift(tau_dq, M_id)  # ∂(α M q̇)/∂q̇; ∂/∂q is in tau_q
-        if state_force is not None:
-            _, Q_q, Q_dq = state_force(q, dq)
+        Q_jac = state_force_jacobian(model)
+        if Q_jac is not None:  # id − Q_s: less ∂Q_s/∂(q, q̇)
+            Q_q, Q_dq = Q_jac(q, dq)
             tau_q, tau_dq = tau_q - Q_q, tau_dq - Q_dq
         out_tau = ca.MX.sym("out_tau", n)
         add(
@@ -329,19 +331,6 @@ def _constrained_fd(model: PCSModel, q: Any, dq: Any, M: Any, ddq_free: Any) -> 
     return schur_acceleration(A, gamma, ddq_free, Minv_AT, lambda S, b: ca.solve(S, b, "ldl"))[0]
 
 
-def state_force_terms(model: PCSModel) -> ca.Function | None:
-    """``state_force(q, dq)`` → (Q_s, ∂Q_s/∂q, ∂Q_s/∂q̇): the obstacles' penalty contacts and
-    the joint limits (docs/math.md eq. (23), docs/bodies.md), SX of the model's own terms;
-    None when the model has neither."""
-    if not model.has_state_force:
-        return None
-    Q = model.state_force(model.q, model.dq)
-    jac = [ca.jacobian(Q, v) for v in (model.q, model.dq)]
-    return ca.Function(
-        "state_force", [model.q, model.dq], [Q, *jac], ["q", "dq"], ["Q_s", "Q_q", "Q_dq"]
-    )
-
-
 def _jac_fd(
     model: PCSModel,
     q: Any,
@@ -351,17 +340,14 @@ def _jac_fd(
     gran: str,
     M: Any,
     forces: Any,
-    state_force: ca.Function | None = None,
 ) -> ca.Function:
     """``jac_fd(q, dq, u, out_ddq) → (∂fd/∂q, ∂fd/∂q̇, ∂fd/∂u)`` by ``method``."""
     if method == "sweep":
         # one forward sweep through the section kernels' Jacobians (algorithms.derivatives)
-        jac = algorithms.derivatives.fd_jacobian_terms(
-            model, q, dq, u, granularity=gran, state_force=state_force
-        )
+        jac = algorithms.derivatives.fd_jacobian_terms(model, q, dq, u, granularity=gran)
         jac_outs = [jac["jac_ddq_q"], jac["jac_ddq_dq"], jac["jac_ddq_u"]]
     else:
-        jac_outs = _adjoint_jacobian(model, q, dq, u, M, forces, state_force)
+        jac_outs = _adjoint_jacobian(model, q, dq, u, M, forces)
     out_ddq = ca.MX.sym("out_ddq", model.n)
     return ca.Function(
         "jac_fd",
@@ -379,7 +365,6 @@ def _adjoint_jacobian(
     u: Any,
     M: Any,
     forces: Any,
-    state_force: ca.Function | None = None,
 ) -> list[Any]:
     """(∂fd/∂q, ∂fd/∂q̇, ∂fd/∂u): the n rows of −M⁻¹ ∂τ/∂x by one reverse sweep each.
 
@@ -396,8 +381,9 @@ def _adjoint_jacobian(
     residual = residual + ca.mtimes(K, qs) + ca.mtimes(V, dqs)
     if n_u:
         residual = residual - ca.mtimes(model.B(qs), us)
-    if state_force is not None:
-        residual = residual - state_force(qs, dqs)[0]
+    state_force = state_force_function(model)
+    if state_force is not None:  # ``forces`` carries +Q_s: the residual −Q_s
+        residual = residual - state_force(qs, dqs)
     r_fn = ca.Function(
         "pcs_residual", [qs, dqs, accs, us], [residual], ["q", "dq", "a", "u"], ["r"]
     )

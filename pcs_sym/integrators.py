@@ -1481,7 +1481,8 @@ def run_idas(
 ) -> tuple[np.ndarray, np.ndarray, int, int, bool, str, dict[str, Any]]:
     """IDAS over the grid on the compiled residual and Jacobian (:func:`_dae_functions`).
 
-    The algebraic variable starts consistent, a0 = fd(q0, q̇0, u(0, x0)), and IDAS's own
+    The algebraic variable starts consistent, a0 = fd(q0, q̇0, u(0, x0)) (on a closed chain
+    with the KKT solve's λ of the kept rows appended), and IDAS's own
     ``calc_ic`` refines it. After a failure the run is repeated one output interval at a
     time, so the samples up to the failure are returned.
     """
@@ -1591,9 +1592,8 @@ def choose_auto(loop: Any, x0: np.ndarray, T: float, rtol: float) -> tuple[Any, 
     the VM spectrum (:func:`jacobian_vm`, with obstacles also with every contact point pressed
     in for RK4's limit), the horizon, ``rtol``, and whether the compiled loop is cached
     (:func:`loop_cached`; a loop already loaded in this process gives its compiled Jacobian
-    instead of the VM's differences) or dopri5's library (:func:`embedded_cached`); above
-    :data:`FLAT_MAX_SECTIONS` sections with
-    obstacles only the VM keeps the contact terms. Returns (the chosen
+    instead of the VM's differences) or dopri5's library (:func:`embedded_cached`). Returns
+    (the chosen
     :class:`~pcs_sym.method_cost.MethodCost`, the reason, every estimate)."""
     from .method_cost import choose_by_cost, modal_amplitudes
 
@@ -1624,7 +1624,8 @@ def choose_auto(loop: Any, x0: np.ndarray, T: float, rtol: float) -> tuple[Any, 
 
 
 def contact_stiffness_bound(model: Any, q: np.ndarray) -> np.ndarray | None:
-    """K̄_c = Σ_k (Σ_o k_o,k) w_k J_kᵀ J_k at q (n × n), None without obstacles or limits.
+    """K̄_c = Σ_k (Σ_o k_o,k) w_k J_kᵀ J_k at q (n × n), None without obstacles or limits;
+    the rigid bodies' contact points add Σ_j (Σ_o k_o,j) J_jᵀ J_j.
 
     J_k = ∂p_k/∂q at the contact points X_k: the stiffness the penalty contacts of docs/math.md
     eq. (23) add when every contact point is pressed into every obstacle (the penalty's
@@ -1649,6 +1650,13 @@ def contact_stiffness_bound(model: Any, q: np.ndarray) -> np.ndarray | None:
         float(k) * ca.mtimes(J.T, J)  # base frame: JᵀJ as in the world
         for k, J in zip(slope, [ca.jacobian(g[0:3, 3], qs) for g in poses], strict=True)
     )
+    # the rigid bodies' contact points (k in N/m already), at their centres or corners
+    from .frames import frame_pose_world
+
+    for j, (body, point, _) in enumerate(mdl.contact_body_points):
+        g = frame_pose_world(mdl, qs, body)
+        J = ca.jacobian(g[0:3, 3] + ca.mtimes(g[0:3, 0:3], ca.DM(point)), qs)
+        Kc = Kc + float(np.asarray(mdl.contact_body_stiffness)[:, j].sum()) * ca.mtimes(J.T, J)
     return np.asarray(ca.Function("contact_JtJ", [qs], [Kc])(q)) + limits
 
 

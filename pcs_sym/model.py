@@ -22,6 +22,7 @@ their regressor.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -514,6 +515,13 @@ class Model:
     contact_sections: tuple[geometry.Section, ...] = ()
     contact_radius: np.ndarray = field(default_factory=lambda: np.zeros(0))
     contact_stiffness: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    #: The moving rigid bodies' contact points (body, point in its frame, support distance h:
+    #: a sphere's centre and radius, a box's corners and 0), their contact lengths t (m: the
+    #: sphere's radius, half the box's smallest side) and stiffnesses (N/m, obstacles ×
+    #: points: the rods' per-length k times t).
+    contact_body_points: tuple[tuple[str, tuple[float, float, float], float], ...] = ()
+    contact_body_length: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    contact_body_stiffness: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     #: α of the Rayleigh damping α M(q) + β K (1/s); β K is in Υ (``viscosity``) already.
     rayleigh_alpha: float = 0.0
     #: rigid bodies on the rod by fixed joints (docs/bodies.md); no fluid acts on them
@@ -1078,8 +1086,58 @@ def resolve(cfg: RobotConfig) -> Model:
         static_bodies=_static_bodies(cfg),
         rods=rods,
         joints=joints,
-        **_contact_data(cfg, rod_cfgs, w, pts),
+        **_contact_data(cfg, rod_cfgs, w, pts, rod_points),
+        **_body_contact_data(cfg, bodies, w, pts, rod_points),
     )
+
+
+def _body_contact_data(
+    cfg: RobotConfig,
+    bodies: tuple[RigidBody, ...],
+    w: np.ndarray,
+    pts: dict[str, Any],
+    rod_points: np.ndarray,
+) -> dict[str, Any]:
+    """The moving rigid bodies' contact points (their shapes, centred at the centre of
+    mass), contact lengths and stiffnesses (N/m), for ``[[obstacles]]``."""
+    if not cfg.obstacles:
+        return {}
+    points: list[tuple[str, tuple[float, float, float], float]] = []
+    lengths: list[float] = []
+    for body in bodies:
+        shape = dict(body.shape)
+        c = np.asarray(body.com, dtype=float)
+        if shape.get("kind") == "sphere":
+            r = float(shape["radius"])
+            points.append((body.name, _point3(c), r))
+            lengths.append(r)
+        elif shape.get("kind") == "box":
+            half = 0.5 * np.asarray(shape["size"], dtype=float)
+            for signs in itertools.product((-1.0, 1.0), repeat=3):
+                corner = c + half * np.asarray(signs)
+                points.append((body.name, _point3(corner), 0.0))
+                lengths.append(float(np.min(half)))
+    if not points:
+        return {}
+    # the rods' force scale plus the moving bodies' weights (a body's own contact carries it)
+    g = float(np.linalg.norm(cfg.environment.gravity))
+    force = _scale_force(cfg, w, pts, rod_points, with_bodies=False)
+    force += g * sum(b.mass for b in bodies)
+    t = np.asarray(lengths)
+    # k_j = k t_j: a point counts as a contact length t_j of the rods' per-length k (N/m²)
+    default = np.array([default_stiffness(force, x) for x in t])
+    stiffness = [
+        (float(ob.stiffness) if ob.stiffness is not None else default) * t for ob in cfg.obstacles
+    ]
+    return {
+        "contact_body_points": tuple(points),
+        "contact_body_length": _frozen(t),
+        "contact_body_stiffness": _frozen(np.array(stiffness)),
+    }
+
+
+def _point3(p: np.ndarray) -> tuple[float, float, float]:
+    return (float(p[0]), float(p[1]), float(p[2]))
 
 
 def _rod_view(cfg: RobotConfig, rod: Any) -> Any:
@@ -1120,11 +1178,6 @@ def _tree_rods(cfg: RobotConfig) -> tuple[list[str], list[Any]]:
             names.append(body.name)
             rods.append(body.rod)
         return names, rods
-    if cfg.obstacles:
-        raise ConfigError(
-            "obstacles: revolute, prismatic, universal and spherical joints are not supported "
-            'by contact yet (expected only kind = "fixed" joints)'
-        )
     # with joints of one degree of freedom: each joint's section after its parent's root
     # (a universal joint's second axis after its first)
     from .config_bodies import joint_parts, root_placements, static_placements
@@ -1410,15 +1463,19 @@ def section_at(cfg: RobotConfig, X: float) -> geometry.Section:
 
 
 def _scale_force(
-    cfg: RobotConfig, w: np.ndarray, pts: dict[str, Any], rods: np.ndarray | None = None
+    cfg: RobotConfig,
+    w: np.ndarray,
+    pts: dict[str, Any],
+    rods: np.ndarray | None = None,
+    with_bodies: bool = True,
 ) -> float:
     """The force scale of the default penalty stiffnesses (N): the whole (buoyant) weight
     ∫ |ρ − ρ_f| A ‖g‖ dX plus the load forces, without either 1e-3 E A (docs). ``rods``
-    (a mask of the rods' points, not the joints'): the rigid bodies' weights too, and the
-    mean E A of those points."""
+    (a mask of the rods' points, not the joints'): the mean E A of those points, and the
+    rigid bodies' weights too unless ``with_bodies`` is False."""
     g = float(np.linalg.norm(cfg.environment.gravity))
     force = float(np.sum(w * np.abs(pts["weight"]))) * g
-    if rods is not None:
+    if rods is not None and with_bodies:
         force += sum(float(b.mass) for b in cfg.bodies if hasattr(b, "mass")) * g
     force += sum(float(np.linalg.norm(ld.force)) for ld in cfg.loads)
     if force <= 0.0:
@@ -1437,7 +1494,11 @@ def _reach(cfg: RobotConfig) -> float:
 
 
 def _contact_data(
-    cfg: RobotConfig, rod_cfgs: list[Any], w: np.ndarray, pts: dict[str, Any]
+    cfg: RobotConfig,
+    rod_cfgs: list[Any],
+    w: np.ndarray,
+    pts: dict[str, Any],
+    rod_points: np.ndarray,
 ) -> dict[str, Any]:
     """Obstacles, contact points (each rod's quadrature points and its tip's end cap) with
     their lengths, (section, s), cross sections and half-thicknesses, and the stiffness per
@@ -1448,6 +1509,9 @@ def _contact_data(
     X_all, w_all, where, sections = [], [], [], []
     first = 0
     for rod in rod_cfgs:  # every rod of the tree, in section order
+        if isinstance(rod, _JointPart):  # a joint's section: no surface to touch
+            first += rod.sections
+            continue
         view = cfg if rod is cfg.rod else _rod_view(cfg, rod)
         ell = np.asarray(rod.section_lengths, dtype=float)
         ends = np.cumsum(ell)
@@ -1464,7 +1528,8 @@ def _contact_data(
         first += rod.sections
     X_c, w_c = np.concatenate(X_all), np.concatenate(w_all)
     thickness = np.array([sec.half_thickness for sec in sections])
-    force = _scale_force(cfg, w, pts)
+    # the rods' weight and the loads (the rods' points only: E A of the fallback)
+    force = _scale_force(cfg, w, pts, rod_points, with_bodies=False)
     stiffness = [
         [float(ob.stiffness)] * X_c.size
         if ob.stiffness is not None

@@ -186,13 +186,6 @@ def test_every_vm_method_runs_the_baumgarte_ode(swinging):
         assert tr.extras["constraint_drift"] < 1e-10, method
 
 
-def test_compiled_methods_refuse_constraints(swinging):
-    """gauss (its canonical form) has no constraint rows; rk4 etc. do
-    (tests/test_compiled_loops_constrained.py)."""
-    with pytest.raises(ValueError, match="closed chains"):
-        simulate(swinging, 0.1, method="gauss")
-
-
 def test_constraint_jacobian_against_finite_differences():
     """A = ∂Φ/∂q (CasADi) against central differences of Φ at a random q (1e-7), and Ȧ q̇
     against central differences of A along q̇ (1e-6)."""

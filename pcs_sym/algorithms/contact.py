@@ -10,6 +10,12 @@ the obstacle's surface, :func:`pcs_sym.contact.signed_distance`), the surface po
 with v_k + ω_k × r_k, and the force w_k (f_n n + f_t) of eqs. (23)–(24) acts there: the
 body wrench (r_k × f, f) enters Q_c = Σ_k J_kᵀ (r_k × f, f); the penalty energy
 Σ_k w_k k U(δ_k) joins the energy.
+
+A moving rigid body with a ``shape`` touches them too (``Model.contact_body_points``): a
+sphere at its centre c with radius r (surface point c − r n, h = r), a box at its eight
+corners (h = 0), each with the stiffness k_j (N/m) of the Model. The force acts at the
+surface point p_s = p + R r_B (r_B = Rᵀ(−h n) held fixed in the body): Q_c += J_sᵀ f with
+J_s = ∂p_s/∂q at fixed r_B, and the point moves with J_s q̇.
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ import casadi as ca
 import numpy as np
 
 from ..contact import SLIP_VELOCITY, penalty, penalty_potential, signed_distance
+from ..frames import frame_pose_world
 from ..model import Model
 from .kinematics import rod_kinematics
 
@@ -97,6 +104,45 @@ def contact_terms(mdl: Model, q: Any, dq: Any) -> ContactTerms:
             row_pen.append(delta)
             row_fn.append(f_n)
         Q = Q + ca.mtimes(pk.J.T, wrench_B)
+        forces.append(f_point)
+        moments.append(m_point)
+        normals.append(f_normal)
+        pen.append(row_pen)
+        fn_mag.append(row_fn)
+    for j, (body, point, h) in enumerate(mdl.contact_body_points):
+        g_W = frame_pose_world(mdl, q, body)
+        R_W = g_W[0:3, 0:3]
+        p_W = g_W[0:3, 3] + ca.mtimes(R_W, ca.DM(point))
+        r_sym = ca.SX.sym("r_B", 3)  # the surface point's offset, held fixed in the body
+        s_W = p_W + ca.mtimes(R_W, r_sym)
+        J_s = ca.jacobian(s_W, q)
+        f_point = ca.SX.zeros(3, 1)
+        f_normal = ca.SX.zeros(3, 1)
+        m_point = ca.SX.zeros(3, 1)
+        Q_j = ca.SX.zeros(n, 1)
+        row_pen, row_fn = [], []
+        for o, ob in enumerate(mdl.obstacles):
+            d, nrm = signed_distance(ob, p_W)
+            r_B = ca.mtimes(R_W.T, -h * nrm)
+            J_o = ca.substitute(J_s, r_sym, r_B)
+            delta = h - d
+            eps = ob.smoothing * float(mdl.contact_body_length[j])
+            v_W = ca.mtimes(J_o, dq)
+            ddelta = -ca.dot(nrm, v_W)
+            k_point = float(mdl.contact_body_stiffness[o, j])
+            f_n = k_point * penalty(delta, eps) * ca.fmax(0.0, 1.0 + ob.damping * ddelta)
+            f = f_n * nrm
+            f_normal = f_normal + f
+            if ob.friction > 0:
+                v_t = v_W - ca.dot(nrm, v_W) * nrm
+                f = f - ob.friction * f_n * v_t / ca.sqrt(ca.dot(v_t, v_t) + SLIP_VELOCITY**2)
+            Q_j = Q_j + ca.mtimes(J_o.T, f)
+            f_point = f_point + f
+            m_point = m_point + ca.cross(ca.mtimes(R_W, r_B), f)
+            energy = energy + k_point * penalty_potential(delta, eps)
+            row_pen.append(delta)
+            row_fn.append(f_n)
+        Q = Q + Q_j
         forces.append(f_point)
         moments.append(m_point)
         normals.append(f_normal)

@@ -174,17 +174,16 @@ def fd_jacobian_terms(
     u: Any,
     *,
     granularity: str = "hybrid",
-    state_force: ca.Function | None = None,
 ) -> dict[str, Any]:
     """q̈ = fd(q, q̇, u) and its Jacobians as MX expressions of MX arguments.
 
     One pass of the dynamics kernels gives M and the bias forces, q̈ = M⁻¹ (B u − bias −
     K q − V q̇ + Q_s), then ∂fd/∂(q, q̇) = −M⁻¹ ∂τ/∂(q, q̇) at q̈ (:func:`residual_jacobian`,
-    less ∂Q_s/∂(q, q̇)) and ∂fd/∂u = M⁻¹ B; Q_s, the obstacles' and joint limits' force,
-    from ``state_force(q, dq)`` → (Q_s, ∂Q_s/∂q, ∂Q_s/∂q̇) (:func:`pcs_sym.codegen.
-    state_force_terms`; None: none). M⁻¹ is applied as :data:`FD_JACOBIAN_SOLVE` says: M⁻¹ by one
-    LDLᵀ, then product kernels (:func:`pcs_sym.algorithms.dual.tangent_product`,
-    :data:`SOLVE_PRODUCT_FMAS` per call, B's structural zeros kept), or LDLᵀ solves.
+    less ∂Q_s/∂(q, q̇)) and ∂fd/∂u = M⁻¹ B; Q_s, the obstacles' and joint limits' force of
+    the model (:mod:`pcs_sym.state_force`; none without them). M⁻¹ is applied as
+    :data:`FD_JACOBIAN_SOLVE` says: M⁻¹ by one LDLᵀ, then product kernels
+    (:func:`pcs_sym.algorithms.dual.tangent_product`, :data:`SOLVE_PRODUCT_FMAS` per call,
+    B's structural zeros kept), or LDLᵀ solves.
 
     Returns
     -------
@@ -199,9 +198,13 @@ def fd_jacobian_terms(
     forces = forces - ca.mtimes(V, dq)
     Q_q: Any = 0
     Q_dq: Any = 0
-    if state_force is not None:
-        Q_s, Q_q, Q_dq = state_force(q, dq)
-        forces = forces + Q_s
+    if model.has_state_force:
+        from ..state_force import state_force_function, state_force_jacobian
+
+        Q_fn, Q_jac = state_force_function(model), state_force_jacobian(model)
+        assert Q_fn is not None and Q_jac is not None
+        forces = forces + Q_fn(q, dq)
+        Q_q, Q_dq = Q_jac(q, dq)
     solve = FD_JACOBIAN_SOLVE
     if solve == "auto":
         solve = "inverse" if n <= INVERSE_MAX_N else "ldl"
