@@ -71,6 +71,18 @@ def register(sub: Any, common: Any) -> dict[str, Any]:
         "(its default when a compiler is there)",
     )
     p.add_argument("--progress", action="store_true", help="show progress on stderr")
+    from pcs_sym.cli.reach import add_point_options
+
+    add_point_options(p)  # the task's point: any body's (default the [rod]'s tip)
+    p.add_argument(
+        "--target",
+        nargs=3,
+        type=float,
+        default=None,
+        metavar=("X", "Y", "Z"),
+        help="setpoint as a world position of the task's point, m: its inputs by inverse "
+        "statics (as reach), instead of --tensions",
+    )
     return {"mpc": cmd_mpc}
 
 
@@ -80,6 +92,7 @@ LAWS = ("MPC", "PD", "PID", "LQR")
 
 def cmd_mpc(args: Any) -> dict[str, Any]:
     """Run the MPC and the clipped PD on the setpoint task; the contract's keys and more."""
+    from pcs_sym.body_point import body_point
     from pcs_sym.config import load_config
     from pcs_sym.errors import CodegenError, UsageError
     from pcs_sym.functions import build_model
@@ -102,6 +115,13 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         check_qpsol(args.qpsol)  # a one-line UsageError for a solver that cannot run
     if args.task == "tracking" and args.tensions is not None:
         raise UsageError("--tensions: only the setpoint task has a setpoint")
+    if args.target is not None:
+        if args.task == "tracking":
+            raise UsageError("--target: only the setpoint task has a setpoint")
+        if args.tensions is not None:
+            raise UsageError("--target: give either --target or --tensions, not both")
+        if not np.all(np.isfinite(args.target)):
+            raise UsageError(f"--target: expected 3 finite numbers (m), got {args.target}")
     if not (np.isfinite(args.time) and args.time > 0):
         raise UsageError(f"--time: expected a positive duration (s), got {args.time}")
     if not (np.isfinite(args.sample_time) and 0 < args.sample_time <= args.time):
@@ -148,19 +168,26 @@ def cmd_mpc(args: Any) -> dict[str, Any]:
         raise UsageError(
             f"--config: the mpc task needs cable, tendon or joint-motor actuators, got {kind!r}"
         )
+    named = args.body is not None or args.at is not None or args.point is not None
+    point = body_point(model, args.body, args.at, args.point) if named else None
     t_max = tasks.cable_limits(model, args.t_max)  # per input: --t-max, the config's, 200 N
     if args.task == "tracking":
         if model.n_u != 4:
             raise UsageError(f"--config: the tracking task sweeps 4 cables, got {model.n_u}")
         try:
-            task = tasks.tracking_task(model, u_max=t_max, duration=args.time)
+            task = tasks.tracking_task(model, u_max=t_max, duration=args.time, point=point)
         except RuntimeError as exc:
             raise UsageError(f"--config: no equilibrium along the sweep ({exc})") from None
         problem = tasks.tracking_ocp(task, horizon=args.horizon, sample_time=args.sample_time)
     else:
-        tensions = _setpoint_tensions(args.tensions, model, t_max)
+        if args.target is not None:
+            tensions = _target_inputs(model, args.target, point)
+        else:
+            tensions = _setpoint_tensions(args.tensions, model, t_max)
         try:
-            task = tasks.setpoint_task(model, tensions, u_max=t_max, duration=args.time)
+            task = tasks.setpoint_task(
+                model, tensions, u_max=t_max, duration=args.time, point=point
+            )
         except RuntimeError as exc:
             raise UsageError(f"--tensions: no equilibrium found ({exc})") from None
         problem = tasks.setpoint_ocp(task, horizon=args.horizon, sample_time=args.sample_time)
@@ -279,6 +306,22 @@ def _setpoint_tensions(values: Any, model: Any, t_max: np.ndarray) -> np.ndarray
             f"motors within their min/max: from {lo.tolist()} to {hi.tolist()})"
         )
     return tensions
+
+
+def _target_inputs(model: Any, target: Any, point: Any) -> np.ndarray:
+    """The inputs (within the config's bounds) whose equilibrium puts the task's point at
+    ``target`` (:func:`pcs_sym.inverse_statics`), or a UsageError when none does."""
+    from pcs_sym.errors import UsageError
+    from pcs_sym.inverse_statics import inverse_statics
+
+    where = {} if point is None else {"body": point.body, "at": point.at, "point": point.point}
+    res = inverse_statics(model, np.asarray(target, dtype=float), **where)
+    if res.reachable is not True:
+        raise UsageError(
+            f"--target: {list(target)} m is not reachable within the inputs' bounds "
+            f"(the nearest equilibrium is {res.tip_error:.3g} m away: {res.message})"
+        )
+    return np.asarray(res.u, dtype=float)
 
 
 def _compile_summary(facts: dict[str, Any] | None) -> dict[str, Any] | None:

@@ -148,6 +148,10 @@ class OCP:
         Terminal weight on x_N − x_ref (2n × 2n); zeros for no terminal cost.
     terminal_constraint : bool
         Impose q_N = q_ref,N exactly.
+    point_pose : casadi.Function, optional
+        g_WP(q) (world 4 × 4) of the task's point, whose position the W_tip term weighs
+        (:func:`pcs_sym.body_point.body_point_pose`: any body's point); None: the
+        ``[rod]``'s tip, ``model.tip_pose``.
     residual_function, terminal_function : casadi.Function
         r(x, u, ref) of the stage cost ℓ = ½‖r‖², and V_f(x, ref); built once from the
         fields at construction (so :func:`dataclasses.replace` rebuilds them).
@@ -167,6 +171,7 @@ class OCP:
     R: np.ndarray
     P: np.ndarray
     terminal_constraint: bool = False
+    point_pose: Any = None
     residual_function: ca.Function = field(init=False, repr=False, compare=False)
     terminal_function: ca.Function = field(init=False, repr=False, compare=False)
 
@@ -174,6 +179,11 @@ class OCP:
         # Derived, immutable attributes of a frozen dataclass (no mutable cache).
         object.__setattr__(self, "residual_function", self._residual_function())
         object.__setattr__(self, "terminal_function", self._terminal_function())
+
+    @property
+    def task_pose(self) -> ca.Function:
+        """g_WP(q) of the task's point: ``point_pose``, else the ``[rod]``'s tip."""
+        return self.model.tip_pose if self.point_pose is None else self.point_pose
 
     @property
     def n(self) -> int:
@@ -212,8 +222,8 @@ class OCP:
         return np.concatenate([q_ref, p_ref, u_ref])
 
     def tip_position(self, q: Any) -> np.ndarray:
-        """World tip position p_WT(q) (m)."""
-        return np.asarray(self.model.tip_pose(np.asarray(q, dtype=float)))[:3, 3]
+        """World position p_WT(q) of the task's point (m; the ``[rod]``'s tip by default)."""
+        return np.asarray(self.task_pose(np.asarray(q, dtype=float)))[:3, 3]
 
     def _residual_function(self) -> ca.Function:
         """r(x, u, ref) of the stage cost ℓ = ½‖r‖² (SX)."""
@@ -226,7 +236,7 @@ class OCP:
         for W, e in (
             (self.Q_q, q - q_ref),
             (self.Q_dq, dq),
-            (self.W_tip, self.model.tip_pose(q)[0:3, 3] - p_ref),
+            (self.W_tip, self.task_pose(q)[0:3, 3] - p_ref),
             (self.R, u - u_ref),
         ):
             L = _factor(W)
@@ -259,6 +269,7 @@ def declare_ocp(
     R: Any = 0.0,
     P: Any = 0.0,
     terminal_constraint: bool = False,
+    point_pose: Any = None,
 ) -> OCP:
     """Declare an OCP of ``model`` (states (q, q̇), inputs the model's actuators).
 
@@ -283,6 +294,8 @@ def declare_ocp(
         Terminal weight on x − x_ref (2n × 2n); see :func:`lqr_terminal_cost`.
     terminal_constraint : bool
         Impose q_N = q_ref,N.
+    point_pose : casadi.Function, optional
+        g_WP(q) of the point whose world position W_tip weighs (default the ``[rod]``'s tip).
 
     Returns
     -------
@@ -337,6 +350,7 @@ def declare_ocp(
         R=_matrix(R, nu, "R"),
         P=_matrix(P, 2 * n, "P"),
         terminal_constraint=bool(terminal_constraint),
+        point_pose=point_pose,
     )
 
 
@@ -438,10 +452,12 @@ def discretize(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.n
     return E[:nx, :nx], E[:nx, nx:]
 
 
-def tip_position_jacobian_world(model: PCSModel, q: Any) -> np.ndarray:
-    """J_p(q) = ∂p_WT/∂q (3 × n), the Jacobian of the world tip position (m per strain unit)."""
+def tip_position_jacobian_world(model: PCSModel, q: Any, pose: Any = None) -> np.ndarray:
+    """J_p(q) = ∂p_WT/∂q (3 × n), the Jacobian of the world tip position (m per strain unit);
+    of the point of ``pose`` (g_WP(q)) if given."""
     qs = ca.SX.sym("q", model.n)
-    J = ca.Function("J_p", [qs], [ca.jacobian(model.tip_pose(qs)[0:3, 3], qs)])
+    pose = model.tip_pose if pose is None else pose
+    J = ca.Function("J_p", [qs], [ca.jacobian(pose(qs)[0:3, 3], qs)])
     return np.asarray(J(np.asarray(q, dtype=float).reshape(model.n)))
 
 
@@ -474,7 +490,7 @@ def linearized_state_weight(problem: OCP, q_lin: Any) -> np.ndarray:
     Qx = np.zeros((2 * n, 2 * n))
     Qx[:n, :n] = problem.Q_q
     if np.any(problem.W_tip):
-        Jp = tip_position_jacobian_world(problem.model, q_lin)
+        Jp = tip_position_jacobian_world(problem.model, q_lin, problem.task_pose)
         Qx[:n, :n] += Jp.T @ problem.W_tip @ Jp
     Qx[n:, n:] = problem.Q_dq
     return 0.5 * (Qx + Qx.T)

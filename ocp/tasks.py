@@ -227,6 +227,13 @@ class Task:
     extras: dict[str, Any] = field(default_factory=dict)
     #: the inputs' lower bounds (None: 0, tensions); a joint motor's from its ``min``
     u_min: np.ndarray | None = None
+    #: the task's point (:class:`pcs_sym.body_point.BodyPoint`; None: the ``[rod]``'s tip)
+    point: Any = None
+
+    @property
+    def point_pose(self) -> Any:
+        """g_WP(q) of the task's point (the ``[rod]``'s tip unless ``point``)."""
+        return task_pose(self.model, self.point)
 
     @property
     def lower(self) -> np.ndarray:
@@ -277,6 +284,7 @@ def setpoint_task(
     *,
     u_max: Any = T_MAX,
     duration: float = 5.0,
+    point: Any = None,
 ) -> Task:
     """Reach the strains that ``tensions`` hold under the tip load, from rest at T = 0.
 
@@ -294,6 +302,9 @@ def setpoint_task(
         T_max (N), one for all cables or one per input (a joint motor's entry is unused).
     duration : float
         Run length (s).
+    point : pcs_sym.body_point.BodyPoint, optional
+        The point whose position the task weighs and its metrics measure (any body's:
+        :func:`pcs_sym.body_point.body_point`); default the ``[rod]``'s tip.
 
     Returns
     -------
@@ -309,12 +320,12 @@ def setpoint_task(
     q_free = _equilibrium(model, np.zeros(model.n_u))
     st = _statics(model, T_star)
     q_star = st.q
-    p_star = np.asarray(model.tip_pose(q_star))[:3, 3]
+    p_star = np.asarray(task_pose(model, point)(q_star))[:3, 3]
     return Task(
         name="setpoint",
         description=(
             f"setpoint under the tip load: from rest at T = 0 to the equilibrium of "
-            f"T* = {T_star.tolist()} N (tip {np.round(p_star, 3).tolist()} m)"
+            f"T* = {T_star.tolist()} N ({_point_name(point)} {np.round(p_star, 3).tolist()} m)"
         ),
         model=model,
         x0=np.concatenate([q_free, np.zeros(model.n)]),
@@ -331,7 +342,26 @@ def setpoint_task(
             "lambda_star": st.constraint_forces,
         },
         u_min=lo,
+        point=point,
     )
+
+
+def task_pose(model: PCSModel, point: Any = None) -> Any:
+    """g_WP(q) of ``point`` (:func:`pcs_sym.body_point.body_point_pose`), or the ``[rod]``'s
+    tip pose when None."""
+    if point is None:
+        return model.tip_pose
+    from pcs_sym.body_point import body_point_pose
+
+    return body_point_pose(model, point)
+
+
+def _point_name(point: Any) -> str:
+    if point is None:
+        return "tip"
+    at = "" if point.at is None else f" at {point.at:g} m"
+    offset = "" if not any(point.point) else f" + {list(point.point)} m"
+    return f"{point.body}{at}{offset}"
 
 
 def _fourier_fit(t: np.ndarray, Y: np.ndarray, omega: float, harmonics: int):
@@ -352,6 +382,7 @@ def tracking_task(
     duration: float = 8.0,
     phases: int = 32,
     harmonics: int = 5,
+    point: Any = None,
 ) -> Task:
     """Follow the tip curve of a periodic tension sweep (module docstring).
 
@@ -368,6 +399,9 @@ def tracking_task(
         T_max (N), one for all cables or one per cable.
     duration : float
         Run length (s).
+    point : pcs_sym.body_point.BodyPoint, optional
+        The point that follows the curve (default the ``[rod]``'s tip), as for
+        :func:`setpoint_task`.
 
     Returns
     -------
@@ -393,7 +427,7 @@ def tracking_task(
     u0c, uc, usn = _fourier_fit(ts, U, omega, harmonics)
     ref = StrainReference(q0c, u0c, omega, qc, qsn, uc, usn)
     fit_error = float(np.max(np.abs(np.array([ref(t)[0] for t in ts]) - Q)))
-    tip = model.tip_pose
+    tip = task_pose(model, point)
 
     def p_d(t: float) -> np.ndarray:
         return np.asarray(tip(ref(t)[0]))[:3, 3]
@@ -414,6 +448,7 @@ def tracking_task(
         tip_reference=p_d,
         u_max=np.broadcast_to(np.asarray(u_max, dtype=float), (model.n_u,)).copy(),
         extras={"period": period, "fourier_fit_error": fit_error},
+        point=point,
     )
 
 
@@ -429,6 +464,7 @@ def _ocp(task: Task, weights: dict[str, Any], horizon: int, sample_time: float) 
         sample_time=sample_time,
         u_min=task.lower,
         u_max=task.u_max,
+        point_pose=None if task.point is None else task.point_pose,
         **weights,
     )
     return problem.with_terminal_cost(lqr_terminal_cost(problem, task.q_lin, task.u_lin))
@@ -593,7 +629,10 @@ def metrics(task: Task, run: ClosedLoopRun | Trajectory) -> dict[str, Any]:
         ``[[constraints]]``).
     """
     t = run.t
-    err = np.linalg.norm(run.tip_position - task.p_d(t), axis=1)
+    tips = run.tip_position
+    if task.point is not None:  # the task's point, not the [rod]'s tip
+        tips = np.asarray(task.point_pose.map(len(t))(run.q.T))[:3, 3::4].T
+    err = np.linalg.norm(tips - task.p_d(t), axis=1)
     q_d = task.q_d(t)
     k0 = int(np.floor(0.95 * (len(t) - 1)))
     rel = np.linalg.norm(run.q[k0:] - q_d[k0:], axis=1) / np.linalg.norm(q_d[k0:], axis=1)
@@ -728,4 +767,7 @@ def task_summary(task: Task) -> dict[str, Any]:
         "arm": task.model.config.name,
         "n": task.model.n,
         "n_u": task.model.n_u,
+        "point": None
+        if task.point is None
+        else {"body": task.point.body, "at": task.point.at, "point": list(task.point.point)},
     }

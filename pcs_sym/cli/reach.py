@@ -109,7 +109,7 @@ def register(sub: Any, common: argparse.ArgumentParser) -> dict[str, Any]:
     p.add_argument(
         "--rotation", nargs=9, type=float, metavar="R", help="target rotation, 9 numbers by rows"
     )
-    _point_options(p)
+    add_point_options(p)
     p.add_argument(
         "--starts", type=int, default=8, help="most warm starts tried (default 8, at least 1)"
     )
@@ -122,7 +122,7 @@ def register(sub: Any, common: argparse.ArgumentParser) -> dict[str, Any]:
     p.add_argument(
         "--target", nargs=3, type=float, metavar=("X", "Y", "Z"), help="draw a reach solution"
     )
-    _point_options(p)
+    add_point_options(p)
     p.add_argument(
         "--tol",
         type=float,
@@ -133,8 +133,9 @@ def register(sub: Any, common: argparse.ArgumentParser) -> dict[str, Any]:
     return {"reach": cmd_reach, "workspace": cmd_workspace}
 
 
-def _point_options(p: argparse.ArgumentParser) -> None:
-    """``--body``, ``--at``, ``--point``: the point placed (reach) or drawn (workspace)."""
+def add_point_options(p: argparse.ArgumentParser) -> None:
+    """``--body``, ``--at``, ``--point``: the point placed (reach), drawn (workspace) or
+    controlled (mpc)."""
     p.add_argument(
         "--body",
         default=None,
