@@ -31,7 +31,7 @@ from ..frames import frame_pose_world
 from ..model import Model
 from .kinematics import rod_kinematics
 
-__all__ = ["ContactTerms", "contact_terms"]
+__all__ = ["ContactTerms", "contact_terms", "point_force"]
 
 
 @dataclass
@@ -49,6 +49,18 @@ class ContactTerms:
     force_W: Any
     moment_W: Any
     stiffness: np.ndarray
+
+
+def point_force(ob: Any, k: float, delta: Any, eps: float, nrm: Any, v_W: Any) -> tuple[Any, Any]:
+    """(f_n, f) of one point on one obstacle (eqs. (23)–(24)): the penalty k s(δ) with
+    Hunt–Crossley damping max(0, 1 + c δ̇), δ̇ = −n · v, along n, and regularized Coulomb
+    friction −μ f_n v_t / √(‖v_t‖² + v_s²) (world)."""
+    f_n = k * penalty(delta, eps) * ca.fmax(0.0, 1.0 - ob.damping * ca.dot(nrm, v_W))
+    f = f_n * nrm
+    if ob.friction > 0:
+        v_t = v_W - ca.dot(nrm, v_W) * nrm
+        f = f - ob.friction * f_n * v_t / ca.sqrt(ca.dot(v_t, v_t) + SLIP_VELOCITY**2)
+    return f_n, f
 
 
 def contact_terms(mdl: Model, q: Any, dq: Any) -> ContactTerms:
@@ -87,14 +99,9 @@ def contact_terms(mdl: Model, q: Any, dq: Any) -> ContactTerms:
             delta = h - d
             eps = ob.smoothing * t_k
             v_W = ca.mtimes(R_W, v_B + ca.cross(omega_B, r_B))  # the surface point's velocity
-            ddelta = -ca.dot(nrm, v_W)
             k_point = float(mdl.contact_stiffness[o, k]) * float(w_k)
-            f_n = k_point * penalty(delta, eps) * ca.fmax(0.0, 1.0 + ob.damping * ddelta)
-            f = f_n * nrm
-            f_normal = f_normal + f
-            if ob.friction > 0:
-                v_t = v_W - ca.dot(nrm, v_W) * nrm
-                f = f - ob.friction * f_n * v_t / ca.sqrt(ca.dot(v_t, v_t) + SLIP_VELOCITY**2)
+            f_n, f = point_force(ob, k_point, delta, eps, nrm, v_W)
+            f_normal = f_normal + f_n * nrm
             f_B = ca.mtimes(R_W.T, f)
             m_B = ca.cross(r_B, f_B)
             wrench_B = wrench_B + ca.vertcat(m_B, f_B)
@@ -128,14 +135,9 @@ def contact_terms(mdl: Model, q: Any, dq: Any) -> ContactTerms:
             delta = h - d
             eps = ob.smoothing * float(mdl.contact_body_length[j])
             v_W = ca.mtimes(J_o, dq)
-            ddelta = -ca.dot(nrm, v_W)
             k_point = float(mdl.contact_body_stiffness[o, j])
-            f_n = k_point * penalty(delta, eps) * ca.fmax(0.0, 1.0 + ob.damping * ddelta)
-            f = f_n * nrm
-            f_normal = f_normal + f
-            if ob.friction > 0:
-                v_t = v_W - ca.dot(nrm, v_W) * nrm
-                f = f - ob.friction * f_n * v_t / ca.sqrt(ca.dot(v_t, v_t) + SLIP_VELOCITY**2)
+            f_n, f = point_force(ob, k_point, delta, eps, nrm, v_W)
+            f_normal = f_normal + f_n * nrm
             Q_j = Q_j + ca.mtimes(J_o.T, f)
             f_point = f_point + f
             m_point = m_point + ca.cross(ca.mtimes(R_W, r_B), f)
