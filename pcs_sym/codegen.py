@@ -60,6 +60,7 @@ from .cache import Entry, announce, cache_root, entry_key, load_external
 from .config import config_hash
 from .errors import CodegenError
 from .functions import PCSModel
+from .state_force import state_force_function, state_force_jacobian
 
 __all__ = [
     "CODEGEN_FORMAT",
@@ -210,11 +211,14 @@ def library_functions(
 
     M_fd: Any = None
     forces: Any = None
+    state_force = state_force_function(model)
     if want("fd") or (want("jac_fd") and (method == "adjoint" or model.n_lambda)):
         B = model.B(q)
         M_fd, rnea_fd = algorithms.rnea.forward_dynamics_terms(mdl, q, dq, granularity=gran)
         forces = (ca.mtimes(B, u) if n_u else ca.MX(n, 1)) - rnea_fd - ca.mtimes(K, q)
         forces = forces - ca.mtimes(V, dq)
+        if state_force is not None:  # obstacles, joint limits: Q_s(q, q̇) on the right
+            forces = forces + state_force(q, dq)
         # numeric LDLᵀ of M inside the generated code
         acc = mdl.rayleigh_damped(ca.solve(M_fd, forces, "ldl"), dq)  # Rayleigh α M q̇
         if model.n_lambda:  # the Baumgarte-stabilized q̈ of the model's own constraint rows
@@ -243,6 +247,8 @@ def library_functions(
         if want("id"):
             tau = algorithms.rnea.rnea(mdl, q, dq, mdl.rayleigh_shift(ddq, dq), granularity=gran)
             tau = tau["tau"] + ca.mtimes(K, q) + ca.mtimes(V, dq)
+            if state_force is not None:
+                tau = tau - state_force(q, dq)
             add("id", [q, dq, ddq], ["q", "dq", "ddq"], [tau], ["tau"])
     else:
         for name in ("M", "C", "N", "G", "F", "fd", "id"):
@@ -274,6 +280,10 @@ def library_functions(
         )
         M_id = algorithms.crba.mass_matrix(mdl, q, granularity=gran)[0]
         tau_dq = mdl.rayleigh_shift(tau_dq, M_id)  # ∂(α M q̇)/∂q̇; ∂/∂q is in tau_q
+        Q_jac = state_force_jacobian(model)
+        if Q_jac is not None:  # id − Q_s: less ∂Q_s/∂(q, q̇)
+            Q_q, Q_dq = Q_jac(q, dq)
+            tau_q, tau_dq = tau_q - Q_q, tau_dq - Q_dq
         out_tau = ca.MX.sym("out_tau", n)
         add(
             "jac_id",
@@ -322,7 +332,14 @@ def _constrained_fd(model: PCSModel, q: Any, dq: Any, M: Any, ddq_free: Any) -> 
 
 
 def _jac_fd(
-    model: PCSModel, q: Any, dq: Any, u: Any, method: str, gran: str, M: Any, forces: Any
+    model: PCSModel,
+    q: Any,
+    dq: Any,
+    u: Any,
+    method: str,
+    gran: str,
+    M: Any,
+    forces: Any,
 ) -> ca.Function:
     """``jac_fd(q, dq, u, out_ddq) → (∂fd/∂q, ∂fd/∂q̇, ∂fd/∂u)`` by ``method``."""
     if method == "sweep":
@@ -341,7 +358,14 @@ def _jac_fd(
     )
 
 
-def _adjoint_jacobian(model: PCSModel, q: Any, dq: Any, u: Any, M: Any, forces: Any) -> list[Any]:
+def _adjoint_jacobian(
+    model: PCSModel,
+    q: Any,
+    dq: Any,
+    u: Any,
+    M: Any,
+    forces: Any,
+) -> list[Any]:
     """(∂fd/∂q, ∂fd/∂q̇, ∂fd/∂u): the n rows of −M⁻¹ ∂τ/∂x by one reverse sweep each.
 
     The reverse sweeps go through point kernels (small code); M⁻¹ (the adjoint seeds of
@@ -357,6 +381,9 @@ def _adjoint_jacobian(model: PCSModel, q: Any, dq: Any, u: Any, M: Any, forces: 
     residual = residual + ca.mtimes(K, qs) + ca.mtimes(V, dqs)
     if n_u:
         residual = residual - ca.mtimes(model.B(qs), us)
+    state_force = state_force_function(model)
+    if state_force is not None:  # ``forces`` carries +Q_s: the residual −Q_s
+        residual = residual - state_force(qs, dqs)
     r_fn = ca.Function(
         "pcs_residual", [qs, dqs, accs, us], [residual], ["q", "dq", "a", "u"], ["r"]
     )
@@ -597,16 +624,6 @@ def compile_model(
     ...                  cm.model.fd(np.zeros(3), np.zeros(3), np.zeros(3))))  # doctest: +SKIP
     True
     """
-    if model.has_limits:  # nor limit terms
-        raise CodegenError(
-            "joints.limits: the compiled library does not include joint limits yet; "
-            "use the symbolic model (no --compiled)"
-        )
-    if model.config.obstacles:  # the kernels have no contact terms yet: never a silent omission
-        raise CodegenError(
-            "obstacles: the compiled library does not include contact yet; "
-            "use the symbolic model (no --compiled)"
-        )
     options = options or BuildOptions()
     key = cache_key(model, options)
     entry = Entry.at("model", key, cache)

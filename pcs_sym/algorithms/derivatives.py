@@ -168,15 +168,22 @@ def residual_jacobian(model: PCSModel, granularity: str = "hybrid") -> ca.Functi
 
 
 def fd_jacobian_terms(
-    model: PCSModel, q: Any, dq: Any, u: Any, *, granularity: str = "hybrid"
+    model: PCSModel,
+    q: Any,
+    dq: Any,
+    u: Any,
+    *,
+    granularity: str = "hybrid",
 ) -> dict[str, Any]:
     """q̈ = fd(q, q̇, u) and its Jacobians as MX expressions of MX arguments.
 
     One pass of the dynamics kernels gives M and the bias forces, q̈ = M⁻¹ (B u − bias −
-    K q − V q̇), then ∂fd/∂(q, q̇) = −M⁻¹ ∂τ/∂(q, q̇) at q̈ (:func:`residual_jacobian`)
-    and ∂fd/∂u = M⁻¹ B. M⁻¹ is applied as :data:`FD_JACOBIAN_SOLVE` says: M⁻¹ by one
-    LDLᵀ, then product kernels (:func:`pcs_sym.algorithms.dual.tangent_product`,
-    :data:`SOLVE_PRODUCT_FMAS` per call, B's structural zeros kept), or LDLᵀ solves.
+    K q − V q̇ + Q_s), then ∂fd/∂(q, q̇) = −M⁻¹ ∂τ/∂(q, q̇) at q̈ (:func:`residual_jacobian`,
+    less ∂Q_s/∂(q, q̇)) and ∂fd/∂u = M⁻¹ B; Q_s, the obstacles' and joint limits' force of
+    the model (:mod:`pcs_sym.state_force`; none without them). M⁻¹ is applied as
+    :data:`FD_JACOBIAN_SOLVE` says: M⁻¹ by one LDLᵀ, then product kernels
+    (:func:`pcs_sym.algorithms.dual.tangent_product`, :data:`SOLVE_PRODUCT_FMAS` per call,
+    B's structural zeros kept), or LDLᵀ solves.
 
     Returns
     -------
@@ -189,12 +196,22 @@ def fd_jacobian_terms(
     K, V = ca.sparsify(ca.DM(model.K_matrix)), ca.sparsify(ca.DM(model.V_matrix))
     forces = (ca.mtimes(B, u) if n_u else ca.MX(n, 1)) - bias - ca.mtimes(K, q)
     forces = forces - ca.mtimes(V, dq)
+    Q_q: Any = 0
+    Q_dq: Any = 0
+    if model.has_state_force:
+        from ..state_force import state_force_function, state_force_jacobian
+
+        Q_fn, Q_jac = state_force_function(model), state_force_jacobian(model)
+        assert Q_fn is not None and Q_jac is not None
+        forces = forces + Q_fn(q, dq)
+        Q_q, Q_dq = Q_jac(q, dq)
     solve = FD_JACOBIAN_SOLVE
     if solve == "auto":
         solve = "inverse" if n <= INVERSE_MAX_N else "ldl"
     if solve == "ldl":
         ddq = ca.solve(M, forces, "ldl")
         _, r_q, r_dq = residual_jacobian(model, granularity)(q, dq, ddq, u)
+        r_q, r_dq = r_q - Q_q, r_dq - Q_dq
         rhs = ca.horzcat(r_q, r_dq, B) if n_u else ca.horzcat(r_q, r_dq)
         sol = ca.solve(M, rhs, "ldl")
     else:
@@ -202,6 +219,7 @@ def fd_jacobian_terms(
         columns = max(1, min(dual.PRODUCT_COLUMNS, SOLVE_PRODUCT_FMAS // (n * n)))
         ddq = dual.tangent_product(M_inv, [(n, forces)], 1, 1)
         _, r_q, r_dq = residual_jacobian(model, granularity)(q, dq, ddq, u)
+        r_q, r_dq = r_q - Q_q, r_dq - Q_dq
         rhs = ca.horzcat(r_q, r_dq, B) if n_u else ca.horzcat(r_q, r_dq)
         sol = dual.tangent_product(M_inv, [(n, rhs)], rhs.size2(), columns)
     # Rayleigh: fd − α q̇, ∂/∂q̇ − α I (r is without α M q̇)
