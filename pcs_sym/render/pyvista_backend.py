@@ -17,7 +17,14 @@ from ..atomic import atomic_path
 from ..errors import UsageError
 from .adapter import base_pose, bodies_in_world
 from .mesh import Tube
-from .scene import body_surfaces, check_field, field_range, load_vectors, scene_limits
+from .scene import (
+    body_surfaces,
+    check_field,
+    field_range,
+    load_vectors,
+    obstacle_surfaces,
+    scene_limits,
+)
 from .tendons import tendon_polylines
 
 __all__ = ["render_pyvista"]
@@ -55,7 +62,7 @@ def render_pyvista(
     window_size: tuple[int, int] = (800, 640),
 ) -> Path:
     """Write a PNG of the arm at q with PyVista (every rod's tube, the rigid bodies' shapes,
-    frames, cables, tendons, loads).
+    frames, cables, tendons, loads, the ``[[obstacles]]``).
 
     ``view`` = (azimuth, elevation) in degrees, as matplotlib's: the camera looks at the
     scene's centre from direction (cos el cos az, cos el sin az, sin el).
@@ -87,6 +94,10 @@ def render_pyvista(
                 scalar_bar_args={"title": color},
                 show_scalar_bar=k == 0,
             )
+        centre, half = scene_limits(model, meshes)
+        for ob in model.config.obstacles:  # translucent, as the matplotlib backend's
+            for X, Y, Z in obstacle_surfaces(ob, centre, half):
+                plotter.add_mesh(pv.StructuredGrid(X, Y, Z), color="grey", opacity=0.3)
         for body, g_WB in bodies_in_world(model, q):
             for X, Y, Z in body_surfaces(body, g_WB, 0.04 * L):
                 plotter.add_mesh(pv.StructuredGrid(X, Y, Z), color="purple", smooth_shading=True)
@@ -116,7 +127,6 @@ def render_pyvista(
                         scale=0.3 * L * np.linalg.norm(vec) / scale,
                     )
                     plotter.add_mesh(arrow, color=c)
-        centre, half = scene_limits(model, meshes)
         az, el = np.radians(view[0]), np.radians(view[1])
         direction = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
         plotter.camera_position = [tuple(centre + 4.0 * half * direction), tuple(centre), (0, 0, 1)]
