@@ -221,3 +221,25 @@ def cli_error(main, tmp_path, capsys, text):
     path.write_text(text)
     code = main(["info", "--config", str(path)])
     return code, capsys.readouterr().err.strip()
+
+
+@pytest.fixture
+def pyvista_drawn(monkeypatch):
+    """The points of every mesh handed to ``pyvista.Plotter.add_mesh`` (a list filled as
+    the plotter draws; the meshes are still drawn). The test extra installs pyvista, so
+    under CI (``CI`` set) a missing one fails instead of skipping."""
+    import os
+
+    if os.environ.get("CI"):
+        import pyvista
+    else:
+        pyvista = pytest.importorskip("pyvista", reason="pyvista: install the test extra")
+    drawn = []
+    add_mesh = pyvista.Plotter.add_mesh
+
+    def spy(self, mesh, *a, **kw):
+        drawn.append(np.asarray(getattr(mesh, "points", np.zeros((0, 3)))))
+        return add_mesh(self, mesh, *a, **kw)
+
+    monkeypatch.setattr(pyvista.Plotter, "add_mesh", spy)
+    return drawn

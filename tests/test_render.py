@@ -283,27 +283,16 @@ def _distance_to_surface(ob, p):
     return np.linalg.norm(p - (a + t[:, None] * (b - a)), axis=1) - ob.radius
 
 
-def test_pyvista_draws_the_obstacles(tmp_path, monkeypatch):
+def test_pyvista_draws_the_obstacles(tmp_path, pyvista_drawn):
     """``render_pyvista`` on examples/obstacles.toml hands the plotter a surface on each
     obstacle, the floor, the sphere and the capsule: all its points on the obstacle's
-    surface (1e-9 m). The test extra installs pyvista (under CI a missing one fails)."""
-    if os.environ.get("CI"):
-        import pyvista
-    else:
-        pyvista = pytest.importorskip("pyvista", reason="pyvista: install the test extra")
+    surface (1e-9 m)."""
     from pcs_sym.render.pyvista_backend import render_pyvista
 
-    drawn = []
-    add_mesh = pyvista.Plotter.add_mesh
-
-    def spy(self, mesh, *a, **kw):
-        drawn.append(np.asarray(getattr(mesh, "points", np.zeros((0, 3)))))
-        return add_mesh(self, mesh, *a, **kw)
-
-    monkeypatch.setattr(pyvista.Plotter, "add_mesh", spy)
     cfg = pcs_sym.load_config("examples/obstacles.toml")
     render_pyvista(pcs_sym.build_model(cfg), path=tmp_path / "o.png", window_size=(320, 240))
     assert {ob.kind for ob in cfg.obstacles} == {"plane", "sphere", "capsule"}
     for ob in cfg.obstacles:
-        on = [p for p in drawn if len(p) > 3 and np.max(np.abs(_distance_to_surface(ob, p))) < 1e-9]
+        surfaces = [p for p in pyvista_drawn if len(p) > 3]
+        on = [p for p in surfaces if np.max(np.abs(_distance_to_surface(ob, p))) < 1e-9]
         assert on, ob.kind

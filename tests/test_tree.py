@@ -372,33 +372,25 @@ def test_the_derivative_passes_follow_the_tree(tree3, rng):
         assert np.abs(mine - ref).max() <= 1e-12 * np.abs(ref).max()
 
 
-def test_pyvista_draws_the_branches(tmp_path, capsys, monkeypatch):
+def test_pyvista_draws_the_branches(tmp_path, capsys, pyvista_drawn):
     """``render --backend pyvista`` on the Y-branch: exit 0, and the plotter receives each
     rod's tube: for the trunk and both branches a surface whose points are that rod's tube
     at the statics-free q = 0."""
-    import pyvista
-
     from pcs_sym.render.mesh import Tube
     from pcs_sym.render.pyvista_backend import render_pyvista
 
     out = tmp_path / "cli.png"
     args = ["render", "--backend", "pyvista", "--out", str(out), "--config", str(EXAMPLE)]
     assert main(args) == 0, capsys.readouterr().err
-    drawn = []
-    add_mesh = pyvista.Plotter.add_mesh
-
-    def spy(self, mesh, *a, **kw):
-        drawn.append(np.asarray(getattr(mesh, "points", np.zeros((0, 3)))))
-        return add_mesh(self, mesh, *a, **kw)
-
-    monkeypatch.setattr(pyvista.Plotter, "add_mesh", spy)
+    pyvista_drawn.clear()  # the CLI's meshes; the Python call's follow
     model = pcs_sym.build_model(pcs_sym.load_config(EXAMPLE))
     render_pyvista(model, path=tmp_path / "tree.png", window_size=(320, 240))
     rods = model.model.rods
     assert len(rods) == 3
     for k in range(len(rods)):
         tube = Tube(model, rod=k).mesh(model.zeros()).points
-        assert any(p.shape == tube.shape and np.allclose(p, tube, atol=1e-12) for p in drawn), k
+        same = (p.shape == tube.shape and np.allclose(p, tube, atol=1e-12) for p in pyvista_drawn)
+        assert any(same), k
 
 
 def test_simulate_animates_a_tree(tmp_path, capsys, monkeypatch):
