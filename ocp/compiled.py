@@ -9,9 +9,10 @@ as C by :func:`pcs_sym.codegen.generate`, compiled by
 ``$PCS_SYM_CACHE/ocp/<key>/`` (the key, :func:`pcs_sym.cache.entry_key`: SHA-256 of the
 serialized Functions, the flags, the CasADi version and, for -march=native, the host CPU
 with its instruction-set flags), reused on the next call with
-the same Functions. :class:`BufferedCall` evaluates a Function (compiled, or any other,
-e.g. the QP solver) through ``Function.buffer`` into preallocated NumPy arrays, so a step
-makes no conversion of CasADi matrices. :func:`compiled_library` is the cache itself
+the same Functions. :class:`~pcs_sym.buffered_call.BufferedCall` (re-exported here)
+evaluates a Function (compiled, or any other, e.g. the QP solver) through
+``Function.buffer`` into preallocated NumPy arrays, so a step makes no conversion of CasADi
+matrices. :func:`compiled_library` is the cache itself
 (also used by :mod:`ocp.compiled_nlp` for the NLP solvers' libraries), an entry of
 :mod:`pcs_sym.cache`: its library is checked against the SHA-256 recorded when it was built
 before it is used, and rebuilt with one line on stderr when it does not match.
@@ -25,8 +26,8 @@ from pathlib import Path
 from typing import Any
 
 import casadi as ca
-import numpy as np
 
+from pcs_sym.buffered_call import BufferedCall
 from pcs_sym.cache import Entry, announce, entry_key, load_external
 from pcs_sym.codegen import BuildOptions, compile_library, generate
 from pcs_sym.errors import CodegenError, UsageError
@@ -204,34 +205,3 @@ def compiled_library(
             facts["compile_s"] = compile_library(source, entry.library, list(used))
             entry.record(functions=names, **{k: v for k, v in facts.items() if k != "key"})
     return entry.library, facts
-
-
-class BufferedCall:
-    """Evaluate a Function through ``Function.buffer`` into preallocated dense arrays.
-
-    ``call(*args)`` takes C-contiguous float arrays whose flat order is the input's
-    column-major order and returns the outputs as arrays of the output's shape (views of
-    buffers reused by the next call).
-    """
-
-    def __init__(self, f: ca.Function) -> None:
-        self.f = f
-        self._buf, self._eval = f.buffer()
-        self._out = []
-        for i in range(f.n_out()):
-            r, c = f.size_out(i)
-            flat = np.zeros(r * c)
-            self._buf.set_res(i, memoryview(flat))  # type: ignore[call-arg, arg-type]
-            self._out.append((flat, r, c))
-        self._args: list[np.ndarray] = []
-
-    def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
-        self._args = [np.ascontiguousarray(a, dtype=float).ravel() for a in args]
-        for i, a in enumerate(self._args):
-            self._buf.set_arg(i, memoryview(a))  # type: ignore[call-arg, arg-type]
-        self._eval()
-        return [flat.reshape((r, c), order="F") for flat, r, c in self._out]
-
-    def stats(self) -> dict[str, Any]:
-        """The Function's statistics of the last call (e.g. a QP solver's status)."""
-        return dict(self._buf.stats())  # type: ignore[attr-defined]

@@ -15,7 +15,8 @@ the C function returns: the steps are never shortened to land on a sample.
 One generated function, ``dopri5_<CHUNK>(y, p) → (Y, D)``, makes :data:`ATTEMPTS` step
 attempts (``mapaccum``: no data-dependent loop) from y = (t, h, x, k₁); p = (t_end, rtol,
 atol, h_max) are inputs, so one compiled library serves every tolerance and horizon. The
-last step is clipped to t_end; past it the attempts leave y unchanged.
+last step is clipped to t_end; past it the attempts leave y unchanged and evaluate nothing
+(a switch to the identity: :func:`chain`).
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+
+from .buffered_call import BufferedCall
 
 __all__ = [
     "A",
@@ -162,9 +165,18 @@ def chunk_function(f: ca.Function, nx: int, attempts: int = ATTEMPTS) -> ca.Func
 
 def chain(step: ca.Function, nx: int, name: str, attempts: int) -> ca.Function:
     """``<name>_<attempts>(y, p) → (Y, D)``: ``attempts`` calls of an attempt function
-    ``step(y, p) → (y⁺, d)`` of this module's layout (``mapaccum``: no data-dependent loop)."""
-    chained = step.mapaccum(attempts)
+    ``step(y, p) → (y⁺, d)`` of this module's layout (``mapaccum``: no data-dependent loop).
+
+    An attempt at t ≥ t_end (the horizon reached within the chunk) is a switch
+    (``Function.conditional``) to the identity, y⁺ = y and d = 0, so the chunk's remaining
+    attempts evaluate no right-hand side (a pair's attempt changes nothing there either)."""
     y, p = ca.MX.sym("y", HEAD + 2 * nx), ca.MX.sym("p", 4)
+    done = ca.Function("done", [y, p], [y, ca.MX.zeros(step.size1_out(1))])
+    switch = ca.Function.conditional(f"{step.name()}_switch", [step], done)
+    # case 0 (t < t_end) the attempt, else the identity
+    y_next, d = switch(y[0] >= p[0], y, p)
+    live = ca.Function(f"{step.name()}_live", [y, p], [y_next, d])
+    chained = live.mapaccum(attempts)
     Y, D = chained(y, ca.repmat(p, 1, attempts))
     return ca.Function(f"{name}_{attempts}", [y, p], [Y, D], ["y", "p"], ["Y", "D"])
 
@@ -234,6 +246,12 @@ class EmbeddedPair:
 DOPRI5 = EmbeddedPair("dopri5", 5, 6, dense_samples)
 
 
+def _buffered_rhs(f: ca.Function) -> Callable[[float, np.ndarray], np.ndarray]:
+    """``f(t, x)`` as a NumPy array through the Function's buffers."""
+    call = BufferedCall(f)
+    return lambda t, x: call(np.array([t]), x)[0].ravel().copy()
+
+
 def integrate(
     fn: ca.Function,
     f: Any,
@@ -260,8 +278,11 @@ def integrate(
     nx = len(x0)
     t_start, t_end = float(t_grid[0]), float(t_grid[-1])
     h_max = t_end - t_start if h_max is None else float(h_max)
-    f0 = np.asarray(f(t_start, x0), dtype=float).ravel()
-    h = starting_step(f, t_start, x0, f0, rtol, atol, h_max, pair.order)
+    # compiled Functions through their buffers (no DM conversion per call: 0.1 ms each)
+    chunk = BufferedCall(fn)
+    rhs = _buffered_rhs(f) if isinstance(f, ca.Function) else f
+    f0 = np.asarray(rhs(t_start, x0), dtype=float).ravel()
+    h = starting_step(rhs, t_start, x0, f0, rtol, atol, h_max, pair.order)
     y = np.concatenate([[t_start, h, ERR_OLD, 0.0], x0, f0])
     p = np.array([t_end, rtol, atol, h_max])
     t_out, X = [t_start], [np.asarray(x0, dtype=float).copy()]
@@ -269,7 +290,7 @@ def integrate(
     accepted = rejected = attempts = 0
     ok, msg = True, "reached the final time"
     while k < len(t_grid):
-        Y, D = (np.asarray(v) for v in fn(y, p))
+        Y, D = chunk(y, p)  # views of the call's buffers: y is copied below
         prev = np.hstack([y[:, None], Y[:, :-1]])
         acc = (D[0] > 0.5) & (D[1] > 0)
         bad = ~np.all(np.isfinite(Y[HEAD : HEAD + nx]), axis=0) | (
@@ -316,7 +337,7 @@ def integrate(
                 why = f"step size below 1e-12 of the time (h = {D[1, m]:.3g} s)"
             msg = f"{pair.name}: {why} by t = {t_bad:.6g} s"
             break
-        y = Y[:, -1]
+        y = Y[:, -1].copy()
         if attempts >= max_attempts and k < len(t_grid):
             ok, msg = False, f"{pair.name}: {max_attempts} step attempts by t = {y[0]:.6g} s"
             if y[0] > t_out[-1]:

@@ -927,10 +927,12 @@ def compile_rosenbrock(
         name = f"ros4_{ATTEMPTS}"
         jac = jacobian_function(f, loop.nx)
         functions = {name: chunk_function(f, jac, loop.nx, loop.model.n), "cl_f": f}
+        functions["ros4_jac"] = jac  # also auto's spectrum (choose_auto): flat, compiled
         ext, directory, cached, seconds = _compiled(
             functions, cache, ROS_FLAGS, rebuilt=memo.setdefault("rebuilt", [])
         )
         memo[key] = (ext[name], ext["cl_f"], cached, seconds)
+        memo[("ros4_jac", str(cache))] = ext["ros4_jac"]
         _remember(loop, cache, directory, ".ros4")
     return memo[key]
 
@@ -1592,16 +1594,29 @@ def choose_auto(loop: Any, x0: np.ndarray, T: float, rtol: float) -> tuple[Any, 
     the VM spectrum (:func:`jacobian_vm`, with obstacles also with every contact point pressed
     in for RK4's limit), the horizon, ``rtol``, and whether the compiled loop is cached
     (:func:`loop_cached`; a loop already loaded in this process gives its compiled Jacobian
-    instead of the VM's differences) or dopri5's library (:func:`embedded_cached`). Returns
+    instead of the VM's differences, ros4's flat library first) or dopri5's library
+    (:func:`embedded_cached`). Returns
     (the chosen
     :class:`~pcs_sym.method_cost.MethodCost`, the reason, every estimate)."""
     from .method_cost import choose_by_cost, modal_amplitudes
 
     model = loop.model
-    loaded = _memo(loop).get(("base", "None"))  # compiled and loaded in this process
-    A = loaded.jacobian(0.0, x0) if loaded is not None else jacobian_vm(loop, x0)
+    memo = _memo(loop)
+    loaded = memo.get(("base", "None"))  # compiled and loaded in this process
+    ros4 = memo.get(("ros4", "None"))
+    if ros4 is not None:  # ros4's flat library: its cl_f and Jacobian (the fastest calls)
+        from .buffered_call import BufferedCall
+
+        if "ros4_calls" not in memo:
+            memo["ros4_calls"] = (BufferedCall(ros4[1]), BufferedCall(memo[("ros4_jac", "None")]))
+        f_call, jac_call = memo["ros4_calls"]
+        t0, x = np.zeros(1), np.asarray(x0, dtype=float)
+        xdot0 = f_call(t0, x)[0].ravel().copy()
+        A = jac_call(t0, x)[1].copy()
+    else:
+        A = loaded.jacobian(0.0, x0) if loaded is not None else jacobian_vm(loop, x0)
+        xdot0 = np.asarray((loaded.f if loaded is not None else loop.f)(0.0, x0)).ravel()
     lam = np.linalg.eigvals(A)
-    xdot0 = np.asarray((loaded.f if loaded is not None else loop.f)(0.0, x0)).ravel()
     limit = stability_limit(lam)["dt_limit_s"]
     if model.has_state_force:  # RK4's limit also with every contact point pressed in
         pressed = np.linalg.eigvals(contact_aware_jacobian(loop, A, x0))

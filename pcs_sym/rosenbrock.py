@@ -58,9 +58,9 @@ __all__ = [
     "hermite_samples",
 ]
 
-#: Step attempts per C call (fewer than dopri5's 100: an attempt costs a Jacobian, and
-#: those past t_end in the last call are computed too).
-ATTEMPTS = 25
+#: Step attempts per C call (as dopri5's: those past t_end are a switch to the identity,
+#: :func:`pcs_sym.embedded_rk.chain`, so a long chunk costs no Jacobian past the horizon).
+ATTEMPTS = 100
 #: Shampine's coefficients (ACM TOMS 8, 1982; Hairer–Wanner's ROS4, "SHAMPINE"): γ, …
 GAMMA = 0.5
 #: … a_ij (the stage arguments), …

@@ -108,14 +108,24 @@ def material_strain(model: PCSModel, q: Any) -> np.ndarray:
 
 def material_strains(model: PCSModel, Q: Any) -> np.ndarray:
     """:func:`material_strain` at every row of Q (k × n) as (k, sections, 6): the section
-    strains are affine in q (ξ*_i + B ∫Φ q_i), so ``model.strains`` is evaluated n + 1 times,
-    not once per row."""
+    strains are affine in q (ξ*_i + B ∫Φ q_i), so their map and the sections' surface
+    distances are computed once per model (:func:`_material_map`), then one product."""
     Q = np.asarray(Q, dtype=float).reshape(-1, model.n)
+    _, cols, reach, joints = model.cached("material_map", lambda: _material_map(model))
+    dxi = np.einsum("sjn,kn->ksj", cols, Q)
+    out = np.concatenate([reach * np.abs(dxi[..., :3]), np.abs(dxi[..., 3:])], axis=-1)
+    out[:, joints] = 0.0  # a joint's section is no material
+    return out
+
+
+def _material_map(model: PCSModel) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[int]]:
+    """(the section strains at q = 0 (sections, 6), ∂ξ_i/∂q (sections, 6, n), each section's
+    largest surface distances for torsion and the two bendings (sections, 3), the joints'
+    sections) of :func:`material_strains`."""
     rest = np.asarray(model.strains(model.zeros()), dtype=float)
     cols = np.stack(
         [np.asarray(model.strains(e), dtype=float) - rest for e in np.eye(model.n)], axis=-1
     )
-    dxi = np.einsum("sjn,kn->ksj", cols.reshape(*rest.shape, model.n), Q)
     mdl = model.model
     inside = 1e-9 * mdl.lengths  # each section's own ends (a segment's boundary is shared)
     ends = zip(mdl.starts + inside, mdl.ends - inside, strict=True)
@@ -126,9 +136,7 @@ def material_strains(model: PCSModel, Q: Any) -> np.ndarray:
             for cfg, e in zip(views, ends, strict=True)
         ]
     )
-    out = np.concatenate([reach * np.abs(dxi[..., :3]), np.abs(dxi[..., 3:])], axis=-1)
-    out[:, [jt.section for jt in mdl.joints]] = 0.0  # a joint's section is no material
-    return out
+    return rest, cols.reshape(*rest.shape, model.n), reach, [jt.section for jt in mdl.joints]
 
 
 def validity_warnings(model: PCSModel, q: Any) -> list[str]:
@@ -145,7 +153,8 @@ def validity_warnings(model: PCSModel, q: Any) -> list[str]:
     """
     if model.n == 0:
         return []
-    xi = np.asarray(model.strains(q), dtype=float)
+    rest, cols, _, _ = model.cached("material_map", lambda: _material_map(model))
+    xi = rest + cols @ np.asarray(q, dtype=float).reshape(-1)  # model.strains(q), affine
     xi[[jt.section for jt in model.model.joints], 3] = 1.0  # a joint's section: no stretch
     material = material_strain(model, q)
     warnings = []

@@ -383,12 +383,13 @@ def test_mujoco_case_runs_when_installed():
     assert dyn["reference_sections"] == [2, 4, 8] and 1.7 < dyn["reference_order"] < 2.4
     assert dyn["reference_statics_error_L"] < 1e-5
     # pcs-sym: 4 sections 1.50e-3 L (> target at rtol 1e-7: too coarse), 6 sections
-    # 7.03e-4 L at rtol 1e-7, then 7.04e-4 at the loosest rtol 1e-3, the chosen rung
+    # 7.03e-4 L at rtol 1e-7, then 6.91e-4 at the loosest rtol 1e-1 (auto: ros4), the
+    # chosen rung (measured 2026-12-22)
     rungs = [(r["sections"], r["rtol"], r["chosen"]) for r in dyn["pcs_ladder"]]
-    assert rungs == [(4, 1e-7, False), (6, 1e-7, False), (6, 1e-3, True)]
+    assert rungs == [(4, 1e-7, False), (6, 1e-7, False), (6, 1e-1, True)]
     errs = [r["tip_error_L"] for r in dyn["pcs_ladder"]]
-    assert errs == pytest.approx([1.50e-3, 7.03e-4, 7.04e-4], rel=0.1)
-    assert dyn["pcs_sections"] == 6 and dyn["pcs_rtol"] == 1e-3
+    assert errs == pytest.approx([1.50e-3, 7.03e-4, 6.91e-4], rel=0.1)
+    assert dyn["pcs_sections"] == 6 and dyn["pcs_rtol"] == 1e-1
     # MuJoCo, a code that did not compute the reference, converges to it: 5 segments
     # 1.47e-3 L, 10 segments 9.7e-4 L (the first under the target); halving its step moves
     # its tip 2.7e-4 L

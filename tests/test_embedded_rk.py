@@ -136,3 +136,47 @@ def test_the_documented_dopri5_steps():
         tr = simulate(loop, 0.2, method="dopri5", rtol=rtol, atol=rtol / 100, dt_out=1e-2)
         assert tr.success and tr.n_steps == pytest.approx(steps, rel=0.02)
         assert tr.n_rhs / tr.n_steps <= 6.8 * 1.02
+
+
+class _Counted(ca.Callback):
+    """ẋ = J x + (0, 0, cos 3t) as a Python callback that counts its evaluations."""
+
+    def __init__(self):
+        ca.Callback.__init__(self)
+        self.calls = 0
+        self.construct("counted", {})
+
+    def get_n_in(self):
+        return 2
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(1, 1) if i == 0 else ca.Sparsity.dense(3, 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(3, 1)
+
+    def eval(self, arg):
+        self.calls += 1
+        t, x = float(arg[0]), np.asarray(arg[1]).ravel()
+        return [ca.DM(J @ x + np.array([0.0, 0.0, np.cos(3 * t)]))]
+
+
+def test_attempts_past_the_horizon_evaluate_nothing():
+    """A chunk of 100 attempts over a horizon of 4 steps (h_max = T / 4, tolerances 1e30:
+    every step accepted): the right-hand side is evaluated 6 × 4 times (FSAL), not 6 × 100
+    (the callback counts them), the attempts past t_end leave y unchanged with d = 0, and
+    the end state is the 4-step solution of the same pair (a separate 4-attempt chunk)."""
+    f = _Counted()
+    fn = E.chunk_function(f, 3, attempts=100)
+    T = 0.4
+    y = np.concatenate([[0.0, T / 4, E.ERR_OLD, 0.0], X0, np.asarray(f(0.0, X0)).ravel()])
+    p = np.array([T, 1e30, 1e30, T / 4])
+    f.calls = 0
+    Y, D = (np.asarray(v) for v in fn(y, p))
+    assert f.calls == 6 * 4
+    assert np.all(Y[:, 4:] == Y[:, [3]]) and np.all(D[:, 4:] == 0.0)
+    assert Y[0, 3] == T and np.all(D[0, :4] == 1.0)
+    Y4, _ = (np.asarray(v) for v in E.chunk_function(f, 3, attempts=4)(y, p))
+    np.testing.assert_array_equal(Y[:, 3], Y4[:, 3])
+    # and the 4 steps are the pair's: 5th order at h = 0.1 is within 1e-6 of the exact solution
+    assert np.max(np.abs(Y[4:7, 3] - _exact(T))) < 1e-6

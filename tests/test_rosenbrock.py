@@ -129,6 +129,28 @@ def test_ros4_agrees_with_dopri5_at_a_tight_tolerance(swinging):
     )
 
 
+def test_auto_reads_the_spectrum_from_ros4s_library(swinging):
+    """With ros4's library loaded, ``auto`` takes A = ∂f/∂x and f(x0) from it (its flat C):
+    A equals the loop's symbolic Jacobian to 1e-12 of its scale at a bent, moving state, and
+    the choice and every estimate equal those from the VM's central differences (1e-6)."""
+    from pcs_sym.integrators import _memo, choose_auto, compile_rosenbrock
+
+    compile_rosenbrock(swinging)
+    x = 0.1 * np.random.default_rng(5).standard_normal(swinging.nx)
+    A = np.asarray(_memo(swinging)[("ros4_jac", "None")](0.0, x)[1])
+    J = np.asarray(swinging.jac(0.0, x))
+    assert np.max(np.abs(A - J)) <= 1e-12 * np.max(np.abs(J))
+    best, _, costs = choose_auto(swinging, x, 0.5, 1e-6)
+    saved = _memo(swinging).pop(("ros4", "None"))  # as if ros4 were not loaded: the VM's
+    try:
+        best_vm, _, costs_vm = choose_auto(swinging, x, 0.5, 1e-6)
+    finally:
+        _memo(swinging)[("ros4", "None")] = saved
+    assert best.method == best_vm.method
+    for c, c_vm in zip(costs, costs_vm, strict=True):
+        assert c.method == c_vm.method and c.total_s == pytest.approx(c_vm.total_s, rel=1e-6)
+
+
 def test_energy_is_conserved_on_an_undamped_rod(swinging):
     """No damping, no control: the total energy (kinetic + elastic + gravity) stays within
     1e-6 of its swing (the largest |E(t) − E(0)| over the kinetic energy's maximum; measured

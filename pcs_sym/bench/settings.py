@@ -89,7 +89,7 @@ class BenchSettings:
     mujoco_target_error_L: float = 3e-3
     mujoco_pcs_ladder: tuple[int, ...] = (4, 5, 6, 8, 10, 12, 14)
     mujoco_ladder: tuple[int, ...] = (5, 7, 10, 14, 20, 28, 40, 56, 80)
-    mujoco_pcs_rtols: tuple[float, ...] = (1e-3, 1e-5, 1e-7)
+    mujoco_pcs_rtols: tuple[float, ...] = (1e-1, 1e-2, 1e-3, 1e-5, 1e-7)
     mpc_time: float = 5.0
     repeats: int = 3
     rollouts_runs: int = 256

@@ -25,6 +25,7 @@ stretch plays no part in the comparison.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -211,11 +212,16 @@ def equal_accuracy_dynamics(
     pcs_rungs, (loop, traj, path) = _pcs_ladder(settings, pcs_error, errors, progress, pcs_target)
     rtol, atol = path["pcs_tolerances"]
 
+    calls: list[float] = []
+
     def pcs_once() -> float:
         method = path["pcs_default_method"]
-        return simulate(loop, T, method=method, rtol=rtol, atol=atol, dt_out=1e-3).wall_time_s
+        start = time.perf_counter()
+        run = simulate(loop, T, method=method, rtol=rtol, atol=atol, dt_out=1e-3)
+        calls.append(time.perf_counter() - start)
+        return run.wall_time_s
 
-    pcs_seconds = best_of(pcs_once, settings.repeats, traj.wall_time_s)
+    pcs_seconds = best_of(pcs_once, max(2, settings.repeats), traj.wall_time_s)
     vm = simulate(loop, T, method="cvodes", rtol=rtol, atol=atol, dt_out=1e-3)
     chosen = next(r for r in pcs_rungs if r["chosen"])
 
@@ -235,6 +241,8 @@ def equal_accuracy_dynamics(
         "horizon_s": T,
         **path,
         "pcs_cvodes_seconds": vm.wall_time_s,
+        # the whole simulate call (its output's tip poses and validity check too), best run
+        "pcs_call_seconds": min(calls),
         "pcs_success": traj.success,
         "pcs_rhs_evaluations": traj.n_rhs,
         "mujoco_dt": mdyn["dt"],
