@@ -13,7 +13,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import UsageError
-from .functions import PCSModel
+from .functions import CheckedFunction, PCSModel
 from .model import rod_config_of, section_at
 from .validate import finite_scalar, vector
 
@@ -153,6 +153,7 @@ def validity_warnings(model: PCSModel, q: Any) -> list[str]:
     """
     if model.n == 0:
         return []
+    CheckedFunction._check("q", (model.n, 1), q)
     rest, cols, _, _ = model.cached("material_map", lambda: _material_map(model))
     xi = rest + cols @ np.asarray(q, dtype=float).reshape(-1)  # model.strains(q), affine
     xi[[jt.section for jt in model.model.joints], 3] = 1.0  # a joint's section: no stretch

@@ -141,11 +141,12 @@ def test_auto_reads_the_spectrum_from_ros4s_library(swinging):
     J = np.asarray(swinging.jac(0.0, x))
     assert np.max(np.abs(A - J)) <= 1e-12 * np.max(np.abs(J))
     best, _, costs = choose_auto(swinging, x, 0.5, 1e-6)
-    saved = _memo(swinging).pop(("ros4", "None"))  # as if ros4 were not loaded: the VM's
+    memo = _memo(swinging)  # as if neither ros4 nor the loop were loaded: the VM's
+    saved = {k: memo.pop(k) for k in (("ros4", "None"), ("base", "None")) if k in memo}
     try:
         best_vm, _, costs_vm = choose_auto(swinging, x, 0.5, 1e-6)
     finally:
-        _memo(swinging)[("ros4", "None")] = saved
+        memo.update(saved)
     assert best.method == best_vm.method
     for c, c_vm in zip(costs, costs_vm, strict=True):
         assert c.method == c_vm.method and c.total_s == pytest.approx(c_vm.total_s, rel=1e-6)

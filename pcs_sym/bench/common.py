@@ -278,7 +278,8 @@ def fit_exponent(sizes: Sequence[float], seconds: Sequence[float | None]) -> flo
 
 
 def _git_commit() -> str | None:
-    """The commit of the pcs-sym checkout this module runs from, if it is one."""
+    """The commit of the pcs-sym checkout this module runs from, if it is one, with "+dirty"
+    when tracked files differ from it."""
     with contextlib.suppress(OSError, subprocess.SubprocessError):
         proc = subprocess.run(
             ["git", "rev-parse", "--short", "HEAD"],
@@ -287,8 +288,16 @@ def _git_commit() -> str | None:
             text=True,
             timeout=10,
         )
-        if proc.returncode == 0:
-            return proc.stdout.strip() or None
+        if proc.returncode != 0 or not proc.stdout.strip():
+            return None
+        dirty = subprocess.run(  # uncommitted changes to tracked files: "+dirty"
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=Path(__file__).resolve().parent,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
+        return proc.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
     return None
 
 
