@@ -162,15 +162,15 @@ def test_the_mujoco_ros4_prose_quotes_the_stored_run():
 
     data = json.loads((RESULTS / "issue26" / "mujoco-ros4.json").read_text())
     (mj,) = [c for c in data["cases"] if c["id"] == "peer/mujoco-dynamics"]
-    assert f"{mj['ratio']:.2f}" == "1.75" and mj["pcs_method"] == "ros4"
+    assert f"{mj['ratio']:.2f}" == "2.02" and mj["pcs_method"] == "ros4"
     assert mj["pcs_rtol"] == 1e-2 and mj["pcs_rhs_evaluations"] == 248 == 2 + 3 * 82
     assert f"{mj['tip_error_L']['pcs_sym']:.1e}" == "5.4e-03"
     assert f"{mj['tip_error_L']['peer']:.1e}" == "7.0e-03" and mj["mujoco_steps"] == 248
     loose = [r for r in mj["pcs_ladder"] if r["sections"] == 6 and r["rtol"] == 1e-1]
     assert len(loose) == 1 and f"{loose[0]['tip_error_L']:.1e}" == "7.5e-03"
     assert loose[0]["tip_error_L"] > mj["pcs_target_tip_error_L"] and not loose[0]["chosen"]
-    assert f"{mj['pcs_call_seconds'] * 1e3:.1f}" == "7.9"
+    assert f"{mj['pcs_call_seconds'] * 1e3:.1f}" == "9.4"
     text = " ".join((ROOT / "docs" / "benchmarks.md").read_text().split())
-    for quoted in ("**1.75**, down from 4.4", "248 evaluations", "5.4·10⁻³ L", "7.0·10⁻³ L",
-                   "7.5·10⁻³ L", "248 = 2 + 3 × 82", "took 7.9 ms"):  # fmt: skip
+    for quoted in ("**2.02**, down from 4.4", "248 evaluations", "5.4·10⁻³ L", "7.0·10⁻³ L",
+                   "7.5·10⁻³ L", "248 = 2 + 3 × 82", "took 9.4 ms"):  # fmt: skip
         assert quoted in text, quoted
